@@ -1,0 +1,222 @@
+"""Numba kernels of the table lookup (private: the public API is :mod:`fixedpoint_som.lookup`).
+
+The integer lookup (one query), exactly as the firmware runs it
+----------------------------------------------------------------
+Inputs: position codes ``xq[0..2]`` (unsigned r_w-bit, or any int64 that is
+first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
+
+1. Winner c (2.1).  ``grid``: per axis a, start at k = (xq_a * n_a) >> r_w
+   and walk to the nearest axis code ``W_a[k]`` (down while the lower
+   neighbour is no farther, else up while the upper one is strictly nearer):
+   on a product lattice this is exactly argmin_k |x - w_k| with ties to the
+   lowest flat index.  ``brute``: every prototype, squared Euclidean distance
+   in int64, ties to the lowest index.
+2. d_j = xq_j - wq_cj                                  (int64)
+3. acc_i = sum_j Aq_cij * d_j                          (int64)
+4. delta_i = floor((acc_i + 2**(s_i - 1)) / 2**s_i)    if s_i > 0   (round half up)
+           = acc_i                                     if s_i = 0
+           = acc_i * 2**(-s_i)                         if s_i < 0
+5. t_i = thq_ci + delta_i, saturated to [0, tmax_i]; status bit 1 if saturated.
+
+Worst-case bounds of steps 2-5 are computed in :mod:`fixedpoint_som.table`
+(``accumulator_bits``); a table whose bound exceeds int64 is refused there,
+so none of these int64 operations can overflow.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._fxp_kernels import NEAREST, shift_round
+from ._kin_kernels import fk_scalar
+
+
+@njit(cache=True, inline="always")
+def axis_winner(q, W, start):
+    """Index of the code in strictly increasing ``W`` nearest to ``q`` (ties: lower index)."""
+    k = start
+    n = W.shape[0]
+    if k > n - 1:
+        k = n - 1
+    if k < 0:
+        k = 0
+    moved = False
+    while k > 0 and abs(q - W[k - 1]) <= abs(q - W[k]):
+        k -= 1
+        moved = True
+    if not moved:
+        while k < n - 1 and abs(q - W[k + 1]) < abs(q - W[k]):
+            k += 1
+    return k
+
+
+@njit(cache=True, inline="always")
+def grid_winner(x0, x1, x2, W0, W1, W2, rw):
+    n0 = W0.shape[0]
+    n1 = W1.shape[0]
+    n2 = W2.shape[0]
+    i = axis_winner(x0, W0, (x0 * n0) >> rw)
+    j = axis_winner(x1, W1, (x1 * n1) >> rw)
+    k = axis_winner(x2, W2, (x2 * n2) >> rw)
+    return (i * n1 + j) * n2 + k
+
+
+@njit(cache=True, inline="always")
+def brute_winner(x0, x1, x2, w):
+    best = 0
+    bd = np.int64(-1)
+    for k in range(w.shape[0]):
+        d0 = x0 - np.int64(w[k, 0])
+        d1 = x1 - np.int64(w[k, 1])
+        d2 = x2 - np.int64(w[k, 2])
+        d = d0 * d0 + d1 * d1 + d2 * d2
+        if bd < 0 or d < bd:
+            bd = d
+            best = k
+    return best
+
+
+@njit(cache=True, inline="always")
+def clamp_code(v, hi):
+    if v < 0:
+        return np.int64(0), True
+    if v > hi:
+        return hi, True
+    return v, False
+
+
+@njit(cache=True, inline="always")
+def _joint_code(thc, a0, a1, a2, d0, d1, d2, s, tmax):
+    acc = np.int64(a0) * d0 + np.int64(a1) * d1 + np.int64(a2) * d2
+    if s > 0:
+        delta = shift_round(acc, s, NEAREST, 0)
+    elif s == 0:
+        delta = acc
+    else:
+        delta = acc << (-s)
+    t = np.int64(thc) + delta
+    if t < 0:
+        return np.int64(0), True
+    if t > tmax:
+        return tmax, True
+    return t, False
+
+
+@njit(cache=True, inline="always")
+def output_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
+    """Steps 2-5 for winner ``c``: the three output codes and the saturation flag."""
+    d0 = x0 - np.int64(w[c, 0])
+    d1 = x1 - np.int64(w[c, 1])
+    d2 = x2 - np.int64(w[c, 2])
+    t0, s0 = _joint_code(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
+    t1, s1 = _joint_code(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
+    t2, s2 = _joint_code(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
+    return t0, t1, t2, (s0 or s1 or s2)
+
+
+@njit(cache=True, inline="always")
+def pos_code(x, offset, scale, hi):
+    """Nearest (ties up) position code of ``x`` metres, saturated; and the clamp flag."""
+    t = (x - offset) / scale
+    f = math.floor(t)
+    if t - f >= 0.5:
+        f += 1.0
+    if f < 0.0:
+        return np.int64(0), True
+    if f > hi:
+        return np.int64(hi), True
+    return np.int64(f), False
+
+
+@njit(cache=True, parallel=True)
+def lookup_raw(xq, grid, W0, W1, W2, w, th, A, shifts, tmax, rw, out, status):
+    """Batch integer lookup of raw position codes ``xq`` (M, 3) int64."""
+    hi = (np.int64(1) << rw) - 1
+    for m in prange(xq.shape[0]):
+        x0, c0 = clamp_code(xq[m, 0], hi)
+        x1, c1 = clamp_code(xq[m, 1], hi)
+        x2, c2 = clamp_code(xq[m, 2], hi)
+        if grid:
+            c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
+        else:
+            c = brute_winner(x0, x1, x2, w)
+        t0, t1, t2, sat = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        out[m, 0] = t0
+        out[m, 1] = t1
+        out[m, 2] = t2
+        status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
+
+
+@njit(cache=True, parallel=True)
+def encode_positions(x, offs, scale, rw, out, clamped):
+    """Position codes of metres ``x`` (M, 3)."""
+    hi = float((np.int64(1) << rw) - 1)
+    for m in prange(x.shape[0]):
+        any_c = False
+        for a in range(3):
+            q, c = pos_code(x[m, a], offs[a], scale, hi)
+            out[m, a] = q
+            any_c = any_c or c
+        clamped[m] = any_c
+
+
+@njit(cache=True, parallel=True)
+def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, w, th, A, shifts, tmax,
+               th_off, th_scale, cart_err, joint_err):
+    """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point."""
+    hi = float((np.int64(1) << rw) - 1)
+    for m in prange(x.shape[0]):
+        x0, _ = pos_code(x[m, 0], offs[0], scale, hi)
+        x1, _ = pos_code(x[m, 1], offs[1], scale, hi)
+        x2, _ = pos_code(x[m, 2], offs[2], scale, hi)
+        if grid:
+            c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
+        else:
+            c = brute_winner(x0, x1, x2, w)
+        q0, q1, q2, _ = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        t0 = th_off[0] + th_scale[0] * q0
+        t1 = th_off[1] + th_scale[1] * q1
+        t2 = th_off[2] + th_scale[2] * q2
+        px, py, pz = fk_scalar(geom, t0, t1, t2)
+        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
+        e0 = abs(t0 - true_th[m, 0])
+        e1 = abs(t1 - true_th[m, 1])
+        e2 = abs(t2 - true_th[m, 2])
+        joint_err[m] = max(e0, max(e1, e2))
+
+
+@njit(cache=True, inline="always")
+def float_axis_winner(x, origin, h, n):
+    """Nearest cell centre origin + (k + 1/2) h on one axis, ties to the lower index."""
+    k = int(math.floor((x - origin) / h))
+    if k < 0:
+        k = 0
+    if k > n - 1:
+        k = n - 1
+    # exact tie handling as in the integer search
+    while k > 0 and abs(x - (origin + (k - 0.5) * h)) <= abs(x - (origin + (k + 0.5) * h)):
+        k -= 1
+    while k < n - 1 and abs(x - (origin + (k + 1.5) * h)) < abs(x - (origin + (k + 0.5) * h)):
+        k += 1
+    return k
+
+
+@njit(cache=True, parallel=True)
+def eval_float(x, true_th, geom, origin, h, shape, w, th, A, cart_err, joint_err):
+    """Unquantised lookup (4.1) on a regular lattice: the linear-approximation error e^LA."""
+    for m in prange(x.shape[0]):
+        i = float_axis_winner(x[m, 0], origin[0], h[0], shape[0])
+        j = float_axis_winner(x[m, 1], origin[1], h[1], shape[1])
+        k = float_axis_winner(x[m, 2], origin[2], h[2], shape[2])
+        c = (i * shape[1] + j) * shape[2] + k
+        d0 = x[m, 0] - w[c, 0]
+        d1 = x[m, 1] - w[c, 1]
+        d2 = x[m, 2] - w[c, 2]
+        t0 = th[c, 0] + A[c, 0, 0] * d0 + A[c, 0, 1] * d1 + A[c, 0, 2] * d2
+        t1 = th[c, 1] + A[c, 1, 0] * d0 + A[c, 1, 1] * d1 + A[c, 1, 2] * d2
+        t2 = th[c, 2] + A[c, 2, 0] * d0 + A[c, 2, 1] * d1 + A[c, 2, 2] * d2
+        px, py, pz = fk_scalar(geom, t0, t1, t2)
+        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
+        joint_err[m] = max(abs(t0 - true_th[m, 0]), max(abs(t1 - true_th[m, 1]), abs(t2 - true_th[m, 2])))

@@ -1,0 +1,421 @@
+"""The (w, Theta, A) table: float reference, fixed-point form, save and load.
+
+Formats of a table (:class:`TableFormat`)
+-----------------------------------------
+``positions``  (the sensor input x and the prototypes w share it)
+    per axis a an unsigned r_w-bit format spanning the cube's edge end to
+    end: x_a = origin_a + q * E / (2**r_w - 1), metres.
+``joint angles``  (Theta and the lookup's output)
+    per joint i an unsigned r_theta-bit format spanning the joint's range over
+    the workspace widened by 1 % of the span on each side, radians.
+``gains``  (A)
+    a signed r_A-bit two's-complement code G with s_i fraction bits, per
+    joint row i, in units of *joint LSB per position LSB*:
+    A_ij = G_ij * 2**-s_i * scale_theta_i / scale_x   (rad/m).
+    s_i is the largest integer for which the workspace's largest
+    |d theta_i / d x_j| (times a 10 % margin) fits the code range; so the
+    lookup's product G * d needs only a shift by s_i to become joint LSBs.
+
+Every format depends only on the workspace and (r_w, r_theta, r_A): an
+analytically built table and a learned one on the same workspace share them.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import os
+import zipfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fileio import atomic_write
+from .fixedpoint import FixedFormat, check_bits, quantise, smallest_dtype
+from .workspace import Workspace, WorkspaceError
+
+FILE_MAGIC = "fixedpoint_som.table"
+FILE_VERSION = 1
+GAIN_MARGIN = 1.10
+THETA_PAD = 0.01
+
+
+class TableFileError(ValueError):
+    """A table file that is missing, corrupt, truncated, foreign or of another version."""
+
+
+def parse_shape(n) -> tuple[int, int, int]:
+    """(n1, n2, n3) from an int n (meaning n^3) or a 3-sequence; each >= 2."""
+    if isinstance(n, (int, np.integer)) and not isinstance(n, bool):
+        shape = (int(n),) * 3
+    else:
+        shape = tuple(int(v) for v in n)
+    if len(shape) != 3 or any(v < 2 for v in shape):
+        raise ValueError(f"lattice size must be at least 2 neurons per axis, got {n!r}")
+    if math.prod(shape) > 2 ** 31:
+        raise ValueError(f"lattice {shape} has more than 2^31 neurons")
+    return shape
+
+
+@dataclass(frozen=True)
+class TableFormat:
+    """Formats of positions, joint angles and gains; see the module docstring."""
+
+    r_w: int
+    r_theta: int
+    r_A: int
+    positions: tuple      # 3 FixedFormat, one per axis (same scale)
+    joints: tuple         # 3 FixedFormat, one per joint
+    gain_shift: tuple     # 3 ints s_i
+
+    @classmethod
+    def for_workspace(cls, ws: Workspace, r_w: int, r_theta: int, r_A: int) -> "TableFormat":
+        r_w = check_bits(r_w, "r_w")
+        r_theta = check_bits(r_theta, "r_theta")
+        r_A = check_bits(r_A, "r_A")
+        scale_x = ws.edge / ((1 << r_w) - 1)
+        pos = tuple(FixedFormat(r_w, False, scale_x, float(o)) for o in ws.origin)
+        rng = _cached_ranges(ws)
+        joints = []
+        for lo, hi in rng["theta"]:
+            pad = THETA_PAD * (hi - lo)
+            joints.append(FixedFormat.spanning(lo - pad, hi + pad, r_theta))
+        gmax_code = (1 << (r_A - 1)) - 1
+        shifts = []
+        for i in range(3):
+            g = rng["gain"][i] * GAIN_MARGIN * pos[0].scale / joints[i].scale  # LSB per LSB
+            shifts.append(int(math.floor(math.log2(gmax_code / g))))
+        return cls(r_w, r_theta, r_A, pos, tuple(joints), tuple(shifts))
+
+    @property
+    def bits_per_neuron(self) -> int:
+        """3 r_w + 3 r_theta + 9 r_A (formula 5.1 per neuron)."""
+        return 3 * self.r_w + 3 * self.r_theta + 9 * self.r_A
+
+    def gain_scale(self, i: int) -> float:
+        """rad/m per gain code of joint row i: 2**-s_i * scale_theta_i / scale_x."""
+        return 2.0 ** -self.gain_shift[i] * self.joints[i].scale / self.positions[0].scale
+
+    @property
+    def gain_format(self) -> tuple:
+        """The gains as FixedFormats in rad/m (one per joint row)."""
+        return tuple(FixedFormat(self.r_A, True, self.gain_scale(i)) for i in range(3))
+
+    @property
+    def w_dtype(self):
+        return smallest_dtype(0, (1 << self.r_w) - 1)
+
+    @property
+    def theta_dtype(self):
+        return smallest_dtype(0, (1 << self.r_theta) - 1)
+
+    @property
+    def A_dtype(self):
+        return smallest_dtype(-(1 << (self.r_A - 1)), (1 << (self.r_A - 1)) - 1)
+
+    def to_dict(self) -> dict:
+        return {"r_w": self.r_w, "r_theta": self.r_theta, "r_A": self.r_A,
+                "positions": [f.to_dict() for f in self.positions],
+                "joints": [f.to_dict() for f in self.joints],
+                "gain_shift": list(self.gain_shift)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TableFormat":
+        return cls(int(d["r_w"]), int(d["r_theta"]), int(d["r_A"]),
+                   tuple(FixedFormat.from_dict(f) for f in d["positions"]),
+                   tuple(FixedFormat.from_dict(f) for f in d["joints"]),
+                   tuple(int(s) for s in d["gain_shift"]))
+
+    def describe(self) -> list[str]:
+        lines = []
+        for a, f in zip("xyz", self.positions):
+            lines.append(f"position {a}: {f.describe()} [m]")
+        for i, f in enumerate(self.joints):
+            lines.append(f"theta{i + 1}: {f.describe()} [rad]")
+        for i in range(3):
+            lines.append(f"A row {i + 1}: signed {self.r_A}-bit, {self.gain_shift[i]} fraction bits of "
+                         f"joint-LSB per position-LSB = {self.gain_scale(i):.6g} rad/m per code")
+        return lines
+
+
+_RANGE_CACHE: dict = {}
+
+
+def _cached_ranges(ws: Workspace) -> dict:
+    key = json.dumps(ws.to_dict(), sort_keys=True)
+    if key not in _RANGE_CACHE:
+        _RANGE_CACHE[key] = {"theta": ws.joint_ranges(), "gain": ws.gain_bounds()}
+    return _RANGE_CACHE[key]
+
+
+@dataclass
+class FloatTable:
+    """Unquantised table on a regular lattice: w (N,3) m, theta (N,3) rad, A (N,3,3) rad/m.
+
+    Neuron (i, j, k) -- i along x -- has flat index (i n2 + j) n3 + k.
+    """
+
+    workspace: Workspace
+    shape: tuple
+    w: np.ndarray
+    theta: np.ndarray
+    A: np.ndarray
+
+    @property
+    def N(self) -> int:
+        return int(self.w.shape[0])
+
+    @property
+    def cell(self) -> np.ndarray:
+        """Cell edge lengths (m) per axis."""
+        return self.workspace.edge / np.array(self.shape, dtype=np.float64)
+
+
+def lattice_centres(ws: Workspace, shape) -> np.ndarray:
+    """Cell centres origin + (k + 1/2) E / n_a of the regular lattice, (N, 3) m."""
+    shape = parse_shape(shape)
+    axes = [ws.origin[a] + (np.arange(shape[a]) + 0.5) * ws.edge / shape[a] for a in range(3)]
+    g = np.meshgrid(*axes, indexing="ij")
+    return np.stack([v.ravel() for v in g], axis=1)
+
+
+def converged_entries(ws: Workspace, w: np.ndarray):
+    """Theta_c = IK(w_c) and A_c = d theta / d x at w_c (analytic inverse Jacobian), section 4."""
+    theta = ws.robot.ik(w, ws.config)
+    A = ws.robot.inverse_jacobian(theta)
+    return theta, A
+
+
+def build_converged(ws: Workspace, n) -> FloatTable:
+    """The converged map of section 4: w at cell centres, exact Theta and A there."""
+    shape = parse_shape(n)
+    w = lattice_centres(ws, shape)
+    theta, A = converged_entries(ws, w)
+    return FloatTable(ws, shape, w, theta, A)
+
+
+@dataclass
+class FixedTable:
+    """Integer table: codes of w (N,3), theta (N,3) and A (N,3,3) in ``fmt``.
+
+    ``shape`` is the lattice (n1, n2, n3); ``grid`` is True when the
+    prototypes form a product lattice (then ``axes`` holds each axis's
+    strictly increasing codes and the direct-index winner search applies).
+    """
+
+    workspace: Workspace
+    shape: tuple
+    fmt: TableFormat
+    w: np.ndarray
+    theta: np.ndarray
+    A: np.ndarray
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.axes = _product_axes(self.w, self.shape)
+        self.accumulator_bits = accumulator_bits(self)
+
+    @property
+    def N(self) -> int:
+        return int(self.w.shape[0])
+
+    @property
+    def grid(self) -> bool:
+        return self.axes is not None
+
+    @property
+    def storage_bits(self) -> int:
+        """Formula (5.1): N (3 r_w + 3 r_theta + 9 r_A) bits."""
+        return self.N * self.fmt.bits_per_neuron
+
+    def dequantised(self) -> FloatTable:
+        """The real values the integer table stands for."""
+        f = self.fmt
+        w = np.stack([f.positions[a].dequantise(self.w[:, a]) for a in range(3)], axis=1)
+        th = np.stack([f.joints[i].dequantise(self.theta[:, i]) for i in range(3)], axis=1)
+        A = np.stack([self.A[:, i, :].astype(np.float64) * f.gain_scale(i) for i in range(3)], axis=1)
+        return FloatTable(self.workspace, self.shape, w, th, A)
+
+
+def _product_axes(w: np.ndarray, shape):
+    """Per-axis codes if ``w`` is the product lattice of strictly increasing axes, else None."""
+    n0, n1, n2 = shape
+    if w.shape[0] != n0 * n1 * n2:
+        return None
+    g = w.reshape(n0, n1, n2, 3).astype(np.int64)
+    W0, W1, W2 = g[:, 0, 0, 0], g[0, :, 0, 1], g[0, 0, :, 2]
+    if not (np.all(g[..., 0] == W0[:, None, None]) and np.all(g[..., 1] == W1[None, :, None])
+            and np.all(g[..., 2] == W2[None, None, :])):
+        return None
+    if not all(np.all(np.diff(W) > 0) for W in (W0, W1, W2)):
+        return None
+    return (np.ascontiguousarray(W0), np.ascontiguousarray(W1), np.ascontiguousarray(W2))
+
+
+def max_offset(table: FixedTable) -> int:
+    """Bound on |x_q - w_q,c| (position LSBs) for every input and its winner.
+
+    On a product lattice the exact bound from each axis's Voronoi intervals;
+    otherwise the whole code range 2**r_w - 1.
+    """
+    top = (1 << table.fmt.r_w) - 1
+    if table.axes is None:
+        return top
+    worst = 0
+    for W in table.axes:
+        W = W.astype(np.int64)
+        mids_lo = np.concatenate([[0], (W[:-1] + W[1:]) // 2 + 1])
+        mids_hi = np.concatenate([(W[:-1] + W[1:]) // 2, [top]])
+        worst = max(worst, int(np.max(W - mids_lo)), int(np.max(mids_hi - W)))
+    return worst
+
+
+def accumulator_bits(table: FixedTable) -> int:
+    """Bits (incl. sign) needed by the widest intermediate of the lookup, from worst-case bounds.
+
+    |d| <= max_offset; |acc| <= 3 * 2**(r_A-1) * |d|; the rounding adds
+    2**(s-1); a negative shift multiplies by 2**-s; the sum adds 2**r_theta.
+    Raises ValueError if the bound does not fit int64.
+    """
+    f = table.fmt
+    d = max_offset(table)
+    acc = 3 * (1 << (f.r_A - 1)) * d
+    worst = acc
+    for s in f.gain_shift:
+        if s > 0:
+            worst = max(worst, acc + (1 << (s - 1)), (1 << f.r_theta) + (acc >> s) + 1)
+        else:
+            worst = max(worst, (acc << -s) + (1 << f.r_theta))
+    bits = worst.bit_length() + 1
+    if bits > 64:
+        raise ValueError(
+            f"r_w={f.r_w}, r_theta={f.r_theta}, r_A={f.r_A}: the lookup's intermediate values reach "
+            f"2^{bits - 1} and cannot be computed in 64-bit integers without overflow")
+    return bits
+
+
+def quantise_table(ft: FloatTable, r_w: int, r_theta: int, r_A: int, fmt: TableFormat | None = None,
+                   meta: dict | None = None) -> FixedTable:
+    """Store a float table at (r_w, r_theta, r_A) bits: round to nearest (ties up), saturate.
+
+    Refuses r_w with fewer codes than cells per axis (2**r_w < n): the
+    prototypes of neighbouring cells would coincide.
+    """
+    fmt = fmt or TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A)
+    if (1 << fmt.r_w) < max(ft.shape):
+        raise ValueError(f"r_w={fmt.r_w} gives {1 << fmt.r_w} position codes per axis, fewer than "
+                         f"the {max(ft.shape)} cells per axis: prototypes would coincide")
+    w = np.stack([quantise(ft.w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(fmt.w_dtype)
+    th = np.stack([quantise(ft.theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(fmt.theta_dtype)
+    gf = fmt.gain_format
+    A = np.stack([quantise(ft.A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(fmt.A_dtype)
+    m = {"source": "converged"}
+    m.update(meta or {})
+    return FixedTable(ft.workspace, tuple(ft.shape), fmt, np.ascontiguousarray(w),
+                      np.ascontiguousarray(th), np.ascontiguousarray(A), m)
+
+
+def build_table(ws: Workspace, n, r_w: int, r_theta: int, r_A: int) -> FixedTable:
+    """Converged table of section 4 stored at the given resolutions."""
+    return quantise_table(build_converged(ws, n), r_w, r_theta, r_A)
+
+
+# -- file format --------------------------------------------------------------------
+#
+# A table file is an uncompressed .npz (zip) holding int arrays ``w`` (N,3),
+# ``theta`` (N,3), ``A`` (N,3,3) and ``meta``: UTF-8 JSON as a uint8 array with
+#   format   "fixedpoint_som.table"      version  1
+#   robot, workspace, shape, formats, source (converged | learned), seed,
+#   package version, and checksum: SHA-256 over the canonical JSON of the
+#   other metadata and each array's dtype, shape and bytes.
+
+def _checksum(meta: dict, arrays: dict) -> str:
+    h = hashlib.sha256()
+    body = {k: v for k, v in meta.items() if k != "checksum"}
+    h.update(json.dumps(body, sort_keys=True, separators=(",", ":")).encode())
+    for name in ("w", "theta", "A"):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def table_metadata(table: FixedTable) -> dict:
+    from . import __version__
+    meta = {"format": FILE_MAGIC, "version": FILE_VERSION, "package_version": __version__,
+            "robot": table.workspace.robot.to_dict(), "workspace": table.workspace.to_dict(),
+            "shape": list(table.shape), "formats": table.fmt.to_dict()}
+    meta.update({k: v for k, v in table.meta.items() if k not in meta})
+    meta.setdefault("seed", None)
+    return meta
+
+
+def table_bytes(table: FixedTable) -> bytes:
+    """The table file's bytes (deterministic: same table, same bytes)."""
+    meta = table_metadata(table)
+    arrays = {"w": table.w, "theta": table.theta, "A": table.A}
+    meta["checksum"] = _checksum(meta, arrays)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:
+        for name, arr in [("meta", np.frombuffer(json.dumps(meta, sort_keys=True).encode(), np.uint8)),
+                          *arrays.items()]:
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            ab = io.BytesIO()
+            np.lib.format.write_array(ab, np.ascontiguousarray(arr), allow_pickle=False)
+            zf.writestr(info, ab.getvalue())
+    return buf.getvalue()
+
+
+def save_table(table: FixedTable, path) -> None:
+    """Write the table atomically to ``path`` (.npz); see the file-format comment."""
+    atomic_write(path, table_bytes(table))
+
+
+def load_table(path) -> FixedTable:
+    """Read and verify a table file; raises :class:`TableFileError` with a one-line reason."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise TableFileError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            need = {"meta", "w", "theta", "A"}
+            if not need <= names:
+                raise TableFileError(f"{path}: not a fixedpoint_som table (missing {sorted(need - names)})")
+            raw_meta = z["meta"]
+            arrays = {k: z[k] for k in ("w", "theta", "A")}
+    except TableFileError:
+        raise
+    except Exception as exc:  # zipfile.BadZipFile, ValueError, EOFError, OSError, ...
+        raise TableFileError(f"{path}: not a readable table file ({type(exc).__name__}: {exc})") from None
+    try:
+        meta = json.loads(bytes(raw_meta.astype(np.uint8)).decode("utf-8"))
+    except Exception:
+        raise TableFileError(f"{path}: corrupt metadata") from None
+    if not isinstance(meta, dict) or meta.get("format") != FILE_MAGIC:
+        raise TableFileError(f"{path}: not a fixedpoint_som table file")
+    if meta.get("version") != FILE_VERSION:
+        raise TableFileError(f"{path}: table file version {meta.get('version')!r}, this tool reads "
+                             f"version {FILE_VERSION}")
+    if meta.get("checksum") != _checksum(meta, arrays):
+        raise TableFileError(f"{path}: checksum mismatch (the file is corrupt or was edited)")
+    try:
+        ws = Workspace.from_dict(meta["workspace"])
+        fmt = TableFormat.from_dict(meta["formats"])
+        shape = parse_shape(meta["shape"])
+    except (KeyError, TypeError, ValueError, WorkspaceError) as exc:
+        raise TableFileError(f"{path}: invalid metadata ({exc})") from None
+    N = math.prod(shape)
+    w, th, A = arrays["w"], arrays["theta"], arrays["A"]
+    if w.shape != (N, 3) or th.shape != (N, 3) or A.shape != (N, 3, 3):
+        raise TableFileError(f"{path}: array shapes do not match the lattice {shape}")
+    for name, a, dt in (("w", w, fmt.w_dtype), ("theta", th, fmt.theta_dtype), ("A", A, fmt.A_dtype)):
+        if a.dtype != dt:
+            raise TableFileError(f"{path}: array {name} has dtype {a.dtype}, expected {dt}")
+    extra = {k: v for k, v in meta.items() if k not in ("format", "version", "robot", "workspace",
+                                                         "shape", "formats", "checksum")}
+    try:
+        return FixedTable(ws, shape, fmt, w, th, A, extra)
+    except ValueError as exc:
+        raise TableFileError(f"{path}: {exc}") from None
