@@ -240,15 +240,28 @@ def lookup(table_file, points, raw, search, fmt, out):
 @workspace_options
 @protocol_options
 @output_options
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out):
-    """Measure e_max next to the storage (5.1) for every configuration of a grid."""
-    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, run_sweep
+@click.option("--store", "store_path", default=None,
+              help="Results store (SQLite) [default: OUTPUT.sqlite next to -o; a temporary one for stdout].")
+@click.option("--resume", is_flag=True, help="Continue an interrupted sweep from its (existing) store.")
+@click.option("--workers", type=click.IntRange(0, 4096), default=1, show_default=True,
+              help="Local worker processes (0: one per core).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
+              help="Run on local processes or on a Dask distributed cluster (--scheduler).")
+@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
+def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out, store_path, resume, workers,
+          executor, scheduler):
+    """Measure e_max next to the storage (5.1) for every configuration of a grid.
+
+    Each finished configuration is committed to a results store; running the
+    same sweep again (or with --resume) computes only the missing rows.
+    """
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range
+    from fixedpoint_som.sweep_exec import sweep_rows
     cfgs = configurations(parse_range(n_range, "--n"), parse_range(rw_range, "--rw"),
                           parse_range(rth_range, "--rth"), parse_range(ra_range, "--rA"))
-    rows = []
     with _progress(len(cfgs), "sweep") as bar:
-        for row in run_sweep(ws, cfgs, n_random, seed, progress=bar.update):
-            rows.append(row)
+        rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
+                          progress=bar.update, note=lambda m: click.echo(m, err=True))
     emit(render(rows, fmt, ROW_FIELDS), out)
 
 

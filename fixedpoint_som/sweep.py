@@ -51,24 +51,50 @@ def configurations(ns, rws, rths, ras) -> list[tuple[int, int, int, int]]:
     return list(itertools.product(ns, rws, rths, ras))
 
 
+def _row(n, tb, la, st) -> dict:
+    bits = tb.storage_bits
+    return {"n": n, "N": tb.N, "r_w": tb.fmt.r_w, "r_theta": tb.fmt.r_theta, "r_A": tb.fmt.r_A,
+            "bits_per_neuron": tb.fmt.bits_per_neuron, "storage_bits": bits,
+            "storage_bytes": (bits + 7) // 8, "e_la_max_mm": la["e_la_max_mm"],
+            "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"], "e_rms_mm": st["e_rms_mm"],
+            "e_p99_mm": st["e_p99_mm"], "joint_err_max_deg": st["e_joint_max_deg"]}
+
+
+def iter_group(ws: Workspace, n: int, triples, n_random: int = DEFAULT_RANDOM, seed: int = DEFAULT_SEED):
+    """Yield the row of each resolution triple (r_w, r_theta, r_A) of one n, in the given order.
+
+    The float table, the test set and e^LA of ``n`` are computed once for the
+    whole group (the unit of work a sweep worker receives).  A row depends
+    only on (ws, n, r_w, r_theta, r_A, n_random, seed), never on which other
+    triples share the group, so any split of a sweep into groups gives the
+    same rows.
+    """
+    triples = list(triples)
+    if not triples:
+        return
+    ft = build_converged(ws, n)
+    ts = test_points(ws, ft.shape, n_random, seed)
+    la = summarise(*errors_float(ft, ts), prefix="e_la")
+    for rw, rth, ra in triples:
+        tb = quantise_table(ft, rw, rth, ra)
+        yield _row(n, tb, la, summarise(*errors_fixed(tb, ts)))
+
+
+def group_by_n(configs) -> list[tuple[int, list[tuple[int, int, int]]]]:
+    """Consecutive configurations with the same n, as (n, [(r_w, r_theta, r_A), ...])."""
+    groups: list = []
+    for n, rw, rth, ra in configs:
+        if not groups or groups[-1][0] != n:
+            groups.append((n, []))
+        groups[-1][1].append((rw, rth, ra))
+    return groups
+
+
 def run_sweep(ws: Workspace, configs, n_random: int = DEFAULT_RANDOM, seed: int = DEFAULT_SEED,
               progress=None):
     """Yield one row dict (fields ``ROW_FIELDS``) per configuration, in order."""
-    cache_n = None
-    for n, rw, rth, ra in configs:
-        if n != cache_n:
-            ft = build_converged(ws, n)
-            ts = test_points(ws, ft.shape, n_random, seed)
-            la = summarise(*errors_float(ft, ts), prefix="e_la")
-            cache_n = n
-        tb = quantise_table(ft, rw, rth, ra)
-        st = summarise(*errors_fixed(tb, ts))
-        bits = tb.storage_bits
-        row = {"n": n, "N": tb.N, "r_w": rw, "r_theta": rth, "r_A": ra,
-               "bits_per_neuron": tb.fmt.bits_per_neuron, "storage_bits": bits,
-               "storage_bytes": (bits + 7) // 8, "e_la_max_mm": la["e_la_max_mm"],
-               "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"], "e_rms_mm": st["e_rms_mm"],
-               "e_p99_mm": st["e_p99_mm"], "joint_err_max_deg": st["e_joint_max_deg"]}
-        if progress:
-            progress(1)
-        yield row
+    for n, triples in group_by_n(configs):
+        for row in iter_group(ws, n, triples, n_random, seed):
+            if progress:
+                progress(1)
+            yield row

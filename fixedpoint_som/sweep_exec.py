@@ -1,0 +1,255 @@
+"""Running a sweep into a results store: serially, on local worker processes, or on Dask.
+
+The unit of work is a *chunk*: one n and a list of resolution triples
+(:func:`fixedpoint_som.sweep.iter_group`), so the float table, test set and
+e^LA of each n are computed once per chunk.  A row depends only on its
+configuration and the sweep context (never on the chunking, the executor or
+the number of threads), so every executor fills the store with the same
+rows, and the output rendered from the store is the same bytes.
+
+Executors
+---------
+``serial`` (``workers=1``)
+    in this process; each row is committed the moment it is computed.
+``local`` (``workers >= 2``)
+    :class:`concurrent.futures.ProcessPoolExecutor` with the *spawn* start
+    method (no fork of a process that runs numba's threads); each worker sets
+    numba to ``threads`` threads (default: cores // workers).  A chunk's rows
+    are committed as the chunk finishes.
+``dask``
+    ``distributed.Client(scheduler)``; chunks are submitted as tasks and
+    committed as they complete.  The package must be importable on the
+    workers (same version: the package version is part of the row key, and
+    each chunk checks it).
+
+Only this (the client) process writes to the store.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+from .store import ResultsStore, sweep_context
+from .sweep import group_by_n, iter_group
+
+EXECUTORS = ("local", "dask")
+
+
+def compute_chunk(ws, n: int, triples, n_random: int, seed: int, numba_threads: int | None = None,
+                  expect_version: str | None = None) -> list[dict]:
+    """Rows of one chunk (one n, several (r_w, r_theta, r_A)); runs on a worker.
+
+    ``expect_version`` guards against a cluster running another package
+    version than the client (its rows would be stored under the wrong key).
+    """
+    from . import __version__
+    if expect_version is not None and expect_version != __version__:
+        raise RuntimeError(f"worker runs fixedpoint_som {__version__}, the client {expect_version}")
+    if numba_threads:
+        import numba
+        numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
+    return list(iter_group(ws, n, [tuple(t) for t in triples], n_random, seed))
+
+
+def plan_chunks(configs, workers: int, max_chunk: int | None = None) -> list[tuple[int, list]]:
+    """Split configurations into chunks of one n each, in sweep order.
+
+    With one worker each n is one chunk.  With several, a group is split
+    into pieces of at most ``max_chunk`` triples (default: enough pieces for
+    about four tasks per worker, at least 4 triples each) so the workers stay
+    busy when there are few values of n.
+    """
+    groups = group_by_n(configs)
+    total = sum(len(t) for _, t in groups)
+    if max_chunk is None:
+        max_chunk = total if workers <= 1 else max(4, math.ceil(total / (4 * workers)))
+    max_chunk = max(1, int(max_chunk))
+    out = []
+    for n, triples in groups:
+        for i in range(0, len(triples), max_chunk):
+            out.append((n, triples[i:i + max_chunk]))
+    return out
+
+
+def _default_threads(workers: int) -> int:
+    return max(1, (os.cpu_count() or 1) // max(1, workers))
+
+
+def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, executor: str = "local",
+                   workers: int = 1, scheduler: str | None = None, threads: int | None = None,
+                   max_chunk: int | None = None, progress=None) -> dict:
+    """Compute every configuration not yet in ``store`` and commit each row as it arrives.
+
+    Parameters
+    ----------
+    store : ResultsStore
+    ws : Workspace
+    configs : list of (n, r_w, r_theta, r_A)
+    n_random, seed : int
+        The error protocol's random points and their seed.
+    executor : {'local', 'dask'}
+        ``local`` runs serially when ``workers`` is 1, else on a process pool.
+    workers : int
+        Local worker processes (0: one per core).  Ignored for dask.
+    scheduler : str
+        Dask scheduler address (``tcp://host:8786``); required for dask.
+    threads : int, optional
+        numba threads per worker process (default cores // workers locally,
+        the workers' own setting on Dask).
+    max_chunk : int, optional
+        Most triples per task; see :func:`plan_chunks`.
+    progress : callable(int), optional
+        Called with the number of configurations finished (first with the
+        number already in the store).
+
+    Returns
+    -------
+    dict with ``ctx_key``, ``total``, ``skipped`` (already in the store) and ``computed``.
+    """
+    from . import __version__
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; choose {', '.join(EXECUTORS)}")
+    configs = [tuple(int(v) for v in c) for c in configs]
+    key = store.register(sweep_context(ws, n_random, seed))
+    done = store.finished(key)
+    pending = [c for c in configs if c not in done]
+    skipped = len(configs) - len(pending)
+    if progress and skipped:
+        progress(skipped)
+    info = {"ctx_key": key, "total": len(configs), "skipped": skipped, "computed": 0}
+
+    def commit(rows):
+        for row in rows:
+            store.put(key, row)
+            info["computed"] += 1
+            if progress:
+                progress(1)
+
+    if not pending:
+        return info
+    if executor == "dask":
+        if not scheduler:
+            raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+        _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, __version__)
+        return info
+    workers = int(workers)
+    if workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {workers}")
+    if workers == 0:
+        workers = os.cpu_count() or 1
+    if workers == 1:
+        for n, triples in group_by_n(pending):
+            for row in iter_group(ws, n, triples, n_random, seed):
+                commit([row])
+        return info
+    _run_local(commit, ws, plan_chunks(pending, workers, max_chunk), n_random, seed, workers,
+               threads or _default_threads(workers))
+    return info
+
+
+def _run_local(commit, ws, chunks, n_random, seed, workers, threads):
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    ctx = mp.get_context("spawn")
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futs = {pool.submit(compute_chunk, ws, n, triples, n_random, seed, threads) for n, triples in chunks}
+            try:
+                while futs:
+                    finished, futs = wait(futs, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        commit(f.result())
+            except BaseException:
+                for f in futs:
+                    f.cancel()
+                raise
+    except BrokenProcessPool:
+        raise RuntimeError("a sweep worker process died; the finished rows are in the store, "
+                           "rerun with --resume") from None
+
+
+def _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, version):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ValueError("--executor dask needs dask.distributed: pip install 'fixedpoint_som[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="20s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"cannot reach the Dask scheduler at {scheduler} ({exc.__class__.__name__}: {exc})") \
+            from None
+    try:
+        slots = sum(client.nthreads().values()) or 1
+        chunks = plan_chunks(pending, slots, max_chunk)
+        wsf = client.scatter(ws, broadcast=True)
+        futs = [client.submit(compute_chunk, wsf, n, triples, n_random, seed, threads, version, pure=False)
+                for n, triples in chunks]
+        try:
+            for fut in as_completed(futs):
+                commit(fut.result())
+                fut.release()
+        except BaseException:
+            client.cancel(futs)
+            raise
+    finally:
+        client.close()
+
+
+def render_from_store(store: ResultsStore, ctx_key: str, configs) -> list[dict]:
+    """The rows of ``configs`` from the store, verified, in configuration order."""
+    return list(store.rows(ctx_key, configs))
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run or continue (bad store, lost worker, unreachable cluster)."""
+
+
+def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, store_path: str | None = None,
+               resume: bool = False, executor: str = "local", workers: int = 1, scheduler: str | None = None,
+               progress=None, note=None) -> list[dict]:
+    """What ``fpsom sweep`` does: fill the store (skipping finished rows), return the rows in order.
+
+    The store is ``store_path``, else ``<out>.sqlite`` next to the output
+    file; with neither (output to stdout) a temporary store is used and
+    removed afterwards.  ``resume`` insists that the store already exists
+    (so a mistyped path does not silently start from scratch).  ``note`` is
+    called with one-line messages for stderr.
+    """
+    import tempfile
+    from .store import default_store_path
+    path = store_path or default_store_path(out)
+    if resume and not path:
+        raise SweepError("--resume needs a store: give -o FILE (store FILE.sqlite) or --store PATH")
+    if resume and not os.path.exists(path):
+        raise SweepError(f"--resume: no results store at {path} (nothing to resume; run without --resume "
+                         f"to start the sweep)")
+    tmpdir = None
+    if path is None:
+        tmpdir = tempfile.TemporaryDirectory(prefix="fpsom-sweep-")
+        path = os.path.join(tmpdir.name, "sweep.sqlite")
+    try:
+        with ResultsStore(path) as store:
+            def prog(k):
+                if progress:
+                    progress(k)
+            info = _guarded(run_into_store, store, ws, configs, n_random, seed, executor=executor,
+                            workers=workers, scheduler=scheduler, progress=prog)
+            if note and tmpdir is None:
+                note(f"store {path}: {info['skipped']} of {info['total']} configurations already "
+                     f"finished, {info['computed']} computed")
+            return render_from_store(store, info["ctx_key"], configs)
+    finally:
+        if tmpdir is not None:
+            tmpdir.cleanup()
+
+
+def _guarded(fn, *args, **kw):
+    try:
+        return fn(*args, **kw)
+    except (ValueError, OSError, ArithmeticError, KeyboardInterrupt):
+        raise
+    except Exception as exc:  # a worker's or the cluster's failure: one line, rows so far are kept
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        raise SweepError(f"sweep stopped ({exc.__class__.__name__}: {msg}); the finished rows are in the "
+                         f"store, rerun with --resume") from None
