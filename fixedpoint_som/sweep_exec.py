@@ -77,7 +77,7 @@ def _default_threads(workers: int) -> int:
 
 def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, executor: str = "local",
                    workers: int = 1, scheduler: str | None = None, threads: int | None = None,
-                   max_chunk: int | None = None, progress=None) -> dict:
+                   max_chunk: int | None = None, progress=None, dask_timeout: float = 20.0) -> dict:
     """Compute every configuration not yet in ``store`` and commit each row as it arrives.
 
     Parameters
@@ -101,6 +101,8 @@ def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, e
     progress : callable(int), optional
         Called with the number of configurations finished (first with the
         number already in the store).
+    dask_timeout : float
+        Seconds to wait for the Dask scheduler.
 
     Returns
     -------
@@ -130,7 +132,8 @@ def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, e
     if executor == "dask":
         if not scheduler:
             raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
-        _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, __version__)
+        _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, __version__,
+                  dask_timeout)
         return info
     workers = int(workers)
     if workers < 0:
@@ -169,13 +172,13 @@ def _run_local(commit, ws, chunks, n_random, seed, workers, threads):
                            "rerun with --resume") from None
 
 
-def _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, version):
+def _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, version, timeout):
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise ValueError("--executor dask needs dask.distributed: pip install 'fixedpoint_som[dask]'") from None
     try:
-        client = Client(scheduler, timeout="20s", set_as_default=False)
+        client = Client(scheduler, timeout=f"{float(timeout)}s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"cannot reach the Dask scheduler at {scheduler} ({exc.__class__.__name__}: {exc})") \
             from None
@@ -186,7 +189,7 @@ def _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads
         futs = [client.submit(compute_chunk, wsf, n, triples, n_random, seed, threads, version, pure=False)
                 for n, triples in chunks]
         try:
-            for fut in as_completed(futs):
+            for fut in as_completed(futs, loop=client.loop):
                 commit(fut.result())
                 fut.release()
         except BaseException:
