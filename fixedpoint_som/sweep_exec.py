@@ -222,6 +222,8 @@ def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, st
     import tempfile
     from .store import default_store_path
     path = store_path or default_store_path(out)
+    if path and out and out != "-" and os.path.abspath(path) == os.path.abspath(out):
+        raise SweepError(f"--store and -o name the same file {out}")
     if resume and not path:
         raise SweepError("--resume needs a store: give -o FILE (store FILE.sqlite) or --store PATH")
     if resume and not os.path.exists(path):

@@ -185,6 +185,7 @@ def test_cli_store_output_formats_and_resume(tmp_path, ws, reference, fpsom):
     (["--store", "/nonexistent-dir/x.sqlite"], "does not exist"),
     (["--executor", "dask"], "needs --scheduler"),
     (["--workers", "-1"], "--workers"),
+    (["--store", "same.csv", "-o", "same.csv"], "name the same file"),
 ])
 def test_cli_errors_are_one_line(extra, msg, fpsom):
     r = fpsom("sweep", "--n", "4", "--rw", "8", "--rth", "8", "--rA", "8", "--random", "10", *extra)
