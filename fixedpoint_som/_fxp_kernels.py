@@ -70,7 +70,7 @@ def round_real(t, mode, u):
     ``u`` in [0, 1) is the uniform variate for STOCHASTIC.  The fraction
     ``t - floor(t)`` is exact for |t| < 2**52, so ties are detected exactly.
     """
-    f = math.floor(t)
+    f = np.floor(t)
     d = t - f
     if mode == FLOOR:
         return f

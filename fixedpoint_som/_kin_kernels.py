@@ -37,7 +37,7 @@ def wrap_into(theta, lo, hi):
     """theta + 2 pi k inside [lo, hi] if such k exists, else the value nearest the interval's centre."""
     two_pi = 2.0 * math.pi
     mid = 0.5 * (lo + hi)
-    t = theta - two_pi * math.floor((theta - mid) / two_pi + 0.5)
+    t = theta - two_pi * np.floor((theta - mid) / two_pi + 0.5)
     if t < lo and t + two_pi <= hi:
         t += two_pi
     elif t > hi and t - two_pi >= lo:

@@ -64,16 +64,45 @@ def grid_winner(x0, x1, x2, W0, W1, W2, rw):
 
 
 @njit(cache=True, inline="always")
-def brute_winner(x0, x1, x2, w):
+def _sq_wide(d0, d1, d2):
+    """Exact d0^2 + d1^2 + d2^2 for |d| < 2^32 as a (high, low) pair of uint64 words."""
+    a = np.uint64(abs(d0))
+    b = np.uint64(abs(d1))
+    c = np.uint64(abs(d2))
+    a2 = a * a
+    lo = a2 + b * b
+    hi = np.uint64(1) if lo < a2 else np.uint64(0)
+    lo2 = lo + c * c
+    if lo2 < lo:
+        hi += np.uint64(1)
+    return hi, lo2
+
+
+@njit(cache=True, inline="always")
+def brute_winner(x0, x1, x2, w, wide):
+    """Nearest prototype by squared Euclidean distance, ties to the lowest index.
+
+    Distances are int64 for r_w <= 30 (3 * 2^60 < 2^63); ``wide`` (r_w > 30)
+    compares exact 128-bit sums held as two uint64 words.
+    """
     best = 0
-    bd = np.int64(-1)
-    for k in range(w.shape[0]):
-        d0 = x0 - np.int64(w[k, 0])
-        d1 = x1 - np.int64(w[k, 1])
-        d2 = x2 - np.int64(w[k, 2])
-        d = d0 * d0 + d1 * d1 + d2 * d2
-        if bd < 0 or d < bd:
-            bd = d
+    if not wide:
+        bd = np.int64(-1)
+        for k in range(w.shape[0]):
+            d0 = x0 - np.int64(w[k, 0])
+            d1 = x1 - np.int64(w[k, 1])
+            d2 = x2 - np.int64(w[k, 2])
+            d = d0 * d0 + d1 * d1 + d2 * d2
+            if bd < 0 or d < bd:
+                bd = d
+                best = k
+        return best
+    bhi, blo = _sq_wide(x0 - np.int64(w[0, 0]), x1 - np.int64(w[0, 1]), x2 - np.int64(w[0, 2]))
+    for k in range(1, w.shape[0]):
+        hi, lo = _sq_wide(x0 - np.int64(w[k, 0]), x1 - np.int64(w[k, 1]), x2 - np.int64(w[k, 2]))
+        if hi < bhi or (hi == bhi and lo < blo):
+            bhi = hi
+            blo = lo
             best = k
     return best
 
@@ -120,7 +149,7 @@ def output_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
 def pos_code(x, offset, scale, hi):
     """Nearest (ties up) position code of ``x`` metres, saturated; and the clamp flag."""
     t = (x - offset) / scale
-    f = math.floor(t)
+    f = np.floor(t)
     if t - f >= 0.5:
         f += 1.0
     if f < 0.0:
@@ -141,7 +170,7 @@ def lookup_raw(xq, grid, W0, W1, W2, w, th, A, shifts, tmax, rw, out, status):
         if grid:
             c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
         else:
-            c = brute_winner(x0, x1, x2, w)
+            c = brute_winner(x0, x1, x2, w, rw > 30)
         t0, t1, t2, sat = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
         out[m, 0] = t0
         out[m, 1] = t1
@@ -174,7 +203,7 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, w, th, A, sh
         if grid:
             c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
         else:
-            c = brute_winner(x0, x1, x2, w)
+            c = brute_winner(x0, x1, x2, w, rw > 30)
         q0, q1, q2, _ = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
@@ -190,11 +219,12 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, w, th, A, sh
 @njit(cache=True, inline="always")
 def float_axis_winner(x, origin, h, n):
     """Nearest cell centre origin + (k + 1/2) h on one axis, ties to the lower index."""
-    k = int(math.floor((x - origin) / h))
-    if k < 0:
-        k = 0
-    if k > n - 1:
-        k = n - 1
+    t = np.floor((x - origin) / h)
+    if t < 0.0:
+        t = 0.0
+    if t > n - 1:
+        t = n - 1.0
+    k = int(t)
     # exact tie handling as in the integer search
     while k > 0 and abs(x - (origin + (k - 0.5) * h)) <= abs(x - (origin + (k + 0.5) * h)):
         k -= 1
