@@ -5,9 +5,10 @@ The integer lookup (one query), exactly as the firmware runs it
 Inputs: position codes ``xq[0..2]`` (unsigned r_w-bit, or any int64 that is
 first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
 
-1. Winner c (2.1).  ``grid``: per axis a, start at k = (xq_a * n_a) >> r_w
-   and walk to the nearest axis code ``W_a[k]`` (down while the lower
-   neighbour is no farther, else up while the upper one is strictly nearer):
+1. Winner c (2.1).  ``grid``: per axis a, start near the cell of x (any
+   start gives the same result) and walk to the nearest axis code
+   ``W_a[k]`` (up while the upper neighbour is strictly nearer, then down
+   while the lower one is no farther):
    on a product lattice this is exactly argmin_k |x - w_k| with ties to the
    lowest flat index.  ``brute``: every prototype, squared Euclidean distance
    in int64, ties to the lowest index.
@@ -29,38 +30,42 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._fxp_kernels import NEAREST, shift_round
 from ._kin_kernels import fk_scalar
 
 
 @njit(cache=True, inline="always")
 def axis_winner(q, W, start):
-    """Index of the code in strictly increasing ``W`` nearest to ``q`` (ties: lower index)."""
-    k = start
+    """Index of the code in strictly increasing ``W`` nearest to ``q`` (ties: lower index).
+
+    Walks from any ``start``: up while q is strictly nearer W[k+1] (2q > W[k] + W[k+1]),
+    then down while q is no farther from W[k-1] (2q <= W[k-1] + W[k]).  The start only
+    decides how many steps are taken, never the result.
+    """
     n = W.shape[0]
+    k = start
     if k > n - 1:
         k = n - 1
     if k < 0:
         k = 0
-    moved = False
-    while k > 0 and abs(q - W[k - 1]) <= abs(q - W[k]):
+    q2 = q + q
+    while k < n - 1 and q2 > np.int64(W[k]) + np.int64(W[k + 1]):
+        k += 1
+    while k > 0 and q2 <= np.int64(W[k - 1]) + np.int64(W[k]):
         k -= 1
-        moved = True
-    if not moved:
-        while k < n - 1 and abs(q - W[k + 1]) < abs(q - W[k]):
-            k += 1
     return k
 
 
 @njit(cache=True, inline="always")
-def grid_winner(x0, x1, x2, W0, W1, W2, rw):
-    n0 = W0.shape[0]
-    n1 = W1.shape[0]
-    n2 = W2.shape[0]
-    i = axis_winner(x0, W0, (x0 * n0) >> rw)
-    j = axis_winner(x1, W1, (x1 * n1) >> rw)
-    k = axis_winner(x2, W2, (x2 * n2) >> rw)
-    return (i * n1 + j) * n2 + k
+def grid_cell(x0, x1, x2, W0, W1, W2, recip):
+    """Per-axis winners (i, j, k) on a product lattice; the flat index is (i n1 + j) n2 + k.
+
+    The walk starts at (x * recip_a) >> 32 with recip_a = floor(n_a 2^32 / (2^r_w - 1)),
+    i.e. at about x n_a / (2^r_w - 1), the cell of x on the exact lattice.
+    """
+    i = axis_winner(x0, W0, (x0 * recip[0]) >> 32)
+    j = axis_winner(x1, W1, (x1 * recip[1]) >> 32)
+    k = axis_winner(x2, W2, (x2 * recip[2]) >> 32)
+    return i, j, k
 
 
 @njit(cache=True, inline="always")
@@ -120,7 +125,9 @@ def clamp_code(v, hi):
 def _joint_code(thc, a0, a1, a2, d0, d1, d2, s, tmax):
     acc = np.int64(a0) * d0 + np.int64(a1) * d1 + np.int64(a2) * d2
     if s > 0:
-        delta = shift_round(acc, s, NEAREST, 0)
+        # floor((acc + 2^(s-1)) / 2^s): numba's >> of a signed int64 is an arithmetic
+        # shift, i.e. floor division (the C export spells this out on magnitudes)
+        delta = (acc + (np.int64(1) << (s - 1))) >> s
     elif s == 0:
         delta = acc
     else:
@@ -134,15 +141,26 @@ def _joint_code(thc, a0, a1, a2, d0, d1, d2, s, tmax):
 
 
 @njit(cache=True, inline="always")
-def output_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
-    """Steps 2-5 for winner ``c``: the three output codes and the saturation flag."""
-    d0 = x0 - np.int64(w[c, 0])
-    d1 = x1 - np.int64(w[c, 1])
-    d2 = x2 - np.int64(w[c, 2])
-    t0, s0 = _joint_code(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
-    t1, s1 = _joint_code(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
-    t2, s2 = _joint_code(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
+def output_codes(d0, d1, d2, rec, c, shifts, tmax):
+    """Steps 3-5 for winner ``c`` and offsets d: the three output codes and the saturation flag.
+
+    ``rec[c]`` is neuron c's record (theta_0..2, A_00, A_01, ..., A_22, padding).
+    """
+    t0, s0 = _joint_code(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, shifts[0], tmax[0])
+    t1, s1 = _joint_code(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, shifts[1], tmax[1])
+    t2, s2 = _joint_code(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, shifts[2], tmax[2])
     return t0, t1, t2, (s0 or s1 or s2)
+
+
+@njit(cache=True, inline="always")
+def winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw):
+    """Steps 1-2: the winner c and d = x - w_c (int64)."""
+    if grid:
+        i, j, k = grid_cell(x0, x1, x2, W0, W1, W2, recip)
+        c = (i * W1.shape[0] + j) * W2.shape[0] + k
+        return c, x0 - np.int64(W0[i]), x1 - np.int64(W1[j]), x2 - np.int64(W2[k])
+    c = brute_winner(x0, x1, x2, w, rw > 30)
+    return c, x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2])
 
 
 @njit(cache=True, inline="always")
@@ -160,18 +178,15 @@ def pos_code(x, offset, scale, hi):
 
 
 @njit(cache=True, parallel=True)
-def lookup_raw(xq, grid, W0, W1, W2, w, th, A, shifts, tmax, rw, out, status):
+def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, status):
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64."""
     hi = (np.int64(1) << rw) - 1
     for m in prange(xq.shape[0]):
         x0, c0 = clamp_code(xq[m, 0], hi)
         x1, c1 = clamp_code(xq[m, 1], hi)
         x2, c2 = clamp_code(xq[m, 2], hi)
-        if grid:
-            c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
-        else:
-            c = brute_winner(x0, x1, x2, w, rw > 30)
-        t0, t1, t2, sat = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw)
+        t0, t1, t2, sat = output_codes(d0, d1, d2, rec, c, shifts, tmax)
         out[m, 0] = t0
         out[m, 1] = t1
         out[m, 2] = t2
@@ -192,7 +207,7 @@ def encode_positions(x, offs, scale, rw, out, clamped):
 
 
 @njit(cache=True, parallel=True)
-def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, w, th, A, shifts, tmax,
+def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, rec, shifts, tmax,
                th_off, th_scale, cart_err, joint_err):
     """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point."""
     hi = float((np.int64(1) << rw) - 1)
@@ -200,11 +215,8 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, w, th, A, sh
         x0, _ = pos_code(x[m, 0], offs[0], scale, hi)
         x1, _ = pos_code(x[m, 1], offs[1], scale, hi)
         x2, _ = pos_code(x[m, 2], offs[2], scale, hi)
-        if grid:
-            c = grid_winner(x0, x1, x2, W0, W1, W2, rw)
-        else:
-            c = brute_winner(x0, x1, x2, w, rw > 30)
-        q0, q1, q2, _ = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw)
+        q0, q1, q2, _ = output_codes(d0, d1, d2, rec, c, shifts, tmax)
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
         t2 = th_off[2] + th_scale[2] * q2

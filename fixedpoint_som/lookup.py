@@ -32,9 +32,10 @@ def _kernel_args(table: FixedTable, grid: bool):
     f = table.fmt
     empty = np.zeros(1, dtype=np.int64)
     W0, W1, W2 = table.axes if grid else (empty, empty, empty)
+    recip = np.array([(len(W) << 32) // ((1 << f.r_w) - 1) for W in (W0, W1, W2)], dtype=np.int64)
     shifts = np.array(f.gain_shift, dtype=np.int64)
     tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
-    return W0, W1, W2, shifts, tmax
+    return W0, W1, W2, recip, shifts, tmax
 
 
 def encode_positions(table: FixedTable, x) -> tuple[np.ndarray, np.ndarray]:
@@ -80,10 +81,10 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
             raise ValueError("raw inputs must be integers")
     q = np.ascontiguousarray(np.clip(q.astype(np.int64, copy=False), -(2 ** 62), 2 ** 62))
     grid = _search(table, search)
-    W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
+    W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
     out = np.empty(q.shape, dtype=np.int64)
     status = np.empty(q.shape[0], dtype=np.uint8)
-    LK.lookup_raw(q, grid, W0, W1, W2, table.w, table.theta, table.A, shifts, tmax,
+    LK.lookup_raw(q, grid, W0, W1, W2, recip, table.w, table.records, shifts, tmax,
                   np.int64(table.fmt.r_w), out, status)
     return out, status
 

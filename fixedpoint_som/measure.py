@@ -84,13 +84,13 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     """Per-point Cartesian (m) and joint (rad) errors of the integer lookup."""
     ws = table.workspace
     grid = _search(table, search)
-    W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
+    W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
     f = table.fmt
     cart = np.empty(len(ts.points))
     joint = np.empty(len(ts.points))
     LK.eval_fixed(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
-                  f.positions[0].scale, np.int64(f.r_w), grid, W0, W1, W2, table.w, table.theta,
-                  table.A, shifts, tmax, np.array([j.offset for j in f.joints]),
+                  f.positions[0].scale, np.int64(f.r_w), grid, W0, W1, W2, recip, table.w,
+                  table.records, shifts, tmax, np.array([j.offset for j in f.joints]),
                   np.array([j.scale for j in f.joints]), cart, joint)
     return cart, joint
 
@@ -107,9 +107,9 @@ def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
 # -- the linear path (Fig. 4a / 4b) -----------------------------------------------------
 
 def default_path(ws: Workspace) -> tuple[np.ndarray, np.ndarray]:
-    """A generic straight segment through the cube (fractions 0.02,0.10,0.05 -> 0.98,0.90,0.95)."""
-    return (ws.origin + ws.edge * np.array([0.02, 0.10, 0.05]),
-            ws.origin + ws.edge * np.array([0.98, 0.90, 0.95]))
+    """A generic straight segment through the cube (fractions 0.031,0.107,0.053 -> 0.967,0.883,0.941)."""
+    return (ws.origin + ws.edge * np.array([0.031, 0.107, 0.053]),
+            ws.origin + ws.edge * np.array([0.967, 0.883, 0.941]))
 
 
 def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 33,

@@ -215,6 +215,23 @@ class FixedTable:
     def __post_init__(self):
         self.axes = _product_axes(self.w, self.shape)
         self.accumulator_bits = accumulator_bits(self)
+        self._records = None
+
+    @property
+    def records(self) -> np.ndarray:
+        """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding].
+
+        The lookup kernels read one record per query (one or two cache lines)
+        instead of two arrays; the dtype is the smallest holding both formats.
+        """
+        if self._records is None:
+            f = self.fmt
+            dt = smallest_dtype(min(0, -(1 << (f.r_A - 1))), max((1 << f.r_theta) - 1, (1 << (f.r_A - 1)) - 1))
+            rec = np.zeros((self.N, 16), dtype=dt)
+            rec[:, 0:3] = self.theta
+            rec[:, 3:12] = self.A.reshape(self.N, 9)
+            self._records = rec
+        return self._records
 
     @property
     def N(self) -> int:

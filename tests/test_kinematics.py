@@ -50,7 +50,7 @@ def reachable_points(rng, m):
 
 @pytest.mark.parametrize("config", CONFIGS)
 def test_fk_of_ik_round_trip(config):
-    rng = np.random.default_rng(hash(config) % 2 ** 32)
+    rng = np.random.default_rng(CONFIGS.index(config))
     p = reachable_points(rng, 10_000)
     th = PUMA560.ik(p, config)
     assert np.abs(PUMA560.fk(th) - p).max() < 1e-9
