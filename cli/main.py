@@ -128,14 +128,30 @@ def workspace(ws, largest, fmt, out):
     emit(render(rows, fmt, title=title), out)
 
 
+def _lattice(text: str):
+    """n (meaning n x n x n) or n1xn2xn3."""
+    parts = str(text).lower().split("x")
+    try:
+        vals = [int(p) for p in parts]
+    except ValueError:
+        fail(f"-n must be an integer or n1xn2xn3, got {text!r}")
+    if len(vals) == 1:
+        return vals[0]
+    if len(vals) != 3:
+        fail(f"-n must be an integer or n1xn2xn3, got {text!r}")
+    return tuple(vals)
+
+
 @cli.command()
-@click.option("-n", "n", type=int, default=10, show_default=True, help="Neurons per axis (N = n^3).")
+@click.option("-n", "n", default="10", show_default=True,
+              help="Neurons per axis (N = n^3), or a lattice n1xn2xn3 (i along x).")
 @resolution_options
 @workspace_options
 @click.option("-o", "--output", "out", required=True, help="Table file to write (.npz).")
 def build(n, r_w, r_theta, r_A, ws, out):
     """Build the converged table of section 4 at the given resolutions and save it."""
     from fixedpoint_som.table import build_table, save_table
+    n = _lattice(n)
     tb = build_table(ws, n, r_w, r_theta, r_A)
     save_table(tb, out)
     click.echo(f"wrote {out}: n={n} (N={tb.N}), r_w={r_w} r_theta={r_theta} r_A={r_A}, "

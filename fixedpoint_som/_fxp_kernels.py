@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 FLOOR = 0
 NEAREST = 1
@@ -100,10 +100,10 @@ def overflow_int(q, lo, hi, bits, mode):
     return ((q - lo) % span) + lo
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def quantise_array(values, offset, scale, lo, hi, bits, rmode, omode, u, out):
     """Codes of ``values`` (float64, flat) in the format (offset, scale, lo..hi)."""
-    for i in prange(values.shape[0]):
+    for i in range(values.shape[0]):
         t = (values[i] - offset) / scale
         q = round_real(t, rmode, u[i])
         # clip before the int conversion so huge values cannot overflow int64
@@ -114,10 +114,10 @@ def quantise_array(values, offset, scale, lo, hi, bits, rmode, omode, u, out):
         out[i] = overflow_int(np.int64(q), lo, hi, bits, omode)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def shift_round_array(values, s, mode, rbits, out):
     """Element-wise :func:`shift_round` over int64 arrays."""
-    for i in prange(values.shape[0]):
+    for i in range(values.shape[0]):
         out[i] = shift_round(values[i], s, mode, rbits[i])
 
 

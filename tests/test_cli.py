@@ -115,6 +115,16 @@ def test_nan_and_corrupt_inputs(table_file, capsys, monkeypatch, tmp_path):
     assert code == 2 and err.count("\n") == 1
 
 
+def test_build_rectangular_lattice(capsys, tmp_path):
+    t = tmp_path / "r.npz"
+    code, _, err = run(["build", "-n", "3x4x5", "--rw", "10", "-o", str(t)], capsys)
+    assert code == 0 and "N=60" in err
+    from fixedpoint_som.table import load_table
+    assert load_table(t).shape == (3, 4, 5)
+    code, _, err = run(["build", "-n", "3x4", "-o", str(t)], capsys)
+    assert code == 2 and "n1xn2xn3" in err
+
+
 def test_failed_command_writes_no_output_file(capsys, tmp_path):
     o = tmp_path / "out.csv"
     code, _, _ = run(["sweep", "--n", "4", "--rw", "10", "--rth", "10", "--rA", "1", "-o", str(o)], capsys)
