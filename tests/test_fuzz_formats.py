@@ -70,10 +70,9 @@ def test_saturation(f, mode, k):
     assert q.tolist() == [f.code_max, f.code_min]
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: round_real uses numba's math.floor, which returns int64 and "
-                   "overflows to INT64_MIN for |t| >= 2**63, so +inf and huge values saturate to code_min")
 @pytest.mark.parametrize("mode", DETERMINISTIC)
 def test_saturation_beyond_int64(mode):
+    """+-inf and values beyond 2**63 LSBs saturate to the right end (found by this file; fixed in core)."""
     f = FixedFormat(8, True, 1.0, 0.0)
     assert quantise([math.inf, 1e300, -math.inf, -1e300], f, mode).tolist() == [127, 127, -128, -128]
 

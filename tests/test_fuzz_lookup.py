@@ -116,9 +116,8 @@ def test_in_range_codes_match_reference(n, bits, data):
     assert not np.any(status & STATUS_CLAMPED)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: pos_code uses numba's math.floor (int64) which overflows for "
-                   "|x - offset| / scale >= 2**63, so a huge positive coordinate encodes to code 0")
 def test_huge_coordinates_clamp_to_the_near_face():
+    """Coordinates beyond 2**63 LSBs clamp to the near face (found by these tests; fixed in core)."""
     tb = _table(4, 12, 12, 12)
     xq, clamped = encode_positions(tb, [[1e300, -1e300, 1e19]])
     assert xq.tolist() == [[4095, 0, 4095]] and clamped.all()
