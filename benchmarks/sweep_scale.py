@@ -2,7 +2,7 @@
 
 Usage::
 
-    PYTHONPATH=. python benchmarks/sweep_scale.py [--repeats 3] [--random 20000] [--quick]
+    PYTHONPATH=. python benchmarks/sweep_scale.py [--repeats 3] [--random 100000] [--quick]
 
 Everything is measured side by side in one run and reported as medians of
 ``--repeats`` runs.  Each timed sweep fills a fresh results store, so the
@@ -60,7 +60,7 @@ def _warm(dask_worker=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--random", type=int, default=20000)
+    ap.add_argument("--random", type=int, default=100000)
     ap.add_argument("--quick", action="store_true", help="a smaller grid (a smoke run)")
     ap.add_argument("--no-dask", action="store_true")
     a = ap.parse_args(argv)
@@ -68,7 +68,7 @@ def main(argv=None):
     if a.quick:
         cfgs = configurations([6, 8], [10, 12], [10, 12], [12])
     else:
-        cfgs = configurations([10, 12, 14, 16], [10, 12, 14, 16], [10, 12, 14, 16], [12])
+        cfgs = configurations([20, 24, 28, 32], [10, 12, 14, 16], [10, 12, 14, 16], [12])
     print(f"grid: {len(cfgs)} configurations, n in {sorted({c[0] for c in cfgs})}, --random {a.random}, "
           f"{a.repeats} repeats, {os.cpu_count()} cores")
     print(f"load average before: {os.getloadavg()}")
@@ -85,7 +85,7 @@ def main(argv=None):
         from distributed import Client, LocalCluster
         for k in (1, 2):
             c = LocalCluster(n_workers=k, threads_per_worker=1, host="127.0.0.1", processes=True,
-                             dashboard_address=None, silence_logs=40)
+                             dashboard_address="127.0.0.1:0", silence_logs=40)
             cl = Client(c, set_as_default=False)
             cl.run(_warm)
             clusters[k] = (c, cl)
@@ -109,6 +109,12 @@ def main(argv=None):
     if "dask-1" in med:
         print(f"speed-up dask  1 -> 2 workers: {med['dask-1'] / med['dask-2']:.2f}x")
     print(f"local-2 vs serial: {med['serial'] / med['local-2']:.2f}x")
+    starts = []
+    for _ in range(a.repeats):
+        t = time.perf_counter()
+        _pool1(ws, cfgs[:1], 10, workers=2)
+        starts.append(time.perf_counter() - t)
+    print(f"local pool of 2: start-up + one tiny chunk {statistics.median(starts):.2f} s (median)")
 
     # the store's overhead per configuration
     put_t, mem_t, store_t = [], [], []
@@ -133,7 +139,7 @@ def main(argv=None):
     print(f"load average after: {os.getloadavg()}")
 
 
-def _pool1(ws, cfgs, n_random):
+def _pool1(ws, cfgs, n_random, workers=1):
     """A pool of exactly one worker process (run_into_store treats workers=1 as serial).
 
     It gets the same chunks as the 2-worker pool, so only the number of workers differs.
@@ -147,7 +153,7 @@ def _pool1(ws, cfgs, n_random):
             def commit(rows):
                 for r in rows:
                     st.put(key, r)
-            E._run_local(commit, ws, E.plan_chunks(cfgs, 2), n_random, 0, 1, 1)
+            E._run_local(commit, ws, E.plan_chunks(cfgs, 2), n_random, 0, workers, 1)
             dt = time.perf_counter() - t
             rows = list(st.rows(key, cfgs))
     return dt, rows

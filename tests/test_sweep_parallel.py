@@ -66,7 +66,7 @@ def test_dask_localcluster_byte_identical(tmp_path, serial_csv):
     distributed = pytest.importorskip("distributed")
     os.environ.setdefault("PYTHONPATH", ROOT)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
-                                  dashboard_address=None, silence_logs=40) as cluster:
+                                  dashboard_address="127.0.0.1:0", silence_logs=40) as cluster:
         addr = cluster.scheduler_address
         assert addr.startswith("tcp://127.0.0.1:")
         out = tmp_path / "dask.csv"
