@@ -341,6 +341,9 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
     emit(render(rows, fmt), out)
 
 
+from . import optimize_commands  # noqa: E402,F401  (registers `optimize`)
+
+
 # -- entry point ------------------------------------------------------------------------
 
 def main(argv=None):

@@ -1,0 +1,269 @@
+"""Optimal information distribution (section 5): the best split of a storage budget.
+
+Continuous optimum (the condition after (5.3))
+----------------------------------------------
+With the model e = C n^b + k_w 2^-r_w + k_theta 2^-r_theta + k_A 2^-r_A / n and the storage
+s = n^3 (3 r_w + 3 r_theta + 9 r_A) bits (5.1), equal marginal error per stored bit across
+r_w, r_theta and r_A gives
+
+    k_w 2^-r_w = k_theta 2^-r_theta = mu,     k_A 2^-r_A / n = 3 mu,
+
+so e = C n^b + 5 mu(n), with log2 mu fixed by the budget per neuron s / n^3; the remaining
+condition (the same marginal error per bit for n) is the minimum of e over n, found by
+golden-section search on log n.  The equal-resolution optimum sets r_w = r_theta = r_A =
+s / (15 n^3) and minimises over n in the same way.
+
+Integer configuration
+---------------------
+Integer neighbours of the continuous optimum that fit the budget (n +-3, each r +-2, and
+the rounded continuous optimum itself) are ranked by the model; the best predicted are
+*measured* with the error protocol and the one with the smallest measured e_max is chosen.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import re
+
+import numpy as np
+
+from .error_model import ErrorModel
+from .sweep import run_sweep
+from .table import build_table
+from .workspace import Workspace
+
+N_CAP = 128          # the largest n the tolerance search measures (2.1 10^6 neurons)
+
+
+def parse_bytes(text) -> float:
+    """Bytes from '1.9MB', '500kB', '2MiB', '1e6', '12Mbit' (decimal prefixes: kB = 1000 B)."""
+    s = str(text).strip()
+    m = re.fullmatch(r"([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([A-Za-z]*)", s)
+    if not m:
+        raise ValueError(f"cannot parse storage {text!r} (use e.g. 1.9MB, 512kB, 2MiB)")
+    v = float(m.group(1))
+    unit = m.group(2)
+    units = {"": 1, "B": 1, "kB": 1e3, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12, "PB": 1e15,
+             "KiB": 1024, "MiB": 1024 ** 2, "GiB": 1024 ** 3, "TiB": 1024 ** 4,
+             "bit": 1 / 8, "kbit": 1e3 / 8, "Mbit": 1e6 / 8, "Gbit": 1e9 / 8}
+    if unit not in units:
+        raise ValueError(f"unknown storage unit {unit!r} in {text!r}")
+    b = v * units[unit]
+    if not (math.isfinite(b) and b > 0):
+        raise ValueError(f"storage must be positive, got {text!r}")
+    return b
+
+
+def parse_length_mm(text) -> float:
+    """Millimetres from '0.2mm', '200um', '0.0002m', '0.02cm' or a plain number (mm)."""
+    s = str(text).strip()
+    m = re.fullmatch(r"([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([a-zµ]*)", s)
+    if not m:
+        raise ValueError(f"cannot parse tolerance {text!r} (use e.g. 0.2mm, 200um)")
+    units = {"": 1.0, "mm": 1.0, "um": 1e-3, "µm": 1e-3, "cm": 10.0, "m": 1000.0}
+    if m.group(2) not in units:
+        raise ValueError(f"unknown length unit {m.group(2)!r} in {text!r}")
+    v = float(m.group(1)) * units[m.group(2)]
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"tolerance must be positive, got {text!r}")
+    return v
+
+
+def storage_bits(n, r_w, r_theta, r_A):
+    """Formula (5.1) for continuous or integer arguments."""
+    return n ** 3 * (3 * r_w + 3 * r_theta + 9 * r_A)
+
+
+def _golden(f, lo, hi, iters=80):
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo, hi
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(iters):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)
+    return 0.5 * (a + b)
+
+
+def optimal_resolutions(model: ErrorModel, n: float, budget_bits: float) -> tuple[float, float, float]:
+    """r_w, r_theta, r_A (continuous) with equal marginal error per bit at lattice size n."""
+    B = budget_bits / n ** 3
+    l2mu = (3 * math.log2(model.k_w) + 3 * math.log2(model.k_theta)
+            + 9 * math.log2(model.k_A / (3 * n)) - B) / 15.0
+    return (math.log2(model.k_w) - l2mu, math.log2(model.k_theta) - l2mu,
+            math.log2(model.k_A / (3 * n)) - l2mu)
+
+
+def continuous_optimum(model: ErrorModel, budget_bits: float) -> dict:
+    """The optimal (n, r_w, r_theta, r_A) for a budget, all continuous; and its predicted e_max."""
+    def e_of(logn):
+        n = math.exp(logn)
+        return float(model.e_max(n, *optimal_resolutions(model, n, budget_bits)))
+    n_hi = (budget_bits / 30.0) ** (1 / 3)          # every r >= 2 bits
+    logn = _golden(e_of, math.log(2.0), math.log(max(n_hi, 2.0001)))
+    n = math.exp(logn)
+    rw, rth, ra = optimal_resolutions(model, n, budget_bits)
+    return {"n": n, "r_w": rw, "r_theta": rth, "r_A": ra, "e_max_mm": e_of(logn),
+            "bits": budget_bits}
+
+
+def equal_resolution_optimum(model: ErrorModel, budget_bits: float) -> dict:
+    """The best n with r_w = r_theta = r_A = r = s / (15 n^3); r continuous."""
+    def e_of(logn):
+        n = math.exp(logn)
+        r = budget_bits / (15 * n ** 3)
+        return float(model.e_max(n, r, r, r))
+    n_hi = (budget_bits / 30.0) ** (1 / 3)
+    logn = _golden(e_of, math.log(2.0), math.log(max(n_hi, 2.0001)))
+    n = math.exp(logn)
+    r = budget_bits / (15 * n ** 3)
+    return {"n": n, "r_w": r, "r_theta": r, "r_A": r, "e_max_mm": e_of(logn), "bits": budget_bits}
+
+
+def _valid(n, rw, rth, ra) -> bool:
+    return n >= 2 and all(2 <= r <= 32 for r in (rw, rth, ra)) and (1 << rw) >= n
+
+
+def rounded(cfg: dict) -> tuple[int, int, int, int]:
+    """The continuous optimum rounded to the nearest integers."""
+    return (max(2, int(round(cfg["n"]))), *(min(32, max(2, int(round(cfg[k])))) for k in ("r_w", "r_theta", "r_A")))
+
+
+def integer_candidates(model: ErrorModel, budget_bits: float, keep: int = 8) -> list[tuple]:
+    """Integer configurations near the continuous optimum that fit the budget, best predicted first.
+
+    Always contains the rounded continuous optimum and the best equal-resolution integer
+    configurations when they fit (``optimise_budget`` also measures and shows the rounded
+    optimum when it does not, marked infeasible).
+    """
+    opt = continuous_optimum(model, budget_bits)
+    n0, rw0, rth0, ra0 = rounded(opt)
+    cands = set()
+    for n, rw, rth, ra in itertools.product(range(n0 - 3, n0 + 4), range(rw0 - 2, rw0 + 3),
+                                            range(rth0 - 2, rth0 + 3), range(ra0 - 2, ra0 + 3)):
+        if _valid(n, rw, rth, ra) and storage_bits(n, rw, rth, ra) <= budget_bits:
+            cands.add((n, rw, rth, ra))
+    ranked = sorted(cands, key=lambda c: (float(model.e_max(*c)), storage_bits(*c), c))[:keep]
+    extra = [rounded(opt)]
+    eq = equal_resolution_optimum(model, budget_bits)
+    ne = max(2, int(round(eq["n"])))
+    for n in range(max(2, ne - 2), ne + 3):
+        r = int(budget_bits // (15 * n ** 3))
+        if _valid(n, min(r, 32), min(r, 32), min(r, 32)):
+            extra.append((n, min(r, 32), min(r, 32), min(r, 32)))
+    for c in extra:
+        if _valid(*c) and storage_bits(*c) <= budget_bits and c not in ranked:
+            ranked.append(c)
+    return ranked
+
+
+def measure_configs(ws: Workspace, configs, n_random: int, seed: int, progress=None) -> dict:
+    """Measured sweep rows keyed by configuration (grouped by n so each n is built once)."""
+    order = sorted(set(configs))
+    rows = {}
+    for row in run_sweep(ws, order, n_random, seed, progress=progress):
+        rows[(row["n"], row["r_w"], row["r_theta"], row["r_A"])] = row
+    return rows
+
+
+def pareto_front(points) -> set:
+    """Indices of the (storage, error) points no other point beats in both (ties kept)."""
+    front = set()
+    for i, (s, e) in enumerate(points):
+        if not any((s2 <= s and e2 <= e) and (s2 < s or e2 < e) for s2, e2 in points):
+            front.add(i)
+    return front
+
+
+def candidate_table(model, configs, measured, budget_bits=None, tolerance_mm=None, image_bytes=None) -> list[dict]:
+    """Rows in the manner of a lookup-table optimizer: ID, configuration, storage, errors, feasibility."""
+    rows = []
+    for c in configs:
+        m = measured.get(c)
+        bits = storage_bits(*c)
+        feasible = True
+        if budget_bits is not None:
+            feasible &= bits <= budget_bits
+        if tolerance_mm is not None and m is not None:
+            feasible &= m["e_max_mm"] <= tolerance_mm
+        rows.append({"n": c[0], "r_w": c[1], "r_theta": c[2], "r_A": c[3],
+                     "bits_per_neuron": 3 * c[1] + 3 * c[2] + 9 * c[3],
+                     "bytes_5_1": (bits + 7) // 8,
+                     "image_bytes": image_bytes(c) if image_bytes else (bits + 7) // 8,
+                     "predicted_e_max_mm": float(model.e_max(*c)),
+                     "measured_e_max_mm": m["e_max_mm"] if m else float("nan"),
+                     "feasible": bool(feasible)})
+    rows.sort(key=lambda r: (r["bytes_5_1"], r["measured_e_max_mm"]))
+    front = pareto_front([(r["bytes_5_1"], r["measured_e_max_mm"]) for r in rows])
+    for i, r in enumerate(rows):
+        r["ID"] = i + 1
+        r["pareto"] = "*" if i in front else ""
+    return rows
+
+
+def optimise_budget(ws: Workspace, model: ErrorModel, budget_bytes: float, n_random: int = 100_000,
+                    seed: int = 0, progress=None) -> dict:
+    """Continuous, equal-resolution and measured integer optimum for a storage budget."""
+    bits = budget_bytes * 8
+    if continuous_optimum(model, bits)["n"] < 2 or bits < storage_bits(2, 2, 2, 2):
+        raise ValueError(f"a budget of {budget_bytes:.0f} bytes cannot hold the smallest table "
+                         f"(n = 2 at 2 bits: {storage_bits(2, 2, 2, 2) // 8} bytes)")
+    cands = integer_candidates(model, bits)
+    if not cands:
+        raise ValueError(f"no integer configuration fits a budget of {budget_bytes:.0f} bytes")
+    rnd = rounded(continuous_optimum(model, bits))
+    shown = cands + ([rnd] if rnd not in cands and _valid(*rnd) else [])
+    measured = measure_configs(ws, shown, n_random, seed, progress)
+    best = min(cands, key=lambda c: (measured[c]["e_max_mm"], storage_bits(*c)))
+    return {"continuous": continuous_optimum(model, bits), "equal": equal_resolution_optimum(model, bits),
+            "rounded": rnd, "candidates": shown, "measured": measured, "best": best}
+
+
+def budget_ladder(lo_bytes: float, hi_bytes: float, step: float = 1.15):
+    b = lo_bytes
+    while b <= hi_bytes:
+        yield b
+        b *= step
+
+
+def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_random: int = 100_000,
+                       seed: int = 0, n_cap: int = N_CAP, progress=None) -> dict:
+    """The smallest storage whose *measured* e_max meets the tolerance.
+
+    Candidates: the model's best integer configuration for each budget of a 15 % ladder
+    from 1 kB up to the cap (n <= ``n_cap``), in increasing storage; those the model says
+    cannot meet the tolerance (predicted > 2x, beyond the model's worst measured
+    overestimate) are skipped, the rest measured in order until one meets it.
+    """
+    cap_bits = storage_bits(n_cap, 32, 32, 32)
+    seen, ladder = set(), []
+    for b in budget_ladder(1e3, cap_bits / 8):
+        for c in integer_candidates(model, b * 8, keep=3):
+            if c not in seen and c[0] <= n_cap:
+                seen.add(c)
+                ladder.append(c)
+    ladder.sort(key=lambda c: (storage_bits(*c), float(model.e_max(*c))))
+    tried, measured = [], {}
+    for c in ladder:
+        if float(model.e_max(*c)) > 2.0 * tolerance_mm:
+            continue
+        measured.update(measure_configs(ws, [c], n_random, seed))
+        tried.append(c)
+        if progress:
+            progress(1)
+        if measured[c]["e_max_mm"] <= tolerance_mm:
+            return {"best": c, "candidates": tried, "measured": measured}
+    raise ValueError(f"no configuration up to n = {n_cap} ({cap_bits / 8 / 1e6:.0f} MB) meets a tolerance "
+                     f"of {tolerance_mm:g} mm")
+
+
+def write_table(ws: Workspace, cfg, path) -> None:
+    """Build and save the chosen configuration's converged table (for export-c)."""
+    from .table import save_table
+    save_table(build_table(ws, *cfg), path)
