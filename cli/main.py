@@ -342,6 +342,7 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
 
 
 from . import optimize_commands  # noqa: E402,F401  (registers `optimize`)
+from . import reproduce_commands  # noqa: E402,F401  (registers `reproduce`)
 
 
 # -- entry point ------------------------------------------------------------------------

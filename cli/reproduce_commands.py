@@ -1,0 +1,19 @@
+"""``fpsom reproduce``: the whole paper regenerated, with REPORT.md beside the paper's numbers."""
+from __future__ import annotations
+
+import click
+
+from .main import _progress, cli, workspace_options
+
+
+@cli.command()
+@click.option("-o", "--output", "out", default="reproduce", show_default=True, help="Output directory.")
+@click.option("--quick", is_flag=True, help="Smaller measurement sets: finishes in about two minutes.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random choice.")
+@workspace_options
+def reproduce(out, quick, seed, ws):
+    """Regenerate every table and figure of the paper into DIR (PNGs and REPORT.md)."""
+    from fixedpoint_som.report import SECTIONS, reproduce as run, ticks
+    with _progress(ticks(quick), "reproduce") as bar:
+        files = run(out, ws, quick=quick, seed=seed, progress=bar.update, sections=SECTIONS)
+    click.echo(f"wrote {len(files)} files to {out}/: " + ", ".join(sorted(files)), err=True)

@@ -1,0 +1,286 @@
+"""``fpsom reproduce``: regenerate the paper's tables and figures beside the paper's numbers.
+
+Each section is a function ``section_*(ctx) -> str`` that writes its PNG/CSV files into
+``ctx.out`` and returns its part of REPORT.md; every number stands next to the paper's
+value or "not in the paper".  ``quick`` shrinks the measurement sets (documented in the
+report's header) so that the whole run finishes in under two minutes.
+"""
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fileio import atomic_write
+
+NOT_IN_PAPER = "not in the paper"
+
+
+@dataclass
+class Context:
+    out: str
+    ws: object
+    quick: bool
+    seed: int = 0
+    files: list = field(default_factory=list)
+    data: dict = field(default_factory=dict)
+    progress: object = None
+
+    @property
+    def n_random(self) -> int:
+        return 5_000 if self.quick else 100_000
+
+    def save_png(self, fig, name: str) -> str:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+        atomic_write(os.path.join(self.out, name), buf.getvalue())
+        self.files.append(name)
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+        return name
+
+    def save_text(self, name: str, text: str) -> str:
+        atomic_write(os.path.join(self.out, name), text)
+        self.files.append(name)
+        return name
+
+    def tick(self):
+        if self.progress:
+            self.progress(1)
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def md_table(rows: list[dict], cols=None) -> str:
+    cols = cols or list(rows[0].keys())
+    def cell(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return str(v)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join(cell(r.get(c, "")) for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# -- sections ------------------------------------------------------------------------------
+
+def section_storage(ctx: Context) -> str:
+    from .storage import table_5a
+    rows = table_5a()
+    ctx.save_text("table_5a.json", json.dumps(rows, indent=1))
+    ctx.tick()
+    t = md_table([{"n": r["n"], "N": r["N"], "SE (ours)": r["SE"], "SE (paper)": r["paper_SE"],
+                   "10-bit 3SE=4B (ours)": r["ours_10bit"], "(paper)": r["paper_10bit"],
+                   "12-bit 2SE=4B (ours)": r["ours_12bit"], "(paper) ": r["paper_12bit"],
+                   "differences": r["disagreement"]} for r in rows])
+    return ("## Table 5a — storage requirements (5.1)\n\n" + t +
+            "\nFormula (5.1), s = n³(3r_w + 3r_θ + 9r_A) bits, 15 n³ storage elements. The two "
+            "differences at n = 50 are printing truncations (1.875·10⁶ → 1.87·10⁶, 3.75 MB → 3.74 MB).\n")
+
+
+def section_path(ctx: Context) -> str:
+    from .measure import path_errors
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    rows_md = []
+    for n in (10, 100, 1000):
+        rows = path_errors(ctx.ws, n, samples_per_cell=9 if ctx.quick else 33)
+        e = np.array([r["e_max_mm"] for r in rows])
+        x = np.linspace(0, 1, len(e))
+        ax.semilogy(x, e, label=f"n = {n} ({len(e)} neurons on the path)")
+        rows_md.append({"n": n, "neurons visited": len(e), "max (mm)": float(e.max()),
+                        "median (mm)": float(np.median(e)), "paper": NOT_IN_PAPER + " (figure only)"})
+        ctx.data[f"path_{n}"] = e.tolist()
+        ctx.tick()
+    ax.set_xlabel("neuron along the path (normalised index)")
+    ax.set_ylabel("max Cartesian error per neuron (mm)")
+    ax.set_title("Fig. 4b: linear-approximation error along a straight path")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    f = ctx.save_png(fig, "fig4b_path_error.png")
+    ratio = rows_md[0]["median (mm)"] / rows_md[1]["median (mm)"], rows_md[1]["median (mm)"] / rows_md[2]["median (mm)"]
+    return ("## Fig. 4b — error per neuron along a linear path\n\n" + md_table(rows_md) +
+            f"\n![]({f})\n\nThe curves have the same shape, shifted by a factor {ratio[0]:.0f} and "
+            f"{ratio[1]:.0f} per decade of n (the paper: \"the same … only shifted for a certain, "
+            f"constant amount\"; b ≈ −2 predicts 100).\n")
+
+
+def section_fit_la(ctx: Context) -> str:
+    from .measure import fit_power_law, measure_la
+    ns = (4, 6, 8, 11, 16, 23, 32) if ctx.quick else (4, 6, 8, 11, 16, 23, 32, 45, 64)
+    rows = measure_la(ctx.ws, ns, ctx.n_random, ctx.seed)
+    ctx.tick()
+    fit = fit_power_law([r["n"] for r in rows], [r["e_la_max_mm"] for r in rows])
+    ctx.data["fit_la"] = fit
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    n = np.array([r["n"] for r in rows])
+    e = np.array([r["e_la_max_mm"] for r in rows])
+    ax.loglog(n, e, "o", label="measured e^LA (max)")
+    ax.loglog(n, fit["C"] * n ** fit["b"], "-", label=f"fit C n^b, b = {fit['b']:.3f} ± {fit['b_se']:.3f}")
+    ax.set_xlabel("n (neurons per axis)")
+    ax.set_ylabel("e^LA max (mm)")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    f = ctx.save_png(fig, "fit_la.png")
+    t = md_table([{"quantity": "b", "measured": f"{fit['b']:.3f} ± {fit['b_se']:.3f}",
+                   "paper": "b < 0 (value not given)", "first-order Taylor": "−2"},
+                  {"quantity": "C (mm)", "measured": f"{fit['C']:.4g} ± {fit['C_se']:.2g}", "paper": NOT_IN_PAPER,
+                   "first-order Taylor": ""},
+                  {"quantity": "R²", "measured": f"{fit['r2']:.5f}", "paper": "\"fits the data very well\"",
+                   "first-order Taylor": ""}])
+    return ("## e^LA = C n^b (4.3, 4.4)\n\n" + md_table(rows, ["n", "N", "e_la_max_mm", "e_la_mean_mm"]) + "\n" + t +
+            f"\n![]({f})\n")
+
+
+def section_model(ctx: Context) -> str:
+    from .error_model import fit_error_model, validate_model
+    from .sweep import configurations, run_sweep
+    kw = dict(ns=(8, 16), bits=(8, 12, 16), la_ns=(6, 8, 11, 16, 23)) if ctx.quick else {}
+    model, rows = fit_error_model(ctx.ws, n_random=min(ctx.n_random, 20_000), seed=ctx.seed, **kw)
+    ctx.data["model"] = model
+    ctx.tick()
+    grid = configurations([10, 20] if ctx.quick else [10, 20, 30, 40], [10, 14, 18], [10, 14, 18], [10, 14, 18])
+    sweep = list(run_sweep(ctx.ws, grid, n_random=min(ctx.n_random, 20_000), seed=ctx.seed))
+    v = validate_model(model, sweep)
+    ctx.data["validation"] = v
+    ctx.save_text("model_fit_measurements.json", json.dumps(rows, indent=1))
+    ctx.save_text("model_validation_sweep.json", json.dumps(sweep, indent=1))
+    ctx.tick()
+    return ("## Error model e^MAX = e^LA + e^RES (5.2)\n\n"
+            "Derived from the lookup's arithmetic (see `fixedpoint_som/error_model.py`): "
+            "e = C n^b + k_w 2^-r_w + k_θ 2^-r_θ + k_A 2^-r_A / n. Constants fitted from measurements "
+            "that isolate each source (the other resolutions at 30 bits, the same winner as the integer lookup):\n\n"
+            + md_table([{"C (mm)": model.C, "b": model.b, "k_w (mm)": model.k_w, "k_θ (mm)": model.k_theta,
+                         "k_A (mm)": model.k_A, "paper": NOT_IN_PAPER}]) +
+            f"\nSpread of the isolating measurements around each fitted term (max/min): "
+            + ", ".join(f"{k} {s:.2f}×" for k, s in model.spread.items()) +
+            f".\n\nChecked against measured e_max over a {v['rows']}-configuration sweep: predicted/measured "
+            f"median {v['median_ratio']:.3f}, range {v['min_ratio']:.3f} … {v['max_ratio']:.3f} "
+            f"(worst factor {v['worst_factor']:.2f}). The model adds the maxima of the sources, which occur at "
+            f"different points, so it overestimates — the safe side for a tolerance.\n")
+
+
+def section_optimum(ctx: Context) -> str:
+    from .optimize import continuous_optimum, equal_resolution_optimum, measure_configs, integer_candidates
+    model = ctx.data["model"]
+    plt = _plt()
+    S = np.logspace(2, 14, 61)                    # bytes
+    opt = [continuous_optimum(model, s * 8) for s in S]
+    eq = [equal_resolution_optimum(model, s * 8) for s in S]
+    budgets = [2e4, 1.9e6] if ctx.quick else [5e3, 2e4, 1e5, 5e5, 1.9e6]
+    meas = []
+    for b in budgets:
+        cands = integer_candidates(model, b * 8, keep=4 if ctx.quick else 8)
+        m = measure_configs(ctx.ws, cands, min(ctx.n_random, 20_000), ctx.seed)
+        best = min(cands, key=lambda c: m[c]["e_max_mm"])
+        meas.append((b, best, m[best]["e_max_mm"]))
+        ctx.tick()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    ax[0].loglog(S, [o["n"] for o in opt], label="n (optimal)")
+    ax[0].loglog(S, [o["n"] for o in eq], "--", label="n (equal resolution)")
+    ax[0].set_xlabel("storage (bytes)")
+    ax[0].set_ylabel("n")
+    ax[0].scatter([b for b, c, e in meas], [c[0] for b, c, e in meas], color="k", zorder=5,
+                  label="measured integer optimum")
+    ax[0].legend(fontsize=8)
+    for key, lab in (("r_w", "r_w"), ("r_theta", "r_θ"), ("r_A", "r_A")):
+        ax[1].semilogx(S, [o[key] for o in opt], label=lab)
+    ax[1].semilogx(S, [o["r_w"] for o in eq], "k--", label="r (equal resolution)")
+    for b, c, e in meas:
+        ax[1].scatter([b] * 3, c[1:], color="k", s=12, zorder=5)
+    ax[1].set_xlabel("storage (bytes)")
+    ax[1].set_ylabel("bits")
+    ax[1].legend(fontsize=8)
+    fig.suptitle("Fig. 5b: optimal information distribution (model; dots: measured integer optima)")
+    f5b = ctx.save_png(fig, "fig5b_optimal_parameters.png")
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.loglog(S, [o["e_max_mm"] for o in opt], label="optimal distribution")
+    ax.loglog(S, [o["e_max_mm"] for o in eq], "--", label="optimal n, equal resolution")
+    ax.scatter([b for b, c, e in meas], [e for b, c, e in meas], color="k", zorder=5, label="measured")
+    ax.set_xlabel("storage (bytes)")
+    ax.set_ylabel("e_max (mm)")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    f5c = ctx.save_png(fig, "fig5c_error_vs_storage.png")
+    ctx.tick()
+    # the paper's two comparisons
+    o19, e19 = continuous_optimum(model, 1.9e6 * 8), equal_resolution_optimum(model, 1.9e6 * 8)
+    oB, eB = continuous_optimum(model, 1.13e14 * 8), equal_resolution_optimum(model, 1.13e14 * 8)
+    # where the equal-resolution model gives the paper's 0.201 mm
+    lo, hi = 1e3, 1e12
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        if equal_resolution_optimum(model, mid * 8)["e_max_mm"] > 0.201:
+            lo = mid
+        else:
+            hi = mid
+    o2, e2 = continuous_optimum(model, hi * 8), equal_resolution_optimum(model, hi * 8)
+    comp = [
+        {"comparison": "1.9 MB: equal resolution n, r", "ours": f"n = {e19['n']:.1f}, r = {e19['r_w']:.1f}",
+         "paper": "n = 39.6, r = 16.4"},
+        {"comparison": "1.9 MB: optimal n, r_w, r_θ, r_A",
+         "ours": f"n = {o19['n']:.1f}, {o19['r_w']:.1f}, {o19['r_theta']:.1f}, {o19['r_A']:.1f}",
+         "paper": "(n not given), 17, 20.1, 15"},
+        {"comparison": "1.9 MB: e_max equal → optimal (model)",
+         "ours": f"{e19['e_max_mm']:.3f} → {o19['e_max_mm']:.3f} mm ({100 * (1 - o19['e_max_mm'] / e19['e_max_mm']):.0f} % less)",
+         "paper": "0.201 → 0.164 mm (18 % less)"},
+        {"comparison": "where equal resolution gives 0.201 mm",
+         "ours": f"{hi / 1e6:.3g} MB; optimal there {o2['e_max_mm']:.3f} mm ({100 * (1 - o2['e_max_mm'] / e2['e_max_mm']):.0f} % less)",
+         "paper": "1.9 MB; 18 % less"},
+        {"comparison": "1.13·10¹⁴ bytes: equal / optimal",
+         "ours": f"{eB['e_max_mm'] / oB['e_max_mm']:.2f}×", "paper": "5.6×"},
+    ]
+    mrows = [{"budget (bytes)": b, "n": c[0], "r_w": c[1], "r_θ": c[2], "r_A": c[3], "measured e_max (mm)": e,
+              "predicted (mm)": float(model.e_max(*c))} for b, c, e in meas]
+    ctx.data["comparisons"] = comp
+    ratio = np.array([e["e_max_mm"] / o["e_max_mm"] for e, o in zip(eq, opt)])
+    return ("## Figs. 5b and 5c — optimal information distribution\n\n"
+            f"![]({f5b})\n\n![]({f5c})\n\nMeasured integer optima (best measured of the model's candidates):\n\n"
+            + md_table(mrows) + "\nThe paper's comparisons recomputed for this robot and workspace:\n\n" + md_table(comp) +
+            "\nWhy they differ: our workspace is the 0.35 m cube a PUMA 560 wrist can reach (the paper's 71.7 cm "
+            "cube cannot be reached), and in the measured model every resolution term falls by one octave per "
+            f"bit with constants k_w, k_θ, k_A/n of similar size, so an equal split wastes only a bit or two per "
+            f"value: over 10²…10¹⁴ bytes the model's equal-resolution error is {ratio.min():.2f}…{ratio.max():.2f}× "
+            f"the optimum's, far from the paper's 5.6×. Beyond about 10⁸ bytes the curves are model "
+            f"extrapolation (the dots are measured).\n")
+
+
+SECTIONS = [("Table 5a", section_storage), ("Fig. 4b", section_path), ("e^LA fit", section_fit_la),
+            ("error model", section_model), ("Figs. 5b/5c", section_optimum)]
+
+
+def ticks(quick: bool) -> int:
+    """Progress steps of a run (for the progress bar)."""
+    return 1 + 3 + 1 + 2 + (3 if quick else 6)
+
+
+def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
+    """Run every section, write REPORT.md and the figures into ``out``; return the file names."""
+    os.makedirs(out, exist_ok=True)
+    ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress)
+    parts = []
+    t0 = time.perf_counter()
+    for name, fn in (sections or SECTIONS):
+        parts.append(fn(ctx))
+    head = ("# fixedpoint_som — the paper regenerated\n\n"
+            f"Brause, *Optimal Information Distribution and Performance in Neighbourhood-conserving Maps for "
+            f"Robot Control*, recomputed for a PUMA 560 wrist centre on the cube centre "
+            f"({', '.join(f'{v:g}' for v in ws.centre)}) m, edge {ws.edge:g} m, {ws.config}. "
+            f"Mode: {'--quick (5 000 random test points, smaller grids)' if quick else 'full (10⁵ random test points)'}; "
+            f"seed {seed}. Every number stands next to the paper's value or \"{NOT_IN_PAPER}\".\n\n")
+    report = head + "\n".join(parts)
+    ctx.save_text("REPORT.md", report)
+    ctx.data["seconds"] = time.perf_counter() - t0
+    return ctx.files
