@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 
 import click
@@ -374,6 +375,13 @@ def main(argv=None):
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
         click.echo(f"fpsom: error: {msg}", err=True)
         sys.exit(2)
+    except Exception as exc:  # a bug, not bad input: still one line, but exit status 1
+        if os.environ.get("FPSOM_DEBUG"):
+            raise
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        click.echo(f"fpsom: internal error: {exc.__class__.__name__}: {msg} (FPSOM_DEBUG=1 shows the traceback)",
+                   err=True)
+        sys.exit(1)
     sys.exit(rv if isinstance(rv, int) else 0)
 
 
