@@ -25,7 +25,25 @@ def _search(table: FixedTable, search: str) -> bool:
         return True
     if search == "brute":
         return False
-    raise ValueError(f"unknown search {search!r}; choose auto, grid or brute")
+    raise ValueError(f"unknown search {search!r}; choose auto, grid, brute or exact")
+
+
+def _use_exact(table: FixedTable, search: str) -> bool:
+    """True for search='exact', and for 'auto' on off-grid (e.g. learned) prototypes.
+
+    The exact bucket search (:mod:`fixedpoint_som.search`) returns the same
+    winner as brute force, ties to the lowest index.
+    """
+    return search == "exact" or (search == "auto" and not table.grid)
+
+
+def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
+    from . import _winner_kernels as WK
+    from .search import int_index
+    idx = int_index(table.w, table.fmt.r_w)
+    _, _, _, shifts, tmax = _kernel_args(table, False)
+    WK.lookup_raw_exact(q, table.w, idx.head, idx.nxt, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
+                        table.theta, table.A, shifts, tmax, np.int64(table.fmt.r_w), out, status)
 
 
 def _kernel_args(table: FixedTable, grid: bool):
@@ -79,6 +97,11 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
         else:
             raise ValueError("raw inputs must be integers")
     q = np.ascontiguousarray(np.clip(q.astype(np.int64, copy=False), -(2 ** 62), 2 ** 62))
+    if _use_exact(table, search):
+        out = np.empty(q.shape, dtype=np.int64)
+        status = np.empty(q.shape[0], dtype=np.uint8)
+        _lookup_raw_exact(table, q, out, status)
+        return out, status
     grid = _search(table, search)
     W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
     out = np.empty(q.shape, dtype=np.int64)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _lookup_kernels as LK
-from .lookup import _kernel_args, _search
+from .lookup import _kernel_args, _search, _use_exact
 from .table import FixedTable, FloatTable, build_converged, converged_entries, parse_shape
 from .workspace import Workspace
 
@@ -83,11 +83,22 @@ def errors_float(table: FloatTable, ts: TestSet) -> tuple[np.ndarray, np.ndarray
 def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Per-point Cartesian (m) and joint (rad) errors of the integer lookup."""
     ws = table.workspace
-    grid = _search(table, search)
-    W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
     f = table.fmt
     cart = np.empty(len(ts.points))
     joint = np.empty(len(ts.points))
+    if _use_exact(table, search):
+        from . import _winner_kernels as WK
+        from .search import int_index
+        idx = int_index(table.w, f.r_w)
+        _, _, _, shifts, tmax = _kernel_args(table, False)
+        WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
+                            f.positions[0].scale, np.int64(f.r_w), table.w, idx.head, idx.nxt,
+                            np.int64(idx.shift), *(np.int64(b) for b in idx.B), table.theta, table.A, shifts,
+                            tmax, np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
+                            cart, joint)
+        return cart, joint
+    grid = _search(table, search)
+    W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
     LK.eval_fixed(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
                   f.positions[0].scale, np.int64(f.r_w), grid, W0, W1, W2, table.w, table.theta,
                   table.A, shifts, tmax, np.array([j.offset for j in f.joints]),

@@ -1,0 +1,489 @@
+"""The motor-map learner: Kohonen (2.1, 2.2) and output learning (2.4) with the estimates (4.2).
+
+The robot is in the loop: the learner never calls inverse kinematics.  Each
+step draws x from the input density, finds the winner c (2.1), moves the
+prototypes of the input neighbourhood (2.2), commands Theta = Theta_c + A_c
+(x - w_c) (4.1), lets the simulated robot move (forward kinematics) to x_F
+and updates Theta and A over the output neighbourhood (2.4) towards the
+estimates Theta*_c, A*_c.  The exact step, both estimate rules (``paper`` =
+(4.2) as written with its divisor guard, ``two-step`` = Ritter, Martinetz and
+Schulten's coarse + fine move with the Widrow-Hoff update of A) and the
+integer arithmetic are documented once, in :mod:`fixedpoint_som._learning_kernels`.
+
+Initial state (no analytic solution is used)
+--------------------------------------------
+* w: ``grid`` -- the lattice laid regularly over the cube (cell centres;
+  needs only the cube), or ``random`` -- uniform in the cube.
+* Theta: a rest pose (default: the centre of each joint's storage format
+  range) plus uniform jitter of +-``theta_jitter`` rad per neuron and joint.
+* A: every entry uniform in +-``a_init`` rad/m.
+
+Modes
+-----
+``float``  float64 reference; the result is stored at (r_w, r_theta, r_A)
+           by round-to-nearest (``quantise_table``) only at the end.
+``int``    w, Theta and A are the table's integer codes during the whole
+           learning, every update integer arithmetic with the chosen rounding.
+
+Either way the result is a :class:`fixedpoint_som.table.FixedTable` with
+meta ``source='learned'``, the seed and the schedules, accepted by every
+command that takes a table.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _learning_kernels as LK
+from . import _winner_kernels as WK
+from .densities import Density, Uniform
+from .fixedpoint import Rounding
+from .lattice import Lattice, Neighbourhood, Schedule
+from .search import float_index, int_index
+from .table import FixedTable, FloatTable, TableFormat, lattice_centres, parse_shape, quantise_table
+from .workspace import Workspace
+
+RULES = {"paper": LK.RULE_PAPER, "two-step": LK.RULE_TWOSTEP}
+MODES = ("float", "int")
+ROUNDINGS = ("nearest", "floor", "stochastic")
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    """Everything that defines a learning run (all user-settable).
+
+    ``gamma_w``/``nb_w`` drive (2.2), ``gamma_o``/``nb_o`` drive (2.4).
+    ``guard_abs`` (m) and ``guard_rel`` guard the divisions of the estimates
+    (see the kernel docstring); in integer mode guard_abs is converted to
+    position LSBs (at least 1).
+    """
+
+    shape: tuple = (10, 10, 10)
+    steps: int = 500_000
+    rule: str = "two-step"
+    mode: str = "float"
+    r_w: int = 16
+    r_theta: int = 16
+    r_A: int = 16
+    rounding: str = "stochastic"
+    gamma_w: Schedule = None
+    nb_w: Neighbourhood = None
+    gamma_o: Schedule = None
+    nb_o: Neighbourhood = None
+    init_w: str = "grid"
+    rest_pose: tuple | None = None
+    theta_jitter: float = 0.01
+    a_init: float = 0.2
+    guard_abs: float = 1e-5
+    guard_rel: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self):
+        object.__setattr__(self, "shape", parse_shape(self.shape))
+        T = int(self.steps)
+        if T < 1:
+            raise ValueError(f"steps must be >= 1, got {self.steps!r}")
+        object.__setattr__(self, "steps", T)
+        d = default_schedules(self.shape, T)
+        for name in ("gamma_w", "nb_w", "gamma_o", "nb_o"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, d[name])
+        if self.rule not in RULES:
+            raise ValueError(f"unknown rule {self.rule!r}; choose paper or two-step")
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; choose float or int")
+        if self.rounding not in ROUNDINGS:
+            raise ValueError(f"unknown rounding {self.rounding!r}; choose nearest, floor or stochastic")
+        if self.init_w not in ("grid", "random"):
+            raise ValueError(f"unknown init {self.init_w!r}; choose grid or random")
+        for sch in (self.gamma_w, self.gamma_o):
+            if sch.start > 1.0 or (sch.kind == "exponential" and sch.end > 1.0):
+                raise ValueError("learning rates must not exceed 1 (gamma h (x - w) would overshoot)")
+        for name in ("theta_jitter", "a_init", "guard_abs", "guard_rel"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a non-negative number, got {v!r}")
+        if self.rest_pose is not None:
+            rp = tuple(float(v) for v in self.rest_pose)
+            if len(rp) != 3 or not all(math.isfinite(v) for v in rp):
+                raise ValueError(f"rest pose must be three finite joint angles (rad), got {self.rest_pose!r}")
+            object.__setattr__(self, "rest_pose", rp)
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+
+    def to_dict(self) -> dict:
+        return {"shape": list(self.shape), "steps": self.steps, "rule": self.rule, "mode": self.mode,
+                "rounding": self.rounding if self.mode == "int" else None,
+                "gamma_w": self.gamma_w.to_dict(), "nb_w": self.nb_w.to_dict(),
+                "gamma_o": self.gamma_o.to_dict(), "nb_o": self.nb_o.to_dict(),
+                "init_w": self.init_w, "rest_pose": list(self.rest_pose) if self.rest_pose else None,
+                "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
+                "guard_rel": self.guard_rel, "seed": int(self.seed)}
+
+
+def default_schedules(shape, steps: int) -> dict:
+    """Default schedules (exponential, Ritter et al.) for a run of ``steps`` = T steps.
+
+    (2.2) over the first T/5 steps: gamma 0.1 -> 0.002, Gaussian sigma
+    1.5 -> 0.3 (a grid start; use sigma_i ~ n/2 for a random start), then
+    constant.  (2.4): gamma' 0.5 -> 0.02 over T, Gaussian sigma' 2.0 -> 0.3
+    over T/2.  Cut-off 3 sigma.  Why: Theta_c must track w_c, so w settles
+    first; and the output neighbourhood must end narrow, since (2.4) pulls
+    every neighbour towards the *winner's* estimate (at sigma' = 0.5 the
+    n = 10 map's mean error is ~7x the converged table's; README).
+    """
+    T = int(steps)
+    Tw = max(1, T // 5)
+    return {"gamma_w": Schedule("exponential", 0.1, 0.002, steps=Tw),
+            "nb_w": Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=Tw), 3.0),
+            "gamma_o": Schedule("exponential", 0.5, 0.02, steps=T),
+            "nb_o": Neighbourhood("gaussian", Schedule("exponential", 2.0, 0.3, steps=max(1, T // 2)), 3.0)}
+
+
+@dataclass
+class LearnResult:
+    table: FixedTable
+    w: np.ndarray          # final state in float (m, rad, rad/m): learned floats or dequantised codes
+    theta: np.ndarray
+    A: np.ndarray
+    curve: list = field(default_factory=list)
+
+
+def _sched_array(cfg: LearnConfig) -> np.ndarray:
+    return np.ascontiguousarray(np.stack([cfg.gamma_w.params(), cfg.nb_w.width.params(),
+                                          cfg.gamma_o.params(), cfg.nb_o.width.params()]))
+
+
+def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
+    """Initial w (m), Theta (rad), A (rad/m) -- no inverse kinematics (module docstring)."""
+    rng = np.random.default_rng([int(cfg.seed), 1])
+    N = math.prod(cfg.shape)
+    if cfg.init_w == "grid":
+        w = lattice_centres(ws, cfg.shape)
+    else:
+        w = ws.origin + ws.edge * rng.random((N, 3))
+    rest = np.array(cfg.rest_pose if cfg.rest_pose is not None else
+                    [0.5 * (j.value_min + j.value_max) for j in fmt.joints])
+    theta = rest + cfg.theta_jitter * (2 * rng.random((N, 3)) - 1)
+    A = cfg.a_init * (2 * rng.random((N, 3, 3)) - 1)
+    return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
+
+
+def _int_bounds_ok(fmt: TableFormat) -> None:
+    """Refuse formats whose learning intermediates could overflow int64 (worst-case bounds)."""
+    if min(fmt.gain_shift) < 0:
+        raise ValueError("integer learning needs gain shifts s_i >= 0 (raise r_A)")
+    v = 3 << fmt.r_w                     # |dv_j| with the extended sensor
+    amax = 1 << (fmt.r_A - 1)
+    err = (1 << (fmt.r_theta + max(fmt.gain_shift))) + 3 * amax * v
+    worst = max(err * v, 3 * v * v, (1 << LK.RATE_BITS) * max(3 << fmt.r_w, 2 * amax, 1 << fmt.r_theta))
+    if worst.bit_length() > 62:
+        raise ValueError(f"r_w={fmt.r_w}, r_theta={fmt.r_theta}, r_A={fmt.r_A}: integer learning "
+                         f"intermediates reach 2^{worst.bit_length()} and would overflow int64")
+
+
+def _codes(fmt: TableFormat, w, theta, A):
+    from .fixedpoint import quantise
+    wq = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(np.int64)
+    thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(np.int64)
+    gf = fmt.gain_format
+    Aq = np.stack([quantise(A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(np.int64)
+    return np.ascontiguousarray(wq), np.ascontiguousarray(thq), np.ascontiguousarray(Aq)
+
+
+def _decode(fmt: TableFormat, wq, thq, Aq):
+    w = np.stack([fmt.positions[a].dequantise(wq[:, a]) for a in range(3)], axis=1)
+    th = np.stack([fmt.joints[i].dequantise(thq[:, i]) for i in range(3)], axis=1)
+    A = np.stack([Aq[:, i, :].astype(np.float64) * fmt.gain_scale(i) for i in range(3)], axis=1)
+    return w, th, A
+
+
+def float_errors(ws: Workspace, w, theta, A, ts) -> tuple[np.ndarray, np.ndarray]:
+    """Per-point Cartesian (m) and joint (rad) errors of an unquantised off-grid table (4.1)."""
+    idx = float_index(w, ws.origin, [ws.edge] * 3)
+    cart = np.empty(len(ts.points))
+    joint = np.empty(len(ts.points))
+    WK.eval_float_exact(ts.points, ts.theta, ws.robot.geom, np.ascontiguousarray(w), idx.head, idx.nxt,
+                        idx.origin, idx.S, *(np.int64(b) for b in idx.B), np.ascontiguousarray(theta),
+                        np.ascontiguousarray(A), cart, joint)
+    return cart, joint
+
+
+class Learner:
+    """Stateful learner: ``run(k)`` performs the next k steps (used by :func:`train`)."""
+
+    def __init__(self, ws: Workspace, cfg: LearnConfig, density: Density | None = None):
+        self.ws = ws
+        self.cfg = cfg
+        self.density = density or Uniform(tuple(float(v) for v in ws.origin), ws.edge)
+        self.fmt = TableFormat.for_workspace(ws, cfg.r_w, cfg.r_theta, cfg.r_A)
+        if (1 << self.fmt.r_w) < max(cfg.shape):
+            raise ValueError(f"r_w={cfg.r_w} gives fewer position codes than neurons per axis")
+        self.rng = np.random.default_rng([int(cfg.seed), 2])
+        self.t = 0
+        w, th, A = initial_state(ws, cfg, self.fmt)
+        self.sched = _sched_array(cfg)
+        self.nb_w = cfg.nb_w.params()
+        self.nb_o = cfg.nb_o.params()
+        self.shape = np.array(cfg.shape, dtype=np.int64)
+        K = max(cfg.shape) + 2
+        self.etab = np.empty(K + 1)
+        if cfg.mode == "int":
+            _int_bounds_ok(self.fmt)
+            self.w, self.th, self.A = _codes(self.fmt, w, th, A)
+            self.idx = int_index(self.w, self.fmt.r_w)
+            f = self.fmt
+            self.offs = np.array([p.offset for p in f.positions])
+            self.shifts = np.array(f.gain_shift, dtype=np.int64)
+            self.tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
+            self.th_off = np.array([j.offset for j in f.joints])
+            self.th_scale = np.array([j.scale for j in f.joints])
+            self.guard = np.int64(max(1, round(cfg.guard_abs / f.positions[0].scale)))
+            self.mode_code = int(Rounding.parse(cfg.rounding))
+            from ._fxp_kernels import splitmix64
+            self.seedkey = splitmix64(np.uint64(int(cfg.seed)))
+        else:
+            self.w, self.th, self.A = w, th, A
+            self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
+
+    def run(self, k: int) -> None:
+        k = int(k)
+        if k <= 0:
+            return
+        x = np.ascontiguousarray(self.density.sample(self.rng, k), dtype=np.float64)
+        cfg, ws, idx = self.cfg, self.ws, self.idx
+        rule = RULES[cfg.rule]
+        if cfg.mode == "int":
+            f = self.fmt
+            LK.learn_int(x, np.int64(self.t), self.seedkey, self.w, self.th, self.A, idx.head, idx.nxt,
+                         idx.prv, idx.bof, np.int64(idx.shift), *(np.int64(b) for b in idx.B), self.shape,
+                         self.sched, self.nb_w, self.nb_o, self.offs, f.positions[0].scale, np.int64(f.r_w),
+                         self.shifts, self.tmax, np.int64(-(1 << (f.r_A - 1))), np.int64((1 << (f.r_A - 1)) - 1),
+                         self.th_off, self.th_scale, ws.robot.geom, rule, self.mode_code, self.guard,
+                         float(cfg.guard_rel), self.etab)
+        else:
+            LK.learn_float(x, np.int64(self.t), self.w, self.th, self.A, idx.head, idx.nxt, idx.prv, idx.bof,
+                           idx.origin, idx.S, *(np.int64(b) for b in idx.B), self.shape, self.sched, self.nb_w,
+                           self.nb_o, ws.robot.geom, rule, float(cfg.guard_abs), float(cfg.guard_rel), self.etab)
+        self.t += k
+
+    def float_state(self):
+        if self.cfg.mode == "int":
+            return _decode(self.fmt, self.w, self.th, self.A)
+        return self.w.copy(), self.th.copy(), self.A.copy()
+
+    def table(self, extra_meta: dict | None = None) -> FixedTable:
+        cfg = self.cfg
+        meta = {"source": "learned", "seed": int(cfg.seed), "learning": cfg.to_dict(),
+                "schedule": {k: v for k, v in cfg.to_dict().items() if k in ("gamma_w", "nb_w", "gamma_o", "nb_o")},
+                "density": self.density.to_dict(), "steps_done": int(self.t)}
+        meta.update(extra_meta or {})
+        f = self.fmt
+        if cfg.mode == "int":
+            return FixedTable(self.ws, cfg.shape, f, np.ascontiguousarray(self.w.astype(f.w_dtype)),
+                              np.ascontiguousarray(self.th.astype(f.theta_dtype)),
+                              np.ascontiguousarray(self.A.astype(f.A_dtype)), meta)
+        ft = FloatTable(self.ws, cfg.shape, self.w.copy(), self.th.copy(), self.A.copy())
+        return quantise_table(ft, f.r_w, f.r_theta, f.r_A, fmt=f, meta=meta)
+
+    def errors(self, ts) -> tuple[np.ndarray, np.ndarray]:
+        """Errors of the current state on a test set: integer lookup (int mode) or float (4.1)."""
+        if self.cfg.mode == "int":
+            from .measure import errors_fixed
+            return errors_fixed(self.table(), ts, search="exact")
+        return float_errors(self.ws, self.w, self.th, self.A, ts)
+
+
+def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve_every: int = 0,
+          curve_set=None, chunk: int = 20_000, progress=None) -> LearnResult:
+    """Learn a table by executing positioning movements (robot in the loop).
+
+    Parameters
+    ----------
+    ws : the workspace cube.
+    cfg : :class:`LearnConfig` (lattice, steps, rule, mode, bits, rounding, schedules, init, seed).
+    density : input density p(x) (default uniform over the cube).
+    curve_every : if > 0, evaluate every ``curve_every`` steps (and at 0 and the end) on
+        ``curve_set`` (a :class:`fixedpoint_som.measure.TestSet`; default: the protocol's
+        points with 5000 random points, seed 12345): Cartesian mean/max error in mm.
+    chunk : steps per jitted call (the schedule depends on the global step only,
+        so results do not depend on the chunking).
+    progress : callable(k) told after every k steps.
+    """
+    from .measure import summarise, test_points
+    lr = Learner(ws, cfg, density)
+    curve = []
+    marks = set()
+    if curve_every and curve_every > 0:
+        curve_set = curve_set or test_points(ws, cfg.shape, 5000, 12345)
+        marks = set(range(0, cfg.steps, int(curve_every))) | {cfg.steps}
+
+    def record():
+        st = summarise(*lr.errors(curve_set))
+        curve.append({"steps": lr.t, "steps_per_neuron": lr.t / math.prod(cfg.shape),
+                      "e_mean_mm": st["e_mean_mm"], "e_max_mm": st["e_max_mm"], "e_rms_mm": st["e_rms_mm"]})
+
+    stops = sorted(set(range(0, cfg.steps, chunk)) | marks | {cfg.steps})
+    for a, b in zip(stops[:-1], stops[1:]):
+        if a in marks:
+            record()
+        lr.run(b - a)
+        if progress:
+            progress(b - a)
+    if cfg.steps in marks:
+        record()
+    w, th, A = lr.float_state()
+    return LearnResult(lr.table(), w, th, A, curve)
+
+
+# -- plain Kohonen maps and map quality (section 3) ---------------------------------------------
+
+def kohonen(samples_fn, lattice: Lattice, steps: int, gamma: Schedule, nb: Neighbourhood, w0: np.ndarray,
+            box_origin, box_extent, chunk: int = 50_000) -> np.ndarray:
+    """Plain Kohonen learning (2.1, 2.2) of an n1 x n2 x n3 lattice on D <= 3 dimensional inputs.
+
+    ``samples_fn(m)`` returns (m, D) inputs inside the box; ``w0`` (N, D) the
+    initial prototypes.  Returns the prototypes (N, D).
+    """
+    w0 = np.asarray(w0, dtype=np.float64)
+    D = w0.shape[1]
+    if D < 1 or D > 3 or w0.shape[0] != lattice.N:
+        raise ValueError("w0 must be (N, D) with D in 1..3 and N the lattice size")
+    w = np.zeros((lattice.N, 3))
+    w[:, :D] = w0
+    o = np.zeros(3)
+    ext = np.zeros(3)
+    o[:D] = np.asarray(box_origin, dtype=np.float64)[:D]
+    ext[:D] = np.asarray(box_extent, dtype=np.float64)[:D]
+    idx = float_index(w, o, ext)
+    sched = np.ascontiguousarray(np.stack([gamma.params(), nb.width.params()]))
+    etab = np.empty(max(lattice.shape) + 3)
+    t = 0
+    while t < steps:
+        k = min(chunk, steps - t)
+        x = np.zeros((k, 3))
+        x[:, :D] = samples_fn(k)
+        LK.kohonen_float(x, np.int64(t), w, idx.head, idx.nxt, idx.prv, idx.bof, idx.origin, idx.S,
+                         *(np.int64(b) for b in idx.B), np.array(lattice.shape, dtype=np.int64), sched,
+                         nb.params(), etab)
+        t += k
+    return w[:, :D].copy()
+
+
+def map_quality(w: np.ndarray, lattice: Lattice, x: np.ndarray, rule: int = 26) -> dict:
+    """Quantisation error, topographic error and winner entropy of prototypes ``w`` on inputs ``x``.
+
+    * quantisation error  QE = mean_x |x - w_c(x)|  (same unit as x)
+    * topographic error   TE = fraction of x whose nearest and second-nearest
+      prototypes are not lattice neighbours under the 6/18/26-neighbour rule
+      (:func:`fixedpoint_som.lattice.neighbour_offsets`; on 1-D/2-D lattices
+      the rule restricted to the existing axes)
+    * winner entropy      H = -sum_i P_i ln P_i with P_i the winner frequencies
+      on x, against its maximum ln N (P_i = 1/N, section 3).
+    """
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    b1 = np.empty(len(x), dtype=np.int64)
+    b2 = np.empty(len(x), dtype=np.int64)
+    WK.two_nearest_float(x, w, b1, b2)
+    qe = float(np.mean(np.linalg.norm(x - w[b1], axis=1)))
+    y = lattice.coords()
+    d = np.abs(y[b1] - y[b2])
+    cheb = d.max(axis=1)
+    l1 = d.sum(axis=1)
+    lim = {6: 1, 18: 2, 26: 3}[rule]
+    adj = (cheb == 1) & (l1 <= lim)
+    te = float(np.mean(~adj))
+    P = np.bincount(b1, minlength=lattice.N) / len(x)
+    nz = P[P > 0]
+    H = float(-(nz * np.log(nz)).sum())
+    return {"quantisation_error": qe, "topographic_error": te, "neighbour_rule": rule,
+            "entropy": H, "entropy_max": math.log(lattice.N), "entropy_ratio": H / math.log(lattice.N)}
+
+
+def magnification_1d(n: int = 100, steps: int = 500_000, density: str = "ramp", slope: float = 3.0,
+                     seeds=(0, 1, 2, 3, 4), trim: float = 0.1, radius: float = 1.0, gamma0: float = 0.5,
+                     tau: float | None = None) -> dict:
+    """Magnification exponent alpha of M(x) ~ p(x)^alpha for a 1-D chain on [0, 1].
+
+    Method: a chain of n units, step neighbourhood (Kohonen) whose radius
+    shrinks exponentially from n/4 to ``radius`` over the first third of the
+    steps and then stays there; learning rate gamma0 / (1 + t / tau) (2.3),
+    tau = steps / 50 by default.  Units start on a random sorted set.
+    Density ``ramp``: p(x) = (1 + slope x) / (1 + slope / 2).  For each seed,
+    interior units (dropping a fraction ``trim`` at each end) give
+    M_i = 2 / (w_{i+1} - w_{i-1}) and p_i = p(w_i); alpha is the OLS slope of
+    ln M_i on ln p_i.  Reported: the mean over seeds and its standard error
+    (std / sqrt(seeds)), next to Ritter and Schulten's 2/3 for radius 1.
+    """
+    if density != "ramp":
+        raise ValueError("1-D magnification supports density 'ramp' (p(x) = 1 + slope x on [0, 1])")
+    if not (slope > 0):
+        raise ValueError("slope must be positive (a uniform density has no magnification exponent)")
+    if n < 10:
+        raise ValueError("the chain needs at least 10 units")
+    lat = Lattice((n, 1, 1))
+    tau = tau or steps / 50.0
+    alphas = []
+    for s in seeds:
+        rng = np.random.default_rng([int(s), 7])
+
+        def draw(m):
+            # inverse CDF of p(x) ~ 1 + slope x on [0, 1]
+            u = rng.random(m)
+            return ((-1 + np.sqrt(1 + slope * (2 + slope) * u)) / slope)[:, None]
+
+        w0 = np.sort(rng.random(n))[:, None]
+        nb = Neighbourhood("step", Schedule("exponential", max(n / 4, radius), radius, steps=max(1, steps // 3)))
+        w = kohonen(draw, lat, steps, Schedule("harmonic", gamma0, tau=tau), nb, w0, [0.0], [1.0])[:, 0]
+        if w[0] > w[-1]:
+            w = w[::-1]
+        k = int(round(trim * n))
+        i = np.arange(max(k, 1), n - max(k, 1))
+        M = 2.0 / (w[i + 1] - w[i - 1])
+        p = (1 + slope * w[i]) / (1 + slope / 2)
+        if np.any(~np.isfinite(M)) or np.any(M <= 0):
+            raise ValueError(f"seed {s}: the chain did not order (try more steps)")
+        X = np.log(p)
+        Y = np.log(M)
+        alphas.append(float(np.polyfit(X, Y, 1)[0]))
+    a = np.array(alphas)
+    return {"alpha": float(a.mean()), "alpha_se": float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) > 1 else float("nan"),
+            "per_seed": alphas, "n": n, "steps": steps, "seeds": list(seeds), "trim": trim, "radius": radius,
+            "theory": 2.0 / 3.0}
+
+
+def magnification_3d(w: np.ndarray, ws: Workspace, density, bins: int = 4) -> dict:
+    """Exponent alpha of M(x) ~ p(x)^alpha for a 3-D map from prototype counts in bins^3 cubes.
+
+    M_b = (prototypes in cube b) / volume; p_b = mean of p over a 6^3 grid in
+    the cube; alpha = OLS slope of ln M_b on ln p_b over bins with >= 1
+    prototype, with its standard error from the residuals.
+    """
+    o, E = ws.origin, ws.edge
+    h = E / bins
+    cell = np.clip(np.floor((w - o) / h).astype(int), 0, bins - 1)
+    counts = np.zeros((bins,) * 3)
+    np.add.at(counts, (cell[:, 0], cell[:, 1], cell[:, 2]), 1)
+    g = (np.arange(6) + 0.5) / 6
+    X, Y = [], []
+    for i in range(bins):
+        for j in range(bins):
+            for k in range(bins):
+                if counts[i, j, k] < 1:
+                    continue
+                pts = np.stack(np.meshgrid(*[o[a] + (idx + g) * h for a, idx in enumerate((i, j, k))],
+                                           indexing="ij"), -1).reshape(-1, 3)
+                X.append(math.log(float(np.mean(density.pdf(pts)))))
+                Y.append(math.log(counts[i, j, k] / h ** 3))
+    X, Y = np.array(X), np.array(Y)
+    if len(X) < 3 or np.ptp(X) == 0:
+        raise ValueError("the density does not vary over the cube: no magnification exponent")
+    A_ = np.stack([np.ones_like(X), X], 1)
+    coef, *_ = np.linalg.lstsq(A_, Y, rcond=None)
+    res = Y - A_ @ coef
+    s2 = float(res @ res) / max(len(X) - 2, 1)
+    se = math.sqrt(s2 * np.linalg.inv(A_.T @ A_)[1, 1])
+    return {"alpha": float(coef[1]), "alpha_se": se, "bins_used": int(len(X)), "bins": bins}
