@@ -243,16 +243,22 @@ class Learner:
             self.guard = np.int64(max(1, round(cfg.guard_abs / f.positions[0].scale)))
             self.mode_code = int(Rounding.parse(cfg.rounding))
             from ._fxp_kernels import splitmix64
-            self.seedkey = splitmix64(np.uint64(int(cfg.seed)))
+            self.seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed)))))
         else:
             self.w, self.th, self.A = w, th, A
             self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
 
     def run(self, k: int) -> None:
+        """The next k steps with inputs drawn from the density."""
         k = int(k)
         if k <= 0:
             return
-        x = np.ascontiguousarray(self.density.sample(self.rng, k), dtype=np.float64)
+        self.run_samples(self.density.sample(self.rng, k))
+
+    def run_samples(self, x) -> None:
+        """The next len(x) steps on the given inputs x (M, 3) m (inside the cube)."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        k = len(x)
         cfg, ws, idx = self.cfg, self.ws, self.idx
         rule = RULES[cfg.rule]
         if cfg.mode == "int":

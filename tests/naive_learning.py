@@ -1,0 +1,199 @@
+"""Slow, obvious pure-Python references of the learning kernels (for bit-exact tests).
+
+Integer arithmetic is Python's unbounded int (``//`` is floor division here on
+purpose: it *is* the mathematical definition the kernels implement with
+sign-explicit operations).  Only the transcendental float functions (the
+schedule's power, exp of the Gaussian table, the robot's forward kinematics)
+are taken from the jitted helpers, so that a last-ulp difference between libm
+builds cannot masquerade as an integer-arithmetic bug.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fixedpoint_som._kin_kernels import fk_scalar
+from fixedpoint_som._learning_kernels import gauss_table, sched_value
+
+M64 = (1 << 64) - 1
+RB = 24
+
+
+def splitmix64(x: int) -> int:
+    z = (x + 0x9E3779B97F4A7C15) & M64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & M64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M64
+    return z ^ (z >> 31)
+
+
+def shift_round(v: int, s: int, mode: str, rbits: int = 0) -> int:
+    if s == 0:
+        return v
+    q = v // (1 << s)
+    r = v - q * (1 << s)
+    if mode == "floor":
+        return q
+    if mode == "nearest":
+        return q + 1 if 2 * r >= (1 << s) else q
+    return q + 1 if rbits < r else q
+
+
+def div_round(num: int, den: int, mode: str, rbits: int) -> int:
+    q = num // den
+    r = num - q * den
+    if mode == "floor":
+        return q
+    if mode == "stochastic":
+        return q + 1 if (rbits >> 1) % den < r else q
+    return q + 1 if 2 * r >= den else q
+
+
+def clamp(v, lo, hi):
+    return lo if v < lo else (hi if v > hi else v)
+
+
+def pos_code(x, off, scale, hi):
+    t = (x - off) / scale
+    f = math.floor(t)
+    if t - f >= 0.5:
+        f += 1
+    return clamp(int(f), 0, hi)
+
+
+def sensor(x, off, scale, lo, hi):
+    return clamp(int(math.floor((x - off) / scale + 0.5)), lo, hi)
+
+
+def window(shape, c, nbkind, cutoff, sig):
+    """[(k, h)] over the whole lattice, h > 0 -- the obvious scan."""
+    n0, n1, n2 = shape
+    ci, cj, ck = c // (n1 * n2), (c // n2) % n1, c % n2
+    cap = max(shape)
+    v = sig if nbkind == 1 else cutoff * sig
+    K = cap if v >= cap else int(math.floor(v))
+    e = np.empty(K + 1)
+    if nbkind == 0:
+        gauss_table(sig, K, e)
+    out = []
+    for i in range(n0):
+        for j in range(n1):
+            for k in range(n2):
+                di, dj, dk = i - ci, j - cj, k - ck
+                if max(abs(di), abs(dj), abs(dk)) > K:
+                    continue
+                if nbkind == 1:
+                    h = 1.0
+                else:
+                    if di * di + dj * dj + dk * dk > (cutoff * sig) ** 2:
+                        continue
+                    h = float(e[abs(di)]) * float(e[abs(dj)]) * float(e[abs(dk)])
+                if h > 0:
+                    out.append(((i * n1 + j) * n2 + k, h))
+    return out
+
+
+def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale, rw, shifts, tmax, amin, amax,
+              th_off, th_scale, geom, rule, mode, guard_abs, guard_rel, t0=0):
+    """Reference of ``_learning_kernels.learn_int`` on Python lists (modified in place)."""
+    N = len(w)
+    hi = (1 << rw) - 1
+    slo, shi = -(1 << rw), (2 << rw) - 1
+    seedkey = splitmix64(seed & M64)
+
+    def bits(key, e):
+        return splitmix64((key + e) & M64)
+
+    def move(x, tgt, G, rb):
+        return x + shift_round(G * (tgt - x), RB, mode, rb & ((1 << RB) - 1))
+
+    def command(x, c):
+        d = [x[a] - w[c][a] for a in range(3)]
+        out = []
+        for a in range(3):
+            acc = sum(A[c][a][b] * d[b] for b in range(3))
+            out.append(clamp(th[c][a] + shift_round(acc, shifts[a], "nearest"), 0, tmax[a]))
+        return out
+
+    def robot(codes):
+        p = fk_scalar(geom, *(th_off[a] + th_scale[a] * codes[a] for a in range(3)))
+        return [sensor(p[a], offs[a], scale, slo, shi) for a in range(3)]
+
+    for m, xs in enumerate(samples):
+        t = t0 + m
+        key = splitmix64((seedkey + t) & M64)
+        x = [pos_code(xs[a], offs[a], scale, hi) for a in range(3)]
+        c = min(range(N), key=lambda k: (sum((x[a] - w[k][a]) ** 2 for a in range(3)), k))
+        gam, sig = sched_value(sched[0], float(t)), sched_value(sched[1], float(t))
+        for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
+            G = int(math.floor(gam * h * (1 << RB) + 0.5))
+            if G == 0:
+                continue
+            w[q] = [move(w[q][a], x[a], G, bits(key, 32 * q + a)) for a in range(3)]
+        p = command(x, c)
+        f = robot(p)
+        dx = [x[a] - f[a] for a in range(3)]
+        acc = [sum(A[c][a][b] * dx[b] for b in range(3)) for a in range(3)]
+        tst = [clamp(th[c][a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(3)]
+        ast = [row[:] for row in A[c]]
+        if rule == 0:
+            thr = max(guard_abs, int(math.ceil(guard_rel * max(abs(v) for v in dx))))
+            for a in range(3):
+                for b in range(3):
+                    if dx[b] != 0 and abs(dx[b]) >= thr:
+                        num = acc[a] if dx[b] > 0 else -acc[a]
+                        ast[a][b] = clamp(div_round(num, abs(dx[b]), mode, bits(key, 32 * N + 3 * a + b)),
+                                          amin, amax)
+        else:
+            s = [clamp(p[a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(3)]
+            g = robot(s)
+            v = [g[a] - f[a] for a in range(3)]
+            nv = sum(u * u for u in v)
+            if nv > 0 and max(abs(u) for u in v) >= guard_abs:
+                for a in range(3):
+                    err = (s[a] - p[a]) * (1 << shifts[a]) - sum(A[c][a][b] * v[b] for b in range(3))
+                    for b in range(3):
+                        ast[a][b] = clamp(A[c][a][b] + div_round(err * v[b], nv, mode, bits(key, 32 * N + 3 * a + b)),
+                                          amin, amax)
+        gam, sig = sched_value(sched[2], float(t)), sched_value(sched[3], float(t))
+        for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
+            G = int(math.floor(gam * h * (1 << RB) + 0.5))
+            if G == 0:
+                continue
+            th[q] = [move(th[q][a], tst[a], G, bits(key, 32 * q + 3 + a)) for a in range(3)]
+            A[q] = [[move(A[q][a][b], ast[a][b], G, bits(key, 32 * q + 6 + 3 * a + b)) for b in range(3)]
+                    for a in range(3)]
+    return w, th, A
+
+
+def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guard_abs, guard_rel, t0=0):
+    """Reference of ``_learning_kernels.learn_float`` with numpy float64 (modified in place)."""
+    for m, x in enumerate(samples):
+        t = float(t0 + m)
+        d2 = ((w - x) ** 2).sum(1)
+        c = int(np.argmin(d2))
+        gam, sig = sched_value(sched[0], t), sched_value(sched[1], t)
+        for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
+            w[q] += gam * h * (x - w[q])
+        p = th[c] + A[c] @ (x - w[c])
+        xf = np.array(fk_scalar(geom, *p))
+        dx = x - xf
+        acc = A[c] @ dx
+        tst = th[c] + acc
+        ast = A[c].copy()
+        if rule == 0:
+            thr = max(guard_abs, guard_rel * np.abs(dx).max())
+            for a in range(3):
+                for b in range(3):
+                    if dx[b] != 0 and abs(dx[b]) >= thr:
+                        ast[a, b] = acc[a] / dx[b]
+        else:
+            x1 = np.array(fk_scalar(geom, *(p + acc)))
+            v = x1 - xf
+            if (v @ v) > 0 and np.abs(v).max() >= guard_abs:
+                ast = A[c] + np.outer(acc - A[c] @ v, v) / (v @ v)
+        gam, sig = sched_value(sched[2], t), sched_value(sched[3], t)
+        for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
+            th[q] += gam * h * (tst - th[q])
+            A[q] += gam * h * (ast - A[q])
+    return w, th, A
