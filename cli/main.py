@@ -327,6 +327,9 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
 
 # -- entry point ------------------------------------------------------------------------
 
+from . import learning_commands  # noqa: E402,F401
+
+
 def main(argv=None):
     """Run the CLI; every error becomes one line on stderr and exit status 2."""
     try:
