@@ -110,6 +110,14 @@ def event_bits(key, e):
 
 
 @njit(cache=True, inline="always")
+def rbits(mode, key, e, mask):
+    """The random word of event e for STOCHASTIC (masked to the rate's 24 bits); 0 otherwise."""
+    if mode != STOCHASTIC:
+        return np.int64(0)
+    return np.int64(splitmix64(key + np.uint64(e)) & mask)
+
+
+@njit(cache=True, inline="always")
 def div_round(num, den, mode, rbits):
     """round(num / den) for den > 0 by ``mode`` (FLOOR, NEAREST ties up, STOCHASTIC; others: NEAREST)."""
     if num >= 0:
@@ -189,11 +197,11 @@ def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1
                     q = (i * n1 + j) * n2 + k
                     e = np.uint64(32 * q)
                     v0 = w[q, 0] + shift_round(G * (x0 - w[q, 0]), RATE_BITS, mode,
-                                               np.int64(event_bits(key, e) & mask))
+                                               rbits(mode, key, e, mask))
                     v1 = w[q, 1] + shift_round(G * (x1 - w[q, 1]), RATE_BITS, mode,
-                                               np.int64(event_bits(key, e + np.uint64(1)) & mask))
+                                               rbits(mode, key, e + np.uint64(1), mask))
                     v2 = w[q, 2] + shift_round(G * (x2 - w[q, 2]), RATE_BITS, mode,
-                                               np.int64(event_bits(key, e + np.uint64(2)) & mask))
+                                               rbits(mode, key, e + np.uint64(2), mask))
                     w[q, 0] = v0
                     w[q, 1] = v1
                     w[q, 2] = v2
@@ -274,11 +282,11 @@ def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1
                     e = np.uint64(32 * q)
                     for a in range(3):
                         th[q, a] += shift_round(G * (tst[a] - th[q, a]), RATE_BITS, mode,
-                                                np.int64(event_bits(key, e + np.uint64(3 + a)) & mask))
+                                                rbits(mode, key, e + np.uint64(3 + a), mask))
                     for a in range(3):
                         for b in range(3):
                             A[q, a, b] += shift_round(G * (ast[a, b] - A[q, a, b]), RATE_BITS, mode,
-                                                      np.int64(event_bits(key, e + np.uint64(6 + 3 * a + b)) & mask))
+                                                      rbits(mode, key, e + np.uint64(6 + 3 * a + b), mask))
 
 
 @njit(cache=True)
