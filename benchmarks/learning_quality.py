@@ -155,18 +155,19 @@ def quality(seed=0):
 
 
 def magnification():
-    print("## 1-D magnification exponent: chain of 100 units on [0,1], p(x) ~ 1 + 3x, 200000 steps, "
-          "seeds 0-4, interior units (10 % trimmed at each end)")
-    for radius, label in ((1.0, "step radius 1 (winner +- 1)"), (0.5, "winner only (VQ)")):
-        r = magnification_1d(n=100, steps=200_000, seeds=(0, 1, 2, 3, 4), radius=radius)
-        row(f"{label:28s}: alpha = {r['alpha']:.3f} +- {r['alpha_se']:.3f}  per seed "
-            + ", ".join(f"{a:.3f}" for a in r["per_seed"]))
-    print("   theory: 2/3 (Ritter-Schulten, nearest-neighbour Kohonen chain), 1/3 (VQ)")
+    print("## 1-D magnification exponent: chain of 100 units on [0,1], p(x) ~ 1 + 3x, step neighbourhood "
+          "shrinking to radius 1 (winner +- 1), seeds 0-4, interior units")
+    for steps, trim in ((200_000, 0.1), (1_000_000, 0.1), (1_000_000, 0.2)):
+        r = magnification_1d(n=100, steps=steps, seeds=(0, 1, 2, 3, 4), radius=1.0, trim=trim)
+        row(f"steps {steps:>9,} trim {trim:.1f}: alpha = {r['alpha']:.3f} +- {r['alpha_se']:.3f} (SE over seeds)"
+            "  per seed " + ", ".join(f"{a:.3f}" for a in r["per_seed"]))
+    print("   theory: 2/3 (Ritter-Schulten, Kohonen chain with nearest-neighbour interaction)")
 
 
 def hotspot(seed=0):
     c = tuple(np.array(WS.centre) + np.array([0.08, 0.08, -0.08]))
-    print(f"## hot spot: Gaussian at ({", ".join(f"{v:.3f}" for v in c)}) m, sigma 0.03 m, weight 0.5, n=10, "
+    cs = ", ".join(f"{v:.3f}" for v in c)
+    print(f"## hot spot: Gaussian at ({cs}) m, sigma 0.03 m, weight 0.5, n=10, "
           "int 16 stochastic, 500 steps/neuron; (2.2) sigma 5 -> 0.3 and gamma 0.5 -> 0.002 over T/2")
     dens = make_density(WS, "hotspot", centre=c, sigma=0.03, weight=0.5)
     kw = dict(nb_w=Neighbourhood("gaussian", Schedule("exponential", 5.0, 0.3, steps=T10 // 2)),

@@ -126,17 +126,19 @@ class LearnConfig:
 def default_schedules(shape, steps: int) -> dict:
     """Default schedules (exponential, Ritter et al.) for a run of ``steps`` = T steps.
 
-    (2.2) over the first T/5 steps: gamma 0.1 -> 0.002, Gaussian sigma
+    (2.2) over the first T/5 steps: gamma 0.1 -> 1e-4, Gaussian sigma
     1.5 -> 0.3 (a grid start; use sigma_i ~ n/2 for a random start), then
     constant.  (2.4): gamma' 0.5 -> 0.02 over T, Gaussian sigma' 2.0 -> 0.3
-    over T/2.  Cut-off 3 sigma.  Why: Theta_c must track w_c, so w settles
-    first; and the output neighbourhood must end narrow, since (2.4) pulls
-    every neighbour towards the *winner's* estimate (at sigma' = 0.5 the
-    n = 10 map's mean error is ~7x the converged table's; README).
+    over T/2.  Cut-off 3 sigma.  Why (measured, README_learning.md):
+    Theta_c is learned relative to w_c, so w must come to rest first -- a
+    w still jittering by gamma (x - w) makes Theta chase it (with gamma_w
+    ending at 2e-3 the n = 20 map's mean error is 1.6x that with 1e-4);
+    and the output neighbourhood must end narrow, since (2.4) pulls every
+    neighbour towards the *winner's* estimate.
     """
     T = int(steps)
     Tw = max(1, T // 5)
-    return {"gamma_w": Schedule("exponential", 0.1, 0.002, steps=Tw),
+    return {"gamma_w": Schedule("exponential", 0.1, 1e-4, steps=Tw),
             "nb_w": Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=Tw), 3.0),
             "gamma_o": Schedule("exponential", 0.5, 0.02, steps=T),
             "nb_o": Neighbourhood("gaussian", Schedule("exponential", 2.0, 0.3, steps=max(1, T // 2)), 3.0)}

@@ -171,3 +171,38 @@ def test_map_quality_on_a_perfect_grid():
 def test_magnification_1d_small():
     r = magnification_1d(n=30, steps=30_000, seeds=(0, 1), slope=3.0)
     assert 0.2 < r["alpha"] < 1.2 and len(r["per_seed"]) == 2
+
+
+def test_schedules_and_neighbourhoods():
+    h = Schedule("harmonic", 0.5, tau=100.0)
+    assert np.allclose(h.value([0, 100, 300]), [0.5, 0.25, 0.125]) and h.satisfies_2_3()
+    e = Schedule("exponential", 2.0, 0.5, steps=100)
+    assert np.allclose(e.value([0, 50, 100, 1000]), [2.0, 1.0, 0.5, 0.5])
+    lat = Lattice((4, 5, 3))
+    g = Neighbourhood("gaussian", Schedule("constant", 1.3), cutoff=2.0)
+    for c in (0, 17, 59):
+        ref = np.zeros(lat.N)
+        for k, hv in NV.window(lat.shape, c, 0, 2.0, 1.3):
+            ref[k] = hv
+        np.testing.assert_allclose(g.weights(lat, c, 0), ref, rtol=1e-12, atol=0)
+    s = Neighbourhood("step", Schedule("constant", 1.7))
+    w = s.weights(lat, 17, 0)
+    y = lat.coords()
+    assert np.array_equal(w > 0, np.max(np.abs(y - y[17]), axis=1) <= 1)
+    assert len(Lattice((3, 3, 3)).neighbours(6)[13]) == 6 and len(Lattice((3, 3, 3)).neighbours(18)[13]) == 18
+    assert len(Lattice((3, 3, 3)).neighbours(26)[13]) == 26
+    assert Lattice(7).shape == (7, 7, 7) and Lattice((5,)).shape == (5, 1, 1) and Lattice((5,)).dim == 1
+
+
+def test_densities():
+    rng = np.random.default_rng(0)
+    d = make_density(WS, "hotspot", centre=WS.centre, sigma=0.02, weight=0.6)
+    x = d.sample(rng, 20000)
+    assert WS.contains(x).all()
+    near = np.mean(np.linalg.norm(x - np.array(WS.centre), axis=1) < 0.04)
+    assert 0.42 < near < 0.47           # 0.6 * P(chi_3 < 2) = 0.6 * 0.739 plus a uniform share of 0.0025
+    u = make_density(WS).sample(rng, 20000)
+    assert WS.contains(u).all() and np.mean(np.linalg.norm(u - np.array(WS.centre), axis=1) < 0.04) < 0.01
+    # pdf integrates to ~1 over the cube
+    g = WS.origin + WS.edge * rng.random((200000, 3))
+    assert abs(np.mean(d.pdf(g)) * WS.edge ** 3 - 1) < 0.05
