@@ -168,10 +168,10 @@ def hotspot(seed=0):
     c = tuple(np.array(WS.centre) + np.array([0.08, 0.08, -0.08]))
     cs = ", ".join(f"{v:.3f}" for v in c)
     print(f"## hot spot: Gaussian at ({cs}) m, sigma 0.03 m, weight 0.5, n=10, "
-          "int 16 stochastic, 500 steps/neuron; (2.2) sigma 5 -> 0.3 and gamma 0.5 -> 0.002 over T/2")
+          "int 16 stochastic, 500 steps/neuron; (2.2) sigma 5 -> 0.3 and gamma 0.5 -> 1e-4 over T/2")
     dens = make_density(WS, "hotspot", centre=c, sigma=0.03, weight=0.5)
     kw = dict(nb_w=Neighbourhood("gaussian", Schedule("exponential", 5.0, 0.3, steps=T10 // 2)),
-              gamma_w=Schedule("exponential", 0.5, 0.002, steps=T10 // 2))
+              gamma_w=Schedule("exponential", 0.5, 1e-4, steps=T10 // 2))
     rng = np.random.default_rng(11)
     g = rng.normal(c, 0.03, (60_000, 3))
     g = g[WS.contains(g)][:20_000]
@@ -191,12 +191,31 @@ def hotspot(seed=0):
             f"{eu['e_max_mm']:.3f} mm | prototypes within 1 sigma: {near}")
 
 
+def stallcurve(seed=0):
+    print("## stall curve: r_w = r_theta = r_A = 12, n=10, error against steps (protocol set, 20000 random points)")
+    ts = test_points(WS, N10, 20000, 0)
+    curves = {}
+    for rnd in ("nearest", "stochastic"):
+        curves[rnd] = train(WS, LearnConfig(shape=N10, steps=T10, mode="int", rounding=rnd, r_w=12, r_theta=12,
+                                            r_A=12, seed=seed), curve_every=50_000, curve_set=ts).curve
+    lr = Learner(WS, LearnConfig(shape=N10, steps=T10, mode="float", r_w=12, r_theta=12, r_A=12, seed=seed))
+    fl = []
+    for k in range(11):
+        fl.append(evaluate(lr.table(), ts)["e_mean_mm"])
+        lr.run(50_000 if k < 10 else 0)
+    row("steps", "gamma_o(t)", "nearest_mean_mm", "stochastic_mean_mm", "float_stored_at_12_mean_mm")
+    g = LearnConfig(shape=N10, steps=T10).gamma_o
+    for i, c in enumerate(curves["nearest"]):
+        row(c["steps"], f"{float(g.value(c['steps'])[0]):.4f}", f"{c['e_mean_mm']:.4f}",
+            f"{curves['stochastic'][i]['e_mean_mm']:.4f}", f"{fl[i]:.4f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--section", default="all")
     a = ap.parse_args()
     print(f"# load average at start: {os.getloadavg()}")
-    secs = {"targets": targets, "stall": stall, "rules": rules, "quality": quality,
+    secs = {"targets": targets, "stall": stall, "stallcurve": stallcurve, "rules": rules, "quality": quality,
             "magnification": magnification, "hotspot": hotspot}
     for name, fn in secs.items():
         if a.section in ("all", name):

@@ -39,10 +39,10 @@ def _use_exact(table: FixedTable, search: str) -> bool:
 
 def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
     from . import _winner_kernels as WK
-    from .search import int_index
-    idx = int_index(table.w, table.fmt.r_w)
+    from .search import csr_index
+    idx = csr_index(table.w, table.fmt.r_w)
     _, _, _, shifts, tmax = _kernel_args(table, False)
-    WK.lookup_raw_exact(q, table.w, idx.head, idx.nxt, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
+    WK.lookup_raw_exact(q, table.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
                         table.theta, table.A, shifts, tmax, np.int64(table.fmt.r_w), out, status)
 
 

@@ -88,11 +88,11 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     joint = np.empty(len(ts.points))
     if _use_exact(table, search):
         from . import _winner_kernels as WK
-        from .search import int_index
-        idx = int_index(table.w, f.r_w)
+        from .search import csr_index
+        idx = csr_index(table.w, f.r_w)
         _, _, _, shifts, tmax = _kernel_args(table, False)
         WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
-                            f.positions[0].scale, np.int64(f.r_w), table.w, idx.head, idx.nxt,
+                            f.positions[0].scale, np.int64(f.r_w), table.w, idx.ws, idx.order, idx.start,
                             np.int64(idx.shift), *(np.int64(b) for b in idx.B), table.theta, table.A, shifts,
                             tmax, np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                             cart, joint)

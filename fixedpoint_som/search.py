@@ -37,11 +37,15 @@ def buckets_per_axis(N: int, extents) -> tuple:
     return tuple(b if e > 0 else 1 for e in ext)
 
 
-def int_index(w: np.ndarray, r_w: int) -> BucketIndex:
-    """Bucket index for integer prototypes ``w`` (N, 3) of r_w-bit codes."""
+def int_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
+    """Bucket index for integer prototypes ``w`` (N, 3) of r_w-bit codes.
+
+    Bucket edge 2**shift codes with shift chosen so that a uniform spread puts
+    about ``per_bucket`` prototypes in a bucket.
+    """
     N = int(w.shape[0])
-    target = max(1, int(math.ceil(N ** (1.0 / 3.0))))
-    shift = max(0, int(math.floor(math.log2((1 << r_w) / target))))
+    target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
+    shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
     Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
     head = np.empty(Bn ** 3, dtype=np.int64)
     nxt = np.empty(N, dtype=np.int64)
@@ -83,4 +87,37 @@ def winners_float(w: np.ndarray, x: np.ndarray, origin, extent, index: BucketInd
     out = np.empty(len(x), dtype=np.int64)
     WK.winners_float(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(w, dtype=np.float64),
                      idx.head, idx.nxt, idx.origin, idx.S, *(np.int64(b) for b in idx.B), out)
+    return out
+
+
+@dataclass
+class CsrIndex:
+    """Static bucket layout for lookups (see ``_winner_kernels.build_csr``)."""
+
+    ws: np.ndarray
+    order: np.ndarray
+    start: np.ndarray
+    B: tuple
+    shift: int
+
+
+def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> CsrIndex:
+    """Static CSR bucket index of integer prototypes ``w`` (N, 3) for lookups."""
+    N = int(w.shape[0])
+    target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
+    shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
+    Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
+    start = np.empty(Bn ** 3 + 1, dtype=np.int64)
+    order = np.empty(N, dtype=np.int64)
+    ws = np.empty((N, 3), dtype=np.int64)
+    WK.build_csr(w, np.int64(shift), np.int64(Bn), np.int64(Bn), np.int64(Bn), start, order, ws)
+    return CsrIndex(ws, order, start, (Bn, Bn, Bn), shift)
+
+
+def winners_codes_static(w: np.ndarray, r_w: int, xq: np.ndarray) -> np.ndarray:
+    """:func:`winners_codes` through the static CSR layout (the lookup's path)."""
+    idx = csr_index(w, r_w)
+    out = np.empty(len(xq), dtype=np.int64)
+    WK.winners_csr(np.ascontiguousarray(xq, dtype=np.int64), idx.ws, idx.order, idx.start, np.int64(idx.shift),
+                   *(np.int64(b) for b in idx.B), out)
     return out

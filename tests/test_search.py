@@ -5,9 +5,17 @@ from hypothesis import given, settings, strategies as st
 
 from fixedpoint_som import lookup as L
 from fixedpoint_som._lookup_kernels import brute_winner
-from fixedpoint_som.search import int_index, winners_codes, winners_float
+from fixedpoint_som.search import int_index, winners_codes, winners_codes_static, winners_float
 from fixedpoint_som.table import FixedTable, build_table
 from fixedpoint_som.workspace import Workspace
+
+
+def both(w, rw, xq):
+    """Winners by the dynamic (learning) and the static (lookup) layout; they must agree."""
+    a = winners_codes(w, rw, xq)
+    b = winners_codes_static(w, rw, xq)
+    assert np.array_equal(a, b)
+    return a
 
 
 def brute_int(w, xq):
@@ -22,7 +30,7 @@ def test_random_int(rw):
     for N in (2, 7, 100, 1500):
         w = rng.integers(0, 1 << rw, (N, 3))
         xq = rng.integers(0, 1 << rw, (3000, 3))
-        assert np.array_equal(winners_codes(w, rw, xq), brute_int(w, xq))
+        assert np.array_equal(both(w, rw, xq), brute_int(w, xq))
 
 
 def test_ties_int():
@@ -31,7 +39,7 @@ def test_ties_int():
     # all equal prototypes
     w = np.full((50, 3), 77)
     xq = rng.integers(0, 256, (500, 3))
-    assert np.all(winners_codes(w, rw, xq) == 0)
+    assert np.all(both(w, rw, xq) == 0)
     # prototypes symmetric around queries: +-d along each axis, in different buckets
     q = np.array([[128, 128, 128], [64, 200, 31], [0, 0, 0], [255, 255, 255]])
     for d in (1, 5, 40, 100):
@@ -44,13 +52,13 @@ def test_ties_int():
                     ws.append(v)
         w = np.array(ws)[::-1]
         w = np.concatenate([w, w])          # duplicates at higher indices
-        assert np.array_equal(winners_codes(w, rw, q), brute_int(w, q))
+        assert np.array_equal(both(w, rw, q), brute_int(w, q))
     # a dense lattice (many exact ties between bucket-boundary neighbours)
     g = np.stack(np.meshgrid(*[np.arange(0, 256, 16)] * 3, indexing="ij"), -1).reshape(-1, 3)
     xq = np.stack(np.meshgrid(*[np.arange(0, 256, 8)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    assert np.array_equal(winners_codes(g, rw, xq), brute_int(g, xq))
+    assert np.array_equal(both(g, rw, xq), brute_int(g, xq))
     perm = np.random.default_rng(1).permutation(len(g))
-    assert np.array_equal(winners_codes(g[perm], rw, xq), brute_int(g[perm], xq))
+    assert np.array_equal(both(g[perm], rw, xq), brute_int(g[perm], xq))
 
 
 def test_matches_core_brute_kernel():
@@ -58,7 +66,7 @@ def test_matches_core_brute_kernel():
     w = rng.integers(0, 1 << 10, (300, 3)).astype(np.uint16)
     xq = rng.integers(0, 1 << 10, (200, 3))
     core = [brute_winner(np.int64(a), np.int64(b), np.int64(c), w) for a, b, c in xq]
-    assert np.array_equal(winners_codes(w, 10, xq), np.array(core))
+    assert np.array_equal(both(w, 10, xq), np.array(core))
 
 
 @settings(max_examples=40, deadline=None)
@@ -67,7 +75,7 @@ def test_hypothesis_int(N, rw, seed):
     rng = np.random.default_rng(seed)
     w = rng.integers(0, 1 << rw, (N, 3))
     xq = rng.integers(0, 1 << rw, (64, 3))
-    assert np.array_equal(winners_codes(w, rw, xq), brute_int(w, xq))
+    assert np.array_equal(both(w, rw, xq), brute_int(w, xq))
 
 
 def test_float_random_and_ties():
