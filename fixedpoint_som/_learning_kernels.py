@@ -49,7 +49,7 @@ from numba import njit
 
 from ._fxp_kernels import FLOOR, NEAREST, STOCHASTIC, shift_round, splitmix64
 from ._kin_kernels import fk_scalar
-from ._lookup_kernels import output_codes, pos_code
+from ._lookup_kernels import _joint_code, pos_code
 from ._winner_kernels import (bucket_float, bucket_insert, bucket_int, bucket_remove, winner_float,
                               winner_int)
 
@@ -152,6 +152,18 @@ def sensor_code(x, offset, scale, lo, hi):
     return np.int64(t)
 
 
+@njit(cache=True, inline="always")
+def command_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
+    """Theta0 = Theta_c + A_c (x - w_c) with the core lookup's integer arithmetic (``_joint_code``)."""
+    d0 = x0 - w[c, 0]
+    d1 = x1 - w[c, 1]
+    d2 = x2 - w[c, 2]
+    t0, _ = _joint_code(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
+    t1, _ = _joint_code(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
+    t2, _ = _joint_code(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
+    return t0, t1, t2
+
+
 @njit(cache=True)
 def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1, B2, shape, sched,
               nb_in, nb_out, offs, scale, rw, shifts, tmax, amin, amax, th_off, th_scale, geom, rule,
@@ -210,7 +222,7 @@ def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1
                         bucket_remove(q, head, nxt, prv, bof)
                         bucket_insert(q, b, head, nxt, prv, bof)
         # command (4.1) and the robot's move
-        p0, p1, p2, _ = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        p0, p1, p2 = command_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
         fx, fy, fz = fk_scalar(geom, th_off[0] + th_scale[0] * p0, th_off[1] + th_scale[1] * p1,
                                th_off[2] + th_scale[2] * p2)
         f0 = sensor_code(fx, offs[0], scale, slo, shi)

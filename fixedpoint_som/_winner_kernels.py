@@ -382,7 +382,7 @@ def winners_float(x, w, head, nxt, o, S, B0, B1, B2, out):
 
 
 @njit(cache=True, parallel=True)
-def lookup_raw_exact(xq, w, ws, order, start, shift, B0, B1, B2, th, A, shifts, tmax, rw, out, status):
+def lookup_raw_exact(xq, w, ws, order, start, shift, B0, B1, B2, rec, shifts, tmax, rw, out, status):
     """The core's integer lookup (see :mod:`._lookup_kernels`) with the exact bucket winner."""
     hi = (np.int64(1) << rw) - 1
     for m in prange(xq.shape[0]):
@@ -390,7 +390,8 @@ def lookup_raw_exact(xq, w, ws, order, start, shift, B0, B1, B2, th, A, shifts, 
         x1, c1 = clamp_code(xq[m, 1], hi)
         x2, c2 = clamp_code(xq[m, 2], hi)
         c = winner_csr(x0, x1, x2, ws, order, start, shift, B0, B1, B2)
-        t0, t1, t2, sat = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        t0, t1, t2, sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
+                                       rec, c, shifts, tmax)
         out[m, 0] = t0
         out[m, 1] = t1
         out[m, 2] = t2
@@ -398,7 +399,7 @@ def lookup_raw_exact(xq, w, ws, order, start, shift, B0, B1, B2, th, A, shifts, 
 
 
 @njit(cache=True, parallel=True)
-def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ws, order, start, shift, B0, B1, B2, th, A, shifts,
+def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ws, order, start, shift, B0, B1, B2, rec, shifts,
                      tmax, th_off, th_scale, cart_err, joint_err):
     """The core's ``eval_fixed`` with the exact bucket winner."""
     hi = float((np.int64(1) << rw) - 1)
@@ -407,7 +408,8 @@ def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ws, order, start, shi
         x1, _ = pos_code(x[m, 1], offs[1], scale, hi)
         x2, _ = pos_code(x[m, 2], offs[2], scale, hi)
         c = winner_csr(x0, x1, x2, ws, order, start, shift, B0, B1, B2)
-        q0, q1, q2, _ = output_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
+        q0, q1, q2, _ = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
+                                     rec, c, shifts, tmax)
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
         t2 = th_off[2] + th_scale[2] * q2

@@ -34,25 +34,29 @@ def _use_exact(table: FixedTable, search: str) -> bool:
     The exact bucket search (:mod:`fixedpoint_som.search`) returns the same
     winner as brute force, ties to the lowest index.
     """
-    return search == "exact" or (search == "auto" and not table.grid)
+    if search == "exact" and table.fmt.r_w > 30:
+        raise ValueError("search='exact' compares squared code distances in int64 and needs r_w <= 30; "
+                         "use search='brute'")
+    return (search == "exact" or (search == "auto" and not table.grid)) and table.fmt.r_w <= 30
 
 
 def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
     from . import _winner_kernels as WK
     from .search import csr_index
     idx = csr_index(table.w, table.fmt.r_w)
-    _, _, _, shifts, tmax = _kernel_args(table, False)
+    _, _, _, _, shifts, tmax = _kernel_args(table, False)
     WK.lookup_raw_exact(q, table.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
-                        table.theta, table.A, shifts, tmax, np.int64(table.fmt.r_w), out, status)
+                        table.records, shifts, tmax, np.int64(table.fmt.r_w), out, status)
 
 
 def _kernel_args(table: FixedTable, grid: bool):
     f = table.fmt
     empty = np.zeros(1, dtype=np.int64)
     W0, W1, W2 = table.axes if grid else (empty, empty, empty)
+    recip = np.array([(len(W) << 32) // ((1 << f.r_w) - 1) for W in (W0, W1, W2)], dtype=np.int64)
     shifts = np.array(f.gain_shift, dtype=np.int64)
     tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
-    return W0, W1, W2, shifts, tmax
+    return W0, W1, W2, recip, shifts, tmax
 
 
 def encode_positions(table: FixedTable, x) -> tuple[np.ndarray, np.ndarray]:
@@ -103,10 +107,10 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
         _lookup_raw_exact(table, q, out, status)
         return out, status
     grid = _search(table, search)
-    W0, W1, W2, shifts, tmax = _kernel_args(table, grid)
+    W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
     out = np.empty(q.shape, dtype=np.int64)
     status = np.empty(q.shape[0], dtype=np.uint8)
-    LK.lookup_raw(q, grid, W0, W1, W2, table.w, table.theta, table.A, shifts, tmax,
+    LK.lookup_raw(q, grid, W0, W1, W2, recip, table.w, table.records, shifts, tmax,
                   np.int64(table.fmt.r_w), out, status)
     return out, status
 

@@ -65,7 +65,7 @@ def test_matches_core_brute_kernel():
     rng = np.random.default_rng(3)
     w = rng.integers(0, 1 << 10, (300, 3)).astype(np.uint16)
     xq = rng.integers(0, 1 << 10, (200, 3))
-    core = [brute_winner(np.int64(a), np.int64(b), np.int64(c), w) for a, b, c in xq]
+    core = [brute_winner(np.int64(a), np.int64(b), np.int64(c), w, False) for a, b, c in xq]
     assert np.array_equal(both(w, 10, xq), np.array(core))
 
 
