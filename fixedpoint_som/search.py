@@ -43,6 +43,7 @@ def int_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     Bucket edge 2**shift codes with shift chosen so that a uniform spread puts
     about ``per_bucket`` prototypes in a bucket.
     """
+    w = np.ascontiguousarray(w)
     N = int(w.shape[0])
     target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
     shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
@@ -74,6 +75,7 @@ def float_index(w: np.ndarray, origin, extent) -> BucketIndex:
 
 def winners_codes(w: np.ndarray, r_w: int, xq: np.ndarray, index: BucketIndex | None = None) -> np.ndarray:
     """Exact winners (M,) of integer queries ``xq`` (M, 3) among prototypes ``w`` (ties: lowest index)."""
+    w = np.ascontiguousarray(w)
     idx = index or int_index(w, r_w)
     out = np.empty(len(xq), dtype=np.int64)
     WK.winners_int(np.ascontiguousarray(xq, dtype=np.int64), w, idx.head, idx.nxt, np.int64(idx.shift),
@@ -103,6 +105,7 @@ class CsrIndex:
 
 def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> CsrIndex:
     """Static CSR bucket index of integer prototypes ``w`` (N, 3) for lookups."""
+    w = np.ascontiguousarray(w)
     N = int(w.shape[0])
     target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
     shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))

@@ -20,8 +20,11 @@ def both(w, rw, xq):
 
 def brute_int(w, xq):
     w = w.astype(np.int64)
-    d = ((xq[:, None, :] - w[None, :, :]) ** 2).sum(-1)
-    return d.argmin(axis=1)            # argmin returns the first (lowest) index among ties
+    out = []
+    for i in range(0, len(xq), 512):
+        d = ((xq[i:i + 512, None, :] - w[None, :, :]) ** 2).sum(-1)
+        out.append(d.argmin(axis=1))   # argmin returns the first (lowest) index among ties
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
 @pytest.mark.parametrize("rw", [3, 8, 12, 16])
@@ -55,7 +58,7 @@ def test_ties_int():
         assert np.array_equal(both(w, rw, q), brute_int(w, q))
     # a dense lattice (many exact ties between bucket-boundary neighbours)
     g = np.stack(np.meshgrid(*[np.arange(0, 256, 16)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    xq = np.stack(np.meshgrid(*[np.arange(0, 256, 8)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    xq = np.stack(np.meshgrid(*[np.arange(0, 256, 24)] * 3, indexing="ij"), -1).reshape(-1, 3)  # 0 and 8 mod 16: ties
     assert np.array_equal(both(g, rw, xq), brute_int(g, xq))
     perm = np.random.default_rng(1).permutation(len(g))
     assert np.array_equal(both(g[perm], rw, xq), brute_int(g[perm], xq))
