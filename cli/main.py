@@ -361,6 +361,9 @@ from . import reproduce_commands  # noqa: E402,F401  (registers `reproduce`)
 
 # -- entry point ------------------------------------------------------------------------
 
+from . import learning_commands  # noqa: E402,F401
+
+
 def main(argv=None):
     """Run the CLI; every error becomes one line on stderr and exit status 2."""
     try:
