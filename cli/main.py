@@ -168,8 +168,8 @@ def _load(path):
 @cli.command()
 @click.argument("table_file", metavar="TABLE")
 @protocol_options
-@click.option("--search", type=click.Choice(["auto", "grid", "brute"]), default="auto", show_default=True,
-              help="Winner search: direct index on a lattice, or brute-force nearest prototype.")
+@click.option("--search", type=click.Choice(["auto", "grid", "exact", "brute"]), default="auto", show_default=True,
+              help="Winner search: direct index on a lattice, exact bucket search, or brute force.")
 @output_options
 def evaluate(table_file, n_random, seed, search, fmt, out):
     """Measure a table's positioning error under the protocol (README)."""
@@ -229,7 +229,7 @@ def _read_text(path):
 @click.argument("table_file", metavar="TABLE")
 @click.argument("points", required=False, metavar="[POINTS]")
 @click.option("--raw", is_flag=True, help="Inputs and outputs are raw integer codes of the table's formats.")
-@click.option("--search", type=click.Choice(["auto", "grid", "brute"]), default="auto", show_default=True)
+@click.option("--search", type=click.Choice(["auto", "grid", "exact", "brute"]), default="auto", show_default=True)
 @output_options
 def lookup(table_file, points, raw, search, fmt, out):
     """Joint angles for wrist positions x,y,z (m) read as CSV from POINTS or stdin."""
@@ -357,11 +357,10 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
 
 from . import optimize_commands  # noqa: E402,F401  (registers `optimize`)
 from . import reproduce_commands  # noqa: E402,F401  (registers `reproduce`)
+from . import learning_commands  # noqa: E402,F401  (registers `train`, `magnification`)
 
 
 # -- entry point ------------------------------------------------------------------------
-
-from . import learning_commands  # noqa: E402,F401
 
 
 def main(argv=None):
@@ -389,4 +388,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    # ``python -m cli.main``: run the imported module's entry point, so that the command
+    # modules (which register on ``cli.main.cli``) are on the group that runs
+    from cli.main import main as _main
+    _main()
