@@ -257,13 +257,81 @@ def section_optimum(ctx: Context) -> str:
             f"extrapolation (the dots are measured).\n")
 
 
+def section_unfolding(ctx: Context) -> str:
+    """Fig. 2a: a 2-D Kohonen map unfolding on uniform 2-D inputs, snapshots 0 ... 100 000."""
+    from .lattice import Lattice, Neighbourhood, Schedule
+    from .learning import kohonen
+    plt = _plt()
+    side = 10
+    lat = Lattice((side, side, 1))
+    T = 100_000
+    marks = [0, 100, 1_000, 10_000, T]
+    gamma = Schedule("harmonic", 0.5, tau=T / 100)
+    nb = Neighbourhood("gaussian", Schedule("exponential", side / 2, 0.5, steps=T), 3.0)
+    w0 = np.random.default_rng([ctx.seed, 2]).random((lat.N, 2))
+    fig, axes = plt.subplots(1, len(marks), figsize=(3 * len(marks), 3.2))
+    for ax, t in zip(axes, marks):
+        rng = np.random.default_rng([ctx.seed, 1])      # the same input stream for every snapshot
+        w = w0.copy() if t == 0 else kohonen(lambda m: rng.random((m, 2)), lat, t, gamma, nb, w0,
+                                              [0.0, 0.0], [1.0, 1.0])
+        g = w.reshape(side, side, 2)
+        for i in range(side):
+            ax.plot(g[i, :, 0], g[i, :, 1], "k-", lw=0.7)
+            ax.plot(g[:, i, 0], g[:, i, 1], "k-", lw=0.7)
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(f"{t}")
+    fig.suptitle("Fig. 2a: a 10 x 10 map learning uniform 2-D inputs (iterations)")
+    f = ctx.save_png(fig, "fig2a_unfolding.png")
+    ctx.tick()
+    return ("## Fig. 2a — learning a 2-D topographic map\n\n"
+            f"![]({f})\n\n10 × 10 lattice, random initial prototypes, (2.1)/(2.2) with γ(t) = 0.5/(1 + t/1000) "
+            "(satisfies 2.3) and a Gaussian neighbourhood σ: 5 → 0.5 over 100 000 steps (Ritter–Schulten), "
+            "seeded. As in the paper, the random start unfolds into an ordered grid.\n")
+
+
+def section_learning(ctx: Context) -> str:
+    """The learned table against the converged one, float and integer; the 1-D magnification exponent."""
+    from .learning import LearnConfig, magnification_1d, train
+    from .measure import evaluate, test_points
+    from .table import build_converged
+    n = 6 if ctx.quick else 10
+    spn = 150 if ctx.quick else 500                     # steps per neuron
+    ts = test_points(ctx.ws, n, ctx.n_random, ctx.seed)
+    conv = evaluate(build_converged(ctx.ws, n), ts)["e_la_mean_mm"]
+    rows = []
+    for mode, rounding in (("float", "stochastic"), ("int", "stochastic"), ("int", "nearest")):
+        cfg = LearnConfig(shape=(n, n, n), steps=spn * n ** 3, mode=mode, rounding=rounding, seed=ctx.seed)
+        res = train(ctx.ws, cfg)
+        st = evaluate(res.table, ts)
+        rows.append({"mode": mode + (f" 16-bit {rounding}" if mode == "int" else ""),
+                     "steps per neuron": spn, "mean error (mm)": st["e_mean_mm"], "max error (mm)": st["e_max_mm"],
+                     "vs converged mean": st["e_mean_mm"] / conv, "paper": NOT_IN_PAPER})
+        ctx.tick()
+    mag = magnification_1d(n=50 if ctx.quick else 100, steps=100_000 if ctx.quick else 500_000,
+                           seeds=(0, 1, 2) if ctx.quick else (0, 1, 2, 3, 4))
+    ctx.data["magnification"] = mag
+    ctx.tick()
+    return ("## Learning the map with the robot in the loop (2.2, 2.4)\n\n"
+            f"n = {n} ({n ** 3} neurons), uniform density, two-step rule (the default; the paper's (4.2) as "
+            f"written does not learn A from a non-analytic start — README), the table stored at 16/16/16 bits; "
+            f"the converged table's mean error on the same points is {conv:.4f} mm.\n\n" + md_table(rows) +
+            f"\nMagnification exponent of a 1-D chain (interior units, density 1 + 3x, step neighbourhood of "
+            f"radius 1, {len(mag['seeds'])} seeds × {mag['steps']} steps): α = {mag['alpha']:.3f} ± "
+            f"{mag['alpha_se']:.3f}; Ritter and Schulten (cited in §3): 2/3.\n")
+
+
 SECTIONS = [("Table 5a", section_storage), ("Fig. 4b", section_path), ("e^LA fit", section_fit_la),
-            ("error model", section_model), ("Figs. 5b/5c", section_optimum)]
+            ("error model", section_model), ("Figs. 5b/5c", section_optimum),
+            ("Fig. 2a", section_unfolding), ("learning", section_learning)]
 
 
 def ticks(quick: bool) -> int:
     """Progress steps of a run (for the progress bar)."""
-    return 1 + 3 + 1 + 2 + (3 if quick else 6)
+    return 1 + 3 + 1 + 2 + (3 if quick else 6) + 1 + 4
 
 
 def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
