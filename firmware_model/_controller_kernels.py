@@ -82,14 +82,21 @@ def axis_code(P, iw, a, k):
 def axis_winner(P, iw, a, q):
     n = P[N0 + a]
     k = (q * n) >> P[RW]
-    if k > 0 and 2 * q <= axis_code(P, iw, a, k - 1) + axis_code(P, iw, a, k):
+    q2 = 2 * q
+    wk = axis_code(P, iw, a, k)
+    while k > 0:
+        wn = axis_code(P, iw, a, k - 1)
+        if not q2 <= wn + wk:
+            break
         k -= 1
-        while k > 0 and 2 * q <= axis_code(P, iw, a, k - 1) + axis_code(P, iw, a, k):
-            k -= 1
-    else:
-        while k < n - 1 and 2 * q > axis_code(P, iw, a, k) + axis_code(P, iw, a, k + 1):
-            k += 1
-    return k
+        wk = wn
+    while k < n - 1:
+        wn = axis_code(P, iw, a, k + 1)
+        if not q2 > wn + wk:
+            break
+        k += 1
+        wk = wn
+    return k, wk
 
 
 @njit(cache=True)
@@ -120,10 +127,8 @@ def joint(P, it, ia, c, i, d0, d1, d2):
     else:
         delta = acc * (np.int64(1) << (-s))
     t = read_theta(P, it, c, i) + delta
-    if t < 0:
-        return np.int64(0), 2
-    if t > P[TMAX]:
-        return P[TMAX], 2
+    if t < 0 or t > P[TMAX]:                 # C: (uintN_t)t > TMAX
+        return (np.int64(0) if t < 0 else P[TMAX]), 2
     return t, 0
 
 
@@ -135,24 +140,25 @@ def lookup_batch(P, iw, it, ia, x, out, status):
         st = 0
         q = np.zeros(3, dtype=np.int64)
         for a in range(3):
-            v = x[m, a]
-            if v < 0:
-                v = 0
-                st |= 1
-            elif v > xmax:
-                v = xmax
-                st |= 1
-            q[a] = v
+            q[a] = x[m, a] & 0xFFFFFFFF      # C: (uint32_t)x_raw[a]
+        if (q[0] | q[1] | q[2]) > xmax:      # X = 2^r_w - 1
+            st = 1
+            for a in range(3):
+                v = x[m, a]
+                q[a] = 0 if v < 0 else (xmax if v > xmax else v)
         if P[GRID] == 1:
-            i = axis_winner(P, iw, 0, q[0])
-            j = axis_winner(P, iw, 1, q[1])
-            k = axis_winner(P, iw, 2, q[2])
+            i, w0 = axis_winner(P, iw, 0, q[0])
+            j, w1 = axis_winner(P, iw, 1, q[1])
+            k, w2 = axis_winner(P, iw, 2, q[2])
             c = (i * P[N1] + j) * P[N2] + k
         else:
             c = exact_winner(P, iw, q[0], q[1], q[2])
-        d0 = q[0] - read_w(P, iw, c, 0)
-        d1 = q[1] - read_w(P, iw, c, 1)
-        d2 = q[2] - read_w(P, iw, c, 2)
+            w0 = read_w(P, iw, c, 0)
+            w1 = read_w(P, iw, c, 1)
+            w2 = read_w(P, iw, c, 2)
+        d0 = q[0] - w0
+        d1 = q[1] - w1
+        d2 = q[2] - w2
         for i in range(3):
             t, f = joint(P, it, ia, c, i, d0, d1, d2)
             out[m, i] = t

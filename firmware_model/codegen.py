@@ -304,12 +304,9 @@ class Export:
         L += ["", "/* ---- field readers (firmware_model.controller: get_bits, read_w, read_theta, read_A) ---- */"]
         L += self._readers()
         X = (1 << f.r_w) - 1
-        L += ["", "/* ---- inputs: clamp to the code range (status bit 0) ---- */",
-              "static uint32_t clamp_pos(int32_t v, int *st)", "{",
-              f"    if (v < 0) {{ *st |= {N}_STATUS_CLAMPED; return 0u; }}"]
-        if f.r_w < 31:
-            L.append(f"    if (v > {X}) {{ *st |= {N}_STATUS_CLAMPED; return {X}u; }}")
-        L += ["    return (uint32_t)v;", "}", ""]
+        L += ["", "/* ---- inputs: clamp to the code range 0 .. X = 2^r_w - 1 (status bit 0) ---- */",
+              "static uint32_t clamp_pos(int32_t v)",
+              f"{{ return v < 0 ? 0u : ((uint32_t)v > {X}u ? {X}u : (uint32_t)v); }}", ""]
         if plan.grid:
             strides = (t.shape[1] * t.shape[2], t.shape[2], 1)
             L += ["/* ---- winner, grid search: direct index, then walk to the nearest axis code.",
@@ -321,15 +318,19 @@ class Export:
                     start = f"(q * {na}u) >> {f.r_w}"
                 else:
                     start = f"(uint32_t)(((uint64_t)q * {na}u) >> {f.r_w})"
-                L += [f"static uint32_t axis{a}(uint32_t q)", "{",
+                L += [f"static uint32_t axis{a}(uint32_t q, uint32_t *wq)", "{",
                       f"    uint32_t k = {start};   /* <= n - 1 */",
                       "    uint32_t q2 = 2u * q;",
-                      f"    if (k > 0u && q2 <= rd_w((k - 1u) * {st}u, {a}u) + rd_w(k * {st}u, {a}u)) {{",
-                      "        k--;",
-                      f"        while (k > 0u && q2 <= rd_w((k - 1u) * {st}u, {a}u) + rd_w(k * {st}u, {a}u)) k--;",
+                      f"    uint32_t wk = rd_w(k * {st}u, {a}u), wn;",
+                      "    /* q < W[k]: down while the lower code is no farther; else up while the upper one is",
+                      "     * nearer (q >= W[k] never steps down, q < W[k] never up) */",
+                      "    if (q < wk) {",
+                      f"        while (k > 0u && q2 <= (wn = rd_w((k - 1u) * {st}u, {a}u)) + wk) {{ k--; wk = wn; }}",
                       "    } else {",
-                      f"        while (k < {na - 1}u && q2 > rd_w(k * {st}u, {a}u) + rd_w((k + 1u) * {st}u, {a}u)) k++;",
-                      "    }", "    return k;", "}"]
+                      f"        while (k < {na - 1}u && q2 > (wn = rd_w((k + 1u) * {st}u, {a}u)) + wk) {{ k++; wk = wn; }}",
+                      "    }",
+                      "    *wq = wk;   /* the winner's prototype coordinate w_c,a */",
+                      "    return k;", "}"]
         else:
             DT = f"uint{plan.dist_bits}_t"
             L += ["/* ---- winner, exact search: nearest prototype, ties to the lowest index ---- */",
@@ -352,33 +353,47 @@ class Export:
             AT = f"int{row.bits}_t"
             UT = f"uint{row.bits}_t"
             L += [f"static int32_t joint{i}(uint32_t c, int32_t d0, int32_t d1, int32_t d2, int *st)", "{",
-                  f"    /* |acc| <= {row.acc_bound}; delta in [{row.delta_lo}, {row.delta_hi}] */",
-                  f"    {AT} acc = ({AT})rd_a(c, {i}u, 0u) * d0 + ({AT})rd_a(c, {i}u, 1u) * d1"
-                  f" + ({AT})rd_a(c, {i}u, 2u) * d2;"]
+                  f"    /* |acc| <= {row.acc_bound}; delta in [{row.delta_lo}, {row.delta_hi}] */"]
             if row.shift > 0:
                 lit = f"{row.half_bias}u" if row.bits == 32 else f"UINT64_C({row.half_bias})"
-                L.append(f"    {AT} delta = ({AT})((({UT})acc + {lit}) >> {row.shift}) - {row.bias_q};")
-            elif row.shift == 0:
-                L.append(f"    {AT} delta = acc;")
+                L += [f"    /* u = acc + H, summed modulo 2^{row.bits} in unsigned arithmetic: its true value is in",
+                      f"     * [{row.half_bias - row.acc_bound}, {row.half_bias + row.acc_bound}], so nothing wraps */",
+                      f"    {UT} u = {lit} + ({UT})rd_a(c, {i}u, 0u) * ({UT})d0 + ({UT})rd_a(c, {i}u, 1u) * ({UT})d1"
+                      f" + ({UT})rd_a(c, {i}u, 2u) * ({UT})d2;",
+                      f"    {AT} delta = ({AT})(u >> {row.shift}) - {row.bias_q};"]
             else:
+                L.append(f"    {AT} acc = ({AT})rd_a(c, {i}u, 0u) * d0 + ({AT})rd_a(c, {i}u, 1u) * d1"
+                         f" + ({AT})rd_a(c, {i}u, 2u) * d2;")
+            if row.shift == 0:
+                L.append(f"    {AT} delta = acc;")
+            elif row.shift < 0:
                 L.append(f"    {AT} delta = acc * {1 << -row.shift};")
             L.append(f"    {AT} t = ({AT})rd_th(c, {i}u) + delta;")
-            if row.t_lo < 0:
-                L.append(f"    if (t < 0) {{ *st |= {N}_STATUS_SATURATED; return 0; }}")
-            if row.t_hi > T:
-                L.append(f"    if (t > {T}) {{ *st |= {N}_STATUS_SATURATED; return {T}; }}")
+            if row.t_lo < 0 or row.t_hi > T:
+                L += [f"    if (({UT})t > {T}u) {{   /* t < 0 or t > THETA_CODE_MAX */",
+                      f"        *st |= {N}_STATUS_SATURATED;",
+                      f"        return t < 0 ? 0 : {T};", "    }"]
             L += ["    return (int32_t)t;", "}"]
         L += ["", "/* ---- the lookup (firmware_model.controller.lookup_one) ---- */",
               f"int {n}_lookup(const int32_t x_raw[3], int32_t theta_raw[3])", "{",
-              "    int st = 0;", "    uint32_t q0 = clamp_pos(x_raw[0], &st);",
-              "    uint32_t q1 = clamp_pos(x_raw[1], &st);", "    uint32_t q2 = clamp_pos(x_raw[2], &st);"]
+              "    int st = 0;",
+              "    uint32_t q0 = (uint32_t)x_raw[0], q1 = (uint32_t)x_raw[1], q2 = (uint32_t)x_raw[2];",
+              "    /* X = 2^r_w - 1, so (q0 | q1 | q2) > X iff some q > X; a negative x_raw converts to",
+              "     * a value >= 2^31 > X.  One test on the common path. */",
+              f"    if ((q0 | q1 | q2) > {X}u) {{",
+              f"        st = {N}_STATUS_CLAMPED;",
+              "        q0 = clamp_pos(x_raw[0]); q1 = clamp_pos(x_raw[1]); q2 = clamp_pos(x_raw[2]);",
+              "    }"]
+        L.append("    uint32_t w0, w1, w2;")
         if plan.grid:
-            L.append(f"    uint32_t c = (axis0(q0) * {t.shape[1]}u + axis1(q1)) * {t.shape[2]}u + axis2(q2);")
+            L.append(f"    uint32_t c = (axis0(q0, &w0) * {t.shape[1]}u + axis1(q1, &w1)) * {t.shape[2]}u"
+                     f" + axis2(q2, &w2);")
         else:
-            L.append("    uint32_t c = exact_winner(q0, q1, q2);")
-        L += ["    int32_t d0 = (int32_t)q0 - (int32_t)rd_w(c, 0u);   /* |d| <= %d */" % plan.max_d,
-              "    int32_t d1 = (int32_t)q1 - (int32_t)rd_w(c, 1u);",
-              "    int32_t d2 = (int32_t)q2 - (int32_t)rd_w(c, 2u);",
+            L += ["    uint32_t c = exact_winner(q0, q1, q2);",
+                  "    w0 = rd_w(c, 0u); w1 = rd_w(c, 1u); w2 = rd_w(c, 2u);"]
+        L += ["    int32_t d0 = (int32_t)q0 - (int32_t)w0;   /* |d| <= %d */" % plan.max_d,
+              "    int32_t d1 = (int32_t)q1 - (int32_t)w1;",
+              "    int32_t d2 = (int32_t)q2 - (int32_t)w2;",
               "    theta_raw[0] = joint0(c, d0, d1, d2, &st);",
               "    theta_raw[1] = joint1(c, d0, d1, d2, &st);",
               "    theta_raw[2] = joint2(c, d0, d1, d2, &st);",

@@ -23,6 +23,13 @@ with two rewrites that are exact identities, so the result is bit-identical:
 * the nearest-code walk compares ``|q - W[k-1]| <= |q - W[k]|``; since
   W[k-1] < W[k] this is ``2 q <= W[k-1] + W[k]`` (and ``<`` for the upward
   step becomes ``2 q > W[k] + W[k+1]``), computed in uint32 (2 X < 2**32);
+  the upward walk is not skipped after a downward move (the core skips it):
+  its first test is then false by the last downward test, so nothing changes;
+  the walk keeps W[k], which on a product lattice is the winner's w_c,a, so
+  d_a = q_a - W_a[k] needs no second read;
+* clamping tests ``(q0 | q1 | q2) > X`` on the inputs converted to uint32
+  (X = 2**r_w - 1 is all ones, and a negative value converts to >= 2**31 > X),
+  saturation ``(uintN_t)t > T``: one comparison each on the common path;
 * the grid start ``(q n) >> r_w`` is at most n - 1 for q <= 2**r_w - 1, so
   the core's clamp of k is never active and is left out;
 * round half up ``floor((acc + 2**(s-1)) / 2**s)`` is computed as
@@ -184,17 +191,18 @@ def axis_code(ctl, a, k):
 
 
 def axis_winner(ctl, a, q):
+    """C: ``static uint32_t axisA(uint32_t q, uint32_t *wq)``: (k, W_a[k])."""
     n = ctl.shape[a]
     k = _chk(q * n, ctl.plan.start_bits[a], False, "q*n") >> ctl.layout.r_w
-    if k > 0 and _chk(2 * q, 32, False, "2q") <= _chk(axis_code(ctl, a, k - 1) + axis_code(ctl, a, k), 32,
-                                                      False, "W+W"):
+    q2 = _chk(2 * q, 32, False, "2q")
+    wk = axis_code(ctl, a, k)
+    while k > 0 and q2 <= _chk((wn := axis_code(ctl, a, k - 1)) + wk, 32, False, "W+W"):
         k -= 1
-        while k > 0 and 2 * q <= axis_code(ctl, a, k - 1) + axis_code(ctl, a, k):
-            k -= 1
-    else:
-        while k < n - 1 and 2 * q > axis_code(ctl, a, k) + axis_code(ctl, a, k + 1):
-            k += 1
-    return k
+        wk = wn
+    while k < n - 1 and q2 > _chk((wn := axis_code(ctl, a, k + 1)) + wk, 32, False, "W+W"):
+        k += 1
+        wk = wn
+    return k, wk
 
 
 def exact_winner(ctl, q0, q1, q2):
@@ -226,10 +234,8 @@ def joint(ctl, c, i, d0, d1, d2):
         delta = acc * (1 << -row.shift)
     t = _chk(read_theta(ctl, c, i) + _chk(delta, b, True, "delta"), b, True, "t")
     tmax = (1 << ctl.layout.r_theta) - 1
-    if t < 0:
-        return 0, STATUS_SATURATED
-    if t > tmax:
-        return tmax, STATUS_SATURATED
+    if (t & ((1 << b) - 1)) > tmax:              # C: (uintN_t)t > TMAX
+        return (0 if t < 0 else tmax), STATUS_SATURATED
     return t, 0
 
 
@@ -237,22 +243,17 @@ def lookup_one(ctl: Controller, x_raw: list) -> tuple[list, int]:
     """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[3])``."""
     xmax = (1 << ctl.layout.r_w) - 1
     st = 0
-    q = []
-    for v in x_raw:
-        _chk(v, 32, True, "x_raw")
-        if v < 0:
-            v = 0
-            st |= STATUS_CLAMPED
-        elif v > xmax:
-            v = xmax
-            st |= STATUS_CLAMPED
-        q.append(v)
+    q = [_chk(v, 32, True, "x_raw") & 0xFFFFFFFF for v in x_raw]     # C: (uint32_t)x_raw[a]
+    if (q[0] | q[1] | q[2]) > xmax:                # X = 2^r_w - 1: some q > X (negative: >= 2^31)
+        st = STATUS_CLAMPED
+        q = [0 if v < 0 else (xmax if v > xmax else v) for v in x_raw]   # clamp_pos
     if ctl.plan.grid:
-        i, j, k = (axis_winner(ctl, a, q[a]) for a in range(3))
+        (i, w0), (j, w1), (k, w2) = (axis_winner(ctl, a, q[a]) for a in range(3))
         c = (i * ctl.shape[1] + j) * ctl.shape[2] + k
     else:
         c = exact_winner(ctl, *q)
-    d = [_chk(q[a] - read_w(ctl, c, a), 32, True, "d") for a in range(3)]
+        w0, w1, w2 = (read_w(ctl, c, a) for a in range(3))
+    d = [_chk(q[a] - w, 32, True, "d") for a, w in enumerate((w0, w1, w2))]
     theta = []
     for i in range(3):
         t, f = joint(ctl, c, i, *d)
