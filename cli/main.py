@@ -239,8 +239,12 @@ def lookup(table_file, points, raw, search, fmt, out):
 @click.option("--rA", "ra_range", default="12:16:4", show_default=True, help="r_A range.")
 @workspace_options
 @protocol_options
+@click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default=None,
+              help="Also give the flash image bytes in this memory layout (column image_bytes).")
+@click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True,
+              help="Word size for --layout bitpacked/words.")
 @output_options
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out):
+def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, fmt, out):
     """Measure e_max next to the storage (5.1) for every configuration of a grid."""
     from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, run_sweep
     cfgs = configurations(parse_range(n_range, "--n"), parse_range(rw_range, "--rw"),
@@ -248,8 +252,12 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out):
     rows = []
     with _progress(len(cfgs), "sweep") as bar:
         for row in run_sweep(ws, cfgs, n_random, seed, progress=bar.update):
+            if layout:  # firmware_model.memory: exact image size next to (5.1)
+                from firmware_model.memory import layout_bytes
+                row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
+                                                  int(word_bits))
             rows.append(row)
-    emit(render(rows, fmt, ROW_FIELDS), out)
+    emit(render(rows, fmt, ROW_FIELDS + (("image_bytes",) if layout else ())), out)
 
 
 @cli.command()
@@ -326,6 +334,8 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
 
 
 # -- entry point ------------------------------------------------------------------------
+
+from . import firmware_commands  # noqa: E402,F401
 
 def main(argv=None):
     """Run the CLI; every error becomes one line on stderr and exit status 2."""
