@@ -23,7 +23,7 @@ NPARAM = 47
 BITPACKED, WORDS, NATIVE = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def get_bits(img, bit, r, W):
     """r-bit field starting at bit ``bit`` of the bit stream of W-bit words ``img``."""
     idx = bit // W
@@ -37,7 +37,7 @@ def get_bits(img, bit, r, W):
     return v & ((np.int64(1) << r) - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def get_field(P, img, kind, j, c, k):
     """Field j of array ``kind`` (0 w, 1 theta, 2 A) = field k of neuron c, as a bit pattern."""
     lay = P[LAYOUT]
@@ -50,17 +50,17 @@ def get_field(P, img, kind, j, c, k):
     return img[j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def read_w(P, iw, c, a):
     return get_field(P, iw, 0, 3 * c + a, c, a)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def read_theta(P, it, c, i):
     return get_field(P, it, 1, 3 * c + i, c, 3 + i)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def read_A(P, ia, c, i, j):
     v = get_field(P, ia, 2, 9 * c + 3 * i + j, c, 6 + 3 * i + j)
     if P[LAYOUT] == NATIVE:
@@ -69,7 +69,7 @@ def read_A(P, ia, c, i, j):
     return (v ^ s) - s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def axis_code(P, iw, a, k):
     if a == 0:
         return read_w(P, iw, k * P[N1] * P[N2], 0)

@@ -156,14 +156,17 @@ def get_bits(img: list, bit: int, r: int, W: int) -> int:
     return v & ((1 << r) - 1)
 
 
+_PREFIX: dict = {}
+
+
 def _field(ctl: Controller, kind: str, j: int, c: int, k: int) -> int:
     lay = ctl.layout
     r = {"w": lay.r_w, "theta": lay.r_theta, "A": lay.r_A}[kind]
     sec = lay.section(kind)
     img = ctl._lists[sec.name]
     if lay.name == "bitpacked":
-        return get_bits(img, _chk(c * lay.bits_per_neuron + lay.field_prefix()[k], 32, False, "bit"), r,
-                        lay.word_bits)
+        prefix = _PREFIX.setdefault(lay, lay.field_prefix())
+        return get_bits(img, _chk(c * lay.bits_per_neuron + prefix[k], 32, False, "bit"), r, lay.word_bits)
     if lay.name == "words":
         return (img[j // sec.per_word] >> ((j % sec.per_word) * r)) & ((1 << r) - 1)
     return img[j]

@@ -55,6 +55,8 @@ def input_vectors(table, total: int = 100_000, seed: int = 0, max_grid: int = 60
     # out of range on each side of each axis, near and far
     for a in range(3):
         for lo, hi in ((I32_MIN, -1), (X + 1, I32_MAX)):
+            if lo > hi:                              # r_w = 31: nothing above X in int32
+                continue
             f = rng.integers(0, X + 1, size=(500, 3))
             near = rng.integers(1, 64, size=250)
             f[:250, a] = -near if hi < 0 else X + near
