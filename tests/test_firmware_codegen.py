@@ -28,7 +28,8 @@ def test_deterministic_and_integer_only(layout, W, search):
         assert not re.search(r"20\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", text)      # no timestamps
     code = _strip_comments(a["arm.c"])
     assert not re.search(r"\b(float|double|malloc|free|math\.h|sqrt|sin|cos)\b", code)
-    assert not re.search(r"\d\.\d|\d[eE][-+]?\d", code)                  # no floating literals
+    nohex = re.sub(r"0x[0-9A-Fa-f]+u?", "0", code)
+    assert not re.search(r"\d\.\d|\d[eE][-+]?\d", nohex)                 # no floating literals
     # every file-scope object is static const (no writable globals)
     for m in re.finditer(r"^(static\s+)?(const\s+)?\w+_t\s+\w+\s*\[", code, flags=re.M):
         assert m.group(1) and m.group(2), m.group(0)

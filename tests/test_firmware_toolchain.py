@@ -22,7 +22,7 @@ CONFIGS = [
     ("gnat", ("wild", (13, 11, 17)), "native", 32, "grid"),
     ("gw64", ("wild", (20, 20, 24)), "words", 32, "grid"),
     ("xbp8", ("wild", (13, 11, 17)), "bitpacked", 8, "exact"),
-    ("xneg", ("converged", (8, 24, 4)), "words", 16, "exact"),
+    ("xneg", ("converged", (8, 24, 4)), "words", 32, "exact"),
 ]
 
 
