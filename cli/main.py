@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 
 import click
@@ -128,14 +129,30 @@ def workspace(ws, largest, fmt, out):
     emit(render(rows, fmt, title=title), out)
 
 
+def _lattice(text: str):
+    """n (meaning n x n x n) or n1xn2xn3."""
+    parts = str(text).lower().split("x")
+    try:
+        vals = [int(p) for p in parts]
+    except ValueError:
+        fail(f"-n must be an integer or n1xn2xn3, got {text!r}")
+    if len(vals) == 1:
+        return vals[0]
+    if len(vals) != 3:
+        fail(f"-n must be an integer or n1xn2xn3, got {text!r}")
+    return tuple(vals)
+
+
 @cli.command()
-@click.option("-n", "n", type=int, default=10, show_default=True, help="Neurons per axis (N = n^3).")
+@click.option("-n", "n", default="10", show_default=True,
+              help="Neurons per axis (N = n^3), or a lattice n1xn2xn3 (i along x).")
 @resolution_options
 @workspace_options
 @click.option("-o", "--output", "out", required=True, help="Table file to write (.npz).")
 def build(n, r_w, r_theta, r_A, ws, out):
     """Build the converged table of section 4 at the given resolutions and save it."""
     from fixedpoint_som.table import build_table, save_table
+    n = _lattice(n)
     tb = build_table(ws, n, r_w, r_theta, r_A)
     save_table(tb, out)
     click.echo(f"wrote {out}: n={n} (N={tb.N}), r_w={r_w} r_theta={r_theta} r_A={r_A}, "
@@ -151,8 +168,8 @@ def _load(path):
 @cli.command()
 @click.argument("table_file", metavar="TABLE")
 @protocol_options
-@click.option("--search", type=click.Choice(["auto", "grid", "brute"]), default="auto", show_default=True,
-              help="Winner search: direct index on a lattice, or brute-force nearest prototype.")
+@click.option("--search", type=click.Choice(["auto", "grid", "exact", "brute"]), default="auto", show_default=True,
+              help="Winner search: direct index on a lattice, exact bucket search, or brute force.")
 @output_options
 def evaluate(table_file, n_random, seed, search, fmt, out):
     """Measure a table's positioning error under the protocol (README)."""
@@ -212,7 +229,7 @@ def _read_text(path):
 @click.argument("table_file", metavar="TABLE")
 @click.argument("points", required=False, metavar="[POINTS]")
 @click.option("--raw", is_flag=True, help="Inputs and outputs are raw integer codes of the table's formats.")
-@click.option("--search", type=click.Choice(["auto", "grid", "brute"]), default="auto", show_default=True)
+@click.option("--search", type=click.Choice(["auto", "grid", "exact", "brute"]), default="auto", show_default=True)
 @output_options
 def lookup(table_file, points, raw, search, fmt, out):
     """Joint angles for wrist positions x,y,z (m) read as CSV from POINTS or stdin."""
@@ -244,20 +261,34 @@ def lookup(table_file, points, raw, search, fmt, out):
 @click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True,
               help="Word size for --layout bitpacked/words.")
 @output_options
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, fmt, out):
-    """Measure e_max next to the storage (5.1) for every configuration of a grid."""
-    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, run_sweep
+@click.option("--store", "store_path", default=None,
+              help="Results store (SQLite) [default: OUTPUT.sqlite next to -o; a temporary one for stdout].")
+@click.option("--resume", is_flag=True, help="Continue an interrupted sweep from its (existing) store.")
+@click.option("--workers", type=click.IntRange(0, 4096), default=1, show_default=True,
+              help="Local worker processes (0: one per core).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
+              help="Run on local processes or on a Dask distributed cluster (--scheduler).")
+@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
+def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, fmt, out, store_path,
+          resume, workers, executor, scheduler):
+    """Measure e_max next to the storage (5.1) for every configuration of a grid.
+
+    Each finished configuration is committed to a results store; running the
+    same sweep again (or with --resume) computes only the missing rows.
+    """
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range
+    from fixedpoint_som.sweep_exec import sweep_rows
     cfgs = configurations(parse_range(n_range, "--n"), parse_range(rw_range, "--rw"),
                           parse_range(rth_range, "--rth"), parse_range(ra_range, "--rA"))
-    rows = []
     with _progress(len(cfgs), "sweep") as bar:
-        for row in run_sweep(ws, cfgs, n_random, seed, progress=bar.update):
-            if layout:  # firmware_model.memory: exact image size next to (5.1)
-                from firmware_model.memory import layout_bytes
-                row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
-                                                  int(word_bits))
-            rows.append(row)
-    emit(render(rows, fmt, ROW_FIELDS + (("image_bytes",) if layout else ())), out)
+        rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
+                          progress=bar.update, note=lambda m: click.echo(m, err=True))
+    if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
+        from firmware_model.memory import layout_bytes
+        for row in rows:
+            row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
+                                              int(word_bits))
+    emit(render(rows, fmt, tuple(ROW_FIELDS) + (("image_bytes",) if layout else ())), out)
 
 
 @cli.command()
@@ -333,9 +364,14 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
     emit(render(rows, fmt), out)
 
 
+from . import optimize_commands  # noqa: E402,F401  (registers `optimize`)
+from . import reproduce_commands  # noqa: E402,F401  (registers `reproduce`)
+from . import learning_commands  # noqa: E402,F401  (registers `train`, `magnification`)
+from . import firmware_commands  # noqa: E402,F401  (registers `export-c`, `ranges`)
+
+
 # -- entry point ------------------------------------------------------------------------
 
-from . import firmware_commands  # noqa: E402,F401
 
 def main(argv=None):
     """Run the CLI; every error becomes one line on stderr and exit status 2."""
@@ -351,8 +387,18 @@ def main(argv=None):
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
         click.echo(f"fpsom: error: {msg}", err=True)
         sys.exit(2)
+    except Exception as exc:  # a bug, not bad input: still one line, but exit status 1
+        if os.environ.get("FPSOM_DEBUG"):
+            raise
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        click.echo(f"fpsom: internal error: {exc.__class__.__name__}: {msg} (FPSOM_DEBUG=1 shows the traceback)",
+                   err=True)
+        sys.exit(1)
     sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":
-    main()
+    # ``python -m cli.main``: run the imported module's entry point, so that the command
+    # modules (which register on ``cli.main.cli``) are on the group that runs
+    from cli.main import main as _main
+    _main()
