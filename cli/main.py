@@ -256,6 +256,10 @@ def lookup(table_file, points, raw, search, fmt, out):
 @click.option("--rA", "ra_range", default="12:16:4", show_default=True, help="r_A range.")
 @workspace_options
 @protocol_options
+@click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default=None,
+              help="Also give the flash image bytes in this memory layout (column image_bytes).")
+@click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True,
+              help="Word size for --layout bitpacked/words.")
 @output_options
 @click.option("--store", "store_path", default=None,
               help="Results store (SQLite) [default: OUTPUT.sqlite next to -o; a temporary one for stdout].")
@@ -265,8 +269,8 @@ def lookup(table_file, points, raw, search, fmt, out):
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
               help="Run on local processes or on a Dask distributed cluster (--scheduler).")
 @click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out, store_path, resume, workers,
-          executor, scheduler):
+def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, fmt, out, store_path,
+          resume, workers, executor, scheduler):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
 
     Each finished configuration is committed to a results store; running the
@@ -279,7 +283,12 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, fmt, out, 
     with _progress(len(cfgs), "sweep") as bar:
         rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
                           progress=bar.update, note=lambda m: click.echo(m, err=True))
-    emit(render(rows, fmt, ROW_FIELDS), out)
+    if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
+        from firmware_model.memory import layout_bytes
+        for row in rows:
+            row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
+                                              int(word_bits))
+    emit(render(rows, fmt, tuple(ROW_FIELDS) + (("image_bytes",) if layout else ())), out)
 
 
 @cli.command()
@@ -358,6 +367,7 @@ def path(n, p_from, p_to, samples, quant, ws, fmt, out):
 from . import optimize_commands  # noqa: E402,F401  (registers `optimize`)
 from . import reproduce_commands  # noqa: E402,F401  (registers `reproduce`)
 from . import learning_commands  # noqa: E402,F401  (registers `train`, `magnification`)
+from . import firmware_commands  # noqa: E402,F401  (registers `export-c`, `ranges`)
 
 
 # -- entry point ------------------------------------------------------------------------
