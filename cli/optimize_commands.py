@@ -23,22 +23,33 @@ def fitted_model(ws, n_random, seed, quick=False):
 @click.option("--tolerance", default=None, help="Required maximum Cartesian error, e.g. 0.2mm, 150um.")
 @click.option("--write-table", "table_out", default=None, help="Build and save the chosen table (.npz).")
 @click.option("--quick-model", is_flag=True, help="Fit the error model on a smaller grid (faster, coarser).")
+@click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default="bitpacked",
+              show_default=True, help="Flash layout for the image-bytes column (firmware_model.memory).")
+@click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True)
 @workspace_options
 @protocol_options
 @output_options
-def optimize(budget, tolerance, table_out, quick_model, ws, n_random, seed, fmt, out):
+def optimize(budget, tolerance, table_out, quick_model, layout, word_bits, ws, n_random, seed, fmt, out):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance."""
     from fixedpoint_som import optimize as O
     if (budget is None) == (tolerance is None):
         fail("give exactly one of --budget or --tolerance")
     budget_b = O.parse_bytes(budget) if budget is not None else None
     tol = O.parse_length_mm(tolerance) if tolerance is not None else None
+    from firmware_model.memory import layout_bytes
+
+    def image(c):
+        try:
+            return layout_bytes(c[0] ** 3, c[1], c[2], c[3], layout, int(word_bits))
+        except ValueError:
+            return "n/a"
     model = fitted_model(ws, n_random, seed, quick_model)
     notes = {}
     if budget_b is not None:
         with _progress(13, "measuring candidates") as bar:
             res = O.optimise_budget(ws, model, budget_b, n_random, seed, progress=bar.update)
-        rows = O.candidate_table(model, res["candidates"], res["measured"], budget_bits=budget_b * 8)
+        rows = O.candidate_table(model, res["candidates"], res["measured"], budget_bits=budget_b * 8,
+                                 image_bytes=image)
         notes[res["rounded"]] = "rounded continuous optimum"
         best = res["best"]
         c, e = res["continuous"], res["equal"]
@@ -49,7 +60,7 @@ def optimize(budget, tolerance, table_out, quick_model, ws, n_random, seed, fmt,
     else:
         with _progress(20, "measuring") as bar:
             res = O.optimise_tolerance(ws, model, tol, n_random, seed, progress=bar.update)
-        rows = O.candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tol)
+        rows = O.candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tol, image_bytes=image)
         best = res["best"]
         head = f"tolerance {tol:g} mm: smallest measured configuration meeting it"
     notes[best] = (notes.get(best, "") + "; " if best in notes else "") + "CHOSEN"

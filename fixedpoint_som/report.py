@@ -324,14 +324,55 @@ def section_learning(ctx: Context) -> str:
             f"{mag['alpha_se']:.3f}; Ritter and Schulten (cited in §3): 2/3.\n")
 
 
+def section_firmware(ctx: Context) -> str:
+    """Flash image sizes next to (5.1), and instructions per lookup on a Cortex-M3 (qemu)."""
+    from firmware_model.memory import layout_bytes
+    from .table import build_table
+    n = 10
+    tb = build_table(ctx.ws, n, 12, 12, 12)
+    sizes = []
+    for r in (10, 12, 16):
+        s51 = n ** 3 * 15 * r / 8
+        sizes.append({"r (all)": r, "(5.1) bytes": s51,
+                      "bitpacked/32": layout_bytes(n ** 3, r, r, r, "bitpacked", 32),
+                      "words/32": layout_bytes(n ** 3, r, r, r, "words", 32),
+                      "native": layout_bytes(n ** 3, r, r, r, "native", 32),
+                      "Table 5a (paper)": {10: "20kB (3SE = 4 byte)", 12: "30kB (2SE = 4 byte)"}.get(r, NOT_IN_PAPER)})
+    ctx.tick()
+    text = ("## Firmware: flash image and speed on a Cortex-M3\n\n"
+            f"Image bytes of an n = {n} table in each layout (`firmware_model/memory.py`) next to (5.1):\n\n"
+            + md_table(sizes))
+    try:
+        from firmware_model.m3_measure import LAYOUTS, m3_measurements
+        from firmware_model.toolchain import ToolMissing
+    except ImportError as exc:  # pragma: no cover
+        return text + f"\nInstruction counts skipped: {exc}\n"
+    try:
+        rows, flt = m3_measurements(tb, ctx.ws, count=20 if ctx.quick else 200,
+                                    exact_count=2 if ctx.quick else 10,
+                                    layouts=(("native", 32), ("bitpacked", 32)) if ctx.quick else LAYOUTS)
+    except ToolMissing as exc:
+        return text + f"\nInstruction counts skipped: {exc}.\n"
+    ctx.tick()
+    t = md_table([{"layout": r["layout"], "search": r["search"], "instructions/lookup (median)": r["median"],
+                   "min…max": f"{r['min']}…{r['max']}", ".text": r["text"], ".rodata": r["rodata"],
+                   "× fewer than double IK": f"{r['fewer_than_double_ik']:.1f}"} for r in rows])
+    return (text + f"\nInstructions per lookup of the generated C (`fpsom export-c`, n = {n}, 12/12/12 bits, "
+            "arm-none-eabi-gcc -mcpu=cortex-m3 -mthumb -Os, qemu mps2-an385, counted from the execution "
+            "trace — deterministic):\n\n" + t +
+            f"\nThe closed-form inverse kinematics in C, soft-float: double {flt['double']['median']}, "
+            f"float {flt['float']['median']} instructions per call (median). The paper: \"the inverse control "
+            f"is very fast because it is based on a memory mapping\" — {NOT_IN_PAPER} as a number.\n")
+
+
 SECTIONS = [("Table 5a", section_storage), ("Fig. 4b", section_path), ("e^LA fit", section_fit_la),
             ("error model", section_model), ("Figs. 5b/5c", section_optimum),
-            ("Fig. 2a", section_unfolding), ("learning", section_learning)]
+            ("Fig. 2a", section_unfolding), ("learning", section_learning), ("firmware", section_firmware)]
 
 
 def ticks(quick: bool) -> int:
     """Progress steps of a run (for the progress bar)."""
-    return 1 + 3 + 1 + 2 + (3 if quick else 6) + 1 + 4
+    return 1 + 3 + 1 + 2 + (3 if quick else 6) + 1 + 4 + 2
 
 
 def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:

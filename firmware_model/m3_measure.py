@@ -1,0 +1,63 @@
+"""Cortex-M3 measurements of an exported table: sizes and instructions per lookup (qemu, deterministic).
+
+Shared by ``benchmarks/firmware_m3.py`` and ``fpsom reproduce``.  qemu runs one
+instruction per translation block and logs every block executed; the count between
+the entries of two marker functions, less the count of an empty marker pair, is the
+cost of one call (argument set-up, call, body, return).  Same ELF, same counts.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from . import toolchain as tc
+from .codegen import Export
+from .vectors import in_range_inputs
+
+LAYOUTS = (("native", 32), ("words", 32), ("bitpacked", 32), ("bitpacked", 8))
+
+
+def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAYOUTS,
+                    searches=("grid", "exact"), float_points: int = 50) -> tuple[list[dict], dict]:
+    """Per layout and search: instructions per lookup (median/min/max), .text, .rodata, image bytes;
+    and the closed-form IK in soft-float double and float on the same workspace.
+
+    Raises :class:`firmware_model.toolchain.ToolMissing` when the ARM toolchain or qemu is absent.
+    """
+    rw, rth, ra = tb.fmt.r_w, tb.fmt.r_theta, tb.fmt.r_A
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        x = in_range_inputs(tb, count, seed=0)
+        for layout, W in layouts:
+            for search in searches:
+                if layout == "words" and max(rw, rth, ra) > W:
+                    continue
+                name = f"t_{layout}{W}_{search}"
+                ex = Export(tb, name, layout=layout, word_bits=W, search=search, golden=8)
+                d = os.path.join(tmp, name)
+                ex.write(d)
+                rep = tc.m3_object(d, name)
+                xx = x if search == "grid" else x[:exact_count]
+                elf = tc.m3_bench_lookup_elf(d, name, xx, os.path.join(d, "bench"))
+                c = tc.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
+                os.unlink(os.path.join(d, "bench", "trace.log"))
+                rows.append({"layout": f"{layout}/{W}" if layout != "native" else "native", "search": search,
+                             "median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()),
+                             "calls": len(c), "text": rep.text, "rodata": rep.rodata,
+                             "image_bytes": ex.image_bytes})
+        pts = ws.origin + ws.edge * np.random.default_rng(0).random((min(count, float_points), 3))
+        flt = {}
+        for single in (False, True):
+            real = "float" if single else "double"
+            d = os.path.join(tmp, f"ik_{real}")
+            elf = tc.m3_bench_float_elf(ws.robot, ws.config, pts, d, single)
+            c = tc.count_instructions(elf, os.path.join(d, "trace.log"))
+            out = np.array(tc.qemu_run(elf).split(), dtype=np.int64).reshape(-1, 3) * 1e-6
+            err = float(np.abs(out - ws.robot.ik(pts, ws.config)).max())
+            flt[real] = {"median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()),
+                         "calls": len(c), "max_err_rad": err}
+    for r in rows:
+        r["fewer_than_double_ik"] = flt["double"]["median"] / r["median"]
+    return rows, flt
