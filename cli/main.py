@@ -90,7 +90,23 @@ def resolution_options(f):
     return f
 
 
+class _NoProgress:
+    """Stand-in for a progress bar when stderr is not a terminal (keeps stderr for errors)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, n):
+        pass
+
+
 def _progress(total: int, label: str):
+    """A progress bar on stderr when it is a terminal; silent otherwise."""
+    if not sys.stderr.isatty():
+        return _NoProgress()
     return click.progressbar(length=total, label=label, file=sys.stderr, show_pos=True)
 
 

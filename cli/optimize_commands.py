@@ -21,6 +21,8 @@ def fitted_model(ws, n_random, seed, quick=False):
 @cli.command()
 @click.option("--budget", default=None, help="Storage budget, e.g. 1.9MB, 512kB, 2MiB (kB = 1000 B).")
 @click.option("--tolerance", default=None, help="Required maximum Cartesian error, e.g. 0.2mm, 150um.")
+@click.option("--max-n", type=click.IntRange(2, 1000), default=128, show_default=True,
+              help="Largest n the tolerance search measures (the cap for an unattainable tolerance).")
 @click.option("--write-table", "table_out", default=None, help="Build and save the chosen table (.npz).")
 @click.option("--quick-model", is_flag=True, help="Fit the error model on a smaller grid (faster, coarser).")
 @click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default="bitpacked",
@@ -29,7 +31,7 @@ def fitted_model(ws, n_random, seed, quick=False):
 @workspace_options
 @protocol_options
 @output_options
-def optimize(budget, tolerance, table_out, quick_model, layout, word_bits, ws, n_random, seed, fmt, out):
+def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits, ws, n_random, seed, fmt, out):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance."""
     from fixedpoint_som import optimize as O
     if (budget is None) == (tolerance is None):
@@ -59,7 +61,7 @@ def optimize(budget, tolerance, table_out, quick_model, layout, word_bits, ws, n
                 f"{e['e_max_mm'] / c['e_max_mm']:.3f}x)")
     else:
         with _progress(20, "measuring") as bar:
-            res = O.optimise_tolerance(ws, model, tol, n_random, seed, progress=bar.update)
+            res = O.optimise_tolerance(ws, model, tol, n_random, seed, n_cap=max_n, progress=bar.update)
         rows = O.candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tol, image_bytes=image)
         best = res["best"]
         head = f"tolerance {tol:g} mm: smallest measured configuration meeting it"

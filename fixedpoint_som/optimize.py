@@ -259,8 +259,9 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
             progress(1)
         if measured[c]["e_max_mm"] <= tolerance_mm:
             return {"best": c, "candidates": tried, "measured": measured}
-    raise ValueError(f"no configuration up to n = {n_cap} ({cap_bits / 8 / 1e6:.0f} MB) meets a tolerance "
-                     f"of {tolerance_mm:g} mm")
+    from .storage import si_bytes
+    raise ValueError(f"no configuration up to n = {n_cap} ({si_bytes(cap_bits / 8)} at 32 bits) meets a "
+                     f"tolerance of {tolerance_mm:g} mm")
 
 
 def write_table(ws: Workspace, cfg, path) -> None:

@@ -214,3 +214,43 @@ def test_build_killed_mid_write_never_leaves_partial_table(tmp_path):
         elif not finished:
             landed += 1
     assert landed >= 1, "no kill landed before the table was in place"
+
+
+def _snapshot(d):
+    return {f: (d / f).read_bytes() for f in sorted(os.listdir(d)) if not f.startswith(".tmp")}
+
+
+@pytest.mark.parametrize("name, make_args, kills", [
+    ("train", lambda out, tb: ["train", "-n", "5", "--steps", "40000", "-o", str(out / "t.npz")], 6),
+    ("export-c", lambda out, tb: ["export-c", str(tb), "-o", str(out), "--name", "tbl", "--layout", "bitpacked"], 6),
+    ("reproduce", lambda out, tb: ["reproduce", "--quick", "-o", str(out)], 3),
+])
+def test_commands_killed_mid_run_leave_no_partial_file(tmp_path, name, make_args, kills):
+    """train, export-c and reproduce killed at random moments: every file is absent or complete."""
+    tb = tmp_path / "src.npz"
+    r = subprocess.run([sys.executable, "-m", "cli.main", "build", "-n", "5", "--rw", "12", "--rth", "12",
+                        "--rA", "12", "-o", str(tb)], cwd=ROOT, env=_env(), capture_output=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    ref = tmp_path / "ref"
+    ref.mkdir()
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "cli.main", *make_args(ref, tb)], cwd=ROOT, env=_env(),
+                       capture_output=True, timeout=600)
+    wall = time.monotonic() - t0
+    assert r.returncode == 0, r.stderr
+    want = _snapshot(ref)
+    assert want
+    rng = random.Random(len(name))   # seeded (str hash is randomised per process)
+    for i in range(kills):
+        out = tmp_path / f"k{i}"
+        out.mkdir()
+        p = subprocess.Popen([sys.executable, "-m", "cli.main", *make_args(out, tb)], cwd=ROOT, env=_env(),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(rng.uniform(0.3, 1.05) * wall)
+        _kill(p)
+        for f, data in _snapshot(out).items():
+            if f.endswith(".png") or f == "REPORT.md" or f.endswith(".json"):
+                # reproduce: a file present must be complete -- identical to the uninterrupted run
+                assert data == want.get(f), f"{name} kill {i}: {f} is partial or differs"
+            else:
+                assert data == want[f], f"{name} kill {i}: {f} is partial"

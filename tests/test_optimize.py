@@ -103,6 +103,8 @@ def test_units():
     (["optimize", "--tolerance", "fast"], "tolerance"),
     (["optimize"], "exactly one"),
     (["optimize", "--budget", "1MB", "--tolerance", "1mm"], "exactly one"),
+    (["optimize", "--tolerance", "0.001mm", "--max-n", "5", "--quick-model", "--random", "500"],
+     "no configuration up to n = 5"),
 ])
 def test_optimize_bad_input(argv, needle, capsys):
     code, out, err = run(argv, capsys)
