@@ -100,7 +100,13 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
             q = q.astype(np.int64)
         else:
             raise ValueError("raw inputs must be integers")
-    q = np.ascontiguousarray(np.clip(q.astype(np.int64, copy=False), -(2 ** 62), 2 ** 62))
+    # bring the inputs into int64 without a copy when they are already int64 and moderate;
+    # values beyond +-2^62 are clipped first (the kernels clamp to the code range anyway)
+    if q.dtype.kind == "u":
+        q = np.minimum(q, np.uint64(2 ** 62)).astype(np.int64)
+    q = np.ascontiguousarray(q, dtype=np.int64)
+    if q.size and (q.min() < -(2 ** 62) or q.max() > 2 ** 62):
+        q = np.clip(q, -(2 ** 62), 2 ** 62)
     if _use_exact(table, search):
         out = np.empty(q.shape, dtype=np.int64)
         status = np.empty(q.shape[0], dtype=np.uint8)
