@@ -262,18 +262,3 @@ def eval_float(x, true_th, geom, origin, h, shape, w, th, A, cart_err, joint_err
         px, py, pz = fk_scalar(geom, t0, t1, t2)
         cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
         joint_err[m] = max(abs(t0 - true_th[m, 0]), max(abs(t1 - true_th[m, 1]), abs(t2 - true_th[m, 2])))
-
-
-@njit(cache=True, parallel=True)
-def lookup_float(x, origin, h, shape, w, th, A, out):
-    """Unquantised lookup (4.1) on a regular lattice: joint angles (rad) of points ``x`` (m)."""
-    for m in prange(x.shape[0]):
-        i = float_axis_winner(x[m, 0], origin[0], h[0], shape[0])
-        j = float_axis_winner(x[m, 1], origin[1], h[1], shape[1])
-        k = float_axis_winner(x[m, 2], origin[2], h[2], shape[2])
-        c = (i * shape[1] + j) * shape[2] + k
-        d0 = x[m, 0] - w[c, 0]
-        d1 = x[m, 1] - w[c, 1]
-        d2 = x[m, 2] - w[c, 2]
-        for a in range(3):
-            out[m, a] = th[c, a] + A[c, a, 0] * d0 + A[c, a, 1] * d1 + A[c, a, 2] * d2

@@ -27,21 +27,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import _lookup_kernels as LK
 from .lookup import encode_positions, lookup
 from .measure import DEFAULT_SEED, fit_power_law, measure_la, test_points
 from .table import FloatTable, build_converged, quantise_table
 from .workspace import Workspace
 
 EXACT_BITS = 30
-
-
-def float_joint_angles(ft: FloatTable, x) -> np.ndarray:
-    """Joint angles (rad) of the unquantised lookup (4.1) at points ``x`` (M, 3)."""
-    out = np.empty((len(x), 3))
-    LK.lookup_float(np.ascontiguousarray(x, dtype=np.float64), ft.workspace.origin, ft.cell,
-                    np.array(ft.shape, dtype=np.int64), ft.w, ft.theta, ft.A, out)
-    return out
 
 
 def integer_winners(tb, x) -> np.ndarray:
