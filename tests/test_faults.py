@@ -187,10 +187,11 @@ def test_build_killed_mid_write_never_leaves_partial_table(tmp_path):
     from fixedpoint_som.table import TableFileError, load_table, table_bytes
     args = ["build", "-n", "40", "--rw", "32", "--rth", "32", "--rA", "32"]
     ref = tmp_path / "ref.npz"
-    t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "cli.main", *args, "-o", str(ref)], cwd=ROOT, env=_env(),
-                       capture_output=True, timeout=300)
-    wall = time.monotonic() - t0
+    for _ in range(2):   # the first run may compile numba kernels; time the warm second run
+        t0 = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "cli.main", *args, "-o", str(ref)], cwd=ROOT, env=_env(),
+                           capture_output=True, timeout=300)
+        wall = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     want = ref.read_bytes()
     rng = random.Random(11)
@@ -233,10 +234,11 @@ def test_commands_killed_mid_run_leave_no_partial_file(tmp_path, name, make_args
     assert r.returncode == 0, r.stderr
     ref = tmp_path / "ref"
     ref.mkdir()
-    t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "cli.main", *make_args(ref, tb)], cwd=ROOT, env=_env(),
-                       capture_output=True, timeout=600)
-    wall = time.monotonic() - t0
+    for _ in range(2):   # the first run may compile numba kernels; time the warm second run
+        t0 = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "cli.main", *make_args(ref, tb)], cwd=ROOT, env=_env(),
+                           capture_output=True, timeout=600)
+        wall = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     want = _snapshot(ref)
     assert want
