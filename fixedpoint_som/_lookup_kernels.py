@@ -206,6 +206,26 @@ def encode_positions(x, offs, scale, rw, out, clamped):
         clamped[m] = any_c
 
 
+@njit(cache=True, inline="always")
+def float_linear(c, x0, x1, x2, w, th, A):
+    """(4.1) in float64 for winner c: Theta_c + A_c (x - w_c), rad."""
+    d0 = x0 - w[c, 0]
+    d1 = x1 - w[c, 1]
+    d2 = x2 - w[c, 2]
+    t0 = th[c, 0] + A[c, 0, 0] * d0 + A[c, 0, 1] * d1 + A[c, 0, 2] * d2
+    t1 = th[c, 1] + A[c, 1, 0] * d0 + A[c, 1, 1] * d1 + A[c, 1, 2] * d2
+    t2 = th[c, 2] + A[c, 2, 0] * d0 + A[c, 2, 1] * d1 + A[c, 2, 2] * d2
+    return t0, t1, t2
+
+
+@njit(cache=True, inline="always")
+def point_errors(geom, x0, x1, x2, t0, t1, t2, e0, e1, e2):
+    """|FK(t) - x| (m) and max_i |t_i - exact_i| (rad) for one point."""
+    px, py, pz = fk_scalar(geom, t0, t1, t2)
+    cart = math.sqrt((px - x0) ** 2 + (py - x1) ** 2 + (pz - x2) ** 2)
+    return cart, max(abs(t0 - e0), max(abs(t1 - e1), abs(t2 - e2)))
+
+
 @njit(cache=True, parallel=True)
 def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, rec, shifts, tmax,
                th_off, th_scale, cart_err, joint_err):
@@ -220,12 +240,8 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, re
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
         t2 = th_off[2] + th_scale[2] * q2
-        px, py, pz = fk_scalar(geom, t0, t1, t2)
-        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
-        e0 = abs(t0 - true_th[m, 0])
-        e1 = abs(t1 - true_th[m, 1])
-        e2 = abs(t2 - true_th[m, 2])
-        joint_err[m] = max(e0, max(e1, e2))
+        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
+                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
 
 
 @njit(cache=True, inline="always")
@@ -253,12 +269,6 @@ def eval_float(x, true_th, geom, origin, h, shape, w, th, A, cart_err, joint_err
         j = float_axis_winner(x[m, 1], origin[1], h[1], shape[1])
         k = float_axis_winner(x[m, 2], origin[2], h[2], shape[2])
         c = (i * shape[1] + j) * shape[2] + k
-        d0 = x[m, 0] - w[c, 0]
-        d1 = x[m, 1] - w[c, 1]
-        d2 = x[m, 2] - w[c, 2]
-        t0 = th[c, 0] + A[c, 0, 0] * d0 + A[c, 0, 1] * d1 + A[c, 0, 2] * d2
-        t1 = th[c, 1] + A[c, 1, 0] * d0 + A[c, 1, 1] * d1 + A[c, 1, 2] * d2
-        t2 = th[c, 2] + A[c, 2, 0] * d0 + A[c, 2, 1] * d1 + A[c, 2, 2] * d2
-        px, py, pz = fk_scalar(geom, t0, t1, t2)
-        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
-        joint_err[m] = max(abs(t0 - true_th[m, 0]), max(abs(t1 - true_th[m, 1]), abs(t2 - true_th[m, 2])))
+        t0, t1, t2 = float_linear(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
+                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])

@@ -40,8 +40,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._kin_kernels import fk_scalar
-from ._lookup_kernels import clamp_code, output_codes, pos_code
+from ._lookup_kernels import clamp_code, float_linear, output_codes, point_errors, pos_code
 
 
 # -- bucket maintenance ------------------------------------------------------------------
@@ -413,9 +412,8 @@ def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ws, order, start, shi
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
         t2 = th_off[2] + th_scale[2] * q2
-        px, py, pz = fk_scalar(geom, t0, t1, t2)
-        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
-        joint_err[m] = max(abs(t0 - true_th[m, 0]), max(abs(t1 - true_th[m, 1]), abs(t2 - true_th[m, 2])))
+        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
+                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
 
 
 @njit(cache=True, parallel=True)
@@ -423,15 +421,9 @@ def eval_float_exact(x, true_th, geom, w, head, nxt, o, S, B0, B1, B2, th, A, ca
     """Unquantised lookup (4.1) of off-grid float prototypes: Cartesian (m) and joint (rad) errors."""
     for m in prange(x.shape[0]):
         c = winner_float(x[m, 0], x[m, 1], x[m, 2], w, head, nxt, o, S, B0, B1, B2)
-        d0 = x[m, 0] - w[c, 0]
-        d1 = x[m, 1] - w[c, 1]
-        d2 = x[m, 2] - w[c, 2]
-        t0 = th[c, 0] + A[c, 0, 0] * d0 + A[c, 0, 1] * d1 + A[c, 0, 2] * d2
-        t1 = th[c, 1] + A[c, 1, 0] * d0 + A[c, 1, 1] * d1 + A[c, 1, 2] * d2
-        t2 = th[c, 2] + A[c, 2, 0] * d0 + A[c, 2, 1] * d1 + A[c, 2, 2] * d2
-        px, py, pz = fk_scalar(geom, t0, t1, t2)
-        cart_err[m] = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
-        joint_err[m] = max(abs(t0 - true_th[m, 0]), max(abs(t1 - true_th[m, 1]), abs(t2 - true_th[m, 2])))
+        t0, t1, t2 = float_linear(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
+                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
 
 
 @njit(cache=True, parallel=True)
