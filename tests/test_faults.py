@@ -69,11 +69,13 @@ def _wait_for_rows(p, path, target, limit=60.0):
 
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
-    d = tmp_path_factory.mktemp("whole")
-    t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "cli.main", *SWEEP, "-o", str(d / "whole.csv")], cwd=str(d),
-                       env=_env(), capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
+    # the first run may compile numba kernels: time a warm second run, into a fresh directory
+    for _ in range(2):
+        d = tmp_path_factory.mktemp("whole")
+        t0 = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "cli.main", *SWEEP, "-o", str(d / "whole.csv")], cwd=str(d),
+                           env=_env(), capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
     with ResultsStore(str(d / "whole.csv") + ".sqlite") as st:
         (key,) = st.contexts()
         rows = {tuple(r[k] for k in ("n", "r_w", "r_theta", "r_A")): r for r in st.all_rows(key)}
