@@ -1,15 +1,36 @@
-"""Lookups per second of the integer lookup on a regular n = 40 table, grid vs brute-force search.
+"""Lookups per second of the integer lookup on a regular n = 40 table, side by side in one run.
 
-Usage: python benchmarks/lookup_speed.py [--n 40] [--queries 10000000]
+Usage: python benchmarks/lookup_speed.py [--n 40] [--bits 16] [--queries 10000000] [--no-c]
 
-Prints medians of 5 timed runs, per core (1 numba thread) and on all cores, for
-raw-code input and metre input; and the brute-force nearest-prototype search
-(2.1) over all N prototypes on a subset, side by side in the same run.
+Per core (1 numba thread) and on all cores, on the same uniform random queries,
+timed in rounds that run every variant once in turn (medians of --repeats rounds
+after a warm-up round), so a drift of the shared host's speed hits all alike:
+
+* ``grid API``: ``lookup_codes(table, xq, "grid")``, the public call, which
+  allocates its outputs (bucket-table winner, blocks with prefetched records);
+* ``grid kernel``: the same kernel writing into preallocated outputs;
+* ``walk kernel``: the previous grid search (walk from x n / 2^r_w), preallocated;
+* ``native C``: ``benchmarks/lookup_grid_ref.c``, the same algorithm as the grid
+  kernel, compiled here with gcc -O3 -march=native, and again allowed 512-bit
+  vectors (-mprefer-vector-width=512; skipped without gcc), its outputs checked
+  bit for bit against the kernel's;
+* ``brute force``: the exact nearest-prototype search (2.1) over all N, on a subset;
+* the effective clock of a core (``benchmarks/cpu_clock.c``: one dependent add per
+  cycle), so a rate can be read as cycles per lookup on this (shared, virtual) CPU.
+
+The machine is shared and its speed drifts between runs: compare the ratios
+printed in one run, not absolute figures from different runs.
 """
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
+import statistics
+import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -18,9 +39,53 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, median_time  # noqa: E402
-from fixedpoint_som.lookup import lookup, lookup_codes  # noqa: E402
+from fixedpoint_som import _lookup_kernels as LK  # noqa: E402
+from fixedpoint_som.lookup import _grid_index, _kernel_args, lookup_codes  # noqa: E402
 from fixedpoint_som.table import build_table  # noqa: E402
 from fixedpoint_som.workspace import Workspace  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+
+
+class NativeC:
+    """The native C reference, compiled with ``flags``, on the benchmark's table and queries."""
+
+    def __init__(self, tb, xq, want, tmp, name, flags=()):
+        self.exe = os.path.join(tmp, name)
+        subprocess.run([shutil.which("gcc"), "-std=c99", "-O3", "-march=native", *flags, "-o", self.exe,
+                        str(HERE / "lookup_grid_ref.c")], check=True)
+        W0, W1, W2, _, shifts, tmax = _kernel_args(tb, True)
+        gi = _grid_index(tb)
+        bshift, tabs = gi[1], gi[2:]
+        head = np.array([len(xq), tb.fmt.r_w, len(W0), len(W1), len(W2), *bshift, *(len(t) for t in tabs[::2]),
+                         *shifts, *tmax], dtype="<i8")
+        self.src, self.dst, self.m = os.path.join(tmp, "in.bin"), os.path.join(tmp, name + ".out"), len(xq)
+        if not os.path.exists(self.src):
+            with open(self.src, "wb") as fh:
+                for a in (head, W0, W1, W2, *tabs):
+                    fh.write(np.ascontiguousarray(a, dtype="<i8").tobytes())
+                fh.write(np.ascontiguousarray(tb.records, dtype="<i4").tobytes())
+                fh.write(np.ascontiguousarray(xq, dtype="<i8").tobytes())
+        self.time()
+        raw = np.fromfile(self.dst, dtype=np.uint8)
+        out, status = raw[: 24 * self.m].view("<i8").reshape(-1, 3), raw[24 * self.m:]
+        if not (np.array_equal(out, want[0]) and np.array_equal(status, want[1])):
+            raise SystemExit(f"native C reference ({name}) disagrees with the numba kernel")
+
+    def time(self) -> float:
+        """Seconds of one warm run (the program times it itself, after an untimed warm-up)."""
+        p = subprocess.run([self.exe, self.src, self.dst, "1"], capture_output=True, text=True, check=True)
+        return float(p.stdout.split()[0])
+
+
+def effective_ghz(tmp):
+    """Cycles per second this core delivers (median of 5 runs of benchmarks/cpu_clock.c), or None."""
+    gcc = shutil.which("gcc")
+    if gcc is None or os.uname().machine not in ("x86_64", "AMD64"):
+        return None
+    exe = os.path.join(tmp, "cpu_clock")
+    subprocess.run([gcc, "-O2", "-o", exe, str(HERE / "cpu_clock.c")], check=True)
+    return float(subprocess.run([exe], capture_output=True, text=True, check=True).stdout.split()[0])
 
 
 def main():
@@ -29,30 +94,70 @@ def main():
     ap.add_argument("--queries", type=int, default=10_000_000)
     ap.add_argument("--brute-queries", type=int, default=20_000)
     ap.add_argument("--bits", type=int, default=16)
+    ap.add_argument("--repeats", type=int, default=7, help="timed rounds (median reported)")
+    ap.add_argument("--no-c", action="store_true", help="skip the native C reference")
     a = ap.parse_args()
     ws = Workspace()
     tb = build_table(ws, a.n, a.bits, a.bits, a.bits)
     rng = np.random.default_rng(0)
-    top = (1 << a.bits) - 1
-    xq = rng.integers(0, top + 1, (a.queries, 3), dtype=np.int64)
-    xm = ws.origin + ws.edge * rng.random((a.queries, 3))
+    xq = rng.integers(0, 1 << a.bits, (a.queries, 3), dtype=np.int64)
+    W0, W1, W2, recip, shifts, tmax = _kernel_args(tb, True)
+    gi = _grid_index(tb)
+    rw = np.int64(tb.fmt.r_w)
+    out = np.empty((a.queries, 3), np.int64)   # preallocated outputs of the two kernels
+    st = np.empty(a.queries, np.uint8)
     print(f"machine: {machine()}")
-    print(f"table: n={a.n} (N={tb.N}), r_w=r_theta=r_A={a.bits}; {a.queries} uniform random queries")
+    print(f"table: n={a.n} (N={tb.N}), r_w=r_theta=r_A={a.bits}, records {tb.records.dtype}; "
+          f"{a.queries} uniform random queries; medians of {a.repeats} rounds")
     all_threads = numba.config.NUMBA_NUM_THREADS
-    res = {}
-    for threads in (1, all_threads):
-        numba.set_num_threads(threads)
-        t_raw = median_time(lambda: lookup_codes(tb, xq, "grid"))
-        t_m = median_time(lambda: lookup(tb, xm, "grid"))
-        sub = xq[: a.brute_queries]
-        t_b = median_time(lambda: lookup_codes(tb, sub, "brute"), repeats=3)
-        res[threads] = (a.queries / t_raw, a.queries / t_m, a.brute_queries / t_b)
-        print(f"threads={threads}: grid raw {a.queries / t_raw / 1e6:8.1f} M lookups/s | "
-              f"grid metres {a.queries / t_m / 1e6:8.1f} M/s | brute force {a.brute_queries / t_b / 1e3:8.2f} k/s "
-              f"| grid/brute {t_b / a.brute_queries / (t_raw / a.queries):9.0f}x")
+    rates = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        natives = {}
+        if not a.no_c and shutil.which("gcc"):
+            want = lookup_codes(tb, xq, "grid")
+            natives["native C (gcc -O3 -march=native)"] = NativeC(tb, xq, want, tmp, "c256")
+            natives["native C, 512-bit vectors"] = NativeC(tb, xq, want, tmp, "c512", ["-mprefer-vector-width=512"])
+        ghz = effective_ghz(tmp) if natives else None
+        for threads in sorted({1, all_threads}):
+            numba.set_num_threads(threads)
+            variants = {
+                "grid API": (a.queries, lambda: lookup_codes(tb, xq, "grid")),
+                "grid kernel": (a.queries, lambda: LK.lookup_grid(xq, W0, W1, W2, *gi[1:], tb.records, shifts,
+                                                                  tmax, rw, out, st)),
+                "walk kernel": (a.queries, lambda: LK.lookup_raw(xq, True, W0, W1, W2, recip, tb.w, tb.records,
+                                                                 shifts, tmax, rw, out, st)),
+            }
+            # one round = every variant once, in turn, so a drift of the host's speed hits all alike
+            ts = {k: [] for k in [*variants, *(natives if threads == 1 else ())]}
+            for _ in range(a.repeats + 1):
+                for k, (_, fn) in variants.items():
+                    t0 = time.perf_counter()
+                    fn()
+                    ts[k].append(time.perf_counter() - t0)
+                if threads == 1:
+                    for k, nc in natives.items():
+                        ts[k].append(nc.time())
+            r = {k: a.queries / statistics.median(v[1:]) for k, v in ts.items()}   # round 0 is a warm-up
+            sub = xq[: a.brute_queries]
+            r["brute force"] = a.brute_queries / median_time(lambda: lookup_codes(tb, sub, "brute"), repeats=3)
+            rates[threads] = r
     numba.set_num_threads(all_threads)
-    a1 = res[1][0] / 1e6
-    print(f"per core (1 thread), raw codes: {a1:.1f} M lookups/s (goal >= 50)")
+    for threads, r in rates.items():
+        print(f"\n{threads} thread{'s' if threads > 1 else ''}:")
+        for k, v in r.items():
+            print(f"  {k:34s} {v / 1e6:9.3f} M lookups/s")
+    r1 = rates[1]
+    print(f"\nper core: grid API {r1['grid API'] / 1e6:.1f} M lookups/s (goal >= 50); "
+          f"grid kernel / walk kernel {r1['grid kernel'] / r1['walk kernel']:.2f}x; "
+          f"grid API / brute force {r1['grid API'] / r1['brute force']:.0f}x")
+    c = r1.get("native C (gcc -O3 -march=native)")
+    if c is not None:
+        print(f"grid kernel / native C of the same algorithm: {r1['grid kernel'] / c:.2f}x")
+    if ghz is not None:
+        cyc = {k: ghz * 1e9 / v for k, v in r1.items() if k != "brute force"}
+        print(f"effective clock of one core: {ghz:.2f} GHz; cycles per lookup: "
+              + ", ".join(f"{k} {v:.0f}" for k, v in cyc.items())
+              + f"; 50 M lookups/s would need {ghz * 1e9 / 50e6:.0f}")
 
 
 if __name__ == "__main__":

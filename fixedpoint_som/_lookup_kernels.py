@@ -5,7 +5,9 @@ The integer lookup (one query), exactly as the firmware runs it
 Inputs: position codes ``xq[0..2]`` (unsigned r_w-bit, or any int64 that is
 first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
 
-1. Winner c (2.1).  ``grid``: per axis a, start near the cell of x (any
+1. Winner c (2.1).  ``grid``: per axis a, the nearest axis code W_a[k]
+   by a bucket table (:func:`bucket_axis_winner`, in :func:`lookup_grid`), or
+   (:func:`lookup_raw`, the evaluation kernels) start near the cell of x (any
    start gives the same result) and walk to the nearest axis code
    ``W_a[k]`` (up while the upper neighbour is strictly nearer, then down
    while the lower one is no farther):
@@ -31,6 +33,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._kin_kernels import fk_scalar
+from ._prefetch import prefetch_row
 
 
 @njit(cache=True, inline="always")
@@ -123,21 +126,21 @@ def clamp_code(v, hi):
 
 @njit(cache=True, inline="always")
 def _joint_code(thc, a0, a1, a2, d0, d1, d2, s, tmax):
+    """Steps 3-5 for one joint: the output code, saturated to [0, tmax], and the saturation flag.
+
+    Step 4 in one branch-free expression: with s_r = max(s, 0) and s_l = max(-s, 0),
+    delta = ((acc + (2^s_r >> 1)) >> s_r) << s_l, i.e. floor((acc + 2^(s-1)) / 2^s)
+    for s > 0 (numba's >> of a signed int64 is an arithmetic shift, a floor
+    division; the C export spells this out on magnitudes), acc for s = 0 and
+    acc * 2^-s for s < 0.
+    """
     acc = np.int64(a0) * d0 + np.int64(a1) * d1 + np.int64(a2) * d2
-    if s > 0:
-        # floor((acc + 2^(s-1)) / 2^s): numba's >> of a signed int64 is an arithmetic
-        # shift, i.e. floor division (the C export spells this out on magnitudes)
-        delta = (acc + (np.int64(1) << (s - 1))) >> s
-    elif s == 0:
-        delta = acc
-    else:
-        delta = acc << (-s)
+    sr = max(s, 0)
+    sl = max(-s, 0)
+    delta = ((acc + ((np.int64(1) << sr) >> 1)) >> sr) << sl
     t = np.int64(thc) + delta
-    if t < 0:
-        return np.int64(0), True
-    if t > tmax:
-        return tmax, True
-    return t, False
+    u = min(max(t, np.int64(0)), tmax)
+    return u, u != t
 
 
 @njit(cache=True, inline="always")
@@ -191,6 +194,82 @@ def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, statu
         out[m, 1] = t1
         out[m, 2] = t2
         status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
+
+
+BLOCK = 256   # queries per block of lookup_grid: its scratch (10 kB) stays in L1
+
+
+@njit(cache=True, inline="always")
+def bucket_axis_winner(q, shift, base, thr):
+    """Step 1 on one axis by table: the index of the axis code nearest to ``q`` (ties: lower).
+
+    Bucket g = q >> shift holds at most one threshold T_k = floor((W_k + W_{k+1}) / 2) + 1,
+    the first code nearer W_{k+1} than W_k; ``base[g]`` counts the thresholds <= g 2^shift
+    and ``thr[g]`` is the bucket's threshold (2^62 if none), so the winner, the number of
+    thresholds <= q, is base[g] + (q >= thr[g]): the walk's result with no branch.
+    """
+    g = q >> shift
+    return base[g] + (np.int64(1) if q >= thr[g] else np.int64(0))
+
+
+@njit(cache=True, parallel=True)
+def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, rec, shifts, tmax, rw,
+                out, status):
+    """Batch integer lookup of raw position codes ``xq`` (M, 3) int64 on a product lattice.
+
+    The same steps 1-5, bit for bit, as :func:`lookup_raw` with ``grid``: the
+    winner from per-axis bucket tables (:func:`bucket_axis_winner`), queries
+    taken ``BLOCK`` at a time: first every winner and offset of the block,
+    prefetching each winner's record, then steps 3-5 from records already on
+    their way to the cache, so the record loads overlap instead of waiting in turn.
+    """
+    hi = (np.int64(1) << rw) - 1
+    n1 = W1.shape[0]
+    n2 = W2.shape[0]
+    sh0 = bshift[0]
+    sh1 = bshift[1]
+    sh2 = bshift[2]
+    s0 = shifts[0]
+    s1 = shifts[1]
+    s2 = shifts[2]
+    m0 = tmax[0]
+    m1 = tmax[1]
+    m2 = tmax[2]
+    M = xq.shape[0]
+    for blk in prange((M + BLOCK - 1) // BLOCK):
+        lo = blk * BLOCK
+        L = min(lo + BLOCK, M) - lo
+        sc = np.empty((BLOCK, 4), np.int64)   # winner c, d_0, d_1, d_2
+        clamped = np.empty(BLOCK, np.uint8)
+        for r in range(L):
+            a0 = xq[lo + r, 0]
+            a1 = xq[lo + r, 1]
+            a2 = xq[lo + r, 2]
+            x0 = min(max(a0, np.int64(0)), hi)
+            x1 = min(max(a1, np.int64(0)), hi)
+            x2 = min(max(a2, np.int64(0)), hi)
+            i = bucket_axis_winner(x0, sh0, base0, thr0)
+            j = bucket_axis_winner(x1, sh1, base1, thr1)
+            k = bucket_axis_winner(x2, sh2, base2, thr2)
+            c = (i * n1 + j) * n2 + k
+            sc[r, 0] = c
+            sc[r, 1] = x0 - np.int64(W0[i])
+            sc[r, 2] = x1 - np.int64(W1[j])
+            sc[r, 3] = x2 - np.int64(W2[k])
+            clamped[r] = (a0 != x0) | (a1 != x1) | (a2 != x2)
+            prefetch_row(rec, c)
+        for r in range(L):
+            c = sc[r, 0]
+            d0 = sc[r, 1]
+            d1 = sc[r, 2]
+            d2 = sc[r, 3]
+            t0, q0 = _joint_code(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, s0, m0)
+            t1, q1 = _joint_code(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, s1, m1)
+            t2, q2 = _joint_code(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, s2, m2)
+            out[lo + r, 0] = t0
+            out[lo + r, 1] = t1
+            out[lo + r, 2] = t2
+            status[lo + r] = clamped[r] | ((q0 | q1 | q2) << 1)
 
 
 @njit(cache=True, parallel=True)

@@ -59,6 +59,44 @@ def _kernel_args(table: FixedTable, grid: bool):
     return W0, W1, W2, recip, shifts, tmax
 
 
+MAX_BUCKETS = 1 << 16   # per axis; a product lattice needing more uses the walk of lookup_raw
+
+
+def axis_buckets(W: np.ndarray, r_w: int):
+    """Bucket table of one axis for :func:`fixedpoint_som._lookup_kernels.bucket_axis_winner`.
+
+    ``W`` are the axis codes (strictly increasing).  T_k = floor((W_k + W_{k+1}) / 2) + 1
+    is the first code nearer W_{k+1} than W_k (a tie stays with W_k, the lower index).
+    The bucket width 2^shift is the largest power of two not above the smallest gap
+    between thresholds, so a bucket holds at most one.  Returns (shift, base, thr), or
+    None when more than ``MAX_BUCKETS`` buckets would be needed.
+    """
+    W = np.asarray(W, dtype=np.int64)
+    T = (W[:-1] + W[1:]) // 2 + 1
+    gap = int(np.diff(T).min()) if len(T) > 1 else 1 << r_w
+    shift = min(gap.bit_length() - 1, r_w)
+    nb = (((1 << r_w) - 1) >> shift) + 1
+    if nb > MAX_BUCKETS:
+        return None
+    lo = np.arange(nb, dtype=np.int64) << shift
+    base = np.searchsorted(T, lo, side="right").astype(np.int64)
+    nxt = T[np.minimum(base, max(len(T) - 1, 0))] if len(T) else np.zeros(nb, np.int64)
+    inside = (base < len(T)) & (nxt < lo + (1 << shift))
+    thr = np.where(inside, nxt, np.int64(1) << 62).astype(np.int64)
+    return shift, base, thr
+
+
+def _grid_index(table: FixedTable):
+    """The three axes' bucket tables (cached on the table), or None if any axis needs too many."""
+    gi = getattr(table, "_grid_index_cache", None)
+    if gi is None:
+        tabs = [axis_buckets(W, table.fmt.r_w) for W in table.axes]
+        gi = (False,) if any(t is None for t in tabs) else (
+            True, np.array([t[0] for t in tabs], dtype=np.int64), *(a for t in tabs for a in t[1:]))
+        table._grid_index_cache = gi
+    return gi if gi[0] else None
+
+
 def encode_positions(table: FixedTable, x) -> tuple[np.ndarray, np.ndarray]:
     """Position codes (M, 3) int64 of points ``x`` (M, 3) in metres, and a clamped flag per point.
 
@@ -100,13 +138,11 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
             q = q.astype(np.int64)
         else:
             raise ValueError("raw inputs must be integers")
-    # bring the inputs into int64 without a copy when they are already int64 and moderate;
-    # values beyond +-2^62 are clipped first (the kernels clamp to the code range anyway)
+    # int64 without a copy when already int64; the kernels clamp every code to the range
+    # [0, 2^r_w - 1] first, so any int64 is a valid input (uint64 beyond 2^62 is capped)
     if q.dtype.kind == "u":
         q = np.minimum(q, np.uint64(2 ** 62)).astype(np.int64)
     q = np.ascontiguousarray(q, dtype=np.int64)
-    if q.size and (q.min() < -(2 ** 62) or q.max() > 2 ** 62):
-        q = np.clip(q, -(2 ** 62), 2 ** 62)
     if _use_exact(table, search):
         out = np.empty(q.shape, dtype=np.int64)
         status = np.empty(q.shape[0], dtype=np.uint8)
@@ -116,6 +152,11 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
     W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
     out = np.empty(q.shape, dtype=np.int64)
     status = np.empty(q.shape[0], dtype=np.uint8)
+    gi = _grid_index(table) if grid else None
+    if gi is not None:
+        LK.lookup_grid(q, W0, W1, W2, *gi[1:], table.records, shifts, tmax, np.int64(table.fmt.r_w),
+                       out, status)
+        return out, status
     LK.lookup_raw(q, grid, W0, W1, W2, recip, table.w, table.records, shifts, tmax,
                   np.int64(table.fmt.r_w), out, status)
     return out, status

@@ -221,13 +221,14 @@ class FixedTable:
     def records(self) -> np.ndarray:
         """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding].
 
-        The lookup kernels read one record per query (one or two cache lines)
-        instead of two arrays; the dtype is the smallest holding both formats.
+        The lookup kernels read one record per query instead of two arrays;
+        the dtype is the smallest holding both formats, and the array starts on
+        a 64-byte boundary, so a record of 16 x int32 is exactly one cache line.
         """
         if self._records is None:
             f = self.fmt
             dt = smallest_dtype(min(0, -(1 << (f.r_A - 1))), max((1 << f.r_theta) - 1, (1 << (f.r_A - 1)) - 1))
-            rec = np.zeros((self.N, 16), dtype=dt)
+            rec = _aligned_zeros((self.N, 16), dt)
             rec[:, 0:3] = self.theta
             rec[:, 3:12] = self.A.reshape(self.N, 9)
             self._records = rec
@@ -253,6 +254,15 @@ class FixedTable:
         th = np.stack([f.joints[i].dequantise(self.theta[:, i]) for i in range(3)], axis=1)
         A = np.stack([self.A[:, i, :].astype(np.float64) * f.gain_scale(i) for i in range(3)], axis=1)
         return FloatTable(self.workspace, self.shape, w, th, A)
+
+
+def _aligned_zeros(shape, dtype, align: int = 64) -> np.ndarray:
+    """Zeros of ``shape`` whose data start on an ``align``-byte boundary (a cache line)."""
+    dt = np.dtype(dtype)
+    nbytes = int(np.prod(shape)) * dt.itemsize
+    buf = np.zeros(nbytes + align, dtype=np.uint8)
+    off = (-buf.ctypes.data) % align
+    return buf[off:off + nbytes].view(dt).reshape(shape)
 
 
 def _product_axes(w: np.ndarray, shape):

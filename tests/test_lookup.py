@@ -127,3 +127,48 @@ def test_bad_inputs():
         lookup(tb, [[0.0, 0.5]])
     with pytest.raises(ValueError, match="integers"):
         lookup_codes(tb, [[0.5, 1, 2]])
+
+
+def _argmin_lowest(W, q):
+    """Index of the code nearest to q, ties to the lower index: the obvious definition."""
+    d = np.abs(np.asarray(W, dtype=np.int64) - q)
+    return int(np.flatnonzero(d == d.min())[0])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_axis_buckets_give_the_nearest_code_ties_low(seed):
+    from fixedpoint_som import _lookup_kernels as LK
+    from fixedpoint_som.lookup import axis_buckets
+    rng = np.random.default_rng(seed)
+    rw = int(rng.integers(3, 13))
+    top = (1 << rw) - 1
+    n = int(rng.integers(1, min(40, top + 1) + 1))
+    W = np.sort(rng.choice(top + 1, n, replace=False)).astype(np.int64)  # uneven gaps, some of 1 code
+    shift, base, thr = axis_buckets(W, rw)
+    assert len(base) <= 4 << rw
+    for q in range(top + 1):
+        assert LK.bucket_axis_winner(np.int64(q), np.int64(shift), base, thr) == _argmin_lowest(W, q), (W, q)
+
+
+def test_axis_buckets_refuse_too_many_buckets():
+    from fixedpoint_som.lookup import MAX_BUCKETS, axis_buckets
+    W = np.array([0, 1, 2], dtype=np.int64)  # thresholds 1 and 2: buckets of one code, 2^20 of them
+    assert axis_buckets(W, 20) is None and (1 << 20) > MAX_BUCKETS
+
+
+@pytest.mark.parametrize("m", [0, 1, 255, 256, 257, 1000])
+def test_grid_kernel_blocks_and_walk_fallback_agree(m, monkeypatch):
+    """Every block size (BLOCK = 256) and the walk used when buckets are refused: same bits as the reference."""
+    from fixedpoint_som import lookup as L
+    tb = quantise_table(build_converged(WS, (5, 7, 3)), 11, 13, 9)
+    xq = adversarial_codes(tb, np.random.default_rng(m), 2000)[:m]
+    fast = lookup_codes(tb, xq, "grid")
+    monkeypatch.setattr(L, "MAX_BUCKETS", 0)
+    t2 = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A, tb.meta)  # no cached buckets
+    assert L._grid_index(t2) is None
+    walk = lookup_codes(t2, xq, "grid")
+    assert fast[0].shape == (m, 3) and fast[1].shape == (m,)
+    assert np.array_equal(fast[0], walk[0]) and np.array_equal(fast[1], walk[1])
+    for k in range(m):
+        want, st, _ = ref_lookup_one(tb, xq[k])
+        assert fast[0][k].tolist() == want and fast[1][k] == st
