@@ -197,6 +197,9 @@ def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, statu
 
 
 BLOCK = 256   # queries per block of lookup_grid: its scratch (10 kB) stays in L1
+_U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative-index
+# wraparound it adds to every signed index.  Every index there is in range by construction
+# (0 <= x <= 2^r_w - 1, so g < number of buckets; winners < n_a; c < N; rows < M).
 
 
 @njit(cache=True, inline="always")
@@ -207,8 +210,9 @@ def bucket_axis_winner(q, shift, base, thr):
     the first code nearer W_{k+1} than W_k; ``base[g]`` counts the thresholds <= g 2^shift
     and ``thr[g]`` is the bucket's threshold (2^62 if none), so the winner, the number of
     thresholds <= q, is base[g] + (q >= thr[g]): the walk's result with no branch.
+    ``q`` must be a code in [0, 2^r_w - 1].
     """
-    g = q >> shift
+    g = _U(q >> shift)
     return base[g] + (np.int64(1) if q >= thr[g] else np.int64(0))
 
 
@@ -242,9 +246,11 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
         sc = np.empty((BLOCK, 4), np.int64)   # winner c, d_0, d_1, d_2
         clamped = np.empty(BLOCK, np.uint8)
         for r in range(L):
-            a0 = xq[lo + r, 0]
-            a1 = xq[lo + r, 1]
-            a2 = xq[lo + r, 2]
+            ur = _U(r)
+            m = _U(lo + r)
+            a0 = xq[m, _U(0)]
+            a1 = xq[m, _U(1)]
+            a2 = xq[m, _U(2)]
             x0 = min(max(a0, np.int64(0)), hi)
             x1 = min(max(a1, np.int64(0)), hi)
             x2 = min(max(a2, np.int64(0)), hi)
@@ -252,24 +258,26 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
             j = bucket_axis_winner(x1, sh1, base1, thr1)
             k = bucket_axis_winner(x2, sh2, base2, thr2)
             c = (i * n1 + j) * n2 + k
-            sc[r, 0] = c
-            sc[r, 1] = x0 - np.int64(W0[i])
-            sc[r, 2] = x1 - np.int64(W1[j])
-            sc[r, 3] = x2 - np.int64(W2[k])
-            clamped[r] = (a0 != x0) | (a1 != x1) | (a2 != x2)
+            sc[ur, _U(0)] = c
+            sc[ur, _U(1)] = x0 - np.int64(W0[_U(i)])
+            sc[ur, _U(2)] = x1 - np.int64(W1[_U(j)])
+            sc[ur, _U(3)] = x2 - np.int64(W2[_U(k)])
+            clamped[ur] = (a0 != x0) | (a1 != x1) | (a2 != x2)
             prefetch_row(rec, c)
         for r in range(L):
-            c = sc[r, 0]
-            d0 = sc[r, 1]
-            d1 = sc[r, 2]
-            d2 = sc[r, 3]
-            t0, q0 = _joint_code(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, s0, m0)
-            t1, q1 = _joint_code(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, s1, m1)
-            t2, q2 = _joint_code(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, s2, m2)
-            out[lo + r, 0] = t0
-            out[lo + r, 1] = t1
-            out[lo + r, 2] = t2
-            status[lo + r] = clamped[r] | ((q0 | q1 | q2) << 1)
+            ur = _U(r)
+            m = _U(lo + r)
+            c = _U(sc[ur, _U(0)])
+            d0 = sc[ur, _U(1)]
+            d1 = sc[ur, _U(2)]
+            d2 = sc[ur, _U(3)]
+            t0, q0 = _joint_code(rec[c, _U(0)], rec[c, _U(3)], rec[c, _U(4)], rec[c, _U(5)], d0, d1, d2, s0, m0)
+            t1, q1 = _joint_code(rec[c, _U(1)], rec[c, _U(6)], rec[c, _U(7)], rec[c, _U(8)], d0, d1, d2, s1, m1)
+            t2, q2 = _joint_code(rec[c, _U(2)], rec[c, _U(9)], rec[c, _U(10)], rec[c, _U(11)], d0, d1, d2, s2, m2)
+            out[m, _U(0)] = t0
+            out[m, _U(1)] = t1
+            out[m, _U(2)] = t2
+            status[m] = clamped[ur] | ((q0 | q1 | q2) << 1)
 
 
 @njit(cache=True, parallel=True)
