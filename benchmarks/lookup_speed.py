@@ -121,16 +121,16 @@ def main():
         for threads in sorted({1, all_threads}):
             numba.set_num_threads(threads)
             variants = {
-                "grid API": (a.queries, lambda: lookup_codes(tb, xq, "grid")),
-                "grid kernel": (a.queries, lambda: LK.lookup_grid(xq, W0, W1, W2, *gi[1:], tb.records, shifts,
-                                                                  tmax, rw, out, st)),
-                "walk kernel": (a.queries, lambda: LK.lookup_raw(xq, True, W0, W1, W2, recip, tb.w, tb.records,
-                                                                 shifts, tmax, rw, out, st)),
+                "grid API": lambda: lookup_codes(tb, xq, "grid"),
+                "grid kernel": lambda: LK.lookup_grid(xq, W0, W1, W2, *gi[1:], tb.records, shifts, tmax, rw,
+                                                      out, st),
+                "walk kernel": lambda: LK.lookup_raw(xq, True, W0, W1, W2, recip, tb.w, tb.records, shifts,
+                                                     tmax, rw, out, st),
             }
             # one round = every variant once, in turn, so a drift of the host's speed hits all alike
             ts = {k: [] for k in [*variants, *(natives if threads == 1 else ())]}
             for _ in range(a.repeats + 1):
-                for k, (_, fn) in variants.items():
+                for k, fn in variants.items():
                     t0 = time.perf_counter()
                     fn()
                     ts[k].append(time.perf_counter() - t0)
