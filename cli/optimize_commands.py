@@ -10,7 +10,7 @@ COLUMNS = ["ID", "n", "r_w", "r_theta", "r_A", "bits_per_neuron", "bytes_5_1", "
 
 
 def fitted_model(ws, n_random, seed, quick=False):
-    from fixedpoint_som.error_model import fit_error_model
+    from fixedpoint_som.optimum.model import fit_error_model
     kw = dict(ns=(8, 16), bits=(8, 12, 16), la_ns=(6, 8, 11, 16, 23)) if quick else {}
     steps = (len(kw.get("ns", (8, 16, 32))) * 3 * len(kw.get("bits", (8, 10, 12, 14, 16))))
     with _progress(steps, "fitting the error model") as bar:
@@ -33,7 +33,7 @@ def fitted_model(ws, n_random, seed, quick=False):
 @output_options
 def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits, ws, n_random, seed, fmt, out):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance."""
-    from fixedpoint_som import optimize as O
+    from fixedpoint_som.optimum import optimise as O
     if (budget is None) == (tolerance is None):
         fail("give exactly one of --budget or --tolerance")
     budget_b = O.parse_bytes(budget) if budget is not None else None

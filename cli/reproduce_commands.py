@@ -13,7 +13,7 @@ from .main import _progress, cli, workspace_options
 @workspace_options
 def reproduce(out, quick, seed, ws):
     """Regenerate every table and figure of the paper into DIR (PNGs and REPORT.md)."""
-    from fixedpoint_som.report import SECTIONS, reproduce as run, ticks
+    from reproduce.report import SECTIONS, reproduce as run, ticks
     with _progress(ticks(quick), "reproduce") as bar:
         files = run(out, ws, quick=quick, seed=seed, progress=bar.update, sections=SECTIONS)
     click.echo(f"wrote {len(files)} files to {out}/: " + ", ".join(sorted(files)), err=True)

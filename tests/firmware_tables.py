@@ -3,8 +3,8 @@ import functools
 
 import numpy as np
 
-from fixedpoint_som.table import FixedTable, TableFormat, build_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.table.core import FixedTable, TableFormat, build_table
+from fixedpoint_som.robot.workspace import Workspace
 
 SHAPE = (5, 6, 7)
 

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from fixedpoint_som._kin_kernels import fk_scalar
-from fixedpoint_som._learning_kernels import gauss_table, sched_value
+from fixedpoint_som.robot._kernels import fk_scalar
+from fixedpoint_som.learning._kernels import gauss_table, sched_value
 
 M64 = (1 << 64) - 1
 RB = 24

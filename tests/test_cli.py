@@ -46,7 +46,7 @@ def test_build_evaluate_lookup(table_file, capsys, monkeypatch, tmp_path):
     assert code == 0
     rows = list(csv.DictReader(io.StringIO(out)))
     assert len(rows) == 2 and rows[0]["status"] == "0"
-    from fixedpoint_som.kinematics import PUMA560
+    from fixedpoint_som.robot.kinematics import PUMA560
     th = [float(rows[0][f"theta{i}"]) for i in (1, 2, 3)]
     assert np.linalg.norm(PUMA560.fk(th) - [0.0, -0.55, 0.65]) <= row["e_max_mm"] / 1000 + 1e-12
     f = tmp_path / "raw.csv"
@@ -119,7 +119,7 @@ def test_build_rectangular_lattice(capsys, tmp_path):
     t = tmp_path / "r.npz"
     code, _, err = run(["build", "-n", "3x4x5", "--rw", "10", "-o", str(t)], capsys)
     assert code == 0 and "N=60" in err
-    from fixedpoint_som.table import load_table
+    from fixedpoint_som.table.core import load_table
     assert load_table(t).shape == (3, 4, 5)
     code, _, err = run(["build", "-n", "3x4", "-o", str(t)], capsys)
     assert code == 2 and "n1xn2xn3" in err

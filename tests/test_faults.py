@@ -20,7 +20,7 @@ import time
 
 import pytest
 
-from fixedpoint_som.store import ResultsStore
+from fixedpoint_som.sweep.store import ResultsStore
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SWEEP = ["sweep", "--n", "4:8", "--rw", "8:14:2", "--rth", "8,12", "--rA", "8,12", "--random", "2000",
@@ -186,7 +186,7 @@ def test_atomic_write_killed_at_random_moments(tmp_path):
 
 
 def test_build_killed_mid_write_never_leaves_partial_table(tmp_path):
-    from fixedpoint_som.table import TableFileError, load_table, table_bytes
+    from fixedpoint_som.table.core import TableFileError, load_table, table_bytes
     args = ["build", "-n", "40", "--rw", "32", "--rth", "32", "--rA", "32"]
     ref = tmp_path / "ref.npz"
     for _ in range(2):   # the first run may compile numba kernels; time the warm second run

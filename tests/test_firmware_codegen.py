@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from firmware_model.codegen import Export, check_name
-from fixedpoint_som.table import save_table
+from fixedpoint_som.table.core import save_table
 
 from firmware_tables import converged, wild
 

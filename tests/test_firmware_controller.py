@@ -4,7 +4,7 @@ import pytest
 
 from firmware_model.controller import Controller
 from firmware_model.vectors import axis_specials, input_vectors
-from fixedpoint_som.lookup import lookup_codes
+from fixedpoint_som.lookup.api import lookup_codes
 
 from firmware_tables import converged, scattered, wild
 

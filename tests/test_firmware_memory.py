@@ -6,8 +6,8 @@ import pytest
 
 from firmware_model import controller as C
 from firmware_model.memory import LAYOUTS, Layout, build_image, image_from_fields
-from fixedpoint_som.table import FixedTable, TableFormat
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.table.core import FixedTable, TableFormat
+from fixedpoint_som.robot.workspace import Workspace
 
 WIDTHS = [(5, 11, 17), (11, 23, 5), (17, 5, 31), (23, 31, 11), (31, 17, 23), (31, 31, 31), (2, 2, 2),
           (32, 32, 24)]

@@ -4,7 +4,7 @@ import pytest
 
 from firmware_model.controller import Controller
 from firmware_model.ranges import RangeError, analyse, describe
-from fixedpoint_som.table import max_offset
+from fixedpoint_som.table.core import max_offset
 
 from firmware_tables import converged, scattered, wild
 
@@ -44,7 +44,7 @@ def test_bounds_are_attained_or_exceeded_by_extreme_tables():
     from firmware_model.vectors import input_vectors
     x = input_vectors(tb, total=3000, seed=7, max_grid=2000)
     q = np.clip(x, 0, plan.xmax)
-    from fixedpoint_som.lookup import lookup_codes  # noqa: F401 (winner via the controller)
+    from fixedpoint_som.lookup.api import lookup_codes  # noqa: F401 (winner via the controller)
     worst = 0
     for m in range(0, len(q), 7):
         th, _ = ctl.lookup_reference(x[m:m + 1])   # range-checked at every step

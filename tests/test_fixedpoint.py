@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.fixedpoint import (FixedFormat, Overflow, Rounding, dequantise, quantise,
+from fixedpoint_som.formats.fixedpoint import (FixedFormat, Overflow, Rounding, dequantise, quantise,
                                        shift_round, smallest_dtype)
 
 DET_MODES = [Rounding.FLOOR, Rounding.NEAREST, Rounding.CONVERGENT, Rounding.TOWARD_ZERO]
@@ -165,7 +165,7 @@ def dataclass_error():
 
 def test_kernels_are_callable_from_numba():
     from numba import njit
-    from fixedpoint_som._fxp_kernels import NEAREST, shift_round as k_shift
+    from fixedpoint_som.formats._kernels import NEAREST, shift_round as k_shift
 
     @njit
     def f(v):

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.fixedpoint import FixedFormat, dequantise, quantise, shift_round
+from fixedpoint_som.formats.fixedpoint import FixedFormat, dequantise, quantise, shift_round
 
 SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 DETERMINISTIC = ["floor", "nearest", "convergent", "toward_zero"]

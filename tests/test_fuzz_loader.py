@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.table import TableFileError, build_table, load_table, table_bytes
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.table.core import TableFileError, build_table, load_table, table_bytes
+from fixedpoint_som.robot.workspace import Workspace
 
 SETTINGS = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.lookup import STATUS_CLAMPED, STATUS_SATURATED, decode_joints, encode_positions, lookup, \
+from fixedpoint_som.lookup.api import STATUS_CLAMPED, STATUS_SATURATED, decode_joints, encode_positions, lookup, \
     lookup_codes
-from fixedpoint_som.table import build_converged, quantise_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.table.core import build_converged, quantise_table
+from fixedpoint_som.robot.workspace import Workspace
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # (r_w, r_theta, r_A) triples from narrow to 32 bits.  They are grouped so the tables' array dtypes

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.kinematics import CONFIGS, PUMA560, parse_config
+from fixedpoint_som.robot.kinematics import CONFIGS, PUMA560, parse_config
 
 
 def dh(theta, d, a, alpha):
@@ -117,7 +117,7 @@ def test_inverse_jacobian_against_ik_differences():
 
 def test_kernels_callable_from_numba():
     from numba import njit
-    from fixedpoint_som._kin_kernels import fk_scalar, ik_scalar
+    from fixedpoint_som.robot._kernels import fk_scalar, ik_scalar
     geom, qlim = PUMA560.geom, PUMA560.qlim_array
 
     @njit

@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from fixedpoint_som.densities import make_density
-from fixedpoint_som.lattice import Lattice, Neighbourhood, Schedule
-from fixedpoint_som.learning import LearnConfig, Learner, train, map_quality, magnification_1d
-from fixedpoint_som.table import load_table, save_table, table_bytes
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.learning.densities import make_density
+from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule
+from fixedpoint_som.learning.motor import LearnConfig, Learner, train, map_quality, magnification_1d
+from fixedpoint_som.table.core import load_table, save_table, table_bytes
+from fixedpoint_som.robot.workspace import Workspace
 
 import naive_learning as NV
 
@@ -81,7 +81,7 @@ def test_float_kernel_matches_reference(rule):
 
 
 def test_splitmix_reference_agrees_with_core():
-    from fixedpoint_som._fxp_kernels import splitmix64
+    from fixedpoint_som.formats._kernels import splitmix64
     for v in (0, 1, 12345, 2 ** 63 + 7):
         assert int(splitmix64(np.uint64(v))) == NV.splitmix64(v)
 
@@ -113,8 +113,8 @@ def test_thread_count_does_not_change_the_table():
 
 
 def test_learner_never_calls_inverse_kinematics(monkeypatch, tmp_path):
-    from fixedpoint_som.kinematics import Puma560
-    from fixedpoint_som.table import TableFormat
+    from fixedpoint_som.robot.kinematics import Puma560
+    from fixedpoint_som.table.core import TableFormat
     TableFormat.for_workspace(WS, 10, 10, 10)      # the storage format (cached) is the core's business
 
     def boom(*a, **k):
@@ -128,7 +128,7 @@ def test_learner_never_calls_inverse_kinematics(monkeypatch, tmp_path):
 
 
 def test_learning_reduces_error_and_table_roundtrips(tmp_path):
-    from fixedpoint_som.measure import evaluate, test_points
+    from fixedpoint_som.measure.protocol import evaluate, test_points
     ws = WS
     ts = test_points(ws, (4, 4, 4), 2000, 1)
     T = 40_000

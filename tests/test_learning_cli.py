@@ -5,7 +5,7 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import cli, main
-from fixedpoint_som.table import load_table
+from fixedpoint_som.table.core import load_table
 
 
 def run(args):

@@ -3,9 +3,9 @@ import numba
 import numpy as np
 import pytest
 
-from fixedpoint_som.lookup import decode_joints, encode_positions, lookup, lookup_codes
-from fixedpoint_som.table import FixedTable, build_converged, quantise_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.lookup.api import decode_joints, encode_positions, lookup, lookup_codes
+from fixedpoint_som.table.core import FixedTable, build_converged, quantise_table
+from fixedpoint_som.robot.workspace import Workspace
 
 from reference import ref_lookup_one
 
@@ -96,7 +96,7 @@ def test_metres_and_raw_agree_and_status():
     assert np.array_equal(st, st2 | clamped)
     inside = WS.contains(x)
     assert np.all(st[~inside] & 1) and not np.any(st[inside] & 1)
-    from fixedpoint_som.fixedpoint import quantise
+    from fixedpoint_som.formats.fixedpoint import quantise
     for a in range(3):
         assert np.array_equal(xq[:, a], quantise(np.clip(x[:, a], WS.origin[a], WS.upper[a]),
                                                    tb.fmt.positions[a]))
@@ -137,8 +137,8 @@ def _argmin_lowest(W, q):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_axis_buckets_give_the_nearest_code_ties_low(seed):
-    from fixedpoint_som import _lookup_kernels as LK
-    from fixedpoint_som.lookup import axis_buckets
+    from fixedpoint_som.lookup import _kernels as LK
+    from fixedpoint_som.lookup.api import axis_buckets
     rng = np.random.default_rng(seed)
     rw = int(rng.integers(3, 13))
     top = (1 << rw) - 1
@@ -151,7 +151,7 @@ def test_axis_buckets_give_the_nearest_code_ties_low(seed):
 
 
 def test_axis_buckets_refuse_too_many_buckets():
-    from fixedpoint_som.lookup import MAX_BUCKETS, axis_buckets
+    from fixedpoint_som.lookup.api import MAX_BUCKETS, axis_buckets
     W = np.array([0, 1, 2], dtype=np.int64)  # thresholds 1 and 2: buckets of one code, 2^20 of them
     assert axis_buckets(W, 20) is None and (1 << 20) > MAX_BUCKETS
 
@@ -159,7 +159,7 @@ def test_axis_buckets_refuse_too_many_buckets():
 @pytest.mark.parametrize("m", [0, 1, 255, 256, 257, 1000])
 def test_grid_kernel_blocks_and_walk_fallback_agree(m, monkeypatch):
     """Every block size (BLOCK = 256) and the walk used when buckets are refused: same bits as the reference."""
-    from fixedpoint_som import lookup as L
+    from fixedpoint_som.lookup import api as L
     tb = quantise_table(build_converged(WS, (5, 7, 3)), 11, 13, 9)
     xq = adversarial_codes(tb, np.random.default_rng(m), 2000)[:m]
     fast = lookup_codes(tb, xq, "grid")

@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.lookup import lookup
-from fixedpoint_som.measure import (errors_fixed, errors_float, evaluate, fit_power_law, path_errors,
+from fixedpoint_som.lookup.api import lookup
+from fixedpoint_som.measure.protocol import (errors_fixed, errors_float, evaluate, fit_power_law, path_errors,
                                     test_points as make_test_points)
-from fixedpoint_som.storage import storage_bits, storage_elements, table_5a
-from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, run_sweep
-from fixedpoint_som.table import build_converged, quantise_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.table.storage import storage_bits, storage_elements, table_5a
+from fixedpoint_som.sweep.grid import ROW_FIELDS, configurations, parse_range, run_sweep
+from fixedpoint_som.table.core import build_converged, quantise_table
+from fixedpoint_som.robot.workspace import Workspace
 
 WS = Workspace()
 

@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.error_model import ErrorModel, fit_error_model, integer_winners, validate_model
-from fixedpoint_som.optimize import (candidate_table, continuous_optimum, equal_resolution_optimum,
+from fixedpoint_som.optimum.model import ErrorModel, fit_error_model, integer_winners, validate_model
+from fixedpoint_som.optimum.optimise import (candidate_table, continuous_optimum, equal_resolution_optimum,
                                      integer_candidates, optimise_budget, optimise_tolerance, pareto_front,
                                      parse_bytes, parse_length_mm, rounded, storage_bits)
-from fixedpoint_som.lookup import lookup_codes, encode_positions
-from fixedpoint_som.table import build_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.lookup.api import lookup_codes, encode_positions
+from fixedpoint_som.table.core import build_table
+from fixedpoint_som.robot.workspace import Workspace
 
 from reference import ref_lookup_one
 from test_cli import run
@@ -53,7 +53,7 @@ def test_continuous_optimum_satisfies_equal_marginals():
     # no neighbouring continuous allocation with the same storage does better
     for dn in (0.97, 1.03):
         n2 = n * dn
-        from fixedpoint_som.optimize import optimal_resolutions
+        from fixedpoint_som.optimum.optimise import optimal_resolutions
         assert MODEL.e_max(n2, *optimal_resolutions(MODEL, n2, B)) >= o["e_max_mm"] - 1e-12
 
 
@@ -118,7 +118,7 @@ def test_optimize_command_writes_the_chosen_table(capsys, tmp_path):
     assert code == 0
     import json
     doc = json.loads(out)
-    from fixedpoint_som.table import load_table
+    from fixedpoint_som.table.core import load_table
     tb = load_table(t)
     f = tb.fmt
     assert [tb.shape[0], f.r_w, f.r_theta, f.r_A] == doc["chosen"]

@@ -8,7 +8,7 @@ def test_reproduce_quick(tmp_path, capsys):
     out = tmp_path / "rep"
     code, _, err = run(["reproduce", "--quick", "-o", str(out)], capsys)
     assert code == 0, err
-    from fixedpoint_som.report import SECTIONS  # noqa: F401
+    from reproduce.report import SECTIONS  # noqa: F401
     promised = {"REPORT.md", "table_5a.json", "fig4b_path_error.png", "fit_la.png",
                 "fig5b_optimal_parameters.png", "fig5c_error_vs_storage.png",
                 "model_fit_measurements.json", "model_validation_sweep.json", "fig2a_unfolding.png"}

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fixedpoint_som import lookup as L
-from fixedpoint_som._lookup_kernels import brute_winner
-from fixedpoint_som.search import int_index, winners_codes, winners_codes_static, winners_float
-from fixedpoint_som.table import FixedTable, build_table
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.lookup import api as L
+from fixedpoint_som.lookup._kernels import brute_winner
+from fixedpoint_som.lookup.search import int_index, winners_codes, winners_codes_static, winners_float
+from fixedpoint_som.table.core import FixedTable, build_table
+from fixedpoint_som.robot.workspace import Workspace
 
 
 def both(w, rw, xq):

@@ -10,10 +10,10 @@ import sys
 import pytest
 
 from cli.output import render
-from fixedpoint_som.store import ResultsStore, StoreError, context_key, sweep_context
-from fixedpoint_som.sweep import ROW_FIELDS, configurations, run_sweep
-from fixedpoint_som.sweep_exec import run_into_store, sweep_rows
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.sweep.store import ResultsStore, StoreError, context_key, sweep_context
+from fixedpoint_som.sweep.grid import ROW_FIELDS, configurations, run_sweep
+from fixedpoint_som.sweep.execute import run_into_store, sweep_rows
+from fixedpoint_som.robot.workspace import Workspace
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMALL = configurations([4, 5], [8, 12], [8], [8, 12])

@@ -8,10 +8,10 @@ import sys
 import pytest
 
 from cli.output import render
-from fixedpoint_som.store import ResultsStore
-from fixedpoint_som.sweep import ROW_FIELDS, configurations, group_by_n, run_sweep
-from fixedpoint_som.sweep_exec import plan_chunks, run_into_store
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.sweep.store import ResultsStore
+from fixedpoint_som.sweep.grid import ROW_FIELDS, configurations, group_by_n, run_sweep
+from fixedpoint_som.sweep.execute import plan_chunks, run_into_store
+from fixedpoint_som.robot.workspace import Workspace
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ARGS = ["sweep", "--n", "4:6", "--rw", "8,12", "--rth", "8,12", "--rA", "10", "--random", "800", "--format", "csv"]

@@ -5,14 +5,14 @@ import zipfile
 import numpy as np
 import pytest
 
-from fixedpoint_som import table as T
-from fixedpoint_som.table import (FixedTable, TableFileError, TableFormat, accumulator_bits,
+from fixedpoint_som.table import core as T
+from fixedpoint_som.table.core import (FixedTable, TableFileError, TableFormat, accumulator_bits,
                                   build_converged, build_table, load_table, max_offset,
                                   quantise_table, save_table, table_bytes)
-from fixedpoint_som.workspace import Workspace
+from fixedpoint_som.robot.workspace import Workspace
 
 from test_fixedpoint import ref_quantise
-from fixedpoint_som.fixedpoint import Overflow, Rounding
+from fixedpoint_som.formats.fixedpoint import Overflow, Rounding
 
 WS = Workspace()
 
@@ -88,7 +88,7 @@ def test_refusals():
 
 def test_max_offset_is_exact_on_the_lattice():
     tb = build_table(WS, 5, 8, 8, 8)
-    from fixedpoint_som.lookup import lookup_codes
+    from fixedpoint_som.lookup.api import lookup_codes
     top = (1 << 8) - 1
     g = np.arange(top + 1)
     pts = np.stack(np.meshgrid(g, [0], [0], indexing="ij"), -1).reshape(-1, 3)

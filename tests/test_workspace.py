@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, Workspace, WorkspaceError,
+from fixedpoint_som.robot.workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, Workspace, WorkspaceError,
                                       cube_passes, largest_edge)
 
 

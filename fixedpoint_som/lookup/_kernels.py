@@ -32,8 +32,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._kin_kernels import fk_scalar
-from ._prefetch import prefetch_row
+from fixedpoint_som.robot._kernels import fk_scalar
+from fixedpoint_som.lookup._prefetch import prefetch_row
 
 
 @njit(cache=True, inline="always")

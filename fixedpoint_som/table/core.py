@@ -31,9 +31,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fileio import atomic_write
-from .fixedpoint import FixedFormat, check_bits, quantise, smallest_dtype
-from .workspace import Workspace, WorkspaceError
+from fixedpoint_som.fileio import atomic_write
+from fixedpoint_som.formats.fixedpoint import FixedFormat, check_bits, quantise, smallest_dtype
+from fixedpoint_som.robot.workspace import Workspace, WorkspaceError
 
 FILE_MAGIC = "fixedpoint_som.table"
 FILE_VERSION = 1
@@ -369,7 +369,7 @@ def _checksum(meta: dict, arrays: dict) -> str:
 
 
 def table_metadata(table: FixedTable) -> dict:
-    from . import __version__
+    from fixedpoint_som import __version__
     meta = {"format": FILE_MAGIC, "version": FILE_VERSION, "package_version": __version__,
             "robot": table.workspace.robot.to_dict(), "workspace": table.workspace.to_dict(),
             "shape": list(table.shape), "formats": table.fmt.to_dict()}

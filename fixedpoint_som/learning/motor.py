@@ -36,14 +36,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _learning_kernels as LK
-from . import _winner_kernels as WK
-from .densities import Density, Uniform
-from .fixedpoint import Rounding
-from .lattice import Lattice, Neighbourhood, Schedule
-from .search import float_index, int_index
-from .table import FixedTable, FloatTable, TableFormat, lattice_centres, parse_shape, quantise_table
-from .workspace import Workspace
+from fixedpoint_som.learning import _kernels as LK
+from fixedpoint_som.lookup import _search_kernels as WK
+from fixedpoint_som.learning.densities import Density, Uniform
+from fixedpoint_som.formats.fixedpoint import Rounding
+from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule
+from fixedpoint_som.lookup.search import float_index, int_index
+from fixedpoint_som.table.core import FixedTable, FloatTable, TableFormat, lattice_centres, parse_shape, quantise_table
+from fixedpoint_som.robot.workspace import Workspace
 
 RULES = {"paper": LK.RULE_PAPER, "two-step": LK.RULE_TWOSTEP}
 MODES = ("float", "int")
@@ -187,7 +187,7 @@ def _int_bounds_ok(fmt: TableFormat) -> None:
 
 
 def _codes(fmt: TableFormat, w, theta, A):
-    from .fixedpoint import quantise
+    from fixedpoint_som.formats.fixedpoint import quantise
     wq = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(np.int64)
     thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(np.int64)
     gf = fmt.gain_format
@@ -244,7 +244,7 @@ class Learner:
             self.th_scale = np.array([j.scale for j in f.joints])
             self.guard = np.int64(max(1, round(cfg.guard_abs / f.positions[0].scale)))
             self.mode_code = int(Rounding.parse(cfg.rounding))
-            from ._fxp_kernels import splitmix64
+            from fixedpoint_som.formats._kernels import splitmix64
             self.seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed)))))
         else:
             self.w, self.th, self.A = w, th, A
@@ -299,7 +299,7 @@ class Learner:
     def errors(self, ts) -> tuple[np.ndarray, np.ndarray]:
         """Errors of the current state on a test set: integer lookup (int mode) or float (4.1)."""
         if self.cfg.mode == "int":
-            from .measure import errors_fixed
+            from fixedpoint_som.measure.protocol import errors_fixed
             return errors_fixed(self.table(), ts, search="exact")
         return float_errors(self.ws, self.w, self.th, self.A, ts)
 
@@ -320,7 +320,7 @@ def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve
         so results do not depend on the chunking).
     progress : callable(k) told after every k steps.
     """
-    from .measure import summarise, test_points
+    from fixedpoint_som.measure.protocol import summarise, test_points
     lr = Learner(ws, cfg, density)
     curve = []
     marks = set()

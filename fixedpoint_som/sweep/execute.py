@@ -29,8 +29,8 @@ from __future__ import annotations
 import math
 import os
 
-from .store import ResultsStore, sweep_context
-from .sweep import group_by_n, iter_group
+from fixedpoint_som.sweep.store import ResultsStore, sweep_context
+from fixedpoint_som.sweep.grid import group_by_n, iter_group
 
 EXECUTORS = ("local", "dask")
 
@@ -42,7 +42,7 @@ def compute_chunk(ws, n: int, triples, n_random: int, seed: int, numba_threads: 
     ``expect_version`` guards against a cluster running another package
     version than the client (its rows would be stored under the wrong key).
     """
-    from . import __version__
+    from fixedpoint_som import __version__
     if expect_version is not None and expect_version != __version__:
         raise RuntimeError(f"worker runs fixedpoint_som {__version__}, the client {expect_version}")
     if numba_threads:
@@ -108,7 +108,7 @@ def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, e
     -------
     dict with ``ctx_key``, ``total``, ``skipped`` (already in the store) and ``computed``.
     """
-    from . import __version__
+    from fixedpoint_som import __version__
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; choose {', '.join(EXECUTORS)}")
     configs = [tuple(int(v) for v in c) for c in configs]
@@ -220,7 +220,7 @@ def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, st
     called with one-line messages for stderr.
     """
     import tempfile
-    from .store import default_store_path
+    from fixedpoint_som.sweep.store import default_store_path
     path = store_path or default_store_path(out)
     if path and out and out != "-" and os.path.abspath(path) == os.path.abspath(out):
         raise SweepError(f"--store and -o name the same file {out}")

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _lookup_kernels as LK
-from .table import FixedTable
+from fixedpoint_som.lookup import _kernels as LK
+from fixedpoint_som.table.core import FixedTable
 
 STATUS_CLAMPED = 1      # an input coordinate was outside the position code range
 STATUS_SATURATED = 2    # an output joint code was saturated
@@ -41,8 +41,8 @@ def _use_exact(table: FixedTable, search: str) -> bool:
 
 
 def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
-    from . import _winner_kernels as WK
-    from .search import csr_index
+    from fixedpoint_som.lookup import _search_kernels as WK
+    from fixedpoint_som.lookup.search import csr_index
     idx = csr_index(table.w, table.fmt.r_w)
     _, _, _, _, shifts, tmax = _kernel_args(table, False)
     WK.lookup_raw_exact(q, table.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),

@@ -32,8 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _fxp_kernels as K
-
+from fixedpoint_som.formats import _kernels as K
 MAX_BITS = 32
 
 

@@ -47,10 +47,10 @@ import math
 import numpy as np
 from numba import njit
 
-from ._fxp_kernels import FLOOR, NEAREST, STOCHASTIC, shift_round, splitmix64
-from ._kin_kernels import fk_scalar
-from ._lookup_kernels import _joint_code, pos_code
-from ._winner_kernels import (bucket_float, bucket_insert, bucket_int, bucket_remove, winner_float,
+from fixedpoint_som.formats._kernels import FLOOR, NEAREST, STOCHASTIC, shift_round, splitmix64
+from fixedpoint_som.robot._kernels import fk_scalar
+from fixedpoint_som.lookup._kernels import _joint_code, pos_code
+from fixedpoint_som.lookup._search_kernels import (bucket_float, bucket_insert, bucket_int, bucket_remove, winner_float,
                               winner_int)
 
 RATE_BITS = 24

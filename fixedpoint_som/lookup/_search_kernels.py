@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._lookup_kernels import clamp_code, float_linear, output_codes, point_errors, pos_code
+from fixedpoint_som.lookup._kernels import clamp_code, float_linear, output_codes, point_errors, pos_code
 
 
 # -- bucket maintenance ------------------------------------------------------------------

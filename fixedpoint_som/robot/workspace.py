@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import PUMA560, Puma560, parse_config
+from fixedpoint_som.robot.kinematics import PUMA560, Puma560, parse_config
 
 DEFAULT_CENTRE = (0.0, -0.55, 0.65)
 DEFAULT_EDGE = 0.35

@@ -12,9 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _winner_kernels as WK
-
-
+from fixedpoint_som.lookup import _search_kernels as WK
 @dataclass
 class BucketIndex:
     """Linked-list bucket grid over prototypes (int codes or float metres)."""

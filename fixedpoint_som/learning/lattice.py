@@ -131,7 +131,7 @@ class Schedule:
 
     def value(self, t) -> np.ndarray:
         """v(t) in float64 (same formula as the kernels' ``sched_value``)."""
-        from ._learning_kernels import sched_value
+        from fixedpoint_som.learning._kernels import sched_value
         p = self.params()
         return np.array([sched_value(p, float(tt)) for tt in np.atleast_1d(t)])
 

@@ -37,8 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _kin_kernels as KK
-
+from fixedpoint_som.robot import _kernels as KK
 DEG = math.pi / 180.0
 
 CONFIGS = ("right-up", "right-down", "left-up", "left-down")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .workspace import Workspace
+from fixedpoint_som.robot.workspace import Workspace
 
 
 class Density:

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _lookup_kernels as LK
-from .lookup import _kernel_args, _search, _use_exact
-from .table import FixedTable, FloatTable, build_converged, converged_entries, parse_shape
-from .workspace import Workspace
+from fixedpoint_som.lookup import _kernels as LK
+from fixedpoint_som.lookup.api import _kernel_args, _search, _use_exact
+from fixedpoint_som.table.core import FixedTable, FloatTable, build_converged, converged_entries, parse_shape
+from fixedpoint_som.robot.workspace import Workspace
 
 DEFAULT_RANDOM = 100_000
 DEFAULT_SEED = 0
@@ -87,8 +87,8 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     cart = np.empty(len(ts.points))
     joint = np.empty(len(ts.points))
     if _use_exact(table, search):
-        from . import _winner_kernels as WK
-        from .search import csr_index
+        from fixedpoint_som.lookup import _search_kernels as WK
+        from fixedpoint_som.lookup.search import csr_index
         idx = csr_index(table.w, f.r_w)
         _, _, _, _, shifts, tmax = _kernel_args(table, False)
         WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
@@ -174,8 +174,8 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
 
 def _path_quantised(ws, shape, idx, w, theta, A, pts, res):
     """Integer lookup of the path samples with only the visited neurons quantised."""
-    from .fixedpoint import quantise as q
-    from .table import TableFormat
+    from fixedpoint_som.formats.fixedpoint import quantise as q
+    from fixedpoint_som.table.core import TableFormat
     fmt = TableFormat.for_workspace(ws, *res)
     gf = fmt.gain_format
     wq = np.stack([q(w[:, a], fmt.positions[a]) for a in range(3)], axis=1)
@@ -186,7 +186,7 @@ def _path_quantised(ws, shape, idx, w, theta, A, pts, res):
     d = xq - wq[:, None, :]
     acc = np.einsum("cij,csj->csi", Aq, d)
     out = np.empty_like(acc)
-    from .fixedpoint import shift_round
+    from fixedpoint_som.formats.fixedpoint import shift_round
     for i, s in enumerate(fmt.gain_shift):
         delta = shift_round(acc[..., i], s) if s >= 0 else acc[..., i] << -s
         out[..., i] = np.clip(thq[:, None, i] + delta, 0, fmt.joints[i].code_max)

@@ -1,0 +1,2 @@
+"""The error protocol, the linear path (Fig. 4) and the fit e^LA = C n^b (4.3, 4.4)."""
+from .protocol import (DEFAULT_RANDOM, DEFAULT_SEED, PROTOCOL_VERSION, TestSet, test_points, summarise, errors_float, errors_fixed, evaluate, default_path, path_errors, fit_power_law, measure_la)  # noqa: F401
