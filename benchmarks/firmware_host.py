@@ -24,9 +24,9 @@ import numpy as np  # noqa: E402
 from firmware_model import toolchain as tc  # noqa: E402
 from firmware_model.codegen import Export  # noqa: E402
 from firmware_model.vectors import in_range_inputs  # noqa: E402
-from fixedpoint_som.lookup.api import lookup_codes  # noqa: E402
-from fixedpoint_som.table.core import build_table  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.lookup import lookup_codes  # noqa: E402
+from fixedpoint_som.table import build_table  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 BENCH_C = r"""
 #define _POSIX_C_SOURCE 199309L

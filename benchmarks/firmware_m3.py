@@ -20,8 +20,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from firmware_model.m3_measure import m3_measurements  # noqa: E402
-from fixedpoint_som.table.core import build_table  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.table import build_table  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 
 def main():

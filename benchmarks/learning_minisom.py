@@ -21,8 +21,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule  # noqa: E402
-from fixedpoint_som.learning.motor import kohonen, map_quality  # noqa: E402
+from fixedpoint_som.learning import Lattice, Neighbourhood, Schedule  # noqa: E402
+from fixedpoint_som.learning import kohonen, map_quality  # noqa: E402
 
 
 def main():

@@ -18,14 +18,14 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from fixedpoint_som.learning.densities import make_density  # noqa: E402
-from fixedpoint_som.formats.fixedpoint import quantise  # noqa: E402
-from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule  # noqa: E402
-from fixedpoint_som.learning.motor import (LearnConfig, Learner, float_errors, magnification_1d, map_quality,  # noqa: E402
+from fixedpoint_som.learning import make_density  # noqa: E402
+from fixedpoint_som.formats import quantise  # noqa: E402
+from fixedpoint_som.learning import Lattice, Neighbourhood, Schedule  # noqa: E402
+from fixedpoint_som.learning import (LearnConfig, Learner, float_errors, magnification_1d, map_quality,  # noqa: E402
                                      train)
-from fixedpoint_som.measure.protocol import errors_fixed, evaluate, summarise, test_points  # noqa: E402
-from fixedpoint_som.table.core import build_converged, build_table, lattice_centres  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.measure import errors_fixed, evaluate, summarise, test_points  # noqa: E402
+from fixedpoint_som.table import build_converged, build_table, lattice_centres  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 WS = Workspace()
 N10 = (10, 10, 10)
@@ -82,11 +82,11 @@ def stall_stats(lr: Learner, m: int = 4000, seed: int = 99):
     x = WS.origin + WS.edge * rng.random((m, 3))
     tb = lr.table()
     xq = np.stack([quantise(x[:, a], f.positions[a]) for a in range(3)], 1).astype(np.int64)
-    from fixedpoint_som.lookup.search import winners_codes
+    from fixedpoint_som.lookup import winners_codes
     c = winners_codes(tb.w, f.r_w, xq)
     w = tb.w.astype(np.int64)[c]
     uw = gw * np.abs(xq - w)
-    from fixedpoint_som.lookup.api import decode_joints, lookup_codes
+    from fixedpoint_som.lookup import decode_joints, lookup_codes
     codes, _ = lookup_codes(tb, xq, "exact")
     xf = WS.robot.fk(decode_joints(tb, codes))
     xfq = np.stack([np.floor((xf[:, a] - f.positions[a].offset) / f.positions[a].scale + 0.5) for a in range(3)], 1)
@@ -175,7 +175,7 @@ def hotspot(seed=0):
     rng = np.random.default_rng(11)
     g = rng.normal(c, 0.03, (60_000, 3))
     g = g[WS.contains(g)][:20_000]
-    from fixedpoint_som.measure.protocol import TestSet
+    from fixedpoint_som.measure import TestSet
     hot = TestSet(g, WS.robot.ik(g, WS.config), 0, 0, len(g), 11)
     uni = test_points(WS, N10, 20000, 0)
     mix = dens.sample(np.random.default_rng(12), 20000)

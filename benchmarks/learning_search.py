@@ -17,8 +17,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from fixedpoint_som.lookup import api as L
-from fixedpoint_som.table.core import FixedTable, build_table  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.table import FixedTable, build_table  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 
 def main():

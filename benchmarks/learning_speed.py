@@ -18,10 +18,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from fixedpoint_som.learning.motor import LearnConfig, Learner, float_errors, train  # noqa: E402
-from fixedpoint_som.measure.protocol import evaluate, summarise, test_points  # noqa: E402
-from fixedpoint_som.table.core import build_converged  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.learning import LearnConfig, Learner, float_errors, train  # noqa: E402
+from fixedpoint_som.measure import evaluate, summarise, test_points  # noqa: E402
+from fixedpoint_som.table import build_converged  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 WS = Workspace()
 

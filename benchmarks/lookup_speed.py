@@ -41,8 +41,8 @@ import numpy as np  # noqa: E402
 from _common import machine, median_time  # noqa: E402
 from fixedpoint_som.lookup import _kernels as LK
 from fixedpoint_som.lookup.api import _grid_index, _kernel_args, lookup_codes  # noqa: E402
-from fixedpoint_som.table.core import build_table  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.table import build_table  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

@@ -33,10 +33,10 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from fixedpoint_som.sweep.store import ResultsStore, sweep_context  # noqa: E402
-from fixedpoint_som.sweep.grid import configurations, run_sweep  # noqa: E402
-from fixedpoint_som.sweep.execute import run_into_store  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.sweep import ResultsStore, sweep_context  # noqa: E402
+from fixedpoint_som.sweep import configurations, run_sweep  # noqa: E402
+from fixedpoint_som.sweep import run_into_store  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 
 def _timed_store_run(ws, cfgs, n_random, **kw):
@@ -52,7 +52,7 @@ def _timed_store_run(ws, cfgs, n_random, **kw):
 
 def _warm(dask_worker=None):
     import numpy as np
-    from fixedpoint_som.sweep.execute import compute_chunk
+    from fixedpoint_som.sweep import compute_chunk
     compute_chunk(Workspace._unchecked(), 4, [(8, 8, 8)], 10, 0, 1)
     return int(np.int64(1))
 

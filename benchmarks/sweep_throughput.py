@@ -19,8 +19,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _common import machine  # noqa: E402
-from fixedpoint_som.sweep.grid import run_sweep  # noqa: E402
-from fixedpoint_som.robot.workspace import Workspace  # noqa: E402
+from fixedpoint_som.sweep import run_sweep  # noqa: E402
+from fixedpoint_som.robot import Workspace  # noqa: E402
 
 
 def main():

@@ -8,7 +8,7 @@ from .output import emit, render
 
 
 def _load(path):
-    from fixedpoint_som.table.core import load_table
+    from fixedpoint_som.table import load_table
     return load_table(path)
 
 

@@ -14,7 +14,7 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 
 def parse_schedule(text: str, what: str, default_steps: int):
     """A :class:`Schedule` from 'exp:a:b[:T]', 'harm:a:tau' or 'const:v'."""
-    from fixedpoint_som.learning.lattice import Schedule
+    from fixedpoint_som.learning import Schedule
     parts = str(text).split(":")
     try:
         nums = [float(p) for p in parts[1:]]
@@ -58,7 +58,7 @@ def density_options(f):
 
 
 def _density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file):
-    from fixedpoint_som.learning.densities import make_density
+    from fixedpoint_som.learning import make_density
     c = _triple(hot_centre, "--hot-centre") if hot_centre else None
     return make_density(ws, density, centre=c, sigma=hot_sigma, weight=hot_weight, path=samples_file)
 
@@ -102,10 +102,10 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, densit
           a_init, guard_abs, ws, out, curve_file, curve_every, curve_random):
     """Learn a table with the robot in the loop (2.1, 2.2, 2.4, 4.2) and save it."""
     import numpy as np
-    from fixedpoint_som.learning.motor import LearnConfig, default_schedules, train as run_train
-    from fixedpoint_som.learning.lattice import Neighbourhood
-    from fixedpoint_som.measure.protocol import test_points
-    from fixedpoint_som.table.core import save_table
+    from fixedpoint_som.learning import LearnConfig, default_schedules, train as run_train
+    from fixedpoint_som.learning import Neighbourhood
+    from fixedpoint_som.measure import test_points
+    from fixedpoint_som.table import save_table
     shp = _shape(n, shape)
     T = steps or 500 * math.prod(shp)
     d = default_schedules(shp, T)
@@ -154,9 +154,9 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, density, hot_
                   samples_file, ws, fmt, out):
     """Exponent alpha of the magnification M(x) ~ p(x)^alpha, with its standard error."""
     import numpy as np
-    from fixedpoint_som.learning.motor import kohonen, magnification_1d, magnification_3d
-    from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule
-    from fixedpoint_som.table.core import lattice_centres
+    from fixedpoint_som.learning import kohonen, magnification_1d, magnification_3d
+    from fixedpoint_som.learning import Lattice, Neighbourhood, Schedule
+    from fixedpoint_som.table import lattice_centres
     try:
         seed_list = tuple(int(s) for s in seeds.split(","))
     except ValueError:

@@ -38,7 +38,7 @@ def _triple(text: str, what: str) -> tuple:
 
 def workspace_options(f):
     """--centre, --edge, --config and the margins; builds ``ws`` for the command."""
-    from fixedpoint_som.robot.workspace import DEFAULT_CENTRE, DEFAULT_CONFIG, DEFAULT_EDGE
+    from fixedpoint_som.robot import DEFAULT_CENTRE, DEFAULT_CONFIG, DEFAULT_EDGE
 
     @click.option("--centre", default=",".join(str(v) for v in DEFAULT_CENTRE), show_default=True,
                   help="Cube centre x,y,z in metres (base frame).")
@@ -51,7 +51,7 @@ def workspace_options(f):
                   help="Minimum distance from the stretched/folded elbow singularity, m.")
     @functools.wraps(f)
     def wrapper(*args, centre, edge, arm_config, shoulder_margin, elbow_margin, **kw):
-        from fixedpoint_som.robot.workspace import Workspace
+        from fixedpoint_som.robot import Workspace
         kw["ws"] = Workspace(centre=_triple(centre, "--centre"), edge=edge, config=arm_config,
                              shoulder_margin=shoulder_margin, elbow_margin=elbow_margin)
         return f(*args, **kw)
@@ -73,7 +73,7 @@ def protocol_options(f):
 
 
 def _bits(ctx, param, value):
-    from fixedpoint_som.formats.fixedpoint import check_bits
+    from fixedpoint_som.formats import check_bits
     try:
         return check_bits(value, param.name.replace("_", "-"))
     except ValueError as exc:
@@ -129,7 +129,7 @@ def cli():
 def workspace(ws, largest, fmt, out):
     """Validate the workspace cube and print its margins."""
     import numpy as np
-    from fixedpoint_som.robot.workspace import largest_cube, largest_edge
+    from fixedpoint_som.robot import largest_cube, largest_edge
     rows = ws.margins()
     best = largest_edge(ws.centre, ws.config, ws.robot, dict(shoulder_margin=ws.shoulder_margin,
                                                                  elbow_margin=ws.elbow_margin))
@@ -167,7 +167,7 @@ def _lattice(text: str):
 @click.option("-o", "--output", "out", required=True, help="Table file to write (.npz).")
 def build(n, r_w, r_theta, r_A, ws, out):
     """Build the converged table of section 4 at the given resolutions and save it."""
-    from fixedpoint_som.table.core import build_table, save_table
+    from fixedpoint_som.table import build_table, save_table
     n = _lattice(n)
     tb = build_table(ws, n, r_w, r_theta, r_A)
     save_table(tb, out)
@@ -177,7 +177,7 @@ def build(n, r_w, r_theta, r_A, ws, out):
 
 
 def _load(path):
-    from fixedpoint_som.table.core import load_table
+    from fixedpoint_som.table import load_table
     return load_table(path)
 
 
@@ -189,7 +189,7 @@ def _load(path):
 @output_options
 def evaluate(table_file, n_random, seed, search, fmt, out):
     """Measure a table's positioning error under the protocol (README)."""
-    from fixedpoint_som.measure.protocol import evaluate as ev
+    from fixedpoint_som.measure import evaluate as ev
     tb = _load(table_file)
     st = ev(tb, n_random=n_random, seed=seed, search=search)
     f = tb.fmt
@@ -292,8 +292,8 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
     Each finished configuration is committed to a results store; running the
     same sweep again (or with --resume) computes only the missing rows.
     """
-    from fixedpoint_som.sweep.grid import ROW_FIELDS, configurations, parse_range
-    from fixedpoint_som.sweep.execute import sweep_rows
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range
+    from fixedpoint_som.sweep import sweep_rows
     cfgs = configurations(parse_range(n_range, "--n"), parse_range(rw_range, "--rw"),
                           parse_range(rth_range, "--rth"), parse_range(ra_range, "--rA"))
     with _progress(len(cfgs), "sweep") as bar:
@@ -312,8 +312,8 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
 @output_options
 def storage(n_list, fmt, out):
     """Table 5a of the paper recomputed from formula (5.1), with disagreements noted."""
-    from fixedpoint_som.table.storage import table_5a
-    from fixedpoint_som.sweep.grid import parse_range
+    from fixedpoint_som.table import table_5a
+    from fixedpoint_som.sweep import parse_range
     rows = table_5a(parse_range(n_list, "--n"))
     cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
             "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]
@@ -329,8 +329,8 @@ def storage(n_list, fmt, out):
 @output_options
 def fit_la(n_list, ws, n_random, seed, fmt, out):
     """Measure e^LA over a range of n and fit lg e = a + b lg n (4.3, 4.4)."""
-    from fixedpoint_som.measure.protocol import fit_power_law, measure_la
-    from fixedpoint_som.sweep.grid import parse_range
+    from fixedpoint_som.measure import fit_power_law, measure_la
+    from fixedpoint_som.sweep import parse_range
     ns = parse_range(n_list, "--n")
     with _progress(len(ns), "e^LA") as bar:
         rows = measure_la(ws, ns, n_random, seed, progress=bar.update)
@@ -363,7 +363,7 @@ def fit_la(n_list, ws, n_random, seed, fmt, out):
 @output_options
 def path(n, p_from, p_to, samples, quant, ws, fmt, out):
     """Maximum error per neuron along a straight path through the cube (Fig. 4a/4b)."""
-    from fixedpoint_som.measure.protocol import path_errors
+    from fixedpoint_som.measure import path_errors
     if (p_from is None) != (p_to is None):
         fail("give both --from and --to, or neither")
     start = _triple(p_from, "--from") if p_from else None

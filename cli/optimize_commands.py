@@ -10,7 +10,7 @@ COLUMNS = ["ID", "n", "r_w", "r_theta", "r_A", "bits_per_neuron", "bytes_5_1", "
 
 
 def fitted_model(ws, n_random, seed, quick=False):
-    from fixedpoint_som.optimum.model import fit_error_model
+    from fixedpoint_som.optimum import fit_error_model
     kw = dict(ns=(8, 16), bits=(8, 12, 16), la_ns=(6, 8, 11, 16, 23)) if quick else {}
     steps = (len(kw.get("ns", (8, 16, 32))) * 3 * len(kw.get("bits", (8, 10, 12, 14, 16))))
     with _progress(steps, "fitting the error model") as bar:

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fixedpoint_som.table.core import max_offset
+from fixedpoint_som.table import max_offset
 
 INT32_MAX = (1 << 31) - 1
 UINT32_MAX = (1 << 32) - 1

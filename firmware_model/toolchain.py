@@ -261,7 +261,7 @@ def m3_bench_lookup_elf(src_dir: str, name: str, x_raw, build_dir: str) -> str:
 
 def m3_bench_float_elf(robot, config: str, x_metres, build_dir: str, single: bool = False) -> str:
     """ELF timing the closed-form IK in soft-float double (or float) on each point (newlib libm)."""
-    from fixedpoint_som.robot.kinematics import parse_config
+    from fixedpoint_som.robot import parse_config
     arm, elbow = parse_config(config)
     os.makedirs(build_dir, exist_ok=True)
     real = "float" if single else "double"

@@ -76,7 +76,7 @@ def md_table(rows: list[dict], cols=None) -> str:
 # -- sections ------------------------------------------------------------------------------
 
 def section_storage(ctx: Context) -> str:
-    from fixedpoint_som.table.storage import table_5a
+    from fixedpoint_som.table import table_5a
     rows = table_5a()
     ctx.save_text("table_5a.json", json.dumps(rows, indent=1))
     ctx.tick()
@@ -90,7 +90,7 @@ def section_storage(ctx: Context) -> str:
 
 
 def section_path(ctx: Context) -> str:
-    from fixedpoint_som.measure.protocol import path_errors
+    from fixedpoint_som.measure import path_errors
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
     rows_md = []
@@ -117,7 +117,7 @@ def section_path(ctx: Context) -> str:
 
 
 def section_fit_la(ctx: Context) -> str:
-    from fixedpoint_som.measure.protocol import fit_power_law, measure_la
+    from fixedpoint_som.measure import fit_power_law, measure_la
     ns = (4, 6, 8, 11, 16, 23, 32) if ctx.quick else (4, 6, 8, 11, 16, 23, 32, 45, 64)
     rows = measure_la(ctx.ws, ns, ctx.n_random, ctx.seed)
     ctx.tick()
@@ -145,8 +145,8 @@ def section_fit_la(ctx: Context) -> str:
 
 
 def section_model(ctx: Context) -> str:
-    from fixedpoint_som.optimum.model import fit_error_model, validate_model
-    from fixedpoint_som.sweep.grid import configurations, run_sweep
+    from fixedpoint_som.optimum import fit_error_model, validate_model
+    from fixedpoint_som.sweep import configurations, run_sweep
     kw = dict(ns=(8, 16), bits=(8, 12, 16), la_ns=(6, 8, 11, 16, 23)) if ctx.quick else {}
     model, rows = fit_error_model(ctx.ws, n_random=min(ctx.n_random, 20_000), seed=ctx.seed, **kw)
     ctx.data["model"] = model
@@ -173,7 +173,7 @@ def section_model(ctx: Context) -> str:
 
 
 def section_optimum(ctx: Context) -> str:
-    from fixedpoint_som.optimum.optimise import continuous_optimum, equal_resolution_optimum, measure_configs, integer_candidates
+    from fixedpoint_som.optimum import continuous_optimum, equal_resolution_optimum, measure_configs, integer_candidates
     model = ctx.data["model"]
     plt = _plt()
     S = np.logspace(2, 14, 61)                    # bytes
@@ -259,8 +259,8 @@ def section_optimum(ctx: Context) -> str:
 
 def section_unfolding(ctx: Context) -> str:
     """Fig. 2a: a 2-D Kohonen map unfolding on uniform 2-D inputs, snapshots 0 ... 100 000."""
-    from fixedpoint_som.learning.lattice import Lattice, Neighbourhood, Schedule
-    from fixedpoint_som.learning.motor import kohonen
+    from fixedpoint_som.learning import Lattice, Neighbourhood, Schedule
+    from fixedpoint_som.learning import kohonen
     plt = _plt()
     side = 10
     lat = Lattice((side, side, 1))
@@ -295,9 +295,9 @@ def section_unfolding(ctx: Context) -> str:
 
 def section_learning(ctx: Context) -> str:
     """The learned table against the converged one, float and integer; the 1-D magnification exponent."""
-    from fixedpoint_som.learning.motor import LearnConfig, magnification_1d, train
-    from fixedpoint_som.measure.protocol import evaluate, test_points
-    from fixedpoint_som.table.core import build_converged
+    from fixedpoint_som.learning import LearnConfig, magnification_1d, train
+    from fixedpoint_som.measure import evaluate, test_points
+    from fixedpoint_som.table import build_converged
     n = 6 if ctx.quick else 10
     spn = 150 if ctx.quick else 500                     # steps per neuron
     ts = test_points(ctx.ws, n, ctx.n_random, ctx.seed)
@@ -327,7 +327,7 @@ def section_learning(ctx: Context) -> str:
 def section_firmware(ctx: Context) -> str:
     """Flash image sizes next to (5.1), and instructions per lookup on a Cortex-M3 (qemu)."""
     from firmware_model.memory import layout_bytes
-    from fixedpoint_som.table.core import build_table
+    from fixedpoint_som.table import build_table
     n = 10
     tb = build_table(ctx.ws, n, 12, 12, 12)
     sizes = []

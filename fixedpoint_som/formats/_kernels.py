@@ -16,7 +16,6 @@ Rounding codes
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit

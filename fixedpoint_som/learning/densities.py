@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fixedpoint_som.robot.workspace import Workspace
+from fixedpoint_som.robot import Workspace
 
 
 class Density:

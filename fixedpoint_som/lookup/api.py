@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from fixedpoint_som.lookup import _kernels as LK
-from fixedpoint_som.table.core import FixedTable
+from fixedpoint_som.table import FixedTable
 
 STATUS_CLAMPED = 1      # an input coordinate was outside the position code range
 STATUS_SATURATED = 2    # an output joint code was saturated

@@ -25,8 +25,8 @@ import numpy as np
 
 from fixedpoint_som.lookup import _kernels as LK
 from fixedpoint_som.lookup.api import _kernel_args, _search, _use_exact
-from fixedpoint_som.table.core import FixedTable, FloatTable, build_converged, converged_entries, parse_shape
-from fixedpoint_som.robot.workspace import Workspace
+from fixedpoint_som.table import FixedTable, FloatTable, parse_shape
+from fixedpoint_som.robot import Workspace
 
 DEFAULT_RANDOM = 100_000
 DEFAULT_SEED = 0
@@ -88,7 +88,7 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     joint = np.empty(len(ts.points))
     if _use_exact(table, search):
         from fixedpoint_som.lookup import _search_kernels as WK
-        from fixedpoint_som.lookup.search import csr_index
+        from fixedpoint_som.lookup import csr_index
         idx = csr_index(table.w, f.r_w)
         _, _, _, _, shifts, tmax = _kernel_args(table, False)
         WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
@@ -113,120 +113,3 @@ def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
     if isinstance(table, FloatTable):
         return summarise(*errors_float(table, ts), prefix="e_la")
     return summarise(*errors_fixed(table, ts, search))
-
-
-# -- the linear path (Fig. 4a / 4b) -----------------------------------------------------
-
-def default_path(ws: Workspace) -> tuple[np.ndarray, np.ndarray]:
-    """A generic straight segment through the cube (fractions 0.031,0.107,0.053 -> 0.967,0.883,0.941)."""
-    return (ws.origin + ws.edge * np.array([0.031, 0.107, 0.053]),
-            ws.origin + ws.edge * np.array([0.967, 0.883, 0.941]))
-
-
-def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 33,
-                quantise=None) -> list[dict]:
-    """Maximum Cartesian error per neuron along a straight segment (Fig. 4b).
-
-    Only the neurons the segment visits are built (Theta_c = IK(w_c), A_c =
-    J^-1 at w_c), so n = 1000 (10^9 neurons) costs a few thousand neurons.
-    The segment is split where it crosses cell faces; each piece lies in one
-    cell (its winner) and is sampled at ``samples_per_cell`` equally spaced
-    points, ends included.  ``quantise`` (r_w, r_theta, r_A) adds the integer
-    formats' error to the linear approximation's.
-
-    Returns one row per visited neuron in path order: index along the path,
-    lattice index (i, j, k), the piece's parameter interval, and the max error in mm.
-    """
-    shape = parse_shape(n)
-    p0, p1 = (default_path(ws) if start is None else (np.asarray(start, float), np.asarray(end, float)))
-    if not (ws.contains(p0) and ws.contains(p1)):
-        raise ValueError("the path's end points must lie inside the workspace cube")
-    h = ws.edge / np.array(shape, dtype=np.float64)
-    d = p1 - p0
-    ts = [0.0, 1.0]
-    for a in range(3):
-        if d[a] == 0:
-            continue
-        ka = (np.arange(shape[a] + 1) * h[a] + ws.origin[a] - p0[a]) / d[a]
-        ts.extend(ka[(ka > 0) & (ka < 1)].tolist())
-    ts = np.unique(np.array(ts))
-    mids = 0.5 * (ts[:-1] + ts[1:])
-    pm = p0 + mids[:, None] * d
-    idx = np.clip(np.floor((pm - ws.origin) / h).astype(np.int64), 0, np.array(shape) - 1)
-    w = ws.origin + (idx + 0.5) * h
-    theta, A = converged_entries(ws, w)
-    u = np.linspace(0.0, 1.0, samples_per_cell)
-    tt = ts[:-1, None] + (ts[1:] - ts[:-1])[:, None] * u[None, :]
-    pts = p0 + tt[..., None] * d                       # (cells, samples, 3)
-    if quantise is None:
-        dth = np.einsum("cij,csj->csi", A, pts - w[:, None, :])
-        th = theta[:, None, :] + dth
-    else:
-        th = _path_quantised(ws, shape, idx, w, theta, A, pts, quantise)
-    err = np.linalg.norm(ws.robot.fk(th) - pts, axis=-1) * 1000.0
-    rows = []
-    for c in range(len(mids)):
-        i, j, k = (int(v) for v in idx[c])
-        rows.append({"step": c, "i": i, "j": j, "k": k, "neuron": (i * shape[1] + j) * shape[2] + k,
-                     "t_from": float(ts[c]), "t_to": float(ts[c + 1]), "e_max_mm": float(err[c].max())})
-    return rows
-
-
-def _path_quantised(ws, shape, idx, w, theta, A, pts, res):
-    """Integer lookup of the path samples with only the visited neurons quantised."""
-    from fixedpoint_som.formats.fixedpoint import quantise as q
-    from fixedpoint_som.table.core import TableFormat
-    fmt = TableFormat.for_workspace(ws, *res)
-    gf = fmt.gain_format
-    wq = np.stack([q(w[:, a], fmt.positions[a]) for a in range(3)], axis=1)
-    thq = np.stack([q(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1)
-    Aq = np.stack([q(A[:, i, :], gf[i]) for i in range(3)], axis=1)
-    flat = pts.reshape(-1, 3)
-    xq = np.stack([q(flat[:, a], fmt.positions[a]) for a in range(3)], axis=1).reshape(pts.shape)
-    d = xq - wq[:, None, :]
-    acc = np.einsum("cij,csj->csi", Aq, d)
-    out = np.empty_like(acc)
-    from fixedpoint_som.formats.fixedpoint import shift_round
-    for i, s in enumerate(fmt.gain_shift):
-        delta = shift_round(acc[..., i], s) if s >= 0 else acc[..., i] << -s
-        out[..., i] = np.clip(thq[:, None, i] + delta, 0, fmt.joints[i].code_max)
-    return np.stack([fmt.joints[i].dequantise(out[..., i]) for i in range(3)], axis=-1)
-
-
-# -- e^LA = C n^b (4.3, 4.4) ----------------------------------------------------------------
-
-def fit_power_law(n, e) -> dict:
-    """Least-squares fit of lg e = a + b lg n (4.3); C = 10^a (4.4).
-
-    Returns a, b, C and their standard errors (from the residual variance,
-    ordinary least squares) and R^2.  ``e`` in any unit; C carries it.
-    """
-    x = np.log10(np.asarray(n, dtype=np.float64))
-    y = np.log10(np.asarray(e, dtype=np.float64))
-    if len(x) < 3:
-        raise ValueError("a fit needs at least three values of n")
-    X = np.stack([np.ones_like(x), x], axis=1)
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    resid = y - X @ coef
-    dof = len(x) - 2
-    s2 = float(resid @ resid) / dof if dof > 0 else 0.0
-    cov = s2 * np.linalg.inv(X.T @ X)
-    a, b = float(coef[0]), float(coef[1])
-    se_a, se_b = float(math.sqrt(cov[0, 0])), float(math.sqrt(cov[1, 1]))
-    ss_tot = float(((y - y.mean()) ** 2).sum())
-    return {"a": a, "a_se": se_a, "b": b, "b_se": se_b, "C": 10 ** a,
-            "C_se": 10 ** a * math.log(10) * se_a,
-            "r2": 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 1.0}
-
-
-def measure_la(ws: Workspace, ns, n_random: int = DEFAULT_RANDOM, seed: int = DEFAULT_SEED,
-               progress=None) -> list[dict]:
-    """e^LA statistics of the converged float table for each n in ``ns``."""
-    rows = []
-    for n in ns:
-        ft = build_converged(ws, n)
-        st = evaluate(ft, test_points(ws, ft.shape, n_random, seed))
-        rows.append({"n": int(n), "N": ft.N, **st})
-        if progress:
-            progress(1)
-    return rows

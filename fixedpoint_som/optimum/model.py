@@ -27,10 +27,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from fixedpoint_som.lookup.api import encode_positions, lookup
-from fixedpoint_som.measure.protocol import DEFAULT_SEED, fit_power_law, measure_la, test_points
-from fixedpoint_som.table.core import FloatTable, build_converged, quantise_table
-from fixedpoint_som.robot.workspace import Workspace
+from fixedpoint_som.lookup import encode_positions, lookup
+from fixedpoint_som.measure import DEFAULT_SEED, fit_power_law, measure_la, test_points
+from fixedpoint_som.table import FloatTable, build_converged, quantise_table
+from fixedpoint_som.robot import Workspace
 
 EXACT_BITS = 30
 

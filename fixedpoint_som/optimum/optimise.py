@@ -25,12 +25,11 @@ import itertools
 import math
 import re
 
-import numpy as np
 
 from fixedpoint_som.optimum.model import ErrorModel
-from fixedpoint_som.sweep.grid import run_sweep
-from fixedpoint_som.table.core import build_table
-from fixedpoint_som.robot.workspace import Workspace
+from fixedpoint_som.sweep import run_sweep
+from fixedpoint_som.table import build_table
+from fixedpoint_som.robot import Workspace
 
 N_CAP = 128          # the largest n the tolerance search measures (2.1 10^6 neurons)
 
@@ -259,12 +258,12 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
             progress(1)
         if measured[c]["e_max_mm"] <= tolerance_mm:
             return {"best": c, "candidates": tried, "measured": measured}
-    from fixedpoint_som.table.storage import si_bytes
+    from fixedpoint_som.table import si_bytes
     raise ValueError(f"no configuration up to n = {n_cap} ({si_bytes(cap_bits / 8)} at 32 bits) meets a "
                      f"tolerance of {tolerance_mm:g} mm")
 
 
 def write_table(ws: Workspace, cfg, path) -> None:
     """Build and save the chosen configuration's converged table (for export-c)."""
-    from fixedpoint_som.table.core import save_table
+    from fixedpoint_som.table import save_table
     save_table(build_table(ws, *cfg), path)

@@ -9,10 +9,10 @@ from __future__ import annotations
 import itertools
 import re
 
-from fixedpoint_som.formats.fixedpoint import check_bits
-from fixedpoint_som.measure.protocol import DEFAULT_RANDOM, DEFAULT_SEED, errors_float, errors_fixed, summarise, test_points
-from fixedpoint_som.table.core import build_converged, parse_shape, quantise_table
-from fixedpoint_som.robot.workspace import Workspace
+from fixedpoint_som.formats import check_bits
+from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, errors_float, errors_fixed, summarise, test_points
+from fixedpoint_som.table import build_converged, parse_shape, quantise_table
+from fixedpoint_som.robot import Workspace
 
 ROW_FIELDS = ("n", "N", "r_w", "r_theta", "r_A", "bits_per_neuron", "storage_bits", "storage_bytes",
               "e_la_max_mm", "e_max_mm", "e_mean_mm", "e_rms_mm", "e_p99_mm", "joint_err_max_deg")

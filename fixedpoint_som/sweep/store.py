@@ -79,7 +79,7 @@ class StoreError(ValueError):
 def sweep_context(ws, n_random: int, seed: int) -> dict:
     """Everything besides (n, r_w, r_theta, r_A) that a sweep row's numbers depend on."""
     from fixedpoint_som import __version__
-    from fixedpoint_som.measure.protocol import PROTOCOL_VERSION
+    from fixedpoint_som.measure import PROTOCOL_VERSION
     from fixedpoint_som.sweep.grid import ROW_FIELDS
     return {"application": APPLICATION, "workspace": ws.to_dict(), "protocol_version": PROTOCOL_VERSION,
             "n_random": int(n_random), "seed": int(seed), "package_version": __version__,

@@ -1,0 +1,85 @@
+"""The maximum error per neuron along a straight path through the cube (Fig. 4a / 4b)."""
+from __future__ import annotations
+
+import numpy as np
+
+from fixedpoint_som.robot import Workspace
+from fixedpoint_som.table import converged_entries, parse_shape
+
+
+# -- the linear path (Fig. 4a / 4b) -----------------------------------------------------
+
+def default_path(ws: Workspace) -> tuple[np.ndarray, np.ndarray]:
+    """A generic straight segment through the cube (fractions 0.031,0.107,0.053 -> 0.967,0.883,0.941)."""
+    return (ws.origin + ws.edge * np.array([0.031, 0.107, 0.053]),
+            ws.origin + ws.edge * np.array([0.967, 0.883, 0.941]))
+
+
+def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 33,
+                quantise=None) -> list[dict]:
+    """Maximum Cartesian error per neuron along a straight segment (Fig. 4b).
+
+    Only the neurons the segment visits are built (Theta_c = IK(w_c), A_c =
+    J^-1 at w_c), so n = 1000 (10^9 neurons) costs a few thousand neurons.
+    The segment is split where it crosses cell faces; each piece lies in one
+    cell (its winner) and is sampled at ``samples_per_cell`` equally spaced
+    points, ends included.  ``quantise`` (r_w, r_theta, r_A) adds the integer
+    formats' error to the linear approximation's.
+
+    Returns one row per visited neuron in path order: index along the path,
+    lattice index (i, j, k), the piece's parameter interval, and the max error in mm.
+    """
+    shape = parse_shape(n)
+    p0, p1 = (default_path(ws) if start is None else (np.asarray(start, float), np.asarray(end, float)))
+    if not (ws.contains(p0) and ws.contains(p1)):
+        raise ValueError("the path's end points must lie inside the workspace cube")
+    h = ws.edge / np.array(shape, dtype=np.float64)
+    d = p1 - p0
+    ts = [0.0, 1.0]
+    for a in range(3):
+        if d[a] == 0:
+            continue
+        ka = (np.arange(shape[a] + 1) * h[a] + ws.origin[a] - p0[a]) / d[a]
+        ts.extend(ka[(ka > 0) & (ka < 1)].tolist())
+    ts = np.unique(np.array(ts))
+    mids = 0.5 * (ts[:-1] + ts[1:])
+    pm = p0 + mids[:, None] * d
+    idx = np.clip(np.floor((pm - ws.origin) / h).astype(np.int64), 0, np.array(shape) - 1)
+    w = ws.origin + (idx + 0.5) * h
+    theta, A = converged_entries(ws, w)
+    u = np.linspace(0.0, 1.0, samples_per_cell)
+    tt = ts[:-1, None] + (ts[1:] - ts[:-1])[:, None] * u[None, :]
+    pts = p0 + tt[..., None] * d                       # (cells, samples, 3)
+    if quantise is None:
+        dth = np.einsum("cij,csj->csi", A, pts - w[:, None, :])
+        th = theta[:, None, :] + dth
+    else:
+        th = _path_quantised(ws, shape, idx, w, theta, A, pts, quantise)
+    err = np.linalg.norm(ws.robot.fk(th) - pts, axis=-1) * 1000.0
+    rows = []
+    for c in range(len(mids)):
+        i, j, k = (int(v) for v in idx[c])
+        rows.append({"step": c, "i": i, "j": j, "k": k, "neuron": (i * shape[1] + j) * shape[2] + k,
+                     "t_from": float(ts[c]), "t_to": float(ts[c + 1]), "e_max_mm": float(err[c].max())})
+    return rows
+
+
+def _path_quantised(ws, shape, idx, w, theta, A, pts, res):
+    """Integer lookup of the path samples with only the visited neurons quantised."""
+    from fixedpoint_som.formats import quantise as q
+    from fixedpoint_som.table import TableFormat
+    fmt = TableFormat.for_workspace(ws, *res)
+    gf = fmt.gain_format
+    wq = np.stack([q(w[:, a], fmt.positions[a]) for a in range(3)], axis=1)
+    thq = np.stack([q(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1)
+    Aq = np.stack([q(A[:, i, :], gf[i]) for i in range(3)], axis=1)
+    flat = pts.reshape(-1, 3)
+    xq = np.stack([q(flat[:, a], fmt.positions[a]) for a in range(3)], axis=1).reshape(pts.shape)
+    d = xq - wq[:, None, :]
+    acc = np.einsum("cij,csj->csi", Aq, d)
+    out = np.empty_like(acc)
+    from fixedpoint_som.formats import shift_round
+    for i, s in enumerate(fmt.gain_shift):
+        delta = shift_round(acc[..., i], s) if s >= 0 else acc[..., i] << -s
+        out[..., i] = np.clip(thq[:, None, i] + delta, 0, fmt.joints[i].code_max)
+    return np.stack([fmt.joints[i].dequantise(out[..., i]) for i in range(3)], axis=-1)

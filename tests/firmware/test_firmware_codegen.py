@@ -1,0 +1,114 @@
+"""The C export: deterministic bytes, integer-only C99 text, the CLI command."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from firmware_model.codegen import Export, check_name
+from fixedpoint_som.table import save_table
+
+from naive.firmware_tables import converged, wild
+
+
+def _strip_comments(c: str) -> str:
+    return re.sub(r"/\*.*?\*/", "", c, flags=re.S)
+
+
+@pytest.mark.parametrize("layout,W,search", [("bitpacked", 32, "grid"), ("words", 32, "exact"),
+                                             ("native", 32, "grid"), ("bitpacked", 8, "exact")])
+def test_deterministic_and_integer_only(layout, W, search):
+    tb = converged(13, 11, 17)
+    a = Export(tb, "arm", layout=layout, word_bits=W, search=search, golden=64).files
+    b = Export(converged(13, 11, 17), "arm", layout=layout, word_bits=W, search=search, golden=64).files
+    assert a == b
+    for text in a.values():
+        assert "do not edit" in text.splitlines()[0]
+        assert not re.search(r"20\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", text)      # no timestamps
+    code = _strip_comments(a["arm.c"])
+    assert not re.search(r"\b(float|double|malloc|free|math\.h|sqrt|sin|cos)\b", code)
+    nohex = re.sub(r"0x[0-9A-Fa-f]+u?", "0", code)
+    assert not re.search(r"\d\.\d|\d[eE][-+]?\d", nohex)                 # no floating literals
+    # every file-scope object is static const (no writable globals)
+    for m in re.finditer(r"^(static\s+)?(const\s+)?\w+_t\s+\w+\s*\[", code, flags=re.M):
+        assert m.group(1) and m.group(2), m.group(0)
+    # '/' and '%' only on unsigned indices by unsigned constants; '>>' only of unsigned values
+    for m in re.finditer(r"[^/*]([/%])[^/*=]", code):
+        line = code[code.rfind("\n", 0, m.start()) + 1:code.find("\n", m.start())]
+        assert re.search(r"[/%] (WB|\d+u)\b", line), line
+    for line in code.splitlines():
+        if ">>" in line:
+            assert re.search(r"\(\(uint(32|64)_t\)|\(uint32_t\)|u >>|q \* \d+u\)|\(uint64_t\)q", line) \
+                or "(uint32_t)" in line, line
+
+
+def test_header_formats_and_sizes():
+    tb = wild(20, 20, 24)
+    ex = Export(tb, "big", layout="native", golden=16)
+    h = ex.files["big.h"]
+    for tag in ("POS_SCALE", "X_OFFSET", "THETA1_SCALE", "THETA3_OFFSET"):
+        assert f"BIG_{tag}_NUM INT64_C(" in h and f"BIG_{tag}_LOG2DEN" in h
+    assert f"#define BIG_IMAGE_BYTES {ex.image_bytes}u" in h
+    assert "int big_lookup(const int32_t x_raw[3], int32_t theta_raw[3]);" in h
+    assert "UQ20.0" in h and re.search(r"Q\d+\.22", h)
+    assert "int64_t" in ex.files["big.c"]                # the 64-bit rows
+
+
+def test_rationals_are_exact():
+    ex = Export(converged(13, 11, 17), "t", golden=8)
+    h = ex.files["t.h"]
+    f = converged(13, 11, 17).fmt
+    num = int(re.search(r"T_THETA2_OFFSET_NUM INT64_C\((-?\d+)\)", h).group(1))
+    k = int(re.search(r"T_THETA2_OFFSET_LOG2DEN (\d+)", h).group(1))
+    assert num / 2 ** k == f.joints[1].offset
+    hexlit = re.search(r"#define T_POS_SCALE (\S+)", h).group(1)
+    assert float.fromhex(hexlit) == f.positions[0].scale
+
+
+def test_names_checked():
+    assert check_name("arm_ik") == "arm_ik"
+    for bad in ("9x", "a-b", "", "int", "x" * 70):
+        with pytest.raises(ValueError, match="C identifier"):
+            check_name(bad)
+
+
+def _fpsom(*args):
+    return subprocess.run([sys.executable, "-c", "from cli.main import main; main()", *args],
+                          capture_output=True, text=True, cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+
+
+def test_cli_export_c(tmp_path):
+    tbl = tmp_path / "t.npz"
+    save_table(converged(13, 11, 17), tbl)
+    out = tmp_path / "c"
+    p = _fpsom("export-c", str(tbl), "-o", str(out), "--name", "puma", "--layout", "bitpacked")
+    assert p.returncode == 0, p.stderr
+    assert sorted(os.listdir(out)) == ["puma.c", "puma.h", "puma_golden.h", "puma_test.c"]
+    bits = converged(13, 11, 17).storage_bits
+    assert f"formula (5.1): {bits} bits" in p.stdout
+    assert f"image: {-(-bits // 32) * 4} bytes" in p.stdout
+    first = (out / "puma.c").read_bytes()
+    p2 = _fpsom("export-c", str(tbl), "-o", str(out), "--name", "puma", "--layout", "bitpacked")
+    assert p2.returncode == 0 and (out / "puma.c").read_bytes() == first
+    for args, msg in ((["--name", "1x"], "C identifier"), (["--layout", "words", "--word-bits", "8"], "does not fit"),
+                      (["--search", "grid", "--acc-bits", "32"], None)):
+        p = _fpsom("export-c", str(tbl), "-o", str(tmp_path / "d"), *args)
+        if msg is None:
+            assert p.returncode == 0, p.stderr
+        else:
+            assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr
+            assert len(p.stderr.strip().splitlines()) == 1
+    p = _fpsom("export-c", str(tmp_path / "missing.npz"), "-o", str(tmp_path / "e"))
+    assert p.returncode == 2 and "no such file" in p.stderr
+    save_table(wild(20, 20, 24), tmp_path / "w.npz")
+    p = _fpsom("export-c", str(tmp_path / "w.npz"), "-o", str(tmp_path / "f"), "--acc-bits", "32")
+    assert p.returncode == 2 and "needs 64-bit" in p.stderr
+    assert not (tmp_path / "f").exists()
+
+
+def test_cli_ranges(tmp_path):
+    save_table(converged(13, 11, 17), tmp_path / "t.npz")
+    p = _fpsom("ranges", str(tmp_path / "t.npz"), "--format", "csv")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines()[0] == "intermediate,min,max,bits,ctype"

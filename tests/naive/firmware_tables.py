@@ -1,0 +1,41 @@
+"""Tables shared by the firmware tests (small, deterministic)."""
+import functools
+
+import numpy as np
+
+from fixedpoint_som.table import FixedTable, TableFormat, build_table
+from fixedpoint_som.robot import Workspace
+
+SHAPE = (5, 6, 7)
+
+
+@functools.lru_cache(maxsize=None)
+def converged(r_w=13, r_theta=11, r_A=17, shape=SHAPE):
+    """The converged table of section 4 (a product lattice)."""
+    return build_table(Workspace(), shape, r_w, r_theta, r_A)
+
+
+@functools.lru_cache(maxsize=None)
+def wild(r_w=13, r_theta=11, r_A=17, shape=SHAPE, seed=1):
+    """The converged lattice with random full-range Theta and A: saturation and extreme accumulators."""
+    base = converged(r_w, r_theta, r_A, shape)
+    fmt = base.fmt
+    rng = np.random.default_rng(seed)
+    N = base.N
+    th = rng.integers(0, 1 << r_theta, size=(N, 3)).astype(fmt.theta_dtype)
+    A = rng.integers(-(1 << (r_A - 1)), 1 << (r_A - 1), size=(N, 3, 3))
+    A[::7] = -(1 << (r_A - 1))
+    A[3::7] = (1 << (r_A - 1)) - 1
+    return FixedTable(base.workspace, shape, fmt, base.w.copy(), th, A.astype(fmt.A_dtype))
+
+
+@functools.lru_cache(maxsize=None)
+def scattered(r_w=12, r_theta=12, r_A=12, n=60, seed=2):
+    """Prototypes not on a lattice (as a learned map might leave them): exact search only."""
+    fmt = TableFormat.for_workspace(Workspace(), r_w, r_theta, r_A)
+    rng = np.random.default_rng(seed)
+    w = rng.integers(0, 1 << r_w, size=(n, 3)).astype(fmt.w_dtype)
+    w[1] = w[0]                                   # a duplicate prototype: ties to the lower index
+    th = rng.integers(0, 1 << r_theta, size=(n, 3)).astype(fmt.theta_dtype)
+    A = rng.integers(-(1 << (r_A - 1)), 1 << (r_A - 1), size=(n, 3, 3)).astype(fmt.A_dtype)
+    return FixedTable(Workspace(), (3, 4, 5), fmt, w, th, A)
