@@ -49,7 +49,7 @@ from numba import njit
 
 from fixedpoint_som.formats._kernels import FLOOR, NEAREST, STOCHASTIC, shift_round, splitmix64
 from fixedpoint_som.robot._kernels import fk_scalar
-from fixedpoint_som.lookup._kernels import _joint_code, pos_code
+from fixedpoint_som.lookup import linear_int, position_code
 from fixedpoint_som.lookup._search_kernels import (bucket_float, bucket_insert, bucket_int, bucket_remove, winner_float,
                               winner_int)
 
@@ -154,13 +154,13 @@ def sensor_code(x, offset, scale, lo, hi):
 
 @njit(cache=True, inline="always")
 def command_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
-    """Theta0 = Theta_c + A_c (x - w_c) with the core lookup's integer arithmetic (``_joint_code``)."""
+    """Theta0 = Theta_c + A_c (x - w_c) with the core lookup's integer arithmetic (``linear_int``)."""
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
-    t0, _ = _joint_code(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
-    t1, _ = _joint_code(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
-    t2, _ = _joint_code(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
+    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
+    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
+    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
     return t0, t1, t2
 
 
@@ -183,9 +183,9 @@ def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1
     for m in range(samples.shape[0]):
         t = t0 + m
         key = splitmix64(seedkey + np.uint64(t))
-        x0, _ = pos_code(samples[m, 0], offs[0], scale, hi)
-        x1, _ = pos_code(samples[m, 1], offs[1], scale, hi)
-        x2, _ = pos_code(samples[m, 2], offs[2], scale, hi)
+        x0, _ = position_code(samples[m, 0], offs[0], scale, hi)
+        x1, _ = position_code(samples[m, 1], offs[1], scale, hi)
+        x2, _ = position_code(samples[m, 2], offs[2], scale, hi)
         c = winner_int(x0, x1, x2, w, head, nxt, shift, B0, B1, B2)
         ci = c // (n1 * n2)
         cj = (c // n2) % n1

@@ -125,7 +125,7 @@ def clamp_code(v, hi):
 
 
 @njit(cache=True, inline="always")
-def _joint_code(thc, a0, a1, a2, d0, d1, d2, s, tmax):
+def linear_int(thc, a0, a1, a2, d0, d1, d2, s, tmax):
     """Steps 3-5 for one joint: the output code, saturated to [0, tmax], and the saturation flag.
 
     Step 4 in one branch-free expression: with s_r = max(s, 0) and s_l = max(-s, 0),
@@ -149,9 +149,9 @@ def output_codes(d0, d1, d2, rec, c, shifts, tmax):
 
     ``rec[c]`` is neuron c's record (theta_0..2, A_00, A_01, ..., A_22, padding).
     """
-    t0, s0 = _joint_code(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, shifts[0], tmax[0])
-    t1, s1 = _joint_code(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, shifts[1], tmax[1])
-    t2, s2 = _joint_code(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, shifts[2], tmax[2])
+    t0, s0 = linear_int(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, shifts[0], tmax[0])
+    t1, s1 = linear_int(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, shifts[1], tmax[1])
+    t2, s2 = linear_int(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, shifts[2], tmax[2])
     return t0, t1, t2, (s0 or s1 or s2)
 
 
@@ -167,7 +167,7 @@ def winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw):
 
 
 @njit(cache=True, inline="always")
-def pos_code(x, offset, scale, hi):
+def position_code(x, offset, scale, hi):
     """Nearest (ties up) position code of ``x`` metres, saturated; and the clamp flag."""
     t = (x - offset) / scale
     f = np.floor(t)
@@ -271,9 +271,9 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
             d0 = sc[ur, _U(1)]
             d1 = sc[ur, _U(2)]
             d2 = sc[ur, _U(3)]
-            t0, q0 = _joint_code(rec[c, _U(0)], rec[c, _U(3)], rec[c, _U(4)], rec[c, _U(5)], d0, d1, d2, s0, m0)
-            t1, q1 = _joint_code(rec[c, _U(1)], rec[c, _U(6)], rec[c, _U(7)], rec[c, _U(8)], d0, d1, d2, s1, m1)
-            t2, q2 = _joint_code(rec[c, _U(2)], rec[c, _U(9)], rec[c, _U(10)], rec[c, _U(11)], d0, d1, d2, s2, m2)
+            t0, q0 = linear_int(rec[c, _U(0)], rec[c, _U(3)], rec[c, _U(4)], rec[c, _U(5)], d0, d1, d2, s0, m0)
+            t1, q1 = linear_int(rec[c, _U(1)], rec[c, _U(6)], rec[c, _U(7)], rec[c, _U(8)], d0, d1, d2, s1, m1)
+            t2, q2 = linear_int(rec[c, _U(2)], rec[c, _U(9)], rec[c, _U(10)], rec[c, _U(11)], d0, d1, d2, s2, m2)
             out[m, _U(0)] = t0
             out[m, _U(1)] = t1
             out[m, _U(2)] = t2
@@ -287,14 +287,14 @@ def encode_positions(x, offs, scale, rw, out, clamped):
     for m in prange(x.shape[0]):
         any_c = False
         for a in range(3):
-            q, c = pos_code(x[m, a], offs[a], scale, hi)
+            q, c = position_code(x[m, a], offs[a], scale, hi)
             out[m, a] = q
             any_c = any_c or c
         clamped[m] = any_c
 
 
 @njit(cache=True, inline="always")
-def float_linear(c, x0, x1, x2, w, th, A):
+def linear_float(c, x0, x1, x2, w, th, A):
     """(4.1) in float64 for winner c: Theta_c + A_c (x - w_c), rad."""
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
@@ -319,9 +319,9 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, re
     """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point."""
     hi = float((np.int64(1) << rw) - 1)
     for m in prange(x.shape[0]):
-        x0, _ = pos_code(x[m, 0], offs[0], scale, hi)
-        x1, _ = pos_code(x[m, 1], offs[1], scale, hi)
-        x2, _ = pos_code(x[m, 2], offs[2], scale, hi)
+        x0, _ = position_code(x[m, 0], offs[0], scale, hi)
+        x1, _ = position_code(x[m, 1], offs[1], scale, hi)
+        x2, _ = position_code(x[m, 2], offs[2], scale, hi)
         c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw)
         q0, q1, q2, _ = output_codes(d0, d1, d2, rec, c, shifts, tmax)
         t0 = th_off[0] + th_scale[0] * q0
@@ -356,6 +356,6 @@ def eval_float(x, true_th, geom, origin, h, shape, w, th, A, cart_err, joint_err
         j = float_axis_winner(x[m, 1], origin[1], h[1], shape[1])
         k = float_axis_winner(x[m, 2], origin[2], h[2], shape[2])
         c = (i * shape[1] + j) * shape[2] + k
-        t0, t1, t2 = float_linear(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
         cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
                                                  true_th[m, 0], true_th[m, 1], true_th[m, 2])

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup._kernels import clamp_code, float_linear, output_codes, point_errors, pos_code
+from fixedpoint_som.lookup._kernels import clamp_code, linear_float, output_codes, point_errors, position_code
 
 
 # -- bucket maintenance ------------------------------------------------------------------
@@ -403,9 +403,9 @@ def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ws, order, start, shi
     """The core's ``eval_fixed`` with the exact bucket winner."""
     hi = float((np.int64(1) << rw) - 1)
     for m in prange(x.shape[0]):
-        x0, _ = pos_code(x[m, 0], offs[0], scale, hi)
-        x1, _ = pos_code(x[m, 1], offs[1], scale, hi)
-        x2, _ = pos_code(x[m, 2], offs[2], scale, hi)
+        x0, _ = position_code(x[m, 0], offs[0], scale, hi)
+        x1, _ = position_code(x[m, 1], offs[1], scale, hi)
+        x2, _ = position_code(x[m, 2], offs[2], scale, hi)
         c = winner_csr(x0, x1, x2, ws, order, start, shift, B0, B1, B2)
         q0, q1, q2, _ = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
                                      rec, c, shifts, tmax)
@@ -421,7 +421,7 @@ def eval_float_exact(x, true_th, geom, w, head, nxt, o, S, B0, B1, B2, th, A, ca
     """Unquantised lookup (4.1) of off-grid float prototypes: Cartesian (m) and joint (rad) errors."""
     for m in prange(x.shape[0]):
         c = winner_float(x[m, 0], x[m, 1], x[m, 2], w, head, nxt, o, S, B0, B1, B2)
-        t0, t1, t2 = float_linear(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
         cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
                                                  true_th[m, 0], true_th[m, 1], true_th[m, 2])
 

@@ -53,7 +53,7 @@ def clamp(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-def pos_code(x, off, scale, hi):
+def position_code(x, off, scale, hi):
     t = (x - off) / scale
     f = math.floor(t)
     if t - f >= 0.5:
@@ -122,7 +122,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
     for m, xs in enumerate(samples):
         t = t0 + m
         key = splitmix64((seedkey + t) & M64)
-        x = [pos_code(xs[a], offs[a], scale, hi) for a in range(3)]
+        x = [position_code(xs[a], offs[a], scale, hi) for a in range(3)]
         c = min(range(N), key=lambda k: (sum((x[a] - w[k][a]) ** 2 for a in range(3)), k))
         gam, sig = sched_value(sched[0], float(t)), sched_value(sched[1], float(t))
         for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
