@@ -47,15 +47,7 @@ class Rounding(enum.IntEnum):
 
     @classmethod
     def parse(cls, name: "str | Rounding") -> "Rounding":
-        if isinstance(name, Rounding):
-            return name
-        key = str(name).strip().upper().replace("-", "_")
-        try:
-            return cls[key]
-        except KeyError:
-            raise ValueError(
-                f"unknown rounding mode {name!r}; choose from "
-                + ", ".join(m.name.lower() for m in cls)) from None
+        return _parse_mode(cls, name, "rounding mode")
 
 
 class Overflow(enum.IntEnum):
@@ -66,12 +58,18 @@ class Overflow(enum.IntEnum):
 
     @classmethod
     def parse(cls, name: "str | Overflow") -> "Overflow":
-        if isinstance(name, Overflow):
-            return name
-        try:
-            return cls[str(name).strip().upper()]
-        except KeyError:
-            raise ValueError(f"unknown overflow mode {name!r}; choose saturate or wrap") from None
+        return _parse_mode(cls, name, "overflow mode", "saturate or wrap")
+
+
+def _parse_mode(cls, name, what: str, choices: str | None = None):
+    """The member of enum ``cls`` named ``name`` (case-insensitive, '-' for '_'), or a ValueError."""
+    if isinstance(name, cls):
+        return name
+    try:
+        return cls[str(name).strip().upper().replace("-", "_")]
+    except KeyError:
+        choices = choices or "from " + ", ".join(m.name.lower() for m in cls)
+        raise ValueError(f"unknown {what} {name!r}; choose {choices}") from None
 
 
 def check_bits(bits: int, what: str = "bit width", lo: int = 2, hi: int = MAX_BITS) -> int:

@@ -18,9 +18,9 @@ from numba import njit, prange
 
 
 @njit(cache=True, inline="always")
-def fk_scalar(geom, t1, t2, t3):
-    """Wrist-centre position (m) of joint angles (rad)."""
-    d1, a2, d3, a3, d4 = geom[0], geom[1], geom[2], geom[3], geom[4]
+def arm_plane(geom, t1, t2, t3):
+    """cos/sin of t1 and of t2 + t3, and the reach r and height h in the arm plane (m)."""
+    a2, a3, d4 = geom[1], geom[3], geom[4]
     c1 = math.cos(t1)
     s1 = math.sin(t1)
     c2 = math.cos(t2)
@@ -29,6 +29,14 @@ def fk_scalar(geom, t1, t2, t3):
     s23 = math.sin(t2 + t3)
     r = a2 * c2 + a3 * c23 - d4 * s23
     h = a2 * s2 + a3 * s23 + d4 * c23
+    return c1, s1, c23, s23, r, h
+
+
+@njit(cache=True, inline="always")
+def fk_scalar(geom, t1, t2, t3):
+    """Wrist-centre position (m) of joint angles (rad)."""
+    c1, s1, _, _, r, h = arm_plane(geom, t1, t2, t3)
+    d1, d3 = geom[0], geom[2]
     return c1 * r + s1 * d3, s1 * r - c1 * d3, d1 + h
 
 
@@ -83,15 +91,8 @@ def ik_scalar(geom, qlim, arm, elbow, x, y, z):
 @njit(cache=True, inline="always")
 def jac_scalar(geom, t1, t2, t3, J):
     """Analytic Jacobian d(x, y, z)/d(t1, t2, t3) (m/rad) written into the 3x3 ``J``."""
-    d3, a2, a3, d4 = geom[2], geom[1], geom[3], geom[4]
-    c1 = math.cos(t1)
-    s1 = math.sin(t1)
-    c2 = math.cos(t2)
-    s2 = math.sin(t2)
-    c23 = math.cos(t2 + t3)
-    s23 = math.sin(t2 + t3)
-    r = a2 * c2 + a3 * c23 - d4 * s23
-    h = a2 * s2 + a3 * s23 + d4 * c23
+    d3, a3, d4 = geom[2], geom[3], geom[4]
+    c1, s1, c23, s23, r, h = arm_plane(geom, t1, t2, t3)
     r3 = -a3 * s23 - d4 * c23          # dr/dt3 ; dr/dt2 = -h
     h3 = a3 * c23 - d4 * s23           # dh/dt3 ; dh/dt2 = r
     J[0, 0] = -s1 * r + c1 * d3
