@@ -22,11 +22,15 @@ import pytest
 
 from fixedpoint_som.sweep import ResultsStore
 
+pytestmark = pytest.mark.slow
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SWEEP = ["sweep", "--n", "4:8", "--rw", "8:14:2", "--rth", "8,12", "--rA", "8,12", "--random", "2000",
          "--format", "csv"]
 TOTAL = 5 * 4 * 2 * 2
-KILLS = 12
+KILLS = 12           # kills in all (start-up, computing, committing, writing the output)
+MID_COMMIT = 3       # of them, kills of a run that had committed rows and not yet the last one
+MAX_ATTEMPTS = 6 * KILLS
 
 
 def _env():
@@ -69,17 +73,37 @@ def _wait_for_rows(p, path, target, limit=60.0):
 
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
-    # the first run may compile numba kernels: time a warm second run, into a fresh directory
+    """The whole sweep's output and rows, and its timeline: (wall, first row, last row) in seconds.
+
+    The first run may compile numba kernels: the second, warm run is timed, with the
+    store's row count polled while it runs, so that the kill moments below are drawn
+    from this machine's present speed (start-up, then the commits), not from constants.
+    """
     for _ in range(2):
         d = tmp_path_factory.mktemp("whole")
+        out = d / "whole.csv"
+        store = str(out) + ".sqlite"
         t0 = time.monotonic()
-        r = subprocess.run([sys.executable, "-m", "cli.main", *SWEEP, "-o", str(d / "whole.csv")], cwd=str(d),
-                           env=_env(), capture_output=True, text=True, timeout=600)
-        assert r.returncode == 0, r.stderr
-    with ResultsStore(str(d / "whole.csv") + ".sqlite") as st:
+        p = subprocess.Popen([sys.executable, "-m", "cli.main", *SWEEP, "-o", str(out)], cwd=str(d), env=_env(),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        first = last = None
+        while p.poll() is None:
+            n = _store_rows(store)
+            now = time.monotonic() - t0
+            if n and first is None:
+                first = now
+            if n >= TOTAL and last is None:
+                last = now
+            time.sleep(0.005)
+        wall = time.monotonic() - t0
+        assert p.wait(timeout=600) == 0, p.stderr.read().decode()
+        p.stderr.close()
+    first = wall if first is None else first
+    last = wall if last is None else last
+    with ResultsStore(store) as st:
         (key,) = st.contexts()
         rows = {tuple(r[k] for k in ("n", "r_w", "r_theta", "r_A")): r for r in st.all_rows(key)}
-    return (d / "whole.csv").read_bytes(), rows, time.monotonic() - t0
+    return out.read_bytes(), rows, (wall, first, last)
 
 
 def _check_store(store, whole_rows, seen):
@@ -98,7 +122,15 @@ def _check_store(store, whole_rows, seen):
 
 
 def test_sigkill_sweep_repeatedly_then_resume(tmp_path, uninterrupted):
-    whole_csv, whole_rows, wall = uninterrupted
+    """At least KILLS kills, MID_COMMIT of them while rows were being committed; then resume.
+
+    Kill moments come from the timeline of a warm run measured in the fixture; on a
+    loaded or cold machine a kill may land before the first row or after the last one,
+    so attempts go on (at most MAX_ATTEMPTS) until enough kills landed mid-sweep.  Every
+    kill is checked the same way, wherever it landed: a sound store, no committed row
+    lost, every row equal to the uninterrupted run's, the output absent or complete.
+    """
+    whole_csv, whole_rows, (wall, first, last) = uninterrupted
     assert len(whole_rows) == TOTAL
     rng = random.Random(20261213)
     rounds = 0
@@ -110,39 +142,44 @@ def test_sigkill_sweep_repeatedly_then_resume(tmp_path, uninterrupted):
         return out, str(out) + ".sqlite", 0
 
     out, store, seen = new_round()
-    kills = partial = attempt = 0
-    while kills < KILLS and attempt < 4 * KILLS:
+    kills = partial = mid_commit = attempt = 0
+    while (kills < KILLS or mid_commit < MID_COMMIT) and attempt < MAX_ATTEMPTS:
         attempt += 1
         args = [*SWEEP, "-o", str(out)] + (["--resume"] if os.path.exists(store) else [])
         if attempt in (4, 9):
             args += ["--workers", "2"]          # a kill of a parallel sweep (pool and workers die too)
         p = _start(args, str(tmp_path))
-        if attempt % 2:
+        if attempt % 2 and kills < KILLS:
             # a moment in wall-clock time: start-up, computing, committing or writing the output
-            time.sleep(rng.uniform(0.05, 0.8) * wall)
+            time.sleep(rng.uniform(0.05 * first, last + 0.5 * (wall - last)))
         else:
-            # a moment while rows are being committed: after a random number of new rows
-            _wait_for_rows(p, store, min(TOTAL, seen + rng.randint(1, 12)))
+            # a moment while rows are being committed: after a few new rows (never the last one)
+            _wait_for_rows(p, store, min(TOTAL - 1, seen + rng.randint(1, 12)))
             time.sleep(rng.uniform(0.0, 0.02))
         if p.poll() is not None:
             # it finished before the kill: check this round's result and start another one
             assert p.returncode == 0, p.stderr.read().decode()
+            p.stderr.close()
             assert out.read_bytes() == whole_csv
             _check_store(store, whole_rows, seen)
             out, store, seen = new_round()
             continue
         _kill(p)
+        p.stderr.close()
         kills += 1
         n_rows = _check_store(store, whole_rows, seen)
         if 0 < n_rows < TOTAL:
             partial += 1
+            if n_rows > seen:
+                mid_commit += 1                 # this run committed rows and was killed before the end
         seen = n_rows
         # the output is written only at the end: absent, or complete
         if out.exists():
             assert out.read_bytes() == whole_csv
-    print(f"{kills} kills in {attempt} attempts over {rounds} round(s), {partial} mid-sweep")
-    assert kills >= 10, f"only {kills} kills landed"
-    assert partial >= 3, "too few kills landed in the middle of the sweep"
+    print(f"{kills} kills in {attempt} attempts over {rounds} round(s), {partial} with a partial store, "
+          f"{mid_commit} while committing; warm run {wall:.2f} s, rows from {first:.2f} s to {last:.2f} s")
+    assert kills >= KILLS, f"only {kills} kills landed in {attempt} attempts"
+    assert mid_commit >= MID_COMMIT, f"only {mid_commit} kills landed while rows were being committed"
     r = subprocess.run([sys.executable, "-m", "cli.main", *SWEEP, "-o", str(out)]
                        + (["--resume"] if os.path.exists(store) else []),
                        cwd=str(tmp_path), env=_env(), capture_output=True, text=True, timeout=600)
@@ -226,7 +263,8 @@ def _snapshot(d):
 @pytest.mark.parametrize("name, make_args, kills", [
     ("train", lambda out, tb: ["train", "-n", "5", "--steps", "40000", "-o", str(out / "t.npz")], 6),
     ("export-c", lambda out, tb: ["export-c", str(tb), "-o", str(out), "--name", "tbl", "--layout", "bitpacked"], 6),
-    ("reproduce", lambda out, tb: ["reproduce", "--quick", "-o", str(out)], 3),
+    pytest.param("reproduce", lambda out, tb: ["reproduce", "--quick", "-o", str(out)], 3,
+                 marks=pytest.mark.toolchain),
 ])
 def test_commands_killed_mid_run_leave_no_partial_file(tmp_path, name, make_args, kills):
     """train, export-c and reproduce killed at random moments: every file is absent or complete."""

@@ -78,6 +78,7 @@ def _fpsom(*args):
                           capture_output=True, text=True, cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 
+@pytest.mark.slow
 def test_cli_export_c(tmp_path):
     tbl = tmp_path / "t.npz"
     save_table(converged(13, 11, 17), tbl)

@@ -16,6 +16,8 @@ from firmware_model.vectors import input_vectors
 
 from naive.firmware_tables import converged, wild
 
+pytestmark = pytest.mark.toolchain
+
 # (name, table, layout, word bits, search)
 CONFIGS = [
     ("gbp", ("converged", (13, 11, 17)), "bitpacked", 32, "grid"),

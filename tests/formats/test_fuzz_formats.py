@@ -2,13 +2,16 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.formats import FixedFormat, dequantise, quantise, shift_round
+from fixedpoint_som.formats import FixedFormat, Rounding, dequantise, quantise, shift_round
+
+from naive.formats import ref_round
 
 SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 DETERMINISTIC = ["floor", "nearest", "convergent", "toward_zero"]
@@ -104,18 +107,8 @@ def test_ties_and_fractions_exact(f, t, frac):
 
 
 def _shift_ref(v: int, s: int, mode: str) -> int:
-    """Slow obvious reference with Python's exact integers and fractions."""
-    from fractions import Fraction
-    x = Fraction(v, 1 << s)
-    fl = math.floor(x)
-    if mode == "floor":
-        return fl
-    if mode == "nearest":
-        return math.floor(x + Fraction(1, 2))
-    if mode == "convergent":
-        r = x - fl
-        return fl + 1 if r > Fraction(1, 2) or (r == Fraction(1, 2) and fl % 2) else fl
-    return int(x)  # toward zero (int() truncates a Fraction)
+    """v / 2^s rounded by ``mode``: the exact-rational reference of :mod:`naive.formats`."""
+    return ref_round(Fraction(v, 1 << s), Rounding.parse(mode))
 
 
 @SETTINGS

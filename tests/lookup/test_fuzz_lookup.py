@@ -9,10 +9,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.lookup import STATUS_CLAMPED, STATUS_SATURATED, decode_joints, encode_positions, lookup, \
+from fixedpoint_som.lookup import STATUS_CLAMPED, decode_joints, encode_positions, lookup, \
     lookup_codes
 from fixedpoint_som.table import build_converged, quantise_table
 from fixedpoint_som.robot import Workspace
+
+from naive.reference import ref_lookup_one
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # (r_w, r_theta, r_A) triples from narrow to 32 bits.  They are grouped so the tables' array dtypes
@@ -34,32 +36,9 @@ def _table(n, rw, rth, ra):
 
 
 def _reference(tb, xq):
-    """Slow obvious lookup (brute-force winner, ties to the lowest index) in Python integers."""
-    f = tb.fmt
-    top = (1 << f.r_w) - 1
-    out, status = [], []
-    for x in xq:
-        x = [int(v) for v in x]
-        st_ = 0
-        if any(v < 0 or v > top for v in x):
-            st_ |= STATUS_CLAMPED
-        x = [min(max(v, 0), top) for v in x]
-        dist = [sum((x[a] - int(tb.w[k, a])) ** 2 for a in range(3)) for k in range(tb.N)]
-        c = dist.index(min(dist))
-        d = [x[a] - int(tb.w[c, a]) for a in range(3)]
-        row = []
-        for i in range(3):
-            acc = sum(int(tb.A[c, i, j]) * d[j] for j in range(3))
-            s = f.gain_shift[i]
-            delta = (acc + (1 << (s - 1))) >> s if s > 0 else acc << (-s)   # Python >> is floor
-            t = int(tb.theta[c, i]) + delta
-            tmax = f.joints[i].code_max
-            if t < 0 or t > tmax:
-                st_ |= STATUS_SATURATED
-            row.append(min(max(t, 0), tmax))
-        out.append(row)
-        status.append(st_)
-    return out, status
+    """Slow obvious lookup (brute-force winner, ties to the lowest index): :func:`naive.reference.ref_lookup_one`."""
+    got = [ref_lookup_one(tb, x) for x in xq]
+    return [g[0] for g in got], [g[1] for g in got]
 
 
 def _points_strategy(ws, spread):

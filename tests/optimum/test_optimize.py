@@ -111,6 +111,7 @@ def test_optimize_bad_input(argv, needle, capsys):
     assert code == 2 and needle in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_optimize_command_writes_the_chosen_table(capsys, tmp_path):
     t = tmp_path / "best.npz"
     code, out, err = run(["optimize", "--budget", "12kB", "--quick-model", "--random", "1000",

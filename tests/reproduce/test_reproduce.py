@@ -1,7 +1,11 @@
 """`fpsom reproduce --quick` produces every file it promises, and REPORT.md cites the paper."""
 import os
 
+import pytest
+
 from naive.cli import run
+
+pytestmark = [pytest.mark.slow, pytest.mark.toolchain]   # the M3 section runs arm-none-eabi-gcc and qemu
 
 
 def test_reproduce_quick(tmp_path, capsys):

@@ -21,11 +21,6 @@ R = 500
 
 
 @pytest.fixture(scope="module")
-def ws():
-    return Workspace()
-
-
-@pytest.fixture(scope="module")
 def reference(ws):
     return list(run_sweep(ws, SMALL, R, 0))
 

@@ -52,6 +52,7 @@ def test_local_workers_byte_identical(tmp_path, serial_csv):
         assert st.count() == len(CONFIGS) and st.integrity_check() == "ok"
 
 
+@pytest.mark.slow
 def test_local_pool_small_chunks_progress_counts(tmp_path, serial_csv):
     ws = Workspace()
     counted = []
@@ -62,6 +63,7 @@ def test_local_pool_small_chunks_progress_counts(tmp_path, serial_csv):
         assert render(list(st.rows(info["ctx_key"], CONFIGS)), "csv", ROW_FIELDS) == serial_csv
 
 
+@pytest.mark.slow
 def test_dask_localcluster_byte_identical(tmp_path, serial_csv):
     distributed = pytest.importorskip("distributed")
     os.environ.setdefault("PYTHONPATH", ROOT)

@@ -9,15 +9,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fixedpoint_som.table import TableFileError, build_table, load_table, table_bytes
-from fixedpoint_som.robot import Workspace
+from fixedpoint_som.table import TableFileError, load_table, table_bytes
 
 SETTINGS = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @pytest.fixture(scope="module")
-def valid():
-    tb = build_table(Workspace(), 3, 10, 12, 9)
+def valid(fixed_table):
+    tb = fixed_table(3, 10, 12, 9)
     return table_bytes(tb)
 
 
@@ -78,6 +77,7 @@ def test_inserted_bytes(valid, scratch, extra, where):
     _same_or_refused(scratch, valid[:i] + extra + valid[i:], valid)
 
 
+@pytest.mark.slow
 def test_every_single_byte_flip_in_the_arrays_and_meta(valid, scratch):
     """Exhaustive over the payload: each byte of the file flipped once (bit 0)."""
     outcomes = {"refused": 0, "same": 0}
