@@ -3,13 +3,9 @@ from __future__ import annotations
 
 import click
 
-from .main import cli, output_options
+from .app import cli
+from .options import load, output_options
 from .output import emit, render
-
-
-def _load(path):
-    from fixedpoint_som.table import load_table
-    return load_table(path)
 
 
 @cli.command("export-c")
@@ -34,7 +30,7 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, acc_bits, gol
     analysis chose.
     """
     from firmware_model.codegen import Export
-    tb = _load(table_file)
+    tb = load(table_file)
     ex = Export(tb, name, layout=layout, word_bits=int(word_bits), search=search, acc_bits=int(acc_bits),
                 golden=golden)
     paths = ex.write(out_dir)
@@ -55,7 +51,7 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, acc_bits, gol
 def ranges(table_file, search, acc_bits, fmt, out):
     """Worst-case bound and C type of every intermediate of the lookup of TABLE."""
     from firmware_model.ranges import analyse, describe
-    tb = _load(table_file)
+    tb = load(table_file)
     plan = analyse(tb, search, int(acc_bits))
     emit(render(describe(plan), fmt, title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)"
                 if fmt == "table" else None), out)

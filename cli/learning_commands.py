@@ -1,71 +1,20 @@
 """``fpsom train`` and ``fpsom magnification``: learning the map (issue 3)."""
 from __future__ import annotations
 
-import math
-
 import click
 
-from .main import _progress, _triple, cli, fail, output_options, resolution_options, workspace_options
+from .app import cli, fail
+from .options import LATTICE_HELP, density, density_options, lattice, output_options, progress, \
+    resolution_options, triple, workspace_options
 from .output import emit, render
 
 SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run length), "
                  "harm:START:TAU (START/(1+t/TAU), satisfies 2.3) or const:VALUE")
 
 
-def parse_schedule(text: str, what: str, default_steps: int):
-    """A :class:`Schedule` from 'exp:a:b[:T]', 'harm:a:tau' or 'const:v'."""
-    from fixedpoint_som.learning import Schedule
-    parts = str(text).split(":")
-    try:
-        nums = [float(p) for p in parts[1:]]
-    except ValueError:
-        fail(f"{what}: expected {SCHEDULE_HELP}; got {text!r}")
-    kind = parts[0].strip().lower()
-    try:
-        if kind in ("exp", "exponential") and len(nums) in (2, 3):
-            T = int(nums[2]) if len(nums) == 3 else default_steps
-            return Schedule("exponential", nums[0], nums[1], steps=max(1, T))
-        if kind in ("harm", "harmonic") and len(nums) == 2:
-            return Schedule("harmonic", nums[0], tau=nums[1])
-        if kind in ("const", "constant") and len(nums) == 1:
-            return Schedule("constant", nums[0])
-    except ValueError as exc:
-        fail(f"{what}: {exc}")
-    fail(f"{what}: expected {SCHEDULE_HELP}; got {text!r}")
-
-
-def _shape(n, shape):
-    if shape:
-        try:
-            s = tuple(int(v) for v in shape.split(","))
-        except ValueError:
-            fail(f"--shape must be n1,n2,n3 integers, got {shape!r}")
-        if len(s) != 3:
-            fail(f"--shape must be n1,n2,n3 integers, got {shape!r}")
-        return s
-    return (n, n, n)
-
-
-def density_options(f):
-    f = click.option("--samples", "samples_file", default=None, help="CSV of x,y,z points (m) for --density samples.")(f)
-    f = click.option("--hot-weight", type=float, default=0.5, show_default=True,
-                     help="Mixture weight of the Gaussian hot spot.")(f)
-    f = click.option("--hot-sigma", type=float, default=0.03, show_default=True, help="Hot-spot std (m).")(f)
-    f = click.option("--hot-centre", default=None, help="Hot-spot centre x,y,z (m); default the cube centre.")(f)
-    f = click.option("--density", type=click.Choice(["uniform", "hotspot", "samples"]), default="uniform",
-                     show_default=True, help="Input density p(x).")(f)
-    return f
-
-
-def _density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file):
-    from fixedpoint_som.learning import make_density
-    c = _triple(hot_centre, "--hot-centre") if hot_centre else None
-    return make_density(ws, density, centre=c, sigma=hot_sigma, weight=hot_weight, path=samples_file)
-
-
 @cli.command()
-@click.option("-n", "n", type=int, default=10, show_default=True, help="Neurons per axis (N = n^3).")
-@click.option("--shape", default=None, help="Lattice n1,n2,n3 instead of -n.")
+@click.option("-n", "n", default="10", show_default=True, help="Neurons per axis: " + LATTICE_HELP + ".")
+@click.option("--shape", default=None, help="Lattice n1,n2,n3 (or n1xn2xn3) instead of -n.")
 @click.option("--steps", type=click.IntRange(1, None), default=None,
               help="Learning steps (default 500 per neuron).")
 @click.option("--rule", type=click.Choice(["two-step", "paper"]), default="two-step", show_default=True,
@@ -97,44 +46,30 @@ def _density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file):
               help="Steps between curve points (default steps/20).")
 @click.option("--curve-random", type=click.IntRange(0, 10 ** 7), default=5000, show_default=True,
               help="Random points of the fixed curve test set (plus cell corners and centres; seed 12345).")
-def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, density, hot_centre, hot_sigma,
-          hot_weight, samples_file, gamma_w, sigma_w, gamma_o, sigma_o, nb_kind, cutoff, init_w, rest_pose,
-          a_init, guard_abs, ws, out, curve_file, curve_every, curve_random):
+def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, out, curve_file, curve_every,
+          curve_random, rest_pose, hot_centre, **opts):
     """Learn a table with the robot in the loop (2.1, 2.2, 2.4, 4.2) and save it."""
-    import numpy as np
-    from fixedpoint_som.learning import LearnConfig, default_schedules, train as run_train
-    from fixedpoint_som.learning import Neighbourhood
+    from fixedpoint_som.learning import config_from_options, train as run_train
     from fixedpoint_som.measure import test_points
     from fixedpoint_som.table import save_table
-    shp = _shape(n, shape)
-    T = steps or 500 * math.prod(shp)
-    d = default_schedules(shp, T)
-    gw = parse_schedule(gamma_w, "--gamma-w", T) if gamma_w else d["gamma_w"]
-    go = parse_schedule(gamma_o, "--gamma-o", T) if gamma_o else d["gamma_o"]
-    sw = parse_schedule(sigma_w, "--sigma-w", T) if sigma_w else d["nb_w"].width
-    so = parse_schedule(sigma_o, "--sigma-o", T) if sigma_o else d["nb_o"].width
-    cfg = LearnConfig(shape=shp, steps=T, rule=rule, mode=mode, r_w=r_w, r_theta=r_theta, r_A=r_A,
-                      rounding=rounding, gamma_w=gw, nb_w=Neighbourhood(nb_kind, sw, cutoff), gamma_o=go,
-                      nb_o=Neighbourhood(nb_kind, so, cutoff), init_w=init_w,
-                      rest_pose=_triple(rest_pose, "--rest-pose") if rest_pose else None, a_init=a_init,
-                      guard_abs=guard_abs, seed=seed)
-    dens = _density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file)
-    every = 0
-    cset = None
-    if curve_file:
-        every = curve_every or max(1, T // 20)
-        cset = test_points(ws, shp, curve_random, 12345)
-    with _progress(T, "train") as bar:
+    dens_opts = {k: opts.pop(k) for k in ("density", "hot_sigma", "hot_weight", "samples_file")}
+    shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
+    cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
+                              rest_pose=triple(rest_pose, "--rest-pose") if rest_pose else None, **opts)
+    dens = density(ws, hot_centre=hot_centre, **dens_opts)
+    T = cfg.steps
+    every = (curve_every or max(1, T // 20)) if curve_file else 0
+    cset = test_points(ws, cfg.shape, curve_random, 12345) if curve_file else None
+    with progress(T, "train") as bar:
         res = run_train(ws, cfg, dens, curve_every=every, curve_set=cset, progress=bar.update)
     save_table(res.table, out)
     if curve_file:
         emit(render(res.curve, "csv"), curve_file)
     tb = res.table
-    click.echo(f"wrote {out}: learned {'x'.join(map(str, shp))} (N={tb.N}) in {T} steps "
+    click.echo(f"wrote {out}: learned {'x'.join(map(str, cfg.shape))} (N={tb.N}) in {T} steps "
                f"({T / tb.N:g} per neuron), rule {rule}, {mode} mode"
                + (f" ({rounding})" if mode == "int" else "")
                + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}", err=True)
-    del np
 
 
 @cli.command()
@@ -150,59 +85,14 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, densit
 @density_options
 @workspace_options
 @output_options
-def magnification(dim, n, steps, seeds, slope, trim, radius, bins, density, hot_centre, hot_sigma, hot_weight,
-                  samples_file, ws, fmt, out):
+def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out, **dens_opts):
     """Exponent alpha of the magnification M(x) ~ p(x)^alpha, with its standard error."""
-    import numpy as np
-    from fixedpoint_som.learning import kohonen, magnification_1d, magnification_3d
-    from fixedpoint_som.learning import Lattice, Neighbourhood, Schedule
-    from fixedpoint_som.table import lattice_centres
+    from fixedpoint_som.learning import magnification as measure
     try:
         seed_list = tuple(int(s) for s in seeds.split(","))
     except ValueError:
         fail(f"--seeds must be comma-separated integers, got {seeds!r}")
-    if dim == "1":
-        n = n or 100
-        r = magnification_1d(n=n, steps=steps or 2000 * n, slope=slope, seeds=seed_list, trim=trim, radius=radius)
-        row = {"dim": 1, "n": n, "steps": r["steps"], "seeds": len(seed_list), "density": f"1+{slope:g}x",
-               "alpha": r["alpha"], "alpha_se": r["alpha_se"], "theory": r["theory"]}
-    else:
-        if density == "uniform":
-            fail("a uniform density has no magnification exponent: choose --density hotspot or samples")
-        n = n or 10
-        if n < 2:
-            fail("-n must be at least 2")
-        dens = _density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file)
-        lat = Lattice((n, n, n))
-        T = steps or 2000 * lat.N
-        alphas = []
-        for s in seed_list:
-            rng = np.random.default_rng([s, 9])
-            nb = Neighbourhood("gaussian", Schedule("exponential", max(n / 4, 1.0), 0.5, steps=T))
-            w = kohonen(lambda m: dens.sample(rng, m), lat, T, Schedule("exponential", 0.5, 0.005, steps=T),
-                        nb, lattice_centres(ws, lat.shape), ws.origin, [ws.edge] * 3)
-            alphas.append(magnification_3d(w, ws, dens, bins))
-        a = np.array([v["alpha"] for v in alphas])
-        se = float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) > 1 else alphas[0]["alpha_se"]
-        row = {"dim": 3, "n": n, "steps": T, "seeds": len(seed_list), "density": density, "bins": bins,
-               "alpha": float(a.mean()), "alpha_se": se, "theory": ""}
+    dens = None if dim == "1" or dens_opts["density"] == "uniform" else density(ws, **dens_opts)
+    row = measure(int(dim), seed_list, n, steps, slope=slope, trim=trim, radius=radius, ws=ws, density=dens,
+                  bins=bins)
     emit(render([row], fmt), out)
-
-
-def _register_on_script_group() -> None:
-    """Also register on ``__main__``'s group when run as ``python -m cli.main``.
-
-    Run that way, cli/main.py is executed as the module ``__main__`` while
-    ``from .main import cli`` above imports a second copy ``cli.main``; the
-    commands would land on the copy's group only.  (The ``fpsom`` entry point
-    is unaffected.)
-    """
-    import sys
-    main_mod = sys.modules.get("__main__")
-    group = getattr(main_mod, "cli", None)
-    if isinstance(group, click.Group) and group is not cli:
-        for cmd in (train, magnification):
-            group.add_command(cmd)
-
-
-_register_on_script_group()

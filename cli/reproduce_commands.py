@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import click
 
-from .main import _progress, cli, workspace_options
+from .app import cli
+from .options import progress, workspace_options
 
 
 @cli.command()
@@ -14,6 +15,6 @@ from .main import _progress, cli, workspace_options
 def reproduce(out, quick, seed, ws):
     """Regenerate every table and figure of the paper into DIR (PNGs and REPORT.md)."""
     from reproduce.report import SECTIONS, reproduce as run, ticks
-    with _progress(ticks(quick), "reproduce") as bar:
+    with progress(ticks(quick), "reproduce") as bar:
         files = run(out, ws, quick=quick, seed=seed, progress=bar.update, sections=SECTIONS)
     click.echo(f"wrote {len(files)} files to {out}/: " + ", ".join(sorted(files)), err=True)

@@ -1,5 +1,5 @@
 """Learning a table with the robot in the loop: lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map quality."""
-from .lattice import (SCHEDULE_KINDS, NEIGHBOURHOODS, Lattice, neighbour_offsets, Schedule, Neighbourhood)  # noqa: F401
+from .lattice import (SCHEDULE_KINDS, NEIGHBOURHOODS, Lattice, neighbour_offsets, Schedule, Neighbourhood, SCHEDULE_SYNTAX, ScheduleSyntaxError, parse_schedule)  # noqa: F401
 from .densities import (Density, Uniform, HotSpot, Samples, read_samples, make_density)  # noqa: F401
-from .motor import (RULES, MODES, ROUNDINGS, LearnConfig, default_schedules, LearnResult, initial_state, float_errors, Learner, train)  # noqa: F401
-from .quality import (kohonen, map_quality, magnification_1d, magnification_3d)  # noqa: F401
+from .motor import (RULES, MODES, ROUNDINGS, LearnConfig, default_schedules, LearnResult, initial_state, float_errors, Learner, train, STEPS_PER_NEURON, ScheduleOptionError, config_from_options)  # noqa: F401
+from .quality import (kohonen, map_quality, magnification_1d, magnification_3d, NoMagnificationExponent, TooFewUnits, magnification)  # noqa: F401

@@ -127,31 +127,14 @@ class Samples(Density):
 
 
 def read_samples(path, ws: Workspace) -> Samples:
-    """Read x,y,z rows (m; comma, semicolon or whitespace separated; '#' comments and one header line allowed)."""
+    """Read x,y,z rows (m) with :func:`fixedpoint_som.fileio.read_points`; every row inside the cube."""
+    from fixedpoint_som.fileio import NoPoints, PointsError, read_points
     try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read ({exc.__class__.__name__}: {exc})") from None
-    rows = []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = [p.strip() for p in line.replace(";", ",").split(",")] if ("," in line or ";" in line) \
-            else line.split()
-        try:
-            vals = [float(p) for p in parts]
-        except ValueError:
-            if not rows and lineno == 1:
-                continue  # header
-            raise ValueError(f"{path}: line {lineno}: not numbers: {line!r}") from None
-        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-            raise ValueError(f"{path}: line {lineno}: expected three finite numbers x,y,z")
-        rows.append(vals)
-    if not rows:
-        raise ValueError(f"{path}: no sample points")
-    pts = np.array(rows, dtype=np.float64)
+        pts = read_points(path)
+    except NoPoints:
+        raise ValueError(f"{path}: no sample points") from None
+    except PointsError as exc:
+        raise ValueError(str(exc) if exc.line is None else f"{path}: {exc}") from None
     inside = ws.contains(pts)
     if not inside.all():
         bad = int(np.argmin(inside))

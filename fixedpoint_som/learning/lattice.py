@@ -182,3 +182,37 @@ class Neighbourhood:
         h = np.exp(-d2 / (2.0 * sig * sig))
         h[d2 > (self.cutoff * sig) ** 2] = 0.0
         return h
+
+
+SCHEDULE_SYNTAX = ("exp:START:END[:STEPS] (exponential, STEPS default the run length), "
+                   "harm:START:TAU (START/(1+t/TAU), satisfies 2.3) or const:VALUE")
+
+
+class ScheduleSyntaxError(ValueError):
+    """A schedule text that is none of the forms of :data:`SCHEDULE_SYNTAX`; ``text`` is what was given."""
+
+    def __init__(self, text):
+        super().__init__(f"expected {SCHEDULE_SYNTAX}; got {text!r}")
+        self.text = text
+
+
+def parse_schedule(text: str, default_steps: int) -> Schedule:
+    """A :class:`Schedule` from 'exp:a:b[:T]', 'harm:a:tau' or 'const:v' (T defaults to ``default_steps``).
+
+    Raises :class:`ScheduleSyntaxError` for another form, ValueError (from
+    :class:`Schedule`) for values a schedule cannot take.
+    """
+    parts = str(text).split(":")
+    try:
+        nums = [float(p) for p in parts[1:]]
+    except ValueError:
+        raise ScheduleSyntaxError(text) from None
+    kind = parts[0].strip().lower()
+    if kind in ("exp", "exponential") and len(nums) in (2, 3):
+        T = int(nums[2]) if len(nums) == 3 else default_steps
+        return Schedule("exponential", nums[0], nums[1], steps=max(1, T))
+    if kind in ("harm", "harmonic") and len(nums) == 2:
+        return Schedule("harmonic", nums[0], tau=nums[1])
+    if kind in ("const", "constant") and len(nums) == 1:
+        return Schedule("constant", nums[0])
+    raise ScheduleSyntaxError(text)

@@ -344,3 +344,57 @@ def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve
         record()
     w, th, A = lr.float_state()
     return LearnResult(lr.table(), w, th, A, curve)
+
+
+# -- a learning run from plain option values (what ``fpsom train`` passes through) ------------------
+
+STEPS_PER_NEURON = 500
+"""Default run length: 500 learning steps per neuron."""
+
+
+class ScheduleOptionError(ValueError):
+    """A schedule value of :func:`config_from_options` that cannot be used.
+
+    ``parameter`` names the :class:`LearnConfig` schedule (``gamma_w``, ``sigma_w``,
+    ``gamma_o`` or ``sigma_o``), ``text`` is the value given, ``reason`` why it fails.
+    """
+
+    def __init__(self, parameter: str, text, reason: str):
+        super().__init__(f"{parameter}: {reason}")
+        self.parameter, self.text, self.reason = parameter, text, reason
+
+
+def config_from_options(shape, steps=None, rule: str = "two-step", mode: str = "float", r_w: int = 16,
+                        r_theta: int = 16, r_A: int = 16, rounding: str = "stochastic", seed: int = 0,
+                        gamma_w=None, sigma_w=None, gamma_o=None, sigma_o=None, nb_kind: str = "gaussian",
+                        cutoff: float = 3.0, init_w: str = "grid", rest_pose=None, a_init: float = 0.2,
+                        guard_abs: float = 1e-5) -> LearnConfig:
+    """A :class:`LearnConfig` from plain values: schedules as text, widths and kinds apart.
+
+    ``steps`` None: :data:`STEPS_PER_NEURON` per neuron.  Each schedule text (see
+    :func:`fixedpoint_som.learning.parse_schedule`) replaces the corresponding default of
+    :func:`default_schedules`; ``sigma_w``/``sigma_o`` are the widths of the (2.2)/(2.4)
+    neighbourhoods, both of kind ``nb_kind`` with cut-off ``cutoff``.  Raises
+    :class:`ScheduleOptionError` for a schedule text that cannot be used.
+    """
+    from fixedpoint_som.learning.lattice import parse_schedule
+    shp = parse_shape(shape)
+    T = steps or STEPS_PER_NEURON * math.prod(shp)
+    d = default_schedules(shp, T)
+
+    def sched(name, text, default):
+        if not text:
+            return default
+        try:
+            return parse_schedule(text, T)
+        except ValueError as exc:
+            raise ScheduleOptionError(name, text, str(exc)) from None
+
+    gw = sched("gamma_w", gamma_w, d["gamma_w"])
+    go = sched("gamma_o", gamma_o, d["gamma_o"])
+    sw = sched("sigma_w", sigma_w, d["nb_w"].width)
+    so = sched("sigma_o", sigma_o, d["nb_o"].width)
+    return LearnConfig(shape=shp, steps=T, rule=rule, mode=mode, r_w=r_w, r_theta=r_theta, r_A=r_A,
+                       rounding=rounding, gamma_w=gw, nb_w=Neighbourhood(nb_kind, sw, cutoff), gamma_o=go,
+                       nb_o=Neighbourhood(nb_kind, so, cutoff), init_w=init_w, rest_pose=rest_pose,
+                       a_init=a_init, guard_abs=guard_abs, seed=seed)

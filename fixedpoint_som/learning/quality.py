@@ -162,3 +162,68 @@ def magnification_3d(w: np.ndarray, ws: Workspace, density, bins: int = 4) -> di
     s2 = float(res @ res) / max(len(X) - 2, 1)
     se = math.sqrt(s2 * np.linalg.inv(A_.T @ A_)[1, 1])
     return {"alpha": float(coef[1]), "alpha_se": se, "bins_used": int(len(X)), "bins": bins}
+
+
+# -- the magnification exponent over seeds, as one call ----------------------------------------
+
+class NoMagnificationExponent(ValueError):
+    """A density under which the magnification exponent is undefined (``density``: its name)."""
+
+    def __init__(self, density: str):
+        super().__init__(f"a {density} density has no magnification exponent")
+        self.density = density
+
+
+class TooFewUnits(ValueError):
+    """A lattice with fewer than ``minimum`` units per axis (``n``: the number given)."""
+
+    def __init__(self, n, minimum: int):
+        super().__init__(f"the map needs at least {minimum} units per axis, got {n}")
+        self.n, self.minimum = n, minimum
+
+
+def magnification(dim: int, seeds, n: int | None = None, steps: int | None = None, slope: float = 3.0,
+                  trim: float = 0.1, radius: float = 1.0, ws: Workspace | None = None, density=None,
+                  bins: int = 4) -> dict:
+    """Exponent alpha of M(x) ~ p(x)^alpha, its standard error over ``seeds``, one result row.
+
+    ``dim`` 1: :func:`magnification_1d` (a chain of ``n`` units, default 100, on the ramp
+    density 1 + ``slope`` x; ``steps`` default 2000 per unit).  ``dim`` 3: for each seed a
+    plain Kohonen map (2.1, 2.2) of n x n x n units (default 10) learned on ``density`` over
+    the cube of ``ws`` -- learning rate 0.5 -> 0.005 and Gaussian width n/4 -> 0.5, both
+    exponential over the run (default 2000 steps per unit), grid start -- measured by
+    :func:`magnification_3d` in ``bins``^3 cubes; alpha is the mean over the seeds and its
+    standard error std / sqrt(seeds) (one seed: the regression's standard error).
+
+    Returns the row ``dim, n, steps, seeds, density[, bins], alpha, alpha_se, theory``
+    (theory: Ritter and Schulten's 2/3 for the 1-D chain, empty in 3-D).
+    """
+    from fixedpoint_som.learning.densities import Uniform
+    from fixedpoint_som.table import lattice_centres
+    seeds = tuple(int(s) for s in seeds)
+    if int(dim) == 1:
+        n = n or 100
+        r = magnification_1d(n=n, steps=steps or 2000 * n, slope=slope, seeds=seeds, trim=trim, radius=radius)
+        return {"dim": 1, "n": n, "steps": r["steps"], "seeds": len(seeds), "density": f"1+{slope:g}x",
+                "alpha": r["alpha"], "alpha_se": r["alpha_se"], "theory": r["theory"]}
+    if int(dim) != 3:
+        raise ValueError(f"magnification is measured in 1 or 3 dimensions, got {dim!r}")
+    ws = ws or Workspace()
+    if density is None or isinstance(density, Uniform):
+        raise NoMagnificationExponent("uniform")
+    n = n or 10
+    if n < 2:
+        raise TooFewUnits(n, 2)
+    lat = Lattice((n, n, n))
+    T = steps or 2000 * lat.N
+    alphas = []
+    for s in seeds:
+        rng = np.random.default_rng([s, 9])
+        nb = Neighbourhood("gaussian", Schedule("exponential", max(n / 4, 1.0), 0.5, steps=T))
+        w = kohonen(lambda m: density.sample(rng, m), lat, T, Schedule("exponential", 0.5, 0.005, steps=T),
+                    nb, lattice_centres(ws, lat.shape), ws.origin, [ws.edge] * 3)
+        alphas.append(magnification_3d(w, ws, density, bins))
+    a = np.array([v["alpha"] for v in alphas])
+    se = float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) > 1 else alphas[0]["alpha_se"]
+    return {"dim": 3, "n": n, "steps": T, "seeds": len(seeds), "density": density.name, "bins": bins,
+            "alpha": float(a.mean()), "alpha_se": se, "theory": ""}

@@ -47,3 +47,25 @@ def measure_la(ws: Workspace, ns, n_random: int = DEFAULT_RANDOM, seed: int = DE
         if progress:
             progress(1)
     return rows
+
+
+TAYLOR_EXPONENT = -2.0
+"""The exponent b of e^LA = C n^b that the first-order Taylor remainder predicts (section 4)."""
+
+
+def fit_la(ws: Workspace, ns, n_random: int = DEFAULT_RANDOM, seed: int = DEFAULT_SEED,
+           progress=None) -> tuple[list[dict], list[dict]]:
+    """e^LA measured for each n in ``ns`` (:func:`measure_la`) and fitted by (4.3, 4.4).
+
+    Returns (measurement rows, fit rows): one fit row per statistic (``e_la_max``,
+    ``e_la_mean``) with a, b, C (mm) and their standard errors, R^2 and the Taylor
+    prediction b = -2.
+    """
+    rows = measure_la(ws, ns, n_random, seed, progress=progress)
+    fits = []
+    for stat in ("max", "mean"):
+        fr = fit_power_law([r["n"] for r in rows], [r[f"e_la_{stat}_mm"] for r in rows])
+        fits.append({"statistic": f"e_la_{stat}", "a": fr["a"], "a_se": fr["a_se"], "b": fr["b"],
+                     "b_se": fr["b_se"], "C_mm": fr["C"], "C_se_mm": fr["C_se"], "r2": fr["r2"],
+                     "taylor_b": TAYLOR_EXPONENT})
+    return rows, fits

@@ -22,13 +22,14 @@ the rounded continuous optimum itself) are ranked by the model; the best predict
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import re
+from dataclasses import dataclass
 
-
-from fixedpoint_som.optimum.model import ErrorModel
+from fixedpoint_som.optimum.model import ErrorModel, fit_error_model
 from fixedpoint_som.sweep import run_sweep
-from fixedpoint_som.table import build_table
+from fixedpoint_som.table import bits_per_neuron, build_table, storage_bits
 from fixedpoint_som.robot import Workspace
 
 N_CAP = 128          # the largest n the tolerance search measures (2.1 10^6 neurons)
@@ -66,11 +67,6 @@ def parse_length_mm(text) -> float:
     if not (math.isfinite(v) and v > 0):
         raise ValueError(f"tolerance must be positive, got {text!r}")
     return v
-
-
-def storage_bits(n, r_w, r_theta, r_A):
-    """Formula (5.1) for continuous or integer arguments."""
-    return n ** 3 * (3 * r_w + 3 * r_theta + 9 * r_A)
 
 
 def _golden(f, lo, hi, iters=80):
@@ -116,12 +112,12 @@ def equal_resolution_optimum(model: ErrorModel, budget_bits: float) -> dict:
     """The best n with r_w = r_theta = r_A = r = s / (15 n^3); r continuous."""
     def e_of(logn):
         n = math.exp(logn)
-        r = budget_bits / (15 * n ** 3)
+        r = budget_bits / storage_bits(n, 1, 1, 1)
         return float(model.e_max(n, r, r, r))
     n_hi = (budget_bits / 30.0) ** (1 / 3)
     logn = _golden(e_of, math.log(2.0), math.log(max(n_hi, 2.0001)))
     n = math.exp(logn)
-    r = budget_bits / (15 * n ** 3)
+    r = budget_bits / storage_bits(n, 1, 1, 1)
     return {"n": n, "r_w": r, "r_theta": r, "r_A": r, "e_max_mm": e_of(logn), "bits": budget_bits}
 
 
@@ -153,7 +149,7 @@ def integer_candidates(model: ErrorModel, budget_bits: float, keep: int = 8) -> 
     eq = equal_resolution_optimum(model, budget_bits)
     ne = max(2, int(round(eq["n"])))
     for n in range(max(2, ne - 2), ne + 3):
-        r = int(budget_bits // (15 * n ** 3))
+        r = int(budget_bits // storage_bits(n, 1, 1, 1))
         if _valid(n, min(r, 32), min(r, 32), min(r, 32)):
             extra.append((n, min(r, 32), min(r, 32), min(r, 32)))
     for c in extra:
@@ -192,7 +188,7 @@ def candidate_table(model, configs, measured, budget_bits=None, tolerance_mm=Non
         if tolerance_mm is not None and m is not None:
             feasible &= m["e_max_mm"] <= tolerance_mm
         rows.append({"n": c[0], "r_w": c[1], "r_theta": c[2], "r_A": c[3],
-                     "bits_per_neuron": 3 * c[1] + 3 * c[2] + 9 * c[3],
+                     "bits_per_neuron": bits_per_neuron(*c[1:]),
                      "bytes_5_1": (bits + 7) // 8,
                      "image_bytes": image_bytes(c) if image_bytes else (bits + 7) // 8,
                      "predicted_e_max_mm": float(model.e_max(*c)),
@@ -267,3 +263,96 @@ def write_table(ws: Workspace, cfg, path) -> None:
     """Build and save the chosen configuration's converged table (for export-c)."""
     from fixedpoint_som.table import save_table
     save_table(build_table(ws, *cfg), path)
+
+
+# -- the optimiser as one call, and its result ------------------------------------------------
+
+QUICK_MODEL_GRID = dict(ns=(8, 16), bits=(8, 12, 16), la_ns=(6, 8, 11, 16, 23))
+"""The smaller measurement grid of a quick error-model fit (faster, coarser constants)."""
+
+
+def model_fit_ticks(quick: bool = False) -> int:
+    """How many progress ticks :func:`fit_model` reports (one per resolution measurement)."""
+    import inspect
+    defaults = {k: v.default for k, v in inspect.signature(fit_error_model).parameters.items()}
+    grid = {**defaults, **(QUICK_MODEL_GRID if quick else {})}
+    return len(grid["ns"]) * 3 * len(grid["bits"])
+
+
+def fit_model(ws: Workspace, n_random: int, seed: int, quick: bool = False, progress=None) -> ErrorModel:
+    """The error model (5.2) fitted on ``ws`` with at most 20 000 random test points (``quick``: a smaller grid)."""
+    model, _ = fit_error_model(ws, n_random=min(n_random, 20_000), seed=seed, progress=progress,
+                               **(QUICK_MODEL_GRID if quick else {}))
+    return model
+
+
+@dataclass
+class Optimum:
+    """What :func:`find_optimum` found: the chosen configuration, the candidate rows and the summary.
+
+    ``rows`` are :func:`candidate_table` rows with a ``note`` column (``CHOSEN``, ``rounded
+    continuous optimum``); ``summary`` is one line describing the search (for a budget: the
+    continuous and the equal-resolution optimum and their predicted errors).
+    """
+
+    model: ErrorModel
+    best: tuple
+    rows: list
+    summary: str
+
+    COLUMNS = ("ID", "n", "r_w", "r_theta", "r_A", "bits_per_neuron", "bytes_5_1", "image_bytes",
+               "predicted_e_max_mm", "measured_e_max_mm", "feasible", "pareto", "note")
+
+    def model_line(self) -> str:
+        """The fitted model (5.2) with its constants, one line."""
+        m = self.model
+        return (f"model: e = {m.C:.4g} n^{m.b:.3f} + {m.k_w:.4g} 2^-r_w + "
+                f"{m.k_theta:.4g} 2^-r_theta + {m.k_A:.4g} 2^-r_A / n  (mm)")
+
+    def title(self) -> str:
+        """Summary and model line: the heading of the candidate table."""
+        return self.summary + "\n" + self.model_line()
+
+    def to_dict(self) -> dict:
+        return {"summary": self.summary, "model": self.model.to_dict(), "chosen": list(self.best),
+                "candidates": self.rows}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1) + "\n"
+
+
+def _budget_summary(budget_bytes: float, c: dict, e: dict) -> str:
+    return (f"budget {budget_bytes:.6g} bytes: continuous optimum n={c['n']:.2f} r_w={c['r_w']:.2f} "
+            f"r_theta={c['r_theta']:.2f} r_A={c['r_A']:.2f} (predicted {c['e_max_mm']:.4f} mm); "
+            f"equal resolution n={e['n']:.2f} r={e['r_w']:.2f} (predicted {e['e_max_mm']:.4f} mm, "
+            f"{e['e_max_mm'] / c['e_max_mm']:.3f}x)")
+
+
+def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = None, tolerance_mm: float | None = None,
+             n_random: int = 100_000, seed: int = 0, n_cap: int = N_CAP, image_bytes=None,
+             progress=None) -> Optimum:
+    """The best configuration for a storage budget, or the smallest one meeting a tolerance.
+
+    Exactly one of ``budget_bytes`` (:func:`optimise_budget`) and ``tolerance_mm``
+    (:func:`optimise_tolerance`) is given.  ``image_bytes(config)`` fills the image-bytes
+    column (default: the (5.1) bytes).
+    """
+    if (budget_bytes is None) == (tolerance_mm is None):
+        raise ValueError("give exactly one of a storage budget or an error tolerance")
+    notes = {}
+    if budget_bytes is not None:
+        res = optimise_budget(ws, model, budget_bytes, n_random, seed, progress=progress)
+        rows = candidate_table(model, res["candidates"], res["measured"], budget_bits=budget_bytes * 8,
+                               image_bytes=image_bytes)
+        notes[res["rounded"]] = "rounded continuous optimum"
+        summary = _budget_summary(budget_bytes, res["continuous"], res["equal"])
+    else:
+        res = optimise_tolerance(ws, model, tolerance_mm, n_random, seed, n_cap=n_cap, progress=progress)
+        rows = candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tolerance_mm,
+                               image_bytes=image_bytes)
+        summary = f"tolerance {tolerance_mm:g} mm: smallest measured configuration meeting it"
+    best = res["best"]
+    notes[best] = (notes.get(best, "") + "; " if best in notes else "") + "CHOSEN"
+    for r in rows:
+        r["note"] = notes.get((r["n"], r["r_w"], r["r_theta"], r["r_A"]), "")
+    return Optimum(model, best, rows, summary)

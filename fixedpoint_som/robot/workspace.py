@@ -308,3 +308,18 @@ def largest_cube(config=DEFAULT_CONFIG, robot=PUMA560, margins=None, steps=9):
     if best_c is None:
         return None, 0.0
     return best_c, largest_edge(best_c, config, robot, margins, tol=1e-3, hi=best_e + 0.01)
+
+
+def workspace_report(ws: Workspace, largest: bool = False) -> list[dict]:
+    """The rows of ``fpsom workspace``: :meth:`Workspace.margins`, the largest passing edge at
+    this centre, and (``largest``) the largest passing cube anywhere with its centre."""
+    margins = dict(shoulder_margin=ws.shoulder_margin, elbow_margin=ws.elbow_margin)
+    rows = ws.margins()
+    rows.append({"constraint": "largest edge at this centre", "value": largest_edge(ws.centre, ws.config, ws.robot,
+                                                                                      margins),
+                 "limit": "", "slack": "", "unit": "m", "where": ""})
+    if largest:
+        c, e = largest_cube(ws.config, ws.robot, margins)
+        rows.append({"constraint": "largest cube anywhere", "value": e, "limit": "", "slack": "",
+                     "unit": "m", "where": "(" + ", ".join(f"{v:.3f}" for v in np.asarray(c)) + ")"})
+    return rows

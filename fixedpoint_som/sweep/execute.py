@@ -131,13 +131,13 @@ def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, e
         return info
     if executor == "dask":
         if not scheduler:
-            raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+            raise SchedulerMissing()
         _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, __version__,
                   dask_timeout)
         return info
     workers = int(workers)
     if workers < 0:
-        raise ValueError(f"--workers must be >= 0, got {workers}")
+        raise WorkerCountError(workers)
     if workers == 0:
         workers = os.cpu_count() or 1
     if workers == 1:
@@ -168,20 +168,18 @@ def _run_local(commit, ws, chunks, n_random, seed, workers, threads):
                     f.cancel()
                 raise
     except BrokenProcessPool:
-        raise RuntimeError("a sweep worker process died; the finished rows are in the store, "
-                           "rerun with --resume") from None
+        raise WorkerDied() from None
 
 
 def _run_dask(commit, ws, pending, max_chunk, n_random, seed, scheduler, threads, version, timeout):
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise ValueError("--executor dask needs dask.distributed: pip install 'fixedpoint_som[dask]'") from None
+        raise DaskMissing() from None
     try:
         client = Client(scheduler, timeout=f"{float(timeout)}s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
-        raise ValueError(f"cannot reach the Dask scheduler at {scheduler} ({exc.__class__.__name__}: {exc})") \
-            from None
+        raise SchedulerUnreachable(scheduler, f"{exc.__class__.__name__}: {exc}") from None
     try:
         slots = sum(client.nthreads().values()) or 1
         chunks = plan_chunks(pending, slots, max_chunk)
@@ -205,7 +203,73 @@ def render_from_store(store: ResultsStore, ctx_key: str, configs) -> list[dict]:
 
 
 class SweepError(ValueError):
-    """A sweep that cannot run or continue (bad store, lost worker, unreachable cluster)."""
+    """A sweep that cannot run or continue (bad store, lost worker, unreachable cluster).
+
+    The subclasses below carry the facts (paths, values); their messages speak of the
+    sweep, not of command-line flags (the CLI words them as flags, cli/errors.py).
+    """
+
+
+class SchedulerMissing(SweepError):
+    """The Dask executor was chosen without a scheduler address."""
+
+    def __init__(self):
+        super().__init__("the dask executor needs a scheduler address (e.g. tcp://127.0.0.1:8786)")
+
+
+class SchedulerUnreachable(SweepError):
+    """No Dask scheduler answers at ``address`` (``reason``: the connection error)."""
+
+    def __init__(self, address, reason: str):
+        super().__init__(f"cannot reach the Dask scheduler at {address} ({reason})")
+        self.address, self.reason = address, reason
+
+
+class DaskMissing(SweepError):
+    """The Dask executor was chosen but dask.distributed is not installed."""
+
+    def __init__(self):
+        super().__init__("the dask executor needs dask.distributed: pip install 'fixedpoint_som[dask]'")
+
+
+class WorkerCountError(SweepError):
+    """A negative number of local worker processes (``workers``)."""
+
+    def __init__(self, workers):
+        super().__init__(f"the number of worker processes must be >= 0, got {workers}")
+        self.workers = workers
+
+
+class WorkerDied(SweepError):
+    """A local worker process died; the rows finished before are in the store."""
+
+    def __init__(self):
+        super().__init__("a sweep worker process died; the finished rows are in the store")
+
+
+class StoreIsOutput(SweepError):
+    """The results store and the output file are the same ``path``."""
+
+    def __init__(self, path):
+        super().__init__(f"the results store and the output are the same file {path}")
+        self.path = path
+
+
+class NoStoreToResume(SweepError):
+    """Resuming was asked for a sweep with no store (``path`` None: none named; else: absent)."""
+
+    def __init__(self, path=None):
+        super().__init__("resuming needs a results store" if path is None else
+                         f"no results store at {path} to resume")
+        self.path = path
+
+
+class SweepStopped(SweepError):
+    """A worker's or the cluster's failure (``cause``: its class name and first line); rows so far kept."""
+
+    def __init__(self, cause: str):
+        super().__init__(f"sweep stopped ({cause}); the finished rows are in the store")
+        self.cause = cause
 
 
 def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, store_path: str | None = None,
@@ -223,12 +287,11 @@ def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, st
     from fixedpoint_som.sweep.store import default_store_path
     path = store_path or default_store_path(out)
     if path and out and out != "-" and os.path.abspath(path) == os.path.abspath(out):
-        raise SweepError(f"--store and -o name the same file {out}")
+        raise StoreIsOutput(out)
     if resume and not path:
-        raise SweepError("--resume needs a store: give -o FILE (store FILE.sqlite) or --store PATH")
+        raise NoStoreToResume()
     if resume and not os.path.exists(path):
-        raise SweepError(f"--resume: no results store at {path} (nothing to resume; run without --resume "
-                         f"to start the sweep)")
+        raise NoStoreToResume(path)
     tmpdir = None
     if path is None:
         tmpdir = tempfile.TemporaryDirectory(prefix="fpsom-sweep-")
@@ -256,5 +319,4 @@ def _guarded(fn, *args, **kw):
         raise
     except Exception as exc:  # a worker's or the cluster's failure: one line, rows so far are kept
         msg = str(exc).splitlines()[0] if str(exc) else ""
-        raise SweepError(f"sweep stopped ({exc.__class__.__name__}: {msg}); the finished rows are in the "
-                         f"store, rerun with --resume") from None
+        raise SweepStopped(f"{exc.__class__.__name__}: {msg}") from None

@@ -34,8 +34,28 @@ GAIN_MARGIN = 1.10
 THETA_PAD = 0.01
 
 
+class ShapeError(ValueError):
+    """A lattice text in none of the forms n, n1xn2xn3, n1,n2,n3; ``text`` is what was given."""
+
+    def __init__(self, text):
+        super().__init__(f"a lattice is n, n1xn2xn3 or n1,n2,n3 (integers), got {text!r}")
+        self.text = text
+
+
 def parse_shape(n) -> tuple[int, int, int]:
-    """(n1, n2, n3) from an int n (meaning n^3) or a 3-sequence; each >= 2."""
+    """(n1, n2, n3) from an int n (meaning n^3), a 3-sequence, or a text '10', '10x10x5', '10,10,5'.
+
+    Each n_a >= 2 and N <= 2^31 (ValueError); a text in another form is a :class:`ShapeError`.
+    """
+    if isinstance(n, str):
+        parts = n.strip().lower().replace("x", ",").split(",")
+        try:
+            vals = [int(p) for p in parts]
+        except ValueError:
+            raise ShapeError(n) from None
+        if len(vals) not in (1, 3) or ("x" in n.lower() and "," in n):
+            raise ShapeError(n)
+        return parse_shape(vals[0] if len(vals) == 1 else tuple(vals))
     if isinstance(n, (int, np.integer)) and not isinstance(n, bool):
         shape = (int(n),) * 3
     else:

@@ -2,19 +2,31 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 ELEMENTS_PER_NEURON = 15  # 3 (w) + 3 (Theta) + 9 (A)
 
 
-def storage_bits(n, r_w: int, r_theta: int, r_A: int) -> int:
-    """Formula (5.1): s = N (3 r_w + 3 r_theta + 9 r_A) bits, N = n1 n2 n3 (n^3 for an int n)."""
-    N = _neurons(n)
-    return N * (3 * r_w + 3 * r_theta + 9 * r_A)
+def bits_per_neuron(r_w, r_theta, r_A):
+    """Formula (5.1) per neuron: 3 r_w + 3 r_theta + 9 r_A bits (3 w, 3 Theta and 9 A codes).
+
+    Integer bit widths give an int; continuous ones (the optimiser's, section 5) a float.
+    """
+    return 3 * r_w + 3 * r_theta + 9 * r_A
+
+
+def storage_bits(n, r_w, r_theta, r_A):
+    """Formula (5.1): s = N (3 r_w + 3 r_theta + 9 r_A) bits.
+
+    ``n`` is a lattice (n1, n2, n3) (N = n1 n2 n3), an integer n (N = n^3), or a real n
+    (N = n^3, continuous, as the optimiser of section 5 needs); the r's may be real too.
+    """
+    return neurons(n) * bits_per_neuron(r_w, r_theta, r_A)
 
 
 def storage_elements(n) -> int:
     """15 N storage elements (SE): 3 prototype, 3 joint and 9 gain values per neuron (5.1)."""
-    return ELEMENTS_PER_NEURON * _neurons(n)
+    return ELEMENTS_PER_NEURON * neurons(n)
 
 
 def word_packed_bytes(n, per_word: int, word_bytes: int = 4) -> int:
@@ -22,10 +34,13 @@ def word_packed_bytes(n, per_word: int, word_bytes: int = 4) -> int:
     return math.ceil(storage_elements(n) / per_word) * word_bytes
 
 
-def _neurons(n) -> int:
+def neurons(n):
+    """N of a lattice (n1, n2, n3), of an integer n (n^3) or of a real n (n^3, continuous)."""
     if isinstance(n, (tuple, list)):
         return math.prod(int(v) for v in n)
-    return int(n) ** 3
+    if isinstance(n, numbers.Integral):
+        return int(n) ** 3
+    return float(n) ** 3
 
 
 # The paper's printed Table 5a (Fig. 5a), as printed.

@@ -1,0 +1,107 @@
+"""``fpsom sweep``, ``fit-la`` and ``path``: measurements over many configurations or along a path."""
+from __future__ import annotations
+
+import click
+
+from .app import cli, fail
+from .options import LATTICE_HELP, lattice, output_options, progress, protocol_options, triple, workspace_options
+from .output import emit, render
+
+# sweep's and fit-la's --n are lists of single numbers n (an n^3 lattice each): every sweep row,
+# its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration.
+
+
+@cli.command()
+@click.option("--n", "n_range", default="10:40:10", show_default=True,
+              help="Neurons per axis: start:stop:step (stop included), a,b,c or one number.")
+@click.option("--rw", "rw_range", default="12:16:4", show_default=True, help="r_w range.")
+@click.option("--rth", "rth_range", default="12:16:4", show_default=True, help="r_theta range.")
+@click.option("--rA", "ra_range", default="12:16:4", show_default=True, help="r_A range.")
+@workspace_options
+@protocol_options
+@click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default=None,
+              help="Also give the flash image bytes in this memory layout (column image_bytes).")
+@click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True,
+              help="Word size for --layout bitpacked/words.")
+@output_options
+@click.option("--store", "store_path", default=None,
+              help="Results store (SQLite) [default: OUTPUT.sqlite next to -o; a temporary one for stdout].")
+@click.option("--resume", is_flag=True, help="Continue an interrupted sweep from its (existing) store.")
+@click.option("--workers", type=click.IntRange(0, 4096), default=1, show_default=True,
+              help="Local worker processes (0: one per core).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
+              help="Run on local processes or on a Dask distributed cluster (--scheduler).")
+@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
+def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, fmt, out, store_path,
+          resume, workers, executor, scheduler):
+    """Measure e_max next to the storage (5.1) for every configuration of a grid.
+
+    Each finished configuration is committed to a results store; running the
+    same sweep again (or with --resume) computes only the missing rows.
+    """
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range
+    from fixedpoint_som.sweep import sweep_rows
+    cfgs = configurations(parse_range(n_range, "--n"), parse_range(rw_range, "--rw"),
+                          parse_range(rth_range, "--rth"), parse_range(ra_range, "--rA"))
+    with progress(len(cfgs), "sweep") as bar:
+        rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
+                          progress=bar.update, note=lambda m: click.echo(m, err=True))
+    if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
+        from firmware_model.memory import layout_bytes
+        for row in rows:
+            row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
+                                              int(word_bits))
+    emit(render(rows, fmt, tuple(ROW_FIELDS) + (("image_bytes",) if layout else ())), out)
+
+
+@cli.command("fit-la")
+@click.option("--n", "n_list", default="4,6,8,11,16,23,32,45,64", show_default=True, help="Values of n.")
+@workspace_options
+@protocol_options
+@output_options
+def fit_la(n_list, ws, n_random, seed, fmt, out):
+    """Measure e^LA over a range of n and fit lg e = a + b lg n (4.3, 4.4)."""
+    from fixedpoint_som.measure import fit_la as run_fit
+    from fixedpoint_som.sweep import parse_range
+    ns = parse_range(n_list, "--n")
+    with progress(len(ns), "e^LA") as bar:
+        rows, fits = run_fit(ws, ns, n_random, seed, progress=bar.update)
+    if fmt == "json":
+        import json
+        emit(json.dumps({"measurements": rows, "fits": fits}, indent=1) + "\n", out)
+    else:
+        text = render(rows, fmt, ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm", "e_la_p99_mm"])
+        text += ("\n" if fmt == "table" else "") + render(fits, fmt, title=(
+            "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor predicts b = -2"
+            if fmt == "table" else None))
+        emit(text, out)
+
+
+@cli.command()
+@click.option("-n", "n", default="10", show_default=True, help="Neurons per axis: " + LATTICE_HELP + ".")
+@click.option("--from", "p_from", default=None, help="Path start x,y,z (m); default: a generic inset diagonal.")
+@click.option("--to", "p_to", default=None, help="Path end x,y,z (m).")
+@click.option("--samples", type=click.IntRange(2, 10000), default=33, show_default=True,
+              help="Samples per visited cell, ends included.")
+@click.option("--quantise", "quant", default=None, metavar="RW,RTH,RA",
+              help="Also apply these integer formats (only visited neurons are built).")
+@workspace_options
+@output_options
+def path(n, p_from, p_to, samples, quant, ws, fmt, out):
+    """Maximum error per neuron along a straight path through the cube (Fig. 4a/4b)."""
+    from fixedpoint_som.measure import path_errors
+    shape = lattice(n, "-n")
+    if (p_from is None) != (p_to is None):
+        fail("give both --from and --to, or neither")
+    start = triple(p_from, "--from") if p_from else None
+    end = triple(p_to, "--to") if p_to else None
+    res = None
+    if quant:
+        try:
+            res = tuple(int(v) for v in quant.split(","))
+        except ValueError:
+            fail(f"--quantise must be RW,RTH,RA integers, got {quant!r}")
+        if len(res) != 3:
+            fail(f"--quantise must be RW,RTH,RA integers, got {quant!r}")
+    rows = path_errors(ws, shape, start, end, samples, res)
+    emit(render(rows, fmt), out)
