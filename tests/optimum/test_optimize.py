@@ -123,3 +123,52 @@ def test_optimize_command_writes_the_chosen_table(capsys, tmp_path):
     f = tb.fmt
     assert [tb.shape[0], f.r_w, f.r_theta, f.r_A] == doc["chosen"]
     assert tb.storage_bits <= 12_000 * 8
+
+
+def test_storage_5_1_is_one_formula_for_integers_reals_and_lattices():
+    from fixedpoint_som.optimum import storage_bits as opt_storage_bits
+    from fixedpoint_som.table import bits_per_neuron, storage_bits as table_storage_bits
+    assert opt_storage_bits is table_storage_bits
+    assert bits_per_neuron(12, 14, 10) == 3 * 12 + 3 * 14 + 9 * 10
+    assert storage_bits(10, 12, 14, 10) == 1000 * bits_per_neuron(12, 14, 10)
+    assert isinstance(storage_bits(10, 12, 14, 10), int)
+    assert storage_bits((3, 4, 5), 8, 9, 10) == 60 * bits_per_neuron(8, 9, 10)
+    n, r = 7.3, 11.6                       # continuous arguments (the optimiser's)
+    assert storage_bits(n, r, r, r) == n ** 3 * (15 * r)
+    assert build_table(WS, 5, 9, 10, 11).storage_bits == storage_bits(5, 9, 10, 11)
+
+
+def _optimum():
+    from fixedpoint_som.optimum import Optimum
+    measured = {(4, 10, 10, 10): {"e_max_mm": 3.0}, (5, 9, 9, 9): {"e_max_mm": 2.5}}
+    rows = candidate_table(MODEL, list(measured), measured, budget_bits=40_000)
+    for r in rows:
+        r["note"] = "CHOSEN" if (r["n"], r["r_w"]) == (5, 9) else ""
+    return Optimum(MODEL, (5, 9, 9, 9), rows, "budget 5000 bytes: test summary")
+
+
+def test_optimum_renders_its_summary():
+    opt = _optimum()
+    assert opt.model_line() == ("model: e = 160 n^-1.950 + 590 2^-r_w + 1300 2^-r_theta + 2100 2^-r_A / n  (mm)")
+    assert opt.title() == "budget 5000 bytes: test summary\n" + opt.model_line()
+    d = opt.to_dict()
+    assert d["chosen"] == [5, 9, 9, 9] and d["summary"] == opt.summary and d["model"]["C"] == 160.0
+    import json
+    assert json.loads(opt.to_json()) == json.loads(json.dumps(d)) and opt.to_json().endswith("}\n")
+    assert opt.COLUMNS[0] == "ID" and opt.COLUMNS[-1] == "note"
+    assert set(opt.COLUMNS) == set(opt.rows[0])
+    assert [r["note"] for r in opt.rows if r["note"]] == ["CHOSEN"]
+
+
+def test_find_optimum_budget_matches_the_parts():
+    from fixedpoint_som.optimum import find_optimum
+    opt = find_optimum(WS, MODEL, budget_bytes=20_000, n_random=1000)
+    res = optimise_budget(WS, MODEL, 20_000, n_random=1000)
+    assert opt.best == res["best"]
+    assert opt.summary.startswith("budget 20000 bytes: continuous optimum n=")
+    assert "equal resolution" in opt.summary
+    chosen = [r for r in opt.rows if "CHOSEN" in r["note"]]
+    assert len(chosen) == 1 and (chosen[0]["n"], chosen[0]["r_w"], chosen[0]["r_theta"], chosen[0]["r_A"]) == opt.best
+    assert any(r["note"].startswith("rounded continuous optimum") for r in opt.rows)
+    with pytest.raises(ValueError, match="exactly one"):
+        find_optimum(WS, MODEL)
