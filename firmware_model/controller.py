@@ -1,54 +1,151 @@
 """The emulated controller: the table lookup as the chip runs it, reading fields out of the image.
 
-:func:`lookup_reference` is the slow, obvious pure-Python text of the
-generated C (``firmware_model/templates/lookup.c.in``): the same statements
-in the same order, with every intermediate checked against the C type the
-range analysis (:mod:`firmware_model.ranges`) chose for it.  Read the two
-side by side:
+One text, run two ways.  The functions below (``get_bits`` ... ``lookup_batch``)
+are the obvious text of the generated C (``firmware_model/templates/lookup.c.in``
+and :mod:`firmware_model.codegen`): the same statements in the same order.
+Each is registered with numba (``register_jitable``), so
+
+* called from Python, it is the slow **reference**: Python integers (exact,
+  unbounded) and every intermediate checked by :func:`chk` against the C type
+  the range analysis (:mod:`firmware_model.ranges`) chose for it;
+* called from jitted code, it is compiled by numba: the **fast path**
+  (:data:`lookup_batch_jit`, ``@njit(cache=True)``), where :func:`chk` is the
+  identity and the three primitives below that a C type would wrap are
+  compiled to their int64/uint64 form.
+
+The arithmetic primitives, each with its Python and its numba form:
+
+==================  ================================  ===========================================
+primitive           Python (reference)                numba (fast path)
+==================  ================================  ===========================================
+``chk(v, b, s, _)`` ``v``, after checking it fits     ``v``
+                    the b-bit (un)signed C type
+``biased_shift``    ``chk(acc + h, b, False) >> s``   ``int64((uint64(acc) + h) >> s)``: the sum
+                                                      modulo 2**64, exact since the range plan
+                                                      shows 0 <= acc + h < 2**b
+``sum_squares``     ``chk(e0^2 + e1^2 + e2^2, b)``    ``uint64(e0^2) + uint64(e1^2) + uint64(e2^2)``
+                                                      (each square < 2**62, the sum < 2**64)
+==================  ================================  ===========================================
+
+Every other intermediate is, over the ranges the plan allows, an int64 in the
+fast path (the plan refuses any row whose values need more than 64 bits): the
+two arithmetics give the same integers.  The parameters travel as one
+:class:`ControllerView` (built once per :class:`Controller`, one instance per
+arithmetic: Python ints and lists, or numpy scalars and int64 arrays).
+
+Read the text side by side with the C:
 
 ===========================================  ==============================================
 Python (this module)                         C (NAME.c)
 ===========================================  ==============================================
-``get_bits(img, bit, r)``                    ``static uint32_t get_bits(uint32_t bit, ...)``
-``read_w / read_theta / read_A``             ``RD_W / RD_TH / RD_A`` (static inline)
-``clamp(v)``                                 ``if (v < 0) ... else if (v > XMAX) ...``
+``get_bits(v, img, bit, r)``                 ``static uint32_t get_bits(uint32_t bit, ...)``
+``read_w / read_theta / read_A``             ``rd_w / rd_th / rd_a`` (static)
+``clamp_pos(x, xmax)``                       ``clamp_pos``
 ``axis_winner``                              ``axis0 / axis1 / axis2``
 ``exact_winner``                             ``exact_winner``
 ``joint``                                    ``joint0 / joint1 / joint2``
+``lookup_one``                               ``NAME_lookup``
 ===========================================  ==============================================
 
-The arithmetic is the core's (``fixedpoint_som._lookup_kernels``, steps 1-5)
-with two rewrites that are exact identities, so the result is bit-identical:
+The arithmetic is the core's (``fixedpoint_som.lookup``, steps 1-5)
+with rewrites that are exact identities, so the result is bit-identical:
 
 * the nearest-code walk compares ``|q - W[k-1]| <= |q - W[k]|``; since
   W[k-1] < W[k] this is ``2 q <= W[k-1] + W[k]`` (and ``<`` for the upward
   step becomes ``2 q > W[k] + W[k+1]``), computed in uint32 (2 X < 2**32);
-  the upward walk is not skipped after a downward move (the core skips it):
-  its first test is then false by the last downward test, so nothing changes;
-  the walk keeps W[k], which on a product lattice is the winner's w_c,a, so
-  d_a = q_a - W_a[k] needs no second read;
+  for q < W[k] only the downward walk can move, for q >= W[k] only the upward
+  one; the walk keeps W[k], which on a product lattice is the winner's w_c,a,
+  so d_a = q_a - W_a[k] needs no second read;
 * clamping tests ``(q0 | q1 | q2) > X`` on the inputs converted to uint32
   (X = 2**r_w - 1 is all ones, and a negative value converts to >= 2**31 > X),
-  saturation ``(uintN_t)t > T``: one comparison each on the common path;
+  saturation ``(uintN_t)t > T``, i.e. ``t < 0 or t > T`` for a signed t: one
+  comparison each on the common path;
 * the grid start ``(q n) >> r_w`` is at most n - 1 for q <= 2**r_w - 1, so
   the core's clamp of k is never active and is left out;
 * round half up ``floor((acc + 2**(s-1)) / 2**s)`` is computed as
   ``((acc + h) mod 2**b) >> s  -  B >> s`` with h = 2**(s-1) + B, B a multiple
   of 2**s with acc + h >= 0 for every acc the formats allow (ranges.py).
-
-:func:`lookup` runs the numba twin (``_controller_kernels``) on many inputs.
 """
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
 
-from . import _controller_kernels as CK
+import numpy as np
+from numba import njit
+from numba.extending import overload, register_jitable
+
 from .memory import Image, build_image
 from .ranges import Plan, analyse
 
 STATUS_CLAMPED = 1      # as fixedpoint_som.lookup.STATUS_CLAMPED
 STATUS_SATURATED = 2    # as fixedpoint_som.lookup.STATUS_SATURATED
-_LAYOUT_CODE = {"bitpacked": CK.BITPACKED, "words": CK.WORDS, "native": CK.NATIVE}
+BITPACKED, WORDS, NATIVE = 0, 1, 2
+_LAYOUT_CODE = {"bitpacked": BITPACKED, "words": WORDS, "native": NATIVE}
+_KINDS = ("w", "theta", "A")
+
+
+class ControllerView(NamedTuple):
+    """Everything the lookup text reads: the image arrays and the widths, as one value.
+
+    Two instances per controller hold the same numbers: ``python`` (Python ints,
+    images as lists: the reference) and ``fast`` (numpy scalars, images as int64
+    arrays: what numba is given).
+    """
+
+    layout: int             # BITPACKED, WORDS or NATIVE
+    word_bits: int          # W, bits per word of the bitpacked stream
+    n: tuple                # lattice (n0, n1, n2)
+    N: int                  # neurons
+    r: tuple                # field widths (r_w, r_theta, r_A)
+    xmax: int               # X = 2**r_w - 1
+    tmax: int               # T = 2**r_theta - 1
+    bpn: int                # bits per neuron (5.1), bitpacked
+    per_word: tuple         # fields per word of w, theta, A (words layout; else 1)
+    prefix: tuple           # bit offset P_k of field k in a neuron (15, bitpacked)
+    grid: bool              # grid search (else exact)
+    start_bits: tuple       # C width of q_a * n_a per axis (grid; else 0)
+    dist_bits: int          # C width of the squared distance (exact; else 0)
+    shift: tuple            # per joint row: s_i
+    bits: tuple             # per joint row: 32 or 64
+    half_bias: tuple        # per joint row: h_i = 2**(s-1) + B_i (uint64 in the fast view)
+    bias_q: tuple           # per joint row: B_i >> s_i
+    w: object               # image sections holding w, theta, A (the same one when bitpacked)
+    theta: object
+    A: object
+
+
+def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -> ControllerView:
+    """The view of ``image`` looked up as ``plan`` says (``None``: field reading only).
+
+    ``fast`` gives numpy scalars and int64 arrays (for numba), else Python ints and lists.
+    """
+    lay = image.layout
+    num = np.int64 if fast else int
+    held = {}                               # the bitpacked stream is one array for all three kinds
+    for kind in _KINDS:
+        s = lay.section(kind).name
+        if s not in held:
+            a = image.arrays[s]
+            held[s] = np.ascontiguousarray(a, dtype=np.int64) if fast else [int(v) for v in a]
+    sections = [held[lay.section(kind).name] for kind in _KINDS]
+    per_word = tuple(lay.section(k).per_word if lay.name == "words" else 1 for k in _KINDS)
+    if plan is None:
+        grid, start_bits, dist_bits, rows = False, (0, 0, 0), 0, ()
+    else:
+        grid, start_bits, dist_bits, rows = plan.grid, plan.start_bits or (0, 0, 0), plan.dist_bits, plan.rows
+    shift = tuple(r.shift for r in rows) or (0, 0, 0)
+    bits = tuple(r.bits for r in rows) or (64, 64, 64)
+    half = tuple(r.half_bias for r in rows) or (0, 0, 0)
+    bias_q = tuple(r.bias_q for r in rows) or (0, 0, 0)
+    n = plan.shape if plan is not None else (lay.N, 1, 1)
+
+    def ints(t):
+        return tuple(num(v) for v in t)
+    return ControllerView(
+        _LAYOUT_CODE[lay.name], num(lay.word_bits), ints(n), num(lay.N), ints((lay.r_w, lay.r_theta, lay.r_A)),
+        num((1 << lay.r_w) - 1), num((1 << lay.r_theta) - 1), num(lay.bits_per_neuron), ints(per_word),
+        ints(lay.field_prefix()), bool(grid), ints(start_bits), num(dist_bits), ints(shift), ints(bits),
+        tuple((np.uint64 if fast else int)(h) for h in half), ints(bias_q), *sections)
 
 
 class Controller:
@@ -72,31 +169,23 @@ class Controller:
         self.layout = self.image.layout
         self.shape = tuple(int(v) for v in table.shape)
         self.search = search
-        self._lists = {k: [int(v) for v in a] for k, a in self.image.arrays.items()}
-        self._P = kernel_params(self)
-        secs = [self.image.arrays[self.layout.section(k).name].astype(np.int64) for k in ("w", "theta", "A")]
-        self._k_arrays = tuple(np.ascontiguousarray(a) for a in secs)
+        self.view = controller_view(self.image, self.plan, fast=True)
+        self.reference_view = controller_view(self.image, self.plan, fast=False)
 
-    # ------------------------------------------------------------------ fast path
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
-        """Joint codes (M, 3) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3)."""
+        """Joint codes (M, 3) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3): the fast path."""
         x = _inputs(x_raw)
         out = np.empty(x.shape, dtype=np.int64)
         status = np.empty(x.shape[0], dtype=np.uint8)
-        iw, it, ia = self._k_arrays
-        CK.lookup_batch(self._P, iw, it, ia, x, out, status)
+        lookup_batch_jit(self.view, x, out, status)
         return out, status
 
-    # ------------------------------------------------------------- slow reference
     def lookup_reference(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
-        """The same, one query at a time in pure Python (the text of the C)."""
+        """The same, the same text run in pure Python with every intermediate range-checked."""
         x = _inputs(x_raw)
         out = np.empty(x.shape, dtype=np.int64)
         status = np.empty(x.shape[0], dtype=np.uint8)
-        for m in range(x.shape[0]):
-            t, s = lookup_one(self, [int(v) for v in x[m]])
-            out[m] = t
-            status[m] = s
+        lookup_batch(self.reference_view, x, out, status)
         return out, status
 
 
@@ -111,39 +200,51 @@ def _inputs(x_raw) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.int64)
 
 
-def kernel_params(ctl: Controller) -> np.ndarray:
-    lay = ctl.layout
-    P = np.zeros(CK.NPARAM, dtype=np.int64)
-    P[CK.LAYOUT] = _LAYOUT_CODE[lay.name]
-    P[CK.WBITS] = lay.word_bits
-    P[CK.N0:CK.N0 + 3] = ctl.shape
-    P[CK.RW] = lay.r_w
-    P[CK.XMAX] = (1 << lay.r_w) - 1
-    P[CK.BPN] = lay.bits_per_neuron
-    P[CK.GRID] = 1 if ctl.plan.grid else 0
-    P[CK.R_KIND:CK.R_KIND + 3] = (lay.r_w, lay.r_theta, lay.r_A)
-    if lay.name == "words":
-        P[CK.PER_KIND:CK.PER_KIND + 3] = [lay.section(k).per_word for k in ("w", "theta", "A")]
-    P[CK.PREFIX:CK.PREFIX + 15] = lay.field_prefix()
-    for i, r in enumerate(ctl.plan.rows):
-        P[CK.ROW + 5 * i:CK.ROW + 5 * i + 4] = (r.shift, r.bits, r.half_bias, r.bias_q)
-    P[CK.TMAX] = (1 << lay.r_theta) - 1
-    P[CK.NNEUR] = lay.N
-    return P
-
-
 # ---------------------------------------------------------------------------------------
-# The reference: one query, statement for statement the generated C.
+# The arithmetic primitives: Python (checked, exact) and numba (int64 / uint64) forms.
 
-def _chk(v: int, bits: int, signed: bool, what: str) -> int:
-    """Check that ``v`` is representable in the C type the range plan chose (else the plan is wrong)."""
+def chk(v, bits, signed, what):
+    """``v``, checked to be representable in the C type the range plan chose (else the plan is wrong)."""
     lo, hi = (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if signed else (0, (1 << bits) - 1)
     if not lo <= v <= hi:
         raise AssertionError(f"{what} = {v} overflows {'' if signed else 'u'}int{bits}_t")
     return v
 
 
-def get_bits(img: list, bit: int, r: int, W: int) -> int:
+def biased_shift(acc, h, s, bits):
+    """C: ``((uintN_t)acc + H) >> s``: the biased accumulator (never wraps: checked) shifted right."""
+    return chk(acc + h, bits, False, "u") >> s
+
+
+def sum_squares(e0, e1, e2, bits):
+    """C: ``(uintN_t)e0 * e0 + (uintN_t)e1 * e1 + (uintN_t)e2 * e2``: the squared distance."""
+    return chk(e0 * e0 + e1 * e1 + e2 * e2, bits, False, "dist")
+
+
+@overload(chk)
+def _chk_numba(v, bits, signed, what):
+    return lambda v, bits, signed, what: v
+
+
+@overload(biased_shift)
+def _biased_shift_numba(acc, h, s, bits):
+    def impl(acc, h, s, bits):
+        return np.int64((np.uint64(acc) + h) >> np.uint64(s))
+    return impl
+
+
+@overload(sum_squares)
+def _sum_squares_numba(e0, e1, e2, bits):
+    def impl(e0, e1, e2, bits):
+        return np.uint64(e0 * e0) + np.uint64(e1 * e1) + np.uint64(e2 * e2)
+    return impl
+
+
+# ---------------------------------------------------------------------------------------
+# The text: one query, statement for statement the generated C.
+
+@register_jitable
+def get_bits(img, bit, r, W):
     """C: ``v = IMG[bit / W] >> (bit % W); got = W - off; while (got < r) v |= next << got;``"""
     idx = bit // W
     off = bit % W
@@ -156,110 +257,159 @@ def get_bits(img: list, bit: int, r: int, W: int) -> int:
     return v & ((1 << r) - 1)
 
 
-_PREFIX: dict = {}
-
-
-def _field(ctl: Controller, kind: str, j: int, c: int, k: int) -> int:
-    lay = ctl.layout
-    r = {"w": lay.r_w, "theta": lay.r_theta, "A": lay.r_A}[kind]
-    sec = lay.section(kind)
-    img = ctl._lists[sec.name]
-    if lay.name == "bitpacked":
-        prefix = _PREFIX.setdefault(lay, lay.field_prefix())
-        return get_bits(img, _chk(c * lay.bits_per_neuron + prefix[k], 32, False, "bit"), r, lay.word_bits)
-    if lay.name == "words":
-        return (img[j // sec.per_word] >> ((j % sec.per_word) * r)) & ((1 << r) - 1)
+@register_jitable
+def get_field(v, img, kind, j, c, k):
+    """Element j of array ``kind`` (0 w, 1 theta, 2 A) = field k of neuron c, as a bit pattern."""
+    r = v.r[kind]
+    if v.layout == BITPACKED:
+        return get_bits(img, chk(c * v.bpn + v.prefix[k], 32, False, "bit"), r, v.word_bits)
+    if v.layout == WORDS:
+        per = v.per_word[kind]
+        return (img[j // per] >> ((j % per) * r)) & ((1 << r) - 1)
     return img[j]
 
 
-def read_w(ctl, c, a):
-    return _field(ctl, "w", 3 * c + a, c, a)
+@register_jitable
+def read_w(v, c, a):
+    return get_field(v, v.w, 0, 3 * c + a, c, a)
 
 
-def read_theta(ctl, c, i):
-    return _field(ctl, "theta", 3 * c + i, c, 3 + i)
+@register_jitable
+def read_theta(v, c, i):
+    return get_field(v, v.theta, 1, 3 * c + i, c, 3 + i)
 
 
-def read_A(ctl, c, i, j):
-    v = _field(ctl, "A", 9 * c + 3 * i + j, c, 6 + 3 * i + j)
-    if ctl.layout.name == "native":
-        return v
-    s = 1 << (ctl.layout.r_A - 1)
-    return (v ^ s) - s                           # C: (int32_t)(v ^ S) - (int32_t)S
+@register_jitable
+def read_A(v, c, i, j):
+    p = get_field(v, v.A, 2, 9 * c + 3 * i + j, c, 6 + 3 * i + j)
+    if v.layout == NATIVE:
+        return p
+    s = 1 << (v.r[2] - 1)
+    return (p ^ s) - s                           # C: (int32_t)(v ^ S) - (int32_t)S
 
 
-def axis_code(ctl, a, k):
-    n0, n1, n2 = ctl.shape
-    return read_w(ctl, k * n1 * n2, 0) if a == 0 else (read_w(ctl, k * n2, 1) if a == 1 else read_w(ctl, k, 2))
+@register_jitable
+def axis_code(v, a, k):
+    """W_a[k]: coordinate a of the prototype at lattice index k along axis a."""
+    if a == 0:
+        return read_w(v, k * v.n[1] * v.n[2], 0)
+    if a == 1:
+        return read_w(v, k * v.n[2], 1)
+    return read_w(v, k, 2)
 
 
-def axis_winner(ctl, a, q):
+@register_jitable
+def axis_winner(v, a, q):
     """C: ``static uint32_t axisA(uint32_t q, uint32_t *wq)``: (k, W_a[k])."""
-    n = ctl.shape[a]
-    k = _chk(q * n, ctl.plan.start_bits[a], False, "q*n") >> ctl.layout.r_w
-    q2 = _chk(2 * q, 32, False, "2q")
-    wk = axis_code(ctl, a, k)
-    while k > 0 and q2 <= _chk((wn := axis_code(ctl, a, k - 1)) + wk, 32, False, "W+W"):
-        k -= 1
-        wk = wn
-    while k < n - 1 and q2 > _chk((wn := axis_code(ctl, a, k + 1)) + wk, 32, False, "W+W"):
-        k += 1
-        wk = wn
+    n = v.n[a]
+    k = chk(q * n, v.start_bits[a], False, "q*n") >> v.r[0]
+    q2 = chk(2 * q, 32, False, "2q")
+    wk = axis_code(v, a, k)
+    if q < wk:
+        while k > 0:
+            wn = axis_code(v, a, k - 1)
+            if not q2 <= chk(wn + wk, 32, False, "W+W"):
+                break
+            k -= 1
+            wk = wn
+    else:
+        while k < n - 1:
+            wn = axis_code(v, a, k + 1)
+            if not q2 > chk(wn + wk, 32, False, "W+W"):
+                break
+            k += 1
+            wk = wn
     return k, wk
 
 
-def exact_winner(ctl, q0, q1, q2):
-    best, bd = 0, 0
-    db = ctl.plan.dist_bits
-    for c in range(ctl.layout.N):
-        e0 = q0 - read_w(ctl, c, 0)            # C: uint32_t e = q >= w ? q - w : w - q
-        e1 = q1 - read_w(ctl, c, 1)
-        e2 = q2 - read_w(ctl, c, 2)
-        dist = _chk(e0 * e0 + e1 * e1 + e2 * e2, db, False, "dist")
-        if c == 0 or dist < bd:
+@register_jitable
+def distance(v, c, q0, q1, q2):
+    e0 = q0 - read_w(v, c, 0)                    # C: uint32_t e = q >= w ? q - w : w - q
+    e1 = q1 - read_w(v, c, 1)
+    e2 = q2 - read_w(v, c, 2)
+    return sum_squares(e0, e1, e2, v.dist_bits)
+
+
+@register_jitable
+def exact_winner(v, q0, q1, q2):
+    """C: ``exact_winner``: the nearest prototype, ties to the lowest index."""
+    best = 0
+    bd = distance(v, 0, q0, q1, q2)
+    for c in range(1, v.N):
+        dist = distance(v, c, q0, q1, q2)
+        if dist < bd:
             bd = dist
             best = c
     return best
 
 
-def joint(ctl, c, i, d0, d1, d2):
-    row = ctl.plan.rows[i]
-    b = row.bits
-    acc = 0
-    for j, d in enumerate((d0, d1, d2)):
-        acc = _chk(acc + _chk(read_A(ctl, c, i, j) * d, b, True, "A*d"), b, True, "acc")
-    if row.shift > 0:
-        u = _chk(acc + row.half_bias, b, False, "u")   # C: (uintN_t)acc + H  (no wrap: checked)
-        delta = (u >> row.shift) - row.bias_q
-    elif row.shift == 0:
+@register_jitable
+def joint(v, c, i, d0, d1, d2):
+    """C: ``jointI``: joint code of row i (4.1) and its saturation flag."""
+    b = v.bits[i]
+    s = v.shift[i]
+    acc = chk(read_A(v, c, i, 0) * d0, b, True, "A*d")
+    acc = chk(acc + chk(read_A(v, c, i, 1) * d1, b, True, "A*d"), b, True, "acc")
+    acc = chk(acc + chk(read_A(v, c, i, 2) * d2, b, True, "A*d"), b, True, "acc")
+    if s > 0:
+        delta = biased_shift(acc, v.half_bias[i], s, b) - v.bias_q[i]
+    elif s == 0:
         delta = acc
     else:
-        delta = acc * (1 << -row.shift)
-    t = _chk(read_theta(ctl, c, i) + _chk(delta, b, True, "delta"), b, True, "t")
-    tmax = (1 << ctl.layout.r_theta) - 1
-    if (t & ((1 << b) - 1)) > tmax:              # C: (uintN_t)t > TMAX
-        return (0 if t < 0 else tmax), STATUS_SATURATED
+        delta = acc * (1 << -s)
+    t = chk(read_theta(v, c, i) + chk(delta, b, True, "delta"), b, True, "t")
+    if t < 0 or t > v.tmax:                      # C: (uintN_t)t > TMAX
+        return (0 if t < 0 else v.tmax), STATUS_SATURATED
     return t, 0
 
 
-def lookup_one(ctl: Controller, x_raw: list) -> tuple[list, int]:
-    """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[3])``."""
-    xmax = (1 << ctl.layout.r_w) - 1
+@register_jitable
+def clamp_pos(x, xmax):
+    return 0 if x < 0 else (xmax if x > xmax else x)
+
+
+@register_jitable
+def lookup_one(v, x0, x1, x2):
+    """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[3])``: (t0, t1, t2, status)."""
+    xmax = v.xmax
     st = 0
-    q = [_chk(v, 32, True, "x_raw") & 0xFFFFFFFF for v in x_raw]     # C: (uint32_t)x_raw[a]
-    if (q[0] | q[1] | q[2]) > xmax:                # X = 2^r_w - 1: some q > X (negative: >= 2^31)
+    q0 = chk(x0, 32, True, "x_raw") & 0xFFFFFFFF       # C: (uint32_t)x_raw[a]
+    q1 = chk(x1, 32, True, "x_raw") & 0xFFFFFFFF
+    q2 = chk(x2, 32, True, "x_raw") & 0xFFFFFFFF
+    if (q0 | q1 | q2) > xmax:                    # X = 2^r_w - 1: some q > X (negative: >= 2^31)
         st = STATUS_CLAMPED
-        q = [0 if v < 0 else (xmax if v > xmax else v) for v in x_raw]   # clamp_pos
-    if ctl.plan.grid:
-        (i, w0), (j, w1), (k, w2) = (axis_winner(ctl, a, q[a]) for a in range(3))
-        c = (i * ctl.shape[1] + j) * ctl.shape[2] + k
+        q0 = clamp_pos(x0, xmax)
+        q1 = clamp_pos(x1, xmax)
+        q2 = clamp_pos(x2, xmax)
+    if v.grid:
+        i, w0 = axis_winner(v, 0, q0)
+        j, w1 = axis_winner(v, 1, q1)
+        k, w2 = axis_winner(v, 2, q2)
+        c = (i * v.n[1] + j) * v.n[2] + k
     else:
-        c = exact_winner(ctl, *q)
-        w0, w1, w2 = (read_w(ctl, c, a) for a in range(3))
-    d = [_chk(q[a] - w, 32, True, "d") for a, w in enumerate((w0, w1, w2))]
-    theta = []
-    for i in range(3):
-        t, f = joint(ctl, c, i, *d)
-        theta.append(t)
-        st |= f
-    return theta, st
+        c = exact_winner(v, q0, q1, q2)
+        w0 = read_w(v, c, 0)
+        w1 = read_w(v, c, 1)
+        w2 = read_w(v, c, 2)
+    d0 = chk(q0 - w0, 32, True, "d")
+    d1 = chk(q1 - w1, 32, True, "d")
+    d2 = chk(q2 - w2, 32, True, "d")
+    t0, f0 = joint(v, c, 0, d0, d1, d2)
+    t1, f1 = joint(v, c, 1, d0, d1, d2)
+    t2, f2 = joint(v, c, 2, d0, d1, d2)
+    return t0, t1, t2, st | f0 | f1 | f2
+
+
+@register_jitable
+def lookup_batch(v, x, out, status):
+    """Lookup of raw int32 inputs ``x`` (M, 3) int64: codes to ``out`` (M, 3), status to ``status`` (M,)."""
+    for m in range(x.shape[0]):
+        t0, t1, t2, st = lookup_one(v, int(x[m, 0]), int(x[m, 1]), int(x[m, 2]))
+        out[m, 0] = t0
+        out[m, 1] = t1
+        out[m, 2] = t2
+        status[m] = st
+
+
+lookup_batch_jit = njit(cache=True)(lookup_batch)
+"""The fast path: :func:`lookup_batch` compiled by numba (primitives in their int64/uint64 form)."""

@@ -35,6 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fixedpoint_som.table import storage_bits
+
+from .errors import ParameterError
+
 LAYOUTS = ("bitpacked", "words", "native")
 WORD_BITS = (8, 16, 32)
 FIELDS_PER_NEURON = 15
@@ -111,17 +115,16 @@ class Layout:
         counts = {"w": 3 * N, "theta": 3 * N, "A": 9 * N}
         secs = []
         if name == "bitpacked":
-            bpn = sum(field_widths(r_w, r_theta, r_A))
-            total = N * bpn
+            total = N * storage_bits(1, r_w, r_theta, r_A)
             secs.append(Section("image", "all", 15 * N, 0, word_bits, 0, -(-total // word_bits), False,
                                 _CTYPE_U[word_bits]))
         elif name == "words":
             for kind in ("w", "theta", "A"):
                 r = widths[kind]
                 if r > word_bits:
-                    raise ValueError(f"layout words: a {r}-bit {kind} field does not fit a {word_bits}-bit "
-                                     f"word (fields never straddle words); use a wider --word-bits or "
-                                     f"the bitpacked layout")
+                    raise ParameterError(f"layout words: a {r}-bit {kind} field does not fit a {word_bits}-bit "
+                                         f"word (fields never straddle words); a wider word or the bitpacked "
+                                         f"layout holds it", "word_bits")
                 p = word_bits // r
                 secs.append(Section(kind, kind, counts[kind], r, word_bits, p, -(-counts[kind] // p), False,
                                     _CTYPE_U[word_bits]))
@@ -142,7 +145,8 @@ class Layout:
 
     @property
     def bits_per_neuron(self) -> int:
-        return 3 * self.r_w + 3 * self.r_theta + 9 * self.r_A
+        """Formula (5.1) for one neuron: 3 r_w + 3 r_theta + 9 r_A (``fixedpoint_som.table.storage_bits``)."""
+        return storage_bits(1, self.r_w, self.r_theta, self.r_A)
 
     @property
     def formula_bits(self) -> int:

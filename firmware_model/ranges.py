@@ -32,14 +32,12 @@ from dataclasses import dataclass
 
 from fixedpoint_som.table import max_offset
 
+from .errors import ParameterError, RangeError
+
 INT32_MAX = (1 << 31) - 1
 UINT32_MAX = (1 << 32) - 1
 INT64_MAX = (1 << 63) - 1
 UINT64_MAX = (1 << 64) - 1
-
-
-class RangeError(ValueError):
-    """A configuration that cannot be computed without overflow on the target."""
 
 
 def _fits_signed(lo: int, hi: int, bits: int) -> bool:
@@ -105,12 +103,13 @@ def analyse(table, search: str = "grid", acc_bits: int = 64) -> Plan:
     """
     f = table.fmt
     if search not in ("grid", "exact"):
-        raise ValueError(f"unknown search {search!r}; choose grid or exact")
+        raise ParameterError(f"unknown search {search!r}; choose grid or exact", "search")
     if acc_bits not in (32, 64):
-        raise ValueError(f"accumulator limit must be 32 or 64 bits, got {acc_bits}")
+        raise ParameterError(f"accumulator limit must be 32 or 64 bits, got {acc_bits}", "acc_bits")
     grid = search == "grid"
     if grid and not table.grid:
-        raise RangeError("grid search needs prototypes on a product lattice; use --search exact")
+        raise RangeError("grid search needs prototypes on a product lattice; exact search works on any table",
+                         "search")
     if f.r_w > 31:
         raise RangeError(f"r_w={f.r_w}: position codes up to 2^{f.r_w}-1 do not fit the int32_t inputs "
                          f"of the C API (at most 31 bits)")

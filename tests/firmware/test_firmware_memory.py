@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from firmware_model import controller as C
 from firmware_model.memory import LAYOUTS, Layout, build_image, image_from_fields
@@ -48,20 +49,32 @@ def test_round_trip_every_field(widths, lay, W):
     np.testing.assert_array_equal(f["w"], tb.w)
     np.testing.assert_array_equal(f["theta"], tb.theta)
     np.testing.assert_array_equal(f["A"], tb.A)
-    # scalar reader and the controller's C-style reader, field by field
-    ctl_like = type("Ctl", (), {})()
-    ctl_like.layout = img.layout
-    ctl_like._lists = {k: [int(v) for v in a] for k, a in img.arrays.items()}
+    # scalar reader and the controller's C-style reader (Python ints and compiled), field by field
+    ref = C.controller_view(img, fast=False)
+    fast = np.empty((tb.N, 15), dtype=np.int64)
+    _read_all(C.controller_view(img, fast=True), fast)
     for c in range(tb.N):
         for k in range(15):
             want = int(tb.w[c, k]) if k < 3 else (int(tb.theta[c, k - 3]) if k < 6
                                                   else int(tb.A[c, (k - 6) // 3, (k - 6) % 3]))
             assert img.field(c, k) == want
+            assert fast[c, k] == want
         for a in range(3):
-            assert C.read_w(ctl_like, c, a) == tb.w[c, a]
-            assert C.read_theta(ctl_like, c, a) == tb.theta[c, a]
+            assert C.read_w(ref, c, a) == tb.w[c, a]
+            assert C.read_theta(ref, c, a) == tb.theta[c, a]
             for j in range(3):
-                assert C.read_A(ctl_like, c, a, j) == tb.A[c, a, j]
+                assert C.read_A(ref, c, a, j) == tb.A[c, a, j]
+
+
+@njit
+def _read_all(v, out):
+    """The controller's readers compiled: out[c, k] = field k of neuron c."""
+    for c in range(v.N):
+        for a in range(3):
+            out[c, a] = C.read_w(v, c, a)
+            out[c, 3 + a] = C.read_theta(v, c, a)
+            for j in range(3):
+                out[c, 6 + 3 * a + j] = C.read_A(v, c, a, j)
 
 
 @pytest.mark.parametrize("widths", WIDTHS)
