@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import m3_templates as T
+from .ctemplates import fill, fragment
 
 HOST_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror")
 SANITIZE_FLAGS = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer")
@@ -131,8 +131,8 @@ def _write(path: str, text: str) -> str:
 
 def _support(build_dir: str) -> tuple[str, str]:
     os.makedirs(build_dir, exist_ok=True)
-    return (_write(os.path.join(build_dir, "m3_startup.c"), T.STARTUP),
-            _write(os.path.join(build_dir, "m3.ld"), T.LINKER_SCRIPT))
+    return (_write(os.path.join(build_dir, "m3_startup.c"), fill("m3_startup.c")),
+            _write(os.path.join(build_dir, "m3.ld"), fill("m3.ld")))
 
 
 def m3_link(build_dir: str, sources, out: str, flags=(), libs=("-lgcc",)) -> str:
@@ -150,7 +150,7 @@ def m3_golden_elf(src_dir: str, name: str, build_dir: str | None = None) -> str:
     build_dir = build_dir or os.path.join(src_dir, "m3")
     os.makedirs(build_dir, exist_ok=True)
     main = _write(os.path.join(build_dir, "golden_main.c"),
-                  T.GOLDEN_MAIN.replace("@NAME@", name).replace("@UNAME@", name.upper()))
+                  fill("m3_golden_main.c.in", name=name, NAME=name.upper(), put_long=fragment("m3_print.c.in")))
     return m3_link(build_dir, [os.path.join(src_dir, f"{name}.c"), main],
                    os.path.join(build_dir, f"{name}_golden.elf"), flags=("-I", src_dir, "-nostdlib"))
 
@@ -253,8 +253,8 @@ def m3_bench_lookup_elf(src_dir: str, name: str, x_raw, build_dir: str) -> str:
     """ELF timing ``NAME_lookup`` on each input between the two markers."""
     os.makedirs(build_dir, exist_ok=True)
     _inputs_header(os.path.join(build_dir, "bench_inputs.h"), raw=x_raw)
-    markers = _write(os.path.join(build_dir, "markers.c"), T.BENCH_MARKERS)
-    main = _write(os.path.join(build_dir, "bench_main.c"), T.BENCH_LOOKUP_MAIN.replace("@NAME@", name))
+    markers = _write(os.path.join(build_dir, "markers.c"), fill("m3_bench_markers.c"))
+    main = _write(os.path.join(build_dir, "bench_main.c"), fill("m3_bench_lookup_main.c.in", name=name))
     return m3_link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
                    os.path.join(build_dir, f"{name}_bench.elf"), flags=("-I", src_dir, "-I", build_dir, "-nostdlib"))
 
@@ -267,15 +267,13 @@ def m3_bench_float_elf(robot, config: str, x_metres, build_dir: str, single: boo
     real = "float" if single else "double"
     _inputs_header(os.path.join(build_dir, "bench_inputs.h"), metres=x_metres, real=real)
     q = robot.qlim_array
-    text = T.FLOAT_IK
-    for k, v in {"@D1@": robot.d1, "@A2@": robot.a2, "@D3@": robot.d3, "@A3@": robot.a3, "@D4@": robot.d4,
-                 "@Q00@": q[0, 0], "@Q01@": q[0, 1], "@Q10@": q[1, 0], "@Q11@": q[1, 1], "@Q20@": q[2, 0],
-                 "@Q21@": q[2, 1]}.items():
-        text = text.replace(k, repr(float(v)))
-    text = text.replace("@ARM@", str(int(arm))).replace("@ELBOW@", str(int(elbow)))
+    consts = {"D1": robot.d1, "A2": robot.a2, "D3": robot.d3, "A3": robot.a3, "D4": robot.d4,
+              "Q00": q[0, 0], "Q01": q[0, 1], "Q10": q[1, 0], "Q11": q[1, 1], "Q20": q[2, 0], "Q21": q[2, 1]}
+    text = fill("m3_float_ik.c.in", ARM=int(arm), ELBOW=int(elbow), **{k: repr(float(v)) for k, v in consts.items()})
     ik = _write(os.path.join(build_dir, "ik_float.c"), text)
-    markers = _write(os.path.join(build_dir, "markers.c"), T.BENCH_MARKERS)
-    main = _write(os.path.join(build_dir, "bench_float_main.c"), T.BENCH_FLOAT_MAIN)
+    markers = _write(os.path.join(build_dir, "markers.c"), fill("m3_bench_markers.c"))
+    main = _write(os.path.join(build_dir, "bench_float_main.c"),
+                  fill("m3_bench_float_main.c.in", put_long=fragment("m3_print.c.in")))
     flags = ("-I", build_dir, f"-DREAL={real}", *(("-DUSE_FLOAT",) if single else ()), "-mfloat-abi=soft",
              "--specs=nano.specs", "--specs=nosys.specs")
     return m3_link(build_dir, [ik, markers, main], os.path.join(build_dir, f"ik_{real}_bench.elf"),

@@ -1,0 +1,45 @@
+/* bare-metal start-up and semihosting for qemu -M mps2-an385 (Cortex-M3) */
+#include <stdint.h>
+
+extern uint32_t __bss_start__, __bss_end__, __stack_top;
+int main(void);
+void Reset_Handler(void);
+void sh_write0(const char *s);
+void sh_exit(int failed);
+
+static void Default_Handler(void) { sh_exit(1); }
+
+__attribute__((section(".vectors"), used))
+void (*const vector_table[16])(void) = {
+    (void (*)(void))&__stack_top, Reset_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler, Default_Handler, 0, 0, 0, 0,
+    Default_Handler, Default_Handler, 0, Default_Handler, Default_Handler,
+};
+
+static int semihost(int op, const void *arg)
+{
+    register int r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile ("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+
+void sh_write0(const char *s) { (void)semihost(0x04, s); }
+
+void sh_exit(int failed)
+{
+    (void)semihost(0x18, (const void *)(uintptr_t)(failed ? 0x20023u : 0x20026u));
+    for (;;) { }
+}
+
+void Reset_Handler(void)
+{
+    volatile uint32_t *p;                 /* volatile: not turned into a memset call */
+    for (p = &__bss_start__; p < &__bss_end__; p++) *p = 0u;
+    sh_exit(main() != 0);
+}
+
+/* what newlib's libm may want when the float IK is linked (never called here) */
+int *__errno(void);
+static int errno_cell;
+int *__errno(void) { return &errno_cell; }
