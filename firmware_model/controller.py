@@ -1,17 +1,17 @@
 """The emulated controller: the table lookup as the chip runs it, reading fields out of the image.
 
-One text, run two ways.  The functions below (``get_bits`` ... ``lookup_batch``)
-are the obvious text of the generated C (``firmware_model/templates/lookup.c.in``
-and :mod:`firmware_model.codegen`): the same statements in the same order.
-Each is registered with numba (``register_jitable``), so
+One text, run two ways.  The functions below (``get_bits`` ... ``lookup_batch``,
+listed in :data:`TEXT`) are the obvious text of the generated C
+(``firmware_model/templates/lookup.c.in`` and :mod:`firmware_model.codegen`):
+the same statements in the same order.
 
-* called from Python, it is the slow **reference**: Python integers (exact,
+* As defined here they are the slow **reference**: Python integers (exact,
   unbounded) and every intermediate checked by :func:`chk` against the C type
   the range analysis (:mod:`firmware_model.ranges`) chose for it;
-* called from jitted code, it is compiled by numba: the **fast path**
-  (:data:`lookup_batch_jit`, ``@njit(cache=True)``), where :func:`chk` is the
-  identity and the three primitives below that a C type would wrap are
-  compiled to their int64/uint64 form.
+* :func:`compile_text` gives the same code objects new globals, in which the
+  three primitives below are their numba forms and the text's names are the
+  compiled functions, and ``njit(cache=True)``-s each: :data:`FAST`, the
+  **fast path** (``FAST.lookup_batch``), where :func:`chk` is the identity.
 
 The arithmetic primitives, each with its Python and its numba form:
 
@@ -38,7 +38,7 @@ Read the text side by side with the C:
 ===========================================  ==============================================
 Python (this module)                         C (NAME.c)
 ===========================================  ==============================================
-``get_bits(v, img, bit, r)``                 ``static uint32_t get_bits(uint32_t bit, ...)``
+``get_bits(img, at, bit, r, W)``             ``static uint32_t get_bits(uint32_t bit, ...)``
 ``read_w / read_theta / read_A``             ``rd_w / rd_th / rd_a`` (static)
 ``clamp_pos(x, xmax)``                       ``clamp_pos``
 ``axis_winner``                              ``axis0 / axis1 / axis2``
@@ -68,11 +68,11 @@ with rewrites that are exact identities, so the result is bit-identical:
 """
 from __future__ import annotations
 
+import types
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.extending import overload, register_jitable
 
 from .memory import Image, build_image
 from .ranges import Plan, analyse
@@ -109,9 +109,8 @@ class ControllerView(NamedTuple):
     bits: tuple             # per joint row: 32 or 64
     half_bias: tuple        # per joint row: h_i = 2**(s-1) + B_i (uint64 in the fast view)
     bias_q: tuple           # per joint row: B_i >> s_i
-    w: object               # image sections holding w, theta, A (the same one when bitpacked)
-    theta: object
-    A: object
+    base: tuple             # where the section of w, theta, A starts in ``img`` (all 0 when bitpacked)
+    img: object             # the image sections back to back, one element per word/field
 
 
 def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -> ControllerView:
@@ -121,13 +120,14 @@ def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -
     """
     lay = image.layout
     num = np.int64 if fast else int
-    held = {}                               # the bitpacked stream is one array for all three kinds
+    starts, words = {}, []                  # the bitpacked stream is one section for all three kinds
     for kind in _KINDS:
         s = lay.section(kind).name
-        if s not in held:
-            a = image.arrays[s]
-            held[s] = np.ascontiguousarray(a, dtype=np.int64) if fast else [int(v) for v in a]
-    sections = [held[lay.section(kind).name] for kind in _KINDS]
+        if s not in starts:
+            starts[s] = len(words)
+            words += [int(v) for v in image.arrays[s]]
+    base = tuple(starts[lay.section(kind).name] for kind in _KINDS)
+    img = np.array(words, dtype=np.int64) if fast else words
     per_word = tuple(lay.section(k).per_word if lay.name == "words" else 1 for k in _KINDS)
     if plan is None:
         grid, start_bits, dist_bits, rows = False, (0, 0, 0), 0, ()
@@ -145,7 +145,7 @@ def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -
         _LAYOUT_CODE[lay.name], num(lay.word_bits), ints(n), num(lay.N), ints((lay.r_w, lay.r_theta, lay.r_A)),
         num((1 << lay.r_w) - 1), num((1 << lay.r_theta) - 1), num(lay.bits_per_neuron), ints(per_word),
         ints(lay.field_prefix()), bool(grid), ints(start_bits), num(dist_bits), ints(shift), ints(bits),
-        tuple((np.uint64 if fast else int)(h) for h in half), ints(bias_q), *sections)
+        tuple((np.uint64 if fast else int)(h) for h in half), ints(bias_q), ints(base), img)
 
 
 class Controller:
@@ -221,32 +221,33 @@ def sum_squares(e0, e1, e2, bits):
     return chk(e0 * e0 + e1 * e1 + e2 * e2, bits, False, "dist")
 
 
-@overload(chk)
-def _chk_numba(v, bits, signed, what):
-    return lambda v, bits, signed, what: v
+@njit(cache=True, inline="always")
+def chk_fast(v, bits, signed, what):
+    """:func:`chk` compiled: the identity (the checks were made by the reference)."""
+    return v
 
 
-@overload(biased_shift)
-def _biased_shift_numba(acc, h, s, bits):
-    def impl(acc, h, s, bits):
-        return np.int64((np.uint64(acc) + h) >> np.uint64(s))
-    return impl
+@njit(cache=True, inline="always")
+def biased_shift_fast(acc, h, s, bits):
+    """:func:`biased_shift` on int64 ``acc`` and uint64 ``h``: the sum modulo 2**64, exact by the plan."""
+    return np.int64((np.uint64(acc) + h) >> np.uint64(s))
 
 
-@overload(sum_squares)
-def _sum_squares_numba(e0, e1, e2, bits):
-    def impl(e0, e1, e2, bits):
-        return np.uint64(e0 * e0) + np.uint64(e1 * e1) + np.uint64(e2 * e2)
-    return impl
+@njit(cache=True, inline="always")
+def sum_squares_fast(e0, e1, e2, bits):
+    """:func:`sum_squares` on int64 ``e`` (|e| < 2**31): uint64 squares, sum < 2**64."""
+    return np.uint64(e0 * e0) + np.uint64(e1 * e1) + np.uint64(e2 * e2)
 
 
 # ---------------------------------------------------------------------------------------
 # The text: one query, statement for statement the generated C.
 
-@register_jitable
-def get_bits(img, bit, r, W):
-    """C: ``v = IMG[bit / W] >> (bit % W); got = W - off; while (got < r) v |= next << got;``"""
-    idx = bit // W
+def get_bits(img, at, bit, r, W):
+    """C: ``v = IMG[bit / W] >> (bit % W); got = W - off; while (got < r) v |= next << got;``
+
+    (``IMG`` starts at element ``at`` of ``img``.)
+    """
+    idx = at + bit // W
     off = bit % W
     v = img[idx] >> off
     got = W - off
@@ -257,38 +258,34 @@ def get_bits(img, bit, r, W):
     return v & ((1 << r) - 1)
 
 
-@register_jitable
-def get_field(v, img, kind, j, c, k):
+def get_field(v, kind, j, c, k):
     """Element j of array ``kind`` (0 w, 1 theta, 2 A) = field k of neuron c, as a bit pattern."""
     r = v.r[kind]
+    at = v.base[kind]
     if v.layout == BITPACKED:
-        return get_bits(img, chk(c * v.bpn + v.prefix[k], 32, False, "bit"), r, v.word_bits)
+        return get_bits(v.img, at, chk(c * v.bpn + v.prefix[k], 32, False, "bit"), r, v.word_bits)
     if v.layout == WORDS:
         per = v.per_word[kind]
-        return (img[j // per] >> ((j % per) * r)) & ((1 << r) - 1)
-    return img[j]
+        return (v.img[at + j // per] >> ((j % per) * r)) & ((1 << r) - 1)
+    return v.img[at + j]
 
 
-@register_jitable
 def read_w(v, c, a):
-    return get_field(v, v.w, 0, 3 * c + a, c, a)
+    return get_field(v, 0, 3 * c + a, c, a)
 
 
-@register_jitable
 def read_theta(v, c, i):
-    return get_field(v, v.theta, 1, 3 * c + i, c, 3 + i)
+    return get_field(v, 1, 3 * c + i, c, 3 + i)
 
 
-@register_jitable
 def read_A(v, c, i, j):
-    p = get_field(v, v.A, 2, 9 * c + 3 * i + j, c, 6 + 3 * i + j)
+    p = get_field(v, 2, 9 * c + 3 * i + j, c, 6 + 3 * i + j)
     if v.layout == NATIVE:
         return p
     s = 1 << (v.r[2] - 1)
     return (p ^ s) - s                           # C: (int32_t)(v ^ S) - (int32_t)S
 
 
-@register_jitable
 def axis_code(v, a, k):
     """W_a[k]: coordinate a of the prototype at lattice index k along axis a."""
     if a == 0:
@@ -298,7 +295,6 @@ def axis_code(v, a, k):
     return read_w(v, k, 2)
 
 
-@register_jitable
 def axis_winner(v, a, q):
     """C: ``static uint32_t axisA(uint32_t q, uint32_t *wq)``: (k, W_a[k])."""
     n = v.n[a]
@@ -322,7 +318,6 @@ def axis_winner(v, a, q):
     return k, wk
 
 
-@register_jitable
 def distance(v, c, q0, q1, q2):
     e0 = q0 - read_w(v, c, 0)                    # C: uint32_t e = q >= w ? q - w : w - q
     e1 = q1 - read_w(v, c, 1)
@@ -330,7 +325,6 @@ def distance(v, c, q0, q1, q2):
     return sum_squares(e0, e1, e2, v.dist_bits)
 
 
-@register_jitable
 def exact_winner(v, q0, q1, q2):
     """C: ``exact_winner``: the nearest prototype, ties to the lowest index."""
     best = 0
@@ -343,7 +337,6 @@ def exact_winner(v, q0, q1, q2):
     return best
 
 
-@register_jitable
 def joint(v, c, i, d0, d1, d2):
     """C: ``jointI``: joint code of row i (4.1) and its saturation flag."""
     b = v.bits[i]
@@ -363,12 +356,10 @@ def joint(v, c, i, d0, d1, d2):
     return t, 0
 
 
-@register_jitable
 def clamp_pos(x, xmax):
     return 0 if x < 0 else (xmax if x > xmax else x)
 
 
-@register_jitable
 def lookup_one(v, x0, x1, x2):
     """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[3])``: (t0, t1, t2, status)."""
     xmax = v.xmax
@@ -400,7 +391,6 @@ def lookup_one(v, x0, x1, x2):
     return t0, t1, t2, st | f0 | f1 | f2
 
 
-@register_jitable
 def lookup_batch(v, x, out, status):
     """Lookup of raw int32 inputs ``x`` (M, 3) int64: codes to ``out`` (M, 3), status to ``status`` (M,)."""
     for m in range(x.shape[0]):
@@ -411,5 +401,37 @@ def lookup_batch(v, x, out, status):
         status[m] = st
 
 
-lookup_batch_jit = njit(cache=True)(lookup_batch)
-"""The fast path: :func:`lookup_batch` compiled by numba (primitives in their int64/uint64 form)."""
+# ---------------------------------------------------------------------------------------
+# The text compiled a second time.
+
+TEXT = ("get_bits", "get_field", "read_w", "read_theta", "read_A", "axis_code", "axis_winner", "distance",
+        "exact_winner", "joint", "clamp_pos", "lookup_one", "lookup_batch")
+_INLINE = {"get_bits", "get_field", "read_w", "read_theta", "read_A", "axis_code", "distance", "clamp_pos"}
+
+
+def compile_text(primitives: dict, jit=None) -> types.SimpleNamespace:
+    """The functions of the text (:data:`TEXT`) with ``primitives`` (name -> function) in place of
+    :func:`chk`, :func:`biased_shift` and :func:`sum_squares`.
+
+    The same code objects get a globals dict in which the primitives and the text's own names
+    are rebound; ``jit(name, function)`` (e.g. numba's njit) compiles each.  This module's
+    functions are the instance with the Python primitives; :data:`FAST` the numba one.
+    """
+    g = dict(globals())
+    g.update(primitives)
+    out = {}
+    for name in TEXT:
+        f = globals()[name]
+        fn = types.FunctionType(f.__code__, g, name, f.__defaults__)
+        fn.__qualname__, fn.__doc__ = f.__qualname__, f.__doc__
+        g[name] = out[name] = jit(name, fn) if jit is not None else fn
+    return types.SimpleNamespace(**out)
+
+
+def _njit(name, fn):
+    return njit(cache=True, inline="always")(fn) if name in _INLINE else njit(cache=True)(fn)
+
+
+FAST = compile_text({"chk": chk_fast, "biased_shift": biased_shift_fast, "sum_squares": sum_squares_fast}, _njit)
+"""The text compiled by numba with the int64/uint64 primitives: ``FAST.lookup_batch`` is the fast path."""
+lookup_batch_jit = FAST.lookup_batch

@@ -20,17 +20,17 @@ from naive.firmware_tables import scattered, wild
 
 @njit
 def _biased_shift(acc, h, s, bits):
-    return C.biased_shift(acc, h, s, bits)
+    return C.biased_shift_fast(acc, h, s, bits)
 
 
 @njit
 def _sum_squares(e0, e1, e2, bits):
-    return C.sum_squares(e0, e1, e2, bits)
+    return C.sum_squares_fast(e0, e1, e2, bits)
 
 
 @njit
 def _chk(v):
-    return C.chk(v, 32, True, "v")
+    return C.chk_fast(v, 32, True, "v")
 
 
 def _bias(acc_bound, s):

@@ -66,15 +66,18 @@ def test_round_trip_every_field(widths, lay, W):
                 assert C.read_A(ref, c, a, j) == tb.A[c, a, j]
 
 
+_read_w, _read_theta, _read_A = C.FAST.read_w, C.FAST.read_theta, C.FAST.read_A
+
+
 @njit
 def _read_all(v, out):
     """The controller's readers compiled: out[c, k] = field k of neuron c."""
     for c in range(v.N):
         for a in range(3):
-            out[c, a] = C.read_w(v, c, a)
-            out[c, 3 + a] = C.read_theta(v, c, a)
+            out[c, a] = _read_w(v, c, a)
+            out[c, 3 + a] = _read_theta(v, c, a)
             for j in range(3):
-                out[c, 6 + 3 * a + j] = C.read_A(v, c, a, j)
+                out[c, 6 + 3 * a + j] = _read_A(v, c, a, j)
 
 
 @pytest.mark.parametrize("widths", WIDTHS)
