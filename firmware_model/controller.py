@@ -174,19 +174,19 @@ class Controller:
 
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
         """Joint codes (M, 3) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3): the fast path."""
-        x = _inputs(x_raw)
-        out = np.empty(x.shape, dtype=np.int64)
-        status = np.empty(x.shape[0], dtype=np.uint8)
-        lookup_batch_jit(self.view, x, out, status)
-        return out, status
+        return _run(lookup_batch_jit, self.view, x_raw)
 
     def lookup_reference(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
         """The same, the same text run in pure Python with every intermediate range-checked."""
-        x = _inputs(x_raw)
-        out = np.empty(x.shape, dtype=np.int64)
-        status = np.empty(x.shape[0], dtype=np.uint8)
-        lookup_batch(self.reference_view, x, out, status)
-        return out, status
+        return _run(lookup_batch, self.reference_view, x_raw)
+
+
+def _run(batch, view, x_raw) -> tuple[np.ndarray, np.ndarray]:
+    x = _inputs(x_raw)
+    out = np.empty(x.shape, dtype=np.int64)
+    status = np.empty(x.shape[0], dtype=np.uint8)
+    batch(view, x, out, status)
+    return out, status
 
 
 def _inputs(x_raw) -> np.ndarray:

@@ -13,9 +13,8 @@ from firmware_model import controller as C
 from firmware_model.controller import Controller
 from firmware_model.errors import ParameterError, RangeError
 from firmware_model.vectors import input_vectors
-from fixedpoint_som.lookup import lookup_codes
 
-from naive.firmware_tables import scattered, wild
+from naive.firmware_tables import assert_reference_fast_core_agree, scattered, wild
 
 
 @njit
@@ -84,13 +83,7 @@ def test_widest_tables_reference_fast_and_core(tb, search):
     x = x[np.random.default_rng(7).choice(len(x), 120 if search == "grid" else 30, replace=False)]
     if search == "exact" and not tb.grid:
         x = np.concatenate([x, tb.w[:5].astype(np.int64), [[0, 0, 0], [2 ** 31 - 1] * 3]])
-    ref, rst = ctl.lookup_reference(x)
-    fast, fst = ctl.lookup(x)
-    want, wst = lookup_codes(tb, x, "grid" if search == "grid" else "brute")
-    np.testing.assert_array_equal(ref, want)
-    np.testing.assert_array_equal(rst, wst)
-    np.testing.assert_array_equal(fast, want)
-    np.testing.assert_array_equal(fst, wst)
+    assert_reference_fast_core_agree(ctl, x)
 
 
 def test_errors_name_the_parameter():

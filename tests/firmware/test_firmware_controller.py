@@ -6,7 +6,7 @@ from firmware_model.controller import Controller
 from firmware_model.vectors import axis_specials, input_vectors
 from fixedpoint_som.lookup import lookup_codes
 
-from naive.firmware_tables import converged, scattered, wild
+from naive.firmware_tables import assert_reference_fast_core_agree, converged, scattered, wild
 
 CASES = [  # (table factory args, layouts)
     ("converged", (13, 11, 17)), ("converged", (16, 16, 16)), ("converged", (10, 12, 4)),
@@ -77,13 +77,7 @@ def test_reference_matches_numba_and_core(kind, widths, search):
     x = np.concatenate([x[:-3], [[-(2 ** 31)] * 3, [2 ** 31 - 1] * 3, [0, -1, 2 ** 31 - 1]]])
     for layout, W in (("bitpacked", 8), ("words", 32), ("native", 32)):
         ctl = Controller(tb, layout, W, search)
-        ref, rst = ctl.lookup_reference(x)
-        fast, fst = ctl.lookup(x)
-        want, wst = lookup_codes(tb, x, "grid" if search == "grid" else "brute")
-        np.testing.assert_array_equal(ref, want)
-        np.testing.assert_array_equal(rst, wst)
-        np.testing.assert_array_equal(fast, want)
-        np.testing.assert_array_equal(fst, wst)
+        assert_reference_fast_core_agree(ctl, x)
 
 
 def test_vectors_hit_every_boundary():

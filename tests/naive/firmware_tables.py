@@ -3,6 +3,7 @@ import functools
 
 import numpy as np
 
+from fixedpoint_som.lookup import lookup_codes
 from fixedpoint_som.table import FixedTable, TableFormat, build_table
 from fixedpoint_som.robot import Workspace
 
@@ -39,3 +40,14 @@ def scattered(r_w=12, r_theta=12, r_A=12, n=60, seed=2):
     th = rng.integers(0, 1 << r_theta, size=(n, 3)).astype(fmt.theta_dtype)
     A = rng.integers(-(1 << (r_A - 1)), 1 << (r_A - 1), size=(n, 3, 3)).astype(fmt.A_dtype)
     return FixedTable(Workspace(), (3, 4, 5), fmt, w, th, A)
+
+
+def assert_reference_fast_core_agree(ctl, x):
+    """Reference (Python ints, checked), fast path (numba) and the core lookup: bit for bit."""
+    ref, rst = ctl.lookup_reference(x)
+    fast, fst = ctl.lookup(x)
+    want, wst = lookup_codes(ctl.table, x, "grid" if ctl.search == "grid" else "brute")
+    np.testing.assert_array_equal(ref, want)
+    np.testing.assert_array_equal(rst, wst)
+    np.testing.assert_array_equal(fast, want)
+    np.testing.assert_array_equal(fst, wst)
