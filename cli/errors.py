@@ -37,15 +37,21 @@ RULES = [
     ("fixedpoint_som.learning.quality", "NoMagnificationExponent",
      lambda e: f"a {e.density} density has no magnification exponent: choose --density hotspot or samples"),
     ("fixedpoint_som.learning.quality", "TooFewUnits", lambda e: f"-n must be at least {e.minimum}"),
-    # firmware_model: the classes its helper defines for these facts (skipped while they do not exist)
-    ("firmware_model.codegen", "BadIdentifier",
-     lambda e: f"--name must be a C identifier (letters, digits, _; not starting with a digit), got {e.name!r}"),
-    ("firmware_model.memory", "FieldTooWide",
-     lambda e: f"layout words: a {e.bits}-bit {e.kind} field does not fit a {e.word_bits}-bit word (fields never "
-               f"straddle words); use a wider --word-bits or the bitpacked layout"),
-    ("firmware_model.ranges", "NotAProductLattice",
-     lambda e: "grid search needs prototypes on a product lattice; use --search exact"),
+    # firmware_model: ParameterError / RangeError carry the library parameter at fault
+    ("firmware_model.errors", "ParameterError", lambda e: _firmware(e)),
 ]
+
+
+def _firmware(e) -> str | None:
+    """firmware_model's parameter errors in flag words (None: its own message already says it)."""
+    msg = str(e)
+    if e.parameter == "search" and msg.startswith("grid search needs prototypes on a product lattice"):
+        return "grid search needs prototypes on a product lattice; use --search exact"
+    if e.parameter == "word_bits" and msg.startswith("layout words:"):
+        return msg.split("; a wider word")[0] + "; use a wider --word-bits or the bitpacked layout"
+    if e.parameter == "name":
+        return "--name" + msg[len("the C name prefix"):] if msg.startswith("the C name prefix") else None
+    return None
 
 
 def translate(exc: BaseException) -> str | None:
@@ -53,5 +59,7 @@ def translate(exc: BaseException) -> str | None:
     for module, name, fmt in RULES:
         cls = getattr(sys.modules.get(module), name, None)
         if isinstance(cls, type) and isinstance(exc, cls):
-            return fmt(exc)
+            text = fmt(exc)
+            if text is not None:
+                return text
     return None
