@@ -39,9 +39,8 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, median_time  # noqa: E402
-from fixedpoint_som.lookup import _kernels as LK
-from fixedpoint_som.lookup.api import _grid_index, _kernel_args, lookup_codes  # noqa: E402
-from fixedpoint_som.table import build_table  # noqa: E402
+from fixedpoint_som.lookup import lookup_codes, lookup_codes_into  # noqa: E402
+from fixedpoint_som.table import build_table, fixed_view  # noqa: E402
 from fixedpoint_som.robot import Workspace  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -54,9 +53,9 @@ class NativeC:
         self.exe = os.path.join(tmp, name)
         subprocess.run([shutil.which("gcc"), "-std=c99", "-O3", "-march=native", *flags, "-o", self.exe,
                         str(HERE / "lookup_grid_ref.c")], check=True)
-        W0, W1, W2, _, shifts, tmax = _kernel_args(tb, True)
-        gi = _grid_index(tb)
-        bshift, tabs = gi[1], gi[2:]
+        v = tb.kernel_view
+        W0, W1, W2, bshift, shifts, tmax = v.W0, v.W1, v.W2, v.bshift, v.shifts, v.tmax
+        tabs = (v.base0, v.thr0, v.base1, v.thr1, v.base2, v.thr2)
         head = np.array([len(xq), tb.fmt.r_w, len(W0), len(W1), len(W2), *bshift, *(len(t) for t in tabs[::2]),
                          *shifts, *tmax], dtype="<i8")
         self.src, self.dst, self.m = os.path.join(tmp, "in.bin"), os.path.join(tmp, name + ".out"), len(xq)
@@ -101,9 +100,7 @@ def main():
     tb = build_table(ws, a.n, a.bits, a.bits, a.bits)
     rng = np.random.default_rng(0)
     xq = rng.integers(0, 1 << a.bits, (a.queries, 3), dtype=np.int64)
-    W0, W1, W2, recip, shifts, tmax = _kernel_args(tb, True)
-    gi = _grid_index(tb)
-    rw = np.int64(tb.fmt.r_w)
+    walk = fixed_view(tb.fmt, tb.w, tb.theta, tb.A, tb.axes, tb.records, buckets=False)   # the grid winner by the walk
     out = np.empty((a.queries, 3), np.int64)   # preallocated outputs of the two kernels
     st = np.empty(a.queries, np.uint8)
     print(f"machine: {machine()}")
@@ -122,10 +119,8 @@ def main():
             numba.set_num_threads(threads)
             variants = {
                 "grid API": lambda: lookup_codes(tb, xq, "grid"),
-                "grid kernel": lambda: LK.lookup_grid(xq, W0, W1, W2, *gi[1:], tb.records, shifts, tmax, rw,
-                                                      out, st),
-                "walk kernel": lambda: LK.lookup_raw(xq, True, W0, W1, W2, recip, tb.w, tb.records, shifts,
-                                                     tmax, rw, out, st),
+                "grid kernel": lambda: lookup_codes_into(tb, xq, out, st, "grid"),
+                "walk kernel": lambda: lookup_codes_into(walk, xq, out, st, "grid"),
             }
             # one round = every variant once, in turn, so a drift of the host's speed hits all alike
             ts = {k: [] for k in [*variants, *(natives if threads == 1 else ())]}

@@ -5,15 +5,15 @@ The integer lookup (one query), exactly as the firmware runs it
 Inputs: position codes ``xq[0..2]`` (unsigned r_w-bit, or any int64 that is
 first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
 
-1. Winner c (2.1).  ``grid``: per axis a, the nearest axis code W_a[k]
-   by a bucket table (:func:`bucket_axis_winner`, in :func:`lookup_grid`), or
-   (:func:`lookup_raw`, the evaluation kernels) start near the cell of x (any
-   start gives the same result) and walk to the nearest axis code
-   ``W_a[k]`` (up while the upper neighbour is strictly nearer, then down
-   while the lower one is no farther):
-   on a product lattice this is exactly argmin_k |x - w_k| with ties to the
-   lowest flat index.  ``brute``: every prototype, squared Euclidean distance
-   in int64, ties to the lowest index.
+1. Winner c (2.1).  ``grid`` (prototypes on a product lattice): per axis a,
+   the nearest axis code W_a[k], ties to the lower index, by a bucket table
+   (:func:`bucket_axis_winner`, the fast path; :func:`winner_grid`), or, when an
+   axis would need more than MAX_BUCKETS buckets, by the walk
+   :func:`nearest_on_axis` from the cell of x (any start gives the same result;
+   the same text walks the float lattice of e^LA): on a product lattice this is
+   exactly argmin_k |x - w_k| with ties to the lowest flat index.  ``brute``
+   (:func:`brute_winner`): every prototype, squared Euclidean distance in int64
+   (exact 128-bit sums for r_w > 30), ties to the lowest index.
 2. d_j = xq_j - wq_cj                                  (int64)
 3. acc_i = sum_j Aq_cij * d_j                          (int64)
 4. delta_i = floor((acc_i + 2**(s_i - 1)) / 2**s_i)    if s_i > 0   (round half up)
@@ -24,6 +24,10 @@ first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
 Worst-case bounds of steps 2-5 are computed in :mod:`fixedpoint_som.table`
 (``accumulator_bits``); a table whose bound exceeds int64 is refused there,
 so none of these int64 operations can overflow.
+
+Every driver takes the table as one argument, its kernel view ``v``
+(:class:`fixedpoint_som.table.FixedView`, cached on the table;
+:class:`fixedpoint_som.table.FloatView` for the float table).
 """
 from __future__ import annotations
 
@@ -35,14 +39,22 @@ from numba import njit, prange
 from fixedpoint_som.robot._kernels import fk_scalar
 from fixedpoint_som.lookup._prefetch import prefetch_row
 
+BLOCK = 256   # queries per block of lookup_grid: its scratch (10 kB) stays in L1
+_U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative-index
+# wraparound it adds to every signed index.  Every index there is in range by construction
+# (0 <= x <= 2^r_w - 1, so g < number of buckets; winners < n_a; c < N; rows < M).
+
 
 @njit(cache=True, inline="always")
-def axis_winner(q, W, start):
-    """Index of the code in strictly increasing ``W`` nearest to ``q`` (ties: lower index).
+def nearest_on_axis(q, W, start):
+    """(2.1) on one axis by a walk: the index of the value in strictly increasing ``W`` nearest to ``q``.
 
-    Walks from any ``start``: up while q is strictly nearer W[k+1] (2q > W[k] + W[k+1]),
-    then down while q is no farther from W[k-1] (2q <= W[k-1] + W[k]).  The start only
-    decides how many steps are taken, never the result.
+    Ties go to the lower index.  One text for integer codes (int64, exact) and
+    float metres (numba compiles it per type).  Walks from any ``start`` (clamped
+    to [0, n - 1]): up while q is strictly nearer W[k+1] than W[k], then down while
+    q is no farther from W[k-1] than from W[k].  For integers |q - W[k+1]| < |q - W[k]|
+    is exactly 2q > W[k] + W[k+1].  The start only decides how many steps are taken,
+    never the result.
     """
     n = W.shape[0]
     k = start
@@ -50,25 +62,43 @@ def axis_winner(q, W, start):
         k = n - 1
     if k < 0:
         k = 0
-    q2 = q + q
-    while k < n - 1 and q2 > np.int64(W[k]) + np.int64(W[k + 1]):
+    while k < n - 1 and abs(q - W[k + 1]) < abs(q - W[k]):
         k += 1
-    while k > 0 and q2 <= np.int64(W[k - 1]) + np.int64(W[k]):
+    while k > 0 and abs(q - W[k - 1]) <= abs(q - W[k]):
         k -= 1
     return k
 
 
 @njit(cache=True, inline="always")
-def grid_cell(x0, x1, x2, W0, W1, W2, recip):
-    """Per-axis winners (i, j, k) on a product lattice; the flat index is (i n1 + j) n2 + k.
+def bucket_axis_winner(q, shift, base, thr):
+    """(2.1) on one axis by table: the index of the axis code nearest to ``q`` (ties: lower).
 
-    The walk starts at (x * recip_a) >> 32 with recip_a = floor(n_a 2^32 / (2^r_w - 1)),
-    i.e. at about x n_a / (2^r_w - 1), the cell of x on the exact lattice.
+    Bucket g = q >> shift holds at most one threshold T_k = floor((W_k + W_{k+1}) / 2) + 1,
+    the first code nearer W_{k+1} than W_k; ``base[g]`` counts the thresholds <= g 2^shift
+    and ``thr[g]`` is the bucket's threshold (2^62 if none), so the winner, the number of
+    thresholds <= q, is base[g] + (q >= thr[g]): the walk's result with no branch.
+    ``q`` must be a code in [0, 2^r_w - 1].
     """
-    i = axis_winner(x0, W0, (x0 * recip[0]) >> 32)
-    j = axis_winner(x1, W1, (x1 * recip[1]) >> 32)
-    k = axis_winner(x2, W2, (x2 * recip[2]) >> 32)
-    return i, j, k
+    g = _U(q >> shift)
+    return base[g] + (np.int64(1) if q >= thr[g] else np.int64(0))
+
+
+@njit(cache=True, inline="always")
+def winner_grid(x0, x1, x2, v):
+    """(2.1) on a product lattice: the per-axis winners (i, j, k) of codes x; flat index (i n2 + j) n3 + k.
+
+    By the bucket tables of the view ``v`` (:func:`bucket_axis_winner`), or, when
+    the view has none (an axis needing more than MAX_BUCKETS), by the walk
+    :func:`nearest_on_axis` from (x recip_a) >> 32, about x n_a / (2^r_w - 1), the
+    cell of x on the exact lattice.  Both give the nearest axis code, ties low.
+    """
+    if v.buckets:
+        return (bucket_axis_winner(x0, v.bshift[0], v.base0, v.thr0),
+                bucket_axis_winner(x1, v.bshift[1], v.base1, v.thr1),
+                bucket_axis_winner(x2, v.bshift[2], v.base2, v.thr2))
+    return (nearest_on_axis(x0, v.W0, (x0 * v.recip[0]) >> 32),
+            nearest_on_axis(x1, v.W1, (x1 * v.recip[1]) >> 32),
+            nearest_on_axis(x2, v.W2, (x2 * v.recip[2]) >> 32))
 
 
 @njit(cache=True, inline="always")
@@ -88,7 +118,7 @@ def _sq_wide(d0, d1, d2):
 
 @njit(cache=True, inline="always")
 def brute_winner(x0, x1, x2, w, wide):
-    """Nearest prototype by squared Euclidean distance, ties to the lowest index.
+    """(2.1) by brute force: the nearest prototype by squared Euclidean distance, ties to the lowest index.
 
     Distances are int64 for r_w <= 30 (3 * 2^60 < 2^63); ``wide`` (r_w > 30)
     compares exact 128-bit sums held as two uint64 words.
@@ -156,13 +186,14 @@ def output_codes(d0, d1, d2, rec, c, shifts, tmax):
 
 
 @njit(cache=True, inline="always")
-def winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw):
-    """Steps 1-2: the winner c and d = x - w_c (int64)."""
+def winner_and_offsets(x0, x1, x2, v, grid):
+    """Steps 1-2: the winner c and d = x - w_c (int64); ``grid``: :func:`winner_grid`, else brute force."""
     if grid:
-        i, j, k = grid_cell(x0, x1, x2, W0, W1, W2, recip)
-        c = (i * W1.shape[0] + j) * W2.shape[0] + k
-        return c, x0 - np.int64(W0[i]), x1 - np.int64(W1[j]), x2 - np.int64(W2[k])
-    c = brute_winner(x0, x1, x2, w, rw > 30)
+        i, j, k = winner_grid(x0, x1, x2, v)
+        c = (i * v.W1.shape[0] + j) * v.W2.shape[0] + k
+        return c, x0 - v.W0[i], x1 - v.W1[j], x2 - v.W2[k]
+    w = v.w
+    c = brute_winner(x0, x1, x2, w, v.wide)
     return c, x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2])
 
 
@@ -181,14 +212,20 @@ def position_code(x, offset, scale, hi):
 
 
 @njit(cache=True, parallel=True)
-def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, status):
-    """Batch integer lookup of raw position codes ``xq`` (M, 3) int64."""
-    hi = (np.int64(1) << rw) - 1
+def lookup_raw(v, grid, xq, out, status):
+    """Batch integer lookup of raw position codes ``xq`` (M, 3) int64: steps 1-5 per query.
+
+    ``grid``: the product-lattice winner :func:`winner_grid`; else brute force.
+    """
+    hi = v.code_max
+    rec = v.rec
+    shifts = v.shifts
+    tmax = v.tmax
     for m in prange(xq.shape[0]):
         x0, c0 = clamp_code(xq[m, 0], hi)
         x1, c1 = clamp_code(xq[m, 1], hi)
         x2, c2 = clamp_code(xq[m, 2], hi)
-        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw)
+        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
         t0, t1, t2, sat = output_codes(d0, d1, d2, rec, c, shifts, tmax)
         out[m, 0] = t0
         out[m, 1] = t1
@@ -196,29 +233,41 @@ def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, statu
         status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
 
 
-BLOCK = 256   # queries per block of lookup_grid: its scratch (10 kB) stays in L1
-_U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative-index
-# wraparound it adds to every signed index.  Every index there is in range by construction
-# (0 <= x <= 2^r_w - 1, so g < number of buckets; winners < n_a; c < N; rows < M).
-
-
-@njit(cache=True, inline="always")
-def bucket_axis_winner(q, shift, base, thr):
-    """Step 1 on one axis by table: the index of the axis code nearest to ``q`` (ties: lower).
-
-    Bucket g = q >> shift holds at most one threshold T_k = floor((W_k + W_{k+1}) / 2) + 1,
-    the first code nearer W_{k+1} than W_k; ``base[g]`` counts the thresholds <= g 2^shift
-    and ``thr[g]`` is the bucket's threshold (2^62 if none), so the winner, the number of
-    thresholds <= q, is base[g] + (q >= thr[g]): the walk's result with no branch.
-    ``q`` must be a code in [0, 2^r_w - 1].
-    """
-    g = _U(q >> shift)
-    return base[g] + (np.int64(1) if q >= thr[g] else np.int64(0))
+@njit(cache=True, parallel=True)
+def winners_raw(v, grid, xq, out):
+    """Step 1 alone: the winner (flat index) of each raw position code ``xq`` (M, 3), clamped first."""
+    hi = v.code_max
+    for m in prange(xq.shape[0]):
+        x0, _ = clamp_code(xq[m, 0], hi)
+        x1, _ = clamp_code(xq[m, 1], hi)
+        x2, _ = clamp_code(xq[m, 2], hi)
+        c, _, _, _ = winner_and_offsets(x0, x1, x2, v, grid)
+        out[m] = c
 
 
 @njit(cache=True, parallel=True)
-def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, rec, shifts, tmax, rw,
-                out, status):
+def lookup_given(v, xq, win, out, status):
+    """Steps 2-5 with the winner given: neuron ``win[m]`` answers the code ``xq[m]`` (clamped first)."""
+    hi = v.code_max
+    w = v.w
+    rec = v.rec
+    shifts = v.shifts
+    tmax = v.tmax
+    for m in prange(xq.shape[0]):
+        x0, c0 = clamp_code(xq[m, 0], hi)
+        x1, c1 = clamp_code(xq[m, 1], hi)
+        x2, c2 = clamp_code(xq[m, 2], hi)
+        c = win[m]
+        t0, t1, t2, sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
+                                       rec, c, shifts, tmax)
+        out[m, 0] = t0
+        out[m, 1] = t1
+        out[m, 2] = t2
+        status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
+
+
+@njit(cache=True, parallel=True)
+def lookup_grid(v, xq, out, status):
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64 on a product lattice.
 
     The same steps 1-5, bit for bit, as :func:`lookup_raw` with ``grid``: the
@@ -226,8 +275,22 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
     taken ``BLOCK`` at a time: first every winner and offset of the block,
     prefetching each winner's record, then steps 3-5 from records already on
     their way to the cache, so the record loads overlap instead of waiting in turn.
+    The view ``v`` must have bucket tables (``v.buckets``).
     """
-    hi = (np.int64(1) << rw) - 1
+    W0 = v.W0
+    W1 = v.W1
+    W2 = v.W2
+    bshift = v.bshift
+    base0 = v.base0
+    thr0 = v.thr0
+    base1 = v.base1
+    thr1 = v.thr1
+    base2 = v.base2
+    thr2 = v.thr2
+    rec = v.rec
+    shifts = v.shifts
+    tmax = v.tmax
+    hi = v.code_max
     n1 = W1.shape[0]
     n2 = W2.shape[0]
     sh0 = bshift[0]
@@ -281,9 +344,11 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
 
 
 @njit(cache=True, parallel=True)
-def encode_positions(x, offs, scale, rw, out, clamped):
-    """Position codes of metres ``x`` (M, 3)."""
-    hi = float((np.int64(1) << rw) - 1)
+def encode_positions(v, x, out, clamped):
+    """Position codes of metres ``x`` (M, 3) (:func:`position_code`) and a clamped flag per point."""
+    hi = float(v.code_max)
+    offs = v.pos_offset
+    scale = v.pos_scale
     for m in prange(x.shape[0]):
         any_c = False
         for a in range(3):
@@ -295,7 +360,11 @@ def encode_positions(x, offs, scale, rw, out, clamped):
 
 @njit(cache=True, inline="always")
 def linear_float(c, x0, x1, x2, w, th, A):
-    """(4.1) in float64 for winner c: Theta_c + A_c (x - w_c), rad."""
+    """(4.1) in float64 for winner c: Theta_c + A_c (x - w_c), rad.
+
+    x and w in m, Theta in rad, A in rad/m; each joint summed as
+    ((Theta_ci + A_ci0 d_0) + A_ci1 d_1) + A_ci2 d_2.
+    """
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
@@ -314,15 +383,28 @@ def point_errors(geom, x0, x1, x2, t0, t1, t2, e0, e1, e2):
 
 
 @njit(cache=True, parallel=True)
-def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, rec, shifts, tmax,
-               th_off, th_scale, cart_err, joint_err):
+def linear_float_batch(w, th, A, win, x, out):
+    """(4.1) in float64 for given winners: out[m] = Theta_c + A_c (x_m - w_c) with c = win[m], rad."""
+    for m in prange(x.shape[0]):
+        out[m, 0], out[m, 1], out[m, 2] = linear_float(win[m], x[m, 0], x[m, 1], x[m, 2], w, th, A)
+
+
+@njit(cache=True, parallel=True)
+def eval_fixed(v, grid, x, true_th, geom, cart_err, joint_err):
     """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point."""
-    hi = float((np.int64(1) << rw) - 1)
+    hi = float(v.code_max)
+    offs = v.pos_offset
+    scale = v.pos_scale
+    rec = v.rec
+    shifts = v.shifts
+    tmax = v.tmax
+    th_off = v.th_offset
+    th_scale = v.th_scale
     for m in prange(x.shape[0]):
         x0, _ = position_code(x[m, 0], offs[0], scale, hi)
         x1, _ = position_code(x[m, 1], offs[1], scale, hi)
         x2, _ = position_code(x[m, 2], offs[2], scale, hi)
-        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, grid, W0, W1, W2, recip, w, rw)
+        c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
         q0, q1, q2, _ = output_codes(d0, d1, d2, rec, c, shifts, tmax)
         t0 = th_off[0] + th_scale[0] * q0
         t1 = th_off[1] + th_scale[1] * q1
@@ -332,30 +414,31 @@ def eval_fixed(x, true_th, geom, offs, scale, rw, grid, W0, W1, W2, recip, w, re
 
 
 @njit(cache=True, inline="always")
-def float_axis_winner(x, origin, h, n):
-    """Nearest cell centre origin + (k + 1/2) h on one axis, ties to the lower index."""
+def float_cell(x, origin, h, n):
+    """The cell floor((x - origin) / h) of ``x`` m on an axis of n cells, clamped to [0, n - 1]."""
     t = np.floor((x - origin) / h)
     if t < 0.0:
         t = 0.0
     if t > n - 1:
         t = n - 1.0
-    k = int(t)
-    # exact tie handling as in the integer search
-    while k > 0 and abs(x - (origin + (k - 0.5) * h)) <= abs(x - (origin + (k + 0.5) * h)):
-        k -= 1
-    while k < n - 1 and abs(x - (origin + (k + 1.5) * h)) < abs(x - (origin + (k + 0.5) * h)):
-        k += 1
-    return k
+    return int(t)
 
 
 @njit(cache=True, parallel=True)
-def eval_float(x, true_th, geom, origin, h, shape, w, th, A, cart_err, joint_err):
-    """Unquantised lookup (4.1) on a regular lattice: the linear-approximation error e^LA."""
+def eval_float(fv, x, true_th, geom, cart_err, joint_err):
+    """Unquantised lookup (4.1) on a regular lattice: the linear-approximation error e^LA.
+
+    Winner per axis: :func:`nearest_on_axis` over the cell centres origin + (k + 1/2) h
+    of the view ``fv``, starting at the cell of x; ties to the lower index.
+    """
+    origin = fv.origin
+    h = fv.h
+    shape = fv.shape
     for m in prange(x.shape[0]):
-        i = float_axis_winner(x[m, 0], origin[0], h[0], shape[0])
-        j = float_axis_winner(x[m, 1], origin[1], h[1], shape[1])
-        k = float_axis_winner(x[m, 2], origin[2], h[2], shape[2])
+        i = nearest_on_axis(x[m, 0], fv.c0, float_cell(x[m, 0], origin[0], h[0], shape[0]))
+        j = nearest_on_axis(x[m, 1], fv.c1, float_cell(x[m, 1], origin[1], h[1], shape[1]))
+        k = nearest_on_axis(x[m, 2], fv.c2, float_cell(x[m, 2], origin[2], h[2], shape[2]))
         c = (i * shape[1] + j) * shape[2] + k
-        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], fv.w, fv.theta, fv.A)
         cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
                                                  true_th[m, 0], true_th[m, 1], true_th[m, 2])

@@ -1,26 +1,39 @@
 """The integer table lookup, public API (validation and dtype handling).
 
-The arithmetic is written down once, in :mod:`fixedpoint_som._lookup_kernels`;
-this module converts inputs, picks the winner search and calls the kernel.
-Results are the same for any number of numba threads: every query is
-computed independently and written to its own output slot.
+The arithmetic is written down once, in :mod:`fixedpoint_som.lookup._kernels`;
+this module converts inputs, picks the winner search and calls the kernel
+with the table's kernel view (:attr:`fixedpoint_som.table.FixedTable.kernel_view`,
+built once per table).  Every function taking a ``table`` also takes a
+:class:`fixedpoint_som.table.FixedView` (e.g. one built by
+:func:`fixedpoint_som.table.fixed_view` of a few neurons).  Results are the same
+for any number of numba threads: every query is computed independently and
+written to its own output slot.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from fixedpoint_som.lookup import _kernels as LK
-from fixedpoint_som.table import FixedTable
+from fixedpoint_som.table import MAX_BUCKETS, FixedTable, FixedView, FloatTable, axis_buckets  # noqa: F401
 
 STATUS_CLAMPED = 1      # an input coordinate was outside the position code range
 STATUS_SATURATED = 2    # an output joint code was saturated
+SEARCHES = ("auto", "grid", "brute", "exact")
 
 
-def _search(table: FixedTable, search: str) -> bool:
+def _view(table) -> FixedView:
+    if isinstance(table, FixedView):
+        return table
+    if isinstance(table, FixedTable):
+        return table.kernel_view
+    raise TypeError(f"expected a FixedTable or FixedView, got {type(table).__name__}")
+
+
+def _use_grid(v: FixedView, search: str) -> bool:
     if search == "auto":
-        return table.grid
+        return v.grid
     if search == "grid":
-        if not table.grid:
+        if not v.grid:
             raise ValueError("grid search needs prototypes on a product lattice; use search='brute'")
         return True
     if search == "brute":
@@ -28,87 +41,28 @@ def _search(table: FixedTable, search: str) -> bool:
     raise ValueError(f"unknown search {search!r}; choose auto, grid, brute or exact")
 
 
-def _use_exact(table: FixedTable, search: str) -> bool:
+def _use_exact(v: FixedView, search: str) -> bool:
     """True for search='exact', and for 'auto' on off-grid (e.g. learned) prototypes.
 
-    The exact bucket search (:mod:`fixedpoint_som.search`) returns the same
+    The exact bucket search (:mod:`fixedpoint_som.lookup.search`) returns the same
     winner as brute force, ties to the lowest index.
     """
-    if search == "exact" and table.fmt.r_w > 30:
+    if search == "exact" and v.rw > 30:
         raise ValueError("search='exact' compares squared code distances in int64 and needs r_w <= 30; "
                          "use search='brute'")
-    return (search == "exact" or (search == "auto" and not table.grid)) and table.fmt.r_w <= 30
+    return (search == "exact" or (search == "auto" and not v.grid)) and v.rw <= 30
 
 
-def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
-    from fixedpoint_som.lookup import _search_kernels as WK
+def _csr(v: FixedView):
     from fixedpoint_som.lookup.search import csr_index
-    idx = csr_index(table.w, table.fmt.r_w)
-    _, _, _, _, shifts, tmax = _kernel_args(table, False)
-    WK.lookup_raw_exact(q, table.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
-                        table.records, shifts, tmax, np.int64(table.fmt.r_w), out, status)
+    return csr_index(v.w, int(v.rw))
 
 
-def _kernel_args(table: FixedTable, grid: bool):
-    f = table.fmt
-    empty = np.zeros(1, dtype=np.int64)
-    W0, W1, W2 = table.axes if grid else (empty, empty, empty)
-    recip = np.array([(len(W) << 32) // ((1 << f.r_w) - 1) for W in (W0, W1, W2)], dtype=np.int64)
-    shifts = np.array(f.gain_shift, dtype=np.int64)
-    tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
-    return W0, W1, W2, recip, shifts, tmax
-
-
-MAX_BUCKETS = 1 << 16   # per axis; a product lattice needing more uses the walk of lookup_raw
-
-
-def axis_buckets(W: np.ndarray, r_w: int):
-    """Bucket table of one axis for :func:`fixedpoint_som._lookup_kernels.bucket_axis_winner`.
-
-    ``W`` are the axis codes (strictly increasing).  T_k = floor((W_k + W_{k+1}) / 2) + 1
-    is the first code nearer W_{k+1} than W_k (a tie stays with W_k, the lower index).
-    The bucket width 2^shift is the largest power of two not above the smallest gap
-    between thresholds, so a bucket holds at most one.  Returns (shift, base, thr), or
-    None when more than ``MAX_BUCKETS`` buckets would be needed.
-    """
-    W = np.asarray(W, dtype=np.int64)
-    T = (W[:-1] + W[1:]) // 2 + 1
-    gap = int(np.diff(T).min()) if len(T) > 1 else 1 << r_w
-    shift = min(gap.bit_length() - 1, r_w)
-    nb = (((1 << r_w) - 1) >> shift) + 1
-    if nb > MAX_BUCKETS:
-        return None
-    lo = np.arange(nb, dtype=np.int64) << shift
-    base = np.searchsorted(T, lo, side="right").astype(np.int64)
-    nxt = T[np.minimum(base, max(len(T) - 1, 0))] if len(T) else np.zeros(nb, np.int64)
-    inside = (base < len(T)) & (nxt < lo + (1 << shift))
-    thr = np.where(inside, nxt, np.int64(1) << 62).astype(np.int64)
-    return shift, base, thr
-
-
-def _grid_index(table: FixedTable):
-    """The three axes' bucket tables (cached on the table), or None if any axis needs too many."""
-    gi = getattr(table, "_grid_index_cache", None)
-    if gi is None:
-        tabs = [axis_buckets(W, table.fmt.r_w) for W in table.axes]
-        gi = (False,) if any(t is None for t in tabs) else (
-            True, np.array([t[0] for t in tabs], dtype=np.int64), *(a for t in tabs for a in t[1:]))
-        table._grid_index_cache = gi
-    return gi if gi[0] else None
-
-
-def encode_positions(table: FixedTable, x) -> tuple[np.ndarray, np.ndarray]:
-    """Position codes (M, 3) int64 of points ``x`` (M, 3) in metres, and a clamped flag per point.
-
-    Nearest code (ties up), saturated to the code range.  NaN is refused.
-    """
-    x = _points(x)
-    f = table.fmt.positions
-    out = np.empty(x.shape, dtype=np.int64)
-    clamped = np.empty(x.shape[0], dtype=np.bool_)
-    LK.encode_positions(x, np.array([p.offset for p in f]), f[0].scale, np.int64(table.fmt.r_w),
-                        out, clamped)
-    return out, clamped
+def _lookup_raw_exact(v: FixedView, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
+    from fixedpoint_som.lookup import _search_kernels as WK
+    idx = _csr(v)
+    WK.lookup_raw_exact(q, v.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
+                        v.rec, v.shifts, v.tmax, v.rw, out, status)
 
 
 def _points(x) -> np.ndarray:
@@ -122,12 +76,8 @@ def _points(x) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
-    """Integer lookup of raw position codes ``xq`` (M, 3).
-
-    Returns joint codes (M, 3) int64 and a status (M,) uint8: bit 0 when an
-    input was clamped into the code range, bit 1 when an output saturated.
-    """
+def _codes(xq) -> np.ndarray:
+    """Raw position codes as C-contiguous int64 (M, 3) (any integers; the kernels clamp them)."""
     q = np.asarray(xq)
     if q.ndim == 1:
         q = q.reshape(1, -1)
@@ -142,33 +92,149 @@ def lookup_codes(table: FixedTable, xq, search: str = "auto") -> tuple[np.ndarra
     # [0, 2^r_w - 1] first, so any int64 is a valid input (uint64 beyond 2^62 is capped)
     if q.dtype.kind == "u":
         q = np.minimum(q, np.uint64(2 ** 62)).astype(np.int64)
-    q = np.ascontiguousarray(q, dtype=np.int64)
-    if _use_exact(table, search):
-        out = np.empty(q.shape, dtype=np.int64)
-        status = np.empty(q.shape[0], dtype=np.uint8)
-        _lookup_raw_exact(table, q, out, status)
-        return out, status
-    grid = _search(table, search)
-    W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
+    return np.ascontiguousarray(q, dtype=np.int64)
+
+
+def encode_positions(table, x) -> tuple[np.ndarray, np.ndarray]:
+    """Position codes (M, 3) int64 of points ``x`` (M, 3) in metres, and a clamped flag per point.
+
+    Nearest code (ties up), saturated to the code range.  NaN is refused.
+    """
+    v = _view(table)
+    x = _points(x)
+    out = np.empty(x.shape, dtype=np.int64)
+    clamped = np.empty(x.shape[0], dtype=np.bool_)
+    LK.encode_positions(v, x, out, clamped)
+    return out, clamped
+
+
+def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray, search: str = "auto") -> None:
+    """:func:`lookup_codes` into preallocated outputs, with no conversion of the inputs.
+
+    ``q`` (M, 3) C-contiguous int64 raw codes, ``out`` (M, 3) int64, ``status`` (M,) uint8.
+    """
+    v = _view(table)
+    M = q.shape[0] if q.ndim == 2 else -1
+    if not (q.dtype == np.int64 and q.ndim == 2 and q.shape[1] == 3 and q.flags.c_contiguous):
+        raise ValueError("raw inputs must be a C-contiguous int64 array of shape (M, 3)")
+    if not (out.dtype == np.int64 and out.shape == (M, 3) and status.dtype == np.uint8 and status.shape == (M,)):
+        raise ValueError(f"outputs must be int64 of shape ({M}, 3) and uint8 of shape ({M},)")
+    if _use_exact(v, search):
+        _lookup_raw_exact(v, q, out, status)
+        return
+    grid = _use_grid(v, search)
+    if grid and v.buckets:
+        LK.lookup_grid(v, q, out, status)
+    else:
+        LK.lookup_raw(v, grid, q, out, status)
+
+
+def lookup_codes(table, xq, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """Integer lookup of raw position codes ``xq`` (M, 3).
+
+    Returns joint codes (M, 3) int64 and a status (M,) uint8: bit 0 when an
+    input was clamped into the code range, bit 1 when an output saturated.
+    """
+    q = _codes(xq)
     out = np.empty(q.shape, dtype=np.int64)
     status = np.empty(q.shape[0], dtype=np.uint8)
-    gi = _grid_index(table) if grid else None
-    if gi is not None:
-        LK.lookup_grid(q, W0, W1, W2, *gi[1:], table.records, shifts, tmax, np.int64(table.fmt.r_w),
-                       out, status)
-        return out, status
-    LK.lookup_raw(q, grid, W0, W1, W2, recip, table.w, table.records, shifts, tmax,
-                  np.int64(table.fmt.r_w), out, status)
+    lookup_codes_into(table, q, out, status, search)
     return out, status
 
 
-def decode_joints(table: FixedTable, codes) -> np.ndarray:
+def winner_codes(table, xq, search: str = "auto") -> np.ndarray:
+    """The winner (2.1) of raw position codes ``xq`` (M, 3): flat neuron index (M,) int64.
+
+    Codes are clamped into the range first; the same winner the lookup uses
+    (grid, brute force or exact search, ties to the lowest index).
+    """
+    v = _view(table)
+    q = _codes(xq)
+    out = np.empty(q.shape[0], dtype=np.int64)
+    if _use_exact(v, search):
+        from fixedpoint_som.lookup.search import winners_codes_static
+        return winners_codes_static(v.w, int(v.rw), np.clip(q, 0, int(v.code_max)))
+    LK.winners_raw(v, _use_grid(v, search), q, out)
+    return out
+
+
+def winners(table, x, search: str = "auto") -> np.ndarray:
+    """The integer lookup's winner (2.1) for points ``x`` (M, 3) in metres: flat neuron index (M,) int64."""
+    xq, _ = encode_positions(table, x)
+    return winner_codes(table, xq, search)
+
+
+def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
+    """The integer lookup of points ``x`` (M, 3) in metres with the winner of each given.
+
+    Steps 2-5 of the lookup (position codes, integer (4.1), saturation) with neuron
+    ``win[m]`` answering ``x[m]``: joint codes (M, 3) int64 and the status (M,) uint8.
+    """
+    v = _view(table)
+    xq, clamped = encode_positions(v, x)
+    c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
+    if c.shape[0] != xq.shape[0]:
+        raise ValueError(f"{xq.shape[0]} points but {c.shape[0]} winners")
+    if c.size and (c.min() < 0 or c.max() >= v.w.shape[0]):
+        raise ValueError(f"winners must be neuron indices in [0, {v.w.shape[0] - 1}]")
+    out = np.empty(xq.shape, dtype=np.int64)
+    status = np.empty(xq.shape[0], dtype=np.uint8)
+    LK.lookup_given(v, xq, c, out, status)
+    return out, status | clamped.astype(np.uint8)
+
+
+def linear_float_batch(ft: FloatTable, win, x) -> np.ndarray:
+    """(4.1) in float64 with the winners given: Theta_c + A_c (x - w_c) (M, 3) rad for c = ``win``, x in m."""
+    x = _points(x)
+    c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
+    if c.shape[0] != x.shape[0]:
+        raise ValueError(f"{x.shape[0]} points but {c.shape[0]} winners")
+    if c.size and (c.min() < 0 or c.max() >= ft.N):
+        raise ValueError(f"winners must be neuron indices in [0, {ft.N - 1}]")
+    fv = ft.kernel_view
+    out = np.empty(x.shape, dtype=np.float64)
+    LK.linear_float_batch(fv.w, fv.theta, fv.A, c, x, out)
+    return out
+
+
+def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """Per-point Cartesian error |FK(Theta(x)) - x| (m) and joint error max_i |Theta_i(x) - true_i| (rad).
+
+    ``table`` a FixedTable (the integer lookup by ``search``) or a FloatTable
+    (the unquantised lookup (4.1) on its regular lattice; ``search`` unused);
+    ``points`` (M, 3) m and ``true_theta`` (M, 3) rad, the exact joint angles.
+    """
+    x = _points(points)
+    th = np.ascontiguousarray(true_theta, dtype=np.float64)
+    if th.shape != x.shape:
+        raise ValueError(f"true joint angles must have shape {x.shape}, got {th.shape}")
+    cart = np.empty(len(x))
+    joint = np.empty(len(x))
+    geom = table.workspace.robot.geom
+    if isinstance(table, FloatTable):
+        LK.eval_float(table.kernel_view, x, th, geom, cart, joint)
+        return cart, joint
+    v = _view(table)
+    if _use_exact(v, search):
+        from fixedpoint_som.lookup import _search_kernels as WK
+        idx = _csr(v)
+        WK.eval_fixed_exact(x, th, geom, v.pos_offset, v.pos_scale, v.rw, v.w, idx.ws, idx.order, idx.start,
+                            np.int64(idx.shift), *(np.int64(b) for b in idx.B), v.rec, v.shifts, v.tmax,
+                            v.th_offset, v.th_scale, cart, joint)
+        return cart, joint
+    LK.eval_fixed(v, _use_grid(v, search), x, th, geom, cart, joint)
+    return cart, joint
+
+
+def decode_joints(table, codes) -> np.ndarray:
     """Joint angles (rad) of joint codes (M, 3)."""
     c = np.asarray(codes)
+    if isinstance(table, FixedView):
+        return table.th_offset + table.th_scale * c.astype(np.float64)
     return np.stack([table.fmt.joints[i].dequantise(c[:, i]) for i in range(3)], axis=1)
 
 
-def lookup(table: FixedTable, x, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+def lookup(table, x, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (rad) for wrist positions ``x`` (M, 3) in metres, and the status per point."""
     xq, clamped = encode_positions(table, x)
     codes, status = lookup_codes(table, xq, search)

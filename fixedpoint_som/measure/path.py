@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from fixedpoint_som.lookup import lookup_given_winners
 from fixedpoint_som.robot import Workspace
-from fixedpoint_som.table import converged_entries, parse_shape
+from fixedpoint_som.table import TableFormat, converged_entries, fixed_view, parse_shape, quantise_entries
 
 
 # -- the linear path (Fig. 4a / 4b) -----------------------------------------------------
@@ -54,7 +55,7 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
         dth = np.einsum("cij,csj->csi", A, pts - w[:, None, :])
         th = theta[:, None, :] + dth
     else:
-        th = _path_quantised(ws, shape, idx, w, theta, A, pts, quantise)
+        th = _path_quantised(ws, w, theta, A, pts, quantise)
     err = np.linalg.norm(ws.robot.fk(th) - pts, axis=-1) * 1000.0
     rows = []
     for c in range(len(mids)):
@@ -64,22 +65,16 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
     return rows
 
 
-def _path_quantised(ws, shape, idx, w, theta, A, pts, res):
-    """Integer lookup of the path samples with only the visited neurons quantised."""
-    from fixedpoint_som.formats import quantise as q
-    from fixedpoint_som.table import TableFormat
+def _path_quantised(ws, w, theta, A, pts, res):
+    """The integer lookup of the path samples, each piece's cell as its winner.
+
+    Only the visited neurons are quantised (the table formats of ``res``), into a
+    kernel view of just those neurons; the lookup's own kernel then computes
+    position codes, (4.1) in integers and saturation, bit for bit as for a full table.
+    """
     fmt = TableFormat.for_workspace(ws, *res)
-    gf = fmt.gain_format
-    wq = np.stack([q(w[:, a], fmt.positions[a]) for a in range(3)], axis=1)
-    thq = np.stack([q(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1)
-    Aq = np.stack([q(A[:, i, :], gf[i]) for i in range(3)], axis=1)
-    flat = pts.reshape(-1, 3)
-    xq = np.stack([q(flat[:, a], fmt.positions[a]) for a in range(3)], axis=1).reshape(pts.shape)
-    d = xq - wq[:, None, :]
-    acc = np.einsum("cij,csj->csi", Aq, d)
-    out = np.empty_like(acc)
-    from fixedpoint_som.formats import shift_round
-    for i, s in enumerate(fmt.gain_shift):
-        delta = shift_round(acc[..., i], s) if s >= 0 else acc[..., i] << -s
-        out[..., i] = np.clip(thq[:, None, i] + delta, 0, fmt.joints[i].code_max)
-    return np.stack([fmt.joints[i].dequantise(out[..., i]) for i in range(3)], axis=-1)
+    view = fixed_view(fmt, *quantise_entries(fmt, w, theta, A))
+    cells, samples = pts.shape[:2]
+    codes, _ = lookup_given_winners(view, pts.reshape(-1, 3), np.repeat(np.arange(cells), samples))
+    codes = codes.reshape(pts.shape)
+    return np.stack([fmt.joints[i].dequantise(codes[..., i]) for i in range(3)], axis=-1)

@@ -23,8 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fixedpoint_som.lookup import _kernels as LK
-from fixedpoint_som.lookup.api import _kernel_args, _search, _use_exact
+from fixedpoint_som.lookup import evaluate_points
 from fixedpoint_som.table import FixedTable, FloatTable, parse_shape
 from fixedpoint_som.robot import Workspace
 
@@ -72,38 +71,12 @@ def summarise(cart_err: np.ndarray, joint_err: np.ndarray, prefix: str = "e") ->
 
 def errors_float(table: FloatTable, ts: TestSet) -> tuple[np.ndarray, np.ndarray]:
     """Per-point Cartesian (m) and joint (rad) errors of the unquantised lookup (4.1)."""
-    ws = table.workspace
-    cart = np.empty(len(ts.points))
-    joint = np.empty(len(ts.points))
-    LK.eval_float(ts.points, ts.theta, ws.robot.geom, ws.origin, table.cell,
-                  np.array(table.shape, dtype=np.int64), table.w, table.theta, table.A, cart, joint)
-    return cart, joint
+    return evaluate_points(table, ts.points, ts.theta)
 
 
 def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Per-point Cartesian (m) and joint (rad) errors of the integer lookup."""
-    ws = table.workspace
-    f = table.fmt
-    cart = np.empty(len(ts.points))
-    joint = np.empty(len(ts.points))
-    if _use_exact(table, search):
-        from fixedpoint_som.lookup import _search_kernels as WK
-        from fixedpoint_som.lookup import csr_index
-        idx = csr_index(table.w, f.r_w)
-        _, _, _, _, shifts, tmax = _kernel_args(table, False)
-        WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
-                            f.positions[0].scale, np.int64(f.r_w), table.w, idx.ws, idx.order, idx.start,
-                            np.int64(idx.shift), *(np.int64(b) for b in idx.B), table.records, shifts,
-                            tmax, np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
-                            cart, joint)
-        return cart, joint
-    grid = _search(table, search)
-    W0, W1, W2, recip, shifts, tmax = _kernel_args(table, grid)
-    LK.eval_fixed(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
-                  f.positions[0].scale, np.int64(f.r_w), grid, W0, W1, W2, recip, table.w,
-                  table.records, shifts, tmax, np.array([j.offset for j in f.joints]),
-                  np.array([j.scale for j in f.joints]), cart, joint)
-    return cart, joint
+    return evaluate_points(table, ts.points, ts.theta, search)
 
 
 def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from fixedpoint_som.lookup import encode_positions, lookup
+from fixedpoint_som.lookup import linear_float_batch, lookup, winners
 from fixedpoint_som.measure import DEFAULT_SEED, fit_power_law, measure_la, test_points
 from fixedpoint_som.table import FloatTable, build_converged, quantise_table
 from fixedpoint_som.robot import Workspace
@@ -36,19 +36,8 @@ EXACT_BITS = 30
 
 
 def integer_winners(tb, x) -> np.ndarray:
-    """Flat index of the integer lookup's winner for points ``x`` (grid tables), vectorised.
-
-    Per axis the number of Voronoi thresholds (W_k + W_k+1) >> 1 below the code: the same
-    nearest-code rule, ties to the lower index, as the kernel's walk.
-    """
-    xq, _ = encode_positions(tb, x)
-    idx = []
-    for a, W in enumerate(tb.axes):
-        W = W.astype(np.int64)
-        T = (W[:-1] + W[1:]) >> 1
-        idx.append(np.searchsorted(T, xq[:, a], side="left"))
-    n0, n1, n2 = tb.shape
-    return (idx[0] * n1 + idx[1]) * n2 + idx[2]
+    """Flat index of the integer lookup's winner (2.1) for points ``x`` (M, 3) m: :func:`lookup.winners`."""
+    return winners(tb, x)
 
 
 def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts) -> float:
@@ -61,7 +50,7 @@ def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts) -> fl
     tb = quantise_table(ft, r_w, r_theta, r_A)
     th_q, _ = lookup(tb, ts.points)
     c = integer_winners(tb, ts.points)
-    th_f = ft.theta[c] + np.einsum("mij,mj->mi", ft.A[c], ts.points - ft.w[c])
+    th_f = linear_float_batch(ft, c, ts.points)
     fk = ft.workspace.robot.fk
     return float(np.linalg.norm(fk(th_q) - fk(th_f), axis=1).max() * 1000.0)
 

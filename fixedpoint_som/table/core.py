@@ -21,9 +21,11 @@ analytically built table and a learned one on the same workspace share them.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -138,11 +140,37 @@ def _cached_ranges(ws: Workspace) -> dict:
     return _RANGE_CACHE[key]
 
 
-@dataclass
+def _freeze(*arrays) -> None:
+    """Make ``arrays`` read-only: a table owns the arrays it is built from."""
+    for a in arrays:
+        a.flags.writeable = False
+
+
+class FloatView(NamedTuple):
+    """What the float evaluation kernel reads of one :class:`FloatTable` (numba takes it as one argument).
+
+    The lattice centres per axis are ``c0``, ``c1``, ``c2`` (m), computed once as
+    origin_a + (k + 1/2) h_a with h_a = E / n_a; ``origin`` and ``h`` give the start
+    cell of the walk; ``w``, ``theta``, ``A`` are the table's entries (m, rad, rad/m).
+    """
+
+    origin: np.ndarray    # (3,) float64, m
+    h: np.ndarray         # (3,) float64, cell edge per axis, m
+    shape: np.ndarray     # (3,) int64
+    c0: np.ndarray        # (n1,) float64 cell centres along x, m
+    c1: np.ndarray
+    c2: np.ndarray
+    w: np.ndarray         # (N, 3) float64, m
+    theta: np.ndarray     # (N, 3) float64, rad
+    A: np.ndarray         # (N, 3, 3) float64, rad/m
+
+
+@dataclass(frozen=True, eq=False)
 class FloatTable:
     """Unquantised table on a regular lattice: w (N,3) m, theta (N,3) rad, A (N,3,3) rad/m.
 
-    Neuron (i, j, k) -- i along x -- has flat index (i n2 + j) n3 + k.
+    Neuron (i, j, k) -- i along x -- has flat index (i n2 + j) n3 + k.  Immutable:
+    its arrays are made read-only, and :attr:`kernel_view` is built once.
     """
 
     workspace: Workspace
@@ -150,6 +178,9 @@ class FloatTable:
     w: np.ndarray
     theta: np.ndarray
     A: np.ndarray
+
+    def __post_init__(self):
+        _freeze(self.w, self.theta, self.A)
 
     @property
     def N(self) -> int:
@@ -159,6 +190,18 @@ class FloatTable:
     def cell(self) -> np.ndarray:
         """Cell edge lengths (m) per axis."""
         return self.workspace.edge / np.array(self.shape, dtype=np.float64)
+
+    @functools.cached_property
+    def kernel_view(self) -> FloatView:
+        """The :class:`FloatView` of this table (built on first use, then the same object)."""
+        o = np.ascontiguousarray(self.workspace.origin, dtype=np.float64)
+        h = self.cell
+        centres = [o[a] + (np.arange(self.shape[a]) + 0.5) * h[a] for a in range(3)]
+        arrs = [np.ascontiguousarray(self.w, dtype=np.float64), np.ascontiguousarray(self.theta, dtype=np.float64),
+                np.ascontiguousarray(self.A, dtype=np.float64)]
+        v = FloatView(o.copy(), h, np.array(self.shape, dtype=np.int64), *centres, *arrs)
+        _freeze(*(a for a in v if isinstance(a, np.ndarray)))
+        return v
 
 
 def lattice_centres(ws: Workspace, shape) -> np.ndarray:
@@ -184,13 +227,130 @@ def build_converged(ws: Workspace, n) -> FloatTable:
     return FloatTable(ws, shape, w, theta, A)
 
 
-@dataclass
+MAX_BUCKETS = 1 << 16   # per axis; a product lattice needing more uses the walk (lookup.nearest_on_axis)
+
+
+def axis_buckets(W: np.ndarray, r_w: int):
+    """Bucket table of one axis for the lookup's ``bucket_axis_winner`` (the grid winner (2.1)).
+
+    ``W`` are the axis codes (strictly increasing).  T_k = floor((W_k + W_{k+1}) / 2) + 1
+    is the first code nearer W_{k+1} than W_k (a tie stays with W_k, the lower index).
+    The bucket width 2^shift is the largest power of two not above the smallest gap
+    between thresholds, so a bucket holds at most one.  Returns (shift, base, thr), or
+    None when more than ``MAX_BUCKETS`` buckets would be needed.
+    """
+    W = np.asarray(W, dtype=np.int64)
+    T = (W[:-1] + W[1:]) // 2 + 1
+    gap = int(np.diff(T).min()) if len(T) > 1 else 1 << r_w
+    shift = min(gap.bit_length() - 1, r_w)
+    nb = (((1 << r_w) - 1) >> shift) + 1
+    if nb > MAX_BUCKETS:
+        return None
+    lo = np.arange(nb, dtype=np.int64) << shift
+    base = np.searchsorted(T, lo, side="right").astype(np.int64)
+    nxt = T[np.minimum(base, max(len(T) - 1, 0))] if len(T) else np.zeros(nb, np.int64)
+    inside = (base < len(T)) & (nxt < lo + (1 << shift))
+    thr = np.where(inside, nxt, np.int64(1) << 62).astype(np.int64)
+    return shift, base, thr
+
+
+class FixedView(NamedTuple):
+    """What the integer lookup and evaluation kernels read of one table (numba takes it as one argument).
+
+    Built by :func:`fixed_view` (for a :class:`FixedTable`: its cached
+    :attr:`FixedTable.kernel_view`).  Unused parts are one-element placeholders:
+    the axes when the prototypes are not a product lattice (``grid`` False), the
+    bucket tables when an axis would need more than ``MAX_BUCKETS`` (``buckets`` False).
+    """
+
+    rw: np.int64            # r_w, position code bits
+    code_max: np.int64      # 2^r_w - 1, the largest position code
+    pos_offset: np.ndarray  # (3,) float64: position of code 0 per axis, m
+    pos_scale: float        # m per position code (all axes)
+    w: np.ndarray           # (N, 3) prototype codes
+    rec: np.ndarray         # (N, 16) records [theta_0..2, A_00 .. A_22, padding]
+    shifts: np.ndarray      # (3,) int64 gain fraction bits s_i
+    tmax: np.ndarray        # (3,) int64 largest joint code per joint
+    th_offset: np.ndarray   # (3,) float64 joint angle of code 0, rad
+    th_scale: np.ndarray    # (3,) float64 rad per joint code
+    wide: bool              # r_w > 30: brute force compares exact 128-bit squared distances
+    grid: bool              # prototypes on a product lattice (axes W0, W1, W2 valid)
+    W0: np.ndarray          # (n1,) int64 axis codes
+    W1: np.ndarray
+    W2: np.ndarray
+    recip: np.ndarray       # (3,) int64 floor(n_a 2^32 / (2^r_w - 1)): start cell of the walk
+    buckets: bool           # bucket tables valid
+    bshift: np.ndarray      # (3,) int64 bucket width 2^bshift_a codes
+    base0: np.ndarray       # per-axis bucket tables (:func:`axis_buckets`)
+    thr0: np.ndarray
+    base1: np.ndarray
+    thr1: np.ndarray
+    base2: np.ndarray
+    thr2: np.ndarray
+
+
+def table_records(fmt: TableFormat, theta: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding], read-only.
+
+    The lookup kernels read one record per query instead of two arrays; the
+    dtype is the smallest holding both formats, and the array starts on a
+    64-byte boundary, so a record of 16 x int32 is exactly one cache line.
+    """
+    N = int(theta.shape[0])
+    dt = smallest_dtype(min(0, -(1 << (fmt.r_A - 1))), max((1 << fmt.r_theta) - 1, (1 << (fmt.r_A - 1)) - 1))
+    rec = _aligned_zeros((N, 16), dt)
+    rec[:, 0:3] = theta
+    rec[:, 3:12] = A.reshape(N, 9)
+    _freeze(rec)
+    return rec
+
+
+def fixed_view(fmt: TableFormat, w: np.ndarray, theta: np.ndarray, A: np.ndarray, axes=None,
+               records: np.ndarray | None = None, buckets: bool = True) -> FixedView:
+    """The :class:`FixedView` of integer entries (w, theta, A) in ``fmt``.
+
+    ``axes`` (the per-axis codes of a product lattice, or None) enables the grid
+    winner; the bucket tables are built here when every axis allows them (and
+    ``buckets``: False leaves the grid winner to the walk).  Any set of neurons
+    will do (the measured path builds one of only its visited neurons).
+    """
+    one = np.zeros(1, dtype=np.int64)
+    if axes is None:
+        W = (one, one, one)
+        tabs = None
+    else:
+        W = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in axes)
+        tabs = [axis_buckets(a, fmt.r_w) for a in W] if buckets else [None]
+        if any(t is None for t in tabs):
+            tabs = None
+    recip = np.array([(len(a) << 32) // ((1 << fmt.r_w) - 1) for a in W], dtype=np.int64)
+    if tabs is None:
+        bshift = np.zeros(3, dtype=np.int64)
+        btabs = (one,) * 6
+    else:
+        bshift = np.array([t[0] for t in tabs], dtype=np.int64)
+        btabs = tuple(np.ascontiguousarray(a, dtype=np.int64) for t in tabs for a in t[1:])
+    v = FixedView(
+        np.int64(fmt.r_w), np.int64((1 << fmt.r_w) - 1),
+        np.array([p.offset for p in fmt.positions], dtype=np.float64), float(fmt.positions[0].scale),
+        np.ascontiguousarray(w), table_records(fmt, theta, A) if records is None else records,
+        np.array(fmt.gain_shift, dtype=np.int64), np.array([j.code_max for j in fmt.joints], dtype=np.int64),
+        np.array([j.offset for j in fmt.joints], dtype=np.float64),
+        np.array([j.scale for j in fmt.joints], dtype=np.float64),
+        fmt.r_w > 30, axes is not None, *W, recip, tabs is not None, bshift, *btabs)
+    _freeze(*(a for a in v if isinstance(a, np.ndarray)))
+    return v
+
+
+@dataclass(frozen=True, eq=False)
 class FixedTable:
     """Integer table: codes of w (N,3), theta (N,3) and A (N,3,3) in ``fmt``.
 
     ``shape`` is the lattice (n1, n2, n3); ``grid`` is True when the
     prototypes form a product lattice (then ``axes`` holds each axis's
     strictly increasing codes and the direct-index winner search applies).
+    Immutable: the table owns its arrays and makes them read-only, so the
+    derived :attr:`records` and :attr:`kernel_view` are built once and cached.
     """
 
     workspace: Workspace
@@ -202,26 +362,21 @@ class FixedTable:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.axes = _product_axes(self.w, self.shape)
-        self.accumulator_bits = accumulator_bits(self)
-        self._records = None
+        _freeze(self.w, self.theta, self.A)
+        object.__setattr__(self, "axes", _product_axes(self.w, self.shape))
+        if self.axes is not None:
+            _freeze(*self.axes)
+        object.__setattr__(self, "accumulator_bits", accumulator_bits(self))
 
-    @property
+    @functools.cached_property
     def records(self) -> np.ndarray:
-        """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding].
+        """(N, 16) per-neuron records, read-only: see :func:`table_records`."""
+        return table_records(self.fmt, self.theta, self.A)
 
-        The lookup kernels read one record per query instead of two arrays;
-        the dtype is the smallest holding both formats, and the array starts on
-        a 64-byte boundary, so a record of 16 x int32 is exactly one cache line.
-        """
-        if self._records is None:
-            f = self.fmt
-            dt = smallest_dtype(min(0, -(1 << (f.r_A - 1))), max((1 << f.r_theta) - 1, (1 << (f.r_A - 1)) - 1))
-            rec = _aligned_zeros((self.N, 16), dt)
-            rec[:, 0:3] = self.theta
-            rec[:, 3:12] = self.A.reshape(self.N, 9)
-            self._records = rec
-        return self._records
+    @functools.cached_property
+    def kernel_view(self) -> FixedView:
+        """The :class:`FixedView` the lookup kernels take (built on first use, then the same object)."""
+        return fixed_view(self.fmt, self.w, self.theta, self.A, self.axes, self.records)
 
     @property
     def N(self) -> int:
@@ -322,14 +477,22 @@ def quantise_table(ft: FloatTable, r_w: int, r_theta: int, r_A: int, fmt: TableF
     if (1 << fmt.r_w) < max(ft.shape):
         raise ValueError(f"r_w={fmt.r_w} gives {1 << fmt.r_w} position codes per axis, fewer than "
                          f"the {max(ft.shape)} cells per axis: prototypes would coincide")
-    w = np.stack([quantise(ft.w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(fmt.w_dtype)
-    th = np.stack([quantise(ft.theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(fmt.theta_dtype)
-    gf = fmt.gain_format
-    A = np.stack([quantise(ft.A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(fmt.A_dtype)
+    w, th, A = quantise_entries(fmt, ft.w, ft.theta, ft.A)
     m = {"source": "converged"}
     m.update(meta or {})
-    return FixedTable(ft.workspace, tuple(ft.shape), fmt, np.ascontiguousarray(w),
-                      np.ascontiguousarray(th), np.ascontiguousarray(A), m)
+    return FixedTable(ft.workspace, tuple(ft.shape), fmt, w, th, A, m)
+
+
+def quantise_entries(fmt: TableFormat, w, theta, A) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Codes of float entries w (N,3) m, theta (N,3) rad, A (N,3,3) rad/m in ``fmt``.
+
+    Round to nearest (ties up), saturate; C-contiguous arrays of the format's dtypes.
+    """
+    w = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(fmt.w_dtype)
+    th = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(fmt.theta_dtype)
+    gf = fmt.gain_format
+    A = np.stack([quantise(A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(fmt.A_dtype)
+    return np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
 
 
 def build_table(ws: Workspace, n, r_w: int, r_theta: int, r_A: int) -> FixedTable:

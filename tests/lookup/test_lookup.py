@@ -159,16 +159,102 @@ def test_axis_buckets_refuse_too_many_buckets():
 @pytest.mark.parametrize("m", [0, 1, 255, 256, 257, 1000])
 def test_grid_kernel_blocks_and_walk_fallback_agree(m, monkeypatch):
     """Every block size (BLOCK = 256) and the walk used when buckets are refused: same bits as the reference."""
-    from fixedpoint_som.lookup import api as L
+    from fixedpoint_som.table import core as T
     tb = quantise_table(build_converged(WS, (5, 7, 3)), 11, 13, 9)
     xq = adversarial_codes(tb, np.random.default_rng(m), 2000)[:m]
     fast = lookup_codes(tb, xq, "grid")
-    monkeypatch.setattr(L, "MAX_BUCKETS", 0)
-    t2 = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A, tb.meta)  # no cached buckets
-    assert L._grid_index(t2) is None
+    assert tb.kernel_view.buckets
+    monkeypatch.setattr(T, "MAX_BUCKETS", 0)
+    t2 = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A, tb.meta)  # a new view, no buckets
+    assert t2.kernel_view.grid and not t2.kernel_view.buckets
     walk = lookup_codes(t2, xq, "grid")
     assert fast[0].shape == (m, 3) and fast[1].shape == (m,)
     assert np.array_equal(fast[0], walk[0]) and np.array_equal(fast[1], walk[1])
     for k in range(m):
         want, st, _ = ref_lookup_one(tb, xq[k])
         assert fast[0][k].tolist() == want and fast[1][k] == st
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_walk_is_the_nearest_value_ties_low_from_any_start(seed):
+    """nearest_on_axis: one text for int codes and float metres; the start never changes the result."""
+    from fixedpoint_som.lookup import nearest_on_axis
+    rng = np.random.default_rng(seed)
+    top = 1 << 10
+    n = int(rng.integers(1, 30))
+    W = np.sort(rng.choice(top, n, replace=False)).astype(np.int64)
+    Wf = W.astype(np.float64) * 0.25 - 3.0           # the same lattice in "metres" (exact binary values)
+    mids = (W[:-1] + W[1:]) // 2
+    qs = np.unique(np.concatenate([rng.integers(-5, top + 5, 200), W, mids, mids + 1, [-(1 << 40), 1 << 40]]))
+    for q in qs:
+        want = _argmin_lowest(W, q)
+        for start in (-3, 0, n // 2, n - 1, n + 4):
+            assert nearest_on_axis(np.int64(q), W, start) == want, (W, q, start)
+            assert nearest_on_axis(float(q) * 0.25 - 3.0, Wf, start) == want, (W, q, start)
+    # exact ties go to the lower index, in both arithmetics
+    assert nearest_on_axis(np.int64(1), np.array([0, 2], dtype=np.int64), 1) == 0
+    assert nearest_on_axis(0.5, np.array([0.0, 1.0]), 1) == 0
+    assert nearest_on_axis(np.int64(3), np.array([0, 2, 4, 9], dtype=np.int64), 3) == 1
+
+
+def test_table_is_immutable_and_its_view_is_built_once():
+    import dataclasses
+    tb = quantise_table(build_converged(WS, 4), 10, 12, 10)
+    assert tb.kernel_view is tb.kernel_view and tb.records is tb.records
+    assert tb.kernel_view.rec is tb.records
+    for a in (tb.w, tb.theta, tb.A, tb.records, *tb.axes,
+              *(x for x in tb.kernel_view if isinstance(x, np.ndarray))):
+        assert not a.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        tb.w[0, 0] = 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        tb.w = tb.w.copy()
+    ft = build_converged(WS, 4)
+    assert ft.kernel_view is ft.kernel_view and not ft.theta.flags.writeable
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ft.shape = (5, 5, 5)
+
+
+def test_winners_are_the_lookups_winners():
+    from fixedpoint_som.lookup import lookup_given_winners, winner_codes, winners
+    tb = quantise_table(build_converged(WS, (4, 5, 3)), 10, 12, 10)
+    xq = adversarial_codes(tb, np.random.default_rng(4), 300)
+    w = tb.w.copy()
+    w[7, 1] += 2
+    off = FixedTable(tb.workspace, tb.shape, tb.fmt, w, tb.theta, tb.A)
+    for t, searches in ((tb, ("auto", "grid", "brute", "exact")), (off, ("auto", "brute", "exact"))):
+        for search in searches:
+            c = winner_codes(t, xq, search)
+            assert c.tolist() == [ref_lookup_one(t, q)[2] for q in xq], search
+    x = WS.origin + WS.edge * np.random.default_rng(5).uniform(-0.05, 1.05, (400, 3))
+    c = winners(tb, x)
+    xq2, _ = encode_positions(tb, x)
+    assert np.array_equal(c, winner_codes(tb, xq2))
+    # the integer lookup with its own winners given is the lookup
+    codes, st = lookup_given_winners(tb, x, c)
+    codes2, st2 = lookup_codes(tb, xq2)
+    _, st3 = lookup(tb, x)
+    assert np.array_equal(codes, codes2) and np.array_equal(st, st3)
+    with pytest.raises(ValueError, match="winners"):
+        lookup_given_winners(tb, x, c[:-1])
+
+
+def test_preallocated_lookup_and_float_linear_batch():
+    from fixedpoint_som.lookup import linear_float_batch, lookup_codes_into
+    ft = build_converged(WS, 5)
+    tb = quantise_table(ft, 12, 12, 12)
+    xq = adversarial_codes(tb, np.random.default_rng(6), 500)
+    out = np.empty(xq.shape, np.int64)
+    st = np.empty(len(xq), np.uint8)
+    for search in ("grid", "brute", "exact"):
+        lookup_codes_into(tb, xq, out, st, search)
+        want = lookup_codes(tb, xq, search)
+        assert np.array_equal(out, want[0]) and np.array_equal(st, want[1])
+    with pytest.raises(ValueError, match="int64"):
+        lookup_codes_into(tb, xq.astype(np.int32), out, st)
+    with pytest.raises(ValueError, match="outputs"):
+        lookup_codes_into(tb, xq, out[:-1], st)
+    x = WS.origin + WS.edge * np.random.default_rng(7).random((300, 3))
+    c = np.random.default_rng(8).integers(0, ft.N, 300)
+    th = linear_float_batch(ft, c, x)
+    assert np.allclose(th, ft.theta[c] + np.einsum("mij,mj->mi", ft.A[c], x - ft.w[c]), rtol=0, atol=1e-12)

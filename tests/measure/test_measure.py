@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.lookup import lookup
+from fixedpoint_som.lookup import decode_joints, lookup
 from fixedpoint_som.measure import (errors_fixed, errors_float, evaluate, fit_power_law, path_errors,
                                     test_points as make_test_points)
 from fixedpoint_som.table import storage_bits, storage_elements, table_5a
@@ -128,3 +128,41 @@ def test_ranges_and_sweep_rows():
     assert r["e_max_mm"] >= r["e_p99_mm"] and r["e_rms_mm"] >= r["e_mean_mm"]
     again = list(run_sweep(WS, configurations([4, 6], [10], [10, 14], [10]), n_random=2000))
     assert again == rows
+
+
+@pytest.mark.parametrize("res", [(12, 14, 10), (8, 8, 6), (30, 30, 30)])
+def test_quantised_path_is_the_integer_lookup(res):
+    """path --quantise: each piece's error is the integer lookup's, bit for bit, with the piece's cell as winner.
+
+    Where the lookup's own winner of every sample is the piece's cell, that is the lookup itself.
+    """
+    from fixedpoint_som.lookup import lookup_given_winners, winners
+    n, samples = 10, 9
+    rows = path_errors(WS, n, samples_per_cell=samples, quantise=res)
+    tb = quantise_table(build_converged(WS, n), *res)
+    p0 = WS.origin + WS.edge * np.array([0.031, 0.107, 0.053])
+    p1 = WS.origin + WS.edge * np.array([0.967, 0.883, 0.941])
+    u = np.linspace(0.0, 1.0, samples)
+    checked = 0
+    for r in rows:
+        t = r["t_from"] + (r["t_to"] - r["t_from"]) * u
+        pts = p0 + t[:, None] * (p1 - p0)
+        codes, _ = lookup_given_winners(tb, pts, np.full(samples, r["neuron"]))
+        th = decode_joints(tb, codes)
+        assert r["e_max_mm"] == float((np.linalg.norm(WS.robot.fk(th) - pts, axis=-1) * 1000.0).max())
+        if np.all(winners(tb, pts) == r["neuron"]):   # else a face sample goes to the neighbour
+            assert np.array_equal(th, lookup(tb, pts)[0])
+            checked += 1
+    assert checked >= 3
+
+
+def test_evaluation_by_bucket_tables_and_by_the_walk_agree(monkeypatch):
+    from fixedpoint_som.table import FixedTable, core as T
+    tb = quantise_table(build_converged(WS, (5, 6, 4)), 12, 12, 10)
+    ts = make_test_points(WS, tb.shape, 3000)
+    a = errors_fixed(tb, ts, "grid")
+    monkeypatch.setattr(T, "MAX_BUCKETS", 0)
+    t2 = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A)
+    assert not t2.kernel_view.buckets
+    b = errors_fixed(t2, ts, "grid")
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
