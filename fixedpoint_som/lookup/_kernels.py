@@ -211,59 +211,54 @@ def position_code(x, offset, scale, hi):
     return np.int64(f), False
 
 
+@njit(cache=True, inline="always")
+def clamp_query(xq, m, hi):
+    """Query m's codes clamped to [0, hi] (:func:`clamp_code`) and whether any was clamped."""
+    x0, c0 = clamp_code(xq[m, 0], hi)
+    x1, c1 = clamp_code(xq[m, 1], hi)
+    x2, c2 = clamp_code(xq[m, 2], hi)
+    return x0, x1, x2, (c0 or c1 or c2)
+
+
+@njit(cache=True, inline="always")
+def store_answer(v, m, c, d0, d1, d2, clamped, out, status):
+    """Steps 3-5 for winner c and offsets d into row m of ``out``, with the status bits."""
+    t0, t1, t2, sat = output_codes(d0, d1, d2, v.rec, c, v.shifts, v.tmax)
+    out[m, 0] = t0
+    out[m, 1] = t1
+    out[m, 2] = t2
+    status[m] = (1 if clamped else 0) | (2 if sat else 0)
+
+
 @njit(cache=True, parallel=True)
 def lookup_raw(v, grid, xq, out, status):
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64: steps 1-5 per query.
 
     ``grid``: the product-lattice winner :func:`winner_grid`; else brute force.
     """
-    hi = v.code_max
-    rec = v.rec
-    shifts = v.shifts
-    tmax = v.tmax
     for m in prange(xq.shape[0]):
-        x0, c0 = clamp_code(xq[m, 0], hi)
-        x1, c1 = clamp_code(xq[m, 1], hi)
-        x2, c2 = clamp_code(xq[m, 2], hi)
+        x0, x1, x2, clamped = clamp_query(xq, m, v.code_max)
         c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
-        t0, t1, t2, sat = output_codes(d0, d1, d2, rec, c, shifts, tmax)
-        out[m, 0] = t0
-        out[m, 1] = t1
-        out[m, 2] = t2
-        status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
-
-
-@njit(cache=True, parallel=True)
-def winners_raw(v, grid, xq, out):
-    """Step 1 alone: the winner (flat index) of each raw position code ``xq`` (M, 3), clamped first."""
-    hi = v.code_max
-    for m in prange(xq.shape[0]):
-        x0, _ = clamp_code(xq[m, 0], hi)
-        x1, _ = clamp_code(xq[m, 1], hi)
-        x2, _ = clamp_code(xq[m, 2], hi)
-        c, _, _, _ = winner_and_offsets(x0, x1, x2, v, grid)
-        out[m] = c
+        store_answer(v, m, c, d0, d1, d2, clamped, out, status)
 
 
 @njit(cache=True, parallel=True)
 def lookup_given(v, xq, win, out, status):
     """Steps 2-5 with the winner given: neuron ``win[m]`` answers the code ``xq[m]`` (clamped first)."""
-    hi = v.code_max
     w = v.w
-    rec = v.rec
-    shifts = v.shifts
-    tmax = v.tmax
     for m in prange(xq.shape[0]):
-        x0, c0 = clamp_code(xq[m, 0], hi)
-        x1, c1 = clamp_code(xq[m, 1], hi)
-        x2, c2 = clamp_code(xq[m, 2], hi)
+        x0, x1, x2, clamped = clamp_query(xq, m, v.code_max)
         c = win[m]
-        t0, t1, t2, sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
-                                       rec, c, shifts, tmax)
-        out[m, 0] = t0
-        out[m, 1] = t1
-        out[m, 2] = t2
-        status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
+        store_answer(v, m, c, x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]), clamped,
+                     out, status)
+
+
+@njit(cache=True, parallel=True)
+def winners_raw(v, grid, xq, out):
+    """Step 1 alone: the winner (flat index) of each raw position code ``xq`` (M, 3), clamped first."""
+    for m in prange(xq.shape[0]):
+        x0, x1, x2, _ = clamp_query(xq, m, v.code_max)
+        out[m] = winner_and_offsets(x0, x1, x2, v, grid)[0]
 
 
 @njit(cache=True, parallel=True)
