@@ -156,7 +156,11 @@ def clamp_code(v, hi):
 
 @njit(cache=True, inline="always")
 def linear_int(thc, a0, a1, a2, d0, d1, d2, s, tmax):
-    """Steps 3-5 for one joint: the output code, saturated to [0, tmax], and the saturation flag.
+    """(4.1) in integers, steps 3-5 for one joint i: the output code, saturated to [0, tmax], and the flag.
+
+    Units: ``thc`` joint code (joint LSB), ``a0..a2`` gain codes (joint LSB per
+    position LSB times 2^s), ``d0..d2`` offsets x - w_c (position LSB), ``s``
+    the row's fraction bits; the result is a joint code in [0, tmax].
 
     Step 4 in one branch-free expression: with s_r = max(s, 0) and s_l = max(-s, 0),
     delta = ((acc + (2^s_r >> 1)) >> s_r) << s_l, i.e. floor((acc + 2^(s-1)) / 2^s)

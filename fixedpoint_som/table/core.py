@@ -182,6 +182,13 @@ class FloatTable:
     def __post_init__(self):
         _freeze(self.w, self.theta, self.A)
 
+    def __getstate__(self):   # pickles carry the entries, not the derived view
+        return {k: v for k, v in self.__dict__.items() if k != "kernel_view"}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        _freeze(self.w, self.theta, self.A)
+
     @property
     def N(self) -> int:
         return int(self.w.shape[0])
@@ -367,6 +374,13 @@ class FixedTable:
         if self.axes is not None:
             _freeze(*self.axes)
         object.__setattr__(self, "accumulator_bits", accumulator_bits(self))
+
+    def __getstate__(self):   # pickles carry the entries, not the derived records and view
+        return {k: v for k, v in self.__dict__.items() if k not in ("records", "kernel_view")}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        _freeze(self.w, self.theta, self.A, *(self.axes or ()))
 
     @functools.cached_property
     def records(self) -> np.ndarray:

@@ -258,3 +258,17 @@ def test_preallocated_lookup_and_float_linear_batch():
     c = np.random.default_rng(8).integers(0, ft.N, 300)
     th = linear_float_batch(ft, c, x)
     assert np.allclose(th, ft.theta[c] + np.einsum("mij,mj->mi", ft.A[c], x - ft.w[c]), rtol=0, atol=1e-12)
+
+
+def test_pickled_table_stays_read_only_and_rebuilds_its_view():
+    import pickle
+    tb = quantise_table(build_converged(WS, 4), 10, 12, 10)
+    v = tb.kernel_view
+    t2 = pickle.loads(pickle.dumps(tb))
+    assert not t2.w.flags.writeable and not t2.axes[0].flags.writeable
+    assert "kernel_view" not in t2.__dict__ and t2.kernel_view is not v
+    xq = adversarial_codes(tb, np.random.default_rng(9), 200)
+    assert all(np.array_equal(a, b) for a, b in zip(lookup_codes(tb, xq), lookup_codes(t2, xq)))
+    ft = build_converged(WS, 3)
+    f2 = pickle.loads(pickle.dumps(ft))
+    assert not f2.A.flags.writeable and np.array_equal(f2.kernel_view.c0, ft.kernel_view.c0)
