@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from fixedpoint_som.lookup import lookup, winners
+from fixedpoint_som.lookup import linear_float_batch, lookup, winners
 from fixedpoint_som.measure import DEFAULT_SEED, fit_power_law, measure_la, test_points
 from fixedpoint_som.table import FloatTable, build_converged, quantise_table
 from fixedpoint_som.robot import Workspace
@@ -50,9 +50,7 @@ def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts) -> fl
     tb = quantise_table(ft, r_w, r_theta, r_A)
     th_q, _ = lookup(tb, ts.points)
     c = integer_winners(tb, ts.points)
-    # numpy's order th + (A d) here; lookup.linear_float_batch sums ((th + A_0 d_0) + A_1 d_1) + A_2 d_2,
-    # which moves e^RES by ~1e-12 relative and so the fitted constants' last digits
-    th_f = ft.theta[c] + np.einsum("mij,mj->mi", ft.A[c], ts.points - ft.w[c])
+    th_f = linear_float_batch(ft, c, ts.points)
     fk = ft.workspace.robot.fk
     return float(np.linalg.norm(fk(th_q) - fk(th_f), axis=1).max() * 1000.0)
 
