@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fixedpoint_som.table import storage_bits
+from fixedpoint_som.table import bits_per_neuron
 
 from .errors import ParameterError
 
@@ -115,7 +115,7 @@ class Layout:
         counts = {"w": 3 * N, "theta": 3 * N, "A": 9 * N}
         secs = []
         if name == "bitpacked":
-            total = N * storage_bits(1, r_w, r_theta, r_A)
+            total = N * bits_per_neuron(r_w, r_theta, r_A)
             secs.append(Section("image", "all", 15 * N, 0, word_bits, 0, -(-total // word_bits), False,
                                 _CTYPE_U[word_bits]))
         elif name == "words":
@@ -145,8 +145,8 @@ class Layout:
 
     @property
     def bits_per_neuron(self) -> int:
-        """Formula (5.1) for one neuron: 3 r_w + 3 r_theta + 9 r_A (``fixedpoint_som.table.storage_bits``)."""
-        return storage_bits(1, self.r_w, self.r_theta, self.r_A)
+        """Formula (5.1) for one neuron (``fixedpoint_som.table.bits_per_neuron``)."""
+        return bits_per_neuron(self.r_w, self.r_theta, self.r_A)
 
     @property
     def formula_bits(self) -> int:
