@@ -196,7 +196,10 @@ def lookup_raw(xq, grid, W0, W1, W2, recip, w, rec, shifts, tmax, rw, out, statu
         status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
 
 
-BLOCK = 256   # queries per block of lookup_grid: its scratch (10 kB) stays in L1
+BLOCK = 256   # queries per block of lookup_grid (one prange task; its scratch, 8 kB, stays in L1)
+DIST = 4      # software-pipeline distance of lookup_grid: query r + DIST's record is prefetched
+# while query r is finished, so DIST record loads are in flight (tuned on the benchmark host:
+# a record from L2/L3 arrives within the steps 1-2 of about 4 queries; see README "Speed")
 _U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative-index
 # wraparound it adds to every signed index.  Every index there is in range by construction
 # (0 <= x <= 2^r_w - 1, so g < number of buckets; winners < n_a; c < N; rows < M).
@@ -222,10 +225,15 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64 on a product lattice.
 
     The same steps 1-5, bit for bit, as :func:`lookup_raw` with ``grid``: the
-    winner from per-axis bucket tables (:func:`bucket_axis_winner`), queries
-    taken ``BLOCK`` at a time: first every winner and offset of the block,
-    prefetching each winner's record, then steps 3-5 from records already on
-    their way to the cache, so the record loads overlap instead of waiting in turn.
+    winner from per-axis bucket tables (:func:`bucket_axis_winner`).  Queries are
+    taken ``BLOCK`` at a time (one parallel task each) through a software pipeline
+    of distance ``DIST``: iteration r does steps 1-2 of query r, prefetching its
+    winner's record (one 64-byte line), and steps 3-5 of query r - DIST, whose
+    record is by then in the cache; so DIST record loads overlap instead of
+    waiting in turn.  Two fast paths take no branch the data can mispredict in
+    practice: codes all in [0, 2^r_w - 1] (one unsigned compare of a0 | a1 | a2)
+    skip the clamp, and outputs all in [0, tmax_i] (unsigned compares) skip the
+    saturation; the slow paths compute the same values and flags in full.
     """
     hi = (np.int64(1) << rw) - 1
     n1 = W1.shape[0]
@@ -233,9 +241,16 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
     sh0 = bshift[0]
     sh1 = bshift[1]
     sh2 = bshift[2]
-    s0 = shifts[0]
-    s1 = shifts[1]
-    s2 = shifts[2]
+    # step 4 as ((acc + half_i) >> sr_i) << sl_i, the expression of linear_int, hoisted
+    sr0 = max(shifts[0], 0)
+    sr1 = max(shifts[1], 0)
+    sr2 = max(shifts[2], 0)
+    sl0 = max(-shifts[0], 0)
+    sl1 = max(-shifts[1], 0)
+    sl2 = max(-shifts[2], 0)
+    h0 = (np.int64(1) << sr0) >> 1
+    h1 = (np.int64(1) << sr1) >> 1
+    h2 = (np.int64(1) << sr2) >> 1
     m0 = tmax[0]
     m1 = tmax[1]
     m2 = tmax[2]
@@ -245,39 +260,58 @@ def lookup_grid(xq, W0, W1, W2, bshift, base0, thr0, base1, thr1, base2, thr2, r
         L = min(lo + BLOCK, M) - lo
         sc = np.empty((BLOCK, 4), np.int64)   # winner c, d_0, d_1, d_2
         clamped = np.empty(BLOCK, np.uint8)
-        for r in range(L):
-            ur = _U(r)
-            m = _U(lo + r)
-            a0 = xq[m, _U(0)]
-            a1 = xq[m, _U(1)]
-            a2 = xq[m, _U(2)]
-            x0 = min(max(a0, np.int64(0)), hi)
-            x1 = min(max(a1, np.int64(0)), hi)
-            x2 = min(max(a2, np.int64(0)), hi)
-            i = bucket_axis_winner(x0, sh0, base0, thr0)
-            j = bucket_axis_winner(x1, sh1, base1, thr1)
-            k = bucket_axis_winner(x2, sh2, base2, thr2)
-            c = (i * n1 + j) * n2 + k
-            sc[ur, _U(0)] = c
-            sc[ur, _U(1)] = x0 - np.int64(W0[_U(i)])
-            sc[ur, _U(2)] = x1 - np.int64(W1[_U(j)])
-            sc[ur, _U(3)] = x2 - np.int64(W2[_U(k)])
-            clamped[ur] = (a0 != x0) | (a1 != x1) | (a2 != x2)
-            prefetch_row(rec, c)
-        for r in range(L):
-            ur = _U(r)
-            m = _U(lo + r)
-            c = _U(sc[ur, _U(0)])
-            d0 = sc[ur, _U(1)]
-            d1 = sc[ur, _U(2)]
-            d2 = sc[ur, _U(3)]
-            t0, q0 = linear_int(rec[c, _U(0)], rec[c, _U(3)], rec[c, _U(4)], rec[c, _U(5)], d0, d1, d2, s0, m0)
-            t1, q1 = linear_int(rec[c, _U(1)], rec[c, _U(6)], rec[c, _U(7)], rec[c, _U(8)], d0, d1, d2, s1, m1)
-            t2, q2 = linear_int(rec[c, _U(2)], rec[c, _U(9)], rec[c, _U(10)], rec[c, _U(11)], d0, d1, d2, s2, m2)
-            out[m, _U(0)] = t0
-            out[m, _U(1)] = t1
-            out[m, _U(2)] = t2
-            status[m] = clamped[ur] | ((q0 | q1 | q2) << 1)
+        for r in range(L + DIST):
+            if r < L:   # steps 1-2 of query r, and a prefetch of its record
+                ur = _U(r)
+                m = _U(lo + r)
+                a0 = xq[m, _U(0)]
+                a1 = xq[m, _U(1)]
+                a2 = xq[m, _U(2)]
+                if _U(a0 | a1 | a2) <= _U(hi):   # all three codes in range (negatives are huge)
+                    x0 = a0
+                    x1 = a1
+                    x2 = a2
+                    clamped[ur] = 0
+                else:
+                    x0 = min(max(a0, np.int64(0)), hi)
+                    x1 = min(max(a1, np.int64(0)), hi)
+                    x2 = min(max(a2, np.int64(0)), hi)
+                    clamped[ur] = (a0 != x0) | (a1 != x1) | (a2 != x2)
+                i = bucket_axis_winner(x0, sh0, base0, thr0)
+                j = bucket_axis_winner(x1, sh1, base1, thr1)
+                k = bucket_axis_winner(x2, sh2, base2, thr2)
+                c = (i * n1 + j) * n2 + k
+                sc[ur, _U(0)] = c
+                sc[ur, _U(1)] = x0 - np.int64(W0[_U(i)])
+                sc[ur, _U(2)] = x1 - np.int64(W1[_U(j)])
+                sc[ur, _U(3)] = x2 - np.int64(W2[_U(k)])
+                prefetch_row(rec, c)
+            if r >= DIST:   # steps 3-5 of query r - DIST
+                ur = _U(r - DIST)
+                m = _U(lo + r - DIST)
+                c = _U(sc[ur, _U(0)])
+                d0 = sc[ur, _U(1)]
+                d1 = sc[ur, _U(2)]
+                d2 = sc[ur, _U(3)]
+                acc0 = np.int64(rec[c, _U(3)]) * d0 + np.int64(rec[c, _U(4)]) * d1 + np.int64(rec[c, _U(5)]) * d2
+                acc1 = np.int64(rec[c, _U(6)]) * d0 + np.int64(rec[c, _U(7)]) * d1 + np.int64(rec[c, _U(8)]) * d2
+                acc2 = np.int64(rec[c, _U(9)]) * d0 + np.int64(rec[c, _U(10)]) * d1 + np.int64(rec[c, _U(11)]) * d2
+                t0 = np.int64(rec[c, _U(0)]) + (((acc0 + h0) >> sr0) << sl0)
+                t1 = np.int64(rec[c, _U(1)]) + (((acc1 + h1) >> sr1) << sl1)
+                t2 = np.int64(rec[c, _U(2)]) + (((acc2 + h2) >> sr2) << sl2)
+                if (_U(t0) <= _U(m0)) & (_U(t1) <= _U(m1)) & (_U(t2) <= _U(m2)):   # none saturates
+                    out[m, _U(0)] = t0
+                    out[m, _U(1)] = t1
+                    out[m, _U(2)] = t2
+                    status[m] = clamped[ur]
+                else:
+                    u0 = min(max(t0, np.int64(0)), m0)
+                    u1 = min(max(t1, np.int64(0)), m1)
+                    u2 = min(max(t2, np.int64(0)), m2)
+                    out[m, _U(0)] = u0
+                    out[m, _U(1)] = u1
+                    out[m, _U(2)] = u2
+                    status[m] = clamped[ur] | (((u0 != t0) | (u1 != t1) | (u2 != t2)) << 1)
 
 
 @njit(cache=True, parallel=True)
