@@ -1,7 +1,11 @@
 /* Native reference for benchmarks/lookup_speed.py: the grid lookup of
- * fixedpoint_som._lookup_kernels.lookup_grid written in C, to be compiled with
+ * fixedpoint_som/lookup/_kernels.py:lookup_grid written in C, to be compiled with
  * gcc -O3 -march=native on the machine that runs the benchmark.  It answers
- * "what does a native compiler make of the same algorithm on this host?".
+ * "what does a native compiler make of the same algorithm on this host?": the
+ * same blocks of BLOCK queries, the same software pipeline of distance DIST
+ * (iteration r: steps 1-2 of query r and a prefetch of its record, steps 3-5 of
+ * query r - DIST), the same fast paths (codes in range, outputs unsaturated) and
+ * the same int64 arithmetic.  BLOCK and DIST must match the kernel's (-D to try others).
  *
  *   lookup_grid_ref IN OUT REPEATS
  *
@@ -18,7 +22,12 @@
 #include <stdlib.h>
 #include <time.h>
 
+#ifndef BLOCK
 #define BLOCK 256
+#endif
+#ifndef DIST
+#define DIST 4
+#endif
 
 static void *slurp(FILE *f, size_t n)
 {
@@ -28,18 +37,6 @@ static void *slurp(FILE *f, size_t n)
 }
 
 static int64_t clamp(int64_t v, int64_t hi) { return v < 0 ? 0 : (v > hi ? hi : v); }
-
-static int64_t joint(const int32_t *r, int th, int a, int64_t d0, int64_t d1, int64_t d2, int64_t s,
-                     int64_t tmax, int *sat)
-{
-    int64_t acc = (int64_t)r[a] * d0 + (int64_t)r[a + 1] * d1 + (int64_t)r[a + 2] * d2;
-    int64_t sr = s > 0 ? s : 0, sl = s < 0 ? -s : 0;
-    /* arithmetic right shift of a signed value: gcc defines it as floor division */
-    int64_t t = (int64_t)r[th] + (int64_t)((uint64_t)((acc + (((int64_t)1 << sr) >> 1)) >> sr) << sl);
-    int64_t u = clamp(t, tmax);
-    *sat |= u != t;
-    return u;
-}
 
 static double now(void)
 {
@@ -72,30 +69,62 @@ int main(int argc, char **argv)
     int reps = atoi(argv[3]);
     if (reps < 1) { fprintf(stderr, "lookup_grid_ref: REPEATS must be >= 1\n"); return 2; }
     double *ts = malloc(sizeof(double) * (size_t)reps);
+    /* step 4 as ((acc + half_i) >> sr_i) << sl_i, hoisted as in the kernel */
+    int64_t sr[3], sl[3], half[3], tmax[3];
+    for (int i = 0; i < 3; i++) {
+        int64_t s = h[11 + i];
+        sr[i] = s > 0 ? s : 0;
+        sl[i] = s < 0 ? -s : 0;
+        half[i] = ((int64_t)1 << sr[i]) >> 1;
+        tmax[i] = h[14 + i];
+    }
     for (int rep = -1; rep < reps; rep++) {
         double t0 = now();
         for (int64_t lo = 0; lo < M; lo += BLOCK) {
             int64_t L = M - lo < BLOCK ? M - lo : BLOCK, sc[BLOCK][4];
             uint8_t cl[BLOCK];
-            for (int64_t r = 0; r < L; r++) {
-                int64_t x[3], k[3];
-                cl[r] = 0;
-                for (int a = 0; a < 3; a++) {
-                    x[a] = clamp(xq[lo + r][a], hi);
-                    cl[r] |= x[a] != xq[lo + r][a];
-                    int64_t g = x[a] >> h[5 + a];
-                    k[a] = base[a][g] + (x[a] >= thr[a][g]);
-                    sc[r][1 + a] = x[a] - W[a][k[a]];
+            for (int64_t r = 0; r < L + DIST; r++) {
+                if (r < L) {                 /* steps 1-2 of query r, prefetch of its record */
+                    const int64_t *a = xq[lo + r];
+                    int64_t x[3], k[3];
+                    if ((uint64_t)(a[0] | a[1] | a[2]) <= (uint64_t)hi) {
+                        x[0] = a[0]; x[1] = a[1]; x[2] = a[2];
+                        cl[r] = 0;
+                    } else {
+                        for (int i = 0; i < 3; i++) x[i] = clamp(a[i], hi);
+                        cl[r] = (a[0] != x[0]) | (a[1] != x[1]) | (a[2] != x[2]);
+                    }
+                    for (int i = 0; i < 3; i++) {
+                        int64_t g = x[i] >> h[5 + i];
+                        k[i] = base[i][g] + (x[i] >= thr[i][g]);
+                        sc[r][1 + i] = x[i] - W[i][k[i]];
+                    }
+                    sc[r][0] = (k[0] * n[1] + k[1]) * n[2] + k[2];
+                    __builtin_prefetch(rec[sc[r][0]]);
                 }
-                sc[r][0] = (k[0] * n[1] + k[1]) * n[2] + k[2];
-                __builtin_prefetch(rec[sc[r][0]]);
-            }
-            for (int64_t r = 0; r < L; r++) {
-                const int32_t *rr = rec[sc[r][0]];
-                int sat = 0;
-                for (int i = 0; i < 3; i++)
-                    out[lo + r][i] = joint(rr, i, 3 + 3 * i, sc[r][1], sc[r][2], sc[r][3], h[11 + i], h[14 + i], &sat);
-                status[lo + r] = (uint8_t)(cl[r] | (sat << 1));
+                if (r >= DIST) {             /* steps 3-5 of query r - DIST */
+                    int64_t p = r - DIST, t[3];
+                    const int32_t *rr = rec[sc[p][0]];
+                    for (int i = 0; i < 3; i++) {
+                        int64_t acc = (int64_t)rr[3 + 3 * i] * sc[p][1] + (int64_t)rr[4 + 3 * i] * sc[p][2]
+                                      + (int64_t)rr[5 + 3 * i] * sc[p][3];
+                        /* arithmetic right shift of a signed value: gcc defines it as floor division */
+                        t[i] = (int64_t)rr[i] + (int64_t)((uint64_t)((acc + half[i]) >> sr[i]) << sl[i]);
+                    }
+                    int64_t *o = out[lo + p];
+                    if (((uint64_t)t[0] <= (uint64_t)tmax[0]) & ((uint64_t)t[1] <= (uint64_t)tmax[1])
+                        & ((uint64_t)t[2] <= (uint64_t)tmax[2])) {
+                        o[0] = t[0]; o[1] = t[1]; o[2] = t[2];
+                        status[lo + p] = cl[p];
+                    } else {
+                        int sat = 0;
+                        for (int i = 0; i < 3; i++) {
+                            o[i] = clamp(t[i], tmax[i]);
+                            sat |= o[i] != t[i];
+                        }
+                        status[lo + p] = (uint8_t)(cl[p] | (sat << 1));
+                    }
+                }
             }
         }
         if (rep >= 0) ts[rep] = now() - t0;

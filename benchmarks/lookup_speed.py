@@ -11,12 +11,16 @@ after a warm-up round), so a drift of the shared host's speed hits all alike:
 * ``grid kernel``: the same kernel writing into preallocated outputs;
 * ``walk kernel``: the previous grid search (walk from x n / 2^r_w), preallocated;
 * ``native C``: ``benchmarks/lookup_grid_ref.c``, the same algorithm as the grid
-  kernel, compiled here with gcc -O3 -march=native, and again allowed 512-bit
+  kernel (its BLOCK and pipeline distance DIST passed from the kernel's constants),
+  compiled here with gcc -O3 -march=native, and again allowed 512-bit
   vectors (-mprefer-vector-width=512; skipped without gcc), its outputs checked
   bit for bit against the kernel's;
 * ``brute force``: the exact nearest-prototype search (2.1) over all N, on a subset;
 * the effective clock of a core (``benchmarks/cpu_clock.c``: one dependent add per
   cycle), so a rate can be read as cycles per lookup on this (shared, virtual) CPU.
+
+Every rate is printed with its nanoseconds per lookup (and, per core, cycles per
+lookup), then the ratio grid kernel / native C.
 
 The machine is shared and its speed drifts between runs: compare the ratios
 printed in one run, not absolute figures from different runs.
@@ -39,7 +43,7 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from _common import machine, median_time  # noqa: E402
-from fixedpoint_som.lookup import _kernels as LK
+from fixedpoint_som.lookup import _kernels as LK  # noqa: E402
 from fixedpoint_som.lookup.api import _grid_index, _kernel_args, lookup_codes  # noqa: E402
 from fixedpoint_som.table import build_table  # noqa: E402
 from fixedpoint_som.robot import Workspace  # noqa: E402
@@ -52,7 +56,8 @@ class NativeC:
 
     def __init__(self, tb, xq, want, tmp, name, flags=()):
         self.exe = os.path.join(tmp, name)
-        subprocess.run([shutil.which("gcc"), "-std=c99", "-O3", "-march=native", *flags, "-o", self.exe,
+        subprocess.run([shutil.which("gcc"), "-std=c99", "-O3", "-march=native", f"-DBLOCK={LK.BLOCK}",
+                        f"-DDIST={LK.DIST}", *flags, "-o", self.exe,
                         str(HERE / "lookup_grid_ref.c")], check=True)
         W0, W1, W2, _, shifts, tmax = _kernel_args(tb, True)
         gi = _grid_index(tb)
@@ -145,14 +150,16 @@ def main():
     for threads, r in rates.items():
         print(f"\n{threads} thread{'s' if threads > 1 else ''}:")
         for k, v in r.items():
-            print(f"  {k:34s} {v / 1e6:9.3f} M lookups/s")
+            cyc = f" {ghz * 1e9 / v * threads:8.1f} cycles" if ghz is not None and k != "brute force" else ""
+            print(f"  {k:34s} {v / 1e6:9.3f} M lookups/s {1e9 / v:9.2f} ns/lookup{cyc}")
     r1 = rates[1]
     print(f"\nper core: grid API {r1['grid API'] / 1e6:.1f} M lookups/s (goal >= 50); "
           f"grid kernel / walk kernel {r1['grid kernel'] / r1['walk kernel']:.2f}x; "
           f"grid API / brute force {r1['grid API'] / r1['brute force']:.0f}x")
     c = r1.get("native C (gcc -O3 -march=native)")
     if c is not None:
-        print(f"grid kernel / native C of the same algorithm: {r1['grid kernel'] / c:.2f}x")
+        print(f"grid kernel / native C of the same algorithm (BLOCK {LK.BLOCK}, DIST {LK.DIST}): "
+              f"{r1['grid kernel'] / c:.2f}x ({1e9 / r1['grid kernel']:.2f} vs {1e9 / c:.2f} ns per lookup)")
     if ghz is not None:
         cyc = {k: ghz * 1e9 / v for k, v in r1.items() if k != "brute force"}
         print(f"effective clock of one core: {ghz:.2f} GHz; cycles per lookup: "
