@@ -92,10 +92,9 @@ def _lookup_figures(out):
             section = int(m.group(1))
             continue
         m = re.match(r"^\s+(grid API|grid kernel|walk kernel)\s+([\d.]+) M lookups/s", line)
-        if m and section is not None:
-            if section == 1 or m.group(1) == "grid API":
-                label = f"{m.group(1)}, {'1 thread' if section == 1 else f'{section} threads'} (M lookups/s)"
-                figs[label] = float(m.group(2))
+        if m and section is not None and (section == 1 or m.group(1) == "grid API"):
+            label = f"{m.group(1)}, {'1 thread' if section == 1 else f'{section} threads'} (M lookups/s)"
+            figs[label] = float(m.group(2))
     return figs
 
 
@@ -106,11 +105,11 @@ def _sweep_figures(out):
 
 def _learning_figures(out):
     return {f"learning 20^3 {m.group(1)} at {m.group(2)} (steps/s)": float(m.group(3))
-            for m in re.finditer(r"^RATE (\w+) (\S+) ([\d.]+)$", out, re.M)}
+            for m in re.finditer(r"^RATE (\w+) (\S+) ([\d.]+)$", out, re.MULTILINE)}
 
 
 def _search_figures(out):
-    m = re.search(r"^exact: .*?\((\d+) queries/s", out, re.M)
+    m = re.search(r"^exact: .*?\((\d+) queries/s", out, re.MULTILINE)
     return {"exact winner search (queries/s)": float(m.group(1))} if m else {}
 
 
@@ -128,7 +127,9 @@ def _learning_speed_figures(out):
 
 
 def benches(scale):
-    s = lambda v: str(max(1, int(round(v * scale))))   # noqa: E731
+    def s(v):
+        return str(max(1, round(v * scale)))
+
     return {
         "lookup": Bench("lookup", "benchmarks/lookup_speed.py",
                         ["--queries", s(1_000_000), "--repeats", "3", "--brute-queries", s(1000), "--no-c"],
@@ -149,7 +150,7 @@ def check_options(bench, trees):
         return
     opts = [a for a in bench.args if a.startswith("--")]
     for label, (root, py) in trees.items():
-        p = subprocess.run([py, bench.script, "--help"], cwd=root, capture_output=True, text=True)
+        p = subprocess.run([py, bench.script, "--help"], cwd=root, capture_output=True, text=True, check=False)
         missing = [o for o in opts if o not in p.stdout]
         if p.returncode != 0 or missing:
             raise SystemExit(f"{bench.name}: {label} tree's {bench.script} lacks {missing or '--help'}:\n"
@@ -160,7 +161,8 @@ def run_once(bench, root, py, timeout):
     env = dict(os.environ, PYTHONPATH=str(root))
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    p = subprocess.run(bench.command(py), cwd=root, capture_output=True, text=True, env=env, timeout=timeout)
+    p = subprocess.run(bench.command(py), cwd=root, capture_output=True, text=True, env=env, timeout=timeout,
+                       check=False)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise SystemExit(f"{bench.name} failed in {root}:\n{p.stdout}\n{p.stderr}")
@@ -235,7 +237,8 @@ def main(argv=None):
 
 
 def _describe(root):
-    p = subprocess.run(["git", "-C", str(root), "log", "-1", "--format=%h %s"], capture_output=True, text=True)
+    p = subprocess.run(["git", "-C", str(root), "log", "-1", "--format=%h %s"], capture_output=True, text=True,
+                       check=False)
     return p.stdout.strip()[:70] or "not a git checkout"
 
 
