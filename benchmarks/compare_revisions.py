@@ -24,8 +24,8 @@ Benchmarks (sizes are small by default, so one comparison takes a few minutes;
   the median seconds per configuration (n = 40);
 * ``learning``: the learning step of each tree (``Learner(...).run(k)``, as
   ``benchmarks/learning_speed.py`` times it, which has no size options): steps/s
-  of a 20^3 map in float and in int mode, 20000 S steps after a warm-up, at
-  t = 0 and t = 0.5 T of the 500-steps-per-neuron schedule;
+  of a 20^3 map in float and in int mode after a warm-up: 20000 S steps from
+  t = 0 and 4 10^5 S from t = 0.5 T of the 500-steps-per-neuron schedule;
 * ``search``: ``benchmarks/learning_search.py --queries 20000 S --repeats 3``:
   queries/s of the exact bucket winner search of an off-grid table;
 * ``learning_speed`` (not in the default set; minutes per run):
@@ -60,11 +60,11 @@ T = 500 * n ** 3
 for mode in ("float", "int"):
     lr = Learner(ws, LearnConfig(shape=(n, n, n), steps=T, mode=mode))
     lr.run(2000)                            # compile / warm-up
-    for frac in (0.0, 0.5):
+    for frac, steps in ((0.0, k), (0.5, 20 * k)):   # late steps are ~50x cheaper (small windows)
         lr.t = int(frac * T)
         t = time.perf_counter()
-        lr.run(k)
-        print(f"RATE {mode} t={frac:.1f}T {k / (time.perf_counter() - t):.3f}")
+        lr.run(steps)
+        print(f"RATE {mode} t={frac:.1f}T {steps / (time.perf_counter() - t):.3f}")
 """
 
 
