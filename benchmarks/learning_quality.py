@@ -9,7 +9,6 @@ uniform random points, seed 0) unless a section says otherwise.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time

@@ -3,3 +3,5 @@ from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, SEARCHES, axis_
 from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, CsrIndex, csr_index, winners_codes_static)  # noqa: F401
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
 from ._kernels import linear_float, linear_int, position_code, nearest_on_axis, winner_grid, brute_winner  # noqa: F401,E402
+# the grid kernel's blocking (benchmarks/lookup_speed.py compiles its C reference with the same)
+from ._kernels import BLOCK as GRID_BLOCK, DIST as GRID_DIST  # noqa: F401,E402
