@@ -2,8 +2,8 @@
 
 Every function works on int64 / float64 scalars or arrays and is usable from
 other ``@njit`` code.  Rounding modes are passed as the integer codes of
-:class:`fixedpoint_som.fixedpoint.Rounding`; overflow modes as the codes of
-:class:`fixedpoint_som.fixedpoint.Overflow`.
+:class:`fixedpoint_som.formats.Rounding`; overflow modes as the codes of
+:class:`fixedpoint_som.formats.Overflow`.
 
 Rounding codes
 --------------

@@ -21,7 +21,7 @@ Overflow modes
 SATURATE clamps to ``[code_min, code_max]``; WRAP reduces modulo ``2**bits``
 into the same range (two's-complement wrap-around).
 
-The jitted integer implementations live in :mod:`fixedpoint_som._fxp_kernels`
+The jitted integer implementations live in :mod:`fixedpoint_som.formats._kernels`
 and are called both from here and from the lookup kernels.
 """
 from __future__ import annotations

@@ -7,7 +7,7 @@ centre in base coordinates is, with standard DH (alpha = +90, 0, -90 deg)::
     h = a2 s2 + a3 s23 + d4 c23          (height above the shoulder)
     x = c1 r + s1 d3,   y = s1 r - c1 d3,   z = d1 + h
 
-where c23 = cos(theta2 + theta3).  See :mod:`fixedpoint_som.kinematics`.
+where c23 = cos(theta2 + theta3).  See :mod:`fixedpoint_som.robot.kinematics`.
 """
 from __future__ import annotations
 

@@ -28,7 +28,8 @@ so that joint angles are continuous over any connected region of one
 configuration away from the singularities: no table straddles a +-pi wrap.
 
 All functions take and return arrays (the last axis has length 3) and have
-numba scalar twins in :mod:`fixedpoint_som._kin_kernels`.
+numba scalar twins in :mod:`fixedpoint_som.robot._kernels` (``fk_scalar`` is public as
+:func:`fixedpoint_som.robot.fk_scalar`).
 """
 from __future__ import annotations
 
