@@ -4,14 +4,17 @@ One step t of the robot-in-the-loop learner (both arithmetic modes)
 --------------------------------------------------------------------
  1. x is drawn (metres, by the caller); integer mode reads it through the
     r_w-bit position sensor: xq = nearest code, clamped to [0, 2^r_w - 1].
- 2. winner c of (2.1): exact bucket search (:mod:`._winner_kernels`).
- 3. (2.2) for every k of the input window: w_k += gamma h_ck (x - w_k).
- 4. command Theta0 = Theta_c + A_c (x - w_c) (4.1) -- integer mode with the
-    core lookup arithmetic (round half up, saturate) -- and the robot moves:
+ 2. winner c of (2.1): exact bucket search (``fixedpoint_som.lookup.winner_exact``).
+ 3. (2.2) for every k of the input window: w_k += gamma h_ck (x - w_k)
+    (:func:`kohonen_step`).
+ 4. command Theta0 = Theta_c + A_c (x - w_c) (4.1) (:func:`command`, i.e.
+    ``lookup.linear_int`` with the core lookup arithmetic (round half up,
+    saturate) or ``lookup.linear_float``) -- and the robot moves:
     x_F = FK(Theta0).  Integer mode reads x_F through the sensor extended to
     [-2^r_w, 2^(r_w+1) - 1] (it sees one cube beyond each face).
- 5. estimates, dx = x - x_F:
+ 5. estimates (:func:`estimates`), dx = x - x_F:
     Theta*_c = Theta_c + A_c dx                                          (4.2)
+       (integer: ``linear_int`` of the row, the command's arithmetic)
     rule 0 ("paper", (4.2) as written):
        (A*_c)_ij = [A_c dx]_i / dx_j  for the columns j with
        |dx_j| >= max(guard_abs, guard_rel * max_l |dx_l|); other columns keep
@@ -21,17 +24,30 @@ One step t of the robot-in-the-loop learner (both arithmetic modes)
        dv = x_1 - x_F and dTheta = Theta1 - Theta0 the Widrow-Hoff estimate
        A*_c = A_c + (dTheta - A_c dv) dv^T / |dv|^2       if max|dv_j| >= guard_abs,
        A*_c = A_c otherwise.
- 6. (2.4) for every k of the output window:
+ 6. (2.4) for every k of the output window (:func:`output_step`):
     Theta_k += gamma' h'_ck (Theta*_c - Theta_k),  A_k += gamma' h'_ck (A*_c - A_k).
+
+One text, two arithmetics
+-------------------------
+The drivers (:func:`motor_steps`, :func:`kohonen_steps`) and the steps take
+one kernel view (:class:`MotorView` / :class:`KohonenView`, NamedTuples built
+once by the learner).  The few operations whose arithmetic differs -- the
+rate and the move u += rate (target - u), the sensor, the command, the
+robot's reading, the divisions and saturations of the estimates -- are small
+functions made by :func:`by_arithmetic`: numba picks the integer or the float
+body at compile time from the type of the view's ``w`` (int64 codes or
+float64 metres), so every step is written once and compiled once per mode.
 
 Integer mode arithmetic
 -----------------------
 w, Theta, A are int64 codes of the table's formats throughout.  The factor
 gamma h (float64 from the schedule) becomes the integer G = floor(gamma h 2^24
 + 1/2); every update is u += R(G (target - u) / 2^24) with R the chosen
-rounding of :func:`_fxp_kernels.shift_round` (so an update whose exact value
+rounding of ``formats.shift_round_code`` (so an update whose exact value
 is below half an LSB is zero under NEAREST: the stall).  A_c dx is the lookup's
-acc_i = sum_j A_ij dx_j shifted by s_i with round-half-up.  The divisions of
+acc_i = sum_j A_ij dx_j shifted by s_i with round-half-up (``linear_int``: the
+same value as shift_round_code(acc_i, s_i, NEAREST) for the s_i >= 0 that integer
+learning requires, then saturated to [0, tmax_i]).  The divisions of
 rule 0 and rule 1 are :func:`div_round` (floor quotient by sign-explicit
 integer ops, then the chosen rounding of the remainder).  Stochastic rounding
 draws its bits from ``splitmix64``: event e of step t under seed s uses
@@ -42,16 +58,17 @@ divisions: the same seed gives the same table whatever the thread count
 """
 from __future__ import annotations
 
+import inspect
 import math
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
-from fixedpoint_som.formats._kernels import FLOOR, NEAREST, STOCHASTIC, shift_round, splitmix64
-from fixedpoint_som.robot._kernels import fk_scalar
-from fixedpoint_som.lookup import linear_int, position_code
-from fixedpoint_som.lookup._search_kernels import (bucket_float, bucket_insert, bucket_int, bucket_remove, winner_float,
-                              winner_int)
+from fixedpoint_som.formats import FLOOR, STOCHASTIC, shift_round_code, splitmix64
+from fixedpoint_som.robot import fk_scalar
+from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, position_code, winner_exact
 
 RATE_BITS = 24
 RATE_ONE = 1 << RATE_BITS
@@ -152,292 +169,367 @@ def sensor_code(x, offset, scale, lo, hi):
     return np.int64(t)
 
 
-@njit(cache=True, inline="always")
-def command_codes(x0, x1, x2, c, w, th, A, shifts, tmax):
-    """Theta0 = Theta_c + A_c (x - w_c) with the core lookup's integer arithmetic (``linear_int``)."""
+# -- kernel views -------------------------------------------------------------------------------
+
+class KohonenView(NamedTuple):
+    """Kernel view of a plain Kohonen map (2.1, 2.2): the state and the parameters of its steps."""
+
+    w: np.ndarray            # (N, 3) prototypes, the array ``ix.coords`` (modified in place)
+    ix: object               # fixedpoint_som.lookup.BucketIndex over w (learning layout)
+    shape: np.ndarray        # (3,) int64 lattice n0, n1, n2
+    sched: np.ndarray        # (2 or 4, 5) schedules: gamma, sigma of (2.2) [, gamma', sigma' of (2.4)]
+    nb_in: np.ndarray        # neighbourhood of (2.2): [kind, cutoff]
+    etab: np.ndarray         # scratch: Gaussian factors
+    qbuf: np.ndarray         # (N,) int64 scratch: the window's neurons
+    gbuf: np.ndarray         # (N,) scratch: their rates (int64 G codes or float64 gamma h)
+    mode: np.int64           # rounding code (integer mode; float: unused)
+    seedkey: np.uint64       # splitmix64(seed) (integer mode; float: unused)
+
+
+class MotorView(NamedTuple):
+    """Kernel view of the motor-map learner: :class:`KohonenView`'s fields, then Theta, A and the robot."""
+
+    w: np.ndarray            # (N, 3) int64 codes or float64 m (= ix.coords)
+    ix: object
+    shape: np.ndarray
+    sched: np.ndarray        # (4, 5)
+    nb_in: np.ndarray
+    etab: np.ndarray
+    qbuf: np.ndarray
+    gbuf: np.ndarray
+    mode: np.int64
+    seedkey: np.uint64
+    th: np.ndarray           # (N, 3) int64 codes or float64 rad
+    A: np.ndarray            # (N, 3, 3) int64 codes or float64 rad/m
+    nb_out: np.ndarray       # neighbourhood of (2.4)
+    geom: np.ndarray         # robot geometry (fk_scalar)
+    rule: np.int64           # RULE_PAPER or RULE_TWOSTEP
+    guard_abs: object        # int64 position LSBs or float64 m
+    guard_rel: float
+    # integer mode only (float mode: placeholders)
+    offs: np.ndarray         # (3,) position offsets (m)
+    scale: float             # position LSB (m)
+    rw: np.int64
+    shifts: np.ndarray       # (3,) int64 gain shifts s_i
+    tmax: np.ndarray         # (3,) int64 joint code maxima
+    amin: np.int64           # gain code range
+    amax: np.int64
+    th_off: np.ndarray       # (3,) joint offsets (rad)
+    th_scale: np.ndarray     # (3,) joint LSBs (rad)
+
+
+# -- one name, two arithmetics --------------------------------------------------------------------
+
+def _integer(t) -> bool:
+    """True at compile time for integer codes: t is a view (its ``w``), an array or a scalar type."""
+    if isinstance(t, types.BaseNamedTuple):
+        t = t.types[t.fields.index("w")]
+    if isinstance(t, types.Array):
+        t = t.dtype
+    return isinstance(t, types.Integer)
+
+
+def by_arithmetic(int_impl, float_impl):
+    """Make the decorated stub f(v, ...) a jitted function: ``int_impl`` when v holds integer codes, else ``float_impl``.
+
+    Both bodies have the stub's signature; numba chooses at compile time from the
+    type of the first argument (a view, an array or a scalar), so a caller's text is
+    compiled once per arithmetic with no branch at run time.
+    """
+    def deco(stub):
+        def pick(v, *args):
+            return int_impl if _integer(v) else float_impl
+        pick.__signature__ = inspect.signature(stub)
+        overload(stub)(pick)
+        return stub
+    return deco
+
+
+def _rate_int(v, gam, h):
+    G = rate_code(gam, h)
+    return G, G == 0
+
+
+def _rate_float(v, gam, h):
+    return gam * h, False
+
+
+@by_arithmetic(_rate_int, _rate_float)
+def rate(v, gam, h):
+    """The factor gamma h of a window neuron and whether it is a no-op: (G = rate_code, G == 0) or (gamma h, False)."""
+
+
+def _toward_int(u, target, G, mode, key, e):
+    return u + shift_round_code(G * (target - u), RATE_BITS, mode, rbits(mode, key, e, np.uint64(RATE_ONE - 1)))
+
+
+def _toward_float(u, target, G, mode, key, e):
+    return u + G * (target - u)
+
+
+@by_arithmetic(_toward_int, _toward_float)
+def toward(u, target, G, mode, key, e):
+    """u + gamma h (target - u): integer u + R(G (target - u) / 2^24) with rounding ``mode`` (event e), or float."""
+
+
+def _sense_int(v, x):
+    hi = float((np.int64(1) << v.rw) - 1)
+    x0, _ = position_code(x[0], v.offs[0], v.scale, hi)
+    x1, _ = position_code(x[1], v.offs[1], v.scale, hi)
+    x2, _ = position_code(x[2], v.offs[2], v.scale, hi)
+    return x0, x1, x2
+
+
+def _sense_float(v, x):
+    return x[0], x[1], x[2]
+
+
+@by_arithmetic(_sense_int, _sense_float)
+def sense(v, x):
+    """Step 1: the query as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
+
+
+def _command_int(v, c, x0, x1, x2):
+    w, th, A = v.w, v.th, v.A
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
-    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
-    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
-    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
+    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, v.shifts[0], v.tmax[0])
+    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, v.shifts[1], v.tmax[1])
+    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, v.shifts[2], v.tmax[2])
     return t0, t1, t2
 
 
+def _command_float(v, c, x0, x1, x2):
+    return linear_float(c, x0, x1, x2, v.w, v.th, v.A)
+
+
+@by_arithmetic(_command_int, _command_float)
+def command(v, c, x0, x1, x2):
+    """Step 4: Theta0 = Theta_c + A_c (x - w_c) (4.1) -- ``linear_int`` (the core lookup) or ``linear_float``."""
+
+
+def _robot_int(v, p0, p1, p2):
+    fx, fy, fz = fk_scalar(v.geom, v.th_off[0] + v.th_scale[0] * p0, v.th_off[1] + v.th_scale[1] * p1,
+                           v.th_off[2] + v.th_scale[2] * p2)
+    slo = -(np.int64(1) << v.rw)
+    shi = (np.int64(2) << v.rw) - 1
+    return (sensor_code(fx, v.offs[0], v.scale, slo, shi), sensor_code(fy, v.offs[1], v.scale, slo, shi),
+            sensor_code(fz, v.offs[2], v.scale, slo, shi))
+
+
+def _robot_float(v, p0, p1, p2):
+    return fk_scalar(v.geom, p0, p1, p2)
+
+
+@by_arithmetic(_robot_int, _robot_float)
+def robot(v, p0, p1, p2):
+    """The robot moves to the joint command p: x_F = FK(p), read by the extended sensor (integer) or exact (float)."""
+
+
+def _joint_step_int(v, base, c, a, dx, acc):
+    t, _ = linear_int(base, v.A[c, a, 0], v.A[c, a, 1], v.A[c, a, 2], dx[0], dx[1], dx[2], v.shifts[a], v.tmax[a])
+    return t
+
+
+def _joint_step_float(v, base, c, a, dx, acc):
+    return base + acc[a]
+
+
+@by_arithmetic(_joint_step_int, _joint_step_float)
+def joint_step(v, base, c, a, dx, acc):
+    """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a."""
+
+
+def _realised_int(v, s, p, a, acc):
+    return (s - p) << v.shifts[a]
+
+
+def _realised_float(v, s, p, a, acc):
+    return acc[a]
+
+
+@by_arithmetic(_realised_int, _realised_float)
+def realised(v, s, p, a, acc):
+    """The fine move's joint step in acc units: (s_a - p_a) 2^s_a (after saturation) or acc_a (float)."""
+
+
+def _threshold_int(v, dmax):
+    return max(v.guard_abs, np.int64(math.ceil(v.guard_rel * dmax)))
+
+
+def _threshold_float(v, dmax):
+    return max(v.guard_abs, v.guard_rel * dmax)
+
+
+@by_arithmetic(_threshold_int, _threshold_float)
+def threshold(v, dmax):
+    """The paper rule's divisor guard max(guard_abs, guard_rel max_l |dx_l|) (integer: ceil to an LSB)."""
+
+
+def _quotient_int(v, num, den, key, e):
+    return div_round(num, den, v.mode, event_bits(key, e))
+
+
+def _quotient_float(v, num, den, key, e):
+    return num / den
+
+
+@by_arithmetic(_quotient_int, _quotient_float)
+def quotient(v, num, den, key, e):
+    """num / den for den > 0: :func:`div_round` with the chosen rounding (event e) or float division."""
+
+
+def _gain_int(v, a):
+    return sat(a, v.amin, v.amax)
+
+
+def _gain_float(v, a):
+    return a
+
+
+@by_arithmetic(_gain_int, _gain_float)
+def gain(v, a):
+    """An estimated gain entry brought into the gain format (integer: saturated to [amin, amax])."""
+
+
+# -- the steps ------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def window(v, c, gam, sig, nb):
+    """The neurons k of c's window with h_ck > 0 and a non-zero rate into v.qbuf, their rates into v.gbuf; their count."""
+    n0, n1, n2 = v.shape[0], v.shape[1], v.shape[2]
+    ci = c // (n1 * n2)
+    cj = (c // n2) % n1
+    ck = c % n2
+    K = half_width(int(nb[0]), nb[1], sig, max(n0, max(n1, n2)))
+    if int(nb[0]) == 0:
+        gauss_table(sig, K, v.etab)
+    lim2 = (nb[1] * sig) ** 2
+    n = 0
+    for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
+        for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
+            for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
+                h = h_value(int(nb[0]), lim2, v.etab, i - ci, j - cj, k - ck)
+                if h <= 0.0:
+                    continue
+                G, zero = rate(v, gam, h)
+                if zero:
+                    continue
+                v.qbuf[n] = (i * n1 + j) * n2 + k
+                v.gbuf[n] = G
+                n += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def kohonen_step(v, x0, x1, x2, c, t, key):
+    """(2.2) w_k += gamma(t) h_ck(t) (x - w_k) over c's input window, moving each k in its bucket.
+
+    Integer: w_k += R(G (x - w_k) / 2^24), events 32 k + 0..2 (module docstring); float: exact float64.
+    """
+    n = window(v, c, sched_value(v.sched[0], float(t)), sched_value(v.sched[1], float(t)), v.nb_in)
+    w = v.w
+    for m in range(n):
+        q = v.qbuf[m]
+        G = v.gbuf[m]
+        e = np.uint64(32 * q)
+        w[q, 0] = toward(w[q, 0], x0, G, v.mode, key, e)
+        w[q, 1] = toward(w[q, 1], x1, G, v.mode, key, e + np.uint64(1))
+        w[q, 2] = toward(w[q, 2], x2, G, v.mode, key, e + np.uint64(2))
+        bucket_move(v.ix, q)
+
+
+@njit(cache=True, inline="always")
+def output_step(v, c, t, key, tst, ast):
+    """(2.4) Theta_k += gamma' h'_ck (Theta*_c - Theta_k), A_k += gamma' h'_ck (A*_c - A_k) over c's output window.
+
+    Integer: events 32 k + 3..5 (Theta) and 32 k + 6..14 (A, row-major).
+    """
+    n = window(v, c, sched_value(v.sched[2], float(t)), sched_value(v.sched[3], float(t)), v.nb_out)
+    th, A = v.th, v.A
+    for m in range(n):
+        q = v.qbuf[m]
+        G = v.gbuf[m]
+        e = np.uint64(32 * q)
+        for a in range(3):
+            th[q, a] = toward(th[q, a], tst[a], G, v.mode, key, e + np.uint64(3 + a))
+        for a in range(3):
+            for b in range(3):
+                A[q, a, b] = toward(A[q, a, b], ast[a, b], G, v.mode, key, e + np.uint64(6 + 3 * a + b))
+
+
+@njit(cache=True, inline="always")
+def estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
+    """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast."""
+    A = v.A
+    ev = np.uint64(32 * v.w.shape[0])
+    dx[0] = x0 - f0
+    dx[1] = x1 - f1
+    dx[2] = x2 - f2
+    for a in range(3):
+        acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
+        tst[a] = joint_step(v, v.th[c, a], c, a, dx, acc)
+    if v.rule == RULE_PAPER:
+        thr = threshold(v, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
+        for a in range(3):
+            for b in range(3):
+                d = dx[b]
+                if d != 0 and abs(d) >= thr:
+                    num = acc[a] if d > 0 else -acc[a]
+                    ast[a, b] = gain(v, quotient(v, num, abs(d), key, ev + np.uint64(3 * a + b)))
+                else:
+                    ast[a, b] = A[c, a, b]
+        return
+    s0 = joint_step(v, p0, c, 0, dx, acc)
+    s1 = joint_step(v, p1, c, 1, dx, acc)
+    s2 = joint_step(v, p2, c, 2, dx, acc)
+    g0, g1, g2 = robot(v, s0, s1, s2)
+    v0 = g0 - f0
+    v1 = g1 - f1
+    v2 = g2 - f2
+    nv = v0 * v0 + v1 * v1 + v2 * v2
+    vmax = max(abs(v0), max(abs(v1), abs(v2)))
+    for a in range(3):
+        if nv > 0 and vmax >= v.guard_abs:
+            sa = s0 if a == 0 else (s1 if a == 1 else s2)
+            pa = p0 if a == 0 else (p1 if a == 1 else p2)
+            err = realised(v, sa, pa, a, acc) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
+            ast[a, 0] = gain(v, A[c, a, 0] + quotient(v, err * v0, nv, key, ev + np.uint64(3 * a)))
+            ast[a, 1] = gain(v, A[c, a, 1] + quotient(v, err * v1, nv, key, ev + np.uint64(3 * a + 1)))
+            ast[a, 2] = gain(v, A[c, a, 2] + quotient(v, err * v2, nv, key, ev + np.uint64(3 * a + 2)))
+        else:
+            ast[a, 0] = A[c, a, 0]
+            ast[a, 1] = A[c, a, 1]
+            ast[a, 2] = A[c, a, 2]
+
+
+# -- drivers (sequential: one step depends on the previous one) -----------------------------------
+
 @njit(cache=True)
-def learn_int(samples, t0, seedkey, w, th, A, head, nxt, prv, bof, shift, B0, B1, B2, shape, sched,
-              nb_in, nb_out, offs, scale, rw, shifts, tmax, amin, amax, th_off, th_scale, geom, rule,
-              mode, guard_abs, guard_rel, etab):
-    """Integer-mode learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring)."""
-    n0, n1, n2 = shape[0], shape[1], shape[2]
-    N = n0 * n1 * n2
-    hi = float((np.int64(1) << rw) - 1)
-    slo = -(np.int64(1) << rw)
-    shi = (np.int64(2) << rw) - 1
-    mask = np.uint64(RATE_ONE - 1)
-    cap = max(n0, max(n1, n2))
-    tst = np.empty(3, np.int64)
-    ast = np.empty((3, 3), np.int64)
-    dx = np.empty(3, np.int64)
-    acc = np.empty(3, np.int64)
+def motor_steps(samples, t0, v):
+    """Motor-map learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring), either arithmetic."""
+    tst = np.empty(3, v.th.dtype)
+    ast = np.empty((3, 3), v.A.dtype)
+    dx = np.empty(3, v.w.dtype)
+    acc = np.empty(3, v.A.dtype)
     for m in range(samples.shape[0]):
         t = t0 + m
-        key = splitmix64(seedkey + np.uint64(t))
-        x0, _ = position_code(samples[m, 0], offs[0], scale, hi)
-        x1, _ = position_code(samples[m, 1], offs[1], scale, hi)
-        x2, _ = position_code(samples[m, 2], offs[2], scale, hi)
-        c = winner_int(x0, x1, x2, w, head, nxt, shift, B0, B1, B2)
-        ci = c // (n1 * n2)
-        cj = (c // n2) % n1
-        ck = c % n2
-        # (2.2)
-        gam = sched_value(sched[0], float(t))
-        sig = sched_value(sched[1], float(t))
-        K = half_width(int(nb_in[0]), nb_in[1], sig, cap)
-        if int(nb_in[0]) == 0:
-            gauss_table(sig, K, etab)
-        lim2 = (nb_in[1] * sig) ** 2
-        for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
-            for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
-                for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                    h = h_value(int(nb_in[0]), lim2, etab, i - ci, j - cj, k - ck)
-                    if h <= 0.0:
-                        continue
-                    G = rate_code(gam, h)
-                    if G == 0:
-                        continue
-                    q = (i * n1 + j) * n2 + k
-                    e = np.uint64(32 * q)
-                    v0 = w[q, 0] + shift_round(G * (x0 - w[q, 0]), RATE_BITS, mode,
-                                               rbits(mode, key, e, mask))
-                    v1 = w[q, 1] + shift_round(G * (x1 - w[q, 1]), RATE_BITS, mode,
-                                               rbits(mode, key, e + np.uint64(1), mask))
-                    v2 = w[q, 2] + shift_round(G * (x2 - w[q, 2]), RATE_BITS, mode,
-                                               rbits(mode, key, e + np.uint64(2), mask))
-                    w[q, 0] = v0
-                    w[q, 1] = v1
-                    w[q, 2] = v2
-                    b = bucket_int(v0, v1, v2, shift, B0, B1, B2)
-                    if b != bof[q]:
-                        bucket_remove(q, head, nxt, prv, bof)
-                        bucket_insert(q, b, head, nxt, prv, bof)
-        # command (4.1) and the robot's move
-        p0, p1, p2 = command_codes(x0, x1, x2, c, w, th, A, shifts, tmax)
-        fx, fy, fz = fk_scalar(geom, th_off[0] + th_scale[0] * p0, th_off[1] + th_scale[1] * p1,
-                               th_off[2] + th_scale[2] * p2)
-        f0 = sensor_code(fx, offs[0], scale, slo, shi)
-        f1 = sensor_code(fy, offs[1], scale, slo, shi)
-        f2 = sensor_code(fz, offs[2], scale, slo, shi)
-        dx[0] = x0 - f0
-        dx[1] = x1 - f1
-        dx[2] = x2 - f2
-        for a in range(3):
-            acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-            tst[a] = sat(th[c, a] + shift_round(acc[a], shifts[a], NEAREST, 0), 0, tmax[a])
-        if rule == RULE_PAPER:
-            dmax = max(abs(dx[0]), max(abs(dx[1]), abs(dx[2])))
-            thr = max(guard_abs, np.int64(math.ceil(guard_rel * dmax)))
-            for a in range(3):
-                for b in range(3):
-                    d = dx[b]
-                    if d != 0 and abs(d) >= thr:
-                        num = acc[a] if d > 0 else -acc[a]
-                        ast[a, b] = sat(div_round(num, abs(d), mode, event_bits(key, np.uint64(32 * N + 3 * a + b))),
-                                        amin, amax)
-                    else:
-                        ast[a, b] = A[c, a, b]
-        else:
-            s0 = sat(p0 + shift_round(acc[0], shifts[0], NEAREST, 0), 0, tmax[0])
-            s1 = sat(p1 + shift_round(acc[1], shifts[1], NEAREST, 0), 0, tmax[1])
-            s2 = sat(p2 + shift_round(acc[2], shifts[2], NEAREST, 0), 0, tmax[2])
-            gx, gy, gz = fk_scalar(geom, th_off[0] + th_scale[0] * s0, th_off[1] + th_scale[1] * s1,
-                                   th_off[2] + th_scale[2] * s2)
-            v0 = sensor_code(gx, offs[0], scale, slo, shi) - f0
-            v1 = sensor_code(gy, offs[1], scale, slo, shi) - f1
-            v2 = sensor_code(gz, offs[2], scale, slo, shi) - f2
-            nv = v0 * v0 + v1 * v1 + v2 * v2
-            vmax = max(abs(v0), max(abs(v1), abs(v2)))
-            dth0 = s0 - p0
-            dth1 = s1 - p1
-            dth2 = s2 - p2
-            for a in range(3):
-                if nv > 0 and vmax >= guard_abs:
-                    dta = dth0 if a == 0 else (dth1 if a == 1 else dth2)
-                    err = (dta << shifts[a]) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
-                    ast[a, 0] = sat(A[c, a, 0] + div_round(err * v0, nv, mode,
-                                                           event_bits(key, np.uint64(32 * N + 3 * a))), amin, amax)
-                    ast[a, 1] = sat(A[c, a, 1] + div_round(err * v1, nv, mode,
-                                                           event_bits(key, np.uint64(32 * N + 3 * a + 1))), amin, amax)
-                    ast[a, 2] = sat(A[c, a, 2] + div_round(err * v2, nv, mode,
-                                                           event_bits(key, np.uint64(32 * N + 3 * a + 2))), amin, amax)
-                else:
-                    ast[a, 0] = A[c, a, 0]
-                    ast[a, 1] = A[c, a, 1]
-                    ast[a, 2] = A[c, a, 2]
-        # (2.4)
-        gam = sched_value(sched[2], float(t))
-        sig = sched_value(sched[3], float(t))
-        K = half_width(int(nb_out[0]), nb_out[1], sig, cap)
-        if int(nb_out[0]) == 0:
-            gauss_table(sig, K, etab)
-        lim2 = (nb_out[1] * sig) ** 2
-        for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
-            for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
-                for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                    h = h_value(int(nb_out[0]), lim2, etab, i - ci, j - cj, k - ck)
-                    if h <= 0.0:
-                        continue
-                    G = rate_code(gam, h)
-                    if G == 0:
-                        continue
-                    q = (i * n1 + j) * n2 + k
-                    e = np.uint64(32 * q)
-                    for a in range(3):
-                        th[q, a] += shift_round(G * (tst[a] - th[q, a]), RATE_BITS, mode,
-                                                rbits(mode, key, e + np.uint64(3 + a), mask))
-                    for a in range(3):
-                        for b in range(3):
-                            A[q, a, b] += shift_round(G * (ast[a, b] - A[q, a, b]), RATE_BITS, mode,
-                                                      rbits(mode, key, e + np.uint64(6 + 3 * a + b), mask))
+        key = splitmix64(v.seedkey + np.uint64(t))
+        x0, x1, x2 = sense(v, samples[m])
+        c = winner_exact(x0, x1, x2, v.ix)
+        kohonen_step(v, x0, x1, x2, c, t, key)
+        p0, p1, p2 = command(v, c, x0, x1, x2)
+        f0, f1, f2 = robot(v, p0, p1, p2)
+        estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast)
+        output_step(v, c, t, key, tst, ast)
 
 
 @njit(cache=True)
-def learn_float(samples, t0, w, th, A, head, nxt, prv, bof, o, S, B0, B1, B2, shape, sched, nb_in, nb_out,
-                geom, rule, guard_abs, guard_rel, etab):
-    """Float64 reference of :func:`learn_int`: the same algorithm without rounding (metres, radians)."""
-    n0, n1, n2 = shape[0], shape[1], shape[2]
-    invS = 1.0 / S
-    cap = max(n0, max(n1, n2))
-    tst = np.empty(3)
-    ast = np.empty((3, 3))
-    dx = np.empty(3)
-    acc = np.empty(3)
+def kohonen_steps(samples, t0, v):
+    """Plain Kohonen learning (2.1), (2.2) of v.w over the samples (M, 3) as steps t0 .. (unused input axes are 0)."""
     for m in range(samples.shape[0]):
-        t = float(t0 + m)
-        x0 = samples[m, 0]
-        x1 = samples[m, 1]
-        x2 = samples[m, 2]
-        c = winner_float(x0, x1, x2, w, head, nxt, o, S, B0, B1, B2)
-        ci = c // (n1 * n2)
-        cj = (c // n2) % n1
-        ck = c % n2
-        gam = sched_value(sched[0], t)
-        sig = sched_value(sched[1], t)
-        K = half_width(int(nb_in[0]), nb_in[1], sig, cap)
-        if int(nb_in[0]) == 0:
-            gauss_table(sig, K, etab)
-        lim2 = (nb_in[1] * sig) ** 2
-        for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
-            for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
-                for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                    h = h_value(int(nb_in[0]), lim2, etab, i - ci, j - cj, k - ck)
-                    if h <= 0.0:
-                        continue
-                    g = gam * h
-                    q = (i * n1 + j) * n2 + k
-                    w[q, 0] += g * (x0 - w[q, 0])
-                    w[q, 1] += g * (x1 - w[q, 1])
-                    w[q, 2] += g * (x2 - w[q, 2])
-                    b = bucket_float(w[q, 0], w[q, 1], w[q, 2], o, invS, B0, B1, B2)
-                    if b != bof[q]:
-                        bucket_remove(q, head, nxt, prv, bof)
-                        bucket_insert(q, b, head, nxt, prv, bof)
-        d0 = x0 - w[c, 0]
-        d1 = x1 - w[c, 1]
-        d2 = x2 - w[c, 2]
-        p0 = th[c, 0] + A[c, 0, 0] * d0 + A[c, 0, 1] * d1 + A[c, 0, 2] * d2
-        p1 = th[c, 1] + A[c, 1, 0] * d0 + A[c, 1, 1] * d1 + A[c, 1, 2] * d2
-        p2 = th[c, 2] + A[c, 2, 0] * d0 + A[c, 2, 1] * d1 + A[c, 2, 2] * d2
-        fx, fy, fz = fk_scalar(geom, p0, p1, p2)
-        dx[0] = x0 - fx
-        dx[1] = x1 - fy
-        dx[2] = x2 - fz
-        for a in range(3):
-            acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-            tst[a] = th[c, a] + acc[a]
-        if rule == RULE_PAPER:
-            dmax = max(abs(dx[0]), max(abs(dx[1]), abs(dx[2])))
-            thr = max(guard_abs, guard_rel * dmax)
-            for a in range(3):
-                for b in range(3):
-                    if dx[b] != 0.0 and abs(dx[b]) >= thr:
-                        ast[a, b] = acc[a] / dx[b]
-                    else:
-                        ast[a, b] = A[c, a, b]
-        else:
-            s0 = p0 + acc[0]
-            s1 = p1 + acc[1]
-            s2 = p2 + acc[2]
-            gx, gy, gz = fk_scalar(geom, s0, s1, s2)
-            v0 = gx - fx
-            v1 = gy - fy
-            v2 = gz - fz
-            nv = v0 * v0 + v1 * v1 + v2 * v2
-            vmax = max(abs(v0), max(abs(v1), abs(v2)))
-            for a in range(3):
-                if nv > 0.0 and vmax >= guard_abs:
-                    err = acc[a] - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
-                    ast[a, 0] = A[c, a, 0] + err * v0 / nv
-                    ast[a, 1] = A[c, a, 1] + err * v1 / nv
-                    ast[a, 2] = A[c, a, 2] + err * v2 / nv
-                else:
-                    ast[a, 0] = A[c, a, 0]
-                    ast[a, 1] = A[c, a, 1]
-                    ast[a, 2] = A[c, a, 2]
-        gam = sched_value(sched[2], t)
-        sig = sched_value(sched[3], t)
-        K = half_width(int(nb_out[0]), nb_out[1], sig, cap)
-        if int(nb_out[0]) == 0:
-            gauss_table(sig, K, etab)
-        lim2 = (nb_out[1] * sig) ** 2
-        for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
-            for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
-                for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                    h = h_value(int(nb_out[0]), lim2, etab, i - ci, j - cj, k - ck)
-                    if h <= 0.0:
-                        continue
-                    g = gam * h
-                    q = (i * n1 + j) * n2 + k
-                    for a in range(3):
-                        th[q, a] += g * (tst[a] - th[q, a])
-                    for a in range(3):
-                        for b in range(3):
-                            A[q, a, b] += g * (ast[a, b] - A[q, a, b])
-
-
-@njit(cache=True)
-def kohonen_float(samples, t0, w, head, nxt, prv, bof, o, S, B0, B1, B2, shape, sched, nb_in, etab):
-    """Plain Kohonen learning (2.1), (2.2) of prototypes w (N, 3) (unused input axes are 0)."""
-    n0, n1, n2 = shape[0], shape[1], shape[2]
-    invS = 1.0 / S
-    cap = max(n0, max(n1, n2))
-    for m in range(samples.shape[0]):
-        t = float(t0 + m)
-        x0 = samples[m, 0]
-        x1 = samples[m, 1]
-        x2 = samples[m, 2]
-        c = winner_float(x0, x1, x2, w, head, nxt, o, S, B0, B1, B2)
-        ci = c // (n1 * n2)
-        cj = (c // n2) % n1
-        ck = c % n2
-        gam = sched_value(sched[0], t)
-        sig = sched_value(sched[1], t)
-        K = half_width(int(nb_in[0]), nb_in[1], sig, cap)
-        if int(nb_in[0]) == 0:
-            gauss_table(sig, K, etab)
-        lim2 = (nb_in[1] * sig) ** 2
-        for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
-            for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
-                for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                    h = h_value(int(nb_in[0]), lim2, etab, i - ci, j - cj, k - ck)
-                    if h <= 0.0:
-                        continue
-                    g = gam * h
-                    q = (i * n1 + j) * n2 + k
-                    w[q, 0] += g * (x0 - w[q, 0])
-                    w[q, 1] += g * (x1 - w[q, 1])
-                    w[q, 2] += g * (x2 - w[q, 2])
-                    b = bucket_float(w[q, 0], w[q, 1], w[q, 2], o, invS, B0, B1, B2)
-                    if b != bof[q]:
-                        bucket_remove(q, head, nxt, prv, bof)
-                        bucket_insert(q, b, head, nxt, prv, bof)
+        t = t0 + m
+        x0, x1, x2 = sense(v, samples[m])
+        c = winner_exact(x0, x1, x2, v.ix)
+        kohonen_step(v, x0, x1, x2, c, t, splitmix64(v.seedkey + np.uint64(t)))

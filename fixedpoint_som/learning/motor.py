@@ -8,7 +8,7 @@ and updates Theta and A over the output neighbourhood (2.4) towards the
 estimates Theta*_c, A*_c.  The exact step, both estimate rules (``paper`` =
 (4.2) as written with its divisor guard, ``two-step`` = Ritter, Martinetz and
 Schulten's coarse + fine move with the Widrow-Hoff update of A) and the
-integer arithmetic are documented once, in :mod:`fixedpoint_som._learning_kernels`.
+integer arithmetic are documented once, in :mod:`fixedpoint_som.learning._kernels`.
 
 Initial state (no analytic solution is used)
 --------------------------------------------
@@ -37,11 +37,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fixedpoint_som.learning import _kernels as LK
-from fixedpoint_som.lookup import _search_kernels as WK
 from fixedpoint_som.learning.densities import Density, Uniform
-from fixedpoint_som.formats import Rounding
+from fixedpoint_som.formats import Rounding, splitmix64
 from fixedpoint_som.learning.lattice import Neighbourhood, Schedule
-from fixedpoint_som.lookup import float_index, int_index
+from fixedpoint_som.lookup import eval_float_exact, float_index, int_index
 from fixedpoint_som.table import FixedTable, FloatTable, TableFormat, lattice_centres, parse_shape, quantise_table
 from fixedpoint_som.robot import Workspace
 
@@ -204,12 +203,12 @@ def _decode(fmt: TableFormat, wq, thq, Aq):
 
 def float_errors(ws: Workspace, w, theta, A, ts) -> tuple[np.ndarray, np.ndarray]:
     """Per-point Cartesian (m) and joint (rad) errors of an unquantised off-grid table (4.1)."""
+    w = np.ascontiguousarray(w, dtype=np.float64)
     idx = float_index(w, ws.origin, [ws.edge] * 3)
     cart = np.empty(len(ts.points))
     joint = np.empty(len(ts.points))
-    WK.eval_float_exact(ts.points, ts.theta, ws.robot.geom, np.ascontiguousarray(w), idx.head, idx.nxt,
-                        idx.origin, idx.S, *(np.int64(b) for b in idx.B), np.ascontiguousarray(theta),
-                        np.ascontiguousarray(A), cart, joint)
+    eval_float_exact(ts.points, ts.theta, ws.robot.geom, w, idx, np.ascontiguousarray(theta),
+                     np.ascontiguousarray(A), cart, joint)
     return cart, joint
 
 
@@ -226,29 +225,39 @@ class Learner:
         self.rng = np.random.default_rng([int(cfg.seed), 2])
         self.t = 0
         w, th, A = initial_state(ws, cfg, self.fmt)
-        self.sched = _sched_array(cfg)
-        self.nb_w = cfg.nb_w.params()
-        self.nb_o = cfg.nb_o.params()
-        self.shape = np.array(cfg.shape, dtype=np.int64)
-        K = max(cfg.shape) + 2
-        self.etab = np.empty(K + 1)
+        sched = _sched_array(cfg)
+        shape = np.array(cfg.shape, dtype=np.int64)
+        N = math.prod(cfg.shape)
+        etab = np.empty(max(cfg.shape) + 3)
+        qbuf = np.empty(N, dtype=np.int64)
+        f = self.fmt
         if cfg.mode == "int":
-            _int_bounds_ok(self.fmt)
-            self.w, self.th, self.A = _codes(self.fmt, w, th, A)
-            self.idx = int_index(self.w, self.fmt.r_w)
-            f = self.fmt
-            self.offs = np.array([p.offset for p in f.positions])
-            self.shifts = np.array(f.gain_shift, dtype=np.int64)
-            self.tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
-            self.th_off = np.array([j.offset for j in f.joints])
-            self.th_scale = np.array([j.scale for j in f.joints])
+            _int_bounds_ok(f)
+            self.w, self.th, self.A = _codes(f, w, th, A)
+            self.idx = int_index(self.w, f.r_w)
             self.guard = np.int64(max(1, round(cfg.guard_abs / f.positions[0].scale)))
-            self.mode_code = int(Rounding.parse(cfg.rounding))
-            from fixedpoint_som.formats._kernels import splitmix64
-            self.seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed)))))
+            seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed)))))
+            self.view = LK.MotorView(
+                self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N, dtype=np.int64),
+                np.int64(int(Rounding.parse(cfg.rounding))), seedkey, self.th, self.A, cfg.nb_o.params(),
+                ws.robot.geom, np.int64(RULES[cfg.rule]), self.guard, float(cfg.guard_rel),
+                np.array([p.offset for p in f.positions]), float(f.positions[0].scale), np.int64(f.r_w),
+                np.array(f.gain_shift, dtype=np.int64), np.array([j.code_max for j in f.joints], dtype=np.int64),
+                np.int64(-(1 << (f.r_A - 1))), np.int64((1 << (f.r_A - 1)) - 1),
+                np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]))
         else:
             self.w, self.th, self.A = w, th, A
             self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
+            z3 = np.zeros(3)
+            zi = np.zeros(3, dtype=np.int64)
+            self.view = LK.MotorView(
+                self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
+                np.uint64(0), self.th, self.A, cfg.nb_o.params(), ws.robot.geom, np.int64(RULES[cfg.rule]),
+                float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
+                np.int64(0), z3, z3)
+        assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
+        # kept for the tests and the references
+        self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
 
     def run(self, k: int) -> None:
         """The next k steps with inputs drawn from the density."""
@@ -260,22 +269,8 @@ class Learner:
     def run_samples(self, x) -> None:
         """The next len(x) steps on the given inputs x (M, 3) m (inside the cube)."""
         x = np.ascontiguousarray(x, dtype=np.float64)
-        k = len(x)
-        cfg, ws, idx = self.cfg, self.ws, self.idx
-        rule = RULES[cfg.rule]
-        if cfg.mode == "int":
-            f = self.fmt
-            LK.learn_int(x, np.int64(self.t), self.seedkey, self.w, self.th, self.A, idx.head, idx.nxt,
-                         idx.prv, idx.bof, np.int64(idx.shift), *(np.int64(b) for b in idx.B), self.shape,
-                         self.sched, self.nb_w, self.nb_o, self.offs, f.positions[0].scale, np.int64(f.r_w),
-                         self.shifts, self.tmax, np.int64(-(1 << (f.r_A - 1))), np.int64((1 << (f.r_A - 1)) - 1),
-                         self.th_off, self.th_scale, ws.robot.geom, rule, self.mode_code, self.guard,
-                         float(cfg.guard_rel), self.etab)
-        else:
-            LK.learn_float(x, np.int64(self.t), self.w, self.th, self.A, idx.head, idx.nxt, idx.prv, idx.bof,
-                           idx.origin, idx.S, *(np.int64(b) for b in idx.B), self.shape, self.sched, self.nb_w,
-                           self.nb_o, ws.robot.geom, rule, float(cfg.guard_abs), float(cfg.guard_rel), self.etab)
-        self.t += k
+        LK.motor_steps(x, np.int64(self.t), self.view)
+        self.t += len(x)
 
     def float_state(self):
         if self.cfg.mode == "int":

@@ -8,8 +8,7 @@ import numpy as np
 
 from . import _kernels as LK
 from .lattice import Lattice, Neighbourhood, Schedule
-from fixedpoint_som.lookup import float_index
-from fixedpoint_som.lookup._search_kernels import two_nearest_float
+from fixedpoint_som.lookup import float_index, two_nearest_float
 from fixedpoint_som.robot import Workspace
 
 
@@ -34,16 +33,17 @@ def kohonen(samples_fn, lattice: Lattice, steps: int, gamma: Schedule, nb: Neigh
     ext[:D] = np.asarray(box_extent, dtype=np.float64)[:D]
     idx = float_index(w, o, ext)
     sched = np.ascontiguousarray(np.stack([gamma.params(), nb.width.params()]))
-    etab = np.empty(max(lattice.shape) + 3)
+    v = LK.KohonenView(idx.coords, idx, np.array(lattice.shape, dtype=np.int64), sched, nb.params(),
+                       np.empty(max(lattice.shape) + 3), np.empty(lattice.N, dtype=np.int64), np.empty(lattice.N),
+                       np.int64(0), np.uint64(0))
     t = 0
     while t < steps:
         k = min(chunk, steps - t)
         x = np.zeros((k, 3))
         x[:, :D] = samples_fn(k)
-        LK.kohonen_float(x, np.int64(t), w, idx.head, idx.nxt, idx.prv, idx.bof, idx.origin, idx.S,
-                         *(np.int64(b) for b in idx.B), np.array(lattice.shape, dtype=np.int64), sched,
-                         nb.params(), etab)
+        LK.kohonen_steps(x, np.int64(t), v)
         t += k
+    w = idx.coords
     return w[:, :D].copy()
 
 

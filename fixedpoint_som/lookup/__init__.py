@@ -1,5 +1,8 @@
 """Answering a query: the winner search (2.1) and the linear output (4.1), integer and float."""
 from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, axis_buckets, encode_positions, lookup_codes, decode_joints, lookup)  # noqa: F401
-from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, CsrIndex, csr_index, winners_codes_static)  # noqa: F401
+from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, csr_index, winners_codes_static)  # noqa: F401
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
 from ._kernels import linear_float, linear_int, position_code  # noqa: F401,E402
+# jitted exact winner search (2.1) and its bucket maintenance, over a BucketIndex view (see ._search_kernels)
+from ._search_kernels import (winner_exact, winners_exact, bucket_of, bucket_move, bucket_link,  # noqa: F401,E402
+                              eval_fixed_exact, eval_float_exact, two_nearest_float)

@@ -45,8 +45,7 @@ def _lookup_raw_exact(table: FixedTable, q: np.ndarray, out: np.ndarray, status:
     from fixedpoint_som.lookup.search import csr_index
     idx = csr_index(table.w, table.fmt.r_w)
     _, _, _, _, shifts, tmax = _kernel_args(table, False)
-    WK.lookup_raw_exact(q, table.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
-                        table.records, shifts, tmax, np.int64(table.fmt.r_w), out, status)
+    WK.lookup_raw_exact(q, table.w, idx, table.records, shifts, tmax, np.int64(table.fmt.r_w), out, status)
 
 
 def _kernel_args(table: FixedTable, grid: bool):

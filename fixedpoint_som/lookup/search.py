@@ -1,30 +1,66 @@
 """Exact accelerated winner search (2.1) for off-grid prototypes: the bucket index.
 
-The algorithm and its exactness argument are in :mod:`fixedpoint_som._winner_kernels`:
-a uniform grid of buckets over the position codes, searched ring by ring until
-the distance bound to every unvisited bucket exceeds the best distance found,
-so the winner equals brute force's (ties to the lowest index).
+The algorithm and its exactness argument are in :mod:`fixedpoint_som.lookup._search_kernels`:
+a uniform grid of buckets over the positions (integer codes or float metres),
+searched ring by ring until the distance bound to every unvisited bucket
+exceeds the best distance found, so the winner equals brute force's (ties to
+the lowest index).  :class:`BucketIndex` is the kernel view that every kernel
+of that module takes; the builders here make its two layouts.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from fixedpoint_som.lookup import _search_kernels as WK
-@dataclass
-class BucketIndex:
-    """Linked-list bucket grid over prototypes (int codes or float metres)."""
 
-    head: np.ndarray
-    nxt: np.ndarray
-    prv: np.ndarray
-    bof: np.ndarray
-    B: tuple                 # buckets per axis
-    shift: int = 0           # integer mode: bucket edge 2**shift codes
-    origin: np.ndarray | None = None   # float mode: lower corner (m)
-    S: float = 0.0           # float mode: bucket edge (m)
+
+class BucketIndex(NamedTuple):
+    """Kernel view of a bucket grid over prototypes (numba specialises it by the type of ``coords``).
+
+    Integer codes: ``coords`` int64, origin 0, S = 2**shift, step 1, shrink 1, slack 0.
+    Float metres: ``coords`` float64, origin the box corner, S the bucket edge, step 0,
+    shrink 1 - 1e-12, slack 2**-40 (max|origin| + max B S).  Lists link *positions* p of
+    ``coords``; ``order[p]`` is the prototype's original index (module docstring of the kernels).
+    """
+
+    coords: np.ndarray       # (N, 3) int64 codes or float64 m
+    order: np.ndarray        # (N,) int64 original index of position p
+    head: np.ndarray         # (B0 B1 B2,) int64 first position of each bucket, -1 if empty
+    nxt: np.ndarray          # (N,) int64 next position in the bucket, -1 at the end
+    prv: np.ndarray          # (N,) int64 previous position, -1 at the head
+    bof: np.ndarray          # (N,) int64 bucket of position p
+    origin: np.ndarray       # (3,) lower corner, the type of coords
+    S: object                # bucket edge, the type of coords (codes: 2**shift)
+    invS: float              # 1 / S
+    step: object             # code step: 1 (int) or 0.0 (float)
+    shrink: object           # factor on distance bounds: 1 (int) or 1 - 1e-12 (float)
+    slack: object            # absolute slack on distance bounds: 0 (int) or float
+    B0: np.int64             # buckets per axis
+    B1: np.int64
+    B2: np.int64
+
+    @property
+    def B(self) -> tuple:
+        return (int(self.B0), int(self.B1), int(self.B2))
+
+
+def _link(coords, order, origin, S, B) -> BucketIndex:
+    """A view over ``coords`` (int64 codes or float64 m) with freshly linked lists."""
+    N = int(coords.shape[0])
+    integer = coords.dtype == np.int64
+    if integer:
+        extra = (np.int64(S), 1.0 / float(S), np.int64(1), np.int64(1), np.int64(0))
+    else:
+        slack = 2.0 ** -40 * (float(np.max(np.abs(origin))) + max(B) * float(S))
+        extra = (float(S), 1.0 / float(S), 0.0, 1.0 - 1e-12, slack)
+    ix = BucketIndex(coords, order, np.empty(B[0] * B[1] * B[2], dtype=np.int64), np.empty(N, dtype=np.int64),
+                     np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), origin, *extra,
+                     np.int64(B[0]), np.int64(B[1]), np.int64(B[2]))
+    WK.bucket_link(ix)
+    return ix
 
 
 def buckets_per_axis(N: int, extents) -> tuple:
@@ -36,89 +72,62 @@ def buckets_per_axis(N: int, extents) -> tuple:
 
 
 def int_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
-    """Bucket index for integer prototypes ``w`` (N, 3) of r_w-bit codes.
+    """Learning-layout bucket index of integer prototypes ``w`` (N, 3) of r_w-bit codes.
 
     Bucket edge 2**shift codes with shift chosen so that a uniform spread puts
-    about ``per_bucket`` prototypes in a bucket.
+    about ``per_bucket`` prototypes in a bucket.  ``coords`` is ``w`` itself
+    when ``w`` is C-contiguous int64 (else an int64 copy); ``order`` = arange(N).
     """
-    w = np.ascontiguousarray(w)
+    w = np.ascontiguousarray(w, dtype=np.int64)
     N = int(w.shape[0])
     target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
     shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
     Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
-    head = np.empty(Bn ** 3, dtype=np.int64)
-    nxt = np.empty(N, dtype=np.int64)
-    prv = np.empty(N, dtype=np.int64)
-    bof = np.empty(N, dtype=np.int64)
-    WK.build_int(w, np.int64(shift), np.int64(Bn), np.int64(Bn), np.int64(Bn), head, nxt, prv, bof)
-    return BucketIndex(head, nxt, prv, bof, (Bn, Bn, Bn), shift=shift)
+    return _link(w, np.arange(N, dtype=np.int64), np.zeros(3, dtype=np.int64), 1 << shift, (Bn, Bn, Bn))
 
 
 def float_index(w: np.ndarray, origin, extent) -> BucketIndex:
-    """Bucket index for float prototypes ``w`` (N, 3) in the box origin + [0, extent] (m)."""
+    """Learning-layout bucket index of float prototypes ``w`` (N, 3) in the box origin + [0, extent] (m).
+
+    ``coords`` is ``w`` itself when ``w`` is C-contiguous float64 (else a copy).
+    """
+    w = np.ascontiguousarray(w, dtype=np.float64)
     N = int(w.shape[0])
     extent = np.asarray(extent, dtype=np.float64)
     B = buckets_per_axis(N, extent)
     S = float(max(extent[a] / B[a] for a in range(3) if extent[a] > 0))
     B = tuple(max(1, int(math.ceil(extent[a] / S - 1e-9))) if extent[a] > 0 else 1 for a in range(3))
-    head = np.empty(B[0] * B[1] * B[2], dtype=np.int64)
-    nxt = np.empty(N, dtype=np.int64)
-    prv = np.empty(N, dtype=np.int64)
-    bof = np.empty(N, dtype=np.int64)
     o = np.ascontiguousarray(np.asarray(origin, dtype=np.float64))
-    WK.build_float(np.ascontiguousarray(w, dtype=np.float64), o, 1.0 / S, np.int64(B[0]), np.int64(B[1]),
-                   np.int64(B[2]), head, nxt, prv, bof)
-    return BucketIndex(head, nxt, prv, bof, B, origin=o, S=S)
+    return _link(w, np.arange(N, dtype=np.int64), o, S, B)
+
+
+def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
+    """Lookup-layout (static) bucket index of integer prototypes ``w`` (N, 3) of r_w-bit codes.
+
+    The buckets of :func:`int_index`, with ``coords`` an int64 copy of ``w``
+    sorted by bucket (stable), so each bucket's members are one contiguous run.
+    """
+    dyn = int_index(np.array(w, dtype=np.int64), r_w, per_bucket)
+    order = np.argsort(dyn.bof, kind="stable").astype(np.int64)
+    return _link(np.ascontiguousarray(dyn.coords[order]), order, dyn.origin, dyn.S, dyn.B)
 
 
 def winners_codes(w: np.ndarray, r_w: int, xq: np.ndarray, index: BucketIndex | None = None) -> np.ndarray:
     """Exact winners (M,) of integer queries ``xq`` (M, 3) among prototypes ``w`` (ties: lowest index)."""
-    w = np.ascontiguousarray(w)
-    idx = index or int_index(w, r_w)
+    idx = index if index is not None else int_index(w, r_w)
     out = np.empty(len(xq), dtype=np.int64)
-    WK.winners_int(np.ascontiguousarray(xq, dtype=np.int64), w, idx.head, idx.nxt, np.int64(idx.shift),
-                   *(np.int64(b) for b in idx.B), out)
+    WK.winners_exact(np.ascontiguousarray(xq, dtype=np.int64), idx, out)
     return out
 
 
 def winners_float(w: np.ndarray, x: np.ndarray, origin, extent, index: BucketIndex | None = None) -> np.ndarray:
     """Exact winners (M,) of float queries ``x`` (M, 3) among float prototypes ``w``."""
-    idx = index or float_index(w, origin, extent)
+    idx = index if index is not None else float_index(w, origin, extent)
     out = np.empty(len(x), dtype=np.int64)
-    WK.winners_float(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(w, dtype=np.float64),
-                     idx.head, idx.nxt, idx.origin, idx.S, *(np.int64(b) for b in idx.B), out)
+    WK.winners_exact(np.ascontiguousarray(x, dtype=np.float64), idx, out)
     return out
-
-
-@dataclass
-class CsrIndex:
-    """Static bucket layout for lookups (see ``_winner_kernels.build_csr``)."""
-
-    ws: np.ndarray
-    order: np.ndarray
-    start: np.ndarray
-    B: tuple
-    shift: int
-
-
-def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> CsrIndex:
-    """Static CSR bucket index of integer prototypes ``w`` (N, 3) for lookups."""
-    w = np.ascontiguousarray(w)
-    N = int(w.shape[0])
-    target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
-    shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
-    Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
-    start = np.empty(Bn ** 3 + 1, dtype=np.int64)
-    order = np.empty(N, dtype=np.int64)
-    ws = np.empty((N, 3), dtype=np.int64)
-    WK.build_csr(w, np.int64(shift), np.int64(Bn), np.int64(Bn), np.int64(Bn), start, order, ws)
-    return CsrIndex(ws, order, start, (Bn, Bn, Bn), shift)
 
 
 def winners_codes_static(w: np.ndarray, r_w: int, xq: np.ndarray) -> np.ndarray:
-    """:func:`winners_codes` through the static CSR layout (the lookup's path)."""
-    idx = csr_index(w, r_w)
-    out = np.empty(len(xq), dtype=np.int64)
-    WK.winners_csr(np.ascontiguousarray(xq, dtype=np.int64), idx.ws, idx.order, idx.start, np.int64(idx.shift),
-                   *(np.int64(b) for b in idx.B), out)
-    return out
+    """:func:`winners_codes` through the static layout of :func:`csr_index` (the lookup's path)."""
+    return winners_codes(w, r_w, xq, csr_index(w, r_w))

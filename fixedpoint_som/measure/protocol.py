@@ -92,8 +92,7 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
         idx = csr_index(table.w, f.r_w)
         _, _, _, _, shifts, tmax = _kernel_args(table, False)
         WK.eval_fixed_exact(ts.points, ts.theta, ws.robot.geom, np.array([p.offset for p in f.positions]),
-                            f.positions[0].scale, np.int64(f.r_w), table.w, idx.ws, idx.order, idx.start,
-                            np.int64(idx.shift), *(np.int64(b) for b in idx.B), table.records, shifts,
+                            f.positions[0].scale, np.int64(f.r_w), table.w, idx, table.records, shifts,
                             tmax, np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                             cart, joint)
         return cart, joint
