@@ -110,3 +110,76 @@ def test_lookup_exact_equals_brute_on_off_grid_table():
     assert np.array_equal(L.lookup_codes(tb, xq, "exact")[0], L.lookup_codes(tb, xq, "grid")[0])
     with pytest.raises(ValueError, match="exact"):
         L.lookup_codes(off, xq, "fast")
+
+
+# -- one search text: both arithmetics, both layouts, moves (the kernels of lookup._search_kernels) ------------
+
+from fixedpoint_som.lookup import bucket_link, bucket_move, float_index, int_index, csr_index, winners_exact  # noqa: E402
+
+
+def brute_float(w, x):
+    return ((x[:, None] - w[None]) ** 2).sum(-1).argmin(1)
+
+
+def static_float(w, origin, extent):
+    """The lookup (contiguous runs) layout of a float index, built as csr_index builds the integer one."""
+    dyn = float_index(np.array(w, dtype=np.float64), origin, extent)
+    order = np.argsort(dyn.bof, kind="stable").astype(np.int64)
+    ix = dyn._replace(coords=np.ascontiguousarray(dyn.coords[order]), order=order)
+    bucket_link(ix)
+    return ix
+
+
+def _run(ix, x):
+    out = np.empty(len(x), dtype=np.int64)
+    winners_exact(np.ascontiguousarray(x, dtype=ix.coords.dtype), ix, out)
+    return out
+
+
+def test_static_layout_is_contiguous_runs():
+    rng = np.random.default_rng(11)
+    w = rng.integers(0, 1 << 10, (500, 3))
+    ix = csr_index(w, 10)
+    assert np.array_equal(ix.coords, w[ix.order]) and np.all(np.diff(ix.bof) >= 0)
+    for b in np.flatnonzero(ix.head >= 0):
+        p = ix.head[b]
+        run = np.flatnonzero(ix.bof == b)
+        assert p == run[0] and np.all(ix.nxt[run[:-1]] == run[1:]) and ix.nxt[run[-1]] == -1
+        assert np.all(np.diff(ix.order[run]) > 0)      # stable: by index inside a bucket
+
+
+def test_float_both_layouts_ties_and_outside_points():
+    rng = np.random.default_rng(12)
+    o, ext = np.array([-0.5, 0.2, 1.0]), np.array([0.4, 0.4, 0.4])
+    g = np.stack(np.meshgrid(*[np.arange(6) / 6.0] * 3, indexing="ij"), -1).reshape(-1, 3) * 0.4 + o
+    for w in (o + ext * rng.random((700, 3)),                       # random
+              np.concatenate([g[::-1], g]),                        # duplicates, exact ties
+              o + ext * (1.6 * rng.random((300, 3)) - 0.3)):       # prototypes outside the box
+        x = np.concatenate([o + ext * rng.random((1500, 3)), o + ext * (3 * rng.random((300, 3)) - 1),
+                            np.stack(np.meshgrid(*[np.arange(13) / 12.0] * 3, indexing="ij"), -1).reshape(-1, 3)
+                            * 0.4 + o])
+        ref = brute_float(w, x)
+        assert np.array_equal(_run(float_index(w, o, ext), x), ref)
+        assert np.array_equal(_run(static_float(w, o, ext), x), ref)
+
+
+def test_moves_keep_the_learning_layout_exact():
+    """bucket_move after arbitrary prototype moves (as the learners do): winners still equal brute force."""
+    rng = np.random.default_rng(13)
+    wi = rng.integers(0, 1 << 9, (300, 3))
+    ii = int_index(wi, 9)
+    wf = rng.random((300, 3))
+    fi = float_index(wf, [0, 0, 0], [1, 1, 1])
+    for _ in range(5):
+        for p in rng.choice(300, 120, replace=False):
+            ii.coords[p] = rng.integers(0, 1 << 9, 3)
+            bucket_move(ii, p)
+            fi.coords[p] = rng.random(3) if p % 3 else fi.coords[(p + 1) % 300]   # some exact duplicates
+            bucket_move(fi, p)
+        xq = rng.integers(0, 1 << 9, (800, 3))
+        assert np.array_equal(_run(ii, xq), brute_int(ii.coords, xq))
+        x = rng.random((800, 3))
+        assert np.array_equal(_run(fi, x), brute_float(fi.coords, x))
+    # a rebuild gives lists in index order again, same winners
+    bucket_link(ii)
+    assert np.array_equal(_run(ii, xq), brute_int(ii.coords, xq))
