@@ -239,7 +239,9 @@ def by_arithmetic(int_impl, float_impl):
     def deco(stub):
         def pick(v, *args):
             return int_impl if _integer(v) else float_impl
-        pick.__signature__ = inspect.signature(stub)
+        pick.__signature__ = inspect.signature(stub)     # numba checks the typer against the bodies
+        # not inline="always": numba 0.6x mis-inlined these bodies inside the inline steps
+        # (out-of-bounds indices depending on the compilation order); LLVM inlines them anyway
         overload(stub)(pick)
         return stub
     return deco

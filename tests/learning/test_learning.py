@@ -81,7 +81,7 @@ def test_float_kernel_matches_reference(rule):
 
 
 def test_splitmix_reference_agrees_with_core():
-    from fixedpoint_som.formats._kernels import splitmix64
+    from fixedpoint_som.formats import splitmix64
     for v in (0, 1, 12345, 2 ** 63 + 7):
         assert int(splitmix64(np.uint64(v))) == NV.splitmix64(v)
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from fixedpoint_som.robot._kernels import fk_scalar
+from fixedpoint_som.robot import fk_scalar
 from fixedpoint_som.learning._kernels import gauss_table, sched_value
 
 M64 = (1 << 64) - 1
@@ -95,7 +95,7 @@ def window(shape, c, nbkind, cutoff, sig):
 
 def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale, rw, shifts, tmax, amin, amax,
               th_off, th_scale, geom, rule, mode, guard_abs, guard_rel, t0=0):
-    """Reference of ``_learning_kernels.learn_int`` on Python lists (modified in place)."""
+    """Reference of ``learning._kernels.motor_steps`` on an integer view, on Python lists (modified in place)."""
     N = len(w)
     hi = (1 << rw) - 1
     slo, shi = -(1 << rw), (2 << rw) - 1
@@ -167,7 +167,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
 
 
 def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guard_abs, guard_rel, t0=0):
-    """Reference of ``_learning_kernels.learn_float`` with numpy float64 (modified in place)."""
+    """Reference of ``learning._kernels.motor_steps`` on a float view, with numpy float64 (modified in place)."""
     for m, x in enumerate(samples):
         t = float(t0 + m)
         d2 = ((w - x) ** 2).sum(1)
