@@ -241,23 +241,23 @@ def by_arithmetic(int_impl, float_impl):
             return int_impl if _integer(v) else float_impl
         pick.__signature__ = inspect.signature(stub)     # numba checks the typer against the bodies
         # not inline="always": numba 0.6x mis-inlined these bodies inside the inline steps
-        # (out-of-bounds indices depending on the compilation order); LLVM inlines them anyway
+        # (out-of-bounds indices depending on the compilation order)
         overload(stub)(pick)
         return stub
     return deco
 
 
-def _rate_int(v, gam, h):
+def _rate_int(rates, gam, h):
     G = rate_code(gam, h)
     return G, G == 0
 
 
-def _rate_float(v, gam, h):
+def _rate_float(rates, gam, h):
     return gam * h, False
 
 
 @by_arithmetic(_rate_int, _rate_float)
-def rate(v, gam, h):
+def rate(rates, gam, h):
     """The factor gamma h of a window neuron and whether it is a no-op: (G = rate_code, G == 0) or (gamma h, False)."""
 
 
@@ -329,69 +329,69 @@ def robot(v, p0, p1, p2):
     """The robot moves to the joint command p: x_F = FK(p), read by the extended sensor (integer) or exact (float)."""
 
 
-def _joint_step_int(v, base, c, a, dx, acc):
-    t, _ = linear_int(base, v.A[c, a, 0], v.A[c, a, 1], v.A[c, a, 2], dx[0], dx[1], dx[2], v.shifts[a], v.tmax[a])
+def _joint_step_int(A, base, c, a, dx, acc, shifts, tmax):
+    t, _ = linear_int(base, A[c, a, 0], A[c, a, 1], A[c, a, 2], dx[0], dx[1], dx[2], shifts[a], tmax[a])
     return t
 
 
-def _joint_step_float(v, base, c, a, dx, acc):
+def _joint_step_float(A, base, c, a, dx, acc, shifts, tmax):
     return base + acc[a]
 
 
 @by_arithmetic(_joint_step_int, _joint_step_float)
-def joint_step(v, base, c, a, dx, acc):
+def joint_step(A, base, c, a, dx, acc, shifts, tmax):
     """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a."""
 
 
-def _realised_int(v, s, p, a, acc):
-    return (s - p) << v.shifts[a]
+def _realised_int(s, p, a, acc, shifts):
+    return (s - p) << shifts[a]
 
 
-def _realised_float(v, s, p, a, acc):
+def _realised_float(s, p, a, acc, shifts):
     return acc[a]
 
 
 @by_arithmetic(_realised_int, _realised_float)
-def realised(v, s, p, a, acc):
+def realised(s, p, a, acc, shifts):
     """The fine move's joint step in acc units: (s_a - p_a) 2^s_a (after saturation) or acc_a (float)."""
 
 
-def _threshold_int(v, dmax):
-    return max(v.guard_abs, np.int64(math.ceil(v.guard_rel * dmax)))
+def _threshold_int(guard_abs, guard_rel, dmax):
+    return max(guard_abs, np.int64(math.ceil(guard_rel * dmax)))
 
 
-def _threshold_float(v, dmax):
-    return max(v.guard_abs, v.guard_rel * dmax)
+def _threshold_float(guard_abs, guard_rel, dmax):
+    return max(guard_abs, guard_rel * dmax)
 
 
 @by_arithmetic(_threshold_int, _threshold_float)
-def threshold(v, dmax):
+def threshold(guard_abs, guard_rel, dmax):
     """The paper rule's divisor guard max(guard_abs, guard_rel max_l |dx_l|) (integer: ceil to an LSB)."""
 
 
-def _quotient_int(v, num, den, key, e):
-    return div_round(num, den, v.mode, event_bits(key, e))
+def _quotient_int(num, den, mode, key, e):
+    return div_round(num, den, mode, event_bits(key, e))
 
 
-def _quotient_float(v, num, den, key, e):
+def _quotient_float(num, den, mode, key, e):
     return num / den
 
 
 @by_arithmetic(_quotient_int, _quotient_float)
-def quotient(v, num, den, key, e):
+def quotient(num, den, mode, key, e):
     """num / den for den > 0: :func:`div_round` with the chosen rounding (event e) or float division."""
 
 
-def _gain_int(v, a):
-    return sat(a, v.amin, v.amax)
+def _gain_int(a, amin, amax):
+    return sat(a, amin, amax)
 
 
-def _gain_float(v, a):
+def _gain_float(a, amin, amax):
     return a
 
 
 @by_arithmetic(_gain_int, _gain_float)
-def gain(v, a):
+def gain(a, amin, amax):
     """An estimated gain entry brought into the gain format (integer: saturated to [amin, amax])."""
 
 
@@ -401,25 +401,26 @@ def gain(v, a):
 def window(v, c, gam, sig, nb):
     """The neurons k of c's window with h_ck > 0 and a non-zero rate into v.qbuf, their rates into v.gbuf; their count."""
     n0, n1, n2 = v.shape[0], v.shape[1], v.shape[2]
+    etab, qbuf, gbuf = v.etab, v.qbuf, v.gbuf       # bound once (see lookup._search_kernels)
     ci = c // (n1 * n2)
     cj = (c // n2) % n1
     ck = c % n2
     K = half_width(int(nb[0]), nb[1], sig, max(n0, max(n1, n2)))
     if int(nb[0]) == 0:
-        gauss_table(sig, K, v.etab)
+        gauss_table(sig, K, etab)
     lim2 = (nb[1] * sig) ** 2
     n = 0
     for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
         for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
             for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                h = h_value(int(nb[0]), lim2, v.etab, i - ci, j - cj, k - ck)
+                h = h_value(int(nb[0]), lim2, etab, i - ci, j - cj, k - ck)
                 if h <= 0.0:
                     continue
-                G, zero = rate(v, gam, h)
+                G, zero = rate(gbuf, gam, h)
                 if zero:
                     continue
-                v.qbuf[n] = (i * n1 + j) * n2 + k
-                v.gbuf[n] = G
+                qbuf[n] = (i * n1 + j) * n2 + k
+                gbuf[n] = G
                 n += 1
     return n
 
@@ -431,15 +432,15 @@ def kohonen_step(v, x0, x1, x2, c, t, key):
     Integer: w_k += R(G (x - w_k) / 2^24), events 32 k + 0..2 (module docstring); float: exact float64.
     """
     n = window(v, c, sched_value(v.sched[0], float(t)), sched_value(v.sched[1], float(t)), v.nb_in)
-    w = v.w
+    w, qbuf, gbuf, mode = v.w, v.qbuf, v.gbuf, v.mode
     for m in range(n):
-        q = v.qbuf[m]
-        G = v.gbuf[m]
+        q = qbuf[m]
+        G = gbuf[m]
         e = np.uint64(32 * q)
-        w[q, 0] = toward(w[q, 0], x0, G, v.mode, key, e)
-        w[q, 1] = toward(w[q, 1], x1, G, v.mode, key, e + np.uint64(1))
-        w[q, 2] = toward(w[q, 2], x2, G, v.mode, key, e + np.uint64(2))
-        bucket_move(v.ix, q)
+        w[q, 0] = toward(w[q, 0], x0, G, mode, key, e)
+        w[q, 1] = toward(w[q, 1], x1, G, mode, key, e + np.uint64(1))
+        w[q, 2] = toward(w[q, 2], x2, G, mode, key, e + np.uint64(2))
+    bucket_move(v.ix, qbuf, n)
 
 
 @njit(cache=True, inline="always")
@@ -449,57 +450,58 @@ def output_step(v, c, t, key, tst, ast):
     Integer: events 32 k + 3..5 (Theta) and 32 k + 6..14 (A, row-major).
     """
     n = window(v, c, sched_value(v.sched[2], float(t)), sched_value(v.sched[3], float(t)), v.nb_out)
-    th, A = v.th, v.A
+    th, A, qbuf, gbuf, mode = v.th, v.A, v.qbuf, v.gbuf, v.mode
     for m in range(n):
-        q = v.qbuf[m]
-        G = v.gbuf[m]
+        q = qbuf[m]
+        G = gbuf[m]
         e = np.uint64(32 * q)
         for a in range(3):
-            th[q, a] = toward(th[q, a], tst[a], G, v.mode, key, e + np.uint64(3 + a))
+            th[q, a] = toward(th[q, a], tst[a], G, mode, key, e + np.uint64(3 + a))
         for a in range(3):
             for b in range(3):
-                A[q, a, b] = toward(A[q, a, b], ast[a, b], G, v.mode, key, e + np.uint64(6 + 3 * a + b))
+                A[q, a, b] = toward(A[q, a, b], ast[a, b], G, mode, key, e + np.uint64(6 + 3 * a + b))
 
 
 @njit(cache=True, inline="always")
 def estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
     """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast."""
-    A = v.A
+    A, th, shifts, tmax, mode, amin, amax = v.A, v.th, v.shifts, v.tmax, v.mode, v.amin, v.amax
     ev = np.uint64(32 * v.w.shape[0])
     dx[0] = x0 - f0
     dx[1] = x1 - f1
     dx[2] = x2 - f2
     for a in range(3):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-        tst[a] = joint_step(v, v.th[c, a], c, a, dx, acc)
+        tst[a] = joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
     if v.rule == RULE_PAPER:
-        thr = threshold(v, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
+        thr = threshold(v.guard_abs, v.guard_rel, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
         for a in range(3):
             for b in range(3):
                 d = dx[b]
                 if d != 0 and abs(d) >= thr:
                     num = acc[a] if d > 0 else -acc[a]
-                    ast[a, b] = gain(v, quotient(v, num, abs(d), key, ev + np.uint64(3 * a + b)))
+                    ast[a, b] = gain(quotient(num, abs(d), mode, key, ev + np.uint64(3 * a + b)), amin, amax)
                 else:
                     ast[a, b] = A[c, a, b]
         return
-    s0 = joint_step(v, p0, c, 0, dx, acc)
-    s1 = joint_step(v, p1, c, 1, dx, acc)
-    s2 = joint_step(v, p2, c, 2, dx, acc)
+    s0 = joint_step(A, p0, c, 0, dx, acc, shifts, tmax)
+    s1 = joint_step(A, p1, c, 1, dx, acc, shifts, tmax)
+    s2 = joint_step(A, p2, c, 2, dx, acc, shifts, tmax)
     g0, g1, g2 = robot(v, s0, s1, s2)
     v0 = g0 - f0
     v1 = g1 - f1
     v2 = g2 - f2
     nv = v0 * v0 + v1 * v1 + v2 * v2
     vmax = max(abs(v0), max(abs(v1), abs(v2)))
+    guard_abs = v.guard_abs
     for a in range(3):
-        if nv > 0 and vmax >= v.guard_abs:
+        if nv > 0 and vmax >= guard_abs:
             sa = s0 if a == 0 else (s1 if a == 1 else s2)
             pa = p0 if a == 0 else (p1 if a == 1 else p2)
-            err = realised(v, sa, pa, a, acc) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
-            ast[a, 0] = gain(v, A[c, a, 0] + quotient(v, err * v0, nv, key, ev + np.uint64(3 * a)))
-            ast[a, 1] = gain(v, A[c, a, 1] + quotient(v, err * v1, nv, key, ev + np.uint64(3 * a + 1)))
-            ast[a, 2] = gain(v, A[c, a, 2] + quotient(v, err * v2, nv, key, ev + np.uint64(3 * a + 2)))
+            err = realised(sa, pa, a, acc, shifts) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
+            ast[a, 0] = gain(A[c, a, 0] + quotient(err * v0, nv, mode, key, ev + np.uint64(3 * a)), amin, amax)
+            ast[a, 1] = gain(A[c, a, 1] + quotient(err * v1, nv, mode, key, ev + np.uint64(3 * a + 1)), amin, amax)
+            ast[a, 2] = gain(A[c, a, 2] + quotient(err * v2, nv, mode, key, ev + np.uint64(3 * a + 2)), amin, amax)
         else:
             ast[a, 0] = A[c, a, 0]
             ast[a, 1] = A[c, a, 1]
@@ -515,11 +517,12 @@ def motor_steps(samples, t0, v):
     ast = np.empty((3, 3), v.A.dtype)
     dx = np.empty(3, v.w.dtype)
     acc = np.empty(3, v.A.dtype)
+    ix = v.ix
     for m in range(samples.shape[0]):
         t = t0 + m
         key = splitmix64(v.seedkey + np.uint64(t))
         x0, x1, x2 = sense(v, samples[m])
-        c = winner_exact(x0, x1, x2, v.ix)
+        c = winner_exact(x0, x1, x2, ix)
         kohonen_step(v, x0, x1, x2, c, t, key)
         p0, p1, p2 = command(v, c, x0, x1, x2)
         f0, f1, f2 = robot(v, p0, p1, p2)

@@ -27,7 +27,9 @@ a point p belongs to bucket b_a = clamp(floor((p_a - o_a) invS), 0, B_a - 1)
 codes and powers of two are exact in float64).  Bucket b's members form a
 doubly linked list of *positions* p (``head[b]`` the first or -1, ``nxt``,
 ``prv``, ``bof[p]`` = bucket of p); ``order[p]`` is the original index of the
-prototype at position p.  Two layouts, one type:
+prototype at position p.  (The kernels bind the view's arrays to locals once
+per call: numba counts a reference at every extraction of an array from a
+tuple, which in an inner loop costs more than the search itself.)  Two layouts, one type:
 
 * learning (:func:`fixedpoint_som.lookup.int_index` / ``float_index``):
   ``coords`` *is* the live prototype array and ``order`` = arange(N), so a
@@ -87,92 +89,105 @@ def _axis_bucket(v, o, invS, B):
 
 
 @njit(cache=True, inline="always")
+def _flat_bucket(v0, v1, v2, o, invS, B0, B1, B2):
+    return ((_axis_bucket(v0, o[0], invS, B0) * B1 + _axis_bucket(v1, o[1], invS, B1)) * B2
+            + _axis_bucket(v2, o[2], invS, B2))
+
+
+@njit(cache=True)
 def bucket_of(ix, v0, v1, v2):
     """Flat bucket (b0 B1 + b1) B2 + b2 of the point v (codes or metres, as ``ix.coords``)."""
-    o = ix.origin
-    return ((_axis_bucket(v0, o[0], ix.invS, ix.B0) * ix.B1 + _axis_bucket(v1, o[1], ix.invS, ix.B1)) * ix.B2
-            + _axis_bucket(v2, o[2], ix.invS, ix.B2))
+    return _flat_bucket(v0, v1, v2, ix.origin, ix.invS, ix.B0, ix.B1, ix.B2)
 
 
 @njit(cache=True, inline="always")
-def _insert(ix, p, b):
+def _insert(head, nxt, prv, bof, p, b):
     """Put position p at the head of bucket b's list."""
-    h = ix.head[b]
-    ix.nxt[p] = h
-    ix.prv[p] = -1
+    h = head[b]
+    nxt[p] = h
+    prv[p] = -1
     if h >= 0:
-        ix.prv[h] = p
-    ix.head[b] = p
-    ix.bof[p] = b
+        prv[h] = p
+    head[b] = p
+    bof[p] = b
 
 
 @njit(cache=True, inline="always")
-def _remove(ix, p):
+def _remove(head, nxt, prv, bof, p):
     """Unlink position p from its bucket's list."""
-    q = ix.prv[p]
-    n = ix.nxt[p]
+    q = prv[p]
+    n = nxt[p]
     if q >= 0:
-        ix.nxt[q] = n
+        nxt[q] = n
     else:
-        ix.head[ix.bof[p]] = n
+        head[bof[p]] = n
     if n >= 0:
-        ix.prv[n] = q
+        prv[n] = q
 
 
 @njit(cache=True)
 def bucket_link(ix):
     """(Re)build every list from ``ix.coords``: each bucket's positions in increasing order."""
-    ix.head[:] = -1
-    c = ix.coords
+    c, head, nxt, prv, bof, o = ix.coords, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
+    head[:] = -1
     for p in range(c.shape[0] - 1, -1, -1):
-        _insert(ix, p, bucket_of(ix, c[p, 0], c[p, 1], c[p, 2]))
+        _insert(head, nxt, prv, bof, p, _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.invS, ix.B0, ix.B1, ix.B2))
 
 
-@njit(cache=True, inline="always")
-def bucket_move(ix, p):
-    """After ``ix.coords[p]`` changed: move position p to its new bucket (O(1); learning layout)."""
-    c = ix.coords
-    b = bucket_of(ix, c[p, 0], c[p, 1], c[p, 2])
-    if b != ix.bof[p]:
-        _remove(ix, p)
-        _insert(ix, p, b)
+@njit(cache=True)
+def bucket_move(ix, ps, n):
+    """After ``ix.coords[p]`` changed for the positions p in ps[:n]: move each to its new bucket (O(1) each).
+
+    For the learning layout (the lookup layout's runs would no longer be contiguous).
+    """
+    c, head, nxt, prv, bof, o = ix.coords, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
+    for i in range(n):
+        p = ps[i]
+        b = _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
+        if b != bof[p]:
+            _remove(head, nxt, prv, bof, p)
+            _insert(head, nxt, prv, bof, p, b)
+
+
+_U = np.uint64  # the member loop indexes with uint64 (p >= 0 there): numba then omits its negative-index
+# wraparound (as lookup._kernels.lookup_grid does)
 
 
 # -- the search -------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def _bound(g, ix):
+def _bound(g, slack, shrink):
     """Lower bound max(g - slack, 0) shrink of a distance whose computed value is g (module docstring)."""
-    g = g - ix.slack
+    g = g - slack
     if g < 0:
         g = g - g
-    return g * ix.shrink
+    return g * shrink
 
 
 @njit(cache=True, inline="always")
-def _box_gap2(x, b, o, ix, B):
+def _box_gap2(x, b, o, B, S, step, slack, shrink):
     """Squared lower bound on the distance along one axis from x to the members of bucket b."""
-    lo = o + b * ix.S
+    lo = o + b * S
     if b > 0 and x < lo:
-        g = _bound(lo - x, ix)
+        g = _bound(lo - x, slack, shrink)
         return g * g
-    hi = lo + ix.S - ix.step
+    hi = lo + S - step
     if b < B - 1 and x > hi:
-        g = _bound(x - hi, ix)
+        g = _bound(x - hi, slack, shrink)
         return g * g
     return x - x
 
 
 @njit(cache=True, inline="always")
-def _axis_gap(x, q, r, o, ix, B, gap, have):
+def _axis_gap(x, q, r, o, B, S, step, gap, have):
     """Fold the ring-r distance bounds of one axis (lower side + step, upper side) into (gap, have)."""
     if q - r > 0:
-        g = x - (o + (q - r) * ix.S) + ix.step
+        g = x - (o + (q - r) * S) + step
         if not have or g < gap:
             gap = g
             have = True
     if q + r < B - 1:
-        g = o + (q + r + 1) * ix.S - x
+        g = o + (q + r + 1) * S - x
         if not have or g < gap:
             gap = g
             have = True
@@ -187,11 +202,16 @@ def winner_exact(x0, x1, x2, ix):
     the original index ``ix.order[p]`` (module docstring: the ring search and its exact bound).
     """
     o = ix.origin
-    c = ix.coords
+    c = ix.coords            # arrays bound once: each ix.<array> in a loop would count a reference
+    head = ix.head
+    nxt = ix.nxt
+    order = ix.order
     B0, B1, B2 = ix.B0, ix.B1, ix.B2
-    q0 = _axis_bucket(x0, o[0], ix.invS, B0)
-    q1 = _axis_bucket(x1, o[1], ix.invS, B1)
-    q2 = _axis_bucket(x2, o[2], ix.invS, B2)
+    S, step, slack, shrink = ix.S, ix.step, ix.slack, ix.shrink
+    o0, o1, o2 = o[0], o[1], o[2]
+    q0 = _axis_bucket(x0, o0, ix.invS, B0)
+    q1 = _axis_bucket(x1, o1, ix.invS, B1)
+    q2 = _axis_bucket(x2, o2, ix.invS, B2)
     best = -1
     bd = x0 - x0
     bd = bd * bd
@@ -199,32 +219,33 @@ def winner_exact(x0, x1, x2, ix):
     while True:
         for b0 in range(max(q0 - r, 0), min(q0 + r, B0 - 1) + 1):
             e0 = abs(b0 - q0) == r
-            g0 = _box_gap2(x0, b0, o[0], ix, B0)
+            g0 = _box_gap2(x0, b0, o0, B0, S, step, slack, shrink)
             for b1 in range(max(q1 - r, 0), min(q1 + r, B1 - 1) + 1):
                 e1 = e0 or abs(b1 - q1) == r
-                g01 = g0 + _box_gap2(x1, b1, o[1], ix, B1)
+                g01 = g0 + _box_gap2(x1, b1, o1, B1, S, step, slack, shrink)
                 base = (b0 * B1 + b1) * B2
                 for b2 in range(max(q2 - r, 0), min(q2 + r, B2 - 1) + 1):
                     if not (e1 or abs(b2 - q2) == r):
                         continue
-                    if best >= 0 and g01 + _box_gap2(x2, b2, o[2], ix, B2) > bd:
+                    if best >= 0 and g01 + _box_gap2(x2, b2, o2, B2, S, step, slack, shrink) > bd:
                         continue        # every member is strictly farther than the best so far
-                    p = ix.head[base + b2]
+                    p = head[_U(base + b2)]
                     while p >= 0:
-                        d0 = x0 - c[p, 0]
-                        d1 = x1 - c[p, 1]
-                        d2 = x2 - c[p, 2]
+                        u = _U(p)
+                        d0 = x0 - c[u, _U(0)]
+                        d1 = x1 - c[u, _U(1)]
+                        d2 = x2 - c[u, _U(2)]
                         d = d0 * d0 + d1 * d1 + d2 * d2
-                        if best < 0 or d < bd or (d == bd and ix.order[p] < best):
+                        if best < 0 or d < bd or (d == bd and order[u] < best):
                             bd = d
-                            best = ix.order[p]
-                        p = ix.nxt[p]
-        gap, have = _axis_gap(x0, q0, r, o[0], ix, B0, x0 - x0, False)
-        gap, have = _axis_gap(x1, q1, r, o[1], ix, B1, gap, have)
-        gap, have = _axis_gap(x2, q2, r, o[2], ix, B2, gap, have)
+                            best = order[u]
+                        p = nxt[u]
+        gap, have = _axis_gap(x0, q0, r, o0, B0, S, step, x0 - x0, False)
+        gap, have = _axis_gap(x1, q1, r, o1, B1, S, step, gap, have)
+        gap, have = _axis_gap(x2, q2, r, o2, B2, S, step, gap, have)
         if not have:
             return best          # every bucket visited
-        g = _bound(gap, ix)
+        g = _bound(gap, slack, shrink)
         if best >= 0 and g * g > bd:
             return best
         r += 1

@@ -173,9 +173,9 @@ def test_moves_keep_the_learning_layout_exact():
     for _ in range(5):
         for p in rng.choice(300, 120, replace=False):
             ii.coords[p] = rng.integers(0, 1 << 9, 3)
-            bucket_move(ii, p)
+            bucket_move(ii, np.array([p]), 1)
             fi.coords[p] = rng.random(3) if p % 3 else fi.coords[(p + 1) % 300]   # some exact duplicates
-            bucket_move(fi, p)
+            bucket_move(fi, np.array([p]), 1)
         xq = rng.integers(0, 1 << 9, (800, 3))
         assert np.array_equal(_run(ii, xq), brute_int(ii.coords, xq))
         x = rng.random((800, 3))
