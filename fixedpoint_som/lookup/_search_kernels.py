@@ -135,6 +135,20 @@ def bucket_link(ix):
 
 
 @njit(cache=True)
+def bucket_order(ix, order):
+    """order = the positions of ``ix`` sorted by bucket, stably (a counting sort): the lookup layout's order."""
+    start = np.zeros(ix.head.shape[0] + 1, np.int64)
+    bof = ix.bof
+    for p in range(bof.shape[0]):
+        start[bof[p] + 1] += 1
+    for b in range(ix.head.shape[0]):
+        start[b + 1] += start[b]
+    for p in range(bof.shape[0]):
+        order[start[bof[p]]] = p
+        start[bof[p]] += 1
+
+
+@njit(cache=True)
 def bucket_move(ix, ps, n):
     """After ``ix.coords[p]`` changed for the positions p in ps[:n]: move each to its new bucket (O(1) each).
 

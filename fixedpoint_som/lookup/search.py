@@ -108,7 +108,8 @@ def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     sorted by bucket (stable), so each bucket's members are one contiguous run.
     """
     dyn = int_index(np.array(w, dtype=np.int64), r_w, per_bucket)
-    order = np.argsort(dyn.bof, kind="stable").astype(np.int64)
+    order = np.empty(len(dyn.bof), dtype=np.int64)
+    WK.bucket_order(dyn, order)
     return _link(np.ascontiguousarray(dyn.coords[order]), order, dyn.origin, dyn.S, dyn.B)
 
 
