@@ -274,59 +274,63 @@ def toward(u, target, G, mode, key, e):
     """u + gamma h (target - u): integer u + R(G (target - u) / 2^24) with rounding ``mode`` (event e), or float."""
 
 
-def _sense_int(v, x):
-    hi = float((np.int64(1) << v.rw) - 1)
-    x0, _ = position_code(x[0], v.offs[0], v.scale, hi)
-    x1, _ = position_code(x[1], v.offs[1], v.scale, hi)
-    x2, _ = position_code(x[2], v.offs[2], v.scale, hi)
+def _sense_int(w, x0, x1, x2, rob):
+    offs, scale = rob[3], rob[4]
+    hi = float((np.int64(1) << rob[5]) - 1)
+    c0, _ = position_code(x0, offs[0], scale, hi)
+    c1, _ = position_code(x1, offs[1], scale, hi)
+    c2, _ = position_code(x2, offs[2], scale, hi)
+    return c0, c1, c2
+
+
+def _sense_float(w, x0, x1, x2, rob):
     return x0, x1, x2
 
 
-def _sense_float(v, x):
-    return x[0], x[1], x[2]
-
-
 @by_arithmetic(_sense_int, _sense_float)
-def sense(v, x):
-    """Step 1: the query as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
+def sense(w, x0, x1, x2, rob):
+    """Step 1: the query x (m) as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
 
 
-def _command_int(v, c, x0, x1, x2):
-    w, th, A = v.w, v.th, v.A
+def _command_int(w, th, A, shifts, tmax, c, x0, x1, x2):
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
-    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, v.shifts[0], v.tmax[0])
-    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, v.shifts[1], v.tmax[1])
-    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, v.shifts[2], v.tmax[2])
+    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
+    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
+    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
     return t0, t1, t2
 
 
-def _command_float(v, c, x0, x1, x2):
-    return linear_float(c, x0, x1, x2, v.w, v.th, v.A)
+def _command_float(w, th, A, shifts, tmax, c, x0, x1, x2):
+    return linear_float(c, x0, x1, x2, w, th, A)
 
 
 @by_arithmetic(_command_int, _command_float)
-def command(v, c, x0, x1, x2):
+def command(w, th, A, shifts, tmax, c, x0, x1, x2):
     """Step 4: Theta0 = Theta_c + A_c (x - w_c) (4.1) -- ``linear_int`` (the core lookup) or ``linear_float``."""
 
 
-def _robot_int(v, p0, p1, p2):
-    fx, fy, fz = fk_scalar(v.geom, v.th_off[0] + v.th_scale[0] * p0, v.th_off[1] + v.th_scale[1] * p1,
-                           v.th_off[2] + v.th_scale[2] * p2)
-    slo = -(np.int64(1) << v.rw)
-    shi = (np.int64(2) << v.rw) - 1
-    return (sensor_code(fx, v.offs[0], v.scale, slo, shi), sensor_code(fy, v.offs[1], v.scale, slo, shi),
-            sensor_code(fz, v.offs[2], v.scale, slo, shi))
+def _robot_int(p0, p1, p2, rob):
+    geom, th_off, th_scale, offs, scale, rw = rob
+    fx, fy, fz = fk_scalar(geom, th_off[0] + th_scale[0] * p0, th_off[1] + th_scale[1] * p1,
+                           th_off[2] + th_scale[2] * p2)
+    slo = -(np.int64(1) << rw)
+    shi = (np.int64(2) << rw) - 1
+    return (sensor_code(fx, offs[0], scale, slo, shi), sensor_code(fy, offs[1], scale, slo, shi),
+            sensor_code(fz, offs[2], scale, slo, shi))
 
 
-def _robot_float(v, p0, p1, p2):
-    return fk_scalar(v.geom, p0, p1, p2)
+def _robot_float(p0, p1, p2, rob):
+    return fk_scalar(rob[0], p0, p1, p2)
 
 
 @by_arithmetic(_robot_int, _robot_float)
-def robot(v, p0, p1, p2):
-    """The robot moves to the joint command p: x_F = FK(p), read by the extended sensor (integer) or exact (float)."""
+def robot(p0, p1, p2, rob):
+    """The robot moves to the joint command p (codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
+
+    rob = (geom, th_off, th_scale, offs, scale, rw): the robot, the joint and position formats (float: placeholders).
+    """
 
 
 def _joint_step_int(A, base, c, a, dx, acc, shifts, tmax):
@@ -396,24 +400,28 @@ def gain(a, amin, amax):
 
 
 # -- the steps ------------------------------------------------------------------------------------
+# The steps take arrays and scalars (and the small tuple rob), bound once per chunk by the drivers,
+# and are inlined into the drivers' loops, which are compiled without numba's reference counting
+# (``_nrt=False``; they allocate nothing): with it, numba counts a reference for every array at
+# every inline site (an atomic increment and decrement each, ~60 a step), which costs more than a
+# late-phase step itself.
 
 @njit(cache=True, inline="always")
-def window(v, c, gam, sig, nb):
-    """The neurons k of c's window with h_ck > 0 and a non-zero rate into v.qbuf, their rates into v.gbuf; their count."""
-    n0, n1, n2 = v.shape[0], v.shape[1], v.shape[2]
-    etab, qbuf, gbuf = v.etab, v.qbuf, v.gbuf       # bound once (see lookup._search_kernels)
+def window(shape, etab, qbuf, gbuf, c, gam, sig, nbkind, cutoff):
+    """The neurons k of c's window with h_ck > 0 and a non-zero rate into qbuf, their rates into gbuf; their count."""
+    n0, n1, n2 = shape[0], shape[1], shape[2]
     ci = c // (n1 * n2)
     cj = (c // n2) % n1
     ck = c % n2
-    K = half_width(int(nb[0]), nb[1], sig, max(n0, max(n1, n2)))
-    if int(nb[0]) == 0:
+    K = half_width(nbkind, cutoff, sig, max(n0, max(n1, n2)))
+    if nbkind == 0:
         gauss_table(sig, K, etab)
-    lim2 = (nb[1] * sig) ** 2
+    lim2 = (cutoff * sig) ** 2
     n = 0
     for i in range(max(ci - K, 0), min(ci + K, n0 - 1) + 1):
         for j in range(max(cj - K, 0), min(cj + K, n1 - 1) + 1):
             for k in range(max(ck - K, 0), min(ck + K, n2 - 1) + 1):
-                h = h_value(int(nb[0]), lim2, etab, i - ci, j - cj, k - ck)
+                h = h_value(nbkind, lim2, etab, i - ci, j - cj, k - ck)
                 if h <= 0.0:
                     continue
                 G, zero = rate(gbuf, gam, h)
@@ -426,13 +434,13 @@ def window(v, c, gam, sig, nb):
 
 
 @njit(cache=True, inline="always")
-def kohonen_step(v, x0, x1, x2, c, t, key):
+def kohonen_step(w, ix, shape, sched, nb, etab, qbuf, gbuf, mode, x0, x1, x2, c, t, key):
     """(2.2) w_k += gamma(t) h_ck(t) (x - w_k) over c's input window, moving each k in its bucket.
 
     Integer: w_k += R(G (x - w_k) / 2^24), events 32 k + 0..2 (module docstring); float: exact float64.
     """
-    n = window(v, c, sched_value(v.sched[0], float(t)), sched_value(v.sched[1], float(t)), v.nb_in)
-    w, qbuf, gbuf, mode = v.w, v.qbuf, v.gbuf, v.mode
+    n = window(shape, etab, qbuf, gbuf, c, sched_value(sched[0], float(t)), sched_value(sched[1], float(t)),
+               int(nb[0]), nb[1])
     for m in range(n):
         q = qbuf[m]
         G = gbuf[m]
@@ -440,17 +448,17 @@ def kohonen_step(v, x0, x1, x2, c, t, key):
         w[q, 0] = toward(w[q, 0], x0, G, mode, key, e)
         w[q, 1] = toward(w[q, 1], x1, G, mode, key, e + np.uint64(1))
         w[q, 2] = toward(w[q, 2], x2, G, mode, key, e + np.uint64(2))
-    bucket_move(v.ix, qbuf, n)
+    bucket_move(ix, qbuf, n)
 
 
 @njit(cache=True, inline="always")
-def output_step(v, c, t, key, tst, ast):
+def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, t, key, tst, ast):
     """(2.4) Theta_k += gamma' h'_ck (Theta*_c - Theta_k), A_k += gamma' h'_ck (A*_c - A_k) over c's output window.
 
     Integer: events 32 k + 3..5 (Theta) and 32 k + 6..14 (A, row-major).
     """
-    n = window(v, c, sched_value(v.sched[2], float(t)), sched_value(v.sched[3], float(t)), v.nb_out)
-    th, A, qbuf, gbuf, mode = v.th, v.A, v.qbuf, v.gbuf, v.mode
+    n = window(shape, etab, qbuf, gbuf, c, sched_value(sched[2], float(t)), sched_value(sched[3], float(t)),
+               int(nb[0]), nb[1])
     for m in range(n):
         q = qbuf[m]
         G = gbuf[m]
@@ -463,18 +471,20 @@ def output_step(v, c, t, key, tst, ast):
 
 
 @njit(cache=True, inline="always")
-def estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
-    """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast."""
-    A, th, shifts, tmax, mode, amin, amax = v.A, v.th, v.shifts, v.tmax, v.mode, v.amin, v.amax
-    ev = np.uint64(32 * v.w.shape[0])
+def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_rel, mode, amin, amax, ev, c, key,
+              x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
+    """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast.
+
+    ev = 32 N, the first event number of the divisions (integer STOCHASTIC).
+    """
     dx[0] = x0 - f0
     dx[1] = x1 - f1
     dx[2] = x2 - f2
     for a in range(3):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
         tst[a] = joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
-    if v.rule == RULE_PAPER:
-        thr = threshold(v.guard_abs, v.guard_rel, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
+    if rule == RULE_PAPER:
+        thr = threshold(guard_abs, guard_rel, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
         for a in range(3):
             for b in range(3):
                 d = dx[b]
@@ -487,13 +497,12 @@ def estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
     s0 = joint_step(A, p0, c, 0, dx, acc, shifts, tmax)
     s1 = joint_step(A, p1, c, 1, dx, acc, shifts, tmax)
     s2 = joint_step(A, p2, c, 2, dx, acc, shifts, tmax)
-    g0, g1, g2 = robot(v, s0, s1, s2)
+    g0, g1, g2 = robot(s0, s1, s2, rob)
     v0 = g0 - f0
     v1 = g1 - f1
     v2 = g2 - f2
     nv = v0 * v0 + v1 * v1 + v2 * v2
     vmax = max(abs(v0), max(abs(v1), abs(v2)))
-    guard_abs = v.guard_abs
     for a in range(3):
         if nv > 0 and vmax >= guard_abs:
             sa = s0 if a == 0 else (s1 if a == 1 else s2)
@@ -513,28 +522,40 @@ def estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
 @njit(cache=True)
 def motor_steps(samples, t0, v):
     """Motor-map learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring), either arithmetic."""
-    tst = np.empty(3, v.th.dtype)
-    ast = np.empty((3, 3), v.A.dtype)
-    dx = np.empty(3, v.w.dtype)
-    acc = np.empty(3, v.A.dtype)
-    ix = v.ix
+    _motor_loop(samples, t0, v, np.empty(3, v.th.dtype), np.empty((3, 3), v.A.dtype), np.empty(3, v.w.dtype),
+                np.empty(3, v.A.dtype))
+
+
+@njit(cache=True, _nrt=False)
+def _motor_loop(samples, t0, v, tst, ast, dx, acc):
+    """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx)."""
+    w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
+    nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
+    shifts, tmax, amin, amax, rule = v.shifts, v.tmax, v.amin, v.amax, v.rule
+    guard_abs, guard_rel = v.guard_abs, v.guard_rel
+    rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw)
+    ev = np.uint64(32 * w.shape[0])
     for m in range(samples.shape[0]):
         t = t0 + m
-        key = splitmix64(v.seedkey + np.uint64(t))
-        x0, x1, x2 = sense(v, samples[m])
+        key = splitmix64(seedkey + np.uint64(t))
+        x0, x1, x2 = sense(w, samples[m, 0], samples[m, 1], samples[m, 2], rob)
         c = winner_exact(x0, x1, x2, ix)
-        kohonen_step(v, x0, x1, x2, c, t, key)
-        p0, p1, p2 = command(v, c, x0, x1, x2)
-        f0, f1, f2 = robot(v, p0, p1, p2)
-        estimates(v, c, key, x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast)
-        output_step(v, c, t, key, tst, ast)
+        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, c, t, key)
+        p0, p1, p2 = command(w, th, A, shifts, tmax, c, x0, x1, x2)
+        f0, f1, f2 = robot(p0, p1, p2, rob)
+        estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_rel, mode, amin, amax, ev, c, key,
+                  x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast)
+        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, t, key, tst, ast)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kohonen_steps(samples, t0, v):
     """Plain Kohonen learning (2.1), (2.2) of v.w over the samples (M, 3) as steps t0 .. (unused input axes are 0)."""
+    w, ix, shape, sched, nb_in, etab, qbuf, gbuf = v.w, v.ix, v.shape, v.sched, v.nb_in, v.etab, v.qbuf, v.gbuf
+    mode, seedkey = v.mode, v.seedkey
     for m in range(samples.shape[0]):
         t = t0 + m
-        x0, x1, x2 = sense(v, samples[m])
-        c = winner_exact(x0, x1, x2, v.ix)
-        kohonen_step(v, x0, x1, x2, c, t, splitmix64(v.seedkey + np.uint64(t)))
+        x0, x1, x2 = samples[m, 0], samples[m, 1], samples[m, 2]
+        c = winner_exact(x0, x1, x2, ix)
+        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, c, t,
+                     splitmix64(seedkey + np.uint64(t)))

@@ -148,7 +148,7 @@ def bucket_order(ix, order):
         start[bof[p]] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bucket_move(ix, ps, n):
     """After ``ix.coords[p]`` changed for the positions p in ps[:n]: move each to its new bucket (O(1) each).
 
