@@ -38,7 +38,8 @@ tuple, which in an inner loop costs more than the search itself.)  Two layouts, 
   (stable: by index inside a bucket), so each list is a contiguous run,
   ``nxt[p] = p + 1`` inside it.
 
-:func:`bucket_link` (re)builds the lists of either layout from ``coords``.
+:func:`bucket_link` (re)builds the lists of either layout from ``coords``;
+:func:`bucket_sort` builds the lookup layout directly from the prototypes.
 
 Ring-by-ring search (exact)
 ---------------------------
@@ -54,9 +55,11 @@ box on some axis a, hence farther than
 
 (codes below the lower edge are at least one code step below it; clamping
 only moves prototypes into the extreme buckets, whose extent is one-sided, so
-the bound stays valid).  A bucket is skipped when the squared distance from x
-to its box (open outwards at the grid's extreme buckets, members at most
-``upper edge - step``) already exceeds the best so far.  The search stops when
+the bound stays valid).  A row of buckets (b0, b1 fixed, all b2) is skipped
+when the squared distance from x to its slab along axes 0 and 1 (open
+outwards at the grid's extreme buckets, members at most ``upper edge -
+step``) already exceeds the best so far (one test per row: a test per bucket
+costs more than the ~1-2 members it would skip).  The search stops when
 bound^2 > best d^2 with bound = max(gap - slack, 0) shrink: then no unvisited
 prototype can be nearer *or tie*, so the winner is exactly the brute-force
 winner, ties to the lowest index.  Integer codes are compared in int64 (as the
@@ -135,17 +138,34 @@ def bucket_link(ix):
 
 
 @njit(cache=True)
-def bucket_order(ix, order):
-    """order = the positions of ``ix`` sorted by bucket, stably (a counting sort): the lookup layout's order."""
-    start = np.zeros(ix.head.shape[0] + 1, np.int64)
-    bof = ix.bof
-    for p in range(bof.shape[0]):
-        start[bof[p] + 1] += 1
-    for b in range(ix.head.shape[0]):
+def bucket_sort(w, ix):
+    """Fill the lookup layout of ``ix`` from prototypes w (N, 3): ``coords`` = w sorted by bucket (stable, a
+    counting sort), ``order`` its original indices, and each bucket's list its contiguous run.
+
+    The same view as :func:`bucket_link` makes from the sorted ``coords``, without its random-order pass.
+    """
+    c, order, head, nxt, prv, bof, o = ix.coords, ix.order, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
+    N = w.shape[0]
+    start = np.zeros(head.shape[0] + 1, np.int64)
+    for k in range(N):
+        b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
+        nxt[k] = b                                  # scratch: bucket of prototype k
+        start[b + 1] += 1
+    for b in range(head.shape[0]):
+        head[b] = start[b] if start[b + 1] > 0 else -1
         start[b + 1] += start[b]
-    for p in range(bof.shape[0]):
-        order[start[bof[p]]] = p
-        start[bof[p]] += 1
+    for k in range(N):
+        b = nxt[k]
+        p = start[b]
+        start[b] += 1
+        order[p] = k
+        bof[p] = b
+        c[p, 0] = w[k, 0]
+        c[p, 1] = w[k, 1]
+        c[p, 2] = w[k, 2]
+    for p in range(N):
+        nxt[p] = p + 1 if p + 1 < N and bof[p + 1] == bof[p] else -1
+        prv[p] = p - 1 if p > 0 and bof[p - 1] == bof[p] else -1
 
 
 @njit(cache=True, inline="always")
@@ -237,12 +257,12 @@ def winner_exact(x0, x1, x2, ix):
             for b1 in range(max(q1 - r, 0), min(q1 + r, B1 - 1) + 1):
                 e1 = e0 or abs(b1 - q1) == r
                 g01 = g0 + _box_gap2(x1, b1, o1, B1, S, step, slack, shrink)
+                if best >= 0 and g01 > bd:
+                    continue            # every member of the row is strictly farther than the best so far
                 base = (b0 * B1 + b1) * B2
                 for b2 in range(max(q2 - r, 0), min(q2 + r, B2 - 1) + 1):
                     if not (e1 or abs(b2 - q2) == r):
                         continue
-                    if best >= 0 and g01 + _box_gap2(x2, b2, o2, B2, S, step, slack, shrink) > bd:
-                        continue        # every member is strictly farther than the best so far
                     p = head[_U(base + b2)]
                     while p >= 0:
                         u = _U(p)

@@ -47,8 +47,8 @@ class BucketIndex(NamedTuple):
         return (int(self.B0), int(self.B1), int(self.B2))
 
 
-def _link(coords, order, origin, S, B) -> BucketIndex:
-    """A view over ``coords`` (int64 codes or float64 m) with freshly linked lists."""
+def _view(coords, order, origin, S, B) -> BucketIndex:
+    """A view over ``coords`` (int64 codes or float64 m) with unfilled lists."""
     N = int(coords.shape[0])
     integer = coords.dtype == np.int64
     if integer:
@@ -56,11 +56,24 @@ def _link(coords, order, origin, S, B) -> BucketIndex:
     else:
         slack = 2.0 ** -40 * (float(np.max(np.abs(origin))) + max(B) * float(S))
         extra = (float(S), 1.0 / float(S), 0.0, 1.0 - 1e-12, slack)
-    ix = BucketIndex(coords, order, np.empty(B[0] * B[1] * B[2], dtype=np.int64), np.empty(N, dtype=np.int64),
-                     np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), origin, *extra,
-                     np.int64(B[0]), np.int64(B[1]), np.int64(B[2]))
+    return BucketIndex(coords, order, np.empty(B[0] * B[1] * B[2], dtype=np.int64), np.empty(N, dtype=np.int64),
+                       np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), origin, *extra,
+                       np.int64(B[0]), np.int64(B[1]), np.int64(B[2]))
+
+
+def _link(coords, order, origin, S, B) -> BucketIndex:
+    """A view over ``coords`` with freshly linked lists (the learning layout)."""
+    ix = _view(coords, order, origin, S, B)
     WK.bucket_link(ix)
     return ix
+
+
+def _int_grid(N: int, r_w: int, per_bucket: float) -> tuple:
+    """Bucket edge 2**shift codes (about ``per_bucket`` prototypes a bucket for a uniform spread) and B per axis."""
+    target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
+    shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
+    Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
+    return 1 << shift, (Bn, Bn, Bn)
 
 
 def buckets_per_axis(N: int, extents) -> tuple:
@@ -80,10 +93,8 @@ def int_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     """
     w = np.ascontiguousarray(w, dtype=np.int64)
     N = int(w.shape[0])
-    target = max(1.0, (N / per_bucket) ** (1.0 / 3.0))
-    shift = min(r_w, max(0, int(round(math.log2((1 << r_w) / target)))))
-    Bn = ((1 << r_w) + (1 << shift) - 1) >> shift
-    return _link(w, np.arange(N, dtype=np.int64), np.zeros(3, dtype=np.int64), 1 << shift, (Bn, Bn, Bn))
+    S, B = _int_grid(N, r_w, per_bucket)
+    return _link(w, np.arange(N, dtype=np.int64), np.zeros(3, dtype=np.int64), S, B)
 
 
 def float_index(w: np.ndarray, origin, extent) -> BucketIndex:
@@ -107,10 +118,12 @@ def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     The buckets of :func:`int_index`, with ``coords`` an int64 copy of ``w``
     sorted by bucket (stable), so each bucket's members are one contiguous run.
     """
-    dyn = int_index(np.array(w, dtype=np.int64), r_w, per_bucket)
-    order = np.empty(len(dyn.bof), dtype=np.int64)
-    WK.bucket_order(dyn, order)
-    return _link(np.ascontiguousarray(dyn.coords[order]), order, dyn.origin, dyn.S, dyn.B)
+    w = np.ascontiguousarray(w, dtype=np.int64)
+    N = int(w.shape[0])
+    S, B = _int_grid(N, r_w, per_bucket)
+    ix = _view(np.empty((N, 3), dtype=np.int64), np.empty(N, dtype=np.int64), np.zeros(3, dtype=np.int64), S, B)
+    WK.bucket_sort(w, ix)
+    return ix
 
 
 def winners_codes(w: np.ndarray, r_w: int, xq: np.ndarray, index: BucketIndex | None = None) -> np.ndarray:
