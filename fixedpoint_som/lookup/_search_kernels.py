@@ -146,26 +146,31 @@ def bucket_sort(w, ix):
     """
     c, order, head, nxt, prv, bof, o = ix.coords, ix.order, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
     N = w.shape[0]
-    start = np.zeros(head.shape[0] + 1, np.int64)
+    nb = head.shape[0]
+    start = np.zeros(nb + 1, np.int64)
     for k in range(N):
-        b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
-        nxt[k] = b                                  # scratch: bucket of prototype k
+        b = _flat_bucket(np.int64(w[k, 0]), np.int64(w[k, 1]), np.int64(w[k, 2]), o, ix.invS, ix.B0, ix.B1, ix.B2)
+        prv[k] = b                                  # scratch: bucket of prototype k
         start[b + 1] += 1
-    for b in range(head.shape[0]):
-        head[b] = start[b] if start[b + 1] > 0 else -1
+    for b in range(nb):
         start[b + 1] += start[b]
     for k in range(N):
-        b = nxt[k]
+        b = prv[k]
         p = start[b]
-        start[b] += 1
+        start[b] = p + 1
         order[p] = k
         bof[p] = b
         c[p, 0] = w[k, 0]
         c[p, 1] = w[k, 1]
         c[p, 2] = w[k, 2]
-    for p in range(N):
-        nxt[p] = p + 1 if p + 1 < N and bof[p + 1] == bof[p] else -1
-        prv[p] = p - 1 if p > 0 and bof[p - 1] == bof[p] else -1
+    s = 0                                           # start[b] is now the end of run b = start of run b + 1
+    for b in range(nb):
+        e = start[b]
+        head[b] = s if e > s else -1
+        for p in range(s, e):
+            nxt[p] = p + 1 if p + 1 < e else -1
+            prv[p] = p - 1 if p > s else -1
+        s = e
 
 
 @njit(cache=True, inline="always")
