@@ -29,14 +29,16 @@ One step t of the robot-in-the-loop learner (both arithmetic modes)
 
 One text, two arithmetics
 -------------------------
-The drivers (:func:`motor_steps`, :func:`kohonen_steps`) and the steps take
-one kernel view (:class:`MotorView` / :class:`KohonenView`, NamedTuples built
-once by the learner).  The few operations whose arithmetic differs -- the
-rate and the move u += rate (target - u), the sensor, the command, the
-robot's reading, the divisions and saturations of the estimates -- are small
-functions made by :func:`by_arithmetic`: numba picks the integer or the float
-body at compile time from the type of the view's ``w`` (int64 codes or
-float64 metres), so every step is written once and compiled once per mode.
+The drivers (:func:`motor_steps`, :func:`kohonen_steps`) take one kernel view
+(:class:`MotorView` / :class:`KohonenView`, NamedTuples built once by the
+learner), bind its arrays once per chunk and pass them to the steps.  The few
+operations whose arithmetic differs -- the rate and the move u += rate
+(target - u), the sensor, the command, the robot's reading, the divisions and
+saturations of the estimates -- are small functions made by
+:func:`by_arithmetic`: numba picks the integer or the float body at compile
+time from the type of an argument (``w``: int64 codes or float64 metres; a
+joint command: codes or radians), so every step is written once and compiled
+once per mode.
 
 Integer mode arithmetic
 -----------------------
@@ -240,8 +242,9 @@ def by_arithmetic(int_impl, float_impl):
         def pick(v, *args):
             return int_impl if _integer(v) else float_impl
         pick.__signature__ = inspect.signature(stub)     # numba checks the typer against the bodies
-        # not inline="always": numba 0.6x mis-inlined these bodies inside the inline steps
-        # (out-of-bounds indices depending on the compilation order)
+        # not inline="always": inlining these bodies (with their own inline helpers) into the
+        # steps' loops makes numba 0.68's SSA pass warn (NumbaIRAssumptionWarning, on the user's
+        # stderr) and gains ~3% at most; LLVM inlines most of them anyway
         overload(stub)(pick)
         return stub
     return deco
