@@ -53,7 +53,7 @@ def _timed_store_run(ws, cfgs, n_random, **kw):
 def _warm(dask_worker=None):
     import numpy as np
     from fixedpoint_som.sweep import compute_chunk
-    compute_chunk(Workspace._unchecked(), 4, [(8, 8, 8)], 10, 0, 1)
+    compute_chunk(Workspace(), 4, [(8, 8, 8)], 10, 0, 1)
     return int(np.int64(1))
 
 
@@ -153,7 +153,7 @@ def _pool1(ws, cfgs, n_random, workers=1):
             def commit(rows):
                 for r in rows:
                     st.put(key, r)
-            E._run_local(commit, ws, E.plan_chunks(cfgs, 2), n_random, 0, workers, 1)
+            E.run_local(commit, ws, E.plan_chunks(cfgs, 2), n_random, 0, workers, 1)
             dt = time.perf_counter() - t
             rows = list(st.rows(key, cfgs))
     return dt, rows

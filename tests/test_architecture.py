@@ -195,7 +195,6 @@ def scan(root: Path = ROOT, tops=SCANNED) -> list[Violation]:
     return out
 
 
-@pytest.mark.xfail(strict=False, reason=LANDING)
 def test_no_private_name_crosses_a_package():
     bad = scan()
     assert not bad, f"{len(bad)} imports of private names from outside their package:\n" + \
@@ -326,7 +325,6 @@ def test_equation_table_covers_the_equations():
     assert {"2.1", "2.2", "2.4", "4.1", "4.2", "4.3", "5.1", "5.2", "5.3"} <= eqs
 
 
-@pytest.mark.xfail(strict=False, reason=LANDING)
 def test_equation_table_names_are_public():
     private = [p for _, paths in equation_table() for p in paths if any(is_private(c) for c in p.split("."))]
     assert not private, "equation homes not exported under a public name: " + ", ".join(private)

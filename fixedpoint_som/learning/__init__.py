@@ -3,3 +3,5 @@ from .lattice import (SCHEDULE_KINDS, NEIGHBOURHOODS, Lattice, neighbour_offsets
 from .densities import (Density, Uniform, HotSpot, Samples, read_samples, make_density)  # noqa: F401
 from .motor import (RULES, MODES, ROUNDINGS, LearnConfig, default_schedules, LearnResult, initial_state, float_errors, Learner, train, STEPS_PER_NEURON, ScheduleOptionError, config_from_options)  # noqa: F401
 from .quality import (kohonen, map_quality, magnification_1d, magnification_3d, NoMagnificationExponent, TooFewUnits, magnification)  # noqa: F401
+# jitted building blocks: one text per equation, for both arithmetics (see ._kernels)
+from ._kernels import kohonen_step, output_step, estimates, MotorView, KohonenView  # noqa: F401,E402

@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.robot._kernels import fk_scalar
+from fixedpoint_som.robot import fk_scalar
 from fixedpoint_som.lookup._prefetch import prefetch_row
 
 @njit(cache=True, inline="always")

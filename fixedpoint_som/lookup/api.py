@@ -60,9 +60,7 @@ def _csr(v: FixedView):
 
 def _lookup_raw_exact(v: FixedView, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:
     from fixedpoint_som.lookup import _search_kernels as WK
-    idx = _csr(v)
-    WK.lookup_raw_exact(q, v.w, idx.ws, idx.order, idx.start, np.int64(idx.shift), *(np.int64(b) for b in idx.B),
-                        v.rec, v.shifts, v.tmax, v.rw, out, status)
+    WK.lookup_raw_exact(q, v.w, _csr(v), v.rec, v.shifts, v.tmax, v.rw, out, status)
 
 
 def _points(x) -> np.ndarray:
@@ -217,9 +215,7 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
     v = _view(table)
     if _use_exact(v, search):
         from fixedpoint_som.lookup import _search_kernels as WK
-        idx = _csr(v)
-        WK.eval_fixed_exact(x, th, geom, v.pos_offset, v.pos_scale, v.rw, v.w, idx.ws, idx.order, idx.start,
-                            np.int64(idx.shift), *(np.int64(b) for b in idx.B), v.rec, v.shifts, v.tmax,
+        WK.eval_fixed_exact(x, th, geom, v.pos_offset, v.pos_scale, v.rw, v.w, _csr(v), v.rec, v.shifts, v.tmax,
                             v.th_offset, v.th_scale, cart, joint)
         return cart, joint
     LK.eval_fixed(v, _use_grid(v, search), x, th, geom, cart, joint)

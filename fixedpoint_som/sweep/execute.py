@@ -145,12 +145,13 @@ def run_into_store(store: ResultsStore, ws, configs, n_random: int, seed: int, e
             for row in iter_group(ws, n, triples, n_random, seed):
                 commit([row])
         return info
-    _run_local(commit, ws, plan_chunks(pending, workers, max_chunk), n_random, seed, workers,
+    run_local(commit, ws, plan_chunks(pending, workers, max_chunk), n_random, seed, workers,
                threads or _default_threads(workers))
     return info
 
 
-def _run_local(commit, ws, chunks, n_random, seed, workers, threads):
+def run_local(commit, ws, chunks, n_random, seed, workers, threads):
+    """Compute ``chunks`` on ``workers`` spawned processes (``threads`` numba threads each); ``commit(rows)`` each."""
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
