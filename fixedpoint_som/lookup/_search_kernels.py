@@ -29,17 +29,24 @@ doubly linked list of *positions* p (``head[b]`` the first or -1, ``nxt``,
 ``prv``, ``bof[p]`` = bucket of p); ``order[p]`` is the original index of the
 prototype at position p.  (The kernels bind the view's arrays to locals once
 per call: numba counts a reference at every extraction of an array from a
-tuple, which in an inner loop costs more than the search itself.)  Two layouts, one type:
+tuple, which in an inner loop costs more than the search itself.)  Two layouts,
+told apart at compile time by the type of the field ``end``:
 
-* learning (:func:`fixedpoint_som.lookup.int_index` / ``float_index``):
-  ``coords`` *is* the live prototype array and ``order`` = arange(N), so a
+* learning (:func:`fixedpoint_som.lookup.int_index` / ``float_index``, ``end``
+  None): ``coords`` *is* the live prototype array and ``order`` = arange(N), so a
   learning step moves prototype p to another bucket in O(1) (:func:`bucket_move`);
-* lookup of a fixed table (``csr_index``): ``coords`` is a copy sorted by bucket
-  (stable: by index inside a bucket), so each list is a contiguous run,
-  ``nxt[p] = p + 1`` inside it.
+* lookup of a fixed table (``csr_index``, ``end`` an int64 array): ``coords`` is
+  a copy sorted by bucket (stable: by index inside a bucket), so bucket b's
+  members are the contiguous run ``head[b] <= p < end[b]`` (``nxt``/``prv``/``bof``
+  unused, empty).
 
-:func:`bucket_link` (re)builds the lists of either layout from ``coords``;
-:func:`bucket_sort` builds the lookup layout directly from the prototypes.
+The search walks a bucket's members with one loop for both, ``p = head[b]``
+while ``p != _run_end(end, b)``, ``p = _run_next(nxt, end, p)``: the end is -1
+and the step ``nxt[p]`` for the lists, the run's end and p + 1 for the runs
+(numba picks the helper's body from the type of ``end``, so the lookup's
+loop is a plain counted loop over contiguous memory).
+:func:`bucket_link` (re)builds the learning layout's lists from ``coords``;
+:func:`bucket_sort` builds the lookup layout from the prototypes.
 
 Ring-by-ring search (exact)
 ---------------------------
@@ -74,7 +81,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from fixedpoint_som.lookup._kernels import clamp_code, linear_float, output_codes, point_errors, position_code
 
@@ -139,38 +147,32 @@ def bucket_link(ix):
 
 @njit(cache=True)
 def bucket_sort(w, ix):
-    """Fill the lookup layout of ``ix`` from prototypes w (N, 3): ``coords`` = w sorted by bucket (stable, a
-    counting sort), ``order`` its original indices, and each bucket's list its contiguous run.
-
-    The same view as :func:`bucket_link` makes from the sorted ``coords``, without its random-order pass.
+    """Fill the lookup layout of ``ix`` (``ix.end`` an array) from prototypes w (N, 3), codes or metres as
+    ``ix.coords``: ``coords`` = w sorted by bucket (stable, a counting sort), ``order`` its original indices,
+    and bucket b's members the run ``head[b]`` <= p < ``end[b]``.
     """
-    c, order, head, nxt, prv, bof, o = ix.coords, ix.order, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
+    c, order, head, end, o = ix.coords, ix.order, ix.head, ix.end, ix.origin
     N = w.shape[0]
     nb = head.shape[0]
-    start = np.zeros(nb + 1, np.int64)
+    bk = np.empty(N, np.int64)                      # bucket of prototype k
+    end[:] = 0
     for k in range(N):
-        b = _flat_bucket(np.int64(w[k, 0]), np.int64(w[k, 1]), np.int64(w[k, 2]), o, ix.invS, ix.B0, ix.B1, ix.B2)
-        prv[k] = b                                  # scratch: bucket of prototype k
-        start[b + 1] += 1
+        b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
+        bk[k] = b
+        end[b] += 1
+    s = 0
     for b in range(nb):
-        start[b + 1] += start[b]
+        head[b] = s
+        s += end[b]
+        end[b] = head[b]
     for k in range(N):
-        b = prv[k]
-        p = start[b]
-        start[b] = p + 1
+        b = bk[k]
+        p = end[b]
+        end[b] = p + 1
         order[p] = k
-        bof[p] = b
         c[p, 0] = w[k, 0]
         c[p, 1] = w[k, 1]
         c[p, 2] = w[k, 2]
-    s = 0                                           # start[b] is now the end of run b = start of run b + 1
-    for b in range(nb):
-        e = start[b]
-        head[b] = s if e > s else -1
-        for p in range(s, e):
-            nxt[p] = p + 1 if p + 1 < e else -1
-            prv[p] = p - 1 if p > s else -1
-        s = e
 
 
 @njit(cache=True, inline="always")
@@ -193,6 +195,28 @@ _U = np.uint64  # the member loop indexes with uint64 (p >= 0 there): numba then
 
 
 # -- the search -------------------------------------------------------------------------------
+
+def _run_end(end, b):
+    """Position after bucket b's last member: -1 (learning layout, ``end`` None) or ``end[b]`` (lookup layout)."""
+
+
+def _run_next(nxt, end, p):
+    """Position after member p: ``nxt[p]`` (learning layout, ``end`` None) or p + 1 (lookup layout)."""
+
+
+@overload(_run_end, inline="always")
+def _run_end_pick(end, b):
+    if isinstance(end, types.NoneType):
+        return lambda end, b: -1
+    return lambda end, b: end[b]
+
+
+@overload(_run_next, inline="always")
+def _run_next_pick(nxt, end, p):
+    if isinstance(end, types.NoneType):
+        return lambda nxt, end, p: nxt[_U(p)]
+    return lambda nxt, end, p: p + 1
+
 
 @njit(cache=True, inline="always")
 def _bound(g, slack, shrink):
@@ -244,6 +268,7 @@ def winner_exact(x0, x1, x2, ix):
     c = ix.coords            # arrays bound once: each ix.<array> in a loop would count a reference
     head = ix.head
     nxt = ix.nxt
+    end = ix.end
     order = ix.order
     B0, B1, B2 = ix.B0, ix.B1, ix.B2
     S, step, slack, shrink = ix.S, ix.step, ix.slack, ix.shrink
@@ -268,8 +293,10 @@ def winner_exact(x0, x1, x2, ix):
                 for b2 in range(max(q2 - r, 0), min(q2 + r, B2 - 1) + 1):
                     if not (e1 or abs(b2 - q2) == r):
                         continue
-                    p = head[_U(base + b2)]
-                    while p >= 0:
+                    b = _U(base + b2)
+                    p = head[b]
+                    e = _run_end(end, b)
+                    while p != e:
                         u = _U(p)
                         d0 = x0 - c[u, _U(0)]
                         d1 = x1 - c[u, _U(1)]
@@ -278,7 +305,7 @@ def winner_exact(x0, x1, x2, ix):
                         if best < 0 or d < bd or (d == bd and order[u] < best):
                             bd = d
                             best = order[u]
-                        p = nxt[u]
+                        p = _run_next(nxt, end, p)
         gap, have = _axis_gap(x0, q0, r, o0, B0, S, step, x0 - x0, False)
         gap, have = _axis_gap(x1, q1, r, o1, B1, S, step, gap, have)
         gap, have = _axis_gap(x2, q2, r, o2, B2, S, step, gap, have)

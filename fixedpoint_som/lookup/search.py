@@ -22,16 +22,18 @@ class BucketIndex(NamedTuple):
 
     Integer codes: ``coords`` int64, origin 0, S = 2**shift, step 1, shrink 1, slack 0.
     Float metres: ``coords`` float64, origin the box corner, S the bucket edge, step 0,
-    shrink 1 - 1e-12, slack 2**-40 (max|origin| + max B S).  Lists link *positions* p of
-    ``coords``; ``order[p]`` is the prototype's original index (module docstring of the kernels).
+    shrink 1 - 1e-12, slack 2**-40 (max|origin| + max B S).  Buckets hold *positions* p of
+    ``coords`` (linked lists, or contiguous runs when ``end`` is an array); ``order[p]`` is the
+    prototype's original index (module docstring of the kernels).
     """
 
     coords: np.ndarray       # (N, 3) int64 codes or float64 m
     order: np.ndarray        # (N,) int64 original index of position p
-    head: np.ndarray         # (B0 B1 B2,) int64 first position of each bucket, -1 if empty
-    nxt: np.ndarray          # (N,) int64 next position in the bucket, -1 at the end
-    prv: np.ndarray          # (N,) int64 previous position, -1 at the head
-    bof: np.ndarray          # (N,) int64 bucket of position p
+    head: np.ndarray         # (B0 B1 B2,) int64 first position of each bucket (learning layout: -1 if empty)
+    end: object              # lookup layout: (B0 B1 B2,) int64 end of each bucket's run; learning layout: None
+    nxt: np.ndarray          # learning layout: (N,) int64 next position in the bucket, -1 at the end (lookup: empty)
+    prv: np.ndarray          # learning layout: (N,) int64 previous position, -1 at the head (lookup: empty)
+    bof: np.ndarray          # learning layout: (N,) int64 bucket of position p (lookup: empty)
     origin: np.ndarray       # (3,) lower corner, the type of coords
     S: object                # bucket edge, the type of coords (codes: 2**shift)
     invS: float              # 1 / S
@@ -47,17 +49,20 @@ class BucketIndex(NamedTuple):
         return (int(self.B0), int(self.B1), int(self.B2))
 
 
-def _view(coords, order, origin, S, B) -> BucketIndex:
-    """A view over ``coords`` (int64 codes or float64 m) with unfilled lists."""
+def _view(coords, order, origin, S, B, static=False) -> BucketIndex:
+    """A view over ``coords`` (int64 codes or float64 m) with unfilled buckets (``static``: the lookup layout)."""
     N = int(coords.shape[0])
+    nb = B[0] * B[1] * B[2]
     integer = coords.dtype == np.int64
     if integer:
         extra = (np.int64(S), 1.0 / float(S), np.int64(1), np.int64(1), np.int64(0))
     else:
         slack = 2.0 ** -40 * (float(np.max(np.abs(origin))) + max(B) * float(S))
         extra = (float(S), 1.0 / float(S), 0.0, 1.0 - 1e-12, slack)
-    return BucketIndex(coords, order, np.empty(B[0] * B[1] * B[2], dtype=np.int64), np.empty(N, dtype=np.int64),
-                       np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), origin, *extra,
+    nl = 0 if static else N
+    return BucketIndex(coords, order, np.empty(nb, dtype=np.int64), np.empty(nb, dtype=np.int64) if static else None,
+                       np.empty(nl, dtype=np.int64), np.empty(nl, dtype=np.int64), np.empty(nl, dtype=np.int64),
+                       origin, *extra,
                        np.int64(B[0]), np.int64(B[1]), np.int64(B[2]))
 
 
@@ -121,7 +126,7 @@ def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     w = np.ascontiguousarray(w)                    # any integer dtype (the table's), read only
     N = int(w.shape[0])
     S, B = _int_grid(N, r_w, per_bucket)
-    ix = _view(np.empty((N, 3), dtype=np.int64), np.empty(N, dtype=np.int64), np.zeros(3, dtype=np.int64), S, B)
+    ix = _view(np.empty((N, 3), dtype=np.int64), np.empty(N, dtype=np.int64), np.zeros(3, dtype=np.int64), S, B, True)
     WK.bucket_sort(w, ix)
     return ix
 

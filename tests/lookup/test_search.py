@@ -114,6 +114,7 @@ def test_lookup_exact_equals_brute_on_off_grid_table():
 
 # -- one search text: both arithmetics, both layouts, moves (the kernels of lookup._search_kernels) ------------
 
+from fixedpoint_som.lookup._search_kernels import bucket_sort  # noqa: E402  (checked against argsort)
 from fixedpoint_som.lookup import bucket_link, bucket_move, float_index, int_index, csr_index, winners_exact  # noqa: E402
 
 
@@ -123,10 +124,14 @@ def brute_float(w, x):
 
 def static_float(w, origin, extent):
     """The lookup (contiguous runs) layout of a float index, built as csr_index builds the integer one."""
-    dyn = float_index(np.array(w, dtype=np.float64), origin, extent)
-    order = np.argsort(dyn.bof, kind="stable").astype(np.int64)
-    ix = dyn._replace(coords=np.ascontiguousarray(dyn.coords[order]), order=order)
-    bucket_link(ix)
+    w = np.array(w, dtype=np.float64)
+    dyn = float_index(w, origin, extent)
+    e = np.empty(0, dtype=np.int64)
+    ix = dyn._replace(coords=np.empty_like(w), order=np.empty(len(w), dtype=np.int64), end=np.empty_like(dyn.head),
+                      nxt=e, prv=e, bof=e)
+    bucket_sort(w, ix)
+    order = np.argsort(dyn.bof, kind="stable")
+    assert np.array_equal(ix.order, order) and np.array_equal(ix.coords, w[order])
     return ix
 
 
@@ -140,11 +145,12 @@ def test_static_layout_is_contiguous_runs():
     rng = np.random.default_rng(11)
     w = rng.integers(0, 1 << 10, (500, 3))
     ix = csr_index(w, 10)
-    assert np.array_equal(ix.coords, w[ix.order]) and np.all(np.diff(ix.bof) >= 0)
-    for b in np.flatnonzero(ix.head >= 0):
-        p = ix.head[b]
-        run = np.flatnonzero(ix.bof == b)
-        assert p == run[0] and np.all(ix.nxt[run[:-1]] == run[1:]) and ix.nxt[run[-1]] == -1
+    assert np.array_equal(ix.coords, w[ix.order])
+    assert ix.head[0] == 0 and np.array_equal(ix.head[1:], ix.end[:-1]) and ix.end[-1] == len(w)
+    bof = int_index(ix.coords, 10).bof                  # bucket of each position
+    for b in range(len(ix.head)):
+        run = np.flatnonzero(bof == b)
+        assert np.array_equal(run, np.arange(ix.head[b], ix.end[b]))
         assert np.all(np.diff(ix.order[run]) > 0)      # stable: by index inside a bucket
 
 
