@@ -34,10 +34,33 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from fixedpoint_som.robot import fk_scalar
 from fixedpoint_som.lookup._prefetch import prefetch_row
+
+def _nearer_hi(q, lo, hi):
+    """True when q is strictly nearer hi than lo (lo < hi): 2q > lo + hi for integer codes, else by |.|."""
+
+
+def _nearer_lo(q, lo, hi):
+    """True when q is no farther from lo than from hi (lo < hi): 2q <= lo + hi for integer codes, else by |.|."""
+
+
+@overload(_nearer_hi, inline="always")
+def _nearer_hi_pick(q, lo, hi):
+    if isinstance(q, types.Integer):
+        return lambda q, lo, hi: q + q > np.int64(lo) + np.int64(hi)
+    return lambda q, lo, hi: abs(q - hi) < abs(q - lo)
+
+
+@overload(_nearer_lo, inline="always")
+def _nearer_lo_pick(q, lo, hi):
+    if isinstance(q, types.Integer):
+        return lambda q, lo, hi: q + q <= np.int64(lo) + np.int64(hi)
+    return lambda q, lo, hi: abs(q - lo) <= abs(q - hi)
+
 
 @njit(cache=True, inline="always")
 def nearest_on_axis(q, W, start):
@@ -46,9 +69,10 @@ def nearest_on_axis(q, W, start):
     Ties go to the lower index.  One text for integer codes (int64, exact) and
     float metres (numba compiles it per type).  Walks from any ``start`` (clamped
     to [0, n - 1]): up while q is strictly nearer W[k+1] than W[k], then down while
-    q is no farther from W[k-1] than from W[k].  For integers |q - W[k+1]| < |q - W[k]|
-    is exactly 2q > W[k] + W[k+1].  The start only decides how many steps are taken,
-    never the result.
+    q is no farther from W[k-1] than from W[k] (:func:`_nearer_hi`, :func:`_nearer_lo`:
+    for integers |q - W[k+1]| < |q - W[k]| is exactly 2q > W[k] + W[k+1], compared so;
+    numba picks the comparison from the type of q).  The start only decides how many
+    steps are taken, never the result.
     """
     n = W.shape[0]
     k = start
@@ -56,9 +80,9 @@ def nearest_on_axis(q, W, start):
         k = n - 1
     if k < 0:
         k = 0
-    while k < n - 1 and abs(q - W[k + 1]) < abs(q - W[k]):
+    while k < n - 1 and _nearer_hi(q, W[k], W[k + 1]):
         k += 1
-    while k > 0 and abs(q - W[k - 1]) <= abs(q - W[k]):
+    while k > 0 and _nearer_lo(q, W[k - 1], W[k]):
         k -= 1
     return k
 

@@ -190,6 +190,7 @@ def test_walk_is_the_nearest_value_ties_low_from_any_start(seed):
         want = _argmin_lowest(W, q)
         for start in (-3, 0, n // 2, n - 1, n + 4):
             assert nearest_on_axis(np.int64(q), W, start) == want, (W, q, start)
+            assert nearest_on_axis(np.int64(q), W.astype(np.uint16), start) == want, (W, q, start)  # 2q vs sums in int64
             assert nearest_on_axis(float(q) * 0.25 - 3.0, Wf, start) == want, (W, q, start)
     # exact ties go to the lower index, in both arithmetics
     assert nearest_on_axis(np.int64(1), np.array([0, 2], dtype=np.int64), 1) == 0
