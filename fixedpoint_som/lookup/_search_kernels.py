@@ -38,7 +38,8 @@ told apart at compile time by the type of the field ``end``:
 * lookup of a fixed table (``csr_index``, ``end`` an int64 array): ``coords`` is
   a copy sorted by bucket (stable: by index inside a bucket), so bucket b's
   members are the contiguous run ``head[b] <= p < end[b]`` (``nxt``/``prv``/``bof``
-  unused, empty).
+  unused, empty; ``csr_index`` makes ``end`` the view ``start[1:]`` of the
+  array whose ``start[:-1]`` is ``head``, so a bucket's bounds share a cache line).
 
 The search walks a bucket's members with one loop for both, ``p = head[b]``
 while ``p != _run_end(end, b)``, ``p = _run_next(nxt, end, p)``: the end is -1
@@ -155,20 +156,19 @@ def bucket_sort(w, ix):
     N = w.shape[0]
     nb = head.shape[0]
     bk = np.empty(N, np.int64)                      # bucket of prototype k
-    end[:] = 0
+    fill = np.zeros(nb + 1, np.int64)
     for k in range(N):
         b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
         bk[k] = b
-        end[b] += 1
-    s = 0
+        fill[b + 1] += 1
     for b in range(nb):
-        head[b] = s
-        s += end[b]
-        end[b] = head[b]
+        fill[b + 1] += fill[b]
+        head[b] = fill[b]                           # (csr_index's end is head shifted by one: same values)
+        end[b] = fill[b + 1]
     for k in range(N):
         b = bk[k]
-        p = end[b]
-        end[b] = p + 1
+        p = fill[b]
+        fill[b] = p + 1
         order[p] = k
         c[p, 0] = w[k, 0]
         c[p, 1] = w[k, 1]

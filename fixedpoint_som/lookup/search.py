@@ -60,7 +60,8 @@ def _view(coords, order, origin, S, B, static=False) -> BucketIndex:
         slack = 2.0 ** -40 * (float(np.max(np.abs(origin))) + max(B) * float(S))
         extra = (float(S), 1.0 / float(S), 0.0, 1.0 - 1e-12, slack)
     nl = 0 if static else N
-    return BucketIndex(coords, order, np.empty(nb, dtype=np.int64), np.empty(nb, dtype=np.int64) if static else None,
+    start = np.empty(nb + 1, dtype=np.int64)       # static: head = start[:-1], end = start[1:] (adjacent in memory)
+    return BucketIndex(coords, order, start[:nb], start[1:] if static else None,
                        np.empty(nl, dtype=np.int64), np.empty(nl, dtype=np.int64), np.empty(nl, dtype=np.int64),
                        origin, *extra,
                        np.int64(B[0]), np.int64(B[1]), np.int64(B[2]))
