@@ -11,6 +11,8 @@ written to its own output slot.
 """
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from fixedpoint_som.lookup import _kernels as LK
@@ -53,9 +55,26 @@ def _use_exact(v: FixedView, search: str) -> bool:
     return (search == "exact" or (search == "auto" and not v.grid)) and v.rw <= 30
 
 
+_EXACT_INDEX: dict = {}   # id(w) -> (weakref to w, r_w, the static bucket index of w)
+
+
 def _csr(v: FixedView):
+    """The exact search's static bucket index of ``v.w``, built once per read-only prototype array.
+
+    A table's arrays are read-only (FixedTable), so its index cannot go stale; a view
+    over writeable arrays gets a fresh index on every call.
+    """
     from fixedpoint_som.lookup.search import csr_index
-    return csr_index(v.w, int(v.rw))
+    w, rw = v.w, int(v.rw)
+    if w.flags.writeable:
+        return csr_index(w, rw)
+    key = id(w)
+    hit = _EXACT_INDEX.get(key)
+    if hit is not None and hit[0]() is w and hit[1] == rw:
+        return hit[2]
+    idx = csr_index(w, rw)
+    _EXACT_INDEX[key] = (weakref.ref(w, lambda _, k=key: _EXACT_INDEX.pop(k, None)), rw, idx)
+    return idx
 
 
 def _lookup_raw_exact(v: FixedView, q: np.ndarray, out: np.ndarray, status: np.ndarray) -> None:

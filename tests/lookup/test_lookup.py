@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fixedpoint_som.lookup import decode_joints, encode_positions, lookup, lookup_codes
-from fixedpoint_som.table import FixedTable, build_converged, quantise_table
+from fixedpoint_som.table import FixedTable, build_converged, build_table, quantise_table
 from fixedpoint_som.robot import Workspace
 
 from naive.reference import ref_lookup_one
@@ -273,3 +273,18 @@ def test_pickled_table_stays_read_only_and_rebuilds_its_view():
     ft = build_converged(WS, 3)
     f2 = pickle.loads(pickle.dumps(ft))
     assert not f2.A.flags.writeable and np.array_equal(f2.kernel_view.c0, ft.kernel_view.c0)
+
+
+def test_exact_index_built_once_per_read_only_table():
+    """The exact search's bucket index is cached per read-only prototype array, never for writeable ones."""
+    from fixedpoint_som.lookup import api
+    tb = build_table(Workspace(), 5, 10, 10, 10)
+    rng = np.random.default_rng(3)
+    w = rng.integers(0, 1 << 10, size=tb.w.shape).astype(tb.w.dtype)
+    off = FixedTable(tb.workspace, tb.shape, tb.fmt, w, tb.theta.copy(), tb.A.copy())
+    v = off.kernel_view
+    assert api._csr(v) is api._csr(v)
+    q = rng.integers(-5, (1 << 10) + 5, size=(500, 3))
+    assert np.array_equal(lookup_codes(off, q, "exact")[0], lookup_codes(off, q, "brute")[0])
+    wv = v._replace(w=v.w.copy())           # writeable: a fresh index every call
+    assert wv.w.flags.writeable and api._csr(wv) is not api._csr(wv)
