@@ -169,8 +169,8 @@ def winner_codes(table, xq, search: str = "auto") -> np.ndarray:
     q = _codes(xq)
     out = np.empty(q.shape[0], dtype=np.int64)
     if _use_exact(v, search):
-        from fixedpoint_som.lookup.search import winners_codes_static
-        return winners_codes_static(v.w, int(v.rw), np.clip(q, 0, int(v.code_max)))
+        from fixedpoint_som.lookup.search import winners_codes
+        return winners_codes(v.w, int(v.rw), np.clip(q, 0, int(v.code_max)), _csr(v))
     LK.winners_raw(v, _use_grid(v, search), q, out)
     return out
 
