@@ -62,9 +62,6 @@ def dh_chain(robot) -> DHChain:
 def uncertifiable_reason(table) -> str | None:
     """Why ``table`` cannot be certified (its kind, or its arm gives no standard-DH revolute chain), or None."""
     from fixedpoint_som.robot import ArmError
-    kind = getattr(table, "kind", "llm")
-    if kind != "llm":
-        return f"the bound is derived for llm tables, not {kind!r}"
     try:
         dh_chain(table.workspace.robot)
     except (ChainError, ArmError) as exc:

@@ -1,0 +1,211 @@
+"""The certified maximum error of a vertex table (trilinear, blend, curvature) over its whole cube.
+
+docs/certify.md, section 9.  Every sensor position rounds to a position code; every code lies
+in one cell of the vertex grid (the kernel's ``cell_fraction``), so the code space is covered
+exactly by one box per cell.  On a box :func:`fixedpoint_som.certify._kernels_vertex.vertex_box_bound`
+bounds the error from the kind's exact integer rule (its polynomial in the cell fractions, the
+fraction's and the output's rounding, saturation) and the arm's FK second-derivative bound
+(:func:`fixedpoint_som.certify.hessian_bounds`, (C.3)).  Branch and bound splits, level by level,
+every box whose bound exceeds the largest error actually found (times 1 + ``gap``) and that a
+split can still lower; lower bounds are real codes' exact errors (:func:`vertex_code_errors`)
+at the boxes' worst vertices and a hill climb from them (:func:`vertex_hill_climb`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels_vertex as VK
+from .bound import CHUNK, CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
+from .chain import dh_chain, hessian_bounds
+from .search import NEIGHBOURS
+
+
+def _hessian(table) -> np.ndarray:
+    """H (3, 3) m/rad^2: |d^2 p / d theta_i d theta_j| <= H_ij for the table's arm (docs/certify.md (C.3))."""
+    return np.ascontiguousarray(hessian_bounds(dh_chain(table.workspace.robot)), dtype=np.float64)
+
+
+def _arm(table):
+    return table.workspace.robot.kernel_view
+
+
+def vertex_code_errors(table, xq) -> np.ndarray:
+    """Exact worst error (m) over the sensor positions of each position code ``xq`` (M, 3) (C.1), a vertex table."""
+    from fixedpoint_som.table.kinds import vertex_lookup_codes
+    v = table.kernel_view
+    q = np.ascontiguousarray(np.asarray(xq, dtype=np.int64).reshape(-1, 3))
+    if q.size and (q.min() < 0 or q.max() > int(v.X)):
+        raise ValueError(f"position codes must lie in [0, {int(v.X)}]")
+    t, _ = vertex_lookup_codes(table, q)
+    out = np.empty(len(q))
+    VK.vertex_code_errors(v, _arm(table), q, t, out)
+    return out
+
+
+def vertex_hill_climb(table, starts, radius: int = NEIGHBOURS, steps: int = 30):
+    """Local ascent of :func:`vertex_code_errors` from each start: move to the worst code within +-``radius``.
+
+    Returns (codes (M, 3), errors (M,) m); deterministic (ties: the first offset, d2 fastest).
+    """
+    top = int(table.kernel_view.X)
+    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
+    if not len(cur):
+        return cur, np.empty(0)
+    err = vertex_code_errors(table, cur)
+    r = np.arange(-radius, radius + 1)
+    off = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
+    active = np.ones(len(cur), dtype=bool)
+    for _ in range(steps):
+        idx = np.flatnonzero(active)
+        if not len(idx):
+            break
+        cand = np.clip(cur[idx, None, :] + off[None], 0, top).reshape(-1, 3)
+        e = vertex_code_errors(table, cand).reshape(len(idx), len(off))
+        k = np.argmax(e, axis=1)
+        best = e[np.arange(len(idx)), k]
+        up = best > err[idx]
+        cur[idx[up]] = cand.reshape(len(idx), len(off), 3)[up, k[up]]
+        err[idx[up]] = best[up]
+        active[idx[~up]] = False
+    return cur, err
+
+
+def vertex_adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int = 30):
+    """The largest exact code error a hill climb from ``starts`` finds on a vertex table: (error m, code (3,))."""
+    codes, err = vertex_hill_climb(table, starts, radius, steps)
+    k = int(np.argmax(err))
+    return float(err[k]), codes[k]
+
+
+def vertex_cell_boxes(table):
+    """The code box (lo, hi) (C, 3) of every cell of the vertex grid and its flat cell index (C,).
+
+    Per axis, cell i holds the codes q with min(q n div X, n - 1) = i: ceil(i X / n) .. ceil((i + 1) X / n) - 1
+    (the last cell up to X).
+    """
+    v = table.kernel_view
+    X = int(v.X)
+    ax = []
+    for a in range(3):
+        n = int(v.shape[a])
+        start = np.array([-(-(i * X) // n) for i in range(n + 1)], dtype=np.int64)
+        ax.append((start[:-1], np.concatenate([start[1:-1] - 1, [X]])))
+    n0, n1, n2 = (int(s) for s in v.shape)
+    i, j, k = (g.ravel() for g in np.meshgrid(np.arange(n0), np.arange(n1), np.arange(n2), indexing="ij"))
+    lo = np.stack([ax[0][0][i], ax[1][0][j], ax[2][0][k]], 1)
+    hi = np.stack([ax[0][1][i], ax[1][1][j], ax[2][1][k]], 1)
+    return np.ascontiguousarray(lo), np.ascontiguousarray(hi), (i * n1 + j) * n2 + k
+
+
+def box_bounds(table, lo, hi) -> np.ndarray:
+    """The bound of each box lo[m]..hi[m] (inside one cell each): (M, 6) [bound, irreducible, joint bound, code]."""
+    lo = np.ascontiguousarray(lo, dtype=np.int64)
+    hi = np.ascontiguousarray(hi, dtype=np.int64)
+    out = np.empty((len(lo), 6))
+    VK.vertex_bound_boxes(table.kernel_view, _arm(table), lo, hi, _hessian(table), out)
+    return out
+
+
+def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS, max_active: int = MAX_ACTIVE,
+                   climb_starts: int = CLIMB_STARTS, progress=None) -> Certificate:
+    """Certified upper bounds of the Cartesian and joint error of a vertex table over its whole cube.
+
+    ``cell_bound[c]`` is the bound of cell c of the vertex grid (flat index (i n1 + j) n2 + k).
+    ``gap`` steers only the effort, as for the llm table (:func:`fixedpoint_som.certify.certify`).
+    """
+    if gap < 0 or not math.isfinite(gap):
+        raise ValueError(f"gap must be a finite number >= 0, got {gap}")
+    v = table.kernel_view
+    arm = _arm(table)
+    H = _hessian(table)
+    lo, hi, cell = vertex_cell_boxes(table)
+    C = len(cell)
+    cell_bound = np.zeros(C)
+    cell_joint = np.zeros(C)
+    state = {"found": 0.0, "code": np.zeros(3, np.int64), "boxes": 0, "levels": 0}
+    for c0 in range(0, C, CHUNK):
+        sl = slice(c0, c0 + CHUNK)
+        _refine(table, v, arm, H, lo[sl], hi[sl], cell[sl], cell_bound, cell_joint, state, gap, max_levels,
+                max_active, climb_starts, progress)
+    return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, state["found"],
+                       state["code"], state["boxes"], state["levels"], float(gap))
+
+
+def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, max_levels, max_active,
+            climb_starts, progress):
+    """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint."""
+    level = 0
+    while len(lo):
+        level += 1
+        out = np.empty((len(lo), 6))
+        VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
+        state["boxes"] += len(lo)
+        b = out[:, 0]
+        top = np.argsort(-b, kind="stable")[:max(climb_starts * 16, 1)]
+        vert = out[top, 3:6].astype(np.int64)
+        e = vertex_code_errors(table, vert)
+        k = int(np.argmax(e))
+        if e[k] > state["found"]:
+            state["found"], state["code"] = float(e[k]), vert[k].copy()
+        pick = np.argsort(-e, kind="stable")[:climb_starts]
+        pick = pick[e[pick] >= 0.97 * state["found"]]
+        if len(pick):
+            codes, err = vertex_hill_climb(table, vert[pick], steps=CLIMB_STEPS)
+            k = int(np.argmax(err))
+            if err[k] > state["found"]:
+                state["found"], state["code"] = float(err[k]), codes[k].copy()
+        single = np.all(lo == hi, axis=1)
+        thresh = state["found"] * (1.0 + gap)
+        split = (b > thresh) & ~single & ((b - out[:, 1]) > 0.5 * gap * b) & (level < max_levels)
+        if split.sum() * 8 > max_active:
+            idx = np.flatnonzero(split)
+            keep = idx[np.argsort(-b[idx], kind="stable")[:max_active // 8]]
+            split[:] = False
+            split[keep] = True
+        done = ~split
+        np.maximum.at(cell_bound, cell[done], b[done])
+        np.maximum.at(cell_joint, cell[done], out[done, 2])
+        state["levels"] = max(state["levels"], level)
+        if progress is not None:
+            progress(level, int(split.sum()), float(max(cell_bound.max(), b[split].max() if split.any() else 0)),
+                     state["found"])
+        if not split.any():
+            break
+        lo, hi, cell = _split(lo[split], hi[split], cell[split])
+
+
+def _split(lo, hi, cell):
+    """Halve every box along each axis wider than one code: up to 8 children each (lower half up to the middle)."""
+    mid = (lo + hi) // 2
+    kids_lo, kids_hi, kids_cell = [], [], []
+    for c in range(8):
+        up = np.array([(c >> a) & 1 for a in range(3)], dtype=bool)
+        ok = np.all(~up[None, :] | (hi > lo), axis=1)       # no upper half along an axis one code wide
+        clo = np.where(up[None, :], mid + 1, lo)
+        chi = np.where(up[None, :], hi, np.where(hi > lo, mid, hi))
+        kids_lo.append(clo[ok])
+        kids_hi.append(chi[ok])
+        kids_cell.append(cell[ok])
+    return (np.ascontiguousarray(np.concatenate(kids_lo)), np.ascontiguousarray(np.concatenate(kids_hi)),
+            np.concatenate(kids_cell))
+
+
+def vertex_certificate_report(table, cert: Certificate, cells: bool = False, worst: int = 10):
+    """Rows of a vertex table's certificate: (summary row, cell rows): the ``worst`` cells, or all with ``cells``.
+
+    A cell row gives the cell's flat index and (i, j, k), its certified Cartesian bound (mm) and
+    joint bound (deg).
+    """
+    f = table.fmt
+    row = {"kind": table.kind, "n": "x".join(str(s) for s in table.shape), "N": table.V, "r_w": f.r_w,
+           "r_theta": f.r_theta, "r_A": f.r_A, **cert.summary()}
+    row["worst_code"] = ",".join(str(s) for s in row["worst_code"])
+    order = np.argsort(-cert.cell_bound, kind="stable")
+    order = np.arange(len(cert.cell_bound)) if cells else order[:max(0, int(worst))]
+    n1, n2 = table.shape[1], table.shape[2]
+    rows = [{"cell": int(c), "i": int(c) // (n1 * n2), "j": (int(c) // n2) % n1, "k": int(c) % n2,
+             "e_bound_mm": float(cert.cell_bound[c] * 1e3),
+             "joint_bound_deg": float(math.degrees(cert.cell_joint_bound[c]))} for c in order]
+    return row, rows
