@@ -3,7 +3,10 @@
 The derivation of every bound here is docs/certify.md; equation labels (C.n) refer to it.
 Boxes are integer position-code boxes lo..hi (inclusive, per axis) answered by one neuron c.
 The integer lookup's own building block :func:`fixedpoint_som.lookup.linear_int` gives the
-rounded, saturated output of (4.1) at the extreme accumulators of a box.
+rounded, saturated output of (4.1) at the extreme accumulators of a box.  The arm is its
+kernel view ``arm`` (:class:`fixedpoint_som.robot.ArmView`, ``ArmModel.kernel_view``): every
+FK and Jacobian here is the robot stage's own :func:`fixedpoint_som.robot.fk_scalar` /
+:func:`fixedpoint_som.robot.jac_scalar` (the PUMA's closed form, or any chain).
 """
 from __future__ import annotations
 
@@ -13,96 +16,10 @@ import numpy as np
 from numba import njit, prange
 
 from fixedpoint_som.lookup import linear_int, position_code, winner_grid
+from fixedpoint_som.robot import fk_scalar, jac_scalar
 
 FP_REL = 1e-9      # floating-point margin of every bound: relative ...
 FP_ABS = 1e-12     # ... and absolute (m); docs/certify.md section 5
-
-
-@njit(cache=True, inline="always")
-def dh_fk_jac(dh, tool, t0, t1, t2, want_jac, J):
-    """Tool position p (3 floats) of the standard-DH chain ``dh`` at joint angles t; Jacobian into ``J`` (3, 3).
-
-    T_k = Rz(t_k + off_k) Tz(d_k) Tx(a_k) Rx(alpha_k); column j of J is z_{j-1} x (p - o_{j-1}).
-    """
-    # frame k-1: rotation R (columns x, y, z) and origin o
-    r00 = 1.0; r01 = 0.0; r02 = 0.0
-    r10 = 0.0; r11 = 1.0; r12 = 0.0
-    r20 = 0.0; r21 = 0.0; r22 = 1.0
-    ox = 0.0; oy = 0.0; oz = 0.0
-    zs = np.empty((3, 3))
-    os_ = np.empty((3, 3))
-    for k in range(3):
-        zs[k, 0] = r02; zs[k, 1] = r12; zs[k, 2] = r22
-        os_[k, 0] = ox; os_[k, 1] = oy; os_[k, 2] = oz
-        th = (t0 if k == 0 else (t1 if k == 1 else t2)) + dh[k, 3]
-        d = dh[k, 0]
-        a = dh[k, 1]
-        ct = math.cos(th); st = math.sin(th)
-        ca = math.cos(dh[k, 2]); sa = math.sin(dh[k, 2])
-        # local transform: rotation [[ct, -st ca, st sa], [st, ct ca, -ct sa], [0, sa, ca]], translation (a ct, a st, d)
-        l00 = ct; l01 = -st * ca; l02 = st * sa
-        l10 = st; l11 = ct * ca; l12 = -ct * sa
-        l20 = 0.0; l21 = sa; l22 = ca
-        px = a * ct; py = a * st; pz = d
-        ox, oy, oz = (ox + r00 * px + r01 * py + r02 * pz, oy + r10 * px + r11 * py + r12 * pz,
-                      oz + r20 * px + r21 * py + r22 * pz)
-        n00 = r00 * l00 + r01 * l10 + r02 * l20
-        n01 = r00 * l01 + r01 * l11 + r02 * l21
-        n02 = r00 * l02 + r01 * l12 + r02 * l22
-        n10 = r10 * l00 + r11 * l10 + r12 * l20
-        n11 = r10 * l01 + r11 * l11 + r12 * l21
-        n12 = r10 * l02 + r11 * l12 + r12 * l22
-        n20 = r20 * l00 + r21 * l10 + r22 * l20
-        n21 = r20 * l01 + r21 * l11 + r22 * l21
-        n22 = r20 * l02 + r21 * l12 + r22 * l22
-        r00 = n00; r01 = n01; r02 = n02
-        r10 = n10; r11 = n11; r12 = n12
-        r20 = n20; r21 = n21; r22 = n22
-    x = ox + r00 * tool[0] + r01 * tool[1] + r02 * tool[2]
-    y = oy + r10 * tool[0] + r11 * tool[1] + r12 * tool[2]
-    z = oz + r20 * tool[0] + r21 * tool[1] + r22 * tool[2]
-    if want_jac:
-        for j in range(3):
-            vx = x - os_[j, 0]; vy = y - os_[j, 1]; vz = z - os_[j, 2]
-            J[0, j] = zs[j, 1] * vz - zs[j, 2] * vy
-            J[1, j] = zs[j, 2] * vx - zs[j, 0] * vz
-            J[2, j] = zs[j, 0] * vy - zs[j, 1] * vx
-    return x, y, z
-
-
-@njit(cache=True, inline="always")
-def dh_fk(dh, tool, t0, t1, t2):
-    """Tool position (3 floats, m) of the standard-DH chain at joint angles t: :func:`dh_fk_jac` without J."""
-    r00 = 1.0; r01 = 0.0; r02 = 0.0
-    r10 = 0.0; r11 = 1.0; r12 = 0.0
-    r20 = 0.0; r21 = 0.0; r22 = 1.0
-    ox = 0.0; oy = 0.0; oz = 0.0
-    for k in range(3):
-        th = (t0 if k == 0 else (t1 if k == 1 else t2)) + dh[k, 3]
-        d = dh[k, 0]
-        a = dh[k, 1]
-        ct = math.cos(th); st = math.sin(th)
-        ca = math.cos(dh[k, 2]); sa = math.sin(dh[k, 2])
-        l00 = ct; l01 = -st * ca; l02 = st * sa
-        l10 = st; l11 = ct * ca; l12 = -ct * sa
-        l21 = sa; l22 = ca
-        px = a * ct; py = a * st; pz = d
-        ox, oy, oz = (ox + r00 * px + r01 * py + r02 * pz, oy + r10 * px + r11 * py + r12 * pz,
-                      oz + r20 * px + r21 * py + r22 * pz)
-        n00 = r00 * l00 + r01 * l10
-        n01 = r00 * l01 + r01 * l11 + r02 * l21
-        n02 = r00 * l02 + r01 * l12 + r02 * l22
-        n10 = r10 * l00 + r11 * l10
-        n11 = r10 * l01 + r11 * l11 + r12 * l21
-        n12 = r10 * l02 + r11 * l12 + r12 * l22
-        n20 = r20 * l00 + r21 * l10
-        n21 = r20 * l01 + r21 * l11 + r22 * l21
-        n22 = r20 * l02 + r21 * l12 + r22 * l22
-        r00 = n00; r01 = n01; r02 = n02
-        r10 = n10; r11 = n11; r12 = n12
-        r20 = n20; r21 = n21; r22 = n22
-    return (ox + r00 * tool[0] + r01 * tool[1] + r02 * tool[2], oy + r10 * tool[0] + r11 * tool[1] + r12 * tool[2],
-            oz + r20 * tool[0] + r21 * tool[1] + r22 * tool[2])
 
 
 @njit(cache=True, inline="always")
@@ -130,14 +47,14 @@ def farthest_error(px, py, pz, q0, q1, q2, offset, scale, top):
 
 
 @njit(cache=True, parallel=True)
-def code_errors(xq, t, th_off, th_scale, offset, scale, top, dh, tool, out):
+def code_errors(xq, t, th_off, th_scale, offset, scale, top, arm, out):
     """Exact error of each code: ``out[m]`` = max over x rounding to xq[m] of |FK(theta(t[m])) - x| (m).
 
     ``t`` are the lookup's output joint codes of the codes ``xq`` (M, 3).
     """
     for m in prange(xq.shape[0]):
-        px, py, pz = dh_fk(dh, tool, th_off[0] + th_scale[0] * t[m, 0], th_off[1] + th_scale[1] * t[m, 1],
-                           th_off[2] + th_scale[2] * t[m, 2])
+        px, py, pz = fk_scalar(arm, th_off[0] + th_scale[0] * t[m, 0], th_off[1] + th_scale[1] * t[m, 1],
+                               th_off[2] + th_scale[2] * t[m, 2])
         out[m] = farthest_error(px, py, pz, xq[m, 0], xq[m, 1], xq[m, 2], offset, scale, top)
 
 
@@ -166,7 +83,7 @@ def row_range(rec, c, i, lo, hi, w0, w1, w2, shift, tmax):
 
 
 @njit(cache=True)
-def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, dh, tool, H, out):
+def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """The certificate of one box answered by neuron c: out = [bound, irreducible, joint bound, vertex code x3].
 
     docs/certify.md section 4: theta(q) = m + G (q - q0) + rho with rho in a box (rounding,
@@ -204,7 +121,8 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
             if s > 0:
                 rh[i] = 0.5 * th_scale[i]
     J = np.empty((3, 3))
-    px, py, pz = dh_fk_jac(dh, tool, m[0], m[1], m[2], True, J)
+    px, py, pz = fk_scalar(arm, m[0], m[1], m[2])
+    jac_scalar(arm, m[0], m[1], m[2], J)
     c0 = np.empty(3)
     c0[0] = px - (offset[0] + scale * q0[0])
     c0[1] = py - (offset[1] + scale * q0[1])
@@ -287,7 +205,7 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
             for j in range(3):
                 v += G[i, j] * (qv[j] - q0[j])
             t[i] = v
-        fx, fy, fz = dh_fk(dh, tool, t[0], t[1], t[2])
+        fx, fy, fz = fk_scalar(arm, t[0], t[1], t[2])
         ph0 = fx - (offset[0] + scale * qv[0])
         ph1 = fy - (offset[1] + scale * qv[1])
         ph2 = fz - (offset[2] + scale * qv[2])
@@ -335,11 +253,11 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
 
 
 @njit(cache=True, parallel=True)
-def bound_boxes(lo, hi, cell, w, rec, shifts, tmax, th_off, th_scale, offset, scale, top, dh, tool, H, out):
+def bound_boxes(lo, hi, cell, w, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """:func:`box_bound` of every box m (lo[m], hi[m], answered by neuron cell[m]) into out[m] (6 values)."""
     for m in prange(lo.shape[0]):
         box_bound(lo[m], hi[m], cell[m], w[cell[m]], rec, shifts, tmax, th_off, th_scale, offset, scale, top,
-                  dh, tool, H, out[m])
+                  arm, H, out[m])
 
 
 @njit(cache=True, parallel=True)
@@ -483,7 +401,7 @@ def tile_candidates(tlo, thi, w, order, xs, counts, cand, fill):
 
 
 @njit(cache=True, inline="always")
-def grid_code_error(v, q0, q1, q2, dh, tool):
+def grid_code_error(v, q0, q1, q2, arm):
     """:func:`code_errors` of one code of a grid table (the lookup's winner_grid and linear_int), serial."""
     i, j, k = winner_grid(q0, q1, q2, v)
     c = (i * v.W1.shape[0] + j) * v.W2.shape[0] + k
@@ -494,13 +412,13 @@ def grid_code_error(v, q0, q1, q2, dh, tool):
     t0, _ = linear_int(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, v.shifts[0], v.tmax[0])
     t1, _ = linear_int(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, v.shifts[1], v.tmax[1])
     t2, _ = linear_int(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, v.shifts[2], v.tmax[2])
-    px, py, pz = dh_fk(dh, tool, v.th_offset[0] + v.th_scale[0] * t0, v.th_offset[1] + v.th_scale[1] * t1,
-                       v.th_offset[2] + v.th_scale[2] * t2)
+    px, py, pz = fk_scalar(arm, v.th_offset[0] + v.th_scale[0] * t0, v.th_offset[1] + v.th_scale[1] * t1,
+                           v.th_offset[2] + v.th_scale[2] * t2)
     return farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max))
 
 
 @njit(cache=True)
-def climb_grid(v, cur, err, radius, steps, dh, tool):
+def climb_grid(v, cur, err, radius, steps, arm):
     """The hill climb of :func:`fixedpoint_som.certify.hill_climb` on a grid table, in place, serial.
 
     From each code of ``cur`` (M, 3): move to the worst code within +-radius per axis (the first
@@ -511,7 +429,7 @@ def climb_grid(v, cur, err, radius, steps, dh, tool):
         c0 = cur[m, 0]
         c1 = cur[m, 1]
         c2 = cur[m, 2]
-        e = grid_code_error(v, c0, c1, c2, dh, tool)
+        e = grid_code_error(v, c0, c1, c2, arm)
         for _ in range(steps):
             best = -1.0
             b0 = c0
@@ -523,7 +441,7 @@ def climb_grid(v, cur, err, radius, steps, dh, tool):
                     x1 = min(max(c1 + d1, 0), top)
                     for d2 in range(-radius, radius + 1):
                         x2 = min(max(c2 + d2, 0), top)
-                        f = grid_code_error(v, x0, x1, x2, dh, tool)
+                        f = grid_code_error(v, x0, x1, x2, arm)
                         if f > best:
                             best = f
                             b0 = x0
@@ -551,7 +469,7 @@ def axis_box(W, i, top):
 
 
 @njit(cache=True)
-def grid_candidates(v, pts, dh, tool, best_code, best_err):
+def grid_candidates(v, pts, arm, best_code, best_err):
     """Issue 10 point 5 on a grid table, serial: per point, the worst of its code and its cell's extreme codes.
 
     For point m: its position code (the lookup's :func:`position_code`), its winner cell's box
@@ -572,7 +490,7 @@ def grid_candidates(v, pts, dh, tool, best_code, best_err):
         lo[0], hi[0] = axis_box(v.W0, i, top)
         lo[1], hi[1] = axis_box(v.W1, j, top)
         lo[2], hi[2] = axis_box(v.W2, k, top)
-        be = grid_code_error(v, q0, q1, q2, dh, tool)
+        be = grid_code_error(v, q0, q1, q2, arm)
         b0 = q0
         b1 = q1
         b2 = q2
@@ -585,7 +503,7 @@ def grid_candidates(v, pts, dh, tool, best_code, best_err):
                     g = v.rec[c, 3 + 3 * ((t - 8) // 2) + a]
                     up = (g > 0) == ((t - 8) % 2 == 0)
                 x[a] = hi[a] if up else lo[a]
-            e = grid_code_error(v, x[0], x[1], x[2], dh, tool)
+            e = grid_code_error(v, x[0], x[1], x[2], arm)
             if e > be:
                 be = e
                 b0 = x[0]

@@ -23,7 +23,7 @@ import numpy as np
 from fixedpoint_som.table import FixedTable
 
 from . import _kernels as CK
-from .chain import dh_chain, hessian_bounds
+from .chain import arm_view, dh_chain, hessian_bounds
 from .search import code_errors, hill_climb
 
 DEFAULT_GAP = 0.03          # split while a box's bound exceeds (1 + gap) x the largest error found
@@ -134,7 +134,7 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
     lo, hi, cell, tile, cstart, cand = _grid_boxes(v) if grid else _tile_boxes(v)
     w = np.ascontiguousarray(v.w, dtype=np.int64)
     args = (w, v.rec, v.shifts, v.tmax, v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale),
-            float(v.code_max), chain.dh, chain.tool, H)
+            float(v.code_max), arm_view(table), H)
     N = w.shape[0]
     cell_bound = np.zeros(N)
     cell_joint = np.zeros(N)

@@ -59,6 +59,12 @@ def dh_chain(robot) -> DHChain:
     raise ChainError(f"the arm {type(robot).__name__} gives no DH chain (dh_chain()); it cannot be certified")
 
 
+def arm_view(table):
+    """The kernel view (:class:`fixedpoint_som.robot.ArmView`) of the arm of ``table``: what every
+    certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain)."""
+    return table.workspace.robot.kernel_view
+
+
 def uncertifiable_reason(table) -> str | None:
     """Why ``table`` cannot be certified (its kind, or its arm gives no standard-DH revolute chain), or None."""
     from fixedpoint_som.robot import ArmError

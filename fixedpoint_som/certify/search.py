@@ -13,7 +13,7 @@ import numpy as np
 from fixedpoint_som.lookup import encode_positions, lookup_codes
 
 from . import _kernels as CK
-from .chain import dh_chain
+from .chain import arm_view
 
 NEIGHBOURS = 4   # the hill climb's step: every code within +-4 LSB per axis
 
@@ -28,10 +28,9 @@ def code_errors(table, xq, search: str = "auto") -> np.ndarray:
     if q.size and (q.min() < 0 or q.max() > int(v.code_max)):
         raise ValueError(f"position codes must lie in [0, {int(v.code_max)}]")
     t, _ = lookup_codes(table, q, search)
-    chain = dh_chain(table.workspace.robot)
     out = np.empty(q.shape[0])
     CK.code_errors(q, t, v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale), float(v.code_max),
-                   chain.dh, chain.tool, out)
+                   arm_view(table), out)
     return out
 
 
@@ -47,9 +46,8 @@ def hill_climb(table, starts, radius: int = NEIGHBOURS, steps: int = 30, search:
     if not len(cur):
         return cur, np.empty(0)
     if v.grid and search in ("auto", "grid"):      # the same climb, one serial jitted call
-        chain = dh_chain(table.workspace.robot)
         err = np.empty(len(cur))
-        CK.climb_grid(v, cur, err, int(radius), int(steps), chain.dh, chain.tool)
+        CK.climb_grid(v, cur, err, int(radius), int(steps), arm_view(table))
         return cur, err
     err = code_errors(table, cur, search)
     r = np.arange(-radius, radius + 1)
@@ -126,10 +124,9 @@ def worst_candidates(table, points, search: str = "auto"):
     v = table.kernel_view
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     if v.grid and search in ("auto", "grid"):
-        chain = dh_chain(table.workspace.robot)
         codes = np.empty((len(pts), 3), np.int64)
         err = np.empty(len(pts))
-        CK.grid_candidates(v, pts, chain.dh, chain.tool, codes, err)
+        CK.grid_candidates(v, pts, arm_view(table), codes, err)
         return codes, err
     q, _ = encode_positions(table, pts)
     return q, code_errors(table, q, search)

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from naive.firmware_tables import scattered, wild
 
-from fixedpoint_som.certify import _kernels as CK
 from fixedpoint_som.certify import (
     certify,
     code_errors,
@@ -39,16 +38,6 @@ def assert_sound_exhaustive(tb, cert):
     assert np.all(per <= cert.cell_bound), np.max(per - cert.cell_bound)
     assert cert.found <= e.max() + 1e-15          # the search's lower bound is a real code's error
     return e.max()
-
-
-def test_dh_chain_matches_the_puma_closed_form(ws):
-    ch = dh_chain(ws.robot)
-    J = np.empty((3, 3))
-    for t in np.random.default_rng(0).uniform(-3, 3, (50, 3)):
-        p = CK.dh_fk_jac(ch.dh, ch.tool, t[0], t[1], t[2], True, J)
-        np.testing.assert_allclose(p, ws.robot.fk(t), atol=1e-14)
-        np.testing.assert_allclose(CK.dh_fk(ch.dh, ch.tool, *t), ws.robot.fk(t), atol=1e-14)
-        np.testing.assert_allclose(J, ws.robot.jacobian(t), atol=1e-14)
 
 
 def test_hessian_bound_holds(ws):
