@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import FP_ABS, FP_REL, farthest_error
+from ._kernels import FP_ABS, FP_REL
 
 
 @njit(cache=True, inline="always")
@@ -369,16 +369,6 @@ def vertex_bound_boxes(v, arm, lo, hi, H, out):
     """:func:`vertex_box_bound` of every box m (lo[m]..hi[m]) into out[m] (6 values)."""
     for m in prange(lo.shape[0]):
         vertex_box_bound(v, arm, lo[m], hi[m], H, out[m])
-
-
-@njit(cache=True, parallel=True)
-def vertex_code_errors(v, arm, xq, t, out):
-    """Exact error (C.1) of each code xq[m] answered by joint codes t[m]: the farthest corner of its box."""
-    top = float(v.X)
-    for m in prange(xq.shape[0]):
-        px, py, pz = fk_scalar(arm, v.th_offset[0] + v.th_scale[0] * t[m, 0], v.th_offset[1] + v.th_scale[1] * t[m, 1],
-                               v.th_offset[2] + v.th_scale[2] * t[m, 2])
-        out[m] = farthest_error(px, py, pz, xq[m, 0], xq[m, 1], xq[m, 2], v.pos_offset, v.pos_scale, top)
 
 
 @njit(cache=True, parallel=True)

@@ -16,19 +16,16 @@ import math
 
 import numpy as np
 
+from . import _kernels as CK
 from . import _kernels_vertex as VK
 from .bound import CHUNK, CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
-from .chain import dh_chain, hessian_bounds
+from .chain import arm_view, dh_chain, hessian_bounds
 from .search import NEIGHBOURS
 
 
 def _hessian(table) -> np.ndarray:
     """H (3, 3) m/rad^2: |d^2 p / d theta_i d theta_j| <= H_ij for the table's arm (docs/certify.md (C.3))."""
     return np.ascontiguousarray(hessian_bounds(dh_chain(table.workspace.robot)), dtype=np.float64)
-
-
-def _arm(table):
-    return table.workspace.robot.kernel_view
 
 
 def vertex_code_errors(table, xq) -> np.ndarray:
@@ -40,7 +37,8 @@ def vertex_code_errors(table, xq) -> np.ndarray:
         raise ValueError(f"position codes must lie in [0, {int(v.X)}]")
     t, _ = vertex_lookup_codes(table, q)
     out = np.empty(len(q))
-    VK.vertex_code_errors(v, _arm(table), q, t, out)
+    CK.code_errors(q, t, v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale), float(v.X), arm_view(table),
+                   out)     # the llm certificate's own (C.1), through the arm's fk_scalar
     return out
 
 
@@ -104,7 +102,7 @@ def box_bounds(table, lo, hi) -> np.ndarray:
     lo = np.ascontiguousarray(lo, dtype=np.int64)
     hi = np.ascontiguousarray(hi, dtype=np.int64)
     out = np.empty((len(lo), 6))
-    VK.vertex_bound_boxes(table.kernel_view, _arm(table), lo, hi, _hessian(table), out)
+    VK.vertex_bound_boxes(table.kernel_view, arm_view(table), lo, hi, _hessian(table), out)
     return out
 
 
@@ -118,7 +116,7 @@ def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS
     if gap < 0 or not math.isfinite(gap):
         raise ValueError(f"gap must be a finite number >= 0, got {gap}")
     v = table.kernel_view
-    arm = _arm(table)
+    arm = arm_view(table)
     H = _hessian(table)
     lo, hi, cell = vertex_cell_boxes(table)
     C = len(cell)
