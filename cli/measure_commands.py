@@ -45,7 +45,8 @@ from .schema import provenance
               help="The chip's distance [default: the preset's first].")
 @click.option("--kind", "kinds_text", default="llm", show_default=True,
               help="Table kinds, comma separated: llm, trilinear, blend, curvature (docs/kinds.md); with a vertex kind the "
-                   "rows carry a kind column and the vertex kinds' rows are computed in this process.")
+                   "rows carry a kind column and the vertex kinds' rows are computed in this process (stored and "
+                   "resumed like the llm rows).")
 def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out, store_path,
           resume, workers, executor, scheduler, chip, chip_distance, kinds_text):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
@@ -70,16 +71,16 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
         with progress(len(cfgs), "sweep") as bar:
             rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
                               progress=bar.update, note=lambda m: click.echo(m, err=True))
-    if bound and rows:  # fixedpoint_som.certify: the certified maximum error beside the sampled e_max (llm rows)
-        from fixedpoint_som.sweep import with_bounds
-        with progress(len(rows), "certify") as bar:
-            rows = with_bounds(ws, rows, progress=bar.update)
-    if vertex:   # fixedpoint_som.sweep.kinds: the vertex kinds' rows, a kind column on every row
-        from fixedpoint_som.sweep.kinds import kind_rows
+    if vertex:   # fixedpoint_som.sweep.kinds: the vertex kinds' rows (same store, own context), a kind column
         rows = [{"kind": "llm", **r} for r in rows]
         for k in vertex:
             with progress(len(cfgs), f"sweep {k}") as bar:
-                rows += list(kind_rows(ws, k, cfgs, n_random, seed, progress=bar.update))
+                rows += sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, progress=bar.update,
+                                   note=lambda m: click.echo(m, err=True), kind=k)
+    if bound and rows:  # fixedpoint_som.certify: the certified maximum error beside the sampled e_max
+        from fixedpoint_som.sweep import with_bounds
+        with progress(len(rows), "certify") as bar:
+            rows = with_bounds(ws, rows, progress=bar.update)
     if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
         from firmware_model.memory import layout_bytes
         from firmware_model.kinds_export import vertex_layout_bytes

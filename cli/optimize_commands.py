@@ -99,7 +99,7 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
     with progress(len(kinds), "optimising each kind") as bar:
         res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
                           progress=lambda k: bar.update(k))
-    cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "m3_instructions",
+    cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "m3_instructions",
             "note"]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
     if fmt == "json":

@@ -87,15 +87,13 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     from fixedpoint_som.measure import evaluate as ev
     tb = load(table_file, arm_name)
     from fixedpoint_som.certify import uncertifiable_reason
-    why = uncertifiable_reason(tb) if getattr(tb, "kind", "llm") == "llm" else None
+    why = uncertifiable_reason(tb)
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
         if bound and click.get_current_context().get_parameter_source("bound") is not click.core.ParameterSource.DEFAULT:
             fail(f"--bound: {why}")
         click.echo(f"fpsom: note: no certified bound and no worst-case ascent for this table ({why}); "
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
-    elif bound and getattr(tb, "kind", "llm") != "llm":
-        click.echo(f"fpsom: note: no certified bound for a {tb.kind} table (derived for llm tables only)", err=True)
     if samples_file is not None:
         from .learning_commands import evaluate_log
         emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,

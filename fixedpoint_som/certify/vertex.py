@@ -77,6 +77,37 @@ def vertex_adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int =
     return float(err[k]), codes[k]
 
 
+def vertex_worst_case(table, points, cart, starts: int = 4, steps: int = 6, cells: int = 256) -> float:
+    """The largest exact code error (m) among the protocol's extra candidates of a vertex table.
+
+    As :func:`fixedpoint_som.measure.protocol.worst_case_ascent` for an llm table: the position
+    codes of the ``cells`` worst test points (errors ``cart``) and the 8 corner codes of each one's
+    cell box (:func:`vertex_cell_boxes`), then a local ascent (:func:`vertex_hill_climb`, +-4 LSB, at
+    most ``steps`` moves) from the ``starts`` worst of them.  A code's error is (C.1).
+    """
+    from fixedpoint_som.lookup import encode_positions
+    from fixedpoint_som.table.kinds import table_position_view
+    cart = np.asarray(cart)
+    if not len(cart) or cells <= 0:
+        return 0.0
+    k = min(len(cart), max(starts, cells))
+    worst = np.argpartition(-cart, k - 1)[:k]
+    worst = worst[np.lexsort((worst, -cart[worst]))]
+    q, _ = encode_positions(table_position_view(table), np.asarray(points)[worst])
+    v = table.kernel_view
+    lo, hi, _ = vertex_cell_boxes(table)
+    n1, n2 = int(v.shape[1]), int(v.shape[2])
+    ic = [np.minimum((q[:, a] * int(v.shape[a])) // int(v.X), int(v.shape[a]) - 1) for a in range(3)]
+    c = (ic[0] * n1 + ic[1]) * n2 + ic[2]
+    bits = np.array([[(b >> a) & 1 for a in range(3)] for b in range(8)], dtype=bool)
+    corners = np.where(bits[None], hi[c][:, None, :], lo[c][:, None, :]).reshape(-1, 3)
+    cand = np.concatenate([q, corners])
+    e = vertex_code_errors(table, cand)
+    pick = np.argsort(-e, kind="stable")[:starts]
+    _, err = vertex_hill_climb(table, cand[pick], steps=steps)
+    return float(max(e.max(), err.max()))
+
+
 def vertex_cell_boxes(table):
     """The code box (lo, hi) (C, 3) of every cell of the vertex grid and its flat cell index (C,).
 

@@ -104,7 +104,7 @@ def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
     """
     if getattr(table, "kind", "llm") != "llm":   # a vertex kind: fixedpoint_som.table.kinds
         from fixedpoint_som.table.kinds import evaluate_vertex
-        return evaluate_vertex(table, ts, n_random, seed)
+        return evaluate_vertex(table, ts, n_random, seed, bound=bound)
     ts = ts or test_points(table.workspace, table.shape, n_random, seed)
     if isinstance(table, FloatTable):
         return summarise(*errors_float(table, ts), prefix="e_la")

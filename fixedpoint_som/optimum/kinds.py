@@ -72,13 +72,16 @@ def _image_bytes(kind, n, r_w, r_theta, r_A):
 
 
 def kind_tolerance(ws, kind: str, tolerance_mm: float, n_random: int = 100_000, seed: int = 0,
-                   model: KindModel | None = None, n_cap: int = 64) -> dict:
-    """The measured smallest vertex-kind table (bitpacked bytes) with e_max <= ``tolerance_mm``.
+                   model: KindModel | None = None, n_cap: int = 64, certified: bool = True) -> dict:
+    """The smallest vertex-kind table (bitpacked bytes) whose certified bound e_bound <= ``tolerance_mm``.
 
     The model proposes, per n near its smallest feasible n, the cheapest (r_theta, r_A); each is
     measured, r_theta (then r_A) is raised until the measured e_max meets the tolerance, then each
-    width is lowered by one while the measured e_max still meets it.
-    Returns the best row and every measured row (``met`` False with the closest when none met it).
+    width is lowered by one while the measured e_max still meets it.  The measured candidates that
+    meet it are then certified in increasing bytes (:func:`_certified_choice`), as the llm table's
+    tolerance is (:func:`fixedpoint_som.optimum.optimise_tolerance`); ``certified=False``: by the
+    measured e_max alone.  Returns the best row and every measured row (``met`` False with the
+    closest when none met it).
     """
     model = model or fit_kind_model(ws, kind, seed=seed)
     n0 = 2
@@ -123,18 +126,67 @@ def kind_tolerance(ws, kind: str, tolerance_mm: float, n_random: int = 100_000, 
                 r_theta -= 1
             else:
                 break
+    best = _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model) if certified else None
     met = [r for r in rows if r["e_max_mm"] <= tolerance_mm]
-    best = min(met, key=lambda r: (r["image_bytes"], r["e_max_mm"])) if met else \
-        min(rows, key=lambda r: r["e_max_mm"]) if rows else None
-    return {"kind": kind, "model": model, "best": best, "met": bool(met), "rows": rows}
+    if not certified and met:
+        best = min(met, key=lambda r: (r["image_bytes"], r["e_max_mm"]))
+    ok = best is not None
+    if best is None:
+        best = min(rows, key=lambda r: r["e_max_mm"]) if rows else None
+    return {"kind": kind, "model": model, "best": best, "met": ok, "rows": rows}
+
+
+CERTIFY_TRIES = 8    # certificates computed per kind and tolerance at most
+
+
+def _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model):
+    """The fewest-bytes table whose *certified* bound meets the tolerance (docs/certify.md section 9), or None.
+
+    Candidates in increasing bytes: every measured row whose e_max meets it (e_bound >= e_max, so
+    only these can), and each with r_theta (r_A) one and two widths finer; each is measured and
+    certified in turn (at most ``CERTIFY_TRIES`` certificates); the first whose bound meets it wins.
+    """
+    from fixedpoint_som.certify import certify
+    seen = {(r["n"], r["r_theta"], r["r_A"]) for r in rows}
+    cands = []
+    for r in rows:
+        if r["e_max_mm"] > tolerance_mm:
+            continue
+        cands.append(r)
+        for d in (1, 2):
+            for dt, da in ((d, 0), (0, d)) if kind in CORRECTED else ((d, 0),):
+                key = (r["n"], min(r["r_theta"] + dt, R_THETA[-1]), None if r["r_A"] is None else r["r_A"] + da)
+                if key not in seen:
+                    seen.add(key)
+                    cands.append({"kind": kind, "n": key[0], "r_w": R_W, "r_theta": key[1], "r_A": key[2],
+                                  "image_bytes": _image_bytes(kind, key[0], R_W, key[1], key[2] or 0)})
+    cands.sort(key=lambda r: (r["image_bytes"], r.get("e_max_mm", 0.0)))
+    tries = 0
+    for r in cands:
+        if tries >= CERTIFY_TRIES:
+            break
+        tb = build_kind_table(ws, kind, r["n"], R_W, r["r_theta"], max(r["r_A"] or 0, 2))
+        if "e_max_mm" not in r:        # a finer neighbour: measured first (only then certified)
+            r.update({"storage_bits": tb.storage_bits, "e_max_mm": evaluate_vertex(tb, n_random=n_random,
+                                                                                   seed=seed)["e_max_mm"],
+                      "model_mm": model.e_max(r["n"], r["r_theta"], r["r_A"] or 0)})
+            rows.append(r)
+            if r["e_max_mm"] > tolerance_mm:
+                continue
+        tries += 1
+        r["e_bound_mm"] = certify(tb).bound * 1000.0
+        if r["e_bound_mm"] <= tolerance_mm:
+            return r
+    return None
 
 
 def kind_budget(ws, kind: str, budget_bytes: float, n_random: int = 100_000, seed: int = 0,
-                model: KindModel | None = None, n_cap: int = 64) -> dict:
+                model: KindModel | None = None, n_cap: int = 64, certified: bool = True) -> dict:
     """The measured best e_max of a vertex kind within ``budget_bytes`` (bitpacked image bytes).
 
     Per n the model's best (r_theta, r_A) that fits the budget is measured; the smallest
-    measured e_max wins.  ``best`` is None when no table of the kind fits.
+    measured e_max wins, and its certified bound e_bound_mm is computed (``certified``).
+    ``best`` is None when no table of the kind fits.
     """
     model = model or fit_kind_model(ws, kind, seed=seed)
     cands = []
@@ -158,6 +210,10 @@ def kind_budget(ws, kind: str, budget_bytes: float, n_random: int = 100_000, see
                      "storage_bits": tb.storage_bits, "image_bytes": _image_bytes(kind, n, R_W, r_theta, r_A),
                      "e_max_mm": e, "model_mm": model.e_max(n, r_theta, r_A)})
     best = min(rows, key=lambda r: r["e_max_mm"]) if rows else None
+    if best is not None and certified:   # the chosen table's certified bound beside its e_max (as for llm)
+        from fixedpoint_som.certify import certify
+        tb = build_kind_table(ws, kind, best["n"], R_W, best["r_theta"], max(best["r_A"] or 0, 2))
+        best["e_bound_mm"] = certify(tb).bound * 1000.0
     return {"kind": kind, "model": model, "best": best, "met": best is not None, "rows": rows}
 
 
@@ -183,7 +239,7 @@ def _llm_choice(ws, budget_bytes, tolerance_mm, n_random, seed, quick_model, pro
     met = e is not None and (tolerance_mm is None or e <= tolerance_mm)
     best = {"kind": "llm", "n": n, "r_w": r_w, "r_theta": r_theta, "r_A": r_A,
             "storage_bits": int(chosen["bytes_5_1"] * 8), "image_bytes": llm_bitpacked_bytes(n, r_w, r_theta, r_A),
-            "e_max_mm": e}
+            "e_max_mm": e, "e_bound_mm": chosen.get("certified_e_bound_mm")}
     return {"kind": "llm", "model": model, "best": best, "met": met, "rows": rows, "optimum": opt}
 
 

@@ -325,8 +325,11 @@ class SweepStopped(SweepError):
 
 def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, store_path: str | None = None,
                resume: bool = False, executor: str = "local", workers: int = 1, scheduler: str | None = None,
-               progress=None, note=None) -> list[dict]:
+               progress=None, note=None, kind: str = "llm") -> list[dict]:
     """What ``fpsom sweep`` does: fill the store (skipping finished rows), return the rows in order.
+
+    ``kind``: a vertex table kind's rows instead (:func:`fixedpoint_som.sweep.kinds.kind_into_store`:
+    the same store under the kind's own context, computed in this process).
 
     The store is ``store_path``, else ``<out>.sqlite`` next to the output
     file; with neither (output to stdout) a temporary store is used and
@@ -352,11 +355,16 @@ def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, st
             def prog(k):
                 if progress:
                     progress(k)
-            info = _guarded(run_into_store, store, ws, configs, n_random, seed, executor=executor,
-                            workers=workers, scheduler=scheduler, progress=prog)
+            if kind != "llm":
+                from .kinds import kind_into_store
+                info = _guarded(kind_into_store, store, ws, kind, configs, n_random, seed, progress=prog)
+            else:
+                info = _guarded(run_into_store, store, ws, configs, n_random, seed, executor=executor,
+                                workers=workers, scheduler=scheduler, progress=prog)
             rows = render_from_store(store, info["ctx_key"], configs)
             if note and tmpdir is None:   # only once every row is verified: an error stays one line
-                note(f"store {path}: {info['skipped']} of {info['total']} configurations already "
+                note(f"store {path}: {'' if kind == 'llm' else kind + ': '}{info['skipped']} of {info['total']} "
+                     f"configurations already "
                      f"finished, {info['computed']} computed")
             return rows
     finally:

@@ -149,10 +149,10 @@ def with_bounds(ws: Workspace, rows, progress=None) -> list[dict]:
     row's e_bound_mm is the same whichever store or executor produced the row.
     """
     from fixedpoint_som.certify import certify
-    from fixedpoint_som.table import build_table
+    from fixedpoint_som.table.kinds import build_kind_table
     out = []
-    for row in rows:
-        tb = build_table(ws, row["n"], row["r_w"], row["r_theta"], row["r_A"])
+    for row in rows:      # any kind (a row without ``kind`` is llm); docs/certify.md
+        tb = build_kind_table(ws, row.get("kind", "llm"), row["n"], row["r_w"], row["r_theta"], row["r_A"])
         out.append({**row, "e_bound_mm": certify(tb).bound * 1000.0})
         if progress:
             progress(1)

@@ -1,9 +1,15 @@
 """Sweep rows of the vertex table kinds (``fpsom sweep --kind``): the same fields as the llm rows.
 
 Per n the unquantised kind (its e^LA counterpart) and the protocol's test set are computed once;
-each resolution triple is one quantisation and one fused lookup + FK pass.  The rows carry a
-``kind`` field; ``N`` counts vertices and ``bits_per_neuron`` is bits per vertex.  They are
-computed in this process (a vertex-kind sweep is small: no store, no executor).
+each resolution triple is one quantisation and one fused lookup + FK pass, the protocol's e_max
+(samples and the worst codes' ascent, :func:`fixedpoint_som.table.kinds.evaluate_vertex`).  The
+rows carry a ``kind`` field; ``N`` counts vertices and ``bits_per_neuron`` is bits per vertex.
+
+They are committed to the same results store as the llm rows (:mod:`fixedpoint_som.sweep.store`),
+one row per finished configuration, under a context of their own: the llm context plus
+``kind`` (and the kind rows' field list), so rows of different kinds never mix and an
+interrupted vertex sweep resumes where it stopped.  They are computed in this process (a
+vertex-kind sweep is small: no executor).
 """
 from __future__ import annotations
 
@@ -11,24 +17,32 @@ from fixedpoint_som.measure import summarise, test_points
 from fixedpoint_som.table.kinds import (
     VERTEX_KINDS,
     build_vertex_float,
+    evaluate_vertex,
     quantise_vertex,
     vertex_errors,
 )
 
-from .grid import group_by_n
+from .grid import ROW_FIELDS, group_by_n
+from .store import sweep_context
+
+KIND_ROW_FIELDS = ("kind",) + ROW_FIELDS
+
+
+def _check(kind):
+    if kind not in VERTEX_KINDS:
+        raise ValueError(f"kind_rows takes a vertex kind ({', '.join(VERTEX_KINDS)}), not {kind!r}")
 
 
 def kind_rows(ws, kind: str, configs, n_random: int, seed: int, progress=None):
-    """Yield one row per configuration (n, r_w, r_theta, r_A) of vertex kind ``kind``, in order."""
-    if kind not in VERTEX_KINDS:
-        raise ValueError(f"kind_rows takes a vertex kind ({', '.join(VERTEX_KINDS)}), not {kind!r}")
+    """Yield one row per configuration (n, r_w, r_theta, r_A) of vertex kind ``kind``, in order (grouped by n)."""
+    _check(kind)
     for n, triples in group_by_n(configs):
         vf = build_vertex_float(ws, kind, n)
         ts = test_points(ws, vf.shape, n_random, seed)
         la = summarise(*vertex_errors(vf, ts.points, ts.theta), prefix="e_la")
         for rw, rth, ra in triples:
             tb = quantise_vertex(vf, rw, rth, ra)
-            st = summarise(*vertex_errors(tb, ts.points, ts.theta))
+            st = evaluate_vertex(tb, ts)
             bits = tb.storage_bits
             if progress:
                 progress(1)
@@ -36,4 +50,30 @@ def kind_rows(ws, kind: str, configs, n_random: int, seed: int, progress=None):
                    "bits_per_neuron": tb.fmt.bits_per_vertex, "storage_bits": bits, "storage_bytes": (bits + 7) // 8,
                    "e_la_max_mm": la["e_la_max_mm"], "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"],
                    "e_rms_mm": st["e_rms_mm"], "e_p99_mm": st["e_p99_mm"],
-                   "joint_err_max_deg": st["e_joint_max_deg"]}
+                   "e_joint_max_deg": st["e_joint_max_deg"]}
+
+
+def kind_context(ws, kind: str, n_random: int, seed: int) -> dict:
+    """The store context of ``kind``'s rows: the llm sweep's context plus the kind and its row fields."""
+    _check(kind)
+    return {**sweep_context(ws, n_random, seed), "kind": kind, "row_fields": list(KIND_ROW_FIELDS)}
+
+
+def kind_into_store(store, ws, kind: str, configs, n_random: int, seed: int, progress=None) -> dict:
+    """Compute every configuration of ``kind`` not yet in ``store`` and commit each row as it is finished.
+
+    Returns {"ctx_key", "total", "skipped", "computed"} as :func:`fixedpoint_som.sweep.run_into_store`.
+    """
+    configs = [tuple(int(v) for v in c) for c in configs]
+    key = store.register(kind_context(ws, kind, n_random, seed))
+    done = store.finished(key)
+    pending = [c for c in configs if c not in done]
+    info = {"ctx_key": key, "total": len(configs), "skipped": len(configs) - len(pending), "computed": 0}
+    if progress and info["skipped"]:
+        progress(info["skipped"])
+    for row in kind_rows(ws, kind, pending, n_random, seed):
+        store.put(key, row)
+        info["computed"] += 1
+        if progress:
+            progress(1)
+    return info

@@ -223,12 +223,22 @@ def vertex_errors(table, points, true_theta) -> tuple[np.ndarray, np.ndarray]:
     return cart, joint
 
 
-def evaluate_vertex(table, ts=None, n_random: int | None = None, seed: int | None = None) -> dict:
+def evaluate_vertex(table, ts=None, n_random: int | None = None, seed: int | None = None,
+                    bound: bool = False) -> dict:
     """Error statistics of a vertex table under the protocol of :mod:`fixedpoint_som.measure` (same points).
 
     The test set of a grid of n cells is the llm protocol's for lattice n: its corners are the vertices.
+    As for an llm table (protocol version 2), an integer table's e_max also takes the exact code
+    errors of the worst samples' codes, their cells' corner codes and a local ascent from them
+    (:func:`fixedpoint_som.certify.vertex.vertex_worst_case`).  ``bound``: also the certified bounds
+    e_bound_mm and e_joint_bound_deg (:func:`fixedpoint_som.certify.certify`, docs/certify.md section 9).
     """
+    import math
+
     from fixedpoint_som.measure.protocol import (
+        ASCENT_CELLS,
+        ASCENT_STARTS,
+        ASCENT_STEPS,
         DEFAULT_RANDOM,
         DEFAULT_SEED,
         summarise,
@@ -237,7 +247,17 @@ def evaluate_vertex(table, ts=None, n_random: int | None = None, seed: int | Non
     ts = ts or test_points(table.workspace, table.shape, DEFAULT_RANDOM if n_random is None else n_random,
                            DEFAULT_SEED if seed is None else seed)
     cart, joint = vertex_errors(table, ts.points, ts.theta)
-    return summarise(cart, joint, prefix="e_la" if isinstance(table, VertexFloat) else "e")
+    st = summarise(cart, joint, prefix="e_la" if isinstance(table, VertexFloat) else "e")
+    if isinstance(table, VertexTable):
+        from fixedpoint_som.certify import certify
+        from fixedpoint_som.certify.vertex import vertex_worst_case
+        worst = vertex_worst_case(table, ts.points, cart, ASCENT_STARTS, ASCENT_STEPS, ASCENT_CELLS)
+        st["e_max_mm"] = max(st["e_max_mm"], worst * 1000.0)
+        if bound:
+            cert = certify(table)
+            st["e_bound_mm"] = cert.bound * 1000.0
+            st["e_joint_bound_deg"] = math.degrees(cert.joint_bound)
+    return st
 
 
 def resample_llm(table, kind: str, n, r_w: int | None = None, r_theta: int | None = None, r_A: int | None = None):
