@@ -4,7 +4,8 @@
 
 For each tolerance every kind is optimised by its own error model (``fpsom optimize --kinds``:
 llm by (5.2)/(5.3), the vertex kinds by ``fixedpoint_som.optimum.kinds``), on the default cube
-and the full protocol (10^5 random points, seed 0); only measured e_max count.  Bytes are the
+and the full protocol (10^5 random points, seed 0); a tolerance is met by the certified bound
+e_bound (docs/certify.md; printed beside the measured e_max).  Bytes are the
 bitpacked/32 flash image ((5.1) or its counterpart rounded up to a word); the instructions are
 qemu counts of the generated C's lookup in the native layout (arm-none-eabi-gcc -Os, Cortex-M3),
 median of 100 in-range inputs -- deterministic.
@@ -48,7 +49,7 @@ def main():
                           instructions=m3_instructions, models=models)
         print(f"\ntolerance {tol:g} mm ({time.perf_counter() - t0:.0f} s, load {os.getloadavg()[0]:.2f})")
         print(f"{'kind':>10} {'n':>4} {'r_w':>4} {'r_th':>5} {'r_A':>4} {'image bytes':>12} {'e_max mm':>9} "
-              f"{'M3 instr':>9} {'llm bytes / this':>17}  note")
+              f"{'e_bound mm':>10} {'M3 instr':>9} {'llm bytes / this':>17}  note")
         llm = next((r for r in res["rows"] if r["kind"] == "llm"), None)
         for r in res["rows"]:
             if r.get("e_max_mm") is None:
@@ -56,7 +57,8 @@ def main():
                 continue
             ratio = llm["image_bytes"] / r["image_bytes"] if llm else float("nan")
             print(f"{r['kind']:>10} {r['n']:>4} {r['r_w']:>4} {r['r_theta']:>5} {r['r_A'] or '-'!s:>4} "
-                  f"{r['image_bytes']:>12} {r['e_max_mm']:>9.4f} {r.get('m3_instructions', 0):>9} "
+                  f"{r['image_bytes']:>12} {r['e_max_mm']:>9.4f} {r.get('e_bound_mm') or float('nan'):>10.4f} "
+                  f"{r.get('m3_instructions', 0):>9} "
                   f"{ratio:>17.1f}  {r['note']}")
         others = [r for r in res["rows"] if r["kind"] != "llm" and r.get("met")]
         if llm and others:

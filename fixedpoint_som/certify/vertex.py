@@ -18,7 +18,7 @@ import numpy as np
 
 from . import _kernels as CK
 from . import _kernels_vertex as VK
-from .bound import CHUNK, CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
+from .bound import CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
 from .chain import arm_view, dh_chain, hessian_bounds
 from .search import NEIGHBOURS
 
@@ -137,13 +137,20 @@ def box_bounds(table, lo, hi) -> np.ndarray:
     return out
 
 
-def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS, max_active: int = MAX_ACTIVE,
+VERTEX_CHUNK = 256        # cells refined together, the worst (by their whole-cell bound) first
+
+
+def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS, max_active: int | None = None,
                    climb_starts: int = CLIMB_STARTS, progress=None) -> Certificate:
     """Certified upper bounds of the Cartesian and joint error of a vertex table over its whole cube.
 
     ``cell_bound[c]`` is the bound of cell c of the vertex grid (flat index (i n1 + j) n2 + k).
-    ``gap`` steers only the effort, as for the llm table (:func:`fixedpoint_som.certify.certify`).
+    ``gap`` and ``max_active`` steer only the effort, as for the llm table
+    (:func:`fixedpoint_som.certify.certify`): every final box's bound is valid.  The cells are
+    bounded whole first and a search is run from the worst ones (so the largest error found is
+    high from the start), then refined ``VERTEX_CHUNK`` at a time, the worst first.
     """
+    max_active = MAX_ACTIVE if max_active is None else int(max_active)
     if gap < 0 or not math.isfinite(gap):
         raise ValueError(f"gap must be a finite number >= 0, got {gap}")
     v = table.kernel_view
@@ -154,8 +161,16 @@ def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS
     cell_bound = np.zeros(C)
     cell_joint = np.zeros(C)
     state = {"found": 0.0, "code": np.zeros(3, np.int64), "boxes": 0, "levels": 0}
-    for c0 in range(0, C, CHUNK):
-        sl = slice(c0, c0 + CHUNK)
+    out = np.empty((C, 6))
+    VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
+    order = np.argsort(-out[:, 0], kind="stable")
+    starts = out[order[:climb_starts], 3:6].astype(np.int64)
+    codes, err = vertex_hill_climb(table, starts, steps=CLIMB_STEPS)
+    k = int(np.argmax(err))
+    state["found"], state["code"] = float(err[k]), codes[k].copy()
+    lo, hi, cell = lo[order], hi[order], cell[order]
+    for c0 in range(0, C, VERTEX_CHUNK):
+        sl = slice(c0, c0 + VERTEX_CHUNK)
         _refine(table, v, arm, H, lo[sl], hi[sl], cell[sl], cell_bound, cell_joint, state, gap, max_levels,
                 max_active, climb_starts, progress)
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, state["found"],

@@ -39,7 +39,12 @@ def test_evaluate_lookup_ranges_export(vertex_files, kind, capsys, monkeypatch, 
     code, out, err = run(["evaluate", p, "--random", "500", "--format", "json"], capsys)
     assert code == 0, err
     row = json.loads(out)["rows"][0]
-    assert row["kind"] == kind and row["e_max_mm"] > 0
+    assert row["kind"] == kind and 0 < row["e_max_mm"] <= row["e_bound_mm"]      # certified (docs/certify.md 9)
+    code, out, err = run(["certify", p, "--worst", "2", "--format", "json"], capsys)
+    assert code == 0, err
+    cert = json.loads(out)
+    assert cert["certificate"]["kind"] == kind and cert["certificate"]["e_bound_mm"] == pytest.approx(row["e_bound_mm"])
+    assert len(cert["cells"]) == 2 and {"i", "j", "k", "e_bound_mm"} <= set(cert["cells"][0])
     code, out, _ = run(["lookup", p, "--raw", "--format", "csv"], capsys, stdin="0,0,0\n4095,4095,4095\n-1,5,5\n",
                        monkeypatch=monkeypatch)
     assert code == 0
