@@ -1,4 +1,5 @@
 """The certified maximum error of a table over its whole cube, and the adversarial search (docs/certify.md)."""
-from .bound import DEFAULT_GAP, Certificate, certificate_report, certify  # noqa: F401
-from .chain import ChainError, DHChain, arm_view, axis_distance_bounds, dh_chain, hessian_bounds, uncertifiable_reason  # noqa: F401
+from .bound import DEFAULT_GAP, Certificate, certificate_report, certify, exhaustive_cell_errors  # noqa: F401
+from .chain import (ChainError, DHChain, SerialChain, arm_view, axis_distance_bounds, dh_chain, hessian_bounds,  # noqa: F401
+                    joint_range, serial_chain, table_hessian_bounds, uncertifiable_reason)
 from .search import NEIGHBOURS, adversarial_max, cell_candidates, code_errors, grid_cell_boxes, hill_climb, worst_candidates  # noqa: F401

@@ -513,3 +513,25 @@ def grid_candidates(v, pts, arm, best_code, best_err):
         best_code[m, 1] = b1
         best_code[m, 2] = b2
         best_err[m] = be
+
+
+@njit(cache=True, parallel=True)
+def grid_exhaustive(v, arm, out):
+    """Every position code of a grid table: out[c] = max (C.1) error over the codes cell c wins (m).
+
+    Parallel over the x cells: the codes of x cell i (:func:`axis_box`) are won only by cells
+    (i, j, k), so each thread writes its own rows of ``out``.
+    """
+    top = v.code_max
+    n1 = v.W1.shape[0]
+    n2 = v.W2.shape[0]
+    for i in prange(v.W0.shape[0]):
+        lo, hi = axis_box(v.W0, i, top)
+        for q0 in range(lo, hi + 1):
+            for q1 in range(top + 1):
+                for q2 in range(top + 1):
+                    a, b, k = winner_grid(q0, q1, q2, v)
+                    c = (a * n1 + b) * n2 + k
+                    e = grid_code_error(v, q0, q1, q2, arm)
+                    if e > out[c]:
+                        out[c] = e

@@ -6,10 +6,10 @@ boxes each answered by one neuron: for a grid table the exact winner region of e
 (per axis an interval of codes between the bucket thresholds of
 :func:`fixedpoint_som.table.axis_buckets`), for any other (a learned table, the exact search)
 tiles of the code cube paired with every neuron that can win in them (C.6).  On each box
-:func:`fixedpoint_som.certify._kernels.box_bound` bounds the error from the integer (4.1) and the
-arm's DH chain (C.4, C.5).  Branch and bound then splits, level by level, every box whose
-bound exceeds the largest error actually found (times 1 + ``gap``) and that a split can still
-lower; lower bounds are real codes' exact errors (:func:`fixedpoint_som.certify.code_errors`),
+:func:`fixedpoint_som.certify._kernels.box_bound` bounds the error from the integer (4.1), the
+arm's own FK and the second-derivative bound of its serial chain (C.3-C.5).  Branch and bound
+then splits, level by level, every box whose bound exceeds the largest error actually found
+(times 1 + ``gap``) and that a split can still lower; lower bounds are real codes' exact errors (:func:`fixedpoint_som.certify.code_errors`),
 from the boxes' worst vertices and a hill climb from them.  A neuron's bound is the maximum
 over its final boxes; the table's bound is the maximum over neurons.
 """
@@ -23,7 +23,7 @@ import numpy as np
 from fixedpoint_som.table import FixedTable
 
 from . import _kernels as CK
-from .chain import arm_view, dh_chain, hessian_bounds
+from .chain import arm_view, table_hessian_bounds
 from .search import code_errors, hill_climb
 
 DEFAULT_GAP = 0.03          # split while a box's bound exceeds (1 + gap) x the largest error found
@@ -128,8 +128,7 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
     if gap < 0 or not math.isfinite(gap):
         raise ValueError(f"gap must be a finite number >= 0, got {gap}")
     v = table.kernel_view
-    chain = dh_chain(table.workspace.robot)
-    H = hessian_bounds(chain)
+    H = table_hessian_bounds(table)      # (C.3) over every joint value the bounds evaluate (chain.joint_range)
     grid = bool(v.grid) and search in ("auto", "grid")
     lo, hi, cell, tile, cstart, cand = _grid_boxes(v) if grid else _tile_boxes(v)
     w = np.ascontiguousarray(v.w, dtype=np.int64)
@@ -201,6 +200,33 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
         CK.split_boxes(lo, hi, cell, tile, sel, cstart, cand, w, nlo, nhi, ncell, ntile, count)
         keep = (np.arange(8)[None, :] < count[:, None]).ravel()
         lo, hi, cell, tile = (np.ascontiguousarray(a[keep]) for a in (nlo, nhi, ncell, ntile))
+
+
+EXHAUSTIVE_CHUNK = 1 << 21    # codes per batch of the exhaustive enumeration of an off-grid table
+
+
+def exhaustive_cell_errors(table: FixedTable, search: str = "auto") -> np.ndarray:
+    """The exact maximum error (m) of every neuron over all the position codes it wins: (N,), 0 if none.
+
+    Enumerates every code of the cube (2^(3 r_w) of them: for small tables; the true maximum the
+    certificate bounds, ``max() <= certify(table).bound``).  A grid table (grid search): one
+    parallel jitted pass; any other: batches of :func:`code_errors` and the lookup's winners.
+    """
+    from fixedpoint_som.lookup import winner_codes
+    v = table.kernel_view
+    out = np.zeros(table.N)
+    if v.grid and search in ("auto", "grid"):
+        CK.grid_exhaustive(v, arm_view(table), out)
+        return out
+    top = int(v.code_max) + 1
+    g = np.arange(top, dtype=np.int64)
+    plane = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    per = max(1, EXHAUSTIVE_CHUNK // len(plane))
+    for a in range(0, top, per):
+        x0 = np.repeat(g[a:a + per], len(plane))
+        q = np.ascontiguousarray(np.column_stack([x0, np.tile(plane, (len(g[a:a + per]), 1))]))
+        np.maximum.at(out, winner_codes(table, q, search), code_errors(table, q, search))
+    return out
 
 
 def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False, worst: int = 10):

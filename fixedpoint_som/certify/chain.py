@@ -1,33 +1,190 @@
-"""The arm as a chain of standard Denavit-Hartenberg transforms, and its second-derivative bounds.
+"""The arm as a serial chain, and the bound on its forward kinematics' second derivatives.
 
 The certificate (docs/certify.md, section 3) bounds the arm's forward kinematics from the
-chain's geometry alone, for any serial arm of revolute joints:
+chain's geometry alone, for any serial arm the tool models (standard or modified DH, URDF;
+revolute and prismatic joints; held joints after the third folded into the tip):
 
-* ``dh`` rows (d, a, alpha, theta_offset) in metres and radians, one per joint, with
-  T_k = Rz(theta_k + offset_k) Tz(d_k) Tx(a_k) Rx(alpha_k) (standard DH);
-* ``tool``: the point the table positions (the wrist centre), in the last frame (m).
+    p(q) = P_0 M_0(q_0 + o_0) P_1 M_1(q_1 + o_1) P_2 M_2(q_2 + o_2) t,
 
-``axis_distance_bounds`` gives rho_j >= the distance of the tool point from joint j's axis
-for *every* joint angle: |a_j| + sum_{k > j} sqrt(d_k^2 + a_k^2) + |tool| (the translation
-d_j runs along joint j's own axis).  Then every second derivative of the tool position obeys
-|d^2 p / d theta_i d theta_j| <= rho_max(i, j) (docs/certify.md, (C.3)): the Hessian bound
-``hessian_bounds``.
+``P_j`` the fixed rigid transform before joint j's motion (the base included in P_0), M_j a
+rotation about (revolute) or a translation along (prismatic) the local z axis, ``t`` the
+table's point in the last joint's frame -- exactly the robot stage's chain kernel view
+(:attr:`fixedpoint_som.robot.ArmModel.kernel_view`, kind ``KIND_CHAIN``).  An arm on the
+PUMA's closed-form fast path is bounded through the chain of the same DH values (the same
+function; the robot stage tests that the two agree to 4.4e-16 m).
+
+* (C.2) ``axis_distance_bounds``: rho_j >= the table point's distance from revolute joint j's
+  axis for every joint value in a given range (the limits by default): the in-plane part of
+  P_{j+1}'s translation, plus the norms of the translations distal of it, plus the largest
+  prismatic extensions distal of joint j, plus |t|;
+* (C.3) ``hessian_bounds``: |d^2 p / dq_i dq_j| <= H_ij with, for k = min(i, j) (the proximal
+  joint) and l = max(i, j): H = rho_l (m/rad^2) when k and l are revolute, 1 (1/rad) when k is
+  revolute and l prismatic, 0 when k is prismatic.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+RIGID_TOL = 1e-9     # |R^T R - I| of a fixed transform's rotation part; beyond it the chain is refused
+RHO_REL = 1e-8       # rho rounded up (covers RIGID_TOL and the few float additions), docs/certify.md section 5
+
 
 class ChainError(ValueError):
-    """The arm offers no Denavit-Hartenberg chain the certificate can bound."""
+    """The arm offers no serial chain the certificate can bound."""
 
 
 @dataclass(frozen=True)
+class SerialChain:
+    """The chain of the table's three joints (module docstring), in m and rad.
+
+    ``pre`` (3, 3, 4): P_j as rotation | translation; ``prismatic`` (3,) bool; ``offset`` (3,) the
+    joints' zeros; ``tip`` (3,) the table's point in the frame after joint 3's motion (held
+    joints folded in); ``limits`` (3, 2) the table joints' limits (rad or m).
+    """
+
+    name: str
+    pre: np.ndarray
+    prismatic: np.ndarray
+    offset: np.ndarray
+    tip: np.ndarray
+    limits: np.ndarray
+
+    @property
+    def units(self) -> tuple:
+        return tuple("m" if p else "rad" for p in self.prismatic)
+
+
+def _arm_of(x):
+    """The ArmModel of an arm, a workspace or a table (anything with ``.arm`` or ``.workspace.arm``)."""
+    from fixedpoint_som.robot import ArmModel
+    if isinstance(x, ArmModel):
+        return x
+    ws = getattr(x, "workspace", x)
+    arm = getattr(ws, "arm", None)
+    if isinstance(arm, ArmModel):
+        return arm
+    raise ChainError(f"{type(x).__name__} is no arm model (an ArmModel, a Workspace or a table)")
+
+
+def serial_chain(x) -> SerialChain:
+    """The :class:`SerialChain` of an :class:`fixedpoint_som.robot.ArmModel` (or of a workspace's or
+    table's arm), from the robot stage's own chain form of the arm (its kernel view without the
+    closed-form fast path).  ChainError if a fixed transform is not rigid (never for a valid model)."""
+    arm = _arm_of(x)
+    v = (dataclasses.replace(arm, closed_form=None) if arm.closed_form else arm).kernel_view
+    pre = np.array(v.pre, dtype=np.float64)
+    for j in range(3):
+        R = pre[j, :, :3]
+        if not (np.isfinite(pre[j]).all() and np.abs(R.T @ R - np.eye(3)).max() <= RIGID_TOL):
+            raise ChainError(f"arm {arm.name!r}: the fixed transform before joint {j + 1} is not rigid")
+    tip = np.array(v.tip, dtype=np.float64)
+    if not np.isfinite(tip).all():
+        raise ChainError(f"arm {arm.name!r}: the table's point is not finite")
+    return SerialChain(arm.name, pre, np.array(v.prismatic, dtype=bool), np.array(v.offset, dtype=np.float64),
+                       tip, arm.qlim_array)
+
+
+def joint_range(table) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) (3,) rad or m: every joint value the certificate of ``table`` evaluates its bounds at.
+
+    The union of the arm's limits (where the inverse kinematics' solutions lie) and the table's
+    decoded output range widened by one joint LSB each side (the outputs, and the unrounded
+    (4.1) between them, docs/certify.md section 3).  Only prismatic joints' ranges enter H.
+    """
+    v = table.kernel_view
+    lim = _arm_of(table).qlim_array
+    a = np.asarray(v.th_offset, dtype=np.float64) - np.asarray(v.th_scale, dtype=np.float64)
+    b = np.asarray(v.th_offset, dtype=np.float64) + np.asarray(v.th_scale, dtype=np.float64) * (
+        np.asarray(v.tmax, dtype=np.float64) + 1.0)
+    return np.minimum(lim[:, 0], np.minimum(a, b)), np.maximum(lim[:, 1], np.maximum(a, b))
+
+
+def _range(chain: SerialChain, lo, hi):
+    lo = chain.limits[:, 0] if lo is None else np.asarray(lo, dtype=np.float64).reshape(3)
+    hi = chain.limits[:, 1] if hi is None else np.asarray(hi, dtype=np.float64).reshape(3)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and np.all(lo <= hi)):
+        raise ValueError(f"a joint range needs finite lo <= hi, got {lo} .. {hi}")
+    return lo, hi
+
+
+def axis_distance_bounds(x, lo=None, hi=None) -> np.ndarray:
+    """rho_j (m), j = 1..3: the table point's distance from joint j's axis is at most rho_j for every
+    joint value q in [lo, hi] (default the limits); docs/certify.md (C.2).
+
+    rho_j = |(P_{j+1} translation)_xy| + sum_{k > j+1} |P_k translation| + sum_{k > j prismatic}
+    max |q_k + o_k| + |t| (rounded up by ``RHO_REL``); rho_3 = |t_xy| exactly.  Defined for
+    every joint; it is a distance from the axis only for a revolute joint.
+    """
+    ch = x if isinstance(x, SerialChain) else serial_chain(x)
+    lo, hi = _range(ch, lo, hi)
+    trans = [float(np.linalg.norm(ch.pre[k, :, 3])) for k in range(3)]
+    ext = [max(abs(lo[k] + ch.offset[k]), abs(hi[k] + ch.offset[k])) if ch.prismatic[k] else 0.0 for k in range(3)]
+    tip = float(np.linalg.norm(ch.tip))
+    rho = np.empty(3)
+    for j in range(3):
+        if j == 2:
+            rho[j] = math.hypot(ch.tip[0], ch.tip[1])
+            continue
+        rho[j] = (math.hypot(ch.pre[j + 1, 0, 3], ch.pre[j + 1, 1, 3]) + sum(trans[j + 2:])
+                  + sum(ext[j + 1:]) + tip)
+    return rho * (1.0 + RHO_REL)
+
+
+def hessian_bounds(x, lo=None, hi=None) -> np.ndarray:
+    """H (3, 3): |d^2 p / dq_i dq_j| <= H_ij for every q in [lo, hi] (default the limits); (C.3).
+
+    With k = min(i, j), l = max(i, j): rho_l (m/rad^2) if joints k and l are revolute, 1 (m/(rad m)
+    = 1/rad) if k is revolute and l prismatic, 0 (1/m) if k is prismatic.  ``x``: an ArmModel, a
+    workspace, a table, or a :class:`SerialChain`.
+    """
+    ch = x if isinstance(x, SerialChain) else serial_chain(x)
+    rho = axis_distance_bounds(ch, lo, hi)
+    H = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            k, l = min(i, j), max(i, j)
+            if ch.prismatic[k]:
+                H[i, j] = 0.0
+            elif ch.prismatic[l]:
+                H[i, j] = 1.0
+            else:
+                H[i, j] = rho[l]
+    return H
+
+
+def table_hessian_bounds(table) -> np.ndarray:
+    """:func:`hessian_bounds` of ``table``'s arm over :func:`joint_range` (what :func:`certify` uses)."""
+    return hessian_bounds(table, *joint_range(table))
+
+
+def arm_view(table):
+    """The kernel view (:class:`fixedpoint_som.robot.ArmView`) of the arm of ``table``: what every
+    certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain)."""
+    return table.workspace.robot.kernel_view
+
+
+def uncertifiable_reason(table) -> str | None:
+    """Why ``table`` cannot be certified, or None.  Every arm the tool models is certified; refused are
+    tables of another kind than (4.1)'s llm table and an arm whose chain is not rigid."""
+    kind = getattr(table, "kind", "llm")
+    if kind != "llm":
+        return f"the bound is derived for llm tables, not {kind!r}"
+    try:
+        serial_chain(table)
+    except ChainError as exc:
+        return str(exc)
+    return None
+
+
+# -- description only: the standard-DH rows of an arm that has them ---------------------------------
+
+@dataclass(frozen=True)
 class DHChain:
-    """Standard DH rows (J, 4) [d, a, alpha, offset] (m, rad) of revolute joints, and the tool point (3,) m."""
+    """Standard DH rows (3, 4) [d, a, alpha, offset] (m, rad) of revolute joints, and the tool point (3,) m."""
 
     dh: np.ndarray
     tool: np.ndarray
@@ -38,16 +195,18 @@ class DHChain:
 
 
 def dh_chain(robot) -> DHChain:
-    """The DH chain of ``robot``.
+    """The standard-DH rows of ``robot`` (an arm's ``dh_chain()``, or the PUMA 560's parameters).
 
-    An arm that models itself as a DH chain exposes ``dh_chain()`` returning
-    ``(rows, tool)`` (rows (J, 4) [d, a, alpha, offset], tool (3,) in the last frame); that
-    is used as is.  The PUMA 560 of :mod:`fixedpoint_som.robot` is translated from its
-    standard DH parameters (joints 1-3, the wrist centre d4 along z3).
+    A description of arms that have one; the certificate itself uses :func:`serial_chain`,
+    which every arm has.  ChainError for an arm without standard-DH revolute rows.
     """
+    from fixedpoint_som.robot import ArmError
     own = getattr(robot, "dh_chain", None)
     if callable(own):
-        rows, tool = own()
+        try:
+            rows, tool = own()
+        except ArmError as exc:
+            raise ChainError(str(exc)) from None
         return _checked(np.asarray(rows, dtype=np.float64), np.asarray(tool, dtype=np.float64))
     names = ("d1", "a2", "d3", "a3", "d4")
     if all(hasattr(robot, k) for k in names):
@@ -56,26 +215,7 @@ def dh_chain(robot) -> DHChain:
                          [0.0, a2, 0.0, 0.0],
                          [d3, a3, -math.pi / 2, 0.0]])
         return _checked(rows, np.array([0.0, 0.0, d4]))
-    raise ChainError(f"the arm {type(robot).__name__} gives no DH chain (dh_chain()); it cannot be certified")
-
-
-def arm_view(table):
-    """The kernel view (:class:`fixedpoint_som.robot.ArmView`) of the arm of ``table``: what every
-    certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain)."""
-    return table.workspace.robot.kernel_view
-
-
-def uncertifiable_reason(table) -> str | None:
-    """Why ``table`` cannot be certified (its kind, or its arm gives no standard-DH revolute chain), or None."""
-    from fixedpoint_som.robot import ArmError
-    kind = getattr(table, "kind", "llm")
-    if kind != "llm":
-        return f"the bound is derived for llm tables, not {kind!r}"
-    try:
-        dh_chain(table.workspace.robot)
-    except (ChainError, ArmError) as exc:
-        return str(exc)
-    return None
+    raise ChainError(f"the arm {type(robot).__name__} gives no standard-DH chain (dh_chain())")
 
 
 def _checked(rows: np.ndarray, tool: np.ndarray) -> DHChain:
@@ -89,23 +229,3 @@ def _checked(rows: np.ndarray, tool: np.ndarray) -> DHChain:
     rows.flags.writeable = False
     tool.flags.writeable = False
     return DHChain(rows, tool)
-
-
-def axis_distance_bounds(chain: DHChain) -> np.ndarray:
-    """rho_j (m), j = 1..J: an upper bound on the tool point's distance from joint j's axis, any angles.
-
-    docs/certify.md (C.2): |a_j| + sum_{k>j} sqrt(d_k^2 + a_k^2) + |tool|, rounded up by 1e-12
-    relative (the sums are a few float additions).
-    """
-    d, a = chain.dh[:, 0], chain.dh[:, 1]
-    J = chain.joints
-    tool = float(np.linalg.norm(chain.tool))
-    rho = np.array([abs(a[j]) + sum(math.hypot(d[k], a[k]) for k in range(j + 1, J)) + tool for j in range(J)])
-    return rho * (1.0 + 1e-12)
-
-
-def hessian_bounds(chain: DHChain) -> np.ndarray:
-    """H (J, J): |d^2 p / d theta_i d theta_j| <= H_ij = rho_max(i, j) (m/rad^2), docs/certify.md (C.3)."""
-    rho = axis_distance_bounds(chain)
-    J = chain.joints
-    return np.array([[rho[max(i, j)] for j in range(J)] for i in range(J)], dtype=np.float64)
