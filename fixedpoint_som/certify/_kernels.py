@@ -533,5 +533,4 @@ def grid_exhaustive(v, arm, out):
                     a, b, k = winner_grid(q0, q1, q2, v)
                     c = (a * n1 + b) * n2 + k
                     e = grid_code_error(v, q0, q1, q2, arm)
-                    if e > out[c]:
-                        out[c] = e
+                    out[c] = max(out[c], e)

@@ -155,12 +155,19 @@ def test_hold_option(tmp_path, capsys):
     assert code == 2 and "--hold applies to a URDF file" in err
 
 
-def test_evaluate_an_arm_the_certificate_does_not_cover(tmp_path, capsys):
-    """A prismatic-joint arm (stanford): evaluate works and says there is no bound; --bound is one error line."""
+def test_evaluate_certifies_a_prismatic_arm(tmp_path, capsys, monkeypatch):
+    """A prismatic-joint arm (stanford) is certified (docs/certify.md section 3): e_bound_mm beside e_max_mm,
+    no note.  A table the certificate cannot cover still evaluates on the sampled points, said in one line."""
     p = str(tmp_path / "s.npz")
     code, _, err = run(["build", "--arm", "stanford", "-n", "4", "--rw", "10", "--rth", "10", "--rA", "10", "-o", p],
                        capsys)
     assert code == 0, err
+    code, out, err = run(["evaluate", p, "--random", "200", "--format", "json"], capsys)
+    assert code == 0, err
+    row = json.loads(out)["rows"][0]
+    assert row["e_bound_mm"] >= row["e_max_mm"] > 0 and "no certified bound" not in err
+    import fixedpoint_som.certify as C
+    monkeypatch.setattr(C, "uncertifiable_reason", lambda tb: "its chain is not rigid")
     code, out, err = run(["evaluate", p, "--random", "200", "--format", "json"], capsys)
     assert code == 0, err
     row = json.loads(out)["rows"][0]
