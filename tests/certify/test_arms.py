@@ -185,9 +185,7 @@ def test_exhaustive_enumeration_is_the_code_errors(fixed_table):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", NON_PUMA)
-def test_exhaustive_every_arm_n6_r8(name):
-    """n = 6 at 8/8/8 (2^24 codes) and at 8/10/9, for every non-PUMA arm."""
-    ws = Workspace.for_arm(ARMS[name])
-    for bits in ((8, 8, 8), (8, 10, 9)):
-        _sound(build_table(ws, 6, *bits))
+@pytest.mark.parametrize("name", ["stanford", "kr5-urdf"])
+def test_exhaustive_arms_n6_r8(name):
+    """n = 6 at 8/10/9 (2^24 codes): the prismatic arm and a URDF arm (every arm: benchmarks/certify_arms.py)."""
+    _sound(build_table(Workspace.for_arm(ARMS[name]), 6, 8, 10, 9))

@@ -3,8 +3,8 @@
 Exhaustive enumeration of every position code on small tables (r_w = 7: 2^21 codes), per cell
 and in all, for a converged grid table, a table with saturating outputs and full-range gains,
 and scattered (off-grid, exact-search) prototypes with a duplicate; an adversarial search on
-larger ones.  The DH chain's FK and Jacobian against the PUMA's closed form, and the Hessian
-bound (C.3) against finite differences.
+larger ones, and the Hessian bound (C.3) against finite differences (every other arm:
+test_arms.py).
 """
 from __future__ import annotations
 
