@@ -19,13 +19,13 @@ import numpy as np
 from . import _kernels as CK
 from . import _kernels_vertex as VK
 from .bound import CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
-from .chain import arm_view, dh_chain, hessian_bounds
+from .chain import arm_view, table_hessian_bounds
 from .search import NEIGHBOURS
 
 
 def _hessian(table) -> np.ndarray:
-    """H (3, 3) m/rad^2: |d^2 p / d theta_i d theta_j| <= H_ij for the table's arm (docs/certify.md (C.3))."""
-    return np.ascontiguousarray(hessian_bounds(dh_chain(table.workspace.robot)), dtype=np.float64)
+    """H (3, 3): |d^2 p / dq_i dq_j| <= H_ij over every joint value the bounds evaluate (docs/certify.md (C.3))."""
+    return np.ascontiguousarray(table_hessian_bounds(table), dtype=np.float64)
 
 
 def vertex_code_errors(table, xq) -> np.ndarray:
