@@ -15,7 +15,6 @@ from naive.firmware_tables import scattered, wild
 from fixedpoint_som.certify import (
     certify,
     code_errors,
-    dh_chain,
     hessian_bounds,
     hill_climb,
 )
@@ -41,7 +40,7 @@ def assert_sound_exhaustive(tb, cert):
 
 
 def test_hessian_bound_holds(ws):
-    H = hessian_bounds(dh_chain(ws.robot))
+    H = hessian_bounds(ws)
     h = 1e-4
     rng = np.random.default_rng(1)
     worst = 0.0
