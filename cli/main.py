@@ -20,6 +20,7 @@ from . import firmware_commands, learning_commands, measure_commands, optimize_c
 from . import reproduce_commands, table_commands  # noqa: F401  (each registers its commands)
 from . import certify_commands  # noqa: F401,E402  (fpsom certify)
 from . import arm_commands, chip_commands  # noqa: F401
+from . import relearn_commands  # noqa: F401,E402  (fpsom relearn, issue 16)
 from .app import FpsomError, cli, fail  # noqa: F401  (the group, re-exported)
 from .errors import translate
 

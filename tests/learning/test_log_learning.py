@@ -8,7 +8,7 @@ from click.testing import CliRunner
 from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
 from fixedpoint_som.learning import (Learner, arm_errors, config_from_options, heldout_errors, log_text, read_log,
-                                     relearn_config, simulate_log, train_from_log, with_headroom)
+                                     relearn, relearn_config, simulate_log, train_from_log, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.robot import Workspace, builtin
@@ -144,14 +144,12 @@ def test_relearning_improves_over_unadapted(nominal, mode, change):
     pts = ws.origin + ws.edge * np.random.default_rng(3).random((3000, 3))
     c0, _ = arm_errors(tb, arm, pts)
     cu, _ = arm_errors(tb, worn, pts)
-    cfg = relearn_config(tb.shape, ws.edge, 20, mode=mode)
-    lr = Learner(ws, cfg, start=tb, arm=worn)
-    lr.run(cfg.steps)
-    cr, _ = arm_errors(lr.table(), worn, pts)
+    out = relearn(tb, worn, 20, mode=mode)
+    cr, _ = arm_errors(out, worn, pts)
     assert cu.mean() > 3 * c0.mean()
-    assert cr.mean() < 0.5 * cu.mean() and cr.mean() < 1.6 * c0.mean(), (c0.mean(), cu.mean(), cr.mean())
-    if mode == "int":
-        assert lr.w.dtype == np.int64 and np.array_equal(lr.w, tb.w.astype(np.int64))   # w frozen
+    assert cr.mean() < 0.5 * cu.mean() and cr.mean() < 1.3 * c0.mean(), (c0.mean(), cu.mean(), cr.mean())
+    assert np.array_equal(out.w, tb.w)   # w frozen
+    assert out.workspace.arm == worn and out.fmt == tb.fmt
 
 
 def test_headroom_keeps_values_and_start_checks(nominal):
