@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from .app import cli
+from .app import cli, fail
 from .options import load, output_options, table_arm_option
 from .output import emit, render
 
@@ -44,6 +44,9 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     tb = load(table_file, arm_name)
     ex = export_for(tb, name, layout=layout, word_bits=int(word_bits), search=search, acc_bits=int(acc_bits),
                     golden=golden, index_shift=index_shift)
+    if tb.workspace.arm is None and not no_accuracy:
+        fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured e_max needs one; "
+             f"give --no-accuracy")
     acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)

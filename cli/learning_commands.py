@@ -1,6 +1,8 @@
 """``fpsom train`` and ``fpsom magnification``: learning the map (issue 3)."""
 from __future__ import annotations
 
+import functools
+
 import click
 
 from .app import cli, fail
@@ -40,7 +42,7 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--a-init", type=float, default=0.2, show_default=True, help="Initial A entries uniform in +-a (rad/m).")
 @click.option("--guard", "guard_abs", type=float, default=1e-5, show_default=True,
               help="Smallest divisor |dx_j| / |dv| (m) of the A* estimates.")
-@workspace_options
+@functools.partial(workspace_options, armless_log=True)
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @click.option("--curve", "curve_file", default=None, callback=output_file,
               help="Also write error against steps (CSV) to FILE.")

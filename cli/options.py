@@ -52,8 +52,11 @@ def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
     return load_arm(spec, tip, values or None)
 
 
-def workspace_options(f):
-    """--arm, --tip, --posture, --centre, --edge, --config and the margins; builds ``ws`` for the command."""
+def workspace_options(f, armless_log: bool = False):
+    """--arm, --tip, --posture, --centre, --edge, --config and the margins; builds ``ws`` for the command.
+
+    ``armless_log`` (train): learning from a log (--samples without --density samples) without --arm
+    gets the cube alone (``Workspace.armless``, no arm checks); the arm's options are refused then."""
     from fixedpoint_som.robot import CONFIGS, DEFAULT_CENTRE, DEFAULT_CONFIG, DEFAULT_EDGE, DEFAULT_KAPPA
 
     @click.option("--arm", "arm_name", default="puma560", show_default=True,
@@ -82,6 +85,16 @@ def workspace_options(f):
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
         from fixedpoint_som.robot import Workspace
+        if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
+                and not given("arm_name"):
+            for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
+                               ("shoulder_margin", "--shoulder-margin"), ("elbow_margin", "--elbow-margin"),
+                               ("kappa_max", "--kappa-max")):
+                if given(name):
+                    fail(f"{flag} is not used when learning from a log without --arm (the cube has no arm)")
+            kw["ws"] = Workspace.armless(triple(centre, "--centre") if centre else DEFAULT_CENTRE,
+                                         DEFAULT_EDGE if edge is None else edge)
+            return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
         kw_ws = {"posture": triple(posture, "--posture") if posture else None}
         fast = arm.closed_form == "puma560" and not posture

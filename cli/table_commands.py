@@ -86,6 +86,11 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     """
     from fixedpoint_som.measure import evaluate as ev
     tb = load(table_file, arm_name)
+    if samples_file is not None:
+        from .learning_commands import evaluate_log
+        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
+                    provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
+        return
     from fixedpoint_som.certify import uncertifiable_reason
     why = uncertifiable_reason(tb) if getattr(tb, "kind", "llm") == "llm" else None
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
@@ -96,11 +101,6 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         bound = False
     elif bound and getattr(tb, "kind", "llm") != "llm":
         click.echo(f"fpsom: note: no certified bound for a {tb.kind} table (derived for llm tables only)", err=True)
-    if samples_file is not None:
-        from .learning_commands import evaluate_log
-        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
-                    provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
-        return
     st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1

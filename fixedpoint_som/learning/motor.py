@@ -258,7 +258,11 @@ class Learner:
                                start.A.astype(np.int64))
         else:
             w, th, A = initial_state(ws, cfg, self.fmt)
-        geom = (arm if arm is not None else ws.robot).kernel_view
+        if arm is None and ws.arm is None:       # a cube without an arm: log learning only (run_log)
+            from fixedpoint_som.robot import PUMA560
+            geom = PUMA560.kernel_view            # a placeholder view, never moved: run_samples refuses
+        else:
+            geom = (arm if arm is not None else ws.robot).kernel_view
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
         N = math.prod(cfg.shape)
@@ -310,6 +314,8 @@ class Learner:
 
     def run_samples(self, x) -> None:
         """The next len(x) steps on the given inputs x (M, 3) m (inside the cube)."""
+        if self.arm is None:
+            self.ws._need_arm("learning with the robot in the loop")
         x = np.ascontiguousarray(x, dtype=np.float64)
         LK.motor_steps(x, np.int64(self.t), self.view)
         self.t += len(x)

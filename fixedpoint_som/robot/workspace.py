@@ -192,6 +192,10 @@ class Workspace:
 
     def _normalise(self):
         """Check arm, config and posture; the PUMA's fast path gets its config, any other arm its posture."""
+        if self.arm is None:            # a cube without an arm (a table learned from a log alone)
+            if self.config is not None or self.posture is not None:
+                raise WorkspaceError("a cube without an arm has no configuration or posture")
+            return
         if not isinstance(self.arm, ArmModel):
             raise WorkspaceError(f"arm must be an ArmModel, got {type(self.arm).__name__}")
         if self.posture is None and self.arm.closed_form == "puma560":
@@ -237,6 +241,18 @@ class Workspace:
         return w
 
     @classmethod
+    def armless(cls, centre=DEFAULT_CENTRE, edge=DEFAULT_EDGE) -> "Workspace":
+        """The cube alone, with no arm (``arm`` None): a table learned from a robot's log without an arm
+        model.  Nothing is checked but the cube's numbers; what needs kinematics (``robot``, ``ik``, the
+        protocol, building a converged table) raises :class:`WorkspaceError` saying so in one line."""
+        return cls(centre=centre, edge=edge, arm=None)
+
+    def _need_arm(self, what: str = "this"):
+        if self.arm is None:
+            raise WorkspaceError(f"{what} needs an arm model, and the cube has none (a table learned from a log "
+                                 f"without --arm); learn with --arm ARM, or use evaluate --samples HELDOUT.csv")
+
+    @classmethod
     def for_arm(cls, arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":
         """The workspace of ``arm`` at ``centre``/``edge``, each defaulting to the arm's stated cube."""
         if (centre is None or edge is None) and arm.cube is None:
@@ -250,12 +266,13 @@ class Workspace:
     @property
     def fast(self) -> bool:
         """True on the PUMA 560's closed-form path (named configuration, exact shoulder/elbow checks)."""
-        return self.posture is None
+        return self.posture is None and self.arm is not None
 
     @property
     def robot(self):
         """The kinematics object: the closed-form :class:`Puma560` on the fast path, else the arm itself.
         Both have ``fk``, ``jacobian``, ``inverse_jacobian``, ``qlim_array`` and ``kernel_view``."""
+        self._need_arm("the arm's kinematics")
         if not self.fast:
             return self.arm
         if self.arm == PUMA560_ARM:
@@ -267,6 +284,8 @@ class Workspace:
     @property
     def branch(self) -> str:
         """The solution branch in words: the PUMA's configuration name, or the seed posture."""
+        if self.arm is None:
+            return "no arm"
         if self.fast:
             return self.config
         return "posture " + ",".join(f"{v:.4g}" for v in self.posture)
@@ -278,6 +297,7 @@ class Workspace:
         solved node of the check grid (:meth:`solution`), shifted by the branch's whole turns.
         A point not solved to 1e-10 m raises :class:`WorkspaceError`.
         """
+        self._need_arm("the inverse kinematics")
         x = np.asarray(p, dtype=np.float64)
         if self.fast:
             return self.robot.ik(x, self.config)
@@ -307,6 +327,7 @@ class Workspace:
         against :meth:`ik` (seeded from the check grid, another path): the two agree to 1e-9 rad or m
         on one branch, else the build is refused with the neuron.  The PUMA's fast path: closed form.
         """
+        self._need_arm("a converged table")
         w = np.ascontiguousarray(w, dtype=np.float64)
         if self.fast:
             return self.robot.ik(w, self.config)
@@ -360,6 +381,8 @@ class Workspace:
                     kappa_max=self.kappa_max, prismatic_margin=self.prismatic_margin)
 
     def to_dict(self) -> dict:
+        if self.arm is None:
+            return {"centre": list(self.centre), "edge": self.edge, "config": None, "arm": None, "armless": True}
         if self.fast:
             return {"centre": list(self.centre), "edge": self.edge, "config": self.config,
                     "robot": self.robot.to_dict(), **self._margins_kw()}
@@ -369,6 +392,8 @@ class Workspace:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Workspace":
+        if d.get("armless"):
+            return cls.armless(tuple(d["centre"]), d["edge"])
         if d.get("arm") is not None:
             try:
                 arm = ArmModel.from_dict(d["arm"])
@@ -403,7 +428,9 @@ class Workspace:
         return p_rho, p_dmin, p_dmax
 
     def checks(self) -> list[Check]:
-        """Evaluate every constraint; see the module docstring."""
+        """Evaluate every constraint; see the module docstring (a cube without an arm: none)."""
+        if self.arm is None:
+            return []
         if not self.fast:
             return self._generic_checks()
         rb = self.robot

@@ -46,12 +46,17 @@ def _checksum(meta: dict, arrays: dict) -> str:
     return h.hexdigest()
 
 
+NO_ROBOT = {"model": "none"}
+"""The ``robot`` record of a table whose cube has no arm (learned from a robot log without --arm)."""
+
+
 def table_metadata(table: FixedTable) -> dict:
     from fixedpoint_som import __version__
+    armless = table.workspace.arm is None          # learned from a log without an arm (issue 16)
     meta = {"format": FILE_MAGIC, "version": FILE_VERSION, "package_version": __version__,
-            "robot": table.workspace.robot.to_dict(), "workspace": table.workspace.to_dict(),
+            "robot": NO_ROBOT if armless else table.workspace.robot.to_dict(), "workspace": table.workspace.to_dict(),
             "shape": list(table.shape), "formats": table.fmt.to_dict()}
-    if not table.workspace.fast:
+    if not table.workspace.fast and not armless:
         # the arm model, complete (absent: the PUMA 560 of "robot", as in every older file)
         meta["arm"] = table.workspace.arm.to_dict()
     meta.update({k: v for k, v in table.meta.items() if k not in meta})
@@ -248,6 +253,11 @@ def validate_robot(v, meta) -> None:
     if isinstance(v, dict) and v.get("model") == "arm":
         validate_arm(v, meta)
         return
+    if v == NO_ROBOT:
+        ws = meta.get("workspace")
+        if not (isinstance(ws, dict) and ws.get("armless") is True) or "arm" in meta:
+            raise MetadataError("robot 'none' belongs to a cube without an arm (workspace.armless)")
+        return
     _keys(v, "robot", ("model", "d1", "a2", "d3", "a3", "d4", "qlim"))
     if v["model"] != "puma560":
         raise MetadataError(f"unknown robot model {_short(v['model'])}")
@@ -264,6 +274,16 @@ def validate_robot(v, meta) -> None:
 def validate_workspace(v, meta) -> None:
     """``workspace``: a finite cube within 10 m, a known configuration, finite margins, a small check grid."""
     from fixedpoint_som.robot.kinematics import CONFIGS
+    if isinstance(v, dict) and v.get("armless") is not None:      # a cube without an arm (issue 16)
+        _keys(v, "workspace", ("centre", "edge", "config", "arm", "armless"))
+        for i, c in enumerate(_list(v["centre"], "workspace.centre", 3)):
+            _num(c, f"workspace.centre[{i}]", -MAX_LENGTH_M, MAX_LENGTH_M)
+        _num(v["edge"], "workspace.edge", hi=MAX_LENGTH_M, positive=True)
+        if v["armless"] is not True or v["config"] is not None or v["arm"] is not None:
+            raise MetadataError("a cube without an arm has armless true, no config and no arm")
+        if meta.get("robot") != NO_ROBOT or "arm" in meta:
+            raise MetadataError("a cube without an arm needs robot 'none' and no arm record")
+        return
     if isinstance(v, dict) and v.get("arm") is not None:     # any arm but the PUMA's closed form
         _keys(v, "workspace", ("centre", "edge", "config", "arm", "limit_margin", "check_grid", "posture",
                                "kappa_max", "prismatic_margin"))
@@ -485,7 +505,7 @@ def load_table(path) -> FixedTable:
     try:
         validate_metadata(meta)
         ws = Workspace.from_dict(meta["workspace"])
-        if meta.get("arm") != (None if ws.fast else ws.arm.to_dict()):
+        if meta.get("arm") != (None if ws.fast or ws.arm is None else ws.arm.to_dict()):
             raise ValueError("the arm record does not match the workspace's arm")
         fmt = TableFormat.from_dict(meta["formats"])
         shape = parse_shape(meta["shape"])
@@ -559,7 +579,7 @@ def table_info(path) -> dict:
                      "offset": 0.0, "unit": "rad/m", "dtype": str(f.A_dtype), "fraction_bits": f.gain_shift[i]})
     meta = dict(tb.meta)
     return {"file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
-            "kind": meta.get("kind", "llm"), "arm": meta.get("arm", "puma560"),
+            "kind": meta.get("kind", "llm"), "arm": "none" if tb.workspace.arm is None else meta.get("arm", "puma560"),
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
             "workspace": tb.workspace.to_dict(), "shape": list(tb.shape), "N": tb.N,
             "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A, "bits_per_neuron": f.bits_per_neuron,

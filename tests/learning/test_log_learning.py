@@ -230,3 +230,30 @@ def test_cli_log_without_arm_and_heldout_evaluate(tmp_path):
     assert r.exit_code == 0, r.output
     row = __import__("json").loads(r.output)["rows"][0]
     assert row["rows"] == 300 and 0 < row["cart_lin_mean_mm"] < 50 and row["singular_A"] == 0
+
+
+def test_log_learned_table_without_arm_carries_no_arm(tmp_path, capsys):
+    """A log learned without --arm is not checked against any arm's cube (here the KR 5's, which the PUMA
+    cannot reach), the file records no arm, and a command that needs one says so in one line."""
+    kr5 = Workspace.for_arm(builtin("kr5"))
+    x, q = simulate_log(kr5, 2000, 0.0, seed=3)
+    logf = _write(tmp_path, log_text(x, q), "kr5.csv")
+    out = tmp_path / "k.npz"
+    cube = ["--centre", ",".join(map(str, kr5.centre)), "--edge", str(kr5.edge)]
+    r = run(["train", "-n", "3", "--steps", "2000", "--mode", "float", "--samples", logf, *cube, "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    tb = load_table(out)
+    assert tb.workspace.arm is None and tb.workspace.centre == kr5.centre and tb.workspace.checks() == []
+    r = run(["evaluate", str(out), "--samples", logf])
+    assert r.exit_code == 0, r.output
+    for args in (["evaluate", str(out)], ["export-c", str(out), "-o", str(tmp_path / "c")]):
+        with pytest.raises(SystemExit) as ex:
+            main(args)
+        err = capsys.readouterr().err
+        assert ex.value.code == 2 and "arm" in err and len(err.strip().splitlines()) == 1, err
+    r = run(["export-c", str(out), "--no-accuracy", "-o", str(tmp_path / "c2")])
+    assert r.exit_code == 0, r.output
+    with pytest.raises(SystemExit) as ex:          # the arm's options are refused without --arm
+        main(["train", "-n", "3", "--steps", "10", "--samples", logf, *cube, "--posture", "0,0,0", "-o",
+              str(tmp_path / "p.npz")])
+    assert ex.value.code == 2 and "--posture is not used" in capsys.readouterr().err
