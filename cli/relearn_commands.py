@@ -62,8 +62,11 @@ def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, round
             if given(k):
                 fail(f"--{k} is used only with --arm (the table's own arm is used without it)")
     tb = load(table_file)
+    if given("headroom_deg") and "headroom" in tb.meta:
+        fail(f"--headroom is not used: {table_file} already has {math.degrees(tb.meta['headroom']):g} deg of joint "
+             f"headroom (it is kept)")
     arm = arm_spec(arm_name, tip, hold) if arm_name is not None else tb.workspace.arm
-    deg = lambda j, v: v * 1e-3 if arm.joints[j - 1].prismatic else math.radians(v)  # noqa: E731
+    deg = lambda j, v: v * 1e-3 if arm.table_joints[j - 1].prismatic else math.radians(v)  # noqa: E731
     for j, v in _changes(offsets, "--joint-offset", deg):
         arm = arm.with_offset(j, v)
     for j, v in _changes(scales, "--link-scale", lambda j, v: v):
@@ -73,11 +76,10 @@ def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, round
     if arm == tb.workspace.arm:
         fail("nothing to relearn: the arm is the table's own (give --arm of the changed arm, --joint-offset "
              "or --link-scale)")
-    prism = any(j.prismatic for j in arm.joints[:3])
-    head = math.radians(headroom_deg) if not prism else None
-    if prism:
-        fail("--headroom in one unit for revolute and prismatic joints is not supported yet; relearning an arm "
-             "with a prismatic table joint is available in the library (fixedpoint_som.learning.relearn)")
+    if any(j.prismatic for j in arm.table_joints):
+        fail("relearning an arm with a prismatic table joint needs a headroom in metres for that joint, which "
+             "--headroom (one value in degrees) cannot give; use the library (fixedpoint_som.learning.relearn)")
+    head = math.radians(headroom_deg)
     with progress(moves * tb.N, "relearn") as bar:
         res = run_relearn(tb, arm, moves, mode=mode, rounding=rounding, seed=seed, headroom=head,
                           progress=bar.update)

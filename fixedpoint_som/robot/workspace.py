@@ -658,18 +658,19 @@ def cube_passes(centre, edge, config=None, arm=PUMA560_ARM, **margins) -> bool:
     return all(ch.ok for ch in w.checks())
 
 
-def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, hi=2.0) -> float:
+def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, hi=2.0, e_ray=None) -> float:
     """Largest edge (m, to ``tol``) of a cube at ``centre`` that passes; 0 if none does.
 
     Bisection: the constraints hold pointwise, so a smaller concentric cube
     passes whenever a larger one does.  For a generic arm the bracket comes from
-    :func:`ray_edge` (the 26 rays to the corners, edge and face centres).
+    :func:`ray_edge` (the 26 rays to the corners, edge and face centres; ``e_ray``: its value when
+    the caller has it already).
     """
     margins = margins or {}
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
     lo_e = 0.0
     if generic:
-        e_ray = ray_edge(centre, arm, margins, hi)
+        e_ray = ray_edge(centre, arm, margins, hi) if e_ray is None else e_ray
         if e_ray < tol:
             return 0.0
         if cube_passes(centre, e_ray, config, arm, **margins):
@@ -762,9 +763,10 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
             for cy in axes[1]:
                 for cz in axes[2]:
                     c = (float(cx), float(cy), float(cz))
-                    if generic and ray_edge(c, arm, fast) <= best_e:
+                    e_r = ray_edge(c, arm, fast) if generic else None
+                    if generic and e_r <= best_e:
                         continue
-                    e = largest_edge(c, config, arm, fast, tol=2e-3)
+                    e = largest_edge(c, config, arm, fast, tol=2e-3, e_ray=e_r)
                     if e > best_e:
                         best_c, best_e = c, e
         if best_c is None:

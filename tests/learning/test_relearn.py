@@ -128,6 +128,9 @@ def test_cli_relearn_writes_a_table_of_the_changed_arm(table_file, tmp_path):
     # a table built for the nominal arm is refused as that arm's table
     r = run(["evaluate", str(out), "--arm", "puma560", "--no-bound"])
     assert r.exit_code != 0
+    # relearning a relearned table keeps its headroom: --headroom is refused then
+    r = run(["relearn", str(out), "--joint-offset", "1:1", "--headroom", "5", "-o", str(tmp_path / "again.npz")])
+    assert r.exit_code != 0 and "--headroom is not used" in r.output
 
 
 @pytest.mark.parametrize("args, msg", [
