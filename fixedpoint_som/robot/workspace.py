@@ -743,8 +743,10 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
     A coarse grid of centres over the reachable box (``steps`` per axis),
     refined twice around the best; on the PUMA's fast path every candidate edge
     comes from :func:`largest_edge` with a 17^3 limit grid; for any other arm a
-    candidate centre is first estimated by :func:`ray_edge` and only one that may
-    improve on the best so far is bisected (13^3 grid).  The winner is re-checked with the full grid.
+    candidate centre is first estimated by :func:`ray_edge` (rays marched in coarse steps, the
+    failing step bisected) and only one that may improve on the best so far is bisected (13^3 grid).
+    Every arm: a centre whose cube of the best edge so far fails is skipped after that one check.
+    The winner is re-checked with the full grid.
     """
     margins = dict(margins or {})
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
@@ -765,6 +767,10 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
                     c = (float(cx), float(cy), float(cz))
                     e_r = ray_edge(c, arm, fast) if generic else None
                     if generic and e_r <= best_e:
+                        continue
+                    # a centre whose cube of the best edge so far fails cannot beat it (the checks are
+                    # monotone in the edge): one check instead of a bisection
+                    if best_e > 0 and not cube_passes(c, best_e, config, arm, **fast):
                         continue
                     e = largest_edge(c, config, arm, fast, tol=2e-3, e_ray=e_r)
                     if e > best_e:
