@@ -279,62 +279,32 @@ def condition(J):
 def ray_reach(v, c, qc, shift, dirs, tmax, h, lo, hi, kappa_max, tol, maxit, maxstep):
     """The largest t <= tmax (to the step h) such that every point c + t' s, t' <= t, of every ray s in
     ``dirs`` is solved by continuation from (c, qc) to ``tol``, lies inside [lo, hi] after adding ``shift``
-    and has a Jacobian condition number <= kappa_max.  0 if the centre itself fails.
-
-    Each ray is marched in steps of RAY_COARSE h (continuation from the last good point) and the first
-    failing step is bisected down to h from the last good point; the rays stop at the best t so far."""
+    and has a Jacobian condition number <= kappa_max.  0 if the centre itself fails."""
     J = np.empty((3, 3))
     best = tmax
-    H = RAY_COARSE * h
     for r in range(dirs.shape[0]):
         q0, q1, q2 = qc[0], qc[1], qc[2]
         t = 0.0
         first = True
         while first or t < best:
-            tn = 0.0 if first else min(t + H, best)
-            g0, g1, g2, good = _ray_point(v, c, dirs, r, tn, q0, q1, q2, shift, lo, hi, kappa_max, tol, maxit,
-                                          maxstep, J)
+            tn = 0.0 if first else min(t + h, best)
+            x = c[0] + tn * dirs[r, 0]
+            y = c[1] + tn * dirs[r, 1]
+            z = c[2] + tn * dirs[r, 2]
+            q0, q1, q2, err, _ = solve_point(v, x, y, z, q0, q1, q2, tol, maxit, maxstep)
+            good = err <= tol
             if good:
-                q0, q1, q2 = g0, g1, g2
-                t = tn
-                first = False
-                continue
-            if first:
-                return 0.0
-            bad = tn                          # bisect (t good, bad failing) down to h
-            while bad - t > h:
-                mid = 0.5 * (t + bad)
-                g0, g1, g2, good = _ray_point(v, c, dirs, r, mid, q0, q1, q2, shift, lo, hi, kappa_max, tol,
-                                              maxit, maxstep, J)
-                if good:
-                    q0, q1, q2 = g0, g1, g2
-                    t = mid
-                else:
-                    bad = mid
-            best = t
-            break
+                good = (lo[0] <= q0 + shift[0] <= hi[0] and lo[1] <= q1 + shift[1] <= hi[1]
+                        and lo[2] <= q2 + shift[2] <= hi[2])
+            if good:
+                jac_scalar(v, q0, q1, q2, J)
+                good = condition(J) <= kappa_max
+            if not good:
+                best = 0.0 if first else t
+                break
+            t = tn
+            first = False
     return best
-
-
-RAY_COARSE = 4.0
-"""The rays' marching step in units of the resolution h (ray_reach)."""
-
-
-@njit(cache=True, inline="always")
-def _ray_point(v, c, dirs, r, t, q0, q1, q2, shift, lo, hi, kappa_max, tol, maxit, maxstep, J):
-    """(q, ok) at the point c + t dirs[r]: solved from q to tol, inside the limits, condition <= kappa_max."""
-    x = c[0] + t * dirs[r, 0]
-    y = c[1] + t * dirs[r, 1]
-    z = c[2] + t * dirs[r, 2]
-    g0, g1, g2, err, _ = solve_point(v, x, y, z, q0, q1, q2, tol, maxit, maxstep)
-    good = err <= tol
-    if good:
-        good = (lo[0] <= g0 + shift[0] <= hi[0] and lo[1] <= g1 + shift[1] <= hi[1]
-                and lo[2] <= g2 + shift[2] <= hi[2])
-    if good:
-        jac_scalar(v, g0, g1, g2, J)
-        good = condition(J) <= kappa_max
-    return g0, g1, g2, good
 
 
 @njit(cache=True, inline="always")

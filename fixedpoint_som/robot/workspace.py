@@ -743,8 +743,8 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
     A coarse grid of centres over the reachable box (``steps`` per axis),
     refined twice around the best; on the PUMA's fast path every candidate edge
     comes from :func:`largest_edge` with a 17^3 limit grid; for any other arm a
-    candidate centre is first estimated by :func:`ray_edge` (rays marched in coarse steps, the
-    failing step bisected) and only one that may improve on the best so far is bisected (13^3 grid).
+    candidate centre is first estimated by :func:`ray_edge` and only one that may improve on the best
+    so far is bisected (13^3 grid).
     Every arm: a centre whose cube of the best edge so far fails is skipped after that one check.
     The winner is re-checked with the full grid.
     """
