@@ -65,6 +65,8 @@ def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, round
     if given("headroom_deg") and "headroom" in tb.meta:
         fail(f"--headroom is not used: {table_file} already has {math.degrees(tb.meta['headroom']):g} deg of joint "
              f"headroom (it is kept)")
+    if tb.workspace.arm is None:
+        fail(f"{table_file} has no arm (learned from a log without --arm): relearning starts from a table of an arm")
     arm = arm_spec(arm_name, tip, hold) if arm_name is not None else tb.workspace.arm
     deg = lambda j, v: v * 1e-3 if arm.table_joints[j - 1].prismatic else math.radians(v)  # noqa: E731
     for j, v in _changes(offsets, "--joint-offset", deg):

@@ -246,7 +246,8 @@ def test_log_learned_table_without_arm_carries_no_arm(tmp_path, capsys):
     assert tb.workspace.arm is None and tb.workspace.centre == kr5.centre and tb.workspace.checks() == []
     r = run(["evaluate", str(out), "--samples", logf])
     assert r.exit_code == 0, r.output
-    for args in (["evaluate", str(out)], ["export-c", str(out), "-o", str(tmp_path / "c")]):
+    for args in (["evaluate", str(out)], ["export-c", str(out), "-o", str(tmp_path / "c")],
+                 ["relearn", str(out), "--joint-offset", "2:1", "-o", str(tmp_path / "r.npz")]):
         with pytest.raises(SystemExit) as ex:
             main(args)
         err = capsys.readouterr().err
