@@ -86,6 +86,11 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     """
     from fixedpoint_som.measure import evaluate as ev
     tb = load(table_file, arm_name)
+    if samples_file is not None:
+        from .learning_commands import evaluate_log
+        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
+                    provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
+        return
     from fixedpoint_som.certify import uncertifiable_reason
     why = uncertifiable_reason(tb)
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
@@ -94,11 +99,6 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         click.echo(f"fpsom: note: no certified bound and no worst-case ascent for this table ({why}); "
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
-    if samples_file is not None:
-        from .learning_commands import evaluate_log
-        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
-                    provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
-        return
     st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1

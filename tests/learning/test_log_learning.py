@@ -8,7 +8,7 @@ from click.testing import CliRunner
 from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
 from fixedpoint_som.learning import (Learner, arm_errors, config_from_options, heldout_errors, log_text, read_log,
-                                     relearn_config, simulate_log, train_from_log, with_headroom)
+                                     relearn, relearn_config, simulate_log, train_from_log, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.robot import Workspace, builtin
@@ -144,14 +144,12 @@ def test_relearning_improves_over_unadapted(nominal, mode, change):
     pts = ws.origin + ws.edge * np.random.default_rng(3).random((3000, 3))
     c0, _ = arm_errors(tb, arm, pts)
     cu, _ = arm_errors(tb, worn, pts)
-    cfg = relearn_config(tb.shape, ws.edge, 20, mode=mode)
-    lr = Learner(ws, cfg, start=tb, arm=worn)
-    lr.run(cfg.steps)
-    cr, _ = arm_errors(lr.table(), worn, pts)
+    out = relearn(tb, worn, 20, mode=mode)
+    cr, _ = arm_errors(out, worn, pts)
     assert cu.mean() > 3 * c0.mean()
-    assert cr.mean() < 0.5 * cu.mean() and cr.mean() < 1.6 * c0.mean(), (c0.mean(), cu.mean(), cr.mean())
-    if mode == "int":
-        assert lr.w.dtype == np.int64 and np.array_equal(lr.w, tb.w.astype(np.int64))   # w frozen
+    assert cr.mean() < 0.5 * cu.mean() and cr.mean() < 1.3 * c0.mean(), (c0.mean(), cu.mean(), cr.mean())
+    assert np.array_equal(out.w, tb.w)   # w frozen
+    assert out.workspace.arm == worn and out.fmt == tb.fmt
 
 
 def test_headroom_keeps_values_and_start_checks(nominal):
@@ -232,3 +230,31 @@ def test_cli_log_without_arm_and_heldout_evaluate(tmp_path):
     assert r.exit_code == 0, r.output
     row = __import__("json").loads(r.output)["rows"][0]
     assert row["rows"] == 300 and 0 < row["cart_lin_mean_mm"] < 50 and row["singular_A"] == 0
+
+
+def test_log_learned_table_without_arm_carries_no_arm(tmp_path, capsys):
+    """A log learned without --arm is not checked against any arm's cube (here the KR 5's, which the PUMA
+    cannot reach), the file records no arm, and a command that needs one says so in one line."""
+    kr5 = Workspace.for_arm(builtin("kr5"))
+    x, q = simulate_log(kr5, 2000, 0.0, seed=3)
+    logf = _write(tmp_path, log_text(x, q), "kr5.csv")
+    out = tmp_path / "k.npz"
+    cube = ["--centre", ",".join(map(str, kr5.centre)), "--edge", str(kr5.edge)]
+    r = run(["train", "-n", "3", "--steps", "2000", "--mode", "float", "--samples", logf, *cube, "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    tb = load_table(out)
+    assert tb.workspace.arm is None and tb.workspace.centre == kr5.centre and tb.workspace.checks() == []
+    r = run(["evaluate", str(out), "--samples", logf])
+    assert r.exit_code == 0, r.output
+    for args in (["evaluate", str(out)], ["export-c", str(out), "-o", str(tmp_path / "c")],
+                 ["relearn", str(out), "--joint-offset", "2:1", "-o", str(tmp_path / "r.npz")]):
+        with pytest.raises(SystemExit) as ex:
+            main(args)
+        err = capsys.readouterr().err
+        assert ex.value.code == 2 and "arm" in err and len(err.strip().splitlines()) == 1, err
+    r = run(["export-c", str(out), "--no-accuracy", "-o", str(tmp_path / "c2")])
+    assert r.exit_code == 0, r.output
+    with pytest.raises(SystemExit) as ex:          # the arm's options are refused without --arm
+        main(["train", "-n", "3", "--steps", "10", "--samples", logf, *cube, "--posture", "0,0,0", "-o",
+              str(tmp_path / "p.npz")])
+    assert ex.value.code == 2 and "--posture is not used" in capsys.readouterr().err
