@@ -18,11 +18,11 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from benchmarks._common import machine  # noqa: E402
-from fixedpoint_som.certify import certify  # noqa: E402
-from fixedpoint_som.certify.vertex import vertex_adversarial_max  # noqa: E402
-from fixedpoint_som.robot import Workspace  # noqa: E402
-from fixedpoint_som.table.kinds import build_kind_table, evaluate_vertex  # noqa: E402
+from benchmarks._common import machine
+from fixedpoint_som.certify import certify
+from fixedpoint_som.certify.vertex import vertex_adversarial_max
+from fixedpoint_som.robot import Workspace
+from fixedpoint_som.table.kinds import build_kind_table, evaluate_vertex
 
 TABLES = [("trilinear", 10, 16, 13, 2), ("trilinear", 24, 16, 14, 2), ("curvature", 3, 16, 11, 6),
           ("blend", 3, 16, 12, 8), ("curvature", 5, 16, 14, 7), ("blend", 5, 16, 14, 10)]

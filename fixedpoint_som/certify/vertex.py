@@ -18,7 +18,14 @@ import numpy as np
 
 from . import _kernels as CK
 from . import _kernels_vertex as VK
-from .bound import CLIMB_STARTS, CLIMB_STEPS, DEFAULT_GAP, MAX_ACTIVE, MAX_LEVELS, Certificate
+from .bound import (
+    CLIMB_STARTS,
+    CLIMB_STEPS,
+    DEFAULT_GAP,
+    MAX_ACTIVE,
+    MAX_LEVELS,
+    Certificate,
+)
 from .chain import arm_view, table_hessian_bounds
 from .search import NEIGHBOURS
 
