@@ -95,9 +95,9 @@ def test_optimize_kinds_tolerance(capsys, tmp_path):
     rows = {r["kind"]: r for r in res["kinds"]}
     assert set(rows) == {"trilinear", "blend"}
     chosen = [r for r in rows.values() if r["note"] == "CHOSEN"]
-    assert len(chosen) == 1 and chosen[0]["e_max_mm"] <= 2.0
+    assert len(chosen) == 1 and chosen[0]["e_max_mm"] <= chosen[0]["e_bound_mm"] <= 2.0   # certified tolerance
     assert all(isinstance(r["m3_instructions"], int) and r["m3_instructions"] > 50 for r in rows.values())
-    assert chosen[0]["image_bytes"] == min(r["image_bytes"] for r in rows.values() if r["e_max_mm"] <= 2)
+    assert chosen[0]["image_bytes"] == min(r["image_bytes"] for r in rows.values() if r["met"])
     assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     from fixedpoint_som.table import load_table
     assert load_table(tb).kind == chosen[0]["kind"]

@@ -28,6 +28,7 @@ def test_choose_kind_budget_and_tolerance(ws):
         tb = build_kind_table(ws, r["kind"], r["n"], r["r_w"], r["r_theta"], r["r_A"] or 2)
         assert evaluate(tb, n_random=2000)["e_max_mm"] == pytest.approx(r["e_max_mm"], rel=1e-12)
     assert res["chosen"] is min(res["rows"], key=lambda r: r["e_max_mm"])
+    assert all(r["e_bound_mm"] >= r["e_max_mm"] for r in rows.values())     # the budget's choice, certified
     res = choose_kind(ws, ["trilinear"], tolerance_mm=0.05, n_random=2000)   # beyond 16-bit codes
     assert res["rows"][0]["met"] is False and res["chosen"] is None
 
