@@ -92,7 +92,8 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
                     provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
         return
     from fixedpoint_som.certify import uncertifiable_reason
-    why = uncertifiable_reason(tb)
+    # a table without an arm (learned from a log) fails below with its own one-line error
+    why = uncertifiable_reason(tb) if getattr(tb.workspace, "arm", None) is not None else None
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
         if bound and click.get_current_context().get_parameter_source("bound") is not click.core.ParameterSource.DEFAULT:
             fail(f"--bound: {why}")
