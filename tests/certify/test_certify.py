@@ -40,18 +40,17 @@ def assert_sound_exhaustive(tb, cert):
 
 
 def test_hessian_bound_holds(ws):
+    """(C.3) for the PUMA's closed form, at any angles (revolute joints: the bound needs no limits)."""
     H = hessian_bounds(ws)
     h = 1e-4
-    rng = np.random.default_rng(1)
+    t = np.random.default_rng(1).uniform(-3, 3, (60, 3))
+    E = np.eye(3) * h
     worst = 0.0
-    for t in rng.uniform(-3, 3, (60, 3)):
-        for i in range(3):
-            for j in range(3):
-                ei = np.eye(3)[i] * h
-                ej = np.eye(3)[j] * h
-                d2 = (ws.robot.fk(t + ei + ej) - ws.robot.fk(t + ei - ej) - ws.robot.fk(t - ei + ej)
-                      + ws.robot.fk(t - ei - ej)) / (4 * h * h)
-                worst = max(worst, np.linalg.norm(d2) / H[i, j])
+    for i in range(3):
+        for j in range(3):
+            d2 = (ws.robot.fk(t + E[i] + E[j]) - ws.robot.fk(t + E[i] - E[j]) - ws.robot.fk(t - E[i] + E[j])
+                  + ws.robot.fk(t - E[i] - E[j])) / (4 * h * h)
+            worst = max(worst, np.linalg.norm(d2, axis=1).max() / H[i, j])
     assert worst <= 1.0 + 1e-4
 
 
