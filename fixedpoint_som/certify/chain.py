@@ -67,6 +67,8 @@ def _arm_of(x):
     arm = getattr(ws, "arm", None)
     if isinstance(arm, ArmModel):
         return arm
+    if hasattr(ws, "arm") and hasattr(ws, "robot"):
+        _ = ws.robot    # a cube without an arm (learned from a log): the workspace's own one-line error
     raise ChainError(f"{type(x).__name__} is no arm model (an ArmModel, a Workspace or a table)")
 
 
@@ -169,7 +171,8 @@ def arm_view(table):
 
 def uncertifiable_reason(table) -> str | None:
     """Why ``table`` cannot be certified, or None.  Every arm the tool models is certified; refused are
-    tables of another kind than (4.1)'s llm table and an arm whose chain is not rigid."""
+    tables of another kind than (4.1)'s llm table and an arm whose chain is not rigid.  A table
+    without an arm (learned from a log) raises the workspace's WorkspaceError: nothing to bound."""
     kind = getattr(table, "kind", "llm")
     if kind != "llm":
         return f"the bound is derived for llm tables, not {kind!r}"
