@@ -6,6 +6,7 @@ import click
 from .app import cli
 from .options import arm_spec, output_options
 from .output import emit, render
+from .schema import provenance
 
 
 @cli.command()
@@ -20,7 +21,12 @@ def arms(arm_name, tip, hold, as_dh, fmt, out):
     if arm_name is None:
         if as_dh:
             raise click.UsageError("--dh needs an ARM")
-        emit(render(arms_summary(), fmt, title="built-in arms (--arm NAME); sources in docs/arms.md"), out)
+        rows = arms_summary()
+        if fmt != "table":   # typed values: the posture and the cube as numbers
+            from fixedpoint_som.robot import builtin
+            rows = [_typed(r, builtin(r["name"])) for r in rows]
+        emit(render(rows, fmt, title="built-in arms (--arm NAME); sources in docs/arms.md",
+                    provenance=provenance(kind=None)), out)
         return
     arm = arm_spec(arm_name, tip, hold)
     if as_dh:
@@ -28,4 +34,15 @@ def arms(arm_name, tip, hold, as_dh, fmt, out):
         return
     emit(render(arm_rows(arm), fmt, title=f"arm {arm.name} ({arm.convention}"
                 + (", closed form" if arm.closed_form else "") + f"), tip frame {arm.tip_frame}, tool "
-                + "(" + ", ".join(f"{v:g}" for v in arm.tool) + f") m; source: {arm.source}"), out)
+                + "(" + ", ".join(f"{v:g}" for v in arm.tool) + f") m; source: {arm.source}",
+                provenance=provenance(kind=None, arm=arm.name)), out)
+
+
+def _typed(row: dict, arm) -> dict:
+    """A catalogue row with the posture as a list and the cube as centre_m (list) and edge_m."""
+    out = {k: v for k, v in row.items() if k not in ("posture", "cube", "source")}
+    out["posture"] = [float(v) for v in arm.posture] if arm.posture else None
+    out["centre_m"] = [float(v) for v in arm.cube[0]] if arm.cube else None
+    out["edge_m"] = float(arm.cube[1]) if arm.cube else None
+    out["source"] = row["source"]
+    return out

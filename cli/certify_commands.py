@@ -5,7 +5,8 @@ import click
 
 from .app import cli
 from .options import load, output_options
-from .output import emit, render
+from .output import emit, render_tables
+from .schema import provenance
 
 
 @cli.command()
@@ -27,11 +28,11 @@ def certify(table_file, cells, worst, gap, fmt, out):
     from fixedpoint_som.certify import certify as run
     tb = load(table_file)
     row, rows = certificate_report(tb, run(tb, gap=gap), cells, worst)
-    if fmt == "json":
-        import json
-        emit(json.dumps({"certificate": row, "cells": rows}, indent=1) + "\n", out)
-        return
-    text = render([row], fmt)
-    text += ("\n" if fmt == "table" else "") + render(rows, fmt, title=(
-        ("every cell" if cells else f"the {len(rows)} worst cells") + ": certified bounds" if fmt == "table" else None))
-    emit(text, out)
+    if fmt != "table":   # typed values: the lattice and the code as lists, n as in evaluate
+        cubic = len(set(tb.shape)) == 1
+        row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape),
+               **{k: v for k, v in row.items() if k != "n"}}
+        row["worst_code"] = [int(v) for v in str(row["worst_code"]).split(",")]
+    title = ("every cell" if cells else f"the {len(rows)} worst cells") + ": certified bounds"
+    emit(render_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap),
+                       titles={"cells": title}), out)

@@ -38,6 +38,8 @@ def chip(table_file, preset, distance, n_random, seed, m3, fmt, out):
     tb = load(table_file)
     require_llm(tb, "fpsom chip")   # a neuron chip holds prototypes: the paper's table only (docs/kinds.md)
     row = chip_report(tb, preset, distance, n_random=n_random, seed=seed, m3=m3)
+    if fmt != "table":   # typed values: a count that is not there is null, never the string "n/a"
+        row = {k: None if v in ("n/a", "unlimited") else v for k, v in row.items()}
     emit(render([row], fmt, COLUMNS if fmt == "table" else None,
                 provenance=provenance(table=tb, seed=seed, n_random=n_random, preset=preset),
                 title=f"{row['preset']} ({row['distance']}), cycles by phase: " + ", ".join(

@@ -6,6 +6,7 @@ import click
 from .app import cli
 from .options import load, output_options, table_arm_option
 from .output import emit, render
+from .schema import provenance
 
 # The C lookup's winner searches, each with the meaning it has in `evaluate --search`.
 C_SEARCHES = ["auto", "grid", "exact", "brute"]
@@ -83,12 +84,20 @@ def ranges(table_file, search, acc_bits, fmt, out):
     """Worst-case bound and C type of every intermediate of the lookup of TABLE."""
     from firmware_model.ranges import analyse, describe
     tb = load(table_file)
+    prov = provenance(table=tb, search=search, acc_bits=int(acc_bits))
     if getattr(tb, "kind", "llm") != "llm":
         from firmware_model.kinds_export import describe_plan, vertex_plan
-        emit(render(describe_plan(vertex_plan(tb, int(acc_bits))), fmt,
+        emit(render(_code_columns(describe_plan(vertex_plan(tb, int(acc_bits)))), fmt, provenance=prov,
                     title=f"{tb.kind} lookup intermediates (up to int{acc_bits}_t)" if fmt == "table" else None), out)
         return
     plan = analyse(tb, search, int(acc_bits))
-    emit(render(describe(plan), fmt, title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)"
-                if fmt == "table" else None), out)
+    emit(render(_code_columns(describe(plan)), fmt, provenance=prov,
+                title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)" if fmt == "table" else None),
+         out)
+
+
+def _code_columns(rows):
+    """The range analysis's min/max under the schema's names: integers in the C code (min_code, max_code)."""
+    names = {"min": "min_code", "max": "max_code"}
+    return [{names.get(k, k): v for k, v in r.items()} for r in rows]
 

@@ -77,7 +77,8 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
         res = run_train(ws, cfg, dens, curve_every=every, curve_set=cset, progress=bar.update)
     save_table(res.table, out)
     if curve_file:
-        emit(render(res.curve, "csv"), curve_file)
+        emit(render(res.curve, "csv", provenance=provenance(table=res.table, seed=seed, n_random=curve_random,
+                                                            test_seed=12345)), curve_file)
     tb = res.table
     click.echo(f"wrote {out}: learned {'x'.join(map(str, cfg.shape))} (N={tb.N}) in {T} steps "
                f"({T / tb.N:g} per neuron), rule {rule}, {mode} mode"

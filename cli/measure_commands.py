@@ -6,7 +6,7 @@ import click
 from .app import cli, fail
 from .options import (LATTICE_HELP, lattice, optional_bits, output_options, progress, protocol_options, triple,
                       workspace_options)
-from .output import emit, render
+from .output import emit, render, render_tables
 from .schema import provenance
 
 # sweep's and fit-la's --n are lists of single numbers n (an n^3 lattice each): every sweep row,
@@ -111,16 +111,11 @@ def fit_la(n_list, ws, n_random, seed, fmt, out):
     ns = parse_range(n_list, "--n", range_of_n)
     with progress(len(ns), "e^LA") as bar:
         rows, fits = run_fit(ws, ns, n_random, seed, progress=bar.update)
-    if fmt == "json":
-        import json
-        emit(json.dumps({"provenance": provenance(ws=ws, seed=seed, n_random=n_random),
-                         "measurements": rows, "fits": fits}, indent=1) + "\n", out)
-    else:
-        text = render(rows, fmt, ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm", "e_la_p99_mm"])
-        text += ("\n" if fmt == "table" else "") + render(fits, fmt, title=(
-            "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor predicts b = -2"
-            if fmt == "table" else None))
-        emit(text, out)
+    emit(render_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random),
+                       columns={"measurements": ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm",
+                                                 "e_la_p99_mm"]},
+                       titles={"fits": "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor "
+                                       "predicts b = -2"}), out)
 
 
 @cli.command()

@@ -5,7 +5,7 @@ import click
 
 from .app import cli, fail
 from .options import output_file, output_options, progress, protocol_options, workspace_options
-from .output import emit, render
+from .output import emit, render, render_tables
 from .schema import provenance
 
 
@@ -64,13 +64,12 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
         opt = find_optimum(ws, model, budget_b, tol, n_random, seed, n_cap=max_n, image_bytes=image,
                            progress=bar.update, cost=flash.bytes)
     prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model)
-    if fmt == "json":
-        import json
+    if fmt == "json":   # the candidates as a table, beside the summary, the fitted model and the choice
         import math
-        doc = {"provenance": prov, **opt.to_dict()}
-        doc["candidates"] = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
-                             for r in doc["candidates"]]
-        text = json.dumps(doc, indent=1) + "\n"
+        doc = opt.to_dict()
+        cands = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+                 for r in doc.pop("candidates")]
+        text = render_tables({"candidates": cands}, fmt, prov, columns={"candidates": opt.COLUMNS}, extra=doc)
     else:
         text = render(opt.rows, fmt, opt.COLUMNS, title=opt.title() if fmt == "table" else None,
                       provenance=prov if fmt == "csv" else None)
@@ -83,7 +82,6 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
 
 def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
     """``optimize --kinds``: fixedpoint_som.optimum.kinds.choose_kind, one row per kind."""
-    import json
     from firmware_model.kinds_export import m3_lookup_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
@@ -102,12 +100,14 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
     cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "m3_instructions",
             "note"]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
+    prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model, target=what)
     if fmt == "json":
-        text = json.dumps({"target": what, "kinds": res["rows"], "measured": res["measured"]}, indent=1) + "\n"
+        text = render_tables({"kinds": res["rows"], "measured": res["measured"]}, fmt, prov,
+                             columns={"kinds": cols}, extra={"target": what})
     else:
-        text = render(res["rows"], fmt, cols, title=(f"{what}: each kind optimised by its own model, measured; "
-                                                    "bytes = bitpacked/32 image, Cortex-M3 instructions per "
-                                                    "lookup (native layout)") if fmt == "table" else None)
+        text = render(res["rows"], fmt, cols, provenance=prov if fmt == "csv" else None,
+                      title=(f"{what}: each kind optimised by its own model, measured; bytes = bitpacked/32 image, "
+                             "Cortex-M3 instructions per lookup (native layout)") if fmt == "table" else None)
     if plot_path:
         from reproduce.kinds import plot_pareto
         plot_pareto(res["measured"], plot_path, target_mm=tol, budget_bytes=budget_b)

@@ -37,6 +37,11 @@ def _csv_value(v):
     return "" if v is None else v
 
 
+def provenance_lines(provenance: dict) -> str:
+    """The ``# key: value`` lines that start a CSV result (dicts and lists as JSON)."""
+    return "".join(f"# {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}\n" for k, v in provenance.items())
+
+
 def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, provenance: dict | None = None) -> str:
     """Text of ``rows`` (list of dicts) as an aligned table, CSV or JSON.
 
@@ -44,6 +49,8 @@ def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, p
     (name: unit), "rows"}`` and CSV starts with ``# key: value`` lines; without, JSON is the
     list of rows.  JSON values keep their types; CSV writes booleans as true/false.
     """
+    from .schema import canonical
+    rows, columns = canonical(rows, columns)
     columns = list(columns or (rows[0].keys() if rows else []))
     if fmt == "json":
         body = [{c: r.get(c) for c in columns} for r in rows]
@@ -54,8 +61,7 @@ def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, p
     if fmt == "csv":
         buf = io.StringIO()
         if provenance is not None:
-            for k, v in provenance.items():
-                buf.write(f"# {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}\n")
+            buf.write(provenance_lines(provenance))
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(columns)
         for r in rows:
@@ -71,6 +77,34 @@ def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, p
     for row in cells:
         lines.append("  ".join(v.rjust(wd) for v, wd in zip(row, widths)))
     return "\n".join(lines) + "\n"
+
+
+def render_tables(tables: dict, fmt: str, provenance: dict, columns: dict | None = None, titles: dict | None = None,
+                  extra: dict | None = None) -> str:
+    """Several named tables ({name: rows}) as one result: JSON ``{"provenance", "columns" (name: unit of every
+    table's columns), NAME: rows, ..., **extra}``; CSV the provenance lines, then each table after a
+    ``# table: NAME`` line; the aligned tables one after another, with ``titles``.  A table given as
+    one dict (a single record, e.g. certify's certificate) stays one dict in JSON."""
+    from .schema import canonical, units
+    columns, titles = columns or {}, titles or {}
+    canon, single = {}, {name for name, rows in tables.items() if isinstance(rows, dict)}
+    for name, rows in tables.items():
+        rows, cols = canonical([rows] if name in single else rows, columns.get(name))
+        canon[name] = (rows, list(cols or (rows[0].keys() if rows else [])))
+    if fmt == "json":
+        allcols = list(dict.fromkeys(c for _, cols in canon.values() for c in cols))
+        doc = {"provenance": provenance, "columns": units(allcols)}
+        for name, (rows, cols) in canon.items():
+            body = [{c: r.get(c) for c in cols} for r in rows]
+            doc[name] = body[0] if name in single else body
+        doc.update(extra or {})
+        return json.dumps(doc, indent=1) + "\n"
+    if fmt == "csv":
+        text = provenance_lines(provenance)
+        for name, (rows, cols) in canon.items():
+            text += f"# table: {name}\n" + render(rows, "csv", cols)
+        return text
+    return "\n".join(render(rows, "table", cols, title=titles.get(name)) for name, (rows, cols) in canon.items())
 
 
 def emit(text: str, out: str | None) -> None:

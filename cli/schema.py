@@ -3,13 +3,16 @@
 The same quantity has the same column name in every command, and a name carries its unit
 (``_mm``, ``_deg``, ``_rad``, ``_m``, ``_bits``, ``_bytes``; ``_code`` for raw integer
 codes; no suffix for counts and labels).  A command that adds a column registers it here
-(:func:`register`, or a row in :data:`COLUMNS`); ``tests/cli/test_schema.py`` fails on any
-column evaluate or sweep writes that is not registered.
+(:func:`register`, or a row in :data:`COLUMNS`); ``tests/cli/test_grammar.py`` runs every command
+that writes results, in JSON and CSV, and fails on a column that is not registered or a missing provenance.
 
 A result file (``--format json`` or ``csv``) carries its provenance
 (:func:`provenance`): tool and protocol version, seed and random points of the test set,
 the arm, the workspace and the table kind.  JSON: ``{"provenance": {...}, "columns":
-{name: unit}, "rows": [...]}``; CSV: ``# key: value`` comment lines before the header.
+{name: unit}, "rows": [...]}``; CSV: ``# key: value`` comment lines before the header.  A
+command with several tables (fit-la: measurements and fits; certify: certificate and cells;
+optimize) names them: ``{"provenance", "columns", NAME: [...], ...}``, and its CSV gives each
+table after a ``# table: NAME`` line (:func:`cli.output.render_tables`).
 """
 from __future__ import annotations
 
@@ -50,12 +53,90 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "chips": ("1", "neuron chips needed"), "chip_cycles_per_lookup": ("cycle", "chip cycles per lookup"),
     "chip_us_per_lookup": ("us", "chip time per lookup"), "chip_e_max_mm": ("mm", "maximum Cartesian error on the chip"),
     "chip_e_mean_mm": ("mm", "mean Cartesian error on the chip"),
+    # fpsom chip (firmware_model.chip.chip_report; docs/chip.md)
+    "preset": ("", "the neuron chip"), "distance": ("", "the chip's per-unit distance"),
+    "units_per_chip": ("1", "neurons per chip (null: unlimited)"), "components": ("1", "vector components per unit"),
+    "component_bits": ("bit", "bits per component"), "field_bits_per_unit": ("bit", "table bits each unit holds"),
+    "unit_components_used": ("1", "components a unit uses for the table"),
+    "cycles_per_lookup": ("cycle", "chip cycles per lookup"), "cycles_broadcast": ("cycle", "cycles to broadcast x"),
+    "cycles_distance": ("cycle", "cycles of the distance phase"), "cycles_winner": ("cycle", "cycles of the winner search"),
+    "cycles_readout": ("cycle", "cycles to read the winner's fields"),
+    "cycles_linear_4_1": ("cycle", "cycles of the linear map (4.1)"), "clock_mhz": ("MHz", "chip clock"),
+    "us_per_lookup": ("us", "time per lookup"), "cycles_per_learning_step": ("cycle", "cycles per learning step"),
+    "learning_neighbours": ("1", "neighbours updated per learning step"),
+    "energy_uj_per_lookup": ("uJ", "energy per lookup (null: no published figure)"),
+    "m3_search": ("", "the Cortex-M3 lookup's winner search"), "m3_note": ("", "how m3_instructions was measured"),
+    # fpsom arms (fixedpoint_som.robot): the catalogue and one arm's joints
+    "name": ("", "name"), "joints": ("", "joint kinds, R revolute, P prismatic"), "convention": ("", "DH convention"),
+    "tip_frame": ("1", "frame whose origin is the table's point"), "closed_form": ("", "closed-form IK, or numerical"),
+    "posture": ("rad", "seed posture q1, q2, q3 (m for a prismatic joint)"), "centre_m": ("m", "default cube centre"),
+    "edge_m": ("m", "default cube edge"), "source": ("", "where the model comes from"), "joint": ("1", "joint number"),
+    "a_m": ("m", "DH link length a"), "alpha_deg": ("deg", "DH link twist alpha"), "d_m": ("m", "DH link offset d"),
+    "theta_deg": ("deg", "DH joint angle offset theta"), "min": ("unit", "lower joint limit"),
+    "max": ("unit", "upper joint limit"), "role": ("", "a table joint, or held at a value"),
     # workspace (the unit of value, limit and slack is in the column "unit")
     "constraint": ("", "the constraint checked"), "value": ("unit", "its value over the cube (a joint range: [low, high])"),
     "limit": ("unit", "its limit"), "slack": ("unit", "value minus limit, positive when it passes"),
     "unit": ("", "the unit of value, limit and slack"), "where_m": ("m", "the point where the constraint is tightest"),
     "status": ("bits", "bit 0: the point was clamped into the cube; bit 1: an output saturated"),
+    "kind": ("", "table kind (docs/kinds.md): llm, trilinear, blend or curvature"),
+    # path (Fig. 4b)
+    "step": ("1", "index of the visited neuron along the path"),
+    "i": ("1", "lattice index along x"), "j": ("1", "lattice index along y"), "k": ("1", "lattice index along z"),
+    "neuron": ("1", "neuron index"), "t_from": ("1", "path parameter where the path enters the cell (0..1)"),
+    "t_to": ("1", "path parameter where the path leaves the cell (0..1)"),
+    # fit-la (4.3, 4.4)
+    "statistic": ("", "which error statistic the fit is of"), "a": ("1", "intercept of lg(e/mm) = a + b lg n"),
+    "a_se": ("1", "standard error of a"), "b": ("1", "slope of lg(e/mm) = a + b lg n (4.3)"),
+    "b_se": ("1", "standard error of b"), "C_mm": ("mm", "C of e = C n^b (4.4)"),
+    "C_se_mm": ("mm", "standard error of C"), "r2": ("1", "coefficient of determination of the fit"),
+    "taylor_b": ("1", "the slope first-order Taylor predicts (-2)"),
+    # storage (Table 5a)
+    "storage_elements": ("1", "15 N storage elements (SE) of (5.1)"),
+    "packed_10bit_bytes": ("B", "10-bit elements three to a 32-bit word (3SE = 4 byte)"),
+    "packed_12bit_bytes": ("B", "12-bit elements two to a 32-bit word (2SE = 4 byte)"),
+    "formula_10bit_bytes": ("B", "(5.1) at r_w = r_theta = r_A = 10 bits, exact"),
+    "formula_12bit_bytes": ("B", "(5.1) at r_w = r_theta = r_A = 12 bits, exact"),
+    "paper_storage_elements": ("1", "the paper's printed SE (null where the paper has no row)"),
+    "paper_packed_10bit_bytes": ("B", "the paper's printed 3SE = 4 byte figure"),
+    "paper_packed_12bit_bytes": ("B", "the paper's printed 2SE = 4 byte figure"),
+    "disagreement": ("", "where the printed figure differs from the formula, and why"),
+    # ranges (firmware_model.ranges)
+    "intermediate": ("", "an intermediate of the C lookup"), "min_code": ("code", "its smallest possible value"),
+    "max_code": ("code", "its largest possible value"), "bits": ("bit", "bits its range needs"),
+    "ctype": ("", "the C type chosen for it"),
+    # certify (fixedpoint_som.certify)
+    "e_found_mm": ("mm", "largest error a search found (a real code), a lower bound"),
+    "bound_over_found": ("1", "e_bound_mm / e_found_mm"),
+    "boxes": ("1", "boxes the certification refined"), "levels": ("1", "deepest refinement level"),
+    "worst_code": ("code", "position code (x, y, z) of the largest error found"),
+    # magnification (learning.quality)
+    "dim": ("1", "dimension of the map"), "steps": ("1", "learning steps"), "seeds": ("1", "maps (seeds) averaged"),
+    "density": ("", "input density p(x)"), "bins": ("1", "bins per axis of the density estimate"),
+    "bins_used": ("1", "bins with enough units for the fit"), "alpha": ("1", "exponent of M(x) ~ p(x)^alpha"),
+    "alpha_se": ("1", "standard error of alpha over the seeds"), "theory": ("1", "alpha the theory predicts"),
+    # optimize (fixedpoint_som.optimum)
+    "ID": ("1", "candidate number"), "flash_bytes": ("B", "image bytes plus the search index (and the code)"),
+    "predicted_e_max_mm": ("mm", "e_max the error model (5.2) predicts"),
+    "measured_e_max_mm": ("mm", "e_max measured under the protocol"),
+    "certified_e_bound_mm": ("mm", "certified bound over the whole cube (docs/certify.md)"),
+    "feasible": ("", "true when the candidate meets the budget or tolerance"),
+    "pareto": ("", "true when no other candidate is both smaller and more accurate"), "note": ("", "remark"),
+    "m3_instructions": ("instruction", "Cortex-M3 instructions per lookup (qemu)"),
+    "met": ("", "true when the measured e_max meets the tolerance"),
+    # train --curve
+    "steps_per_neuron": ("1", "learning steps per neuron"),
+    # evaluate --samples (a held-out robot log)
+    "rows": ("1", "rows of the log"), "joint_mean_mrad": ("mrad", "mean joint error on the log's rows"),
+    "joint_max_mrad": ("mrad", "maximum joint error on the log's rows"),
+    "cart_lin_mean_mm": ("mm", "mean locally linearised Cartesian error"),
+    "cart_lin_max_mm": ("mm", "maximum locally linearised Cartesian error"),
+    "cart_lin_p99_mm": ("mm", "99th percentile locally linearised Cartesian error"),
+    "singular_A": ("1", "rows whose A could not be inverted for the linearised error"),
 }
+
+# Names a library row may still use for a quantity the schema names otherwise: rendered under the schema's name.
+RENAMES = {"joint_err_max_deg": "e_joint_max_deg", "joint_bound_deg": "e_joint_bound_deg", "bytes_5_1": "storage_bytes"}
 
 
 def register(name: str, unit: str, meaning: str) -> None:
@@ -63,6 +144,12 @@ def register(name: str, unit: str, meaning: str) -> None:
     if name in COLUMNS and COLUMNS[name][0] != unit:
         raise ValueError(f"column {name!r} is registered with unit {COLUMNS[name][0]!r}, not {unit!r}")
     COLUMNS[name] = (unit, meaning)
+
+
+def canonical(rows: list[dict], columns=None):
+    """``rows`` and ``columns`` under the schema's names (:data:`RENAMES`)."""
+    rows = [{RENAMES.get(k, k): v for k, v in r.items()} for r in rows]
+    return rows, None if columns is None else [RENAMES.get(c, c) for c in columns]
 
 
 def unregistered(columns) -> list[str]:
@@ -80,7 +167,8 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
 
     ``table`` (a loaded table) supplies the workspace, and the arm and kind from its
     metadata when present (``puma560`` and ``llm`` -- the linear local map of (4.1) --
-    when absent).
+    when absent).  A result of no workspace (``fpsom storage``, the 1-D chain) has arm and
+    workspace null.
     """
     from fixedpoint_som import __version__
     from fixedpoint_som.measure import PROTOCOL_VERSION
@@ -92,8 +180,10 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
         arm = arm or getattr(getattr(ws, "arm", None), "name", None) or wsd.get("robot", {}).get("model") or "puma560"
     else:
         wsd = None
+    if wsd is not None or meta:
+        arm = arm or meta.get("arm") or "puma560"
     out = {"tool": "fixedpoint_som", "tool_version": __version__, "protocol_version": PROTOCOL_VERSION,
-           "seed": seed, "random_points": n_random, "arm": arm or meta.get("arm") or "puma560",
+           "seed": seed, "random_points": n_random, "arm": arm,
            "workspace": wsd, "kind": meta.get("kind") or kind}
     out.update(extra)
     return out

@@ -162,11 +162,22 @@ def storage(n_list, fmt, out):
     from fixedpoint_som.table import table_5a
     from fixedpoint_som.sweep import parse_range, range_of_n
     rows = table_5a(parse_range(n_list, "--n", range_of_n))
-    cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
-            "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]
-    emit(render(rows, fmt, cols if fmt == "table" else None,
-                title="Table 5a: 3SE = 4 byte (10-bit), 2SE = 4 byte (12-bit); formula (5.1) bytes for comparison"),
-         out)
+    if fmt == "table":   # the printed figures as the paper prints them
+        cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
+                "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]
+        emit(render(rows, fmt, cols, title="Table 5a: 3SE = 4 byte (10-bit), 2SE = 4 byte (12-bit); "
+                                           "formula (5.1) bytes for comparison"), out)
+        return
+    rows = [{col: r[key] for key, col in STORAGE_COLUMNS.items()} for r in rows]   # numbers, schema names
+    emit(render(rows, fmt, provenance=provenance()), out)
+
+
+# fpsom storage --format json/csv: table_5a's keys under the schema's names (cli/schema.py), numbers only
+STORAGE_COLUMNS = {"n": "n", "N": "N", "SE": "storage_elements", "bytes_10bit_3per32": "packed_10bit_bytes",
+                   "bytes_12bit_2per32": "packed_12bit_bytes", "formula_bytes_10bit": "formula_10bit_bytes",
+                   "formula_bytes_12bit": "formula_12bit_bytes", "paper_SE_count": "paper_storage_elements",
+                   "paper_10bit_bytes": "paper_packed_10bit_bytes", "paper_12bit_bytes": "paper_packed_12bit_bytes",
+                   "disagreement": "disagreement"}
 
 
 @cli.command()
@@ -179,8 +190,9 @@ def info(table_file, fmt, out):
     import json
     from fixedpoint_som.table import table_info
     d = table_info(table_file)
-    if fmt == "json":
-        emit(json.dumps(d, indent=1) + "\n", out)
+    if fmt == "json":   # the reading tool's provenance beside the table's own (package_version: its writer)
+        from fixedpoint_som.table import load_table
+        emit(json.dumps({"provenance": provenance(table=load_table(table_file)), **d}, indent=1) + "\n", out)
         return
     ws = d["workspace"]
     lines = [f"table {d['file']} ({d['file_bytes']} bytes), sha256 {d['checksum_sha256']}",

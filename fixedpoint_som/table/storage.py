@@ -68,7 +68,9 @@ def table_5a(ns=(10, 50, 100, 1000)) -> list[dict]:
     """Table 5a recomputed from (5.1), beside the printed figures, with disagreements noted.
 
     Rows: "3SE = 4 byte" packs three 10-bit elements in a 32-bit word; "2SE = 4 byte"
-    two 12-bit elements.  Also the exact bit count of (5.1) at 10 and 12 bits.
+    two 12-bit elements.  Also the exact bit count of (5.1) at 10 and 12 bits, and the
+    printed figures both as printed (strings) and as numbers (``paper_*_count/bytes``;
+    None where the paper has no row).
     """
     rows = []
     for n in ns:
@@ -87,11 +89,13 @@ def table_5a(ns=(10, 50, 100, 1000)) -> list[dict]:
                     notes.append(f"{name}: formula {ours:.4g}, paper {theirs:.4g} "
                                  f"({'truncated' if ours > theirs else 'rounded up'} in print)")
         paper = PAPER_TABLE_5A.get(n, {})
+        pvals = _PAPER_VALUES.get(n, (None,) * 4)
         rows.append({"n": n, "N": N, "SE": se,
                      "bytes_10bit_3per32": b10, "bytes_12bit_2per32": b12,
                      "formula_bytes_10bit": s10, "formula_bytes_12bit": s12,
                      "paper_SE": paper.get("SE", ""), "paper_10bit": paper.get("10bit", ""),
                      "paper_12bit": paper.get("12bit", ""),
                      "ours_10bit": si_bytes(b10), "ours_12bit": si_bytes(b12),
+                     "paper_SE_count": pvals[1], "paper_10bit_bytes": pvals[2], "paper_12bit_bytes": pvals[3],
                      "disagreement": "; ".join(notes) or "none"})
     return rows

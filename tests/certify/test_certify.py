@@ -129,7 +129,7 @@ def test_cli_certify(saved_table, tmp_path):
     assert doc["certificate"]["e_bound_mm"] >= doc["certificate"]["e_found_mm"] > 0
     assert len(doc["cells"]) == 2 and doc["cells"][0]["e_bound_mm"] == doc["certificate"]["e_bound_mm"]
     r = CliRunner().invoke(cli, ["certify", str(path), "--cells", "--format", "csv"])
-    assert r.exit_code == 0 and r.output.count("\n") == 2 + 1 + 64
+    assert r.exit_code == 0 and sum(not line.startswith("#") for line in r.output.splitlines()) == 2 + 1 + 64
 
 
 def test_evaluate_and_sweep_columns(saved_table):

@@ -30,7 +30,7 @@ def arm_table(dh_file, tmp_path_factory):
 
 def test_arms_lists_builtins_with_sources(capsys):
     code, out, err = run(["arms", "--format", "json"], capsys)
-    rows = json.loads(out)
+    rows = json.loads(out)["rows"]
     assert code == 0 and len(rows) >= 5
     names = {r["name"] for r in rows}
     assert {"puma560", "stanford", "irb140", "kr5", "leg3", "nonortho75"} <= names
@@ -46,7 +46,7 @@ def test_dh_file_round_trip_through_the_cli(capsys, tmp_path):
     f = tmp_path / "leg.dh"
     f.write_text(out)
     code, out2, err = run(["arms", str(f), "--format", "json"], capsys)
-    assert code == 0 and len(json.loads(out2)) == 3
+    assert code == 0 and len(json.loads(out2)["rows"]) == 3
 
 
 @pytest.mark.slow
@@ -147,7 +147,7 @@ def test_hold_option(tmp_path, capsys):
     f = tmp_path / "p.urdf"
     f.write_text(urdf_text(builtin("puma560"), "p"))
     code, out, err = run(["arms", str(f), "--tip", "tip", "--hold", "wrist_1=0.5", "--format", "json"], capsys)
-    assert code == 0 and json.loads(out)[3]["role"] == "held at 28.6479"
+    assert code == 0 and json.loads(out)["rows"][3]["role"] == "held at 28.6479"
     for bad, needle in ((["--hold", "wrist_1"], "NAME=VALUE"), (["--hold", "x=1"], "not among")):
         code, out, err = run(["arms", str(f), "--tip", "tip", *bad], capsys)
         assert code == 2 and needle in err

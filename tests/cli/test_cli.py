@@ -73,8 +73,10 @@ def test_sweep_outputs(capsys, tmp_path):
 
 def test_storage_path_fitla(capsys):
     code, out, err = run(["storage", "--format", "json"], capsys)
-    rows = json.loads(out)
-    assert code == 0 and rows[0]["ours_10bit"] == "20kB" and rows[1]["paper_12bit"] == "3.74MB"
+    rows = json.loads(out)["rows"]
+    assert code == 0 and rows[0]["packed_10bit_bytes"] == 20000 and rows[1]["paper_packed_12bit_bytes"] == 3.74e6
+    code, out, err = run(["storage"], capsys)
+    assert code == 0 and "20kB" in out and "3.74MB" in out     # the table shows the figures as printed
     code, out, err = run(["path", "-n", "10", "--format", "csv"], capsys)
     assert code == 0 and len(out.splitlines()) > 10
     code, out, err = run(["fit-la", "--n", "4,6,8", "--random", "500", "--format", "json"], capsys)

@@ -80,6 +80,106 @@ def test_evaluate_and_sweep_columns_are_one_schema(tmp_path, capsys):
             assert ev["rows"][0][c] == pytest.approx(sw["rows"][0][c], rel=1e-9), c
 
 
+# Every command that writes results, with small arguments ({t}: a 4^3 table, {pts}: points, {log}: a robot log).
+# Each runs in JSON and CSV; a command with --format that is missing here fails the test below.
+RESULT_COMMANDS = [
+    ["workspace"],
+    ["evaluate", "{t}", "--random", "100"],
+    ["evaluate", "{t}", "--samples", "{log}"],
+    ["lookup", "{t}", "{pts}"],
+    ["lookup", "{t}", "{codes}", "--raw"],
+    ["storage"],
+    ["sweep", "-n", "4", "--rw", "10", "--rth", "10", "--rA", "10", "--random", "100", "--layout", "words"],
+    ["fit-la", "-n", "4,5,6", "--random", "100"],
+    ["path", "-n", "4", "--samples", "3"],
+    ["magnification", "--dim", "1", "-n", "20", "--steps", "2000", "--seeds", "0,1"],
+    ["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],
+    ["chip", "{t}", "--no-m3", "--random", "100"],
+    ["certify", "{t}", "--worst", "2"],
+    ["ranges", "{t}"],
+    ["arms"],
+    ["arms", "stanford"],
+    ["info", "{t}"],
+]
+PROVENANCE_KEYS = ("tool", "tool_version", "protocol_version", "seed", "random_points", "arm", "workspace", "kind")
+
+
+def _csv_tables(text):
+    """(provenance keys, [(header, rows)]) of a CSV result: '# key: value' lines, then tables ('# table: NAME')."""
+    import csv
+    import io
+    keys, tables, lines = [], [], []
+    for line in text.splitlines():
+        if line.startswith("# table: "):
+            tables.append(lines)
+            lines = []
+        elif line.startswith("# "):
+            keys.append(line[2:].split(":")[0])
+        else:
+            lines.append(line)
+    tables.append(lines)
+    out = []
+    for t in tables:
+        if t:
+            rows = list(csv.reader(io.StringIO("\n".join(t))))
+            out.append((rows[0], rows[1:]))
+    return keys, out
+
+
+@pytest.fixture(scope="module")
+def result_inputs(tmp_path_factory):
+    """The files RESULT_COMMANDS read: a 4^3 table, metre points, raw codes and a simulated robot log."""
+    from fixedpoint_som.learning import log_text, simulate_log
+    from fixedpoint_som.robot import Workspace
+    from fixedpoint_som.table import build_table, save_table
+    d = tmp_path_factory.mktemp("results")
+    save_table(build_table(Workspace(), 4, 10, 10, 10), d / "t.npz")
+    (d / "p.csv").write_text("x,y,z\n0.0,-0.55,0.65\n0.1,-0.5,0.7\n")
+    (d / "c.csv").write_text("x,y,z\n10,20,30\n500,600,700\n")
+    (d / "log.csv").write_text(log_text(*simulate_log(Workspace(), 50, 0.0, seed=4)))
+    return {"{t}": str(d / "t.npz"), "{pts}": str(d / "p.csv"), "{codes}": str(d / "c.csv"), "{log}": str(d / "log.csv")}
+
+
+def test_every_command_with_a_format_is_checked_for_provenance():
+    covered = {a[0] for a in RESULT_COMMANDS}
+    with_format = {p[0] for p, cmd in commands() if any("--format" in o.opts for o in cmd.params
+                                                         if isinstance(o, click.Option))}
+    assert with_format <= covered, f"commands with --format not in RESULT_COMMANDS: {sorted(with_format - covered)}"
+
+
+@pytest.mark.parametrize("args", [pytest.param(a, id=" ".join(a[:2]), marks=[pytest.mark.slow] if a[0] == "optimize"
+                                               else []) for a in RESULT_COMMANDS])
+def test_every_result_carries_provenance_and_registered_columns(args, result_inputs, capsys):
+    """Each result-writing command, in JSON and CSV: provenance first, every column in the schema
+    (cli/schema.py) with its unit, JSON values typed (numbers, booleans, lists, null; strings only for labels)."""
+    argv = [result_inputs.get(a, a) for a in args]
+    for fmt in ("json", "csv"):
+        if args[0] == "info" and fmt == "csv":
+            continue   # info: a table description (table or json)
+        code, out, err = run([*argv, "--format", fmt], capsys)
+        assert code == 0, (argv, fmt, err)
+        if fmt == "csv":
+            keys, tables = _csv_tables(out)
+            assert all(k in keys for k in PROVENANCE_KEYS), keys
+            assert tables and all(unregistered(h) == [] for h, _ in tables), [h for h, _ in tables]
+            continue
+        doc = json.loads(out)
+        assert all(k in doc["provenance"] for k in PROVENANCE_KEYS), doc["provenance"]
+        if args[0] == "info":
+            continue
+        cols = doc["columns"]
+        assert unregistered(cols) == [] and cols == {c: COLUMNS[c][0] for c in cols}, unregistered(cols)
+        tables = [v if isinstance(v, list) else [v] for k, v in doc.items() if k not in ("provenance", "columns")
+                  and isinstance(v, (list, dict)) and v and isinstance(v if isinstance(v, dict) else v[0], dict)
+                  and set(v if isinstance(v, dict) else v[0]) <= set(cols)]
+        assert tables
+        for rows in tables:
+            for r in rows:
+                for c, v in r.items():
+                    assert v is None or isinstance(v, (int, float, bool, list)) or COLUMNS[c][0] in ("", "unit"), \
+                        (c, v)
+
+
 def test_workspace_json_is_typed(capsys):
     code, out, _ = run(["workspace", "--format", "json"], capsys)
     doc = json.loads(out)

@@ -19,8 +19,13 @@ def test_train_writes_table_and_curve(tmp_path):
     assert r.exit_code == 0, r.output
     tb = load_table(out)
     assert tb.meta["source"] == "learned" and tb.meta["learning"]["steps"] == 3000
-    rows = list(csv.DictReader(open(curve)))
+    lines = open(curve).read().splitlines()
+    prov = [line[2:].split(":")[0] for line in lines if line.startswith("# ")]
+    assert {"tool_version", "protocol_version", "seed", "random_points", "arm", "workspace", "kind"} <= set(prov)
+    rows = list(csv.DictReader(line for line in lines if not line.startswith("#")))
     assert [int(r["steps"]) for r in rows] == [0, 1000, 2000, 3000]
+    from cli.schema import unregistered
+    assert unregistered(rows[0]) == []
     r = run(["evaluate", str(out), "--random", "100", "--format", "json"])
     assert r.exit_code == 0 and "e_mean_mm" in r.output
 
