@@ -19,6 +19,21 @@ def fail(msg: str):
     raise FpsomError(msg)
 
 
+class CheckedCommand(click.Command):
+    """A command that refuses, before it runs, an option its mode does not use (the table in cli.modes)."""
+
+    def invoke(self, ctx):
+        from .modes import check
+        check(ctx)
+        return super().invoke(ctx)
+
+
+class FpsomGroup(click.Group):
+    """The ``fpsom`` group: every command added with ``@cli.command()`` is a :class:`CheckedCommand`."""
+
+    command_class = CheckedCommand
+
+
 def _max_memory(ctx, param, value):
     from fixedpoint_som.resources import parse_size
     if value is None:
@@ -29,7 +44,7 @@ def _max_memory(ctx, param, value):
         raise click.BadParameter(str(exc)) from None
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=FpsomGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="fixedpoint_som")
 @click.option("--max-memory", default=None, callback=_max_memory, metavar="SIZE",
               help="Memory the command may use, e.g. 8GB or 512MiB [default: what the machine has "

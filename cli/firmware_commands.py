@@ -4,7 +4,7 @@ from __future__ import annotations
 import click
 
 from .app import cli
-from .options import load, output_options, table_arm_option
+from .options import load, output_options, refuse_unused, table_arm_option
 from .output import emit, render
 from .schema import provenance
 
@@ -43,8 +43,15 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     from firmware_model.codegen import table_accuracy
     from firmware_model.kinds_export import export_for   # chooses by the table's kind
     tb = load(table_file, arm_name)
+    vertex = getattr(tb, "kind", "llm") != "llm"
+    if vertex:
+        refuse_unused(f"with a {tb.kind} table (no winner search; its header carries no e_max)", "search",
+                      "index_shift", "no_accuracy")
     ex = export_for(tb, name, layout=layout, word_bits=int(word_bits), search=search, acc_bits=int(acc_bits),
                     golden=golden, index_shift=index_shift)
+    if not vertex and ex.index is None:
+        refuse_unused(f"with the {ex.plan.search} search this table takes (--search auto: grid on a regular "
+                      f"lattice; --index-shift sizes the exact search's index)", "index_shift")
     acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)
@@ -84,6 +91,8 @@ def ranges(table_file, search, acc_bits, fmt, out):
     """Worst-case bound and C type of every intermediate of the lookup of TABLE."""
     from firmware_model.ranges import analyse, describe
     tb = load(table_file)
+    if getattr(tb, "kind", "llm") != "llm":
+        refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
     prov = provenance(table=tb, search=search, acc_bits=int(acc_bits))
     if getattr(tb, "kind", "llm") != "llm":
         from firmware_model.kinds_export import describe_plan, vertex_plan

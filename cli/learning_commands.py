@@ -5,7 +5,7 @@ import click
 
 from .app import cli, fail
 from .schema import provenance
-from .options import LATTICE_HELP, density, density_options, given, lattice, output_file, output_options, progress, refuse_unused, \
+from .options import LATTICE_HELP, density, density_options, given, lattice, output_file, output_options, progress, \
     resolution_options, triple, workspace_options
 from .output import emit, render
 
@@ -61,8 +61,7 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
     dens_opts = {k: opts.pop(k) for k in ("density", "hot_sigma", "hot_weight", "samples_file")}
     if shape and given("n"):
         fail("give the lattice once: -n or --shape, not both")
-    log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"
-    _refuse_unused(log_mode)
+    log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"   # options: cli.modes
     shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
                               rest_pose=triple(rest_pose, "--rest-pose") if rest_pose else None, **opts)
@@ -84,29 +83,6 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
                f"({T / tb.N:g} per neuron), rule {rule}, {mode} mode"
                + (f" ({rounding})" if mode == "int" else "")
                + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}", err=True)
-
-
-# options that learning from a log does not use (it moves no robot and draws from the log)
-LOG_UNUSED = {"rule": "--rule", "guard_abs": "--guard", "hot_centre": "--hot-centre", "hot_sigma": "--hot-sigma",
-              "hot_weight": "--hot-weight", "curve_file": "--curve", "curve_every": "--curve-every",
-              "curve_random": "--curve-random"}
-
-
-def _refuse_unused(log_mode: bool) -> None:
-    """An option the chosen mode does not use is refused, never silently ignored (the --hot-* options
-    without --density hotspot are refused by ``options.density``)."""
-    if log_mode:
-        for k, flag in LOG_UNUSED.items():
-            if given(k):
-                fail(f"{flag} is not used when learning from a log (--samples LOG.csv): no robot moves")
-        if given("density"):
-            fail("--density is not used when learning from a log: the log's rows are the inputs "
-                 "(--density samples --samples FILE draws x,y,z positions for robot learning)")
-        return
-    if not given("curve_file"):
-        for k in ("curve_every", "curve_random"):
-            if given(k):
-                fail(f"{LOG_UNUSED[k]} is used only with --curve FILE")
 
 
 def _train_from_log(ws, cfg, path, arm_given, out, mode, rounding):
@@ -155,11 +131,6 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out,
         seed_list = tuple(int(s) for s in seeds.split(","))
     except ValueError:
         fail(f"--seeds must be comma-separated integers, got {seeds!r}")
-    if dim == "1":
-        refuse_unused("with --dim 1 (the 1-D chain has its own density, --slope)", "bins", "density", "hot_centre",
-                      "hot_sigma", "hot_weight", "samples_file")
-    else:
-        refuse_unused("with --dim 3", "slope", "trim", "radius")
     dens = None if dim == "1" or dens_opts["density"] == "uniform" else density(ws, **dens_opts)
     row = measure(int(dim), seed_list, n, steps, slope=slope, trim=trim, radius=radius, ws=ws, density=dens,
                   bins=bins)
@@ -171,9 +142,6 @@ def evaluate_log(tb, path, search, arm_given) -> dict:
     import numpy as np
 
     from fixedpoint_som.learning import check_in_cube, heldout_errors, read_log
-    for k, flag in (("n_random", "--random"), ("seed", "--seed")):
-        if given(k):
-            fail(f"{flag} is not used with --samples (the held-out rows are the test set)")
     x, q = read_log(path, tb.workspace.arm if arm_given else None)
     check_in_cube(x, tb.workspace.origin, tb.workspace.edge)
     e = heldout_errors(tb, x, q, search)

@@ -86,8 +86,13 @@ def workspace_options(f):
         kw_ws = {"posture": triple(posture, "--posture") if posture else None}
         fast = arm.closed_form == "puma560" and not posture
         if fast:
+            refuse_unused("with the PUMA 560's closed form (its margins are --shoulder-margin and --elbow-margin; "
+                          "--posture takes the generic path)", "kappa_max")
             kw_ws.update(config=arm_config, shoulder_margin=shoulder_margin, elbow_margin=elbow_margin)
         else:
+            refuse_unused(f"with arm {arm.name!r}" + (" and --posture" if posture else "") +
+                          " (the PUMA 560's closed-form margins; this path bounds --kappa-max)",
+                          "shoulder_margin", "elbow_margin")
             if arm_config is not None:
                 fail(f"--config names the PUMA 560's configurations; arm {arm.name!r} takes --posture")
             kw_ws["kappa_max"] = kappa_max
@@ -185,13 +190,8 @@ def refuse_unused(reason: str, *names: str) -> None:
 
 
 def density(ws, density, hot_centre, hot_sigma, hot_weight, samples_file):
-    """The input density of the --density options (options of another density are refused)."""
-    from fixedpoint_som.learning import make_density
-    if density != "hotspot":
-        refuse_unused(f"with --density {density} (only with --density hotspot)", "hot_centre", "hot_sigma",
-                      "hot_weight")
-    if density != "samples" and samples_file:
-        fail(f"--samples is not used with --density {density} (only with --density samples)")
+    """The input density of the --density options (options of another density are refused by cli.modes)."""
+    from fixedpoint_som.learning import make_density   # options of another density: refused by cli.modes
     c = triple(hot_centre, "--hot-centre") if hot_centre else None
     return make_density(ws, density, centre=c, sigma=hot_sigma, weight=hot_weight, path=samples_file)
 

@@ -7,7 +7,7 @@ import click
 
 from .app import cli, fail
 from .options import LATTICE_HELP, lattice, load, output_file, output_options, protocol_options, \
-    resolution_options, table_arm_option, workspace_options
+    refuse_unused, resolution_options, table_arm_option, workspace_options
 from .output import emit, render
 from .schema import provenance
 
@@ -86,6 +86,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     """
     from fixedpoint_som.measure import evaluate as ev
     tb = load(table_file, arm_name)
+    _refuse_search(tb)
     from fixedpoint_som.certify import uncertifiable_reason
     why = uncertifiable_reason(tb) if getattr(tb, "kind", "llm") == "llm" else None
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
@@ -112,6 +113,12 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     emit(render([row], fmt, provenance=provenance(table=tb, seed=seed, n_random=n_random, search=search)), out)
 
 
+def _refuse_search(tb) -> None:
+    """--search names the winner search of the paper's table; a vertex kind indexes its cell directly."""
+    if getattr(tb, "kind", "llm") != "llm":
+        refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
+
+
 @cli.command()
 @click.argument("table_file", metavar="TABLE")
 @click.argument("points", required=False, metavar="[POINTS]")
@@ -132,6 +139,7 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
     from fixedpoint_som.table import kinds as L   # dispatches on the table's kind
     from fixedpoint_som.resources import BYTES_PER_OUTPUT_ROW, require_memory
     tb = load(table_file, arm_name)
+    _refuse_search(tb)
     pts = read_points(sys.stdin if points in (None, "-") else points, integers=raw)
     require_memory(len(pts) * BYTES_PER_OUTPUT_ROW, f"the {len(pts)} rows of the lookup")
     if raw:

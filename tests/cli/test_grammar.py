@@ -190,19 +190,80 @@ def test_workspace_json_is_typed(capsys):
         assert r["where_m"] is None or len(r["where_m"]) == 3
 
 
-@pytest.mark.parametrize("args,needle", [
+# (command, args) an option of which the chosen mode does not use: refused, one line, exit 2, nothing written.
+# t.npz is a 4^3 llm table, v.npz a 4^3 trilinear one (made in the test's directory).
+REFUSED = [
     (["train", "-n", "3", "--steps", "10", "--hot-sigma", "0.02", "-o", "x.npz"], "--hot-sigma is not used"),
     (["train", "-n", "3", "--steps", "10", "--samples", "p.csv", "--rule", "paper", "-o", "x.npz"],
      "--rule is not used"),   # --samples alone learns from a robot log (issue 16)
     (["train", "-n", "3", "--shape", "3x3x3", "--steps", "10", "-o", "x.npz"], "not both"),
+    (["train", "-n", "3", "--steps", "10", "--mode", "float", "--rounding", "floor", "-o", "x.npz"],
+     "--rounding is not used with --mode float"),
+    (["train", "-n", "3", "--steps", "10", "--curve-random", "10", "-o", "x.npz"], "--curve-random is used only"),
+    (["train", "-n", "3", "--steps", "10", "--density", "samples", "--hot-weight", "0.2", "-o", "x.npz"],
+     "--hot-weight is not used with --density samples"),
+    (["train", "-n", "3", "--steps", "10", "--kappa-max", "50", "-o", "x.npz"], "--kappa-max is not used"),
     (["magnification", "--dim", "1", "--bins", "3"], "--bins is not used"),
+    (["magnification", "--dim", "1", "--edge", "0.3"], "--edge is not used with --dim 1"),
+    (["magnification", "--dim", "3", "--hot-sigma", "0.1"], "--hot-sigma is not used with --density uniform"),
+    (["magnification", "--dim", "3", "--slope", "2"], "--slope is not used with --dim 3"),
     (["path", "-n", "4", "--rw", "10"], "all three"),
-])
-def test_unused_options_are_refused(args, needle, capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+    (["build", "-n", "4", "--kind", "trilinear", "--rA", "8", "-o", "x.npz"], "--rA is not used with --kind trilinear"),
+    (["build", "-n", "4", "--arm", "stanford", "--elbow-margin", "0.1", "-o", "x.npz"], "--elbow-margin is not used"),
+    (["evaluate", "t.npz", "--random", "0", "--seed", "3"], "--seed is not used with --random 0"),
+    (["evaluate", "t.npz", "--samples", "p.csv", "--no-bound"], "--bound is not used with --samples"),
+    (["evaluate", "v.npz", "--search", "brute"], "--search is not used with a trilinear table"),
+    (["lookup", "v.npz", "--search", "grid"], "--search is not used with a trilinear table"),
+    (["sweep", "-n", "4", "--word-bits", "16"], "--word-bits is not used without --layout"),
+    (["sweep", "-n", "4", "--chip-distance", "l1"], "--chip-distance is not used without --chip"),
+    (["sweep", "-n", "4", "--scheduler", "tcp://1.2.3.4:8786"], "--scheduler is not used"),
+    (["sweep", "-n", "4", "--executor", "dask", "--workers", "3"], "--workers is not used with --executor dask"),
+    (["fit-la", "--random", "0", "--seed", "2"], "--seed is not used with --random 0"),
+    (["optimize", "--budget", "1MB", "--max-n", "20"], "--max-n is not used with --budget"),
+    (["optimize", "--budget", "1MB", "--kinds", "llm", "--layout", "words"], "--layout is not used with --kinds"),
+    (["optimize", "--budget", "1MB", "--target", "cortex-m0"], "--target is not used without --count-code"),
+    (["optimize", "--budget", "1MB", "--layout", "native", "--word-bits", "8"], "--word-bits is not used"),
+    (["chip", "t.npz", "--random", "0", "--seed", "1"], "--seed is not used with --random 0"),
+    (["certify", "t.npz", "--cells", "--worst", "3"], "--worst is not used with --cells"),
+    (["export-c", "t.npz", "-o", "cdir", "--search", "grid", "--index-shift", "3"], "--index-shift is not used"),
+    (["export-c", "t.npz", "-o", "cdir", "--index-shift", "3"], "--index-shift is not used with the grid search"),
+    (["export-c", "t.npz", "-o", "cdir", "--layout", "native", "--word-bits", "16"], "--word-bits is not used"),
+    (["export-c", "v.npz", "-o", "cdir", "--no-accuracy"], "--no-accuracy is not used with a trilinear table"),
+    (["ranges", "v.npz", "--search", "brute"], "--search is not used with a trilinear table"),
+    (["arms", "--tip", "3"], "--tip is not used without an ARM"),
+    (["arms", "puma560", "--dh", "--format", "json"], "--format is not used with --dh"),
+]
+
+
+@pytest.fixture(scope="module")
+def refusal_dir(tmp_path_factory):
+    from fixedpoint_som.robot import Workspace
+    from fixedpoint_som.table import build_table, save_table
+    from fixedpoint_som.table.kinds import build_kind_table
+    d = tmp_path_factory.mktemp("refused")
+    save_table(build_table(Workspace(), 4, 10, 10, 10), d / "t.npz")
+    save_table(build_kind_table(Workspace(), "trilinear", (4, 4, 4), 10, 10, 10), d / "v.npz")
+    (d / "p.csv").write_text("x,y,z\n0.0,-0.55,0.65\n")
+    return d
+
+
+@pytest.mark.parametrize("args,needle", REFUSED, ids=[" ".join(a[:3]) + " " + n[:20] for a, n in REFUSED])
+def test_unused_options_are_refused(args, needle, capsys, refusal_dir, monkeypatch):
+    monkeypatch.chdir(refusal_dir)
     code, out, err = run(args, capsys)
-    assert code == 2 and needle in err and err.count("\n") == 1
-    assert not (tmp_path / "x.npz").exists()
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert not (refusal_dir / "x.npz").exists() and not (refusal_dir / "cdir").exists() and out == ""
+
+
+def test_every_rule_of_the_unused_table_names_real_options():
+    """A rule naming a parameter its command does not have would never fire (cli/modes.py)."""
+    from cli.modes import UNUSED
+    cmds = {p[0]: cmd for p, cmd in commands()}
+    for name, rules in UNUSED.items():
+        assert name in cmds, name
+        params = {p.name for p in cmds[name].params}
+        for rule in rules:
+            assert set(rule.options) <= params, (name, set(rule.options) - params)
 
 
 def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):

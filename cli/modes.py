@@ -1,0 +1,121 @@
+"""Nothing silently ignored: the options each command's modes do not use, in one table.
+
+Each entry of :data:`UNUSED` names a command, the options (parameter names) a mode does not
+use, the test on the command's parsed values that selects that mode, and the reason.  Every
+command of the ``fpsom`` group is a :class:`cli.app.CheckedCommand`, which calls :func:`check`
+before it runs: an option given on the command line (not a default) that its mode does not
+use is refused with one line on stderr and exit status 2.  Options that only a table's kind
+makes unused (known after the table is read) are refused by the command with the same
+:func:`cli.options.refuse_unused`.
+"""
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+WORKSPACE = ("arm_name", "tip", "hold", "posture", "centre", "edge", "arm_config", "shoulder_margin",
+             "elbow_margin", "kappa_max")
+HOTSPOT = ("hot_centre", "hot_sigma", "hot_weight")
+
+
+class Unused(NamedTuple):
+    options: tuple          # parameter names of the options the mode does not use
+    when: Callable          # params (dict) -> True in that mode
+    reason: object          # "{is_} not used with ..." ({is_}: is/are), or params -> that text
+
+
+def _nothing_random(p):
+    return p.get("n_random") == 0
+
+
+def _from_log(p):
+    """train --samples LOG.csv without --density samples: learning from a robot's log."""
+    return p["samples_file"] is not None and p["density"] != "samples"
+
+
+def _not_hotspot(p):
+    return f"{{is_}} not used with --density {p['density']} (only with --density hotspot)"
+
+
+# options that learning from a log does not use (it moves no robot and draws from the log)
+LOG_UNUSED = ("rule", "guard_abs") + HOTSPOT + ("curve_file", "curve_every", "curve_random")
+
+SEED_RULE = Unused(("seed",), _nothing_random, "{is_} not used with --random 0 (no random test points to seed)")
+
+UNUSED: dict[str, list[Unused]] = {
+    "build": [Unused(("r_A",), lambda p: p["kind"] == "trilinear",
+                     "{is_} not used with --kind trilinear (it stores no gains; blend and curvature do)")],
+    "evaluate": [Unused(("n_random", "seed", "bound"), lambda p: p["samples_file"] is not None,
+                        "{is_} not used with --samples (the held-out rows are the test set; no certified bound on a log)"),
+                 SEED_RULE],
+    "sweep": [Unused(("word_bits",), lambda p: p["layout"] in (None, "native"),
+                     "{is_} not used without --layout bitpacked or words (the word size of those layouts)"),
+              Unused(("chip_distance",), lambda p: p["chip"] is None, "{is_} not used without --chip"),
+              Unused(("scheduler",), lambda p: p["executor"] != "dask", "{is_} not used without --executor dask"),
+              Unused(("workers",), lambda p: p["executor"] == "dask",
+                     "{is_} not used with --executor dask (the cluster's workers run the sweep)"),
+              SEED_RULE],
+    "fit-la": [SEED_RULE],
+    "chip": [SEED_RULE],
+    "optimize": [Unused(("max_n",), lambda p: p["budget"] is not None,
+                        "{is_} not used with --budget (--max-n caps the tolerance search)"),
+                 Unused(("layout", "word_bits", "count_code", "target", "no_model_cache", "max_n"),
+                        lambda p: p["kinds_text"] is not None,
+                        "{is_} not used with --kinds (each kind is costed as its bitpacked/32 image by its own model)"),
+                 Unused(("word_bits",), lambda p: p["layout"] == "native",
+                        "{is_} not used with --layout native (the word size of the bitpacked and words layouts)"),
+                 Unused(("target",), lambda p: not p["count_code"], "{is_} not used without --count-code (the core whose code "
+                                                                    "size it measures)"),
+                 SEED_RULE],
+    "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)")],
+    "export-c": [Unused(("index_shift",), lambda p: p["search"] in ("grid", "brute"),
+                        "{is_} not used with --search grid or brute (it sizes the exact search's bucket index)"),
+                 Unused(("word_bits",), lambda p: p["layout"] == "native",
+                        "{is_} not used with --layout native (the word size of the bitpacked and words layouts)")],
+    "train": [Unused(LOG_UNUSED, _from_log, "{is_} not used when learning from a log (--samples LOG.csv): no robot "
+                                            "moves"),
+              Unused(("density",), _from_log, "{is_} not used when learning from a log: the log's rows are the inputs "
+                                              "(--density samples --samples FILE draws x,y,z positions for robot "
+                                              "learning)"),
+              Unused(("rounding",), lambda p: p["mode"] == "float",
+                     "{is_} not used with --mode float (the rounding of integer updates, --mode int)"),
+              Unused(("curve_every", "curve_random"), lambda p: p["curve_file"] is None, "{is_} used only with --curve"),
+              Unused(HOTSPOT, lambda p: p["density"] != "hotspot", _not_hotspot)],
+    "magnification": [
+        Unused(("bins", "density", "samples_file") + HOTSPOT + WORKSPACE, lambda p: p["dim"] == "1",
+               "{is_} not used with --dim 1 (the 1-D chain on [0, 1] has its own density, --slope)"),
+        Unused(("slope", "trim", "radius"), lambda p: p["dim"] == "3", "{is_} not used with --dim 3 (they shape the 1-D chain)"),
+        Unused(HOTSPOT, lambda p: p["density"] != "hotspot", _not_hotspot),
+        Unused(("samples_file",), lambda p: p["density"] != "samples", "{is_} not used without --density samples")],
+    "arms": [Unused(("tip", "hold"), lambda p: p["arm_name"] is None, "{is_} not used without an ARM (they shape one arm)"),
+             Unused(("fmt",), lambda p: p["as_dh"], "{is_} not used with --dh (the DH file is its own format)")],
+}
+
+
+def flag(command, name: str) -> str:
+    """The long option of parameter ``name`` of ``command`` (``--hot-sigma``)."""
+    for p in command.params:
+        if p.name == name:
+            longs = [o for o in p.opts if o.startswith("--")]
+            return longs[0] if longs else p.opts[0]
+    return "--" + name.replace("_", "-")
+
+
+def unused_given(ctx) -> list[tuple[list[str], str]]:
+    """[(flags, reason)] of the options given to ``ctx``'s command that its mode does not use."""
+    from click.core import ParameterSource
+    out = []
+    for rule in UNUSED.get(ctx.command.name, ()):
+        if not rule.when(ctx.params):
+            continue
+        names = [n for n in rule.options if ctx.get_parameter_source(n) not in (None, ParameterSource.DEFAULT)]
+        if names:
+            reason = rule.reason(ctx.params) if callable(rule.reason) else rule.reason
+            out.append(([flag(ctx.command, n) for n in names], reason.format(is_="is" if len(names) == 1 else "are")))
+    return out
+
+
+def check(ctx) -> None:
+    """Refuse (one line, exit 2) the first rule an option given to ``ctx``'s command breaks."""
+    from .app import fail
+    for flags, reason in unused_given(ctx)[:1]:
+        fail(f"{', '.join(flags)} {reason}")
