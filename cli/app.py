@@ -23,8 +23,10 @@ class CheckedCommand(click.Command):
     """A command that refuses, before it runs, an option its mode does not use (the table in cli.modes)."""
 
     def invoke(self, ctx):
-        from .modes import check
-        check(ctx)
+        from .modes import refusal
+        msg = refusal(ctx)
+        if msg:
+            fail(msg)
         return super().invoke(ctx)
 
 

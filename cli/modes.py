@@ -2,7 +2,7 @@
 
 Each entry of :data:`UNUSED` names a command, the options (parameter names) a mode does not
 use, the test on the command's parsed values that selects that mode, and the reason.  Every
-command of the ``fpsom`` group is a :class:`cli.app.CheckedCommand`, which calls :func:`check`
+command of the ``fpsom`` group is a :class:`cli.app.CheckedCommand`, which asks :func:`refusal`
 before it runs: an option given on the command line (not a default) that its mode does not
 use is refused with one line on stderr and exit status 2.  Options that only a table's kind
 makes unused (known after the table is read) are refused by the command with the same
@@ -114,8 +114,8 @@ def unused_given(ctx) -> list[tuple[list[str], str]]:
     return out
 
 
-def check(ctx) -> None:
-    """Refuse (one line, exit 2) the first rule an option given to ``ctx``'s command breaks."""
-    from .app import fail
+def refusal(ctx) -> str | None:
+    """The one-line refusal of the first rule an option given to ``ctx``'s command breaks, or None."""
     for flags, reason in unused_given(ctx)[:1]:
-        fail(f"{', '.join(flags)} {reason}")
+        return f"{', '.join(flags)} {reason}"
+    return None
