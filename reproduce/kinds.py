@@ -37,6 +37,7 @@ def pareto_figure(rows, target_mm=None, budget_bytes=None):
     ax.set_ylabel("measured e_max (mm)")
     ax.set_title("table kinds: maximum error against flash bytes (Pareto fronts)")
     ax.grid(True, which="both", alpha=0.3)
+    ax.scatter([], [], s=10, color="grey", alpha=0.3, label="faded: measured, off the front")
     ax.legend()
     fig.tight_layout()
     return fig
