@@ -99,13 +99,15 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
                           progress=lambda k: bar.update(k))
     cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "m3_instructions",
             "note"]
+    rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"
+        {k: None if v == "n/a" else v for k, v in r.items()} for r in res["rows"]]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
     prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model, target=what)
     if fmt == "json":
-        text = render_tables({"kinds": res["rows"], "measured": res["measured"]}, fmt, prov,
+        text = render_tables({"kinds": rows, "measured": res["measured"]}, fmt, prov,
                              columns={"kinds": cols}, extra={"target": what})
     else:
-        text = render(res["rows"], fmt, cols, provenance=prov if fmt == "csv" else None,
+        text = render(rows, fmt, cols, provenance=prov if fmt == "csv" else None,
                       title=(f"{what}: each kind optimised by its own model, measured; bytes = bitpacked/32 image, "
                              "Cortex-M3 instructions per lookup (native layout)") if fmt == "table" else None)
     if plot_path:

@@ -37,6 +37,22 @@ def _csv_value(v):
     return "" if v is None else v
 
 
+def _json_value(v):
+    """A value JSON can hold: a non-finite float (no bound, no value) is null; containers recursively."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _json_value(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_value(x) for x in v]
+    return v
+
+
+def json_text(doc) -> str:
+    """Strict JSON (never NaN or Infinity, which JSON does not have), indented, one trailing newline."""
+    return json.dumps(_json_value(doc), indent=1, allow_nan=False) + "\n"
+
+
 def provenance_lines(provenance: dict) -> str:
     """The ``# key: value`` lines that start a CSV result (dicts and lists as JSON)."""
     return "".join(f"# {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}\n" for k, v in provenance.items())
@@ -47,7 +63,8 @@ def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, p
 
     With ``provenance`` (:func:`cli.schema.provenance`) JSON is ``{"provenance", "columns"
     (name: unit), "rows"}`` and CSV starts with ``# key: value`` lines; without, JSON is the
-    list of rows.  JSON values keep their types; CSV writes booleans as true/false.
+    list of rows.  JSON values keep their types (a non-finite number is null: strict JSON); CSV
+    writes booleans as true/false.
     """
     from .schema import canonical
     rows, columns = canonical(rows, columns)
@@ -57,7 +74,7 @@ def render(rows: list[dict], fmt: str, columns=None, title: str | None = None, p
         if provenance is not None:
             from .schema import units
             body = {"provenance": provenance, "columns": units(columns), "rows": body}
-        return json.dumps(body, indent=1) + "\n"
+        return json_text(body)
     if fmt == "csv":
         buf = io.StringIO()
         if provenance is not None:
@@ -98,7 +115,7 @@ def render_tables(tables: dict, fmt: str, provenance: dict, columns: dict | None
             body = [{c: r.get(c) for c in cols} for r in rows]
             doc[name] = body[0] if name in single else body
         doc.update(extra or {})
-        return json.dumps(doc, indent=1) + "\n"
+        return json_text(doc)
     if fmt == "csv":
         text = provenance_lines(provenance)
         for name, (rows, cols) in canon.items():

@@ -8,7 +8,7 @@ import click
 from .app import cli, fail
 from .options import LATTICE_HELP, lattice, load, output_file, output_options, protocol_options, \
     refuse_unused, resolution_options, table_arm_option, workspace_options
-from .output import emit, render
+from .output import emit, json_text, render
 from .schema import provenance
 
 SEARCHES = ["auto", "grid", "exact", "brute"]
@@ -192,15 +192,15 @@ STORAGE_COLUMNS = {"n": "n", "N": "N", "SE": "storage_elements", "bytes_10bit_3p
 @click.argument("table_file", metavar="TABLE")
 @click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True,
               help="Output format: a summary with the formats table, or one JSON document.")
-@click.option("-o", "--output", "out", default=None, help="Write to FILE (atomically) instead of stdout; - for stdout.")
+@click.option("-o", "--output", "out", default=None, callback=output_file,
+              help="Write to FILE (atomically) instead of stdout; - for stdout.")
 def info(table_file, fmt, out):
     """What TABLE holds: kind, arm, workspace, formats (scale/offset), sizes, provenance, checksum."""
-    import json
     from fixedpoint_som.table import table_info
     d = table_info(table_file)
     if fmt == "json":   # the reading tool's provenance beside the table's own (package_version: its writer)
         from fixedpoint_som.table import load_table
-        emit(json.dumps({"provenance": provenance(table=load_table(table_file)), **d}, indent=1) + "\n", out)
+        emit(json_text({"provenance": provenance(table=load_table(table_file)), **d}), out)
         return
     ws = d["workspace"]
     lines = [f"table {d['file']} ({d['file_bytes']} bytes), sha256 {d['checksum_sha256']}",

@@ -163,7 +163,7 @@ def test_every_result_carries_provenance_and_registered_columns(args, result_inp
             assert all(k in keys for k in PROVENANCE_KEYS), keys
             assert tables and all(unregistered(h) == [] for h, _ in tables), [h for h, _ in tables]
             continue
-        doc = json.loads(out)
+        doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))   # strict JSON
         assert all(k in doc["provenance"] for k in PROVENANCE_KEYS), doc["provenance"]
         if args[0] == "info":
             continue
