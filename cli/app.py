@@ -53,7 +53,7 @@ def _max_memory(ctx, param, value):
                    "available, or FPSOM_MAX_MEMORY]; work estimated above it is refused before it starts.")
 @click.pass_context
 def cli(ctx, max_memory):
-    """Fixed-point Kohonen-map inverse kinematics for the PUMA 560 (Brause).
+    """Fixed-point Kohonen-map inverse kinematics (Brause) for the PUMA 560 and other arms (fpsom arms).
 
     Builds (w, Theta, A) tables at chosen bit widths, measures their Cartesian
     positioning error and sets it next to the storage formula (5.1).

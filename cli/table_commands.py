@@ -208,9 +208,14 @@ def info(table_file, fmt, out):
              f"written by fixedpoint_som {d['package_version']}",
              f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws['centre'])}) m, edge {ws['edge']:g} m, "
              f"{ws['config']}",
-             f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
-             f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
-             f"{d['storage_bytes']} bytes by (5.1); arrays in memory {d['array_bytes']} bytes",
+             (f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
+              f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
+              f"{d['storage_bytes']} bytes by (5.1)" if d["kind"] == "llm" else
+              f"cells {'x'.join(map(str, d['shape']))} ({d['N']} vertices; docs/kinds.md); r_theta = {d['r_theta']}"
+              + (f", r_A = {d['r_A']}" if d["r_A"] else "") + f" bits: {d['bits_per_neuron']} bits per vertex, "
+              f"{d['storage_bits']} bits = {d['storage_bytes']} bytes by (5.1)'s counterpart; positions: r_w = "
+              f"{d['r_w']} bits")
+             + f"; arrays in memory {d['array_bytes']} bytes",
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
     emit("\n".join(lines) + render(rows, "table", ["quantity", "bits", "signed", "scale", "offset", "unit", "dtype",

@@ -545,8 +545,9 @@ def table_info(path) -> dict:
     with np.load(path, allow_pickle=False) as z:
         checksum = json.loads(bytes(z["meta"].astype(np.uint8)).decode("utf-8")).get("checksum")
     f = tb.fmt
+    kind = getattr(tb, "kind", "llm")
     rows = []
-    for i, ax in enumerate("xyz"):
+    for i, ax in enumerate("xyz" if kind == "llm" else ""):   # a vertex kind stores no prototypes
         p = f.positions[i]
         rows.append({"quantity": f"w_{ax}", "bits": p.bits, "signed": p.signed, "scale": p.scale,
                      "offset": p.offset, "unit": "m", "dtype": str(f.w_dtype)})
@@ -554,15 +555,22 @@ def table_info(path) -> dict:
         j = f.joints[i]
         rows.append({"quantity": f"theta{i + 1}", "bits": j.bits, "signed": j.signed, "scale": j.scale,
                      "offset": j.offset, "unit": "rad", "dtype": str(f.theta_dtype)})
-    for i in range(3):
-        rows.append({"quantity": f"A row {i + 1}", "bits": f.r_A, "signed": True, "scale": f.gain_scale(i),
-                     "offset": 0.0, "unit": "rad/m", "dtype": str(f.A_dtype), "fraction_bits": f.gain_shift[i]})
+    if kind == "llm":
+        for i in range(3):
+            rows.append({"quantity": f"A row {i + 1}", "bits": f.r_A, "signed": True, "scale": f.gain_scale(i),
+                         "offset": 0.0, "unit": "rad/m", "dtype": str(f.A_dtype), "fraction_bits": f.gain_shift[i]})
+    else:   # blend and curvature: per-vertex gradient (difference) codes in joint LSB per cell edge (docs/kinds.md)
+        for i, sh in enumerate(f.grad_shift):
+            rows.append({"quantity": f"A row {i + 1}", "bits": f.r_A, "signed": True,
+                         "scale": 2.0 ** -sh * f.joints[i].scale, "offset": 0.0, "unit": "rad per cell edge",
+                         "dtype": str(f.A_dtype), "fraction_bits": sh})
     meta = dict(tb.meta)
     return {"file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
             "kind": meta.get("kind", "llm"), "arm": meta.get("arm", "puma560"),
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
             "workspace": tb.workspace.to_dict(), "shape": list(tb.shape), "N": tb.N,
-            "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A, "bits_per_neuron": f.bits_per_neuron,
+            "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A if kind in ("llm", "blend", "curvature") else None,
+            "bits_per_neuron": f.bits_per_neuron,
             "storage_bits": tb.storage_bits, "storage_bytes": (tb.storage_bits + 7) // 8,
             "array_bytes": int(tb.w.nbytes + tb.theta.nbytes + tb.A.nbytes), "formats": rows,
             "metadata": {k: v for k, v in meta.items() if k not in ("kind", "arm", "source", "seed", "package_version")}}

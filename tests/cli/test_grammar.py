@@ -279,6 +279,16 @@ def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):
     assert d["formats"][0]["scale"] == tb.fmt.positions[0].scale and d["formats"][3]["unit"] == "rad"
     code, out, _ = run(["info", str(t)], capsys)
     assert code == 0 and "offset + scale * q" in out and "theta3" in out and "sha256" in out
+    v = tmp_path / "v.npz"    # a vertex kind: no prototypes, gradient codes (docs/kinds.md)
+    assert run(["build", "-n", "3", "--kind", "blend", "--rw", "12", "--rth", "11", "--rA", "10", "-o", str(v)],
+               capsys)[0] == 0
+    code, out, _ = run(["info", str(v), "--format", "json"], capsys)
+    d = json.loads(out)
+    assert code == 0 and d["kind"] == "blend" and [r["quantity"] for r in d["formats"]][:3] == ["theta1", "theta2",
+                                                                                                "theta3"]
+    assert d["N"] == 64 and len(d["formats"]) == 6
+    code, out, _ = run(["info", str(v)], capsys)
+    assert code == 0 and "64 vertices" in out and "bits per vertex" in out
     code, _, err = run(["info", str(tmp_path / "missing.npz")], capsys)
     assert code == 2 and err.count("\n") == 1
 
