@@ -11,8 +11,8 @@ from .options import progress, workspace_options
 @click.option("-o", "--output", "out", default="reproduce", show_default=True,
               help="Output directory (REPORT.md, PNG figures, JSON data).")
 @click.option("--quick", is_flag=True, help="Smaller measurement sets (5000 random test points, smaller grids): "
-              "47 s instead of 6 min on a shared 2-core host once the kernels are compiled; the first run "
-              "also compiles them.")
+              "2.5 min instead of 12 min on a loaded shared 2-core host once the kernels are compiled; the "
+              "first run also compiles them.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random choice.")
 @workspace_options
 def reproduce(out, quick, seed, ws):

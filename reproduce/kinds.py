@@ -14,7 +14,7 @@ def pareto_figure(rows, target_mm=None, budget_bytes=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.6))
+    fig, ax = plt.subplots(figsize=(7, 5.2), layout="constrained")
     for kind in dict.fromkeys(r["kind"] for r in rows):
         col, mk, label = STYLE.get(kind, ("k", "x", kind))
         mine = sorted((r for r in rows if r["kind"] == kind), key=lambda r: (r["image_bytes"], r["e_max_mm"]))
@@ -38,8 +38,7 @@ def pareto_figure(rows, target_mm=None, budget_bytes=None):
     ax.set_title("table kinds: maximum error against flash bytes (Pareto fronts)")
     ax.grid(True, which="both", alpha=0.3)
     ax.scatter([], [], s=10, color="grey", alpha=0.3, label="faded: measured, off the front")
-    ax.legend()
-    fig.tight_layout()
+    fig.legend(loc="outside lower center", ncol=3, fontsize=8)   # below the axes: the fronts fill the corners
     return fig
 
 

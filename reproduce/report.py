@@ -3,8 +3,8 @@
 Each section is a function ``section_*(ctx) -> str`` that writes its PNG/CSV files into
 ``ctx.out`` and returns its part of REPORT.md; every number stands next to the paper's
 value or "not in the paper".  ``quick`` shrinks the measurement sets (documented in the
-report's header): 47 s against 6 min for the full run on a shared 2-core host with the numba
-kernels compiled (README, "Quick start").  Every figure is checked when it is saved (:func:`figure_problems`):
+report's header): 2 min 32 s against 12 min 22 s for the full run on a shared 2-core host at
+load 12-13, with the numba kernels compiled (README, "Quick start").  Every figure is checked when it is saved (:func:`figure_problems`):
 no text outside the canvas, no legend covering plotted data.
 
 The paper's definitions, as this report applies them
