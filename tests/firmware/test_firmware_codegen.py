@@ -121,7 +121,9 @@ def test_cli_ranges(tmp_path):
     save_table(converged(13, 11, 17), tmp_path / "t.npz")
     p = _fpsom("ranges", str(tmp_path / "t.npz"), "--format", "csv")
     assert p.returncode == 0, p.stderr
-    assert p.stdout.splitlines()[0] == "intermediate,min,max,bits,ctype"
+    lines = p.stdout.splitlines()   # provenance lines (cli/schema.py), then the header
+    assert lines[0] == "# tool: fixedpoint_som"
+    assert next(ln for ln in lines if not ln.startswith("#")) == "intermediate,min_code,max_code,bits,ctype"
 
 
 def test_header_an_integrator_can_trust():
