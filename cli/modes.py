@@ -50,6 +50,8 @@ UNUSED: dict[str, list[Unused]] = {
     "sweep": [Unused(("word_bits",), lambda p: p["layout"] in (None, "native"),
                      "{is_} not used without --layout bitpacked or words (the word size of those layouts)"),
               Unused(("chip_distance",), lambda p: p["chip"] is None, "{is_} not used without --chip"),
+              Unused(("ra_range",), lambda p: {k.strip() for k in p["kinds_text"].split(",")} == {"trilinear"},
+                     "{is_} not used with --kind trilinear (it stores no gains; its rows would repeat)"),
               Unused(("scheduler",), lambda p: p["executor"] != "dask", "{is_} not used without --executor dask"),
               Unused(("workers",), lambda p: p["executor"] == "dask",
                      "{is_} not used with --executor dask (the cluster's workers run the sweep)"),

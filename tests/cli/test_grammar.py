@@ -216,6 +216,7 @@ REFUSED = [
     (["lookup", "v.npz", "--search", "grid"], "--search is not used with a trilinear table"),
     (["sweep", "-n", "4", "--word-bits", "16"], "--word-bits is not used without --layout"),
     (["sweep", "-n", "4", "--chip-distance", "l1"], "--chip-distance is not used without --chip"),
+    (["sweep", "-n", "4", "--kind", "trilinear", "--rA", "8:12:4"], "--rA is not used with --kind trilinear"),
     (["sweep", "-n", "4", "--scheduler", "tcp://1.2.3.4:8786"], "--scheduler is not used"),
     (["sweep", "-n", "4", "--executor", "dask", "--workers", "3"], "--workers is not used with --executor dask"),
     (["fit-la", "--random", "0", "--seed", "2"], "--seed is not used with --random 0"),
