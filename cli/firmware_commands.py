@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from .app import cli
+from .app import cli, fail
 from .options import load, output_options, refuse_unused, table_arm_option
 from .output import emit, render
 from .schema import provenance
@@ -52,6 +52,9 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     if not vertex and ex.index is None:
         refuse_unused(f"with the {ex.plan.search} search this table takes (--search auto: grid on a regular "
                       f"lattice; --index-shift sizes the exact search's index)", "index_shift")
+    if tb.workspace.arm is None and not no_accuracy:
+        fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured e_max needs one; "
+             f"give --no-accuracy")
     acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)

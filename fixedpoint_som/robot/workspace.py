@@ -192,6 +192,10 @@ class Workspace:
 
     def _normalise(self):
         """Check arm, config and posture; the PUMA's fast path gets its config, any other arm its posture."""
+        if self.arm is None:            # a cube without an arm (a table learned from a log alone)
+            if self.config is not None or self.posture is not None:
+                raise WorkspaceError("a cube without an arm has no configuration or posture")
+            return
         if not isinstance(self.arm, ArmModel):
             raise WorkspaceError(f"arm must be an ArmModel, got {type(self.arm).__name__}")
         if self.posture is None and self.arm.closed_form == "puma560":
@@ -237,6 +241,18 @@ class Workspace:
         return w
 
     @classmethod
+    def armless(cls, centre=DEFAULT_CENTRE, edge=DEFAULT_EDGE) -> "Workspace":
+        """The cube alone, with no arm (``arm`` None): a table learned from a robot's log without an arm
+        model.  Nothing is checked but the cube's numbers; what needs kinematics (``robot``, ``ik``, the
+        protocol, building a converged table) raises :class:`WorkspaceError` saying so in one line."""
+        return cls(centre=centre, edge=edge, arm=None)
+
+    def _need_arm(self, what: str = "this"):
+        if self.arm is None:
+            raise WorkspaceError(f"{what} needs an arm model, and the cube has none (a table learned from a log "
+                                 f"without --arm); learn with --arm ARM, or use evaluate --samples HELDOUT.csv")
+
+    @classmethod
     def for_arm(cls, arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":
         """The workspace of ``arm`` at ``centre``/``edge``, each defaulting to the arm's stated cube."""
         if (centre is None or edge is None) and arm.cube is None:
@@ -250,12 +266,13 @@ class Workspace:
     @property
     def fast(self) -> bool:
         """True on the PUMA 560's closed-form path (named configuration, exact shoulder/elbow checks)."""
-        return self.posture is None
+        return self.posture is None and self.arm is not None
 
     @property
     def robot(self):
         """The kinematics object: the closed-form :class:`Puma560` on the fast path, else the arm itself.
         Both have ``fk``, ``jacobian``, ``inverse_jacobian``, ``qlim_array`` and ``kernel_view``."""
+        self._need_arm("the arm's kinematics")
         if not self.fast:
             return self.arm
         if self.arm == PUMA560_ARM:
@@ -267,6 +284,8 @@ class Workspace:
     @property
     def branch(self) -> str:
         """The solution branch in words: the PUMA's configuration name, or the seed posture."""
+        if self.arm is None:
+            return "no arm"
         if self.fast:
             return self.config
         return "posture " + ",".join(f"{v:.4g}" for v in self.posture)
@@ -278,6 +297,7 @@ class Workspace:
         solved node of the check grid (:meth:`solution`), shifted by the branch's whole turns.
         A point not solved to 1e-10 m raises :class:`WorkspaceError`.
         """
+        self._need_arm("the inverse kinematics")
         x = np.asarray(p, dtype=np.float64)
         if self.fast:
             return self.robot.ik(x, self.config)
@@ -307,6 +327,7 @@ class Workspace:
         against :meth:`ik` (seeded from the check grid, another path): the two agree to 1e-9 rad or m
         on one branch, else the build is refused with the neuron.  The PUMA's fast path: closed form.
         """
+        self._need_arm("a converged table")
         w = np.ascontiguousarray(w, dtype=np.float64)
         if self.fast:
             return self.robot.ik(w, self.config)
@@ -360,6 +381,8 @@ class Workspace:
                     kappa_max=self.kappa_max, prismatic_margin=self.prismatic_margin)
 
     def to_dict(self) -> dict:
+        if self.arm is None:
+            return {"centre": list(self.centre), "edge": self.edge, "config": None, "arm": None, "armless": True}
         if self.fast:
             return {"centre": list(self.centre), "edge": self.edge, "config": self.config,
                     "robot": self.robot.to_dict(), **self._margins_kw()}
@@ -369,6 +392,8 @@ class Workspace:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Workspace":
+        if d.get("armless"):
+            return cls.armless(tuple(d["centre"]), d["edge"])
         if d.get("arm") is not None:
             try:
                 arm = ArmModel.from_dict(d["arm"])
@@ -403,7 +428,9 @@ class Workspace:
         return p_rho, p_dmin, p_dmax
 
     def checks(self) -> list[Check]:
-        """Evaluate every constraint; see the module docstring."""
+        """Evaluate every constraint; see the module docstring (a cube without an arm: none)."""
+        if self.arm is None:
+            return []
         if not self.fast:
             return self._generic_checks()
         rb = self.robot
@@ -631,18 +658,19 @@ def cube_passes(centre, edge, config=None, arm=PUMA560_ARM, **margins) -> bool:
     return all(ch.ok for ch in w.checks())
 
 
-def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, hi=2.0) -> float:
+def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, hi=2.0, e_ray=None) -> float:
     """Largest edge (m, to ``tol``) of a cube at ``centre`` that passes; 0 if none does.
 
     Bisection: the constraints hold pointwise, so a smaller concentric cube
     passes whenever a larger one does.  For a generic arm the bracket comes from
-    :func:`ray_edge` (the 26 rays to the corners, edge and face centres).
+    :func:`ray_edge` (the 26 rays to the corners, edge and face centres; ``e_ray``: its value when
+    the caller has it already).
     """
     margins = margins or {}
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
     lo_e = 0.0
     if generic:
-        e_ray = ray_edge(centre, arm, margins, hi)
+        e_ray = ray_edge(centre, arm, margins, hi) if e_ray is None else e_ray
         if e_ray < tol:
             return 0.0
         if cube_passes(centre, e_ray, config, arm, **margins):
@@ -715,8 +743,10 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
     A coarse grid of centres over the reachable box (``steps`` per axis),
     refined twice around the best; on the PUMA's fast path every candidate edge
     comes from :func:`largest_edge` with a 17^3 limit grid; for any other arm a
-    candidate centre is first estimated by :func:`ray_edge` and only one that may
-    improve on the best so far is bisected (13^3 grid).  The winner is re-checked with the full grid.
+    candidate centre is first estimated by :func:`ray_edge` and only one that may improve on the best
+    so far is bisected (13^3 grid).
+    Every arm: a centre whose cube of the best edge so far fails is skipped after that one check.
+    The winner is re-checked with the full grid.
     """
     margins = dict(margins or {})
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
@@ -735,9 +765,14 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
             for cy in axes[1]:
                 for cz in axes[2]:
                     c = (float(cx), float(cy), float(cz))
-                    if generic and ray_edge(c, arm, fast) <= best_e:
+                    e_r = ray_edge(c, arm, fast) if generic else None
+                    if generic and e_r <= best_e:
                         continue
-                    e = largest_edge(c, config, arm, fast, tol=2e-3)
+                    # a centre whose cube of the best edge so far fails cannot beat it (the checks are
+                    # monotone in the edge): one check instead of a bisection
+                    if best_e > 0 and not cube_passes(c, best_e, config, arm, **fast):
+                        continue
+                    e = largest_edge(c, config, arm, fast, tol=2e-3, e_ray=e_r)
                     if e > best_e:
                         best_c, best_e = c, e
         if best_c is None:
