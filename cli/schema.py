@@ -168,19 +168,18 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
     ``table`` (a loaded table) supplies the workspace, and the arm and kind from its
     metadata when present (``puma560`` and ``llm`` -- the linear local map of (4.1) --
     when absent).  A result of no workspace (``fpsom storage``, the 1-D chain) has arm and
-    workspace null.
+    workspace null; an armless workspace (a table learned from a log without --arm) has arm null.
     """
     from fixedpoint_som import __version__
     from fixedpoint_som.measure import PROTOCOL_VERSION
     meta = dict(getattr(table, "meta", None) or {})
     if table is not None:
         ws = ws or table.workspace
-    if ws is not None:
-        wsd = ws.to_dict()
-        arm = arm or getattr(getattr(ws, "arm", None), "name", None) or wsd.get("robot", {}).get("model") or "puma560"
-    else:
-        wsd = None
-    if wsd is not None or meta:
+    wsd = ws.to_dict() if ws is not None else None
+    armless = bool(wsd and wsd.get("armless"))    # a table learned from a log without --arm: no arm
+    if wsd is not None and not armless:
+        arm = arm or getattr(getattr(ws, "arm", None), "name", None) or wsd.get("robot", {}).get("model")
+    if (wsd is not None or meta) and not armless:
         arm = arm or meta.get("arm") or "puma560"
     out = {"tool": "fixedpoint_som", "tool_version": __version__, "protocol_version": PROTOCOL_VERSION,
            "seed": seed, "random_points": n_random, "arm": arm,

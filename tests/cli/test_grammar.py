@@ -299,3 +299,12 @@ def test_write_table_is_confirmed(tmp_path, capsys):
     code, _, err = run(["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8",
                         "--write-table", str(t)], capsys)
     assert code == 0 and t.exists() and f"wrote {t}" in err
+
+
+def test_provenance_names_the_arm_and_no_arm_where_there_is_none():
+    from cli.schema import provenance
+    from fixedpoint_som.robot import Workspace, builtin
+    assert provenance(ws=Workspace())["arm"] == "puma560"
+    assert provenance(ws=Workspace.for_arm(builtin("stanford")))["arm"] == "stanford"
+    assert provenance(ws=Workspace.armless((0.0, -0.55, 0.65), 0.35))["arm"] is None   # learned from a log
+    assert provenance()["arm"] is None and provenance()["workspace"] is None            # storage, the 1-D chain
