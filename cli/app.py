@@ -19,6 +19,23 @@ def fail(msg: str):
     raise FpsomError(msg)
 
 
+class CheckedCommand(click.Command):
+    """A command that refuses, before it runs, an option its mode does not use (the table in cli.modes)."""
+
+    def invoke(self, ctx):
+        from .modes import refusal
+        msg = refusal(ctx)
+        if msg:
+            fail(msg)
+        return super().invoke(ctx)
+
+
+class FpsomGroup(click.Group):
+    """The ``fpsom`` group: every command added with ``@cli.command()`` is a :class:`CheckedCommand`."""
+
+    command_class = CheckedCommand
+
+
 def _max_memory(ctx, param, value):
     from fixedpoint_som.resources import parse_size
     if value is None:
@@ -29,14 +46,14 @@ def _max_memory(ctx, param, value):
         raise click.BadParameter(str(exc)) from None
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=FpsomGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="fixedpoint_som")
 @click.option("--max-memory", default=None, callback=_max_memory, metavar="SIZE",
               help="Memory the command may use, e.g. 8GB or 512MiB [default: what the machine has "
                    "available, or FPSOM_MAX_MEMORY]; work estimated above it is refused before it starts.")
 @click.pass_context
 def cli(ctx, max_memory):
-    """Fixed-point Kohonen-map inverse kinematics for the PUMA 560 (Brause).
+    """Fixed-point Kohonen-map inverse kinematics (Brause) for the PUMA 560 and other arms (fpsom arms).
 
     Builds (w, Theta, A) tables at chosen bit widths, measures their Cartesian
     positioning error and sets it next to the storage formula (5.1).
