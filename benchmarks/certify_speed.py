@@ -1,9 +1,12 @@
 """Issue 10: the certificate's tightness and speed, and the cost of the protocol's extra points.
 
 For each table: the certified bound e_bound, the largest error an adversarial search finds
-(the certificate's own branch-and-bound lower bound, then a +-4 LSB hill climb from 2000
-seeded random codes and from the protocol's worst samples), their ratio (goal <= 1.25), the
-protocol's e_max (goal: within 3 % of the adversarial maximum), and the times: certify
+(the certificate's own branch-and-bound lower bound and worst code, then from 2000 seeded
+random codes, the codes of the protocol's 200 worst samples and the certificate's worst code
+both a +-4 LSB hill climb and a pattern search from 1/4 of the code range down to 1 LSB),
+their ratio (goal <= 1.25), the protocol's e_max (goal: >= 0.97 of the adversarial maximum;
+the adversarial search does not see the protocol's own candidates, so the ratio can exceed
+1), and the times: certify
 (goal <= 30 s at n = 40), and a sweep row's protocol work -- the samples' errors and
 statistics -- beside the extra points of protocol 2 (goal: extra <= 50 %).  Prints the load (os.getloadavg) before and after.
 
@@ -18,7 +21,7 @@ import time
 
 import numpy as np
 
-from fixedpoint_som.certify import certify, hill_climb
+from fixedpoint_som.certify import certify, hill_climb, pattern_climb
 from fixedpoint_som.lookup import encode_positions
 from fixedpoint_som.measure import errors_fixed, evaluate, summarise
 from fixedpoint_som.measure.protocol import worst_case_ascent
@@ -46,6 +49,7 @@ def main():
                  ("n=40 18/19/14", lambda: build_table(ws, 40, 18, 19, 14)),
                  ("learned n=10 int 12/12/12", lambda: learned_table(ws, 10))]
     certify(build_table(ws, 4, 8, 8, 8))            # compile outside the timings
+    ratios = []
     for name, make in cases:
         tb = make()
         t0 = time.perf_counter()
@@ -68,7 +72,9 @@ def main():
         q, _ = encode_positions(tb, worst)
         starts = np.concatenate([rng.integers(0, 1 << tb.fmt.r_w, (2000, 3)), q, cert.found_code[None]])
         _, err = hill_climb(tb, starts)
-        adv = max(float(err.max()), cert.found)
+        _, err2 = pattern_climb(tb, starts, 1 << (tb.fmt.r_w - 2))
+        adv = max(float(err.max()), float(err2.max()), cert.found)
+        ratios.append((name, st['e_max_mm'] / (adv * 1e3), np.median(t_extra) / np.median(t_row)))
         print(f"{name}: e_bound {cert.bound * 1e3:.4f} mm, adversarial max {adv * 1e3:.4f} mm, "
               f"ratio {cert.bound / adv:.3f}; protocol e_max {st['e_max_mm']:.4f} mm "
               f"({st['e_max_mm'] / (adv * 1e3):.3f} of adversarial); certify {t_cert:.1f} s "
@@ -76,6 +82,9 @@ def main():
               f"{np.median(t_extra) * 1e3:.0f} ms ({np.median(t_extra) / np.median(t_row) * 100:.0f} %, medians of 5); "
               f"joint bound {np.degrees(cert.joint_bound):.4f} deg vs protocol {st['e_joint_max_deg']:.4f} deg",
               flush=True)
+    for name, r, x in ratios:
+        print(f"  {name}: protocol e_max / adversarial max {r:.3f} (goal >= 0.97), "
+              f"extra points / sweep row {x * 100:.0f} % (goal <= 50 %)")
     print(f"load after: {os.getloadavg()}")
 
 

@@ -1,4 +1,4 @@
 """The certified maximum error of a table over its whole cube, and the adversarial search (docs/certify.md)."""
 from .bound import DEFAULT_GAP, Certificate, certificate_report, certify  # noqa: F401
 from .chain import ChainError, DHChain, arm_view, axis_distance_bounds, dh_chain, hessian_bounds, uncertifiable_reason  # noqa: F401
-from .search import NEIGHBOURS, adversarial_max, cell_candidates, code_errors, grid_cell_boxes, hill_climb, worst_candidates  # noqa: F401
+from .search import NEIGHBOURS, adversarial_max, cell_candidates, code_errors, corner_candidates, grid_cell_boxes, hill_climb, pattern_climb, point_candidates, worst_candidates  # noqa: F401

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import linear_int, position_code, winner_grid
+from fixedpoint_som.lookup import linear_int, position_code, winner_exact, winner_grid
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
 FP_REL = 1e-9      # floating-point margin of every bound: relative ...
@@ -404,10 +404,16 @@ def tile_candidates(tlo, thi, w, order, xs, counts, cand, fill):
 def grid_code_error(v, q0, q1, q2, arm):
     """:func:`code_errors` of one code of a grid table (the lookup's winner_grid and linear_int), serial."""
     i, j, k = winner_grid(q0, q1, q2, v)
-    c = (i * v.W1.shape[0] + j) * v.W2.shape[0] + k
-    d0 = q0 - v.W0[i]
-    d1 = q1 - v.W1[j]
-    d2 = q2 - v.W2[k]
+    return neuron_code_error(v, (i * v.W1.shape[0] + j) * v.W2.shape[0] + k, q0, q1, q2, arm)
+
+
+@njit(cache=True, inline="always")
+def neuron_code_error(v, c, q0, q1, q2, arm):
+    """:func:`code_errors` of code q answered by neuron ``c`` (the lookup's linear_int), serial."""
+    w = v.w
+    d0 = q0 - np.int64(w[c, 0])
+    d1 = q1 - np.int64(w[c, 1])
+    d2 = q2 - np.int64(w[c, 2])
     rec = v.rec
     t0, _ = linear_int(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, v.shifts[0], v.tmax[0])
     t1, _ = linear_int(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, v.shifts[1], v.tmax[1])
@@ -415,6 +421,12 @@ def grid_code_error(v, q0, q1, q2, arm):
     px, py, pz = fk_scalar(arm, v.th_offset[0] + v.th_scale[0] * t0, v.th_offset[1] + v.th_scale[1] * t1,
                            v.th_offset[2] + v.th_scale[2] * t2)
     return farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max))
+
+
+@njit(cache=True, inline="always")
+def exact_code_error(v, ix, q0, q1, q2, arm):
+    """:func:`code_errors` of one code of any table through the lookup's exact winner search ``ix``, serial."""
+    return neuron_code_error(v, winner_exact(q0, q1, q2, ix), q0, q1, q2, arm)
 
 
 @njit(cache=True)
@@ -513,3 +525,192 @@ def grid_candidates(v, pts, arm, best_code, best_err):
         best_code[m, 1] = b1
         best_code[m, 2] = b2
         best_err[m] = be
+
+
+@njit(cache=True, inline="always")
+def corner_potential(v, c, q0, q1, q2, arm):
+    """The error code q could reach in neuron c's answer if its rounding residuals were aligned (m).
+
+    (4.1) unrounded at q (theta_lin = theta_c + A_c (q - w_c) 2^-s, cut to [0, tmax]) plus, per joint
+    with s > 0, the rounding residual at +-1/2 LSB: the largest farthest-corner error (C.1) over the
+    8 sign patterns.  No real code need reach it; it ranks where codes of aligned residuals are worth
+    looking for (issue 10 point 5; the same sum as the irreducible part of (C.5)).
+    """
+    w = v.w
+    rec = v.rec
+    tl = np.empty(3)
+    rh = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            qj = q0 if j == 0 else (q1 if j == 1 else q2)
+            acc += float(rec[c, 3 + 3 * i + j]) * float(qj - np.int64(w[c, j]))
+        s = v.shifts[i]
+        tl[i] = min(max(float(rec[c, i]) + acc * 2.0 ** (-s), 0.0), float(v.tmax[i]))
+        rh[i] = 0.5 if s > 0 else 0.0
+    best = 0.0
+    for sg in range(8):
+        t = np.empty(3)
+        for i in range(3):
+            t[i] = v.th_offset[i] + v.th_scale[i] * (tl[i] + (rh[i] if (sg >> i) & 1 else -rh[i]))
+        px, py, pz = fk_scalar(arm, t[0], t[1], t[2])
+        best = max(best, farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max)))
+    return best
+
+
+@njit(cache=True, inline="always")
+def cell_box(v, c, lo, hi):
+    """The exact winner box lo..hi (C.6) of grid cell ``c`` into ``lo``/``hi`` (3,) int64."""
+    top = v.code_max
+    n1 = v.W1.shape[0]
+    n2 = v.W2.shape[0]
+    lo[0], hi[0] = axis_box(v.W0, c // (n1 * n2), top)
+    lo[1], hi[1] = axis_box(v.W1, (c // n2) % n1, top)
+    lo[2], hi[2] = axis_box(v.W2, c % n2, top)
+
+
+@njit(cache=True)
+def grid_corner_potentials(v, cells, arm, pot):
+    """:func:`corner_potential` of the 8 winner-box corners of each grid cell ``cells[m]`` into pot (M, 8).
+
+    Corner t takes hi on axis a where bit a of t is set, else lo.  Serial.
+    """
+    for m in range(cells.shape[0]):
+        lo = np.empty(3, np.int64)
+        hi = np.empty(3, np.int64)
+        c = cells[m]
+        cell_box(v, c, lo, hi)
+        for t in range(8):
+            x0 = hi[0] if t & 1 else lo[0]
+            x1 = hi[1] if (t >> 1) & 1 else lo[1]
+            x2 = hi[2] if (t >> 2) & 1 else lo[2]
+            pot[m, t] = corner_potential(v, c, x0, x1, x2, arm)
+
+
+@njit(cache=True)
+def grid_corner_boxes(v, cells, corners, size, arm, best_code, best_err):
+    """Every code of the size^3 sub-box at corner ``corners[m]`` of grid cell ``cells[m]``'s winner box.
+
+    Codes corner -+ (0 .. size - 1) per axis (inward, inside the box); the worst (first in the
+    order t0, t1, t2, t2 fastest, on ties) into best_code[m], its exact error (C.1) into best_err[m].
+    Serial.
+    """
+    for m in range(cells.shape[0]):
+        lo = np.empty(3, np.int64)
+        hi = np.empty(3, np.int64)
+        c = cells[m]
+        cell_box(v, c, lo, hi)
+        t = corners[m]
+        n0 = min(size, hi[0] - lo[0] + 1)
+        n1 = min(size, hi[1] - lo[1] + 1)
+        n2 = min(size, hi[2] - lo[2] + 1)
+        be = -1.0
+        b0 = lo[0]
+        b1 = lo[1]
+        b2 = lo[2]
+        for t0 in range(n0):
+            x0 = hi[0] - t0 if t & 1 else lo[0] + t0
+            for t1 in range(n1):
+                x1 = hi[1] - t1 if (t >> 1) & 1 else lo[1] + t1
+                for t2 in range(n2):
+                    x2 = hi[2] - t2 if (t >> 2) & 1 else lo[2] + t2
+                    e = neuron_code_error(v, c, x0, x1, x2, arm)
+                    if e > be:
+                        be = e
+                        b0 = x0
+                        b1 = x1
+                        b2 = x2
+        best_code[m, 0] = b0
+        best_code[m, 1] = b1
+        best_code[m, 2] = b2
+        best_err[m] = be
+
+
+@njit(cache=True)
+def pattern_climb(v, ix, cur, err, step0, arm):
+    r"""Pattern search of the exact code error (:func:`exact_code_error`) from each code of ``cur`` (M, 3), in place.
+
+    Step h = step0, step0 / 2, ..., 1: move to the worst of the 26 codes cur + h d (d in
+    {-1, 0, 1}^3 \ 0, clipped to the code range; the first in the order of d on ties) while
+    it is strictly worse, then halve h.  Reaches the far vertices of a winner region, which a
+    +-4 LSB climb from a sample does not.  Serial (one call is a few ms; threads would cost more than they save).
+    """
+    top = v.code_max
+    for m in range(cur.shape[0]):
+        c0 = cur[m, 0]
+        c1 = cur[m, 1]
+        c2 = cur[m, 2]
+        e = exact_code_error(v, ix, c0, c1, c2, arm)
+        h = step0
+        while h >= 1:
+            for _ in range(4096):            # a climb ends: the error rises strictly, codes are finite
+                best = -1.0
+                b0 = c0
+                b1 = c1
+                b2 = c2
+                for d in range(27):
+                    if d == 13:
+                        continue
+                    x0 = min(max(c0 + h * (d // 9 - 1), 0), top)
+                    x1 = min(max(c1 + h * ((d // 3) % 3 - 1), 0), top)
+                    x2 = min(max(c2 + h * (d % 3 - 1), 0), top)
+                    f = exact_code_error(v, ix, x0, x1, x2, arm)
+                    if f > best:
+                        best = f
+                        b0 = x0
+                        b1 = x1
+                        b2 = x2
+                if best > e:
+                    e = best
+                    c0 = b0
+                    c1 = b1
+                    c2 = b2
+                else:
+                    break
+            h //= 2
+        cur[m, 0] = c0
+        cur[m, 1] = c1
+        cur[m, 2] = c2
+        err[m] = e
+
+
+
+@njit(cache=True, inline="always")
+def point_code(v, pts, m):
+    """Point m's (metres) position code (the lookup's :func:`position_code`, saturated)."""
+    hi_f = float(v.code_max)
+    q0, _ = position_code(pts[m, 0], v.pos_offset[0], v.pos_scale, hi_f)
+    q1, _ = position_code(pts[m, 1], v.pos_offset[1], v.pos_scale, hi_f)
+    q2, _ = position_code(pts[m, 2], v.pos_offset[2], v.pos_scale, hi_f)
+    return q0, q1, q2
+
+
+@njit(cache=True)
+def grid_point_codes(v, pts, arm, codes, win, err):
+    """Serial, per point m (metres) of a grid table: its position code into codes[m], its winner cell
+    (:func:`winner_grid`) into win[m], the code's exact error (C.1) into err[m].  (For a few hundred
+    points a parallel launch costs more than the work.)"""
+    n1 = v.W1.shape[0]
+    n2 = v.W2.shape[0]
+    for m in range(pts.shape[0]):
+        q0, q1, q2 = point_code(v, pts, m)
+        i, j, k = winner_grid(q0, q1, q2, v)
+        c = (i * n1 + j) * n2 + k
+        codes[m, 0] = q0
+        codes[m, 1] = q1
+        codes[m, 2] = q2
+        win[m] = c
+        err[m] = neuron_code_error(v, c, q0, q1, q2, arm)
+
+
+@njit(cache=True)
+def exact_point_codes(v, ix, pts, arm, codes, win, err):
+    """:func:`grid_point_codes` for any table, the winner by the lookup's exact search ``ix``, serial."""
+    for m in range(pts.shape[0]):
+        q0, q1, q2 = point_code(v, pts, m)
+        c = winner_exact(q0, q1, q2, ix)
+        codes[m, 0] = q0
+        codes[m, 1] = q1
+        codes[m, 2] = q2
+        win[m] = c
+        err[m] = neuron_code_error(v, c, q0, q1, q2, arm)

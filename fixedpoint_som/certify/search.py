@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from fixedpoint_som.lookup import encode_positions, lookup_codes
+from fixedpoint_som.lookup import csr_index, encode_positions, lookup_codes
 
 from . import _kernels as CK
 from .chain import arm_view
 
 NEIGHBOURS = 4   # the hill climb's step: every code within +-4 LSB per axis
+CORNER_PICKS = 16   # corner_candidates: the winner-box corners of largest potential enumerated ...
+CORNER_SIZE = 8     # ... each as the size^3 sub-box of codes inward from the corner
+PATTERN_STEP = 64   # pattern_climb's first step (LSB), halved down to 1
 
 
 def code_errors(table, xq, search: str = "auto") -> np.ndarray:
@@ -130,3 +133,81 @@ def worst_candidates(table, points, search: str = "auto"):
         return codes, err
     q, _ = encode_positions(table, pts)
     return q, code_errors(table, q, search)
+
+
+def corner_candidates(table, cells, picks: int = CORNER_PICKS, size: int = CORNER_SIZE):
+    """Codes of aligned rounding residuals at the worst winner-box corners of grid cells ``cells``.
+
+    Per cell, each of its winner box's 8 corners gets a *potential*: the farthest-corner error
+    (C.1) of the unrounded (4.1) there with every joint's rounding residual at +-1/2 LSB, the
+    worst of the 8 sign patterns (what a code near the corner reaches if its residuals happen to
+    align; no real code need reach it).  The ``picks`` corners of largest potential (ties: lower
+    cell, lower corner) are enumerated, every code of the ``size``^3 sub-box inward from the
+    corner: the residuals step by A_ij 2^-s per LSB, so a few codes per axis cover their torus.
+    Returns (codes (K, 3), exact errors (K,) m), the worst code of each sub-box.  Deterministic.
+    """
+    v = table.kernel_view
+    if not v.grid:
+        raise ValueError("winner boxes are per cell only on a product lattice (grid table)")
+    cells = np.unique(np.asarray(cells, dtype=np.int64).ravel())
+    if cells.size and (cells.min() < 0 or cells.max() >= len(v.w)):
+        raise ValueError(f"cells must lie in [0, {len(v.w) - 1}]")
+    if picks <= 0 or size <= 0 or not cells.size:
+        return np.empty((0, 3), np.int64), np.empty(0)
+    arm = arm_view(table)
+    pot = np.empty((len(cells), 8))
+    CK.grid_corner_potentials(v, cells, arm, pot)
+    flat = np.argsort(-pot.ravel(), kind="stable")[:int(picks)]
+    pc = np.ascontiguousarray(cells[flat // 8])
+    pt = np.ascontiguousarray(flat % 8, dtype=np.int64)
+    codes = np.empty((len(pc), 3), np.int64)
+    err = np.empty(len(pc))
+    CK.grid_corner_boxes(v, pc, pt, int(size), arm, codes, err)
+    return codes, err
+
+
+def pattern_climb(table, starts, step: int = PATTERN_STEP):
+    """Pattern search of :func:`code_errors` from each start code, steps ``step``, step/2, ..., 1 LSB.
+
+    At each step h: move to the worst of the 26 codes start + h d (d in {-1, 0, 1}^3) while it
+    is strictly worse; then halve h.  One serial jitted call over the lookup's exact winner
+    search (the same winner as every search, ties to the lowest index); the large first steps
+    reach the far vertices of a learned table's winner regions, which a +-4 LSB climb does not.
+    Returns (codes (M, 3), errors (M,) m).  Deterministic (serial: the same for any thread count).
+    """
+    v = table.kernel_view
+    if int(v.rw) > 30:
+        raise ValueError("pattern_climb uses the exact search, which needs r_w <= 30")
+    if step < 1:
+        raise ValueError(f"step must be >= 1, got {step}")
+    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, int(v.code_max))
+    err = np.empty(len(cur))
+    if len(cur):
+        CK.pattern_climb(v, csr_index(v.w, int(v.rw)), cur, err, int(step), arm_view(table))
+    return cur, err
+
+
+def point_candidates(table, points, search: str = "auto"):
+    """Per point (metres): its position code, winner and the code's exact error (C.1), in one serial call.
+
+    Returns (codes (M, 3), winners (M,), errors (M,) m): the same as :func:`fixedpoint_som.lookup.encode_positions`,
+    :func:`fixedpoint_som.lookup.winner_codes` and :func:`code_errors`, without three parallel launches
+    (which cost more than the work for a few hundred points).  Grid tables by the grid search, any other
+    by the exact search (the same winner).
+    """
+    v = table.kernel_view
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    if not np.isfinite(pts).all():
+        raise ValueError("points contain NaN or infinite values")
+    codes = np.empty((len(pts), 3), np.int64)
+    win = np.empty(len(pts), np.int64)
+    err = np.empty(len(pts))
+    if v.grid and search in ("auto", "grid"):
+        CK.grid_point_codes(v, pts, arm_view(table), codes, win, err)
+    elif int(v.rw) <= 30:
+        CK.exact_point_codes(v, csr_index(v.w, int(v.rw)), pts, arm_view(table), codes, win, err)
+    else:
+        from fixedpoint_som.lookup import winner_codes
+        codes, _ = encode_positions(table, pts)
+        win, err = winner_codes(table, codes, search), code_errors(table, codes, search)
+    return codes, win, err

@@ -15,17 +15,31 @@ max_i |Theta_i(x) - IK_i(x)|.  Reported: max, mean, RMS and 99th percentile
 (numpy's linear interpolation) of the Cartesian error in mm, and the max joint
 error in degrees.
 
-Protocol version 2 (issue 10) adds, for a fixed-point table, the candidates that maximise
+Protocol version 3 (issue 10) adds, for a fixed-point table, the candidates that maximise
 the error, each code's error taken at the farthest corner of its rounding box
-(docs/certify.md (C.1)): the position codes of the worst test points; for a grid table, in
-the ``ASCENT_CELLS`` cells of the worst test points, the corners of the cell's winner box and
-the corners where each joint's accumulator is extreme (where an output code saturates
-first); then a +-4 LSB local ascent of the exact code error
-(:func:`fixedpoint_som.certify.hill_climb`) from the ``ASCENT_STARTS`` worst of these.
+(docs/certify.md (C.1)), starting from the ``ASCENT_CELLS`` worst test points:
+
+* their position codes;
+* a grid table: in their winner cells, the corners of the cell's winner box and the corners
+  where each joint's accumulator is extreme (where an output code saturates first)
+  (:func:`fixedpoint_som.certify.worst_candidates`); and, at the ``CORNER_PICKS`` winner-box
+  corners of largest *potential* (the unrounded (4.1) with every rounding residual at
+  +-1/2 LSB, the worst sign pattern), every code of the ``CORNER_SIZE``^3 sub-box inward
+  from the corner (:func:`fixedpoint_som.certify.corner_candidates`) -- the codes whose
+  three rounding residuals align with the sensor's rounding-box corner, which a local
+  ascent from the worst samples does not reach;
+* any other table (learned, the exact search): a pattern search
+  (:func:`fixedpoint_som.certify.pattern_climb`, steps from about a cell's width,
+  :func:`pattern_step`, down to 1 LSB) from the worst test point and the prototype of each of
+  the ``PATTERN_CELLS`` worst winner cells -- it reaches the far vertices of the winner
+  regions (r_w > 30, no exact search: a +-4 LSB ascent from the ``ASCENT_STARTS`` worst codes).
+
 e_max is the largest of the samples' and these codes' errors (mean, RMS and p99 stay
 over the test points).  ``evaluate(..., bound=True)`` adds the certified bound e_bound_mm
 (:func:`fixedpoint_som.certify.certify`) beside it.  The unquantised table's errors are e^LA; a fixed-point
-table's errors include e^LA plus everything the integer formats add.
+table's errors include e^LA plus everything the integer formats add.  (Version 2 had the
+corners and the ascent only; its rows are never mixed with version 3's: the sweep store and
+the optimiser's cache key on the version.)
 """
 from __future__ import annotations
 
@@ -40,10 +54,13 @@ from fixedpoint_som.robot import Workspace
 
 DEFAULT_RANDOM = 100_000
 DEFAULT_SEED = 0
-PROTOCOL_VERSION = 2   # 2: e_max includes the local ascent from the worst samples (issue 10)
+PROTOCOL_VERSION = 3   # 2: e_max includes the local ascent from the worst samples; 3: corner sub-boxes, pattern search (issue 10)
 ASCENT_STARTS = 4
 ASCENT_STEPS = 6
 ASCENT_CELLS = 256
+CORNER_PICKS = 16
+CORNER_SIZE = 8
+PATTERN_CELLS = 8
 
 
 @dataclass
@@ -125,18 +142,40 @@ def worst_case_ascent(table: FixedTable, ts: TestSet, cart: np.ndarray, search: 
                       starts: int = ASCENT_STARTS, steps: int = ASCENT_STEPS, cells: int = ASCENT_CELLS) -> float:
     """The largest exact code error (m) among the protocol's extra candidates (module docstring).
 
-    The position codes of the ``cells`` worst test points and, for a grid table, the extreme
-    codes of each one's winner cell (:func:`fixedpoint_som.certify.worst_candidates`); then a local ascent
-    (:func:`fixedpoint_som.certify.hill_climb`, +-4 LSB, at most ``steps`` moves) from the
-    ``starts`` worst of them.  A code's error is its rounding box's farthest corner (C.1).
+    The position codes of the ``cells`` worst test points; for a grid table, the extreme codes
+    of each one's winner cell (:func:`fixedpoint_som.certify.worst_candidates`) and the sub-boxes
+    at the corners of largest potential (:func:`fixedpoint_som.certify.corner_candidates`); for
+    any other table a pattern search (:func:`fixedpoint_som.certify.pattern_climb`) from the worst
+    point and the prototype of each of the ``PATTERN_CELLS`` worst winner cells (r_w > 30: a
+    +-4 LSB ascent, at most ``steps`` moves, from the ``starts`` worst codes).  A code's error is
+    its rounding box's farthest corner (C.1).  Serial kernels only: deterministic, and a parallel
+    launch would cost more than these few thousand codes.
     """
-    from fixedpoint_som.certify import hill_climb, worst_candidates
+    from fixedpoint_som.certify import corner_candidates, hill_climb, pattern_climb, point_candidates
     if not len(cart) or cells <= 0:
         return 0.0
     k = min(len(cart), max(starts, cells))
     worst = np.argpartition(-cart, k - 1)[:k]
     worst = worst[np.lexsort((worst, -cart[worst]))]     # the k worst, largest first (ties by index)
-    cand, e = worst_candidates(table, ts.points[worst], search)
-    pick = np.argsort(-e, kind="stable")[:starts]
-    _, err = hill_climb(table, cand[pick], steps=steps, search=search)
+    v = table.kernel_view
+    q, win, e = point_candidates(table, ts.points[worst], search)
+    if v.grid and search in ("auto", "grid"):
+        from fixedpoint_som.certify import worst_candidates
+        _, e1 = worst_candidates(table, ts.points[worst], search)
+        _, e2 = corner_candidates(table, win, CORNER_PICKS, CORNER_SIZE)
+        return float(max(e.max(), e1.max(), e2.max() if len(e2) else 0.0))
+    if int(v.rw) > 30:                                    # no exact search: the +-4 LSB ascent only
+        pick = np.argsort(-e, kind="stable")[:starts]
+        _, err = hill_climb(table, q[pick], steps=steps, search=search)
+        return float(max(e.max(), err.max()))
+    _, first = np.unique(win, return_index=True)
+    first = np.sort(first)[:PATTERN_CELLS]                # the worst point of each of the worst cells
+    st = np.concatenate([q[first], np.asarray(v.w, dtype=np.int64)[win[first]]])
+    _, err = pattern_climb(table, st, pattern_step(table))
     return float(max(e.max(), err.max()))
+
+
+def pattern_step(table) -> int:
+    """The pattern search's first step: the largest power of two <= a cell's width, 2^r_w / N^(1/3) codes."""
+    width = (int(table.kernel_view.code_max) + 1) / max(1, table.N) ** (1.0 / 3.0)
+    return max(1, 1 << math.floor(math.log2(max(width, 1.0))))

@@ -140,7 +140,7 @@ def test_evaluate_and_sweep_columns(saved_table):
 
 def test_protocol_extra_points_never_exceed_the_bound(fixed_table):
     from fixedpoint_som.measure import PROTOCOL_VERSION
-    assert PROTOCOL_VERSION == 2
+    assert PROTOCOL_VERSION == 3
     tb = fixed_table(6, 9, 9, 9)
     ts = protocol_points(tb.workspace, tb.shape, 2000, 0)
     st = evaluate(tb, ts, bound=True)

@@ -64,7 +64,7 @@ def test_sweep_outputs(capsys, tmp_path):
     code, out, err = run(args + ["--format", "csv", "-o", str(o)], capsys)
     assert code == 0 and out == ""
     text = o.read_text()
-    from fixedpoint_som.measure import PROTOCOL_VERSION   # 2 since issue 10
+    from fixedpoint_som.measure import PROTOCOL_VERSION   # 3 since issue 10
     assert f"# protocol_version: {PROTOCOL_VERSION}" in text and "# seed: 0" in text and "# random_points: 1000" in text
     rows = list(csv.DictReader(line for line in io.StringIO(text) if not line.startswith("#")))
     assert [int(r["n"]) for r in rows] == [4, 4, 6, 6]
