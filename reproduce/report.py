@@ -1055,8 +1055,8 @@ def section_certify(ctx: Context) -> str:
                 f"r_θ = {b[2]}, r_A = {b[3]} — {si_bytes((storage_bits(*b) + 7) // 8)} by (5.1); e_max "
                 f"{m['e_max_mm']:.3f} mm, e_bound {m['e_bound_mm']:.3f} mm (`fpsom optimize --tolerance 0.2mm`).")
     return ("## The certified maximum error (docs/certify.md)\n\n"
-            "e_max is the protocol's sampled maximum (protocol 2: with the worst cells' extreme codes and a local "
-            "ascent); e_bound bounds the error over every position of the cube (`fpsom certify`); the largest "
+            "e_max is the protocol's sampled maximum (protocol 3: with the worst cells' extreme codes, the codes of "
+            "aligned rounding residuals at their worst corners, and a pattern search on learned tables); e_bound bounds the error over every position of the cube (`fpsom certify`); the largest "
             f"found is a real code's error ({NOT_IN_PAPER}).\n\n" + md_table(rows) + "\n" + line + "\n")
 
 

@@ -533,8 +533,10 @@ def corner_potential(v, c, q0, q1, q2, arm):
 
     (4.1) unrounded at q (theta_lin = theta_c + A_c (q - w_c) 2^-s, cut to [0, tmax]) plus, per joint
     with s > 0, the rounding residual at +-1/2 LSB: the largest farthest-corner error (C.1) over the
-    8 sign patterns.  No real code need reach it; it ranks where codes of aligned residuals are worth
-    looking for (issue 10 point 5; the same sum as the irreducible part of (C.5)).
+    8 sign patterns, the residuals' effect on the position to first order (J at theta_lin; the
+    second-order term is ~H (LSB/2)^2, far below the ranking's resolution).  No real code need
+    reach it; it ranks where codes of aligned residuals are worth looking for (issue 10 point 5;
+    the same sum as the irreducible part of (C.5)).
     """
     w = v.w
     rec = v.rec
@@ -548,13 +550,25 @@ def corner_potential(v, c, q0, q1, q2, arm):
         s = v.shifts[i]
         tl[i] = min(max(float(rec[c, i]) + acc * 2.0 ** (-s), 0.0), float(v.tmax[i]))
         rh[i] = 0.5 if s > 0 else 0.0
+    t = np.empty(3)
+    for i in range(3):
+        t[i] = v.th_offset[i] + v.th_scale[i] * tl[i]
+        rh[i] *= v.th_scale[i]
+    px, py, pz = fk_scalar(arm, t[0], t[1], t[2])
+    J = np.empty((3, 3))
+    jac_scalar(arm, t[0], t[1], t[2], J)      # the residuals' effect, to first order (a ranking only)
     best = 0.0
     for sg in range(8):
-        t = np.empty(3)
+        d0 = 0.0
+        d1 = 0.0
+        d2 = 0.0
         for i in range(3):
-            t[i] = v.th_offset[i] + v.th_scale[i] * (tl[i] + (rh[i] if (sg >> i) & 1 else -rh[i]))
-        px, py, pz = fk_scalar(arm, t[0], t[1], t[2])
-        best = max(best, farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max)))
+            r = rh[i] if (sg >> i) & 1 else -rh[i]
+            d0 += J[0, i] * r
+            d1 += J[1, i] * r
+            d2 += J[2, i] * r
+        best = max(best, farthest_error(px + d0, py + d1, pz + d2, q0, q1, q2, v.pos_offset, v.pos_scale,
+                                        float(v.code_max)))
     return best
 
 
