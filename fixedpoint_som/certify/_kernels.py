@@ -728,3 +728,24 @@ def exact_point_codes(v, ix, pts, arm, codes, win, err):
         codes[m, 2] = q2
         win[m] = c
         err[m] = neuron_code_error(v, c, q0, q1, q2, arm)
+
+
+@njit(cache=True, parallel=True)
+def grid_exhaustive(v, arm, out):
+    """Every position code of a grid table: out[c] = max (C.1) error over the codes cell c wins (m).
+
+    Parallel over the x cells: the codes of x cell i (:func:`axis_box`) are won only by cells
+    (i, j, k), so each thread writes its own rows of ``out``.
+    """
+    top = v.code_max
+    n1 = v.W1.shape[0]
+    n2 = v.W2.shape[0]
+    for i in prange(v.W0.shape[0]):
+        lo, hi = axis_box(v.W0, i, top)
+        for q0 in range(lo, hi + 1):
+            for q1 in range(top + 1):
+                for q2 in range(top + 1):
+                    a, b, k = winner_grid(q0, q1, q2, v)
+                    c = (a * n1 + b) * n2 + k
+                    e = grid_code_error(v, q0, q1, q2, arm)
+                    out[c] = max(out[c], e)
