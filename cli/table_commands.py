@@ -93,8 +93,6 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         return
     from fixedpoint_som.certify import uncertifiable_reason
     why = uncertifiable_reason(tb) if getattr(tb, "kind", "llm") == "llm" else None
-    if why and getattr(tb.workspace, "arm", True) is None:
-        why = None   # no arm at all (learned from a log): the evaluation below refuses it in one line
     if why:      # said, never silent: no certificate, and e_max over the sampled points only
         if bound and click.get_current_context().get_parameter_source("bound") is not click.core.ParameterSource.DEFAULT:
             fail(f"--bound: {why}")
