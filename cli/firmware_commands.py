@@ -4,8 +4,9 @@ from __future__ import annotations
 import click
 
 from .app import cli, fail
-from .options import load, output_options, table_arm_option
+from .options import load, output_options, refuse_unused, table_arm_option
 from .output import emit, render
+from .schema import provenance
 
 # The C lookup's winner searches, each with the meaning it has in `evaluate --search`.
 C_SEARCHES = ["auto", "grid", "exact", "brute"]
@@ -42,8 +43,15 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     from firmware_model.codegen import table_accuracy
     from firmware_model.kinds_export import export_for   # chooses by the table's kind
     tb = load(table_file, arm_name)
+    vertex = getattr(tb, "kind", "llm") != "llm"
+    if vertex:
+        refuse_unused(f"with a {tb.kind} table (no winner search; its header carries no e_max)", "search",
+                      "index_shift", "no_accuracy")
     ex = export_for(tb, name, layout=layout, word_bits=int(word_bits), search=search, acc_bits=int(acc_bits),
                     golden=golden, index_shift=index_shift)
+    if not vertex and ex.index is None:
+        refuse_unused(f"with the {ex.plan.search} search this table takes (--search auto: grid on a regular "
+                      f"lattice; --index-shift sizes the exact search's index)", "index_shift")
     if tb.workspace.arm is None and not no_accuracy:
         fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured e_max needs one; "
              f"give --no-accuracy")
@@ -87,11 +95,21 @@ def ranges(table_file, search, acc_bits, fmt, out):
     from firmware_model.ranges import analyse, describe
     tb = load(table_file)
     if getattr(tb, "kind", "llm") != "llm":
+        refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
+    prov = provenance(table=tb, search=search, acc_bits=int(acc_bits))
+    if getattr(tb, "kind", "llm") != "llm":
         from firmware_model.kinds_export import describe_plan, vertex_plan
-        emit(render(describe_plan(vertex_plan(tb, int(acc_bits))), fmt,
+        emit(render(_code_columns(describe_plan(vertex_plan(tb, int(acc_bits)))), fmt, provenance=prov,
                     title=f"{tb.kind} lookup intermediates (up to int{acc_bits}_t)" if fmt == "table" else None), out)
         return
     plan = analyse(tb, search, int(acc_bits))
-    emit(render(describe(plan), fmt, title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)"
-                if fmt == "table" else None), out)
+    emit(render(_code_columns(describe(plan)), fmt, provenance=prov,
+                title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)" if fmt == "table" else None),
+         out)
+
+
+def _code_columns(rows):
+    """The range analysis's min/max under the schema's names: integers in the C code (min_code, max_code)."""
+    names = {"min": "min_code", "max": "max_code"}
+    return [{names.get(k, k): v for k, v in r.items()} for r in rows]
 

@@ -7,8 +7,8 @@ import click
 
 from .app import cli, fail
 from .options import LATTICE_HELP, lattice, load, output_file, output_options, protocol_options, \
-    resolution_options, table_arm_option, workspace_options
-from .output import emit, render
+    refuse_unused, resolution_options, table_arm_option, workspace_options
+from .output import emit, json_text, render
 from .schema import provenance
 
 SEARCHES = ["auto", "grid", "exact", "brute"]
@@ -86,6 +86,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     """
     from fixedpoint_som.measure import evaluate as ev
     tb = load(table_file, arm_name)
+    _refuse_search(tb)
     if samples_file is not None:
         from .learning_commands import evaluate_log
         emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
@@ -111,6 +112,12 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     emit(render([row], fmt, provenance=provenance(table=tb, seed=seed, n_random=n_random, search=search)), out)
 
 
+def _refuse_search(tb) -> None:
+    """--search names the winner search of the paper's table; a vertex kind indexes its cell directly."""
+    if getattr(tb, "kind", "llm") != "llm":
+        refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
+
+
 @cli.command()
 @click.argument("table_file", metavar="TABLE")
 @click.argument("points", required=False, metavar="[POINTS]")
@@ -131,6 +138,7 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
     from fixedpoint_som.table import kinds as L   # dispatches on the table's kind
     from fixedpoint_som.resources import BYTES_PER_OUTPUT_ROW, require_memory
     tb = load(table_file, arm_name)
+    _refuse_search(tb)
     pts = read_points(sys.stdin if points in (None, "-") else points, integers=raw)
     require_memory(len(pts) * BYTES_PER_OUTPUT_ROW, f"the {len(pts)} rows of the lookup")
     if raw:
@@ -161,35 +169,52 @@ def storage(n_list, fmt, out):
     from fixedpoint_som.table import table_5a
     from fixedpoint_som.sweep import parse_range, range_of_n
     rows = table_5a(parse_range(n_list, "--n", range_of_n))
-    cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
-            "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]
-    emit(render(rows, fmt, cols if fmt == "table" else None,
-                title="Table 5a: 3SE = 4 byte (10-bit), 2SE = 4 byte (12-bit); formula (5.1) bytes for comparison"),
-         out)
+    if fmt == "table":   # the printed figures as the paper prints them
+        cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
+                "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]
+        emit(render(rows, fmt, cols, title="Table 5a: 3SE = 4 byte (10-bit), 2SE = 4 byte (12-bit); "
+                                           "formula (5.1) bytes for comparison"), out)
+        return
+    rows = [{col: r[key] for key, col in STORAGE_COLUMNS.items()} for r in rows]   # numbers, schema names
+    emit(render(rows, fmt, provenance=provenance()), out)
+
+
+# fpsom storage --format json/csv: table_5a's keys under the schema's names (cli/schema.py), numbers only
+STORAGE_COLUMNS = {"n": "n", "N": "N", "SE": "storage_elements", "bytes_10bit_3per32": "packed_10bit_bytes",
+                   "bytes_12bit_2per32": "packed_12bit_bytes", "formula_bytes_10bit": "formula_10bit_bytes",
+                   "formula_bytes_12bit": "formula_12bit_bytes", "paper_SE_count": "paper_storage_elements",
+                   "paper_10bit_bytes": "paper_packed_10bit_bytes", "paper_12bit_bytes": "paper_packed_12bit_bytes",
+                   "disagreement": "disagreement"}
 
 
 @cli.command()
 @click.argument("table_file", metavar="TABLE")
 @click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True,
               help="Output format: a summary with the formats table, or one JSON document.")
-@click.option("-o", "--output", "out", default=None, help="Write to FILE (atomically) instead of stdout; - for stdout.")
+@click.option("-o", "--output", "out", default=None, callback=output_file,
+              help="Write to FILE (atomically) instead of stdout; - for stdout.")
 def info(table_file, fmt, out):
     """What TABLE holds: kind, arm, workspace, formats (scale/offset), sizes, provenance, checksum."""
-    import json
     from fixedpoint_som.table import table_info
     d = table_info(table_file)
-    if fmt == "json":
-        emit(json.dumps(d, indent=1) + "\n", out)
+    if fmt == "json":   # the reading tool's provenance beside the table's own (package_version: its writer)
+        from fixedpoint_som.table import load_table
+        emit(json_text({"provenance": provenance(table=load_table(table_file)), **d}), out)
         return
     ws = d["workspace"]
     lines = [f"table {d['file']} ({d['file_bytes']} bytes), sha256 {d['checksum_sha256']}",
              f"kind {d['kind']}, arm {d['arm']}, source {d['source']}, seed {d['seed']}, "
              f"written by fixedpoint_som {d['package_version']}",
              f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws['centre'])}) m, edge {ws['edge']:g} m, "
-             f"{ws['config']}",
-             f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
-             f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
-             f"{d['storage_bytes']} bytes by (5.1); arrays in memory {d['array_bytes']} bytes",
+             f"{ws['config'] or 'no arm (learned from a log without --arm)'}",
+             (f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
+              f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
+              f"{d['storage_bytes']} bytes by (5.1)" if d["kind"] == "llm" else
+              f"cells {'x'.join(map(str, d['shape']))} ({d['N']} vertices; docs/kinds.md); r_theta = {d['r_theta']}"
+              + (f", r_A = {d['r_A']}" if d["r_A"] else "") + f" bits: {d['bits_per_neuron']} bits per vertex, "
+              f"{d['storage_bits']} bits = {d['storage_bytes']} bytes by (5.1)'s counterpart; positions: r_w = "
+              f"{d['r_w']} bits")
+             + f"; arrays in memory {d['array_bytes']} bytes",
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
     emit("\n".join(lines) + render(rows, "table", ["quantity", "bits", "signed", "scale", "offset", "unit", "dtype",

@@ -67,6 +67,8 @@ def _arm_of(x):
     arm = getattr(ws, "arm", None)
     if isinstance(arm, ArmModel):
         return arm
+    if hasattr(ws, "arm") and hasattr(ws, "robot"):
+        _ = ws.robot    # a cube without an arm (learned from a log): the workspace's own one-line error
     raise ChainError(f"{type(x).__name__} is no arm model (an ArmModel, a Workspace or a table)")
 
 
@@ -170,7 +172,8 @@ def arm_view(table):
 def uncertifiable_reason(table) -> str | None:
     """Why ``table`` cannot be certified, or None.  Every arm the tool models and every table kind
     (llm, and the vertex kinds of docs/certify.md section 9) is certified; refused is an arm whose
-    chain is not rigid."""
+    chain is not rigid.  A table without an arm (learned from a log) raises the workspace's
+    WorkspaceError: nothing to bound."""
     try:           # every kind: the vertex kinds' bound is docs/certify.md section 9
         serial_chain(table)
     except ChainError as exc:

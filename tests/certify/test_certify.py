@@ -40,18 +40,17 @@ def assert_sound_exhaustive(tb, cert):
 
 
 def test_hessian_bound_holds(ws):
+    """(C.3) for the PUMA's closed form, at any angles (revolute joints: the bound needs no limits)."""
     H = hessian_bounds(ws)
     h = 1e-4
-    rng = np.random.default_rng(1)
+    t = np.random.default_rng(1).uniform(-3, 3, (60, 3))
+    E = np.eye(3) * h
     worst = 0.0
-    for t in rng.uniform(-3, 3, (60, 3)):
-        for i in range(3):
-            for j in range(3):
-                ei = np.eye(3)[i] * h
-                ej = np.eye(3)[j] * h
-                d2 = (ws.robot.fk(t + ei + ej) - ws.robot.fk(t + ei - ej) - ws.robot.fk(t - ei + ej)
-                      + ws.robot.fk(t - ei - ej)) / (4 * h * h)
-                worst = max(worst, np.linalg.norm(d2) / H[i, j])
+    for i in range(3):
+        for j in range(3):
+            d2 = (ws.robot.fk(t + E[i] + E[j]) - ws.robot.fk(t + E[i] - E[j]) - ws.robot.fk(t - E[i] + E[j])
+                  + ws.robot.fk(t - E[i] - E[j])) / (4 * h * h)
+            worst = max(worst, np.linalg.norm(d2, axis=1).max() / H[i, j])
     assert worst <= 1.0 + 1e-4
 
 
@@ -117,7 +116,7 @@ def test_cli_certify(saved_table, tmp_path):
     assert doc["certificate"]["e_bound_mm"] >= doc["certificate"]["e_found_mm"] > 0
     assert len(doc["cells"]) == 2 and doc["cells"][0]["e_bound_mm"] == doc["certificate"]["e_bound_mm"]
     r = CliRunner().invoke(cli, ["certify", str(path), "--cells", "--format", "csv"])
-    assert r.exit_code == 0 and r.output.count("\n") == 2 + 1 + 64
+    assert r.exit_code == 0 and sum(not line.startswith("#") for line in r.output.splitlines()) == 2 + 1 + 64
 
 
 def test_evaluate_and_sweep_columns(saved_table):
@@ -139,7 +138,7 @@ def test_evaluate_and_sweep_columns(saved_table):
 
 def test_protocol_extra_points_never_exceed_the_bound(fixed_table):
     from fixedpoint_som.measure import PROTOCOL_VERSION
-    assert PROTOCOL_VERSION == 2
+    assert PROTOCOL_VERSION == 3
     tb = fixed_table(6, 9, 9, 9)
     ts = protocol_points(tb.workspace, tb.shape, 2000, 0)
     st = evaluate(tb, ts, bound=True)

@@ -80,6 +80,106 @@ def test_evaluate_and_sweep_columns_are_one_schema(tmp_path, capsys):
             assert ev["rows"][0][c] == pytest.approx(sw["rows"][0][c], rel=1e-9), c
 
 
+# Every command that writes results, with small arguments ({t}: a 4^3 table, {pts}: points, {log}: a robot log).
+# Each runs in JSON and CSV; a command with --format that is missing here fails the test below.
+RESULT_COMMANDS = [
+    ["workspace"],
+    ["evaluate", "{t}", "--random", "100"],
+    ["evaluate", "{t}", "--samples", "{log}"],
+    ["lookup", "{t}", "{pts}"],
+    ["lookup", "{t}", "{codes}", "--raw"],
+    ["storage"],
+    ["sweep", "-n", "4", "--rw", "10", "--rth", "10", "--rA", "10", "--random", "100", "--layout", "words"],
+    ["fit-la", "-n", "4,5,6", "--random", "100"],
+    ["path", "-n", "4", "--samples", "3"],
+    ["magnification", "--dim", "1", "-n", "20", "--steps", "2000", "--seeds", "0,1"],
+    ["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],
+    ["chip", "{t}", "--no-m3", "--random", "100"],
+    ["certify", "{t}", "--worst", "2"],
+    ["ranges", "{t}"],
+    ["arms"],
+    ["arms", "stanford"],
+    ["info", "{t}"],
+]
+PROVENANCE_KEYS = ("tool", "tool_version", "protocol_version", "seed", "random_points", "arm", "workspace", "kind")
+
+
+def _csv_tables(text):
+    """(provenance keys, [(header, rows)]) of a CSV result: '# key: value' lines, then tables ('# table: NAME')."""
+    import csv
+    import io
+    keys, tables, lines = [], [], []
+    for line in text.splitlines():
+        if line.startswith("# table: "):
+            tables.append(lines)
+            lines = []
+        elif line.startswith("# "):
+            keys.append(line[2:].split(":")[0])
+        else:
+            lines.append(line)
+    tables.append(lines)
+    out = []
+    for t in tables:
+        if t:
+            rows = list(csv.reader(io.StringIO("\n".join(t))))
+            out.append((rows[0], rows[1:]))
+    return keys, out
+
+
+@pytest.fixture(scope="module")
+def result_inputs(tmp_path_factory):
+    """The files RESULT_COMMANDS read: a 4^3 table, metre points, raw codes and a simulated robot log."""
+    from fixedpoint_som.learning import log_text, simulate_log
+    from fixedpoint_som.robot import Workspace
+    from fixedpoint_som.table import build_table, save_table
+    d = tmp_path_factory.mktemp("results")
+    save_table(build_table(Workspace(), 4, 10, 10, 10), d / "t.npz")
+    (d / "p.csv").write_text("x,y,z\n0.0,-0.55,0.65\n0.1,-0.5,0.7\n")
+    (d / "c.csv").write_text("x,y,z\n10,20,30\n500,600,700\n")
+    (d / "log.csv").write_text(log_text(*simulate_log(Workspace(), 50, 0.0, seed=4)))
+    return {"{t}": str(d / "t.npz"), "{pts}": str(d / "p.csv"), "{codes}": str(d / "c.csv"), "{log}": str(d / "log.csv")}
+
+
+def test_every_command_with_a_format_is_checked_for_provenance():
+    covered = {a[0] for a in RESULT_COMMANDS}
+    with_format = {p[0] for p, cmd in commands() if any("--format" in o.opts for o in cmd.params
+                                                         if isinstance(o, click.Option))}
+    assert with_format <= covered, f"commands with --format not in RESULT_COMMANDS: {sorted(with_format - covered)}"
+
+
+@pytest.mark.parametrize("args", [pytest.param(a, id=" ".join(a[:2]), marks=[pytest.mark.slow] if a[0] == "optimize"
+                                               else []) for a in RESULT_COMMANDS])
+def test_every_result_carries_provenance_and_registered_columns(args, result_inputs, capsys):
+    """Each result-writing command, in JSON and CSV: provenance first, every column in the schema
+    (cli/schema.py) with its unit, JSON values typed (numbers, booleans, lists, null; strings only for labels)."""
+    argv = [result_inputs.get(a, a) for a in args]
+    for fmt in ("json", "csv"):
+        if args[0] == "info" and fmt == "csv":
+            continue   # info: a table description (table or json)
+        code, out, err = run([*argv, "--format", fmt], capsys)
+        assert code == 0, (argv, fmt, err)
+        if fmt == "csv":
+            keys, tables = _csv_tables(out)
+            assert all(k in keys for k in PROVENANCE_KEYS), keys
+            assert tables and all(unregistered(h) == [] for h, _ in tables), [h for h, _ in tables]
+            continue
+        doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))   # strict JSON
+        assert all(k in doc["provenance"] for k in PROVENANCE_KEYS), doc["provenance"]
+        if args[0] == "info":
+            continue
+        cols = doc["columns"]
+        assert unregistered(cols) == [] and cols == {c: COLUMNS[c][0] for c in cols}, unregistered(cols)
+        tables = [v if isinstance(v, list) else [v] for k, v in doc.items() if k not in ("provenance", "columns")
+                  and isinstance(v, (list, dict)) and v and isinstance(v if isinstance(v, dict) else v[0], dict)
+                  and set(v if isinstance(v, dict) else v[0]) <= set(cols)]
+        assert tables
+        for rows in tables:
+            for r in rows:
+                for c, v in r.items():
+                    assert v is None or isinstance(v, (int, float, bool, list)) or COLUMNS[c][0] in ("", "unit"), \
+                        (c, v)
+
+
 def test_workspace_json_is_typed(capsys):
     code, out, _ = run(["workspace", "--format", "json"], capsys)
     doc = json.loads(out)
@@ -90,19 +190,81 @@ def test_workspace_json_is_typed(capsys):
         assert r["where_m"] is None or len(r["where_m"]) == 3
 
 
-@pytest.mark.parametrize("args,needle", [
+# (command, args) an option of which the chosen mode does not use: refused, one line, exit 2, nothing written.
+# t.npz is a 4^3 llm table, v.npz a 4^3 trilinear one (made in the test's directory).
+REFUSED = [
     (["train", "-n", "3", "--steps", "10", "--hot-sigma", "0.02", "-o", "x.npz"], "--hot-sigma is not used"),
     (["train", "-n", "3", "--steps", "10", "--samples", "p.csv", "--rule", "paper", "-o", "x.npz"],
      "--rule is not used"),   # --samples alone learns from a robot log (issue 16)
     (["train", "-n", "3", "--shape", "3x3x3", "--steps", "10", "-o", "x.npz"], "not both"),
+    (["train", "-n", "3", "--steps", "10", "--mode", "float", "--rounding", "floor", "-o", "x.npz"],
+     "--rounding is not used with --mode float"),
+    (["train", "-n", "3", "--steps", "10", "--curve-random", "10", "-o", "x.npz"], "--curve-random is used only"),
+    (["train", "-n", "3", "--steps", "10", "--density", "samples", "--hot-weight", "0.2", "-o", "x.npz"],
+     "--hot-weight is not used with --density samples"),
+    (["train", "-n", "3", "--steps", "10", "--kappa-max", "50", "-o", "x.npz"], "--kappa-max is not used"),
     (["magnification", "--dim", "1", "--bins", "3"], "--bins is not used"),
+    (["magnification", "--dim", "1", "--edge", "0.3"], "--edge is not used with --dim 1"),
+    (["magnification", "--dim", "3", "--hot-sigma", "0.1"], "--hot-sigma is not used with --density uniform"),
+    (["magnification", "--dim", "3", "--slope", "2"], "--slope is not used with --dim 3"),
     (["path", "-n", "4", "--rw", "10"], "all three"),
-])
-def test_unused_options_are_refused(args, needle, capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+    (["build", "-n", "4", "--kind", "trilinear", "--rA", "8", "-o", "x.npz"], "--rA is not used with --kind trilinear"),
+    (["build", "-n", "4", "--arm", "stanford", "--elbow-margin", "0.1", "-o", "x.npz"], "--elbow-margin is not used"),
+    (["evaluate", "t.npz", "--random", "0", "--seed", "3"], "--seed is not used with --random 0"),
+    (["evaluate", "t.npz", "--samples", "p.csv", "--no-bound"], "--bound is not used with --samples"),
+    (["evaluate", "v.npz", "--search", "brute"], "--search is not used with a trilinear table"),
+    (["lookup", "v.npz", "--search", "grid"], "--search is not used with a trilinear table"),
+    (["sweep", "-n", "4", "--word-bits", "16"], "--word-bits is not used without --layout"),
+    (["sweep", "-n", "4", "--chip-distance", "l1"], "--chip-distance is not used without --chip"),
+    (["sweep", "-n", "4", "--kind", "trilinear", "--rA", "8:12:4"], "--rA is not used with --kind trilinear"),
+    (["sweep", "-n", "4", "--scheduler", "tcp://1.2.3.4:8786"], "--scheduler is not used"),
+    (["sweep", "-n", "4", "--executor", "dask", "--workers", "3"], "--workers is not used with --executor dask"),
+    (["fit-la", "--random", "0", "--seed", "2"], "--seed is not used with --random 0"),
+    (["optimize", "--budget", "1MB", "--max-n", "20"], "--max-n is not used with --budget"),
+    (["optimize", "--budget", "1MB", "--kinds", "llm", "--layout", "words"], "--layout is not used with --kinds"),
+    (["optimize", "--budget", "1MB", "--target", "cortex-m0"], "--target is not used without --count-code"),
+    (["optimize", "--budget", "1MB", "--layout", "native", "--word-bits", "8"], "--word-bits is not used"),
+    (["chip", "t.npz", "--random", "0", "--seed", "1"], "--seed is not used with --random 0"),
+    (["certify", "t.npz", "--cells", "--worst", "3"], "--worst is not used with --cells"),
+    (["export-c", "t.npz", "-o", "cdir", "--search", "grid", "--index-shift", "3"], "--index-shift is not used"),
+    (["export-c", "t.npz", "-o", "cdir", "--index-shift", "3"], "--index-shift is not used with the grid search"),
+    (["export-c", "t.npz", "-o", "cdir", "--layout", "native", "--word-bits", "16"], "--word-bits is not used"),
+    (["export-c", "v.npz", "-o", "cdir", "--no-accuracy"], "--no-accuracy is not used with a trilinear table"),
+    (["ranges", "v.npz", "--search", "brute"], "--search is not used with a trilinear table"),
+    (["arms", "--tip", "3"], "--tip is not used without an ARM"),
+    (["arms", "puma560", "--dh", "--format", "json"], "--format is not used with --dh"),
+]
+
+
+@pytest.fixture(scope="module")
+def refusal_dir(tmp_path_factory):
+    from fixedpoint_som.robot import Workspace
+    from fixedpoint_som.table import build_table, save_table
+    from fixedpoint_som.table.kinds import build_kind_table
+    d = tmp_path_factory.mktemp("refused")
+    save_table(build_table(Workspace(), 4, 10, 10, 10), d / "t.npz")
+    save_table(build_kind_table(Workspace(), "trilinear", (4, 4, 4), 10, 10, 10), d / "v.npz")
+    (d / "p.csv").write_text("x,y,z\n0.0,-0.55,0.65\n")
+    return d
+
+
+@pytest.mark.parametrize("args,needle", REFUSED, ids=[" ".join(a[:3]) + " " + n[:20] for a, n in REFUSED])
+def test_unused_options_are_refused(args, needle, capsys, refusal_dir, monkeypatch):
+    monkeypatch.chdir(refusal_dir)
     code, out, err = run(args, capsys)
-    assert code == 2 and needle in err and err.count("\n") == 1
-    assert not (tmp_path / "x.npz").exists()
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert not (refusal_dir / "x.npz").exists() and not (refusal_dir / "cdir").exists() and out == ""
+
+
+def test_every_rule_of_the_unused_table_names_real_options():
+    """A rule naming a parameter its command does not have would never fire (cli/modes.py)."""
+    from cli.modes import UNUSED
+    cmds = {p[0]: cmd for p, cmd in commands()}
+    for name, rules in UNUSED.items():
+        assert name in cmds, name
+        params = {p.name for p in cmds[name].params}
+        for rule in rules:
+            assert set(rule.options) <= params, (name, set(rule.options) - params)
 
 
 def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):
@@ -118,6 +280,16 @@ def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):
     assert d["formats"][0]["scale"] == tb.fmt.positions[0].scale and d["formats"][3]["unit"] == "rad"
     code, out, _ = run(["info", str(t)], capsys)
     assert code == 0 and "offset + scale * q" in out and "theta3" in out and "sha256" in out
+    v = tmp_path / "v.npz"    # a vertex kind: no prototypes, gradient codes (docs/kinds.md)
+    assert run(["build", "-n", "3", "--kind", "blend", "--rw", "12", "--rth", "11", "--rA", "10", "-o", str(v)],
+               capsys)[0] == 0
+    code, out, _ = run(["info", str(v), "--format", "json"], capsys)
+    d = json.loads(out)
+    assert code == 0 and d["kind"] == "blend" and [r["quantity"] for r in d["formats"]][:3] == ["theta1", "theta2",
+                                                                                                "theta3"]
+    assert d["N"] == 64 and len(d["formats"]) == 6
+    code, out, _ = run(["info", str(v)], capsys)
+    assert code == 0 and "64 vertices" in out and "bits per vertex" in out
     code, _, err = run(["info", str(tmp_path / "missing.npz")], capsys)
     assert code == 2 and err.count("\n") == 1
 
@@ -127,3 +299,12 @@ def test_write_table_is_confirmed(tmp_path, capsys):
     code, _, err = run(["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8",
                         "--write-table", str(t)], capsys)
     assert code == 0 and t.exists() and f"wrote {t}" in err
+
+
+def test_provenance_names_the_arm_and_no_arm_where_there_is_none():
+    from cli.schema import provenance
+    from fixedpoint_som.robot import Workspace, builtin
+    assert provenance(ws=Workspace())["arm"] == "puma560"
+    assert provenance(ws=Workspace.for_arm(builtin("stanford")))["arm"] == "stanford"
+    assert provenance(ws=Workspace.armless((0.0, -0.55, 0.65), 0.35))["arm"] is None   # learned from a log
+    assert provenance()["arm"] is None and provenance()["workspace"] is None            # storage, the 1-D chain
