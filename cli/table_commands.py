@@ -206,7 +206,9 @@ def info(table_file, fmt, out):
              f"kind {d['kind']}, arm {d['arm']}, source {d['source']}, seed {d['seed']}, "
              f"written by fixedpoint_som {d['package_version']}",
              f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws['centre'])}) m, edge {ws['edge']:g} m, "
-             f"{ws['config'] or 'no arm (learned from a log without --arm)'}",
+             + (f"configuration {ws['config']}" if ws["config"] else
+              f"the branch of posture ({', '.join(f'{v:.4g}' for v in ws['posture'])})" if ws.get("posture")
+              else "no arm (learned from a log without --arm)"),
              (f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
               f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
               f"{d['storage_bytes']} bytes by (5.1)" if d["kind"] == "llm" else

@@ -586,7 +586,7 @@ def table_info(path) -> dict:
                          "dtype": str(f.A_dtype), "fraction_bits": sh})
     meta = dict(tb.meta)
     return {"file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
-            "kind": meta.get("kind", "llm"), "arm": "none" if tb.workspace.arm is None else meta.get("arm", "puma560"),
+            "kind": meta.get("kind", "llm"), "arm": "none" if tb.workspace.arm is None else tb.workspace.arm.name,
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
             "workspace": tb.workspace.to_dict(), "shape": list(tb.shape), "N": tb.N,
             "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A if kind in ("llm", "blend", "curvature") else None,

@@ -292,6 +292,13 @@ def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):
     assert code == 0 and "64 vertices" in out and "bits per vertex" in out
     code, _, err = run(["info", str(tmp_path / "missing.npz")], capsys)
     assert code == 2 and err.count("\n") == 1
+    s = tmp_path / "s.npz"    # another arm: its name, and its branch by the seed posture (no PUMA configuration)
+    assert run(["build", "--arm", "stanford", "-n", "3", "--rw", "10", "--rth", "10", "--rA", "10", "-o", str(s)],
+               capsys)[0] == 0
+    code, out, _ = run(["info", str(s), "--format", "json"], capsys)
+    assert code == 0 and json.loads(out)["arm"] == "stanford"
+    code, out, _ = run(["info", str(s)], capsys)
+    assert code == 0 and "arm stanford," in out and "the branch of posture" in out and "no arm" not in out
 
 
 def test_write_table_is_confirmed(tmp_path, capsys):
