@@ -105,7 +105,7 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
     prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model, target=what)
     if fmt == "json":
         text = render_tables({"kinds": rows, "measured": res["measured"]}, fmt, prov,
-                             columns={"kinds": cols}, extra={"target": what})
+                             columns={"kinds": cols[:-1] + ["met", "note"]}, extra={"target": what})
     else:
         text = render(rows, fmt, cols, provenance=prov if fmt == "csv" else None,
                       title=(f"{what}: each kind optimised by its own model, measured; bytes = bitpacked/32 image, "
