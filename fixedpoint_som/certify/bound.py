@@ -174,21 +174,8 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
             k = int(np.argmax(err))
             if err[k] > state["found"]:
                 state["found"], state["code"] = float(err[k]), codes[k].copy()
-        single = np.all(lo == hi, axis=1)
-        thresh = state["found"] * (1.0 + gap)
-        split = (b > thresh) & ~single & ((b - out[:, 1]) > 0.5 * gap * b) & (level < max_levels)
-        if split.sum() * 8 > max_active:           # over budget: split only the worst boxes
-            idx = np.flatnonzero(split)
-            keep = idx[np.argsort(-b[idx], kind="stable")[:max_active // 8]]
-            split[:] = False
-            split[keep] = True
-        done = ~split
-        np.maximum.at(cell_bound, cell[done], b[done])
-        np.maximum.at(cell_joint, cell[done], out[done, 2])
-        state["levels"] = max(state["levels"], level)
-        if progress is not None:
-            progress(level, int(split.sum()), float(max(cell_bound.max(), b[split].max() if split.any() else 0)),
-                     state["found"])
+        split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
+                             progress)
         sel = np.flatnonzero(split).astype(np.int64)
         if not len(sel):
             break
@@ -259,3 +246,31 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
                   "joint_bound_deg": float(math.degrees(cert.cell_joint_bound[c]))})
         rows.append(r)
     return row, rows
+
+
+def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active, progress):
+    """The branch and bound's split rule (docs/certify.md section 4); records the boxes it does not split.
+
+    ``out[:, 0]`` are the boxes' bounds, ``out[:, 1]`` their irreducible parts, ``out[:, 2]`` their
+    joint bounds.  A box is split while its bound exceeds the largest error found by more than
+    ``gap``, it holds more than one code, a split can still lower it by half the gap and the depth is
+    below ``max_levels``; over ``max_active`` new boxes only the worst are split.  The others'
+    bounds go into their cells' ``cell_bound`` / ``cell_joint``.  Returns the split mask.
+    """
+    b = out[:, 0]
+    single = np.all(lo == hi, axis=1)
+    thresh = state["found"] * (1.0 + gap)
+    split = (b > thresh) & ~single & ((b - out[:, 1]) > 0.5 * gap * b) & (level < max_levels)
+    if split.sum() * 8 > max_active:           # over budget: split only the worst boxes
+        idx = np.flatnonzero(split)
+        keep = idx[np.argsort(-b[idx], kind="stable")[:max_active // 8]]
+        split[:] = False
+        split[keep] = True
+    done = ~split
+    np.maximum.at(cell_bound, cell[done], b[done])
+    np.maximum.at(cell_joint, cell[done], out[done, 2])
+    state["levels"] = max(state["levels"], level)
+    if progress is not None:
+        progress(level, int(split.sum()), float(max(cell_bound.max(), b[split].max() if split.any() else 0)),
+                 state["found"])
+    return split

@@ -25,6 +25,7 @@ from .bound import (
     MAX_ACTIVE,
     MAX_LEVELS,
     Certificate,
+    settle_boxes,
 )
 from .chain import arm_view, table_hessian_bounds
 from .search import NEIGHBOURS
@@ -207,21 +208,8 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
             k = int(np.argmax(err))
             if err[k] > state["found"]:
                 state["found"], state["code"] = float(err[k]), codes[k].copy()
-        single = np.all(lo == hi, axis=1)
-        thresh = state["found"] * (1.0 + gap)
-        split = (b > thresh) & ~single & ((b - out[:, 1]) > 0.5 * gap * b) & (level < max_levels)
-        if split.sum() * 8 > max_active:
-            idx = np.flatnonzero(split)
-            keep = idx[np.argsort(-b[idx], kind="stable")[:max_active // 8]]
-            split[:] = False
-            split[keep] = True
-        done = ~split
-        np.maximum.at(cell_bound, cell[done], b[done])
-        np.maximum.at(cell_joint, cell[done], out[done, 2])
-        state["levels"] = max(state["levels"], level)
-        if progress is not None:
-            progress(level, int(split.sum()), float(max(cell_bound.max(), b[split].max() if split.any() else 0)),
-                     state["found"])
+        split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
+                             progress)
         if not split.any():
             break
         lo, hi, cell = _split(lo[split], hi[split], cell[split])
