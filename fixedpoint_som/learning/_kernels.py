@@ -29,16 +29,23 @@ One step t of the robot-in-the-loop learner (both arithmetic modes)
 
 One text, two arithmetics
 -------------------------
-The drivers (:func:`motor_steps`, :func:`kohonen_steps`) take one kernel view
-(:class:`MotorView` / :class:`KohonenView`, NamedTuples built once by the
-learner), bind its arrays once per chunk and pass them to the steps.  The few
-operations whose arithmetic differs -- the rate and the move u += rate
-(target - u), the sensor, the command, the robot's reading, the divisions and
-saturations of the estimates -- are small functions made by
-:func:`by_arithmetic`: numba picks the integer or the float body at compile
-time from the type of an argument (``w``: int64 codes or float64 metres; a
-joint command: codes or radians), so every step is written once and compiled
-once per mode.
+The drivers (:func:`motor_steps`, :func:`kohonen_steps`, :func:`log_steps`) take
+one kernel view (:class:`MotorView` / :class:`KohonenView`, NamedTuples built
+once by the learner), bind its arrays once per chunk and pass them to the
+steps.  The few operations whose arithmetic differs -- the rate and the move
+u += rate (target - u), the sensor, the command, the robot's reading, the
+divisions and saturations of the estimates -- are named stubs declared with
+:func:`arithmetic`, each with an integer and a float body.  The steps and the
+drivers are written once, as Python text calling the stubs' names;
+:func:`compile_kernels` compiles that one text twice (the factory the umap
+epochs use): each copy of a function gets a globals table in which the stubs'
+names are the integer (or the float) bodies, jitted with ``inline="always"``,
+so numba inlines every body into the steps and the steps into the drivers with
+no call and no branch on the arithmetic at run time.  :data:`INT` and
+:data:`FLOAT` are the two compiled sets; :func:`kernels` picks one by the
+type of a view's ``w`` (int64 codes or float64 metres).  (Both copies keep the
+text's file and names, so numba's on-disk cache holds them side by side,
+keyed by their signatures -- integer and float views never share one.)
 
 Integer mode arithmetic
 -----------------------
@@ -60,16 +67,16 @@ divisions: the same seed gives the same table whatever the thread count
 """
 from __future__ import annotations
 
-import inspect
 import math
+import types as pytypes
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, types
-from numba.extending import overload
 
 from fixedpoint_som.formats import FLOOR, STOCHASTIC, shift_round_code, splitmix64
 from fixedpoint_som.robot import fk_scalar
+from fixedpoint_som.lookup import prefetch_rows
 from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, position_code, winner_exact
 
 RATE_BITS = 24
@@ -225,30 +232,19 @@ class MotorView(NamedTuple):
 
 # -- one name, two arithmetics --------------------------------------------------------------------
 
-def _integer(t) -> bool:
-    """True at compile time for integer codes: t is a view (its ``w``), an array or a scalar type."""
-    if isinstance(t, types.BaseNamedTuple):
-        t = t.types[t.fields.index("w")]
-    if isinstance(t, types.Array):
-        t = t.dtype
-    return isinstance(t, types.Integer)
+_INT_BODIES: dict = {}
+_FLOAT_BODIES: dict = {}
 
 
-def by_arithmetic(int_impl, float_impl):
-    """Make the decorated stub f(v, ...) a jitted function: ``int_impl`` when v holds integer codes, else ``float_impl``.
+def arithmetic(int_impl, float_impl):
+    """Declare the decorated stub f(...) an operation of two arithmetics: ``int_impl`` for integer codes, ``float_impl`` for float.
 
-    Both bodies have the stub's signature; numba chooses at compile time from the
-    type of the first argument (a view, an array or a scalar), so a caller's text is
-    compiled once per arithmetic with no branch at run time.
+    Both bodies have the stub's signature.  The stub itself is never compiled: the steps call
+    its name, and :func:`compile_kernels` binds that name to one of the bodies in each compiled copy.
     """
     def deco(stub):
-        def pick(v, *args):
-            return int_impl if _integer(v) else float_impl
-        pick.__signature__ = inspect.signature(stub)     # numba checks the typer against the bodies
-        # not inline="always": inlining these bodies (with their own inline helpers) into the
-        # steps' loops makes numba 0.68's SSA pass warn (NumbaIRAssumptionWarning, on the user's
-        # stderr) and gains ~3% at most; LLVM inlines most of them anyway
-        overload(stub)(pick)
+        _INT_BODIES[stub.__name__] = njit(cache=True, inline="always")(int_impl)
+        _FLOAT_BODIES[stub.__name__] = njit(cache=True, inline="always")(float_impl)
         return stub
     return deco
 
@@ -262,7 +258,7 @@ def _rate_float(rates, gam, h):
     return gam * h, False
 
 
-@by_arithmetic(_rate_int, _rate_float)
+@arithmetic(_rate_int, _rate_float)
 def rate(rates, gam, h):
     """The factor gamma h of a window neuron and whether it is a no-op: (G = rate_code, G == 0) or (gamma h, False)."""
 
@@ -275,7 +271,7 @@ def _toward_float(u, target, G, mode, key, e):
     return u + G * (target - u)
 
 
-@by_arithmetic(_toward_int, _toward_float)
+@arithmetic(_toward_int, _toward_float)
 def toward(u, target, G, mode, key, e):
     """u + gamma h (target - u): integer u + R(G (target - u) / 2^24) with rounding ``mode`` (event e), or float."""
 
@@ -293,7 +289,7 @@ def _sense_float(w, x0, x1, x2, rob):
     return x0, x1, x2
 
 
-@by_arithmetic(_sense_int, _sense_float)
+@arithmetic(_sense_int, _sense_float)
 def sense(w, x0, x1, x2, rob):
     """Step 1: the query x (m) as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
 
@@ -312,7 +308,7 @@ def _command_float(w, th, A, shifts, tmax, c, x0, x1, x2):
     return linear_float(c, x0, x1, x2, w, th, A)
 
 
-@by_arithmetic(_command_int, _command_float)
+@arithmetic(_command_int, _command_float)
 def command(w, th, A, shifts, tmax, c, x0, x1, x2):
     """Step 4: Theta0 = Theta_c + A_c (x - w_c) (4.1) -- ``linear_int`` (the core lookup) or ``linear_float``."""
 
@@ -331,7 +327,7 @@ def _robot_float(p0, p1, p2, rob):
     return fk_scalar(rob[0], p0, p1, p2)
 
 
-@by_arithmetic(_robot_int, _robot_float)
+@arithmetic(_robot_int, _robot_float)
 def robot(p0, p1, p2, rob):
     """The robot moves to the joint command p (codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
 
@@ -348,7 +344,7 @@ def _joint_step_float(A, base, c, a, dx, acc, shifts, tmax):
     return base + acc[a]
 
 
-@by_arithmetic(_joint_step_int, _joint_step_float)
+@arithmetic(_joint_step_int, _joint_step_float)
 def joint_step(A, base, c, a, dx, acc, shifts, tmax):
     """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a."""
 
@@ -361,7 +357,7 @@ def _realised_float(s, p, a, acc, shifts):
     return acc[a]
 
 
-@by_arithmetic(_realised_int, _realised_float)
+@arithmetic(_realised_int, _realised_float)
 def realised(s, p, a, acc, shifts):
     """The fine move's joint step in acc units: (s_a - p_a) 2^s_a (after saturation) or acc_a (float)."""
 
@@ -374,7 +370,7 @@ def _threshold_float(guard_abs, guard_rel, dmax):
     return max(guard_abs, guard_rel * dmax)
 
 
-@by_arithmetic(_threshold_int, _threshold_float)
+@arithmetic(_threshold_int, _threshold_float)
 def threshold(guard_abs, guard_rel, dmax):
     """The paper rule's divisor guard max(guard_abs, guard_rel max_l |dx_l|) (integer: ceil to an LSB)."""
 
@@ -387,7 +383,7 @@ def _quotient_float(num, den, mode, key, e):
     return num / den
 
 
-@by_arithmetic(_quotient_int, _quotient_float)
+@arithmetic(_quotient_int, _quotient_float)
 def quotient(num, den, mode, key, e):
     """num / den for den > 0: :func:`div_round` with the chosen rounding (event e) or float division."""
 
@@ -400,7 +396,7 @@ def _gain_float(a, amin, amax):
     return a
 
 
-@by_arithmetic(_gain_int, _gain_float)
+@arithmetic(_gain_int, _gain_float)
 def gain(a, amin, amax):
     """An estimated gain entry brought into the gain format (integer: saturated to [amin, amax])."""
 
@@ -414,7 +410,7 @@ def _encode_float(w, q0, q1, q2, th_off, th_scale, tmax):
     return q0, q1, q2
 
 
-@by_arithmetic(_encode_int, _encode_float)
+@arithmetic(_encode_int, _encode_float)
 def encode(w, q0, q1, q2, th_off, th_scale, tmax):
     """A logged joint value (rad or m) as the learner sees it: integer: the joint encoder's nearest code, clamped to the format; float: as is."""
 
@@ -427,7 +423,7 @@ def _scaled_err_float(e, a, shifts):
     return e
 
 
-@by_arithmetic(_scaled_err_int, _scaled_err_float)
+@arithmetic(_scaled_err_int, _scaled_err_float)
 def scaled_err(e, a, shifts):
     """A joint error e in the units of acc = A dx: integer e 2^s_a (joint codes -> acc codes), float e."""
 
@@ -440,9 +436,22 @@ def _joint_sat_float(v, hi):
     return v
 
 
-@by_arithmetic(_joint_sat_int, _joint_sat_float)
+@arithmetic(_joint_sat_int, _joint_sat_float)
 def joint_sat(v, hi):
     """A joint estimate brought into its format (integer: saturated to [0, tmax]; float: as is)."""
+
+
+# -- the one text of the steps and drivers, and the factory compiling it twice ------------------
+
+_TEXTS: list = []
+
+
+def text(**options):
+    """Mark a step or driver as part of the one text :func:`compile_kernels` compiles per arithmetic (with these njit options)."""
+    def deco(f):
+        _TEXTS.append((f, options))
+        return f
+    return deco
 
 
 # -- the steps ------------------------------------------------------------------------------------
@@ -453,12 +462,17 @@ def joint_sat(v, hi):
 # late-phase step itself.
 
 @njit(cache=True, inline="always")
-def window(shape, etab, qbuf, gbuf, c, gam, sig, nbkind, cutoff):
+def lattice_cell(c, shape):
+    """Lattice coordinates (i, j, k) of neuron c = (i n1 + j) n2 + k (computed once per step: three divisions)."""
+    n1, n2 = shape[1], shape[2]
+    return c // (n1 * n2), (c // n2) % n1, c % n2
+
+
+@text(inline="always")
+def window(shape, etab, qbuf, gbuf, cl, gam, sig, nbkind, cutoff):
     """The neurons k of c's window with h_ck > 0 and a non-zero rate into qbuf, their rates into gbuf; their count."""
     n0, n1, n2 = shape[0], shape[1], shape[2]
-    ci = c // (n1 * n2)
-    cj = (c // n2) % n1
-    ck = c % n2
+    ci, cj, ck = cl
     K = half_width(nbkind, cutoff, sig, max(n0, max(n1, n2)))
     if nbkind == 0:
         gauss_table(sig, K, etab)
@@ -479,13 +493,13 @@ def window(shape, etab, qbuf, gbuf, c, gam, sig, nbkind, cutoff):
     return n
 
 
-@njit(cache=True, inline="always")
-def kohonen_step(w, ix, shape, sched, nb, etab, qbuf, gbuf, mode, x0, x1, x2, c, t, key):
+@text(inline="always")
+def kohonen_step(w, ix, shape, sched, nb, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key):
     """(2.2) w_k += gamma(t) h_ck(t) (x - w_k) over c's input window, moving each k in its bucket.
 
     Integer: w_k += R(G (x - w_k) / 2^24), events 32 k + 0..2 (module docstring); float: exact float64.
     """
-    n = window(shape, etab, qbuf, gbuf, c, sched_value(sched[0], float(t)), sched_value(sched[1], float(t)),
+    n = window(shape, etab, qbuf, gbuf, cl, sched_value(sched[0], float(t)), sched_value(sched[1], float(t)),
                int(nb[0]), nb[1])
     for m in range(n):
         q = qbuf[m]
@@ -497,8 +511,8 @@ def kohonen_step(w, ix, shape, sched, nb, etab, qbuf, gbuf, mode, x0, x1, x2, c,
     bucket_move(ix, qbuf, n)
 
 
-@njit(cache=True, inline="always")
-def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, t, key, tst, ast, corr, tmax, amin, amax):
+@text(inline="always")
+def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax):
     """(2.4) Theta_k += gamma' h'_ck (Theta*_c - Theta_k), A_k += gamma' h'_ck (A*_c - A_k) over c's output window.
 
     ``corr`` != 0 (relearning): every k moves towards its own value plus the winner's correction,
@@ -512,7 +526,7 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, t, key, tst,
             tst[a] = tst[a] - th[c, a]
             for b in range(3):
                 ast[a, b] = ast[a, b] - A[c, a, b]
-    n = window(shape, etab, qbuf, gbuf, c, sched_value(sched[2], float(t)), sched_value(sched[3], float(t)),
+    n = window(shape, etab, qbuf, gbuf, cl, sched_value(sched[2], float(t)), sched_value(sched[3], float(t)),
                int(nb[0]), nb[1])
     for m in range(n):
         q = qbuf[m]
@@ -533,7 +547,7 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, t, key, tst,
                 A[q, a, b] = toward(A[q, a, b], ast[a, b], G, mode, key, e + np.uint64(6 + 3 * a + b))
 
 
-@njit(cache=True, inline="always")
+@text(inline="always")
 def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, mode, amin, amax, ev, c, key,
               x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
     """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast.
@@ -580,7 +594,7 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
             ast[a, 2] = A[c, a, 2]
 
 
-@njit(cache=True, inline="always")
+@text(inline="always")
 def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, q0, q1, q2,
                   dx, acc, tst, ast):
     """Step 5 of log learning: Theta*_c, A*_c from one logged pair (q, x) (normalised LMS, module docstring).
@@ -605,14 +619,14 @@ def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key,
 
 # -- drivers (sequential: one step depends on the previous one) -----------------------------------
 
-@njit(cache=True)
+@text()
 def motor_steps(samples, t0, v):
     """Motor-map learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring), either arithmetic."""
     _motor_loop(samples, t0, v, np.empty(3, v.th.dtype), np.empty((3, 3), v.A.dtype), np.empty(3, v.w.dtype),
                 np.empty(3, v.A.dtype))
 
 
-@njit(cache=True, _nrt=False)
+@text(_nrt=False)
 def _motor_loop(samples, t0, v, tst, ast, dx, acc):
     """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx)."""
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
@@ -626,15 +640,18 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc):
         key = splitmix64(seedkey + np.uint64(t))
         x0, x1, x2 = sense(w, samples[m, 0], samples[m, 1], samples[m, 2], rob)
         c = winner_exact(x0, x1, x2, ix)
-        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, c, t, key)
+        prefetch_rows(th, c)              # the winner's Theta_c, A_c: needed after (2.2), fetched during it
+        prefetch_rows(A, c)
+        cl = lattice_cell(c, shape)
+        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
         p0, p1, p2 = command(w, th, A, shifts, tmax, c, x0, x1, x2)
         f0, f1, f2 = robot(p0, p1, p2, rob)
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
                   x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast)
-        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, t, key, tst, ast, corr, tmax, amin, amax)
+        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 
-@njit(cache=True, _nrt=False)
+@text(_nrt=False)
 def kohonen_steps(samples, t0, v):
     """Plain Kohonen learning (2.1), (2.2) of v.w over the samples (M, 3) as steps t0 .. (unused input axes are 0)."""
     w, ix, shape, sched, nb_in, etab, qbuf, gbuf = v.w, v.ix, v.shape, v.sched, v.nb_in, v.etab, v.qbuf, v.gbuf
@@ -643,11 +660,11 @@ def kohonen_steps(samples, t0, v):
         t = t0 + m
         x0, x1, x2 = samples[m, 0], samples[m, 1], samples[m, 2]
         c = winner_exact(x0, x1, x2, ix)
-        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, c, t,
+        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, lattice_cell(c, shape), t,
                      splitmix64(seedkey + np.uint64(t)))
 
 
-@njit(cache=True)
+@text()
 def log_steps(rows, t0, v):
     """Learning from a robot's log: rows (M, 6) = x, y, z (m), q1, q2, q3 (rad or m) as steps t0 .. t0 + M - 1.
 
@@ -658,7 +675,7 @@ def log_steps(rows, t0, v):
               np.empty(3, v.A.dtype))
 
 
-@njit(cache=True, _nrt=False)
+@text(_nrt=False)
 def _log_loop(rows, t0, v, tst, ast, dx, acc):
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
@@ -671,7 +688,44 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc):
         x0, x1, x2 = sense(w, rows[m, 0], rows[m, 1], rows[m, 2], rob)
         q0, q1, q2 = encode(w, rows[m, 3], rows[m, 4], rows[m, 5], v.th_off, v.th_scale, tmax)
         c = winner_exact(x0, x1, x2, ix)
-        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, c, t, key)
+        prefetch_rows(th, c)              # the winner's Theta_c, A_c: needed after (2.2), fetched during it
+        prefetch_rows(A, c)
+        cl = lattice_cell(c, shape)
+        kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
         log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, q0, q1, q2,
                       dx, acc, tst, ast)
-        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, t, key, tst, ast, corr, tmax, amin, amax)
+        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
+
+
+# -- the two compiled sets ------------------------------------------------------------------------
+
+class Kernels(NamedTuple):
+    """One arithmetic's compiled drivers (numba dispatchers)."""
+
+    motor_steps: object
+    kohonen_steps: object
+    log_steps: object
+
+
+def compile_kernels(bodies: dict) -> Kernels:
+    """Compile the one text of the steps and drivers with the stubs' names bound to ``bodies`` (name -> jitted body).
+
+    Every marked function is copied with the same code and a fresh globals table (this
+    module's, the bodies, and the other copies), then jitted with its marked options.
+    """
+    ns = dict(globals())
+    ns.update(bodies)
+    for f, options in _TEXTS:
+        copy = pytypes.FunctionType(f.__code__, ns, f.__name__, f.__defaults__, f.__closure__)
+        copy.__doc__ = f.__doc__
+        ns[f.__name__] = njit(cache=True, **options)(copy)
+    return Kernels(*(ns[name] for name in Kernels._fields))
+
+
+INT = compile_kernels(_INT_BODIES)
+FLOAT = compile_kernels(_FLOAT_BODIES)
+
+
+def kernels(v) -> Kernels:
+    """The compiled set for the view ``v``: :data:`INT` when ``v.w`` holds integer codes, else :data:`FLOAT`."""
+    return INT if np.issubdtype(v.w.dtype, np.integer) else FLOAT

@@ -317,7 +317,7 @@ class Learner:
         if self.arm is None:
             self.ws._need_arm("learning with the robot in the loop")
         x = np.ascontiguousarray(x, dtype=np.float64)
-        LK.motor_steps(x, np.int64(self.t), self.view)
+        LK.kernels(self.view).motor_steps(x, np.int64(self.t), self.view)
         self.t += len(x)
 
     def run_log(self, x, q) -> None:
@@ -326,7 +326,7 @@ class Learner:
         :func:`fixedpoint_som.learning._kernels.log_estimates`)."""
         rows = np.ascontiguousarray(np.concatenate([np.asarray(x, dtype=np.float64).reshape(-1, 3),
                                                     np.asarray(q, dtype=np.float64).reshape(-1, 3)], axis=1))
-        LK.log_steps(rows, np.int64(self.t), self.view)
+        LK.kernels(self.view).log_steps(rows, np.int64(self.t), self.view)
         self.t += len(rows)
 
     def float_state(self):

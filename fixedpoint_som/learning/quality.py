@@ -41,7 +41,7 @@ def kohonen(samples_fn, lattice: Lattice, steps: int, gamma: Schedule, nb: Neigh
         k = min(chunk, steps - t)
         x = np.zeros((k, 3))
         x[:, :D] = samples_fn(k)
-        LK.kohonen_steps(x, np.int64(t), v)
+        LK.kernels(v).kohonen_steps(x, np.int64(t), v)
         t += k
     w = idx.coords
     return w[:, :D].copy()

@@ -13,7 +13,8 @@ metres (the type-dependent constants are values, not branches):
 field      integer codes (int64)                float metres (float64)
 =========  ===================================  ==================================
 origin o   (0, 0, 0)                            lower corner of the box
-S, invS    2**shift, 2**-shift                  bucket edge, 1 / S
+S          2**shift                             bucket edge
+down       shift (int64)                        1 / S
 step       1 (one code)                         0
 shrink     1                                    1 - 1e-12
 slack      0                                    2**-40 (max|o_a| + max_a B_a S)
@@ -22,9 +23,9 @@ slack      0                                    2**-40 (max|o_a| + max_a B_a S)
 Bucket grid
 -----------
 Space is cut into B0 x B1 x B2 axis-aligned buckets of edge S starting at o:
-a point p belongs to bucket b_a = clamp(floor((p_a - o_a) invS), 0, B_a - 1)
-(:func:`bucket_of`; for codes floor(p 2**-shift) = p >> shift exactly, since
-codes and powers of two are exact in float64).  Bucket b's members form a
+a point p belongs to bucket b_a = clamp(floor((p_a - o_a) / S), 0, B_a - 1)
+(:func:`bucket_of`; for codes (p_a - o_a) >> shift, the same floor by an integer
+shift, for metres floor((p_a - o_a) down) with down = 1 / S).  Bucket b's members form a
 doubly linked list of *positions* p (``head[b]`` the first or -1, ``nxt``,
 ``prv``, ``bof[p]`` = bucket of p); ``order[p]`` is the original index of the
 prototype at position p.  (The kernels bind the view's arrays to locals once
@@ -90,9 +91,20 @@ from fixedpoint_som.lookup._kernels import clamp_code, linear_float, output_code
 
 # -- bucket maintenance (one text for both layouts and arithmetics) ---------------------------------
 
+def _floor_down(d, down):
+    """floor(d / S): ``d >> down`` for integer codes (down = shift), floor(d down) for metres (down = 1 / S)."""
+
+
+@overload(_floor_down, inline="always")
+def _floor_down_pick(d, down):
+    if isinstance(d, types.Integer):
+        return lambda d, down: d >> down
+    return lambda d, down: int(math.floor(d * down))
+
+
 @njit(cache=True, inline="always")
-def _axis_bucket(v, o, invS, B):
-    b = int(math.floor((v - o) * invS))
+def _axis_bucket(v, o, down, B):
+    b = _floor_down(v - o, down)
     if b < 0:
         return 0
     if b > B - 1:
@@ -101,15 +113,15 @@ def _axis_bucket(v, o, invS, B):
 
 
 @njit(cache=True, inline="always")
-def _flat_bucket(v0, v1, v2, o, invS, B0, B1, B2):
-    return ((_axis_bucket(v0, o[0], invS, B0) * B1 + _axis_bucket(v1, o[1], invS, B1)) * B2
-            + _axis_bucket(v2, o[2], invS, B2))
+def _flat_bucket(v0, v1, v2, o, down, B0, B1, B2):
+    return ((_axis_bucket(v0, o[0], down, B0) * B1 + _axis_bucket(v1, o[1], down, B1)) * B2
+            + _axis_bucket(v2, o[2], down, B2))
 
 
 @njit(cache=True)
 def bucket_of(ix, v0, v1, v2):
     """Flat bucket (b0 B1 + b1) B2 + b2 of the point v (codes or metres, as ``ix.coords``)."""
-    return _flat_bucket(v0, v1, v2, ix.origin, ix.invS, ix.B0, ix.B1, ix.B2)
+    return _flat_bucket(v0, v1, v2, ix.origin, ix.down, ix.B0, ix.B1, ix.B2)
 
 
 @njit(cache=True, inline="always")
@@ -143,7 +155,7 @@ def bucket_link(ix):
     c, head, nxt, prv, bof, o = ix.coords, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
     head[:] = -1
     for p in range(c.shape[0] - 1, -1, -1):
-        _insert(head, nxt, prv, bof, p, _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.invS, ix.B0, ix.B1, ix.B2))
+        _insert(head, nxt, prv, bof, p, _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.down, ix.B0, ix.B1, ix.B2))
 
 
 @njit(cache=True)
@@ -158,7 +170,7 @@ def bucket_sort(w, ix):
     bk = np.empty(N, np.int64)                      # bucket of prototype k
     fill = np.zeros(nb + 1, np.int64)
     for k in range(N):
-        b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
+        b = _flat_bucket(w[k, 0], w[k, 1], w[k, 2], o, ix.down, ix.B0, ix.B1, ix.B2)
         bk[k] = b
         fill[b + 1] += 1
     for b in range(nb):
@@ -184,7 +196,7 @@ def bucket_move(ix, ps, n):
     c, head, nxt, prv, bof, o = ix.coords, ix.head, ix.nxt, ix.prv, ix.bof, ix.origin
     for i in range(n):
         p = ps[i]
-        b = _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.invS, ix.B0, ix.B1, ix.B2)
+        b = _flat_bucket(c[p, 0], c[p, 1], c[p, 2], o, ix.down, ix.B0, ix.B1, ix.B2)
         if b != bof[p]:
             _remove(head, nxt, prv, bof, p)
             _insert(head, nxt, prv, bof, p, b)
@@ -273,9 +285,9 @@ def winner_exact(x0, x1, x2, ix):
     B0, B1, B2 = ix.B0, ix.B1, ix.B2
     S, step, slack, shrink = ix.S, ix.step, ix.slack, ix.shrink
     o0, o1, o2 = o[0], o[1], o[2]
-    q0 = _axis_bucket(x0, o0, ix.invS, B0)
-    q1 = _axis_bucket(x1, o1, ix.invS, B1)
-    q2 = _axis_bucket(x2, o2, ix.invS, B2)
+    q0 = _axis_bucket(x0, o0, ix.down, B0)
+    q1 = _axis_bucket(x1, o1, ix.down, B1)
+    q2 = _axis_bucket(x2, o2, ix.down, B2)
     best = -1
     bd = x0 - x0
     bd = bd * bd

@@ -20,8 +20,8 @@ from fixedpoint_som.lookup import _search_kernels as WK
 class BucketIndex(NamedTuple):
     """Kernel view of a bucket grid over prototypes (numba specialises it by the type of ``coords``).
 
-    Integer codes: ``coords`` int64, origin 0, S = 2**shift, step 1, shrink 1, slack 0.
-    Float metres: ``coords`` float64, origin the box corner, S the bucket edge, step 0,
+    Integer codes: ``coords`` int64, origin 0, S = 2**shift, down = shift, step 1, shrink 1, slack 0.
+    Float metres: ``coords`` float64, origin the box corner, S the bucket edge, down = 1 / S, step 0,
     shrink 1 - 1e-12, slack 2**-40 (max|origin| + max B S).  Buckets hold *positions* p of
     ``coords`` (linked lists, or contiguous runs when ``end`` is an array); ``order[p]`` is the
     prototype's original index (module docstring of the kernels).
@@ -36,7 +36,7 @@ class BucketIndex(NamedTuple):
     bof: np.ndarray          # learning layout: (N,) int64 bucket of position p (lookup: empty)
     origin: np.ndarray       # (3,) lower corner, the type of coords
     S: object                # bucket edge, the type of coords (codes: 2**shift)
-    invS: float              # 1 / S
+    down: object             # bucket of a coordinate d: d >> down for codes (down = shift, int64), floor(d down) for m (1 / S)
     step: object             # code step: 1 (int) or 0.0 (float)
     shrink: object           # factor on distance bounds: 1 (int) or 1 - 1e-12 (float)
     slack: object            # absolute slack on distance bounds: 0 (int) or float
@@ -55,7 +55,10 @@ def _view(coords, order, origin, S, B, static=False) -> BucketIndex:
     nb = B[0] * B[1] * B[2]
     integer = coords.dtype == np.int64
     if integer:
-        extra = (np.int64(S), 1.0 / float(S), np.int64(1), np.int64(1), np.int64(0))
+        shift = int(S).bit_length() - 1
+        if 1 << shift != int(S):
+            raise ValueError(f"an integer bucket edge must be a power of two, got {S}")
+        extra = (np.int64(S), np.int64(shift), np.int64(1), np.int64(1), np.int64(0))
     else:
         slack = 2.0 ** -40 * (float(np.max(np.abs(origin))) + max(B) * float(S))
         extra = (float(S), 1.0 / float(S), 0.0, 1.0 - 1e-12, slack)
