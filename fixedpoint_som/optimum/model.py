@@ -67,6 +67,13 @@ class ErrorModel:
     b_se: float = 0.0
     spread: dict | None = None   # per source: max/min ratio of the fitted points to the fit
 
+    def __post_init__(self):
+        # one key order (w, theta, A) however the model was made: fitted, or read back from the
+        # model cache (a JSON file) -- the same inputs give the same output bytes
+        if self.spread is not None:
+            order = {s: i for i, s in enumerate(("w", "theta", "A"))}
+            object.__setattr__(self, "spread", dict(sorted(self.spread.items(), key=lambda kv: order.get(kv[0], 3))))
+
     def e_la(self, n) -> float:
         return self.C * np.power(n, self.b)
 

@@ -173,3 +173,20 @@ def test_find_optimum_budget_matches_the_parts():
     assert any(r["note"].startswith("rounded continuous optimum") for r in opt.rows)
     with pytest.raises(ValueError, match="exactly one"):
         find_optimum(WS, MODEL)
+
+
+def test_model_read_back_from_the_cache_has_the_fitted_key_order(tmp_path, monkeypatch):
+    """A model read back from the cache (JSON written with sorted keys) renders the same bytes as the fitted one."""
+    import json
+
+    from fixedpoint_som.optimum.cache import load_model, store_model
+    from fixedpoint_som.optimum.model import ErrorModel
+    monkeypatch.setenv("FPSOM_CACHE_DIR", str(tmp_path))
+    fitted = ErrorModel(C=1.0, b=-2.0, k_w=3.0, k_theta=4.0, k_A=5.0, b_se=0.1,
+                        spread={"w": 1.1, "theta": 1.2, "A": 1.3})
+    key = {"test": 1}
+    assert store_model(key, fitted) is not None
+    back = load_model(key)
+    assert back == fitted
+    assert json.dumps(back.to_dict()) == json.dumps(fitted.to_dict())
+    assert list(back.spread) == ["w", "theta", "A"]
