@@ -44,6 +44,21 @@ class ArmView(NamedTuple):
     tip: np.ndarray         # (3,) float64 the table's point in the last joint's frame, m
 
 
+def arm_view(kind, geom, pre, prismatic, offset, tip) -> ArmView:
+    """An :class:`ArmView` of C-contiguous, read-only copies of the arrays.
+
+    Every arm's view is read-only (no kernel writes it): numba compiles a kernel once per
+    argument type, and a writable and a read-only array are two types.
+    """
+    arrays = []
+    for a, dtype in ((geom, np.float64), (pre, np.float64), (prismatic, np.int64), (offset, np.float64),
+                     (tip, np.float64)):
+        a = np.array(a, dtype=dtype, order="C")
+        a.setflags(write=False)
+        arrays.append(a)
+    return ArmView(np.int64(kind), *arrays)
+
+
 # -- the PUMA 560's closed form ---------------------------------------------------------------------
 
 @njit(cache=True, inline="always")

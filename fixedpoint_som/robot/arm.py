@@ -315,11 +315,7 @@ class ArmModel:
         kind = KK.KIND_CHAIN
         if self.closed_form == "puma560":
             geom, kind = self._puma_geom(), KK.KIND_PUMA
-        v = KK.ArmView(np.int64(kind), geom, np.ascontiguousarray(pre), prism, offs, np.ascontiguousarray(tip))
-        for a in v:
-            if isinstance(a, np.ndarray):
-                a.setflags(write=False)
-        return v
+        return KK.arm_view(kind, geom, pre, prism, offs, tip)
 
     # -- kinematics ------------------------------------------------------------------------------------
     def fk(self, q) -> np.ndarray:

@@ -76,8 +76,7 @@ class Puma560:
     @property
     def kernel_view(self) -> KK.ArmView:
         """The closed-form :class:`ArmView` (kind ``KIND_PUMA``) of this geometry."""
-        z = np.zeros(3)
-        return KK.ArmView(np.int64(KK.KIND_PUMA), self.geom, np.zeros((3, 3, 4)), np.zeros(3, np.int64), z, z)
+        return KK.arm_view(KK.KIND_PUMA, self.geom, np.zeros((3, 3, 4)), np.zeros(3), np.zeros(3), np.zeros(3))
 
     @property
     def forearm(self) -> float:
