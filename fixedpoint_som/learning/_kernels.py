@@ -72,12 +72,12 @@ import types as pytypes
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 
 from fixedpoint_som.formats import FLOOR, STOCHASTIC, shift_round_code, splitmix64
 from fixedpoint_som.robot import fk_scalar
-from fixedpoint_som.lookup import prefetch_rows
-from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, position_code, winner_exact
+from fixedpoint_som.lookup import (bucket_move, linear_float, linear_int, position_code, prefetch_rows,
+                                   winner_exact)
 
 RATE_BITS = 24
 RATE_ONE = 1 << RATE_BITS
@@ -470,7 +470,8 @@ def lattice_cell(c, shape):
 
 @text(inline="always")
 def window(shape, etab, qbuf, gbuf, cl, gam, sig, nbkind, cutoff):
-    """The neurons k of c's window with h_ck > 0 and a non-zero rate into qbuf, their rates into gbuf; their count."""
+    """The neurons k of c's window (cl = lattice_cell(c)) with h_ck > 0 and a non-zero rate into qbuf, their rates
+    into gbuf; their count."""
     n0, n1, n2 = shape[0], shape[1], shape[2]
     ci, cj, ck = cl
     K = half_width(nbkind, cutoff, sig, max(n0, max(n1, n2)))
