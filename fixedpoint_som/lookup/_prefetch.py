@@ -37,14 +37,14 @@ def _prefetch(builder, ptr):
     builder.call(fn, [ptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
 
 
-def _is_row_of(arr, row, min_ndim):
-    return isinstance(arr, types.Array) and arr.ndim >= min_ndim and arr.layout == "C" and isinstance(row, types.Integer)
+def _is_row_of(arr, row):
+    return isinstance(arr, types.Array) and arr.ndim >= 2 and isinstance(row, types.Integer)
 
 
 @intrinsic
 def prefetch_row(typingctx, arr, row):
     """Prefetch the cache line holding ``arr[row, 0]`` for reading (a 2-D C-contiguous array)."""
-    if not (_is_row_of(arr, row, 2) and arr.ndim == 2):
+    if not (_is_row_of(arr, row) and arr.ndim == 2):
         return None
 
     def codegen(context, builder, sig, args):
@@ -60,7 +60,7 @@ def prefetch_row(typingctx, arr, row):
 def prefetch_rows(typingctx, arr, row):
     """Prefetch every cache line of ``arr[row]`` (C-contiguous, ndim >= 2) for reading: the lines of its first and
     its last byte, which are all of them for a row of at most 72 bytes of 8-byte items (at most two lines)."""
-    if not _is_row_of(arr, row, 2):
+    if not (_is_row_of(arr, row) and arr.layout == "C"):     # the row's bytes are stride 0
         return None
 
     def codegen(context, builder, sig, args):
