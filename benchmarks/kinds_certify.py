@@ -19,10 +19,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks._common import machine
-from fixedpoint_som.certify import certify
 from fixedpoint_som.certify.vertex import vertex_adversarial_max
 from fixedpoint_som.robot import Workspace
-from fixedpoint_som.table.kinds import build_kind_table, evaluate_vertex
+from fixedpoint_som.kinds import build_kind_table, get_kind
 
 TABLES = [("trilinear", 10, 16, 13, 2), ("trilinear", 24, 16, 14, 2), ("curvature", 3, 16, 11, 6),
           ("blend", 3, 16, 12, 8), ("curvature", 5, 16, 14, 7), ("blend", 5, 16, 14, 10)]
@@ -39,9 +38,9 @@ def main():
     worst = 0.0
     for kind, n, rw, rth, ra in TABLES:
         tb = build_kind_table(ws, kind, n, rw, rth, ra)
-        e = evaluate_vertex(tb, n_random=a.random, seed=0)["e_max_mm"]
+        e = get_kind(kind).evaluate(tb, n_random=a.random, seed=0)["e_max_mm"]
         t0 = time.perf_counter()
-        c = certify(tb)
+        c = get_kind(kind).certify(tb)
         dt = time.perf_counter() - t0
         adv, _ = vertex_adversarial_max(tb, c.found_code[None])
         lower = max(c.found, adv)

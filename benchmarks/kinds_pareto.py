@@ -26,7 +26,7 @@ from benchmarks._common import machine
 from firmware_model.kinds_export import m3_lookup_instructions as m3_instructions
 from fixedpoint_som.optimum.kinds import choose_kind
 from fixedpoint_som.robot import Workspace
-from fixedpoint_som.table.kinds import parse_kinds
+from fixedpoint_som.kinds import parse_kinds
 
 
 def main():

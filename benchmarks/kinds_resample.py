@@ -18,9 +18,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks._common import machine
 from fixedpoint_som.measure import evaluate
-from fixedpoint_som.optimum.kinds import llm_bitpacked_bytes
 from fixedpoint_som.table import load_table
-from fixedpoint_som.table.kinds import build_kind_table, resample_llm
+from fixedpoint_som.kinds import build_kind_table, kind_of
+from fixedpoint_som.lookup import resample_llm
 
 
 def _bytes(tb) -> int:
@@ -39,15 +39,15 @@ def main():
     f = tb.fmt
     e = evaluate(tb)["e_max_mm"]
     print(f"learned llm table {a.table}: n={tb.shape}, {f.r_w}/{f.r_theta}/{f.r_A} bits, "
-          f"{llm_bitpacked_bytes(tb.shape, f.r_w, f.r_theta, f.r_A)} bytes, e_max {e:.4f} mm "
+          f"{kind_of(tb).image_bytes(tb.shape, f.r_w, f.r_theta, f.r_A)} bytes, e_max {e:.4f} mm "
           f"(source {tb.meta.get('source')}, seed {tb.meta.get('seed')})")
     print(f"{'kind':>10} {'cells':>5} {'bytes':>8} {'e_max resampled':>16} {'e_max from exact IK':>20}")
     for n in (int(v) for v in a.grids.split(",")):
         for kind in ("trilinear", "blend"):
             v = resample_llm(tb, kind, n, r_theta=a.rth, r_A=a.rA)
             exact = build_kind_table(tb.workspace, kind, n, v.fmt.r_w, a.rth, a.rA)
-            print(f"{kind:>10} {n:>5} {_bytes(v):>8} {evaluate(v)['e_max_mm']:>16.4f} "
-                  f"{evaluate(exact)['e_max_mm']:>20.4f}")
+            print(f"{kind:>10} {n:>5} {_bytes(v):>8} {kind_of(v).evaluate(v)['e_max_mm']:>16.4f} "
+                  f"{kind_of(exact).evaluate(exact)['e_max_mm']:>20.4f}")
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
 
 

@@ -24,10 +24,10 @@ def certify(table_file, cells, worst, gap, fmt, out):
     integer lookup (winner, rounding, saturation) and the arm's forward kinematics; the
     largest error a search found (a real code) is printed beside it.
     """
-    from fixedpoint_som.certify import certificate_report
-    from fixedpoint_som.certify import certify as run
+    from fixedpoint_som.kinds import kind_of
     tb = load(table_file)
-    row, rows = certificate_report(tb, run(tb, gap=gap), cells, worst)
+    kind = kind_of(tb)
+    row, rows = kind.certificate_report(tb, kind.certify(tb, gap=gap), cells, worst)
     if fmt != "table":   # typed values: the lattice and the code as lists, n as in evaluate
         cubic = len(set(tb.shape)) == 1
         row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape),

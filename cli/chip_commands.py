@@ -33,10 +33,10 @@ def chip(table_file, preset, distance, n_random, seed, m3, fmt, out):
     the CSV and JSON (cycles_broadcast ... cycles_linear_4_1); the
     model and its sources: docs/chip.md.
     """
-    from firmware_model.chip import chip_report
-    from fixedpoint_som.table.kinds import require_llm
+    from firmware_model.chip import CHIP_KINDS, chip_report
+    from fixedpoint_som.kinds import require_kind
     tb = load(table_file)
-    require_llm(tb, "fpsom chip")   # a neuron chip holds prototypes: the paper's table only (docs/kinds.md)
+    require_kind(tb, CHIP_KINDS, "fpsom chip")   # a neuron chip holds prototypes: the paper's table (docs/kinds.md)
     row = chip_report(tb, preset, distance, n_random=n_random, seed=seed, m3=m3)
     if fmt != "table":   # typed values: a count that is not there is null, never the string "n/a"
         row = {k: None if v in ("n/a", "unlimited") else v for k, v in row.items()}

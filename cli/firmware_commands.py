@@ -42,8 +42,9 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     """
     from firmware_model.codegen import table_accuracy
     from firmware_model.kinds_export import export_for   # chooses by the table's kind
+    from fixedpoint_som.kinds import kind_of
     tb = load(table_file, arm_name)
-    vertex = getattr(tb, "kind", "llm") != "llm"
+    vertex = not kind_of(tb).has_search   # a vertex kind: its own export (firmware_model.kinds_export)
     if vertex:
         refuse_unused(f"with a {tb.kind} table (no winner search; its header carries no e_max)", "search",
                       "index_shift", "no_accuracy")
@@ -55,11 +56,11 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     if tb.workspace.arm is None and not no_accuracy:
         fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured e_max needs one; "
              f"give --no-accuracy")
-    acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
+    acc = None if no_accuracy or vertex else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)
     paths = ex.write(out_dir)
-    if getattr(tb, "kind", "llm") != "llm":
+    if vertex:
         click.echo(f"wrote {', '.join(paths)}")
         click.echo(f"image: {ex.image_bytes} bytes ({ex.describe()})")
         click.echo(f"(5.1)'s counterpart: {ex.image.formula_bits} bits = {ex.formula_bytes:g} bytes; "
@@ -93,11 +94,13 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
 def ranges(table_file, search, acc_bits, fmt, out):
     """Worst-case bound and C type of every intermediate of the lookup of TABLE."""
     from firmware_model.ranges import analyse, describe
+    from fixedpoint_som.kinds import kind_of
     tb = load(table_file)
-    if getattr(tb, "kind", "llm") != "llm":
+    vertex = not kind_of(tb).has_search   # a vertex kind: its own range plan (firmware_model.kinds_export)
+    if vertex:
         refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
     prov = provenance(table=tb, search=search, acc_bits=int(acc_bits))
-    if getattr(tb, "kind", "llm") != "llm":
+    if vertex:
         from firmware_model.kinds_export import describe_plan, vertex_plan
         emit(render(_code_columns(describe_plan(vertex_plan(tb, int(acc_bits)))), fmt, provenance=prov,
                     title=f"{tb.kind} lookup intermediates (up to int{acc_bits}_t)" if fmt == "table" else None), out)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli, fail
-from .options import (LATTICE_HELP, lattice, optional_bits, output_options, progress, protocol_options, triple,
-                      workspace_options)
+from .options import (LATTICE_HELP, kinds_help, lattice, optional_bits, output_options, parse_kind_list, progress,
+                      protocol_options, triple, workspace_options)
 from .output import emit, render, render_tables
 from .schema import provenance
 
@@ -44,9 +44,8 @@ from .schema import provenance
 @click.option("--chip-distance", type=click.Choice(["l2", "l1", "linf"]), default=None,
               help="The chip's distance [default: the preset's first].")
 @click.option("--kind", "kinds_text", default="llm", show_default=True,
-              help="Table kinds, comma separated: llm, trilinear, blend, curvature (docs/kinds.md); with a vertex kind the "
-                   "rows carry a kind column and the vertex kinds' rows are computed in this process (stored and "
-                   "resumed like the llm rows).")
+              help=kinds_help("with more than the paper's table the rows carry a kind column; a vertex kind's rows "
+                              "are computed in this process (stored and resumed like the llm rows)."))
 def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out, store_path,
           resume, workers, executor, scheduler, chip, chip_distance, kinds_text):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
@@ -61,40 +60,33 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
         check_distance(chip, chip_distance)
     cfgs = configurations(parse_range(n_range, "--n", range_of_n), parse_range(rw_range, "--rw", range_of_bits),
                           parse_range(rth_range, "--rth", range_of_bits), parse_range(ra_range, "--rA", range_of_bits))
-    from fixedpoint_som.table.kinds import parse_kinds
-    kinds = parse_kinds(kinds_text)
-    vertex = [k for k in kinds if k != "llm"]
-    if chip and vertex:
-        fail(f"--chip models the paper's table on a neuron chip: it takes --kind llm only, not {', '.join(vertex)}")
+    kinds = parse_kind_list(kinds_text, "--kind")
+    if chip:   # firmware_model.chip: the paper's table on a neuron chip
+        from firmware_model.chip import CHIP_KINDS
+        others = [k.name for k in kinds if k.name not in CHIP_KINDS]
+        if others:
+            fail(f"--chip models the paper's table on a neuron chip: it takes --kind {','.join(CHIP_KINDS)} only, "
+                 f"not {', '.join(others)}")
+    tagged = len(kinds) > 1 or any(k.kind_column for k in kinds)   # rows of several kinds carry a kind column
     rows = []
-    if "llm" in kinds:
-        with progress(len(cfgs), "sweep") as bar:
-            rows = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
-                              progress=bar.update, note=lambda m: click.echo(m, err=True))
-    if vertex:   # fixedpoint_som.sweep.kinds: the vertex kinds' rows (same store, own context), a kind column
-        rows = [{"kind": "llm", **r} for r in rows]
-        for k in vertex:
-            with progress(len(cfgs), f"sweep {k}") as bar:
-                rows += sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, progress=bar.update,
-                                   note=lambda m: click.echo(m, err=True), kind=k)
-    if bound and rows:  # fixedpoint_som.certify: the certified maximum error beside the sampled e_max
-        from fixedpoint_som.sweep import with_bounds
-        with progress(len(rows), "certify") as bar:
-            rows = with_bounds(ws, rows, progress=bar.update)
-    if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
-        from firmware_model.memory import layout_bytes
-        from firmware_model.kinds_export import vertex_layout_bytes
-        for row in rows:
-            if row.get("kind", "llm") != "llm":
-                row["image_bytes"] = vertex_layout_bytes(row["kind"], row["n"], row["r_theta"], row["r_A"],
-                                                         layout, int(word_bits))
-                continue
-            row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
-                                              int(word_bits))
+    for k in kinds:   # each kind's rows: fixedpoint_som.sweep (same store, each kind its own context)
+        with progress(len(cfgs), "sweep" if len(kinds) == 1 else f"sweep {k.name}") as bar:
+            mine = sweep_rows(ws, cfgs, n_random, seed, out, store_path, resume, executor, workers, scheduler,
+                              progress=bar.update, note=lambda m: click.echo(m, err=True), kind=k)
+        if bound and mine:  # fixedpoint_som.certify: the certified maximum error beside the sampled e_max
+            from fixedpoint_som.sweep import with_bounds
+            with progress(len(mine), "certify") as bar:
+                mine = with_bounds(ws, mine, k, progress=bar.update)
+        if layout:  # firmware_model: exact flash image bytes next to (5.1)
+            from firmware_model.kinds_export import layout_bytes_of
+            for row in mine:
+                row["image_bytes"] = layout_bytes_of(k.name, row["n"], row["N"], row["r_w"], row["r_theta"],
+                                                     row["r_A"], layout, int(word_bits))
+        rows += [{"kind": k.name, **r} for r in mine] if tagged else mine
     if chip:  # firmware_model.chip: the same rows on a neuron chip
         from firmware_model.chip import SWEEP_COLUMNS, sweep_chip_columns
         rows = sweep_chip_columns(ws, rows, chip, n_random, seed, chip_distance)
-    emit(render(rows, fmt, (("kind",) if vertex else ()) + tuple(ROW_FIELDS) + (("e_bound_mm",) if bound else ())
+    emit(render(rows, fmt, (("kind",) if tagged else ()) + tuple(ROW_FIELDS) + (("e_bound_mm",) if bound else ())
                 + (("image_bytes",) if layout else ())
                 + (SWEEP_COLUMNS if chip else ()), provenance=provenance(ws=ws, seed=seed, n_random=n_random)), out)
 

@@ -23,6 +23,29 @@ class Unused(NamedTuple):
     reason: object          # "{is_} not used with ..." ({is_}: is/are), or params -> that text
 
 
+def _gain_kinds():
+    from fixedpoint_som.kinds import KINDS
+    return [k.name for k in KINDS.values() if k.uses_r_A]
+
+
+def _sweep_kinds(p):
+    from fixedpoint_som.kinds import KindError, parse_kinds
+    try:
+        return parse_kinds(p["kinds_text"])
+    except KindError:   # the command's own parsing says so, with the choices
+        return []
+
+
+def _optimised_kinds(p):
+    import click
+
+    from .options import optimised_kinds
+    try:
+        return optimised_kinds(p["kinds_text"])
+    except click.BadParameter:   # an unknown kind: the command's own parsing says so, with the choices
+        return None
+
+
 def _nothing_random(p):
     return p.get("n_random") == 0
 
@@ -42,16 +65,18 @@ LOG_UNUSED = ("rule", "guard_abs") + HOTSPOT + ("curve_file", "curve_every", "cu
 SEED_RULE = Unused(("seed",), _nothing_random, "{is_} not used with --random 0 (no random test points to seed)")
 
 UNUSED: dict[str, list[Unused]] = {
-    "build": [Unused(("r_A",), lambda p: p["kind"] == "trilinear",
-                     "{is_} not used with --kind trilinear (it stores no gains; blend and curvature do)")],
+    "build": [Unused(("r_A",), lambda p: not p["kind"].uses_r_A,
+                     lambda p: f"{{is_}} not used with --kind {p['kind'].name} (it stores no gains; "
+                               f"{', '.join(_gain_kinds())} do)")],
     "evaluate": [Unused(("n_random", "seed", "bound"), lambda p: p["samples_file"] is not None,
                         "{is_} not used with --samples (the held-out rows are the test set; no certified bound on a log)"),
                  SEED_RULE],
     "sweep": [Unused(("word_bits",), lambda p: p["layout"] in (None, "native"),
                      "{is_} not used without --layout bitpacked or words (the word size of those layouts)"),
               Unused(("chip_distance",), lambda p: p["chip"] is None, "{is_} not used without --chip"),
-              Unused(("ra_range",), lambda p: {k.strip() for k in p["kinds_text"].split(",")} == {"trilinear"},
-                     "{is_} not used with --kind trilinear (it stores no gains; its rows would repeat)"),
+              Unused(("ra_range",), lambda p: bool(_sweep_kinds(p)) and not any(k.uses_r_A for k in _sweep_kinds(p)),
+                     lambda p: f"{{is_}} not used with --kind {','.join(k.name for k in _sweep_kinds(p))} (it stores "
+                               f"no gains; its rows would repeat)"),
               Unused(("scheduler",), lambda p: p["executor"] != "dask", "{is_} not used without --executor dask"),
               Unused(("workers",), lambda p: p["executor"] == "dask",
                      "{is_} not used with --executor dask (the cluster's workers run the sweep)"),
@@ -61,8 +86,9 @@ UNUSED: dict[str, list[Unused]] = {
     "optimize": [Unused(("max_n",), lambda p: p["budget"] is not None,
                         "{is_} not used with --budget (--max-n caps the tolerance search)"),
                  Unused(("layout", "word_bits", "count_code", "target", "no_model_cache", "max_n"),
-                        lambda p: p["kinds_text"] is not None,
-                        "{is_} not used with --kinds (each kind is costed as its bitpacked/32 image by its own model)"),
+                        lambda p: _optimised_kinds(p) is not None,
+                        "{is_} used only with --kinds llm (the paper's table by its own optimiser); over several kinds "
+                        "each is costed as its bitpacked/32 image by its own model"),
                  Unused(("word_bits",), lambda p: p["layout"] == "native",
                         "{is_} not used with --layout native (the word size of the bitpacked and words layouts)"),
                  Unused(("target",), lambda p: not p["count_code"], "{is_} not used without --count-code (the core whose code "

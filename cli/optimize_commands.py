@@ -4,7 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli, fail
-from .options import output_file, output_options, progress, protocol_options, workspace_options
+from .options import kinds_help, optimised_kinds, output_file, output_options, progress, protocol_options, \
+    workspace_options
 from .output import emit, render, render_tables
 from .schema import provenance
 
@@ -29,9 +30,12 @@ from .schema import provenance
               show_default=True, help="Core whose code size --count-code measures.")
 @click.option("--no-model-cache", is_flag=True, help="Refit the error model instead of reading the on-disk cache.")
 @click.option("--kinds", "kinds_text", default=None,
-              help="Also choose the table kind among these (llm,trilinear,blend,curvature; docs/kinds.md): bytes are the "
-                   "bitpacked/32 image, with Cortex-M3 instructions per lookup (native layout) beside them.")
-@click.option("--plot", "plot_path", default=None, help="With --kinds: write e_max against flash bytes (PNG).")
+              help=kinds_help("the kinds the optimiser chooses among [default: every one], ranked by flash bytes "
+                              "(the bitpacked/32 image; a budget: by e_max), with Cortex-M3 instructions per lookup "
+                              "(native layout) beside them. --kinds llm: the paper's table alone, by its own "
+                              "optimiser (5.3) and its candidate table (--layout, --count-code, --max-n)."))
+@click.option("--plot", "plot_path", default=None, help="Write e_max against flash bytes of each kind (PNG; not with "
+              "--kinds llm).")
 @workspace_options
 @protocol_options
 @output_options
@@ -49,11 +53,12 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
         fail("give exactly one of --budget or --tolerance")
     budget_b = parse_bytes(budget) if budget is not None else None
     tol = parse_length_mm(tolerance) if tolerance is not None else None
-    if plot_path and not kinds_text:
-        fail("--plot needs --kinds")
-    if kinds_text:
-        _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path)
+    kinds = optimised_kinds(kinds_text)
+    if kinds is not None:
+        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path)
         return
+    if plot_path:
+        fail("--plot compares kinds: not with --kinds llm")
     flash = FlashCost(ws, layout, int(word_bits), count_code, target)
 
     def image(c):
@@ -80,14 +85,12 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     emit(text, out)
 
 
-def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
-    """``optimize --kinds``: fixedpoint_som.optimum.kinds.choose_kind, one row per kind."""
+def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
+    """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
     from firmware_model.kinds_export import m3_lookup_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
-    from fixedpoint_som.table import save_table
-    from fixedpoint_som.table.kinds import build_kind_table, parse_kinds
-    kinds = parse_kinds(kinds_text)
+    from fixedpoint_som.table import load_table, save_table
 
     def instructions(tb):
         try:
@@ -102,22 +105,28 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
     rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"
         {k: None if v == "n/a" else v for k, v in r.items()} for r in res["rows"]]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
-    prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model, target=what)
+    c = res["chosen"]
+    prov = provenance(c["kind"] if c is not None else None, ws=ws, seed=seed, n_random=n_random,
+                      quick_model=quick_model, target=what, kinds=[k.name for k in kinds])
     if fmt == "json":
         text = render_tables({"kinds": rows, "measured": res["measured"]}, fmt, prov,
                              columns={"kinds": cols[:-1] + ["met", "note"]}, extra={"target": what})
     else:
         text = render(rows, fmt, cols, provenance=prov if fmt == "csv" else None,
-                      title=(f"{what}: each kind optimised by its own model, measured; bytes = bitpacked/32 image, "
-                             "Cortex-M3 instructions per lookup (native layout)") if fmt == "table" else None)
+                      title=(f"{what}: each kind optimised by its own model, measured, "
+                             + ("ranked by flash bytes" if tol is not None else "ranked by e_max")
+                             + "; bytes = bitpacked/32 image, Cortex-M3 instructions per lookup (native layout); "
+                             + (f"chosen: {c['kind']}" if c is not None else "no kind meets it"))
+                      if fmt == "table" else None)
     if plot_path:
         from reproduce.kinds import plot_pareto
         plot_pareto(res["measured"], plot_path, target_mm=tol, budget_bytes=budget_b)
-    c = res["chosen"]
     if table_out:
         if c is None:
             fail("no kind meets the target: no table written")
-        save_table(build_kind_table(ws, c["kind"], c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2), table_out)
+        kind = next(k for k in kinds if k.name == c["kind"])
+        save_table(kind.build(ws, c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2), table_out)
+        click.echo(f"wrote {table_out}: {kind.describe_build(load_table(table_out), c['n'])}", err=True)
     emit(text, out)
     if c is None:
         fail(f"no kind meets the {what}")

@@ -174,6 +174,42 @@ def resolution_options(f):
     return f
 
 
+def _kind(ctx, param, value):
+    from fixedpoint_som.kinds import get_kind
+    return get_kind(value)
+
+
+def kind_option(f):
+    """``--kind``: one table kind, its choices read from the registry (fixedpoint_som.kinds.KINDS); a TableKind."""
+    from fixedpoint_som.kinds import DEFAULT_KIND, KINDS
+    return click.option("--kind", type=click.Choice(list(KINDS)), default=DEFAULT_KIND, show_default=True,
+                        callback=_kind, help="Table kind (docs/kinds.md): the paper's table, or Theta (and gradients) "
+                        "at the cell corners; for a vertex kind -n counts cells per axis.")(f)
+
+
+def parse_kind_list(text, flag: str):
+    """The TableKinds of a comma-separated list; an unknown name: one line naming ``flag`` and the choices."""
+    from fixedpoint_som.kinds import KindError, parse_kinds
+    try:
+        return parse_kinds(text)
+    except KindError as exc:
+        raise click.BadParameter(str(exc), param_hint=flag) from None
+
+
+def optimised_kinds(kinds_text):
+    """The kinds ``fpsom optimize`` chooses among (default: every registered kind); None: the paper's table
+    alone (``--kinds llm``), by its own optimiser (5.3) and candidate table."""
+    from fixedpoint_som.kinds import DEFAULT_KIND, KINDS, get_kind
+    kinds = parse_kind_list(kinds_text, "--kinds") if kinds_text is not None else list(KINDS.values())
+    return None if kinds == [get_kind(DEFAULT_KIND)] else kinds
+
+
+def kinds_help(what: str) -> str:
+    """A --kinds help text listing the registered kinds."""
+    from fixedpoint_som.kinds import KINDS
+    return f"Table kinds, comma separated ({', '.join(KINDS)}; docs/kinds.md): {what}"
+
+
 def density_options(f):
     f = click.option("--samples", "samples_file", default=None,
                      help="CSV of x,y,z points, m (--density samples); train without --density samples: a robot log "

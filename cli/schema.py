@@ -183,6 +183,6 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
         arm = arm or meta.get("arm") or "puma560"
     out = {"tool": "fixedpoint_som", "tool_version": __version__, "protocol_version": PROTOCOL_VERSION,
            "seed": seed, "random_points": n_random, "arm": arm,
-           "workspace": wsd, "kind": meta.get("kind") or kind}
+           "workspace": wsd, "kind": table.kind if table is not None else kind}
     out.update(extra)
     return out

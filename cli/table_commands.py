@@ -6,7 +6,7 @@ import sys
 import click
 
 from .app import cli, fail
-from .options import LATTICE_HELP, lattice, load, output_file, output_options, protocol_options, \
+from .options import LATTICE_HELP, kind_option, lattice, load, output_file, output_options, protocol_options, \
     refuse_unused, resolution_options, table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
@@ -42,27 +42,15 @@ def workspace(ws, largest, fmt, out):
 @resolution_options
 @workspace_options
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
-@click.option("--kind", type=click.Choice(["llm", "trilinear", "blend", "curvature"]), default="llm", show_default=True,
-              help="Table kind (docs/kinds.md): the paper's table, or Theta (and gradients) at the cell corners; "
-                   "for a vertex kind -n counts cells per axis.")
+@kind_option
 def build(n, r_w, r_theta, r_A, ws, out, kind):
     """Build the converged table of section 4 at the given resolutions and save it."""
-    from fixedpoint_som.table import build_table, save_table
+    from fixedpoint_som.table import save_table
     shape = lattice(n, "-n")
     label = shape[0] if str(n).strip().isdigit() else shape
-    if kind != "llm":
-        from fixedpoint_som.table.kinds import build_kind_table
-        tb = build_kind_table(ws, kind, shape, r_w, r_theta, r_A)
-        save_table(tb, out)
-        click.echo(f"wrote {out}: {kind}, n={label} cells ({tb.V} vertices), r_w={r_w} r_theta={r_theta}"
-                   + (f" r_A={r_A}" if kind != "trilinear" else "") + f", {tb.fmt.bits_per_vertex} bits/vertex, "
-                   f"{tb.storage_bits} bits by (5.1)'s counterpart, {tb.fmt.frac_bits} fraction bits", err=True)
-        return
-    tb = build_table(ws, shape, r_w, r_theta, r_A)
+    tb = kind.build(ws, shape, r_w, r_theta, r_A)
     save_table(tb, out)
-    click.echo(f"wrote {out}: n={label} (N={tb.N}), r_w={r_w} r_theta={r_theta} r_A={r_A}, "
-               f"{tb.fmt.bits_per_neuron} bits/neuron, {tb.storage_bits} bits by (5.1), "
-               f"accumulator {tb.accumulator_bits} bits", err=True)
+    click.echo(f"wrote {out}: {kind.describe_build(tb, label)}", err=True)
 
 
 @cli.command()
@@ -84,7 +72,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     the largest joint error in degrees.  With --samples HELDOUT.csv: the joint error and the
     locally linearised Cartesian error on the log's rows (docs/learning.md).
     """
-    from fixedpoint_som.measure import evaluate as ev
+    from fixedpoint_som.kinds import kind_of
     tb = load(table_file, arm_name)
     _refuse_search(tb)
     if samples_file is not None:
@@ -101,20 +89,22 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         click.echo(f"fpsom: note: no certified bound and no worst-case ascent for this table ({why}); "
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
-    st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound)
+    kind = kind_of(tb)
+    st = kind.evaluate(tb, n_random=n_random, seed=seed, search=search, bound=bound)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1
     row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape), "N": tb.N, "r_w": f.r_w, "r_theta": f.r_theta,
            "r_A": f.r_A, "bits_per_neuron": f.bits_per_neuron, "storage_bits": tb.storage_bits,
            "storage_bytes": (tb.storage_bits + 7) // 8, **st}
-    if getattr(tb, "kind", "llm") != "llm":   # a vertex kind (fixedpoint_som.table.kinds): N counts vertices
-        row = {"kind": tb.kind, **row}
+    if kind.kind_column:   # e.g. a vertex kind (docs/kinds.md): N counts vertices
+        row = {"kind": kind.name, **row}
     emit(render([row], fmt, provenance=provenance(table=tb, seed=seed, n_random=n_random, search=search)), out)
 
 
 def _refuse_search(tb) -> None:
     """--search names the winner search of the paper's table; a vertex kind indexes its cell directly."""
-    if getattr(tb, "kind", "llm") != "llm":
+    from fixedpoint_som.kinds import kind_of
+    if not kind_of(tb).has_search:
         refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
 
 
@@ -135,19 +125,19 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
     were clamped or saturated is reported on stderr.
     """
     from fixedpoint_som.fileio import read_points
-    from fixedpoint_som.table import kinds as L   # dispatches on the table's kind
+    from fixedpoint_som.kinds import kind_of
     from fixedpoint_som.resources import BYTES_PER_OUTPUT_ROW, require_memory
     tb = load(table_file, arm_name)
     _refuse_search(tb)
     pts = read_points(sys.stdin if points in (None, "-") else points, integers=raw)
     require_memory(len(pts) * BYTES_PER_OUTPUT_ROW, f"the {len(pts)} rows of the lookup")
     if raw:
-        codes, status = L.lookup_codes(tb, pts, search)
+        codes, status = kind_of(tb).lookup_codes(tb, pts, search)
         rows = [{"x_code": int(a), "y_code": int(b), "z_code": int(c), "theta1_code": int(t[0]),
                  "theta2_code": int(t[1]), "theta3_code": int(t[2]), "status": int(s)}
                 for (a, b, c), t, s in zip(pts, codes, status)]
     else:
-        th, status = L.lookup(tb, pts, search)
+        th, status = kind_of(tb).lookup(tb, pts, search)
         rows = [{"x_m": float(p[0]), "y_m": float(p[1]), "z_m": float(p[2]), "theta1_rad": float(t[0]),
                  "theta2_rad": float(t[1]), "theta3_rad": float(t[2]), "status": int(s)}
                 for p, t, s in zip(pts, th, status)]
@@ -195,6 +185,7 @@ STORAGE_COLUMNS = {"n": "n", "N": "N", "SE": "storage_elements", "bytes_10bit_3p
               help="Write to FILE (atomically) instead of stdout; - for stdout.")
 def info(table_file, fmt, out):
     """What TABLE holds: kind, arm, workspace, formats (scale/offset), sizes, provenance, checksum."""
+    from fixedpoint_som.kinds import get_kind
     from fixedpoint_som.table import table_info
     d = table_info(table_file)
     if fmt == "json":   # the reading tool's provenance beside the table's own (package_version: its writer)
@@ -211,7 +202,7 @@ def info(table_file, fmt, out):
               else "no arm (learned from a log without --arm)"),
              (f"lattice {'x'.join(map(str, d['shape']))} (N = {d['N']}); r_w = {d['r_w']}, r_theta = {d['r_theta']}, "
               f"r_A = {d['r_A']} bits: {d['bits_per_neuron']} bits per neuron, {d['storage_bits']} bits = "
-              f"{d['storage_bytes']} bytes by (5.1)" if d["kind"] == "llm" else
+              f"{d['storage_bytes']} bytes by (5.1)" if not get_kind(d["kind"]).kind_column else
               f"cells {'x'.join(map(str, d['shape']))} ({d['N']} vertices; docs/kinds.md); r_theta = {d['r_theta']}"
               + (f", r_A = {d['r_A']}" if d["r_A"] else "") + f" bits: {d['bits_per_neuron']} bits per vertex, "
               f"{d['storage_bits']} bits = {d['storage_bytes']} bytes by (5.1)'s counterpart; positions: r_w = "

@@ -207,6 +207,7 @@ CM1K = ChipSpec("cm1k", "neuromem", 1024, 8, 256, ("l1", "linf"), 27e6, 27e6,
 IDEAL = ChipSpec("ideal", "ideal", None, None, None, DISTANCES, 100e6, 100e6,
                  "modelled (no product): unlimited units and component width, log2 N winner tree")
 PRESETS = {"nm500": NM500, "cm1k": CM1K, "ideal": IDEAL}
+CHIP_KINDS = ("llm",)   # the table kinds a neuron chip holds: prototypes and their answers (docs/kinds.md)
 
 
 def preset(name: str) -> ChipSpec:

@@ -14,7 +14,7 @@ Memory image of a vertex table (V vertices, fields per vertex in this order)::
               words, i.e. (5.1)'s counterpart V B rounded up to a whole word.
 
 The C lookup (templates ``kinds_vertex.c.in``, ``kinds_finish_*.c.in``) is the text of
-``fixedpoint_som.table.kinds._kernels.vertex_codes`` with the integer types this module's range
+``fixedpoint_som.lookup._vertex_kernels.vertex_codes`` with the integer types this module's range
 plan chose: unsigned arithmetic for the trilinear sum (no shift of a negative value, no signed
 division), int64 for the blend total, whose only right shift is of a non-negative value.
 """
@@ -26,11 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fixedpoint_som.lookup import vertex_lookup_codes
 from fixedpoint_som.table.kinds import (
     CORRECTED,
     VertexTable,
-    kind_of,
-    vertex_lookup_codes,
 )
 
 from .ctemplates import fill, fragment
@@ -409,7 +408,7 @@ def export_for(table, name: str, layout: str | None = None, word_bits: int = 32,
 
     ``index_shift`` (llm, exact search only): the bucket width of the export-time search index.
     """
-    if kind_of(table) == "llm":
+    if table.kind == "llm":
         from .codegen import Export
         return Export(table, name, layout=layout or "bitpacked", word_bits=word_bits, search=search,
                       acc_bits=acc_bits, golden=golden, index_shift=index_shift)
@@ -454,9 +453,17 @@ def vertex_layout_bytes(kind: str, n, r_theta: int, r_A: int, layout: str, word_
     return "n/a"
 
 
+def layout_bytes_of(kind: str, n, N, r_w: int, r_theta: int, r_A: int, layout: str, word_bits: int = 32):
+    """Image bytes of a table of ``kind`` (n per axis, N entries) in ``layout`` without building it."""
+    if kind == "llm":
+        from .memory import layout_bytes
+        return layout_bytes(N, r_w, r_theta, r_A, layout, word_bits)
+    return vertex_layout_bytes(kind, n, r_theta, r_A, layout, word_bits)
+
+
 def m3_lookup_instructions(table, count: int = 100):
     """Median Cortex-M3 instructions per lookup of a table's C, native layout (llm: grid search); ToolMissing."""
-    if kind_of(table) == "llm":
+    if table.kind == "llm":
         from .m3_measure import m3_measurements
         rows, _ = m3_measurements(table, table.workspace, count=count, layouts=(("native", 32),),
                                   searches=("grid",), float_points=2)

@@ -7,17 +7,25 @@ x by Theta(x) = Theta_c + A_c (x - w_c) (4.1), everything stored as integers
 at configurable bit widths, and the positioning error is measured next to
 the storage formula (5.1).
 
-Stage packages (the data flow, left to right)
----------------------------------------------
-formats/    fixed-point codes: FixedFormat, rounding and overflow, their kernels
-robot/      the arm and its workspace: kinematics (FK, IK, Jacobian, limits), the cube
-table/      the (w, Theta, A) table: formats, float and fixed-point table, (5.1), file I/O
-lookup/     answering a query: the winner search (2.1), the linear output (4.1), drivers
-measure/    the error protocol, the linear path (Fig. 4), the fit (4.3, 4.4)
-learning/   lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map quality
-sweep/      the configuration grid, its execution (serial, processes, Dask), results store
-optimum/    the error model (5.2) and the optimum (5.3)
-fileio.py   atomic file writes, the points reader
+Stage packages, in import order
+-------------------------------
+Each module imports only from its own stage and the stages listed before it, at the top of
+a file or inside a function alike (tests/test_architecture.py builds the import graph and
+fails on any import against this order); the package itself (``__version__``) is importable
+from anywhere.
+
+resources.py  memory estimates checked before allocating (--max-memory)
+fileio.py     atomic file writes, the outputs transaction, the points reader
+formats/      fixed-point codes: FixedFormat, rounding and overflow, their kernels
+robot/        the arm and its workspace: kinematics (FK, IK, Jacobian, limits), the cube
+table/        the tables' data: formats, float and fixed-point tables of every kind, (5.1), file I/O
+lookup/       answering a query: the winner search (2.1), the linear output (4.1), the vertex kinds' lookup
+certify/      the certified maximum error over the cube, the adversarial code search
+measure/      the error protocol, the linear path (Fig. 4), the fit (4.3, 4.4)
+learning/     lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map quality
+sweep/        the configuration grid, its execution (serial, processes, Dask), results store
+optimum/      the error model (5.2) and the optimum (5.3), the choice among table kinds
+kinds/        the table kinds' registry: one TableKind per kind composing every stage's part
 
 Outside the science package: ``firmware_model`` (memory images, ranges, the emulated
 controller, C code generation, toolchain), ``cli`` (the ``fpsom`` command, thin),

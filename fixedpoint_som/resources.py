@@ -23,6 +23,9 @@ import re
 # ``-n 100``: 294 B per extra neuron; ``fpsom evaluate`` of the two tables: about 70 B per
 # neuron or test point) and rounded up.
 BYTES_PER_BUILT_NEURON = 320     # float table, IK, A, quantised codes, records, kernel view
+# The vertex kinds (tests/table/test_kind_contract.py checks each estimate against the measured peak)
+BYTES_PER_BUILT_VERTEX = 400           # trilinear: vertex points, IK, theta, codes, kernel view
+BYTES_PER_BUILT_GRADIENT_VERTEX = 1600  # blend, curvature: + Jacobians, G, D, their codes
 BYTES_PER_TEST_POINT = 200       # test point, its exact angles, winner, output, errors
 BYTES_PER_LEARNED_NEURON = 400   # float and integer state of the training, the table at the end
 BYTES_PER_LOADED_NEURON = 256    # a loaded table: arrays, 64-byte records, derived views

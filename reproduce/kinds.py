@@ -5,8 +5,13 @@ import io
 
 from fixedpoint_som.fileio import atomic_write
 
-STYLE = {"llm": ("C0", "o", "llm (the paper's table)"), "trilinear": ("C1", "s", "trilinear"),
-         "blend": ("C2", "^", "blend"), "curvature": ("C3", "v", "curvature")}
+MARKERS = "os^vDP*X"
+
+
+def _style() -> dict:
+    """Colour, marker and legend label of each registered kind, in registration order."""
+    from fixedpoint_som.kinds import KINDS
+    return {k.name: (f"C{i}", MARKERS[i % len(MARKERS)], k.label) for i, k in enumerate(KINDS.values())}
 
 
 def pareto_figure(rows, target_mm=None, budget_bytes=None):
@@ -15,8 +20,9 @@ def pareto_figure(rows, target_mm=None, budget_bytes=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7, 5.2), layout="constrained")
+    style = _style()
     for kind in dict.fromkeys(r["kind"] for r in rows):
-        col, mk, label = STYLE.get(kind, ("k", "x", kind))
+        col, mk, label = style.get(kind, ("k", "x", kind))
         mine = sorted((r for r in rows if r["kind"] == kind), key=lambda r: (r["image_bytes"], r["e_max_mm"]))
         ax.scatter([r["image_bytes"] for r in mine], [r["e_max_mm"] for r in mine], s=10, color=col, alpha=0.3,
                    marker=mk)

@@ -915,16 +915,18 @@ def section_firmware(ctx: Context) -> str:
 
 def section_kinds(ctx: Context) -> str:
     """Beyond the paper: every table kind's measured e_max against flash bytes on one set of axes (issue 13)."""
+    from fixedpoint_som.kinds import DEFAULT_KIND, KINDS
     from fixedpoint_som.optimum.kinds import cheapest_meeting, kinds_pareto
     from reproduce.kinds import pareto_figure
-    rows = kinds_pareto(ctx.ws, n_random=min(ctx.n_random, 20_000), seed=ctx.seed, quick=ctx.quick)
+    rows = kinds_pareto(ctx.ws, list(KINDS.values()), n_random=min(ctx.n_random, 20_000), seed=ctx.seed,
+                        quick=ctx.quick)
     ctx.tick()
     f = ctx.save_png(pareto_figure(rows), "kinds_pareto.png")
     ctx.save_text("kinds_pareto.json", json.dumps(rows, indent=1) + "\n")
     table = []
     for tol in (1.0, 0.2):
-        llm = cheapest_meeting(rows, "llm", tol)
-        for kind in ("llm", "trilinear", "blend", "curvature"):
+        llm = cheapest_meeting(rows, DEFAULT_KIND, tol)
+        for kind in KINDS:
             r = cheapest_meeting(rows, kind, tol)
             if r is None:
                 table.append({"e_max ≤ (mm)": tol, "kind": kind, "config": "none of the grid meets it"})
@@ -935,8 +937,8 @@ def section_kinds(ctx: Context) -> str:
                           "image bytes": r["image_bytes"], "measured e_max (mm)": r["e_max_mm"],
                           "llm bytes / this": f"{llm['image_bytes'] / r['image_bytes']:.1f}" if llm else "—"})
     return ("## Beyond the paper: table kinds on one Pareto plot\n\n"
-            f"![kinds]({f})\n\nMeasured on a grid of configurations per kind (`fixedpoint_som.optimum.kinds."
-            f"PARETO_GRID`{', every other n' if ctx.quick else ''}; {min(ctx.n_random, 20_000)} random points): the "
+            f"![kinds]({f})\n\nMeasured on a grid of configurations per kind (each kind's "
+            f"`pareto_grid`, `fixedpoint_som.kinds`{', every other n' if ctx.quick else ''}; {min(ctx.n_random, 20_000)} random points): the "
             "paper's table (`llm`) against Θ at the cell corners (`trilinear`) and Θ plus gradients there "
             "(`blend`) or their differences along the cell edges (`curvature`, docs/kinds.md); bytes are the bitpacked flash image. Cheapest measured configuration per "
             f"kind meeting each error — {NOT_IN_PAPER}:\n\n" + md_table(table))

@@ -328,3 +328,174 @@ def test_equation_table_covers_the_equations():
 def test_equation_table_names_are_public():
     private = [p for _, paths in equation_table() for p in paths if any(is_private(c) for c in p.split("."))]
     assert not private, "equation homes not exported under a public name: " + ", ".join(private)
+
+
+# --------------------------------------------------------------------------- the stage order
+
+def stage_order() -> list[str]:
+    """The stages of the ``fixedpoint_som`` docstring's "Stage packages, in import order" list, in order."""
+    import fixedpoint_som
+    doc = fixedpoint_som.__doc__
+    head = "Stage packages, in import order"
+    assert head in doc, f"the package docstring lacks the section {head!r}"
+    section = doc[doc.index(head):].split("\n\n", 2)[1]   # after the heading and its paragraph
+    order = []
+    for line in section.splitlines():
+        m = re.match(r"([a-z_]+)(/|\.py)\s", line)
+        if not m:
+            break
+        order.append(m.group(1))
+    return order
+
+
+def stage_of(module: str) -> str | None:
+    """The stage of a dotted module name inside fixedpoint_som (None: the package itself or not ours)."""
+    parts = module.split(".")
+    if parts[0] != "fixedpoint_som" or len(parts) < 2:
+        return None
+    return parts[1]
+
+
+def imports_of(source: str, module: str, package: str) -> list[tuple[int, str]]:
+    """(line, dotted target) of every import in a source file, relative ones resolved, function-level included."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = _resolve_relative(package, node.level, node.module) if node.level else (node.module or "")
+            out.append((node.lineno, base))
+            out += [(node.lineno, f"{base}.{a.name}") for a in node.names if a.name != "*"]
+        elif isinstance(node, ast.Call):
+            f = _dotted(node.func)
+            if f and f[-1] == "import_module" and node.args and isinstance(node.args[0], ast.Constant):
+                out.append((node.lineno, str(node.args[0].value)))
+    return out
+
+
+def stage_violations(root: Path = ROOT, order=None) -> list[str]:
+    order = order or stage_order()
+    rank = {s: i for i, s in enumerate(order)}
+    tree = Tree(root, ("fixedpoint_som",))
+    bad = {}
+    for f in sorted((root / "fixedpoint_som").rglob("*.py")):
+        module, package = tree.module_of(f)
+        here = stage_of(module)
+        if here is None:
+            continue
+        if here not in rank:
+            bad[(str(f), 0)] = f"{f.relative_to(root)}: stage {here!r} is not in the package docstring's stage order"
+            continue
+        for line, target in imports_of(f.read_text(), module, package):
+            there = stage_of(target)
+            if there is None or there == here:
+                continue
+            if there not in rank:
+                continue   # an attribute of the package (fixedpoint_som.__version__)
+            if rank[there] > rank[here]:   # one report per import statement
+                bad.setdefault((str(f), line), f"{f.relative_to(root)}:{line}: {here} imports {target} "
+                                               f"(stage {there} comes after it)")
+    return [bad[k] for k in sorted(bad)]
+
+
+def test_stage_order_lists_every_stage():
+    order = stage_order()
+    have = {p.name if p.is_dir() else p.stem for p in (ROOT / "fixedpoint_som").iterdir()
+            if (p.is_dir() and (p / "__init__.py").exists()) or (p.suffix == ".py" and p.stem != "__init__")}
+    assert set(order) == have, f"stage order {order} does not list exactly the stages {sorted(have)}"
+
+
+def test_stages_import_downward_only():
+    bad = stage_violations()
+    assert not bad, f"{len(bad)} imports against the stage order of the fixedpoint_som docstring:\n" + "\n".join(bad)
+
+
+def test_stage_checker_catches_a_function_level_upward_import(tmp_path):
+    pkg = tmp_path / "fixedpoint_som"
+    for stage, text in {"table": "def f():\n    from fixedpoint_som.lookup import x\n",
+                        "lookup": "from ..table import y\n"}.items():
+        (pkg / stage).mkdir(parents=True)
+        (pkg / stage / "__init__.py").write_text(text)
+    (pkg / "__init__.py").write_text("")
+    bad = stage_violations(tmp_path, ["table", "lookup"])
+    assert len(bad) == 1 and "table imports fixedpoint_som.lookup" in bad[0]
+
+
+# --------------------------------------------------------------------------- no fork on a kind's name
+
+KIND_CHECKED = ("fixedpoint_som", "cli", "reproduce")
+"""The packages where no module but a kind's own branches on a kind's name (firmware_model joins later)."""
+
+KIND_MODULES = ("fixedpoint_som/kinds/", "fixedpoint_som/table/kinds/", "fixedpoint_som/lookup/vertex.py",
+                "fixedpoint_som/lookup/_vertex_kernels.py", "fixedpoint_som/measure/vertex.py",
+                "fixedpoint_som/certify/vertex.py", "fixedpoint_som/certify/_kernels_vertex.py")
+"""A kind's own modules (paths relative to the repository; a trailing / is a whole package)."""
+
+
+def _kind_names(node, names) -> list[str]:
+    if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in names:
+        return [node.value]
+    if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+        return [e.value for e in node.elts if isinstance(e, ast.Constant) and e.value in names]
+    return []
+
+
+def kind_forks_in_source(source: str, names, file: str = "<source>") -> list[str]:
+    """Every branch on a kind's name: a comparison with a kind-name string (or a collection of them),
+    ``getattr(x, "kind", default)``, ``x.get("kind", default)``, and a literal list or dict of kind names."""
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        what = None
+        if isinstance(node, ast.Compare):
+            if any(_kind_names(n, names) for n in [node.left, *node.comparators]):
+                what = "comparison with a kind name"
+        elif isinstance(node, ast.Call):
+            f = _dotted(node.func) or ([node.func.attr] if isinstance(node.func, ast.Attribute) else [])
+            args = node.args
+            key = args[1] if f == ["getattr"] and len(args) == 3 else args[0] if f and f[-1] == "get" and \
+                isinstance(node.func, ast.Attribute) and len(args) == 2 else None
+            if isinstance(key, ast.Constant) and key.value == "kind":
+                what = f"{f[-1]}(..., 'kind', default): a table without a kind assumed to be one"
+        elif isinstance(node, (ast.Tuple, ast.List, ast.Set)) and len(set(_kind_names(node, names))) >= 2:
+            what = "a literal list of kind names (the registry's names are fixedpoint_som.kinds.KINDS)"
+        elif isinstance(node, ast.Dict) and len({k.value for k in node.keys if isinstance(k, ast.Constant)
+                                                 and k.value in names}) >= 2:
+            what = "a dict keyed by kind names (a kind's member belongs on its TableKind)"
+        if what:
+            bad.append(f"{file}:{node.lineno}: {what}")
+    return bad
+
+
+def kind_forks(root: Path = ROOT, tops=KIND_CHECKED, own=KIND_MODULES) -> list[str]:
+    from fixedpoint_som.kinds import KINDS
+    bad = []
+    for top in tops:
+        for f in sorted((root / top).rglob("*.py")):
+            rel = f.relative_to(root).as_posix()
+            if any(rel.startswith(m) if m.endswith("/") else rel == m for m in own):
+                continue
+            bad += kind_forks_in_source(f.read_text(), set(KINDS), rel)
+    return bad
+
+
+def test_no_consumer_branches_on_a_kind_name():
+    bad = kind_forks()
+    assert not bad, f"{len(bad)} branches on a table kind's name outside the kinds' own modules " \
+                    f"(move the behaviour into a TableKind member):\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("text", [
+    'if t.kind == "llm":\n    pass\n',
+    'ok = k in ("blend", "curvature")\n',
+    'k = getattr(t, "kind", "llm")\n',
+    'k = meta.get("kind", "llm")\n',
+    'CHOICES = ["llm", "trilinear"]\n',
+    'GRID = {"llm": 1, "blend": 2}\n',
+])
+def test_kind_fork_checker_catches(text):
+    assert kind_forks_in_source(text, {"llm", "trilinear", "blend", "curvature"})
+
+
+def test_kind_fork_checker_allows_registry_lookups():
+    ok = 'k = kind_of(t)\nif k.uses_r_A:\n    pass\nrows = [r for r in rows if r["kind"] == k.name]\nx = meta.get("kind")\n'
+    assert not kind_forks_in_source(ok, {"llm", "trilinear", "blend", "curvature"})

@@ -4,3 +4,5 @@ from .chain import (ChainError, DHChain, SerialChain, arm_view, axis_distance_bo
                     joint_range, serial_chain, table_hessian_bounds, uncertifiable_reason)
 from .search import (NEIGHBOURS, adversarial_max, cell_candidates, code_errors, corner_candidates,  # noqa: F401
                      grid_cell_boxes, hill_climb, pattern_climb, point_candidates, worst_candidates)
+from .vertex import (certify_vertex, vertex_certificate_report, vertex_code_errors, vertex_hill_climb,  # noqa: F401,E402
+                     vertex_worst_case)

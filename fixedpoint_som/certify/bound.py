@@ -121,11 +121,9 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
     bound exceeds (1 + gap) x the largest error found and a split can still lower it.
     ``progress(level, active, bound, found)`` is called after each level.
     """
-    if getattr(table, "kind", "llm") != "llm":   # a vertex kind: docs/certify.md section 9
-        from .vertex import certify_vertex
-        return certify_vertex(table, gap, max_levels, max_active, climb_starts, progress)
     if not isinstance(table, FixedTable):
-        raise TypeError(f"certify takes a FixedTable, got {type(table).__name__}")
+        raise TypeError(f"certify takes a FixedTable, got {type(table).__name__} (a vertex table: "
+                        f"certify_vertex; any kind: fixedpoint_som.kinds.kind_of(table).certify)")
     if gap < 0 or not math.isfinite(gap):
         raise ValueError(f"gap must be a finite number >= 0, got {gap}")
     v = table.kernel_view
@@ -223,9 +221,6 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
     A cell row gives the neuron, its lattice index (i, j, k) for a grid table, its certified
     Cartesian bound (mm) and joint bound (deg).
     """
-    if getattr(table, "kind", "llm") != "llm":   # a vertex kind: per cell of the vertex grid
-        from .vertex import vertex_certificate_report
-        return vertex_certificate_report(table, cert, cells, worst)
     f = table.fmt
     row = {"n": "x".join(str(v) for v in table.shape), "N": table.N, "r_w": f.r_w, "r_theta": f.r_theta,
            "r_A": f.r_A, **cert.summary()}

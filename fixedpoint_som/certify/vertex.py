@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from fixedpoint_som.lookup import encode_positions, vertex_lookup_codes
+
 from . import _kernels as CK
 from . import _kernels_vertex as VK
 from .bound import (
@@ -38,7 +40,6 @@ def _hessian(table) -> np.ndarray:
 
 def vertex_code_errors(table, xq) -> np.ndarray:
     """Exact worst error (m) over the sensor positions of each position code ``xq`` (M, 3) (C.1), a vertex table."""
-    from fixedpoint_som.table.kinds import vertex_lookup_codes
     v = table.kernel_view
     q = np.ascontiguousarray(np.asarray(xq, dtype=np.int64).reshape(-1, 3))
     if q.size and (q.min() < 0 or q.max() > int(v.X)):
@@ -93,15 +94,13 @@ def vertex_worst_case(table, points, cart, starts: int = 4, steps: int = 6, cell
     cell box (:func:`vertex_cell_boxes`), then a local ascent (:func:`vertex_hill_climb`, +-4 LSB, at
     most ``steps`` moves) from the ``starts`` worst of them.  A code's error is (C.1).
     """
-    from fixedpoint_som.lookup import encode_positions
-    from fixedpoint_som.table.kinds import table_position_view
     cart = np.asarray(cart)
     if not len(cart) or cells <= 0:
         return 0.0
     k = min(len(cart), max(starts, cells))
     worst = np.argpartition(-cart, k - 1)[:k]
     worst = worst[np.lexsort((worst, -cart[worst]))]
-    q, _ = encode_positions(table_position_view(table), np.asarray(points)[worst])
+    q, _ = encode_positions(table.position_view, np.asarray(points)[worst])
     v = table.kernel_view
     lo, hi, _ = vertex_cell_boxes(table)
     n1, n2 = int(v.shape[1]), int(v.shape[2])

@@ -1,5 +1,5 @@
 """Answering a query: the winner search (2.1) and the linear output (4.1), integer and float."""
-from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, SEARCHES, axis_buckets, encode_positions, lookup_codes, lookup_codes_into, winner_codes, winners, lookup_given_winners, linear_float_batch, evaluate_points, decode_joints, lookup, raw_codes)  # noqa: F401
+from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, SEARCHES, axis_buckets, encode_positions, lookup_codes, lookup_codes_into, winner_codes, winners, lookup_given_winners, linear_float_batch, evaluate_points, decode_joints, lookup, raw_codes, float_lookup)  # noqa: F401
 from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, csr_index, winners_codes_static)  # noqa: F401
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
 from ._kernels import linear_float, linear_int, position_code, nearest_on_axis, winner_grid, brute_winner, point_errors  # noqa: F401,E402
@@ -10,3 +10,5 @@ from ._prefetch import prefetch_rows  # noqa: F401
 # jitted exact winner search (2.1) and its bucket maintenance, over a BucketIndex view (see ._search_kernels)
 from ._search_kernels import (winner_exact, winners_exact, bucket_of, bucket_move, bucket_link,  # noqa: F401,E402
                               eval_fixed_exact, eval_float_exact, two_nearest_float)
+# the vertex kinds (trilinear, blend, curvature): integer lookup, float reference, per-point errors
+from .vertex import vertex_lookup_codes, vertex_lookup, vertex_float_lookup, vertex_errors, resample_llm  # noqa: F401,E402

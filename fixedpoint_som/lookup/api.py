@@ -255,3 +255,12 @@ def lookup(table, x, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     codes, status = lookup_codes(table, xq, search)
     status = status | clamped.astype(np.uint8)
     return decode_joints(table, codes), status
+
+
+def float_lookup(ft: FloatTable, x) -> np.ndarray:
+    """The float reference of the paper's table: (4.1) in float64 at the exact nearest prototype of each x (M, 3) m, rad."""
+    from fixedpoint_som.lookup.search import winners_float
+    x = _points(x)
+    ws = ft.workspace
+    win = winners_float(ft.w, x, ws.origin, np.full(3, float(ws.edge)))
+    return linear_float_batch(ft, win, x)

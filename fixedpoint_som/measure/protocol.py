@@ -115,13 +115,16 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
 
 def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
              seed: int = DEFAULT_SEED, search: str = "auto", bound: bool = False) -> dict:
-    """Error statistics of a fixed or float table under the protocol (module docstring).
+    """Error statistics of a fixed or float llm table under the protocol (module docstring).
+
+    A vertex table: :func:`fixedpoint_som.measure.evaluate_vertex`; any kind: its
+    :meth:`fixedpoint_som.kinds.TableKind.evaluate`.
 
     ``bound``: also the certified bounds e_bound_mm and e_joint_bound_deg (fixed tables).
     """
-    if getattr(table, "kind", "llm") != "llm":   # a vertex kind: fixedpoint_som.table.kinds
-        from fixedpoint_som.table.kinds import evaluate_vertex
-        return evaluate_vertex(table, ts, n_random, seed, bound=bound)
+    if not isinstance(table, (FixedTable, FloatTable)):
+        raise TypeError(f"evaluate takes the paper's table (FixedTable or FloatTable), not a {type(table).__name__}; "
+                        f"any kind: fixedpoint_som.kinds.kind_of(table).evaluate")
     ts = ts or test_points(table.workspace, table.shape, n_random, seed)
     if isinstance(table, FloatTable):
         return summarise(*errors_float(table, ts), prefix="e_la")

@@ -40,6 +40,13 @@ def model_key(ws, n_random: int, seed: int, quick: bool) -> dict:
             "n_random": int(n_random), "seed": int(seed), "quick": bool(quick)}
 
 
+def kind_model_key(ws, kind: str, n_random: int, seed: int, grid: dict) -> dict:
+    """What a vertex kind's fitted error model (:class:`fixedpoint_som.optimum.kinds.KindModel`) depends on."""
+    from fixedpoint_som.measure import PROTOCOL_VERSION
+    return {"cache_version": CACHE_VERSION, "protocol_version": PROTOCOL_VERSION, "workspace": ws.to_dict(),
+            "kind": kind, "n_random": int(n_random), "seed": int(seed), "grid": grid}
+
+
 def _path(key: dict) -> str | None:
     d = cache_dir()
     if d is None:
@@ -48,8 +55,8 @@ def _path(key: dict) -> str | None:
     return os.path.join(d, "error_models", f"{h}.json")
 
 
-def load_model(key: dict) -> ErrorModel | None:
-    """The cached model for ``key``, or None (absent, disabled, unreadable or for another key)."""
+def load_fields(key: dict) -> dict | None:
+    """The cached model fields for ``key``, or None (absent, disabled, unreadable or for another key)."""
     p = _path(key)
     if p is None or not os.path.exists(p):
         return None
@@ -58,19 +65,33 @@ def load_model(key: dict) -> ErrorModel | None:
             d = json.load(fh)
         if d.get("key") != json.loads(json.dumps(key)):
             return None
-        return ErrorModel(**d["model"])
+        return dict(d["model"])
     except (OSError, ValueError, TypeError, KeyError):
         return None
 
 
-def store_model(key: dict, model: ErrorModel) -> str | None:
-    """Write ``model`` under ``key``; returns the path (None when disabled or not writable)."""
+def store_fields(key: dict, fields: dict) -> str | None:
+    """Write a model's ``fields`` under ``key``; returns the path (None when disabled or not writable)."""
     p = _path(key)
     if p is None:
         return None
     try:
         os.makedirs(os.path.dirname(p), exist_ok=True)
-        atomic_write(p, json.dumps({"key": key, "model": model.to_dict()}, indent=1, sort_keys=True) + "\n")
+        atomic_write(p, json.dumps({"key": key, "model": fields}, indent=1, sort_keys=True) + "\n")
     except OSError:
         return None
     return p
+
+
+def load_model(key: dict) -> ErrorModel | None:
+    """The cached model (5.2) for ``key``, or None (absent, disabled, unreadable or for another key)."""
+    d = load_fields(key)
+    try:
+        return None if d is None else ErrorModel(**d)
+    except TypeError:
+        return None
+
+
+def store_model(key: dict, model: ErrorModel) -> str | None:
+    """Write ``model`` under ``key``; returns the path (None when disabled or not writable)."""
+    return store_fields(key, model.to_dict())

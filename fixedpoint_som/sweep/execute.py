@@ -325,11 +325,13 @@ class SweepStopped(SweepError):
 
 def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, store_path: str | None = None,
                resume: bool = False, executor: str = "local", workers: int = 1, scheduler: str | None = None,
-               progress=None, note=None, kind: str = "llm") -> list[dict]:
+               progress=None, note=None, kind=None) -> list[dict]:
     """What ``fpsom sweep`` does: fill the store (skipping finished rows), return the rows in order.
 
-    ``kind``: a vertex table kind's rows instead (:func:`fixedpoint_som.sweep.kinds.kind_into_store`:
-    the same store under the kind's own context, computed in this process).
+    ``kind``: a table kind (:class:`fixedpoint_som.kinds.TableKind`) whose rows to compute, by its
+    ``sweep_into_store`` (a vertex kind: :func:`fixedpoint_som.sweep.kinds.kind_into_store`, the
+    same store under the kind's own context, computed in this process); None: the paper's table
+    (:func:`run_into_store` on ``executor``).
 
     The store is ``store_path``, else ``<out>.sqlite`` next to the output
     file; with neither (output to stdout) a temporary store is used and
@@ -355,15 +357,13 @@ def sweep_rows(ws, configs, n_random: int, seed: int, out: str | None = None, st
             def prog(k):
                 if progress:
                     progress(k)
-            if kind != "llm":
-                from .kinds import kind_into_store
-                info = _guarded(kind_into_store, store, ws, kind, configs, n_random, seed, progress=prog)
-            else:
-                info = _guarded(run_into_store, store, ws, configs, n_random, seed, executor=executor,
-                                workers=workers, scheduler=scheduler, progress=prog)
+            into = run_into_store if kind is None else kind.sweep_into_store
+            info = _guarded(into, store, ws, configs, n_random, seed, executor=executor, workers=workers,
+                            scheduler=scheduler, progress=prog)
             rows = render_from_store(store, info["ctx_key"], configs)
             if note and tmpdir is None:   # only once every row is verified: an error stays one line
-                note(f"store {path}: {'' if kind == 'llm' else kind + ': '}{info['skipped']} of {info['total']} "
+                label = kind.name + ": " if kind is not None and kind.kind_column else ""
+                note(f"store {path}: {label}{info['skipped']} of {info['total']} "
                      f"configurations already "
                      f"finished, {info['computed']} computed")
             return rows

@@ -142,18 +142,17 @@ def run_sweep(ws: Workspace, configs, n_random: int = DEFAULT_RANDOM, seed: int 
             yield row
 
 
-def with_bounds(ws: Workspace, rows, progress=None) -> list[dict]:
-    """``rows`` with the certified bound e_bound_mm of each configuration (docs/certify.md), in process.
+def with_bounds(ws: Workspace, rows, kind, progress=None) -> list[dict]:
+    """``rows`` of table kind ``kind`` (a :class:`fixedpoint_som.kinds.TableKind`) with the certified
+    bound e_bound_mm of each configuration (docs/certify.md), in process.
 
     Deterministic from the configuration alone (no random points), so it is not stored: a
     row's e_bound_mm is the same whichever store or executor produced the row.
     """
-    from fixedpoint_som.certify import certify
-    from fixedpoint_som.table.kinds import build_kind_table
     out = []
-    for row in rows:      # any kind (a row without ``kind`` is llm); docs/certify.md
-        tb = build_kind_table(ws, row.get("kind", "llm"), row["n"], row["r_w"], row["r_theta"], row["r_A"])
-        out.append({**row, "e_bound_mm": certify(tb).bound * 1000.0})
+    for row in rows:
+        tb = kind.build(ws, row["n"], row["r_w"], row["r_theta"], row["r_A"])
+        out.append({**row, "e_bound_mm": kind.certify(tb).bound * 1000.0})
         if progress:
             progress(1)
     return out

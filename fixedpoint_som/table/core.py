@@ -25,7 +25,7 @@ import functools
 import json
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -139,6 +139,23 @@ class TableFormat:
                    tuple(FixedFormat.from_dict(f) for f in d["joints"]),
                    tuple(int(s) for s in d["gain_shift"]))
 
+    stores_A = True   # the gains are stored (r_A counts)
+
+    def joint_rows(self) -> list[dict]:
+        """One row per joint format (``fpsom info``): bits, signed, scale, offset, unit, dtype."""
+        return [{"quantity": f"theta{i + 1}", "bits": j.bits, "signed": j.signed, "scale": j.scale,
+                 "offset": j.offset, "unit": "rad", "dtype": str(self.theta_dtype)} for i, j in enumerate(self.joints)]
+
+    def format_rows(self) -> list[dict]:
+        """One row per stored quantity (w per axis, Theta per joint, A per joint row), for ``fpsom info``."""
+        rows = [{"quantity": f"w_{ax}", "bits": p.bits, "signed": p.signed, "scale": p.scale, "offset": p.offset,
+                 "unit": "m", "dtype": str(self.w_dtype)} for ax, p in zip("xyz", self.positions)]
+        rows += self.joint_rows()
+        rows += [{"quantity": f"A row {i + 1}", "bits": self.r_A, "signed": True, "scale": self.gain_scale(i),
+                  "offset": 0.0, "unit": "rad/m", "dtype": str(self.A_dtype), "fraction_bits": self.gain_shift[i]}
+                 for i in range(3)]
+        return rows
+
     def describe(self) -> list[str]:
         lines = []
         for a, f in zip("xyz", self.positions):
@@ -199,6 +216,7 @@ class FloatTable:
     w: np.ndarray
     theta: np.ndarray
     A: np.ndarray
+    kind: ClassVar[str] = "llm"   # the table kind (fixedpoint_som.kinds): the paper's table
 
     def __post_init__(self):
         _freeze(self.w, self.theta, self.A)
@@ -252,11 +270,17 @@ def converged_entries(ws: Workspace, w: np.ndarray, shape=None):
     return theta, A
 
 
+def built_table_bytes(n) -> int:
+    """Estimated peak bytes of building and quantising the converged table on lattice ``n`` (resources.py)."""
+    from fixedpoint_som.resources import BYTES_PER_BUILT_NEURON
+    return math.prod(parse_shape(n)) * BYTES_PER_BUILT_NEURON
+
+
 def build_converged(ws: Workspace, n) -> FloatTable:
     """The converged map of section 4: w at cell centres, exact Theta and A there."""
-    from fixedpoint_som.resources import require_lattice
+    from fixedpoint_som.resources import require_memory
     shape = parse_shape(n)
-    require_lattice(math.prod(shape), f"building the {'x'.join(map(str, shape))} table")
+    require_memory(built_table_bytes(shape), f"building the {'x'.join(map(str, shape))} table")
     w = lattice_centres(ws, shape)
     theta, A = converged_entries(ws, w, shape)
     return FloatTable(ws, shape, w, theta, A)
@@ -395,6 +419,7 @@ class FixedTable:
     theta: np.ndarray
     A: np.ndarray
     meta: dict = field(default_factory=dict)
+    kind: ClassVar[str] = "llm"   # the table kind (fixedpoint_som.kinds): the paper's table
 
     def __post_init__(self):
         _freeze(self.w, self.theta, self.A)

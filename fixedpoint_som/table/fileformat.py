@@ -498,10 +498,16 @@ def load_table(path) -> FixedTable:
         ok = False
     if not ok:
         raise TableFileError(f"{path}: checksum mismatch (the file is corrupt or was edited)")
-    kind = meta.get("kind", "llm")   # a table file without a kind is the paper's table
-    if kind != "llm":                # the vertex kinds validate their own layout (table.kinds)
-        from .kinds import vertex_from_file
-        return vertex_from_file(path, meta, arrays)
+    kind = meta["kind"] if "kind" in meta else FixedTable.kind   # no kind field: the paper's table
+    reader = TABLE_TYPES.get(kind) if isinstance(kind, str) else None
+    if reader is None:
+        raise TableFileError(f"{path}: unknown table kind {_short(kind)} (this tool reads "
+                             f"{', '.join(TABLE_TYPES)})")
+    return reader(path, meta, arrays)
+
+
+def llm_from_file(path, meta: dict, arrays: dict) -> FixedTable:
+    """The FixedTable of a verified table file's metadata and arrays (TableFileError on bad metadata)."""
     try:
         validate_metadata(meta)
         ws = Workspace.from_dict(meta["workspace"])
@@ -524,6 +530,20 @@ def load_table(path) -> FixedTable:
         _refuse(path, "a converged table's prototypes must form its lattice (strictly increasing codes "
                       "along each axis); these do not")
     return tb
+
+
+def _vertex_from_file(path, meta, arrays):
+    from .kinds import vertex_from_file      # the vertex kinds validate their own layout
+    return vertex_from_file(path, meta, arrays)
+
+
+def _table_types() -> dict:
+    from .kinds import VERTEX_KINDS
+    return {FixedTable.kind: llm_from_file, **{k: _vertex_from_file for k in VERTEX_KINDS}}
+
+
+TABLE_TYPES = _table_types()
+"""The reader of each table kind's file (the ``kind`` field; absent: the paper's table): kind -> reader."""
 
 
 # Tables whose joint formats and gain shifts are not the workspace's own: learned from a robot log
@@ -565,31 +585,13 @@ def table_info(path) -> dict:
     with np.load(path, allow_pickle=False) as z:
         checksum = json.loads(bytes(z["meta"].astype(np.uint8)).decode("utf-8")).get("checksum")
     f = tb.fmt
-    kind = getattr(tb, "kind", "llm")
-    rows = []
-    for i, ax in enumerate("xyz" if kind == "llm" else ""):   # a vertex kind stores no prototypes
-        p = f.positions[i]
-        rows.append({"quantity": f"w_{ax}", "bits": p.bits, "signed": p.signed, "scale": p.scale,
-                     "offset": p.offset, "unit": "m", "dtype": str(f.w_dtype)})
-    for i in range(3):
-        j = f.joints[i]
-        rows.append({"quantity": f"theta{i + 1}", "bits": j.bits, "signed": j.signed, "scale": j.scale,
-                     "offset": j.offset, "unit": "rad", "dtype": str(f.theta_dtype)})
-    if kind == "llm":
-        for i in range(3):
-            rows.append({"quantity": f"A row {i + 1}", "bits": f.r_A, "signed": True, "scale": f.gain_scale(i),
-                         "offset": 0.0, "unit": "rad/m", "dtype": str(f.A_dtype), "fraction_bits": f.gain_shift[i]})
-    else:   # blend and curvature: per-vertex gradient (difference) codes in joint LSB per cell edge (docs/kinds.md)
-        for i, sh in enumerate(f.grad_shift):
-            rows.append({"quantity": f"A row {i + 1}", "bits": f.r_A, "signed": True,
-                         "scale": 2.0 ** -sh * f.joints[i].scale, "offset": 0.0, "unit": "rad per cell edge",
-                         "dtype": str(f.A_dtype), "fraction_bits": sh})
+    rows = f.format_rows()
     meta = dict(tb.meta)
     return {"file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
-            "kind": meta.get("kind", "llm"), "arm": "none" if tb.workspace.arm is None else tb.workspace.arm.name,
+            "kind": tb.kind, "arm": "none" if tb.workspace.arm is None else tb.workspace.arm.name,
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
             "workspace": tb.workspace.to_dict(), "shape": list(tb.shape), "N": tb.N,
-            "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A if kind in ("llm", "blend", "curvature") else None,
+            "r_w": f.r_w, "r_theta": f.r_theta, "r_A": f.r_A if f.stores_A else None,
             "bits_per_neuron": f.bits_per_neuron,
             "storage_bits": tb.storage_bits, "storage_bytes": (tb.storage_bits + 7) // 8,
             "array_bytes": int(tb.w.nbytes + tb.theta.nbytes + tb.A.nbytes), "formats": rows,

@@ -93,7 +93,7 @@ RESULT_COMMANDS = [
     ["fit-la", "-n", "4,5,6", "--random", "100"],
     ["path", "-n", "4", "--samples", "3"],
     ["magnification", "--dim", "1", "-n", "20", "--steps", "2000", "--seeds", "0,1"],
-    ["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],
+    ["optimize", "--kinds", "llm", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],
     ["chip", "{t}", "--no-m3", "--random", "100"],
     ["certify", "{t}", "--worst", "2"],
     ["ranges", "{t}"],
@@ -221,9 +221,11 @@ REFUSED = [
     (["sweep", "-n", "4", "--executor", "dask", "--workers", "3"], "--workers is not used with --executor dask"),
     (["fit-la", "--random", "0", "--seed", "2"], "--seed is not used with --random 0"),
     (["optimize", "--budget", "1MB", "--max-n", "20"], "--max-n is not used with --budget"),
-    (["optimize", "--budget", "1MB", "--kinds", "llm", "--layout", "words"], "--layout is not used with --kinds"),
-    (["optimize", "--budget", "1MB", "--target", "cortex-m0"], "--target is not used without --count-code"),
-    (["optimize", "--budget", "1MB", "--layout", "native", "--word-bits", "8"], "--word-bits is not used"),
+    (["optimize", "--budget", "1MB", "--kinds", "llm,trilinear", "--layout", "words"], "--layout is used only with --kinds llm"),
+    (["optimize", "--budget", "1MB", "--layout", "native"], "--layout is used only with --kinds llm"),
+    (["optimize", "--budget", "1MB", "--kinds", "cubic"], "unknown table kind 'cubic'; choose llm, trilinear, blend, curvature"),
+    (["optimize", "--kinds", "llm", "--budget", "1MB", "--target", "cortex-m0"], "--target is not used without --count-code"),
+    (["optimize", "--kinds", "llm", "--budget", "1MB", "--layout", "native", "--word-bits", "8"], "--word-bits is not used"),
     (["chip", "t.npz", "--random", "0", "--seed", "1"], "--seed is not used with --random 0"),
     (["certify", "t.npz", "--cells", "--worst", "3"], "--worst is not used with --cells"),
     (["export-c", "t.npz", "-o", "cdir", "--search", "grid", "--index-shift", "3"], "--index-shift is not used"),
@@ -240,7 +242,7 @@ REFUSED = [
 def refusal_dir(tmp_path_factory):
     from fixedpoint_som.robot import Workspace
     from fixedpoint_som.table import build_table, save_table
-    from fixedpoint_som.table.kinds import build_kind_table
+    from fixedpoint_som.kinds import build_kind_table
     d = tmp_path_factory.mktemp("refused")
     save_table(build_table(Workspace(), 4, 10, 10, 10), d / "t.npz")
     save_table(build_kind_table(Workspace(), "trilinear", (4, 4, 4), 10, 10, 10), d / "v.npz")
@@ -303,7 +305,7 @@ def test_info_shows_kind_arm_formats_and_checksum(tmp_path, capsys):
 
 def test_write_table_is_confirmed(tmp_path, capsys):
     t = tmp_path / "o.npz"
-    code, _, err = run(["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8",
+    code, _, err = run(["optimize", "--kinds", "llm", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8",
                         "--write-table", str(t)], capsys)
     assert code == 0 and t.exists() and f"wrote {t}" in err
 

@@ -12,7 +12,7 @@ def vertex_files(tmp_path_factory):
     d = tmp_path_factory.mktemp("kcli")
     from fixedpoint_som.robot import Workspace
     from fixedpoint_som.table import save_table
-    from fixedpoint_som.table.kinds import build_kind_table
+    from fixedpoint_som.kinds import build_kind_table
     ws = Workspace()
     paths = {}
     for kind, n in (("trilinear", 5), ("blend", 3), ("curvature", 3)):
@@ -55,7 +55,7 @@ def test_evaluate_lookup_ranges_export(vertex_files, kind, capsys, monkeypatch, 
     lines = [ln for ln in out.strip().splitlines() if not ln.startswith("#")]   # "# key: value" provenance
     assert len(lines) == 4 and lines[3].endswith(",1")           # the clamped input says so
     from fixedpoint_som.table import load_table
-    from fixedpoint_som.table.kinds import lookup_codes
+    from fixedpoint_som.lookup import vertex_lookup_codes as lookup_codes
     codes, _ = lookup_codes(load_table(p), [[0, 0, 0]])
     assert lines[1].split(",")[3:6] == [str(int(v)) for v in codes[0]]
     code, out, _ = run(["ranges", p, "--format", "csv"], capsys)
@@ -94,7 +94,8 @@ def test_optimize_kinds_tolerance(capsys, tmp_path):
     res = json.loads(out)
     rows = {r["kind"]: r for r in res["kinds"]}
     assert set(rows) == {"trilinear", "blend"}
-    chosen = [r for r in rows.values() if r["note"] == "CHOSEN"]
+    chosen = [r for r in rows.values() if r["note"].startswith("CHOSEN")]
+    assert res["provenance"]["kind"] == chosen[0]["kind"] and res["kinds"][0] is not None
     assert len(chosen) == 1 and chosen[0]["e_max_mm"] <= chosen[0]["e_bound_mm"] <= 2.0   # certified tolerance
     assert all(isinstance(r["m3_instructions"], int) and r["m3_instructions"] > 50 for r in rows.values())
     assert chosen[0]["image_bytes"] == min(r["image_bytes"] for r in rows.values() if r["met"])
@@ -103,9 +104,9 @@ def test_optimize_kinds_tolerance(capsys, tmp_path):
     assert load_table(tb).kind == chosen[0]["kind"]
 
 
-def test_optimize_plot_needs_kinds(capsys):
-    code, _, err = run(["optimize", "--tolerance", "1mm", "--plot", "x.png"], capsys)
-    assert code == 2 and "--plot needs --kinds" in err
+def test_optimize_plot_needs_several_kinds(capsys):
+    code, _, err = run(["optimize", "--tolerance", "1mm", "--kinds", "llm", "--plot", "x.png"], capsys)
+    assert code == 2 and "--plot compares kinds: not with --kinds llm" in err
 
 
 def test_chip_and_sweep_chip_refuse_vertex_kinds(vertex_files, capsys):

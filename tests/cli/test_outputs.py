@@ -171,11 +171,11 @@ def test_d7_optimize_with_an_unwritable_output_writes_no_table(tmp_path, capsys,
     monkeypatch.setattr(om, "fit_model", lambda *a, **k: None)
     monkeypatch.setattr(om, "find_optimum", lambda *a, **k: Opt())
     assert oc is not None
-    code, out, err = run(["optimize", "--budget", "1MB", "--write-table", str(t), "-o", "/nonexistent/o.txt"],
+    code, out, err = run(["optimize", "--kinds", "llm", "--budget", "1MB", "--write-table", str(t), "-o", "/nonexistent/o.txt"],
                          capsys)
     one_error(code, err, "does not exist")
     assert not t.exists()
-    code, out, err = run(["optimize", "--budget", "1MB", "--write-table", str(t), "-o", str(t)], capsys)
+    code, out, err = run(["optimize", "--kinds", "llm", "--budget", "1MB", "--write-table", str(t), "-o", str(t)], capsys)
     one_error(code, err, "same file")
     assert not t.exists()
 

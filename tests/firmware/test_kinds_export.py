@@ -16,7 +16,8 @@ from firmware_model.kinds_export import (
     vertex_image,
     vertex_plan,
 )
-from fixedpoint_som.table.kinds import build_kind_table, vertex_lookup_codes
+from fixedpoint_som.kinds import build_kind_table
+from fixedpoint_som.lookup import vertex_lookup_codes
 
 # (name, kind, cells, r_w, r_theta, r_A, layout, word bits)
 CONFIGS = [

@@ -103,7 +103,7 @@ def test_units():
     (["optimize", "--tolerance", "fast"], "tolerance"),
     (["optimize"], "exactly one"),
     (["optimize", "--budget", "1MB", "--tolerance", "1mm"], "exactly one"),
-    (["optimize", "--tolerance", "0.001mm", "--max-n", "5", "--quick-model", "--random", "500"],
+    (["optimize", "--kinds", "llm", "--tolerance", "0.001mm", "--max-n", "5", "--quick-model", "--random", "500"],
      "no configuration up to n = 5"),
 ])
 def test_optimize_bad_input(argv, needle, capsys):
@@ -114,7 +114,7 @@ def test_optimize_bad_input(argv, needle, capsys):
 @pytest.mark.slow
 def test_optimize_command_writes_the_chosen_table(capsys, tmp_path):
     t = tmp_path / "best.npz"
-    code, out, err = run(["optimize", "--budget", "12kB", "--quick-model", "--random", "1000",
+    code, out, err = run(["optimize", "--kinds", "llm", "--budget", "12kB", "--quick-model", "--random", "1000",
                           "--format", "json", "--write-table", str(t)], capsys)
     assert code == 0
     import json

@@ -42,7 +42,7 @@ def _cases(tb):
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["trilinear", "blend"])
 def test_fuzz_hostile_vertex_tables(ws, kind, tmp_path, capsys, monkeypatch):
-    from fixedpoint_som.table.kinds import build_kind_table
+    from fixedpoint_som.kinds import build_kind_table
     tb = build_kind_table(ws, kind, (3, 3, 3), 12, 10, 8)
     stdin = "x0,x1,x2\n" + "".join(f"{a},{b},{c}\n" for a, b, c in POINTS)
     tally = {"accepted": 0, "refused": 0}

@@ -5,23 +5,18 @@ import numpy as np
 import pytest
 from naive.kinds import vertex_lookup_ref
 
+from fixedpoint_som.kinds import KINDS, KindError, build_kind_table, get_kind, kind_of, parse_kinds
+from fixedpoint_som.lookup import resample_llm
+from fixedpoint_som.lookup import vertex_float_lookup as float_lookup
+from fixedpoint_som.lookup import vertex_lookup as lookup
+from fixedpoint_som.measure import evaluate_vertex
 from fixedpoint_som.table import TableFileError, load_table, save_table
-from fixedpoint_som.table.kinds import (
-    KINDS,
-    KindError,
-    VertexTable,
-    build_kind_table,
-    evaluate_vertex,
-    float_lookup,
-    get_kind,
-    kind_of,
-    lookup,
-    lookup_codes,
-    parse_kinds,
-    resample_llm,
-    vertex_storage_bits,
-    vertices,
-)
+from fixedpoint_som.table.kinds import VertexTable, vertex_storage_bits, vertices
+
+
+def lookup_codes(tb, q):
+    """Any kind's integer lookup, through its TableKind."""
+    return kind_of(tb).lookup_codes(tb, q)
 
 
 def _inputs(tb, m, seed=0):
@@ -74,14 +69,14 @@ def test_blend_saturates_and_says_so(ws):
 
 def test_kind_registry_and_storage(ws):
     assert set(KINDS) == {"llm", "trilinear", "blend", "curvature"}
-    assert parse_kinds("llm, Trilinear,llm") == ["llm", "trilinear"]
+    assert [k.name for k in parse_kinds("llm, Trilinear,llm")] == ["llm", "trilinear"]
     with pytest.raises(KindError, match="unknown table kind 'cubic'"):
         get_kind("cubic")
     assert vertices((3, 4, 2)) == 4 * 5 * 3
     assert vertex_storage_bits("trilinear", 10, 12) == 11 ** 3 * 36
     assert vertex_storage_bits("blend", (3, 4, 2), 12, 8) == 60 * (36 + 72)
     tb = build_kind_table(ws, "trilinear", 6, 12, 10, 8)
-    assert tb.storage_bits == 7 ** 3 * 30 and kind_of(tb) == "trilinear"
+    assert tb.storage_bits == 7 ** 3 * 30 and kind_of(tb).name == "trilinear"
     assert KINDS["llm"].storage_bits(10, 12, 12, 8) == 1000 * (36 + 36 + 72)
 
 
@@ -109,7 +104,7 @@ def test_table_file_without_kind_is_llm_and_bad_kind_refused(fixed_table, tmp_pa
     tb = fixed_table(4, 10, 10, 8)
     p = tmp_path / "llm.npz"
     save_table(tb, p)
-    assert "kind" not in FF.table_metadata(tb) and kind_of(load_table(p)) == "llm"
+    assert "kind" not in FF.table_metadata(tb) and kind_of(load_table(p)).name == "llm"
     # a file claiming an unknown kind (with a valid checksum) is refused in one line
     with zipfile.ZipFile(p) as zf:
         meta = json.loads(bytes(np.load(io.BytesIO(zf.read("meta.npy")))).decode())

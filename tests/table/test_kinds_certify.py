@@ -4,7 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fixedpoint_som.certify import certificate_report, certify, uncertifiable_reason
+from fixedpoint_som.certify import certify_vertex as certify
+from fixedpoint_som.certify import uncertifiable_reason
+from fixedpoint_som.certify import vertex_certificate_report as certificate_report
 from fixedpoint_som.certify.vertex import (
     box_bounds,
     vertex_adversarial_max,
@@ -12,7 +14,9 @@ from fixedpoint_som.certify.vertex import (
     vertex_code_errors,
 )
 from fixedpoint_som.robot import Workspace
-from fixedpoint_som.table.kinds import VertexTable, build_kind_table, evaluate_vertex
+from fixedpoint_som.kinds import build_kind_table
+from fixedpoint_som.measure import evaluate_vertex
+from fixedpoint_som.table.kinds import VertexTable
 
 
 @pytest.fixture(scope="module")

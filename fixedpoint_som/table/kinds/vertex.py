@@ -40,7 +40,7 @@ loads.  In integers, per joint i (for curvature E_a sums w_b w_c D_code of the 4
     total = c 2^(F + 1 + s_r) + (f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2) 2^s_l,  K = 4F + 1 + s_r
     t = floor((total + 2^(K-1)) / 2^K), saturated to [0, 2^r_theta - 1]
 
-with s_r = max(s_i, 0), s_l = max(-s_i, 0).  The kernels are in ``_kernels``; the slow
+with s_r = max(s_i, 0), s_l = max(-s_i, 0).  The kernels are in ``fixedpoint_som.lookup._vertex_kernels``; the slow
 Fraction references in ``tests/naive/kinds.py``.
 """
 from __future__ import annotations
@@ -48,13 +48,14 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from fixedpoint_som.formats import FixedFormat, quantise, smallest_dtype
 from fixedpoint_som.robot import Workspace
 
-from ..core import GAIN_MARGIN, TableFormat, _cached_ranges, _freeze, parse_shape
+from ..core import GAIN_MARGIN, TableFormat, _cached_ranges, _freeze, fixed_view, parse_shape
 
 VERTEX_KINDS = ("trilinear", "blend", "curvature")
 CORRECTED = ("blend", "curvature")   # the kinds that store 9 r_A-bit numbers per vertex besides Theta
@@ -157,6 +158,22 @@ class VertexFormat:
 
     bits_per_neuron = bits_per_vertex   # the per-entry bits column of the CLI
 
+    @property
+    def stores_A(self) -> bool:
+        """The kind stores r_A-bit gradient (difference) codes (blend, curvature)."""
+        return self.kind in CORRECTED
+
+    def format_rows(self) -> list[dict]:
+        """One row per stored quantity (Theta per joint; gradient (difference) rows), for ``fpsom info``.
+
+        No prototypes (a vertex's position is computed); the gradient codes are joint LSB per cell edge.
+        """
+        rows = self.base.joint_rows()
+        rows += [{"quantity": f"A row {i + 1}", "bits": self.r_A, "signed": True,
+                  "scale": 2.0 ** -sh * self.joints[i].scale, "offset": 0.0, "unit": "rad per cell edge",
+                  "dtype": str(self.A_dtype), "fraction_bits": sh} for i, sh in enumerate(self.grad_shift)]
+        return rows
+
     def grad_scale(self, i: int, h: float) -> float:   # blend
         """rad/m per gradient code of joint i: 2^-s_i scale_theta_i / h (h the cell edge, m)."""
         return 2.0 ** -self.grad_shift[i] * self.joints[i].scale / h
@@ -203,6 +220,16 @@ class VertexFloat:
     def cell(self) -> np.ndarray:
         return self.workspace.edge / np.array(self.shape, dtype=np.float64)
 
+    @property
+    def mode(self) -> int:
+        """The kernels' mode: the kind's index in :data:`VERTEX_KINDS`."""
+        return VERTEX_KINDS.index(self.kind)
+
+    @property
+    def correction(self) -> np.ndarray:
+        """What the float kernels read beside theta: the edge differences D (curvature), else the gradients G."""
+        return self.D if self.kind == "curvature" else self.G
+
 
 def edge_differences(G: np.ndarray, shape, h) -> np.ndarray:
     """D[v, i, a] = (G[v, i, a] - G[v + e_a, i, a]) h_a (rad): along each cell edge, 0 on the upper face along a."""
@@ -240,19 +267,51 @@ def vertex_points(ws: Workspace, shape) -> np.ndarray:
     return np.stack([v.ravel() for v in g], axis=1)
 
 
+def vertex_build_bytes(kind: str, n) -> int:
+    """Estimated peak bytes of building and quantising a ``kind`` table on ``n`` cells per axis.
+
+    Per vertex :data:`fixedpoint_som.resources.BYTES_PER_BUILT_VERTEX` (trilinear), or
+    ``BYTES_PER_BUILT_GRADIENT_VERTEX`` for the kinds that store gradients (the Jacobians, G, D
+    and their codes); measured peaks, rounded up (resources.py).
+    """
+    from fixedpoint_som.resources import BYTES_PER_BUILT_GRADIENT_VERTEX, BYTES_PER_BUILT_VERTEX
+    per = BYTES_PER_BUILT_GRADIENT_VERTEX if kind in CORRECTED else BYTES_PER_BUILT_VERTEX
+    return vertices(n) * per
+
+
 def build_vertex_float(ws: Workspace, kind: str, n, theta=None, G=None) -> VertexFloat:
     """Theta = IK and G = d theta / d x (analytic inverse Jacobian) at every vertex.
 
     ``theta``/``G`` given (V,3)/(V,3,3) instead: values from another source (a learned map
     resampled at the vertices, :func:`fixedpoint_som.table.kinds.resample_llm`).
     """
+    from fixedpoint_som.resources import require_memory
     shape = parse_shape(n)
+    require_memory(vertex_build_bytes(kind, shape), f"building the {'x'.join(map(str, shape))}-cell {kind} table")
     if theta is None:
         p = vertex_points(ws, shape)
         theta = ws.ik(p)
         G = ws.robot.inverse_jacobian(theta) if kind in CORRECTED else np.zeros((len(p), 3, 3))
     return VertexFloat(ws, kind, shape, np.ascontiguousarray(theta, dtype=np.float64),
                        np.ascontiguousarray(G, dtype=np.float64))
+
+
+class VertexView(NamedTuple):
+    """What the vertex kernels read of one :class:`VertexTable` (numba takes it as one argument)."""
+
+    shape: np.ndarray       # (3,) int64 cells per axis
+    X: np.int64             # 2^r_w - 1
+    F: np.int64             # fraction bits
+    theta: np.ndarray       # (V, 3) int64 joint codes
+    G: np.ndarray           # (V, 3, 3) int64 gradient (blend) or edge-difference (curvature) codes, or zeros
+    gshift: np.ndarray      # (3,) int64 s_i
+    mode: np.int64          # 0 trilinear, 1 blend, 2 curvature (VERTEX_KINDS order)
+    tmax: np.ndarray        # (3,) int64
+    pos_offset: np.ndarray  # (3,) float64 m
+    pos_scale: float        # m per position code
+    th_offset: np.ndarray   # (3,) float64 rad
+    th_scale: np.ndarray    # (3,) float64 rad per code
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,7 +364,6 @@ class VertexTable:
     @functools.cached_property
     def kernel_view(self):
         """The arrays the integer kernels take: (shape, theta int64 (V,3), G int64 (V,3,3) or (1,3,3), ...)."""
-        from ._kernels import VertexView
         f = self.fmt
         G = self.A.astype(np.int64) if self.kind in CORRECTED else np.zeros((1, 3, 3), np.int64)
         gs = np.array(f.grad_shift or (0, 0, 0), dtype=np.int64)
@@ -318,6 +376,13 @@ class VertexTable:
                        np.array([j.scale for j in f.joints], dtype=np.float64))
         _freeze(*(a for a in v if isinstance(a, np.ndarray)))
         return v
+
+    @functools.cached_property
+    def position_view(self):
+        """A one-neuron llm :class:`~fixedpoint_som.table.FixedView` in the table's position format (the
+        position encoding of :func:`fixedpoint_som.lookup.encode_positions`)."""
+        one = np.zeros((1, 3), dtype=np.int64)
+        return fixed_view(self.fmt.base, one, one, np.zeros((1, 3, 3), dtype=np.int64))
 
     def dequantised(self) -> VertexFloat:
         f = self.fmt

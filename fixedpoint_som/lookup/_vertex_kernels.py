@@ -1,33 +1,16 @@
-"""Integer and float kernels of the vertex kinds (the arithmetic of :mod:`.vertex`'s docstring, written once)."""
+"""Integer and float kernels of the vertex kinds' lookup (the arithmetic of :mod:`fixedpoint_som.table.kinds.vertex`'s
+docstring, written once); each takes the table's :class:`fixedpoint_som.table.kinds.VertexView`."""
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import (
+from ._kernels import (
     point_errors,   # |FK(t) - x| and the joint error of one point, as the llm protocol measures them
     position_code,  # nearest code, ties up, saturated (as encode_positions)
 )
-
-
-class VertexView(NamedTuple):
-    """What the vertex kernels read of one :class:`~.vertex.VertexTable` (numba takes it as one argument)."""
-
-    shape: np.ndarray       # (3,) int64 cells per axis
-    X: np.int64             # 2^r_w - 1
-    F: np.int64             # fraction bits
-    theta: np.ndarray       # (V, 3) int64 joint codes
-    G: np.ndarray           # (V, 3, 3) int64 gradient (blend) or edge-difference (curvature) codes, or zeros
-    gshift: np.ndarray      # (3,) int64 s_i
-    mode: np.int64          # 0 trilinear, 1 blend, 2 curvature (VERTEX_KINDS order)
-    tmax: np.ndarray        # (3,) int64
-    pos_offset: np.ndarray  # (3,) float64 m
-    pos_scale: float        # m per position code
-    th_offset: np.ndarray   # (3,) float64 rad
-    th_scale: np.ndarray    # (3,) float64 rad per code
 
 
 @njit(cache=True, inline="always")
