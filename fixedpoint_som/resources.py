@@ -23,9 +23,11 @@ import re
 # ``-n 100``: 294 B per extra neuron; ``fpsom evaluate`` of the two tables: about 70 B per
 # neuron or test point) and rounded up.
 BYTES_PER_BUILT_NEURON = 320     # float table, IK, A, quantised codes, records, kernel view
-# The vertex kinds (tests/table/test_kind_contract.py checks each estimate against the measured peak)
-BYTES_PER_BUILT_VERTEX = 400           # trilinear: vertex points, IK, theta, codes, kernel view
-BYTES_PER_BUILT_GRADIENT_VERTEX = 1600  # blend, curvature: + Jacobians, G, D, their codes
+# The vertex kinds: peak RSS of ``fpsom build --kind K -n n`` less that of n = 10, per vertex (trilinear
+# n = 100: 76 B; curvature n = 60: 388 B, blend below it), rounded up; the kind contract
+# (tests/kind_contract.py) checks each estimate against the build's traced peak.
+BYTES_PER_BUILT_VERTEX = 200           # trilinear: vertex points, IK, theta, codes
+BYTES_PER_BUILT_GRADIENT_VERTEX = 800  # blend, curvature: + Jacobians, G, D, their codes
 BYTES_PER_TEST_POINT = 200       # test point, its exact angles, winner, output, errors
 BYTES_PER_LEARNED_NEURON = 400   # float and integer state of the training, the table at the end
 BYTES_PER_LOADED_NEURON = 256    # a loaded table: arrays, 64-byte records, derived views

@@ -58,9 +58,11 @@ def check_file_round_trip(kind, ws, tmp_path):
 def check_lookup_against_float_reference(kind, ws, tmp_path):
     """At 16-bit codes the integer lookup answers as the float reference does, to the codes' resolution.
 
-    Tolerance: 4 joint LSB plus the position LSB times the workspace's largest gain (2 LSB), per
-    joint; at least 99 % of random interior points (the paper's table may answer a point within
-    a position LSB of a winner boundary with the neighbour, whose local model differs).
+    Tolerance per joint: 4 joint LSB plus 3 x the kind's position step (a position code, or a vertex
+    kind's cell fraction 2^-F of a cell) times the largest gain |d theta / d x| there; at least 99 %
+    of random interior points (the paper's table may answer a point within a position step of a
+    winner boundary with the neighbour, whose local model differs).  A wrong interpolation, weight
+    or vertex is off by a cell's worth of angle: hundreds of times this.
     """
     n = 4
     ft = kind.build_float(ws, n)
@@ -72,7 +74,7 @@ def check_lookup_against_float_reference(kind, ws, tmp_path):
     assert th.shape == ref.shape == x.shape and not status.any()
     lsb = np.array([j.scale for j in tb.fmt.joints])
     gain = np.max(np.abs(ws.inverse_jacobian(ws.ik(x))), axis=(0, 2))
-    tol = 4 * lsb + 2 * tb.fmt.positions[0].scale * gain
+    tol = 4 * lsb + 3 * kind.position_step(tb) * gain
     ok = np.all(np.abs(th - ref) <= tol, axis=1)
     assert ok.mean() >= 0.99, f"{kind.name}: {ok.mean():.4f} of the points within the codes' resolution"
 

@@ -80,6 +80,11 @@ class TableKind:
         """Joint angles (rad) of positions x (M, 3) m, and the status per point."""
         raise NotImplementedError
 
+    def position_step(self, table) -> float:
+        """The finest position step (m) the integer lookup resolves: a position code, or coarser where the
+        kind's arithmetic rounds the input further (a vertex kind's cell fraction, 2^-F of a cell)."""
+        return float(table.fmt.positions[0].scale)
+
     def float_lookup(self, ft, x):
         """The float reference: the unquantised table's answer (rad) at x (M, 3) m."""
         raise NotImplementedError

@@ -75,6 +75,10 @@ class VertexKind(TableKind):
         from fixedpoint_som.lookup import vertex_lookup
         return vertex_lookup(table, x)
 
+    def position_step(self, table) -> float:
+        cell = float(max(table.workspace.edge / s for s in table.shape))
+        return max(float(table.fmt.positions[0].scale), cell * 2.0 ** -table.fmt.frac_bits)
+
     def float_lookup(self, ft, x):
         from fixedpoint_som.lookup import vertex_float_lookup
         return vertex_float_lookup(ft, x)

@@ -135,7 +135,7 @@ def _read_members(path: str) -> tuple[bytes, dict]:
                 _refuse(path, f"metadata of {members['meta'].file_size} bytes (a table's is a few kB)")
             array_bytes = sum(members[m].file_size for m in MEMBERS[1:])
             headers = {m: _npy_header(path, zf, members[m], m) for m in MEMBERS}
-            rows = headers["w"][0][0] if headers["w"][0] else 0
+            rows = max((headers[m][0][0] if headers[m][0] else 0) for m in ("w", "theta"))   # neurons or vertices
             require_memory(2 * array_bytes + rows * BYTES_PER_LOADED_NEURON, f"loading table {path}")
             data = {m: _npy_data(path, zf, members[m], m, *headers[m]) for m in MEMBERS}
     except (TableFileError, MemoryRefused):

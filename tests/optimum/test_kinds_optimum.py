@@ -39,3 +39,51 @@ def test_pareto_rows_and_cheapest(ws):
     c = cheapest_meeting(rows, "trilinear", 2.0)
     assert c["e_max_mm"] <= 2.0
     assert all(r["image_bytes"] >= c["image_bytes"] for r in rows if r["e_max_mm"] <= 2.0)
+
+
+class _FakeKind:
+    """A stand-in TableKind whose optimiser returns a canned best row (choose_kind's ranking alone)."""
+
+    def __init__(self, name, image_bytes, e_max, met=True):
+        self.name, self.row, self.met = name, {"kind": name, "n": 4, "r_w": 16, "r_theta": 12, "r_A": None,
+                                               "storage_bits": image_bytes * 8, "image_bytes": image_bytes,
+                                               "e_max_mm": e_max, "e_bound_mm": e_max * 1.05}, met
+
+    def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=0, seed=0, model=None, quick_model=False,
+                 progress=None):
+        return {"kind": self.name, "model": None, "best": dict(self.row), "met": self.met, "rows": [dict(self.row)]}
+
+
+def test_choose_kind_ranks_every_kind_and_names_the_runners_up():
+    kinds = [_FakeKind("a", 4000, 0.4), _FakeKind("b", 1000, 0.45), _FakeKind("c", 500, 0.9, met=False)]
+    res = choose_kind(None, kinds, tolerance_mm=0.5)
+    assert [r["kind"] for r in res["rows"]] == ["b", "a", "c"] and res["chosen"]["kind"] == "b"
+    notes = [r["note"] for r in res["rows"]]
+    assert notes[0].startswith("CHOSEN") and notes[1] == "runner-up: 4x the chosen's bytes"
+    assert notes[2] == "runner-up: does not meet it"
+    res = choose_kind(None, kinds, budget_bytes=5000)       # a budget: the smallest e_max wins
+    assert res["chosen"]["kind"] == "a" and res["rows"][1]["note"] == "runner-up: 1.12x the chosen's e_max"
+
+
+def test_optimize_considers_every_registered_kind_and_records_the_choice(monkeypatch, capsys):
+    import json
+
+    from naive.cli import run
+
+    import fixedpoint_som.optimum.kinds as OK
+    from fixedpoint_som.kinds import KINDS
+    seen = {}
+
+    def fake_choose(ws, kinds, budget_bytes, tolerance_mm, *a, **kw):
+        seen["kinds"] = [k.name for k in kinds]
+        fakes = [_FakeKind(k.name, 1000 * (i + 1), 0.4) for i, k in enumerate(reversed(kinds))]
+        return choose_kind(ws, fakes, budget_bytes, tolerance_mm)
+    monkeypatch.setattr(OK, "choose_kind", fake_choose)
+    code, out, err = run(["optimize", "--tolerance", "0.5mm", "--format", "json"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    assert seen["kinds"] == list(KINDS)                       # every registered kind, by default
+    assert d["provenance"]["kind"] == d["kinds"][0]["kind"] == list(KINDS)[-1]   # the chosen kind, not llm
+    code, out, err = run(["optimize", "--tolerance", "0.5mm", "--kinds", "blend,trilinear", "--format", "json"],
+                         capsys)
+    assert code == 0 and seen["kinds"] == ["blend", "trilinear"]
