@@ -60,7 +60,9 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
         check_distance(chip, chip_distance)
     cfgs = configurations(parse_range(n_range, "--n", range_of_n), parse_range(rw_range, "--rw", range_of_bits),
                           parse_range(rth_range, "--rth", range_of_bits), parse_range(ra_range, "--rA", range_of_bits))
-    kinds = parse_kind_list(kinds_text, "--kind")
+    from fixedpoint_som.kinds import KINDS
+    order = list(KINDS.values())
+    kinds = sorted(parse_kind_list(kinds_text, "--kind"), key=order.index)   # rows in the registry's order
     if chip:   # firmware_model.chip: the paper's table on a neuron chip
         from firmware_model.chip import CHIP_KINDS
         others = [k.name for k in kinds if k.name not in CHIP_KINDS]
