@@ -84,7 +84,7 @@ def workspace_options(f, armless_log: bool = False):
     @functools.wraps(f)
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
-        from fixedpoint_som.robot import Workspace
+        from fixedpoint_som.robot import Workspace, search_workspace
         if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
                 and not given("arm_name"):
             for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
@@ -109,8 +109,9 @@ def workspace_options(f, armless_log: bool = False):
             if arm_config is not None:
                 fail(f"--config names the PUMA 560's configurations; arm {arm.name!r} takes --posture")
             kw_ws["kappa_max"] = kappa_max
-        kw["ws"] = Workspace.for_arm(arm, centre=triple(centre, "--centre") if centre else None, edge=edge,
-                                     **kw_ws)
+        # `workspace --largest` searches from the arm's model alone: no stated cube, or one that fails, is no error
+        make = search_workspace if kw.get("largest") else Workspace.for_arm
+        kw["ws"] = make(arm, centre=triple(centre, "--centre") if centre else None, edge=edge, **kw_ws)
         return f(*args, **kw)
     return wrapper
 

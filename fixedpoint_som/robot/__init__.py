@@ -3,7 +3,7 @@ from .kinematics import (DEG, CONFIGS, parse_config, Puma560, PUMA560)  # noqa: 
 from .arm import (ArmError, ArmModel, Joint, IK_TOL, LENGTH_UNITS, ANGLE_UNITS)  # noqa: F401
 from .models import BUILTINS, arm_rows, arms_summary, builtin, load_arm  # noqa: F401
 from .dhfile import parse_dh, load_dh, dh_text  # noqa: F401
-from .workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, DEFAULT_CONFIG, DEFAULT_KAPPA, WorkspaceError, Check, Workspace, cube_passes, largest_edge, largest_cube, ray_edge, workspace_report)  # noqa: F401
+from .workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, DEFAULT_CONFIG, DEFAULT_KAPPA, WorkspaceError, Check, Workspace, cube_passes, largest_edge, largest_cube, ray_edge, search_workspace, workspace_report)  # noqa: F401
 # jitted building blocks for other stages' kernels: fk_scalar(arm, q1, q2, q3) -> (x, y, z) m, where
 # arm is an ArmModel's kernel_view (ArmView); jac_scalar(arm, q1, q2, q3, J) fills the 3x3 J (m/rad)
 from ._kernels import ArmView, fk_scalar, jac_scalar  # noqa: F401,E402

@@ -737,18 +737,41 @@ def reach_box(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
     return o - r, o + r
 
 
-def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
-    """Search centres for the largest passing cube; returns (centre, edge).
+def _margins_key(margins) -> tuple:
+    return tuple(sorted((k, v) for k, v in (margins or {}).items()))
 
+
+_LARGEST: dict = {}     # (config, arm, margins, steps, start) -> (centre, edge): the search is deterministic
+
+
+def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None):
+    """Search centres for the largest passing cube; returns (centre, edge), or (None, 0.0) if none passes.
+
+    Needs the arm's model alone (its reach, limits and seed posture), no stated cube.
     A coarse grid of centres over the reachable box (``steps`` per axis),
     refined twice around the best; on the PUMA's fast path every candidate edge
     comes from :func:`largest_edge` with a 17^3 limit grid; for any other arm a
     candidate centre is first estimated by :func:`ray_edge` and only one that may improve on the best
     so far is bisected (13^3 grid).
     Every arm: a centre whose cube of the best edge so far fails is skipped after that one check.
-    The winner is re-checked with the full grid.
+    The winner is re-checked with the full grid.  The start centres -- ``start`` (one x, y, z in m) if
+    given, and the arm's stated cube centre -- are then judged by the same full-grid bisection as the
+    winner, so the cube returned is never smaller than the largest one at any of them.  (They do not
+    seed the search: a good start would prune the coarse grid towards itself, a local optimum.)
     """
     margins = dict(margins or {})
+    starts = []
+    for c in ([] if start is None else [start]) + ([] if arm.cube is None else [arm.cube[0]]):
+        c = tuple(float(v) for v in c)
+        if c not in starts:
+            starts.append(c)
+    key = (config, arm, _margins_key(margins), int(steps), tuple(starts))
+    if key not in _LARGEST:
+        _LARGEST[key] = _search_largest(config, arm, margins, int(steps), starts)
+    return _LARGEST[key]
+
+
+def _search_largest(config, arm, margins, steps, starts):
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
     fast = {**margins, "check_grid": 13 if generic else 17}
     best_c, best_e = None, 0.0
@@ -759,44 +782,83 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
         reach = rb.a2 + rb.forearm
         lo = np.array([-reach, -reach, rb.d1 - reach])
         hi = np.array([reach, reach, rb.d1 + reach])
+
+    def consider(c):
+        nonlocal best_c, best_e
+        e_r = ray_edge(c, arm, fast) if generic else None
+        if generic and e_r <= best_e:
+            return
+        # a centre whose cube of the best edge so far fails cannot beat it (the checks are
+        # monotone in the edge): one check instead of a bisection
+        if best_e > 0 and not cube_passes(c, best_e, config, arm, **fast):
+            return
+        e = largest_edge(c, config, arm, fast, tol=2e-3, e_ray=e_r)
+        if e > best_e:
+            best_c, best_e = c, e
+
     for _ in range(3):
         axes = [np.linspace(lo[k], hi[k], steps) for k in range(3)]
         for cx in axes[0]:
             for cy in axes[1]:
                 for cz in axes[2]:
-                    c = (float(cx), float(cy), float(cz))
-                    e_r = ray_edge(c, arm, fast) if generic else None
-                    if generic and e_r <= best_e:
-                        continue
-                    # a centre whose cube of the best edge so far fails cannot beat it (the checks are
-                    # monotone in the edge): one check instead of a bisection
-                    if best_e > 0 and not cube_passes(c, best_e, config, arm, **fast):
-                        continue
-                    e = largest_edge(c, config, arm, fast, tol=2e-3, e_ray=e_r)
-                    if e > best_e:
-                        best_c, best_e = c, e
+                    consider((float(cx), float(cy), float(cz)))
         if best_c is None:
             break
         span = (hi - lo) / (steps - 1)
         lo, hi = np.array(best_c) - span, np.array(best_c) + span
     if best_c is None:
-        return None, 0.0
-    return best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
+        found_c, found_e = None, 0.0
+    else:
+        found_c, found_e = best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
+    for c in starts:            # the full grid may judge a start centre better than the winner
+        if c == found_c:
+            continue
+        e = largest_edge(c, config, arm, margins, tol=1e-3)
+        if e > found_e:
+            found_c, found_e = c, e
+    return found_c, found_e
+
+
+def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":
+    """The cube ``fpsom workspace --largest`` reports on, from the arm's model alone if need be: the given
+    (or the arm's stated) cube if it passes; else, at that centre, the largest cube that passes there;
+    else (no centre given or stated, or none passes at it) the largest cube anywhere
+    (:func:`largest_cube`).  Raises :class:`WorkspaceError` only if no cube passes anywhere."""
+    c = centre if centre is not None else (None if arm.cube is None else arm.cube[0])
+    e = edge if edge is not None else (None if arm.cube is None else arm.cube[1])
+    if c is not None and e is not None:
+        try:
+            return Workspace(centre=tuple(c), edge=e, arm=arm, **kw)
+        except WorkspaceError:
+            pass
+    probe = Workspace._unchecked(arm=arm, **kw)
+    margins = _search_margins(probe)
+    if c is not None:
+        best = largest_edge(c, probe.config, arm, margins)
+        if best > 0:
+            return Workspace(centre=tuple(c), edge=best, arm=arm, **kw)
+    found, best = largest_cube(probe.config, arm, margins, start=c)
+    if found is None:
+        raise WorkspaceError(f"no cube passes anywhere for arm {arm.name!r} on this branch with these margins")
+    return Workspace(centre=tuple(found), edge=best, arm=arm, **kw)
+
+
+def _search_margins(ws: "Workspace") -> dict:
+    if ws.fast:
+        return dict(shoulder_margin=ws.shoulder_margin, elbow_margin=ws.elbow_margin)
+    return ws._margins_kw()
 
 
 def workspace_report(ws: Workspace, largest: bool = False) -> list[dict]:
     """The rows of ``fpsom workspace``: :meth:`Workspace.margins`, the largest passing edge at
     this centre, and (``largest``) the largest passing cube anywhere with its centre."""
-    if ws.fast:
-        margins = dict(shoulder_margin=ws.shoulder_margin, elbow_margin=ws.elbow_margin)
-    else:
-        margins = ws._margins_kw()
+    margins = _search_margins(ws)
     rows = ws.margins()
     rows.append({"constraint": "largest edge at this centre", "value": largest_edge(ws.centre, ws.config, ws.arm,
                                                                                       margins),
                  "limit": None, "slack": None, "unit": "m", "where_m": None})
     if largest:
-        c, e = largest_cube(ws.config, ws.arm, margins)
+        c, e = largest_cube(ws.config, ws.arm, margins, start=ws.centre)
         rows.append({"constraint": "largest cube anywhere", "value": e, "limit": None, "slack": None,
                      "unit": "m", "where_m": None if c is None else [round(float(v), 6) for v in np.asarray(c)]})
     return rows
