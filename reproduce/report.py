@@ -1069,8 +1069,30 @@ def ticks(quick: bool) -> int:
 
 
 def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
-    """Run every section, write REPORT.md and the figures into ``out``; return the file names."""
-    os.makedirs(out, exist_ok=True)
+    """Run every section, write REPORT.md and the figures into ``out``; return the file names.
+
+    All or nothing: the sections write into a hidden sibling directory (``.NAME.partial-*`` beside
+    ``out``), and only when every section has finished are the files renamed into ``out``.  A run that
+    fails removes that directory; one that is killed leaves only it, never a partial ``out``."""
+    import shutil
+    import tempfile
+    target = os.path.abspath(out)
+    parent, name = os.path.split(target)
+    os.makedirs(parent, exist_ok=True)
+    if os.path.exists(target) and not os.path.isdir(target):
+        raise NotADirectoryError(f"{out} exists and is not a directory")
+    work = tempfile.mkdtemp(prefix=f".{name}.partial-", dir=parent)
+    try:
+        files = _run_sections(work, ws, quick, seed, progress, sections)
+        os.makedirs(target, exist_ok=True)
+        for f in files:
+            os.replace(os.path.join(work, f), os.path.join(target, f))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return files
+
+
+def _run_sections(out: str, ws, quick: bool, seed: int, progress, sections) -> list[str]:
     ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress)
     parts = []
     t0 = time.perf_counter()
@@ -1089,4 +1111,4 @@ def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, s
     report = head + "\n".join(parts)
     ctx.save_text("REPORT.md", report)
     ctx.data["seconds"] = time.perf_counter() - t0
-    return ctx.files
+    return list(dict.fromkeys(ctx.files))

@@ -29,3 +29,4 @@ def test_reproduce_quick(tmp_path, capsys):
                    "figures passed"):
         assert needle in rep
     assert not [f for f in have if f.startswith(".tmp")]
+    assert os.listdir(tmp_path) == ["rep"]          # the hidden work directory is gone
