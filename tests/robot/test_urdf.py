@@ -7,7 +7,12 @@ import pytest
 from fixedpoint_som.robot import ArmError, builtin, load_arm
 from fixedpoint_som.robot.urdf import load_urdf, urdf_text
 
-yourdfpy = pytest.importorskip("yourdfpy")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def yourdfpy():
+    """yourdfpy (with trimesh and scipy) is imported when these tests run, not while the suite is collected."""
+    return pytest.importorskip("yourdfpy")
 
 
 def poses(arm, n, seed):
@@ -16,7 +21,7 @@ def poses(arm, n, seed):
 
 
 @pytest.mark.parametrize("name", ["nonortho75", "stanford", "puma560", "leg3"])
-def test_urdf_of_a_dh_arm_has_the_same_fk_as_the_arm_and_as_yourdfpy(name, tmp_path):
+def test_urdf_of_a_dh_arm_has_the_same_fk_as_the_arm_and_as_yourdfpy(name, tmp_path, yourdfpy):
     arm = builtin(name).with_offset(2, 0.1)
     f = tmp_path / f"{name}.urdf"
     f.write_text(urdf_text(arm, name))
