@@ -741,7 +741,7 @@ def _margins_key(margins) -> tuple:
     return tuple(sorted((k, v) for k, v in (margins or {}).items()))
 
 
-_LARGEST: dict = {}     # (config, arm, margins, steps, start) -> (centre, edge): the search is deterministic
+_LARGEST: dict = {}     # (config, arm, margins, steps) -> (centre, edge) of the grid search: it is deterministic
 
 
 def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None):
@@ -765,13 +765,20 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None
         c = tuple(float(v) for v in c)
         if c not in starts:
             starts.append(c)
-    key = (config, arm, _margins_key(margins), int(steps), tuple(starts))
+    key = (config, arm, _margins_key(margins), int(steps))
     if key not in _LARGEST:
-        _LARGEST[key] = _search_largest(config, arm, margins, int(steps), starts)
-    return _LARGEST[key]
+        _LARGEST[key] = _search_largest(config, arm, margins, int(steps))
+    found_c, found_e = _LARGEST[key]
+    for c in starts:            # the full grid may judge a start centre better than the winner
+        if c == found_c:
+            continue
+        e = largest_edge(c, config, arm, margins, tol=1e-3)
+        if e > found_e:
+            found_c, found_e = c, e
+    return found_c, found_e
 
 
-def _search_largest(config, arm, margins, steps, starts):
+def _search_largest(config, arm, margins, steps):
     generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
     fast = {**margins, "check_grid": 13 if generic else 17}
     best_c, best_e = None, 0.0
@@ -807,16 +814,8 @@ def _search_largest(config, arm, margins, steps, starts):
         span = (hi - lo) / (steps - 1)
         lo, hi = np.array(best_c) - span, np.array(best_c) + span
     if best_c is None:
-        found_c, found_e = None, 0.0
-    else:
-        found_c, found_e = best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
-    for c in starts:            # the full grid may judge a start centre better than the winner
-        if c == found_c:
-            continue
-        e = largest_edge(c, config, arm, margins, tol=1e-3)
-        if e > found_e:
-            found_c, found_e = c, e
-    return found_c, found_e
+        return None, 0.0
+    return best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
 
 
 def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":

@@ -1,0 +1,98 @@
+"""A newcomer's first run: ``fpsom reproduce --quick`` on a cold numba cache, then warm.
+
+    python benchmarks/first_run.py [--warm-runs 1] [-- EXTRA FPSOM ARGS]
+
+Cold: a fresh ``NUMBA_CACHE_DIR`` (nothing compiled).  Warm: the same directory again, every kernel
+cached.  Each run is a new process, ``fpsom reproduce --quick -o <temporary directory>``, timed by wall
+clock and CPU (user + system of the child).  Inside the child every top-level numba compilation is
+timed (numba's ``numba:compile`` event; nested compilations count once, in their caller), which gives
+the compile share of each run.  The load average before and after each run is printed beside it:
+the host is shared, read the figures with it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from benchmarks._common import machine  # noqa: E402
+
+# run in the child: count top-level compile time, then the CLI in-process
+CHILD = r"""
+import json, sys, time
+from numba.core import event
+
+class Compiles(event.Listener):
+    def __init__(self):
+        self.depth, self.t0, self.seconds, self.count = 0, 0.0, 0.0, 0
+    def on_start(self, ev):
+        if self.depth == 0:
+            self.t0 = time.perf_counter()
+        self.depth += 1
+    def on_end(self, ev):
+        self.depth -= 1
+        if self.depth == 0:
+            self.seconds += time.perf_counter() - self.t0
+            self.count += 1
+
+rec = Compiles()
+event.register("numba:compile", rec)
+from cli.main import main
+code = 0
+try:
+    main(sys.argv[2:])
+except SystemExit as e:
+    code = e.code or 0
+with open(sys.argv[1], "w") as f:
+    json.dump({"compile_s": rec.seconds, "compiles": rec.count, "code": code}, f)
+sys.exit(code)
+"""
+
+
+def run_once(cache: str, args: list[str]) -> dict:
+    with tempfile.TemporaryDirectory(prefix="fpsom-first-run-") as tmp:
+        stats = os.path.join(tmp, "stats.json")
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=ROOT)
+        load0 = os.getloadavg()[0]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", CHILD, stats, "reproduce", "--quick", "-o",
+                            os.path.join(tmp, "out"), *args], env=env, cwd=tmp, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if p.returncode != 0:
+            sys.exit(f"fpsom reproduce --quick failed ({p.returncode}): {p.stderr.strip()[-500:]}")
+        with open(stats) as f:
+            s = json.load(f)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return {"wall_s": wall, "cpu_s": cpu, "load": (load0, os.getloadavg()[0]), **s}
+
+
+def show(name: str, r: dict) -> None:
+    print(f"{name:>5}: {r['wall_s']:7.1f} s wall, {r['cpu_s']:7.1f} s CPU; numba compiling {r['compile_s']:6.1f} s "
+          f"({r['compiles']} top-level compilations) = {100 * r['compile_s'] / r['wall_s']:4.1f} % of the wall time; "
+          f"load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--warm-runs", type=int, default=1, help="warm runs after the cold one")
+    ap.add_argument("extra", nargs="*", help="more fpsom reproduce arguments (after --)")
+    a = ap.parse_args()
+    print(machine())
+    with tempfile.TemporaryDirectory(prefix="fpsom-numba-cache-") as cache:
+        show("cold", run_once(cache, a.extra))
+        for _ in range(a.warm_runs):
+            show("warm", run_once(cache, a.extra))
+
+
+if __name__ == "__main__":
+    main()
