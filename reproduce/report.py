@@ -677,8 +677,8 @@ def section_optimum(ctx: Context) -> str:
             f"{min(gains):.1f} … {max(gains):.1f} %, so the difference is within the precision of the constants. The "
             f"absolute errors differ because the workspaces differ: ours is the {ws.edge:g} m cube a PUMA 560 wrist "
             "centre can reach, the paper's 71.7 cm cube cannot be reached. Re-optimising n for the equal-resolution "
-            "table (our extra rows) is a different question — it recovers most of the loss, which is why an "
-            "earlier version of this report found only 8 % and 1.15×. Beyond about 10⁸ bytes the curves are model "
+            "table (our extra rows) is a different question, not the paper's: it recovers most of the loss. "
+            "Beyond about 10⁸ bytes the curves are model "
             "extrapolation (the markers are measured).\n")
 
 
@@ -914,7 +914,7 @@ def section_firmware(ctx: Context) -> str:
 
 
 def section_kinds(ctx: Context) -> str:
-    """Beyond the paper: every table kind's measured e_max against flash bytes on one set of axes (issue 13)."""
+    """Beyond the paper: every table kind's measured e_max against flash bytes on one set of axes."""
     from fixedpoint_som.optimum.kinds import cheapest_meeting, kinds_pareto
     from reproduce.kinds import pareto_figure
     rows = kinds_pareto(ctx.ws, n_random=min(ctx.n_random, 20_000), seed=ctx.seed, quick=ctx.quick)
@@ -1030,7 +1030,7 @@ def sections_for(ws) -> list:
 
 
 def section_certify(ctx: Context) -> str:
-    """Issue 10: the sampled e_max beside the certified bound e_bound, and the tolerance result by the bound."""
+    """The sampled e_max beside the certified bound e_bound, and the tolerance result by the bound."""
     from fixedpoint_som.certify import certify
     from fixedpoint_som.measure import evaluate
     from fixedpoint_som.optimum import optimise_tolerance
@@ -1055,12 +1055,12 @@ def section_certify(ctx: Context) -> str:
                 f"r_θ = {b[2]}, r_A = {b[3]} — {si_bytes((storage_bits(*b) + 7) // 8)} by (5.1); e_max "
                 f"{m['e_max_mm']:.3f} mm, e_bound {m['e_bound_mm']:.3f} mm (`fpsom optimize --tolerance 0.2mm`).")
     return ("## The certified maximum error (docs/certify.md)\n\n"
-            "e_max is the protocol's sampled maximum (protocol 3: with the worst cells' extreme codes, the codes of "
+            "e_max is the protocol's sampled maximum (with the worst cells' extreme codes, the codes of "
             "aligned rounding residuals at their worst corners, and a pattern search on learned tables); e_bound bounds the error over every position of the cube (`fpsom certify`); the largest "
             f"found is a real code's error ({NOT_IN_PAPER}).\n\n" + md_table(rows) + "\n" + line + "\n")
 
 
-SECTIONS.append(("certified bound", section_certify))   # issue 10
+SECTIONS.append(("certified bound", section_certify))
 
 
 def ticks(quick: bool) -> int:
