@@ -1,12 +1,13 @@
 """A newcomer's first run: ``fpsom reproduce --quick`` on a cold numba cache, then warm.
 
-    python benchmarks/first_run.py [--warm-runs 1] [-- EXTRA FPSOM ARGS]
+    python benchmarks/first_run.py [--warm-runs 1] [--top 15] [-- EXTRA FPSOM ARGS]
 
 Cold: a fresh ``NUMBA_CACHE_DIR`` (nothing compiled).  Warm: the same directory again, every kernel
 cached.  Each run is a new process, ``fpsom reproduce --quick -o <temporary directory>``, timed by wall
 clock and CPU (user + system of the child).  Inside the child every top-level numba compilation is
 timed (numba's ``numba:compile`` event; nested compilations count once, in their caller), which gives
-the compile share of each run.  The load average before and after each run is printed beside it:
+the compile share of each run; ``--top N`` lists the N kernels whose compilation took longest in the
+cold run, with their number of compiled signatures (the candidates for fewer specialisations).  The load average before and after each run is printed beside it:
 the host is shared, read the figures with it.
 """
 from __future__ import annotations
@@ -33,6 +34,7 @@ from numba.core import event
 class Compiles(event.Listener):
     def __init__(self):
         self.depth, self.t0, self.seconds, self.count = 0, 0.0, 0.0, 0
+        self.kernels = {}           # qualified name -> [seconds, signatures] of top-level compilations
     def on_start(self, ev):
         if self.depth == 0:
             self.t0 = time.perf_counter()
@@ -40,8 +42,15 @@ class Compiles(event.Listener):
     def on_end(self, ev):
         self.depth -= 1
         if self.depth == 0:
-            self.seconds += time.perf_counter() - self.t0
+            dt = time.perf_counter() - self.t0
+            self.seconds += dt
             self.count += 1
+            d = (ev.data or {}).get("dispatcher")
+            py = getattr(d, "py_func", None)
+            name = f"{py.__module__}.{py.__qualname__}" if py is not None else "?"
+            k = self.kernels.setdefault(name, [0.0, 0])
+            k[0] += dt
+            k[1] += 1
 
 rec = Compiles()
 event.register("numba:compile", rec)
@@ -52,7 +61,7 @@ try:
 except SystemExit as e:
     code = e.code or 0
 with open(sys.argv[1], "w") as f:
-    json.dump({"compile_s": rec.seconds, "compiles": rec.count, "code": code}, f)
+    json.dump({"compile_s": rec.seconds, "compiles": rec.count, "code": code, "kernels": rec.kernels}, f)
 sys.exit(code)
 """
 
@@ -85,11 +94,15 @@ def show(name: str, r: dict) -> None:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--warm-runs", type=int, default=1, help="warm runs after the cold one")
+    ap.add_argument("--top", type=int, default=0, help="list the N kernels that took longest to compile (cold)")
     ap.add_argument("extra", nargs="*", help="more fpsom reproduce arguments (after --)")
     a = ap.parse_args()
     print(machine())
     with tempfile.TemporaryDirectory(prefix="fpsom-numba-cache-") as cache:
-        show("cold", run_once(cache, a.extra))
+        cold = run_once(cache, a.extra)
+        show("cold", cold)
+        for name, (sec, sigs) in sorted(cold["kernels"].items(), key=lambda kv: -kv[1][0])[:a.top]:
+            print(f"       {sec:6.1f} s  {sigs:2d} signature(s)  {name}")
         for _ in range(a.warm_runs):
             show("warm", run_once(cache, a.extra))
 
