@@ -291,6 +291,9 @@ def test_commands_killed_mid_run_leave_no_partial_file(tmp_path, name, make_args
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(rng.uniform(0.3, 1.05) * wall)
         _kill(p)
+        if name == "reproduce":     # all or nothing: the directory holds no file or every file of the run
+            have = _snapshot(out)
+            assert not have or set(have) == set(want), f"reproduce kill {i}: {sorted(have)} of {sorted(want)}"
         for f, data in _snapshot(out).items():
             if f.endswith(".png") or f == "REPORT.md" or f.endswith(".json"):
                 # reproduce: a file present must be complete -- identical to the uninterrupted run
