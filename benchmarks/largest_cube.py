@@ -1,4 +1,4 @@
-"""Time of ``fpsom workspace --largest`` (``robot.largest_cube``) for every built-in arm (issue 16, point 2).
+"""Time of ``fpsom workspace --largest`` (``robot.largest_cube``) for every built-in arm .
 
 Usage:  PYTHONPATH=. python benchmarks/largest_cube.py [--arms puma560,stanford,irb140,kr5,leg3,nonortho75]
 
@@ -43,7 +43,7 @@ def main(argv=None):
     for name in a.arms.split(","):
         rays[0] = grids[0] = 0
         t0, c0 = time.perf_counter(), time.process_time()
-        c, e = largest_cube(None, builtin(name))
+        c, e = largest_cube(None, builtin(name), cached=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ctext = "(" + ", ".join(f"{v:.3f}" for v in c) + ")" if c is not None else "-"
         print(f"{name:12s} {e:8.3f}  {ctext:28s} {wall:7.1f} {cpu:7.1f} {rays[0]:6d} {grids[0]:6d}", flush=True)

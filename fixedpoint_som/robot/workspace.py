@@ -744,7 +744,7 @@ def _margins_key(margins) -> tuple:
 _LARGEST: dict = {}     # (config, arm, margins, steps) -> (centre, edge) of the grid search: it is deterministic
 
 
-def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None):
+def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None, cached=True):
     """Search centres for the largest passing cube; returns (centre, edge), or (None, 0.0) if none passes.
 
     Needs the arm's model alone (its reach, limits and seed posture), no stated cube.
@@ -758,6 +758,8 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None
     given, and the arm's stated cube centre -- are then judged by the same full-grid bisection as the
     winner, so the cube returned is never smaller than the largest one at any of them.  (They do not
     seed the search: a good start would prune the coarse grid towards itself, a local optimum.)
+    The grid search's result is kept for the process (it is deterministic), so a second call with the
+    same arm and margins costs only the start centres; ``cached=False`` searches again (for timing).
     """
     margins = dict(margins or {})
     starts = []
@@ -766,7 +768,7 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9, start=None
         if c not in starts:
             starts.append(c)
     key = (config, arm, _margins_key(margins), int(steps))
-    if key not in _LARGEST:
+    if key not in _LARGEST or not cached:
         _LARGEST[key] = _search_largest(config, arm, margins, int(steps))
     found_c, found_e = _LARGEST[key]
     for c in starts:            # the full grid may judge a start centre better than the winner
