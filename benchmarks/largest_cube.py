@@ -1,4 +1,4 @@
-"""Time of ``fpsom workspace --largest`` (``robot.largest_cube``) for every built-in arm .
+"""Time of ``fpsom workspace --largest`` (``robot.largest_cube``) for every built-in arm.
 
 Usage:  PYTHONPATH=. python benchmarks/largest_cube.py [--arms puma560,stanford,irb140,kr5,leg3,nonortho75]
 
