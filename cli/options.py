@@ -109,9 +109,13 @@ def workspace_options(f, armless_log: bool = False):
             if arm_config is not None:
                 fail(f"--config names the PUMA 560's configurations; arm {arm.name!r} takes --posture")
             kw_ws["kappa_max"] = kappa_max
-        # `workspace --largest` searches from the arm's model alone: no stated cube, or one that fails, is no error
-        make = search_workspace if kw.get("largest") else Workspace.for_arm
-        kw["ws"] = make(arm, centre=triple(centre, "--centre") if centre else None, edge=edge, **kw_ws)
+        c = triple(centre, "--centre") if centre else None
+        if kw.get("largest"):   # `workspace --largest` searches from the arm's model alone: no cube is no error
+            kw["ws"], note = search_workspace(arm, centre=c, edge=edge, **kw_ws)
+            if note:
+                click.echo(f"fpsom: {note}", err=True)
+        else:
+            kw["ws"] = Workspace.for_arm(arm, centre=c, edge=edge, **kw_ws)
         return f(*args, **kw)
     return wrapper
 

@@ -820,28 +820,33 @@ def _search_largest(config, arm, margins, steps):
     return best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
 
 
-def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":
-    """The cube ``fpsom workspace --largest`` reports on, from the arm's model alone if need be: the given
-    (or the arm's stated) cube if it passes; else, at that centre, the largest cube that passes there;
-    else (no centre given or stated, or none passes at it) the largest cube anywhere
-    (:func:`largest_cube`).  Raises :class:`WorkspaceError` only if no cube passes anywhere."""
+def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> tuple["Workspace", str | None]:
+    """The cube ``fpsom workspace --largest`` reports on, from the arm's model alone if need be, and a
+    one-line note when it is not the cube asked for (None when it is): the given (or the arm's stated)
+    cube if it passes; else, at that centre, the largest cube that passes there; else (no centre given
+    or stated, or none passes at it) the largest cube anywhere (:func:`largest_cube`).  Raises
+    :class:`WorkspaceError` only if no cube passes anywhere."""
     c = centre if centre is not None else (None if arm.cube is None else arm.cube[0])
     e = edge if edge is not None else (None if arm.cube is None else arm.cube[1])
+    why = f"arm {arm.name!r} states no cube"
     if c is not None and e is not None:
         try:
-            return Workspace(centre=tuple(c), edge=e, arm=arm, **kw)
-        except WorkspaceError:
-            pass
+            return Workspace(centre=tuple(c), edge=e, arm=arm, **kw), None
+        except WorkspaceError as exc:
+            why = str(exc).split("; the largest cube that passes")[0].split("; no cube passes")[0]
     probe = Workspace._unchecked(arm=arm, **kw)
     margins = _search_margins(probe)
     if c is not None:
         best = largest_edge(c, probe.config, arm, margins)
         if best > 0:
-            return Workspace(centre=tuple(c), edge=best, arm=arm, **kw)
+            return (Workspace(centre=tuple(c), edge=best, arm=arm, **kw),
+                    f"{why}; reporting on the largest cube that passes at this centre (edge {best:.3f} m)")
     found, best = largest_cube(probe.config, arm, margins, start=c)
     if found is None:
         raise WorkspaceError(f"no cube passes anywhere for arm {arm.name!r} on this branch with these margins")
-    return Workspace(centre=tuple(found), edge=best, arm=arm, **kw)
+    return (Workspace(centre=tuple(found), edge=best, arm=arm, **kw),
+            f"{why}{'' if c is None else ' and no cube passes at this centre'}; reporting on the largest cube "
+            f"found anywhere (centre {_fmt(found)} m, edge {best:.3f} m)")
 
 
 def _search_margins(ws: "Workspace") -> dict:

@@ -46,11 +46,15 @@ def test_search_workspace_from_the_model_alone_and_from_a_failing_cube():
     arm = dataclasses.replace(builtin("leg3"), cube=None)
     with pytest.raises(WorkspaceError, match="states no default cube"):
         Workspace.for_arm(arm)
-    ws = search_workspace(arm, check_grid=G)
+    ws, note = search_workspace(arm, check_grid=G)
     assert ws.edge > 0 and all(ch.ok for ch in ws.checks())
+    assert "states no cube" in note and "largest cube found anywhere" in note
     c = builtin("leg3").cube[0]
-    ws2 = search_workspace(arm, centre=c, edge=5.0, check_grid=G)     # refused as given: the largest there
+    ws2, note = search_workspace(arm, centre=c, edge=5.0, check_grid=G)     # refused as given: the largest there
     assert ws2.centre == tuple(c) and ws2.edge == largest_edge(c, None, arm, ws2._margins_kw())
+    assert "refused" in note and "largest cube that passes at this centre" in note and "\n" not in note
+    ws3, note = search_workspace(builtin("leg3"), check_grid=G)             # the stated cube passes: no note
+    assert note is None and ws3.centre == tuple(c)
 
 
 DH_NO_CUBE = """\
@@ -78,11 +82,12 @@ def test_workspace_largest_on_a_dh_file_without_a_cube(tmp_path, capsys):
     assert code == 0, err
     rows = {r["constraint"]: r for r in json.loads(out)["rows"]}
     here, anywhere = rows["largest edge at this centre"]["value"], rows["largest cube anywhere"]["value"]
-    assert anywhere >= here > 0.1
+    assert anywhere >= here > 0.1 and "states no cube" in err and err.count("\n") == 1
     # a start cube that fails is no dead end either: the report is on the largest cube at its centre
     code, out, err = run(["workspace", "--arm", str(f), "--centre", "0,-0.5,0.55", "--edge", "0.9", "--largest",
                           "--format", "json"], capsys)
     assert code == 0, err
+    assert "refused" in err and "reporting on the largest cube that passes at this centre" in err
     doc = json.loads(out)
     rows = {r["constraint"]: r for r in doc["rows"]}
     assert rows["largest cube anywhere"]["value"] >= rows["largest edge at this centre"]["value"] > 0
