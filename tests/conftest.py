@@ -5,7 +5,8 @@ Markers (registered in pyproject.toml, ``--strict-markers``):
 * ``slow`` -- subprocess kill tests (tests/cli/test_faults.py), ``reproduce``, the longest
   end-to-end runs, and every hypothesis test (marked here, by
   :func:`pytest_collection_modifyitems`, so a new property test needs no decorator).
-  ``python -m pytest -m "not slow"`` is the inner loop; ``python -m pytest -q`` runs all.
+  ``python -m pytest -q -n 2 --dist loadfile -m "not slow and not toolchain"`` is the inner loop;
+  without ``-m`` it runs all (README, "Running the tests").
 * ``toolchain`` -- needs gcc, arm-none-eabi-gcc or qemu-system-arm (the test skips with the
   tool's name when it is absent).  ``-m "not toolchain"`` leaves them out.
 
