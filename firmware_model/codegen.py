@@ -1,8 +1,14 @@
-"""C99 export of a table: ``NAME.h``, ``NAME.c``, golden vectors and a host test program.
+"""C99 export of a table of any kind: ``NAME.h``, ``NAME.c``, golden vectors and a host test program.
 
-The C text is in ``firmware_model/templates/`` (``header.h.in``, ``lookup.c.in``
-and its fragments, ``golden.h.in``, ``test.c.in``); this module chooses the
-fragments and fills in the numbers.  The generated lookup is the text of
+One path for every kind: :class:`Export` writes the same C API for each (raw codes, integer
+µm, float metres unless ``NAME_NO_FLOAT``, double with ``NAME_WITH_DOUBLE``; the cube-bound
+macros; the status bits CLAMPED, SATURATED, OUTSIDE; the accuracy found and certified; the
+golden vectors and the host test), and takes the kind's own part -- memory image, range plan,
+``NAME_lookup`` -- from its entry in :data:`firmware_model.kinds.FIRMWARE_KINDS`.
+
+The C text is in ``firmware_model/templates/`` (``header.h.in``, ``lookup.c.in`` /
+``kinds_vertex.c.in`` and their fragments, ``golden.h.in``, ``test.c.in``); this module chooses the
+fragments and fills in the numbers.  The llm table's lookup (:class:`LlmPart`) is the text of
 :func:`firmware_model.controller.lookup_one`
 with the C types chosen by :mod:`firmware_model.ranges`: integer-only (no
 float, no libm, no malloc, no writable globals), rounding written out
@@ -30,6 +36,7 @@ import numpy as np
 
 from fixedpoint_som.fileio import atomic_write
 
+from . import convert as cv
 from .controller import Controller
 from .ctemplates import fill, fragment
 from .errors import ParameterError
@@ -37,6 +44,8 @@ from .memory import Image
 from .vectors import metre_targets, um_targets
 
 GOLDEN_DEFAULT = 512
+NO_CERTIFICATE = ("no certified bound stored in this table file; `fpsom certify TABLE --write OUT.npz` "
+                  "(or `fpsom optimize ... --write-table`) stores one")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}$")
 _C_KEYWORDS = {"auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
                "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict",
@@ -116,14 +125,14 @@ def _angles_text(ws) -> str:
                                                      "variables")) + f"; joint limits {lim}"
 
 
-def certified_e_bound_mm(table) -> float | None:
-    """Hook for the certified error bound (issue 10, certification): e_bound in mm, or None.
+def table_certificate(table) -> dict | None:
+    """The certificate stored in the table file's metadata (``fpsom certify --write``), or None.
 
-    The export writes ``NAME_E_BOUND_M`` only when this returns a number; until the
-    certification lands it looks for a ``certified_e_bound_mm`` attribute on the table.
+    Valid only for the table it was computed on: :func:`fixedpoint_som.table.fileformat.certificate_of`
+    drops it when the table's contents no longer match it.
     """
-    v = getattr(table, "certified_e_bound_mm", None)
-    return float(v) if v is not None else None
+    from fixedpoint_som.table.fileformat import certificate_of
+    return certificate_of(table)
 
 
 def write_files(directory, files: dict) -> list[str]:
@@ -138,17 +147,24 @@ def write_files(directory, files: dict) -> list[str]:
 
 
 def table_accuracy(table, search: str = "auto") -> dict:
-    """What the header states about accuracy: e_max (fpsom evaluate's default protocol) and e_bound."""
+    """What the header states about accuracy: the largest error the protocol found, and e_bound if certified.
+
+    ``e_found_mm``: ``fpsom evaluate``'s default protocol (samples, exact code errors of the worst
+    and a local ascent: a largest error *found*, not a bound); ``e_bound_mm``: the certificate
+    stored in the table file (None when the table has none).
+    """
     from fixedpoint_som.measure import evaluate
     st = evaluate(table, search=search)
-    return {"e_max_mm": float(st["e_max_mm"]), "protocol": "fpsom evaluate, default protocol",
-            "e_bound_mm": certified_e_bound_mm(table)}
+    cert = table_certificate(table)
+    return {"e_found_mm": float(st["e_max_mm"]), "protocol": "fpsom evaluate, default protocol",
+            "e_bound_mm": None if cert is None else float(cert["e_bound_mm"]),
+            "certificate": cert}
 
 
 # ------------------------------------------------------------------------------- golden inputs
 
 def golden_inputs(ctl: Controller, count: int = GOLDEN_DEFAULT, seed: int = 0) -> np.ndarray:
-    """Deterministic golden inputs: corners of the code cube, cell corners, out of range, extremes, random."""
+    """Deterministic golden inputs (llm): corners of the code cube, out of range, extremes, random."""
     X = (1 << ctl.layout.r_w) - 1
     imin, imax = -(1 << 31), (1 << 31) - 1
     vals = [0, X, X // 2, imin, imax, -1, X + 1]
@@ -161,51 +177,33 @@ def golden_inputs(ctl: Controller, count: int = GOLDEN_DEFAULT, seed: int = 0) -
     return np.clip(out, imin, imax)
 
 
-# -------------------------------------------------------------------------------- generation
+# -------------------------------------------------------------------------- the llm table's part
 
-class Export:
-    """The generated files of one table (text in memory; :meth:`write` puts them on disk)."""
+class LlmPart:
+    """The llm table's part of the C export: image (:mod:`.memory`), range plan (:mod:`.ranges`), lookup.
 
-    def __init__(self, table, name: str, layout: str = "bitpacked", word_bits: int = 32,
-                 search: str = "auto", acc_bits: int = 64, golden: int = GOLDEN_DEFAULT,
-                 index_shift: int | None = None, accuracy: dict | None = None):
-        self.name = check_name(name)
+    ``NAME_lookup`` is the text of :func:`firmware_model.controller.lookup_one`; its emulation,
+    bit for bit, is :class:`firmware_model.controller.Controller` (``ctl``).
+    """
+
+    def __init__(self, table, layout: str = "bitpacked", word_bits: int = 32, search: str = "auto",
+                 acc_bits: int = 64, index_shift: int | None = None):
         self.table = table
         self.ctl = Controller(table, layout, word_bits, search, acc_bits, index_shift)
         self.image: Image = self.ctl.image
         self.lay = self.ctl.layout
         self.plan = self.ctl.plan
         self.index = self.plan.index
-        self.accuracy = dict(accuracy or {})
-        self.um_axes = self.ctl.um_axes
-        self.urad_joints = self.ctl.urad_joints
-        self.golden_in = golden_inputs(self.ctl, golden)
-        self.golden_out, self.golden_status = self.ctl.lookup(self.golden_in)
-        n_phys = max(8, min(golden, 64))
-        self.golden_um_in = um_targets(table, 27 + n_phys)
-        self.golden_um_out, self.golden_um_status = self.ctl.lookup_um(self.golden_um_in)
-        self.golden_f_in = metre_targets(table, np.float32, 65 + n_phys)
-        self.golden_f_out, self.golden_f_status = self.ctl.lookup_metres(self.golden_f_in, "float")
-        self.golden_d_in = metre_targets(table, np.float64, 65 + n_phys, seed=1)
-        self.golden_d_out, self.golden_d_status = self.ctl.lookup_metres(self.golden_d_in, "double")
-        self.files = {f"{name}.h": self._header(), f"{name}.c": self._source(),
-                      f"{name}_golden.h": self._golden(), f"{name}_test.c": self._test()}
 
-    def set_accuracy(self, accuracy: dict) -> None:
-        """State ``accuracy`` (``e_max_mm``, optional ``e_bound_mm``, ``protocol``) in the header."""
-        self.accuracy = dict(accuracy or {})
-        self.files[f"{self.name}.h"] = self._header()
+    layout = property(lambda self: self.lay.name)
+    word_bits = property(lambda self: self.lay.word_bits)
 
-    # -- summary used by the CLI
-    @property
-    def golden_total(self) -> int:
-        """Golden vectors the test programs check by default: raw, µm and float (see golden_total_with)."""
-        return self.golden_total_with()
+    def lookup(self, x_raw):
+        """Joint codes and status of raw codes: the emulated controller (fast path)."""
+        return self.ctl.lookup(x_raw)
 
-    def golden_total_with(self, float_entry: bool = True, double_entry: bool = False) -> int:
-        """Golden vectors checked by a build with (or without) the float and double entries."""
-        return (len(self.golden_in) + len(self.golden_um_in) + (len(self.golden_f_in) if float_entry else 0)
-                + (len(self.golden_d_in) if double_entry else 0))
+    def golden_inputs(self, count: int) -> np.ndarray:
+        return golden_inputs(self.ctl, count)
 
     @property
     def image_bytes(self) -> int:
@@ -217,19 +215,62 @@ class Export:
         return self.index.nbytes if self.index is not None else 0
 
     @property
-    def flash_bytes(self) -> int:
-        """Image plus index: the table's constant data in flash."""
-        return self.image_bytes + self.index_bytes
+    def formula_bits(self) -> int:
+        return self.lay.formula_bits
 
-    @property
-    def formula_bytes(self) -> float:
-        return self.lay.formula_bits / 8
+    def digest_bytes(self) -> bytes:
+        t = self.table
+        return b"".join([np.ascontiguousarray(t.w).tobytes(), np.ascontiguousarray(t.theta).tobytes(),
+                         np.ascontiguousarray(t.A).tobytes()])
 
-    @property
-    def table_symbols(self) -> dict:
-        """Array symbol name -> bytes (what ``arm-none-eabi-nm --size`` must show), index included."""
-        out = {f"{self.name}_{s.name}": s.nbytes for s in self.lay.sections}
-        out.update({f"{self.name}_{k}": v for k, (_, _, v) in self._index_arrays().items()})
+    def describe_lines(self) -> list[str]:
+        t, f = self.table, self.table.fmt
+        return [" * Theta(x) = Theta_c + A_c (x - w_c), c the winner neuron (2.1, 4.1; Brause).",
+                f" * lattice {t.shape[0]} x {t.shape[1]} x {t.shape[2]} (N = {t.N}), r_w = {f.r_w}, "
+                f"r_theta = {f.r_theta}, r_A = {f.r_A}",
+                f" * layout {self.lay.name}" + (f", {self.lay.word_bits}-bit words" if self.lay.word_bits else "")
+                + f", search {self._search_note()}"]
+
+    def _search_note(self) -> str:
+        if self.plan.grid:
+            return "grid"
+        if self.index is None:
+            return "brute (every neuron)"
+        ix = self.index
+        return (f"exact (bucket index 2^{ix.shift} codes, {ix.n_buckets} buckets, mean "
+                f"{ix.mean_candidates:.2f} candidates, {ix.nbytes} bytes)")
+
+    def kind_defines(self, N: str) -> list[str]:
+        t = self.table
+        return [f"#define {N}_N1 {t.shape[0]}u", f"#define {N}_N2 {t.shape[1]}u", f"#define {N}_N3 {t.shape[2]}u",
+                f"#define {N}_N {t.N}u  /* neurons */"]
+
+    def size_defines(self, name: str) -> list[str]:
+        N = name.upper()
+        out = [f"#define {N}_FORMULA_BITS {self.lay.formula_bits}u  /* N (3 r_w + 3 r_theta + 9 r_A), (5.1) */",
+               f"#define {N}_BITS_PER_NEURON {self.lay.bits_per_neuron}u"]
+        out += [f"#define {N}_ARRAY_{s.name.upper()}_BYTES {s.nbytes}u  /* {name}_{s.name}: {s.n_elems} x {s.ctype} */"
+                for s in self.lay.sections]
+        out += [f"#define {N}_ARRAY_{k.upper()}_BYTES {b}u  /* {name}_{k}: {len(v)} x {ct} */"
+                for k, (ct, v, b) in self._index_arrays().items()]
+        return out
+
+    def format_notes(self) -> list[str]:
+        f = self.table.fmt
+        notes = []
+        for i in range(3):
+            s = f.gain_shift[i]
+            q = _fmt_q(f.r_A, True, s) if s >= 0 else f"Q{f.r_A}.0 * 2^{-s}"
+            notes.append(f" * A row {i + 1}: signed {f.r_A}-bit, {q} in joint-{i + 1} LSB per position LSB "
+                         f"({f.gain_scale(i):.9g} rad/m per code)")
+        return notes
+
+    def constants(self, N: str) -> list[str]:
+        return [f"#define {N}_A{i + 1}_FRAC_BITS {self.table.fmt.gain_shift[i]}" for i in range(3)]
+
+    def table_symbols(self, name: str) -> dict:
+        out = {f"{name}_{s.name}": s.nbytes for s in self.lay.sections}
+        out.update({f"{name}_{k}": v for k, (_, _, v) in self._index_arrays().items()})
         return out
 
     def _index_arrays(self) -> dict:
@@ -242,96 +283,27 @@ class Export:
             out[key] = (ct, vals, len(vals) * (2 if ct == "uint16_t" else 4))
         return out
 
-    def write(self, directory) -> list[str]:
-        return write_files(directory, self.files)
-
-    # -- text (the C is in firmware_model/templates/, see firmware_model.ctemplates)
-    def _banner(self, what: str) -> str:
-        t = self.table
-        digest = hashlib.sha256(b"".join([np.ascontiguousarray(t.w).tobytes(),
-                                          np.ascontiguousarray(t.theta).tobytes(),
-                                          np.ascontiguousarray(t.A).tobytes()])).hexdigest()
-        f = t.fmt
-        return fragment("banner.in", name=self.name, what=what, n1=t.shape[0], n2=t.shape[1], n3=t.shape[2],
-                        N=t.N, r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A, layout=self.lay.name,
-                        word_note=f", {self.lay.word_bits}-bit words" if self.lay.word_bits else "",
-                        search=self._search_note(), digest=digest, arm=_arm_name(t.workspace))
-
-    def _search_note(self) -> str:
-        if self.plan.grid:
-            return "grid"
-        if self.index is None:
-            return "brute (every neuron)"
-        ix = self.index
-        return (f"exact (bucket index 2^{ix.shift} codes, {ix.n_buckets} buckets, mean "
-                f"{ix.mean_candidates:.2f} candidates, {ix.nbytes} bytes)")
-
-    def _header(self) -> str:
-        n, f, lay, t = self.name, self.table.fmt, self.lay, self.table
-        N = n.upper()
-        sizes = [f"#define {N}_ARRAY_{s.name.upper()}_BYTES {s.nbytes}u  /* {n}_{s.name}: {s.n_elems} x {s.ctype} */"
-                 for s in lay.sections]
-        sizes += [f"#define {N}_ARRAY_{k.upper()}_BYTES {b}u  /* {n}_{k}: {len(v)} x {ct} */"
-                  for k, (ct, v, b) in self._index_arrays().items()]
-        px = f.positions[0]
-        notes = [f" * positions x, y, z: unsigned {f.r_w}-bit code ({_fmt_q(f.r_w, False, 0)} integer), metres;",
-                 f" *   scale {px.scale:.17g} m, offsets {', '.join(f'{p.offset:.17g}' for p in f.positions)} m"]
-        for i, j in enumerate(f.joints):
-            notes.append(f" * theta{i + 1}: unsigned {f.r_theta}-bit code ({_fmt_q(f.r_theta, False, 0)} integer), "
-                         f"radians; scale {j.scale:.17g}, offset {j.offset:.17g}")
-        for i in range(3):
-            s = f.gain_shift[i]
-            q = _fmt_q(f.r_A, True, s) if s >= 0 else f"Q{f.r_A}.0 * 2^{-s}"
-            notes.append(f" * A row {i + 1}: signed {f.r_A}-bit, {q} in joint-{i + 1} LSB per position LSB "
-                         f"({f.gain_scale(i):.9g} rad/m per code)")
-
-        def const(tag, v, unit):
-            num, k = _rational(v)
-            return fragment("rational.h.in", NAME=N, tag=tag, num=num, log2den=k, hexfloat=_hexfloat(v),
-                            value=f"{v:.17g}", unit=unit)
-        consts = [const("POS_SCALE", px.scale, "m")]
-        consts += [const(f"{a}_OFFSET", p.offset, "m") for a, p in zip("XYZ", f.positions)]
-        for i, j in enumerate(f.joints):
-            consts += [const(f"THETA{i + 1}_SCALE", j.scale, "rad"), const(f"THETA{i + 1}_OFFSET", j.offset, "rad")]
-        consts += [f"#define {N}_A{i + 1}_FRAC_BITS {f.gain_shift[i]}" for i in range(3)]
-        ws = t.workspace
-        lo = [float(p.offset) for p in f.positions]                 # code 0 and code X of each axis
-        hi = [float(p.offset) + float(p.scale) * ((1 << f.r_w) - 1) for p in f.positions]
-        cube = {}
-        for a, ax in enumerate("xyz"):
-            cube[f"{ax}_lo"], cube[f"{ax}_hi"] = f"{lo[a]:.9g}", f"{hi[a]:.9g}"
-            cube[f"{ax}_lo_hex"], cube[f"{ax}_hi_hex"] = _hexfloat(lo[a]), _hexfloat(hi[a])
-        acc_text, acc_defs = self._accuracy_text(N)
-        return fill("header.h.in", banner=self._banner(".h"), name=n, NAME=N, n1=t.shape[0], n2=t.shape[1],
-                    n3=t.shape[2], N=t.N, r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A, xmax=(1 << f.r_w) - 1,
-                    tmax=(1 << f.r_theta) - 1, image_bytes=lay.nbytes, index_bytes=self.index_bytes,
-                    flash_bytes=self.flash_bytes, formula_bits=lay.formula_bits,
-                    bits_per_neuron=lay.bits_per_neuron, section_sizes="\n".join(sizes),
-                    format_notes="\n".join(notes), constants="\n".join(consts), arm=_arm_name(ws),
-                    config=f"{ws.config} (arm right/left - elbow up/down)" if ws.fast else ws.branch, frame=_frame_text(ws), angles=_angles_text(ws),
-                    edge=f"{float(ws.edge):.9g}", accuracy=acc_text, accuracy_defines=acc_defs, **cube)
-
-    def _accuracy_text(self, N: str) -> tuple[str, str]:
-        """The header's accuracy line and defines: measured e_max, and e_bound when certified."""
-        a = self.accuracy
-        if "e_max_mm" not in a:
-            text = "e_max not measured for this export (fpsom export-c measures it)"
-            defs = [f"/* {N}_E_MAX_M: not measured */"]
+    def cli_lines(self, name: str) -> list[str]:
+        """What ``fpsom export-c`` prints about this part."""
+        lay = self.lay
+        out = [f"image: {self.image_bytes} bytes ({lay.describe()})"]
+        if self.index is not None:
+            ix = self.index
+            out.append(f"search index: {self.index_bytes} bytes ({ix.n_buckets} buckets of 2^{ix.shift} codes, "
+                       f"{ix.mean_candidates:.2f} candidates per bucket on average, at most {ix.max_candidates})")
         else:
-            text = f"e_max = {a['e_max_mm']:.6g} mm (max Cartesian error, {a.get('protocol', 'fpsom evaluate')})"
-            defs = [f"#define {N}_E_MAX_M {_hexfloat(a['e_max_mm'] * 1e-3)}  /* {a['e_max_mm']:.6g} mm measured */"]
-        if a.get("e_bound_mm") is not None:
-            text += f"; e_bound = {a['e_bound_mm']:.6g} mm (certified bound)"
-            defs.append(f"#define {N}_E_BOUND_M {_hexfloat(a['e_bound_mm'] * 1e-3)}  "
-                        f"/* {a['e_bound_mm']:.6g} mm certified */")
-        else:
-            text += "; e_bound: no certified bound for this table"
-            defs.append(f"/* {N}_E_BOUND_M: no certified bound (codegen.certified_e_bound_mm) */")
-        return text, "\n".join(defs)
+            out.append(f"search: {self.plan.search}, no index (0 bytes)")
+        out.append(f"flash (image + index): {self.image_bytes + self.index_bytes} bytes")
+        out.append(f"formula (5.1): {lay.formula_bits} bits = {lay.formula_bits / 8:g} bytes; "
+                   f"image / formula = {self.image_bytes / (lay.formula_bits / 8):.4f}")
+        rows = ", ".join(f"row {i + 1}: int{r.bits}" for i, r in enumerate(self.plan.rows))
+        out.append(f"accumulators: {rows} (|d| <= {self.plan.max_d} position LSB)")
+        out += [f"int64 needed: {what}: {why}" for what, why in self.plan.wide]
+        return out
 
-    # -- the lookup
-    def _readers(self) -> str:
-        n, lay = self.name, self.lay
+    # -- the C text of NAME_lookup
+    def _readers(self, n: str) -> str:
+        lay = self.lay
         masks = {k: _u32((1 << r) - 1) for k, r in (("w", lay.r_w), ("theta", lay.r_theta), ("A", lay.r_A))}
         if lay.name == "bitpacked":
             pre = lay.field_prefix()
@@ -358,7 +330,7 @@ class Export:
             parts.append(fragment("rd_a_signed.c.in", body=body))
         return "\n".join(parts)
 
-    def _winner(self) -> tuple[str, str]:
+    def _winner(self, n: str) -> tuple[str, str]:
         """The winner search functions and the statement of NAME_lookup that calls them."""
         t, f, plan = self.table, self.table.fmt, self.plan
         if plan.grid:
@@ -376,20 +348,20 @@ class Export:
         if self.index is not None:
             ix = self.index
             if self.lay.name == "native":
-                w = [f"(uint32_t){self.name}_w[3u * c + {a}u]" for a in range(3)]
+                w = [f"(uint32_t){n}_w[3u * c + {a}u]" for a in range(3)]
             else:
                 w = [f"rd_w(c, {a}u)" for a in range(3)]
             DT = f"uint{plan.dist_bits}_t"
             dist = fragment("dist2_wrap.c.in" if plan.dist_bits == 32 else "dist2_wide.c.in", DT=DT,
                             w0=w[0], w1=w[1], w2=w[2])
             return (fragment("indexed_winner.c.in", DT=DT, dist=dist, shift=ix.shift, B1=ix.dims[1],
-                             B2=ix.dims[2], name=self.name, n_buckets=ix.n_buckets, n_cand=len(ix.cand),
+                             B2=ix.dims[2], name=n, n_buckets=ix.n_buckets, n_cand=len(ix.cand),
                              mean_cand=f"{ix.mean_candidates:.2f}", max_cand=ix.max_candidates,
                              index_bytes=ix.nbytes, max_dist=ix.max_dist),
                     fragment("call_exact.c.in"))
         return (fragment("exact_winner.c.in", DT=f"uint{plan.dist_bits}_t", N=t.N), fragment("call_exact.c.in"))
 
-    def _joint(self, i: int, row) -> str:
+    def _joint(self, i: int, row, n: str) -> str:
         """Joint row i (4.1) with the widths the range plan chose."""
         AT, UT = f"int{row.bits}_t", f"uint{row.bits}_t"
         T = (1 << self.table.fmt.r_theta) - 1
@@ -403,12 +375,13 @@ class Export:
                              delta="acc" if row.shift == 0 else f"acc * {1 << -row.shift}")
         saturate = "    (void)st;   /* t cannot leave [0, THETA_CODE_MAX]: no status to set */"
         if row.t_lo < 0 or row.t_hi > T:
-            saturate = fragment("joint_saturate.c.in", UT=UT, tmax=T, NAME=self.name.upper())
+            saturate = fragment("joint_saturate.c.in", UT=UT, tmax=T, NAME=n.upper())
         return fragment("joint.c.in", i=i, acc_bound=row.acc_bound, delta_lo=row.delta_lo, delta_hi=row.delta_hi,
                         delta=delta, AT=AT, saturate=saturate)
 
-    def _source(self) -> str:
-        n, lay, plan = self.name, self.lay, self.plan
+    def source(self, n: str, banner: str, conversions: str) -> str:
+        """``NAME.c``: the image (and index) arrays, the readers, the winner search, the joint rows, NAME_lookup."""
+        lay, plan = self.lay, self.plan
         per_line = {8: 16, 16: 12, 32: 8}
         arrays = [fragment("array.c.in", ctype=s.ctype, name=n, NAME=n.upper(), section=s.name, n_elems=s.n_elems,
                            values=_array_lines(self.image.arrays[s.name], s.ctype, per_line[s.elem_bits]))
@@ -416,11 +389,196 @@ class Export:
         arrays += [fragment("array.c.in", ctype=ct, name=n, NAME=n.upper(), section=k, n_elems=len(v),
                             values=_array_lines(v, ct, per_line[16 if ct == "uint16_t" else 32]))
                    for k, (ct, v, _) in self._index_arrays().items()]
-        winner, call = self._winner()
-        return fill("lookup.c.in", banner=self._banner(".c"), name=n, NAME=n.upper(), arrays="\n".join(arrays),
-                    readers=self._readers(), xmax=(1 << lay.r_w) - 1, winner=winner,
-                    joints="\n".join(self._joint(i, row) for i, row in enumerate(plan.rows)),
-                    winner_call=call, max_d=plan.max_d, conversions=self._conversions())
+        winner, call = self._winner(n)
+        return fill("lookup.c.in", banner=banner, name=n, NAME=n.upper(), arrays="\n".join(arrays),
+                    readers=self._readers(n), xmax=(1 << lay.r_w) - 1, winner=winner,
+                    joints="\n".join(self._joint(i, row, n) for i, row in enumerate(plan.rows)),
+                    winner_call=call, max_d=plan.max_d, mul=fragment("mul_u32.c.in"), conversions=conversions)
+
+
+
+# ------------------------------------------------------------------- the export, every kind
+
+class Export:
+    """The generated files of one table of any kind (text in memory; :meth:`write` puts them on disk).
+
+    ``layout`` (default: the kind's first, ``bitpacked``) must be one the kind's C reads
+    (ParameterError otherwise); ``search`` and ``index_shift`` are the llm table's winner search.
+    The kind's part (``part``: image, range plan, ``NAME_lookup``) comes from
+    :func:`firmware_model.kinds.firmware_kind`; its attributes (``ctl``, ``lay``, ``plan``,
+    ``index`` of an llm table; ``plan`` of a vertex table) are reachable on the export.
+    """
+
+    GOLDEN_MAIN = "m3_golden_main.c.in"
+
+    def __init__(self, table, name: str, layout: str | None = None, word_bits: int = 32,
+                 search: str = "auto", acc_bits: int = 64, golden: int = GOLDEN_DEFAULT,
+                 index_shift: int | None = None, accuracy: dict | None = None):
+        from .kinds import firmware_kind
+        self.name = check_name(name)
+        self.table = table
+        self.kind = firmware_kind(table)
+        layout = self.kind.check_layout(layout or self.kind.layouts[0])
+        self.part = self.kind.part(table, layout, word_bits, search, acc_bits, index_shift)
+        self.image = self.part.image
+        self.accuracy = dict(accuracy or {})
+        f = table.fmt
+        self.um_axes = tuple(cv.um_axis(p.offset, p.scale, f.r_w) for p in f.positions)
+        self.urad_joints = tuple(cv.urad_joint(j.offset, j.scale, f.r_theta) for j in f.joints)
+        self.golden_in = self.part.golden_inputs(golden)
+        self.golden_out, self.golden_status = self.part.lookup(self.golden_in)
+        n_phys = max(8, min(golden, 64))
+        self.golden_um_in = um_targets(table, 27 + n_phys)
+        self.golden_um_out, self.golden_um_status = self.lookup_um(self.golden_um_in)
+        self.golden_f_in = metre_targets(table, np.float32, 65 + n_phys)
+        self.golden_f_out, self.golden_f_status = self.lookup_metres(self.golden_f_in, "float")
+        self.golden_d_in = metre_targets(table, np.float64, 65 + n_phys, seed=1)
+        self.golden_d_out, self.golden_d_status = self.lookup_metres(self.golden_d_in, "double")
+        self.files = {f"{name}.h": self._header(), f"{name}.c": self._source(),
+                      f"{name}_golden.h": self._golden(), f"{name}_test.c": self._test()}
+
+    def __getattr__(self, key):
+        part = self.__dict__.get("part")
+        if part is None or key.startswith("__"):
+            raise AttributeError(key)
+        return getattr(part, key)
+
+    # -- the C entries, emulated bit for bit
+    def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
+        """``NAME_lookup``: joint codes (M, 3) int64 and status (M,) uint8 of int32 raw codes."""
+        return self.part.lookup(x_raw)
+
+    def lookup_um(self, x_um) -> tuple[np.ndarray, np.ndarray]:
+        """``NAME_lookup_um``: µrad (M, 3) of int32 µm targets, and the status (OUTSIDE|CLAMPED outside)."""
+        q, st = cv.codes_from_um(x_um, self.um_axes, self.table.fmt.r_w)
+        codes, st2 = self.part.lookup(q)
+        return cv.urad_from_codes(codes, self.urad_joints), st | st2
+
+    def lookup_metres(self, x_m, precision: str = "float") -> tuple[np.ndarray, np.ndarray]:
+        """``NAME_lookup_f`` ('float') or ``NAME_lookup_d`` ('double'): radians and status, bit for bit."""
+        dt = {"float": np.float32, "double": np.float64}[precision]
+        f = self.table.fmt
+        q, st = cv.codes_from_metres(x_m, [p.offset for p in f.positions], f.positions[0].scale, f.r_w, dt)
+        codes, st2 = self.part.lookup(q)
+        return cv.angles_from_codes(codes, f.joints, dt), st | st2
+
+    def set_accuracy(self, accuracy: dict) -> None:
+        """State ``accuracy`` (``e_found_mm``, optional ``e_bound_mm``, ``protocol``) in the header."""
+        self.accuracy = dict(accuracy or {})
+        self.files[f"{self.name}.h"] = self._header()
+
+    # -- summary used by the CLI
+    @property
+    def golden_total(self) -> int:
+        """Golden vectors the test programs check by default: raw, µm and float (see golden_total_with)."""
+        return self.golden_total_with()
+
+    def golden_total_with(self, float_entry: bool = True, double_entry: bool = False) -> int:
+        """Golden vectors checked by a build with (or without) the float and double entries."""
+        return (len(self.golden_in) + len(self.golden_um_in) + (len(self.golden_f_in) if float_entry else 0)
+                + (len(self.golden_d_in) if double_entry else 0))
+
+    @property
+    def image_bytes(self) -> int:
+        return self.part.image_bytes
+
+    @property
+    def index_bytes(self) -> int:
+        return self.part.index_bytes
+
+    @property
+    def flash_bytes(self) -> int:
+        """Image plus index: the table's constant data in flash."""
+        return self.image_bytes + self.index_bytes
+
+    @property
+    def formula_bytes(self) -> float:
+        return self.part.formula_bits / 8
+
+    @property
+    def table_symbols(self) -> dict:
+        """Array symbol name -> bytes (what ``arm-none-eabi-nm --size`` must show), index included."""
+        return self.part.table_symbols(self.name)
+
+    def cli_lines(self) -> list[str]:
+        """What ``fpsom export-c`` prints about the export (image, index, flash, (5.1), integer types)."""
+        return self.part.cli_lines(self.name)
+
+    def write(self, directory) -> list[str]:
+        return write_files(directory, self.files)
+
+    # -- text (the C is in firmware_model/templates/, see firmware_model.ctemplates)
+    def _banner(self, what: str) -> str:
+        t = self.table
+        digest = hashlib.sha256(self.part.digest_bytes()).hexdigest()
+        return fragment("banner.in", name=self.name, what=what, arm=_arm_name(t.workspace), kind=self.kind.name,
+                        description="\n".join(self.part.describe_lines()), digest=digest)
+
+    def _header(self) -> str:
+        n, f, t = self.name, self.table.fmt, self.table
+        N = n.upper()
+        px = f.positions[0]
+        notes = [f" * positions x, y, z: unsigned {f.r_w}-bit code ({_fmt_q(f.r_w, False, 0)} integer), metres;",
+                 f" *   scale {px.scale:.17g} m, offsets {', '.join(f'{p.offset:.17g}' for p in f.positions)} m"]
+        for i, j in enumerate(f.joints):
+            notes.append(f" * theta{i + 1}: unsigned {f.r_theta}-bit code ({_fmt_q(f.r_theta, False, 0)} integer), "
+                         f"radians; scale {j.scale:.17g}, offset {j.offset:.17g}")
+        notes += self.part.format_notes()
+
+        def const(tag, v, unit):
+            num, k = _rational(v)
+            return fragment("rational.h.in", NAME=N, tag=tag, num=num, log2den=k, hexfloat=_hexfloat(v),
+                            value=f"{v:.17g}", unit=unit)
+        consts = [const("POS_SCALE", px.scale, "m")]
+        consts += [const(f"{a}_OFFSET", p.offset, "m") for a, p in zip("XYZ", f.positions)]
+        for i, j in enumerate(f.joints):
+            consts += [const(f"THETA{i + 1}_SCALE", j.scale, "rad"), const(f"THETA{i + 1}_OFFSET", j.offset, "rad")]
+        consts += self.part.constants(N)
+        ws = t.workspace
+        lo = [float(p.offset) for p in f.positions]                 # code 0 and code X of each axis
+        hi = [float(p.offset) + float(p.scale) * ((1 << f.r_w) - 1) for p in f.positions]
+        cube = {}
+        for a, ax in enumerate("xyz"):
+            cube[f"{ax}_lo"], cube[f"{ax}_hi"] = f"{lo[a]:.9g}", f"{hi[a]:.9g}"
+            cube[f"{ax}_lo_hex"], cube[f"{ax}_hi_hex"] = _hexfloat(lo[a]), _hexfloat(hi[a])
+        acc_text, acc_defs = self._accuracy_text(N)
+        return fill("header.h.in", banner=self._banner(".h"), name=n, NAME=N, kind=self.kind.name,
+                    kind_defines="\n".join(self.part.kind_defines(N)), r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A,
+                    xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1, image_bytes=self.image_bytes,
+                    index_bytes=self.index_bytes, flash_bytes=self.flash_bytes,
+                    size_defines="\n".join(self.part.size_defines(n)),
+                    format_notes="\n".join(notes), constants="\n".join(consts), arm=_arm_name(ws),
+                    config=f"{ws.config} (arm right/left - elbow up/down)" if ws.fast else ws.branch,
+                    frame=_frame_text(ws), angles=_angles_text(ws),
+                    edge=f"{float(ws.edge):.9g}", accuracy=acc_text, accuracy_defines=acc_defs, **cube)
+
+    def _accuracy_text(self, N: str) -> tuple[str, str]:
+        """The header's accuracy line and defines: the largest error found, and e_bound when certified."""
+        a = self.accuracy
+        if "e_found_mm" not in a:
+            text = "largest error not measured for this export (fpsom export-c measures it)"
+            defs = [f"/* {N}_E_FOUND_M: not measured */"]
+        else:
+            text = (f"e_found = {a['e_found_mm']:.6g} mm (the largest Cartesian error found by "
+                    f"{a.get('protocol', 'fpsom evaluate')}: a measurement, not a bound)")
+            defs = [f"#define {N}_E_FOUND_M {_hexfloat(a['e_found_mm'] * 1e-3)}  "
+                    f"/* {a['e_found_mm']:.6g} mm: largest error found, not a bound */"]
+        if a.get("e_bound_mm") is not None:
+            c = a.get("certificate") or {}
+            how = ", ".join(str(c[k]) for k in ("method",) if c.get(k)) or "certified"
+            text += f"; e_bound = {a['e_bound_mm']:.6g} mm (certified bound over the whole cube, {how})"
+            defs.append(f"#define {N}_E_BOUND_M {_hexfloat(a['e_bound_mm'] * 1e-3)}  "
+                        f"/* {a['e_bound_mm']:.6g} mm certified: no target in the cube is answered worse */")
+            if c.get("e_joint_bound_deg") is not None and np.isfinite(c["e_joint_bound_deg"]):
+                defs.append(f"#define {N}_E_JOINT_BOUND_RAD {_hexfloat(np.radians(c['e_joint_bound_deg']))}  "
+                            f"/* {c['e_joint_bound_deg']:.6g} deg certified joint-space bound */")
+        else:
+            text += f"; e_bound: {NO_CERTIFICATE}"
+            defs.append(f"/* {N}_E_BOUND_M: {NO_CERTIFICATE} */")
+        return text, "\n".join(defs)
+
+    def _source(self) -> str:
+        return self.part.source(self.name, self._banner(".c"), self._conversions())
 
     def _conversions(self) -> str:
         """The entries in physical units: µm/µrad (integers), float and (opt-in) double metres/radians."""
@@ -474,7 +632,7 @@ class Export:
 
 
 def export_c(table, directory, name: str, **kw) -> Export:
-    """Generate and write the C files of ``table``; returns the :class:`Export`."""
+    """Generate and write the C files of ``table`` (any kind); returns the :class:`Export`."""
     ex = Export(table, name, **kw)
     ex.write(directory)
     return ex

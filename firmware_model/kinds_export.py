@@ -1,7 +1,8 @@
-"""The target side of the vertex table kinds: memory image, (5.1)-counterpart check, range plan, C export.
+"""The target side of the vertex table kinds: memory image, (5.1)-counterpart check, range plan, ``NAME_lookup``.
 
-The ``llm`` table's are :mod:`firmware_model.memory`, :mod:`firmware_model.ranges` and
-:mod:`firmware_model.codegen`; :func:`export_for` chooses by the table's kind.
+:class:`VertexPart` is the vertex kinds' part of the one C export :class:`firmware_model.codegen.Export`
+(registered in :data:`firmware_model.kinds.FIRMWARE_KINDS`); the entries in physical units, the
+golden vectors and the test programs are the export's, the same as the llm table's.
 
 Memory image of a vertex table (V vertices, fields per vertex in this order)::
 
@@ -29,12 +30,12 @@ import numpy as np
 from fixedpoint_som.table.kinds import (
     CORRECTED,
     VertexTable,
-    kind_of,
     vertex_lookup_codes,
 )
 
 from .ctemplates import fill, fragment
 from .errors import ParameterError, RangeError
+from .memory import image_bytes
 
 LAYOUTS = ("native", "bitpacked")
 U32 = (1 << 32) - 1
@@ -65,6 +66,11 @@ class VertexImage:
     def to_bytes(self) -> bytes:
         return b"".join(np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<")).tobytes()
                         for a in self.arrays.values())
+
+
+def field_groups(kind: str, r_theta: int, r_A: int) -> tuple:
+    """A vertex's field groups (array, fields per vertex, width, signed), for :func:`firmware_model.memory.image_bytes`."""
+    return (("theta", 3, r_theta, False),) + ((("grad", 9, r_A, True),) if kind in CORRECTED else ())
 
 
 def vertex_fields(table: VertexTable) -> np.ndarray:
@@ -109,8 +115,9 @@ def vertex_image(table: VertexTable, layout: str = "native", word_bits: int = 32
         w = (words << np.arange(word_bits, dtype=np.uint64)).sum(axis=1)
         arrays["image"] = w.astype({8: np.uint8, 16: np.uint16, 32: np.uint32}[word_bits])
     img = VertexImage(layout, word_bits, arrays, table.storage_bits)
-    if layout == "bitpacked" and img.nbytes * 8 != -(-img.formula_bits // word_bits) * word_bits:
-        raise AssertionError("bitpacked vertex image is not (5.1)'s counterpart rounded up to a word")
+    f = table.fmt
+    if img.nbytes != image_bytes(field_groups(table.kind, f.r_theta, f.r_A), V, layout, word_bits or 32):
+        raise AssertionError("vertex image bytes differ from firmware_model.memory.image_bytes")
     return img
 
 
@@ -217,17 +224,8 @@ def _lit(v: int, ctype: str) -> str:
     return f"UINT64_C({v})" if ctype == "uint64_t" else f"{v}u"
 
 
-def _array(ctype: str, name: str, values) -> str:
-    vals = [int(v) for v in np.asarray(values).reshape(-1)]
-    per = 12
-    lines = []
-    for i in range(0, len(vals), per):
-        chunk = vals[i:i + per]
-        if ctype.startswith("u"):
-            lines.append("    " + ", ".join(f"{v}u" for v in chunk) + ",")
-        else:
-            lines.append("    " + ", ".join(str(v) for v in chunk) + ",")
-    return f"static const {ctype} {name}[{len(vals)}] = {{\n" + "\n".join(lines) + "\n};"
+_CTYPE = {np.dtype(np.uint8): "uint8_t", np.dtype(np.uint16): "uint16_t", np.dtype(np.uint32): "uint32_t",
+          np.dtype(np.int8): "int8_t", np.dtype(np.int16): "int16_t", np.dtype(np.int32): "int32_t"}
 
 
 def golden_inputs(table: VertexTable, count: int, seed: int = 0) -> np.ndarray:
@@ -248,84 +246,95 @@ def golden_inputs(table: VertexTable, count: int, seed: int = 0) -> np.ndarray:
     return np.clip(out, -(1 << 31), (1 << 31) - 1)
 
 
-class VertexExport:
-    """The generated C files of one vertex table (same API and file names as :class:`codegen.Export`).
+class VertexPart:
+    """A vertex table's part of the C export (:class:`firmware_model.codegen.Export`): image, plan, NAME_lookup.
 
-    Raw codes only (no metre or micrometre entries): its golden header, host test and qemu
-    driver are the ``kinds_*`` templates (``GOLDEN_MAIN`` for :func:`toolchain.m3_golden_elf`).
+    ``NAME_lookup`` is the text of ``fixedpoint_som.table.kinds._kernels.vertex_codes``; its
+    emulation is :func:`fixedpoint_som.table.kinds.vertex_lookup_codes`.  ``search`` and
+    ``index_shift`` must be left at their defaults (a vertex table indexes its cell directly).
     """
 
-    GOLDEN_MAIN = "kinds_m3_golden_main.c.in"
-
-    def __init__(self, table: VertexTable, name: str, layout: str = "native", word_bits: int = 32,
-                 acc_bits: int = 64, golden: int = 512):
-        from .codegen import check_name
-        self.name = check_name(name)
+    def __init__(self, table: VertexTable, layout: str = "bitpacked", word_bits: int = 32, search: str = "auto",
+                 acc_bits: int = 64, index_shift: int | None = None):
+        if index_shift is not None:
+            raise ParameterError(f"a {table.kind} table has no winner search: no index to size", "index_shift")
         self.table = table
         self.layout = layout
         self.image = vertex_image(table, layout, word_bits)
+        self.word_bits = self.image.word_bits
         self.plan = vertex_plan(table, acc_bits)
         if table.kind in CORRECTED and table.fmt.r_A > 24:
             raise RangeError(f"the {table.kind} export reads gradient differences in int32: r_A <= 24", None)
-        self.golden_in = golden_inputs(table, golden)
-        self.golden_out, self.golden_status = vertex_lookup_codes(table, self.golden_in)
-        self.files = {f"{name}.h": self._header(), f"{name}.c": self._source(),
-                      f"{name}_golden.h": self._golden(), f"{name}_test.c": self._test()}
 
-    @property
-    def image_bytes(self) -> int:
-        return self.image.nbytes
+    def lookup(self, x_raw):
+        """Joint codes and status of raw codes (the science side's integer kernel, bit for bit)."""
+        return vertex_lookup_codes(self.table, x_raw)
 
-    @property
-    def formula_bytes(self) -> float:
-        return self.image.formula_bits / 8
+    def golden_inputs(self, count: int) -> np.ndarray:
+        return golden_inputs(self.table, count)
 
-    @property
-    def table_symbols(self) -> dict:
-        return {f"{self.name}_{k}": a.nbytes for k, a in self.image.arrays.items()}
+    image_bytes = property(lambda self: self.image.nbytes)
+    index_bytes = 0
+    formula_bits = property(lambda self: self.image.formula_bits)
 
-    def write(self, directory) -> list[str]:
-        from .codegen import write_files
-        return write_files(directory, self.files)
+    def digest_bytes(self) -> bytes:
+        t = self.table
+        return np.ascontiguousarray(t.theta).tobytes() + np.ascontiguousarray(t.A).tobytes()
 
-    def describe(self) -> str:
-        arrs = ", ".join(f"{self.name}_{k}: {a.size} x {a.dtype.name}" for k, a in self.image.arrays.items())
-        return f"{self.table.kind}, layout {self.layout}: {arrs}"
-
-    def _banner(self, what: str) -> str:
+    def describe_lines(self) -> list[str]:
         t, f = self.table, self.table.fmt
-        digest = hashlib.sha256(np.ascontiguousarray(t.theta).tobytes() + np.ascontiguousarray(t.A).tobytes())
-        return "\n".join([
-            f"/* {self.name}{what} -- generated by fixedpoint_som (fpsom export-c) -- do not edit.",
-            " *",
-            " * PUMA 560 wrist-centre inverse kinematics as a fixed-point vertex table, kind " + t.kind + ":",
-            " * joint codes at the (n1+1)(n2+1)(n3+1) cell corners"
-            + {"blend": " and their gradients, trilinear + 1/2 the blend of the vertex models' linear terms",
-               "curvature": " and the gradient differences along the cell edges, trilinear + curvature term"}.get(
-                t.kind, ", integer trilinear interpolation") + " (docs/kinds.md).",
-            f" * cells {t.shape[0]} x {t.shape[1]} x {t.shape[2]} (V = {t.V}), r_w = {f.r_w}, r_theta = {f.r_theta}"
-            + (f", r_A = {f.r_A}" if t.kind in CORRECTED else "") + f", F = {f.frac_bits}, layout {self.layout}"
-            + (f", {self.image.word_bits}-bit words" if self.image.word_bits else ""),
-            f" * table fields sha256 {digest.hexdigest()}",
-            " */"])
+        what = {"blend": " and their gradients, trilinear + 1/2 the blend of the vertex models' linear terms",
+                "curvature": " and the gradient differences along the cell edges, trilinear + curvature term"}
+        return [" * joint codes at the (n1+1)(n2+1)(n3+1) cell corners"
+                + what.get(t.kind, ", integer trilinear interpolation") + " (docs/kinds.md).",
+                f" * cells {t.shape[0]} x {t.shape[1]} x {t.shape[2]} (V = {t.V}), r_w = {f.r_w}, "
+                f"r_theta = {f.r_theta}" + (f", r_A = {f.r_A}" if t.kind in CORRECTED else "")
+                + f", F = {f.frac_bits}",
+                f" * layout {self.layout}" + (f", {self.word_bits}-bit words" if self.word_bits else "")
+                + ", no winner search (the cell is indexed directly)"]
 
-    def _header(self) -> str:
+    def kind_defines(self, N: str) -> list[str]:
+        t = self.table
+        return [f"#define {N}_N1 {t.shape[0]}u  /* cells per axis; vertices (N1+1)(N2+1)(N3+1) */",
+                f"#define {N}_N2 {t.shape[1]}u", f"#define {N}_N3 {t.shape[2]}u",
+                f"#define {N}_VERTICES {t.V}u",
+                f"#define {N}_FRAC_BITS {t.fmt.frac_bits}  /* cell fraction: 2^-F of a cell edge */"]
+
+    def size_defines(self, name: str) -> list[str]:
+        N = name.upper()
+        out = [f"#define {N}_FORMULA_BITS {self.image.formula_bits}u  /* vertices x bits per vertex: "
+               f"(5.1)'s counterpart */", f"#define {N}_BITS_PER_VERTEX {self.table.fmt.bits_per_vertex}u"]
+        out += [f"#define {N}_ARRAY_{k.upper()}_BYTES {a.nbytes}u  /* {name}_{k}: {a.size} x {_CTYPE[a.dtype]} */"
+                for k, a in self.image.arrays.items()]
+        return out
+
+    def format_notes(self) -> list[str]:
         t, f = self.table, self.table.fmt
-        notes = [f" * positions x, y, z: unsigned {f.r_w}-bit code, scale {f.positions[0].scale:.17g} m, offsets "
-                 + ", ".join(f"{p.offset:.17g}" for p in f.positions) + " m"]
-        notes += [f" * theta{i + 1}: unsigned {f.r_theta}-bit code, scale {j.scale:.17g} rad, offset {j.offset:.17g} rad"
-                  for i, j in enumerate(f.joints)]
-        if t.kind in CORRECTED:
-            notes += [f" * {'gradient' if t.kind == 'blend' else 'edge difference'} row {i + 1}: signed {f.r_A}-bit, {s} fraction bits of joint-LSB per cell edge"
-                      for i, s in enumerate(f.grad_shift)]
-        return fill("kinds_vertex.h.in", banner=self._banner(".h"), name=self.name, NAME=self.name.upper(),
-                    kind=t.kind, n1=t.shape[0], n2=t.shape[1], n3=t.shape[2], V=t.V, r_w=f.r_w,
-                    r_theta=f.r_theta, r_A=f.r_A, F=f.frac_bits, xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1,
-                    image_bytes=self.image_bytes, formula_bits=self.image.formula_bits, bpv=f.bits_per_vertex,
-                    format_notes="\n".join(notes))
+        if t.kind not in CORRECTED:
+            return []
+        what = "gradient" if t.kind == "blend" else "edge difference"
+        return [f" * {what} row {i + 1}: signed {f.r_A}-bit, {s} fraction bits of joint-LSB per cell edge"
+                for i, s in enumerate(f.grad_shift)]
 
-    def _readers(self) -> str:
-        n, f, t = self.name, self.table.fmt, self.table
+    def constants(self, N: str) -> list[str]:
+        return []
+
+    def table_symbols(self, name: str) -> dict:
+        return {f"{name}_{k}": a.nbytes for k, a in self.image.arrays.items()}
+
+    def cli_lines(self, name: str) -> list[str]:
+        arrs = ", ".join(f"{name}_{k}: {a.size} x {a.dtype.name}" for k, a in self.image.arrays.items())
+        types = sorted({r[3] for r in self.plan.rows})
+        return [f"image: {self.image_bytes} bytes ({self.table.kind}, layout {self.layout}: {arrs})",
+                "search: none (the cell is indexed directly), no index (0 bytes)",
+                f"flash (image + index): {self.image_bytes} bytes",
+                f"(5.1)'s counterpart: {self.image.formula_bits} bits = {self.image.formula_bits / 8:g} bytes; "
+                f"image / formula = {self.image_bytes / (self.image.formula_bits / 8):.4f}",
+                f"integer types of the lookup: {', '.join(types)} (fpsom ranges lists every intermediate)"]
+
+    # -- the C text of NAME_lookup
+    def _readers(self, n: str) -> str:
+        f, t = self.table.fmt, self.table
         if self.layout == "native":   # tp, gp: the cell's lowest vertex (set up in the lookup)
             lines = ["/* field j of vertex base + o (o, j constants: one load with an immediate offset) */",
                      "#define TH(o, j) ((uint32_t)tp[3u * (o) + (j)])"]
@@ -352,12 +361,13 @@ class VertexExport:
                       f"{f.r_A}u, {f.r_A}u, 0x{(1 << f.r_A) - 1:X}u))"]
         return "\n".join(lines)
 
-    def _source(self) -> str:
+    def source(self, n: str, banner: str, conversions: str) -> str:
+        """``NAME.c``: the image arrays, the vertex readers and NAME_lookup, then the entries in physical units."""
         t, f, p = self.table, self.table.fmt, self.plan
-        n = self.name
-        ctype = {np.dtype(np.uint8): "uint8_t", np.dtype(np.uint16): "uint16_t", np.dtype(np.uint32): "uint32_t",
-                 np.dtype(np.int8): "int8_t", np.dtype(np.int16): "int16_t", np.dtype(np.int32): "int32_t"}
-        arrays = [_array(ctype[a.dtype], f"{n}_{k}", a) for k, a in self.image.arrays.items()]
+        per_line = {8: 16, 16: 12, 32: 8}
+        arrays = [fragment("array.c.in", ctype=_CTYPE[a.dtype], name=n, NAME=n.upper(), section=k, n_elems=a.size,
+                           values=_array_values(a, _CTYPE[a.dtype], per_line[a.dtype.itemsize * 8]))
+                  for k, a in self.image.arrays.items()]
         F = f.frac_bits
         s1 = t.shape[2] + 1
         s0 = (t.shape[1] + 1) * s1
@@ -371,50 +381,48 @@ class VertexExport:
                 sr, sl = max(s, 0), max(-s, 0)
                 K = 4 * F + 1 + sr
                 e = _diff_bound(t) << (2 * F)
-                finish = fragment(f"kinds_finish_{t.kind}.c.in", TE=p.TE, j=j, e_bound=e,
+                if p.TE == "int32_t":     # f_a g_a <= 2^(2F-2) < 2^32: a 32 x 32 -> 64-bit product
+                    corr = " + ".join(f"mul_s32(e{a}, f{a} * g{a})" for a in range(3))
+                else:
+                    corr = " + ".join(f"(int64_t)(f{a} * g{a}) * e{a}" for a in range(3))
+                finish = fragment(f"kinds_finish_{t.kind}.c.in", TE=p.TE, j=j, e_bound=e, corr=corr,
                                   corr_bound=3 * (1 << (2 * F - 2)) * e, NAME=n.upper(), tmax=T,
                                   up=1 << (F + 1 + sr), sl=1 << sl, half=1 << (K - 1), K=K, **offs)
             else:
                 finish = fragment("kinds_finish_trilinear.c.in", half=_lit(p.half, p.T3), K=p.K, j=j)
             joints.append(fragment("kinds_joint.c.in", j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F, b2=T << (2 * F),
-                                   b3=T << (3 * F), finish=finish, **offs))
+                                   b3=T << (3 * F), finish=finish, b_expr=_product_sum(p.T1, p.T2, "a00", "a10", "1"),
+                                   b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
+                                   c_expr=_product_sum(p.T2, p.T3, "b0", "b1", "2"), **offs))
         setup = ""
         if self.layout == "native":
             th = self.image.arrays["theta"]
-            setup = f"    const {ctype[th.dtype]} *tp = {n}_theta + 3u * base;"
+            setup = f"    const {_CTYPE[th.dtype]} *tp = {n}_theta + 3u * base;"
             if t.kind in CORRECTED:
-                setup += f"\n    const {ctype[self.image.arrays['grad'].dtype]} *gp = {n}_grad + 9u * base;"
-        return fill("kinds_vertex.c.in", banner=self._banner(".c"), name=n, NAME=n.upper(),
-                    arrays="\n".join(arrays), readers=self._readers(), xmax=X, two_F=2 << F, two_X=2 * X,
+                setup += f"\n    const {_CTYPE[self.image.arrays['grad'].dtype]} *gp = {n}_grad + 9u * base;"
+        return fill("kinds_vertex.c.in", banner=banner, name=n, NAME=n.upper(),
+                    arrays="\n".join(arrays), readers=self._readers(n), xmax=X, two_F=2 << F, two_X=2 * X,
                     n1=t.shape[0], n2=t.shape[1], n3=t.shape[2], one=1 << F, s0=s0, s1=s1,
-                    setup=setup, joints="\n".join(joints))
-
-    def _golden(self) -> str:
-        n = self.name
-        st = [int(v) for v in self.golden_status]
-        return fill("kinds_golden.h.in", banner=self._banner("_golden.h"), name=n, NAME=n.upper(), M=len(self.golden_in),
-                    inputs="\n".join("    {%s}," % ", ".join("INT32_MIN" if int(v) == -(1 << 31) else str(int(v))
-                                                          for v in r) for r in self.golden_in),
-                    outputs="\n".join("    {%s}," % ", ".join(str(int(v)) for v in r) for r in self.golden_out),
-                    status="\n".join("    " + ", ".join(str(v) for v in st[i:i + 32]) + ","
-                                     for i in range(0, len(st), 32)))
-
-    def _test(self) -> str:
-        return fill("kinds_test.c.in", banner=self._banner("_test.c"), name=self.name, NAME=self.name.upper())
+                    setup=setup, joints="\n".join(joints), conversions=conversions,
+                    mul=fragment("mul_u32.c.in") + ("\n\n" + fragment("mul_s32.c.in")
+                                                    if t.kind in CORRECTED and p.TE == "int32_t" else ""))
 
 
-def export_for(table, name: str, layout: str | None = None, word_bits: int = 32, search: str = "grid",
-               acc_bits: int = 64, golden: int = 512, index_shift: int | None = None):
-    """The C export of a table of any kind: :class:`codegen.Export` for llm, :class:`VertexExport` otherwise.
+def _product_sum(TI: str, TO: str, lo: str, hi: str, axis: str) -> str:
+    """``lo * g + hi * f`` of the interpolation step along ``axis`` in type TO.
 
-    ``index_shift`` (llm, exact search only): the bucket width of the export-time search index.
+    A 32 x 32 -> 64-bit product goes through ``mul_u32`` (no 64-bit multiply helper on ARMv6-M).
     """
-    if kind_of(table) == "llm":
-        from .codegen import Export
-        return Export(table, name, layout=layout or "bitpacked", word_bits=word_bits, search=search,
-                      acc_bits=acc_bits, golden=golden, index_shift=index_shift)
-    return VertexExport(table, name, layout=layout or "native", word_bits=word_bits, acc_bits=acc_bits,
-                        golden=golden)
+    if TO == "uint64_t" and TI == "uint32_t":
+        return f"mul_u32({lo}, g{axis}) + mul_u32({hi}, f{axis})"
+    return f"({TO}){lo} * g{axis} + ({TO}){hi} * f{axis}"
+
+
+def _array_values(a: np.ndarray, ctype: str, per: int) -> str:
+    vals = [int(v) for v in np.asarray(a).reshape(-1)]
+    suffix = "u" if ctype.startswith("u") else ""
+    return "\n".join("    " + ", ".join(f"{v}{suffix}" for v in vals[i:i + per]) + ","
+                     for i in range(0, len(vals), per))
 
 
 def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int = 32, count: int = 100,
@@ -429,8 +437,9 @@ def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int
     X = (1 << table.fmt.r_w) - 1
     x = np.random.default_rng(seed).integers(0, X + 1, size=(count, 3))
     with tempfile.TemporaryDirectory() as tmp:
+        from .codegen import Export
         name = f"k_{table.kind}_{layout}"
-        ex = VertexExport(table, name, layout=layout, word_bits=word_bits, golden=8)
+        ex = Export(table, name, layout=layout, word_bits=word_bits, golden=8)
         d = os.path.join(tmp, name)
         ex.write(d)
         rep = tc.m3_object(d, name)
@@ -440,25 +449,3 @@ def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int
             "median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()), "calls": len(c),
             "text": rep.text, "rodata": rep.rodata, "image_bytes": ex.image_bytes,
             "float_helpers": rep.float_helpers, "undefined": rep.undefined}
-
-
-def vertex_layout_bytes(kind: str, n, r_theta: int, r_A: int, layout: str, word_bits: int = 32):
-    """Image bytes of a vertex table of ``kind`` on n cells per axis without building it ("n/a": no such layout)."""
-    from fixedpoint_som.table.kinds import bits_per_vertex, vertices
-    V = vertices(n)
-    if layout == "native":
-        b = 3 * V * _native_bits(r_theta) // 8
-        return b + (9 * V * _native_bits(r_A) // 8 if kind in CORRECTED else 0)
-    if layout == "bitpacked":
-        return -(-V * bits_per_vertex(kind, r_theta, r_A) // word_bits) * word_bits // 8
-    return "n/a"
-
-
-def m3_lookup_instructions(table, count: int = 100):
-    """Median Cortex-M3 instructions per lookup of a table's C, native layout (llm: grid search); ToolMissing."""
-    if kind_of(table) == "llm":
-        from .m3_measure import m3_measurements
-        rows, _ = m3_measurements(table, table.workspace, count=count, layouts=(("native", 32),),
-                                  searches=("grid",), float_points=2)
-        return rows[0]["median"]
-    return m3_vertex_measure(table, "native", count=count)["median"]

@@ -177,8 +177,44 @@ class Layout:
 
 
 def layout_bytes(N: int, r_w: int, r_theta: int, r_A: int, layout: str, word_bits: int = 32) -> int:
-    """Image bytes of an N-neuron table in ``layout`` (exact)."""
-    return Layout.make(layout, N, r_w, r_theta, r_A, word_bits).nbytes
+    """Image bytes of an N-neuron table in ``layout`` (exact; :func:`image_bytes` of the llm fields)."""
+    return image_bytes(llm_field_groups(r_w, r_theta, r_A), N, layout, word_bits)
+
+
+def llm_field_groups(r_w: int, r_theta: int, r_A: int) -> tuple:
+    """The llm neuron's field groups (array name, fields per entry, width, signed) for :func:`image_bytes`."""
+    return (("w", 3, r_w, False), ("theta", 3, r_theta, False), ("A", 9, r_A, True))
+
+
+def image_bytes(groups, entries: int, layout: str, word_bits: int = 32) -> int:
+    """The one image-bytes rule of every table kind: bytes of ``entries`` entries of field ``groups``.
+
+    ``groups``: (array name, fields per entry, width in bits, signed) per group, in image order
+    (each kind's in :mod:`firmware_model.kinds`).  ``bitpacked``: every entry's fields back to back,
+    ceil(entries B / word_bits) words (B = bits per entry: (5.1) or its counterpart rounded up to a
+    word); ``words``: per group ceil(count / (word_bits // width)) words (ParameterError if a field
+    is wider than a word); ``native``: per group count elements of the smallest of 8/16/32 bits.
+    """
+    if layout not in LAYOUTS:
+        raise ParameterError(f"unknown layout {layout!r}; choose {', '.join(LAYOUTS)}", "layout")
+    if word_bits not in WORD_BITS:
+        raise ParameterError(f"word size must be 8, 16 or 32 bits, got {word_bits}", "word_bits")
+    entries = int(entries)
+    if layout == "bitpacked":
+        B = sum(per * width for _, per, width, _ in groups)
+        return -(-entries * B // word_bits) * word_bits // 8
+    total = 0
+    for name, per, width, _ in groups:
+        count = entries * per
+        if layout == "native":
+            total += count * _native_bits(width) // 8
+            continue
+        if width > word_bits:
+            raise ParameterError(f"layout words: a {width}-bit {name} field does not fit a {word_bits}-bit "
+                                 f"word (fields never straddle words); a wider word or the bitpacked "
+                                 f"layout holds it", "word_bits")
+        total += -(-count // (word_bits // width)) * word_bits // 8
+    return total
 
 
 # -- the fields of a table as integers ------------------------------------------------------
