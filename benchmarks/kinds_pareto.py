@@ -23,7 +23,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks._common import machine
-from firmware_model.kinds_export import m3_lookup_instructions as m3_instructions
+from firmware_model.kinds import m3_lookup_instructions as m3_instructions
 from fixedpoint_som.optimum.kinds import choose_kind
 from fixedpoint_som.robot import Workspace
 from fixedpoint_som.table.kinds import parse_kinds

@@ -4,7 +4,7 @@ from __future__ import annotations
 import click
 
 from .app import cli
-from .options import load, output_options
+from .options import load, output_file, output_options
 from .output import emit, render_tables
 from .schema import provenance
 
@@ -16,18 +16,26 @@ from .schema import provenance
               help="How many of the worst cells to list (without --cells).")
 @click.option("--gap", type=click.FloatRange(0.0, 10.0), default=0.03, show_default=True,
               help="Refine boxes while their bound exceeds (1 + gap) x the largest error found (effort only).")
+@click.option("--write", "table_out", default=None, callback=output_file, metavar="OUT.npz",
+              help="Also write the table with this certificate in its file (fpsom info shows it; export-c writes "
+                   "NAME_E_BOUND_M from it).  OUT may be TABLE itself.")
 @output_options
-def certify(table_file, cells, worst, gap, fmt, out):
+def certify(table_file, cells, worst, gap, table_out, fmt, out):
     """Certify an upper bound of the error over every position of the cube, per cell and in all.
 
     The bound covers every real sensor position (through the code it rounds to), the exact
     integer lookup (winner, rounding, saturation) and the arm's forward kinematics; the
     largest error a search found (a real code) is printed beside it.
     """
-    from fixedpoint_som.certify import certificate_report
+    from fixedpoint_som.certify import certificate_record, certificate_report
     from fixedpoint_som.certify import certify as run
     tb = load(table_file)
-    row, rows = certificate_report(tb, run(tb, gap=gap), cells, worst)
+    cert = run(tb, gap=gap)
+    row, rows = certificate_report(tb, cert, cells, worst)
+    if table_out:
+        from fixedpoint_som.table import save_table
+        save_table(tb, table_out, certificate=certificate_record(tb, cert))
+        click.echo(f"wrote {table_out} with its certificate: e_bound {cert.bound * 1e3:.6g} mm", err=True)
     if fmt != "table":   # typed values: the lattice and the code as lists, n as in evaluate
         cubic = len(set(tb.shape)) == 1
         row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape),

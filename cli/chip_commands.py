@@ -12,7 +12,7 @@ PRESETS = ["nm500", "cm1k", "ideal"]
 DISTANCES = ["l2", "l1", "linf"]
 COLUMNS = ("preset", "distance", "N", "chips", "components", "component_bits", "r_w", "field_bits_per_unit",
            "unit_components_used", "cycles_per_lookup", "clock_mhz", "us_per_lookup", "cycles_per_learning_step",
-           "e_max_mm", "e_mean_mm", "m3_search", "m3_instructions")
+           "e_max_mm", "e_bound_mm", "e_mean_mm", "m3_search", "m3_instructions")
 
 
 @cli.command("chip")

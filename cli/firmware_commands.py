@@ -31,58 +31,46 @@ ACC_HELP = "Widest integer the target may use, bits; 32 refuses tables that need
 @click.option("--acc-bits", type=click.Choice(["32", "64"]), default="64", show_default=True, help=ACC_HELP)
 @click.option("--golden", type=click.IntRange(1, 1_000_000), default=512, show_default=True,
               help="Number of golden vectors written to NAME_golden.h.")
-@click.option("--no-accuracy", is_flag=True, help="Do not measure e_max for the header (faster).")
+@click.option("--no-accuracy", is_flag=True, help="Do not measure the largest error found for the header (faster).")
 @table_arm_option
 def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, acc_bits, golden, no_accuracy,
              arm_name):
-    """Write TABLE as C99: NAME.h, NAME.c, NAME_golden.h and NAME_test.c in DIR.
+    """Write TABLE (any kind) as C99: NAME.h, NAME.c, NAME_golden.h and NAME_test.c in DIR.
 
-    Prints the image and search-index bytes next to formula (5.1), the integer types the
-    range analysis chose and, for every int64, which intermediate needs it and why.
+    The same API for every kind: NAME_lookup (raw codes), NAME_lookup_um (integer um),
+    NAME_lookup_f (float metres; NAME_NO_FLOAT leaves it out), NAME_lookup_d (double,
+    NAME_WITH_DOUBLE); NAME_E_BOUND_M when the table file carries a certificate.  Prints the
+    image and search-index bytes next to formula (5.1) and the integer types the range
+    analysis chose.
     """
-    from firmware_model.codegen import table_accuracy
-    from firmware_model.kinds_export import export_for   # chooses by the table's kind
+    from firmware_model.codegen import NO_CERTIFICATE, Export, table_accuracy
+    from firmware_model.kinds import firmware_kind
     tb = load(table_file, arm_name)
-    vertex = getattr(tb, "kind", "llm") != "llm"
-    if vertex:
-        refuse_unused(f"with a {tb.kind} table (no winner search; its header carries no e_max)", "search",
-                      "index_shift", "no_accuracy")
-    ex = export_for(tb, name, layout=layout, word_bits=int(word_bits), search=search, acc_bits=int(acc_bits),
-                    golden=golden, index_shift=index_shift)
-    if not vertex and ex.index is None:
+    fk = firmware_kind(tb)
+    if not fk.searches:
+        refuse_unused(f"with a {fk.name} table (it indexes its cell directly: no winner search)", "search",
+                      "index_shift")
+    ex = Export(tb, name, layout=layout, word_bits=int(word_bits), search=search if fk.searches else "auto",
+                acc_bits=int(acc_bits), golden=golden, index_shift=index_shift)
+    if fk.searches and ex.index is None:
         refuse_unused(f"with the {ex.plan.search} search this table takes (--search auto: grid on a regular "
                       f"lattice; --index-shift sizes the exact search's index)", "index_shift")
     if tb.workspace.arm is None and not no_accuracy:
-        fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured e_max needs one; "
+        fail(f"{table_file} has no arm (learned from a log without --arm): the header's measured error needs one; "
              f"give --no-accuracy")
-    acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
+    acc = None if no_accuracy else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)
     paths = ex.write(out_dir)
-    if getattr(tb, "kind", "llm") != "llm":
-        click.echo(f"wrote {', '.join(paths)}")
-        click.echo(f"image: {ex.image_bytes} bytes ({ex.describe()})")
-        click.echo(f"(5.1)'s counterpart: {ex.image.formula_bits} bits = {ex.formula_bytes:g} bytes; "
-                   f"image / formula = {ex.image_bytes / ex.formula_bytes:.4f}")
-        return
-    lay = ex.lay
     click.echo(f"wrote {', '.join(paths)}")
-    click.echo(f"image: {ex.image_bytes} bytes ({lay.describe()})")
-    if ex.index is not None:
-        ix = ex.index
-        click.echo(f"search index: {ex.index_bytes} bytes ({ix.n_buckets} buckets of 2^{ix.shift} codes, "
-                   f"{ix.mean_candidates:.2f} candidates per bucket on average, at most {ix.max_candidates})")
-    else:
-        click.echo(f"search: {ex.plan.search}, no index (0 bytes)")
-    click.echo(f"flash (image + index): {ex.flash_bytes} bytes")
-    click.echo(f"formula (5.1): {lay.formula_bits} bits = {ex.formula_bytes:g} bytes; "
-               f"image / formula = {ex.image_bytes / ex.formula_bytes:.4f}")
-    rows = ", ".join(f"row {i + 1}: int{r.bits}" for i, r in enumerate(ex.plan.rows))
-    click.echo(f"accumulators: {rows} (|d| <= {ex.plan.max_d} position LSB)")
-    for what, why in ex.plan.wide:
-        click.echo(f"int64 needed: {what}: {why}")
+    for line in ex.cli_lines():
+        click.echo(line)
     if acc is not None:
-        click.echo(f"e_max: {acc['e_max_mm']:.6g} mm ({acc['protocol']})")
+        click.echo(f"e_found: {acc['e_found_mm']:.6g} mm (largest error found, {acc['protocol']})")
+        if acc["e_bound_mm"] is not None:
+            click.echo(f"e_bound: {acc['e_bound_mm']:.6g} mm (certificate stored in {table_file})")
+    if acc is None or acc["e_bound_mm"] is None:
+        click.echo(f"note: {NO_CERTIFICATE}; the header has no {name.upper()}_E_BOUND_M", err=True)
 
 
 @cli.command("ranges")
@@ -92,20 +80,16 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
 @output_options
 def ranges(table_file, search, acc_bits, fmt, out):
     """Worst-case bound and C type of every intermediate of the lookup of TABLE."""
-    from firmware_model.ranges import analyse, describe
+    from firmware_model.kinds import firmware_kind
     tb = load(table_file)
-    if getattr(tb, "kind", "llm") != "llm":
-        refuse_unused(f"with a {tb.kind} table (it indexes its cell directly: no winner search)", "search")
+    fk = firmware_kind(tb)
+    if not fk.searches:
+        refuse_unused(f"with a {fk.name} table (it indexes its cell directly: no winner search)", "search")
     prov = provenance(table=tb, search=search, acc_bits=int(acc_bits))
-    if getattr(tb, "kind", "llm") != "llm":
-        from firmware_model.kinds_export import describe_plan, vertex_plan
-        emit(render(_code_columns(describe_plan(vertex_plan(tb, int(acc_bits)))), fmt, provenance=prov,
-                    title=f"{tb.kind} lookup intermediates (up to int{acc_bits}_t)" if fmt == "table" else None), out)
-        return
-    plan = analyse(tb, search, int(acc_bits))
-    emit(render(_code_columns(describe(plan)), fmt, provenance=prov,
-                title=f"lookup intermediates ({search} search, up to int{acc_bits}_t)" if fmt == "table" else None),
-         out)
+    title = (f"{fk.name} lookup intermediates" + (f" ({search} search" if fk.searches else " (")
+             + f"{', ' if fk.searches else ''}up to int{acc_bits}_t)")
+    emit(render(_code_columns(fk.plan_rows(tb, search, int(acc_bits))), fmt, provenance=prov,
+                title=title if fmt == "table" else None), out)
 
 
 def _code_columns(rows):

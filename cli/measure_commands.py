@@ -82,15 +82,11 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
         with progress(len(rows), "certify") as bar:
             rows = with_bounds(ws, rows, progress=bar.update)
     if layout:  # firmware_model.memory: exact flash image bytes next to (5.1)
-        from firmware_model.memory import layout_bytes
-        from firmware_model.kinds_export import vertex_layout_bytes
-        for row in rows:
-            if row.get("kind", "llm") != "llm":
-                row["image_bytes"] = vertex_layout_bytes(row["kind"], row["n"], row["r_theta"], row["r_A"],
-                                                         layout, int(word_bits))
-                continue
-            row["image_bytes"] = layout_bytes(row["N"], row["r_w"], row["r_theta"], row["r_A"], layout,
-                                              int(word_bits))
+        from firmware_model.kinds import firmware_kind
+        for row in rows:   # one image-bytes rule for every kind; n/a: a layout the kind's C does not read
+            fk = firmware_kind(row.get("kind", "llm"))
+            row["image_bytes"] = (fk.image_bytes(row["n"], row["r_w"], row["r_theta"], row["r_A"] or 0, layout,
+                                                 int(word_bits)) if layout in fk.layouts else "n/a")
     if chip:  # firmware_model.chip: the same rows on a neuron chip
         from firmware_model.chip import SWEEP_COLUMNS, sweep_chip_columns
         rows = sweep_chip_columns(ws, rows, chip, n_random, seed, chip_distance)

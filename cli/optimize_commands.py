@@ -43,8 +43,8 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     grid search of a converged table), and with --count-code the code; over budget is never feasible.
     """
     from firmware_model.budget import FlashCost
-    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, parse_bytes, parse_length_mm, \
-        write_table
+    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, parse_bytes, parse_length_mm
+    from fixedpoint_som.table import build_table
     if (budget is None) == (tolerance is None):
         fail("give exactly one of --budget or --tolerance")
     budget_b = parse_bytes(budget) if budget is not None else None
@@ -73,19 +73,20 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     else:
         text = render(opt.rows, fmt, opt.COLUMNS, title=opt.title() if fmt == "table" else None,
                       provenance=prov if fmt == "csv" else None)
-    if table_out:
-        write_table(ws, opt.best, table_out)
+    if table_out:   # certified now: the certificate travels in the table file (fpsom info, export-c)
+        from fixedpoint_som.certify import save_certified
         n, rw, rth, ra = opt.best
-        click.echo(f"wrote {table_out}: n={n} (N={n ** 3}), r_w={rw} r_theta={rth} r_A={ra}", err=True)
+        rec = save_certified(build_table(ws, *opt.best), table_out)
+        click.echo(f"wrote {table_out}: n={n} (N={n ** 3}), r_w={rw} r_theta={rth} r_A={ra}, "
+                   f"certified e_bound {rec['e_bound_mm']:.6g} mm", err=True)
     emit(text, out)
 
 
 def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
     """``optimize --kinds``: fixedpoint_som.optimum.kinds.choose_kind, one row per kind."""
-    from firmware_model.kinds_export import m3_lookup_instructions
+    from firmware_model.kinds import m3_lookup_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
-    from fixedpoint_som.table import save_table
     from fixedpoint_som.table.kinds import build_kind_table, parse_kinds
     kinds = parse_kinds(kinds_text)
 
@@ -117,7 +118,9 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
     if table_out:
         if c is None:
             fail("no kind meets the target: no table written")
-        save_table(build_kind_table(ws, c["kind"], c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2), table_out)
+        from fixedpoint_som.certify import save_certified
+        rec = save_certified(build_kind_table(ws, c["kind"], c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2), table_out)
+        click.echo(f"wrote {table_out}: {c['kind']}, certified e_bound {rec['e_bound_mm']:.6g} mm", err=True)
     emit(text, out)
     if c is None:
         fail(f"no kind meets the {what}")

@@ -217,7 +217,19 @@ def info(table_file, fmt, out):
               f"{d['storage_bits']} bits = {d['storage_bytes']} bytes by (5.1)'s counterpart; positions: r_w = "
               f"{d['r_w']} bits")
              + f"; arrays in memory {d['array_bytes']} bytes",
+             _certificate_line(d["certificate"]),
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
     emit("\n".join(lines) + render(rows, "table", ["quantity", "bits", "signed", "scale", "offset", "unit", "dtype",
                                                   "fraction_bits"]), out)
+
+
+def _certificate_line(c) -> str:
+    """The certificate stored in the table file (fixedpoint_som.table.fileformat), in one line."""
+    if c is None:
+        return "certificate: none stored (fpsom certify TABLE --write OUT.npz stores one)"
+    joint = (f"{c['e_joint_bound_deg']:.6g} deg" if c["e_joint_bound_deg"] is not None else "not finite")
+    return (f"certificate: e_bound {c['e_bound_mm']:.6g} mm over the whole cube (largest error found "
+            f"{c['e_found_mm']:.6g} mm), joint bound {joint}; {c['method']}, protocol version "
+            f"{c['protocol_version']}, gap {c['gap']:g}")
+

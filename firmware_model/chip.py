@@ -390,6 +390,19 @@ class ChipTable:
         self._read = _decode_payload(self.payload, f.r_w, f.r_theta, f.r_A)
         self._index = None
 
+    @property
+    def same_winner(self) -> bool:
+        """The chip's winner is the table's (l2 on full-width components: the nearest prototype, ties low)."""
+        return self.distance == "l2" and self.cap_shift == 0
+
+    def bound_reason(self) -> str | None:
+        """Why the table's certificate does not bound this chip's answers (None: it does)."""
+        if self.same_winner:
+            return None
+        how = f"{self.distance} distance" + (f" on {self.width}-bit components" if self.cap_shift else "")
+        return (f"the certificate bounds the nearest-prototype (l2, {self.r_w}-bit) winner; this chip's {how} "
+                f"picks other winners")
+
     # -- capacity ------------------------------------------------------------------------------
     @property
     def chips(self) -> int:
@@ -528,24 +541,76 @@ def _decode_payload(payload: np.ndarray, r_w: int, r_theta: int, r_A: int) -> di
 # -- measurements ----------------------------------------------------------------------------
 
 def evaluate_chip(chip: ChipTable, ts=None, n_random: int | None = None, seed: int | None = None) -> dict:
-    """The chip's errors under the protocol (:mod:`fixedpoint_som.measure`): e_max_mm, e_mean_mm, ...
+    """The chip's errors under the protocol of ``fpsom evaluate`` (:mod:`fixedpoint_som.measure`).
 
-    Test points in metres are encoded to position codes as the lookup does
-    (:func:`fixedpoint_som.lookup.encode_positions`), answered by the chip, decoded and
-    put through the forward kinematics; Cartesian error |FK(Theta) - x|, joint error max_i.
+    A chip whose winner is the table's (:attr:`ChipTable.same_winner`: l2 on full-width
+    components) answers every code as the table's exact search does -- checked here on the
+    protocol's points -- so its errors *are* ``evaluate``'s, the same numbers (sampled points,
+    the exact code errors of the worst and the ascent from them).  Any other chip (l1, linf,
+    narrower components) picks other winners: its e_max is the largest of the sampled errors and
+    of the exact code errors (C.1) of its own answers at the codes of the ``ASCENT_CELLS`` worst
+    points and along a +-1 LSB ascent from the ``ASCENT_STARTS`` worst (``chip_protocol`` says which).
     """
-    from fixedpoint_som.lookup import decode_joints, encode_positions
-    from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, summarise, test_points
+    from fixedpoint_som.lookup import decode_joints, encode_positions, lookup_codes
+    from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, evaluate, summarise, test_points
     tb = chip.table
     if ts is None:
         ts = test_points(tb.workspace, tb.shape, DEFAULT_RANDOM if n_random is None else n_random,
                          DEFAULT_SEED if seed is None else seed)
     xq, _ = encode_positions(tb, ts.points)
     codes, _ = chip.lookup_codes(xq)
+    if chip.same_winner:
+        want, _ = lookup_codes(tb, xq, "exact")
+        if not np.array_equal(codes, want):
+            raise AssertionError("an l2 chip on full-width components answered a code unlike the table")
+        st = evaluate(tb, ts)
+        st["chip_protocol"] = "fpsom evaluate (the chip's answers are the table's exact search)"
+        return st
     th = decode_joints(tb, codes)
     cart = np.linalg.norm(tb.workspace.robot.fk(th) - ts.points, axis=1)
     joint = np.abs(th - ts.theta).max(axis=1)
-    return summarise(cart, joint)
+    st = summarise(cart, joint)
+    from fixedpoint_som.measure import errors_fixed
+    table_cart, _ = errors_fixed(tb, ts)        # the table's worst samples are candidates for the chip too
+    st["e_max_mm"] = max(st["e_max_mm"], _chip_ascent(chip, xq, cart, table_cart) * 1000.0)
+    st["chip_protocol"] = ("samples + exact code errors of the chip's answers at the codes of its and the "
+                           "table's worst samples and along a +-1 LSB ascent from them")
+    return st
+
+
+def _chip_ascent(chip: ChipTable, xq, cart, table_cart) -> float:
+    """Largest exact code error (m) of the chip's answers at the codes of the chip's (``cart``) and the
+    table's (``table_cart``) worst samples and along a +-1 LSB ascent from the worst of them."""
+    from fixedpoint_som.certify import answer_code_errors
+    from fixedpoint_som.measure.protocol import ASCENT_CELLS, ASCENT_STARTS, ASCENT_STEPS
+    tb = chip.table
+    top = (1 << chip.r_w) - 1
+    if not len(cart):
+        return 0.0
+    k = min(len(cart), max(ASCENT_CELLS, ASCENT_STARTS))
+    picks = []
+    for c in (cart, table_cart):
+        worst = np.argpartition(-c, k - 1)[:k]
+        picks.append(worst[np.lexsort((worst, -c[worst]))])
+    q = np.clip(np.asarray(xq, dtype=np.int64)[np.concatenate(picks)], 0, top)
+
+    def err(c):
+        return answer_code_errors(tb, c, chip.lookup_codes(c)[0])
+    e = err(q)
+    best = float(e.max())
+    cur = q[np.argsort(-e, kind="stable")[:ASCENT_STARTS]]
+    ce = err(cur)
+    steps = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=np.int64) - 1
+    for _ in range(ASCENT_STEPS):
+        nb = np.clip(cur[:, None, :] + steps[None, :, :], 0, top).reshape(-1, 3)
+        ne = err(nb).reshape(len(cur), len(steps))
+        j = ne.argmax(axis=1)
+        up = ne[np.arange(len(cur)), j] > ce
+        if not up.any():
+            break
+        cur[up] = nb.reshape(len(cur), len(steps), 3)[np.arange(len(cur)), j][up]
+        ce[up] = ne[np.arange(len(cur)), j][up]
+    return max(best, float(ce.max()))
 
 
 def m3_instructions(table, ws=None, count: int = 20) -> dict:
@@ -583,13 +648,28 @@ def chip_report(table, preset_name: str, distance: str | None = None, n_random: 
            "cycles_per_learning_step": cyc["cycles_per_learning_step"],
            "learning_neighbours": cyc["neighbours"], "energy_uj_per_lookup": "n/a",
            "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"], "e_p99_mm": st["e_p99_mm"],
-           "joint_err_max_deg": st["e_joint_max_deg"]}
+           "joint_err_max_deg": st["e_joint_max_deg"], "protocol": st["chip_protocol"]}
+    row.update(chip_bound(chip))
     if m3:
         row.update(m3_instructions(table))
     else:
         row.update({"m3_search": "grid" if table.grid else "exact", "m3_instructions": "n/a",
                     "m3_note": "not measured (--no-m3)"})
     return row
+
+
+def chip_bound(chip: ChipTable) -> dict:
+    """``e_bound_mm`` of the chip where its winner is the table's (the stored certificate, else certified now),
+    or "n/a" and ``e_bound_note`` saying why not."""
+    reason = chip.bound_reason()
+    if reason is not None:
+        return {"e_bound_mm": "n/a", "e_bound_note": reason}
+    from fixedpoint_som.table import certificate_of
+    c = certificate_of(chip.table)
+    if c is not None:
+        return {"e_bound_mm": c["e_bound_mm"], "e_bound_note": "the certificate stored in the table file"}
+    from fixedpoint_som.certify import certify
+    return {"e_bound_mm": certify(chip.table).bound * 1e3, "e_bound_note": "fpsom certify, computed now"}
 
 
 def sweep_chip_columns(ws, rows: list[dict], preset_name: str, n_random: int, seed: int,

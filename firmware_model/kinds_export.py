@@ -37,7 +37,7 @@ from .ctemplates import fill, fragment
 from .errors import ParameterError, RangeError
 from .memory import image_bytes
 
-LAYOUTS = ("native", "bitpacked")
+LAYOUTS = ("bitpacked", "native")   # the default (what the optimiser counts) first
 U32 = (1 << 32) - 1
 I32 = (1 << 31) - 1
 I64 = (1 << 63) - 1

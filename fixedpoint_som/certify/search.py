@@ -31,6 +31,17 @@ def code_errors(table, xq, search: str = "auto") -> np.ndarray:
     if q.size and (q.min() < 0 or q.max() > int(v.code_max)):
         raise ValueError(f"position codes must lie in [0, {int(v.code_max)}]")
     t, _ = lookup_codes(table, q, search)
+    return answer_code_errors(table, q, t)
+
+
+def answer_code_errors(table, xq, theta_codes) -> np.ndarray:
+    """Exact worst error (m) over the sensor positions of each code ``xq`` of joint codes ``theta_codes``
+    answered for it (by the table, or another answerer in the table's formats: the neuron chip)."""
+    v = table.kernel_view
+    q = np.ascontiguousarray(np.asarray(xq, dtype=np.int64).reshape(-1, 3))
+    t = np.ascontiguousarray(np.asarray(theta_codes, dtype=np.int64).reshape(-1, 3))
+    if q.size and (q.min() < 0 or q.max() > int(v.code_max)):
+        raise ValueError(f"position codes must lie in [0, {int(v.code_max)}]")
     out = np.empty(q.shape[0])
     CK.code_errors(q, t, v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale), float(v.code_max),
                    arm_view(table), out)

@@ -50,7 +50,60 @@ NO_ROBOT = {"model": "none"}
 """The ``robot`` record of a table whose cube has no arm (learned from a robot log without --arm)."""
 
 
-def table_metadata(table: FixedTable) -> dict:
+# -- the certificate travels with the table -----------------------------------------------------
+#
+# ``certificate`` (optional): the certified error bounds of exactly this table's contents
+# (fixedpoint_som.certify.stored writes it): e_bound_mm, e_joint_bound_deg (null: no finite joint
+# bound), e_found_mm (the largest error the certifier's search found), method, protocol_version,
+# gap and table_sha256 = :func:`table_digest` of the contents it was computed on.  A table whose
+# contents differ from that digest has no certificate: :func:`certificate_of` returns None and
+# :func:`table_metadata` does not write it.
+
+CERTIFICATE_KEYS = ("e_bound_mm", "e_joint_bound_deg", "e_found_mm", "method", "protocol_version", "gap",
+                    "table_sha256")
+
+
+def table_digest(table) -> str:
+    """SHA-256 of a table's contents: kind, workspace, lattice, formats and the code arrays (not its provenance)."""
+    h = hashlib.sha256()
+    body = {"kind": getattr(table, "kind", "llm"), "workspace": table.workspace.to_dict(),
+            "shape": [int(v) for v in table.shape], "formats": table.fmt.to_dict()}
+    h.update(json.dumps(body, sort_keys=True, separators=(",", ":")).encode())
+    for name in ("w", "theta", "A"):
+        a = np.ascontiguousarray(getattr(table, name))
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def certificate_of(table) -> dict | None:
+    """The certificate stored with ``table`` if it was computed on these very contents, else None."""
+    c = table.meta.get("certificate") if isinstance(getattr(table, "meta", None), dict) else None
+    if not isinstance(c, dict) or c.get("table_sha256") != table_digest(table):
+        return None
+    return dict(c)
+
+
+def validate_certificate(v, meta) -> None:
+    _keys(v, "certificate", CERTIFICATE_KEYS)
+    _num(v["e_bound_mm"], "certificate.e_bound_mm", 0.0, 1e9)
+    _num(v["e_found_mm"], "certificate.e_found_mm", 0.0, 1e9)
+    if v["e_found_mm"] > v["e_bound_mm"]:
+        raise MetadataError("certificate.e_found_mm exceeds its e_bound_mm")
+    if v["e_joint_bound_deg"] is not None:
+        _num(v["e_joint_bound_deg"], "certificate.e_joint_bound_deg", 0.0, 1e9)
+    if not isinstance(v["method"], str) or not 0 < len(v["method"]) <= 200:
+        raise MetadataError("certificate.method must be a short text")
+    _int(v["protocol_version"], "certificate.protocol_version", 1, 10 ** 6)
+    _num(v["gap"], "certificate.gap", 0.0, 10.0)
+    d = v["table_sha256"]
+    if not (isinstance(d, str) and len(d) == 64 and all(ch in "0123456789abcdef" for ch in d)):
+        raise MetadataError("certificate.table_sha256 must be 64 hex digits")
+
+
+def table_metadata(table: FixedTable, certificate: dict | None = None) -> dict:
+    """The metadata of ``table``'s file; ``certificate`` (a record of :data:`CERTIFICATE_KEYS`) is stored
+    when it is for these contents (ValueError otherwise); a stale certificate in ``table.meta`` is dropped."""
     from fixedpoint_som import __version__
     armless = table.workspace.arm is None          # learned from a log without an arm (issue 16)
     meta = {"format": FILE_MAGIC, "version": FILE_VERSION, "package_version": __version__,
@@ -59,14 +112,23 @@ def table_metadata(table: FixedTable) -> dict:
     if not table.workspace.fast and not armless:
         # the arm model, complete (absent: the PUMA 560 of "robot", as in every older file)
         meta["arm"] = table.workspace.arm.to_dict()
-    meta.update({k: v for k, v in table.meta.items() if k not in meta})
+    meta.update({k: v for k, v in table.meta.items() if k not in meta and k != "certificate"})
     meta.setdefault("seed", None)
+    if certificate is not None:
+        if certificate.get("table_sha256") != table_digest(table):
+            raise ValueError("the certificate was computed on other table contents")
+        validate_certificate(certificate, meta)
+        meta["certificate"] = dict(certificate)
+    else:
+        kept = certificate_of(table)
+        if kept is not None:
+            meta["certificate"] = kept
     return meta
 
 
-def table_bytes(table: FixedTable) -> bytes:
-    """The table file's bytes (deterministic: same table, same bytes)."""
-    meta = table_metadata(table)
+def table_bytes(table: FixedTable, certificate: dict | None = None) -> bytes:
+    """The table file's bytes (deterministic: same table, same bytes); see :func:`table_metadata`."""
+    meta = table_metadata(table, certificate)
     arrays = {"w": table.w, "theta": table.theta, "A": table.A}
     meta["checksum"] = _checksum(meta, arrays)
     buf = io.BytesIO()
@@ -80,9 +142,9 @@ def table_bytes(table: FixedTable) -> bytes:
     return buf.getvalue()
 
 
-def save_table(table: FixedTable, path) -> None:
-    """Write the table atomically to ``path`` (.npz); see the file-format comment."""
-    atomic_write(path, table_bytes(table))
+def save_table(table: FixedTable, path, certificate: dict | None = None) -> None:
+    """Write the table atomically to ``path`` (.npz), with ``certificate`` if given; see the file-format comment."""
+    atomic_write(path, table_bytes(table, certificate))
 
 
 # -- reading: the zip directory, then the checksum, then every field against its format -------
@@ -418,6 +480,7 @@ FIELD_VALIDATORS = {
     "arm": (False, validate_arm),
     "log": (False, validate_learning),       # a table learned from a robot log: its record (issue 16)
     "headroom": (False, lambda v, meta: _num(v, "headroom", 0.0, 2 * math.pi)),   # relearning's joint margin, rad
+    "certificate": (False, validate_certificate),   # the certified bounds of these contents (see above)
 }
 
 
@@ -585,7 +648,8 @@ def table_info(path) -> dict:
                          "scale": 2.0 ** -sh * f.joints[i].scale, "offset": 0.0, "unit": "rad per cell edge",
                          "dtype": str(f.A_dtype), "fraction_bits": sh})
     meta = dict(tb.meta)
-    return {"file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
+    meta.pop("certificate", None)
+    return {"certificate": certificate_of(tb), "file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
             "kind": meta.get("kind", "llm"), "arm": "none" if tb.workspace.arm is None else tb.workspace.arm.name,
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
             "workspace": tb.workspace.to_dict(), "shape": list(tb.shape), "N": tb.N,

@@ -97,7 +97,8 @@ def test_cli_export_c(tmp_path):
     bits = converged(13, 11, 17).storage_bits
     assert f"formula (5.1): {bits} bits" in p.stdout
     assert f"image: {-(-bits // 32) * 4} bytes" in p.stdout
-    assert "e_max: " in p.stdout and "#define PUMA_E_MAX_M " in (out / "puma.h").read_text()
+    assert "e_found: " in p.stdout and "#define PUMA_E_FOUND_M " in (out / "puma.h").read_text()
+    assert "no certified bound stored" in p.stderr and "fpsom certify" in p.stderr     # says how to get one
     first = (out / "puma.c").read_bytes()
     p2 = _fpsom("export-c", str(tbl), "-o", str(out), "--name", "puma", "--layout", "bitpacked", "--no-accuracy")
     assert p2.returncode == 0 and (out / "puma.c").read_bytes() == first
@@ -127,12 +128,12 @@ def test_cli_ranges(tmp_path):
 
 
 def test_header_an_integrator_can_trust():
-    """Arm, configuration, frame and angle convention, cube bounds in m, e_max (and the e_bound hook),
+    """Arm, configuration, frame and angle convention, cube bounds in m, the largest error found, e_bound,
     status bits and their meaning, the NAME_SECTION hook; no duplicate defines, no unfilled placeholder."""
     from naive.firmware_tables import learned_like
     for tb, layout in ((converged(13, 11, 17), "bitpacked"), (learned_like(), "native")):
         ws = tb.workspace
-        ex = Export(tb, "arm", layout=layout, golden=8, accuracy={"e_max_mm": 0.25, "protocol": "test"})
+        ex = Export(tb, "arm", layout=layout, golden=8, accuracy={"e_found_mm": 0.25, "protocol": "test"})
         h = ex.files["arm.h"]
         assert f"arm:           {ws.robot.name}" in h
         assert f"configuration: {ws.config}" in h
@@ -141,8 +142,8 @@ def test_header_an_integrator_can_trust():
             assert re.search(rf"#define ARM_{ax}_MIN_M -?0x1\.[0-9a-f]+p[-+]\d+", h)
             assert re.search(rf"#define ARM_{ax}_MAX_M -?0x1\.[0-9a-f]+p[-+]\d+", h)
         assert f"x in [{tb.fmt.positions[0].offset:.9g}, " in h
-        assert "e_max = 0.25 mm" in h and "#define ARM_E_MAX_M " in h
-        assert "ARM_E_BOUND_M: no certified bound" in h          # the hook, until certification lands
+        assert "e_found = 0.25 mm" in h and "#define ARM_E_FOUND_M " in h and "E_MAX" not in h
+        assert "ARM_E_BOUND_M: no certified bound stored in this table file; `fpsom certify" in h
         for bit, val in (("CLAMPED", 1), ("SATURATED", 2), ("OUTSIDE", 4)):
             assert f"#define ARM_STATUS_{bit} {val}" in h and f" * {bit} " in h
         assert "belong to the clamped point" in h
@@ -159,7 +160,7 @@ def test_header_an_integrator_can_trust():
                       "int arm_lookup_d(const double x_m[3], double theta_rad[3]);"):
             assert proto in h
     plain = Export(converged(13, 11, 17), "arm", golden=8).files["arm.h"]
-    assert "e_max not measured" in plain and "/* ARM_E_MAX_M: not measured */" in plain
+    assert "largest error not measured" in plain and "/* ARM_E_FOUND_M: not measured */" in plain
     bound = Export(converged(13, 11, 17), "arm", golden=8,
-                   accuracy={"e_max_mm": 0.3, "e_bound_mm": 0.4}).files["arm.h"]
+                   accuracy={"e_found_mm": 0.3, "e_bound_mm": 0.4}).files["arm.h"]
     assert "#define ARM_E_BOUND_M " in bound and "e_bound = 0.4 mm" in bound

@@ -1,4 +1,5 @@
-"""examples/: the example firmware (Makefile + main.c) built and run in qemu, checked against the emulator."""
+"""examples/: the example firmware (Makefile + main.c) built and run in qemu for an llm and a trilinear table,
+through the installed fpsom, checked against the emulation of the one C export."""
 import os
 import shutil
 import subprocess
@@ -7,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from firmware_model.controller import Controller, STATUS_OUTSIDE
+from firmware_model.codegen import Export
+from firmware_model.convert import STATUS_OUTSIDE
 from fixedpoint_som.table import load_table
 
 EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "examples")
@@ -15,25 +17,33 @@ EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.
 
 @pytest.mark.slow
 @pytest.mark.toolchain
-def test_example_firmware_runs_in_qemu(tmp_path):
+@pytest.mark.parametrize("kind", ["llm", "trilinear"])
+def test_example_firmware_runs_in_qemu(kind, tmp_path):
     missing = [t for t in ("make", "arm-none-eabi-gcc", "qemu-system-arm") if not shutil.which(t)]
+    fpsom = os.path.join(os.path.dirname(sys.executable), "fpsom")     # the installed entry point
+    if not os.path.exists(fpsom):
+        missing.append(fpsom)
     if missing:
         pytest.skip(f"{', '.join(missing)} not installed")
     build = str(tmp_path / "build")
-    root = os.path.dirname(EXAMPLES)
-    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"PYTHON={sys.executable}"],
-                       capture_output=True, text=True, timeout=600, env=env)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHON")}
+    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"FPSOM={fpsom}", f"KIND={kind}"],
+                       capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp_path))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "python3 -m cli.main" not in r.stdout
+    assert "--layout bitpacked" in r.stdout          # the layout the optimiser counts
     lines = [ln.split() for ln in r.stdout.splitlines() if ln.startswith(("float ", "um "))]
     assert "example done" in r.stdout and len(lines) == 10
-    ctl = Controller(load_table(os.path.join(build, "table.npz")), "native")
-    for kind, *rest in lines:
+    tb = load_table(os.path.join(build, "table.npz"))
+    assert getattr(tb, "kind", "llm") == kind
+    ctl = Export(tb, "arm", layout="bitpacked", golden=8)
+    assert f'#define ARM_KIND "{kind}"' in open(os.path.join(build, "gen", "arm.h")).read()
+    for what, *rest in lines:
         x_um = np.array([int(v) for v in rest[:3]], dtype=np.int64)
         st = int(rest[4])
         urad = np.array([int(v) for v in rest[6:9]])
         want_u, want_st = ctl.lookup_um(x_um[None])
-        if kind == "um":
+        if what == "um":
             np.testing.assert_array_equal(urad, want_u[0])
             assert st == want_st[0]
         if abs(x_um[0]) > 10 ** 6 or x_um[1] == 2 ** 31 - 1:          # 5 m away, NaN: unreachable

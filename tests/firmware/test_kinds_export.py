@@ -8,9 +8,9 @@ import pytest
 
 from firmware_model import toolchain as tc
 from firmware_model.errors import ParameterError, RangeError
+from firmware_model.codegen import Export
 from firmware_model.kinds_export import (
-    VertexExport,
-    export_for,
+    VertexPart,
     image_fields,
     vertex_fields,
     vertex_image,
@@ -39,7 +39,7 @@ def _table(kind, shape, r_w, r_theta, r_A):
 @functools.cache
 def _export(name, tmp):
     c = next(c for c in CONFIGS if c[0] == name)
-    ex = VertexExport(_table(*c[1:6]), name, layout=c[6], word_bits=c[7], golden=300)
+    ex = Export(_table(*c[1:6]), name, layout=c[6], word_bits=c[7], golden=300)
     d = os.path.join(tmp, name)
     ex.write(d)
     return ex, d
@@ -77,11 +77,11 @@ def test_plan_and_refusals():
     assert plan.T3 == "uint64_t"
     with pytest.raises(RangeError, match="64-bit"):
         vertex_plan(tb, acc_bits=32)
-    with pytest.raises(ParameterError, match="layouts native, bitpacked"):
+    with pytest.raises(ParameterError, match="layouts bitpacked, native"):
         vertex_image(tb, "words")
     small = _table("trilinear", (5, 4, 6), 8, 10, 8)    # F = 6: 10 + 3 F = 28 bits
     assert vertex_plan(small, acc_bits=32).T3 == "uint32_t"
-    assert isinstance(export_for(small, "x", golden=4), VertexExport)
+    assert isinstance(Export(small, "x", golden=4).part, VertexPart)
 
 
 @pytest.mark.toolchain
@@ -90,7 +90,7 @@ def test_host_gcc_sanitizers_bit_exact(name, tmp):
     _need("gcc")
     ex, d = _export(name, tmp)
     exe = tc.host_build(d, name, sanitize=True)
-    assert tc.host_run_golden(exe).strip().endswith("300 passed, 0 failed")
+    assert tc.host_run_golden(exe).strip().endswith(f"{ex.golden_total_with(double_entry=True)} passed, 0 failed")
     X = (1 << ex.table.fmt.r_w) - 1
     q = np.random.default_rng(3).integers(-5, X + 6, size=(3000, 3))
     got, st, err = tc.host_lookup(exe, q)
@@ -105,15 +105,15 @@ def test_host_gcc_sanitizers_bit_exact(name, tmp):
 def test_m3_object_and_qemu_golden(name, tmp):
     _need("arm-none-eabi-gcc", "qemu-system-arm")
     ex, d = _export(name, tmp)
-    rep = tc.m3_object(d, name)
+    no_float = (f"-D{name.upper()}_NO_FLOAT",)
+    rep = tc.m3_object(d, name, no_float)
     assert rep.float_helpers == [] and not rep.undefined
-    m0 = tc.arm_object(d, name, "cortex-m0")     # ARMv6-M: at most integer helpers (no FPU, no UMULL)
-    assert m0.float_helpers == [] and all(not u.startswith(("__aeabi_f", "__aeabi_d", "__aeabi_l2", "__aeabi_i2"))
-                                          for u in m0.undefined), m0.undefined
+    m0 = tc.arm_object(d, name, "cortex-m0", no_float)     # ARMv6-M: no FPU, no UMULL, no divide
+    assert [u for u in m0.undefined if u != "__aeabi_uidiv"] == [], m0.undefined
     for sym, nbytes in ex.table_symbols.items():
         assert rep.symbols[sym] == nbytes
-    out = tc.qemu_run(tc.m3_golden_elf(d, name, main_template=VertexExport.GOLDEN_MAIN), timeout=60)
-    assert out.strip().endswith("300 passed, 0 failed")
+    out = tc.qemu_run(tc.m3_golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
+    assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)
     np.testing.assert_array_equal(st, ex.golden_status)
