@@ -167,18 +167,47 @@ def test_capped_distance_ties_go_to_the_lowest_unit():
 
 
 def test_chip_errors_under_the_protocol(fixed_table):
-    from fixedpoint_som.measure import evaluate, test_points
+    """ideal + l2 is the table: exactly evaluate's numbers (samples, exact code errors, ascent); other
+    chips: their samples and the exact code errors of their own answers at the worst codes."""
+    from fixedpoint_som.measure import errors_fixed, evaluate, summarise, test_points
     tb = fixed_table(6, 14, 14, 14)
     ts = test_points(tb.workspace, tb.shape, 3000, 0)
     ideal = evaluate_chip(ChipTable(tb, "ideal", "l2"), ts)
-    from fixedpoint_som.measure import errors_fixed, summarise
-    # the same points, the same lookup, the same numbers (the samples' statistics: protocol 2's e_max also
-    # climbs from the worst samples, issue 10, which the chip's evaluation does not)
-    assert ideal == summarise(*errors_fixed(tb, ts))
-    assert ideal["e_max_mm"] <= evaluate(tb, ts)["e_max_mm"]
+    ev = evaluate(tb, ts)
+    assert {k: v for k, v in ideal.items() if k != "chip_protocol"} == ev      # exactly, every statistic
+    assert ideal["e_max_mm"] > summarise(*errors_fixed(tb, ts))["e_max_mm"]    # more than the samples found
     l1 = evaluate_chip(ChipTable(tb, "nm500", "l1"), ts)
     linf = evaluate_chip(ChipTable(tb, "nm500", "linf"), ts)
     assert l1["e_mean_mm"] > ideal["e_mean_mm"] and linf["e_mean_mm"] > ideal["e_mean_mm"]
+    for st, d in ((l1, "l1"), (linf, "linf")):   # the code errors are the chip's own answers' (C.1), >= samples
+        ch = ChipTable(tb, "nm500", d)
+        assert st["e_max_mm"] >= summarise(*_chip_samples(ch, ts))["e_max_mm"]
+        assert ch.bound_reason() is not None and "picks other winners" in ch.bound_reason()
+    assert ChipTable(tb, "ideal", "l2").bound_reason() is None
+
+
+def _chip_samples(ch, ts):
+    from fixedpoint_som.lookup import decode_joints, encode_positions
+    tb = ch.table
+    xq, _ = encode_positions(tb, ts.points)
+    th = decode_joints(tb, ch.lookup_codes(xq)[0])
+    return np.linalg.norm(tb.workspace.robot.fk(th) - ts.points, axis=1), np.abs(th - ts.theta).max(axis=1)
+
+
+def test_chip_command_ideal_l2_is_evaluate(capsys, saved_table):
+    path = str(saved_table(5, 12, 12, 12))
+    code, out, err = run(["chip", path, "--preset", "ideal", "--distance", "l2", "--random", "500", "--no-m3",
+                          "--format", "json"], capsys)
+    assert code == 0, err
+    (row,) = json.loads(out)["rows"]
+    code, out, err = run(["evaluate", path, "--random", "500", "--format", "json"], capsys)
+    assert code == 0, err
+    (ev,) = json.loads(out)["rows"]
+    assert row["e_max_mm"] == ev["e_max_mm"] and row["e_mean_mm"] == ev["e_mean_mm"]
+    assert row["e_bound_mm"] >= row["e_max_mm"]
+    code, out, err = run(["chip", path, "--preset", "nm500", "--random", "500", "--no-m3", "--format", "json"], capsys)
+    (row,) = json.loads(out)["rows"]
+    assert row["e_bound_mm"] is None and "picks other winners" in row["e_bound_note"]
 
 
 # -- the command -----------------------------------------------------------------------------------

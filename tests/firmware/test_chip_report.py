@@ -31,8 +31,7 @@ def test_error_cost_rows(fixed_table):
     ts = test_points(tb.workspace, tb.shape, 500, 1)
     rows = error_cost(tb, ts)
     assert [(r["chip"], r["distance"]) for r in rows][0] == ("ideal", "l2")
-    from fixedpoint_som.measure import errors_fixed   # the chip's e_max is the samples' (protocol 2 also climbs)
-    assert rows[0]["e_max_mm"] == errors_fixed(tb, ts)[0].max() * 1e3 <= evaluate(tb, ts)["e_max_mm"]
+    assert rows[0]["e_max_mm"] == evaluate(tb, ts)["e_max_mm"]     # the ideal l2 chip is the table: evaluate's
     assert rows[0]["e_mean_vs_l2"] == 1.0
     assert [r["component_bits"] for r in rows] == [12, 12, 12, 8, 8]
 
