@@ -740,13 +740,14 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
     ones (it does not depend on N) and the exact count is the least-squares line a + b N through
     the measured points (*modelled*: right for a search whose cost is linear in N, as the
     brute-force C search is: ``--search brute``; the export's default exact search goes through a
-    static bucket index and is nearly flat in N).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
+    static bucket index and is nearly flat in N: ``m3_indexed_instructions`` (median) and
+    ``m3_indexed_max_instructions`` (worst of the ``count`` lookups), measured at ``exact_measured`` only).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
     cycle, no flash wait states).  Raises ToolMissing without the ARM toolchain or qemu.
     """
     from fixedpoint_som.learning import LearnConfig, train
     from fixedpoint_som.table import build_table
     from .m3_measure import m3_measurements
-    grid_counts, exact_counts = {}, {}
+    grid_counts, exact_counts, indexed = {}, {}, {}
     for n in grid_measured:
         rows, _ = m3_measurements(build_table(ws, n, r, r, r), ws, count=count, layouts=(("native", 32),),
                                   searches=("grid",), float_points=1)
@@ -757,6 +758,9 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
         rows, _ = m3_measurements(tb, ws, count=exact_count, exact_count=exact_count, layouts=(("native", 32),),
                                   searches=("brute",), float_points=1)   # the sequential search (issue 11)
         exact_counts[tb.N] = rows[0]["median"]
+        rows, _ = m3_measurements(tb, ws, count=count, exact_count=count, layouts=(("native", 32),),
+                                  searches=("exact",), float_points=1)   # the export's default: the bucket index
+        indexed[tb.N] = {"median": rows[0]["median"], "max": rows[0]["max"]}
     Ns = np.array(sorted(exact_counts), dtype=np.float64)
     b, a = np.polyfit(Ns, np.array([exact_counts[int(v)] for v in Ns], dtype=np.float64), 1) if len(Ns) > 1 \
         else (exact_counts[int(Ns[0])] / Ns[0], 0.0)
@@ -779,6 +783,10 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
         row["m3_exact_source"] = "measured" if e is not None else "modelled (a + b N)"
         row["m3_grid_us"] = row["m3_grid_instructions"] / mcu_hz * 1e6
         row["m3_exact_us"] = row["m3_exact_instructions"] / mcu_hz * 1e6
+        ix = indexed.get(N)     # measured only: the index's candidates depend on the learned map
+        row["m3_indexed_instructions"] = ix["median"] if ix else "n/a"
+        row["m3_indexed_max_instructions"] = ix["max"] if ix else "n/a"
+        row["m3_indexed_us"] = ix["median"] / mcu_hz * 1e6 if ix else "n/a"
         out.append(row)
     return {"rows": out, "exact_fit": {"a": float(a), "b_per_neuron": float(b)}, "grid_measured": grid_counts,
-            "exact_measured": exact_counts, "mcu_hz": mcu_hz, "r": r}
+            "exact_measured": exact_counts, "indexed_measured": indexed, "mcu_hz": mcu_hz, "r": r}

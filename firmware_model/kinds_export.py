@@ -404,8 +404,17 @@ class VertexPart:
                     arrays="\n".join(arrays), readers=self._readers(n), xmax=X, two_F=2 << F, two_X=2 * X,
                     n1=t.shape[0], n2=t.shape[1], n3=t.shape[2], one=1 << F, s0=s0, s1=s1,
                     setup=setup, joints="\n".join(joints), conversions=conversions,
-                    mul=fragment("mul_u32.c.in") + ("\n\n" + fragment("mul_s32.c.in")
-                                                    if t.kind in CORRECTED and p.TE == "int32_t" else ""))
+                    mul="\n\n".join(fragment(m) for m in self._multipliers()))
+
+    def _multipliers(self) -> list[str]:
+        """The product helpers the lookup uses (an unused static function would fail -Werror)."""
+        p = self.plan
+        out = ["mul_u32.c.in"]
+        if p.T2 == "uint64_t":   # T2 and T3 products of a 64-bit operand
+            out.append("mul_u64_u32.c.in")
+        if self.table.kind in CORRECTED and p.TE == "int32_t":
+            out.append("mul_s32.c.in")
+        return out
 
 
 def _product_sum(TI: str, TO: str, lo: str, hi: str, axis: str) -> str:
@@ -415,6 +424,8 @@ def _product_sum(TI: str, TO: str, lo: str, hi: str, axis: str) -> str:
     """
     if TO == "uint64_t" and TI == "uint32_t":
         return f"mul_u32({lo}, g{axis}) + mul_u32({hi}, f{axis})"
+    if TO == "uint64_t" and TI == "uint64_t":
+        return f"mul_u64_u32({lo}, g{axis}) + mul_u64_u32({hi}, f{axis})"
     return f"({TO}){lo} * g{axis} + ({TO}){hi} * f{axis}"
 
 

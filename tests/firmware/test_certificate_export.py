@@ -51,7 +51,7 @@ def test_certify_write_info_and_export(certified, tmp_path):
     assert p.returncode == 0, p.stderr
     h = (tmp_path / "c" / "arm.h").read_text()
     assert "#define ARM_E_BOUND_M " + float(c["e_bound_mm"] * 1e-3).hex() in h
-    assert "#define ARM_E_FOUND_M " in h and "E_MAX" not in h
+    assert "#define ARM_E_FOUND_M " in h and "E_MAX_M" not in h
     assert f"e_bound: {c['e_bound_mm']:.6g} mm" in p.stdout and "no certified bound" not in p.stderr
     p = _fpsom("export-c", str(plain), "-o", str(tmp_path / "d"), "--name", "arm", "--golden", "8", "--no-accuracy")
     assert p.returncode == 0 and "no certified bound stored in this table file; `fpsom certify" in p.stderr

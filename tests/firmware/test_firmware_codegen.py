@@ -142,7 +142,7 @@ def test_header_an_integrator_can_trust():
             assert re.search(rf"#define ARM_{ax}_MIN_M -?0x1\.[0-9a-f]+p[-+]\d+", h)
             assert re.search(rf"#define ARM_{ax}_MAX_M -?0x1\.[0-9a-f]+p[-+]\d+", h)
         assert f"x in [{tb.fmt.positions[0].offset:.9g}, " in h
-        assert "e_found = 0.25 mm" in h and "#define ARM_E_FOUND_M " in h and "E_MAX" not in h
+        assert "e_found = 0.25 mm" in h and "#define ARM_E_FOUND_M " in h and "E_MAX_M" not in h
         assert "ARM_E_BOUND_M: no certified bound stored in this table file; `fpsom certify" in h
         for bit, val in (("CLAMPED", 1), ("SATURATED", 2), ("OUTSIDE", 4)):
             assert f"#define ARM_STATUS_{bit} {val}" in h and f" * {bit} " in h
