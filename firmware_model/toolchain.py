@@ -214,8 +214,7 @@ def m3_golden_elf(src_dir: str, name: str, build_dir: str | None = None, double:
                   main_template: str = "m3_golden_main.c.in") -> str:
     """ELF that runs every golden vector of the export in ``src_dir`` (``double``: also NAME_lookup_d's).
 
-    ``main_template``: the driver's template (a vertex kind's export has raw codes only:
-    ``kinds_m3_golden_main.c.in``, ``VertexExport.GOLDEN_MAIN``).
+    ``main_template``: the driver's template (every kind's export: ``codegen.Export.GOLDEN_MAIN``).
     """
     build_dir = build_dir or os.path.join(src_dir, "m3d" if double else "m3")
     os.makedirs(build_dir, exist_ok=True)
