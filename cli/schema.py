@@ -66,6 +66,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "learning_neighbours": ("1", "neighbours updated per learning step"),
     "energy_uj_per_lookup": ("uJ", "energy per lookup (null: no published figure)"),
     "m3_search": ("", "the Cortex-M3 lookup's winner search"), "m3_note": ("", "how m3_instructions was measured"),
+    "e_bound_note": ("", "where e_bound_mm comes from, or why the chip has none"),
+    "protocol": ("", "how the errors were measured"),
     # fpsom arms (fixedpoint_som.robot): the catalogue and one arm's joints
     "name": ("", "name"), "joints": ("", "joint kinds, R revolute, P prismatic"), "convention": ("", "DH convention"),
     "tip_frame": ("1", "frame whose origin is the table's point"), "closed_form": ("", "closed-form IK, or numerical"),

@@ -438,7 +438,7 @@ def _array_values(a: np.ndarray, ctype: str, per: int) -> str:
 
 def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int = 32, count: int = 100,
                       seed: int = 0) -> dict:
-    """Cortex-M3 (qemu) instructions per lookup, .text/.rodata and float helpers of a vertex table's C.
+    """Cortex-M3 (qemu) instructions per lookup, .text/.rodata (NAME_NO_FLOAT) and float helpers of a vertex table's C.
 
     The same marker-pair count as :mod:`firmware_model.m3_measure`.  Raises ToolMissing without the tools.
     """
@@ -453,7 +453,7 @@ def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int
         ex = Export(table, name, layout=layout, word_bits=word_bits, golden=8)
         d = os.path.join(tmp, name)
         ex.write(d)
-        rep = tc.m3_object(d, name)
+        rep = tc.m3_object(d, name, (f"-D{name.upper()}_NO_FLOAT",))    # as m3_measure: the integer entries
         elf = tc.m3_bench_lookup_elf(d, name, x, os.path.join(d, "bench"))
         c = tc.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
     return {"kind": table.kind, "layout": layout if layout == "native" else f"{layout}/{word_bits}",

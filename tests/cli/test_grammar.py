@@ -229,7 +229,7 @@ REFUSED = [
     (["export-c", "t.npz", "-o", "cdir", "--search", "grid", "--index-shift", "3"], "--index-shift is not used"),
     (["export-c", "t.npz", "-o", "cdir", "--index-shift", "3"], "--index-shift is not used with the grid search"),
     (["export-c", "t.npz", "-o", "cdir", "--layout", "native", "--word-bits", "16"], "--word-bits is not used"),
-    (["export-c", "v.npz", "-o", "cdir", "--no-accuracy"], "--no-accuracy is not used with a trilinear table"),
+    (["export-c", "v.npz", "-o", "cdir", "--index-shift", "3"], "--index-shift is not used with a trilinear table"),
     (["ranges", "v.npz", "--search", "brute"], "--search is not used with a trilinear table"),
     (["arms", "--tip", "3"], "--tip is not used without an ARM"),
     (["arms", "puma560", "--dh", "--format", "json"], "--format is not used with --dh"),

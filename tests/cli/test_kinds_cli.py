@@ -65,7 +65,7 @@ def test_evaluate_lookup_ranges_export(vertex_files, kind, capsys, monkeypatch, 
     assert code == 0, err
     assert "(5.1)'s counterpart" in out and os.path.exists(os.path.join(d, "fpsom_table.c"))
     code, _, err = run(["export-c", p, "-o", d, "--layout", "words"], capsys)
-    assert code == 2 and "layouts native, bitpacked" in err
+    assert code == 2 and "layouts bitpacked, native" in err
 
 
 def test_sweep_kinds(capsys):
