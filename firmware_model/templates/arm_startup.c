@@ -1,4 +1,5 @@
-/* bare-metal start-up and semihosting for qemu -M mps2-an385 (Cortex-M3) */
+/* bare-metal start-up and semihosting for a Cortex-M on qemu (mps2-an385/an386, microbit);
+ * a core with an FPU (__ARM_FP) has it enabled before main */
 #include <stdint.h>
 
 extern uint32_t __bss_start__, __bss_end__, __stack_top;
@@ -36,6 +37,10 @@ void Reset_Handler(void)
 {
     volatile uint32_t *p;                 /* volatile: not turned into a memset call */
     for (p = &__bss_start__; p < &__bss_end__; p++) *p = 0u;
+#if defined(__ARM_FP)
+    *(volatile uint32_t *)0xE000ED88u |= 0xFu << 20;   /* CPACR: CP10, CP11 full access */
+    __asm__ volatile ("dsb\n\tisb" ::: "memory");
+#endif
     sh_exit(main() != 0);
 }
 
