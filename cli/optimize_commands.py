@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from firmware_model.targets import DEFAULT as DEFAULT_TARGET, names as target_names
+
 from .app import cli, fail
 from .options import output_file, output_options, progress, protocol_options, workspace_options
 from .output import emit, render, render_tables
@@ -25,8 +27,8 @@ from .schema import provenance
               help="Word size of the bitpacked and words layouts, bits.")
 @click.option("--count-code", is_flag=True,
               help="Count the measured .text of the lookup and conversions (arm-none-eabi-gcc -Os) in the budget.")
-@click.option("--target", type=click.Choice(["cortex-m0", "cortex-m3", "cortex-m4"]), default="cortex-m3",
-              show_default=True, help="Core whose code size --count-code measures.")
+@click.option("--target", type=click.Choice(target_names()), default=DEFAULT_TARGET,
+              show_default=True, help="Core whose code size --count-code measures (firmware_model.targets).")
 @click.option("--no-model-cache", is_flag=True, help="Refit the error model instead of reading the on-disk cache.")
 @click.option("--kinds", "kinds_text", default=None,
               help="Also choose the table kind among these (llm,trilinear,blend,curvature; docs/kinds.md): bytes are the "

@@ -7,10 +7,10 @@ a converged table (grid search, so no index), :func:`FlashCost.__call__`:
 * ``index_bytes``: the static search index (0 for the grid search of a converged table; for a
   table exported with exact search, :attr:`firmware_model.codegen.Export.index_bytes`);
 * ``code_bytes`` (``count_code``): the measured ``.text`` of ``NAME.o`` -- the lookup and the
-  conversions: ``NAME_lookup`` and ``NAME_lookup_um`` on cortex-m0/m3 (built with
-  ``NAME_NO_FLOAT``: no FPU), and also ``NAME_lookup_f`` on cortex-m4 (hard float) --
-  compiled by ``arm-none-eabi-gcc -Os`` for the target, read
-  from the object file as :func:`firmware_model.toolchain.arm_object` does.  Measured on the
+  conversions: ``NAME_lookup`` and ``NAME_lookup_um`` on a core without FPU (built with
+  ``NAME_NO_FLOAT``), and also ``NAME_lookup_f`` on one with a single-precision FPU (cortex-m4f) --
+  compiled -Os by the target's compiler (any target of :mod:`firmware_model.targets`), read
+  from the object file by :meth:`firmware_model.targets.Target.object`.  Measured on the
   candidate's own table (the code depends on n and the widths through its constants), and
   cached on disk beside the error model (key: target, layout, word bits, configuration,
   the compiler's version and the text of the templates).
@@ -23,11 +23,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import subprocess
 import tempfile
 
+from . import targets
 from .memory import layout_bytes
-from .toolchain import TARGETS, arm_object, need
 
 CODE_CACHE_VERSION = 1
 
@@ -37,13 +36,12 @@ class FlashCost:
 
     def __init__(self, ws, layout: str = "bitpacked", word_bits: int = 32, count_code: bool = False,
                  target: str = "cortex-m3"):
-        if target not in TARGETS:
-            raise ValueError(f"unknown target {target!r}; choose {', '.join(TARGETS)}")
+        self.target = targets.get(target).name          # ValueError listing the choices
         self.ws, self.layout, self.word_bits = ws, layout, int(word_bits)
-        self.count_code, self.target = bool(count_code), target
+        self.count_code = bool(count_code)
         self._memo: dict = {}
         if count_code:
-            need("arm-none-eabi-gcc")
+            targets.get(target).tool("gcc")
 
     def __call__(self, c) -> dict:
         c = tuple(int(v) for v in c)
@@ -70,10 +68,10 @@ class FlashCost:
         h = hashlib.sha256()
         for name in sorted(p.name for p in tdir.iterdir() if p.name.endswith(".in")):
             h.update(tdir.joinpath(name).read_bytes())
-        cc = subprocess.run([need("arm-none-eabi-gcc"), "--version"], capture_output=True, text=True).stdout
+        t = targets.get(self.target)
         return {"v": CODE_CACHE_VERSION, "target": self.target, "layout": self.layout, "word_bits": self.word_bits,
                 "config": list(c), "workspace": self.ws.to_dict(), "templates": h.hexdigest(),
-                "cc": cc.splitlines()[0] if cc else ""}
+                "cflags": list(t.cflags + t.common_flags), "cc": t.compiler_version()}
 
     def _code_bytes(self, c) -> int | None:
         from fixedpoint_som.optimum.cache import cache_dir
@@ -114,7 +112,7 @@ def measure_code_bytes(ws, c, layout: str, word_bits: int, target: str) -> int |
         ex = Export(build_table(ws, n, rw, rth, ra), "t", layout=layout, word_bits=word_bits, golden=1)
     except (ParameterError, ValueError):
         return None
-    flags = () if target == "cortex-m4" else ("-DT_NO_FLOAT",)
+    t = targets.get(target)
     with tempfile.TemporaryDirectory() as d:
         ex.write(d)
-        return arm_object(d, "t", target, flags).text
+        return t.object(d, "t", t.no_float_flags("t")).text

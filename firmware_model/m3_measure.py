@@ -1,6 +1,7 @@
-"""Cortex-M3 measurements of an exported table: sizes and instructions per lookup (qemu, deterministic).
+"""Measurements of an exported table on a target (default the Cortex-M3): sizes and instructions per
+lookup (qemu, deterministic).  Any target of :mod:`firmware_model.targets` (``target=``).
 
-Shared by ``benchmarks/firmware_m3.py`` and ``fpsom reproduce``.  qemu runs one
+Shared by ``benchmarks/firmware_m3.py``, ``benchmarks/firmware_targets.py`` and ``fpsom reproduce``.  qemu runs one
 instruction per translation block and logs every block executed; the count between
 the entries of two marker functions, less the count of an empty marker pair, is the
 cost of one call (argument set-up, call, body, return).  Same ELF, same counts.
@@ -12,7 +13,7 @@ import tempfile
 
 import numpy as np
 
-from . import toolchain as tc
+from . import targets
 from .codegen import Export
 from .vectors import in_range_inputs
 
@@ -20,32 +21,37 @@ LAYOUTS = (("native", 32), ("words", 32), ("bitpacked", 32), ("bitpacked", 8))
 
 
 def lookup_counts(tb, name: str, directory: str, x_raw, layout: str = "native", word_bits: int = 32,
-                  search: str = "auto", index_shift=None) -> dict:
-    """Export ``tb`` and count the M3 instructions of ``NAME_lookup`` on each of ``x_raw`` (qemu).
+                  search: str = "auto", index_shift=None, target: str = "cortex-m3") -> dict:
+    """Export ``tb`` and count the instructions of ``NAME_lookup`` on ``target`` on each of ``x_raw`` (qemu).
 
-    Returns median/mean/min/max instructions, calls, .text and .rodata of NAME.o, image and
-    index bytes and the search the plan chose.
+    Returns median/mean/min/max instructions, calls, .text and .rodata of NAME.o (without the
+    float entry: the integer lookup and conversions), image and index bytes and the search the
+    plan chose.
     """
+    t = targets.get(target)
     ex = Export(tb, name, layout=layout, word_bits=word_bits, search=search, golden=8, index_shift=index_shift)
     d = os.path.join(directory, name)
     ex.write(d)
-    rep = tc.m3_object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
-    elf = tc.m3_bench_lookup_elf(d, name, x_raw, os.path.join(d, "bench"))
-    c = tc.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
-    os.unlink(os.path.join(d, "bench", "trace.log"))
+    rep = t.object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
+    bench = os.path.join(d, f"bench-{t.name}")
+    elf = t.bench_lookup_elf(d, name, x_raw, bench)
+    c = t.count_instructions(elf, os.path.join(bench, "trace.log"))
+    os.unlink(os.path.join(bench, "trace.log"))
     return {"median": int(np.median(c)), "mean": float(c.mean()), "min": int(c.min()), "max": int(c.max()),
             "calls": len(c), "text": rep.text, "rodata": rep.rodata, "image_bytes": ex.image_bytes,
-            "index_bytes": ex.index_bytes, "search": ex.plan.search,
+            "index_bytes": ex.index_bytes, "search": ex.plan.search, "target": t.name,
             "mean_candidates": ex.index.mean_candidates if ex.index is not None else None}
 
 
 def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAYOUTS,
-                    searches=("grid", "exact"), float_points: int = 50) -> tuple[list[dict], dict]:
-    """Per layout and search: instructions per lookup (median/min/max), .text, .rodata, image bytes;
-    and the closed-form IK in soft-float double and float on the same workspace.
+                    searches=("grid", "exact"), float_points: int = 50,
+                    target: str = "cortex-m3") -> tuple[list[dict], dict]:
+    """Per layout and search: instructions per lookup on ``target`` (median/min/max), .text, .rodata,
+    image bytes; and the closed-form IK in double and float (the target's libm) on the same workspace.
 
-    Raises :class:`firmware_model.toolchain.ToolMissing` when the ARM toolchain or qemu is absent.
+    Raises :class:`firmware_model.toolchain.ToolMissing` when the target's toolchain or qemu is absent.
     """
+    t = targets.get(target)
     rw, rth, ra = tb.fmt.r_w, tb.fmt.r_theta, tb.fmt.r_A
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -58,7 +64,7 @@ def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAY
                     continue
                 name = f"t_{layout}{W}_{search}"
                 xx = x if search == "grid" else x[:exact_count]
-                r = lookup_counts(tb, name, tmp, xx, layout, W, search)
+                r = lookup_counts(tb, name, tmp, xx, layout, W, search, target=t)
                 rows.append({"layout": f"{layout}/{W}" if layout != "native" else "native", **r})
         pts = ws.origin + ws.edge * np.random.default_rng(0).random((min(count, float_points), 3))
         flt = {}
@@ -66,9 +72,9 @@ def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAY
         for single in ((False, True) if getattr(ws, "fast", True) else ()):
             real = "float" if single else "double"
             d = os.path.join(tmp, f"ik_{real}")
-            elf = tc.m3_bench_float_elf(ws.robot, ws.config, pts, d, single)
-            c = tc.count_instructions(elf, os.path.join(d, "trace.log"))
-            out = np.array(tc.qemu_run(elf).split(), dtype=np.int64).reshape(-1, 3) * 1e-6
+            elf = t.bench_float_elf(ws.robot, ws.config, pts, d, single)
+            c = t.count_instructions(elf, os.path.join(d, "trace.log"))
+            out = np.array(t.run(elf).split(), dtype=np.int64).reshape(-1, 3) * 1e-6
             err = float(np.abs(out - ws.robot.ik(pts, ws.config)).max())
             flt[real] = {"median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()),
                          "calls": len(c), "max_err_rad": err}
