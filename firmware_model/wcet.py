@@ -1,0 +1,434 @@
+"""Instructions per lookup on each target: median, mean and a worst case over every input code.
+
+The lookup's path through the compiled code is decided by a few structural quantities of
+its input code, all computable in Python from the table and the clamped code q:
+
+* ``clamped`` and, per axis, ``neg_a`` / ``over_a``: the clamp of an out-of-range input;
+* the winner search:
+  - grid: per axis the walk's direction (``down_a``: q < W_a[start]) and its steps
+    (``dsteps_a``, ``usteps_a``);
+  - exact through the bucket index: ``cand`` = L - 1, the candidates after the first in q's
+    bucket, and ``upd``, the strict improvements of the scan (``if (d < bd)``);
+  - brute force: ``upd`` over all N prototypes;
+* per joint row that can leave the code range, ``sat_lo_i`` / ``sat_hi_i``.
+
+Everything else is straight-line code, so the count is ``F + sum_k c_k f_k(q)`` with integer
+costs.  :func:`certify` measures the count of every call in qemu on random in-range inputs,
+every clamp path and adversarial inputs, fits the integer costs and checks the model is exact
+on *every* measured call (``exact_fit``; a cost that no measured call exercises is reported
+in ``unexercised`` and leaves the worst case uncertified).  The worst case over every input
+code is then the model's maximum, computed exactly: per axis over every code 0 .. X for the
+grid walk (the axes are independent), over every bucket for the indexed search with
+``upd <= cand`` (a scan improves at most once per candidate), the worst clamp path of the 27
+and, per row, the worse of its saturation paths.  It is checked against the largest count
+measured on the adversarial inputs (the worst walk per axis; the longest buckets' points with
+the most improvements), which it must bound -- and equals wherever the adversarial input
+attains it.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from . import targets
+from .controller import STATUS_SATURATED, controller_view, joint
+from .vectors import in_range_inputs
+
+
+@dataclass
+class LookupCost:
+    """Instructions of ``NAME_lookup`` on one target."""
+
+    target: str
+    search: str
+    calls: int                  # random in-range inputs measured
+    median: float
+    mean: float
+    min: int
+    max_random: int             # largest count on the random inputs
+    wcet: int | None            # worst case over every input code (None: not certified)
+    adversarial_max: int        # largest count measured on the adversarial inputs
+    fixed: int                  # F: the in-range, unsaturated path without the search's variable part
+    costs: dict                 # feature -> instructions
+    exact_fit: bool             # the model reproduces every measured call
+    unexercised: list = field(default_factory=list)   # features the code has but no call exercised
+    max_candidates: int | None = None
+    index_bytes: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ------------------------------------------------------------------ the structural features
+
+def _axis_codes(table, a: int) -> np.ndarray:
+    n = table.shape
+    w = table.w.astype(np.int64).reshape(n[0], n[1], n[2], 3)
+    idx = [0, 0, 0]
+    idx[a] = slice(None)
+    return w[tuple(idx)][:, a]
+
+
+def _walk(W: np.ndarray, r_w: int, q: np.ndarray):
+    """Direction, steps and end of the grid walk (``axis.c.in``) for every code in ``q``: (down,
+    down steps, up steps, ended at the lattice's end: the loop's bound test, not its comparison)."""
+    n = len(W)
+    k = (q * n) >> r_w
+    wk = W[k]
+    down = q < wk
+    ds = np.zeros(len(q), dtype=np.int64)
+    us = np.zeros(len(q), dtype=np.int64)
+    kk, ww = k.copy(), wk.copy()
+    live = down & (kk > 0)
+    while live.any():
+        wn = W[np.maximum(kk - 1, 0)]
+        go = live & (2 * q <= wn + ww)
+        kk = np.where(go, kk - 1, kk)
+        ww = np.where(go, wn, ww)
+        ds += go
+        live = go & (kk > 0)
+    kk, ww = k.copy(), wk.copy()
+    live = ~down & (kk < n - 1)
+    while live.any():
+        wn = W[np.minimum(kk + 1, n - 1)]
+        go = live & (2 * q > wn + ww)
+        kk = np.where(go, kk + 1, kk)
+        ww = np.where(go, wn, ww)
+        us += go
+        live = go & (kk < n - 1)
+    dend = down & (k - ds == 0)
+    uend = ~down & (k + us == n - 1)
+    return down.astype(np.int64), ds, us, dend.astype(np.int64), uend.astype(np.int64)
+
+
+WALK = ("down", "dsteps", "usteps", "dend", "uend")
+
+
+def _scan(w: np.ndarray, cand: np.ndarray, q: np.ndarray) -> int:
+    """Strict improvements of the scan of ``cand`` (increasing order) for code ``q``."""
+    d = ((w[cand] - q) ** 2).sum(-1)
+    best = np.minimum.accumulate(d)
+    return int((d[1:] < best[:-1]).sum())
+
+
+class Features:
+    """The structural features of the exported lookup ``ex`` (a :class:`~firmware_model.codegen.Export`)."""
+
+    def __init__(self, ex):
+        self.ex = ex
+        tb = ex.table
+        self.r_w = tb.fmt.r_w
+        self.X = (1 << self.r_w) - 1
+        self.w = tb.w.astype(np.int64)
+        self.search = ex.plan.search
+        self.grid = bool(ex.plan.grid)
+        self.index = ex.index
+        self.T = (1 << tb.fmt.r_theta) - 1
+        self.rows = ex.plan.rows
+        self.can_sat = [r.t_lo < 0 or r.t_hi > self.T for r in self.rows]
+        self.view = controller_view(ex.image, ex.plan, fast=False)
+        names = ["clamped"] + [f"{s}_{a}" for a in range(3) for s in ("neg", "over")]
+        if self.grid:
+            self.W = [_axis_codes(tb, a) for a in range(3)]
+            names += [f"{s}_{a}" for a in range(3) for s in WALK]
+        else:
+            names += ["cand", "upd"] if self.index is not None else ["upd"]
+        names += [f"sat_{s}_{i}" for i in range(3) if self.can_sat[i] for s in ("lo", "hi")]
+        self.names = names
+
+    def clamp(self, x):
+        x = np.asarray(x, dtype=np.int64)
+        return np.clip(x, 0, self.X)
+
+    def bucket(self, q) -> int:
+        ix = self.index
+        k = ix.shift
+        return int(((q[0] >> k) * ix.dims[1] + (q[1] >> k)) * ix.dims[2] + (q[2] >> k))
+
+    def _winner(self, q) -> int:
+        if self.grid:
+            n = self.ex.table.shape
+            ks = []
+            for a in range(3):
+                W = self.W[a]
+                d = np.abs(W - q[a])
+                ks.append(int(np.argmin(2 * d)))     # nearest axis code, ties to the lower (as the walk)
+            return (ks[0] * n[1] + ks[1]) * n[2] + ks[2]
+        if self.index is not None:
+            ix = self.index
+            b = self.bucket(q)
+            c = ix.cand[ix.start[b]:ix.start[b + 1]]
+        else:
+            c = np.arange(len(self.w))
+        d = ((self.w[c] - q) ** 2).sum(-1)
+        return int(c[int(np.argmin(d))])
+
+    def matrix(self, x_raw) -> np.ndarray:
+        x = np.asarray(x_raw, dtype=np.int64)
+        q = self.clamp(x)
+        out = np.zeros((len(x), len(self.names)), dtype=np.int64)
+        col = {n: i for i, n in enumerate(self.names)}
+        out[:, col["clamped"]] = ((x < 0) | (x > self.X)).any(axis=1)
+        for a in range(3):
+            out[:, col[f"neg_{a}"]] = x[:, a] < 0
+            out[:, col[f"over_{a}"]] = x[:, a] > self.X
+        if self.grid:
+            for a in range(3):
+                for s, v in zip(WALK, _walk(self.W[a], self.r_w, q[:, a])):
+                    out[:, col[f"{s}_{a}"]] = v
+        elif self.index is not None:
+            ix = self.index
+            for m in range(len(q)):
+                b = self.bucket(q[m])
+                c = ix.cand[ix.start[b]:ix.start[b + 1]]
+                out[m, col["cand"]] = len(c) - 1
+                out[m, col["upd"]] = _scan(self.w, c, q[m])
+        else:
+            allc = np.arange(len(self.w))
+            for m in range(len(q)):
+                out[m, col["upd"]] = _scan(self.w, allc, q[m])
+        if any(self.can_sat):
+            wins = [self._winner(qq) for qq in q]
+            for m, (qq, c) in enumerate(zip(q, wins)):
+                d = [int(qq[a]) - int(self.w[c, a]) for a in range(3)]
+                for i in range(3):
+                    if not self.can_sat[i]:
+                        continue
+                    t, f = joint(self.view, c, i, *d)
+                    if f:
+                        out[m, col[f"sat_{'lo' if t == 0 else 'hi'}_{i}"]] = 1
+        return out
+
+    # -- the model's maximum over every input code
+    def search_worst(self, costs: dict) -> tuple[int, list]:
+        """Largest search part over every code, and the input codes (per axis / a bucket) attaining it."""
+        if self.grid:
+            tot, where = 0, []
+            qs = np.arange(self.X + 1, dtype=np.int64)
+            for a in range(3):
+                v = sum(costs[f"{s}_{a}"] * f for s, f in zip(WALK,
+                                                                _walk(self.W[a], self.r_w, qs)))
+                tot += int(v.max())
+                where.append(int(qs[int(np.argmax(v))]))
+            return tot, where
+        per = costs["cand"] if self.index is not None else 0
+        upd = max(0, costs["upd"])                           # at most one improvement per candidate
+        if self.index is not None:
+            L1 = np.diff(self.index.start) - 1
+            v = (per + upd) * L1
+            return int(v.max()), [int(np.argmax(v))]
+        return upd * (len(self.w) - 1), []
+
+    def clamp_worst(self, costs: dict) -> int:
+        best = 0
+        for combo in np.ndindex(3, 3, 3):                    # per axis: in range, below 0, above X
+            if combo == (0, 0, 0):
+                continue
+            v = costs["clamped"]
+            for a, p in enumerate(combo):
+                v += (0, costs[f"neg_{a}"], costs[f"over_{a}"])[p]
+            best = max(best, v)
+        return best
+
+    def sat_worst(self, costs: dict) -> int:
+        return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(3) if self.can_sat[i])
+
+
+# ------------------------------------------------------------------ inputs
+
+def clamp_inputs(X: int, rng) -> np.ndarray:
+    """One input per clamp path: each of the 26 combinations of (in range, < 0, > X) per axis."""
+    rows = []
+    for combo in np.ndindex(3, 3, 3):
+        if combo == (0, 0, 0):
+            continue
+        r = []
+        for p in combo:
+            r.append(int(rng.integers(0, X + 1)) if p == 0 else (-int(rng.integers(1, 1 << 20)) if p == 1
+                                                                else X + int(rng.integers(1, 1 << 20))))
+        rows.append(r)
+    rows += [[-(1 << 31), -(1 << 31), -(1 << 31)], [(1 << 31) - 1] * 3]
+    return np.array(rows, dtype=np.int64)
+
+
+def adversarial_inputs(feat: Features, rng, per_bucket: int = 3000, buckets: int = 4) -> np.ndarray:
+    """Inputs that drive the search to its worst: the worst walk per axis (grid); points of the
+    longest buckets with the most scan improvements (indexed); for brute force, points far from
+    the prototypes' order."""
+    X = feat.X
+    if feat.grid:
+        qs = np.arange(X + 1, dtype=np.int64)
+        picks = []
+        for a in range(3):
+            dn, ds, us, de, ue = _walk(feat.W[a], feat.r_w, qs)
+            picks.append([int(qs[int(np.argmax(ds * 4 + de))]), int(qs[int(np.argmax(us * 4 + ue))]),
+                          int(qs[int(np.argmax(ds + us))])])
+        return np.array([[picks[0][i], picks[1][j], picks[2][k]] for i in range(3) for j in range(3)
+                         for k in range(3)], dtype=np.int64)
+    if feat.index is None:
+        pts = rng.integers(0, X + 1, size=(per_bucket // 10, 3))
+        u = [_scan(feat.w, np.arange(len(feat.w)), p) for p in pts]
+        return pts[np.argsort(u)[-4:]]
+    ix = feat.index
+    L = np.diff(ix.start)
+    out = []
+    for b in np.argsort(-L, kind="stable")[:buckets]:
+        b0, r = divmod(int(b), ix.dims[1] * ix.dims[2])
+        b1, b2 = divmod(r, ix.dims[2])
+        lo = np.array([b0, b1, b2], dtype=np.int64) << ix.shift
+        pts = np.minimum(lo + rng.integers(0, 1 << ix.shift, size=(per_bucket, 3)), X)
+        c = ix.cand[ix.start[b]:ix.start[b + 1]]
+        u = np.array([_scan(feat.w, c, p) for p in pts])
+        out += list(pts[np.argsort(-u, kind="stable")[:3]])
+    return np.array(out, dtype=np.int64)
+
+
+def saturating_inputs(ex, rng, tries: int = 200_000, keep: int = 12) -> np.ndarray:
+    """In-range inputs whose lookup saturates a joint (found by the controller on random codes)."""
+    X = (1 << ex.table.fmt.r_w) - 1
+    x = rng.integers(0, X + 1, size=(tries, 3))
+    _, st = ex.ctl.lookup(x)
+    hit = np.nonzero(st & STATUS_SATURATED)[0]
+    return x[hit[:keep]]
+
+
+def _code_text(c_source: str) -> str:
+    """``NAME.c`` without its comments and array initialisers: the code the compiler sees."""
+    import re
+    t = re.sub(r"/\*.*?\*/", "", c_source, flags=re.S)
+    t = re.sub(r"=\s*\{[^;]*?\};", "= {};", t, flags=re.S)
+    return "\n".join(ln.rstrip() for ln in t.splitlines() if ln.strip())
+
+
+def saturating_twin(ex):
+    """An export of the same code whose data saturate every row that can saturate, or None.
+
+    The twin keeps the prototypes and A and sets Theta to 0 and THETA_CODE_MAX on alternate
+    neurons, so inputs away from a prototype leave the code range below and above.  It is used
+    only when its ``NAME.c`` is the same code as ``ex``'s (comments and array data aside): then
+    the saturation paths cost what they cost in ``ex``'s code.
+    """
+    from fixedpoint_som.table import FixedTable
+    from .codegen import Export
+    tb = ex.table
+    th = tb.theta.copy()
+    T = (1 << tb.fmt.r_theta) - 1
+    th[0::2] = 0
+    th[1::2] = T
+    twin_tb = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w.copy(), th.astype(tb.theta.dtype), tb.A.copy())
+    try:
+        twin = Export(twin_tb, ex.name, layout=ex.lay.name, word_bits=getattr(ex.lay, "word_bits", 0) or 32,
+                      search=ex.plan.search, acc_bits=ex.plan.acc_limit,
+                      index_shift=ex.index.shift if ex.index is not None else None, golden=1)
+    except Exception:      # noqa: BLE001 -- any refusal: no twin, the paths stay unexercised
+        return None
+    same = _code_text(twin.files[f"{ex.name}.c"]) == _code_text(ex.files[f"{ex.name}.c"])
+    return twin if same else None
+
+
+# ------------------------------------------------------------------ fit and certify
+
+def fit_costs(F: np.ndarray, counts: np.ndarray, names: list) -> tuple[int, dict, bool, list]:
+    """Integer costs with ``counts == fixed + F @ costs`` on every call (exact_fit), and the
+    features no call exercised (their cost is unknown; reported as 0)."""
+    used = [j for j in range(F.shape[1]) if F[:, j].any()]
+    A = np.c_[np.ones(len(F)), F[:, used]].astype(np.float64)
+    sol, *_ = np.linalg.lstsq(A, counts.astype(np.float64), rcond=None)
+    coef = np.rint(sol).astype(np.int64)
+    pred = A.astype(np.int64) @ coef
+    costs = {n: 0 for n in names}
+    for j, cj in zip(used, coef[1:]):
+        costs[names[j]] = int(cj)
+    unexercised = [names[j] for j in range(F.shape[1]) if j not in used]
+    return int(coef[0]), costs, bool(np.array_equal(pred, counts)), unexercised
+
+
+def _count(t, ex, x, d) -> np.ndarray:
+    ex.write(os.path.join(d, "src"))
+    bench = os.path.join(d, f"bench-{t.name}")
+    elf = t.bench_lookup_elf(os.path.join(d, "src"), ex.name, x, bench)
+    c = t.count_instructions(elf, os.path.join(bench, "trace.log"))
+    os.unlink(os.path.join(bench, "trace.log"))
+    return c
+
+
+def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
+    """Count ``NAME_lookup`` of export ``ex`` on ``target`` and certify its worst case (module docstring)."""
+    t = targets.get(target)
+    rng = np.random.default_rng(seed)
+    feat = Features(ex)
+    rand = in_range_inputs(ex.table, count, seed=seed)
+    adv = adversarial_inputs(feat, rng)
+    extra = np.vstack([clamp_inputs(feat.X, rng), saturating_inputs(ex, rng).reshape(-1, 3)])
+    x = np.vstack([rand, adv, extra]).astype(np.int64)
+    Fm = feat.matrix(x)
+    with tempfile.TemporaryDirectory() as tmp:
+        c = _count(t, ex, x, os.path.join(tmp, "table"))
+        twin = saturating_twin(ex) if any(feat.can_sat) else None
+        if twin is not None:          # the same code on saturating data: the saturation paths' costs
+            tf = Features(twin)
+            xt = np.vstack([rand[:40], saturating_inputs(twin, rng, 20_000, 40).reshape(-1, 3)])
+            Fm = np.vstack([Fm, tf.matrix(xt)])
+            c = np.concatenate([c, _count(t, twin, xt, os.path.join(tmp, "twin"))])
+    fixed, costs, exact, unexercised = fit_costs(Fm, c, feat.names)
+    # a feature the code cannot take on this table (e.g. a walk direction never possible) is not missing
+    possible = set(unexercised)
+    if feat.grid:
+        qs = np.arange(feat.X + 1, dtype=np.int64)
+        for a in range(3):
+            for s, v in zip(WALK, _walk(feat.W[a], feat.r_w, qs)):
+                if not v.any():
+                    possible.discard(f"{s}_{a}")
+    if feat.index is not None and feat.index.max_candidates == 1:
+        possible -= {"cand", "upd"}
+    wcet = None
+    if exact and not possible:
+        sw, _ = feat.search_worst(costs)
+        wcet = fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs)
+    r = c[:len(rand)]
+    na = len(rand) + len(adv)
+    return LookupCost(t.name, feat.search, len(r), float(np.median(r)), float(r.mean()), int(r.min()), int(r.max()),
+                      wcet, int(c[len(rand):na].max()) if na > len(rand) else int(r.max()), fixed, costs, exact,
+                      sorted(possible), ex.index.max_candidates if ex.index is not None else None, ex.index_bytes)
+
+
+def certify_all(ex, names=None, count: int = 150, seed: int = 0) -> list:
+    """:func:`certify` on each of ``names`` (default: every registered target)."""
+    return [certify(ex, t, count, seed) for t in (names or targets.names())]
+
+
+def header_macro(name: str, target: str) -> str:
+    return f"{name.upper()}_WCET_INSTR_{target.upper().replace('-', '_')}"
+
+
+def annotate_header(ex, results) -> None:
+    """Write the certified worst cases (and medians) into ``NAME.h`` as macros, before its guard's end."""
+    key = f"{ex.name}.h"
+    text = ex.files[key]
+    lines = ["", "/* Instructions per NAME_lookup call, counted in qemu (firmware_model.wcet): worst case over",
+             " * every input code (from the code's structure, checked on adversarial inputs), median of",
+             " * random in-range inputs. */".replace("NAME", ex.name)]
+    lines[1] = lines[1].replace("NAME", ex.name)
+    for r in results:
+        t = targets.get(r.target)
+        m = header_macro(ex.name, t.name)
+        if r.wcet is None:
+            lines.append(f"/* {m}: not certified ({', '.join(r.unexercised) or 'model not exact'}) */")
+        else:
+            lines.append(f"#define {m} {r.wcet}u   /* {t.title}, {t.board} */")
+        lines.append(f"#define {ex.name.upper()}_MEDIAN_INSTR_{t.name.upper().replace('-', '_')} {int(r.median)}u")
+    block = "\n".join(lines) + "\n"
+    guard = f"#endif /* {ex.name.upper()}_H */"
+    if guard not in text:
+        raise ValueError(f"{key} has no include guard end to insert before")
+    ex.files[key] = text.replace(guard, block + "\n" + guard)
+
+
+def describe(r: LookupCost) -> str:
+    """One line for ``export-c``."""
+    w = f"worst {r.wcet}" if r.wcet is not None else f"worst not certified ({', '.join(r.unexercised)})"
+    return (f"{r.target}: {w} instructions (adversarial max {r.adversarial_max}), median {r.median:g}, "
+            f"mean {r.mean:.1f} ({r.calls} random inputs)")
