@@ -12,6 +12,10 @@ its input code, all computable in Python from the table and the clamped code q:
   - brute force: ``upd`` over all N prototypes;
 * per joint row that can leave the code range, ``sat_lo_i`` / ``sat_hi_i``.
 
+The native and words layouts read a field in a fixed number of instructions; the bitpacked
+layout's ``get_bits`` loops once per image word a field straddles, which this model does not
+count: its worst case is reported as not certified (median and mean are still measured).
+
 Everything else is straight-line code, so the count is ``F + sum_k c_k f_k(q)`` with integer
 costs.  :func:`certify` measures the count of every call in qemu on random in-range inputs,
 every clamp path and adversarial inputs, fits the integer costs and checks the model is exact
@@ -384,6 +388,8 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
                     possible.discard(f"{s}_{a}")
     if feat.index is not None and feat.index.max_candidates == 1:
         possible -= {"cand", "upd"}
+    if ex.lay.name == "bitpacked":      # get_bits loops once per word a field straddles: not modelled
+        possible.add("bitpacked reads (their cost depends on each field's bit position)")
     wcet = None
     if exact and not possible:
         sw, _ = feat.search_worst(costs)

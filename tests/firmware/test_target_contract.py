@@ -1,0 +1,158 @@
+"""One contract over every registered target (firmware_model.targets): build -> run -> bit-exact -> count.
+
+For each target: the same generated C (every layout, grid / indexed / brute search, a vertex
+kind) is cross-compiled with the strict flags, linked for the target's board and run in qemu;
+every golden vector (raw codes, µm, float) must come back bit for bit; a corrupted golden
+vector must make the run fail (the exit status is real); the lookup's instruction counts
+are deterministic and the certified worst case bounds every measured call.
+"""
+import functools
+import os
+
+import numpy as np
+import pytest
+
+from firmware_model import targets, toolchain as tc, wcet
+from firmware_model.codegen import Export
+from firmware_model.kinds_export import VertexExport, export_for
+
+from naive.firmware_tables import converged, scattered, wild
+
+pytestmark = pytest.mark.toolchain
+
+NAMES = targets.names()
+
+# (name, table, layout, word bits, search)
+CONFIGS = [
+    ("cgrid", lambda: converged(13, 11, 17), "native", 32, "grid"),
+    ("wbp8", lambda: wild(13, 11, 17), "bitpacked", 8, "exact"),
+    ("ww64", lambda: wild(20, 20, 24), "words", 32, "grid"),
+    ("sbr", lambda: scattered(), "bitpacked", 16, "brute"),
+    ("wnx", lambda: wild(13, 11, 17), "native", 32, "exact"),
+]
+
+
+def _skip_missing(t):
+    why = t.available()
+    if why:
+        pytest.skip(why)
+
+
+@pytest.fixture(scope="module")
+def tmp(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("contract"))
+
+
+@functools.lru_cache(maxsize=None)
+def _export(name, tmp):
+    cfg = next(c for c in CONFIGS if c[0] == name)
+    ex = Export(cfg[1](), name, layout=cfg[2], word_bits=cfg[3], search=cfg[4], golden=96)
+    d = os.path.join(tmp, name)
+    ex.write(d)
+    return ex, d
+
+
+def test_registry_lists_the_four_targets_and_refuses_unknown_names():
+    assert {"cortex-m0", "cortex-m3", "cortex-m4f", "rv32imc"} <= set(NAMES)
+    assert targets.get("cortex-m4") is targets.get("cortex-m4f")          # the older spelling
+    with pytest.raises(ValueError, match="choose cortex-m0, cortex-m3"):
+        targets.get("cortex-m7")
+    for t in targets.all_targets():
+        assert t.linker_script and t.startup and t.emulator and t.placement and 32 in t.native_int_bits
+    assert [t.name for t in targets.all_targets() if t.hard_float] == ["cortex-m4f"]
+
+
+@pytest.mark.parametrize("target", NAMES)
+@pytest.mark.parametrize("name", [c[0] for c in CONFIGS])
+def test_golden_vectors_bit_exact_on_target(target, name, tmp):
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export(name, tmp)
+    out = t.run(t.golden_elf(d, name, build_dir=os.path.join(d, t.name)), timeout=60)
+    assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed"), out[-300:]
+    got, st = tc.parse_outputs(out)
+    np.testing.assert_array_equal(got, ex.golden_out)
+    np.testing.assert_array_equal(st, ex.golden_status)
+
+
+@pytest.mark.parametrize("target", NAMES)
+def test_object_has_no_float_on_a_core_without_fpu(target, tmp):
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export("wbp8", tmp)
+    rep = t.object(d, "wbp8", t.no_float_flags("wbp8"))
+    assert rep.float_helpers == [], rep.float_helpers
+    for sym, nbytes in ex.table_symbols.items():
+        assert rep.symbols[sym] == nbytes
+    full = t.object(d, "wbp8")                        # with the float entry
+    if t.hard_float:
+        assert full.double_helpers == [] and full.float_helpers == []    # single precision in hardware
+    else:
+        assert full.float_helpers                                        # soft float, as declared
+
+
+@pytest.mark.parametrize("target", NAMES)
+def test_a_wrong_golden_vector_fails_the_run(target, tmp):
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export("cgrid", tmp)
+    bad = os.path.join(tmp, f"bad-{t.name}")
+    ex.write(bad)
+    path = os.path.join(bad, "cgrid_golden.h")
+    text = open(path).read()
+    first = text.index("cgrid_golden_out")
+    brace = text.index("{", text.index("{", first) + 1) + 1     # first number of the first row
+    end = text.index(",", brace)
+    with open(path, "w") as fh:
+        fh.write(text[:brace] + str(int(text[brace:end]) + 1) + text[end:])
+    with pytest.raises(tc.ToolError, match="exit"):
+        t.run(t.golden_elf(bad, "cgrid", build_dir=os.path.join(bad, "b")), timeout=60)
+
+
+@pytest.mark.parametrize("target", NAMES)
+def test_vertex_kind_bit_exact_on_target(target, tmp):
+    from fixedpoint_som.robot import Workspace
+    from fixedpoint_som.table.kinds import build_kind_table
+    t = targets.get(target)
+    _skip_missing(t)
+    tb = build_kind_table(Workspace(), "trilinear", (3, 4, 2), 16, 13, 8)
+    ex = export_for(tb, "vtri", layout="bitpacked", word_bits=8)
+    d = os.path.join(tmp, f"vtri-{t.name}")
+    ex.write(d)
+    out = t.run(t.golden_elf(d, "vtri", main_template=VertexExport.GOLDEN_MAIN), timeout=60)
+    assert out.strip().endswith(f"{len(ex.golden_out)} passed, 0 failed")
+    got, st = tc.parse_outputs(out)
+    np.testing.assert_array_equal(got, ex.golden_out)
+
+
+@pytest.mark.parametrize("target", NAMES)
+@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64"])
+def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, name, tmp):
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export(name, tmp)
+    x = np.array(ex.golden_in[:12])
+    elf = t.bench_lookup_elf(d, name, x, os.path.join(d, f"bench-{t.name}"))
+    a = t.count_instructions(elf, os.path.join(d, "trace.log"))
+    b = t.count_instructions(elf, os.path.join(d, "trace.log"))
+    np.testing.assert_array_equal(a, b)
+    assert len(a) == len(x) and a.min() > 10
+    r = wcet.certify(ex, t, count=40)
+    if name != "ww64":          # 32-bit arithmetic: the model is exact on every target
+        assert r.exact_fit and r.unexercised == [] and r.wcet is not None
+    if r.wcet is None:          # never a worst case the model does not reproduce
+        assert not r.exact_fit or r.unexercised
+    else:
+        assert r.adversarial_max <= r.wcet and r.max_random <= r.wcet
+    assert r.min <= r.median <= r.max_random
+
+
+def test_bitpacked_worst_case_is_reported_uncertified(tmp):
+    t = targets.get("cortex-m3")
+    _skip_missing(t)
+    ex, _ = _export("wbp8", tmp)
+    r = wcet.certify(ex, t, count=20)
+    assert r.wcet is None and any("bitpacked" in u for u in r.unexercised)
+    ex2 = Export(wild(13, 11, 17), "hdr", layout="bitpacked", word_bits=8, search="exact", golden=8)
+    wcet.annotate_header(ex2, [r])
+    assert "HDR_WCET_INSTR_CORTEX_M3: not certified" in ex2.files["hdr.h"]
