@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from firmware_model.targets import names as target_names
+
 from .app import cli, fail
 from .options import load, output_options, refuse_unused, table_arm_option
 from .output import emit, render
@@ -32,9 +34,13 @@ ACC_HELP = "Widest integer the target may use, bits; 32 refuses tables that need
 @click.option("--golden", type=click.IntRange(1, 1_000_000), default=512, show_default=True,
               help="Number of golden vectors written to NAME_golden.h.")
 @click.option("--no-accuracy", is_flag=True, help="Do not measure e_max for the header (faster).")
+@click.option("--wcet", "wcet_targets", default=None, metavar="TARGETS",
+              help="Count the lookup's instructions in qemu on these targets (comma-separated, or 'all': "
+                   f"{', '.join(target_names())}) and write the worst case over every input code into the header "
+                   "as NAME_WCET_INSTR_<TARGET>.")
 @table_arm_option
 def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, acc_bits, golden, no_accuracy,
-             arm_name):
+             wcet_targets, arm_name):
     """Write TABLE as C99: NAME.h, NAME.c, NAME_golden.h and NAME_test.c in DIR.
 
     Prints the image and search-index bytes next to formula (5.1), the integer types the
@@ -58,6 +64,7 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     acc = None if no_accuracy or getattr(tb, "kind", "llm") != "llm" else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)
+    costs = _instruction_counts(ex, wcet_targets, vertex) if wcet_targets else []
     paths = ex.write(out_dir)
     if getattr(tb, "kind", "llm") != "llm":
         click.echo(f"wrote {', '.join(paths)}")
@@ -83,6 +90,27 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
         click.echo(f"int64 needed: {what}: {why}")
     if acc is not None:
         click.echo(f"e_max: {acc['e_max_mm']:.6g} mm ({acc['protocol']})")
+    from firmware_model.wcet import describe
+    for r in costs:
+        click.echo(f"instructions per lookup, {describe(r)}")
+
+
+def _instruction_counts(ex, text, vertex):
+    """``--wcet``: firmware_model.wcet.certify_all on the named targets, written into the header."""
+    from firmware_model.toolchain import ToolError, ToolMissing
+    from firmware_model.wcet import annotate_header, certify_all
+    if vertex:
+        fail("--wcet: the worst-case count is modelled for the winner-search lookup only, not a vertex kind")
+    names = list(target_names()) if text.strip() == "all" else [v.strip() for v in text.split(",") if v.strip()]
+    bad = [n for n in names if n not in target_names()]
+    if bad or not names:
+        fail(f"--wcet: unknown target {', '.join(bad) or repr(text)}; choose {', '.join(target_names())} or all")
+    try:
+        costs = certify_all(ex, names)
+    except (ToolMissing, ToolError) as exc:
+        fail(f"--wcet: {str(exc).splitlines()[0]}")
+    annotate_header(ex, costs)
+    return costs
 
 
 @cli.command("ranges")
