@@ -48,3 +48,22 @@ void Reset_Handler(void)
 int *__errno(void);
 static int errno_cell;
 int *__errno(void) { return &errno_cell; }
+
+/* freestanding C: the compiler may call these for struct and array copies (volatile: never
+ * turned back into a call to themselves) */
+#include <stddef.h>
+void *memcpy(void *dst, const void *src, size_t n);
+void *memset(void *dst, int c, size_t n);
+__attribute__((weak)) void *memcpy(void *dst, const void *src, size_t n)
+{
+    volatile unsigned char *d = dst;
+    const volatile unsigned char *s = src;
+    while (n--) *d++ = *s++;
+    return dst;
+}
+__attribute__((weak)) void *memset(void *dst, int c, size_t n)
+{
+    volatile unsigned char *d = dst;
+    while (n--) *d++ = (unsigned char)c;
+    return dst;
+}

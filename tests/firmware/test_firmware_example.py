@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model.controller import Controller, STATUS_OUTSIDE
 from fixedpoint_som.table import load_table
 
@@ -15,14 +16,16 @@ EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.
 
 @pytest.mark.slow
 @pytest.mark.toolchain
-def test_example_firmware_runs_in_qemu(tmp_path):
-    missing = [t for t in ("make", "arm-none-eabi-gcc", "qemu-system-arm") if not shutil.which(t)]
-    if missing:
-        pytest.skip(f"{', '.join(missing)} not installed")
+@pytest.mark.parametrize("target", targets.names())
+def test_example_firmware_runs_in_qemu(tmp_path, target):
+    why = targets.get(target).available()
+    if why or not shutil.which("make"):
+        pytest.skip(why or "make not installed")
     build = str(tmp_path / "build")
     root = os.path.dirname(EXAMPLES)
     env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"PYTHON={sys.executable}"],
+    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"PYTHON={sys.executable}",
+                        f"TARGET={target}"],
                        capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     lines = [ln.split() for ln in r.stdout.splitlines() if ln.startswith(("float ", "um "))]
@@ -45,10 +48,10 @@ def test_example_firmware_runs_in_qemu(tmp_path):
     X = (1 << f.r_w) - 1
     f32 = np.float32
     c = [f32(0.5 * (p.offset + (p.offset + p.scale * X))) for p in f.positions]
-    targets = np.array([[c[0], c[1], c[2]], [c[0] + f32(0.05), c[1] - f32(0.03), c[2] + f32(0.02)],
+    points = np.array([[c[0], c[1], c[2]], [c[0] + f32(0.05), c[1] - f32(0.03), c[2] + f32(0.02)],
                         [c[0] - f32(0.1), c[1] + f32(0.1), c[2] - f32(0.1)], [f32(5.0), c[1], c[2]],
                         [c[0], f32("nan"), c[2]]], dtype=f32)
-    th, st = ctl.lookup_metres(targets, "float")
+    th, st = ctl.lookup_metres(points, "float")
     v = th * f32(1e6)
     want = np.where(v < 0, v - f32(0.5), v + f32(0.5)).astype(np.int64)       # (long)(v -+ 0.5f): truncation
     got = np.array([[int(x) for x in ln[7:10]] for ln in lines if ln[0] == "float"])
