@@ -110,14 +110,33 @@ def test_a_wrong_golden_vector_fails_the_run(target, tmp):
 
 
 @pytest.mark.parametrize("target", NAMES)
-def test_vertex_kind_bit_exact_on_target(target, tmp):
+def test_an_undefined_instruction_fails_the_run(target, tmp):
+    t = targets.get(target)
+    _skip_missing(t)
+    d = os.path.join(tmp, f"udf-{t.name}")
+    os.makedirs(d, exist_ok=True)
+    insn = ".short 0xde00" if t.prefix.startswith("arm") else ".word 0"      # Thumb UDF; RISC-V c.unimp
+    src = os.path.join(d, "main.c")
+    with open(src, "w") as fh:
+        fh.write("void sh_write0(const char *s);\nint main(void)\n{\n    sh_write0(\"before\\n\");\n"
+                 f"    __asm__ volatile (\"{insn}\");\n    sh_write0(\"after\\n\");\n    return 0;\n}}\n")
+    elf = t.link(d, [src], os.path.join(d, "udf.elf"), flags=("-nostdlib",))
+    with pytest.raises(tc.ToolError, match="exit"):
+        t.run(elf, timeout=30)
+    assert open(elf + ".out").read() == "before\n"
+
+
+@pytest.mark.parametrize("target", NAMES)
+@pytest.mark.parametrize("kind, layout, bits", [("trilinear", "bitpacked", 8), ("blend", "native", 32),
+                                                ("curvature", "bitpacked", 32)])
+def test_vertex_kind_bit_exact_on_target(target, kind, layout, bits, tmp):
     from fixedpoint_som.robot import Workspace
     from fixedpoint_som.table.kinds import build_kind_table
     t = targets.get(target)
     _skip_missing(t)
-    tb = build_kind_table(Workspace(), "trilinear", (3, 4, 2), 16, 13, 8)
-    ex = export_for(tb, "vtri", layout="bitpacked", word_bits=8)
-    d = os.path.join(tmp, f"vtri-{t.name}")
+    tb = build_kind_table(Workspace(), kind, (3, 4, 2), 16, 13, 8)
+    ex = export_for(tb, "vtri", layout=layout, word_bits=bits)
+    d = os.path.join(tmp, f"v{kind}-{t.name}")
     ex.write(d)
     out = t.run(t.golden_elf(d, "vtri", main_template=VertexExport.GOLDEN_MAIN), timeout=60)
     assert out.strip().endswith(f"{len(ex.golden_out)} passed, 0 failed")
@@ -156,3 +175,21 @@ def test_bitpacked_worst_case_is_reported_uncertified(tmp):
     ex2 = Export(wild(13, 11, 17), "hdr", layout="bitpacked", word_bits=8, search="exact", golden=8)
     wcet.annotate_header(ex2, [r])
     assert "HDR_WCET_INSTR_CORTEX_M3: not certified" in ex2.files["hdr.h"]
+
+
+def test_certified_header_macros_compile_and_hold_the_numbers(tmp):
+    t = targets.get("cortex-m3")
+    _skip_missing(t)
+    ex = Export(wild(13, 11, 17), "hw", layout="native", search="exact", golden=16)
+    r = wcet.certify(ex, t, count=20)
+    wcet.annotate_header(ex, [r])
+    d = os.path.join(tmp, "hw")
+    ex.write(d)
+    assert f"#define HW_WCET_INSTR_CORTEX_M3 {r.wcet}u" in ex.files["hw.h"]
+    with open(os.path.join(d, "use.c"), "w") as fh:
+        fh.write('#include "hw.h"\nunsigned hw_budget(void) { return HW_WCET_INSTR_CORTEX_M3 + '
+                 'HW_MEDIAN_INSTR_CORTEX_M3; }\n')
+    tc.run_tool([tc.need("gcc"), *tc.HOST_FLAGS, "-c", "-I", d, "-o", os.path.join(d, "use.o"),
+                 os.path.join(d, "use.c")])
+    exe = tc.host_build(d, "hw")
+    assert tc.host_run_golden(exe).strip().endswith("passed, 0 failed")
