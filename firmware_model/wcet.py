@@ -13,8 +13,12 @@ its input code, all computable in Python from the table and the clamped code q:
 * per joint row that can leave the code range, ``sat_lo_i`` / ``sat_hi_i``.
 
 The native and words layouts read a field in a fixed number of instructions; the bitpacked
-layout's ``get_bits`` loops once per image word a field straddles, which this model does not
-count: its worst case is reported as not certified (median and mean are still measured).
+layout's ``get_bits`` loops once per further image word a field straddles, a number fixed by
+the field's bit position: ``xs`` (the search's reads of w), ``xw``, ``xt``, ``xa`` (the winner's
+reads of w, Theta, A) count those passes; one that is the same for every neuron is part of
+the fixed path.  The worst of the winner's reads is taken over every neuron.  When the
+measured calls do not determine every cost (a rank-deficient fit) the worst case is not
+certified.
 
 Everything else is straight-line code, so the count is ``F + sum_k c_k f_k(q)`` with integer
 costs.  :func:`certify` measures the count of every call in qemu on random in-range inputs,
@@ -141,7 +145,53 @@ class Features:
         else:
             names += ["cand", "upd"] if self.index is not None else ["upd"]
         names += [f"sat_{s}_{i}" for i in range(3) if self.can_sat[i] for s in ("lo", "hi")]
+        self.bp = None
+        if ex.lay.name == "bitpacked":      # get_bits: one loop pass per further word a field straddles
+            lay = ex.lay
+            pre = lay.field_prefix()
+            self.bp = (lay.bits_per_neuron, lay.word_bits, pre[0], pre[3], pre[6], lay.r_w, lay.r_theta, lay.r_A)
+            N = len(self.w)
+            c = np.arange(N, dtype=np.int64)
+            bpn, _, pw, pt, pa, rw, rt, ra = self.bp
+            self.mw = [self._passes(c * bpn + pw + a * rw, rw) for a in range(3)]      # per axis, per neuron
+            self.mw_all = sum(self.mw)
+            self.mt = sum(self._passes(c * bpn + pt + i * rt, rt) for i in range(3))
+            self.ma = sum(self._passes(c * bpn + pa + j * ra, ra) for j in range(9))
+            # a count that is the same for every neuron is part of the fixed path: no feature
+            varies = {"xw": np.ptp(self.mw_all) > 0, "xs": np.ptp(self.mw_all) > 0 and self.index is not None,
+                      "xt": np.ptp(self.mt) > 0, "xa": np.ptp(self.ma) > 0}
+            if self.grid:
+                n = tb.shape
+                for a in range(3):
+                    stride = (n[1] * n[2], n[2], 1)[a]
+                    varies[f"xs_{a}"] = np.ptp(self.mw[a][np.arange(n[a]) * stride]) > 0
+                varies["xw"] = varies["xs"] = False      # the walk returns the winner's w: no further reads
+            names += [k for k in ("xs", "xs_0", "xs_1", "xs_2", "xw", "xt", "xa") if varies.get(k)]
         self.names = names
+
+    def _passes(self, bit, r):
+        """Loop passes of ``get_bits`` for an r-bit field at stream bit ``bit``."""
+        wb = self.bp[1]
+        got = wb - bit % wb
+        return np.where(got >= r, 0, -(-(r - got) // wb))
+
+    def _walk_passes(self, a: int, q: np.ndarray) -> np.ndarray:
+        """get_bits passes of the grid walk's reads along axis a: the start, every step, and the
+        comparison read that ends a walk not stopped by the lattice's end."""
+        n = self.ex.table.shape
+        stride = (n[1] * n[2], n[2], 1)[a]
+        per_k = self.mw[a][np.arange(n[a]) * stride]
+        dn, ds, us, de, ue = _walk(self.W[a], self.r_w, q)
+        k0 = (q * n[a]) >> self.r_w
+        tot = per_k[k0].copy()
+        for s in range(1, int(max(ds.max(initial=0), us.max(initial=0))) + 2):
+            kd = k0 - s
+            ku = k0 + s
+            dmask = (dn == 1) & ((s <= ds) | ((s == ds + 1) & (de == 0))) & (kd >= 0)
+            umask = (dn == 0) & ((s <= us) | ((s == us + 1) & (ue == 0))) & (ku < n[a])
+            tot += np.where(dmask, per_k[np.clip(kd, 0, n[a] - 1)], 0)
+            tot += np.where(umask, per_k[np.clip(ku, 0, n[a] - 1)], 0)
+        return tot
 
     def clamp(self, x):
         x = np.asarray(x, dtype=np.int64)
@@ -194,8 +244,22 @@ class Features:
             allc = np.arange(len(self.w))
             for m in range(len(q)):
                 out[m, col["upd"]] = _scan(self.w, allc, q[m])
+        wins = [self._winner(qq) for qq in q] if (any(self.can_sat) or self.bp) else None
+        if self.bp:
+            wv = np.array(wins, dtype=np.int64)
+            for k, per in (("xt", self.mt), ("xa", self.ma), ("xw", self.mw_all)):
+                if k in col:
+                    out[:, col[k]] = per[wv]
+            if self.grid:
+                for a in range(3):
+                    if f"xs_{a}" in col:
+                        out[:, col[f"xs_{a}"]] = self._walk_passes(a, q[:, a])
+            elif "xs" in col:
+                ix = self.index
+                for m in range(len(q)):
+                    b = self.bucket(q[m])
+                    out[m, col["xs"]] = self.mw_all[ix.cand[ix.start[b]:ix.start[b + 1]]].sum()
         if any(self.can_sat):
-            wins = [self._winner(qq) for qq in q]
             for m, (qq, c) in enumerate(zip(q, wins)):
                 d = [int(qq[a]) - int(self.w[c, a]) for a in range(3)]
                 for i in range(3):
@@ -215,6 +279,8 @@ class Features:
             for a in range(3):
                 v = sum(costs[f"{s}_{a}"] * f for s, f in zip(WALK,
                                                                 _walk(self.W[a], self.r_w, qs)))
+                if self.bp and f"xs_{a}" in costs:
+                    v = v + costs[f"xs_{a}"] * self._walk_passes(a, qs)
                 tot += int(v.max())
                 where.append(int(qs[int(np.argmax(v))]))
             return tot, where
@@ -223,8 +289,18 @@ class Features:
         if self.index is not None:
             L1 = np.diff(self.index.start) - 1
             v = (per + upd) * L1
+            if self.bp and "xs" in costs:
+                ix = self.index
+                v = v + costs["xs"] * np.add.reduceat(self.mw_all[ix.cand], ix.start[:-1])
             return int(v.max()), [int(np.argmax(v))]
         return upd * (len(self.w) - 1), []
+
+    def reads_worst(self, costs: dict) -> int:
+        """Bitpacked: the winner's own reads (w, Theta, A), the worst over every neuron."""
+        if not self.bp:
+            return 0
+        v = (costs.get("xt", 0) * self.mt + costs.get("xa", 0) * self.ma + costs.get("xw", 0) * self.mw_all)
+        return int(np.max(v))
 
     def clamp_worst(self, costs: dict) -> int:
         best = 0
@@ -340,6 +416,7 @@ def fit_costs(F: np.ndarray, counts: np.ndarray, names: list) -> tuple[int, dict
     features no call exercised (their cost is unknown; reported as 0)."""
     used = [j for j in range(F.shape[1]) if F[:, j].any()]
     A = np.c_[np.ones(len(F)), F[:, used]].astype(np.float64)
+    full_rank = np.linalg.matrix_rank(A) == A.shape[1]   # else the costs are not determined: not exact
     sol, *_ = np.linalg.lstsq(A, counts.astype(np.float64), rcond=None)
     coef = np.rint(sol).astype(np.int64)
     pred = A.astype(np.int64) @ coef
@@ -347,7 +424,7 @@ def fit_costs(F: np.ndarray, counts: np.ndarray, names: list) -> tuple[int, dict
     for j, cj in zip(used, coef[1:]):
         costs[names[j]] = int(cj)
     unexercised = [names[j] for j in range(F.shape[1]) if j not in used]
-    return int(coef[0]), costs, bool(np.array_equal(pred, counts)), unexercised
+    return int(coef[0]), costs, bool(full_rank and np.array_equal(pred, counts)), unexercised
 
 
 def _count(t, ex, x, d) -> np.ndarray:
@@ -388,12 +465,10 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
                     possible.discard(f"{s}_{a}")
     if feat.index is not None and feat.index.max_candidates == 1:
         possible -= {"cand", "upd"}
-    if ex.lay.name == "bitpacked":      # get_bits loops once per word a field straddles: not modelled
-        possible.add("bitpacked reads (their cost depends on each field's bit position)")
     wcet = None
     if exact and not possible:
         sw, _ = feat.search_worst(costs)
-        wcet = fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs)
+        wcet = fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs) + feat.reads_worst(costs)
     r = c[:len(rand)]
     na = len(rand) + len(adv)
     return LookupCost(t.name, feat.search, len(r), float(np.median(r)), float(r.mean()), int(r.min()), int(r.max()),

@@ -145,7 +145,7 @@ def test_vertex_kind_bit_exact_on_target(target, kind, layout, bits, tmp):
 
 
 @pytest.mark.parametrize("target", NAMES)
-@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64"])
+@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64", "wbp8"])
 def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, name, tmp):
     t = targets.get(target)
     _skip_missing(t)
@@ -166,15 +166,16 @@ def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, n
     assert r.min <= r.median <= r.max_random
 
 
-def test_bitpacked_worst_case_is_reported_uncertified(tmp):
+def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp):
     t = targets.get("cortex-m3")
     _skip_missing(t)
-    ex, _ = _export("wbp8", tmp)
+    ex, _ = _export("sbr", tmp)         # bitpacked brute force: the winner's reads are not determined
     r = wcet.certify(ex, t, count=20)
-    assert r.wcet is None and any("bitpacked" in u for u in r.unexercised)
-    ex2 = Export(wild(13, 11, 17), "hdr", layout="bitpacked", word_bits=8, search="exact", golden=8)
+    assert r.wcet is None and not r.exact_fit
+    ex2 = Export(scattered(), "hdr", layout="bitpacked", word_bits=16, search="brute", golden=8)
     wcet.annotate_header(ex2, [r])
     assert "HDR_WCET_INSTR_CORTEX_M3: not certified" in ex2.files["hdr.h"]
+    assert "#define HDR_WCET_INSTR" not in ex2.files["hdr.h"]
 
 
 def test_certified_header_macros_compile_and_hold_the_numbers(tmp):
