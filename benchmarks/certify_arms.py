@@ -9,7 +9,7 @@
 2. **Non-PUMA arms**: the same on n = 6 at 8/8/8 (exhaustive) and the tightness e_bound /
    adversarial max at n = 20, 12/12/12, for every built-in arm.
 3. **Speed**: certify n = 40 at 12/12/12 and 16/16/12 on the PUMA's closed form and on the
-   generic chain of the same arm (``closed_form=None``; identical tables), side by side.
+   generic chain of the same arm (``as_chain()``; identical tables), side by side.
 
     python benchmarks/certify_arms.py            # all three
     python benchmarks/certify_arms.py --quick    # n in {6, 10}, r in {8, 12}; arms at n = 6 only; no n = 40
@@ -82,7 +82,7 @@ def main():
             row(f"{name} n=20 12/12/12", build_table(aws, 20, 12, 12, 12))
     if not args.quick:
         puma = builtin("puma560")
-        gws = Workspace.for_arm(dataclasses.replace(puma, closed_form=None), posture=(-1.2, 0.9, -3.1))
+        gws = Workspace.for_arm(puma.as_chain(), posture=(-1.2, 0.9, -3.1))
         certify(build_table(gws, 4, 8, 8, 8))          # compile the chain kernels outside the timings
         for bits in ((12, 12, 12), (16, 16, 12)):
             a, b = build_table(ws, 40, *bits), build_table(gws, 40, *bits)

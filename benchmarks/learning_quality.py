@@ -87,7 +87,7 @@ def stall_stats(lr: Learner, m: int = 4000, seed: int = 99):
     uw = gw * np.abs(xq - w)
     from fixedpoint_som.lookup import decode_joints, lookup_codes
     codes, _ = lookup_codes(tb, xq, "exact")
-    xf = WS.robot.fk(decode_joints(tb, codes))
+    xf = WS.arm.fk(decode_joints(tb, codes))
     xfq = np.stack([np.floor((xf[:, a] - f.positions[a].offset) / f.positions[a].scale + 0.5) for a in range(3)], 1)
     dx = xq - xfq
     A = tb.A.astype(np.float64)[c]
@@ -175,10 +175,10 @@ def hotspot(seed=0):
     g = rng.normal(c, 0.03, (60_000, 3))
     g = g[WS.contains(g)][:20_000]
     from fixedpoint_som.measure import TestSet
-    hot = TestSet(g, WS.robot.ik(g, WS.config), 0, 0, len(g), 11)
+    hot = TestSet(g, WS.ik(g), 0, 0, len(g), 11)
     uni = test_points(WS, N10, 20000, 0)
     mix = dens.sample(np.random.default_rng(12), 20000)
-    mixed = TestSet(mix, WS.robot.ik(mix, WS.config), 0, 0, len(mix), 12)
+    mixed = TestSet(mix, WS.ik(mix), 0, 0, len(mix), 12)
     for name, d in (("hot-spot density", dens), ("uniform density", None)):
         r = train(WS, LearnConfig(shape=N10, steps=T10, mode="int", seed=seed, **kw), d)
         eh = summarise(*errors_fixed(r.table, hot, "exact"))

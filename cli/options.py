@@ -97,7 +97,7 @@ def workspace_options(f, armless_log: bool = False):
             return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
         kw_ws = {"posture": triple(posture, "--posture") if posture else None}
-        fast = arm.closed_form == "puma560" and not posture
+        fast = bool(arm.configs) and not posture
         if fast:
             refuse_unused("with the PUMA 560's closed form (its margins are --shoulder-margin and --elbow-margin; "
                           "--posture takes the generic path)", "kappa_max")

@@ -543,7 +543,7 @@ def evaluate_chip(chip: ChipTable, ts=None, n_random: int | None = None, seed: i
     xq, _ = encode_positions(tb, ts.points)
     codes, _ = chip.lookup_codes(xq)
     th = decode_joints(tb, codes)
-    cart = np.linalg.norm(tb.workspace.robot.fk(th) - ts.points, axis=1)
+    cart = np.linalg.norm(tb.workspace.arm.fk(th) - ts.points, axis=1)
     joint = np.abs(th - ts.theta).max(axis=1)
     return summarise(cart, joint)
 

@@ -97,22 +97,22 @@ def _fmt_q(bits: int, signed: bool, frac: int) -> str:
 def _arm_name(ws) -> str:
     if ws.arm is None:
         return "none (learned from a robot log without an arm model)"
-    return str(getattr(ws.robot, "name", type(ws.robot).__name__))
+    return str(ws.arm.title)
 
 
 def _frame_text(ws) -> str:
     if ws.arm is None:
         return "the frame of the robot log's measured positions"
-    return str(getattr(ws.robot, "frame", "the base frame of the kinematic model: standard Denavit-Hartenberg "
+    return str(getattr(ws.arm, "frame", "the base frame of the kinematic model: standard Denavit-Hartenberg "
                                         "frame 0, z up along joint 1's axis, origin at the base"))
 
 
 def _angles_text(ws) -> str:
     if ws.arm is None:
         return "the units of the robot log's joint columns (radians; metres for a prismatic joint)"
-    q = np.degrees(np.asarray(ws.robot.qlim_array, dtype=np.float64))
+    q = np.degrees(np.asarray(ws.arm.qlim_array, dtype=np.float64))
     lim = ", ".join(f"theta{i + 1} in [{q[i, 0]:g}, {q[i, 1]:g}] deg" for i in range(3))
-    return str(getattr(ws.robot, "angle_convention", "zero and sign as the model's standard DH joint "
+    return str(getattr(ws.arm, "angle_convention", "zero and sign as the model's standard DH joint "
                                                      "variables")) + f"; joint limits {lim}"
 
 

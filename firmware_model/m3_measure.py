@@ -66,10 +66,10 @@ def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAY
         for single in ((False, True) if getattr(ws, "fast", True) else ()):
             real = "float" if single else "double"
             d = os.path.join(tmp, f"ik_{real}")
-            elf = tc.m3_bench_float_elf(ws.robot, ws.config, pts, d, single)
+            elf = tc.m3_bench_float_elf(ws.arm, ws.config, pts, d, single)
             c = tc.count_instructions(elf, os.path.join(d, "trace.log"))
             out = np.array(tc.qemu_run(elf).split(), dtype=np.int64).reshape(-1, 3) * 1e-6
-            err = float(np.abs(out - ws.robot.ik(pts, ws.config)).max())
+            err = float(np.abs(out - ws.ik(pts)).max())
             flt[real] = {"median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()),
                          "calls": len(c), "max_err_rad": err}
     for r in rows:

@@ -182,7 +182,7 @@ def cell_la_error(ws, n: int, p, samples: int = 9) -> float:
     c, pts = cell_grid(ws, n, p, samples)
     th, A = converged_entries(ws, c[None, :])
     est = th[0] + (pts - c) @ A[0].T
-    return float(np.linalg.norm(ws.robot.fk(est) - pts, axis=1).max() * 1000.0)
+    return float(np.linalg.norm(ws.arm.fk(est) - pts, axis=1).max() * 1000.0)
 
 
 def joint_resolution_error(ft, r_w: int, r_theta: int, r_A: int, points) -> float:
@@ -291,9 +291,9 @@ def section_arithmetic(ctx: Context) -> str:
     plt = pyplot()
     fig = plt.figure(figsize=(7.5, 6.2), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    th = ws.robot.ik(ws.centre, ws.config)
-    pts = arm_points(ws.robot, th)
-    assert np.allclose(pts[-1], ws.robot.fk(th), atol=1e-9), "Fig. 1 arm drawing disagrees with fk"
+    th = ws.ik(ws.centre)
+    pts = arm_points(ws.arm, th)
+    assert np.allclose(pts[-1], ws.arm.fk(th), atol=1e-9), "Fig. 1 arm drawing disagrees with fk"
     ax.plot(*pts.T, "-o", color="tab:blue", lw=4, ms=5, label="PUMA 560 (joints 1–3, wrist centre at the cube centre)")
     n = 4
     grid = [ws.origin[a] + np.arange(n + 1) * ws.edge / n for a in range(3)]

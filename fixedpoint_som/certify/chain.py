@@ -9,9 +9,9 @@ revolute and prismatic joints; held joints after the third folded into the tip):
 ``P_j`` the fixed rigid transform before joint j's motion (the base included in P_0), M_j a
 rotation about (revolute) or a translation along (prismatic) the local z axis, ``t`` the
 table's point in the last joint's frame -- exactly the robot stage's chain kernel view
-(:attr:`fixedpoint_som.robot.ArmModel.kernel_view`, kind ``KIND_CHAIN``).  An arm on the
-PUMA's closed-form fast path is bounded through the chain of the same DH values (the same
-function; the robot stage tests that the two agree to 4.4e-16 m).
+(:attr:`fixedpoint_som.robot.ArmModel.kernel_view` of :meth:`~fixedpoint_som.robot.ArmModel.as_chain`).
+An arm with a closed form (the PUMA) is bounded through the chain of the same DH values (the
+same function; the robot stage's arm contract tests that the two agree).
 
 * (C.2) ``axis_distance_bounds``: rho_j >= the table point's distance from revolute joint j's
   axis for every joint value in a given range (the limits by default): the in-plane part of
@@ -23,7 +23,6 @@ function; the robot stage tests that the two agree to 4.4e-16 m).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -67,8 +66,8 @@ def _arm_of(x):
     arm = getattr(ws, "arm", None)
     if isinstance(arm, ArmModel):
         return arm
-    if hasattr(ws, "arm") and hasattr(ws, "robot"):
-        _ = ws.robot    # a cube without an arm (learned from a log): the workspace's own one-line error
+    if hasattr(ws, "require_arm"):
+        ws.require_arm("a certificate")    # a cube without an arm (learned from a log): the workspace's one-line error
     raise ChainError(f"{type(x).__name__} is no arm model (an ArmModel, a Workspace or a table)")
 
 
@@ -77,7 +76,7 @@ def serial_chain(x) -> SerialChain:
     table's arm), from the robot stage's own chain form of the arm (its kernel view without the
     closed-form fast path).  ChainError if a fixed transform is not rigid (never for a valid model)."""
     arm = _arm_of(x)
-    v = (dataclasses.replace(arm, closed_form=None) if arm.closed_form else arm).kernel_view
+    v = arm.as_chain().kernel_view
     pre = np.array(v.pre, dtype=np.float64)
     for j in range(3):
         R = pre[j, :, :3]
@@ -166,7 +165,7 @@ def table_hessian_bounds(table) -> np.ndarray:
 def arm_view(table):
     """The kernel view (:class:`fixedpoint_som.robot.ArmView`) of the arm of ``table``: what every
     certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain)."""
-    return table.workspace.robot.kernel_view
+    return table.workspace.arm.kernel_view
 
 
 def uncertifiable_reason(table) -> str | None:
@@ -195,28 +194,21 @@ class DHChain:
         return int(self.dh.shape[0])
 
 
-def dh_chain(robot) -> DHChain:
-    """The standard-DH rows of ``robot`` (an arm's ``dh_chain()``, or the PUMA 560's parameters).
+def dh_chain(arm) -> DHChain:
+    """The standard-DH rows of ``arm`` (its :meth:`~fixedpoint_som.robot.ArmModel.dh_chain`).
 
     A description of arms that have one; the certificate itself uses :func:`serial_chain`,
     which every arm has.  ChainError for an arm without standard-DH revolute rows.
     """
     from fixedpoint_som.robot import ArmError
-    own = getattr(robot, "dh_chain", None)
-    if callable(own):
-        try:
-            rows, tool = own()
-        except ArmError as exc:
-            raise ChainError(str(exc)) from None
-        return _checked(np.asarray(rows, dtype=np.float64), np.asarray(tool, dtype=np.float64))
-    names = ("d1", "a2", "d3", "a3", "d4")
-    if all(hasattr(robot, k) for k in names):
-        d1, a2, d3, a3, d4 = (float(getattr(robot, k)) for k in names)
-        rows = np.array([[d1, 0.0, math.pi / 2, 0.0],
-                         [0.0, a2, 0.0, 0.0],
-                         [d3, a3, -math.pi / 2, 0.0]])
-        return _checked(rows, np.array([0.0, 0.0, d4]))
-    raise ChainError(f"the arm {type(robot).__name__} gives no standard-DH chain (dh_chain())")
+    own = getattr(arm, "dh_chain", None)
+    if not callable(own):
+        raise ChainError(f"{type(arm).__name__} is no arm model (it gives no dh_chain())")
+    try:
+        rows, tool = own()
+    except ArmError as exc:
+        raise ChainError(str(exc)) from None
+    return _checked(np.asarray(rows, dtype=np.float64), np.asarray(tool, dtype=np.float64))
 
 
 def _checked(rows: np.ndarray, tool: np.ndarray) -> DHChain:

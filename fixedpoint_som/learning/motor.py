@@ -220,7 +220,7 @@ def float_errors(ws: Workspace, w, theta, A, ts, arm=None) -> tuple[np.ndarray, 
     idx = float_index(w, ws.origin, [ws.edge] * 3)
     cart = np.empty(len(ts.points))
     joint = np.empty(len(ts.points))
-    eval_float_exact(ts.points, ts.theta, (arm if arm is not None else ws.robot).kernel_view, w, idx, np.ascontiguousarray(theta),
+    eval_float_exact(ts.points, ts.theta, (arm if arm is not None else ws.arm).kernel_view, w, idx, np.ascontiguousarray(theta),
                      np.ascontiguousarray(A), cart, joint)
     return cart, joint
 
@@ -262,7 +262,7 @@ class Learner:
             from fixedpoint_som.robot import PUMA560
             geom = PUMA560.kernel_view            # a placeholder view, never moved: run_samples refuses
         else:
-            geom = (arm if arm is not None else ws.robot).kernel_view
+            geom = (arm if arm is not None else ws.arm).kernel_view
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
         N = math.prod(cfg.shape)
@@ -315,7 +315,7 @@ class Learner:
     def run_samples(self, x) -> None:
         """The next len(x) steps on the given inputs x (M, 3) m (inside the cube)."""
         if self.arm is None:
-            self.ws._need_arm("learning with the robot in the loop")
+            self.ws.require_arm("learning with the robot in the loop")
         x = np.ascontiguousarray(x, dtype=np.float64)
         LK.kernels(self.view).motor_steps(x, np.int64(self.t), self.view)
         self.t += len(x)

@@ -158,7 +158,7 @@ def relearn(start: FixedTable, arm, moves_per_neuron: int = RELEARN_MOVES, mode:
     if not (math.isfinite(h) and 0 <= h <= math.pi):
         raise ValueError(f"headroom must be between 0 and pi rad, got {headroom!r}")
     ws = start.workspace
-    ws._need_arm("relearning")
+    ws.require_arm("relearning")
     target_ws = changed_workspace(ws, arm)
     base = start if "headroom" in start.meta else with_headroom(start, h)
     f = base.fmt

@@ -227,7 +227,7 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
         raise ValueError(f"true joint angles must have shape {x.shape}, got {th.shape}")
     cart = np.empty(len(x))
     joint = np.empty(len(x))
-    geom = table.workspace.robot.kernel_view   # the arm (robot.ArmView), for fk_scalar
+    geom = table.workspace.arm.kernel_view   # the arm (robot.ArmView), for fk_scalar
     if isinstance(table, FloatTable):
         LK.eval_float(table.kernel_view, x, th, geom, cart, joint)
         return cart, joint

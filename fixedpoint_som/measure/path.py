@@ -78,7 +78,7 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
         th = theta[:, None, :] + dth
     else:
         th = _path_quantised(ws, w, theta, A, pts, quantise)
-    err = np.linalg.norm(ws.robot.fk(th) - pts, axis=-1) * 1000.0
+    err = np.linalg.norm(ws.arm.fk(th) - pts, axis=-1) * 1000.0
     rows = []
     for c in range(len(mids)):
         i, j, k = (int(v) for v in idx[c])

@@ -51,7 +51,7 @@ def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts) -> fl
     th_q, _ = lookup(tb, ts.points)
     c = integer_winners(tb, ts.points)
     th_f = linear_float_batch(ft, c, ts.points)
-    fk = ft.workspace.robot.fk
+    fk = ft.workspace.arm.fk
     return float(np.linalg.norm(fk(th_q) - fk(th_f), axis=1).max() * 1000.0)
 
 

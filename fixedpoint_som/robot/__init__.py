@@ -1,7 +1,8 @@
 """The arm and its workspace: kinematics (FK, IK, Jacobian, limits) and the validated Cartesian cube."""
-from .kinematics import (DEG, CONFIGS, parse_config, Puma560, PUMA560)  # noqa: F401
-from .arm import (ArmError, ArmModel, Joint, IK_TOL, LENGTH_UNITS, ANGLE_UNITS)  # noqa: F401
-from .models import BUILTINS, arm_rows, arms_summary, builtin, load_arm  # noqa: F401
+from .arm import (ArmError, ArmModel, Check, CLOSED_FORMS, Joint, IK_TOL, LENGTH_UNITS, ANGLE_UNITS)  # noqa: F401
+from .kinematics import (DEG, CONFIGS, parse_config, Puma560)  # noqa: F401
+from .models import (ARM_FORMATS, ArmFormat, BUILTINS, PUMA560, arm_format, arm_rows, arms_summary, builtin,  # noqa: F401
+                     load_arm, register_arm_format)
 from .dhfile import parse_dh, load_dh, dh_text  # noqa: F401
 from .workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, DEFAULT_CONFIG, DEFAULT_KAPPA, WorkspaceError, Check, Workspace, cube_passes, largest_edge, largest_cube, ray_edge, workspace_report)  # noqa: F401
 # jitted building blocks for other stages' kernels: fk_scalar(arm, q1, q2, q3) -> (x, y, z) m, where

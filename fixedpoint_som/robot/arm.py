@@ -25,9 +25,17 @@ The base frame is ``base`` (4 x 4) times the chain.  Forward kinematics, the ana
 position Jacobian (columns z_j x (p - o_j), revolute, or z_j, prismatic) and damped
 Newton (Levenberg-Marquardt) are numba kernels over the arm's :class:`ArmView`
 (:attr:`ArmModel.kernel_view`), which every other stage's kernels take as well
-(``fixedpoint_som.robot.fk_scalar``).  The PUMA 560 built-in keeps its closed form as a
-fast path (the view's kind 0); every other arm, and any PUMA derived by
-:meth:`ArmModel.with_offset` and friends, uses the chain (kind 1).
+(``fixedpoint_som.robot.fk_scalar``).
+
+A closed form is a method, not a flag: a subclass of :class:`ArmModel` (the PUMA 560's
+:class:`fixedpoint_som.robot.Puma560`, as the Robotics Toolbox's ``Puma560(DHRobot)``
+overrides ``ikine_a``) names its configurations (``configs``) and overrides
+:meth:`ArmModel.ikine_a`, the kernel view (:meth:`ArmModel.view_kind`), and the exact cube
+constraints of its named branches (:meth:`ArmModel.cube_checks`, :meth:`ArmModel.cube_extremes`,
+:meth:`ArmModel.search_box`); the workspace calls these and never asks which arm it has.  A
+subclass registers itself by its ``closed_form`` name (the arm record's ``closed_form`` field,
+:data:`CLOSED_FORMS`).  Every arm derived by :meth:`ArmModel.with_offset` and friends, and
+:meth:`ArmModel.as_chain`, is the plain chain.
 """
 from __future__ import annotations
 
@@ -35,6 +43,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -60,6 +69,22 @@ def solve_seeded(v, pts, *args):
 
 class ArmError(ValueError):
     """An arm model that is malformed or inconsistent (the message is one line)."""
+
+
+@dataclass(frozen=True)
+class Check:
+    """Outcome of one workspace constraint: ``value`` must be >= ``limit`` (or <= for 'max')."""
+
+    name: str
+    ok: bool
+    value: float
+    limit: float
+    where: tuple
+    text: str
+
+
+CLOSED_FORMS: dict = {}
+"""closed-form name (the arm record's ``closed_form``) -> the :class:`ArmModel` subclass that has it."""
 
 
 @dataclass(frozen=True)
@@ -172,9 +197,20 @@ class ArmModel:
     are the length and angle units of the file it came from (for reading and
     writing joint values in them; the model itself is in m and rad).  ``posture``
     (q1, q2, q3) names the default solution branch; ``cube`` (centre, edge) is the
-    default workspace, both optional.  ``closed_form`` = "puma560" selects the
-    PUMA's closed-form kernels (checked against the DH values on creation).
+    default workspace, both optional.
+
+    A subclass with a closed-form inverse sets the class attributes ``closed_form`` (its
+    name in the arm record) and ``configs`` (its named configurations) and overrides
+    :meth:`ikine_a` and the hooks below; see the module docstring.
     """
+
+    closed_form: ClassVar[str | None] = None      # the name a closed-form subclass records itself by
+    configs: ClassVar[tuple] = ()                 # named configurations of the closed form (none: a posture)
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        if cls.__dict__.get("closed_form") is not None:
+            CLOSED_FORMS[cls.closed_form] = cls
 
     name: str
     joints: tuple
@@ -186,7 +222,6 @@ class ArmModel:
     posture: tuple | None = None
     cube: tuple | None = None
     source: str = ""
-    closed_form: str | None = None
 
     def __post_init__(self):
         js = tuple(self.joints)
@@ -236,10 +271,6 @@ class ArmModel:
         if self.cube is not None:
             c, e = self.cube
             object.__setattr__(self, "cube", (tuple(float(v) for v in c), float(e)))
-        if self.closed_form not in (None, "puma560"):
-            raise ArmError(f"arm {self.name!r}: unknown closed form {self.closed_form!r}")
-        if self.closed_form == "puma560":
-            self._puma_geom()   # raises if the DH values are not the PUMA's structure
 
     # -- the table's joints ---------------------------------------------------------------------------
     @property
@@ -282,18 +313,10 @@ class ArmModel:
         return np.asarray(q, dtype=np.float64) * self.file_scale()
 
     # -- the kernel view --------------------------------------------------------------------------------
-    def _puma_geom(self) -> np.ndarray:
-        """[d1, a2, d3, a3, d4] if the DH values have the PUMA 560's structure; else ArmError."""
-        js = self.joints
-        ok = (self.convention == "standard" and self.tip_frame == 4 and len(js) >= 4
-              and not any(j.prismatic for j in js[:4]) and np.allclose(np.array(self.base), np.eye(4), atol=0)
-              and self.tool == (0.0, 0.0, 0.0)
-              and [j.alpha for j in js[:4]] == [math.pi / 2, 0.0, -math.pi / 2, math.pi / 2]
-              and [j.theta for j in js[:3]] == [0.0, 0.0, 0.0]
-              and js[0].a == 0.0 and js[1].d == 0.0 and js[3].a == 0.0 and (js[3].hold or 0.0) == 0.0)
-        if not ok:
-            raise ArmError(f"arm {self.name!r}: the PUMA 560 closed form needs its DH structure")
-        return np.array([js[0].d, js[1].a, js[2].d, js[2].a, js[3].d], dtype=np.float64)
+    def view_kind(self) -> tuple:
+        """(kind, geom) of the kernel view: the chain (``geom`` unused).  A closed-form subclass returns
+        its kernel kind and geometry (the numba kernels' one discriminator, private to the robot stage)."""
+        return KK.KIND_CHAIN, np.zeros(5)
 
     @functools.cached_property
     def kernel_view(self) -> KK.ArmView:
@@ -311,11 +334,70 @@ class ArmModel:
             else:
                 T = T @ before @ _motion(j.prismatic, (j.hold or 0.0) + off) @ after
         tip = (T @ np.array([*self.tool, 1.0]))[:3]
-        geom = np.zeros(5)
-        kind = KK.KIND_CHAIN
-        if self.closed_form == "puma560":
-            geom, kind = self._puma_geom(), KK.KIND_PUMA
+        kind, geom = self.view_kind()
         return KK.arm_view(kind, geom, pre, prism, offs, tip)
+
+    def as_chain(self) -> "ArmModel":
+        """This arm as the plain chain (the same values, no closed form): what the certificate bounds,
+        and what every derived arm (:meth:`with_joint`) is."""
+        if type(self) is ArmModel:
+            return self
+        return ArmModel(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ArmModel)})
+
+    # -- the closed form and its named branches (overridden by a closed-form subclass) -----------------
+    @property
+    def title(self) -> str:
+        """The arm's name in words (generated code's header): the name unless a subclass says more."""
+        return self.name
+
+    def check_config(self, config) -> str:
+        """The canonical name of the configuration ``config`` of this arm's closed form; ArmError if the arm
+        has no such configuration (an arm without a closed form names its branch by a posture)."""
+        c = str(config).strip().lower()
+        if not self.configs:
+            raise ArmError(f"arm {self.name!r} has no closed form with named configurations; "
+                           f"it names its branch by a posture")
+        if c not in self.configs:
+            raise ArmError(f"unknown arm configuration {config!r}; choose from {', '.join(self.configs)}")
+        return c
+
+    def ikine_a(self, p, config, strict: bool = True):
+        """The closed-form inverse of points ``p`` (m), (..., 3), on the named configuration ``config``.
+
+        Overridden by an arm that has one (the Robotics Toolbox's ``ikine_a``); with ``strict`` an
+        unreachable point raises ArmError, otherwise ``(q, ok)`` with NaN rows where not ok.  The
+        chain has none: ArmError."""
+        raise ArmError(f"arm {self.name!r} has no closed-form inverse; solve it numerically (ik, ik_along)")
+
+    def cube_checks(self, centre, lo, hi, margins: dict) -> list:
+        """The exact constraints (:class:`Check`) of the cube [lo, hi] (m, centre ``centre``) on a named configuration, checked
+        before the joint limits; ``margins`` the workspace's (shoulder_margin, elbow_margin).  None here."""
+        return []
+
+    def cube_extremes(self, centre, lo, hi) -> np.ndarray:
+        """(k, 3) points (m) of the cube [lo, hi] where the exact constraints are tightest, added to the
+        joint-limit check sample on a named configuration.  None here."""
+        return np.empty((0, 3))
+
+    def reach_box(self) -> tuple:
+        """A box (lo, hi) in m containing every point the arm's table point can reach: the base origin
+        plus or minus the sum of the chain's fixed translations, the tip offset and the prismatic strokes."""
+        v = self.as_chain().kernel_view
+        r = float(np.linalg.norm(v.tip)) + sum(float(np.linalg.norm(v.pre[j][:, 3])) for j in range(1, 3))
+        for j, jt in enumerate(self.table_joints):
+            if jt.prismatic:
+                r += max(abs(jt.lower + v.offset[j]), abs(jt.upper + v.offset[j]))
+        o = v.pre[0][:, 3]
+        return o - r, o + r
+
+    def search_box(self) -> tuple:
+        """The box (lo, hi) m the largest-cube search scans on a named configuration (:meth:`reach_box`)."""
+        return self.reach_box()
+
+    def closed_form_record(self) -> dict:
+        """The record of this arm on a named configuration (a table file's ``robot``): :meth:`to_dict`
+        unless a subclass keeps a shorter one."""
+        return self.to_dict()
 
     # -- kinematics ------------------------------------------------------------------------------------
     def fk(self, q) -> np.ndarray:
@@ -410,14 +492,14 @@ class ArmModel:
     def with_joint(self, joint: int, **changes) -> "ArmModel":
         """This arm with fields of joint ``joint`` (1-based) replaced, e.g. ``with_joint(2, a=0.44)``.
 
-        The result uses the generic chain (``closed_form`` None) and records the change in ``source``.
+        The result is the plain chain (:meth:`as_chain`, no closed form) and records the change in ``source``.
         """
         i = self._index(joint)
         js = list(self.joints)
         js[i] = dataclasses.replace(js[i], **changes)
         what = ", ".join(f"{k} = {v:.9g}" if isinstance(v, float) else f"{k} = {v}" for k, v in changes.items())
-        return dataclasses.replace(self, name=f"{self.name} (joint {joint}: {what})", joints=tuple(js),
-                                   closed_form=None, source=f"{self.source}; joint {joint} changed: {what}")
+        return dataclasses.replace(self.as_chain(), name=f"{self.name} (joint {joint}: {what})", joints=tuple(js),
+                                   source=f"{self.source}; joint {joint} changed: {what}")
 
     def with_offset(self, joint: int, delta: float) -> "ArmModel":
         """Joint ``joint``'s zero moved by ``delta`` (rad, or m for a prismatic joint): the arm's true
@@ -461,12 +543,16 @@ class ArmModel:
             if d.get("model") != "arm":
                 raise ArmError(f"not an arm record (model {d.get('model')!r})")
             cube = d.get("cube")
+            form = d.get("closed_form")
+            if form is not None and form not in CLOSED_FORMS:
+                raise ArmError(f"arm record: unknown closed form {form!r}; known: {', '.join(CLOSED_FORMS)}")
+            cls = ArmModel if form is None else CLOSED_FORMS[form]
             return cls(name=str(d["name"]), joints=tuple(Joint.from_dict(j) for j in d["joints"]),
                        convention=str(d["convention"]), tip_frame=int(d["tip_frame"]), tool=tuple(d["tool"]),
                        base=tuple(tuple(r) for r in d["base"]), units=tuple(d["units"]),
                        posture=None if d.get("posture") is None else tuple(d["posture"]),
                        cube=None if cube is None else (tuple(cube[0]), float(cube[1])),
-                       source=str(d.get("source", "")), closed_form=d.get("closed_form"))
+                       source=str(d.get("source", "")))
         except ArmError:
             raise
         except (KeyError, TypeError, ValueError, IndexError) as exc:

@@ -8,9 +8,14 @@ to the last bit where they share a value).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
+from dataclasses import dataclass
+from typing import Callable
 
 from .arm import ArmError, ArmModel, Joint
+from .kinematics import Puma560
 
 D = math.pi / 180.0
 INCH = 0.0254
@@ -21,8 +26,8 @@ def _rev(name, a, alpha, d, lo, hi, theta=0.0):
     return Joint(name, "revolute", a=a, alpha=alpha, d=d, theta=theta, lower=lo, upper=hi)
 
 
-def puma560() -> ArmModel:
-    return ArmModel(
+def puma560() -> Puma560:
+    return Puma560(
         "puma560", (
             _rev("waist", 0.0, math.pi / 2, 0.67183, -160 * D, 160 * D),
             _rev("shoulder", 0.4318, 0.0, 0.0, -45 * D, 225 * D),
@@ -30,7 +35,7 @@ def puma560() -> ArmModel:
             _rev("wrist 1", 0.0, math.pi / 2, 0.4318, -110 * D, 170 * D),
             _rev("wrist 2", 0.0, -math.pi / 2, 0.0, -100 * D, 100 * D),
             _rev("wrist 3", 0.0, 0.0, 0.0, -266 * D, 266 * D)),
-        tip_frame=4, posture=(-1.2, 0.9, -3.1), cube=((0.0, -0.55, 0.65), 0.35), closed_form="puma560",
+        tip_frame=4, posture=(-1.2, 0.9, -3.1), cube=((0.0, -0.55, 0.65), 0.35),
         source=f"{RTB}.Puma560 (Corke & Armstrong-Helouvry 1994; limits Wang & Chen 1991); "
                "wrist centre = origin of frame 4; closed-form fast path")
 
@@ -115,23 +120,37 @@ def builtin(name: str) -> ArmModel:
         raise ArmError(f"unknown arm {name!r}; built-ins: {', '.join(BUILTINS)}") from None
 
 
-def load_arm(spec, tip: str | None = None, hold: dict | None = None) -> ArmModel:
-    """The arm of ``--arm NAME|FILE``: a built-in name, a DH file, or a URDF file (``.urdf``, with
-    ``tip`` the link whose origin is the table's point and ``hold`` the values (rad or m) of further
-    joints by name; for a DH file ``tip`` may give the tip frame, its holds are in the file)."""
-    import os
-    s = str(spec).strip()
-    if s.lower() in BUILTINS and not os.path.exists(s):
-        if tip is not None:
-            raise ArmError(f"--tip applies to a DH or URDF file, not to the built-in arm {s!r}")
-        if hold:
-            raise ArmError(f"--hold applies to a URDF file, not to the built-in arm {s!r}")
-        return builtin(s)
-    if not os.path.exists(s):
-        raise ArmError(f"unknown arm {s!r}: neither a built-in ({', '.join(BUILTINS)}) nor an existing file")
-    if s.lower().endswith(".urdf"):
-        from .urdf import load_urdf
-        return load_urdf(s, tip, hold)
+PUMA560 = puma560()
+"""The built-in PUMA 560 (a :class:`Puma560`: the chain with its closed form)."""
+
+
+# -- arm formats: how ``--arm NAME|FILE`` is read -----------------------------------------------------
+
+@dataclass(frozen=True)
+class ArmFormat:
+    """One way to name an arm: ``load(spec, tip, hold)`` -> ArmModel, for a file with one of ``suffixes``
+    (lower case, with the dot) or, for the format without suffixes, a built-in name."""
+
+    name: str
+    text: str
+    suffixes: tuple
+    load: Callable
+
+
+def _load_builtin(s, tip, hold):
+    if tip is not None:
+        raise ArmError(f"--tip applies to a DH or URDF file, not to the built-in arm {s!r}")
+    if hold:
+        raise ArmError(f"--hold applies to a URDF file, not to the built-in arm {s!r}")
+    return builtin(s)
+
+
+def _load_urdf(s, tip, hold):
+    from .urdf import load_urdf
+    return load_urdf(s, tip, hold)
+
+
+def _load_dh(s, tip, hold):
     if hold:
         raise ArmError("--hold applies to a URDF file; a DH file states each held joint's hold= value")
     from .dhfile import load_dh
@@ -141,12 +160,52 @@ def load_arm(spec, tip: str | None = None, hold: dict | None = None) -> ArmModel
         k = int(tip)
     except ValueError:
         raise ArmError(f"--tip for a DH file is a frame number, got {tip!r}") from None
-    import dataclasses
     arm = load_dh(s)
     try:
         return dataclasses.replace(arm, tip_frame=k)
     except ArmError as exc:
         raise ArmError(f"{s}: {exc}") from None
+
+
+ARM_FORMATS: dict = {}
+"""name -> :class:`ArmFormat`: the built-in names, then the file formats by suffix; an existing file
+whose suffix no format claims is read by :data:`DEFAULT_FILE_FORMAT`."""
+DEFAULT_FILE_FORMAT = "dh"
+
+
+def register_arm_format(fmt: ArmFormat) -> ArmFormat:
+    """Add (or replace) an arm format: :func:`load_arm` and its error's list of choices take it."""
+    ARM_FORMATS[fmt.name] = fmt
+    return fmt
+
+
+register_arm_format(ArmFormat("builtin", "a built-in arm (fpsom arms)", (), _load_builtin))
+register_arm_format(ArmFormat("dh", "a DH file (docs/arms.md; any file no other format claims)", (".dh",), _load_dh))
+register_arm_format(ArmFormat("urdf", "a URDF file (with --tip LINK, --hold NAME=VALUE)", (".urdf",), _load_urdf))
+
+
+def arm_format(spec) -> ArmFormat:
+    """The :class:`ArmFormat` that reads ``spec``; ArmError listing the choices if none does."""
+    s = str(spec).strip()
+    if s.lower() in BUILTINS and not os.path.exists(s):
+        return ARM_FORMATS["builtin"]
+    if not os.path.exists(s):
+        files = "; ".join(f"{'/'.join(f.suffixes)}: {f.text}" for f in ARM_FORMATS.values() if f.suffixes)
+        raise ArmError(f"unknown arm {s!r}: neither a built-in ({', '.join(BUILTINS)}) nor an existing file "
+                       f"({files})")
+    suffix = os.path.splitext(s)[1].lower()
+    for f in ARM_FORMATS.values():
+        if suffix in f.suffixes:
+            return f
+    return ARM_FORMATS[DEFAULT_FILE_FORMAT]
+
+
+def load_arm(spec, tip: str | None = None, hold: dict | None = None) -> ArmModel:
+    """The arm of ``--arm NAME|FILE`` read by its :func:`arm_format`: a built-in name, a DH file, or a URDF
+    file (``.urdf``, with ``tip`` the link whose origin is the table's point and ``hold`` the values (rad or
+    m) of further joints by name; for a DH file ``tip`` may give the tip frame, its holds are in the file)."""
+    s = str(spec).strip()
+    return arm_format(s).load(s, tip, hold)
 
 
 def arms_summary() -> list[dict]:

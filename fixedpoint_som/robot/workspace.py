@@ -23,6 +23,11 @@ The joint limits are checked on a regular grid of ``check_grid``^3 points
 (corners and faces included) plus the points where D and |r| are extreme;
 the limit margin covers the change of angle between grid points.
 
+These four are the PUMA 560's closed-form path (an arm with named configurations and no
+``posture``): the first three are the arm's own :meth:`~fixedpoint_som.robot.ArmModel.cube_checks`
+(:class:`fixedpoint_som.robot.Puma560`), the limits are checked on its
+:meth:`~fixedpoint_som.robot.ArmModel.ikine_a`.
+
 Any other arm (or the PUMA with a ``posture``) takes the generic path; on the
 ``check_grid``^3 grid, solved by continuation (:func:`solve_cube`):
 
@@ -49,32 +54,19 @@ from typing import NamedTuple
 import numpy as np
 
 from fixedpoint_som.robot import _kernels as KK
-from fixedpoint_som.robot.arm import IK_MAXIT, IK_MAXSTEP, IK_TOL, STEP_H, ArmError, ArmModel, solve_seeded
-from fixedpoint_som.robot.kinematics import CONFIGS, PUMA560, Puma560, parse_config
-from fixedpoint_som.robot.models import builtin
+from fixedpoint_som.robot.arm import IK_MAXIT, IK_MAXSTEP, IK_TOL, STEP_H, ArmError, ArmModel, Check, solve_seeded
+from fixedpoint_som.robot.models import PUMA560
 
 DEFAULT_CENTRE = (0.0, -0.55, 0.65)
 DEFAULT_EDGE = 0.35
 DEFAULT_CONFIG = "right-up"
 DEFAULT_KAPPA = 10.0
-PUMA560_ARM = builtin("puma560")
+PUMA560_ARM = PUMA560
 MAX_EXTENT = 1000.0   # m: a cube centre or edge beyond this is no robot's workspace (and its squares overflow)
 
 
 class WorkspaceError(ValueError):
     """A cube that violates a reachability, singularity or joint-limit constraint."""
-
-
-@dataclass(frozen=True)
-class Check:
-    """Outcome of one constraint: ``value`` must be >= ``limit`` (or <= for 'max')."""
-
-    name: str
-    ok: bool
-    value: float
-    limit: float
-    where: tuple
-    text: str
 
 
 def _grid(origin, edge, g):
@@ -140,8 +132,8 @@ def _shift_turns(q: np.ndarray, lim: np.ndarray, prismatic) -> np.ndarray:
 class Workspace:
     """An axis-aligned cubic workspace of the table's point (the wrist centre, metres).
 
-    ``arm`` is any :class:`ArmModel` (default the PUMA 560).  The PUMA without a
-    ``posture`` uses its closed form and the four named configurations (``config``);
+    ``arm`` is any :class:`ArmModel` (default the PUMA 560).  An arm with a closed form
+    (named ``configs``: the PUMA's four) without a ``posture`` uses it and a named configuration (``config``);
     every other arm names its branch by ``posture`` (q1, q2, q3 in rad or m; default
     the arm's own) and is checked by continuation, see the module docstring.
 
@@ -198,17 +190,18 @@ class Workspace:
             return
         if not isinstance(self.arm, ArmModel):
             raise WorkspaceError(f"arm must be an ArmModel, got {type(self.arm).__name__}")
-        if self.posture is None and self.arm.closed_form == "puma560":
-            cfg = DEFAULT_CONFIG if self.config is None else self.config
+        if self.posture is None and self.arm.configs:
+            cfg = (DEFAULT_CONFIG if DEFAULT_CONFIG in self.arm.configs else self.arm.configs[0]) \
+                if self.config is None else self.config
             try:
-                parse_config(cfg)
-            except ValueError as exc:
+                cfg = self.arm.check_config(cfg)
+            except ArmError as exc:
                 raise WorkspaceError(str(exc)) from None
-            object.__setattr__(self, "config", str(cfg).strip().lower())   # one name per configuration
+            object.__setattr__(self, "config", cfg)   # one name per configuration
             return
         if self.config is not None:
-            raise WorkspaceError(f"the named configurations ({', '.join(CONFIGS)}) are the PUMA 560's; "
-                                 f"arm {self.arm.name!r} names its branch by a posture")
+            raise WorkspaceError(f"arm {self.arm.name!r} has no named configurations (a closed form's, as the "
+                                 f"PUMA 560's) here; it names its branch by a posture")
         p = self.posture if self.posture is not None else self.arm.posture
         if p is None:
             raise WorkspaceError(f"arm {self.arm.name!r} states no posture: give the branch's seed posture "
@@ -243,14 +236,16 @@ class Workspace:
     @classmethod
     def armless(cls, centre=DEFAULT_CENTRE, edge=DEFAULT_EDGE) -> "Workspace":
         """The cube alone, with no arm (``arm`` None): a table learned from a robot's log without an arm
-        model.  Nothing is checked but the cube's numbers; what needs kinematics (``robot``, ``ik``, the
+        model.  Nothing is checked but the cube's numbers; what needs kinematics (the arm's, ``ik``, the
         protocol, building a converged table) raises :class:`WorkspaceError` saying so in one line."""
         return cls(centre=centre, edge=edge, arm=None)
 
-    def _need_arm(self, what: str = "this"):
+    def require_arm(self, what: str = "this") -> ArmModel:
+        """The arm; a cube without one raises :class:`WorkspaceError` saying that ``what`` needs it."""
         if self.arm is None:
             raise WorkspaceError(f"{what} needs an arm model, and the cube has none (a table learned from a log "
                                  f"without --arm); learn with --arm ARM, or use evaluate --samples HELDOUT.csv")
+        return self.arm
 
     @classmethod
     def for_arm(cls, arm: ArmModel, centre=None, edge=None, **kw) -> "Workspace":
@@ -265,21 +260,15 @@ class Workspace:
     # -- the arm -------------------------------------------------------------
     @property
     def fast(self) -> bool:
-        """True on the PUMA 560's closed-form path (named configuration, exact shoulder/elbow checks)."""
-        return self.posture is None and self.arm is not None
+        """True on a closed-form path: a named configuration of the arm's :meth:`~ArmModel.ikine_a`, with the
+        arm's exact cube constraints (the PUMA 560's shoulder/elbow checks); False on the generic path."""
+        return self.config is not None
 
-    @property
-    def robot(self):
-        """The kinematics object: the closed-form :class:`Puma560` on the fast path, else the arm itself.
-        Both have ``fk``, ``jacobian``, ``inverse_jacobian``, ``qlim_array`` and ``kernel_view``."""
-        self._need_arm("the arm's kinematics")
-        if not self.fast:
-            return self.arm
-        if self.arm == PUMA560_ARM:
-            return PUMA560
-        g = self.arm._puma_geom()
-        return Puma560(d1=g[0], a2=g[1], d3=g[2], a3=g[3], d4=g[4],
-                       qlim=tuple(tuple(r) for r in self.arm.qlim_array.tolist()))
+    def robot_record(self) -> dict:
+        """The record of the arm on this cube's path (a table file's ``robot``): the closed form's
+        (:meth:`ArmModel.closed_form_record`) on a named configuration, the whole arm otherwise."""
+        self.require_arm("the arm's record")
+        return self.arm.closed_form_record() if self.fast else self.arm.to_dict()
 
     @property
     def branch(self) -> str:
@@ -297,10 +286,10 @@ class Workspace:
         solved node of the check grid (:meth:`solution`), shifted by the branch's whole turns.
         A point not solved to 1e-10 m raises :class:`WorkspaceError`.
         """
-        self._need_arm("the inverse kinematics")
+        self.require_arm("the inverse kinematics")
         x = np.asarray(p, dtype=np.float64)
         if self.fast:
-            return self.robot.ik(x, self.config)
+            return self.arm.ikine_a(x, self.config)
         sol = self.solution()
         if sol.failed != -1:
             raise WorkspaceError(f"the cube is not solved on its branch ({self.branch})")
@@ -327,10 +316,10 @@ class Workspace:
         against :meth:`ik` (seeded from the check grid, another path): the two agree to 1e-9 rad or m
         on one branch, else the build is refused with the neuron.  The PUMA's fast path: closed form.
         """
-        self._need_arm("a converged table")
+        self.require_arm("a converged table")
         w = np.ascontiguousarray(w, dtype=np.float64)
         if self.fast:
-            return self.robot.ik(w, self.config)
+            return self.arm.ikine_a(w, self.config)
         sol = self.solution()
         if sol.failed != -1:
             raise WorkspaceError(f"the cube is not solved on its branch ({self.branch})")
@@ -357,7 +346,8 @@ class Workspace:
 
     def inverse_jacobian(self, q) -> np.ndarray:
         """d q / d x (rad/m) of joint values q (..., 3), analytic: the arm's."""
-        return self.robot.inverse_jacobian(q)
+        self.require_arm("the arm's kinematics")
+        return self.arm.inverse_jacobian(q)
 
     # -- geometry -----------------------------------------------------------
     @property
@@ -385,7 +375,7 @@ class Workspace:
             return {"centre": list(self.centre), "edge": self.edge, "config": None, "arm": None, "armless": True}
         if self.fast:
             return {"centre": list(self.centre), "edge": self.edge, "config": self.config,
-                    "robot": self.robot.to_dict(), **self._margins_kw()}
+                    "robot": self.robot_record(), **self._margins_kw()}
         kw = self._margins_kw()
         kw["posture"] = list(self.posture)
         return {"centre": list(self.centre), "edge": self.edge, "config": None, "arm": self.arm.to_dict(), **kw}
@@ -403,29 +393,17 @@ class Workspace:
                        limit_margin=d["limit_margin"], check_grid=d["check_grid"], kappa_max=d["kappa_max"],
                        prismatic_margin=d["prismatic_margin"])
         robot = d.get("robot", {})
-        if robot and robot.get("model") != "puma560":
+        if robot and robot.get("model") != PUMA560.closed_form:
             raise WorkspaceError(f"unknown robot model {robot.get('model')!r}")
-        arm = PUMA560_ARM
-        if robot:
-            rb = Puma560(d1=robot["d1"], a2=robot["a2"], d3=robot["d3"], a3=robot["a3"], d4=robot["d4"],
-                         qlim=tuple(tuple(q) for q in robot["qlim"]))
-            if rb != PUMA560:
-                arm = _puma_arm(rb)
+        arm = PUMA560.with_record(robot) if robot else PUMA560
         return cls(centre=tuple(d["centre"]), edge=d["edge"], config=d["config"], arm=arm,
                    shoulder_margin=d["shoulder_margin"], elbow_margin=d["elbow_margin"],
                    limit_margin=d["limit_margin"], check_grid=d["check_grid"])
 
     # -- constraints ----------------------------------------------------------
-    def _extreme_points(self):
-        """Points of the cube where |r| and D are smallest and D is largest."""
-        lo, hi = self.origin, self.upper
-        S = self.robot.shoulder
-        p_rho = np.array([np.clip(0.0, lo[0], hi[0]), np.clip(0.0, lo[1], hi[1]), self.centre[2]])
-        p_dmin = np.clip(S, lo, hi)
-        corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
-                             lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
-        p_dmax = corners[np.argmax(np.sum((corners - S) ** 2, axis=1))]
-        return p_rho, p_dmin, p_dmax
+    def _extreme_points(self) -> np.ndarray:
+        """Points of the cube where the arm's exact constraints are tightest (:meth:`ArmModel.cube_extremes`)."""
+        return self.arm.cube_extremes(self.centre, self.origin, self.upper)
 
     def checks(self) -> list[Check]:
         """Evaluate every constraint; see the module docstring (a cube without an arm: none)."""
@@ -433,32 +411,8 @@ class Workspace:
             return []
         if not self.fast:
             return self._generic_checks()
-        rb = self.robot
-        L = rb.forearm
-        p_rho, p_dmin, p_dmax = self._extreme_points()
-        out = []
-        rho2 = p_rho[0] ** 2 + p_rho[1] ** 2
-        r_min = math.sqrt(max(rho2 - rb.d3 ** 2, 0.0)) if rho2 >= rb.d3 ** 2 else -1.0
-        if r_min < 0:
-            text = (f"point {_fmt(p_rho)} m lies inside the cylinder of radius d3 = {rb.d3} m "
-                    f"around the base axis, which the wrist cannot reach")
-        else:
-            text = (f"shoulder singularity: at {_fmt(p_rho)} m the reach |r| = {r_min:.4f} m is "
-                    f"below the margin {self.shoulder_margin:.4f} m")
-        out.append(Check("shoulder", r_min >= self.shoulder_margin, r_min, self.shoulder_margin,
-                         tuple(p_rho), text))
-        dmax = math.sqrt(max(float(rb.reach_squared(p_dmax)), 0.0))
-        lim = rb.a2 + L - self.elbow_margin
-        out.append(Check("stretched", dmax <= lim, dmax, lim, tuple(p_dmax),
-                         f"elbow singularity (stretched arm): corner {_fmt(p_dmax)} m is "
-                         f"{dmax:.4f} m from the shoulder in the arm plane; at most {lim:.4f} m "
-                         f"(reach a2 + L = {rb.a2 + L:.4f} m less the margin {self.elbow_margin} m)"))
-        dmin2 = float(rb.reach_squared(p_dmin))
-        dmin = math.sqrt(max(dmin2, 0.0))
-        lim2 = abs(rb.a2 - L) + self.elbow_margin
-        out.append(Check("folded", dmin >= lim2, dmin, lim2, tuple(p_dmin),
-                         f"elbow singularity (folded arm): point {_fmt(p_dmin)} m is {dmin:.4f} m "
-                         f"from the shoulder in the arm plane; at least {lim2:.4f} m"))
+        out = self.arm.cube_checks(self.centre, self.origin, self.upper,
+                                   {"shoulder_margin": self.shoulder_margin, "elbow_margin": self.elbow_margin})
         if all(c.ok for c in out):
             out.append(self._limit_check())
         return out
@@ -468,17 +422,16 @@ class Workspace:
         g = self.check_grid if g is None else g
         if not self.fast:
             return _grid(self.origin, self.edge, g)
-        return np.concatenate([_grid(self.origin, self.edge, g), np.array(self._extreme_points())])
+        return np.concatenate([_grid(self.origin, self.edge, g), self._extreme_points()])
 
     def _limit_check(self) -> Check:
-        rb = self.robot
         p = self.sample()
-        th, ok = rb.ik(p, self.config, strict=False)
+        th, ok = self.arm.ikine_a(p, self.config, strict=False)
         if not ok.all():
             i = int(np.argmin(ok))
             return Check("limits", False, float("nan"), 0.0, tuple(p[i]),
                          f"point {_fmt(p[i])} m is out of reach")
-        q = rb.qlim_array
+        q = self.arm.qlim_array
         slack = np.minimum(th - (q[:, 0] + self.limit_margin), (q[:, 1] - self.limit_margin) - th)
         i, j = np.unravel_index(int(np.argmin(slack)), slack.shape)
         worst = float(slack[i, j])
@@ -560,7 +513,7 @@ class Workspace:
     # -- derived ranges used by table formats --------------------------------
     def _sample_joints(self) -> np.ndarray:
         if self.fast:
-            return self.robot.ik(self.sample(), self.config)
+            return self.arm.ikine_a(self.sample(), self.config)
         return self.solution().q
 
     def joint_ranges(self) -> np.ndarray:
@@ -571,7 +524,7 @@ class Workspace:
     def gain_bounds(self) -> np.ndarray:
         """(3,) max |d theta_i / d x_j| over j and the check sample (rad/m), per joint i."""
         th = self._sample_joints()
-        A = self.robot.inverse_jacobian(th)
+        A = self.arm.inverse_jacobian(th)
         return np.abs(A).max(axis=(0, 2))
 
     def margins(self) -> list[dict]:
@@ -583,7 +536,7 @@ class Workspace:
         if not self.fast:
             return self._generic_margins()
         rows = []
-        th = self.robot.ik(self.sample(), self.config)
+        th = self.arm.ikine_a(self.sample(), self.config)
         for ch in self.checks():
             if ch.name == "limits":
                 continue
@@ -591,7 +544,7 @@ class Workspace:
             rows.append({"constraint": ch.name, "value": round(ch.value, 6),
                          "limit": round(ch.limit, 6), "slack": round(slack, 6), "unit": "m",
                          "where_m": [round(float(v), 6) for v in ch.where]})
-        q = self.robot.qlim_array
+        q = self.arm.qlim_array
         for j in range(3):
             lo, hi = th[:, j].min(), th[:, j].max()
             rows.append({"constraint": f"joint {j + 1} range",
@@ -636,17 +589,6 @@ def _jv(arm, j, v, digits=2) -> str:
     return f"{math.degrees(v):.{digits}f} deg"
 
 
-def _puma_arm(rb: Puma560) -> ArmModel:
-    """The PUMA built-in with the geometry and limits of ``rb`` (an old table file's robot record)."""
-    import dataclasses
-    js = list(PUMA560_ARM.joints)
-    js[0] = dataclasses.replace(js[0], d=rb.d1, lower=rb.qlim[0][0], upper=rb.qlim[0][1])
-    js[1] = dataclasses.replace(js[1], a=rb.a2, lower=rb.qlim[1][0], upper=rb.qlim[1][1])
-    js[2] = dataclasses.replace(js[2], d=rb.d3, a=rb.a3, lower=rb.qlim[2][0], upper=rb.qlim[2][1])
-    js[3] = dataclasses.replace(js[3], d=rb.d4)
-    return dataclasses.replace(PUMA560_ARM, joints=tuple(js))
-
-
 def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):.4f}" for v in p) + ")"
 
@@ -667,7 +609,7 @@ def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, h
     the caller has it already).
     """
     margins = margins or {}
-    generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
+    generic = not (arm.configs and margins.get("posture") is None)
     lo_e = 0.0
     if generic:
         e_ray = ray_edge(centre, arm, margins, hi) if e_ray is None else e_ray
@@ -724,17 +666,8 @@ def ray_edge(centre, arm: ArmModel, margins=None, hi=2.0) -> float:
 
 
 def reach_box(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """A box (lo, hi) in m containing every point the arm's table point can reach: the base origin
-    plus or minus the sum of the chain's fixed translations, the tip offset and the prismatic strokes."""
-    v = arm.kernel_view
-    r = float(np.linalg.norm(v.tip)) + sum(float(np.linalg.norm(v.pre[j][:, 3])) for j in range(1, 3))
-    for j, jt in enumerate(arm.table_joints):
-        if jt.prismatic:
-            r += max(abs(jt.lower + v.offset[j]), abs(jt.upper + v.offset[j]))
-    o = v.pre[0][:, 3] if arm.closed_form is None else np.array([0.0, 0.0, arm.joints[0].d])
-    if arm.closed_form == "puma560":
-        r = arm.joints[1].a + math.hypot(arm.joints[2].a, arm.joints[3].d) + arm.joints[2].d
-    return o - r, o + r
+    """A box (lo, hi) in m containing every point the arm's table point can reach (:meth:`ArmModel.reach_box`)."""
+    return arm.reach_box()
 
 
 def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
@@ -749,16 +682,10 @@ def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
     The winner is re-checked with the full grid.
     """
     margins = dict(margins or {})
-    generic = not (arm.closed_form == "puma560" and margins.get("posture") is None)
+    generic = not (arm.configs and margins.get("posture") is None)
     fast = {**margins, "check_grid": 13 if generic else 17}
     best_c, best_e = None, 0.0
-    if generic:
-        lo, hi = reach_box(arm)
-    else:
-        rb = Workspace._unchecked(arm=arm, config=config).robot
-        reach = rb.a2 + rb.forearm
-        lo = np.array([-reach, -reach, rb.d1 - reach])
-        hi = np.array([reach, reach, rb.d1 + reach])
+    lo, hi = arm.reach_box() if generic else arm.search_box()
     for _ in range(3):
         axes = [np.linspace(lo[k], hi[k], steps) for k in range(3)]
         for cx in axes[0]:

@@ -54,7 +54,7 @@ def table_metadata(table: FixedTable) -> dict:
     from fixedpoint_som import __version__
     armless = table.workspace.arm is None          # learned from a log without an arm (issue 16)
     meta = {"format": FILE_MAGIC, "version": FILE_VERSION, "package_version": __version__,
-            "robot": NO_ROBOT if armless else table.workspace.robot.to_dict(), "workspace": table.workspace.to_dict(),
+            "robot": NO_ROBOT if armless else table.workspace.robot_record(), "workspace": table.workspace.to_dict(),
             "shape": list(table.shape), "formats": table.fmt.to_dict()}
     if not table.workspace.fast and not armless:
         # the arm model, complete (absent: the PUMA 560 of "robot", as in every older file)

@@ -48,8 +48,8 @@ def test_hessian_bound_holds(ws):
     worst = 0.0
     for i in range(3):
         for j in range(3):
-            d2 = (ws.robot.fk(t + E[i] + E[j]) - ws.robot.fk(t + E[i] - E[j]) - ws.robot.fk(t - E[i] + E[j])
-                  + ws.robot.fk(t - E[i] - E[j])) / (4 * h * h)
+            d2 = (ws.arm.fk(t + E[i] + E[j]) - ws.arm.fk(t + E[i] - E[j]) - ws.arm.fk(t - E[i] + E[j])
+                  + ws.arm.fk(t - E[i] - E[j])) / (4 * h * h)
             worst = max(worst, np.linalg.norm(d2, axis=1).max() / H[i, j])
     assert worst <= 1.0 + 1e-4
 
@@ -65,7 +65,7 @@ def test_code_errors_are_the_farthest_sensor_position(fixed_table):
         x = v.pos_offset + s * (qq + rng.uniform(-0.5, 0.5, (20000, 3)))
         x = np.clip(x, v.pos_offset, v.pos_offset + s * float(v.code_max))
         th, _ = lookup(tb, x)
-        err = np.linalg.norm(tb.workspace.robot.fk(th) - x, axis=1)
+        err = np.linalg.norm(tb.workspace.arm.fk(th) - x, axis=1)
         assert err.max() <= ee + 1e-15 and err.max() > 0.9 * ee
 
 

@@ -134,7 +134,7 @@ def test_header_an_integrator_can_trust():
         ws = tb.workspace
         ex = Export(tb, "arm", layout=layout, golden=8, accuracy={"e_max_mm": 0.25, "protocol": "test"})
         h = ex.files["arm.h"]
-        assert f"arm:           {ws.robot.name}" in h
+        assert f"arm:           {ws.arm.title}" in h
         assert f"configuration: {ws.config}" in h
         assert "frame:" in h and "base frame" in h and "angles:" in h and "joint limits theta1 in [" in h
         for ax in "XYZ":

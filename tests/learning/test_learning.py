@@ -32,7 +32,7 @@ def _ref_int(lr, x):
     NV.learn_int(x, int(lr.cfg.seed), w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o,
                  [p.offset for p in f.positions], f.positions[0].scale, f.r_w, list(f.gain_shift),
                  [j.code_max for j in f.joints], -(1 << (f.r_A - 1)), (1 << (f.r_A - 1)) - 1,
-                 [j.offset for j in f.joints], [j.scale for j in f.joints], WS.robot.kernel_view,
+                 [j.offset for j in f.joints], [j.scale for j in f.joints], WS.arm.kernel_view,
                  {"paper": 0, "two-step": 1}[lr.cfg.rule], lr.cfg.rounding, int(lr.guard), lr.cfg.guard_rel,
                  t0=lr.t)
     return np.array(w), np.array(th), np.array(A)
@@ -71,7 +71,7 @@ def test_float_kernel_matches_reference(rule):
     lr = Learner(WS, _cfg(mode="float", rule=rule))
     x = make_density(WS).sample(np.random.default_rng(7), 120)
     w, th, A = lr.w.copy(), lr.th.copy(), lr.A.copy()
-    NV.learn_float(x, w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o, WS.robot.kernel_view,
+    NV.learn_float(x, w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o, WS.arm.kernel_view,
                    {"paper": 0, "two-step": 1}[rule], lr.cfg.guard_abs, lr.cfg.guard_rel)
     lr.run_samples(x)
     np.testing.assert_allclose(lr.w, w, rtol=0, atol=1e-12)
@@ -113,14 +113,15 @@ def test_thread_count_does_not_change_the_table():
 
 
 def test_learner_never_calls_inverse_kinematics(monkeypatch, tmp_path):
-    from fixedpoint_som.robot import Puma560
+    from fixedpoint_som.robot import ArmModel, Puma560
     from fixedpoint_som.table import TableFormat
     TableFormat.for_workspace(WS, 10, 10, 10)      # the storage format (cached) is the core's business
 
     def boom(*a, **k):
         raise AssertionError("inverse kinematics called during learning")
-    monkeypatch.setattr(Puma560, "ik", boom)
-    monkeypatch.setattr(Puma560, "inverse_jacobian", boom)
+    monkeypatch.setattr(Puma560, "ikine_a", boom)
+    monkeypatch.setattr(ArmModel, "ik", boom)
+    monkeypatch.setattr(ArmModel, "inverse_jacobian", boom)
     for mode in ("int", "float"):
         for rule in ("two-step", "paper"):
             res = train(WS, _cfg(mode=mode, rule=rule, steps=500))

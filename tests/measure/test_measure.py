@@ -22,7 +22,7 @@ def test_protocol_points():
     corners = ts.points[: ts.n_corners]
     assert np.allclose(np.unique(corners[:, 2]), WS.origin[2] + np.arange(6) * WS.edge / 5)
     assert np.array_equal(make_test_points(WS, 4, 500, 9).points, make_test_points(WS, 4, 500, 9).points)
-    assert np.allclose(WS.robot.fk(ts.theta), ts.points, atol=1e-12)
+    assert np.allclose(WS.arm.fk(ts.theta), ts.points, atol=1e-12)
 
 
 def test_float_errors_match_a_numpy_reference():
@@ -36,7 +36,7 @@ def test_float_errors_match_a_numpy_reference():
     # at exact ties both winners are valid; compare where the nearest is unique
     srt = np.sort(d2, axis=1)
     uniq = srt[:, 1] - srt[:, 0] > 1e-12
-    want = np.linalg.norm(WS.robot.fk(th) - ts.points, axis=1)
+    want = np.linalg.norm(WS.arm.fk(th) - ts.points, axis=1)
     assert np.allclose(cart[uniq], want[uniq], rtol=1e-9, atol=1e-15)
     assert np.allclose(joint[uniq], np.abs(th - ts.theta).max(axis=1)[uniq], atol=1e-12)
 
@@ -46,7 +46,7 @@ def test_fixed_errors_match_lookup_then_fk():
     ts = make_test_points(WS, 6, 3000)
     cart, joint = errors_fixed(tb, ts)
     th, _ = lookup(tb, ts.points)
-    assert np.allclose(cart, np.linalg.norm(WS.robot.fk(th) - ts.points, axis=1), rtol=1e-12, atol=1e-15)
+    assert np.allclose(cart, np.linalg.norm(WS.arm.fk(th) - ts.points, axis=1), rtol=1e-12, atol=1e-15)
     assert np.allclose(joint, np.abs(th - ts.theta).max(axis=1), atol=1e-15)
     assert np.array_equal(cart, errors_fixed(tb, ts, "brute")[0])
 
@@ -76,7 +76,7 @@ def test_path_visits_adjacent_cells_and_matches_direct_errors():
     pts = p0 + t[:, None] * (p1 - p0)
     c = r["neuron"]
     th = ft.theta[c] + (ft.A[c] @ (pts - ft.w[c]).T).T
-    assert math.isclose(r["e_max_mm"], 1000 * np.linalg.norm(WS.robot.fk(th) - pts, axis=1).max(), rel_tol=1e-9)
+    assert math.isclose(r["e_max_mm"], 1000 * np.linalg.norm(WS.arm.fk(th) - pts, axis=1).max(), rel_tol=1e-9)
 
 
 def test_path_at_n_1000_builds_only_visited_neurons():
@@ -149,7 +149,7 @@ def test_quantised_path_is_the_integer_lookup(res):
         pts = p0 + t[:, None] * (p1 - p0)
         codes, _ = lookup_given_winners(tb, pts, np.full(samples, r["neuron"]))
         th = decode_joints(tb, codes)
-        assert r["e_max_mm"] == float((np.linalg.norm(WS.robot.fk(th) - pts, axis=-1) * 1000.0).max())
+        assert r["e_max_mm"] == float((np.linalg.norm(WS.arm.fk(th) - pts, axis=-1) * 1000.0).max())
         if np.all(winners(tb, pts) == r["neuron"]):   # else a face sample goes to the neighbour
             assert np.array_equal(th, lookup(tb, pts)[0])
             checked += 1

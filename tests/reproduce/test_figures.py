@@ -34,10 +34,10 @@ def test_figure_problems_flags_clipped_labels_legends_over_data_and_missing_titl
 
 
 def test_arm_drawing_reaches_the_wrist_centre_of_fk():
-    th = WS.robot.ik(WS.centre, WS.config)
-    pts = arm_points(WS.robot, th)
-    assert np.allclose(pts[-1], WS.robot.fk(th), atol=1e-12)
-    assert math.isclose(np.linalg.norm(pts[1] - pts[0]), WS.robot.d1)
+    th = WS.arm.ikine_a(WS.centre, WS.config)
+    pts = arm_points(WS.arm, th)
+    assert np.allclose(pts[-1], WS.arm.fk(th), atol=1e-12)
+    assert math.isclose(np.linalg.norm(pts[1] - pts[0]), WS.arm.d1)
 
 
 def test_cell_maximum_at_p_is_the_path_neurons_cell_maximum():

@@ -22,7 +22,7 @@ def poses(arm, n, seed):
 
 
 def generic(arm):
-    return dataclasses.replace(arm, closed_form=None)
+    return arm.as_chain()
 
 
 @pytest.mark.parametrize("name", list(BUILTINS))
@@ -69,9 +69,9 @@ def test_puma_closed_form_agrees_with_generic_chain_in_fk_jacobian_and_ik():
     c = np.array([0.0, -0.55, 0.65])
     p = c + 0.35 * (np.random.default_rng(3).random((3000, 3)) - 0.5)
     for config in ("right-up", "left-down"):
-        th = PUMA560.ik(p, config)
+        th = PUMA560.ikine_a(p, config)
         # numerical inverse by continuation from the closed-form solution at the centre
-        qn = gen.ik_along(PUMA560.ik(c, config), p)
+        qn = gen.ik_along(PUMA560.ikine_a(c, config), p)
         assert np.abs(gen.fk(qn) - p).max() < 1e-10
         assert np.abs(PUMA560.fk(th) - p).max() < 1e-9
         assert np.abs(gen.fk(qn) - PUMA560.fk(th)).max() < 1e-9
@@ -108,7 +108,7 @@ def test_with_offset_and_link_scale():
     qq = q.copy()
     qq[:, 1] += d
     assert np.abs(worn.fk(q) - arm.fk(qq)).max() < 1e-12
-    assert worn.closed_form is None and "joint 2" in worn.name and arm.joints[1].theta == 0.0
+    assert type(worn) is ArmModel and worn.closed_form is None and "joint 2" in worn.name and arm.joints[1].theta == 0.0
     longer = arm.with_link_scale(2, 1.01)
     assert longer.joints[1].a == pytest.approx(0.404) and longer.joints[1].d == pytest.approx(0.101)
     assert np.abs(longer.fk(q) - np.array([fk_naive(longer, t) for t in q])).max() < 1e-12
@@ -152,8 +152,13 @@ def test_model_validation():
         ArmModel("x", (j, j, Joint("k", kind="screw")))
     with pytest.raises(ArmError, match="tip frame"):
         ArmModel("x", (j, j, j), tip_frame=4)
+    from fixedpoint_som.robot import Puma560
     with pytest.raises(ArmError, match="closed form"):
-        ArmModel("x", (j, j, j, Joint("w", hold=0.0)), tip_frame=4, closed_form="puma560")
+        Puma560("x", (j, j, j, Joint("w", hold=0.0)), tip_frame=4)
+    rec = builtin("puma560").to_dict()
+    with pytest.raises(ArmError, match="unknown closed form 'scara'; known: puma560"):
+        ArmModel.from_dict({**rec, "closed_form": "scara"})
+    assert type(ArmModel.from_dict(rec)) is Puma560 and ArmModel.from_dict(rec) == builtin("puma560")
     with pytest.raises(ArmError, match="unknown arm"):
         builtin("r2d2")
 

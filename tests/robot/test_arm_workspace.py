@@ -84,13 +84,13 @@ def test_largest_edge_generic_is_the_boundary_and_rays_bracket_it():
 
 def test_puma_generic_path_agrees_with_closed_form_workspace():
     c = (0.0, -0.55, 0.65)
-    q0 = tuple(PUMA560.ik(np.array(c), "right-up"))
+    q0 = tuple(PUMA560.ikine_a(np.array(c), "right-up"))
     fast = Workspace()
     gen = Workspace(arm=builtin("puma560"), posture=q0)
     assert fast.fast and not gen.fast
     p = fast.origin + fast.edge * np.random.default_rng(1).random((2000, 3))
     assert np.abs(gen.ik(p) - fast.ik(p)).max() < 1e-9
-    chain = dataclasses.replace(builtin("puma560"), closed_form=None)
+    chain = builtin("puma560").as_chain()
     gen2 = Workspace(arm=chain, posture=q0)
     assert np.abs(gen2.ik(p) - fast.ik(p)).max() < 1e-9
     # the converged tables agree too

@@ -52,7 +52,7 @@ def reachable_points(rng, m):
 def test_fk_of_ik_round_trip(config):
     rng = np.random.default_rng(CONFIGS.index(config))
     p = reachable_points(rng, 10_000)
-    th = PUMA560.ik(p, config)
+    th = PUMA560.ikine_a(p, config)
     assert np.abs(PUMA560.fk(th) - p).max() < 1e-9
     # configuration geometry: sign of the reach r and elbow above/below the shoulder-wrist line
     arm, elbow = parse_config(config)
@@ -65,18 +65,18 @@ def test_fk_of_ik_round_trip(config):
 
 
 def test_ik_reports_unreachable_points():
-    th, ok = PUMA560.ik([[0.0, 0.0, 0.6], [3.0, 0.0, 0.6], [0.5, -0.2, 0.5]], strict=False)
+    th, ok = PUMA560.ikine_a([[0.0, 0.0, 0.6], [3.0, 0.0, 0.6], [0.5, -0.2, 0.5]], strict=False)
     assert ok.tolist() == [False, False, True]
     assert np.isnan(th[0]).all()
     with pytest.raises(ValueError, match="out of reach"):
-        PUMA560.ik([[3.0, 0.0, 0.6]])
+        PUMA560.ikine_a([[3.0, 0.0, 0.6]])
 
 
 def test_ik_angles_inside_limits_when_possible():
     # the toolbox's nominal pose qn = (0, 45, 180) deg: joint 3 = 180 deg is outside [-225, 45] and
     # must come back as -180 deg
     p = PUMA560.fk([0.0, np.pi / 4, np.pi])
-    th = PUMA560.ik(p, "right-up")
+    th = PUMA560.ikine_a(p, "right-up")
     assert np.allclose(th, [0.0, np.pi / 4, -np.pi], atol=1e-9)
     assert PUMA560.within_limits(th)
 
@@ -102,7 +102,7 @@ def test_inverse_jacobian_against_ik_differences():
     rng = np.random.default_rng(4)
     p = reachable_points(rng, 200)
     for config in CONFIGS:
-        th = PUMA560.ik(p, config)
+        th = PUMA560.ikine_a(p, config)
         A, det = PUMA560.inverse_jacobian(th, return_det=True)
         assert np.abs(np.einsum("nij,njk->nik", A, PUMA560.jacobian(th)) - np.eye(3)).max() < 1e-8
         eps = 1e-6
@@ -111,7 +111,7 @@ def test_inverse_jacobian_against_ik_differences():
             for j in range(3):
                 dx = np.zeros(3)
                 dx[j] = eps
-                num[:, j] = (PUMA560.ik(p[k] + dx, config) - PUMA560.ik(p[k] - dx, config)) / (2 * eps)
+                num[:, j] = (PUMA560.ikine_a(p[k] + dx, config) - PUMA560.ikine_a(p[k] - dx, config)) / (2 * eps)
             assert np.abs(num - A[k]).max() < 1e-5 * max(1.0, np.abs(A[k]).max())
 
 

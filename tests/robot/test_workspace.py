@@ -53,7 +53,7 @@ def test_largest_edge_is_the_boundary():
 def test_exact_checks_agree_with_dense_sampling():
     """The closed-form extremes of |r| and D bound every sampled point of the cube."""
     ws = Workspace()
-    rb = ws.robot
+    rb = ws.arm
     checks = {c.name: c for c in ws.checks()}
     p = ws.sample(31)
     r = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2 - rb.d3 ** 2)
@@ -66,10 +66,10 @@ def test_exact_checks_agree_with_dense_sampling():
 def test_joint_angles_continuous_over_the_cube():
     ws = Workspace()
     g = 21
-    th = ws.robot.ik(ws.sample(g)[: g ** 3], ws.config).reshape(g, g, g, 3)
+    th = ws.arm.ikine_a(ws.sample(g)[: g ** 3], ws.config).reshape(g, g, g, 3)
     for axis in range(3):
         assert np.abs(np.diff(th, axis=axis)).max() < math.radians(10)
-    assert ws.robot.within_limits(th).all()
+    assert ws.arm.within_limits(th).all()
 
 
 def test_round_trip_dict():

@@ -24,8 +24,8 @@ def test_converged_table_is_ik_and_inverse_jacobian_at_cell_centres():
     c = (i * 4 + j) * 5 + k
     want = WS.origin + (np.array([i, j, k]) + 0.5) * WS.edge / np.array([3, 4, 5])
     assert np.allclose(ft.w[c], want)
-    assert np.allclose(WS.robot.fk(ft.theta[c]), want, atol=1e-12)
-    assert np.allclose(ft.A[c] @ WS.robot.jacobian(ft.theta[c]), np.eye(3), atol=1e-9)
+    assert np.allclose(WS.arm.fk(ft.theta[c]), want, atol=1e-12)
+    assert np.allclose(ft.A[c] @ WS.arm.jacobian(ft.theta[c]), np.eye(3), atol=1e-9)
 
 
 def test_formats():

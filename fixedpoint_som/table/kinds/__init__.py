@@ -213,7 +213,7 @@ def vertex_errors(table, points, true_theta) -> tuple[np.ndarray, np.ndarray]:
     th = np.ascontiguousarray(true_theta, dtype=np.float64)
     cart = np.empty(len(x))
     joint = np.empty(len(x))
-    geom = table.workspace.robot.kernel_view   # the arm (robot.ArmView), for fk_scalar
+    geom = table.workspace.arm.kernel_view   # the arm (robot.ArmView), for fk_scalar
     if isinstance(table, VertexFloat):
         _K.eval_float(table.theta, _float_G(table), _mode(table), np.array(table.shape, np.int64),
                       np.ascontiguousarray(table.workspace.origin, dtype=np.float64), table.cell, x, th, geom,

@@ -250,7 +250,7 @@ def build_vertex_float(ws: Workspace, kind: str, n, theta=None, G=None) -> Verte
     if theta is None:
         p = vertex_points(ws, shape)
         theta = ws.ik(p)
-        G = ws.robot.inverse_jacobian(theta) if kind in CORRECTED else np.zeros((len(p), 3, 3))
+        G = ws.inverse_jacobian(theta) if kind in CORRECTED else np.zeros((len(p), 3, 3))
     return VertexFloat(ws, kind, shape, np.ascontiguousarray(theta, dtype=np.float64),
                        np.ascontiguousarray(G, dtype=np.float64))
 
