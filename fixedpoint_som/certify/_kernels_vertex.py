@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from fixedpoint_som.formats import position_code
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
 from ._kernels import FP_ABS, FP_REL
@@ -245,8 +246,10 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
                 tc[a] = thi[a] if (c >> a) & 1 else tlo[a]
             cv[c, i] = y_value(v, base, i, tc)
         tmax = float(v.tmax[i])
-        tl = min(max(math.floor(ylo + 0.5), 0.0), tmax)
-        th = min(max(math.floor(yhi + 0.5), 0.0), tmax)
+        # the output codes of ylo and yhi: the nearest (ties up) code saturated to [0, tmax] -- the one
+        # rounding text of every code (formats.position_code), exact also just below a half
+        tl = float(position_code(ylo, 0.0, 1.0, tmax)[0])
+        th = float(position_code(yhi, 0.0, 1.0, tmax)[0])
         sc = v.th_scale[i]
         if tl == th:                                    # one output code over the whole box: exact
             m[i] = v.th_offset[i] + sc * tl

@@ -87,6 +87,23 @@ def round_real(t, mode, u):
 
 
 @njit(cache=True, inline="always")
+def position_code(x, offset, scale, hi, lo=0.0):
+    """The nearest code (ties toward +inf: :func:`round_real` NEAREST, exact) of the real ``x`` in the
+    format (offset, scale), saturated to [lo, hi]; and whether it was saturated.
+
+    The one text of a position's code (metres to an r_w-bit code, ``lo`` = 0) used by the lookup,
+    the table kinds, the certificate and the learner's sensor (whose extended range has lo < 0),
+    and of the learner's joint-angle codes.  Returns (int64 code, bool).
+    """
+    f = round_real((x - offset) / scale, NEAREST, 0.0)
+    if f < lo:
+        return np.int64(lo), True
+    if f > hi:
+        return np.int64(hi), True
+    return np.int64(f), False
+
+
+@njit(cache=True, inline="always")
 def overflow_int(q, lo, hi, bits, mode):
     """Bring the integer ``q`` into [lo, hi] by saturation or two's-complement wrap."""
     if mode == SATURATE:

@@ -74,10 +74,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from fixedpoint_som.formats import FLOOR, STOCHASTIC, shift_round_code, splitmix64
+from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
 from fixedpoint_som.robot import fk_scalar
-from fixedpoint_som.lookup import (bucket_move, linear_float, linear_int, position_code, prefetch_rows,
-                                   winner_exact)
+from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
 
 RATE_BITS = 24
 RATE_ONE = 1 << RATE_BITS
@@ -126,8 +125,8 @@ def h_value(nbkind, lim2, e, di, dj, dk):
 
 @njit(cache=True, inline="always")
 def rate_code(gamma, h):
-    """G = floor(gamma h 2^RATE_BITS + 1/2)."""
-    return np.int64(math.floor(gamma * h * RATE_ONE + 0.5))
+    """G = gamma h 2^RATE_BITS rounded to the nearest integer, ties up (the formats' NEAREST rule)."""
+    return np.int64(round_code(gamma * h * RATE_ONE, NEAREST, 0.0))
 
 
 @njit(cache=True, inline="always")
@@ -165,17 +164,6 @@ def sat(v, lo, hi):
     if v > hi:
         return hi
     return v
-
-
-@njit(cache=True, inline="always")
-def sensor_code(x, offset, scale, lo, hi):
-    """Nearest (ties up) position code of x metres, clamped to [lo, hi] (the extended sensor)."""
-    t = math.floor((x - offset) / scale + 0.5)
-    if t < lo:
-        return np.int64(lo)
-    if t > hi:
-        return np.int64(hi)
-    return np.int64(t)
 
 
 # -- kernel views -------------------------------------------------------------------------------
@@ -319,8 +307,11 @@ def _robot_int(p0, p1, p2, rob):
                            th_off[2] + th_scale[2] * p2)
     slo = -(np.int64(1) << rw)
     shi = (np.int64(2) << rw) - 1
-    return (sensor_code(fx, offs[0], scale, slo, shi), sensor_code(fy, offs[1], scale, slo, shi),
-            sensor_code(fz, offs[2], scale, slo, shi))
+    # the extended sensor: the position code (one text with the lookup's), saturated to [slo, shi]
+    c0, _ = position_code(fx, offs[0], scale, shi, slo)
+    c1, _ = position_code(fy, offs[1], scale, shi, slo)
+    c2, _ = position_code(fz, offs[2], scale, shi, slo)
+    return c0, c1, c2
 
 
 def _robot_float(p0, p1, p2, rob):
@@ -402,8 +393,10 @@ def gain(a, amin, amax):
 
 
 def _encode_int(w, q0, q1, q2, th_off, th_scale, tmax):
-    return (sensor_code(q0, th_off[0], th_scale[0], 0, tmax[0]), sensor_code(q1, th_off[1], th_scale[1], 0, tmax[1]),
-            sensor_code(q2, th_off[2], th_scale[2], 0, tmax[2]))
+    c0, _ = position_code(q0, th_off[0], th_scale[0], tmax[0])
+    c1, _ = position_code(q1, th_off[1], th_scale[1], tmax[1])
+    c2, _ = position_code(q2, th_off[2], th_scale[2], tmax[2])
+    return c0, c1, c2
 
 
 def _encode_float(w, q0, q1, q2, th_off, th_scale, tmax):

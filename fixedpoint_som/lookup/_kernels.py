@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
+from fixedpoint_som.formats import position_code  # noqa: F401  (nearest code, ties up, saturated: one text)
 from fixedpoint_som.robot import fk_scalar
 from fixedpoint_som.lookup._prefetch import prefetch_row
 
@@ -239,20 +240,6 @@ def winner_and_offsets(x0, x1, x2, v, grid):
     w = v.w
     c = brute_winner(x0, x1, x2, w, v.wide)
     return c, x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2])
-
-
-@njit(cache=True, inline="always")
-def position_code(x, offset, scale, hi):
-    """Nearest (ties up) position code of ``x`` metres, saturated; and the clamp flag."""
-    t = (x - offset) / scale
-    f = np.floor(t)
-    if t - f >= 0.5:
-        f += 1.0
-    if f < 0.0:
-        return np.int64(0), True
-    if f > hi:
-        return np.int64(hi), True
-    return np.int64(f), False
 
 
 @njit(cache=True, inline="always")

@@ -53,16 +53,18 @@ def clamp(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-def position_code(x, off, scale, hi):
-    t = (x - off) / scale
+def nearest(t):
+    """t rounded to the nearest integer, ties up, exactly (t - floor(t) is exact for |t| < 2^52)."""
     f = math.floor(t)
-    if t - f >= 0.5:
-        f += 1
-    return clamp(int(f), 0, hi)
+    return int(f + 1) if t - f >= 0.5 else int(f)
+
+
+def position_code(x, off, scale, hi):
+    return clamp(nearest((x - off) / scale), 0, hi)
 
 
 def sensor(x, off, scale, lo, hi):
-    return clamp(int(math.floor((x - off) / scale + 0.5)), lo, hi)
+    return clamp(nearest((x - off) / scale), lo, hi)
 
 
 def window(shape, c, nbkind, cutoff, sig):
@@ -130,7 +132,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
             ast = [[ast[a][b] - A[c][a][b] for b in range(3)] for a in range(3)]
         gam, sig = sched_value(sched[2], float(t)), sched_value(sched[3], float(t))
         for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
-            G = int(math.floor(gam * h * (1 << RB) + 0.5))
+            G = nearest(gam * h * (1 << RB))
             if G == 0:
                 continue
             if corr:
@@ -152,7 +154,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
         c = min(range(N), key=lambda k: (sum((x[a] - w[k][a]) ** 2 for a in range(3)), k))
         gam, sig = sched_value(sched[0], float(t)), sched_value(sched[1], float(t))
         for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
-            G = int(math.floor(gam * h * (1 << RB) + 0.5))
+            G = nearest(gam * h * (1 << RB))
             if G == 0:
                 continue
             w[q] = [move(w[q][a], x[a], G, bits(key, 32 * q + a)) for a in range(3)]
