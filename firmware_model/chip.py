@@ -100,7 +100,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import linear_int
+from fixedpoint_som.lookup import linear_int, raw_codes
 from fixedpoint_som.table import bits_per_neuron
 
 from .errors import ParameterError
@@ -416,7 +416,7 @@ class ChipTable:
     # -- the query path ------------------------------------------------------------------------
     def broadcast(self, xq) -> np.ndarray:
         """The capped components (M, 3) broadcast for raw codes ``xq`` (clamped into range first)."""
-        q = _codes(xq)
+        q = raw_codes(xq)
         return np.clip(q, 0, (1 << self.r_w) - 1) >> self.cap_shift
 
     def unit_distances(self, qc_row) -> np.ndarray:
@@ -448,7 +448,7 @@ class ChipTable:
 
     def answer(self, xq, win) -> tuple[np.ndarray, np.ndarray]:
         """Phases 4-5: read-out of unit ``win[m]`` and (4.1) in the shared unit: joint codes (M, 3), status (M,)."""
-        q = _codes(xq)
+        q = raw_codes(xq)
         c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
         if c.shape[0] != q.shape[0] or (c.size and (c.min() < 0 or c.max() >= self.N)):
             raise ValueError("one winner in [0, N - 1] per query is needed")
@@ -485,17 +485,6 @@ class ChipTable:
         return {"phases": ph, "cycles_per_lookup": total, "clock_mhz": clk / 1e6, "us_per_lookup": total / clk * 1e6,
                 "best_match_cycles": s.best_match_cycles(L, N),
                 "cycles_per_learning_step": s.kohonen_step_cycles(L, N, neighbours), "neighbours": neighbours}
-
-
-def _codes(xq) -> np.ndarray:
-    q = np.asarray(xq)
-    if q.ndim == 1:
-        q = q.reshape(1, -1)
-    if q.ndim != 2 or q.shape[1] != 3 or q.dtype.kind not in "iu":
-        raise ValueError(f"raw inputs must be integers of shape (M, 3), got {q.dtype} {np.shape(xq)}")
-    if q.dtype.kind == "u":
-        q = np.minimum(q, np.uint64(2 ** 62))
-    return np.ascontiguousarray(q, dtype=np.int64)
 
 
 def _payload_bytes(table, B: int) -> np.ndarray:

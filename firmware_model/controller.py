@@ -75,6 +75,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from fixedpoint_som.lookup import raw_codes
+
 from . import convert as cv
 from .memory import Image, build_image
 from .ranges import Plan, analyse
@@ -233,22 +235,11 @@ class Controller:
 
 
 def _run(batch, view, x_raw) -> tuple[np.ndarray, np.ndarray]:
-    x = _inputs(x_raw)
+    x = raw_codes(x_raw, width=32)     # the C API's int32_t inputs: the lookup's one validation
     out = np.empty(x.shape, dtype=np.int64)
     status = np.empty(x.shape[0], dtype=np.uint8)
     batch(view, x, out, status)
     return out, status
-
-
-def _inputs(x_raw) -> np.ndarray:
-    x = np.asarray(x_raw)
-    if x.ndim == 1:
-        x = x.reshape(1, -1)
-    if x.ndim != 2 or x.shape[1] != 3 or x.dtype.kind not in "iu":
-        raise ValueError(f"raw inputs must be integers of shape (M, 3), got {x.dtype} {x.shape}")
-    if x.size and (x.min() < -(1 << 31) or x.max() > (1 << 31) - 1):
-        raise ValueError("raw inputs of the C API are int32_t: values outside [-2^31, 2^31 - 1]")
-    return np.ascontiguousarray(x, dtype=np.int64)
 
 
 # ---------------------------------------------------------------------------------------

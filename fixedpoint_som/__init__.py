@@ -28,7 +28,9 @@ Equation -> function
 --------------------
 The one home of each of the paper's equations, as a path relative to this package
 (`lookup.linear_int` is ``fixedpoint_som.lookup.linear_int``); one row per equation,
-units of the result; tests/test_architecture.py checks that every path resolves.
+units of the result; tests/test_architecture.py checks that every path resolves.  Rows
+(FK) and (code) are the formulas the paper uses without a number: the arm's forward
+kinematics and the rounding of a position to its code.
 
 ======== ============================================================ ================ =====================================
 eq.      what                                                         result (units)   function
@@ -40,6 +42,8 @@ eq.      what                                                         result (un
 (2.2)    Kohonen update w_k += gamma h_ck (x - w_k)                   w codes or m     `learning.kohonen_step`
 (2.3)    learning-rate conditions on gamma(t)                         bool             `learning.Schedule.satisfies_2_3`
 (2.4)    output update u_k += gamma' h'_ck (u*_c - u_k)               codes or rad     `learning.output_step`
+(3.1)    <I_out> = -sum_i P(w_i) ln P(w_i): max at P(w_i) = 1/N       nats             `learning.information_out`
+(3.2)    <I_out/inp> = -<sum_i P(w_i/x) ln P(w_i/x)>_x: min (= 0)     nats             `learning.information_out_given_in`
 (4.1)    Theta_c + A_c (x - w_c), integer: round half up, saturate    joint codes      `lookup.linear_int`
 (4.1)    Theta_c + A_c (x - w_c), float64                             rad              `lookup.linear_float`
 (4.2)    estimates Theta*_c, A*_c, rule "paper" (divisor guard)       rad, rad/m       `learning.estimates`
@@ -51,6 +55,9 @@ eq.      what                                                         result (un
 (5.1)'   per vertex: 3 r_theta; blend 3 r_theta + 9 r_A               bits             `table.kinds.bits_per_vertex`
 (5.2)    e^MAX = e^LA + e^RES                                         mm               `optimum.ErrorModel.e_max`
 (5.3)    optimum: equal marginal error per stored bit, given s        n, r_* (bits)    `optimum.continuous_optimum`
+(FK)     forward kinematics: the table's point of joint values (any   m                `robot.fk_scalar`
+(FK)     arm: the PUMA's closed form or a chain), kernel and array    m                `robot.ArmModel.fk`
+(code)   position code of x: nearest (ties up, exact), saturated      code             `formats.position_code`
 ======== ============================================================ ================ =====================================
 """
 __version__ = "0.1.0"

@@ -308,7 +308,7 @@ def test_equation_table_names_resolve():
     assert len(rows) >= 10
     missing = []
     for text, paths in rows:
-        assert re.match(r"\(\d\.\d\)", text), f"row does not start with an equation number: {text!r}"
+        assert re.match(r"\((\d\.\d|FK|code)\)", text), f"row does not start with an equation number: {text!r}"
         assert paths, f"row names no function: {text!r}"
         for p in paths:
             try:
@@ -321,8 +321,8 @@ def test_equation_table_names_resolve():
 
 
 def test_equation_table_covers_the_equations():
-    eqs = {re.match(r"\((\d\.\d)\)", t).group(1) for t, _ in equation_table()}
-    assert {"2.1", "2.2", "2.4", "4.1", "4.2", "4.3", "5.1", "5.2", "5.3"} <= eqs
+    eqs = {re.match(r"\((\d\.\d|FK|code)\)", t).group(1) for t, _ in equation_table()}
+    assert {"2.1", "2.2", "2.4", "3.1", "3.2", "4.1", "4.2", "4.3", "5.1", "5.2", "5.3", "FK", "code"} <= eqs
 
 
 def test_equation_table_names_are_public():

@@ -11,6 +11,7 @@ FK and Jacobian here is the robot stage's own :func:`fixedpoint_som.robot.fk_sca
 from __future__ import annotations
 
 import math
+import types as pytypes
 
 import numpy as np
 from numba import njit, prange
@@ -82,6 +83,86 @@ def row_range(rec, c, i, lo, hi, w0, w1, w2, shift, tmax):
     return amin, amax, tlo, thi, (s0 or s1)
 
 
+@njit(cache=True, inline="always")
+def residual_max(p0, p1, p2, J, rh, hs):
+    """max over the 8 sign vertices s of the rounding box of |(p + J diag(rh) s)_a| + hs, squared and summed
+    over the axes a (m^2): the error at one point of the smooth part p (m) with the residual through J and
+    the sensor box's half width hs (C.5).  The one text of every box bound's vertex loop."""
+    best = 0.0
+    for vr in range(8):
+        s2 = 0.0
+        for a in range(3):
+            y = p0 if a == 0 else (p1 if a == 1 else p2)
+            for j in range(3):
+                sr = 1.0 if (vr >> j) & 1 else -1.0
+                y += J[a, j] * sr * rh[j]
+            y = abs(y) + hs
+            s2 += y * y
+        best = max(best, s2)
+    return best
+
+
+@njit(cache=True, inline="always")
+def corner_max(arm, th8, lo, hi, offset, scale, J, rh, hs):
+    """(C.5b) / (V.4): the smooth error phi = FK(theta) - x at the 8 corners of the code box lo..hi, theta
+    at corner vq given by th8[vq] (8, 3), each with :func:`residual_max`; returns (max m^2, its corner vq)."""
+    best = 0.0
+    bv = 0
+    for vq in range(8):
+        fx, fy, fz = fk_scalar(arm, th8[vq, 0], th8[vq, 1], th8[vq, 2])
+        ph0 = fx - (offset[0] + scale * (hi[0] if vq & 1 else lo[0]))
+        ph1 = fy - (offset[1] + scale * (hi[1] if (vq >> 1) & 1 else lo[1]))
+        ph2 = fz - (offset[2] + scale * (hi[2] if (vq >> 2) & 1 else lo[2]))
+        s2 = residual_max(ph0, ph1, ph2, J, rh, hs)
+        if s2 > best:
+            best = s2
+            bv = vq
+    return best, bv
+
+
+@njit(cache=True, inline="always")
+def half_quadratic(u, w, H):
+    """1/2 sum_ij u_i w_j H_ij: the second-order (Taylor) term of FK over joint deviations u, w (C.4)."""
+    r = 0.0
+    for i in range(3):
+        for j in range(3):
+            r += 0.5 * u[i] * w[j] * H[i, j]
+    return r
+
+
+@njit(cache=True, inline="always")
+def jacobian_change(rh, H, gi):
+    """sum_ij rh_j H_ij gi_i: the Jacobian's change over the box (deviation gi) acting on the residual rh."""
+    r = 0.0
+    for i in range(3):
+        for j in range(3):
+            r += rh[j] * H[i, j] * gi[i]
+    return r
+
+
+@njit(cache=True, inline="always")
+def joint_space_bound(J, H, etan, bound):
+    """(C.7): the joint-space bound D on |theta - theta*|, the small root of K L D^2 - (1 - K L eta) D + K e = 0,
+    with K >= |J^-1|_F, L = |H|_F, eta = ``etan`` (the joint deviation's norm) and e = ``bound``; inf if none."""
+    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    jb = np.inf
+    if det != 0.0:
+        K = 0.0                              # |J^-1|_F = |adj J|_F / |det J|
+        for i in range(3):
+            for j in range(3):
+                i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
+                cof = J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]
+                K += cof * cof
+        K = math.sqrt(K) / abs(det) * (1.0 + 1e-9)
+        L = math.sqrt(np.sum(H * H))
+        aa = K * L * etan
+        disc = (1.0 - aa) ** 2 - 4.0 * K * L * K * bound
+        if aa < 1.0 and disc > 0.0:
+            jb = ((1.0 - aa) - math.sqrt(disc)) / (2.0 * K * L) * (1.0 + 1e-6) + 1e-12
+    return jb
+
+
 @njit(cache=True)
 def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """The certificate of one box answered by neuron c: out = [bound, irreducible, joint bound, vertex code x3].
@@ -141,37 +222,27 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
         for j in range(3):
             e += abs(G[i, j]) * dl[j]
         eta[i] = e
-    rem = 0.0
-    rem0 = 0.0
-    for i in range(3):
-        for j in range(3):
-            rem += 0.5 * eta[i] * eta[j] * H[i, j]
-            rem0 += 0.5 * rh[i] * rh[j] * H[i, j]
+    rem = half_quadratic(eta, eta, H)
+    rem0 = half_quadratic(rh, rh, H)
     hs = 0.5 * scale                         # the sensor box's half width (C.1)
     best = 0.0
-    best0 = 0.0
     bv = 0
-    for vq in range(8):
+    for vq in range(8):                      # the affine model at the code box's vertices (C.5)
         for vr in range(8):
             s2 = 0.0
-            s20 = 0.0
             for a in range(3):
                 y = c0[a]
-                y0 = c0[a]
                 for j in range(3):
                     sq = 1.0 if (vq >> j) & 1 else -1.0
                     y += M1[a, j] * sq * dl[j]
                     sr = 1.0 if (vr >> j) & 1 else -1.0
                     y += J[a, j] * sr * rh[j]
-                    y0 += J[a, j] * sr * rh[j]
                 y = abs(y) + hs
-                y0 = abs(y0) + hs
                 s2 += y * y
-                s20 += y0 * y0
             if s2 > best:
                 best = s2
                 bv = vq
-            best0 = max(best0, s20)
+    best0 = residual_max(c0[0], c0[1], c0[2], J, rh, hs)
     taylor = math.sqrt(best) + rem
     # (C.5b) the smooth part exactly at the 8 box corners, multilinear interpolation between them:
     # |phi - I| <= 1/2 sum_k dl_k^2 |d^2 phi / dq_k^2|, the Jacobian's change over the box acting on the
@@ -183,68 +254,28 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
             e += abs(G[i, j]) * dl[j]
         gi[i] = e
     e_int = 0.0
-    e_jac = 0.0
     for k in range(3):
         dd = 0.0
         for i in range(3):
             for j in range(3):
                 dd += abs(G[i, k]) * abs(G[j, k]) * H[i, j]
         e_int += 0.5 * dl[k] * dl[k] * dd
-    for i in range(3):
-        for j in range(3):
-            e_jac += rh[j] * H[i, j] * gi[i]
-    best1 = 0.0
-    bv1 = 0
+    e_jac = jacobian_change(rh, H, gi)
+    th8 = np.empty((8, 3))
     for vq in range(8):
-        t = np.empty(3)
-        qv = np.empty(3)
-        for a in range(3):
-            qv[a] = hi[a] if (vq >> a) & 1 else lo[a]
         for i in range(3):
             v = m[i]
             for j in range(3):
-                v += G[i, j] * (qv[j] - q0[j])
-            t[i] = v
-        fx, fy, fz = fk_scalar(arm, t[0], t[1], t[2])
-        ph0 = fx - (offset[0] + scale * qv[0])
-        ph1 = fy - (offset[1] + scale * qv[1])
-        ph2 = fz - (offset[2] + scale * qv[2])
-        for vr in range(8):
-            s2 = 0.0
-            for a in range(3):
-                y = ph0 if a == 0 else (ph1 if a == 1 else ph2)
-                for j in range(3):
-                    sr = 1.0 if (vr >> j) & 1 else -1.0
-                    y += J[a, j] * sr * rh[j]
-                y = abs(y) + hs
-                s2 += y * y
-            if s2 > best1:
-                best1 = s2
-                bv1 = vq
+                v += G[i, j] * ((hi[j] if (vq >> j) & 1 else lo[j]) - q0[j])
+            th8[vq, i] = v
+    best1, bv1 = corner_max(arm, th8, lo, hi, offset, scale, J, rh, hs)
     vertex = math.sqrt(best1) + e_int + e_jac + rem0
     if vertex < taylor:
         taylor = vertex
         bv = bv1
     bound = taylor * (1.0 + FP_REL) + FP_ABS
     irr = math.sqrt(best0) + rem0
-    # joint-space bound (C.7): |theta - theta*| <= D, the small root of K L D^2 - (1 - K L eta) D + K e = 0
-    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
-    jb = np.inf
-    if det != 0.0:
-        K = 0.0                              # |J^-1|_F = |adj J|_F / |det J|
-        for i in range(3):
-            for j in range(3):
-                i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
-                cof = J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]
-                K += cof * cof
-        K = math.sqrt(K) / abs(det) * (1.0 + 1e-9)
-        L = math.sqrt(np.sum(H * H))
-        etan = math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2)
-        aa = K * L * etan
-        disc = (1.0 - aa) ** 2 - 4.0 * K * L * K * bound
-        if aa < 1.0 and disc > 0.0:
-            jb = ((1.0 - aa) - math.sqrt(disc)) / (2.0 * K * L) * (1.0 + 1e-6) + 1e-12
+    jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
     out[0] = bound
     out[1] = irr
     out[2] = jb
@@ -429,47 +460,78 @@ def exact_code_error(v, ix, q0, q1, q2, arm):
     return neuron_code_error(v, winner_exact(q0, q1, q2, ix), q0, q1, q2, arm)
 
 
-@njit(cache=True)
-def climb_grid(v, cur, err, radius, steps, arm):
-    """The hill climb of :func:`fixedpoint_som.certify.hill_climb` on a grid table, in place, serial.
+def _ascend(v, ix, cur, err, off, h0, steps, arm):
+    """The one climb text: from each code of ``cur`` (M, 3), in place, ascend the exact code error.
 
-    From each code of ``cur`` (M, 3): move to the worst code within +-radius per axis (the first
-    in the order of the offsets (d0, d1, d2), d2 fastest), while it is strictly worse.
+    Step h = h0, h0 / 2, ..., 1: move to the worst of the codes cur + h off[k] (clipped to the code
+    range; the first k on ties) while it is strictly worse than the current one, at most ``steps``
+    moves per h; then halve h.  The hill climb (:func:`fixedpoint_som.certify.hill_climb`) is h0 = 1
+    with off the (2r + 1)^3 cube; the pattern search (:func:`fixedpoint_som.certify.pattern_climb`)
+    the 26 directions {-1, 0, 1}^3 without 0.  ``code_error(v, ix, q0, q1, q2, arm)`` is bound per
+    compiled copy (:data:`ASCEND_GRID`: the grid walk, ``ix`` unused; :data:`ASCEND_EXACT`: the
+    exact search over ``ix``).  Serial (deterministic; one call is a few ms).
     """
     top = v.code_max
     for m in range(cur.shape[0]):
         c0 = cur[m, 0]
         c1 = cur[m, 1]
         c2 = cur[m, 2]
-        e = grid_code_error(v, c0, c1, c2, arm)
-        for _ in range(steps):
-            best = -1.0
-            b0 = c0
-            b1 = c1
-            b2 = c2
-            for d0 in range(-radius, radius + 1):
-                x0 = min(max(c0 + d0, 0), top)
-                for d1 in range(-radius, radius + 1):
-                    x1 = min(max(c1 + d1, 0), top)
-                    for d2 in range(-radius, radius + 1):
-                        x2 = min(max(c2 + d2, 0), top)
-                        f = grid_code_error(v, x0, x1, x2, arm)
-                        if f > best:
-                            best = f
-                            b0 = x0
-                            b1 = x1
-                            b2 = x2
-            if best > e:
-                e = best
-                c0 = b0
-                c1 = b1
-                c2 = b2
-            else:
-                break
+        e = code_error(v, ix, c0, c1, c2, arm)  # noqa: F821  (bound per copy)
+        h = h0
+        while h >= 1:
+            for _ in range(steps):          # a climb ends: the error rises strictly, codes are finite
+                best = -1.0
+                b0 = c0
+                b1 = c1
+                b2 = c2
+                for k in range(off.shape[0]):
+                    x0 = min(max(c0 + h * off[k, 0], 0), top)
+                    x1 = min(max(c1 + h * off[k, 1], 0), top)
+                    x2 = min(max(c2 + h * off[k, 2], 0), top)
+                    f = code_error(v, ix, x0, x1, x2, arm)  # noqa: F821
+                    if f > best:
+                        best = f
+                        b0 = x0
+                        b1 = x1
+                        b2 = x2
+                if best > e:
+                    e = best
+                    c0 = b0
+                    c1 = b1
+                    c2 = b2
+                else:
+                    break
+            h //= 2
         cur[m, 0] = c0
         cur[m, 1] = c1
         cur[m, 2] = c2
         err[m] = e
+
+
+@njit(cache=True, inline="always")
+def _grid_error(v, ix, q0, q1, q2, arm):
+    return grid_code_error(v, q0, q1, q2, arm)
+
+
+def _ascend_copy(code_error):
+    ns = dict(globals())
+    ns["code_error"] = code_error
+    f = pytypes.FunctionType(_ascend.__code__, ns, "_ascend", _ascend.__defaults__, _ascend.__closure__)
+    f.__doc__ = _ascend.__doc__
+    return njit(cache=True)(f)
+
+
+ASCEND_GRID = _ascend_copy(_grid_error)      # a grid table: the lookup's grid walk (any r_w)
+ASCEND_EXACT = _ascend_copy(exact_code_error)  # any table: the lookup's exact search over a BucketIndex
+
+
+def climb_offsets(radius: int) -> np.ndarray:
+    """The (2 radius + 1)^3 offsets of the hill climb, d0 slowest and d2 fastest (int64 (K, 3))."""
+    r = np.arange(-radius, radius + 1, dtype=np.int64)
+    return np.ascontiguousarray(np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3))
+
+
+PATTERN = np.ascontiguousarray(np.delete(climb_offsets(1), 13, axis=0))   # the 26 directions (no 0)
 
 
 @njit(cache=True, inline="always")
@@ -638,55 +700,6 @@ def grid_corner_boxes(v, cells, corners, size, arm, best_code, best_err):
         best_code[m, 1] = b1
         best_code[m, 2] = b2
         best_err[m] = be
-
-
-@njit(cache=True)
-def pattern_climb(v, ix, cur, err, step0, arm):
-    r"""Pattern search of the exact code error (:func:`exact_code_error`) from each code of ``cur`` (M, 3), in place.
-
-    Step h = step0, step0 / 2, ..., 1: move to the worst of the 26 codes cur + h d (d in
-    {-1, 0, 1}^3 \ 0, clipped to the code range; the first in the order of d on ties) while
-    it is strictly worse, then halve h.  Reaches the far vertices of a winner region, which a
-    +-4 LSB climb from a sample does not.  Serial (one call is a few ms; threads would cost more than they save).
-    """
-    top = v.code_max
-    for m in range(cur.shape[0]):
-        c0 = cur[m, 0]
-        c1 = cur[m, 1]
-        c2 = cur[m, 2]
-        e = exact_code_error(v, ix, c0, c1, c2, arm)
-        h = step0
-        while h >= 1:
-            for _ in range(4096):            # a climb ends: the error rises strictly, codes are finite
-                best = -1.0
-                b0 = c0
-                b1 = c1
-                b2 = c2
-                for d in range(27):
-                    if d == 13:
-                        continue
-                    x0 = min(max(c0 + h * (d // 9 - 1), 0), top)
-                    x1 = min(max(c1 + h * ((d // 3) % 3 - 1), 0), top)
-                    x2 = min(max(c2 + h * (d % 3 - 1), 0), top)
-                    f = exact_code_error(v, ix, x0, x1, x2, arm)
-                    if f > best:
-                        best = f
-                        b0 = x0
-                        b1 = x1
-                        b2 = x2
-                if best > e:
-                    e = best
-                    c0 = b0
-                    c1 = b1
-                    c2 = b2
-                else:
-                    break
-            h //= 2
-        cur[m, 0] = c0
-        cur[m, 1] = c1
-        cur[m, 2] = c2
-        err[m] = e
-
 
 
 @njit(cache=True, inline="always")

@@ -26,7 +26,7 @@ from numba import njit, prange
 from fixedpoint_som.formats import position_code
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import FP_ABS, FP_REL
+from ._kernels import FP_ABS, FP_REL, corner_max, half_quadratic, jacobian_change, joint_space_bound, residual_max
 
 
 @njit(cache=True, inline="always")
@@ -292,74 +292,24 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
             for j in range(3):
                 dd += G[i, k] * G[j, k] * H[i, j]
         e_int += 0.5 * dl[k] * dl[k] * dd
-    e_jac = 0.0
-    rem0 = 0.0
-    for i in range(3):
-        for j in range(3):
-            e_jac += rh[j] * H[i, j] * gi[i]
-            rem0 += 0.5 * rh[i] * rh[j] * H[i, j]
+    e_jac = jacobian_change(rh, H, gi)
+    rem0 = half_quadratic(rh, rh, H)
     hs = 0.5 * scale
-    best = 0.0
-    bv = 0
-    th3 = np.empty(3)
+    th8 = np.empty((8, 3))
     for vq in range(8):
-        qv = np.empty(3)
-        for a in range(3):
-            qv[a] = hi[a] if (vq >> a) & 1 else lo[a]
         for i in range(3):
-            th3[i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cv[vq, i]
-        fx, fy, fz = fk_scalar(arm, th3[0], th3[1], th3[2])
-        ph0 = fx - (v.pos_offset[0] + scale * qv[0])
-        ph1 = fy - (v.pos_offset[1] + scale * qv[1])
-        ph2 = fz - (v.pos_offset[2] + scale * qv[2])
-        for vr in range(8):
-            s2 = 0.0
-            for a in range(3):
-                y = ph0 if a == 0 else (ph1 if a == 1 else ph2)
-                for j in range(3):
-                    sr = 1.0 if (vr >> j) & 1 else -1.0
-                    y += J[a, j] * sr * rh[j]
-                y = abs(y) + hs
-                s2 += y * y
-            if s2 > best:
-                best = s2
-                bv = vq
+            th8[vq, i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cv[vq, i]
+    best, bv = corner_max(arm, th8, lo, hi, v.pos_offset, scale, J, rh, hs)
     bound = (math.sqrt(best) + e_int + e_jac + rem0) * (1.0 + FP_REL) + FP_ABS
     # the irreducible part: the same at q0 alone (what no split removes)
     c0 = np.empty(3)
     c0[0] = px - (v.pos_offset[0] + scale * q0[0])
     c0[1] = py - (v.pos_offset[1] + scale * q0[1])
     c0[2] = pz - (v.pos_offset[2] + scale * q0[2])
-    best0 = 0.0
-    for vr in range(8):
-        s2 = 0.0
-        for a in range(3):
-            y = c0[a]
-            for j in range(3):
-                sr = 1.0 if (vr >> j) & 1 else -1.0
-                y += J[a, j] * sr * rh[j]
-            y = abs(y) + hs
-            s2 += y * y
-        best0 = max(best0, s2)
-    irr = math.sqrt(best0) + rem0
+    irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh, hs)) + rem0
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
-    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
-    jb = np.inf
-    if det != 0.0:
-        K = 0.0
-        for i in range(3):
-            for j in range(3):
-                i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
-                cof = J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]
-                K += cof * cof
-        K = math.sqrt(K) / abs(det) * (1.0 + 1e-9)
-        L = math.sqrt(np.sum(H * H))
-        etan = math.sqrt((gi[0] + rh[0]) ** 2 + (gi[1] + rh[1]) ** 2 + (gi[2] + rh[2]) ** 2)
-        aa = K * L * etan
-        disc = (1.0 - aa) ** 2 - 4.0 * K * L * K * bound
-        if aa < 1.0 and disc > 0.0:
-            jb = ((1.0 - aa) - math.sqrt(disc)) / (2.0 * K * L) * (1.0 + 1e-6) + 1e-12
+    jb = joint_space_bound(J, H, math.sqrt((gi[0] + rh[0]) ** 2 + (gi[1] + rh[1]) ** 2 + (gi[2] + rh[2]) ** 2),
+                           bound)
     out[0] = bound
     out[1] = irr
     out[2] = jb

@@ -37,38 +37,57 @@ def code_errors(table, xq, search: str = "auto") -> np.ndarray:
     return out
 
 
+def ascend(errors, starts, top: int, offsets, h0: int = 1, steps: int = 30):
+    """The climb of :func:`hill_climb` and :func:`pattern_climb` for any table kind, batched in numpy.
+
+    ``errors(codes (K, 3)) -> (K,)`` m is the exact code error of the table (:func:`code_errors`, or
+    the vertex kinds' :func:`fixedpoint_som.certify.vertex_code_errors`).  From each start (clipped
+    to [0, top]): step h = h0, h0 / 2, ..., 1; move to the worst of the codes cur + h offsets[k]
+    (clipped; the first k on ties) while it is strictly worse, at most ``steps`` moves per h.  The
+    same rule as the jitted copies (``_kernels._ascend``), so either gives the same codes.
+    Returns (codes (M, 3), errors (M,) m).  Deterministic.
+    """
+    off = np.asarray(offsets, dtype=np.int64)
+    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
+    if not len(cur):
+        return cur, np.empty(0)
+    err = errors(cur)
+    h = int(h0)
+    while h >= 1:
+        active = np.ones(len(cur), dtype=bool)
+        for _ in range(steps):
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            cand = np.clip(cur[idx, None, :] + h * off[None], 0, top).reshape(-1, 3)
+            e = errors(cand).reshape(len(idx), len(off))
+            k = np.argmax(e, axis=1)
+            best = e[np.arange(len(idx)), k]
+            up = best > err[idx]
+            cur[idx[up]] = cand.reshape(len(idx), len(off), 3)[up, k[up]]
+            err[idx[up]] = best[up]
+            active[idx[~up]] = False
+        h //= 2
+    return cur, err
+
+
 def hill_climb(table, starts, radius: int = NEIGHBOURS, steps: int = 30, search: str = "auto"):
     """Local ascent of :func:`code_errors` from each start code: move to the worst code within +-``radius``.
 
     Returns (codes (M, 3), errors (M,) m): where each climb stopped (no neighbour worse) or
-    ran out of ``steps``.  Deterministic.
+    ran out of ``steps``.  Deterministic.  The climb is :func:`ascend` (h0 = 1, the (2 radius + 1)^3
+    cube); a grid table with the grid search runs its jitted copy in one serial call.
     """
     v = table.kernel_view
     top = int(v.code_max)
-    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
-    if not len(cur):
-        return cur, np.empty(0)
+    off = CK.climb_offsets(int(radius))
     if v.grid and search in ("auto", "grid"):      # the same climb, one serial jitted call
+        cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
         err = np.empty(len(cur))
-        CK.climb_grid(v, cur, err, int(radius), int(steps), arm_view(table))
+        if len(cur):
+            CK.ASCEND_GRID(v, 0, cur, err, off, 1, int(steps), arm_view(table))
         return cur, err
-    err = code_errors(table, cur, search)
-    r = np.arange(-radius, radius + 1)
-    off = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-    active = np.ones(len(cur), dtype=bool)
-    for _ in range(steps):
-        idx = np.flatnonzero(active)
-        if not len(idx):
-            break
-        cand = np.clip(cur[idx, None, :] + off[None], 0, top).reshape(-1, 3)
-        e = code_errors(table, cand, search).reshape(len(idx), len(off))
-        k = np.argmax(e, axis=1)
-        best = e[np.arange(len(idx)), k]
-        up = best > err[idx]
-        cur[idx[up]] = cand.reshape(len(idx), len(off), 3)[up, k[up]]
-        err[idx[up]] = best[up]
-        active[idx[~up]] = False
-    return cur, err
+    return ascend(lambda q: code_errors(table, q, search), starts, top, off, 1, int(steps))
 
 
 def adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int = 30, search: str = "auto"):
@@ -182,8 +201,8 @@ def pattern_climb(table, starts, step: int = PATTERN_STEP):
         raise ValueError(f"step must be >= 1, got {step}")
     cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, int(v.code_max))
     err = np.empty(len(cur))
-    if len(cur):
-        CK.pattern_climb(v, csr_index(v.w, int(v.rw)), cur, err, int(step), arm_view(table))
+    if len(cur):          # the climb of ascend: steps step, step / 2, ..., 1 over the 26 directions
+        CK.ASCEND_EXACT(v, csr_index(v.w, int(v.rw)), cur, err, CK.PATTERN, int(step), 4096, arm_view(table))
     return cur, err
 
 

@@ -28,7 +28,7 @@ from .bound import (
     settle_boxes,
 )
 from .chain import arm_view, table_hessian_bounds
-from .search import NEIGHBOURS
+from .search import NEIGHBOURS, ascend
 
 
 def _hessian(table) -> np.ndarray:
@@ -55,27 +55,8 @@ def vertex_hill_climb(table, starts, radius: int = NEIGHBOURS, steps: int = 30):
 
     Returns (codes (M, 3), errors (M,) m); deterministic (ties: the first offset, d2 fastest).
     """
-    top = int(table.kernel_view.X)
-    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
-    if not len(cur):
-        return cur, np.empty(0)
-    err = vertex_code_errors(table, cur)
-    r = np.arange(-radius, radius + 1)
-    off = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-    active = np.ones(len(cur), dtype=bool)
-    for _ in range(steps):
-        idx = np.flatnonzero(active)
-        if not len(idx):
-            break
-        cand = np.clip(cur[idx, None, :] + off[None], 0, top).reshape(-1, 3)
-        e = vertex_code_errors(table, cand).reshape(len(idx), len(off))
-        k = np.argmax(e, axis=1)
-        best = e[np.arange(len(idx)), k]
-        up = best > err[idx]
-        cur[idx[up]] = cand.reshape(len(idx), len(off), 3)[up, k[up]]
-        err[idx[up]] = best[up]
-        active[idx[~up]] = False
-    return cur, err
+    return ascend(lambda q: vertex_code_errors(table, q), starts, int(table.kernel_view.X),
+                  CK.climb_offsets(int(radius)), 1, int(steps))
 
 
 def vertex_adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int = 30):

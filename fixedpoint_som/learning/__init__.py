@@ -2,7 +2,7 @@
 from .lattice import (SCHEDULE_KINDS, NEIGHBOURHOODS, Lattice, neighbour_offsets, Schedule, Neighbourhood, SCHEDULE_SYNTAX, ScheduleSyntaxError, parse_schedule)  # noqa: F401
 from .densities import (Density, Uniform, HotSpot, Samples, read_samples, make_density)  # noqa: F401
 from .motor import (RULES, MODES, ROUNDINGS, LearnConfig, default_schedules, LearnResult, initial_state, float_errors, Learner, train, STEPS_PER_NEURON, ScheduleOptionError, config_from_options)  # noqa: F401
-from .quality import (kohonen, map_quality, magnification_1d, magnification_3d, NoMagnificationExponent, TooFewUnits, magnification)  # noqa: F401
+from .quality import (kohonen, information_out, information_out_given_in, map_quality, magnification_1d, magnification_3d, NoMagnificationExponent, TooFewUnits, magnification)  # noqa: F401
 # jitted building blocks: one text per equation, for both arithmetics (see ._kernels)
 from ._kernels import kohonen_step, output_step, estimates, MotorView, KohonenView  # noqa: F401,E402
 from .logdata import (LOG_COLUMNS, read_log, check_in_cube, local_gains, log_format, heldout_errors, arm_errors, train_from_log, simulate_log, log_text)  # noqa: F401,E402

@@ -47,6 +47,27 @@ def kohonen(samples_fn, lattice: Lattice, steps: int, gamma: Schedule, nb: Neigh
     return w[:, :D].copy()
 
 
+def information_out(P) -> float:
+    """(3.1) <I_out> = -sum_i P(w_i) ln P(w_i) (nats): the output information of the winner frequencies P (N,),
+    largest (ln N) at P(w_i) = 1/N.  Zero frequencies contribute nothing."""
+    P = np.asarray(P, dtype=np.float64)
+    nz = P[P > 0]
+    return float(-(nz * np.log(nz)).sum())
+
+
+def information_out_given_in(P_w_given_x, P_x=None) -> float:
+    """(3.2) <I_out/inp> = -sum_x P(x) sum_i P(w_i/x) ln P(w_i/x) (nats), rows P(w/x) (M, N), weights P(x) (M,)
+    (default uniform).  Zero for a map that assigns every input to one class, as the winner-take-all
+    lookup does (one winner per x, ties to the lowest index): its minimum."""
+    Q = np.asarray(P_w_given_x, dtype=np.float64)
+    if Q.ndim != 2:
+        raise ValueError(f"P(w/x) must be (M, N) rows, got shape {Q.shape}")
+    px = np.full(len(Q), 1.0 / max(len(Q), 1)) if P_x is None else np.asarray(P_x, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(Q > 0, Q * np.log(np.where(Q > 0, Q, 1.0)), 0.0)
+    return float(-(px * t.sum(axis=1)).sum())
+
+
 def map_quality(w: np.ndarray, lattice: Lattice, x: np.ndarray, rule: int = 26) -> dict:
     """Quantisation error, topographic error and winner entropy of prototypes ``w`` on inputs ``x``.
 
@@ -56,7 +77,7 @@ def map_quality(w: np.ndarray, lattice: Lattice, x: np.ndarray, rule: int = 26) 
       (:func:`fixedpoint_som.lattice.neighbour_offsets`; on 1-D/2-D lattices
       the rule restricted to the existing axes)
     * winner entropy      H = -sum_i P_i ln P_i with P_i the winner frequencies
-      on x, against its maximum ln N (P_i = 1/N, section 3).
+      on x (:func:`information_out`, (3.1)), against its maximum ln N (P_i = 1/N, section 3).
     """
     w = np.ascontiguousarray(w, dtype=np.float64)
     x = np.ascontiguousarray(x, dtype=np.float64)
@@ -71,9 +92,7 @@ def map_quality(w: np.ndarray, lattice: Lattice, x: np.ndarray, rule: int = 26) 
     lim = {6: 1, 18: 2, 26: 3}[rule]
     adj = (cheb == 1) & (l1 <= lim)
     te = float(np.mean(~adj))
-    P = np.bincount(b1, minlength=lattice.N) / len(x)
-    nz = P[P > 0]
-    H = float(-(nz * np.log(nz)).sum())
+    H = information_out(np.bincount(b1, minlength=lattice.N) / len(x))
     return {"quantisation_error": qe, "topographic_error": te, "neighbour_rule": rule,
             "entropy": H, "entropy_max": math.log(lattice.N), "entropy_ratio": H / math.log(lattice.N)}
 

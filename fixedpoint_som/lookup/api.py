@@ -93,20 +93,30 @@ def _points(x) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def raw_codes(xq) -> np.ndarray:
-    """Raw position codes as C-contiguous int64 (M, 3) (any integers; the kernels clamp them)."""
+def raw_codes(xq, width: int | None = None) -> np.ndarray:
+    """Raw position codes as C-contiguous int64 (M, 3): the one validation of raw inputs (the lookup,
+    the table kinds, the neural chip, the emulated controller).
+
+    Any integers (or integer-valued floats); one point may be given as a (3,) row.  The kernels
+    clamp every code to [0, 2^r_w - 1] first, so any int64 is a valid input (uint64 beyond 2^62 is
+    capped).  ``width`` (32 for the C API's ``int32_t``): values outside the signed ``width``-bit
+    range are refused.  ValueError (one line) otherwise.
+    """
     q = np.asarray(xq)
     if q.ndim == 1:
         q = q.reshape(1, -1)
     if q.ndim != 2 or q.shape[1] != 3:
         raise ValueError(f"raw inputs must have shape (M, 3), got {np.shape(xq)}")
     if q.dtype.kind not in "iu":
-        if q.dtype.kind == "f" and np.isfinite(q).all() and np.all(q == np.round(q)):
+        if q.dtype.kind == "f" and np.isfinite(q).all() and np.all(q == np.round(q)) and \
+                (q.size == 0 or np.abs(q).max() < 2.0 ** 63):
             q = q.astype(np.int64)
         else:
-            raise ValueError("raw inputs must be integers")
-    # int64 without a copy when already int64; the kernels clamp every code to the range
-    # [0, 2^r_w - 1] first, so any int64 is a valid input (uint64 beyond 2^62 is capped)
+            raise ValueError(f"raw inputs must be integers, got {q.dtype}")
+    if width is not None and q.size and (q.min() < -(1 << (width - 1)) or q.max() > (1 << (width - 1)) - 1):
+        raise ValueError(f"raw inputs of the C API are int{width}_t: values outside "
+                         f"[-2^{width - 1}, 2^{width - 1} - 1]")
+    # int64 without a copy when already int64
     if q.dtype.kind == "u":
         q = np.minimum(q, np.uint64(2 ** 62)).astype(np.int64)
     return np.ascontiguousarray(q, dtype=np.int64)

@@ -1,4 +1,6 @@
 """Learning: integer kernels bit for bit against the pure-Python reference, determinism, no IK."""
+import math
+
 import numpy as np
 import pytest
 
@@ -207,3 +209,15 @@ def test_densities():
     # pdf integrates to ~1 over the cube
     g = WS.origin + WS.edge * rng.random((200000, 3))
     assert abs(np.mean(d.pdf(g)) * WS.edge ** 3 - 1) < 0.05
+
+
+def test_information_3_1_and_3_2():
+    from fixedpoint_som.learning import information_out, information_out_given_in
+    N = 8
+    assert math.isclose(information_out(np.full(N, 1 / N)), math.log(N), rel_tol=1e-15)   # (3.1): the maximum
+    assert information_out([1.0, 0.0, 0.0]) == 0.0
+    skew = np.array([0.5, 0.25, 0.125, 0.125])
+    assert information_out(skew) < math.log(4) and math.isclose(information_out(skew), 1.75 * math.log(2))
+    hard = np.eye(N)[np.random.default_rng(0).integers(0, N, 50)]                   # one winner per input
+    assert information_out_given_in(hard) == 0.0                                     # (3.2): the minimum
+    assert math.isclose(information_out_given_in(np.full((5, N), 1 / N)), math.log(N), rel_tol=1e-15)
