@@ -163,6 +163,16 @@ def joint_space_bound(J, H, etan, bound):
     return jb
 
 
+@njit(cache=True, inline="always")
+def box_result(out, bound, irr, jb, bv, lo, hi):
+    """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)]."""
+    out[0] = bound
+    out[1] = irr
+    out[2] = jb
+    for a in range(3):
+        out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
+
+
 @njit(cache=True)
 def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """The certificate of one box answered by neuron c: out = [bound, irreducible, joint bound, vertex code x3].
@@ -276,11 +286,7 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     bound = taylor * (1.0 + FP_REL) + FP_ABS
     irr = math.sqrt(best0) + rem0
     jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
-    out[0] = bound
-    out[1] = irr
-    out[2] = jb
-    for a in range(3):
-        out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
+    box_result(out, bound, irr, jb, bv, lo, hi)
 
 
 @njit(cache=True, parallel=True)

@@ -26,7 +26,7 @@ from numba import njit, prange
 from fixedpoint_som.formats import position_code
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import FP_ABS, FP_REL, corner_max, half_quadratic, jacobian_change, joint_space_bound, residual_max
+from ._kernels import FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change, joint_space_bound, residual_max
 
 
 @njit(cache=True, inline="always")
@@ -310,11 +310,7 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
     jb = joint_space_bound(J, H, math.sqrt((gi[0] + rh[0]) ** 2 + (gi[1] + rh[1]) ** 2 + (gi[2] + rh[2]) ** 2),
                            bound)
-    out[0] = bound
-    out[1] = irr
-    out[2] = jb
-    for a in range(3):
-        out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
+    box_result(out, bound, irr, jb, bv, lo, hi)
 
 
 @njit(cache=True, parallel=True)

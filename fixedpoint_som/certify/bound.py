@@ -149,6 +149,28 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
                        found_code, boxes, level, float(gap))
 
 
+def raise_found(state, out, climb_starts, errors, climb) -> None:
+    """The lower bound of one level of the branch and bound (any table kind), into ``state``.
+
+    The worst vertices (``out[:, 3:6]``) of the boxes of largest bound (``out[:, 0]``), their exact
+    errors ``errors(codes)``, and a climb ``climb(codes) -> (codes, errors)`` from those near the best
+    found (within 3 %): ``state["found"]`` and ``state["code"]`` rise to the worst code seen."""
+    top = np.argsort(-out[:, 0], kind="stable")[:max(climb_starts * 16, 1)]
+    vert = out[top, 3:6].astype(np.int64)
+    e = errors(vert)
+    k = int(np.argmax(e))
+    if e[k] > state["found"]:
+        state["found"], state["code"] = float(e[k]), vert[k].copy()
+    # climb from the vertices near the best found (the promising ones) only
+    pick = np.argsort(-e, kind="stable")[:climb_starts]
+    pick = pick[e[pick] >= 0.97 * state["found"]]
+    if len(pick):
+        codes, err = climb(vert[pick])
+        k = int(np.argmax(err))
+        if err[k] > state["found"]:
+            state["found"], state["code"] = float(err[k]), codes[k].copy()
+
+
 def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound, cell_joint, state, gap,
             max_levels, max_active, climb_starts, progress):
     """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint."""
@@ -158,22 +180,8 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
         out = np.empty((len(lo), 6))
         CK.bound_boxes(lo, hi, cell, *args, out)
         state["boxes"] += len(lo)
-        b = out[:, 0]
-        # lower bounds: the worst vertices of the worst boxes, their exact errors, and a climb from them
-        top = np.argsort(-b, kind="stable")[:max(climb_starts * 16, 1)]
-        vert = out[top, 3:6].astype(np.int64)
-        e = code_errors(table, vert, search)
-        k = int(np.argmax(e))
-        if e[k] > state["found"]:
-            state["found"], state["code"] = float(e[k]), vert[k].copy()
-        # climb from the vertices near the best found (the promising ones) only
-        pick = np.argsort(-e, kind="stable")[:climb_starts]
-        pick = pick[e[pick] >= 0.97 * state["found"]]
-        if len(pick):
-            codes, err = hill_climb(table, vert[pick], steps=CLIMB_STEPS, search=search)
-            k = int(np.argmax(err))
-            if err[k] > state["found"]:
-                state["found"], state["code"] = float(err[k]), codes[k].copy()
+        raise_found(state, out, climb_starts, lambda q: code_errors(table, q, search),
+                    lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress)
         sel = np.flatnonzero(split).astype(np.int64)

@@ -25,6 +25,7 @@ from .bound import (
     MAX_ACTIVE,
     MAX_LEVELS,
     Certificate,
+    raise_found,
     settle_boxes,
 )
 from .chain import arm_view, table_hessian_bounds
@@ -175,20 +176,8 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
         out = np.empty((len(lo), 6))
         VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
         state["boxes"] += len(lo)
-        b = out[:, 0]
-        top = np.argsort(-b, kind="stable")[:max(climb_starts * 16, 1)]
-        vert = out[top, 3:6].astype(np.int64)
-        e = vertex_code_errors(table, vert)
-        k = int(np.argmax(e))
-        if e[k] > state["found"]:
-            state["found"], state["code"] = float(e[k]), vert[k].copy()
-        pick = np.argsort(-e, kind="stable")[:climb_starts]
-        pick = pick[e[pick] >= 0.97 * state["found"]]
-        if len(pick):
-            codes, err = vertex_hill_climb(table, vert[pick], steps=CLIMB_STEPS)
-            k = int(np.argmax(err))
-            if err[k] > state["found"]:
-                state["found"], state["code"] = float(err[k]), codes[k].copy()
+        raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
+                    lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress)
         if not split.any():

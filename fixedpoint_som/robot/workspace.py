@@ -61,7 +61,6 @@ DEFAULT_CENTRE = (0.0, -0.55, 0.65)
 DEFAULT_EDGE = 0.35
 DEFAULT_CONFIG = "right-up"
 DEFAULT_KAPPA = 10.0
-PUMA560_ARM = PUMA560
 MAX_EXTENT = 1000.0   # m: a cube centre or edge beyond this is no robot's workspace (and its squares overflow)
 
 
@@ -145,7 +144,7 @@ class Workspace:
     centre: tuple = DEFAULT_CENTRE
     edge: float = DEFAULT_EDGE
     config: str | None = None
-    arm: ArmModel = field(default=PUMA560_ARM, repr=False)
+    arm: ArmModel = field(default=PUMA560, repr=False)
     shoulder_margin: float = 0.10
     elbow_margin: float = 0.05
     limit_margin: float = math.radians(1.0)
@@ -227,7 +226,7 @@ class Workspace:
         defaults = {f: getattr(cls, f) for f in ("centre", "edge", "config", "shoulder_margin", "elbow_margin",
                                                   "limit_margin", "check_grid", "posture", "kappa_max",
                                                   "prismatic_margin")}
-        defaults["arm"] = PUMA560_ARM
+        defaults["arm"] = PUMA560
         for k, v in {**defaults, **kw}.items():
             object.__setattr__(w, k, v)
         w._normalise()
@@ -290,9 +289,7 @@ class Workspace:
         x = np.asarray(p, dtype=np.float64)
         if self.fast:
             return self.arm.ikine_a(x, self.config)
-        sol = self.solution()
-        if sol.failed != -1:
-            raise WorkspaceError(f"the cube is not solved on its branch ({self.branch})")
+        sol = self.solved()
         flat = np.ascontiguousarray(x.reshape(-1, 3))
         g = int(self.check_grid)
         k = np.clip(np.rint((flat - self.origin) / self.edge * (g - 1)), 0, g - 1).astype(np.int64)
@@ -320,9 +317,7 @@ class Workspace:
         w = np.ascontiguousarray(w, dtype=np.float64)
         if self.fast:
             return self.arm.ikine_a(w, self.config)
-        sol = self.solution()
-        if sol.failed != -1:
-            raise WorkspaceError(f"the cube is not solved on its branch ({self.branch})")
+        sol = self.solved()
         shape = tuple(int(v) for v in shape)
         root = tuple((n - 1) // 2 for n in shape)
         order, parent = lattice_order(shape, tuple(root))
@@ -471,6 +466,13 @@ class Workspace:
         self.__dict__["_cache_solution"] = sol
         return sol
 
+    def solved(self) -> CubeSolution:
+        """:meth:`solution`, refused (:class:`WorkspaceError`) unless every check point is solved on the branch."""
+        sol = self.solution()
+        if sol.failed != -1:
+            raise WorkspaceError(f"the cube is not solved on its branch ({self.branch})")
+        return sol
+
     def _margin_vector(self) -> np.ndarray:
         return np.array([self.prismatic_margin if p else self.limit_margin for p in self.arm.prismatic])
 
@@ -593,14 +595,14 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):.4f}" for v in p) + ")"
 
 
-def cube_passes(centre, edge, config=None, arm=PUMA560_ARM, **margins) -> bool:
+def cube_passes(centre, edge, config=None, arm=PUMA560, **margins) -> bool:
     """True if the cube passes every constraint (no exception, no hint search)."""
     w = Workspace._unchecked(centre=tuple(float(c) for c in centre), edge=float(edge),
                              config=config, arm=arm, **margins)
     return all(ch.ok for ch in w.checks())
 
 
-def largest_edge(centre, config=None, arm=PUMA560_ARM, margins=None, tol=1e-3, hi=2.0, e_ray=None) -> float:
+def largest_edge(centre, config=None, arm=PUMA560, margins=None, tol=1e-3, hi=2.0, e_ray=None) -> float:
     """Largest edge (m, to ``tol``) of a cube at ``centre`` that passes; 0 if none does.
 
     Bisection: the constraints hold pointwise, so a smaller concentric cube
@@ -665,12 +667,7 @@ def ray_edge(centre, arm: ArmModel, margins=None, hi=2.0) -> float:
     return 2.0 * float(t)
 
 
-def reach_box(arm: ArmModel) -> tuple[np.ndarray, np.ndarray]:
-    """A box (lo, hi) in m containing every point the arm's table point can reach (:meth:`ArmModel.reach_box`)."""
-    return arm.reach_box()
-
-
-def largest_cube(config=None, arm=PUMA560_ARM, margins=None, steps=9):
+def largest_cube(config=None, arm=PUMA560, margins=None, steps=9):
     """Search centres for the largest passing cube; returns (centre, edge).
 
     A coarse grid of centres over the reachable box (``steps`` per axis),
