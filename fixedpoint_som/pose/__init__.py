@@ -1,0 +1,12 @@
+"""Pose in, six joints out: the flange pose (point and quaternion) to all six joints of a spherical-wrist arm.
+
+The position table answers joints 1-3 for the wrist centre; the wrist's three angles follow from the
+orientation in integer arithmetic (CORDIC; rounding stated once in ``_kernels``; docs/pose.md).
+"""
+from .core import (STATUS_CLAMPED, STATUS_SATURATED, STATUS_SINGULAR, STATUS_LIMIT, STATUS_ORIENTATION,  # noqa: F401
+                   STATUS_BITS, BRANCHES, DEFAULT_R_R, DEFAULT_SINGULAR_DEG, PoseError, PoseFormat, PoseView,
+                   PoseTable, pose_table, matrix_from_quaternion, quaternion_from_matrix, rotation_angle,
+                   encode_pose, pose_lookup_codes, table_joint_codes, decode_pose_joints, pose_lookup,
+                   status_counts, flange_pose)
+from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT_SEED, ORIENTATIONS,  # noqa: F401
+                      PoseSet, orientations, pose_set, pose_errors, evaluate_pose)

@@ -1,0 +1,273 @@
+"""The pose lookup's integer arithmetic (numba); private to :mod:`fixedpoint_som.pose`.
+
+Numbers (docs/pose.md section 3)
+--------------------------------
+* **Q30**: a rotation entry, cosine or sine v is the int64 ``round(v 2^30)`` (ONE = 2^30).
+* **binary angle** (BAM): an angle phi is the int64 ``round(phi 2^32 / 2 pi)``: one turn is
+  TURN = 2^32, pi is HALF = 2^31.  :func:`wrap` brings any BAM into [-2^31, 2^31) (the
+  low 32 bits, read as two's complement: ``(uint64_t)a & 0xFFFFFFFF`` in C, then minus
+  2^32 when >= 2^31; the mask of a negative int64 is two's complement in numba and C alike).
+* products are formed in int64 from operands of at most 34 bits (|Q30| <= 2^31, a constant
+  <= 2^31), so a sum of three products is below 3 . 2^62 / 2 < 2^63: no intermediate overflows
+  (every bound is in docs/pose.md, table 3.1).
+
+Rounding, written once: :func:`rshift`
+--------------------------------------
+Every narrowing of a wide product is ``rshift(v, s)`` = round(v / 2^s), **half away from
+zero, computed on the magnitude**:
+
+    v >= 0:  (v + 2^(s-1)) >> s          v < 0:  -((-v + 2^(s-1)) >> s)
+
+so the only right shift ever applied is of a non-negative number (never Python's ``//``
+floor or C's implementation-defined ``>>`` of a negative value); s = 0 returns v.  Its
+error is at most 1/2 LSB of the result, and it is odd-symmetric (rshift(-v) = -rshift(v)).
+Saturation is explicit (:func:`sat`): clamp into [lo, hi].  Operands are widened to int64
+before every multiplication.
+
+CORDIC, the one home of sin/cos and atan2
+------------------------------------------
+:func:`cordic_sincos` (rotation mode) and :func:`cordic_atan2` (vectoring mode) run
+``N_CORDIC`` iterations of x' = x - d rshift(y, i), y' = y + d rshift(x, i) (d = +-1) over
+the one table ``ATAN[i]`` = round(atan(2^-i) 2^32 / 2 pi) BAM.  Rotation starts from
+x = KINV = round(2^30 / K) (K = prod sqrt(1 + 2^-2i), the CORDIC gain), y = 0, after folding
+the angle into [-pi/2, pi/2] (minus pi and a sign flip): cos and sin in Q30.  Vectoring
+folds (x, y) into the right half plane (adds pi) and drives y to 0: the angle in BAM and
+the magnitude times K.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+ONE_BITS = 30
+ONE = 1 << ONE_BITS
+TURN = 1 << 32
+HALF = 1 << 31
+QUARTER = 1 << 30
+N_CORDIC = 26
+
+ATAN = np.array([int(round(math.atan(2.0 ** -i) * TURN / (2 * math.pi))) for i in range(N_CORDIC)], dtype=np.int64)
+GAIN = math.prod(math.sqrt(1.0 + 2.0 ** (-2 * i)) for i in range(N_CORDIC))
+KINV = int(round(ONE / GAIN))          # Q30 of 1/K: the rotation's start, the vectoring magnitude's correction
+
+STATUS_CLAMPED = 1       # the wrist centre was outside the table's cube (the position table's bit 0)
+STATUS_SATURATED = 2     # a joint 1-3 output saturated (the position table's bit 1)
+STATUS_SINGULAR = 4      # the wrist is within the singular band: joint 5 within beta_s of 0 or pi
+STATUS_LIMIT = 8         # a joint 4-6 lies outside its limits (its code saturated)
+STATUS_ORIENTATION = 16  # the quaternion's norm^2 is off 1 by more than 1/16: not an orientation
+
+
+@nb.njit(cache=True, inline="always")
+def rshift(v, s):
+    """round(v / 2^s), half away from zero, on the magnitude (the module docstring); s >= 0."""
+    if s <= 0:
+        return v
+    h = np.int64(1) << (s - 1)
+    if v >= 0:
+        return (v + h) >> s
+    return -((h - v) >> s)
+
+
+@nb.njit(cache=True, inline="always")
+def sat(v, lo, hi):
+    """v clamped into [lo, hi]."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@nb.njit(cache=True, inline="always")
+def wrap(a):
+    """A binary angle brought into [-2^31, 2^31) (one turn = 2^32)."""
+    r = a & np.int64(TURN - 1)
+    if r >= HALF:
+        r -= TURN
+    return r
+
+
+@nb.njit(cache=True)
+def cordic_sincos(a, atan):
+    """(cos, sin) in Q30 of the binary angle a (any int64): CORDIC rotation mode."""
+    z = wrap(a)
+    neg = False
+    if z > QUARTER:
+        z -= HALF
+        neg = True
+    elif z < -QUARTER:
+        z += HALF
+        neg = True
+    x = np.int64(KINV)
+    y = np.int64(0)
+    for i in range(N_CORDIC):
+        dx = rshift(y, i)
+        dy = rshift(x, i)
+        if z >= 0:
+            x, y = x - dx, y + dy
+            z -= atan[i]
+        else:
+            x, y = x + dx, y - dy
+            z += atan[i]
+    if neg:
+        return -x, -y
+    return x, y
+
+
+@nb.njit(cache=True)
+def cordic_atan2(y, x, atan):
+    """(atan2(y, x) in BAM within [-2^31, 2^31), K |(x, y)|): CORDIC vectoring mode; (0, 0) -> (0, 0)."""
+    z = np.int64(0)
+    if x < 0:
+        x, y = -x, -y
+        z = np.int64(HALF)
+    for i in range(N_CORDIC):
+        dx = rshift(y, i)
+        dy = rshift(x, i)
+        if y >= 0:
+            x, y = x + dx, y - dy
+            z += atan[i]
+        else:
+            x, y = x - dx, y + dy
+            z -= atan[i]
+    return wrap(z), x
+
+
+@nb.njit(cache=True)
+def prepare(p, quat, f2, kt, gt, rot, centre, status):
+    """Step (a) of every pose: R (Q30, times |q|^2) from the quaternion codes and the wrist centre codes.
+
+    ``p`` (M, 3) tool-point codes, ``quat`` (M, 4) codes (w, x, y, z) with f fractional bits (f2 = 2 f),
+    ``kt`` (3,) = round(t_j / s 2^gt); writes ``rot`` (M, 3, 3) Q30, ``centre`` (M, 3) position codes
+    c = p - rshift(R kt, 30 + gt), ``status`` (M,) the orientation bit.
+    """
+    up = ONE_BITS - f2          # >= 0: exact left shift to Q30; < 0: rshift by -up
+    vals = np.empty(10, dtype=np.int64)
+    for m in range(p.shape[0]):
+        w, x, y, z = np.int64(quat[m, 0]), np.int64(quat[m, 1]), np.int64(quat[m, 2]), np.int64(quat[m, 3])
+        ww, xx, yy, zz = w * w, x * x, y * y, z * z
+        xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+        raw = (ww + xx - yy - zz, 2 * (xy - wz), 2 * (xz + wy),
+               2 * (xy + wz), ww - xx + yy - zz, 2 * (yz - wx),
+               2 * (xz - wy), 2 * (yz + wx), ww - xx - yy + zz, ww + xx + yy + zz)
+        for k in range(10):
+            vals[k] = raw[k] << up if up >= 0 else rshift(raw[k], -up)
+        for i in range(3):
+            for j in range(3):
+                rot[m, i, j] = vals[3 * i + j]
+        n2 = vals[9]
+        status[m] = STATUS_ORIENTATION if abs(n2 - ONE) > (ONE >> 4) else 0
+        for i in range(3):
+            acc = rot[m, i, 0] * kt[0] + rot[m, i, 1] * kt[1] + rot[m, i, 2] * kt[2]
+            centre[m, i] = np.int64(p[m, i]) - rshift(acc, ONE_BITS + gt)
+
+
+@nb.njit(cache=True, inline="always")
+def _mat_mul(A, B, out):
+    """out = A B for 3 x 3 Q30 int64 matrices, each entry rounded once (rshift 30)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = rshift(A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j], ONE_BITS)
+
+
+@nb.njit(cache=True)
+def r03_int(codes, ks, ko, gs, revolute, pre, atan, R, tmp):
+    """R03 (Q30) of the table's joint codes: pre0 Rz(th1) pre1 Rz(th2) pre2 Rz(th3) pre3 into ``R``.
+
+    th_j (BAM) = rshift(ks_j code_j + ko_j, gs); a prismatic joint (revolute 0) has no Rz.
+    """
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = pre[0, i, j]
+    for k in range(3):
+        if revolute[k]:
+            th = rshift(ks[k] * np.int64(codes[k]) + ko[k], gs)
+            c, s = cordic_sincos(th, atan)
+            for i in range(3):
+                r0, r1 = R[i, 0], R[i, 1]
+                R[i, 0] = rshift(r0 * c + r1 * s, ONE_BITS)
+                R[i, 1] = rshift(r1 * c - r0 * s, ONE_BITS)
+        _mat_mul(R, pre[k + 1], tmp)
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = tmp[i, j]
+
+
+@nb.njit(cache=True)
+def wrist_euler(R03, rot, H, sb, atan):
+    """(a, b, c) BAM: the ZYZ angles of M = R03^T rot H^T on the branch of sign(sin b) = sb (+-1).
+
+    Only M's third column and row are formed: u = rot h (h = H's third row), (m13, m23, m33) = R03^T u;
+    w = R03[:, 2]^T rot, (m31, m32) = first two entries of H w.  Each entry one rshift 30.
+    """
+    u0 = rshift(rot[0, 0] * H[2, 0] + rot[0, 1] * H[2, 1] + rot[0, 2] * H[2, 2], ONE_BITS)
+    u1 = rshift(rot[1, 0] * H[2, 0] + rot[1, 1] * H[2, 1] + rot[1, 2] * H[2, 2], ONE_BITS)
+    u2 = rshift(rot[2, 0] * H[2, 0] + rot[2, 1] * H[2, 1] + rot[2, 2] * H[2, 2], ONE_BITS)
+    m13 = rshift(R03[0, 0] * u0 + R03[1, 0] * u1 + R03[2, 0] * u2, ONE_BITS)
+    m23 = rshift(R03[0, 1] * u0 + R03[1, 1] * u1 + R03[2, 1] * u2, ONE_BITS)
+    m33 = rshift(R03[0, 2] * u0 + R03[1, 2] * u1 + R03[2, 2] * u2, ONE_BITS)
+    w0 = rshift(R03[0, 2] * rot[0, 0] + R03[1, 2] * rot[1, 0] + R03[2, 2] * rot[2, 0], ONE_BITS)
+    w1 = rshift(R03[0, 2] * rot[0, 1] + R03[1, 2] * rot[1, 1] + R03[2, 2] * rot[2, 1], ONE_BITS)
+    w2 = rshift(R03[0, 2] * rot[0, 2] + R03[1, 2] * rot[1, 2] + R03[2, 2] * rot[2, 2], ONE_BITS)
+    m31 = rshift(w0 * H[0, 0] + w1 * H[0, 1] + w2 * H[0, 2], ONE_BITS)
+    m32 = rshift(w0 * H[1, 0] + w1 * H[1, 1] + w2 * H[1, 2], ONE_BITS)
+    a, rk = cordic_atan2(sb * m23, sb * m13, atan)
+    r = rshift(rk * KINV, ONE_BITS)
+    b, _ = cordic_atan2(sb * r, m33, atan)
+    c, _ = cordic_atan2(sb * m32, -sb * m31, atan)
+    return a, b, c
+
+
+@nb.njit(cache=True, inline="always")
+def wrist_joints(e, sign, const, lo, hi, q):
+    """q_j = wrap(sign_j e_j + const_j) moved by one turn into [lo_j, hi_j] where that lands it inside;
+    writes ``q`` (3,) BAM and returns True when every joint is inside its limits."""
+    inside = True
+    for j in range(3):
+        v = wrap(sign[j] * e[j] + const[j])
+        if v < lo[j] or v > hi[j]:
+            if lo[j] <= v + TURN <= hi[j]:
+                v += TURN
+            elif lo[j] <= v - TURN <= hi[j]:
+                v -= TURN
+            else:
+                inside = False
+        q[j] = v
+    return inside
+
+
+@nb.njit(cache=True)
+def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, pre, H, sb, fallback, band, sign, const, lo, hi,
+                 kc, kd, gc, cmax, atan, out, status):
+    """Steps (c) and (d): joints 4-6 codes ``out`` (M, 3) and the status of each pose (bits of the module).
+
+    ``codes`` (M, 3) the table's joint codes, ``status_in`` (M,) the bits so far.  The Euler angles e of the
+    branch ``sb`` give q (:func:`wrist_joints`); with ``fallback`` a pose whose q leaves a limit takes the
+    other branch (-sb) when that one is inside; if neither is, STATUS_LIMIT (with the branch sb's q).
+    code_j = sat(rshift(q_j kc_j - kd_j, gc_j), 0, cmax_j).  Singular when min(|b|, pi - |b|) < band.
+    """
+    R03 = np.empty((3, 3), dtype=np.int64)
+    tmp = np.empty((3, 3), dtype=np.int64)
+    e = np.empty(3, dtype=np.int64)
+    q = np.empty(3, dtype=np.int64)
+    q2 = np.empty(3, dtype=np.int64)
+    for m in range(codes.shape[0]):
+        r03_int(codes[m], ks, ko, gs, revolute, pre, atan, R03, tmp)
+        e[0], e[1], e[2] = wrist_euler(R03, rot[m], H, sb, atan)
+        st = np.int64(status_in[m])
+        ab = abs(e[1])
+        if ab < band or HALF - ab < band:
+            st |= STATUS_SINGULAR
+        inside = wrist_joints(e, sign, const, lo, hi, q)
+        if not inside and fallback:
+            e[0], e[1], e[2] = wrist_euler(R03, rot[m], H, -sb, atan)
+            if wrist_joints(e, sign, const, lo, hi, q2):
+                inside = True
+                q[0], q[1], q[2] = q2[0], q2[1], q2[2]
+        if not inside:
+            st |= STATUS_LIMIT
+        for j in range(3):
+            out[m, j] = sat(rshift(q[j] * kc[j] - kd[j], gc[j]), 0, cmax[j])
+        status[m] = np.uint8(st)
