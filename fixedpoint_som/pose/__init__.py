@@ -9,4 +9,4 @@ from .core import (STATUS_CLAMPED, STATUS_SATURATED, STATUS_SINGULAR, STATUS_LIM
                    encode_pose, pose_lookup_codes, table_joint_codes, decode_pose_joints, pose_lookup,
                    status_counts, flange_pose)
 from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT_SEED, ORIENTATIONS,  # noqa: F401
-                      PoseSet, orientations, pose_set, pose_errors, evaluate_pose)
+                      PoseSet, orientations, approach_candidates, natural_approach, pose_set, pose_errors, evaluate_pose)

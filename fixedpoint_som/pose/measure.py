@@ -19,7 +19,8 @@ import numpy as np
 from .core import (PoseError, PoseTable, flange_pose, matrix_from_quaternion, pose_lookup, quaternion_from_matrix,
                    rotation_angle, status_counts)
 
-DEFAULT_APPROACH = (0.0, 0.0, -1.0)     # the flange's z pointing straight down (-z of the base)
+DEFAULT_APPROACH = "natural"             # the cube's natural approach direction (natural_approach)
+PROBE_POSES = 2000
 DEFAULT_CONE_DEG = 30.0
 DEFAULT_POSES = 100_000
 DEFAULT_SEED = 0
@@ -70,11 +71,45 @@ def orientations(n: int, rng: np.random.Generator, cone_deg: float = DEFAULT_CON
     return _frame_of(d, 2.0 * math.pi * rng.random(n))
 
 
+def approach_candidates(pt: PoseTable) -> list[tuple]:
+    """The directions :func:`natural_approach` tries, in order: straight down, the radial direction from the
+    base's z axis through the cube's centre (outward, then tilted 45 deg down), then +-x, +-y, +z."""
+    c = np.asarray(pt.table.workspace.centre, dtype=np.float64)
+    base = np.array(pt.arm.base, dtype=np.float64)
+    r = c - base[:3, 3]
+    z = base[:3, 2]
+    radial = r - (r @ z) * z
+    out = [tuple(-z)]
+    if np.linalg.norm(radial) > 1e-9:
+        u = radial / np.linalg.norm(radial)
+        out += [tuple(u), tuple((u - z) / math.sqrt(2.0))]
+    out += [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0), tuple(z)]
+    return out
+
+
+def natural_approach(pt: PoseTable, cone_deg: float = DEFAULT_CONE_DEG, probe: int = PROBE_POSES,
+                     seed: int = DEFAULT_SEED) -> tuple:
+    """The cube's natural approach direction: of :func:`approach_candidates`, the first whose cone of
+    half-angle ``cone_deg`` has the most poses the lookup answers unflagged (``probe`` poses, ``seed``)."""
+    best, score = None, -1
+    for a in approach_candidates(pt):
+        ps = pose_set(pt, probe, seed, cone_deg, a)
+        _, st = pose_lookup(pt, ps.p, ps.quat)
+        k = int(np.count_nonzero(st == 0))
+        if k > score:
+            best, score = a, k
+    return tuple(float(v) for v in best)
+
+
 def pose_set(pt: PoseTable, n: int = DEFAULT_POSES, seed: int = DEFAULT_SEED, cone_deg: float = DEFAULT_CONE_DEG,
              approach=DEFAULT_APPROACH, kind: str = "cone") -> PoseSet:
     """``n`` poses of the set (module docstring), reproducible from ``seed``."""
     if int(n) != n or n < 1:
         raise PoseError(f"the number of poses must be a positive integer, got {n!r}")
+    if isinstance(approach, str):
+        if approach != "natural":
+            raise PoseError(f"the approach direction is a 3-vector or 'natural', got {approach!r}")
+        approach = natural_approach(pt, cone_deg, seed=seed)
     rng = np.random.default_rng(seed)
     ws = pt.table.workspace
     c = np.asarray(ws.origin, dtype=np.float64) + float(ws.edge) * rng.random((int(n), 3))
@@ -111,17 +146,21 @@ def evaluate_pose(pt: PoseTable, n_random: int = DEFAULT_POSES, seed: int = DEFA
                   worst: int = 32, jitter: int = 64, search: str = "auto") -> dict:
     """Errors of the integer pose lookup over the pose set (module docstring).
 
-    Returns the poses, the count per status bit and ``ok``; over the unflagged poses the tool-point error
+    ``approach`` a 3-vector or "natural" (:func:`natural_approach`).  Returns the poses, the set, the count per status bit and ``ok``; over the unflagged poses the tool-point error
     (``e_tool_max_mm``, mean, p99) and the orientation error (``e_orient_max_deg``, mean, p99); then the
     worst-case candidates: ``jitter`` poses around each of the ``worst`` worst poses of either error (the
     wrist centre moved by up to 2 position LSB per axis, turned by up to 4 quaternion LSB), and the maxima
     over samples and candidates (``e_tool_worst_mm``, ``e_orient_worst_deg``) with the worst pose of each.
     """
+    if isinstance(approach, str) and kind == "cone":
+        approach = natural_approach(pt, cone_deg, seed=seed) if approach == "natural" else approach
     ps = pose_set(pt, n_random, seed, cone_deg, approach, kind)
     q6, status = pose_lookup(pt, ps.p, ps.quat, search)
     et, eo = pose_errors(pt, q6, ps.p, ps.R)
     ok = status == 0
-    out = {"poses": int(n_random), **status_counts(status)}
+    out = {"poses": int(n_random), "orientations": kind,
+           "approach": [float(v) for v in approach] if kind == "cone" else None,
+           "cone_deg": float(cone_deg) if kind == "cone" else None, **status_counts(status)}
     out.update(_stats(et[ok], "tool", "mm", 1e3))
     out.update(_stats(eo[ok], "orient", "deg", 180.0 / math.pi))
     wt, wo = et.copy(), eo.copy()

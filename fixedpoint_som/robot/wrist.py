@@ -21,7 +21,9 @@ position and rotation, t in the flange frame, m).
 :func:`spherical_wrist` derives all of this from the model and refuses (``WristError``, one
 line) an arm that does not have six revolute wrist-capable joints, whose last three axes do
 not meet, or whose wrist is not orthogonal.  :func:`pose_fk` is the six-joint forward
-kinematics (flange pose) every consumer of the wrist uses; :func:`wrist_centre_arm` the
+kinematics (flange pose) every consumer of the wrist uses: the frame after joint 6 by the
+model's joints alone (for a URDF, the last actuated joint's child link; a fixed offset beyond
+it is only the table point's ``tool``); :func:`wrist_centre_arm` the
 arm whose table point is the wrist centre (for a URDF or DH file whose tip is the flange).
 """
 from __future__ import annotations
