@@ -26,7 +26,8 @@ before every multiplication.
 
 CORDIC, the one home of sin/cos and atan2
 ------------------------------------------
-:func:`cordic_sincos` (rotation mode) and :func:`cordic_atan2` (vectoring mode) run
+:func:`cordic_sincos2` (rotation mode) and :func:`cordic_atan2_2` (vectoring mode; each runs two
+independent chains side by side, :func:`cordic_sincos` / :func:`cordic_atan2` take one) run
 ``N_CORDIC`` iterations of x' = x - d rshift(y, i), y' = y + d rshift(x, i) (d = +-1) over
 the one table ``ATAN[i]`` = round(atan(2^-i) 2^32 / 2 pi) BAM.  Rotation starts from
 x = KINV = round(2^30 / K) (K = prod sqrt(1 + 2^-2i), the CORDIC gain), y = 0, after folding
@@ -46,7 +47,7 @@ ONE = 1 << ONE_BITS
 TURN = 1 << 32
 HALF = 1 << 31
 QUARTER = 1 << 30
-N_CORDIC = 26
+N_CORDIC = 22
 
 ATAN = np.array([int(round(math.atan(2.0 ** -i) * TURN / (2 * math.pi))) for i in range(N_CORDIC)], dtype=np.int64)
 GAIN = math.prod(math.sqrt(1.0 + 2.0 ** (-2 * i)) for i in range(N_CORDIC))
@@ -61,13 +62,15 @@ STATUS_ORIENTATION = 16  # the quaternion's norm^2 is off 1 by more than 1/16: n
 
 @nb.njit(cache=True, inline="always")
 def rshift(v, s):
-    """round(v / 2^s), half away from zero, on the magnitude (the module docstring); s >= 0."""
-    if s <= 0:
-        return v
-    h = np.int64(1) << (s - 1)
-    if v >= 0:
-        return (v + h) >> s
-    return -((h - v) >> s)
+    """round(v / 2^s), half away from zero, on the magnitude (the module docstring); 0 <= s <= 62.
+
+    Branch-free: with n = -(v < 0) (0 or all ones), |v| = (v ^ n) - n, r = (|v| + (2^s >> 1)) >> s, and the
+    sign restored by (r ^ n) - n; the shift is of the non-negative |v| + 2^(s-1) only.
+    """
+    n = -np.int64(v < 0)
+    a = (v ^ n) - n
+    r = (a + ((np.int64(1) << s) >> 1)) >> s
+    return (r ^ n) - n
 
 
 @nb.njit(cache=True, inline="always")
@@ -89,64 +92,99 @@ def wrap(a):
     return r
 
 
+@nb.njit(cache=True, inline="always")
+def _fold(a):
+    """(z, neg): the binary angle a wrapped and folded into [-pi/2, pi/2] (z = a - pi, neg, where needed)."""
+    z = wrap(a)
+    if z > QUARTER:
+        return z - HALF, True
+    if z < -QUARTER:
+        return z + HALF, True
+    return z, False
+
+
+@nb.njit(cache=True)
+def cordic_sincos2(a1, a2, atan):
+    """(cos a1, sin a1, cos a2, sin a2) in Q30 of two binary angles: CORDIC rotation mode, the one home of
+    sin/cos.  The two chains are independent (interleaved only so that a CPU overlaps them)."""
+    z1, n1 = _fold(a1)
+    z2, n2 = _fold(a2)
+    x1 = np.int64(KINV)
+    y1 = np.int64(0)
+    x2 = np.int64(KINV)
+    y2 = np.int64(0)
+    for i in range(N_CORDIC):
+        d1 = 1 - 2 * np.int64(z1 < 0)        # +1 while z >= 0 (turn towards z = 0), else -1
+        d2 = 1 - 2 * np.int64(z2 < 0)
+        dx1, dy1 = rshift(y1, i), rshift(x1, i)
+        dx2, dy2 = rshift(y2, i), rshift(x2, i)
+        x1, y1 = x1 - d1 * dx1, y1 + d1 * dy1
+        x2, y2 = x2 - d2 * dx2, y2 + d2 * dy2
+        z1 -= d1 * atan[i]
+        z2 -= d2 * atan[i]
+    if n1:
+        x1, y1 = -x1, -y1
+    if n2:
+        x2, y2 = -x2, -y2
+    return x1, y1, x2, y2
+
+
 @nb.njit(cache=True)
 def cordic_sincos(a, atan):
-    """(cos, sin) in Q30 of the binary angle a (any int64): CORDIC rotation mode."""
-    z = wrap(a)
-    neg = False
-    if z > QUARTER:
-        z -= HALF
-        neg = True
-    elif z < -QUARTER:
-        z += HALF
-        neg = True
-    x = np.int64(KINV)
-    y = np.int64(0)
+    """(cos, sin) in Q30 of the binary angle a (any int64): :func:`cordic_sincos2`'s first chain."""
+    c, s, _, _ = cordic_sincos2(a, np.int64(0), atan)
+    return c, s
+
+
+@nb.njit(cache=True)
+def cordic_atan2_2(y1, x1, y2, x2, atan):
+    """(atan2(y1, x1), K |(x1, y1)|, atan2(y2, x2), K |(x2, y2)|): CORDIC vectoring mode, the one home of
+    atan2.  Angles in BAM within [-2^31, 2^31); (0, 0) -> (0, 0).  Two independent interleaved chains."""
+    z1 = np.int64(0)
+    z2 = np.int64(0)
+    if x1 < 0:
+        x1, y1 = -x1, -y1
+        z1 = np.int64(HALF)
+    if x2 < 0:
+        x2, y2 = -x2, -y2
+        z2 = np.int64(HALF)
     for i in range(N_CORDIC):
-        dx = rshift(y, i)
-        dy = rshift(x, i)
-        if z >= 0:
-            x, y = x - dx, y + dy
-            z -= atan[i]
-        else:
-            x, y = x + dx, y - dy
-            z += atan[i]
-    if neg:
-        return -x, -y
-    return x, y
+        d1 = 1 - 2 * np.int64(y1 < 0)        # +1 while y >= 0 (turn clockwise), else -1
+        d2 = 1 - 2 * np.int64(y2 < 0)
+        dx1, dy1 = rshift(y1, i), rshift(x1, i)
+        dx2, dy2 = rshift(y2, i), rshift(x2, i)
+        x1, y1 = x1 + d1 * dx1, y1 - d1 * dy1
+        x2, y2 = x2 + d2 * dx2, y2 - d2 * dy2
+        z1 += d1 * atan[i]
+        z2 += d2 * atan[i]
+    return wrap(z1), x1, wrap(z2), x2
 
 
 @nb.njit(cache=True)
 def cordic_atan2(y, x, atan):
-    """(atan2(y, x) in BAM within [-2^31, 2^31), K |(x, y)|): CORDIC vectoring mode; (0, 0) -> (0, 0)."""
-    z = np.int64(0)
-    if x < 0:
-        x, y = -x, -y
-        z = np.int64(HALF)
-    for i in range(N_CORDIC):
-        dx = rshift(y, i)
-        dy = rshift(x, i)
-        if y >= 0:
-            x, y = x + dx, y - dy
-            z += atan[i]
-        else:
-            x, y = x - dx, y + dy
-            z -= atan[i]
-    return wrap(z), x
+    """(atan2(y, x) in BAM, K |(x, y)|): :func:`cordic_atan2_2`'s first chain."""
+    a, r, _, _ = cordic_atan2_2(y, x, np.int64(0), np.int64(0), atan)
+    return a, r
 
 
 @nb.njit(cache=True)
-def prepare(p, quat, f2, kt, gt, rot, centre, status):
+def prepare(p, quat, f2, pmin, pmax, kt, gt, rot, centre, status):
     """Step (a) of every pose: R (Q30, times |q|^2) from the quaternion codes and the wrist centre codes.
 
-    ``p`` (M, 3) tool-point codes, ``quat`` (M, 4) codes (w, x, y, z) with f fractional bits (f2 = 2 f),
+    ``p`` (M, 3) tool-point codes, saturated into [pmin, pmax] (STATUS_CLAMPED when one was out: its wrist
+    centre is then outside the cube), ``quat`` (M, 4) codes (w, x, y, z) with f fractional bits (f2 = 2 f),
+    saturated into [-2^f, 2^f - 1],
     ``kt`` (3,) = round(t_j / s 2^gt); writes ``rot`` (M, 3, 3) Q30, ``centre`` (M, 3) position codes
     c = p - rshift(R kt, 30 + gt), ``status`` (M,) the orientation bit.
     """
     up = ONE_BITS - f2          # >= 0: exact left shift to Q30; < 0: rshift by -up
     vals = np.empty(10, dtype=np.int64)
+    qmax = (np.int64(1) << (f2 // 2)) - 1
     for m in range(p.shape[0]):
-        w, x, y, z = np.int64(quat[m, 0]), np.int64(quat[m, 1]), np.int64(quat[m, 2]), np.int64(quat[m, 3])
+        w = sat(np.int64(quat[m, 0]), -qmax - 1, qmax)
+        x = sat(np.int64(quat[m, 1]), -qmax - 1, qmax)
+        y = sat(np.int64(quat[m, 2]), -qmax - 1, qmax)
+        z = sat(np.int64(quat[m, 3]), -qmax - 1, qmax)
         ww, xx, yy, zz = w * w, x * x, y * y, z * z
         xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
         raw = (ww + xx - yy - zz, 2 * (xy - wz), 2 * (xz + wy),
@@ -158,10 +196,15 @@ def prepare(p, quat, f2, kt, gt, rot, centre, status):
             for j in range(3):
                 rot[m, i, j] = vals[3 * i + j]
         n2 = vals[9]
-        status[m] = STATUS_ORIENTATION if abs(n2 - ONE) > (ONE >> 4) else 0
+        st = STATUS_ORIENTATION if abs(n2 - ONE) > (ONE >> 4) else 0
         for i in range(3):
+            pi = np.int64(p[m, i])
+            if pi < pmin or pi > pmax:
+                st |= STATUS_CLAMPED
+                pi = sat(pi, pmin, pmax)
             acc = rot[m, i, 0] * kt[0] + rot[m, i, 1] * kt[1] + rot[m, i, 2] * kt[2]
-            centre[m, i] = np.int64(p[m, i]) - rshift(acc, ONE_BITS + gt)
+            centre[m, i] = pi - rshift(acc, ONE_BITS + gt)
+        status[m] = np.uint8(st)
 
 
 @nb.njit(cache=True, inline="always")
@@ -173,26 +216,60 @@ def _mat_mul(A, B, out):
 
 
 @nb.njit(cache=True)
-def r03_int(codes, ks, ko, gs, revolute, pre, atan, R, tmp):
+def r03_int(codes, ks, ko, gs, revolute, ident, pre, atan, R, tmp, th, act, cs, sn):
     """R03 (Q30) of the table's joint codes: pre0 Rz(th1) pre1 Rz(th2) pre2 Rz(th3) pre3 into ``R``.
 
-    th_j (BAM) = rshift(ks_j code_j + ko_j, gs); a prismatic joint (revolute 0) has no Rz.
+    th_j (BAM) = rshift(ks_j code_j + ko_j, gs); a prismatic joint (revolute 0) has no Rz.  Where pre_k is
+    the identity (``ident[k]``; exactly ONE I in Q30) it is not multiplied (the product would be exact),
+    and two revolute joints k-1, k on either side of it turn as one: Rz(th_{k-1}) Rz(th_k) = Rz(th_{k-1} + th_k),
+    the sum exact in BAM (parallel axes, e.g. the PUMA's shoulder and elbow).  ``tmp`` (3, 3), ``th``, ``cs``,
+    ``sn`` (3,) int64 and ``act`` (3,) bool are scratch.  The sines and cosines of the turning joints are
+    taken two at a time (:func:`cordic_sincos2`).
     """
+    for k in range(3):
+        th[k] = 0
+        act[k] = False
+        if revolute[k]:
+            th[k] = rshift(ks[k] * np.int64(codes[k]) + ko[k], gs)
+            act[k] = True
+    for k in range(2):
+        if act[k] and act[k + 1] and ident[k + 1]:
+            th[k + 1] += th[k]
+            act[k] = False
+    # the turning joints' angles, two per CORDIC run: (0, 1) and 2, (0, 2), (1, 2), or one
+    k1 = -1
+    k2 = -1
+    k3 = -1
+    for k in range(3):
+        if act[k]:
+            if k1 < 0:
+                k1 = k
+            elif k2 < 0:
+                k2 = k
+            else:
+                k3 = k
+    if k1 >= 0:
+        c1, s1, c2, s2 = cordic_sincos2(th[k1], th[max(k2, 0)], atan)
+        cs[k1], sn[k1] = c1, s1
+        if k2 >= 0:
+            cs[k2], sn[k2] = c2, s2
+    if k3 >= 0:
+        cs[k3], sn[k3] = cordic_sincos(th[k3], atan)
     for i in range(3):
         for j in range(3):
             R[i, j] = pre[0, i, j]
     for k in range(3):
-        if revolute[k]:
-            th = rshift(ks[k] * np.int64(codes[k]) + ko[k], gs)
-            c, s = cordic_sincos(th, atan)
+        if act[k]:
+            c, s = cs[k], sn[k]
             for i in range(3):
                 r0, r1 = R[i, 0], R[i, 1]
                 R[i, 0] = rshift(r0 * c + r1 * s, ONE_BITS)
                 R[i, 1] = rshift(r1 * c - r0 * s, ONE_BITS)
-        _mat_mul(R, pre[k + 1], tmp)
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = tmp[i, j]
+        if not ident[k + 1]:
+            _mat_mul(R, pre[k + 1], tmp)
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = tmp[i, j]
 
 
 @nb.njit(cache=True)
@@ -213,10 +290,9 @@ def wrist_euler(R03, rot, H, sb, atan):
     w2 = rshift(R03[0, 2] * rot[0, 2] + R03[1, 2] * rot[1, 2] + R03[2, 2] * rot[2, 2], ONE_BITS)
     m31 = rshift(w0 * H[0, 0] + w1 * H[0, 1] + w2 * H[0, 2], ONE_BITS)
     m32 = rshift(w0 * H[1, 0] + w1 * H[1, 1] + w2 * H[1, 2], ONE_BITS)
-    a, rk = cordic_atan2(sb * m23, sb * m13, atan)
+    a, rk, c, _ = cordic_atan2_2(sb * m23, sb * m13, sb * m32, -sb * m31, atan)
     r = rshift(rk * KINV, ONE_BITS)
     b, _ = cordic_atan2(sb * r, m33, atan)
-    c, _ = cordic_atan2(sb * m32, -sb * m31, atan)
     return a, b, c
 
 
@@ -239,7 +315,7 @@ def wrist_joints(e, sign, const, lo, hi, q):
 
 
 @nb.njit(cache=True)
-def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, pre, H, sb, fallback, band, sign, const, lo, hi,
+def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb, fallback, band, sign, const, lo, hi,
                  kc, kd, gc, cmax, atan, out, status):
     """Steps (c) and (d): joints 4-6 codes ``out`` (M, 3) and the status of each pose (bits of the module).
 
@@ -250,11 +326,15 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, pre, H, sb, fallba
     """
     R03 = np.empty((3, 3), dtype=np.int64)
     tmp = np.empty((3, 3), dtype=np.int64)
+    th = np.empty(3, dtype=np.int64)
+    act = np.empty(3, dtype=np.bool_)
+    cs = np.empty(3, dtype=np.int64)
+    sn = np.empty(3, dtype=np.int64)
     e = np.empty(3, dtype=np.int64)
     q = np.empty(3, dtype=np.int64)
     q2 = np.empty(3, dtype=np.int64)
     for m in range(codes.shape[0]):
-        r03_int(codes[m], ks, ko, gs, revolute, pre, atan, R03, tmp)
+        r03_int(codes[m], ks, ko, gs, revolute, ident, pre, atan, R03, tmp, th, act, cs, sn)
         e[0], e[1], e[2] = wrist_euler(R03, rot[m], H, sb, atan)
         st = np.int64(status_in[m])
         ab = abs(e[1])

@@ -92,6 +92,7 @@ class PoseView(NamedTuple):
     ko: np.ndarray
     gs: np.int64
     revolute: np.ndarray
+    ident: np.ndarray
     pre: np.ndarray
     H: np.ndarray
     sb: np.int64
@@ -150,7 +151,9 @@ class PoseTable:
         q = lambda a: np.ascontiguousarray(np.rint(np.asarray(a) * PK.ONE), dtype=np.int64)  # noqa: E731
         return PoseView(
             np.int64(2 * f.quat_frac), kt, np.int64(gt), ks, ko, np.int64(GS),
-            np.array([1 if r else 0 for r in w.revolute], dtype=np.int64), q(w.pre), q(w.H),
+            np.array([1 if r else 0 for r in w.revolute], dtype=np.int64),
+            np.array([np.array_equal(m, PK.ONE * np.eye(3, dtype=np.int64)) for m in q(w.pre)], dtype=np.bool_),
+            q(w.pre), q(w.H),
             np.int64(f.branch * w.branch_sign), np.bool_(f.fallback), np.int64(round(math.radians(f.singular_deg) * BAM)),
             np.array(w.sign, dtype=np.int64), np.array([round(c * BAM) for c in w.const], dtype=np.int64),
             np.array([math.ceil(v * BAM) for v in w.limits[:, 0]], dtype=np.int64),
@@ -320,25 +323,18 @@ def pose_lookup_codes(pt: PoseTable, p_codes, quat_codes, search: str = "auto"):
     qc = _codes(quat_codes, 4, "quaternion codes")
     if pc.shape[0] != qc.shape[0]:
         raise PoseError(f"{pc.shape[0]} tool points but {qc.shape[0]} quaternions")
-    out_p = (pc < v.pmin) | (pc > v.pmax)
-    pc = np.clip(pc, v.pmin, v.pmax)
-    one = 1 << pt.fmt.quat_frac
-    qc = np.ascontiguousarray(np.clip(qc, -one, one - 1))
     M = pc.shape[0]
     rot = np.empty((M, 3, 3), dtype=np.int64)
     centre = np.empty((M, 3), dtype=np.int64)
     st0 = np.empty(M, dtype=np.uint8)
-    PK.prepare(pc, qc, v.f2, v.kt, v.gt, rot, centre, st0)
+    PK.prepare(pc, qc, v.f2, v.pmin, v.pmax, v.kt, v.gt, rot, centre, st0)
     q123, st1 = table_joint_codes(pt.table, centre, search)
-    status = st0 | st1 | out_p.any(axis=1).astype(np.uint8)
-    out = np.empty((M, 6), dtype=np.int64)
-    out[:, :3] = q123
+    status = st0 | st1
     w = np.empty((M, 3), dtype=np.int64)
     st = np.empty(M, dtype=np.uint8)
-    PK.wrist_lookup(q123, status, rot, v.ks, v.ko, v.gs, v.revolute, v.pre, v.H, v.sb, v.fallback, v.band, v.sign, v.const,
+    PK.wrist_lookup(q123, status, rot, v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, v.H, v.sb, v.fallback, v.band, v.sign, v.const,
                     v.lo, v.hi, v.kc, v.kd, v.gc, v.cmax, PK.ATAN, w, st)
-    out[:, 3:] = w
-    return out, st
+    return np.concatenate([q123, w], axis=1), st
 
 
 def table_joint_codes(table, centre, search: str = "auto"):

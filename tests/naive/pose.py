@@ -17,7 +17,7 @@ TURN = 2 ** 32
 HALF = 2 ** 31
 QUARTER = 2 ** 30
 ONE = 2 ** 30
-N = 26
+N = 22
 ATAN = [round(math.atan(2.0 ** -i) * TURN / (2 * math.pi)) for i in range(N)]
 _K = 1.0
 for _i in range(N):
@@ -121,12 +121,17 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
     hi = [math.floor(v * BAM) for v in w.limits[:, 1]]
     out = np.zeros((M, 6), dtype=np.int64)
     status = np.zeros(M, dtype=np.uint8)
+    ident = [P == [[ONE, 0, 0], [0, ONE, 0], [0, 0, ONE]] for P in pre]
     for m in range(M):
+        th = [rshift(ks[k] * int(q123[m, k]) + ko[k], GS) if w.revolute[k] else None for k in range(3)]
+        for k in range(2):      # Rz(a) I Rz(b) = Rz(a + b)
+            if th[k] is not None and th[k + 1] is not None and ident[k + 1]:
+                th[k + 1] += th[k]
+                th[k] = None
         R03 = pre[0]
         for k in range(3):
-            if w.revolute[k]:
-                a = rshift(ks[k] * int(q123[m, k]) + ko[k], GS)
-                cth, sth = sincos(a)
+            if th[k] is not None:
+                cth, sth = sincos(th[k])
                 R03 = matmul(R03, [[cth, -sth, 0], [sth, cth, 0], [0, 0, ONE]])
             R03 = matmul(R03, pre[k + 1])
         R = rots[m]

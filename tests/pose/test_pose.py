@@ -155,16 +155,18 @@ def test_cordic_against_naive_and_math():
         assert (c, s) == NP.sincos(int(a))
         t = int(a) * 2 * math.pi / PK.TURN
         worst = max(worst, abs(c / PK.ONE - math.cos(t)), abs(s / PK.ONE - math.sin(t)))
-    assert worst < 4e-8
+    # the residual angle after N_CORDIC iterations, atan(2^-(N-1)), plus the iterations' rounding
+    residual = math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 2.0 ** -30
+    assert worst < residual
     worst = 0.0
     for _ in range(3000):
         x, y = (int(v) for v in rng.integers(-2 ** 31, 2 ** 31, 2))
         a, r = PK.cordic_atan2(np.int64(y), np.int64(x), PK.ATAN)
         assert (a, r) == NP.atan2(y, x)
         d = a * 2 * math.pi / PK.TURN - math.atan2(y, x)
-        worst = max(worst, abs((d + math.pi) % (2 * math.pi) - math.pi) * math.hypot(x, y) / 2 ** 30)
-        assert abs(r / PK.GAIN - math.hypot(x, y)) <= 40
-    assert worst < 2e-7
+        worst = max(worst, abs((d + math.pi) % (2 * math.pi) - math.pi) * min(1.0, math.hypot(x, y) / 2 ** 30))
+        assert abs(r / PK.GAIN - math.hypot(x, y)) <= 2 * PK.N_CORDIC
+    assert worst < residual
 
 
 # ------------------------------------------------------------------------------------ the lookup, bit for bit
