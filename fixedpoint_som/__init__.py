@@ -17,6 +17,7 @@ measure/    the error protocol, the linear path (Fig. 4), the fit (4.3, 4.4)
 learning/   lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map quality
 sweep/      the configuration grid, its execution (serial, processes, Dask), results store
 optimum/    the error model (5.2) and the optimum (5.3)
+pose/       pose in, six joints out: wrist centre, joints 1-3 by the table (any kind), CORDIC wrist
 fileio.py   atomic file writes, the points reader
 
 Outside the science package: ``firmware_model`` (memory images, ranges, the emulated
@@ -51,6 +52,25 @@ eq.      what                                                         result (un
 (5.1)'   per vertex: 3 r_theta; blend 3 r_theta + 9 r_A               bits             `table.kinds.bits_per_vertex`
 (5.2)    e^MAX = e^LA + e^RES                                         mm               `optimum.ErrorModel.e_max`
 (5.3)    optimum: equal marginal error per stored bit, given s        n, r_* (bits)    `optimum.continuous_optimum`
+======== ============================================================ ================ =====================================
+
+Pose (docs/pose.md) -> function
+-------------------------------
+Not the paper's: the flange pose of a six-joint arm with a spherical wrist (the pose stage);
+tests/pose/test_pose.py checks that every path resolves and is public.
+
+======== ============================================================ ================ =====================================
+eq.      what                                                         result (units)   function
+======== ============================================================ ================ =====================================
+(P1)     spherical wrist: axes 4-6 meet; R = R03 Rz(a) Ry(b) Rz(c) H  wrist facts      `robot.spherical_wrist`
+(P2)     six-joint forward kinematics, the flange pose                4 x 4 (m)        `robot.pose_fk`
+(P3)     round(v / 2^s), half away from zero, on the magnitude        int              `pose.rshift`
+(P4)     cos, sin by CORDIC rotation (two chains per run)             Q30              `pose.cordic_sincos2`
+(P5)     atan2 and K |(x, y)| by CORDIC vectoring (two chains)        BAM, int         `pose.cordic_atan2_2`
+(P6)     R of q, wrist centre c = p - R t (integer)                   Q30, codes       `pose.prepare_pose`
+(P7)     R03(q1..q3), R03^T R H^T, ZYZ joints 4-6, status             joint codes      `pose.wrist_lookup`
+(P8)     the integer pose lookup, raw codes in, six codes out         codes, status    `pose.pose_lookup_codes`
+(P9)     tool-point (mm) and orientation (deg) errors over poses      mm, deg          `pose.evaluate_pose`
 ======== ============================================================ ================ =====================================
 """
 __version__ = "0.1.0"

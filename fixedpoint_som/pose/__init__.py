@@ -10,3 +10,6 @@ from .core import (STATUS_CLAMPED, STATUS_SATURATED, STATUS_SINGULAR, STATUS_LIM
                    status_counts, flange_pose)
 from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT_SEED, ORIENTATIONS,  # noqa: F401
                       PoseSet, orientations, approach_candidates, natural_approach, pose_set, pose_errors, evaluate_pose)
+# jitted building blocks (no validation; the rounding rule and formats in ._kernels' docstring)
+from ._kernels import (rshift, sat, wrap, cordic_sincos, cordic_sincos2, cordic_atan2, cordic_atan2_2,  # noqa: F401,E402
+                       prepare as prepare_pose, wrist_lookup, N_CORDIC, ATAN as CORDIC_ATAN, GAIN as CORDIC_GAIN)

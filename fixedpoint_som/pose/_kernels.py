@@ -192,11 +192,12 @@ def prepare(p, quat, f2, pmin, pmax, kt, gt, rot, centre, status):
                2 * (xz - wy), 2 * (yz + wx), ww - xx - yy + zz, ww + xx + yy + zz)
         for k in range(10):
             vals[k] = raw[k] << up if up >= 0 else rshift(raw[k], -up)
-        for i in range(3):
-            for j in range(3):
-                rot[m, i, j] = vals[3 * i + j]
         n2 = vals[9]
         st = STATUS_ORIENTATION if abs(n2 - ONE) > (ONE >> 4) else 0
+        for i in range(3):
+            for j in range(3):
+                # not an orientation (flagged): R = I, so that every later product stays in its range
+                rot[m, i, j] = vals[3 * i + j] if st == 0 else (ONE if i == j else 0)
         for i in range(3):
             pi = np.int64(p[m, i])
             if pi < pmin or pi > pmax:

@@ -137,7 +137,7 @@ class PoseTable:
         w, f = self.wrist, self.fmt
         s = pos[0].scale
         tmax = float(np.abs(w.t).max())
-        gt = 0 if tmax == 0.0 else min(30, int(math.floor(30 - math.log2(tmax / s))))
+        gt = 0 if tmax == 0.0 else min(30, int(math.floor(28 - math.log2(tmax / s))))
         kt = np.array([round(v / s * 2.0 ** gt) for v in w.t], dtype=np.int64)
         ks = np.array([round(j.scale * BAM * 2 ** GS) for j in th], dtype=np.int64)
         ko = np.array([round((j.offset + o) * BAM * 2 ** GS) for j, o in zip(th, w.offset)], dtype=np.int64)

@@ -86,7 +86,7 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
     s = pos[0].scale
     fq = f.quat_frac
     tmax = float(np.abs(w.t).max())
-    gt = 0 if tmax == 0.0 else min(30, math.floor(30 - math.log2(tmax / s)))
+    gt = 0 if tmax == 0.0 else min(30, math.floor(28 - math.log2(tmax / s)))
     kt = [round(v / s * 2.0 ** gt) for v in w.t]
     pmin, pmax = f.position[0].code_min, f.position[0].code_max
     M = len(p_codes)
@@ -104,6 +104,8 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
         sc = (lambda v: v << up) if up >= 0 else (lambda v: rshift(v, -up))
         R = [[sc(v) for v in row] for row in raw]
         n2 = sc(n2)
+        if abs(n2 - ONE) > ONE // 16:          # not an orientation: the identity
+            R = [[ONE, 0, 0], [0, ONE, 0], [0, 0, ONE]]
         c = [pc[i] - rshift(sum(R[i][j] * kt[j] for j in range(3)), 30 + gt) for i in range(3)]
         rots.append(R)
         centres.append(c)

@@ -196,7 +196,7 @@ def test_kernels_bit_exact_against_naive(name, kind, r_R, branch, fallback):
     want, wst = NP.naive_pose_codes(pt, pc, qc)
     assert np.array_equal(got, want)
     assert np.array_equal(st, wst)
-    assert st[4] & STATUS_ORIENTATION and st[3] & STATUS_CLAMPED and st[6] & STATUS_CLAMPED
+    assert st[4] & STATUS_ORIENTATION and st[5] & STATUS_ORIENTATION and st[3] & STATUS_CLAMPED and st[6] & STATUS_CLAMPED
 
 
 # ------------------------------------------------------------------------------------ what the answer reaches
@@ -307,3 +307,18 @@ def test_pose_fk_of_a_flange_matches_flange_pose():
     q = np.zeros((1, 6))
     p, R = flange_pose(pt, q)
     assert np.allclose(pose_fk(pt.arm, q)[0, :3, 3], p[0]) and np.allclose(R[0], pose_fk(pt.arm, q)[0, :3, :3])
+
+
+def test_pose_equation_table_resolves_to_public_names():
+    import importlib
+    import re
+
+    import fixedpoint_som
+    doc = fixedpoint_som.__doc__
+    block = doc[doc.index("Pose (docs/pose.md) -> function"):]
+    paths = re.findall(r"^\(P\d\).*`([\w.]+)`\s*$", block, re.M)
+    assert len(paths) == 9
+    for p in paths:
+        mod, name = p.rsplit(".", 1)
+        assert not name.startswith("_")
+        assert hasattr(importlib.import_module(f"fixedpoint_som.{mod}"), name), p
