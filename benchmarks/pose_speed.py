@@ -7,8 +7,8 @@ One numba thread (one core).  Times the whole integer pose lookup of raw codes
 (``fixedpoint_som.pose.pose_lookup_codes``: wrist centre, the position table's lookup, R03 and
 the wrist's CORDIC) over ``--queries`` poses of the pose set, as wall time and as the process's
 CPU time (the shared host's other jobs lengthen the wall time, not the CPU time), medians of
-``--repeats`` runs after a warm-up, then each stage alone, and the effective clock of a core
-(``benchmarks/cpu_clock.c``) to read the rate as cycles per pose.  Then ``evaluate_pose`` over
+``--repeats`` runs after a warm-up, the position table's lookup alone, and the effective clock of a
+core (``benchmarks/cpu_clock.c``, in wall time) to read the wall rate as cycles per pose.  Then ``evaluate_pose`` over
 ``--poses`` poses: the tool-point error (mm) and the orientation error (deg), with the
 worst-case candidates, and the count of flagged poses per status bit.
 """
@@ -53,6 +53,8 @@ def main(argv=None):
     ap.add_argument("--poses", type=int, default=100_000)
     ap.add_argument("--cone", type=float, default=30.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--bound", action="store_true",
+                    help="also certify the position table and print the pose's certified bound (slow)")
     a = ap.parse_args(argv)
     numba.set_num_threads(1)
     rw, rth, rA = (int(v) for v in a.bits.split(","))
@@ -79,7 +81,8 @@ def main(argv=None):
     except Exception as exc:   # no gcc, or not x86
         print(f"  (no effective clock: {type(exc).__name__})")
     if ghz:
-        print(f"  effective clock {ghz:.2f} GHz: {cpu / M * ghz * 1e9:.0f} cycles per pose")
+        print(f"  effective clock {ghz:.2f} GHz (benchmarks/cpu_clock.c, wall time): {wall / M * ghz * 1e9:.0f} "
+              f"cycles per pose of wall time")
     t0 = time.perf_counter()
     r = evaluate_pose(pt, a.poses, seed=0, cone_deg=a.cone)
     print(f"errors over {a.poses} poses (cube x {a.cone:g} deg cone about {tuple(round(v, 4) for v in r['approach'])}, "
@@ -91,6 +94,16 @@ def main(argv=None):
           f"{r['e_tool_worst_mm']:.4f} mm")
     print(f"  orientation: max {r['e_orient_max_deg']:.5f} deg, mean {r['e_orient_mean_deg']:.5f} deg, "
           f"p99 {r['e_orient_p99_deg']:.5f} deg; with the candidates {r['e_orient_worst_deg']:.5f} deg")
+    if a.bound:
+        from fixedpoint_som.certify import certify
+        from fixedpoint_som.pose import pose_bound
+        t0 = time.perf_counter()
+        cert = certify(tb)
+        b = pose_bound(pt, cert.bound)
+        print(f"certified over every unflagged pose ({time.perf_counter() - t0:.0f} s; position table's certified "
+              f"bound {cert.bound * 1e3:.4f} mm): tool point {b['tool_mm']:.4f} mm, orientation "
+              f"{b['orient_deg']:.5f} deg")
+        print("  terms: " + ", ".join(f"{k} {v:.3g}" for k, v in b["terms"].items()))
     goal = 1e6
     print(f"goal >= {goal / 1e6:g} M pose lookups/s per core: {'met' if M / cpu >= goal else 'NOT met'} "
           f"by CPU time, {'met' if M / wall >= goal else 'not met'} by wall time")

@@ -13,3 +13,4 @@ from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT
 # jitted building blocks (no validation; the rounding rule and formats in ._kernels' docstring)
 from ._kernels import (rshift, sat, wrap, cordic_sincos, cordic_sincos2, cordic_atan2, cordic_atan2_2,  # noqa: F401,E402
                        prepare as prepare_pose, wrist_lookup, N_CORDIC, ATAN as CORDIC_ATAN, GAIN as CORDIC_GAIN)
+from .bound import cordic_residual, pose_bound  # noqa: F401,E402

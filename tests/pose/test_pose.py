@@ -322,3 +322,22 @@ def test_pose_equation_table_resolves_to_public_names():
         mod, name = p.rsplit(".", 1)
         assert not name.startswith("_")
         assert hasattr(importlib.import_module(f"fixedpoint_som.{mod}"), name), p
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ("puma560", "kr5"))
+def test_certified_pose_bound_holds_on_samples(name):
+    from fixedpoint_som.certify import certify
+    from fixedpoint_som.pose import pose_bound
+    tb = table_of(name, n=3, bits=(12, 12, 10))
+    pt = pose_table(tb, singular_deg=2.0)
+    b = pose_bound(pt, certify(tb).bound)
+    r = evaluate_pose(pt, 20000, seed=5, cone_deg=60.0, worst=16, jitter=32)
+    assert r["e_tool_worst_mm"] <= b["tool_mm"]
+    assert r["e_orient_worst_deg"] <= b["orient_deg"]
+    # near the singular band, where a and c are least conditioned
+    ps = pose_set(pt, 20000, 6, cone_deg=180.0)
+    q6, st = pose_lookup(pt, ps.p, ps.quat)
+    et, eo = pose_errors(pt, q6, ps.p, ps.R)
+    ok = st == 0
+    assert et[ok].max() <= b["tool_m"] and eo[ok].max() <= b["orient_rad"]

@@ -1,0 +1,80 @@
+"""The certified error of the pose lookup over every unflagged pose (docs/pose.md section 6).
+
+For a pose whose status is 0 (wrist centre in the cube, no saturation, outside the singular band,
+inside the limits, a unit quaternion quantised by :func:`fixedpoint_som.pose.encode_pose`), the
+orientation reached by the six returned joints differs from the target by at most
+``orient`` rad and the tool point by at most ``tool`` m, where ``position_bound`` (m) is the
+position table's certified error over its cube (``fixedpoint_som.certify.certify(table).bound``).
+Every term is a worst case of one step of ``_kernels`` (the derivation, term by term, is in
+docs/pose.md section 6); the result lists the terms.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels as PK
+from .core import PoseTable
+
+LSB = 2.0 ** -PK.ONE_BITS          # one Q30 unit
+BAM_RAD = 2.0 * math.pi / PK.TURN  # rad per binary-angle unit
+
+
+def cordic_residual() -> float:
+    """The angle (rad) a CORDIC run can leave or add: atan 2^-(N-1) plus the angle table's rounding."""
+    return math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 0.5 * BAM_RAD
+
+
+def pose_bound(pt: PoseTable, position_bound: float) -> dict:
+    """Certified bounds (rad, m) of the orientation and tool-point errors of every unflagged pose; see the module."""
+    v, f, w = pt.view, pt.fmt, pt.wrist
+    N = PK.N_CORDIC
+    K = PK.GAIN
+    rho = cordic_residual()
+    fq = f.quat_frac
+    # (a) the quaternion: each code within 1/2 LSB (+1.0 saturated: 1 LSB) -> |Q - q*| <= sqrt(1 + 3/4) 2^-f
+    dq = math.sqrt(1.75) * 2.0 ** -fq
+    theta_in = 4.0 * math.asin(min(1.0, dq))          # rotation angle = 2 x the angle between unit quaternions
+    eta = 2.0 * dq + dq * dq                           # | |Q|^2 - 1 |
+    e_rot = 0.0 if 2 * fq <= PK.ONE_BITS else 0.5 * LSB   # R's rounding to Q30 (exact for r_R <= 16)
+    # (c) sines and cosines: the angle's error (code -> BAM rounding and constants) plus CORDIC's residual and
+    # rounding (N iterations of <= 1/2 LSB per component, grown by at most K), KINV's rounding
+    ks_err = max(0.5 + (2.0 ** j.bits) * 0.5 / 2 ** int(v.gs) + 0.5 / 2 ** int(v.gs)
+                 for j in pt.table.fmt.joints) * BAM_RAD * 2      # two angles summed where axes are parallel
+    e_cs = ks_err + rho + (N * K + K) * LSB
+    n_rz = int(sum(1 for k in range(3) if v.revolute[k]))
+    pre_q = np.abs(np.rint(w.pre * PK.ONE) / PK.ONE - w.pre).max() > 0
+    n_mul = int(sum(1 for k in range(1, 4) if not v.ident[k])) + n_rz
+    e_r03 = 1.01 * (n_rz * 2.0 * e_cs + n_mul * 1.5 * LSB + (4 * 1.5 * LSB if pre_q else 0.0))
+    h_q = np.abs(np.rint(w.H * PK.ONE) / PK.ONE - w.H).max() > 0
+    # M's entries: R03's error times |R h| <= 1 + eta, two roundings, H's quantisation
+    e_m = (1.0 + eta) * (e_r03 + 3 * e_rot) + 2 * 0.5 * LSB + (1.5 * LSB if h_q else 0.0) + 0.5 * LSB
+    # (d) b = atan2(r, m33) over a vector of length n2 >= 1 - eta; r from the vectoring magnitude
+    e_r = math.sqrt(2.0) * e_m + (N * K + 1) * LSB + abs(PK.KINV * LSB - 1.0 / K) * K * (1 + eta) + 0.5 * LSB
+    db = math.asin(min(1.0, (e_r + e_m) / (1.0 - eta))) + rho + (N * K + 1) * LSB / (1.0 - eta)
+    band = float(v.band) * BAM_RAD
+    r_min = (1.0 - eta) * math.sin(max(band - 2.0 * db, 0.0))   # the band is tested on either branch's b
+    if r_min <= 0.0:
+        raise ValueError("the singular band is too narrow for a certified bound (it must exceed b's own error)")
+    da = math.asin(min(1.0, math.sqrt(2.0) * e_m / r_min)) + rho + (N * K + 1) * LSB / r_min
+    dc = da
+    # the output codes: 1/2 code plus the BAM -> code constants' rounding, per joint (rad)
+    out = []
+    for j, jf in enumerate(f.joints):
+        g = int(v.gc[j])
+        qmax = 2.0 ** 33
+        out.append(jf.scale * (0.5 + (qmax * 0.5 + 0.5 + 0.5) / 2.0 ** g) + 0.5 * BAM_RAD)   # + const's rounding
+    d_wrist = da + db + dc + sum(out)
+    orient = theta_in + d_wrist
+    # the tool point: the wrist centre code (rounding, kt's quantisation, R's scale and error) and the table
+    s = pt.table.fmt.positions[0].scale
+    t = float(np.linalg.norm(w.t))
+    kt_err = 0.0 if t == 0.0 else 3 * 1.07 * 0.5 * 2.0 ** -int(v.gt)
+    centre_code = math.sqrt(3.0) * s * (0.5 + 0.5 + kt_err)
+    centre = centre_code + t * (eta + theta_in + 3 * e_rot)
+    tool = float(position_bound) + centre + t * orient
+    return {"orient_rad": orient, "orient_deg": math.degrees(orient), "tool_m": tool, "tool_mm": tool * 1e3,
+            "terms": {"quaternion_rad": theta_in, "wrist_a_rad": da, "wrist_b_rad": db, "wrist_c_rad": dc,
+                      "wrist_codes_rad": sum(out), "position_bound_m": float(position_bound),
+                      "centre_code_m": centre, "tool_lever_m": t * orient, "r_min": r_min}}
