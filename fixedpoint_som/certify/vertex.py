@@ -25,10 +25,11 @@ from .bound import (
     MAX_ACTIVE,
     MAX_LEVELS,
     Certificate,
+    raise_found,
     settle_boxes,
 )
 from .chain import arm_view, table_hessian_bounds
-from .search import NEIGHBOURS
+from .search import NEIGHBOURS, ascend
 
 
 def _hessian(table) -> np.ndarray:
@@ -55,27 +56,8 @@ def vertex_hill_climb(table, starts, radius: int = NEIGHBOURS, steps: int = 30):
 
     Returns (codes (M, 3), errors (M,) m); deterministic (ties: the first offset, d2 fastest).
     """
-    top = int(table.kernel_view.X)
-    cur = np.clip(np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(-1, 3)), 0, top)
-    if not len(cur):
-        return cur, np.empty(0)
-    err = vertex_code_errors(table, cur)
-    r = np.arange(-radius, radius + 1)
-    off = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-    active = np.ones(len(cur), dtype=bool)
-    for _ in range(steps):
-        idx = np.flatnonzero(active)
-        if not len(idx):
-            break
-        cand = np.clip(cur[idx, None, :] + off[None], 0, top).reshape(-1, 3)
-        e = vertex_code_errors(table, cand).reshape(len(idx), len(off))
-        k = np.argmax(e, axis=1)
-        best = e[np.arange(len(idx)), k]
-        up = best > err[idx]
-        cur[idx[up]] = cand.reshape(len(idx), len(off), 3)[up, k[up]]
-        err[idx[up]] = best[up]
-        active[idx[~up]] = False
-    return cur, err
+    return ascend(lambda q: vertex_code_errors(table, q), starts, int(table.kernel_view.X),
+                  CK.climb_offsets(int(radius)), 1, int(steps))
 
 
 def vertex_adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int = 30):
@@ -194,20 +176,8 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
         out = np.empty((len(lo), 6))
         VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
         state["boxes"] += len(lo)
-        b = out[:, 0]
-        top = np.argsort(-b, kind="stable")[:max(climb_starts * 16, 1)]
-        vert = out[top, 3:6].astype(np.int64)
-        e = vertex_code_errors(table, vert)
-        k = int(np.argmax(e))
-        if e[k] > state["found"]:
-            state["found"], state["code"] = float(e[k]), vert[k].copy()
-        pick = np.argsort(-e, kind="stable")[:climb_starts]
-        pick = pick[e[pick] >= 0.97 * state["found"]]
-        if len(pick):
-            codes, err = vertex_hill_climb(table, vert[pick], steps=CLIMB_STEPS)
-            k = int(np.argmax(err))
-            if err[k] > state["found"]:
-                state["found"], state["code"] = float(err[k]), codes[k].copy()
+        raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
+                    lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress)
         if not split.any():
