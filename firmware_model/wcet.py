@@ -403,7 +403,7 @@ def saturating_twin(ex):
         twin = Export(twin_tb, ex.name, layout=ex.lay.name, word_bits=getattr(ex.lay, "word_bits", 0) or 32,
                       search=ex.plan.search, acc_bits=ex.plan.acc_limit,
                       index_shift=ex.index.shift if ex.index is not None else None, golden=1)
-    except Exception:      # noqa: BLE001 -- any refusal: no twin, the paths stay unexercised
+    except ValueError:     # the export refuses the twin (ParameterError, RangeError): the paths stay unexercised
         return None
     same = _code_text(twin.files[f"{ex.name}.c"]) == _code_text(ex.files[f"{ex.name}.c"])
     return twin if same else None

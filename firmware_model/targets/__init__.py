@@ -54,7 +54,6 @@ class Target:
     placement: str              # how the image is placed in the board's memory
     emulator: tuple             # argv of the emulator up to the semihosting options
     board: str                  # the emulated board, for reports
-    entry_symbol: str = "main"  # a symbol every linked program has (sanity)
     libc_flags: tuple = ()      # link flags giving a libc + libm (the float closed-form benchmark)
     common_flags: tuple = ("-Os", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror",
                            "-ffunction-sections", "-fdata-sections")
