@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model.codegen import Export
 from firmware_model.convert import STATUS_OUTSIDE
 from fixedpoint_som.table import load_table
@@ -17,18 +18,17 @@ EXAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.
 
 @pytest.mark.slow
 @pytest.mark.toolchain
+@pytest.mark.parametrize("target", targets.names())
 @pytest.mark.parametrize("kind", ["llm", "trilinear"])
-def test_example_firmware_runs_in_qemu(kind, tmp_path):
-    missing = [t for t in ("make", "arm-none-eabi-gcc", "qemu-system-arm") if not shutil.which(t)]
+def test_example_firmware_runs_in_qemu(kind, target, tmp_path):
+    why = targets.get(target).available()
     fpsom = os.path.join(os.path.dirname(sys.executable), "fpsom")     # the installed entry point
-    if not os.path.exists(fpsom):
-        missing.append(fpsom)
-    if missing:
-        pytest.skip(f"{', '.join(missing)} not installed")
+    if why or not shutil.which("make") or not os.path.exists(fpsom):
+        pytest.skip(why or ("make not installed" if not shutil.which("make") else f"no {fpsom}"))
     build = str(tmp_path / "build")
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHON")}
-    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"FPSOM={fpsom}", f"KIND={kind}"],
-                       capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp_path))
+    r = subprocess.run(["make", "-C", EXAMPLES, "run", f"BUILD={build}", f"FPSOM={fpsom}", f"KIND={kind}",
+                        f"TARGET={target}"], capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp_path))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "python3 -m cli.main" not in r.stdout
     assert "--layout bitpacked" in r.stdout          # the layout the optimiser counts
@@ -55,10 +55,10 @@ def test_example_firmware_runs_in_qemu(kind, tmp_path):
     X = (1 << f.r_w) - 1
     f32 = np.float32
     c = [f32(0.5 * (p.offset + (p.offset + p.scale * X))) for p in f.positions]
-    targets = np.array([[c[0], c[1], c[2]], [c[0] + f32(0.05), c[1] - f32(0.03), c[2] + f32(0.02)],
+    points = np.array([[c[0], c[1], c[2]], [c[0] + f32(0.05), c[1] - f32(0.03), c[2] + f32(0.02)],
                         [c[0] - f32(0.1), c[1] + f32(0.1), c[2] - f32(0.1)], [f32(5.0), c[1], c[2]],
                         [c[0], f32("nan"), c[2]]], dtype=f32)
-    th, st = ctl.lookup_metres(targets, "float")
+    th, st = ctl.lookup_metres(points, "float")
     v = th * f32(1e6)
     want = np.where(v < 0, v - f32(0.5), v + f32(0.5)).astype(np.int64)       # (long)(v -+ 0.5f): truncation
     got = np.array([[int(x) for x in ln[7:10]] for ln in lines if ln[0] == "float"])
