@@ -3,7 +3,7 @@
 A kind says how a table is built from the workspace, quantised, stored (its (5.1)
 counterpart), answered (integer kernel and float reference) and measured (the error
 protocol of :mod:`fixedpoint_som.measure`); its memory image, range plan and C export are in
-``firmware_model.kinds_export`` (the target side), keyed by the same names.
+``firmware_model.kinds`` (the target side: one entry per kind), keyed by the same names.
 
 ========== ========================================================== ===========================
 kind       stores                                                     answer
