@@ -213,7 +213,7 @@ def wrist_centre_arm(arm: ArmModel) -> ArmModel:
     """``arm`` with its table point at the wrist centre (tip frame 3, tool = the centre in frame 3): the arm a
     pose table's joints 1-3 are built for, when the model's tip is the flange (a URDF or DH file to joint 6)."""
     w = spherical_wrist(arm)
-    return dataclasses.replace(arm, tip_frame=3, tool=tuple(float(v) for v in w.centre3), closed_form=None,
+    return dataclasses.replace(arm.as_chain(), tip_frame=3, tool=tuple(float(v) for v in w.centre3),
                                source=f"{arm.source}; table point = the spherical wrist's centre")
 
 

@@ -85,13 +85,11 @@ def test_refusals_of_arms_without_a_spherical_wrist():
             spherical_wrist(builtin(name))
         assert "six-joint" in _one_line(e)
     puma = builtin("puma560")
-    offset = dataclasses.replace(puma, joints=puma.joints[:4] + (dataclasses.replace(puma.joints[4], a=0.01),)
-                                 + puma.joints[5:], closed_form=None)
+    offset = puma.with_joint(5, a=0.01)
     with pytest.raises(WristError) as e:
         spherical_wrist(offset)
     assert "do not meet in one point" in _one_line(e) and "not a spherical wrist" in str(e.value)
-    slanted = dataclasses.replace(puma, joints=puma.joints[:3] + (dataclasses.replace(puma.joints[3], alpha=1.0),)
-                                  + puma.joints[4:], closed_form=None)
+    slanted = puma.with_joint(4, alpha=1.0)
     with pytest.raises(WristError) as e:
         spherical_wrist(slanted)
     assert "orthogonal" in _one_line(e)
