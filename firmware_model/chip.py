@@ -100,7 +100,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import linear_int
+from fixedpoint_som.lookup import linear_int, raw_codes
 from fixedpoint_som.table import bits_per_neuron
 
 from .errors import ParameterError
@@ -390,6 +390,19 @@ class ChipTable:
         self._read = _decode_payload(self.payload, f.r_w, f.r_theta, f.r_A)
         self._index = None
 
+    @property
+    def same_winner(self) -> bool:
+        """The chip's winner is the table's (l2 on full-width components: the nearest prototype, ties low)."""
+        return self.distance == "l2" and self.cap_shift == 0
+
+    def bound_reason(self) -> str | None:
+        """Why the table's certificate does not bound this chip's answers (None: it does)."""
+        if self.same_winner:
+            return None
+        how = f"{self.distance} distance" + (f" on {self.width}-bit components" if self.cap_shift else "")
+        return (f"the certificate bounds the nearest-prototype (l2, {self.r_w}-bit) winner; this chip's {how} "
+                f"picks other winners")
+
     # -- capacity ------------------------------------------------------------------------------
     @property
     def chips(self) -> int:
@@ -416,7 +429,7 @@ class ChipTable:
     # -- the query path ------------------------------------------------------------------------
     def broadcast(self, xq) -> np.ndarray:
         """The capped components (M, 3) broadcast for raw codes ``xq`` (clamped into range first)."""
-        q = _codes(xq)
+        q = raw_codes(xq)
         return np.clip(q, 0, (1 << self.r_w) - 1) >> self.cap_shift
 
     def unit_distances(self, qc_row) -> np.ndarray:
@@ -448,7 +461,7 @@ class ChipTable:
 
     def answer(self, xq, win) -> tuple[np.ndarray, np.ndarray]:
         """Phases 4-5: read-out of unit ``win[m]`` and (4.1) in the shared unit: joint codes (M, 3), status (M,)."""
-        q = _codes(xq)
+        q = raw_codes(xq)
         c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
         if c.shape[0] != q.shape[0] or (c.size and (c.min() < 0 or c.max() >= self.N)):
             raise ValueError("one winner in [0, N - 1] per query is needed")
@@ -487,17 +500,6 @@ class ChipTable:
                 "cycles_per_learning_step": s.kohonen_step_cycles(L, N, neighbours), "neighbours": neighbours}
 
 
-def _codes(xq) -> np.ndarray:
-    q = np.asarray(xq)
-    if q.ndim == 1:
-        q = q.reshape(1, -1)
-    if q.ndim != 2 or q.shape[1] != 3 or q.dtype.kind not in "iu":
-        raise ValueError(f"raw inputs must be integers of shape (M, 3), got {q.dtype} {np.shape(xq)}")
-    if q.dtype.kind == "u":
-        q = np.minimum(q, np.uint64(2 ** 62))
-    return np.ascontiguousarray(q, dtype=np.int64)
-
-
 def _payload_bytes(table, B: int) -> np.ndarray:
     """(N, ceil(B/8)) uint8: neuron c's B field bits, bit-packed LSB first as in the bitpacked image."""
     img = build_image(table, "bitpacked", 8)
@@ -528,24 +530,76 @@ def _decode_payload(payload: np.ndarray, r_w: int, r_theta: int, r_A: int) -> di
 # -- measurements ----------------------------------------------------------------------------
 
 def evaluate_chip(chip: ChipTable, ts=None, n_random: int | None = None, seed: int | None = None) -> dict:
-    """The chip's errors under the protocol (:mod:`fixedpoint_som.measure`): e_max_mm, e_mean_mm, ...
+    """The chip's errors under the protocol of ``fpsom evaluate`` (:mod:`fixedpoint_som.measure`).
 
-    Test points in metres are encoded to position codes as the lookup does
-    (:func:`fixedpoint_som.lookup.encode_positions`), answered by the chip, decoded and
-    put through the forward kinematics; Cartesian error |FK(Theta) - x|, joint error max_i.
+    A chip whose winner is the table's (:attr:`ChipTable.same_winner`: l2 on full-width
+    components) answers every code as the table's exact search does -- checked here on the
+    protocol's points -- so its errors *are* ``evaluate``'s, the same numbers (sampled points,
+    the exact code errors of the worst and the ascent from them).  Any other chip (l1, linf,
+    narrower components) picks other winners: its e_max is the largest of the sampled errors and
+    of the exact code errors (C.1) of its own answers at the codes of the ``ASCENT_CELLS`` worst
+    points and along a +-1 LSB ascent from the ``ASCENT_STARTS`` worst (``chip_protocol`` says which).
     """
-    from fixedpoint_som.lookup import decode_joints, encode_positions
-    from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, summarise, test_points
+    from fixedpoint_som.lookup import decode_joints, encode_positions, lookup_codes
+    from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, evaluate, summarise, test_points
     tb = chip.table
     if ts is None:
         ts = test_points(tb.workspace, tb.shape, DEFAULT_RANDOM if n_random is None else n_random,
                          DEFAULT_SEED if seed is None else seed)
     xq, _ = encode_positions(tb, ts.points)
     codes, _ = chip.lookup_codes(xq)
+    if chip.same_winner:
+        want, _ = lookup_codes(tb, xq, "exact")
+        if not np.array_equal(codes, want):
+            raise AssertionError("an l2 chip on full-width components answered a code unlike the table")
+        st = evaluate(tb, ts)
+        st["chip_protocol"] = "fpsom evaluate (the chip's answers are the table's exact search)"
+        return st
     th = decode_joints(tb, codes)
-    cart = np.linalg.norm(tb.workspace.robot.fk(th) - ts.points, axis=1)
+    cart = np.linalg.norm(tb.workspace.arm.fk(th) - ts.points, axis=1)
     joint = np.abs(th - ts.theta).max(axis=1)
-    return summarise(cart, joint)
+    st = summarise(cart, joint)
+    from fixedpoint_som.measure import errors_fixed
+    table_cart, _ = errors_fixed(tb, ts)        # the table's worst samples are candidates for the chip too
+    st["e_max_mm"] = max(st["e_max_mm"], _chip_ascent(chip, xq, cart, table_cart) * 1000.0)
+    st["chip_protocol"] = ("samples + exact code errors of the chip's answers at the codes of its and the "
+                           "table's worst samples and along a +-1 LSB ascent from them")
+    return st
+
+
+def _chip_ascent(chip: ChipTable, xq, cart, table_cart) -> float:
+    """Largest exact code error (m) of the chip's answers at the codes of the chip's (``cart``) and the
+    table's (``table_cart``) worst samples and along a +-1 LSB ascent from the worst of them."""
+    from fixedpoint_som.certify import answer_code_errors
+    from fixedpoint_som.measure.protocol import ASCENT_CELLS, ASCENT_STARTS, ASCENT_STEPS
+    tb = chip.table
+    top = (1 << chip.r_w) - 1
+    if not len(cart):
+        return 0.0
+    k = min(len(cart), max(ASCENT_CELLS, ASCENT_STARTS))
+    picks = []
+    for c in (cart, table_cart):
+        worst = np.argpartition(-c, k - 1)[:k]
+        picks.append(worst[np.lexsort((worst, -c[worst]))])
+    q = np.clip(np.asarray(xq, dtype=np.int64)[np.concatenate(picks)], 0, top)
+
+    def err(c):
+        return answer_code_errors(tb, c, chip.lookup_codes(c)[0])
+    e = err(q)
+    best = float(e.max())
+    cur = q[np.argsort(-e, kind="stable")[:ASCENT_STARTS]]
+    ce = err(cur)
+    steps = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=np.int64) - 1
+    for _ in range(ASCENT_STEPS):
+        nb = np.clip(cur[:, None, :] + steps[None, :, :], 0, top).reshape(-1, 3)
+        ne = err(nb).reshape(len(cur), len(steps))
+        j = ne.argmax(axis=1)
+        up = ne[np.arange(len(cur)), j] > ce
+        if not up.any():
+            break
+        cur[up] = nb.reshape(len(cur), len(steps), 3)[np.arange(len(cur)), j][up]
+        ce[up] = ne[np.arange(len(cur)), j][up]
+    return max(best, float(ce.max()))
 
 
 def m3_instructions(table, ws=None, count: int = 20) -> dict:
@@ -583,13 +637,28 @@ def chip_report(table, preset_name: str, distance: str | None = None, n_random: 
            "cycles_per_learning_step": cyc["cycles_per_learning_step"],
            "learning_neighbours": cyc["neighbours"], "energy_uj_per_lookup": "n/a",
            "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"], "e_p99_mm": st["e_p99_mm"],
-           "joint_err_max_deg": st["e_joint_max_deg"]}
+           "joint_err_max_deg": st["e_joint_max_deg"], "protocol": st["chip_protocol"]}
+    row.update(chip_bound(chip))
     if m3:
         row.update(m3_instructions(table))
     else:
         row.update({"m3_search": "grid" if table.grid else "exact", "m3_instructions": "n/a",
                     "m3_note": "not measured (--no-m3)"})
     return row
+
+
+def chip_bound(chip: ChipTable) -> dict:
+    """``e_bound_mm`` of the chip where its winner is the table's (the stored certificate, else certified now),
+    or "n/a" and ``e_bound_note`` saying why not."""
+    reason = chip.bound_reason()
+    if reason is not None:
+        return {"e_bound_mm": "n/a", "e_bound_note": reason}
+    from fixedpoint_som.table import certificate_of
+    c = certificate_of(chip.table)
+    if c is not None:
+        return {"e_bound_mm": c["e_bound_mm"], "e_bound_note": "the certificate stored in the table file"}
+    from fixedpoint_som.certify import certify
+    return {"e_bound_mm": certify(chip.table).bound * 1e3, "e_bound_note": "fpsom certify, computed now"}
 
 
 def sweep_chip_columns(ws, rows: list[dict], preset_name: str, n_random: int, seed: int,
@@ -660,13 +729,14 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
     ones (it does not depend on N) and the exact count is the least-squares line a + b N through
     the measured points (*modelled*: right for a search whose cost is linear in N, as the
     brute-force C search is: ``--search brute``; the export's default exact search goes through a
-    static bucket index and is nearly flat in N).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
+    static bucket index and is nearly flat in N: ``m3_indexed_instructions`` (median) and
+    ``m3_indexed_max_instructions`` (worst of the ``count`` lookups), measured at ``exact_measured`` only).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
     cycle, no flash wait states).  Raises ToolMissing without the ARM toolchain or qemu.
     """
     from fixedpoint_som.learning import LearnConfig, train
     from fixedpoint_som.table import build_table
     from .m3_measure import m3_measurements
-    grid_counts, exact_counts = {}, {}
+    grid_counts, exact_counts, indexed = {}, {}, {}
     for n in grid_measured:
         rows, _ = m3_measurements(build_table(ws, n, r, r, r), ws, count=count, layouts=(("native", 32),),
                                   searches=("grid",), float_points=1)
@@ -677,6 +747,9 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
         rows, _ = m3_measurements(tb, ws, count=exact_count, exact_count=exact_count, layouts=(("native", 32),),
                                   searches=("brute",), float_points=1)   # the sequential search (issue 11)
         exact_counts[tb.N] = rows[0]["median"]
+        rows, _ = m3_measurements(tb, ws, count=count, exact_count=count, layouts=(("native", 32),),
+                                  searches=("exact",), float_points=1)   # the export's default: the bucket index
+        indexed[tb.N] = {"median": rows[0]["median"], "max": rows[0]["max"]}
     Ns = np.array(sorted(exact_counts), dtype=np.float64)
     b, a = np.polyfit(Ns, np.array([exact_counts[int(v)] for v in Ns], dtype=np.float64), 1) if len(Ns) > 1 \
         else (exact_counts[int(Ns[0])] / Ns[0], 0.0)
@@ -699,6 +772,10 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
         row["m3_exact_source"] = "measured" if e is not None else "modelled (a + b N)"
         row["m3_grid_us"] = row["m3_grid_instructions"] / mcu_hz * 1e6
         row["m3_exact_us"] = row["m3_exact_instructions"] / mcu_hz * 1e6
+        ix = indexed.get(N)     # measured only: the index's candidates depend on the learned map
+        row["m3_indexed_instructions"] = ix["median"] if ix else "n/a"
+        row["m3_indexed_max_instructions"] = ix["max"] if ix else "n/a"
+        row["m3_indexed_us"] = ix["median"] / mcu_hz * 1e6 if ix else "n/a"
         out.append(row)
     return {"rows": out, "exact_fit": {"a": float(a), "b_per_neuron": float(b)}, "grid_measured": grid_counts,
-            "exact_measured": exact_counts, "mcu_hz": mcu_hz, "r": r}
+            "exact_measured": exact_counts, "indexed_measured": indexed, "mcu_hz": mcu_hz, "r": r}
