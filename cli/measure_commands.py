@@ -79,11 +79,12 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
             from fixedpoint_som.sweep import with_bounds
             with progress(len(mine), "certify") as bar:
                 mine = with_bounds(ws, mine, k, progress=bar.update)
-        if layout:  # firmware_model: exact flash image bytes next to (5.1)
-            from firmware_model.kinds_export import layout_bytes_of
+        if layout:  # firmware_model: one image-bytes rule for every kind; n/a: a layout the kind's C does not read
+            from firmware_model.kinds import firmware_kind
+            fk = firmware_kind(k.name)
             for row in mine:
-                row["image_bytes"] = layout_bytes_of(k.name, row["n"], row["N"], row["r_w"], row["r_theta"],
-                                                     row["r_A"], layout, int(word_bits))
+                row["image_bytes"] = (fk.image_bytes(row["n"], row["r_w"], row["r_theta"], row["r_A"] or 0, layout,
+                                                     int(word_bits)) if layout in fk.layouts else "n/a")
         rows += [{"kind": k.name, **r} for r in mine] if tagged else mine
     if chip:  # firmware_model.chip: the same rows on a neuron chip
         from firmware_model.chip import SWEEP_COLUMNS, sweep_chip_columns

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from firmware_model.targets import DEFAULT as DEFAULT_TARGET, names as target_names
+
 from .app import cli, fail
 from .options import kinds_help, optimised_kinds, output_file, output_options, progress, protocol_options, \
     workspace_options
@@ -26,8 +28,8 @@ from .schema import provenance
               help="Word size of the bitpacked and words layouts, bits.")
 @click.option("--count-code", is_flag=True,
               help="Count the measured .text of the lookup and conversions (arm-none-eabi-gcc -Os) in the budget.")
-@click.option("--target", type=click.Choice(["cortex-m0", "cortex-m3", "cortex-m4"]), default="cortex-m3",
-              show_default=True, help="Core whose code size --count-code measures.")
+@click.option("--target", type=click.Choice(target_names()), default=DEFAULT_TARGET,
+              show_default=True, help="Core whose code size --count-code measures (firmware_model.targets).")
 @click.option("--no-model-cache", is_flag=True, help="Refit the error model instead of reading the on-disk cache.")
 @click.option("--kinds", "kinds_text", default=None,
               help=kinds_help("the kinds the optimiser chooses among [default: every one], ranked by flash bytes "
@@ -47,8 +49,8 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     grid search of a converged table), and with --count-code the code; over budget is never feasible.
     """
     from firmware_model.budget import FlashCost
-    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, parse_bytes, parse_length_mm, \
-        write_table
+    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, parse_bytes, parse_length_mm
+    from fixedpoint_som.table import build_table
     if (budget is None) == (tolerance is None):
         fail("give exactly one of --budget or --tolerance")
     budget_b = parse_bytes(budget) if budget is not None else None
@@ -78,19 +80,22 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     else:
         text = render(opt.rows, fmt, opt.COLUMNS, title=opt.title() if fmt == "table" else None,
                       provenance=prov if fmt == "csv" else None)
-    if table_out:
-        write_table(ws, opt.best, table_out)
+    if table_out:   # certified now: the certificate travels in the table file (fpsom info, export-c)
+        from fixedpoint_som.certify import save_certified
         n, rw, rth, ra = opt.best
-        click.echo(f"wrote {table_out}: n={n} (N={n ** 3}), r_w={rw} r_theta={rth} r_A={ra}", err=True)
+        from fixedpoint_som.kinds import DEFAULT_KIND, get_kind
+        from fixedpoint_som.measure import PROTOCOL_VERSION
+        rec = save_certified(build_table(ws, *opt.best), table_out, get_kind(DEFAULT_KIND).certify, PROTOCOL_VERSION)
+        click.echo(f"wrote {table_out}: n={n} (N={n ** 3}), r_w={rw} r_theta={rth} r_A={ra}, "
+                   f"certified e_bound {rec['e_bound_mm']:.6g} mm", err=True)
     emit(text, out)
 
 
 def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
     """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
-    from firmware_model.kinds_export import m3_lookup_instructions
+    from firmware_model.kinds import m3_lookup_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
-    from fixedpoint_som.table import load_table, save_table
 
     def instructions(tb):
         try:
@@ -124,9 +129,13 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
     if table_out:
         if c is None:
             fail("no kind meets the target: no table written")
+        from fixedpoint_som.certify import save_certified
+        from fixedpoint_som.measure import PROTOCOL_VERSION
         kind = next(k for k in kinds if k.name == c["kind"])
-        save_table(kind.build(ws, c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2), table_out)
-        click.echo(f"wrote {table_out}: {kind.describe_build(load_table(table_out), c['n'])}", err=True)
+        tb = kind.build(ws, c["n"], c["r_w"], c["r_theta"], c["r_A"] or 2)
+        rec = save_certified(tb, table_out, kind.certify, PROTOCOL_VERSION)
+        click.echo(f"wrote {table_out}: {kind.describe_build(tb, c['n'])}, certified e_bound "
+                   f"{rec['e_bound_mm']:.6g} mm", err=True)
     emit(text, out)
     if c is None:
         fail(f"no kind meets the {what}")

@@ -182,7 +182,7 @@ def cell_la_error(ws, n: int, p, samples: int = 9) -> float:
     c, pts = cell_grid(ws, n, p, samples)
     th, A = converged_entries(ws, c[None, :])
     est = th[0] + (pts - c) @ A[0].T
-    return float(np.linalg.norm(ws.robot.fk(est) - pts, axis=1).max() * 1000.0)
+    return float(np.linalg.norm(ws.arm.fk(est) - pts, axis=1).max() * 1000.0)
 
 
 def joint_resolution_error(ft, r_w: int, r_theta: int, r_A: int, points) -> float:
@@ -291,9 +291,9 @@ def section_arithmetic(ctx: Context) -> str:
     plt = pyplot()
     fig = plt.figure(figsize=(7.5, 6.2), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    th = ws.robot.ik(ws.centre, ws.config)
-    pts = arm_points(ws.robot, th)
-    assert np.allclose(pts[-1], ws.robot.fk(th), atol=1e-9), "Fig. 1 arm drawing disagrees with fk"
+    th = ws.ik(ws.centre)
+    pts = arm_points(ws.arm, th)
+    assert np.allclose(pts[-1], ws.arm.fk(th), atol=1e-9), "Fig. 1 arm drawing disagrees with fk"
     ax.plot(*pts.T, "-o", color="tab:blue", lw=4, ms=5, label="PUMA 560 (joints 1–3, wrist centre at the cube centre)")
     n = 4
     grid = [ws.origin[a] + np.arange(n + 1) * ws.edge / n for a in range(3)]
@@ -677,8 +677,8 @@ def section_optimum(ctx: Context) -> str:
             f"{min(gains):.1f} … {max(gains):.1f} %, so the difference is within the precision of the constants. The "
             f"absolute errors differ because the workspaces differ: ours is the {ws.edge:g} m cube a PUMA 560 wrist "
             "centre can reach, the paper's 71.7 cm cube cannot be reached. Re-optimising n for the equal-resolution "
-            "table (our extra rows) is a different question — it recovers most of the loss, which is why an "
-            "earlier version of this report found only 8 % and 1.15×. Beyond about 10⁸ bytes the curves are model "
+            "table (our extra rows) is a different question, not the paper's: it recovers most of the loss. "
+            "Beyond about 10⁸ bytes the curves are model "
             "extrapolation (the markers are measured).\n")
 
 
@@ -914,7 +914,7 @@ def section_firmware(ctx: Context) -> str:
 
 
 def section_kinds(ctx: Context) -> str:
-    """Beyond the paper: every table kind's measured e_max against flash bytes on one set of axes (issue 13)."""
+    """Beyond the paper: every table kind's measured e_max against flash bytes on one set of axes."""
     from fixedpoint_som.kinds import DEFAULT_KIND, KINDS
     from fixedpoint_som.optimum.kinds import cheapest_meeting, kinds_pareto
     from reproduce.kinds import pareto_figure
@@ -1032,7 +1032,7 @@ def sections_for(ws) -> list:
 
 
 def section_certify(ctx: Context) -> str:
-    """Issue 10: the sampled e_max beside the certified bound e_bound, and the tolerance result by the bound."""
+    """The sampled e_max beside the certified bound e_bound, and the tolerance result by the bound."""
     from fixedpoint_som.certify import certify
     from fixedpoint_som.measure import evaluate
     from fixedpoint_som.optimum import optimise_tolerance
@@ -1057,12 +1057,12 @@ def section_certify(ctx: Context) -> str:
                 f"r_θ = {b[2]}, r_A = {b[3]} — {si_bytes((storage_bits(*b) + 7) // 8)} by (5.1); e_max "
                 f"{m['e_max_mm']:.3f} mm, e_bound {m['e_bound_mm']:.3f} mm (`fpsom optimize --tolerance 0.2mm`).")
     return ("## The certified maximum error (docs/certify.md)\n\n"
-            "e_max is the protocol's sampled maximum (protocol 3: with the worst cells' extreme codes, the codes of "
+            "e_max is the protocol's sampled maximum (with the worst cells' extreme codes, the codes of "
             "aligned rounding residuals at their worst corners, and a pattern search on learned tables); e_bound bounds the error over every position of the cube (`fpsom certify`); the largest "
             f"found is a real code's error ({NOT_IN_PAPER}).\n\n" + md_table(rows) + "\n" + line + "\n")
 
 
-SECTIONS.append(("certified bound", section_certify))   # issue 10
+SECTIONS.append(("certified bound", section_certify))
 
 
 def ticks(quick: bool) -> int:
@@ -1071,8 +1071,30 @@ def ticks(quick: bool) -> int:
 
 
 def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
-    """Run every section, write REPORT.md and the figures into ``out``; return the file names."""
-    os.makedirs(out, exist_ok=True)
+    """Run every section, write REPORT.md and the figures into ``out``; return the file names.
+
+    All or nothing: the sections write into a hidden sibling directory (``.NAME.partial-*`` beside
+    ``out``), and only when every section has finished are the files renamed into ``out``.  A run that
+    fails removes that directory; one that is killed leaves only it, never a partial ``out``."""
+    import shutil
+    import tempfile
+    target = os.path.abspath(out)
+    parent, name = os.path.split(target)
+    os.makedirs(parent, exist_ok=True)
+    if os.path.exists(target) and not os.path.isdir(target):
+        raise NotADirectoryError(f"{out} exists and is not a directory")
+    work = tempfile.mkdtemp(prefix=f".{name}.partial-", dir=parent)
+    try:
+        files = _run_sections(work, ws, quick, seed, progress, sections)
+        os.makedirs(target, exist_ok=True)
+        for f in files:
+            os.replace(os.path.join(work, f), os.path.join(target, f))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return files
+
+
+def _run_sections(out: str, ws, quick: bool, seed: int, progress, sections) -> list[str]:
     ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress)
     parts = []
     t0 = time.perf_counter()
@@ -1091,4 +1113,4 @@ def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, s
     report = head + "\n".join(parts)
     ctx.save_text("REPORT.md", report)
     ctx.data["seconds"] = time.perf_counter() - t0
-    return ctx.files
+    return list(dict.fromkeys(ctx.files))

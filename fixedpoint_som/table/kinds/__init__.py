@@ -3,7 +3,7 @@
 The registry of every kind (llm among them) is :mod:`fixedpoint_som.kinds`; a vertex kind's lookup
 is :mod:`fixedpoint_som.lookup.vertex`, its protocol :mod:`fixedpoint_som.measure.vertex`, its
 certificate :mod:`fixedpoint_som.certify.vertex`; its memory image, range plan and C export are in
-``firmware_model.kinds_export`` (the target side), keyed by the same names.
+``firmware_model.kinds`` (the target side: one entry per kind), keyed by the same names.
 
 ========== ========================================================== ===========================
 kind       stores                                                     answer
