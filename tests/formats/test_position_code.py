@@ -52,7 +52,7 @@ def test_every_consumer_runs_the_one_text():
     import fixedpoint_som.learning._kernels as LK
     import fixedpoint_som.lookup as L
     import fixedpoint_som.lookup._kernels as LKK
-    import fixedpoint_som.table.kinds._kernels as KK
+    import fixedpoint_som.lookup._vertex_kernels as KK
     import fixedpoint_som.certify._kernels as CK
     import fixedpoint_som.certify._kernels_vertex as CV
     for mod in (L, LKK, LK, KK, CK, CV):
