@@ -42,6 +42,9 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--a-init", type=float, default=0.2, show_default=True, help="Initial A entries uniform in +-a (rad/m).")
 @click.option("--guard", "guard_abs", type=float, default=1e-5, show_default=True,
               help="Smallest divisor |dx_j| / |dv| (m) of the A* estimates.")
+@click.option("--sensor-tolerance", type=click.FloatRange(0, None), default=None,
+              help="Learning from a log: logged positions outside the cube by at most this (m) are used on its "
+                   "face, farther ones skipped, both counted [default: 1e-4, 0.1 mm].")
 @functools.partial(workspace_options, armless_log=True)
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @click.option("--curve", "curve_file", default=None, callback=output_file,
@@ -51,7 +54,7 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--curve-random", type=click.IntRange(0, 10 ** 7), default=5000, show_default=True,
               help="Random points of the fixed curve test set (plus cell corners and centres; seed 12345).")
 def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, out, curve_file, curve_every,
-          curve_random, rest_pose, hot_centre, **opts):
+          curve_random, rest_pose, hot_centre, sensor_tolerance, **opts):
     """Learn a table with the robot in the loop (2.1, 2.2, 2.4, 4.2) and save it.
 
     With --samples LOG.csv (and no --density samples) the table is learned from a robot's log
@@ -65,11 +68,16 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
         fail("give the lattice once: -n or --shape, not both")
     log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"   # options: cli.modes
     shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
+    if log_mode:
+        from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, log_learning_steps, read_log
+        tol = SENSOR_TOLERANCE if sensor_tolerance is None else sensor_tolerance
+        log = read_log(dens_opts["samples_file"], ws.arm if given("arm_name") else None)
+        steps = steps or log_learning_steps(admit_to_cube(log[0], ws.origin, ws.edge, tol)[2].used, shp)
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
                               rest_pose=triple(rest_pose, "--rest-pose") if rest_pose else None, **opts)
     T = cfg.steps
     if log_mode:
-        _train_from_log(ws, cfg, dens_opts["samples_file"], given("arm_name"), out, mode, rounding)
+        _train_from_log(ws, cfg, log, dens_opts["samples_file"], given("arm_name"), out, mode, rounding, tol)
         return
     dens = density(ws, hot_centre=hot_centre, **dens_opts)
     every = (curve_every or max(1, T // 20)) if curve_file else 0
@@ -87,18 +95,21 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
                + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}", err=True)
 
 
-def _train_from_log(ws, cfg, path, arm_given, out, mode, rounding):
+def _train_from_log(ws, cfg, log, path, arm_given, out, mode, rounding, tolerance):
     """``fpsom train --samples LOG.csv``: learn from the log, save, report (with --arm: the Cartesian error)."""
-    from fixedpoint_som.learning import read_log, train_from_log
+    from fixedpoint_som.learning import train_from_log
     from fixedpoint_som.table import save_table
-    x, q = read_log(path, ws.arm if arm_given else None)
+    x, q = log
     with progress(cfg.steps, "train (log)") as bar:
         res = train_from_log(ws, cfg, x, q, arm=ws.arm if arm_given else None, progress=bar.update,
-                             source=str(path))
+                             source=str(path), tolerance=tolerance)
     save_table(res.table, out)
     tb = res.table
+    click.echo(res.admission.line(), err=True)
     msg = (f"wrote {out}: learned {'x'.join(map(str, cfg.shape))} (N={tb.N}) from the log {path} "
-           f"({len(x)} rows) in {cfg.steps} steps, {mode} mode" + (f" ({rounding})" if mode == "int" else ""))
+           f"({len(x)} rows, {res.admission.used} used) in {cfg.steps} steps "
+           f"({cfg.steps / max(1, res.admission.used):.3g} epochs), {mode} mode"
+           + (f" ({rounding})" if mode == "int" else ""))
     if arm_given:
         from fixedpoint_som.measure import evaluate
         st = evaluate(tb)
@@ -139,18 +150,22 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out,
     emit(render([row], fmt, provenance=provenance(ws=ws if dim == "3" else None, seeds=list(seed_list))), out)
 
 
-def evaluate_log(tb, path, search, arm_given) -> dict:
-    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows."""
+def evaluate_log(tb, path, search, arm_given, tolerance=None) -> dict:
+    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows (rows outside
+    the cube: :func:`fixedpoint_som.learning.admit_to_cube`, counted in the row and told in one line)."""
     import numpy as np
 
-    from fixedpoint_som.learning import check_in_cube, heldout_errors, read_log
+    from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, heldout_errors, read_log
     x, q = read_log(path, tb.workspace.arm if arm_given else None)
-    check_in_cube(x, tb.workspace.origin, tb.workspace.edge)
+    x, keep, adm = admit_to_cube(x, tb.workspace.origin, tb.workspace.edge,
+                                 SENSOR_TOLERANCE if tolerance is None else tolerance)
+    q = q[keep]
+    click.echo(adm.line(), err=True)
     e = heldout_errors(tb, x, q, search)
     j, c = e["joint"], e["cart_lin"]
     ok = np.isfinite(c)
-    return {"rows": int(len(x)), "joint_mean_mrad": float(j.mean() * 1e3), "joint_max_mrad": float(j.max() * 1e3),
+    return {"rows": int(len(keep)), "joint_mean_mrad": float(j.mean() * 1e3), "joint_max_mrad": float(j.max() * 1e3),
             "cart_lin_mean_mm": float(c[ok].mean() * 1e3) if ok.any() else float("nan"),
             "cart_lin_max_mm": float(c[ok].max() * 1e3) if ok.any() else float("nan"),
             "cart_lin_p99_mm": float(np.percentile(c[ok], 99) * 1e3) if ok.any() else float("nan"),
-            "singular_A": e["singular"]}
+            "singular_A": e["singular"], "rows_clamped": adm.clamped, "rows_skipped": adm.skipped}

@@ -46,6 +46,8 @@ UNUSED: dict[str, list[Unused]] = {
                      "{is_} not used with --kind trilinear (it stores no gains; blend and curvature do)")],
     "evaluate": [Unused(("n_random", "seed", "bound"), lambda p: p["samples_file"] is not None,
                         "{is_} not used with --samples (the held-out rows are the test set; no certified bound on a log)"),
+                 Unused(("sensor_tolerance",), lambda p: p["samples_file"] is None,
+                        "{is_} used only with --samples (the tolerance of a held-out log's positions)"),
                  SEED_RULE],
     "sweep": [Unused(("word_bits",), lambda p: p["layout"] in (None, "native"),
                      "{is_} not used without --layout bitpacked or words (the word size of those layouts)"),
@@ -78,6 +80,8 @@ UNUSED: dict[str, list[Unused]] = {
               Unused(("density",), _from_log, "{is_} not used when learning from a log: the log's rows are the inputs "
                                               "(--density samples --samples FILE draws x,y,z positions for robot "
                                               "learning)"),
+              Unused(("sensor_tolerance",), lambda p: not _from_log(p),
+                     "{is_} used only when learning from a log (--samples LOG.csv without --density samples)"),
               Unused(("rounding",), lambda p: p["mode"] == "float",
                      "{is_} not used with --mode float (the rounding of integer updates, --mode int)"),
               Unused(("curve_every", "curve_random"), lambda p: p["curve_file"] is None, "{is_} used only with --curve"),

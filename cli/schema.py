@@ -133,6 +133,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "cart_lin_max_mm": ("mm", "maximum locally linearised Cartesian error"),
     "cart_lin_p99_mm": ("mm", "99th percentile locally linearised Cartesian error"),
     "singular_A": ("1", "rows whose A could not be inverted for the linearised error"),
+    "rows_clamped": ("1", "log rows outside the cube by at most the sensor tolerance, used on its face"),
+    "rows_skipped": ("1", "log rows farther outside the cube than the sensor tolerance, not used"),
 }
 
 # Names a library row may still use for a quantity the schema names otherwise: rendered under the schema's name.

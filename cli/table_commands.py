@@ -75,8 +75,11 @@ def build(n, r_w, r_theta, r_A, ws, out, kind):
 @click.option("--samples", "samples_file", default=None,
               help="Held-out robot log (q1,q2,q3,x,y,z; docs/learning.md): joint-space and locally linearised "
                    "Cartesian errors on its rows instead of the protocol (no arm model used).")
+@click.option("--sensor-tolerance", type=click.FloatRange(0, None), default=None,
+              help="With --samples: rows outside the cube by at most this (m) are used on its face, farther ones "
+                   "skipped, both counted [default: 1e-4, 0.1 mm].")
 @output_options
-def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, fmt, out):
+def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, sensor_tolerance, fmt, out):
     """Measure a table's positioning error under the protocol, or on a held-out robot log (--samples).
 
     Test points: every cell corner, every cell centre and --random uniform random points
@@ -89,7 +92,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     _refuse_search(tb)
     if samples_file is not None:
         from .learning_commands import evaluate_log
-        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
+        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None, sensor_tolerance)], fmt,
                     provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
         return
     from fixedpoint_som.certify import uncertifiable_reason

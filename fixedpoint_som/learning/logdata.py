@@ -4,7 +4,14 @@ A log is a CSV file with a header line and the columns q1,q2,q3,x,y,z: the joint
 was at (in the arm file's units when an arm is given, :meth:`ArmModel.from_file_units`; radians,
 metres for a prismatic joint, without one) and the measured position of the table's point (metres).
 Every row must be six finite numbers; a malformed row is refused with its line number
-(:class:`fixedpoint_som.fileio.PointsError`).
+(:class:`fixedpoint_som.fileio.PointsError`).  A position outside the cube by at most the sensor
+tolerance (:data:`SENSOR_TOLERANCE`, 0.1 mm, or as given) is used on the cube's face, one farther out
+is skipped; both are counted and reported in one line (:func:`admit_to_cube`), never silently.
+
+A learning step costs no robot move here, so the run length is the optimiser's choice, not the log's:
+:func:`log_learning_steps` presents a short log again, in shuffled epochs (:func:`epoch_indices`),
+until the run is as long as robot-in-the-loop learning's default (its schedules need about that many
+steps per neuron), and a long log once, every row used.
 
 The log rule (:func:`fixedpoint_som.learning._kernels.log_estimates`) replaces the robot's move of
 the robot-in-the-loop step by the logged pair (q, x): with dv = x - w_c and the table's prediction
@@ -17,6 +24,7 @@ kinematics is used: the table's joint storage ranges and gain shifts come from t
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,14 +48,100 @@ def read_log(source, arm=None) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(rows[:, 3:]), np.ascontiguousarray(q)
 
 
-def check_in_cube(x, origin, edge) -> None:
-    """Refuse logged positions outside the cube [origin, origin + edge]^3, naming the first row (data row, 1-based)."""
+SENSOR_TOLERANCE = 1e-4
+"""Default sensor tolerance (m): a logged position at most this far outside the cube (Chebyshev distance
+to the cube, 0.1 mm) is taken as the sensor's error at the face and used there; one farther out is skipped."""
+
+
+@dataclass(frozen=True)
+class CubeAdmission:
+    """How a log's positions met the cube [origin, origin + edge]^3 (:func:`admit_to_cube`).
+
+    ``inside`` rows lie in the cube, ``clamped`` rows lie outside by at most ``tolerance`` m (used on the
+    cube's face), ``skipped`` rows lie farther out (not used); ``first_skipped`` is the first skipped data
+    row (1-based; None if none) and ``farthest_m`` the largest distance outside of any row (m).
+    """
+
+    inside: int
+    clamped: int
+    skipped: int
+    tolerance: float
+    first_skipped: int | None = None
+    farthest_m: float = 0.0
+
+    @property
+    def used(self) -> int:
+        return self.inside + self.clamped
+
+    def line(self) -> str:
+        """The one line that reports it (every row accounted for)."""
+        s = (f"log rows: {self.inside} inside the cube, {self.clamped} outside by at most the sensor tolerance "
+             f"{self.tolerance * 1e3:g} mm (used on the cube's face), {self.skipped} farther out (skipped)")
+        if self.skipped:
+            s += f", the first at data row {self.first_skipped}, the farthest {self.farthest_m * 1e3:.3g} mm out"
+        return s
+
+    def to_dict(self) -> dict:
+        return {"inside": self.inside, "clamped": self.clamped, "skipped": self.skipped,
+                "sensor_tolerance_m": self.tolerance}
+
+
+def admit_to_cube(x, origin, edge, tolerance: float = SENSOR_TOLERANCE):
+    """The logged positions x (M, 3) m against the cube [origin, origin + edge]^3, within a sensor tolerance.
+
+    A row outside the cube by at most ``tolerance`` m (its largest per-axis distance to the cube) is
+    moved onto the cube's face (the nearest point of the cube) and used; a row farther out is skipped.
+    Returns (x_used (K, 3), keep (M,) bool: the rows used, in order, :class:`CubeAdmission`).
+    Raises :class:`PointsError` when no row is left.
+    """
+    tol = float(tolerance)
+    if not (math.isfinite(tol) and tol >= 0):
+        raise PointsError(f"the sensor tolerance must be a non-negative length (m), got {tolerance!r}")
+    x = np.asarray(x, dtype=np.float64)
     lo = np.asarray(origin, dtype=np.float64)
-    out = np.any((x < lo - 1e-12) | (x > lo + edge + 1e-12), axis=1)
-    if out.any():
-        i = int(np.argmax(out))
-        raise PointsError(f"log row {i + 1}: position {tuple(round(float(v), 6) for v in x[i])} m lies outside "
-                          f"the cube (origin {tuple(round(float(v), 6) for v in lo)} m, edge {edge:g} m)")
+    hi = lo + float(edge)
+    out = np.maximum(np.maximum(lo - x, x - hi), 0.0).max(axis=1)     # Chebyshev distance to the cube
+    keep = out <= tol
+    clamped = int(np.count_nonzero(keep & (out > 0)))
+    skipped = int(np.count_nonzero(~keep))
+    adm = CubeAdmission(int(np.count_nonzero(out == 0)), clamped, skipped, tol,
+                        int(np.argmin(keep)) + 1 if skipped else None, float(out.max()) if len(out) else 0.0)
+    if not keep.any():
+        raise PointsError(f"no logged position lies in the cube (origin {tuple(round(float(v), 6) for v in lo)} m, "
+                          f"edge {float(edge):g} m) or within the sensor tolerance {tol * 1e3:g} mm of it")
+    return np.ascontiguousarray(np.clip(x[keep], lo, hi)), keep, adm
+
+
+def log_learning_steps(rows: int, shape) -> int:
+    """Learning steps of a log of ``rows`` usable rows for a lattice ``shape``: max(rows, STEPS_PER_NEURON N).
+
+    Rows are the information, steps the optimiser's budget: a learning step costs no robot move here,
+    so a short log is presented again (in shuffled epochs, :func:`train_from_log`) until the run is as
+    long as robot-in-the-loop learning's default, whose schedules (2.2, 2.4) need about that many
+    steps per neuron to converge (docs/learning.md); a longer log is presented once, every row used.
+    """
+    from fixedpoint_som.learning.motor import STEPS_PER_NEURON
+    from fixedpoint_som.table import parse_shape
+    return max(int(rows), STEPS_PER_NEURON * math.prod(parse_shape(shape)))
+
+
+def epoch_indices(rows: int, steps: int, seed: int, chunk: int):
+    """The row indices of ``steps`` steps over a log of ``rows`` rows, in chunks of at most ``chunk``.
+
+    Shuffled epochs: each epoch is a permutation of all rows (seeded by ``seed``), so every row is used
+    floor(steps / rows) or ceil(steps / rows) times -- never left out by chance as with draws with
+    replacement (which miss a fraction 1/e of the rows in one pass).
+    """
+    rng = np.random.default_rng([int(seed), 3])
+    left = int(steps)
+    perm, at = rng.permutation(rows), 0
+    while left > 0:
+        if at == rows:
+            perm, at = rng.permutation(rows), 0
+        k = min(chunk, left, rows - at)
+        yield perm[at:at + k]
+        at += k
+        left -= k
 
 
 def local_gains(x, q, k: int = 16, probes: int = 500, pool: int = 20000, seed: int = 0) -> np.ndarray:
@@ -137,33 +231,34 @@ def arm_errors(table, arm, points, true_theta=None) -> tuple[np.ndarray, np.ndar
 
 
 def train_from_log(ws, cfg, x, q, fmt: TableFormat | None = None, arm=None, lscale: float | None = None,
-                   chunk: int = 20_000, progress=None, source: str | None = None):
-    """Learn a table from logged pairs (x (M, 3) m inside the cube, q (M, 3)) with no arm model.
+                   chunk: int = 20_000, progress=None, source: str | None = None,
+                   tolerance: float = SENSOR_TOLERANCE):
+    """Learn a table from logged pairs (x (M, 3) m, q (M, 3)) with no arm model.
 
-    ``cfg.steps`` steps, each on a row drawn with replacement (seed ``cfg.seed``) from the log;
-    the format is :func:`log_format` of the log unless ``fmt`` is given.  ``arm`` is only recorded
-    (the robot is never moved).  Returns a :class:`fixedpoint_som.learning.LearnResult` (no curve).
+    The positions are admitted to the cube first (:func:`admit_to_cube` with the sensor ``tolerance``:
+    rows just outside are used on the face, rows farther out skipped; the counts are recorded in
+    ``meta["log"]["admission"]``).  ``cfg.steps`` steps, presented in shuffled epochs over the used rows
+    (seed ``cfg.seed``, :func:`epoch_indices`); :func:`log_learning_steps` is the default run length the
+    command line uses.  The format is :func:`log_format` of the log unless ``fmt`` is given.  ``arm`` is
+    only recorded (the robot is never moved).  Returns a :class:`fixedpoint_som.learning.LearnResult`
+    (no curve).
     """
     from fixedpoint_som.learning.motor import LearnResult, Learner
-    x = np.ascontiguousarray(x, dtype=np.float64)
     q = np.ascontiguousarray(q, dtype=np.float64)
-    check_in_cube(x, ws.origin, ws.edge)
+    x, keep, adm = admit_to_cube(x, ws.origin, ws.edge, tolerance)
+    q = np.ascontiguousarray(q[keep])
     fmt = fmt or log_format(ws.origin, ws.edge, x, q, cfg.r_w, cfg.r_theta, cfg.r_A)
     lr = Learner(ws, cfg, fmt=fmt, arm=arm, lscale=lscale)
-    rng = np.random.default_rng([int(cfg.seed), 3])
-    done = 0
-    while done < cfg.steps:
-        k = min(chunk, cfg.steps - done)
-        i = rng.integers(0, len(x), size=k)
+    for i in epoch_indices(len(x), cfg.steps, cfg.seed, chunk):
         lr.run_log(x[i], q[i])
-        done += k
         if progress:
-            progress(k)
+            progress(len(i))
     w, th, A = lr.float_state()
     tb = lr.table({"log": {
-        "file": source, "rows": int(len(x)), "rule": "log-nlms", "lscale_m": lscale,
-        "arm": arm.name if arm is not None else None}})
-    return LearnResult(tb, w, th, A, [])
+        "file": source, "rows": int(len(keep)), "rule": "log-nlms", "lscale_m": lscale,
+        "arm": arm.name if arm is not None else None, "admission": adm.to_dict(),
+        "order": "shuffled epochs"}})
+    return LearnResult(tb, w, th, A, [], adm)
 
 
 def simulate_log(ws, rows: int, sigma: float = 0.0, seed: int = 0, arm=None) -> tuple[np.ndarray, np.ndarray]:

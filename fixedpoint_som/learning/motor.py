@@ -162,6 +162,7 @@ class LearnResult:
     theta: np.ndarray
     A: np.ndarray
     curve: list = field(default_factory=list)
+    admission: object = None   # learning from a log: its rows against the cube (learning.CubeAdmission)
 
 
 def _sched_array(cfg: LearnConfig) -> np.ndarray:

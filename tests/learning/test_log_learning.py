@@ -7,8 +7,9 @@ from click.testing import CliRunner
 
 from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
-from fixedpoint_som.learning import (Learner, arm_errors, config_from_options, heldout_errors, log_text, read_log,
-                                     relearn, relearn_config, simulate_log, train_from_log, with_headroom)
+from fixedpoint_som.learning import (SENSOR_TOLERANCE, Learner, admit_to_cube, arm_errors, epoch_indices,
+                                     log_learning_steps, config_from_options, heldout_errors, log_text, read_log,
+                                     relearn, relearn_config, simulate_log, train, train_from_log, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.robot import Workspace, builtin
@@ -85,9 +86,24 @@ def test_cli_refuses_bad_rows_and_unused_options(tmp_path, ws, log, capsys):
         main(["evaluate", str(tb), "--samples", good, "--random", "10"])
     assert e.value.code == 2 and "--random is not used with --samples" in capsys.readouterr().err
     outside = _write(tmp_path, "q1,q2,q3,x,y,z\n1,2,3,0.1,-0.5,0.55\n1,2,3,5,5,5\n", "out.csv")
+    r = CliRunner().invoke(cli, ["evaluate", str(tb), "--samples", outside, "--format", "json"])
+    assert r.exit_code == 0, r.output
+    assert "1 inside the cube, 0 outside by at most the sensor tolerance 0.1 mm" in r.stderr
+    assert "1 farther out (skipped), the first at data row 2" in r.stderr
+    row = __import__("json").loads(r.stdout)["rows"][0]
+    assert (row["rows"], row["rows_clamped"], row["rows_skipped"]) == (2, 0, 1)
+    far = _write(tmp_path, "q1,q2,q3,x,y,z\n1,2,3,5,5,5\n", "far.csv")
     with pytest.raises(SystemExit) as e:
-        main(["evaluate", str(tb), "--samples", outside])
-    assert e.value.code == 2 and "log row 2" in capsys.readouterr().err
+        main(["evaluate", str(tb), "--samples", far])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "no logged position lies in the cube" in err and len(err.strip().splitlines()) == 1
+    for args, msg in [(["evaluate", str(tb), "--sensor-tolerance", "1e-3"], "--sensor-tolerance is used only with --samples"),
+                      (["train", "-n", "2", "--arm", "nonortho75", "--sensor-tolerance", "1e-3", "-o", str(out)],
+                       "--sensor-tolerance is used only when learning from a log")]:
+        with pytest.raises(SystemExit) as e:
+            main(args)
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and msg in err, err
 
 
 # -- learning from a log ----------------------------------------------------------------------
@@ -117,6 +133,67 @@ def test_log_learning_converges_without_an_arm(ws, log, mode, monkeypatch):
     true, _ = arm_errors(res.table, ARM, hx)
     assert h["singular"] == 0
     assert abs(np.mean(h["cart_lin"]) / np.mean(true) - 1) < 0.15
+
+
+# -- the cube and the sensor tolerance -----------------------------------------------------------
+
+def test_admission_uses_rows_within_the_tolerance_and_skips_the_rest(ws):
+    lo, hi = np.asarray(ws.origin), np.asarray(ws.origin) + ws.edge
+    mid = (lo + hi) / 2
+    x = np.array([mid, [lo[0] - 7e-6, mid[1], mid[2]], [mid[0], hi[1] + 1e-4, hi[2] + 5e-5], [mid[0], mid[1], lo[2] - 5e-3],
+                  hi, [hi[0] + 2e-4, mid[1], mid[2]]])
+    used, keep, adm = admit_to_cube(x, ws.origin, ws.edge)
+    assert SENSOR_TOLERANCE == 1e-4
+    assert (adm.inside, adm.clamped, adm.skipped, adm.used) == (2, 2, 2, 4)
+    assert keep.tolist() == [True, True, True, False, True, False] and adm.first_skipped == 4
+    assert np.all(used >= lo) and np.all(used <= hi)
+    np.testing.assert_array_equal(used[1], [lo[0], mid[1], mid[2]])        # moved onto the face, nothing else
+    np.testing.assert_array_equal(used[2], [mid[0], hi[1], hi[2]])
+    line = adm.line()
+    assert "2 inside the cube, 2 outside by at most the sensor tolerance 0.1 mm" in line and "2 farther out" in line
+    assert "\n" not in line and "the farthest 5 mm out" in line
+    _, keep, adm = admit_to_cube(x, ws.origin, ws.edge, tolerance=0.0)
+    assert (adm.inside, adm.clamped, adm.skipped) == (2, 0, 4)
+    with pytest.raises(PointsError, match="no logged position lies in the cube"):
+        admit_to_cube(x[[3]], ws.origin, ws.edge)
+    with pytest.raises(PointsError, match="non-negative"):
+        admit_to_cube(x, ws.origin, ws.edge, -1e-3)
+
+
+def test_a_row_just_outside_no_longer_refuses_the_log(ws, log):
+    x, q = log[0].copy(), log[1]
+    x[0] = ws.origin - 7e-6                        # 7 um outside: the sensor's error, used on the face
+    x[1] = ws.origin + ws.edge + 0.02              # 2 cm out: skipped
+    cfg = config_from_options((3, 3, 3), 2000, mode="float", seed=1)
+    res = train_from_log(ws, cfg, x, q)
+    assert res.table.meta["log"]["admission"] == {"inside": len(x) - 2, "clamped": 1, "skipped": 1,
+                                                   "sensor_tolerance_m": 1e-4}
+    assert res.admission.used == len(x) - 1 and res.table.meta["log"]["rows"] == len(x)
+
+
+def test_epochs_use_every_row_evenly():
+    seen = np.concatenate(list(epoch_indices(7, 30, seed=3, chunk=4)))
+    assert len(seen) == 30 and all(len(c) <= 4 for c in epoch_indices(7, 30, seed=3, chunk=4))
+    counts = np.bincount(seen, minlength=7)
+    assert counts.min() >= 4 and counts.max() <= 5
+    for e in range(4):                             # each full epoch is a permutation of the rows
+        assert sorted(seen[7 * e:7 * e + 7].tolist()) == list(range(7))
+    assert np.array_equal(seen, np.concatenate(list(epoch_indices(7, 30, seed=3, chunk=5))))
+    assert log_learning_steps(100, (4, 4, 4)) == 500 * 64 and log_learning_steps(10 ** 6, 4) == 10 ** 6
+
+
+def test_a_short_log_is_learned_as_well_as_the_same_robot_moves(ws):
+    """50 rows per neuron: the log, presented in epochs for log_learning_steps, within 1.2x of robot-in-the-loop
+    learning with as many steps as rows (the former rule, one draw per row, was several times worse)."""
+    n = 4
+    rows = 50 * n ** 3
+    x, q = simulate_log(ws, rows, 1e-4, seed=6)
+    ts = protocol_points(ws, (n, n, n), 2000, 12345)
+    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(rows, n), mode="float", seed=0), x, q)
+    rl = train(ws, config_from_options((n, n, n), rows, mode="float", seed=0))
+    e_log = summarise(*errors_fixed(lg.table, ts))["e_mean_mm"]
+    e_loop = summarise(*errors_fixed(rl.table, ts))["e_mean_mm"]
+    assert e_log <= 1.2 * e_loop, (e_log, e_loop)
 
 
 def test_log_learning_int_is_deterministic(ws, log):
@@ -228,7 +305,7 @@ def test_cli_log_without_arm_and_heldout_evaluate(tmp_path):
     assert tb.meta["log"]["rows"] == 3000 and tb.meta["log"]["arm"] is None and tb.meta["source"] == "learned"
     r = run(["evaluate", str(out), "--samples", held, "--format", "json"])
     assert r.exit_code == 0, r.output
-    row = __import__("json").loads(r.output)["rows"][0]
+    row = __import__("json").loads(r.stdout)["rows"][0]
     assert row["rows"] == 300 and 0 < row["cart_lin_mean_mm"] < 50 and row["singular_A"] == 0
 
 
