@@ -1,0 +1,149 @@
+"""A k-joint serial chain for the redundancy stage: every joint up to the arm's tip frame moves.
+
+:class:`KChain` is built from an :class:`fixedpoint_som.robot.ArmModel`'s public description (its
+joints, convention, base, tool and tip frame) -- the held joints of a three-joint table (``hold``)
+become joints of the chain -- and answers, vectorised over N postures q (N, k) (rad; m for a
+prismatic joint):
+
+* :meth:`KChain.kinematics`: the tip point p (N, 3) m, every joint's axis origin o_j and unit
+  axis z_j (N, k, 3) in the base frame, and the body transforms T_j (N, k, 4, 4) after each joint;
+* :meth:`KChain.fk` and :meth:`KChain.jacobian`: p and the position Jacobian dp/dq (N, 3, k)
+  (revolute column z_j x (p - o_j), prismatic z_j);
+* :meth:`KChain.point_jacobian`: the Jacobian of any point c (N, 3) fixed in body s (the body
+  after joint s, 0-based): columns j <= s as above, zero beyond;
+* :meth:`KChain.segments`: the link segments o_0 -> o_1 -> ... -> o_{k-1} -> p, segment s fixed in
+  body s (the links as capsules of :mod:`fixedpoint_som.redundancy.criteria`).
+
+The elementary transforms are the ones docs/arms.md states (standard DH: Rz(theta) Tz(d) Tx(a)
+Rx(alpha); modified: Rx(alpha) Tx(a) Rz(theta) Tz(d); URDF: origin, then a rotation about /
+translation along the joint axis), written again here so that this stage depends only on the
+arm's public fields.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _rz(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=np.float64)
+
+
+def _rx(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]], dtype=np.float64)
+
+
+def _tr(x, y, z):
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _frame_with_z(u) -> np.ndarray:
+    """A rotation (4 x 4) whose third column is the unit vector u (identity for u = z)."""
+    u = np.asarray(u, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    if np.allclose(u, (0.0, 0.0, 1.0)):
+        return np.eye(4)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x)
+    R = np.eye(4)
+    R[:3, 0], R[:3, 1], R[:3, 2] = x, np.cross(u, x), u
+    return R
+
+
+def joint_split(j, convention: str):
+    """(before, offset, after) of one joint: T_j(q) = before M(q + offset) after, M about / along local z."""
+    off = j.d if j.prismatic else j.theta
+    if convention == "standard":
+        after = (_rz(j.theta) if j.prismatic else _tr(0, 0, j.d)) @ _tr(j.a, 0, 0) @ _rx(j.alpha)
+        return np.eye(4), off, after
+    if convention == "modified":
+        return _rx(j.alpha) @ _tr(j.a, 0, 0), off, (_rz(j.theta) if j.prismatic else _tr(0, 0, j.d))
+    R = _frame_with_z(j.axis)
+    return np.array(j.origin, dtype=np.float64) @ R, off, R.T
+
+
+class KChain:
+    """The k = tip-frame joints of an arm as one chain (module docstring); immutable."""
+
+    def __init__(self, arm, k: int | None = None):
+        k = int(arm.tip_frame if k is None else k)
+        if not 1 <= k <= arm.tip_frame:
+            raise ValueError(f"arm {arm.name!r}: a chain of {k} joints needs 1 <= k <= its tip frame {arm.tip_frame}")
+        self.arm = arm
+        self.k = k
+        self.joints = tuple(arm.joints[:k])
+        self.names = tuple(j.name for j in self.joints)
+        self.prismatic = np.array([j.prismatic for j in self.joints])
+        self.limits = np.array([[j.lower, j.upper] for j in self.joints], dtype=np.float64)
+        parts = [joint_split(j, arm.convention) for j in self.joints]
+        self._before = np.stack([p[0] for p in parts])
+        self._offset = np.array([p[1] for p in parts])
+        self._after = np.stack([p[2] for p in parts])
+        # the fixed transform from the last moving joint to the tip frame (held joints beyond k, if any)
+        T = np.eye(4)
+        for j in arm.joints[k:arm.tip_frame]:
+            b, off, a = joint_split(j, arm.convention)
+            q = (j.hold or 0.0) + off
+            T = T @ b @ (_tr(0, 0, q) if j.prismatic else _rz(q)) @ a
+        self._tip = (T @ np.array([*arm.tool, 1.0]))
+        self._base = np.array(arm.base, dtype=np.float64)
+
+    def held_posture(self, q3) -> np.ndarray:
+        """The k-joint posture (N, k) of three table joints q3 (N, 3) with joints 4 .. k at the arm's held values."""
+        q3 = np.atleast_2d(np.asarray(q3, dtype=np.float64))
+        rest = [(j.hold or 0.0) for j in self.joints[3:]]
+        return np.concatenate([q3, np.broadcast_to(rest, (len(q3), self.k - 3))], axis=1)
+
+    def kinematics(self, q):
+        """(p (N, 3), o (N, k, 3), z (N, k, 3), T (N, k, 4, 4)) of postures q (N, k): the tip, each joint's
+        axis origin and unit axis, and the body transform after each joint (base frame, m)."""
+        q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+        if q.shape[1] != self.k:
+            raise ValueError(f"postures of the {self.k}-joint chain have {self.k} columns, got {q.shape[1]}")
+        N = len(q)
+        T = np.broadcast_to(self._base, (N, 4, 4)).copy()
+        o = np.empty((N, self.k, 3))
+        z = np.empty((N, self.k, 3))
+        Ts = np.empty((N, self.k, 4, 4))
+        for j in range(self.k):
+            T = T @ self._before[j]
+            o[:, j] = T[:, :3, 3]
+            z[:, j] = T[:, :3, 2]
+            v = q[:, j] + self._offset[j]
+            M = np.broadcast_to(np.eye(4), (N, 4, 4)).copy()
+            if self.prismatic[j]:
+                M[:, 2, 3] = v
+            else:
+                c, s = np.cos(v), np.sin(v)
+                M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1] = c, -s, s, c
+            T = T @ M @ self._after[j]
+            Ts[:, j] = T
+        p = (T @ self._tip)[:, :3]
+        return p, o, z, Ts
+
+    def fk(self, q) -> np.ndarray:
+        """The tip point (N, 3) m of postures q (N, k)."""
+        return self.kinematics(q)[0]
+
+    def point_jacobian(self, c, body, o, z) -> np.ndarray:
+        """d c / d q (N, 3, k) of points c (N, 3) fixed in body ``body`` (an int, or (N,) ints), from o, z of
+        :meth:`kinematics`: column j = z_j x (c - o_j) (revolute) or z_j (prismatic) for j <= body, else 0."""
+        cols = np.where(self.prismatic[None, :, None], z, np.cross(z, c[:, None, :] - o))
+        mask = np.arange(self.k)[None, :] <= np.broadcast_to(np.asarray(body), (len(c),))[:, None]
+        return np.transpose(cols * mask[:, :, None], (0, 2, 1))
+
+    def jacobian(self, q) -> np.ndarray:
+        """The tip's position Jacobian (N, 3, k) (m/rad, m/m for a prismatic column)."""
+        p, o, z, _ = self.kinematics(q)
+        return self.point_jacobian(p, self.k - 1, o, z)
+
+    def segments(self, o, p) -> np.ndarray:
+        """The link segments (N, k, 2, 3): segment s from o_s to o_{s+1} (o_k = the tip p), fixed in body s."""
+        ends = np.concatenate([o, p[:, None, :]], axis=1)
+        return np.stack([ends[:, :-1], ends[:, 1:]], axis=2)
