@@ -2,7 +2,7 @@
 self-motion (posture / expected angle, joint-limit margin, potential energy, obstacle clearance, a user
 function), and the self-motion resolution (R.1) over a lattice with continuation (docs/redundancy.md)."""
 from .chain import KChain, joint_split  # noqa: F401
-from .criteria import (G, CRITERIA, criterion, Posture, Limits, Masses, Energy, Sphere, Box, Capsule, OBSTACLE_KINDS,  # noqa: F401
+from .criteria import (G, CRITERIA, criterion, Posture, Limits, Margin, Masses, Energy, Sphere, Box, Capsule, OBSTACLE_KINDS,  # noqa: F401
                        obstacles_from_dicts, link_distances, min_clearance, Clearance, Weighted, UserCriterion)
 from .selfmotion import (Resolution, damped_pinv, resolve_point, lattice_rings, resolve_lattice, neighbour_jump,  # noqa: F401
                          resolve_points)

@@ -11,6 +11,9 @@ callable, and an unknown name's error lists the choices):
                weights w (0: the joint is free), expected values q*.
 ``limits``     joint-limit margin (Liegeois 1977):  c = 1/(2k) sum_i ((q_i - m_i) / (u_i - l_i))^2,
                m_i the middle of joint i's range [l_i, u_i]  (1).
+``margin``     the smallest joint-limit margin, smoothed:  c = (1/beta) log sum_i exp(-beta m_i)  (rad),
+               m_i the distance of joint i to its nearer limit, beta = 50 /rad by default (c is within
+               log(k)/beta of -min_i m_i): maximises the worst joint's margin, where ``limits`` balances all.
 ``energy``     gravitational potential energy:  c = sum_b m_b g (e_up . c_b(q))  (J), point masses m_b
                at c_b fixed in body b (:class:`Masses`: stated, or a URDF's ``<inertial>``); g = 9.81 m/s^2.
 ``clearance``  clearance from obstacles (:class:`Sphere`, :class:`Box`, :class:`Capsule` in the base
@@ -22,7 +25,8 @@ callable, and an unknown name's error lists the choices):
 Gradients are analytic: the posture and limit costs directly; the energy through each mass point's
 Jacobian; the clearance through the Jacobian of the link's closest point, d d / d q = n^T J_c
 (n the unit normal from the obstacle to the link at the closest pair; exact wherever that pair is
-unique).  A user callable may return (c, grad) or c alone (then the gradient is taken by central
+unique; where a link passes through a box the distance is a maximum of face distances and its gradient
+one face's -- a subgradient).  A user callable may return (c, grad) or c alone (then the gradient is taken by central
 differences, step 1e-6).
 """
 from __future__ import annotations
@@ -63,6 +67,28 @@ class Limits:
         lo, hi = chain.limits[:, 0], chain.limits[:, 1]
         r = (q - 0.5 * (lo + hi)) / (hi - lo)
         return np.sum(r * r, axis=1) / (2 * chain.k), r / ((hi - lo) * chain.k)
+
+
+@dataclass(frozen=True)
+class Margin:
+    """The smallest joint-limit margin, made smooth: c = (1/beta) log sum_i exp(-beta m_i) (rad; about -min_i m_i,
+    above it by at most log(k)/beta), m_i = (u_i - l_i)/2 - |q_i - (l_i + u_i)/2| the margin of joint i (rad or m)."""
+
+    beta: float = 50.0
+
+    name = "margin"
+
+    def evaluate(self, chain, q):
+        lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        m = half - np.abs(q - mid)
+        b = float(self.beta)
+        z = -b * m
+        zmax = z.max(axis=1, keepdims=True)
+        e = np.exp(z - zmax)
+        val = (zmax[:, 0] + np.log(e.sum(axis=1))) / b
+        w = e / e.sum(axis=1, keepdims=True)
+        return val, w * np.sign(q - mid)
 
 
 @dataclass(frozen=True)
@@ -383,7 +409,8 @@ def _clearance(chain, obstacles=(), radii=0.02, influence=0.05):
     return Clearance(obs, radii, float(influence))
 
 
-CRITERIA = {"posture": _posture, "limits": lambda chain: Limits(), "energy": _energy, "clearance": _clearance}
+CRITERIA = {"posture": _posture, "limits": lambda chain: Limits(), "margin": lambda chain, beta=50.0: Margin(float(beta)),
+            "energy": _energy, "clearance": _clearance}
 """name -> factory(chain, **arguments) of a criterion (module docstring)."""
 
 

@@ -45,6 +45,7 @@ def _all_criteria(chain):
     return {
         "posture": criterion("posture", chain, expected=[np.nan, 0.2, -0.1, np.nan], weights=[1, 2, 0.5, 1]),
         "limits": criterion("limits", chain),
+        "margin": criterion("margin", chain, beta=20.0),
         "energy": criterion("energy", chain, masses=[0.1, 0.12, 0.1, 0.15]),
         "energy_body_points": criterion("energy", chain, masses=Masses((0.2, 0.1), (1, 3), ((0.03, 0.01, 0.0),
                                                                                            (0.02, 0.0, 0.01)),
@@ -55,7 +56,7 @@ def _all_criteria(chain):
     }
 
 
-@pytest.mark.parametrize("name", ["posture", "limits", "energy", "energy_body_points", "clearance", "user", "sum"])
+@pytest.mark.parametrize("name", ["posture", "limits", "margin", "energy", "energy_body_points", "clearance", "user", "sum"])
 def test_gradient_matches_central_differences(chain, name):
     c = _all_criteria(chain)[name]
     q = _postures(chain, 30, seed=2)
@@ -80,6 +81,10 @@ def test_criteria_values(chain):
         pytest.approx(0.5 * 0.01)
     lo, hi = chain.limits[:, 0], chain.limits[:, 1]
     assert criterion("limits", chain).evaluate(chain, 0.5 * (lo + hi)[None])[0][0] == 0
+    qm = 0.5 * (lo + hi)[None] + [0, 0, 0, 1.0]
+    smallest = np.minimum(qm - lo, hi - qm).min()
+    v = criterion("margin", chain, beta=200.0).evaluate(chain, qm)[0][0]
+    assert -smallest <= v <= -smallest + np.log(4) / 200
     # the energy of one mass at the tip is m g z of the tip
     m = Masses((0.5,), (3,), ((np.nan,) * 3,), (1.0,))
     assert criterion("energy", chain, masses=m).evaluate(chain, q)[0][0] == pytest.approx(0.5 * 9.81 * chain.fk(q)[0, 2])
@@ -104,8 +109,8 @@ def test_min_clearance_sees_a_link_in_a_box(chain):
 
 
 def test_registry_names_callables_and_errors(chain):
-    assert set(CRITERIA) == {"posture", "limits", "energy", "clearance"}
-    with pytest.raises(ValueError, match="unknown criterion 'speed'; choose posture, limits, energy, clearance or pass a callable"):
+    assert set(CRITERIA) == {"posture", "limits", "margin", "energy", "clearance"}
+    with pytest.raises(ValueError, match="unknown criterion 'speed'; choose posture, limits, margin, energy, clearance or pass a"):
         criterion("speed", chain)
     c = Clearance(OBSTACLES)
     assert criterion(c, chain) is c
