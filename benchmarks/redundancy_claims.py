@@ -47,8 +47,30 @@ def solve(chain, pts, shape, rnd, seed, crit, active=None):
     lat = resolve_lattice(chain, pts, shape, seed, crit, active=active)
     near = np.argmin(((rnd[:, None, :] - pts[None]) ** 2).sum(axis=2), axis=1)
     rr = resolve_points(chain, rnd, lat.q[near], crit, active=active)
-    bad = int((~lat.solved).sum() + (~rr.solved).sum())
-    return lat, rr, bad, time.perf_counter() - t0
+    ok = np.concatenate([lat.solved, rr.solved])
+    err = np.concatenate([lat.error, rr.error])
+    return lat, rr, Unsolved(ok, err), time.perf_counter() - t0
+
+
+class Unsolved:
+    """The targets a resolution did not reach to the task tolerance: counted, their largest error stated, and left
+    out of the statistics (``ok``)."""
+
+    def __init__(self, ok, err):
+        self.ok, self.err = ok, err
+
+    def __eq__(self, other):          # "bad == 0": every target solved
+        return int((~self.ok).sum()) == other
+
+    def __bool__(self):
+        return bool((~self.ok).any())
+
+    def __str__(self):
+        n = int((~self.ok).sum())
+        if not n:
+            return "every target solved to 1e-9 m"
+        return (f"{n} targets not solved to 1e-9 m (largest task error {self.err[~self.ok].max():.2g} m; "
+                f"left out of the statistics below)")
 
 
 def main(argv=None):
@@ -79,7 +101,7 @@ def main(argv=None):
         s = seed.copy()
         s[3] = np.radians(deg)
         lat, rr, bad, _ = solve(chain, pts, shape, rnd, s, "limits", active=wrist_held)
-        return np.concatenate([lat.q, rr.q]), bad
+        return np.concatenate([lat.q, rr.q]), int((~bad.ok).sum())
 
     holds = {d: held_at(d) for d in HOLDS_DEG}
 
@@ -91,11 +113,11 @@ def main(argv=None):
     crit = criterion("posture", chain, expected=[np.nan, e, np.nan, np.nan])
     lat, rr, bad, dt = solve(chain, pts, shape, rnd, seed_down, crit)
     q = np.concatenate([lat.q, rr.q])
-    dev = np.abs(q[:, 1] - e)
-    dh = np.abs(held[:, 1] - e)
-    best = min(((d, np.abs(qh[:, 1] - e)) for d, (qh, b) in holds.items() if b == 0), key=lambda t: t[1].mean())
+    dev = np.abs(q[:, 1] - e)[bad.ok]
+    dh = np.abs(held[:, 1] - e)[bad.ok]
+    best = min(((d, np.abs(qh[:, 1] - e)[bad.ok]) for d, (qh, b) in holds.items() if b == 0), key=lambda t: t[1].mean())
     print(f"\nexpected angle: shoulder expected {e:g} rad ({np.degrees(e):g} deg); resolved in {dt:.1f} s, "
-          f"{bad} targets not solved, neighbour step {np.degrees(lat.neighbour_step):.1f} deg "
+          f"{bad}; neighbour step {np.degrees(lat.neighbour_step):.1f} deg "
           f"(held: {np.degrees(np.abs(np.diff(held[:len(pts)].reshape(*shape, 4), axis=0)).max()):.1f} deg along i)")
     print(f"  {'':22s} {'mean dev deg':>12s} {'max dev deg':>12s}")
     print(f"  {'held (wrist 0)':22s} {np.degrees(dh.mean()):12.3f} {np.degrees(dh.max()):12.3f}")
@@ -104,6 +126,7 @@ def main(argv=None):
     print(f"  held / resolved: mean {dh.mean() / dev.mean():.1f}x, max {dh.max() / dev.max():.1f}x; "
           f"best held / resolved: mean {best[1].mean() / dev.mean():.1f}x, max {best[1].max() / dev.max():.1f}x "
           f"(goal >= 3x); targets where the expected value is reached to 0.01 deg: {(dev < np.radians(0.01)).mean():.1%}")
+    q = q[bad.ok]
     at_lim = np.isclose(q, lim[:, 0], atol=1e-9) | np.isclose(q, lim[:, 1], atol=1e-9)
     print(f"  where it is not: {at_lim.any(axis=1)[dev >= np.radians(0.01)].mean():.1%} of those hold a joint at its "
           f"limit (the expected value lies outside the self-motion's reach within the limits)")
@@ -111,23 +134,26 @@ def main(argv=None):
     # -- joint limits
     lc = criterion("limits", chain)
     best = max(((d, margin(qh)) for d, (qh, b) in holds.items() if b == 0), key=lambda t: t[1].min())
-    rows = [("held (wrist 0)", held), (f"held, best (wrist {best[0]})", holds[best[0]][0])]
+    every = np.ones(len(allpts), bool)
+    rows = [("held (wrist 0)", held, every), (f"held, best (wrist {best[0]})", holds[best[0]][0], every)]
     for cname in ("limits", "margin"):
         lat, rr, bad, dt = solve(chain, pts, shape, rnd, seed_down, cname)
-        rows.append((f"resolved, {cname}", np.concatenate([lat.q, rr.q])))
-        print(f"\njoint limits, criterion {cname}: resolved in {dt:.1f} s, {bad} targets not solved")
+        rows.append((f"resolved, {cname}", np.concatenate([lat.q, rr.q]), bad.ok))
+        print(f"\njoint limits, criterion {cname}: resolved in {dt:.1f} s, {bad}")
     print(f"  {'':22s} {'min margin deg':>14s} {'mean smallest margin deg':>24s} {'Liegeois cost':>13s}")
-    for name, qq in rows:
+    for name, qq, ok in rows:
+        qq = qq[ok]
         print(f"  {name:22s} {margin(qq).min():14.2f} {margin(qq).mean():24.2f} {lc.evaluate(chain, qq)[0].mean():13.5f}")
 
     # -- energy
     ec = criterion("energy", chain, masses=Masses.on_links(MASSES))
     lat, rr, bad, dt = solve(chain, pts, shape, rnd, seed_down, ec)
-    q = np.concatenate([lat.q, rr.q])
-    best = min(((d, ec.evaluate(chain, qh)[0]) for d, (qh, b) in holds.items() if b == 0), key=lambda t: t[1].mean())
-    print(f"\nenergy (masses {MASSES} kg on the link segments, g = 9.81): resolved in {dt:.1f} s, {bad} targets not solved")
+    q = np.concatenate([lat.q, rr.q])[bad.ok]
+    best = min(((d, ec.evaluate(chain, qh[bad.ok])[0]) for d, (qh, b) in holds.items() if b == 0),
+               key=lambda t: t[1].mean())
+    print(f"\nenergy (masses {MASSES} kg on the link segments, g = 9.81): resolved in {dt:.1f} s, {bad}")
     print(f"  {'':22s} {'mean U mJ':>10s} {'max U mJ':>10s}")
-    for name, u in (("held (wrist 0)", ec.evaluate(chain, held)[0]), (f"held, best (wrist {best[0]})", best[1]),
+    for name, u in (("held (wrist 0)", ec.evaluate(chain, held[bad.ok])[0]), (f"held, best (wrist {best[0]})", best[1]),
                     ("resolved", ec.evaluate(chain, q)[0])):
         print(f"  {name:22s} {u.mean() * 1e3:10.2f} {u.max() * 1e3:10.2f}")
     unreached = {d: b for d, (qh, b) in holds.items() if b}

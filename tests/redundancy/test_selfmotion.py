@@ -107,3 +107,13 @@ def test_bad_lattice_input_is_refused(setup):
         resolve_lattice(chain, pts[:5], (N, N, N), seed, "limits")
     with pytest.raises(ValueError, match="unknown criterion"):
         resolve_lattice(chain, pts, (N, N, N), seed, "nearest")
+
+
+def test_clearance_takes_the_links_out_of_a_box_the_held_table_drives_them_into(setup):
+    from fixedpoint_som.redundancy import Box, min_clearance
+    ws, chain, pts, held, seed = setup
+    box = Box((-0.06, 0.0, 0.24), (0.03, 0.1, 0.02))      # behind the shoulder, where the held elbows go
+    assert (min_clearance(chain, held, (box,), 0.015) < 0).sum() >= 30
+    crit = criterion("clearance", chain, obstacles=(box,), radii=0.015, influence=0.03)
+    res = resolve_lattice(chain, pts, (N, N, N), seed, crit)
+    assert res.converged.all() and min_clearance(chain, res.q, (box,), 0.015).min() > 0
