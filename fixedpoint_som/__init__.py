@@ -17,6 +17,7 @@ measure/    the error protocol, the linear path (Fig. 4), the fit (4.3, 4.4)
 learning/   lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map quality
 sweep/      the configuration grid, its execution (serial, processes, Dask), results store
 optimum/    the error model (5.2) and the optimum (5.3)
+redundancy/ arms with k > 3 joints: the k-joint chain, criteria, the self-motion resolution (R.1)
 fileio.py   atomic file writes, the points reader
 
 Outside the science package: ``firmware_model`` (memory images, ranges, the emulated
