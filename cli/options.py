@@ -84,7 +84,7 @@ def workspace_options(f, armless_log: bool = False):
     @functools.wraps(f)
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
-        from fixedpoint_som.robot import Workspace
+        from fixedpoint_som.robot import Workspace, search_workspace
         if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
                 and not given("arm_name"):
             for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
@@ -97,7 +97,7 @@ def workspace_options(f, armless_log: bool = False):
             return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
         kw_ws = {"posture": triple(posture, "--posture") if posture else None}
-        fast = arm.closed_form == "puma560" and not posture
+        fast = bool(arm.configs) and not posture
         if fast:
             refuse_unused("with the PUMA 560's closed form (its margins are --shoulder-margin and --elbow-margin; "
                           "--posture takes the generic path)", "kappa_max")
@@ -109,8 +109,13 @@ def workspace_options(f, armless_log: bool = False):
             if arm_config is not None:
                 fail(f"--config names the PUMA 560's configurations; arm {arm.name!r} takes --posture")
             kw_ws["kappa_max"] = kappa_max
-        kw["ws"] = Workspace.for_arm(arm, centre=triple(centre, "--centre") if centre else None, edge=edge,
-                                     **kw_ws)
+        c = triple(centre, "--centre") if centre else None
+        if kw.get("largest"):   # `workspace --largest` searches from the arm's model alone: no cube is no error
+            kw["ws"], note = search_workspace(arm, centre=c, edge=edge, **kw_ws)
+            if note:
+                click.echo(f"fpsom: {note}", err=True)
+        else:
+            kw["ws"] = Workspace.for_arm(arm, centre=c, edge=edge, **kw_ws)
         return f(*args, **kw)
     return wrapper
 
