@@ -27,6 +27,7 @@ sweep/        the configuration grid, its execution (serial, processes, Dask), r
 optimum/      the error model (5.2) and the optimum (5.3), the choice among table kinds
 kinds/        the table kinds' registry: one TableKind per kind composing every stage's part
 pose/         pose in, six joints out: wrist centre, joints 1-3 by the table (any kind), CORDIC wrist
+redundancy/   arms with k > 3 joints: the k-joint chain, criteria, the self-motion resolution (R.1)
 
 Outside the science package: ``firmware_model`` (memory images, ranges, the emulated
 controller, C code generation, toolchain), ``cli`` (the ``fpsom`` command, thin),
