@@ -153,8 +153,8 @@ def table_accuracy(table, search: str = "auto") -> dict:
     and a local ascent: a largest error *found*, not a bound); ``e_bound_mm``: the certificate
     stored in the table file (None when the table has none).
     """
-    from fixedpoint_som.measure import evaluate
-    st = evaluate(table, search=search)
+    from fixedpoint_som.kinds import kind_of
+    st = kind_of(table).evaluate(table, search=search)   # the table's kind's protocol
     cert = table_certificate(table)
     return {"e_found_mm": float(st["e_max_mm"]), "protocol": "fpsom evaluate, default protocol",
             "e_bound_mm": None if cert is None else float(cert["e_bound_mm"]),
