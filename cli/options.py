@@ -11,15 +11,21 @@ from .app import fail
 from .output import FORMATS
 
 
-def triple(text: str, what: str) -> tuple:
-    """Three finite numbers from 'a,b,c' (option ``what``)."""
+def triple(text: str, what: str, kind: str = "length") -> tuple:
+    """Three finite SI values from one argument 'a,b,c' of option ``what`` (cli.units: each with a unit or bare;
+    ``kind`` 'length' (m), 'angle' (rad) or 'joint' (rad, m for a prismatic joint))."""
+    from .units import parse_vector
     try:
-        vals = tuple(float(v) for v in str(text).split(","))
-    except ValueError:
-        fail(f"{what} must be three comma-separated numbers, got {text!r}")
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        fail(f"{what} must be three finite comma-separated numbers, got {text!r}")
-    return vals
+        return parse_vector(text, kind, what)
+    except ValueError as exc:
+        fail(str(exc))
+
+
+# The robot stage's constants that --help quotes, written here because importing that stage (numpy, numba)
+# takes longer than --help may (tests/cli/test_help_speed.py checks they equal fixedpoint_som.robot's).
+PUMA_CONFIGS = ("right-up", "right-down", "left-up", "left-down")      # fixedpoint_som.robot.CONFIGS
+PUMA_DEFAULT_CONFIG = "right-up"                                         # fixedpoint_som.robot.DEFAULT_CONFIG
+DEFAULT_KAPPA = 10.0                                                     # fixedpoint_som.robot.DEFAULT_KAPPA
 
 
 def lattice(text: str, what: str) -> tuple:
@@ -43,10 +49,11 @@ def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
         if not item.strip():
             continue
         name, eq, v = item.partition("=")
+        from .units import parse_joint_value
         try:
-            values[name.strip()] = float(v)
-        except ValueError:
-            fail(f"--hold is NAME=VALUE,... (rad or m), got {item.strip()!r}")
+            values[name.strip()] = parse_joint_value(v, f"--hold {name.strip()}")
+        except ValueError as exc:
+            fail(f"--hold is NAME=VALUE,... ({exc})" if eq else f"--hold is NAME=VALUE,..., got {item.strip()!r}")
         if not eq or not name.strip() or not math.isfinite(values[name.strip()]):
             fail(f"--hold is NAME=VALUE,... with finite values, got {item.strip()!r}")
     return load_arm(spec, tip, values or None)
@@ -57,34 +64,33 @@ def workspace_options(f, armless_log: bool = False):
 
     ``armless_log`` (train): learning from a log (--samples without --density samples) without --arm
     gets the cube alone (``Workspace.armless``, no arm checks); the arm's options are refused then."""
-    from fixedpoint_som.robot import CONFIGS, DEFAULT_CENTRE, DEFAULT_CONFIG, DEFAULT_EDGE, DEFAULT_KAPPA
+    from .units import Quantity, length_help, vector_help
 
     @click.option("--arm", "arm_name", default="puma560", show_default=True,
                   help="The arm: a built-in (fpsom arms), a DH file or a URDF file (docs/arms.md).")
     @click.option("--tip", default=None, help="URDF: the link whose origin is the table's point; DH: the tip frame.")
     @click.option("--hold", default=None, help="URDF: values of the joints after the table's three, NAME=VALUE,... "
-                  "(rad or m; default 0).")
-    @click.option("--posture", default=None,
-                  help="Seed posture q1,q2,q3 naming the solution branch (rad; m for a prismatic joint); "
-                       "default the arm's. The PUMA takes --config instead (or --posture for the generic path).")
-    @click.option("--centre", default=None,
-                  help=f"Cube centre x,y,z in metres (base frame) [default: the arm's; puma560 "
-                       f"{','.join(str(v) for v in DEFAULT_CENTRE)}].")
-    @click.option("--edge", type=float, default=None,
-                  help=f"Cube edge in metres [default: the arm's; puma560 {DEFAULT_EDGE}].")
-    @click.option("--config", "arm_config", type=click.Choice(CONFIGS), default=None,
+                  "(each with a unit or bare: radians, metres for a prismatic joint; default 0).")
+    @click.option("--posture", default=None, metavar="Q1,Q2,Q3",
+                  help=vector_help("Seed posture naming the solution branch; default the arm's. The PUMA takes "
+                                   "--config instead (or --posture for the generic path).", "joint"))
+    @click.option("--centre", default=None, metavar="X,Y,Z",
+                  help=vector_help("Cube centre in the base frame [default: the arm's, as fpsom arms lists]."))
+    @click.option("--edge", type=Quantity("length", positive=True), default=None,
+                  help=length_help("Cube edge [default: the arm's, as fpsom arms lists]."))
+    @click.option("--config", "arm_config", type=click.Choice(PUMA_CONFIGS), default=None,
                   help=f"PUMA 560 configuration: right/left = sign of the reach in the arm plane, up/down = elbow "
-                       f"above/below the shoulder-wrist line [default: {DEFAULT_CONFIG}].")
-    @click.option("--shoulder-margin", type=float, default=0.10, show_default=True,
-                  help="PUMA: minimum reach |r| from the shoulder singularity, m.")
-    @click.option("--elbow-margin", type=float, default=0.05, show_default=True,
-                  help="PUMA: minimum distance from the stretched/folded elbow singularity, m.")
+                       f"above/below the shoulder-wrist line [default: {PUMA_DEFAULT_CONFIG}].")
+    @click.option("--shoulder-margin", type=Quantity("length", minimum=0.0), default=0.10, show_default=True,
+                  help=length_help("PUMA: minimum reach |r| from the shoulder singularity."))
+    @click.option("--elbow-margin", type=Quantity("length", minimum=0.0), default=0.05, show_default=True,
+                  help=length_help("PUMA: minimum distance from the stretched/folded elbow singularity."))
     @click.option("--kappa-max", type=float, default=DEFAULT_KAPPA, show_default=True,
                   help="Any other arm: largest condition number of the Jacobian in the cube.")
     @functools.wraps(f)
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
-        from fixedpoint_som.robot import Workspace
+        from fixedpoint_som.robot import DEFAULT_CENTRE, DEFAULT_EDGE, Workspace
         if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
                 and not given("arm_name"):
             for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
@@ -96,7 +102,7 @@ def workspace_options(f, armless_log: bool = False):
                                          DEFAULT_EDGE if edge is None else edge)
             return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
-        kw_ws = {"posture": triple(posture, "--posture") if posture else None}
+        kw_ws = {"posture": triple(posture, "--posture", "joint") if posture else None}
         fast = arm.closed_form == "puma560" and not posture
         if fast:
             refuse_unused("with the PUMA 560's closed form (its margins are --shoulder-margin and --elbow-margin; "
@@ -175,13 +181,16 @@ def resolution_options(f):
 
 
 def density_options(f):
+    from .units import Quantity, length_help, vector_help
     f = click.option("--samples", "samples_file", default=None,
                      help="CSV of x,y,z points, m (--density samples); train without --density samples: a robot log "
                           "q1,q2,q3,x,y,z to learn from (docs/learning.md).")(f)
     f = click.option("--hot-weight", type=float, default=0.5, show_default=True,
                      help="Mixture weight of the Gaussian hot spot, 0..1 (--density hotspot only).")(f)
-    f = click.option("--hot-sigma", type=float, default=0.03, show_default=True, help="Hot-spot standard deviation, m (--density hotspot only).")(f)
-    f = click.option("--hot-centre", default=None, help="Hot-spot centre x,y,z, m (--density hotspot only); default the cube centre.")(f)
+    f = click.option("--hot-sigma", type=Quantity("length", positive=True), default=0.03, show_default=True,
+                     help=length_help("Hot-spot standard deviation (--density hotspot only)."))(f)
+    f = click.option("--hot-centre", default=None, metavar="X,Y,Z",
+                     help=vector_help("Hot-spot centre (--density hotspot only); default the cube centre."))(f)
     f = click.option("--density", type=click.Choice(["uniform", "hotspot", "samples"]), default="uniform",
                      show_default=True, help="Input density p(x).")(f)
     return f
