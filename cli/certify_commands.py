@@ -4,8 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli
-from .options import load, output_options
-from .output import emit, render_tables
+from .options import load, output_options, progress
+from .output import emit_tables
 from .schema import provenance
 
 
@@ -26,13 +26,17 @@ def certify(table_file, cells, worst, gap, fmt, out):
     """
     from fixedpoint_som.certify import certificate_report
     from fixedpoint_som.certify import certify as run
+    from fixedpoint_som.certify.bound import MAX_LEVELS
     tb = load(table_file)
-    row, rows = certificate_report(tb, run(tb, gap=gap), cells, worst)
+    with progress(MAX_LEVELS, f"certify: refinement levels (at most {MAX_LEVELS}; stops once the bound is within "
+                              f"the gap)") as bar:
+        cert = run(tb, gap=gap, progress=lambda *level: bar.update(1))
+    row, rows = certificate_report(tb, cert, cells, worst)
     if fmt != "table":   # typed values: the lattice and the code as lists, n as in evaluate
         cubic = len(set(tb.shape)) == 1
         row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape),
                **{k: v for k, v in row.items() if k != "n"}}
         row["worst_code"] = [int(v) for v in str(row["worst_code"]).split(",")]
     title = ("every cell" if cells else f"the {len(rows)} worst cells") + ": certified bounds"
-    emit(render_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap),
-                       titles={"cells": title}), out)
+    emit_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap), out,
+                titles={"cells": title})

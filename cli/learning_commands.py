@@ -10,6 +10,7 @@ from .schema import provenance
 from .options import LATTICE_HELP, density, density_options, given, lattice, output_file, output_options, progress, \
     resolution_options, triple, workspace_options
 from .output import emit, render
+from .units import Quantity, length_help, vector_help
 
 SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run length), "
                  "harm:START:TAU (START/(1+t/TAU), satisfies 2.3) or const:VALUE")
@@ -38,10 +39,11 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--cutoff", type=float, default=3.0, show_default=True, help="Gaussian cut-off in sigmas.")
 @click.option("--init", "init_w", type=click.Choice(["grid", "random"]), default="grid", show_default=True,
               help="Initial prototypes: regular over the cube, or uniform random.")
-@click.option("--rest-pose", default=None, help="Rest pose theta1,theta2,theta3 (rad); default mid-range.")
+@click.option("--rest-pose", default=None, metavar="Q1,Q2,Q3",
+              help=vector_help("Rest pose of the three table joints; default mid-range.", "joint"))
 @click.option("--a-init", type=float, default=0.2, show_default=True, help="Initial A entries uniform in +-a (rad/m).")
-@click.option("--guard", "guard_abs", type=float, default=1e-5, show_default=True,
-              help="Smallest divisor |dx_j| / |dv| (m) of the A* estimates.")
+@click.option("--guard", "guard_abs", type=Quantity("length", positive=True), default=1e-5, show_default=True,
+              help=length_help("Smallest divisor |dx_j| / |dv| of the A* estimates."))
 @functools.partial(workspace_options, armless_log=True)
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @click.option("--curve", "curve_file", default=None, callback=output_file,
@@ -66,7 +68,7 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
     log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"   # options: cli.modes
     shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
-                              rest_pose=triple(rest_pose, "--rest-pose") if rest_pose else None, **opts)
+                              rest_pose=triple(rest_pose, "--rest-pose", "joint") if rest_pose else None, **opts)
     T = cfg.steps
     if log_mode:
         _train_from_log(ws, cfg, dens_opts["samples_file"], given("arm_name"), out, mode, rounding)
@@ -139,12 +141,19 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out,
     emit(render([row], fmt, provenance=provenance(ws=ws if dim == "3" else None, seeds=list(seed_list))), out)
 
 
-def evaluate_log(tb, path, search, arm_given) -> dict:
-    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows."""
+def evaluate_log(tb, path, search) -> dict:
+    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows.
+
+    The joint columns are in the file units of the table's own arm (radians, metres for a prismatic joint,
+    for a table without an arm): never decided by another option."""
     import numpy as np
 
     from fixedpoint_som.learning import check_in_cube, heldout_errors, read_log
-    x, q = read_log(path, tb.workspace.arm if arm_given else None)
+    from .points import outside_note
+    x, q = read_log(path, tb.workspace.arm)
+    note = outside_note(x, tb.workspace.origin, tb.workspace.edge, "rows of the log")
+    if note:
+        fail(note + "; every row must lie in the cube")
     check_in_cube(x, tb.workspace.origin, tb.workspace.edge)
     e = heldout_errors(tb, x, q, search)
     j, c = e["joint"], e["cart_lin"]

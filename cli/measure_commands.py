@@ -6,8 +6,9 @@ import click
 from .app import cli, fail
 from .options import (LATTICE_HELP, lattice, optional_bits, output_options, progress, protocol_options, triple,
                       workspace_options)
-from .output import emit, render, render_tables
+from .output import emit, emit_tables, render, render_tables
 from .schema import provenance
+from .units import vector_help
 
 # sweep's and fit-la's --n are lists of single numbers n (an n^3 lattice each): every sweep row,
 # its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration.
@@ -112,17 +113,17 @@ def fit_la(n_list, ws, n_random, seed, fmt, out):
     ns = parse_range(n_list, "--n", range_of_n)
     with progress(len(ns), "e^LA") as bar:
         rows, fits = run_fit(ws, ns, n_random, seed, progress=bar.update)
-    emit(render_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random),
-                       columns={"measurements": ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm",
-                                                 "e_la_p99_mm"]},
-                       titles={"fits": "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor "
-                                       "predicts b = -2"}), out)
+    emit_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random), out,
+                columns={"measurements": ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm", "e_la_p99_mm"]},
+                titles={"fits": "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor "
+                                "predicts b = -2"})
 
 
 @cli.command()
 @click.option("-n", "--n", "n", default="10", show_default=True, help="Neurons per axis: " + LATTICE_HELP + ".")
-@click.option("--from", "p_from", default=None, help="Path start x,y,z (m); default: a generic inset diagonal.")
-@click.option("--to", "p_to", default=None, help="Path end x,y,z (m); required with --from.")
+@click.option("--from", "p_from", default=None, metavar="X,Y,Z",
+              help=vector_help("Path start; default: a generic inset diagonal."))
+@click.option("--to", "p_to", default=None, metavar="X,Y,Z", help=vector_help("Path end; required with --from."))
 @click.option("--over", type=click.Choice(["cell", "piece"]), default="cell", show_default=True,
               help="Each neuron's maximum over its whole cell (the paper's Fig. 4b) or over the path's piece in it.")
 @click.option("--samples", type=click.IntRange(2, 10000), default=None,

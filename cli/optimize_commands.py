@@ -7,13 +7,14 @@ from .app import cli, fail
 from .options import output_file, output_options, progress, protocol_options, workspace_options
 from .output import emit, render, render_tables
 from .schema import provenance
+from .units import Quantity, length_help, memory_help
 
 
 @cli.command()
-@click.option("--budget", default=None, help="Storage budget by (5.1): a number and B, kB, MB, GB, TB, KiB, MiB, "
-              "GiB, TiB, bit, kbit, Mbit or Gbit, e.g. 1.9MB, 512kB, 2MiB (kB = 1000 B).")
-@click.option("--tolerance", default=None, help="Required maximum Cartesian error: a number and mm, um, cm or m, "
-              "e.g. 0.2mm, 150um.")
+@click.option("--budget", type=Quantity("memory", positive=True), default=None,
+              help=memory_help("Storage budget: the flash image bytes."))
+@click.option("--tolerance", type=Quantity("length", positive=True), default=None,
+              help=length_help("Required maximum Cartesian error, e.g. 0.2mm or 150um."))
 @click.option("--max-n", type=click.IntRange(2, 1000), default=128, show_default=True,
               help="Largest n the tolerance search measures (the cap for an unattainable tolerance).")
 @click.option("--write-table", "table_out", default=None, callback=output_file,
@@ -43,12 +44,11 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     grid search of a converged table), and with --count-code the code; over budget is never feasible.
     """
     from firmware_model.budget import FlashCost
-    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, parse_bytes, parse_length_mm, \
-        write_table
+    from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, optimum_steps, write_table
     if (budget is None) == (tolerance is None):
         fail("give exactly one of --budget or --tolerance")
-    budget_b = parse_bytes(budget) if budget is not None else None
-    tol = parse_length_mm(tolerance) if tolerance is not None else None
+    budget_b = budget                                            # bytes (cli.units)
+    tol = tolerance * 1e3 if tolerance is not None else None     # the library takes mm
     if plot_path and not kinds_text:
         fail("--plot needs --kinds")
     if kinds_text:
@@ -60,7 +60,9 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
         return flash(c)["image_bytes"]
     with progress(model_fit_ticks(quick_model), "fitting the error model") as bar:
         model = fit_model(ws, n_random, seed, quick_model, progress=bar.update, cache=not no_model_cache)
-    with (progress(13, "measuring candidates") if budget_b is not None else progress(20, "measuring")) as bar:
+    steps = optimum_steps(model, budget_b, tol, n_cap=max_n, cost=flash.bytes)
+    with progress(steps, "measuring candidates" if budget_b is not None else
+                  "measuring candidates (at most; stops at the first that meets the tolerance)") as bar:
         opt = find_optimum(ws, model, budget_b, tol, n_random, seed, n_cap=max_n, image_bytes=image,
                            progress=bar.update, cost=flash.bytes)
     prov = provenance(ws=ws, seed=seed, n_random=n_random, quick_model=quick_model)
@@ -96,7 +98,7 @@ def _optimize_kinds(kinds_text, budget_b, tol, quick_model, ws, n_random, seed, 
             return "n/a"
     with progress(len(kinds), "optimising each kind") as bar:
         res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
-                          progress=lambda k: bar.update(k))
+                          progress=bar.update)
     cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "m3_instructions",
             "note"]
     rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"

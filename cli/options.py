@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 
 import click
 
 from .app import fail
 from .output import FORMATS
+from .progress import progress  # noqa: F401  (re-exported: the command modules' stages)
 
 
 def triple(text: str, what: str, kind: str = "length") -> tuple:
@@ -143,8 +143,13 @@ def output_file(ctx, param, value):
 
 
 def output_options(f):
+    from .output import wide_option
+    f = click.option("--wide", is_flag=True, expose_value=False, callback=wide_option,
+                     help="Tables keep every column whole (default: long text columns are shortened to fit the "
+                          "terminal).")(f)
     f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="table", show_default=True,
-                     help="Output format.")(f)
+                     help="Output format: an aligned table, CSV (one table, for pandas.read_csv(f, comment='#')) "
+                          "or JSON.")(f)
     f = click.option("-o", "--output", "out", default=None, callback=output_file,
                      help="Write to FILE (atomically) instead of stdout; - for stdout.")(f)
     return f
@@ -226,23 +231,3 @@ def load(path, arm_name=None):
         fail(f"{path} was built for the arm {tb.workspace.arm.name!r}, not --arm {arm_name}; "
              f"a table is used with the arm it was built for")
     return tb
-
-
-class _NoProgress:
-    """Stand-in for a progress bar when stderr is not a terminal (keeps stderr for errors)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def update(self, n):
-        pass
-
-
-def progress(total: int, label: str):
-    """A progress bar on stderr when it is a terminal; silent otherwise."""
-    if not sys.stderr.isatty():
-        return _NoProgress()
-    return click.progressbar(length=total, label=label, file=sys.stderr, show_pos=True)

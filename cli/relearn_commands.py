@@ -7,21 +7,35 @@ import click
 
 from .app import cli, fail
 from .options import arm_spec, given, load, output_file, progress
+from .units import Quantity, angle_help, parse_quantity
 
 
-def _changes(items, what, conv):
-    """[(joint, value)] of repeated ``J:VALUE`` options (``what`` names the option)."""
+def _changes(items, what, parse):
+    """[(joint, value)] of repeated ``J:VALUE`` options (``what`` names the option; ``parse`` reads VALUE)."""
     out = []
     for item in items:
         j, sep, v = str(item).partition(":")
         try:
-            jj, vv = int(j), float(v)
+            jj = int(j)
         except ValueError:
+            jj = None
+        if not sep or jj not in (1, 2, 3):
             fail(f"{what} is J:VALUE with J the joint 1, 2 or 3, got {item!r}")
-        if not sep or jj not in (1, 2, 3) or not math.isfinite(vv):
-            fail(f"{what} is J:VALUE with J the joint 1, 2 or 3 and a finite value, got {item!r}")
-        out.append((jj, conv(jj, vv)))
+        try:
+            vv = parse(v)
+        except ValueError as exc:
+            fail(f"{what} {item}: {exc}")
+        if not math.isfinite(vv):
+            fail(f"{what} is J:VALUE with a finite value, got {item!r}")
+        out.append((jj, vv))
     return out
+
+
+def _factor(text) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"the factor is a plain number (1.01 = 1 % longer), got {text!r}") from None
 
 
 @cli.command()
@@ -30,8 +44,8 @@ def _changes(items, what, conv):
               help="The changed arm (a built-in, DH or URDF file; docs/arms.md) [default: the table's arm].")
 @click.option("--tip", default=None, help="URDF: the link whose origin is the table's point (with --arm).")
 @click.option("--hold", default=None, help="URDF: values of the joints after the table's three, NAME=VALUE,... (with --arm).")
-@click.option("--joint-offset", "offsets", multiple=True, metavar="J:DEG",
-              help="Joint J's zero moved by DEG degrees (a prismatic joint: J:MM); repeatable (ArmModel.with_offset).")
+@click.option("--joint-offset", "offsets", multiple=True, metavar="J:ANGLE",
+              help=angle_help("Joint J's zero moved by ANGLE, e.g. 2:0.5deg; repeatable (ArmModel.with_offset)."))
 @click.option("--link-scale", "scales", multiple=True, metavar="J:FACTOR",
               help="Joint J's link lengths times FACTOR (1.01 = 1 % longer); repeatable (ArmModel.with_link_scale).")
 @click.option("--moves", type=click.IntRange(1, 10 ** 6), default=20, show_default=True,
@@ -41,12 +55,14 @@ def _changes(items, what, conv):
 @click.option("--rounding", type=click.Choice(["nearest", "floor", "stochastic"]), default="nearest",
               show_default=True, help="Rounding of every integer update (int mode only).")
 @click.option("--seed", type=click.IntRange(0, None), default=0, show_default=True, help="Seed of the run.")
-@click.option("--headroom", "headroom_deg", type=click.FloatRange(0, 180), default=10.0, show_default=True,
-              help="Joint range (deg; mm for prismatic) added on each side before relearning (0: keep the table's "
-                   "ranges); a table that already has headroom keeps it.")
+@click.option("--headroom", "headroom", type=Quantity("angle", minimum=0.0), default="10deg", show_default=True,
+              help=angle_help("Joint range added on each side before relearning (0: keep the table's ranges); a "
+                              "table that already has headroom keeps it."))
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
-def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, rounding, seed, headroom_deg, out):
+def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, rounding, seed, headroom, out):
     """Relearn TABLE for a changed arm (worn joint, longer link) with the robot in the loop.
+
+    The arm's three table joints must be revolute (a prismatic one is refused).
 
     The recipe of docs/learning.md ("Relearning"): Theta by (4.2) towards the winner's correction with
     the prototypes frozen, then A from the correction's lattice gradient. The written table records
@@ -62,26 +78,25 @@ def relearn(table_file, arm_name, tip, hold, offsets, scales, moves, mode, round
             if given(k):
                 fail(f"--{k} is used only with --arm (the table's own arm is used without it)")
     tb = load(table_file)
-    if given("headroom_deg") and "headroom" in tb.meta:
+    if given("headroom") and "headroom" in tb.meta:
         fail(f"--headroom is not used: {table_file} already has {math.degrees(tb.meta['headroom']):g} deg of joint "
              f"headroom (it is kept)")
     if tb.workspace.arm is None:
         fail(f"{table_file} has no arm (learned from a log without --arm): relearning starts from a table of an arm")
     arm = arm_spec(arm_name, tip, hold) if arm_name is not None else tb.workspace.arm
-    deg = lambda j, v: v * 1e-3 if arm.table_joints[j - 1].prismatic else math.radians(v)  # noqa: E731
-    for j, v in _changes(offsets, "--joint-offset", deg):
+    if any(j.prismatic for j in arm.table_joints):
+        fail("relearning an arm with a prismatic table joint needs a headroom in metres for that joint, which "
+             "--headroom (one angle) cannot give; use the library (fixedpoint_som.learning.relearn)")
+    for j, v in _changes(offsets, "--joint-offset", lambda t: parse_quantity(t, "angle", "the offset")):
         arm = arm.with_offset(j, v)
-    for j, v in _changes(scales, "--link-scale", lambda j, v: v):
+    for j, v in _changes(scales, "--link-scale", _factor):
         if not v > 0:
             fail(f"--link-scale needs a positive factor, got {j}:{v:g}")
         arm = arm.with_link_scale(j, v)
     if arm == tb.workspace.arm:
         fail("nothing to relearn: the arm is the table's own (give --arm of the changed arm, --joint-offset "
              "or --link-scale)")
-    if any(j.prismatic for j in arm.table_joints):
-        fail("relearning an arm with a prismatic table joint needs a headroom in metres for that joint, which "
-             "--headroom (one value in degrees) cannot give; use the library (fixedpoint_som.learning.relearn)")
-    head = math.radians(headroom_deg)
+    head = headroom
     with progress(moves * tb.N, "relearn") as bar:
         res = run_relearn(tb, arm, moves, mode=mode, rounding=rounding, seed=seed, headroom=head,
                           progress=bar.update)

@@ -152,6 +152,31 @@ def canonical(rows: list[dict], columns=None):
     return rows, None if columns is None else [RENAMES.get(c, c) for c in columns]
 
 
+UNIT_SUFFIXES = ("_mm", "_m", "_rad", "_deg", "_code", "_bits", "_bytes")
+
+
+def vector_columns(name: str, size: int) -> list[str]:
+    """The CSV columns of a vector column (registered here with its unit): ``where_m`` (3) ->
+    ``where_x_m, where_y_m, where_z_m``; ``posture`` (3) -> ``posture_q1, ...``; a range (2) -> ``NAME_low,
+    NAME_high``; else ``NAME_1 ... NAME_k``.  CSV holds one number per cell; JSON keeps the list."""
+    suffix = next((u for u in UNIT_SUFFIXES if name.endswith(u)), "")
+    base = name[:len(name) - len(suffix)] if suffix else name
+    if size == 3:
+        parts = ("q1", "q2", "q3") if base in ("posture", "rest_pose") else ("x", "y", "z")
+    elif size == 2:
+        parts = ("low", "high")
+    else:
+        parts = tuple(str(i + 1) for i in range(size))
+    unit, meaning = COLUMNS.get(name, ("", name))
+    out = []
+    for part in parts:
+        col = f"{base}_{part}{suffix}"
+        if col not in COLUMNS:
+            register(col, unit, f"{meaning}: {part}" if size != 2 else f"{meaning}: the {part} end")
+        out.append(col)
+    return out
+
+
 def unregistered(columns) -> list[str]:
     """The names in ``columns`` that are not in the schema."""
     return sorted(c for c in columns if c not in COLUMNS)

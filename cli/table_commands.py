@@ -6,7 +6,7 @@ import sys
 import click
 
 from .app import cli, fail
-from .options import LATTICE_HELP, lattice, load, output_file, output_options, protocol_options, \
+from .options import LATTICE_HELP, lattice, load, output_file, output_options, progress, protocol_options, \
     refuse_unused, resolution_options, table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
@@ -24,7 +24,12 @@ SEARCH_HELP = ("Winner search (2.1): grid = direct index on a regular lattice, e
 def workspace(ws, largest, fmt, out):
     """Validate the workspace cube and print its margins."""
     from fixedpoint_som.robot import workspace_report
-    rows = workspace_report(ws, largest)
+    if largest:   # the search over all centres (seconds to a minute): one stage
+        with progress(1, "workspace --largest: searching all centres for the largest cube") as bar:
+            rows = workspace_report(ws, largest)
+            bar.update(1)
+    else:
+        rows = workspace_report(ws, largest)
     title = (f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws.centre)}) m, edge {ws.edge:g} m, "
              f"{ws.branch}; origin ({', '.join(f'{v:g}' for v in ws.origin)}) m")
     if not ws.fast:
@@ -74,7 +79,9 @@ def build(n, r_w, r_theta, r_A, ws, out, kind):
 @table_arm_option
 @click.option("--samples", "samples_file", default=None,
               help="Held-out robot log (q1,q2,q3,x,y,z; docs/learning.md): joint-space and locally linearised "
-                   "Cartesian errors on its rows instead of the protocol (no arm model used).")
+                   "Cartesian errors on its rows instead of the protocol (no arm model used). The joint columns "
+                   "are in the file units of the table's own arm (radians, metres for a prismatic joint, for a "
+                   "built-in arm or a table without an arm); x,y,z in metres.")
 @output_options
 def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, fmt, out):
     """Measure a table's positioning error under the protocol, or on a held-out robot log (--samples).
@@ -89,7 +96,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     _refuse_search(tb)
     if samples_file is not None:
         from .learning_commands import evaluate_log
-        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None)], fmt,
+        emit(render([evaluate_log(tb, samples_file, search)], fmt,
                     provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
         return
     from fixedpoint_som.certify import uncertifiable_reason
@@ -101,7 +108,10 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         click.echo(f"fpsom: note: no certified bound and no worst-case ascent for this table ({why}); "
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
-    st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound)
+    from fixedpoint_som.measure import evaluate_steps
+    with progress(evaluate_steps(tb, bound), "evaluate: test points, worst-case ascent" +
+                  (", certified bound" if bound else "")) as bar:
+        st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound, progress=bar.update)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1
     row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape), "N": tb.N, "r_w": f.r_w, "r_theta": f.r_theta,
@@ -152,9 +162,14 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
                  "theta2_rad": float(t[1]), "theta3_rad": float(t[2]), "status": int(s)}
                 for p, t, s in zip(pts, th, status)]
     import numpy as np
+    from .points import outside_note
     st = np.asarray(status)
     clamped, saturated = int(np.count_nonzero(st & 1)), int(np.count_nonzero(st & 2))
-    if clamped or saturated:
+    note = None if raw else outside_note(pts, tb.workspace.origin, tb.workspace.edge, "points")
+    if note:   # one line: the share outside, its likely cause, and the saturated count
+        click.echo(f"lookup: warning: {note}; clamped onto the cube (status bit 0), {saturated} saturated (status "
+                   f"bit 1)", err=True)
+    elif clamped or saturated:
         click.echo(f"lookup: {clamped} of {len(st)} points clamped onto the cube (status bit 0), "
                    f"{saturated} saturated (status bit 1)", err=True)
     emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw)), out)

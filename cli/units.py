@@ -42,7 +42,7 @@ def units_of(kind: str) -> str:
     return ", ".join(KINDS[kind][0])
 
 
-def parse_quantity(text, kind: str, what: str = "the value") -> float:
+def parse_quantity(text, kind: str, what: str | None = None) -> float:
     """The SI value (m, rad or B) of ``text`` (``'35cm'``, ``'5deg'``, ``'1.9MB'``, ``'0.35'``); ``ValueError`` names
     ``what``, the accepted units and what a bare number means."""
     table, _, _, examples = KINDS[kind]
@@ -52,7 +52,9 @@ def parse_quantity(text, kind: str, what: str = "the value") -> float:
         unit = unit.lower() if unit.lower() in _MEMORY_FOLDED else unit
         table = {**table, **_MEMORY_FOLDED}
     if not m or (unit and unit not in table):
-        raise ValueError(f"{what} is a {kind}: a number with an optional unit ({units_of(kind)}; {BARE[kind]}), "
+        noun = "memory size" if kind == "memory" else kind
+        head = f"a {noun} is" if what is None else f"{what} is a {noun}:"
+        raise ValueError(f"{head} a number with an optional unit ({units_of(kind)}; {BARE[kind]}), "
                          f"e.g. {examples}; got {str(text)!r}")
     v = float(m.group(1)) * (table[unit] if unit else 1.0)
     if not math.isfinite(v):
@@ -105,7 +107,7 @@ class Quantity(click.ParamType):
             v = float(value)
         else:
             try:
-                v = parse_quantity(value, self.kind, param.opts[0] if param else "the value")
+                v = parse_quantity(value, self.kind)
             except ValueError as exc:
                 self.fail(str(exc), param, ctx)
         if self.positive and not v > 0:

@@ -113,28 +113,46 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     return evaluate_points(table, ts.points, ts.theta, search)
 
 
+def evaluate_steps(table, bound: bool = False) -> int:
+    """How many ``progress`` ticks :func:`evaluate` reports: one per stage (the test set's errors, the
+    worst-case ascent of a certifiable table, the certified bound)."""
+    if getattr(table, "kind", "llm") != "llm" or isinstance(table, FloatTable):
+        return 1
+    from fixedpoint_som.certify import uncertifiable_reason
+    return 1 + (uncertifiable_reason(table) is None) + bool(bound)
+
+
 def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
-             seed: int = DEFAULT_SEED, search: str = "auto", bound: bool = False) -> dict:
+             seed: int = DEFAULT_SEED, search: str = "auto", bound: bool = False, progress=None) -> dict:
     """Error statistics of a fixed or float table under the protocol (module docstring).
 
     ``bound``: also the certified bounds e_bound_mm and e_joint_bound_deg (fixed tables).
+    ``progress(1)`` is called after each stage (:func:`evaluate_steps` of them).
     """
+    tick = progress or (lambda k: None)
     if getattr(table, "kind", "llm") != "llm":   # a vertex kind: fixedpoint_som.table.kinds
         from fixedpoint_som.table.kinds import evaluate_vertex
-        return evaluate_vertex(table, ts, n_random, seed, bound=bound)
+        st = evaluate_vertex(table, ts, n_random, seed, bound=bound)
+        tick(1)
+        return st
     ts = ts or test_points(table.workspace, table.shape, n_random, seed)
     if isinstance(table, FloatTable):
-        return summarise(*errors_float(table, ts), prefix="e_la")
+        st = summarise(*errors_float(table, ts), prefix="e_la")
+        tick(1)
+        return st
     cart, joint = errors_fixed(table, ts, search)
     st = summarise(cart, joint)
+    tick(1)
     from fixedpoint_som.certify import uncertifiable_reason
     if uncertifiable_reason(table) is None:   # the ascent's exact code errors use the arm's DH chain
         st["e_max_mm"] = max(st["e_max_mm"], worst_case_ascent(table, ts, cart, search) * 1000.0)
+        tick(1)
     if bound:
         from fixedpoint_som.certify import certify
         cert = certify(table, search=search)
         st["e_bound_mm"] = cert.bound * 1000.0
         st["e_joint_bound_deg"] = math.degrees(cert.joint_bound)
+        tick(1)
     return st
 
 

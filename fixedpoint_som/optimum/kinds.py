@@ -252,6 +252,7 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     vertex kinds: :func:`kind_tolerance` / :func:`kind_budget`); bytes are the bitpacked/32 image.
     ``instructions(table) -> int`` (e.g. the Cortex-M3 count of its C, native layout) fills a column.
     Returns {"rows": one per kind, "chosen": the winning row or None, "measured": every measured row}.
+    ``progress(1)`` is called once per kind, when it is optimised.
     ``models`` (kind -> fitted model) is read and filled, so a second call reuses the fits.
     """
     models = {} if models is None else models
@@ -260,7 +261,7 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     per = []
     for kind in kinds:
         if kind == "llm":
-            res = _llm_choice(ws, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress,
+            res = _llm_choice(ws, budget_bytes, tolerance_mm, n_random, seed, quick_model, None,
                               models.get(kind))
         elif tolerance_mm is not None:
             res = kind_tolerance(ws, kind, tolerance_mm, n_random, seed, model=models.get(kind))

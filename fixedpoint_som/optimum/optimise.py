@@ -238,17 +238,47 @@ def optimise_budget(ws: Workspace, model: ErrorModel, budget_bytes: float, n_ran
     if continuous_optimum(model, bits)["n"] < 2 or bits < storage_bits(2, 2, 2, 2):
         raise ValueError(f"a budget of {budget_bytes:.0f} bytes cannot hold the smallest table "
                          f"(n = 2 at 2 bits: {storage_bits(2, 2, 2, 2) // 8} bytes)")
-    cands = integer_candidates(model, bits, cost=cost)
+    cands, rnd, shown = budget_candidates(model, budget_bytes, cost)
     if not cands:
         raise ValueError(f"no integer configuration fits a budget of {budget_bytes:.0f} bytes"
                          + (" (counting the flash image)" if cost is not None else ""))
-    rnd = rounded(continuous_optimum(model, bits))
-    shown = cands + ([rnd] if rnd not in cands and _valid(*rnd) else [])
     measured = measure_configs(ws, shown, n_random, seed, progress)
     best = min(cands, key=lambda c: (measured[c]["e_max_mm"], storage_bits(*c)))
     measured[best]["e_bound_mm"] = certified_bound_mm(ws, best)
     return {"continuous": continuous_optimum(model, bits), "equal": equal_resolution_optimum(model, bits),
             "rounded": rnd, "candidates": shown, "measured": measured, "best": best}
+
+
+def budget_candidates(model: ErrorModel, budget_bytes: float, cost=None):
+    """(integer candidates, rounded continuous optimum, every configuration measured) of a budget."""
+    bits = budget_bytes * 8
+    cands = integer_candidates(model, bits, cost=cost)
+    rnd = rounded(continuous_optimum(model, bits))
+    return cands, rnd, cands + ([rnd] if rnd not in cands and _valid(*rnd) else [])
+
+
+def tolerance_ladder(model: ErrorModel, tolerance_mm: float, n_cap: int = N_CAP) -> list:
+    """The configurations :func:`optimise_tolerance` measures, in order, until one meets the tolerance."""
+    cap_bits = storage_bits(n_cap, 32, 32, 32)
+    seen, ladder = set(), []
+    for b in budget_ladder(1e3, cap_bits / 8):
+        for c in integer_candidates(model, b * 8, keep=3):
+            if c not in seen and c[0] <= n_cap:
+                seen.add(c)
+                ladder.append(c)
+    ladder.sort(key=lambda c: (storage_bits(*c), float(model.e_max(*c))))
+    return [c for c in ladder if float(model.e_max(*c)) <= 2.0 * tolerance_mm]
+
+
+def optimum_steps(model: ErrorModel, budget_bytes: float | None = None, tolerance_mm: float | None = None,
+                  n_cap: int = N_CAP, cost=None) -> int:
+    """How many progress ticks :func:`find_optimum` reports at most: one per measured configuration (a
+    tolerance search stops at the first that meets it)."""
+    if budget_bytes is not None:
+        if continuous_optimum(model, budget_bytes * 8)["n"] < 2 or budget_bytes * 8 < storage_bits(2, 2, 2, 2):
+            return 0
+        return len(set(budget_candidates(model, budget_bytes, cost)[2]))
+    return len(tolerance_ladder(model, tolerance_mm, n_cap))
 
 
 def budget_ladder(lo_bytes: float, hi_bytes: float, step: float = 1.15):
@@ -269,17 +299,8 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
     tolerance is certified (:func:`certified_bound_mm`) and chosen if its bound meets it too.
     """
     cap_bits = storage_bits(n_cap, 32, 32, 32)
-    seen, ladder = set(), []
-    for b in budget_ladder(1e3, cap_bits / 8):
-        for c in integer_candidates(model, b * 8, keep=3):
-            if c not in seen and c[0] <= n_cap:
-                seen.add(c)
-                ladder.append(c)
-    ladder.sort(key=lambda c: (storage_bits(*c), float(model.e_max(*c))))
     tried, measured = [], {}
-    for c in ladder:
-        if float(model.e_max(*c)) > 2.0 * tolerance_mm:
-            continue
+    for c in tolerance_ladder(model, tolerance_mm, n_cap):
         measured.update(measure_configs(ws, [c], n_random, seed))
         tried.append(c)
         if progress:

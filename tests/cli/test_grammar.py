@@ -153,18 +153,24 @@ def test_every_result_carries_provenance_and_registered_columns(args, result_inp
     """Each result-writing command, in JSON and CSV: provenance first, every column in the schema
     (cli/schema.py) with its unit, JSON values typed (numbers, booleans, lists, null; strings only for labels)."""
     argv = [result_inputs.get(a, a) for a in args]
+    given = PROVENANCE_KEYS
     for fmt in ("json", "csv"):
         if args[0] == "info" and fmt == "csv":
             continue   # info: a table description (table or json)
         code, out, err = run([*argv, "--format", fmt], capsys)
         assert code == 0, (argv, fmt, err)
-        if fmt == "csv":
+        if fmt == "csv":   # the short provenance: every key JSON gives a value, no null, one table per stream
             keys, tables = _csv_tables(out)
-            assert all(k in keys for k in PROVENANCE_KEYS), keys
-            assert tables and all(unregistered(h) == [] for h, _ in tables), [h for h, _ in tables]
+            assert all(k in keys for k in given), (keys, given)
+            assert not any(line.endswith(": None") for line in out.splitlines() if line.startswith("# "))
+            assert "# workspace: {" not in out
+            assert all(len(line) < 200 for line in out.splitlines() if line.startswith("# ")), out[:400]
+            assert len(tables) == 1 and unregistered(tables[0][0]) == [], [h for h, _ in tables]
+            _pandas_reads(out)
             continue
         doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))   # strict JSON
         assert all(k in doc["provenance"] for k in PROVENANCE_KEYS), doc["provenance"]
+        given = [k for k in PROVENANCE_KEYS if doc["provenance"][k] is not None]
         if args[0] == "info":
             continue
         cols = doc["columns"]
@@ -178,6 +184,19 @@ def test_every_result_carries_provenance_and_registered_columns(args, result_inp
                 for c, v in r.items():
                     assert v is None or isinstance(v, (int, float, bool, list)) or COLUMNS[c][0] in ("", "unit"), \
                         (c, v)
+
+
+def _pandas_reads(text):
+    """The documented recipe reads the CSV: ``pandas.read_csv(f, comment="#")``, every column with a unit numeric
+    (a vector is columns of numbers, never a packed string), the labels' columns text or booleans."""
+    import io
+    pd = pytest.importorskip("pandas")
+    df = pd.read_csv(io.StringIO(text), comment="#")
+    assert len(df.columns) == len(set(df.columns)) and len(df) >= 1
+    for c in df.columns:
+        if COLUMNS[c][0] != "":
+            assert pd.api.types.is_numeric_dtype(df[c]), (c, df[c].dtype, list(df[c][:3]))
+    return df
 
 
 def test_workspace_json_is_typed(capsys):

@@ -247,7 +247,7 @@ def test_log_learned_table_without_arm_carries_no_arm(tmp_path, capsys):
     r = run(["evaluate", str(out), "--samples", logf])
     assert r.exit_code == 0, r.output
     for args in (["evaluate", str(out)], ["export-c", str(out), "-o", str(tmp_path / "c")],
-                 ["relearn", str(out), "--joint-offset", "2:1", "-o", str(tmp_path / "r.npz")]):
+                 ["relearn", str(out), "--joint-offset", "2:1deg", "-o", str(tmp_path / "r.npz")]):
         with pytest.raises(SystemExit) as ex:
             main(args)
         err = capsys.readouterr().err

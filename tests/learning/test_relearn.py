@@ -115,7 +115,7 @@ def table_file(tmp_path_factory):
 
 def test_cli_relearn_writes_a_table_of_the_changed_arm(table_file, tmp_path):
     out = tmp_path / "r.npz"
-    r = run(["relearn", str(table_file), "--joint-offset", "2:3", "--link-scale", "3:1.01", "--moves", "6",
+    r = run(["relearn", str(table_file), "--joint-offset", "2:3deg", "--link-scale", "3:1.01", "--moves", "6",
              "--mode", "int", "--seed", "2", "-o", str(out)])
     assert r.exit_code == 0, r.output
     tb = load_table(out)
@@ -129,14 +129,14 @@ def test_cli_relearn_writes_a_table_of_the_changed_arm(table_file, tmp_path):
     r = run(["evaluate", str(out), "--arm", "puma560", "--no-bound"])
     assert r.exit_code != 0
     # relearning a relearned table keeps its headroom: --headroom is refused then
-    r = run(["relearn", str(out), "--joint-offset", "1:1", "--headroom", "5", "-o", str(tmp_path / "again.npz")])
+    r = run(["relearn", str(out), "--joint-offset", "1:1deg", "--headroom", "5deg", "-o", str(tmp_path / "again.npz")])
     assert r.exit_code != 0 and "--headroom is not used" in r.output
 
 
 @pytest.mark.parametrize("args, msg", [
     ([], "nothing to relearn"),
-    (["--joint-offset", "2:3", "--mode", "float", "--rounding", "floor"], "--rounding is not used"),
-    (["--joint-offset", "2:3", "--tip", "link3"], "--tip is used only with --arm"),
+    (["--joint-offset", "2:3deg", "--mode", "float", "--rounding", "floor"], "--rounding is not used"),
+    (["--joint-offset", "2:3deg", "--tip", "link3"], "--tip is used only with --arm"),
     (["--joint-offset", "4:3"], "J:VALUE"),
     (["--joint-offset", "2"], "J:VALUE"),
     (["--link-scale", "2:-1"], "positive factor"),
