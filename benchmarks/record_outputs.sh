@@ -8,7 +8,7 @@
 set -uo pipefail
 run() { "$@"; echo "exit $? : ${*:2}" >> status.txt; }
 F=$1; O=$2; mkdir -p $O; cd $O; rm -f status.txt
-run $F sweep --n 6:10:4 --rw 10,14 --rth 12 --rA 8,12 --random 2000 --format csv -o sweep.csv
+run $F sweep --sizes 6:10:4 --rw 10,14 --rth 12 --rA 8,12 --random 2000 --format csv -o sweep.csv
 run $F sweep --n 6 --rw 12 --rth 12 --rA 12 --random 1000 --layout words --word-bits 16 --format json -o sweep_words.json
 run $F build -n 8 --rw 12 --rth 14 --rA 10 -o t8.npz
 run $F build -n 12 --rw 16 --rth 16 --rA 16 -o t12.npz

@@ -16,9 +16,24 @@ C_SEARCH_HELP = ("Winner search of the C lookup: grid = direct index + walk on a
 ACC_HELP = "Widest integer the target may use, bits; 32 refuses tables that need int64."
 
 
+def c_directory(path: str) -> str:
+    """export-c's -o: a directory, new or existing; anything else already there is refused in a sentence."""
+    import os
+    if os.path.lexists(path) and not os.path.isdir(path):
+        raise click.BadParameter(f"{path} exists and is not a directory: -o names the directory the C files are "
+                                 f"written into (a new or an existing directory)")
+    parent = os.path.dirname(os.path.abspath(path))
+    while not os.path.lexists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise click.BadParameter(f"{path} cannot be made: {parent} is not a directory")
+    return path
+
+
 @cli.command("export-c")
 @click.argument("table_file", metavar="TABLE")
-@click.option("-o", "--output", "out_dir", required=True, help="Directory to write the C files into.")
+@click.option("-o", "--output", "out_dir", required=True, callback=lambda ctx, param, v: c_directory(v),
+              help="Directory to write the C files into (made if missing).")
 @click.option("--name", default="fpsom_table", show_default=True,
               help="C identifier prefix: NAME.h, NAME.c, NAME_lookup().")
 @click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default="bitpacked",

@@ -4,25 +4,24 @@ from __future__ import annotations
 import click
 
 from .app import cli, fail
-from .options import (LATTICE_HELP, lattice, optional_bits, output_options, progress, protocol_options, triple,
-                      workspace_options)
+from .options import (LATTICE_HELP, lattice, optional_bits, output_options, progress, protocol_options, sizes,
+                      sizes_options, triple, workspace_options)
 from .output import emit, emit_tables, render, render_tables
 from .schema import provenance
 from .units import vector_help
 
-# sweep's and fit-la's --n are lists of single numbers n (an n^3 lattice each): every sweep row,
-# its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration.
+# sweep's and fit-la's --sizes are lists of single numbers n (an n^3 lattice each): every sweep row,
+# its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration; -n is one lattice.
 
 
 @cli.command()
-@click.option("-n", "--n", "n_range", default="10:40:10", show_default=True,
-              help="Neurons per axis (n^3 lattices): start:stop:step (stop included), a,b,c or one number.")
+@sizes_options("10:40:10", "Lattice sizes n (an n^3 lattice each):")
 @click.option("--rw", "rw_range", default="12:16:4", show_default=True,
-              help="Bits per position coordinate r_w (2..32): a range as for -n.")
+              help="Bits per position coordinate r_w (2..32): a range as for --sizes.")
 @click.option("--rth", "rth_range", default="12:16:4", show_default=True,
-              help="Bits per joint angle r_theta (2..32): a range as for -n.")
+              help="Bits per joint angle r_theta (2..32): a range as for --sizes.")
 @click.option("--rA", "ra_range", default="12:16:4", show_default=True,
-              help="Bits per gain coefficient r_A (2..32): a range as for -n.")
+              help="Bits per gain coefficient r_A (2..32): a range as for --sizes.")
 @workspace_options
 @protocol_options
 @click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default=None,
@@ -48,19 +47,19 @@ from .units import vector_help
               help="Table kinds, comma separated: llm, trilinear, blend, curvature (docs/kinds.md); with a vertex kind the "
                    "rows carry a kind column and the vertex kinds' rows are computed in this process (stored and "
                    "resumed like the llm rows).")
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out, store_path,
+def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out, store_path,
           resume, workers, executor, scheduler, chip, chip_distance, kinds_text):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
 
     Each finished configuration is committed to a results store; running the
     same sweep again (or with --resume) computes only the missing rows.
     """
-    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits, range_of_n
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits
     from fixedpoint_som.sweep import sweep_rows
     if chip:  # refused before the sweep runs: a distance the chip does not compute
         from firmware_model.chip import check_distance
         check_distance(chip, chip_distance)
-    cfgs = configurations(parse_range(n_range, "--n", range_of_n), parse_range(rw_range, "--rw", range_of_bits),
+    cfgs = configurations(sizes(sizes_text, n_one), parse_range(rw_range, "--rw", range_of_bits),
                           parse_range(rth_range, "--rth", range_of_bits), parse_range(ra_range, "--rA", range_of_bits))
     from fixedpoint_som.table.kinds import parse_kinds
     kinds = parse_kinds(kinds_text)
@@ -101,16 +100,14 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
 
 
 @cli.command("fit-la")
-@click.option("-n", "--n", "n_list", default="4,6,8,11,16,23,32,45,64", show_default=True,
-              help="Values of n (neurons per axis): start:stop:step, a,b,c or one number.")
+@sizes_options("4,6,8,11,16,23,32,45,64", "Lattice sizes n (an n^3 lattice each) to fit over:")
 @workspace_options
 @protocol_options
 @output_options
-def fit_la(n_list, ws, n_random, seed, fmt, out):
+def fit_la(sizes_text, n_one, ws, n_random, seed, fmt, out):
     """Measure e^LA over a range of n and fit lg e = a + b lg n (4.3, 4.4)."""
     from fixedpoint_som.measure import fit_la as run_fit
-    from fixedpoint_som.sweep import parse_range, range_of_n
-    ns = parse_range(n_list, "--n", range_of_n)
+    ns = sizes(sizes_text, n_one)
     with progress(len(ns), "e^LA") as bar:
         rows, fits = run_fit(ws, ns, n_random, seed, progress=bar.update)
     emit_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random), out,

@@ -40,6 +40,36 @@ def lattice(text: str, what: str) -> tuple:
 LATTICE_HELP = "n (N = n^3), n1xn2xn3 or n1,n2,n3 (i along x)"
 
 
+def sizes_options(default: str, help_text: str):
+    """``--sizes LIST`` (a list of lattice sizes n, each an n^3 lattice) and ``-n/--n N`` (one cubic lattice, the
+    same as ``--sizes N``: -n is a lattice shape in every command, never a list)."""
+    def deco(f):
+        f = click.option("-n", "--n", "n_one", default=None, metavar="N",
+                         help="One cubic lattice n (the same as --sizes N); a list of sizes is --sizes.")(f)
+        return click.option("--sizes", "sizes_text", default=default, show_default=True, metavar="LIST",
+                            help=help_text + " start:stop:step (stop included), a,b,c or one number.")(f)
+    return deco
+
+
+def sizes(sizes_text: str, n_one: str | None) -> list[int]:
+    """The lattice sizes of :func:`sizes_options` (``fixedpoint_som.sweep.parse_range``)."""
+    from fixedpoint_som.sweep import parse_range, range_of_n
+    if n_one is None:
+        return parse_range(sizes_text, "--sizes", range_of_n)
+    if given("sizes_text"):
+        fail("give the sizes once: --sizes LIST or -n N, not both")
+    from fixedpoint_som.table import ShapeError, parse_shape
+    try:
+        shape = parse_shape(str(n_one))
+    except ShapeError:
+        fail(f"-n is one lattice (n, n1xn2xn3 or n1,n2,n3), got {n_one!r}; a list of sizes is --sizes, "
+             f"e.g. --sizes 4,5 or --sizes 10:40:10")
+    if len(set(shape)) != 1:
+        fail(f"this command measures cubic lattices n^3: -n takes one n, not the shape {'x'.join(map(str, shape))}; "
+             f"a list of sizes is --sizes, e.g. --sizes 4,5")
+    return parse_range(str(shape[0]), "-n", range_of_n)
+
+
 def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
     """The arm of ``--arm NAME|FILE`` (with ``--tip``, ``--hold NAME=VALUE,...``): a built-in, a DH file or a
     URDF file."""

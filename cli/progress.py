@@ -1,8 +1,8 @@
 """Progress of a command's long stages, on stderr.
 
 On a terminal: a bar per stage with its position, the stage's correct total and an ETA.  Not on a
-terminal (a script, CI, ``2>log``): one plain line per stage when it starts (``fpsom: STAGE: TOTAL
-steps``).  ``--quiet`` (every command) silences both; errors still go to stderr.
+terminal (a script, CI, ``2>log``): one plain line per stage as it gets going (``fpsom: STAGE: TOTAL
+steps``, at its first step or after :data:`ANNOUNCE_AFTER` seconds).  ``--quiet`` (every command) silences both; errors still go to stderr.
 
 A stage counts its steps; the library calls ``update(k)`` as it finishes k of them.  A stage whose
 updates do not add up to its total is a bug of the total, and :data:`RECORD` (a list, when a test sets
@@ -11,6 +11,7 @@ it) collects every stage as a :class:`Stage` so the tests check them.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from typing import NamedTuple
 
@@ -25,6 +26,11 @@ class Stage(NamedTuple):
 
 # a test sets this to a list: every finished stage is appended (tests/cli/test_progress.py)
 RECORD: list | None = None
+
+# Not on a terminal the stage's line is printed at its first step, or after this many seconds if that comes
+# later: input refused as the stage starts (a memory estimate) stays one line on stderr.
+ANNOUNCE_AFTER = 1.0
+_LOCK = threading.Lock()
 
 
 def quiet_option(ctx, param, value):
@@ -48,21 +54,38 @@ class _Progress:
 
     def __enter__(self):
         self.t0 = time.perf_counter()
+        self.timer, self.announced = None, False
         if not _quiet():
             if sys.stderr.isatty():
                 self.bar = click.progressbar(length=max(self.total, 1), label=self.label, file=sys.stderr,
                                              show_pos=True, show_eta=True, show_percent=True)
                 self.bar.__enter__()
+            elif ANNOUNCE_AFTER <= 0:
+                self._announce()
             else:
-                click.echo(f"fpsom: {self.label}: {self.total} step{'s' if self.total != 1 else ''}", err=True)
+                self.timer = threading.Timer(ANNOUNCE_AFTER, self._announce)
+                self.timer.daemon = True
+                self.timer.start()
         return self
+
+    def _announce(self) -> None:
+        """The stage's one plain line (not on a terminal), once."""
+        with _LOCK:
+            if not self.announced:
+                self.announced = True
+                click.echo(f"fpsom: {self.label}: {self.total} step{'s' if self.total != 1 else ''}", err=True)
 
     def update(self, n: int = 1) -> None:
         self.done += int(n)
         if self.bar is not None:
             self.bar.update(int(n))
+        elif self.timer is not None and not self.announced:
+            self.timer.cancel()
+            self._announce()
 
     def __exit__(self, *exc):
+        if self.timer is not None:
+            self.timer.cancel()
         if self.bar is not None:
             self.bar.__exit__(*exc)
         if RECORD is not None:

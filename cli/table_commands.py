@@ -7,7 +7,7 @@ import click
 
 from .app import cli, fail
 from .options import LATTICE_HELP, lattice, load, output_file, output_options, progress, protocol_options, \
-    refuse_unused, resolution_options, table_arm_option, workspace_options
+    refuse_unused, resolution_options, sizes, sizes_options, table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
 
@@ -172,18 +172,27 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
     elif clamped or saturated:
         click.echo(f"lookup: {clamped} of {len(st)} points clamped onto the cube (status bit 0), "
                    f"{saturated} saturated (status bit 1)", err=True)
-    emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw)), out)
+    emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw), steps=_code_steps(tb)), out)
+
+
+def _code_steps(tb) -> dict:
+    """{column: code step} of a table's positions (m) and joint angles (rad): the lookup table shows one step."""
+    f = tb.fmt
+    steps = {}
+    for c, fx in zip(("x_m", "y_m", "z_m"), getattr(f, "positions", ()) or ()):
+        steps[c] = float(fx.scale)
+    for c, fx in zip(("theta1_rad", "theta2_rad", "theta3_rad"), getattr(f, "joints", ()) or ()):
+        steps[c] = float(fx.scale)
+    return steps
 
 
 @cli.command()
-@click.option("-n", "--n", "n_list", default="10,50,100,1000", show_default=True,
-              help="Values of n (neurons per axis): start:stop:step, a,b,c or one number.")
+@sizes_options("10,50,100,1000", "Lattice sizes n (an n^3 lattice each):")
 @output_options
-def storage(n_list, fmt, out):
+def storage(sizes_text, n_one, fmt, out):
     """Table 5a of the paper recomputed from formula (5.1), with disagreements noted."""
     from fixedpoint_som.table import table_5a
-    from fixedpoint_som.sweep import parse_range, range_of_n
-    rows = table_5a(parse_range(n_list, "--n", range_of_n))
+    rows = table_5a(sizes(sizes_text, n_one))
     if fmt == "table":   # the printed figures as the paper prints them
         cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
                 "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]

@@ -107,7 +107,7 @@ def test_sweep_and_train_take_the_arm(capsys, tmp_path):
 @pytest.mark.parametrize("args, needle", [
     (["workspace", "--arm", "r2d2"], "unknown arm 'r2d2'"),
     (["workspace", "--arm", "nonortho75", "--config", "right-up"], "--config names the PUMA 560's"),
-    (["workspace", "--arm", "nonortho75", "--posture", "1,2"], "--posture must be three"),
+    (["workspace", "--arm", "nonortho75", "--posture", "1,2"], "--posture is 3 comma-separated numbers"),
     (["workspace", "--arm", "puma560", "--tip", "3"], "--tip applies to a DH or URDF file"),
     (["workspace", "--arm", "leg3", "--kappa-max", "0.5"], "kappa_max"),
 ])

@@ -56,7 +56,7 @@ def test_build_evaluate_lookup(table_file, capsys, monkeypatch, tmp_path):
 
 
 def test_sweep_outputs(capsys, tmp_path):
-    args = ["sweep", "--n", "4,6", "--rw", "10", "--rth", "10:12:2", "--rA", "10", "--random", "1000"]
+    args = ["sweep", "--sizes", "4,6", "--rw", "10", "--rth", "10:12:2", "--rA", "10", "--random", "1000"]
     code, out, err = run(args, capsys)
     assert code == 0 and "e_la_max_mm" in out.splitlines()[0]
     assert len(out.strip().splitlines()) == 2 + 4
@@ -79,7 +79,7 @@ def test_storage_path_fitla(capsys):
     assert code == 0 and "20kB" in out and "3.74MB" in out     # the table shows the figures as printed
     code, out, err = run(["path", "-n", "10", "--format", "csv"], capsys)
     assert code == 0 and len(out.splitlines()) > 10
-    code, out, err = run(["fit-la", "--n", "4,6,8", "--random", "500", "--format", "json"], capsys)
+    code, out, err = run(["fit-la", "--sizes", "4,6,8", "--random", "500", "--format", "json"], capsys)
     assert code == 0
     fits = json.loads(out)["fits"]
     assert -3 < fits[0]["b"] < -1
@@ -89,7 +89,7 @@ def test_storage_path_fitla(capsys):
     (["sweep", "--rw", "0"], "between 2 and 32"),
     (["sweep", "--rth", "40"], "between 2 and 32"),
     (["sweep", "--n", "1"], "at least 2"),
-    (["sweep", "--n", "10:x"], "malformed range"),
+    (["sweep", "--sizes", "10:x"], "malformed range"),
     (["sweep", "--edge", "0.717"], "refused"),
     (["sweep", "--centre", "1,2"], "three"),
     (["build", "--rA", "33", "-o", "x.npz"], "between 2 and 32"),

@@ -25,7 +25,7 @@ from fixedpoint_som.sweep import ResultsStore
 pytestmark = pytest.mark.slow
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-SWEEP = ["sweep", "--n", "4:8", "--rw", "8:14:2", "--rth", "8,12", "--rA", "8,12", "--random", "2000",
+SWEEP = ["sweep", "--sizes", "4:8", "--rw", "8:14:2", "--rth", "8,12", "--rA", "8,12", "--random", "2000",
          "--format", "csv"]
 TOTAL = 5 * 4 * 2 * 2
 KILLS = 12           # kills in all (start-up, computing, committing, writing the output)

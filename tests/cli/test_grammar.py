@@ -90,7 +90,7 @@ RESULT_COMMANDS = [
     ["lookup", "{t}", "{codes}", "--raw"],
     ["storage"],
     ["sweep", "-n", "4", "--rw", "10", "--rth", "10", "--rA", "10", "--random", "100", "--layout", "words"],
-    ["fit-la", "-n", "4,5,6", "--random", "100"],
+    ["fit-la", "--sizes", "4,5,6", "--random", "100"],
     ["path", "-n", "4", "--samples", "3"],
     ["magnification", "--dim", "1", "-n", "20", "--steps", "2000", "--seeds", "0,1"],
     ["optimize", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],

@@ -23,8 +23,8 @@ def one_error(code, err, *needles):
     (["build", "-n", "600", "-o", "x.npz"], "building the 600x600x600 table"),
     (["build", "-n", "2x2x500000000", "-o", "x.npz"], "building the 2x2x500000000 table"),
     (["train", "-n", "1290", "-o", "x.npz"], "learning the 1290x1290x1290 table"),
-    (["fit-la", "--n", "4,8,1290"], "e^LA at n=1290"),
-    (["sweep", "--n", "10,1000"], "the sweep at n=1000"),
+    (["fit-la", "--sizes", "4,8,1290"], "e^LA at n=1290"),
+    (["sweep", "--sizes", "10,1000"], "the sweep at n=1000"),
     (["path", "-n", "2x2x500000000"], "the path through"),
     (["magnification", "--dim", "3", "-n", "1000", "--density", "hotspot"], "the 1000x1000x1000 map"),
 ])
@@ -63,11 +63,11 @@ def test_memory_helpers():
 
 @pytest.mark.parametrize("argv, needle", [
     (["sweep", "--rw", "2:2000000000"], "between 2 and 32"),
-    (["sweep", "--n", "2:3000000"], "more than 2^31"),
-    (["storage", "--n", "2:3000000"], "more than 2^31"),
-    (["storage", "--n", "2:1200"], None),
+    (["sweep", "--sizes", "2:3000000"], "more than 2^31"),
+    (["storage", "--sizes", "2:3000000"], "more than 2^31"),
+    (["storage", "--sizes", "2:1200"], None),
     (["sweep", "--rth", "1:99999999999999999999999999999999999"], "malformed"),
-    (["--max-memory", "64GiB", "fit-la", "--n", "2:1290"], "e^LA at n=1290"),
+    (["--max-memory", "64GiB", "fit-la", "--sizes", "2:1290"], "e^LA at n=1290"),
 ])
 def test_d12_ranges_checked_before_expansion(argv, needle, capsys):
     if needle is None:          # 1199 values are fine: storage is a formula
@@ -105,7 +105,7 @@ def test_d16_one_line(argv, needle, capsys, tmp_path, monkeypatch, recwarn):
     (["magnification", "--steps", "1000", "--seeds", "0", "--trim", "0.6"], "trim"),
     (["magnification", "-n", "0"], "at least 10 units"),
     (["magnification", "--trim", "-1"], "trim"),
-    (["storage", "--n", "-1,0,1"], "at least 2"),
+    (["storage", "--sizes", "-1,0,1"], "at least 2"),
     (["path", "--rw", "2", "--rth", "16", "--rA", "16"], "r_w=2"),
 ])
 def test_d17_d18_refused(argv, needle, capsys):

@@ -15,6 +15,7 @@ from naive.cli import run
 def stages(monkeypatch):
     rec = []
     monkeypatch.setattr(P, "RECORD", rec)
+    monkeypatch.setattr(P, "ANNOUNCE_AFTER", 30.0)     # the line comes with the first step (deterministic)
     return rec
 
 
@@ -57,7 +58,7 @@ def test_certify_stops_at_or_below_its_levels(table, stages, capsys):
 
 def test_sweep_and_fit_la_totals(stages, capsys):
     assert run(["sweep", "-n", "4", "--rw", "10:12:2", "--rth", "10", "--rA", "10", "--random", "100"], capsys)[0] == 0
-    assert run(["fit-la", "-n", "4,5,6", "--random", "100"], capsys)[0] == 0
+    assert run(["fit-la", "--sizes", "4,5,6", "--random", "100"], capsys)[0] == 0
     _check(stages)
     assert [s.total for s in stages] == [2, 3]
 

@@ -55,7 +55,7 @@ def fpsom(capsys, monkeypatch):
 def test_cli_subprocess_smoke(tmp_path, reference):
     """One real ``python -m cli.main sweep`` process, as a user runs it."""
     env = dict(os.environ, PYTHONPATH=ROOT)
-    r = subprocess.run([sys.executable, "-m", "cli.main", "sweep", "--n", "4,5", "--rw", "8,12", "--rth", "8",
+    r = subprocess.run([sys.executable, "-m", "cli.main", "sweep", "--sizes", "4,5", "--rw", "8,12", "--rth", "8",
                         "--rA", "8,12", "--random", str(R), "--format", "csv", "-o", str(tmp_path / "s.csv")],
                        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -162,7 +162,7 @@ def test_sweep_rows_rerun_skips_and_equals_in_memory_run(tmp_path, ws, reference
 def test_cli_store_output_formats_and_resume(tmp_path, ws, reference, fpsom):
     store = tmp_path / "sub" / "explicit.sqlite"
     os.makedirs(store.parent)
-    args = ["sweep", "--n", "4,5", "--rw", "8,12", "--rth", "8", "--rA", "8,12", "--random", str(R)]
+    args = ["sweep", "--sizes", "4,5", "--rw", "8,12", "--rth", "8", "--rA", "8,12", "--random", str(R)]
     for fmt in ("csv", "json", "table"):
         r = fpsom(*args, "--format", fmt, "--store", str(store), "-o", str(tmp_path / f"o.{fmt}"))
         assert r.returncode == 0, r.stderr

@@ -131,7 +131,7 @@ def _alive(pid):
 @pytest.mark.slow
 def test_d15_workers_exit_when_the_parent_is_killed(tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
-    p = subprocess.Popen([sys.executable, "-m", "cli.main", "sweep", "--n", "16:24:2", "--rw", "8:16",
+    p = subprocess.Popen([sys.executable, "-m", "cli.main", "sweep", "--sizes", "16:24:2", "--rw", "8:16",
                           "--rth", "12", "--rA", "12", "--workers", "2", "-o", str(tmp_path / "s.csv")],
                          cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

@@ -16,7 +16,7 @@ from fixedpoint_som.sweep import plan_chunks, run_into_store
 from fixedpoint_som.robot import Workspace
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-ARGS = ["sweep", "--n", "4:6", "--rw", "8,12", "--rth", "8,12", "--rA", "10", "--random", "800", "--format", "csv"]
+ARGS = ["sweep", "--sizes", "4:6", "--rw", "8,12", "--rth", "8,12", "--rA", "10", "--random", "800", "--format", "csv"]
 CONFIGS = configurations([4, 5, 6], [8, 12], [8, 12], [10])
 
 
