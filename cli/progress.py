@@ -1,8 +1,8 @@
 """Progress of a command's long stages, on stderr.
 
 On a terminal: a bar per stage with its position, the stage's correct total and an ETA.  Not on a
-terminal (a script, CI, ``2>log``): one plain line per stage as it gets going (``fpsom: STAGE: TOTAL
-steps``, at its first step or after :data:`ANNOUNCE_AFTER` seconds).  ``--quiet`` (every command) silences both; errors still go to stderr.
+terminal (a script, CI, ``2>log``): one plain line per stage that runs longer than :data:`ANNOUNCE_AFTER`
+seconds (``fpsom: STAGE: TOTAL steps``).  ``--quiet`` (every command) silences both; errors still go to stderr.
 
 A stage counts its steps; the library calls ``update(k)`` as it finishes k of them.  A stage whose
 updates do not add up to its total is a bug of the total, and :data:`RECORD` (a list, when a test sets
@@ -27,8 +27,8 @@ class Stage(NamedTuple):
 # a test sets this to a list: every finished stage is appended (tests/cli/test_progress.py)
 RECORD: list | None = None
 
-# Not on a terminal the stage's line is printed at its first step, or after this many seconds if that comes
-# later: input refused as the stage starts (a memory estimate) stays one line on stderr.
+# Not on a terminal the stage's line is printed once the stage has run this many seconds: a short stage prints
+# nothing, and input refused as a stage starts (a memory estimate) stays one line on stderr.
 ANNOUNCE_AFTER = 1.0
 _LOCK = threading.Lock()
 
@@ -79,9 +79,6 @@ class _Progress:
         self.done += int(n)
         if self.bar is not None:
             self.bar.update(int(n))
-        elif self.timer is not None and not self.announced:
-            self.timer.cancel()
-            self._announce()
 
     def __exit__(self, *exc):
         if self.timer is not None:

@@ -109,8 +109,10 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
     from fixedpoint_som.measure import evaluate_steps
-    with progress(evaluate_steps(tb, bound), "evaluate: test points, worst-case ascent" +
-                  (", certified bound" if bound else "")) as bar:
+    steps = evaluate_steps(tb, bound)
+    stages = ["test points"] + ["worst-case ascent"] * (steps - bool(bound) == 2) + ["certified bound"] * bool(bound)
+    label = "evaluate: " + (", ".join(stages) if len(stages) == steps else " and ".join(stages))   # a vertex kind: 1
+    with progress(steps, label) as bar:
         st = ev(tb, n_random=n_random, seed=seed, search=search, bound=bound, progress=bar.update)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1

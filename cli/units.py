@@ -48,8 +48,8 @@ def parse_quantity(text, kind: str, what: str | None = None) -> float:
     table, _, _, examples = KINDS[kind]
     m = _NUMBER.fullmatch(str(text))
     unit = m.group(2) if m else None
-    if m and kind == "memory" and unit not in table:
-        unit = unit.lower() if unit.lower() in _MEMORY_FOLDED else unit
+    if m and kind == "memory" and unit not in table and unit in (unit.lower(), unit.upper()):
+        unit = unit.lower() if unit.lower() in _MEMORY_FOLDED else unit   # 8gb, 8GIB; never Mb (bits or bytes?)
         table = {**table, **_MEMORY_FOLDED}
     if not m or (unit and unit not in table):
         noun = "memory size" if kind == "memory" else kind

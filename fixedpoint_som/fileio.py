@@ -208,6 +208,7 @@ class OutputsTransaction:
         self.inputs: dict = {}       # (dev, ino) -> the path as given
         self.staged: list = []       # (path, target, kind, data)
         self.declared: set = set()   # resolved targets of the command's own outputs
+        self.names: dict = {}        # resolved target -> the path as given
         self.stdout = stdout
 
     def declare(self, path) -> None:
@@ -218,6 +219,7 @@ class OutputsTransaction:
             if target in self.declared:
                 raise OutputError(f"{path}: two outputs of this command name the same file")
             self.declared.add(target)
+            self.names[target] = path
 
     def claims(self, path) -> bool:
         """Whether a write to ``path`` is one of the declared outputs (or standard output)."""
@@ -225,12 +227,18 @@ class OutputsTransaction:
         return path == "-" or os.path.realpath(path) in self.declared
 
     def add_input(self, path) -> None:
+        """Record an input; one that is a declared output (the same file, also through a link) is refused now,
+        before the command does its work (:class:`OutputError`)."""
         path = os.fspath(path)
         fid = _file_id(path)
         if fid is not None:
             self.inputs.setdefault(fid, path)
         else:
             self.inputs.setdefault(("path", os.path.realpath(path)), path)
+        for target in self.declared:     # a regular file only (a device or FIFO may be read and written)
+            if os.path.isfile(target) and fid is not None and _file_id(target) == fid:
+                raise OutputError(f"{self.names.get(target, target)}: is the same file as the input {path}; "
+                                  f"refusing to overwrite an input (write to another file)")
 
     def _check(self, path: str, target: str, kind: str, st) -> None:
         fid = (st.st_dev, st.st_ino) if st is not None else ("path", target)

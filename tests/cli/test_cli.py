@@ -91,7 +91,7 @@ def test_storage_path_fitla(capsys):
     (["sweep", "--n", "1"], "at least 2"),
     (["sweep", "--sizes", "10:x"], "malformed range"),
     (["sweep", "--edge", "0.717"], "refused"),
-    (["sweep", "--centre", "1,2"], "three"),
+    (["sweep", "--centre", "1,2"], "3 comma-separated numbers x,y,z"),
     (["build", "--rA", "33", "-o", "x.npz"], "between 2 and 32"),
     (["evaluate", "/nonexistent/t.npz"], "no such file"),
     (["lookup", "/nonexistent/t.npz"], "no such file"),

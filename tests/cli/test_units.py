@@ -141,4 +141,5 @@ def test_export_c_onto_a_file_is_a_sentence(tmp_path, capsys, saved_table):
 
 def test_relearn_help_offers_no_prismatic_form(capsys):
     code, out, _ = run(["relearn", "--help"], capsys)
+    out = " ".join(out.split())
     assert code == 0 and "J:MM" not in out and "J:ANGLE" in out and "bare number is radians" in out

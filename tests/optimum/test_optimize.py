@@ -96,7 +96,7 @@ def test_units():
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["optimize", "--budget", "-1MB"], "storage"),
+    (["optimize", "--budget", "-1MB"], "must be positive"),
     (["optimize", "--budget", "0"], "positive"),
     (["optimize", "--budget", "1.9XB"], "unit"),
     (["optimize", "--tolerance", "0mm"], "positive"),
