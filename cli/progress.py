@@ -1,8 +1,8 @@
 """Progress of a command's long stages, on stderr.
 
 On a terminal: a bar per stage with its position, the stage's correct total and an ETA.  Not on a
-terminal (a script, CI, ``2>log``): one plain line per stage that runs longer than :data:`ANNOUNCE_AFTER`
-seconds (``fpsom: STAGE: TOTAL steps``).  ``--quiet`` (every command) silences both; errors still go to stderr.
+terminal (a script, CI, ``2>log``): one plain line per stage (``fpsom: STAGE: TOTAL steps``), printed at
+its first step (a stage of one step: as it starts), so input refused before any work stays one line.  ``--quiet`` (every command) silences both; errors still go to stderr.
 
 A stage counts its steps; the library calls ``update(k)`` as it finishes k of them.  A stage whose
 updates do not add up to its total is a bug of the total, and :data:`RECORD` (a list, when a test sets
@@ -26,10 +26,6 @@ class Stage(NamedTuple):
 
 # a test sets this to a list: every finished stage is appended (tests/cli/test_progress.py)
 RECORD: list | None = None
-
-# Not on a terminal the stage's line is printed once the stage has run this many seconds: a short stage prints
-# nothing, and input refused as a stage starts (a memory estimate) stays one line on stderr.
-ANNOUNCE_AFTER = 1.0
 _LOCK = threading.Lock()
 
 
@@ -54,18 +50,16 @@ class _Progress:
 
     def __enter__(self):
         self.t0 = time.perf_counter()
-        self.timer, self.announced = None, False
+        self.waiting, self.announced = False, False
         if not _quiet():
             if sys.stderr.isatty():
                 self.bar = click.progressbar(length=max(self.total, 1), label=self.label, file=sys.stderr,
                                              show_pos=True, show_eta=True, show_percent=True)
                 self.bar.__enter__()
-            elif ANNOUNCE_AFTER <= 0:
+            elif self.total == 1:       # one long step: said as it starts
                 self._announce()
             else:
-                self.timer = threading.Timer(ANNOUNCE_AFTER, self._announce)
-                self.timer.daemon = True
-                self.timer.start()
+                self.waiting = True     # said at the first step (input refused before any work stays one line)
         return self
 
     def _announce(self) -> None:
@@ -79,10 +73,11 @@ class _Progress:
         self.done += int(n)
         if self.bar is not None:
             self.bar.update(int(n))
+        elif self.waiting:
+            self.waiting = False
+            self._announce()
 
     def __exit__(self, *exc):
-        if self.timer is not None:
-            self.timer.cancel()
         if self.bar is not None:
             self.bar.__exit__(*exc)
         if RECORD is not None:

@@ -2,14 +2,11 @@
 import csv
 import io
 import json
-import re
 
 import numpy as np
 import pytest
 
-from naive.cli import run
-
-PROGRESS_LINE = re.compile(r"fpsom: .+: \d+ steps?")
+from naive.cli import run, said
 
 
 @pytest.fixture(scope="module")
@@ -175,7 +172,6 @@ def test_evaluate_certifies_a_prismatic_arm(tmp_path, capsys, monkeypatch):
     assert code == 0, err
     row = json.loads(out)["rows"][0]
     assert row["e_max_mm"] > 0 and "e_bound_mm" not in row
-    said = [line for line in err.splitlines() if not PROGRESS_LINE.fullmatch(line)]   # cli/progress.py's stage lines
-    assert len(said) == 1 and "no certified bound" in err and "sampled points" in err
+    assert len(said(err)) == 1 and "no certified bound" in err and "sampled points" in err
     code, _, err = run(["evaluate", p, "--random", "200", "--bound"], capsys)
     assert code == 2 and err.count("\n") == 1 and err.startswith("fpsom: error: --bound:"), err

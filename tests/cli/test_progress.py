@@ -15,7 +15,6 @@ from naive.cli import run
 def stages(monkeypatch):
     rec = []
     monkeypatch.setattr(P, "RECORD", rec)
-    monkeypatch.setattr(P, "ANNOUNCE_AFTER", 0.0)      # the line comes as the stage starts (deterministic)
     return rec
 
 

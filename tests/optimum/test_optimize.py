@@ -13,7 +13,7 @@ from fixedpoint_som.table import build_table
 from fixedpoint_som.robot import Workspace
 
 from naive.reference import ref_lookup_one
-from naive.cli import run
+from naive.cli import run, said
 
 WS = Workspace()
 MODEL = ErrorModel(C=160.0, b=-1.95, k_w=590.0, k_theta=1300.0, k_A=2100.0)
@@ -108,7 +108,7 @@ def test_units():
 ])
 def test_optimize_bad_input(argv, needle, capsys):
     code, out, err = run(argv, capsys)
-    assert code == 2 and needle in err and err.count("\n") == 1
+    assert code == 2 and needle in err and len(said(err)) == 1 and said(err)[0].startswith("fpsom: error:")
 
 
 @pytest.mark.slow

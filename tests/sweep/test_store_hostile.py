@@ -12,7 +12,7 @@ import time
 import pytest
 
 from fixedpoint_som.sweep import ResultsStore, StoreError
-from naive.cli import run
+from naive.cli import run, said
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SWEEP = ["sweep", "--n", "3", "--rw", "8,9", "--rth", "8", "--rA", "8", "--random", "50"]
@@ -91,7 +91,7 @@ def test_d13_row_with_another_configuration(store, capsys):
 def test_store_note_is_printed_only_on_success(store, capsys):
     out, path = store
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 0 and err.count("\n") == 1 and "2 of 2 configurations already finished" in err
+    assert code == 0 and len(said(err)) == 1 and "2 of 2 configurations already finished" in err
 
 
 def test_config_spelling_is_one_context(store, capsys):
