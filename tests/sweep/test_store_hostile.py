@@ -71,7 +71,7 @@ def test_d13_random_bytes_in_a_row(store, capsys, column):
     db.commit()
     db.close()
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 2 and err.count("\n") == 1, err
+    assert code == 2 and len(said(err)) == 1 and said(err)[0].startswith("fpsom: error:"), err   # after its stage line
     assert "row (3, 9, 8, 8) fails its checksum" in err and "\\x" not in err and "internal" not in err
 
 
@@ -85,7 +85,7 @@ def test_d13_row_with_another_configuration(store, capsys):
     db.commit()
     db.close()
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 2 and err.count("\n") == 1 and "row (3, 9, 8, 8) holds another configuration" in err, err
+    assert code == 2 and len(said(err)) == 1 and "row (3, 9, 8, 8) holds another configuration" in err, err
 
 
 def test_store_note_is_printed_only_on_success(store, capsys):
