@@ -9,10 +9,12 @@ that writes results, in JSON and CSV, and fails on a column that is not register
 A result file (``--format json`` or ``csv``) carries its provenance
 (:func:`provenance`): tool and protocol version, seed and random points of the test set,
 the arm, the workspace and the table kind.  JSON: ``{"provenance": {...}, "columns":
-{name: unit}, "rows": [...]}``; CSV: ``# key: value`` comment lines before the header.  A
-command with several tables (fit-la: measurements and fits; certify: certificate and cells;
-optimize) names them: ``{"provenance", "columns", NAME: [...], ...}``, and its CSV gives each
-table after a ``# table: NAME`` line (:func:`cli.output.render_tables`).
+{name: unit}, "rows": [...]}``; CSV: short ``# key: value`` comment lines before the header
+(null values left out, the workspace as a few keys; :func:`cli.output.provenance_lines`), one
+table per file or stream, every vector a set of columns (:func:`vector_columns`).  A command
+with several tables (fit-la: measurements and fits; certify: certificate and cells;
+optimize) names them in JSON: ``{"provenance", "columns", NAME: [...], ...}``; in CSV the first
+table goes to the stream and each other one to a file of its own (:func:`cli.output.emit_tables`).
 """
 from __future__ import annotations
 
