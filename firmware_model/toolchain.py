@@ -16,7 +16,6 @@ import shutil
 import subprocess
 from dataclasses import dataclass
 
-import numpy as np
 
 
 HOST_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror")
@@ -83,6 +82,7 @@ def host_run_golden(exe: str) -> str:
 
 def host_lookup(exe: str, x_raw) -> tuple[np.ndarray, np.ndarray, str]:
     """Run the host test program on inputs (M, 3); returns codes, status and its stderr."""
+    import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     x = np.asarray(x_raw, dtype=np.int64)
     text = "\n".join(f"{a} {b} {c}" for a, b, c in x.tolist()) + "\n"
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
@@ -104,6 +104,7 @@ def host_lookup_units(exe: str, unit: str, x) -> tuple[np.ndarray, np.ndarray]:
     ``unit``: 'um' (int32 µm in, µrad out, int64), 'f' (float32 metres in, float32 radians
     out) or 'd' (float64; the program must be built with ``double=True``).
     """
+    import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     if unit == "um":
         text = "\n".join(f"{a} {b} {c}" for a, b, c in np.asarray(x, dtype=np.int64).tolist())
     else:
@@ -189,6 +190,7 @@ def qemu_run(elf: str, timeout: float = 60, extra=(), target: str = "cortex-m3")
 
 
 def parse_outputs(text: str) -> tuple[np.ndarray, np.ndarray]:
+    import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     rows = [ln.split() for ln in text.splitlines() if re.fullmatch(r"-?\d+ -?\d+ -?\d+ -?\d+", ln.strip())]
     a = np.array(rows, dtype=np.int64).reshape(-1, 4)
     return a[:, :3], a[:, 3].astype(np.uint8)

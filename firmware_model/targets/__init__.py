@@ -29,7 +29,6 @@ import re
 import subprocess
 from dataclasses import dataclass
 
-import numpy as np
 
 from ..ctemplates import fill, fragment
 from ..toolchain import ObjectReport, ToolError, ToolMissing, need, run_tool, write_text
@@ -229,12 +228,14 @@ class Target:
     def count_instructions(self, elf: str, trace_path: str, timeout: float = 300) -> np.ndarray:
         """Instructions of each measured call: between the markers, less the empty pair's count
         (the call's argument set-up, the call, its body and its return)."""
+        import numpy as np   # here, not at import: fpsom --help must not wait for numpy
         c = np.array([len(p) for p in self.trace_pcs(elf, trace_path, timeout)], dtype=np.int64)
         return c[1:] - c[0]
 
 
 def bench_inputs_header(path: str, raw=None, metres=None, real: str = "double") -> str:
     """``bench_inputs.h``: the raw codes (``bench_in``) or metres (``bench_m``) a benchmark runs on."""
+    import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     lines = ["#include <stdint.h>"]
     if raw is not None:
         raw = np.asarray(raw, dtype=np.int64)
