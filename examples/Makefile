@@ -1,16 +1,22 @@
 # Example firmware: a fixedpoint_som table on a microcontroller run in qemu, output over semihosting.
 #
 #   make run                          # builds build/table.npz (fpsom build -n 8), exports it, builds, runs
-#   make run TABLE=my_table.npz       # any table: converged (grid search) or learned (exact search + index)
+#   make run KIND=trilinear           # the same with a table of another kind (llm, trilinear, blend, curvature)
+#   make run TABLE=my_table.npz       # any table: converged (grid search), learned (exact search + index), any kind
 #   make run TARGET=rv32imc           # any target of firmware_model.targets (default cortex-m3)
 #
-# Needs: fpsom (the project installed, or PYTHON able to import it), the target's cross-compiler with its
-# libgcc and qemu (python -m firmware_model.targets list).  Everything goes to $(BUILD).
-PYTHON ?= python3
-FPSOM ?= $(PYTHON) -m cli.main
+# Needs: the project installed (`pip install -e .` puts `fpsom` on PATH; else give FPSOM=path/to/fpsom),
+# the target's cross-compiler with its libgcc and qemu (python -m firmware_model.targets list).  PYTHON
+# (for the target's start-up files) is the interpreter of the installed fpsom (its #! line), else python3;
+# give PYTHON=... to choose another.  LAYOUT: the image stored, by default bitpacked -- the bytes
+# fpsom optimize counts.  Everything goes to $(BUILD).
+FPSOM ?= fpsom
+HASH := \#
+PYTHON ?= $(or $(shell sed -n '1s/^$(HASH)!//p' "$$(command -v $(firstword $(FPSOM)))" 2>/dev/null),python3)
+KIND ?= llm
 BUILD ?= build
 TABLE ?= $(BUILD)/table.npz
-LAYOUT ?= native
+LAYOUT ?= bitpacked
 TARGET ?= cortex-m3
 TARGETS = $(PYTHON) -m firmware_model.targets
 CC := $(shell $(TARGETS) get $(TARGET) cc)
@@ -31,13 +37,17 @@ LDSCRIPT := $(SUPPORT)/$(shell $(TARGETS) get $(TARGET) ldscript)
 all: $(ELF)
 
 $(BUILD)/table.npz:
+	@command -v $(firstword $(FPSOM)) >/dev/null || { echo "examples: no $(FPSOM) on PATH: install the project \
+(pip install -e .) or give FPSOM=path/to/fpsom PYTHON=path/to/python" >&2; exit 2; }
 	mkdir -p $(BUILD)
-	$(FPSOM) build -n 8 -o $@
+	$(FPSOM) build -n 8 --kind $(KIND) -o $@
 
-$(GEN)/arm.c $(GEN)/arm.h: $(TABLE)
+$(GEN)/arm.h: $(GEN)/arm.c ;
+$(GEN)/arm.c: $(TABLE)
 	$(FPSOM) export-c $(TABLE) -o $(GEN) --name arm --layout $(LAYOUT) --golden 8
 
-$(STARTUP) $(LDSCRIPT):
+$(LDSCRIPT): $(STARTUP) ;
+$(STARTUP):
 	$(TARGETS) support $(TARGET) $(SUPPORT)
 
 $(ELF): main.c $(GEN)/arm.c $(GEN)/arm.h $(STARTUP) $(LDSCRIPT)

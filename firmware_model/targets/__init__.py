@@ -122,7 +122,7 @@ class Target:
 
         ``double``: also ``NAME_lookup_d``'s vectors; ``float_entry`` (default: always): the
         float entry's, in soft float on a core without FPU; ``main_template``: the driver
-        (a vertex kind's export has raw codes only: ``VertexExport.GOLDEN_MAIN``).
+        (every kind's export: ``codegen.Export.GOLDEN_MAIN``).
         """
         build_dir = build_dir or os.path.join(src_dir, f"{self.name}{'-d' if double else ''}")
         os.makedirs(build_dir, exist_ok=True)

@@ -14,7 +14,6 @@ import pytest
 
 from firmware_model import targets, toolchain as tc, wcet
 from firmware_model.codegen import Export
-from firmware_model.kinds_export import VertexExport, export_for
 
 from naive.firmware_tables import converged, scattered, wild
 
@@ -135,11 +134,11 @@ def test_vertex_kind_bit_exact_on_target(target, kind, layout, bits, tmp):
     t = targets.get(target)
     _skip_missing(t)
     tb = build_kind_table(Workspace(), kind, (3, 4, 2), 16, 13, 8)
-    ex = export_for(tb, "vtri", layout=layout, word_bits=bits)
+    ex = Export(tb, "vtri", layout=layout, word_bits=bits)
     d = os.path.join(tmp, f"v{kind}-{t.name}")
     ex.write(d)
-    out = t.run(t.golden_elf(d, "vtri", main_template=VertexExport.GOLDEN_MAIN), timeout=60)
-    assert out.strip().endswith(f"{len(ex.golden_out)} passed, 0 failed")
+    out = t.run(t.golden_elf(d, "vtri", main_template=ex.GOLDEN_MAIN), timeout=60)
+    assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)
 
