@@ -4,8 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli
-from .options import load, output_file, output_options
-from .output import emit, render_tables
+from .options import load, output_file, output_options, progress
+from .output import emit_tables
 from .schema import provenance
 
 
@@ -28,11 +28,14 @@ def certify(table_file, cells, worst, gap, table_out, fmt, out):
     largest error a search found (a real code) is printed beside it.
     """
     from fixedpoint_som.certify import certificate_record
+    from fixedpoint_som.certify.bound import MAX_LEVELS
     from fixedpoint_som.kinds import kind_of
     from fixedpoint_som.measure import PROTOCOL_VERSION
     tb = load(table_file)
     kind = kind_of(tb)
-    cert = kind.certify(tb, gap=gap)
+    with progress(MAX_LEVELS, f"certify: refinement levels (at most {MAX_LEVELS}; stops once the bound is within "
+                              f"the gap)") as bar:
+        cert = kind.certify(tb, gap=gap, progress=lambda *level: bar.update(1))
     row, rows = kind.certificate_report(tb, cert, cells, worst)
     if table_out:
         from fixedpoint_som.table import save_table
@@ -44,5 +47,5 @@ def certify(table_file, cells, worst, gap, table_out, fmt, out):
                **{k: v for k, v in row.items() if k != "n"}}
         row["worst_code"] = [int(v) for v in str(row["worst_code"]).split(",")]
     title = ("every cell" if cells else f"the {len(rows)} worst cells") + ": certified bounds"
-    emit(render_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap),
-                       titles={"cells": title}), out)
+    emit_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap), out,
+                titles={"cells": title})

@@ -10,6 +10,7 @@ from .schema import provenance
 from .options import LATTICE_HELP, density, density_options, given, lattice, output_file, output_options, progress, \
     resolution_options, triple, workspace_options
 from .output import emit, render
+from .units import Quantity, length_help, vector_help
 
 SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run length), "
                  "harm:START:TAU (START/(1+t/TAU), satisfies 2.3) or const:VALUE")
@@ -38,13 +39,14 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--cutoff", type=float, default=3.0, show_default=True, help="Gaussian cut-off in sigmas.")
 @click.option("--init", "init_w", type=click.Choice(["grid", "random"]), default="grid", show_default=True,
               help="Initial prototypes: regular over the cube, or uniform random.")
-@click.option("--rest-pose", default=None, help="Rest pose theta1,theta2,theta3 (rad); default mid-range.")
+@click.option("--rest-pose", default=None, metavar="Q1,Q2,Q3",
+              help=vector_help("Rest pose of the three table joints; default mid-range.", "joint"))
 @click.option("--a-init", type=float, default=0.2, show_default=True, help="Initial A entries uniform in +-a (rad/m).")
-@click.option("--guard", "guard_abs", type=float, default=1e-5, show_default=True,
-              help="Smallest divisor |dx_j| / |dv| (m) of the A* estimates.")
-@click.option("--sensor-tolerance", type=click.FloatRange(0, None), default=None,
-              help="Learning from a log: logged positions outside the cube by at most this (m) are used on its "
-                   "face, farther ones skipped, both counted [default: 1e-4, 0.1 mm].")
+@click.option("--guard", "guard_abs", type=Quantity("length", positive=True), default=1e-5, show_default=True,
+              help=length_help("Smallest divisor |dx_j| / |dv| of the A* estimates."))
+@click.option("--sensor-tolerance", type=Quantity("length", minimum=0.0), default=None,
+              help=length_help("Learning from a log: logged positions outside the cube by at most this are used on "
+                               "its face, farther ones skipped, both counted [default: 1e-4 m, 0.1 mm]."))
 @functools.partial(workspace_options, armless_log=True)
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @click.option("--curve", "curve_file", default=None, callback=output_file,
@@ -74,7 +76,7 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
         log = read_log(dens_opts["samples_file"], ws.arm if given("arm_name") else None)
         steps = steps or log_learning_steps(admit_to_cube(log[0], ws.origin, ws.edge, tol)[2].used, shp)
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
-                              rest_pose=triple(rest_pose, "--rest-pose") if rest_pose else None, **opts)
+                              rest_pose=triple(rest_pose, "--rest-pose", "joint") if rest_pose else None, **opts)
     T = cfg.steps
     if log_mode:
         _train_from_log(ws, cfg, log, dens_opts["samples_file"], given("arm_name"), out, mode, rounding, tol)
@@ -150,16 +152,24 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out,
     emit(render([row], fmt, provenance=provenance(ws=ws if dim == "3" else None, seeds=list(seed_list))), out)
 
 
-def evaluate_log(tb, path, search, arm_given, tolerance=None) -> dict:
-    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows (rows outside
-    the cube: :func:`fixedpoint_som.learning.admit_to_cube`, counted in the row and told in one line)."""
+def evaluate_log(tb, path, search, tolerance=None) -> dict:
+    """``fpsom evaluate TABLE --samples HELDOUT.csv``: the row of errors on held-out logged rows.
+
+    The joint columns are in the file units of the table's own arm (radians, metres for a prismatic joint,
+    for a table without an arm): never decided by another option.  Rows outside the cube:
+    :func:`fixedpoint_som.learning.admit_to_cube` (within the sensor tolerance used on its face, farther ones
+    skipped; both counted in the row and told in one line, with the likely cause when many are outside)."""
     import numpy as np
 
     from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, heldout_errors, read_log
-    x, q = read_log(path, tb.workspace.arm if arm_given else None)
+    from .points import outside_note
+    x, q = read_log(path, tb.workspace.arm)
+    note = outside_note(x, tb.workspace.origin, tb.workspace.edge, "rows of the log")
     x, keep, adm = admit_to_cube(x, tb.workspace.origin, tb.workspace.edge,
                                  SENSOR_TOLERANCE if tolerance is None else tolerance)
     q = q[keep]
+    if note and adm.skipped:
+        click.echo(note, err=True)
     click.echo(adm.line(), err=True)
     e = heldout_errors(tb, x, q, search)
     j, c = e["joint"], e["cart_lin"]

@@ -5,23 +5,23 @@ import click
 
 from .app import cli, fail
 from .options import (LATTICE_HELP, kinds_help, lattice, optional_bits, output_options, parse_kind_list, progress,
-                      protocol_options, triple, workspace_options)
-from .output import emit, render, render_tables
+                      protocol_options, sizes, sizes_options, triple, workspace_options)
+from .output import emit, emit_tables, render, render_tables
 from .schema import provenance
+from .units import vector_help
 
-# sweep's and fit-la's --n are lists of single numbers n (an n^3 lattice each): every sweep row,
-# its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration.
+# sweep's and fit-la's --sizes are lists of single numbers n (an n^3 lattice each): every sweep row,
+# its results-store key and the fit lg e = a + b lg n (4.3) take one n per configuration; -n is one lattice.
 
 
 @cli.command()
-@click.option("-n", "--n", "n_range", default="10:40:10", show_default=True,
-              help="Neurons per axis (n^3 lattices): start:stop:step (stop included), a,b,c or one number.")
+@sizes_options("10:40:10", "Lattice sizes n (an n^3 lattice each):")
 @click.option("--rw", "rw_range", default="12:16:4", show_default=True,
-              help="Bits per position coordinate r_w (2..32): a range as for -n.")
+              help="Bits per position coordinate r_w (2..32): a range as for --sizes.")
 @click.option("--rth", "rth_range", default="12:16:4", show_default=True,
-              help="Bits per joint angle r_theta (2..32): a range as for -n.")
+              help="Bits per joint angle r_theta (2..32): a range as for --sizes.")
 @click.option("--rA", "ra_range", default="12:16:4", show_default=True,
-              help="Bits per gain coefficient r_A (2..32): a range as for -n.")
+              help="Bits per gain coefficient r_A (2..32): a range as for --sizes.")
 @workspace_options
 @protocol_options
 @click.option("--layout", type=click.Choice(["bitpacked", "words", "native"]), default=None,
@@ -46,19 +46,20 @@ from .schema import provenance
 @click.option("--kind", "kinds_text", default="llm", show_default=True,
               help=kinds_help("with more than the paper's table the rows carry a kind column; a vertex kind's rows "
                               "are computed in this process (stored and resumed like the llm rows)."))
-def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out, store_path,
+def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out,
+          store_path,
           resume, workers, executor, scheduler, chip, chip_distance, kinds_text):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
 
     Each finished configuration is committed to a results store; running the
     same sweep again (or with --resume) computes only the missing rows.
     """
-    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits, range_of_n
+    from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits
     from fixedpoint_som.sweep import sweep_rows
     if chip:  # refused before the sweep runs: a distance the chip does not compute
         from firmware_model.chip import check_distance
         check_distance(chip, chip_distance)
-    cfgs = configurations(parse_range(n_range, "--n", range_of_n), parse_range(rw_range, "--rw", range_of_bits),
+    cfgs = configurations(sizes(sizes_text, n_one), parse_range(rw_range, "--rw", range_of_bits),
                           parse_range(rth_range, "--rth", range_of_bits), parse_range(ra_range, "--rA", range_of_bits))
     from fixedpoint_som.kinds import KINDS
     order = list(KINDS.values())
@@ -95,29 +96,27 @@ def sweep(n_range, rw_range, rth_range, ra_range, ws, n_random, seed, layout, wo
 
 
 @cli.command("fit-la")
-@click.option("-n", "--n", "n_list", default="4,6,8,11,16,23,32,45,64", show_default=True,
-              help="Values of n (neurons per axis): start:stop:step, a,b,c or one number.")
+@sizes_options("4,6,8,11,16,23,32,45,64", "Lattice sizes n (an n^3 lattice each) to fit over:")
 @workspace_options
 @protocol_options
 @output_options
-def fit_la(n_list, ws, n_random, seed, fmt, out):
+def fit_la(sizes_text, n_one, ws, n_random, seed, fmt, out):
     """Measure e^LA over a range of n and fit lg e = a + b lg n (4.3, 4.4)."""
     from fixedpoint_som.measure import fit_la as run_fit
-    from fixedpoint_som.sweep import parse_range, range_of_n
-    ns = parse_range(n_list, "--n", range_of_n)
+    ns = sizes(sizes_text, n_one)
     with progress(len(ns), "e^LA") as bar:
         rows, fits = run_fit(ws, ns, n_random, seed, progress=bar.update)
-    emit(render_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random),
-                       columns={"measurements": ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm",
-                                                 "e_la_p99_mm"]},
-                       titles={"fits": "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor "
-                                       "predicts b = -2"}), out)
+    emit_tables({"measurements": rows, "fits": fits}, fmt, provenance(ws=ws, seed=seed, n_random=n_random), out,
+                columns={"measurements": ["n", "N", "e_la_max_mm", "e_la_mean_mm", "e_la_rms_mm", "e_la_p99_mm"]},
+                titles={"fits": "fit lg(e/mm) = a + b lg n (4.3); e = C n^b (4.4); first-order Taylor "
+                                "predicts b = -2"})
 
 
 @cli.command()
 @click.option("-n", "--n", "n", default="10", show_default=True, help="Neurons per axis: " + LATTICE_HELP + ".")
-@click.option("--from", "p_from", default=None, help="Path start x,y,z (m); default: a generic inset diagonal.")
-@click.option("--to", "p_to", default=None, help="Path end x,y,z (m); required with --from.")
+@click.option("--from", "p_from", default=None, metavar="X,Y,Z",
+              help=vector_help("Path start; default: a generic inset diagonal."))
+@click.option("--to", "p_to", default=None, metavar="X,Y,Z", help=vector_help("Path end; required with --from."))
 @click.option("--over", type=click.Choice(["cell", "piece"]), default="cell", show_default=True,
               help="Each neuron's maximum over its whole cell (the paper's Fig. 4b) or over the path's piece in it.")
 @click.option("--samples", type=click.IntRange(2, 10000), default=None,

@@ -3,23 +3,29 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 
 import click
 
 from .app import fail
 from .output import FORMATS
+from .progress import progress  # noqa: F401  (re-exported: the command modules' stages)
 
 
-def triple(text: str, what: str) -> tuple:
-    """Three finite numbers from 'a,b,c' (option ``what``)."""
+def triple(text: str, what: str, kind: str = "length") -> tuple:
+    """Three finite SI values from one argument 'a,b,c' of option ``what`` (cli.units: each with a unit or bare;
+    ``kind`` 'length' (m), 'angle' (rad) or 'joint' (rad, m for a prismatic joint))."""
+    from .units import parse_vector
     try:
-        vals = tuple(float(v) for v in str(text).split(","))
-    except ValueError:
-        fail(f"{what} must be three comma-separated numbers, got {text!r}")
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        fail(f"{what} must be three finite comma-separated numbers, got {text!r}")
-    return vals
+        return parse_vector(text, kind, what)
+    except ValueError as exc:
+        fail(str(exc))
+
+
+# The robot stage's constants that --help quotes, written here because importing that stage (numpy, numba)
+# takes longer than --help may (tests/cli/test_help_speed.py checks they equal fixedpoint_som.robot's).
+PUMA_CONFIGS = ("right-up", "right-down", "left-up", "left-down")      # fixedpoint_som.robot.CONFIGS
+PUMA_DEFAULT_CONFIG = "right-up"                                         # fixedpoint_som.robot.DEFAULT_CONFIG
+DEFAULT_KAPPA = 10.0                                                     # fixedpoint_som.robot.DEFAULT_KAPPA
 
 
 def lattice(text: str, what: str) -> tuple:
@@ -34,6 +40,36 @@ def lattice(text: str, what: str) -> tuple:
 LATTICE_HELP = "n (N = n^3), n1xn2xn3 or n1,n2,n3 (i along x)"
 
 
+def sizes_options(default: str, help_text: str):
+    """``--sizes LIST`` (a list of lattice sizes n, each an n^3 lattice) and ``-n/--n N`` (one cubic lattice, the
+    same as ``--sizes N``: -n is a lattice shape in every command, never a list)."""
+    def deco(f):
+        f = click.option("-n", "--n", "n_one", default=None, metavar="N",
+                         help="One cubic lattice n (the same as --sizes N); a list of sizes is --sizes.")(f)
+        return click.option("--sizes", "sizes_text", default=default, show_default=True, metavar="LIST",
+                            help=help_text + " start:stop:step (stop included), a,b,c or one number.")(f)
+    return deco
+
+
+def sizes(sizes_text: str, n_one: str | None) -> list[int]:
+    """The lattice sizes of :func:`sizes_options` (``fixedpoint_som.sweep.parse_range``)."""
+    from fixedpoint_som.sweep import parse_range, range_of_n
+    if n_one is None:
+        return parse_range(sizes_text, "--sizes", range_of_n)
+    if given("sizes_text"):
+        fail("give the sizes once: --sizes LIST or -n N, not both")
+    from fixedpoint_som.table import ShapeError, parse_shape
+    try:
+        shape = parse_shape(str(n_one))
+    except ShapeError:
+        fail(f"-n is one lattice (n, n1xn2xn3 or n1,n2,n3), got {n_one!r}; a list of sizes is --sizes, "
+             f"e.g. --sizes 4,5 or --sizes 10:40:10")
+    if len(set(shape)) != 1:
+        fail(f"this command measures cubic lattices n^3: -n takes one n, not the shape {'x'.join(map(str, shape))}; "
+             f"a list of sizes is --sizes, e.g. --sizes 4,5")
+    return parse_range(str(shape[0]), "-n", range_of_n)
+
+
 def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
     """The arm of ``--arm NAME|FILE`` (with ``--tip``, ``--hold NAME=VALUE,...``): a built-in, a DH file or a
     URDF file."""
@@ -43,10 +79,11 @@ def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
         if not item.strip():
             continue
         name, eq, v = item.partition("=")
+        from .units import parse_joint_value
         try:
-            values[name.strip()] = float(v)
-        except ValueError:
-            fail(f"--hold is NAME=VALUE,... (rad or m), got {item.strip()!r}")
+            values[name.strip()] = parse_joint_value(v, f"--hold {name.strip()}")
+        except ValueError as exc:
+            fail(f"--hold is NAME=VALUE,... ({exc})" if eq else f"--hold is NAME=VALUE,..., got {item.strip()!r}")
         if not eq or not name.strip() or not math.isfinite(values[name.strip()]):
             fail(f"--hold is NAME=VALUE,... with finite values, got {item.strip()!r}")
     return load_arm(spec, tip, values or None)
@@ -57,34 +94,33 @@ def workspace_options(f, armless_log: bool = False):
 
     ``armless_log`` (train): learning from a log (--samples without --density samples) without --arm
     gets the cube alone (``Workspace.armless``, no arm checks); the arm's options are refused then."""
-    from fixedpoint_som.robot import CONFIGS, DEFAULT_CENTRE, DEFAULT_CONFIG, DEFAULT_EDGE, DEFAULT_KAPPA
+    from .units import Quantity, length_help, vector_help
 
     @click.option("--arm", "arm_name", default="puma560", show_default=True,
                   help="The arm: a built-in (fpsom arms), a DH file or a URDF file (docs/arms.md).")
     @click.option("--tip", default=None, help="URDF: the link whose origin is the table's point; DH: the tip frame.")
     @click.option("--hold", default=None, help="URDF: values of the joints after the table's three, NAME=VALUE,... "
-                  "(rad or m; default 0).")
-    @click.option("--posture", default=None,
-                  help="Seed posture q1,q2,q3 naming the solution branch (rad; m for a prismatic joint); "
-                       "default the arm's. The PUMA takes --config instead (or --posture for the generic path).")
-    @click.option("--centre", default=None,
-                  help=f"Cube centre x,y,z in metres (base frame) [default: the arm's; puma560 "
-                       f"{','.join(str(v) for v in DEFAULT_CENTRE)}].")
-    @click.option("--edge", type=float, default=None,
-                  help=f"Cube edge in metres [default: the arm's; puma560 {DEFAULT_EDGE}].")
-    @click.option("--config", "arm_config", type=click.Choice(CONFIGS), default=None,
+                  "(each with a unit or bare: radians, metres for a prismatic joint; default 0).")
+    @click.option("--posture", default=None, metavar="Q1,Q2,Q3",
+                  help=vector_help("Seed posture naming the solution branch; default the arm's. The PUMA takes "
+                                   "--config instead (or --posture for the generic path).", "joint"))
+    @click.option("--centre", default=None, metavar="X,Y,Z",
+                  help=vector_help("Cube centre in the base frame [default: the arm's, as fpsom arms lists]."))
+    @click.option("--edge", type=Quantity("length", positive=True), default=None,
+                  help=length_help("Cube edge [default: the arm's, as fpsom arms lists]."))
+    @click.option("--config", "arm_config", type=click.Choice(PUMA_CONFIGS), default=None,
                   help=f"PUMA 560 configuration: right/left = sign of the reach in the arm plane, up/down = elbow "
-                       f"above/below the shoulder-wrist line [default: {DEFAULT_CONFIG}].")
-    @click.option("--shoulder-margin", type=float, default=0.10, show_default=True,
-                  help="PUMA: minimum reach |r| from the shoulder singularity, m.")
-    @click.option("--elbow-margin", type=float, default=0.05, show_default=True,
-                  help="PUMA: minimum distance from the stretched/folded elbow singularity, m.")
+                       f"above/below the shoulder-wrist line [default: {PUMA_DEFAULT_CONFIG}].")
+    @click.option("--shoulder-margin", type=Quantity("length", minimum=0.0), default=0.10, show_default=True,
+                  help=length_help("PUMA: minimum reach |r| from the shoulder singularity."))
+    @click.option("--elbow-margin", type=Quantity("length", minimum=0.0), default=0.05, show_default=True,
+                  help=length_help("PUMA: minimum distance from the stretched/folded elbow singularity."))
     @click.option("--kappa-max", type=float, default=DEFAULT_KAPPA, show_default=True,
                   help="Any other arm: largest condition number of the Jacobian in the cube.")
     @functools.wraps(f)
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
-        from fixedpoint_som.robot import Workspace, search_workspace
+        from fixedpoint_som.robot import DEFAULT_CENTRE, DEFAULT_EDGE, Workspace, search_workspace
         if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
                 and not given("arm_name"):
             for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
@@ -96,7 +132,7 @@ def workspace_options(f, armless_log: bool = False):
                                          DEFAULT_EDGE if edge is None else edge)
             return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
-        kw_ws = {"posture": triple(posture, "--posture") if posture else None}
+        kw_ws = {"posture": triple(posture, "--posture", "joint") if posture else None}
         fast = bool(arm.configs) and not posture
         if fast:
             refuse_unused("with the PUMA 560's closed form (its margins are --shoulder-margin and --elbow-margin; "
@@ -142,8 +178,13 @@ def output_file(ctx, param, value):
 
 
 def output_options(f):
+    from .output import wide_option
+    f = click.option("--wide", is_flag=True, expose_value=False, callback=wide_option,
+                     help="Tables keep every column whole (default: long text columns are shortened to fit the "
+                          "terminal).")(f)
     f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="table", show_default=True,
-                     help="Output format.")(f)
+                     help="Output format: an aligned table, CSV (one table, for pandas.read_csv(f, comment='#')) "
+                          "or JSON.")(f)
     f = click.option("-o", "--output", "out", default=None, callback=output_file,
                      help="Write to FILE (atomically) instead of stdout; - for stdout.")(f)
     return f
@@ -216,13 +257,16 @@ def kinds_help(what: str) -> str:
 
 
 def density_options(f):
+    from .units import Quantity, length_help, vector_help
     f = click.option("--samples", "samples_file", default=None,
                      help="CSV of x,y,z points, m (--density samples); train without --density samples: a robot log "
                           "q1,q2,q3,x,y,z to learn from (docs/learning.md).")(f)
     f = click.option("--hot-weight", type=float, default=0.5, show_default=True,
                      help="Mixture weight of the Gaussian hot spot, 0..1 (--density hotspot only).")(f)
-    f = click.option("--hot-sigma", type=float, default=0.03, show_default=True, help="Hot-spot standard deviation, m (--density hotspot only).")(f)
-    f = click.option("--hot-centre", default=None, help="Hot-spot centre x,y,z, m (--density hotspot only); default the cube centre.")(f)
+    f = click.option("--hot-sigma", type=Quantity("length", positive=True), default=0.03, show_default=True,
+                     help=length_help("Hot-spot standard deviation (--density hotspot only)."))(f)
+    f = click.option("--hot-centre", default=None, metavar="X,Y,Z",
+                     help=vector_help("Hot-spot centre (--density hotspot only); default the cube centre."))(f)
     f = click.option("--density", type=click.Choice(["uniform", "hotspot", "samples"]), default="uniform",
                      show_default=True, help="Input density p(x).")(f)
     return f
@@ -258,23 +302,3 @@ def load(path, arm_name=None):
         fail(f"{path} was built for the arm {tb.workspace.arm.name!r}, not --arm {arm_name}; "
              f"a table is used with the arm it was built for")
     return tb
-
-
-class _NoProgress:
-    """Stand-in for a progress bar when stderr is not a terminal (keeps stderr for errors)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def update(self, n):
-        pass
-
-
-def progress(total: int, label: str):
-    """A progress bar on stderr when it is a terminal; silent otherwise."""
-    if not sys.stderr.isatty():
-        return _NoProgress()
-    return click.progressbar(length=total, label=label, file=sys.stderr, show_pos=True)

@@ -9,10 +9,12 @@ that writes results, in JSON and CSV, and fails on a column that is not register
 A result file (``--format json`` or ``csv``) carries its provenance
 (:func:`provenance`): tool and protocol version, seed and random points of the test set,
 the arm, the workspace and the table kind.  JSON: ``{"provenance": {...}, "columns":
-{name: unit}, "rows": [...]}``; CSV: ``# key: value`` comment lines before the header.  A
-command with several tables (fit-la: measurements and fits; certify: certificate and cells;
-optimize) names them: ``{"provenance", "columns", NAME: [...], ...}``, and its CSV gives each
-table after a ``# table: NAME`` line (:func:`cli.output.render_tables`).
+{name: unit}, "rows": [...]}``; CSV: short ``# key: value`` comment lines before the header
+(null values left out, the workspace as a few keys; :func:`cli.output.provenance_lines`), one
+table per file or stream, every vector a set of columns (:func:`vector_columns`).  A command
+with several tables (fit-la: measurements and fits; certify: certificate and cells;
+optimize) names them in JSON: ``{"provenance", "columns", NAME: [...], ...}``; in CSV the first
+table goes to the stream and each other one to a file of its own (:func:`cli.output.emit_tables`).
 """
 from __future__ import annotations
 
@@ -154,6 +156,31 @@ def canonical(rows: list[dict], columns=None):
     """``rows`` and ``columns`` under the schema's names (:data:`RENAMES`)."""
     rows = [{RENAMES.get(k, k): v for k, v in r.items()} for r in rows]
     return rows, None if columns is None else [RENAMES.get(c, c) for c in columns]
+
+
+UNIT_SUFFIXES = ("_mm", "_m", "_rad", "_deg", "_code", "_bits", "_bytes")
+
+
+def vector_columns(name: str, size: int) -> list[str]:
+    """The CSV columns of a vector column (registered here with its unit): ``where_m`` (3) ->
+    ``where_x_m, where_y_m, where_z_m``; ``posture`` (3) -> ``posture_q1, ...``; a range (2) -> ``NAME_low,
+    NAME_high``; else ``NAME_1 ... NAME_k``.  CSV holds one number per cell; JSON keeps the list."""
+    suffix = next((u for u in UNIT_SUFFIXES if name.endswith(u)), "")
+    base = name[:len(name) - len(suffix)] if suffix else name
+    if size == 3:
+        parts = ("q1", "q2", "q3") if base in ("posture", "rest_pose") else ("x", "y", "z")
+    elif size == 2:
+        parts = ("low", "high")
+    else:
+        parts = tuple(str(i + 1) for i in range(size))
+    unit, meaning = COLUMNS.get(name, ("", name))
+    out = []
+    for part in parts:
+        col = f"{base}_{part}{suffix}"
+        if col not in COLUMNS:
+            register(col, unit, f"{meaning}: {part}" if size != 2 else f"{meaning}: the {part} end")
+        out.append(col)
+    return out
 
 
 def unregistered(columns) -> list[str]:

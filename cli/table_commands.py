@@ -6,10 +6,11 @@ import sys
 import click
 
 from .app import cli, fail
-from .options import LATTICE_HELP, kind_option, lattice, load, output_file, output_options, protocol_options, \
-    refuse_unused, resolution_options, table_arm_option, workspace_options
+from .options import LATTICE_HELP, kind_option, lattice, load, output_file, output_options, progress, \
+    protocol_options, refuse_unused, resolution_options, sizes, sizes_options, table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
+from .units import Quantity, length_help
 
 SEARCHES = ["auto", "grid", "exact", "brute"]
 SEARCH_HELP = ("Winner search (2.1): grid = direct index on a regular lattice, exact = the accelerated "
@@ -24,7 +25,12 @@ SEARCH_HELP = ("Winner search (2.1): grid = direct index on a regular lattice, e
 def workspace(ws, largest, fmt, out):
     """Validate the workspace cube and print its margins."""
     from fixedpoint_som.robot import workspace_report
-    rows = workspace_report(ws, largest)
+    if largest:   # the search over all centres (seconds to a minute): one stage
+        with progress(1, "workspace --largest: searching all centres for the largest cube") as bar:
+            rows = workspace_report(ws, largest)
+            bar.update(1)
+    else:
+        rows = workspace_report(ws, largest)
     title = (f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws.centre)}) m, edge {ws.edge:g} m, "
              f"{ws.branch}; origin ({', '.join(f'{v:g}' for v in ws.origin)}) m")
     if not ws.fast:
@@ -62,10 +68,12 @@ def build(n, r_w, r_theta, r_A, ws, out, kind):
 @table_arm_option
 @click.option("--samples", "samples_file", default=None,
               help="Held-out robot log (q1,q2,q3,x,y,z; docs/learning.md): joint-space and locally linearised "
-                   "Cartesian errors on its rows instead of the protocol (no arm model used).")
-@click.option("--sensor-tolerance", type=click.FloatRange(0, None), default=None,
-              help="With --samples: rows outside the cube by at most this (m) are used on its face, farther ones "
-                   "skipped, both counted [default: 1e-4, 0.1 mm].")
+                   "Cartesian errors on its rows instead of the protocol (no arm model used). The joint columns "
+                   "are in the file units of the table's own arm (radians, metres for a prismatic joint, for a "
+                   "built-in arm or a table without an arm); x,y,z in metres.")
+@click.option("--sensor-tolerance", type=Quantity("length", minimum=0.0), default=None,
+              help=length_help("With --samples: rows outside the cube by at most this are used on its face, farther "
+                               "ones skipped, both counted [default: 1e-4 m, 0.1 mm]."))
 @output_options
 def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, sensor_tolerance, fmt, out):
     """Measure a table's positioning error under the protocol, or on a held-out robot log (--samples).
@@ -80,7 +88,7 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
     _refuse_search(tb)
     if samples_file is not None:
         from .learning_commands import evaluate_log
-        emit(render([evaluate_log(tb, samples_file, search, arm_name is not None, sensor_tolerance)], fmt,
+        emit(render([evaluate_log(tb, samples_file, search, sensor_tolerance)], fmt,
                     provenance=provenance(table=tb, samples=str(samples_file), search=search)), out)
         return
     from fixedpoint_som.certify import uncertifiable_reason
@@ -92,8 +100,13 @@ def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, 
         click.echo(f"fpsom: note: no certified bound and no worst-case ascent for this table ({why}); "
                    "e_max is over the protocol's sampled points", err=True)
         bound = False
+    from fixedpoint_som.measure import evaluate_steps
     kind = kind_of(tb)
-    st = kind.evaluate(tb, n_random=n_random, seed=seed, search=search, bound=bound)
+    steps = evaluate_steps(tb, bound)
+    stages = ["test points"] + ["worst-case ascent"] * (steps - bool(bound) == 2) + ["certified bound"] * bool(bound)
+    label = "evaluate: " + (", ".join(stages) if len(stages) == steps else " and ".join(stages))   # a vertex kind: 1
+    with progress(steps, label) as bar:
+        st = kind.evaluate(tb, n_random=n_random, seed=seed, search=search, bound=bound, progress=bar.update)
     f = tb.fmt
     cubic = len(set(tb.shape)) == 1
     row = {"n": tb.shape[0] if cubic else None, "shape": list(tb.shape), "N": tb.N, "r_w": f.r_w, "r_theta": f.r_theta,
@@ -145,23 +158,37 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
                  "theta2_rad": float(t[1]), "theta3_rad": float(t[2]), "status": int(s)}
                 for p, t, s in zip(pts, th, status)]
     import numpy as np
+    from .points import outside_note
     st = np.asarray(status)
     clamped, saturated = int(np.count_nonzero(st & 1)), int(np.count_nonzero(st & 2))
-    if clamped or saturated:
+    note = None if raw else outside_note(pts, tb.workspace.origin, tb.workspace.edge, "points")
+    if note:   # one line: the share outside, its likely cause, and the saturated count
+        click.echo(f"lookup: warning: {note}; clamped onto the cube (status bit 0), {saturated} saturated (status "
+                   f"bit 1)", err=True)
+    elif clamped or saturated:
         click.echo(f"lookup: {clamped} of {len(st)} points clamped onto the cube (status bit 0), "
                    f"{saturated} saturated (status bit 1)", err=True)
-    emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw)), out)
+    emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw), steps=_code_steps(tb)), out)
+
+
+def _code_steps(tb) -> dict:
+    """{column: code step} of a table's positions (m) and joint angles (rad): the lookup table shows one step."""
+    f = tb.fmt
+    steps = {}
+    for c, fx in zip(("x_m", "y_m", "z_m"), getattr(f, "positions", ()) or ()):
+        steps[c] = float(fx.scale)
+    for c, fx in zip(("theta1_rad", "theta2_rad", "theta3_rad"), getattr(f, "joints", ()) or ()):
+        steps[c] = float(fx.scale)
+    return steps
 
 
 @cli.command()
-@click.option("-n", "--n", "n_list", default="10,50,100,1000", show_default=True,
-              help="Values of n (neurons per axis): start:stop:step, a,b,c or one number.")
+@sizes_options("10,50,100,1000", "Lattice sizes n (an n^3 lattice each):")
 @output_options
-def storage(n_list, fmt, out):
+def storage(sizes_text, n_one, fmt, out):
     """Table 5a of the paper recomputed from formula (5.1), with disagreements noted."""
     from fixedpoint_som.table import table_5a
-    from fixedpoint_som.sweep import parse_range, range_of_n
-    rows = table_5a(parse_range(n_list, "--n", range_of_n))
+    rows = table_5a(sizes(sizes_text, n_one))
     if fmt == "table":   # the printed figures as the paper prints them
         cols = ["n", "N", "SE", "ours_10bit", "paper_10bit", "ours_12bit", "paper_12bit",
                 "formula_bytes_10bit", "formula_bytes_12bit", "disagreement"]

@@ -94,8 +94,10 @@ class TableKind:
         """Per-point Cartesian (m) and joint (rad) errors of an integer or an unquantised table."""
         raise NotImplementedError
 
-    def evaluate(self, table, ts=None, n_random=None, seed=None, search: str = "auto", bound: bool = False) -> dict:
-        """Error statistics under the protocol (:mod:`fixedpoint_som.measure`); ``bound``: with e_bound_mm."""
+    def evaluate(self, table, ts=None, n_random=None, seed=None, search: str = "auto", bound: bool = False,
+                 progress=None) -> dict:
+        """Error statistics under the protocol (:mod:`fixedpoint_som.measure`); ``bound``: with e_bound_mm;
+        ``progress(1)`` after each stage (:func:`fixedpoint_som.measure.evaluate_steps` of them)."""
         raise NotImplementedError
 
     def certify(self, table, gap=None, progress=None):

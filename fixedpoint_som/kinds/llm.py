@@ -57,10 +57,10 @@ class LLMKind(TableKind):
         from fixedpoint_som.lookup import evaluate_points
         return evaluate_points(table, points, true_theta, search)
 
-    def evaluate(self, table, ts=None, n_random=None, seed=None, search="auto", bound=False):
+    def evaluate(self, table, ts=None, n_random=None, seed=None, search="auto", bound=False, progress=None):
         from fixedpoint_som.measure import DEFAULT_RANDOM, DEFAULT_SEED, evaluate
         return evaluate(table, ts, DEFAULT_RANDOM if n_random is None else n_random,
-                        DEFAULT_SEED if seed is None else seed, search=search, bound=bound)
+                        DEFAULT_SEED if seed is None else seed, search=search, bound=bound, progress=progress)
 
     def certify(self, table, gap=None, progress=None):
         from fixedpoint_som.certify import DEFAULT_GAP, certify

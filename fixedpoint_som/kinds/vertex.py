@@ -87,9 +87,12 @@ class VertexKind(TableKind):
         from fixedpoint_som.lookup import vertex_errors
         return vertex_errors(table, points, true_theta)
 
-    def evaluate(self, table, ts=None, n_random=None, seed=None, search="auto", bound=False):
+    def evaluate(self, table, ts=None, n_random=None, seed=None, search="auto", bound=False, progress=None):
         from fixedpoint_som.measure import evaluate_vertex
-        return evaluate_vertex(table, ts, n_random, seed, bound=bound)
+        st = evaluate_vertex(table, ts, n_random, seed, bound=bound)
+        if progress is not None:
+            progress(1)                      # one stage (measure.evaluate_steps)
+        return st
 
     def certify(self, table, gap=None, progress=None):
         from fixedpoint_som.certify import DEFAULT_GAP, certify_vertex

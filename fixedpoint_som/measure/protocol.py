@@ -113,31 +113,48 @@ def errors_fixed(table: FixedTable, ts: TestSet, search: str = "auto") -> tuple[
     return evaluate_points(table, ts.points, ts.theta, search)
 
 
+def evaluate_steps(table, bound: bool = False) -> int:
+    """How many ``progress`` ticks :func:`evaluate` reports: one per stage (the test set's errors, the
+    worst-case ascent of a certifiable table, the certified bound); a float table or a table of another
+    kind (its :meth:`fixedpoint_som.kinds.TableKind.evaluate`): one."""
+    if not isinstance(table, FixedTable):
+        return 1
+    from fixedpoint_som.certify import uncertifiable_reason
+    return 1 + (uncertifiable_reason(table) is None) + bool(bound)
+
+
 def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
-             seed: int = DEFAULT_SEED, search: str = "auto", bound: bool = False) -> dict:
+             seed: int = DEFAULT_SEED, search: str = "auto", bound: bool = False, progress=None) -> dict:
     """Error statistics of a fixed or float llm table under the protocol (module docstring).
 
     A vertex table: :func:`fixedpoint_som.measure.evaluate_vertex`; any kind: its
     :meth:`fixedpoint_som.kinds.TableKind.evaluate`.
 
     ``bound``: also the certified bounds e_bound_mm and e_joint_bound_deg (fixed tables).
+    ``progress(1)`` is called after each stage (:func:`evaluate_steps` of them).
     """
     if not isinstance(table, (FixedTable, FloatTable)):
         raise TypeError(f"evaluate takes the paper's table (FixedTable or FloatTable), not a {type(table).__name__}; "
                         f"any kind: fixedpoint_som.kinds.kind_of(table).evaluate")
+    tick = progress or (lambda k: None)
     ts = ts or test_points(table.workspace, table.shape, n_random, seed)
     if isinstance(table, FloatTable):
-        return summarise(*errors_float(table, ts), prefix="e_la")
+        st = summarise(*errors_float(table, ts), prefix="e_la")
+        tick(1)
+        return st
     cart, joint = errors_fixed(table, ts, search)
     st = summarise(cart, joint)
+    tick(1)
     from fixedpoint_som.certify import uncertifiable_reason
     if uncertifiable_reason(table) is None:   # the ascent's exact code errors use the arm's DH chain
         st["e_max_mm"] = max(st["e_max_mm"], worst_case_ascent(table, ts, cart, search) * 1000.0)
+        tick(1)
     if bound:
         from fixedpoint_som.certify import certify
         cert = certify(table, search=search)
         st["e_bound_mm"] = cert.bound * 1000.0
         st["e_joint_bound_deg"] = math.degrees(cert.joint_bound)
+        tick(1)
     return st
 
 

@@ -248,8 +248,8 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     ``instructions(table) -> int`` (e.g. the Cortex-M3 count of its C, native layout) fills a column.
     Returns {"rows": one per kind, the best of each, ranked (the chosen first; every other kind's
     best is its runner-up, its note says by how much it loses), "chosen": the winning row or None,
-    "measured": every measured row}.  ``models`` (kind name -> fitted model) is read and filled, so a
-    second call reuses the fits.
+    "measured": every measured row}.  ``progress(1)`` is called once per kind, when it is optimised.
+    ``models`` (kind name -> fitted model) is read and filled, so a second call reuses the fits.
     """
     models = {} if models is None else models
     if (budget_bytes is None) == (tolerance_mm is None):
@@ -257,7 +257,7 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     per = []
     for kind in kinds:
         res = kind.optimise(ws, budget_bytes, tolerance_mm, n_random, seed, model=models.get(kind.name),
-                            quick_model=quick_model, progress=progress)
+                            quick_model=quick_model, progress=None)     # one tick per kind, below
         models[kind.name] = res["model"]
         if progress:
             progress(1)

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from naive.cli import run
+from naive.cli import run, said
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +107,7 @@ def test_sweep_and_train_take_the_arm(capsys, tmp_path):
 @pytest.mark.parametrize("args, needle", [
     (["workspace", "--arm", "r2d2"], "unknown arm 'r2d2'"),
     (["workspace", "--arm", "nonortho75", "--config", "right-up"], "--config names the PUMA 560's"),
-    (["workspace", "--arm", "nonortho75", "--posture", "1,2"], "--posture must be three"),
+    (["workspace", "--arm", "nonortho75", "--posture", "1,2"], "--posture is 3 comma-separated numbers"),
     (["workspace", "--arm", "puma560", "--tip", "3"], "--tip applies to a DH or URDF file"),
     (["workspace", "--arm", "leg3", "--kappa-max", "0.5"], "kappa_max"),
 ])
@@ -172,6 +172,6 @@ def test_evaluate_certifies_a_prismatic_arm(tmp_path, capsys, monkeypatch):
     assert code == 0, err
     row = json.loads(out)["rows"][0]
     assert row["e_max_mm"] > 0 and "e_bound_mm" not in row
-    assert err.count("\n") == 1 and "no certified bound" in err and "sampled points" in err
+    assert len(said(err)) == 1 and "no certified bound" in err and "sampled points" in err
     code, _, err = run(["evaluate", p, "--random", "200", "--bound"], capsys)
     assert code == 2 and err.count("\n") == 1 and err.startswith("fpsom: error: --bound:"), err

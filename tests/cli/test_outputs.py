@@ -12,7 +12,7 @@ import stat
 import pytest
 
 from fixedpoint_som.fileio import OutputError, OutputsTransaction, atomic_write, register_input
-from naive.cli import run
+from naive.cli import run, said
 
 SMALL = ["--random", "20"]
 
@@ -25,7 +25,8 @@ def table(saved_table, tmp_path):
 
 
 def one_error(code, err, needle):
-    assert code == 2 and err.count("\n") == 1 and err.startswith("fpsom: error:") and needle in err, err
+    """One error line (after any progress stage line of the work done before the output was written)."""
+    assert code == 2 and len(said(err)) == 1 and said(err)[0].startswith("fpsom: error:") and needle in err, err
 
 
 # -- D5: symlinks are written through; devices are written into, never replaced ----------------------

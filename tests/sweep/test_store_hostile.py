@@ -12,7 +12,7 @@ import time
 import pytest
 
 from fixedpoint_som.sweep import ResultsStore, StoreError
-from naive.cli import run
+from naive.cli import run, said
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SWEEP = ["sweep", "--n", "3", "--rw", "8,9", "--rth", "8", "--rA", "8", "--random", "50"]
@@ -71,7 +71,7 @@ def test_d13_random_bytes_in_a_row(store, capsys, column):
     db.commit()
     db.close()
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 2 and err.count("\n") == 1, err
+    assert code == 2 and len(said(err)) == 1 and said(err)[0].startswith("fpsom: error:"), err   # after its stage line
     assert "row (3, 9, 8, 8) fails its checksum" in err and "\\x" not in err and "internal" not in err
 
 
@@ -85,13 +85,13 @@ def test_d13_row_with_another_configuration(store, capsys):
     db.commit()
     db.close()
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 2 and err.count("\n") == 1 and "row (3, 9, 8, 8) holds another configuration" in err, err
+    assert code == 2 and len(said(err)) == 1 and "row (3, 9, 8, 8) holds another configuration" in err, err
 
 
 def test_store_note_is_printed_only_on_success(store, capsys):
     out, path = store
     code, stdout, err = run([*SWEEP, "-o", str(out)], capsys)
-    assert code == 0 and err.count("\n") == 1 and "2 of 2 configurations already finished" in err
+    assert code == 0 and len(said(err)) == 1 and "2 of 2 configurations already finished" in err
 
 
 def test_config_spelling_is_one_context(store, capsys):
@@ -131,7 +131,7 @@ def _alive(pid):
 @pytest.mark.slow
 def test_d15_workers_exit_when_the_parent_is_killed(tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
-    p = subprocess.Popen([sys.executable, "-m", "cli.main", "sweep", "--n", "16:24:2", "--rw", "8:16",
+    p = subprocess.Popen([sys.executable, "-m", "cli.main", "sweep", "--sizes", "16:24:2", "--rw", "8:16",
                           "--rth", "12", "--rA", "12", "--workers", "2", "-o", str(tmp_path / "s.csv")],
                          cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
