@@ -165,8 +165,14 @@ def evaluate_log(tb, path, search, tolerance=None) -> dict:
     from .points import outside_note
     x, q = read_log(path, tb.workspace.arm)
     note = outside_note(x, tb.workspace.origin, tb.workspace.edge, "rows of the log")
-    x, keep, adm = admit_to_cube(x, tb.workspace.origin, tb.workspace.edge,
-                                 SENSOR_TOLERANCE if tolerance is None else tolerance)
+    from fixedpoint_som.fileio import PointsError
+    try:
+        x, keep, adm = admit_to_cube(x, tb.workspace.origin, tb.workspace.edge,
+                                     SENSOR_TOLERANCE if tolerance is None else tolerance)
+    except PointsError as exc:
+        if note:                      # every row out: the likely cause, in the same line
+            fail(f"{exc}; {note}")
+        raise
     q = q[keep]
     if note and adm.skipped:
         click.echo(note, err=True)

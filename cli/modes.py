@@ -37,13 +37,14 @@ def _sweep_kinds(p):
 
 
 def _optimised_kinds(p):
-    import click
-
-    from .options import optimised_kinds
+    """As :func:`cli.options.optimised_kinds` (None: the paper's table alone), from the library's parser (no
+    import of cli.options here: app -> modes -> options -> app would be a cycle)."""
+    from fixedpoint_som.kinds import DEFAULT_KIND, KINDS, KindError, get_kind, parse_kinds
     try:
-        return optimised_kinds(p["kinds_text"])
-    except click.BadParameter:   # an unknown kind: the command's own parsing says so, with the choices
+        kinds = parse_kinds(p["kinds_text"]) if p["kinds_text"] is not None else list(KINDS.values())
+    except KindError:   # an unknown kind: the command's own parsing says so, with the choices
         return None
+    return None if kinds == [get_kind(DEFAULT_KIND)] else kinds
 
 
 def _nothing_random(p):

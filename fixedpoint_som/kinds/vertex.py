@@ -35,13 +35,18 @@ class VertexKind(TableKind):
     kind_column = True
 
     def __init__(self, name: str):
-        from fixedpoint_som.table.kinds import CORRECTED, VERTEX_KINDS
-        if name not in VERTEX_KINDS:
-            raise ValueError(f"unknown vertex kind {name!r}; choose {', '.join(VERTEX_KINDS)}")
+        # no import of the vertex data here: the registry is built while `fpsom --help` runs (no numpy)
+        if name not in self.NAMES:
+            raise ValueError(f"unknown vertex kind {name!r}; choose {', '.join(self.NAMES)}")
         self.name = self.label = name
         self.summary = SUMMARIES[name]
-        self.uses_r_A = name in CORRECTED
         self.pareto_grid = PARETO_GRIDS[name]
+
+    @property
+    def uses_r_A(self) -> bool:
+        """Whether the kind stores a corrected (gain) field at r_A bits (:data:`fixedpoint_som.table.kinds.CORRECTED`)."""
+        from fixedpoint_som.table.kinds import CORRECTED
+        return self.name in CORRECTED
 
     def entries(self, n) -> int:
         from fixedpoint_som.table.kinds import vertices

@@ -112,11 +112,14 @@ def test_cli_certify(saved_table, tmp_path):
     r = CliRunner().invoke(cli, ["certify", str(path), "--worst", "2", "--format", "json"])
     assert r.exit_code == 0, r.output
     import json
-    doc = json.loads(r.output)
+    doc = json.loads(r.stdout)
     assert doc["certificate"]["e_bound_mm"] >= doc["certificate"]["e_found_mm"] > 0
     assert len(doc["cells"]) == 2 and doc["cells"][0]["e_bound_mm"] == doc["certificate"]["e_bound_mm"]
-    r = CliRunner().invoke(cli, ["certify", str(path), "--cells", "--format", "csv"])
-    assert r.exit_code == 0 and sum(not line.startswith("#") for line in r.output.splitlines()) == 2 + 1 + 64
+    out = tmp_path / "c.csv"          # CSV: one table per file, the cells beside it
+    r = CliRunner().invoke(cli, ["certify", str(path), "--cells", "--format", "csv", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    rows = lambda p: sum(not line.startswith("#") for line in p.read_text().splitlines())   # noqa: E731
+    assert rows(out) == 1 + 1 and rows(tmp_path / "c.cells.csv") == 1 + 64
 
 
 def test_evaluate_and_sweep_columns(saved_table):
@@ -127,12 +130,12 @@ def test_evaluate_and_sweep_columns(saved_table):
     from cli.main import cli
     r = CliRunner().invoke(cli, ["evaluate", str(saved_table(4, 8, 8, 8)), "--random", "500", "--format", "json"])
     assert r.exit_code == 0, r.output
-    row = json.loads(r.output)["rows"][0]
+    row = json.loads(r.stdout)["rows"][0]
     assert row["e_bound_mm"] >= row["e_max_mm"] > 0
     r = CliRunner().invoke(cli, ["sweep", "--n", "4", "--rw", "8", "--rth", "8:9:1", "--rA", "8", "--random", "500",
                                  "--bound", "--format", "json"])
     assert r.exit_code == 0, r.output
-    rows = json.loads(r.output)["rows"]
+    rows = json.loads(r.stdout)["rows"]
     assert len(rows) == 2 and all(x["e_bound_mm"] >= x["e_max_mm"] > 0 for x in rows)
 
 

@@ -65,7 +65,7 @@ def test_sweep_and_fit_la_totals(stages, capsys):
 @pytest.mark.slow
 def test_optimize_tolerance_and_budget_totals(stages, capsys):
     """Formerly 'measuring 21/20 ... 63/20': the total is the candidates the search may measure."""
-    args = ["--quick-model", "--random", "300"]
+    args = ["--kinds", "llm", "--quick-model", "--random", "300"]   # the paper's optimiser and its candidates
     assert run(["optimize", "--tolerance", "5mm", "--max-n", "8", *args], capsys)[0] == 0
     assert run(["optimize", "--budget", "3kB", *args], capsys)[0] == 0
     _check(stages, at_most=("measuring candidates (at most",))

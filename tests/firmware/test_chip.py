@@ -191,7 +191,7 @@ def _chip_samples(ch, ts):
     tb = ch.table
     xq, _ = encode_positions(tb, ts.points)
     th = decode_joints(tb, ch.lookup_codes(xq)[0])
-    return np.linalg.norm(tb.workspace.robot.fk(th) - ts.points, axis=1), np.abs(th - ts.theta).max(axis=1)
+    return np.linalg.norm(tb.workspace.arm.fk(th) - ts.points, axis=1), np.abs(th - ts.theta).max(axis=1)
 
 
 def test_chip_command_ideal_l2_is_evaluate(capsys, saved_table):

@@ -7,7 +7,7 @@ import pytest
 from fixedpoint_som.robot import (DEFAULT_CENTRE, Workspace, WorkspaceError, builtin, cube_passes, largest_cube,
                                   largest_edge, search_workspace)
 from fixedpoint_som.robot.models import BUILTINS
-from naive.cli import run
+from naive.cli import run, said
 
 G = 13          # a coarse check grid keeps the searches quick; the property holds for any grid
 
@@ -82,7 +82,7 @@ def test_workspace_largest_on_a_dh_file_without_a_cube(tmp_path, capsys):
     assert code == 0, err
     rows = {r["constraint"]: r for r in json.loads(out)["rows"]}
     here, anywhere = rows["largest edge at this centre"]["value"], rows["largest cube anywhere"]["value"]
-    assert anywhere >= here > 0.1 and "states no cube" in err and err.count("\n") == 1
+    assert anywhere >= here > 0.1 and "states no cube" in err and len(said(err)) == 1
     # a start cube that fails is no dead end either: the report is on the largest cube at its centre
     code, out, err = run(["workspace", "--arm", str(f), "--centre", "0,-0.5,0.55", "--edge", "0.9", "--largest",
                           "--format", "json"], capsys)
