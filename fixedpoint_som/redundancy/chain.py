@@ -16,56 +16,14 @@ prismatic joint):
 
 The elementary transforms are the ones docs/arms.md states (standard DH: Rz(theta) Tz(d) Tx(a)
 Rx(alpha); modified: Rx(alpha) Tx(a) Rz(theta) Tz(d); URDF: origin, then a rotation about /
-translation along the joint axis), written again here so that this stage depends only on the
-arm's public fields.
+translation along the joint axis): each joint's transform is the robot stage's
+``robot.joint_split`` / ``robot.joint_motion``, the same text the arm's own FK uses.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-
-def _rz(t):
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=np.float64)
-
-
-def _rx(t):
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]], dtype=np.float64)
-
-
-def _tr(x, y, z):
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
-def _frame_with_z(u) -> np.ndarray:
-    """A rotation (4 x 4) whose third column is the unit vector u (identity for u = z)."""
-    u = np.asarray(u, dtype=np.float64)
-    u = u / np.linalg.norm(u)
-    if np.allclose(u, (0.0, 0.0, 1.0)):
-        return np.eye(4)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, u)
-    x /= np.linalg.norm(x)
-    R = np.eye(4)
-    R[:3, 0], R[:3, 1], R[:3, 2] = x, np.cross(u, x), u
-    return R
-
-
-def joint_split(j, convention: str):
-    """(before, offset, after) of one joint: T_j(q) = before M(q + offset) after, M about / along local z."""
-    off = j.d if j.prismatic else j.theta
-    if convention == "standard":
-        after = (_rz(j.theta) if j.prismatic else _tr(0, 0, j.d)) @ _tr(j.a, 0, 0) @ _rx(j.alpha)
-        return np.eye(4), off, after
-    if convention == "modified":
-        return _rx(j.alpha) @ _tr(j.a, 0, 0), off, (_rz(j.theta) if j.prismatic else _tr(0, 0, j.d))
-    R = _frame_with_z(j.axis)
-    return np.array(j.origin, dtype=np.float64) @ R, off, R.T
+from fixedpoint_som.robot import joint_motion, joint_split
 
 
 class KChain:
@@ -90,7 +48,7 @@ class KChain:
         for j in arm.joints[k:arm.tip_frame]:
             b, off, a = joint_split(j, arm.convention)
             q = (j.hold or 0.0) + off
-            T = T @ b @ (_tr(0, 0, q) if j.prismatic else _rz(q)) @ a
+            T = T @ b @ joint_motion(j.prismatic, q) @ a
         self._tip = (T @ np.array([*arm.tool, 1.0]))
         self._base = np.array(arm.base, dtype=np.float64)
 

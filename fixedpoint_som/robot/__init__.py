@@ -1,5 +1,7 @@
 """The arm and its workspace: kinematics (FK, IK, Jacobian, limits) and the validated Cartesian cube."""
 from .arm import (ArmError, ArmModel, Check, CLOSED_FORMS, Joint, IK_TOL, LENGTH_UNITS, ANGLE_UNITS)  # noqa: F401
+# one joint's transform T_j(q) = before M(q + offset) after, for other stages' chains (redundancy)
+from .arm import _motion as joint_motion, _split as joint_split  # noqa: F401,E402
 from .kinematics import (DEG, CONFIGS, parse_config, Puma560)  # noqa: F401
 from .models import (ARM_FORMATS, ArmFormat, BUILTINS, PUMA560, arm_format, arm_rows, arms_summary, builtin,  # noqa: F401
                      load_arm, register_arm_format)
