@@ -413,7 +413,7 @@ class Export:
 
     def __init__(self, table, name: str, layout: str | None = None, word_bits: int = 32,
                  search: str = "auto", acc_bits: int = 64, golden: int = GOLDEN_DEFAULT,
-                 index_shift: int | None = None, accuracy: dict | None = None):
+                 index_shift: int | None = None, accuracy: dict | None = None, pose=None):
         from .kinds import firmware_kind
         self.name = check_name(name)
         self.table = table
@@ -434,8 +434,16 @@ class Export:
         self.golden_f_out, self.golden_f_status = self.lookup_metres(self.golden_f_in, "float")
         self.golden_d_in = metre_targets(table, np.float64, 65 + n_phys, seed=1)
         self.golden_d_out, self.golden_d_status = self.lookup_metres(self.golden_d_in, "double")
+        self.pose = None
+        if pose is not None:         # the pose entries (NAME_pose_lookup): firmware_model.pose_export
+            from .pose_export import PosePart
+            if pose.table is not table:
+                raise ParameterError("the pose table must be built on the exported table", "pose")
+            self.pose = PosePart(pose, name, golden=max(32, min(golden, 256)))
         self.files = {f"{name}.h": self._header(), f"{name}.c": self._source(),
                       f"{name}_golden.h": self._golden(), f"{name}_test.c": self._test()}
+        if self.pose is not None:
+            self.files[f"{name}_pose_main.h"] = self.pose.main_checks() + "\n"
 
     def __getattr__(self, key):
         part = self.__dict__.get("part")
@@ -475,8 +483,9 @@ class Export:
 
     def golden_total_with(self, float_entry: bool = True, double_entry: bool = False) -> int:
         """Golden vectors checked by a build with (or without) the float and double entries."""
+        pose = 0 if self.pose is None else self.pose.golden_count + (self.pose.golden_f_count if float_entry else 0)
         return (len(self.golden_in) + len(self.golden_um_in) + (len(self.golden_f_in) if float_entry else 0)
-                + (len(self.golden_d_in) if double_entry else 0))
+                + (len(self.golden_d_in) if double_entry else 0) + pose)
 
     @property
     def image_bytes(self) -> int:
@@ -550,7 +559,8 @@ class Export:
                     format_notes="\n".join(notes), constants="\n".join(consts), arm=_arm_name(ws),
                     config=f"{ws.config} (arm right/left - elbow up/down)" if ws.fast else ws.branch,
                     frame=_frame_text(ws), angles=_angles_text(ws),
-                    edge=f"{float(ws.edge):.9g}", accuracy=acc_text, accuracy_defines=acc_defs, **cube)
+                    edge=f"{float(ws.edge):.9g}", accuracy=acc_text, accuracy_defines=acc_defs,
+                    pose_api="" if self.pose is None else self.pose.header(), **cube)
 
     def _accuracy_text(self, N: str) -> tuple[str, str]:
         """The header's accuracy line and defines: the largest error found, and e_bound when certified."""
@@ -578,7 +588,8 @@ class Export:
         return text, "\n".join(defs)
 
     def _source(self) -> str:
-        return self.part.source(self.name, self._banner(".c"), self._conversions())
+        text = self.part.source(self.name, self._banner(".c"), self._conversions())
+        return text if self.pose is None else text + self.pose.source() + "\n"
 
     def _conversions(self) -> str:
         """The entries in physical units: µm/µrad (integers), float and (opt-in) double metres/radians."""
@@ -624,11 +635,13 @@ class Export:
                     M_f=len(self.golden_f_in), f_inputs=rows(self.golden_f_in.view(np.uint32), u32),
                     f_outputs=rows(self.golden_f_out.view(np.uint32), u32), f_status=status(self.golden_f_status),
                     M_d=len(self.golden_d_in), d_inputs=rows(self.golden_d_in.view(np.uint64), u64),
-                    d_outputs=rows(self.golden_d_out.view(np.uint64), u64), d_status=status(self.golden_d_status))
+                    d_outputs=rows(self.golden_d_out.view(np.uint64), u64), d_status=status(self.golden_d_status),
+                    pose_golden="" if self.pose is None else self.pose.golden())
 
     def _test(self) -> str:
         n = self.name
-        return fill("test.c.in", banner=self._banner("_test.c"), name=n, NAME=n.upper())
+        return fill("test.c.in", banner=self._banner("_test.c"), name=n, NAME=n.upper(),
+                    pose_checks="" if self.pose is None else self.pose.test_checks())
 
 
 def export_c(table, directory, name: str, **kw) -> Export:

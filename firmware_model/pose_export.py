@@ -1,0 +1,257 @@
+"""The pose's part of the C export: ``NAME_pose_lookup`` (raw codes), ``_um`` (integers) and ``_f`` (float).
+
+:class:`PosePart` is added to :class:`firmware_model.codegen.Export` when the export is given a
+:class:`fixedpoint_som.pose.PoseTable` on the same table (``Export(table, name, pose=pt)``): the
+same ``NAME.h`` / ``NAME.c`` / golden vectors / host and qemu test programs gain the pose entries,
+and joints 1-3 come from the kind's own ``NAME_lookup`` of the wrist centre (any kind).
+
+The C (``templates/pose.c.in``) is the text of ``fixedpoint_som.pose._kernels`` step for step
+(the rounding rule once, CORDIC for sin/cos and atan2); its emulation, bit for bit, is
+:func:`fixedpoint_som.pose.pose_lookup_codes`.  The entries in physical units:
+
+* ``NAME_pose_lookup_um``: tool point in int32 µm (the position entries' integer rounding,
+  :mod:`firmware_model.convert`, over the tool point's signed format), the quaternion as raw
+  codes, the six joints in µrad (µm for a prismatic joint);
+* ``NAME_pose_lookup_f`` (not with ``NAME_NO_FLOAT``): metres and a float quaternion (each
+  component rounded to its code, ties away from zero; a component outside [-1, 1] or NaN sets
+  ORIENTATION), radians out.
+
+Status bits are the pose stage's (CLAMPED 1, SATURATED 2, SINGULAR 4, LIMIT 8, ORIENTATION 16),
+plus OUTSIDE 32 in the unit entries: the tool point was outside its format, NaN or infinite
+(always with CLAMPED), decided before any clamping.  No pose the lookup cannot answer returns 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, CORDIC_ATAN, CORDIC_GAIN, N_CORDIC,
+                                 encode_pose, pose_lookup_codes, pose_set)
+
+from . import convert as cv
+from .ctemplates import fragment
+from .errors import ParameterError
+
+STATUS_OUTSIDE = 32      # unit entries only: the tool point outside its format, NaN or infinite (with CLAMPED)
+POSE_GOLDEN_DEFAULT = 256
+TURN = 1 << 32
+
+
+def _i64(v: int) -> str:
+    v = int(v)
+    return "INT64_MIN" if v == -(1 << 63) else f"INT64_C({v})"
+
+
+def _arr(ctype: str, name: str, vals, lit=str) -> str:
+    return f"static const {ctype} {name}[{len(vals)}] = {{{', '.join(lit(v) for v in vals)}}};"
+
+
+class PosePart:
+    """The pose entries of one export (see the module docstring); ``pt`` a PoseTable on the export's table."""
+
+    def __init__(self, pt, name: str, golden: int = POSE_GOLDEN_DEFAULT, seed: int = 0):
+        self.pt = pt
+        self.name = name
+        v, f = pt.view, pt.fmt
+        self.v = v
+        pos = f.position
+        self.pbits = pos[0].bits
+        if self.pbits > 31:
+            raise ParameterError(f"the tool point's code needs {self.pbits} bits: more than the C API's int32_t",
+                                 "pose")
+        if any(j.bits > 31 for j in f.joints) or int(np.max(v.kc)) >= (1 << 32):
+            raise ParameterError("the wrist joints' codes do not fit the C API's int32_t", "pose")
+        self.pbias = 1 << (self.pbits - 1)
+        s = pos[0].scale
+        self.um_axes = tuple(cv.um_axis(p.offset - self.pbias * s, s, self.pbits) for p in pos)
+        th = tuple(pt.table.fmt.joints) + tuple(f.joints)
+        self.joint_formats = th
+        self.urad = tuple(cv.urad_joint(j.offset, j.scale, j.bits) for j in th)
+        self.golden_in = self.golden_inputs(golden, seed)
+        self.golden_out, self.golden_status = self.lookup(*self.golden_in)
+        n_u = max(16, golden // 4)
+        self.golden_um_in = self.um_inputs(n_u, seed + 1)
+        self.golden_um_out, self.golden_um_status = self.lookup_um(*self.golden_um_in)
+        self.golden_f_in = self.float_inputs(n_u, seed + 2)
+        self.golden_f_out, self.golden_f_status = self.lookup_f(*self.golden_f_in)
+
+    @property
+    def golden_count(self) -> int:
+        return len(self.golden_in[0]) + len(self.golden_um_in[0])
+
+    @property
+    def golden_f_count(self) -> int:
+        return len(self.golden_f_in[0])
+
+    # ------------------------------------------------------------------ emulation, bit for bit
+    def lookup(self, p_raw, quat_raw):
+        """``NAME_pose_lookup``: joint codes (M, 6) and status (M,) of int32 tool-point and quaternion codes."""
+        return pose_lookup_codes(self.pt, np.asarray(p_raw, dtype=np.int64), np.asarray(quat_raw, dtype=np.int64))
+
+    def _pose_codes_um(self, p_um):
+        u, st = cv.codes_from_um(p_um, self.um_axes, self.pbits)
+        return u - self.pbias, np.where(st != 0, STATUS_OUTSIDE | STATUS_CLAMPED, 0).astype(np.uint8)
+
+    def lookup_um(self, p_um, quat_raw):
+        """``NAME_pose_lookup_um``: µrad (M, 6) of int32 µm tool points and raw quaternion codes, and the status."""
+        pc, st = self._pose_codes_um(p_um)
+        codes, st2 = self.lookup(pc, quat_raw)
+        return cv.urad_from_codes(codes, self.urad), st | st2
+
+    def quat_codes_f(self, quat):
+        """The float entry's quaternion codes (M, 4) and ORIENTATION where a component is outside [-1, 1] or NaN."""
+        q = np.asarray(quat, dtype=np.float32)
+        fq = self.pt.fmt.quat_frac
+        one = np.float32(2.0 ** fq)
+        with np.errstate(invalid="ignore"):
+            bad = ~((q >= np.float32(-1.0)) & (q <= np.float32(1.0)))
+            t = np.where(bad, np.float32(0.0), q) * one
+            a = np.abs(t)
+            f = a.astype(np.int64)
+            f = f + ((a - f.astype(np.float32)) >= np.float32(0.5))
+        qmax = (1 << fq) - 1
+        c = np.where(t < 0, -np.minimum(f, qmax + 1), np.minimum(f, qmax))
+        c = np.where(bad, 0, c).astype(np.int64)
+        return c, np.where(bad.any(axis=1), STATUS_ORIENTATION, 0).astype(np.uint8)
+
+    def lookup_f(self, p_m, quat):
+        """``NAME_pose_lookup_f``: radians (M, 6) float32 of float32 metres and quaternions, and the status."""
+        pos = self.pt.fmt.position
+        s = pos[0].scale
+        u, st = cv.codes_from_metres(np.asarray(p_m, dtype=np.float32), [p.offset - self.pbias * s for p in pos], s,
+                                     self.pbits, np.float32)
+        st = np.where(st != 0, STATUS_OUTSIDE | STATUS_CLAMPED, 0).astype(np.uint8)
+        qc, st_q = self.quat_codes_f(quat)
+        codes, st2 = self.lookup(u - self.pbias, qc)
+        return cv.angles_from_codes(codes, self.joint_formats, np.float32), st | st_q | st2
+
+    # ------------------------------------------------------------------ golden inputs
+    def _poses(self, n: int, seed: int):
+        """Poses of the set: half in the 30 deg cone about straight down, half over all rotations."""
+        a = pose_set(self.pt, max(1, n - n // 2), seed, 30.0, (0.0, 0.0, -1.0))
+        b = pose_set(self.pt, max(1, n // 2), seed + 100, kind="all")
+        return np.concatenate([a.p, b.p]), np.concatenate([a.quat, b.quat])
+
+    def golden_inputs(self, count: int, seed: int = 0):
+        """Raw tool-point and quaternion codes: poses of the set, then the edges (out-of-range points,
+        non-unit and extreme quaternion codes, a singular wrist)."""
+        f = self.pt.fmt
+        imin, imax = -(1 << 31), (1 << 31) - 1
+        qone = 1 << f.quat_frac
+        pmin, pmax = f.position[0].code_min, f.position[0].code_max
+        p, q = self._poses(max(8, count - 16), seed)
+        pc, qc, _ = encode_pose(self.pt, p, q)
+        mid = pc[0]
+        edge_p = [mid, [imin, mid[1], mid[2]], [mid[0], imax, mid[2]], [pmin - 1, pmax + 1, 0], [pmax, pmax, pmax],
+                  [pmin, pmin, pmin], mid, mid, mid, mid, mid, mid, mid, mid, mid, mid]
+        edge_q = [[qone - 1, 0, 0, 0], [0, qone - 1, 0, 0], [0, 0, qone - 1, 0], qc[1], qc[2], qc[3],
+                  [0, 0, 0, 0], [imax, imax, imax, imax], [imin, 0, 0, 0], [qone // 2, qone // 2, qone // 2, qone // 2],
+                  [qone // 2, 0, 0, 0], [0, 0, 0, qone - 1], [0, qone - 1, 0, 0], [imin, imin, imin, imin],
+                  [qone * 3 // 4, qone // 2, 0, 0], [1, 1, 1, 1]]
+        P = np.concatenate([np.array(edge_p, dtype=np.int64), pc])[:count]
+        Q = np.concatenate([np.array(edge_q, dtype=np.int64), qc])[:count]
+        return np.clip(P, imin, imax), np.clip(Q, imin, imax)
+
+    def um_inputs(self, n: int, seed: int):
+        p, q = self._poses(n - 4, seed)
+        _, qc, _ = encode_pose(self.pt, p, q)
+        um = np.rint(p * 1e6).astype(np.int64)
+        ax = self.um_axes
+        extra = np.array([[ax[0].LO - 1, ax[1].LO, ax[2].LO], [ax[0].HI, ax[1].HI + 1, ax[2].HI],
+                          [-(1 << 31), (1 << 31) - 1, 0], [ax[0].LO, ax[1].LO, ax[2].LO]], dtype=np.int64)
+        return np.concatenate([extra, um]), np.concatenate([qc[:4], qc])
+
+    def float_inputs(self, n: int, seed: int):
+        p, q = self._poses(n - 5, seed)
+        p32, q32 = p.astype(np.float32), q.astype(np.float32)
+        nan, inf = np.float32(np.nan), np.float32(np.inf)
+        extra_p = np.array([[nan, 0, 0], [inf, 0, 0], [-inf, 0, 0], p32[0], p32[1]], dtype=np.float32)
+        extra_q = np.array([q32[0], q32[1], q32[2], [nan, 0, 0, 1], [1.5, 0, 0, 0]], dtype=np.float32)
+        return np.concatenate([extra_p, p32]), np.concatenate([extra_q, q32])
+
+    # ------------------------------------------------------------------ the C text
+    def header(self) -> str:
+        n, N = self.name, self.name.upper()
+        f = self.pt.fmt
+        lines = [f" *   {r['quantity']}: {r['format']} ({r['unit']})" for r in f.describe()]
+        return fragment("pose.h.in", name=n, NAME=N, formats="\n".join(lines), r_R=f.r_R, pbits=self.pbits,
+                        wrist_bits=f.joints[0].bits, branch="+1" if f.branch > 0 else "-1",
+                        fallback="yes" if f.fallback else "no", singular=f"{f.singular_deg:g}",
+                        arm=self.pt.arm.title)
+
+    def source(self) -> str:
+        n, N = self.name, self.name.upper()
+        v, f = self.v, self.pt.fmt
+        up = 30 - int(v.f2)
+        to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
+        one = 1 << 30
+        pre = v.pre.tolist()
+        consts = [
+            _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()),
+            _arr("int64_t", f"{n}_pose_ks", v.ks.tolist(), _i64), _arr("int64_t", f"{n}_pose_ko", v.ko.tolist(), _i64),
+            _arr("uint8_t", f"{n}_pose_revolute", v.revolute.tolist()),
+            _arr("uint8_t", f"{n}_pose_ident", [int(b) for b in v.ident.tolist()]),
+            f"static const int32_t {n}_pose_pre[4][3][3] = {{"
+            + ", ".join("{" + ", ".join("{" + ", ".join(str(x) for x in row) + "}" for row in m) + "}" for m in pre)
+            + "};",
+            f"static const int32_t {n}_pose_H[3][3] = {{"
+            + ", ".join("{" + ", ".join(str(x) for x in row) + "}" for row in v.H.tolist()) + "};",
+            _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
+            _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
+            _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
+            _arr("uint32_t", f"{n}_pose_kc", v.kc.tolist(), lambda x: f"{x}u"),
+            _arr("int64_t", f"{n}_pose_kd", v.kd.tolist(), _i64),
+            _arr("unsigned", f"{n}_pose_gc", v.gc.tolist(), lambda x: f"{x}u"),
+            _arr("int64_t", f"{n}_pose_cmax", v.cmax.tolist(), _i64)]
+        band = int(v.band)
+        singular = "0" if band == 0 else f"ab < {band}u || 0x80000000u - ab < {band}u"
+        qf = f.quat_frac
+        ax = self.um_axes
+        pum = "\n".join(f"    p[{a}] = pose_code_um(p_um[{a}], {cv_lit(x.LO)}, {cv_lit(x.HI)}, {x.C0}u, &st);"
+                        for a, x in enumerate(ax))
+        urad6 = "\n".join(f"    q_urad[{i}] = URAD(t[{i}], {j.TM}u, UINT64_C({j.TK}), {j.TF}, {j.TB});"
+                          for i, j in enumerate(self.urad))
+        s = f.position[0].scale
+        flit = lambda x: float(np.float32(x)).hex() + "f"       # noqa: E731
+        pf = "\n".join(f"    p[{a}] = pose_code_f(p_m[{a}], {flit(p.offset - self.pbias * s)}, {flit(s)}, &st);"
+                       for a, p in enumerate(f.position))
+        rad6 = "\n".join(f"    q_rad[{i}] = {flit(j.offset)} + {flit(j.scale)} * (float)t[{i}];"
+                         for i, j in enumerate(self.joint_formats))
+        assert len({(x.M, x.F) for x in ax}) == 1
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC,
+                        atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
+                        kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts), gs=int(v.gs),
+                        turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
+                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax), gt_shift=30 + int(v.gt),
+                        sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
+                        pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
+                        pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),
+                        pf_codes=pf, rad6=rad6)
+
+    def golden(self) -> str:
+        n, N = self.name, self.name.upper()
+
+        def rows(a, fmt):
+            return "\n".join("    {%s}," % ", ".join(fmt(x) for x in r) for r in np.asarray(a).tolist())
+
+        def status(st):
+            st = [int(x) for x in st]
+            return "\n".join("    " + ", ".join(str(x) for x in st[i:i + 32]) + "," for i in range(0, len(st), 32))
+        i32 = lambda x: cv_lit(int(x))            # noqa: E731
+        u32 = lambda x: f"0x{int(x):08X}u"        # noqa: E731
+        (p, q), (pu, qu), (pf, qf) = self.golden_in, self.golden_um_in, self.golden_f_in
+        return fragment("pose_golden.h.in", name=n, NAME=N, M=len(p), p_in=rows(p, i32), q_in=rows(q, i32),
+                        out=rows(self.golden_out, i32), status=status(self.golden_status),
+                        M_um=len(pu), um_p=rows(pu, i32), um_q=rows(qu, i32), um_out=rows(self.golden_um_out, i32),
+                        um_status=status(self.golden_um_status),
+                        M_f=len(pf), f_p=rows(pf.view(np.uint32), u32), f_q=rows(qf.view(np.uint32), u32),
+                        f_out=rows(self.golden_f_out.view(np.uint32), u32), f_status=status(self.golden_f_status))
+
+    def test_checks(self) -> str:
+        return fragment("pose_test.c.in", name=self.name, NAME=self.name.upper())
+
+    def main_checks(self) -> str:
+        return fragment("pose_main.c.in", name=self.name, NAME=self.name.upper())
+
+
+def cv_lit(v: int) -> str:
+    return "INT32_MIN" if int(v) == -(1 << 31) else str(int(v))
