@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, CORDIC_ATAN, CORDIC_GAIN, N_CORDIC,
-                                 encode_pose, pose_lookup_codes, pose_set)
+from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, CORDIC_ATAN, CORDIC_GAIN,
+                                 N_CORDIC, decode_pose_joints, encode_pose, flange_pose, pose_lookup_codes, pose_set,
+                                 quaternion_from_matrix)
 
 from . import convert as cv
 from .ctemplates import fragment
@@ -147,9 +148,32 @@ class PosePart:
                   [0, 0, 0, 0], [imax, imax, imax, imax], [imin, 0, 0, 0], [qone // 2, qone // 2, qone // 2, qone // 2],
                   [qone // 2, 0, 0, 0], [0, 0, 0, qone - 1], [0, qone - 1, 0, 0], [imin, imin, imin, imin],
                   [qone * 3 // 4, qone // 2, 0, 0], [1, 1, 1, 1]]
-        P = np.concatenate([np.array(edge_p, dtype=np.int64), pc])[:count]
-        Q = np.concatenate([np.array(edge_q, dtype=np.int64), qc])[:count]
+        sp, sq = self._singular_poses(pc, qc)
+        P = np.concatenate([np.array(edge_p, dtype=np.int64), sp, pc])[:count]
+        Q = np.concatenate([np.array(edge_q, dtype=np.int64), sq, qc])[:count]
         return np.clip(P, imin, imax), np.clip(Q, imin, imax)
+
+    def _singular_poses(self, pc, qc):
+        """Up to two poses of the wrist's singular band: an answered pose's joints with joint 5 swept over
+        its range until the lookup of the flange pose says SINGULAR."""
+        codes, st = self.lookup(pc, qc)
+        ok = np.flatnonzero(st == 0)[:4]
+        out_p, out_q = [], []
+        for i in ok:
+            q6 = decode_pose_joints(self.pt, codes[i:i + 1])
+            lo, hi = self.pt.wrist.limits[1]
+            q6 = np.repeat(q6, 721, axis=0)
+            q6[:, 4] = np.linspace(lo, hi, 721)
+            p, R = flange_pose(self.pt, q6)
+            c, s = encode_pose(self.pt, p, quaternion_from_matrix(R))[:2]
+            _, st2 = self.lookup(c, s)
+            hit = np.flatnonzero(st2 & STATUS_SINGULAR)
+            if hit.size:
+                out_p.append(c[hit[0]])
+                out_q.append(s[hit[0]])
+            if len(out_p) == 2:
+                break
+        return np.array(out_p, dtype=np.int64).reshape(-1, 3), np.array(out_q, dtype=np.int64).reshape(-1, 4)
 
     def um_inputs(self, n: int, seed: int):
         p, q = self._poses(n - 4, seed)

@@ -1,0 +1,124 @@
+"""The pose's C entries (``NAME_pose_lookup``, ``_um``, ``_f``) through the one export path.
+
+Bit-exact against the emulator (``fixedpoint_som.pose.pose_lookup_codes`` and the unit conversions of
+``firmware_model.pose_export``): gcc -Wall -Werror with UBSan/ASan on the host, and in qemu on every
+registered target; with NAME_NO_FLOAT a Cortex-M0 object calls no float or 64-bit helper; a pose the
+lookup cannot answer (outside, NaN, not an orientation, singular, beyond a limit) never returns 0; an
+export without the pose is the same text as before.
+"""
+import functools
+import os
+import re
+
+import numpy as np
+import pytest
+
+from firmware_model import targets, toolchain as tc
+from firmware_model.codegen import Export
+from firmware_model.errors import ParameterError
+from firmware_model.pose_export import STATUS_OUTSIDE
+from fixedpoint_som.kinds import build_kind_table
+from fixedpoint_som.pose import STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, pose_table
+from fixedpoint_som.robot import Workspace, builtin
+from fixedpoint_som.table import build_table
+
+# (name, arm, kind, r_R, branch, fallback): the PUMA (t = 0) with llm, the KR 5 (t = 115 mm) with a vertex
+# kind, the IRB 140 at r_R = 20 (the quaternion products rounded down to Q30), the other branch
+CONFIGS = {"ppuma": ("puma560", "llm", 16, 1, True), "pkr5": ("kr5", "trilinear", 16, 1, True),
+           "pirb": ("irb140", "llm", 20, -1, False)}
+
+
+@functools.lru_cache(maxsize=None)
+def _table(arm, kind):
+    ws = Workspace() if arm == "puma560" else Workspace.for_arm(builtin(arm))
+    return build_table(ws, 4, 12, 12, 10) if kind == "llm" else build_kind_table(ws, kind, 5, 12, 12, 10)
+
+
+@pytest.fixture(scope="module")
+def tmp(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("pose_export"))
+
+
+@functools.lru_cache(maxsize=None)
+def _export(name, tmp):
+    arm, kind, r_R, branch, fallback = CONFIGS[name]
+    tb = _table(arm, kind)
+    ex = Export(tb, name, golden=96, pose=pose_table(tb, r_R=r_R, branch=branch, fallback=fallback))
+    d = os.path.join(tmp, name)
+    ex.write(d)
+    return ex, d
+
+
+def test_golden_vectors_cover_every_status_and_never_answer_the_unanswerable(tmp):
+    ex, _ = _export("ppuma", tmp)
+    ps = ex.pose
+    st = ps.golden_status
+    assert (st == 0).sum() > 32 and (st & STATUS_SINGULAR).any() and (st & STATUS_ORIENTATION).any()
+    assert (st & STATUS_CLAMPED).any()
+    assert (ps.golden_um_status & STATUS_OUTSIDE).any() and (ps.golden_f_status & STATUS_OUTSIDE).any()
+    # NaN / inf tool points and a NaN or > 1 quaternion component are flagged in the float entry
+    p, q = ps.golden_f_in
+    bad = ~np.isfinite(p).all(axis=1) | ~np.isfinite(q).all(axis=1) | (np.abs(q) > 1).any(axis=1)
+    assert bad.sum() >= 4 and (ps.golden_f_status[bad] != 0).all()
+    # the raw entry is the library's pose lookup, bit for bit
+    from fixedpoint_som.pose import pose_lookup_codes
+    c, s = pose_lookup_codes(ex.pose.pt, *ps.golden_in)
+    np.testing.assert_array_equal(c, ps.golden_out)
+    np.testing.assert_array_equal(s, ps.golden_status)
+
+
+def test_export_without_pose_is_unchanged(tmp):
+    tb = _table("puma560", "llm")
+    a = Export(tb, "plain", golden=32)
+    assert "pose" not in a.files["plain.h"] and "pose" not in a.files["plain.c"]
+    assert "pose" not in a.files["plain_test.c"] and "plain_pose_main.h" not in a.files
+    with pytest.raises(ParameterError, match="built on the exported table"):
+        Export(tb, "other", golden=32, pose=pose_table(_table("kr5", "trilinear")))
+
+
+@pytest.mark.toolchain
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_host_sanitized_bit_exact(name, tmp):
+    try:
+        tc.need("gcc")
+    except tc.ToolMissing as exc:
+        pytest.skip(str(exc))
+    ex, d = _export(name, tmp)
+    exe = tc.host_build(d, name, sanitize=True)
+    out = tc.host_run_golden(exe)
+    total = ex.golden_total_with(float_entry=True, double_entry=True)
+    assert out.strip().endswith(f"{total} passed, 0 failed"), out[-400:]
+    assert ex.pose.golden_count + ex.pose.golden_f_count > 100
+
+
+@pytest.mark.toolchain
+@pytest.mark.parametrize("target", targets.names())
+def test_pose_golden_vectors_bit_exact_on_target(target, tmp):
+    t = targets.get(target)
+    why = t.available()
+    if why:
+        pytest.skip(why)
+    name = "pkr5" if target == "rv32imc" else "ppuma"
+    ex, d = _export(name, tmp)
+    out = t.run(t.golden_elf(d, name, build_dir=os.path.join(d, t.name)), timeout=120)
+    assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed"), out[-300:]
+    rows = [ln.split() for ln in out.splitlines() if ln.startswith("pose ")]
+    got = np.array([r[1:] for r in rows], dtype=np.int64)
+    np.testing.assert_array_equal(got[:, :6], ex.pose.golden_out)
+    np.testing.assert_array_equal(got[:, 6], ex.pose.golden_status)
+    um = np.array([ln.split()[1:] for ln in out.splitlines() if ln.startswith("pose_um ")], dtype=np.int64)
+    np.testing.assert_array_equal(um[:, :6], ex.pose.golden_um_out)
+
+
+@pytest.mark.toolchain
+def test_m0_no_float_calls_no_float_or_64_bit_helper(tmp):
+    t = targets.get("cortex-m0")
+    why = t.available()
+    if why:
+        pytest.skip(why)
+    for name in ("ppuma", "pkr5"):
+        _, d = _export(name, tmp)
+        rep = t.object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
+        helpers = [u for u in rep.undefined if re.match(r"__aeabi_|__\w+di3$|__\w+[sd]f", u)]
+        assert helpers == [] and rep.float_helpers == [], rep.undefined
+        assert rep.symbols.get(f"{name}_pose_lookup", 0) > 0
