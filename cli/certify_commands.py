@@ -4,8 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli
-from .options import load, output_file, output_options, progress
-from .output import emit_tables
+from .options import load, output_file, output_options, pose_approach, pose_options, progress
+from .output import emit, emit_tables, render
 from .schema import provenance
 
 
@@ -19,19 +19,26 @@ from .schema import provenance
 @click.option("--write", "table_out", default=None, callback=output_file, metavar="OUT.npz",
               help="Also write the table with this certificate in its file (fpsom info shows it; export-c writes "
                    "NAME_E_BOUND_M from it).  OUT may be TABLE itself.")
+@pose_options()
 @output_options
-def certify(table_file, cells, worst, gap, table_out, fmt, out):
+def certify(table_file, cells, worst, gap, table_out, pose, r_R, wrist_branch, singular_band, fmt, out):
     """Certify an upper bound of the error over every position of the cube, per cell and in all.
 
     The bound covers every real sensor position (through the code it rounds to), the exact
     integer lookup (winner, rounding, saturation) and the arm's forward kinematics; the
-    largest error a search found (a real code) is printed beside it.
+    largest error a search found (a real code) is printed beside it.  With --pose: the
+    certified tool-point (mm) and orientation (deg) errors of every flange pose the six-joint
+    lookup answers unflagged, any orientation (docs/pose.md), its terms beside it.
     """
     from fixedpoint_som.certify import certificate_record
     from fixedpoint_som.certify.bound import MAX_LEVELS
     from fixedpoint_som.kinds import kind_of
     from fixedpoint_som.measure import PROTOCOL_VERSION
     tb = load(table_file)
+    if pose:
+        row = pose_row(tb, r_R, wrist_branch, singular_band, True, gap=gap, sampled=False)
+        emit(render([row], fmt, provenance=provenance(table=tb, gap=gap, pose=True)), out)
+        return
     kind = kind_of(tb)
     with progress(MAX_LEVELS, f"certify: refinement levels (at most {MAX_LEVELS}; stops once the bound is within "
                               f"the gap)") as bar:
@@ -49,3 +56,67 @@ def certify(table_file, cells, worst, gap, table_out, fmt, out):
     title = ("every cell" if cells else f"the {len(rows)} worst cells") + ": certified bounds"
     emit_tables({"certificate": row, "cells": rows}, fmt, provenance(table=tb, gap=gap), out,
                 titles={"cells": title})
+
+
+POSE_COLUMNS = {"r_R": ("bit", "bits per quaternion component"),
+                "wrist_bits": ("bit", "bits per joint 4-6 code"),
+                "wrist_branch": ("", "the wrist branch: sign of sin of joint 5 from the aligned wrist"),
+                "singular_band_deg": ("deg", "half-width of the singular band of joint 5"),
+                "poses": ("1", "random poses of the set"), "orientations": ("", "the orientation set: cone or all"),
+                "cone_deg": ("deg", "half-angle of the orientation cone"),
+                "candidates": ("1", "worst-case candidate poses around the worst"),
+                "candidates_flagged": ("1", "candidate poses the lookup flagged"),
+                "poses_ok": ("1", "poses answered unflagged"),
+                "poses_clamped": ("1", "poses whose wrist centre was clamped"),
+                "poses_saturated": ("1", "poses with a saturated joint 1-3"),
+                "poses_singular": ("1", "poses in the singular band"),
+                "poses_limit": ("1", "poses beyond a joint 4-6 limit on both branches"),
+                "poses_orientation": ("1", "poses whose quaternion is not an orientation"),
+                "e_tool_max_mm": ("mm", "largest tool-point error over the sampled unflagged poses"),
+                "e_tool_mean_mm": ("mm", "mean tool-point error"), "e_tool_p99_mm": ("mm", "99th percentile tool-point error"),
+                "e_orient_max_deg": ("deg", "largest orientation error (the angle of R_hat R^T) over the sampled poses"),
+                "e_orient_mean_deg": ("deg", "mean orientation error"),
+                "e_orient_p99_deg": ("deg", "99th percentile orientation error"),
+                "e_tool_worst_mm": ("mm", "largest tool-point error over samples and worst-case candidates"),
+                "e_orient_worst_deg": ("deg", "largest orientation error over samples and worst-case candidates"),
+                "e_position_bound_mm": ("mm", "the position table's certified bound over its cube"),
+                "e_tool_bound_mm": ("mm", "certified tool-point error of every unflagged pose"),
+                "e_orient_bound_deg": ("deg", "certified orientation error of every unflagged pose"),
+                "bound_quaternion_deg": ("deg", "certified bound term: the quaternion's quantisation"),
+                "bound_wrist_abc_deg": ("deg", "certified bound term: the three wrist angles' arithmetic"),
+                "bound_wrist_codes_deg": ("deg", "certified bound term: the joint 4-6 output codes"),
+                "approach_x": ("1", "the cone's approach direction: x"), "approach_y": ("1", "the cone's approach direction: y"),
+                "approach_z": ("1", "the cone's approach direction: z")}
+
+
+def pose_row(tb, r_R, wrist_branch, singular_band, bound, n_poses=None, seed=0, orientations="cone", cone=None,
+             approach="natural", gap=0.03, sampled=True) -> dict:
+    """evaluate --pose / certify --pose: fixedpoint_som.pose.pose_accuracy as one flat row of the schema."""
+    import math
+    from fixedpoint_som.pose import pose_accuracy
+    from .schema import register
+    for k, (u, m) in POSE_COLUMNS.items():
+        register(k, u, m)
+    steps = int(sampled) + int(bool(bound))
+    with progress(steps, "pose: " + " and ".join(["sampled poses"] * sampled + ["certified bound"] * bool(bound))) as bar:
+        r = pose_accuracy(tb, r_R, wrist_branch, math.degrees(singular_band),
+                          **({"n_random": n_poses, "seed": seed, "orientations": orientations,
+                              "cone_deg": math.degrees(cone), "approach": pose_approach(approach)} if sampled else {}),
+                          sampled=sampled, bound=bool(bound), gap=gap, progress=lambda: bar.update(1))
+    row = {"r_R": r["r_R"], "wrist_bits": r["wrist_bits"], "wrist_branch": "+" if r["branch"] > 0 else "-",
+           "singular_band_deg": r["singular_deg"]}
+    if sampled:
+        row.update({k: r[k] for k in ("poses", "orientations", "cone_deg")})
+        a = r.get("approach")
+        row.update({"approach_x": a[0], "approach_y": a[1], "approach_z": a[2]} if a else {})
+        row.update({f"poses_{k}": r[k] for k in ("ok", "clamped", "saturated", "singular", "limit", "orientation")})
+        row.update({k: r[k] for k in ("e_tool_max_mm", "e_tool_mean_mm", "e_tool_p99_mm", "e_orient_max_deg",
+                                      "e_orient_mean_deg", "e_orient_p99_deg", "candidates", "candidates_flagged",
+                                      "e_tool_worst_mm", "e_orient_worst_deg") if k in r})
+    if bound:
+        row.update({k: r[k] for k in ("e_position_bound_mm", "e_tool_bound_mm", "e_orient_bound_deg")})
+        row["bound_quaternion_deg"] = math.degrees(r["bound_quaternion_rad"])
+        row["bound_wrist_abc_deg"] = math.degrees(r["bound_wrist_a_rad"] + r["bound_wrist_b_rad"]
+                                                  + r["bound_wrist_c_rad"])
+        row["bound_wrist_codes_deg"] = math.degrees(r["bound_wrist_codes_rad"])
+    return row

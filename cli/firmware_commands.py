@@ -6,7 +6,7 @@ import click
 from firmware_model.targets import names as target_names
 
 from .app import cli, fail
-from .options import load, output_options, refuse_unused, table_arm_option
+from .options import load, output_options, pose_options, refuse_unused, table_arm_option
 from .output import emit, render
 from .schema import provenance
 
@@ -53,16 +53,18 @@ def c_directory(path: str) -> str:
               help="Count the lookup's instructions in qemu on these targets (comma-separated, or 'all': "
                    f"{', '.join(target_names())}) and write the worst case over every input code into the header "
                    "as NAME_WCET_INSTR_<TARGET>.")
+@pose_options()
 @table_arm_option
 def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, acc_bits, golden, no_accuracy,
-             wcet_targets, arm_name):
+             wcet_targets, pose, r_R, wrist_branch, singular_band, arm_name):
     """Write TABLE (any kind) as C99: NAME.h, NAME.c, NAME_golden.h and NAME_test.c in DIR.
 
     The same API for every kind: NAME_lookup (raw codes), NAME_lookup_um (integer um),
     NAME_lookup_f (float metres; NAME_NO_FLOAT leaves it out), NAME_lookup_d (double,
     NAME_WITH_DOUBLE); NAME_E_BOUND_M when the table file carries a certificate.  Prints the
     image and search-index bytes next to formula (5.1) and the integer types the range
-    analysis chose.
+    analysis chose.  With --pose: also NAME_pose_lookup (tool-point and quaternion codes to six
+    joint codes), NAME_pose_lookup_um and NAME_pose_lookup_f, with their golden vectors.
     """
     from firmware_model.codegen import NO_CERTIFICATE, Export, table_accuracy
     from firmware_model.kinds import firmware_kind
@@ -71,8 +73,13 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     if not fk.searches:
         refuse_unused(f"with a {fk.name} table (it indexes its cell directly: no winner search)", "search",
                       "index_shift")
+    pt = None
+    if pose:
+        import math
+        from fixedpoint_som.pose import pose_table
+        pt = pose_table(tb, r_R=r_R, branch=wrist_branch, singular_deg=math.degrees(singular_band))
     ex = Export(tb, name, layout=layout, word_bits=int(word_bits), search=search if fk.searches else "auto",
-                acc_bits=int(acc_bits), golden=golden, index_shift=index_shift)
+                acc_bits=int(acc_bits), golden=golden, index_shift=index_shift, pose=pt)
     if fk.searches and ex.index is None:
         refuse_unused(f"with the {ex.plan.search} search this table takes (--search auto: grid on a regular "
                       f"lattice; --index-shift sizes the exact search's index)", "index_shift")
@@ -87,6 +94,9 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     click.echo(f"wrote {', '.join(paths)}")
     for line in ex.cli_lines():
         click.echo(line)
+    if ex.pose is not None:
+        click.echo(f"pose: {name}_pose_lookup (r_R = {r_R}, joints 4-6 at {pt.fmt.joints[0].bits} bits, branch "
+                   f"{wrist_branch}), {ex.pose.golden_count + ex.pose.golden_f_count} golden poses")
     if acc is not None:
         click.echo(f"e_found: {acc['e_found_mm']:.6g} mm (largest error found, {acc['protocol']})")
         if acc["e_bound_mm"] is not None:

@@ -65,6 +65,12 @@ LOG_UNUSED = ("rule", "guard_abs") + HOTSPOT + ("curve_file", "curve_every", "cu
 
 SEED_RULE = Unused(("seed",), _nothing_random, "{is_} not used with --random 0 (no random test points to seed)")
 
+# the --pose modes (cli.options.pose_options)
+POSE = ("r_R", "wrist_branch", "singular_band")
+POSE_SET = ("n_poses", "orientations", "cone", "approach")
+NO_POSE = Unused(POSE, lambda p: not p["pose"], "{is_} used only with --pose (the flange pose's formats)")
+NO_POSE_SET = Unused(POSE_SET, lambda p: not p["pose"], "{is_} used only with --pose (the pose set)")
+
 UNUSED: dict[str, list[Unused]] = {
     "build": [Unused(("r_A",), lambda p: not p["kind"].uses_r_A,
                      lambda p: f"{{is_}} not used with --kind {p['kind'].name} (it stores no gains; "
@@ -73,7 +79,13 @@ UNUSED: dict[str, list[Unused]] = {
                         "{is_} not used with --samples (the held-out rows are the test set; no certified bound on a log)"),
                  Unused(("sensor_tolerance",), lambda p: p["samples_file"] is None,
                         "{is_} used only with --samples (the tolerance of a held-out log's positions)"),
-                 SEED_RULE],
+                 SEED_RULE, NO_POSE, NO_POSE_SET,
+                 Unused(("samples_file", "n_random"), lambda p: p["pose"],
+                        "{is_} not used with --pose (its test set is --poses poses of the cube x orientations)"),
+                 Unused(("cone", "approach"), lambda p: p["pose"] and p["orientations"] == "all",
+                        "{is_} not used with --orientations all (every rotation)")],
+    "lookup": [NO_POSE, Unused(("raw",), lambda p: p["pose"],
+                               "{is_} not used with --pose (poses in metres and unit quaternions)")],
     "sweep": [Unused(("word_bits",), lambda p: p["layout"] in (None, "native"),
                      "{is_} not used without --layout bitpacked or words (the word size of those layouts)"),
               Unused(("chip_distance",), lambda p: p["chip"] is None, "{is_} not used without --chip"),
@@ -97,8 +109,10 @@ UNUSED: dict[str, list[Unused]] = {
                  Unused(("target",), lambda p: not p["count_code"], "{is_} not used without --count-code (the core whose code "
                                                                     "size it measures)"),
                  SEED_RULE],
-    "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)")],
-    "export-c": [Unused(("index_shift",), lambda p: p["search"] in ("grid", "brute"),
+    "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)"),
+                NO_POSE, Unused(("cells", "worst", "table_out"), lambda p: p["pose"],
+                                "{is_} not used with --pose (one certificate over every unflagged pose)")],
+    "export-c": [NO_POSE, Unused(("index_shift",), lambda p: p["search"] in ("grid", "brute"),
                         "{is_} not used with --search grid or brute (it sizes the exact search's bucket index)"),
                  Unused(("word_bits",), lambda p: p["layout"] == "native",
                         "{is_} not used with --layout native (the word size of the bitpacked and words layouts)")],

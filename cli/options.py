@@ -302,3 +302,48 @@ def load(path, arm_name=None):
         fail(f"{path} was built for the arm {tb.workspace.arm.name!r}, not --arm {arm_name}; "
              f"a table is used with the arm it was built for")
     return tb
+
+
+def pose_options(sampled: bool = False):
+    """The options of a command's --pose mode (the flange pose: position and orientation, six joints out):
+    --pose, --rR, --wrist-branch, --singular-band; with ``sampled`` also the pose set (--poses, --orientations,
+    --cone, --approach)."""
+    from .units import Quantity, angle_help, vector_help
+
+    def deco(f):
+        if sampled:
+            f = click.option("--approach", default="natural", show_default=True, metavar="X,Y,Z",
+                             help=vector_help("With --pose --orientations cone: the cone's axis (a direction, any "
+                                              "length), or 'natural' (the first of straight down, radial, +-x, +-y, "
+                                              "+z with the most answered poses)."))(f)
+            f = click.option("--cone", "cone", type=Quantity("angle", minimum=0.0), default="30deg",
+                             show_default=True,
+                             help=angle_help("With --pose: the half-angle of the orientation cone about --approach."))(f)
+            f = click.option("--orientations", type=click.Choice(["cone", "all"]), default="cone", show_default=True,
+                             help="With --pose: orientations within --cone of --approach, or all rotations (flagged "
+                                  "singular ones counted and kept out of the errors).")(f)
+            f = click.option("--poses", "n_poses", type=click.IntRange(1, 10 ** 8), default=100_000,
+                             show_default=True, help="With --pose: random poses of the set (plus worst-case "
+                                                     "candidates around the worst).")(f)
+        f = click.option("--singular-band", type=Quantity("angle", minimum=0.0), default="1deg", show_default=True,
+                         help=angle_help("With --pose: joint 5 within this of its aligned position is flagged "
+                                         "singular (status bit 2)."))(f)
+        f = click.option("--wrist-branch", type=click.Choice(["+", "-"]), default="+", show_default=True,
+                         help="With --pose: the wrist branch, the sign of sin of joint 5 from the aligned wrist (the "
+                              "other one is taken where this one leaves a joint 4-6 limit).")(f)
+        f = click.option("--rR", "r_R", type=click.IntRange(4, 24), default=16, show_default=True,
+                         help="With --pose: bits per quaternion component (signed Q1.(rR-1)).")(f)
+        f = click.option("--pose", "pose", is_flag=True,
+                         help="The tool's pose: position and orientation in, all six joints of a spherical-wrist arm "
+                              "out (docs/pose.md).")(f)
+        return f
+    return deco
+
+
+POSE_OPTIONS = ("r_R", "wrist_branch", "singular_band")
+POSE_SET_OPTIONS = ("n_poses", "orientations", "cone", "approach")
+
+
+def pose_approach(text: str):
+    """--approach: 'natural' or a direction x,y,z."""
+    return "natural" if text.strip() == "natural" else triple(text, "--approach")

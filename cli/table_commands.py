@@ -6,7 +6,7 @@ import sys
 import click
 
 from .app import cli, fail
-from .options import LATTICE_HELP, kind_option, lattice, load, output_file, output_options, progress, \
+from .options import pose_options, LATTICE_HELP, kind_option, lattice, load, output_file, output_options, progress, \
     protocol_options, refuse_unused, resolution_options, sizes, sizes_options, table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
@@ -74,18 +74,30 @@ def build(n, r_w, r_theta, r_A, ws, out, kind):
 @click.option("--sensor-tolerance", type=Quantity("length", minimum=0.0), default=None,
               help=length_help("With --samples: rows outside the cube by at most this are used on its face, farther "
                                "ones skipped, both counted [default: 1e-4 m, 0.1 mm]."))
+@pose_options(sampled=True)
 @output_options
-def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, sensor_tolerance, fmt, out):
+def evaluate(table_file, n_random, seed, search, bound, arm_name, samples_file, sensor_tolerance, pose, r_R,
+             wrist_branch, singular_band, n_poses, orientations, cone, approach, fmt, out):
     """Measure a table's positioning error under the protocol, or on a held-out robot log (--samples).
 
     Test points: every cell corner, every cell centre and --random uniform random points
     (--seed); Cartesian error |FK(Theta(x)) - x| in mm (max, mean, RMS, 99th percentile) and
     the largest joint error in degrees.  With --samples HELDOUT.csv: the joint error and the
-    locally linearised Cartesian error on the log's rows (docs/learning.md).
+    locally linearised Cartesian error on the log's rows (docs/learning.md).  With --pose: the
+    tool-point error (mm) and the orientation error (deg) over --poses poses of the cube x the
+    orientation set, with worst-case candidates, and (--bound) certified over every pose the
+    lookup answers unflagged (docs/pose.md).
     """
     from fixedpoint_som.kinds import kind_of
     tb = load(table_file, arm_name)
     _refuse_search(tb)
+    if pose:
+        from .certify_commands import pose_row
+        row = pose_row(tb, r_R, wrist_branch, singular_band, bound, n_poses=n_poses, seed=seed,
+                       orientations=orientations, cone=cone, approach=approach)
+        emit(render([row], fmt, provenance=provenance(table=tb, seed=seed, n_random=n_poses, search=search,
+                                                      pose=True)), out)
+        return
     if samples_file is not None:
         from .learning_commands import evaluate_log
         emit(render([evaluate_log(tb, samples_file, search, sensor_tolerance)], fmt,
@@ -130,10 +142,15 @@ def _refuse_search(tb) -> None:
 @click.option("--raw", is_flag=True, help="Inputs and outputs are raw integer codes of the table's formats "
               "(columns x_code..theta3_code); default metres in, radians out.")
 @click.option("--search", type=click.Choice(SEARCHES), default="auto", show_default=True, help=SEARCH_HELP)
+@pose_options()
 @table_arm_option
 @output_options
-def lookup(table_file, points, raw, search, arm_name, fmt, out):
+def lookup(table_file, points, raw, search, pose, r_R, wrist_branch, singular_band, arm_name, fmt, out):
     """Joint angles for wrist positions x,y,z (m) read as CSV from POINTS or stdin.
+
+    With --pose: flange poses, columns x_m,y_m,z_m,qw,qx,qy,qz (or r11..r33, a rotation matrix
+    row by row), to six joints theta1_rad..theta6_rad and a status (bits: 1 wrist centre clamped,
+    2 saturated, 4 singular wrist, 8 a joint 4-6 limit, 16 not an orientation; docs/pose.md).
 
     Columns x_m, y_m, z_m, theta1_rad..theta3_rad (with --raw: x_code..theta3_code) and
     status: bit 0 (1) = the point lay outside the cube and was clamped onto it, bit 1 (2) =
@@ -145,6 +162,8 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
     from fixedpoint_som.resources import BYTES_PER_OUTPUT_ROW, require_memory
     tb = load(table_file, arm_name)
     _refuse_search(tb)
+    if pose:
+        return _lookup_pose(tb, points, search, r_R, wrist_branch, singular_band, fmt, out)
     pts = read_points(sys.stdin if points in (None, "-") else points, integers=raw)
     require_memory(len(pts) * BYTES_PER_OUTPUT_ROW, f"the {len(pts)} rows of the lookup")
     if raw:
@@ -169,6 +188,31 @@ def lookup(table_file, points, raw, search, arm_name, fmt, out):
         click.echo(f"lookup: {clamped} of {len(st)} points clamped onto the cube (status bit 0), "
                    f"{saturated} saturated (status bit 1)", err=True)
     emit(render(rows, fmt, provenance=provenance(table=tb, search=search, raw=raw), steps=_code_steps(tb)), out)
+
+
+def _lookup_pose(tb, points, search, r_R, wrist_branch, singular_band, fmt, out):
+    """lookup --pose: fixedpoint_som.pose.lookup_poses on the poses of POINTS (or stdin)."""
+    import math
+
+    from fixedpoint_som.pose import read_poses, lookup_poses, status_counts
+    from .schema import register
+    for c, m in (("qw", "w"), ("qx", "x"), ("qy", "y"), ("qz", "z")):
+        register(c, "1", f"the flange orientation's unit quaternion: {m}")
+    for i in range(4, 7):
+        register(f"theta{i}_rad", "rad", f"joint {i} (the wrist)")
+    p, q = read_poses(sys.stdin if points in (None, "-") else points)
+    q6, st = lookup_poses(tb, p, q, r_R, wrist_branch, math.degrees(singular_band), search)
+    rows = [{"x_m": float(a[0]), "y_m": float(a[1]), "z_m": float(a[2]), "qw": float(b[0]), "qx": float(b[1]),
+             "qy": float(b[2]), "qz": float(b[3]), **{f"theta{i + 1}_rad": float(t[i]) for i in range(6)},
+             "status": int(s)} for a, b, t, s in zip(p, q, q6, st)]
+    c = status_counts(st)
+    flagged = len(st) - c["ok"]
+    if flagged:
+        click.echo(f"lookup: {flagged} of {len(st)} poses flagged: " + ", ".join(
+            f"{k} {v}" for k, v in c.items() if k != "ok" and v) + " (status bits; docs/pose.md)", err=True)
+    emit(render(rows, fmt, provenance=provenance(table=tb, search=search, pose=True, r_R=r_R,
+                                                 wrist_branch=wrist_branch,
+                                                 singular_band_deg=math.degrees(singular_band))), out)
 
 
 def _code_steps(tb) -> dict:

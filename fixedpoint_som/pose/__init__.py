@@ -14,3 +14,4 @@ from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT
 from ._kernels import (rshift, sat, wrap, cordic_sincos, cordic_sincos2, cordic_atan2, cordic_atan2_2,  # noqa: F401,E402
                        prepare as prepare_pose, wrist_lookup, N_CORDIC, ATAN as CORDIC_ATAN, GAIN as CORDIC_GAIN)
 from .bound import cordic_residual, pose_bound  # noqa: F401,E402
+from .report import (MATRIX_COLUMNS, QUATERNION_COLUMNS, lookup_poses, pose_accuracy, read_poses)  # noqa: F401,E402
