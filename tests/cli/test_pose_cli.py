@@ -1,0 +1,116 @@
+"""The --pose modes: lookup (a pose CSV in, six joints and a status out), evaluate, certify and export-c."""
+import csv
+import io
+import os
+
+import numpy as np
+import pytest
+
+from fixedpoint_som.pose import pose_lookup, pose_table, quaternion_from_matrix, matrix_from_quaternion
+from fixedpoint_som.robot import Workspace
+from fixedpoint_som.table import build_table, load_table, save_table
+
+from naive.cli import run, said
+
+
+@pytest.fixture(scope="module")
+def table_file(tmp_path_factory):
+    p = str(tmp_path_factory.mktemp("pose_cli") / "t.npz")
+    save_table(build_table(Workspace(), 4, 12, 12, 10), p)
+    return p
+
+
+def _rows(text):
+    return list(csv.DictReader(io.StringIO("\n".join(ln for ln in text.splitlines() if not ln.startswith("#")))))
+
+
+def _poses(n=20, seed=3):
+    rng = np.random.default_rng(seed)
+    p = np.array([0.0, -0.55, 0.65]) + rng.uniform(-0.15, 0.15, (n, 3))
+    q = rng.standard_normal((n, 4)) * [0.05, 1.0, 0.05, 0.05] + [0, 1, 0, 0]
+    return p, q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def test_lookup_pose_csv_is_the_library_and_one_table(table_file, tmp_path, capsys):
+    p, q = _poses()
+    src = tmp_path / "poses.csv"
+    src.write_text("x_m,y_m,z_m,qw,qx,qy,qz\n" + "\n".join(",".join(repr(float(v)) for v in (*a, *b))
+                                                            for a, b in zip(p, q)) + "\n")
+    code, out, err = run(["lookup", table_file, str(src), "--pose", "--format", "csv"], capsys)
+    assert code == 0, err
+    rows = _rows(out)
+    assert list(rows[0]) == ["x_m", "y_m", "z_m", "qw", "qx", "qy", "qz"] + [f"theta{i}_rad" for i in range(1, 7)] + \
+        ["status"]
+    q6, st = pose_lookup(pose_table(load_table(table_file)), p, q)
+    got = np.array([[float(r[f"theta{i}_rad"]) for i in range(1, 7)] for r in rows])
+    np.testing.assert_array_equal(got, q6)
+    np.testing.assert_array_equal([int(r["status"]) for r in rows], st)
+    # the rotation-matrix form answers the same
+    R = matrix_from_quaternion(q)
+    head = "x_m,y_m,z_m," + ",".join(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
+    src2 = tmp_path / "poses_r.csv"
+    src2.write_text(head + "\n" + "\n".join(",".join(repr(float(v)) for v in (*a, *m.ravel()))
+                                            for a, m in zip(p, R)) + "\n")
+    code, out2, err = run(["lookup", table_file, str(src2), "--pose", "--format", "csv"], capsys)
+    assert code == 0, err
+    q2, _ = pose_lookup(pose_table(load_table(table_file)), p, quaternion_from_matrix(R))
+    got2 = np.array([[float(r[f"theta{i}_rad"]) for i in range(1, 7)] for r in _rows(out2)])
+    np.testing.assert_array_equal(got2, q2)
+
+
+def test_unreachable_pose_is_flagged_never_success(table_file, capsys, monkeypatch):
+    code, out, err = run(["lookup", table_file, "--pose", "--format", "csv"], capsys,
+                         stdin="x_m,y_m,z_m,qw,qx,qy,qz\n5,5,5,1,0,0,0\n", monkeypatch=monkeypatch)
+    assert code == 0
+    assert int(_rows(out)[0]["status"]) & 1
+    assert "1 of 1 poses flagged" in err
+
+
+@pytest.mark.parametrize("argv, stdin, words", [
+    (["--pose"], "x_m,y_m,z_m,qw,qx,qy,qz\n0,-0.55,0.65,2,0,0,0\n", "norm 2"),
+    (["--pose"], "x_m,y_m,z_m\n0,-0.55,0.65\n", "qw,qx,qy,qz or r11"),
+    (["--pose"], "x_m,y_m,z_m,qw,qx,qy,qz\n0,-0.55,oops,1,0,0,0\n", "line 2"),
+    (["--pose"], "x_m,y_m,z_m," + ",".join(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
+     + "\n0,-0.55,0.65,1,0,0,0,1,0,0,0,-1\n", "not a rotation matrix"),
+    (["--pose", "--raw"], "", "--raw is not used with --pose"),
+    (["--rR", "12"], "", "--rR is used only with --pose"),
+    (["--pose", "--rR", "40"], "", "--rR"),
+    (["--pose", "--singular-band", "5parsecs"], "", "--singular-band"),
+])
+def test_bad_pose_input_is_one_line_and_exit_2(table_file, capsys, monkeypatch, argv, stdin, words):
+    code, out, err = run(["lookup", table_file, *argv], capsys, stdin=stdin, monkeypatch=monkeypatch)
+    lines = said(err)
+    assert code == 2 and len(lines) == 1 and words in lines[0] and out == "", err
+
+
+def test_evaluate_and_certify_pose(table_file, capsys):
+    code, out, err = run(["evaluate", table_file, "--pose", "--poses", "2000", "--format", "csv"], capsys)
+    assert code == 0, err
+    r = _rows(out)[0]
+    assert int(r["poses"]) == 2000 and int(r["poses_ok"]) > 1500
+    assert float(r["e_tool_worst_mm"]) <= float(r["e_tool_bound_mm"])
+    assert float(r["e_orient_worst_deg"]) <= float(r["e_orient_bound_deg"])
+    code, out2, err = run(["certify", table_file, "--pose", "--format", "csv"], capsys)
+    assert code == 0, err
+    c = _rows(out2)[0]
+    assert c["e_tool_bound_mm"] == r["e_tool_bound_mm"] and c["e_orient_bound_deg"] == r["e_orient_bound_deg"]
+    for argv, words in ((["evaluate", table_file, "--pose", "--orientations", "all", "--cone", "10deg"],
+                         "--cone is not used with --orientations all"),
+                        (["evaluate", table_file, "--poses", "10"], "--poses is used only with --pose"),
+                        (["certify", table_file, "--pose", "--cells"], "--cells is not used with --pose")):
+        code, _, err = run(argv, capsys)
+        assert code == 2 and words in said(err)[0], err
+
+
+def test_export_c_pose_writes_the_pose_entries(table_file, tmp_path, capsys):
+    d = str(tmp_path / "c")
+    code, out, err = run(["export-c", table_file, "-o", d, "--pose", "--name", "arm6", "--no-accuracy",
+                          "--golden", "32"], capsys)
+    assert code == 0, err
+    assert "arm6_pose_lookup" in out
+    h = open(os.path.join(d, "arm6.h")).read()
+    assert "int arm6_pose_lookup(const int32_t p_raw[3], const int32_t quat_raw[4], int32_t q_raw[6]);" in h
+    assert os.path.exists(os.path.join(d, "arm6_pose_main.h"))
+    code, out, err = run(["export-c", table_file, "-o", str(tmp_path / "c2"), "--no-accuracy", "--golden", "32"],
+                         capsys)
+    assert code == 0 and "pose" not in open(os.path.join(str(tmp_path / "c2"), "fpsom_table.h")).read()
