@@ -279,3 +279,70 @@ class PosePart:
 
 def cv_lit(v: int) -> str:
     return "INT32_MIN" if int(v) == -(1 << 31) else str(int(v))
+
+
+# ---------------------------------------------------------------------- instruction counts on a target
+
+def _bench_pose_inputs(path: str, pc, qc, pm, qm) -> str:
+    from .toolchain import write_text
+    lines = ["#include <stdint.h>", f"#define BENCH_COUNT {len(pc)}u",
+             f"static const int32_t bench_p[{len(pc)}][3] = {{"]
+    lines += ["    {%d, %d, %d}," % tuple(r) for r in np.asarray(pc).tolist()]
+    lines += ["};", f"static const int32_t bench_q[{len(qc)}][4] = {{"]
+    lines += ["    {%d, %d, %d, %d}," % tuple(r) for r in np.asarray(qc).tolist()]
+    lines += ["};", "#ifdef REAL", f"static const REAL bench_pm[{len(pm)}][3] = {{"]
+    lines += ["    {%s}," % ", ".join(repr(float(v)) for v in r) for r in np.asarray(pm).tolist()]
+    lines += ["};", f"static const REAL bench_qm[{len(qm)}][4] = {{"]
+    lines += ["    {%s}," % ", ".join(repr(float(v)) for v in r) for r in np.asarray(qm).tolist()]
+    lines += ["};", "#endif"]
+    return write_text(path, "\n".join(lines) + "\n")
+
+
+def _c_list(a) -> str:
+    return ", ".join(repr(float(v)) for v in np.asarray(a, dtype=np.float64).ravel())
+
+
+def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target: str = "cortex-m3") -> dict:
+    """Instructions per call on ``target`` (qemu trace, firmware_model.targets) of the export's
+    ``NAME_pose_lookup`` and, in the same run, of a closed-form six-joint IK in double (soft float on a core
+    without FPU: ``float_ik.c.in`` for joints 1-3, ``float_ik6.c.in`` for the wrist) on the same poses
+    ``p_m`` (M, 3) m, ``quat`` (M, 4).  The double IK's joints (µrad, printed by the target) are returned
+    for checking.  The arm must have the PUMA-type closed form (``ws.arm.d1`` ...)."""
+    import os
+    from . import targets
+    from .ctemplates import fill
+    from .toolchain import write_text
+    t = targets.get(target)
+    pt, name = ex.pose.pt, ex.name
+    pc, qc, _ = encode_pose(pt, p_m, quat)
+    os.makedirs(build_dir, exist_ok=True)
+    _bench_pose_inputs(os.path.join(build_dir, "bench_pose_inputs.h"), pc, qc, p_m, quat)
+    markers = write_text(os.path.join(build_dir, "markers.c"), fill("bench_markers.c"))
+    main = write_text(os.path.join(build_dir, "bench_pose_main.c"), fill("bench_pose_main.c.in", name=name))
+    elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
+                 os.path.join(build_dir, f"{name}_pose_bench.elf"),
+                 flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
+    fixed = t.count_instructions(elf, os.path.join(build_dir, "trace_pose.log"))
+    os.unlink(os.path.join(build_dir, "trace_pose.log"))
+    # the double closed form
+    from fixedpoint_som.robot import parse_config
+    ws = pt.table.workspace
+    robot = ws.arm
+    arm, elbow = parse_config(ws.config)
+    q = robot.qlim_array
+    consts = {"D1": robot.d1, "A2": robot.a2, "D3": robot.d3, "A3": robot.a3, "D4": robot.d4,
+              "Q00": q[0, 0], "Q01": q[0, 1], "Q10": q[1, 0], "Q11": q[1, 1], "Q20": q[2, 0], "Q21": q[2, 1]}
+    w, v = pt.wrist, pt.view
+    text = fill("float_ik.c.in", ARM=int(arm), ELBOW=int(elbow), **{k: repr(float(x)) for k, x in consts.items()})
+    text += fill("float_ik6.c.in", pre=_c_list(w.pre), off=_c_list(w.offset),
+                 rev=", ".join(str(int(bool(r))) for r in w.revolute), H=_c_list(w.H), sign=_c_list(w.sign),
+                 const=_c_list(w.const), t=_c_list(w.t), wlim=_c_list(w.limits), sb=int(v.sb))
+    ik = write_text(os.path.join(build_dir, "ik6_double.c"), text)
+    dmain = write_text(os.path.join(build_dir, "bench_ik6_main.c"),
+                       fill("bench_ik6_main.c.in", put_long=fragment("print_long.c.in")))
+    delf = t.link(build_dir, [ik, markers, dmain], os.path.join(build_dir, "ik6_double_bench.elf"),
+                  flags=("-I", build_dir, "-DREAL=double", *t.libc_flags), libs=("-lm", "-lc", "-lgcc"))
+    dbl = t.count_instructions(delf, os.path.join(build_dir, "trace_ik6.log"))
+    os.unlink(os.path.join(build_dir, "trace_ik6.log"))
+    q6 = np.array(t.run(delf).split(), dtype=np.int64).reshape(-1, 6) * 1e-6
+    return {"target": t.name, "calls": int(len(fixed)), "fixed": fixed, "double": dbl, "double_joints": q6}
