@@ -208,17 +208,8 @@ class PosePart:
         up = 30 - int(v.f2)
         to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
-        pre = v.pre.tolist()
         consts = [
             _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()),
-            _arr("int64_t", f"{n}_pose_ks", v.ks.tolist(), _i64), _arr("int64_t", f"{n}_pose_ko", v.ko.tolist(), _i64),
-            _arr("uint8_t", f"{n}_pose_revolute", v.revolute.tolist()),
-            _arr("uint8_t", f"{n}_pose_ident", [int(b) for b in v.ident.tolist()]),
-            f"static const int32_t {n}_pose_pre[4][3][3] = {{"
-            + ", ".join("{" + ", ".join("{" + ", ".join(str(x) for x in row) + "}" for row in m) + "}" for m in pre)
-            + "};",
-            f"static const int32_t {n}_pose_H[3][3] = {{"
-            + ", ".join("{" + ", ".join(str(x) for x in row) + "}" for row in v.H.tolist()) + "};",
             _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
             _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
             _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
@@ -243,7 +234,8 @@ class PosePart:
         assert len({(x.M, x.F) for x in ax}) == 1
         return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
-                        kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts), gs=int(v.gs),
+                        kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
+                        r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
                         one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax), gt_shift=30 + int(v.gt),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
@@ -346,3 +338,97 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
     os.unlink(os.path.join(build_dir, "trace_ik6.log"))
     q6 = np.array(t.run(delf).split(), dtype=np.int64).reshape(-1, 6) * 1e-6
     return {"target": t.name, "calls": int(len(fixed)), "fixed": fixed, "double": dbl, "double_joints": q6}
+
+
+# ---------------------------------------------------------------------- the arm's R03 and H, written out
+
+ONE = 1 << 30
+
+
+def _rs30(v: int) -> int:
+    """round(v / 2^30), half away from zero (fixedpoint_som.pose.rshift) on a Python int."""
+    r = (abs(v) + (1 << 29)) >> 30
+    return -r if v < 0 else r
+
+
+class _Q30:
+    """Straight-line C of Q30 products with the constants of one arm folded: an entry is an int (a constant)
+    or a C expression of an int32 value; :meth:`dot` is fixedpoint_som.pose's rshift(sum of products, 30)."""
+
+    def __init__(self, prefix: str):
+        self.lines, self.k, self.prefix = [], 0, prefix
+
+    def dot(self, terms) -> int | str:
+        """rshift(sum of sign a b, 30) of terms (sign, a, b), bit for bit."""
+        terms = [(g, a, b) for g, a, b in terms if not (a == 0 or b == 0)]
+        if all(isinstance(a, int) and isinstance(b, int) for _, a, b in terms):
+            return _rs30(sum(g * a * b for g, a, b in terms))
+        if len(terms) == 1:
+            g, a, b = terms[0]
+            c, x = (a, b) if isinstance(a, int) else (b, a)
+            if isinstance(c, int) and abs(c) == ONE:      # rshift(+-x 2^30, 30) = +-x exactly
+                if g * c > 0:
+                    return x
+                return x[2:-1] if x.startswith("(-") and x.endswith(")") else f"(-{x})"
+        parts = []
+        for g, a, b in terms:
+            parts.append(("- " if g < 0 else "+ ") + f"pose_mul({a}, {b})")
+        text = " ".join(parts)
+        text = text[2:] if text.startswith("+ ") else "-" + text[2:]
+        name = f"{self.prefix}{self.k}"
+        self.k += 1
+        self.lines.append(f"    int32_t {name} = (int32_t)pose_rs({text}, 30u);")
+        return name
+
+
+def r03_text(v) -> str:
+    """The body of pose_r03 for the arm of the pose view ``v`` (the text of _kernels.r03_int, unrolled)."""
+    q = _Q30("r")
+    lines = []
+    act = [bool(v.revolute[k]) for k in range(3)]
+    th = {}
+    for k in range(3):
+        if act[k]:
+            th[k] = f"pose_rs(pose_mul64(INT64_C({int(v.ks[k])}), (uint32_t)code[{k}]) + INT64_C({int(v.ko[k])}), {int(v.gs)}u)"
+    for k in range(2):
+        if act[k] and act[k + 1] and bool(v.ident[k + 1]):
+            th[k + 1] = f"{th[k + 1]} + th{k}"
+            act[k] = False
+    for k in range(3):
+        if k in th:
+            lines.append(f"    int64_t th{k} = {th[k]};")
+    for k in range(3):
+        if act[k]:
+            lines.append(f"    int32_t c{k}, s{k};")
+    for k in range(3):
+        if act[k]:
+            lines.append(f"    pose_sincos((uint32_t)(uint64_t)th{k}, &c{k}, &s{k});")
+    R = [[int(v.pre[0, i, j]) for j in range(3)] for i in range(3)]
+    for k in range(3):
+        if act[k]:
+            c, s = f"c{k}", f"s{k}"
+            for i in range(3):
+                r0, r1 = R[i][0], R[i][1]
+                R[i][0] = q.dot([(1, r0, c), (1, r1, s)])
+                R[i][1] = q.dot([(1, r1, c), (-1, r0, s)])
+        if not bool(v.ident[k + 1]):
+            P = [[int(v.pre[k + 1, i, j]) for j in range(3)] for i in range(3)]
+            R = [[q.dot([(1, R[i][m], P[m][j]) for m in range(3)]) for j in range(3)] for i in range(3)]
+    body = lines + q.lines + [f"    R[{i}][{j}] = {R[i][j]};" for i in range(3) for j in range(3)]
+    if not any(k in th for k in range(3)):
+        body.insert(0, "    (void)code;")
+    return "\n".join(body)
+
+
+def euler_u_text(v) -> str:
+    """u = rot h (h = H's third row), written out (zero and unit constants folded)."""
+    q = _Q30("h")
+    u = [q.dot([(1, f"rot[{i}][{m}]", int(v.H[2, m])) for m in range(3)]) for i in range(3)]
+    return "\n".join(q.lines + [f"    int32_t u{i} = {u[i]};" for i in range(3)])
+
+
+def euler_m3_text(v) -> str:
+    """(m31, m32) = the first two entries of H w, written out."""
+    q = _Q30("g")
+    m = [q.dot([(1, f"w{j}", int(v.H[r, j])) for j in range(3)]) for r in range(2)]
+    return "\n".join(q.lines + [f"    m31 = {m[0]};", f"    m32 = {m[1]};"])
