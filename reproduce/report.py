@@ -1065,9 +1065,48 @@ def section_certify(ctx: Context) -> str:
 SECTIONS.append(("certified bound", section_certify))
 
 
+def section_pose(ctx: Context) -> str:
+    """Beyond the paper: the tool's pose (position and orientation) to all six joints, sampled and certified."""
+    from fixedpoint_som.kinds import build_kind_table, kind_of
+    from fixedpoint_som.pose import PoseError, evaluate_pose, pose_bound, pose_table
+    from fixedpoint_som.robot import ArmError
+    from fixedpoint_som.table import build_table
+    head = "## Beyond the paper: the tool's pose, six joints (docs/pose.md)\n\n"
+    if ctx.quick:
+        kind, cfg, r_R, wb = "llm", (4, 12, 12, 10), 16, 12
+        tb = build_table(ctx.ws, *cfg)
+    else:
+        kind, cfg, r_R, wb = "blend", (6, 16, 18, 12), 16, 16
+        tb = build_kind_table(ctx.ws, kind, *cfg)
+    try:
+        pt = pose_table(tb, r_R=r_R, wrist_bits=wb, branch="-")
+    except (PoseError, ArmError) as exc:
+        ctx.tick()
+        return head + f"Not for this arm: {exc}.\n"
+    cert = kind_of(tb).certify(tb, gap=0.03)
+    b = pose_bound(pt, cert.bound)
+    n = 5_000 if ctx.quick else ctx.n_random
+    r = evaluate_pose(pt, n, seed=ctx.seed)
+    ctx.tick()
+    rows = [{"": "tool point (mm)", "sampled max": r["e_tool_max_mm"], "with worst-case candidates": r["e_tool_worst_mm"],
+             "certified (every unflagged pose)": b["tool_mm"]},
+            {"": "orientation (deg)", "sampled max": r["e_orient_max_deg"],
+             "with worst-case candidates": r["e_orient_worst_deg"], "certified (every unflagged pose)": b["orient_deg"]}]
+    return (head + f"A flange pose (tool point, unit quaternion at r_R = {r_R} bits) to joints 1–3 by the position "
+            f"table of the wrist centre ({kind}, n = {cfg[0]}, r_w/r_θ/r_A = {cfg[1]}/{cfg[2]}/{cfg[3]}) and joints "
+            f"4–6 by integer CORDIC ({wb}-bit codes, branch −, 1° singular band); {n} poses of the cube × a "
+            f"30° cone about the natural approach {tuple(round(v, 3) for v in r['approach'])} (seed {ctx.seed}), "
+            f"{r['ok']} answered, {n - r['ok']} flagged (singular {r['singular']}, limit {r['limit']}); "
+            f"`fpsom evaluate --pose`, `fpsom certify --pose`, `python benchmarks/pose_goals.py` "
+            f"({NOT_IN_PAPER}):\n\n" + md_table(rows) + "\n")
+
+
+SECTIONS.append(("pose", section_pose))
+
+
 def ticks(quick: bool) -> int:
     """Progress steps of a run (for the progress bar)."""
-    return 1 + 1 + 3 + 1 + 4 + (2 if quick else 5) + 2 + 1 + 2 + 4 + 2 + 1
+    return 1 + 1 + 3 + 1 + 4 + (2 if quick else 5) + 2 + 1 + 2 + 4 + 2 + 1 + 1
 
 
 def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
