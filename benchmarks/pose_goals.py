@@ -1,6 +1,6 @@
 """The pose goals on the PUMA 560's default cube (orientations within 30 deg of the natural approach), printed.
 
-Usage: python benchmarks/pose_goals.py [--table blend:6:16,18,12] [--rR 16] [--wrist-bits 16] [--branch -]
+Usage: python benchmarks/pose_goals.py [--table trilinear:16:16,16,8] [--layout native] [--rR 16] [--wrist-bits 16] [--branch -]
                                        [--poses 100000] [--calls 300] [--queries 1000000]
 
 1. The table: build the position table (kind:n:r_w,r_theta,r_A), certify it (the kind's certificate) and
@@ -46,7 +46,8 @@ def load() -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--table", default="blend:6:16,18,12", help="kind:n:r_w,r_theta,r_A of the position table")
+    ap.add_argument("--table", default="trilinear:16:16,16,8", help="kind:n:r_w,r_theta,r_A of the position table")
+    ap.add_argument("--layout", default="native", help="the C image layout (native: no unpacking)")
     ap.add_argument("--rR", type=int, default=16)
     ap.add_argument("--wrist-bits", type=int, default=16)
     ap.add_argument("--branch", default="-", help="wrist branch (+ or -); - is the one a downward cone takes")
@@ -65,7 +66,7 @@ def main(argv=None):
     pt = pose_table(tb, r_R=a.rR, wrist_bits=a.wrist_bits, branch=a.branch)
     cert = kind_of(tb).certify(tb, gap=0.03)
     b = pose_bound(pt, cert.bound)
-    print(f"table: PUMA 560, default cube, {kind} n = {n}, r_w/r_theta/r_A = {rw}/{rth}/{rA}; r_R = {a.rR}, joints "
+    print(f"table: PUMA 560, default cube, {kind} n = {n} ({a.layout} layout in C), r_w/r_theta/r_A = {rw}/{rth}/{rA}; r_R = {a.rR}, joints "
           f"4-6 at {a.wrist_bits} bits, branch {a.branch} (fallback on), singular band {pt.fmt.singular_deg:g} deg "
           f"(built and certified in {time.perf_counter() - t0:.0f} s)")
     print(f"certified over every unflagged pose (any orientation): tool point {b['tool_mm']:.4f} mm (position "
@@ -81,7 +82,7 @@ def main(argv=None):
     from firmware_model import targets
     from firmware_model.codegen import Export
     from firmware_model.pose_export import pose_instruction_counts
-    ex = Export(tb, "arm6", golden=64, pose=pt)
+    ex = Export(tb, "arm6", golden=64, pose=pt, layout=a.layout)
     m3 = targets.get("cortex-m3")
     flash = counts = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -91,13 +92,14 @@ def main(argv=None):
             print(f"no Cortex-M3 toolchain ({why}): no flash or instruction count")
         else:
             rep = m3.object(tmp, "arm6", ("-DARM6_NO_FLOAT",))
-            flash = sum(rep.sections.get(s, 0) for s in (".text", ".rodata", ".data"))
+            def size(o):
+                return o.text + o.rodata + sum(v for k, v in o.sections.items() if k.startswith(".data"))
+            flash = size(rep)
             full = m3.object(tmp, "arm6")
-            print(f"flash (Cortex-M3 object of arm6.c, ARM6_NO_FLOAT): {flash} bytes = .text {rep.sections.get('.text', 0)}"
-                  f" + .rodata {rep.sections.get('.rodata', 0)} + .data {rep.sections.get('.data', 0)} (table image "
-                  f"{ex.image_bytes} bytes; pose code {rep.function_text('arm6_pose') + rep.function_text('pose_')} "
-                  f"bytes); with the float entries {sum(full.sections.get(s, 0) for s in ('.text', '.rodata', '.data'))} "
-                  f"bytes before the soft-float library")
+            print(f"flash (Cortex-M3 object of arm6.c, -Os, ARM6_NO_FLOAT): {flash} bytes = .text {rep.text} + .rodata "
+                  f"{rep.rodata} (table image {ex.image_bytes} bytes, {a.layout}; pose functions "
+                  f"{rep.function_text('arm6_pose') + rep.function_text('pose_')} bytes); with the float entries "
+                  f"{size(full)} bytes before the soft-float library")
             ps = pose_set(pt, 4 * a.calls, 7, a.cone)
             _, st = pose_lookup(pt, ps.p, ps.quat)
             ok = np.flatnonzero(st == 0)[:a.calls]
