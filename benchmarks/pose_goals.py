@@ -115,6 +115,7 @@ def main(argv=None):
                   f"limit (the wrist twice); qemu, {time.perf_counter() - t0:.0f} s):")
             print(f"  arm6_pose_lookup: median {int(np.median(fx[:len(ok)]))}, max {int(fx.max())} (max on the "
                   f"branch-fallback poses {int(fx[len(ok):].max()) if len(other) else 'n/a'})")
+            print("  the median call by function: " + ", ".join(f"{k} {v}" for k, v in counts["median_by_function"].items()))
             print(f"  closed-form six-joint IK, soft-float double (libm): median {int(np.median(db[:len(ok)]))}, "
                   f"max {int(db.max())}; its answers reach the poses to {np.abs(ph - ps.p[idx]).max() * 1e3:.2e} mm, "
                   f"{np.degrees(rotation_angle(Rh, ps.R[idx]).max()):.2e} deg")

@@ -314,8 +314,11 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
     elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
                  os.path.join(build_dir, f"{name}_pose_bench.elf"),
                  flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
-    fixed = t.count_instructions(elf, os.path.join(build_dir, "trace_pose.log"))
-    os.unlink(os.path.join(build_dir, "trace_pose.log"))
+    trace = os.path.join(build_dir, "trace_pose.log")
+    pcs = t.trace_pcs(elf, trace)
+    os.unlink(trace)
+    fixed = np.array([len(p) for p in pcs[1:]], dtype=np.int64) - len(pcs[0])
+    breakdown = _by_function(t, elf, pcs[1 + int(np.argsort(fixed)[len(fixed) // 2])])
     # the double closed form
     from fixedpoint_som.robot import parse_config
     ws = pt.table.workspace
@@ -337,7 +340,26 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
     dbl = t.count_instructions(delf, os.path.join(build_dir, "trace_ik6.log"))
     os.unlink(os.path.join(build_dir, "trace_ik6.log"))
     q6 = np.array(t.run(delf).split(), dtype=np.int64).reshape(-1, 6) * 1e-6
-    return {"target": t.name, "calls": int(len(fixed)), "fixed": fixed, "double": dbl, "double_joints": q6}
+    return {"target": t.name, "calls": int(len(fixed)), "fixed": fixed, "double": dbl, "double_joints": q6,
+            "median_by_function": breakdown}
+
+
+def _by_function(t, elf: str, pcs) -> dict:
+    """Instructions of one traced call per function of ``elf`` (nm's code symbols), largest first."""
+    import bisect
+    from .toolchain import run_tool
+    syms = []
+    for line in run_tool([t.tool("nm"), "-n", elf]).stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[1] in "tT":
+            syms.append((int(parts[0], 16) & ~1, parts[2]))
+    addrs = [a for a, _ in syms]
+    out: dict = {}
+    for pc in pcs:
+        k = bisect.bisect_right(addrs, pc) - 1
+        name = syms[k][1] if k >= 0 else "?"
+        out[name] = out.get(name, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
 # ---------------------------------------------------------------------- the arm's R03 and H, written out

@@ -1076,7 +1076,7 @@ def section_pose(ctx: Context) -> str:
         kind, cfg, r_R, wb = "llm", (4, 12, 12, 10), 16, 12
         tb = build_table(ctx.ws, *cfg)
     else:
-        kind, cfg, r_R, wb = "blend", (6, 16, 18, 12), 16, 16
+        kind, cfg, r_R, wb = "trilinear", (16, 16, 16, 8), 16, 16
         tb = build_kind_table(ctx.ws, kind, *cfg)
     try:
         pt = pose_table(tb, r_R=r_R, wrist_bits=wb, branch="-")
@@ -1093,7 +1093,9 @@ def section_pose(ctx: Context) -> str:
             {"": "orientation (deg)", "sampled max": r["e_orient_max_deg"],
              "with worst-case candidates": r["e_orient_worst_deg"], "certified (every unflagged pose)": b["orient_deg"]}]
     return (head + f"A flange pose (tool point, unit quaternion at r_R = {r_R} bits) to joints 1–3 by the position "
-            f"table of the wrist centre ({kind}, n = {cfg[0]}, r_w/r_θ/r_A = {cfg[1]}/{cfg[2]}/{cfg[3]}) and joints "
+            f"table of the wrist centre ({kind}, n = {cfg[0]}, "
+            + (f"r_w/r_θ/r_A = {cfg[1]}/{cfg[2]}/{cfg[3]}" if kind_of(tb).uses_r_A else f"r_w/r_θ = {cfg[1]}/{cfg[2]}")
+            + ") and joints "
             f"4–6 by integer CORDIC ({wb}-bit codes, branch −, 1° singular band); {n} poses of the cube × a "
             f"30° cone about the natural approach {tuple(round(v, 3) for v in r['approach'])} (seed {ctx.seed}), "
             f"{r['ok']} answered, {n - r['ok']} flagged (singular {r['singular']}, limit {r['limit']}); "
