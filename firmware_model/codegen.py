@@ -413,7 +413,8 @@ class Export:
 
     def __init__(self, table, name: str, layout: str | None = None, word_bits: int = 32,
                  search: str = "auto", acc_bits: int = 64, golden: int = GOLDEN_DEFAULT,
-                 index_shift: int | None = None, accuracy: dict | None = None, pose=None):
+                 index_shift: int | None = None, accuracy: dict | None = None, pose=None,
+                 pose_golden: int | None = None):
         from .kinds import firmware_kind
         self.name = check_name(name)
         self.table = table
@@ -439,7 +440,7 @@ class Export:
             from .pose_export import PosePart
             if pose.table is not table:
                 raise ParameterError("the pose table must be built on the exported table", "pose")
-            self.pose = PosePart(pose, name, golden=max(32, min(golden, 256)))
+            self.pose = PosePart(pose, name, golden=pose_golden or max(32, min(golden, 256)))
         self.files = {f"{name}.h": self._header(), f"{name}.c": self._source(),
                       f"{name}_golden.h": self._golden(), f"{name}_test.c": self._test()}
         if self.pose is not None:

@@ -123,3 +123,19 @@ def test_m0_no_float_calls_no_float_or_64_bit_helper(tmp):
                    and u not in ("__aeabi_uidiv", "__aeabi_uidivmod")]     # 32-bit unsigned divide (vertex kinds)
         assert helpers == [] and rep.float_helpers == [], rep.undefined
         assert rep.symbols.get(f"{name}_pose_lookup", 0) > 0
+
+
+@pytest.mark.toolchain
+def test_host_many_poses_bit_exact(tmp):
+    """3 000 raw, 750 um and 750 float poses (both branches, the other branch taken, flagged ones) under UBSan/ASan."""
+    try:
+        tc.need("gcc")
+    except tc.ToolMissing as exc:
+        pytest.skip(str(exc))
+    tb = _table("puma560", "llm")
+    ex = Export(tb, "pmany", golden=32, pose=pose_table(tb, branch="+"), pose_golden=3000)
+    d = os.path.join(tmp, "pmany")
+    ex.write(d)
+    assert ex.pose.golden_count + ex.pose.golden_f_count == 4500
+    out = tc.host_run_golden(tc.host_build(d, "pmany", sanitize=True))
+    assert out.strip().endswith(f"{ex.golden_total_with(True, True)} passed, 0 failed"), out[-300:]
