@@ -10,7 +10,7 @@ Usage: python benchmarks/pose_goals.py [--table trilinear:16:16,16,8] [--layout 
    Cortex-M3 with NAME_NO_FLOAT: .text + .rodata + .data of NAME.c (the table image, the pose constants and
    CORDIC's angle table, and every integer entry's code).
 3. Cortex-M3 instructions (qemu trace, firmware_model.targets) of NAME_pose_lookup on ``--calls`` poses of
-   the set (and the poses where the chosen branch leaves a limit, which run the wrist twice), beside a
+   the set (and poses where the chosen branch leaves a limit and the other one is taken), beside a
    closed-form six-joint IK in soft-float double on the same poses in the same run.
 4. Host: pose lookups per second per core (one numba thread), CPU time and wall time.
 """
@@ -112,7 +112,7 @@ def main(argv=None):
             fx, db = counts["fixed"], counts["double"]
             ph, Rh = flange_pose(pt, counts["double_joints"])
             print(f"Cortex-M3 instructions per call ({len(ok)} answered poses + {len(other)} whose branch leaves a "
-                  f"limit (the wrist twice); qemu, {time.perf_counter() - t0:.0f} s):")
+                  f"limit (the other branch); qemu, {time.perf_counter() - t0:.0f} s):")
             print(f"  arm6_pose_lookup: median {int(np.median(fx[:len(ok)]))}, max {int(fx.max())} (max on the "
                   f"branch-fallback poses {int(fx[len(ok):].max()) if len(other) else 'n/a'})")
             print("  the median call by function: " + ", ".join(f"{k} {v}" for k, v in counts["median_by_function"].items()))
