@@ -44,7 +44,8 @@ def c_directory(path: str) -> str:
               help="Word size of the bitpacked and words layouts.")
 @click.option("--search", type=click.Choice(C_SEARCHES), default="auto", show_default=True, help=C_SEARCH_HELP)
 @click.option("--index-shift", type=click.IntRange(0, 31), default=None,
-              help="Exact search: bucket edge 2^k codes (default: at most N buckets). Smaller: faster, larger index.")
+              help="Exact search: bucket edge 2^k codes (default: the coarsest index, from at most N buckets, whose "
+                   "longest candidate list is at most 16). Smaller: faster, larger index.")
 @click.option("--acc-bits", type=click.Choice(["32", "64"]), default="64", show_default=True, help=ACC_HELP)
 @click.option("--golden", type=click.IntRange(1, 1_000_000), default=512, show_default=True,
               help="Number of golden vectors written to NAME_golden.h.")

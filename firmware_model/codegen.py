@@ -238,7 +238,7 @@ class LlmPart:
             return "brute (every neuron)"
         ix = self.index
         return (f"exact (bucket index 2^{ix.shift} codes, {ix.n_buckets} buckets, mean "
-                f"{ix.mean_candidates:.2f} candidates, {ix.nbytes} bytes)")
+                f"{ix.mean_candidates:.2f} candidates, at most {ix.max_candidates}, {ix.nbytes} bytes)")
 
     def kind_defines(self, N: str) -> list[str]:
         t = self.table
@@ -291,6 +291,7 @@ class LlmPart:
             ix = self.index
             out.append(f"search index: {self.index_bytes} bytes ({ix.n_buckets} buckets of 2^{ix.shift} codes, "
                        f"{ix.mean_candidates:.2f} candidates per bucket on average, at most {ix.max_candidates})")
+            out.append(f"search index choice: {ix.rule}")
         else:
             out.append(f"search: {self.plan.search}, no index (0 bytes)")
         out.append(f"flash (image + index): {self.image_bytes + self.index_bytes} bytes")

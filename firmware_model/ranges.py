@@ -122,8 +122,9 @@ def analyse(table, search: str = "auto", acc_bits: int = 64, index_shift: int | 
         arithmetic does not reach, it is brute force: ``Plan.search`` says which),
         ``brute`` every neuron; ``auto`` is grid on a lattice, else exact.
     index_shift : int, optional
-        Bucket edge 2^k codes of the exact search's index (default
-        :func:`firmware_model.search_index.default_shift`).
+        Bucket edge 2^k codes of the exact search's index (default: chosen from the table,
+        :func:`firmware_model.search_index.choose_index`: the coarsest whose longest candidate
+        list is at most ``MAX_CANDIDATES``).
     acc_bits : {32, 64}
         The widest integer the target may use (64: int64_t, as C99 provides on
         a Cortex-M3 through 32-bit register pairs).
@@ -158,14 +159,14 @@ def analyse(table, search: str = "auto", acc_bits: int = 64, index_shift: int | 
     elif f.r_w > 29:                        # the index is computed in int64: no cell bound, the whole range
         D = X
     else:
-        from .search_index import build_index
-        index = build_index(table.w, f.r_w, index_shift)
+        from .search_index import choose_index
+        index = choose_index(table.w, f.r_w, index_shift)
         D = max(index.max_offset)
     if search == "exact" and f.r_w > 29:
         search = "brute"                    # the index is computed in int64; brute force is as exact
     if search == "exact" and index is None:
-        from .search_index import build_index
-        index = build_index(table.w, f.r_w, index_shift)
+        from .search_index import choose_index
+        index = choose_index(table.w, f.r_w, index_shift)
     wide = []
     inter = [("x_raw (input)", -(1 << 31), INT32_MAX, "int32_t"),
              ("q_a (clamped code)", 0, X, "uint32_t")]

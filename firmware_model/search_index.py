@@ -26,6 +26,13 @@ by scanning only the candidate list of the bucket the clamped query falls in:
 
 The index arrays are ``static const`` in ``NAME.c``; their bytes are reported
 next to the image bytes and counted in every budget (:attr:`SearchIndex.nbytes`).
+
+The bucket edge is chosen from the table (:func:`choose_index`): the scan's cost grows with
+the candidate list, so the worst-case time of a lookup is set by the *longest* list, not the
+mean.  By default the index is the coarsest one, starting from at most max(8, N) buckets
+(:func:`default_shift`) and halving the edge, whose longest list holds at most
+:data:`MAX_CANDIDATES` neurons (and at most :data:`MAX_BUCKETS` buckets); ``shift=k`` fixes
+the edge instead.  :attr:`SearchIndex.rule` records which.
 """
 from __future__ import annotations
 
@@ -35,6 +42,13 @@ import numpy as np
 from numba import njit
 
 MAX_BUCKETS = 1 << 16
+"""Most buckets the default index choice goes to (a finer ``shift`` given by hand may have up to 8x more)."""
+
+MAX_CANDIDATES = 16
+"""Longest candidate list the default index choice allows.  The scan costs a fixed part plus one
+loop pass per further candidate (on the Cortex-M3 about 111 + 22 per candidate, native layout;
+``firmware_model.wcet``), so 16 keeps the exact search's worst case within 3x the grid lookup's
+on every registered target (``benchmarks/firmware_targets.py``)."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +60,7 @@ class SearchIndex:
     max_extent: tuple          # per axis: max |q_a - w_c,a| over every bucket box and candidate
     max_offset: tuple          # per axis: bound on the winner's |q_a - w_c,a|
     max_dist: int              # max over buckets of the largest candidate squared distance
+    rule: str = ""             # how the bucket edge was chosen (printed by export-c, written in NAME.c)
 
     @property
     def n_buckets(self) -> int:
@@ -208,8 +223,45 @@ def _isqrt(v: int) -> int:
     return math.isqrt(int(v))
 
 
+def n_buckets(r_w: int, shift: int) -> int:
+    """Buckets of edge 2^shift codes over the code cube [0, 2^r_w - 1]^3."""
+    return (-(-(1 << r_w) // (1 << shift))) ** 3
+
+
+def choose_index(w, r_w: int, shift: int | None = None,
+                 max_candidates: int = MAX_CANDIDATES) -> SearchIndex:
+    """The bucket index of prototypes ``w`` at edge 2^``shift``, or (``shift=None``) chosen from the table.
+
+    The choice: from :func:`default_shift` (at most max(8, N) buckets) the edge is halved
+    until the longest candidate list holds at most ``max_candidates`` neurons; it stops at
+    :data:`MAX_BUCKETS` buckets, keeping the finest index tried, whose rule then says the cap
+    is not met.  The coarsest such index is the one with the fewest bytes.
+    """
+    if shift is not None:
+        ix = build_index(w, r_w, shift)
+        return _with_rule(ix, f"edge 2^{ix.shift} codes, given")
+    if max_candidates < 1:
+        raise ValueError(f"max_candidates must be >= 1, got {max_candidates}")
+    w = np.ascontiguousarray(w, dtype=np.int64)
+    k = default_shift(w.shape[0], r_w)
+    ix = build_index(w, r_w, k)
+    while ix.max_candidates > max_candidates and k > 0 and n_buckets(r_w, k - 1) <= MAX_BUCKETS:
+        k -= 1
+        ix = build_index(w, r_w, k)
+    met = ix.max_candidates <= max_candidates
+    return _with_rule(ix, f"edge 2^{ix.shift} codes: the coarsest from at most max(8, N) buckets with the longest "
+                          f"list <= {max_candidates} candidates" + ("" if met else
+                          f" (not met within {MAX_BUCKETS} buckets: longest {ix.max_candidates})"))
+
+
+def _with_rule(ix: SearchIndex, rule: str) -> SearchIndex:
+    from dataclasses import replace
+    return replace(ix, rule=rule)
+
+
 def build_index(w, r_w: int, shift: int | None = None) -> SearchIndex:
-    """The exact bucket index of prototypes ``w`` (N, 3) position codes (see the module docstring)."""
+    """The exact bucket index of prototypes ``w`` (N, 3) position codes at edge 2^``shift``
+    (default :func:`default_shift`; see the module docstring)."""
     w = np.ascontiguousarray(w, dtype=np.int64)
     N = w.shape[0]
     X = (1 << r_w) - 1

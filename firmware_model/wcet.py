@@ -24,14 +24,31 @@ Everything else is straight-line code, so the count is ``F + sum_k c_k f_k(q)`` 
 costs.  :func:`certify` measures the count of every call in qemu on random in-range inputs,
 every clamp path and adversarial inputs, fits the integer costs and checks the model is exact
 on *every* measured call (``exact_fit``; a cost that no measured call exercises is reported
-in ``unexercised`` and leaves the worst case uncertified).  The worst case over every input
-code is then the model's maximum, computed exactly: per axis over every code 0 .. X for the
-grid walk (the axes are independent), over every bucket for the indexed search with
-``upd <= cand`` (a scan improves at most once per candidate), the worst clamp path of the 27
-and, per row, the worse of its saturation paths.  It is checked against the largest count
-measured on the adversarial inputs (the worst walk per axis; the longest buckets' points with
-the most improvements), which it must bound -- and equals wherever the adversarial input
-attains it.
+in ``unexercised`` and leaves the worst case uncertified).
+
+Why the maximum over every input code is computed exactly (and where it is a bound): the
+model is a sum of parts, and each part's maximum is found by enumeration, not sampling --
+
+* the grid walk: its features depend on one axis's code only, so the search part is a sum of
+  three per-axis functions; each is evaluated on *every* code 0 .. X of its axis and the
+  three maxima are attained together (the axes are independent), so their sum is the exact
+  maximum of the search part;
+* the indexed search: the bucket of q fixes its candidate list, and a scan of L candidates
+  takes ``cand = L - 1`` passes and ``upd <= L - 1`` improvements (``if (d < bd)`` at most once
+  per pass); the part is maximised over *every* bucket with ``upd = cand``.  The longest list
+  is exact; ``upd = cand`` is attained when some q of that bucket meets its candidates in
+  decreasing distance, else it is an upper bound by at most ``upd``'s cost per candidate;
+* brute force: ``upd <= N - 1``, the same bound;
+* the clamp: the worst of the 26 clamp paths; per joint row, the worse of its two saturation
+  paths; bitpacked, the worst of the winner's reads over every neuron.
+
+Adding the parts' maxima bounds the whole from above (a clamp puts q at 0 or X, which the walk's
+enumeration covers; a saturation depends on the winner): the result is a worst case over
+every input code.  It is checked against the largest count measured on the adversarial
+inputs (the worst walk per axis; the longest buckets' points with the most improvements,
+:func:`adversarial_inputs`) and on every other measured call: a model maximum below any
+measured count leaves the worst case uncertified (it never happens when the fit is exact;
+the check guards the maximisation itself).  ``adversarial_max`` is reported beside it.
 """
 from __future__ import annotations
 
@@ -466,11 +483,15 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
     if feat.index is not None and feat.index.max_candidates == 1:
         possible -= {"cand", "upd"}
     wcet = None
+    na = len(rand) + len(adv)
+    measured = int(c[:len(x)].max())              # every call on the table's own data (not the twin's)
     if exact and not possible:
         sw, _ = feat.search_worst(costs)
         wcet = fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs) + feat.reads_worst(costs)
+        if wcet < measured:                       # the maximisation must bound every measured call
+            possible.add(f"model maximum {wcet} below a measured count {measured}")
+            wcet = None
     r = c[:len(rand)]
-    na = len(rand) + len(adv)
     return LookupCost(t.name, feat.search, len(r), float(np.median(r)), float(r.mean()), int(r.min()), int(r.max()),
                       wcet, int(c[len(rand):na].max()) if na > len(rand) else int(r.max()), fixed, costs, exact,
                       sorted(possible), ex.index.max_candidates if ex.index is not None else None, ex.index_bytes)
