@@ -1,7 +1,9 @@
-"""``fpsom chip``: the table on a parallel neuron chip -- chips needed, cycles, errors -- beside the Cortex-M3."""
+"""``fpsom chip``: the table on a parallel neuron chip -- chips needed, cycles, errors -- beside a microcontroller."""
 from __future__ import annotations
 
 import click
+
+from firmware_model.targets import DEFAULT as DEFAULT_TARGET, names as target_names
 
 from .app import cli
 from .options import load, output_options, protocol_options
@@ -12,7 +14,7 @@ PRESETS = ["nm500", "cm1k", "ideal"]
 DISTANCES = ["l2", "l1", "linf"]
 COLUMNS = ("preset", "distance", "N", "chips", "components", "component_bits", "r_w", "field_bits_per_unit",
            "unit_components_used", "cycles_per_lookup", "clock_mhz", "us_per_lookup", "cycles_per_learning_step",
-           "e_max_mm", "e_bound_mm", "e_mean_mm", "m3_search", "m3_instructions")
+           "e_max_mm", "e_bound_mm", "e_mean_mm", "target", "target_search", "target_instructions")
 
 
 @cli.command("chip")
@@ -22,11 +24,13 @@ COLUMNS = ("preset", "distance", "N", "chips", "components", "component_bits", "
 @click.option("--distance", type=click.Choice(DISTANCES), default=None,
               help="Per-unit distance [default: l1 on nm500/cm1k, l2 on ideal].")
 @protocol_options
-@click.option("--m3/--no-m3", default=True, show_default=True,
-              help="Also count the Cortex-M3 instructions per lookup of the same table (needs the ARM "
-                   "toolchain and qemu; n/a without).")
+@click.option("--target", type=click.Choice(target_names()), default=DEFAULT_TARGET, show_default=True,
+              help="Microcontroller whose instructions per lookup of the same table are counted beside the chip "
+                   "(firmware_model.targets; needs its toolchain and qemu, n/a without).")
+@click.option("--count/--no-count", default=True, show_default=True,
+              help="Count the --target's instructions per lookup (--no-count: skip the qemu run).")
 @output_options
-def chip(table_file, preset, distance, n_random, seed, m3, fmt, out):
+def chip(table_file, preset, distance, n_random, seed, target, count, fmt, out):
     """TABLE on a neuron chip: chips, cycles and us per lookup, learning-step cycles, measured errors.
 
     One row, as `fpsom evaluate` prints one (JSON: provenance, columns and a list of one row).  Every phase's cycles are in
@@ -37,7 +41,7 @@ def chip(table_file, preset, distance, n_random, seed, m3, fmt, out):
     from fixedpoint_som.kinds import require_kind
     tb = load(table_file)
     require_kind(tb, CHIP_KINDS, "fpsom chip")   # a neuron chip holds prototypes: the paper's table (docs/kinds.md)
-    row = chip_report(tb, preset, distance, n_random=n_random, seed=seed, m3=m3)
+    row = chip_report(tb, preset, distance, n_random=n_random, seed=seed, target=target, count=count)
     if fmt != "table":   # typed values: a count that is not there is null, never the string "n/a"
         row = {k: None if v in ("n/a", "unlimited") else v for k, v in row.items()}
     emit(render([row], fmt, COLUMNS if fmt == "table" else None,

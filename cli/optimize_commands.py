@@ -30,11 +30,12 @@ from .units import Quantity, length_help, memory_help
 @click.option("--count-code", is_flag=True,
               help="Count the measured .text of the lookup and conversions (arm-none-eabi-gcc -Os) in the budget.")
 @click.option("--target", type=click.Choice(target_names()), default=DEFAULT_TARGET,
-              show_default=True, help="Core whose code size --count-code measures (firmware_model.targets).")
+              show_default=True, help="Core whose code size --count-code measures, and (with --kinds) whose "
+                                      "instructions per lookup are counted (firmware_model.targets).")
 @click.option("--no-model-cache", is_flag=True, help="Refit the error model instead of reading the on-disk cache.")
 @click.option("--kinds", "kinds_text", default=None,
               help=kinds_help("the kinds the optimiser chooses among [default: every one], ranked by flash bytes "
-                              "(the bitpacked/32 image; a budget: by e_max), with Cortex-M3 instructions per lookup "
+                              "(the bitpacked/32 image; a budget: by e_max), with the --target's instructions per lookup "
                               "(native layout) beside them. --kinds llm: the paper's table alone, by its own "
                               "optimiser (5.3) and its candidate table (--layout, --count-code, --max-n)."))
 @click.option("--plot", "plot_path", default=None, help="Write e_max against flash bytes of each kind (PNG; not with "
@@ -58,7 +59,8 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     tol = tolerance * 1e3 if tolerance is not None else None     # the library takes mm
     kinds = optimised_kinds(kinds_text)
     if kinds is not None:
-        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path)
+        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
+                        target)
         return
     if plot_path:
         fail("--plot compares kinds: not with --kinds llm")
@@ -94,21 +96,23 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     emit(text, out)
 
 
-def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
+def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
+                    target):
     """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
-    from firmware_model.kinds import m3_lookup_instructions
+    from firmware_model.kinds import lookup_instructions
+    from firmware_model.targets import get as get_target
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
 
     def instructions(tb):
         try:
-            return m3_lookup_instructions(tb)
+            return lookup_instructions(tb, target=target)
         except ToolMissing:
             return "n/a"
     with progress(len(kinds), "optimising each kind") as bar:
         res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
                           progress=bar.update)
-    cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "m3_instructions",
+    cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "target_instructions",
             "note"]
     rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"
         {k: None if v == "n/a" else v for k, v in r.items()} for r in res["rows"]]
@@ -123,7 +127,8 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
         text = render(rows, fmt, cols, provenance=prov if fmt == "csv" else None,
                       title=(f"{what}: each kind optimised by its own model, measured, "
                              + ("ranked by flash bytes" if tol is not None else "ranked by e_max")
-                             + "; bytes = bitpacked/32 image, Cortex-M3 instructions per lookup (native layout); "
+                             + f"; bytes = bitpacked/32 image, {get_target(target).title} instructions per lookup "
+                             + "(native layout); "
                              + (f"chosen: {c['kind']}" if c is not None else "no kind meets it"))
                       if fmt == "table" else None)
     if plot_path:

@@ -67,7 +67,9 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "us_per_lookup": ("us", "time per lookup"), "cycles_per_learning_step": ("cycle", "cycles per learning step"),
     "learning_neighbours": ("1", "neighbours updated per learning step"),
     "energy_uj_per_lookup": ("uJ", "energy per lookup (null: no published figure)"),
-    "m3_search": ("", "the Cortex-M3 lookup's winner search"), "m3_note": ("", "how m3_instructions was measured"),
+    "target": ("", "the microcontroller of firmware_model.targets the instructions are counted on"),
+    "target_search": ("", "the microcontroller lookup's winner search"),
+    "target_note": ("", "how target_instructions was measured"),
     "e_bound_note": ("", "where e_bound_mm comes from, or why the chip has none"),
     "protocol": ("", "how the errors were measured"),
     # fpsom arms (fixedpoint_som.robot): the catalogue and one arm's joints
@@ -126,7 +128,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "certified_e_bound_mm": ("mm", "certified bound over the whole cube (docs/certify.md)"),
     "feasible": ("", "true when the candidate meets the budget or tolerance"),
     "pareto": ("", "true when no other candidate is both smaller and more accurate"), "note": ("", "remark"),
-    "m3_instructions": ("instruction", "Cortex-M3 instructions per lookup (qemu)"),
+    "target_instructions": ("instruction", "instructions per lookup on the target (qemu; firmware_model.targets)"),
     "met": ("", "true when the measured e_max meets the tolerance"),
     # train --curve
     "steps_per_neuron": ("1", "learning steps per neuron"),

@@ -35,7 +35,7 @@ class FlashCost:
     """Callable: configuration -> {'image_bytes', 'index_bytes', 'code_bytes', 'flash_bytes'}."""
 
     def __init__(self, ws, layout: str = "bitpacked", word_bits: int = 32, count_code: bool = False,
-                 target: str = "cortex-m3"):
+                 target: str = targets.DEFAULT):
         self.target = targets.get(target).name          # ValueError listing the choices
         self.ws, self.layout, self.word_bits = ws, layout, int(word_bits)
         self.count_code = bool(count_code)

@@ -603,27 +603,34 @@ def _chip_ascent(chip: ChipTable, xq, cart, table_cart) -> float:
     return max(best, float(ce.max()))
 
 
-def m3_instructions(table, ws=None, count: int = 20) -> dict:
-    """Cortex-M3 instructions per lookup of the same table (generated C, native layout, qemu; deterministic).
+def instructions(table, ws=None, count: int = 20, target: str | None = None) -> dict:
+    """Instructions per lookup of the same table on ``target`` (default ``targets.DEFAULT``; generated C,
+    native layout, -Os, qemu; deterministic).
 
-    Grid search for a product lattice, exact search otherwise.  ``{"m3_search", "m3_instructions"}``;
-    the count is the string "n/a" (and ``m3_note`` says why) when the ARM toolchain or qemu is missing.
+    Grid search for a product lattice, exact search otherwise.  ``{"target", "target_search",
+    "target_instructions", "target_note"}``; the count is the string "n/a" (and the note says why)
+    when the target's toolchain or emulator is missing.
     """
-    from .m3_measure import m3_measurements
+    from . import targets
+    from .counts import measurements
     from .toolchain import ToolMissing
+    t = targets.get(target or targets.DEFAULT)
     search = "grid" if table.grid else "exact"
     try:
-        rows, _ = m3_measurements(table, ws or table.workspace, count=count, exact_count=min(count, 4),
-                                  layouts=(("native", 32),), searches=(search,), float_points=2)
+        rows, _ = measurements(table, ws or table.workspace, count=count, exact_count=min(count, 4),
+                               layouts=(("native", 32),), searches=(search,), float_points=2, target=t)
     except ToolMissing as exc:
-        return {"m3_search": search, "m3_instructions": "n/a", "m3_note": str(exc)}
-    return {"m3_search": search, "m3_instructions": rows[0]["median"], "m3_note": "qemu mps2-an385, -Os, native"}
+        return {"target": t.name, "target_search": search, "target_instructions": "n/a", "target_note": str(exc)}
+    return {"target": t.name, "target_search": search, "target_instructions": rows[0]["median"],
+            "target_note": f"{t.board}, -Os, native"}
 
 
 def chip_report(table, preset_name: str, distance: str | None = None, n_random: int = 100_000, seed: int = 0,
-                m3: bool = True) -> dict:
+                target: str | None = None, count: bool = True) -> dict:
     """What ``fpsom chip`` prints: capacity, cycles and us per lookup, the learning step, the measured
-    errors at the chip's distance and component width, and the M3 instruction count of the same table."""
+    errors at the chip's distance and component width, and the instruction count of the same table on
+    ``target`` (a microcontroller of :mod:`firmware_model.targets`, default ``targets.DEFAULT``;
+    ``count=False``: not measured)."""
     chip = ChipTable(table, preset_name, distance)
     chip.check_image()
     cyc = chip.cycles()
@@ -640,11 +647,13 @@ def chip_report(table, preset_name: str, distance: str | None = None, n_random: 
            "e_max_mm": st["e_max_mm"], "e_mean_mm": st["e_mean_mm"], "e_p99_mm": st["e_p99_mm"],
            "joint_err_max_deg": st["e_joint_max_deg"], "protocol": st["chip_protocol"]}
     row.update(chip_bound(chip))
-    if m3:
-        row.update(m3_instructions(table))
+    if count:
+        row.update(instructions(table, target=target))
     else:
-        row.update({"m3_search": "grid" if table.grid else "exact", "m3_instructions": "n/a",
-                    "m3_note": "not measured (--no-m3)"})
+        from . import targets
+        row.update({"target": targets.get(target or targets.DEFAULT).name,
+                    "target_search": "grid" if table.grid else "exact", "target_instructions": "n/a",
+                    "target_note": "not measured (--no-count)"})
     return row
 
 
@@ -694,7 +703,7 @@ SWEEP_COLUMNS = ("chips", "chip_cycles_per_lookup", "chip_us_per_lookup", "chip_
 
 # -- the chip beside the microcontroller (``fpsom reproduce``) ---------------------------------------
 
-MCU_HZ = 72e6   # the Cortex-M3 clock assumed to turn instruction counts into time (1 instruction per cycle)
+MCU_HZ = 72e6   # the microcontroller's clock (a Cortex-M3's) assumed to turn instruction counts into time (1 instruction per cycle)
 ERROR_CASES = (("ideal", "l2"), ("ideal", "l1"), ("ideal", "linf"), ("nm500", "l1"), ("nm500", "linf"))
 
 
@@ -719,37 +728,40 @@ def error_cost(table, ts, cases=ERROR_CASES) -> list[dict]:
 
 def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20), exact_measured=(5, 8, 10),
                      steps_per_neuron: int = 100, seed: int = 0, count: int = 20, exact_count: int = 3,
-                     mcu_hz: float = MCU_HZ) -> dict:
-    """Lookup time against N = n^3 for the chips (cycle model), the M3 grid lookup and its exact search.
+                     mcu_hz: float = MCU_HZ, target: str | None = None) -> dict:
+    """Lookup time against N = n^3 for the chips (cycle model), a microcontroller's grid lookup and its
+    exact search (``target`` of :mod:`firmware_model.targets`, default ``targets.DEFAULT``, the Cortex-M3).
 
-    The chips' cycles come from :class:`ChipSpec` (modelled from the datasheets).  The M3 counts
-    are *measured* in qemu (:func:`firmware_model.m3_measure.m3_measurements`, native layout,
+    The chips' cycles come from :class:`ChipSpec` (modelled from the datasheets).  The target's counts
+    are *measured* in qemu (:func:`firmware_model.counts.measurements`, native layout,
     r/r/r bits) for the grid lookup of the converged table at ``grid_measured`` and for the
     exact search of a *learned* table (``steps_per_neuron`` learning steps per neuron, seed
     ``seed``) at ``exact_measured``; at the other n the grid count is the median of the measured
     ones (it does not depend on N) and the exact count is the least-squares line a + b N through
     the measured points (*modelled*: right for a search whose cost is linear in N, as the
     brute-force C search is: ``--search brute``; the export's default exact search goes through a
-    static bucket index and is nearly flat in N: ``m3_indexed_instructions`` (median) and
-    ``m3_indexed_max_instructions`` (worst of the ``count`` lookups), measured at ``exact_measured`` only).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
-    cycle, no flash wait states).  Raises ToolMissing without the ARM toolchain or qemu.
+    static bucket index and is nearly flat in N: ``mcu_indexed_instructions`` (median) and
+    ``mcu_indexed_max_instructions`` (worst of the ``count`` lookups), measured at ``exact_measured`` only).  Time = instructions / ``mcu_hz`` (an estimate: 1 instruction per
+    cycle, no flash wait states).  Raises ToolMissing without the target's toolchain or emulator.
     """
     from fixedpoint_som.learning import LearnConfig, train
     from fixedpoint_som.table import build_table
-    from .m3_measure import m3_measurements
+    from . import targets
+    from .counts import measurements
+    t = targets.get(target or targets.DEFAULT)
     grid_counts, exact_counts, indexed = {}, {}, {}
     for n in grid_measured:
-        rows, _ = m3_measurements(build_table(ws, n, r, r, r), ws, count=count, layouts=(("native", 32),),
-                                  searches=("grid",), float_points=1)
+        rows, _ = measurements(build_table(ws, n, r, r, r), ws, count=count, layouts=(("native", 32),),
+                               searches=("grid",), float_points=1, target=t)
         grid_counts[n ** 3] = rows[0]["median"]
     for n in exact_measured:
         tb = train(ws, LearnConfig(shape=(n, n, n), steps=steps_per_neuron * n ** 3, r_w=r, r_theta=r, r_A=r,
                                    seed=seed)).table
-        rows, _ = m3_measurements(tb, ws, count=exact_count, exact_count=exact_count, layouts=(("native", 32),),
-                                  searches=("brute",), float_points=1)   # the sequential search (issue 11)
+        rows, _ = measurements(tb, ws, count=exact_count, exact_count=exact_count, layouts=(("native", 32),),
+                               searches=("brute",), float_points=1, target=t)   # the sequential search (issue 11)
         exact_counts[tb.N] = rows[0]["median"]
-        rows, _ = m3_measurements(tb, ws, count=count, exact_count=count, layouts=(("native", 32),),
-                                  searches=("exact",), float_points=1)   # the export's default: the bucket index
+        rows, _ = measurements(tb, ws, count=count, exact_count=count, layouts=(("native", 32),),
+                               searches=("exact",), float_points=1, target=t)   # the export's default: the bucket index
         indexed[tb.N] = {"median": rows[0]["median"], "max": rows[0]["max"]}
     Ns = np.array(sorted(exact_counts), dtype=np.float64)
     b, a = np.polyfit(Ns, np.array([exact_counts[int(v)] for v in Ns], dtype=np.float64), 1) if len(Ns) > 1 \
@@ -766,17 +778,18 @@ def lookup_time_vs_n(ws, ns=(10, 20, 30, 40), r: int = 16, grid_measured=(10, 20
             row[f"{spec.name}_cycles"] = cyc
             row[f"{spec.name}_us"] = cyc / spec.clock(N) * 1e6
         g = grid_counts.get(N)
-        row["m3_grid_instructions"] = g if g is not None else grid_flat
-        row["m3_grid_source"] = "measured" if g is not None else "modelled (flat)"
+        row["mcu_grid_instructions"] = g if g is not None else grid_flat
+        row["mcu_grid_source"] = "measured" if g is not None else "modelled (flat)"
         e = exact_counts.get(N)
-        row["m3_exact_instructions"] = e if e is not None else float(a + b * N)
-        row["m3_exact_source"] = "measured" if e is not None else "modelled (a + b N)"
-        row["m3_grid_us"] = row["m3_grid_instructions"] / mcu_hz * 1e6
-        row["m3_exact_us"] = row["m3_exact_instructions"] / mcu_hz * 1e6
+        row["mcu_exact_instructions"] = e if e is not None else float(a + b * N)
+        row["mcu_exact_source"] = "measured" if e is not None else "modelled (a + b N)"
+        row["mcu_grid_us"] = row["mcu_grid_instructions"] / mcu_hz * 1e6
+        row["mcu_exact_us"] = row["mcu_exact_instructions"] / mcu_hz * 1e6
         ix = indexed.get(N)     # measured only: the index's candidates depend on the learned map
-        row["m3_indexed_instructions"] = ix["median"] if ix else "n/a"
-        row["m3_indexed_max_instructions"] = ix["max"] if ix else "n/a"
-        row["m3_indexed_us"] = ix["median"] / mcu_hz * 1e6 if ix else "n/a"
+        row["mcu_indexed_instructions"] = ix["median"] if ix else "n/a"
+        row["mcu_indexed_max_instructions"] = ix["max"] if ix else "n/a"
+        row["mcu_indexed_us"] = ix["median"] / mcu_hz * 1e6 if ix else "n/a"
         out.append(row)
     return {"rows": out, "exact_fit": {"a": float(a), "b_per_neuron": float(b)}, "grid_measured": grid_counts,
-            "exact_measured": exact_counts, "indexed_measured": indexed, "mcu_hz": mcu_hz, "r": r}
+            "exact_measured": exact_counts, "indexed_measured": indexed, "mcu_hz": mcu_hz, "r": r,
+            "target": t.name}

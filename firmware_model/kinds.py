@@ -10,7 +10,7 @@ One :class:`FirmwareKind` per kind gives what the target needs of it:
   the integer µm, float and double entries, cube-bound macros, status bits, accuracy, golden
   vectors, host and qemu test programs -- is :class:`firmware_model.codegen.Export`'s, the same
   for every kind;
-* its range plan rows (``fpsom ranges``) and its Cortex-M3 instruction count.
+* its range plan rows (``fpsom ranges``) and its instruction count on a target of :mod:`firmware_model.targets`.
 
 ``llm``'s part is :class:`firmware_model.codegen.LlmPart` (the emulated controller,
 :mod:`firmware_model.memory`, :mod:`firmware_model.ranges`), the vertex kinds' is
@@ -38,7 +38,7 @@ class FirmwareKind:
     field_groups: Callable  # (r_w, r_theta, r_A) -> ((array, fields per entry, width, signed), ...)
     part: Callable          # (table, layout, word_bits, search, acc_bits, index_shift) -> the kind's export part
     plan_rows: Callable     # (table, search, acc_bits) -> rows of `fpsom ranges`
-    m3_instructions: Callable  # (table, count) -> median Cortex-M3 instructions per lookup (ToolMissing)
+    instructions: Callable  # (table, count, target) -> median instructions per lookup on target (ToolMissing)
 
     def check_layout(self, layout: str) -> str:
         """``layout`` if this kind's C reads it, else ParameterError (one line, the choices)."""
@@ -65,20 +65,21 @@ def _llm_entry() -> FirmwareKind:
         from .ranges import analyse, describe
         return describe(analyse(table, search, acc_bits))
 
-    def m3(table, count):
-        from .m3_measure import m3_measurements
-        rows, _ = m3_measurements(table, table.workspace, count=count, layouts=(("native", 32),),
-                                  searches=("grid",), float_points=2)
+    def instructions(table, count, target):
+        from .counts import measurements
+        rows, _ = measurements(table, table.workspace, count=count, layouts=(("native", 32),),
+                               searches=("grid",), float_points=2, target=target)
         return rows[0]["median"]
     return FirmwareKind("llm", ("bitpacked",) + tuple(x for x in LAYOUTS if x != "bitpacked"),
-                        ("auto", "grid", "exact", "brute"), llm_field_groups, part, plan_rows, m3)
+                        ("auto", "grid", "exact", "brute"), llm_field_groups, part, plan_rows, instructions)
 
 
 def _vertex_entry(name: str) -> FirmwareKind:
     from . import kinds_export as kx
     return FirmwareKind(name, kx.LAYOUTS, (), lambda r_w, r_theta, r_A: kx.field_groups(name, r_theta, r_A),
                         kx.VertexPart, lambda table, search, acc_bits: kx.describe_plan(kx.vertex_plan(table, acc_bits)),
-                        lambda table, count: kx.m3_vertex_measure(table, "native", count=count)["median"])
+                        lambda table, count, target: kx.vertex_measure(table, "native", count=count,
+                                                                       target=target)["median"])
 
 
 FIRMWARE_KINDS = {"llm": _llm_entry(), **{k: _vertex_entry(k) for k in ("trilinear", "blend", "curvature")}}
@@ -96,6 +97,8 @@ def image_bytes(kind: str, n, r_w: int, r_theta: int, r_A: int, layout: str, wor
     return firmware_kind(kind).image_bytes(n, r_w, r_theta, r_A, layout, word_bits)
 
 
-def m3_lookup_instructions(table, count: int = 100):
-    """Median Cortex-M3 instructions per lookup of a table's C, native layout (llm: grid search); ToolMissing."""
-    return firmware_kind(table).m3_instructions(table, count)
+def lookup_instructions(table, count: int = 100, target: str | None = None):
+    """Median instructions per lookup of a table's C on ``target`` (default ``targets.DEFAULT``), native
+    layout (llm: grid search); ToolMissing without its toolchain or emulator."""
+    from .targets import DEFAULT
+    return firmware_kind(table).instructions(table, count, target or DEFAULT)

@@ -436,15 +436,17 @@ def _array_values(a: np.ndarray, ctype: str, per: int) -> str:
                      for i in range(0, len(vals), per))
 
 
-def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int = 32, count: int = 100,
-                      seed: int = 0) -> dict:
-    """Cortex-M3 (qemu) instructions per lookup, .text/.rodata (NAME_NO_FLOAT) and float helpers of a vertex table's C.
+def vertex_measure(table: VertexTable, layout: str = "native", word_bits: int = 32, count: int = 100,
+                   seed: int = 0, target: str | None = None) -> dict:
+    """Instructions per lookup on ``target`` (qemu; default ``targets.DEFAULT``), .text/.rodata
+    (NAME_NO_FLOAT) and float helpers of a vertex table's C.
 
-    The same marker-pair count as :mod:`firmware_model.m3_measure`.  Raises ToolMissing without the tools.
+    The same marker-pair count as :mod:`firmware_model.counts`.  Raises ToolMissing without the tools.
     """
     import tempfile
 
-    from . import toolchain as tc
+    from . import targets
+    t = targets.get(target or targets.DEFAULT)
     X = (1 << table.fmt.r_w) - 1
     x = np.random.default_rng(seed).integers(0, X + 1, size=(count, 3))
     with tempfile.TemporaryDirectory() as tmp:
@@ -453,10 +455,10 @@ def m3_vertex_measure(table: VertexTable, layout: str = "native", word_bits: int
         ex = Export(table, name, layout=layout, word_bits=word_bits, golden=8)
         d = os.path.join(tmp, name)
         ex.write(d)
-        rep = tc.m3_object(d, name, (f"-D{name.upper()}_NO_FLOAT",))    # as m3_measure: the integer entries
-        elf = tc.m3_bench_lookup_elf(d, name, x, os.path.join(d, "bench"))
-        c = tc.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
-    return {"kind": table.kind, "layout": layout if layout == "native" else f"{layout}/{word_bits}",
+        rep = t.object(d, name, (f"-D{name.upper()}_NO_FLOAT",))    # as counts.lookup_counts: the integer entries
+        elf = t.bench_lookup_elf(d, name, x, os.path.join(d, "bench"))
+        c = t.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
+    return {"kind": table.kind, "target": t.name, "layout": layout if layout == "native" else f"{layout}/{word_bits}",
             "median": int(np.median(c)), "min": int(c.min()), "max": int(c.max()), "calls": len(c),
             "text": rep.text, "rodata": rep.rodata, "image_bytes": ex.image_bytes,
             "float_helpers": rep.float_helpers, "undefined": rep.undefined}

@@ -1,8 +1,7 @@
 """Real toolchains for the generated C: host gcc (strict flags, sanitizers) and the shared tool runner.
 
 The cross-compilers and emulators of the microcontroller targets are behind
-:mod:`firmware_model.targets`; the ``m3_*`` / ``arm_object`` / ``qemu_run`` functions here
-are that registry's Cortex-M3 (or named) target, kept for their callers.
+:mod:`firmware_model.targets` (``targets.get(name).object / golden_elf / run / count_instructions``).
 
 Every function raises :class:`ToolMissing` (with the tool's name) when the
 program it needs is not on PATH, so tests can skip with a clear reason, and
@@ -162,33 +161,6 @@ class ObjectReport:
         return sum(v for k, v in self.symbols.items() if k.startswith(prefix))
 
 
-def _target(target):
-    from . import targets          # the registry imports this module: import it when first used
-    return targets.get(target)
-
-
-def m3_object(src_dir: str, name: str, extra_flags=()) -> ObjectReport:
-    """Cross-compile ``NAME.c`` for the Cortex-M3 (-Os, Thumb) and report sections and symbols."""
-    return arm_object(src_dir, name, "cortex-m3", extra_flags)
-
-
-def arm_object(src_dir: str, name: str, target: str = "cortex-m3", extra_flags=()) -> ObjectReport:
-    """Cross-compile ``NAME.c`` for ``target`` (a name in :mod:`firmware_model.targets`) and report it."""
-    return _target(target).object(src_dir, name, extra_flags)
-
-
-def m3_golden_elf(src_dir: str, name: str, build_dir: str | None = None, double: bool = False,
-                  main_template: str = "golden_main.c.in", target: str = "cortex-m3") -> str:
-    """ELF that runs every golden vector of the export in ``src_dir`` on ``target``
-    (:meth:`firmware_model.targets.Target.golden_elf`)."""
-    return _target(target).golden_elf(src_dir, name, build_dir, double, main_template)
-
-
-def qemu_run(elf: str, timeout: float = 60, extra=(), target: str = "cortex-m3") -> str:
-    """Run ``elf`` in ``target``'s emulator (:meth:`firmware_model.targets.Target.run`)."""
-    return _target(target).run(elf, timeout, extra)
-
-
 def parse_outputs(text: str) -> tuple[np.ndarray, np.ndarray]:
     import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     rows = [ln.split() for ln in text.splitlines() if re.fullmatch(r"-?\d+ -?\d+ -?\d+ -?\d+", ln.strip())]
@@ -196,19 +168,3 @@ def parse_outputs(text: str) -> tuple[np.ndarray, np.ndarray]:
     return a[:, :3], a[:, 3].astype(np.uint8)
 
 
-# ------------------------------------------------------------------ instruction counting
-
-def count_instructions(elf: str, trace_path: str, timeout: float = 300, target: str = "cortex-m3") -> np.ndarray:
-    """Instructions of each measured call on ``target`` (:meth:`firmware_model.targets.Target.count_instructions`)."""
-    return _target(target).count_instructions(elf, trace_path, timeout)
-
-
-def m3_bench_lookup_elf(src_dir: str, name: str, x_raw, build_dir: str, target: str = "cortex-m3") -> str:
-    """ELF timing ``NAME_lookup`` on each input between the two markers, on ``target``."""
-    return _target(target).bench_lookup_elf(src_dir, name, x_raw, build_dir)
-
-
-def m3_bench_float_elf(robot, config: str, x_metres, build_dir: str, single: bool = False,
-                       target: str = "cortex-m3") -> str:
-    """ELF timing the closed-form IK in float/double on ``target`` (:meth:`firmware_model.targets.Target.bench_float_elf`)."""
-    return _target(target).bench_float_elf(robot, config, x_metres, build_dir, single)

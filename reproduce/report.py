@@ -891,14 +891,14 @@ def section_firmware(ctx: Context) -> str:
             f"Image bytes of an n = {n} table in each layout (`firmware_model/memory.py`) next to (5.1):\n\n"
             + md_table(sizes))
     try:
-        from firmware_model.m3_measure import LAYOUTS, m3_measurements
+        from firmware_model.counts import LAYOUTS, measurements
         from firmware_model.toolchain import ToolMissing
     except ImportError as exc:  # pragma: no cover
         return text + f"\nInstruction counts skipped: {exc}\n"
     try:
-        rows, flt = m3_measurements(tb, ctx.ws, count=20 if ctx.quick else 200,
-                                    exact_count=2 if ctx.quick else 10,
-                                    layouts=(("native", 32), ("bitpacked", 32)) if ctx.quick else LAYOUTS)
+        rows, flt = measurements(tb, ctx.ws, count=20 if ctx.quick else 200,
+                                 exact_count=2 if ctx.quick else 10,
+                                 layouts=(("native", 32), ("bitpacked", 32)) if ctx.quick else LAYOUTS)
     except ToolMissing as exc:
         return text + f"\nInstruction counts skipped: {exc}.\n"
     ctx.tick()
@@ -982,8 +982,8 @@ def section_chip(ctx: Context) -> str:
     fig, ax = figure(plt, figsize=(6.4, 4.2))
     Ns = [r["N"] for r in rows]
     for key, label in (("nm500_us", "NM500 chain (model)"), ("cm1k_us", "CM1K chain (model)"),
-                       ("ideal_us", "ideal chip (model)"), ("m3_grid_us", "Cortex-M3 grid lookup"),
-                       ("m3_exact_us", "Cortex-M3 brute-force search, learned table")):
+                       ("ideal_us", "ideal chip (model)"), ("mcu_grid_us", "Cortex-M3 grid lookup"),
+                       ("mcu_exact_us", "Cortex-M3 brute-force search, learned table")):
         ax.loglog(Ns, [r[key] for r in rows], "o-", label=label)
     ax.set_xlabel("neurons N")
     ax.set_ylabel("µs per lookup")
@@ -993,17 +993,17 @@ def section_chip(ctx: Context) -> str:
     f = ctx.save_png(fig, "chip_vs_mcu.png")
     t = md_table([{"N": r["N"], "NM500 chips": r["nm500_chips"], "NM500 cycles": r["nm500_cycles"],
                    "NM500 µs": r["nm500_us"], "CM1K µs": r["cm1k_us"], "ideal µs": r["ideal_us"],
-                   "M3 grid instr.": r["m3_grid_instructions"], "(grid)": r["m3_grid_source"],
-                   "M3 exact instr.": r["m3_exact_instructions"], "(exact)": r["m3_exact_source"],
-                   "M3 grid µs": r["m3_grid_us"], "M3 exact µs": r["m3_exact_us"]} for r in rows])
+                   "M3 grid instr.": r["mcu_grid_instructions"], "(grid)": r["mcu_grid_source"],
+                   "M3 exact instr.": r["mcu_exact_instructions"], "(exact)": r["mcu_exact_source"],
+                   "M3 grid µs": r["mcu_grid_us"], "M3 exact µs": r["mcu_exact_us"]} for r in rows])
     fit = res["exact_fit"]
     meas = ", ".join(f"N = {k}: {v}" for k, v in sorted(res["exact_measured"].items()))
     big = rows[-1]
     tail = (f"\nMeasured sequential-search counts (learned tables): {meas}. At N = {big['N']} the NM500 chain "
              f"({big['nm500_chips']} chips) answers in {big['nm500_us']:.2f} µs, "
-             f"{big['m3_exact_us'] / big['nm500_us']:.0f}× faster than the M3's sequential search "
-             f"({big['m3_exact_us']:.0f} µs), but {big['nm500_us'] / big['m3_grid_us']:.1f}× slower than the M3's "
-             f"direct-index grid lookup ({big['m3_grid_us']:.2f} µs), which needs prototypes on a regular lattice "
+             f"{big['mcu_exact_us'] / big['nm500_us']:.0f}× faster than the M3's sequential search "
+             f"({big['mcu_exact_us']:.0f} µs), but {big['nm500_us'] / big['mcu_grid_us']:.1f}× slower than the M3's "
+             f"direct-index grid lookup ({big['mcu_grid_us']:.2f} µs), which needs prototypes on a regular lattice "
              "(the paper: the direct transformation \"can not use the problem-specific resolution\").\n")
     return (text + f"\nLookup time against N (n = 10 … 40, 16/16/16 bits). Chips: the cycle model of each phase "
             "(docs/chip.md; NM500 and CM1K from their manuals, `ideal` assumed). Cortex-M3: instructions per lookup "

@@ -245,7 +245,8 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     ``kinds``: :class:`fixedpoint_som.kinds.TableKind` objects.  Each is optimised by its own
     ``optimise`` (llm: (5.2)/(5.3), :func:`llm_choice`; vertex kinds: :func:`kind_tolerance` /
     :func:`kind_budget`); bytes are each kind's ``image_bytes`` (the bitpacked/32 image).
-    ``instructions(table) -> int`` (e.g. the Cortex-M3 count of its C, native layout) fills a column.
+    ``instructions(table) -> int`` (e.g. a target's instruction count of its C, native layout) fills the
+    ``target_instructions`` column.
     Returns {"rows": one per kind, the best of each, ranked (the chosen first; every other kind's
     best is its runner-up, its note says by how much it loses), "chosen": the winning row or None,
     "measured": every measured row}.  ``progress(1)`` is called once per kind, when it is optimised.
@@ -273,7 +274,7 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
         row = dict(b)
         row["met"] = res["met"]
         if instructions is not None:
-            row["m3_instructions"] = instructions(kind.build(ws, row["n"], row["r_w"], row["r_theta"],
+            row["target_instructions"] = instructions(kind.build(ws, row["n"], row["r_w"], row["r_theta"],
                                                              row["r_A"] or 2))
         rows.append(row)
     ok = [r for r in rows if r.get("met") and r.get("e_max_mm") is not None]

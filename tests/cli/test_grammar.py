@@ -94,7 +94,7 @@ RESULT_COMMANDS = [
     ["path", "-n", "4", "--samples", "3"],
     ["magnification", "--dim", "1", "-n", "20", "--steps", "2000", "--seeds", "0,1"],
     ["optimize", "--kinds", "llm", "--tolerance", "5mm", "--quick-model", "--random", "300", "--max-n", "8"],
-    ["chip", "{t}", "--no-m3", "--random", "100"],
+    ["chip", "{t}", "--no-count", "--random", "100"],
     ["certify", "{t}", "--worst", "2"],
     ["ranges", "{t}"],
     ["arms"],

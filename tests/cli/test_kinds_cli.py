@@ -97,7 +97,7 @@ def test_optimize_kinds_tolerance(capsys, tmp_path):
     chosen = [r for r in rows.values() if r["note"].startswith("CHOSEN")]
     assert res["provenance"]["kind"] == chosen[0]["kind"] and res["kinds"][0] is not None
     assert len(chosen) == 1 and chosen[0]["e_max_mm"] <= chosen[0]["e_bound_mm"] <= 2.0   # certified tolerance
-    assert all(isinstance(r["m3_instructions"], int) and r["m3_instructions"] > 50 for r in rows.values())
+    assert all(isinstance(r["target_instructions"], int) and r["target_instructions"] > 50 for r in rows.values())
     assert chosen[0]["image_bytes"] == min(r["image_bytes"] for r in rows.values() if r["met"])
     assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     from fixedpoint_som.table import load_table
@@ -110,7 +110,7 @@ def test_optimize_plot_needs_several_kinds(capsys):
 
 
 def test_chip_and_sweep_chip_refuse_vertex_kinds(vertex_files, capsys):
-    code, _, err = run(["chip", vertex_files["trilinear"], "--no-m3"], capsys)
+    code, _, err = run(["chip", vertex_files["trilinear"], "--no-count"], capsys)
     assert code == 2 and "fpsom chip takes only llm tables, not 'trilinear'" in err
     assert len(err.strip().splitlines()) == 1
     code, _, err = run(["sweep", "--n", "3", "--kind", "llm,blend", "--chip", "nm500"], capsys)

@@ -196,7 +196,7 @@ def _chip_samples(ch, ts):
 
 def test_chip_command_ideal_l2_is_evaluate(capsys, saved_table):
     path = str(saved_table(5, 12, 12, 12))
-    code, out, err = run(["chip", path, "--preset", "ideal", "--distance", "l2", "--random", "500", "--no-m3",
+    code, out, err = run(["chip", path, "--preset", "ideal", "--distance", "l2", "--random", "500", "--no-count",
                           "--format", "json"], capsys)
     assert code == 0, err
     (row,) = json.loads(out)["rows"]
@@ -205,7 +205,7 @@ def test_chip_command_ideal_l2_is_evaluate(capsys, saved_table):
     (ev,) = json.loads(out)["rows"]
     assert row["e_max_mm"] == ev["e_max_mm"] and row["e_mean_mm"] == ev["e_mean_mm"]
     assert row["e_bound_mm"] >= row["e_max_mm"]
-    code, out, err = run(["chip", path, "--preset", "nm500", "--random", "500", "--no-m3", "--format", "json"], capsys)
+    code, out, err = run(["chip", path, "--preset", "nm500", "--random", "500", "--no-count", "--format", "json"], capsys)
     (row,) = json.loads(out)["rows"]
     assert row["e_bound_mm"] is None and "picks other winners" in row["e_bound_note"]
 
@@ -214,19 +214,19 @@ def test_chip_command_ideal_l2_is_evaluate(capsys, saved_table):
 
 def test_chip_command(tmp_path, capsys, saved_table):
     path = str(saved_table(5, 12, 12, 12))
-    code, out, err = run(["chip", path, "--preset", "nm500", "--random", "500", "--no-m3", "--format", "json"],
+    code, out, err = run(["chip", path, "--preset", "nm500", "--random", "500", "--no-count", "--format", "json"],
                          capsys)
     assert code == 0, err
     (row,) = json.loads(out)["rows"]
     for k in ("chips", "components", "cycles_per_lookup", "us_per_lookup", "cycles_per_learning_step",
-              "e_max_mm", "e_mean_mm", "m3_instructions"):
+              "e_max_mm", "e_mean_mm", "target_instructions"):
         assert k in row
     assert row["chips"] == 1 and row["components"] == 3 and row["distance"] == "l1"
     assert row["cycles_per_lookup"] == sum(row[k] for k in ("cycles_broadcast", "cycles_distance", "cycles_winner",
                                                              "cycles_readout", "cycles_linear_4_1"))
-    code, out, err = run(["chip", path, "--preset", "nm500", "--distance", "l2", "--no-m3"], capsys)
+    code, out, err = run(["chip", path, "--preset", "nm500", "--distance", "l2", "--no-count"], capsys)
     assert code == 2 and "L1 or L-sup" in err and out == ""
-    code, out, err = run(["chip", path, "--preset", "cm1k", "--random", "200", "--no-m3", "--format", "csv"],
+    code, out, err = run(["chip", path, "--preset", "cm1k", "--random", "200", "--no-count", "--format", "csv"],
                          capsys)
     assert code == 0 and [ln for ln in out.splitlines() if not ln.startswith("#")][0].startswith("preset,")
     code, out, err = run(["chip", str(tmp_path / "missing.npz")], capsys)
@@ -235,18 +235,19 @@ def test_chip_command(tmp_path, capsys, saved_table):
 
 @pytest.mark.toolchain
 @pytest.mark.slow
-def test_m3_count_of_the_same_table():
-    from firmware_model.chip import m3_instructions
+def test_target_count_of_the_same_table():
+    from firmware_model.chip import instructions
     from firmware_model.toolchain import ToolMissing, need
     try:
         need("arm-none-eabi-gcc")
         need("qemu-system-arm")
     except ToolMissing as exc:
         pytest.skip(str(exc))
-    grid = m3_instructions(T.converged(), count=4)
-    exact = m3_instructions(T.scattered(), count=2)
-    assert grid["m3_search"] == "grid" and exact["m3_search"] == "exact"
-    assert 0 < grid["m3_instructions"] < exact["m3_instructions"]
+    grid = instructions(T.converged(), count=4)
+    exact = instructions(T.scattered(), count=2)
+    assert grid["target_search"] == "grid" and exact["target_search"] == "exact"
+    assert grid["target"] == exact["target"] == "cortex-m3"
+    assert 0 < grid["target_instructions"] < exact["target_instructions"]
 
 
 @pytest.mark.parametrize("distance", ["l1", "linf"])

@@ -47,9 +47,9 @@ def test_lookup_time_vs_n(ws):
     except ToolMissing as exc:
         pytest.skip(str(exc))
     rows = res["rows"]
-    assert [r["m3_exact_source"] for r in rows] == ["measured", "modelled (a + b N)", "modelled (a + b N)"]
-    assert rows[0]["m3_exact_instructions"] == res["exact_measured"][64]
-    assert rows[2]["m3_exact_instructions"] > 100 * rows[0]["m3_exact_instructions"]   # grows with N
-    assert rows[0]["m3_grid_instructions"] == rows[2]["m3_grid_instructions"]         # flat
+    assert [r["mcu_exact_source"] for r in rows] == ["measured", "modelled (a + b N)", "modelled (a + b N)"]
+    assert rows[0]["mcu_exact_instructions"] == res["exact_measured"][64]
+    assert rows[2]["mcu_exact_instructions"] > 100 * rows[0]["mcu_exact_instructions"]   # grows with N
+    assert rows[0]["mcu_grid_instructions"] == rows[2]["mcu_grid_instructions"]         # flat
     assert rows[0]["nm500_cycles"] == rows[2]["nm500_cycles"]                         # flat
     assert rows[2]["nm500_chips"] == 112 and rows[2]["nm500_us"] > rows[0]["nm500_us"]  # 18 MHz when chained

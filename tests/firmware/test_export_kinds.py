@@ -14,6 +14,7 @@ import shutil
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model import toolchain as tc
 from firmware_model.codegen import Export
 from firmware_model.convert import STATUS_CLAMPED, STATUS_OUTSIDE
@@ -145,10 +146,10 @@ def test_host_gcc_werror_sanitizers_bit_exact(kind, layout, tmp):
 def test_m0_no_float_has_no_float_or_64bit_helper(kind, tmp):
     _need("arm-none-eabi-gcc", "arm-none-eabi-nm")
     ex, d, name = _export(kind, "bitpacked", tmp)
-    m0 = tc.arm_object(d, name, "cortex-m0", (f"-D{name.upper()}_NO_FLOAT",))
+    m0 = targets.get("cortex-m0").object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
     helpers = [u for u in m0.undefined if u.startswith("__aeabi_") and u not in ("__aeabi_uidiv", "__aeabi_uidivmod")]
     assert helpers == [], m0.undefined          # only the 32-bit unsigned divide ARMv6-M lacks
-    m3 = tc.m3_object(d, name, extra_flags=(f"-D{name.upper()}_NO_FLOAT",))
+    m3 = targets.get(targets.DEFAULT).object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
     for sym, nbytes in ex.table_symbols.items():
         assert m3.symbols[sym] == nbytes, sym
     assert sum(ex.table_symbols.values()) == ex.flash_bytes == m3.rodata
@@ -159,7 +160,7 @@ def test_m0_no_float_has_no_float_or_64bit_helper(kind, tmp):
 def test_qemu_golden(kind, tmp):
     _need("arm-none-eabi-gcc", "qemu-system-arm")
     ex, d, name = _export(kind, "bitpacked", tmp)
-    out = tc.qemu_run(tc.m3_golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
+    out = targets.get(targets.DEFAULT).run(targets.get(targets.DEFAULT).golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
     assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)

@@ -10,6 +10,7 @@ import shutil
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model import toolchain as tc
 from firmware_model.codegen import Export
 from firmware_model.vectors import input_vectors
@@ -87,10 +88,10 @@ def test_host_sanitizers_clean(name, tmp):
 
 
 @pytest.mark.parametrize("name", [c[0] for c in CONFIGS])
-def test_m3_object_integer_only_and_sized(name, tmp):
+def test_default_target_object_integer_only_and_sized(name, tmp):
     _need("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size")
     ex, d = _export(name, tmp)
-    rep = tc.m3_object(d, name, extra_flags=(f"-D{name.upper()}_NO_FLOAT",))
+    rep = targets.get(targets.DEFAULT).object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
     assert rep.float_helpers == []          # raw and um entries: integers only
     assert not [s for s in rep.undefined if s in ("malloc", "free", "sqrt", "sin", "cos")]
     for sym, nbytes in ex.table_symbols.items():
@@ -104,8 +105,8 @@ def test_m3_object_integer_only_and_sized(name, tmp):
 def test_qemu_golden_bit_exact(name, tmp):
     _need("arm-none-eabi-gcc", "qemu-system-arm")
     ex, d = _export(name, tmp)
-    elf = tc.m3_golden_elf(d, name)
-    out = tc.qemu_run(elf, timeout=60)
+    elf = targets.get(targets.DEFAULT).golden_elf(d, name)
+    out = targets.get(targets.DEFAULT).run(elf, timeout=60)
     assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)

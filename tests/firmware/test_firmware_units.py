@@ -15,6 +15,7 @@ import sys
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model import toolchain as tc
 from firmware_model.codegen import Export
 from firmware_model.controller import STATUS_CLAMPED, STATUS_OUTSIDE
@@ -151,7 +152,7 @@ def test_cli_lookup_agrees_with_the_double_entry(tmp_path, exports):
 def test_qemu_entries_bit_exact(key, exports):
     _need("arm-none-eabi-gcc", "qemu-system-arm")
     ex, d = exports[key]
-    out = tc.qemu_run(tc.m3_golden_elf(d, key, double=True), timeout=60)
+    out = targets.get(targets.DEFAULT).run(targets.get(targets.DEFAULT).golden_elf(d, key, double=True), timeout=60)
     assert out.strip().endswith(f"{ex.golden_total_with(double_entry=True)} passed, 0 failed")
     # the double entry on the target against fpsom lookup itself (finite targets) and OUTSIDE for the rest
     dl = np.array([ln.split()[1:] for ln in out.splitlines() if ln.startswith("d ")], dtype=np.int64)
@@ -181,15 +182,15 @@ def test_objects_per_core(key, exports):
     float helper and, with int32 rows and distances, no __aeabi_lmul."""
     _need("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size")
     ex, d = exports[key]
-    m4 = tc.arm_object(d, key, "cortex-m4")
+    m4 = targets.get("cortex-m4").object(d, key)
     assert f"{key}_lookup_f" in m4.symbols and m4.float_helpers == [], m4.undefined
     assert all(r.bits == 32 for r in ex.plan.rows) and ex.plan.wide == ()
     for core in ("cortex-m0", "cortex-m3"):
-        rep = tc.arm_object(d, key, core, (f"-D{key.upper()}_NO_FLOAT",))
+        rep = targets.get(core).object(d, key, (f"-D{key.upper()}_NO_FLOAT",))
         assert f"{key}_lookup_um" in rep.symbols and f"{key}_lookup_f" not in rep.symbols
         assert rep.float_helpers == [] and "__aeabi_lmul" not in rep.undefined, (core, rep.undefined)
-    m3f = tc.arm_object(d, key, "cortex-m3")                             # soft float: single only
+    m3f = targets.get("cortex-m3").object(d, key)                             # soft float: single only
     assert not m3f.double_helpers, m3f.undefined
-    placed = tc.arm_object(d, key, "cortex-m3", (f"-D{key.upper()}_NO_FLOAT", "-fno-data-sections",
+    placed = targets.get("cortex-m3").object(d, key, (f"-D{key.upper()}_NO_FLOAT", "-fno-data-sections",
                                                  f"-D{key.upper()}_SECTION=__attribute__((section(\".tbl\")))"))
     assert placed.sections.get(".tbl") == ex.flash_bytes                # the NAME_SECTION hook: image + index

@@ -6,6 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
+from firmware_model import targets
 from firmware_model import toolchain as tc
 from firmware_model.errors import ParameterError, RangeError
 from firmware_model.codegen import Export
@@ -103,17 +104,17 @@ def test_host_gcc_sanitizers_bit_exact(name, tmp):
 
 @pytest.mark.toolchain
 @pytest.mark.parametrize("name", ["tnat", "tbp8", "bnat", "cnat"])
-def test_m3_object_and_qemu_golden(name, tmp):
+def test_default_target_object_and_qemu_golden(name, tmp):
     _need("arm-none-eabi-gcc", "qemu-system-arm")
     ex, d = _export(name, tmp)
     no_float = (f"-D{name.upper()}_NO_FLOAT",)
-    rep = tc.m3_object(d, name, no_float)
+    rep = targets.get(targets.DEFAULT).object(d, name, no_float)
     assert rep.float_helpers == [] and not rep.undefined
-    m0 = tc.arm_object(d, name, "cortex-m0", no_float)     # ARMv6-M: no FPU, no UMULL, no divide
+    m0 = targets.get("cortex-m0").object(d, name, no_float)     # ARMv6-M: no FPU, no UMULL, no divide
     assert [u for u in m0.undefined if u != "__aeabi_uidiv"] == [], m0.undefined
     for sym, nbytes in ex.table_symbols.items():
         assert rep.symbols[sym] == nbytes
-    out = tc.qemu_run(tc.m3_golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
+    out = targets.get(targets.DEFAULT).run(targets.get(targets.DEFAULT).golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
     assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)

@@ -115,7 +115,7 @@ def _run_all(tb, tmp_path, capsys, monkeypatch, cases, commands, every=1):
                 _check_lookup_raw(p, tb, code, out, err)
                 continue
             argv = {"lookup": ["lookup", p], "evaluate": ["evaluate", p, "--random", "20"],
-                    "ranges": ["ranges", p], "chip": ["chip", p, "--no-m3", "--random", "20"],
+                    "ranges": ["ranges", p], "chip": ["chip", p, "--no-count", "--random", "20"],
                     "export-c": ["export-c", p, "-o", str(tmp_path / f"c{i}"),
                                                           "--golden", "4"]}[cmd]
             code, out, err = run(argv, capsys, stdin="0,-0.55,0.65\n", monkeypatch=monkeypatch)

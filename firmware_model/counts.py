@@ -1,7 +1,7 @@
-"""Measurements of an exported table on a target (default the Cortex-M3): sizes and instructions per
-lookup (qemu, deterministic).  Any target of :mod:`firmware_model.targets` (``target=``).
+"""Measurements of an exported table on a target of :mod:`firmware_model.targets` (``target=``, default
+``targets.DEFAULT``): sizes and instructions per lookup (qemu, deterministic).
 
-Shared by ``benchmarks/firmware_m3.py``, ``benchmarks/firmware_targets.py`` and ``fpsom reproduce``.  qemu runs one
+Shared by ``benchmarks/firmware_lookup.py``, ``fpsom chip``, ``fpsom optimize --kinds`` and ``fpsom reproduce``.  qemu runs one
 instruction per translation block and logs every block executed; the count between
 the entries of two marker functions, less the count of an empty marker pair, is the
 cost of one call (argument set-up, call, body, return).  Same ELF, same counts.
@@ -21,7 +21,7 @@ LAYOUTS = (("native", 32), ("words", 32), ("bitpacked", 32), ("bitpacked", 8))
 
 
 def lookup_counts(tb, name: str, directory: str, x_raw, layout: str = "native", word_bits: int = 32,
-                  search: str = "auto", index_shift=None, target: str = "cortex-m3") -> dict:
+                  search: str = "auto", index_shift=None, target: str = targets.DEFAULT) -> dict:
     """Export ``tb`` and count the instructions of ``NAME_lookup`` on ``target`` on each of ``x_raw`` (qemu).
 
     Returns median/mean/min/max instructions, calls, .text and .rodata of NAME.o (without the
@@ -43,9 +43,9 @@ def lookup_counts(tb, name: str, directory: str, x_raw, layout: str = "native", 
             "mean_candidates": ex.index.mean_candidates if ex.index is not None else None}
 
 
-def m3_measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAYOUTS,
-                    searches=("grid", "exact"), float_points: int = 50,
-                    target: str = "cortex-m3") -> tuple[list[dict], dict]:
+def measurements(tb, ws, count: int = 200, exact_count: int = 10, layouts=LAYOUTS,
+                 searches=("grid", "exact"), float_points: int = 50,
+                 target: str = targets.DEFAULT) -> tuple[list[dict], dict]:
     """Per layout and search: instructions per lookup on ``target`` (median/min/max), .text, .rodata,
     image bytes; and the closed-form IK in double and float (the target's libm) on the same workspace.
 

@@ -1,15 +1,16 @@
-"""Instructions per lookup on the Cortex-M3 (qemu mps2-an385), counted deterministically.
+"""Instructions per lookup on a target of ``firmware_model.targets`` (default the Cortex-M3, qemu
+mps2-an385), counted deterministically.
 
 qemu runs one instruction per translation block (-singlestep) and logs every
 block executed (-d exec,nochain); the count between the entries of two marker
 functions, less the count of an empty marker pair, is the cost of one call
 (argument set-up, call, body, return).  Same ELF, same counts: no timing, no load effects.
 
-    python benchmarks/firmware_m3.py [--n 10] [--bits 16,16,16] [--count 200]
-                                     [--learned 10,20] [--work DIR] [--skip-layouts]
+    python benchmarks/firmware_lookup.py [--target cortex-m3] [--n 10] [--bits 16,16,16] [--count 200]
+                                         [--learned 10,20] [--work DIR] [--skip-layouts]
 
 Prints per layout and search: median / min / max instructions per lookup, .text and
-.rodata of NAME.o, and the closed-form IK in soft-float double and float (newlib libm)
+.rodata of NAME.o, and the closed-form IK in double and float (the target's libm)
 on the same points, with the ratio.  Then, for each n of ``--learned``: a learned table
 (``fpsom train -n N``, seed 0, 16/16/16 bits; trained once into ``--work``) looked up with
 the exact search through its static bucket index, next to the grid lookup of the converged
@@ -27,7 +28,8 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from firmware_model.m3_measure import lookup_counts, m3_measurements  # noqa: E402
+from firmware_model import targets  # noqa: E402
+from firmware_model.counts import lookup_counts, measurements  # noqa: E402
 from firmware_model.vectors import in_range_inputs  # noqa: E402
 from fixedpoint_som.table import build_table, load_table  # noqa: E402
 from fixedpoint_som.robot import Workspace  # noqa: E402
@@ -45,6 +47,7 @@ def learned_table(n: int, work: str):
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--target", choices=targets.names(), default=targets.DEFAULT)
     ap.add_argument("--n", type=int, default=10)
     ap.add_argument("--bits", default="16,16,16")
     ap.add_argument("--count", type=int, default=200)
@@ -59,13 +62,14 @@ def main():
     ws = Workspace()
     os.makedirs(a.work, exist_ok=True)
     tb = build_table(ws, a.n, rw, rth, ra)
-    rows, flt = m3_measurements(tb, ws, a.count, a.exact_count,
-                                layouts=(("native", 32),) if a.skip_layouts else
-                                (("native", 32), ("words", 32), ("bitpacked", 32), ("bitpacked", 8)),
-                                searches=("grid",) if a.skip_layouts else ("grid", "exact", "brute"))
+    t = targets.get(a.target)
+    rows, flt = measurements(tb, ws, a.count, a.exact_count,
+                             layouts=(("native", 32),) if a.skip_layouts else
+                             (("native", 32), ("words", 32), ("bitpacked", 32), ("bitpacked", 8)),
+                             searches=("grid",) if a.skip_layouts else ("grid", "exact", "brute"), target=t)
     double_ik = flt["double"]["median"]
-    print(f"table n={a.n} (N={tb.N}), r_w={rw} r_theta={rth} r_A={ra}; arm-none-eabi-gcc -mcpu=cortex-m3 "
-          f"-mthumb -Os; qemu-system-arm -M mps2-an385")
+    print(f"table n={a.n} (N={tb.N}), r_w={rw} r_theta={rth} r_A={ra}; {t.prefix}gcc {' '.join(t.cflags)} "
+          f"-Os; {t.board}")
     print(f"{'layout':>12} {'search':>6} {'median':>7} {'min':>6} {'max':>6} {'calls':>5} {'.text':>6} "
           f"{'.rodata':>8} {'image':>8} {'index':>7} {'x fewer than double IK':>22}")
     for r in rows:
@@ -89,10 +93,10 @@ def main():
             learned = learned_table(n, a.work)
             xg = in_range_inputs(conv, a.learned_count, seed=0)
             xl = in_range_inputs(learned, a.learned_count, seed=0)
-            g = lookup_counts(conv, f"c{n}", tmp, xg, "native", 32, "grid")
+            g = lookup_counts(conv, f"c{n}", tmp, xg, "native", 32, "grid", target=t)
             out = [("converged", g)]
-            out.append(("learned", lookup_counts(learned, f"l{n}", tmp, xl, "native", 32, "exact")))
-            out.append(("learned", lookup_counts(learned, f"b{n}", tmp, xl[:5], "native", 32, "brute")))
+            out.append(("learned", lookup_counts(learned, f"l{n}", tmp, xl, "native", 32, "exact", target=t)))
+            out.append(("learned", lookup_counts(learned, f"b{n}", tmp, xl[:5], "native", 32, "brute", target=t)))
             for kind, r in out:
                 cand = f"{r['mean_candidates']:.2f}" if r["mean_candidates"] is not None else "-"
                 ratio = f"{r['median'] / g['median']:.2f}, {r['mean'] / g['mean']:.2f}"
