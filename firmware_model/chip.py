@@ -100,7 +100,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import linear_int, raw_codes
+from fixedpoint_som.lookup import csr_index, linear_int, raw_codes, winner_metric
 from fixedpoint_som.table import bits_per_neuron
 
 from .errors import ParameterError
@@ -240,90 +240,13 @@ def default_distance(spec: ChipSpec) -> str:
 
 # -- kernels (private; the public API below validates) ----------------------------------------
 
-@njit(cache=True, inline="always")
-def _dist(d0, d1, d2, mode):
-    a0 = abs(d0)
-    a1 = abs(d1)
-    a2 = abs(d2)
-    if mode == 0:
-        return a0 * a0 + a1 * a1 + a2 * a2
-    if mode == 1:
-        return a0 + a1 + a2
-    return max(a0, max(a1, a2))
-
-
-@njit(cache=True, inline="always")
-def _bound(gap, mode):
-    if mode == 0:
-        return gap * gap
-    return gap
-
-
-@njit(cache=True)
-def _cell_index(wc, shift, cells):
-    """CSR of the units by cell of their capped components: (start (cells^3 + 1), order)."""
-    N = wc.shape[0]
-    key = np.empty(N, dtype=np.int64)
-    for k in range(N):
-        key[k] = ((wc[k, 0] >> shift) * cells + (wc[k, 1] >> shift)) * cells + (wc[k, 2] >> shift)
-    order = np.argsort(key, kind="mergesort")        # stable: units of a cell stay in index order
-    start = np.zeros(cells * cells * cells + 1, dtype=np.int64)
-    for k in range(N):
-        start[key[k] + 1] += 1
-    for g in range(cells * cells * cells):
-        start[g + 1] += start[g]
-    return start, order.astype(np.int64)
-
-
 @njit(cache=True, parallel=True)
-def _winners(qc, wc, start, order, shift, cells, mode, out):
-    """Winner-take-all of every capped query ``qc`` (M, 3): exact nearest unit, ties to the lowest index.
-
-    Ring search over the cells of the capped component space: ring k (cells at max-norm
-    cell distance k) is examined while its lower bound -- an axis gap of at least
-    (k - 1) 2^shift + 1 codes, squared for l2 -- is <= the best distance so far (equal
-    distances must be seen, for the tie rule).  Every unit is a candidate once.
-    """
-    S = np.int64(1) << shift
+def _winners(qc, ix, mode, out):
+    """Winner-take-all of every capped query ``qc`` (M, 3): the lookup's exact ring search
+    (:func:`fixedpoint_som.lookup.winner_metric`) with the chip's distance ``mode`` (0 squared l2,
+    1 l1, 2 linf) over the capped components; ties to the lowest unit index."""
     for m in prange(qc.shape[0]):
-        q0 = qc[m, 0]
-        q1 = qc[m, 1]
-        q2 = qc[m, 2]
-        g0 = q0 >> shift
-        g1 = q1 >> shift
-        g2 = q2 >> shift
-        best = np.int64(-1)
-        bi = np.int64(-1)
-        k = 0
-        while True:
-            if k > 0 and best >= 0 and _bound((k - 1) * S + 1, mode) > best:
-                break
-            if k > 0 and g0 - k < 0 and g1 - k < 0 and g2 - k < 0 and g0 + k >= cells and g1 + k >= cells \
-                    and g2 + k >= cells:
-                break
-            for a in range(max(0, g0 - k), min(cells - 1, g0 + k) + 1):
-                for b in range(max(0, g1 - k), min(cells - 1, g1 + k) + 1):
-                    if abs(a - g0) == k or abs(b - g1) == k:      # on the ring's shell: every c
-                        clo = max(0, g2 - k)
-                        chi = min(cells - 1, g2 + k)
-                        cstep = 1
-                    else:                                          # inside: only the two faces c = g2 -+ k
-                        clo = g2 - k
-                        chi = g2 + k
-                        cstep = max(1, 2 * k)
-                    c = clo
-                    while c <= chi:
-                        if 0 <= c < cells:
-                            g = (a * cells + b) * cells + c
-                            for t in range(start[g], start[g + 1]):
-                                u = order[t]
-                                d = _dist(q0 - wc[u, 0], q1 - wc[u, 1], q2 - wc[u, 2], mode)
-                                if best < 0 or d < best or (d == best and u < bi):
-                                    best = d
-                                    bi = u
-                        c += cstep
-            k += 1
-        out[m] = bi
+        out[m] = winner_metric(qc[m, 0], qc[m, 1], qc[m, 2], ix, mode)
 
 
 @njit(cache=True, parallel=True)
@@ -449,15 +372,10 @@ class ChipTable:
     def winners(self, xq) -> np.ndarray:
         """Winner (M,) int64 of raw codes ``xq`` (M, 3): the exact nearest capped prototype by the distance."""
         qc = np.ascontiguousarray(self.broadcast(xq))
-        if self._index is None:
-            cells_bits = min(self.width, max(0, math.ceil(math.log2(max(1.0, self.N ** (1 / 3))))))
-            shift = self.width - cells_bits
-            cells = 1 << cells_bits
-            start, order = _cell_index(self.distance_components, shift, cells)
-            self._index = (start, order, np.int64(shift), np.int64(cells))
-        start, order, shift, cells = self._index
+        if self._index is None:      # the lookup's static bucket index over the capped components
+            self._index = csr_index(self.distance_components, self.width)
         out = np.empty(qc.shape[0], dtype=np.int64)
-        _winners(qc, self.distance_components, start, order, shift, cells, np.int64(_DCODE[self.distance]), out)
+        _winners(qc, self._index, np.int64(_DCODE[self.distance]), out)
         return out
 
     def answer(self, xq, win) -> tuple[np.ndarray, np.ndarray]:

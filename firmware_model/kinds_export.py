@@ -35,19 +35,12 @@ from fixedpoint_som.table.kinds import (
 
 from .ctemplates import fill, fragment
 from .errors import ParameterError, RangeError
-from .memory import image_bytes
+from .memory import image_bytes, native_bits
 
 LAYOUTS = ("bitpacked", "native")   # the default (what the optimiser counts) first
 U32 = (1 << 32) - 1
 I32 = (1 << 31) - 1
 I64 = (1 << 63) - 1
-
-
-def _native_bits(r: int) -> int:
-    for b in (8, 16, 32):
-        if r <= b:
-            return b
-    raise ValueError(f"a {r}-bit field does not fit a 32-bit integer")
 
 
 @dataclass(frozen=True)
@@ -93,10 +86,10 @@ def vertex_image(table: VertexTable, layout: str = "native", word_bits: int = 32
     V = table.V
     arrays = {}
     if layout == "native":
-        arrays["theta"] = table.theta.astype({8: np.uint8, 16: np.uint16, 32: np.uint32}[_native_bits(f.r_theta)])
+        arrays["theta"] = table.theta.astype({8: np.uint8, 16: np.uint16, 32: np.uint32}[native_bits(f.r_theta)])
         arrays["theta"] = arrays["theta"].reshape(-1)
         if table.kind in CORRECTED:
-            arrays["grad"] = table.A.astype({8: np.int8, 16: np.int16, 32: np.int32}[_native_bits(f.r_A)]).reshape(-1)
+            arrays["grad"] = table.A.astype({8: np.int8, 16: np.int16, 32: np.int32}[native_bits(f.r_A)]).reshape(-1)
         word_bits = 0
     else:
         widths = [f.r_theta] * 3 + ([f.r_A] * 9 if table.kind in CORRECTED else [])

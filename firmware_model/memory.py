@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fixedpoint_som.table import bits_per_neuron
+from fixedpoint_som.table import bits_per_neuron, packed_bytes
 
 from .errors import ParameterError
 
@@ -52,7 +52,8 @@ def field_widths(r_w: int, r_theta: int, r_A: int) -> tuple:
     return (r_w,) * 3 + (r_theta,) * 3 + (r_A,) * 9
 
 
-def _native_bits(r: int) -> int:
+def native_bits(r: int) -> int:
+    """Bits of the smallest of the 8/16/32-bit C integer types holding an ``r``-bit field (the native layout)."""
     for b in (8, 16, 32):
         if r <= b:
             return b
@@ -131,7 +132,7 @@ class Layout:
         else:
             for kind in ("w", "theta", "A"):
                 r = widths[kind]
-                b = _native_bits(r)
+                b = native_bits(r)
                 signed = kind == "A"
                 secs.append(Section(kind, kind, counts[kind], r, b, 1, counts[kind], signed,
                                     (_CTYPE_S if signed else _CTYPE_U)[b]))
@@ -202,12 +203,12 @@ def image_bytes(groups, entries: int, layout: str, word_bits: int = 32) -> int:
     entries = int(entries)
     if layout == "bitpacked":
         B = sum(per * width for _, per, width, _ in groups)
-        return -(-entries * B // word_bits) * word_bits // 8
+        return packed_bytes(entries * B, word_bits)
     total = 0
     for name, per, width, _ in groups:
         count = entries * per
         if layout == "native":
-            total += count * _native_bits(width) // 8
+            total += count * native_bits(width) // 8
             continue
         if width > word_bits:
             raise ParameterError(f"layout words: a {width}-bit {name} field does not fit a {word_bits}-bit "

@@ -105,12 +105,17 @@ def _temp_beside(target: str, data: bytes, st) -> str:
             fh.flush()
             os.fsync(fh.fileno())
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        _discard(tmp)
         raise
     return tmp
+
+
+def _discard(tmp: str) -> None:
+    """Remove a temporary file after a failed write (gone already: nothing to do)."""
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
 
 
 def _sync_dir(d: str) -> None:
@@ -155,10 +160,7 @@ def atomic_write(path, data) -> None:
     try:
         os.replace(tmp, target)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        _discard(tmp)
         raise
     _sync_dir(os.path.dirname(target))
 

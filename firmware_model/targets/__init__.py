@@ -49,7 +49,8 @@ class Target:
     mul64: bool                 # the full 32x32 -> 64-bit product in hardware (UMULL, MULHU)
     linker_script: str          # template of the linker script
     linker_values: dict         # its keys
-    startup: str                # template of the start-up file (vectors, semihosting, sh_exit)
+    startup: str                # template of the start-up file (vectors, reset, semihost(); the rest of it,
+                                # sh_exit and the freestanding helpers, is startup_common.c, shared)
     placement: str              # how the image is placed in the board's memory
     emulator: tuple             # argv of the emulator up to the semihosting options
     board: str                  # the emulated board, for reports
@@ -100,12 +101,23 @@ class Target:
         und = [ln.split()[-1] for ln in run_tool([nm, "-u", obj]).stdout.splitlines() if ln.strip()]
         return ObjectReport(obj, secs, syms, und)
 
+    @property
+    def startup_file(self) -> str:
+        """Name of the start-up file :meth:`support` writes (its template's, without ``.in``)."""
+        return self.startup[:-3] if self.startup.endswith(".in") else self.startup
+
+    @property
+    def linker_file(self) -> str:
+        """Name of the linker script :meth:`support` writes."""
+        return self.linker_script[:-3] if self.linker_script.endswith(".in") else self.linker_script
+
     def support(self, build_dir: str) -> tuple[str, str]:
-        """Write the start-up file and the linker script into ``build_dir``; returns their paths."""
+        """Write the start-up file (with the shared ``startup_common.c``) and the linker script into
+        ``build_dir``; returns their paths."""
         os.makedirs(build_dir, exist_ok=True)
-        ld_name = self.linker_script[:-3] if self.linker_script.endswith(".in") else self.linker_script
-        return (write_text(os.path.join(build_dir, self.startup), fill(self.startup)),
-                write_text(os.path.join(build_dir, ld_name), fill(self.linker_script, **self.linker_values)))
+        return (write_text(os.path.join(build_dir, self.startup_file),
+                           fill(self.startup, common=fragment("startup_common.c"))),
+                write_text(os.path.join(build_dir, self.linker_file), fill(self.linker_script, **self.linker_values)))
 
     def link(self, build_dir: str, sources, out: str, flags=(), libs=("-lgcc",)) -> str:
         """Link a bare-metal ELF for the board from ``sources`` with the start-up and linker script."""

@@ -18,9 +18,8 @@ def main(argv) -> int:
             return 0
         if len(argv) == 3 and argv[0] == "get":
             t = get(argv[1])
-            ld = t.linker_script[:-3] if t.linker_script.endswith(".in") else t.linker_script
             value = {"cc": t.prefix + "gcc", "cflags": " ".join(t.cflags), "emulator": " ".join(t.emulator),
-                     "startup": t.startup, "ldscript": ld, "title": t.title}.get(argv[2])
+                     "startup": t.startup_file, "ldscript": t.linker_file, "title": t.title}.get(argv[2])
             if value is None:
                 raise ValueError(f"unknown key {argv[2]!r}; choose cc, cflags, emulator, startup, ldscript, title")
             print(value)

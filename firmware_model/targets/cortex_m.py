@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from . import Target, register
 
-_ARM = dict(prefix="arm-none-eabi-", linker_script="arm.ld.in", startup="arm_startup.c",
+_ARM = dict(prefix="arm-none-eabi-", linker_script="arm.ld.in", startup="arm_startup.c.in",
             libc_flags=("--specs=nano.specs", "--specs=nosys.specs"))
 
 _MPS2 = {"flash_origin": "0x00000000", "flash_length": "4M", "flash_note": "4 MiB SSRAM1",
@@ -31,23 +31,24 @@ CORTEX_M0 = register(Target(
     emulator=("qemu-system-arm", "-M", "microbit", "-nographic", "-monitor", "none", "-serial", "none"),
     board="qemu microbit (nRF51822, Cortex-M0)", **_ARM))
 
-CORTEX_M3 = register(Target(
-    name="cortex-m3", title="Arm Cortex-M3 (ARMv7-M)",
-    cflags=("-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"), float_abi="soft (no FPU)", hard_float=False,
-    native_int_bits=(8, 16, 32), divide=True, mul64=True,
-    linker_values={**_MPS2, "machine": "qemu -M mps2-an385"},
-    placement="code and tables at 0x0 (4 MiB SSRAM1, the flash of the board), data and stack at 0x20000000",
-    emulator=("qemu-system-arm", "-M", "mps2-an385", "-cpu", "cortex-m3", "-nographic", "-monitor", "none",
-              "-serial", "none"),
-    board="qemu mps2-an385 (Cortex-M3)", **_ARM))
 
-CORTEX_M4F = register(Target(
-    name="cortex-m4f", title="Arm Cortex-M4F (ARMv7E-M, FPv4-SP)",
-    cflags=("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"),
-    float_abi="hard, single precision (fpv4-sp-d16); double in software", hard_float=True,
-    native_int_bits=(8, 16, 32), divide=True, mul64=True,
-    linker_values={**_MPS2, "machine": "qemu -M mps2-an386"},
-    placement="code and tables at 0x0 (4 MiB SSRAM1, the flash of the board), data and stack at 0x20000000",
-    emulator=("qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
-              "-serial", "none"),
-    board="qemu mps2-an386 (Cortex-M4F)", **_ARM))
+def _mps2(name: str, title: str, cflags: tuple, float_abi: str, hard_float: bool, machine: str, cpu: str,
+          board: str) -> Target:
+    """A Cortex-M3/M4 core on one of qemu's mps2 boards (hardware divide and UMULL, 4 MiB + 4 MiB)."""
+    return register(Target(
+        name=name, title=title, cflags=cflags, float_abi=float_abi, hard_float=hard_float,
+        native_int_bits=(8, 16, 32), divide=True, mul64=True,
+        linker_values={**_MPS2, "machine": f"qemu -M {machine}"},
+        placement="code and tables at 0x0 (4 MiB SSRAM1, the flash of the board), data and stack at 0x20000000",
+        emulator=("qemu-system-arm", "-M", machine, "-cpu", cpu, "-nographic", "-monitor", "none",
+                  "-serial", "none"),
+        board=board, **_ARM))
+
+
+CORTEX_M3 = _mps2("cortex-m3", "Arm Cortex-M3 (ARMv7-M)", ("-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"),
+                  "soft (no FPU)", False, "mps2-an385", "cortex-m3", "qemu mps2-an385 (Cortex-M3)")
+
+CORTEX_M4F = _mps2("cortex-m4f", "Arm Cortex-M4F (ARMv7E-M, FPv4-SP)",
+                   ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"),
+                   "hard, single precision (fpv4-sp-d16); double in software", True, "mps2-an386", "cortex-m4",
+                   "qemu mps2-an386 (Cortex-M4F)")

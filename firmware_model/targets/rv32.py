@@ -14,7 +14,7 @@ RV32IMC = register(Target(
     name="rv32imc", title="RISC-V rv32imc (no FPU)", prefix="riscv64-unknown-elf-",
     cflags=("-march=rv32imc", "-mabi=ilp32", "--specs=picolibc.specs"), float_abi="soft (no FPU, ilp32)", hard_float=False,
     native_int_bits=(8, 16, 32), divide=True, mul64=True,
-    linker_script="rv32_virt.ld", linker_values={}, startup="rv32_startup.c",
+    linker_script="rv32_virt.ld", linker_values={}, startup="rv32_startup.c.in",
     placement="code, tables, data and stack in RAM at 0x80000000 (16 MiB), loaded in place",
     emulator=("qemu-system-riscv32", "-M", "virt", "-cpu", "rv32,a=off,f=off,d=off", "-bios", "none",
               "-nographic", "-monitor", "none", "-serial", "none"),

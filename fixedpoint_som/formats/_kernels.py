@@ -138,6 +138,16 @@ def shift_round_array(values, s, mode, rbits, out):
 
 
 @njit(cache=True, inline="always")
+def saturate(v, lo, hi):
+    """v clamped into [lo, hi] (the saturation of every stage's integer kernels)."""
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@njit(cache=True, inline="always")
 def splitmix64(x):
     """SplitMix64 finaliser: a counter-based hash giving 64 random bits.
 

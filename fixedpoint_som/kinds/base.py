@@ -54,7 +54,8 @@ class TableKind:
 
     def image_bytes(self, n, r_w, r_theta, r_A) -> int:
         """The optimiser's flash bytes: the bitpacked/32 image, (5.1)'s bits rounded up to 32-bit words."""
-        return -(-int(self.storage_bits(n, r_w, r_theta, r_A)) // 32) * 4
+        from fixedpoint_som.table import packed_bytes
+        return packed_bytes(self.storage_bits(n, r_w, r_theta, r_A), 32)
 
     def memory_bytes(self, n) -> int:
         """Estimated peak bytes of building the table on ``n`` (the guard checks it before allocating)."""

@@ -75,6 +75,7 @@ import numpy as np
 from numba import njit
 
 from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
+from fixedpoint_som.formats import saturate as sat
 from fixedpoint_som.robot import fk_scalar
 from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
 
@@ -155,15 +156,6 @@ def div_round(num, den, mode, rbits):
     if mode == STOCHASTIC:
         return q + 1 if np.int64(rbits >> np.uint64(1)) % den < r else q
     return q + 1 if 2 * r >= den else q
-
-
-@njit(cache=True, inline="always")
-def sat(v, lo, hi):
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
 
 
 # -- kernel views -------------------------------------------------------------------------------

@@ -8,7 +8,7 @@ from ._kernels import BLOCK as GRID_BLOCK, DIST as GRID_DIST  # noqa: F401,E402
 # a software prefetch of a table row, for other stages' kernels (a cache hint: never changes a result)
 from ._prefetch import prefetch_rows  # noqa: F401
 # jitted exact winner search (2.1) and its bucket maintenance, over a BucketIndex view (see ._search_kernels)
-from ._search_kernels import (winner_exact, winners_exact, bucket_of, bucket_move, bucket_link,  # noqa: F401,E402
+from ._search_kernels import (winner_exact, winner_metric, winners_exact, bucket_of, bucket_move, bucket_link,  # noqa: F401,E402
                               eval_fixed_exact, eval_float_exact, two_nearest_float)
 # the vertex kinds (trilinear, blend, curvature): integer lookup, float reference, per-point errors
 from .vertex import vertex_lookup_codes, vertex_lookup, vertex_float_lookup, vertex_errors, resample_llm  # noqa: F401,E402

@@ -239,17 +239,60 @@ def _bound(g, slack, shrink):
     return g * shrink
 
 
+# -- the distance: squared Euclidean (metric None: the lookup's and the learner's), or a chip's ------
+# (metric an integer: 0 squared l2, 1 l1, 2 linf; firmware_model.chip).  An axis gap g bounds the
+# distance below by g^2 (l2) or g (l1, linf); two axes' bounds add (l2, l1) or take the larger (linf).
+
+def _metric_gap(metric, g):
+    """Lower bound of the distance of a member at least ``g`` away along one axis."""
+
+
+def _metric_dist(metric, d0, d1, d2):
+    """The distance of offsets (d0, d1, d2)."""
+
+
+def _metric_row(metric, a, b):
+    """Lower bound from two axes' bounds ``a`` and ``b``."""
+
+
+@overload(_metric_gap, inline="always")
+def _metric_gap_pick(metric, g):
+    if isinstance(metric, types.NoneType):
+        return lambda metric, g: g * g
+    return lambda metric, g: g * g if metric == 0 else g
+
+
+@overload(_metric_dist, inline="always")
+def _metric_dist_pick(metric, d0, d1, d2):
+    if isinstance(metric, types.NoneType):
+        return lambda metric, d0, d1, d2: d0 * d0 + d1 * d1 + d2 * d2
+
+    def dist(metric, d0, d1, d2):
+        if metric == 0:
+            return d0 * d0 + d1 * d1 + d2 * d2
+        a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+        if metric == 1:
+            return a0 + a1 + a2
+        return max(a0, max(a1, a2))
+    return dist
+
+
+@overload(_metric_row, inline="always")
+def _metric_row_pick(metric, a, b):
+    if isinstance(metric, types.NoneType):
+        return lambda metric, a, b: a + b
+    return lambda metric, a, b: max(a, b) if metric == 2 else a + b
+
+
 @njit(cache=True, inline="always")
-def _box_gap2(x, b, o, B, S, step, slack, shrink):
-    """Squared lower bound on the distance along one axis from x to the members of bucket b."""
+def _box_gap2(x, b, o, B, S, step, slack, shrink, metric):
+    """Lower bound on the distance along one axis from x to the members of bucket b (squared for l2)."""
     lo = o + b * S
     if b > 0 and x < lo:
-        g = _bound(lo - x, slack, shrink)
-        return g * g
+        return _metric_gap(metric, _bound(lo - x, slack, shrink))
     hi = lo + S - step
     if b < B - 1 and x > hi:
-        g = _bound(x - hi, slack, shrink)
-        return g * g
+        return _metric_gap(metric, _bound(x - hi, slack, shrink))
     return x - x
 
 
@@ -276,6 +319,19 @@ def winner_exact(x0, x1, x2, ix):
     x and the coordinates are int64 codes or float64 metres (the type of ``ix.coords``); returns
     the original index ``ix.order[p]`` (module docstring: the ring search and its exact bound).
     """
+    return _ring_search(x0, x1, x2, ix, None)
+
+
+@njit(cache=True)
+def winner_metric(x0, x1, x2, ix, metric):
+    """:func:`winner_exact` with the distance passed in: ``metric`` 0 squared l2, 1 l1, 2 linf (integer
+    codes; a neuron chip's winner-take-all, ``firmware_model.chip``).  Ties to the lowest index."""
+    return _ring_search(x0, x1, x2, ix, metric)
+
+
+@njit(cache=True, inline="always")
+def _ring_search(x0, x1, x2, ix, metric):
+    """The ring search of :func:`winner_exact` under ``metric`` (None: squared Euclidean)."""
     o = ix.origin
     c = ix.coords            # arrays bound once: each ix.<array> in a loop would count a reference
     head = ix.head
@@ -295,10 +351,10 @@ def winner_exact(x0, x1, x2, ix):
     while True:
         for b0 in range(max(q0 - r, 0), min(q0 + r, B0 - 1) + 1):
             e0 = abs(b0 - q0) == r
-            g0 = _box_gap2(x0, b0, o0, B0, S, step, slack, shrink)
+            g0 = _box_gap2(x0, b0, o0, B0, S, step, slack, shrink, metric)
             for b1 in range(max(q1 - r, 0), min(q1 + r, B1 - 1) + 1):
                 e1 = e0 or abs(b1 - q1) == r
-                g01 = g0 + _box_gap2(x1, b1, o1, B1, S, step, slack, shrink)
+                g01 = _metric_row(metric, g0, _box_gap2(x1, b1, o1, B1, S, step, slack, shrink, metric))
                 if best >= 0 and g01 > bd:
                     continue            # every member of the row is strictly farther than the best so far
                 base = (b0 * B1 + b1) * B2
@@ -313,7 +369,7 @@ def winner_exact(x0, x1, x2, ix):
                         d0 = x0 - c[u, _U(0)]
                         d1 = x1 - c[u, _U(1)]
                         d2 = x2 - c[u, _U(2)]
-                        d = d0 * d0 + d1 * d1 + d2 * d2
+                        d = _metric_dist(metric, d0, d1, d2)
                         if best < 0 or d < bd or (d == bd and order[u] < best):
                             bd = d
                             best = order[u]
@@ -323,8 +379,7 @@ def winner_exact(x0, x1, x2, ix):
         gap, have = _axis_gap(x2, q2, r, o2, B2, S, step, gap, have)
         if not have:
             return best          # every bucket visited
-        g = _bound(gap, slack, shrink)
-        if best >= 0 and g * g > bd:
+        if best >= 0 and _metric_gap(metric, _bound(gap, slack, shrink)) > bd:
             return best
         r += 1
 

@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._kernels import (
+    clamp_code as clamp,   # a raw code clamped into [0, hi], and whether it was
     point_errors,   # |FK(t) - x| and the joint error of one point, as the llm protocol measures them
     position_code,  # nearest code, ties up, saturated (as encode_positions)
 )
@@ -119,15 +120,6 @@ def vertex_codes(v, q0, q1, q2):
         else:
             out2 = t
     return out0, out1, out2, sat
-
-
-@njit(cache=True, inline="always")
-def clamp(v, hi):
-    if v < 0:
-        return np.int64(0), True
-    if v > hi:
-        return hi, True
-    return v, False
 
 
 @njit(cache=True, parallel=True)

@@ -42,6 +42,8 @@ import math
 import numba as nb
 import numpy as np
 
+from fixedpoint_som.formats import saturate as sat  # noqa: F401  (v clamped into [lo, hi]: one text)
+
 ONE_BITS = 30
 ONE = 1 << ONE_BITS
 TURN = 1 << 32
@@ -71,16 +73,6 @@ def rshift(v, s):
     a = (v ^ n) - n
     r = (a + ((np.int64(1) << s) >> 1)) >> s
     return (r ^ n) - n
-
-
-@nb.njit(cache=True, inline="always")
-def sat(v, lo, hi):
-    """v clamped into [lo, hi]."""
-    if v < lo:
-        return lo
-    if v > hi:
-        return hi
-    return v
 
 
 @nb.njit(cache=True, inline="always")

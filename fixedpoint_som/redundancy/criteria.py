@@ -174,6 +174,13 @@ def _closest_on_segment(a, b, c):
     return np.clip(np.where(den > 0, t, 0.0), 0.0, 1.0)
 
 
+def _clearance(s, p, radius):
+    """(|s - p| - radius (N,), s, the unit normal from p towards s (N, 3)): segment point s, obstacle point p."""
+    v = s - p
+    r = np.linalg.norm(v, axis=1)
+    return r - radius, s, v / np.where(r > 0, r, 1.0)[:, None]
+
+
 @dataclass(frozen=True)
 class Sphere:
     """A sphere obstacle: ``centre`` (3,) m, ``radius`` m."""
@@ -185,11 +192,7 @@ class Sphere:
         """(signed distance (N,) m, closest point on the segment (N, 3), unit normal from the obstacle (N, 3))."""
         c = np.broadcast_to(np.asarray(self.centre, dtype=np.float64), a.shape)
         t = _closest_on_segment(a, b, c)
-        s = a + t[:, None] * (b - a)
-        v = s - c
-        r = np.linalg.norm(v, axis=1)
-        n = v / np.where(r > 0, r, 1.0)[:, None]
-        return r - self.radius, s, n
+        return _clearance(a + t[:, None] * (b - a), c, self.radius)
 
 
 @dataclass(frozen=True)
@@ -218,12 +221,7 @@ class Capsule:
         t = np.where(E > 0, (B * s + F) / np.where(E > 0, E, 1.0), 0.0)
         t_c = np.clip(t, 0, 1)
         s = np.where(t != t_c, np.where(A > 0, np.clip((t_c * B - C) / np.where(A > 0, A, 1.0), 0, 1), 0.0), s)
-        ps = a + s[:, None] * d1
-        pt = p0 + t_c[:, None] * d2
-        v = ps - pt
-        dist = np.linalg.norm(v, axis=1)
-        n = v / np.where(dist > 0, dist, 1.0)[:, None]
-        return dist - self.radius, ps, n
+        return _clearance(a + s[:, None] * d1, p0 + t_c[:, None] * d2, self.radius)
 
 
 @dataclass(frozen=True)

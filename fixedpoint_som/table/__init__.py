@@ -4,6 +4,6 @@ from .core import (GAIN_MARGIN, THETA_PAD, ShapeError, parse_shape, TableFormat,
                    quantise_table, build_table, FloatView, FixedView, MAX_BUCKETS, axis_buckets, fixed_view,
                    quantise_entries, table_records)
 from .storage import (ELEMENTS_PER_NEURON, bits_per_neuron, storage_bits, neurons, storage_elements,  # noqa: F401
-                      word_packed_bytes, PAPER_TABLE_5A, si_bytes, table_5a)
+                      word_packed_bytes, packed_bytes, PAPER_TABLE_5A, si_bytes, table_5a)
 from .fileformat import (FILE_MAGIC, FILE_VERSION, TableFileError, table_metadata, table_bytes,  # noqa: F401
                          save_table, load_table, table_info, table_digest, certificate_of)

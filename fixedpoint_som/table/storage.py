@@ -24,6 +24,12 @@ def storage_bits(n, r_w, r_theta, r_A):
     return neurons(n) * bits_per_neuron(r_w, r_theta, r_A)
 
 
+def packed_bytes(bits: int, word_bits: int = 32) -> int:
+    """Bytes of ``bits`` stored back to back in ``word_bits``-bit words: (5.1)'s bits rounded up to whole
+    words (the bitpacked image; ``firmware_model.memory.image_bytes`` and every kind's flash bytes)."""
+    return -(-int(bits) // word_bits) * word_bits // 8
+
+
 def storage_elements(n) -> int:
     """15 N storage elements (SE): 3 prototype, 3 joint and 9 gain values per neuron (5.1)."""
     return ELEMENTS_PER_NEURON * neurons(n)

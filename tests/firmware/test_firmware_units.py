@@ -193,4 +193,6 @@ def test_objects_per_core(key, exports):
     assert not m3f.double_helpers, m3f.undefined
     placed = targets.get("cortex-m3").object(d, key, (f"-D{key.upper()}_NO_FLOAT", "-fno-data-sections",
                                                  f"-D{key.upper()}_SECTION=__attribute__((section(\".tbl\")))"))
-    assert placed.sections.get(".tbl") == ex.flash_bytes                # the NAME_SECTION hook: image + index
+    # the NAME_SECTION hook: image + index, and nothing else but the compiler's alignment of each array (< 4 B)
+    assert sum(placed.symbols[s] for s in ex.table_symbols) == ex.flash_bytes
+    assert ex.flash_bytes <= placed.sections.get(".tbl", 0) < ex.flash_bytes + 4 * len(ex.table_symbols)

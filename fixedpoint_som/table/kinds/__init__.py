@@ -5,16 +5,7 @@ is :mod:`fixedpoint_som.lookup.vertex`, its protocol :mod:`fixedpoint_som.measur
 certificate :mod:`fixedpoint_som.certify.vertex`; its memory image, range plan and C export are in
 ``firmware_model.kinds`` (the target side: one entry per kind), keyed by the same names.
 
-========== ========================================================== ===========================
-kind       stores                                                     answer
-========== ========================================================== ===========================
-llm        w, Theta, A at the N = n^3 neurons (the paper's table)     nearest neuron's (4.1)
-trilinear  Theta at the (n+1)^3 cell corners                          trilinear interpolation
-blend      Theta and G = d theta/d x at the (n+1)^3 cell corners      trilinear + 1/2 blend of the
-                                                                      vertex models' linear terms
-curvature  Theta and D = G(v) - G(v + e_a) along the cell edges       the blend rule from D
-========== ========================================================== ===========================
-
+What each kind stores and answers: the table in :mod:`fixedpoint_som.kinds`'s docstring.
 The arithmetic of the vertex kinds is in :mod:`.vertex` (docstring) and ``docs/kinds.md``.
 A table file without a ``kind`` field is ``llm``.
 """
