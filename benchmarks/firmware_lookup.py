@@ -54,7 +54,7 @@ def main():
     ap.add_argument("--exact-count", type=int, default=10)
     ap.add_argument("--learned", default="10,20", help="n of the learned tables ('' for none)")
     ap.add_argument("--learned-count", type=int, default=100)
-    ap.add_argument("--work", default=os.path.join(tempfile.gettempdir(), "fpsom_firmware_m3"))
+    ap.add_argument("--work", default=os.path.join(tempfile.gettempdir(), "fpsom_firmware"))
     ap.add_argument("--skip-layouts", action="store_true", help="only the learned-table comparison")
     a = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} (instruction counts do not depend on it)")

@@ -46,7 +46,7 @@ def main():
     ap.add_argument("--targets", default="all")
     ap.add_argument("--shifts", default="13", help="further bucket edges 2^k of the learned table's index")
     ap.add_argument("--count", type=int, default=150)
-    ap.add_argument("--work", default=os.path.join(tempfile.gettempdir(), "fpsom_firmware_m3"))
+    ap.add_argument("--work", default=os.path.join(tempfile.gettempdir(), "fpsom_firmware"))
     a = ap.parse_args()
     names = targets.names() if a.targets == "all" else tuple(a.targets.split(","))
     print(f"load average {os.getloadavg()[0]:.2f} (instruction counts do not depend on it)")

@@ -28,7 +28,7 @@ from .units import Quantity, length_help, memory_help
 @click.option("--word-bits", type=click.Choice(["8", "16", "32"]), default="32", show_default=True,
               help="Word size of the bitpacked and words layouts, bits.")
 @click.option("--count-code", is_flag=True,
-              help="Count the measured .text of the lookup and conversions (arm-none-eabi-gcc -Os) in the budget.")
+              help="Count the measured .text of the lookup and conversions (the --target's compiler, -Os) in the budget.")
 @click.option("--target", type=click.Choice(target_names()), default=DEFAULT_TARGET,
               show_default=True, help="Core whose code size --count-code measures, and (with --kinds) whose "
                                       "instructions per lookup are counted (firmware_model.targets).")

@@ -498,7 +498,7 @@ class Export:
 
     @property
     def table_symbols(self) -> dict:
-        """Array symbol name -> bytes (what ``arm-none-eabi-nm --size`` must show), index included."""
+        """Array symbol name -> bytes (what the target's ``nm --size`` must show), index included."""
         return self.part.table_symbols(self.name)
 
     def cli_lines(self) -> list[str]:

@@ -24,6 +24,15 @@ FP_ABS = 1e-12     # ... and absolute (m); docs/certify.md section 5
 
 
 @njit(cache=True, inline="always")
+def _store_code(codes, errs, m, q0, q1, q2, e):
+    """Row m of a search's result: the code (q0, q1, q2) found and its error e."""
+    codes[m, 0] = q0
+    codes[m, 1] = q1
+    codes[m, 2] = q2
+    errs[m] = e
+
+
+@njit(cache=True, inline="always")
 def code_box_extent(q, a, offset, scale, top):
     """The real interval [lo, hi] (m) of the sensor positions that round to code ``q`` on axis ``a`` (C.1).
 
@@ -508,10 +517,7 @@ def _ascend(v, ix, cur, err, off, h0, steps, arm):
                 else:
                     break
             h //= 2
-        cur[m, 0] = c0
-        cur[m, 1] = c1
-        cur[m, 2] = c2
-        err[m] = e
+        _store_code(cur, err, m, c0, c1, c2, e)
 
 
 @njit(cache=True, inline="always")
@@ -589,10 +595,7 @@ def grid_candidates(v, pts, arm, best_code, best_err):
                 b0 = x[0]
                 b1 = x[1]
                 b2 = x[2]
-        best_code[m, 0] = b0
-        best_code[m, 1] = b1
-        best_code[m, 2] = b2
-        best_err[m] = be
+        _store_code(best_code, best_err, m, b0, b1, b2, be)
 
 
 @njit(cache=True, inline="always")
@@ -702,10 +705,7 @@ def grid_corner_boxes(v, cells, corners, size, arm, best_code, best_err):
                         b0 = x0
                         b1 = x1
                         b2 = x2
-        best_code[m, 0] = b0
-        best_code[m, 1] = b1
-        best_code[m, 2] = b2
-        best_err[m] = be
+        _store_code(best_code, best_err, m, b0, b1, b2, be)
 
 
 @njit(cache=True, inline="always")

@@ -53,3 +53,26 @@ def test_default_shift_at_most_n_buckets():
         k = default_shift(N, r_w)
         nb = -(-(1 << r_w) // (1 << k))
         assert nb ** 3 <= max(8, N) and (k == 0 or (-(-(1 << r_w) // (1 << (k - 1)))) ** 3 > max(8, N))
+
+
+@pytest.mark.parametrize("make", [scattered, learned_like])
+@pytest.mark.parametrize("cap", [1, 4, 16])
+def test_choose_index_is_the_coarsest_within_the_cap(make, cap):
+    """The default index: from default_shift down, the first (coarsest) edge whose longest list <= cap,
+    else the finest tried within MAX_BUCKETS buckets; the rule says which."""
+    from firmware_model.search_index import MAX_BUCKETS, choose_index, n_buckets
+    tb = make()
+    w = tb.w.astype(np.int64)
+    r_w = tb.fmt.r_w
+    ix = choose_index(w, r_w, max_candidates=cap)
+    k0 = default_shift(len(w), r_w)
+    assert ix.shift <= k0 and ix.rule
+    for k in range(k0, ix.shift, -1):               # every coarser edge tried has a longer list
+        assert build_index(w, r_w, k).max_candidates > cap
+    if ix.max_candidates > cap:                     # not met: stopped at the bucket limit
+        assert "not met" in ix.rule and (ix.shift == 0 or n_buckets(r_w, ix.shift - 1) > MAX_BUCKETS)
+    else:
+        assert "not met" not in ix.rule
+    given = choose_index(w, r_w, shift=k0)
+    assert given.shift == k0 and "given" in given.rule
+    assert np.array_equal(given.cand, build_index(w, r_w, k0).cand)
