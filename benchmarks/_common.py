@@ -1,4 +1,4 @@
-"""Shared helpers for the benchmark scripts: machine description and median timing."""
+"""Shared helpers for the benchmark scripts: machine description, median timing, the learned test tables."""
 from __future__ import annotations
 
 import os
@@ -33,3 +33,18 @@ def median_time(fn, repeats: int = 5) -> float:
         fn()
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
+
+
+def learned_table(n: int, work: str):
+    """The learned table ``fpsom train -n N --seed 0`` (16/16/16 bits), trained once into ``work``."""
+    import subprocess
+    import sys
+
+    from fixedpoint_som.table import load_table
+    path = os.path.join(work, f"learned_n{n}.npz")
+    if not os.path.exists(path):
+        print(f"training n={n} (fpsom train -n {n} --seed 0) into {path} ...", flush=True)
+        subprocess.run([sys.executable, "-c", "from cli.main import main; main()", "train", "-n", str(n),
+                        "--seed", "0", "-o", path], check=True,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return load_table(path)

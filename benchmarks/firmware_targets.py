@@ -17,27 +17,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks._common import learned_table  # noqa: E402
 from firmware_model import targets, wcet  # noqa: E402
 from firmware_model.codegen import Export  # noqa: E402
 from firmware_model.toolchain import ToolError  # noqa: E402
 from fixedpoint_som.robot import Workspace  # noqa: E402
-from fixedpoint_som.table import build_table, load_table  # noqa: E402
-
-
-def learned_table(n: int, work: str):
-    path = os.path.join(work, f"learned_n{n}.npz")
-    if not os.path.exists(path):
-        print(f"training n={n} (fpsom train -n {n} --seed 0) into {path} ...", flush=True)
-        subprocess.run([sys.executable, "-c", "from cli.main import main; main()", "train", "-n", str(n),
-                        "--seed", "0", "-o", path], check=True,
-                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    return load_table(path)
+from fixedpoint_som.table import build_table  # noqa: E402
 
 
 def main():
