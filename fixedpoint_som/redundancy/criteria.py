@@ -174,7 +174,7 @@ def _closest_on_segment(a, b, c):
     return np.clip(np.where(den > 0, t, 0.0), 0.0, 1.0)
 
 
-def _clearance(s, p, radius):
+def _gap_and_normal(s, p, radius):
     """(|s - p| - radius (N,), s, the unit normal from p towards s (N, 3)): segment point s, obstacle point p."""
     v = s - p
     r = np.linalg.norm(v, axis=1)
@@ -192,7 +192,7 @@ class Sphere:
         """(signed distance (N,) m, closest point on the segment (N, 3), unit normal from the obstacle (N, 3))."""
         c = np.broadcast_to(np.asarray(self.centre, dtype=np.float64), a.shape)
         t = _closest_on_segment(a, b, c)
-        return _clearance(a + t[:, None] * (b - a), c, self.radius)
+        return _gap_and_normal(a + t[:, None] * (b - a), c, self.radius)
 
 
 @dataclass(frozen=True)
@@ -221,7 +221,7 @@ class Capsule:
         t = np.where(E > 0, (B * s + F) / np.where(E > 0, E, 1.0), 0.0)
         t_c = np.clip(t, 0, 1)
         s = np.where(t != t_c, np.where(A > 0, np.clip((t_c * B - C) / np.where(A > 0, A, 1.0), 0, 1), 0.0), s)
-        return _clearance(a + s[:, None] * d1, p0 + t_c[:, None] * d2, self.radius)
+        return _gap_and_normal(a + s[:, None] * d1, p0 + t_c[:, None] * d2, self.radius)
 
 
 @dataclass(frozen=True)
