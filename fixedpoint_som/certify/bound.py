@@ -24,7 +24,7 @@ from fixedpoint_som.table import FixedTable
 
 from . import _kernels as CK
 from .chain import arm_view, table_hessian_bounds
-from .search import code_errors, hill_climb
+from .search import axis_winner_ranges, code_errors, hill_climb
 
 DEFAULT_GAP = 0.03          # split while a box's bound exceeds (1 + gap) x the largest error found
 MAX_LEVELS = 24
@@ -67,12 +67,7 @@ class Certificate:
 
 def _grid_boxes(v):
     """Exact winner boxes of a grid table: per axis [T_{k-1}, T_k - 1], T_k = floor((W_k + W_{k+1}) / 2) + 1."""
-    top = int(v.code_max)
-    ax = []
-    for W in (v.W0, v.W1, v.W2):
-        W = np.asarray(W, dtype=np.int64)
-        T = (W[:-1] + W[1:]) // 2 + 1
-        ax.append((np.concatenate([[0], T]), np.concatenate([T - 1, [top]])))
+    ax = axis_winner_ranges(v)
     n0, n1, n2 = (len(a[0]) for a in ax)
     i, j, k = (g.ravel() for g in np.meshgrid(np.arange(n0), np.arange(n1), np.arange(n2), indexing="ij"))
     lo = np.stack([ax[0][0][i], ax[1][0][j], ax[2][0][k]], 1)

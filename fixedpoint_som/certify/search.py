@@ -108,6 +108,18 @@ def adversarial_max(table, starts, radius: int = NEIGHBOURS, steps: int = 30, se
     return float(err[k]), codes[k]
 
 
+def axis_winner_ranges(v) -> list:
+    """Per axis of a grid view ``v``: (lo, hi) arrays, cell k of the axis wins the codes lo[k] .. hi[k],
+    lo = T_{k-1}, hi = T_k - 1 with T_k = floor((W_k + W_{k+1}) / 2) + 1 (docs/certify.md (C.6))."""
+    top = int(v.code_max)
+    ends = []
+    for W in (v.W0, v.W1, v.W2):
+        W = np.asarray(W, dtype=np.int64)
+        T = (W[:-1] + W[1:]) // 2 + 1
+        ends.append((np.concatenate([[0], T]), np.concatenate([T - 1, [top]])))
+    return ends
+
+
 def grid_cell_boxes(table, cells=None):
     """Exact winner boxes (lo, hi) (M, 3) of grid cells ``cells`` (default all): docs/certify.md (C.6).
 
@@ -116,12 +128,7 @@ def grid_cell_boxes(table, cells=None):
     v = table.kernel_view
     if not v.grid:
         raise ValueError("winner boxes are per cell only on a product lattice (grid table)")
-    top = int(v.code_max)
-    ends = []
-    for W in (v.W0, v.W1, v.W2):
-        W = np.asarray(W, dtype=np.int64)
-        T = (W[:-1] + W[1:]) // 2 + 1
-        ends.append((np.concatenate([[0], T]), np.concatenate([T - 1, [top]])))
+    ends = axis_winner_ranges(v)
     n1, n2 = len(v.W1), len(v.W2)
     c = np.arange(len(v.W0) * n1 * n2) if cells is None else np.asarray(cells, dtype=np.int64)
     idx = (c // (n1 * n2), (c // n2) % n1, c % n2)
