@@ -88,14 +88,15 @@ UNUSED: dict[str, list[Unused]] = {
     "chip": [SEED_RULE],
     "optimize": [Unused(("max_n",), lambda p: p["budget"] is not None,
                         "{is_} not used with --budget (--max-n caps the tolerance search)"),
-                 Unused(("layout", "word_bits", "count_code", "target", "no_model_cache", "max_n"),
+                 Unused(("layout", "word_bits", "count_code", "no_model_cache", "max_n"),
                         lambda p: _optimised_kinds(p) is not None,
                         "{is_} used only with --kinds llm (the paper's table by its own optimiser); over several kinds "
                         "each is costed as its bitpacked/32 image by its own model"),
                  Unused(("word_bits",), lambda p: p["layout"] == "native",
                         "{is_} not used with --layout native (the word size of the bitpacked and words layouts)"),
-                 Unused(("target",), lambda p: not p["count_code"], "{is_} not used without --count-code (the core whose code "
-                                                                    "size it measures)"),
+                 Unused(("target",), lambda p: not p["count_code"] and _optimised_kinds(p) is None,
+                        "{is_} not used without --count-code (the core whose code size it measures); over several "
+                        "kinds it is the core whose instructions per lookup are counted"),
                  SEED_RULE],
     "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)")],
     "export-c": [Unused(("index_shift",), lambda p: p["search"] in ("grid", "brute"),
