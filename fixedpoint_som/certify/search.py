@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.lookup import csr_index, encode_positions, lookup_codes
 
 from . import _kernels as CK
@@ -38,8 +39,8 @@ def answer_code_errors(table, xq, theta_codes) -> np.ndarray:
     """Exact worst error (m) over the sensor positions of each code ``xq`` of joint codes ``theta_codes``
     answered for it (by the table, or another answerer in the table's formats: the neuron chip)."""
     v = table.kernel_view
-    q = np.ascontiguousarray(np.asarray(xq, dtype=np.int64).reshape(-1, 3))
-    t = np.ascontiguousarray(np.asarray(theta_codes, dtype=np.int64).reshape(-1, 3))
+    q = kernel_input(np.asarray(xq, dtype=np.int64).reshape(-1, 3), np.int64)
+    t = kernel_input(np.asarray(theta_codes, dtype=np.int64).reshape(-1, 3), np.int64)
     if q.size and (q.min() < 0 or q.max() > int(v.code_max)):
         raise ValueError(f"position codes must lie in [0, {int(v.code_max)}]")
     out = np.empty(q.shape[0])
@@ -155,7 +156,7 @@ def worst_candidates(table, points, search: str = "auto"):
     (a grid table with the grid search); any other table: the points' own codes only.
     """
     v = table.kernel_view
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    pts = kernel_input(np.asarray(points, dtype=np.float64).reshape(-1, 3), np.float64)
     if v.grid and search in ("auto", "grid"):
         codes = np.empty((len(pts), 3), np.int64)
         err = np.empty(len(pts))
@@ -226,7 +227,7 @@ def point_candidates(table, points, search: str = "auto"):
     by the exact search (the same winner).
     """
     v = table.kernel_view
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    pts = kernel_input(np.asarray(points, dtype=np.float64).reshape(-1, 3), np.float64)
     if not np.isfinite(pts).all():
         raise ValueError("points contain NaN or infinite values")
     codes = np.empty((len(pts), 3), np.int64)

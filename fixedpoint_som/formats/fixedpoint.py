@@ -184,6 +184,20 @@ class FixedFormat:
         return dequantise(codes, self)
 
 
+def kernel_input(a, dtype) -> np.ndarray:
+    """``a`` as a C-contiguous, read-only array of ``dtype``: the one type of a numba kernel's input.
+
+    numba compiles a kernel once per argument type, and a writeable and a read-only array (or two
+    integer widths) are two types; every public function passes its kernels' inputs through this,
+    so each kernel is compiled once.  No copy when ``a`` is already C-contiguous ``dtype`` (a read-only
+    view then; the caller's array keeps its flags).  A value is converted as ``np.asarray(a, dtype)``
+    does: call it only where every value is held exactly by ``dtype`` (codes into int64, reals into float64).
+    """
+    v = np.ascontiguousarray(a, dtype=dtype).view()
+    v.flags.writeable = False
+    return v
+
+
 def smallest_dtype(lo: int, hi: int) -> np.dtype:
     """Smallest of int8/uint8/.../int64 that holds every integer in [lo, hi]."""
     for dt in (np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32, np.int64):

@@ -15,6 +15,7 @@ import weakref
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.lookup import _kernels as LK
 from fixedpoint_som.table import MAX_BUCKETS, FixedTable, FixedView, FloatTable, axis_buckets  # noqa: F401
 
@@ -90,7 +91,7 @@ def _points(x) -> np.ndarray:
         raise ValueError(f"points must have shape (M, 3), got {np.shape(x)}")
     if not np.isfinite(a).all():
         raise ValueError("points contain NaN or infinite values")
-    return np.ascontiguousarray(a)
+    return kernel_input(a, np.float64)
 
 
 def raw_codes(xq, width: int | None = None) -> np.ndarray:
@@ -116,10 +117,10 @@ def raw_codes(xq, width: int | None = None) -> np.ndarray:
     if width is not None and q.size and (q.min() < -(1 << (width - 1)) or q.max() > (1 << (width - 1)) - 1):
         raise ValueError(f"raw inputs of the C API are int{width}_t: values outside "
                          f"[-2^{width - 1}, 2^{width - 1} - 1]")
-    # int64 without a copy when already int64
+    # int64 without a copy when already int64; read-only, so the kernels see one type (formats.kernel_input)
     if q.dtype.kind == "u":
         q = np.minimum(q, np.uint64(2 ** 62)).astype(np.int64)
-    return np.ascontiguousarray(q, dtype=np.int64)
+    return kernel_input(q, np.int64)
 
 
 def encode_positions(table, x) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +147,7 @@ def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray,
         raise ValueError("raw inputs must be a C-contiguous int64 array of shape (M, 3)")
     if not (out.dtype == np.int64 and out.shape == (M, 3) and status.dtype == np.uint8 and status.shape == (M,)):
         raise ValueError(f"outputs must be int64 of shape ({M}, 3) and uint8 of shape ({M},)")
+    q = kernel_input(q, np.int64)   # a read-only view (no copy): one kernel type for any caller's array
     if _use_exact(v, search):
         _lookup_raw_exact(v, q, out, status)
         return
@@ -199,7 +201,7 @@ def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
     """
     v = _view(table)
     xq, clamped = encode_positions(v, x)
-    c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
+    c = kernel_input(np.asarray(win, dtype=np.int64).reshape(-1), np.int64)
     if c.shape[0] != xq.shape[0]:
         raise ValueError(f"{xq.shape[0]} points but {c.shape[0]} winners")
     if c.size and (c.min() < 0 or c.max() >= v.w.shape[0]):
@@ -213,7 +215,7 @@ def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
 def linear_float_batch(ft: FloatTable, win, x) -> np.ndarray:
     """(4.1) in float64 with the winners given: Theta_c + A_c (x - w_c) (M, 3) rad for c = ``win``, x in m."""
     x = _points(x)
-    c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
+    c = kernel_input(np.asarray(win, dtype=np.int64).reshape(-1), np.int64)
     if c.shape[0] != x.shape[0]:
         raise ValueError(f"{x.shape[0]} points but {c.shape[0]} winners")
     if c.size and (c.min() < 0 or c.max() >= ft.N):
@@ -232,7 +234,7 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
     ``points`` (M, 3) m and ``true_theta`` (M, 3) rad, the exact joint angles.
     """
     x = _points(points)
-    th = np.ascontiguousarray(true_theta, dtype=np.float64)
+    th = kernel_input(true_theta, np.float64)
     if th.shape != x.shape:
         raise ValueError(f"true joint angles must have shape {x.shape}, got {th.shape}")
     cart = np.empty(len(x))

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.lookup import _search_kernels as WK
 
 
@@ -127,7 +128,7 @@ def csr_index(w: np.ndarray, r_w: int, per_bucket: float = 2.0) -> BucketIndex:
     The buckets of :func:`int_index`, with ``coords`` an int64 copy of ``w``
     sorted by bucket (stable), so each bucket's members are one contiguous run.
     """
-    w = np.ascontiguousarray(w)                    # any integer dtype (the table's), read only
+    w = kernel_input(w, np.int64)                  # any integer codes: one int64, read-only type
     N = int(w.shape[0])
     S, B = _int_grid(N, r_w, per_bucket)
     ix = _view(np.empty((N, 3), dtype=np.int64), np.empty(N, dtype=np.int64), np.zeros(3, dtype=np.int64), S, B, True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.table.kinds import CORRECTED, VERTEX_KINDS, VertexFloat, VertexTable, build_vertex_float, \
     quantise_vertex, vertex_points
 
@@ -41,24 +42,24 @@ def vertex_lookup(table: VertexTable, x) -> tuple[np.ndarray, np.ndarray]:
 
 def vertex_float_lookup(vf: VertexFloat, x) -> np.ndarray:
     """The float reference of a vertex kind: unquantised interpolation at x (M, 3) m, rad."""
-    x = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1, 3))
+    x = kernel_input(np.asarray(x, dtype=np.float64).reshape(-1, 3), np.float64)
     if not np.isfinite(x).all():
         raise ValueError("points contain NaN or infinite values")
     out = np.empty(x.shape)
-    VK.lookup_float(vf.theta, vf.correction, vf.mode, np.array(vf.shape, np.int64),
+    VK.lookup_float(kernel_input(vf.theta, np.float64), kernel_input(vf.correction, np.float64), vf.mode, np.array(vf.shape, np.int64),
                     np.ascontiguousarray(vf.workspace.origin, dtype=np.float64), vf.cell, x, out)
     return out
 
 
 def vertex_errors(table, points, true_theta) -> tuple[np.ndarray, np.ndarray]:
     """Per-point Cartesian (m) and joint (rad) errors of a VertexTable (integer) or VertexFloat (float)."""
-    x = np.ascontiguousarray(points, dtype=np.float64)
-    th = np.ascontiguousarray(true_theta, dtype=np.float64)
+    x = kernel_input(points, np.float64)
+    th = kernel_input(true_theta, np.float64)
     cart = np.empty(len(x))
     joint = np.empty(len(x))
     geom = table.workspace.arm.kernel_view   # the arm (robot.ArmView), for fk_scalar
     if isinstance(table, VertexFloat):
-        VK.eval_float(table.theta, table.correction, table.mode, np.array(table.shape, np.int64),
+        VK.eval_float(kernel_input(table.theta, np.float64), kernel_input(table.correction, np.float64), table.mode, np.array(table.shape, np.int64),
                       np.ascontiguousarray(table.workspace.origin, dtype=np.float64), table.cell, x, th, geom,
                       cart, joint)
     else:

@@ -47,6 +47,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.robot import _kernels as KK
 
 JOINT_KINDS = ("revolute", "prismatic")
@@ -403,7 +404,7 @@ class ArmModel:
     def fk(self, q) -> np.ndarray:
         """Forward kinematics: the table's point (m) of joint values q (rad or m), shape (..., 3)."""
         t = np.asarray(q, dtype=np.float64)
-        flat = np.ascontiguousarray(t.reshape(-1, 3))
+        flat = kernel_input(t.reshape(-1, 3), np.float64)
         out = np.empty_like(flat)
         (KK.fk_batch if len(flat) > SERIAL_MAX else KK.fk_serial)(self.kernel_view, flat, out)
         return out.reshape(t.shape)
@@ -411,7 +412,7 @@ class ArmModel:
     def jacobian(self, q) -> np.ndarray:
         """Analytic position Jacobian d x / d q (m/rad, m/m for prismatic columns), shape (..., 3, 3)."""
         t = np.asarray(q, dtype=np.float64)
-        flat = np.ascontiguousarray(t.reshape(-1, 3))
+        flat = kernel_input(t.reshape(-1, 3), np.float64)
         out = np.empty((flat.shape[0], 3, 3))
         KK.jac_batch(self.kernel_view, flat, out)
         return out.reshape(t.shape + (3,))
@@ -419,7 +420,7 @@ class ArmModel:
     def inverse_jacobian(self, q, return_det: bool = False):
         """d q / d x (rad/m, m/m) = J^-1 by the adjugate, shape (..., 3, 3); with ``return_det`` also det J."""
         t = np.asarray(q, dtype=np.float64)
-        flat = np.ascontiguousarray(t.reshape(-1, 3))
+        flat = kernel_input(t.reshape(-1, 3), np.float64)
         out = np.empty((flat.shape[0], 3, 3))
         det = np.empty(flat.shape[0])
         KK.jinv_batch(self.kernel_view, flat, out, det)
@@ -439,7 +440,7 @@ class ArmModel:
         ``tol`` m raises ArmError; otherwise ``(q, ok)`` with NaN rows where not ok.
         """
         x = np.asarray(p, dtype=np.float64)
-        flat = np.ascontiguousarray(x.reshape(-1, 3))
+        flat = kernel_input(x.reshape(-1, 3), np.float64)
         s = np.broadcast_to(np.asarray(seed, dtype=np.float64), flat.shape)
         seeds = np.ascontiguousarray(np.concatenate([self.fk(s), s], axis=1))
         out = np.empty_like(flat)
@@ -453,7 +454,7 @@ class ArmModel:
         """Continuation: from the posture ``q_start`` (its point FK(q_start)) along straight lines to each
         point ``p`` (m), in steps of at most ``h`` m, each solved from the previous one (stays on the branch)."""
         x = np.asarray(p, dtype=np.float64)
-        flat = np.ascontiguousarray(x.reshape(-1, 3))
+        flat = kernel_input(x.reshape(-1, 3), np.float64)
         q0 = np.asarray(q_start, dtype=np.float64).reshape(1, 3)
         seeds = np.ascontiguousarray(np.concatenate([self.fk(q0), q0], axis=1))
         out = np.empty_like(flat)

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.robot import _kernels as KK
 from fixedpoint_som.robot.arm import ArmError, ArmModel, Check
 DEG = math.pi / 180.0
@@ -148,7 +149,7 @@ class Puma560(ArmModel):
         """
         arm, elbow = parse_config(config)
         x = np.asarray(p, dtype=np.float64)
-        flat = np.ascontiguousarray(x.reshape(-1, 3))
+        flat = kernel_input(x.reshape(-1, 3), np.float64)
         out = np.empty_like(flat)
         ok = np.empty(flat.shape[0], dtype=np.bool_)
         KK.ik_batch(self.geom, self.qlim_array, arm, elbow, flat, out, ok)

@@ -53,6 +53,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.robot import _kernels as KK
 from fixedpoint_som.robot.arm import IK_MAXIT, IK_MAXSTEP, IK_TOL, STEP_H, ArmError, ArmModel, Check, solve_seeded
 from fixedpoint_som.robot.models import PUMA560
@@ -290,7 +291,7 @@ class Workspace:
         if self.fast:
             return self.arm.ikine_a(x, self.config)
         sol = self.solved()
-        flat = np.ascontiguousarray(x.reshape(-1, 3))
+        flat = kernel_input(x.reshape(-1, 3), np.float64)
         g = int(self.check_grid)
         k = np.clip(np.rint((flat - self.origin) / self.edge * (g - 1)), 0, g - 1).astype(np.int64)
         src = np.ascontiguousarray((k[:, 0] * g + k[:, 1]) * g + k[:, 2])
@@ -314,7 +315,7 @@ class Workspace:
         on one branch, else the build is refused with the neuron.  The PUMA's fast path: closed form.
         """
         self.require_arm("a converged table")
-        w = np.ascontiguousarray(w, dtype=np.float64)
+        w = kernel_input(w, np.float64)
         if self.fast:
             return self.arm.ikine_a(w, self.config)
         sol = self.solved()

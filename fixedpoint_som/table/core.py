@@ -326,8 +326,8 @@ class FixedView(NamedTuple):
     code_max: np.int64      # 2^r_w - 1, the largest position code
     pos_offset: np.ndarray  # (3,) float64: position of code 0 per axis, m
     pos_scale: float        # m per position code (all axes)
-    w: np.ndarray           # (N, 3) prototype codes
-    rec: np.ndarray         # (N, 16) records [theta_0..2, A_00 .. A_22, padding]
+    w: np.ndarray           # (N, 3) int64 prototype codes
+    rec: np.ndarray         # (N, 16) records [theta_0..2, A_00 .. A_22, padding] (record_dtype)
     shifts: np.ndarray      # (3,) int64 gain fraction bits s_i
     tmax: np.ndarray        # (3,) int64 largest joint code per joint
     th_offset: np.ndarray   # (3,) float64 joint angle of code 0, rad
@@ -348,15 +348,26 @@ class FixedView(NamedTuple):
     thr2: np.ndarray
 
 
+def record_dtype(fmt: TableFormat) -> np.dtype:
+    """The one integer type of the kernels' records (int32, or int64 when r_theta > 31 or r_A > 32).
+
+    Not the smallest type per format: every kernel taking a table view is compiled for the types of
+    its arrays, so one type for every table of ordinary widths compiles each kernel once.  The
+    values, and every result (the kernels compute in int64), are the same in any type that holds them.
+    """
+    lo, hi = min(0, -(1 << (fmt.r_A - 1))), max((1 << fmt.r_theta) - 1, (1 << (fmt.r_A - 1)) - 1)
+    return np.dtype(np.int32) if np.iinfo(np.int32).min <= lo and hi <= np.iinfo(np.int32).max else np.dtype(np.int64)
+
+
 def table_records(fmt: TableFormat, theta: np.ndarray, A: np.ndarray) -> np.ndarray:
     """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding], read-only.
 
     The lookup kernels read one record per query instead of two arrays; the
-    dtype is the smallest holding both formats, and the array starts on a
-    64-byte boundary, so a record of 16 x int32 is exactly one cache line.
+    dtype is int32 (int64 when a format needs more bits: :func:`record_dtype`), and the array starts
+    on a 64-byte boundary, so a record of 16 x int32 is exactly one cache line.
     """
     N = int(theta.shape[0])
-    dt = smallest_dtype(min(0, -(1 << (fmt.r_A - 1))), max((1 << fmt.r_theta) - 1, (1 << (fmt.r_A - 1)) - 1))
+    dt = record_dtype(fmt)
     rec = _aligned_zeros((N, 16), dt)
     rec[:, 0:3] = theta
     rec[:, 3:12] = A.reshape(N, 9)
@@ -368,6 +379,8 @@ def fixed_view(fmt: TableFormat, w: np.ndarray, theta: np.ndarray, A: np.ndarray
                records: np.ndarray | None = None, buckets: bool = True) -> FixedView:
     """The :class:`FixedView` of integer entries (w, theta, A) in ``fmt``.
 
+    Every array has one type whatever the widths (the prototype codes int64, the records
+    :func:`record_dtype`), so each kernel taking the view compiles once.
     ``axes`` (the per-axis codes of a product lattice, or None) enables the grid
     winner; the bucket tables are built here when every axis allows them (and
     ``buckets``: False leaves the grid winner to the walk).  Any set of neurons
@@ -392,7 +405,8 @@ def fixed_view(fmt: TableFormat, w: np.ndarray, theta: np.ndarray, A: np.ndarray
     v = FixedView(
         np.int64(fmt.r_w), np.int64((1 << fmt.r_w) - 1),
         np.array([p.offset for p in fmt.positions], dtype=np.float64), float(fmt.positions[0].scale),
-        np.ascontiguousarray(w), table_records(fmt, theta, A) if records is None else records,
+        np.ascontiguousarray(w, dtype=np.int64), table_records(fmt, theta, A) if records is None else
+        np.ascontiguousarray(records, dtype=record_dtype(fmt)),
         np.array(fmt.gain_shift, dtype=np.int64), np.array([j.code_max for j in fmt.joints], dtype=np.int64),
         np.array([j.offset for j in fmt.joints], dtype=np.float64),
         np.array([j.scale for j in fmt.joints], dtype=np.float64),
