@@ -123,8 +123,8 @@ def _train_from_log(ws, cfg, log, path, arm_given, out, mode, rounding, toleranc
 @cli.command()
 @click.option("--dim", type=click.Choice(["1", "3"]), default="1", show_default=True,
               help="1: a chain on [0,1] with p(x) ~ 1 + slope x; 3: a 3-D Kohonen map on the cube.")
-@click.option("-n", "--n", "n", type=int, default=None,
-              help="Units (1-D, default 100) or units per axis (3-D, default 10).")
+@click.option("-n", "--n", "n", default=None, metavar="LATTICE",
+              help="1-D: the chain's units n (default 100); 3-D: the lattice, " + LATTICE_HELP + " (default 10).")
 @click.option("--steps", type=click.IntRange(1000, None), default=None,
               help="Learning steps (default 2000 per unit; at least 1000).")
 @click.option("--seeds", default="0,1,2,3,4", show_default=True, help="Comma-separated seeds, one map each.")
@@ -146,6 +146,13 @@ def magnification(dim, n, steps, seeds, slope, trim, radius, bins, ws, fmt, out,
         seed_list = tuple(int(s) for s in seeds.split(","))
     except ValueError:
         fail(f"--seeds must be comma-separated integers, got {seeds!r}")
+    if n is not None and dim == "1":
+        try:
+            n = int(n)
+        except ValueError:
+            fail(f"-n with --dim 1 is the chain's number of units (one integer), got {n!r}")
+    elif n is not None:
+        n = lattice(n, "-n")
     dens = None if dim == "1" or dens_opts["density"] == "uniform" else density(ws, **dens_opts)
     row = measure(int(dim), seed_list, n, steps, slope=slope, trim=trim, radius=radius, ws=ws, density=dens,
                   bins=bins)

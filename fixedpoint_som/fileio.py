@@ -31,6 +31,15 @@ starting with ``#`` are skipped; so is the first other line when none of its fie
 number and each looks like a column name (a header such as ``x,y,z``; ``0.0x`` is not one).
 Values are numbers (metres), or integers for raw codes; NaN and infinite coordinates are
 refused.  Any other line is an error naming its line number.
+
+The kernel cache
+----------------
+numba keeps each compiled kernel in ``__pycache__`` beside its source (or in ``NUMBA_CACHE_DIR``):
+an index per kernel and one data file per specialisation.  The files are written atomically, but an
+index's read-modify-write is not, so two processes saving different specialisations of one kernel at
+once (two ``sweep --workers``, two commands, two test workers) could lose an entry or point one
+signature at the other's data.  :func:`lock_numba_cache` (installed when the formats stage, the first
+with kernels, is imported) holds an advisory file lock beside the index while an entry is read or written.
 """
 from __future__ import annotations
 
@@ -401,3 +410,31 @@ def read_points(source, integers: bool = False, columns: int = 3):
         return np.array(rows, dtype=np.int64 if integers else np.float64)
     except OverflowError:
         raise PointsError("an integer code does not fit 64 bits") from None
+
+
+def lock_numba_cache() -> None:
+    """Hold an exclusive ``flock`` on ``<index>.lock`` while numba loads or saves one cache entry
+    (``numba.core.caching.IndexDataCacheFile``: index and data then always change together, across
+    processes).  Idempotent; without ``fcntl`` (not POSIX) nothing is installed."""
+    try:
+        import fcntl
+    except ImportError:      # pragma: no cover - POSIX only
+        return
+    import functools
+    from numba.core import caching
+    cls = caching.IndexDataCacheFile
+    if getattr(cls, "_fpsom_locked", False):
+        return
+
+    def locked(method):
+        @functools.wraps(method)
+        def wrapper(self, *args, **kw):
+            os.makedirs(self._cache_path, exist_ok=True)
+            with open(self._index_path + ".lock", "a+b") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                try:
+                    return method(self, *args, **kw)
+                finally:
+                    fcntl.flock(lock, fcntl.LOCK_UN)
+        return wrapper
+    cls.save, cls.load, cls._fpsom_locked = locked(cls.save), locked(cls.load), True

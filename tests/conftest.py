@@ -21,15 +21,13 @@ copy it first).  All on the default workspace:
 ``shape`` is an int n (n^3 neurons) or a triple, as in the library.  The firmware tests'
 tables with saturating entries and scattered prototypes are in :mod:`naive.firmware_tables`.
 
-Two workers (``-n 2``, pytest-xdist, the README's test command) share numba's on-disk cache: its
-files are written atomically (a temporary file renamed into place), but an index's read-modify-write
-is not, so two workers saving different specialisations of one kernel at once could lose an entry
-or, worse, point one signature at the other's data file.  :func:`_lock_numba_cache` serialises each
-kernel's index and data accesses across processes with an advisory file lock beside its index.
+Two workers (``-n 2``, pytest-xdist, the README's test command) share numba's on-disk cache: an
+index's read-modify-write is not atomic, so the library serialises each kernel's index and data
+accesses across processes with an advisory file lock beside its index
+(``fixedpoint_som.fileio.lock_numba_cache``, installed when a stage with kernels is imported).
 """
 from __future__ import annotations
 
-import fcntl
 import functools
 import os
 
@@ -37,25 +35,10 @@ import pytest
 
 
 def _lock_numba_cache():
-    """Hold an exclusive ``flock`` on ``<index>.lock`` while numba loads or saves one cache entry
-    (``numba.core.caching.IndexDataCacheFile``; index and data then always change together)."""
-    from numba.core import caching
-    cls = caching.IndexDataCacheFile
-    if getattr(cls, "_fpsom_locked", False):
-        return
-
-    def locked(method):
-        @functools.wraps(method)
-        def wrapper(self, *args, **kw):
-            os.makedirs(self._cache_path, exist_ok=True)
-            with open(self._index_path + ".lock", "a+b") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)
-                try:
-                    return method(self, *args, **kw)
-                finally:
-                    fcntl.flock(lock, fcntl.LOCK_UN)
-        return wrapper
-    cls.save, cls.load, cls._fpsom_locked = locked(cls.save), locked(cls.load), True
+    """The library's lock (``fixedpoint_som.fileio.lock_numba_cache``, installed by every import of a stage
+    with kernels); called here too so a worker holds it before anything is imported."""
+    from fixedpoint_som.fileio import lock_numba_cache
+    lock_numba_cache()
 
 
 def pytest_configure(config):

@@ -1,4 +1,5 @@
-"""Two test workers share numba's on-disk cache: with the suite's lock no index entry is lost."""
+"""Processes share numba's on-disk cache (test workers, sweep workers, two commands): with the library's lock
+(fixedpoint_som.fileio.lock_numba_cache) no index entry is lost."""
 import os
 import subprocess
 import sys
@@ -9,8 +10,7 @@ WRITER = r"""
 import sys
 from numba.core import caching
 if sys.argv[3] == "lock":
-    import conftest
-    conftest._lock_numba_cache()
+    import fixedpoint_som.formats   # installs fixedpoint_som.fileio.lock_numba_cache
 f = caching.IndexDataCacheFile(sys.argv[1], "kernel", ("stamp", 1))
 for i in range(int(sys.argv[4])):
     f.save((sys.argv[2], i), b"x" * 2000)
@@ -31,3 +31,12 @@ def _race(tmp_path, mode, n=60):
 
 def test_locked_cache_keeps_every_entry_of_two_concurrent_writers(tmp_path):
     assert _race(tmp_path, "lock") == (120, 120)
+
+
+def test_every_process_that_loads_a_kernel_holds_the_lock():
+    """Importing any stage with kernels installs the lock (a sweep's worker process, reproduce, a second command)."""
+    code = ("import fixedpoint_som.lookup; from numba.core import caching; "
+            "print(getattr(caching.IndexDataCacheFile, '_fpsom_locked', False))")
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(HERE))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "True", out.stderr

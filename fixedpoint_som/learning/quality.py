@@ -206,27 +206,32 @@ class TooFewUnits(ValueError):
         self.n, self.minimum = n, minimum
 
 
-def magnification(dim: int, seeds, n: int | None = None, steps: int | None = None, slope: float = 3.0,
+def magnification(dim: int, seeds, n=None, steps: int | None = None, slope: float = 3.0,
                   trim: float = 0.1, radius: float = 1.0, ws: Workspace | None = None, density=None,
                   bins: int = 4) -> dict:
     """Exponent alpha of M(x) ~ p(x)^alpha, its standard error over ``seeds``, one result row.
 
     ``dim`` 1: :func:`magnification_1d` (a chain of ``n`` units, default 100, on the ramp
     density 1 + ``slope`` x; ``steps`` default 2000 per unit).  ``dim`` 3: for each seed a
-    plain Kohonen map (2.1, 2.2) of n x n x n units (default 10) learned on ``density`` over
-    the cube of ``ws`` -- learning rate 0.5 -> 0.005 and Gaussian width n/4 -> 0.5, both
+    plain Kohonen map (2.1, 2.2) on the lattice ``n`` (n for n x n x n units, default 10, or a
+    shape (n1, n2, n3) as everywhere: ``table.parse_shape``) learned on ``density`` over
+    the cube of ``ws`` -- learning rate 0.5 -> 0.005 and Gaussian width max(n_a)/4 -> 0.5, both
     exponential over the run (default 2000 steps per unit), grid start -- measured by
     :func:`magnification_3d` in ``bins``^3 cubes; alpha is the mean over the seeds and its
     standard error std / sqrt(seeds) (one seed: the regression's standard error).
 
     Returns the row ``dim, n, steps, seeds, density[, bins], alpha, alpha_se, theory``
-    (theory: Ritter and Schulten's 2/3 for the 1-D chain, empty in 3-D).
+    (``n`` the units of the chain, or the 3-D lattice as n or n1xn2xn3; theory: Ritter and
+    Schulten's 2/3 for the 1-D chain, empty in 3-D).
     """
     from fixedpoint_som.learning.densities import Uniform
     from fixedpoint_som.table import lattice_centres
     seeds = tuple(int(s) for s in seeds)
     if int(dim) == 1:
         n = 100 if n is None else n
+        if not isinstance(n, (int, np.integer)):
+            raise ValueError(f"the 1-D chain takes a number of units n, got {n!r}")
+        n = int(n)
         r = magnification_1d(n=n, steps=steps or 2000 * n, slope=slope, seeds=seeds, trim=trim, radius=radius)
         return {"dim": 1, "n": n, "steps": r["steps"], "seeds": len(seeds), "density": f"1+{slope:g}x",
                 "alpha": r["alpha"], "alpha_se": r["alpha_se"], "theory": r["theory"]}
@@ -235,21 +240,26 @@ def magnification(dim: int, seeds, n: int | None = None, steps: int | None = Non
     ws = ws or Workspace()
     if density is None or isinstance(density, Uniform):
         raise NoMagnificationExponent("uniform")
+    from fixedpoint_som.table import parse_shape
     n = 10 if n is None else n
-    if n < 2:
+    if isinstance(n, (int, np.integer)) and n < 2:
         raise TooFewUnits(n, 2)
+    if not isinstance(n, str) and not isinstance(n, (int, np.integer)) and min(n) < 2:
+        raise TooFewUnits(min(n), 2)
+    shape = parse_shape(n)
     from fixedpoint_som.resources import BYTES_PER_LEARNED_NEURON, require_lattice
-    require_lattice(n ** 3, f"the {n}x{n}x{n} map", per_neuron=BYTES_PER_LEARNED_NEURON)
-    lat = Lattice((n, n, n))
+    require_lattice(math.prod(shape), f"the {'x'.join(map(str, shape))} map", per_neuron=BYTES_PER_LEARNED_NEURON)
+    lat = Lattice(shape)
     T = steps or 2000 * lat.N
     alphas = []
     for s in seeds:
         rng = np.random.default_rng([s, 9])
-        nb = Neighbourhood("gaussian", Schedule("exponential", max(n / 4, 1.0), 0.5, steps=T))
+        nb = Neighbourhood("gaussian", Schedule("exponential", max(max(shape) / 4, 1.0), 0.5, steps=T))
         w = kohonen(lambda m: density.sample(rng, m), lat, T, Schedule("exponential", 0.5, 0.005, steps=T),
                     nb, lattice_centres(ws, lat.shape), ws.origin, [ws.edge] * 3)
         alphas.append(magnification_3d(w, ws, density, bins))
     a = np.array([v["alpha"] for v in alphas])
     se = float(a.std(ddof=1) / math.sqrt(len(a))) if len(a) > 1 else alphas[0]["alpha_se"]
-    return {"dim": 3, "n": n, "steps": T, "seeds": len(seeds), "density": density.name, "bins": bins,
+    label = shape[0] if len(set(shape)) == 1 else "x".join(map(str, shape))
+    return {"dim": 3, "n": label, "steps": T, "seeds": len(seeds), "density": density.name, "bins": bins,
             "alpha": float(a.mean()), "alpha_se": se, "theory": ""}

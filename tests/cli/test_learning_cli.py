@@ -77,3 +77,17 @@ def test_magnification_3d_uniform_refused(capsys):
     with pytest.raises(SystemExit) as e:
         main(["magnification", "--dim", "3"])
     assert e.value.code == 2 and "uniform" in capsys.readouterr().err
+
+
+def test_magnification_n_is_a_lattice_shape():
+    r = run(["magnification", "--dim", "3", "-n", "3x3x4", "--steps", "1000", "--seeds", "0", "--density", "hotspot",
+             "--bins", "2", "--format", "csv"])
+    assert r.exit_code == 0, r.output
+    rows = [line for line in r.output.splitlines() if not line.startswith("#")]
+    assert rows[1].split(",")[rows[0].split(",").index("n")] == "3x3x4"
+
+
+def test_magnification_1d_n_is_one_integer(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["magnification", "--dim", "1", "-n", "4x4x4"])
+    assert e.value.code == 2 and "number of units" in capsys.readouterr().err

@@ -46,3 +46,20 @@ def test_3d_refusals_carry_the_facts():
     with pytest.raises(TooFewUnits) as e:
         magnification(3, (0,), n=1, ws=WS, density=make_density(WS, "hotspot"))
     assert (e.value.n, e.value.minimum) == (1, 2)
+
+
+def test_3d_takes_a_lattice_shape_as_every_command():
+    """-n is a lattice shape everywhere: (n1, n2, n3), "n1xn2xn3" and n are one lattice; n is the cube n^3."""
+    dens = make_density(WS, "hotspot", sigma=0.05)
+    row = magnification(3, (0,), n=(4, 4, 5), steps=2000, ws=WS, density=dens, bins=3)
+    assert row["n"] == "4x4x5"
+    assert magnification(3, (0,), n="4x4x5", steps=2000, ws=WS, density=dens, bins=3) == row
+    rng = np.random.default_rng([0, 9])
+    lat = Lattice((4, 4, 5))
+    nb = Neighbourhood("gaussian", Schedule("exponential", 1.25, 0.5, steps=2000))
+    w = kohonen(lambda m: dens.sample(rng, m), lat, 2000, Schedule("exponential", 0.5, 0.005, steps=2000),
+                nb, lattice_centres(WS, lat.shape), WS.origin, [WS.edge] * 3)
+    assert row["alpha"] == magnification_3d(w, WS, dens, 3)["alpha"]
+    assert magnification(3, (0,), n=(3, 3, 3), steps=2000, ws=WS, density=dens, bins=3)["n"] == 3
+    with pytest.raises(ValueError, match="number of units"):
+        magnification(1, (0,), n=(20, 1, 1))
