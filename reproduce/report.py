@@ -1070,8 +1070,38 @@ def ticks(quick: bool) -> int:
     return 1 + 1 + 3 + 1 + 4 + (2 if quick else 5) + 2 + 1 + 2 + 4 + 2 + 1
 
 
-def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None) -> list[str]:
+# what a section reads of another's ``ctx.data``: such sections run in one process, in this order
+NEEDS = {"error models": ("e^LA fit",), "Figs. 5b/5c": ("error models",), "certified bound": ("error models",)}
+
+
+def section_groups(names) -> list[list[int]]:
+    """The sections (indices into ``names``) that share data (:data:`NEEDS`), each group in report order;
+    the groups ordered largest first (they start first on the workers), then by their first section."""
+    group = list(range(len(names)))
+
+    def root(i):
+        while group[i] != i:
+            i = group[i]
+        return i
+    where = {n: i for i, n in enumerate(names)}
+    for i, n in enumerate(names):
+        for dep in NEEDS.get(n, ()):
+            if dep in where:
+                group[root(i)] = root(where[dep])
+    out: dict = {}
+    for i in range(len(names)):
+        out.setdefault(root(i), []).append(i)
+    return sorted(out.values(), key=lambda g: (-len(g), g[0]))
+
+
+def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, sections=None,
+              workers: int = 1) -> list[str]:
     """Run every section, write REPORT.md and the figures into ``out``; return the file names.
+
+    ``workers`` > 1: the groups of :func:`section_groups` run on that many spawned processes (each
+    with cores // workers numba threads), whose results are put together in report order: the same
+    files, bytes for bytes, as one process (every section takes its seed, none reads another's state
+    but through :data:`NEEDS`).  The sections must then be module-level functions (picklable).
 
     All or nothing: the sections write into a hidden sibling directory (``.NAME.partial-*`` beside
     ``out``), and only when every section has finished are the files renamed into ``out``.  A run that
@@ -1085,7 +1115,7 @@ def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, s
         raise NotADirectoryError(f"{out} exists and is not a directory")
     work = tempfile.mkdtemp(prefix=f".{name}.partial-", dir=parent)
     try:
-        files = _run_sections(work, ws, quick, seed, progress, sections)
+        files = _run_sections(work, ws, quick, seed, progress, sections, workers)
         os.makedirs(target, exist_ok=True)
         for f in files:
             os.replace(os.path.join(work, f), os.path.join(target, f))
@@ -1094,12 +1124,82 @@ def reproduce(out: str, ws, quick: bool = False, seed: int = 0, progress=None, s
     return files
 
 
-def _run_sections(out: str, ws, quick: bool, seed: int, progress, sections) -> list[str]:
-    ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress)
-    parts = []
-    t0 = time.perf_counter()
-    for name, fn in (sections or SECTIONS):
+def _run_group(out: str, ws, quick: bool, seed: int, named, progress=None):
+    """Run the sections ``named`` [(name, fn)] in order on one Context: (parts, files and problems per section)."""
+    ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress or _WORKER["progress"])
+    parts, files, problems = [], [], []
+    for _, fn in named:
+        f0, p0 = len(ctx.files), len(ctx.problems)
         parts.append(fn(ctx))
+        files.append(ctx.files[f0:])
+        problems.append(ctx.problems[p0:])
+    return parts, files, problems
+
+
+_WORKER: dict = {"progress": None}
+
+
+def _worker_init(parent_pid: int, queue, threads: int) -> None:
+    """A reproduce worker: dies with its parent, reports progress ticks on ``queue``, ``threads`` numba threads."""
+    from fixedpoint_som.sweep.execute import watch_parent
+    watch_parent(parent_pid)
+    _WORKER["progress"] = queue.put
+    import numba
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+
+
+def _run_parallel(out: str, ws, quick: bool, seed: int, progress, sections, workers: int):
+    """:func:`_run_group` of each section group on ``workers`` spawned processes: (parts, files, problems) in
+    report order."""
+    import multiprocessing as mp
+    import queue as queues
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    groups = section_groups([name for name, _ in sections])
+    workers = max(1, min(int(workers), len(groups)))
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    ctx = mp.get_context("spawn")
+    ticks = ctx.Queue()
+    parts, files, problems = [None] * len(sections), [None] * len(sections), [None] * len(sections)
+
+    def drain():
+        while True:
+            try:
+                k = ticks.get_nowait()
+            except queues.Empty:
+                return
+            if progress:
+                progress(k)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(), ticks, threads)) as pool:
+        futs = {pool.submit(_run_group, out, ws, quick, seed, [sections[i] for i in g]): g for g in groups}
+        pending = set(futs)
+        try:
+            while pending:
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                drain()
+                for f in done:
+                    p, fl, pr = f.result()
+                    for i, a, b_, c in zip(futs[f], p, fl, pr):
+                        parts[i], files[i], problems[i] = a, b_, c
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            raise
+    time.sleep(0.05)
+    drain()
+    return parts, files, problems
+
+
+def _run_sections(out: str, ws, quick: bool, seed: int, progress, sections, workers: int = 1) -> list[str]:
+    ctx = Context(out=out, ws=ws, quick=quick, seed=seed, progress=progress)
+    sections = list(sections or SECTIONS)
+    t0 = time.perf_counter()
+    if workers > 1 and len(sections) > 1:
+        parts, files, problems = _run_parallel(out, ws, quick, seed, progress, sections, workers)
+    else:
+        parts, files, problems = _run_group(out, ws, quick, seed, sections, progress)
+    ctx.files = [f for fl in files for f in fl]
+    ctx.problems = [p for pr in problems for p in pr]
     head = ("# fixedpoint_som — the paper regenerated\n\n"
             f"Brause, *Optimal Information Distribution and Performance in Neighbourhood-conserving Maps for "
             f"Robot Control*, recomputed for {'a PUMA 560 wrist centre' if ws.fast else 'the arm ' + ws.arm.name} "
