@@ -349,7 +349,7 @@ class FixedView(NamedTuple):
 
 
 def record_dtype(fmt: TableFormat) -> np.dtype:
-    """The one integer type of the kernels' records (int32, or int64 when r_theta > 31 or r_A > 32).
+    """The one integer type of the kernels' records (int32; int64 only for 32-bit joint codes, r_theta = 32).
 
     Not the smallest type per format: every kernel taking a table view is compiled for the types of
     its arrays, so one type for every table of ordinary widths compiles each kernel once.  The
