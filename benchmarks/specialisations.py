@@ -1,6 +1,6 @@
 """How many numba specialisations a command compiles, and its CPU time, on an empty kernel cache.
 
-    python benchmarks/specialisations.py [--cache DIR] [--list] -- ARGS...
+    python benchmarks/specialisations.py [--cache DIR] [--list] [--warm] -- ARGS...
 
 runs ``python ARGS...`` (e.g. ``-m cli.main reproduce --quick -o /tmp/r`` or
 ``-m pytest -q -n 0 tests/lookup``) with ``NUMBA_CACHE_DIR`` set to a fresh directory (or ``--cache
@@ -9,7 +9,8 @@ every kernel in that directory's cache indexes (``*.nbi``): one entry per specia
 process compiled it (CLI subprocesses and test workers included).  The count does not depend on the
 host's load; the CPU time (user + system of every child process) barely does; the wall time does,
 and is printed with the load average beside it.  ``--list`` prints every signature of the kernels
-compiled more than once (the candidates for a type fixed at the public API).
+compiled more than once (the candidates for a type fixed at the public API); ``--warm`` runs the
+command again on the cache it filled and prints the compile share (cold CPU less warm CPU).
 """
 from __future__ import annotations
 
@@ -92,6 +93,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cache", help="numba cache directory (default: a fresh temporary one)")
     ap.add_argument("--list", action="store_true", help="print the signatures of kernels compiled more than once")
+    ap.add_argument("--warm", action="store_true", help="then run it again on the cache it filled (the warm run)")
     ap.add_argument("args", nargs="+", help="python arguments (after --)")
     a = ap.parse_args()
     sys.path.insert(0, ROOT)
@@ -101,11 +103,20 @@ def main():
         cache = a.cache or tmp
         before = sum(len(v) for v in cached_signatures(cache).values()) if os.path.isdir(cache) else 0
         r = run(a.args, cache)
-        print(f"python {' '.join(a.args)}: exit {r['code']}; {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU "
-              f"(user + system); load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}; "
-              f"{before} specialisations cached before")
+        show("first" if before else "cold", a.args, r, before)
         report(cached_signatures(cache), a.list)
+        if a.warm:
+            w = run(a.args, cache)
+            show("warm", a.args, w, sum(len(v) for v in cached_signatures(cache).values()))
+            print(f"compiling: {r['cpu_s'] - w['cpu_s']:.1f} s CPU of the cold run's {r['cpu_s']:.1f} s "
+                  f"({100 * (r['cpu_s'] - w['cpu_s']) / max(r['cpu_s'], 1e-9):.0f} %)")
     sys.exit(r["code"])
+
+
+def show(name: str, args: list[str], r: dict, before: int) -> None:
+    print(f"{name}: python {' '.join(args)}: exit {r['code']}; {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU "
+          f"(user + system); load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}; "
+          f"{before} specialisations cached before")
 
 
 if __name__ == "__main__":
