@@ -324,7 +324,8 @@ class Workspace:
         order, parent = lattice_order(shape, tuple(root))
         out = np.full_like(w, np.nan)
         err = np.full(len(w), np.inf)
-        bad = KK.solve_lattice(self.arm.kernel_view, w, order, parent, np.array(self.centre), sol.centre_q,
+        bad = KK.solve_lattice(self.arm.kernel_view, w, order, parent, kernel_input(self.centre, np.float64),
+                               kernel_input(sol.centre_q, np.float64),
                                STEP_H, IK_TOL, IK_MAXIT, IK_MAXSTEP, out, err)
         if bad >= 0:
             ijk = np.unravel_index(bad, shape)
@@ -457,7 +458,8 @@ class Workspace:
             sol = CubeSolution(pts, q, q.copy(), err, -2, qc, np.zeros(3))
         else:
             order, parent = lattice_order((g, g, g), ((g - 1) // 2,) * 3)
-            failed = KK.solve_lattice(arm.kernel_view, pts, order, parent, c, np.ascontiguousarray(qc), STEP_H,
+            failed = KK.solve_lattice(arm.kernel_view, kernel_input(pts, np.float64), order, parent,
+                                      kernel_input(c, np.float64), kernel_input(qc, np.float64), STEP_H,
                                       IK_TOL, IK_MAXIT, IK_MAXSTEP, q, err)
             turns = np.zeros(3) if failed >= 0 else _shift_turns(q, arm.qlim_array, arm.prismatic)
             sol = CubeSolution(pts, q + turns, q, err, int(failed), qc, turns)
