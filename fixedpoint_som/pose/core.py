@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from fixedpoint_som.formats import FixedFormat, check_bits
+from fixedpoint_som.formats import FixedFormat, check_bits, kernel_input
 from fixedpoint_som.robot import ArmModel, SphericalWrist, centre_offset, pose_fk, spherical_wrist
 from fixedpoint_som.pose import _kernels as PK
 
@@ -278,7 +278,7 @@ def _codes(x, cols: int, what: str) -> np.ndarray:
             a = a.astype(np.int64)
         else:
             raise PoseError(f"raw {what} must be integers")
-    return np.ascontiguousarray(a, dtype=np.int64)
+    return kernel_input(a, np.int64)
 
 
 def encode_pose(pt: PoseTable, p, quat, unit_tol: float = 1e-6):
