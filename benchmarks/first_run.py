@@ -6,7 +6,8 @@ Cold: a fresh ``NUMBA_CACHE_DIR`` (nothing compiled).  Warm: the same directory 
 cached.  Each run is a new process, ``fpsom reproduce --quick -o <temporary directory>``, timed by wall
 clock and CPU (user + system of the child).  Inside the child every top-level numba compilation is
 timed (numba's ``numba:compile`` event; nested compilations count once, in their caller), which gives
-the compile share of each run; ``--top N`` lists the N kernels whose compilation took longest in the
+the compile share of each run (of this process only: with ``--workers`` > 1, the default, the
+sections' workers compile too, so read the cold CPU less the warm CPU, printed last); ``--top N`` lists the N kernels whose compilation took longest in the
 cold run, with their number of compiled signatures (the candidates for fewer specialisations).  After the cold run the cache's index lists every
 compiled specialisation (``benchmarks/specialisations.py``; ``--list`` the signatures of kernels
 compiled more than once).  The specialisation count and the CPU times hardly depend on the host's
@@ -115,7 +116,11 @@ def main():
             print(f"       {sec:6.1f} s  {sigs:2d} signature(s)  {name}")
         report(cached_signatures(cache), a.list)
         for _ in range(a.warm_runs):
-            show("warm", run_once(cache, a.extra))
+            warm = run_once(cache, a.extra)
+            show("warm", warm)
+            print(f"cold CPU - warm CPU: {cold['cpu_s'] - warm['cpu_s']:.1f} s = "
+                  f"{100 * (cold['cpu_s'] - warm['cpu_s']) / max(cold['cpu_s'], 1e-9):.0f} % of the cold run "
+                  f"(the compile share also with --workers > 1, whose workers' compilations the events above miss)")
 
 
 if __name__ == "__main__":
