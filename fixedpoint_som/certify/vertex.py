@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.lookup import encode_positions, vertex_lookup_codes
 
 from . import _kernels as CK
@@ -42,12 +43,12 @@ def _hessian(table) -> np.ndarray:
 def vertex_code_errors(table, xq) -> np.ndarray:
     """Exact worst error (m) over the sensor positions of each position code ``xq`` (M, 3) (C.1), a vertex table."""
     v = table.kernel_view
-    q = np.ascontiguousarray(np.asarray(xq, dtype=np.int64).reshape(-1, 3))
+    q = kernel_input(np.asarray(xq, dtype=np.int64).reshape(-1, 3), np.int64)
     if q.size and (q.min() < 0 or q.max() > int(v.X)):
         raise ValueError(f"position codes must lie in [0, {int(v.X)}]")
     t, _ = vertex_lookup_codes(table, q)
     out = np.empty(len(q))
-    CK.code_errors(q, t, v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale), float(v.X), arm_view(table),
+    CK.code_errors(q, kernel_input(t, np.int64), v.th_offset, v.th_scale, v.pos_offset, float(v.pos_scale), float(v.X), arm_view(table),
                    out)     # the llm certificate's own (C.1), through the arm's fk_scalar
     return out
 

@@ -242,7 +242,7 @@ def quantise(values, fmt: FixedFormat, rounding="nearest", overflow="saturate", 
     v = np.asarray(values, dtype=np.float64)
     if np.isnan(v).any():
         raise ValueError("cannot quantise NaN")
-    flat = np.ascontiguousarray(v.reshape(-1))
+    flat = kernel_input(v.reshape(-1), np.float64)
     if rmode == Rounding.STOCHASTIC:
         u = _rng(rng).random(flat.shape[0])
     else:
@@ -268,7 +268,7 @@ def shift_round(values, shift: int, rounding="nearest", rng=None):
     format.  ``values`` are int64; ``shift`` >= 0.
     """
     rmode = Rounding.parse(rounding)
-    v = np.ascontiguousarray(np.asarray(values, dtype=np.int64).reshape(-1))
+    v = kernel_input(np.asarray(values, dtype=np.int64).reshape(-1), np.int64)
     shift = int(shift)
     if not 0 <= shift <= 62:
         raise ValueError(f"shift must be in 0..62, got {shift}")
