@@ -184,6 +184,20 @@ class FixedFormat:
         return dequantise(codes, self)
 
 
+def kernel_input(a, dtype) -> np.ndarray:
+    """``a`` as a C-contiguous, read-only array of ``dtype``: the one type of a numba kernel's input.
+
+    numba compiles a kernel once per argument type, and a writeable and a read-only array (or two
+    integer widths) are two types; every public function passes its kernels' inputs through this,
+    so each kernel is compiled once.  No copy when ``a`` is already C-contiguous ``dtype`` (a read-only
+    view then; the caller's array keeps its flags).  A value is converted as ``np.asarray(a, dtype)``
+    does: call it only where every value is held exactly by ``dtype`` (codes into int64, reals into float64).
+    """
+    v = np.ascontiguousarray(a, dtype=dtype).view()
+    v.flags.writeable = False
+    return v
+
+
 def smallest_dtype(lo: int, hi: int) -> np.dtype:
     """Smallest of int8/uint8/.../int64 that holds every integer in [lo, hi]."""
     for dt in (np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32, np.int64):
@@ -228,7 +242,7 @@ def quantise(values, fmt: FixedFormat, rounding="nearest", overflow="saturate", 
     v = np.asarray(values, dtype=np.float64)
     if np.isnan(v).any():
         raise ValueError("cannot quantise NaN")
-    flat = np.ascontiguousarray(v.reshape(-1))
+    flat = kernel_input(v.reshape(-1), np.float64)
     if rmode == Rounding.STOCHASTIC:
         u = _rng(rng).random(flat.shape[0])
     else:
@@ -254,7 +268,7 @@ def shift_round(values, shift: int, rounding="nearest", rng=None):
     format.  ``values`` are int64; ``shift`` >= 0.
     """
     rmode = Rounding.parse(rounding)
-    v = np.ascontiguousarray(np.asarray(values, dtype=np.int64).reshape(-1))
+    v = kernel_input(np.asarray(values, dtype=np.int64).reshape(-1), np.int64)
     shift = int(shift)
     if not 0 <= shift <= 62:
         raise ValueError(f"shift must be in 0..62, got {shift}")

@@ -53,6 +53,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fixedpoint_som.formats import kernel_input
 from fixedpoint_som.robot import _kernels as KK
 from fixedpoint_som.robot.arm import IK_MAXIT, IK_MAXSTEP, IK_TOL, STEP_H, ArmError, ArmModel, Check, solve_seeded
 from fixedpoint_som.robot.models import PUMA560
@@ -290,7 +291,7 @@ class Workspace:
         if self.fast:
             return self.arm.ikine_a(x, self.config)
         sol = self.solved()
-        flat = np.ascontiguousarray(x.reshape(-1, 3))
+        flat = kernel_input(x.reshape(-1, 3), np.float64)
         g = int(self.check_grid)
         k = np.clip(np.rint((flat - self.origin) / self.edge * (g - 1)), 0, g - 1).astype(np.int64)
         src = np.ascontiguousarray((k[:, 0] * g + k[:, 1]) * g + k[:, 2])
@@ -314,7 +315,7 @@ class Workspace:
         on one branch, else the build is refused with the neuron.  The PUMA's fast path: closed form.
         """
         self.require_arm("a converged table")
-        w = np.ascontiguousarray(w, dtype=np.float64)
+        w = kernel_input(w, np.float64)
         if self.fast:
             return self.arm.ikine_a(w, self.config)
         sol = self.solved()
@@ -323,7 +324,8 @@ class Workspace:
         order, parent = lattice_order(shape, tuple(root))
         out = np.full_like(w, np.nan)
         err = np.full(len(w), np.inf)
-        bad = KK.solve_lattice(self.arm.kernel_view, w, order, parent, np.array(self.centre), sol.centre_q,
+        bad = KK.solve_lattice(self.arm.kernel_view, w, order, parent, kernel_input(self.centre, np.float64),
+                               kernel_input(sol.centre_q, np.float64),
                                STEP_H, IK_TOL, IK_MAXIT, IK_MAXSTEP, out, err)
         if bad >= 0:
             ijk = np.unravel_index(bad, shape)
@@ -456,7 +458,8 @@ class Workspace:
             sol = CubeSolution(pts, q, q.copy(), err, -2, qc, np.zeros(3))
         else:
             order, parent = lattice_order((g, g, g), ((g - 1) // 2,) * 3)
-            failed = KK.solve_lattice(arm.kernel_view, pts, order, parent, c, np.ascontiguousarray(qc), STEP_H,
+            failed = KK.solve_lattice(arm.kernel_view, kernel_input(pts, np.float64), order, parent,
+                                      kernel_input(c, np.float64), kernel_input(qc, np.float64), STEP_H,
                                       IK_TOL, IK_MAXIT, IK_MAXSTEP, q, err)
             turns = np.zeros(3) if failed >= 0 else _shift_turns(q, arm.qlim_array, arm.prismatic)
             sol = CubeSolution(pts, q + turns, q, err, int(failed), qc, turns)
