@@ -6,7 +6,7 @@ same ``NAME.h`` / ``NAME.c`` / golden vectors / host and qemu test programs gain
 and joints 1-3 come from the kind's own ``NAME_lookup`` of the wrist centre (any kind).
 
 The C (``templates/pose.c.in``) is the text of ``fixedpoint_som.pose._kernels`` step for step
-(the rounding rule once, CORDIC for sin/cos and atan2); its emulation, bit for bit, is
+(the rounding rule once, a table and a polynomial for sin/cos, CORDIC for atan2); its emulation, bit for bit, is
 :func:`fixedpoint_som.pose.pose_lookup_codes`.  The entries in physical units:
 
 * ``NAME_pose_lookup_um``: tool point in int32 µm (the position entries' integer rounding,
@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, CORDIC_ATAN, CORDIC_GAIN,
-                                 N_CORDIC, decode_pose_joints, encode_pose, flange_pose, pose_lookup_codes, pose_set,
+                                 N_CORDIC, SC_BITS, SC_TAB, SC_P, SC_K3, decode_pose_joints, encode_pose, flange_pose,
+                                 pose_lookup_codes, pose_set,
                                  quaternion_from_matrix)
 
 from . import convert as cv
@@ -232,7 +233,10 @@ class PosePart:
         rad6 = "\n".join(f"    q_rad[{i}] = {flit(j.offset)} + {flit(j.scale)} * (float)t[{i}];"
                          for i, j in enumerate(self.joint_formats))
         assert len({(x.M, x.F) for x in ax}) == 1
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC,
+        sc_rows = ["    {" + ", ".join(str(int(x)) for x in row) + "}" for row in SC_TAB]
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS,
+                        sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
+                        sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),

@@ -24,16 +24,16 @@ error is at most 1/2 LSB of the result, and it is odd-symmetric (rshift(-v) = -r
 Saturation is explicit (:func:`sat`): clamp into [lo, hi].  Operands are widened to int64
 before every multiplication.
 
-CORDIC, the one home of sin/cos and atan2
-------------------------------------------
-:func:`cordic_sincos2` (rotation mode) and :func:`cordic_atan2_2` (vectoring mode; each runs two
-independent chains side by side, :func:`cordic_sincos` / :func:`cordic_atan2` take one) run
-``N_CORDIC`` iterations of x' = x - d rshift(y, i), y' = y + d rshift(x, i) (d = +-1) over
-the one table ``ATAN[i]`` = round(atan(2^-i) 2^32 / 2 pi) BAM.  Rotation starts from
-x = KINV = round(2^30 / K) (K = prod sqrt(1 + 2^-2i), the CORDIC gain), y = 0, after folding
-the angle into [-pi/2, pi/2] (minus pi and a sign flip): cos and sin in Q30.  Vectoring
-folds (x, y) into the right half plane (adds pi) and drives y to 0: the angle in BAM and
-the magnitude times K.
+sin/cos: a table and a polynomial; atan2: CORDIC (one home each)
+----------------------------------------------------------------
+:func:`sincos` is the one sine/cosine: the nearest of 256 table angles and a Taylor polynomial of the
+rest (|rest| <= pi/256), one rotation of the table entry (docs/pose.md (P4)).
+:func:`cordic_atan2_2` (CORDIC vectoring mode; it runs two independent chains side by side,
+:func:`cordic_atan2` takes one) is the one arctangent: ``N_CORDIC`` iterations of
+x' = x + d rshift(y, i), y' = y - d rshift(x, i) (d = sign y) over the one table
+``ATAN[i]`` = round(atan(2^-i) 2^32 / 2 pi) BAM, after folding (x, y) into the right half plane
+(adds pi): the angle in BAM and the magnitude times K = prod sqrt(1 + 2^-2i), the CORDIC gain
+(KINV = round(2^30 / K) corrects it).
 """
 from __future__ import annotations
 
@@ -47,11 +47,22 @@ ONE = 1 << ONE_BITS
 TURN = 1 << 32
 HALF = 1 << 31
 QUARTER = 1 << 30
-N_CORDIC = 22
+N_CORDIC = 14            # vectoring iterations (atan2): chosen by the bound, docs/pose.md section 3
 
 ATAN = np.array([int(round(math.atan(2.0 ** -i) * TURN / (2 * math.pi))) for i in range(N_CORDIC)], dtype=np.int64)
 GAIN = math.prod(math.sqrt(1.0 + 2.0 ** (-2 * i)) for i in range(N_CORDIC))
-KINV = int(round(ONE / GAIN))          # Q30 of 1/K: the rotation's start, the vectoring magnitude's correction
+KINV = int(round(ONE / GAIN))          # Q30 of 1/K: the vectoring magnitude's correction
+
+# sin/cos: a table of 2^SC_BITS angles over the turn and a polynomial of the rest (:func:`sincos`)
+SC_BITS = 8
+SC_STEP = 1 << (32 - SC_BITS)          # BAM between table angles
+SC_HALF = SC_STEP >> 1
+SC_P = int(round(math.pi * 2 ** 28))   # rshift(r SC_P, 29) = r pi / 2: BAM rest -> Q30 radians
+SC_K3 = int(round(ONE / 3))
+SC_TAB = np.array([[int(round(math.cos(2 * math.pi * j / (1 << SC_BITS)) * ONE)) for j in range(1 << SC_BITS)],
+                   [int(round(math.sin(2 * math.pi * j / (1 << SC_BITS)) * ONE)) for j in range(1 << SC_BITS)]],
+                  dtype=np.int64)
+SINCOS_LSB = 3.0                       # Q30 units: the bound of sincos's error (docs/pose.md (P4))
 
 STATUS_CLAMPED = 1       # the wrist centre was outside the table's cube (the position table's bit 0)
 STATUS_SATURATED = 2     # a joint 1-3 output saturated (the position table's bit 1)
@@ -92,48 +103,27 @@ def wrap(a):
     return r
 
 
-@nb.njit(cache=True, inline="always")
-def _fold(a):
-    """(z, neg): the binary angle a wrapped and folded into [-pi/2, pi/2] (z = a - pi, neg, where needed)."""
-    z = wrap(a)
-    if z > QUARTER:
-        return z - HALF, True
-    if z < -QUARTER:
-        return z + HALF, True
-    return z, False
-
-
 @nb.njit(cache=True)
-def cordic_sincos2(a1, a2, atan):
-    """(cos a1, sin a1, cos a2, sin a2) in Q30 of two binary angles: CORDIC rotation mode, the one home of
-    sin/cos.  The two chains are independent (interleaved only so that a CPU overlaps them)."""
-    z1, n1 = _fold(a1)
-    z2, n2 = _fold(a2)
-    x1 = np.int64(KINV)
-    y1 = np.int64(0)
-    x2 = np.int64(KINV)
-    y2 = np.int64(0)
-    for i in range(N_CORDIC):
-        d1 = 1 - 2 * np.int64(z1 < 0)        # +1 while z >= 0 (turn towards z = 0), else -1
-        d2 = 1 - 2 * np.int64(z2 < 0)
-        dx1, dy1 = rshift(y1, i), rshift(x1, i)
-        dx2, dy2 = rshift(y2, i), rshift(x2, i)
-        x1, y1 = x1 - d1 * dx1, y1 + d1 * dy1
-        x2, y2 = x2 - d2 * dx2, y2 + d2 * dy2
-        z1 -= d1 * atan[i]
-        z2 -= d2 * atan[i]
-    if n1:
-        x1, y1 = -x1, -y1
-    if n2:
-        x2, y2 = -x2, -y2
-    return x1, y1, x2, y2
+def sincos(a):
+    """(cos a, sin a) in Q30 of the binary angle a (any int64): the one home of sin/cos (docs/pose.md (P4)).
 
-
-@nb.njit(cache=True)
-def cordic_sincos(a, atan):
-    """(cos, sin) in Q30 of the binary angle a (any int64): :func:`cordic_sincos2`'s first chain."""
-    c, s, _, _ = cordic_sincos2(a, np.int64(0), atan)
-    return c, s
+    A table step and a polynomial: j = the angle's top SC_BITS bits, rounded (the nearest of 2^SC_BITS table
+    angles), r = the rest in [-2^23, 2^23) BAM; d = rshift(r P, 29) = r pi/2 is the rest in Q30 radians
+    (|delta| <= pi/256), h = rshift(d d, 31) = delta^2/2, t = rshift(d rshift(h K3, 30), 30) = delta^3/6;
+    cos delta ~ ONE - h, sin delta ~ d - t; then one rotation of the table's (C_j, S_j), each entry rounded once.
+    Every value within SINCOS_LSB (3) Q30 units of the exact cosine and sine of a (the derivation in the docs).
+    """
+    u = (a + np.int64(SC_HALF)) & np.int64(TURN - 1)
+    j = u >> np.int64(32 - SC_BITS)
+    r = (u & np.int64(SC_STEP - 1)) - np.int64(SC_HALF)
+    d = rshift(r * np.int64(SC_P), 29)
+    h = rshift(d * d, 31)
+    t = rshift(d * rshift(h * np.int64(SC_K3), ONE_BITS), ONE_BITS)
+    cd = np.int64(ONE) - h
+    sd = d - t
+    cj = SC_TAB[0, j]
+    sj = SC_TAB[1, j]
+    return rshift(cj * cd - sj * sd, ONE_BITS), rshift(sj * cd + cj * sd, ONE_BITS)
 
 
 @nb.njit(cache=True)
@@ -225,7 +215,7 @@ def r03_int(codes, ks, ko, gs, revolute, ident, pre, atan, R, tmp, th, act, cs, 
     and two revolute joints k-1, k on either side of it turn as one: Rz(th_{k-1}) Rz(th_k) = Rz(th_{k-1} + th_k),
     the sum exact in BAM (parallel axes, e.g. the PUMA's shoulder and elbow).  ``tmp`` (3, 3), ``th``, ``cs``,
     ``sn`` (3,) int64 and ``act`` (3,) bool are scratch.  The sines and cosines of the turning joints are
-    taken two at a time (:func:`cordic_sincos2`).
+    :func:`sincos`'s.
     """
     for k in range(3):
         th[k] = 0
@@ -237,25 +227,9 @@ def r03_int(codes, ks, ko, gs, revolute, ident, pre, atan, R, tmp, th, act, cs, 
         if act[k] and act[k + 1] and ident[k + 1]:
             th[k + 1] += th[k]
             act[k] = False
-    # the turning joints' angles, two per CORDIC run: (0, 1) and 2, (0, 2), (1, 2), or one
-    k1 = -1
-    k2 = -1
-    k3 = -1
     for k in range(3):
         if act[k]:
-            if k1 < 0:
-                k1 = k
-            elif k2 < 0:
-                k2 = k
-            else:
-                k3 = k
-    if k1 >= 0:
-        c1, s1, c2, s2 = cordic_sincos2(th[k1], th[max(k2, 0)], atan)
-        cs[k1], sn[k1] = c1, s1
-        if k2 >= 0:
-            cs[k2], sn[k2] = c2, s2
-    if k3 >= 0:
-        cs[k3], sn[k3] = cordic_sincos(th[k3], atan)
+            cs[k], sn[k] = sincos(th[k])
     for i in range(3):
         for j in range(3):
             R[i, j] = pre[0, i, j]

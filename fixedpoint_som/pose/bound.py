@@ -22,7 +22,7 @@ BAM_RAD = 2.0 * math.pi / PK.TURN  # rad per binary-angle unit
 
 
 def cordic_residual() -> float:
-    """The angle (rad) a CORDIC run can leave or add: atan 2^-(N-1) plus the angle table's rounding."""
+    """The angle (rad) a CORDIC vectoring run can leave or add: atan 2^-(N-1) plus the angle table's rounding."""
     return math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 0.5 * BAM_RAD
 
 
@@ -38,11 +38,11 @@ def pose_bound(pt: PoseTable, position_bound: float) -> dict:
     theta_in = 4.0 * math.asin(min(1.0, dq))          # rotation angle = 2 x the angle between unit quaternions
     eta = 2.0 * dq + dq * dq                           # | |Q|^2 - 1 |
     e_rot = 0.0 if 2 * fq <= PK.ONE_BITS else 0.5 * LSB   # R's rounding to Q30 (exact for r_R <= 16)
-    # (c) sines and cosines: the angle's error (code -> BAM rounding and constants) plus CORDIC's residual and
-    # rounding (N iterations of <= 1/2 LSB per component, grown by at most K), KINV's rounding
+    # (c) sines and cosines: the angle's error (code -> BAM rounding and constants) plus sincos's own error
+    # (SINCOS_LSB, docs/pose.md (P4): the table's and the polynomial's roundings and truncation)
     ks_err = max(0.5 + (2.0 ** j.bits) * 0.5 / 2 ** int(v.gs) + 0.5 / 2 ** int(v.gs)
                  for j in pt.table.fmt.joints) * BAM_RAD * 2      # two angles summed where axes are parallel
-    e_cs = ks_err + rho + (N * K + K) * LSB
+    e_cs = ks_err + PK.SINCOS_LSB * LSB
     n_rz = int(sum(1 for k in range(3) if v.revolute[k]))
     pre_q = np.abs(np.rint(w.pre * PK.ONE) / PK.ONE - w.pre).max() > 0
     n_mul = int(sum(1 for k in range(1, 4) if not v.ident[k])) + n_rz

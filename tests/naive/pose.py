@@ -17,7 +17,7 @@ TURN = 2 ** 32
 HALF = 2 ** 31
 QUARTER = 2 ** 30
 ONE = 2 ** 30
-N = 22
+N = 14
 ATAN = [round(math.atan(2.0 ** -i) * TURN / (2 * math.pi)) for i in range(N)]
 _K = 1.0
 for _i in range(N):
@@ -40,20 +40,16 @@ def wrap(a: int) -> int:
 
 
 def sincos(a: int):
-    z = wrap(a)
-    neg = False
-    if z > QUARTER:
-        z, neg = z - HALF, True
-    elif z < -QUARTER:
-        z, neg = z + HALF, True
-    x, y = KINV, 0
-    for i in range(N):
-        dx, dy = rshift(y, i), rshift(x, i)
-        if z >= 0:
-            x, y, z = x - dx, y + dy, z - ATAN[i]
-        else:
-            x, y, z = x + dx, y - dy, z + ATAN[i]
-    return (-x, -y) if neg else (x, y)
+    """cos, sin (Q30) of a binary angle: the nearest of 256 table angles and a Taylor polynomial of the rest."""
+    u = (a + 2 ** 23) % TURN
+    j, r = u >> 24, (u & (2 ** 24 - 1)) - 2 ** 23
+    cj = round(math.cos(2 * math.pi * j / 256) * ONE)
+    sj = round(math.sin(2 * math.pi * j / 256) * ONE)
+    d = rshift(r * round(math.pi * 2 ** 28), 29)          # the rest in Q30 radians
+    h = rshift(d * d, 31)                                  # delta^2 / 2
+    t = rshift(d * rshift(h * round(ONE / 3), 30), 30)     # delta^3 / 6
+    cd, sd = ONE - h, d - t
+    return rshift(cj * cd - sj * sd, 30), rshift(sj * cd + cj * sd, 30)
 
 
 def atan2(y: int, x: int):

@@ -143,19 +143,21 @@ def test_rshift_is_round_half_away_from_zero():
             assert PK.rshift(np.int64(-v), s) == -PK.rshift(np.int64(v), s)
 
 
-def test_cordic_against_naive_and_math():
+def test_sincos_and_cordic_against_naive_and_math():
     rng = np.random.default_rng(2)
     angles = list(rng.integers(-2 ** 33, 2 ** 33, 3000)) + [0, PK.QUARTER, -PK.QUARTER, PK.HALF, -PK.HALF,
                                                           PK.HALF - 1, PK.TURN, 3 * PK.QUARTER]
+    # the table's own angles and the edges of their intervals (the largest rest, both signs)
+    angles += [j * PK.SC_STEP + e for j in range(0, 1 << PK.SC_BITS, 7) for e in (0, PK.SC_HALF - 1, -PK.SC_HALF)]
     worst = 0.0
     for a in angles:
-        c, s = PK.cordic_sincos(np.int64(a), PK.ATAN)
+        c, s = PK.sincos(np.int64(a))
         assert (c, s) == NP.sincos(int(a))
         t = int(a) * 2 * math.pi / PK.TURN
-        worst = max(worst, abs(c / PK.ONE - math.cos(t)), abs(s / PK.ONE - math.sin(t)))
-    # the residual angle after N_CORDIC iterations, atan(2^-(N-1)), plus the iterations' rounding
+        worst = max(worst, abs(c - math.cos(t) * PK.ONE), abs(s - math.sin(t) * PK.ONE))
+    assert worst <= PK.SINCOS_LSB      # docs/pose.md (P4)
+    # the residual angle after N_CORDIC vectoring iterations, atan(2^-(N-1)), plus the iterations' rounding
     residual = math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 2.0 ** -30
-    assert worst < residual
     worst = 0.0
     for _ in range(3000):
         x, y = (int(v) for v in rng.integers(-2 ** 31, 2 ** 31, 2))
