@@ -8,7 +8,7 @@ quaternion (w, x, y, z).  The integer lookup (:func:`pose_lookup_codes`, arithme
 
   (a) R from the quaternion codes and the wrist centre c = p - R t (position codes),
   (b) joints 1-3 = the position table's answer for c (``fixedpoint_som.lookup``, any kind),
-  (c) R03(q1..q3) by CORDIC sines and cosines, and the wrist's rotation R03^T R,
+  (c) R03(q1..q3) by table-and-polynomial sines and cosines, and the wrist's rotation R03^T R,
   (d) joints 4-6 by CORDIC atan2 on the chosen wrist branch,
 
 and a status per pose: bit 0 the wrist centre was clamped onto the cube, bit 1 a joint 1-3
