@@ -311,18 +311,8 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
     t = targets.get(target)
     pt, name = ex.pose.pt, ex.name
     pc, qc, _ = encode_pose(pt, p_m, quat)
-    os.makedirs(build_dir, exist_ok=True)
-    _bench_pose_inputs(os.path.join(build_dir, "bench_pose_inputs.h"), pc, qc, p_m, quat)
-    markers = write_text(os.path.join(build_dir, "markers.c"), fill("bench_markers.c"))
-    main = write_text(os.path.join(build_dir, "bench_pose_main.c"), fill("bench_pose_main.c.in", name=name))
-    elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
-                 os.path.join(build_dir, f"{name}_pose_bench.elf"),
-                 flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
-    trace = os.path.join(build_dir, "trace_pose.log")
-    pcs = t.trace_pcs(elf, trace)
-    os.unlink(trace)
-    fixed = np.array([len(p) for p in pcs[1:]], dtype=np.int64) - len(pcs[0])
-    breakdown = _by_function(t, elf, pcs[1 + int(np.argsort(fixed)[len(fixed) // 2])])
+    fixed, _, breakdown = pose_call_counts(ex, src_dir, pc, qc, build_dir, target, p_m, quat)
+    markers = os.path.join(build_dir, "markers.c")
     # the double closed form
     from fixedpoint_som.robot import parse_config
     ws = pt.table.workspace
@@ -348,15 +338,65 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
             "median_by_function": breakdown}
 
 
-def _by_function(t, elf: str, pcs) -> dict:
-    """Instructions of one traced call per function of ``elf`` (nm's code symbols), largest first."""
+def pose_call_counts(ex, src_dir: str, pc, qc, build_dir: str, target: str = "cortex-m3", p_m=None, quat=None,
+                     every_call: bool = False):
+    """Instructions of ``NAME_pose_lookup`` on ``target`` (qemu trace) for raw tool-point codes ``pc`` (M, 3) and
+    quaternion codes ``qc`` (M, 4): (total (M,), the part inside ``NAME_lookup`` (M,), the median call by
+    function; with ``every_call`` the list of every call's).  The lookup's part runs from its entry to the first instruction back in ``NAME_pose_lookup``
+    (it is called once per pose, and calls nothing of the pose's)."""
     import bisect
+    import os
+    from . import targets
+    from .ctemplates import fill
+    from .toolchain import write_text
+    t = targets.get(target)
+    name = ex.name
+    pc, qc = np.asarray(pc, dtype=np.int64), np.asarray(qc, dtype=np.int64)
+    os.makedirs(build_dir, exist_ok=True)
+    _bench_pose_inputs(os.path.join(build_dir, "bench_pose_inputs.h"), pc, qc,
+                       np.zeros((len(pc), 3)) if p_m is None else p_m, np.zeros((len(pc), 4)) if quat is None else quat)
+    markers = write_text(os.path.join(build_dir, "markers.c"), fill("bench_markers.c"))
+    main = write_text(os.path.join(build_dir, "bench_pose_main.c"), fill("bench_pose_main.c.in", name=name))
+    elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
+                 os.path.join(build_dir, f"{name}_pose_bench.elf"),
+                 flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
+    trace = os.path.join(build_dir, "trace_pose.log")
+    pcs = t.trace_pcs(elf, trace)
+    os.unlink(trace)
+    fixed = np.array([len(p) for p in pcs[1:]], dtype=np.int64) - len(pcs[0])
+    syms = _symbols(t, elf)
+    addrs = [a for a, _ in syms]
+    where = {n: a for a, n in syms}
+    entry, caller = where[f"{name}_lookup"], where[f"{name}_pose_lookup"]
+    j = bisect.bisect_right(addrs, caller)
+    lo, hi = caller, (addrs[j] if j < len(addrs) else 1 << 62)
+    inner = []
+    for call in pcs[1:]:
+        i0 = call.index(entry)
+        i1 = next(i for i in range(i0 + 1, len(call)) if lo <= call[i] < hi)
+        inner.append(i1 - i0)
+    if every_call:
+        breakdown = [_by_function(t, elf, call, syms) for call in pcs[1:]]
+    else:
+        breakdown = _by_function(t, elf, pcs[1 + int(np.argsort(fixed)[len(fixed) // 2])], syms)
+    return fixed, np.array(inner, dtype=np.int64), breakdown
+
+
+def _symbols(t, elf: str) -> list:
+    """(address, name) of the code symbols of ``elf`` (nm -n), Thumb bit cleared."""
     from .toolchain import run_tool
     syms = []
     for line in run_tool([t.tool("nm"), "-n", elf]).stdout.splitlines():
         parts = line.split()
         if len(parts) == 3 and parts[1] in "tT":
             syms.append((int(parts[0], 16) & ~1, parts[2]))
+    return syms
+
+
+def _by_function(t, elf: str, pcs, syms=None) -> dict:
+    """Instructions of one traced call per function of ``elf`` (nm's code symbols), largest first."""
+    import bisect
+    syms = _symbols(t, elf) if syms is None else syms
     addrs = [a for a, _ in syms]
     out: dict = {}
     for pc in pcs:

@@ -1,0 +1,143 @@
+"""The path a pose takes through the integer wrist lookup: the structural quantities its branches test.
+
+:func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
+decides on: the quaternion's saturations and orientation flag, the tool point's clamps, for each
+arctangent call the fold (x < 0) and the iterations with y < 0, the singular test, each joint's
+limit move (one turn up, down, or none possible), the branch fallback (and whether the other branch
+follows from this one, m13 and m31 nonzero, or is recomputed), and the output codes' saturations.
+``firmware_model.wcet.certify_pose`` fits the C's instruction count to them (docs/pose.md section 8).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _kernels as PK
+from .core import PoseTable, table_joint_codes
+
+# per arctangent call (summed over a lookup's calls: one function): the fold, and y < 0 at iteration i
+ATAN_FEATURES = ("atan_calls", "atan_fold") + tuple(f"atan_neg{i}" for i in range(PK.N_CORDIC))
+
+
+def _atan2_path(y: int, x: int):
+    """(fold, negs) of one CORDIC vectoring: x < 0 folded, and per iteration i whether y < 0 (N_CORDIC 0/1);
+    and its (angle, magnitude) (``_kernels.cordic_atan2``'s values)."""
+    fold = x < 0
+    z = 0
+    if fold:
+        x, y, z = -x, -y, PK.HALF
+    negs = []
+    for i in range(PK.N_CORDIC):
+        dx, dy = int(PK.rshift(np.int64(y), i)), int(PK.rshift(np.int64(x), i))
+        negs.append(int(y < 0))
+        if y < 0:
+            x, y, z = x - dx, y + dy, z - int(PK.ATAN[i])
+        else:
+            x, y, z = x + dx, y - dy, z + int(PK.ATAN[i])
+    return (int(fold), negs), (int(PK.wrap(np.int64(z))), x)
+
+
+def _euler_path(R03, rot, H, sb):
+    """The three arctangent paths of pose_euler on branch sb, its angles and keep = (m13, m31, m33, r)."""
+    rs = lambda v: int(PK.rshift(np.int64(v), PK.ONE_BITS))    # noqa: E731
+    u = [rs(sum(int(rot[i, k]) * int(H[2, k]) for k in range(3))) for i in range(3)]
+    m13, m23, m33 = (rs(sum(int(R03[k, i]) * u[k] for k in range(3))) for i in range(3))
+    w = [rs(sum(int(R03[i, 2]) * int(rot[i, k]) for i in range(3))) for k in range(3)]
+    m31, m32 = (rs(sum(w[k] * int(H[j, k]) for k in range(3))) for j in range(2))
+    pa, (a, mag) = _atan2_path(sb * m23, sb * m13)
+    pc, (c, _) = _atan2_path(sb * m32, -sb * m31)
+    r = rs(mag * PK.KINV)
+    pb, (b, _) = _atan2_path(sb * r, m33)
+    return (pa, pc, pb), [a, b, c], (m13, m31, m33, r)
+
+
+def _joints_path(e, v):
+    """pose_joints: per joint 0 inside, 1 moved up a turn, 2 moved down, 3 outside; the q and inside."""
+    out, q, inside = [], [], True
+    for j in range(3):
+        val = int(PK.wrap(np.int64(int(v.sign[j]) * e[j] + int(v.const[j]))))
+        lo, hi = int(v.lo[j]), int(v.hi[j])
+        k = 0
+        if val < lo or val > hi:
+            if lo <= val + PK.TURN <= hi:
+                val, k = val + PK.TURN, 1
+            elif lo <= val - PK.TURN <= hi:
+                val, k = val - PK.TURN, 2
+            else:
+                k, inside = 3, False
+        out.append(k)
+        q.append(val)
+    return out, q, inside
+
+
+def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
+    """Per pose (M,) int64 arrays of the branch quantities (module docstring), keyed by name."""
+    v = pt.view
+    pc = np.ascontiguousarray(p_codes, dtype=np.int64)
+    qc = np.ascontiguousarray(quat_codes, dtype=np.int64)
+    M = pc.shape[0]
+    rot = np.empty((M, 3, 3), dtype=np.int64)
+    centre = np.empty((M, 3), dtype=np.int64)
+    st0 = np.empty(M, dtype=np.uint8)
+    PK.prepare(pc, qc, v.f2, v.pmin, v.pmax, v.kt, v.gt, rot, centre, st0)
+    q123, _ = table_joint_codes(pt.table, centre)
+    R03 = np.empty((3, 3), dtype=np.int64)
+    tmp = np.empty((3, 3), dtype=np.int64)
+    s3 = [np.empty(3, dtype=np.int64) for _ in range(3)]
+    act = np.empty(3, dtype=np.bool_)
+    qmax = (1 << (int(v.f2) // 2)) - 1
+    names = (["qsat_lo", "qsat_hi", "orientation", "n2_high", "clamp_lo", "clamp_hi", "singular_lo", "fallback", "recompute",
+              "other_inside"] + list(ATAN_FEATURES)
+             + [f"j{n}_{k}" for n in (1, 2) for k in ("up", "down", "out")] + ["code_lo", "code_hi", "q_neg"])
+    F = {n: np.zeros(M, dtype=np.int64) for n in names}
+    sb = int(v.sb)
+    band = int(v.band)
+    for m in range(M):
+        for x in qc[m]:
+            F["qsat_lo"][m] += int(x) < -qmax - 1
+            F["qsat_hi"][m] += int(x) > qmax
+        F["orientation"][m] = int(st0[m]) & PK.STATUS_ORIENTATION != 0
+        n2 = sum(int(x) * int(x) for x in np.clip(qc[m], -qmax - 1, qmax))
+        up = PK.ONE_BITS - int(v.f2)
+        n2 = n2 << up if up >= 0 else int(PK.rshift(np.int64(n2), -up))
+        F["n2_high"][m] = n2 - PK.ONE > (PK.ONE >> 4)
+        for x in pc[m]:
+            F["clamp_lo"][m] += int(x) < int(v.pmin)
+            F["clamp_hi"][m] += int(x) > int(v.pmax)
+        PK.r03_int(q123[m], v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, PK.ATAN, R03, tmp, s3[0], act, s3[1], s3[2])
+        def count(p):
+            F["atan_calls"][m] += 1
+            F["atan_fold"][m] += p[0]
+            for i, n in enumerate(p[1]):
+                F[f"atan_neg{i}"][m] += n
+        paths, e, keep = _euler_path(R03, rot[m], v.H, sb)
+        for p in paths:
+            count(p)
+        F["singular_lo"][m] = abs(e[1]) < band
+        jp, q, inside = _joints_path(e, v)
+        for j in jp:
+            if j:
+                F[f"j1_{('up', 'down', 'out')[j - 1]}"][m] += 1
+        if not inside and bool(v.fallback):
+            F["fallback"][m] = 1
+            if keep[0] != 0 and keep[1] != 0:
+                p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
+                count(p)
+                e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
+            else:
+                F["recompute"][m] = 1
+                paths2, e2, _ = _euler_path(R03, rot[m], v.H, -sb)
+                for p in paths2:
+                    count(p)
+            jp2, q2, in2 = _joints_path(e2, v)
+            for j in jp2:
+                if j:
+                    F[f"j2_{('up', 'down', 'out')[j - 1]}"][m] += 1
+            if in2:
+                F["other_inside"][m] = 1
+                q = q2
+        for j in range(3):
+            r = int(PK.rshift(np.int64(q[j] * int(v.kc[j]) - int(v.kd[j])), int(v.gc[j])))
+            F["q_neg"][m] += q[j] < 0
+            F["code_lo"][m] += r < 0
+            F["code_hi"][m] += r > int(v.cmax[j])
+    return F
