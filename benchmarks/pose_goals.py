@@ -11,7 +11,8 @@ Usage: python benchmarks/pose_goals.py [--table trilinear:16:16,16,8] [--layout 
    CORDIC's angle table, and every integer entry's code).
 3. Cortex-M3 instructions (qemu trace, firmware_model.targets) of NAME_pose_lookup on ``--calls`` poses of
    the set (and poses where the chosen branch leaves a limit and the other one is taken), beside a
-   closed-form six-joint IK in soft-float double on the same poses in the same run.
+   closed-form six-joint IK in soft-float double on the same poses in the same run; the certified worst case over
+   every input (``firmware_model.wcet.certify_pose``).
 4. Host: pose lookups per second per core (one numba thread), CPU time and wall time.
 """
 from __future__ import annotations
@@ -79,7 +80,7 @@ def main(argv=None):
           f"candidates {r['e_tool_worst_mm']:.4f}), orientation max {r['e_orient_max_deg']:.5f} deg (with the "
           f"candidates {r['e_orient_worst_deg']:.5f})")
     # -- the C: flash and Cortex-M3 instructions
-    from firmware_model import targets
+    from firmware_model import targets, wcet
     from firmware_model.codegen import Export
     from firmware_model.pose_export import pose_instruction_counts
     ex = Export(tb, "arm6", golden=64, pose=pt, layout=a.layout)
@@ -121,6 +122,14 @@ def main(argv=None):
                   f"{np.degrees(rotation_angle(Rh, ps.R[idx]).max()):.2e} deg")
             print(f"  ratio: {np.median(db[:len(ok)]) / np.median(fx[:len(ok)]):.1f}x fewer by the medians, "
                   f"{db.max() / fx.max():.1f}x by the maxima")
+            t0 = time.perf_counter()
+            pw = wcet.certify_pose(ex, "cortex-m3", count=a.calls)
+            worst_txt = (f"{pw.wcet} (the lookup's {pw.lookup_wcet} + the pose path's {pw.rest_worst})" if pw.wcet
+                         is not None else f"not certified ({', '.join(pw.unexercised) or 'model not exact'})")
+            print(f"  certified worst case over every input (firmware_model.wcet.certify_pose, {pw.calls} calls incl. "
+                  f"edge and fallback poses, model exact on every call: {pw.exact_fit}; "
+                  f"{time.perf_counter() - t0:.0f} s): {worst_txt}; measured max {pw.max_measured}; "
+                  f"{wcet.pose_header_macro('arm6', 'cortex-m3')}")
     # -- host speed
     qs = pose_set(pt, a.queries, 1, a.cone)
     pc, qc, _ = encode_pose(pt, qs.p, qs.quat)
@@ -145,6 +154,8 @@ def main(argv=None):
         worst = int(counts["fixed"].max())
         ratio = float(np.median(counts["double"][:len(ok)]) / np.median(counts["fixed"][:len(ok)]))
         print(f"  Cortex-M3 instructions {worst} (measured max) <= {GOAL_M3}: {'met' if worst <= GOAL_M3 else 'NOT met'}")
+        if pw.wcet is not None:
+            print(f"  Cortex-M3 certified worst case {pw.wcet} <= {GOAL_M3}: {'met' if pw.wcet <= GOAL_M3 else 'NOT met'}")
         print(f"  >= {GOAL_RATIO:g}x fewer than soft-float double: {ratio:.1f}x by the medians: "
               f"{'met' if ratio >= GOAL_RATIO else 'NOT met'}")
     print(f"  host >= 1 M pose lookups/s per core: {rate / 1e6:.3f} M/s of CPU time: {'met' if rate >= GOAL_RATE else 'NOT met'}")

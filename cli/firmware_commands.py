@@ -103,15 +103,17 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
             click.echo(f"e_bound: {acc['e_bound_mm']:.6g} mm (certificate stored in {table_file})")
     if acc is None or acc["e_bound_mm"] is None:
         click.echo(f"note: {NO_CERTIFICATE}; the header has no {name.upper()}_E_BOUND_M", err=True)
-    from firmware_model.wcet import describe
+    from firmware_model.wcet import describe, describe_pose
     for r in costs:
-        click.echo(f"instructions per lookup, {describe(r)}")
+        click.echo(f"instructions per pose lookup, {describe_pose(r)}" if hasattr(r, "rest_worst")
+                   else f"instructions per lookup, {describe(r)}")
 
 
 def _instruction_counts(ex, text, searchless):
-    """``--wcet``: firmware_model.wcet.certify_all on the named targets, written into the header."""
+    """``--wcet``: firmware_model.wcet.certify_all on the named targets, written into the header (with the pose:
+    the pose entry's too, firmware_model.wcet.certify_pose)."""
     from firmware_model.toolchain import ToolError, ToolMissing
-    from firmware_model.wcet import annotate_header, certify_all
+    from firmware_model.wcet import annotate_header, annotate_pose_header, certify_all, certify_pose
     if searchless:
         fail("--wcet: the worst-case count is modelled for the winner-search lookup only, not a vertex kind")
     names = list(target_names()) if text.strip() == "all" else [v.strip() for v in text.split(",") if v.strip()]
@@ -120,10 +122,13 @@ def _instruction_counts(ex, text, searchless):
         fail(f"--wcet: unknown target {', '.join(bad) or repr(text)}; choose {', '.join(target_names())} or all")
     try:
         costs = certify_all(ex, names)
+        pose = [certify_pose(ex, c.target, lookup=c) for c in costs] if ex.pose is not None else []
     except (ToolMissing, ToolError) as exc:
         fail(f"--wcet: {str(exc).splitlines()[0]}")
     annotate_header(ex, costs)
-    return costs
+    if pose:
+        annotate_pose_header(ex, pose)
+    return costs + pose
 
 
 @cli.command("ranges")

@@ -513,3 +513,163 @@ def describe(r: LookupCost) -> str:
     w = f"worst {r.wcet}" if r.wcet is not None else f"worst not certified ({', '.join(r.unexercised)})"
     return (f"{r.target}: {w} instructions (adversarial max {r.adversarial_max}), median {r.median:g}, "
             f"mean {r.mean:.1f} ({r.calls} random inputs)")
+
+
+# ------------------------------------------------------------------ the pose entry (NAME_pose_lookup)
+
+@dataclass
+class PoseCost:
+    """Instructions of ``NAME_pose_lookup`` on one target: the position lookup's certified worst case plus
+    the rest of the pose path's (module docstring of :func:`certify_pose`)."""
+
+    target: str
+    calls: int                  # measured pose calls (poses of the set, the export's edge inputs, fallbacks)
+    median: float               # over the answered poses of the set
+    max_measured: int
+    wcet: int | None            # worst case over every input (None: not certified)
+    lookup_wcet: int | None     # NAME_lookup's certified worst case (:func:`certify`)
+    rest_worst: int | None      # the rest of the pose path's worst case
+    fixed: int
+    costs: dict
+    exact_fit: bool
+    unexercised: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def pose_inputs(ex, count: int = 300, seed: int = 0):
+    """Raw (tool-point, quaternion) codes for :func:`certify_pose`: poses in a 30 deg cone about straight down and
+    over all rotations (the latter leave limits on one or both branches), and the export's golden edge inputs
+    (out-of-range points, saturating, zero and non-unit quaternion codes, the singular band)."""
+    from fixedpoint_som.pose import STATUS_LIMIT, encode_pose, pose_lookup_codes, pose_set, pose_table
+    pt = ex.pose.pt
+    f = pt.fmt
+    a = pose_set(pt, count, seed + 11, 30.0, (0.0, 0.0, -1.0))
+    b = pose_set(pt, 20 * count, seed + 12, kind="all")
+    pa, qa, _ = encode_pose(pt, a.p, a.quat)
+    pb, qb, _ = encode_pose(pt, b.p, b.quat)
+    # of the rotations, as many whose chosen branch leaves a limit (the fallback; half of them with the other
+    # branch inside, half outside too) as others
+    nf = pose_table(pt.table, r_R=f.r_R, wrist_bits=f.joints[0].bits, branch=f.branch, fallback=False,
+                    singular_deg=f.singular_deg)
+    _, st_nf = pose_lookup_codes(nf, pb, qb)
+    _, st = pose_lookup_codes(pt, pb, qb)
+    first = (st_nf & STATUS_LIMIT) != 0
+    both = (st & STATUS_LIMIT) != 0
+    pick = np.concatenate([np.flatnonzero(first & ~both)[:count // 2], np.flatnonzero(both)[:count // 2],
+                           np.flatnonzero(~first)[:count]])
+    pb, qb = pb[pick], qb[pick]
+    ep, eq = ex.pose.golden_in
+    # the wrist centre outside the cube on each axis, below and above, alone and together (the lookup's clamps)
+    fp = f.position[0]
+    cp = [np.where(np.arange(3) == k, v, pa[0]) for k in range(3) for v in (fp.code_min, fp.code_max)]
+    cp += [np.full(3, fp.code_min), np.full(3, fp.code_max), np.array([fp.code_min, fp.code_max, fp.code_min])]
+    cq = np.repeat(qa[:1], len(cp), axis=0)
+    return np.concatenate([pa, pb, ep, cp]), np.concatenate([qa, qb, eq, cq]), len(pa)
+
+
+def _pose_worst(fixed: int, c: dict, n_cordic: int) -> int:
+    """The model's maximum: each group of features at its largest count, with a positive cost only."""
+    def pos(*names):
+        return max([0] + [c.get(n, 0) for n in names])
+    from fixedpoint_som.pose import JOINT_PATHS
+    base = (fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + pos("n2_high") + 3 * pos("clamp_lo", "clamp_hi")
+            + pos("singular_lo") + 3 * pos(*(f"j1_{k}" for k in JOINT_PATHS)) + 3 * pos("q_neg"))
+    per_atan = pos("atan_fold") + sum(pos(f"atan_neg{i}") for i in range(n_cordic))
+    no_fallback = base + 3 * per_atan
+    fallback = (base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
+                + 3 * pos(*(f"j2_{k}" for k in JOINT_PATHS)))
+    return int(max(no_fallback, fallback))
+
+
+def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost | None = None) -> PoseCost:
+    """Count ``NAME_pose_lookup`` of export ``ex`` (an export with the pose) on ``target`` and certify its worst case.
+
+    The call is ``NAME_lookup`` of the wrist centre (its own certified worst case, :func:`certify`, ``lookup``)
+    plus the rest, counted on every call as the total less the instructions from ``NAME_lookup``'s entry back to
+    the caller (``firmware_model.pose_export.pose_call_counts``).  The rest is straight-line code but for the
+    branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation and orientation, the tool
+    point's clamps, the arctangents' folds and their iterations with y < 0 -- the roundings are branch-free --,
+    the singular test, each joint's limit path on either branch, the fallback, the output codes' saturations
+    and signs), so its count is ``fixed + sum_k c_k f_k`` with integer costs, fitted and checked exact on every
+    measured call; its maximum takes each group at its largest count (every input is a pose: no count exceeds
+    it).  A feature no call exercised and that the arm allows leaves the worst case uncertified."""
+    import tempfile as _tf
+    from fixedpoint_som.pose import N_CORDIC, joint_paths_possible, pose_lookup_codes, wrist_path
+    from .pose_export import pose_call_counts
+    t = targets.get(target)
+    pc, qc, n_set = pose_inputs(ex, count, seed)
+    with _tf.TemporaryDirectory() as tmp:
+        ex.write(os.path.join(tmp, "src"))
+        tot, inner, _ = pose_call_counts(ex, os.path.join(tmp, "src"), pc, qc, os.path.join(tmp, "bench"), t.name)
+    rest = tot - inner
+    if lookup is not None:
+        lookup_wcet, lk_missing = lookup.wcet, ([] if lookup.wcet is not None else ["lookup"])
+    elif hasattr(ex.plan, "search"):         # a SOM table: its own certificate (random, clamp, adversarial inputs)
+        lookup = certify(ex, t.name, seed=seed)
+        lookup_wcet, lk_missing = lookup.wcet, ([] if lookup.wcet is not None else ["lookup"])
+    else:                                   # a vertex kind: the same fit of its part of each pose call
+        lookup_wcet, lk_missing = _vertex_lookup_worst(ex, pc, qc, inner)
+    F = wrist_path(ex.pose.pt, pc, qc)
+    names = list(F)
+    fixed, costs, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), rest, names)
+    can = joint_paths_possible(ex.pose.pt)
+    missing = [n for n in unexercised if not (n[:3] in ("j1_", "j2_") and n[3:] not in can)]
+    rest_worst = _pose_worst(fixed, costs, N_CORDIC) if exact and not missing else None
+    missing += lk_missing
+    wcet = None if rest_worst is None or lookup_wcet is None else int(lookup_wcet + rest_worst)
+    _, st = pose_lookup_codes(ex.pose.pt, pc[:n_set], qc[:n_set])
+    ok = tot[:n_set][st == 0]
+    return PoseCost(t.name, int(len(tot)), float(np.median(ok if ok.size else tot)), int(tot.max()), wcet,
+                    lookup_wcet, rest_worst, fixed, costs, exact, sorted(missing))
+
+
+def _vertex_lookup_worst(ex, pc, qc, inner):
+    """A vertex kind's ``NAME_lookup`` inside the pose calls: ``fixed + sum_k c_k f_k`` over its clamp paths per axis
+    and its saturation (:func:`fixedpoint_som.pose.centre_path`), exact on every call; (worst, missing)."""
+    from fixedpoint_som.pose import centre_path
+    F = centre_path(ex.pose.pt, pc, qc)
+    names = list(F)
+    fixed, c, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), inner, names)
+    if not exact:
+        return None, ["lookup model not exact"]
+    code = _code_text(ex.files[f"{ex.name}.c"])
+    if "saturated" in unexercised and f"{ex.name.upper()}_STATUS_SATURATED" not in code:
+        unexercised.remove("saturated")     # the kind's C has no saturation path (an interpolation of codes)
+    if unexercised:
+        return None, [f"lookup {n}" for n in unexercised]
+    worst = (fixed + max(0, c["clamped"]) + sum(max(0, c[f"centre_lo_{a}"], c[f"centre_hi_{a}"]) for a in range(3))
+             + max(0, c["saturated"]))
+    return int(worst), []
+
+
+def pose_header_macro(name: str, target: str) -> str:
+    return f"{name.upper()}_POSE_WCET_INSTR_{target.upper().replace('-', '_')}"
+
+
+def annotate_pose_header(ex, results) -> None:
+    """Write the pose entry's certified worst cases (and medians) into ``NAME.h``, before its guard's end."""
+    key = f"{ex.name}.h"
+    text = ex.files[key]
+    lines = ["", f"/* Instructions per {ex.name}_pose_lookup call, counted in qemu (firmware_model.wcet.certify_pose):",
+             f" * worst case over every input ({ex.name}_lookup's worst case plus the pose path's), median of answered",
+             " * poses of the set. */"]
+    for r in results:
+        t = targets.get(r.target)
+        m = pose_header_macro(ex.name, t.name)
+        if r.wcet is None:
+            lines.append(f"/* {m}: not certified ({', '.join(r.unexercised) or 'model not exact'}) */")
+        else:
+            lines.append(f"#define {m} {r.wcet}u   /* {t.title}, {t.board} */")
+        lines.append(f"#define {ex.name.upper()}_POSE_MEDIAN_INSTR_{t.name.upper().replace('-', '_')} {int(r.median)}u")
+    guard = f"#endif /* {ex.name.upper()}_H */"
+    if guard not in text:
+        raise ValueError(f"{key} has no include guard end to insert before")
+    ex.files[key] = text.replace(guard, "\n".join(lines) + "\n\n" + guard)
+
+
+def describe_pose(r: PoseCost) -> str:
+    """One line for ``export-c --pose --wcet``."""
+    w = f"worst {r.wcet}" if r.wcet is not None else f"worst not certified ({', '.join(r.unexercised) or 'model not exact'})"
+    return f"{r.target}: {w} instructions (measured max {r.max_measured}), median {r.median:g} ({r.calls} calls)"

@@ -81,7 +81,7 @@ eq.      what                                                         result (un
 (P1)     spherical wrist: axes 4-6 meet; R = R03 Rz(a) Ry(b) Rz(c) H  wrist facts      `robot.spherical_wrist`
 (P2)     six-joint forward kinematics, the flange pose                4 x 4 (m)        `robot.pose_fk`
 (P3)     round(v / 2^s), half away from zero, on the magnitude        int              `pose.rshift`
-(P4)     cos, sin by CORDIC rotation (two chains per run)             Q30              `pose.cordic_sincos2`
+(P4)     cos, sin: a 256-angle table and a Taylor polynomial (3 LSB)  Q30              `pose.sincos`
 (P5)     atan2 and K |(x, y)| by CORDIC vectoring (two chains)        BAM, int         `pose.cordic_atan2_2`
 (P6)     R of q, wrist centre c = p - R t (integer)                   Q30, codes       `pose.prepare_pose`
 (P7)     R03(q1..q3), R03^T R H^T, ZYZ joints 4-6, status             joint codes      `pose.wrist_lookup`

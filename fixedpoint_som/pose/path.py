@@ -3,8 +3,8 @@
 :func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
 decides on: the quaternion's saturations and orientation flag, the tool point's clamps, for each
 arctangent call the fold (x < 0) and the iterations with y < 0, the singular test, each joint's
-limit move (one turn up, down, or none possible), the branch fallback (and whether the other branch
-follows from this one, m13 and m31 nonzero, or is recomputed), and the output codes' saturations.
+limit move (one turn up, down, or outside below or above), the branch fallback and whether the other
+branch is inside, and the signs of the joints 4-6 before their codes (the codes' saturation is branch-free).
 ``firmware_model.wcet.certify_pose`` fits the C's instruction count to them (docs/pose.md section 8).
 """
 from __future__ import annotations
@@ -14,8 +14,10 @@ import numpy as np
 from . import _kernels as PK
 from .core import PoseTable, table_joint_codes
 
-# per arctangent call (summed over a lookup's calls: one function): the fold, and y < 0 at iteration i
-ATAN_FEATURES = ("atan_calls", "atan_fold") + tuple(f"atan_neg{i}" for i in range(PK.N_CORDIC))
+# summed over a lookup's arctangent calls (one function; their number follows from fallback):
+# the folds, and y < 0 at iteration i
+JOINT_PATHS = ("up", "down", "below", "above")     # a joint moved a turn up, down, or outside below, above
+ATAN_FEATURES = ("atan_fold",) + tuple(f"atan_neg{i}" for i in range(PK.N_CORDIC))
 
 
 def _atan2_path(y: int, x: int):
@@ -51,7 +53,7 @@ def _euler_path(R03, rot, H, sb):
 
 
 def _joints_path(e, v):
-    """pose_joints: per joint 0 inside, 1 moved up a turn, 2 moved down, 3 outside; the q and inside."""
+    """pose_joints: per joint 0 inside, 1 moved up a turn, 2 moved down, 3 below, 4 above; the q and inside."""
     out, q, inside = [], [], True
     for j in range(3):
         val = int(PK.wrap(np.int64(int(v.sign[j]) * e[j] + int(v.const[j]))))
@@ -63,7 +65,7 @@ def _joints_path(e, v):
             elif lo <= val - PK.TURN <= hi:
                 val, k = val - PK.TURN, 2
             else:
-                k, inside = 3, False
+                k, inside = (3 if val < lo else 4), False
         out.append(k)
         q.append(val)
     return out, q, inside
@@ -85,9 +87,9 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
     s3 = [np.empty(3, dtype=np.int64) for _ in range(3)]
     act = np.empty(3, dtype=np.bool_)
     qmax = (1 << (int(v.f2) // 2)) - 1
-    names = (["qsat_lo", "qsat_hi", "orientation", "n2_high", "clamp_lo", "clamp_hi", "singular_lo", "fallback", "recompute",
+    names = (["qsat_lo", "qsat_hi", "orientation", "n2_high", "clamp_lo", "clamp_hi", "singular_lo", "fallback",
               "other_inside"] + list(ATAN_FEATURES)
-             + [f"j{n}_{k}" for n in (1, 2) for k in ("up", "down", "out")] + ["code_lo", "code_hi", "q_neg"])
+             + [f"j{n}_{k}" for n in (1, 2) for k in JOINT_PATHS] + ["q_neg"])
     F = {n: np.zeros(M, dtype=np.int64) for n in names}
     sb = int(v.sb)
     band = int(v.band)
@@ -105,7 +107,6 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
             F["clamp_hi"][m] += int(x) > int(v.pmax)
         PK.r03_int(q123[m], v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, PK.ATAN, R03, tmp, s3[0], act, s3[1], s3[2])
         def count(p):
-            F["atan_calls"][m] += 1
             F["atan_fold"][m] += p[0]
             for i, n in enumerate(p[1]):
                 F[f"atan_neg{i}"][m] += n
@@ -116,28 +117,67 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
         jp, q, inside = _joints_path(e, v)
         for j in jp:
             if j:
-                F[f"j1_{('up', 'down', 'out')[j - 1]}"][m] += 1
+                F[f"j1_{JOINT_PATHS[j - 1]}"][m] += 1
         if not inside and bool(v.fallback):
             F["fallback"][m] = 1
-            if keep[0] != 0 and keep[1] != 0:
-                p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
-                count(p)
-                e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
-            else:
-                F["recompute"][m] = 1
-                paths2, e2, _ = _euler_path(R03, rot[m], v.H, -sb)
-                for p in paths2:
-                    count(p)
+            p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
+            count(p)
+            e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
             jp2, q2, in2 = _joints_path(e2, v)
             for j in jp2:
                 if j:
-                    F[f"j2_{('up', 'down', 'out')[j - 1]}"][m] += 1
+                    F[f"j2_{JOINT_PATHS[j - 1]}"][m] += 1
             if in2:
                 F["other_inside"][m] = 1
                 q = q2
         for j in range(3):
-            r = int(PK.rshift(np.int64(q[j] * int(v.kc[j]) - int(v.kd[j])), int(v.gc[j])))
             F["q_neg"][m] += q[j] < 0
-            F["code_lo"][m] += r < 0
-            F["code_hi"][m] += r > int(v.cmax[j])
+    return F
+
+
+def joint_paths_possible(pt: PoseTable) -> set:
+    """The joint-limit paths (``JOINT_PATHS``) some wrapped angle in [-2^31, 2^31) takes on this arm's joints 4-6.
+
+    The conditions of :func:`_joints_path` are comparisons of v, v + TURN and v - TURN with lo and hi, so they
+    are constant between the points lo, hi, lo +- TURN, hi +- TURN and the ends of the range: trying each of
+    those points and its neighbours tries every piece."""
+    v = pt.view
+    out = set()
+    for j in range(3):
+        lo, hi = int(v.lo[j]), int(v.hi[j])
+        pts = {-PK.HALF, PK.HALF - 1}
+        for b in (lo, hi):
+            for s in (-PK.TURN, 0, PK.TURN):
+                pts.update({b + s - 1, b + s, b + s + 1})
+        for val in pts:
+            if not -PK.HALF <= val < PK.HALF or lo <= val <= hi:
+                continue
+            if lo <= val + PK.TURN <= hi:
+                out.add("up")
+            elif lo <= val - PK.TURN <= hi:
+                out.add("down")
+            else:
+                out.add("below" if val < lo else "above")
+    return out
+
+
+def centre_path(pt: PoseTable, p_codes, quat_codes) -> dict:
+    """Per pose (M,) int64 arrays of the position lookup's own branch quantities on the wrist centre: ``clamped``
+    (some axis out), per axis the centre code below 0 or above the table's largest code (``centre_lo_a``,
+    ``centre_hi_a``; the lookup clamps it), and ``saturated``, a joint 1-3 output saturated (the lookup's status bit 1)."""
+    v = pt.view
+    pc = np.ascontiguousarray(p_codes, dtype=np.int64)
+    qc = np.ascontiguousarray(quat_codes, dtype=np.int64)
+    M = pc.shape[0]
+    rot = np.empty((M, 3, 3), dtype=np.int64)
+    centre = np.empty((M, 3), dtype=np.int64)
+    st0 = np.empty(M, dtype=np.uint8)
+    PK.prepare(pc, qc, v.f2, v.pmin, v.pmax, v.kt, v.gt, rot, centre, st0)
+    _, st = table_joint_codes(pt.table, centre)
+    F = {"clamped": np.zeros(M, dtype=np.int64)}
+    for a, f in enumerate(pt.table.fmt.positions):
+        F[f"centre_lo_{a}"] = (centre[:, a] < 0).astype(np.int64)
+        F[f"centre_hi_{a}"] = (centre[:, a] > int(f.code_max)).astype(np.int64)
+        F["clamped"] |= F[f"centre_lo_{a}"] | F[f"centre_hi_{a}"]
+    F["saturated"] = ((st & PK.STATUS_SATURATED) != 0).astype(np.int64)
     return F

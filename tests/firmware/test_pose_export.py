@@ -139,3 +139,33 @@ def test_host_many_poses_bit_exact(tmp):
     assert ex.pose.golden_count + ex.pose.golden_f_count == 4500
     out = tc.host_run_golden(tc.host_build(d, "pmany", sanitize=True))
     assert out.strip().endswith(f"{ex.golden_total_with(True, True)} passed, 0 failed"), out[-300:]
+
+
+@pytest.mark.toolchain
+@pytest.mark.parametrize("name", ("ppuma", "ptri"))
+def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
+    """firmware_model.wcet.certify_pose on the Cortex-M3: the structural model reproduces every measured call
+    (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
+    header gains NAME_POSE_WCET_INSTR_CORTEX_M3."""
+    from firmware_model import wcet
+    t = targets.get("cortex-m3")
+    why = t.available()
+    if why:
+        pytest.skip(why)
+    if name == "ptri":       # the PUMA with a vertex kind (its lookup's part fitted from the same calls)
+        tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
+        ex = Export(tb, name, golden=64, pose=pose_table(tb, branch=-1))
+    else:
+        ex, _ = _export(name, tmp)
+    r = wcet.certify_pose(ex, "cortex-m3", count=100)
+    assert r.exact_fit, (r.unexercised, r.costs)
+    assert r.costs["fallback"] > 0          # the fallback path was measured (the other branch's b)
+    if name == "ppuma":      # the small llm table's own lookup is not certified by firmware_model.wcet.certify
+        assert "lookup" in r.unexercised and r.wcet is None and r.lookup_wcet is None
+        return
+    assert r.unexercised == [] and r.wcet is not None and r.wcet >= r.max_measured >= r.median > 0
+    import copy
+    ex2 = copy.copy(ex)
+    ex2.files = dict(ex.files)
+    wcet.annotate_pose_header(ex2, [r])
+    assert f"#define {name.upper()}_POSE_WCET_INSTR_CORTEX_M3 {r.wcet}u" in ex2.files[f"{name}.h"]

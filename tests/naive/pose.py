@@ -140,9 +140,10 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
             wv = [rshift(sum(R03[i][2] * R[i][k] for i in range(3)), 30) for k in range(3)]
             m31, m32 = [rshift(sum(wv[k] * H[j][k] for k in range(3)), 30) for j in range(2)]
             a, rk = atan2(sb * m23, sb * m13)
-            b, _ = atan2(sb * rshift(rk * KINV, 30), m33)
+            r = rshift(rk * KINV, 30)
+            b, _ = atan2(sb * r, m33)
             c, _ = atan2(sb * m32, -sb * m31)
-            return [a, b, c]
+            return [a, b, c], r, m33
 
         def joints(e):
             q, inside = [], True
@@ -158,13 +159,14 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
                 q.append(v)
             return q, inside
 
-        e = euler(sb0)
+        e, r, m33 = euler(sb0)
         s_m = st[m] | int(st1[m])
         if min(abs(e[1]), HALF - abs(e[1])) < band:
             s_m |= 4
         q, inside = joints(e)
         if not inside and f.fallback:
-            q2, in2 = joints(euler(-sb0))
+            # the other branch: a + pi, c + pi, b again from (-sb r, m33)
+            q2, in2 = joints([wrap(e[0] + HALF), atan2(-sb0 * r, m33)[0], wrap(e[2] + HALF)])
             if in2:
                 q, inside = q2, True
         if not inside:

@@ -341,3 +341,22 @@ def test_certified_pose_bound_holds_on_samples(name):
     et, eo = pose_errors(pt, q6, ps.p, ps.R)
     ok = st == 0
     assert et[ok].max() <= b["tool_m"] and eo[ok].max() <= b["orient_rad"]
+
+
+def test_wrist_path_follows_the_lookup():
+    """fixedpoint_som.pose.wrist_path (the branch quantities the C's instruction count is fitted to) takes the
+    branch the lookup takes: the fallback where the chosen branch leaves a limit, the other branch inside exactly
+    where the lookup answers without LIMIT."""
+    from fixedpoint_som.pose import STATUS_LIMIT, joint_paths_possible, wrist_path
+    pt = pose_table(table_of("puma560"))
+    ps = pose_set(pt, 300, 5, kind="all")
+    pc, qc, _ = encode_pose(pt, ps.p, ps.quat)
+    F = wrist_path(pt, pc, qc)
+    _, st = pose_lookup_codes(pt, pc, qc)
+    pt_nf = pose_table(pt.table, fallback=False)
+    _, st_nf = pose_lookup_codes(pt_nf, pc, qc)
+    np.testing.assert_array_equal(F["fallback"], (st_nf & STATUS_LIMIT) != 0)
+    np.testing.assert_array_equal(F["fallback"] & (1 - F["other_inside"]), (st & STATUS_LIMIT) != 0)
+    assert F["fallback"].any() and F["other_inside"].any()
+    assert (F["atan_fold"] <= 3 + F["fallback"]).all()
+    assert joint_paths_possible(pt) >= {"below", "above"}
