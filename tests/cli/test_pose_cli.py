@@ -114,3 +114,18 @@ def test_export_c_pose_writes_the_pose_entries(table_file, tmp_path, capsys):
     code, out, err = run(["export-c", table_file, "-o", str(tmp_path / "c2"), "--no-accuracy", "--golden", "32"],
                          capsys)
     assert code == 0 and "pose" not in open(os.path.join(str(tmp_path / "c2"), "fpsom_table.h")).read()
+
+
+@pytest.mark.toolchain
+def test_export_c_pose_wcet_writes_the_pose_macros(table_file, tmp_path, capsys):
+    """--pose --wcet: the pose entry's instruction count beside the position entries' (firmware_model.wcet)."""
+    from firmware_model import targets
+    if targets.get("cortex-m3").available():
+        pytest.skip(targets.get("cortex-m3").available())
+    d = str(tmp_path / "w")
+    code, out, err = run(["export-c", table_file, "-o", d, "--pose", "--name", "arm6", "--no-accuracy",
+                          "--golden", "32", "--wcet", "cortex-m3"], capsys)
+    assert code == 0, err
+    assert "instructions per pose lookup, cortex-m3:" in out
+    h = open(os.path.join(d, "arm6.h")).read()
+    assert "ARM6_POSE_MEDIAN_INSTR_CORTEX_M3" in h and "ARM6_POSE_WCET_INSTR_CORTEX_M3" in h
