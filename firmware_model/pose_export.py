@@ -210,14 +210,12 @@ class PosePart:
         to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
         consts = [
-            _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()),
             _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
             _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
             _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
-            _arr("uint32_t", f"{n}_pose_kc", v.kc.tolist(), lambda x: f"{x}u"),
-            _arr("int64_t", f"{n}_pose_kd", v.kd.tolist(), _i64),
-            _arr("unsigned", f"{n}_pose_gc", v.gc.tolist(), lambda x: f"{x}u"),
-            _arr("int64_t", f"{n}_pose_cmax", v.cmax.tolist(), _i64)]
+]
+        codes = "\n".join(f"    q_raw[{3 + j}] = pose_code(q[{j}], {int(v.kc[j])}u, {_i64(v.kd[j])}, {int(v.gc[j])}u, "
+                          f"{_i64(v.cmax[j])});" for j in range(3))
         band = int(v.band)
         singular = "0" if band == 0 else f"ab < {band}u || 0x80000000u - ab < {band}u"
         qf = f.quat_frac
@@ -234,14 +232,20 @@ class PosePart:
                          for i, j in enumerate(self.joint_formats))
         assert len({(x.M, x.F) for x in ax}) == 1
         sc_rows = ["    {" + ", ".join(str(int(x)) for x in row) + "}" for row in SC_TAB]
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS,
+        if any(int(k) for k in v.kt):
+            consts.insert(0, _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()))
+            centre = (f"p - (int32_t)pose_rs(pose_mul(rot[i][0], {n}_pose_kt[0]) + pose_mul(rot[i][1], {n}_pose_kt[1])"
+                      f"\n                                    + pose_mul(rot[i][2], {n}_pose_kt[2]), {30 + int(v.gt)}u)")
+        else:                 # t = 0: rshift(R 0, s) = 0, the centre is the tool point
+            centre = "p"
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes,
                         sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
                         sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
-                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax), gt_shift=30 + int(v.gt),
+                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
                         pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
                         pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),
