@@ -21,11 +21,12 @@ def test_yourdfpy_fk_of_the_six_joints_reaches_the_pose_within_the_certificate(t
     yd = pytest.importorskip("yourdfpy")
     from fixedpoint_som.certify import certify
     from fixedpoint_som.robot.urdf import load_urdf, urdf_text
-    flange = dataclasses.replace(builtin("irb140"), tip_frame=6)      # a URDF to the flange, 65 mm past the centre
+    irb = builtin("irb140")
+    flange = dataclasses.replace(irb, tip_frame=6)      # a URDF to the flange, 65 mm past the centre
     u = tmp_path / "irb6.urdf"
     u.write_text(urdf_text(flange, "irb6"))
     arm = load_urdf(str(u), "tip")
-    tb = build_table(Workspace.for_arm(wrist_centre_arm(arm)), 6, 14, 14, 12)
+    tb = build_table(Workspace.for_arm(wrist_centre_arm(arm), *irb.cube), 6, 14, 14, 12)   # the IRB 140's cube
     pt = pose_table(tb)
     b = pose_bound(pt, certify(tb).bound)
     ps = pose_set(pt, POSES, 2025, cone_deg=30.0)
