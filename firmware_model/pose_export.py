@@ -6,7 +6,7 @@ same ``NAME.h`` / ``NAME.c`` / golden vectors / host and qemu test programs gain
 and joints 1-3 come from the kind's own ``NAME_lookup`` of the wrist centre (any kind).
 
 The C (``templates/pose.c.in``) is the text of ``fixedpoint_som.pose._kernels`` step for step
-(the rounding rule once, CORDIC for sin/cos and atan2); its emulation, bit for bit, is
+(the rounding rule once, a table and a polynomial for sin/cos, CORDIC for atan2); its emulation, bit for bit, is
 :func:`fixedpoint_som.pose.pose_lookup_codes`.  The entries in physical units:
 
 * ``NAME_pose_lookup_um``: tool point in int32 µm (the position entries' integer rounding,
@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, CORDIC_ATAN, CORDIC_GAIN,
-                                 N_CORDIC, decode_pose_joints, encode_pose, flange_pose, pose_lookup_codes, pose_set,
+                                 N_CORDIC, SC_BITS, SC_TAB, SC_P, SC_K3, decode_pose_joints, encode_pose, flange_pose,
+                                 pose_lookup_codes, pose_set,
                                  quaternion_from_matrix)
 
 from . import convert as cv
@@ -209,14 +210,12 @@ class PosePart:
         to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
         consts = [
-            _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()),
             _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
             _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
             _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
-            _arr("uint32_t", f"{n}_pose_kc", v.kc.tolist(), lambda x: f"{x}u"),
-            _arr("int64_t", f"{n}_pose_kd", v.kd.tolist(), _i64),
-            _arr("unsigned", f"{n}_pose_gc", v.gc.tolist(), lambda x: f"{x}u"),
-            _arr("int64_t", f"{n}_pose_cmax", v.cmax.tolist(), _i64)]
+]
+        codes = "\n".join(f"    q_raw[{3 + j}] = pose_code(q[{j}], {int(v.kc[j])}u, {_i64(v.kd[j])}, {int(v.gc[j])}u, "
+                          f"{_i64(v.cmax[j])});" for j in range(3))
         band = int(v.band)
         singular = "0" if band == 0 else f"ab < {band}u || 0x80000000u - ab < {band}u"
         qf = f.quat_frac
@@ -232,12 +231,21 @@ class PosePart:
         rad6 = "\n".join(f"    q_rad[{i}] = {flit(j.offset)} + {flit(j.scale)} * (float)t[{i}];"
                          for i, j in enumerate(self.joint_formats))
         assert len({(x.M, x.F) for x in ax}) == 1
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC,
+        sc_rows = ["    {" + ", ".join(str(int(x)) for x in row) + "}" for row in SC_TAB]
+        if any(int(k) for k in v.kt):
+            consts.insert(0, _arr("int32_t", f"{n}_pose_kt", v.kt.tolist()))
+            centre = (f"p - (int32_t)pose_rs(pose_mul(rot[i][0], {n}_pose_kt[0]) + pose_mul(rot[i][1], {n}_pose_kt[1])"
+                      f"\n                                    + pose_mul(rot[i][2], {n}_pose_kt[2]), {30 + int(v.gt)}u)")
+        else:                 # t = 0: rshift(R 0, s) = 0, the centre is the tool point
+            centre = "p"
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes,
+                        sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
+                        sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
-                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax), gt_shift=30 + int(v.gt),
+                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
                         pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
                         pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),
@@ -307,18 +315,8 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
     t = targets.get(target)
     pt, name = ex.pose.pt, ex.name
     pc, qc, _ = encode_pose(pt, p_m, quat)
-    os.makedirs(build_dir, exist_ok=True)
-    _bench_pose_inputs(os.path.join(build_dir, "bench_pose_inputs.h"), pc, qc, p_m, quat)
-    markers = write_text(os.path.join(build_dir, "markers.c"), fill("bench_markers.c"))
-    main = write_text(os.path.join(build_dir, "bench_pose_main.c"), fill("bench_pose_main.c.in", name=name))
-    elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
-                 os.path.join(build_dir, f"{name}_pose_bench.elf"),
-                 flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
-    trace = os.path.join(build_dir, "trace_pose.log")
-    pcs = t.trace_pcs(elf, trace)
-    os.unlink(trace)
-    fixed = np.array([len(p) for p in pcs[1:]], dtype=np.int64) - len(pcs[0])
-    breakdown = _by_function(t, elf, pcs[1 + int(np.argsort(fixed)[len(fixed) // 2])])
+    fixed, _, breakdown = pose_call_counts(ex, src_dir, pc, qc, build_dir, target, p_m, quat)
+    markers = os.path.join(build_dir, "markers.c")
     # the double closed form
     from fixedpoint_som.robot import parse_config
     ws = pt.table.workspace
@@ -344,15 +342,65 @@ def pose_instruction_counts(ex, src_dir: str, p_m, quat, build_dir: str, target:
             "median_by_function": breakdown}
 
 
-def _by_function(t, elf: str, pcs) -> dict:
-    """Instructions of one traced call per function of ``elf`` (nm's code symbols), largest first."""
+def pose_call_counts(ex, src_dir: str, pc, qc, build_dir: str, target: str = "cortex-m3", p_m=None, quat=None,
+                     every_call: bool = False):
+    """Instructions of ``NAME_pose_lookup`` on ``target`` (qemu trace) for raw tool-point codes ``pc`` (M, 3) and
+    quaternion codes ``qc`` (M, 4): (total (M,), the part inside ``NAME_lookup`` (M,), the median call by
+    function; with ``every_call`` the list of every call's).  The lookup's part runs from its entry to the first instruction back in ``NAME_pose_lookup``
+    (it is called once per pose, and calls nothing of the pose's)."""
     import bisect
+    import os
+    from . import targets
+    from .ctemplates import fill
+    from .toolchain import write_text
+    t = targets.get(target)
+    name = ex.name
+    pc, qc = np.asarray(pc, dtype=np.int64), np.asarray(qc, dtype=np.int64)
+    os.makedirs(build_dir, exist_ok=True)
+    _bench_pose_inputs(os.path.join(build_dir, "bench_pose_inputs.h"), pc, qc,
+                       np.zeros((len(pc), 3)) if p_m is None else p_m, np.zeros((len(pc), 4)) if quat is None else quat)
+    markers = write_text(os.path.join(build_dir, "markers.c"), fill("bench_markers.c"))
+    main = write_text(os.path.join(build_dir, "bench_pose_main.c"), fill("bench_pose_main.c.in", name=name))
+    elf = t.link(build_dir, [os.path.join(src_dir, f"{name}.c"), markers, main],
+                 os.path.join(build_dir, f"{name}_pose_bench.elf"),
+                 flags=("-I", src_dir, "-I", build_dir, "-nostdlib", *t.no_float_flags(name)))
+    trace = os.path.join(build_dir, "trace_pose.log")
+    pcs = t.trace_pcs(elf, trace)
+    os.unlink(trace)
+    fixed = np.array([len(p) for p in pcs[1:]], dtype=np.int64) - len(pcs[0])
+    syms = _symbols(t, elf)
+    addrs = [a for a, _ in syms]
+    where = {n: a for a, n in syms}
+    entry, caller = where[f"{name}_lookup"], where[f"{name}_pose_lookup"]
+    j = bisect.bisect_right(addrs, caller)
+    lo, hi = caller, (addrs[j] if j < len(addrs) else 1 << 62)
+    inner = []
+    for call in pcs[1:]:
+        i0 = call.index(entry)
+        i1 = next(i for i in range(i0 + 1, len(call)) if lo <= call[i] < hi)
+        inner.append(i1 - i0)
+    if every_call:
+        breakdown = [_by_function(t, elf, call, syms) for call in pcs[1:]]
+    else:
+        breakdown = _by_function(t, elf, pcs[1 + int(np.argsort(fixed)[len(fixed) // 2])], syms)
+    return fixed, np.array(inner, dtype=np.int64), breakdown
+
+
+def _symbols(t, elf: str) -> list:
+    """(address, name) of the code symbols of ``elf`` (nm -n), Thumb bit cleared."""
     from .toolchain import run_tool
     syms = []
     for line in run_tool([t.tool("nm"), "-n", elf]).stdout.splitlines():
         parts = line.split()
         if len(parts) == 3 and parts[1] in "tT":
             syms.append((int(parts[0], 16) & ~1, parts[2]))
+    return syms
+
+
+def _by_function(t, elf: str, pcs, syms=None) -> dict:
+    """Instructions of one traced call per function of ``elf`` (nm's code symbols), largest first."""
+    import bisect
+    syms = _symbols(t, elf) if syms is None else syms
     addrs = [a for a, _ in syms]
     out: dict = {}
     for pc in pcs:

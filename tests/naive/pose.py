@@ -17,7 +17,7 @@ TURN = 2 ** 32
 HALF = 2 ** 31
 QUARTER = 2 ** 30
 ONE = 2 ** 30
-N = 22
+N = 14
 ATAN = [round(math.atan(2.0 ** -i) * TURN / (2 * math.pi)) for i in range(N)]
 _K = 1.0
 for _i in range(N):
@@ -40,20 +40,16 @@ def wrap(a: int) -> int:
 
 
 def sincos(a: int):
-    z = wrap(a)
-    neg = False
-    if z > QUARTER:
-        z, neg = z - HALF, True
-    elif z < -QUARTER:
-        z, neg = z + HALF, True
-    x, y = KINV, 0
-    for i in range(N):
-        dx, dy = rshift(y, i), rshift(x, i)
-        if z >= 0:
-            x, y, z = x - dx, y + dy, z - ATAN[i]
-        else:
-            x, y, z = x + dx, y - dy, z + ATAN[i]
-    return (-x, -y) if neg else (x, y)
+    """cos, sin (Q30) of a binary angle: the nearest of 256 table angles and a Taylor polynomial of the rest."""
+    u = (a + 2 ** 23) % TURN
+    j, r = u >> 24, (u & (2 ** 24 - 1)) - 2 ** 23
+    cj = round(math.cos(2 * math.pi * j / 256) * ONE)
+    sj = round(math.sin(2 * math.pi * j / 256) * ONE)
+    d = rshift(r * round(math.pi * 2 ** 28), 29)          # the rest in Q30 radians
+    h = rshift(d * d, 31)                                  # delta^2 / 2
+    t = rshift(d * rshift(h * round(ONE / 3), 30), 30)     # delta^3 / 6
+    cd, sd = ONE - h, d - t
+    return rshift(cj * cd - sj * sd, 30), rshift(sj * cd + cj * sd, 30)
 
 
 def atan2(y: int, x: int):
@@ -144,9 +140,10 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
             wv = [rshift(sum(R03[i][2] * R[i][k] for i in range(3)), 30) for k in range(3)]
             m31, m32 = [rshift(sum(wv[k] * H[j][k] for k in range(3)), 30) for j in range(2)]
             a, rk = atan2(sb * m23, sb * m13)
-            b, _ = atan2(sb * rshift(rk * KINV, 30), m33)
+            r = rshift(rk * KINV, 30)
+            b, _ = atan2(sb * r, m33)
             c, _ = atan2(sb * m32, -sb * m31)
-            return [a, b, c]
+            return [a, b, c], r, m33
 
         def joints(e):
             q, inside = [], True
@@ -162,13 +159,14 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
                 q.append(v)
             return q, inside
 
-        e = euler(sb0)
+        e, r, m33 = euler(sb0)
         s_m = st[m] | int(st1[m])
         if min(abs(e[1]), HALF - abs(e[1])) < band:
             s_m |= 4
         q, inside = joints(e)
         if not inside and f.fallback:
-            q2, in2 = joints(euler(-sb0))
+            # the other branch: a + pi, c + pi, b again from (-sb r, m33)
+            q2, in2 = joints([wrap(e[0] + HALF), atan2(-sb0 * r, m33)[0], wrap(e[2] + HALF)])
             if in2:
                 q, inside = q2, True
         if not inside:

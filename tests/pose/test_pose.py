@@ -143,19 +143,21 @@ def test_rshift_is_round_half_away_from_zero():
             assert PK.rshift(np.int64(-v), s) == -PK.rshift(np.int64(v), s)
 
 
-def test_cordic_against_naive_and_math():
+def test_sincos_and_cordic_against_naive_and_math():
     rng = np.random.default_rng(2)
     angles = list(rng.integers(-2 ** 33, 2 ** 33, 3000)) + [0, PK.QUARTER, -PK.QUARTER, PK.HALF, -PK.HALF,
                                                           PK.HALF - 1, PK.TURN, 3 * PK.QUARTER]
+    # the table's own angles and the edges of their intervals (the largest rest, both signs)
+    angles += [j * PK.SC_STEP + e for j in range(0, 1 << PK.SC_BITS, 7) for e in (0, PK.SC_HALF - 1, -PK.SC_HALF)]
     worst = 0.0
     for a in angles:
-        c, s = PK.cordic_sincos(np.int64(a), PK.ATAN)
+        c, s = PK.sincos(np.int64(a))
         assert (c, s) == NP.sincos(int(a))
         t = int(a) * 2 * math.pi / PK.TURN
-        worst = max(worst, abs(c / PK.ONE - math.cos(t)), abs(s / PK.ONE - math.sin(t)))
-    # the residual angle after N_CORDIC iterations, atan(2^-(N-1)), plus the iterations' rounding
+        worst = max(worst, abs(c - math.cos(t) * PK.ONE), abs(s - math.sin(t) * PK.ONE))
+    assert worst <= PK.SINCOS_LSB      # docs/pose.md (P4)
+    # the residual angle after N_CORDIC vectoring iterations, atan(2^-(N-1)), plus the iterations' rounding
     residual = math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 2.0 ** -30
-    assert worst < residual
     worst = 0.0
     for _ in range(3000):
         x, y = (int(v) for v in rng.integers(-2 ** 31, 2 ** 31, 2))
@@ -339,3 +341,22 @@ def test_certified_pose_bound_holds_on_samples(name):
     et, eo = pose_errors(pt, q6, ps.p, ps.R)
     ok = st == 0
     assert et[ok].max() <= b["tool_m"] and eo[ok].max() <= b["orient_rad"]
+
+
+def test_wrist_path_follows_the_lookup():
+    """fixedpoint_som.pose.wrist_path (the branch quantities the C's instruction count is fitted to) takes the
+    branch the lookup takes: the fallback where the chosen branch leaves a limit, the other branch inside exactly
+    where the lookup answers without LIMIT."""
+    from fixedpoint_som.pose import STATUS_LIMIT, joint_paths_possible, wrist_path
+    pt = pose_table(table_of("puma560"))
+    ps = pose_set(pt, 300, 5, kind="all")
+    pc, qc, _ = encode_pose(pt, ps.p, ps.quat)
+    F = wrist_path(pt, pc, qc)
+    _, st = pose_lookup_codes(pt, pc, qc)
+    pt_nf = pose_table(pt.table, fallback=False)
+    _, st_nf = pose_lookup_codes(pt_nf, pc, qc)
+    np.testing.assert_array_equal(F["fallback"], (st_nf & STATUS_LIMIT) != 0)
+    np.testing.assert_array_equal(F["fallback"] & (1 - F["other_inside"]), (st & STATUS_LIMIT) != 0)
+    assert F["fallback"].any() and F["other_inside"].any()
+    assert (F["atan_fold"] <= 3 + F["fallback"]).all()
+    assert joint_paths_possible(pt) >= {"below", "above"}
