@@ -502,31 +502,37 @@ def certify_all(ex, names=None, count: int = 150, seed: int = 0) -> list:
     return [certify(ex, t, count, seed) for t in (names or targets.names())]
 
 
-def header_macro(name: str, target: str) -> str:
-    return f"{name.upper()}_WCET_INSTR_{target.upper().replace('-', '_')}"
+def header_macro(name: str, target: str, what: str = "WCET") -> str:
+    """The header macro of ``what`` (``WCET``, ``MEDIAN``, ``POSE_WCET``, ``POSE_MEDIAN``) on ``target``."""
+    return f"{name.upper()}_{what}_INSTR_{target.upper().replace('-', '_')}"
 
 
-def annotate_header(ex, results) -> None:
-    """Write the certified worst cases (and medians) into ``NAME.h`` as macros, before its guard's end."""
+def _insert_counts(ex, comment: list, results, prefix: str = "") -> None:
+    """Write each result's certified worst case (or why there is none) and median into ``NAME.h`` as macros
+    ``NAME_<prefix>WCET_INSTR_<TARGET>`` / ``NAME_<prefix>MEDIAN_INSTR_<TARGET>``, after ``comment``, before
+    the include guard's end."""
     key = f"{ex.name}.h"
     text = ex.files[key]
-    lines = ["", "/* Instructions per NAME_lookup call, counted in qemu (firmware_model.wcet): worst case over",
-             " * every input code (from the code's structure, checked on adversarial inputs), median of",
-             " * random in-range inputs. */".replace("NAME", ex.name)]
-    lines[1] = lines[1].replace("NAME", ex.name)
+    lines = [""] + comment
     for r in results:
         t = targets.get(r.target)
-        m = header_macro(ex.name, t.name)
+        m = header_macro(ex.name, t.name, prefix + "WCET")
         if r.wcet is None:
             lines.append(f"/* {m}: not certified ({', '.join(r.unexercised) or 'model not exact'}) */")
         else:
             lines.append(f"#define {m} {r.wcet}u   /* {t.title}, {t.board} */")
-        lines.append(f"#define {ex.name.upper()}_MEDIAN_INSTR_{t.name.upper().replace('-', '_')} {int(r.median)}u")
-    block = "\n".join(lines) + "\n"
+        lines.append(f"#define {header_macro(ex.name, t.name, prefix + 'MEDIAN')} {int(r.median)}u")
     guard = f"#endif /* {ex.name.upper()}_H */"
     if guard not in text:
         raise ValueError(f"{key} has no include guard end to insert before")
-    ex.files[key] = text.replace(guard, block + "\n" + guard)
+    ex.files[key] = text.replace(guard, "\n".join(lines) + "\n\n" + guard)
+
+
+def annotate_header(ex, results) -> None:
+    """Write the certified worst cases (and medians) into ``NAME.h`` as macros, before its guard's end."""
+    _insert_counts(ex, [f"/* Instructions per {ex.name}_lookup call, counted in qemu (firmware_model.wcet): worst case over",
+                        " * every input code (from the code's structure, checked on adversarial inputs), median of",
+                        " * random in-range inputs. */"], results)
 
 
 def describe(r: LookupCost) -> str:
@@ -668,28 +674,14 @@ def _vertex_lookup_worst(ex, pc, qc, inner):
 
 
 def pose_header_macro(name: str, target: str) -> str:
-    return f"{name.upper()}_POSE_WCET_INSTR_{target.upper().replace('-', '_')}"
+    return header_macro(name, target, "POSE_WCET")
 
 
 def annotate_pose_header(ex, results) -> None:
     """Write the pose entry's certified worst cases (and medians) into ``NAME.h``, before its guard's end."""
-    key = f"{ex.name}.h"
-    text = ex.files[key]
-    lines = ["", f"/* Instructions per {ex.name}_pose_lookup call, counted in qemu (firmware_model.wcet.certify_pose):",
-             f" * worst case over every input ({ex.name}_lookup's worst case plus the pose path's), median of answered",
-             " * poses of the set. */"]
-    for r in results:
-        t = targets.get(r.target)
-        m = pose_header_macro(ex.name, t.name)
-        if r.wcet is None:
-            lines.append(f"/* {m}: not certified ({', '.join(r.unexercised) or 'model not exact'}) */")
-        else:
-            lines.append(f"#define {m} {r.wcet}u   /* {t.title}, {t.board} */")
-        lines.append(f"#define {ex.name.upper()}_POSE_MEDIAN_INSTR_{t.name.upper().replace('-', '_')} {int(r.median)}u")
-    guard = f"#endif /* {ex.name.upper()}_H */"
-    if guard not in text:
-        raise ValueError(f"{key} has no include guard end to insert before")
-    ex.files[key] = text.replace(guard, "\n".join(lines) + "\n\n" + guard)
+    _insert_counts(ex, [f"/* Instructions per {ex.name}_pose_lookup call, counted in qemu (firmware_model.wcet.certify_pose):",
+                        f" * worst case over every input ({ex.name}_lookup's worst case plus the pose path's), median of answered",
+                        " * poses of the set. */"], results, "POSE_")
 
 
 def describe_pose(r: PoseCost) -> str:
