@@ -100,6 +100,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from fixedpoint_som.kinds import KINDS
 from fixedpoint_som.lookup import linear_int, raw_codes
 from fixedpoint_som.table import bits_per_neuron
 
@@ -207,7 +208,7 @@ CM1K = ChipSpec("cm1k", "neuromem", 1024, 8, 256, ("l1", "linf"), 27e6, 27e6,
 IDEAL = ChipSpec("ideal", "ideal", None, None, None, DISTANCES, 100e6, 100e6,
                  "modelled (no product): unlimited units and component width, log2 N winner tree")
 PRESETS = {"nm500": NM500, "cm1k": CM1K, "ideal": IDEAL}
-CHIP_KINDS = ("llm",)   # the table kinds a neuron chip holds: prototypes and their answers (docs/kinds.md)
+CHIP_KINDS = tuple(k.name for k in KINDS.values() if k.chip_mapping)   # the kinds a neuron chip holds (TableKind.chip_mapping)
 
 
 def preset(name: str) -> ChipSpec:

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fixedpoint_som.kinds import get_kind
+from fixedpoint_som.kinds import KINDS, get_kind
 
 from .errors import ParameterError
 from .memory import image_bytes as _group_bytes
@@ -81,7 +81,7 @@ def _vertex_entry(name: str) -> FirmwareKind:
                         lambda table, count: kx.m3_vertex_measure(table, "native", count=count)["median"])
 
 
-FIRMWARE_KINDS = {"llm": _llm_entry(), **{k: _vertex_entry(k) for k in ("trilinear", "blend", "curvature")}}
+FIRMWARE_KINDS = {k.name: _llm_entry() if k.entry == "neuron" else _vertex_entry(k.name) for k in KINDS.values()}
 """Every kind of ``fixedpoint_som.kinds.KINDS`` (tests/firmware/test_export_kinds.py checks the keys)."""
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fixedpoint_som.kinds import kind_of
 from fixedpoint_som.lookup import vertex_lookup_codes
 from fixedpoint_som.table.kinds import (
     CORRECTED,
@@ -170,8 +171,8 @@ def _utype(hi: int) -> str:
 
 
 def _diff_bound(table) -> int:
-    """Largest |difference| entering E_a: two gradient codes (blend), one edge-difference code (curvature)."""
-    return (1 << table.fmt.r_A) - 1 if table.kind == "blend" else 1 << (table.fmt.r_A - 1)
+    """Largest |difference| entering E_a: the kind's (``TableKind.correction_bound``, at the table's r_A)."""
+    return kind_of(table).correction_bound(table.fmt.r_A)
 
 
 def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
@@ -198,7 +199,7 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
         e = gmax << (2 * F)
         TE = "int32_t" if (gmax << F) * 2 <= I32 and e <= I32 else "int64_t"
         corr = 3 * ((1 << (2 * F - 2)) * e)
-        what = "gradient differences" if table.kind == "blend" else "edge differences"
+        what = kind_of(table).correction + " differences"
         rows += [(f"E_a (bilinear of {what})", -e, e, TE), ("corr", -corr, corr, "int64_t")]
         for i, s in enumerate(f.grad_shift):
             sr, sl = max(s, 0), max(-s, 0)
@@ -283,10 +284,7 @@ class VertexPart:
 
     def describe_lines(self) -> list[str]:
         t, f = self.table, self.table.fmt
-        what = {"blend": " and their gradients, trilinear + 1/2 the blend of the vertex models' linear terms",
-                "curvature": " and the gradient differences along the cell edges, trilinear + curvature term"}
-        return [" * joint codes at the (n1+1)(n2+1)(n3+1) cell corners"
-                + what.get(t.kind, ", integer trilinear interpolation") + " (docs/kinds.md).",
+        return [" * joint codes at the (n1+1)(n2+1)(n3+1) cell corners" + kind_of(t).stores + " (docs/kinds.md).",
                 f" * cells {t.shape[0]} x {t.shape[1]} x {t.shape[2]} (V = {t.V}), r_w = {f.r_w}, "
                 f"r_theta = {f.r_theta}" + (f", r_A = {f.r_A}" if t.kind in CORRECTED else "")
                 + f", F = {f.frac_bits}",
@@ -312,7 +310,7 @@ class VertexPart:
         t, f = self.table, self.table.fmt
         if t.kind not in CORRECTED:
             return []
-        what = "gradient" if t.kind == "blend" else "edge difference"
+        what = kind_of(t).correction
         return [f" * {what} row {i + 1}: signed {f.r_A}-bit, {s} fraction bits of joint-LSB per cell edge"
                 for i, s in enumerate(f.grad_shift)]
 

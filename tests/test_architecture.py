@@ -423,8 +423,8 @@ def test_stage_checker_catches_a_function_level_upward_import(tmp_path):
 
 # --------------------------------------------------------------------------- no fork on a kind's name
 
-KIND_CHECKED = ("fixedpoint_som", "cli", "reproduce")
-"""The packages where no module but a kind's own branches on a kind's name (firmware_model joins later)."""
+KIND_CHECKED = ("fixedpoint_som", "cli", "reproduce", "firmware_model")
+"""The packages where no module but a kind's own branches on a kind's name."""
 
 KIND_MODULES = ("fixedpoint_som/kinds/", "fixedpoint_som/table/kinds/", "fixedpoint_som/lookup/vertex.py",
                 "fixedpoint_som/lookup/_vertex_kernels.py", "fixedpoint_som/measure/vertex.py",

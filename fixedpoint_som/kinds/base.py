@@ -24,7 +24,9 @@ class TableKind:
     (its lookup has a winner search that ``--search`` chooses); ``entry`` ("neuron" or
     "vertex": what N counts); ``kind_column`` (its result rows carry a ``kind`` column: every
     kind but the paper's table, whose rows predate kinds); ``pareto_grid`` (the optimiser's grid
-    of configurations for the Pareto plot: n, r_w, r_theta, r_A values).
+    of configurations for the Pareto plot: n, r_w, r_theta, r_A values); ``chip_mapping`` (how a neuron
+    chip holds the table, one line: ``fpsom chip`` and ``sweep --chip`` take only such kinds) or None, and
+    then ``no_chip`` (the one-line reason it has none).
     """
 
     name: str
@@ -36,6 +38,8 @@ class TableKind:
     entry: str
     kind_column: bool
     pareto_grid: dict
+    chip_mapping: str | None
+    no_chip: str | None
 
     def __repr__(self):
         return f"<table kind {self.name}>"

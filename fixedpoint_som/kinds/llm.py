@@ -15,6 +15,9 @@ class LLMKind(TableKind):
     has_search = True
     entry = "neuron"
     kind_column = False
+    chip_mapping = ("one neuron per chip unit: the prototype w (3 components of r_w bits) and its answer Theta, A "
+                    "(the unit's category); the chip's winner is the nearest prototype (docs/chip.md)")
+    no_chip = None
     pareto_grid = {"n": (6, 8, 10, 14, 20, 28, 40), "r_w": (12, 14), "r_theta": (10, 12, 14), "r_A": (8, 10, 12)}
 
     def entries(self, n) -> int:

@@ -17,6 +17,15 @@ SUMMARIES = {
                  "with what enters it stored (smaller codes, half the loads)",
 }
 
+# what the C header says the table stores besides Theta, and the correction field's name (None: none)
+STORES = {
+    "trilinear": ", integer trilinear interpolation",
+    "blend": " and their gradients, trilinear + 1/2 the blend of the vertex models' linear terms",
+    "curvature": " and the gradient differences along the cell edges, trilinear + curvature term",
+}
+CORRECTIONS = {"trilinear": None, "blend": "gradient", "curvature": "edge difference"}
+CORRECTION_CODES = {"trilinear": 0, "blend": 2, "curvature": 1}   # stored codes whose difference is E_a's
+
 # the optimiser's grids of the Pareto plot (quick: every other n)
 PARETO_GRIDS = {
     "trilinear": {"n": (4, 6, 8, 10, 14, 20, 28, 40), "r_w": (16,), "r_theta": (10, 12, 14, 16), "r_A": (0,)},
@@ -29,6 +38,9 @@ class VertexKind(TableKind):
     """One vertex kind, ``name`` in :data:`NAMES` (the arithmetic differs by the kernels' mode only)."""
 
     NAMES = ("trilinear", "blend", "curvature")
+    chip_mapping = None
+    no_chip = ("a vertex table has no prototypes to compare: its cell is indexed directly from the position code "
+               "(a neuron chip holds the paper's table, docs/kinds.md)")
     uses_r_w_storage = False
     has_search = False
     entry = "vertex"
@@ -41,6 +53,15 @@ class VertexKind(TableKind):
         self.name = self.label = name
         self.summary = SUMMARIES[name]
         self.pareto_grid = PARETO_GRIDS[name]
+        self.stores = STORES[name]
+        self.correction = CORRECTIONS[name]
+        self.correction_codes = CORRECTION_CODES[name]
+
+    def correction_bound(self, r_A: int) -> int:
+        """The largest |code difference| entering the correction E_a (V.1): of two signed r_A-bit gradient codes
+        (blend: G(v_a = 0) - G(v_a = 1), at most 2^r_A - 1), or one stored edge difference (curvature: 2^(r_A-1));
+        0 without a correction (trilinear)."""
+        return {0: 0, 1: 1 << (r_A - 1), 2: (1 << r_A) - 1}[self.correction_codes]
 
     @property
     def uses_r_A(self) -> bool:
