@@ -88,14 +88,18 @@ UNUSED: dict[str, list[Unused]] = {
     "chip": [SEED_RULE],
     "optimize": [Unused(("max_n",), lambda p: p["budget"] is not None,
                         "{is_} not used with --budget (--max-n caps the tolerance search)"),
-                 Unused(("layout", "word_bits", "count_code", "target", "no_model_cache", "max_n"),
-                        lambda p: _optimised_kinds(p) is not None,
-                        "{is_} used only with --kinds llm (the paper's table by its own optimiser); over several kinds "
-                        "each is costed as its bitpacked/32 image by its own model"),
+                 Unused(("layout", "word_bits", "count_code", "no_model_cache", "max_n"),
+                        lambda p: _optimised_kinds(p) is not None or p.get("max_instructions") is not None,
+                        "{is_} used only with --kinds llm (the paper's table by its own optimiser) without "
+                        "--max-instructions; over several kinds each is costed as its bitpacked/32 image by its own model"),
+                 Unused(("target",), lambda p: _optimised_kinds(p) is not None and p.get("max_instructions") is None,
+                        "{is_} used only with --kinds llm or --max-instructions (the core it counts on); over several "
+                        "kinds each is costed as its bitpacked/32 image by its own model"),
                  Unused(("word_bits",), lambda p: p["layout"] == "native",
                         "{is_} not used with --layout native (the word size of the bitpacked and words layouts)"),
-                 Unused(("target",), lambda p: not p["count_code"], "{is_} not used without --count-code (the core whose code "
-                                                                    "size it measures)"),
+                 Unused(("target",), lambda p: not p["count_code"] and p.get("max_instructions") is None,
+                        "{is_} not used without --count-code or --max-instructions (the core whose code size it "
+                        "measures, or whose instructions it counts)"),
                  SEED_RULE],
     "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)")],
     "export-c": [Unused(("index_shift",), lambda p: p["search"] in ("grid", "brute"),

@@ -37,13 +37,17 @@ from .units import Quantity, length_help, memory_help
                               "(the bitpacked/32 image; a budget: by e_max), with Cortex-M3 instructions per lookup "
                               "(native layout) beside them. --kinds llm: the paper's table alone, by its own "
                               "optimiser (5.3) and its candidate table (--layout, --count-code, --max-n)."))
+@click.option("--max-instructions", type=click.IntRange(1, None), default=None, metavar="K",
+              help="Only tables whose lookup takes at most K instructions on --target (the certified worst case "
+                   "of firmware_model.wcet for a winner search, the largest measured for a vertex kind; native "
+                   "layout), shown in an instructions column.")
 @click.option("--plot", "plot_path", default=None, help="Write e_max against flash bytes of each kind (PNG; not with "
               "--kinds llm).")
 @workspace_options
 @protocol_options
 @output_options
 def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits, count_code, target,
-             no_model_cache, ws, n_random, seed, fmt, out, kinds_text, plot_path):
+             no_model_cache, ws, n_random, seed, fmt, out, kinds_text, plot_path, max_instructions):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance.
 
     A budget counts the flash image: the layout's image bytes plus the search index (0 for the
@@ -57,8 +61,12 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     budget_b = budget                                            # bytes (cli.units)
     tol = tolerance * 1e3 if tolerance is not None else None     # the library takes mm
     kinds = optimised_kinds(kinds_text)
+    if kinds is None and max_instructions is not None:     # the constraint is checked by the kinds' optimiser
+        from fixedpoint_som.kinds import parse_kinds
+        kinds = parse_kinds(kinds_text)
     if kinds is not None:
-        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path)
+        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
+                        max_instructions, target)
         return
     if plot_path:
         fail("--plot compares kinds: not with --kinds llm")
@@ -94,9 +102,10 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     emit(text, out)
 
 
-def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path):
+def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
+                    max_instructions=None, target=None):
     """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
-    from firmware_model.kinds import m3_lookup_instructions
+    from firmware_model.kinds import lookup_instructions, m3_lookup_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
 
@@ -105,11 +114,19 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
             return m3_lookup_instructions(tb)
         except ToolMissing:
             return "n/a"
+
+    def worst(tb):
+        try:
+            return lookup_instructions(tb, target)
+        except ToolMissing as exc:
+            fail(f"--max-instructions counts the lookup on {target}: {str(exc).splitlines()[0]}")
     with progress(len(kinds), "optimising each kind") as bar:
         res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
-                          progress=bar.update)
+                          progress=bar.update, max_instructions=max_instructions, worst_instructions=worst)
     cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "m3_instructions",
             "note"]
+    if max_instructions is not None:
+        cols[-1:-1] = ["instructions", "certified"]
     rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"
         {k: None if v == "n/a" else v for k, v in r.items()} for r in res["rows"]]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
@@ -124,6 +141,8 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
                       title=(f"{what}: each kind optimised by its own model, measured, "
                              + ("ranked by flash bytes" if tol is not None else "ranked by e_max")
                              + "; bytes = bitpacked/32 image, Cortex-M3 instructions per lookup (native layout); "
+                             + (f"at most {max_instructions} instructions per lookup on {target} (worst case; "
+                                "certified: the wcet model's); " if max_instructions is not None else "")
                              + (f"chosen: {c['kind']}" if c is not None else "no kind meets it"))
                       if fmt == "table" else None)
     if plot_path:

@@ -19,6 +19,7 @@ in its own module.
 """
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -99,3 +100,37 @@ def image_bytes(kind: str, n, r_w: int, r_theta: int, r_A: int, layout: str, wor
 def m3_lookup_instructions(table, count: int = 100):
     """Median Cortex-M3 instructions per lookup of a table's C, native layout (llm: grid search); ToolMissing."""
     return firmware_kind(table).m3_instructions(table, count)
+
+
+def lookup_instructions(table, target: str | None = None, layout: str = "native", count: int = 100,
+                        seed: int = 0) -> tuple[int, bool]:
+    """Instructions per ``NAME_lookup`` of a table's C on ``target`` (a name of :mod:`firmware_model.targets`,
+    default its ``DEFAULT``): (count, certified).
+
+    A kind with a winner search (llm): :func:`firmware_model.wcet.certify`'s worst case over every input
+    code (certified True), or its largest measured count when the model does not certify one.  A vertex kind
+    indexes its cell directly: its lookup is straight-line code but for the clamp and saturation branches, and
+    the count is the largest over ``count`` random in-range inputs and every clamp path (certified False).
+    Raises ToolMissing without the target's tools.
+    """
+    import tempfile
+
+    import numpy as np
+
+    from . import targets
+    from .codegen import Export
+    from .vectors import in_range_inputs
+    from .wcet import certify, clamp_inputs
+    t = targets.get(target or targets.DEFAULT)
+    ex = Export(table, "fpsom_count", layout=layout, golden=8)
+    if firmware_kind(table).searches:
+        r = certify(ex, t.name, count, seed)
+        return (int(r.wcet), True) if r.wcet is not None else (int(r.adversarial_max), False)
+    x = np.vstack([in_range_inputs(table, count, seed=seed),
+                   clamp_inputs((1 << table.fmt.r_w) - 1, np.random.default_rng(seed))]).astype(np.int64)
+    with tempfile.TemporaryDirectory() as tmp:
+        src = os.path.join(tmp, "src")
+        ex.write(src)
+        elf = t.bench_lookup_elf(src, ex.name, x, os.path.join(tmp, "bench"))
+        c = t.count_instructions(elf, os.path.join(tmp, "bench", "trace.log"))
+    return int(c.max()), False

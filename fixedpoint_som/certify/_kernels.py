@@ -141,36 +141,65 @@ def jacobian_change(rh, H, gi):
 
 
 @njit(cache=True, inline="always")
+def sym3_max_eig(B):
+    """An upper bound of the largest eigenvalue of the symmetric 3 x 3 matrix B (the trigonometric closed form,
+    plus a margin of 1e-9 of B's Frobenius norm for its rounding)."""
+    p1 = B[0, 1] ** 2 + B[0, 2] ** 2 + B[1, 2] ** 2
+    fro = math.sqrt(B[0, 0] ** 2 + B[1, 1] ** 2 + B[2, 2] ** 2 + 2.0 * p1)
+    q = (B[0, 0] + B[1, 1] + B[2, 2]) / 3.0
+    p2 = (B[0, 0] - q) ** 2 + (B[1, 1] - q) ** 2 + (B[2, 2] - q) ** 2 + 2.0 * p1
+    if p2 <= 0.0:
+        return q + 1e-9 * fro
+    p = math.sqrt(p2 / 6.0)
+    c00 = (B[0, 0] - q) / p; c11 = (B[1, 1] - q) / p; c22 = (B[2, 2] - q) / p
+    c01 = B[0, 1] / p; c02 = B[0, 2] / p; c12 = B[1, 2] / p
+    r = 0.5 * (c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02) + c02 * (c01 * c12 - c11 * c02))
+    r = min(1.0, max(-1.0, r))
+    return q + 2.0 * p * math.cos(math.acos(r) / 3.0) + 1e-9 * fro
+
+
+@njit(cache=True, inline="always")
 def joint_space_bound(J, H, etan, bound):
-    """(C.7): the joint-space bound D on |theta - theta*|, the small root of K L D^2 - (1 - K L eta) D + K e = 0,
-    with K >= |J^-1|_F, L = |H|_F, eta = ``etan`` (the joint deviation's norm) and e = ``bound``; inf if none."""
+    """(C.7): the joint-space bound D on |theta - theta*|_2, the small root of K_b lam D^2 / 2 - D + K_b e = 0,
+
+    with e = ``bound``, lam >= lambda_max(H) (the Lipschitz constant of J: |J(a) - J(b)|_F <= lam |a - b|_2),
+    K = |J(m)^-1|_2 (the inverse's spectral norm), eta = ``etan`` (the norm of the joint deviation from m) and
+    K_b = K / (1 - K lam eta) >= |J^-1|_2 at every output of the box; inf if none (docs/certify.md section 6)."""
     det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
     jb = np.inf
     if det != 0.0:
-        K = 0.0                              # |J^-1|_F = |adj J|_F / |det J|
+        A = np.empty((3, 3))                 # J^-1 = adj J / det J
         for i in range(3):
             for j in range(3):
                 i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
-                cof = J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]
-                K += cof * cof
-        K = math.sqrt(K) / abs(det) * (1.0 + 1e-9)
-        L = math.sqrt(np.sum(H * H))
-        aa = K * L * etan
-        disc = (1.0 - aa) ** 2 - 4.0 * K * L * K * bound
-        if aa < 1.0 and disc > 0.0:
-            jb = ((1.0 - aa) - math.sqrt(disc)) / (2.0 * K * L) * (1.0 + 1e-6) + 1e-12
+                A[j, i] = (J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]) / det
+        B = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                B[i, j] = A[0, i] * A[0, j] + A[1, i] * A[1, j] + A[2, i] * A[2, j]
+        K = math.sqrt(sym3_max_eig(B)) * (1.0 + 1e-9)
+        lam = sym3_max_eig(H) * (1.0 + 1e-9)
+        aa = K * lam * etan
+        if aa < 1.0:
+            Kb = K / (1.0 - aa)
+            disc = 1.0 - 2.0 * Kb * Kb * lam * bound
+            if disc > 0.0:
+                jb = 2.0 * Kb * bound / (1.0 + math.sqrt(disc)) * (1.0 + 1e-6) + 1e-12
     return jb
 
 
 @njit(cache=True, inline="always")
-def box_result(out, bound, irr, jb, bv, lo, hi):
-    """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)]."""
+def box_result(out, bound, irr, jb, bv, lo, hi, J, H):
+    """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)], and with a
+    7th column the joint bound at the box's centre output alone (what no split of the box removes, (C.7))."""
     out[0] = bound
     out[1] = irr
     out[2] = jb
     for a in range(3):
         out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
+    if out.shape[0] > 6:
+        out[6] = joint_space_bound(J, H, 0.0, bound)
 
 
 @njit(cache=True)
@@ -286,12 +315,12 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     bound = taylor * (1.0 + FP_REL) + FP_ABS
     irr = math.sqrt(best0) + rem0
     jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
-    box_result(out, bound, irr, jb, bv, lo, hi)
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H)
 
 
 @njit(cache=True, parallel=True)
 def bound_boxes(lo, hi, cell, w, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
-    """:func:`box_bound` of every box m (lo[m], hi[m], answered by neuron cell[m]) into out[m] (6 values)."""
+    """:func:`box_bound` of every box m (lo[m], hi[m], answered by neuron cell[m]) into out[m] (6 or 7 values)."""
     for m in prange(lo.shape[0]):
         box_bound(lo[m], hi[m], cell[m], w[cell[m]], rec, shifts, tmax, th_off, th_scale, offset, scale, top,
                   arm, H, out[m])

@@ -310,12 +310,12 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
     jb = joint_space_bound(J, H, math.sqrt((gi[0] + rh[0]) ** 2 + (gi[1] + rh[1]) ** 2 + (gi[2] + rh[2]) ** 2),
                            bound)
-    box_result(out, bound, irr, jb, bv, lo, hi)
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H)
 
 
 @njit(cache=True, parallel=True)
 def vertex_bound_boxes(v, arm, lo, hi, H, out):
-    """:func:`vertex_box_bound` of every box m (lo[m]..hi[m]) into out[m] (6 values)."""
+    """:func:`vertex_box_bound` of every box m (lo[m]..hi[m]) into out[m] (6 or 7 values)."""
     for m in prange(lo.shape[0]):
         vertex_box_bound(v, arm, lo[m], hi[m], H, out[m])
 

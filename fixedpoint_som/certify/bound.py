@@ -138,13 +138,44 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
     cell_joint = np.zeros(N)
     state = {"found": 0.0, "code": np.zeros(3, np.int64), "boxes": 0, "levels": 0}
     chunk = CHUNK
+    deferred = []
     for c0 in range(0, len(lo), chunk):
         sl = slice(c0, c0 + chunk)
         _refine(table, search, args, lo[sl], hi[sl], cell[sl], tile[sl], cstart, cand, w, cell_bound, cell_joint,
-                state, gap, max_levels, max_active, climb_starts, progress)
+                state, gap, max_levels, max_active, climb_starts, progress, deferred)
+    joint_boxes = _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active)
     found, found_code, boxes, level = state["found"], state["code"], state["boxes"], state["levels"]
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, found,
-                       found_code, boxes, level, float(gap))
+                       found_code, boxes, level, float(gap), {"joint_boxes": joint_boxes})
+
+
+def _split_llm(lo, hi, cell, tile, split, cstart, cand, w):
+    """The children of the boxes ``split`` (a mask): up to 8 each (:func:`fixedpoint_som.certify._kernels.split_boxes`)."""
+    sel = np.flatnonzero(split).astype(np.int64)
+    m = len(sel) * 8
+    nlo = np.empty((m, 3), np.int64)
+    nhi = np.empty((m, 3), np.int64)
+    ncell = np.empty(m, np.int64)
+    ntile = np.empty(m, np.int64)
+    count = np.empty(len(sel), np.int64)
+    CK.split_boxes(lo, hi, cell, tile, sel, cstart, cand, w, nlo, nhi, ncell, ntile, count)
+    keep = (np.arange(8)[None, :] < count[:, None]).ravel()
+    return tuple(np.ascontiguousarray(a[keep]) for a in (nlo, nhi, ncell, ntile))
+
+
+def _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active) -> int:
+    """:func:`refine_joint` of an llm table's deferred boxes."""
+    if not deferred:
+        return 0
+    boxes = tuple(np.ascontiguousarray(np.concatenate([d[k] for d in deferred])) for k in range(4))
+
+    def bound(lo, hi, cell, tile):
+        out = np.empty((len(lo), 7))
+        CK.bound_boxes(lo, hi, cell, *args, out)
+        return out
+    return refine_joint(boxes, bound, lambda lo, hi, cell, tile, go: _split_llm(lo, hi, cell, tile, go, cstart,
+                                                                                   cand, w),
+                        cell_joint, gap, max_levels, max_active)
 
 
 def raise_found(state, out, climb_starts, errors, climb) -> None:
@@ -170,30 +201,22 @@ def raise_found(state, out, climb_starts, errors, climb) -> None:
 
 
 def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound, cell_joint, state, gap,
-            max_levels, max_active, climb_starts, progress):
-    """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint."""
+            max_levels, max_active, climb_starts, progress, deferred):
+    """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint, the
+    boxes whose joint bound a split can still lower into ``deferred`` (:func:`refine_joint`)."""
     level = 0
     while len(lo):
         level += 1
-        out = np.empty((len(lo), 6))
+        out = np.empty((len(lo), 7))
         CK.bound_boxes(lo, hi, cell, *args, out)
         state["boxes"] += len(lo)
         raise_found(state, out, climb_starts, lambda q: code_errors(table, q, search),
                     lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
-                             progress)
-        sel = np.flatnonzero(split).astype(np.int64)
-        if not len(sel):
+                             progress, lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m])))
+        if not split.any():
             break
-        m = len(sel) * 8
-        nlo = np.empty((m, 3), np.int64)
-        nhi = np.empty((m, 3), np.int64)
-        ncell = np.empty(m, np.int64)
-        ntile = np.empty(m, np.int64)
-        count = np.empty(len(sel), np.int64)
-        CK.split_boxes(lo, hi, cell, tile, sel, cstart, cand, w, nlo, nhi, ncell, ntile, count)
-        keep = (np.arange(8)[None, :] < count[:, None]).ravel()
-        lo, hi, cell, tile = (np.ascontiguousarray(a[keep]) for a in (nlo, nhi, ncell, ntile))
+        lo, hi, cell, tile = _split_llm(lo, hi, cell, tile, split, cstart, cand, w)
 
 
 EXHAUSTIVE_CHUNK = 1 << 21    # codes per batch of the exhaustive enumeration of an off-grid table
@@ -251,14 +274,18 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
     return row, rows
 
 
-def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active, progress):
+def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active, progress,
+                 defer=None):
     """The branch and bound's split rule (docs/certify.md section 4); records the boxes it does not split.
 
     ``out[:, 0]`` are the boxes' bounds, ``out[:, 1]`` their irreducible parts, ``out[:, 2]`` their
     joint bounds.  A box is split while its bound exceeds the largest error found by more than
     ``gap``, it holds more than one code, a split can still lower it by half the gap and the depth is
     below ``max_levels``; over ``max_active`` new boxes only the worst are split.  The others'
-    bounds go into their cells' ``cell_bound`` / ``cell_joint``.  Returns the split mask.
+    bounds go into their cells' ``cell_bound`` / ``cell_joint``.  With ``defer`` (and a 7th column of ``out``,
+    the joint bound at the box's centre output alone) a settled box whose joint bound a split could still lower
+    (:func:`joint_loose`) keeps its Cartesian bound but not its joint bound: ``defer(mask)`` receives those boxes
+    for :func:`refine_joint`.  Returns the split mask.
     """
     b = out[:, 0]
     single = np.all(lo == hi, axis=1)
@@ -271,9 +298,53 @@ def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, m
         split[keep] = True
     done = ~split
     np.maximum.at(cell_bound, cell[done], b[done])
+    if defer is not None and out.shape[1] > 6:
+        loose = done & joint_loose(lo, hi, out, gap)
+        defer(loose)
+        done = done & ~loose
     np.maximum.at(cell_joint, cell[done], out[done, 2])
     state["levels"] = max(state["levels"], level)
     if progress is not None:
         progress(level, int(split.sum()), float(max(cell_bound.max(), b[split].max() if split.any() else 0)),
                  state["found"])
     return split
+
+
+def joint_loose(lo, hi, out, gap) -> np.ndarray:
+    """Boxes whose joint bound (``out[:, 2]``) a split can still lower: above (1 + gap) x the joint bound at their
+    centre output alone (``out[:, 6]``, finite) and holding more than one code."""
+    return ~np.all(lo == hi, axis=1) & np.isfinite(out[:, 6]) & (out[:, 2] > (1.0 + gap) * out[:, 6])
+
+
+def refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active) -> int:
+    """The joint bound's own branch and bound (docs/certify.md section 6), after the Cartesian one.
+
+    ``boxes``: (lo, hi, cell, extra) of the boxes the Cartesian pass settled with a joint bound a split can
+    lower (:func:`joint_loose`); ``bound(lo, hi, cell, extra) -> out`` (M, 7) their rows; ``split(lo, hi, cell,
+    extra, mask) -> (lo, hi, cell, extra)`` their children.  A box is split while its joint bound exceeds both
+    (1 + gap) x the largest joint bound settled so far and (1 + gap) x its centre's, for at most ``max_levels``
+    levels (over ``max_active`` boxes only the worst); every final box's joint bound goes into ``cell_joint``
+    (the Cartesian bounds are left as the first pass settled them).  Returns the boxes bounded.
+    """
+    lo, hi, cell, extra = boxes
+    top = float(cell_joint.max()) if len(cell_joint) else 0.0
+    count, level = 0, 0
+    while len(lo):
+        level += 1
+        out = bound(lo, hi, cell, extra)
+        count += len(lo)
+        jb = out[:, 2]
+        go = joint_loose(lo, hi, out, gap) & (jb > (1.0 + gap) * top) & (level < max_levels)
+        if go.sum() * 8 > max_active:
+            idx = np.flatnonzero(go)
+            keep = idx[np.argsort(-jb[idx], kind="stable")[:max_active // 8]]
+            go[:] = False
+            go[keep] = True
+        done = ~go
+        np.maximum.at(cell_joint, cell[done], jb[done])
+        if done.any():
+            top = max(top, float(jb[done].max()))
+        if not go.any():
+            break
+        lo, hi, cell, extra = split(lo, hi, cell, extra, go)
+    return count

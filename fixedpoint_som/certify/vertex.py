@@ -28,6 +28,7 @@ from .bound import (
     MAX_LEVELS,
     Certificate,
     raise_found,
+    refine_joint,
     settle_boxes,
 )
 from .chain import arm_view, table_hessian_bounds
@@ -158,27 +159,41 @@ def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS
     k = int(np.argmax(err))
     state["found"], state["code"] = float(err[k]), codes[k].copy()
     lo, hi, cell = lo[order], hi[order], cell[order]
+    deferred = []
     for c0 in range(0, C, VERTEX_CHUNK):
         sl = slice(c0, c0 + VERTEX_CHUNK)
         _refine(table, v, arm, H, lo[sl], hi[sl], cell[sl], cell_bound, cell_joint, state, gap, max_levels,
-                max_active, climb_starts, progress)
+                max_active, climb_starts, progress, deferred)
+    joint_boxes = 0
+    if deferred:
+        def bound(lo, hi, cell, _):
+            out = np.empty((len(lo), 7))
+            VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
+            return out
+
+        def split(lo, hi, cell, _, go):
+            lo, hi, cell = _split(lo[go], hi[go], cell[go])
+            return lo, hi, cell, None
+        boxes = tuple(np.ascontiguousarray(np.concatenate([d[k] for d in deferred])) for k in range(3)) + (None,)
+        joint_boxes = refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active)
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, state["found"],
-                       state["code"], state["boxes"], state["levels"], float(gap))
+                       state["code"], state["boxes"], state["levels"], float(gap), {"joint_boxes": joint_boxes})
 
 
 def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, max_levels, max_active,
-            climb_starts, progress):
-    """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint."""
+            climb_starts, progress, deferred):
+    """Branch and bound of one chunk of boxes (module docstring); final bounds into cell_bound/cell_joint, the
+    boxes whose joint bound a split can still lower into ``deferred`` (:func:`fixedpoint_som.certify.bound.refine_joint`)."""
     level = 0
     while len(lo):
         level += 1
-        out = np.empty((len(lo), 6))
+        out = np.empty((len(lo), 7))
         VK.vertex_bound_boxes(v, arm, lo, hi, H, out)
         state["boxes"] += len(lo)
         raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
                     lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
-                             progress)
+                             progress, lambda m: deferred.append((lo[m], hi[m], cell[m])))
         if not split.any():
             break
         lo, hi, cell = _split(lo[split], hi[split], cell[split])

@@ -121,8 +121,18 @@ class TableKind:
         raise NotImplementedError
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random: int = 100_000, seed: int = 0,
-                 model=None, quick_model: bool = False, progress=None) -> dict:
-        """The kind's best table for a flash budget or a tolerance: {"kind", "model", "best", "met", "rows"}."""
+                 model=None, quick_model: bool = False, progress=None, max_bytes=None) -> dict:
+        """The kind's best table for a flash budget or a tolerance: {"kind", "model", "best", "met", "rows"}.
+
+        ``max_bytes`` (a tolerance): tables with more image bytes are neither measured nor certified where the
+        search can tell before (the result is the same whenever its table has at most ``max_bytes``; ``best``
+        None otherwise)."""
+        raise NotImplementedError
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random: int = 100_000, seed: int = 0, model=None,
+                        quick_model: bool = False):
+        """(model, bytes): the fitted optimiser model and the image bytes of its cheapest proposal for
+        ``tolerance_mm`` (the order :func:`fixedpoint_som.optimum.kinds.choose_kind` tries the kinds in)."""
         raise NotImplementedError
 
     # ---------------------------------------------------------------- reporting

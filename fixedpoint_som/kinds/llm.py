@@ -82,9 +82,16 @@ class LLMKind(TableKind):
         return run_into_store(store, ws, configs, n_random, seed, progress=progress, **executor)
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=100_000, seed=0, model=None,
-                 quick_model=False, progress=None):
+                 quick_model=False, progress=None, max_bytes=None):
         from fixedpoint_som.optimum.kinds import llm_choice
-        return llm_choice(ws, self, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model)
+        return llm_choice(ws, self, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model,
+                          max_bytes)
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=100_000, seed=0, model=None, quick_model=False):
+        from fixedpoint_som.optimum.optimise import fit_model, tolerance_ladder
+        model = model or fit_model(ws, n_random, seed, quick_model)
+        ladder = tolerance_ladder(model, tolerance_mm)
+        return model, min((self.image_bytes(*c) for c in ladder), default=1 << 62)
 
     def describe_build(self, table, label) -> str:
         f = table.fmt

@@ -137,11 +137,16 @@ class VertexKind(TableKind):
         return kind_into_store(store, ws, self, configs, n_random, seed, progress=progress)
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=100_000, seed=0, model=None,
-                 quick_model=False, progress=None):
+                 quick_model=False, progress=None, max_bytes=None):
         from fixedpoint_som.optimum.kinds import kind_budget, kind_tolerance
         if tolerance_mm is not None:
-            return kind_tolerance(ws, self, tolerance_mm, n_random, seed, model=model)
+            return kind_tolerance(ws, self, tolerance_mm, n_random, seed, model=model, max_bytes=max_bytes)
         return kind_budget(ws, self, budget_bytes, n_random, seed, model=model)
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=100_000, seed=0, model=None, quick_model=False):
+        from fixedpoint_som.optimum.kinds import kind_model, kind_tolerance_floor
+        model = model or kind_model(ws, self, seed=seed)
+        return model, kind_tolerance_floor(self, model, tolerance_mm)
 
     def describe_build(self, table, label) -> str:
         f = table.fmt

@@ -71,7 +71,8 @@ def fit_kind_model(ws, kind, n_random: int = 20_000, seed: int = 0) -> KindModel
 
 
 def kind_tolerance(ws, kind, tolerance_mm: float, n_random: int = 100_000, seed: int = 0,
-                   model: KindModel | None = None, n_cap: int = 64, certified: bool = True) -> dict:
+                   model: KindModel | None = None, n_cap: int = 64, certified: bool = True,
+                   max_bytes: float | None = None) -> dict:
     """The smallest vertex-kind table (bitpacked bytes) whose certified bound e_bound <= ``tolerance_mm``.
 
     The model proposes, per n near its smallest feasible n, the cheapest (r_theta, r_A); each is
@@ -80,15 +81,16 @@ def kind_tolerance(ws, kind, tolerance_mm: float, n_random: int = 100_000, seed:
     meet it are then certified in increasing bytes (:func:`_certified_choice`), as the llm table's
     tolerance is (:func:`fixedpoint_som.optimum.optimise_tolerance`); ``certified=False``: by the
     measured e_max alone.  Returns the best row and every measured row (``met`` False with the
-    closest when none met it).
+    closest when none met it).  ``max_bytes`` (another kind's certified table, :func:`choose_kind`): no
+    candidate with more image bytes is certified, and no n whose every configuration has more is measured,
+    so the result is the same whenever it has at most ``max_bytes`` (``best`` None otherwise).
     """
     model = model or kind_model(ws, kind, seed=seed)
-    n0 = 2
-    while n0 < n_cap and model.e_la(n0) > 0.85 * tolerance_mm:
-        n0 += 1
     rows = []
-    for n in range(max(2, n0 - 1), min(n_cap, n0 + 4) + 1):
-        ras = R_A if kind.uses_r_A else (0,)
+    ras = R_A if kind.uses_r_A else (0,)
+    for n in tolerance_ns(model, tolerance_mm, n_cap):
+        if max_bytes is not None and kind.image_bytes(n, R_W, R_THETA[0], ras[0]) > max_bytes:
+            continue           # every configuration of this n (widths >= the smallest) has more bytes
         best_cfg = None
         for r_A in ras:
             for r_theta in R_THETA:
@@ -125,20 +127,42 @@ def kind_tolerance(ws, kind, tolerance_mm: float, n_random: int = 100_000, seed:
                 r_theta -= 1
             else:
                 break
-    best = _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model) if certified else None
+    best = _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model, max_bytes) if certified else None
     met = [r for r in rows if r["e_max_mm"] <= tolerance_mm]
     if not certified and met:
         best = min(met, key=lambda r: (r["image_bytes"], r["e_max_mm"]))
     ok = best is not None
-    if best is None:
+    if best is None and max_bytes is None:
         best = min(rows, key=lambda r: r["e_max_mm"]) if rows else None
     return {"kind": kind.name, "model": model, "best": best, "met": ok, "rows": rows}
+
+
+def tolerance_ns(model: KindModel, tolerance_mm: float, n_cap: int = 64) -> range:
+    """The grids :func:`kind_tolerance` searches: around the smallest n whose e_LA (model) is below 0.85 x the tolerance."""
+    n0 = 2
+    while n0 < n_cap and model.e_la(n0) > 0.85 * tolerance_mm:
+        n0 += 1
+    return range(max(2, n0 - 1), min(n_cap, n0 + 4) + 1)
+
+
+def kind_tolerance_floor(kind, model: KindModel, tolerance_mm: float, n_cap: int = 64) -> int:
+    """The fewest image bytes of the configurations the model proposes first for ``tolerance_mm`` (per n of
+    :func:`tolerance_ns`, the cheapest widths it predicts meet it): the order :func:`choose_kind` tries kinds in."""
+    best = None
+    for n in tolerance_ns(model, tolerance_mm, n_cap):
+        for r_A in (R_A if kind.uses_r_A else (0,)):
+            for r_theta in R_THETA:
+                if model.e_max(n, r_theta, r_A) <= tolerance_mm:
+                    b = kind.image_bytes(n, R_W, r_theta, r_A)
+                    best = b if best is None else min(best, b)
+                    break
+    return best if best is not None else 1 << 62
 
 
 CERTIFY_TRIES = 8    # certificates computed per kind and tolerance at most
 
 
-def _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model):
+def _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model, max_bytes=None):
     """The fewest-bytes table whose *certified* bound meets the tolerance (docs/certify.md section 9), or None.
 
     Candidates in increasing bytes: every measured row whose e_max meets it (e_bound >= e_max, so
@@ -161,8 +185,8 @@ def _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model):
     cands.sort(key=lambda r: (r["image_bytes"], r.get("e_max_mm", 0.0)))
     tries = 0
     for r in cands:
-        if tries >= CERTIFY_TRIES:
-            break
+        if tries >= CERTIFY_TRIES or (max_bytes is not None and r["image_bytes"] > max_bytes):
+            break      # in increasing bytes: the rest cannot beat max_bytes either
         tb = kind.build(ws, r["n"], R_W, r["r_theta"], max(r["r_A"] or 0, 2))
         if "e_max_mm" not in r:        # a finer neighbour: measured first (only then certified)
             r.update({"storage_bits": tb.storage_bits, "e_max_mm": kind.evaluate(tb, n_random=n_random,
@@ -216,13 +240,22 @@ def kind_budget(ws, kind, budget_bytes: float, n_random: int = 100_000, seed: in
 
 # ------------------------------------------------------------------- every kind on one set of axes
 
-def llm_choice(ws, kind, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model=None):
+def llm_choice(ws, kind, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model=None,
+               max_bytes=None):
     """The paper's table's best configuration by its own model (5.2)/(5.3) (:func:`fixedpoint_som.optimum.find_optimum`),
-    costed as ``kind.image_bytes`` (the bitpacked/32 image), in the rows of :func:`choose_kind`."""
+    costed as ``kind.image_bytes`` (the bitpacked/32 image), in the rows of :func:`choose_kind`.  ``max_bytes``
+    (a tolerance): as :func:`kind_tolerance`'s."""
     from .optimise import find_optimum, fit_model
     model = model or fit_model(ws, n_random, seed, quick_model, progress=progress)
     opt = find_optimum(ws, model, budget_bytes, tolerance_mm, n_random, seed,
-                       image_bytes=lambda c: kind.image_bytes(*c), progress=progress)
+                       image_bytes=lambda c: kind.image_bytes(*c), progress=progress,
+                       max_bytes=max_bytes if tolerance_mm is not None else None)
+    if opt.best is None:
+        rows = [{"kind": kind.name, "n": r["n"], "r_w": r["r_w"], "r_theta": r["r_theta"], "r_A": r["r_A"],
+                 "storage_bits": int(r["bytes_5_1"] * 8), "image_bytes": kind.image_bytes(r["n"], r["r_w"],
+                                                                                         r["r_theta"], r["r_A"]),
+                 "e_max_mm": r["measured_e_max_mm"]} for r in opt.rows if r.get("measured_e_max_mm") is not None]
+        return {"kind": kind.name, "model": model, "best": None, "met": False, "rows": rows, "optimum": opt}
     n, r_w, r_theta, r_A = opt.best
     chosen = next(r for r in opt.rows if "CHOSEN" in r["note"])
     e = chosen["measured_e_max_mm"]
@@ -239,7 +272,8 @@ def llm_choice(ws, kind, budget_bytes, tolerance_mm, n_random, seed, quick_model
 
 def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: float | None = None,
                 n_random: int = 100_000, seed: int = 0, quick_model: bool = False, instructions=None,
-                progress=None, models: dict | None = None) -> dict:
+                progress=None, models: dict | None = None, max_instructions: int | None = None,
+                worst_instructions=None) -> dict:
     """The best kind and resolutions for a flash budget (smallest measured e_max) or a tolerance (fewest bytes).
 
     ``kinds``: :class:`fixedpoint_som.kinds.TableKind` objects.  Each is optimised by its own
@@ -250,25 +284,58 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     best is its runner-up, its note says by how much it loses), "chosen": the winning row or None,
     "measured": every measured row}.  ``progress(1)`` is called once per kind, when it is optimised.
     ``models`` (kind name -> fitted model) is read and filled, so a second call reuses the fits.
+    ``max_instructions`` K with ``worst_instructions(table) -> (count, certified)`` (instructions per lookup on
+    the target: :func:`firmware_model.kinds.lookup_instructions`) is a constraint: a kind whose best table
+    needs more than K does not meet it (its row says so; the count fills ``instructions``, ``certified`` says
+    whether it is a certified worst case); the kind's other tables are not searched for fewer instructions.
+    A tolerance tries the kinds in the order of their model's cheapest proposal (``tolerance_floor``) and
+    bounds each later kind's search by the fewest bytes certified so far (``optimise(max_bytes=...)``): a
+    kind that cannot beat it is not measured, and its row says so.
     """
     models = {} if models is None else models
     if (budget_bytes is None) == (tolerance_mm is None):
         raise ValueError("give exactly one of a storage budget or an error tolerance")
-    per = []
-    for kind in kinds:
+    order = list(kinds)
+    if tolerance_mm is not None:
+        # the kinds in the order of their model's cheapest proposal; each after the first searches only tables
+        # no larger than the smallest certified so far (the others cannot be chosen: the choice is the same)
+        floor = {}
+        for kind in kinds:
+            models[kind.name], floor[kind.name] = kind.tolerance_floor(ws, tolerance_mm, n_random, seed,
+                                                                       models.get(kind.name), quick_model)
+        order.sort(key=lambda k: floor[k.name])
+    per = {}
+    incumbent = None
+    for kind in order:
         res = kind.optimise(ws, budget_bytes, tolerance_mm, n_random, seed, model=models.get(kind.name),
-                            quick_model=quick_model, progress=None)     # one tick per kind, below
+                            quick_model=quick_model, progress=None, max_bytes=incumbent)   # one tick per kind, below
         models[kind.name] = res["model"]
         if progress:
             progress(1)
-        per.append((kind, res))
+        if incumbent is not None and res["best"] is None:
+            res["pruned"] = incumbent
+        if max_instructions is not None and res["best"] is not None:
+            b = res["best"]
+            b["instructions"], b["certified"] = worst_instructions(kind.build(ws, b["n"], b["r_w"], b["r_theta"],
+                                                                              b["r_A"] or 2))
+            if b["instructions"] > max_instructions:
+                res["met"], res["too_slow"] = False, True
+        if tolerance_mm is not None and res["met"] and res["best"] is not None:
+            b = res["best"]["image_bytes"]
+            incumbent = b if incumbent is None else min(incumbent, b)
+        per[kind.name] = (kind, res)
+    per = [per[k.name] for k in kinds]
     rows = []
     for kind, res in per:
         b = res["best"]
         if b is None:
-            rows.append({"kind": kind.name, "met": False,
-                         "note": "no table of this kind fits the budget" if budget_bytes is not None else
-                         f"no candidate of this kind within its widths and n <= 64 reaches {tolerance_mm:g} mm"})
+            note = ("no table of this kind fits the budget" if budget_bytes is not None else
+                    f"no candidate of this kind within its widths and n <= 64 reaches {tolerance_mm:g} mm")
+            if res.get("pruned") is not None:
+                note = (f"not certified: none of its tables within {res['pruned']} bytes (the smallest certified of "
+                        f"another kind) meets {tolerance_mm:g} mm; its model's cheapest proposal has "
+                        f"{floor[kind.name]} bytes")
+            rows.append({"kind": kind.name, "met": False, "note": note})
             continue
         row = dict(b)
         row["met"] = res["met"]
@@ -287,6 +354,10 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
             continue
         if r is chosen:
             r["note"] = "CHOSEN: " + ("fewest flash bytes" if tolerance_mm is not None else "smallest e_max")
+        elif not r.get("met") and r.get("instructions", -1) > (max_instructions if max_instructions is not None
+                                                                  else 1 << 62):
+            r["note"] = (f"runner-up: {r['instructions']} instructions per lookup "
+                         f"({'certified worst case' if r['certified'] else 'largest measured'}) > {max_instructions}")
         elif not r.get("met"):
             r["note"] = "runner-up: does not meet it"
         elif tolerance_mm is not None:

@@ -289,7 +289,7 @@ def budget_ladder(lo_bytes: float, hi_bytes: float, step: float = 1.15):
 
 
 def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_random: int = 100_000,
-                       seed: int = 0, n_cap: int = N_CAP, progress=None) -> dict:
+                       seed: int = 0, n_cap: int = N_CAP, progress=None, max_bytes=None, image_bytes=None) -> dict:
     """The smallest storage whose *certified* bound e_bound meets the tolerance (docs/certify.md).
 
     Candidates: the model's best integer configuration for each budget of a 15 % ladder
@@ -297,10 +297,14 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
     cannot meet the tolerance (predicted > 2x, beyond the model's worst measured
     overestimate) are skipped, the rest measured in order; one whose measured e_max meets the
     tolerance is certified (:func:`certified_bound_mm`) and chosen if its bound meets it too.
+    ``max_bytes`` (with ``image_bytes(config)``): configurations with more image bytes are skipped, and
+    ``best`` is None when none within it is certified (instead of the error).
     """
     cap_bits = storage_bits(n_cap, 32, 32, 32)
     tried, measured = [], {}
     for c in tolerance_ladder(model, tolerance_mm, n_cap):
+        if max_bytes is not None and image_bytes(c) > max_bytes:
+            continue
         measured.update(measure_configs(ws, [c], n_random, seed))
         tried.append(c)
         if progress:
@@ -309,6 +313,8 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
             measured[c]["e_bound_mm"] = certified_bound_mm(ws, c)
             if measured[c]["e_bound_mm"] <= tolerance_mm:
                 return {"best": c, "candidates": tried, "measured": measured}
+    if max_bytes is not None:
+        return {"best": None, "candidates": tried, "measured": measured}
     from fixedpoint_som.table import si_bytes
     raise ValueError(f"no configuration up to n = {n_cap} ({si_bytes(cap_bits / 8)} at 32 bits) meets a "
                      f"tolerance of {tolerance_mm:g} mm")
@@ -406,14 +412,16 @@ def _budget_summary(budget_bytes: float, c: dict, e: dict) -> str:
 
 def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = None, tolerance_mm: float | None = None,
              n_random: int = 100_000, seed: int = 0, n_cap: int = N_CAP, image_bytes=None,
-             progress=None, cost=None) -> Optimum:
+             progress=None, cost=None, max_bytes=None) -> Optimum:
     """The best configuration for a storage budget, or the smallest one meeting a tolerance.
 
     Exactly one of ``budget_bytes`` (:func:`optimise_budget`) and ``tolerance_mm``
     (:func:`optimise_tolerance`) is given.  ``image_bytes(config)`` fills the image-bytes
     column (default: the (5.1) bytes); ``cost(config)``, bytes, is what a budget counts
     (default the (5.1) bytes; ``fpsom optimize`` passes the flash image:
-    :class:`firmware_model.budget.FlashCost`), shown as ``flash_bytes``.
+    :class:`firmware_model.budget.FlashCost`), shown as ``flash_bytes``.  ``max_bytes`` (a tolerance, with
+    ``image_bytes``): no configuration with more image bytes is measured; ``best`` is None if none within it
+    is certified.
     """
     if (budget_bytes is None) == (tolerance_mm is None):
         raise ValueError("give exactly one of a storage budget or an error tolerance")
@@ -427,13 +435,15 @@ def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = 
             f"; chosen: measured e_max {res['measured'][res['best']]['e_max_mm']:.4f} mm, certified e_bound "
             f"{res['measured'][res['best']]['e_bound_mm']:.4f} mm")
     else:
-        res = optimise_tolerance(ws, model, tolerance_mm, n_random, seed, n_cap=n_cap, progress=progress)
+        res = optimise_tolerance(ws, model, tolerance_mm, n_random, seed, n_cap=n_cap, progress=progress,
+                                 max_bytes=max_bytes, image_bytes=image_bytes)
         rows = candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tolerance_mm,
                                image_bytes=image_bytes, cost=cost)
         summary = (f"tolerance {tolerance_mm:g} mm: smallest configuration whose certified bound e_bound meets it "
                    f"(docs/certify.md)")
     best = res["best"]
-    notes[best] = (notes.get(best, "") + "; " if best in notes else "") + "CHOSEN"
+    if best is not None:
+        notes[best] = (notes.get(best, "") + "; " if best in notes else "") + "CHOSEN"
     for r in rows:
         r["note"] = notes.get((r["n"], r["r_w"], r["r_theta"], r["r_A"]), "")
     return Optimum(model, best, rows, summary)

@@ -44,14 +44,21 @@ def test_pareto_rows_and_cheapest(ws):
 class _FakeKind:
     """A stand-in TableKind whose optimiser returns a canned best row (choose_kind's ranking alone)."""
 
-    def __init__(self, name, image_bytes, e_max, met=True):
+    def __init__(self, name, image_bytes, e_max, met=True, prune=False):
+        self.prune = prune
         self.name, self.row, self.met = name, {"kind": name, "n": 4, "r_w": 16, "r_theta": 12, "r_A": None,
                                                "storage_bits": image_bytes * 8, "image_bytes": image_bytes,
                                                "e_max_mm": e_max, "e_bound_mm": e_max * 1.05}, met
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=0, seed=0, model=None, quick_model=False,
-                 progress=None):
+                 progress=None, max_bytes=None):
+        self.max_bytes = max_bytes
+        if max_bytes is not None and self.prune and self.row["image_bytes"] > max_bytes:
+            return {"kind": self.name, "model": None, "best": None, "met": False, "rows": []}
         return {"kind": self.name, "model": None, "best": dict(self.row), "met": self.met, "rows": [dict(self.row)]}
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=0, seed=0, model=None, quick_model=False):
+        return None, self.row["image_bytes"]
 
 
 def test_choose_kind_ranks_every_kind_and_names_the_runners_up():
@@ -63,6 +70,18 @@ def test_choose_kind_ranks_every_kind_and_names_the_runners_up():
     assert notes[2] == "runner-up: does not meet it"
     res = choose_kind(None, kinds, budget_bytes=5000)       # a budget: the smallest e_max wins
     assert res["chosen"]["kind"] == "a" and res["rows"][1]["note"] == "runner-up: 1.12x the chosen's e_max"
+
+
+def test_choose_kind_tries_the_cheapest_proposal_first_and_bounds_the_others_by_it():
+    kinds = [_FakeKind("a", 4000, 0.4, prune=True), _FakeKind("b", 1000, 0.45, prune=True),
+             _FakeKind("c", 900, 0.9, met=False, prune=True), _FakeKind("d", 1000, 0.3, prune=True)]
+    res = choose_kind(None, kinds, tolerance_mm=0.5)
+    # c (900 B) first: it meets nothing, so b (1000 B) runs unbounded; d and a then search within b's 1000 bytes
+    assert [k.max_bytes for k in kinds] == [1000, None, None, 1000]
+    assert res["chosen"]["kind"] == "d"                    # equal bytes, smaller e_max: still found
+    assert [r["kind"] for r in res["rows"]] == ["d", "b", "a", "c"]
+    assert res["rows"][2]["note"].startswith("not certified: none of its tables within 1000 bytes")
+    assert res["rows"][2]["note"].endswith("cheapest proposal has 4000 bytes")
 
 
 def test_optimize_considers_every_registered_kind_and_records_the_choice(monkeypatch, capsys):
