@@ -160,7 +160,8 @@ def sym3_max_eig(B):
 
 @njit(cache=True, inline="always")
 def joint_space_bound(J, H, etan, bound):
-    """(C.7): the joint-space bound D on |theta - theta*|_2, the small root of K_b lam D^2 / 2 - D + K_b e = 0,
+    """(C.7): the joint-space bound on max_i |theta_i - theta*_i|: D >= |theta - theta*|_2 is the small root of
+    K_b lam D^2 / 2 - D + K_b e = 0, and each joint's error is at most (its row of J^-1) x (e + lam D^2 / 2),
 
     with e = ``bound``, lam >= lambda_max(H) (the Lipschitz constant of J: |J(a) - J(b)|_F <= lam |a - b|_2),
     K = |J(m)^-1|_2 (the inverse's spectral norm), eta = ``etan`` (the norm of the joint deviation from m) and
@@ -185,7 +186,14 @@ def joint_space_bound(J, H, etan, bound):
             Kb = K / (1.0 - aa)
             disc = 1.0 - 2.0 * Kb * Kb * lam * bound
             if disc > 0.0:
-                jb = 2.0 * Kb * bound / (1.0 + math.sqrt(disc)) * (1.0 + 1e-6) + 1e-12
+                D = 2.0 * Kb * bound / (1.0 + math.sqrt(disc))
+                # per joint: d_i = row_i(J(theta^)^-1) y, |y| <= e + lam D^2 / 2, and
+                # |J(theta^)^-1 - J(m)^-1|_2 <= Kb K lam eta: max_i |d_i| <= (max_i |row_i(J(m)^-1)| + Kb K lam eta) |y|
+                R = 0.0
+                for i in range(3):
+                    R = max(R, math.sqrt(A[i, 0] ** 2 + A[i, 1] ** 2 + A[i, 2] ** 2))
+                Dinf = (R * (1.0 + 1e-9) + Kb * K * lam * etan) * (bound + 0.5 * lam * D * D)
+                jb = min(D, Dinf) * (1.0 + 1e-6) + 1e-12
     return jb
 
 

@@ -112,14 +112,15 @@ def _exact_errors(table, codes, search):
 
 def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS,
             max_active: int = MAX_ACTIVE, climb_starts: int = CLIMB_STARTS, search: str = "auto",
-            progress=None) -> Certificate:
+            progress=None, joint: bool = True) -> Certificate:
     """Certified upper bounds of the Cartesian and joint error of ``table`` over its whole cube.
 
     ``search`` is the winner search the bound is for (``auto``: the lookup's default, grid
     for a product lattice, the exact search otherwise; the bound holds for either, since
     both give the same winner).  ``gap`` steers only the effort: boxes are split while their
     bound exceeds (1 + gap) x the largest error found and a split can still lower it.
-    ``progress(level, active, bound, found)`` is called after each level.
+    ``progress(level, active, bound, found)`` is called after each level.  ``joint`` False: no joint pass
+    (:func:`refine_joint`; the Cartesian bound is the same, the joint bound looser; for the optimiser).
     """
     if not isinstance(table, FixedTable):
         raise TypeError(f"certify takes a FixedTable, got {type(table).__name__} (a vertex table: "
@@ -142,7 +143,7 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
     for c0 in range(0, len(lo), chunk):
         sl = slice(c0, c0 + chunk)
         _refine(table, search, args, lo[sl], hi[sl], cell[sl], tile[sl], cstart, cand, w, cell_bound, cell_joint,
-                state, gap, max_levels, max_active, climb_starts, progress, deferred)
+                state, gap, max_levels, max_active, climb_starts, progress, deferred if joint else None)
     joint_boxes = _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active)
     found, found_code, boxes, level = state["found"], state["code"], state["boxes"], state["levels"]
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, found,
@@ -213,7 +214,8 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
         raise_found(state, out, climb_starts, lambda q: code_errors(table, q, search),
                     lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
-                             progress, lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m])))
+                             progress, None if deferred is None else
+                             lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m])))
         if not split.any():
             break
         lo, hi, cell, tile = _split_llm(lo, hi, cell, tile, split, cstart, cand, w)
@@ -328,6 +330,9 @@ def refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active) -
     """
     lo, hi, cell, extra = boxes
     top = float(cell_joint.max()) if len(cell_joint) else 0.0
+    if len(lo):   # no final box of theirs can be expected below the largest centre bound: split only those above it
+        out = bound(lo, hi, cell, extra)
+        top = max(top, float(out[:, 6].max()))
     count, level = 0, 0
     while len(lo):
         level += 1

@@ -131,14 +131,15 @@ VERTEX_CHUNK = 256        # cells refined together, the worst (by their whole-ce
 
 
 def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS, max_active: int | None = None,
-                   climb_starts: int = CLIMB_STARTS, progress=None) -> Certificate:
+                   climb_starts: int = CLIMB_STARTS, progress=None, joint: bool = True) -> Certificate:
     """Certified upper bounds of the Cartesian and joint error of a vertex table over its whole cube.
 
     ``cell_bound[c]`` is the bound of cell c of the vertex grid (flat index (i n1 + j) n2 + k).
     ``gap`` and ``max_active`` steer only the effort, as for the llm table
     (:func:`fixedpoint_som.certify.certify`): every final box's bound is valid.  The cells are
     bounded whole first and a search is run from the worst ones (so the largest error found is
-    high from the start), then refined ``VERTEX_CHUNK`` at a time, the worst first.
+    high from the start), then refined ``VERTEX_CHUNK`` at a time, the worst first.  ``joint`` False: no
+    joint pass (the same Cartesian bound, a looser joint bound).
     """
     max_active = MAX_ACTIVE if max_active is None else int(max_active)
     if gap < 0 or not math.isfinite(gap):
@@ -163,7 +164,7 @@ def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS
     for c0 in range(0, C, VERTEX_CHUNK):
         sl = slice(c0, c0 + VERTEX_CHUNK)
         _refine(table, v, arm, H, lo[sl], hi[sl], cell[sl], cell_bound, cell_joint, state, gap, max_levels,
-                max_active, climb_starts, progress, deferred)
+                max_active, climb_starts, progress, deferred if joint else None)
     joint_boxes = 0
     if deferred:
         def bound(lo, hi, cell, _):
@@ -193,7 +194,7 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
         raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
                     lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
-                             progress, lambda m: deferred.append((lo[m], hi[m], cell[m])))
+                             progress, None if deferred is None else lambda m: deferred.append((lo[m], hi[m], cell[m])))
         if not split.any():
             break
         lo, hi, cell = _split(lo[split], hi[split], cell[split])

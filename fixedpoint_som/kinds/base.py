@@ -104,8 +104,9 @@ class TableKind:
         ``progress(1)`` after each stage (:func:`fixedpoint_som.measure.evaluate_steps` of them)."""
         raise NotImplementedError
 
-    def certify(self, table, gap=None, progress=None):
-        """The certified bounds over the whole cube (:class:`fixedpoint_som.certify.Certificate`)."""
+    def certify(self, table, gap=None, progress=None, joint: bool = True):
+        """The certified bounds over the whole cube (:class:`fixedpoint_som.certify.Certificate`); ``joint`` False:
+        without the joint bound's own refinement (the same Cartesian bound; what the optimiser needs)."""
         raise NotImplementedError
 
     def certificate_report(self, table, cert, cells: bool = False, worst: int = 10):

@@ -65,9 +65,9 @@ class LLMKind(TableKind):
         return evaluate(table, ts, DEFAULT_RANDOM if n_random is None else n_random,
                         DEFAULT_SEED if seed is None else seed, search=search, bound=bound, progress=progress)
 
-    def certify(self, table, gap=None, progress=None):
+    def certify(self, table, gap=None, progress=None, joint=True):
         from fixedpoint_som.certify import DEFAULT_GAP, certify
-        return certify(table, DEFAULT_GAP if gap is None else gap, progress=progress)
+        return certify(table, DEFAULT_GAP if gap is None else gap, progress=progress, joint=joint)
 
     def certificate_report(self, table, cert, cells=False, worst=10):
         from fixedpoint_som.certify import certificate_report

@@ -120,9 +120,9 @@ class VertexKind(TableKind):
             progress(1)                      # one stage (measure.evaluate_steps)
         return st
 
-    def certify(self, table, gap=None, progress=None):
+    def certify(self, table, gap=None, progress=None, joint=True):
         from fixedpoint_som.certify import DEFAULT_GAP, certify_vertex
-        return certify_vertex(table, DEFAULT_GAP if gap is None else gap, progress=progress)
+        return certify_vertex(table, DEFAULT_GAP if gap is None else gap, progress=progress, joint=joint)
 
     def certificate_report(self, table, cert, cells=False, worst=10):
         from fixedpoint_som.certify import vertex_certificate_report

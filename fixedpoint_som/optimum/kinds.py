@@ -196,7 +196,7 @@ def _certified_choice(ws, kind, tolerance_mm, rows, n_random, seed, model, max_b
             if r["e_max_mm"] > tolerance_mm:
                 continue
         tries += 1
-        r["e_bound_mm"] = kind.certify(tb).bound * 1000.0
+        r["e_bound_mm"] = kind.certify(tb, joint=False).bound * 1000.0
         if r["e_bound_mm"] <= tolerance_mm:
             return r
     return None
@@ -234,7 +234,7 @@ def kind_budget(ws, kind, budget_bytes: float, n_random: int = 100_000, seed: in
     best = min(rows, key=lambda r: r["e_max_mm"]) if rows else None
     if best is not None and certified:   # the chosen table's certified bound beside its e_max (as for llm)
         tb = kind.build(ws, best["n"], R_W, best["r_theta"], max(best["r_A"] or 0, 2))
-        best["e_bound_mm"] = kind.certify(tb).bound * 1000.0
+        best["e_bound_mm"] = kind.certify(tb, joint=False).bound * 1000.0
     return {"kind": kind.name, "model": model, "best": best, "met": best is not None, "rows": rows}
 
 
@@ -332,8 +332,8 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
             note = ("no table of this kind fits the budget" if budget_bytes is not None else
                     f"no candidate of this kind within its widths and n <= 64 reaches {tolerance_mm:g} mm")
             if res.get("pruned") is not None:
-                note = (f"not certified: none of its tables within {res['pruned']} bytes (the smallest certified of "
-                        f"another kind) meets {tolerance_mm:g} mm; its model's cheapest proposal has "
+                note = (f"not chosen: searched only up to {res['pruned']} bytes (the smallest table certified before "
+                        f"it), where none meets {tolerance_mm:g} mm; its model's cheapest proposal has "
                         f"{floor[kind.name]} bytes")
             rows.append({"kind": kind.name, "met": False, "note": note})
             continue

@@ -323,7 +323,7 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
 def certified_bound_mm(ws: Workspace, cfg) -> float:
     """The certified maximum error e_bound (mm) of configuration ``cfg`` = (n, r_w, r_theta, r_A), converged."""
     from fixedpoint_som.certify import certify
-    return certify(build_table(ws, *cfg)).bound * 1000.0
+    return certify(build_table(ws, *cfg), joint=False).bound * 1000.0
 
 
 def write_table(ws: Workspace, cfg, path) -> None:

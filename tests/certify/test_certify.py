@@ -8,6 +8,8 @@ test_arms.py).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from naive.firmware_tables import scattered, wild
@@ -147,3 +149,18 @@ def test_protocol_extra_points_never_exceed_the_bound(fixed_table):
     st = evaluate(tb, ts, bound=True)
     from fixedpoint_som.measure import errors_fixed
     assert errors_fixed(tb, ts)[0].max() * 1e3 <= st["e_max_mm"] <= st["e_bound_mm"]
+
+
+@pytest.mark.parametrize("prototypes", ["grid", "learned"])
+def test_joint_bound_finite_on_coarse_tables(ws, fixed_table, prototypes):
+    """(C.7) on tables of a few mm (the spectral norms, the half Taylor term and the joint pass of
+    docs/certify.md section 6): finite, above the protocol's joint error, Cartesian bound unchanged by it."""
+    from fixedpoint_som.learning import config_from_options, train
+    tb = fixed_table(6, 12, 12, 10) if prototypes == "grid" else \
+        train(ws, config_from_options((6, 6, 6), mode="int", r_w=12, r_theta=12, r_A=12)).table
+    cert = certify(tb)
+    st = evaluate(tb, protocol_points(tb.workspace, tb.shape, 20000, 0))
+    assert st["e_max_mm"] > 3.0                         # a coarse table: the former bound was inf here
+    assert math.isfinite(cert.joint_bound)
+    assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 3.0 * st["e_joint_max_deg"]
+    assert st["e_max_mm"] <= cert.bound * 1e3

@@ -60,6 +60,9 @@ class _FakeKind:
     def tolerance_floor(self, ws, tolerance_mm, n_random=0, seed=0, model=None, quick_model=False):
         return None, self.row["image_bytes"]
 
+    def build(self, ws, n, r_w, r_theta, r_A):
+        return self.name
+
 
 def test_choose_kind_ranks_every_kind_and_names_the_runners_up():
     kinds = [_FakeKind("a", 4000, 0.4), _FakeKind("b", 1000, 0.45), _FakeKind("c", 500, 0.9, met=False)]
@@ -80,7 +83,7 @@ def test_choose_kind_tries_the_cheapest_proposal_first_and_bounds_the_others_by_
     assert [k.max_bytes for k in kinds] == [1000, None, None, 1000]
     assert res["chosen"]["kind"] == "d"                    # equal bytes, smaller e_max: still found
     assert [r["kind"] for r in res["rows"]] == ["d", "b", "a", "c"]
-    assert res["rows"][2]["note"].startswith("not certified: none of its tables within 1000 bytes")
+    assert res["rows"][2]["note"].startswith("not chosen: searched only up to 1000 bytes")
     assert res["rows"][2]["note"].endswith("cheapest proposal has 4000 bytes")
 
 
@@ -106,3 +109,14 @@ def test_optimize_considers_every_registered_kind_and_records_the_choice(monkeyp
     code, out, err = run(["optimize", "--tolerance", "0.5mm", "--kinds", "blend,trilinear", "--format", "json"],
                          capsys)
     assert code == 0 and seen["kinds"] == ["blend", "trilinear"]
+
+
+def test_max_instructions_is_a_constraint_with_its_column():
+    kinds = [_FakeKind("a", 4000, 0.4), _FakeKind("b", 1000, 0.45)]
+    counts = {"a": (150, True), "b": (584, False)}
+    res = choose_kind(None, kinds, tolerance_mm=0.5, max_instructions=250, worst_instructions=counts.get)
+    assert res["chosen"]["kind"] == "a" and res["chosen"]["instructions"] == 150 and res["chosen"]["certified"]
+    b = next(r for r in res["rows"] if r["kind"] == "b")
+    assert b["met"] is False and b["note"] == "runner-up: 584 instructions per lookup (largest measured) > 250"
+    res = choose_kind(None, kinds, tolerance_mm=0.5, max_instructions=100, worst_instructions=counts.get)
+    assert res["chosen"] is None
