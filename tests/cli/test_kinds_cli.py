@@ -97,11 +97,26 @@ def test_optimize_kinds_tolerance(capsys, tmp_path):
     chosen = [r for r in rows.values() if r["note"].startswith("CHOSEN")]
     assert res["provenance"]["kind"] == chosen[0]["kind"] and res["kinds"][0] is not None
     assert len(chosen) == 1 and chosen[0]["e_max_mm"] <= chosen[0]["e_bound_mm"] <= 2.0   # certified tolerance
-    assert all(isinstance(r["m3_instructions"], int) and r["m3_instructions"] > 50 for r in rows.values())
+    for r in rows.values():   # a kind searched only up to the chosen's bytes has no table (and says so)
+        assert (isinstance(r.get("m3_instructions"), int) and r["m3_instructions"] > 50) or \
+            r["note"].startswith("not chosen: searched only up to")
+    assert isinstance(chosen[0]["m3_instructions"], int)
     assert chosen[0]["image_bytes"] == min(r["image_bytes"] for r in rows.values() if r["met"])
     assert open(png, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     from fixedpoint_som.table import load_table
     assert load_table(tb).kind == chosen[0]["kind"]
+
+
+def test_optimize_max_instructions(capsys):
+    if not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")):
+        pytest.skip("arm-none-eabi-gcc or qemu-system-arm not installed")
+    code, out, err = run(["optimize", "--tolerance", "2mm", "--kinds", "trilinear,curvature", "--random", "2000",
+                          "--max-instructions", "250", "--format", "json"], capsys)
+    assert code == 0, err
+    rows = {r["kind"]: r for r in json.loads(out)["kinds"]}
+    assert rows["trilinear"]["note"].startswith("CHOSEN") and rows["trilinear"]["instructions"] <= 250
+    assert rows["curvature"]["met"] is False and rows["curvature"]["instructions"] > 250
+    assert "instructions per lookup (largest measured) > 250" in rows["curvature"]["note"]
 
 
 def test_optimize_plot_needs_several_kinds(capsys):
