@@ -105,7 +105,7 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
 def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
                     max_instructions=None, target=None):
     """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
-    from firmware_model.kinds import lookup_instructions, m3_lookup_instructions
+    from firmware_model.kinds import m3_lookup_instructions, worst_instructions
     from firmware_model.toolchain import ToolMissing
     from fixedpoint_som.optimum.kinds import choose_kind
 
@@ -117,7 +117,7 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
 
     def worst(tb):
         try:
-            return lookup_instructions(tb, target)
+            return worst_instructions(tb, target)
         except ToolMissing as exc:
             fail(f"--max-instructions counts the lookup on {target}: {str(exc).splitlines()[0]}")
     with progress(len(kinds), "optimising each kind") as bar:

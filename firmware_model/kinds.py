@@ -102,7 +102,7 @@ def m3_lookup_instructions(table, count: int = 100):
     return firmware_kind(table).m3_instructions(table, count)
 
 
-def lookup_instructions(table, target: str | None = None, layout: str = "native", count: int = 100,
+def worst_instructions(table, target: str | None = None, layout: str = "native", count: int = 100,
                         seed: int = 0) -> tuple[int, bool]:
     """Instructions per ``NAME_lookup`` of a table's C on ``target`` (a name of :mod:`firmware_model.targets`,
     default its ``DEFAULT``): (count, certified).

@@ -285,7 +285,7 @@ def choose_kind(ws, kinds, budget_bytes: float | None = None, tolerance_mm: floa
     "measured": every measured row}.  ``progress(1)`` is called once per kind, when it is optimised.
     ``models`` (kind name -> fitted model) is read and filled, so a second call reuses the fits.
     ``max_instructions`` K with ``worst_instructions(table) -> (count, certified)`` (instructions per lookup on
-    the target: :func:`firmware_model.kinds.lookup_instructions`) is a constraint: a kind whose best table
+    the target: :func:`firmware_model.kinds.worst_instructions`) is a constraint: a kind whose best table
     needs more than K does not meet it (its row says so; the count fills ``instructions``, ``certified`` says
     whether it is a certified worst case); the kind's other tables are not searched for fewer instructions.
     A tolerance tries the kinds in the order of their model's cheapest proposal (``tolerance_floor``) and
