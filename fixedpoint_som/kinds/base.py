@@ -24,7 +24,9 @@ class TableKind:
     (its lookup has a winner search that ``--search`` chooses); ``entry`` ("neuron" or
     "vertex": what N counts); ``kind_column`` (its result rows carry a ``kind`` column: every
     kind but the paper's table, whose rows predate kinds); ``pareto_grid`` (the optimiser's grid
-    of configurations for the Pareto plot: n, r_w, r_theta, r_A values).
+    of configurations for the Pareto plot: n, r_w, r_theta, r_A values); ``chip_mapping`` (how a neuron
+    chip holds the table, one line: ``fpsom chip`` and ``sweep --chip`` take only such kinds) or None, and
+    then ``no_chip`` (the one-line reason it has none).
     """
 
     name: str
@@ -36,6 +38,8 @@ class TableKind:
     entry: str
     kind_column: bool
     pareto_grid: dict
+    chip_mapping: str | None
+    no_chip: str | None
 
     def __repr__(self):
         return f"<table kind {self.name}>"
@@ -101,8 +105,9 @@ class TableKind:
         ``progress(1)`` after each stage (:func:`fixedpoint_som.measure.evaluate_steps` of them)."""
         raise NotImplementedError
 
-    def certify(self, table, gap=None, progress=None):
-        """The certified bounds over the whole cube (:class:`fixedpoint_som.certify.Certificate`)."""
+    def certify(self, table, gap=None, progress=None, joint: bool = True):
+        """The certified bounds over the whole cube (:class:`fixedpoint_som.certify.Certificate`); ``joint`` False:
+        without the joint bound's own refinement (the same Cartesian bound; what the optimiser needs)."""
         raise NotImplementedError
 
     def certificate_report(self, table, cert, cells: bool = False, worst: int = 10):
@@ -118,8 +123,18 @@ class TableKind:
         raise NotImplementedError
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random: int = 100_000, seed: int = 0,
-                 model=None, quick_model: bool = False, progress=None) -> dict:
-        """The kind's best table for a flash budget or a tolerance: {"kind", "model", "best", "met", "rows"}."""
+                 model=None, quick_model: bool = False, progress=None, max_bytes=None) -> dict:
+        """The kind's best table for a flash budget or a tolerance: {"kind", "model", "best", "met", "rows"}.
+
+        ``max_bytes`` (a tolerance): tables with more image bytes are neither measured nor certified where the
+        search can tell before (the result is the same whenever its table has at most ``max_bytes``; ``best``
+        None otherwise)."""
+        raise NotImplementedError
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random: int = 100_000, seed: int = 0, model=None,
+                        quick_model: bool = False):
+        """(model, bytes): the fitted optimiser model and the image bytes of its cheapest proposal for
+        ``tolerance_mm`` (the order :func:`fixedpoint_som.optimum.kinds.choose_kind` tries the kinds in)."""
         raise NotImplementedError
 
     # ---------------------------------------------------------------- reporting

@@ -15,6 +15,9 @@ class LLMKind(TableKind):
     has_search = True
     entry = "neuron"
     kind_column = False
+    chip_mapping = ("one neuron per chip unit: the prototype w (3 components of r_w bits) and its answer Theta, A "
+                    "(the unit's category); the chip's winner is the nearest prototype (docs/chip.md)")
+    no_chip = None
     pareto_grid = {"n": (6, 8, 10, 14, 20, 28, 40), "r_w": (12, 14), "r_theta": (10, 12, 14), "r_A": (8, 10, 12)}
 
     def entries(self, n) -> int:
@@ -62,9 +65,9 @@ class LLMKind(TableKind):
         return evaluate(table, ts, DEFAULT_RANDOM if n_random is None else n_random,
                         DEFAULT_SEED if seed is None else seed, search=search, bound=bound, progress=progress)
 
-    def certify(self, table, gap=None, progress=None):
+    def certify(self, table, gap=None, progress=None, joint=True):
         from fixedpoint_som.certify import DEFAULT_GAP, certify
-        return certify(table, DEFAULT_GAP if gap is None else gap, progress=progress)
+        return certify(table, DEFAULT_GAP if gap is None else gap, progress=progress, joint=joint)
 
     def certificate_report(self, table, cert, cells=False, worst=10):
         from fixedpoint_som.certify import certificate_report
@@ -79,9 +82,16 @@ class LLMKind(TableKind):
         return run_into_store(store, ws, configs, n_random, seed, progress=progress, **executor)
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=100_000, seed=0, model=None,
-                 quick_model=False, progress=None):
+                 quick_model=False, progress=None, max_bytes=None):
         from fixedpoint_som.optimum.kinds import llm_choice
-        return llm_choice(ws, self, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model)
+        return llm_choice(ws, self, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model,
+                          max_bytes)
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=100_000, seed=0, model=None, quick_model=False):
+        from fixedpoint_som.optimum.optimise import fit_model, tolerance_ladder
+        model = model or fit_model(ws, n_random, seed, quick_model)
+        ladder = tolerance_ladder(model, tolerance_mm)
+        return model, min((self.image_bytes(*c) for c in ladder), default=1 << 62)
 
     def describe_build(self, table, label) -> str:
         f = table.fmt

@@ -17,6 +17,15 @@ SUMMARIES = {
                  "with what enters it stored (smaller codes, half the loads)",
 }
 
+# what the C header says the table stores besides Theta, and the correction field's name (None: none)
+STORES = {
+    "trilinear": ", integer trilinear interpolation",
+    "blend": " and their gradients, trilinear + 1/2 the blend of the vertex models' linear terms",
+    "curvature": " and the gradient differences along the cell edges, trilinear + curvature term",
+}
+CORRECTIONS = {"trilinear": None, "blend": "gradient", "curvature": "edge difference"}
+CORRECTION_CODES = {"trilinear": 0, "blend": 2, "curvature": 1}   # stored codes whose difference is E_a's
+
 # the optimiser's grids of the Pareto plot (quick: every other n)
 PARETO_GRIDS = {
     "trilinear": {"n": (4, 6, 8, 10, 14, 20, 28, 40), "r_w": (16,), "r_theta": (10, 12, 14, 16), "r_A": (0,)},
@@ -29,6 +38,9 @@ class VertexKind(TableKind):
     """One vertex kind, ``name`` in :data:`NAMES` (the arithmetic differs by the kernels' mode only)."""
 
     NAMES = ("trilinear", "blend", "curvature")
+    chip_mapping = None
+    no_chip = ("a vertex table has no prototypes to compare: its cell is indexed directly from the position code "
+               "(a neuron chip holds the paper's table, docs/kinds.md)")
     uses_r_w_storage = False
     has_search = False
     entry = "vertex"
@@ -41,6 +53,15 @@ class VertexKind(TableKind):
         self.name = self.label = name
         self.summary = SUMMARIES[name]
         self.pareto_grid = PARETO_GRIDS[name]
+        self.stores = STORES[name]
+        self.correction = CORRECTIONS[name]
+        self.correction_codes = CORRECTION_CODES[name]
+
+    def correction_bound(self, r_A: int) -> int:
+        """The largest |code difference| entering the correction E_a (V.1): of two signed r_A-bit gradient codes
+        (blend: G(v_a = 0) - G(v_a = 1), at most 2^r_A - 1), or one stored edge difference (curvature: 2^(r_A-1));
+        0 without a correction (trilinear)."""
+        return {0: 0, 1: 1 << (r_A - 1), 2: (1 << r_A) - 1}[self.correction_codes]
 
     @property
     def uses_r_A(self) -> bool:
@@ -99,9 +120,9 @@ class VertexKind(TableKind):
             progress(1)                      # one stage (measure.evaluate_steps)
         return st
 
-    def certify(self, table, gap=None, progress=None):
+    def certify(self, table, gap=None, progress=None, joint=True):
         from fixedpoint_som.certify import DEFAULT_GAP, certify_vertex
-        return certify_vertex(table, DEFAULT_GAP if gap is None else gap, progress=progress)
+        return certify_vertex(table, DEFAULT_GAP if gap is None else gap, progress=progress, joint=joint)
 
     def certificate_report(self, table, cert, cells=False, worst=10):
         from fixedpoint_som.certify import vertex_certificate_report
@@ -116,11 +137,16 @@ class VertexKind(TableKind):
         return kind_into_store(store, ws, self, configs, n_random, seed, progress=progress)
 
     def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=100_000, seed=0, model=None,
-                 quick_model=False, progress=None):
+                 quick_model=False, progress=None, max_bytes=None):
         from fixedpoint_som.optimum.kinds import kind_budget, kind_tolerance
         if tolerance_mm is not None:
-            return kind_tolerance(ws, self, tolerance_mm, n_random, seed, model=model)
+            return kind_tolerance(ws, self, tolerance_mm, n_random, seed, model=model, max_bytes=max_bytes)
         return kind_budget(ws, self, budget_bytes, n_random, seed, model=model)
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=100_000, seed=0, model=None, quick_model=False):
+        from fixedpoint_som.optimum.kinds import kind_model, kind_tolerance_floor
+        model = model or kind_model(ws, self, seed=seed)
+        return model, kind_tolerance_floor(self, model, tolerance_mm)
 
     def describe_build(self, table, label) -> str:
         f = table.fmt
