@@ -108,7 +108,7 @@ UNUSED: dict[str, list[Unused]] = {
                         "{is_} not used with --layout native (the word size of the bitpacked and words layouts)"),
                  Unused(("target",), lambda p: (not p["count_code"] and _optimised_kinds(p) is None
                                                 and p.get("max_instructions") is None),
-                        "{is_} not used with --kinds llm without --count-code or --max-instructions (the core whose "
+                        "{is_} not used without --count-code or --max-instructions when --kinds llm (the core whose "
                         "code size it measures); over several kinds it is the core whose instructions per lookup are counted"),
                  SEED_RULE],
     "certify": [Unused(("worst",), lambda p: p["cells"], "{is_} not used with --cells (every cell is listed)"),

@@ -259,7 +259,11 @@ def _metric_row(metric, a, b):
 def _metric_gap_pick(metric, g):
     if isinstance(metric, types.NoneType):
         return lambda metric, g: g * g
-    return lambda metric, g: g * g if metric == 0 else g
+    def gap(metric, g):       # if/return, not a conditional expression: numba's inliner keeps its variables in scope
+        if metric == 0:
+            return g * g
+        return g
+    return gap
 
 
 @overload(_metric_dist, inline="always")
@@ -281,7 +285,11 @@ def _metric_dist_pick(metric, d0, d1, d2):
 def _metric_row_pick(metric, a, b):
     if isinstance(metric, types.NoneType):
         return lambda metric, a, b: a + b
-    return lambda metric, a, b: max(a, b) if metric == 2 else a + b
+    def row(metric, a, b):
+        if metric == 2:
+            return max(a, b)
+        return a + b
+    return row
 
 
 @njit(cache=True, inline="always")
