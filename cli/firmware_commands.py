@@ -90,7 +90,7 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
     acc = None if no_accuracy else table_accuracy(tb)
     if acc is not None:
         ex.set_accuracy(acc)
-    costs = _instruction_counts(ex, wcet_targets, not fk.searches) if wcet_targets else []
+    costs = _instruction_counts(ex, wcet_targets) if wcet_targets else []
     paths = ex.write(out_dir)
     click.echo(f"wrote {', '.join(paths)}")
     for line in ex.cli_lines():
@@ -110,13 +110,11 @@ def export_c(table_file, out_dir, name, layout, word_bits, search, index_shift, 
                    else f"instructions per lookup, {describe(r)}")
 
 
-def _instruction_counts(ex, text, searchless):
+def _instruction_counts(ex, text):
     """``--wcet``: firmware_model.wcet.certify_all on the named targets, written into the header (with the pose:
     the pose entry's too, firmware_model.wcet.certify_pose)."""
     from firmware_model.toolchain import ToolError, ToolMissing
     from firmware_model.wcet import annotate_header, annotate_pose_header, certify_all, certify_pose
-    if searchless:
-        fail("--wcet: the worst-case count is modelled for the winner-search lookup only, not a vertex kind")
     names = list(target_names()) if text.strip() == "all" else [v.strip() for v in text.split(",") if v.strip()]
     bad = [n for n in names if n not in target_names()]
     if bad or not names:

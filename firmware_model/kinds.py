@@ -19,7 +19,6 @@ in its own module.
 """
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -110,30 +109,15 @@ def worst_instructions(table, target: str | None = None, layout: str = "native",
     """Instructions per ``NAME_lookup`` of a table's C on ``target`` (a name of :mod:`firmware_model.targets`,
     default its ``DEFAULT``): (count, certified).
 
-    A kind with a winner search (llm): :func:`firmware_model.wcet.certify`'s worst case over every input
-    code (certified True), or its largest measured count when the model does not certify one.  A vertex kind
-    indexes its cell directly: its lookup is straight-line code but for the clamp and saturation branches, and
-    the count is the largest over ``count`` random in-range inputs and every clamp path (certified False).
-    Raises ToolMissing without the target's tools.
+    :func:`firmware_model.wcet.certify`'s worst case over every input code (certified True) -- the winner
+    search's model for llm, the clamp, cell-edge, saturation and (bitpacked) read paths for a vertex kind --,
+    or its largest measured count (random, clamp and adversarial inputs) when the model does not certify one
+    (certified False).  Raises ToolMissing without the target's tools.
     """
-    import tempfile
-
-    import numpy as np
-
     from . import targets
     from .codegen import Export
-    from .vectors import in_range_inputs
-    from .wcet import certify, clamp_inputs
+    from .wcet import certify
     t = targets.get(target or targets.DEFAULT)
     ex = Export(table, "fpsom_count", layout=layout, golden=8)
-    if firmware_kind(table).searches:
-        r = certify(ex, t.name, count, seed)
-        return (int(r.wcet), True) if r.wcet is not None else (int(r.adversarial_max), False)
-    x = np.vstack([in_range_inputs(table, count, seed=seed),
-                   clamp_inputs((1 << table.fmt.r_w) - 1, np.random.default_rng(seed))]).astype(np.int64)
-    with tempfile.TemporaryDirectory() as tmp:
-        src = os.path.join(tmp, "src")
-        ex.write(src)
-        elf = t.bench_lookup_elf(src, ex.name, x, os.path.join(tmp, "bench"))
-        c = t.count_instructions(elf, os.path.join(tmp, "bench", "trace.log"))
-    return int(c.max()), False
+    r = certify(ex, t.name, count, seed)
+    return (int(r.wcet), True) if r.wcet is not None else (int(max(r.adversarial_max, r.max_random)), False)

@@ -334,6 +334,237 @@ class Features:
         return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(3) if self.can_sat[i])
 
 
+# ------------------------------------------------------------------ the vertex kinds' lookup
+
+DIVISION_HELPERS = ("__aeabi_uidiv", "__aeabi_uidivmod", "__udivsi3", "__umodsi3", "__aeabi_uldivmod", "__udivdi3")
+
+
+def _read_passes(bit, r: int, wb: int):
+    """Loop passes of ``get_bits`` (bitpacked layouts) for an r-bit field at stream bit ``bit`` of wb-bit words."""
+    got = wb - np.asarray(bit) % wb
+    return np.where(got >= r, 0, -(-(r - got) // wb))
+
+
+class VertexFeatures:
+    """The structural features of a vertex kind's exported ``NAME_lookup`` (``kinds_vertex.c.in``).
+
+    Its branches: the clamp block (``clamped``, per axis ``neg_a`` / ``over_a``), CELL's ``if (i > n-1)``
+    (``edge_a``: the clamped code q_a is X), and, where the code saturates its output (its text names
+    ``NAME_STATUS_SATURATED``), per joint row ``sat_lo_j`` (u < 0) / ``sat_hi_j`` (t > THETA_CODE_MAX).  The
+    bitpacked layout's ``get_bits`` loops once per further word a field straddles: ``xt`` / ``xg`` count those
+    passes over the Theta / gradient reads of the cell, a number fixed by the cell (the reads are those the
+    code text makes, ``TH(o, j)`` / ``GR(o, j, a)``); one that is the same for every cell is part of the fixed
+    path.  Everything else is straight-line code."""
+
+    def __init__(self, ex):
+        tb = ex.table
+        f = tb.fmt
+        self.ex, self.table = ex, tb
+        self.X = (1 << f.r_w) - 1
+        self.n = np.array(tb.shape, dtype=np.int64)
+        self.s1 = int(self.n[2] + 1)
+        self.s0 = int((self.n[1] + 1) * self.s1)
+        self.tmax = np.array([j.code_max for j in f.joints], dtype=np.int64)
+        code = _code_text(ex.files[f"{ex.name}.c"])
+        self.saturates = f"{ex.name.upper()}_STATUS_SATURATED" in code
+        names = ["clamped"] + [f"{s}_{a}" for a in range(3) for s in ("neg", "over")] + [f"edge_{a}" for a in range(3)]
+        if self.saturates:
+            names += [f"sat_{s}_{j}" for j in range(3) for s in ("lo", "hi")]
+        i = np.indices(tuple(tb.shape)).reshape(3, -1).T.astype(np.int64)     # every cell, C order
+        self.cell_base = i[:, 0] * self.s0 + i[:, 1] * self.s1 + i[:, 2]
+        self.passes = {}
+        if ex.image.layout == "bitpacked":
+            import re
+            wb, bpv = ex.image.word_bits, f.bits_per_vertex
+            th = sorted({(int(o), int(j)) for o, j in re.findall(r"\bTH\((\d+)u, (\d+)u\)", code)})
+            gr = sorted({(int(o), int(j), int(a)) for o, j, a in re.findall(r"\bGR\((\d+)u, (\d+)u, (\d+)u\)", code)})
+            b = self.cell_base
+            self.passes["xt"] = sum(_read_passes((b + o) * bpv + j * f.r_theta, f.r_theta, wb) for o, j in th)
+            if gr:
+                self.passes["xg"] = sum(_read_passes((b + o) * bpv + 3 * f.r_theta + (3 * j + a) * f.r_A, f.r_A, wb)
+                                        for o, j, a in gr)
+            self.passes = {k: np.asarray(v, dtype=np.int64) for k, v in self.passes.items() if np.ptp(v) > 0}
+            names += list(self.passes)
+        self.names = names
+
+    def cells(self, q) -> np.ndarray:
+        """Cell number (C order) of clamped codes q (M, 3), as CELL computes it."""
+        i = np.minimum((np.asarray(q, dtype=np.int64) * self.n) // self.X, self.n - 1)
+        return (i[:, 0] * self.n[1] + i[:, 1]) * self.n[2] + i[:, 2]
+
+    def cell_inputs(self, cells, rng, per: int) -> np.ndarray:
+        """``per`` random in-range codes in each of ``cells``."""
+        out = []
+        for c in np.atleast_1d(cells):
+            i = np.array(np.unravel_index(int(c), tuple(self.table.shape)), dtype=np.int64)
+            lo = -(-(i * self.X) // self.n)                  # smallest q with floor(q n / X) = i
+            hi = np.where(i == self.n - 1, self.X, -(-((i + 1) * self.X) // self.n) - 1)
+            out.append(lo + (rng.random((per, 3)) * (hi - lo + 1)).astype(np.int64))
+        return np.vstack(out) if out else np.zeros((0, 3), dtype=np.int64)
+
+    def unsaturated(self, x_raw) -> np.ndarray:
+        from fixedpoint_som.lookup import vertex_unsaturated_codes
+        return vertex_unsaturated_codes(self.table, x_raw)
+
+    def sat_flags(self, x_raw):
+        """(M, 3) bool pairs: the row saturated low (u < 0) / high (t > THETA_CODE_MAX), from the pre-saturation codes."""
+        t = self.unsaturated(x_raw)
+        return t < 0, t > self.tmax
+
+    def sat_possible(self) -> dict:
+        """Per joint row and side, whether some cell's data can saturate it: a per-cell bound of the total.
+
+        Over a cell, c >= min Theta 2^3F and <= max Theta 2^3F (the weights sum to 2^3F); |E_a| <= 2^2F 2 max|G_.,j,a|
+        over the cell's vertices (a bilinear combination of stored values or their differences); f_a g_a <= 2^(2F-2).
+        The row saturates low only if c 2^(F+1+s_r) - 2^s_l sum_a 2^(2F-2) |E_a| + 2^(K-1) < 0, high only if the
+        largest total reaches (THETA_CODE_MAX + 1) 2^K."""
+        if not self.saturates:
+            return {}
+        tb, f = self.table, self.table.fmt
+        F = f.frac_bits
+        offs = np.array([0, 1, self.s1, self.s1 + 1, self.s0, self.s0 + 1, self.s0 + self.s1, self.s0 + self.s1 + 1])
+        vert = self.cell_base[:, None] + offs[None, :]                    # (cells, 8)
+        th = tb.theta.astype(np.int64)[vert]                               # (cells, 8, 3)
+        G = np.abs(tb.A.astype(np.int64))[vert]                            # (cells, 8, 3, 3)
+        out = {}
+        for j, s in enumerate(f.grad_shift):
+            sr, sl = max(s, 0), max(-s, 0)
+            K = 4 * F + 1 + sr
+            cb = sum(((1 << (2 * F - 2)) * (2 << (2 * F))) * G[:, :, j, a].max(axis=1) for a in range(3)) << sl
+            lo = (th[:, :, j].min(axis=1) << (4 * F + 1 + sr)) - cb + (1 << (K - 1))
+            hi = (th[:, :, j].max(axis=1) << (4 * F + 1 + sr)) + cb + (1 << (K - 1))
+            out[f"sat_lo_{j}"] = bool((lo < 0).any())
+            out[f"sat_hi_{j}"] = bool((hi >= (int(self.tmax[j]) + 1) << K).any())
+            out[f"cells_{j}"] = np.flatnonzero((lo < 0) | (hi >= (int(self.tmax[j]) + 1) << K))
+        return out
+
+    def matrix(self, x_raw) -> np.ndarray:
+        x = np.asarray(x_raw, dtype=np.int64)
+        q = np.clip(x, 0, self.X)
+        col = {n: i for i, n in enumerate(self.names)}
+        out = np.zeros((len(x), len(self.names)), dtype=np.int64)
+        out[:, col["clamped"]] = ((x < 0) | (x > self.X)).any(axis=1)
+        for a in range(3):
+            out[:, col[f"neg_{a}"]] = x[:, a] < 0
+            out[:, col[f"over_{a}"]] = x[:, a] > self.X
+            out[:, col[f"edge_{a}"]] = q[:, a] == self.X
+        if self.saturates:
+            lo, hi = self.sat_flags(x)
+            for j in range(3):
+                out[:, col[f"sat_lo_{j}"]] = lo[:, j]
+                out[:, col[f"sat_hi_{j}"]] = hi[:, j]
+        if self.passes:
+            c = self.cells(q)
+            for k, v in self.passes.items():
+                out[:, col[k]] = v[c]
+        return out
+
+    def worst(self, fixed: int, costs: dict, possible: dict) -> int:
+        """The model's maximum over every input code: the worst clamp path, each edge test, per row the worse
+        possible saturation path, the worst cell's reads (each part maximised exactly; their sum bounds the whole)."""
+        clamp = 0
+        for combo in np.ndindex(3, 3, 3):
+            if combo != (0, 0, 0):
+                clamp = max(clamp, costs["clamped"] + sum((0, costs[f"neg_{a}"], costs[f"over_{a}"])[p]
+                                                          for a, p in enumerate(combo)))
+        edge = sum(max(0, costs[f"edge_{a}"]) for a in range(3))
+        sat = sum(max([0] + [costs[f"sat_{s}_{j}"] for s in ("lo", "hi") if possible.get(f"sat_{s}_{j}")])
+                  for j in range(3)) if self.saturates else 0
+        reads = int(np.max(sum(costs[k] * v for k, v in self.passes.items()))) if self.passes else 0
+        return int(fixed + clamp + edge + sat + max(0, reads))
+
+    def adversarial_inputs(self, rng, sat: dict) -> np.ndarray:
+        """The cells with the most get_bits passes, every axis at X, and inputs that saturate each row (own data)."""
+        X = self.X
+        rows = [[X, X, X], [X, 0, 0], [0, X, 0], [0, 0, X], [0, 0, 0]]
+        out = [np.array(rows, dtype=np.int64)]
+        for v in self.passes.values():
+            out.append(self.cell_inputs(np.argsort(-v, kind="stable")[:3], rng, 2))
+        if self.saturates:
+            for j in range(3):
+                cells = sat.get(f"cells_{j}", np.zeros(0, dtype=np.int64))
+                if not len(cells):
+                    continue
+                cand = self.cell_inputs(cells[rng.permutation(len(cells))[:64]], rng, 400)
+                lo, hi = self.sat_flags(cand)
+                for m in (lo[:, j], hi[:, j]):
+                    out.append(cand[np.flatnonzero(m)[:6]])
+        return np.vstack(out)
+
+
+def vertex_saturating_twins(ex, seed: int = 0) -> list:
+    """Exports of the same code (comments and array data aside) whose data saturate every row low (Theta 0 at every
+    vertex) and high (THETA_CODE_MAX), with random stored corrections over their whole range; those whose
+    ``NAME.c`` is not the same code are left out."""
+    from .codegen import Export
+    tb = ex.table
+    rng = np.random.default_rng(seed + 7)
+    r = tb.fmt.r_A
+    out = []
+    for level in (0, 1):
+        th = np.zeros_like(tb.theta) + (np.array([j.code_max for j in tb.fmt.joints], dtype=tb.theta.dtype) * level)
+        A = rng.integers(-(1 << (r - 1)), 1 << (r - 1), size=tb.A.shape).astype(tb.A.dtype)
+        try:
+            twin_tb = type(tb)(tb.workspace, tb.shape, tb.fmt, th, A, dict(tb.meta))
+            twin = Export(twin_tb, ex.name, layout=ex.image.layout, word_bits=ex.image.word_bits or 32, golden=1)
+        except ValueError:
+            continue
+        if _code_text(twin.files[f"{ex.name}.c"]) == _code_text(ex.files[f"{ex.name}.c"]):
+            out.append(twin)
+    return out
+
+
+def _lookup_divides(t, ex, d) -> list:
+    """The division helpers ``NAME_lookup`` calls on target t (their count depends on the operands)."""
+    from .toolchain import run_tool
+    ex.write(d)
+    rep = t.object(d, ex.name, t.no_float_flags(ex.name))
+    dis = run_tool([t.tool("objdump"), "-dr", rep.path]).stdout
+    start = dis.find(f"<{ex.name}_lookup>:")
+    if start < 0:
+        return []
+    body = dis[start:].split("\n\n", 1)[0]
+    return [h for h in DIVISION_HELPERS if h in body]
+
+
+def _certify_vertex(ex, t, count: int, seed: int) -> LookupCost:
+    """:func:`certify` of a vertex kind's lookup (:class:`VertexFeatures`): the same fit, check and maximisation."""
+    rng = np.random.default_rng(seed)
+    feat = VertexFeatures(ex)
+    sat = feat.sat_possible()
+    rand = in_range_inputs(ex.table, count, seed=seed)
+    adv = feat.adversarial_inputs(rng, sat)
+    x = np.vstack([rand, adv, clamp_inputs(feat.X, rng)]).astype(np.int64)
+    Fm = feat.matrix(x)
+    with tempfile.TemporaryDirectory() as tmp:
+        divides = _lookup_divides(t, ex, os.path.join(tmp, "obj"))
+        c = _count(t, ex, x, os.path.join(tmp, "table"))
+        if feat.saturates:            # the same code on saturating data: the saturation paths' costs
+            for k, twin in enumerate(vertex_saturating_twins(ex, seed)):
+                tf = VertexFeatures(twin)
+                cand = in_range_inputs(twin.table, 4000, seed=seed + 1 + k)
+                lo, hi = tf.sat_flags(cand)
+                pick = np.unique(np.concatenate([np.flatnonzero(lo[:, j])[:8] for j in range(3)]
+                                                + [np.flatnonzero(hi[:, j])[:8] for j in range(3)]))
+                xt = np.vstack([rand[:20], cand[pick]])
+                Fm = np.vstack([Fm, tf.matrix(xt)])
+                c = np.concatenate([c, _count(t, twin, xt, os.path.join(tmp, f"twin{k}"))])
+    fixed, costs, exact, unexercised = fit_costs(Fm, c, feat.names)
+    # a saturation the table's data cannot reach (the per-cell bound) is not a possible path
+    missing = [n for n in unexercised if not (n.startswith("sat_") and not sat.get(n))]
+    missing += [f"{h} (CELL's divisions: an operand-dependent count)" for h in divides]
+    wcet = None
+    measured = int(c[:len(x)].max())
+    if exact and not missing:
+        wcet = feat.worst(fixed, costs, sat)
+        if wcet < measured:
+            missing.append(f"model maximum {wcet} below a measured count {measured}")
+            wcet = None
+    r = c[:len(rand)]
+    return LookupCost(t.name, "none", len(r), float(np.median(r)), float(r.mean()), int(r.min()), int(r.max()),
+                      wcet, int(c[len(rand):len(x)].max()), fixed, costs, exact, sorted(missing), None, 0)
+
+
 # ------------------------------------------------------------------ inputs
 
 def clamp_inputs(X: int, rng) -> np.ndarray:
@@ -456,6 +687,8 @@ def _count(t, ex, x, d) -> np.ndarray:
 def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
     """Count ``NAME_lookup`` of export ``ex`` on ``target`` and certify its worst case (module docstring)."""
     t = targets.get(target)
+    if not hasattr(ex.plan, "search"):       # a vertex kind: it indexes its cell directly (no winner search)
+        return _certify_vertex(ex, t, count, seed)
     rng = np.random.default_rng(seed)
     feat = Features(ex)
     rand = in_range_inputs(ex.table, count, seed=seed)

@@ -76,43 +76,54 @@ def curvature_correction(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def vertex_codes(v, q0, q1, q2):
-    """The three joint codes of clamped position codes q and the saturation flag (kind of ``v``)."""
+def cell_of(v, q0, q1, q2):
+    """The cell's lowest vertex, the strides and the fractions of clamped position codes q."""
     n0, n1, n2 = v.shape[0], v.shape[1], v.shape[2]
     X, F = v.X, v.F
     i0, f0 = cell_fraction(q0, n0, X, F)
     i1, f1 = cell_fraction(q1, n1, X, F)
     i2, f2 = cell_fraction(q2, n2, X, F)
     one = np.int64(1) << F
-    g0, g1, g2 = one - f0, one - f1, one - f2
     s1 = n2 + 1
     s0 = (n1 + 1) * s1
-    base = i0 * s0 + i1 * s1 + i2
+    return i0 * s0 + i1 * s1 + i2, s0, s1, f0, f1, f2, one - f0, one - f1, one - f2
+
+
+@njit(cache=True, inline="always")
+def joint_unsaturated(v, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
+    """Joint code j of the cell before the saturation (trilinear: always in range; blend, curvature: may leave it)."""
+    F = v.F
+    c = trilinear_sum(v.theta, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+    if v.mode == 0:
+        return (c + (np.int64(1) << (3 * F - 1))) >> (3 * F)
+    s = v.gshift[j]
+    sr = max(s, 0)
+    sl = max(-s, 0)
+    K = 4 * F + 1 + sr
+    if v.mode == 1:
+        corr = blend_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+    else:
+        corr = curvature_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+    tot = (c << (F + 1 + sr)) + (corr << sl)
+    return (tot + (np.int64(1) << (K - 1))) >> K
+
+
+@njit(cache=True, inline="always")
+def vertex_codes(v, q0, q1, q2):
+    """The three joint codes of clamped position codes q and the saturation flag (kind of ``v``)."""
+    base, s0, s1, f0, f1, f2, g0, g1, g2 = cell_of(v, q0, q1, q2)
     out0 = np.int64(0)
     out1 = np.int64(0)
     out2 = np.int64(0)
     sat = False
     for j in range(3):
-        c = trilinear_sum(v.theta, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
-        if v.mode != 0:
-            s = v.gshift[j]
-            sr = max(s, 0)
-            sl = max(-s, 0)
-            K = 4 * F + 1 + sr
-            if v.mode == 1:
-                corr = blend_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
-            else:
-                corr = curvature_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
-            tot = (c << (F + 1 + sr)) + (corr << sl)
-            t = (tot + (np.int64(1) << (K - 1))) >> K
-            if t < 0:
-                t = np.int64(0)
-                sat = True
-            elif t > v.tmax[j]:
-                t = v.tmax[j]
-                sat = True
-        else:
-            t = (c + (np.int64(1) << (3 * F - 1))) >> (3 * F)
+        t = joint_unsaturated(v, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+        if t < 0:
+            t = np.int64(0)
+            sat = True
+        elif t > v.tmax[j]:
+            t = v.tmax[j]
+            sat = True
         if j == 0:
             out0 = t
         elif j == 1:
@@ -120,6 +131,18 @@ def vertex_codes(v, q0, q1, q2):
         else:
             out2 = t
     return out0, out1, out2, sat
+
+
+@njit(cache=True, parallel=True)
+def unsaturated_raw(v, xq, out):
+    """Joint codes of raw codes xq (M,3) int64 before the saturation (out (M,3)): below 0 or above tmax saturates."""
+    for m in prange(xq.shape[0]):
+        q0, _ = clamp(xq[m, 0], v.X)
+        q1, _ = clamp(xq[m, 1], v.X)
+        q2, _ = clamp(xq[m, 2], v.X)
+        base, s0, s1, f0, f1, f2, g0, g1, g2 = cell_of(v, q0, q1, q2)
+        for j in range(3):
+            out[m, j] = joint_unsaturated(v, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
 
 
 @njit(cache=True, parallel=True)

@@ -32,6 +32,15 @@ def vertex_lookup_codes(table: VertexTable, xq) -> tuple[np.ndarray, np.ndarray]
     return out, status
 
 
+def vertex_unsaturated_codes(table: VertexTable, xq) -> np.ndarray:
+    """Joint codes (M, 3) int64 of raw position codes (M, 3) *before* the output saturation: a code below 0 or
+    above the joint's largest code is where :func:`vertex_lookup_codes` saturates it (status bit 1)."""
+    q = raw_codes(xq)
+    out = np.empty(q.shape, dtype=np.int64)
+    VK.unsaturated_raw(_table(table).kernel_view, q, out)
+    return out
+
+
 def vertex_lookup(table: VertexTable, x) -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (rad) of wrist positions x (M, 3) m and the status per point."""
     xq, clamped = encode_positions(_table(table).position_view, x)
