@@ -349,7 +349,8 @@ class VertexFeatures:
     """The structural features of a vertex kind's exported ``NAME_lookup`` (``kinds_vertex.c.in``).
 
     Its branches: the clamp block (``clamped``, per axis ``neg_a`` / ``over_a``), CELL's ``if (i > n-1)``
-    (``edge_a``: the clamped code q_a is X), and, where the code saturates its output (its text names
+    (``edge_a``: the clamped code q_a is X), the sign test of ``mul_s32`` where the code multiplies a correction
+    term E_a through it (``eneg_j_a``: E_a < 0 in joint row j), and, where the code saturates its output (its text names
     ``NAME_STATUS_SATURATED``), per joint row ``sat_lo_j`` (u < 0) / ``sat_hi_j`` (t > THETA_CODE_MAX).  The
     bitpacked layout's ``get_bits`` loops once per further word a field straddles: ``xt`` / ``xg`` count those
     passes over the Theta / gradient reads of the cell, a number fixed by the cell (the reads are those the
@@ -370,11 +371,15 @@ class VertexFeatures:
         names = ["clamped"] + [f"{s}_{a}" for a in range(3) for s in ("neg", "over")] + [f"edge_{a}" for a in range(3)]
         if self.saturates:
             names += [f"sat_{s}_{j}" for j in range(3) for s in ("lo", "hi")]
+        import re
+        signed = [int(a) for a in re.findall(r"\bmul_s32\(e(\d), ", code)]   # its `a < 0 ?`: E_a's sign
+        per = len(signed) // 3
+        self.signs = [(j, a) for j in range(3) for a in signed[j * per:(j + 1) * per]]
+        names += [f"eneg_{j}_{a}" for j, a in self.signs]
         i = np.indices(tuple(tb.shape)).reshape(3, -1).T.astype(np.int64)     # every cell, C order
         self.cell_base = i[:, 0] * self.s0 + i[:, 1] * self.s1 + i[:, 2]
         self.passes = {}
         if ex.image.layout == "bitpacked":
-            import re
             wb, bpv = ex.image.word_bits, f.bits_per_vertex
             th = sorted({(int(o), int(j)) for o, j in re.findall(r"\bTH\((\d+)u, (\d+)u\)", code)})
             gr = sorted({(int(o), int(j), int(a)) for o, j, a in re.findall(r"\bGR\((\d+)u, (\d+)u, (\d+)u\)", code)})
@@ -453,6 +458,11 @@ class VertexFeatures:
             for j in range(3):
                 out[:, col[f"sat_lo_{j}"]] = lo[:, j]
                 out[:, col[f"sat_hi_{j}"]] = hi[:, j]
+        if self.signs:
+            from fixedpoint_som.lookup import vertex_correction_terms
+            e = vertex_correction_terms(self.table, x)
+            for j, a in self.signs:
+                out[:, col[f"eneg_{j}_{a}"]] = e[:, j, a] < 0
         if self.passes:
             c = self.cells(q)
             for k, v in self.passes.items():
@@ -460,8 +470,8 @@ class VertexFeatures:
         return out
 
     def worst(self, fixed: int, costs: dict, possible: dict) -> int:
-        """The model's maximum over every input code: the worst clamp path, each edge test, per row the worse
-        possible saturation path, the worst cell's reads (each part maximised exactly; their sum bounds the whole)."""
+        """The model's maximum over every input code: the worst clamp path, each edge and sign test, per row the
+        worse possible saturation path, the worst cell's reads (each part maximised exactly; their sum bounds the whole)."""
         clamp = 0
         for combo in np.ndindex(3, 3, 3):
             if combo != (0, 0, 0):
@@ -471,7 +481,8 @@ class VertexFeatures:
         sat = sum(max([0] + [costs[f"sat_{s}_{j}"] for s in ("lo", "hi") if possible.get(f"sat_{s}_{j}")])
                   for j in range(3)) if self.saturates else 0
         reads = int(np.max(sum(costs[k] * v for k, v in self.passes.items()))) if self.passes else 0
-        return int(fixed + clamp + edge + sat + max(0, reads))
+        signs = sum(max(0, costs[f"eneg_{j}_{a}"]) for j, a in self.signs)
+        return int(fixed + clamp + edge + sat + signs + max(0, reads))
 
     def adversarial_inputs(self, rng, sat: dict) -> np.ndarray:
         """The cells with the most get_bits passes, every axis at X, and inputs that saturate each row (own data)."""

@@ -40,8 +40,8 @@ def trilinear_sum(th, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def blend_correction(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
-    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j (units 2^-4F gradient codes), exact."""
+def blend_terms(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
+    """E_0, E_1, E_2 of joint j: per axis the bilinear combination of the gradient differences (units 2^-2F), exact."""
     # axis 0: pairs (0, j, k) - (1, j, k), bilinear over axes 1, 2
     d00 = G[base, j, 0] - G[base + s0, j, 0]
     d01 = G[base + 1, j, 0] - G[base + s0 + 1, j, 0]
@@ -60,18 +60,32 @@ def blend_correction(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
     d10 = G[base + s0, j, 2] - G[base + s0 + 1, j, 2]
     d11 = G[base + s0 + s1, j, 2] - G[base + s0 + s1 + 1, j, 2]
     e2 = (d00 * g0 + d10 * f0) * g1 + (d01 * g0 + d11 * f0) * f1
+    return e0, e1, e2
+
+
+@njit(cache=True, inline="always")
+def blend_correction(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
+    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j (units 2^-4F gradient codes), exact."""
+    e0, e1, e2 = blend_terms(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
     return (f0 * g0) * e0 + (f1 * g1) * e1 + (f2 * g2) * e2
 
 
 @njit(cache=True, inline="always")
-def curvature_correction(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
-    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j from the stored edge differences D, exact."""
+def curvature_terms(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
+    """E_0, E_1, E_2 of joint j from the stored edge differences D, exact."""
     e0 = (D[base, j, 0] * g1 + D[base + s1, j, 0] * f1) * g2 + (D[base + 1, j, 0] * g1
                                                                + D[base + s1 + 1, j, 0] * f1) * f2
     e1 = (D[base, j, 1] * g0 + D[base + s0, j, 1] * f0) * g2 + (D[base + 1, j, 1] * g0
                                                                + D[base + s0 + 1, j, 1] * f0) * f2
     e2 = (D[base, j, 2] * g0 + D[base + s0, j, 2] * f0) * g1 + (D[base + s1, j, 2] * g0
                                                                + D[base + s0 + s1, j, 2] * f0) * f1
+    return e0, e1, e2
+
+
+@njit(cache=True, inline="always")
+def curvature_correction(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
+    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j from the stored edge differences D, exact."""
+    e0, e1, e2 = curvature_terms(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
     return (f0 * g0) * e0 + (f1 * g1) * e1 + (f2 * g2) * e2
 
 
@@ -131,6 +145,25 @@ def vertex_codes(v, q0, q1, q2):
         else:
             out2 = t
     return out0, out1, out2, sat
+
+
+@njit(cache=True, parallel=True)
+def correction_terms_raw(v, xq, out):
+    """E_a of every joint row of raw codes xq (M,3) int64 (out (M,3,3): [m, j, a]; zeros for trilinear)."""
+    for m in prange(xq.shape[0]):
+        q0, _ = clamp(xq[m, 0], v.X)
+        q1, _ = clamp(xq[m, 1], v.X)
+        q2, _ = clamp(xq[m, 2], v.X)
+        base, s0, s1, f0, f1, f2, g0, g1, g2 = cell_of(v, q0, q1, q2)
+        for j in range(3):
+            e0 = e1 = e2 = np.int64(0)
+            if v.mode == 1:
+                e0, e1, e2 = blend_terms(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+            elif v.mode == 2:
+                e0, e1, e2 = curvature_terms(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+            out[m, j, 0] = e0
+            out[m, j, 1] = e1
+            out[m, j, 2] = e2
 
 
 @njit(cache=True, parallel=True)

@@ -41,6 +41,15 @@ def vertex_unsaturated_codes(table: VertexTable, xq) -> np.ndarray:
     return out
 
 
+def vertex_correction_terms(table: VertexTable, xq) -> np.ndarray:
+    """Per raw position code (M, 3) the correction terms E_a of every joint row, (M, 3, 3) int64 ``[m, j, a]``
+    (units 2^-2F of the stored codes; zeros for a kind without a correction)."""
+    q = raw_codes(xq)
+    out = np.empty((q.shape[0], 3, 3), dtype=np.int64)
+    VK.correction_terms_raw(_table(table).kernel_view, q, out)
+    return out
+
+
 def vertex_lookup(table: VertexTable, x) -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (rad) of wrist positions x (M, 3) m and the status per point."""
     xq, clamped = encode_positions(_table(table).position_view, x)

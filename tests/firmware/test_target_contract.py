@@ -165,6 +165,56 @@ def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, n
     assert r.min <= r.median <= r.max_random
 
 
+@functools.lru_cache(maxsize=None)
+def _vertex_table(kind, r_theta):
+    from fixedpoint_som.kinds import build_kind_table
+    from fixedpoint_som.robot import Workspace
+    return build_kind_table(Workspace(), kind, (3, 4, 2), 16, r_theta, 8)
+
+
+@pytest.mark.parametrize("target", NAMES)
+@pytest.mark.parametrize("kind, layout, bits", [("trilinear", "bitpacked", 8), ("blend", "native", 32),
+                                                ("curvature", "bitpacked", 32)])
+def test_vertex_kind_wcet_bounds_every_measured_call(target, kind, layout, bits, tmp):
+    """A vertex kind's certified worst case (firmware_model.wcet.VertexFeatures) bounds its golden inputs' counts
+    (corners, cell borders, out of range, extremes: not the inputs it was fitted on); on a core that divides in
+    software (__aeabi_uidiv, an operand-dependent count) it is reported not certified, with that reason."""
+    t = targets.get(target)
+    _skip_missing(t)
+    ex = Export(_vertex_table(kind, 13), "vw", layout=layout, word_bits=bits, golden=200)
+    r = wcet.certify(ex, t, count=40)
+    if any("__aeabi_uidiv" in u for u in r.unexercised):
+        assert r.wcet is None
+        return
+    assert r.exact_fit and r.unexercised == [] and r.wcet is not None, r
+    d = os.path.join(tmp, f"vw-{kind}-{t.name}")
+    ex.write(d)
+    elf = t.bench_lookup_elf(d, "vw", np.array(ex.golden_in), os.path.join(d, "bench"))
+    c = t.count_instructions(elf, os.path.join(d, "bench", "trace.log"))
+    assert c.max() <= r.wcet and r.adversarial_max <= r.wcet and r.max_random <= r.wcet
+    assert r.min <= r.median <= r.max_random
+
+
+def test_vertex_wcet_saturation_rows_from_the_data():
+    """Per row, whether the saturation paths are possible is decided from the per-cell bound of the total; the
+    pre-saturation codes (fixedpoint_som.lookup.vertex_unsaturated_codes) clip to the lookup's codes and status."""
+    from fixedpoint_som.lookup import vertex_lookup_codes, vertex_unsaturated_codes
+    tb = _vertex_table("blend", 13)
+    x = np.random.default_rng(3).integers(-100, (1 << 16) + 100, size=(4000, 3))
+    u = vertex_unsaturated_codes(tb, x)
+    tmax = np.array([j.code_max for j in tb.fmt.joints])
+    codes, st = vertex_lookup_codes(tb, x)
+    np.testing.assert_array_equal(np.clip(u, 0, tmax), codes)
+    np.testing.assert_array_equal((st & 2) != 0, ((u < 0) | (u > tmax)).any(axis=1))
+    mid = type(tb)(tb.workspace, tb.shape, tb.fmt, np.full_like(tb.theta, 1 << 12), np.zeros_like(tb.A), {})
+    feat = wcet.VertexFeatures(Export(mid, "mid", layout="native", golden=1))
+    assert feat.saturates and not any(v for k, v in feat.sat_possible().items() if k.startswith("sat_"))
+    low = type(tb)(tb.workspace, tb.shape, tb.fmt, np.zeros_like(tb.theta), tb.A, {})
+    twins = wcet.vertex_saturating_twins(Export(low, "mid", layout="native", golden=1))
+    assert len(twins) == 2
+    assert wcet.VertexFeatures(twins[0]).sat_possible()["sat_lo_0"]
+
+
 def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp):
     t = targets.get("cortex-m3")
     _skip_missing(t)
