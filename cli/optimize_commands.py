@@ -40,8 +40,7 @@ from .units import Quantity, length_help, memory_help
                               "optimiser (5.3) and its candidate table (--layout, --count-code, --max-n)."))
 @click.option("--max-instructions", type=click.IntRange(1, None), default=None, metavar="K",
               help="Only tables whose lookup takes at most K instructions on --target (the certified worst case "
-                   "of firmware_model.wcet for a winner search, the largest measured for a vertex kind; native "
-                   "layout), shown in an instructions column.")
+                   "of firmware_model.wcet, else the largest measured count; native layout), shown in an instructions column.")
 @click.option("--plot", "plot_path", default=None, help="Write e_max against flash bytes of each kind (PNG; not with "
               "--kinds llm).")
 @workspace_options

@@ -1,5 +1,9 @@
 """Instructions per lookup on each target: median, mean and a worst case over every input code.
 
+(This docstring describes the winner-search (llm) lookup; the vertex kinds, which index their cell
+directly, have their own features and maximum in :class:`VertexFeatures`, fitted and checked the same
+way by :func:`certify`.)
+
 The lookup's path through the compiled code is decided by a few structural quantities of
 its input code, all computable in Python from the table and the clamped code q:
 

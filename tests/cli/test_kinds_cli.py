@@ -116,7 +116,8 @@ def test_optimize_max_instructions(capsys):
     rows = {r["kind"]: r for r in json.loads(out)["kinds"]}
     assert rows["trilinear"]["note"].startswith("CHOSEN") and rows["trilinear"]["instructions"] <= 250
     assert rows["curvature"]["met"] is False and rows["curvature"]["instructions"] > 250
-    assert "instructions per lookup (largest measured) > 250" in rows["curvature"]["note"]
+    assert "instructions per lookup (certified worst case) > 250" in rows["curvature"]["note"]
+    assert rows["trilinear"]["certified"] is True and rows["curvature"]["certified"] is True
 
 
 def test_optimize_plot_needs_several_kinds(capsys):
