@@ -131,3 +131,22 @@ def test_chip_and_sweep_chip_refuse_vertex_kinds(vertex_files, capsys):
     assert len(err.strip().splitlines()) == 1
     code, _, err = run(["sweep", "--n", "3", "--kind", "llm,blend", "--chip", "nm500"], capsys)
     assert code == 2 and "--chip" in err and "blend" in err
+
+
+def test_export_c_wcet_of_a_vertex_kind_writes_the_macros(vertex_files, tmp_path, capsys):
+    """--wcet on a vertex table: the certified worst case (firmware_model.wcet) printed and in NAME.h, the M0's
+    reported not certified with its reason (its divisions call __aeabi_uidiv)."""
+    if not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")):
+        pytest.skip("arm-none-eabi-gcc or qemu-system-arm not installed")
+    out_dir = tmp_path / "c"
+    code, out, err = run(["export-c", vertex_files["blend"], "-o", str(out_dir), "--name", "vb", "--golden", "16",
+                          "--wcet", "cortex-m0,cortex-m3"], capsys)
+    assert code == 0, err
+    import re
+    m = re.search(r"instructions per lookup, cortex-m3: worst (\d+) instructions \(adversarial max (\d+)\), "
+                  r"median (\d+)", out)
+    assert m and int(m.group(3)) <= int(m.group(2)) <= int(m.group(1)), out
+    h = (out_dir / "vb.h").read_text()
+    assert f"#define VB_WCET_INSTR_CORTEX_M3 {m.group(1)}u" in h and "#define VB_MEDIAN_INSTR_CORTEX_M3" in h
+    assert "VB_WCET_INSTR_CORTEX_M0: not certified (__aeabi_uidiv" in h
+    assert "#define VB_WCET_INSTR_CORTEX_M0" not in h
