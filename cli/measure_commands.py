@@ -4,8 +4,8 @@ from __future__ import annotations
 import click
 
 from .app import cli, fail
-from .options import (LATTICE_HELP, kinds_help, lattice, optional_bits, output_options, parse_kind_list, progress,
-                      protocol_options, sizes, sizes_options, triple, workspace_options)
+from .options import (LATTICE_HELP, kinds_help, lattice, optional_bits, output_options, parse_kind_list, pose_options,
+                      pose_provenance, pose_set, progress, protocol_options, sizes, sizes_options, triple, workspace_options)
 from .output import emit, emit_tables, render, render_tables
 from .schema import provenance
 from .units import vector_help
@@ -46,13 +46,18 @@ from .units import vector_help
 @click.option("--kind", "kinds_text", default="llm", show_default=True,
               help=kinds_help("with more than the paper's table the rows carry a kind column; a vertex kind's rows "
                               "are computed in this process (stored and resumed like the llm rows)."))
+@pose_options(sampled=True)
 def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out,
           store_path,
-          resume, workers, executor, scheduler, chip, chip_distance, kinds_text):
+          resume, workers, executor, scheduler, chip, chip_distance, kinds_text, pose, r_R, wrist_branch,
+          singular_band, n_poses, orientations, cone, approach):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
 
     Each finished configuration is committed to a results store; running the
-    same sweep again (or with --resume) computes only the missing rows.
+    same sweep again (or with --resume) computes only the missing rows.  With --pose: each row
+    also gives the tool-point (mm) and orientation (deg) errors over --poses poses of the cube x
+    the orientation set (worst-case candidates included; seeded by --seed), and with --bound
+    their certified counterparts (docs/pose.md); computed in this process, not stored.
     """
     from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits
     from fixedpoint_som.sweep import sweep_rows
@@ -80,6 +85,12 @@ def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, 
             from fixedpoint_som.sweep import with_bounds
             with progress(len(mine), "certify") as bar:
                 mine = with_bounds(ws, mine, k, progress=bar.update)
+        if pose and mine:  # fixedpoint_som.pose: the six-joint lookup's errors of each configuration
+            from fixedpoint_som.pose import with_pose_columns
+            with progress(len(mine), "pose") as bar:
+                mine = with_pose_columns(ws, mine, k, bound=bound, progress=bar.update,
+                                         **pose_set(r_R, wrist_branch, singular_band, seed, n_poses, orientations,
+                                                    cone, approach))
         if layout:  # firmware_model: one image-bytes rule for every kind; n/a: a layout the kind's C does not read
             from firmware_model.kinds import firmware_kind
             fk = firmware_kind(k.name)
@@ -90,9 +101,14 @@ def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, 
     if chip:  # firmware_model.chip: the same rows on a neuron chip
         from firmware_model.chip import SWEEP_COLUMNS, sweep_chip_columns
         rows = sweep_chip_columns(ws, rows, chip, n_random, seed, chip_distance)
+    from fixedpoint_som.pose import POSE_BOUND_COLUMNS, POSE_ROW_COLUMNS
     emit(render(rows, fmt, (("kind",) if tagged else ()) + tuple(ROW_FIELDS) + (("e_bound_mm",) if bound else ())
+                + ((POSE_ROW_COLUMNS + (POSE_BOUND_COLUMNS if bound else ())) if pose else ())
                 + (("image_bytes",) if layout else ())
-                + (SWEEP_COLUMNS if chip else ()), provenance=provenance(ws=ws, seed=seed, n_random=n_random)), out)
+                + (SWEEP_COLUMNS if chip else ()), provenance=provenance(ws=ws, seed=seed, n_random=n_random,
+                                                          **(pose_provenance(r_R, wrist_branch, singular_band, n_poses,
+                                                                             orientations, cone, approach)
+                                                             if pose else {}))), out)
 
 
 @cli.command("fit-la")

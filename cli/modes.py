@@ -93,6 +93,9 @@ UNUSED: dict[str, list[Unused]] = {
                      lambda p: f"{{is_}} not used with --kind {','.join(k.name for k in _sweep_kinds(p))} (it stores "
                                f"no gains; its rows would repeat)"),
               Unused(("scheduler",), lambda p: p["executor"] != "dask", "{is_} not used without --executor dask"),
+              NO_POSE, NO_POSE_SET,
+              Unused(("cone", "approach"), lambda p: p["pose"] and p["orientations"] == "all",
+                     "{is_} not used with --orientations all (every rotation)"),
               Unused(("workers",), lambda p: p["executor"] == "dask",
                      "{is_} not used with --executor dask (the cluster's workers run the sweep)"),
               SEED_RULE],

@@ -347,3 +347,19 @@ POSE_SET_OPTIONS = ("n_poses", "orientations", "cone", "approach")
 def pose_approach(text: str):
     """--approach: 'natural' or a direction x,y,z."""
     return "natural" if text.strip() == "natural" else triple(text, "--approach")
+
+
+def pose_set(r_R, wrist_branch, singular_band, seed, n_poses, orientations, cone, approach) -> dict:
+    """The pose options as the keyword arguments of fixedpoint_som.pose.pose_figures (angles from cli.units' rad)."""
+    import math
+    return {"r_R": r_R, "branch": 1 if wrist_branch == "+" else -1, "singular_deg": math.degrees(singular_band),
+            "n_random": n_poses, "seed": seed, "orientations": orientations, "cone_deg": math.degrees(cone),
+            "approach": pose_approach(approach)}
+
+
+def pose_provenance(r_R, wrist_branch, singular_band, n_poses, orientations, cone, approach) -> dict:
+    """The pose set in a command's provenance (typed: bits, deg, a count)."""
+    import math
+    return {"pose": True, "r_R": r_R, "wrist_branch": wrist_branch, "singular_band_deg": math.degrees(singular_band),
+            "poses": n_poses, "orientations": orientations,
+            **({"cone_deg": math.degrees(cone), "approach": approach} if orientations == "cone" else {})}

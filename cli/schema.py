@@ -42,6 +42,10 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "e_p99_mm": ("mm", "99th percentile Cartesian error"),
     "e_joint_max_deg": ("deg", "maximum joint error max_i |Theta_i - IK_i|"),
     "e_bound_mm": ("mm", "certified maximum Cartesian error over the whole cube (docs/certify.md)"),
+    "tool_point_mm": ("mm", "largest sampled tool-point error over the pose set and its worst-case candidates (--pose)"),
+    "orientation_deg": ("deg", "largest sampled orientation error (the angle of R_hat R^T) over the pose set (--pose)"),
+    "tool_point_bound_mm": ("mm", "certified tool-point error of every unflagged pose (--pose, docs/pose.md)"),
+    "orientation_bound_deg": ("deg", "certified orientation error of every unflagged pose (--pose, docs/pose.md)"),
     "e_joint_bound_deg": ("deg", "certified maximum joint error over the whole cube (docs/certify.md)"),
     # lookup
     "x_m": ("m", "wrist position x"), "y_m": ("m", "wrist position y"), "z_m": ("m", "wrist position z"),

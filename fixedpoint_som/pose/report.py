@@ -113,3 +113,43 @@ def pose_accuracy(table, r_R: int = DEFAULT_R_R, branch=1, singular_deg: float =
         if isinstance(v, float) and not math.isfinite(v):
             out[k] = None
     return out
+
+
+POSE_ROW_COLUMNS = ("tool_point_mm", "orientation_deg")
+POSE_BOUND_COLUMNS = ("tool_point_bound_mm", "orientation_bound_deg")
+
+
+def pose_figures(table, r_R: int = DEFAULT_R_R, branch=1, singular_deg: float = DEFAULT_SINGULAR_DEG,
+                 n_random: int = DEFAULT_POSES, seed: int = DEFAULT_SEED, orientations: str = "cone",
+                 cone_deg: float = DEFAULT_CONE_DEG, approach=DEFAULT_APPROACH, bound: bool = False,
+                 position_bound_mm: float | None = None) -> dict:
+    """The pose figures of one table as a sweep or optimum row carries them: ``tool_point_mm`` and
+    ``orientation_deg``, the largest sampled errors over the pose set with its worst-case candidates
+    (``evaluate_pose``'s ``e_tool_worst_mm``, ``e_orient_worst_deg``), and with ``bound`` the certified
+    ``tool_point_bound_mm`` and ``orientation_bound_deg`` (``pose_bound``; the position table's
+    certificate is ``position_bound_mm`` when the caller has it, else computed here).  None: no pose
+    of the set was answered unflagged."""
+    pt = pose_table(table, r_R=r_R, branch=branch, singular_deg=singular_deg)
+    r = evaluate_pose(pt, n_random, seed, cone_deg, approach, orientations)
+    out = {"tool_point_mm": r["e_tool_worst_mm"], "orientation_deg": r["e_orient_worst_deg"]}
+    if bound:
+        if position_bound_mm is None:
+            from fixedpoint_som.kinds import kind_of
+            position_bound_mm = kind_of(table).certify(table).bound * 1e3
+        b = pose_bound(pt, position_bound_mm * 1e-3)
+        out.update({"tool_point_bound_mm": b["tool_mm"], "orientation_bound_deg": b["orient_deg"]})
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+
+
+def with_pose_columns(ws, rows, kind, bound: bool = False, progress=None, **pose_set) -> list[dict]:
+    """``rows`` of a sweep (``fixedpoint_som.sweep``; each with n, r_w, r_theta, r_A) of table kind ``kind``,
+    each with its :func:`pose_figures` (``pose_set``: that function's pose-set arguments).  A row that already
+    carries the position certificate ``e_bound_mm`` (``fixedpoint_som.sweep.with_bounds``) lends it to the pose
+    bound.  Deterministic from the configuration and the pose set's seed, so not kept in the results store."""
+    out = []
+    for row in rows:
+        tb = kind.build(ws, row["n"], row["r_w"], row["r_theta"], row["r_A"])
+        out.append({**row, **pose_figures(tb, bound=bound, position_bound_mm=row.get("e_bound_mm"), **pose_set)})
+        if progress:
+            progress(1)
+    return out
