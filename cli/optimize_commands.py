@@ -6,11 +6,11 @@ import click
 from firmware_model.targets import DEFAULT as DEFAULT_TARGET, names as target_names
 
 from .app import cli, fail
-from .options import kinds_help, optimised_kinds, output_file, output_options, progress, protocol_options, \
-    workspace_options
+from .options import kinds_help, optimised_kinds, output_file, output_options, pose_options, pose_provenance, pose_set, \
+    progress, protocol_options, workspace_options
 from .output import emit, render, render_tables
 from .schema import provenance
-from .units import Quantity, length_help, memory_help
+from .units import Quantity, angle_help, length_help, memory_help
 
 
 @cli.command()
@@ -43,15 +43,23 @@ from .units import Quantity, length_help, memory_help
                    "of firmware_model.wcet, else the largest measured count; native layout), shown in an instructions column.")
 @click.option("--plot", "plot_path", default=None, help="Write e_max against flash bytes of each kind (PNG; not with "
               "--kinds llm).")
+@click.option("--orientation-tolerance", "orientation_tolerance", type=Quantity("angle", positive=True), default=None,
+              help=angle_help("With --pose --tolerance: required certified orientation error, e.g. 0.05deg."))
+@pose_options(sampled=True)
 @workspace_options
 @protocol_options
 @output_options
 def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits, count_code, target,
-             no_model_cache, ws, n_random, seed, fmt, out, kinds_text, plot_path, max_instructions):
+             no_model_cache, ws, n_random, seed, fmt, out, kinds_text, plot_path, max_instructions,
+             orientation_tolerance, pose, r_R, wrist_branch, singular_band, n_poses, orientations, cone, approach):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance.
 
     A budget counts the flash image: the layout's image bytes plus the search index (0 for the
     grid search of a converged table), and with --count-code the code; over budget is never feasible.
+    With --pose: --tolerance constrains the certified tool-point error of the six-joint lookup
+    (the position table's certificate plus the wrist's share) and --orientation-tolerance its
+    certified orientation error; the chosen table's pose errors (sampled over --poses poses,
+    and certified) are shown (docs/pose.md).
     """
     from firmware_model.budget import FlashCost
     from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, optimum_steps
@@ -64,6 +72,19 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     if kinds is None and max_instructions is not None:     # the constraint is checked by the kinds' optimiser
         from fixedpoint_som.kinds import parse_kinds
         kinds = parse_kinds(kinds_text)
+    if pose:   # the kinds' optimiser under the pose's certified errors: fixedpoint_som.pose.pose_optimum
+        import math
+        from fixedpoint_som.kinds import parse_kinds
+        kinds = kinds if kinds is not None else parse_kinds(kinds_text)
+        pose_args = {"pose_set": pose_set(r_R, wrist_branch, singular_band, seed, n_poses, orientations, cone,
+                                          approach),
+                     "orientation_tolerance_deg": (math.degrees(orientation_tolerance)
+                                                   if orientation_tolerance is not None else None),
+                     "provenance": pose_provenance(r_R, wrist_branch, singular_band, n_poses, orientations, cone,
+                                                   approach)}
+        _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
+                        max_instructions, target, pose_args)
+        return
     if kinds is not None:
         _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
                         max_instructions, target)
@@ -103,8 +124,9 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
 
 
 def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
-                    max_instructions=None, target=None):
-    """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind."""
+                    max_instructions=None, target=None, pose_args=None):
+    """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind
+    (with ``pose_args``: fixedpoint_som.pose.pose_optimum, the chosen row with its pose errors)."""
     from firmware_model.kinds import lookup_instructions, worst_instructions
     from firmware_model.targets import get as get_target
     from firmware_model.toolchain import ToolMissing
@@ -121,22 +143,44 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
             return worst_instructions(tb, target)
         except ToolMissing as exc:
             fail(f"--max-instructions counts the lookup on {target}: {str(exc).splitlines()[0]}")
-    with progress(len(kinds), "optimising each kind") as bar:
-        res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
-                          progress=bar.update, max_instructions=max_instructions, worst_instructions=worst)
+    if pose_args is None:
+        with progress(len(kinds), "optimising each kind") as bar:
+            res = choose_kind(ws, kinds, budget_b, tol, n_random, seed, quick_model, instructions,
+                              progress=bar.update, max_instructions=max_instructions, worst_instructions=worst)
+    else:
+        import contextlib
+        from fixedpoint_som.pose import pose_optimum
+
+        @contextlib.contextmanager
+        def per_round(r):
+            with progress(len(kinds), "optimising each kind" + (f" (round {r}: a lower position tolerance)"
+                                                                 if r > 1 else "")) as bar:
+                yield bar.update
+        res = pose_optimum(ws, kinds, budget_b, tol, pose_args["orientation_tolerance_deg"], n_random, seed,
+                           quick_model, instructions, round_progress=per_round, pose_set=pose_args["pose_set"])
     cols = ["kind", "n", "r_w", "r_theta", "r_A", "storage_bits", "image_bytes", "e_max_mm", "e_bound_mm", "target_instructions",
             "note"]
     if max_instructions is not None:
         cols[-1:-1] = ["instructions", "certified"]
+    if pose_args is not None:
+        from fixedpoint_som.pose import POSE_BOUND_COLUMNS, POSE_ROW_COLUMNS
+        cols[-1:-1] = list(POSE_ROW_COLUMNS + POSE_BOUND_COLUMNS)
     rows = res["rows"] if fmt == "table" else [   # typed: an instruction count not measured is null, not "n/a"
         {k: None if v == "n/a" else v for k, v in r.items()} for r in res["rows"]]
     what = f"budget {budget_b:g} bytes" if budget_b is not None else f"tolerance {tol:g} mm"
+    extra = {}
+    if pose_args is not None:
+        o = pose_args["orientation_tolerance_deg"]
+        what = (what if tol is None else f"certified tool-point tolerance {tol:g} mm"
+                + (f", orientation {o:g} deg" if o is not None else ""))
+        extra = {**pose_args["provenance"], "position_tolerance_mm": res["position_tolerance_mm"],
+                 "rounds": res["rounds"], "pose_met": res["pose_met"]}
     c = res["chosen"]
     prov = provenance(c["kind"] if c is not None else None, ws=ws, seed=seed, n_random=n_random,
-                      quick_model=quick_model, target=what, kinds=[k.name for k in kinds])
+                      quick_model=quick_model, target=what, kinds=[k.name for k in kinds], **extra)
     if fmt == "json":
         text = render_tables({"kinds": rows, "measured": res["measured"]}, fmt, prov,
-                             columns={"kinds": cols[:-1] + ["met", "note"]}, extra={"target": what})
+                             columns={"kinds": cols[:-1] + ["met", "note"]}, extra={"target": what, **extra})
     else:
         text = render(rows, fmt, cols, provenance=prov if fmt == "csv" else None,
                       title=(f"{what}: each kind optimised by its own model, measured, "
@@ -145,14 +189,19 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
                              + "(native layout); "
                              + (f"at most {max_instructions} instructions per lookup on {target} (worst case; "
                                 "certified: the wcet model's); " if max_instructions is not None else "")
-                             + (f"chosen: {c['kind']}" if c is not None else "no kind meets it"))
+                             + (f"chosen: {c['kind']}" if c is not None else "no kind meets it")
+                             + (f"; position tolerance {res['position_tolerance_mm']:.6g} mm after {res['rounds']} "
+                                f"round(s), pose {'met' if res['pose_met'] else 'NOT met'}"
+                                if pose_args is not None and tol is not None else ""))
                       if fmt == "table" else None)
     if plot_path:
         from reproduce.kinds import plot_pareto
         plot_pareto(res["measured"], plot_path, target_mm=tol, budget_bytes=budget_b)
+    pose_failed = pose_args is not None and not res["pose_met"]
     if table_out:
-        if c is None:
-            fail("no kind meets the target: no table written")
+        if c is None or pose_failed:
+            fail("no kind meets the target: no table written" if c is None else
+                 f"{res['pose_note']}: no table written")
         from fixedpoint_som.certify import save_certified
         from fixedpoint_som.measure import PROTOCOL_VERSION
         kind = next(k for k in kinds if k.name == c["kind"])
@@ -163,3 +212,5 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
     emit(text, out)
     if c is None:
         fail(f"no kind meets the {what}")
+    if pose_failed:
+        fail(res["pose_note"])

@@ -18,3 +18,4 @@ from .bound import cordic_residual, pose_bound  # noqa: F401,E402
 from .path import JOINT_PATHS, centre_path, joint_paths_possible, wrist_path  # noqa: F401,E402
 from .report import (MATRIX_COLUMNS, QUATERNION_COLUMNS, POSE_ROW_COLUMNS, POSE_BOUND_COLUMNS, lookup_poses,  # noqa: F401,E402
                      pose_accuracy, pose_figures, read_poses, with_pose_columns)  # noqa: F401,E402
+from .optimum import pose_optimum  # noqa: F401,E402
