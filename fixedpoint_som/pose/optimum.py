@@ -5,7 +5,8 @@ The certified tool-point error is the position table's certificate plus the wris
 code and the lever of the orientation error over the wrist-to-tool offset, :func:`fixedpoint_som.pose.pose_bound`).
 :func:`pose_optimum` asks the kinds' optimiser for a position tolerance, certifies the chosen table's pose and,
 while the tool-point bound exceeds the tolerance, asks again with the position tolerance lowered by the
-excess; the orientation bound is checked on the table chosen, never assumed.
+excess (while the orientation bound exceeds its tolerance: by the factor ``ORIENT_STEP``, which brings finer joint
+codes), at most ``MAX_ROUNDS`` times; both bounds are certified on the table chosen, never assumed.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from .core import PoseError
 from .report import pose_figures
 
 MAX_ROUNDS = 6
+ORIENT_STEP = 0.85   # the position tolerance's factor per round while the orientation bound is too large
 
 
 def pose_optimum(ws, kinds, budget_bytes: float | None = None, tolerance_mm: float | None = None,
@@ -56,18 +58,25 @@ def pose_optimum(ws, kinds, budget_bytes: float | None = None, tolerance_mm: flo
             out["pose_met"] = True
             return out
         tool, orient = fig["tool_point_bound_mm"], fig["orientation_bound_deg"]
-        if orientation_tolerance_deg is not None and orient > orientation_tolerance_deg:
-            out["pose_note"] = (f"the certified orientation error {orient:.6g} deg exceeds {orientation_tolerance_deg:g} "
-                                f"deg (it is set by the quaternion's bits and the singular band, not the table's size)")
-            return out
-        if tool <= tolerance_mm:
+        orient_ok = orientation_tolerance_deg is None or orient <= orientation_tolerance_deg
+        if tool <= tolerance_mm and orient_ok:
             out["pose_met"] = True
             return out
         wrist_share = tool - c["e_bound_mm"]
-        nxt = min(pos_tol - (tool - tolerance_mm), tolerance_mm - wrist_share) * (1.0 - 1e-3)
-        if nxt <= 0.0 or rounds >= max_rounds:
-            out["pose_note"] = (f"the certified tool-point error {tool:.6g} mm exceeds {tolerance_mm:g} mm"
-                                + (f" (the wrist's own share is {wrist_share:.6g} mm)" if nxt <= 0.0 else
-                                   f" after {rounds} rounds"))
-            return out
-        pos_tol = nxt
+        nxt = pos_tol
+        if tool > tolerance_mm:    # lower the position tolerance by the excess
+            nxt = min(pos_tol - (tool - tolerance_mm), tolerance_mm - wrist_share) * (1.0 - 1e-3)
+        if not orient_ok:          # a smaller table error brings finer joint codes, the orientation's R03 term
+            nxt = min(nxt, pos_tol * ORIENT_STEP)
+        if nxt > 0.0 and rounds < max_rounds:
+            pos_tol = nxt
+            continue
+        why = []
+        if tool > tolerance_mm:
+            why.append(f"the certified tool-point error {tool:.6g} mm exceeds {tolerance_mm:g} mm (the wrist's own "
+                       f"share is {wrist_share:.6g} mm)")
+        if not orient_ok:
+            why.append(f"the certified orientation error {orient:.6g} deg exceeds {orientation_tolerance_deg:g} deg "
+                       f"(set by --rR, the singular band and the table's joint bits)")
+        out["pose_note"] = "; ".join(why) + f", after {rounds} round(s)"
+        return out
