@@ -129,3 +129,86 @@ def test_export_c_pose_wcet_writes_the_pose_macros(table_file, tmp_path, capsys)
     assert "instructions per pose lookup, cortex-m3:" in out
     h = open(os.path.join(d, "arm6.h")).read()
     assert "ARM6_POSE_MEDIAN_INSTR_CORTEX_M3" in h and "ARM6_POSE_WCET_INSTR_CORTEX_M3" in h
+
+
+# sweep --pose and optimize --pose: the pose columns of each configuration, and the optimum under the pose's bounds
+
+SWEEP = ["sweep", "--sizes", "4", "--rw", "12", "--rth", "12", "--rA", "10", "--random", "500"]
+
+
+def test_sweep_pose_columns_are_the_library_and_one_table(capsys):
+    import pandas as pd
+    from fixedpoint_som.kinds import get_kind
+    from fixedpoint_som.pose import pose_figures
+    code, out, err = run(SWEEP + ["--pose", "--poses", "300", "--bound", "--format", "csv"], capsys)
+    assert code == 0, err
+    df = pd.read_csv(io.StringIO(out), comment="#")
+    assert len(df) == 1
+    assert list(df.columns)[-5:] == ["e_bound_mm", "tool_point_mm", "orientation_deg", "tool_point_bound_mm",
+                                     "orientation_bound_deg"]
+    tb = get_kind("llm").build(Workspace(), 4, 12, 12, 10)
+    want = pose_figures(tb, n_random=300, seed=0, bound=True)
+    for k, v in want.items():
+        assert df[k][0] == pytest.approx(v, rel=1e-12)
+    # certified >= sampled, and the tool point's bound holds the position table's certificate
+    assert df["tool_point_bound_mm"][0] >= df["tool_point_mm"][0]
+    assert df["orientation_bound_deg"][0] >= df["orientation_deg"][0]
+    assert df["tool_point_bound_mm"][0] >= df["e_bound_mm"][0]
+    # without --pose the rows carry no pose column; without --bound no certified one
+    code, out, err = run(SWEEP + ["--format", "csv"], capsys)
+    assert code == 0 and "tool_point" not in out
+    code, out, err = run(SWEEP + ["--pose", "--poses", "300", "--format", "json"], capsys)
+    assert code == 0, err
+    import json
+    doc = json.loads(out)
+    row = doc["rows"][0] if isinstance(doc, dict) and "rows" in doc else doc[0] if isinstance(doc, list) else None
+    assert row is not None, doc
+    assert isinstance(row["tool_point_mm"], float) and isinstance(row["orientation_deg"], float)
+    assert "tool_point_bound_mm" not in row and row["tool_point_mm"] == pytest.approx(want["tool_point_mm"])
+
+
+@pytest.mark.parametrize("args, said_", [
+    (SWEEP + ["--rR", "12"], "--rR is used only with --pose"),
+    (SWEEP + ["--poses", "10"], "--poses is used only with --pose"),
+    (SWEEP + ["--pose", "--orientations", "all", "--cone", "10deg"], "--cone is not used with --orientations all"),
+    (SWEEP + ["--pose", "--cone", "10mm"], "--cone"),
+    (["optimize", "--budget", "1MB", "--pose", "--orientation-tolerance", "0.05deg"],
+     "--orientation-tolerance is used only with --pose --tolerance"),
+    (["optimize", "--tolerance", "1mm", "--orientation-tolerance", "0.05deg"],
+     "--orientation-tolerance is used only with --pose --tolerance"),
+    (["optimize", "--tolerance", "1mm", "--pose", "--orientation-tolerance", "3mm"], "--orientation-tolerance"),
+    (["optimize", "--tolerance", "1mm", "--pose", "--max-instructions", "100"], "--max-instructions is not used with --pose"),
+])
+def test_sweep_optimize_pose_refusals(args, said_, capsys):
+    code, out, err = run(args, capsys)
+    assert code == 2 and out == ""
+    lines = said(err)
+    assert len(lines) == 1 and said_ in lines[0], err
+
+
+def test_optimize_pose_tolerance_is_certified_on_the_chosen_table(tmp_path, capsys):
+    import json
+    from fixedpoint_som.kinds import get_kind
+    from fixedpoint_som.pose import pose_figures
+    t = tmp_path / "t.npz"
+    code, out, err = run(["optimize", "--pose", "--tolerance", "4mm", "--orientation-tolerance", "0.05deg",
+                          "--kinds", "llm", "--quick-model", "--random", "300", "--poses", "300", "--format", "json",
+                          "--write-table", str(t)], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    c = doc["kinds"][0] if isinstance(doc["kinds"], list) else doc["kinds"]["rows"][0]
+    assert c["note"].startswith("CHOSEN")
+    assert c["tool_point_bound_mm"] <= 4.0 and c["orientation_bound_deg"] <= 0.05
+    assert c["tool_point_mm"] <= c["tool_point_bound_mm"]
+    tb = get_kind("llm").build(Workspace(), c["n"], c["r_w"], c["r_theta"], c["r_A"])
+    got = pose_figures(tb, n_random=300, seed=0, bound=True)
+    assert got["tool_point_bound_mm"] == pytest.approx(c["tool_point_bound_mm"], rel=1e-9)
+    assert got["orientation_bound_deg"] == pytest.approx(c["orientation_bound_deg"], rel=1e-9)
+    assert load_table(str(t)).shape == (c["n"],) * 3
+    # an orientation the quaternion's bits cannot reach: refused, one line, exit 2, no table
+    t2 = tmp_path / "t2.npz"
+    code, out, err = run(["optimize", "--pose", "--tolerance", "4mm", "--orientation-tolerance", "0.001deg",
+                          "--rR", "8", "--kinds", "llm", "--quick-model", "--random", "300", "--poses", "300",
+                          "--write-table", str(t2)], capsys)
+    assert code == 2 and not t2.exists()
+    assert len(said(err)) == 1 and "the certified orientation error" in said(err)[0], err
