@@ -87,7 +87,7 @@ def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, 
                 mine = with_bounds(ws, mine, k, progress=bar.update)
         if pose and mine:  # fixedpoint_som.pose: the six-joint lookup's errors of each configuration
             from fixedpoint_som.pose import with_pose_columns
-            with progress(len(mine), "pose") as bar:
+            with progress(len(mine), "pose" if len(kinds) == 1 else f"pose {k.name}") as bar:
                 mine = with_pose_columns(ws, mine, k, bound=bound, progress=bar.update,
                                          **pose_set(r_R, wrist_branch, singular_band, seed, n_poses, orientations,
                                                     cone, approach))
