@@ -212,3 +212,18 @@ def test_optimize_pose_tolerance_is_certified_on_the_chosen_table(tmp_path, caps
                           "--write-table", str(t2)], capsys)
     assert code == 2 and not t2.exists()
     assert len(said(err)) == 1 and "the certified orientation error" in said(err)[0], err
+
+
+def test_optimize_pose_budget_shows_the_chosen_tables_pose_in_one_csv_table(capsys):
+    import pandas as pd
+    code, out, err = run(["optimize", "--pose", "--budget", "8kB", "--kinds", "llm,trilinear", "--quick-model",
+                          "--random", "2000", "--poses", "300", "--format", "csv"], capsys)
+    assert code == 0, err
+    df = pd.read_csv(io.StringIO(out), comment="#")
+    assert (df["image_bytes"] <= 8000).all()
+    chosen = df[df["note"].str.startswith("CHOSEN")]
+    assert len(chosen) == 1
+    c = chosen.iloc[0]
+    assert c["tool_point_mm"] <= c["tool_point_bound_mm"] and c["orientation_deg"] <= c["orientation_bound_deg"]
+    assert c["tool_point_bound_mm"] >= c["e_bound_mm"]
+    assert df[~df["note"].str.startswith("CHOSEN")]["tool_point_bound_mm"].isna().all()
