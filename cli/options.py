@@ -147,7 +147,7 @@ def workspace_options(f, armless_log: bool = False):
             kw_ws["kappa_max"] = kappa_max
         c = triple(centre, "--centre") if centre else None
         if kw.get("largest"):   # `workspace --largest` searches from the arm's model alone: no cube is no error
-            kw["ws"], note = search_workspace(arm, centre=c, edge=edge, **kw_ws)
+            kw["ws"], note = search_workspace(arm, centre=c, edge=edge, stage=progress, **kw_ws)
             if note:
                 click.echo(f"fpsom: {note}", err=True)
         else:

@@ -25,12 +25,7 @@ SEARCH_HELP = ("Winner search (2.1): grid = direct index on a regular lattice, e
 def workspace(ws, largest, fmt, out):
     """Validate the workspace cube and print its margins."""
     from fixedpoint_som.robot import workspace_report
-    if largest:   # the search over all centres (seconds to a minute): one stage
-        with progress(1, "workspace --largest: searching all centres for the largest cube") as bar:
-            rows = workspace_report(ws, largest)
-            bar.update(1)
-    else:
-        rows = workspace_report(ws, largest)
+    rows = workspace_report(ws, largest, stage=progress)   # the search over all centres: its own stage
     title = (f"workspace: cube centre ({', '.join(f'{v:g}' for v in ws.centre)}) m, edge {ws.edge:g} m, "
              f"{ws.branch}; origin ({', '.join(f'{v:g}' for v in ws.origin)}) m")
     if not ws.fast:

@@ -677,7 +677,13 @@ def _margins_key(margins) -> tuple:
 _LARGEST: dict = {}     # (config, arm, margins, steps) -> (centre, edge) of the grid search: it is deterministic
 
 
-def largest_cube(config=None, arm=PUMA560, margins=None, steps=9, start=None, cached=True):
+def largest_cube_steps(steps: int = 9) -> int:
+    """Steps of :func:`largest_cube`'s search, for a progress stage: ``steps``^3 centres in each of its
+    three passes (coarse grid, two refinements) and the winner's full-grid check."""
+    return 3 * int(steps) ** 3 + 1
+
+
+def largest_cube(config=None, arm=PUMA560, margins=None, steps=9, start=None, cached=True, stage=None):
     """Search centres for the largest passing cube; returns (centre, edge), or (None, 0.0) if none passes.
 
     Needs the arm's model alone (its reach, limits and seed posture), no stated cube.
@@ -693,6 +699,8 @@ def largest_cube(config=None, arm=PUMA560, margins=None, steps=9, start=None, ca
     seed the search: a good start would prune the coarse grid towards itself, a local optimum.)
     The grid search's result is kept for the process (it is deterministic), so a second call with the
     same arm and margins costs only the start centres; ``cached=False`` searches again (for timing).
+    ``stage`` (``stage(total, label)``, a context manager with ``update(k)``, e.g. ``cli.progress.progress``)
+    reports the search's :func:`largest_cube_steps` steps when it runs (not when the result is kept).
     """
     margins = dict(margins or {})
     starts = []
@@ -702,7 +710,11 @@ def largest_cube(config=None, arm=PUMA560, margins=None, steps=9, start=None, ca
             starts.append(c)
     key = (config, arm, _margins_key(margins), int(steps))
     if key not in _LARGEST or not cached:
-        _LARGEST[key] = _search_largest(config, arm, margins, int(steps))
+        if stage is None:
+            _LARGEST[key] = _search_largest(config, arm, margins, int(steps), lambda k: None)
+        else:
+            with stage(largest_cube_steps(steps), "searching centres for the largest cube") as bar:
+                _LARGEST[key] = _search_largest(config, arm, margins, int(steps), bar.update)
     found_c, found_e = _LARGEST[key]
     for c in starts:            # the full grid may judge a start centre better than the winner
         if c == found_c:
@@ -713,7 +725,7 @@ def largest_cube(config=None, arm=PUMA560, margins=None, steps=9, start=None, ca
     return found_c, found_e
 
 
-def _search_largest(config, arm, margins, steps):
+def _search_largest(config, arm, margins, steps, tick):
     generic = not (arm.configs and margins.get("posture") is None)
     fast = {**margins, "check_grid": 13 if generic else 17}
     best_c, best_e = None, 0.0
@@ -732,22 +744,24 @@ def _search_largest(config, arm, margins, steps):
         if e > best_e:
             best_c, best_e = c, e
 
-    for _ in range(3):
+    for p in range(3):
         axes = [np.linspace(lo[k], hi[k], steps) for k in range(3)]
         for cx in axes[0]:
             for cy in axes[1]:
                 for cz in axes[2]:
                     consider((float(cx), float(cy), float(cz)))
+                tick(steps)
         if best_c is None:
-            break
+            tick((2 - p) * steps ** 3 + 1)      # no refinement, no winner to check: the stage's rest
+            return None, 0.0
         span = (hi - lo) / (steps - 1)
         lo, hi = np.array(best_c) - span, np.array(best_c) + span
-    if best_c is None:
-        return None, 0.0
-    return best_c, largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
+    e = largest_edge(best_c, config, arm, margins, tol=1e-3, hi=best_e + 0.01)
+    tick(1)
+    return best_c, e
 
 
-def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> tuple["Workspace", str | None]:
+def search_workspace(arm: ArmModel, centre=None, edge=None, stage=None, **kw) -> tuple["Workspace", str | None]:
     """The cube ``fpsom workspace --largest`` reports on, from the arm's model alone if need be, and a
     one-line note when it is not the cube asked for (None when it is): the given (or the arm's stated)
     cube if it passes; else, at that centre, the largest cube that passes there; else (no centre given
@@ -768,7 +782,7 @@ def search_workspace(arm: ArmModel, centre=None, edge=None, **kw) -> tuple["Work
         if best > 0:
             return (Workspace(centre=tuple(c), edge=best, arm=arm, **kw),
                     f"{why}; reporting on the largest cube that passes at this centre (edge {best:.3f} m)")
-    found, best = largest_cube(probe.config, arm, margins, start=c)
+    found, best = largest_cube(probe.config, arm, margins, start=c, stage=stage)
     if found is None:
         raise WorkspaceError(f"no cube passes anywhere for arm {arm.name!r} on this branch with these margins")
     return (Workspace(centre=tuple(found), edge=best, arm=arm, **kw),
@@ -782,16 +796,17 @@ def _search_margins(ws: "Workspace") -> dict:
     return ws._margins_kw()
 
 
-def workspace_report(ws: Workspace, largest: bool = False) -> list[dict]:
+def workspace_report(ws: Workspace, largest: bool = False, stage=None) -> list[dict]:
     """The rows of ``fpsom workspace``: :meth:`Workspace.margins`, the largest passing edge at
-    this centre, and (``largest``) the largest passing cube anywhere with its centre."""
+    this centre, and (``largest``) the largest passing cube anywhere with its centre (``stage``: the
+    search's progress, :func:`largest_cube`)."""
     margins = _search_margins(ws)
     rows = ws.margins()
     rows.append({"constraint": "largest edge at this centre", "value": largest_edge(ws.centre, ws.config, ws.arm,
                                                                                       margins),
                  "limit": None, "slack": None, "unit": "m", "where_m": None})
     if largest:
-        c, e = largest_cube(ws.config, ws.arm, margins, start=ws.centre)
+        c, e = largest_cube(ws.config, ws.arm, margins, start=ws.centre, stage=stage)
         rows.append({"constraint": "largest cube anywhere", "value": e, "limit": None, "slack": None,
                      "unit": "m", "where_m": None if c is None else [round(float(v), 6) for v in np.asarray(c)]})
     return rows

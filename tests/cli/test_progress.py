@@ -86,3 +86,30 @@ def test_terminal_bar_shows_the_true_total(table, stages, capsys, monkeypatch):
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
     code, _, err = run(["evaluate", table, "--random", "100"], capsys)
     assert code == 0 and "3/3" in err and "fpsom: evaluate" not in err
+
+
+def test_workspace_largest_counts_every_centre(stages, capsys):
+    """The search over all centres reports each centre it judges and the winner's check: its total is
+    largest_cube_steps(), reached exactly (also when the coarse grid finds no passing cube)."""
+    from fixedpoint_som.robot import load_arm
+    from fixedpoint_som.robot.workspace import largest_cube, largest_cube_steps
+
+    class Stage:
+        def __init__(self, total, label):
+            self.total, self.done = total, 0
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            stages.append(P.Stage("largest", self.total, self.done))
+
+        def update(self, k):
+            self.done += k
+
+    arm = load_arm("irb140")
+    c, e = largest_cube(None, arm, None, steps=3, cached=False, stage=Stage)
+    assert e > 0 and stages[-1].total == largest_cube_steps(3) == 82 and stages[-1].done == 82
+    code, _, _ = run(["workspace", "--arm", "irb140", "--largest"], capsys)
+    assert code == 0
+    _check(stages)
