@@ -6,7 +6,7 @@ import click
 from firmware_model.targets import names as target_names
 
 from .app import cli, fail
-from .options import load, output_options, pose_options, refuse_unused, table_arm_option
+from .options import load, output_options, pose_options, progress, refuse_unused, table_arm_option
 from .output import emit, render
 from .schema import provenance
 
@@ -120,8 +120,13 @@ def _instruction_counts(ex, text):
     if bad or not names:
         fail(f"--wcet: unknown target {', '.join(bad) or repr(text)}; choose {', '.join(target_names())} or all")
     try:
-        costs = certify_all(ex, names)
-        pose = [certify_pose(ex, c.target, lookup=c) for c in costs] if ex.pose is not None else []
+        with progress(len(names) * (1 if ex.pose is None else 2),
+                      "--wcet: counting the lookup's instructions on each target in qemu") as bar:
+            costs = certify_all(ex, names, progress=bar.update)
+            pose = []
+            for c in costs if ex.pose is not None else []:
+                pose.append(certify_pose(ex, c.target, lookup=c))
+                bar.update(1)
     except (ToolMissing, ToolError) as exc:
         fail(f"--wcet: {str(exc).splitlines()[0]}")
     annotate_header(ex, costs)

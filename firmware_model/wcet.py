@@ -745,9 +745,14 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
                       sorted(possible), ex.index.max_candidates if ex.index is not None else None, ex.index_bytes)
 
 
-def certify_all(ex, names=None, count: int = 150, seed: int = 0) -> list:
-    """:func:`certify` on each of ``names`` (default: every registered target)."""
-    return [certify(ex, t, count, seed) for t in (names or targets.names())]
+def certify_all(ex, names=None, count: int = 150, seed: int = 0, progress=None) -> list:
+    """:func:`certify` on each of ``names`` (default: every registered target); ``progress(1)`` after each."""
+    out = []
+    for t in (names or targets.names()):
+        out.append(certify(ex, t, count, seed))
+        if progress is not None:
+            progress(1)
+    return out
 
 
 def header_macro(name: str, target: str, what: str = "WCET") -> str:
