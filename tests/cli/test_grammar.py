@@ -88,6 +88,9 @@ RESULT_COMMANDS = [
     ["evaluate", "{t}", "--samples", "{log}"],
     ["lookup", "{t}", "{pts}"],
     ["lookup", "{t}", "{codes}", "--raw"],
+    ["lookup", "{t}", "{poses}", "--pose"],
+    ["evaluate", "{t}", "--pose", "--poses", "200"],
+    ["certify", "{t}", "--pose"],
     ["storage"],
     ["sweep", "-n", "4", "--rw", "10", "--rth", "10", "--rA", "10", "--random", "100", "--layout", "words"],
     ["fit-la", "--sizes", "4,5,6", "--random", "100"],
@@ -137,7 +140,9 @@ def result_inputs(tmp_path_factory):
     (d / "p.csv").write_text("x,y,z\n0.0,-0.55,0.65\n0.1,-0.5,0.7\n")
     (d / "c.csv").write_text("x,y,z\n10,20,30\n500,600,700\n")
     (d / "log.csv").write_text(log_text(*simulate_log(Workspace(), 50, 0.0, seed=4)))
-    return {"{t}": str(d / "t.npz"), "{pts}": str(d / "p.csv"), "{codes}": str(d / "c.csv"), "{log}": str(d / "log.csv")}
+    (d / "poses.csv").write_text("x_m,y_m,z_m,qw,qx,qy,qz\n0.0,-0.55,0.5,0.0,1.0,0.0,0.0\n0.05,-0.5,0.55,0.0,0.9950041652780258,0.09983341664682815,0.0\n")
+    return {"{t}": str(d / "t.npz"), "{pts}": str(d / "p.csv"), "{codes}": str(d / "c.csv"), "{log}": str(d / "log.csv"),
+            "{poses}": str(d / "poses.csv")}
 
 
 def test_every_command_with_a_format_is_checked_for_provenance():

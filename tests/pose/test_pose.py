@@ -360,3 +360,31 @@ def test_wrist_path_follows_the_lookup():
     assert F["fallback"].any() and F["other_inside"].any()
     assert (F["atan_fold"] <= 3 + F["fallback"]).all()
     assert joint_paths_possible(pt) >= {"below", "above"}
+
+
+def test_with_pose_columns_is_pose_figures_per_row_and_lends_the_certificate():
+    from fixedpoint_som.kinds import get_kind
+    from fixedpoint_som.pose import pose_figures, with_pose_columns
+    from fixedpoint_som.robot import Workspace
+    ws, kind = Workspace(), get_kind("llm")
+    rows = [{"n": 4, "r_w": 12, "r_theta": 12, "r_A": 10}, {"n": 4, "r_w": 12, "r_theta": 14, "r_A": 10}]
+    tb = kind.build(ws, 4, 12, 12, 10)
+    pb = kind.certify(tb).bound * 1e3
+    got = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb}, rows[1]], kind, bound=True, n_random=200, seed=1)
+    assert got[0] == {**rows[0], "e_bound_mm": pb, **pose_figures(tb, n_random=200, seed=1, bound=True)}
+    assert got[1]["tool_point_bound_mm"] >= got[1]["tool_point_mm"] > 0
+    assert got[1]["orientation_bound_deg"] >= got[1]["orientation_deg"] > 0
+    # a position certificate lent by the row is the one the tool-point bound is built on
+    fake = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb + 1.0}], kind, bound=True, n_random=200, seed=1)
+    assert fake[0]["tool_point_bound_mm"] == pytest.approx(got[0]["tool_point_bound_mm"] + 1.0, abs=1e-9)
+    # sampled only: no certified column
+    assert set(with_pose_columns(ws, rows[:1], kind, n_random=200, seed=1)[0]) == set(rows[0]) | {"tool_point_mm",
+                                                                                                 "orientation_deg"}
+
+
+def test_pose_optimum_refuses_an_orientation_tolerance_without_a_tolerance():
+    from fixedpoint_som.kinds import get_kind
+    from fixedpoint_som.pose import PoseError, pose_optimum
+    from fixedpoint_som.robot import Workspace
+    with pytest.raises(PoseError, match="orientation tolerance"):
+        pose_optimum(Workspace(), [get_kind("llm")], budget_bytes=1e6, orientation_tolerance_deg=0.05)
