@@ -153,6 +153,7 @@ class VertexPlan:
     TE: str
     half: int
     K: int
+    split: bool = False  # the correction as int32 lerps h times shared int32 weights p (32 x 32 -> 64 products)
 
 
 def _utype(hi: int) -> str:
@@ -193,7 +194,12 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
         TE = "int32_t" if (gmax << F) * 2 <= I32 and e <= I32 else "int64_t"
         corr = 3 * ((1 << (2 * F - 2)) * e)
         what = kind_of(table).correction + " differences"
-        rows += [(f"E_a (bilinear of {what})", -e, e, TE), ("corr", -corr, corr, "int64_t")]
+        hb, pb = gmax << F, 1 << (3 * F - 2)
+        split = hb <= I32 and pb <= I32
+        if split:   # E_a = h_a,0 g_c + h_a,1 f_c; f_a g_a E_a = (f_a g_a g_c) h_a,0 + (f_a g_a f_c) h_a,1
+            rows += [(f"h_a,k (lerp of {what})", -hb, hb, "int32_t"), ("p_a,k = f_a g_a g_c, f_a g_a f_c", 0, pb,
+                                                                         "int32_t")]
+        rows += [(f"E_a (bilinear of {what})", -e, e, "int64_t" if split else TE), ("corr", -corr, corr, "int64_t")]
         for i, s in enumerate(f.grad_shift):
             sr, sl = max(s, 0), max(-s, 0)
             Ki = 4 * F + 1 + sr
@@ -204,7 +210,7 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     if acc_bits == 32 and any(r[3] in ("uint64_t", "int64_t") for r in rows):
         raise RangeError(f"the {table.kind} lookup of this table needs 64-bit intermediates; "
                          f"acc_bits 32 refuses it", "acc_bits")
-    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K)
+    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K, table.kind in CORRECTED and split)
 
 
 def describe_plan(plan: VertexPlan) -> list[dict]:
@@ -372,6 +378,17 @@ class VertexPart:
                 sr, sl = max(s, 0), max(-s, 0)
                 K = 4 * F + 1 + sr
                 e = _diff_bound(t) << (2 * F)
+                if p.split:
+                    kw = dict(up=1 << (F + 1 + sr), sl=1 << sl, half=1 << (K - 1), K=K, NAME=n.upper(), tmax=T, j=j)
+                    finish = fragment(f"kinds_finish_{t.kind}_h.c.in", j=j, e_bound=e, h_bound=_diff_bound(t) << F,
+                                      corr_bound=3 * (1 << (2 * F - 2)) * e,
+                                      corr_total=fragment("kinds_corr_total.c.in", **kw), **offs)
+                    joints.append(fragment("kinds_joint.c.in", j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F,
+                                           b2=T << (2 * F), b3=T << (3 * F), finish=finish,
+                                           b_expr=_product_sum(p.T1, p.T2, "a00", "a10", "1"),
+                                           b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
+                                           c_expr=_product_sum(p.T2, p.T3, "b0", "b1", "2"), **offs))
+                    continue
                 if p.TE == "int32_t":     # f_a g_a <= 2^(2F-2) < 2^32: a 32 x 32 -> 64-bit product
                     corr = " + ".join(f"mul_s32(e{a}, f{a} * g{a})" for a in range(3))
                 else:
@@ -391,6 +408,8 @@ class VertexPart:
             setup = f"    const {_CTYPE[th.dtype]} *tp = {n}_theta + 3u * base;"
             if t.kind in CORRECTED:
                 setup += f"\n    const {_CTYPE[self.image.arrays['grad'].dtype]} *gp = {n}_grad + 9u * base;"
+        if p.split:
+            setup += ("\n" if setup else "") + fragment("kinds_corr_weights.c.in")
         return fill("kinds_vertex.c.in", banner=banner, name=n, NAME=n.upper(),
                     arrays="\n".join(arrays), readers=self._readers(n), xmax=X, two_F=2 << F, two_X=2 * X,
                     n1=t.shape[0], n2=t.shape[1], n3=t.shape[2], one=1 << F, s0=s0, s1=s1,
