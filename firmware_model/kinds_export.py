@@ -154,6 +154,7 @@ class VertexPlan:
     half: int
     K: int
     split: bool = False  # the correction as int32 lerps h times shared int32 weights p (32 x 32 -> 64 products)
+    wsum: bool = False   # c as four 32 x 32 -> 64 products of the axis-0 lerps and shared weights w_1 w_2
 
 
 def _utype(hi: int) -> str:
@@ -210,7 +211,8 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     if acc_bits == 32 and any(r[3] in ("uint64_t", "int64_t") for r in rows):
         raise RangeError(f"the {table.kind} lookup of this table needs 64-bit intermediates; "
                          f"acc_bits 32 refuses it", "acc_bits")
-    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K, table.kind in CORRECTED and split)
+    wsum = T1 == "uint32_t" and T3 == "uint64_t" and (1 << (2 * F)) <= U32
+    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K, table.kind in CORRECTED and split, wsum)
 
 
 def describe_plan(plan: VertexPlan) -> list[dict]:
@@ -372,6 +374,7 @@ class VertexPart:
         X = (1 << f.r_w) - 1
         offs = dict(s0=s0, s1=s1, s0p1=s0 + 1, s01=s0 + s1, s1p1=s1 + 1, s01p1=s0 + s1 + 1)
         joints = []
+        joint_t = "kinds_joint_w.c.in" if p.wsum else "kinds_joint.c.in"
         for j in range(3):
             if t.kind in CORRECTED:
                 s = f.grad_shift[j]
@@ -383,7 +386,7 @@ class VertexPart:
                     finish = fragment(f"kinds_finish_{t.kind}_h.c.in", j=j, e_bound=e, h_bound=_diff_bound(t) << F,
                                       corr_bound=3 * (1 << (2 * F - 2)) * e,
                                       corr_total=fragment("kinds_corr_total.c.in", **kw), **offs)
-                    joints.append(fragment("kinds_joint.c.in", j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F,
+                    joints.append(fragment(joint_t, j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F,
                                            b2=T << (2 * F), b3=T << (3 * F), finish=finish,
                                            b_expr=_product_sum(p.T1, p.T2, "a00", "a10", "1"),
                                            b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
@@ -398,7 +401,7 @@ class VertexPart:
                                   up=1 << (F + 1 + sr), sl=1 << sl, half=1 << (K - 1), K=K, **offs)
             else:
                 finish = fragment("kinds_finish_trilinear.c.in", half=_lit(p.half, p.T3), K=p.K, j=j)
-            joints.append(fragment("kinds_joint.c.in", j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F, b2=T << (2 * F),
+            joints.append(fragment(joint_t, j=j, T1=p.T1, T2=p.T2, T3=p.T3, b1=T << F, b2=T << (2 * F),
                                    b3=T << (3 * F), finish=finish, b_expr=_product_sum(p.T1, p.T2, "a00", "a10", "1"),
                                    b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
                                    c_expr=_product_sum(p.T2, p.T3, "b0", "b1", "2"), **offs))
@@ -408,6 +411,8 @@ class VertexPart:
             setup = f"    const {_CTYPE[th.dtype]} *tp = {n}_theta + 3u * base;"
             if t.kind in CORRECTED:
                 setup += f"\n    const {_CTYPE[self.image.arrays['grad'].dtype]} *gp = {n}_grad + 9u * base;"
+        if p.wsum:
+            setup += ("\n" if setup else "") + fragment("kinds_lerp_weights.c.in")
         if p.split:
             setup += ("\n" if setup else "") + fragment("kinds_corr_weights.c.in")
         return fill("kinds_vertex.c.in", banner=banner, name=n, NAME=n.upper(),
@@ -420,10 +425,12 @@ class VertexPart:
         """The product helpers the lookup uses (an unused static function would fail -Werror)."""
         p = self.plan
         out = ["mul_u32.c.in"]
-        if p.T2 == "uint64_t":   # T2 and T3 products of a 64-bit operand
+        if p.T2 == "uint64_t" and not p.wsum:   # T2 and T3 products of a 64-bit operand
             out.append("mul_u64_u32.c.in")
-        if self.table.kind in CORRECTED and p.TE == "int32_t":
+        if self.table.kind in CORRECTED and p.TE == "int32_t" and not p.split:
             out.append("mul_s32.c.in")
+        if p.split:
+            out.append("mul_s32_u31.c.in")
         return out
 
 
