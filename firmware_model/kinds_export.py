@@ -168,6 +168,25 @@ def _diff_bound(table) -> int:
     return kind_of(table).correction_bound(table.fmt.r_A)
 
 
+def mersenne_quotient(v, r: int):
+    """floor(v / X), X = 2^r - 1, without a division: what the C lookup's CELL computes (uint32 v, numpy or int).
+
+    ``(v >> r) + (((v & X) + (v >> r) + 1) >> r)`` = ``(v + (v >> r) + 1) >> r`` (the same sum, split at
+    bit r so no 32-bit v overflows).  Exact for every v with floor(v / X) <= 2^r.  Proof: write v = a X + b,
+    0 <= b < X, 0 <= a <= 2^r, so v = a 2^r + (b - a).  If b >= a, v >> r = a (0 <= b - a < 2^r) and
+    v + a + 1 = a 2^r + (b + 1) with b + 1 <= X < 2^r: the shift gives a.  If b < a (so a >= 1),
+    v >> r = a - 1 (0 <= 2^r + b - a < 2^r) and v + (a - 1) + 1 = a 2^r + b with b < 2^r: again a.
+    The lookup meets the condition: u = q n <= X n with n < 2^r cells per axis (``quantise_vertex``), and
+    the fraction's m = r_c 2^F + 2^(r-1) - 1 (r_c <= X, F <= r) has floor(m / X) <= 2^F <= 2^r; then
+    floor(m / X) = floor((r_c 2^(F+1) + X) / 2X), X being odd (floor(floor(N / 2) / X) = floor(N / 2X)).
+    tests/firmware/test_kinds_export.py checks it over every code and cell count of the small formats
+    and at the edges of every r_w.
+    """
+    X = (1 << r) - 1
+    h = v >> r
+    return h + (((v & X) + h + 1) >> r)
+
+
 def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     """The range plan of a vertex table's lookup on a target with 32-bit int (RangeError if it cannot be done)."""
     f = table.fmt
@@ -175,9 +194,12 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     F = f.frac_bits
     T = (1 << f.r_theta) - 1
     n = max(table.shape)
-    rows = [("u = q n_a", 0, X * n, "uint32_t"), ("r 2^(F+1) + X", 0, X * (2 << F) + X, "uint32_t"),
-            ("f, g", 0, 1 << F, "uint32_t")]
-    if X * n > U32 or X * (2 << F) + X > U32:
+    m = (X << F) + (1 << (f.r_w - 1)) - 1
+    rows = [("u = q n_a", 0, X * n, "uint32_t"), ("m = r 2^F + 2^(r_w-1) - 1", 0, m, "uint32_t"),
+            ("m + (m >> r_w) + 1", 0, m + (m >> f.r_w) + 1, "uint32_t"), ("f, g", 0, 1 << F, "uint32_t")]
+    if F > f.r_w:      # the fraction's quotient floor(m / X) <= 2^F must stay <= 2^r_w (mersenne_quotient)
+        raise RangeError(f"F={F} fraction bits exceed r_w={f.r_w}", None)
+    if X * n > U32 or m + (m >> f.r_w) + 1 > U32:
         raise RangeError(f"r_w={f.r_w} with {n} cells: the cell computation needs more than 32 bits", None)
     B = sum([f.r_theta] * 3 + ([f.r_A] * 9 if table.kind in CORRECTED else []))
     if table.V * B > U32:
@@ -374,8 +396,8 @@ class VertexPart:
                 e = _diff_bound(t) << (2 * F)
                 if p.TE == "int32_t":     # f_a g_a <= 2^(2F-2) < 2^32: a 32 x 32 -> 64-bit product
                     corr = " + ".join(f"mul_s32(e{a}, f{a} * g{a})" for a in range(3))
-                else:
-                    corr = " + ".join(f"(int64_t)(f{a} * g{a}) * e{a}" for a in range(3))
+                else:                     # branch-free on ARMv6-M: no __aeabi_lmul (mul_s64_u32.c.in)
+                    corr = " + ".join(f"mul_s64_u32(e{a}, f{a} * g{a})" for a in range(3))
                 finish = fragment(f"kinds_finish_{t.kind}.c.in", TE=p.TE, j=j, e_bound=e, corr=corr,
                                   corr_bound=3 * (1 << (2 * F - 2)) * e, NAME=n.upper(), tmax=T,
                                   up=1 << (F + 1 + sr), sl=1 << sl, half=1 << (K - 1), K=K, **offs)
@@ -385,6 +407,11 @@ class VertexPart:
                                    b3=T << (3 * F), finish=finish, b_expr=_product_sum(p.T1, p.T2, "a00", "a10", "1"),
                                    b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
                                    c_expr=_product_sum(p.T2, p.T3, "b0", "b1", "2"), **offs))
+        emul = ""
+        if t.kind in CORRECTED:   # the products of E_a's bilinear: f, g <= 2^F by a difference or an E term
+            emul = ("\n/* E_a's products: a (a difference or a partial sum) times f or g <= 2^F, in " + p.TE + " */\n"
+                    + ("#define EMUL(a, b) ((int32_t)(a) * (int32_t)(b))\n" if p.TE == "int32_t" else
+                       "#define EMUL(a, b) mul_s64_u32((int64_t)(a), (b))\n"))
         setup = ""
         if self.layout == "native":
             th = self.image.arrays["theta"]
@@ -392,9 +419,10 @@ class VertexPart:
             if t.kind in CORRECTED:
                 setup += f"\n    const {_CTYPE[self.image.arrays['grad'].dtype]} *gp = {n}_grad + 9u * base;"
         return fill("kinds_vertex.c.in", banner=banner, name=n, NAME=n.upper(),
-                    arrays="\n".join(arrays), readers=self._readers(n), xmax=X, two_F=2 << F, two_X=2 * X,
+                    arrays="\n".join(arrays), readers=self._readers(n), xmax=X, r_w=f.r_w, F=F,
+                    half_m1=(1 << (f.r_w - 1)) - 1,
                     n1=t.shape[0], n2=t.shape[1], n3=t.shape[2], one=1 << F, s0=s0, s1=s1,
-                    setup=setup, joints="\n".join(joints), conversions=conversions,
+                    setup=setup, emul=emul, joints="\n".join(joints), conversions=conversions,
                     mul="\n\n".join(fragment(m) for m in self._multipliers()))
 
     def _multipliers(self) -> list[str]:
@@ -405,6 +433,9 @@ class VertexPart:
             out.append("mul_u64_u32.c.in")
         if self.table.kind in CORRECTED and p.TE == "int32_t":
             out.append("mul_s32.c.in")
+        if self.table.kind in CORRECTED and p.TE == "int64_t":
+            out += [] if "mul_u64_u32.c.in" in out else ["mul_u64_u32.c.in"]
+            out.append("mul_s64_u32.c.in")
         return out
 
 

@@ -340,7 +340,10 @@ class Features:
 
 # ------------------------------------------------------------------ the vertex kinds' lookup
 
-DIVISION_HELPERS = ("__aeabi_uidiv", "__aeabi_uidivmod", "__udivsi3", "__umodsi3", "__aeabi_uldivmod", "__udivdi3")
+# libgcc helpers whose instruction count depends on their operands: the divisions, and on ARMv6-M the 64-bit
+# multiply (__aeabi_lmul branches on a carry of its partial products)
+VARIABLE_HELPERS = ("__aeabi_uidiv", "__aeabi_uidivmod", "__udivsi3", "__umodsi3", "__aeabi_uldivmod", "__udivdi3",
+                    "__aeabi_lmul", "__muldi3")
 
 
 def _read_passes(bit, r: int, wb: int):
@@ -529,17 +532,14 @@ def vertex_saturating_twins(ex, seed: int = 0) -> list:
     return out
 
 
-def _lookup_divides(t, ex, d) -> list:
-    """The division helpers ``NAME_lookup`` calls on target t (their count depends on the operands)."""
-    from .toolchain import run_tool
+def _lookup_variable_helpers(t, ex, d) -> list:
+    """The ``VARIABLE_HELPERS`` the integer object (NAME_NO_FLOAT: ``NAME_lookup`` and the static helpers it
+    calls) references on target t.  The generated text needs none (CELL divides by
+    ``kinds_export.mersenne_quotient``, the 64-bit products go through ``mul_s64_u32``): a guard that reports a
+    lookup calling one as not certified."""
     ex.write(d)
     rep = t.object(d, ex.name, t.no_float_flags(ex.name))
-    dis = run_tool([t.tool("objdump"), "-dr", rep.path]).stdout
-    start = dis.find(f"<{ex.name}_lookup>:")
-    if start < 0:
-        return []
-    body = dis[start:].split("\n\n", 1)[0]
-    return [h for h in DIVISION_HELPERS if h in body]
+    return [h for h in VARIABLE_HELPERS if h in rep.undefined]
 
 
 def _certify_vertex(ex, t, count: int, seed: int) -> LookupCost:
@@ -552,7 +552,7 @@ def _certify_vertex(ex, t, count: int, seed: int) -> LookupCost:
     x = np.vstack([rand, adv, clamp_inputs(feat.X, rng)]).astype(np.int64)
     Fm = feat.matrix(x)
     with tempfile.TemporaryDirectory() as tmp:
-        divides = _lookup_divides(t, ex, os.path.join(tmp, "obj"))
+        variable = _lookup_variable_helpers(t, ex, os.path.join(tmp, "obj"))
         c = _count(t, ex, x, os.path.join(tmp, "table"))
         if feat.saturates:            # the same code on saturating data: the saturation paths' costs
             for k, twin in enumerate(vertex_saturating_twins(ex, seed)):
@@ -567,7 +567,7 @@ def _certify_vertex(ex, t, count: int, seed: int) -> LookupCost:
     fixed, costs, exact, unexercised = fit_costs(Fm, c, feat.names)
     # a saturation the table's data cannot reach (the per-cell bound) is not a possible path
     missing = [n for n in unexercised if not (n.startswith("sat_") and not sat.get(n))]
-    missing += [f"{h} (CELL's divisions: an operand-dependent count)" for h in divides]
+    missing += [f"{h} (a libgcc helper: an operand-dependent count)" for h in variable]
     wcet = None
     measured = int(c[:len(x)].max())
     if exact and not missing:
@@ -712,6 +712,7 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
     x = np.vstack([rand, adv, extra]).astype(np.int64)
     Fm = feat.matrix(x)
     with tempfile.TemporaryDirectory() as tmp:
+        variable = _lookup_variable_helpers(t, ex, os.path.join(tmp, "obj"))
         c = _count(t, ex, x, os.path.join(tmp, "table"))
         twin = saturating_twin(ex) if any(feat.can_sat) else None
         if twin is not None:          # the same code on saturating data: the saturation paths' costs
@@ -730,6 +731,7 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
                     possible.discard(f"{s}_{a}")
     if feat.index is not None and feat.index.max_candidates == 1:
         possible -= {"cand", "upd"}
+    possible |= {f"{h} (a libgcc helper: an operand-dependent count)" for h in variable}
     wcet = None
     na = len(rand) + len(adv)
     measured = int(c[:len(x)].max())              # every call on the table's own data (not the twin's)

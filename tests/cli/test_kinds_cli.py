@@ -135,7 +135,7 @@ def test_chip_and_sweep_chip_refuse_vertex_kinds(vertex_files, capsys):
 
 def test_export_c_wcet_of_a_vertex_kind_writes_the_macros(vertex_files, tmp_path, capsys):
     """--wcet on a vertex table: the certified worst case (firmware_model.wcet) printed and in NAME.h, the M0's
-    reported not certified with its reason (its divisions call __aeabi_uidiv)."""
+    certified too (CELL divides by no helper call)."""
     if not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")):
         pytest.skip("arm-none-eabi-gcc or qemu-system-arm not installed")
     out_dir = tmp_path / "c"
@@ -148,5 +148,7 @@ def test_export_c_wcet_of_a_vertex_kind_writes_the_macros(vertex_files, tmp_path
     assert m and int(m.group(3)) <= int(m.group(2)) <= int(m.group(1)), out
     h = (out_dir / "vb.h").read_text()
     assert f"#define VB_WCET_INSTR_CORTEX_M3 {m.group(1)}u" in h and "#define VB_MEDIAN_INSTR_CORTEX_M3" in h
-    assert "VB_WCET_INSTR_CORTEX_M0: not certified (__aeabi_uidiv" in h
-    assert "#define VB_WCET_INSTR_CORTEX_M0" not in h
+    m0 = re.search(r"instructions per lookup, cortex-m0: worst (\d+) instructions \(adversarial max (\d+)\), "
+                   r"median (\d+)", out)
+    assert m0 and int(m0.group(3)) <= int(m0.group(2)) <= int(m0.group(1)), out
+    assert f"#define VB_WCET_INSTR_CORTEX_M0 {m0.group(1)}u" in h and "not certified" not in h

@@ -147,8 +147,8 @@ def test_m0_no_float_has_no_float_or_64bit_helper(kind, tmp):
     _need("arm-none-eabi-gcc", "arm-none-eabi-nm")
     ex, d, name = _export(kind, "bitpacked", tmp)
     m0 = targets.get("cortex-m0").object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
-    helpers = [u for u in m0.undefined if u.startswith("__aeabi_") and u not in ("__aeabi_uidiv", "__aeabi_uidivmod")]
-    assert helpers == [], m0.undefined          # only the 32-bit unsigned divide ARMv6-M lacks
+    helpers = [u for u in m0.undefined if u.startswith("__aeabi_")]
+    assert helpers == [], m0.undefined          # not even the 32-bit unsigned divide ARMv6-M lacks
     m3 = targets.get(targets.DEFAULT).object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
     for sym, nbytes in ex.table_symbols.items():
         assert m3.symbols[sym] == nbytes, sym

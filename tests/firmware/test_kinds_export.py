@@ -111,7 +111,7 @@ def test_default_target_object_and_qemu_golden(name, tmp):
     rep = targets.get(targets.DEFAULT).object(d, name, no_float)
     assert rep.float_helpers == [] and not rep.undefined
     m0 = targets.get("cortex-m0").object(d, name, no_float)     # ARMv6-M: no FPU, no UMULL, no divide
-    assert [u for u in m0.undefined if u != "__aeabi_uidiv"] == [], m0.undefined
+    assert m0.undefined == [], m0.undefined                      # CELL divides by none (mersenne_quotient)
     for sym, nbytes in ex.table_symbols.items():
         assert rep.symbols[sym] == nbytes
     out = targets.get(targets.DEFAULT).run(targets.get(targets.DEFAULT).golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=60)
@@ -119,3 +119,50 @@ def test_default_target_object_and_qemu_golden(name, tmp):
     got, st = tc.parse_outputs(out)
     np.testing.assert_array_equal(got, ex.golden_out)
     np.testing.assert_array_equal(st, ex.golden_status)
+
+
+def test_cell_quotient_without_division_is_exact():
+    """CELL's multiply-free floor(v / X), X = 2^r_w - 1 (kinds_export.mersenne_quotient), in 32-bit arithmetic:
+    for r_w <= 10 over every code q in 0..X and every cell count n < 2^r_w (u = q n), and every fraction
+    remainder r in 0..X at every F <= r_w with r_w + F <= 30; for every r_w <= 29 at the proof's edges
+    (v = a X + b, b in {0, 1, a - 1, a, a + 1, X - 1}, a up to 2^r_w) and the largest u and m the plan allows."""
+    from firmware_model.kinds_export import mersenne_quotient
+
+    def check(v, r):
+        v = np.asarray(v, dtype=np.uint64)
+        X = np.uint64((1 << r) - 1)
+        assert int(v.max(initial=0)) <= (1 << 32) - 1
+        got = mersenne_quotient(v.astype(np.uint32), r)          # the C's uint32 arithmetic, wrapping
+        np.testing.assert_array_equal(got.astype(np.uint64), v // X)
+
+    def cell(q, n, r, F):          # the C's CELL against the division it replaces
+        X = (1 << r) - 1
+        u = (q * n).astype(np.uint32)
+        i = np.minimum(mersenne_quotient(u, r), np.uint32(n - 1))
+        rc = (u - i * np.uint32(X)).astype(np.uint32)
+        m = ((rc << np.uint32(F)) + np.uint32((1 << (r - 1)) - 1)).astype(np.uint32)
+        f = (m + (m >> np.uint32(r)) + np.uint32(1)) >> np.uint32(r)
+        qi = q.astype(np.int64) * n
+        i_ref = np.minimum(qi // X, n - 1)
+        f_ref = ((qi - i_ref * X) * (2 << F) + X) // (2 * X)
+        np.testing.assert_array_equal(i, i_ref)
+        np.testing.assert_array_equal(f, f_ref)
+
+    for r in range(1, 11):
+        X = (1 << r) - 1
+        q = np.arange(X + 1, dtype=np.uint32)
+        for n in range(1, X + 1):
+            check(q.astype(np.uint64) * n, r)
+            for F in sorted({1, r // 2, r} - {0}):
+                cell(q, n, r, F)
+    for r in range(1, 30):
+        X = (1 << r) - 1
+        a = np.unique(np.r_[0:min(X, 300), X - 300:X + 2, 1 << (r - 1)].clip(0, 1 << r)).astype(np.uint64)
+        b = np.stack([np.zeros_like(a), a * 0 + 1, a - 1, a, a + 1, a * 0 + X - 1], axis=1) % np.uint64(X)
+        v = (a[:, None] * np.uint64(X) + b).ravel()
+        check(v[v <= (1 << 32) - 1], r)
+        n_max = min(X, ((1 << 32) - 1) // X)          # vertex_plan: u = q n <= X n < 2^32, n < 2^r_w
+        check(np.uint64(X) * np.arange(max(n_max - 300, 1), n_max + 1, dtype=np.uint64), r)
+        for F in range(1, min(r, 30 - r) + 1):
+            rc = np.r_[0:min(X, 1000), X - 1000:X + 1].clip(0, X).astype(np.uint64)
+            check((rc << np.uint64(F)) + np.uint64((1 << (r - 1)) - 1), r)

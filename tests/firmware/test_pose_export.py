@@ -119,8 +119,7 @@ def test_m0_no_float_calls_no_float_or_64_bit_helper(tmp):
     for name in ("ppuma", "pkr5"):
         _, d = _export(name, tmp)
         rep = t.object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
-        helpers = [u for u in rep.undefined if re.match(r"__aeabi_|__\w+di3$|__\w+[sd]f", u)
-                   and u not in ("__aeabi_uidiv", "__aeabi_uidivmod")]     # 32-bit unsigned divide (vertex kinds)
+        helpers = [u for u in rep.undefined if re.match(r"__aeabi_|__\w+di3$|__\w+[sd]f", u)]
         assert helpers == [] and rep.float_helpers == [], rep.undefined
         assert rep.symbols.get(f"{name}_pose_lookup", 0) > 0
 

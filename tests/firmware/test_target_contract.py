@@ -177,15 +177,12 @@ def _vertex_table(kind, r_theta):
                                                 ("curvature", "bitpacked", 32)])
 def test_vertex_kind_wcet_bounds_every_measured_call(target, kind, layout, bits, tmp):
     """A vertex kind's certified worst case (firmware_model.wcet.VertexFeatures) bounds its golden inputs' counts
-    (corners, cell borders, out of range, extremes: not the inputs it was fitted on); on a core that divides in
-    software (__aeabi_uidiv, an operand-dependent count) it is reported not certified, with that reason."""
+    (corners, cell borders, out of range, extremes: not the inputs it was fitted on), on every target: the
+    lookup divides by no helper call (CELL's quotient by X is kinds_export.mersenne_quotient), so the M0's too."""
     t = targets.get(target)
     _skip_missing(t)
     ex = Export(_vertex_table(kind, 13), "vw", layout=layout, word_bits=bits, golden=200)
     r = wcet.certify(ex, t, count=40)
-    if any("__aeabi_uidiv" in u for u in r.unexercised):
-        assert r.wcet is None
-        return
     assert r.exact_fit and r.unexercised == [] and r.wcet is not None, r
     d = os.path.join(tmp, f"vw-{kind}-{t.name}")
     ex.write(d)
