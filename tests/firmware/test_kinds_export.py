@@ -29,6 +29,8 @@ CONFIGS = [
     ("bbp", "blend", (3, 3, 3), 14, 11, 7, "bitpacked", 16),
     ("cnat", "curvature", (5, 3, 4), 16, 16, 8, "native", 32),
     ("cbp", "curvature", (3, 4, 3), 12, 10, 6, "bitpacked", 32),
+    ("b64", "blend", (3, 3, 3), 16, 16, 16, "native", 32),          # E_a in int64 (mul_s64_u32)
+    ("c64", "curvature", (3, 2, 3), 16, 16, 16, "bitpacked", 16),
 ]
 
 
@@ -166,3 +168,23 @@ def test_cell_quotient_without_division_is_exact():
         for F in range(1, min(r, 30 - r) + 1):
             rc = np.r_[0:min(X, 1000), X - 1000:X + 1].clip(0, X).astype(np.uint64)
             check((rc << np.uint64(F)) + np.uint64((1 << (r - 1)) - 1), r)
+
+
+@pytest.mark.toolchain
+@pytest.mark.parametrize("name", ["tnat", "b64", "c64"])
+def test_m0_golden_in_qemu_without_helpers(name, tmp):
+    """On the Cortex-M0 (no divide, no UMULL) the integer lookup calls no libgcc helper -- neither a division
+    for CELL nor __aeabi_lmul for E_a's 64-bit products -- and reproduces the golden vectors in qemu."""
+    t = targets.get("cortex-m0")
+    why = t.available()
+    if why:
+        pytest.skip(why)
+    ex, d = _export(name, tmp)
+    if name != "tnat":
+        assert ex.plan.TE == "int64_t"              # the int64 path of E_a (mul_s64_u32)
+    m0 = t.object(d, name, (f"-D{name.upper()}_NO_FLOAT",))
+    assert m0.undefined == [], m0.undefined
+    out = t.run(t.golden_elf(d, name, main_template=ex.GOLDEN_MAIN), timeout=120)
+    assert out.strip().endswith(f"{ex.golden_total} passed, 0 failed")
+    got, st = tc.parse_outputs(out)
+    np.testing.assert_array_equal(got, ex.golden_out)
