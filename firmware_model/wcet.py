@@ -355,8 +355,8 @@ def _read_passes(bit, r: int, wb: int):
 class VertexFeatures:
     """The structural features of a vertex kind's exported ``NAME_lookup`` (``kinds_vertex.c.in``).
 
-    Its branches: the clamp block (``clamped``, per axis ``neg_a`` / ``over_a``), CELL's ``if (i > n-1)``
-    (``edge_a``: the clamped code q_a is X), the sign test of ``mul_s32`` where the code multiplies a correction
+    Its branches: the clamp block (``clamped``, per axis ``neg_a`` / ``over_a``), CELL's last-cell step
+    (``edge_a``: the clamped code q_a is X; arithmetic in the text, kept as a feature in case a compiler branches), the sign test of ``mul_s32`` where the code multiplies a correction
     term E_a through it (``eneg_j_a``: E_a < 0 in joint row j), and, where the code saturates its output (its text names
     ``NAME_STATUS_SATURATED``), per joint row ``sat_lo_j`` (u < 0) / ``sat_hi_j`` (t > THETA_CODE_MAX).  The
     bitpacked layout's ``get_bits`` loops once per further word a field straddles: ``xt`` / ``xg`` count those

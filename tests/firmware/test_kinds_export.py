@@ -140,7 +140,7 @@ def test_cell_quotient_without_division_is_exact():
     def cell(q, n, r, F):          # the C's CELL against the division it replaces
         X = (1 << r) - 1
         u = (q * n).astype(np.uint32)
-        i = np.minimum(mersenne_quotient(u, r), np.uint32(n - 1))
+        i = mersenne_quotient(u, r) - ((q + np.uint32(1)) >> np.uint32(r))      # the last cell for q = X
         rc = (u - i * np.uint32(X)).astype(np.uint32)
         m = ((rc << np.uint32(F)) + np.uint32((1 << (r - 1)) - 1)).astype(np.uint32)
         f = (m + (m >> np.uint32(r)) + np.uint32(1)) >> np.uint32(r)
