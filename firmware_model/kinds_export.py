@@ -153,6 +153,7 @@ class VertexPlan:
     TE: str
     half: int
     K: int
+    TI: str = "int32_t"  # a partial sum of E_a's bilinear (a difference times f or g, plus another)
 
 
 def _utype(hi: int) -> str:
@@ -208,11 +209,12 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     half = 1 << (3 * F - 1)
     T3 = _utype((T << (3 * F)) + half)
     rows += [("a (x lerp)", 0, T << F, T1), ("b (y lerp)", 0, T << (2 * F), T2), ("c (z lerp)", 0, T << (3 * F), T3)]
-    TE, K = "int32_t", 3 * F
+    TE, TI, K = "int32_t", "int32_t", 3 * F
     if table.kind in CORRECTED:
         gmax = _diff_bound(table)
         e = gmax << (2 * F)
-        TE = "int32_t" if (gmax << F) * 2 <= I32 and e <= I32 else "int64_t"
+        TI = "int32_t" if (gmax << F) * 2 <= I32 else "int64_t"      # a partial sum of E_a's bilinear
+        TE = "int32_t" if TI == "int32_t" and e <= I32 else "int64_t"
         corr = 3 * ((1 << (2 * F - 2)) * e)
         what = kind_of(table).correction + " differences"
         rows += [(f"E_a (bilinear of {what})", -e, e, TE), ("corr", -corr, corr, "int64_t")]
@@ -226,7 +228,7 @@ def vertex_plan(table: VertexTable, acc_bits: int = 64) -> VertexPlan:
     if acc_bits == 32 and any(r[3] in ("uint64_t", "int64_t") for r in rows):
         raise RangeError(f"the {table.kind} lookup of this table needs 64-bit intermediates; "
                          f"acc_bits 32 refuses it", "acc_bits")
-    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K)
+    return VertexPlan(tuple(rows), T1, T2, T3, TE, half, K, TI)
 
 
 def describe_plan(plan: VertexPlan) -> list[dict]:
@@ -408,10 +410,11 @@ class VertexPart:
                                    b_expr1=_product_sum(p.T1, p.T2, "a01", "a11", "1"),
                                    c_expr=_product_sum(p.T2, p.T3, "b0", "b1", "2"), **offs))
         emul = ""
-        if t.kind in CORRECTED:   # the products of E_a's bilinear: f, g <= 2^F by a difference or an E term
-            emul = ("\n/* E_a's products: a (a difference or a partial sum) times f or g <= 2^F, in " + p.TE + " */\n"
-                    + ("#define EMUL(a, b) ((int32_t)(a) * (int32_t)(b))\n" if p.TE == "int32_t" else
-                       "#define EMUL(a, b) mul_s64_u32((int64_t)(a), (b))\n"))
+        if t.kind in CORRECTED:   # E_a's bilinear: EMUL1 a difference times f or g, EMUL2 their sum times f or g
+            mul = {"int32_t": "((int32_t)(a) * (int32_t)(b))", "int64_t": "mul_s64_u32((int64_t)(a), (b))"}
+            outer = mul[p.TE] if p.TE == p.TI else "mul_s32_u32((int32_t)(a), (b))"
+            emul = (f"\n/* E_a's products (f, g <= 2^F): a difference's in {p.TI}, a partial sum's in {p.TE} */\n"
+                    f"#define EMUL1(a, b) {mul[p.TI]}\n#define EMUL2(a, b) {outer}\n")
         setup = ""
         if self.layout == "native":
             th = self.image.arrays["theta"]
@@ -436,6 +439,8 @@ class VertexPart:
         if self.table.kind in CORRECTED and p.TE == "int64_t":
             out += [] if "mul_u64_u32.c.in" in out else ["mul_u64_u32.c.in"]
             out.append("mul_s64_u32.c.in")
+            if p.TI == "int32_t":
+                out.append("mul_s32_u32.c.in")
         return out
 
 
