@@ -792,7 +792,8 @@ def annotate_header(ex, results) -> None:
 
 def describe(r: LookupCost) -> str:
     """One line for ``export-c``."""
-    w = f"worst {r.wcet}" if r.wcet is not None else f"worst not certified ({', '.join(r.unexercised)})"
+    w = (f"worst {r.wcet}" if r.wcet is not None
+         else f"worst not certified ({', '.join(r.unexercised) or 'the cost model is not exact on every measured call'})")
     ix = (f"; search index {r.index_bytes} bytes, longest candidate list {r.max_candidates}"
           if r.max_candidates is not None else "")
     return (f"{r.target}: {w} instructions (adversarial max {r.adversarial_max}), median {r.median:g}, "

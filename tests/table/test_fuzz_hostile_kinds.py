@@ -70,7 +70,10 @@ def test_fuzz_hostile_vertex_tables(ws, kind, tmp_path, capsys, monkeypatch):
             want, status = vertex_lookup_ref(loaded.kind, loaded.shape, f.r_w, f.r_theta, f.frac_bits,
                                              loaded.theta.tolist(), G, f.grad_shift, x)
             assert got[3:6] == list(want) and got[6] == status, (label, x, got, want, status)
-        for argv in (["lookup", p], ["evaluate", p, "--random", "20"], ["ranges", p],
+        # the certificate (evaluate's default --bound) on the array edits; a metadata edit that is accepted
+        # leaves the arrays, whose certificate the valid table's tests cover, as they are
+        bound = "--bound" if aedit is not None else "--no-bound"
+        for argv in (["lookup", p], ["evaluate", p, "--random", "20", bound], ["ranges", p],
                      ["export-c", p, "-o", str(tmp_path / f"c{i}"), "--golden", "4", "--layout", "native"]):
             code, out, err = run(argv, capsys, stdin="0,-0.55,0.65\n", monkeypatch=monkeypatch)
             assert code in (0, 2), (label, argv[0], err)
