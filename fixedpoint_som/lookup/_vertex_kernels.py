@@ -147,14 +147,20 @@ def vertex_codes(v, q0, q1, q2):
     return out0, out1, out2, sat
 
 
+@njit(cache=True, inline="always")
+def clamped_cell(v, x0, x1, x2):
+    """:func:`cell_of` of the raw codes clamped into the cube (the clamp flags dropped)."""
+    q0, _ = clamp(x0, v.X)
+    q1, _ = clamp(x1, v.X)
+    q2, _ = clamp(x2, v.X)
+    return cell_of(v, q0, q1, q2)
+
+
 @njit(cache=True, parallel=True)
 def correction_terms_raw(v, xq, out):
     """E_a of every joint row of raw codes xq (M,3) int64 (out (M,3,3): [m, j, a]; zeros for trilinear)."""
     for m in prange(xq.shape[0]):
-        q0, _ = clamp(xq[m, 0], v.X)
-        q1, _ = clamp(xq[m, 1], v.X)
-        q2, _ = clamp(xq[m, 2], v.X)
-        base, s0, s1, f0, f1, f2, g0, g1, g2 = cell_of(v, q0, q1, q2)
+        base, s0, s1, f0, f1, f2, g0, g1, g2 = clamped_cell(v, xq[m, 0], xq[m, 1], xq[m, 2])
         for j in range(3):
             e0 = e1 = e2 = np.int64(0)
             if v.mode == 1:
@@ -170,10 +176,7 @@ def correction_terms_raw(v, xq, out):
 def unsaturated_raw(v, xq, out):
     """Joint codes of raw codes xq (M,3) int64 before the saturation (out (M,3)): below 0 or above tmax saturates."""
     for m in prange(xq.shape[0]):
-        q0, _ = clamp(xq[m, 0], v.X)
-        q1, _ = clamp(xq[m, 1], v.X)
-        q2, _ = clamp(xq[m, 2], v.X)
-        base, s0, s1, f0, f1, f2, g0, g1, g2 = cell_of(v, q0, q1, q2)
+        base, s0, s1, f0, f1, f2, g0, g1, g2 = clamped_cell(v, xq[m, 0], xq[m, 1], xq[m, 2])
         for j in range(3):
             out[m, j] = joint_unsaturated(v, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
 

@@ -71,8 +71,8 @@ def _joints_path(e, v):
     return out, q, inside
 
 
-def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
-    """Per pose (M,) int64 arrays of the branch quantities (module docstring), keyed by name."""
+def _prepared(pt: PoseTable, p_codes, quat_codes):
+    """The pose kernels' first step on raw codes: (p codes, quaternion codes, R, wrist-centre codes, status)."""
     v = pt.view
     pc = np.ascontiguousarray(p_codes, dtype=np.int64)
     qc = np.ascontiguousarray(quat_codes, dtype=np.int64)
@@ -81,6 +81,14 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
     centre = np.empty((M, 3), dtype=np.int64)
     st0 = np.empty(M, dtype=np.uint8)
     PK.prepare(pc, qc, v.f2, v.pmin, v.pmax, v.kt, v.gt, rot, centre, st0)
+    return pc, qc, rot, centre, st0
+
+
+def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
+    """Per pose (M,) int64 arrays of the branch quantities (module docstring), keyed by name."""
+    v = pt.view
+    pc, qc, rot, centre, st0 = _prepared(pt, p_codes, quat_codes)
+    M = pc.shape[0]
     q123, _ = table_joint_codes(pt.table, centre)
     R03 = np.empty((3, 3), dtype=np.int64)
     tmp = np.empty((3, 3), dtype=np.int64)
@@ -165,14 +173,8 @@ def centre_path(pt: PoseTable, p_codes, quat_codes) -> dict:
     """Per pose (M,) int64 arrays of the position lookup's own branch quantities on the wrist centre: ``clamped``
     (some axis out), per axis the centre code below 0 or above the table's largest code (``centre_lo_a``,
     ``centre_hi_a``; the lookup clamps it), and ``saturated``, a joint 1-3 output saturated (the lookup's status bit 1)."""
-    v = pt.view
-    pc = np.ascontiguousarray(p_codes, dtype=np.int64)
-    qc = np.ascontiguousarray(quat_codes, dtype=np.int64)
+    pc, _, _, centre, _ = _prepared(pt, p_codes, quat_codes)
     M = pc.shape[0]
-    rot = np.empty((M, 3, 3), dtype=np.int64)
-    centre = np.empty((M, 3), dtype=np.int64)
-    st0 = np.empty(M, dtype=np.uint8)
-    PK.prepare(pc, qc, v.f2, v.pmin, v.pmax, v.kt, v.gt, rot, centre, st0)
     _, st = table_joint_codes(pt.table, centre)
     F = {"clamped": np.zeros(M, dtype=np.int64)}
     for a, f in enumerate(pt.table.fmt.positions):
