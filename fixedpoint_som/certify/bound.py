@@ -271,6 +271,16 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
     return row, rows
 
 
+
+def _worst_only(split, score, max_active: int) -> None:
+    """Keep, in place, only the ``max_active // 8`` highest-``score`` boxes of ``split`` when splitting all of
+    them (8 children each) would pass ``max_active`` boxes; ties by index (stable)."""
+    if split.sum() * 8 > max_active:
+        idx = np.flatnonzero(split)
+        keep = idx[np.argsort(-score[idx], kind="stable")[:max_active // 8]]
+        split[:] = False
+        split[keep] = True
+
 def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active, progress,
                  defer=None):
     """The branch and bound's split rule (docs/certify.md section 4); records the boxes it does not split.
@@ -288,11 +298,7 @@ def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, m
     single = np.all(lo == hi, axis=1)
     thresh = state["found"] * (1.0 + gap)
     split = (b > thresh) & ~single & ((b - out[:, 1]) > 0.5 * gap * b) & (level < max_levels)
-    if split.sum() * 8 > max_active:           # over budget: split only the worst boxes
-        idx = np.flatnonzero(split)
-        keep = idx[np.argsort(-b[idx], kind="stable")[:max_active // 8]]
-        split[:] = False
-        split[keep] = True
+    _worst_only(split, b, max_active)          # over budget: split only the worst boxes
     done = ~split
     np.maximum.at(cell_bound, cell[done], b[done])
     if defer is not None and out.shape[1] > 6:
@@ -335,11 +341,7 @@ def refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active) -
         count += len(lo)
         jb = out[:, 2]
         go = joint_loose(lo, hi, out, gap) & (jb > (1.0 + gap) * top) & (level < max_levels)
-        if go.sum() * 8 > max_active:
-            idx = np.flatnonzero(go)
-            keep = idx[np.argsort(-jb[idx], kind="stable")[:max_active // 8]]
-            go[:] = False
-            go[keep] = True
+        _worst_only(go, jb, max_active)
         done = ~go
         np.maximum.at(cell_joint, cell[done], jb[done])
         if done.any():
