@@ -128,7 +128,10 @@ def _instruction_counts(ex, text):
                 pose.append(certify_pose(ex, c.target, lookup=c))
                 bar.update(1)
     except (ToolMissing, ToolError) as exc:
-        fail(f"--wcet: {str(exc).splitlines()[0]}")
+        lines = str(exc).splitlines()
+        full = [ln.split(": ", 1)[-1] for ln in lines if "overflowed by" in ln]   # the linker: the image is too big
+        fail(f"--wcet: the program does not fit the target board's memory ({full[0]})" if full
+             else f"--wcet: {lines[0]}")
     annotate_header(ex, costs)
     if pose:
         annotate_pose_header(ex, pose)

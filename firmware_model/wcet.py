@@ -604,13 +604,17 @@ def adversarial_inputs(feat: Features, rng, per_bucket: int = 3000, buckets: int
     X = feat.X
     if feat.grid:
         qs = np.arange(X + 1, dtype=np.int64)
-        picks = []
+        picks, still = [], []
         for a in range(3):
             dn, ds, us, de, ue = _walk(feat.W[a], feat.r_w, qs)
             picks.append([int(qs[int(np.argmax(ds * 4 + de))]), int(qs[int(np.argmax(us * 4 + ue))]),
                           int(qs[int(np.argmax(ds + us))])])
-        return np.array([[picks[0][i], picks[1][j], picks[2][k]] for i in range(3) for j in range(3)
-                         for k in range(3)], dtype=np.int64)
+            still.append(int(qs[int(np.argmin(ds + us))]))      # a code whose walk takes no step
+        both = [[picks[0][i], picks[1][j], picks[2][k]] for i in range(3) for j in range(3) for k in range(3)]
+        # each axis's worst walks alone, the others still: the per-axis step costs are then determined even
+        # when every axis's worst walk has the same number of steps
+        alone = [[p if b == a else still[b] for b in range(3)] for a in range(3) for p in picks[a]]
+        return np.array(both + alone, dtype=np.int64)
     if feat.index is None:
         pts = rng.integers(0, X + 1, size=(per_bucket // 10, 3))
         u = [_scan(feat.w, np.arange(len(feat.w)), p) for p in pts]
