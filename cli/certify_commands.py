@@ -58,35 +58,6 @@ def certify(table_file, cells, worst, gap, table_out, pose, r_R, wrist_branch, s
                 titles={"cells": title})
 
 
-POSE_COLUMNS = {"r_R": ("bit", "bits per quaternion component"),
-                "wrist_bits": ("bit", "bits per joint 4-6 code"),
-                "wrist_branch": ("", "the wrist branch: sign of sin of joint 5 from the aligned wrist"),
-                "singular_band_deg": ("deg", "half-width of the singular band of joint 5"),
-                "poses": ("1", "random poses of the set"), "orientations": ("", "the orientation set: cone or all"),
-                "cone_deg": ("deg", "half-angle of the orientation cone"),
-                "candidates": ("1", "worst-case candidate poses around the worst"),
-                "candidates_flagged": ("1", "candidate poses the lookup flagged"),
-                "poses_ok": ("1", "poses answered unflagged"),
-                "poses_clamped": ("1", "poses whose wrist centre was clamped"),
-                "poses_saturated": ("1", "poses with a saturated joint 1-3"),
-                "poses_singular": ("1", "poses in the singular band"),
-                "poses_limit": ("1", "poses beyond a joint 4-6 limit on both branches"),
-                "poses_orientation": ("1", "poses whose quaternion is not an orientation"),
-                "e_tool_max_mm": ("mm", "largest tool-point error over the sampled unflagged poses"),
-                "e_tool_mean_mm": ("mm", "mean tool-point error"), "e_tool_p99_mm": ("mm", "99th percentile tool-point error"),
-                "e_orient_max_deg": ("deg", "largest orientation error (the angle of R_hat R^T) over the sampled poses"),
-                "e_orient_mean_deg": ("deg", "mean orientation error"),
-                "e_orient_p99_deg": ("deg", "99th percentile orientation error"),
-                "e_tool_worst_mm": ("mm", "largest tool-point error over samples and worst-case candidates"),
-                "e_orient_worst_deg": ("deg", "largest orientation error over samples and worst-case candidates"),
-                "e_position_bound_mm": ("mm", "the position table's certified bound over its cube"),
-                "e_tool_bound_mm": ("mm", "certified tool-point error of every unflagged pose"),
-                "e_orient_bound_deg": ("deg", "certified orientation error of every unflagged pose"),
-                "bound_quaternion_deg": ("deg", "certified bound term: the quaternion's quantisation"),
-                "bound_wrist_abc_deg": ("deg", "certified bound term: the three wrist angles' arithmetic"),
-                "bound_wrist_codes_deg": ("deg", "certified bound term: the joint 4-6 output codes"),
-                "approach_x": ("1", "the cone's approach direction: x"), "approach_y": ("1", "the cone's approach direction: y"),
-                "approach_z": ("1", "the cone's approach direction: z")}
 
 
 def pose_row(tb, r_R, wrist_branch, singular_band, bound, n_poses=None, seed=0, orientations="cone", cone=None,
@@ -94,9 +65,6 @@ def pose_row(tb, r_R, wrist_branch, singular_band, bound, n_poses=None, seed=0, 
     """evaluate --pose / certify --pose: fixedpoint_som.pose.pose_accuracy as one flat row of the schema."""
     import math
     from fixedpoint_som.pose import pose_accuracy
-    from .schema import register
-    for k, (u, m) in POSE_COLUMNS.items():
-        register(k, u, m)
     steps = int(sampled) + int(bool(bound))
     with progress(steps, "pose: " + " and ".join(["sampled poses"] * sampled + ["certified bound"] * bool(bound))) as bar:
         r = pose_accuracy(tb, r_R, wrist_branch, math.degrees(singular_band),

@@ -190,11 +190,6 @@ def _lookup_pose(tb, points, search, r_R, wrist_branch, singular_band, fmt, out)
     import math
 
     from fixedpoint_som.pose import read_poses, lookup_poses, status_counts
-    from .schema import register
-    for c, m in (("qw", "w"), ("qx", "x"), ("qy", "y"), ("qz", "z")):
-        register(c, "1", f"the flange orientation's unit quaternion: {m}")
-    for i in range(4, 7):
-        register(f"theta{i}_rad", "rad", f"joint {i} (the wrist)")
     p, q = read_poses(sys.stdin if points in (None, "-") else points)
     q6, st = lookup_poses(tb, p, q, r_R, wrist_branch, math.degrees(singular_band), search)
     rows = [{"x_m": float(a[0]), "y_m": float(a[1]), "z_m": float(a[2]), "qw": float(b[0]), "qx": float(b[1]),
