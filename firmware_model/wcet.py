@@ -893,13 +893,9 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
         ex.write(os.path.join(tmp, "src"))
         tot, inner, _ = pose_call_counts(ex, os.path.join(tmp, "src"), pc, qc, os.path.join(tmp, "bench"), t.name)
     rest = tot - inner
-    if lookup is not None:
-        lookup_wcet, lk_missing = lookup.wcet, ([] if lookup.wcet is not None else ["lookup"])
-    elif hasattr(ex.plan, "search"):         # a SOM table: its own certificate (random, clamp, adversarial inputs)
+    if lookup is None:                      # the lookup's own certificate, a SOM table's or a vertex kind's alike
         lookup = certify(ex, t.name, seed=seed)
-        lookup_wcet, lk_missing = lookup.wcet, ([] if lookup.wcet is not None else ["lookup"])
-    else:                                   # a vertex kind: the same fit of its part of each pose call
-        lookup_wcet, lk_missing = _vertex_lookup_worst(ex, pc, qc, inner)
+    lookup_wcet, lk_missing = lookup.wcet, ([] if lookup.wcet is not None else ["lookup"])
     F = wrist_path(ex.pose.pt, pc, qc)
     names = list(F)
     fixed, costs, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), rest, names)
@@ -912,25 +908,6 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     ok = tot[:n_set][st == 0]
     return PoseCost(t.name, int(len(tot)), float(np.median(ok if ok.size else tot)), int(tot.max()), wcet,
                     lookup_wcet, rest_worst, fixed, costs, exact, sorted(missing))
-
-
-def _vertex_lookup_worst(ex, pc, qc, inner):
-    """A vertex kind's ``NAME_lookup`` inside the pose calls: ``fixed + sum_k c_k f_k`` over its clamp paths per axis
-    and its saturation (:func:`fixedpoint_som.pose.centre_path`), exact on every call; (worst, missing)."""
-    from fixedpoint_som.pose import centre_path
-    F = centre_path(ex.pose.pt, pc, qc)
-    names = list(F)
-    fixed, c, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), inner, names)
-    if not exact:
-        return None, ["lookup model not exact"]
-    code = _code_text(ex.files[f"{ex.name}.c"])
-    if "saturated" in unexercised and f"{ex.name.upper()}_STATUS_SATURATED" not in code:
-        unexercised.remove("saturated")     # the kind's C has no saturation path (an interpolation of codes)
-    if unexercised:
-        return None, [f"lookup {n}" for n in unexercised]
-    worst = (fixed + max(0, c["clamped"]) + sum(max(0, c[f"centre_lo_{a}"], c[f"centre_hi_{a}"]) for a in range(3))
-             + max(0, c["saturated"]))
-    return int(worst), []
 
 
 def pose_header_macro(name: str, target: str) -> str:

@@ -15,7 +15,7 @@ from ._kernels import (rshift, sat, wrap, sincos, cordic_atan2, cordic_atan2_2, 
                        prepare as prepare_pose, wrist_lookup, N_CORDIC, ATAN as CORDIC_ATAN, GAIN as CORDIC_GAIN,
                        SC_BITS, SC_TAB, SC_P, SC_K3, SINCOS_LSB)
 from .bound import cordic_residual, pose_bound  # noqa: F401,E402
-from .path import JOINT_PATHS, centre_path, joint_paths_possible, wrist_path  # noqa: F401,E402
+from .path import JOINT_PATHS, joint_paths_possible, wrist_path  # noqa: F401,E402
 from .report import (MATRIX_COLUMNS, QUATERNION_COLUMNS, POSE_ROW_COLUMNS, POSE_BOUND_COLUMNS, lookup_poses,  # noqa: F401,E402
                      pose_accuracy, pose_figures, read_poses, with_pose_columns)  # noqa: F401,E402
 from .optimum import pose_optimum  # noqa: F401,E402

@@ -167,19 +167,3 @@ def joint_paths_possible(pt: PoseTable) -> set:
             else:
                 out.add("below" if val < lo else "above")
     return out
-
-
-def centre_path(pt: PoseTable, p_codes, quat_codes) -> dict:
-    """Per pose (M,) int64 arrays of the position lookup's own branch quantities on the wrist centre: ``clamped``
-    (some axis out), per axis the centre code below 0 or above the table's largest code (``centre_lo_a``,
-    ``centre_hi_a``; the lookup clamps it), and ``saturated``, a joint 1-3 output saturated (the lookup's status bit 1)."""
-    pc, _, _, centre, _ = _prepared(pt, p_codes, quat_codes)
-    M = pc.shape[0]
-    _, st = table_joint_codes(pt.table, centre)
-    F = {"clamped": np.zeros(M, dtype=np.int64)}
-    for a, f in enumerate(pt.table.fmt.positions):
-        F[f"centre_lo_{a}"] = (centre[:, a] < 0).astype(np.int64)
-        F[f"centre_hi_{a}"] = (centre[:, a] > int(f.code_max)).astype(np.int64)
-        F["clamped"] |= F[f"centre_lo_{a}"] | F[f"centre_hi_{a}"]
-    F["saturated"] = ((st & PK.STATUS_SATURATED) != 0).astype(np.int64)
-    return F

@@ -151,7 +151,7 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
     why = t.available()
     if why:
         pytest.skip(why)
-    if name == "ptri":       # the PUMA with a vertex kind (its lookup's part fitted from the same calls)
+    if name == "ptri":       # the PUMA with a vertex kind (its lookup's own certificate, firmware_model.wcet.certify)
         tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
         ex = Export(tb, name, golden=64, pose=pose_table(tb, branch=-1))
     else:
