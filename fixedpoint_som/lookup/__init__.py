@@ -2,7 +2,8 @@
 from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, SEARCHES, axis_buckets, encode_positions, lookup_codes, lookup_codes_into, winner_codes, winners, lookup_given_winners, linear_float_batch, evaluate_points, decode_joints, lookup, raw_codes, float_lookup)  # noqa: F401
 from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, csr_index, winners_codes_static)  # noqa: F401
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
-from ._kernels import linear_float, linear_int, position_code, nearest_on_axis, winner_grid, brute_winner, point_errors  # noqa: F401,E402
+from ._kernels import (linear_float, linear_float_into, linear_int, joint_code, position_code, nearest_on_axis,  # noqa: F401,E402
+                       winner_grid, brute_winner, point_errors, row_errors)
 # the grid kernel's blocking (benchmarks/lookup_speed.py compiles its C reference with the same)
 from ._kernels import BLOCK as GRID_BLOCK, DIST as GRID_DIST  # noqa: F401,E402
 # a software prefetch of a table row, for other stages' kernels (a cache hint: never changes a result)

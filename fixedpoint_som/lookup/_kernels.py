@@ -3,7 +3,10 @@
 The integer lookup (one query), exactly as the firmware runs it
 ----------------------------------------------------------------
 Inputs: position codes ``xq[0..2]`` (unsigned r_w-bit, or any int64 that is
-first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
+first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).  Outputs: k joint codes
+(k = the view's ``tmax.shape[0]``: the paper's 3, or a redundant arm's k > 3); every kernel
+loops over the k joints, joint i reading entry i (Theta) and entries k + 3i .. k + 3i + 2 (A row i)
+of the neuron's record (:func:`fixedpoint_som.table.table_records`).
 
 1. Winner c (2.1).  ``grid`` (prototypes on a product lattice): per axis a,
    the nearest axis code W_a[k], ties to the lower index, by a bucket table
@@ -14,8 +17,8 @@ first clamped to [0, 2**r_w - 1]; status bit 0 set when clamped).
    exactly argmin_k |x - w_k| with ties to the lowest flat index.  ``brute``
    (:func:`brute_winner`): every prototype, squared Euclidean distance in int64
    (exact 128-bit sums for r_w > 30), ties to the lowest index.
-2. d_j = xq_j - wq_cj                                  (int64)
-3. acc_i = sum_j Aq_cij * d_j                          (int64)
+2. d_j = xq_j - wq_cj                                  (int64, j = 0, 1, 2)
+3. acc_i = sum_j Aq_cij * d_j                          (int64, i = 0 .. k-1)
 4. delta_i = floor((acc_i + 2**(s_i - 1)) / 2**s_i)    if s_i > 0   (round half up)
            = acc_i                                     if s_i = 0
            = acc_i * 2**(-s_i)                         if s_i < 0
@@ -38,7 +41,7 @@ from numba import njit, prange, types
 from numba.extending import overload
 
 from fixedpoint_som.formats import position_code  # noqa: F401  (nearest code, ties up, saturated: one text)
-from fixedpoint_som.robot import fk_scalar
+from fixedpoint_som.robot import fk_row, fk_scalar
 from fixedpoint_som.lookup._prefetch import prefetch_row
 
 def _nearer_hi(q, lo, hi):
@@ -219,15 +222,25 @@ def linear_int_unsaturated(thc, a0, a1, a2, d0, d1, d2, sr, sl, half):
 
 
 @njit(cache=True, inline="always")
-def output_codes(d0, d1, d2, rec, c, shifts, tmax):
-    """Steps 3-5 for winner ``c`` and offsets d: the three output codes and the saturation flag.
+def joint_code(rec, c, i, d0, d1, d2, s, tmax):
+    """Steps 3-5 of joint i for neuron ``c``: :func:`linear_int` of record entries i (Theta_ci) and
+    k + 3i .. k + 3i + 2 (A row i), k = ``tmax.shape[0]``; returns (code, saturated)."""
+    g = tmax.shape[0] + 3 * i
+    return linear_int(rec[c, i], rec[c, g], rec[c, g + 1], rec[c, g + 2], d0, d1, d2, s[i], tmax[i])
 
-    ``rec[c]`` is neuron c's record (theta_0..2, A_00, A_01, ..., A_22, padding).
+
+@njit(cache=True, inline="always")
+def output_codes(d0, d1, d2, rec, c, shifts, tmax, out, m):
+    """Steps 3-5 for winner ``c`` and offsets d: the k output codes into ``out[m]``; returns the saturation flag.
+
+    ``rec[c]`` is neuron c's record (theta_0..k-1, A_00, A_01, ..., A_(k-1)2, padding).
     """
-    t0, s0 = linear_int(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, shifts[0], tmax[0])
-    t1, s1 = linear_int(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, shifts[1], tmax[1])
-    t2, s2 = linear_int(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, shifts[2], tmax[2])
-    return t0, t1, t2, (s0 or s1 or s2)
+    sat = False
+    for i in range(tmax.shape[0]):
+        t, si = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+        out[m, i] = t
+        sat = sat or si
+    return sat
 
 
 @njit(cache=True, inline="always")
@@ -263,10 +276,7 @@ _U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative
 @njit(cache=True, inline="always")
 def store_answer(v, m, c, d0, d1, d2, clamped, out, status):
     """Steps 3-5 for winner c and offsets d into row m of ``out``, with the status bits."""
-    t0, t1, t2, sat = output_codes(d0, d1, d2, v.rec, c, v.shifts, v.tmax)
-    out[m, 0] = t0
-    out[m, 1] = t1
-    out[m, 2] = t2
+    sat = output_codes(d0, d1, d2, v.rec, c, v.shifts, v.tmax, out, m)
     status[m] = (1 if clamped else 0) | (2 if sat else 0)
 
 
@@ -292,11 +302,8 @@ def lookup_raw(v, grid, xq, out, status):
         for m in prange(xq.shape[0]):
             x0, x1, x2, clamped = clamp_query(xq, m, hi)
             i, j, k = winner_walk(x0, x1, x2, W0, W1, W2, recip)
-            t0, t1, t2, sat = output_codes(x0 - W0[i], x1 - W1[j], x2 - W2[k], rec, (i * n1 + j) * n2 + k,
-                                           shifts, tmax)
-            out[m, 0] = t0
-            out[m, 1] = t1
-            out[m, 2] = t2
+            sat = output_codes(x0 - W0[i], x1 - W1[j], x2 - W2[k], rec, (i * n1 + j) * n2 + k,
+                               shifts, tmax, out, m)
             status[m] = (1 if clamped else 0) | (2 if sat else 0)
         return
     for m in prange(xq.shape[0]):
@@ -359,13 +366,13 @@ def lookup_grid(v, xq, out, status):
     sh0 = bshift[0]
     sh1 = bshift[1]
     sh2 = bshift[2]
-    # step 4's constants of linear_int, hoisted out of the loop
-    sr0, sl0, h0 = shift_amounts(shifts[0])
-    sr1, sl1, h1 = shift_amounts(shifts[1])
-    sr2, sl2, h2 = shift_amounts(shifts[2])
-    m0 = tmax[0]
-    m1 = tmax[1]
-    m2 = tmax[2]
+    # step 4's constants of linear_int per joint, hoisted out of the loop
+    K = tmax.shape[0]
+    sr = np.empty(K, np.int64)
+    sl = np.empty(K, np.int64)
+    hf = np.empty(K, np.int64)
+    for i in range(K):
+        sr[i], sl[i], hf[i] = shift_amounts(shifts[i])
     M = xq.shape[0]
     for blk in prange((M + BLOCK - 1) // BLOCK):
         lo = blk * BLOCK
@@ -405,25 +412,16 @@ def lookup_grid(v, xq, out, status):
                 d0 = sc[ur, _U(1)]
                 d1 = sc[ur, _U(2)]
                 d2 = sc[ur, _U(3)]
-                t0 = linear_int_unsaturated(rec[c, _U(0)], rec[c, _U(3)], rec[c, _U(4)], rec[c, _U(5)],
-                                            d0, d1, d2, sr0, sl0, h0)
-                t1 = linear_int_unsaturated(rec[c, _U(1)], rec[c, _U(6)], rec[c, _U(7)], rec[c, _U(8)],
-                                            d0, d1, d2, sr1, sl1, h1)
-                t2 = linear_int_unsaturated(rec[c, _U(2)], rec[c, _U(9)], rec[c, _U(10)], rec[c, _U(11)],
-                                            d0, d1, d2, sr2, sl2, h2)
-                if (_U(t0) <= _U(m0)) & (_U(t1) <= _U(m1)) & (_U(t2) <= _U(m2)):   # none saturates
-                    out[m, _U(0)] = t0
-                    out[m, _U(1)] = t1
-                    out[m, _U(2)] = t2
-                    status[m] = clamped[ur]
-                else:
-                    u0 = min(max(t0, np.int64(0)), m0)
-                    u1 = min(max(t1, np.int64(0)), m1)
-                    u2 = min(max(t2, np.int64(0)), m2)
-                    out[m, _U(0)] = u0
-                    out[m, _U(1)] = u1
-                    out[m, _U(2)] = u2
-                    status[m] = clamped[ur] | (((u0 != t0) | (u1 != t1) | (u2 != t2)) << 1)
+                sat = np.uint8(0)
+                for i in range(K):   # each joint: the unsaturated sum, saturated by min/max (no branch)
+                    ui = _U(i)
+                    g = _U(K + 3 * i)
+                    t = linear_int_unsaturated(rec[c, ui], rec[c, g], rec[c, g + _U(1)], rec[c, g + _U(2)],
+                                               d0, d1, d2, sr[ui], sl[ui], hf[ui])
+                    u = min(max(t, np.int64(0)), tmax[ui])
+                    out[m, ui] = u
+                    sat |= np.uint8(u != t)
+                status[m] = clamped[ur] | (sat << np.uint8(1))
 
 
 @njit(cache=True, parallel=True)
@@ -458,6 +456,29 @@ def linear_float(c, x0, x1, x2, w, th, A):
 
 
 @njit(cache=True, inline="always")
+def linear_float_into(c, x0, x1, x2, w, th, A, out, m):
+    """(4.1) in float64 for winner c into ``out[m, 0 .. k-1]``: Theta_c + A_c (x - w_c), rad (k = ``th.shape[1]``);
+    each joint summed as :func:`linear_float` sums it, ((Theta_ci + A_ci0 d_0) + A_ci1 d_1) + A_ci2 d_2."""
+    d0 = x0 - w[c, 0]
+    d1 = x1 - w[c, 1]
+    d2 = x2 - w[c, 2]
+    for i in range(th.shape[1]):
+        out[m, i] = th[c, i] + A[c, i, 0] * d0 + A[c, i, 1] * d1 + A[c, i, 2] * d2
+
+
+@njit(cache=True, inline="always")
+def row_errors(geom, x, m, t, true_th):
+    """|FK(t[m]) - x[m]| (m) and max_i |t[m, i] - true_th[m, i]| (rad) for point m of k joint values ``t``
+    (``geom`` the arm's ``table_kernel_view``: :func:`fixedpoint_som.robot.fk_row`)."""
+    px, py, pz = fk_row(geom, t, m)
+    cart = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
+    je = abs(t[m, 0] - true_th[m, 0])
+    for i in range(1, t.shape[1]):
+        je = max(je, abs(t[m, i] - true_th[m, i]))
+    return cart, je
+
+
+@njit(cache=True, inline="always")
 def point_errors(geom, x0, x1, x2, t0, t1, t2, e0, e1, e2):
     """|FK(t) - x| (m) and max_i |t_i - exact_i| (rad) for one point."""
     px, py, pz = fk_scalar(geom, t0, t1, t2)
@@ -467,14 +488,15 @@ def point_errors(geom, x0, x1, x2, t0, t1, t2, e0, e1, e2):
 
 @njit(cache=True, parallel=True)
 def linear_float_batch(w, th, A, win, x, out):
-    """(4.1) in float64 for given winners: out[m] = Theta_c + A_c (x_m - w_c) with c = win[m], rad."""
+    """(4.1) in float64 for given winners: out[m] = Theta_c + A_c (x_m - w_c) with c = win[m], rad (k joints)."""
     for m in prange(x.shape[0]):
-        out[m, 0], out[m, 1], out[m, 2] = linear_float(win[m], x[m, 0], x[m, 1], x[m, 2], w, th, A)
+        linear_float_into(win[m], x[m, 0], x[m, 1], x[m, 2], w, th, A, out, m)
 
 
 @njit(cache=True, parallel=True)
 def eval_fixed(v, grid, x, true_th, geom, cart_err, joint_err):
-    """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point."""
+    """Fused lookup + forward kinematics: Cartesian error (m) and joint error (rad) per point (k joints)."""
+    t = np.empty((x.shape[0], v.tmax.shape[0]))    # the decoded joint angles, rad
     hi = float(v.code_max)
     offs = v.pos_offset
     scale = v.pos_scale
@@ -488,12 +510,10 @@ def eval_fixed(v, grid, x, true_th, geom, cart_err, joint_err):
         x1, _ = position_code(x[m, 1], offs[1], scale, hi)
         x2, _ = position_code(x[m, 2], offs[2], scale, hi)
         c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
-        q0, q1, q2, _ = output_codes(d0, d1, d2, rec, c, shifts, tmax)
-        t0 = th_off[0] + th_scale[0] * q0
-        t1 = th_off[1] + th_scale[1] * q1
-        t2 = th_off[2] + th_scale[2] * q2
-        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
-                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
+        for i in range(tmax.shape[0]):
+            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+            t[m, i] = th_off[i] + th_scale[i] * q
+        cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)
 
 
 @njit(cache=True, inline="always")
@@ -517,11 +537,11 @@ def eval_float(fv, x, true_th, geom, cart_err, joint_err):
     origin = fv.origin
     h = fv.h
     shape = fv.shape
+    t = np.empty((x.shape[0], fv.theta.shape[1]))    # the lookup's joint angles, rad
     for m in prange(x.shape[0]):
         i = nearest_on_axis(x[m, 0], fv.c0, float_cell(x[m, 0], origin[0], h[0], shape[0]))
         j = nearest_on_axis(x[m, 1], fv.c1, float_cell(x[m, 1], origin[1], h[1], shape[1]))
         k = nearest_on_axis(x[m, 2], fv.c2, float_cell(x[m, 2], origin[2], h[2], shape[2]))
         c = (i * shape[1] + j) * shape[2] + k
-        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], fv.w, fv.theta, fv.A)
-        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
-                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
+        linear_float_into(c, x[m, 0], x[m, 1], x[m, 2], fv.w, fv.theta, fv.A, t, m)
+        cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)

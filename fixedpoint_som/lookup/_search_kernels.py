@@ -86,7 +86,8 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
-from fixedpoint_som.lookup._kernels import clamp_code, linear_float, output_codes, point_errors, position_code
+from fixedpoint_som.lookup._kernels import (clamp_code, joint_code, linear_float_into, output_codes, position_code,
+                                            row_errors)
 
 
 # -- bucket maintenance (one text for both layouts and arithmetics) ---------------------------------
@@ -410,41 +411,37 @@ def lookup_raw_exact(xq, w, ix, rec, shifts, tmax, rw, out, status):
         x1, c1 = clamp_code(xq[m, 1], hi)
         x2, c2 = clamp_code(xq[m, 2], hi)
         c = winner_exact(x0, x1, x2, ix)
-        t0, t1, t2, sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
-                                       rec, c, shifts, tmax)
-        out[m, 0] = t0
-        out[m, 1] = t1
-        out[m, 2] = t2
+        sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
+                           rec, c, shifts, tmax, out, m)
         status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
 
 
 @njit(cache=True, parallel=True)
 def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ix, rec, shifts, tmax, th_off, th_scale,
                      cart_err, joint_err):
-    """The core's ``eval_fixed`` with the exact bucket winner."""
+    """The core's ``eval_fixed`` with the exact bucket winner (k joints)."""
     hi = float((np.int64(1) << rw) - 1)
+    t = np.empty((x.shape[0], tmax.shape[0]))    # the decoded joint angles, rad
     for m in prange(x.shape[0]):
         x0, _ = position_code(x[m, 0], offs[0], scale, hi)
         x1, _ = position_code(x[m, 1], offs[1], scale, hi)
         x2, _ = position_code(x[m, 2], offs[2], scale, hi)
         c = winner_exact(x0, x1, x2, ix)
-        q0, q1, q2, _ = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
-                                     rec, c, shifts, tmax)
-        t0 = th_off[0] + th_scale[0] * q0
-        t1 = th_off[1] + th_scale[1] * q1
-        t2 = th_off[2] + th_scale[2] * q2
-        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
-                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
+        d0, d1, d2 = x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2])
+        for i in range(tmax.shape[0]):
+            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+            t[m, i] = th_off[i] + th_scale[i] * q
+        cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)
 
 
 @njit(cache=True, parallel=True)
 def eval_float_exact(x, true_th, geom, w, ix, th, A, cart_err, joint_err):
     """Unquantised lookup (4.1) of off-grid float prototypes ``w`` indexed by ``ix``: Cartesian (m) and joint (rad) errors."""
+    t = np.empty((x.shape[0], th.shape[1]))    # the lookup's joint angles, rad
     for m in prange(x.shape[0]):
         c = winner_exact(x[m, 0], x[m, 1], x[m, 2], ix)
-        t0, t1, t2 = linear_float(c, x[m, 0], x[m, 1], x[m, 2], w, th, A)
-        cart_err[m], joint_err[m] = point_errors(geom, x[m, 0], x[m, 1], x[m, 2], t0, t1, t2,
-                                                 true_th[m, 0], true_th[m, 1], true_th[m, 2])
+        linear_float_into(c, x[m, 0], x[m, 1], x[m, 2], w, th, A, t, m)
+        cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)
 
 
 @njit(cache=True, parallel=True)

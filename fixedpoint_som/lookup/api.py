@@ -139,14 +139,15 @@ def encode_positions(table, x) -> tuple[np.ndarray, np.ndarray]:
 def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray, search: str = "auto") -> None:
     """:func:`lookup_codes` into preallocated outputs, with no conversion of the inputs.
 
-    ``q`` (M, 3) C-contiguous int64 raw codes, ``out`` (M, 3) int64, ``status`` (M,) uint8.
+    ``q`` (M, 3) C-contiguous int64 raw codes, ``out`` (M, k) int64 (k the table's joints), ``status`` (M,) uint8.
     """
     v = _view(table)
     M = q.shape[0] if q.ndim == 2 else -1
+    k = v.tmax.shape[0]
     if not (q.dtype == np.int64 and q.ndim == 2 and q.shape[1] == 3 and q.flags.c_contiguous):
         raise ValueError("raw inputs must be a C-contiguous int64 array of shape (M, 3)")
-    if not (out.dtype == np.int64 and out.shape == (M, 3) and status.dtype == np.uint8 and status.shape == (M,)):
-        raise ValueError(f"outputs must be int64 of shape ({M}, 3) and uint8 of shape ({M},)")
+    if not (out.dtype == np.int64 and out.shape == (M, k) and status.dtype == np.uint8 and status.shape == (M,)):
+        raise ValueError(f"outputs must be int64 of shape ({M}, {k}) and uint8 of shape ({M},)")
     q = kernel_input(q, np.int64)   # a read-only view (no copy): one kernel type for any caller's array
     if _use_exact(v, search):
         _lookup_raw_exact(v, q, out, status)
@@ -161,11 +162,11 @@ def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray,
 def lookup_codes(table, xq, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Integer lookup of raw position codes ``xq`` (M, 3).
 
-    Returns joint codes (M, 3) int64 and a status (M,) uint8: bit 0 when an
-    input was clamped into the code range, bit 1 when an output saturated.
+    Returns joint codes (M, k) int64 (k the table's joints, 3 for the paper's) and a status (M,) uint8:
+    bit 0 when an input was clamped into the code range, bit 1 when an output saturated.
     """
     q = raw_codes(xq)
-    out = np.empty(q.shape, dtype=np.int64)
+    out = np.empty((q.shape[0], _view(table).tmax.shape[0]), dtype=np.int64)
     status = np.empty(q.shape[0], dtype=np.uint8)
     lookup_codes_into(table, q, out, status, search)
     return out, status
@@ -197,7 +198,7 @@ def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
     """The integer lookup of points ``x`` (M, 3) in metres with the winner of each given.
 
     Steps 2-5 of the lookup (position codes, integer (4.1), saturation) with neuron
-    ``win[m]`` answering ``x[m]``: joint codes (M, 3) int64 and the status (M,) uint8.
+    ``win[m]`` answering ``x[m]``: joint codes (M, k) int64 and the status (M,) uint8.
     """
     v = _view(table)
     xq, clamped = encode_positions(v, x)
@@ -206,14 +207,14 @@ def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"{xq.shape[0]} points but {c.shape[0]} winners")
     if c.size and (c.min() < 0 or c.max() >= v.w.shape[0]):
         raise ValueError(f"winners must be neuron indices in [0, {v.w.shape[0] - 1}]")
-    out = np.empty(xq.shape, dtype=np.int64)
+    out = np.empty((xq.shape[0], v.tmax.shape[0]), dtype=np.int64)
     status = np.empty(xq.shape[0], dtype=np.uint8)
     LK.lookup_given(v, xq, c, out, status)
     return out, status | clamped.astype(np.uint8)
 
 
 def linear_float_batch(ft: FloatTable, win, x) -> np.ndarray:
-    """(4.1) in float64 with the winners given: Theta_c + A_c (x - w_c) (M, 3) rad for c = ``win``, x in m."""
+    """(4.1) in float64 with the winners given: Theta_c + A_c (x - w_c) (M, k) rad for c = ``win``, x in m."""
     x = _points(x)
     c = kernel_input(np.asarray(win, dtype=np.int64).reshape(-1), np.int64)
     if c.shape[0] != x.shape[0]:
@@ -221,7 +222,7 @@ def linear_float_batch(ft: FloatTable, win, x) -> np.ndarray:
     if c.size and (c.min() < 0 or c.max() >= ft.N):
         raise ValueError(f"winners must be neuron indices in [0, {ft.N - 1}]")
     fv = ft.kernel_view
-    out = np.empty(x.shape, dtype=np.float64)
+    out = np.empty((x.shape[0], ft.k), dtype=np.float64)
     LK.linear_float_batch(fv.w, fv.theta, fv.A, c, x, out)
     return out
 
@@ -231,15 +232,21 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
 
     ``table`` a FixedTable (the integer lookup by ``search``) or a FloatTable
     (the unquantised lookup (4.1) on its regular lattice; ``search`` unused);
-    ``points`` (M, 3) m and ``true_theta`` (M, 3) rad, the exact joint angles.
+    ``points`` (M, 3) m and ``true_theta`` (M, k) rad, the exact joint angles of the table's k joints
+    (NaN where there is none: the joint error is then NaN).  FK is the arm's of the table's k joints
+    (``ArmModel.table_kernel_view``).
     """
     x = _points(points)
     th = kernel_input(true_theta, np.float64)
-    if th.shape != x.shape:
-        raise ValueError(f"true joint angles must have shape {x.shape}, got {th.shape}")
+    k = int(table.theta.shape[1])
+    if th.shape != (x.shape[0], k):
+        raise ValueError(f"true joint angles must have shape {(x.shape[0], k)}, got {th.shape}")
     cart = np.empty(len(x))
     joint = np.empty(len(x))
-    geom = table.workspace.arm.kernel_view   # the arm (robot.ArmView), for fk_scalar
+    arm = table.workspace.require_arm("the error of a table")
+    if arm.k != k:
+        raise ValueError(f"a table of {k} joints on an arm whose table answers {arm.k}")
+    geom = arm.table_kernel_view   # the arm's table joints (robot.ArmView), for fk_row
     if isinstance(table, FloatTable):
         LK.eval_float(table.kernel_view, x, th, geom, cart, joint)
         return cart, joint
@@ -254,11 +261,11 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
 
 
 def decode_joints(table, codes) -> np.ndarray:
-    """Joint angles (rad) of joint codes (M, 3)."""
+    """Joint angles (rad) of joint codes (M, k)."""
     c = np.asarray(codes)
     if isinstance(table, FixedView):
         return table.th_offset + table.th_scale * c.astype(np.float64)
-    return np.stack([table.fmt.joints[i].dequantise(c[:, i]) for i in range(3)], axis=1)
+    return np.stack([table.fmt.joints[i].dequantise(c[:, i]) for i in range(table.fmt.k)], axis=1)
 
 
 def lookup(table, x, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:

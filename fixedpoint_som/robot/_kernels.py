@@ -226,6 +226,24 @@ def fk_scalar(v, t1, t2, t3):
 
 
 @njit(cache=True, inline="always")
+def fk_row(v, q, m):
+    """The table's point (m) of the joint values ``q[m, 0 .. K-1]`` of the arm ``v`` with K joints (its
+    ``prismatic`` entries): the PUMA's closed form (K = 3), or the chain's joints in turn, the same operations
+    in the same order as :func:`fk_scalar` (so a three-joint chain gives the same bits)."""
+    if v.kind == KIND_PUMA:
+        return puma_fk(v.geom, q[m, 0], q[m, 1], q[m, 2])
+    F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    for j in range(v.prismatic.shape[0]):
+        F = _compose(F, v.pre[j])
+        F = _move(F, v.prismatic[j], q[m, j] + v.offset[j])
+    t = v.tip
+    x = F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2]
+    y = F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2]
+    z = F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2]
+    return x, y, z
+
+
+@njit(cache=True, inline="always")
 def jac_scalar(v, t1, t2, t3, J):
     """Analytic Jacobian d(x, y, z)/d(q1, q2, q3) (m/rad or m/m) written into the 3x3 ``J``."""
     if v.kind == KIND_PUMA:
@@ -496,6 +514,13 @@ def fk_batch(v, theta, out):
         out[i, 0] = x
         out[i, 1] = y
         out[i, 2] = z
+
+
+@njit(cache=True, parallel=True)
+def fk_rows(v, theta, out):
+    """:func:`fk_row` of every row of ``theta`` (M, K) into ``out`` (M, 3)."""
+    for i in prange(theta.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = fk_row(v, theta, i)
 
 
 @njit(cache=True)

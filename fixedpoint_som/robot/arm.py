@@ -1,8 +1,13 @@
 """Any serial arm: the model every consumer calls for FK, the Jacobian and the numerical inverse.
 
-An :class:`ArmModel` is a serial chain whose **first three joints are the table's
-joints** (revolute: radians; prismatic: metres); further joints up to the tip frame are
-held at stated values.  The table's point is a point ``tool`` (m) fixed in the tip frame
+An :class:`ArmModel` is a serial chain whose **first three joints place the table's point**
+(revolute: radians; prismatic: metres); further joints up to the tip frame are held at stated
+values.  A table may answer more joints than three (a redundant arm): :meth:`ArmModel.with_table_joints`
+names them (the first three and any held ones, e.g. ``(0, 1, 2, 3)``); the rest stay held.  Such an
+arm's cube, branch and every workspace check are those of the same arm with its extra joints held
+(the three-joint arm, :attr:`ArmModel.held`), so a held table and a k-joint table are compared on one
+cube; the k joints' FK and Jacobian are :meth:`ArmModel.table_fk` / :meth:`ArmModel.table_jacobian`
+(the chain of :class:`fixedpoint_som.robot.KChain`) and, for kernels, :attr:`ArmModel.table_kernel_view`.  The table's point is a point ``tool`` (m) fixed in the tip frame
 (the wrist centre for a wrist-partitioned arm, the foot for a leg).
 
 Conventions (per joint: a, alpha, d, theta; lengths in m, angles in rad)
@@ -223,6 +228,7 @@ class ArmModel:
     posture: tuple | None = None
     cube: tuple | None = None
     source: str = ""
+    table_indices: tuple | None = None    # the table's joints (0-based), k > 3 of them; None: the first three
 
     def __post_init__(self):
         js = tuple(self.joints)
@@ -272,10 +278,22 @@ class ArmModel:
         if self.cube is not None:
             c, e = self.cube
             object.__setattr__(self, "cube", (tuple(float(v) for v in c), float(e)))
+        if self.table_indices is not None:
+            try:
+                idx = tuple(int(i) for i in self.table_indices)
+            except (TypeError, ValueError):
+                raise ArmError(f"arm {self.name!r}: the table's joints are joint indices, got "
+                               f"{self.table_indices!r}") from None
+            if idx[:3] != (0, 1, 2) or list(idx) != sorted(set(idx)) or idx[-1] >= k:
+                raise ArmError(f"arm {self.name!r}: the table's joints are joints 1, 2, 3 and any of the held "
+                               f"joints 4 .. {k} (the tip frame), each once in increasing order; got "
+                               f"{', '.join(str(i + 1) for i in idx)}")
+            object.__setattr__(self, "table_indices", None if idx == (0, 1, 2) else idx)
 
     # -- the table's joints ---------------------------------------------------------------------------
     @property
     def table_joints(self) -> tuple:
+        """The first three joints: the held arm's (a k-joint table's k joints: :attr:`table_joint_models`)."""
         return self.joints[:3]
 
     @property
@@ -313,6 +331,93 @@ class ArmModel:
         """Joint values in the file's units to this model's (rad or m)."""
         return np.asarray(q, dtype=np.float64) * self.file_scale()
 
+    # -- a table of k joints (the held arm's three and chosen held ones) -----------------------------
+    @property
+    def k(self) -> int:
+        """How many joints the table answers: 3, or the number of :meth:`with_table_joints`'s joints."""
+        return 3 if self.table_indices is None else len(self.table_indices)
+
+    @property
+    def table_joint_indices(self) -> tuple:
+        """The table's joints as 0-based indices into ``joints``: (0, 1, 2), or the chosen k."""
+        return (0, 1, 2) if self.table_indices is None else self.table_indices
+
+    @property
+    def table_joint_models(self) -> tuple:
+        """The k :class:`Joint` s the table answers (the first three for a three-joint table); their limits and
+        kinds: :attr:`table_chain` (``limits`` (k, 2), ``prismatic`` (k,))."""
+        return tuple(self.joints[i] for i in self.table_joint_indices)
+
+    @property
+    def held(self) -> "ArmModel":
+        """This arm with its table reduced to the first three joints (every other joint held): the arm whose
+        cube, branch and checks a k-joint table shares.  The arm itself when k = 3."""
+        return self if self.table_indices is None else dataclasses.replace(self, table_indices=None)
+
+    def with_table_joints(self, joints) -> "ArmModel":
+        """This arm with a table answering ``joints`` (0-based indices: 0, 1, 2 and any held joints below the tip
+        frame, e.g. ``(0, 1, 2, 3)``); the other joints stay held.  The workspace cube of the result is the same
+        cube as this arm's with the extra joints held (:attr:`held`): every workspace check runs on it.  For
+        ``(0, 1, 2)`` the arm itself; otherwise the plain chain (:meth:`as_chain`) with the joints recorded."""
+        idx = tuple(int(i) for i in joints)
+        if idx == (0, 1, 2):
+            return self.held
+        return dataclasses.replace(self.as_chain(), table_indices=idx)
+
+    def table_posture(self, q3) -> np.ndarray:
+        """The table's k-joint posture (N, k) of the held arm's joint values q3 (N, 3): the extra joints at their
+        ``hold`` values (0 if none)."""
+        return self.table_chain.held_posture(q3)
+
+    @functools.cached_property
+    def table_chain(self):
+        """The :class:`fixedpoint_som.robot.KChain` of the table's k joints (the others held)."""
+        from fixedpoint_som.robot.chain import KChain
+        return KChain(self, joints=self.table_joint_indices)
+
+    @functools.cached_property
+    def table_kernel_view(self) -> KK.ArmView:
+        """The :class:`ArmView` of the table's k joints (``kernel_view`` itself when k = 3): what the k-joint
+        kernels (:func:`fixedpoint_som.robot.fk_row`) take."""
+        if self.table_indices is None:
+            return self.kernel_view
+        return KK.arm_view(KK.KIND_CHAIN, np.zeros(5), *self._chain_arrays(self.table_indices))
+
+    def _chain_arrays(self, idx) -> tuple:
+        """(pre (k, 3, 4), prismatic (k,), offset (k,), tip (3,)) of the chain whose joints ``idx`` move (the
+        others up to the tip frame held): the kernel view's arrays (module ``_kernels``)."""
+        pre = np.zeros((len(idx), 3, 4))
+        prism = np.array([1 if self.joints[i].prismatic else 0 for i in idx], dtype=np.int64)
+        offs = np.zeros(len(idx))
+        T = np.array(self.base, dtype=np.float64)
+        c = 0
+        for i, j in enumerate(self.joints[:self.tip_frame]):
+            before, off, after = _split(j, self.convention)
+            if i in idx:
+                pre[c] = (T @ before)[:3]
+                offs[c] = off
+                T = after
+                c += 1
+            else:
+                T = T @ before @ _motion(j.prismatic, (j.hold or 0.0) + off) @ after
+        return pre, prism, offs, (T @ np.array([*self.tool, 1.0]))[:3]
+
+    def table_fk(self, q) -> np.ndarray:
+        """The table's point (m) of the table's k joint values q (..., k) (rad or m), shape (..., 3)."""
+        t = np.asarray(q, dtype=np.float64)
+        flat = kernel_input(t.reshape(-1, self.k), np.float64)
+        out = np.empty((flat.shape[0], 3))
+        KK.fk_rows(self.table_kernel_view, flat, out)
+        return out.reshape(t.shape[:-1] + (3,))
+
+    def table_jacobian(self, q) -> np.ndarray:
+        """Position Jacobian d x / d q (m/rad, m/m) of the table's k joints, shape (..., 3, k)."""
+        t = np.asarray(q, dtype=np.float64)
+        if self.table_indices is None:
+            return self.jacobian(t)
+        J = self.table_chain.jacobian(t.reshape(-1, self.k))
+        return J.reshape(t.shape[:-1] + (3, self.k))
+
     # -- the kernel view --------------------------------------------------------------------------------
     def view_kind(self) -> tuple:
         """(kind, geom) of the kernel view: the chain (``geom`` unused).  A closed-form subclass returns
@@ -322,21 +427,8 @@ class ArmModel:
     @functools.cached_property
     def kernel_view(self) -> KK.ArmView:
         """The :class:`ArmView` of this arm (built on first use, then the same object)."""
-        pre = np.zeros((3, 3, 4))
-        prism = np.array([1 if p else 0 for p in self.prismatic], dtype=np.int64)
-        offs = np.zeros(3)
-        T = np.array(self.base, dtype=np.float64)
-        for i, j in enumerate(self.joints[:self.tip_frame]):
-            before, off, after = _split(j, self.convention)
-            if i < 3:
-                pre[i] = (T @ before)[:3]
-                offs[i] = off
-                T = after
-            else:
-                T = T @ before @ _motion(j.prismatic, (j.hold or 0.0) + off) @ after
-        tip = (T @ np.array([*self.tool, 1.0]))[:3]
         kind, geom = self.view_kind()
-        return KK.arm_view(kind, geom, pre, prism, offs, tip)
+        return KK.arm_view(kind, geom, *self._chain_arrays((0, 1, 2)))
 
     def as_chain(self) -> "ArmModel":
         """This arm as the plain chain (the same values, no closed form): what the certificate bounds,
@@ -536,7 +628,8 @@ class ArmModel:
                 "tool": list(self.tool), "base": [list(r) for r in self.base], "units": list(self.units),
                 "posture": None if self.posture is None else list(self.posture),
                 "cube": None if self.cube is None else [list(self.cube[0]), self.cube[1]],
-                "source": self.source, "closed_form": self.closed_form}
+                "source": self.source, "closed_form": self.closed_form,
+                **({} if self.table_indices is None else {"table_joints": list(self.table_indices)})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ArmModel":
@@ -553,7 +646,8 @@ class ArmModel:
                        base=tuple(tuple(r) for r in d["base"]), units=tuple(d["units"]),
                        posture=None if d.get("posture") is None else tuple(d["posture"]),
                        cube=None if cube is None else (tuple(cube[0]), float(cube[1])),
-                       source=str(d.get("source", "")))
+                       source=str(d.get("source", "")),
+                       table_indices=None if d.get("table_joints") is None else tuple(d["table_joints"]))
         except ArmError:
             raise
         except (KeyError, TypeError, ValueError, IndexError) as exc:

@@ -5,7 +5,7 @@ Formats of a table (:class:`TableFormat`)
 ``positions``  (the sensor input x and the prototypes w share it)
     per axis a an unsigned r_w-bit format spanning the cube's edge end to
     end: x_a = origin_a + q * E / (2**r_w - 1), metres.
-``joint angles``  (Theta and the lookup's output)
+``joint angles``  (Theta and the lookup's output; k joints, the paper's 3 or a redundant arm's k > 3)
     per joint i an unsigned r_theta-bit format spanning the joint's range over
     the workspace widened by 1 % of the span on each side, radians.
 ``gains``  (A)
@@ -16,8 +16,11 @@ Formats of a table (:class:`TableFormat`)
     |d theta_i / d x_j| (times a 10 % margin) fits the code range; so the
     lookup's product G * d needs only a shift by s_i to become joint LSBs.
 
-Every format depends only on the workspace and (r_w, r_theta, r_A): an
-analytically built table and a learned one on the same workspace share them.
+Every format of a three-joint table depends only on the workspace and (r_w, r_theta, r_A): an
+analytically built table and a learned one on the same workspace share them.  A table of k > 3
+joints (a redundant arm's, :meth:`fixedpoint_som.robot.ArmModel.with_table_joints`) has no single
+inverse to take the ranges from: its joint ranges and gain bounds are its own entries'
+(:func:`entry_ranges`: the linear output over every cell), passed as ``ranges``.
 """
 from __future__ import annotations
 
@@ -35,6 +38,8 @@ from .storage import bits_per_neuron, storage_bits
 
 GAIN_MARGIN = 1.10
 THETA_PAD = 0.01
+MIN_SPAN = 1e-3     # rad: the pad of a joint whose range is one value (a joint the table holds still)
+MIN_GAIN = 1e-9     # rad/m: the gain bound of a joint row that never moves
 
 
 class ShapeError(ValueError):
@@ -78,32 +83,47 @@ class TableFormat:
     r_theta: int
     r_A: int
     positions: tuple      # 3 FixedFormat, one per axis (same scale)
-    joints: tuple         # 3 FixedFormat, one per joint
-    gain_shift: tuple     # 3 ints s_i
+    joints: tuple         # k FixedFormat, one per joint
+    gain_shift: tuple     # k ints s_i
 
     @classmethod
-    def for_workspace(cls, ws: Workspace, r_w: int, r_theta: int, r_A: int) -> "TableFormat":
+    def for_workspace(cls, ws: Workspace, r_w: int, r_theta: int, r_A: int, ranges=None) -> "TableFormat":
+        """The formats of (r_w, r_theta, r_A) on ``ws``: joint ranges and gain bounds the workspace's
+        (``Workspace.joint_ranges``, ``gain_bounds``), or ``ranges`` = (theta (k, 2) rad, gain (k,) rad/m)
+        for a table of k joints (:func:`entry_ranges`)."""
         r_w = check_bits(r_w, "r_w")
         r_theta = check_bits(r_theta, "r_theta")
         r_A = check_bits(r_A, "r_A")
         scale_x = ws.edge / ((1 << r_w) - 1)
         pos = tuple(FixedFormat(r_w, False, scale_x, float(o)) for o in ws.origin)
-        rng = _cached_ranges(ws)
+        if ranges is None:
+            rng = _cached_ranges(ws)
+            theta, gain = rng["theta"], rng["gain"]
+        else:
+            theta, gain = (np.asarray(r, dtype=np.float64) for r in ranges)
+            if theta.ndim != 2 or theta.shape[1] != 2 or gain.shape != (len(theta),) or len(theta) < 3 or \
+                    not (np.isfinite(theta).all() and np.isfinite(gain).all()):
+                raise ValueError("a table's ranges are finite joint ranges (k, 2) and gain bounds (k,), k >= 3")
         joints = []
-        for lo, hi in rng["theta"]:
-            pad = THETA_PAD * (hi - lo)
+        for lo, hi in theta:
+            pad = THETA_PAD * (hi - lo) if hi > lo else MIN_SPAN
             joints.append(FixedFormat.spanning(lo - pad, hi + pad, r_theta))
         gmax_code = (1 << (r_A - 1)) - 1
         shifts = []
-        for i in range(3):
-            g = rng["gain"][i] * GAIN_MARGIN * pos[0].scale / joints[i].scale  # LSB per LSB
+        for i in range(len(joints)):
+            g = max(float(gain[i]), MIN_GAIN) * GAIN_MARGIN * pos[0].scale / joints[i].scale  # LSB per LSB
             shifts.append(int(math.floor(math.log2(gmax_code / g))))
         return cls(r_w, r_theta, r_A, pos, tuple(joints), tuple(shifts))
 
     @property
+    def k(self) -> int:
+        """The number of joints the table answers (the paper's 3)."""
+        return len(self.joints)
+
+    @property
     def bits_per_neuron(self) -> int:
         """Bits per neuron by (5.1): :func:`fixedpoint_som.table.storage.bits_per_neuron`."""
-        return bits_per_neuron(self.r_w, self.r_theta, self.r_A)
+        return bits_per_neuron(self.r_w, self.r_theta, self.r_A, self.k)
 
     def gain_scale(self, i: int) -> float:
         """rad/m per gain code of joint row i: 2**-s_i * scale_theta_i / scale_x."""
@@ -112,7 +132,7 @@ class TableFormat:
     @property
     def gain_format(self) -> tuple:
         """The gains as FixedFormats in rad/m (one per joint row)."""
-        return tuple(FixedFormat(self.r_A, True, self.gain_scale(i)) for i in range(3))
+        return tuple(FixedFormat(self.r_A, True, self.gain_scale(i)) for i in range(self.k))
 
     @property
     def w_dtype(self):
@@ -153,7 +173,7 @@ class TableFormat:
         rows += self.joint_rows()
         rows += [{"quantity": f"A row {i + 1}", "bits": self.r_A, "signed": True, "scale": self.gain_scale(i),
                   "offset": 0.0, "unit": "rad/m", "dtype": str(self.A_dtype), "fraction_bits": self.gain_shift[i]}
-                 for i in range(3)]
+                 for i in range(self.k)]
         return rows
 
     def describe(self) -> list[str]:
@@ -162,7 +182,7 @@ class TableFormat:
             lines.append(f"position {a}: {f.describe()} [m]")
         for i, f in enumerate(self.joints):
             lines.append(f"theta{i + 1}: {f.describe()} [rad]")
-        for i in range(3):
+        for i in range(self.k):
             lines.append(f"A row {i + 1}: signed {self.r_A}-bit, {self.gain_shift[i]} fraction bits of "
                          f"joint-LSB per position-LSB = {self.gain_scale(i):.6g} rad/m per code")
         return lines
@@ -199,13 +219,13 @@ class FloatView(NamedTuple):
     c1: np.ndarray
     c2: np.ndarray
     w: np.ndarray         # (N, 3) float64, m
-    theta: np.ndarray     # (N, 3) float64, rad
-    A: np.ndarray         # (N, 3, 3) float64, rad/m
+    theta: np.ndarray     # (N, k) float64, rad
+    A: np.ndarray         # (N, k, 3) float64, rad/m
 
 
 @dataclass(frozen=True, eq=False)
 class FloatTable:
-    """Unquantised table on a regular lattice: w (N,3) m, theta (N,3) rad, A (N,3,3) rad/m.
+    """Unquantised table on a regular lattice: w (N,3) m, theta (N,k) rad, A (N,k,3) rad/m (k joints, the paper's 3).
 
     Neuron (i, j, k) -- i along x -- has flat index (i n2 + j) n3 + k.  Immutable:
     its arrays are made read-only, and :attr:`kernel_view` is built once.
@@ -231,6 +251,11 @@ class FloatTable:
     @property
     def N(self) -> int:
         return int(self.w.shape[0])
+
+    @property
+    def k(self) -> int:
+        """The number of joints the table answers."""
+        return int(self.theta.shape[1])
 
     @property
     def cell(self) -> np.ndarray:
@@ -327,11 +352,11 @@ class FixedView(NamedTuple):
     pos_offset: np.ndarray  # (3,) float64: position of code 0 per axis, m
     pos_scale: float        # m per position code (all axes)
     w: np.ndarray           # (N, 3) int64 prototype codes
-    rec: np.ndarray         # (N, 16) records [theta_0..2, A_00 .. A_22, padding] (record_dtype)
-    shifts: np.ndarray      # (3,) int64 gain fraction bits s_i
-    tmax: np.ndarray        # (3,) int64 largest joint code per joint
-    th_offset: np.ndarray   # (3,) float64 joint angle of code 0, rad
-    th_scale: np.ndarray    # (3,) float64 rad per joint code
+    rec: np.ndarray         # (N, R) records [theta_0..k-1, A_00 .. A_(k-1)2, padding] (record_dtype, :func:`table_records`)
+    shifts: np.ndarray      # (k,) int64 gain fraction bits s_i (k = the number of joints: every kernel's loop count)
+    tmax: np.ndarray        # (k,) int64 largest joint code per joint
+    th_offset: np.ndarray   # (k,) float64 joint angle of code 0, rad
+    th_scale: np.ndarray    # (k,) float64 rad per joint code
     wide: bool              # r_w > 30: brute force compares exact 128-bit squared distances
     grid: bool              # prototypes on a product lattice (axes W0, W1, W2 valid)
     W0: np.ndarray          # (n1,) int64 axis codes
@@ -359,18 +384,25 @@ def record_dtype(fmt: TableFormat) -> np.dtype:
     return np.dtype(np.int32) if np.iinfo(np.int32).min <= lo and hi <= np.iinfo(np.int32).max else np.dtype(np.int64)
 
 
-def table_records(fmt: TableFormat, theta: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """(N, 16) per-neuron records [theta_0..2, A_00, A_01, ..., A_22, 4 x padding], read-only.
+def record_width(k: int) -> int:
+    """Entries per record of a k-joint table: k + 3k rounded up to a multiple of 16 (16 for k = 3 and 4)."""
+    return 16 * -(-4 * int(k) // 16)
 
+
+def table_records(fmt: TableFormat, theta: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """(N, R) per-neuron records [theta_0..k-1, A_00, A_01, ..., A_(k-1)2, padding], read-only.
+
+    Joint i's angle code is entry i and its gain row A_i0, A_i1, A_i2 entries k + 3i .. k + 3i + 2;
+    R = :func:`record_width` (k) (the paper's k = 3: [theta_0..2, A_00 .. A_22, 4 x padding], R = 16).
     The lookup kernels read one record per query instead of two arrays; the
     dtype is int32 (int64 when a format needs more bits: :func:`record_dtype`), and the array starts
     on a 64-byte boundary, so a record of 16 x int32 is exactly one cache line.
     """
-    N = int(theta.shape[0])
+    N, k = int(theta.shape[0]), int(theta.shape[1])
     dt = record_dtype(fmt)
-    rec = _aligned_zeros((N, 16), dt)
-    rec[:, 0:3] = theta
-    rec[:, 3:12] = A.reshape(N, 9)
+    rec = _aligned_zeros((N, record_width(k)), dt)
+    rec[:, 0:k] = theta
+    rec[:, k:4 * k] = A.reshape(N, 3 * k)
     _freeze(rec)
     return rec
 
@@ -417,7 +449,7 @@ def fixed_view(fmt: TableFormat, w: np.ndarray, theta: np.ndarray, A: np.ndarray
 
 @dataclass(frozen=True, eq=False)
 class FixedTable:
-    """Integer table: codes of w (N,3), theta (N,3) and A (N,3,3) in ``fmt``.
+    """Integer table: codes of w (N,3), theta (N,k) and A (N,k,3) in ``fmt`` (k joints, ``fmt.k``).
 
     ``shape`` is the lattice (n1, n2, n3); ``grid`` is True when the
     prototypes form a product lattice (then ``axes`` holds each axis's
@@ -436,6 +468,13 @@ class FixedTable:
     kind: ClassVar[str] = "llm"   # the table kind (fixedpoint_som.kinds): the paper's table
 
     def __post_init__(self):
+        k = self.fmt.k
+        if self.theta.ndim != 2 or self.theta.shape[1] != k or self.A.shape[1:] != (k, 3):
+            raise ValueError(f"a table of {k} joint formats stores theta (N, {k}) and A (N, {k}, 3), got "
+                             f"{self.theta.shape} and {self.A.shape}")
+        arm = self.workspace.arm
+        if arm is not None and arm.k != k:
+            raise ValueError(f"a table of {k} joints on arm {arm.name!r}, whose table answers {arm.k}")
         _freeze(self.w, self.theta, self.A)
         object.__setattr__(self, "axes", _product_axes(self.w, self.shape))
         if self.axes is not None:
@@ -451,7 +490,7 @@ class FixedTable:
 
     @functools.cached_property
     def records(self) -> np.ndarray:
-        """(N, 16) per-neuron records, read-only: see :func:`table_records`."""
+        """(N, R) per-neuron records, read-only: see :func:`table_records`."""
         return table_records(self.fmt, self.theta, self.A)
 
     @functools.cached_property
@@ -468,16 +507,21 @@ class FixedTable:
         return self.axes is not None
 
     @property
+    def k(self) -> int:
+        """The number of joints the table answers."""
+        return int(self.theta.shape[1])
+
+    @property
     def storage_bits(self) -> int:
         """Formula (5.1) of this table: :func:`fixedpoint_som.table.storage.storage_bits`."""
-        return storage_bits(self.shape, self.fmt.r_w, self.fmt.r_theta, self.fmt.r_A)
+        return storage_bits(self.shape, self.fmt.r_w, self.fmt.r_theta, self.fmt.r_A, self.k)
 
     def dequantised(self) -> FloatTable:
         """The real values the integer table stands for."""
         f = self.fmt
         w = np.stack([f.positions[a].dequantise(self.w[:, a]) for a in range(3)], axis=1)
-        th = np.stack([f.joints[i].dequantise(self.theta[:, i]) for i in range(3)], axis=1)
-        A = np.stack([self.A[:, i, :].astype(np.float64) * f.gain_scale(i) for i in range(3)], axis=1)
+        th = np.stack([f.joints[i].dequantise(self.theta[:, i]) for i in range(f.k)], axis=1)
+        A = np.stack([self.A[:, i, :].astype(np.float64) * f.gain_scale(i) for i in range(f.k)], axis=1)
         return FloatTable(self.workspace, self.shape, w, th, A)
 
 
@@ -552,9 +596,11 @@ def quantise_table(ft: FloatTable, r_w: int, r_theta: int, r_A: int, fmt: TableF
     """Store a float table at (r_w, r_theta, r_A) bits: round to nearest (ties up), saturate.
 
     Refuses r_w with fewer codes than cells per axis (2**r_w < n): the
-    prototypes of neighbouring cells would coincide.
+    prototypes of neighbouring cells would coincide.  The formats (unless ``fmt``): the workspace's
+    for a three-joint table, the entries' own (:func:`entry_ranges`) for a table of k > 3 joints.
     """
-    fmt = fmt or TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A)
+    fmt = fmt or TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A,
+                                           None if ft.k == 3 else entry_ranges(ft))
     if (1 << fmt.r_w) < max(ft.shape):
         raise ValueError(f"r_w={fmt.r_w} gives {1 << fmt.r_w} position codes per axis, fewer than "
                          f"the {max(ft.shape)} cells per axis: prototypes would coincide")
@@ -565,15 +611,31 @@ def quantise_table(ft: FloatTable, r_w: int, r_theta: int, r_A: int, fmt: TableF
 
 
 def quantise_entries(fmt: TableFormat, w, theta, A) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Codes of float entries w (N,3) m, theta (N,3) rad, A (N,3,3) rad/m in ``fmt``.
+    """Codes of float entries w (N,3) m, theta (N,k) rad, A (N,k,3) rad/m in ``fmt`` (k = ``fmt.k``).
 
     Round to nearest (ties up), saturate; C-contiguous arrays of the format's dtypes.
     """
     w = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(fmt.w_dtype)
-    th = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(fmt.theta_dtype)
+    th = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(fmt.k)], axis=1).astype(fmt.theta_dtype)
     gf = fmt.gain_format
-    A = np.stack([quantise(A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(fmt.A_dtype)
+    A = np.stack([quantise(A[:, i, :], gf[i]) for i in range(fmt.k)], axis=1).astype(fmt.A_dtype)
     return np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
+
+
+def entry_ranges(ft: FloatTable) -> tuple[np.ndarray, np.ndarray]:
+    """(theta (k, 2) rad, gain (k,) rad/m): per joint the smallest and largest value the float lookup (4.1)
+    takes over the cube -- Theta_c + A_c (x - w_c) at the 8 corners of each neuron's cell (linear in x, so
+    its extremes over the cell are there) -- and the largest |A_ij|: the ranges of a k-joint table's formats
+    (:meth:`TableFormat.for_workspace`)."""
+    h = ft.cell
+    lo = ft.workspace.origin + np.stack(np.unravel_index(np.arange(ft.N), ft.shape), axis=1) * h
+    corners = np.array([[i, j, l] for i in (0, 1) for j in (0, 1) for l in (0, 1)], dtype=np.float64)
+    tmin = np.full(ft.k, np.inf)
+    tmax = np.full(ft.k, -np.inf)
+    for c in corners:
+        t = ft.theta + np.einsum("nij,nj->ni", ft.A, lo + c * h - ft.w)
+        tmin, tmax = np.minimum(tmin, t.min(axis=0)), np.maximum(tmax, t.max(axis=0))
+    return np.stack([tmin, tmax], axis=1), np.abs(ft.A).max(axis=(0, 2))
 
 
 def build_table(ws: Workspace, n, r_w: int, r_theta: int, r_A: int) -> FixedTable:

@@ -26,7 +26,7 @@ class TableFileError(ValueError):
 # -- file format --------------------------------------------------------------------
 #
 # A table file is an uncompressed .npz (zip) holding int arrays ``w`` (N,3),
-# ``theta`` (N,3), ``A`` (N,3,3) and ``meta``: UTF-8 JSON as a uint8 array with
+# ``theta`` (N,k), ``A`` (N,k,3) and ``meta``: UTF-8 JSON as a uint8 array with
 #   format   "fixedpoint_som.table"      version  1
 #   robot, workspace, shape, formats, source (converged | learned), seed,
 #   kind (absent: llm; trilinear | blend: see fixedpoint_som.table.kinds -- then theta and A
@@ -34,6 +34,10 @@ class TableFileError(ValueError):
 #   arm (any arm but the PUMA 560's closed form: the complete ArmModel record; the
 #   workspace carries the same), package version, and checksum: SHA-256 over the canonical JSON of the
 #   other metadata and each array's dtype, shape and bytes.
+# k, the number of joints the table answers, is the arm record's: its ``table_joints`` (the joint indices,
+# 0-based) when the table answers k > 3 joints, absent for the paper's k = 3 (so a three-joint table's file
+# is what it always was); ``formats`` then holds k joint formats and k gain shifts, and a k > 3 table's
+# joint formats are its entries' own (core.entry_ranges), not the workspace's.
 
 def _checksum(meta: dict, arrays: dict) -> str:
     h = hashlib.sha256()
@@ -397,10 +401,18 @@ def _validate_fixed(d, what, bits, signed=False) -> None:
     _num(d["offset"], f"{what}.offset")
 
 
+def table_joints_of(meta) -> int:
+    """k of a table file's metadata: the number of the arm record's ``table_joints`` (absent: 3)."""
+    ws = meta.get("workspace")
+    arm = ws.get("arm") if isinstance(ws, dict) else None
+    tj = arm.get("table_joints") if isinstance(arm, dict) else None
+    return len(tj) if isinstance(tj, list) else 3
+
+
 def validate_formats(v, meta) -> None:
     """``formats``: r_w, r_theta, r_A in 2..32; three unsigned r_w-bit position formats that tile the
-    cube of ``workspace`` end to end; three unsigned r_theta-bit joint formats within +-4 pi; three
-    gain fraction-bit counts in [-62, 62] (2^s must be an int64)."""
+    cube of ``workspace`` end to end; k (:func:`table_joints_of`) unsigned r_theta-bit joint formats within
+    +-4 pi; k gain fraction-bit counts in [-62, 62] (2^s must be an int64)."""
     from fixedpoint_som.formats.fixedpoint import MAX_BITS
     _keys(v, "formats", ("r_w", "r_theta", "r_A", "positions", "joints", "gain_shift"))
     rw, rth, _ = (_int(v[k], f"formats.{k}", 2, MAX_BITS) for k in ("r_w", "r_theta", "r_A"))
@@ -417,12 +429,13 @@ def validate_formats(v, meta) -> None:
                 raise MetadataError(f"formats.positions[{a}] does not span the workspace cube "
                                     f"(offset {f['offset']!r}, scale {f['scale']!r}; the cube needs "
                                     f"{origin!r}, {scale!r})")
-    for i, f in enumerate(_list(v["joints"], "formats.joints", 3)):
+    k = table_joints_of(meta)
+    for i, f in enumerate(_list(v["joints"], "formats.joints", k)):
         _validate_fixed(f, f"formats.joints[{i}]", rth)
         top = f["offset"] + f["scale"] * ((1 << rth) - 1)
         if not (abs(f["offset"]) <= MAX_ANGLE and math.isfinite(top) and abs(top) <= MAX_ANGLE):
             raise MetadataError(f"formats.joints[{i}] spans [{f['offset']!r}, {top!r}] rad, beyond +-4 pi")
-    for i, s in enumerate(_list(v["gain_shift"], "formats.gain_shift", 3)):
+    for i, s in enumerate(_list(v["gain_shift"], "formats.gain_shift", k)):
         _int(s, f"formats.gain_shift[{i}]", -62, 62)
 
 
@@ -512,9 +525,9 @@ def validate_arrays(path, fmt: TableFormat, shape, arrays: dict) -> None:
     :func:`fixedpoint_som.table.accumulator_bits` derives from the formats holds for
     every lookup of the table.
     """
-    N = math.prod(shape)
+    N, k = math.prod(shape), fmt.k
     w, th, A = arrays["w"], arrays["theta"], arrays["A"]
-    if w.shape != (N, 3) or th.shape != (N, 3) or A.shape != (N, 3, 3):
+    if w.shape != (N, 3) or th.shape != (N, k) or A.shape != (N, k, 3):
         _refuse(path, f"array shapes do not match the lattice {tuple(shape)}")
     for name, a, dt in (("w", w, fmt.w_dtype), ("theta", th, fmt.theta_dtype), ("A", A, fmt.A_dtype)):
         if a.dtype != dt:
@@ -580,7 +593,7 @@ def llm_from_file(path, meta: dict, arrays: dict) -> FixedTable:
         shape = parse_shape(meta["shape"])
     except (MetadataError, KeyError, TypeError, ValueError, WorkspaceError) as exc:
         raise TableFileError(f"{path}: invalid metadata ({exc})") from None
-    if not FORMATS_NOT_FROM_WORKSPACE & set(meta):
+    if fmt.k == 3 and not FORMATS_NOT_FROM_WORKSPACE & set(meta):   # k > 3: the entries' own (see above)
         validate_formats_for_workspace(path, fmt, ws)
     validate_arrays(path, fmt, shape, arrays)
     extra = {k: v for k, v in meta.items() if k not in ("format", "version", "robot", "workspace",

@@ -4,24 +4,26 @@ from __future__ import annotations
 import math
 import numbers
 
-ELEMENTS_PER_NEURON = 15  # 3 (w) + 3 (Theta) + 9 (A)
+ELEMENTS_PER_NEURON = 15  # 3 (w) + 3 (Theta) + 9 (A): the paper's k = 3 (3 + 4k in general)
 
 
-def bits_per_neuron(r_w, r_theta, r_A):
-    """Formula (5.1) per neuron: 3 r_w + 3 r_theta + 9 r_A bits (3 w, 3 Theta and 9 A codes).
+def bits_per_neuron(r_w, r_theta, r_A, k: int = 3):
+    """Formula (5.1) per neuron: 3 r_w + k r_theta + 3k r_A bits (3 w, k Theta and 3k A codes).
 
-    Integer bit widths give an int; continuous ones (the optimiser's, section 5) a float.
+    ``k`` is the number of joints the table answers (the paper's k = 3: 3 r_w + 3 r_theta + 9 r_A;
+    a redundant arm's table stores k joint angles and a k x 3 gain).  Integer bit widths give an int;
+    continuous ones (the optimiser's, section 5) a float.
     """
-    return 3 * r_w + 3 * r_theta + 9 * r_A
+    return 3 * r_w + k * r_theta + 3 * k * r_A
 
 
-def storage_bits(n, r_w, r_theta, r_A):
-    """Formula (5.1): s = N (3 r_w + 3 r_theta + 9 r_A) bits.
+def storage_bits(n, r_w, r_theta, r_A, k: int = 3):
+    """Formula (5.1): s = N (3 r_w + k r_theta + 3k r_A) bits (:func:`bits_per_neuron`; k = 3 the paper's).
 
     ``n`` is a lattice (n1, n2, n3) (N = n1 n2 n3), an integer n (N = n^3), or a real n
     (N = n^3, continuous, as the optimiser of section 5 needs); the r's may be real too.
     """
-    return neurons(n) * bits_per_neuron(r_w, r_theta, r_A)
+    return neurons(n) * bits_per_neuron(r_w, r_theta, r_A, k)
 
 
 def packed_bytes(bits: int, word_bits: int = 32) -> int:
@@ -30,9 +32,9 @@ def packed_bytes(bits: int, word_bits: int = 32) -> int:
     return -(-int(bits) // word_bits) * word_bits // 8
 
 
-def storage_elements(n) -> int:
-    """15 N storage elements (SE): 3 prototype, 3 joint and 9 gain values per neuron (5.1)."""
-    return ELEMENTS_PER_NEURON * neurons(n)
+def storage_elements(n, k: int = 3) -> int:
+    """(3 + 4k) N storage elements (SE) (5.1): 3 prototype, k joint and 3k gain values per neuron (15 N for k = 3)."""
+    return (3 + 4 * int(k)) * neurons(n)
 
 
 def word_packed_bytes(n, per_word: int, word_bytes: int = 4) -> int:

@@ -9,7 +9,8 @@ def ref_lookup_one(table, xq):
     Brute-force nearest prototype by squared Euclidean distance, ties to the
     lowest index; d = x - w_c; acc_i = sum_j A_ij d_j; delta_i = floor(acc_i /
     2^s_i + 1/2) (exact rational arithmetic) or acc_i * 2^-s_i for s_i < 0;
-    t_i = theta_ci + delta_i saturated to the code range.
+    t_i = theta_ci + delta_i saturated to the code range, for each of the table's k joints
+    (the rows of ``table.theta``; the paper's k = 3).
     """
     f = table.fmt
     top = (1 << f.r_w) - 1
@@ -23,7 +24,7 @@ def ref_lookup_one(table, xq):
             best, bd = k, d2
     d = [x[a] - w[best][a] for a in range(3)]
     out, sat = [], False
-    for i in range(3):
+    for i in range(len(table.theta[best])):
         acc = sum(int(table.A[best, i, j]) * d[j] for j in range(3))
         s = f.gain_shift[i]
         if s > 0:
