@@ -4,9 +4,16 @@ The derivation of every bound here is docs/certify.md; equation labels (C.n) ref
 Boxes are integer position-code boxes lo..hi (inclusive, per axis) answered by one neuron c.
 The integer lookup's own building block :func:`fixedpoint_som.lookup.linear_int` gives the
 rounded, saturated output of (4.1) at the extreme accumulators of a box.  The arm is its
-kernel view ``arm`` (:class:`fixedpoint_som.robot.ArmView`, ``ArmModel.kernel_view``): every
-FK and Jacobian here is the robot stage's own :func:`fixedpoint_som.robot.fk_scalar` /
-:func:`fixedpoint_som.robot.jac_scalar` (the PUMA's closed form, or any chain).
+kernel view ``arm`` (:class:`fixedpoint_som.robot.ArmView`, ``ArmModel.table_kernel_view``): every
+FK and Jacobian here is the robot stage's own :func:`fixedpoint_som.robot.fk_vec` /
+:func:`fixedpoint_som.robot.jac_vec` (the PUMA's closed form, or any chain).
+
+A table answers k joints (k = the view's ``tmax.shape[0]``: the paper's 3, or a redundant arm's k > 3):
+joint i's record entries are i (Theta_ci) and k + 3i .. k + 3i + 2 (A row i); the joint-space vectors
+(the centre output m, the rounding residual rh, the deviation eta) have k entries, the slope G is
+k x 3, the Jacobian J 3 x k and the second-derivative bound H k x k, and every loop over joints runs to
+k -- in the order of the three-joint text, so k = 3 gives the same bits.  The residual box has 2^k
+sign vertices.  The joint-space bound (C.7) needs a square Jacobian: a k > 3 table gets none (inf).
 """
 from __future__ import annotations
 
@@ -16,8 +23,8 @@ import types as pytypes
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import linear_int, position_code, winner_exact, winner_grid
-from fixedpoint_som.robot import fk_scalar, jac_scalar
+from fixedpoint_som.lookup import joint_code, linear_int, position_code, winner_exact, winner_grid
+from fixedpoint_som.robot import fk_vec, jac_vec
 
 FP_REL = 1e-9      # floating-point margin of every bound: relative ...
 FP_ABS = 1e-12     # ... and absolute (m); docs/certify.md section 5
@@ -60,27 +67,30 @@ def farthest_error(px, py, pz, q0, q1, q2, offset, scale, top):
 def code_errors(xq, t, th_off, th_scale, offset, scale, top, arm, out):
     """Exact error of each code: ``out[m]`` = max over x rounding to xq[m] of |FK(theta(t[m])) - x| (m).
 
-    ``t`` are the lookup's output joint codes of the codes ``xq`` (M, 3).
+    ``t`` are the lookup's output joint codes (M, k) of the codes ``xq`` (M, 3).
     """
+    th = np.empty((xq.shape[0], th_off.shape[0]))
     for m in prange(xq.shape[0]):
-        px, py, pz = fk_scalar(arm, th_off[0] + th_scale[0] * t[m, 0], th_off[1] + th_scale[1] * t[m, 1],
-                               th_off[2] + th_scale[2] * t[m, 2])
+        for i in range(th_off.shape[0]):
+            th[m, i] = th_off[i] + th_scale[i] * t[m, i]
+        px, py, pz = fk_vec(arm, th[m])
         out[m] = farthest_error(px, py, pz, xq[m, 0], xq[m, 1], xq[m, 2], offset, scale, top)
 
 
 @njit(cache=True, inline="always")
-def row_range(rec, c, i, lo, hi, w0, w1, w2, shift, tmax):
+def row_range(rec, c, i, lo, hi, w0, w1, w2, shift, tmax, k):
     """Joint i's accumulator range over the box and its rounded, saturated outputs there.
 
     acc = sum_j A_ij (x_j - w_j) is linear in x, so its extremes are at the box's corners
     (per term, the smaller/larger of the two ends).  Returns (acc_lo, acc_hi, t_lo, t_hi,
     saturates): the output codes at the extremes through the lookup's :func:`linear_int`
-    (monotone in acc), and whether any acc of the range saturates.
+    (monotone in acc), and whether any acc of the range saturates.  ``k``: the table's joints (the record's
+    gain row i starts at entry k + 3i).
     """
     amin = np.int64(0)
     amax = np.int64(0)
     for j in range(3):
-        g = np.int64(rec[c, 3 + 3 * i + j])
+        g = np.int64(rec[c, k + 3 * i + j])
         wj = w0 if j == 0 else (w1 if j == 1 else w2)
         e0 = g * (np.int64(lo[j]) - wj)
         e1 = g * (np.int64(hi[j]) - wj)
@@ -96,13 +106,15 @@ def row_range(rec, c, i, lo, hi, w0, w1, w2, shift, tmax):
 def residual_max(p0, p1, p2, J, rh, hs):
     """max over the 8 sign vertices s of the rounding box of |(p + J diag(rh) s)_a| + hs, squared and summed
     over the axes a (m^2): the error at one point of the smooth part p (m) with the residual through J and
-    the sensor box's half width hs (C.5).  The one text of every box bound's vertex loop."""
+    the sensor box's half width hs (C.5); 2^k sign vertices for k joints (rh (k,), J 3 x k).  The one text of
+    every box bound's vertex loop."""
     best = 0.0
-    for vr in range(8):
+    k = rh.shape[0]
+    for vr in range(1 << k):
         s2 = 0.0
         for a in range(3):
             y = p0 if a == 0 else (p1 if a == 1 else p2)
-            for j in range(3):
+            for j in range(k):
                 sr = 1.0 if (vr >> j) & 1 else -1.0
                 y += J[a, j] * sr * rh[j]
             y = abs(y) + hs
@@ -114,11 +126,11 @@ def residual_max(p0, p1, p2, J, rh, hs):
 @njit(cache=True, inline="always")
 def corner_max(arm, th8, lo, hi, offset, scale, J, rh, hs):
     """(C.5b) / (V.4): the smooth error phi = FK(theta) - x at the 8 corners of the code box lo..hi, theta
-    at corner vq given by th8[vq] (8, 3), each with :func:`residual_max`; returns (max m^2, its corner vq)."""
+    at corner vq given by th8[vq] (8, k), each with :func:`residual_max`; returns (max m^2, its corner vq)."""
     best = 0.0
     bv = 0
     for vq in range(8):
-        fx, fy, fz = fk_scalar(arm, th8[vq, 0], th8[vq, 1], th8[vq, 2])
+        fx, fy, fz = fk_vec(arm, th8[vq])
         ph0 = fx - (offset[0] + scale * (hi[0] if vq & 1 else lo[0]))
         ph1 = fy - (offset[1] + scale * (hi[1] if (vq >> 1) & 1 else lo[1]))
         ph2 = fz - (offset[2] + scale * (hi[2] if (vq >> 2) & 1 else lo[2]))
@@ -133,8 +145,8 @@ def corner_max(arm, th8, lo, hi, offset, scale, J, rh, hs):
 def half_quadratic(u, w, H):
     """1/2 sum_ij u_i w_j H_ij: the second-order (Taylor) term of FK over joint deviations u, w (C.4)."""
     r = 0.0
-    for i in range(3):
-        for j in range(3):
+    for i in range(u.shape[0]):
+        for j in range(w.shape[0]):
             r += 0.5 * u[i] * w[j] * H[i, j]
     return r
 
@@ -143,8 +155,8 @@ def half_quadratic(u, w, H):
 def jacobian_change(rh, H, gi):
     """sum_ij rh_j H_ij gi_i: the Jacobian's change over the box (deviation gi) acting on the residual rh."""
     r = 0.0
-    for i in range(3):
-        for j in range(3):
+    for i in range(gi.shape[0]):
+        for j in range(rh.shape[0]):
             r += rh[j] * H[i, j] * gi[i]
     return r
 
@@ -174,7 +186,11 @@ def joint_space_bound(J, H, etan, bound):
 
     with e = ``bound``, lam >= lambda_max(H) (the Lipschitz constant of J: |J(a) - J(b)|_F <= lam |a - b|_2),
     K = |J(m)^-1|_2 (the inverse's spectral norm), eta = ``etan`` (the norm of the joint deviation from m) and
-    K_b = K / (1 - K lam eta) >= |J^-1|_2 at every output of the box; inf if none (docs/certify.md section 6)."""
+    K_b = K / (1 - K lam eta) >= |J^-1|_2 at every output of the box; inf if none (docs/certify.md section 6),
+    and inf for a 3 x k Jacobian with k > 3 (a redundant arm's table: the self-motion has no unique inverse to
+    bound the joints against)."""
+    if J.shape[1] != 3:
+        return np.inf
     det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
     jb = np.inf
@@ -230,16 +246,17 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     split can remove); ``vertex code`` the corner code of the worst vertex (a search start).
     """
     w0 = np.int64(wc[0]); w1 = np.int64(wc[1]); w2 = np.int64(wc[2])
+    K = tmax.shape[0]                        # the table's joints
     q0 = np.empty(3)
     dl = np.empty(3)
     for a in range(3):
         q0[a] = 0.5 * (lo[a] + hi[a])
         dl[a] = 0.5 * (hi[a] - lo[a])
-    m = np.empty(3)
-    G = np.zeros((3, 3))
-    rh = np.zeros(3)
-    for i in range(3):
-        _amin, _amax, tlo, thi, sat = row_range(rec, c, i, lo, hi, w0, w1, w2, shifts[i], tmax[i])
+    m = np.empty(K)
+    G = np.zeros((K, 3))
+    rh = np.zeros(K)
+    for i in range(K):
+        _amin, _amax, tlo, thi, sat = row_range(rec, c, i, lo, hi, w0, w1, w2, shifts[i], tmax[i], K)
         if tlo == thi:                       # one output code over the whole box: exact
             m[i] = th_off[i] + th_scale[i] * tlo
         elif sat:                            # saturation possible: the output interval, uncorrelated
@@ -250,16 +267,16 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
             f = 2.0 ** (-s)
             acc0 = 0.0
             for j in range(3):
-                g = float(rec[c, 3 + 3 * i + j])
+                g = float(rec[c, K + 3 * i + j])
                 wj = float(w0 if j == 0 else (w1 if j == 1 else w2))
                 acc0 += g * (q0[j] - wj)
                 G[i, j] = th_scale[i] * g * f
             m[i] = th_off[i] + th_scale[i] * (float(rec[c, i]) + acc0 * f)
             if s > 0:
                 rh[i] = 0.5 * th_scale[i]
-    J = np.empty((3, 3))
-    px, py, pz = fk_scalar(arm, m[0], m[1], m[2])
-    jac_scalar(arm, m[0], m[1], m[2], J)
+    J = np.empty((3, K))
+    px, py, pz = fk_vec(arm, m)
+    jac_vec(arm, m, J)
     c0 = np.empty(3)
     c0[0] = px - (offset[0] + scale * q0[0])
     c0[1] = py - (offset[1] + scale * q0[1])
@@ -269,11 +286,11 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     for a in range(3):
         for j in range(3):
             v = 0.0
-            for i in range(3):
+            for i in range(K):
                 v += J[a, i] * G[i, j]
             M1[a, j] = v - (scale if a == j else 0.0)
-    eta = np.empty(3)
-    for i in range(3):
+    eta = np.empty(K)
+    for i in range(K):
         e = rh[i]
         for j in range(3):
             e += abs(G[i, j]) * dl[j]
@@ -283,16 +300,19 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     hs = 0.5 * scale                         # the sensor box's half width (C.1)
     best = 0.0
     bv = 0
+    nj = max(3, K)
     for vq in range(8):                      # the affine model at the code box's vertices (C.5)
-        for vr in range(8):
+        for vr in range(1 << K):             # ... and the rounding box's (2^K)
             s2 = 0.0
             for a in range(3):
                 y = c0[a]
-                for j in range(3):
-                    sq = 1.0 if (vq >> j) & 1 else -1.0
-                    y += M1[a, j] * sq * dl[j]
-                    sr = 1.0 if (vr >> j) & 1 else -1.0
-                    y += J[a, j] * sr * rh[j]
+                for j in range(nj):          # position axis j and joint j in turn (the three-joint order)
+                    if j < 3:
+                        sq = 1.0 if (vq >> j) & 1 else -1.0
+                        y += M1[a, j] * sq * dl[j]
+                    if j < K:
+                        sr = 1.0 if (vr >> j) & 1 else -1.0
+                        y += J[a, j] * sr * rh[j]
                 y = abs(y) + hs
                 s2 += y * y
             if s2 > best:
@@ -303,8 +323,8 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     # (C.5b) the smooth part exactly at the 8 box corners, multilinear interpolation between them:
     # |phi - I| <= 1/2 sum_k dl_k^2 |d^2 phi / dq_k^2|, the Jacobian's change over the box acting on the
     # rounding residual, and the residual's own second-order term
-    gi = np.empty(3)
-    for i in range(3):
+    gi = np.empty(K)
+    for i in range(K):
         e = 0.0
         for j in range(3):
             e += abs(G[i, j]) * dl[j]
@@ -312,14 +332,14 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     e_int = 0.0
     for k in range(3):
         dd = 0.0
-        for i in range(3):
-            for j in range(3):
+        for i in range(K):
+            for j in range(K):
                 dd += abs(G[i, k]) * abs(G[j, k]) * H[i, j]
         e_int += 0.5 * dl[k] * dl[k] * dd
     e_jac = jacobian_change(rh, H, gi)
-    th8 = np.empty((8, 3))
+    th8 = np.empty((8, K))
     for vq in range(8):
-        for i in range(3):
+        for i in range(K):
             v = m[i]
             for j in range(3):
                 v += G[i, j] * ((hi[j] if (vq >> j) & 1 else lo[j]) - q0[j])
@@ -331,7 +351,10 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
         bv = bv1
     bound = taylor * (1.0 + FP_REL) + FP_ABS
     irr = math.sqrt(best0) + rem0
-    jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
+    en = 0.0
+    for i in range(K):
+        en += eta[i] ** 2
+    jb = joint_space_bound(J, H, math.sqrt(en), bound)
     box_result(out, bound, irr, jb, bv, lo, hi, J, H)
 
 
@@ -497,12 +520,11 @@ def neuron_code_error(v, c, q0, q1, q2, arm):
     d0 = q0 - np.int64(w[c, 0])
     d1 = q1 - np.int64(w[c, 1])
     d2 = q2 - np.int64(w[c, 2])
-    rec = v.rec
-    t0, _ = linear_int(rec[c, 0], rec[c, 3], rec[c, 4], rec[c, 5], d0, d1, d2, v.shifts[0], v.tmax[0])
-    t1, _ = linear_int(rec[c, 1], rec[c, 6], rec[c, 7], rec[c, 8], d0, d1, d2, v.shifts[1], v.tmax[1])
-    t2, _ = linear_int(rec[c, 2], rec[c, 9], rec[c, 10], rec[c, 11], d0, d1, d2, v.shifts[2], v.tmax[2])
-    px, py, pz = fk_scalar(arm, v.th_offset[0] + v.th_scale[0] * t0, v.th_offset[1] + v.th_scale[1] * t1,
-                           v.th_offset[2] + v.th_scale[2] * t2)
+    th = np.empty(v.tmax.shape[0])
+    for i in range(v.tmax.shape[0]):
+        t, _ = joint_code(v.rec, c, i, d0, d1, d2, v.shifts, v.tmax)
+        th[i] = v.th_offset[i] + v.th_scale[i] * t
+    px, py, pz = fk_vec(arm, th)
     return farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max))
 
 
@@ -597,7 +619,7 @@ def grid_candidates(v, pts, arm, best_code, best_err):
 
     For point m: its position code (the lookup's :func:`position_code`), its winner cell's box
     (C.6), the box's 8 corners and per joint the 2 corners of extreme accumulator (where the
-    output saturates first); the worst of these 15 codes into ``best_code[m]``, its error into
+    output saturates first); the worst of these 1 + 8 + 2k codes into ``best_code[m]``, its error into
     ``best_err[m]``.
     """
     top = v.code_max
@@ -617,13 +639,14 @@ def grid_candidates(v, pts, arm, best_code, best_err):
         b0 = q0
         b1 = q1
         b2 = q2
-        for t in range(14):
+        K = v.tmax.shape[0]
+        for t in range(8 + 2 * K):
             x = np.empty(3, np.int64)
             for a in range(3):
                 if t < 8:
                     up = (t >> a) & 1
                 else:
-                    g = v.rec[c, 3 + 3 * ((t - 8) // 2) + a]
+                    g = v.rec[c, K + 3 * ((t - 8) // 2) + a]
                     up = (g > 0) == ((t - 8) % 2 == 0)
                 x[a] = hi[a] if up else lo[a]
             e = grid_code_error(v, x[0], x[1], x[2], arm)
@@ -648,29 +671,30 @@ def corner_potential(v, c, q0, q1, q2, arm):
     """
     w = v.w
     rec = v.rec
-    tl = np.empty(3)
-    rh = np.empty(3)
-    for i in range(3):
+    K = v.tmax.shape[0]
+    tl = np.empty(K)
+    rh = np.empty(K)
+    for i in range(K):
         acc = 0.0
         for j in range(3):
             qj = q0 if j == 0 else (q1 if j == 1 else q2)
-            acc += float(rec[c, 3 + 3 * i + j]) * float(qj - np.int64(w[c, j]))
+            acc += float(rec[c, K + 3 * i + j]) * float(qj - np.int64(w[c, j]))
         s = v.shifts[i]
         tl[i] = min(max(float(rec[c, i]) + acc * 2.0 ** (-s), 0.0), float(v.tmax[i]))
         rh[i] = 0.5 if s > 0 else 0.0
-    t = np.empty(3)
-    for i in range(3):
+    t = np.empty(K)
+    for i in range(K):
         t[i] = v.th_offset[i] + v.th_scale[i] * tl[i]
         rh[i] *= v.th_scale[i]
-    px, py, pz = fk_scalar(arm, t[0], t[1], t[2])
-    J = np.empty((3, 3))
-    jac_scalar(arm, t[0], t[1], t[2], J)      # the residuals' effect, to first order (a ranking only)
+    px, py, pz = fk_vec(arm, t)
+    J = np.empty((3, K))
+    jac_vec(arm, t, J)      # the residuals' effect, to first order (a ranking only)
     best = 0.0
-    for sg in range(8):
+    for sg in range(1 << K):
         d0 = 0.0
         d1 = 0.0
         d2 = 0.0
-        for i in range(3):
+        for i in range(K):
             r = rh[i] if (sg >> i) & 1 else -rh[i]
             d0 += J[0, i] * r
             d1 += J[1, i] * r

@@ -4,12 +4,13 @@ The certificate (docs/certify.md, section 3) bounds the arm's forward kinematics
 chain's geometry alone, for any serial arm the tool models (standard or modified DH, URDF;
 revolute and prismatic joints; held joints after the third folded into the tip):
 
-    p(q) = P_0 M_0(q_0 + o_0) P_1 M_1(q_1 + o_1) P_2 M_2(q_2 + o_2) t,
+    p(q) = P_0 M_0(q_0 + o_0) P_1 M_1(q_1 + o_1) ... P_{k-1} M_{k-1}(q_{k-1} + o_{k-1}) t,
 
 ``P_j`` the fixed rigid transform before joint j's motion (the base included in P_0), M_j a
 rotation about (revolute) or a translation along (prismatic) the local z axis, ``t`` the
-table's point in the last joint's frame -- exactly the robot stage's chain kernel view
-(:attr:`fixedpoint_som.robot.ArmModel.kernel_view` of :meth:`~fixedpoint_som.robot.ArmModel.as_chain`).
+table's point in the last joint's frame -- exactly the robot stage's chain kernel view of the table's k
+joints (:attr:`fixedpoint_som.robot.ArmModel.table_kernel_view` of :meth:`~fixedpoint_som.robot.ArmModel.as_chain`;
+k = 3, or a redundant arm's table joints, the other joints held and folded into the P_j and t).
 An arm with a closed form (the PUMA) is bounded through the chain of the same DH values (the
 same function; the robot stage's arm contract tests that the two agree).
 
@@ -38,11 +39,11 @@ class ChainError(ValueError):
 
 @dataclass(frozen=True)
 class SerialChain:
-    """The chain of the table's three joints (module docstring), in m and rad.
+    """The chain of the table's k joints (module docstring), in m and rad.
 
-    ``pre`` (3, 3, 4): P_j as rotation | translation; ``prismatic`` (3,) bool; ``offset`` (3,) the
-    joints' zeros; ``tip`` (3,) the table's point in the frame after joint 3's motion (held
-    joints folded in); ``limits`` (3, 2) the table joints' limits (rad or m).
+    ``pre`` (k, 3, 4): P_j as rotation | translation; ``prismatic`` (k,) bool; ``offset`` (k,) the
+    joints' zeros; ``tip`` (3,) the table's point in the frame after the last table joint's motion (held
+    joints folded in); ``limits`` (k, 2) the table joints' limits (rad or m).
     """
 
     name: str
@@ -76,9 +77,9 @@ def serial_chain(x) -> SerialChain:
     table's arm), from the robot stage's own chain form of the arm (its kernel view without the
     closed-form fast path).  ChainError if a fixed transform is not rigid (never for a valid model)."""
     arm = _arm_of(x)
-    v = arm.as_chain().kernel_view
+    v = arm.as_chain().table_kernel_view
     pre = np.array(v.pre, dtype=np.float64)
-    for j in range(3):
+    for j in range(len(pre)):
         R = pre[j, :, :3]
         if not (np.isfinite(pre[j]).all() and np.abs(R.T @ R - np.eye(3)).max() <= RIGID_TOL):
             raise ChainError(f"arm {arm.name!r}: the fixed transform before joint {j + 1} is not rigid")
@@ -86,18 +87,18 @@ def serial_chain(x) -> SerialChain:
     if not np.isfinite(tip).all():
         raise ChainError(f"arm {arm.name!r}: the table's point is not finite")
     return SerialChain(arm.name, pre, np.array(v.prismatic, dtype=bool), np.array(v.offset, dtype=np.float64),
-                       tip, arm.qlim_array)
+                       tip, arm.table_chain.limits)
 
 
 def joint_range(table) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) (3,) rad or m: every joint value the certificate of ``table`` evaluates its bounds at.
+    """(lo, hi) (k,) rad or m: every joint value the certificate of ``table`` evaluates its bounds at.
 
     The union of the arm's limits (where the inverse kinematics' solutions lie) and the table's
     decoded output range widened by one joint LSB each side (the outputs, and the unrounded
     (4.1) between them, docs/certify.md section 3).  Only prismatic joints' ranges enter H.
     """
     v = table.kernel_view
-    lim = _arm_of(table).qlim_array
+    lim = _arm_of(table).table_chain.limits
     a = np.asarray(v.th_offset, dtype=np.float64) - np.asarray(v.th_scale, dtype=np.float64)
     b = np.asarray(v.th_offset, dtype=np.float64) + np.asarray(v.th_scale, dtype=np.float64) * (
         np.asarray(v.tmax, dtype=np.float64) + 1.0)
@@ -105,29 +106,31 @@ def joint_range(table) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _range(chain: SerialChain, lo, hi):
-    lo = chain.limits[:, 0] if lo is None else np.asarray(lo, dtype=np.float64).reshape(3)
-    hi = chain.limits[:, 1] if hi is None else np.asarray(hi, dtype=np.float64).reshape(3)
+    k = len(chain.limits)
+    lo = chain.limits[:, 0] if lo is None else np.asarray(lo, dtype=np.float64).reshape(k)
+    hi = chain.limits[:, 1] if hi is None else np.asarray(hi, dtype=np.float64).reshape(k)
     if not (np.isfinite(lo).all() and np.isfinite(hi).all() and np.all(lo <= hi)):
         raise ValueError(f"a joint range needs finite lo <= hi, got {lo} .. {hi}")
     return lo, hi
 
 
 def axis_distance_bounds(x, lo=None, hi=None) -> np.ndarray:
-    """rho_j (m), j = 1..3: the table point's distance from joint j's axis is at most rho_j for every
+    """rho_j (m), j = 1..k: the table point's distance from joint j's axis is at most rho_j for every
     joint value q in [lo, hi] (default the limits); docs/certify.md (C.2).
 
     rho_j = |(P_{j+1} translation)_xy| + sum_{k > j+1} |P_k translation| + sum_{k > j prismatic}
-    max |q_k + o_k| + |t| (rounded up by ``RHO_REL``); rho_3 = |t_xy| exactly.  Defined for
+    max |q_k + o_k| + |t| (rounded up by ``RHO_REL``); rho_k = |t_xy| exactly (the last joint).  Defined for
     every joint; it is a distance from the axis only for a revolute joint.
     """
     ch = x if isinstance(x, SerialChain) else serial_chain(x)
     lo, hi = _range(ch, lo, hi)
-    trans = [float(np.linalg.norm(ch.pre[k, :, 3])) for k in range(3)]
-    ext = [max(abs(lo[k] + ch.offset[k]), abs(hi[k] + ch.offset[k])) if ch.prismatic[k] else 0.0 for k in range(3)]
+    n = len(ch.pre)
+    trans = [float(np.linalg.norm(ch.pre[k, :, 3])) for k in range(n)]
+    ext = [max(abs(lo[k] + ch.offset[k]), abs(hi[k] + ch.offset[k])) if ch.prismatic[k] else 0.0 for k in range(n)]
     tip = float(np.linalg.norm(ch.tip))
-    rho = np.empty(3)
-    for j in range(3):
-        if j == 2:
+    rho = np.empty(n)
+    for j in range(n):
+        if j == n - 1:
             rho[j] = math.hypot(ch.tip[0], ch.tip[1])
             continue
         rho[j] = (math.hypot(ch.pre[j + 1, 0, 3], ch.pre[j + 1, 1, 3]) + sum(trans[j + 2:])
@@ -136,7 +139,7 @@ def axis_distance_bounds(x, lo=None, hi=None) -> np.ndarray:
 
 
 def hessian_bounds(x, lo=None, hi=None) -> np.ndarray:
-    """H (3, 3): |d^2 p / dq_i dq_j| <= H_ij for every q in [lo, hi] (default the limits); (C.3).
+    """H (k, k): |d^2 p / dq_i dq_j| <= H_ij for every q in [lo, hi] (default the limits); (C.3).
 
     With k = min(i, j), l = max(i, j): rho_l (m/rad^2) if joints k and l are revolute, 1 (m/(rad m)
     = 1/rad) if k is revolute and l prismatic, 0 (1/m) if k is prismatic.  ``x``: an ArmModel, a
@@ -144,9 +147,10 @@ def hessian_bounds(x, lo=None, hi=None) -> np.ndarray:
     """
     ch = x if isinstance(x, SerialChain) else serial_chain(x)
     rho = axis_distance_bounds(ch, lo, hi)
-    H = np.zeros((3, 3))
-    for i in range(3):
-        for j in range(3):
+    n = len(ch.pre)
+    H = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
             k, l = min(i, j), max(i, j)
             if ch.prismatic[k]:
                 H[i, j] = 0.0
@@ -164,8 +168,9 @@ def table_hessian_bounds(table) -> np.ndarray:
 
 def arm_view(table):
     """The kernel view (:class:`fixedpoint_som.robot.ArmView`) of the arm of ``table``: what every
-    certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain)."""
-    return table.workspace.arm.kernel_view
+    certify kernel evaluates FK and the Jacobian through (the PUMA's closed form, or the arm's chain of the
+    table's k joints: ``table_kernel_view``)."""
+    return table.workspace.arm.table_kernel_view
 
 
 def uncertifiable_reason(table) -> str | None:

@@ -40,7 +40,7 @@ def answer_code_errors(table, xq, theta_codes) -> np.ndarray:
     answered for it (by the table, or another answerer in the table's formats: the neuron chip)."""
     v = table.kernel_view
     q = kernel_input(np.asarray(xq, dtype=np.int64).reshape(-1, 3), np.int64)
-    t = kernel_input(np.asarray(theta_codes, dtype=np.int64).reshape(-1, 3), np.int64)
+    t = kernel_input(np.asarray(theta_codes, dtype=np.int64).reshape(-1, v.tmax.shape[0]), np.int64)
     if q.size and (q.min() < 0 or q.max() > int(v.code_max)):
         raise ValueError(f"position codes must lie in [0, {int(v.code_max)}]")
     out = np.empty(q.shape[0])

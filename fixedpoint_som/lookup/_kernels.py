@@ -41,7 +41,7 @@ from numba import njit, prange, types
 from numba.extending import overload
 
 from fixedpoint_som.formats import position_code  # noqa: F401  (nearest code, ties up, saturated: one text)
-from fixedpoint_som.robot import fk_row, fk_scalar
+from fixedpoint_som.robot import fk_scalar, fk_vec
 from fixedpoint_som.lookup._prefetch import prefetch_row
 
 def _nearer_hi(q, lo, hi):
@@ -469,8 +469,8 @@ def linear_float_into(c, x0, x1, x2, w, th, A, out, m):
 @njit(cache=True, inline="always")
 def row_errors(geom, x, m, t, true_th):
     """|FK(t[m]) - x[m]| (m) and max_i |t[m, i] - true_th[m, i]| (rad) for point m of k joint values ``t``
-    (``geom`` the arm's ``table_kernel_view``: :func:`fixedpoint_som.robot.fk_row`)."""
-    px, py, pz = fk_row(geom, t, m)
+    (``geom`` the arm's ``table_kernel_view``: :func:`fixedpoint_som.robot.fk_vec`)."""
+    px, py, pz = fk_vec(geom, t[m])
     cart = math.sqrt((px - x[m, 0]) ** 2 + (py - x[m, 1]) ** 2 + (pz - x[m, 2]) ** 2)
     je = abs(t[m, 0] - true_th[m, 0])
     for i in range(1, t.shape[1]):

@@ -246,7 +246,7 @@ def evaluate_points(table, points, true_theta, search: str = "auto") -> tuple[np
     arm = table.workspace.require_arm("the error of a table")
     if arm.k != k:
         raise ValueError(f"a table of {k} joints on an arm whose table answers {arm.k}")
-    geom = arm.table_kernel_view   # the arm's table joints (robot.ArmView), for fk_row
+    geom = arm.table_kernel_view   # the arm's table joints (robot.ArmView), for fk_vec
     if isinstance(table, FloatTable):
         LK.eval_float(table.kernel_view, x, th, geom, cart, joint)
         return cart, joint

@@ -21,7 +21,7 @@ PATH_MAXIMA = ("cell", "piece")
 
 
 def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 33,
-                quantise=None, over: str = "piece") -> list[dict]:
+                quantise=None, over: str = "piece", entries=None, fmt=None) -> list[dict]:
     """Maximum Cartesian error per neuron along a straight segment (Fig. 4b).
 
     Only the neurons the segment visits are built (Theta_c = IK(w_c), A_c =
@@ -34,6 +34,12 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
     error for every neuron"): a grid of ``samples_per_cell`` points per axis, corners
     included.
 
+    A table of k joints: ``entries(w) -> (theta (M, k), A (M, k, 3))`` gives the visited neurons' entries
+    (the prototypes ``w`` (M, 3) in path order, each a lattice neighbour of the one before; default: the
+    section-4 inverse, :func:`fixedpoint_som.table.converged_entries`, for a three-joint table), and ``fmt``
+    the table's formats for ``quantise`` (default: the workspace's, for a three-joint table).  FK is the
+    arm's of the table's k joints.
+
     Returns one row per visited neuron in path order: index along the path,
     lattice index (i, j, k), the piece's parameter interval, and the max error in mm.
     """
@@ -41,8 +47,13 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
     shape = parse_shape(n)
     if over not in PATH_MAXIMA:
         raise ValueError(f"the path maximum is taken over {' or '.join(PATH_MAXIMA)}, got {over!r}")
+    k = ws.require_arm("the path's errors").k
+    if entries is None and k != 3:
+        raise ValueError(f"a table of {k} joints: the path needs its entries (entries(w) -> theta, A)")
     if quantise is not None:
-        fmt = TableFormat.for_workspace(ws, *quantise)     # validates the bit widths
+        if fmt is None and k != 3:
+            raise ValueError(f"a table of {k} joints: the path's quantised errors need the table's formats (fmt)")
+        fmt = TableFormat.for_workspace(ws, *quantise) if fmt is None else fmt   # validates the bit widths
         if (1 << fmt.r_w) < max(shape):
             raise ValueError(f"r_w={fmt.r_w} gives {1 << fmt.r_w} position codes per axis, fewer than "
                              f"the {max(shape)} cells per axis: prototypes would coincide")
@@ -65,7 +76,7 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
     pm = p0 + mids[:, None] * d
     idx = np.clip(np.floor((pm - ws.origin) / h).astype(np.int64), 0, np.array(shape) - 1)
     w = ws.origin + (idx + 0.5) * h
-    theta, A = converged_entries(ws, w)
+    theta, A = converged_entries(ws, w) if entries is None else entries(w)
     u = np.linspace(0.0, 1.0, samples_per_cell)
     if over == "cell":
         g = np.stack(np.meshgrid(u, u, u, indexing="ij"), -1).reshape(-1, 3) - 0.5
@@ -77,8 +88,8 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
         dth = np.einsum("cij,csj->csi", A, pts - w[:, None, :])
         th = theta[:, None, :] + dth
     else:
-        th = _path_quantised(ws, w, theta, A, pts, quantise)
-    err = np.linalg.norm(ws.arm.fk(th) - pts, axis=-1) * 1000.0
+        th = _path_quantised(fmt, w, theta, A, pts)
+    err = np.linalg.norm(ws.arm.table_fk(th) - pts, axis=-1) * 1000.0
     rows = []
     for c in range(len(mids)):
         i, j, k = (int(v) for v in idx[c])
@@ -87,16 +98,15 @@ def path_errors(ws: Workspace, n, start=None, end=None, samples_per_cell: int = 
     return rows
 
 
-def _path_quantised(ws, w, theta, A, pts, res):
+def _path_quantised(fmt, w, theta, A, pts):
     """The integer lookup of the path samples, each piece's cell as its winner.
 
-    Only the visited neurons are quantised (the table formats of ``res``), into a
+    Only the visited neurons are quantised (the table formats ``fmt``), into a
     kernel view of just those neurons; the lookup's own kernel then computes
     position codes, (4.1) in integers and saturation, bit for bit as for a full table.
     """
-    fmt = TableFormat.for_workspace(ws, *res)
     view = fixed_view(fmt, *quantise_entries(fmt, w, theta, A))
     cells, samples = pts.shape[:2]
     codes, _ = lookup_given_winners(view, pts.reshape(-1, 3), np.repeat(np.arange(cells), samples))
-    codes = codes.reshape(pts.shape)
-    return np.stack([fmt.joints[i].dequantise(codes[..., i]) for i in range(3)], axis=-1)
+    codes = codes.reshape(pts.shape[:2] + (fmt.k,))
+    return np.stack([fmt.joints[i].dequantise(codes[..., i]) for i in range(fmt.k)], axis=-1)

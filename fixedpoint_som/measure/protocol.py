@@ -11,7 +11,8 @@ Test points for a lattice n1 x n2 x n3 on cube (origin o, edge E):
 
 For each point x: the lookup gives Theta(x); the Cartesian error is
 |FK(Theta(x)) - x| (the robot's wrist lands at FK(Theta)); the joint error is
-max_i |Theta_i(x) - IK_i(x)|.  Reported: max, mean, RMS and 99th percentile
+max_i |Theta_i(x) - IK_i(x)| (a table of k > 3 joints: NaN unless the test set states the postures,
+since a redundant arm has no one exact inverse).  Reported: max, mean, RMS and 99th percentile
 (numpy's linear interpolation) of the Cartesian error in mm, and the max joint
 error in degrees.
 
@@ -65,7 +66,8 @@ PATTERN_CELLS = 8
 
 @dataclass
 class TestSet:
-    """Points (M, 3) m and their exact joint angles (M, 3) rad."""
+    """Points (M, 3) m and their exact joint angles (M, k) rad (NaN for a redundant arm's k > 3 joints:
+    ``Workspace.table_ik``; give a TestSet of the criterion's postures for a joint error there)."""
 
     points: np.ndarray
     theta: np.ndarray
@@ -90,7 +92,7 @@ def test_points(ws: Workspace, shape, n_random: int = DEFAULT_RANDOM, seed: int 
         *[o[a] + (np.arange(shape[a]) + 0.5) * E / shape[a] for a in range(3)], indexing="ij")], axis=1)
     rnd = o + E * np.random.default_rng(seed).random((int(n_random), 3))
     pts = np.ascontiguousarray(np.concatenate([corners, centres, rnd]))
-    theta = ws.ik(pts)
+    theta = ws.table_ik(pts)
     return TestSet(pts, np.ascontiguousarray(theta), len(corners), len(centres), int(n_random), int(seed))
 
 

@@ -226,21 +226,43 @@ def fk_scalar(v, t1, t2, t3):
 
 
 @njit(cache=True, inline="always")
-def fk_row(v, q, m):
-    """The table's point (m) of the joint values ``q[m, 0 .. K-1]`` of the arm ``v`` with K joints (its
-    ``prismatic`` entries): the PUMA's closed form (K = 3), or the chain's joints in turn, the same operations
-    in the same order as :func:`fk_scalar` (so a three-joint chain gives the same bits)."""
+def tip_of(v, F):
+    """The table's point (m) in the frame F (12 floats) after the chain's last motion."""
+    t = v.tip
+    return (F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2], F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2],
+            F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2])
+
+
+@njit(cache=True, inline="always")
+def fk_vec(v, q):
+    """The table's point (m) of the K joint values ``q`` (K,) of the arm ``v`` with K joints (its ``prismatic``
+    entries; an arm's ``table_kernel_view``): the PUMA's closed form (K = 3), or the chain's joints in turn,
+    the operations of :func:`chain_frames` in its order (the same bits as :func:`fk_scalar` for K = 3)."""
     if v.kind == KIND_PUMA:
-        return puma_fk(v.geom, q[m, 0], q[m, 1], q[m, 2])
+        return puma_fk(v.geom, q[0], q[1], q[2])
     F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
     for j in range(v.prismatic.shape[0]):
+        F = _move(_compose(F, v.pre[j]), v.prismatic[j], q[j] + v.offset[j])
+    return tip_of(v, F)
+
+
+@njit(cache=True, inline="always")
+def jac_vec(v, q, J):
+    """Analytic Jacobian d(x, y, z)/d(q_0 .. q_K-1) (m/rad or m/m) of the K joint values ``q`` into the 3 x K ``J``;
+    the same bits as :func:`jac_scalar` for K = 3."""
+    if v.kind == KIND_PUMA:
+        puma_jac(v.geom, q[0], q[1], q[2], J)
+        return
+    K = v.prismatic.shape[0]
+    ax = np.empty((K, 6))                    # each joint's axis z_j and origin o_j, before its motion
+    F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    for j in range(K):
         F = _compose(F, v.pre[j])
-        F = _move(F, v.prismatic[j], q[m, j] + v.offset[j])
-    t = v.tip
-    x = F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2]
-    y = F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2]
-    z = F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2]
-    return x, y, z
+        ax[j, 0], ax[j, 1], ax[j, 2], ax[j, 3], ax[j, 4], ax[j, 5] = F[2], F[5], F[8], F[9], F[10], F[11]
+        F = _move(F, v.prismatic[j], q[j] + v.offset[j])
+    x, y, z = tip_of(v, F)
+    for j in range(K):
+        _column(J, j, v.prismatic[j], ax[j], x, y, z)
 
 
 @njit(cache=True, inline="always")
@@ -518,9 +540,9 @@ def fk_batch(v, theta, out):
 
 @njit(cache=True, parallel=True)
 def fk_rows(v, theta, out):
-    """:func:`fk_row` of every row of ``theta`` (M, K) into ``out`` (M, 3)."""
+    """:func:`fk_vec` of every row of ``theta`` (M, K) into ``out`` (M, 3)."""
     for i in prange(theta.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = fk_row(v, theta, i)
+        out[i, 0], out[i, 1], out[i, 2] = fk_vec(v, theta[i])
 
 
 @njit(cache=True)

@@ -378,7 +378,7 @@ class ArmModel:
     @functools.cached_property
     def table_kernel_view(self) -> KK.ArmView:
         """The :class:`ArmView` of the table's k joints (``kernel_view`` itself when k = 3): what the k-joint
-        kernels (:func:`fixedpoint_som.robot.fk_row`) take."""
+        kernels (:func:`fixedpoint_som.robot.fk_vec`) take."""
         if self.table_indices is None:
             return self.kernel_view
         return KK.arm_view(KK.KIND_CHAIN, np.zeros(5), *self._chain_arrays(self.table_indices))

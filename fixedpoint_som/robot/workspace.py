@@ -306,6 +306,17 @@ class Workspace:
                                  f"({self.branch}; residual {err[i]:.3g} m)")
         return (out + sol.turns).reshape(x.shape)
 
+    def table_ik(self, p) -> np.ndarray:
+        """The exact values (..., k) of the table's k joints at points ``p`` (..., 3) m: :meth:`ik` for a
+        three-joint table; NaN for a table of k > 3 joints (``ArmModel.with_table_joints``), whose points each
+        have a whole self-motion of postures and no one exact answer (a criterion picks one:
+        ``fixedpoint_som.redundancy``)."""
+        arm = self.require_arm("the inverse kinematics")
+        x = np.asarray(p, dtype=np.float64)
+        if arm.k == 3:
+            return self.ik(x)
+        return np.full(x.shape[:-1] + (arm.k,), np.nan)
+
     def ik_lattice(self, w, shape) -> np.ndarray:
         """Joint values of the regular lattice ``w`` (N, 3) of ``shape`` (C order): continuation across the
         lattice from the neuron nearest the centre, each neuron seeded from a solved neighbour.

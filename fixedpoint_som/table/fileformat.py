@@ -464,6 +464,28 @@ def validate_learning(v, meta) -> None:
         raise MetadataError(f"a training record must be an object, got {_short(v)}")
 
 
+REDUNDANCY_KEYS = ("criterion", "gain", "joints", "seed", "unconverged", "neighbour_step_rad")
+
+
+def validate_redundancy(v, meta) -> None:
+    """``redundancy``: how a redundant arm's k-joint table chose its postures (fixedpoint_som.redundancy): the
+    criterion's name, the gain rule, the table's joints (as the arm record's ``table_joints``), the seed posture
+    (k values), the neurons whose criterion was still descending, the largest joint step between neighbours."""
+    _keys(v, "redundancy", REDUNDANCY_KEYS)
+    for k in ("criterion", "gain"):
+        if not isinstance(v[k], str) or not 0 < len(v[k]) <= 64:
+            raise MetadataError(f"redundancy.{k} must be a short text")
+    k = table_joints_of(meta)
+    ws = meta.get("workspace")
+    arm = ws.get("arm") if isinstance(ws, dict) else None
+    if k == 3 or not isinstance(arm, dict) or v["joints"] != arm.get("table_joints"):
+        raise MetadataError("redundancy.joints differ from the arm's table joints")
+    for i, q in enumerate(_list(v["seed"], "redundancy.seed", k)):
+        _num(q, f"redundancy.seed[{i}]", -MAX_LENGTH_M - MAX_ANGLE, MAX_LENGTH_M + MAX_ANGLE)
+    _int(v["unconverged"], "redundancy.unconverged", 0, 2 ** 31)
+    _num(v["neighbour_step_rad"], "redundancy.neighbour_step_rad", 0.0, 1e6)
+
+
 def _fixed_field(expected):
     def check(v, meta):
         if v != expected or type(v) is not type(expected):
@@ -494,6 +516,7 @@ FIELD_VALIDATORS = {
     "log": (False, validate_learning),       # a table learned from a robot log: its record (issue 16)
     "headroom": (False, lambda v, meta: _num(v, "headroom", 0.0, 2 * math.pi)),   # relearning's joint margin, rad
     "certificate": (False, validate_certificate),   # the certified bounds of these contents (see above)
+    "redundancy": (False, validate_redundancy),     # a redundant arm's table: how its postures were chosen
 }
 
 

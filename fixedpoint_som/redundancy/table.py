@@ -1,0 +1,154 @@
+"""The converged table of a redundant arm: k joint outputs per neuron, the criterion's postures (R.2).
+
+For an arm whose table answers k > 3 joints (:meth:`fixedpoint_som.robot.ArmModel.with_table_joints`),
+:func:`build_resolved` places the neurons at the lattice centres w_c of the workspace cube (the cube of
+the arm with its extra joints held, so a held and a k-joint table share it), resolves every w_c with
+:func:`fixedpoint_som.redundancy.resolve_lattice` (the criterion, continuation from the seed posture:
+one branch, neighbouring neurons choosing neighbouring postures) and stores
+
+    Theta_c = q*(w_c),    A_c = the k x 3 gain at w_c                                      (R.2)
+
+as a :class:`fixedpoint_som.table.FloatTable` of k joints, quantised by the usual
+:func:`fixedpoint_som.table.quantise_table` (joint formats from the entries' own ranges).  Two gains:
+
+``pinv``        A_c = J(q_c)^+ = J^T (J J^T)^-1 (rad/m), the least-norm joint motion for a Cartesian one;
+``derivative``  A_c = d q* / d x at w_c, the derivative of the resolved solution along the lattice
+                (central differences of the resolution at w_c +- h e_a, each solved from q_c; h = 1/20
+                of the cell edge, :data:`DERIVATIVE_STEP`).
+
+Both satisfy J A_c = I, so the first-order Cartesian error of (4.1) vanishes with either; the
+second-order error is 1/2 d^T A^T H A d (H the FK's second derivatives, d = x - w_c), smallest for
+the least-norm A: ``pinv`` gives the smaller Cartesian e_max (and the smaller gain range, hence the
+finer gain LSB), ``derivative`` follows the criterion's posture across the cell (the joints the
+criterion steers deviate less from q*(x) between neurons).  benchmarks/redundancy_table.py prints both.
+
+Every lattice point must be resolved (task error <= tol m): one that is not raises
+:class:`UnresolvedError` naming how many and the first, never stored; points whose criterion was still
+descending when the iteration stopped reach their target and are counted in the build's record
+(``unconverged``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fixedpoint_som.table import FloatTable, lattice_centres, parse_shape
+
+from .selfmotion import Resolution, damped_pinv, resolve_lattice, resolve_points
+from .criteria import criterion as make_criterion
+
+GAINS = ("pinv", "derivative")
+DERIVATIVE_STEP = 0.05       # the derivative gain's difference step, as a fraction of the cell edge
+
+
+class UnresolvedError(ValueError):
+    """Lattice points of a redundant table that the self-motion resolution did not reach (one line)."""
+
+
+@dataclass
+class ResolvedTable:
+    """A redundant arm's converged float table (``table``, k joints) with its resolution (``resolution``: per
+    neuron the task error, convergence, criterion value) and the record a table file keeps (``record``)."""
+
+    table: FloatTable
+    resolution: Resolution
+    record: dict
+
+    @property
+    def unconverged(self) -> int:
+        """Neurons whose criterion was still descending when the iteration stopped (their target is reached)."""
+        return int((~self.resolution.converged).sum())
+
+
+def default_seed(ws) -> np.ndarray:
+    """The seed posture (k,): the held arm's solution at the cube centre on the workspace's branch, each extra
+    table joint at its ``hold`` value (the held table's posture there)."""
+    arm = ws.require_arm("a redundant table")
+    return arm.table_posture(ws.ik(np.array([ws.centre])))[0]
+
+
+def build_resolved(ws, n, crit, seed=None, gain: str = "pinv", arguments=None, **options) -> ResolvedTable:
+    """The converged k-joint table (R.2) of the workspace ``ws`` (its arm's table joints) on lattice ``n``.
+
+    ``crit``: a criterion name of :data:`fixedpoint_som.redundancy.CRITERIA` (with ``arguments``), a criterion
+    object or a callable (:func:`fixedpoint_som.redundancy.criterion`); ``seed`` the posture (k,) naming the
+    branch (default :func:`default_seed`); ``gain`` one of :data:`GAINS` (module docstring); ``options``:
+    :func:`fixedpoint_som.redundancy.resolve_point`'s tolerances.  Raises :class:`UnresolvedError` if a
+    lattice point is not reached, ValueError for an arm whose table answers three joints.
+    """
+    from fixedpoint_som.resources import require_memory
+    from fixedpoint_som.table import built_table_bytes
+    arm = ws.require_arm("a redundant table")
+    if arm.k == 3:
+        raise ValueError(f"arm {arm.name!r}: its table answers three joints (nothing to resolve); choose the "
+                         f"table's joints with ArmModel.with_table_joints")
+    if gain not in GAINS:
+        raise ValueError(f"unknown gain {gain!r}; choose {', '.join(GAINS)}")
+    shape = parse_shape(n)
+    require_memory(built_table_bytes(shape) * 4, f"resolving the {'x'.join(map(str, shape))} table")
+    chain = arm.table_chain
+    c = make_criterion(crit, chain, **(arguments or {}))
+    q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(chain.k)
+    w = lattice_centres(ws, shape)
+    res = resolve_lattice(chain, w, shape, q0, c, **options)
+    bad = ~res.solved
+    if bad.any():
+        i = int(np.argmax(bad))
+        ijk = tuple(int(v) for v in np.unravel_index(i, shape))
+        raise UnresolvedError(f"{int(bad.sum())} of {len(w)} lattice points not reached by the self-motion "
+                              f"resolution (first: neuron {ijk} at {', '.join(f'{v:.4f}' for v in w[i])} m, "
+                              f"task error {res.error[i]:.3g} m); a smaller cube or another seed posture")
+    A = gain_matrices(chain, w, res.q, c, gain, float(ws.edge) / max(shape), options)
+    ft = FloatTable(ws, shape, w, np.ascontiguousarray(res.q), np.ascontiguousarray(A))
+    record = {"criterion": getattr(c, "name", "user"), "gain": gain, "joints": list(arm.table_joint_indices),
+              "seed": [float(v) for v in q0], "unconverged": int((~res.converged).sum()),
+              "neighbour_step_rad": float(res.neighbour_step)}
+    return ResolvedTable(ft, res, record)
+
+
+def build_resolved_table(ws, n, r_w: int, r_theta: int, r_A: int, crit, **kw):
+    """:func:`build_resolved` stored at (r_w, r_theta, r_A) bits (:func:`fixedpoint_som.table.quantise_table`, the
+    joint formats the entries' own), its record in the table's ``redundancy`` metadata: a FixedTable of k joints."""
+    from fixedpoint_som.table import quantise_table
+    rt = build_resolved(ws, n, crit, **kw)
+    return quantise_table(rt.table, r_w, r_theta, r_A, meta={"redundancy": rt.record})
+
+
+def gain_matrices(chain, w, q, crit, gain: str, cell: float, options=None) -> np.ndarray:
+    """A_c (N, k, 3) rad/m at the resolved postures ``q`` (N, k) of the points ``w`` (N, 3): J^+ (``pinv``) or the
+    resolved solution's derivative (``derivative``, step ``DERIVATIVE_STEP`` x ``cell`` m); module docstring."""
+    if gain == "pinv":
+        return damped_pinv(chain.jacobian(q), 0.0)
+    h = DERIVATIVE_STEP * cell
+    N, k = q.shape
+    A = np.empty((N, k, 3))
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = h
+        hi = resolve_points(chain, w + e, q, crit, **(options or {}))
+        lo = resolve_points(chain, w - e, q, crit, **(options or {}))
+        bad = ~(hi.solved & lo.solved)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise UnresolvedError(f"the derivative gain's step {h:.3g} m along axis {'xyz'[a]} from neuron {i} is "
+                                  f"not reached by the resolution; use gain 'pinv'")
+        A[:, :, a] = (hi.q - lo.q) / (2.0 * h)
+    return A
+
+
+def posture_deviation(chain, table, points, crit, **options) -> dict:
+    """How far the table's k-joint answers at ``points`` (M, 3) m lie from the criterion's own postures there:
+    max and mean |q_table - q*| per joint (rad), q* resolved from the table's answer (its nearest posture on the
+    self-motion).  ``table`` a FloatTable or FixedTable of the chain's arm."""
+    from fixedpoint_som.lookup import float_lookup, lookup
+    from fixedpoint_som.table import FixedTable
+    c = make_criterion(crit, chain)
+    x = np.ascontiguousarray(points, dtype=np.float64)
+    th = lookup(table, x)[0] if isinstance(table, FixedTable) else float_lookup(table, x)
+    ref = resolve_points(chain, x, th, c, **options)
+    d = np.abs(th - ref.q)[ref.solved]
+    return {"max_rad": d.max(axis=0) if len(d) else np.full(chain.k, math.nan),
+            "mean_rad": d.mean(axis=0) if len(d) else np.full(chain.k, math.nan),
+            "unsolved": int((~ref.solved).sum())}
