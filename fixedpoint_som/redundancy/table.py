@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fixedpoint_som.kinds import LLMKind
 from fixedpoint_som.table import FloatTable, lattice_centres, parse_shape
 
 from .selfmotion import Resolution, damped_pinv, resolve_lattice, resolve_points
@@ -152,3 +153,28 @@ def posture_deviation(chain, table, points, crit, **options) -> dict:
     return {"max_rad": d.max(axis=0) if len(d) else np.full(chain.k, math.nan),
             "mean_rad": d.mean(axis=0) if len(d) else np.full(chain.k, math.nan),
             "unsolved": int((~ref.solved).sum())}
+
+
+class ResolvedKind(LLMKind):
+    """The paper's table (kind ``llm``) of a redundant arm's k joints, built by :func:`build_resolved` with one
+    criterion: a :class:`fixedpoint_som.kinds.TableKind` whose ``build_float`` resolves the lattice, so every stage
+    that takes a kind (``fixedpoint_som.sweep.kind_rows``, the protocol, the certificate) takes a k-joint table.
+
+    ``k`` the table's joints; (5.1) counts 3 r_w + k r_theta + 3k r_A bits per neuron."""
+
+    def __init__(self, k: int, crit, arguments=None, seed=None, gain: str = "pinv", **options):
+        self.k = int(k)
+        self.crit, self.arguments, self.seed, self.gain, self.options = crit, arguments, seed, gain, options
+
+    def bits_per_entry(self, r_w, r_theta, r_A):
+        from fixedpoint_som.table import bits_per_neuron
+        return bits_per_neuron(r_w, r_theta, r_A, self.k)
+
+    def storage_bits(self, n, r_w, r_theta, r_A):
+        from fixedpoint_som.table import storage_bits
+        return storage_bits(n, r_w, r_theta, r_A, self.k)
+
+    def build_float(self, ws, n):
+        rt = build_resolved(ws, n, self.crit, self.seed, self.gain, self.arguments, **self.options)
+        self.last_record = rt.record
+        return rt.table

@@ -305,6 +305,10 @@ def build_converged(ws: Workspace, n) -> FloatTable:
     """The converged map of section 4: w at cell centres, exact Theta and A there."""
     from fixedpoint_som.resources import require_memory
     shape = parse_shape(n)
+    if ws.arm is not None and ws.arm.k != 3:
+        raise ValueError(f"arm {ws.arm.name!r}: its table answers {ws.arm.k} joints, a redundant arm's; the converged "
+                         f"table of section 4 has one inverse to store (build it with fixedpoint_som.redundancy."
+                         f"build_resolved and a criterion)")
     require_memory(built_table_bytes(shape), f"building the {'x'.join(map(str, shape))} table")
     w = lattice_centres(ws, shape)
     theta, A = converged_entries(ws, w, shape)

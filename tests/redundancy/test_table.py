@@ -115,3 +115,18 @@ def _index(w):
     h = WS4.edge / 5
     ijk = np.floor((w - WS4.origin) / h).astype(int)
     return (ijk[:, 0] * 5 + ijk[:, 1]) * 5 + ijk[:, 2]
+
+
+def test_sweep_takes_a_k_joint_kind():
+    """``fixedpoint_som.sweep.kind_rows`` over the k-joint kind: each row the protocol of the table it builds."""
+    from fixedpoint_som.redundancy import ResolvedKind
+    from fixedpoint_som.sweep.kinds import kind_rows
+    kind = ResolvedKind(4, "limits")
+    rows = list(kind_rows(WS4, kind, [(4, 10, 11, 12), (4, 12, 12, 12)], 2000, 0))
+    assert [r["bits_per_neuron"] for r in rows] == [30 + 44 + 144, 36 + 48 + 144]
+    tb = build_resolved_table(WS4, 4, 12, 12, 12, "limits")
+    assert rows[1]["e_max_mm"] == evaluate(tb, n_random=2000)["e_max_mm"]
+    assert np.isnan(rows[1]["e_joint_max_deg"])
+    with pytest.raises(ValueError, match="redundant"):
+        from fixedpoint_som.table import build_converged
+        build_converged(WS4, 4)
