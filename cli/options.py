@@ -156,6 +156,51 @@ def workspace_options(f, armless_log: bool = False):
     return wrapper
 
 
+def redundancy_options(f):
+    """--joints, --prefer, --obstacle, --gain: a table answering more joints than three (docs/redundancy.md)."""
+    f = click.option("--gain", type=click.Choice(["pinv", "derivative"]), default=None,
+                     help="With --joints: the gain A_c of each neuron, J^+ at its posture (pinv, the default: the "
+                          "smaller error) or the derivative of the criterion's posture along the cube.")(f)
+    f = click.option("--obstacle", default=None, metavar="FILE",
+                     help="With --joints: obstacles (JSON boxes, spheres, capsules in the base frame, m) the links keep "
+                          "clear of (the clearance criterion; beside --prefer, their sum).")(f)
+    f = click.option("--prefer", default=None, metavar="NAME[:ARGS]",
+                     help="With --joints: the criterion choosing each posture in the self-motion, e.g. posture:"
+                          "shoulder=0, limits, margin:beta=50, energy:masses=0,0.1,0.09,0.12 (docs/redundancy.md).")(f)
+    f = click.option("--joints", default=None, metavar="J1,J2,...",
+                     help="The joints the table answers (1-based; 1,2,3 and any held ones, e.g. 1,2,3,4); the rest "
+                          "stay held [default: 1,2,3].")(f)
+    return f
+
+
+def redundant_kind(ws, kind, joints, prefer, obstacle, gain):
+    """(ws, kind) of the --joints options: the workspace's arm answering those joints, and for more than three the
+    k-joint kind of the criterion (fixedpoint_som.redundancy.ResolvedKind); without them ``ws``, ``kind``."""
+    from fixedpoint_som.kinds import DEFAULT_KIND
+    idx = None
+    if joints is not None:
+        try:
+            idx = tuple(int(v) - 1 for v in joints.split(","))
+        except ValueError:
+            fail(f"--joints is a list of joint numbers, e.g. 1,2,3,4; got {joints!r}")
+    if idx is None or idx == (0, 1, 2):
+        refuse_unused("without --joints naming more joints than three", "prefer", "obstacle", "gain")
+        return ws, kind
+    if kind.name != DEFAULT_KIND:
+        fail(f"--joints: a table of more joints than three is the paper's table (--kind {DEFAULT_KIND})")
+    from fixedpoint_som.redundancy import ResolvedKind, preference
+    from fixedpoint_som.robot import ArmError, WorkspaceError
+    try:
+        ws = ws.with_table_joints(idx)
+    except (ArmError, WorkspaceError) as exc:
+        fail(f"--joints: {exc}")
+    try:
+        crit = preference(ws.arm.table_chain, prefer, obstacle)
+    except ValueError as exc:
+        fail(f"--prefer/--obstacle: {exc}" if (prefer or obstacle) else str(exc))
+    return ws, ResolvedKind(ws.arm.k, crit, gain=gain or "pinv")
+
+
 def table_arm_option(f):
     """--arm on a command that reads a table: the table is used with the arm it was built for; naming
     another arm is refused."""

@@ -55,6 +55,9 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "z_code": ("code", "position code z"),
     "theta1_code": ("code", "joint code 1"), "theta2_code": ("code", "joint code 2"),
     "theta3_code": ("code", "joint code 3"),
+    # a redundant arm's table answers k > 3 joints (fpsom build --joints): its further joints (theta4..6_rad below)
+    **{f"theta{i}_code": ("code", f"joint code {i}") for i in range(4, 10)},
+    **{f"theta{i}_rad": ("rad", f"joint angle {i}") for i in range(7, 10)},
     # sweep --chip (firmware_model.chip.SWEEP_COLUMNS)
     "chips": ("1", "neuron chips needed"), "chip_cycles_per_lookup": ("cycle", "chip cycles per lookup"),
     "chip_us_per_lookup": ("us", "chip time per lookup"), "chip_e_max_mm": ("mm", "maximum Cartesian error on the chip"),

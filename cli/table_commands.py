@@ -7,7 +7,8 @@ import click
 
 from .app import cli, fail
 from .options import pose_options, LATTICE_HELP, kind_option, lattice, load, output_file, output_options, progress, \
-    protocol_options, refuse_unused, resolution_options, sizes, sizes_options, table_arm_option, workspace_options
+    protocol_options, redundancy_options, redundant_kind, refuse_unused, resolution_options, sizes, sizes_options, \
+    table_arm_option, workspace_options
 from .output import emit, json_text, render
 from .schema import provenance
 from .units import Quantity, length_help
@@ -44,11 +45,17 @@ def workspace(ws, largest, fmt, out):
 @workspace_options
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @kind_option
-def build(n, r_w, r_theta, r_A, ws, out, kind):
-    """Build the converged table of section 4 at the given resolutions and save it."""
+@redundancy_options
+def build(n, r_w, r_theta, r_A, ws, out, kind, joints, prefer, obstacle, gain):
+    """Build the converged table of section 4 at the given resolutions and save it.
+
+    With --joints naming more joints than three (a redundant arm, docs/redundancy.md) the table
+    answers those joints, each neuron the posture the criterion (--prefer, --obstacle) chooses
+    within the self-motion, on the cube of the arm with its extra joints held."""
     from fixedpoint_som.table import save_table
     shape = lattice(n, "-n")
     label = shape[0] if str(n).strip().isdigit() else shape
+    ws, kind = redundant_kind(ws, kind, joints, prefer, obstacle, gain)
     tb = kind.build(ws, shape, r_w, r_theta, r_A)
     save_table(tb, out)
     click.echo(f"wrote {out}: {kind.describe_build(tb, label)}", err=True)
@@ -147,7 +154,8 @@ def lookup(table_file, points, raw, search, pose, r_R, wrist_branch, singular_ba
     row by row), to six joints theta1_rad..theta6_rad and a status (bits: 1 wrist centre clamped,
     2 saturated, 4 singular wrist, 8 a joint 4-6 limit, 16 not an orientation; docs/pose.md).
 
-    Columns x_m, y_m, z_m, theta1_rad..theta3_rad (with --raw: x_code..theta3_code) and
+    Columns x_m, y_m, z_m, theta1_rad..theta3_rad (a table of k joints: ..thetak_rad; with --raw:
+    x_code..theta3_code) and
     status: bit 0 (1) = the point lay outside the cube and was clamped onto it, bit 1 (2) =
     an output saturated at the end of its joint-angle range; 0 = neither.  How many points
     were clamped or saturated is reported on stderr.
@@ -163,13 +171,13 @@ def lookup(table_file, points, raw, search, pose, r_R, wrist_branch, singular_ba
     require_memory(len(pts) * BYTES_PER_OUTPUT_ROW, f"the {len(pts)} rows of the lookup")
     if raw:
         codes, status = kind_of(tb).lookup_codes(tb, pts, search)
-        rows = [{"x_code": int(a), "y_code": int(b), "z_code": int(c), "theta1_code": int(t[0]),
-                 "theta2_code": int(t[1]), "theta3_code": int(t[2]), "status": int(s)}
+        rows = [{"x_code": int(a), "y_code": int(b), "z_code": int(c),
+                 **{f"theta{i + 1}_code": int(v) for i, v in enumerate(t)}, "status": int(s)}
                 for (a, b, c), t, s in zip(pts, codes, status)]
     else:
         th, status = kind_of(tb).lookup(tb, pts, search)
-        rows = [{"x_m": float(p[0]), "y_m": float(p[1]), "z_m": float(p[2]), "theta1_rad": float(t[0]),
-                 "theta2_rad": float(t[1]), "theta3_rad": float(t[2]), "status": int(s)}
+        rows = [{"x_m": float(p[0]), "y_m": float(p[1]), "z_m": float(p[2]),
+                 **{f"theta{i + 1}_rad": float(v) for i, v in enumerate(t)}, "status": int(s)}
                 for p, t, s in zip(pts, th, status)]
     import numpy as np
     from .points import outside_note
@@ -211,8 +219,8 @@ def _code_steps(tb) -> dict:
     steps = {}
     for c, fx in zip(("x_m", "y_m", "z_m"), getattr(f, "positions", ()) or ()):
         steps[c] = float(fx.scale)
-    for c, fx in zip(("theta1_rad", "theta2_rad", "theta3_rad"), getattr(f, "joints", ()) or ()):
-        steps[c] = float(fx.scale)
+    for i, fx in enumerate(getattr(f, "joints", ()) or ()):
+        steps[f"theta{i + 1}_rad"] = float(fx.scale)
     return steps
 
 
@@ -273,10 +281,23 @@ def info(table_file, fmt, out):
               f"{d['r_w']} bits")
              + f"; arrays in memory {d['array_bytes']} bytes",
              _certificate_line(d["certificate"]),
+             *_redundancy_lines(d["metadata"].get("redundancy")),
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
     emit("\n".join(lines) + render(rows, "table", ["quantity", "bits", "signed", "scale", "offset", "unit", "dtype",
                                                   "fraction_bits"]), out)
+
+
+def _redundancy_lines(r) -> list:
+    """A redundant arm's table (fixedpoint_som.redundancy): which joints it answers and the criterion, in one line."""
+    if r is None:
+        return []
+    import math
+    return [f"joints: the table answers joints {','.join(str(i + 1) for i in r['joints'])} (the others held), each "
+            f"neuron the posture of criterion {r['criterion']} (gain {r['gain']}, seed posture "
+            f"{','.join(f'{v:.4g}' for v in r['seed'])}); largest joint step between neighbours "
+            f"{math.degrees(r['neighbour_step_rad']):.3g} deg" +
+            (f", {r['unconverged']} neurons still descending" if r["unconverged"] else "")]
 
 
 def _certificate_line(c) -> str:

@@ -30,6 +30,7 @@ descending when the iteration stopped reach their target and are counted in the 
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,6 +166,7 @@ class ResolvedKind(LLMKind):
     def __init__(self, k: int, crit, arguments=None, seed=None, gain: str = "pinv", **options):
         self.k = int(k)
         self.crit, self.arguments, self.seed, self.gain, self.options = crit, arguments, seed, gain, options
+        self._records = weakref.WeakKeyDictionary()    # each built float table's resolution record
 
     def bits_per_entry(self, r_w, r_theta, r_A):
         from fixedpoint_som.table import bits_per_neuron
@@ -175,6 +177,19 @@ class ResolvedKind(LLMKind):
         return storage_bits(n, r_w, r_theta, r_A, self.k)
 
     def build_float(self, ws, n):
+        """:func:`build_resolved`'s float table (its record kept for :meth:`quantise`)."""
         rt = build_resolved(ws, n, self.crit, self.seed, self.gain, self.arguments, **self.options)
-        self.last_record = rt.record
+        self._records[rt.table] = rt.record
         return rt.table
+
+    def quantise(self, ft, r_w, r_theta, r_A):
+        """:func:`fixedpoint_som.table.quantise_table`, the resolution's record in the table's ``redundancy`` field."""
+        from fixedpoint_som.table import quantise_table
+        rec = self._records.get(ft)
+        return quantise_table(ft, r_w, r_theta, r_A, meta=None if rec is None else {"redundancy": rec})
+
+    def describe_build(self, table, label) -> str:
+        r = table.meta.get("redundancy") or {}
+        return (super().describe_build(table, label) + f"; {self.k} joints, criterion {r.get('criterion')}, gain "
+                f"{r.get('gain')}, largest joint step between neighbours {math.degrees(r.get('neighbour_step_rad', 0)):.2f} "
+                f"deg" + (f", {r['unconverged']} neurons still descending" if r.get("unconverged") else ""))

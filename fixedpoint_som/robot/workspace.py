@@ -46,6 +46,7 @@ Any other arm (or the PUMA with a ``posture``) takes the generic path; on the
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -305,6 +306,18 @@ class Workspace:
             raise WorkspaceError(f"point {_fmt(flat[i])} m is not solved to {IK_TOL:g} m on the branch "
                                  f"({self.branch}; residual {err[i]:.3g} m)")
         return (out + sol.turns).reshape(x.shape)
+
+    def with_table_joints(self, joints) -> "Workspace":
+        """This cube for a table answering the arm's joints ``joints`` (0-based: :meth:`ArmModel.with_table_joints`):
+        the same cube and branch, every check the held arm's.  A closed form's named configuration has no k-joint
+        chain: a redundant table takes the generic path (a posture)."""
+        arm = self.require_arm("a table's joints").with_table_joints(joints)
+        if arm == self.arm:
+            return self
+        if self.fast:
+            raise WorkspaceError(f"arm {self.arm.name!r} on its closed form's configuration {self.config!r}: a table "
+                                 f"of more joints takes the generic path (give a posture)")
+        return dataclasses.replace(self, arm=arm)
 
     def table_ik(self, p) -> np.ndarray:
         """The exact values (..., k) of the table's k joints at points ``p`` (..., 3) m: :meth:`ik` for a
