@@ -13,8 +13,9 @@ default cube.  Tables, each evaluated by the error protocol (``fixedpoint_som.me
               gain (``pinv``: J^+ at the posture; ``derivative``: d q*/d x of the resolved solution).
 
 Printed per table: e_max, e_mean, e_bound (mm), the bits per neuron of (5.1), the largest joint step between lattice
-neighbours (deg), and the share of the random points where the table's answer leaves a joint's limits (the linear
-output (4.1) beyond a neuron whose resolved posture sits on a limit).
+neighbours (deg), the share of 2 x 10^4 random points where the table's answer leaves a joint's limits (the linear
+output (4.1) beyond a neuron whose resolved posture sits on a limit), the largest gain |A_ij| (rad/m) and the wrist's
+range over the lattice (deg).
 """
 from __future__ import annotations
 
@@ -61,7 +62,7 @@ def main(argv=None):
     print(f"arm {arm.name}, cube centre {ws3.centre} m edge {ws3.edge} m; n = {a.n}, r_w,r_theta,r_A = {a.bits}; "
           f"protocol with {a.random} random points")
     print(f"{'table':28s} {'bits/neuron':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} {'e_bound mm':>10s} "
-          f"{'step deg':>8s} {'outside limits':>14s} {'build s':>7s}")
+          f"{'step deg':>8s} {'outside limits':>14s} {'max |A| rad/m':>13s} {'wrist deg':>13s} {'build s':>7s}")
     t0 = time.perf_counter()
     held = build_table(ws3, a.n, *bits)
     dt = time.perf_counter() - t0
@@ -69,7 +70,8 @@ def main(argv=None):
     g = held.theta.reshape(a.n, a.n, a.n, 3).astype(np.float64) * np.array([f.scale for f in held.fmt.joints])
     step = max(np.abs(np.diff(g, axis=ax)).max() for ax in range(3))
     print(f"{'held (wrist 0)':28s} {held.fmt.bits_per_neuron:11d} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
-          f"{st['e_bound_mm']:10.4f} {np.degrees(step):8.2f} {outside_limits(held, arm, x):14.2%} {dt:7.1f}")
+          f"{st['e_bound_mm']:10.4f} {np.degrees(step):8.2f} {outside_limits(held, arm, x):14.2%} "
+          f"{np.abs(held.dequantised().A).max():13.2f} {'held at 0':>13s} {dt:7.1f}")
     for crit, args in CRITERIA:
         for gain in ("pinv", "derivative"):
             t0 = time.perf_counter()
@@ -80,7 +82,8 @@ def main(argv=None):
             name = f"k = 4, {crit}, {gain}"
             print(f"{name:28s} {tb.fmt.bits_per_neuron:11d} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
                   f"{st['e_bound_mm']:10.4f} {np.degrees(rt.record['neighbour_step_rad']):8.2f} "
-                  f"{outside_limits(tb, arm4, x):14.2%} {dt:7.1f}"
+                  f"{outside_limits(tb, arm4, x):14.2%} {np.abs(rt.table.A).max():13.2f} "
+                  f"{np.degrees(rt.table.theta[:, 3].min()):6.1f}..{np.degrees(rt.table.theta[:, 3].max()):5.1f} {dt:7.1f}"
                   + (f"  ({rt.unconverged} neurons still descending)" if rt.unconverged else ""))
 
 
