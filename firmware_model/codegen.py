@@ -119,8 +119,8 @@ def _frame_text(ws) -> str:
 def _angles_text(ws) -> str:
     if ws.arm is None:
         return "the units of the robot log's joint columns (radians; metres for a prismatic joint)"
-    q = np.degrees(np.asarray(ws.arm.qlim_array, dtype=np.float64))
-    lim = ", ".join(f"theta{i + 1} in [{q[i, 0]:g}, {q[i, 1]:g}] deg" for i in range(3))
+    q = np.degrees(np.asarray(ws.arm.qlim_array, dtype=np.float64))     # the table's joints' limits (J, 2)
+    lim = ", ".join(f"theta{i + 1} in [{q[i, 0]:g}, {q[i, 1]:g}] deg" for i in range(len(q)))
     return str(getattr(ws.arm, "angle_convention", "zero and sign as the model's standard DH joint "
                                                      "variables")) + f"; joint limits {lim}"
 
@@ -247,7 +247,8 @@ class LlmPart:
 
     def size_defines(self, name: str) -> list[str]:
         N = name.upper()
-        out = [f"#define {N}_FORMULA_BITS {self.lay.formula_bits}u  /* N (3 r_w + 3 r_theta + 9 r_A), (5.1) */",
+        J = self.lay.joints
+        out = [f"#define {N}_FORMULA_BITS {self.lay.formula_bits}u  /* N (3 r_w + {J} r_theta + {3 * J} r_A), (5.1) */",
                f"#define {N}_BITS_PER_NEURON {self.lay.bits_per_neuron}u"]
         out += [f"#define {N}_ARRAY_{s.name.upper()}_BYTES {s.nbytes}u  /* {name}_{s.name}: {s.n_elems} x {s.ctype} */"
                 for s in self.lay.sections]
@@ -258,7 +259,7 @@ class LlmPart:
     def format_notes(self) -> list[str]:
         f = self.table.fmt
         notes = []
-        for i in range(3):
+        for i in range(len(f.joints)):
             s = f.gain_shift[i]
             q = _fmt_q(f.r_A, True, s) if s >= 0 else f"Q{f.r_A}.0 * 2^{-s}"
             notes.append(f" * A row {i + 1}: signed {f.r_A}-bit, {q} in joint-{i + 1} LSB per position LSB "
@@ -266,7 +267,7 @@ class LlmPart:
         return notes
 
     def constants(self, N: str) -> list[str]:
-        return [f"#define {N}_A{i + 1}_FRAC_BITS {self.table.fmt.gain_shift[i]}" for i in range(3)]
+        return [f"#define {N}_A{i + 1}_FRAC_BITS {s}" for i, s in enumerate(self.table.fmt.gain_shift)]
 
     def table_symbols(self, name: str) -> dict:
         out = {f"{name}_{s.name}": s.nbytes for s in self.lay.sections}
@@ -394,6 +395,8 @@ class LlmPart:
         return fill("lookup.c.in", banner=banner, name=n, NAME=n.upper(), arrays="\n".join(arrays),
                     readers=self._readers(n), xmax=(1 << lay.r_w) - 1, winner=winner,
                     joints="\n".join(self._joint(i, row, n) for i, row in enumerate(plan.rows)),
+                    joint_calls="\n".join(f"    theta_raw[{i}] = joint{i}(c, d0, d1, d2, &st);"
+                                          for i in range(len(plan.rows))),
                     winner_call=call, max_d=plan.max_d, mul=fragment("mul_u32.c.in"), conversions=conversions)
 
 
@@ -455,11 +458,11 @@ class Export:
 
     # -- the C entries, emulated bit for bit
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
-        """``NAME_lookup``: joint codes (M, 3) int64 and status (M,) uint8 of int32 raw codes."""
+        """``NAME_lookup``: joint codes (M, J) int64 and status (M,) uint8 of int32 raw codes."""
         return self.part.lookup(x_raw)
 
     def lookup_um(self, x_um) -> tuple[np.ndarray, np.ndarray]:
-        """``NAME_lookup_um``: µrad (M, 3) of int32 µm targets, and the status (OUTSIDE|CLAMPED outside)."""
+        """``NAME_lookup_um``: µrad (M, J) of int32 µm targets, and the status (OUTSIDE|CLAMPED outside)."""
         q, st = cv.codes_from_um(x_um, self.um_axes, self.table.fmt.r_w)
         codes, st2 = self.part.lookup(q)
         return cv.urad_from_codes(codes, self.urad_joints), st | st2
@@ -553,7 +556,10 @@ class Export:
             cube[f"{ax}_lo"], cube[f"{ax}_hi"] = f"{lo[a]:.9g}", f"{hi[a]:.9g}"
             cube[f"{ax}_lo_hex"], cube[f"{ax}_hi_hex"] = _hexfloat(lo[a]), _hexfloat(hi[a])
         acc_text, acc_defs = self._accuracy_text(N)
+        theta_to_rad = "\n".join(f"#define {N}_THETA{i}_TO_RAD(q) ({N}_THETA{i}_OFFSET + {N}_THETA{i}_SCALE * (double)(q))"
+                                 for i in range(1, len(f.joints) + 1))
         return fill("header.h.in", banner=self._banner(".h"), name=n, NAME=N, kind=self.kind.name,
+                    joints=len(f.joints), theta_to_rad=theta_to_rad,
                     kind_defines="\n".join(self.part.kind_defines(N)), r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A,
                     xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1, image_bytes=self.image_bytes,
                     index_bytes=self.index_bytes, flash_bytes=self.flash_bytes,

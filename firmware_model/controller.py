@@ -44,7 +44,7 @@ Python (this module)                         C (NAME.c)
 ``axis_winner``                              ``axis0 / axis1 / axis2``
 ``indexed_winner``                           ``exact_winner`` (exact search, bucket index)
 ``exact_winner``                             ``exact_winner`` (brute force)
-``joint``                                    ``joint0 / joint1 / joint2``
+``joint``                                    ``joint0 / joint1 / ... / joint(J-1)``
 ``lookup_one``                               ``NAME_lookup``
 ===========================================  ==============================================
 
@@ -102,11 +102,12 @@ class ControllerView(NamedTuple):
     n: tuple                # lattice (n0, n1, n2)
     N: int                  # neurons
     r: tuple                # field widths (r_w, r_theta, r_A)
+    J: int                  # joints per neuron (3: the paper's table)
     xmax: int               # X = 2**r_w - 1
     tmax: int               # T = 2**r_theta - 1
     bpn: int                # bits per neuron (5.1), bitpacked
     per_word: tuple         # fields per word of w, theta, A (words layout; else 1)
-    prefix: tuple           # bit offset P_k of field k in a neuron (15, bitpacked)
+    prefix: tuple           # bit offset P_k of field k in a neuron (3 + 4 J, bitpacked)
     grid: bool              # grid search (else exact or brute)
     indexed: bool           # exact search through the bucket index (else brute force, when not grid)
     start_bits: tuple       # C width of q_a * n_a per axis (grid; else 0)
@@ -151,16 +152,17 @@ def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -
         ix_start, ix_cand = [int(v) for v in ix.start], [int(v) for v in ix.cand]
     if fast:
         ix_start, ix_cand = np.array(ix_start, dtype=np.int64), np.array(ix_cand, dtype=np.int64)
-    shift = tuple(r.shift for r in rows) or (0, 0, 0)
-    bits = tuple(r.bits for r in rows) or (64, 64, 64)
-    half = tuple(r.half_bias for r in rows) or (0, 0, 0)
-    bias_q = tuple(r.bias_q for r in rows) or (0, 0, 0)
+    J = lay.joints
+    shift = tuple(r.shift for r in rows) or (0,) * J
+    bits = tuple(r.bits for r in rows) or (64,) * J
+    half = tuple(r.half_bias for r in rows) or (0,) * J
+    bias_q = tuple(r.bias_q for r in rows) or (0,) * J
     n = plan.shape if plan is not None else (lay.N, 1, 1)
 
     def ints(t):
         return tuple(num(v) for v in t)
     return ControllerView(
-        _LAYOUT_CODE[lay.name], num(lay.word_bits), ints(n), num(lay.N), ints((lay.r_w, lay.r_theta, lay.r_A)),
+        _LAYOUT_CODE[lay.name], num(lay.word_bits), ints(n), num(lay.N), ints((lay.r_w, lay.r_theta, lay.r_A)), num(J),
         num((1 << lay.r_w) - 1), num((1 << lay.r_theta) - 1), num(lay.bits_per_neuron), ints(per_word),
         ints(lay.field_prefix()), bool(grid), ix is not None, ints(start_bits), num(dist_bits), num(ix_shift),
         ints(ix_dims), ix_start, ix_cand, ints(shift), ints(bits),
@@ -197,7 +199,7 @@ class Controller:
         self.reference_view = controller_view(self.image, self.plan, fast=False)
 
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
-        """Joint codes (M, 3) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3): the fast path."""
+        """Joint codes (M, J) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3): the fast path."""
         return _run(lookup_batch_jit, self.view, x_raw)
 
     def lookup_reference(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
@@ -207,7 +209,7 @@ class Controller:
     def lookup_metres(self, x_m, precision: str = "float") -> tuple[np.ndarray, np.ndarray]:
         """``NAME_lookup_f`` (precision 'float') or ``NAME_lookup_d`` ('double'), bit for bit.
 
-        Angles (M, 3) in float32 / float64 and status (M,) uint8, OUTSIDE|CLAMPED for a target
+        Angles (M, J) in float32 / float64 and status (M,) uint8, OUTSIDE|CLAMPED for a target
         outside the cube, NaN or infinite (see :mod:`firmware_model.convert`).
         """
         dt = {"float": np.float32, "double": np.float64}[precision]
@@ -217,7 +219,7 @@ class Controller:
         return cv.angles_from_codes(codes, f.joints, dt), st | st2
 
     def lookup_um(self, x_um) -> tuple[np.ndarray, np.ndarray]:
-        """``NAME_lookup_um``, bit for bit: µrad (M, 3) int64 of int32 µm targets, and the status."""
+        """``NAME_lookup_um``, bit for bit: µrad (M, J) int64 of int32 µm targets, and the status."""
         f = self.table.fmt
         q, st = cv.codes_from_um(x_um, self.um_axes, f.r_w)
         codes, st2 = self.lookup(q)
@@ -236,7 +238,7 @@ class Controller:
 
 def _run(batch, view, x_raw) -> tuple[np.ndarray, np.ndarray]:
     x = raw_codes(x_raw, width=32)     # the C API's int32_t inputs: the lookup's one validation
-    out = np.empty(x.shape, dtype=np.int64)
+    out = np.empty((x.shape[0], int(view.J)), dtype=np.int64)
     status = np.empty(x.shape[0], dtype=np.uint8)
     batch(view, x, out, status)
     return out, status
@@ -317,11 +319,11 @@ def read_w(v, c, a):
 
 
 def read_theta(v, c, i):
-    return get_field(v, 1, 3 * c + i, c, 3 + i)
+    return get_field(v, 1, v.J * c + i, c, 3 + i)
 
 
 def read_A(v, c, i, j):
-    p = get_field(v, 2, 9 * c + 3 * i + j, c, 6 + 3 * i + j)
+    p = get_field(v, 2, 3 * v.J * c + 3 * i + j, c, 3 + v.J + 3 * i + j)
     if v.layout == NATIVE:
         return p
     s = 1 << (v.r[2] - 1)
@@ -425,8 +427,8 @@ def clamp_pos(x, xmax):
     return 0 if x < 0 else (xmax if x > xmax else x)
 
 
-def lookup_one(v, x0, x1, x2):
-    """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[3])``: (t0, t1, t2, status)."""
+def lookup_one(v, x0, x1, x2, out):
+    """C: ``int NAME_lookup(const int32_t x_raw[3], int32_t theta_raw[J])``: the J joint codes to ``out``; the status."""
     xmax = v.xmax
     st = 0
     q0 = chk(x0, 32, True, "x_raw") & 0xFFFFFFFF       # C: (uint32_t)x_raw[a]
@@ -453,20 +455,17 @@ def lookup_one(v, x0, x1, x2):
     d0 = chk(q0 - w0, 32, True, "d")
     d1 = chk(q1 - w1, 32, True, "d")
     d2 = chk(q2 - w2, 32, True, "d")
-    t0, f0 = joint(v, c, 0, d0, d1, d2)
-    t1, f1 = joint(v, c, 1, d0, d1, d2)
-    t2, f2 = joint(v, c, 2, d0, d1, d2)
-    return t0, t1, t2, st | f0 | f1 | f2
+    for i in range(v.J):                         # C: theta_raw[i] = jointI(c, d0, d1, d2, &st)
+        t, f = joint(v, c, i, d0, d1, d2)
+        out[i] = t
+        st |= f
+    return st
 
 
 def lookup_batch(v, x, out, status):
-    """Lookup of raw int32 inputs ``x`` (M, 3) int64: codes to ``out`` (M, 3), status to ``status`` (M,)."""
+    """Lookup of raw int32 inputs ``x`` (M, 3) int64: codes to ``out`` (M, J), status to ``status`` (M,)."""
     for m in range(x.shape[0]):
-        t0, t1, t2, st = lookup_one(v, int(x[m, 0]), int(x[m, 1]), int(x[m, 2]))
-        out[m, 0] = t0
-        out[m, 1] = t1
-        out[m, 2] = t2
-        status[m] = st
+        status[m] = lookup_one(v, int(x[m, 0]), int(x[m, 1]), int(x[m, 2]), out[m])
 
 
 # ---------------------------------------------------------------------------------------

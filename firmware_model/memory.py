@@ -1,26 +1,27 @@
 """Memory images of a fixed-point table, laid out as a microcontroller's flash holds it.
 
-Every neuron c has 15 fields (formula 5.1's storage elements), in this order::
+Every neuron c of a table answering J joints (J = 3: the paper's table) has 3 + 4 J fields
+(formula 5.1's storage elements), in this order (15 fields for J = 3)::
 
-    k = 0..2   w_c,k         unsigned r_w-bit     (prototype, position codes)
-    k = 3..5   Theta_c,k-3   unsigned r_theta-bit (joint codes)
-    k = 6..14  A_c,i,j       signed r_A-bit, two's complement, i = (k-6) // 3, j = (k-6) % 3
+    k = 0..2           w_c,k          unsigned r_w-bit     (prototype, position codes)
+    k = 3..J+2         Theta_c,k-3    unsigned r_theta-bit (joint codes)
+    k = J+3..4J+2      A_c,i,j        signed r_A-bit, two's complement, i = (k-J-3) // 3, j = (k-J-3) % 3
 
 Layouts
 -------
 ``bitpacked``  (one array ``image`` of ``word_bits``-bit words)
     The fields of neuron 0, then neuron 1, ... back to back, least significant
     bit first: field (c, k) starts at bit ``c * B + P_k`` of the little-endian bit
-    stream, B = 3 r_w + 3 r_theta + 9 r_A (bits per neuron) and P_k the sum of the
+    stream, B = 3 r_w + J r_theta + 3 J r_A (bits per neuron) and P_k the sum of the
     widths before k.  Bit b lives in word ``b // word_bits`` at bit ``b % word_bits``;
     a field may straddle words.  Size: ceil(N B / word_bits) words -- formula (5.1)
     rounded up to whole words and nothing more.
 ``words``  (three arrays ``w``, ``theta``, ``A`` of ``word_bits``-bit words)
     Each kind of field in its own array, ``p = word_bits // r`` fields per word,
-    never straddling a word: element j of an array (j = 3c + k for w and theta,
-    9c + 3i + j for A) is in word ``j // p`` at bit ``(j % p) r``.  This is Table 5a's
-    "3 SE = 4 byte" (r = 10, 32-bit words).  Size: ceil(3N/p_w) + ceil(3N/p_theta)
-    + ceil(9N/p_A) words.  Refused when a field is wider than a word.
+    never straddling a word: element j of an array (j = 3c + k for w, J c + k for theta,
+    3 J c + 3i + j for A) is in word ``j // p`` at bit ``(j % p) r``.  This is Table 5a's
+    "3 SE = 4 byte" (r = 10, 32-bit words).  Size: ceil(3N/p_w) + ceil(J N/p_theta)
+    + ceil(3 J N/p_A) words.  Refused when a field is wider than a word.
 ``native``  (three arrays ``w``, ``theta``, ``A`` of C integer types)
     One field per element of the smallest of uint8/16/32 (w, theta) and
     int8/16/32 (A) that holds it.  ``word_bits`` is ignored.
@@ -41,15 +42,15 @@ from .errors import ParameterError
 
 LAYOUTS = ("bitpacked", "words", "native")
 WORD_BITS = (8, 16, 32)
-FIELDS_PER_NEURON = 15
+FIELDS_PER_NEURON = 15     # of the paper's three-joint table: 3 + 4 J for J joints (Layout.fields_per_neuron)
 _UINT = {8: np.uint8, 16: np.uint16, 32: np.uint32}
 _CTYPE_U = {8: "uint8_t", 16: "uint16_t", 32: "uint32_t"}
 _CTYPE_S = {8: "int8_t", 16: "int16_t", 32: "int32_t"}
 
 
-def field_widths(r_w: int, r_theta: int, r_A: int) -> tuple:
-    """Bit width of each of the 15 fields of a neuron, in field order."""
-    return (r_w,) * 3 + (r_theta,) * 3 + (r_A,) * 9
+def field_widths(r_w: int, r_theta: int, r_A: int, joints: int = 3) -> tuple:
+    """Bit width of each of the 3 + 4 J fields of a neuron answering J = ``joints`` joints, in field order."""
+    return (r_w,) * 3 + (r_theta,) * joints + (r_A,) * (3 * joints)
 
 
 def native_bits(r: int) -> int:
@@ -102,9 +103,11 @@ class Layout:
     r_theta: int
     r_A: int
     sections: tuple
+    joints: int = 3       # J, the joints each neuron answers
 
     @classmethod
-    def make(cls, name: str, N: int, r_w: int, r_theta: int, r_A: int, word_bits: int = 32) -> "Layout":
+    def make(cls, name: str, N: int, r_w: int, r_theta: int, r_A: int, word_bits: int = 32,
+             joints: int = 3) -> "Layout":
         if name not in LAYOUTS:
             raise ValueError(f"unknown layout {name!r}; choose {', '.join(LAYOUTS)}")
         if word_bits not in WORD_BITS:
@@ -113,11 +116,12 @@ class Layout:
         if N < 1:
             raise ValueError("a table needs at least one neuron")
         widths = {"w": r_w, "theta": r_theta, "A": r_A}
-        counts = {"w": 3 * N, "theta": 3 * N, "A": 9 * N}
+        J = int(joints)
+        counts = {"w": 3 * N, "theta": J * N, "A": 3 * J * N}
         secs = []
         if name == "bitpacked":
-            total = N * bits_per_neuron(r_w, r_theta, r_A)
-            secs.append(Section("image", "all", 15 * N, 0, word_bits, 0, -(-total // word_bits), False,
+            total = N * bits_per_neuron(r_w, r_theta, r_A, J)
+            secs.append(Section("image", "all", (3 + 4 * J) * N, 0, word_bits, 0, -(-total // word_bits), False,
                                 _CTYPE_U[word_bits]))
         elif name == "words":
             for kind in ("w", "theta", "A"):
@@ -137,21 +141,26 @@ class Layout:
                 secs.append(Section(kind, kind, counts[kind], r, b, 1, counts[kind], signed,
                                     (_CTYPE_S if signed else _CTYPE_U)[b]))
             word_bits = 0
-        return cls(name, word_bits, N, r_w, r_theta, r_A, tuple(secs))
+        return cls(name, word_bits, N, r_w, r_theta, r_A, tuple(secs), J)
 
     @classmethod
     def for_table(cls, table, name: str, word_bits: int = 32) -> "Layout":
         f = table.fmt
-        return cls.make(name, table.N, f.r_w, f.r_theta, f.r_A, word_bits)
+        return cls.make(name, table.N, f.r_w, f.r_theta, f.r_A, word_bits, len(f.joints))
 
     @property
     def bits_per_neuron(self) -> int:
         """Formula (5.1) for one neuron (``fixedpoint_som.table.bits_per_neuron``)."""
-        return bits_per_neuron(self.r_w, self.r_theta, self.r_A)
+        return bits_per_neuron(self.r_w, self.r_theta, self.r_A, self.joints)
+
+    @property
+    def fields_per_neuron(self) -> int:
+        """3 + 4 J fields: w (3), Theta (J), A (3 J)."""
+        return 3 + 4 * self.joints
 
     @property
     def formula_bits(self) -> int:
-        """Formula (5.1): N (3 r_w + 3 r_theta + 9 r_A)."""
+        """Formula (5.1): N (3 r_w + J r_theta + 3 J r_A)."""
         return self.N * self.bits_per_neuron
 
     @property
@@ -167,7 +176,7 @@ class Layout:
 
     def field_prefix(self) -> tuple:
         """Bit offset P_k of field k inside a neuron (bitpacked)."""
-        w = field_widths(self.r_w, self.r_theta, self.r_A)
+        w = field_widths(self.r_w, self.r_theta, self.r_A, self.joints)
         return tuple(int(v) for v in np.concatenate([[0], np.cumsum(w)[:-1]]))
 
     def describe(self) -> str:
@@ -177,14 +186,15 @@ class Layout:
             f": {self.nbytes} bytes ({'; '.join(parts)})"
 
 
-def layout_bytes(N: int, r_w: int, r_theta: int, r_A: int, layout: str, word_bits: int = 32) -> int:
+def layout_bytes(N: int, r_w: int, r_theta: int, r_A: int, layout: str, word_bits: int = 32,
+                 joints: int = 3) -> int:
     """Image bytes of an N-neuron table in ``layout`` (exact; :func:`image_bytes` of the llm fields)."""
-    return image_bytes(llm_field_groups(r_w, r_theta, r_A), N, layout, word_bits)
+    return image_bytes(llm_field_groups(r_w, r_theta, r_A, joints), N, layout, word_bits)
 
 
-def llm_field_groups(r_w: int, r_theta: int, r_A: int) -> tuple:
+def llm_field_groups(r_w: int, r_theta: int, r_A: int, joints: int = 3) -> tuple:
     """The llm neuron's field groups (array name, fields per entry, width, signed) for :func:`image_bytes`."""
-    return (("w", 3, r_w, False), ("theta", 3, r_theta, False), ("A", 9, r_A, True))
+    return (("w", 3, r_w, False), ("theta", joints, r_theta, False), ("A", 3 * joints, r_A, True))
 
 
 def image_bytes(groups, entries: int, layout: str, word_bits: int = 32) -> int:
@@ -221,7 +231,7 @@ def image_bytes(groups, entries: int, layout: str, word_bits: int = 32) -> int:
 # -- the fields of a table as integers ------------------------------------------------------
 
 def table_fields(table) -> dict:
-    """Per kind the flat field values in array order: w (3N,), theta (3N,), A (9N,) int64."""
+    """Per kind the flat field values in array order: w (3N,), theta (J N,), A (3 J N,) int64."""
     return {"w": np.ascontiguousarray(table.w, dtype=np.int64).reshape(-1),
             "theta": np.ascontiguousarray(table.theta, dtype=np.int64).reshape(-1),
             "A": np.ascontiguousarray(table.A, dtype=np.int64).reshape(-1)}
@@ -289,20 +299,20 @@ class Image:
 
     # -- reading fields back (vectorised; the controller has the scalar C-style reader) --
     def fields(self) -> dict:
-        """All fields decoded: w (N,3), theta (N,3), A (N,3,3) int64."""
+        """All fields decoded: w (N,3), theta (N,J), A (N,J,3) int64."""
         lay = self.layout
-        N = lay.N
+        N, J = lay.N, lay.joints
         out = {}
         if lay.name == "bitpacked":
             s = lay.sections[0]
-            widths = np.array(field_widths(lay.r_w, lay.r_theta, lay.r_A), dtype=np.int64)
+            widths = np.array(field_widths(lay.r_w, lay.r_theta, lay.r_A, J), dtype=np.int64)
             prefix = np.array(lay.field_prefix(), dtype=np.int64)
             offs = (np.arange(N, dtype=np.int64)[:, None] * lay.bits_per_neuron + prefix[None, :]).reshape(-1)
             wid = np.tile(widths, N)
-            vals = _unpack_stream(self.arrays[s.name], wid, offs, s.elem_bits).reshape(N, 15)
+            vals = _unpack_stream(self.arrays[s.name], wid, offs, s.elem_bits).reshape(N, 3 + 4 * J)
             out["w"] = vals[:, 0:3].astype(np.int64)
-            out["theta"] = vals[:, 3:6].astype(np.int64)
-            out["A"] = _signed(vals[:, 6:15], lay.r_A).reshape(N, 3, 3)
+            out["theta"] = vals[:, 3:3 + J].astype(np.int64)
+            out["A"] = _signed(vals[:, 3 + J:], lay.r_A).reshape(N, J, 3)
             return out
         for s in lay.sections:
             a = self.arrays[s.name]
@@ -313,27 +323,29 @@ class Image:
                 offs = (j // s.per_word) * s.elem_bits + (j % s.per_word) * s.width
                 v = _unpack_stream(a, np.full(s.count, s.width, dtype=np.int64), offs, s.elem_bits)
                 v = _signed(v, s.width) if s.kind == "A" else v.astype(np.int64)
-            out[s.kind] = v.reshape((N, 3, 3) if s.kind == "A" else (N, 3))
+            out[s.kind] = v.reshape({"w": (N, 3), "theta": (N, J), "A": (N, J, 3)}[s.kind])
         return out
 
     def field(self, c: int, k: int) -> int:
-        """Field k (0..14, see the module docstring) of neuron c, read from the image."""
-        if not (0 <= c < self.layout.N and 0 <= k < FIELDS_PER_NEURON):
-            raise IndexError(f"field ({c}, {k}) outside a {self.layout.N}-neuron table")
+        """Field k (0 .. 3 + 4 J - 1, see the module docstring) of neuron c, read from the image."""
         lay = self.layout
-        widths = field_widths(lay.r_w, lay.r_theta, lay.r_A)
+        J = lay.joints
+        if not (0 <= c < lay.N and 0 <= k < lay.fields_per_neuron):
+            raise IndexError(f"field ({c}, {k}) outside a {lay.N}-neuron table")
+        widths = field_widths(lay.r_w, lay.r_theta, lay.r_A, J)
         if lay.name == "bitpacked":
             s = lay.sections[0]
             off = np.array([c * lay.bits_per_neuron + lay.field_prefix()[k]], dtype=np.int64)
             v = int(_unpack_stream(self.arrays[s.name], np.array([widths[k]]), off, s.elem_bits)[0])
         else:
-            kind, j = ("w", 3 * c + k) if k < 3 else (("theta", 3 * c + k - 3) if k < 6 else ("A", 9 * c + k - 6))
+            kind, j = (("w", 3 * c + k) if k < 3 else (("theta", J * c + k - 3) if k < 3 + J
+                                                       else ("A", 3 * J * c + k - 3 - J)))
             s = lay.section(kind)
             a = self.arrays[s.name]
             if lay.name == "native":
                 return int(a[j])
             v = (int(a[j // s.per_word]) >> ((j % s.per_word) * s.width)) & ((1 << s.width) - 1)
-        if k >= 6 and v >> (lay.r_A - 1):
+        if k >= 3 + J and v >> (lay.r_A - 1):
             v -= 1 << lay.r_A
         return v
 
@@ -347,13 +359,13 @@ def build_image(table, layout: str = "bitpacked", word_bits: int = 32) -> Image:
 def image_from_fields(lay: Layout, fields: dict) -> Image:
     """The image of flat field arrays (see :func:`table_fields`) in layout ``lay``."""
     _check_ranges(fields, lay)
-    N = lay.N
+    N, J = lay.N, lay.joints
     arrays = {}
     if lay.name == "bitpacked":
         s = lay.sections[0]
-        per_neuron = np.concatenate([fields["w"].reshape(N, 3), fields["theta"].reshape(N, 3),
-                                     fields["A"].reshape(N, 9) & ((1 << lay.r_A) - 1)], axis=1)
-        widths = np.array(field_widths(lay.r_w, lay.r_theta, lay.r_A), dtype=np.int64)
+        per_neuron = np.concatenate([fields["w"].reshape(N, 3), fields["theta"].reshape(N, J),
+                                     fields["A"].reshape(N, 3 * J) & ((1 << lay.r_A) - 1)], axis=1)
+        widths = np.array(field_widths(lay.r_w, lay.r_theta, lay.r_A, J), dtype=np.int64)
         prefix = np.array(lay.field_prefix(), dtype=np.int64)
         offs = (np.arange(N, dtype=np.int64)[:, None] * lay.bits_per_neuron + prefix[None, :]).reshape(-1)
         words = _pack_stream(per_neuron.reshape(-1).astype(np.uint64), np.tile(widths, N), offs,

@@ -149,7 +149,7 @@ def analyse(table, search: str = "auto", acc_bits: int = 64, index_shift: int | 
         raise RangeError(f"r_theta={f.r_theta}: joint codes up to 2^{f.r_theta}-1 do not fit the int32_t "
                          f"outputs of the C API (at most 31 bits)")
     N = table.N
-    if N * f.bits_per_neuron > UINT32_MAX or 9 * N > UINT32_MAX:
+    if N * f.bits_per_neuron > UINT32_MAX or 3 * len(f.joints) * N > UINT32_MAX:
         raise RangeError(f"N={N}: the image's bit offsets do not fit 32-bit indices on a 32-bit target")
     X = (1 << f.r_w) - 1
     T = (1 << f.r_theta) - 1

@@ -80,7 +80,7 @@ def host_run_golden(exe: str) -> str:
 
 
 def host_lookup(exe: str, x_raw) -> tuple[np.ndarray, np.ndarray, str]:
-    """Run the host test program on inputs (M, 3); returns codes, status and its stderr."""
+    """Run the host test program on inputs (M, 3); returns codes (M, J), status and its stderr."""
     import numpy as np   # here, not at import: fpsom --help must not wait for numpy
     x = np.asarray(x_raw, dtype=np.int64)
     text = "\n".join(f"{a} {b} {c}" for a, b, c in x.tolist()) + "\n"
@@ -88,8 +88,8 @@ def host_lookup(exe: str, x_raw) -> tuple[np.ndarray, np.ndarray, str]:
     p = subprocess.run([exe, "--stdin"], input=text, capture_output=True, text=True, timeout=120, env=env)
     if p.returncode != 0:
         raise ToolError(f"{exe} --stdin failed (exit {p.returncode}): {p.stderr[-2000:]}")
-    vals = np.array(p.stdout.split(), dtype=np.int64).reshape(-1, 4)
-    return vals[:, :3], vals[:, 3].astype(np.uint8), p.stderr
+    vals = np.array(p.stdout.split(), dtype=np.int64).reshape(len(x), -1)   # one line per input: J codes, status
+    return vals[:, :-1], vals[:, -1].astype(np.uint8), p.stderr
 
 
 def _float_text(v) -> str:
@@ -112,12 +112,13 @@ def host_lookup_units(exe: str, unit: str, x) -> tuple[np.ndarray, np.ndarray]:
     p = subprocess.run([exe, f"--stdin-{unit}"], input=text + "\n", capture_output=True, text=True, timeout=120)
     if p.returncode != 0:
         raise ToolError(f"{exe} --stdin-{unit} failed (exit {p.returncode}): {p.stderr[-2000:]}")
-    vals = np.array(p.stdout.split(), dtype=np.uint64).reshape(-1, 4) if unit != "um" else \
-        np.array(p.stdout.split(), dtype=np.int64).reshape(-1, 4)
-    st = vals[:, 3].astype(np.uint8)
+    M = len(np.asarray(x))
+    vals = np.array(p.stdout.split(), dtype=np.uint64).reshape(M, -1) if unit != "um" else \
+        np.array(p.stdout.split(), dtype=np.int64).reshape(M, -1)      # one line per target: J values, status
+    st = vals[:, -1].astype(np.uint8)
     if unit == "um":
-        return vals[:, :3], st
-    bits = vals[:, :3]
+        return vals[:, :-1], st
+    bits = vals[:, :-1]
     if unit == "f":
         return bits.astype(np.uint32).view(np.float32), st
     return bits.view(np.float64), st
@@ -162,9 +163,11 @@ class ObjectReport:
 
 
 def parse_outputs(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """The raw-code lines "t0 .. t(J-1) status" of a golden run's output: codes (M, J) and status (M,)."""
     import numpy as np   # here, not at import: fpsom --help must not wait for numpy
-    rows = [ln.split() for ln in text.splitlines() if re.fullmatch(r"-?\d+ -?\d+ -?\d+ -?\d+", ln.strip())]
-    a = np.array(rows, dtype=np.int64).reshape(-1, 4)
-    return a[:, :3], a[:, 3].astype(np.uint8)
+    rows = [ln.split() for ln in text.splitlines() if re.fullmatch(r"-?\d+(?: -?\d+){3,}", ln.strip())]
+    a = np.array(rows, dtype=np.int64)          # every such line has the same J + 1 fields
+    a = a.reshape(len(rows), -1) if rows else np.zeros((0, 4), dtype=np.int64)
+    return a[:, :-1], a[:, -1].astype(np.uint8)
 
 
