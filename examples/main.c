@@ -27,17 +27,17 @@ static char *put_str(char *p, const char *s)
     return p;
 }
 
-/* "<what> x_um y_um z_um status S theta_urad t1 t2 t3 <meaning>" */
-static void report(const char *what, const int32_t x_um[3], int st, const int32_t urad[3])
+/* "<what> x_um y_um z_um status S theta_urad t1 .. tJ <meaning>" (J = ARM_JOINTS) */
+static void report(const char *what, const int32_t x_um[3], int st, const int32_t urad[ARM_JOINTS])
 {
-    char line[200], *p = line;
+    char line[120 + 12 * ARM_JOINTS], *p = line;
     int i;
     p = put_str(p, what);
     for (i = 0; i < 3; i++) { *p++ = ' '; p = put_long(p, (long)x_um[i]); }
     p = put_str(p, " status ");
     p = put_long(p, (long)st);
     p = put_str(p, " theta_urad");
-    for (i = 0; i < 3; i++) { *p++ = ' '; p = put_long(p, (long)urad[i]); }
+    for (i = 0; i < ARM_JOINTS; i++) { *p++ = ' '; p = put_long(p, (long)urad[i]); }
     p = put_str(p, (st & ARM_STATUS_OUTSIDE) ? " UNREACHABLE: not the target's angles\n"
                    : (st ? " saturated\n" : " ok\n"));
     *p = 0;
@@ -59,16 +59,17 @@ int main(void)
     unsigned k;
     int failed = 0;
     for (k = 0u; k < 5u; k++) {
-        float theta_rad[3];
-        int32_t x_um[3], urad_f[3], urad_i[3];
+        float theta_rad[ARM_JOINTS];
+        int32_t x_um[3], urad_f[ARM_JOINTS], urad_i[ARM_JOINTS];
         int st_f, st_i, i;
         /* single precision: metres in, radians out */
         st_f = arm_lookup_f(targets[k], theta_rad);
         for (i = 0; i < 3; i++) {
             float m = targets[k][i];
             x_um[i] = (m == m && m > -2000.0f && m < 2000.0f) ? (int32_t)round_long(m * 1e6f) : INT32_MAX;
-            urad_f[i] = (int32_t)round_long(theta_rad[i] * 1e6f);
         }
+        for (i = 0; i < ARM_JOINTS; i++)
+            urad_f[i] = (int32_t)round_long(theta_rad[i] * 1e6f);
         report("float", x_um, st_f, urad_f);
         /* integers only: micrometres in, microradians out */
         st_i = arm_lookup_um(x_um, urad_i);

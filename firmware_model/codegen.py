@@ -307,22 +307,25 @@ class LlmPart:
     def _readers(self, n: str) -> str:
         lay = self.lay
         masks = {k: _u32((1 << r) - 1) for k, r in (("w", lay.r_w), ("theta", lay.r_theta), ("A", lay.r_A))}
+        J = lay.joints
         if lay.name == "bitpacked":
             pre = lay.field_prefix()
-            parts = [fragment("readers_bitpacked.c.in", name=n, bpn=lay.bits_per_neuron, word_bits=lay.word_bits,
-                              p_w=pre[0], p_theta=pre[3], p_A=pre[6], r_w=lay.r_w, r_theta=lay.r_theta,
+            parts = [fragment("readers_bitpacked.c.in", name=n, NAME=n.upper(), bpn=lay.bits_per_neuron,
+                              word_bits=lay.word_bits, p_w=pre[0], p_theta=pre[3], p_A=pre[3 + J], r_w=lay.r_w,
+                              r_theta=lay.r_theta,
                               r_A=lay.r_A, mask_w=masks["w"], mask_theta=masks["theta"], mask_A=masks["A"])]
         elif lay.name == "words":
             parts = []
             for kind, fn, idx, args in (("w", "rd_w", "3u * c + a", "uint32_t c, uint32_t a"),
-                                        ("theta", "rd_th", "3u * c + i", "uint32_t c, uint32_t i"),
-                                        ("A", "rd_a_bits", "9u * c + 3u * i + j", "uint32_t c, uint32_t i, uint32_t j")):
+                                        ("theta", "rd_th", f"{J}u * c + i", "uint32_t c, uint32_t i"),
+                                        ("A", "rd_a_bits", f"{3 * J}u * c + 3u * i + j",
+                                         "uint32_t c, uint32_t i, uint32_t j")):
                 s = lay.section(kind)
                 parts.append(fragment("reader_words.c.in", fn=fn, args=args, element=idx, per_word=s.per_word,
                                       elem_bits=s.elem_bits, name=n, section=s.name, width=s.width,
                                       mask=masks[kind]))
         else:
-            parts = [fragment("readers_native.c.in", name=n)]
+            parts = [fragment("readers_native.c.in", name=n, J=J, J3=3 * J)]
         if lay.name != "native":
             S = _u32(1 << (lay.r_A - 1))
             if lay.r_A < 32:
@@ -616,7 +619,7 @@ class Export:
                                for a, p in enumerate(f.positions))
             outs = "\n".join(f"    theta_rad[{i}] = {lit(j.offset)} + {lit(j.scale)} * ({real})t[{i}];"
                               for i, j in enumerate(f.joints))
-            reals.append(fragment("convert_real.c.in", guard=guard, REAL=real, sfx=sfx, name=n, xmax=X,
+            reals.append(fragment("convert_real.c.in", guard=guard, REAL=real, sfx=sfx, name=n, NAME=N, xmax=X,
                                   zero="0.0f" if real == "float" else "0.0",
                                   half="0.5f" if real == "float" else "0.5",
                                   xp1=lit(float(1 << f.r_w)), codes=codes, outputs=outs))

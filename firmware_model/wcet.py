@@ -164,20 +164,23 @@ class Features:
             self.W = [_axis_codes(tb, a) for a in range(3)]
             names += [f"{s}_{a}" for a in range(3) for s in WALK]
         else:
-            names += ["cand", "upd"] if self.index is not None else ["upd"]
-        names += [f"sat_{s}_{i}" for i in range(3) if self.can_sat[i] for s in ("lo", "hi")]
+            # the candidate count is a feature unless every bucket's list has the same length (then it is fixed)
+            varied = self.index is not None and np.ptp(np.diff(self.index.start)) > 0
+            names += ["cand", "upd"] if varied else ["upd"]
+        J = len(self.rows)              # the joints the table answers
+        names += [f"sat_{s}_{i}" for i in range(J) if self.can_sat[i] for s in ("lo", "hi")]
         self.bp = None
         if ex.lay.name == "bitpacked":      # get_bits: one loop pass per further word a field straddles
             lay = ex.lay
             pre = lay.field_prefix()
-            self.bp = (lay.bits_per_neuron, lay.word_bits, pre[0], pre[3], pre[6], lay.r_w, lay.r_theta, lay.r_A)
+            self.bp = (lay.bits_per_neuron, lay.word_bits, pre[0], pre[3], pre[3 + J], lay.r_w, lay.r_theta, lay.r_A)
             N = len(self.w)
             c = np.arange(N, dtype=np.int64)
             bpn, _, pw, pt, pa, rw, rt, ra = self.bp
             self.mw = [self._passes(c * bpn + pw + a * rw, rw) for a in range(3)]      # per axis, per neuron
             self.mw_all = sum(self.mw)
-            self.mt = sum(self._passes(c * bpn + pt + i * rt, rt) for i in range(3))
-            self.ma = sum(self._passes(c * bpn + pa + j * ra, ra) for j in range(9))
+            self.mt = sum(self._passes(c * bpn + pt + i * rt, rt) for i in range(J))
+            self.ma = sum(self._passes(c * bpn + pa + j * ra, ra) for j in range(3 * J))
             # a count that is the same for every neuron is part of the fixed path: no feature
             varies = {"xw": np.ptp(self.mw_all) > 0, "xs": np.ptp(self.mw_all) > 0 and self.index is not None,
                       "xt": np.ptp(self.mt) > 0, "xa": np.ptp(self.ma) > 0}
@@ -187,6 +190,16 @@ class Features:
                     stride = (n[1] * n[2], n[2], 1)[a]
                     varies[f"xs_{a}"] = np.ptp(self.mw[a][np.arange(n[a]) * stride]) > 0
                 varies["xw"] = varies["xs"] = False      # the walk returns the winner's w: no further reads
+            # a per-neuron count that is an affine function of the others on every neuron (e.g. Theta's and A's
+            # passes summing to a constant when their fields fill whole words) is no feature of its own: its
+            # cost is carried by the intercept and the others, exactly, on every neuron
+            kept = [np.ones(N)]
+            for k, per in (("xw", self.mw_all), ("xt", self.mt), ("xa", self.ma)):
+                if varies[k]:
+                    if np.linalg.matrix_rank(np.column_stack(kept + [per])) > len(kept):
+                        kept.append(per)
+                    else:
+                        varies[k] = False
             names += [k for k in ("xs", "xs_0", "xs_1", "xs_2", "xw", "xt", "xa") if varies.get(k)]
         self.names = names
 
@@ -259,7 +272,8 @@ class Features:
             for m in range(len(q)):
                 b = self.bucket(q[m])
                 c = ix.cand[ix.start[b]:ix.start[b + 1]]
-                out[m, col["cand"]] = len(c) - 1
+                if "cand" in col:
+                    out[m, col["cand"]] = len(c) - 1
                 out[m, col["upd"]] = _scan(self.w, c, q[m])
         else:
             allc = np.arange(len(self.w))
@@ -283,7 +297,7 @@ class Features:
         if any(self.can_sat):
             for m, (qq, c) in enumerate(zip(q, wins)):
                 d = [int(qq[a]) - int(self.w[c, a]) for a in range(3)]
-                for i in range(3):
+                for i in range(len(self.rows)):
                     if not self.can_sat[i]:
                         continue
                     t, f = joint(self.view, c, i, *d)
@@ -305,7 +319,7 @@ class Features:
                 tot += int(v.max())
                 where.append(int(qs[int(np.argmax(v))]))
             return tot, where
-        per = costs["cand"] if self.index is not None else 0
+        per = costs.get("cand", 0) if self.index is not None else 0
         upd = max(0, costs["upd"])                           # at most one improvement per candidate
         if self.index is not None:
             L1 = np.diff(self.index.start) - 1
@@ -335,7 +349,7 @@ class Features:
         return best
 
     def sat_worst(self, costs: dict) -> int:
-        return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(3) if self.can_sat[i])
+        return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(len(self.rows)) if self.can_sat[i])
 
 
 # ------------------------------------------------------------------ the vertex kinds' lookup

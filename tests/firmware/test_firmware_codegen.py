@@ -58,7 +58,8 @@ def test_header_formats_and_sizes():
     for tag in ("POS_SCALE", "X_OFFSET", "THETA1_SCALE", "THETA3_OFFSET"):
         assert f"BIG_{tag}_NUM INT64_C(" in h and f"BIG_{tag}_LOG2DEN" in h
     assert f"#define BIG_IMAGE_BYTES {ex.image_bytes}u" in h
-    assert "int big_lookup(const int32_t x_raw[3], int32_t theta_raw[3]);" in h
+    assert "int big_lookup(const int32_t x_raw[3], int32_t theta_raw[BIG_JOINTS]);" in h
+    assert "#define BIG_JOINTS 3  " in h
     assert "UQ20.0" in h and re.search(r"Q\d+\.22", h)
     assert "int64_t" in ex.files["big.c"]                # the 64-bit rows
 
@@ -154,10 +155,10 @@ def test_header_an_integrator_can_trust():
             defines = re.findall(r"^#define (\w+)", text, flags=re.M)
             assert len(defines) == len(set(defines)), [d for d in defines if defines.count(d) > 1]
             assert "${" not in text and "NAME" not in text.replace("ARM_NO_FLOAT", "")
-        for proto in ("int arm_lookup(const int32_t x_raw[3], int32_t theta_raw[3]);",
-                      "int arm_lookup_um(const int32_t x_um[3], int32_t theta_urad[3]);",
-                      "int arm_lookup_f(const float x_m[3], float theta_rad[3]);",
-                      "int arm_lookup_d(const double x_m[3], double theta_rad[3]);"):
+        for proto in ("int arm_lookup(const int32_t x_raw[3], int32_t theta_raw[ARM_JOINTS]);",
+                      "int arm_lookup_um(const int32_t x_um[3], int32_t theta_urad[ARM_JOINTS]);",
+                      "int arm_lookup_f(const float x_m[3], float theta_rad[ARM_JOINTS]);",
+                      "int arm_lookup_d(const double x_m[3], double theta_rad[ARM_JOINTS]);"):
             assert proto in h
     plain = Export(converged(13, 11, 17), "arm", golden=8).files["arm.h"]
     assert "largest error not measured" in plain and "/* ARM_E_FOUND_M: not measured */" in plain

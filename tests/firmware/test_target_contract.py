@@ -15,7 +15,7 @@ import pytest
 from firmware_model import targets, toolchain as tc, wcet
 from firmware_model.codegen import Export
 
-from naive.firmware_tables import converged, scattered, wild
+from naive.firmware_tables import converged, k_joints, scattered, wild
 
 pytestmark = pytest.mark.toolchain
 
@@ -28,6 +28,8 @@ CONFIGS = [
     ("ww64", lambda: wild(20, 20, 24), "words", 32, "grid"),
     ("sbr", lambda: scattered(), "bitpacked", 16, "brute"),
     ("wnx", lambda: wild(13, 11, 17), "native", 32, "exact"),
+    ("k4bp", lambda: k_joints(4), "bitpacked", 32, "grid"),       # a table answering 4 joints
+    ("k5ex", lambda: k_joints(5, 11, 10, 9), "words", 16, "exact"),   # 5 joints, the indexed search
 ]
 
 
@@ -144,7 +146,7 @@ def test_vertex_kind_bit_exact_on_target(target, kind, layout, bits, tmp):
 
 
 @pytest.mark.parametrize("target", NAMES)
-@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64", "wbp8"])
+@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64", "wbp8", "k4bp", "k5ex"])
 def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, name, tmp):
     t = targets.get(target)
     _skip_missing(t)
@@ -212,10 +214,16 @@ def test_vertex_wcet_saturation_rows_from_the_data():
     assert wcet.VertexFeatures(twins[0]).sat_possible()["sat_lo_0"]
 
 
-def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp):
+def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp, monkeypatch):
     t = targets.get("cortex-m3")
     _skip_missing(t)
-    ex, _ = _export("sbr", tmp)         # bitpacked brute force: the winner's reads are not determined
+    ex, _ = _export("sbr", tmp)         # bitpacked brute force: certified as it is
+    assert wcet.certify(ex, t, count=20).wcet is not None
+    real = wcet._count
+
+    def hidden_path(t, ex, x, d):       # a cost no feature of the model explains: one more instruction on odd x_0
+        return real(t, ex, x, d) + (np.asarray(x)[:, 0] & 1)
+    monkeypatch.setattr(wcet, "_count", hidden_path)
     r = wcet.certify(ex, t, count=20)
     assert r.wcet is None and not r.exact_fit
     ex2 = Export(scattered(), "hdr", layout="bitpacked", word_bits=16, search="brute", golden=8)
