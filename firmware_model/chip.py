@@ -110,7 +110,9 @@ from .memory import build_image, field_widths
 DISTANCES = ("l2", "l1", "linf")
 DISTANCE_NAMES = {"l2": "squared Euclidean", "l1": "L1", "linf": "L-sup"}
 _DCODE = {"l2": 0, "l1": 1, "linf": 2}
-LINEAR_CYCLES = 15          # (4.1) in one shared integer unit: 3 subtractions, 9 MACs, 3 round/shift/saturate
+def linear_cycles(joints: int = 3) -> int:
+    """Cycles of (4.1) in the shared unit for J joints: 3 subtractions, 3 J MACs, J round/shift/saturate."""
+    return 3 + 4 * int(joints)
 KOHONEN_NEIGHBOURS = 27     # the winner and its 26 lattice neighbours (max-norm radius 1)
 
 
@@ -183,9 +185,9 @@ class ChipSpec:
             raise ValueError(f"{self.name} has no committing learning primitive")
         return self.broadcast_cycles(L) + 18
 
-    def lookup_cycles(self, L: int, N: int, payload_components: int) -> int:
+    def lookup_cycles(self, L: int, N: int, payload_components: int, joints: int = 3) -> int:
         """One lookup: best match + read-out + (4.1) in the shared unit."""
-        return self.best_match_cycles(L, N) + self.readout_cycles(payload_components) + LINEAR_CYCLES
+        return self.best_match_cycles(L, N) + self.readout_cycles(payload_components) + linear_cycles(joints)
 
     def kohonen_step_cycles(self, L: int, N: int, K: int = KOHONEN_NEIGHBOURS) -> int:
         """A Kohonen step (2.2) on K units (module docstring); NeuroMem: worst case over the winner's place."""
@@ -270,7 +272,7 @@ def _answer(xq, win, w, theta, A, shifts, tmax, code_max, out, status):
         d1 = x[1] - w[c, 1]
         d2 = x[2] - w[c, 2]
         sat = False
-        for i in range(3):
+        for i in range(theta.shape[1]):
             t, s = linear_int(theta[c, i], A[c, i, 0], A[c, i, 1], A[c, i, 2], d0, d1, d2, shifts[i], tmax[i])
             out[m, i] = t
             sat = sat or s
@@ -301,7 +303,8 @@ class ChipTable:
                                  "distance")
         self.cap_shift = f.r_w - self.width              # r_w capped: the top `width` bits of each code
         self.L = 3
-        self.field_bits = bits_per_neuron(f.r_w, f.r_theta, f.r_A)   # (5.1) / N
+        self.joints = len(f.joints)
+        self.field_bits = bits_per_neuron(f.r_w, f.r_theta, f.r_A, self.joints)   # (5.1) / N
         self.payload_components = -(-self.field_bits // 8)
         used = self.L + self.payload_components
         if spec.components_per_unit is not None and used > spec.components_per_unit:
@@ -312,7 +315,7 @@ class ChipTable:
         # every unit's memory: distance components and the payload bytes (the bitpacked image's slice)
         self.distance_components = np.ascontiguousarray(np.asarray(table.w, dtype=np.int64) >> self.cap_shift)
         self.payload = _payload_bytes(table, self.field_bits)
-        self._read = _decode_payload(self.payload, f.r_w, f.r_theta, f.r_A)
+        self._read = _decode_payload(self.payload, f.r_w, f.r_theta, f.r_A, self.joints)
         self._index = None
 
     @property
@@ -380,20 +383,20 @@ class ChipTable:
         return out
 
     def answer(self, xq, win) -> tuple[np.ndarray, np.ndarray]:
-        """Phases 4-5: read-out of unit ``win[m]`` and (4.1) in the shared unit: joint codes (M, 3), status (M,)."""
+        """Phases 4-5: read-out of unit ``win[m]`` and (4.1) in the shared unit: joint codes (M, J), status (M,)."""
         q = raw_codes(xq)
         c = np.ascontiguousarray(win, dtype=np.int64).reshape(-1)
         if c.shape[0] != q.shape[0] or (c.size and (c.min() < 0 or c.max() >= self.N)):
             raise ValueError("one winner in [0, N - 1] per query is needed")
         v = self.table.kernel_view
-        out = np.empty(q.shape, dtype=np.int64)
+        out = np.empty((q.shape[0], self.joints), dtype=np.int64)
         status = np.empty(q.shape[0], dtype=np.uint8)
         _answer(q, c, self._read["w"], self._read["theta"], self._read["A"], v.shifts, v.tmax,
                 np.int64((1 << self.r_w) - 1), out, status)
         return out, status
 
     def lookup_codes(self, xq) -> tuple[np.ndarray, np.ndarray]:
-        """The chip's lookup of raw codes ``xq`` (M, 3): joint codes (M, 3) int64 and status (M,) uint8.
+        """The chip's lookup of raw codes ``xq`` (M, 3): joint codes (M, J) int64 and status (M,) uint8.
 
         Status bits as :func:`fixedpoint_som.lookup.lookup_codes`: 1 an input clamped, 2 an output saturated.
         """
@@ -411,9 +414,9 @@ class ChipTable:
         """Cycles of each phase of a lookup, their sum, microseconds, and the Kohonen step."""
         s, L, N, P = self.spec, self.L, self.N, self.payload_components
         ph = {"broadcast": s.broadcast_cycles(L), "distance": s.distance_cycles(L),
-              "winner": s.winner_cycles(N), "readout": s.readout_cycles(P), "linear_4_1": LINEAR_CYCLES}
+              "winner": s.winner_cycles(N), "readout": s.readout_cycles(P), "linear_4_1": linear_cycles(self.joints)}
         total = sum(ph.values())
-        assert total == s.lookup_cycles(L, N, P)
+        assert total == s.lookup_cycles(L, N, P, self.joints)
         clk = s.clock(N)
         return {"phases": ph, "cycles_per_lookup": total, "clock_mhz": clk / 1e6, "us_per_lookup": total / clk * 1e6,
                 "best_match_cycles": s.best_match_cycles(L, N),
@@ -431,20 +434,20 @@ def _payload_bytes(table, B: int) -> np.ndarray:
     return np.packbits(per, axis=1, bitorder="little")
 
 
-def _decode_payload(payload: np.ndarray, r_w: int, r_theta: int, r_A: int) -> dict:
-    """The fields read back from every unit's payload: w (N,3), theta (N,3), A (N,3,3) int64."""
-    N = payload.shape[0]
+def _decode_payload(payload: np.ndarray, r_w: int, r_theta: int, r_A: int, joints: int = 3) -> dict:
+    """The fields read back from every unit's payload: w (N,3), theta (N,J), A (N,J,3) int64."""
+    N, J = payload.shape[0], joints
     bits = np.unpackbits(payload, axis=1, bitorder="little").astype(np.int64)
-    vals = np.empty((N, 15), dtype=np.int64)
+    vals = np.empty((N, 3 + 4 * J), dtype=np.int64)
     p = 0
-    for k, r in enumerate(field_widths(r_w, r_theta, r_A)):
+    for k, r in enumerate(field_widths(r_w, r_theta, r_A, J)):
         weights = np.int64(1) << np.arange(r, dtype=np.int64)
         vals[:, k] = bits[:, p:p + r] @ weights
         p += r
-    A = vals[:, 6:15]
+    A = vals[:, 3 + J:]
     A = A - ((A >> (r_A - 1)) & 1) * (np.int64(1) << r_A)
-    return {"w": np.ascontiguousarray(vals[:, 0:3]), "theta": np.ascontiguousarray(vals[:, 3:6]),
-            "A": np.ascontiguousarray(A.reshape(N, 3, 3))}
+    return {"w": np.ascontiguousarray(vals[:, 0:3]), "theta": np.ascontiguousarray(vals[:, 3:3 + J]),
+            "A": np.ascontiguousarray(A.reshape(N, J, 3))}
 
 
 # -- measurements ----------------------------------------------------------------------------

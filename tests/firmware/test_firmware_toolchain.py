@@ -15,7 +15,7 @@ from firmware_model import toolchain as tc
 from firmware_model.codegen import Export
 from firmware_model.vectors import input_vectors
 
-from naive.firmware_tables import converged, wild
+from naive.firmware_tables import converged, k_joints, wild
 
 pytestmark = pytest.mark.toolchain
 
@@ -26,6 +26,8 @@ CONFIGS = [
     ("gw64", ("wild", (20, 20, 24)), "words", 32, "grid"),
     ("xbp8", ("wild", (13, 11, 17)), "bitpacked", 8, "exact"),
     ("xneg", ("converged", (8, 24, 4)), "words", 32, "exact"),
+    ("k4g", ("k_joints", (4, 12, 12, 12)), "bitpacked", 16, "grid"),     # a table answering 4 joints
+    ("k5x", ("k_joints", (5, 13, 11, 17)), "native", 32, "exact"),       # 5 joints, the indexed search
 ]
 
 
@@ -37,7 +39,7 @@ def _need(*tools):
 
 def _table(spec):
     kind, widths = spec
-    return {"converged": converged, "wild": wild}[kind](*widths)
+    return {"converged": converged, "wild": wild, "k_joints": k_joints}[kind](*widths)
 
 
 @functools.lru_cache(maxsize=None)
@@ -69,7 +71,7 @@ def test_host_gcc_strict_bit_exact(name, tmp):
     np.testing.assert_array_equal(st, wst)
 
 
-@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg"])
+@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg", "k4g", "k5x"])
 def test_host_sanitizers_clean(name, tmp):
     _need("gcc")
     ex, d = _export(name, tmp)
