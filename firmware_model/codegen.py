@@ -119,8 +119,8 @@ def _frame_text(ws) -> str:
 def _angles_text(ws) -> str:
     if ws.arm is None:
         return "the units of the robot log's joint columns (radians; metres for a prismatic joint)"
-    q = np.degrees(np.asarray(ws.arm.qlim_array, dtype=np.float64))
-    lim = ", ".join(f"theta{i + 1} in [{q[i, 0]:g}, {q[i, 1]:g}] deg" for i in range(3))
+    q = np.degrees(np.asarray(ws.arm.qlim_array, dtype=np.float64))     # the table's joints' limits (J, 2)
+    lim = ", ".join(f"theta{i + 1} in [{q[i, 0]:g}, {q[i, 1]:g}] deg" for i in range(len(q)))
     return str(getattr(ws.arm, "angle_convention", "zero and sign as the model's standard DH joint "
                                                      "variables")) + f"; joint limits {lim}"
 
@@ -247,7 +247,8 @@ class LlmPart:
 
     def size_defines(self, name: str) -> list[str]:
         N = name.upper()
-        out = [f"#define {N}_FORMULA_BITS {self.lay.formula_bits}u  /* N (3 r_w + 3 r_theta + 9 r_A), (5.1) */",
+        J = self.lay.joints
+        out = [f"#define {N}_FORMULA_BITS {self.lay.formula_bits}u  /* N (3 r_w + {J} r_theta + {3 * J} r_A), (5.1) */",
                f"#define {N}_BITS_PER_NEURON {self.lay.bits_per_neuron}u"]
         out += [f"#define {N}_ARRAY_{s.name.upper()}_BYTES {s.nbytes}u  /* {name}_{s.name}: {s.n_elems} x {s.ctype} */"
                 for s in self.lay.sections]
@@ -258,7 +259,7 @@ class LlmPart:
     def format_notes(self) -> list[str]:
         f = self.table.fmt
         notes = []
-        for i in range(3):
+        for i in range(len(f.joints)):
             s = f.gain_shift[i]
             q = _fmt_q(f.r_A, True, s) if s >= 0 else f"Q{f.r_A}.0 * 2^{-s}"
             notes.append(f" * A row {i + 1}: signed {f.r_A}-bit, {q} in joint-{i + 1} LSB per position LSB "
@@ -266,7 +267,7 @@ class LlmPart:
         return notes
 
     def constants(self, N: str) -> list[str]:
-        return [f"#define {N}_A{i + 1}_FRAC_BITS {self.table.fmt.gain_shift[i]}" for i in range(3)]
+        return [f"#define {N}_A{i + 1}_FRAC_BITS {s}" for i, s in enumerate(self.table.fmt.gain_shift)]
 
     def table_symbols(self, name: str) -> dict:
         out = {f"{name}_{s.name}": s.nbytes for s in self.lay.sections}
@@ -306,22 +307,25 @@ class LlmPart:
     def _readers(self, n: str) -> str:
         lay = self.lay
         masks = {k: _u32((1 << r) - 1) for k, r in (("w", lay.r_w), ("theta", lay.r_theta), ("A", lay.r_A))}
+        J = lay.joints
         if lay.name == "bitpacked":
             pre = lay.field_prefix()
-            parts = [fragment("readers_bitpacked.c.in", name=n, bpn=lay.bits_per_neuron, word_bits=lay.word_bits,
-                              p_w=pre[0], p_theta=pre[3], p_A=pre[6], r_w=lay.r_w, r_theta=lay.r_theta,
+            parts = [fragment("readers_bitpacked.c.in", name=n, NAME=n.upper(), bpn=lay.bits_per_neuron,
+                              word_bits=lay.word_bits, p_w=pre[0], p_theta=pre[3], p_A=pre[3 + J], r_w=lay.r_w,
+                              r_theta=lay.r_theta,
                               r_A=lay.r_A, mask_w=masks["w"], mask_theta=masks["theta"], mask_A=masks["A"])]
         elif lay.name == "words":
             parts = []
             for kind, fn, idx, args in (("w", "rd_w", "3u * c + a", "uint32_t c, uint32_t a"),
-                                        ("theta", "rd_th", "3u * c + i", "uint32_t c, uint32_t i"),
-                                        ("A", "rd_a_bits", "9u * c + 3u * i + j", "uint32_t c, uint32_t i, uint32_t j")):
+                                        ("theta", "rd_th", f"{J}u * c + i", "uint32_t c, uint32_t i"),
+                                        ("A", "rd_a_bits", f"{3 * J}u * c + 3u * i + j",
+                                         "uint32_t c, uint32_t i, uint32_t j")):
                 s = lay.section(kind)
                 parts.append(fragment("reader_words.c.in", fn=fn, args=args, element=idx, per_word=s.per_word,
                                       elem_bits=s.elem_bits, name=n, section=s.name, width=s.width,
                                       mask=masks[kind]))
         else:
-            parts = [fragment("readers_native.c.in", name=n)]
+            parts = [fragment("readers_native.c.in", name=n, J=J, J3=3 * J)]
         if lay.name != "native":
             S = _u32(1 << (lay.r_A - 1))
             if lay.r_A < 32:
@@ -394,6 +398,8 @@ class LlmPart:
         return fill("lookup.c.in", banner=banner, name=n, NAME=n.upper(), arrays="\n".join(arrays),
                     readers=self._readers(n), xmax=(1 << lay.r_w) - 1, winner=winner,
                     joints="\n".join(self._joint(i, row, n) for i, row in enumerate(plan.rows)),
+                    joint_calls="\n".join(f"    theta_raw[{i}] = joint{i}(c, d0, d1, d2, &st);"
+                                          for i in range(len(plan.rows))),
                     winner_call=call, max_d=plan.max_d, mul=fragment("mul_u32.c.in"), conversions=conversions)
 
 
@@ -455,11 +461,11 @@ class Export:
 
     # -- the C entries, emulated bit for bit
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
-        """``NAME_lookup``: joint codes (M, 3) int64 and status (M,) uint8 of int32 raw codes."""
+        """``NAME_lookup``: joint codes (M, J) int64 and status (M,) uint8 of int32 raw codes."""
         return self.part.lookup(x_raw)
 
     def lookup_um(self, x_um) -> tuple[np.ndarray, np.ndarray]:
-        """``NAME_lookup_um``: µrad (M, 3) of int32 µm targets, and the status (OUTSIDE|CLAMPED outside)."""
+        """``NAME_lookup_um``: µrad (M, J) of int32 µm targets, and the status (OUTSIDE|CLAMPED outside)."""
         q, st = cv.codes_from_um(x_um, self.um_axes, self.table.fmt.r_w)
         codes, st2 = self.part.lookup(q)
         return cv.urad_from_codes(codes, self.urad_joints), st | st2
@@ -553,7 +559,10 @@ class Export:
             cube[f"{ax}_lo"], cube[f"{ax}_hi"] = f"{lo[a]:.9g}", f"{hi[a]:.9g}"
             cube[f"{ax}_lo_hex"], cube[f"{ax}_hi_hex"] = _hexfloat(lo[a]), _hexfloat(hi[a])
         acc_text, acc_defs = self._accuracy_text(N)
+        theta_to_rad = "\n".join(f"#define {N}_THETA{i}_TO_RAD(q) ({N}_THETA{i}_OFFSET + {N}_THETA{i}_SCALE * (double)(q))"
+                                 for i in range(1, len(f.joints) + 1))
         return fill("header.h.in", banner=self._banner(".h"), name=n, NAME=N, kind=self.kind.name,
+                    joints=len(f.joints), theta_to_rad=theta_to_rad,
                     kind_defines="\n".join(self.part.kind_defines(N)), r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A,
                     xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1, image_bytes=self.image_bytes,
                     index_bytes=self.index_bytes, flash_bytes=self.flash_bytes,
@@ -610,7 +619,7 @@ class Export:
                                for a, p in enumerate(f.positions))
             outs = "\n".join(f"    theta_rad[{i}] = {lit(j.offset)} + {lit(j.scale)} * ({real})t[{i}];"
                               for i, j in enumerate(f.joints))
-            reals.append(fragment("convert_real.c.in", guard=guard, REAL=real, sfx=sfx, name=n, xmax=X,
+            reals.append(fragment("convert_real.c.in", guard=guard, REAL=real, sfx=sfx, name=n, NAME=N, xmax=X,
                                   zero="0.0f" if real == "float" else "0.0",
                                   half="0.5f" if real == "float" else "0.5",
                                   xp1=lit(float(1 << f.r_w)), codes=codes, outputs=outs))
