@@ -109,7 +109,26 @@ def nonortho75() -> ArmModel:
                "inverse is a quartic, Pieper 1968): solved numerically")
 
 
-BUILTINS = {f.__name__: f for f in (puma560, stanford, irb140, kr5, leg3, nonortho75)}
+def px150() -> ArmModel:
+    mm = 1e-3
+    return ArmModel(
+        "px150", (
+            _rev("waist", 0.0, -math.pi / 2, 104.57 * mm, -math.pi + 1e-5, math.pi - 1e-5),
+            _rev("shoulder", math.hypot(50.0, 150.0) * mm, 0.0, 0.0, -113 * D, 111 * D,
+                 theta=-math.atan2(150.0, 50.0)),
+            _rev("elbow", 150.0 * mm, 0.0, 0.0, -120 * D, 95 * D, theta=math.atan2(150.0, 50.0)),
+            Joint("wrist_angle", "revolute", a=158.575 * mm, lower=-100 * D, upper=123 * D, hold=0.0)),
+        tip_frame=4, posture=(0.0, 0.0, 0.0), cube=((0.25, 0.0, 0.15), 0.10),
+        source="Trossen Robotics / Interbotix PincherX 150 (px150) to its gripper point (ee_gripper_link): joint "
+               "origins, axes and limits of Interbotix's URDF (interbotix_ros_manipulators, "
+               "interbotix_xsarm_descriptions/urdf/px150.urdf.xacro): shoulder 104.57 mm above the base, elbow "
+               "50 mm forward and 150 mm above it, wrist 150 mm further, gripper point 158.575 mm beyond the wrist "
+               "axis; every pitch axis +y at zero (Interbotix's signs); limits waist +-(180 deg - 1e-5 rad), "
+               "shoulder -113/111, elbow -120/95, wrist angle -100/123 deg; the wrist held at 0 (4 joints move "
+               "the point: one redundant)")
+
+
+BUILTINS = {f.__name__: f for f in (puma560, stanford, irb140, kr5, leg3, nonortho75, px150)}
 
 
 def builtin(name: str) -> ArmModel:
