@@ -1,0 +1,393 @@
+"""The paper's movement restrictions measured on a redundant arm: a table whose postures a criterion chose,
+against the three-joint table that holds the extra joint fixed (``benchmarks/redundancy_claims.py``,
+``fpsom reproduce``, docs/redundancy.md).
+
+A :class:`Case` is an arm with one joint more than its point needs (k = 4), the three-joint arm that
+holds it (:func:`fixedpoint_som.redundancy.held_arm`), the cube, the branch seed, the expected joint,
+the link masses, the link capsules' radii and a box obstacle.  Over the n^3 lattice of the cube:
+
+* the **held** table: today's converged table of the held arm (Theta_c = its inverse, A_c = J^-1), read
+  as k-joint postures with the held joint at its value;
+* a **resolved** table: Theta_c (k joints) minimises the criterion on each neuron's self-motion
+  (:func:`fixedpoint_som.redundancy.resolve_lattice`, continuation), A_c (k x 3) the derivative of the
+  resolved posture along x: J^+ (so that J A_c = I, the task to first order, as the held table's J^-1)
+  plus the null-space part of the central differences between lattice neighbours (one-sided on the faces).
+
+Both answer a target x by (4.1) Theta_c + A_c (x - w_c) at its nearest neuron (float64 here: the float
+level of the tables; the quantised k-joint table is measured the same way by the same functions).  Every
+number comes from M uniform random targets of the cube (seeded) and the answer's FK: the Cartesian error
+|FK(Theta(x)) - x| (e_max, e_mean), and each criterion's statistic.
+
+Obstacles: a neuron whose resolved posture still lets a link capsule meet the box somewhere in its cell
+(at the cell's 8 corners and its centre, answered by (4.1)) is **blocked**; a target whose nearest neuron
+is blocked is refused (reported, counted, never answered).  Every answered target's posture is checked
+against the box: the count of answered targets whose links meet it is printed (it must be 0).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fixedpoint_som.robot import Workspace, builtin, load_arm
+from fixedpoint_som.table import build_converged, lattice_centres
+
+from .chain import KChain
+from .criteria import Box, Masses, criterion, min_clearance
+from .held import held_arm
+from .selfmotion import resolve_lattice, resolve_points
+
+PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
+"""The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
+
+
+@dataclass
+class Case:
+    """One redundant arm and everything its claims need (module docstring)."""
+
+    name: str
+    chain: KChain                  # the k = 4 joints that move the point
+    held: object                   # the three-joint ArmModel holding joint ``held_joint`` at ``held_value``
+    held_joint: int                # 0-based index into the chain's joints
+    held_value: float
+    centre: tuple
+    edge: float
+    seed: tuple                    # the resolved tables' branch: a k-joint posture near the cube
+    expected_joint: int
+    expected_value: float
+    masses: Masses
+    mass_note: str
+    radii: tuple                   # link capsule radii (m), one per chain link
+    box: Box
+    influence: float = 0.03        # the clearance criterion's d0 (m)
+    notes: list = field(default_factory=list)
+
+    @property
+    def workspace(self) -> Workspace:
+        return Workspace.for_arm(self.held, centre=self.centre, edge=self.edge)
+
+    def held_posture(self, q3) -> np.ndarray:
+        """k-joint postures (N, k) of the held arm's three joint values (N, 3)."""
+        q3 = np.atleast_2d(q3)
+        cols = [c for c in range(self.chain.k) if c != self.held_joint]
+        out = np.empty((len(q3), self.chain.k))
+        out[:, cols] = q3
+        out[:, self.held_joint] = self.held_value
+        return out
+
+
+def _frame_points_mdh(rows, q):
+    """Origins of the modified-DH frames 1..len(rows) (base frame) for joint values q: rows (a, alpha, d)."""
+    T = np.eye(4)
+    out = []
+    for (a, alpha, d), qi in zip(rows, q):
+        ca, sa, cq, sq = math.cos(alpha), math.sin(alpha), math.cos(qi), math.sin(qi)
+        Ti = np.array([[cq, -sq, 0, a], [sq * ca, cq * ca, -sa, -sa * d], [sq * sa, cq * sa, ca, ca * d], [0, 0, 0, 1.0]])
+        T = T @ Ti
+        out.append(T[:3, 3].copy())
+    return np.array(out)
+
+
+# the toolbox's Panda (roboticstoolbox.models.DH.Panda, 1.5.0): a, alpha, d of rows 1-7 and each link's mass m
+PANDA_MDH = ((0.0, 0.0, 0.333), (0.0, -math.pi / 2, 0.0), (0.0, math.pi / 2, 0.316), (0.0825, math.pi / 2, 0.0),
+             (-0.0825, -math.pi / 2, 0.384), (0.0, math.pi / 2, 0.0), (0.088, math.pi / 2, 0.107))
+PANDA_MASS = (4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522)
+
+
+def panda_masses(chain) -> Masses:
+    """The toolbox Panda's seven link masses, each at its link frame's origin (the model states no centre of
+    mass: r = 0), fixed in the body that carries it: links 1-4 in bodies 0-3, links 5-7 in body 3 with joints
+    5-7 at 0 (points from the DH rows at q = 0, moved into body 3's frame)."""
+    q0 = np.zeros(4)
+    pts_base = _frame_points_mdh(PANDA_MDH, np.zeros(7))
+    _, _, _, T = chain.kinematics(q0[None])
+    body = (0, 1, 2, 3, 3, 3, 3)
+    pts = []
+    for i, b in enumerate(body):
+        Tb = T[0, b]
+        pts.append(tuple(np.linalg.solve(Tb, np.array([*pts_base[i], 1.0]))[:3]))
+    return Masses(PANDA_MASS, body, tuple(pts), (0.5,) * 7)
+
+
+def px150_masses(chain, urdf_path) -> Masses:
+    """The px150's link masses and centres of mass from its URDF (``<inertial>``, tests/redundancy/px150.urdf),
+    each moved into the chain body that carries it (the URDF and the built-in agree at q = 0: the links are
+    placed at q = 0 in the base frame, then expressed in the body's frame)."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(urdf_path).getroot()
+    joints = {j.find("child").get("link"): j for j in root.iter("joint")}
+
+    def xyz(el):
+        o = el.find("origin")
+        return np.array([float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()])
+    moving = {name: s for s, name in enumerate(chain.names)}
+    _, _, _, T = chain.kinematics(np.zeros((1, chain.k)))
+    m, b, pts = [], [], []
+    for link in root.iter("link"):
+        inert = link.find("inertial")
+        if inert is None:
+            continue
+        # the link's origin at q = 0 (every URDF origin of this arm has rpy = 0) and the chain body carrying it
+        p, name, body = np.zeros(3), link.get("name"), None
+        while name in joints:
+            j = joints[name]
+            p = p + xyz(j)
+            if body is None and j.get("name") in moving:
+                body = moving[j.get("name")]
+            name = j.find("parent").get("link")
+        if body is None:                      # fixed to the base: its energy never changes
+            continue
+        c = p + xyz(inert)
+        m.append(float(inert.find("mass").get("value")))
+        b.append(body)
+        pts.append(tuple(np.linalg.solve(T[0, body], np.array([*c, 1.0]))[:3]))
+    return Masses(tuple(m), tuple(b), tuple(pts), (0.5,) * len(m))
+
+
+def px150_case(urdf_path) -> Case:
+    arm = builtin("px150")
+    chain = KChain(arm)
+    seed = np.array([0.0, 0.0, 0.0, math.radians(-45)])
+    seed[:3] = Workspace.for_arm(arm).ik(np.array([arm.cube[0]]))[0]
+    seed[3] = math.radians(-45)
+    return Case("px150", chain, arm, 3, 0.0, arm.cube[0], arm.cube[1], tuple(seed), 1, 0.0,
+                px150_masses(chain, urdf_path), "link masses and centres of mass from Interbotix's URDF "
+                "(tests/redundancy/px150.urdf; fingers and gripper prop left out)",
+                (0.02, 0.02, 0.02, 0.02), Box((-0.09, 0.0, 0.27), (0.05, 0.10, 0.03)))
+
+
+def panda4_case() -> Case:
+    arm = load_arm(PANDA4_FILE)
+    chain = KChain(arm)
+    held = held_arm(arm, (0, 1, 3), {2: 0.0}, name="panda4-held3", posture=(0.0, -0.3, -2.2))
+    centre, edge = (0.45, 0.0, 0.45), 0.3
+    ws = Workspace.for_arm(held, centre=centre, edge=edge)
+    q3 = ws.ik(np.array([centre]))[0]
+    seed = (q3[0], q3[1], 0.0, q3[2])
+    return Case("panda4", chain, held, 2, 0.0, centre, edge, seed, 0, 0.0, panda_masses(chain),
+                "the Robotics Toolbox Panda's link masses at its link frames' origins (the model states no "
+                "centre of mass); links 5-7 with joints 5-7 at 0", (0.06, 0.06, 0.06, 0.06),
+                Box((0.10, 0.0, 0.70), (0.10, 0.10, 0.04)))
+
+
+# -- the tables -----------------------------------------------------------------------------------------
+
+@dataclass
+class KTable:
+    """A float k-joint table on the cube's regular lattice: w (N, 3) m, theta (N, k), A (N, k, 3)."""
+
+    origin: np.ndarray
+    edge: float
+    shape: tuple
+    w: np.ndarray
+    theta: np.ndarray
+    A: np.ndarray
+    blocked: np.ndarray | None = None
+
+    def winners(self, x) -> np.ndarray:
+        """The nearest neuron of each x (M, 3) (regular lattice: the cell holding it; the faces clamp)."""
+        h = self.edge / np.array(self.shape)
+        ijk = np.clip(np.floor((x - self.origin) / h).astype(np.int64), 0, np.array(self.shape) - 1)
+        return (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2]
+
+    def answer(self, x, win=None) -> np.ndarray:
+        """(4.1) Theta_c + A_c (x - w_c) (M, k) at each target's nearest neuron."""
+        win = self.winners(x) if win is None else win
+        return self.theta[win] + np.einsum("mka,ma->mk", self.A[win], x - self.w[win])
+
+
+def lattice_derivative(q, shape, h) -> np.ndarray:
+    """d q / d x (N, k, 3) of lattice values q (N, k) by central differences (one-sided on the faces), h (3,) m."""
+    g = q.reshape(*shape, -1)
+    out = np.empty(g.shape + (3,))
+    for a in range(3):
+        out[..., a] = np.gradient(g, h[a], axis=a) if shape[a] > 1 else 0.0
+    return out.reshape(len(q), q.shape[1], 3)
+
+
+def held_table(case, n) -> KTable:
+    """Today's converged table of the held arm, as k-joint postures (the held joint at its value)."""
+    ft = build_converged(case.workspace, n)
+    A = np.zeros((ft.N, case.chain.k, 3))
+    cols = [c for c in range(case.chain.k) if c != case.held_joint]
+    A[:, cols] = ft.A
+    ws = case.workspace
+    return KTable(np.asarray(ws.origin), ws.edge, ft.shape, np.asarray(ft.w), case.held_posture(ft.theta), A)
+
+
+LIMIT_MARGIN = math.radians(3.0)
+"""The resolved tables' postures keep this far (rad) inside every joint limit, so that (4.1)'s answers across a
+cell stay inside the limits (counted: ``outside_limits``)."""
+
+
+def inner_chain(chain, margin: float = LIMIT_MARGIN) -> KChain:
+    """The chain with every joint's limits shrunk by ``margin`` (rad or m) on both sides."""
+    import copy
+    c = copy.copy(chain)
+    c.limits = chain.limits + np.array([margin, -margin])
+    return c
+
+
+def resolved_table(case, n, crit, drift: float = 0.0, **options):
+    """(KTable, Resolution): Theta_c minimising ``crit`` on every neuron's self-motion within the limits shrunk by
+    :data:`LIMIT_MARGIN`, A_c of :func:`resolved_gain`.  A neuron whose answers over its cell would leave a joint's
+    limits is solved again (from its posture) within limits shrunk by that much more (at most 3 times)."""
+    ws = case.workspace
+    shape = (n,) * 3
+    w = lattice_centres(ws, shape)
+    h = ws.edge / np.array(shape)
+    res = resolve_lattice(inner_chain(case.chain), w, shape, case.seed, crit, **options)
+    q = res.q.copy()
+    lim = case.chain.limits
+    for _ in range(3):
+        # (4.1) is linear over the neuron's cell (a box): its joint range there is Theta_c -+ |A_c| h / 2 exactly
+        reach = np.abs(resolved_gain(case.chain, q, shape, h, drift)) @ (h / 2)
+        over = np.maximum(lim[:, 0] - (q - reach), (q + reach) - lim[:, 1]).max(axis=1)
+        bad = over > 0
+        if not bad.any():
+            break
+        again = resolve_points(inner_chain(case.chain, LIMIT_MARGIN + float(over.max()) + 1e-3), w[bad], q[bad], crit,
+                               **options)
+        q[bad] = again.q
+        res.error[bad], res.converged[bad] = again.error, again.converged
+    res.q = q
+    return KTable(np.asarray(ws.origin), ws.edge, shape, w, q, resolved_gain(case.chain, q, shape, h, drift)), res
+
+
+def resolved_gain(chain, q, shape, h, drift: float = 0.0) -> np.ndarray:
+    """A_c (N, k, 3) of resolved lattice postures q (N, k): J^+ (the task, exact: J A_c = I, the minimum-norm right
+    inverse) plus ``drift`` times the null-space part of the lattice derivative (the criterion's drift along the
+    self-motion), (I - J^+ J) dq/dx.  ``drift`` = 0 (default): within a cell the posture moves least; 1: it follows
+    the criterion's optimum to first order, at a larger e_max (benchmarks/redundancy_claims.py prints both)."""
+    J = chain.jacobian(q)
+    Jp = np.transpose(np.linalg.solve(J @ np.transpose(J, (0, 2, 1)), J), (0, 2, 1))
+    P = np.eye(chain.k)[None] - Jp @ J
+    return Jp + drift * (P @ lattice_derivative(q, shape, h))
+
+
+def targets(case, M, seed) -> np.ndarray:
+    ws = case.workspace
+    return np.asarray(ws.origin) + ws.edge * np.random.default_rng(seed).random((M, 3))
+
+
+def margins_deg(chain, q) -> np.ndarray:
+    """Each posture's smallest distance to a joint limit (deg)."""
+    lim = chain.limits
+    return np.degrees(np.minimum(q - lim[:, 0], lim[:, 1] - q).min(axis=1))
+
+
+def errors(case, q, x) -> np.ndarray:
+    return np.linalg.norm(case.chain.fk(q) - x, axis=1)
+
+
+def block_cells(case, tb: KTable, margin: float = 0.0) -> np.ndarray:
+    """Blocked neurons (N,) bool: a link capsule comes within ``margin`` m of the box at one of the cell's 8
+    corners or its centre, answered by (4.1)."""
+    h = tb.edge / np.array(tb.shape)
+    corners = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)] + [[0, 0, 0]])
+    blocked = np.zeros(len(tb.w), bool)
+    for c in corners:
+        x = tb.w + c * h
+        q = tb.theta + np.einsum("nka,na->nk", tb.A, x - tb.w)
+        blocked |= min_clearance(case.chain, q, (case.box,), case.radii) < margin
+    return blocked
+
+
+def _stats(e):
+    return {"e_max_mm": float(e.max() * 1e3), "e_mean_mm": float(e.mean() * 1e3)}
+
+
+def outside_limits(chain, q) -> int:
+    """How many postures (N, k) have a joint beyond its limits."""
+    lim = chain.limits
+    return int(((q < lim[:, 0]) | (q > lim[:, 1])).any(axis=1).sum())
+
+
+def limiting_joints(chain, q) -> dict:
+    """joint name -> how many postures have it nearest its limit."""
+    lim = chain.limits
+    c = np.bincount(np.argmin(np.minimum(q - lim[:, 0], lim[:, 1] - q), axis=1), minlength=chain.k)
+    return {chain.names[i]: int(v) for i, v in enumerate(c) if v}
+
+
+def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle"), progress=None):
+    """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring)."""
+    tick = progress or (lambda *_: None)
+    ch = case.chain
+    x = targets(case, M, seed)
+    out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "centre": case.centre, "edge": case.edge,
+           "held": f"joint {case.held_joint + 1} ({ch.names[case.held_joint]}) held at {case.held_value:g} rad"}
+    t0 = time.perf_counter()
+    ht = held_table(case, n)
+    qh = ht.answer(x)
+    eh = errors(case, qh, x)
+    out["held_table"] = _stats(eh) | {"seconds": time.perf_counter() - t0, "outside_limits": outside_limits(ch, qh)}
+    tick()
+    j, v = case.expected_joint, case.expected_value
+    if "expected" in claims:
+        exp = [np.nan] * ch.k
+        exp[j] = v
+        t0 = time.perf_counter()
+        tb, res = resolved_table(case, n, criterion("posture", ch, expected=exp))
+        q = tb.answer(x)
+        dh, dr = np.abs(qh[:, j] - v), np.abs(q[:, j] - v)
+        t1 = KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
+                    resolved_gain(ch, tb.theta, tb.shape, tb.edge / np.array(tb.shape), 1.0))
+        q1 = t1.answer(x)
+        drift1 = {"mean_deg": float(np.degrees(np.abs(q1[:, j] - v).mean())),
+                  "max_deg": float(np.degrees(np.abs(q1[:, j] - v).max())),
+                  "outside_limits": outside_limits(ch, q1)} | _stats(errors(case, q1, x))
+        out["expected"] = {"joint": ch.names[j], "expected_rad": v, "held_mean_deg": float(np.degrees(dh.mean())),
+                           "held_max_deg": float(np.degrees(dh.max())), "mean_deg": float(np.degrees(dr.mean())),
+                           "max_deg": float(np.degrees(dr.max())), "unsolved_neurons": int((~res.solved).sum()),
+                           "neighbour_step_deg": float(np.degrees(res.neighbour_step)), "drift_1": drift1,
+                           "seconds": time.perf_counter() - t0} | _stats(errors(case, q, x)) \
+            | {"outside_limits": outside_limits(ch, q)}
+        tick()
+    if "limits" in claims:
+        t0 = time.perf_counter()
+        tb, res = resolved_table(case, n, "margin")
+        q = tb.answer(x)
+        mh, mr = margins_deg(ch, qh), margins_deg(ch, q)
+        out["limits"] = {"held_min_margin_deg": float(mh.min()), "min_margin_deg": float(mr.min()),
+                         "held_limiting": limiting_joints(ch, qh), "limiting": limiting_joints(ch, q),
+                         "held_mean_margin_deg": float(mh.mean()), "mean_margin_deg": float(mr.mean()),
+                         "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
+            | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
+        tick()
+    if "energy" in claims:
+        ec = criterion("energy", ch, masses=case.masses)
+        t0 = time.perf_counter()
+        tb, res = resolved_table(case, n, ec)
+        q = tb.answer(x)
+        uh, ur = ec.evaluate(ch, qh)[0], ec.evaluate(ch, q)[0]
+        out["energy"] = {"held_mean_J": float(uh.mean()), "mean_J": float(ur.mean()), "held_max_J": float(uh.max()),
+                         "max_J": float(ur.max()), "masses_kg": float(sum(case.masses.mass)), "note": case.mass_note,
+                         "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
+            | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
+        tick()
+    if "obstacle" in claims:
+        cc = criterion("clearance", ch, obstacles=(case.box,), radii=case.radii, influence=case.influence)
+        t0 = time.perf_counter()
+        ch_held = min_clearance(ch, qh, (case.box,), case.radii)
+        tb, res = resolved_table(case, n, cc)
+        tb.blocked = block_cells(case, tb)
+        win = tb.winners(x)
+        refused = tb.blocked[win]
+        q = tb.answer(x, win)
+        cl = min_clearance(ch, q, (case.box,), case.radii)
+        e = errors(case, q[~refused], x[~refused])
+        out["obstacle"] = {"box_centre": case.box.centre, "box_half": case.box.half, "radii_m": case.radii,
+                           "held_meets": int((ch_held < 0).sum()), "held_min_clearance_mm": float(ch_held.min() * 1e3),
+                           "blocked_neurons": int(tb.blocked.sum()), "neurons": len(tb.w),
+                           "refused": int(refused.sum()), "refused_fraction": float(refused.mean()),
+                           "answered_meets": int((cl[~refused] < 0).sum()),
+                           "answered_min_clearance_mm": float(cl[~refused].min() * 1e3) if (~refused).any() else math.nan,
+                           "refused_would_meet": int((cl[refused] < 0).sum()),
+                           "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
+            | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
+        out["_obstacle_tables"] = (ht, tb)
+        tick()
+    return out
