@@ -4,7 +4,7 @@ from .arm import (ArmError, ArmModel, Check, CLOSED_FORMS, Joint, IK_TOL, LENGTH
 from .arm import _motion as joint_motion, _split as joint_split  # noqa: F401,E402
 from .kinematics import (DEG, CONFIGS, parse_config, Puma560)  # noqa: F401
 from .models import (ARM_FORMATS, ArmFormat, BUILTINS, PUMA560, arm_format, arm_rows, arms_summary, builtin,  # noqa: F401
-                     load_arm, register_arm_format)
+                     load_arm, register_arm_format, point_joints, redundancy_row)
 from .dhfile import parse_dh, load_dh, dh_text  # noqa: F401
 from .workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, DEFAULT_CONFIG, DEFAULT_KAPPA, WorkspaceError, Check, Workspace, cube_passes, largest_edge, largest_cube, ray_edge, search_workspace, workspace_report)  # noqa: F401
 # jitted building blocks for other stages' kernels: fk_scalar(arm, q1, q2, q3) -> (x, y, z) m, where

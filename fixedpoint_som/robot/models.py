@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass
 from typing import Callable
 
-from .arm import ArmError, ArmModel, Joint
+from .arm import ArmError, ArmModel, Joint, _motion, _split
 from .kinematics import Puma560
 
 D = math.pi / 180.0
@@ -227,20 +227,62 @@ def load_arm(spec, tip: str | None = None, hold: dict | None = None) -> ArmModel
     return arm_format(s).load(s, tip, hold)
 
 
+def point_joints(arm: ArmModel, samples: int = 8, seed: int = 0) -> tuple:
+    """The joints (0-based) up to the tip frame that move the table's point: those whose column of the point's
+    Jacobian over all of them is nonzero (central differences, step 1e-6, > 1e-9 m/rad) at any of ``samples``
+    random postures within the limits.  The PUMA's joint 4 does not move its wrist centre; the PincherX 150's
+    wrist angle moves its gripper point (four joints for a three-dimensional point: one redundant)."""
+    import numpy as np
+    k = arm.tip_frame
+    lim = np.array([[j.lower, j.upper] for j in arm.joints[:k]])
+    parts = [_split(j, arm.convention) for j in arm.joints[:k]]
+
+    def point(q):
+        T = np.array(arm.base, dtype=np.float64)
+        for i, (j, (b, off, a)) in enumerate(zip(arm.joints[:k], parts)):
+            T = T @ b @ _motion(j.prismatic, q[i] + off) @ a
+        return (T @ np.array([*arm.tool, 1.0]))[:3]
+    moves = np.zeros(k, bool)
+    rng = np.random.default_rng(seed)
+    for _ in range(samples):
+        q = lim[:, 0] + (lim[:, 1] - lim[:, 0]) * rng.random(k)
+        for i in range(k):
+            e = np.zeros(k)
+            e[i] = 1e-6
+            moves[i] |= np.linalg.norm(point(q + e) - point(q - e)) / 2e-6 > 1e-9
+    return tuple(int(i) for i in np.flatnonzero(moves))
+
+
+def redundancy_row(arm: ArmModel) -> dict:
+    """``point_joints``: how many joints up to the tip frame move the table's point; ``redundant``: how many more
+    than the three a point needs (``fpsom arms``)."""
+    k = len(point_joints(arm))
+    return {"point_joints": k, "redundant": k - 3}
+
+
 def arms_summary() -> list[dict]:
-    """One row per built-in arm (``fpsom arms``)."""
-    return [builtin(name).summary() for name in BUILTINS]
+    """One row per built-in arm (``fpsom arms``), with :func:`redundancy_row`'s columns before the source."""
+    rows = []
+    for name in BUILTINS:
+        arm = builtin(name)
+        r = arm.summary()
+        src = r.pop("source")
+        rows.append(r | redundancy_row(arm) | {"source": src})
+    return rows
 
 
 def arm_rows(arm: ArmModel) -> list[dict]:
     """One row per joint of ``arm`` in m and deg (``fpsom arms ARM``): the table's three joints first,
-    then the held ones up to the tip frame."""
+    then the held ones up to the tip frame; ``moves_point``: whether the joint moves the table's point
+    (:func:`point_joints`)."""
     deg = 180.0 / math.pi
     rows = []
+    moving = point_joints(arm)
     for i, j in enumerate(arm.joints[:arm.tip_frame]):
         q = 1.0 if j.prismatic else deg
         rows.append({"joint": i + 1, "name": j.name, "kind": j.kind, "a_m": j.a, "alpha_deg": round(j.alpha * deg, 9),
                      "d_m": j.d, "theta_deg": round(j.theta * deg, 9), "min": round(j.lower * q, 9),
                      "max": round(j.upper * q, 9), "unit": "m" if j.prismatic else "deg",
-                     "role": "table" if i < 3 else f"held at {(j.hold or 0.0) * q:g}"})
+                     "role": "table" if i < 3 else f"held at {(j.hold or 0.0) * q:g}",
+                     "moves_point": i in moving})
     return rows
