@@ -28,6 +28,7 @@ URDF = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px1
 def report(r) -> str:
     """The claims of one :func:`measure` result as text."""
     h = r["held_table"]
+    r = {k: v for k, v in r.items() if not k.startswith("_")}
     lines = [f"\narm {r['arm']}: cube centre {tuple(r['centre'])} m edge {r['edge']} m, n = {r['n']} "
              f"({r['n'] ** 3} neurons), {r['targets']} random targets (seed {r['seed']}); held table: {r['held']}; "
              f"held e_max {h['e_max_mm']:.3f} mm, e_mean {h['e_mean_mm']:.3f} mm, answers outside the joint limits "

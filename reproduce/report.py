@@ -1108,7 +1108,7 @@ SECTIONS.append(("pose", section_pose))
 
 def ticks(quick: bool) -> int:
     """Progress steps of a run (for the progress bar)."""
-    return 1 + 1 + 3 + 1 + 4 + (2 if quick else 5) + 2 + 1 + 2 + 4 + 2 + 1 + 1
+    return 1 + 1 + 3 + 1 + 4 + (2 if quick else 5) + 2 + 1 + 2 + 4 + 2 + 1 + 1 + 1
 
 
 # what a section reads of another's ``ctx.data``: such sections run in one process, in this order
@@ -1255,3 +1255,89 @@ def _run_sections(out: str, ws, quick: bool, seed: int, progress, sections, work
     ctx.save_text("REPORT.md", report)
     ctx.data["seconds"] = time.perf_counter() - t0
     return list(dict.fromkeys(ctx.files))
+
+
+PAPER_RESTRICTIONS = ("\"Movement restrictions such as minimal energy, minimal deviation of an expected angle can easily "
+                      "be introduced by changing the learning equation (2.4) appropriately.\" — and learning gives fine "
+                      "resolution at often used locations \"including obstacle avoiding\"; \"an easy control even of "
+                      "multi-joint manipulators\" (the paper's discussion)")
+
+
+def _draw_postures(ax, case, tb_list, x, styles, box=None):
+    """Side view (x, z) of the arm's links at targets x for each table in ``tb_list``."""
+    from matplotlib.patches import Rectangle
+    if box is not None:
+        c, h = np.asarray(box.centre), np.asarray(box.half)
+        ax.add_patch(Rectangle((c[0] - h[0], c[2] - h[2]), 2 * h[0], 2 * h[2], color="0.6", alpha=0.5, lw=0,
+                               label="box obstacle"))
+    for tb, (col, label) in zip(tb_list, styles):
+        q = tb.answer(x)
+        p, o, _, _ = case.chain.kinematics(q)
+        pts = np.concatenate([o, p[:, None, :]], axis=1)
+        for i in range(len(x)):
+            ax.plot(pts[i, :, 0], pts[i, :, 2], "-o", color=col, ms=2.5, lw=1.2, alpha=0.85,
+                    label=label if i == 0 else None)
+    ax.plot(x[:, 0], x[:, 2], "k.", ms=4, label="targets")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+
+
+def section_redundancy(ctx: Context) -> str:
+    """Beyond the paper's tables: its movement restrictions on a redundant arm (docs/redundancy.md)."""
+    from fixedpoint_som.redundancy.claims import measure, panda4_case, px150_case
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    urdf = os.path.join(here, "tests", "redundancy", "px150.urdf")
+    n, M = (5, 5_000) if ctx.quick else (8, ctx.n_random)
+    cases = [px150_case(urdf)] + ([] if ctx.quick else [panda4_case()])
+    rows, results = [], []
+    for case in cases:
+        r = measure(case, n=n, M=M, seed=ctx.seed)
+        results.append((case, r))
+        h, e, m, u, o = r["held_table"], r["expected"], r["limits"], r["energy"], r["obstacle"]
+        rows += [{"arm": case.name, "claim": f"expected angle: {e['joint']} at {e['expected_rad']:g} rad, mean / max deviation (deg)",
+                  "held table": f"{e['held_mean_deg']:.2f} / {e['held_max_deg']:.2f}",
+                  "criterion's table": f"{e['mean_deg']:.2f} / {e['max_deg']:.2f}",
+                  "ratio or change": f"{e['held_mean_deg'] / e['mean_deg']:.1f}× / {e['held_max_deg'] / e['max_deg']:.1f}× smaller; "
+                                     f"e_max {e['e_max_mm'] / h['e_max_mm']:.2f}×"},
+                 {"arm": case.name, "claim": "joint limits: smallest margin (deg)", "held table": f"{m['held_min_margin_deg']:.2f}",
+                  "criterion's table": f"{m['min_margin_deg']:.2f}",
+                  "ratio or change": f"limiting joint {max(m['limiting'], key=m['limiting'].get)}"},
+                 {"arm": case.name, "claim": "energy: mean potential energy (J)", "held table": f"{u['held_mean_J']:.3f}",
+                  "criterion's table": f"{u['mean_J']:.3f}", "ratio or change": f"{100 * (1 - u['mean_J'] / u['held_mean_J']):.1f} % less"},
+                 {"arm": case.name, "claim": "obstacle: targets whose links meet the box", "held table": f"{o['held_meets']}",
+                  "criterion's table": f"{o['answered_meets']} ({o['refused']} refused)",
+                  "ratio or change": f"{100 * o['refused_fraction']:.2f} % of the cube refused"}]
+    ctx.tick()
+    plt = pyplot()
+    case, r = results[0]
+    tabs = r["_tables"]
+    ws = case.workspace
+    t = np.linspace(0.05, 0.95, 6)
+    line = np.asarray(ws.origin) + ws.edge * np.stack([t, np.full(6, 0.5), t], axis=1)
+    fig, axes = figure(plt, 1, 2, figsize=(10, 5.6))
+    _draw_postures(axes[0], case, [tabs["held"], tabs["expected"]], line,
+                   [("C7", "held table (wrist at 0)"), ("C0", f"{r['expected']['joint']} expected at 0")])
+    axes[0].set_title("postures along a line of targets")
+    outside_legend(axes[0])
+    _draw_postures(axes[1], case, [tabs["held"], tabs["obstacle"]], line,
+                   [("C7", "held table"), ("C3", "clearance criterion")], box=case.box)
+    axes[1].set_title("a box obstacle")
+    outside_legend(axes[1])
+    fig.suptitle(f"{case.name}: held wrist against a criterion's posture (n = {n})")
+    f = ctx.save_png(fig, "redundancy_postures.png")
+    text = ("## The paper's movement restrictions on a redundant arm (docs/redundancy.md)\n\n"
+            f"The paper: {PAPER_RESTRICTIONS}. Measured here ({NOT_IN_PAPER} as numbers): an arm with one joint "
+            "more than its point needs, the table whose postures a criterion chose on each neuron's self-motion "
+            "(continuation across the lattice, A_c = J⁺) against today's three-joint table holding the extra joint, "
+            f"both n = {n}, answered by (4.1) in float64 at {M} random targets of the cube (seed {ctx.seed}); "
+            "`python benchmarks/redundancy_claims.py` prints every figure"
+            + (" (the quick run: the PincherX 150 only)" if ctx.quick else "") + ":\n\n"
+            + md_table(rows) + f"\n![]({f})\n\nA target whose nearest neuron is blocked (a link capsule meets the "
+            "obstacle at a corner or the centre of its cell) is refused, never answered; every answered target's "
+            "links are checked against the box. The criteria here resolve the converged table's postures; the "
+            "learned table with the changed (2.4) is in docs/redundancy.md.\n")
+    return text
+
+
+SECTIONS.append(("redundancy", section_redundancy))

@@ -316,6 +316,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
     """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring)."""
     tick = progress or (lambda *_: None)
     ch = case.chain
+    tables = {}
     x = targets(case, M, seed)
     out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "centre": case.centre, "edge": case.edge,
            "held": f"joint {case.held_joint + 1} ({ch.names[case.held_joint]}) held at {case.held_value:g} rad"}
@@ -333,6 +334,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         tb, res = resolved_table(case, n, criterion("posture", ch, expected=exp))
         q = tb.answer(x)
         dh, dr = np.abs(qh[:, j] - v), np.abs(q[:, j] - v)
+        tables["expected"] = tb
         t1 = KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
                     resolved_gain(ch, tb.theta, tb.shape, tb.edge / np.array(tb.shape), 1.0))
         q1 = t1.answer(x)
@@ -388,6 +390,8 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
                            "refused_would_meet": int((cl[refused] < 0).sum()),
                            "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
             | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
-        out["_obstacle_tables"] = (ht, tb)
+        tables["obstacle"] = tb
         tick()
+    tables["held"] = ht
+    out["_tables"] = tables
     return out
