@@ -66,6 +66,18 @@ def report(r) -> str:
                      f"({100 * o['refused_fraction']:.2f} % of the cube), answered targets whose links meet it: "
                      f"{o['answered_meets']} (smallest clearance {o['answered_min_clearance_mm']:.1f} mm); e_max "
                      f"{o.get('e_max_mm', float('nan')):.3f} mm; outside limits {o['outside_limits']}")
+    if "post" in r:
+        o = r["post"]
+        lines.append(f"  obstacle in the cube (box centre {tuple(o['box_centre'])} m, half extents {tuple(o['box_half'])} m): "
+                     f"the held table's links meet it at {o['held_meets']} targets; resolved (clearance): "
+                     f"{o['blocked_neurons']} of {o['neurons']} neurons blocked, {o['refused']} targets refused "
+                     f"({100 * o['refused_fraction']:.2f} % of the cube), answered targets whose links meet it: "
+                     f"{o['answered_meets']} (smallest clearance {o['answered_min_clearance_mm']:.1f} mm); of "
+                     f"{o['refused_checked']} refused targets searched (the held joint over its range, the other joints "
+                     f"by Newton from both tables' postures) {o['refused_free_found']} have a posture clear of it: the "
+                     f"fraction of the cube that cannot be reached without meeting it is at most "
+                     f"{100 * o['unreachable_fraction_estimate']:.1f} %; e_max {o.get('e_max_mm', float('nan')):.3f} mm; "
+                     f"outside limits {o['outside_limits']}")
     return "\n".join(lines)
 
 

@@ -1292,7 +1292,8 @@ def section_redundancy(ctx: Context) -> str:
     cases = [px150_case(urdf)] + ([] if ctx.quick else [panda4_case()])
     rows, results = [], []
     for case in cases:
-        r = measure(case, n=n, M=M, seed=ctx.seed)
+        r = measure(case, n=n, M=M, seed=ctx.seed,
+                    claims=("expected", "limits", "energy", "obstacle") + (() if ctx.quick else ("post",)))
         results.append((case, r))
         h, e, m, u, o = r["held_table"], r["expected"], r["limits"], r["energy"], r["obstacle"]
         rows += [{"arm": case.name, "claim": f"expected angle: {e['joint']} at {e['expected_rad']:g} rad, mean / max deviation (deg)",
@@ -1308,6 +1309,13 @@ def section_redundancy(ctx: Context) -> str:
                  {"arm": case.name, "claim": "obstacle: targets whose links meet the box", "held table": f"{o['held_meets']}",
                   "criterion's table": f"{o['answered_meets']} ({o['refused']} refused)",
                   "ratio or change": f"{100 * o['refused_fraction']:.2f} % of the cube refused"}]
+        if "post" in r:
+            pst = r["post"]
+            rows.append({"arm": case.name, "claim": "obstacle inside the cube: targets whose links meet it",
+                         "held table": f"{pst['held_meets']}",
+                         "criterion's table": f"{pst['answered_meets']} ({pst['refused']} refused)",
+                         "ratio or change": f"{100 * pst['refused_fraction']:.1f} % refused; at most "
+                                            f"{100 * pst['unreachable_fraction_estimate']:.1f} % unreachable without meeting it"})
     ctx.tick()
     plt = pyplot()
     case, r = results[0]

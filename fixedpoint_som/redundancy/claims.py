@@ -62,6 +62,7 @@ class Case:
     radii: tuple                   # link capsule radii (m), one per chain link
     box: Box
     influence: float = 0.03        # the clearance criterion's d0 (m)
+    post: Box | None = None        # an obstacle inside the cube: some targets cannot be reached without meeting it
     notes: list = field(default_factory=list)
 
     @property
@@ -155,7 +156,8 @@ def px150_case(urdf_path) -> Case:
     return Case("px150", chain, arm, 3, 0.0, arm.cube[0], arm.cube[1], tuple(seed), 1, 0.0,
                 px150_masses(chain, urdf_path), "link masses and centres of mass from Interbotix's URDF "
                 "(tests/redundancy/px150.urdf; fingers and gripper prop left out)",
-                (0.02, 0.02, 0.02, 0.02), Box((-0.09, 0.0, 0.27), (0.05, 0.10, 0.03)))
+                (0.02, 0.02, 0.02, 0.02), Box((-0.09, 0.0, 0.27), (0.05, 0.10, 0.03)),
+                post=Box((0.28, 0.03, 0.12), (0.015, 0.015, 0.05)))
 
 
 def panda4_case() -> Case:
@@ -295,6 +297,38 @@ def block_cells(case, tb: KTable, margin: float = 0.0) -> np.ndarray:
     return blocked
 
 
+def free_posture(case, x, seeds, box, steps: int = 37, iterations: int = 40) -> np.ndarray:
+    """Whether a posture within the limits reaches each target x (M, 3) with no link capsule meeting ``box``
+    (M,) bool, searched on the self-motion: the held joint set to ``steps`` values across its range, the other
+    joints solved by damped Newton from each of ``seeds`` (a list of (M, k) postures: their branches).  A search,
+    not a proof: False means none was found on those branches."""
+    ch = case.chain
+    lim = ch.limits
+    hj = case.held_joint
+    act = np.ones(ch.k, bool)
+    act[hj] = False
+    found = np.zeros(len(x), bool)
+    for v in np.linspace(lim[hj, 0], lim[hj, 1], steps):
+        for s in seeds:
+            todo = np.flatnonzero(~found)
+            if not len(todo):
+                return found
+            q = s[todo].copy()
+            q[:, hj] = v
+            xt = x[todo]
+            for _ in range(iterations):
+                p, o, z, _ = ch.kinematics(q)
+                J = ch.point_jacobian(p, ch.k - 1, o, z) * act[None, None, :]
+                JJt = J @ np.transpose(J, (0, 2, 1)) + 1e-8 * np.eye(3)
+                dq = np.einsum("nka,na->nk", np.transpose(J, (0, 2, 1)), np.linalg.solve(JJt, (xt - p)[..., None])[..., 0])
+                n = np.abs(dq).max(axis=1, keepdims=True)
+                q = np.clip(q + dq * np.minimum(1.0, 0.3 / np.maximum(n, 1e-300)), lim[:, 0], lim[:, 1])
+            ok = np.linalg.norm(ch.fk(q) - xt, axis=1) < 1e-6
+            ok &= min_clearance(ch, q, (box,), case.radii) >= 0
+            found[todo[ok]] = True
+    return found
+
+
 def _stats(e):
     return {"e_max_mm": float(e.max() * 1e3), "e_mean_mm": float(e.mean() * 1e3)}
 
@@ -312,7 +346,7 @@ def limiting_joints(chain, q) -> dict:
     return {chain.names[i]: int(v) for i, v in enumerate(c) if v}
 
 
-def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle"), progress=None):
+def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle", "post"), progress=None):
     """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring)."""
     tick = progress or (lambda *_: None)
     ch = case.chain
@@ -391,6 +425,33 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
                            "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
             | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
         tables["obstacle"] = tb
+        tick()
+    if "post" in claims and case.post is not None:
+        cc = criterion("clearance", ch, obstacles=(case.post,), radii=case.radii, influence=case.influence)
+        t0 = time.perf_counter()
+        pc = Case(**{**case.__dict__, "box": case.post})
+        ch_held = min_clearance(ch, qh, (case.post,), case.radii)
+        tb, res = resolved_table(pc, n, cc)
+        tb.blocked = block_cells(pc, tb)
+        win = tb.winners(x)
+        refused = tb.blocked[win]
+        q = tb.answer(x, win)
+        cl = min_clearance(ch, q, (case.post,), case.radii)
+        # the refused targets: is there a posture that reaches them without meeting the box after all?
+        ri = np.flatnonzero(refused)
+        sub = ri[np.random.default_rng(seed).permutation(len(ri))[:2000]]
+        free = free_posture(pc, x[sub], [q[sub], qh[sub]], case.post)
+        e = errors(case, q[~refused], x[~refused])
+        out["post"] = {"box_centre": case.post.centre, "box_half": case.post.half, "radii_m": case.radii,
+                       "held_meets": int((ch_held < 0).sum()), "blocked_neurons": int(tb.blocked.sum()),
+                       "neurons": len(tb.w), "refused": int(refused.sum()), "refused_fraction": float(refused.mean()),
+                       "answered_meets": int((cl[~refused] < 0).sum()),
+                       "answered_min_clearance_mm": float(cl[~refused].min() * 1e3) if (~refused).any() else math.nan,
+                       "refused_checked": len(sub), "refused_free_found": int(free.sum()),
+                       "unreachable_fraction_estimate": float(refused.mean() * (1 - free.mean())) if len(sub) else 0.0,
+                       "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
+            | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
+        tables["post"] = tb
         tick()
     tables["held"] = ht
     out["_tables"] = tables

@@ -32,7 +32,7 @@ def test_lattice_order_visits_parents_first():
 
 
 def test_default_cube_of_every_generic_builtin_passes():
-    for name in ("stanford", "irb140", "kr5", "leg3", "nonortho75"):
+    for name in ("stanford", "irb140", "kr5", "leg3", "nonortho75", "px150"):
         ws = Workspace.for_arm(builtin(name), check_grid=G)
         assert not ws.fast and all(c.ok for c in ws.checks()), name
         rows = ws.margins()
