@@ -75,8 +75,9 @@ def report(r) -> str:
                      f"{o['answered_meets']} (smallest clearance {o['answered_min_clearance_mm']:.1f} mm); of "
                      f"{o['refused_checked']} refused targets searched (the held joint over its range, the other joints "
                      f"by Newton from both tables' postures) {o['refused_free_found']} have a posture clear of it: the "
-                     f"fraction of the cube that cannot be reached without meeting it is at most "
-                     f"{100 * o['unreachable_fraction_estimate']:.1f} %; e_max {o.get('e_max_mm', float('nan')):.3f} mm; "
+                     f"fraction of the cube that cannot be reached without meeting it is about "
+                     f"{100 * o['unreachable_fraction_estimate']:.1f} % (an upper estimate: the search may miss a clear "
+                     f"posture); e_max {o.get('e_max_mm', float('nan')):.3f} mm; "
                      f"outside limits {o['outside_limits']}")
     return "\n".join(lines)
 

@@ -1314,8 +1314,9 @@ def section_redundancy(ctx: Context) -> str:
             rows.append({"arm": case.name, "claim": "obstacle inside the cube: targets whose links meet it",
                          "held table": f"{pst['held_meets']}",
                          "criterion's table": f"{pst['answered_meets']} ({pst['refused']} refused)",
-                         "ratio or change": f"{100 * pst['refused_fraction']:.1f} % refused; at most "
-                                            f"{100 * pst['unreachable_fraction_estimate']:.1f} % unreachable without meeting it"})
+                         "ratio or change": f"{100 * pst['refused_fraction']:.1f} % refused; about "
+                                            f"{100 * pst['unreachable_fraction_estimate']:.1f} % unreachable without "
+                                            "meeting it (searched: an upper estimate)"})
     ctx.tick()
     plt = pyplot()
     case, r = results[0]

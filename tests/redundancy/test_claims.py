@@ -1,0 +1,65 @@
+"""The claims' machinery (fixedpoint_som.redundancy.claims) on small lattices: the tables, the refusals, the search."""
+import os
+
+import numpy as np
+import pytest
+
+from fixedpoint_som.redundancy import Box, min_clearance
+from fixedpoint_som.redundancy.claims import (free_posture, held_table, measure, panda4_case, px150_case,
+                                              resolved_table, targets)
+
+URDF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "px150.urdf")
+
+
+@pytest.fixture(scope="module")
+def px150():
+    return px150_case(URDF)
+
+
+def test_the_held_table_holds_its_joint_and_answers_the_point(px150):
+    tb = held_table(px150, 4)
+    x = targets(px150, 500, 1)
+    q = tb.answer(x)
+    assert np.all(q[:, px150.held_joint] == px150.held_value)
+    assert np.linalg.norm(px150.chain.fk(q) - x, axis=1).max() < 5e-3
+
+
+def test_the_resolved_gain_is_a_right_inverse_and_answers_stay_in_the_limits(px150):
+    tb, res = resolved_table(px150, 4, "margin")
+    assert res.solved.all()
+    J = px150.chain.jacobian(tb.theta)
+    assert np.abs(J @ tb.A - np.eye(3)).max() < 1e-9
+    h = tb.edge / np.array(tb.shape)
+    reach = np.abs(tb.A) @ (h / 2)                      # (4.1)'s joint range over each cell, exactly
+    lim = px150.chain.limits
+    assert np.all(tb.theta - reach >= lim[:, 0]) and np.all(tb.theta + reach <= lim[:, 1])
+
+
+@pytest.mark.parametrize("make", [lambda: px150_case(URDF), panda4_case], ids=["px150", "panda4"])
+def test_claims_on_a_small_lattice(make):
+    case = make()
+    r = measure(case, n=4, M=3000, seed=2, claims=("expected", "obstacle"))
+    e, o = r["expected"], r["obstacle"]
+    assert e["mean_deg"] < e["held_mean_deg"] and e["outside_limits"] == 0
+    assert o["held_meets"] > 0                          # the box is one the held table drives a link into
+    assert o["answered_meets"] == 0 and o["outside_limits"] == 0
+
+
+def test_targets_of_blocked_cells_are_refused_and_the_rest_clear(px150):
+    r = measure(px150, n=5, M=4000, seed=3, claims=("post",))
+    p = r["post"]
+    assert p["refused"] > 0 and p["answered_meets"] == 0
+    tb = r["_tables"]["post"]
+    x = targets(px150, 4000, 3)
+    win = tb.winners(x)
+    answered = ~tb.blocked[win]
+    q = tb.answer(x[answered], win[answered])
+    assert (min_clearance(px150.chain, q, (px150.post,), px150.radii) >= 0).all()
+    assert 0 <= p["unreachable_fraction_estimate"] <= p["refused_fraction"]
+
+
+def test_free_posture_finds_none_inside_the_box_and_one_away_from_it(px150):
+    box = Box((0.25, 0.0, 0.15), (0.01, 0.01, 0.01))
+    x = np.array([[0.25, 0.0, 0.15], [0.22, 0.0, 0.12]])
+    seeds = [held_table(px150, 4).answer(x)]
+    assert free_posture(px150, x, seeds, box, steps=9).tolist() == [False, True]
