@@ -7,8 +7,9 @@ Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to t
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
 centre (fixedpoint_som/robot/arms/panda4.dh; the held table holds joint 3 at 0), the toolbox's link masses.
 Tables: n^3 neurons at the cell centres; the held one converged (section 4), the resolved ones from
-``resolve_lattice`` (continuation), A_c = J^+; both answered by (4.1) in float64 at --targets uniform random
-targets of the cube (seed --seed).  Every figure below is over those targets.
+``resolve_lattice`` (continuation), A_c = J^+; both answered by (4.1) at --targets uniform random targets of the
+cube (seed --seed): in float64, then stored at --bits (the same n and bits for both) and answered by the integer
+lookup.  Every figure below is over those targets.
 """
 from __future__ import annotations
 
@@ -29,10 +30,11 @@ def report(r) -> str:
     """The claims of one :func:`measure` result as text."""
     h = r["held_table"]
     r = {k: v for k, v in r.items() if not k.startswith("_")}
-    lines = [f"\narm {r['arm']}: cube centre {tuple(r['centre'])} m edge {r['edge']} m, n = {r['n']} "
+    level = "float64" if r["bits"] is None else f"stored at r_w/r_theta/r_A = {'/'.join(map(str, r['bits']))} bits"
+    lines = [f"\narm {r['arm']} ({level}): cube centre {tuple(r['centre'])} m edge {r['edge']} m, n = {r['n']} "
              f"({r['n'] ** 3} neurons), {r['targets']} random targets (seed {r['seed']}); held table: {r['held']}; "
              f"held e_max {h['e_max_mm']:.3f} mm, e_mean {h['e_mean_mm']:.3f} mm, answers outside the joint limits "
-             f"{h['outside_limits']}"]
+             f"{h['outside_limits']}, flagged by the lookup {h['flagged']}"]
     if "expected" in r:
         e = r["expected"]
         d1 = e["drift_1"]
@@ -88,13 +90,20 @@ def main(argv=None):
     ap.add_argument("--targets", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--arm", choices=("px150", "panda4"), action="append")
+    ap.add_argument("--bits", default="16,16,16", help="r_w,r_theta,r_A of the stored tables ('float': float64 only)")
     a = ap.parse_args(argv)
     print(machine())
     cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case}
+    bits = None if a.bits == "float" else tuple(int(v) for v in a.bits.split(","))
     for name in a.arm or list(cases):
-        t0 = time.perf_counter()
-        r = measure(cases[name](), n=a.n, M=a.targets, seed=a.seed)
-        print(report(r) + f"\n  ({time.perf_counter() - t0:.1f} s)")
+        for b in ((None,) if bits is None else (None, bits)):
+            t0 = time.perf_counter()
+            try:
+                r = measure(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b)
+            except ValueError as exc:
+                print(f"\narm {name}, stored at {'/'.join(map(str, b))} bits: not measured: {exc}")
+                continue
+            print(report(r) + f"\n  ({time.perf_counter() - t0:.1f} s)")
     print(machine())
 
 

@@ -1292,26 +1292,29 @@ def section_redundancy(ctx: Context) -> str:
     cases = [px150_case(urdf)] + ([] if ctx.quick else [panda4_case()])
     rows, results = [], []
     for case in cases:
-        r = measure(case, n=n, M=M, seed=ctx.seed,
+        # the PincherX's tables stored at 16/16/16 bits and answered by the integer lookup; the Panda's in float64
+        # (its three-joint table holds joint 3, which a stored k-joint table cannot yet: docs/redundancy.md)
+        r = measure(case, n=n, M=M, seed=ctx.seed, bits=(16, 16, 16) if case.name == "px150" else None,
                     claims=("expected", "limits", "energy", "obstacle") + (() if ctx.quick else ("post",)))
         results.append((case, r))
         h, e, m, u, o = r["held_table"], r["expected"], r["limits"], r["energy"], r["obstacle"]
-        rows += [{"arm": case.name, "claim": f"expected angle: {e['joint']} at {e['expected_rad']:g} rad, mean / max deviation (deg)",
+        lvl = "float64" if r["bits"] is None else "/".join(map(str, r["bits"])) + " bits"
+        rows += [{"arm": f"{case.name} ({lvl})", "claim": f"expected angle: {e['joint']} at {e['expected_rad']:g} rad, mean / max deviation (deg)",
                   "held table": f"{e['held_mean_deg']:.2f} / {e['held_max_deg']:.2f}",
                   "criterion's table": f"{e['mean_deg']:.2f} / {e['max_deg']:.2f}",
                   "ratio or change": f"{e['held_mean_deg'] / e['mean_deg']:.1f}× / {e['held_max_deg'] / e['max_deg']:.1f}× smaller; "
                                      f"e_max {e['e_max_mm'] / h['e_max_mm']:.2f}×"},
-                 {"arm": case.name, "claim": "joint limits: smallest margin (deg)", "held table": f"{m['held_min_margin_deg']:.2f}",
+                 {"arm": f"{case.name} ({lvl})", "claim": "joint limits: smallest margin (deg)", "held table": f"{m['held_min_margin_deg']:.2f}",
                   "criterion's table": f"{m['min_margin_deg']:.2f}",
                   "ratio or change": f"limiting joint {max(m['limiting'], key=m['limiting'].get)}"},
-                 {"arm": case.name, "claim": "energy: mean potential energy (J)", "held table": f"{u['held_mean_J']:.3f}",
+                 {"arm": f"{case.name} ({lvl})", "claim": "energy: mean potential energy (J)", "held table": f"{u['held_mean_J']:.3f}",
                   "criterion's table": f"{u['mean_J']:.3f}", "ratio or change": f"{100 * (1 - u['mean_J'] / u['held_mean_J']):.1f} % less"},
-                 {"arm": case.name, "claim": "obstacle: targets whose links meet the box", "held table": f"{o['held_meets']}",
+                 {"arm": f"{case.name} ({lvl})", "claim": "obstacle: targets whose links meet the box", "held table": f"{o['held_meets']}",
                   "criterion's table": f"{o['answered_meets']} ({o['refused']} refused)",
                   "ratio or change": f"{100 * o['refused_fraction']:.2f} % of the cube refused"}]
         if "post" in r:
             pst = r["post"]
-            rows.append({"arm": case.name, "claim": "obstacle inside the cube: targets whose links meet it",
+            rows.append({"arm": f"{case.name} ({lvl})", "claim": "obstacle inside the cube: targets whose links meet it",
                          "held table": f"{pst['held_meets']}",
                          "criterion's table": f"{pst['answered_meets']} ({pst['refused']} refused)",
                          "ratio or change": f"{100 * pst['refused_fraction']:.1f} % refused; about "
@@ -1339,7 +1342,7 @@ def section_redundancy(ctx: Context) -> str:
             f"The paper: {PAPER_RESTRICTIONS}. Measured here ({NOT_IN_PAPER} as numbers): an arm with one joint "
             "more than its point needs, the table whose postures a criterion chose on each neuron's self-motion "
             "(continuation across the lattice, A_c = J⁺) against today's three-joint table holding the extra joint, "
-            f"both n = {n}, answered by (4.1) in float64 at {M} random targets of the cube (seed {ctx.seed}); "
+            f"both n = {n} and the same bits, answered by (4.1) at {M} random targets of the cube (seed {ctx.seed}); "
             "`python benchmarks/redundancy_claims.py` prints every figure"
             + (" (the quick run: the PincherX 150 only)" if ctx.quick else "") + ":\n\n"
             + md_table(rows) + f"\n![]({f})\n\nA target whose nearest neuron is blocked (a link capsule meets the "

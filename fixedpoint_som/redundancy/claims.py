@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fixedpoint_som.robot import Workspace, builtin, load_arm
-from fixedpoint_som.table import build_converged, lattice_centres
+from fixedpoint_som.lookup import lookup, winners
+from fixedpoint_som.table import FloatTable, build_converged, build_table, lattice_centres, quantise_table
 
 from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
@@ -187,6 +188,8 @@ class KTable:
     theta: np.ndarray
     A: np.ndarray
     blocked: np.ndarray | None = None
+    fixed: object = None           # the same table stored in fixed point (a FixedTable), or None: float64
+    held: tuple | None = None      # (joint index, value): a three-joint table read as k-joint postures
 
     def winners(self, x) -> np.ndarray:
         """The nearest neuron of each x (M, 3) (regular lattice: the cell holding it; the faces clamp)."""
@@ -195,9 +198,21 @@ class KTable:
         return (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2]
 
     def answer(self, x, win=None) -> np.ndarray:
-        """(4.1) Theta_c + A_c (x - w_c) (M, k) at each target's nearest neuron."""
+        """(4.1) Theta_c + A_c (x - w_c) (M, k) at each target's nearest neuron: in float64, or by the fixed-point
+        lookup (``fixed``; the integer winner and (4.1) in integers, decoded; ``win`` unused then)."""
+        if self.fixed is not None:
+            q, status = lookup(self.fixed, x)
+            self.status = status
+            if self.held is not None:
+                j, v = self.held
+                q = np.insert(q, j, v, axis=1)
+            return q
         win = self.winners(x) if win is None else win
         return self.theta[win] + np.einsum("mka,ma->mk", self.A[win], x - self.w[win])
+
+    def neuron_of(self, x) -> np.ndarray:
+        """The winner of each target: the fixed-point lookup's own (2.1) when stored in fixed point."""
+        return winners(self.fixed, x) if self.fixed is not None else self.winners(x)
 
 
 def lattice_derivative(q, shape, h) -> np.ndarray:
@@ -209,14 +224,33 @@ def lattice_derivative(q, shape, h) -> np.ndarray:
     return out.reshape(len(q), q.shape[1], 3)
 
 
-def held_table(case, n) -> KTable:
+def k_workspace(case) -> Workspace:
+    """The workspace a k-joint table of the case is stored on: the arm with its k table joints
+    (``ArmModel.with_table_joints``) where the held arm is the arm's first three joints, else the held arm's."""
+    if case.held is case.chain.arm and case.held_joint >= 3:
+        return Workspace.for_arm(case.held.with_table_joints(tuple(range(case.chain.k))), centre=case.centre,
+                                 edge=case.edge)
+    raise ValueError(f"arm {case.name!r}: its three-joint table holds joint {case.held_joint + 1}; a stored k-joint "
+                     f"table's held arm is its first three joints (ArmModel.with_table_joints), so it is measured "
+                     f"in float64 only")
+
+
+def stored(case, tb: KTable, bits) -> KTable:
+    """``tb`` stored at ``bits`` = (r_w, r_theta, r_A) (``quantise_table``: the entries' own k-joint formats)."""
+    ft = FloatTable(k_workspace(case), tuple(tb.shape), tb.w, tb.theta, tb.A)
+    return KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta, tb.A, tb.blocked, quantise_table(ft, *bits))
+
+
+def held_table(case, n, bits=None) -> KTable:
     """Today's converged table of the held arm, as k-joint postures (the held joint at its value)."""
     ft = build_converged(case.workspace, n)
     A = np.zeros((ft.N, case.chain.k, 3))
     cols = [c for c in range(case.chain.k) if c != case.held_joint]
     A[:, cols] = ft.A
     ws = case.workspace
-    return KTable(np.asarray(ws.origin), ws.edge, ft.shape, np.asarray(ft.w), case.held_posture(ft.theta), A)
+    fixed = None if bits is None else build_table(ws, n, *bits)
+    return KTable(np.asarray(ws.origin), ws.edge, ft.shape, np.asarray(ft.w), case.held_posture(ft.theta), A,
+                  fixed=fixed, held=(case.held_joint, case.held_value))
 
 
 LIMIT_MARGIN = math.radians(3.0)
@@ -346,8 +380,11 @@ def limiting_joints(chain, q) -> dict:
     return {chain.names[i]: int(v) for i, v in enumerate(c) if v}
 
 
-def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle", "post"), progress=None):
-    """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring)."""
+def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle", "post"), progress=None,
+            bits=None):
+    """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring).
+    ``bits`` = (r_w, r_theta, r_A): both tables stored in fixed point at those bits and answered by the integer
+    lookup (its status counted: ``flagged``); None: float64."""
     tick = progress or (lambda *_: None)
     ch = case.chain
     tables = {}
@@ -355,10 +392,16 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
     out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "centre": case.centre, "edge": case.edge,
            "held": f"joint {case.held_joint + 1} ({ch.names[case.held_joint]}) held at {case.held_value:g} rad"}
     t0 = time.perf_counter()
-    ht = held_table(case, n)
+    ht = held_table(case, n, bits)
     qh = ht.answer(x)
+    fix = (lambda tb: stored(case, tb, bits)) if bits is not None else (lambda tb: tb)
+
+    def flagged(tb):
+        return int(np.count_nonzero(getattr(tb, "status", np.zeros(1)))) if bits is not None else 0
+    out["bits"] = None if bits is None else list(bits)
     eh = errors(case, qh, x)
-    out["held_table"] = _stats(eh) | {"seconds": time.perf_counter() - t0, "outside_limits": outside_limits(ch, qh)}
+    out["held_table"] = _stats(eh) | {"seconds": time.perf_counter() - t0, "outside_limits": outside_limits(ch, qh),
+                                      "flagged": flagged(ht)}
     tick()
     j, v = case.expected_joint, case.expected_value
     if "expected" in claims:
@@ -366,11 +409,12 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         exp[j] = v
         t0 = time.perf_counter()
         tb, res = resolved_table(case, n, criterion("posture", ch, expected=exp))
+        tb = fix(tb)
         q = tb.answer(x)
         dh, dr = np.abs(qh[:, j] - v), np.abs(q[:, j] - v)
         tables["expected"] = tb
-        t1 = KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
-                    resolved_gain(ch, tb.theta, tb.shape, tb.edge / np.array(tb.shape), 1.0))
+        t1 = fix(KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
+                        resolved_gain(ch, tb.theta, tb.shape, tb.edge / np.array(tb.shape), 1.0)))
         q1 = t1.answer(x)
         drift1 = {"mean_deg": float(np.degrees(np.abs(q1[:, j] - v).mean())),
                   "max_deg": float(np.degrees(np.abs(q1[:, j] - v).max())),
@@ -379,12 +423,14 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
                            "held_max_deg": float(np.degrees(dh.max())), "mean_deg": float(np.degrees(dr.mean())),
                            "max_deg": float(np.degrees(dr.max())), "unsolved_neurons": int((~res.solved).sum()),
                            "neighbour_step_deg": float(np.degrees(res.neighbour_step)), "drift_1": drift1,
+                           "flagged": flagged(tb),
                            "seconds": time.perf_counter() - t0} | _stats(errors(case, q, x)) \
             | {"outside_limits": outside_limits(ch, q)}
         tick()
     if "limits" in claims:
         t0 = time.perf_counter()
         tb, res = resolved_table(case, n, "margin")
+        tb = fix(tb)
         q = tb.answer(x)
         mh, mr = margins_deg(ch, qh), margins_deg(ch, q)
         out["limits"] = {"held_min_margin_deg": float(mh.min()), "min_margin_deg": float(mr.min()),
@@ -397,6 +443,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         ec = criterion("energy", ch, masses=case.masses)
         t0 = time.perf_counter()
         tb, res = resolved_table(case, n, ec)
+        tb = fix(tb)
         q = tb.answer(x)
         uh, ur = ec.evaluate(ch, qh)[0], ec.evaluate(ch, q)[0]
         out["energy"] = {"held_mean_J": float(uh.mean()), "mean_J": float(ur.mean()), "held_max_J": float(uh.max()),
@@ -410,7 +457,8 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         ch_held = min_clearance(ch, qh, (case.box,), case.radii)
         tb, res = resolved_table(case, n, cc)
         tb.blocked = block_cells(case, tb)
-        win = tb.winners(x)
+        tb = fix(tb)
+        win = tb.neuron_of(x)
         refused = tb.blocked[win]
         q = tb.answer(x, win)
         cl = min_clearance(ch, q, (case.box,), case.radii)
@@ -433,7 +481,8 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         ch_held = min_clearance(ch, qh, (case.post,), case.radii)
         tb, res = resolved_table(pc, n, cc)
         tb.blocked = block_cells(pc, tb)
-        win = tb.winners(x)
+        tb = fix(tb)
+        win = tb.neuron_of(x)
         refused = tb.blocked[win]
         q = tb.answer(x, win)
         cl = min_clearance(ch, q, (case.post,), case.radii)
