@@ -2,6 +2,7 @@
 import csv
 import io
 import json
+import os
 
 import numpy as np
 import pytest
@@ -38,6 +39,21 @@ def test_arms_lists_builtins_with_sources(capsys):
     code, out, err = run(["arms", "stanford", "--format", "csv"], capsys)
     joints = list(csv.DictReader(line for line in io.StringIO(out) if not line.startswith("#")))
     assert code == 0 and joints[2]["kind"] == "prismatic" and joints[2]["unit"] == "m"
+
+
+def test_arms_shows_which_arms_are_redundant_for_the_point(capsys):
+    code, out, err = run(["arms", "--format", "json"], capsys)
+    doc = json.loads(out)
+    rows = {r["name"]: r for r in doc["rows"]}
+    assert code == 0 and doc["columns"]["point_joints"] == "1" and doc["columns"]["redundant"] == "1"
+    assert rows["puma560"]["point_joints"] == 3 and rows["puma560"]["redundant"] == 0     # joint 4 spins the wrist
+    assert rows["px150"]["point_joints"] == 4 and rows["px150"]["redundant"] == 1
+    assert all(isinstance(r["redundant"], int) for r in rows.values())
+    panda = os.path.join(os.path.dirname(__file__), "..", "..", "fixedpoint_som", "robot", "arms", "panda4.dh")
+    code, out, err = run(["arms", panda, "--format", "json"], capsys)
+    assert code == 0 and [r["moves_point"] for r in json.loads(out)["rows"]] == [True] * 4
+    code, out, err = run(["arms", "puma560", "--format", "json"], capsys)
+    assert [r["moves_point"] for r in json.loads(out)["rows"]] == [True, True, True, False]
 
 
 def test_dh_file_round_trip_through_the_cli(capsys, tmp_path):
