@@ -37,15 +37,16 @@ def report(r) -> str:
              f"{h['outside_limits']}, flagged by the lookup {h['flagged']}"]
     if "expected" in r:
         e = r["expected"]
-        d1 = e["drift_1"]
+        d1 = e["derivative_gain"]
         lines += [f"  expected angle ({e['joint']} expected {e['expected_rad']:g} rad): mean / max deviation held "
                   f"{e['held_mean_deg']:.2f} / {e['held_max_deg']:.2f} deg, resolved {e['mean_deg']:.2f} / "
                   f"{e['max_deg']:.2f} deg: {e['held_mean_deg'] / e['mean_deg']:.1f}x / "
                   f"{e['held_max_deg'] / e['max_deg']:.1f}x smaller (goal >= 3x); e_max {e['e_max_mm']:.3f} mm = "
                   f"{e['e_max_mm'] / h['e_max_mm']:.2f}x the held table's (goal <= 1.1x); outside limits "
                   f"{e['outside_limits']}; unsolved neurons {e['unsolved_neurons']}",
-                  f"    with A_c following the optimum's drift (drift 1): {d1['mean_deg']:.2f} / {d1['max_deg']:.2f} deg "
-                  f"at e_max {d1['e_max_mm']:.3f} mm ({d1['e_max_mm'] / h['e_max_mm']:.2f}x)"]
+                  f"    with the derivative gain (A_c = d q*/d x): {d1['mean_deg']:.2f} / {d1['max_deg']:.2f} deg "
+                  f"at e_max {d1['e_max_mm']:.3f} mm ({d1['e_max_mm'] / h['e_max_mm']:.2f}x); outside limits "
+                  f"{d1['outside_limits']}"]
     if "limits" in r:
         m = r["limits"]
         lines.append(f"  joint limits (criterion margin): smallest margin over the targets held "

@@ -10,8 +10,9 @@ the link masses, the link capsules' radii and a box obstacle.  Over the n^3 latt
   as k-joint postures with the held joint at its value;
 * a **resolved** table: Theta_c (k joints) minimises the criterion on each neuron's self-motion
   (:func:`fixedpoint_som.redundancy.resolve_lattice`, continuation), A_c (k x 3) the derivative of the
-  resolved posture along x: J^+ (so that J A_c = I, the task to first order, as the held table's J^-1)
-  plus the null-space part of the central differences between lattice neighbours (one-sided on the faces).
+  resolved posture: J^+ (so that J A_c = I, the task to first order, as the held table's J^-1), the k-joint
+  table's ``pinv`` gain (:mod:`fixedpoint_som.redundancy.table`); the expected-angle claim prints its
+  ``derivative`` gain (d q*/d x) beside it.
 
 Both answer a target x by (4.1) Theta_c + A_c (x - w_c) at its nearest neuron (float64 here: the float
 level of the tables; the quantised k-joint table is measured the same way by the same functions).  Every
@@ -39,6 +40,7 @@ from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
 from .held import held_arm
 from .selfmotion import resolve_lattice, resolve_points
+from .table import gain_matrices
 
 PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
 """The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
@@ -215,15 +217,6 @@ class KTable:
         return winners(self.fixed, x) if self.fixed is not None else self.winners(x)
 
 
-def lattice_derivative(q, shape, h) -> np.ndarray:
-    """d q / d x (N, k, 3) of lattice values q (N, k) by central differences (one-sided on the faces), h (3,) m."""
-    g = q.reshape(*shape, -1)
-    out = np.empty(g.shape + (3,))
-    for a in range(3):
-        out[..., a] = np.gradient(g, h[a], axis=a) if shape[a] > 1 else 0.0
-    return out.reshape(len(q), q.shape[1], 3)
-
-
 def k_workspace(case) -> Workspace:
     """The workspace a k-joint table of the case is stored on: the arm with its k table joints
     (``ArmModel.with_table_joints``) where the held arm is the arm's first three joints, else the held arm's."""
@@ -254,8 +247,8 @@ def held_table(case, n, bits=None) -> KTable:
 
 
 LIMIT_MARGIN = math.radians(3.0)
-"""The resolved tables' postures keep this far (rad) inside every joint limit, so that (4.1)'s answers across a
-cell stay inside the limits (counted: ``outside_limits``)."""
+"""The criterion's tables keep their postures this far (rad) inside every joint limit, so that (4.1)'s answers
+across a cell stay inside the limits (counted: ``outside_limits``)."""
 
 
 def inner_chain(chain, margin: float = LIMIT_MARGIN) -> KChain:
@@ -266,41 +259,34 @@ def inner_chain(chain, margin: float = LIMIT_MARGIN) -> KChain:
     return c
 
 
-def resolved_table(case, n, crit, drift: float = 0.0, **options):
+def resolved_table(case, n, crit, gain: str = "pinv", **options):
     """(KTable, Resolution): Theta_c minimising ``crit`` on every neuron's self-motion within the limits shrunk by
-    :data:`LIMIT_MARGIN`, A_c of :func:`resolved_gain`.  A neuron whose answers over its cell would leave a joint's
-    limits is solved again (from its posture) within limits shrunk by that much more (at most 3 times)."""
+    :data:`LIMIT_MARGIN`, A_c the k-joint table's gain ``gain`` (:func:`fixedpoint_som.redundancy.table.gain_matrices`:
+    ``pinv`` J^+, or ``derivative`` d q*/d x).  (4.1) is linear over a neuron's cell (a box), so its joint range
+    there is Theta_c -+ |A_c| h / 2 exactly; a neuron whose range would leave a joint's limits is solved again
+    (from its posture) within limits shrunk by that much more (at most 3 times)."""
     ws = case.workspace
     shape = (n,) * 3
-    w = lattice_centres(ws, shape)
     h = ws.edge / np.array(shape)
-    res = resolve_lattice(inner_chain(case.chain), w, shape, case.seed, crit, **options)
+    w = lattice_centres(ws, shape)
+    c = criterion(crit, case.chain)
+    res = resolve_lattice(inner_chain(case.chain), w, shape, case.seed, c, **options)
     q = res.q.copy()
     lim = case.chain.limits
     for _ in range(3):
-        # (4.1) is linear over the neuron's cell (a box): its joint range there is Theta_c -+ |A_c| h / 2 exactly
-        reach = np.abs(resolved_gain(case.chain, q, shape, h, drift)) @ (h / 2)
+        reach = np.abs(gain_matrices(case.chain, w, q, c, "pinv", float(h[0]))) @ (h / 2)
         over = np.maximum(lim[:, 0] - (q - reach), (q + reach) - lim[:, 1]).max(axis=1)
         bad = over > 0
         if not bad.any():
             break
-        again = resolve_points(inner_chain(case.chain, LIMIT_MARGIN + float(over.max()) + 1e-3), w[bad], q[bad], crit,
+        again = resolve_points(inner_chain(case.chain, LIMIT_MARGIN + float(over.max()) + 1e-3), w[bad], q[bad], c,
                                **options)
         q[bad] = again.q
         res.error[bad], res.converged[bad] = again.error, again.converged
     res.q = q
-    return KTable(np.asarray(ws.origin), ws.edge, shape, w, q, resolved_gain(case.chain, q, shape, h, drift)), res
-
-
-def resolved_gain(chain, q, shape, h, drift: float = 0.0) -> np.ndarray:
-    """A_c (N, k, 3) of resolved lattice postures q (N, k): J^+ (the task, exact: J A_c = I, the minimum-norm right
-    inverse) plus ``drift`` times the null-space part of the lattice derivative (the criterion's drift along the
-    self-motion), (I - J^+ J) dq/dx.  ``drift`` = 0 (default): within a cell the posture moves least; 1: it follows
-    the criterion's optimum to first order, at a larger e_max (benchmarks/redundancy_claims.py prints both)."""
-    J = chain.jacobian(q)
-    Jp = np.transpose(np.linalg.solve(J @ np.transpose(J, (0, 2, 1)), J), (0, 2, 1))
-    P = np.eye(chain.k)[None] - Jp @ J
-    return Jp + drift * (P @ lattice_derivative(q, shape, h))
+    A = gain_matrices(inner_chain(case.chain) if gain == "derivative" else case.chain, w, q, c, gain, float(h[0]),
+                      options)
+    return KTable(np.asarray(ws.origin), ws.edge, shape, w, q, A), res
 
 
 def targets(case, M, seed) -> np.ndarray:
@@ -414,7 +400,8 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         dh, dr = np.abs(qh[:, j] - v), np.abs(q[:, j] - v)
         tables["expected"] = tb
         t1 = fix(KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
-                        resolved_gain(ch, tb.theta, tb.shape, tb.edge / np.array(tb.shape), 1.0)))
+                        gain_matrices(inner_chain(ch), tb.w, tb.theta, criterion("posture", ch, expected=exp),
+                                      "derivative", tb.edge / tb.shape[0])))
         q1 = t1.answer(x)
         drift1 = {"mean_deg": float(np.degrees(np.abs(q1[:, j] - v).mean())),
                   "max_deg": float(np.degrees(np.abs(q1[:, j] - v).max())),
@@ -422,7 +409,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         out["expected"] = {"joint": ch.names[j], "expected_rad": v, "held_mean_deg": float(np.degrees(dh.mean())),
                            "held_max_deg": float(np.degrees(dh.max())), "mean_deg": float(np.degrees(dr.mean())),
                            "max_deg": float(np.degrees(dr.max())), "unsolved_neurons": int((~res.solved).sum()),
-                           "neighbour_step_deg": float(np.degrees(res.neighbour_step)), "drift_1": drift1,
+                           "neighbour_step_deg": float(np.degrees(res.neighbour_step)), "derivative_gain": drift1,
                            "flagged": flagged(tb),
                            "seconds": time.perf_counter() - t0} | _stats(errors(case, q, x)) \
             | {"outside_limits": outside_limits(ch, q)}
