@@ -9,20 +9,24 @@ the link masses, the link capsules' radii and a box obstacle.  Over the n^3 latt
 * the **held** table: today's converged table of the held arm (Theta_c = its inverse, A_c = J^-1), read
   as k-joint postures with the held joint at its value;
 * a **resolved** table: Theta_c (k joints) minimises the criterion on each neuron's self-motion
-  (:func:`fixedpoint_som.redundancy.resolve_lattice`, continuation), A_c (k x 3) the derivative of the
-  resolved posture: J^+ (so that J A_c = I, the task to first order, as the held table's J^-1), the k-joint
-  table's ``pinv`` gain (:mod:`fixedpoint_som.redundancy.table`); the expected-angle claim prints its
+  (:func:`fixedpoint_som.redundancy.resolve_lattice`, continuation) 3 degrees inside the joint limits,
+  A_c (k x 3) the k-joint table's ``pinv`` gain J^+ (so that J A_c = I, as the held table's J^-1;
+  :func:`fixedpoint_som.redundancy.table.gain_matrices`); the expected-angle claim prints its
   ``derivative`` gain (d q*/d x) beside it.
 
-Both answer a target x by (4.1) Theta_c + A_c (x - w_c) at its nearest neuron (float64 here: the float
-level of the tables; the quantised k-joint table is measured the same way by the same functions).  Every
-number comes from M uniform random targets of the cube (seeded) and the answer's FK: the Cartesian error
-|FK(Theta(x)) - x| (e_max, e_mean), and each criterion's statistic.
+Both answer a target x by (4.1) Theta_c + A_c (x - w_c) at its nearest neuron: in float64, or (``bits``)
+both stored at the same n and bits and answered by the integer lookup (the k-joint table as a FloatTable
+of the arm's k table joints, :func:`fixedpoint_som.table.quantise_table`).  Every number comes from M
+uniform random targets of the cube (seeded) and the answer's FK: the Cartesian error |FK(Theta(x)) - x|
+(e_max, e_mean), and each criterion's statistic.
 
 Obstacles: a neuron whose resolved posture still lets a link capsule meet the box somewhere in its cell
 (at the cell's 8 corners and its centre, answered by (4.1)) is **blocked**; a target whose nearest neuron
-is blocked is refused (reported, counted, never answered).  Every answered target's posture is checked
-against the box: the count of answered targets whose links meet it is printed (it must be 0).
+(the lookup's own winner for a stored table) is blocked is refused (reported, counted, never answered).
+Every answered target's posture is checked against the box: the count of answered targets whose links
+meet it is printed (it must be 0).  For an obstacle inside the cube (``post``), :func:`free_posture`
+searches the refused targets' self-motion for a clear posture: the fraction of the cube that cannot be
+reached without meeting the box is estimated from above.
 """
 from __future__ import annotations
 
