@@ -479,7 +479,7 @@ def evaluate_chip(chip: ChipTable, ts=None, n_random: int | None = None, seed: i
         st["chip_protocol"] = "fpsom evaluate (the chip's answers are the table's exact search)"
         return st
     th = decode_joints(tb, codes)
-    cart = np.linalg.norm(tb.workspace.arm.fk(th) - ts.points, axis=1)
+    cart = np.linalg.norm(tb.workspace.arm.table_fk(th) - ts.points, axis=1)   # FK of the table's joints
     joint = np.abs(th - ts.theta).max(axis=1)
     st = summarise(cart, joint)
     from fixedpoint_som.measure import errors_fixed

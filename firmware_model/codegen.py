@@ -125,6 +125,22 @@ def _angles_text(ws) -> str:
                                                      "variables")) + f"; joint limits {lim}"
 
 
+def _redundancy_text(table) -> str:
+    """The header lines of a redundant arm's table (its ``redundancy`` record, fixedpoint_som.redundancy): which
+    joints it answers, the criterion choosing each neuron's posture and its arguments; "" for any other table."""
+    r = (getattr(table, "meta", None) or {}).get("redundancy")
+    if not r:
+        return ""
+    crit = str(r.get("criterion"))
+    args = r.get("arguments")
+    if args:
+        crit += " (" + ", ".join(f"{k}={v}" for k, v in sorted(args.items())) + ")"
+    seed = ", ".join(f"{float(v):.6g}" for v in r.get("seed", ()))
+    return (f" * joints:        theta1..{len(r['joints'])} are joints {', '.join(str(int(i) + 1) for i in r['joints'])} "
+            f"of the arm (the others held)\n * criterion:     {crit}: each neuron's posture in the self-motion "
+            f"(gain {r.get('gain')}, seed posture {seed} rad)")
+
+
 def table_certificate(table) -> dict | None:
     """The certificate stored in the table file's metadata (``fpsom certify --write``), or None.
 
@@ -563,6 +579,7 @@ class Export:
                                  for i in range(1, len(f.joints) + 1))
         return fill("header.h.in", banner=self._banner(".h"), name=n, NAME=N, kind=self.kind.name,
                     joints=len(f.joints), theta_to_rad=theta_to_rad,
+                    redundancy=_redundancy_text(t),
                     kind_defines="\n".join(self.part.kind_defines(N)), r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A,
                     xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1, image_bytes=self.image_bytes,
                     index_bytes=self.index_bytes, flash_bytes=self.flash_bytes,
