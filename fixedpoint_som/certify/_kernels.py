@@ -180,6 +180,80 @@ def sym3_max_eig(B):
 
 
 @njit(cache=True, inline="always")
+def inverse3(J, A) -> bool:
+    """A = J^-1 = adj J / det J of the 3 x 3 ``J``; False (A undefined) when det J = 0."""
+    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
+           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    if det == 0.0:
+        return False
+    for i in range(3):
+        for j in range(3):
+            i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
+            A[j, i] = (J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]) / det
+    return True
+
+
+@njit(cache=True, inline="always")
+def inverse_norm(A) -> float:
+    """An upper bound of the spectral norm |A|_2 of the 3 x 3 ``A``: sqrt(lambda_max(A^T A)), with a margin."""
+    B = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            B[i, j] = A[0, i] * A[0, j] + A[1, i] * A[1, j] + A[2, i] * A[2, j]
+    return math.sqrt(sym3_max_eig(B)) * (1.0 + 1e-9)
+
+
+@njit(cache=True)
+def joint_direct_bound(arm, H, m, eta, x0, r):
+    """(C.7b) the joint-space bound of a box by the inverse kinematics at its centre: max_i |theta_i - theta*_i| <=
+    max_i (|m_i - t_i| + eta_i) + rho.
+
+    The table's outputs over the box lie in m +- eta (per joint, rad); t (3,) is the solution of FK(t) = x0 (the
+    box's centre position, m) that Newton's method reaches from m; every target x of the box lies within r (m)
+    of x0, so within R = r + |FK(t) - x0| of FK(t), and by Kantorovich's theorem (K >= |J(t)^-1|_2, lambda >=
+    lambda_max(H) the Lipschitz constant of J, h = K^2 lambda R <= 1/2) the solution theta*(x) near t lies within
+    rho = 2 K R / (1 + sqrt(1 - 2 h)) of t (unique within (1 + sqrt(1 - 2h)) / (K lambda)).  Unlike (C.7) the
+    radius is the box's, not the Cartesian error's: the bound stays finite for a table of large error and tends
+    to the error at the box centre as the boxes shrink.  inf when Newton does not converge, J is singular or
+    h > 1/2; inf for a redundant arm's table (no unique inverse), as (C.7).  docs/certify.md section 6."""
+    if m.shape[0] != 3:
+        return np.inf
+    t = m.copy()
+    J = np.empty((3, 3))
+    A = np.empty((3, 3))
+    res = np.inf
+    for _ in range(30):
+        px, py, pz = fk_vec(arm, t)
+        r0 = x0[0] - px
+        r1 = x0[1] - py
+        r2 = x0[2] - pz
+        res = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if res < 1e-14:
+            break
+        jac_vec(arm, t, J)
+        if not inverse3(J, A):
+            return np.inf
+        for i in range(3):
+            t[i] += A[i, 0] * r0 + A[i, 1] * r1 + A[i, 2] * r2
+    if not res < 1e-9:                       # not converged: no bound from this point
+        return np.inf
+    jac_vec(arm, t, J)
+    if not inverse3(J, A):
+        return np.inf
+    K = inverse_norm(A)
+    lam = sym3_max_eig(H) * (1.0 + 1e-9)
+    R = (r + res) * (1.0 + 1e-9) + 1e-15
+    h = K * K * lam * R
+    if h > 0.5:
+        return np.inf
+    rho = 2.0 * K * R / (1.0 + math.sqrt(1.0 - 2.0 * h))
+    e = 0.0
+    for i in range(3):
+        e = max(e, abs(m[i] - t[i]) + eta[i])
+    return (e + rho) * (1.0 + 1e-6) + 1e-12
+
+
+@njit(cache=True, inline="always")
 def joint_space_bound(J, H, etan, bound):
     """(C.7): the joint-space bound on max_i |theta_i - theta*_i|: D >= |theta - theta*|_2 is the small root of
     K_b lam D^2 / 2 - D + K_b e = 0, and each joint's error is at most (its row of J^-1) x (e + lam D^2 / 2),
@@ -191,20 +265,10 @@ def joint_space_bound(J, H, etan, bound):
     bound the joints against)."""
     if J.shape[1] != 3:
         return np.inf
-    det = (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]) - J[0, 1] * (J[1, 0] * J[2, 2] - J[1, 2] * J[2, 0])
-           + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+    A = np.empty((3, 3))
     jb = np.inf
-    if det != 0.0:
-        A = np.empty((3, 3))                 # J^-1 = adj J / det J
-        for i in range(3):
-            for j in range(3):
-                i1 = (i + 1) % 3; i2 = (i + 2) % 3; j1 = (j + 1) % 3; j2 = (j + 2) % 3
-                A[j, i] = (J[i1, j1] * J[i2, j2] - J[i1, j2] * J[i2, j1]) / det
-        B = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                B[i, j] = A[0, i] * A[0, j] + A[1, i] * A[1, j] + A[2, i] * A[2, j]
-        K = math.sqrt(sym3_max_eig(B)) * (1.0 + 1e-9)
+    if inverse3(J, A):
+        K = inverse_norm(A)
         lam = sym3_max_eig(H) * (1.0 + 1e-9)
         aa = K * lam * etan
         if aa < 1.0:
@@ -223,16 +287,17 @@ def joint_space_bound(J, H, etan, bound):
 
 
 @njit(cache=True, inline="always")
-def box_result(out, bound, irr, jb, bv, lo, hi, J, H):
+def box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs):
     """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)], and with a
-    7th column the joint bound at the box's centre output alone (what no split of the box removes, (C.7))."""
+    7th column the joint bound at the box's centre output alone (what no split of the box removes: (C.7) at
+    eta = 0, or (C.7b) with the outputs' rounding ``rh`` and the sensor box of half width ``hs`` about ``x0``)."""
     out[0] = bound
     out[1] = irr
     out[2] = jb
     for a in range(3):
         out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
     if out.shape[0] > 6:
-        out[6] = joint_space_bound(J, H, 0.0, bound)
+        out[6] = min(joint_space_bound(J, H, 0.0, bound), joint_direct_bound(arm, H, m, rh, x0, math.sqrt(3.0) * hs))
 
 
 @njit(cache=True)
@@ -354,8 +419,13 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     en = 0.0
     for i in range(K):
         en += eta[i] ** 2
-    jb = joint_space_bound(J, H, math.sqrt(en), bound)
-    box_result(out, bound, irr, jb, bv, lo, hi, J, H)
+    x0 = np.empty(3)
+    rr = 0.0
+    for a in range(3):
+        x0[a] = offset[a] + scale * q0[a]
+        rr += (scale * dl[a] + hs) ** 2
+    jb = min(joint_space_bound(J, H, math.sqrt(en), bound), joint_direct_bound(arm, H, m, eta, x0, math.sqrt(rr)))
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs)
 
 
 @njit(cache=True, parallel=True)

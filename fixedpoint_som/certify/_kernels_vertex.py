@@ -26,7 +26,8 @@ from numba import njit, prange
 from fixedpoint_som.formats import position_code
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change, joint_space_bound, residual_max
+from ._kernels import (FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change, joint_direct_bound,
+                       joint_space_bound, residual_max)
 
 
 @njit(cache=True, inline="always")
@@ -308,9 +309,16 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
     c0[2] = pz - (v.pos_offset[2] + scale * q0[2])
     irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh, hs)) + rem0
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
-    jb = joint_space_bound(J, H, math.sqrt((gi[0] + rh[0]) ** 2 + (gi[1] + rh[1]) ** 2 + (gi[2] + rh[2]) ** 2),
-                           bound)
-    box_result(out, bound, irr, jb, bv, lo, hi, J, H)
+    eta = np.empty(3)
+    x0 = np.empty(3)
+    rr = 0.0
+    for a in range(3):
+        eta[a] = gi[a] + rh[a]
+        x0[a] = v.pos_offset[a] + scale * q0[a]
+        rr += (scale * dl[a] + hs) ** 2
+    jb = min(joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound),
+             joint_direct_bound(arm, H, m, eta, x0, math.sqrt(rr)))
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs)
 
 
 @njit(cache=True, parallel=True)
