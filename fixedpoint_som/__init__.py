@@ -59,14 +59,16 @@ eq.      what                                                         result (un
 (4.2)    estimates Theta*_c, A*_c, rule "paper" (divisor guard)       rad, rad/m       `learning.estimates`
 (4.2)    estimate A*_c, rule "two-step" (coarse + fine move)          rad/m            `learning.estimates`
 (4.3)    fit lg e = a + b lg n, C = 10^a (4.4)                        a, b, C (e's)    `measure.fit_power_law`
-(5.1)    s = N (3 r_w + 3 r_theta + 9 r_A)                            bits             `table.storage_bits`
-(5.1)    per neuron: 3 r_w + 3 r_theta + 9 r_A                        bits             `table.bits_per_neuron`
+(5.1)    s = N (3 r_w + k r_theta + 3k r_A), k joints (paper: 3)      bits             `table.storage_bits`
+(5.1)    per neuron: 3 r_w + k r_theta + 3k r_A (k = 3: 3, 3, 9)      bits             `table.bits_per_neuron`
 (5.1)'   vertex kinds: s = (n1+1)(n2+1)(n3+1) x bits per vertex       bits             `table.kinds.vertex_storage_bits`
 (5.1)'   per vertex: 3 r_theta; blend 3 r_theta + 9 r_A               bits             `table.kinds.bits_per_vertex`
 (5.2)    e^MAX = e^LA + e^RES                                         mm               `optimum.ErrorModel.e_max`
 (5.3)    optimum: equal marginal error per stored bit, given s        n, r_* (bits)    `optimum.continuous_optimum`
 (FK)     forward kinematics: the table's point of joint values (any   m                `robot.fk_scalar`
 (FK)     arm: the PUMA's closed form or a chain), kernel and array    m                `robot.ArmModel.fk`
+(FK)     of a table's k joints (a redundant arm's), kernel and array  m                `robot.fk_vec`
+(FK)     of a table's k joints, array                                 m                `robot.ArmModel.table_fk`
 (code)   position code of x: nearest (ties up, exact), saturated      code             `formats.position_code`
 ======== ============================================================ ================ =====================================
 

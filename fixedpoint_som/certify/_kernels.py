@@ -522,7 +522,7 @@ def neuron_code_error(v, c, q0, q1, q2, arm):
     d2 = q2 - np.int64(w[c, 2])
     th = np.empty(v.tmax.shape[0])
     for i in range(v.tmax.shape[0]):
-        t, _ = joint_code(v.rec, c, i, d0, d1, d2, v.shifts, v.tmax)
+        t, _ = joint_code(v.rec, c, i, d0, d1, d2, v.shifts, v.tmax, v.tmax.shape[0])
         th[i] = v.th_offset[i] + v.th_scale[i] * t
     px, py, pz = fk_vec(arm, th)
     return farthest_error(px, py, pz, q0, q1, q2, v.pos_offset, v.pos_scale, float(v.code_max))

@@ -35,6 +35,7 @@ Every driver takes the table as one argument, its kernel view ``v``
 from __future__ import annotations
 
 import math
+import types as pytypes
 
 import numpy as np
 from numba import njit, prange, types
@@ -222,22 +223,23 @@ def linear_int_unsaturated(thc, a0, a1, a2, d0, d1, d2, sr, sl, half):
 
 
 @njit(cache=True, inline="always")
-def joint_code(rec, c, i, d0, d1, d2, s, tmax):
-    """Steps 3-5 of joint i for neuron ``c``: :func:`linear_int` of record entries i (Theta_ci) and
-    k + 3i .. k + 3i + 2 (A row i), k = ``tmax.shape[0]``; returns (code, saturated)."""
-    g = tmax.shape[0] + 3 * i
+def joint_code(rec, c, i, d0, d1, d2, s, tmax, k):
+    """Steps 3-5 of joint i for neuron ``c`` of a k-joint table: :func:`linear_int` of record entries i (Theta_ci)
+    and k + 3i .. k + 3i + 2 (A row i); returns (code, saturated)."""
+    g = k + 3 * i
     return linear_int(rec[c, i], rec[c, g], rec[c, g + 1], rec[c, g + 2], d0, d1, d2, s[i], tmax[i])
 
 
 @njit(cache=True, inline="always")
-def output_codes(d0, d1, d2, rec, c, shifts, tmax, out, m):
+def output_codes(d0, d1, d2, rec, c, shifts, tmax, out, m, k):
     """Steps 3-5 for winner ``c`` and offsets d: the k output codes into ``out[m]``; returns the saturation flag.
 
-    ``rec[c]`` is neuron c's record (theta_0..k-1, A_00, A_01, ..., A_(k-1)2, padding).
+    ``rec[c]`` is neuron c's record (theta_0..k-1, A_00, A_01, ..., A_(k-1)2, padding); ``k`` the table's joints
+    (``tmax.shape[0]``; a compile-time constant in the kernels compiled per k, :func:`joint_kernel`).
     """
     sat = False
-    for i in range(tmax.shape[0]):
-        t, si = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+    for i in range(k):
+        t, si = joint_code(rec, c, i, d0, d1, d2, shifts, tmax, k)
         out[m, i] = t
         sat = sat or si
     return sat
@@ -274,17 +276,17 @@ _U = np.uint64  # lookup_grid indexes with uint64: numba then omits the negative
 
 
 @njit(cache=True, inline="always")
-def store_answer(v, m, c, d0, d1, d2, clamped, out, status):
-    """Steps 3-5 for winner c and offsets d into row m of ``out``, with the status bits."""
-    sat = output_codes(d0, d1, d2, v.rec, c, v.shifts, v.tmax, out, m)
+def store_answer(v, m, c, d0, d1, d2, clamped, out, status, k):
+    """Steps 3-5 for winner c and offsets d into row m of ``out`` (k joints), with the status bits."""
+    sat = output_codes(d0, d1, d2, v.rec, c, v.shifts, v.tmax, out, m, k)
     status[m] = (1 if clamped else 0) | (2 if sat else 0)
 
 
-@njit(cache=True, parallel=True)
 def lookup_raw(v, grid, xq, out, status):
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64: steps 1-5 per query.
 
-    ``grid``: the product-lattice winner :func:`winner_grid`; else brute force.
+    ``grid``: the product-lattice winner :func:`winner_grid`; else brute force.  The text of
+    :func:`joint_kernel` ("lookup_raw", k): compiled per k with ``K_JOINTS`` = k.
     """
     hi = v.code_max
     if grid and not v.buckets:
@@ -303,13 +305,13 @@ def lookup_raw(v, grid, xq, out, status):
             x0, x1, x2, clamped = clamp_query(xq, m, hi)
             i, j, k = winner_walk(x0, x1, x2, W0, W1, W2, recip)
             sat = output_codes(x0 - W0[i], x1 - W1[j], x2 - W2[k], rec, (i * n1 + j) * n2 + k,
-                               shifts, tmax, out, m)
+                               shifts, tmax, out, m, K_JOINTS)
             status[m] = (1 if clamped else 0) | (2 if sat else 0)
         return
     for m in prange(xq.shape[0]):
         x0, x1, x2, clamped = clamp_query(xq, m, hi)
         c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
-        store_answer(v, m, c, d0, d1, d2, clamped, out, status)
+        store_answer(v, m, c, d0, d1, d2, clamped, out, status, K_JOINTS)
 
 
 @njit(cache=True, parallel=True)
@@ -320,7 +322,7 @@ def lookup_given(v, xq, win, out, status):
         x0, x1, x2, clamped = clamp_query(xq, m, v.code_max)
         c = win[m]
         store_answer(v, m, c, x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]), clamped,
-                     out, status)
+                     out, status, v.tmax.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -331,7 +333,6 @@ def winners_raw(v, grid, xq, out):
         out[m] = winner_and_offsets(x0, x1, x2, v, grid)[0]
 
 
-@njit(cache=True, parallel=True)
 def lookup_grid(v, xq, out, status):
     """Batch integer lookup of raw position codes ``xq`` (M, 3) int64 on a product lattice.
 
@@ -345,7 +346,9 @@ def lookup_grid(v, xq, out, status):
     practice: codes all in [0, 2^r_w - 1] (one unsigned compare of a0 | a1 | a2)
     skip the clamp, and outputs all in [0, tmax_i] (unsigned compares) skip the
     saturation; the slow paths compute the same values and flags in full.
-    The view ``v`` must have bucket tables (``v.buckets``).
+    The view ``v`` must have bucket tables (``v.buckets``).  The text of :func:`joint_kernel`
+    ("lookup_grid", k): compiled per k with ``K_JOINTS`` = k, so the loop over the joints has a constant
+    trip count (unrolled) as the three-joint text's was.
     """
     W0 = v.W0
     W1 = v.W1
@@ -367,7 +370,7 @@ def lookup_grid(v, xq, out, status):
     sh1 = bshift[1]
     sh2 = bshift[2]
     # step 4's constants of linear_int per joint, hoisted out of the loop
-    K = tmax.shape[0]
+    K = K_JOINTS
     sr = np.empty(K, np.int64)
     sl = np.empty(K, np.int64)
     hf = np.empty(K, np.int64)
@@ -422,6 +425,31 @@ def lookup_grid(v, xq, out, status):
                     out[m, ui] = u
                     sat |= np.uint8(u != t)
                 status[m] = clamped[ur] | (sat << np.uint8(1))
+
+
+K_JOINTS = 3   # the joint count of the texts lookup_raw and lookup_grid; joint_kernel compiles them per k
+
+_JOINT_TEXTS = {"lookup_raw": lookup_raw, "lookup_grid": lookup_grid}
+_JOINT_KERNELS: dict = {}
+
+
+def joint_kernel(name: str, k: int):
+    """The kernel ``name`` (``lookup_raw`` or ``lookup_grid``) compiled for a table of ``k`` joints: the one text
+    with the global ``K_JOINTS`` = k, a compile-time constant (numba freezes globals), so its loops over the joints
+    have a constant trip count.  Each copy has its own qualified name (``lookup_grid_k4``: its own numba cache
+    files).  Built once per (name, k)."""
+    key = (name, int(k))
+    fn = _JOINT_KERNELS.get(key)
+    if fn is None:
+        text = _JOINT_TEXTS[name]
+        ns = dict(text.__globals__)
+        ns["K_JOINTS"] = int(k)
+        f = pytypes.FunctionType(text.__code__, ns, f"{text.__name__}_k{int(k)}", text.__defaults__,
+                                 text.__closure__)
+        f.__qualname__ = f"{text.__qualname__}_k{int(k)}"
+        f.__doc__ = text.__doc__
+        fn = _JOINT_KERNELS[key] = njit(cache=True, parallel=True)(f)
+    return fn
 
 
 @njit(cache=True, parallel=True)
@@ -511,7 +539,7 @@ def eval_fixed(v, grid, x, true_th, geom, cart_err, joint_err):
         x2, _ = position_code(x[m, 2], offs[2], scale, hi)
         c, d0, d1, d2 = winner_and_offsets(x0, x1, x2, v, grid)
         for i in range(tmax.shape[0]):
-            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax, tmax.shape[0])
             t[m, i] = th_off[i] + th_scale[i] * q
         cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)
 

@@ -412,7 +412,7 @@ def lookup_raw_exact(xq, w, ix, rec, shifts, tmax, rw, out, status):
         x2, c2 = clamp_code(xq[m, 2], hi)
         c = winner_exact(x0, x1, x2, ix)
         sat = output_codes(x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2]),
-                           rec, c, shifts, tmax, out, m)
+                           rec, c, shifts, tmax, out, m, tmax.shape[0])
         status[m] = (1 if (c0 or c1 or c2) else 0) | (2 if sat else 0)
 
 
@@ -429,7 +429,7 @@ def eval_fixed_exact(x, true_th, geom, offs, scale, rw, w, ix, rec, shifts, tmax
         c = winner_exact(x0, x1, x2, ix)
         d0, d1, d2 = x0 - np.int64(w[c, 0]), x1 - np.int64(w[c, 1]), x2 - np.int64(w[c, 2])
         for i in range(tmax.shape[0]):
-            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax)
+            q, _ = joint_code(rec, c, i, d0, d1, d2, shifts, tmax, tmax.shape[0])
             t[m, i] = th_off[i] + th_scale[i] * q
         cart_err[m], joint_err[m] = row_errors(geom, x, m, t, true_th)
 

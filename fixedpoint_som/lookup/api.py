@@ -154,9 +154,9 @@ def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray,
         return
     grid = _use_grid(v, search)
     if grid and v.buckets:
-        LK.lookup_grid(v, q, out, status)
+        LK.joint_kernel("lookup_grid", k)(v, q, out, status)
     else:
-        LK.lookup_raw(v, grid, q, out, status)
+        LK.joint_kernel("lookup_raw", k)(v, grid, q, out, status)
 
 
 def lookup_codes(table, xq, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
