@@ -23,7 +23,7 @@ import types as pytypes
 import numpy as np
 from numba import njit, prange
 
-from fixedpoint_som.lookup import joint_code, linear_int, position_code, winner_exact, winner_grid
+from fixedpoint_som.lookup import K_JOINTS, for_joints, joint_code, linear_int, position_code, winner_exact, winner_grid  # noqa: F401
 from fixedpoint_som.robot import fk_vec, jac_vec
 
 FP_REL = 1e-9      # floating-point margin of every bound: relative ...
@@ -235,7 +235,6 @@ def box_result(out, bound, irr, jb, bv, lo, hi, J, H):
         out[6] = joint_space_bound(J, H, 0.0, bound)
 
 
-@njit(cache=True)
 def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """The certificate of one box answered by neuron c: out = [bound, irreducible, joint bound, vertex code x3].
 
@@ -246,7 +245,7 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     split can remove); ``vertex code`` the corner code of the worst vertex (a search start).
     """
     w0 = np.int64(wc[0]); w1 = np.int64(wc[1]); w2 = np.int64(wc[2])
-    K = tmax.shape[0]                        # the table's joints
+    K = K_JOINTS                             # the table's joints (a constant of the copy, bound_kernel)
     q0 = np.empty(3)
     dl = np.empty(3)
     for a in range(3):
@@ -358,12 +357,18 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     box_result(out, bound, irr, jb, bv, lo, hi, J, H)
 
 
-@njit(cache=True, parallel=True)
 def bound_boxes(lo, hi, cell, w, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
     """:func:`box_bound` of every box m (lo[m], hi[m], answered by neuron cell[m]) into out[m] (6 or 7 values)."""
     for m in prange(lo.shape[0]):
         box_bound(lo[m], hi[m], cell[m], w[cell[m]], rec, shifts, tmax, th_off, th_scale, offset, scale, top,
                   arm, H, out[m])
+
+
+def bound_kernel(k: int):
+    """:func:`bound_boxes` (parallel) and its :func:`box_bound` jitted for a table of ``k`` joints: one text, ``K_JOINTS``
+    = k a compile-time constant (:func:`fixedpoint_som.lookup.for_joints`), so the loops over the joints and the 2^k
+    rounding vertices have constant trip counts."""
+    return for_joints(bound_boxes, k, parallel=True, box_bound=for_joints(box_bound, k))
 
 
 @njit(cache=True, parallel=True)
@@ -507,20 +512,20 @@ def tile_candidates(tlo, thi, w, order, xs, counts, cand, fill):
 
 
 @njit(cache=True, inline="always")
-def grid_code_error(v, q0, q1, q2, arm):
+def grid_code_error(v, q0, q1, q2, arm, th):
     """:func:`code_errors` of one code of a grid table (the lookup's winner_grid and linear_int), serial."""
     i, j, k = winner_grid(q0, q1, q2, v)
-    return neuron_code_error(v, (i * v.W1.shape[0] + j) * v.W2.shape[0] + k, q0, q1, q2, arm)
+    return neuron_code_error(v, (i * v.W1.shape[0] + j) * v.W2.shape[0] + k, q0, q1, q2, arm, th)
 
 
 @njit(cache=True, inline="always")
-def neuron_code_error(v, c, q0, q1, q2, arm):
-    """:func:`code_errors` of code q answered by neuron ``c`` (the lookup's linear_int), serial."""
+def neuron_code_error(v, c, q0, q1, q2, arm, th):
+    """:func:`code_errors` of code q answered by neuron ``c`` (the lookup's linear_int), serial; ``th`` (k,) float64
+    scratch for the decoded joint angles (allocated once by the caller, not per code)."""
     w = v.w
     d0 = q0 - np.int64(w[c, 0])
     d1 = q1 - np.int64(w[c, 1])
     d2 = q2 - np.int64(w[c, 2])
-    th = np.empty(v.tmax.shape[0])
     for i in range(v.tmax.shape[0]):
         t, _ = joint_code(v.rec, c, i, d0, d1, d2, v.shifts, v.tmax, v.tmax.shape[0])
         th[i] = v.th_offset[i] + v.th_scale[i] * t
@@ -529,9 +534,9 @@ def neuron_code_error(v, c, q0, q1, q2, arm):
 
 
 @njit(cache=True, inline="always")
-def exact_code_error(v, ix, q0, q1, q2, arm):
+def exact_code_error(v, ix, q0, q1, q2, arm, th):
     """:func:`code_errors` of one code of any table through the lookup's exact winner search ``ix``, serial."""
-    return neuron_code_error(v, winner_exact(q0, q1, q2, ix), q0, q1, q2, arm)
+    return neuron_code_error(v, winner_exact(q0, q1, q2, ix), q0, q1, q2, arm, th)
 
 
 def _ascend(v, ix, cur, err, off, h0, steps, arm):
@@ -541,16 +546,17 @@ def _ascend(v, ix, cur, err, off, h0, steps, arm):
     range; the first k on ties) while it is strictly worse than the current one, at most ``steps``
     moves per h; then halve h.  The hill climb (:func:`fixedpoint_som.certify.hill_climb`) is h0 = 1
     with off the (2r + 1)^3 cube; the pattern search (:func:`fixedpoint_som.certify.pattern_climb`)
-    the 26 directions {-1, 0, 1}^3 without 0.  ``code_error(v, ix, q0, q1, q2, arm)`` is bound per
+    the 26 directions {-1, 0, 1}^3 without 0.  ``code_error(v, ix, q0, q1, q2, arm, th)`` is bound per
     compiled copy (:data:`ASCEND_GRID`: the grid walk, ``ix`` unused; :data:`ASCEND_EXACT`: the
     exact search over ``ix``).  Serial (deterministic; one call is a few ms).
     """
     top = v.code_max
+    th = np.empty(v.tmax.shape[0])
     for m in range(cur.shape[0]):
         c0 = cur[m, 0]
         c1 = cur[m, 1]
         c2 = cur[m, 2]
-        e = code_error(v, ix, c0, c1, c2, arm)  # noqa: F821  (bound per copy)
+        e = code_error(v, ix, c0, c1, c2, arm, th)  # noqa: F821  (bound per copy)
         h = h0
         while h >= 1:
             for _ in range(steps):          # a climb ends: the error rises strictly, codes are finite
@@ -562,7 +568,7 @@ def _ascend(v, ix, cur, err, off, h0, steps, arm):
                     x0 = min(max(c0 + h * off[k, 0], 0), top)
                     x1 = min(max(c1 + h * off[k, 1], 0), top)
                     x2 = min(max(c2 + h * off[k, 2], 0), top)
-                    f = code_error(v, ix, x0, x1, x2, arm)  # noqa: F821
+                    f = code_error(v, ix, x0, x1, x2, arm, th)  # noqa: F821
                     if f > best:
                         best = f
                         b0 = x0
@@ -580,8 +586,8 @@ def _ascend(v, ix, cur, err, off, h0, steps, arm):
 
 
 @njit(cache=True, inline="always")
-def _grid_error(v, ix, q0, q1, q2, arm):
-    return grid_code_error(v, q0, q1, q2, arm)
+def _grid_error(v, ix, q0, q1, q2, arm, th):
+    return grid_code_error(v, q0, q1, q2, arm, th)
 
 
 def _ascend_copy(code_error):
@@ -626,6 +632,7 @@ def grid_candidates(v, pts, arm, best_code, best_err):
     hi_f = float(top)
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
+    th = np.empty(v.tmax.shape[0])
     for m in range(pts.shape[0]):
         q0, _ = position_code(pts[m, 0], v.pos_offset[0], v.pos_scale, hi_f)
         q1, _ = position_code(pts[m, 1], v.pos_offset[1], v.pos_scale, hi_f)
@@ -635,7 +642,7 @@ def grid_candidates(v, pts, arm, best_code, best_err):
         lo[0], hi[0] = axis_box(v.W0, i, top)
         lo[1], hi[1] = axis_box(v.W1, j, top)
         lo[2], hi[2] = axis_box(v.W2, k, top)
-        be = grid_code_error(v, q0, q1, q2, arm)
+        be = grid_code_error(v, q0, q1, q2, arm, th)
         b0 = q0
         b1 = q1
         b2 = q2
@@ -649,7 +656,7 @@ def grid_candidates(v, pts, arm, best_code, best_err):
                     g = v.rec[c, K + 3 * ((t - 8) // 2) + a]
                     up = (g > 0) == ((t - 8) % 2 == 0)
                 x[a] = hi[a] if up else lo[a]
-            e = grid_code_error(v, x[0], x[1], x[2], arm)
+            e = grid_code_error(v, x[0], x[1], x[2], arm, th)
             if e > be:
                 be = e
                 b0 = x[0]
@@ -741,6 +748,7 @@ def grid_corner_boxes(v, cells, corners, size, arm, best_code, best_err):
     order t0, t1, t2, t2 fastest, on ties) into best_code[m], its exact error (C.1) into best_err[m].
     Serial.
     """
+    th = np.empty(v.tmax.shape[0])
     for m in range(cells.shape[0]):
         lo = np.empty(3, np.int64)
         hi = np.empty(3, np.int64)
@@ -760,7 +768,7 @@ def grid_corner_boxes(v, cells, corners, size, arm, best_code, best_err):
                 x1 = hi[1] - t1 if (t >> 1) & 1 else lo[1] + t1
                 for t2 in range(n2):
                     x2 = hi[2] - t2 if (t >> 2) & 1 else lo[2] + t2
-                    e = neuron_code_error(v, c, x0, x1, x2, arm)
+                    e = neuron_code_error(v, c, x0, x1, x2, arm, th)
                     if e > be:
                         be = e
                         b0 = x0
@@ -786,6 +794,7 @@ def grid_point_codes(v, pts, arm, codes, win, err):
     points a parallel launch costs more than the work.)"""
     n1 = v.W1.shape[0]
     n2 = v.W2.shape[0]
+    th = np.empty(v.tmax.shape[0])
     for m in range(pts.shape[0]):
         q0, q1, q2 = point_code(v, pts, m)
         i, j, k = winner_grid(q0, q1, q2, v)
@@ -794,12 +803,13 @@ def grid_point_codes(v, pts, arm, codes, win, err):
         codes[m, 1] = q1
         codes[m, 2] = q2
         win[m] = c
-        err[m] = neuron_code_error(v, c, q0, q1, q2, arm)
+        err[m] = neuron_code_error(v, c, q0, q1, q2, arm, th)
 
 
 @njit(cache=True)
 def exact_point_codes(v, ix, pts, arm, codes, win, err):
     """:func:`grid_point_codes` for any table, the winner by the lookup's exact search ``ix``, serial."""
+    th = np.empty(v.tmax.shape[0])
     for m in range(pts.shape[0]):
         q0, q1, q2 = point_code(v, pts, m)
         c = winner_exact(q0, q1, q2, ix)
@@ -807,7 +817,7 @@ def exact_point_codes(v, ix, pts, arm, codes, win, err):
         codes[m, 1] = q1
         codes[m, 2] = q2
         win[m] = c
-        err[m] = neuron_code_error(v, c, q0, q1, q2, arm)
+        err[m] = neuron_code_error(v, c, q0, q1, q2, arm, th)
 
 
 @njit(cache=True, parallel=True)
@@ -821,11 +831,12 @@ def grid_exhaustive(v, arm, out):
     n1 = v.W1.shape[0]
     n2 = v.W2.shape[0]
     for i in prange(v.W0.shape[0]):
+        th = np.empty(v.tmax.shape[0])
         lo, hi = axis_box(v.W0, i, top)
         for q0 in range(lo, hi + 1):
             for q1 in range(top + 1):
                 for q2 in range(top + 1):
                     a, b, k = winner_grid(q0, q1, q2, v)
                     c = (a * n1 + b) * n2 + k
-                    e = grid_code_error(v, q0, q1, q2, arm)
+                    e = grid_code_error(v, q0, q1, q2, arm, th)
                     out[c] = max(out[c], e)

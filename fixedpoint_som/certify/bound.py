@@ -167,7 +167,7 @@ def _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, 
 
     def bound(lo, hi, cell, tile):
         out = np.empty((len(lo), 7))
-        CK.bound_boxes(lo, hi, cell, *args, out)
+        CK.bound_kernel(args[3].shape[0])(lo, hi, cell, *args, out)
         return out
     return refine_joint(boxes, bound, lambda lo, hi, cell, tile, go: _split_llm(lo, hi, cell, tile, go, cstart,
                                                                                    cand, w),
@@ -204,7 +204,7 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
     while len(lo):
         level += 1
         out = np.empty((len(lo), 7))
-        CK.bound_boxes(lo, hi, cell, *args, out)
+        CK.bound_kernel(args[3].shape[0])(lo, hi, cell, *args, out)
         state["boxes"] += len(lo)
         raise_found(state, out, climb_starts, lambda q: code_errors(table, q, search),
                     lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))

@@ -4,6 +4,8 @@ from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winn
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
 from ._kernels import (linear_float, linear_float_into, linear_int, joint_code, position_code, nearest_on_axis,  # noqa: F401,E402
                        winner_grid, brute_winner, point_errors, row_errors)
+# a kernel text jitted per joint count k (K_JOINTS a compile-time constant: loops over the joints unrolled)
+from ._kernels import K_JOINTS, for_joints  # noqa: F401,E402
 # the grid kernel's blocking (benchmarks/lookup_speed.py compiles its C reference with the same)
 from ._kernels import BLOCK as GRID_BLOCK, DIST as GRID_DIST  # noqa: F401,E402
 # a software prefetch of a table row, for other stages' kernels (a cache hint: never changes a result)

@@ -427,29 +427,38 @@ def lookup_grid(v, xq, out, status):
                 status[m] = clamped[ur] | (sat << np.uint8(1))
 
 
-K_JOINTS = 3   # the joint count of the texts lookup_raw and lookup_grid; joint_kernel compiles them per k
+K_JOINTS = 3   # the joint count of the texts compiled per k (for_joints): a compile-time constant in each copy
 
-_JOINT_TEXTS = {"lookup_raw": lookup_raw, "lookup_grid": lookup_grid}
-_JOINT_KERNELS: dict = {}
+_FOR_JOINTS: dict = {}
 
 
-def joint_kernel(name: str, k: int):
-    """The kernel ``name`` (``lookup_raw`` or ``lookup_grid``) compiled for a table of ``k`` joints: the one text
-    with the global ``K_JOINTS`` = k, a compile-time constant (numba freezes globals), so its loops over the joints
-    have a constant trip count.  Each copy has its own qualified name (``lookup_grid_k4``: its own numba cache
-    files).  Built once per (name, k)."""
-    key = (name, int(k))
-    fn = _JOINT_KERNELS.get(key)
+def for_joints(text, k: int, parallel: bool = False, **constants):
+    """The plain function ``text`` jitted for a table of ``k`` joints: its code with the global ``K_JOINTS`` = k (and
+    any ``constants``: e.g. the per-k copy of a kernel it calls), which numba freezes as compile-time constants, so
+    its loops over the joints have a constant trip count (unrolled, branches on k folded).  One text, any k, no
+    k-specific code.  Each copy has its own qualified name (``lookup_grid_k4``: its own numba cache files).  Built
+    once per (text, k)."""
+    key = (text.__module__, text.__qualname__, int(k))
+    fn = _FOR_JOINTS.get(key)
     if fn is None:
-        text = _JOINT_TEXTS[name]
         ns = dict(text.__globals__)
         ns["K_JOINTS"] = int(k)
+        ns.update(constants)
         f = pytypes.FunctionType(text.__code__, ns, f"{text.__name__}_k{int(k)}", text.__defaults__,
                                  text.__closure__)
         f.__qualname__ = f"{text.__qualname__}_k{int(k)}"
         f.__doc__ = text.__doc__
-        fn = _JOINT_KERNELS[key] = njit(cache=True, parallel=True)(f)
+        fn = _FOR_JOINTS[key] = njit(cache=True, parallel=parallel)(f)
     return fn
+
+
+_JOINT_TEXTS = {"lookup_raw": lookup_raw, "lookup_grid": lookup_grid}
+
+
+def joint_kernel(name: str, k: int):
+    """The kernel ``name`` (``lookup_raw`` or ``lookup_grid``, parallel) compiled for a table of ``k`` joints
+    (:func:`for_joints`)."""
+    return for_joints(_JOINT_TEXTS[name], k, parallel=True)
 
 
 @njit(cache=True, parallel=True)
