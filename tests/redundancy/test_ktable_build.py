@@ -109,6 +109,13 @@ def test_path_of_a_k_joint_table(resolved):
     assert rows and max(r["e_max_mm"] for r in rows) <= evaluate(ft)["e_la_max_mm"] + 1e-9
     with pytest.raises(ValueError, match="entries"):
         path_errors(WS4, 5)
+    # quantised in the table's own formats: the path's errors within the table's certified bound
+    tb = quantise_table(ft, 12, 12, 12)
+    rows = path_errors(WS4, 5, entries=lambda w: (ft.theta[_index(w)], ft.A[_index(w)]), quantise=(12, 12, 12),
+                       fmt=tb.fmt)
+    assert max(r["e_max_mm"] for r in rows) <= certify(tb).bound * 1000.0
+    with pytest.raises(ValueError, match="formats"):
+        path_errors(WS4, 5, entries=lambda w: (ft.theta[_index(w)], ft.A[_index(w)]), quantise=(12, 12, 12))
 
 
 def _index(w):
