@@ -42,6 +42,9 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "e_p99_mm": ("mm", "99th percentile Cartesian error"),
     "e_joint_max_deg": ("deg", "maximum joint error max_i |Theta_i - IK_i|"),
     "e_bound_mm": ("mm", "certified maximum Cartesian error over the whole cube (docs/certify.md)"),
+    "blocked_points": ("1", "test points refused as blocked (status bit 3: the winner's cell lets a link meet an "
+                            "obstacle); the error columns are over the others"),
+    "blocked_fraction": ("1", "blocked_points / test points: the share of the cube the table refuses"),
     "tool_point_mm": ("mm", "largest sampled tool-point error over the pose set and its worst-case candidates (--pose)"),
     "orientation_deg": ("deg", "largest sampled orientation error (the angle of R_hat R^T) over the pose set (--pose)"),
     "tool_point_bound_mm": ("mm", "certified tool-point error of every unflagged pose (--pose, docs/pose.md)"),
@@ -94,7 +97,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "constraint": ("", "the constraint checked"), "value": ("unit", "its value over the cube (a joint range: [low, high])"),
     "limit": ("unit", "its limit"), "slack": ("unit", "value minus limit, positive when it passes"),
     "unit": ("", "the unit of value, limit and slack"), "where_m": ("m", "the point where the constraint is tightest"),
-    "status": ("bits", "bit 0: the point was clamped into the cube; bit 1: an output saturated"),
+    "status": ("bits", "bit 0: the point was clamped into the cube; bit 1: an output saturated; bit 3: blocked "
+                         "(the winner's cell lets a link meet an obstacle: not an answer)"),
     "kind": ("", "table kind (docs/kinds.md): llm, trilinear, blend or curvature"),
     # path (Fig. 4b)
     "step": ("1", "index of the visited neuron along the path"),

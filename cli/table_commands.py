@@ -157,8 +157,9 @@ def lookup(table_file, points, raw, search, pose, r_R, wrist_branch, singular_ba
     Columns x_m, y_m, z_m, theta1_rad..theta3_rad (a table of k joints: ..thetak_rad; with --raw:
     x_code..theta3_code) and
     status: bit 0 (1) = the point lay outside the cube and was clamped onto it, bit 1 (2) =
-    an output saturated at the end of its joint-angle range; 0 = neither.  How many points
-    were clamped or saturated is reported on stderr.
+    an output saturated at the end of its joint-angle range, bit 3 (8) = BLOCKED: a table built
+    with --obstacle whose winner neuron's cell lets a link meet an obstacle (the angles are not
+    an answer); 0 = none.  How many points were clamped, saturated or blocked is reported on stderr.
     """
     from fixedpoint_som.fileio import read_points
     from fixedpoint_som.kinds import kind_of
@@ -183,6 +184,10 @@ def lookup(table_file, points, raw, search, pose, r_R, wrist_branch, singular_ba
     from .points import outside_note
     st = np.asarray(status)
     clamped, saturated = int(np.count_nonzero(st & 1)), int(np.count_nonzero(st & 2))
+    blocked = int(np.count_nonzero(st & 8))
+    if blocked:   # a table built with obstacles: never an answer, always said
+        click.echo(f"lookup: {blocked} of {len(st)} points refused: their winner neuron is blocked by an obstacle "
+                   f"(status bit 3, BLOCKED; never drive the arm to those angles)", err=True)
     note = None if raw else outside_note(pts, tb.workspace.origin, tb.workspace.edge, "points")
     if note:   # one line: the share outside, its likely cause, and the saturated count
         click.echo(f"lookup: warning: {note}; clamped onto the cube (status bit 0), {saturated} saturated (status "
@@ -282,6 +287,7 @@ def info(table_file, fmt, out):
              + f"; arrays in memory {d['array_bytes']} bytes",
              _certificate_line(d["certificate"]),
              *_redundancy_lines(d["metadata"].get("redundancy")),
+             *_blocked_lines(d.get("blocked")),
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
     emit("\n".join(lines) + render(rows, "table", ["quantity", "bits", "signed", "scale", "offset", "unit", "dtype",
@@ -298,6 +304,17 @@ def _redundancy_lines(r) -> list:
             f"{','.join(f'{v:.4g}' for v in r['seed'])}); largest joint step between neighbours "
             f"{math.degrees(r['neighbour_step_rad']):.3g} deg" +
             (f", {r['unconverged']} neurons still descending" if r["unconverged"] else "")]
+
+
+def _blocked_lines(b) -> list:
+    """A table built with obstacles: how many neurons are blocked (status bit 3) and the obstacles, in one line."""
+    if b is None:
+        return []
+    import json
+    obs = "; ".join(json.dumps(o, sort_keys=True) for o in b["obstacles"])
+    return [f"blocked: {b['neurons']} of {b['of']} neurons ({100.0 * b['neurons'] / b['of']:.2f} %) let a link "
+            f"(capsule radii {','.join(f'{r:g}' for r in b['radii_m'])} m) meet an obstacle: their targets are "
+            f"refused (status bit 3, BLOCKED); obstacles {obs}"]
 
 
 def _certificate_line(c) -> str:

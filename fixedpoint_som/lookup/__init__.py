@@ -1,5 +1,5 @@
 """Answering a query: the winner search (2.1) and the linear output (4.1), integer and float."""
-from .api import (STATUS_CLAMPED, STATUS_SATURATED, MAX_BUCKETS, SEARCHES, axis_buckets, encode_positions, lookup_codes, lookup_codes_into, winner_codes, winners, lookup_given_winners, linear_float_batch, evaluate_points, decode_joints, lookup, raw_codes, float_lookup)  # noqa: F401
+from .api import (STATUS_CLAMPED, STATUS_SATURATED, STATUS_BLOCKED, MAX_BUCKETS, SEARCHES, axis_buckets, encode_positions, lookup_codes, lookup_codes_into, winner_codes, winners, lookup_given_winners, linear_float_batch, evaluate_points, decode_joints, lookup, raw_codes, float_lookup)  # noqa: F401
 from .search import (BucketIndex, buckets_per_axis, int_index, float_index, winners_codes, winners_float, csr_index, winners_codes_static)  # noqa: F401
 # jitted building blocks for other stages' kernels (no validation: callers pass codes in range)
 from ._kernels import (linear_float, linear_float_into, linear_int, joint_code, position_code, nearest_on_axis,  # noqa: F401,E402

@@ -21,6 +21,8 @@ from fixedpoint_som.table import MAX_BUCKETS, FixedTable, FixedView, FloatTable,
 
 STATUS_CLAMPED = 1      # an input coordinate was outside the position code range
 STATUS_SATURATED = 2    # an output joint code was saturated
+STATUS_BLOCKED = 8      # the winner neuron is blocked: its cell lets a link meet an obstacle (FixedTable.blocked);
+                        # the angles are the table's, never to be driven to.  (4 is the C API's OUTSIDE.)
 SEARCHES = ("auto", "grid", "brute", "exact")
 
 
@@ -151,19 +153,34 @@ def lookup_codes_into(table, q: np.ndarray, out: np.ndarray, status: np.ndarray,
     q = kernel_input(q, np.int64)   # a read-only view (no copy): one kernel type for any caller's array
     if _use_exact(v, search):
         _lookup_raw_exact(v, q, out, status)
-        return
-    grid = _use_grid(v, search)
-    if grid and v.buckets:
-        LK.lookup_grid(v, q, out, status)
     else:
-        LK.lookup_raw(v, grid, q, out, status)
+        grid = _use_grid(v, search)
+        if grid and v.buckets:
+            LK.lookup_grid(v, q, out, status)
+        else:
+            LK.lookup_raw(v, grid, q, out, status)
+    blocked = _blocked(table)
+    if blocked is not None:
+        _mark_blocked(blocked, _winners_of_codes(v, q, search), status)
+
+
+def _blocked(table):
+    """The table's per-neuron blocked flag (N,) bool, or None (a table built without obstacles, or a view)."""
+    return table.blocked if isinstance(table, FixedTable) else None
+
+
+def _mark_blocked(blocked: np.ndarray, win: np.ndarray, status: np.ndarray) -> None:
+    """status |= STATUS_BLOCKED where the winner ``win`` is a blocked neuron (in place)."""
+    status |= np.where(blocked[win], np.uint8(STATUS_BLOCKED), np.uint8(0)).astype(np.uint8)
 
 
 def lookup_codes(table, xq, search: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Integer lookup of raw position codes ``xq`` (M, 3).
 
     Returns joint codes (M, k) int64 (k the table's joints, 3 for the paper's) and a status (M,) uint8:
-    bit 0 when an input was clamped into the code range, bit 1 when an output saturated.
+    bit 0 when an input was clamped into the code range, bit 1 when an output saturated, bit 3
+    (:data:`STATUS_BLOCKED`) when the winner neuron is blocked (a table built with obstacles: its cell lets a
+    link meet one; the angles are not an answer).
     """
     q = raw_codes(xq)
     out = np.empty((q.shape[0], _view(table).tmax.shape[0]), dtype=np.int64)
@@ -178,8 +195,11 @@ def winner_codes(table, xq, search: str = "auto") -> np.ndarray:
     Codes are clamped into the range first; the same winner the lookup uses
     (grid, brute force or exact search, ties to the lowest index).
     """
-    v = _view(table)
-    q = raw_codes(xq)
+    return _winners_of_codes(_view(table), raw_codes(xq), search)
+
+
+def _winners_of_codes(v: FixedView, q: np.ndarray, search: str) -> np.ndarray:
+    """The winner (2.1) of validated int64 codes ``q`` (M, 3) by the lookup's own search."""
     out = np.empty(q.shape[0], dtype=np.int64)
     if _use_exact(v, search):
         from fixedpoint_som.lookup.search import winners_codes
@@ -210,6 +230,9 @@ def lookup_given_winners(table, x, win) -> tuple[np.ndarray, np.ndarray]:
     out = np.empty((xq.shape[0], v.tmax.shape[0]), dtype=np.int64)
     status = np.empty(xq.shape[0], dtype=np.uint8)
     LK.lookup_given(v, xq, c, out, status)
+    blocked = _blocked(table)
+    if blocked is not None:
+        _mark_blocked(blocked, c, status)
     return out, status | clamped.astype(np.uint8)
 
 

@@ -145,7 +145,14 @@ def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
         tick(1)
         return st
     cart, joint = errors_fixed(table, ts, search)
-    st = summarise(cart, joint)
+    refused = blocked_points(table, ts.points, search)
+    if refused is None:
+        st = summarise(cart, joint)
+    else:      # a table built with obstacles: a blocked target's angles are no answer, counted apart
+        st = summarise(cart[~refused], joint[~refused]) if not refused.all() else \
+            {k: math.nan for k in summarise(np.zeros(1), np.zeros(1))}
+        st |= {"blocked_points": int(refused.sum()), "blocked_fraction": float(refused.mean())}
+        cart = np.where(refused, 0.0, cart)   # the ascent starts from answered points only
     tick(1)
     from fixedpoint_som.certify import uncertifiable_reason
     if uncertifiable_reason(table) is None:   # the ascent's exact code errors use the arm's DH chain
@@ -154,10 +161,24 @@ def evaluate(table, ts: TestSet | None = None, n_random: int = DEFAULT_RANDOM,
     if bound:
         from fixedpoint_som.certify import certify
         cert = certify(table, search=search)
-        st["e_bound_mm"] = cert.bound * 1000.0
-        st["e_joint_bound_deg"] = math.degrees(cert.joint_bound)
+        b, jb = cert.bound, cert.joint_bound
+        if table.blocked is not None:     # the bound over the neurons that answer (a blocked one refuses)
+            ok = ~table.blocked
+            b = float(cert.cell_bound[ok].max()) if ok.any() else 0.0
+            jb = float(cert.cell_joint_bound[ok].max()) if ok.any() else 0.0
+        st["e_bound_mm"] = b * 1000.0
+        st["e_joint_bound_deg"] = math.degrees(jb)
         tick(1)
     return st
+
+
+def blocked_points(table, points, search: str = "auto"):
+    """Which ``points`` (M, 3) m the integer lookup refuses as blocked (STATUS_BLOCKED: the winner neuron's cell
+    lets a link meet an obstacle), (M,) bool; None for a table built without obstacles."""
+    if not isinstance(table, FixedTable) or table.blocked is None:
+        return None
+    from fixedpoint_som.lookup import winners
+    return table.blocked[winners(table, points, search)]
 
 
 def worst_case_ascent(table: FixedTable, ts: TestSet, cart: np.ndarray, search: str = "auto",

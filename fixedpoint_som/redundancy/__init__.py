@@ -7,5 +7,6 @@ from .criteria import (G, CRITERIA, criterion, Posture, Limits, Margin, Masses, 
 from .selfmotion import (Resolution, damped_pinv, resolve_point, lattice_rings, resolve_lattice, neighbour_jump,  # noqa: F401
                          resolve_points)
 from .table import (GAINS, DERIVATIVE_STEP, UnresolvedError, ResolvedTable, default_seed, build_resolved, build_resolved_table,  # noqa: F401
-                    gain_matrices, posture_deviation, ResolvedKind)
+                    gain_matrices, posture_deviation, ResolvedKind, table_meta, criterion_obstacles, obstacle_dict,
+                    CELL_POINTS, blocked_neurons, table_blocked)
 from .spec import parse_prefer, load_obstacles, preference  # noqa: F401

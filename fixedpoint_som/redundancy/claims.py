@@ -21,8 +21,10 @@ uniform random targets of the cube (seeded) and the answer's FK: the Cartesian e
 (e_max, e_mean), and each criterion's statistic.
 
 Obstacles: a neuron whose resolved posture still lets a link capsule meet the box somewhere in its cell
-(at the cell's 8 corners and its centre, answered by (4.1)) is **blocked**; a target whose nearest neuron
-(the lookup's own winner for a stored table) is blocked is refused (reported, counted, never answered).
+(at the cell's 8 corners and its centre, answered by (4.1): the table builder's rule,
+:func:`fixedpoint_som.redundancy.blocked_neurons`) is **blocked**; a target whose nearest neuron is blocked
+is refused (reported, counted, never answered): stored in fixed point, the table carries the flag and the
+lookup's own STATUS_BLOCKED refuses it.
 Every answered target's posture is checked against the box: the count of answered targets whose links
 meet it is printed (it must be 0).  For an obstacle inside the cube (``post``), :func:`free_posture`
 searches the refused targets' self-motion for a clear posture: the fraction of the cube that cannot be
@@ -37,14 +39,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fixedpoint_som.robot import Workspace, builtin, load_arm
-from fixedpoint_som.lookup import lookup, winners
+from fixedpoint_som.lookup import STATUS_BLOCKED, lookup, winners
 from fixedpoint_som.table import FloatTable, build_converged, build_table, lattice_centres, quantise_table
 
 from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
 from .held import held_arm
 from .selfmotion import resolve_lattice, resolve_points
-from .table import gain_matrices
+from .table import blocked_neurons, gain_matrices, obstacle_dict
 
 PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
 """The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
@@ -193,8 +195,8 @@ class KTable:
     w: np.ndarray
     theta: np.ndarray
     A: np.ndarray
-    blocked: np.ndarray | None = None
-    fixed: object = None           # the same table stored in fixed point (a FixedTable), or None: float64
+    blocked: np.ndarray | None = None     # per neuron: :func:`fixedpoint_som.redundancy.blocked_neurons` (float64)
+    fixed: object = None           # the same table stored in fixed point (a FixedTable, its ``blocked`` flag), or None
     held: tuple | None = None      # (joint index, value): a three-joint table read as k-joint postures
 
     def winners(self, x) -> np.ndarray:
@@ -216,6 +218,15 @@ class KTable:
         win = self.winners(x) if win is None else win
         return self.theta[win] + np.einsum("mka,ma->mk", self.A[win], x - self.w[win])
 
+    def answer_refused(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(answers (M, k), refused (M,) bool): (4.1) at each target's nearest neuron and whether that neuron is
+        blocked -- stored in fixed point, the lookup's own STATUS_BLOCKED (the table's ``blocked`` flag)."""
+        if self.fixed is not None:
+            q = self.answer(x)
+            return q, (self.status & STATUS_BLOCKED) != 0
+        win = self.winners(x)
+        return self.answer(x, win), (np.zeros(len(x), bool) if self.blocked is None else self.blocked[win])
+
     def neuron_of(self, x) -> np.ndarray:
         """The winner of each target: the fixed-point lookup's own (2.1) when stored in fixed point."""
         return winners(self.fixed, x) if self.fixed is not None else self.winners(x)
@@ -233,9 +244,13 @@ def k_workspace(case) -> Workspace:
 
 
 def stored(case, tb: KTable, bits) -> KTable:
-    """``tb`` stored at ``bits`` = (r_w, r_theta, r_A) (``quantise_table``: the entries' own k-joint formats)."""
+    """``tb`` stored at ``bits`` = (r_w, r_theta, r_A) (``quantise_table``: the entries' own k-joint formats), its
+    blocked neurons (if any) in the table's ``blocked`` flag (:func:`fixedpoint_som.table.blocked_record`)."""
+    from fixedpoint_som.table import blocked_record
     ft = FloatTable(k_workspace(case), tuple(tb.shape), tb.w, tb.theta, tb.A)
-    return KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta, tb.A, tb.blocked, quantise_table(ft, *bits))
+    meta = None if tb.blocked is None else \
+        {"blocked": blocked_record(tb.blocked, [obstacle_dict(case.box)], np.broadcast_to(case.radii, (case.chain.k,)))}
+    return KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta, tb.A, tb.blocked, quantise_table(ft, *bits, meta=meta))
 
 
 def held_table(case, n, bits=None) -> KTable:
@@ -309,16 +324,11 @@ def errors(case, q, x) -> np.ndarray:
 
 
 def block_cells(case, tb: KTable, margin: float = 0.0) -> np.ndarray:
-    """Blocked neurons (N,) bool: a link capsule comes within ``margin`` m of the box at one of the cell's 8
-    corners or its centre, answered by (4.1)."""
-    h = tb.edge / np.array(tb.shape)
-    corners = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)] + [[0, 0, 0]])
-    blocked = np.zeros(len(tb.w), bool)
-    for c in corners:
-        x = tb.w + c * h
-        q = tb.theta + np.einsum("nka,na->nk", tb.A, x - tb.w)
-        blocked |= min_clearance(case.chain, q, (case.box,), case.radii) < margin
-    return blocked
+    """Blocked neurons (N,) bool of the case's box: the table builder's rule,
+    :func:`fixedpoint_som.redundancy.blocked_neurons` (a link capsule within ``margin`` m of it at one of the
+    cell's 8 corners or its centre, answered by (4.1))."""
+    return blocked_neurons(case.chain, tb.w, tb.theta, tb.A, tb.edge / np.array(tb.shape), (case.box,), case.radii,
+                           margin)
 
 
 def free_posture(case, x, seeds, box, steps: int = 37, iterations: int = 40) -> np.ndarray:
@@ -449,9 +459,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         tb, res = resolved_table(case, n, cc)
         tb.blocked = block_cells(case, tb)
         tb = fix(tb)
-        win = tb.neuron_of(x)
-        refused = tb.blocked[win]
-        q = tb.answer(x, win)
+        q, refused = tb.answer_refused(x)       # stored: the lookup's STATUS_BLOCKED, from the table's flag
         cl = min_clearance(ch, q, (case.box,), case.radii)
         e = errors(case, q[~refused], x[~refused])
         out["obstacle"] = {"box_centre": case.box.centre, "box_half": case.box.half, "radii_m": case.radii,
@@ -472,10 +480,8 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
         ch_held = min_clearance(ch, qh, (case.post,), case.radii)
         tb, res = resolved_table(pc, n, cc)
         tb.blocked = block_cells(pc, tb)
-        tb = fix(tb)
-        win = tb.neuron_of(x)
-        refused = tb.blocked[win]
-        q = tb.answer(x, win)
+        tb = stored(pc, tb, bits) if bits is not None else tb
+        q, refused = tb.answer_refused(x)
         cl = min_clearance(ch, q, (case.post,), case.radii)
         # the refused targets: is there a posture that reaches them without meeting the box after all?
         ri = np.flatnonzero(refused)

@@ -39,6 +39,7 @@ from fixedpoint_som.kinds import LLMKind
 from fixedpoint_som.table import FloatTable, lattice_centres, parse_shape
 
 from .selfmotion import Resolution, damped_pinv, resolve_lattice, resolve_points
+from .criteria import OBSTACLE_KINDS, Clearance, Weighted, min_clearance
 from .criteria import criterion as make_criterion
 
 GAINS = ("pinv", "derivative")
@@ -57,6 +58,7 @@ class ResolvedTable:
     table: FloatTable
     resolution: Resolution
     record: dict
+    blocked: dict | None = None      # built with obstacles: the table's ``blocked`` metadata (blocked_record)
 
     @property
     def unconverged(self) -> int:
@@ -107,7 +109,63 @@ def build_resolved(ws, n, crit, seed=None, gain: str = "pinv", arguments=None, *
     record = {"criterion": getattr(c, "name", "user"), "gain": gain, "joints": list(arm.table_joint_indices),
               "seed": [float(v) for v in q0], "unconverged": int((~res.converged).sum()),
               "neighbour_step_rad": float(res.neighbour_step)}
-    return ResolvedTable(ft, res, record)
+    return ResolvedTable(ft, res, record, table_blocked(chain, ft, c))
+
+
+def table_meta(rt: ResolvedTable) -> dict:
+    """The metadata a stored k-joint table keeps of its build: ``redundancy`` (the record) and, built with
+    obstacles, ``blocked`` (:func:`fixedpoint_som.table.blocked_record`)."""
+    return {"redundancy": rt.record} | ({} if rt.blocked is None else {"blocked": rt.blocked})
+
+
+def criterion_obstacles(c) -> tuple:
+    """((obstacles, radii), ...) of every clearance term of the criterion ``c`` (a Clearance, or a Weighted sum's)."""
+    if isinstance(c, Clearance):
+        return ((tuple(c.obstacles), c.radii),)
+    if isinstance(c, Weighted):
+        return tuple(t for _, term in c.terms for t in criterion_obstacles(term))
+    return ()
+
+
+def obstacle_dict(o) -> dict:
+    """An obstacle as the plain dict of the obstacle file (:func:`fixedpoint_som.redundancy.obstacles_from_dicts`)."""
+    kind = next(k for k, cls in OBSTACLE_KINDS.items() if isinstance(o, cls))
+    return {"kind": kind, **{f: (list(map(float, v)) if isinstance(v, (tuple, list, np.ndarray)) else float(v))
+                             for f, v in ((f, getattr(o, f)) for f in o.__dataclass_fields__)}}
+
+
+CELL_POINTS = np.array([[i, j, l] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for l in (-0.5, 0.5)] + [[0, 0, 0]])
+"""Where :func:`blocked_neurons` checks a cell: its 8 corners and its centre, in cell edges from the prototype."""
+
+
+def blocked_neurons(chain, w, theta, A, cell, obstacles, radii, margin: float = 0.0) -> np.ndarray:
+    """The blocked neurons (N,) bool of a k-joint table (w (N, 3) m, theta (N, k) rad, A (N, k, 3) rad/m, regular
+    lattice of edge ``cell`` (3,) m): a neuron is blocked when, answered by (4.1) Theta_c + A_c (x - w_c) at one of
+    its cell's 8 corners or its centre (:data:`CELL_POINTS`), a link capsule of ``radii`` (m) comes within
+    ``margin`` m of an obstacle (:func:`fixedpoint_som.redundancy.min_clearance` < margin).  The lookup refuses
+    the targets of a blocked neuron (STATUS_BLOCKED); the one rule of the table file, the lookup and the claims."""
+    h = np.asarray(cell, dtype=np.float64) * np.ones(3)
+    blocked = np.zeros(len(w), bool)
+    for c in CELL_POINTS:
+        q = theta + np.einsum("nka,a->nk", A, c * h)
+        blocked |= min_clearance(chain, q, tuple(obstacles), radii) < margin
+    return blocked
+
+
+def table_blocked(chain, ft: FloatTable, crit) -> dict | None:
+    """The ``blocked`` metadata of the float k-joint table ``ft`` built with criterion ``crit``: None without an
+    obstacle; else every clearance term's obstacles checked by :func:`blocked_neurons` under ``ft``'s own answers."""
+    from fixedpoint_som.table import blocked_record
+    terms = criterion_obstacles(crit)
+    if not terms:
+        return None
+    flag = np.zeros(ft.N, bool)
+    for obs, radii in terms:
+        flag |= blocked_neurons(chain, ft.w, ft.theta, ft.A, ft.cell, obs, radii)
+    radii = np.broadcast_to(np.asarray(terms[0][1], dtype=np.float64), (chain.k,))
+    if any(not np.array_equal(np.broadcast_to(np.asarray(r, dtype=np.float64), (chain.k,)), radii) for _, r in terms):
+        raise ValueError("clearance terms with different link radii: give one obstacle file")
+    return blocked_record(flag, [obstacle_dict(o) for obs, _ in terms for o in obs], radii)
 
 
 def build_resolved_table(ws, n, r_w: int, r_theta: int, r_A: int, crit, **kw):
@@ -115,7 +173,7 @@ def build_resolved_table(ws, n, r_w: int, r_theta: int, r_A: int, crit, **kw):
     joint formats the entries' own), its record in the table's ``redundancy`` metadata: a FixedTable of k joints."""
     from fixedpoint_som.table import quantise_table
     rt = build_resolved(ws, n, crit, **kw)
-    return quantise_table(rt.table, r_w, r_theta, r_A, meta={"redundancy": rt.record})
+    return quantise_table(rt.table, r_w, r_theta, r_A, meta=table_meta(rt))
 
 
 def gain_matrices(chain, w, q, crit, gain: str, cell: float, options=None) -> np.ndarray:
@@ -179,17 +237,20 @@ class ResolvedKind(LLMKind):
     def build_float(self, ws, n):
         """:func:`build_resolved`'s float table (its record kept for :meth:`quantise`)."""
         rt = build_resolved(ws, n, self.crit, self.seed, self.gain, self.arguments, **self.options)
-        self._records[rt.table] = rt.record
+        self._records[rt.table] = table_meta(rt)
         return rt.table
 
     def quantise(self, ft, r_w, r_theta, r_A):
-        """:func:`fixedpoint_som.table.quantise_table`, the resolution's record in the table's ``redundancy`` field."""
+        """:func:`fixedpoint_som.table.quantise_table`, the resolution's record in the table's ``redundancy`` field
+        (and, built with obstacles, its blocked neurons in ``blocked``)."""
         from fixedpoint_som.table import quantise_table
-        rec = self._records.get(ft)
-        return quantise_table(ft, r_w, r_theta, r_A, meta=None if rec is None else {"redundancy": rec})
+        return quantise_table(ft, r_w, r_theta, r_A, meta=self._records.get(ft))
 
     def describe_build(self, table, label) -> str:
         r = table.meta.get("redundancy") or {}
+        b = table.meta.get("blocked")
         return (super().describe_build(table, label) + f"; {self.k} joints, criterion {r.get('criterion')}, gain "
                 f"{r.get('gain')}, largest joint step between neighbours {math.degrees(r.get('neighbour_step_rad', 0)):.2f} "
-                f"deg" + (f", {r['unconverged']} neurons still descending" if r.get("unconverged") else ""))
+                f"deg" + (f", {r['unconverged']} neurons still descending" if r.get("unconverged") else "")
+                + ("" if b is None else f"; {b['neurons']} of {table.N} neurons blocked by the obstacles (their "
+                   f"targets refused: status bit 3)"))

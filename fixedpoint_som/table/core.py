@@ -451,6 +451,40 @@ def fixed_view(fmt: TableFormat, w: np.ndarray, theta: np.ndarray, A: np.ndarray
     return v
 
 
+BLOCKED_KEYS = ("bitmap", "neurons", "obstacles", "radii")
+
+
+def blocked_record(flag, obstacles, radii) -> dict:
+    """The ``blocked`` metadata of a table built with obstacles: per neuron (N,) bool ``flag`` (the neuron's cell
+    lets a link meet an obstacle under the table's own answers, :func:`fixedpoint_som.redundancy.blocked_neurons`),
+    stored as ``bitmap`` -- hex of the bits packed 8 per byte, neuron c in bit c % 8 of byte c // 8 (the C image's
+    order), padding bits 0 -- with its count, the obstacles (plain dicts, m) and the link capsules' radii (m)."""
+    f = np.asarray(flag, dtype=bool).reshape(-1)
+    return {"bitmap": np.packbits(f, bitorder="little").tobytes().hex(), "neurons": int(f.sum()),
+            "obstacles": [dict(o) for o in obstacles], "radii": [float(r) for r in np.atleast_1d(radii)]}
+
+
+def blocked_flags(record, N: int) -> np.ndarray:
+    """The per-neuron flag (N,) bool of a ``blocked`` record (:func:`blocked_record`), read-only; ValueError (one
+    line) when the bitmap is not N bits of hex with zero padding or its count differs."""
+    text = record.get("bitmap") if isinstance(record, dict) else None
+    nbytes = (int(N) + 7) // 8
+    if not isinstance(text, str) or len(text) != 2 * nbytes:
+        raise ValueError(f"blocked.bitmap must be {2 * nbytes} hex digits ({N} neurons, 8 per byte)")
+    try:
+        raw = np.frombuffer(bytes.fromhex(text), dtype=np.uint8)
+    except ValueError:
+        raise ValueError("blocked.bitmap is not hexadecimal") from None
+    bits = np.unpackbits(raw, bitorder="little").astype(bool)
+    if bits[N:].any():
+        raise ValueError("blocked.bitmap sets bits beyond the last neuron")
+    flag = np.ascontiguousarray(bits[:N])
+    if record.get("neurons") != int(flag.sum()):
+        raise ValueError(f"blocked.neurons {record.get('neurons')!r} differs from the bitmap's {int(flag.sum())}")
+    _freeze(flag)
+    return flag
+
+
 @dataclass(frozen=True, eq=False)
 class FixedTable:
     """Integer table: codes of w (N,3), theta (N,k) and A (N,k,3) in ``fmt`` (k joints, ``fmt.k``).
@@ -486,7 +520,7 @@ class FixedTable:
         object.__setattr__(self, "accumulator_bits", accumulator_bits(self))
 
     def __getstate__(self):   # pickles carry the entries, not the derived records and view
-        return {k: v for k, v in self.__dict__.items() if k not in ("records", "kernel_view")}
+        return {k: v for k, v in self.__dict__.items() if k not in ("records", "kernel_view", "blocked")}
 
     def __setstate__(self, state):
         self.__dict__.update(state)
@@ -496,6 +530,14 @@ class FixedTable:
     def records(self) -> np.ndarray:
         """(N, R) per-neuron records, read-only: see :func:`table_records`."""
         return table_records(self.fmt, self.theta, self.A)
+
+    @functools.cached_property
+    def blocked(self) -> np.ndarray | None:
+        """Per neuron (N,) bool: the neuron's cell lets a link meet an obstacle (a table built with obstacles, its
+        ``blocked`` metadata, :func:`blocked_record`); the lookup sets STATUS_BLOCKED when the winner is one.  None:
+        a table built without obstacles."""
+        rec = self.meta.get("blocked")
+        return None if rec is None else blocked_flags(rec, self.N)
 
     @functools.cached_property
     def kernel_view(self) -> FixedView:

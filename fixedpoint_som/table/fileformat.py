@@ -13,7 +13,7 @@ import numpy as np
 
 from fixedpoint_som.fileio import atomic_write, register_input
 from fixedpoint_som.robot import Workspace, WorkspaceError
-from .core import FixedTable, TableFormat, parse_shape
+from .core import BLOCKED_KEYS, FixedTable, TableFormat, blocked_flags, parse_shape
 
 FILE_MAGIC = "fixedpoint_som.table"
 FILE_VERSION = 1
@@ -486,6 +486,32 @@ def validate_redundancy(v, meta) -> None:
     _num(v["neighbour_step_rad"], "redundancy.neighbour_step_rad", 0.0, 1e6)
 
 
+MAX_OBSTACLE_FIELDS = 1000
+
+
+def validate_blocked(v, meta) -> None:
+    """``blocked``: the neurons of a table built with obstacles whose cell lets a link meet one (the lookup's
+    STATUS_BLOCKED; core.blocked_record): the bitmap (N bits of hex, zero padding) and its count, the obstacles
+    (objects with a ``kind``) and the link capsules' radii (m).  Only a k-joint table built with obstacles has it."""
+    _keys(v, "blocked", BLOCKED_KEYS)
+    if not isinstance(meta.get("redundancy"), dict):
+        raise MetadataError("blocked neurons belong to a redundant arm's table (its redundancy record)")
+    N = math.prod(parse_shape(meta["shape"]))
+    try:
+        blocked_flags(v, N)
+    except ValueError as exc:
+        raise MetadataError(str(exc)) from None
+    obs = _list(v["obstacles"], "blocked.obstacles")
+    if not 0 < len(obs) <= MAX_OBSTACLE_FIELDS or not all(isinstance(o, dict) and isinstance(o.get("kind"), str)
+                                                          for o in obs):
+        raise MetadataError(f"blocked.obstacles must be 1 to {MAX_OBSTACLE_FIELDS} objects with a kind")
+    radii = _list(v["radii"], "blocked.radii")
+    if not radii:
+        raise MetadataError("blocked.radii must list the link capsules' radii")
+    for i, r in enumerate(radii):
+        _num(r, f"blocked.radii[{i}]", 0.0, MAX_LENGTH_M)
+
+
 def _fixed_field(expected):
     def check(v, meta):
         if v != expected or type(v) is not type(expected):
@@ -517,6 +543,7 @@ FIELD_VALIDATORS = {
     "headroom": (False, lambda v, meta: _num(v, "headroom", 0.0, 2 * math.pi)),   # relearning's joint margin, rad
     "certificate": (False, validate_certificate),   # the certified bounds of these contents (see above)
     "redundancy": (False, validate_redundancy),     # a redundant arm's table: how its postures were chosen
+    "blocked": (False, validate_blocked),           # its neurons whose cell lets a link meet an obstacle
 }
 
 
@@ -687,6 +714,7 @@ def table_info(path) -> dict:
     rows = f.format_rows()
     meta = dict(tb.meta)
     meta.pop("certificate", None)
+    blk = meta.pop("blocked", None)
     return {"certificate": certificate_of(tb), "file": path, "file_bytes": os.path.getsize(path), "checksum_sha256": checksum,
             "kind": tb.kind, "arm": "none" if tb.workspace.arm is None else tb.workspace.arm.name,
             "source": meta.get("source"), "seed": meta.get("seed"), "package_version": meta.get("package_version"),
@@ -695,4 +723,6 @@ def table_info(path) -> dict:
             "bits_per_neuron": f.bits_per_neuron,
             "storage_bits": tb.storage_bits, "storage_bytes": (tb.storage_bits + 7) // 8,
             "array_bytes": int(tb.w.nbytes + tb.theta.nbytes + tb.A.nbytes), "formats": rows,
-            "metadata": {k: v for k, v in meta.items() if k not in ("kind", "arm", "source", "seed", "package_version")}}
+            "metadata": {k: v for k, v in meta.items() if k not in ("kind", "arm", "source", "seed", "package_version")}} \
+        | ({} if blk is None else {"blocked": {"neurons": blk["neurons"], "of": tb.N, "obstacles": blk["obstacles"],
+                                               "radii_m": blk["radii"]}})
