@@ -186,6 +186,11 @@ def golden_inputs(ctl: Controller, count: int = GOLDEN_DEFAULT, seed: int = 0) -
     vals = [0, X, X // 2, imin, imax, -1, X + 1]
     fixed = [[a, b, c] for a in vals for b in vals[:3] for c in vals[:3]]
     fixed += [[a, a, a] for a in vals]
+    blocked = getattr(ctl.table, "blocked", None)
+    if blocked is not None:     # a table built with obstacles: the prototypes of blocked and free neurons
+        for flag in (True, False):
+            c = np.flatnonzero(blocked == flag)
+            fixed += [[int(v) for v in ctl.table.w[i]] for i in c[np.linspace(0, len(c) - 1, min(8, len(c))).astype(int)]]
     rng = np.random.default_rng(seed)
     n_rand = max(0, count - len(fixed))
     rand = rng.integers(-(X // 8) - 1, X + X // 8 + 2, size=(n_rand, 3))
@@ -231,6 +236,20 @@ class LlmPart:
         return self.index.nbytes if self.index is not None else 0
 
     @property
+    def blocked_bytes(self) -> int:
+        """Bytes of the blocked bitmap (a table built with obstacles: 1 bit per neuron; else 0)."""
+        return sum(b for _, _, b in self._blocked_array().values())
+
+    def _blocked_array(self) -> dict:
+        """``{"blocked": (ctype, values, bytes)}`` of a table with blocked neurons (the bitmap beside the image:
+        neuron c in bit c % 8 of byte c / 8, :func:`firmware_model.controller.blocked_bitmap`), else {}."""
+        if not self.ctl.view.blocked:
+            return {}
+        from .controller import blocked_bitmap
+        b = blocked_bitmap(self.table.blocked)
+        return {"blocked": ("uint8_t", b, len(b))}
+
+    @property
     def formula_bits(self) -> int:
         return self.lay.formula_bits
 
@@ -270,6 +289,8 @@ class LlmPart:
                 for s in self.lay.sections]
         out += [f"#define {N}_ARRAY_{k.upper()}_BYTES {b}u  /* {name}_{k}: {len(v)} x {ct} */"
                 for k, (ct, v, b) in self._index_arrays().items()]
+        out += [f"#define {N}_ARRAY_{k.upper()}_BYTES {b}u  /* {name}_{k}: {len(v)} x {ct}, 1 bit per neuron "
+                f"(STATUS_BLOCKED) */" for k, (ct, v, b) in self._blocked_array().items()]
         return out
 
     def format_notes(self) -> list[str]:
@@ -288,6 +309,7 @@ class LlmPart:
     def table_symbols(self, name: str) -> dict:
         out = {f"{name}_{s.name}": s.nbytes for s in self.lay.sections}
         out.update({f"{name}_{k}": v for k, (_, _, v) in self._index_arrays().items()})
+        out.update({f"{name}_{k}": v for k, (_, _, v) in self._blocked_array().items()})
         return out
 
     def _index_arrays(self) -> dict:
@@ -311,7 +333,14 @@ class LlmPart:
             out.append(f"search index choice: {ix.rule}")
         else:
             out.append(f"search: {self.plan.search}, no index (0 bytes)")
-        out.append(f"flash (image + index): {self.image_bytes + self.index_bytes} bytes")
+        if self.blocked_bytes:
+            nb = int(self.table.blocked.sum())
+            out.append(f"blocked bitmap: {self.blocked_bytes} bytes ({nb} of {self.table.N} neurons blocked by "
+                       f"obstacles: STATUS_BLOCKED)")
+            out.append(f"flash (image + index + blocked bitmap): "
+                       f"{self.image_bytes + self.index_bytes + self.blocked_bytes} bytes")
+        else:
+            out.append(f"flash (image + index): {self.image_bytes + self.index_bytes} bytes")
         out.append(f"formula (5.1): {lay.formula_bits} bits = {lay.formula_bits / 8:g} bytes; "
                    f"image / formula = {self.image_bytes / (lay.formula_bits / 8):.4f}")
         rows = ", ".join(f"row {i + 1}: int{r.bits}" for i, r in enumerate(self.plan.rows))
@@ -410,14 +439,27 @@ class LlmPart:
         arrays += [fragment("array.c.in", ctype=ct, name=n, NAME=n.upper(), section=k, n_elems=len(v),
                             values=_array_lines(v, ct, per_line[16 if ct == "uint16_t" else 32]))
                    for k, (ct, v, _) in self._index_arrays().items()]
+        arrays += [fragment("array.c.in", ctype=ct, name=n, NAME=n.upper(), section=k, n_elems=len(v),
+                            values=_array_lines(v, ct, per_line[8]))
+                   for k, (ct, v, _) in self._blocked_array().items()]
+        blocked = "" if not self.blocked_bytes else (
+            f"    if (((uint32_t){n}_blocked[c >> 3] >> (c & 7u)) & 1u)   /* the winner's cell lets a link meet an obstacle */\n"
+            f"        st |= {n.upper()}_STATUS_BLOCKED;")
         winner, call = self._winner(n)
         return fill("lookup.c.in", banner=banner, name=n, NAME=n.upper(), arrays="\n".join(arrays),
                     readers=self._readers(n), xmax=(1 << lay.r_w) - 1, winner=winner,
                     joints="\n".join(self._joint(i, row, n) for i, row in enumerate(plan.rows)),
                     joint_calls="\n".join(f"    theta_raw[{i}] = joint{i}(c, d0, d1, d2, &st);"
                                           for i in range(len(plan.rows))),
-                    winner_call=call, max_d=plan.max_d, mul=fragment("mul_u32.c.in"), conversions=conversions)
+                    winner_call=call, blocked_check=blocked, max_d=plan.max_d, mul=fragment("mul_u32.c.in"),
+                    conversions=conversions)
 
+
+
+_STATUS_BLOCKED_TEXT = """/* BLOCKED   (a table built with obstacles, docs/redundancy.md) the winner neuron's cell lets a link
+ *           of the arm meet an obstacle: the angles are the table's, NOT a collision-free answer
+ *           (fpsom lookup's status bit 3).  Never drive the arm to angles returned with BLOCKED. */
+#define NAME_STATUS_BLOCKED 8"""
 
 
 # ------------------------------------------------------------------- the export, every kind
@@ -520,9 +562,14 @@ class Export:
         return self.part.index_bytes
 
     @property
+    def blocked_bytes(self) -> int:
+        """The blocked bitmap's bytes (a table built with obstacles; else 0)."""
+        return getattr(self.part, "blocked_bytes", 0)
+
+    @property
     def flash_bytes(self) -> int:
-        """Image plus index: the table's constant data in flash."""
-        return self.image_bytes + self.index_bytes
+        """Image plus index (plus the blocked bitmap): the table's constant data in flash."""
+        return self.image_bytes + self.index_bytes + self.blocked_bytes
 
     @property
     def formula_bytes(self) -> float:
@@ -583,6 +630,11 @@ class Export:
                     kind_defines="\n".join(self.part.kind_defines(N)), r_w=f.r_w, r_theta=f.r_theta, r_A=f.r_A,
                     xmax=(1 << f.r_w) - 1, tmax=(1 << f.r_theta) - 1, image_bytes=self.image_bytes,
                     index_bytes=self.index_bytes, flash_bytes=self.flash_bytes,
+                    flash_note="IMAGE_BYTES + INDEX_BYTES" + (" + BLOCKED_BYTES" if self.blocked_bytes else ""),
+                    blocked_bytes="" if not self.blocked_bytes else
+                    f"#define {N}_BLOCKED_BYTES {self.blocked_bytes}u  /* the blocked bitmap {n}_blocked: 1 bit per "
+                    f"neuron */",
+                    status_blocked="" if not self.blocked_bytes else _STATUS_BLOCKED_TEXT.replace("NAME", N),
                     size_defines="\n".join(self.part.size_defines(n)),
                     format_notes="\n".join(notes), constants="\n".join(consts), arm=_arm_name(ws),
                     config=f"{ws.config} (arm right/left - elbow up/down)" if ws.fast else ws.branch,

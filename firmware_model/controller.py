@@ -46,6 +46,8 @@ Python (this module)                         C (NAME.c)
 ``exact_winner``                             ``exact_winner`` (brute force)
 ``joint``                                    ``joint0 / joint1 / ... / joint(J-1)``
 ``lookup_one``                               ``NAME_lookup``
+``v.blk[c >> 3] >> (c & 7)``                 ``NAME_blocked[c >> 3] >> (c & 7u)`` (a table
+                                             built with obstacles: STATUS_BLOCKED)
 ===========================================  ==============================================
 
 The arithmetic is the core's (``fixedpoint_som.lookup``, steps 1-5)
@@ -84,6 +86,7 @@ from .ranges import Plan, analyse
 STATUS_CLAMPED = cv.STATUS_CLAMPED        # as fixedpoint_som.lookup.STATUS_CLAMPED
 STATUS_SATURATED = cv.STATUS_SATURATED    # as fixedpoint_som.lookup.STATUS_SATURATED
 STATUS_OUTSIDE = cv.STATUS_OUTSIDE        # entries in physical units: target outside the cube or not a number
+STATUS_BLOCKED = cv.STATUS_BLOCKED        # as fixedpoint_som.lookup.STATUS_BLOCKED: the winner neuron is blocked
 BITPACKED, WORDS, NATIVE = 0, 1, 2
 _LAYOUT_CODE = {"bitpacked": BITPACKED, "words": WORDS, "native": NATIVE}
 _KINDS = ("w", "theta", "A")
@@ -122,12 +125,15 @@ class ControllerView(NamedTuple):
     bias_q: tuple           # per joint row: B_i >> s_i
     base: tuple             # where the section of w, theta, A starts in ``img`` (all 0 when bitpacked)
     img: object             # the image sections back to back, one element per word/field
+    blocked: bool           # the table has blocked neurons (built with obstacles): the bitmap ``blk`` is read
+    blk: object             # the blocked bitmap, one byte per element: neuron c is bit c % 8 of byte c // 8 ([0]: none)
 
 
-def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -> ControllerView:
+def controller_view(image: Image, plan: Plan | None = None, fast: bool = True, blocked=None) -> ControllerView:
     """The view of ``image`` looked up as ``plan`` says (``None``: field reading only).
 
-    ``fast`` gives numpy scalars and int64 arrays (for numba), else Python ints and lists.
+    ``fast`` gives numpy scalars and int64 arrays (for numba), else Python ints and lists.  ``blocked``: the
+    table's per-neuron blocked flag (:attr:`fixedpoint_som.table.FixedTable.blocked`), or None.
     """
     lay = image.layout
     num = np.int64 if fast else int
@@ -166,7 +172,18 @@ def controller_view(image: Image, plan: Plan | None = None, fast: bool = True) -
         num((1 << lay.r_w) - 1), num((1 << lay.r_theta) - 1), num(lay.bits_per_neuron), ints(per_word),
         ints(lay.field_prefix()), bool(grid), ix is not None, ints(start_bits), num(dist_bits), num(ix_shift),
         ints(ix_dims), ix_start, ix_cand, ints(shift), ints(bits),
-        tuple((np.uint64 if fast else int)(h) for h in half), ints(bias_q), ints(base), img)
+        tuple((np.uint64 if fast else int)(h) for h in half), ints(bias_q), ints(base), img,
+        blocked is not None, _bitmap(blocked, fast))
+
+
+def blocked_bitmap(blocked) -> np.ndarray:
+    """The C image's bitmap of a per-neuron flag (N,) bool: uint8 ((N + 7) / 8), neuron c in bit c % 8 of byte c / 8."""
+    return np.packbits(np.asarray(blocked, dtype=bool), bitorder="little")
+
+
+def _bitmap(blocked, fast):
+    b = [0] if blocked is None else [int(v) for v in blocked_bitmap(blocked)]
+    return np.array(b, dtype=np.int64) if fast else b
 
 
 class Controller:
@@ -195,8 +212,9 @@ class Controller:
         self.layout = self.image.layout
         self.shape = tuple(int(v) for v in table.shape)
         self.search = search
-        self.view = controller_view(self.image, self.plan, fast=True)
-        self.reference_view = controller_view(self.image, self.plan, fast=False)
+        blocked = getattr(table, "blocked", None)
+        self.view = controller_view(self.image, self.plan, fast=True, blocked=blocked)
+        self.reference_view = controller_view(self.image, self.plan, fast=False, blocked=blocked)
 
     def lookup(self, x_raw) -> tuple[np.ndarray, np.ndarray]:
         """Joint codes (M, J) int64 and status (M,) uint8 of int32 raw inputs ``x_raw`` (M, 3): the fast path."""
@@ -452,6 +470,9 @@ def lookup_one(v, x0, x1, x2, out):
         w0 = read_w(v, c, 0)
         w1 = read_w(v, c, 1)
         w2 = read_w(v, c, 2)
+    if v.blocked:                                # C: if ((NAME_blocked[c >> 3] >> (c & 7u)) & 1u) st |= BLOCKED
+        if (v.blk[c >> 3] >> (c & 7)) & 1:
+            st |= STATUS_BLOCKED
     d0 = chk(q0 - w0, 32, True, "d")
     d1 = chk(q1 - w1, 32, True, "d")
     d2 = chk(q2 - w2, 32, True, "d")

@@ -54,6 +54,7 @@ from .errors import RangeError
 STATUS_CLAMPED = 1      # as fixedpoint_som.lookup.STATUS_CLAMPED
 STATUS_SATURATED = 2    # as fixedpoint_som.lookup.STATUS_SATURATED
 STATUS_OUTSIDE = 4      # the target (metres, µm) is outside the cube or not a number: answered for the clamped point
+STATUS_BLOCKED = 8      # as fixedpoint_som.lookup.STATUS_BLOCKED: the winner's cell lets a link meet an obstacle
 I32_MIN, I32_MAX = -(1 << 31), (1 << 31) - 1
 U32 = (1 << 32) - 1
 

@@ -14,7 +14,10 @@ its input code, all computable in Python from the table and the clamped code q:
   - exact through the bucket index: ``cand`` = L - 1, the candidates after the first in q's
     bucket, and ``upd``, the strict improvements of the scan (``if (d < bd)``);
   - brute force: ``upd`` over all N prototypes;
-* per joint row that can leave the code range, ``sat_lo_i`` / ``sat_hi_i``.
+* per joint row that can leave the code range, ``sat_lo_i`` / ``sat_hi_i``;
+* a table built with obstacles: ``blocked``, the winner is a blocked neuron (``st |= BLOCKED``; the
+  bitmap's test itself is on every path); its worst case adds the branch's cost when some neuron
+  is blocked (a table whose neurons are all or none blocked takes one path: no feature).
 
 The native and words layouts read a field in a fixed number of instructions; the bitpacked
 layout's ``get_bits`` loops once per further image word a field straddles, a number fixed by
@@ -169,6 +172,12 @@ class Features:
             names += ["cand", "upd"] if varied else ["upd"]
         J = len(self.rows)              # the joints the table answers
         names += [f"sat_{s}_{i}" for i in range(J) if self.can_sat[i] for s in ("lo", "hi")]
+        # a table built with obstacles: the bitmap test is on the fixed path, ``st |= BLOCKED`` runs when the winner
+        # is blocked -- a feature unless every neuron is blocked or none is (then it is fixed)
+        blk = getattr(tb, "blocked", None)
+        self.blocked = blk if blk is not None and 0 < int(blk.sum()) < len(blk) else None
+        if self.blocked is not None:
+            names.append("blocked")
         self.bp = None
         if ex.lay.name == "bitpacked":      # get_bits: one loop pass per further word a field straddles
             lay = ex.lay
@@ -279,7 +288,9 @@ class Features:
             allc = np.arange(len(self.w))
             for m in range(len(q)):
                 out[m, col["upd"]] = _scan(self.w, allc, q[m])
-        wins = [self._winner(qq) for qq in q] if (any(self.can_sat) or self.bp) else None
+        wins = [self._winner(qq) for qq in q] if (any(self.can_sat) or self.bp or self.blocked is not None) else None
+        if self.blocked is not None:
+            out[:, col["blocked"]] = self.blocked[np.array(wins, dtype=np.int64)]
         if self.bp:
             wv = np.array(wins, dtype=np.int64)
             for k, per in (("xt", self.mt), ("xa", self.ma), ("xw", self.mw_all)):
@@ -347,6 +358,10 @@ class Features:
                 v += (0, costs[f"neg_{a}"], costs[f"over_{a}"])[p]
             best = max(best, v)
         return best
+
+    def blocked_worst(self, costs: dict) -> int:
+        """The blocked branch (``st |= BLOCKED``): its cost when a blocked neuron wins (some do), else 0."""
+        return max(0, costs["blocked"]) if self.blocked is not None else 0
 
     def sat_worst(self, costs: dict) -> int:
         return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(len(self.rows)) if self.can_sat[i])
@@ -679,7 +694,8 @@ def saturating_twin(ex):
     T = (1 << tb.fmt.r_theta) - 1
     th[0::2] = 0
     th[1::2] = T
-    twin_tb = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w.copy(), th.astype(tb.theta.dtype), tb.A.copy())
+    keep = {"blocked": tb.meta["blocked"]} if "blocked" in tb.meta else {}   # the same blocked branch and bitmap
+    twin_tb = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w.copy(), th.astype(tb.theta.dtype), tb.A.copy(), keep)
     try:
         twin = Export(twin_tb, ex.name, layout=ex.lay.name, word_bits=getattr(ex.lay, "word_bits", 0) or 32,
                       search=ex.plan.search, acc_bits=ex.plan.acc_limit,
@@ -755,7 +771,8 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
     measured = int(c[:len(x)].max())              # every call on the table's own data (not the twin's)
     if exact and not possible:
         sw, _ = feat.search_worst(costs)
-        wcet = fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs) + feat.reads_worst(costs)
+        wcet = (fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs) + feat.reads_worst(costs)
+                + feat.blocked_worst(costs))
         if wcet < measured:                       # the maximisation must bound every measured call
             possible.add(f"model maximum {wcet} below a measured count {measured}")
             wcet = None

@@ -15,7 +15,7 @@ from firmware_model import toolchain as tc
 from firmware_model.codegen import Export
 from firmware_model.vectors import input_vectors
 
-from naive.firmware_tables import converged, k_joints, wild
+from naive.firmware_tables import converged, k_joints, k_joints_blocked, wild
 
 pytestmark = pytest.mark.toolchain
 
@@ -28,6 +28,8 @@ CONFIGS = [
     ("xneg", ("converged", (8, 24, 4)), "words", 32, "exact"),
     ("k4g", ("k_joints", (4, 12, 12, 12)), "bitpacked", 16, "grid"),     # a table answering 4 joints
     ("k5x", ("k_joints", (5, 13, 11, 17)), "native", 32, "exact"),       # 5 joints, the indexed search
+    ("k4blk", ("k_joints_blocked", (4, 12, 12, 12)), "native", 32, "grid"),   # built with an obstacle: BLOCKED
+    ("k4blx", ("k_joints_blocked", (4, 13, 11, 17)), "bitpacked", 8, "exact"),
 ]
 
 
@@ -39,7 +41,7 @@ def _need(*tools):
 
 def _table(spec):
     kind, widths = spec
-    return {"converged": converged, "wild": wild, "k_joints": k_joints}[kind](*widths)
+    return {"converged": converged, "wild": wild, "k_joints": k_joints, "k_joints_blocked": k_joints_blocked}[kind](*widths)
 
 
 @functools.lru_cache(maxsize=None)
@@ -71,7 +73,7 @@ def test_host_gcc_strict_bit_exact(name, tmp):
     np.testing.assert_array_equal(st, wst)
 
 
-@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg", "k4g", "k5x"])
+@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg", "k4g", "k5x", "k4blk"])
 def test_host_sanitizers_clean(name, tmp):
     _need("gcc")
     ex, d = _export(name, tmp)
@@ -98,7 +100,8 @@ def test_default_target_object_integer_only_and_sized(name, tmp):
     assert not [s for s in rep.undefined if s in ("malloc", "free", "sqrt", "sin", "cos")]
     for sym, nbytes in ex.table_symbols.items():
         assert rep.symbols[sym] == nbytes, sym
-    assert sum(ex.table_symbols.values()) == ex.flash_bytes == ex.image_bytes + ex.index_bytes == rep.rodata
+    assert sum(ex.table_symbols.values()) == ex.flash_bytes == ex.image_bytes + ex.index_bytes + ex.blocked_bytes == rep.rodata
+    assert (ex.blocked_bytes > 0) == (ex.table.blocked is not None)
     assert rep.text > 0
     print(f"{name}: .text {rep.text} B, .rodata {rep.rodata} B, image {ex.image_bytes} B")
 

@@ -15,7 +15,7 @@ import pytest
 from firmware_model import targets, toolchain as tc, wcet
 from firmware_model.codegen import Export
 
-from naive.firmware_tables import converged, k_joints, scattered, wild
+from naive.firmware_tables import converged, k_joints, k_joints_blocked, scattered, wild
 
 pytestmark = pytest.mark.toolchain
 
@@ -30,6 +30,8 @@ CONFIGS = [
     ("wnx", lambda: wild(13, 11, 17), "native", 32, "exact"),
     ("k4bp", lambda: k_joints(4), "bitpacked", 32, "grid"),       # a table answering 4 joints
     ("k5ex", lambda: k_joints(5, 11, 10, 9), "words", 16, "exact"),   # 5 joints, the indexed search
+    ("k4blk", lambda: k_joints_blocked(4), "bitpacked", 32, "grid"),   # built with an obstacle: STATUS_BLOCKED
+    ("k4blx", lambda: k_joints_blocked(4, 11, 10, 9), "words", 16, "exact"),
 ]
 
 
@@ -146,7 +148,7 @@ def test_vertex_kind_bit_exact_on_target(target, kind, layout, bits, tmp):
 
 
 @pytest.mark.parametrize("target", NAMES)
-@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64", "wbp8", "k4bp", "k5ex"])
+@pytest.mark.parametrize("name", ["cgrid", "wnx", "ww64", "wbp8", "k4bp", "k5ex", "k4blk", "k4blx"])
 def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, name, tmp):
     t = targets.get(target)
     _skip_missing(t)
