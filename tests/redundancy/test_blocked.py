@@ -1,0 +1,146 @@
+"""A k-joint table built with obstacles carries its blocked neurons: the rule (every cell's 8 corners and centre
+answered by (4.1), a link capsule meeting an obstacle), the table file's ``blocked`` record (round trip, refused
+when corrupt), STATUS_BLOCKED from every lookup and search, and the protocol counting blocked points apart."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from fixedpoint_som.lookup import STATUS_BLOCKED, lookup, lookup_codes, lookup_given_winners, winners
+from fixedpoint_som.measure import evaluate
+from fixedpoint_som.measure import test_points as protocol_points
+from fixedpoint_som.measure.protocol import summarise
+from fixedpoint_som.redundancy import (Box, blocked_neurons, build_resolved, build_resolved_table, criterion,
+                                       min_clearance, table_meta)
+from fixedpoint_som.robot import Workspace, load_arm
+from fixedpoint_som.table import load_table, quantise_table, save_table, table_bytes
+from fixedpoint_som.table.fileformat import TableFileError
+
+PX150 = load_arm(os.path.join(os.path.dirname(__file__), "px150.dh"))
+ARM4 = PX150.with_table_joints((0, 1, 2, 3))
+WS4 = Workspace.for_arm(ARM4)
+POST = Box((0.28, 0.03, 0.12), (0.015, 0.015, 0.05))      # inside the cube: some targets cannot avoid it
+RADII = 0.02
+
+
+@pytest.fixture(scope="module")
+def built():
+    crit = criterion("clearance", ARM4.table_chain, obstacles=(POST,), radii=RADII, influence=0.03)
+    rt = build_resolved(WS4, 4, crit)
+    return rt, quantise_table(rt.table, 12, 12, 12, meta=table_meta(rt))
+
+
+def test_the_rule_is_every_cell_point_against_every_link(built):
+    rt, tb = built
+    ft, chain = rt.table, ARM4.table_chain
+    flag = blocked_neurons(chain, ft.w, ft.theta, ft.A, ft.cell, (POST,), RADII)
+    naive = np.zeros(ft.N, bool)
+    for c in range(ft.N):                   # slow and obvious: 9 points of the cell, (4.1), the clearance
+        for o in [(i, j, l) for i in (-0.5, 0.5) for j in (-0.5, 0.5) for l in (-0.5, 0.5)] + [(0, 0, 0)]:
+            x = ft.w[c] + np.array(o) * ft.cell
+            q = ft.theta[c] + ft.A[c] @ (x - ft.w[c])
+            naive[c] |= bool(min_clearance(chain, q[None], (POST,), RADII)[0] < 0)
+    assert np.array_equal(flag, naive) and np.array_equal(tb.blocked, flag)
+    assert 0 < flag.sum() < ft.N                  # some blocked, some not: the box stands inside the cube
+    assert tb.meta["blocked"]["neurons"] == int(flag.sum())
+    assert tb.meta["blocked"]["obstacles"] == [{"kind": "box", "centre": [0.28, 0.03, 0.12],
+                                                "half": [0.015, 0.015, 0.05]}]
+
+
+def test_without_obstacles_no_flag_and_the_same_bytes():
+    tb = build_resolved_table(WS4, 3, 10, 10, 10, "limits")
+    assert tb.blocked is None and "blocked" not in tb.meta
+
+
+def test_file_round_trip_and_corrupt_records_refused(built, tmp_path):
+    _, tb = built
+    p = tmp_path / "blk.npz"
+    save_table(tb, p)
+    back = load_table(p)
+    assert np.array_equal(back.blocked, tb.blocked) and table_bytes(back) == table_bytes(tb)
+    rec = tb.meta["blocked"]
+    for bad, msg in ((dict(rec, neurons=rec["neurons"] + 1), "differs from the bitmap"),
+                     (dict(rec, bitmap=rec["bitmap"][:-2]), "hex digits"),
+                     (dict(rec, bitmap="zz" + rec["bitmap"][2:]), "not hexadecimal"),
+                     (dict(rec, radii=[]), "radii")):
+        t2 = quantise_table(built[0].table, 12, 12, 12, meta={"redundancy": tb.meta["redundancy"], "blocked": bad})
+        q = tmp_path / "bad.npz"
+        try:
+            save_table(t2, q)
+        except ValueError:
+            continue
+        with pytest.raises(TableFileError, match=msg):
+            load_table(q)
+    from fixedpoint_som.table import blocked_flags, blocked_record
+    with pytest.raises(ValueError, match="beyond the last neuron"):      # N = 60: 4 padding bits, all 0
+        blocked_flags(dict(blocked_record(np.zeros(60, bool), [], []), bitmap="00" * 7 + "f0"), 60)
+    t3 = quantise_table(built[0].table, 12, 12, 12, meta={"blocked": rec})      # no redundancy record
+    save_table(t3, tmp_path / "lone.npz")
+    with pytest.raises(TableFileError, match="redundant arm"):
+        load_table(tmp_path / "lone.npz")
+
+
+@pytest.mark.parametrize("search", ["auto", "grid", "brute", "exact"])
+def test_every_lookup_sets_blocked_exactly_at_blocked_winners(built, search):
+    _, tb = built
+    rng = np.random.default_rng(4)
+    x = WS4.origin + WS4.edge * rng.random((3000, 3))
+    win = winners(tb, x, search)
+    q, st = lookup(tb, x, search)
+    assert np.array_equal((st & STATUS_BLOCKED) != 0, tb.blocked[win])
+    assert ((st & STATUS_BLOCKED) != 0).any() and ((st & STATUS_BLOCKED) == 0).any()
+    codes = rng.integers(-50, (1 << 12) + 50, size=(2000, 3))
+    _, sc = lookup_codes(tb, codes, search)
+    from fixedpoint_som.lookup import winner_codes
+    assert np.array_equal((sc & STATUS_BLOCKED) != 0, tb.blocked[winner_codes(tb, codes, search)])
+    _, sg = lookup_given_winners(tb, x, win)
+    assert np.array_equal(sg, st)
+    # the other bits are those of the same table without the flag
+    plain = quantise_table(built[0].table, 12, 12, 12)
+    q2, st2 = lookup(plain, x, search)
+    assert np.array_equal(q2, q) and np.array_equal(st2, st & ~np.uint8(STATUS_BLOCKED))
+
+
+def test_evaluate_counts_blocked_points_apart(built):
+    _, tb = built
+    st = evaluate(tb, n_random=4000, seed=1, bound=True)
+    ts = protocol_points(WS4, tb.shape, 4000, 1)
+    refused = tb.blocked[winners(tb, ts.points)]
+    assert st["blocked_points"] == int(refused.sum()) > 0
+    assert st["blocked_fraction"] == pytest.approx(refused.mean())
+    from fixedpoint_som.measure import errors_fixed
+    cart, joint = errors_fixed(tb, ts)
+    free = summarise(cart[~refused], joint[~refused])
+    assert st["e_mean_mm"] == free["e_mean_mm"] and st["e_max_mm"] >= free["e_max_mm"]
+    assert st["e_max_mm"] <= st["e_bound_mm"]
+    # the answered points' links never meet the box
+    q, s = lookup(tb, ts.points)
+    ok = (s & STATUS_BLOCKED) == 0
+    assert (min_clearance(ARM4.table_chain, q[ok], (POST,), RADII) >= 0).all()
+
+
+def test_cli_build_info_lookup_evaluate(capsys, tmp_path):
+    from naive.cli import run
+    obs = tmp_path / "post.json"
+    obs.write_text(json.dumps({"obstacles": [{"kind": "box", "centre": list(POST.centre), "half": list(POST.half)}],
+                               "radii": RADII, "influence": 0.03}))
+    out_t = tmp_path / "blk.npz"
+    code, out, err = run(["build", "--arm", os.path.join(os.path.dirname(__file__), "px150.dh"), "-n", "4", "--rw",
+                          "12", "--rth", "12", "--rA", "12", "--joints", "1,2,3,4", "--obstacle", str(obs),
+                          "-o", str(out_t)], capsys)
+    assert code == 0 and "neurons blocked by the obstacles" in err
+    tb = load_table(out_t)
+    nb = int(tb.blocked.sum())
+    code, out, err = run(["info", str(out_t)], capsys)
+    assert code == 0 and f"blocked: {nb} of {tb.N} neurons" in out and '"kind": "box"' in out
+    pts = tmp_path / "p.csv"
+    x = WS4.origin + WS4.edge * np.random.default_rng(2).random((200, 3))
+    pts.write_text("\n".join(",".join(f"{v:.6f}" for v in r) for r in x) + "\n")
+    code, out, err = run(["lookup", str(out_t), str(pts), "--format", "csv"], capsys)
+    rows = [r.split(",") for r in out.strip().splitlines() if not r.startswith("#")][1:]
+    blocked = sum(int(r[-1]) & 8 != 0 for r in rows)
+    assert code == 0 and blocked > 0 and f"{blocked} of 200 points refused" in err
+    code, out, err = run(["evaluate", str(out_t), "--random", "2000", "--no-bound", "--format", "json"], capsys)
+    row = json.loads(out)["rows"][0]
+    assert code == 0 and row["blocked_points"] > 0 and 0 < row["blocked_fraction"] < 1
