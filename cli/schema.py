@@ -45,6 +45,9 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "blocked_points": ("1", "test points refused as blocked (status bit 3: the winner's cell lets a link meet an "
                             "obstacle); the error columns are over the others"),
     "blocked_fraction": ("1", "blocked_points / test points: the share of the cube the table refuses"),
+    "blocked_neurons": ("1", "neurons whose cell lets a link meet an obstacle (their targets: status bit 3)"),
+    "e_bound_answered_mm": ("mm", "certified bound over the unblocked neurons: every target the lookup answers"),
+    "blocked": ("", "the neuron is blocked by an obstacle (its targets refused: status bit 3)"),
     "tool_point_mm": ("mm", "largest sampled tool-point error over the pose set and its worst-case candidates (--pose)"),
     "orientation_deg": ("deg", "largest sampled orientation error (the angle of R_hat R^T) over the pose set (--pose)"),
     "tool_point_bound_mm": ("mm", "certified tool-point error of every unflagged pose (--pose, docs/pose.md)"),

@@ -247,12 +247,19 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
     """Rows of a certificate: (summary row, cell rows) -- the ``worst`` cells by bound, or all with ``cells``.
 
     A cell row gives the neuron, its lattice index (i, j, k) for a grid table, its certified
-    Cartesian bound (mm) and joint bound (deg).
+    Cartesian bound (mm) and joint bound (deg).  A table built with obstacles: the summary adds
+    ``blocked_neurons`` and ``e_bound_answered_mm`` (the bound over the unblocked neurons: the targets the
+    lookup answers without STATUS_BLOCKED), each cell row ``blocked``.
     """
     f = table.fmt
     row = {"n": "x".join(str(v) for v in table.shape), "N": table.N, "r_w": f.r_w, "r_theta": f.r_theta,
            "r_A": f.r_A, **cert.summary()}
     row["worst_code"] = ",".join(str(v) for v in row["worst_code"])
+    blocked = table.blocked
+    if blocked is not None:     # built with obstacles: a blocked neuron refuses its cell (STATUS_BLOCKED)
+        ok = ~blocked
+        row["blocked_neurons"] = int(blocked.sum())
+        row["e_bound_answered_mm"] = float(cert.cell_bound[ok].max() * 1e3) if ok.any() else 0.0
     order = np.argsort(-cert.cell_bound, kind="stable")
     if not cells:
         order = order[:max(0, int(worst))]
@@ -267,6 +274,8 @@ def certificate_report(table: FixedTable, cert: Certificate, cells: bool = False
             r.update({"i": c // (n1 * n2), "j": (c // n2) % n1, "k": c % n2})
         r.update({"e_bound_mm": float(cert.cell_bound[c] * 1e3),
                   "joint_bound_deg": float(math.degrees(cert.cell_joint_bound[c]))})
+        if blocked is not None:
+            r["blocked"] = bool(blocked[c])
         rows.append(r)
     return row, rows
 

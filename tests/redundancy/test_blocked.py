@@ -114,6 +114,12 @@ def test_evaluate_counts_blocked_points_apart(built):
     free = summarise(cart[~refused], joint[~refused])
     assert st["e_mean_mm"] == free["e_mean_mm"] and st["e_max_mm"] >= free["e_max_mm"]
     assert st["e_max_mm"] <= st["e_bound_mm"]
+    from fixedpoint_som.certify import certificate_report, certify
+    cert = certify(tb)
+    row, cells = certificate_report(tb, cert, cells=True)
+    assert row["blocked_neurons"] == int(tb.blocked.sum())
+    assert row["e_bound_answered_mm"] == pytest.approx(st["e_bound_mm"]) and row["e_bound_answered_mm"] <= row["e_bound_mm"]
+    assert [r["blocked"] for r in cells] == tb.blocked.tolist()
     # the answered points' links never meet the box
     q, s = lookup(tb, ts.points)
     ok = (s & STATUS_BLOCKED) == 0
