@@ -101,7 +101,7 @@ import numpy as np
 from numba import njit, prange
 
 from fixedpoint_som.kinds import KINDS
-from fixedpoint_som.lookup import csr_index, linear_int, raw_codes, winner_metric
+from fixedpoint_som.lookup import STATUS_BLOCKED, csr_index, linear_int, raw_codes, winner_metric
 from fixedpoint_som.table import bits_per_neuron
 
 from .errors import ParameterError
@@ -393,12 +393,17 @@ class ChipTable:
         status = np.empty(q.shape[0], dtype=np.uint8)
         _answer(q, c, self._read["w"], self._read["theta"], self._read["A"], v.shifts, v.tmax,
                 np.int64((1 << self.r_w) - 1), out, status)
+        blocked = getattr(self.table, "blocked", None)
+        if blocked is not None:     # a table built with obstacles: the winner unit's blocked bit (not in the payload)
+            status |= np.where(blocked[c], np.uint8(STATUS_BLOCKED), np.uint8(0)).astype(np.uint8)
         return out, status
 
     def lookup_codes(self, xq) -> tuple[np.ndarray, np.ndarray]:
         """The chip's lookup of raw codes ``xq`` (M, 3): joint codes (M, J) int64 and status (M,) uint8.
 
-        Status bits as :func:`fixedpoint_som.lookup.lookup_codes`: 1 an input clamped, 2 an output saturated.
+        Status bits as :func:`fixedpoint_som.lookup.lookup_codes`: 1 an input clamped, 2 an output saturated, 8 the
+        winner unit is blocked (a table built with obstacles; its one bit per unit is beside the payload, not in the
+        chip's cost model).
         """
         return self.answer(xq, self.winners(xq))
 

@@ -21,3 +21,16 @@ def test_chip_answers_a_k_joint_table_as_the_table(k):
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(st, wst)
     assert chip.cycles()["phases"]["linear_4_1"] == linear_cycles(k) == 3 + 4 * k
+
+
+def test_chip_sets_blocked_as_the_table():
+    from fixedpoint_som.lookup import STATUS_BLOCKED
+    from naive.firmware_tables import k_joints_blocked
+    tb = k_joints_blocked(4, 11, 10, 9)
+    chip = ChipTable(tb, "ideal", "l2")
+    x = np.random.default_rng(9).integers(-50, (1 << 11) + 50, size=(3000, 3))
+    got, st = chip.lookup_codes(x)
+    want, wst = lookup_codes(tb, x, "brute")
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(st, wst)
+    assert (st & STATUS_BLOCKED).any()
