@@ -47,6 +47,70 @@ def _arr(ctype: str, name: str, vals, lit=str) -> str:
     return f"static const {ctype} {name}[{len(vals)}] = {{{', '.join(lit(v) for v in vals)}}};"
 
 
+def _rows(ctype: str, name: str, rows, lit=str) -> str:
+    body = ", ".join("{" + ", ".join(lit(x) for x in r) + "}" for r in rows)
+    return f"static const {ctype} {name}[{len(rows)}][{len(rows[0])}] = {{{body}}};"
+
+
+def joints_text(v) -> str:
+    """The body of the C's ``pose_joints`` for this arm (``_kernels.wrist_joints``, branch-free): per joint 4-6
+    v = wrap(sign e + const) (modulo 2^32), in0/iu/id = v, v + TURN, v - TURN inside the limits (:func:`joint_intervals`),
+    moved up where v is not inside and v + TURN is, else down where v - TURN is; inside unless one of the three."""
+    iv, span = joint_intervals(v.lo, v.hi)
+    lines = []
+
+    def test(j, k):
+        a, s = iv[j][k], span[j][k]
+        if s < 0:
+            return None
+        if s == (1 << 32) - 1:
+            return "1u"
+        return f"pose_in(v{j}, {'INT32_MIN' if a == -(1 << 31) else a}, INT64_C({s}))"
+    for j in range(3):
+        c = int(v.const[j]) % TURN
+        e = f"(uint32_t)e[{j}]" if int(v.sign[j]) > 0 else f"(0u - (uint32_t)e[{j}])"
+        lines.append(f"    int32_t v{j} = pose_i32({e} + {c}u);")
+    for j in range(3):
+        i0, iu, idn = test(j, 0), test(j, 1), test(j, 2)
+        if i0 == "1u":
+            lines.append(f"    q[{j}] = v{j};")
+            continue
+        i0 = i0 or "0u"
+        lines.append(f"    {{ uint32_t i0 = {i0};")
+        if iu is None and idn is None:
+            lines.append(f"      q[{j}] = v{j}; inside &= i0; }}")
+            continue
+        terms, moves = ["i0"], []
+        if iu is not None:
+            lines.append(f"      uint32_t iu = {iu};")
+            terms.append("iu")
+            moves.append(f"(int64_t)((1u - i0) & iu) * {_i64(TURN)}")
+        if idn is not None:
+            lines.append(f"      uint32_t id = {idn};")
+            terms.append("id")
+            not_up = " & (1u - iu)" if iu is not None else ""
+            moves.append(f"- (int64_t)((1u - i0){not_up} & id) * {_i64(TURN)}")
+        mv = " + ".join(moves).replace("+ -", "-")
+        lines.append(f"      q[{j}] = (int64_t)v{j} + {mv}; inside &= {' | '.join(terms)}; }}")
+    return "\n".join(lines)
+
+
+def joint_intervals(lo, hi):
+    """Per joint 4-6, the int32 intervals of the wrapped angle v in [-2^31, 2^31) for which v, v + TURN and
+    v - TURN lie in [lo, hi] (``_kernels.wrist_joints``'s three tests): (starts, spans), the span -1 for an
+    empty interval (``pose_in`` of the C is then never true)."""
+    iv, span = [], []
+    for l, h in zip((int(x) for x in lo), (int(x) for x in hi)):
+        a_row, s_row = [], []
+        for shift in (0, -TURN, TURN):
+            a, b = max(l + shift, -(1 << 31)), min(h + shift, (1 << 31) - 1)
+            a_row.append(a if a <= b else 0)
+            s_row.append(b - a if a <= b else -1)
+        iv.append(a_row)
+        span.append(s_row)
+    return iv, span
+
+
 class PosePart:
     """The pose entries of one export (see the module docstring); ``pt`` a PoseTable on the export's table."""
 
@@ -210,14 +274,13 @@ class PosePart:
         to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
         consts = [
-            _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
-            _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
-            _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
 ]
         codes = "\n".join(f"    q_raw[{3 + j}] = pose_code(q[{j}], {int(v.kc[j])}u, {_i64(v.kd[j])}, {int(v.gc[j])}u, "
                           f"{_i64(v.cmax[j])});" for j in range(3))
         band = int(v.band)
-        singular = "0" if band == 0 else f"ab < {band}u || 0x80000000u - ab < {band}u"
+        # ab < band or 2^31 - ab < band, ab in [0, 2^31], 1 <= band < 2^31: each difference's top bit (no branch)
+        singular = "0" if band == 0 else (f"(int)(((ab - {band}u) | (0x80000000u - ab - {band}u)) >> 31)"
+                                          f" * {N}_POSE_STATUS_SINGULAR")
         qf = f.quat_frac
         ax = self.um_axes
         pum = "\n".join(f"    p[{a}] = pose_code_um(p_um[{a}], {cv_lit(x.LO)}, {cv_lit(x.HI)}, {x.C0}u, &st);"
@@ -238,14 +301,14 @@ class PosePart:
                       f"\n                                    + pose_mul(rot[i][2], {n}_pose_kt[2]), {30 + int(v.gt)}u)")
         else:                 # t = 0: rshift(R 0, s) = 0, the centre is the tool point
             centre = "p"
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes,
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes, joints=joints_text(v),
                         sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
                         sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
-                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax),
+                        one16=one >> 4, one8=one >> 3, pmin=int(v.pmin), pmax=int(v.pmax),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
                         pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
                         pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),
