@@ -141,22 +141,22 @@ def test_host_many_poses_bit_exact(tmp):
 
 
 @pytest.mark.toolchain
+@pytest.mark.parametrize("target", targets.names())
 @pytest.mark.parametrize("name", ("ppuma", "ptri"))
-def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
-    """firmware_model.wcet.certify_pose on the Cortex-M3: the structural model reproduces every measured call
-    (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
-    header gains NAME_POSE_WCET_INSTR_CORTEX_M3."""
+def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp):
+    """firmware_model.wcet.certify_pose on every registered target: the structural model reproduces every measured
+    call (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
+    header gains NAME_POSE_WCET_INSTR_<TARGET>."""
     from firmware_model import wcet
-    t = targets.get("cortex-m3")
+    t = targets.get(target)
     why = t.available()
     if why:
         pytest.skip(why)
     if name == "ptri":       # the PUMA with a vertex kind (its lookup's own certificate, firmware_model.wcet.certify)
-        tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
-        ex = Export(tb, name, golden=64, pose=pose_table(tb, branch=-1))
+        ex = _ptri()
     else:
         ex, _ = _export(name, tmp)
-    r = wcet.certify_pose(ex, "cortex-m3", count=100)
+    r = wcet.certify_pose(ex, target, count=100)
     assert r.exact_fit, (r.unexercised, r.costs)
     assert r.costs["fallback"] > 0          # the fallback path was measured (the other branch's b)
     if name == "ppuma":      # the small llm table's own lookup is not certified by firmware_model.wcet.certify
@@ -167,4 +167,10 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
     ex2 = copy.copy(ex)
     ex2.files = dict(ex.files)
     wcet.annotate_pose_header(ex2, [r])
-    assert f"#define {name.upper()}_POSE_WCET_INSTR_CORTEX_M3 {r.wcet}u" in ex2.files[f"{name}.h"]
+    assert f"#define {wcet.pose_header_macro(name, target)} {r.wcet}u" in ex2.files[f"{name}.h"]
+
+
+@functools.lru_cache(maxsize=None)
+def _ptri():
+    tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
+    return Export(tb, "ptri", golden=64, pose=pose_table(tb, branch=-1))
