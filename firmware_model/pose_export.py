@@ -52,6 +52,42 @@ def _rows(ctype: str, name: str, rows, lit=str) -> str:
     return f"static const {ctype} {name}[{len(rows)}][{len(rows[0])}] = {{{body}}};"
 
 
+def quat_text(N: str, up: int) -> str:
+    """R (Q30, times |q|^2) and the orientation bit from the saturated quaternion codes qc[] (``_kernels.prepare``).
+
+    With 2f <= 30 (up = 30 - 2f >= 0) the products and sums are formed modulo 2^32 (one 32-bit multiply each):
+    on an unflagged pose every entry is within |q|^2 <= 17/16 2^30 < 2^31 and v9 = |q|^2 2^30 lies in [0, 2^32],
+    so the int32 reading of each entry is exact and v9 - ONE + ONE/16 modulo 2^32 exceeds ONE/8 exactly when
+    |v9 - ONE| > ONE/16 (the negative side wraps above 2^31; v9 = 2^32 reads as 0, off either way).  Else
+    64-bit products, each entry rounded to Q30 (pose_rs).  The test is branch-free; a flagged pose takes R = I."""
+    one, one16, one8 = 1 << 30, 1 << 26, 1 << 27
+    test = (f"    st = (int)((UINT64_C({one8}) - (uint32_t)(v[9] - {one}u + {one16}u)) >> 63)"
+            f" * {N}_POSE_STATUS_ORIENTATION;")
+    if up >= 0:
+        prod = ("        uint32_t w = (uint32_t)qc[0], x = (uint32_t)qc[1], y = (uint32_t)qc[2], z = (uint32_t)qc[3];\n"
+                "        uint32_t ww = w * w, xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;\n"
+                "        uint32_t wx = w * x, wy = w * y, wz = w * z;\n")
+        two, typ = "2u", "uint32_t"
+        to_q30 = f"    for (i = 0; i < 10; i++) v[i] <<= {up}u;\n" if up else ""
+        read = "pose_i32(v[3 * i + j])"
+    else:
+        prod = ("        int32_t w = qc[0], x = qc[1], y = qc[2], z = qc[3];\n"
+                "        int64_t ww = pose_mul(w, w), xx = pose_mul(x, x), yy = pose_mul(y, y), zz = pose_mul(z, z);\n"
+                "        int64_t xy = pose_mul(x, y), xz = pose_mul(x, z), yz = pose_mul(y, z);\n"
+                "        int64_t wx = pose_mul(w, x), wy = pose_mul(w, y), wz = pose_mul(w, z);\n")
+        two, typ = "2", "int64_t"
+        to_q30 = f"    for (i = 0; i < 10; i++) v[i] = pose_rs(v[i], {-up}u);\n"
+        read = "(int32_t)v[3 * i + j]"
+        test = test.replace("(uint32_t)(v[9] - ", "(uint32_t)((uint64_t)v[9] - ")
+    return (f"    {typ} v[10];\n    {{\n{prod}"
+            f"        v[0] = ww + xx - yy - zz; v[1] = {two} * (xy - wz); v[2] = {two} * (xz + wy);\n"
+            f"        v[3] = {two} * (xy + wz); v[4] = ww - xx + yy - zz; v[5] = {two} * (yz - wx);\n"
+            f"        v[6] = {two} * (xz - wy); v[7] = {two} * (yz + wx); v[8] = ww - xx - yy + zz; v[9] = ww + xx + yy + zz;\n"
+            f"    }}\n{to_q30}{test}\n"
+            "    for (i = 0; i < 3; i++)\n        for (j = 0; j < 3; j++)\n"
+            f"            rot[i][j] = st == 0 ? {read} : (i == j ? {one} : 0);")
+
+
 def joints_text(v) -> str:
     """The body of the C's ``pose_joints`` for this arm (``_kernels.wrist_joints``, branch-free): per joint 4-6
     v = wrap(sign e + const) (modulo 2^32), in0/iu/id = v, v + TURN, v - TURN inside the limits (:func:`joint_intervals`),
@@ -271,7 +307,6 @@ class PosePart:
         n, N = self.name, self.name.upper()
         v, f = self.v, self.pt.fmt
         up = 30 - int(v.f2)
-        to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
         consts = [
 ]
@@ -307,8 +342,8 @@ class PosePart:
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
-                        turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
-                        one16=one >> 4, one8=one >> 3, pmin=int(v.pmin), pmax=int(v.pmax),
+                        turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, quat=quat_text(N, up), one=one,
+                        pmin=int(v.pmin), pmax=int(v.pmax),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
                         pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
                         pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),
