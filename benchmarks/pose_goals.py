@@ -12,7 +12,7 @@ Usage: python benchmarks/pose_goals.py [--table trilinear:16:16,16,8] [--layout 
 3. Cortex-M3 instructions (qemu trace, firmware_model.targets) of NAME_pose_lookup on ``--calls`` poses of
    the set (and poses where the chosen branch leaves a limit and the other one is taken), beside a
    closed-form six-joint IK in soft-float double on the same poses in the same run; the certified worst case over
-   every input (``firmware_model.wcet.certify_pose``).
+   every input (``firmware_model.wcet.certify_pose``), and the same certificate on every other registered target.
 4. Host: pose lookups per second per core (one numba thread), CPU time and wall time.
 """
 from __future__ import annotations
@@ -130,6 +130,15 @@ def main(argv=None):
                   f"edge and fallback poses, model exact on every call: {pw.exact_fit}; "
                   f"{time.perf_counter() - t0:.0f} s): {worst_txt}; measured max {pw.max_measured}; "
                   f"{wcet.pose_header_macro('arm6', 'cortex-m3')}")
+            others = []
+            for tg in targets.names():           # the same certificate on every other registered target
+                t = targets.get(tg)
+                if tg == "cortex-m3" or t.available():
+                    continue
+                po = wcet.certify_pose(ex, tg, count=a.calls)
+                others.append(f"{tg} {po.wcet if po.wcet is not None else 'not certified'} (median {po.median:g}, "
+                              f"measured max {po.max_measured}, exact {po.exact_fit})")
+            print("  certified worst case on the other targets: " + ("; ".join(others) or "none available"))
     # -- host speed
     qs = pose_set(pt, a.queries, 1, a.cone)
     pc, qc, _ = encode_pose(pt, qs.p, qs.quat)
