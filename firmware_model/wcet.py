@@ -876,13 +876,10 @@ def _pose_worst(fixed: int, c: dict, n_cordic: int) -> int:
     """The model's maximum: each group of features at its largest count, with a positive cost only."""
     def pos(*names):
         return max([0] + [c.get(n, 0) for n in names])
-    from fixedpoint_som.pose import JOINT_PATHS
-    base = (fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + pos("n2_high") + 3 * pos("clamp_lo", "clamp_hi")
-            + pos("singular_lo") + 3 * pos(*(f"j1_{k}" for k in JOINT_PATHS)) + 3 * pos("q_neg"))
+    base = fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + 3 * pos("clamp_lo", "clamp_hi")
     per_atan = pos("atan_fold") + sum(pos(f"atan_neg{i}") for i in range(n_cordic))
     no_fallback = base + 3 * per_atan
-    fallback = (base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
-                + 3 * pos(*(f"j2_{k}" for k in JOINT_PATHS)))
+    fallback = base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
     return int(max(no_fallback, fallback))
 
 
@@ -893,13 +890,13 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     plus the rest, counted on every call as the total less the instructions from ``NAME_lookup``'s entry back to
     the caller (``firmware_model.pose_export.pose_call_counts``).  The rest is straight-line code but for the
     branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation and orientation, the tool
-    point's clamps, the arctangents' folds and their iterations with y < 0 -- the roundings are branch-free --,
-    the singular test, each joint's limit path on either branch, the fallback, the output codes' saturations
-    and signs), so its count is ``fixed + sum_k c_k f_k`` with integer costs, fitted and checked exact on every
-    measured call; its maximum takes each group at its largest count (every input is a pose: no count exceeds
-    it).  A feature no call exercised and that the arm allows leaves the worst case uncertified."""
+    point's clamps, the arctangents' folds and their iterations with y < 0, the fallback and whether the other
+    branch is inside; the roundings, the orientation, singular and limit tests, the codes' saturation and the
+    ARMv6-M products' signs are branch-free), so its count is ``fixed + sum_k c_k f_k`` with integer costs,
+    fitted and checked exact on every measured call; its maximum takes each group at its largest count (every
+    input is a pose: no count exceeds it).  A feature no call exercised leaves the worst case uncertified."""
     import tempfile as _tf
-    from fixedpoint_som.pose import N_CORDIC, joint_paths_possible, pose_lookup_codes, wrist_path
+    from fixedpoint_som.pose import N_CORDIC, pose_lookup_codes, wrist_path
     from .pose_export import pose_call_counts
     t = targets.get(target)
     pc, qc, n_set = pose_inputs(ex, count, seed)
@@ -913,8 +910,7 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     F = wrist_path(ex.pose.pt, pc, qc)
     names = list(F)
     fixed, costs, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), rest, names)
-    can = joint_paths_possible(ex.pose.pt)
-    missing = [n for n in unexercised if not (n[:3] in ("j1_", "j2_") and n[3:] not in can)]
+    missing = list(unexercised)
     rest_worst = _pose_worst(fixed, costs, N_CORDIC) if exact and not missing else None
     missing += lk_missing
     wcet = None if rest_worst is None or lookup_wcet is None else int(lookup_wcet + rest_worst)

@@ -1,10 +1,11 @@
 """The path a pose takes through the integer wrist lookup: the structural quantities its branches test.
 
 :func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
-decides on: the quaternion's saturations and orientation flag, the tool point's clamps, for each
-arctangent call the fold (x < 0) and the iterations with y < 0, the singular test, each joint's
-limit move (one turn up, down, or outside below or above), the branch fallback and whether the other
-branch is inside, and the signs of the joints 4-6 before their codes (the codes' saturation is branch-free).
+branches on: the quaternion's saturations and the orientation flag (a flagged pose takes R = I), the tool
+point's clamps, for each arctangent call the fold (x < 0) and the iterations with y < 0, and the branch
+fallback and whether the other branch is inside.  Everything else the C computes without a branch (the
+roundings, the orientation and singular tests, each joint's limit tests -- int32 intervals fixed at export --,
+the codes' saturation and, on ARMv6-M, the products' signs), so no other value changes the count.
 ``firmware_model.wcet.certify_pose`` fits the C's instruction count to them (docs/pose.md section 8).
 """
 from __future__ import annotations
@@ -95,21 +96,14 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
     s3 = [np.empty(3, dtype=np.int64) for _ in range(3)]
     act = np.empty(3, dtype=np.bool_)
     qmax = (1 << (int(v.f2) // 2)) - 1
-    names = (["qsat_lo", "qsat_hi", "orientation", "n2_high", "clamp_lo", "clamp_hi", "singular_lo", "fallback",
-              "other_inside"] + list(ATAN_FEATURES)
-             + [f"j{n}_{k}" for n in (1, 2) for k in JOINT_PATHS] + ["q_neg"])
+    names = ["qsat_lo", "qsat_hi", "orientation", "clamp_lo", "clamp_hi", "fallback", "other_inside"] + list(ATAN_FEATURES)
     F = {n: np.zeros(M, dtype=np.int64) for n in names}
     sb = int(v.sb)
-    band = int(v.band)
     for m in range(M):
         for x in qc[m]:
             F["qsat_lo"][m] += int(x) < -qmax - 1
             F["qsat_hi"][m] += int(x) > qmax
         F["orientation"][m] = int(st0[m]) & PK.STATUS_ORIENTATION != 0
-        n2 = sum(int(x) * int(x) for x in np.clip(qc[m], -qmax - 1, qmax))
-        up = PK.ONE_BITS - int(v.f2)
-        n2 = n2 << up if up >= 0 else int(PK.rshift(np.int64(n2), -up))
-        F["n2_high"][m] = n2 - PK.ONE > (PK.ONE >> 4)
         for x in pc[m]:
             F["clamp_lo"][m] += int(x) < int(v.pmin)
             F["clamp_hi"][m] += int(x) > int(v.pmax)
@@ -121,25 +115,13 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
         paths, e, keep = _euler_path(R03, rot[m], v.H, sb)
         for p in paths:
             count(p)
-        F["singular_lo"][m] = abs(e[1]) < band
-        jp, q, inside = _joints_path(e, v)
-        for j in jp:
-            if j:
-                F[f"j1_{JOINT_PATHS[j - 1]}"][m] += 1
+        _, _, inside = _joints_path(e, v)
         if not inside and bool(v.fallback):
             F["fallback"][m] = 1
             p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
             count(p)
             e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
-            jp2, q2, in2 = _joints_path(e2, v)
-            for j in jp2:
-                if j:
-                    F[f"j2_{JOINT_PATHS[j - 1]}"][m] += 1
-            if in2:
-                F["other_inside"][m] = 1
-                q = q2
-        for j in range(3):
-            F["q_neg"][m] += q[j] < 0
+            F["other_inside"][m] = int(_joints_path(e2, v)[2])
     return F
 
 
