@@ -174,3 +174,52 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp)
 def _ptri():
     tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
     return Export(tb, "ptri", golden=64, pose=pose_table(tb, branch=-1))
+
+
+def test_joint_limits_text_is_wrist_joints_for_limits_beyond_a_turn(tmp):
+    """The C's pose_joints (written out per arm from int32 intervals, branch-free) moves each joint a turn up or
+    down and flags it outside exactly as ``_kernels.wrist_joints`` does, on limits the built-ins do not have:
+    ranges beyond a turn on either side, a narrow one, one of two turns."""
+    from types import SimpleNamespace
+    from fixedpoint_som.pose import _kernels as PK
+    from firmware_model.pose_export import joints_text
+    try:
+        gcc = tc.need("gcc")
+    except tc.ToolMissing as exc:
+        pytest.skip(str(exc))
+    deg = lambda d: int(round(d / 360.0 * PK.TURN))        # noqa: E731
+    cases = [((0, 400), (-400, -20), (100, 120)), ((-350, 350), (-720, 0), (-30, 700)), ((-180, 179), (5, 6), (-1, 1))]
+    rng = np.random.default_rng(4)
+    ex, d = _export("ppuma", tmp)
+    src = ex.files["ppuma.c"]
+    helpers = "".join(re.search(r"POSE_INLINE %s\(.*?\n}\n" % f, src, re.S).group(0)
+                      for f in (r"int32_t pose_i32", r"uint32_t pose_in"))
+    e = rng.integers(-PK.HALF, PK.HALF, (400, 3))
+    e[:6] = [[-PK.HALF] * 3, [PK.HALF - 1] * 3, [0] * 3, [deg(100)] * 3, [deg(-20)] * 3, [deg(120)] * 3]
+    up = down = outside = 0
+    for k, lim in enumerate(cases):
+        v = SimpleNamespace(lo=np.array([deg(a) for a, _ in lim], dtype=np.int64),
+                            hi=np.array([deg(b) for _, b in lim], dtype=np.int64),
+                            sign=np.array([1, -1, 1], dtype=np.int64),
+                            const=np.array([0, deg(30), deg(-200)], dtype=np.int64))
+        body = ("#include <stdint.h>\n#include <stdio.h>\n#define POSE_INLINE static inline\n" + helpers
+                + "static int pose_joints(const int32_t e[3], int64_t q[3])\n{\n    uint32_t inside = 1u;\n"
+                + joints_text(v) + "\n    return (int)inside;\n}\nstatic const int32_t E[][3] = {"
+                + ",".join("{%d,%d,%d}" % tuple(int(x) for x in r) for r in e) + "};\n"
+                "int main(void)\n{\n    unsigned m;\n    for (m = 0; m < sizeof E / sizeof E[0]; m++) {\n"
+                "        int64_t q[3];\n        int in = pose_joints(E[m], q);\n"
+                "        printf(\"%d %lld %lld %lld\\n\", in, (long long)q[0], (long long)q[1], (long long)q[2]);\n"
+                "    }\n    return 0;\n}\n")
+        c = os.path.join(tmp, f"joints{k}.c")
+        with open(c, "w") as fh:
+            fh.write(body)
+        exe = c[:-2]
+        tc.run_tool([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wconversion", "-Werror", "-fsanitize=undefined",
+                     "-fno-sanitize-recover", c, "-o", exe])
+        out = tc.run_tool([exe]).stdout.split("\n")
+        for m in range(len(e)):
+            q = np.empty(3, dtype=np.int64)
+            inside = PK.wrist_joints(e[m].astype(np.int64), v.sign, v.const, v.lo, v.hi, q)
+            assert out[m].split() == [str(int(inside))] + [str(int(x)) for x in q], (k, m)
+            up, down, outside = up + (q >= PK.HALF).sum(), down + (q < -PK.HALF).sum(), outside + (not inside)
+    assert up and down and outside, (up, down, outside)     # joints moved a turn up, down, and left outside
