@@ -47,6 +47,106 @@ def _arr(ctype: str, name: str, vals, lit=str) -> str:
     return f"static const {ctype} {name}[{len(vals)}] = {{{', '.join(lit(v) for v in vals)}}};"
 
 
+def _rows(ctype: str, name: str, rows, lit=str) -> str:
+    body = ", ".join("{" + ", ".join(lit(x) for x in r) + "}" for r in rows)
+    return f"static const {ctype} {name}[{len(rows)}][{len(rows[0])}] = {{{body}}};"
+
+
+def quat_text(N: str, up: int) -> str:
+    """R (Q30, times |q|^2) and the orientation bit from the saturated quaternion codes qc[] (``_kernels.prepare``).
+
+    With 2f <= 30 (up = 30 - 2f >= 0) the products and sums are formed modulo 2^32 (one 32-bit multiply each):
+    on an unflagged pose every entry is within |q|^2 <= 17/16 2^30 < 2^31 and v9 = |q|^2 2^30 lies in [0, 2^32],
+    so the int32 reading of each entry is exact and v9 - ONE + ONE/16 modulo 2^32 exceeds ONE/8 exactly when
+    |v9 - ONE| > ONE/16 (the negative side wraps above 2^31; v9 = 2^32 reads as 0, off either way).  Else
+    64-bit products, each entry rounded to Q30 (pose_rs).  The test is branch-free; a flagged pose takes R = I."""
+    one, one16, one8 = 1 << 30, 1 << 26, 1 << 27
+    test = (f"    st = (int)((UINT64_C({one8}) - (uint32_t)(v[9] - {one}u + {one16}u)) >> 63)"
+            f" * {N}_POSE_STATUS_ORIENTATION;")
+    if up >= 0:
+        prod = ("        uint32_t w = (uint32_t)qc[0], x = (uint32_t)qc[1], y = (uint32_t)qc[2], z = (uint32_t)qc[3];\n"
+                "        uint32_t ww = w * w, xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;\n"
+                "        uint32_t wx = w * x, wy = w * y, wz = w * z;\n")
+        two, typ = "2u", "uint32_t"
+        to_q30 = f"    for (i = 0; i < 10; i++) v[i] <<= {up}u;\n" if up else ""
+        read = "pose_i32(v[3 * i + j])"
+    else:
+        prod = ("        int32_t w = qc[0], x = qc[1], y = qc[2], z = qc[3];\n"
+                "        int64_t ww = pose_mul(w, w), xx = pose_mul(x, x), yy = pose_mul(y, y), zz = pose_mul(z, z);\n"
+                "        int64_t xy = pose_mul(x, y), xz = pose_mul(x, z), yz = pose_mul(y, z);\n"
+                "        int64_t wx = pose_mul(w, x), wy = pose_mul(w, y), wz = pose_mul(w, z);\n")
+        two, typ = "2", "int64_t"
+        to_q30 = f"    for (i = 0; i < 10; i++) v[i] = pose_rs(v[i], {-up}u);\n"
+        read = "(int32_t)v[3 * i + j]"
+        test = test.replace("(uint32_t)(v[9] - ", "(uint32_t)((uint64_t)v[9] - ")
+    return (f"    {typ} v[10];\n    {{\n{prod}"
+            f"        v[0] = ww + xx - yy - zz; v[1] = {two} * (xy - wz); v[2] = {two} * (xz + wy);\n"
+            f"        v[3] = {two} * (xy + wz); v[4] = ww - xx + yy - zz; v[5] = {two} * (yz - wx);\n"
+            f"        v[6] = {two} * (xz - wy); v[7] = {two} * (yz + wx); v[8] = ww - xx - yy + zz; v[9] = ww + xx + yy + zz;\n"
+            f"    }}\n{to_q30}{test}\n"
+            "    for (i = 0; i < 3; i++)\n        for (j = 0; j < 3; j++)\n"
+            f"            rot[i][j] = st == 0 ? {read} : (i == j ? {one} : 0);")
+
+
+def joints_text(v) -> str:
+    """The body of the C's ``pose_joints`` for this arm (``_kernels.wrist_joints``, branch-free): per joint 4-6
+    v = wrap(sign e + const) (modulo 2^32), in0/iu/id = v, v + TURN, v - TURN inside the limits (:func:`joint_intervals`),
+    moved up where v is not inside and v + TURN is, else down where v - TURN is; inside unless one of the three."""
+    iv, span = joint_intervals(v.lo, v.hi)
+    lines = []
+
+    def test(j, k):
+        a, s = iv[j][k], span[j][k]
+        if s < 0:
+            return None
+        if s == (1 << 32) - 1:
+            return "1u"
+        return f"pose_in(v{j}, {'INT32_MIN' if a == -(1 << 31) else a}, INT64_C({s}))"
+    for j in range(3):
+        c = int(v.const[j]) % TURN
+        e = f"(uint32_t)e[{j}]" if int(v.sign[j]) > 0 else f"(0u - (uint32_t)e[{j}])"
+        lines.append(f"    int32_t v{j} = pose_i32({e} + {c}u);")
+    for j in range(3):
+        i0, iu, idn = test(j, 0), test(j, 1), test(j, 2)
+        if i0 == "1u":
+            lines.append(f"    q[{j}] = v{j};")
+            continue
+        i0 = i0 or "0u"
+        lines.append(f"    {{ uint32_t i0 = {i0};")
+        if iu is None and idn is None:
+            lines.append(f"      q[{j}] = v{j}; inside &= i0; }}")
+            continue
+        terms, moves = ["i0"], []
+        if iu is not None:
+            lines.append(f"      uint32_t iu = {iu};")
+            terms.append("iu")
+            moves.append(f"(int64_t)((1u - i0) & iu) * {_i64(TURN)}")
+        if idn is not None:
+            lines.append(f"      uint32_t id = {idn};")
+            terms.append("id")
+            not_up = " & (1u - iu)" if iu is not None else ""
+            moves.append(f"- (int64_t)((1u - i0){not_up} & id) * {_i64(TURN)}")
+        mv = " + ".join(moves).replace("+ -", "-")
+        lines.append(f"      q[{j}] = (int64_t)v{j} + {mv}; inside &= {' | '.join(terms)}; }}")
+    return "\n".join(lines)
+
+
+def joint_intervals(lo, hi):
+    """Per joint 4-6, the int32 intervals of the wrapped angle v in [-2^31, 2^31) for which v, v + TURN and
+    v - TURN lie in [lo, hi] (``_kernels.wrist_joints``'s three tests): (starts, spans), the span -1 for an
+    empty interval (``pose_in`` of the C is then never true)."""
+    iv, span = [], []
+    for l, h in zip((int(x) for x in lo), (int(x) for x in hi)):
+        a_row, s_row = [], []
+        for shift in (0, -TURN, TURN):
+            a, b = max(l + shift, -(1 << 31)), min(h + shift, (1 << 31) - 1)
+            a_row.append(a if a <= b else 0)
+            s_row.append(b - a if a <= b else -1)
+        iv.append(a_row)
+        span.append(s_row)
+    return iv, span
+
+
 class PosePart:
     """The pose entries of one export (see the module docstring); ``pt`` a PoseTable on the export's table."""
 
@@ -207,17 +307,15 @@ class PosePart:
         n, N = self.name, self.name.upper()
         v, f = self.v, self.pt.fmt
         up = 30 - int(v.f2)
-        to_q30 = f"v[i] * INT64_C({1 << up})" if up >= 0 else f"pose_rs(v[i], {-up}u)"
         one = 1 << 30
         consts = [
-            _arr("int8_t", f"{n}_pose_sign", v.sign.tolist()),
-            _arr("int64_t", f"{n}_pose_const", v.const.tolist(), _i64),
-            _arr("int64_t", f"{n}_pose_lo", v.lo.tolist(), _i64), _arr("int64_t", f"{n}_pose_hi", v.hi.tolist(), _i64),
 ]
         codes = "\n".join(f"    q_raw[{3 + j}] = pose_code(q[{j}], {int(v.kc[j])}u, {_i64(v.kd[j])}, {int(v.gc[j])}u, "
                           f"{_i64(v.cmax[j])});" for j in range(3))
         band = int(v.band)
-        singular = "0" if band == 0 else f"ab < {band}u || 0x80000000u - ab < {band}u"
+        # ab < band or 2^31 - ab < band, ab in [0, 2^31], 1 <= band < 2^31: each difference's top bit (no branch)
+        singular = "0" if band == 0 else (f"(int)(((ab - {band}u) | (0x80000000u - ab - {band}u)) >> 31)"
+                                          f" * {N}_POSE_STATUS_SINGULAR")
         qf = f.quat_frac
         ax = self.um_axes
         pum = "\n".join(f"    p[{a}] = pose_code_um(p_um[{a}], {cv_lit(x.LO)}, {cv_lit(x.HI)}, {x.C0}u, &st);"
@@ -238,14 +336,14 @@ class PosePart:
                       f"\n                                    + pose_mul(rot[i][2], {n}_pose_kt[2]), {30 + int(v.gt)}u)")
         else:                 # t = 0: rshift(R 0, s) = 0, the centre is the tool point
             centre = "p"
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes,
+        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes, joints=joints_text(v),
                         sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
                         sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
                         atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
                         kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
-                        turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, to_q30=to_q30, one=one,
-                        one16=one >> 4, pmin=int(v.pmin), pmax=int(v.pmax),
+                        turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, quat=quat_text(N, up), one=one,
+                        pmin=int(v.pmin), pmax=int(v.pmax),
                         sb=int(v.sb), singular=singular, fallback=1 if bool(v.fallback) else 0,
                         pxmax=(1 << self.pbits) - 1, pbias=self.pbias, pum_M=ax[0].M, pum_F=ax[0].F,
                         pum_codes=pum, urad6=urad6, pxp1=flit(float(1 << self.pbits)), qone_f=flit(2.0 ** qf),

@@ -141,22 +141,22 @@ def test_host_many_poses_bit_exact(tmp):
 
 
 @pytest.mark.toolchain
+@pytest.mark.parametrize("target", targets.names())
 @pytest.mark.parametrize("name", ("ppuma", "ptri"))
-def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
-    """firmware_model.wcet.certify_pose on the Cortex-M3: the structural model reproduces every measured call
-    (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
-    header gains NAME_POSE_WCET_INSTR_CORTEX_M3."""
+def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp):
+    """firmware_model.wcet.certify_pose on every registered target: the structural model reproduces every measured
+    call (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
+    header gains NAME_POSE_WCET_INSTR_<TARGET>."""
     from firmware_model import wcet
-    t = targets.get("cortex-m3")
+    t = targets.get(target)
     why = t.available()
     if why:
         pytest.skip(why)
     if name == "ptri":       # the PUMA with a vertex kind (its lookup's own certificate, firmware_model.wcet.certify)
-        tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
-        ex = Export(tb, name, golden=64, pose=pose_table(tb, branch=-1))
+        ex = _ptri()
     else:
         ex, _ = _export(name, tmp)
-    r = wcet.certify_pose(ex, "cortex-m3", count=100)
+    r = wcet.certify_pose(ex, target, count=100)
     assert r.exact_fit, (r.unexercised, r.costs)
     assert r.costs["fallback"] > 0          # the fallback path was measured (the other branch's b)
     if name == "ppuma":      # the small llm table's own lookup is not certified by firmware_model.wcet.certify
@@ -167,4 +167,59 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, tmp):
     ex2 = copy.copy(ex)
     ex2.files = dict(ex.files)
     wcet.annotate_pose_header(ex2, [r])
-    assert f"#define {name.upper()}_POSE_WCET_INSTR_CORTEX_M3 {r.wcet}u" in ex2.files[f"{name}.h"]
+    assert f"#define {wcet.pose_header_macro(name, target)} {r.wcet}u" in ex2.files[f"{name}.h"]
+
+
+@functools.lru_cache(maxsize=None)
+def _ptri():
+    tb = build_kind_table(Workspace(), "trilinear", 5, 12, 12, 10)
+    return Export(tb, "ptri", golden=64, pose=pose_table(tb, branch=-1))
+
+
+def test_joint_limits_text_is_wrist_joints_for_limits_beyond_a_turn(tmp):
+    """The C's pose_joints (written out per arm from int32 intervals, branch-free) moves each joint a turn up or
+    down and flags it outside exactly as ``_kernels.wrist_joints`` does, on limits the built-ins do not have:
+    ranges beyond a turn on either side, a narrow one, one of two turns."""
+    from types import SimpleNamespace
+    from fixedpoint_som.pose import _kernels as PK
+    from firmware_model.pose_export import joints_text
+    try:
+        gcc = tc.need("gcc")
+    except tc.ToolMissing as exc:
+        pytest.skip(str(exc))
+    deg = lambda d: int(round(d / 360.0 * PK.TURN))        # noqa: E731
+    cases = [((0, 400), (-400, -20), (100, 120)), ((-350, 350), (-720, 0), (-30, 700)), ((-180, 179), (5, 6), (-1, 1))]
+    rng = np.random.default_rng(4)
+    ex, d = _export("ppuma", tmp)
+    src = ex.files["ppuma.c"]
+    helpers = "".join(re.search(r"POSE_INLINE %s\(.*?\n}\n" % f, src, re.S).group(0)
+                      for f in (r"int32_t pose_i32", r"uint32_t pose_in"))
+    e = rng.integers(-PK.HALF, PK.HALF, (400, 3))
+    e[:6] = [[-PK.HALF] * 3, [PK.HALF - 1] * 3, [0] * 3, [deg(100)] * 3, [deg(-20)] * 3, [deg(120)] * 3]
+    up = down = outside = 0
+    for k, lim in enumerate(cases):
+        v = SimpleNamespace(lo=np.array([deg(a) for a, _ in lim], dtype=np.int64),
+                            hi=np.array([deg(b) for _, b in lim], dtype=np.int64),
+                            sign=np.array([1, -1, 1], dtype=np.int64),
+                            const=np.array([0, deg(30), deg(-200)], dtype=np.int64))
+        body = ("#include <stdint.h>\n#include <stdio.h>\n#define POSE_INLINE static inline\n" + helpers
+                + "static int pose_joints(const int32_t e[3], int64_t q[3])\n{\n    uint32_t inside = 1u;\n"
+                + joints_text(v) + "\n    return (int)inside;\n}\nstatic const int32_t E[][3] = {"
+                + ",".join("{%d,%d,%d}" % tuple(int(x) for x in r) for r in e) + "};\n"
+                "int main(void)\n{\n    unsigned m;\n    for (m = 0; m < sizeof E / sizeof E[0]; m++) {\n"
+                "        int64_t q[3];\n        int in = pose_joints(E[m], q);\n"
+                "        printf(\"%d %lld %lld %lld\\n\", in, (long long)q[0], (long long)q[1], (long long)q[2]);\n"
+                "    }\n    return 0;\n}\n")
+        c = os.path.join(tmp, f"joints{k}.c")
+        with open(c, "w") as fh:
+            fh.write(body)
+        exe = c[:-2]
+        tc.run_tool([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Wconversion", "-Werror", "-fsanitize=undefined",
+                     "-fno-sanitize-recover", c, "-o", exe])
+        out = tc.run_tool([exe]).stdout.split("\n")
+        for m in range(len(e)):
+            q = np.empty(3, dtype=np.int64)
+            inside = PK.wrist_joints(e[m].astype(np.int64), v.sign, v.const, v.lo, v.hi, q)
+            assert out[m].split() == [str(int(inside))] + [str(int(x)) for x in q], (k, m)
+            up, down, outside = up + (q >= PK.HALF).sum(), down + (q < -PK.HALF).sum(), outside + (not inside)
+    assert up and down and outside, (up, down, outside)     # joints moved a turn up, down, and left outside
