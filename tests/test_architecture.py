@@ -499,3 +499,13 @@ def test_kind_fork_checker_catches(text):
 def test_kind_fork_checker_allows_registry_lookups():
     ok = 'k = kind_of(t)\nif k.uses_r_A:\n    pass\nrows = [r for r in rows if r["kind"] == k.name]\nx = meta.get("kind")\n'
     assert not kind_forks_in_source(ok, {"llm", "trilinear", "blend", "curvature"})
+
+
+def test_test_modules_have_unique_basenames():
+    """pytest imports test modules by basename (no packages under tests/): two test_x.py in different folders
+    stop the whole collection ("import file mismatch")."""
+    import collections
+    root = os.path.dirname(__file__)
+    names = collections.Counter(f for _, _, files in os.walk(root) for f in files
+                                if f.startswith("test_") and f.endswith(".py"))
+    assert [n for n, c in names.items() if c > 1] == []
