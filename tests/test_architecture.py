@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
 import re
 import textwrap
 from dataclasses import dataclass
