@@ -76,7 +76,7 @@ from numba import njit
 
 from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
 from fixedpoint_som.formats import saturate as sat
-from fixedpoint_som.robot import fk_scalar
+from fixedpoint_som.robot import fk_joints, fk_scalar
 from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
 
 RATE_BITS = 24
@@ -188,8 +188,8 @@ class MotorView(NamedTuple):
     gbuf: np.ndarray
     mode: np.int64
     seedkey: np.uint64
-    th: np.ndarray           # (N, 3) int64 codes or float64 rad
-    A: np.ndarray            # (N, 3, 3) int64 codes or float64 rad/m
+    th: np.ndarray           # (N, k) int64 codes or float64 rad
+    A: np.ndarray            # (N, k, 3) int64 codes or float64 rad/m
     nb_out: np.ndarray       # neighbourhood of (2.4)
     geom: object             # the arm, robot.ArmView (fk_scalar)
     rule: np.int64           # RULE_PAPER or RULE_TWOSTEP
@@ -199,15 +199,22 @@ class MotorView(NamedTuple):
     offs: np.ndarray         # (3,) position offsets (m)
     scale: float             # position LSB (m)
     rw: np.int64
-    shifts: np.ndarray       # (3,) int64 gain shifts s_i
-    tmax: np.ndarray         # (3,) int64 joint code maxima
+    shifts: np.ndarray       # (k,) int64 gain shifts s_i
+    tmax: np.ndarray         # (k,) int64 joint code maxima
     amin: np.int64           # gain code range
     amax: np.int64
-    th_off: np.ndarray       # (3,) joint offsets (rad)
-    th_scale: np.ndarray     # (3,) joint LSBs (rad)
+    th_off: np.ndarray       # (k,) joint offsets (rad)
+    th_scale: np.ndarray     # (k,) joint LSBs (rad)
     lscale2: object = 0.0    # log learning: L^2 of the NLMS regressor (int64 position LSB^2 or float64 m^2)
     corr: np.int64 = np.int64(0)   # (2.4) towards the winner's correction (relearning), see output_step
     guard_max: object = np.inf     # two-step: no A estimate from a fine move with max|dv_j| beyond this (LSBs or m)
+    # k joints and the changed (2.4) (see the module docstring)
+    kgeom: object = None           # the k-joint chain view (robot.fk_joints; k = 3: unused, geom moves)
+    qf: np.ndarray = None          # (k,) float64 scratch of the robot's joint values
+    null_target: np.ndarray = None  # (N, k) the criterion's step U_k = -eta grad c(Theta_k) (joint codes or rad)
+    crit: np.int64 = np.int64(0)   # 1: add the projected step P_c U_c to Theta*_c (null_step)
+    explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
+    null_bits: np.int64 = np.int64(20)  # integer: bits of the scaled null vector (null_scale)
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------
@@ -274,29 +281,38 @@ def sense(w, x0, x1, x2, rob):
     """Step 1: the query x (m) as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
 
 
-def _command_int(w, th, A, shifts, tmax, c, x0, x1, x2):
+def _command_int(w, th, A, shifts, tmax, c, x0, x1, x2, p):
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
-    t0, _ = linear_int(th[c, 0], A[c, 0, 0], A[c, 0, 1], A[c, 0, 2], d0, d1, d2, shifts[0], tmax[0])
-    t1, _ = linear_int(th[c, 1], A[c, 1, 0], A[c, 1, 1], A[c, 1, 2], d0, d1, d2, shifts[1], tmax[1])
-    t2, _ = linear_int(th[c, 2], A[c, 2, 0], A[c, 2, 1], A[c, 2, 2], d0, d1, d2, shifts[2], tmax[2])
-    return t0, t1, t2
+    for a in range(p.shape[0]):
+        t, _ = linear_int(th[c, a], A[c, a, 0], A[c, a, 1], A[c, a, 2], d0, d1, d2, shifts[a], tmax[a])
+        p[a] = t
 
 
-def _command_float(w, th, A, shifts, tmax, c, x0, x1, x2):
-    return linear_float(c, x0, x1, x2, w, th, A)
+def _command_float(w, th, A, shifts, tmax, c, x0, x1, x2, p):
+    d0 = x0 - w[c, 0]
+    d1 = x1 - w[c, 1]
+    d2 = x2 - w[c, 2]
+    for a in range(p.shape[0]):           # ``lookup.linear_float``'s order of operations, joint by joint
+        p[a] = th[c, a] + A[c, a, 0] * d0 + A[c, a, 1] * d1 + A[c, a, 2] * d2
 
 
 @arithmetic(_command_int, _command_float)
-def command(w, th, A, shifts, tmax, c, x0, x1, x2):
-    """Step 4: Theta0 = Theta_c + A_c (x - w_c) (4.1) -- ``linear_int`` (the core lookup) or ``linear_float``."""
+def command(w, th, A, shifts, tmax, c, x0, x1, x2, p):
+    """Step 4: p = Theta_c + A_c (x - w_c) (4.1), the k joints -- ``lookup.linear_int`` (the core lookup) per joint, or
+    float64 in ``lookup.linear_float``'s order."""
 
 
-def _robot_int(p0, p1, p2, rob):
-    geom, th_off, th_scale, offs, scale, rw = rob
-    fx, fy, fz = fk_scalar(geom, th_off[0] + th_scale[0] * p0, th_off[1] + th_scale[1] * p1,
-                           th_off[2] + th_scale[2] * p2)
+def _robot_int(p, rob):
+    geom, th_off, th_scale, offs, scale, rw, kgeom, qf = rob
+    if p.shape[0] == 3:
+        fx, fy, fz = fk_scalar(geom, th_off[0] + th_scale[0] * p[0], th_off[1] + th_scale[1] * p[1],
+                               th_off[2] + th_scale[2] * p[2])
+    else:
+        for a in range(p.shape[0]):
+            qf[a] = th_off[a] + th_scale[a] * p[a]
+        fx, fy, fz = fk_joints(kgeom, qf)
     slo = -(np.int64(1) << rw)
     shi = (np.int64(2) << rw) - 1
     # the extended sensor: the position code (one text with the lookup's), saturated to [slo, shi]
@@ -306,15 +322,19 @@ def _robot_int(p0, p1, p2, rob):
     return c0, c1, c2
 
 
-def _robot_float(p0, p1, p2, rob):
-    return fk_scalar(rob[0], p0, p1, p2)
+def _robot_float(p, rob):
+    if p.shape[0] == 3:
+        return fk_scalar(rob[0], p[0], p[1], p[2])
+    return fk_joints(rob[6], p)
 
 
 @arithmetic(_robot_int, _robot_float)
-def robot(p0, p1, p2, rob):
-    """The robot moves to the joint command p (codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
+def robot(p, rob):
+    """The robot moves to the joint command p (k codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
 
-    rob = (geom, th_off, th_scale, offs, scale, rw): the robot, the joint and position formats (float: placeholders).
+    rob = (geom, th_off, th_scale, offs, scale, rw, kgeom, qf): the arm's three-joint view (``fk_scalar``, k = 3),
+    the joint and position formats (float: placeholders), the k-joint chain view (``fk_joints``, k > 3) and a
+    float scratch of k joint values.
     """
 
 
@@ -332,17 +352,34 @@ def joint_step(A, base, c, a, dx, acc, shifts, tmax):
     """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a."""
 
 
-def _realised_int(s, p, a, acc, shifts):
+def _realised_int(s, p, a, acc, shifts, explore):
     return (s - p) << shifts[a]
 
 
-def _realised_float(s, p, a, acc, shifts):
+def _realised_float(s, p, a, acc, shifts, explore):
+    if explore != 0:
+        return s - p
     return acc[a]
 
 
 @arithmetic(_realised_int, _realised_float)
-def realised(s, p, a, acc, shifts):
-    """The fine move's joint step in acc units: (s_a - p_a) 2^s_a (after saturation) or acc_a (float)."""
+def realised(s, p, a, acc, shifts, explore):
+    """The fine move's joint step in acc units: (s_a - p_a) 2^s_a (after saturation) or, float, acc_a (s_a - p_a
+    when the fine move explores)."""
+
+
+def _noise_int(amp, key, e):
+    return np.int64(splitmix64(key + np.uint64(e)) % np.uint64(2 * amp + 1)) - amp
+
+
+def _noise_float(amp, key, e):
+    return amp * (2.0 * (float(splitmix64(key + np.uint64(e)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)) - 1.0)
+
+
+@arithmetic(_noise_int, _noise_float)
+def noise(amp, key, e):
+    """The fine move's exploration of one joint, uniform in [-amp, amp]: integer codes (splitmix64 word mod 2 amp + 1,
+    minus amp) or float rad (the word's top 53 bits as a fraction)."""
 
 
 def _threshold_int(guard_abs, guard_rel, dmax):
@@ -384,20 +421,21 @@ def gain(a, amin, amax):
     """An estimated gain entry brought into the gain format (integer: saturated to [amin, amax])."""
 
 
-def _encode_int(w, q0, q1, q2, th_off, th_scale, tmax):
-    c0, _ = position_code(q0, th_off[0], th_scale[0], tmax[0])
-    c1, _ = position_code(q1, th_off[1], th_scale[1], tmax[1])
-    c2, _ = position_code(q2, th_off[2], th_scale[2], tmax[2])
-    return c0, c1, c2
+def _encode_int(row, first, th_off, th_scale, tmax, qc):
+    for a in range(qc.shape[0]):
+        t, _ = position_code(row[first + a], th_off[a], th_scale[a], tmax[a])
+        qc[a] = t
 
 
-def _encode_float(w, q0, q1, q2, th_off, th_scale, tmax):
-    return q0, q1, q2
+def _encode_float(row, first, th_off, th_scale, tmax, qc):
+    for a in range(qc.shape[0]):
+        qc[a] = row[first + a]
 
 
 @arithmetic(_encode_int, _encode_float)
-def encode(w, q0, q1, q2, th_off, th_scale, tmax):
-    """A logged joint value (rad or m) as the learner sees it: integer: the joint encoder's nearest code, clamped to the format; float: as is."""
+def encode(row, first, th_off, th_scale, tmax, qc):
+    """The logged joint values row[first:first + k] (rad or m) as the learner sees them, into qc: integer: the joint
+    encoder's nearest codes, clamped to the formats; float: as they are."""
 
 
 def _scaled_err_int(e, a, shifts):
@@ -424,6 +462,39 @@ def _joint_sat_float(v, hi):
 @arithmetic(_joint_sat_int, _joint_sat_float)
 def joint_sat(v, hi):
     """A joint estimate brought into its format (integer: saturated to [0, tmax]; float: as is)."""
+
+
+def _null_scale_int(m, shifts, bits):
+    k = m.shape[0]
+    smin = shifts[0]
+    for a in range(1, k):
+        smin = min(smin, shifts[a])
+    top = np.int64(0)                       # bit length of max_a |m_a| 2^(s_a - smin)
+    for a in range(k):
+        v = abs(m[a])
+        b = np.int64(0)
+        while v > 0:
+            v >>= 1
+            b += 1
+        if b > 0:
+            top = max(top, b + shifts[a] - smin)
+    T = max(top - bits, np.int64(0))
+    for a in range(k):
+        sh = T - (shifts[a] - smin)
+        if sh > 0:
+            m[a] = shift_round_code(m[a], sh, NEAREST, np.int64(0))
+        elif sh < 0:
+            m[a] = m[a] << (-sh)
+
+
+def _null_scale_float(m, shifts, bits):
+    return
+
+
+@arithmetic(_null_scale_int, _null_scale_float)
+def null_scale(m, shifts, bits):
+    """The null vector m of A_c's code matrix brought to the joint codes' coordinates and to at most ``bits`` bits
+    (integer: m_a 2^(s_a - min s) / 2^T, rounded to nearest, T the least shift that fits); float: as it is."""
 
 
 # -- the one text of the steps and drivers, and the factory compiling it twice ------------------
@@ -504,51 +575,56 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, 
     ``corr`` != 0 (relearning): every k moves towards its own value plus the winner's correction,
     Theta_k + (Theta*_c - Theta_c) and A_k + (A*_c - A_c) (integer: saturated into the formats), so
     a smooth change of the arm spreads over the window without pulling neighbours onto the winner.
-    tst, ast are overwritten by the corrections then.  Integer: events 32 k + 3..5 (Theta) and
-    32 k + 6..14 (A, row-major).
+    tst, ast are overwritten by the corrections then.  Integer, K joints: events 32 k + 3 + a (Theta_a) and
+    32 k + 3 + K + 3 a + b (A, row-major).
     """
+    K = th.shape[1]
     if corr != 0:
-        for a in range(3):
+        for a in range(K):
             tst[a] = tst[a] - th[c, a]
             for b in range(3):
                 ast[a, b] = ast[a, b] - A[c, a, b]
     n = window(shape, etab, qbuf, gbuf, cl, sched_value(sched[2], float(t)), sched_value(sched[3], float(t)),
                int(nb[0]), nb[1])
+    ea = np.uint64(3 + K)
     for m in range(n):
         q = qbuf[m]
         G = gbuf[m]
         e = np.uint64(32 * q)
         if corr != 0:
-            for a in range(3):
+            for a in range(K):
                 th[q, a] = toward(th[q, a], joint_sat(th[q, a] + tst[a], tmax[a]), G, mode, key, e + np.uint64(3 + a))
-            for a in range(3):
+            for a in range(K):
                 for b in range(3):
                     A[q, a, b] = toward(A[q, a, b], gain(A[q, a, b] + ast[a, b], amin, amax), G, mode, key,
-                                        e + np.uint64(6 + 3 * a + b))
+                                        e + ea + np.uint64(3 * a + b))
             continue
-        for a in range(3):
+        for a in range(K):
             th[q, a] = toward(th[q, a], tst[a], G, mode, key, e + np.uint64(3 + a))
-        for a in range(3):
+        for a in range(K):
             for b in range(3):
-                A[q, a, b] = toward(A[q, a, b], ast[a, b], G, mode, key, e + np.uint64(6 + 3 * a + b))
+                A[q, a, b] = toward(A[q, a, b], ast[a, b], G, mode, key, e + ea + np.uint64(3 * a + b))
 
 
 @text(inline="always")
 def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, mode, amin, amax, ev, c, key,
-              x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast):
+              x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore):
     """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast.
 
-    ev = 32 N, the first event number of the divisions (integer STOCHASTIC).
+    p: the command (k joints), s: scratch for the fine move; ``explore`` != 0: the fine move adds
+    :func:`noise` of amplitude ``explore`` to each joint (events ev + 4 k + a), which makes A_c the
+    pseudo-inverse (docs/learning.md).  ev = 32 N, the first event number of the divisions (integer STOCHASTIC).
     """
+    K = th.shape[1]
     dx[0] = x0 - f0
     dx[1] = x1 - f1
     dx[2] = x2 - f2
-    for a in range(3):
+    for a in range(K):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
         tst[a] = joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
     if rule == RULE_PAPER:
         thr = threshold(guard_abs, guard_rel, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
-        for a in range(3):
+        for a in range(K):
             for b in range(3):
                 d = dx[b]
                 if d != 0 and abs(d) >= thr:
@@ -557,20 +633,20 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
                 else:
                     ast[a, b] = A[c, a, b]
         return
-    s0 = joint_step(A, p0, c, 0, dx, acc, shifts, tmax)
-    s1 = joint_step(A, p1, c, 1, dx, acc, shifts, tmax)
-    s2 = joint_step(A, p2, c, 2, dx, acc, shifts, tmax)
-    g0, g1, g2 = robot(s0, s1, s2, rob)
+    for a in range(K):
+        s[a] = joint_step(A, p[a], c, a, dx, acc, shifts, tmax)
+    if explore != 0:
+        for a in range(K):
+            s[a] = joint_sat(s[a] + noise(explore, key, ev + np.uint64(4 * K + a)), tmax[a])
+    g0, g1, g2 = robot(s, rob)
     v0 = g0 - f0
     v1 = g1 - f1
     v2 = g2 - f2
     nv = v0 * v0 + v1 * v1 + v2 * v2
     vmax = max(abs(v0), max(abs(v1), abs(v2)))
-    for a in range(3):
+    for a in range(K):
         if nv > 0 and vmax >= guard_abs and vmax <= guard_max:
-            sa = s0 if a == 0 else (s1 if a == 1 else s2)
-            pa = p0 if a == 0 else (p1 if a == 1 else p2)
-            err = realised(sa, pa, a, acc, shifts) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
+            err = realised(s[a], p[a], a, acc, shifts, explore) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
             ast[a, 0] = gain(A[c, a, 0] + quotient(err * v0, nv, mode, key, ev + np.uint64(3 * a)), amin, amax)
             ast[a, 1] = gain(A[c, a, 1] + quotient(err * v1, nv, mode, key, ev + np.uint64(3 * a + 1)), amin, amax)
             ast[a, 2] = gain(A[c, a, 2] + quotient(err * v2, nv, mode, key, ev + np.uint64(3 * a + 2)), amin, amax)
@@ -580,23 +656,56 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
             ast[a, 2] = A[c, a, 2]
 
 
+@njit(cache=True, inline="always")
+def minor3(A, c, i0, i1, i2):
+    """det of rows i0, i1, i2 of A_c (k x 3) (exact in int64 for r_A <= 20)."""
+    return (A[c, i0, 0] * (A[c, i1, 1] * A[c, i2, 2] - A[c, i1, 2] * A[c, i2, 1])
+            - A[c, i0, 1] * (A[c, i1, 0] * A[c, i2, 2] - A[c, i1, 2] * A[c, i2, 0])
+            + A[c, i0, 2] * (A[c, i1, 0] * A[c, i2, 1] - A[c, i1, 1] * A[c, i2, 0]))
+
+
 @text(inline="always")
-def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, q0, q1, q2,
+def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m):
+    """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints: -eta grad c(Theta_c), given)
+    projected onto the self-motion of A_c.
+
+    For k = 4 the self-motion's direction is the null vector n of A_c^T (n^T A_c = 0): n_i = (-1)^i times
+    the 3 x 3 minor of A_c without row i (integer: exact, then :func:`null_scale`), and
+    P_c U = n (n . U) / (n . n), each joint by :func:`quotient` (events ev + 5 k + a), saturated.
+    """
+    K = tst.shape[0]
+    m[0] = minor3(A, c, 1, 2, 3)
+    m[1] = -minor3(A, c, 0, 2, 3)
+    m[2] = minor3(A, c, 0, 1, 3)
+    m[3] = -minor3(A, c, 0, 1, 2)
+    null_scale(m, shifts, bits)
+    dot = m[0] * U[c, 0]
+    nn = m[0] * m[0]
+    for a in range(1, K):
+        dot += m[a] * U[c, a]
+        nn += m[a] * m[a]
+    if nn > 0:
+        for a in range(K):
+            tst[a] = joint_sat(tst[a] + quotient(m[a] * dot, nn, mode, key, ev + np.uint64(5 * K + a)), tmax[a])
+
+
+@text(inline="always")
+def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                   dx, acc, tst, ast):
     """Step 5 of log learning: Theta*_c, A*_c from one logged pair (q, x) (normalised LMS, module docstring).
 
     dv = x - w_c, e = q - (Theta_c + A_c dv) (4.1), rho = L^2 + |dv|^2:
-    Theta*_c = Theta_c + e L^2 / rho,  A*_c = A_c + e dv^T / rho.
+    Theta*_c = Theta_c + e L^2 / rho,  A*_c = A_c + e dv^T / rho.  Events ev + 3 a + b (A), ev + 3 k + a (Theta).
     """
+    K = th.shape[1]
     dx[0] = x0 - w[c, 0]
     dx[1] = x1 - w[c, 1]
     dx[2] = x2 - w[c, 2]
     rho = lscale2 + dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]
-    for a in range(3):
+    for a in range(K):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-        qa = q0 if a == 0 else (q1 if a == 1 else q2)
-        e = qa - joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
-        tst[a] = joint_sat(th[c, a] + quotient(e * lscale2, rho, mode, key, ev + np.uint64(9 + a)), tmax[a])
+        e = qc[a] - joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
+        tst[a] = joint_sat(th[c, a] + quotient(e * lscale2, rho, mode, key, ev + np.uint64(3 * K + a)), tmax[a])
         err = scaled_err(e, a, shifts)
         for b in range(3):
             ast[a, b] = gain(A[c, a, b] + quotient(err * dx[b], rho, mode, key, ev + np.uint64(3 * a + b)),
@@ -608,32 +717,37 @@ def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key,
 @text()
 def motor_steps(samples, t0, v):
     """Motor-map learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring), either arithmetic."""
-    _motor_loop(samples, t0, v, np.empty(3, v.th.dtype), np.empty((3, 3), v.A.dtype), np.empty(3, v.w.dtype),
-                np.empty(3, v.A.dtype))
+    K = v.th.shape[1]
+    _motor_loop(samples, t0, v, np.empty(K, v.th.dtype), np.empty((K, 3), v.A.dtype), np.empty(3, v.w.dtype),
+                np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype))
 
 
 @text(_nrt=False)
-def _motor_loop(samples, t0, v, tst, ast, dx, acc):
-    """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx)."""
+def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m):
+    """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx; p, s: the
+    command and the fine move; m: the null vector)."""
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
     shifts, tmax, amin, amax, rule = v.shifts, v.tmax, v.amin, v.amax, v.rule
     guard_abs, guard_rel, corr = v.guard_abs, v.guard_rel, v.corr
-    rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw)
+    U, crit, explore, bits = v.null_target, v.crit, v.explore, v.null_bits
+    rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw, v.kgeom, v.qf)
     ev = np.uint64(32 * w.shape[0])
-    for m in range(samples.shape[0]):
-        t = t0 + m
+    for i in range(samples.shape[0]):
+        t = t0 + i
         key = splitmix64(seedkey + np.uint64(t))
-        x0, x1, x2 = sense(w, samples[m, 0], samples[m, 1], samples[m, 2], rob)
+        x0, x1, x2 = sense(w, samples[i, 0], samples[i, 1], samples[i, 2], rob)
         c = winner_exact(x0, x1, x2, ix)
         prefetch_rows(th, c)              # the winner's Theta_c, A_c: needed after (2.2), fetched during it
         prefetch_rows(A, c)
         cl = lattice_cell(c, shape)
         kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
-        p0, p1, p2 = command(w, th, A, shifts, tmax, c, x0, x1, x2)
-        f0, f1, f2 = robot(p0, p1, p2, rob)
+        command(w, th, A, shifts, tmax, c, x0, x1, x2, p)
+        f0, f1, f2 = robot(p, rob)
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
-                  x0, x1, x2, p0, p1, p2, f0, f1, f2, dx, acc, tst, ast)
+                  x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore)
+        if crit != 0:
+            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 
@@ -652,34 +766,38 @@ def kohonen_steps(samples, t0, v):
 
 @text()
 def log_steps(rows, t0, v):
-    """Learning from a robot's log: rows (M, 6) = x, y, z (m), q1, q2, q3 (rad or m) as steps t0 .. t0 + M - 1.
+    """Learning from a robot's log: rows (M, 3 + k) = x, y, z (m), q_1 .. q_k (rad or m) as steps t0 .. t0 + M - 1.
 
     Each step: sensor (1), winner (2.1), (2.2), then :func:`log_estimates` in place of the
-    robot's move, then (2.4) -- either arithmetic.
+    robot's move, [the criterion's :func:`null_step`,] then (2.4) -- either arithmetic.
     """
-    _log_loop(rows, t0, v, np.empty(3, v.th.dtype), np.empty((3, 3), v.A.dtype), np.empty(3, v.w.dtype),
-              np.empty(3, v.A.dtype))
+    K = v.th.shape[1]
+    _log_loop(rows, t0, v, np.empty(K, v.th.dtype), np.empty((K, 3), v.A.dtype), np.empty(3, v.w.dtype),
+              np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype))
 
 
 @text(_nrt=False)
-def _log_loop(rows, t0, v, tst, ast, dx, acc):
+def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
     shifts, tmax, amin, amax, lscale2, corr = v.shifts, v.tmax, v.amin, v.amax, v.lscale2, v.corr
-    rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw)
+    U, crit, bits = v.null_target, v.crit, v.null_bits
+    rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw, v.kgeom, v.qf)
     ev = np.uint64(32 * w.shape[0])
-    for m in range(rows.shape[0]):
-        t = t0 + m
+    for i in range(rows.shape[0]):
+        t = t0 + i
         key = splitmix64(seedkey + np.uint64(t))
-        x0, x1, x2 = sense(w, rows[m, 0], rows[m, 1], rows[m, 2], rob)
-        q0, q1, q2 = encode(w, rows[m, 3], rows[m, 4], rows[m, 5], v.th_off, v.th_scale, tmax)
+        x0, x1, x2 = sense(w, rows[i, 0], rows[i, 1], rows[i, 2], rob)
+        encode(rows[i], 3, v.th_off, v.th_scale, tmax, qc)
         c = winner_exact(x0, x1, x2, ix)
         prefetch_rows(th, c)              # the winner's Theta_c, A_c: needed after (2.2), fetched during it
         prefetch_rows(A, c)
         cl = lattice_cell(c, shape)
         kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
-        log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, q0, q1, q2,
+        log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                       dx, acc, tst, ast)
+        if crit != 0:
+            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 

@@ -85,6 +85,10 @@ class LearnConfig:
     seed: int = 0
     target: str = "estimate"
     guard_max: float = math.inf
+    eta: float = 0.0
+    explore: float | None = None
+    null_cap: float = 0.05
+    refresh: int = 0
 
     def __post_init__(self):
         object.__setattr__(self, "shape", parse_shape(self.shape))
@@ -117,9 +121,17 @@ class LearnConfig:
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")
         if self.rest_pose is not None:
             rp = tuple(float(v) for v in self.rest_pose)
-            if len(rp) != 3 or not all(math.isfinite(v) for v in rp):
-                raise ValueError(f"rest pose must be three finite joint angles (rad), got {self.rest_pose!r}")
+            if len(rp) < 3 or not all(math.isfinite(v) for v in rp):
+                raise ValueError(f"rest pose must be one finite value per table joint (rad), got {self.rest_pose!r}")
             object.__setattr__(self, "rest_pose", rp)
+        for name in ("eta", "null_cap"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a non-negative number, got {v!r}")
+        if self.explore is not None and not (math.isfinite(float(self.explore)) and float(self.explore) >= 0):
+            raise ValueError(f"explore must be a non-negative joint amplitude (rad) or None, got {self.explore!r}")
+        if not isinstance(self.refresh, (int, np.integer)) or self.refresh < 0:
+            raise ValueError(f"refresh must be a non-negative number of steps, got {self.refresh!r}")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
 
@@ -131,7 +143,9 @@ class LearnConfig:
                 "init_w": self.init_w, "rest_pose": list(self.rest_pose) if self.rest_pose else None,
                 "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
-                "guard_max": None if math.isinf(self.guard_max) else self.guard_max}
+                "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
+                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh)} if self.eta else {}),
+                **({"explore": self.explore} if self.explore is not None else {})}
 
 
 def default_schedules(shape, steps: int) -> dict:
@@ -178,15 +192,48 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
         w = lattice_centres(ws, cfg.shape)
     else:
         w = ws.origin + ws.edge * rng.random((N, 3))
+    k = len(fmt.joints)
     rest = np.array(cfg.rest_pose if cfg.rest_pose is not None else
                     [0.5 * (j.value_min + j.value_max) for j in fmt.joints])
-    theta = rest + cfg.theta_jitter * (2 * rng.random((N, 3)) - 1)
-    A = cfg.a_init * (2 * rng.random((N, 3, 3)) - 1)
+    if len(rest) != k:
+        raise ValueError(f"the rest pose has {len(rest)} values for a table of {k} joints")
+    theta = rest + cfg.theta_jitter * (2 * rng.random((N, k)) - 1)
+    A = cfg.a_init * (2 * rng.random((N, k, 3)) - 1)
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
-def _int_bounds_ok(fmt: TableFormat) -> None:
+EXPLORE = 2e-3
+"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
+pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
+
+
+def _mean_scale(fmt: TableFormat) -> float:
+    """The joints' geometric-mean LSB (rad): integer exploration is this many rad per code, on every joint alike."""
+    return float(np.exp(np.mean(np.log([j.scale for j in fmt.joints]))))
+
+
+def null_bits(fmt: TableFormat) -> int:
+    """Bits of the integer null vector (``_kernels.null_scale``): the most with m_a (n . U) inside int64,
+    |m_a| < 2^B, |U_a| <= 2^r_theta, k <= 8 terms: 2 B + r_theta + 4 <= 62, at most 24."""
+    return max(1, min(24, (58 - fmt.r_theta) // 2))
+
+
+def null_target(theta, prefer, eta: float, cap: float) -> np.ndarray:
+    """The criterion's step U = -eta dc/dq (N, k) rad at the postures theta (N, k), each row scaled down so that
+    max_a |U_a| <= cap (the changed (2.4) moves the self-motion by at most cap rad per win and unit rate)."""
+    g = np.asarray(prefer(np.ascontiguousarray(theta, dtype=np.float64)), dtype=np.float64)
+    if g.shape != theta.shape or not np.isfinite(g).all():
+        raise ValueError(f"the criterion's gradient must be finite, shape {theta.shape}, got {g.shape}")
+    U = -float(eta) * g
+    big = np.abs(U).max(axis=1, initial=0.0)
+    f = np.where(big > cap, cap / np.maximum(big, 1e-300), 1.0)
+    return U * f[:, None]
+
+
+def _int_bounds_ok(fmt: TableFormat, criterion: bool = False) -> None:
     """Refuse formats whose learning intermediates could overflow int64 (worst-case bounds)."""
+    if criterion and 3 * (fmt.r_A - 1) + 3 > 62:
+        raise ValueError(f"r_A={fmt.r_A}: the changed (2.4)'s 3 x 3 minors of A_c would overflow int64 (r_A <= 20)")
     if min(fmt.gain_shift) < 0:
         raise ValueError("integer learning needs gain shifts s_i >= 0 (raise r_A)")
     v = 3 << fmt.r_w                     # |dv_j| with the extended sensor
@@ -199,18 +246,20 @@ def _int_bounds_ok(fmt: TableFormat) -> None:
 
 
 def _codes(fmt: TableFormat, w, theta, A):
-    from fixedpoint_som.formats import quantise
+    from fixedpoint_som.formats import FixedFormat, quantise
     wq = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(np.int64)
-    thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(np.int64)
-    gf = fmt.gain_format
-    Aq = np.stack([quantise(A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(np.int64)
+    k = len(fmt.joints)
+    thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(k)], axis=1).astype(np.int64)
+    Aq = np.stack([quantise(A[:, i, :], FixedFormat(fmt.r_A, True, fmt.gain_scale(i))) for i in range(k)],
+                  axis=1).astype(np.int64)
     return np.ascontiguousarray(wq), np.ascontiguousarray(thq), np.ascontiguousarray(Aq)
 
 
 def _decode(fmt: TableFormat, wq, thq, Aq):
     w = np.stack([fmt.positions[a].dequantise(wq[:, a]) for a in range(3)], axis=1)
-    th = np.stack([fmt.joints[i].dequantise(thq[:, i]) for i in range(3)], axis=1)
-    A = np.stack([Aq[:, i, :].astype(np.float64) * fmt.gain_scale(i) for i in range(3)], axis=1)
+    k = len(fmt.joints)
+    th = np.stack([fmt.joints[i].dequantise(thq[:, i]) for i in range(k)], axis=1)
+    A = np.stack([Aq[:, i, :].astype(np.float64) * fmt.gain_scale(i) for i in range(k)], axis=1)
     return w, th, A
 
 
@@ -230,12 +279,15 @@ class Learner:
     """Stateful learner: ``run(k)`` performs the next k steps (used by :func:`train`)."""
 
     def __init__(self, ws: Workspace, cfg: LearnConfig, density: Density | None = None, *, start=None,
-                 arm=None, fmt: TableFormat | None = None, lscale: float | None = None):
+                 arm=None, fmt: TableFormat | None = None, lscale: float | None = None, prefer=None):
         """``start``: a FixedTable of this cube and lattice to continue from (relearning; its format is
         used); ``arm``: the arm in the loop when it is not the workspace's (a worn or changed arm, an
         :class:`fixedpoint_som.robot.ArmModel`); ``fmt``: the table format when not the workspace's
-        (learning from a log, :func:`fixedpoint_som.learning.log_format`); ``lscale``: L (m) of the log
-        rule (default LOG_CELL lattice cells)."""
+        (learning from a log, :func:`fixedpoint_som.learning.log_format`; a format of k > 3 joints makes
+        the arm's first k joints the table's); ``lscale``: L (m) of the log rule (default LOG_CELL
+        lattice cells); ``prefer``: the criterion's gradient, a callable q (N, k) rad -> dc/dq (N, k)
+        (e.g. ``redundancy.learning_gradient``), which with ``cfg.eta`` > 0 turns on the changed (2.4)
+        (:meth:`refresh_null_target`)."""
         from fixedpoint_som.resources import BYTES_PER_LEARNED_NEURON, require_lattice
         require_lattice(math.prod(cfg.shape), f"learning the {'x'.join(map(str, cfg.shape))} table",
                         per_neuron=BYTES_PER_LEARNED_NEURON)
@@ -259,11 +311,25 @@ class Learner:
                                start.A.astype(np.int64))
         else:
             w, th, A = initial_state(ws, cfg, self.fmt)
+        k = len(self.fmt.joints)
+        self.k = k
         if arm is None and ws.arm is None:       # a cube without an arm: log learning only (run_log)
             from fixedpoint_som.robot import PUMA560
-            geom = PUMA560.kernel_view            # a placeholder view, never moved: run_samples refuses
+            geom = kgeom = PUMA560.kernel_view    # a placeholder view, never moved: run_samples refuses
         else:
-            geom = (arm if arm is not None else ws.arm).kernel_view
+            the_arm = arm if arm is not None else ws.arm
+            geom = the_arm.kernel_view
+            kgeom = geom if k == 3 else the_arm.chain_view(k)
+        self.prefer = prefer
+        self._refreshed = False
+        crit = cfg.eta > 0
+        if crit and prefer is None:
+            raise ValueError("eta > 0 needs a criterion (prefer=) whose gradient the changed (2.4) follows")
+        if crit and k != 4:
+            raise ValueError(f"the changed (2.4) follows a one-dimensional self-motion (k = 4 table joints); "
+                             f"this table has {k}")
+        explore = cfg.explore if cfg.explore is not None else (0.0 if k == 3 else EXPLORE)
+        self.refresh = int(cfg.refresh) or math.prod(cfg.shape)
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
         N = math.prod(cfg.shape)
@@ -291,17 +357,23 @@ class Learner:
                 np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                 np.int64(max(1, round(cell / f.positions[0].scale)) ** 2), corr,
                 np.int64(min(1 << 62, math.floor(cfg.guard_max / f.positions[0].scale))) if math.isfinite(cfg.guard_max)
-                else np.int64(1 << 62))
+                else np.int64(1 << 62), kgeom, np.zeros(k), np.zeros((N, k), dtype=np.int64), np.int64(crit),
+                np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)))
+            if crit:
+                _int_bounds_ok(f, criterion=True)
         else:
             self.w, self.th, self.A = np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
             self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
             z3 = np.zeros(3)
-            zi = np.zeros(3, dtype=np.int64)
+            zk = np.zeros(k)
+            zi = np.zeros(k, dtype=np.int64)
+            seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed))))) if explore else np.uint64(0)
             self.view = LK.MotorView(
                 self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
-                np.uint64(0), self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
+                seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
-                np.int64(0), z3, z3, float(cell * cell), corr, float(cfg.guard_max))
+                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
+                np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0))
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
@@ -318,17 +390,52 @@ class Learner:
         if self.arm is None:
             self.ws.require_arm("learning with the robot in the loop")
         x = np.ascontiguousarray(x, dtype=np.float64)
-        LK.kernels(self.view).motor_steps(x, np.int64(self.t), self.view)
-        self.t += len(x)
+        run = LK.kernels(self.view).motor_steps
+        for a, b in self._pieces(len(x)):
+            run(x[a:b], np.int64(self.t), self.view)
+            self.t += b - a
 
     def run_log(self, x, q) -> None:
         """The next len(x) steps on logged pairs: positions x (M, 3) m (inside the cube) and the joint
         values q (M, 3) (rad, m for prismatic) that reached them -- no robot move (the log rule,
         :func:`fixedpoint_som.learning._kernels.log_estimates`)."""
         rows = np.ascontiguousarray(np.concatenate([np.asarray(x, dtype=np.float64).reshape(-1, 3),
-                                                    np.asarray(q, dtype=np.float64).reshape(-1, 3)], axis=1))
-        LK.kernels(self.view).log_steps(rows, np.int64(self.t), self.view)
-        self.t += len(rows)
+                                                    np.asarray(q, dtype=np.float64).reshape(-1, self.k)], axis=1))
+        run = LK.kernels(self.view).log_steps
+        for a, b in self._pieces(len(rows)):
+            run(rows[a:b], np.int64(self.t), self.view)
+            self.t += b - a
+
+    def _pieces(self, M: int):
+        """Split the next M steps at the criterion's refresh steps (every ``refresh`` global steps, from step 0),
+        refreshing :meth:`refresh_null_target` there: the result does not depend on the chunking."""
+        if not self.view.crit:
+            if M:
+                yield 0, M
+            return
+        a, end = 0, self.t + M
+        while self.t < end:          # the caller runs each piece (advancing self.t) before the next is made
+            if self.t % self.refresh == 0 or not self._refreshed:
+                self.refresh_null_target()
+            b = a + min(end - self.t, self.refresh - self.t % self.refresh)
+            yield a, b
+            a = b
+
+    def refresh_null_target(self) -> None:
+        """U_k = -eta dc/dq(Theta_k) (N, k) for every neuron, from the current Theta (rad), scaled so that no joint
+        moves more than ``null_cap`` rad; stored as joint codes (integer: nearest) or rad: the criterion's step
+        that :func:`fixedpoint_som.learning._kernels.null_step` projects onto each winner's self-motion."""
+        U = null_target(self.theta_rad(), self.prefer, self.cfg.eta, self.cfg.null_cap)
+        if self.cfg.mode == "int":
+            U = np.rint(U / np.array([j.scale for j in self.fmt.joints])).astype(np.int64)
+        self.view.null_target[...] = U
+        self._refreshed = True
+
+    def theta_rad(self) -> np.ndarray:
+        """The current Theta (N, k) in rad (integer mode: decoded codes)."""
+        if self.cfg.mode == "int":
+            return np.stack([j.dequantise(self.th[:, i]) for i, j in enumerate(self.fmt.joints)], axis=1)
+        return self.th.copy()
 
     def float_state(self):
         if self.cfg.mode == "int":

@@ -9,6 +9,6 @@ from .dhfile import parse_dh, load_dh, dh_text  # noqa: F401
 from .workspace import (DEFAULT_CENTRE, DEFAULT_EDGE, DEFAULT_CONFIG, DEFAULT_KAPPA, WorkspaceError, Check, Workspace, cube_passes, largest_edge, largest_cube, ray_edge, search_workspace, workspace_report)  # noqa: F401
 # jitted building blocks for other stages' kernels: fk_scalar(arm, q1, q2, q3) -> (x, y, z) m, where
 # arm is an ArmModel's kernel_view (ArmView); jac_scalar(arm, q1, q2, q3, J) fills the 3x3 J (m/rad)
-from ._kernels import ArmView, fk_scalar, jac_scalar  # noqa: F401,E402
+from ._kernels import ArmView, fk_joints, fk_scalar, jac_scalar  # noqa: F401,E402
 # the spherical wrist of a six-joint arm (the pose stage): detection, t, the wrist's Euler form, flange FK
 from .wrist import (SPHERICAL_TOL, WristError, SphericalWrist, spherical_wrist, pose_fk, wrist_centre_arm, centre_offset)  # noqa: F401,E402

@@ -214,6 +214,22 @@ def _column(J, j, prismatic, ax, x, y, z):
         J[2, j] = ax[0] * dy - ax[1] * dx
 
 
+@njit(cache=True, inline="always")
+def fk_joints(v, q):
+    """The tip point (m) of the k joint values q (k,) (rad or m) of a chain view ``v`` with k joints.
+
+    The chain form of :func:`chain_frames` for any number of joints: ``v.pre`` (k, 3, 4),
+    ``v.prismatic`` and ``v.offset`` (k,) (:meth:`fixedpoint_som.robot.ArmModel.chain_view`).
+    """
+    F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    for j in range(v.pre.shape[0]):
+        F = _compose(F, v.pre[j])
+        F = _move(F, v.prismatic[j], q[j] + v.offset[j])
+    t = v.tip
+    return (F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2], F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2],
+            F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2])
+
+
 # -- the arm's kinematics, either kind --------------------------------------------------------------
 
 @njit(cache=True, inline="always")

@@ -338,6 +338,27 @@ class ArmModel:
         kind, geom = self.view_kind()
         return KK.arm_view(kind, geom, pre, prism, offs, tip)
 
+    def chain_view(self, k: int) -> KK.ArmView:
+        """The kernel view of this arm's first ``k`` joints as one moving chain (``robot.fk_joints``):
+        joints k+1 .. tip frame held at their ``hold`` values, arrays (k, ...)."""
+        k = int(k)
+        if not 1 <= k <= self.tip_frame:
+            raise ArmError(f"arm {self.name!r}: a chain of {k} joints needs 1 <= k <= its tip frame {self.tip_frame}")
+        pre = np.zeros((k, 3, 4))
+        prism = np.array([1 if j.prismatic else 0 for j in self.joints[:k]], dtype=np.int64)
+        offs = np.zeros(k)
+        T = np.array(self.base, dtype=np.float64)
+        for i, j in enumerate(self.joints[:self.tip_frame]):
+            before, off, after = _split(j, self.convention)
+            if i < k:
+                pre[i] = (T @ before)[:3]
+                offs[i] = off
+                T = after
+            else:
+                T = T @ before @ _motion(j.prismatic, (j.hold or 0.0) + off) @ after
+        tip = (T @ np.array([*self.tool, 1.0]))[:3]
+        return KK.arm_view(KK.KIND_CHAIN, np.zeros(5), pre, prism, offs, tip)
+
     def as_chain(self) -> "ArmModel":
         """This arm as the plain chain (the same values, no closed form): what the certificate bounds,
         and what every derived arm (:meth:`with_joint`) is."""
