@@ -215,6 +215,9 @@ class MotorView(NamedTuple):
     crit: np.int64 = np.int64(0)   # 1: add the projected step P_c U_c to Theta*_c (null_step)
     explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
     null_bits: np.int64 = np.int64(20)  # integer: bits of the scaled null vector (null_scale)
+    limits: np.ndarray = None      # (k, 2) the arm's joint limits (codes: nearest, clamped; or rad) (null_step)
+    null_gate: object = 0          # robot in the loop: null_step only when the coarse move landed within this
+                                   # (max_j |x_j - x_F,j|, position LSBs or m): where A_c already positions
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------
@@ -665,13 +668,15 @@ def minor3(A, c, i0, i1, i2):
 
 
 @text(inline="always")
-def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m):
+def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints: -eta grad c(Theta_c), given)
     projected onto the self-motion of A_c.
 
     For k = 4 the self-motion's direction is the null vector n of A_c^T (n^T A_c = 0): n_i = (-1)^i times
     the 3 x 3 minor of A_c without row i (integer: exact, then :func:`null_scale`), and
     P_c U = n (n . U) / (n . n), each joint by :func:`quotient` (events ev + 5 k + a), saturated.
+    The arm's joint limits ``lim`` (k, 2) (codes or rad) bound it as an active set: a step that would take
+    any joint further beyond its limit is not made.
     """
     K = tst.shape[0]
     m[0] = minor3(A, c, 1, 2, 3)
@@ -686,7 +691,13 @@ def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m):
         nn += m[a] * m[a]
     if nn > 0:
         for a in range(K):
-            tst[a] = joint_sat(tst[a] + quotient(m[a] * dot, nn, mode, key, ev + np.uint64(5 * K + a)), tmax[a])
+            m[a] = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(5 * K + a))
+        for a in range(K):
+            new = tst[a] + m[a]
+            if (m[a] > 0 and new > lim[a, 1]) or (m[a] < 0 and new < lim[a, 0]):
+                return
+        for a in range(K):
+            tst[a] = joint_sat(tst[a] + m[a], tmax[a])
 
 
 @text(inline="always")
@@ -746,8 +757,8 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m):
         f0, f1, f2 = robot(p, rob)
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore)
-        if crit != 0:
-            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m)
+        if crit != 0 and max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))) <= v.null_gate:
+            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, v.limits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 
@@ -797,7 +808,7 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
         log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                       dx, acc, tst, ast)
         if crit != 0:
-            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m)
+            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, v.limits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 

@@ -88,6 +88,7 @@ class LearnConfig:
     eta: float = 0.0
     explore: float | None = None
     null_cap: float = 0.05
+    null_gate: float = 1e-3
     refresh: int = 0
 
     def __post_init__(self):
@@ -124,7 +125,7 @@ class LearnConfig:
             if len(rp) < 3 or not all(math.isfinite(v) for v in rp):
                 raise ValueError(f"rest pose must be one finite value per table joint (rad), got {self.rest_pose!r}")
             object.__setattr__(self, "rest_pose", rp)
-        for name in ("eta", "null_cap"):
+        for name in ("eta", "null_cap", "null_gate"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")
@@ -144,7 +145,8 @@ class LearnConfig:
                 "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
                 "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
-                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh)} if self.eta else {}),
+                **({"eta": self.eta, "null_cap": self.null_cap, "null_gate": self.null_gate,
+                                 "refresh": int(self.refresh)} if self.eta else {}),
                 **({"explore": self.explore} if self.explore is not None else {})}
 
 
@@ -329,6 +331,10 @@ class Learner:
             raise ValueError(f"the changed (2.4) follows a one-dimensional self-motion (k = 4 table joints); "
                              f"this table has {k}")
         explore = cfg.explore if cfg.explore is not None else (0.0 if k == 3 else EXPLORE)
+        if arm is None and ws.arm is None:
+            lims = np.array([[-np.inf, np.inf]] * k)
+        else:
+            lims = np.array([[j.lower, j.upper] for j in (arm if arm is not None else ws.arm).joints[:k]], dtype=np.float64)
         self.refresh = int(cfg.refresh) or math.prod(cfg.shape)
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
@@ -358,7 +364,10 @@ class Learner:
                 np.int64(max(1, round(cell / f.positions[0].scale)) ** 2), corr,
                 np.int64(min(1 << 62, math.floor(cfg.guard_max / f.positions[0].scale))) if math.isfinite(cfg.guard_max)
                 else np.int64(1 << 62), kgeom, np.zeros(k), np.zeros((N, k), dtype=np.int64), np.int64(crit),
-                np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)))
+                np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
+                np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
+                                      for j, lim in zip(f.joints, lims)], dtype=np.int64),
+                np.int64(round(cfg.null_gate / f.positions[0].scale)))
             if crit:
                 _int_bounds_ok(f, criterion=True)
         else:
@@ -373,7 +382,8 @@ class Learner:
                 seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
-                np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0))
+                np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
+                float(cfg.null_gate))
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape

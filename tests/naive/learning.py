@@ -13,8 +13,39 @@ import math
 
 import numpy as np
 
-from fixedpoint_som.robot import fk_scalar
+from numba import njit
+
+from fixedpoint_som.robot import fk_joints, fk_scalar
 from fixedpoint_som.learning._kernels import gauss_table, sched_value
+
+
+@njit(cache=True)
+def _fk_k(v, q):
+    return fk_joints(v, q)
+
+
+def fk(geom, q):
+    """The arm's point (m) of k joint values: ``fk_scalar`` (k = 3, the arm's view) or ``fk_joints`` (a chain view)."""
+    if len(q) == 3:
+        return fk_scalar(geom, *q)
+    return _fk_k(geom, np.array(q, dtype=np.float64))
+
+
+def minors_null(A):
+    """n with n^T A = 0 for a 4 x 3 A (lists): n_i = (-1)^i det(A without row i), by the 3 x 3 rule of Sarrus."""
+    def det(r):
+        a, b, c = r
+        return (a[0] * b[1] * c[2] + a[1] * b[2] * c[0] + a[2] * b[0] * c[1]
+                - a[2] * b[1] * c[0] - a[0] * b[2] * c[1] - a[1] * b[0] * c[2])
+    return [(-1) ** i * det([A[r] for r in range(4) if r != i]) for i in range(4)]
+
+
+def null_scale(m, shifts, bits):
+    """m_a 2^(s_a - min s) brought to at most ``bits`` bits by one shift T (round to nearest, ties up)."""
+    e = [s - min(shifts) for s in shifts]
+    top = max([abs(v).bit_length() + ea for v, ea in zip(m, e) if v != 0], default=0)
+    T = max(top - bits, 0)
+    return [shift_round(v, T - ea, "nearest") if T - ea >= 0 else v * (1 << (ea - T)) for v, ea in zip(m, e)]
 
 M64 = (1 << 64) - 1
 RB = 24
@@ -96,14 +127,18 @@ def window(shape, c, nbkind, cutoff, sig):
 
 
 def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale, rw, shifts, tmax, amin, amax,
-              th_off, th_scale, geom, rule, mode, guard_abs, guard_rel, t0=0, corr=0, guard_max=None, log_l2=None):
+              th_off, th_scale, geom, rule, mode, guard_abs, guard_rel, t0=0, corr=0, guard_max=None, log_l2=None,
+              explore=0, null=None):
     """Reference of ``learning._kernels.motor_steps`` on an integer view, on Python lists (modified in place).
 
-    ``corr``: (2.4) towards each neuron's value plus the winner's correction; ``guard_max``: the
-    two-step's longest chord (LSBs); ``log_l2``: not None = ``log_steps``, samples are rows
-    x, y, z, q1, q2, q3 and log_l2 is L^2 (LSB^2) of the log rule.
+    k = len(th[0]) joints.  ``corr``: (2.4) towards each neuron's value plus the winner's correction;
+    ``guard_max``: the two-step's longest chord (LSBs); ``log_l2``: not None = ``log_steps``, samples are
+    rows x, y, z, q1 .. qk and log_l2 is L^2 (LSB^2) of the log rule; ``explore``: the fine move's noise
+    amplitude (codes); ``null``: the changed (2.4), a dict with U (N lists of k codes), limits (k pairs of
+    codes), gate (LSBs; None for the log), bits.
     """
     N = len(w)
+    K = len(th[0])
     hi = (1 << rw) - 1
     slo, shi = -(1 << rw), (2 << rw) - 1
     seedkey = splitmix64(seed & M64)
@@ -117,19 +152,36 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
     def command(x, c):
         d = [x[a] - w[c][a] for a in range(3)]
         out = []
-        for a in range(3):
+        for a in range(K):
             acc = sum(A[c][a][b] * d[b] for b in range(3))
             out.append(clamp(th[c][a] + shift_round(acc, shifts[a], "nearest"), 0, tmax[a]))
         return out
 
     def robot(codes):
-        p = fk_scalar(geom, *(th_off[a] + th_scale[a] * codes[a] for a in range(3)))
+        p = fk(geom, [th_off[a] + th_scale[a] * codes[a] for a in range(K)])
         return [sensor(p[a], offs[a], scale, slo, shi) for a in range(3)]
+
+    def null_step(c, key, tst, dx):
+        """The changed (2.4): tst + n (n . U_c) / (n . n), unless a joint would go further beyond its limit."""
+        if null is None or (dx is not None and max(abs(v) for v in dx) > null["gate"]):
+            return tst
+        m = null_scale(minors_null(A[c]), shifts, null["bits"])
+        U = null["U"][c]
+        dot = sum(m[a] * U[a] for a in range(K))
+        nn = sum(v * v for v in m)
+        if nn == 0:
+            return tst
+        step = [div_round(m[a] * dot, nn, mode, bits(key, 32 * N + 5 * K + a)) for a in range(K)]
+        lim = null["limits"]
+        for a in range(K):
+            if (step[a] > 0 and tst[a] + step[a] > lim[a][1]) or (step[a] < 0 and tst[a] + step[a] < lim[a][0]):
+                return tst
+        return [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
 
     def output(c, t, key, tst, ast):
         if corr:
-            tst = [tst[a] - th[c][a] for a in range(3)]
-            ast = [[ast[a][b] - A[c][a][b] for b in range(3)] for a in range(3)]
+            tst = [tst[a] - th[c][a] for a in range(K)]
+            ast = [[ast[a][b] - A[c][a][b] for b in range(3)] for a in range(K)]
         gam, sig = sched_value(sched[2], float(t)), sched_value(sched[3], float(t))
         for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
             G = nearest(gam * h * (1 << RB))
@@ -137,20 +189,20 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
                 continue
             if corr:
                 th[q] = [move(th[q][a], clamp(th[q][a] + tst[a], 0, tmax[a]), G, bits(key, 32 * q + 3 + a))
-                         for a in range(3)]
+                         for a in range(K)]
                 A[q] = [[move(A[q][a][b], clamp(A[q][a][b] + ast[a][b], amin, amax), G,
-                              bits(key, 32 * q + 6 + 3 * a + b)) for b in range(3)] for a in range(3)]
+                              bits(key, 32 * q + 3 + K + 3 * a + b)) for b in range(3)] for a in range(K)]
                 continue
-            th[q] = [move(th[q][a], tst[a], G, bits(key, 32 * q + 3 + a)) for a in range(3)]
-            A[q] = [[move(A[q][a][b], ast[a][b], G, bits(key, 32 * q + 6 + 3 * a + b)) for b in range(3)]
-                    for a in range(3)]
+            th[q] = [move(th[q][a], tst[a], G, bits(key, 32 * q + 3 + a)) for a in range(K)]
+            A[q] = [[move(A[q][a][b], ast[a][b], G, bits(key, 32 * q + 3 + K + 3 * a + b)) for b in range(3)]
+                    for a in range(K)]
 
     for m, xs in enumerate(samples):
         t = t0 + m
         key = splitmix64((seedkey + t) & M64)
         x = [position_code(xs[a], offs[a], scale, hi) for a in range(3)]
         if log_l2 is not None:
-            qc = [sensor(xs[3 + a], th_off[a], th_scale[a], 0, tmax[a]) for a in range(3)]
+            qc = [sensor(xs[3 + a], th_off[a], th_scale[a], 0, tmax[a]) for a in range(K)]
         c = min(range(N), key=lambda k: (sum((x[a] - w[k][a]) ** 2 for a in range(3)), k))
         gam, sig = sched_value(sched[0], float(t)), sched_value(sched[1], float(t))
         for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
@@ -163,54 +215,67 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
             rho = log_l2 + sum(u * u for u in dv)
             pred = command(x, c)
             tst, ast = [], [row[:] for row in A[c]]
-            for a in range(3):
+            for a in range(K):
                 e = qc[a] - pred[a]
-                tst.append(clamp(th[c][a] + div_round(e * log_l2, rho, mode, bits(key, 32 * N + 9 + a)), 0, tmax[a]))
+                tst.append(clamp(th[c][a] + div_round(e * log_l2, rho, mode, bits(key, 32 * N + 3 * K + a)), 0,
+                                 tmax[a]))
                 for b in range(3):
                     ast[a][b] = clamp(A[c][a][b] + div_round((e << shifts[a]) * dv[b], rho, mode,
                                                              bits(key, 32 * N + 3 * a + b)), amin, amax)
-            output(c, t, key, tst, ast)
+            output(c, t, key, null_step(c, key, tst, None), ast)
             continue
         p = command(x, c)
         f = robot(p)
         dx = [x[a] - f[a] for a in range(3)]
-        acc = [sum(A[c][a][b] * dx[b] for b in range(3)) for a in range(3)]
-        tst = [clamp(th[c][a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(3)]
+        acc = [sum(A[c][a][b] * dx[b] for b in range(3)) for a in range(K)]
+        tst = [clamp(th[c][a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(K)]
         ast = [row[:] for row in A[c]]
         if rule == 0:
             thr = max(guard_abs, int(math.ceil(guard_rel * max(abs(v) for v in dx))))
-            for a in range(3):
+            for a in range(K):
                 for b in range(3):
                     if dx[b] != 0 and abs(dx[b]) >= thr:
                         num = acc[a] if dx[b] > 0 else -acc[a]
                         ast[a][b] = clamp(div_round(num, abs(dx[b]), mode, bits(key, 32 * N + 3 * a + b)),
                                           amin, amax)
         else:
-            s = [clamp(p[a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(3)]
+            s = [clamp(p[a] + shift_round(acc[a], shifts[a], "nearest"), 0, tmax[a]) for a in range(K)]
+            if explore:
+                s = [clamp(s[a] + bits(key, 32 * N + 4 * K + a) % (2 * explore + 1) - explore, 0, tmax[a])
+                     for a in range(K)]
             g = robot(s)
             v = [g[a] - f[a] for a in range(3)]
             nv = sum(u * u for u in v)
             if nv > 0 and max(abs(u) for u in v) >= guard_abs and (guard_max is None or max(abs(u) for u in v) <= guard_max):
-                for a in range(3):
+                for a in range(K):
                     err = (s[a] - p[a]) * (1 << shifts[a]) - sum(A[c][a][b] * v[b] for b in range(3))
                     for b in range(3):
                         ast[a][b] = clamp(A[c][a][b] + div_round(err * v[b], nv, mode, bits(key, 32 * N + 3 * a + b)),
                                           amin, amax)
-        output(c, t, key, tst, ast)
+        output(c, t, key, null_step(c, key, tst, dx), ast)
     return w, th, A
 
 
-def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guard_abs, guard_rel, t0=0):
-    """Reference of ``learning._kernels.motor_steps`` on a float view, with numpy float64 (modified in place)."""
+def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guard_abs, guard_rel, t0=0,
+                explore=0.0, seed=0, null=None):
+    """Reference of ``learning._kernels.motor_steps`` on a float view, with numpy float64 (modified in place).
+
+    ``explore``: the fine move's noise amplitude (rad; its words splitmix64-keyed by ``seed``); ``null``: the
+    changed (2.4), a dict with U (N, k) rad, limits (k, 2) rad, gate (m).
+    """
+    N, K = th.shape
+    seedkey = splitmix64(seed & M64)
     for m, x in enumerate(samples):
+        key = splitmix64((seedkey + t0 + m) & M64)
         t = float(t0 + m)
         d2 = ((w - x) ** 2).sum(1)
         c = int(np.argmin(d2))
         gam, sig = sched_value(sched[0], t), sched_value(sched[1], t)
         for q, h in window(shape, c, int(nb_in[0]), nb_in[1], sig):
             w[q] += gam * h * (x - w[q])
-        p = th[c] + A[c] @ (x - w[c])
-        xf = np.array(fk_scalar(geom, *p))
+        d = x - w[c]
+        p = np.array([th[c, a] + A[c, a, 0] * d[0] + A[c, a, 1] * d[1] + A[c, a, 2] * d[2] for a in range(K)])
+        xf = np.array(fk(geom, list(p)))
         dx = x - xf
         acc = A[c] @ dx
         tst = th[c] + acc
@@ -222,10 +287,21 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
                     if dx[b] != 0 and abs(dx[b]) >= thr:
                         ast[a, b] = acc[a] / dx[b]
         else:
-            x1 = np.array(fk_scalar(geom, *(p + acc)))
+            s = p + acc
+            if explore:
+                u = np.array([float(splitmix64((key + 32 * N + 4 * K + a) & M64) >> 11) * 2.0 ** -53 for a in range(K)])
+                s = s + explore * (2 * u - 1)
+            x1 = np.array(fk(geom, list(s)))
             v = x1 - xf
             if (v @ v) > 0 and np.abs(v).max() >= guard_abs:
-                ast = A[c] + np.outer(acc - A[c] @ v, v) / (v @ v)
+                ast = A[c] + np.outer((s - p if explore else acc) - A[c] @ v, v) / (v @ v)
+        if null is not None and np.abs(dx).max() <= null["gate"]:
+            n = np.array(minors_null(A[c].tolist()))
+            step = n * (n @ null["U"][c]) / (n @ n)
+            new = tst + step
+            lim = null["limits"]
+            if not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any():
+                tst = new
         gam, sig = sched_value(sched[2], t), sched_value(sched[3], t)
         for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
             th[q] += gam * h * (tst - th[q])
