@@ -204,6 +204,8 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
+SECANT_STEP = 1e-4
+"""The least self-motion (rad) of a neuron between two refreshes that updates its secant curvature."""
 EXPLORE = 2e-3
 """The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
 pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
@@ -220,16 +222,48 @@ def null_bits(fmt: TableFormat) -> int:
     return max(1, min(24, (58 - fmt.r_theta) // 2))
 
 
-def null_target(theta, prefer, eta: float, cap: float) -> np.ndarray:
-    """The criterion's step U = -eta dc/dq (N, k) rad at the postures theta (N, k), each row scaled down so that
-    max_a |U_a| <= cap (the changed (2.4) moves the self-motion by at most cap rad per win and unit rate)."""
-    g = np.asarray(prefer(np.ascontiguousarray(theta, dtype=np.float64)), dtype=np.float64)
-    if g.shape != theta.shape or not np.isfinite(g).all():
-        raise ValueError(f"the criterion's gradient must be finite, shape {theta.shape}, got {g.shape}")
-    U = -float(eta) * g
-    big = np.abs(U).max(axis=1, initial=0.0)
-    f = np.where(big > cap, cap / np.maximum(big, 1e-300), 1.0)
-    return U * f[:, None]
+def null_minors(A) -> np.ndarray:
+    """n (N, 4) with n^T A_k = 0 for A (N, 4, 3): n_i = (-1)^i det(A_k without row i) (float)."""
+    return np.stack([(-1) ** i * np.linalg.det(A[:, [r for r in range(4) if r != i], :]) for i in range(4)], axis=1)
+
+
+def null_direction(A, scale) -> np.ndarray:
+    """The unit self-motion direction n (N, 4) rad of each neuron as the kernel sees it: D m, m the null vector of
+    the kernel's A_c^T (``_kernels.null_step``; D = diag(scale), the joint units in rad), normalised."""
+    D = np.asarray(scale, dtype=np.float64)
+    n = null_minors(A / D[None, :, None]) * D[None, :]      # the kernel's m (D n_A), brought to rad (D m)
+    nn = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(nn > 0, n / np.maximum(nn, 1e-300), 0.0)
+
+
+def null_curvature(prefer, theta, n, h: float = 1e-3) -> np.ndarray:
+    """n^T (d^2 c / dq^2) n (N,) by central differences of the gradient along n (h rad)."""
+    gp, gm = (_criterion(prefer, theta + s * h * n)[1] for s in (1.0, -1.0))
+    return np.einsum("na,na->n", n, gp - gm) / (2 * h)
+
+
+def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
+    """The criterion's data for the changed (2.4): U (N, k) in the kernel's joint units.
+
+    ``g`` (N, k) the criterion's gradient at each neuron's Theta, ``n`` (N, k) its unit self-motion direction
+    (:func:`null_direction`), ``H`` (N,) the curvature of c along it, ``scale`` (k,) the joint units in rad
+    (D).  With H raised so that the step stays within ``cap`` rad (a concave or flat criterion takes that
+    step), U = -eta alpha D g, alpha = (n^T D^-2 n) / H, makes the kernel's ``null_step`` n (n . U) / (n . n)
+    (joint units) the step -eta n (n . g) / H (rad): Newton's along the self-motion for eta = 1.
+    """
+    D = np.asarray(scale, dtype=np.float64)
+    slope = np.abs(np.einsum("na,na->n", n, g))
+    H = np.maximum(H, slope / cap)
+    alpha = np.where(H > 0, ((n / D) ** 2).sum(1) / np.where(H > 0, H, 1.0), 0.0)
+    return -float(eta) * alpha[:, None] * D[None, :] * g
+
+
+def _criterion(prefer, q):
+    c, g = prefer(q)
+    c, g = np.asarray(c, dtype=np.float64).reshape(-1), np.asarray(g, dtype=np.float64)
+    if g.shape != q.shape or c.shape != (len(q),) or not (np.isfinite(g).all() and np.isfinite(c).all()):
+        raise ValueError(f"the criterion must give finite costs ({len(q)},) and gradients {q.shape}, got {c.shape}, {g.shape}")
+    return c, g
 
 
 def _int_bounds_ok(fmt: TableFormat, criterion: bool = False) -> None:
@@ -324,6 +358,7 @@ class Learner:
             kgeom = geom if k == 3 else the_arm.chain_view(k)
         self.prefer = prefer
         self._refreshed = False
+        self._last = None
         crit = cfg.eta > 0
         if crit and prefer is None:
             raise ValueError("eta > 0 needs a criterion (prefer=) whose gradient the changed (2.4) follows")
@@ -432,12 +467,29 @@ class Learner:
             a = b
 
     def refresh_null_target(self) -> None:
-        """U_k = -eta dc/dq(Theta_k) (N, k) for every neuron, from the current Theta (rad), scaled so that no joint
-        moves more than ``null_cap`` rad; stored as joint codes (integer: nearest) or rad: the criterion's step
-        that :func:`fixedpoint_som.learning._kernels.null_step` projects onto each winner's self-motion."""
-        U = null_target(self.theta_rad(), self.prefer, self.cfg.eta, self.cfg.null_cap)
+        """The criterion's data U (N, k) of every neuron from the current table (:func:`null_target`; integer:
+        nearest, within +-2^r_theta): the step that :func:`fixedpoint_som.learning._kernels.null_step`
+        projects onto each winner's self-motion."""
+        _, th, A = self.float_state()
+        D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
+        c, g = _criterion(self.prefer, th)
+        n = null_direction(A, D)
+        H = null_curvature(self.prefer, th, n)
+        slope = np.einsum("na,na->n", n, g)
+        if self._last is not None:             # the secant of the slope along the self-motion since the last refresh
+            th0, slope0, Hs = self._last
+            ds = np.einsum("na,na->n", n, th - th0)
+            moved = np.abs(ds) > SECANT_STEP
+            Hs = np.where(moved, (slope - np.where(np.sign(np.einsum("na,na->n", n, n)) > 0, slope0, slope0))
+                          / np.where(moved, ds, 1.0), Hs)
+            H = np.maximum(H, Hs)
+        else:
+            Hs = np.zeros(len(th))
+        self._last = (th, slope, Hs)
+        U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
         if self.cfg.mode == "int":
-            U = np.rint(U / np.array([j.scale for j in self.fmt.joints])).astype(np.int64)
+            lim = float(1 << self.fmt.r_theta)
+            U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
         self.view.null_target[...] = U
         self._refreshed = True
 
