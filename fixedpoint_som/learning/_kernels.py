@@ -76,7 +76,7 @@ from numba import njit
 
 from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
 from fixedpoint_som.formats import saturate as sat
-from fixedpoint_som.robot import fk_joints, fk_scalar
+from fixedpoint_som.robot import fk_row, fk_scalar
 from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
 
 RATE_BITS = 24
@@ -209,8 +209,8 @@ class MotorView(NamedTuple):
     corr: np.int64 = np.int64(0)   # (2.4) towards the winner's correction (relearning), see output_step
     guard_max: object = np.inf     # two-step: no A estimate from a fine move with max|dv_j| beyond this (LSBs or m)
     # k joints and the changed (2.4) (see the module docstring)
-    kgeom: object = None           # the k-joint chain view (robot.fk_joints; k = 3: unused, geom moves)
-    qf: np.ndarray = None          # (k,) float64 scratch of the robot's joint values
+    kgeom: object = None           # the arm's table_kernel_view (robot.fk_row; k = 3: unused, geom moves)
+    qf: np.ndarray = None          # (1, k) float64 scratch of the robot's joint values
     null_target: np.ndarray = None  # (N, k) the criterion's step U_k = -eta grad c(Theta_k) (joint codes or rad)
     crit: np.int64 = np.int64(0)   # 1: add the projected step P_c U_c to Theta*_c (null_step)
     explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
@@ -314,8 +314,8 @@ def _robot_int(p, rob):
                                th_off[2] + th_scale[2] * p[2])
     else:
         for a in range(p.shape[0]):
-            qf[a] = th_off[a] + th_scale[a] * p[a]
-        fx, fy, fz = fk_joints(kgeom, qf)
+            qf[0, a] = th_off[a] + th_scale[a] * p[a]
+        fx, fy, fz = fk_row(kgeom, qf, 0)
     slo = -(np.int64(1) << rw)
     shi = (np.int64(2) << rw) - 1
     # the extended sensor: the position code (one text with the lookup's), saturated to [slo, shi]
@@ -328,7 +328,10 @@ def _robot_int(p, rob):
 def _robot_float(p, rob):
     if p.shape[0] == 3:
         return fk_scalar(rob[0], p[0], p[1], p[2])
-    return fk_joints(rob[6], p)
+    qf = rob[7]
+    for a in range(p.shape[0]):
+        qf[0, a] = p[a]
+    return fk_row(rob[6], qf, 0)
 
 
 @arithmetic(_robot_int, _robot_float)
@@ -336,8 +339,8 @@ def robot(p, rob):
     """The robot moves to the joint command p (k codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
 
     rob = (geom, th_off, th_scale, offs, scale, rw, kgeom, qf): the arm's three-joint view (``fk_scalar``, k = 3),
-    the joint and position formats (float: placeholders), the k-joint chain view (``fk_joints``, k > 3) and a
-    float scratch of k joint values.
+    the joint and position formats (float: placeholders), the table's k-joint view (``fk_row``, k > 3) and a
+    float scratch (1, k) of joint values.
     """
 
 

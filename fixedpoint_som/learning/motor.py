@@ -355,7 +355,10 @@ class Learner:
         else:
             the_arm = arm if arm is not None else ws.arm
             geom = the_arm.kernel_view
-            kgeom = geom if k == 3 else the_arm.chain_view(k)
+            if the_arm.k != k:
+                raise ValueError(f"a table of {k} joints learns on an arm answering {k} joints "
+                                 f"(ArmModel.with_table_joints); this arm answers {the_arm.k}")
+            kgeom = the_arm.table_kernel_view
         self.prefer = prefer
         self._refreshed = False
         self._last = None
@@ -369,7 +372,8 @@ class Learner:
         if arm is None and ws.arm is None:
             lims = np.array([[-np.inf, np.inf]] * k)
         else:
-            lims = np.array([[j.lower, j.upper] for j in (arm if arm is not None else ws.arm).joints[:k]], dtype=np.float64)
+            lims = np.array([[j.lower, j.upper] for j in (arm if arm is not None else ws.arm).table_joint_models],
+                            dtype=np.float64)
         self.refresh = int(cfg.refresh) or math.prod(cfg.shape)
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
@@ -398,7 +402,7 @@ class Learner:
                 np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                 np.int64(max(1, round(cell / f.positions[0].scale)) ** 2), corr,
                 np.int64(min(1 << 62, math.floor(cfg.guard_max / f.positions[0].scale))) if math.isfinite(cfg.guard_max)
-                else np.int64(1 << 62), kgeom, np.zeros(k), np.zeros((N, k), dtype=np.int64), np.int64(crit),
+                else np.int64(1 << 62), kgeom, np.zeros((1, k)), np.zeros((N, k), dtype=np.int64), np.int64(crit),
                 np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
                 np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
                                       for j, lim in zip(f.joints, lims)], dtype=np.int64),
@@ -416,7 +420,7 @@ class Learner:
                 self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
                 seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
-                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
+                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros((1, k)),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
                 float(cfg.null_gate))
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place

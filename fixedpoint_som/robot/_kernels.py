@@ -214,22 +214,6 @@ def _column(J, j, prismatic, ax, x, y, z):
         J[2, j] = ax[0] * dy - ax[1] * dx
 
 
-@njit(cache=True, inline="always")
-def fk_joints(v, q):
-    """The tip point (m) of the k joint values q (k,) (rad or m) of a chain view ``v`` with k joints.
-
-    The chain form of :func:`chain_frames` for any number of joints: ``v.pre`` (k, 3, 4),
-    ``v.prismatic`` and ``v.offset`` (k,) (:meth:`fixedpoint_som.robot.ArmModel.chain_view`).
-    """
-    F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
-    for j in range(v.pre.shape[0]):
-        F = _compose(F, v.pre[j])
-        F = _move(F, v.prismatic[j], q[j] + v.offset[j])
-    t = v.tip
-    return (F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2], F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2],
-            F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2])
-
-
 # -- the arm's kinematics, either kind --------------------------------------------------------------
 
 @njit(cache=True, inline="always")
@@ -238,6 +222,24 @@ def fk_scalar(v, t1, t2, t3):
     if v.kind == KIND_PUMA:
         return puma_fk(v.geom, t1, t2, t3)
     x, y, z, _, _, _ = chain_frames(v, t1, t2, t3)
+    return x, y, z
+
+
+@njit(cache=True, inline="always")
+def fk_row(v, q, m):
+    """The table's point (m) of the joint values ``q[m, 0 .. K-1]`` of the arm ``v`` with K joints (its
+    ``prismatic`` entries): the PUMA's closed form (K = 3), or the chain's joints in turn, the same operations
+    in the same order as :func:`fk_scalar` (so a three-joint chain gives the same bits)."""
+    if v.kind == KIND_PUMA:
+        return puma_fk(v.geom, q[m, 0], q[m, 1], q[m, 2])
+    F = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    for j in range(v.prismatic.shape[0]):
+        F = _compose(F, v.pre[j])
+        F = _move(F, v.prismatic[j], q[m, j] + v.offset[j])
+    t = v.tip
+    x = F[9] + F[0] * t[0] + F[1] * t[1] + F[2] * t[2]
+    y = F[10] + F[3] * t[0] + F[4] * t[1] + F[5] * t[2]
+    z = F[11] + F[6] * t[0] + F[7] * t[1] + F[8] * t[2]
     return x, y, z
 
 
@@ -512,6 +514,13 @@ def fk_batch(v, theta, out):
         out[i, 0] = x
         out[i, 1] = y
         out[i, 2] = z
+
+
+@njit(cache=True, parallel=True)
+def fk_rows(v, theta, out):
+    """:func:`fk_row` of every row of ``theta`` (M, K) into ``out`` (M, 3)."""
+    for i in prange(theta.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = fk_row(v, theta, i)
 
 
 @njit(cache=True)

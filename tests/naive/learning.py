@@ -15,20 +15,20 @@ import numpy as np
 
 from numba import njit
 
-from fixedpoint_som.robot import fk_joints, fk_scalar
+from fixedpoint_som.robot import fk_row, fk_scalar
 from fixedpoint_som.learning._kernels import gauss_table, sched_value
 
 
 @njit(cache=True)
 def _fk_k(v, q):
-    return fk_joints(v, q)
+    return fk_row(v, q, 0)
 
 
 def fk(geom, q):
-    """The arm's point (m) of k joint values: ``fk_scalar`` (k = 3, the arm's view) or ``fk_joints`` (a chain view)."""
+    """The arm's point (m) of k joint values: ``fk_scalar`` (k = 3, the arm's view) or ``fk_row`` (a table view)."""
     if len(q) == 3:
         return fk_scalar(geom, *q)
-    return _fk_k(geom, np.array(q, dtype=np.float64))
+    return _fk_k(geom, np.array([q], dtype=np.float64))
 
 
 def minors_null(A):
