@@ -216,6 +216,12 @@ class MotorView(NamedTuple):
     explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
     null_bits: np.int64 = np.int64(20)  # integer: bits of the scaled null vector (null_scale)
     limits: np.ndarray = None      # (k, 2) the arm's joint limits (codes: nearest, clamped; or rad) (null_step)
+    Jf: np.ndarray = None          # (N, 3, k) the forward Jacobian dx/dTheta per neuron (codes: position LSB per joint LSB
+                                   # times 2^jshift_a; or m/rad), whose null vector null_step follows
+    jshift: np.ndarray = None      # (k,) int64 fraction bits of Jf's columns (integer; float: zeros)
+    jfmax: np.int64 = np.int64(0)  # max_a jshift_a
+    jmax: object = 0               # |Jf| bound (integer codes; float: unused)
+    jrate: object = 0.0            # the forward Jacobian's learning rate (integer: G code of rate_code; float: the rate)
     null_gate: object = 0          # robot in the loop: null_step only when the coarse move landed within this
                                    # (max_j |x_j - x_F,j|, position LSBs or m): where A_c already positions
 
@@ -614,7 +620,7 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, 
 
 @text(inline="always")
 def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, mode, amin, amax, ev, c, key,
-              x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore):
+              x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth):
     """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast.
 
     p: the command (k joints), s: scratch for the fine move; ``explore`` != 0: the fine move adds
@@ -650,6 +656,8 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
     v2 = g2 - f2
     nv = v0 * v0 + v1 * v1 + v2 * v2
     vmax = max(abs(v0), max(abs(v1), abs(v2)))
+    if fwd[0] != 0 and nv > 0 and vmax >= guard_abs and vmax <= guard_max:
+        forward_step(fwd[1], c, s, p, v0, v1, v2, fwd[2], fwd[3], fwd[4], fwd[5], mode, key, ev, dth)
     for a in range(K):
         if nv > 0 and vmax >= guard_abs and vmax <= guard_max:
             err = realised(s[a], p[a], a, acc, shifts, explore) - (A[c, a, 0] * v0 + A[c, a, 1] * v1 + A[c, a, 2] * v2)
@@ -662,16 +670,98 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
             ast[a, 2] = A[c, a, 2]
 
 
-@njit(cache=True, inline="always")
-def minor3(A, c, i0, i1, i2):
-    """det of rows i0, i1, i2 of A_c (k x 3) (exact in int64 for r_A <= 20)."""
-    return (A[c, i0, 0] * (A[c, i1, 1] * A[c, i2, 2] - A[c, i1, 2] * A[c, i2, 1])
-            - A[c, i0, 1] * (A[c, i1, 0] * A[c, i2, 2] - A[c, i1, 2] * A[c, i2, 0])
-            + A[c, i0, 2] * (A[c, i1, 0] * A[c, i2, 1] - A[c, i1, 1] * A[c, i2, 0]))
+def _forward_units_int(Jf, c, b, a, err, dth, d2, jshift, fmax, mode, key, e):
+    return div_round(err * dth, d2 << (fmax - jshift[a]), mode, event_bits(key, e))
+
+
+def _forward_units_float(Jf, c, b, a, err, dth, d2, jshift, fmax, mode, key, e):
+    return err * dth / d2
+
+
+@arithmetic(_forward_units_int, _forward_units_float)
+def forward_units(Jf, c, b, a, err, dth, d2, jshift, fmax, mode, key, e):
+    """The Widrow-Hoff correction err_b dTheta_a / |dTheta|^2 of the forward Jacobian's entry (b, a), in Jf's units
+    (integer: err in position LSB 2^-F_max, :func:`quotient` by |dTheta|^2 2^(F_max - F_a), event e)."""
+
+
+def _fwd_pred_int(J, c, b, dth, jshift, fmax):
+    acc = np.int64(0)
+    for a in range(dth.shape[0]):
+        acc += J[c, b, a] * dth[a] << (fmax - jshift[a])
+    return acc
+
+
+def _fwd_pred_float(J, c, b, dth, jshift, fmax):
+    acc = 0.0
+    for a in range(dth.shape[0]):
+        acc += J[c, b, a] * dth[a]
+    return acc
+
+
+@arithmetic(_fwd_pred_int, _fwd_pred_float)
+def fwd_pred(J, c, b, dth, jshift, fmax):
+    """Row b of J_c dTheta (integer: in position LSB 2^-F_max, each column brought up from its F_a)."""
+
+
+def _fwd_err_int(v, fmax):
+    return v << fmax
+
+
+def _fwd_err_float(v, fmax):
+    return v
+
+
+@arithmetic(_fwd_err_int, _fwd_err_float)
+def fwd_err(v, fmax):
+    """A measured displacement in the units of :func:`fwd_pred` (integer: position LSB 2^-F_max; float: m)."""
+
+
+def _fwd_sat_int(v, hi):
+    return sat(v, -hi, hi)
+
+
+def _fwd_sat_float(v, hi):
+    return v
+
+
+@arithmetic(_fwd_sat_int, _fwd_sat_float)
+def fwd_sat(v, hi):
+    """A forward Jacobian entry kept within +-hi (integer; float: as is)."""
 
 
 @text(inline="always")
-def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
+def forward_step(Jf, c, s, p, v0, v1, v2, jshift, fmax, jmax, G, mode, key, ev, dth):
+    """The forward Jacobian J_c (3 x k) of the winner learned from the fine move: dTheta = s - p (joint units, after
+    saturation), dv = v (its measured displacement); J_c += gamma_J (dv - J_c dTheta) dTheta^T / |dTheta|^2
+    (Widrow-Hoff; integer: events ev + 6 k + 3 a + b for the quotients, ev + 9 k + 3 a + b for the rate's rounding).
+    With the fine move's exploration dTheta spans every joint direction, so J_c's null vector is the self-motion's."""
+    K = s.shape[0]
+    d2 = (s[0] - p[0]) * (s[0] - p[0])
+    dth[0] = s[0] - p[0]
+    for a in range(1, K):
+        dth[a] = s[a] - p[a]
+        d2 += dth[a] * dth[a]
+    if d2 <= 0:
+        return
+    for b in range(3):
+        vb = v0 if b == 0 else (v1 if b == 1 else v2)
+        err = fwd_err(vb, fmax) - fwd_pred(Jf, c, b, dth, jshift, fmax)
+        for a in range(K):
+            q = forward_units(Jf, c, b, a, err, dth[a], d2, jshift, fmax, mode, key, ev + np.uint64(6 * K + 3 * a + b))
+            Jf[c, b, a] = fwd_sat(toward(Jf[c, b, a], Jf[c, b, a] + q, G, mode, key, ev + np.uint64(9 * K + 3 * a + b)),
+                                  jmax)
+
+
+@njit(cache=True, inline="always")
+def minor3(J, c, i0, i1, i2):
+    """det of columns i0, i1, i2 of J_c (3 x k) (exact in int64 for entries below 2^19)."""
+    return (J[c, 0, i0] * (J[c, 1, i1] * J[c, 2, i2] - J[c, 2, i1] * J[c, 1, i2])
+            - J[c, 0, i1] * (J[c, 1, i0] * J[c, 2, i2] - J[c, 2, i0] * J[c, 1, i2])
+            + J[c, 0, i2] * (J[c, 1, i0] * J[c, 2, i1] - J[c, 2, i0] * J[c, 1, i1]))
+
+
+@text(inline="always")
+def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints: -eta grad c(Theta_c), given)
     projected onto the self-motion of A_c.
 
@@ -682,10 +772,10 @@ def null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
     any joint further beyond its limit is not made.
     """
     K = tst.shape[0]
-    m[0] = minor3(A, c, 1, 2, 3)
-    m[1] = -minor3(A, c, 0, 2, 3)
-    m[2] = minor3(A, c, 0, 1, 3)
-    m[3] = -minor3(A, c, 0, 1, 2)
+    m[0] = minor3(J, c, 1, 2, 3)
+    m[1] = -minor3(J, c, 0, 2, 3)
+    m[2] = minor3(J, c, 0, 1, 3)
+    m[3] = -minor3(J, c, 0, 1, 2)
     null_scale(m, shifts, bits)
     dot = m[0] * U[c, 0]
     nn = m[0] * m[0]
@@ -733,11 +823,12 @@ def motor_steps(samples, t0, v):
     """Motor-map learning over the samples (M, 3) m as steps t0 .. t0 + M - 1 (module docstring), either arithmetic."""
     K = v.th.shape[1]
     _motor_loop(samples, t0, v, np.empty(K, v.th.dtype), np.empty((K, 3), v.A.dtype), np.empty(3, v.w.dtype),
-                np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype))
+                np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype),
+                np.empty(K, v.th.dtype))
 
 
 @text(_nrt=False)
-def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m):
+def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
     """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx; p, s: the
     command and the fine move; m: the null vector)."""
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
@@ -746,6 +837,7 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m):
     guard_abs, guard_rel, corr = v.guard_abs, v.guard_rel, v.corr
     U, crit, explore, bits = v.null_target, v.crit, v.explore, v.null_bits
     rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw, v.kgeom, v.qf)
+    fwd = (crit, v.Jf, v.jshift, v.jfmax, v.jmax, v.jrate)
     ev = np.uint64(32 * w.shape[0])
     for i in range(samples.shape[0]):
         t = t0 + i
@@ -759,9 +851,9 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m):
         command(w, th, A, shifts, tmax, c, x0, x1, x2, p)
         f0, f1, f2 = robot(p, rob)
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
-                  x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore)
+                  x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
         if crit != 0 and max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))) <= v.null_gate:
-            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, v.limits)
+            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 
@@ -811,7 +903,7 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
         log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                       dx, acc, tst, ast)
         if crit != 0:
-            null_step(A, U, shifts, tmax, bits, mode, ev, c, key, tst, m, v.limits)
+            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 

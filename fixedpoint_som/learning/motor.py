@@ -32,6 +32,7 @@ command that takes a table.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -222,16 +223,31 @@ def null_bits(fmt: TableFormat) -> int:
     return max(1, min(24, (58 - fmt.r_theta) // 2))
 
 
+JF_BITS = 18
+FORWARD_RATE = 0.2
+"""The forward Jacobian's learning rate per win (the fine move's data are exact: no decay is needed)."""
+"""Integer forward Jacobian entries stay below 2^JF_BITS (its 3 x 3 minors exact in int64)."""
+
+
+def forward_shifts(fmt: TableFormat, reach: float) -> tuple:
+    """Fraction bits F_a of the integer forward Jacobian's columns: |dx/dq_a| <= reach (m/rad, the arm's summed
+    link lengths) in position LSBs per joint LSB, times 2^F_a, below 2^JF_BITS."""
+    out = []
+    for j in fmt.joints:
+        g = max(reach, 1e-9) * j.scale / fmt.positions[0].scale
+        out.append(int(math.floor(math.log2(((1 << JF_BITS) - 1) / g))))
+    return tuple(out)
+
+
 def null_minors(A) -> np.ndarray:
     """n (N, 4) with n^T A_k = 0 for A (N, 4, 3): n_i = (-1)^i det(A_k without row i) (float)."""
     return np.stack([(-1) ** i * np.linalg.det(A[:, [r for r in range(4) if r != i], :]) for i in range(4)], axis=1)
 
 
-def null_direction(A, scale) -> np.ndarray:
-    """The unit self-motion direction n (N, 4) rad of each neuron as the kernel sees it: D m, m the null vector of
-    the kernel's A_c^T (``_kernels.null_step``; D = diag(scale), the joint units in rad), normalised."""
-    D = np.asarray(scale, dtype=np.float64)
-    n = null_minors(A / D[None, :, None]) * D[None, :]      # the kernel's m (D n_A), brought to rad (D m)
+def null_direction(J) -> np.ndarray:
+    """The unit self-motion direction n (N, 4) rad of each neuron: the null vector of its forward Jacobian J (N, 3, 4)
+    (m/rad), n_i = (-1)^i det(J without column i), normalised -- the direction the kernel's ``null_step`` takes."""
+    n = np.stack([(-1) ** i * np.linalg.det(J[:, :, [r for r in range(4) if r != i]]) for i in range(4)], axis=1)
     nn = np.linalg.norm(n, axis=1, keepdims=True)
     return np.where(nn > 0, n / np.maximum(nn, 1e-300), 0.0)
 
@@ -375,6 +391,8 @@ class Learner:
             lims = np.array([[j.lower, j.upper] for j in (arm if arm is not None else ws.arm).table_joint_models],
                             dtype=np.float64)
         self.refresh = int(cfg.refresh) or math.prod(cfg.shape)
+        reach = float(np.linalg.norm(kgeom.pre[:, :, 3], axis=1).sum() + np.linalg.norm(kgeom.tip))
+        jshift = forward_shifts(self.fmt, reach)
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
         N = math.prod(cfg.shape)
@@ -406,6 +424,8 @@ class Learner:
                 np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
                 np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
                                       for j, lim in zip(f.joints, lims)], dtype=np.int64),
+                np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64), np.int64(max(jshift)),
+                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)),
                 np.int64(round(cfg.null_gate / f.positions[0].scale)))
             if crit:
                 _int_bounds_ok(f, criterion=True)
@@ -422,7 +442,7 @@ class Learner:
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros((1, k)),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
-                float(cfg.null_gate))
+                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, float(cfg.null_gate))
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
@@ -477,7 +497,10 @@ class Learner:
         _, th, A = self.float_state()
         D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
         c, g = _criterion(self.prefer, th)
-        n = null_direction(A, D)
+        if os.environ.get("ORACLE") == "1":
+            Jt = (self.arm or self.ws.arm).table_jacobian(th)
+            self.view.Jf[...] = self._encode_forward(Jt)
+        n = null_direction(self.forward_rad())
         H = null_curvature(self.prefer, th, n)
         slope = np.einsum("na,na->n", n, g)
         if self._last is not None:             # the secant of the slope along the self-motion since the last refresh
@@ -496,6 +519,21 @@ class Learner:
             U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
         self.view.null_target[...] = U
         self._refreshed = True
+
+    def forward_rad(self) -> np.ndarray:
+        """The learned forward Jacobian (N, 3, k) in m/rad (integer: decoded codes)."""
+        if self.cfg.mode != "int":
+            return self.view.Jf.copy()
+        f = self.fmt
+        col = np.array([2.0 ** -s * f.positions[0].scale / j.scale for s, j in zip(self.view.jshift, f.joints)])
+        return self.view.Jf * col[None, None, :]
+
+    def _encode_forward(self, J):
+        if self.cfg.mode != "int":
+            return J
+        f = self.fmt
+        col = np.array([2.0 ** -s * f.positions[0].scale / j.scale for s, j in zip(self.view.jshift, f.joints)])
+        return np.rint(J / col[None, None, :]).astype(np.int64)
 
     def theta_rad(self) -> np.ndarray:
         """The current Theta (N, k) in rad (integer mode: decoded codes)."""
