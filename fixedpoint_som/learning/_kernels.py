@@ -76,7 +76,7 @@ from numba import njit
 
 from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
 from fixedpoint_som.formats import saturate as sat
-from fixedpoint_som.robot import fk_row, fk_scalar
+from fixedpoint_som.robot import fk_scalar, fk_vec
 from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
 
 RATE_BITS = 24
@@ -209,8 +209,8 @@ class MotorView(NamedTuple):
     corr: np.int64 = np.int64(0)   # (2.4) towards the winner's correction (relearning), see output_step
     guard_max: object = np.inf     # two-step: no A estimate from a fine move with max|dv_j| beyond this (LSBs or m)
     # k joints and the changed (2.4) (see the module docstring)
-    kgeom: object = None           # the arm's table_kernel_view (robot.fk_row; k = 3: unused, geom moves)
-    qf: np.ndarray = None          # (1, k) float64 scratch of the robot's joint values
+    kgeom: object = None           # the arm's table_kernel_view (robot.fk_vec; k = 3: unused, geom moves)
+    qf: np.ndarray = None          # (k,) float64 scratch of the robot's joint values
     null_target: np.ndarray = None  # (N, k) the criterion's step U_k = -eta grad c(Theta_k) (joint codes or rad)
     crit: np.int64 = np.int64(0)   # 1: add the projected step P_c U_c to Theta*_c (null_step)
     explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
@@ -222,8 +222,6 @@ class MotorView(NamedTuple):
     jfmax: np.int64 = np.int64(0)  # max_a jshift_a
     jmax: object = 0               # |Jf| bound (integer codes; float: unused)
     jrate: object = 0.0            # the forward Jacobian's learning rate (integer: G code of rate_code; float: the rate)
-    null_gate: object = 0          # robot in the loop: null_step only when the coarse move landed within this
-                                   # (max_j |x_j - x_F,j|, position LSBs or m): where A_c already positions
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------
@@ -320,8 +318,8 @@ def _robot_int(p, rob):
                                th_off[2] + th_scale[2] * p[2])
     else:
         for a in range(p.shape[0]):
-            qf[0, a] = th_off[a] + th_scale[a] * p[a]
-        fx, fy, fz = fk_row(kgeom, qf, 0)
+            qf[a] = th_off[a] + th_scale[a] * p[a]
+        fx, fy, fz = fk_vec(kgeom, qf)
     slo = -(np.int64(1) << rw)
     shi = (np.int64(2) << rw) - 1
     # the extended sensor: the position code (one text with the lookup's), saturated to [slo, shi]
@@ -334,10 +332,7 @@ def _robot_int(p, rob):
 def _robot_float(p, rob):
     if p.shape[0] == 3:
         return fk_scalar(rob[0], p[0], p[1], p[2])
-    qf = rob[7]
-    for a in range(p.shape[0]):
-        qf[0, a] = p[a]
-    return fk_row(rob[6], qf, 0)
+    return fk_vec(rob[6], p)
 
 
 @arithmetic(_robot_int, _robot_float)
@@ -345,8 +340,8 @@ def robot(p, rob):
     """The robot moves to the joint command p (k codes or rad): x_F = FK(p), read by the extended sensor (integer) or exact (float).
 
     rob = (geom, th_off, th_scale, offs, scale, rw, kgeom, qf): the arm's three-joint view (``fk_scalar``, k = 3),
-    the joint and position formats (float: placeholders), the table's k-joint view (``fk_row``, k > 3) and a
-    float scratch (1, k) of joint values.
+    the joint and position formats (float: placeholders), the table's k-joint view (``fk_vec``, k > 3) and a
+    float scratch (k,) of joint values.
     """
 
 
@@ -733,7 +728,8 @@ def fwd_sat(v, hi):
 def forward_step(Jf, c, s, p, v0, v1, v2, jshift, fmax, jmax, G, mode, key, ev, dth):
     """The forward Jacobian J_c (3 x k) of the winner learned from the fine move: dTheta = s - p (joint units, after
     saturation), dv = v (its measured displacement); J_c += gamma_J (dv - J_c dTheta) dTheta^T / |dTheta|^2
-    (Widrow-Hoff; integer: events ev + 6 k + 3 a + b for the quotients, ev + 9 k + 3 a + b for the rate's rounding).
+    (Widrow-Hoff, the target saturated to +-jmax: integer: events ev + 6 k + 3 a + b for the quotients,
+    ev + 9 k + 3 a + b for the rate's rounding; the correction itself is saturated to +-2 jmax first).
     With the fine move's exploration dTheta spans every joint direction, so J_c's null vector is the self-motion's."""
     K = s.shape[0]
     d2 = (s[0] - p[0]) * (s[0] - p[0])
@@ -748,8 +744,8 @@ def forward_step(Jf, c, s, p, v0, v1, v2, jshift, fmax, jmax, G, mode, key, ev, 
         err = fwd_err(vb, fmax) - fwd_pred(Jf, c, b, dth, jshift, fmax)
         for a in range(K):
             q = forward_units(Jf, c, b, a, err, dth[a], d2, jshift, fmax, mode, key, ev + np.uint64(6 * K + 3 * a + b))
-            Jf[c, b, a] = fwd_sat(toward(Jf[c, b, a], Jf[c, b, a] + q, G, mode, key, ev + np.uint64(9 * K + 3 * a + b)),
-                                  jmax)
+            tgt = fwd_sat(Jf[c, b, a] + fwd_sat(q, 2 * jmax), jmax)
+            Jf[c, b, a] = toward(Jf[c, b, a], tgt, G, mode, key, ev + np.uint64(9 * K + 3 * a + b))
 
 
 @njit(cache=True, inline="always")
@@ -762,12 +758,14 @@ def minor3(J, c, i0, i1, i2):
 
 @text(inline="always")
 def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
-    """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints: -eta grad c(Theta_c), given)
-    projected onto the self-motion of A_c.
+    """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
+    ``motor.null_target``) projected onto the winner's self-motion.
 
-    For k = 4 the self-motion's direction is the null vector n of A_c^T (n^T A_c = 0): n_i = (-1)^i times
-    the 3 x 3 minor of A_c without row i (integer: exact, then :func:`null_scale`), and
-    P_c U = n (n . U) / (n . n), each joint by :func:`quotient` (events ev + 5 k + a), saturated.
+    For k = 4 the self-motion's direction is the null vector m of the learned forward Jacobian J_c
+    (:func:`forward_step`; J_c m = 0): m_i = (-1)^i times the 3 x 3 minor of J_c without column i
+    (integer: exact, then :func:`null_scale` with J_c's column shifts), and P_c U = m (m . U) / (m . m),
+    each joint by :func:`quotient` (events ev + 5 k + a), saturated.  Before J_c is learned (zero) m = 0:
+    no step.
     The arm's joint limits ``lim`` (k, 2) (codes or rad) bound it as an active set: a step that would take
     any joint further beyond its limit is not made.
     """
@@ -852,7 +850,7 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
         f0, f1, f2 = robot(p, rob)
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
-        if crit != 0 and max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))) <= v.null_gate:
+        if crit != 0:
             null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 

@@ -32,7 +32,6 @@ command that takes a table.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,7 +88,6 @@ class LearnConfig:
     eta: float = 0.0
     explore: float | None = None
     null_cap: float = 0.05
-    null_gate: float = 1e-3
     refresh: int = 0
 
     def __post_init__(self):
@@ -126,7 +124,7 @@ class LearnConfig:
             if len(rp) < 3 or not all(math.isfinite(v) for v in rp):
                 raise ValueError(f"rest pose must be one finite value per table joint (rad), got {self.rest_pose!r}")
             object.__setattr__(self, "rest_pose", rp)
-        for name in ("eta", "null_cap", "null_gate"):
+        for name in ("eta", "null_cap"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")
@@ -146,8 +144,7 @@ class LearnConfig:
                 "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
                 "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
-                **({"eta": self.eta, "null_cap": self.null_cap, "null_gate": self.null_gate,
-                                 "refresh": int(self.refresh)} if self.eta else {}),
+                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh)} if self.eta else {}),
                 **({"explore": self.explore} if self.explore is not None else {})}
 
 
@@ -205,8 +202,6 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
-SECANT_STEP = 1e-4
-"""The least self-motion (rad) of a neuron between two refreshes that updates its secant curvature."""
 EXPLORE = 2e-3
 """The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
 pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
@@ -237,11 +232,6 @@ def forward_shifts(fmt: TableFormat, reach: float) -> tuple:
         g = max(reach, 1e-9) * j.scale / fmt.positions[0].scale
         out.append(int(math.floor(math.log2(((1 << JF_BITS) - 1) / g))))
     return tuple(out)
-
-
-def null_minors(A) -> np.ndarray:
-    """n (N, 4) with n^T A_k = 0 for A (N, 4, 3): n_i = (-1)^i det(A_k without row i) (float)."""
-    return np.stack([(-1) ** i * np.linalg.det(A[:, [r for r in range(4) if r != i], :]) for i in range(4)], axis=1)
 
 
 def null_direction(J) -> np.ndarray:
@@ -282,10 +272,11 @@ def _criterion(prefer, q):
     return c, g
 
 
-def _int_bounds_ok(fmt: TableFormat, criterion: bool = False) -> None:
+def _int_bounds_ok(fmt: TableFormat, criterion: bool = False, fmax: int = 0) -> None:
     """Refuse formats whose learning intermediates could overflow int64 (worst-case bounds)."""
-    if criterion and 3 * (fmt.r_A - 1) + 3 > 62:
-        raise ValueError(f"r_A={fmt.r_A}: the changed (2.4)'s 3 x 3 minors of A_c would overflow int64 (r_A <= 20)")
+    if criterion and fmt.r_w + 2 + fmax + fmt.r_theta + 1 > 61:
+        raise ValueError(f"r_w={fmt.r_w}, r_theta={fmt.r_theta}: the forward Jacobian's corrections would overflow "
+                         f"int64 (the changed (2.4))")
     if min(fmt.gain_shift) < 0:
         raise ValueError("integer learning needs gain shifts s_i >= 0 (raise r_A)")
     v = 3 << fmt.r_w                     # |dv_j| with the extended sensor
@@ -377,7 +368,6 @@ class Learner:
             kgeom = the_arm.table_kernel_view
         self.prefer = prefer
         self._refreshed = False
-        self._last = None
         crit = cfg.eta > 0
         if crit and prefer is None:
             raise ValueError("eta > 0 needs a criterion (prefer=) whose gradient the changed (2.4) follows")
@@ -420,15 +410,14 @@ class Learner:
                 np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                 np.int64(max(1, round(cell / f.positions[0].scale)) ** 2), corr,
                 np.int64(min(1 << 62, math.floor(cfg.guard_max / f.positions[0].scale))) if math.isfinite(cfg.guard_max)
-                else np.int64(1 << 62), kgeom, np.zeros((1, k)), np.zeros((N, k), dtype=np.int64), np.int64(crit),
+                else np.int64(1 << 62), kgeom, np.zeros(k), np.zeros((N, k), dtype=np.int64), np.int64(crit),
                 np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
                 np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
                                       for j, lim in zip(f.joints, lims)], dtype=np.int64),
                 np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64), np.int64(max(jshift)),
-                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)),
-                np.int64(round(cfg.null_gate / f.positions[0].scale)))
+                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)))
             if crit:
-                _int_bounds_ok(f, criterion=True)
+                _int_bounds_ok(f, criterion=True, fmax=max(jshift))
         else:
             self.w, self.th, self.A = np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
             self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
@@ -440,9 +429,9 @@ class Learner:
                 self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
                 seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
-                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros((1, k)),
+                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
-                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, float(cfg.null_gate))
+                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
@@ -497,22 +486,8 @@ class Learner:
         _, th, A = self.float_state()
         D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
         c, g = _criterion(self.prefer, th)
-        if os.environ.get("ORACLE") == "1":
-            Jt = (self.arm or self.ws.arm).table_jacobian(th)
-            self.view.Jf[...] = self._encode_forward(Jt)
         n = null_direction(self.forward_rad())
         H = null_curvature(self.prefer, th, n)
-        slope = np.einsum("na,na->n", n, g)
-        if self._last is not None:             # the secant of the slope along the self-motion since the last refresh
-            th0, slope0, Hs = self._last
-            ds = np.einsum("na,na->n", n, th - th0)
-            moved = np.abs(ds) > SECANT_STEP
-            Hs = np.where(moved, (slope - np.where(np.sign(np.einsum("na,na->n", n, n)) > 0, slope0, slope0))
-                          / np.where(moved, ds, 1.0), Hs)
-            H = np.maximum(H, Hs)
-        else:
-            Hs = np.zeros(len(th))
-        self._last = (th, slope, Hs)
         U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
         if self.cfg.mode == "int":
             lim = float(1 << self.fmt.r_theta)

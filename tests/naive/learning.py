@@ -15,20 +15,20 @@ import numpy as np
 
 from numba import njit
 
-from fixedpoint_som.robot import fk_row, fk_scalar
+from fixedpoint_som.robot import fk_scalar, fk_vec
 from fixedpoint_som.learning._kernels import gauss_table, sched_value
 
 
 @njit(cache=True)
 def _fk_k(v, q):
-    return fk_row(v, q, 0)
+    return fk_vec(v, q)
 
 
 def fk(geom, q):
-    """The arm's point (m) of k joint values: ``fk_scalar`` (k = 3, the arm's view) or ``fk_row`` (a table view)."""
+    """The arm's point (m) of k joint values: ``fk_scalar`` (k = 3, the arm's view) or ``fk_vec`` (a table view)."""
     if len(q) == 3:
         return fk_scalar(geom, *q)
-    return _fk_k(geom, np.array([q], dtype=np.float64))
+    return _fk_k(geom, np.array(q, dtype=np.float64))
 
 
 def minors_null(A):
@@ -135,7 +135,8 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
     ``guard_max``: the two-step's longest chord (LSBs); ``log_l2``: not None = ``log_steps``, samples are
     rows x, y, z, q1 .. qk and log_l2 is L^2 (LSB^2) of the log rule; ``explore``: the fine move's noise
     amplitude (codes); ``null``: the changed (2.4), a dict with U (N lists of k codes), limits (k pairs of
-    codes), gate (LSBs; None for the log), bits.
+    codes), bits, and the forward Jacobian J (N x 3 x k codes, modified in place), its column shifts jshift,
+    bound jmax and rate code G.
     """
     N = len(w)
     K = len(th[0])
@@ -161,11 +162,28 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
         p = fk(geom, [th_off[a] + th_scale[a] * codes[a] for a in range(K)])
         return [sensor(p[a], offs[a], scale, slo, shi) for a in range(3)]
 
+    def forward(c, key, s, p, v):
+        """The winner's forward Jacobian, Widrow-Hoff on the fine move (dTheta = s - p, dv = v)."""
+        J, sh, jmax, G = null["J"][c], null["jshift"], null["jmax"], null["G"]
+        dth = [s[a] - p[a] for a in range(K)]
+        d2 = sum(u * u for u in dth)
+        if d2 == 0:
+            return
+        fm = max(sh)
+        for b in range(3):
+            err = v[b] * (1 << fm) - sum(J[b][a] * dth[a] * (1 << (fm - sh[a])) for a in range(K))
+            for a in range(K):
+                q = div_round(err * dth[a], d2 * (1 << (fm - sh[a])), mode, bits(key, 32 * N + 6 * K + 3 * a + b))
+                tgt = clamp(J[b][a] + clamp(q, -2 * jmax, 2 * jmax), -jmax, jmax)
+                J[b][a] = move(J[b][a], tgt, G, bits(key, 32 * N + 9 * K + 3 * a + b))
+
     def null_step(c, key, tst, dx):
-        """The changed (2.4): tst + n (n . U_c) / (n . n), unless a joint would go further beyond its limit."""
-        if null is None or (dx is not None and max(abs(v) for v in dx) > null["gate"]):
+        """The changed (2.4): tst + m (m . U_c) / (m . m), m the null vector of the forward Jacobian, unless a
+        joint would go further beyond its limit."""
+        if null is None:
             return tst
-        m = null_scale(minors_null(A[c]), shifts, null["bits"])
+        J = null["J"][c]
+        m = null_scale(minors_null([[J[b][a] for b in range(3)] for a in range(K)]), null["jshift"], null["bits"])
         U = null["U"][c]
         dot = sum(m[a] * U[a] for a in range(K))
         nn = sum(v * v for v in m)
@@ -247,6 +265,8 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
             v = [g[a] - f[a] for a in range(3)]
             nv = sum(u * u for u in v)
             if nv > 0 and max(abs(u) for u in v) >= guard_abs and (guard_max is None or max(abs(u) for u in v) <= guard_max):
+                if null is not None:
+                    forward(c, key, s, p, v)
                 for a in range(K):
                     err = (s[a] - p[a]) * (1 << shifts[a]) - sum(A[c][a][b] * v[b] for b in range(3))
                     for b in range(3):
@@ -261,7 +281,8 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
     """Reference of ``learning._kernels.motor_steps`` on a float view, with numpy float64 (modified in place).
 
     ``explore``: the fine move's noise amplitude (rad; its words splitmix64-keyed by ``seed``); ``null``: the
-    changed (2.4), a dict with U (N, k) rad, limits (k, 2) rad, gate (m).
+    changed (2.4), a dict with U (N, k) rad, limits (k, 2) rad, the forward Jacobian J (N, 3, k) (modified in
+    place) and its rate G.
     """
     N, K = th.shape
     seedkey = splitmix64(seed & M64)
@@ -295,8 +316,16 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
             v = x1 - xf
             if (v @ v) > 0 and np.abs(v).max() >= guard_abs:
                 ast = A[c] + np.outer((s - p if explore else acc) - A[c] @ v, v) / (v @ v)
-        if null is not None and np.abs(dx).max() <= null["gate"]:
-            n = np.array(minors_null(A[c].tolist()))
+                if null is not None:
+                    J, dth = null["J"][c], s - p
+                    d2 = dth @ dth
+                    if d2 > 0:
+                        for b in range(3):
+                            err = v[b] - J[b] @ dth
+                            J[b] += null["G"] * (J[b] + err * dth / d2 - J[b])
+        if null is not None:
+            n = np.array(minors_null(null["J"][c].T.tolist()))
+        if null is not None and (n @ n) > 0:
             step = n * (n @ null["U"][c]) / (n @ n)
             new = tst + step
             lim = null["limits"]
