@@ -218,6 +218,28 @@ def null_bits(fmt: TableFormat) -> int:
     return max(1, min(24, (58 - fmt.r_theta) // 2))
 
 
+K_JOINT_PAD = 0.05
+"""A k-joint learned table's joint formats span each table joint's limits widened by this share of the range (the
+fine move's exploration near a limit is not clipped by the format)."""
+K_GAIN_FACTOR = 2.0
+"""A k-joint learned table's gain rows are bounded by this factor times the held arm's largest gain bound."""
+
+
+def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableFormat:
+    """The formats of a learned table of the workspace arm's k table joints, without an inverse: each joint spans
+    its limits widened by :data:`K_JOINT_PAD`; every gain row is bounded by :data:`K_GAIN_FACTOR` times the
+    largest gain bound of the held arm's workspace (``Workspace.gain_bounds``, the three-joint inverse, which
+    today's learned tables use too).  A three-joint arm: the workspace's own formats."""
+    arm = ws.require_arm("a k-joint learned table")
+    if arm.k == 3:
+        return TableFormat.for_workspace(ws, r_w, r_theta, r_A)
+    lim = np.array([[j.lower, j.upper] for j in arm.table_joint_models], dtype=np.float64)
+    pad = K_JOINT_PAD * (lim[:, 1] - lim[:, 0])
+    theta = np.stack([lim[:, 0] - pad, lim[:, 1] + pad], axis=1)
+    g = K_GAIN_FACTOR * float(np.max(ws.gain_bounds()))
+    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(theta, np.full(arm.k, g)))
+
+
 JF_BITS = 18
 FORWARD_RATE = 0.2
 """The forward Jacobian's learning rate per win (the fine move's data are exact: no decay is needed)."""
@@ -371,6 +393,9 @@ class Learner:
         crit = cfg.eta > 0
         if crit and prefer is None:
             raise ValueError("eta > 0 needs a criterion (prefer=) whose gradient the changed (2.4) follows")
+        if crit and cfg.rule != "two-step":
+            raise ValueError("the changed (2.4) learns the self-motion from the two-step rule's fine move; "
+                             "choose rule two-step")
         if crit and k != 4:
             raise ValueError(f"the changed (2.4) follows a one-dimensional self-motion (k = 4 table joints); "
                              f"this table has {k}")
@@ -457,6 +482,9 @@ class Learner:
         """The next len(x) steps on logged pairs: positions x (M, 3) m (inside the cube) and the joint
         values q (M, 3) (rad, m for prismatic) that reached them -- no robot move (the log rule,
         :func:`fixedpoint_som.learning._kernels.log_estimates`)."""
+        if self.view.crit:
+            raise ValueError("a robot's log has no fine moves to learn the self-motion from: the changed (2.4) "
+                             "needs the robot in the loop")
         rows = np.ascontiguousarray(np.concatenate([np.asarray(x, dtype=np.float64).reshape(-1, 3),
                                                     np.asarray(q, dtype=np.float64).reshape(-1, self.k)], axis=1))
         run = LK.kernels(self.view).log_steps
@@ -526,6 +554,9 @@ class Learner:
         meta = {"source": "learned", "seed": int(cfg.seed), "learning": cfg.to_dict(),
                 "schedule": {k: v for k, v in cfg.to_dict().items() if k in ("gamma_w", "nb_w", "gamma_o", "nb_o")},
                 "density": self.density.to_dict(), "steps_done": int(self.t)}
+        if self.view.crit:
+            meta["redundancy"] = {"criterion": getattr(self.prefer, "name", "user"), "learned": "changed (2.4)",
+                                  "joints": list((self.arm or self.ws.arm).table_joint_indices)}
         meta.update(extra_meta or {})
         f = self.fmt
         if cfg.mode == "int":
@@ -547,7 +578,8 @@ class Learner:
 
 
 def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve_every: int = 0,
-          curve_set=None, chunk: int = 20_000, progress=None) -> LearnResult:
+          curve_set=None, chunk: int = 20_000, progress=None, fmt: TableFormat | None = None,
+          prefer=None) -> LearnResult:
     """Learn a table by executing positioning movements (robot in the loop).
 
     Parameters
@@ -561,9 +593,10 @@ def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve
     chunk : steps per jitted call (the schedule depends on the global step only,
         so results do not depend on the chunking).
     progress : callable(k) told after every k steps.
+    fmt, prefer : a k-joint table's format (:func:`k_joint_format`) and criterion (:class:`Learner`).
     """
     from fixedpoint_som.measure import summarise, test_points
-    lr = Learner(ws, cfg, density)
+    lr = Learner(ws, cfg, density, fmt=fmt, prefer=prefer)
     curve = []
     marks = set()
     if curve_every and curve_every > 0:

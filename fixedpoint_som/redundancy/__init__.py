@@ -8,3 +8,4 @@ from .selfmotion import (Resolution, damped_pinv, resolve_point, lattice_rings, 
                          resolve_points)
 from .table import (GAINS, DERIVATIVE_STEP, UnresolvedError, ResolvedTable, default_seed, build_resolved, build_resolved_table,  # noqa: F401
                     gain_matrices, posture_deviation, ResolvedKind)
+from .learned import learning_criterion, learn_resolved  # noqa: F401,E402

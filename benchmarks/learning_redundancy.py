@@ -1,0 +1,106 @@
+"""The changed (2.4): a redundant arm's table learned with a criterion, against the converged k-joint table and today's
+held learned table, at the same n, bits and learning steps.
+
+Usage:  PYTHONPATH=. python benchmarks/learning_redundancy.py [--n 8] [--bits 16,16,16] [--steps-per-neuron 500]
+        [--mode int] [--seeds 0,1,2] [--random 100000]
+
+Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: the shoulder's expected angle 0
+(``posture`` with expected (nan, 0, nan, nan): the other joints free).  Tables:
+
+  held, learned:      today's learning (``fixedpoint_som.learning.train``) of the three-joint table, the wrist held
+                      at 0 (the arm file's hold);
+  k = 4, learned:     the four joints (``with_table_joints((0, 1, 2, 3))``), learned without a criterion (the fine
+                      move explores, ``k_joint_format``'s formats);
+  k = 4, changed 2.4: the same with the criterion's null-space term (``fixedpoint_som.redundancy.learn_resolved``);
+  k = 4, converged:   ``fixedpoint_som.redundancy.build_resolved`` (R.2, gain J^+), stored at the same bits.
+
+Printed per table: the shoulder's mean and max deviation from its expected angle over --random uniform points of the
+cube (seed 11; the integer lookup's answer), e_max and e_mean over the error protocol (``measure.evaluate``: corners,
+centres, --random points, the worst-case candidates), the learning steps; then the ratios the claim names.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._common import machine  # noqa: E402
+from fixedpoint_som.learning import LearnConfig, k_joint_format, train  # noqa: E402
+from fixedpoint_som.lookup import lookup  # noqa: E402
+from fixedpoint_som.measure import evaluate  # noqa: E402
+from fixedpoint_som.redundancy import build_resolved, learn_resolved  # noqa: E402
+from fixedpoint_som.robot import Workspace, load_arm  # noqa: E402
+from fixedpoint_som.table import quantise_table  # noqa: E402
+
+ARM_FILE = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px150.dh")
+EXPECTED = [np.nan, 0.0, np.nan, np.nan]
+JOINT = 1
+
+
+def deviation(tb, x) -> tuple[float, float]:
+    """Mean and max |Theta_shoulder(x) - 0| (deg) of the table's answers at x."""
+    d = np.degrees(np.abs(lookup(tb, x)[0][:, JOINT] - EXPECTED[JOINT]))
+    return float(d.mean()), float(d.max())
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=8)
+    ap.add_argument("--bits", default="16,16,16", help="r_w,r_theta,r_A")
+    ap.add_argument("--steps-per-neuron", type=int, default=500)
+    ap.add_argument("--mode", default="int", choices=("int", "float"))
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--random", type=int, default=100_000)
+    a = ap.parse_args(argv)
+    bits = tuple(int(v) for v in a.bits.split(","))
+    seeds = [int(v) for v in a.seeds.split(",")]
+    print(machine())
+    arm = load_arm(ARM_FILE)
+    ws3 = Workspace.for_arm(arm)
+    arm4 = arm.with_table_joints((0, 1, 2, 3))
+    ws4 = Workspace.for_arm(arm4)
+    x = ws3.origin + ws3.edge * np.random.default_rng(11).random((a.random, 3))
+    steps = a.steps_per_neuron * a.n ** 3
+    print(f"arm {arm.name}, cube centre {ws3.centre} m edge {ws3.edge} m; n = {a.n}, r_w,r_theta,r_A = {a.bits}; "
+          f"{steps} learning steps ({a.steps_per_neuron} per neuron), mode {a.mode}, seeds {a.seeds}; "
+          f"shoulder expected at 0; protocol with {a.random} random points")
+    print(f"{'table':24s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
+          f"{'steps':>8s} {'s':>6s}")
+    rows = {}
+
+    def report(name, seed, tb, nsteps, dt):
+        dm, dx = deviation(tb, x)
+        st = evaluate(tb, n_random=a.random)
+        rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps))
+        print(f"{name:24s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
+              f"{nsteps if nsteps else '-':>8} {dt:6.1f}", flush=True)
+
+    t0 = time.perf_counter()
+    rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED})
+    report("k = 4, converged", "-", quantise_table(rt.table, *bits), 0, time.perf_counter() - t0)
+    fmt4 = k_joint_format(ws4, *bits)
+    for seed in seeds:
+        cfg = LearnConfig(shape=(a.n,) * 3, steps=steps, mode=a.mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2],
+                          seed=seed)
+        t0 = time.perf_counter()
+        report("held, learned", seed, train(ws3, cfg).table, steps, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        report("k = 4, learned", seed, train(ws4, cfg, fmt=fmt4).table, steps, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED})
+        report("k = 4, changed (2.4)", seed, lr.table, steps, time.perf_counter() - t0)
+    mean = {k: np.mean(np.array(v), axis=0) for k, v in rows.items()}
+    conv, held, new = mean["k = 4, converged"], mean["held, learned"], mean["k = 4, changed (2.4)"]
+    print(f"means over seeds: changed (2.4) / converged: dev mean {new[0] / conv[0]:.2f}x, dev max "
+          f"{new[1] / conv[1]:.2f}x, e_max {new[2] / conv[2]:.2f}x; changed (2.4) / held learned: dev mean "
+          f"{new[0] / held[0]:.3f}x, dev max {new[1] / held[1]:.3f}x, e_max {new[2] / held[2]:.2f}x, "
+          f"steps {new[4] / held[4]:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

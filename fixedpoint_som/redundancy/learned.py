@@ -1,0 +1,45 @@
+"""A redundant arm's table learned with the robot in the loop and a criterion: the changed (2.4).
+
+The learner (:mod:`fixedpoint_som.learning`) sits below this stage and knows no criterion; it takes the
+criterion as a callable q (N, k) -> (c (N,), dc/dq (N, k)) (:func:`learning_criterion`), evaluated on its
+current Theta every ``LearnConfig.refresh`` steps, and follows the criterion's step projected onto each
+winner's self-motion (docs/learning.md, "The changed (2.4)").  :func:`learn_resolved` is the one call:
+the k-joint formats (:func:`fixedpoint_som.learning.k_joint_format`), the criterion from the registry, the
+learning, and the table's ``redundancy`` record.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .criteria import criterion as make_criterion
+
+
+def learning_criterion(crit, chain, **arguments):
+    """The criterion (a registry name with ``arguments``, a criterion object or a callable) of the chain as the
+    learner's callable q (N, k) rad -> (c (N,), dc/dq (N, k)); its ``name`` the criterion's."""
+    c = make_criterion(crit, chain, **arguments)
+
+    def prefer(q):
+        return c.evaluate(chain, np.ascontiguousarray(q, dtype=np.float64))
+
+    prefer.name = getattr(c, "name", "user")
+    return prefer
+
+
+def learn_resolved(ws, cfg, crit, arguments=None, density=None, **train_options):
+    """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
+    in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
+    with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  Returns its
+    :class:`fixedpoint_som.learning.LearnResult`."""
+    import dataclasses
+
+    from fixedpoint_som.learning import k_joint_format, train
+    arm = ws.require_arm("learning a redundant table")
+    if arm.k == 3:
+        raise ValueError(f"arm {arm.name!r}: its table answers three joints (no self-motion to choose in); choose "
+                         f"the table's joints with ArmModel.with_table_joints")
+    if not cfg.eta:
+        cfg = dataclasses.replace(cfg, eta=1.0)
+    prefer = learning_criterion(crit, arm.table_chain, **(arguments or {}))
+    fmt = k_joint_format(ws, cfg.r_w, cfg.r_theta, cfg.r_A)
+    return train(ws, cfg, density, fmt=fmt, prefer=prefer, **train_options)
