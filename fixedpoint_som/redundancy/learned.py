@@ -26,11 +26,16 @@ def learning_criterion(crit, chain, **arguments):
     return prefer
 
 
-def learn_resolved(ws, cfg, crit, arguments=None, density=None, **train_options):
+def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_init: float = 0.0, **train_options):
     """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
     in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
-    with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  Returns its
-    :class:`fixedpoint_som.learning.LearnResult`."""
+    with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  ``seed``: the
+    posture (k,) every neuron starts from (``cfg.rest_pose`` if given, else :func:`default_seed`, the held
+    table's posture at the cube centre, as :func:`build_resolved` starts its continuation): it names the
+    branch, as far as the learning keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
+    gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
+    exploring fine move alone and has no null-space part to drive the posture before the forward Jacobian
+    is known.  Returns its :class:`fixedpoint_som.learning.LearnResult`."""
     import dataclasses
 
     from fixedpoint_som.learning import k_joint_format, train
@@ -38,8 +43,11 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, **train_options)
     if arm.k == 3:
         raise ValueError(f"arm {arm.name!r}: its table answers three joints (no self-motion to choose in); choose "
                          f"the table's joints with ArmModel.with_table_joints")
-    if not cfg.eta:
-        cfg = dataclasses.replace(cfg, eta=1.0)
+    cfg = dataclasses.replace(cfg, eta=cfg.eta or 1.0, a_init=float(a_init))
+    if seed is not None or cfg.rest_pose is None:
+        from .table import default_seed
+        q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)
+        cfg = dataclasses.replace(cfg, rest_pose=tuple(float(v) for v in q0))
     prefer = learning_criterion(crit, arm.table_chain, **(arguments or {}))
     fmt = k_joint_format(ws, cfg.r_w, cfg.r_theta, cfg.r_A)
     return train(ws, cfg, density, fmt=fmt, prefer=prefer, **train_options)

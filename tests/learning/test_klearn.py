@@ -1,0 +1,169 @@
+"""Learning a table of k > 3 joints, and the changed (2.4): the kernels bit for bit against the slow reference
+(integer) and to 1e-9 (float), three-joint learning unchanged to the byte, the criterion lowering its cost."""
+import hashlib
+import math
+import os
+
+import numpy as np
+import pytest
+
+from fixedpoint_som.learning import LearnConfig, Learner, Schedule, Neighbourhood, k_joint_format, train
+from fixedpoint_som.learning import simulate_log, train_from_log
+from fixedpoint_som.lookup import lookup
+from fixedpoint_som.redundancy import learn_resolved, learning_criterion
+from fixedpoint_som.robot import Workspace, load_arm
+from fixedpoint_som.table import table_bytes
+
+import naive.learning as NV
+
+PX150 = load_arm(os.path.join(os.path.dirname(__file__), "..", "redundancy", "px150.dh"))
+ARM4 = PX150.with_table_joints((0, 1, 2, 3))
+WS4 = Workspace.for_arm(ARM4)
+SHOULDER = {"expected": [math.nan, 0.0, math.nan, math.nan]}
+
+
+def _digest(table):
+    return hashlib.sha256(table_bytes(table)).hexdigest()[:16]
+
+
+# the table bytes of these runs before the learner took k joints (main at d9d1809)
+GOLDEN = {"int_two_stoch": "c30a445f69da84ad", "int_paper_near": "4dd80b53e4af178f",
+          "int_two_floor16": "e71fac7d0d5ae491", "float_two": "ee29fd47f32ca463", "float_paper": "8293d6babe75397b",
+          "log_int": "768a62513e9d5734", "log_float": "7972e6eef6de3528", "px150_int": "e0cb46b6beeee26a"}
+
+
+def test_three_joint_learning_is_byte_identical():
+    ws = Workspace()
+    got = {}
+    for name, kw in [("int_two_stoch", dict(mode="int", rounding="stochastic", r_w=12, r_theta=12, r_A=12)),
+                     ("int_paper_near", dict(mode="int", rule="paper", rounding="nearest", r_w=14, r_theta=14,
+                                             r_A=14)),
+                     ("int_two_floor16", dict(mode="int", rounding="floor")),
+                     ("float_two", dict(mode="float")), ("float_paper", dict(mode="float", rule="paper"))]:
+        got[name] = _digest(train(ws, LearnConfig(shape=(4, 4, 4), steps=6000, seed=3, **kw)).table)
+    x, q = simulate_log(ws, 4000, sigma=0.0, seed=1)
+    for mode in ("int", "float"):
+        got["log_" + mode] = _digest(train_from_log(ws, LearnConfig(shape=(4, 4, 4), steps=5000, seed=2, mode=mode),
+                                                    x, q).table)
+    got["px150_int"] = _digest(train(Workspace.for_arm(PX150), LearnConfig(shape=(4, 4, 4), steps=6000, seed=5,
+                                                                           mode="int")).table)
+    assert got == GOLDEN
+
+
+def _cfg(mode, rounding="stochastic", eta=1.0, T=300, **kw):
+    return LearnConfig(shape=(2, 3, 2), steps=T, mode=mode, seed=3, eta=eta, null_cap=0.5, r_w=12, r_theta=12,
+                       r_A=12, refresh=150, rounding=rounding,
+                       gamma_w=Schedule("exponential", 0.6, 0.05, steps=T),
+                       nb_w=Neighbourhood("gaussian", Schedule("exponential", 2.0, 0.4, steps=T)),
+                       gamma_o=Schedule("harmonic", 0.7, tau=40.0),
+                       nb_o=Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=T)), **kw)
+
+
+def _learner(mode, **kw):
+    prefer = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
+    cfg = _cfg(mode, **kw)
+    return Learner(WS4, cfg, fmt=k_joint_format(WS4, 12, 12, 12), prefer=prefer if cfg.eta else None)
+
+
+X = WS4.origin + WS4.edge * np.random.default_rng(5).random((300, 3))
+
+
+@pytest.mark.parametrize("rounding", ["stochastic", "nearest", "floor"])
+@pytest.mark.parametrize("eta", [1.0, 0.0])
+def test_k4_integer_kernel_matches_reference(rounding, eta):
+    lr = _learner("int", rounding=rounding, eta=eta)
+    lr.run_samples(X[:150])                  # the forward Jacobian learned a while (the criterion's steps begin)
+    v, f = lr.view, lr.fmt
+    if eta:
+        lr.refresh_null_target()             # step 150 refreshes anyway (refresh = 150): U is this one
+        null = {"U": v.null_target.tolist(), "limits": v.limits.tolist(), "bits": int(v.null_bits),
+                "J": v.Jf.tolist(), "jshift": v.jshift.tolist(), "jmax": int(v.jmax), "G": int(v.jrate)}
+        assert np.abs(v.Jf).max() > 0 and np.abs(v.null_target).max() > 0
+    else:
+        null = None
+    w, th, A = lr.w.tolist(), lr.th.tolist(), lr.A.tolist()
+    NV.learn_int(X[150:], 3, w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o, [p.offset for p in f.positions],
+                 f.positions[0].scale, f.r_w, list(f.gain_shift), [j.code_max for j in f.joints],
+                 -(1 << (f.r_A - 1)), (1 << (f.r_A - 1)) - 1, [j.offset for j in f.joints], [j.scale for j in f.joints],
+                 v.kgeom, 1, rounding, int(lr.guard), lr.cfg.guard_rel, t0=lr.t, explore=int(v.explore), null=null)
+    before = lr.th.copy()
+    lr.run_samples(X[150:])
+    assert np.array_equal(lr.w, w) and np.array_equal(lr.th, th) and np.array_equal(lr.A, A)
+    if eta:
+        assert np.array_equal(v.Jf, null["J"])
+    assert not np.array_equal(before, lr.th)
+
+
+def test_k4_criterion_changes_the_integer_state():
+    a, b = _learner("int"), _learner("int", eta=0.0)
+    a.run_samples(X)
+    b.run_samples(X)
+    assert not np.array_equal(a.th, b.th)
+
+
+@pytest.mark.parametrize("eta", [1.0, 0.0])
+def test_k4_float_kernel_matches_reference(eta):
+    lr = _learner("float", eta=eta)
+    lr.run_samples(X[:150])
+    v = lr.view
+    if eta:
+        lr.refresh_null_target()
+        null = {"U": v.null_target.copy(), "limits": v.limits, "J": v.Jf.copy(), "G": v.jrate}
+    else:
+        null = None
+    w, th, A = lr.w.copy(), lr.th.copy(), lr.A.copy()
+    NV.learn_float(X[150:], w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o, v.kgeom, 1, lr.cfg.guard_abs,
+                   lr.cfg.guard_rel, t0=lr.t, explore=v.explore, seed=3, null=null)
+    lr.run_samples(X[150:])
+    np.testing.assert_allclose(lr.w, w, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lr.th, th, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(lr.A, A, rtol=1e-9, atol=1e-9)
+    if eta:
+        np.testing.assert_allclose(v.Jf, null["J"], rtol=1e-9, atol=1e-12)
+
+
+def test_criterion_lowers_the_cost_with_the_same_steps():
+    """PincherX 150, the shoulder expected at 0: the changed (2.4) against the same learning without it."""
+    n = 6
+    cfg = LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="int", seed=0)
+    plain = train(WS4, cfg, fmt=k_joint_format(WS4, 16, 16, 16)).table
+    learned = learn_resolved(WS4, cfg, "posture", arguments=SHOULDER).table
+    assert learned.meta["steps_done"] == plain.meta["steps_done"] == cfg.steps
+    assert learned.meta["redundancy"]["criterion"] == "posture"
+    x = WS4.origin + WS4.edge * np.random.default_rng(11).random((20000, 3))
+    qp, qc = lookup(plain, x)[0], lookup(learned, x)[0]
+    dp, dc = np.abs(qp[:, 1]), np.abs(qc[:, 1])
+    assert dc.mean() < 0.2 * dp.mean() and dc.max() < 0.5 * dp.max()
+    e = [np.linalg.norm(ARM4.table_fk(q) - x, axis=1) for q in (qp, qc)]
+    assert e[1].mean() < 2.0 * e[0].mean()
+
+
+def test_chunking_does_not_change_a_criterion_run():
+    prefer = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
+    cfg = LearnConfig(shape=(3, 3, 3), steps=3000, mode="int", seed=1, eta=1.0, r_w=12, r_theta=12, r_A=12)
+    fmt = k_joint_format(WS4, 12, 12, 12)
+    a = train(WS4, cfg, chunk=1000, fmt=fmt, prefer=prefer).table
+    b = train(WS4, cfg, chunk=777, fmt=fmt, prefer=prefer).table
+    assert table_bytes(a) == table_bytes(b)
+
+
+def test_refusals():
+    prefer = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
+    fmt = k_joint_format(WS4, 12, 12, 12)
+    with pytest.raises(ValueError, match="needs a criterion"):
+        Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt)
+    with pytest.raises(ValueError, match="two-step"):
+        Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0, rule="paper"), fmt=fmt, prefer=prefer)
+    with pytest.raises(ValueError, match="k = 4"):
+        Learner(Workspace.for_arm(PX150), LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), prefer=prefer)
+    with pytest.raises(ValueError, match="answering 4 joints"):
+        Learner(Workspace.for_arm(PX150), LearnConfig(shape=(3, 3, 3), steps=10), fmt=fmt)
+    lr = Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt, prefer=prefer)
+    with pytest.raises(ValueError, match="log"):
+        lr.run_log(np.zeros((2, 3)) + WS4.centre, np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="three joints"):
+        learn_resolved(Workspace.for_arm(PX150), LearnConfig(shape=(3, 3, 3), steps=10), "posture")
+    with pytest.raises(ValueError, match="finite"):
+        bad = Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt,
+                      prefer=lambda q: (np.zeros(len(q)), np.full(q.shape, np.nan)))
+        bad.run(5)
