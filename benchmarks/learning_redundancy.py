@@ -11,8 +11,14 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       at 0 (the arm file's hold);
   k = 4, learned:     the four joints (``with_table_joints((0, 1, 2, 3))``), learned without a criterion (the fine
                       move explores, ``k_joint_format``'s formats);
-  k = 4, changed 2.4: the same with the criterion's null-space term (``fixedpoint_som.redundancy.learn_resolved``);
-  k = 4, converged:   ``fixedpoint_som.redundancy.build_resolved`` (R.2, gain J^+), stored at the same bits.
+  converged, wrist w, gain: ``fixedpoint_som.redundancy.build_resolved`` (R.2) with the gain ``pinv`` (J^+) or
+                      ``derivative`` (d q*/d x), stored at the same bits, its continuation seeded by the held posture
+                      at the cube centre with the wrist at w (--wrist: the branch);
+  changed (2.4), wrist w, gain: the four joints learned with the criterion's null-space term
+                      (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's own
+                      correction off (``pinv``'s counterpart) or on (``null_gain``, ``derivative``'s), for
+                      --fractions of today's steps; the branch column says which side of the wrist its neurons
+                      ended on.
 
 Printed per table: the shoulder's mean and max deviation from its expected angle over --random uniform points of the
 cube (seed 11; the integer lookup's answer), e_max and e_mean over the error protocol (``measure.evaluate``: corners,
@@ -33,7 +39,7 @@ from benchmarks._common import machine  # noqa: E402
 from fixedpoint_som.learning import LearnConfig, k_joint_format, train  # noqa: E402
 from fixedpoint_som.lookup import lookup  # noqa: E402
 from fixedpoint_som.measure import evaluate  # noqa: E402
-from fixedpoint_som.redundancy import build_resolved, learn_resolved  # noqa: E402
+from fixedpoint_som.redundancy import build_resolved, default_seed, learn_resolved  # noqa: E402
 from fixedpoint_som.robot import Workspace, load_arm  # noqa: E402
 from fixedpoint_som.table import quantise_table  # noqa: E402
 
@@ -48,6 +54,12 @@ def deviation(tb, x) -> tuple[float, float]:
     return float(d.mean()), float(d.max())
 
 
+def branch(theta) -> str:
+    """The wrist's side of the neurons' postures: wrist-up (all > 0), wrist-down (all < 0) or mixed."""
+    w = np.asarray(theta)[:, 3]
+    return "wrist-up" if (w > 0).all() else ("wrist-down" if (w < 0).all() else "mixed")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=8)
@@ -56,6 +68,8 @@ def main(argv=None):
     ap.add_argument("--mode", default="int", choices=("int", "float"))
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--random", type=int, default=100_000)
+    ap.add_argument("--wrist", default="45,-45", help="the seed posture's wrist (deg): names the branch")
+    ap.add_argument("--fractions", default="1", help="learning steps of the changed (2.4) as fractions of today's")
     a = ap.parse_args(argv)
     bits = tuple(int(v) for v in a.bits.split(","))
     seeds = [int(v) for v in a.seeds.split(",")]
@@ -69,20 +83,17 @@ def main(argv=None):
     print(f"arm {arm.name}, cube centre {ws3.centre} m edge {ws3.edge} m; n = {a.n}, r_w,r_theta,r_A = {a.bits}; "
           f"{steps} learning steps ({a.steps_per_neuron} per neuron), mode {a.mode}, seeds {a.seeds}; "
           f"shoulder expected at 0; protocol with {a.random} random points")
-    print(f"{'table':24s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
-          f"{'steps':>8s} {'s':>6s}")
+    print(f"{'table':40s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
+          f"{'steps':>8s} {'branch':>10s} {'s':>6s}")
     rows = {}
 
-    def report(name, seed, tb, nsteps, dt):
+    def report(name, seed, tb, nsteps, dt, br=""):
         dm, dx = deviation(tb, x)
         st = evaluate(tb, n_random=a.random)
         rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps))
-        print(f"{name:24s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
-              f"{nsteps if nsteps else '-':>8} {dt:6.1f}", flush=True)
+        print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
+              f"{nsteps if nsteps else '-':>8} {br:>10s} {dt:6.1f}", flush=True)
 
-    t0 = time.perf_counter()
-    rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED})
-    report("k = 4, converged", "-", quantise_table(rt.table, *bits), 0, time.perf_counter() - t0)
     fmt4 = k_joint_format(ws4, *bits)
     for seed in seeds:
         cfg = LearnConfig(shape=(a.n,) * 3, steps=steps, mode=a.mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2],
@@ -91,15 +102,33 @@ def main(argv=None):
         report("held, learned", seed, train(ws3, cfg).table, steps, time.perf_counter() - t0)
         t0 = time.perf_counter()
         report("k = 4, learned", seed, train(ws4, cfg, fmt=fmt4).table, steps, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED})
-        report("k = 4, changed (2.4)", seed, lr.table, steps, time.perf_counter() - t0)
+    for wrist in (float(v) for v in a.wrist.split(",")):
+        q0 = default_seed(ws4)
+        q0[3] = np.radians(wrist)
+        for gain, null_gain in (("pinv", False), ("derivative", True)):
+            t0 = time.perf_counter()
+            rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED}, seed=q0, gain=gain)
+            tag = f"wrist {wrist:+.0f}, {gain}"
+            report(f"converged, {tag}", "-", quantise_table(rt.table, *bits), 0, time.perf_counter() - t0,
+                   branch(rt.table.theta))
+            for frac in (float(v) for v in a.fractions.split(",")):
+                for seed in seeds:
+                    T = int(round(frac * steps))
+                    cfg = LearnConfig(shape=(a.n,) * 3, steps=T, mode=a.mode, r_w=bits[0], r_theta=bits[1],
+                                      r_A=bits[2], seed=seed, null_gain=null_gain)
+                    t0 = time.perf_counter()
+                    lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED}, seed=q0)
+                    report(f"changed (2.4), {tag}" + (f", {frac:g} of the steps" if frac != 1 else ""), seed,
+                           lr.table, T, time.perf_counter() - t0, branch(lr.theta))
     mean = {k: np.mean(np.array(v), axis=0) for k, v in rows.items()}
-    conv, held, new = mean["k = 4, converged"], mean["held, learned"], mean["k = 4, changed (2.4)"]
-    print(f"means over seeds: changed (2.4) / converged: dev mean {new[0] / conv[0]:.2f}x, dev max "
-          f"{new[1] / conv[1]:.2f}x, e_max {new[2] / conv[2]:.2f}x; changed (2.4) / held learned: dev mean "
-          f"{new[0] / held[0]:.3f}x, dev max {new[1] / held[1]:.3f}x, e_max {new[2] / held[2]:.2f}x, "
-          f"steps {new[4] / held[4]:.2f}x")
+    held = mean["held, learned"]
+    for name, r in mean.items():
+        if not name.startswith("changed"):
+            continue
+        conv = mean["converged, " + ", ".join(name.split(", ")[1:3])]
+        print(f"{name} ({int(r[4])} steps), means over seeds: / converged: dev mean {r[0] / conv[0]:.2f}x, dev max "
+              f"{r[1] / conv[1]:.2f}x, e_max {r[2] / conv[2]:.2f}x; / held learned: dev mean {r[0] / held[0]:.3f}x, "
+              f"dev max {r[1] / held[1]:.3f}x, e_max {r[2] / held[2]:.2f}x, steps {r[4] / held[4]:.2f}x")
 
 
 if __name__ == "__main__":

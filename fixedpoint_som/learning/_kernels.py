@@ -219,6 +219,8 @@ class MotorView(NamedTuple):
     Jf: np.ndarray = None          # (N, 3, k) the forward Jacobian dx/dTheta per neuron (codes: position LSB per joint LSB
                                    # times 2^jshift_a; or m/rad), whose null vector null_step follows
     jshift: np.ndarray = None      # (k,) int64 fraction bits of Jf's columns (integer; float: zeros)
+    null_gain: np.ndarray = None   # (N, k, 3) or (0, k, 3): the criterion's correction data of A (null_step)
+    ashift: np.ndarray = None      # (k,) int64 s_a - min s (integer; float: zeros)
     jfmax: np.int64 = np.int64(0)  # max_a jshift_a
     jmax: object = 0               # |Jf| bound (integer codes; float: unused)
     jrate: object = 0.0            # the forward Jacobian's learning rate (integer: G code of rate_code; float: the rate)
@@ -756,8 +758,33 @@ def minor3(J, c, i0, i1, i2):
             + J[c, 0, i2] * (J[c, 1, i0] * J[c, 2, i1] - J[c, 2, i0] * J[c, 1, i1]))
 
 
+@njit(cache=True, inline="always")
+def mnull(J, c, a):
+    """Entry a of the null vector of J_c (3 x 4): (-1)^a times the minor without column a."""
+    if a == 0:
+        return minor3(J, c, 1, 2, 3)
+    if a == 1:
+        return -minor3(J, c, 0, 2, 3)
+    if a == 2:
+        return minor3(J, c, 0, 1, 3)
+    return -minor3(J, c, 0, 1, 2)
+
+
+def _row_up_int(d, a, ashift):
+    return d << ashift[a]
+
+
+def _row_up_float(d, a, ashift):
+    return d
+
+
+@arithmetic(_row_up_int, _row_up_float)
+def row_up(d, a, ashift):
+    """A gain correction of row a from the coarsest row's units to its own (integer: times 2^(s_a - min s))."""
+
+
 @text(inline="always")
-def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
+def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
     ``motor.null_target``) projected onto the winner's self-motion.
 
@@ -765,15 +792,16 @@ def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
     (:func:`forward_step`; J_c m = 0): m_i = (-1)^i times the 3 x 3 minor of J_c without column i
     (integer: exact, then :func:`null_scale` with J_c's column shifts), and P_c U = m (m . U) / (m . m),
     each joint by :func:`quotient` (events ev + 5 k + a), saturated.  Before J_c is learned (zero) m = 0:
-    no step.
+    no step.  ``UA`` (N, k, 3), when it has rows: the same for each column of A*_c (the criterion's
+    Newton correction of the gain, so that the posture (4.1) answers inside the cell follows the
+    criterion too): A*_c[:, j] += (m (m . UA_c[:, j]) / (m . m)) shifted up by s_a - min s (integer: rows of
+    ``ashift``), events ev + 12 k + 3 a + j, saturated; not made when the Theta step is not.
     The arm's joint limits ``lim`` (k, 2) (codes or rad) bound it as an active set: a step that would take
     any joint further beyond its limit is not made.
     """
     K = tst.shape[0]
-    m[0] = minor3(J, c, 1, 2, 3)
-    m[1] = -minor3(J, c, 0, 2, 3)
-    m[2] = minor3(J, c, 0, 1, 3)
-    m[3] = -minor3(J, c, 0, 1, 2)
+    for a in range(K):
+        m[a] = mnull(J, c, a)
     null_scale(m, shifts, bits)
     dot = m[0] * U[c, 0]
     nn = m[0] * m[0]
@@ -789,6 +817,18 @@ def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim):
                 return
         for a in range(K):
             tst[a] = joint_sat(tst[a] + m[a], tmax[a])
+        if UA.shape[0] == 0:
+            return
+        for a in range(K):
+            m[a] = mnull(J, c, a)
+        null_scale(m, shifts, bits)
+        for j in range(3):
+            dot = m[0] * UA[c, 0, j]
+            for a in range(1, K):
+                dot += m[a] * UA[c, a, j]
+            for a in range(K):
+                d = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(12 * K + 3 * a + j))
+                ast[a, j] = gain(ast[a, j] + row_up(d, a, ashift), amin, amax)
 
 
 @text(inline="always")
@@ -851,7 +891,8 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
         estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
         if crit != 0:
-            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits)
+            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
+                      amin, amax)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 
@@ -901,7 +942,8 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
         log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                       dx, acc, tst, ast)
         if crit != 0:
-            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits)
+            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
+                      amin, amax)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
 
 

@@ -89,6 +89,7 @@ class LearnConfig:
     explore: float | None = None
     null_cap: float = 0.05
     refresh: int = 0
+    null_gain: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "shape", parse_shape(self.shape))
@@ -144,7 +145,8 @@ class LearnConfig:
                 "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
                 "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
-                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh)} if self.eta else {}),
+                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh),
+                                 "null_gain": bool(self.null_gain)} if self.eta else {}),
                 **({"explore": self.explore} if self.explore is not None else {})}
 
 
@@ -214,8 +216,8 @@ def _mean_scale(fmt: TableFormat) -> float:
 
 def null_bits(fmt: TableFormat) -> int:
     """Bits of the integer null vector (``_kernels.null_scale``): the most with m_a (n . U) inside int64,
-    |m_a| < 2^B, |U_a| <= 2^r_theta, k <= 8 terms: 2 B + r_theta + 4 <= 62, at most 24."""
-    return max(1, min(24, (58 - fmt.r_theta) // 2))
+    |m_a| < 2^B, |U_a| <= 2^r_theta (the gain's data: 2^r_A), k <= 8 terms: 2 B + max(r_theta, r_A) + 4 <= 62, at most 24."""
+    return max(1, min(24, (58 - max(fmt.r_theta, fmt.r_A)) // 2))
 
 
 K_JOINT_PAD = 0.05
@@ -240,6 +242,10 @@ def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableForm
     return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(theta, np.full(arm.k, g)))
 
 
+GAIN_START = 0.5
+"""The gain's correction begins at this share of the run's steps (the map and the postures settled first)."""
+GAIN_CAP = 2.0
+"""The gain's null part is kept within this many times its part off the self-motion (null_gain_target)."""
 JF_BITS = 18
 FORWARD_RATE = 0.2
 """The forward Jacobian's learning rate per win (the fine move's data are exact: no decay is needed)."""
@@ -284,6 +290,32 @@ def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
     H = np.maximum(H, slope / cap)
     alpha = np.where(H > 0, ((n / D) ** 2).sum(1) / np.where(H > 0, H, 1.0), 0.0)
     return -float(eta) * alpha[:, None] * D[None, :] * g
+
+
+def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
+    """The criterion's data for the gain's correction: UA (N, k, 3) in the kernel's joint units per metre.
+
+    The criterion's optimality along the self-motion, n . g(q*(x)) = 0, differentiated along x gives the gain's
+    null part: n^T (d^2c/dq^2) A_j = 0 for each column A_j, i.e. the Newton target
+    t_j = n . A_j - n^T (d^2c/dq^2) A_j / H (d^2c/dq^2 A_j by central differences of g along A_j, h rad; H the
+    curvature along n).  It is clipped to +-``cap`` times the column's part off n (a criterion nearly flat
+    along n asks for an unbounded gain), and the step sigma_j = eta (t_j - n . A_j) along n is encoded as
+    UA_j = sigma_j D^-1 n, which the kernel's ``null_step`` projects back to n sigma_j (rad/m) -- so the
+    answers (4.1) inside a cell stay on the criterion's postures, not only the neuron's own."""
+    D = np.asarray(scale, dtype=np.float64)
+    out = np.empty(A.shape)
+    for j in range(3):
+        a = A[:, :, j]
+        s = np.linalg.norm(a, axis=1, keepdims=True)
+        u = np.where(s > 0, a / np.maximum(s, 1e-300), 0.0)
+        gp, gm = (_criterion(prefer, theta + sg * h * u)[1] for sg in (1.0, -1.0))
+        HA = (gp - gm) / (2 * h) * s
+        along = np.einsum("na,na->n", n, a)
+        off = np.linalg.norm(a - n * along[:, None], axis=1)
+        t = along - np.where(H > 0, np.einsum("na,na->n", n, HA) / np.where(H > 0, H, 1.0), 0.0)
+        t = np.clip(t, -cap * off, cap * off)
+        out[:, :, j] = (float(eta) * (t - along))[:, None] * n / D[None, :]
+    return out
 
 
 def _criterion(prefer, q):
@@ -439,7 +471,9 @@ class Learner:
                 np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
                 np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
                                       for j, lim in zip(f.joints, lims)], dtype=np.int64),
-                np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64), np.int64(max(jshift)),
+                np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64),
+                np.zeros((N if crit and cfg.null_gain else 0, k, 3), dtype=np.int64),
+                np.array(f.gain_shift, dtype=np.int64) - min(f.gain_shift), np.int64(max(jshift)),
                 np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)))
             if crit:
                 _int_bounds_ok(f, criterion=True, fmax=max(jshift))
@@ -456,7 +490,8 @@ class Learner:
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
-                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE)
+                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain else 0, k, 3)),
+                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
@@ -515,8 +550,16 @@ class Learner:
         D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
         c, g = _criterion(self.prefer, th)
         n = null_direction(self.forward_rad())
-        H = null_curvature(self.prefer, th, n)
+        H = np.maximum(null_curvature(self.prefer, th, n), np.abs(np.einsum("na,na->n", n, g)) / self.cfg.null_cap)
         U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
+        if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
+            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
+            if self.cfg.mode == "int":
+                f = self.fmt
+                UA = UA * (f.positions[0].scale * 2.0 ** min(f.gain_shift))
+                lim = float(1 << f.r_A)
+                UA = np.rint(np.clip(UA, -lim, lim)).astype(np.int64)
+            self.view.null_gain[...] = UA
         if self.cfg.mode == "int":
             lim = float(1 << self.fmt.r_theta)
             U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
