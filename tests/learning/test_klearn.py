@@ -68,17 +68,23 @@ def _learner(mode, **kw):
 X = WS4.origin + WS4.edge * np.random.default_rng(5).random((300, 3))
 
 
-@pytest.mark.parametrize("rounding", ["stochastic", "nearest", "floor"])
-@pytest.mark.parametrize("eta", [1.0, 0.0])
-def test_k4_integer_kernel_matches_reference(rounding, eta):
-    lr = _learner("int", rounding=rounding, eta=eta)
+@pytest.mark.parametrize("rounding,eta,gain", [("stochastic", 1.0, False), ("nearest", 1.0, False),
+                                               ("floor", 1.0, False), ("stochastic", 0.0, False),
+                                               ("nearest", 0.0, False), ("stochastic", 1.0, True),
+                                               ("nearest", 1.0, True)])
+def test_k4_integer_kernel_matches_reference(rounding, eta, gain, monkeypatch):
+    import fixedpoint_som.learning.motor as M
+    monkeypatch.setattr(M, "GAIN_START", 0.0)     # the gain's correction from the start of this short run
+    lr = _learner("int", rounding=rounding, eta=eta, null_gain=gain)
     lr.run_samples(X[:150])                  # the forward Jacobian learned a while (the criterion's steps begin)
     v, f = lr.view, lr.fmt
     if eta:
         lr.refresh_null_target()             # step 150 refreshes anyway (refresh = 150): U is this one
         null = {"U": v.null_target.tolist(), "limits": v.limits.tolist(), "bits": int(v.null_bits),
-                "J": v.Jf.tolist(), "jshift": v.jshift.tolist(), "jmax": int(v.jmax), "G": int(v.jrate)}
+                "J": v.Jf.tolist(), "jshift": v.jshift.tolist(), "jmax": int(v.jmax), "G": int(v.jrate),
+                "UA": v.null_gain.tolist() if gain else None, "ashift": v.ashift.tolist()}
         assert np.abs(v.Jf).max() > 0 and np.abs(v.null_target).max() > 0
+        assert not gain or np.abs(v.null_gain).max() > 0
     else:
         null = None
     w, th, A = lr.w.tolist(), lr.th.tolist(), lr.A.tolist()
@@ -101,14 +107,17 @@ def test_k4_criterion_changes_the_integer_state():
     assert not np.array_equal(a.th, b.th)
 
 
-@pytest.mark.parametrize("eta", [1.0, 0.0])
-def test_k4_float_kernel_matches_reference(eta):
-    lr = _learner("float", eta=eta)
+@pytest.mark.parametrize("eta,gain", [(1.0, False), (0.0, False), (1.0, True)])
+def test_k4_float_kernel_matches_reference(eta, gain, monkeypatch):
+    import fixedpoint_som.learning.motor as M
+    monkeypatch.setattr(M, "GAIN_START", 0.0)
+    lr = _learner("float", eta=eta, null_gain=gain)
     lr.run_samples(X[:150])
     v = lr.view
     if eta:
         lr.refresh_null_target()
-        null = {"U": v.null_target.copy(), "limits": v.limits, "J": v.Jf.copy(), "G": v.jrate}
+        null = {"U": v.null_target.copy(), "limits": v.limits, "J": v.Jf.copy(), "G": v.jrate,
+                "UA": v.null_gain.copy() if gain else None}
     else:
         null = None
     w, th, A = lr.w.copy(), lr.th.copy(), lr.A.copy()
@@ -136,6 +145,10 @@ def test_criterion_lowers_the_cost_with_the_same_steps():
     assert dc.mean() < 0.2 * dp.mean() and dc.max() < 0.5 * dp.max()
     e = [np.linalg.norm(ARM4.table_fk(q) - x, axis=1) for q in (qp, qc)]
     assert e[1].mean() < 2.0 * e[0].mean()
+    # the gain's own correction keeps the answers inside each cell on the criterion's postures too
+    followed = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="int", seed=0,
+                                               null_gain=True), "posture", arguments=SHOULDER).table
+    assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.7 * dc.mean()
 
 
 def test_chunking_does_not_change_a_criterion_run():

@@ -177,24 +177,33 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
                 tgt = clamp(J[b][a] + clamp(q, -2 * jmax, 2 * jmax), -jmax, jmax)
                 J[b][a] = move(J[b][a], tgt, G, bits(key, 32 * N + 9 * K + 3 * a + b))
 
-    def null_step(c, key, tst, dx):
+    def null_step(c, key, tst, ast):
         """The changed (2.4): tst + m (m . U_c) / (m . m), m the null vector of the forward Jacobian, unless a
-        joint would go further beyond its limit."""
+        joint would go further beyond its limit; then each column j of ast + (m (m . UA_c[:, j]) / (m . m)) 2^ashift."""
         if null is None:
-            return tst
+            return tst, ast
         J = null["J"][c]
         m = null_scale(minors_null([[J[b][a] for b in range(3)] for a in range(K)]), null["jshift"], null["bits"])
         U = null["U"][c]
         dot = sum(m[a] * U[a] for a in range(K))
         nn = sum(v * v for v in m)
         if nn == 0:
-            return tst
+            return tst, ast
         step = [div_round(m[a] * dot, nn, mode, bits(key, 32 * N + 5 * K + a)) for a in range(K)]
         lim = null["limits"]
         for a in range(K):
             if (step[a] > 0 and tst[a] + step[a] > lim[a][1]) or (step[a] < 0 and tst[a] + step[a] < lim[a][0]):
-                return tst
-        return [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
+                return tst, ast
+        tst = [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
+        if null.get("UA") is not None:
+            UA, sh = null["UA"][c], null["ashift"]
+            ast = [row[:] for row in ast]
+            for j in range(3):
+                dj = sum(m[a] * UA[a][j] for a in range(K))
+                for a in range(K):
+                    d = div_round(m[a] * dj, nn, mode, bits(key, 32 * N + 12 * K + 3 * a + j))
+                    ast[a][j] = clamp(ast[a][j] + d * (1 << sh[a]), amin, amax)
+        return tst, ast
 
     def output(c, t, key, tst, ast):
         if corr:
@@ -240,7 +249,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
                 for b in range(3):
                     ast[a][b] = clamp(A[c][a][b] + div_round((e << shifts[a]) * dv[b], rho, mode,
                                                              bits(key, 32 * N + 3 * a + b)), amin, amax)
-            output(c, t, key, null_step(c, key, tst, None), ast)
+            output(c, t, key, *null_step(c, key, tst, ast))
             continue
         p = command(x, c)
         f = robot(p)
@@ -272,7 +281,7 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
                     for b in range(3):
                         ast[a][b] = clamp(A[c][a][b] + div_round(err * v[b], nv, mode, bits(key, 32 * N + 3 * a + b)),
                                           amin, amax)
-        output(c, t, key, null_step(c, key, tst, dx), ast)
+        output(c, t, key, *null_step(c, key, tst, ast))
     return w, th, A
 
 
@@ -331,6 +340,10 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
             lim = null["limits"]
             if not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any():
                 tst = new
+                if null.get("UA") is not None:
+                    ast = ast.copy()
+                    for j in range(3):
+                        ast[:, j] += n * (n @ null["UA"][c][:, j]) / (n @ n)
         gam, sig = sched_value(sched[2], t), sched_value(sched[3], t)
         for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
             th[q] += gam * h * (tst - th[q])
