@@ -90,7 +90,7 @@ def main(argv=None):
     def report(name, seed, tb, nsteps, dt, br=""):
         dm, dx = deviation(tb, x)
         st = evaluate(tb, n_random=a.random)
-        rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps))
+        rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps, br))
         print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
               f"{nsteps if nsteps else '-':>8} {br:>10s} {dt:6.1f}", flush=True)
 
@@ -120,15 +120,28 @@ def main(argv=None):
                     lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED}, seed=q0)
                     report(f"changed (2.4), {tag}" + (f", {frac:g} of the steps" if frac != 1 else ""), seed,
                            lr.table, T, time.perf_counter() - t0, branch(lr.theta))
-    mean = {k: np.mean(np.array(v), axis=0) for k, v in rows.items()}
-    held = mean["held, learned"]
-    for name, r in mean.items():
-        if not name.startswith("changed"):
-            continue
-        conv = mean["converged, " + ", ".join(name.split(", ")[1:3])]
-        print(f"{name} ({int(r[4])} steps), means over seeds: / converged: dev mean {r[0] / conv[0]:.2f}x, dev max "
-              f"{r[1] / conv[1]:.2f}x, e_max {r[2] / conv[2]:.2f}x; / held learned: dev mean {r[0] / held[0]:.3f}x, "
-              f"dev max {r[1] / held[1]:.3f}x, e_max {r[2] / held[2]:.2f}x, steps {r[4] / held[4]:.2f}x")
+    held = np.mean([r[:5] for r in rows["held, learned"]], axis=0)
+    conv = {(r[5], name.split(", ")[2]): r for name, v in rows.items() if name.startswith("converged") for r in v}
+    print("the changed (2.4)'s runs grouped by the branch they ended on, against the converged table of that branch "
+          "and gain (means over the runs):")
+    groups = {}
+    for name, v in rows.items():
+        if name.startswith("changed"):
+            parts = name.split(", ")
+            for r in v:
+                groups.setdefault((parts[2], r[5], r[4]), []).append(r[:5])
+    for (gain, br, T), v in sorted(groups.items()):
+        r = np.mean(v, axis=0)
+        c = conv.get((br, gain))
+        if c is None:
+            ratio = "no converged table on it"
+        elif c[0] > 1e-6:
+            ratio = f"dev mean {r[0] / c[0]:.2f}x, dev max {r[1] / c[1]:.2f}x, e_max {r[2] / c[2]:.2f}x"
+        else:
+            ratio = f"its dev mean {c[0]:.3f} deg, max {c[1]:.3f} deg, e_max {r[2] / c[2]:.2f}x"
+        print(f"  {gain:10s} {br:10s} {T:>7} steps ({len(v)} runs): dev mean {r[0]:.3f} deg, max {r[1]:.3f} deg, "
+              f"e_max {r[2]:.3f} mm; / converged: {ratio}; / held learned: dev mean {r[0] / held[0]:.3f}x, "
+              f"dev max {r[1] / held[1]:.3f}x, e_max {r[2] / held[2]:.2f}x, steps {T / held[4]:.2f}x")
 
 
 if __name__ == "__main__":

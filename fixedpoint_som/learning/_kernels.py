@@ -1,5 +1,9 @@
 """Numba kernels of the motor-map learner (private; see :mod:`fixedpoint_som.learning`).
 
+A table answers k joints (the paper's 3, or a redundant arm's k > 3): Theta_c has k entries and A_c is
+k x 3; every step below loops over the k joints (the k = 3 text does the same operations in the same
+order as before, so three-joint tables keep their bytes).
+
 One step t of the robot-in-the-loop learner (both arithmetic modes)
 --------------------------------------------------------------------
  1. x is drawn (metres, by the caller); integer mode reads it through the
@@ -24,6 +28,14 @@ One step t of the robot-in-the-loop learner (both arithmetic modes)
        dv = x_1 - x_F and dTheta = Theta1 - Theta0 the Widrow-Hoff estimate
        A*_c = A_c + (dTheta - A_c dv) dv^T / |dv|^2       if guard_abs <= max|dv_j| <= guard_max,
        A*_c = A_c otherwise (guard_max, default infinite: no secant over a long chord, relearning).
+       With ``explore`` != 0 (a table of k > 3 joints) the fine move adds uniform noise of that amplitude
+       to every joint (:func:`noise`), so dTheta spans all k joint directions.
+ 5b. the changed (2.4), with a criterion (``crit``, k = 4; :func:`forward_step`, :func:`null_step`):
+    the winner's forward Jacobian J_c (3 x k, learner state) learns from the same fine move,
+    J_c += gamma_J (dv - J_c dTheta) dTheta^T / |dTheta|^2; its null vector m (J_c m = 0: the 3 x 3
+    minors) is the self-motion's direction, and Theta*_c += m (m . U_c) / (m . m), U_c the criterion's
+    step given by the caller (``motor.null_target``: a Newton step along the self-motion), unless a
+    joint would go further beyond its limit; with ``null_gain`` rows also each column of A*_c.
  6. (2.4) for every k of the output window (:func:`output_step`):
     Theta_k += gamma' h'_ck (Theta*_c - Theta_k),  A_k += gamma' h'_ck (A*_c - A_k).
 
@@ -60,10 +72,14 @@ learning requires, then saturated to [0, tmax_i]).  The divisions of
 rule 0 and rule 1 are :func:`div_round` (floor quotient by sign-explicit
 integer ops, then the chosen rounding of the remainder).  Stochastic rounding
 draws its bits from ``splitmix64``: event e of step t under seed s uses
-splitmix64(splitmix64(splitmix64(s) + t) + e) with e = 32 k + slot for
-neuron k (slots 0-2 w, 3-5 Theta, 6-14 A) and e = 32 N + 3 i + j for the
-divisions: the same seed gives the same table whatever the thread count
-(the learner itself is sequential).
+splitmix64(splitmix64(splitmix64(s) + t) + e) with e = 32 q + slot for
+neuron q (slots 0-2 w, 3 .. 2 + k Theta, 3 + k .. 2 + 4k A: 3-5 and 6-14 for k = 3; k <= 7) and
+e = 32 N + ... for the winner's estimates: 3 a + b the A* divisions, 3 k + a the log rule's Theta*,
+4 k + a the exploration, 5 k + a the null step, 6 k + 3 a + b and 9 k + 3 a + b the forward
+Jacobian, 12 k + 3 a + j the gain's null step.  The same seed gives the same table whatever the thread
+count (the learner itself is sequential).  The criterion's data U, UA are integers (joint codes;
+codes per position LSB times 2^min s) computed by the caller from the decoded table; every operation on
+them in the step is integer, rounded by the run's rule (the null vector's normalisation to nearest).
 """
 from __future__ import annotations
 
