@@ -52,6 +52,9 @@ eq.      what                                                         result (un
 (2.2)    Kohonen update w_k += gamma h_ck (x - w_k)                   w codes or m     `learning.kohonen_step`
 (2.3)    learning-rate conditions on gamma(t)                         bool             `learning.Schedule.satisfies_2_3`
 (2.4)    output update u_k += gamma' h'_ck (u*_c - u_k)               codes or rad     `learning.output_step`
+(2.4)'   changed (2.4): Theta*_c += m (m . U_c) / (m . m), J_c m = 0  codes or rad     `learning.null_step`
+(2.4)'   forward Jacobian J_c from the exploring fine move            codes or m/rad   `learning.forward_step`
+(2.4)'   the criterion's step U_c: Newton along the self-motion       codes or rad     `learning.null_target`
 (3.1)    <I_out> = -sum_i P(w_i) ln P(w_i): max at P(w_i) = 1/N       nats             `learning.information_out`
 (3.2)    <I_out/inp> = -<sum_i P(w_i/x) ln P(w_i/x)>_x: min (= 0)     nats             `learning.information_out_given_in`
 (4.1)    Theta_c + A_c (x - w_c), integer: round half up, saturate    joint codes      `lookup.linear_int`

@@ -93,7 +93,7 @@ from numba import njit
 from fixedpoint_som.formats import FLOOR, NEAREST, STOCHASTIC, position_code, round_code, shift_round_code, splitmix64
 from fixedpoint_som.formats import saturate as sat
 from fixedpoint_som.robot import fk_scalar, fk_vec
-from fixedpoint_som.lookup import bucket_move, linear_float, linear_int, prefetch_rows, winner_exact
+from fixedpoint_som.lookup import bucket_move, linear_int, prefetch_rows, winner_exact
 
 RATE_BITS = 24
 RATE_ONE = 1 << RATE_BITS
@@ -232,14 +232,14 @@ class MotorView(NamedTuple):
     explore: object = 0            # the fine move's exploration amplitude (joint codes or rad; 0: none)
     null_bits: np.int64 = np.int64(20)  # integer: bits of the scaled null vector (null_scale)
     limits: np.ndarray = None      # (k, 2) the arm's joint limits (codes: nearest, clamped; or rad) (null_step)
-    Jf: np.ndarray = None          # (N, 3, k) the forward Jacobian dx/dTheta per neuron (codes: position LSB per joint LSB
-                                   # times 2^jshift_a; or m/rad), whose null vector null_step follows
+    Jf: np.ndarray = None          # (N, 3, k) the forward Jacobian dx/dTheta per neuron (codes: position LSB
+                                   # per joint LSB times 2^jshift_a; or m/rad), whose null vector null_step follows
     jshift: np.ndarray = None      # (k,) int64 fraction bits of Jf's columns (integer; float: zeros)
     null_gain: np.ndarray = None   # (N, k, 3) or (0, k, 3): the criterion's correction data of A (null_step)
     ashift: np.ndarray = None      # (k,) int64 s_a - min s (integer; float: zeros)
     jfmax: np.int64 = np.int64(0)  # max_a jshift_a
     jmax: object = 0               # |Jf| bound (integer codes; float: unused)
-    jrate: object = 0.0            # the forward Jacobian's learning rate (integer: G code of rate_code; float: the rate)
+    jrate: object = 0.0            # the forward Jacobian's rate (integer: its rate_code G; float: the rate)
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------

@@ -216,7 +216,8 @@ def _mean_scale(fmt: TableFormat) -> float:
 
 def null_bits(fmt: TableFormat) -> int:
     """Bits of the integer null vector (``_kernels.null_scale``): the most with m_a (n . U) inside int64,
-    |m_a| < 2^B, |U_a| <= 2^r_theta (the gain's data: 2^r_A), k <= 8 terms: 2 B + max(r_theta, r_A) + 4 <= 62, at most 24."""
+    |m_a| < 2^B, |U_a| <= 2^r_theta (the gain's data: 2^r_A), k <= 8 terms: 2 B + max(r_theta, r_A) + 4 <= 62,
+    at most 24."""
     return max(1, min(24, (58 - max(fmt.r_theta, fmt.r_A)) // 2))
 
 
@@ -322,7 +323,8 @@ def _criterion(prefer, q):
     c, g = prefer(q)
     c, g = np.asarray(c, dtype=np.float64).reshape(-1), np.asarray(g, dtype=np.float64)
     if g.shape != q.shape or c.shape != (len(q),) or not (np.isfinite(g).all() and np.isfinite(c).all()):
-        raise ValueError(f"the criterion must give finite costs ({len(q)},) and gradients {q.shape}, got {c.shape}, {g.shape}")
+        raise ValueError(f"the criterion must give finite costs ({len(q)},) and gradients {q.shape}, "
+                         f"got {c.shape}, {g.shape}")
     return c, g
 
 
