@@ -240,6 +240,8 @@ class MotorView(NamedTuple):
     jfmax: np.int64 = np.int64(0)  # max_a jshift_a
     jmax: object = 0               # |Jf| bound (integer codes; float: unused)
     jrate: object = 0.0            # the forward Jacobian's rate (integer: its rate_code G; float: the rate)
+    tmin: np.ndarray = None        # (k,) the joints' lower bounds (integer: zeros, unused; float: the format's
+                                   # values for k > 3, -inf for three joints; tmax then the upper ones)
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------
@@ -306,7 +308,7 @@ def sense(w, x0, x1, x2, rob):
     """Step 1: the query x (m) as the learner sees it (integer: the r_w-bit sensor's codes; float: metres)."""
 
 
-def _command_int(w, th, A, shifts, tmax, c, x0, x1, x2, p):
+def _command_int(w, th, A, shifts, tmin, tmax, c, x0, x1, x2, p):
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
@@ -315,18 +317,18 @@ def _command_int(w, th, A, shifts, tmax, c, x0, x1, x2, p):
         p[a] = t
 
 
-def _command_float(w, th, A, shifts, tmax, c, x0, x1, x2, p):
+def _command_float(w, th, A, shifts, tmin, tmax, c, x0, x1, x2, p):
     d0 = x0 - w[c, 0]
     d1 = x1 - w[c, 1]
     d2 = x2 - w[c, 2]
     for a in range(p.shape[0]):           # ``lookup.linear_float``'s order of operations, joint by joint
-        p[a] = th[c, a] + A[c, a, 0] * d0 + A[c, a, 1] * d1 + A[c, a, 2] * d2
+        p[a] = min(max(th[c, a] + A[c, a, 0] * d0 + A[c, a, 1] * d1 + A[c, a, 2] * d2, tmin[a]), tmax[a])
 
 
 @arithmetic(_command_int, _command_float)
-def command(w, th, A, shifts, tmax, c, x0, x1, x2, p):
+def command(w, th, A, shifts, tmin, tmax, c, x0, x1, x2, p):
     """Step 4: p = Theta_c + A_c (x - w_c) (4.1), the k joints -- ``lookup.linear_int`` (the core lookup) per joint, or
-    float64 in ``lookup.linear_float``'s order."""
+    float64 in ``lookup.linear_float``'s order, within [tmin, tmax] (float; +-inf for a three-joint table)."""
 
 
 def _robot_int(p, rob):
@@ -363,18 +365,19 @@ def robot(p, rob):
     """
 
 
-def _joint_step_int(A, base, c, a, dx, acc, shifts, tmax):
+def _joint_step_int(A, base, c, a, dx, acc, shifts, tmin, tmax):
     t, _ = linear_int(base, A[c, a, 0], A[c, a, 1], A[c, a, 2], dx[0], dx[1], dx[2], shifts[a], tmax[a])
     return t
 
 
-def _joint_step_float(A, base, c, a, dx, acc, shifts, tmax):
-    return base + acc[a]
+def _joint_step_float(A, base, c, a, dx, acc, shifts, tmin, tmax):
+    return min(max(base + acc[a], tmin[a]), tmax[a])
 
 
 @arithmetic(_joint_step_int, _joint_step_float)
-def joint_step(A, base, c, a, dx, acc, shifts, tmax):
-    """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a."""
+def joint_step(A, base, c, a, dx, acc, shifts, tmin, tmax):
+    """Joint a of base + A_c dx: ``linear_int`` of the row (round half up by s_a, saturate) or base + acc_a (within
+    [tmin_a, tmax_a])."""
 
 
 def _realised_int(s, p, a, acc, shifts, explore):
@@ -476,17 +479,18 @@ def scaled_err(e, a, shifts):
     """A joint error e in the units of acc = A dx: integer e 2^s_a (joint codes -> acc codes), float e."""
 
 
-def _joint_sat_int(v, hi):
+def _joint_sat_int(v, lo, hi):
     return sat(v, np.int64(0), hi)
 
 
-def _joint_sat_float(v, hi):
-    return v
+def _joint_sat_float(v, lo, hi):
+    return min(max(v, lo), hi)
 
 
 @arithmetic(_joint_sat_int, _joint_sat_float)
-def joint_sat(v, hi):
-    """A joint estimate brought into its format (integer: saturated to [0, tmax]; float: as is)."""
+def joint_sat(v, lo, hi):
+    """A joint estimate brought into its format: integer: saturated to [0, tmax]; float: to [tmin, tmax] (the format's
+    values for a k-joint table, +-inf for three joints: as is)."""
 
 
 def _null_scale_int(m, shifts, bits):
@@ -594,7 +598,8 @@ def kohonen_step(w, ix, shape, sched, nb, etab, qbuf, gbuf, mode, x0, x1, x2, cl
 
 
 @text(inline="always")
-def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax):
+def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
+                amax):
     """(2.4) Theta_k += gamma' h'_ck (Theta*_c - Theta_k), A_k += gamma' h'_ck (A*_c - A_k) over c's output window.
 
     ``corr`` != 0 (relearning): every k moves towards its own value plus the winner's correction,
@@ -618,7 +623,7 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, 
         e = np.uint64(32 * q)
         if corr != 0:
             for a in range(K):
-                th[q, a] = toward(th[q, a], joint_sat(th[q, a] + tst[a], tmax[a]), G, mode, key, e + np.uint64(3 + a))
+                th[q, a] = toward(th[q, a], joint_sat(th[q, a] + tst[a], tmin[a], tmax[a]), G, mode, key, e + np.uint64(3 + a))
             for a in range(K):
                 for b in range(3):
                     A[q, a, b] = toward(A[q, a, b], gain(A[q, a, b] + ast[a, b], amin, amax), G, mode, key,
@@ -632,21 +637,24 @@ def output_step(th, A, shape, sched, nb, etab, qbuf, gbuf, mode, c, cl, t, key, 
 
 
 @text(inline="always")
-def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, mode, amin, amax, ev, c, key,
+def estimates(th, A, shifts, tmin, tmax, rob, rule, guards, mode, amin, amax, ev, c, key,
               x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth):
     """Step 5: Theta*_c (4.2) into tst and A*_c (rule 0: (4.2) with its guard; rule 1: two-step) into ast.
 
     p: the command (k joints), s: scratch for the fine move; ``explore`` != 0: the fine move adds
-    :func:`noise` of amplitude ``explore`` to each joint (events ev + 4 k + a), which makes A_c the
-    pseudo-inverse (docs/learning.md).  ev = 32 N, the first event number of the divisions (integer STOCHASTIC).
+    :func:`noise` of amplitude ``explore`` to each joint (events ev + 4 k + a), so that dTheta spans every
+    joint direction (docs/learning.md); ``fwd`` = (on, J, column shifts, max shift, bound, rate) of
+    :func:`forward_step`.  ev = 32 N, the first event number of the divisions (integer STOCHASTIC);
+    guards = (guard_abs, guard_max, guard_rel).
     """
+    guard_abs, guard_max, guard_rel = guards
     K = th.shape[1]
     dx[0] = x0 - f0
     dx[1] = x1 - f1
     dx[2] = x2 - f2
     for a in range(K):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-        tst[a] = joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
+        tst[a] = joint_step(A, th[c, a], c, a, dx, acc, shifts, tmin, tmax)
     if rule == RULE_PAPER:
         thr = threshold(guard_abs, guard_rel, max(abs(dx[0]), max(abs(dx[1]), abs(dx[2]))))
         for a in range(K):
@@ -659,10 +667,10 @@ def estimates(th, A, shifts, tmax, rob, rule, guard_abs, guard_max, guard_rel, m
                     ast[a, b] = A[c, a, b]
         return
     for a in range(K):
-        s[a] = joint_step(A, p[a], c, a, dx, acc, shifts, tmax)
+        s[a] = joint_step(A, p[a], c, a, dx, acc, shifts, tmin, tmax)
     if explore != 0:
         for a in range(K):
-            s[a] = joint_sat(s[a] + noise(explore, key, ev + np.uint64(4 * K + a)), tmax[a])
+            s[a] = joint_sat(s[a] + noise(explore, key, ev + np.uint64(4 * K + a)), tmin[a], tmax[a])
     g0, g1, g2 = robot(s, rob)
     v0 = g0 - f0
     v1 = g1 - f1
@@ -800,7 +808,7 @@ def row_up(d, a, ashift):
 
 
 @text(inline="always")
-def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax):
+def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
     ``motor.null_target``) projected onto the winner's self-motion.
 
@@ -832,7 +840,7 @@ def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashif
             if (m[a] > 0 and new > lim[a, 1]) or (m[a] < 0 and new < lim[a, 0]):
                 return
         for a in range(K):
-            tst[a] = joint_sat(tst[a] + m[a], tmax[a])
+            tst[a] = joint_sat(tst[a] + m[a], tmin[a], tmax[a])
         if UA.shape[0] == 0:
             return
         for a in range(K):
@@ -848,7 +856,7 @@ def null_step(J, U, shifts, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashif
 
 
 @text(inline="always")
-def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
+def log_estimates(w, th, A, shifts, tmin, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                   dx, acc, tst, ast):
     """Step 5 of log learning: Theta*_c, A*_c from one logged pair (q, x) (normalised LMS, module docstring).
 
@@ -862,8 +870,9 @@ def log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key,
     rho = lscale2 + dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]
     for a in range(K):
         acc[a] = A[c, a, 0] * dx[0] + A[c, a, 1] * dx[1] + A[c, a, 2] * dx[2]
-        e = qc[a] - joint_step(A, th[c, a], c, a, dx, acc, shifts, tmax)
-        tst[a] = joint_sat(th[c, a] + quotient(e * lscale2, rho, mode, key, ev + np.uint64(3 * K + a)), tmax[a])
+        e = qc[a] - joint_step(A, th[c, a], c, a, dx, acc, shifts, tmin, tmax)
+        tst[a] = joint_sat(th[c, a] + quotient(e * lscale2, rho, mode, key, ev + np.uint64(3 * K + a)), tmin[a],
+                           tmax[a])
         err = scaled_err(e, a, shifts)
         for b in range(3):
             ast[a, b] = gain(A[c, a, b] + quotient(err * dx[b], rho, mode, key, ev + np.uint64(3 * a + b)),
@@ -887,7 +896,7 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
     command and the fine move; m: the null vector)."""
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
-    shifts, tmax, amin, amax, rule = v.shifts, v.tmax, v.amin, v.amax, v.rule
+    shifts, tmin, tmax, amin, amax, rule = v.shifts, v.tmin, v.tmax, v.amin, v.amax, v.rule
     guard_abs, guard_rel, corr = v.guard_abs, v.guard_rel, v.corr
     U, crit, explore, bits = v.null_target, v.crit, v.explore, v.null_bits
     rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw, v.kgeom, v.qf)
@@ -902,14 +911,15 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
         prefetch_rows(A, c)
         cl = lattice_cell(c, shape)
         kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
-        command(w, th, A, shifts, tmax, c, x0, x1, x2, p)
+        command(w, th, A, shifts, tmin, tmax, c, x0, x1, x2, p)
         f0, f1, f2 = robot(p, rob)
-        estimates(th, A, shifts, tmax, rob, rule, guard_abs, v.guard_max, guard_rel, mode, amin, amax, ev, c, key,
+        estimates(th, A, shifts, tmin, tmax, rob, rule, (guard_abs, v.guard_max, guard_rel), mode, amin, amax, ev, c, key,
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
         if crit != 0:
-            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
+            null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
                       amin, amax)
-        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
+        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
+                    amax)
 
 
 @text(_nrt=False)
@@ -941,7 +951,7 @@ def log_steps(rows, t0, v):
 def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
-    shifts, tmax, amin, amax, lscale2, corr = v.shifts, v.tmax, v.amin, v.amax, v.lscale2, v.corr
+    shifts, tmin, tmax, amin, amax, lscale2, corr = v.shifts, v.tmin, v.tmax, v.amin, v.amax, v.lscale2, v.corr
     U, crit, bits = v.null_target, v.crit, v.null_bits
     rob = (v.geom, v.th_off, v.th_scale, v.offs, v.scale, v.rw, v.kgeom, v.qf)
     ev = np.uint64(32 * w.shape[0])
@@ -955,12 +965,13 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
         prefetch_rows(A, c)
         cl = lattice_cell(c, shape)
         kohonen_step(w, ix, shape, sched, nb_in, etab, qbuf, gbuf, mode, x0, x1, x2, cl, t, key)
-        log_estimates(w, th, A, shifts, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
+        log_estimates(w, th, A, shifts, tmin, tmax, lscale2, mode, amin, amax, ev, c, key, x0, x1, x2, qc,
                       dx, acc, tst, ast)
         if crit != 0:
-            null_step(v.Jf, U, v.jshift, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
+            null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
                       amin, amax)
-        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmax, amin, amax)
+        output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
+                    amax)
 
 
 # -- the two compiled sets ------------------------------------------------------------------------

@@ -476,7 +476,7 @@ class Learner:
                 np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64),
                 np.zeros((N if crit and cfg.null_gain else 0, k, 3), dtype=np.int64),
                 np.array(f.gain_shift, dtype=np.int64) - min(f.gain_shift), np.int64(max(jshift)),
-                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)))
+                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)), np.zeros(k, dtype=np.int64))
             if crit:
                 _int_bounds_ok(f, criterion=True, fmax=max(jshift))
         else:
@@ -485,15 +485,18 @@ class Learner:
             z3 = np.zeros(3)
             zk = np.zeros(k)
             zi = np.zeros(k, dtype=np.int64)
+            # a k-joint table's joints stay inside its formats, as the integer codes do; three joints: unbounded
+            jlo = np.array([j.value_min if k > 3 else -np.inf for j in f.joints])
+            jhi = np.array([j.value_max if k > 3 else np.inf for j in f.joints])
             seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed))))) if explore else np.uint64(0)
             self.view = LK.MotorView(
                 self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
                 seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
-                float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
+                float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, jhi, np.int64(0),
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
                 np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain else 0, k, 3)),
-                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE)
+                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape

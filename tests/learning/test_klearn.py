@@ -122,7 +122,7 @@ def test_k4_float_kernel_matches_reference(eta, gain, monkeypatch):
         null = None
     w, th, A = lr.w.copy(), lr.th.copy(), lr.A.copy()
     NV.learn_float(X[150:], w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o, v.kgeom, 1, lr.cfg.guard_abs,
-                   lr.cfg.guard_rel, t0=lr.t, explore=v.explore, seed=3, null=null)
+                   lr.cfg.guard_rel, t0=lr.t, explore=v.explore, seed=3, null=null, bounds=(v.tmin, v.tmax))
     lr.run_samples(X[150:])
     np.testing.assert_allclose(lr.w, w, rtol=0, atol=1e-12)
     np.testing.assert_allclose(lr.th, th, rtol=0, atol=1e-9)

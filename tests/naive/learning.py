@@ -286,13 +286,14 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
 
 
 def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guard_abs, guard_rel, t0=0,
-                explore=0.0, seed=0, null=None):
+                explore=0.0, seed=0, null=None, bounds=None):
     """Reference of ``learning._kernels.motor_steps`` on a float view, with numpy float64 (modified in place).
 
     ``explore``: the fine move's noise amplitude (rad; its words splitmix64-keyed by ``seed``); ``null``: the
     changed (2.4), a dict with U (N, k) rad, limits (k, 2) rad, the forward Jacobian J (N, 3, k) (modified in
-    place) and its rate G.
+    place) and its rate G; ``bounds``: (lo, hi) (k,) rad that the command, the fine move and Theta* keep to.
     """
+    lo, hi = bounds if bounds is not None else (-np.inf, np.inf)
     N, K = th.shape
     seedkey = splitmix64(seed & M64)
     for m, x in enumerate(samples):
@@ -305,10 +306,11 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
             w[q] += gam * h * (x - w[q])
         d = x - w[c]
         p = np.array([th[c, a] + A[c, a, 0] * d[0] + A[c, a, 1] * d[1] + A[c, a, 2] * d[2] for a in range(K)])
+        p = np.minimum(np.maximum(p, lo), hi)
         xf = np.array(fk(geom, list(p)))
         dx = x - xf
         acc = A[c] @ dx
-        tst = th[c] + acc
+        tst = np.minimum(np.maximum(th[c] + acc, lo), hi)
         ast = A[c].copy()
         if rule == 0:
             thr = max(guard_abs, guard_rel * np.abs(dx).max())
@@ -317,10 +319,10 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
                     if dx[b] != 0 and abs(dx[b]) >= thr:
                         ast[a, b] = acc[a] / dx[b]
         else:
-            s = p + acc
+            s = np.minimum(np.maximum(p + acc, lo), hi)
             if explore:
                 u = np.array([float(splitmix64((key + 32 * N + 4 * K + a) & M64) >> 11) * 2.0 ** -53 for a in range(K)])
-                s = s + explore * (2 * u - 1)
+                s = np.minimum(np.maximum(s + explore * (2 * u - 1), lo), hi)
             x1 = np.array(fk(geom, list(s)))
             v = x1 - xf
             if (v @ v) > 0 and np.abs(v).max() >= guard_abs:
@@ -339,7 +341,7 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
             new = tst + step
             lim = null["limits"]
             if not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any():
-                tst = new
+                tst = np.minimum(np.maximum(new, lo), hi)
                 if null.get("UA") is not None:
                     ast = ast.copy()
                     for j in range(3):
