@@ -180,3 +180,26 @@ def test_refusals():
         bad = Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt,
                       prefer=lambda q: (np.zeros(len(q)), np.full(q.shape, np.nan)))
         bad.run(5)
+
+
+@pytest.mark.parametrize("rounding", ["stochastic", "nearest"])
+def test_k4_log_learning_matches_reference(rounding):
+    """Learning from a log of k = 4 joint values (no criterion: a log has no fine moves) bit for bit."""
+    lr = _learner("int", rounding=rounding, eta=0.0)
+    rng = np.random.default_rng(8)
+    q = ARM4.table_posture(WS4.ik(X[:120])) + rng.uniform(-0.2, 0.2, (120, 4)) * np.array([0, 0, 0, 1])
+    x = ARM4.table_fk(q)
+    keep = np.all((x >= WS4.origin) & (x <= WS4.origin + WS4.edge), axis=1)
+    x, q = x[keep], q[keep]
+    assert len(x) > 50
+    v, f = lr.view, lr.fmt
+    w, th, A = lr.w.tolist(), lr.th.tolist(), lr.A.tolist()
+    NV.learn_int(np.concatenate([x, q], axis=1).tolist(), 3, w, th, A, lr.cfg.shape, lr.sched, lr.nb_w, lr.nb_o,
+                 [p.offset for p in f.positions], f.positions[0].scale, f.r_w, list(f.gain_shift),
+                 [j.code_max for j in f.joints], -(1 << (f.r_A - 1)), (1 << (f.r_A - 1)) - 1,
+                 [j.offset for j in f.joints], [j.scale for j in f.joints], v.kgeom, 1, rounding, int(lr.guard),
+                 lr.cfg.guard_rel, t0=lr.t, log_l2=int(v.lscale2))
+    before = lr.th.copy()
+    lr.run_log(x, q)
+    assert np.array_equal(lr.w, w) and np.array_equal(lr.th, th) and np.array_equal(lr.A, A)
+    assert not np.array_equal(before, lr.th)
