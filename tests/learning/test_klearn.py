@@ -11,7 +11,7 @@ from fixedpoint_som.learning import LearnConfig, Learner, Schedule, Neighbourhoo
 from fixedpoint_som.learning import simulate_log, train_from_log
 from fixedpoint_som.lookup import lookup
 from fixedpoint_som.redundancy import learn_resolved, learning_criterion
-from fixedpoint_som.robot import Workspace, load_arm
+from fixedpoint_som.robot import Workspace, load_arm, parse_dh
 from fixedpoint_som.table import table_bytes
 
 import naive.learning as NV
@@ -32,6 +32,22 @@ GOLDEN = {"int_two_stoch": "c30a445f69da84ad", "int_paper_near": "4dd80b53e4af17
           "log_int": "768a62513e9d5734", "log_float": "7972e6eef6de3528", "px150_int": "e0cb46b6beeee26a"}
 
 
+PX150_THEN = """name: px150
+convention: standard
+units: mm deg
+joint waist       revolute a=0       alpha=-90 d=104.57 theta=0       min=-180 max=180
+joint shoulder    revolute a=158.114 alpha=0   d=0      theta=-71.565 min=-108 max=113
+joint elbow       revolute a=150     alpha=0   d=0      theta=71.565  min=-123 max=92
+joint wrist_angle revolute a=158.575 alpha=0   d=0      theta=0       min=-100 max=123 hold=0
+tip: 4
+tool: 0 0 0
+posture: 0 0 0
+cube: 250 0 150 100
+source: Interbotix px150 (mr_descriptions screw axes; px150 specification limits); the gripper point
+"""
+"""The PincherX 150 file as it was when GOLDEN was recorded (the arm file's limits have changed since)."""
+
+
 def test_three_joint_learning_is_byte_identical():
     ws = Workspace()
     got = {}
@@ -45,8 +61,8 @@ def test_three_joint_learning_is_byte_identical():
     for mode in ("int", "float"):
         got["log_" + mode] = _digest(train_from_log(ws, LearnConfig(shape=(4, 4, 4), steps=5000, seed=2, mode=mode),
                                                     x, q).table)
-    got["px150_int"] = _digest(train(Workspace.for_arm(PX150), LearnConfig(shape=(4, 4, 4), steps=6000, seed=5,
-                                                                           mode="int")).table)
+    got["px150_int"] = _digest(train(Workspace.for_arm(parse_dh(PX150_THEN)), LearnConfig(shape=(4, 4, 4), steps=6000,
+                                                                                      seed=5, mode="int")).table)
     assert got == GOLDEN
 
 
