@@ -85,6 +85,11 @@ class LearnConfig:
     seed: int = 0
     target: str = "estimate"
     guard_max: float = math.inf
+    eta: float = 0.0
+    explore: float | None = None
+    null_cap: float = 0.05
+    refresh: int = 0
+    null_gain: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "shape", parse_shape(self.shape))
@@ -117,9 +122,17 @@ class LearnConfig:
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")
         if self.rest_pose is not None:
             rp = tuple(float(v) for v in self.rest_pose)
-            if len(rp) != 3 or not all(math.isfinite(v) for v in rp):
-                raise ValueError(f"rest pose must be three finite joint angles (rad), got {self.rest_pose!r}")
+            if len(rp) < 3 or not all(math.isfinite(v) for v in rp):
+                raise ValueError(f"rest pose must be one finite value per table joint (rad), got {self.rest_pose!r}")
             object.__setattr__(self, "rest_pose", rp)
+        for name in ("eta", "null_cap"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a non-negative number, got {v!r}")
+        if self.explore is not None and not (math.isfinite(float(self.explore)) and float(self.explore) >= 0):
+            raise ValueError(f"explore must be a non-negative joint amplitude (rad) or None, got {self.explore!r}")
+        if not isinstance(self.refresh, (int, np.integer)) or self.refresh < 0:
+            raise ValueError(f"refresh must be a non-negative number of steps, got {self.refresh!r}")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
 
@@ -131,7 +144,10 @@ class LearnConfig:
                 "init_w": self.init_w, "rest_pose": list(self.rest_pose) if self.rest_pose else None,
                 "theta_jitter": self.theta_jitter, "a_init": self.a_init, "guard_abs": self.guard_abs,
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
-                "guard_max": None if math.isinf(self.guard_max) else self.guard_max}
+                "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
+                **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh),
+                                 "null_gain": bool(self.null_gain)} if self.eta else {}),
+                **({"explore": self.explore} if self.explore is not None else {})}
 
 
 def default_schedules(shape, steps: int) -> dict:
@@ -178,15 +194,145 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
         w = lattice_centres(ws, cfg.shape)
     else:
         w = ws.origin + ws.edge * rng.random((N, 3))
+    k = len(fmt.joints)
     rest = np.array(cfg.rest_pose if cfg.rest_pose is not None else
                     [0.5 * (j.value_min + j.value_max) for j in fmt.joints])
-    theta = rest + cfg.theta_jitter * (2 * rng.random((N, 3)) - 1)
-    A = cfg.a_init * (2 * rng.random((N, 3, 3)) - 1)
+    if len(rest) != k:
+        raise ValueError(f"the rest pose has {len(rest)} values for a table of {k} joints")
+    theta = rest + cfg.theta_jitter * (2 * rng.random((N, k)) - 1)
+    A = cfg.a_init * (2 * rng.random((N, k, 3)) - 1)
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
-def _int_bounds_ok(fmt: TableFormat) -> None:
+EXPLORE = 2e-3
+"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
+pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
+
+
+def _mean_scale(fmt: TableFormat) -> float:
+    """The joints' geometric-mean LSB (rad): integer exploration is this many rad per code, on every joint alike."""
+    return float(np.exp(np.mean(np.log([j.scale for j in fmt.joints]))))
+
+
+def null_bits(fmt: TableFormat) -> int:
+    """Bits of the integer null vector (``_kernels.null_scale``): the most with m_a (n . U) inside int64,
+    |m_a| < 2^B, |U_a| <= 2^r_theta (the gain's data: 2^r_A), k <= 8 terms: 2 B + max(r_theta, r_A) + 4 <= 62,
+    at most 24."""
+    return max(1, min(24, (58 - max(fmt.r_theta, fmt.r_A)) // 2))
+
+
+K_JOINT_PAD = 0.05
+"""A k-joint learned table's joint formats span each table joint's limits widened by this share of the range (the
+fine move's exploration near a limit is not clipped by the format)."""
+K_GAIN_FACTOR = 2.0
+"""A k-joint learned table's gain rows are bounded by this factor times the held arm's largest gain bound."""
+
+
+def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableFormat:
+    """The formats of a learned table of the workspace arm's k table joints, without an inverse: each joint spans
+    its limits widened by :data:`K_JOINT_PAD`; every gain row is bounded by :data:`K_GAIN_FACTOR` times the
+    largest gain bound of the held arm's workspace (``Workspace.gain_bounds``, the three-joint inverse, which
+    today's learned tables use too).  A three-joint arm: the workspace's own formats."""
+    arm = ws.require_arm("a k-joint learned table")
+    if arm.k == 3:
+        return TableFormat.for_workspace(ws, r_w, r_theta, r_A)
+    lim = np.array([[j.lower, j.upper] for j in arm.table_joint_models], dtype=np.float64)
+    pad = K_JOINT_PAD * (lim[:, 1] - lim[:, 0])
+    theta = np.stack([lim[:, 0] - pad, lim[:, 1] + pad], axis=1)
+    g = K_GAIN_FACTOR * float(np.max(ws.gain_bounds()))
+    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(theta, np.full(arm.k, g)))
+
+
+GAIN_START = 0.5
+"""The gain's correction begins at this share of the run's steps (the map and the postures settled first)."""
+GAIN_CAP = 2.0
+"""The gain's null part is kept within this many times its part off the self-motion (null_gain_target)."""
+JF_BITS = 18
+FORWARD_RATE = 0.2
+"""The forward Jacobian's learning rate per win (the fine move's data are exact: no decay is needed)."""
+"""Integer forward Jacobian entries stay below 2^JF_BITS (its 3 x 3 minors exact in int64)."""
+
+
+def forward_shifts(fmt: TableFormat, reach: float) -> tuple:
+    """Fraction bits F_a of the integer forward Jacobian's columns: |dx/dq_a| <= reach (m/rad, the arm's summed
+    link lengths) in position LSBs per joint LSB, times 2^F_a, below 2^JF_BITS."""
+    out = []
+    for j in fmt.joints:
+        g = max(reach, 1e-9) * j.scale / fmt.positions[0].scale
+        out.append(int(math.floor(math.log2(((1 << JF_BITS) - 1) / g))))
+    return tuple(out)
+
+
+def null_direction(J) -> np.ndarray:
+    """The unit self-motion direction n (N, 4) rad of each neuron: the null vector of its forward Jacobian J (N, 3, 4)
+    (m/rad), n_i = (-1)^i det(J without column i), normalised -- the direction the kernel's ``null_step`` takes."""
+    n = np.stack([(-1) ** i * np.linalg.det(J[:, :, [r for r in range(4) if r != i]]) for i in range(4)], axis=1)
+    nn = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(nn > 0, n / np.maximum(nn, 1e-300), 0.0)
+
+
+def null_curvature(prefer, theta, n, h: float = 1e-3) -> np.ndarray:
+    """n^T (d^2 c / dq^2) n (N,) by central differences of the gradient along n (h rad)."""
+    gp, gm = (_criterion(prefer, theta + s * h * n)[1] for s in (1.0, -1.0))
+    return np.einsum("na,na->n", n, gp - gm) / (2 * h)
+
+
+def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
+    """The criterion's data for the changed (2.4): U (N, k) in the kernel's joint units.
+
+    ``g`` (N, k) the criterion's gradient at each neuron's Theta, ``n`` (N, k) its unit self-motion direction
+    (:func:`null_direction`), ``H`` (N,) the curvature of c along it, ``scale`` (k,) the joint units in rad
+    (D).  With H raised so that the step stays within ``cap`` rad (a concave or flat criterion takes that
+    step), U = -eta alpha D g, alpha = (n^T D^-2 n) / H, makes the kernel's ``null_step`` n (n . U) / (n . n)
+    (joint units) the step -eta n (n . g) / H (rad): Newton's along the self-motion for eta = 1.
+    """
+    D = np.asarray(scale, dtype=np.float64)
+    slope = np.abs(np.einsum("na,na->n", n, g))
+    H = np.maximum(H, slope / cap)
+    alpha = np.where(H > 0, ((n / D) ** 2).sum(1) / np.where(H > 0, H, 1.0), 0.0)
+    return -float(eta) * alpha[:, None] * D[None, :] * g
+
+
+def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
+    """The criterion's data for the gain's correction: UA (N, k, 3) in the kernel's joint units per metre.
+
+    The criterion's optimality along the self-motion, n . g(q*(x)) = 0, differentiated along x gives the gain's
+    null part: n^T (d^2c/dq^2) A_j = 0 for each column A_j, i.e. the Newton target
+    t_j = n . A_j - n^T (d^2c/dq^2) A_j / H (d^2c/dq^2 A_j by central differences of g along A_j, h rad; H the
+    curvature along n).  It is clipped to +-``cap`` times the column's part off n (a criterion nearly flat
+    along n asks for an unbounded gain), and the step sigma_j = eta (t_j - n . A_j) along n is encoded as
+    UA_j = sigma_j D^-1 n, which the kernel's ``null_step`` projects back to n sigma_j (rad/m) -- so the
+    answers (4.1) inside a cell stay on the criterion's postures, not only the neuron's own."""
+    D = np.asarray(scale, dtype=np.float64)
+    out = np.empty(A.shape)
+    for j in range(3):
+        a = A[:, :, j]
+        s = np.linalg.norm(a, axis=1, keepdims=True)
+        u = np.where(s > 0, a / np.maximum(s, 1e-300), 0.0)
+        gp, gm = (_criterion(prefer, theta + sg * h * u)[1] for sg in (1.0, -1.0))
+        HA = (gp - gm) / (2 * h) * s
+        along = np.einsum("na,na->n", n, a)
+        off = np.linalg.norm(a - n * along[:, None], axis=1)
+        t = along - np.where(H > 0, np.einsum("na,na->n", n, HA) / np.where(H > 0, H, 1.0), 0.0)
+        t = np.clip(t, -cap * off, cap * off)
+        out[:, :, j] = (float(eta) * (t - along))[:, None] * n / D[None, :]
+    return out
+
+
+def _criterion(prefer, q):
+    c, g = prefer(q)
+    c, g = np.asarray(c, dtype=np.float64).reshape(-1), np.asarray(g, dtype=np.float64)
+    if g.shape != q.shape or c.shape != (len(q),) or not (np.isfinite(g).all() and np.isfinite(c).all()):
+        raise ValueError(f"the criterion must give finite costs ({len(q)},) and gradients {q.shape}, "
+                         f"got {c.shape}, {g.shape}")
+    return c, g
+
+
+def _int_bounds_ok(fmt: TableFormat, criterion: bool = False, fmax: int = 0) -> None:
     """Refuse formats whose learning intermediates could overflow int64 (worst-case bounds)."""
+    if criterion and fmt.r_w + 2 + fmax + fmt.r_theta + 1 > 61:
+        raise ValueError(f"r_w={fmt.r_w}, r_theta={fmt.r_theta}: the forward Jacobian's corrections would overflow "
+                         f"int64 (the changed (2.4))")
     if min(fmt.gain_shift) < 0:
         raise ValueError("integer learning needs gain shifts s_i >= 0 (raise r_A)")
     v = 3 << fmt.r_w                     # |dv_j| with the extended sensor
@@ -199,18 +345,20 @@ def _int_bounds_ok(fmt: TableFormat) -> None:
 
 
 def _codes(fmt: TableFormat, w, theta, A):
-    from fixedpoint_som.formats import quantise
+    from fixedpoint_som.formats import FixedFormat, quantise
     wq = np.stack([quantise(w[:, a], fmt.positions[a]) for a in range(3)], axis=1).astype(np.int64)
-    thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(3)], axis=1).astype(np.int64)
-    gf = fmt.gain_format
-    Aq = np.stack([quantise(A[:, i, :], gf[i]) for i in range(3)], axis=1).astype(np.int64)
+    k = len(fmt.joints)
+    thq = np.stack([quantise(theta[:, i], fmt.joints[i]) for i in range(k)], axis=1).astype(np.int64)
+    Aq = np.stack([quantise(A[:, i, :], FixedFormat(fmt.r_A, True, fmt.gain_scale(i))) for i in range(k)],
+                  axis=1).astype(np.int64)
     return np.ascontiguousarray(wq), np.ascontiguousarray(thq), np.ascontiguousarray(Aq)
 
 
 def _decode(fmt: TableFormat, wq, thq, Aq):
     w = np.stack([fmt.positions[a].dequantise(wq[:, a]) for a in range(3)], axis=1)
-    th = np.stack([fmt.joints[i].dequantise(thq[:, i]) for i in range(3)], axis=1)
-    A = np.stack([Aq[:, i, :].astype(np.float64) * fmt.gain_scale(i) for i in range(3)], axis=1)
+    k = len(fmt.joints)
+    th = np.stack([fmt.joints[i].dequantise(thq[:, i]) for i in range(k)], axis=1)
+    A = np.stack([Aq[:, i, :].astype(np.float64) * fmt.gain_scale(i) for i in range(k)], axis=1)
     return w, th, A
 
 
@@ -230,12 +378,15 @@ class Learner:
     """Stateful learner: ``run(k)`` performs the next k steps (used by :func:`train`)."""
 
     def __init__(self, ws: Workspace, cfg: LearnConfig, density: Density | None = None, *, start=None,
-                 arm=None, fmt: TableFormat | None = None, lscale: float | None = None):
+                 arm=None, fmt: TableFormat | None = None, lscale: float | None = None, prefer=None):
         """``start``: a FixedTable of this cube and lattice to continue from (relearning; its format is
         used); ``arm``: the arm in the loop when it is not the workspace's (a worn or changed arm, an
         :class:`fixedpoint_som.robot.ArmModel`); ``fmt``: the table format when not the workspace's
-        (learning from a log, :func:`fixedpoint_som.learning.log_format`); ``lscale``: L (m) of the log
-        rule (default LOG_CELL lattice cells)."""
+        (learning from a log, :func:`fixedpoint_som.learning.log_format`; a format of k > 3 joints makes
+        the arm's first k joints the table's); ``lscale``: L (m) of the log rule (default LOG_CELL
+        lattice cells); ``prefer``: the criterion's gradient, a callable q (N, k) rad -> dc/dq (N, k)
+        (e.g. ``redundancy.learning_gradient``), which with ``cfg.eta`` > 0 turns on the changed (2.4)
+        (:meth:`refresh_null_target`)."""
         from fixedpoint_som.resources import BYTES_PER_LEARNED_NEURON, require_lattice
         require_lattice(math.prod(cfg.shape), f"learning the {'x'.join(map(str, cfg.shape))} table",
                         per_neuron=BYTES_PER_LEARNED_NEURON)
@@ -259,11 +410,38 @@ class Learner:
                                start.A.astype(np.int64))
         else:
             w, th, A = initial_state(ws, cfg, self.fmt)
+        k = len(self.fmt.joints)
+        self.k = k
         if arm is None and ws.arm is None:       # a cube without an arm: log learning only (run_log)
             from fixedpoint_som.robot import PUMA560
-            geom = PUMA560.kernel_view            # a placeholder view, never moved: run_samples refuses
+            geom = kgeom = PUMA560.kernel_view    # a placeholder view, never moved: run_samples refuses
         else:
-            geom = (arm if arm is not None else ws.arm).kernel_view
+            the_arm = arm if arm is not None else ws.arm
+            geom = the_arm.kernel_view
+            if the_arm.k != k:
+                raise ValueError(f"a table of {k} joints learns on an arm answering {k} joints "
+                                 f"(ArmModel.with_table_joints); this arm answers {the_arm.k}")
+            kgeom = the_arm.table_kernel_view
+        self.prefer = prefer
+        self._refreshed = False
+        crit = cfg.eta > 0
+        if crit and prefer is None:
+            raise ValueError("eta > 0 needs a criterion (prefer=) whose gradient the changed (2.4) follows")
+        if crit and cfg.rule != "two-step":
+            raise ValueError("the changed (2.4) learns the self-motion from the two-step rule's fine move; "
+                             "choose rule two-step")
+        if crit and k != 4:
+            raise ValueError(f"the changed (2.4) follows a one-dimensional self-motion (k = 4 table joints); "
+                             f"this table has {k}")
+        explore = cfg.explore if cfg.explore is not None else (0.0 if k == 3 else EXPLORE)
+        if arm is None and ws.arm is None:
+            lims = np.array([[-np.inf, np.inf]] * k)
+        else:
+            lims = np.array([[j.lower, j.upper] for j in (arm if arm is not None else ws.arm).table_joint_models],
+                            dtype=np.float64)
+        self.refresh = int(cfg.refresh) or math.prod(cfg.shape)
+        reach = float(np.linalg.norm(kgeom.pre[:, :, 3], axis=1).sum() + np.linalg.norm(kgeom.tip))
+        jshift = forward_shifts(self.fmt, reach)
         sched = _sched_array(cfg)
         shape = np.array(cfg.shape, dtype=np.int64)
         N = math.prod(cfg.shape)
@@ -291,17 +469,34 @@ class Learner:
                 np.array([j.offset for j in f.joints]), np.array([j.scale for j in f.joints]),
                 np.int64(max(1, round(cell / f.positions[0].scale)) ** 2), corr,
                 np.int64(min(1 << 62, math.floor(cfg.guard_max / f.positions[0].scale))) if math.isfinite(cfg.guard_max)
-                else np.int64(1 << 62))
+                else np.int64(1 << 62), kgeom, np.zeros(k), np.zeros((N, k), dtype=np.int64), np.int64(crit),
+                np.int64(round(explore / _mean_scale(f))), np.int64(null_bits(f)),
+                np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
+                                      for j, lim in zip(f.joints, lims)], dtype=np.int64),
+                np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64),
+                np.zeros((N if crit and cfg.null_gain else 0, k, 3), dtype=np.int64),
+                np.array(f.gain_shift, dtype=np.int64) - min(f.gain_shift), np.int64(max(jshift)),
+                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)), np.zeros(k, dtype=np.int64))
+            if crit:
+                _int_bounds_ok(f, criterion=True, fmax=max(jshift))
         else:
             self.w, self.th, self.A = np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
             self.idx = float_index(self.w, ws.origin, [ws.edge] * 3)
             z3 = np.zeros(3)
-            zi = np.zeros(3, dtype=np.int64)
+            zk = np.zeros(k)
+            zi = np.zeros(k, dtype=np.int64)
+            # a k-joint table's joints stay inside its formats, as the integer codes do; three joints: unbounded
+            jlo = np.array([j.value_min if k > 3 else -np.inf for j in f.joints])
+            jhi = np.array([j.value_max if k > 3 else np.inf for j in f.joints])
+            seedkey = np.uint64(int(splitmix64(np.uint64(int(cfg.seed))))) if explore else np.uint64(0)
             self.view = LK.MotorView(
                 self.w, self.idx, shape, sched, cfg.nb_w.params(), etab, qbuf, np.empty(N), np.int64(0),
-                np.uint64(0), self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
-                float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, zi, np.int64(0),
-                np.int64(0), z3, z3, float(cell * cell), corr, float(cfg.guard_max))
+                seedkey, self.th, self.A, cfg.nb_o.params(), geom, np.int64(RULES[cfg.rule]),
+                float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, jhi, np.int64(0),
+                np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
+                np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
+                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain else 0, k, 3)),
+                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
@@ -318,17 +513,84 @@ class Learner:
         if self.arm is None:
             self.ws.require_arm("learning with the robot in the loop")
         x = np.ascontiguousarray(x, dtype=np.float64)
-        LK.kernels(self.view).motor_steps(x, np.int64(self.t), self.view)
-        self.t += len(x)
+        run = LK.kernels(self.view).motor_steps
+        for a, b in self._pieces(len(x)):
+            run(x[a:b], np.int64(self.t), self.view)
+            self.t += b - a
 
     def run_log(self, x, q) -> None:
         """The next len(x) steps on logged pairs: positions x (M, 3) m (inside the cube) and the joint
         values q (M, 3) (rad, m for prismatic) that reached them -- no robot move (the log rule,
         :func:`fixedpoint_som.learning._kernels.log_estimates`)."""
+        if self.view.crit:
+            raise ValueError("a robot's log has no fine moves to learn the self-motion from: the changed (2.4) "
+                             "needs the robot in the loop")
         rows = np.ascontiguousarray(np.concatenate([np.asarray(x, dtype=np.float64).reshape(-1, 3),
-                                                    np.asarray(q, dtype=np.float64).reshape(-1, 3)], axis=1))
-        LK.kernels(self.view).log_steps(rows, np.int64(self.t), self.view)
-        self.t += len(rows)
+                                                    np.asarray(q, dtype=np.float64).reshape(-1, self.k)], axis=1))
+        run = LK.kernels(self.view).log_steps
+        for a, b in self._pieces(len(rows)):
+            run(rows[a:b], np.int64(self.t), self.view)
+            self.t += b - a
+
+    def _pieces(self, M: int):
+        """Split the next M steps at the criterion's refresh steps (every ``refresh`` global steps, from step 0),
+        refreshing :meth:`refresh_null_target` there: the result does not depend on the chunking."""
+        if not self.view.crit:
+            if M:
+                yield 0, M
+            return
+        a, end = 0, self.t + M
+        while self.t < end:          # the caller runs each piece (advancing self.t) before the next is made
+            if self.t % self.refresh == 0 or not self._refreshed:
+                self.refresh_null_target()
+            b = a + min(end - self.t, self.refresh - self.t % self.refresh)
+            yield a, b
+            a = b
+
+    def refresh_null_target(self) -> None:
+        """The criterion's data U (N, k) of every neuron from the current table (:func:`null_target`; integer:
+        nearest, within +-2^r_theta): the step that :func:`fixedpoint_som.learning._kernels.null_step`
+        projects onto each winner's self-motion."""
+        _, th, A = self.float_state()
+        D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
+        c, g = _criterion(self.prefer, th)
+        n = null_direction(self.forward_rad())
+        H = np.maximum(null_curvature(self.prefer, th, n), np.abs(np.einsum("na,na->n", n, g)) / self.cfg.null_cap)
+        U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
+        if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
+            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
+            if self.cfg.mode == "int":
+                f = self.fmt
+                UA = UA * (f.positions[0].scale * 2.0 ** min(f.gain_shift))
+                lim = float(1 << f.r_A)
+                UA = np.rint(np.clip(UA, -lim, lim)).astype(np.int64)
+            self.view.null_gain[...] = UA
+        if self.cfg.mode == "int":
+            lim = float(1 << self.fmt.r_theta)
+            U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
+        self.view.null_target[...] = U
+        self._refreshed = True
+
+    def forward_rad(self) -> np.ndarray:
+        """The learned forward Jacobian (N, 3, k) in m/rad (integer: decoded codes)."""
+        if self.cfg.mode != "int":
+            return self.view.Jf.copy()
+        f = self.fmt
+        col = np.array([2.0 ** -s * f.positions[0].scale / j.scale for s, j in zip(self.view.jshift, f.joints)])
+        return self.view.Jf * col[None, None, :]
+
+    def _encode_forward(self, J):
+        if self.cfg.mode != "int":
+            return J
+        f = self.fmt
+        col = np.array([2.0 ** -s * f.positions[0].scale / j.scale for s, j in zip(self.view.jshift, f.joints)])
+        return np.rint(J / col[None, None, :]).astype(np.int64)
+
+    def theta_rad(self) -> np.ndarray:
+        """The current Theta (N, k) in rad (integer mode: decoded codes)."""
+        if self.cfg.mode == "int":
+            return np.stack([j.dequantise(self.th[:, i]) for i, j in enumerate(self.fmt.joints)], axis=1)
+        return self.th.copy()
 
     def float_state(self):
         if self.cfg.mode == "int":
@@ -340,6 +602,9 @@ class Learner:
         meta = {"source": "learned", "seed": int(cfg.seed), "learning": cfg.to_dict(),
                 "schedule": {k: v for k, v in cfg.to_dict().items() if k in ("gamma_w", "nb_w", "gamma_o", "nb_o")},
                 "density": self.density.to_dict(), "steps_done": int(self.t)}
+        if self.view.crit:
+            meta["redundancy"] = {"criterion": getattr(self.prefer, "name", "user"), "learned": "changed (2.4)",
+                                  "joints": list((self.arm or self.ws.arm).table_joint_indices)}
         meta.update(extra_meta or {})
         f = self.fmt
         if cfg.mode == "int":
@@ -361,7 +626,8 @@ class Learner:
 
 
 def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve_every: int = 0,
-          curve_set=None, chunk: int = 20_000, progress=None) -> LearnResult:
+          curve_set=None, chunk: int = 20_000, progress=None, fmt: TableFormat | None = None,
+          prefer=None) -> LearnResult:
     """Learn a table by executing positioning movements (robot in the loop).
 
     Parameters
@@ -375,9 +641,10 @@ def train(ws: Workspace, cfg: LearnConfig, density: Density | None = None, curve
     chunk : steps per jitted call (the schedule depends on the global step only,
         so results do not depend on the chunking).
     progress : callable(k) told after every k steps.
+    fmt, prefer : a k-joint table's format (:func:`k_joint_format`) and criterion (:class:`Learner`).
     """
     from fixedpoint_som.measure import summarise, test_points
-    lr = Learner(ws, cfg, density)
+    lr = Learner(ws, cfg, density, fmt=fmt, prefer=prefer)
     curve = []
     marks = set()
     if curve_every and curve_every > 0:

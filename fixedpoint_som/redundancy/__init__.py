@@ -10,3 +10,4 @@ from .table import (GAINS, DERIVATIVE_STEP, UnresolvedError, ResolvedTable, defa
                     gain_matrices, posture_deviation, ResolvedKind, table_meta, criterion_obstacles, obstacle_dict,
                     CELL_POINTS, blocked_neurons, table_blocked)
 from .spec import parse_prefer, load_obstacles, preference  # noqa: F401
+from .learned import learning_criterion, learn_resolved  # noqa: F401,E402
