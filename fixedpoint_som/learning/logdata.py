@@ -94,10 +94,19 @@ def admit_to_cube(x, origin, edge, tolerance: float = SENSOR_TOLERANCE):
     Returns (x_used (K, 3), keep (M,) bool: the rows used, in order, :class:`CubeAdmission`).
     Raises :class:`PointsError` when no row is left.
     """
+    used, keep, adm = _admission(x, origin, edge, tolerance)
+    if not keep.any():
+        raise PointsError(f"no logged position lies in the cube (origin {tuple(round(float(v), 6) for v in origin)} m, "
+                          f"edge {float(edge):g} m) or within the sensor tolerance {adm.tolerance * 1e3:g} mm of it")
+    return used, keep, adm
+
+
+def _admission(x, origin, edge, tolerance):
+    """:func:`admit_to_cube` without the refusal of a log with no row left (a chunk of a streamed log)."""
     tol = float(tolerance)
     if not (math.isfinite(tol) and tol >= 0):
         raise PointsError(f"the sensor tolerance must be a non-negative length (m), got {tolerance!r}")
-    x = np.asarray(x, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
     lo = np.asarray(origin, dtype=np.float64)
     hi = lo + float(edge)
     out = np.maximum(np.maximum(lo - x, x - hi), 0.0).max(axis=1)     # Chebyshev distance to the cube
@@ -106,9 +115,6 @@ def admit_to_cube(x, origin, edge, tolerance: float = SENSOR_TOLERANCE):
     skipped = int(np.count_nonzero(~keep))
     adm = CubeAdmission(int(np.count_nonzero(out == 0)), clamped, skipped, tol,
                         int(np.argmin(keep)) + 1 if skipped else None, float(out.max()) if len(out) else 0.0)
-    if not keep.any():
-        raise PointsError(f"no logged position lies in the cube (origin {tuple(round(float(v), 6) for v in lo)} m, "
-                          f"edge {float(edge):g} m) or within the sensor tolerance {tol * 1e3:g} mm of it")
     return np.ascontiguousarray(np.clip(x[keep], lo, hi)), keep, adm
 
 
@@ -241,23 +247,83 @@ def train_from_log(ws, cfg, x, q, fmt: TableFormat | None = None, arm=None, lsca
     (seed ``cfg.seed``, :func:`epoch_indices`); :func:`log_learning_steps` is the default run length the
     command line uses.  The format is :func:`log_format` of the log unless ``fmt`` is given.  ``arm`` is
     only recorded (the robot is never moved).  Returns a :class:`fixedpoint_som.learning.LearnResult`
-    (no curve).
+    (no curve).  A log too long to hold in memory: :func:`train_from_log_stream`.
     """
-    from fixedpoint_som.learning.motor import LearnResult, Learner
     q = np.ascontiguousarray(q, dtype=np.float64)
     x, keep, adm = admit_to_cube(x, ws.origin, ws.edge, tolerance)
     q = np.ascontiguousarray(q[keep])
     fmt = fmt or log_format(ws.origin, ws.edge, x, q, cfg.r_w, cfg.r_theta, cfg.r_A)
+    lr = _learn_pairs(ws, cfg, fmt, arm, lscale, ((x[i], q[i]) for i in epoch_indices(len(x), cfg.steps, cfg.seed, chunk)),
+                      progress)
+    return _log_result(lr, source, len(keep), lscale, arm, adm, "shuffled epochs")
+
+
+def train_from_log_stream(ws, cfg, chunks, fmt: TableFormat, arm=None, lscale: float | None = None, progress=None,
+                          source: str | None = None, tolerance: float = SENSOR_TOLERANCE):
+    """Learn a table from a log presented once, chunk by chunk, in its own order (a log too long to hold in memory).
+
+    ``chunks``: an iterable of (x (k, 3) m, q (k, 3)) pairs, the log in order.  Each chunk is admitted to
+    the cube as in :func:`train_from_log` (the counts summed over the log, data rows numbered over the
+    whole log) and its used rows are learned in order, one step each: the log's order is the order of
+    the steps (a log of independent samples is in random order already; a trajectory log should be
+    shuffled by the caller).  The schedules run over ``cfg.steps`` steps (:func:`log_learning_steps`
+    of the log's rows); rows beyond it are learned at the schedules' final values, and
+    ``meta["steps_done"]`` records how many steps ran.  ``fmt`` is required, e.g. :func:`log_format` of
+    the log's first million rows; a joint value outside its joint range is refused
+    (:class:`PointsError` with the data row), never saturated silently.
+    """
+    lo_q = np.array([j.value_min for j in fmt.joints])
+    hi_q = np.array([j.value_max for j in fmt.joints])
+    totals = {"inside": 0, "clamped": 0, "skipped": 0, "first": None, "far": 0.0, "rows": 0}
+
+    def admitted():
+        for x, q in chunks:
+            q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 3)
+            if len(q) != len(np.asarray(x).reshape(-1, 3)):
+                raise ValueError(f"a chunk of the log has {len(np.asarray(x).reshape(-1, 3))} positions but {len(q)} joint rows")
+            xu, keep, a = _admission(x, ws.origin, ws.edge, tolerance)
+            qu = q[keep]
+            bad = np.flatnonzero(np.any((qu < lo_q) | (qu > hi_q), axis=1))
+            if len(bad):
+                row = totals["rows"] + int(np.flatnonzero(keep)[bad[0]]) + 1
+                raise PointsError(f"data row {row}: joint values {qu[bad[0]].tolist()} outside the table format's "
+                                  f"joint ranges; give a format spanning the whole log")
+            if a.skipped and totals["first"] is None:
+                totals["first"] = totals["rows"] + a.first_skipped
+            for k in ("inside", "clamped", "skipped"):
+                totals[k] += getattr(a, k)
+            totals["far"] = max(totals["far"], a.farthest_m)
+            totals["rows"] += len(q)
+            if len(xu):
+                yield xu, qu
+
+    lr = _learn_pairs(ws, cfg, fmt, arm, lscale, admitted(), progress)
+    adm = CubeAdmission(totals["inside"], totals["clamped"], totals["skipped"], float(tolerance), totals["first"],
+                        totals["far"])
+    if adm.used == 0:
+        raise PointsError(f"no logged position lies in the cube or within the sensor tolerance "
+                          f"{float(tolerance) * 1e3:g} mm of it")
+    return _log_result(lr, source, totals["rows"], lscale, arm, adm, "log order, once")
+
+
+def _learn_pairs(ws, cfg, fmt, arm, lscale, pairs, progress):
+    """A :class:`Learner` of ``fmt`` run on the (x, q) pairs in order (the loop of both log learners)."""
+    from fixedpoint_som.learning.motor import Learner
     lr = Learner(ws, cfg, fmt=fmt, arm=arm, lscale=lscale)
-    for i in epoch_indices(len(x), cfg.steps, cfg.seed, chunk):
-        lr.run_log(x[i], q[i])
+    for x, q in pairs:
+        lr.run_log(x, q)
         if progress:
-            progress(len(i))
+            progress(len(x))
+    return lr
+
+
+def _log_result(lr, source, rows, lscale, arm, adm, order):
+    from fixedpoint_som.learning.motor import LearnResult
     w, th, A = lr.float_state()
     tb = lr.table({"log": {
-        "file": source, "rows": int(len(keep)), "rule": "log-nlms", "lscale_m": lscale,
+        "file": source, "rows": int(rows), "rule": "log-nlms", "lscale_m": lscale,
         "arm": arm.name if arm is not None else None, "admission": adm.to_dict(),
-        "order": "shuffled epochs"}})
+        "order": order}})
     return LearnResult(tb, w, th, A, [], adm)
 
 

@@ -9,7 +9,8 @@ from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
 from fixedpoint_som.learning import (SENSOR_TOLERANCE, Learner, admit_to_cube, arm_errors, epoch_indices,
                                      log_learning_steps, config_from_options, heldout_errors, log_text, read_log,
-                                     relearn, relearn_config, simulate_log, train, train_from_log, with_headroom)
+                                     log_format, relearn, relearn_config, simulate_log, train, train_from_log,
+                                     train_from_log_stream, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.robot import Workspace, builtin
@@ -169,6 +170,70 @@ def test_a_row_just_outside_no_longer_refuses_the_log(ws, log):
     assert res.table.meta["log"]["admission"] == {"inside": len(x) - 2, "clamped": 1, "skipped": 1,
                                                    "sensor_tolerance_m": 1e-4}
     assert res.admission.used == len(x) - 1 and res.table.meta["log"]["rows"] == len(x)
+
+
+def test_cli_train_reports_the_rows_outside_in_one_line_and_refuses_a_bad_tolerance(tmp_path, ws, log, capsys):
+    x, q = log[0].copy(), log[1]
+    x[0] = ws.origin - 7e-6                        # 7 um out: used on the face at the default 0.1 mm
+    x[1] = ws.origin + ws.edge + 5e-5              # 50 um out
+    x[2] = ws.origin - 0.02                        # 2 cm out: skipped
+    logf = _write(tmp_path, log_text(x, q, ARM), "edge.csv")
+    out = tmp_path / "t.npz"
+    for tol, counts in [(None, (len(x) - 3, 2, 1)), ("10um", (len(x) - 3, 1, 2)), ("0", (len(x) - 3, 0, 3))]:
+        r = run(["train", "-n", "3", "--steps", "500", "--mode", "float", "--arm", "nonortho75", "--samples", logf,
+                 "-o", str(out)] + (["--sensor-tolerance", tol] if tol else []))
+        err = [ln for ln in r.stderr.splitlines() if ln.startswith("log rows:")]
+        assert r.exit_code == 0 and len(err) == 1, r.output
+        assert (f"{counts[0]} inside the cube, {counts[1]} outside by at most the sensor tolerance "
+                f"{'0.1' if tol is None else '0.01' if tol == '10um' else '0'} mm (used on the cube's face), "
+                f"{counts[2]} farther out (skipped)") in err[0], err
+        adm = load_table(out).meta["log"]["admission"]
+        assert (adm["inside"], adm["clamped"], adm["skipped"]) == counts
+    out.unlink()
+    for tol, msg in [("-1um", "must be at least 0"), ("5deg", "a length is a number"), ("abc", "a length is a number")]:
+        with pytest.raises(SystemExit) as e:
+            main(["train", "-n", "3", "--steps", "500", "--arm", "nonortho75", "--samples", logf, "--sensor-tolerance", tol,
+                  "-o", str(out)])
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and msg in err and len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+
+
+def test_a_streamed_log_is_learned_as_the_same_rows_in_memory(ws, log):
+    """train_from_log_stream on chunks of the rows in train_from_log's own (shuffled) order, with its format: the
+    same table bytes and the same counts, rows numbered over the whole log; a chunk of skipped rows only is fine."""
+    x, q = log[0].copy(), log[1].copy()
+    x[10] = ws.origin - 7e-6
+    x[4000:4010] = ws.origin + ws.edge + 0.02      # 2 cm out: skipped (one chunk below holds only these)
+    x[5000] = ws.origin - 1.0
+    cfg = config_from_options((3, 3, 3), 5989, mode="int", seed=3)   # one epoch over the used rows
+    ref = train_from_log(ws, cfg, x, q)
+    xu, keep, _ = admit_to_cube(x, ws.origin, ws.edge)
+    fmt = log_format(ws.origin, ws.edge, xu, q[keep], cfg.r_w, cfg.r_theta, cfg.r_A)
+    order = np.flatnonzero(keep)[np.concatenate(list(epoch_indices(int(keep.sum()), cfg.steps, cfg.seed, 10 ** 6)))]
+    full = np.concatenate([order[:4000], np.arange(4000, 4010), [5000], order[4000:]])   # skipped rows in their own chunk
+    x2, q2 = x[full], q[full]
+    bounds = [0, 1000, 4000, 4011, 4500, len(full)]
+    res = train_from_log_stream(ws, cfg, ((x2[a:b], q2[a:b]) for a, b in zip(bounds[:-1], bounds[1:])), fmt)
+    for name in ("w", "theta", "A"):
+        assert np.array_equal(getattr(res.table, name), getattr(ref.table, name)), name
+    a, b = res.admission, ref.admission
+    assert (a.inside, a.clamped, a.skipped, a.farthest_m) == (b.inside, b.clamped, b.skipped, b.farthest_m) == (
+        len(x) - 12, 1, 11, b.farthest_m)
+    assert a.first_skipped == 4001 and res.table.meta["log"]["order"] == "log order, once"
+    assert res.table.meta["log"]["rows"] == len(x) and res.table.meta["steps_done"] == cfg.steps
+
+
+def test_a_streamed_log_refuses_joint_values_outside_the_format(ws, log):
+    x, q = log
+    fmt = log_format(ws.origin, ws.edge, x, q, 16, 16, 16)
+    q2 = q.copy()
+    q2[1500, 1] = fmt.joints[1].value_max + 0.1    # beyond the joint range: would saturate in the encoder
+    cfg = config_from_options((3, 3, 3), 2000, mode="float", seed=0)
+    with pytest.raises(PointsError, match="data row 1501: joint values"):
+        train_from_log_stream(ws, cfg, ((x[a:a + 1000], q2[a:a + 1000]) for a in range(0, 2000, 1000)), fmt)
+    with pytest.raises(PointsError, match="no logged position lies in the cube"):
+        train_from_log_stream(ws, cfg, [(x[:5] + 1.0, q[:5])], fmt)
 
 
 def test_epochs_use_every_row_evenly():
