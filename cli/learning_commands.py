@@ -71,10 +71,11 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
     log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"   # options: cli.modes
     shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
     if log_mode:
-        from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, log_learning_steps, read_log
+        from fixedpoint_som.learning import SENSOR_TOLERANCE, log_learning_steps, read_log
         tol = SENSOR_TOLERANCE if sensor_tolerance is None else sensor_tolerance
         log = read_log(dens_opts["samples_file"], ws.arm if given("arm_name") else None)
-        steps = steps or log_learning_steps(admit_to_cube(log[0], ws.origin, ws.edge, tol)[2].used, shp)
+        used = _admitted(log[0], ws.origin, ws.edge, tol)[2].used       # told before learning, refused if none
+        steps = steps or log_learning_steps(used, shp)
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
                               rest_pose=triple(rest_pose, "--rest-pose", "joint") if rest_pose else None, **opts)
     T = cfg.steps
@@ -95,6 +96,24 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
                f"({T / tb.N:g} per neuron), rule {rule}, {mode} mode"
                + (f" ({rounding})" if mode == "int" else "")
                + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}", err=True)
+
+
+def _admitted(x, origin, edge, tolerance):
+    """:func:`fixedpoint_som.learning.admit_to_cube` of a log's positions, told as the command line tells it: when
+    many rows miss the cube, a line with the likely cause (in the refusal's line when none is left)."""
+    from fixedpoint_som.fileio import PointsError
+    from fixedpoint_som.learning import admit_to_cube
+    from .points import outside_note
+    note = outside_note(x, origin, edge, "rows of the log")
+    try:
+        res = admit_to_cube(x, origin, edge, tolerance)
+    except PointsError as exc:
+        if note:                      # every row out: the likely cause, in the same line
+            fail(f"{exc}; {note}")
+        raise
+    if note and res[2].skipped:
+        click.echo(note, err=True)
+    return res
 
 
 def _train_from_log(ws, cfg, log, path, arm_given, out, mode, rounding, tolerance):
@@ -168,21 +187,11 @@ def evaluate_log(tb, path, search, tolerance=None) -> dict:
     skipped; both counted in the row and told in one line, with the likely cause when many are outside)."""
     import numpy as np
 
-    from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, heldout_errors, read_log
-    from .points import outside_note
+    from fixedpoint_som.learning import SENSOR_TOLERANCE, heldout_errors, read_log
     x, q = read_log(path, tb.workspace.arm)
-    note = outside_note(x, tb.workspace.origin, tb.workspace.edge, "rows of the log")
-    from fixedpoint_som.fileio import PointsError
-    try:
-        x, keep, adm = admit_to_cube(x, tb.workspace.origin, tb.workspace.edge,
-                                     SENSOR_TOLERANCE if tolerance is None else tolerance)
-    except PointsError as exc:
-        if note:                      # every row out: the likely cause, in the same line
-            fail(f"{exc}; {note}")
-        raise
+    x, keep, adm = _admitted(x, tb.workspace.origin, tb.workspace.edge,
+                             SENSOR_TOLERANCE if tolerance is None else tolerance)
     q = q[keep]
-    if note and adm.skipped:
-        click.echo(note, err=True)
     click.echo(adm.line(), err=True)
     e = heldout_errors(tb, x, q, search)
     j, c = e["joint"], e["cart_lin"]

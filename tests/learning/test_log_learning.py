@@ -189,7 +189,18 @@ def test_cli_train_reports_the_rows_outside_in_one_line_and_refuses_a_bad_tolera
                 f"{counts[2]} farther out (skipped)") in err[0], err
         adm = load_table(out).meta["log"]["admission"]
         assert (adm["inside"], adm["clamped"], adm["skipped"]) == counts
+    mm = x.copy()
+    mm[:1000] *= 1000                                # a sixth of the rows in millimetres: the cause told
+    r = run(["train", "-n", "3", "--steps", "500", "--mode", "float", "--arm", "nonortho75", "--samples",
+             _write(tmp_path, log_text(mm, q, ARM), "mm.csv"), "-o", str(out)])
+    assert r.exit_code == 0 and "they look like millimetres" in r.stderr and "1000 farther out (skipped)" in r.stderr
     out.unlink()
+    with pytest.raises(SystemExit) as e:             # none left: refused in one line, with the cause
+        main(["train", "-n", "3", "--steps", "500", "--arm", "nonortho75", "--samples",
+              _write(tmp_path, log_text(mm[:1000], q[:1000], ARM), "allmm.csv"), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and len(err.strip().splitlines()) == 1 and "they look like millimetres" in err, err
+    assert not out.exists()
     for tol, msg in [("-1um", "must be at least 0"), ("5deg", "a length is a number"), ("abc", "a length is a number")]:
         with pytest.raises(SystemExit) as e:
             main(["train", "-n", "3", "--steps", "500", "--arm", "nonortho75", "--samples", logf, "--sensor-tolerance", tol,
