@@ -260,16 +260,22 @@ def test_epochs_use_every_row_evenly():
 
 def test_a_short_log_is_learned_as_well_as_the_same_robot_moves(ws):
     """50 rows per neuron: the log, presented in epochs for log_learning_steps, within 1.2x of robot-in-the-loop
-    learning with as many steps as rows (the former rule, one draw per row, was several times worse)."""
+    learning with as many steps as rows, and within 1.5x of robot learning's default run (500 moves per neuron:
+    1.74 against 1.34 mm here).  One step per row (the former run length) gave 13.9 mm: 10x the default run's
+    -- the robot learner with as few steps is as undertrained (50.6 mm), so only the second bound catches it."""
     n = 4
     rows = 50 * n ** 3
     x, q = simulate_log(ws, rows, 1e-4, seed=6)
     ts = protocol_points(ws, (n, n, n), 2000, 12345)
-    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(rows, n), mode="float", seed=0), x, q)
+    steps = log_learning_steps(rows, n)
+    lg = train_from_log(ws, config_from_options((n, n, n), steps, mode="float", seed=0), x, q)
     rl = train(ws, config_from_options((n, n, n), rows, mode="float", seed=0))
+    full = train(ws, config_from_options((n, n, n), None, mode="float", seed=0))
+    assert full.table.meta["steps_done"] == steps == 10 * rows
     e_log = summarise(*errors_fixed(lg.table, ts))["e_mean_mm"]
     e_loop = summarise(*errors_fixed(rl.table, ts))["e_mean_mm"]
-    assert e_log <= 1.2 * e_loop, (e_log, e_loop)
+    e_full = summarise(*errors_fixed(full.table, ts))["e_mean_mm"]
+    assert e_log <= 1.2 * e_loop and e_log <= 1.5 * e_full, (e_log, e_loop, e_full)
 
 
 def test_log_learning_int_is_deterministic(ws, log):
