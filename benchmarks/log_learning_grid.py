@@ -7,12 +7,14 @@ Usage:  PYTHONPATH=. python benchmarks/log_learning_grid.py [--arm puma560] [--n
 For every lattice n (N = n^3 neurons) and log length (samples per neuron s, M = s N rows): a log of M
 rows simulated on the arm's default cube (``simulate_log``: targets uniform in the cube, joint values
 on its branch, the reached position with Gaussian noise sigma per axis, seed 1).
-  log:   ``train_from_log`` with ``log_learning_steps(M, n)`` = max(M, 500 N) steps in shuffled epochs
-         (no arm model; the rule of docs/learning.md).  A log longer than --stream-above rows (n = 40
+  log:   ``train_from_log`` with ``log_learning_steps(M, n)`` = max(M, 500 N) steps in shuffled epochs,
+         then ``log_rest_steps(n)`` = 500 N with w at rest (no arm model; the rule of docs/learning.md;
+         "log steps" counts both).  A log longer than --stream-above rows (n = 40
          with 5000 per neuron is 320 M rows, 15 GB as float64) is never held: it is simulated in
          chunks of 2 M rows (chunk i with seed 1000 (i + 1) + seed + 1) and learned by
          ``train_from_log_stream``, every row once in the log's order (the rows are independent, so
-         that order is random), with ``log_format`` of the first chunk (order column "stream"; a
+         that order is random; the schedules over the first M - 500 N rows, the last 500 N rows at
+         rest), with ``log_format`` of the first chunk (order column "stream"; a
          joint value outside that format would be refused, not saturated);
   loop:  ``train`` (robot in the loop, two-step rule) with M steps: the same number of samples (each
          step one coarse and one fine move, noiseless);
@@ -34,7 +36,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import numpy as np  # noqa: E402
 
 from benchmarks._common import machine  # noqa: E402
-from fixedpoint_som.learning import (Learner, admit_to_cube, config_from_options, log_format,  # noqa: E402
+from fixedpoint_som.learning import (Learner, admit_to_cube, config_from_options, log_format, log_rest_steps,  # noqa: E402
                                      log_learning_steps, simulate_log, train, train_from_log,
                                      train_from_log_stream)
 from fixedpoint_som.measure import errors_fixed, summarise, test_points  # noqa: E402
@@ -57,10 +59,14 @@ def old_rule(ws, cfg, x, q):
 STREAM_CHUNK = 2_000_000
 
 
-def streamed(ws, cfg, M, sigma, seed):
-    """The table learned from a log of M rows simulated and learned chunk by chunk (module docstring)."""
+def streamed(ws, n, mode, M, sigma, seed):
+    """The table learned from a log of M rows simulated and learned chunk by chunk (module docstring): the
+    schedules over its first M - log_rest_steps rows, the last log_rest_steps rows with w at rest."""
     def chunk(i):
         return simulate_log(ws, min(STREAM_CHUNK, M - i * STREAM_CHUNK), sigma, seed=1000 * (i + 1) + seed + 1)
+    if M < 2 * log_rest_steps(n):
+        raise SystemExit(f"--stream-above: a log of {M} rows is too short to stream (at least 2 x {log_rest_steps(n)})")
+    cfg = config_from_options((n, n, n), M - log_rest_steps(n), mode=mode, seed=seed)
     x0, q0 = chunk(0)
     xu, keep, _ = admit_to_cube(x0, ws.origin, ws.edge)
     fmt = log_format(ws.origin, ws.edge, xu, q0[keep], cfg.r_w, cfg.r_theta, cfg.r_A)
@@ -108,9 +114,12 @@ def main(argv=None):
             x, q = (None, None) if stream else simulate_log(ws, M, a.sigma, seed=a.seed + 1)
             for mode in modes:
                 t1 = time.perf_counter()
-                steps = log_learning_steps(M, (n, n, n))
-                lcfg = config_from_options((n, n, n), steps, mode=mode, seed=a.seed)
-                lg = streamed(ws, lcfg, M, a.sigma, a.seed) if stream else train_from_log(ws, lcfg, x, q).table
+                if stream:
+                    lg = streamed(ws, n, mode, M, a.sigma, a.seed)
+                else:
+                    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(M, n), mode=mode, seed=a.seed),
+                                        x, q).table
+                steps = lg.meta["steps_done"]
                 rl = train(ws, config_from_options((n, n, n), M, mode=mode, seed=a.seed)).table
                 s_log = summarise(*errors_fixed(lg, ts, search="exact"))
                 s_loop = summarise(*errors_fixed(rl, ts, search="exact"))

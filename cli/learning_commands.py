@@ -118,18 +118,19 @@ def _admitted(x, origin, edge, tolerance):
 
 def _train_from_log(ws, cfg, log, path, arm_given, out, mode, rounding, tolerance):
     """``fpsom train --samples LOG.csv``: learn from the log, save, report (with --arm: the Cartesian error)."""
-    from fixedpoint_som.learning import train_from_log
+    from fixedpoint_som.learning import log_rest_steps, train_from_log
     from fixedpoint_som.table import save_table
     x, q = log
-    with progress(cfg.steps, "train (log)") as bar:
+    rest = log_rest_steps(cfg.shape)
+    with progress(cfg.steps + rest, "train (log)") as bar:
         res = train_from_log(ws, cfg, x, q, arm=ws.arm if arm_given else None, progress=bar.update,
                              source=str(path), tolerance=tolerance)
     save_table(res.table, out)
     tb = res.table
     click.echo(res.admission.line(), err=True)
     msg = (f"wrote {out}: learned {'x'.join(map(str, cfg.shape))} (N={tb.N}) from the log {path} "
-           f"({len(x)} rows, {res.admission.used} used) in {cfg.steps} steps "
-           f"({cfg.steps / max(1, res.admission.used):.3g} epochs), {mode} mode"
+           f"({len(x)} rows, {res.admission.used} used) in {cfg.steps} steps and {rest} with w at rest "
+           f"({(cfg.steps + rest) / max(1, res.admission.used):.3g} epochs), {mode} mode"
            + (f" ({rounding})" if mode == "int" else ""))
     if arm_given:
         from fixedpoint_som.measure import evaluate

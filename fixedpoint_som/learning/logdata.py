@@ -131,6 +131,53 @@ def log_learning_steps(rows: int, shape) -> int:
     return max(int(rows), STEPS_PER_NEURON * math.prod(parse_shape(shape)))
 
 
+LOG_REST = 500
+"""Steps per neuron of log learning's last phase, w at rest (:func:`log_rest_steps`)."""
+LOG_REST_TAU = 100
+"""Time constant (steps per neuron) of the harmonic decay of (2.4)'s rate while w is at rest."""
+LOG_REST_STAIRS = 10
+"""The rest's harmonic decay in equal stairs of constant rate (set by step counts, so chunking never matters)."""
+
+
+def log_rest_steps(shape) -> int:
+    """Steps of log learning's last phase for a lattice ``shape``: LOG_REST per neuron.
+
+    After the schedules' ``cfg.steps`` steps, (2.2) is frozen (w at rest, gamma FROZEN_GAMMA_W, integer rate
+    code 0), (2.4) keeps its final width, and its rate decays harmonically from its final value g,
+    g tau / (tau + s) at s steps into the rest (tau = LOG_REST_TAU per neuron, in LOG_REST_STAIRS stairs,
+    :func:`rest_rates`): Theta and A average the log's rows against prototypes that no longer move.  The
+    default schedules hold (2.2)'s rate at 1e-4 after their first fifth, so w keeps moving by 1e-4 (x - w)
+    per win, and (2.4) at its final rate 0.02 follows it ~50 wins behind: with a log of 0.1 mm noise at
+    n = 40 that cost 1.43x the robot-in-the-loop mean (0.0319 against 0.0224 mm; 0.0231 mm with a
+    noiseless log).  Lowering (2.4)'s final rate with w still moving made it worse (0.0418 mm); with w at
+    rest, a constant rate gave 0.0270 mm and the harmonic decay 0.0259 mm (docs/learning.md).
+    """
+    from fixedpoint_som.table import parse_shape
+    return LOG_REST * math.prod(parse_shape(shape))
+
+
+def rest_rates(shape) -> list[tuple[int, float]]:
+    """The rest's stairs: (first step into the rest, factor of (2.4)'s final rate) for each, the factor
+    tau / (tau + s) at the stair's middle s (:func:`log_rest_steps`)."""
+    from fixedpoint_som.table import parse_shape
+    N = math.prod(parse_shape(shape))
+    T, tau = LOG_REST * N, LOG_REST_TAU * N
+    starts = [T * j // LOG_REST_STAIRS for j in range(LOG_REST_STAIRS)]
+    ends = starts[1:] + [T]
+    return [(a, tau / (tau + 0.5 * (a + b))) for a, b in zip(starts, ends)]
+
+
+def _come_to_rest(lr, factor: float) -> None:
+    """From the learner's current step on: (2.2) frozen, (2.4)'s width held at its value at ``cfg.steps``, its
+    rate at ``factor`` times its value there."""
+    from fixedpoint_som.learning.lattice import Schedule, parse_schedule
+    from fixedpoint_som.learning.relearn import FROZEN_GAMMA_W
+    cfg, t = lr.cfg, float(lr.cfg.steps)
+    lr.sched[0][:] = parse_schedule(FROZEN_GAMMA_W, 1).params()
+    lr.sched[2][:] = Schedule("constant", factor * float(cfg.gamma_o.value(t)[0])).params()
+    lr.sched[3][:] = Schedule("constant", float(cfg.nb_o.width.value(t)[0])).params()
+
+
 def epoch_indices(rows: int, steps: int, seed: int, chunk: int):
     """The row indices of ``steps`` steps over a log of ``rows`` rows, in chunks of at most ``chunk``.
 
@@ -238,14 +285,15 @@ def arm_errors(table, arm, points, true_theta=None) -> tuple[np.ndarray, np.ndar
 
 def train_from_log(ws, cfg, x, q, fmt: TableFormat | None = None, arm=None, lscale: float | None = None,
                    chunk: int = 20_000, progress=None, source: str | None = None,
-                   tolerance: float = SENSOR_TOLERANCE):
+                   tolerance: float = SENSOR_TOLERANCE, rest: int | None = None):
     """Learn a table from logged pairs (x (M, 3) m, q (M, 3)) with no arm model.
 
     The positions are admitted to the cube first (:func:`admit_to_cube` with the sensor ``tolerance``:
     rows just outside are used on the face, rows farther out skipped; the counts are recorded in
     ``meta["log"]["admission"]``).  ``cfg.steps`` steps, presented in shuffled epochs over the used rows
     (seed ``cfg.seed``, :func:`epoch_indices`); :func:`log_learning_steps` is the default run length the
-    command line uses.  The format is :func:`log_format` of the log unless ``fmt`` is given.  ``arm`` is
+    command line uses.  Then ``rest`` steps more (default :func:`log_rest_steps`; 0: none), the epochs
+    continued, with w at rest and (2.4) at its final width and a decaying rate.  The format is :func:`log_format` of the log unless ``fmt`` is given.  ``arm`` is
     only recorded (the robot is never moved).  Returns a :class:`fixedpoint_som.learning.LearnResult`
     (no curve).  A log too long to hold in memory: :func:`train_from_log_stream`.
     """
@@ -253,9 +301,12 @@ def train_from_log(ws, cfg, x, q, fmt: TableFormat | None = None, arm=None, lsca
     x, keep, adm = admit_to_cube(x, ws.origin, ws.edge, tolerance)
     q = np.ascontiguousarray(q[keep])
     fmt = fmt or log_format(ws.origin, ws.edge, x, q, cfg.r_w, cfg.r_theta, cfg.r_A)
-    lr = _learn_pairs(ws, cfg, fmt, arm, lscale, ((x[i], q[i]) for i in epoch_indices(len(x), cfg.steps, cfg.seed, chunk)),
-                      progress)
-    return _log_result(lr, source, len(keep), lscale, arm, adm, "shuffled epochs")
+    rest = log_rest_steps(cfg.shape) if rest is None else int(rest)
+    if rest < 0:
+        raise ValueError(f"rest must be a non-negative number of steps, got {rest!r}")
+    pairs = ((x[i], q[i]) for i in epoch_indices(len(x), cfg.steps + rest, cfg.seed, chunk))
+    return _log_result(_learn_pairs(ws, cfg, fmt, arm, lscale, pairs, progress), source, len(keep), lscale, arm, adm,
+                       "shuffled epochs")
 
 
 def train_from_log_stream(ws, cfg, chunks, fmt: TableFormat, arm=None, lscale: float | None = None, progress=None,
@@ -266,9 +317,10 @@ def train_from_log_stream(ws, cfg, chunks, fmt: TableFormat, arm=None, lscale: f
     the cube as in :func:`train_from_log` (the counts summed over the log, data rows numbered over the
     whole log) and its used rows are learned in order, one step each: the log's order is the order of
     the steps (a log of independent samples is in random order already; a trajectory log should be
-    shuffled by the caller).  The schedules run over ``cfg.steps`` steps (:func:`log_learning_steps`
-    of the log's rows); rows beyond it are learned at the schedules' final values, and
-    ``meta["steps_done"]`` records how many steps ran.  ``fmt`` is required, e.g. :func:`log_format` of
+    shuffled by the caller).  The schedules run over ``cfg.steps`` steps; the rows beyond it are learned
+    with w at rest and (2.4) at its final width and a decaying rate, as :func:`train_from_log`'s last
+    :func:`log_rest_steps` (so ``cfg.steps`` = the rows less :func:`log_rest_steps` for the same phases),
+    and ``meta["steps_done"]`` records how many steps ran.  ``fmt`` is required, e.g. :func:`log_format` of
     the log's first million rows; a joint value outside its joint range is refused
     (:class:`PointsError` with the data row), never saturated silently.
     """
@@ -307,11 +359,19 @@ def train_from_log_stream(ws, cfg, chunks, fmt: TableFormat, arm=None, lscale: f
 
 
 def _learn_pairs(ws, cfg, fmt, arm, lscale, pairs, progress):
-    """A :class:`Learner` of ``fmt`` run on the (x, q) pairs in order (the loop of both log learners)."""
+    """A :class:`Learner` of ``fmt`` run on the (x, q) pairs in order (the loop of both log learners); from step
+    ``cfg.steps`` on, w at rest (:func:`log_rest_steps`, the stairs of :func:`rest_rates`)."""
     from fixedpoint_som.learning.motor import Learner
     lr = Learner(ws, cfg, fmt=fmt, arm=arm, lscale=lscale)
+    stairs = [(cfg.steps + a, f) for a, f in rest_rates(cfg.shape)]
     for x, q in pairs:
-        lr.run_log(x, q)
+        done = 0
+        while done < len(x):
+            while stairs and stairs[0][0] <= lr.t:           # a stair begins here
+                _come_to_rest(lr, stairs.pop(0)[1])
+            k = len(x) - done if not stairs else min(len(x) - done, stairs[0][0] - lr.t)
+            lr.run_log(x[done:done + k], q[done:done + k])
+            done += k
         if progress:
             progress(len(x))
     return lr
@@ -323,7 +383,7 @@ def _log_result(lr, source, rows, lscale, arm, adm, order):
     tb = lr.table({"log": {
         "file": source, "rows": int(rows), "rule": "log-nlms", "lscale_m": lscale,
         "arm": arm.name if arm is not None else None, "admission": adm.to_dict(),
-        "order": order}})
+        "order": order, "rest_steps": max(0, lr.t - lr.cfg.steps)}})
     return LearnResult(tb, w, th, A, [], adm)
 
 

@@ -9,7 +9,7 @@ from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
 from fixedpoint_som.learning import (SENSOR_TOLERANCE, Learner, admit_to_cube, arm_errors, epoch_indices,
                                      log_learning_steps, config_from_options, heldout_errors, log_text, read_log,
-                                     log_format, relearn, relearn_config, simulate_log, train, train_from_log,
+                                     log_format, log_rest_steps, relearn, relearn_config, simulate_log, train, train_from_log,
                                      train_from_log_stream, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
@@ -212,16 +212,18 @@ def test_cli_train_reports_the_rows_outside_in_one_line_and_refuses_a_bad_tolera
 
 def test_a_streamed_log_is_learned_as_the_same_rows_in_memory(ws, log):
     """train_from_log_stream on chunks of the rows in train_from_log's own (shuffled) order, with its format: the
-    same table bytes and the same counts, rows numbered over the whole log; a chunk of skipped rows only is fine."""
+    same table bytes and the same counts, rows numbered over the whole log; a chunk of skipped rows only is fine;
+    the rows beyond cfg.steps are the rest phase of train_from_log."""
     x, q = log[0].copy(), log[1].copy()
     x[10] = ws.origin - 7e-6
     x[4000:4010] = ws.origin + ws.edge + 0.02      # 2 cm out: skipped (one chunk below holds only these)
     x[5000] = ws.origin - 1.0
-    cfg = config_from_options((3, 3, 3), 5989, mode="int", seed=3)   # one epoch over the used rows
-    ref = train_from_log(ws, cfg, x, q)
+    cfg = config_from_options((3, 3, 3), 5000, mode="int", seed=3)
+    rest = 1500
+    ref = train_from_log(ws, cfg, x, q, rest=rest)
     xu, keep, _ = admit_to_cube(x, ws.origin, ws.edge)
     fmt = log_format(ws.origin, ws.edge, xu, q[keep], cfg.r_w, cfg.r_theta, cfg.r_A)
-    order = np.flatnonzero(keep)[np.concatenate(list(epoch_indices(int(keep.sum()), cfg.steps, cfg.seed, 10 ** 6)))]
+    order = np.flatnonzero(keep)[np.concatenate(list(epoch_indices(int(keep.sum()), cfg.steps + rest, cfg.seed, 10 ** 6)))]
     full = np.concatenate([order[:4000], np.arange(4000, 4010), [5000], order[4000:]])   # skipped rows in their own chunk
     x2, q2 = x[full], q[full]
     bounds = [0, 1000, 4000, 4011, 4500, len(full)]
@@ -229,10 +231,33 @@ def test_a_streamed_log_is_learned_as_the_same_rows_in_memory(ws, log):
     for name in ("w", "theta", "A"):
         assert np.array_equal(getattr(res.table, name), getattr(ref.table, name)), name
     a, b = res.admission, ref.admission
-    assert (a.inside, a.clamped, a.skipped, a.farthest_m) == (b.inside, b.clamped, b.skipped, b.farthest_m) == (
-        len(x) - 12, 1, 11, b.farthest_m)
+    assert (a.inside, a.clamped, a.skipped) == (len(full) - 12, 1, 11) and (b.inside, b.skipped) == (len(x) - 12, 11) and a.farthest_m == b.farthest_m
     assert a.first_skipped == 4001 and res.table.meta["log"]["order"] == "log order, once"
-    assert res.table.meta["log"]["rows"] == len(x) and res.table.meta["steps_done"] == cfg.steps
+    assert res.table.meta["log"]["rows"] == len(full) and res.table.meta["steps_done"] == cfg.steps + rest
+    assert res.table.meta["log"]["rest_steps"] == ref.table.meta["log"]["rest_steps"] == rest
+
+
+def test_the_rest_phase_holds_w_and_learns_a_noisy_log_as_well_as_the_robot(ws):
+    """After the schedules' steps, w stays (integer rate code 0) while Theta and A go on learning; on a noisy log
+    (1 mm) the default rest brings the mean within 1.05x of robot-in-the-loop learning with as many steps as rows,
+    where the schedules alone (rest=0, the former rule) give 1.19x (0.723 against 0.609 mm, float)."""
+    x, q = simulate_log(ws, 3000, 1e-4, seed=2)
+    cfg = config_from_options((3, 3, 3), 3000, mode="int", seed=1)
+    a = train_from_log(ws, cfg, x, q, rest=0).table
+    b = train_from_log(ws, cfg, x, q).table
+    assert np.array_equal(a.w, b.w) and not np.array_equal(a.theta, b.theta)
+    assert b.meta["log"]["rest_steps"] == log_rest_steps(3) == 500 * 27 and b.meta["steps_done"] == 3000 + 500 * 27
+    with pytest.raises(ValueError, match="rest"):
+        train_from_log(ws, cfg, x, q, rest=-1)
+    n = 6
+    rows = 500 * n ** 3
+    x, q = simulate_log(ws, rows, 1e-3, seed=1)
+    ts = protocol_points(ws, (n, n, n), 2000, 12345)
+    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(rows, n), mode="float", seed=0), x, q)
+    rl = train(ws, config_from_options((n, n, n), rows, mode="float", seed=0))
+    e_log = summarise(*errors_fixed(lg.table, ts))["e_mean_mm"]
+    e_loop = summarise(*errors_fixed(rl.table, ts))["e_mean_mm"]
+    assert e_log <= 1.05 * e_loop, (e_log, e_loop)
 
 
 def test_a_streamed_log_refuses_joint_values_outside_the_format(ws, log):
