@@ -11,7 +11,9 @@ is skipped; both are counted and reported in one line (:func:`admit_to_cube`), n
 A learning step costs no robot move here, so the run length is the optimiser's choice, not the log's:
 :func:`log_learning_steps` presents a short log again, in shuffled epochs (:func:`epoch_indices`),
 until the run is as long as robot-in-the-loop learning's default (its schedules need about that many
-steps per neuron), and a long log once, every row used.
+steps per neuron), and a long log once, every row used; then :func:`log_rest_steps` more with w at rest
+(the prototypes frozen while Theta and A average the rows).  A log too long to hold in memory:
+:func:`train_from_log_stream`, chunk by chunk in the log's order.
 
 The log rule (:func:`fixedpoint_som.learning._kernels.log_estimates`) replaces the robot's move of
 the robot-in-the-loop step by the logged pair (q, x): with dv = x - w_c and the table's prediction
