@@ -2,7 +2,7 @@
 
 Usage:  PYTHONPATH=. python benchmarks/log_learning_grid.py [--arm puma560] [--n 6,8,10,20,40]
         [--per-neuron 50,500,5000] [--mode float|int|both] [--sigma 1e-4] [--max-rows 4e8]
-        [--stream-above 4e7] [--old]
+        [--stream-above 4e7] [--no-rest] [--old]
 
 For every lattice n (N = n^3 neurons) and log length (samples per neuron s, M = s N rows): a log of M
 rows simulated on the arm's default cube (``simulate_log``: targets uniform in the cube, joint values
@@ -59,14 +59,15 @@ def old_rule(ws, cfg, x, q):
 STREAM_CHUNK = 2_000_000
 
 
-def streamed(ws, n, mode, M, sigma, seed):
+def streamed(ws, n, mode, M, sigma, seed, rest=True):
     """The table learned from a log of M rows simulated and learned chunk by chunk (module docstring): the
     schedules over its first M - log_rest_steps rows, the last log_rest_steps rows with w at rest."""
     def chunk(i):
         return simulate_log(ws, min(STREAM_CHUNK, M - i * STREAM_CHUNK), sigma, seed=1000 * (i + 1) + seed + 1)
-    if M < 2 * log_rest_steps(n):
-        raise SystemExit(f"--stream-above: a log of {M} rows is too short to stream (at least 2 x {log_rest_steps(n)})")
-    cfg = config_from_options((n, n, n), M - log_rest_steps(n), mode=mode, seed=seed)
+    r = log_rest_steps(n) if rest else 0
+    if M < 2 * r:
+        raise SystemExit(f"--stream-above: a log of {M} rows is too short to stream (at least 2 x {r})")
+    cfg = config_from_options((n, n, n), M - r, mode=mode, seed=seed)
     x0, q0 = chunk(0)
     xu, keep, _ = admit_to_cube(x0, ws.origin, ws.edge)
     fmt = log_format(ws.origin, ws.edge, xu, q0[keep], cfg.r_w, cfg.r_theta, cfg.r_A)
@@ -90,6 +91,7 @@ def main(argv=None):
                     help="simulate and learn a log longer than this in chunks (train_from_log_stream)")
     ap.add_argument("--old", action="store_true", help="also the former rule (steps = rows, with replacement)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-rest", action="store_true", help="log learning without the rest phase (rest=0: the former rule)")
     a = ap.parse_args(argv)
     print(machine())
     arm = builtin(a.arm)
@@ -115,10 +117,10 @@ def main(argv=None):
             for mode in modes:
                 t1 = time.perf_counter()
                 if stream:
-                    lg = streamed(ws, n, mode, M, a.sigma, a.seed)
+                    lg = streamed(ws, n, mode, M, a.sigma, a.seed, rest=not a.no_rest)
                 else:
                     lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(M, n), mode=mode, seed=a.seed),
-                                        x, q).table
+                                        x, q, rest=0 if a.no_rest else None).table
                 steps = lg.meta["steps_done"]
                 rl = train(ws, config_from_options((n, n, n), M, mode=mode, seed=a.seed)).table
                 s_log = summarise(*errors_fixed(lg, ts, search="exact"))
