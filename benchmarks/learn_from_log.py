@@ -7,7 +7,7 @@ The log: M = per-neuron x N rows, targets uniform in the arm's default cube, joi
 branch (``Workspace.ik``), the reached position measured with Gaussian noise sigma (m, per axis),
 written as CSV in the arm file's units and read back through the log reader (``read_log``).
 Log learning: ``train_from_log`` with the command line's run length ``log_learning_steps(M, n)`` =
-max(M, 500 N) steps in shuffled epochs over the rows, no arm model.  Robot in the loop: ``train`` on
+max(M, 500 N) steps in shuffled epochs over the rows and the rest (``log_rest_steps``), no arm model.  Robot in the loop: ``train`` on
 the same cube, M steps (each a coarse and a fine move: 2M measured moves, noiseless), i.e. as many
 samples as the log has rows.  --steps-equal-rows runs the log for M steps instead (one step per row:
 undertrained for a log shorter than 500 rows per neuron, kept to show why).
@@ -72,7 +72,7 @@ def main(argv=None):
         r = s_log["e_mean_mm"] / s_loop["e_mean_mm"]
         ratios.append((mode, r, s_log["e_max_mm"] / s_loop["e_max_mm"]))
         print(f"{mode:5s} log:             mean {s_log['e_mean_mm']:.4f} mm  max {s_log['e_max_mm']:.4f} mm  "
-              f"({log_steps} steps over {M} rows, {t_log:.1f} s)")
+              f"({log_steps} steps and {lg.table.meta['log']['rest_steps']} at rest over {M} rows, {t_log:.1f} s)")
         print(f"{mode:5s} robot in loop:   mean {s_loop['e_mean_mm']:.4f} mm  max {s_loop['e_max_mm']:.4f} mm  "
               f"({M} steps = {2 * M} moves, {t_loop:.1f} s)")
     print("\nsummary (goal: log mean error <= 1.2x robot-in-the-loop's, same number of samples)")
