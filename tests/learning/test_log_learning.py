@@ -9,7 +9,8 @@ from cli.main import cli, main
 from fixedpoint_som.fileio import PointsError
 from fixedpoint_som.learning import (SENSOR_TOLERANCE, Learner, admit_to_cube, arm_errors, epoch_indices,
                                      log_learning_steps, config_from_options, heldout_errors, log_text, read_log,
-                                     relearn, relearn_config, simulate_log, train, train_from_log, with_headroom)
+                                     log_format, log_rest_steps, relearn, relearn_config, simulate_log, train, train_from_log,
+                                     train_from_log_stream, with_headroom)
 from fixedpoint_som.measure import errors_fixed, summarise
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.robot import Workspace, builtin
@@ -171,6 +172,106 @@ def test_a_row_just_outside_no_longer_refuses_the_log(ws, log):
     assert res.admission.used == len(x) - 1 and res.table.meta["log"]["rows"] == len(x)
 
 
+def test_cli_train_reports_the_rows_outside_in_one_line_and_refuses_a_bad_tolerance(tmp_path, ws, log, capsys):
+    x, q = log[0].copy(), log[1]
+    x[0] = ws.origin - 7e-6                        # 7 um out: used on the face at the default 0.1 mm
+    x[1] = ws.origin + ws.edge + 5e-5              # 50 um out
+    x[2] = ws.origin - 0.02                        # 2 cm out: skipped
+    logf = _write(tmp_path, log_text(x, q, ARM), "edge.csv")
+    out = tmp_path / "t.npz"
+    for tol, counts in [(None, (len(x) - 3, 2, 1)), ("10um", (len(x) - 3, 1, 2)), ("0", (len(x) - 3, 0, 3))]:
+        r = run(["train", "-n", "3", "--steps", "500", "--mode", "float", "--arm", "nonortho75", "--samples", logf,
+                 "-o", str(out)] + (["--sensor-tolerance", tol] if tol else []))
+        err = [ln for ln in r.stderr.splitlines() if ln.startswith("log rows:")]
+        assert r.exit_code == 0 and len(err) == 1, r.output
+        assert (f"{counts[0]} inside the cube, {counts[1]} outside by at most the sensor tolerance "
+                f"{'0.1' if tol is None else '0.01' if tol == '10um' else '0'} mm (used on the cube's face), "
+                f"{counts[2]} farther out (skipped)") in err[0], err
+        adm = load_table(out).meta["log"]["admission"]
+        assert (adm["inside"], adm["clamped"], adm["skipped"]) == counts
+    mm = x.copy()
+    mm[:1000] *= 1000                                # a sixth of the rows in millimetres: the cause told
+    r = run(["train", "-n", "3", "--steps", "500", "--mode", "float", "--arm", "nonortho75", "--samples",
+             _write(tmp_path, log_text(mm, q, ARM), "mm.csv"), "-o", str(out)])
+    assert r.exit_code == 0 and "they look like millimetres" in r.stderr and "1000 farther out (skipped)" in r.stderr
+    out.unlink()
+    with pytest.raises(SystemExit) as e:             # none left: refused in one line, with the cause
+        main(["train", "-n", "3", "--steps", "500", "--arm", "nonortho75", "--samples",
+              _write(tmp_path, log_text(mm[:1000], q[:1000], ARM), "allmm.csv"), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and len(err.strip().splitlines()) == 1 and "they look like millimetres" in err, err
+    assert not out.exists()
+    for tol, msg in [("-1um", "must be at least 0"), ("5deg", "a length is a number"), ("abc", "a length is a number")]:
+        with pytest.raises(SystemExit) as e:
+            main(["train", "-n", "3", "--steps", "500", "--arm", "nonortho75", "--samples", logf, "--sensor-tolerance", tol,
+                  "-o", str(out)])
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and msg in err and len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+
+
+def test_a_streamed_log_is_learned_as_the_same_rows_in_memory(ws, log):
+    """train_from_log_stream on chunks of the rows in train_from_log's own (shuffled) order, with its format: the
+    same table bytes and the same counts, rows numbered over the whole log; a chunk of skipped rows only is fine;
+    the rows beyond cfg.steps are the rest phase of train_from_log."""
+    x, q = log[0].copy(), log[1].copy()
+    x[10] = ws.origin - 7e-6
+    x[4000:4010] = ws.origin + ws.edge + 0.02      # 2 cm out: skipped (one chunk below holds only these)
+    x[5000] = ws.origin - 1.0
+    cfg = config_from_options((3, 3, 3), 5000, mode="int", seed=3)
+    rest = 1500
+    ref = train_from_log(ws, cfg, x, q, rest=rest)
+    xu, keep, _ = admit_to_cube(x, ws.origin, ws.edge)
+    fmt = log_format(ws.origin, ws.edge, xu, q[keep], cfg.r_w, cfg.r_theta, cfg.r_A)
+    order = np.flatnonzero(keep)[np.concatenate(list(epoch_indices(int(keep.sum()), cfg.steps + rest, cfg.seed, 10 ** 6)))]
+    full = np.concatenate([order[:4000], np.arange(4000, 4010), [5000], order[4000:]])   # skipped rows in their own chunk
+    x2, q2 = x[full], q[full]
+    bounds = [0, 1000, 4000, 4011, 4500, len(full)]
+    res = train_from_log_stream(ws, cfg, ((x2[a:b], q2[a:b]) for a, b in zip(bounds[:-1], bounds[1:])), fmt)
+    for name in ("w", "theta", "A"):
+        assert np.array_equal(getattr(res.table, name), getattr(ref.table, name)), name
+    a, b = res.admission, ref.admission
+    assert (a.inside, a.clamped, a.skipped) == (len(full) - 12, 1, 11) and (b.inside, b.skipped) == (len(x) - 12, 11) and a.farthest_m == b.farthest_m
+    assert a.first_skipped == 4001 and res.table.meta["log"]["order"] == "log order, once"
+    assert res.table.meta["log"]["rows"] == len(full) and res.table.meta["steps_done"] == cfg.steps + rest
+    assert res.table.meta["log"]["rest_steps"] == ref.table.meta["log"]["rest_steps"] == rest
+
+
+def test_the_rest_phase_holds_w_and_learns_a_noisy_log_as_well_as_the_robot(ws):
+    """After the schedules' steps, w stays (integer rate code 0) while Theta and A go on learning; on a noisy log
+    (1 mm) the default rest brings the mean within 1.05x of robot-in-the-loop learning with as many steps as rows,
+    where the schedules alone (rest=0, the former rule) give 1.19x (0.723 against 0.609 mm, float)."""
+    x, q = simulate_log(ws, 3000, 1e-4, seed=2)
+    cfg = config_from_options((3, 3, 3), 3000, mode="int", seed=1)
+    a = train_from_log(ws, cfg, x, q, rest=0).table
+    b = train_from_log(ws, cfg, x, q).table
+    assert np.array_equal(a.w, b.w) and not np.array_equal(a.theta, b.theta)
+    assert b.meta["log"]["rest_steps"] == log_rest_steps(3) == 500 * 27 and b.meta["steps_done"] == 3000 + 500 * 27
+    with pytest.raises(ValueError, match="rest"):
+        train_from_log(ws, cfg, x, q, rest=-1)
+    n = 6
+    rows = 500 * n ** 3
+    x, q = simulate_log(ws, rows, 1e-3, seed=1)
+    ts = protocol_points(ws, (n, n, n), 2000, 12345)
+    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(rows, n), mode="float", seed=0), x, q)
+    rl = train(ws, config_from_options((n, n, n), rows, mode="float", seed=0))
+    e_log = summarise(*errors_fixed(lg.table, ts))["e_mean_mm"]
+    e_loop = summarise(*errors_fixed(rl.table, ts))["e_mean_mm"]
+    assert e_log <= 1.05 * e_loop, (e_log, e_loop)
+
+
+def test_a_streamed_log_refuses_joint_values_outside_the_format(ws, log):
+    x, q = log
+    fmt = log_format(ws.origin, ws.edge, x, q, 16, 16, 16)
+    q2 = q.copy()
+    q2[1500, 1] = fmt.joints[1].value_max + 0.1    # beyond the joint range: would saturate in the encoder
+    cfg = config_from_options((3, 3, 3), 2000, mode="float", seed=0)
+    with pytest.raises(PointsError, match="data row 1501: joint values"):
+        train_from_log_stream(ws, cfg, ((x[a:a + 1000], q2[a:a + 1000]) for a in range(0, 2000, 1000)), fmt)
+    with pytest.raises(PointsError, match="no logged position lies in the cube"):
+        train_from_log_stream(ws, cfg, [(x[:5] + 1.0, q[:5])], fmt)
+
+
 def test_epochs_use_every_row_evenly():
     seen = np.concatenate(list(epoch_indices(7, 30, seed=3, chunk=4)))
     assert len(seen) == 30 and all(len(c) <= 4 for c in epoch_indices(7, 30, seed=3, chunk=4))
@@ -184,16 +285,22 @@ def test_epochs_use_every_row_evenly():
 
 def test_a_short_log_is_learned_as_well_as_the_same_robot_moves(ws):
     """50 rows per neuron: the log, presented in epochs for log_learning_steps, within 1.2x of robot-in-the-loop
-    learning with as many steps as rows (the former rule, one draw per row, was several times worse)."""
+    learning with as many steps as rows, and within 1.5x of robot learning's default run (500 moves per neuron:
+    1.74 against 1.34 mm here).  One step per row (the former run length) gave 13.9 mm: 10x the default run's
+    -- the robot learner with as few steps is as undertrained (50.6 mm), so only the second bound catches it."""
     n = 4
     rows = 50 * n ** 3
     x, q = simulate_log(ws, rows, 1e-4, seed=6)
     ts = protocol_points(ws, (n, n, n), 2000, 12345)
-    lg = train_from_log(ws, config_from_options((n, n, n), log_learning_steps(rows, n), mode="float", seed=0), x, q)
+    steps = log_learning_steps(rows, n)
+    lg = train_from_log(ws, config_from_options((n, n, n), steps, mode="float", seed=0), x, q)
     rl = train(ws, config_from_options((n, n, n), rows, mode="float", seed=0))
+    full = train(ws, config_from_options((n, n, n), None, mode="float", seed=0))
+    assert full.table.meta["steps_done"] == steps == 10 * rows
     e_log = summarise(*errors_fixed(lg.table, ts))["e_mean_mm"]
     e_loop = summarise(*errors_fixed(rl.table, ts))["e_mean_mm"]
-    assert e_log <= 1.2 * e_loop, (e_log, e_loop)
+    e_full = summarise(*errors_fixed(full.table, ts))["e_mean_mm"]
+    assert e_log <= 1.2 * e_loop and e_log <= 1.5 * e_full, (e_log, e_loop, e_full)
 
 
 def test_log_learning_int_is_deterministic(ws, log):
