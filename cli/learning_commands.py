@@ -8,7 +8,7 @@ import click
 from .app import cli, fail
 from .schema import provenance
 from .options import LATTICE_HELP, density, density_options, given, lattice, output_file, output_options, progress, \
-    resolution_options, triple, workspace_options
+    redundancy_options, redundant_criterion, resolution_options, triple, workspace_options
 from .output import emit, render
 from .units import Quantity, length_help, vector_help
 
@@ -40,7 +40,9 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--init", "init_w", type=click.Choice(["grid", "random"]), default="grid", show_default=True,
               help="Initial prototypes: regular over the cube, or uniform random.")
 @click.option("--rest-pose", default=None, metavar="Q1,Q2,Q3",
-              help=vector_help("Rest pose of the three table joints; default mid-range.", "joint"))
+              help=vector_help("Rest pose of the table's joints (with --joints: one value per joint, the posture "
+                               "every neuron starts from); default mid-range (with --joints: the held table's "
+                               "posture at the cube centre).", "joint"))
 @click.option("--a-init", type=float, default=0.2, show_default=True, help="Initial A entries uniform in +-a (rad/m).")
 @click.option("--guard", "guard_abs", type=Quantity("length", positive=True), default=1e-5, show_default=True,
               help=length_help("Smallest divisor |dx_j| / |dv| of the A* estimates."))
@@ -48,6 +50,7 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
               help=length_help("Learning from a log: logged positions outside the cube by at most this are used on "
                                "its face, farther ones skipped, both counted [default: 1e-4 m, 0.1 mm]."))
 @functools.partial(workspace_options, armless_log=True)
+@redundancy_options(gain=False)
 @click.option("-o", "--output", "out", required=True, callback=output_file, help="Table file to write (.npz).")
 @click.option("--curve", "curve_file", default=None, callback=output_file,
               help="Also write error against steps (CSV) to FILE.")
@@ -56,8 +59,13 @@ SCHEDULE_HELP = ("exp:START:END[:STEPS] (exponential, STEPS default the run leng
 @click.option("--curve-random", type=click.IntRange(0, 10 ** 7), default=5000, show_default=True,
               help="Random points of the fixed curve test set (plus cell corners and centres; seed 12345).")
 def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, out, curve_file, curve_every,
-          curve_random, rest_pose, hot_centre, sensor_tolerance, **opts):
+          curve_random, rest_pose, hot_centre, sensor_tolerance, joints, prefer, obstacle, **opts):
     """Learn a table with the robot in the loop (2.1, 2.2, 2.4, 4.2) and save it.
+
+    With --joints naming more joints than three (a redundant arm, docs/redundancy.md) the table
+    answers those joints and (2.4) is changed as the paper says: each neuron's posture follows the
+    criterion (--prefer) within the self-motion.  --obstacle is refused: a learned table has no
+    check of the neurons whose links meet an obstacle (fpsom build --joints --obstacle has).
 
     With --samples LOG.csv (and no --density samples) the table is learned from a robot's log
     alone (columns q1,q2,q3,x,y,z; docs/learning.md): no robot moves, no arm model is used.
@@ -70,13 +78,15 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
         fail("give the lattice once: -n or --shape, not both")
     log_mode = dens_opts["samples_file"] is not None and dens_opts["density"] != "samples"   # options: cli.modes
     shp = lattice(shape, "--shape") if shape else lattice(n, "-n")
+    ws, crit = (ws, None) if log_mode else redundant_criterion(ws, joints, prefer, obstacle, ("prefer", "obstacle"))
     if log_mode:
         from fixedpoint_som.learning import SENSOR_TOLERANCE, admit_to_cube, log_learning_steps, read_log
         tol = SENSOR_TOLERANCE if sensor_tolerance is None else sensor_tolerance
         log = read_log(dens_opts["samples_file"], ws.arm if given("arm_name") else None)
         steps = steps or log_learning_steps(admit_to_cube(log[0], ws.origin, ws.edge, tol)[2].used, shp)
     cfg = config_from_options(shp, steps, rule, mode, r_w, r_theta, r_A, rounding, seed,
-                              rest_pose=triple(rest_pose, "--rest-pose", "joint") if rest_pose else None, **opts)
+                              rest_pose=triple(rest_pose, "--rest-pose", "joint", 3 if crit is None else ws.arm.k)
+                              if rest_pose else None, **opts)
     T = cfg.steps
     if log_mode:
         _train_from_log(ws, cfg, log, dens_opts["samples_file"], given("arm_name"), out, mode, rounding, tol)
@@ -85,7 +95,12 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
     every = (curve_every or max(1, T // 20)) if curve_file else 0
     cset = test_points(ws, cfg.shape, curve_random, 12345) if curve_file else None
     with progress(T, "train") as bar:
-        res = run_train(ws, cfg, dens, curve_every=every, curve_set=cset, progress=bar.update)
+        if crit is None:
+            res = run_train(ws, cfg, dens, curve_every=every, curve_set=cset, progress=bar.update)
+        else:
+            from fixedpoint_som.redundancy import learn_resolved
+            res = learn_resolved(ws, cfg, crit, density=dens, curve_every=every, curve_set=cset, progress=bar.update,
+                                 **({"a_init": cfg.a_init} if given("a_init") else {}))
     save_table(res.table, out)
     if curve_file:
         emit(render(res.curve, "csv", provenance=provenance(table=res.table, seed=seed, n_random=curve_random,
@@ -94,7 +109,9 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
     click.echo(f"wrote {out}: learned {'x'.join(map(str, cfg.shape))} (N={tb.N}) in {T} steps "
                f"({T / tb.N:g} per neuron), rule {rule}, {mode} mode"
                + (f" ({rounding})" if mode == "int" else "")
-               + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}", err=True)
+               + f", r_w={r_w} r_theta={r_theta} r_A={r_A}, seed {seed}"
+               + (f"; {tb.k} joints, criterion {tb.meta['redundancy']['criterion']} by the changed (2.4)"
+                  if crit is not None else ""), err=True)
 
 
 def _train_from_log(ws, cfg, log, path, arm_given, out, mode, rounding, tolerance):

@@ -134,6 +134,9 @@ UNUSED: dict[str, list[Unused]] = {
               Unused(("density",), _from_log, "{is_} not used when learning from a log: the log's rows are the inputs "
                                               "(--density samples --samples FILE draws x,y,z positions for robot "
                                               "learning)"),
+              Unused(("joints", "prefer", "obstacle"), _from_log,
+                     "{is_} not used when learning from a log (--samples LOG.csv): a log has no fine moves to learn "
+                     "the self-motion from (the changed (2.4) needs the robot in the loop)"),
               Unused(("sensor_tolerance",), lambda p: not _from_log(p),
                      "{is_} used only when learning from a log (--samples LOG.csv without --density samples)"),
               Unused(("rounding",), lambda p: p["mode"] == "float",

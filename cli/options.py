@@ -11,12 +11,12 @@ from .output import FORMATS
 from .progress import progress  # noqa: F401  (re-exported: the command modules' stages)
 
 
-def triple(text: str, what: str, kind: str = "length") -> tuple:
-    """Three finite SI values from one argument 'a,b,c' of option ``what`` (cli.units: each with a unit or bare;
-    ``kind`` 'length' (m), 'angle' (rad) or 'joint' (rad, m for a prismatic joint))."""
+def triple(text: str, what: str, kind: str = "length", size: int = 3) -> tuple:
+    """Three (``size``) finite SI values from one argument 'a,b,c' of option ``what`` (cli.units: each with a unit
+    or bare; ``kind`` 'length' (m), 'angle' (rad) or 'joint' (rad, m for a prismatic joint))."""
     from .units import parse_vector
     try:
-        return parse_vector(text, kind, what)
+        return parse_vector(text, kind, what, size)
     except ValueError as exc:
         fail(str(exc))
 
@@ -156,11 +156,15 @@ def workspace_options(f, armless_log: bool = False):
     return wrapper
 
 
-def redundancy_options(f):
-    """--joints, --prefer, --obstacle, --gain: a table answering more joints than three (docs/redundancy.md)."""
-    f = click.option("--gain", type=click.Choice(["pinv", "derivative"]), default=None,
-                     help="With --joints: the gain A_c of each neuron, J^+ at its posture (pinv, the default: the "
-                          "smaller error) or the derivative of the criterion's posture along the cube.")(f)
+def redundancy_options(f=None, *, gain: bool = True):
+    """--joints, --prefer, --obstacle and (``gain``: a converged table's) --gain: a table answering more joints
+    than three (docs/redundancy.md)."""
+    if f is None:
+        return functools.partial(redundancy_options, gain=gain)
+    if gain:
+        f = click.option("--gain", type=click.Choice(["pinv", "derivative"]), default=None,
+                         help="With --joints: the gain A_c of each neuron, J^+ at its posture (pinv, the default: the "
+                              "smaller error) or the derivative of the criterion's posture along the cube.")(f)
     f = click.option("--obstacle", default=None, metavar="FILE",
                      help="With --joints: obstacles (JSON boxes, spheres, capsules in the base frame, m) the links keep "
                           "clear of (the clearance criterion; beside --prefer, their sum).")(f)
@@ -173,10 +177,10 @@ def redundancy_options(f):
     return f
 
 
-def redundant_kind(ws, kind, joints, prefer, obstacle, gain):
-    """(ws, kind) of the --joints options: the workspace's arm answering those joints, and for more than three the
-    k-joint kind of the criterion (fixedpoint_som.redundancy.ResolvedKind); without them ``ws``, ``kind``."""
-    from fixedpoint_som.kinds import DEFAULT_KIND
+def redundant_criterion(ws, joints, prefer, obstacle, unused=("prefer", "obstacle", "gain")):
+    """(ws, criterion) of the --joints options: the workspace's arm answering those joints and, for more than three,
+    the criterion of --prefer / --obstacle (fixedpoint_som.redundancy.preference); without them (ws, None), the
+    options ``unused`` refused if given."""
     idx = None
     if joints is not None:
         try:
@@ -184,11 +188,9 @@ def redundant_kind(ws, kind, joints, prefer, obstacle, gain):
         except ValueError:
             fail(f"--joints is a list of joint numbers, e.g. 1,2,3,4; got {joints!r}")
     if idx is None or idx == (0, 1, 2):
-        refuse_unused("without --joints naming more joints than three", "prefer", "obstacle", "gain")
-        return ws, kind
-    if kind.name != DEFAULT_KIND:
-        fail(f"--joints: a table of more joints than three is the paper's table (--kind {DEFAULT_KIND})")
-    from fixedpoint_som.redundancy import ResolvedKind, preference
+        refuse_unused("without --joints naming more joints than three", *unused)
+        return ws, None
+    from fixedpoint_som.redundancy import preference
     from fixedpoint_som.robot import ArmError, WorkspaceError
     try:
         ws = ws.with_table_joints(idx)
@@ -198,6 +200,19 @@ def redundant_kind(ws, kind, joints, prefer, obstacle, gain):
         crit = preference(ws.arm.table_chain, prefer, obstacle)
     except ValueError as exc:
         fail(f"--prefer/--obstacle: {exc}" if (prefer or obstacle) else str(exc))
+    return ws, crit
+
+
+def redundant_kind(ws, kind, joints, prefer, obstacle, gain):
+    """(ws, kind) of the --joints options: the workspace's arm answering those joints, and for more than three the
+    k-joint kind of the criterion (fixedpoint_som.redundancy.ResolvedKind); without them ``ws``, ``kind``."""
+    from fixedpoint_som.kinds import DEFAULT_KIND
+    if joints is not None and kind.name != DEFAULT_KIND and joints.replace(" ", "") != "1,2,3":
+        fail(f"--joints: a table of more joints than three is the paper's table (--kind {DEFAULT_KIND})")
+    ws, crit = redundant_criterion(ws, joints, prefer, obstacle)
+    if crit is None:
+        return ws, kind
+    from fixedpoint_som.redundancy import ResolvedKind
     return ws, ResolvedKind(ws.arm.k, crit, gain=gain or "pinv")
 
 

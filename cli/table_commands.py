@@ -299,6 +299,9 @@ def _redundancy_lines(r) -> list:
     if r is None:
         return []
     import math
+    if "learned" in r:        # fixedpoint_som.learning: the record of a table learned with the changed (2.4)
+        return [f"joints: the table answers joints {','.join(str(i + 1) for i in r['joints'])} (the others held), "
+                f"learned with criterion {r['criterion']} by the {r['learned']}"]
     return [f"joints: the table answers joints {','.join(str(i + 1) for i in r['joints'])} (the others held), each "
             f"neuron the posture of criterion {r['criterion']} (gain {r['gain']}, seed posture "
             f"{','.join(f'{v:.4g}' for v in r['seed'])}); largest joint step between neighbours "

@@ -465,14 +465,20 @@ def validate_learning(v, meta) -> None:
 
 
 REDUNDANCY_KEYS = ("criterion", "gain", "joints", "seed", "unconverged", "neighbour_step_rad")
+LEARNED_REDUNDANCY_KEYS = ("criterion", "learned", "joints")     # fixedpoint_som.learning's record (Learner.table)
+LEARNED_RULES = ("changed (2.4)",)
 
 
 def validate_redundancy(v, meta) -> None:
     """``redundancy``: how a redundant arm's k-joint table chose its postures (fixedpoint_som.redundancy): the
     criterion's name, the gain rule, the table's joints (as the arm record's ``table_joints``), the seed posture
-    (k values), the neurons whose criterion was still descending, the largest joint step between neighbours."""
-    _keys(v, "redundancy", REDUNDANCY_KEYS)
-    for k in ("criterion", "gain"):
+    (k values), the neurons whose criterion was still descending, the largest joint step between neighbours.  A
+    learned table's record (``learned``: the rule, the changed (2.4)) has the criterion and the joints alone."""
+    learned = isinstance(v, dict) and "learned" in v
+    _keys(v, "redundancy", LEARNED_REDUNDANCY_KEYS if learned else REDUNDANCY_KEYS)
+    if learned and v["learned"] not in LEARNED_RULES:
+        raise MetadataError(f"redundancy.learned must be one of {', '.join(LEARNED_RULES)}, got {_short(v['learned'])}")
+    for k in ("criterion",) if learned else ("criterion", "gain"):
         if not isinstance(v[k], str) or not 0 < len(v[k]) <= 64:
             raise MetadataError(f"redundancy.{k} must be a short text")
     k = table_joints_of(meta)
@@ -480,6 +486,8 @@ def validate_redundancy(v, meta) -> None:
     arm = ws.get("arm") if isinstance(ws, dict) else None
     if k == 3 or not isinstance(arm, dict) or v["joints"] != arm.get("table_joints"):
         raise MetadataError("redundancy.joints differ from the arm's table joints")
+    if learned:
+        return
     for i, q in enumerate(_list(v["seed"], "redundancy.seed", k)):
         _num(q, f"redundancy.seed[{i}]", -MAX_LENGTH_M - MAX_ANGLE, MAX_LENGTH_M + MAX_ANGLE)
     _int(v["unconverged"], "redundancy.unconverged", 0, 2 ** 31)

@@ -1,0 +1,94 @@
+"""fpsom train --joints / --prefer: a redundant arm's k-joint table learned with the changed (2.4); info on it; every
+combination the learner cannot honour (--obstacle, a log, --prefer without --joints) one line on stderr, exit 2."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from naive.cli import run, said
+
+PX150 = os.path.join(os.path.dirname(__file__), "..", "redundancy", "px150.dh")
+BASE = ["train", "--arm", PX150, "-n", "3", "--steps", "2000", "--rw", "12", "--rth", "12", "--rA", "12"]
+
+
+@pytest.fixture(scope="module")
+def learned_k4(tmp_path_factory):
+    from cli.main import main
+    p = tmp_path_factory.mktemp("k4") / "k4.npz"
+    with pytest.raises(SystemExit) as e:
+        main(BASE + ["--joints", "1,2,3,4", "--prefer", "posture:shoulder=0", "-o", str(p)])
+    assert e.value.code == 0
+    return p
+
+
+def test_train_writes_the_learned_k_joint_table(learned_k4):
+    """The file is learn_resolved's table of the parsed criterion (same bytes), k = 4, its record the criterion."""
+    from fixedpoint_som.learning import config_from_options
+    from fixedpoint_som.redundancy import criterion, learn_resolved
+    from fixedpoint_som.robot import Workspace, load_arm
+    from fixedpoint_som.table import load_table, table_bytes
+    tb = load_table(learned_k4)
+    arm = load_arm(PX150).with_table_joints((0, 1, 2, 3))
+    cfg = config_from_options((3, 3, 3), 2000, "two-step", "int", 12, 12, 12, "stochastic", 0)
+    want = learn_resolved(Workspace.for_arm(arm), cfg,
+                          criterion("posture", arm.table_chain, expected=[np.nan, 0.0, np.nan, np.nan])).table
+    assert tb.k == 4 and tb.meta["redundancy"]["criterion"] == "posture"
+    assert tb.meta["redundancy"]["learned"] == "changed (2.4)" and tb.meta["redundancy"]["joints"] == [0, 1, 2, 3]
+    assert table_bytes(tb) == table_bytes(want)
+
+
+def test_info_and_evaluate_on_the_learned_table(learned_k4, capsys):
+    code, out, err = run(["info", str(learned_k4)], capsys)
+    assert code == 0 and "the table answers joints 1,2,3,4" in out and "criterion posture" in out
+    assert "changed (2.4)" in out and "theta4" in out
+    code, out, err = run(["evaluate", str(learned_k4), "--random", "500", "--no-bound", "--format", "json"], capsys)
+    row = json.loads(out)["rows"][0]
+    assert code == 0 and row["bits_per_neuron"] == 36 + 48 + 144
+
+
+def test_obstacle_refused(tmp_path, capsys):
+    obs = tmp_path / "obs.json"
+    obs.write_text(json.dumps({"obstacles": [{"kind": "box", "centre": [0.25, 0.0, 0.3], "half": [0.03, 0.03, 0.02]}]}))
+    for extra in ([], ["--prefer", "limits"]):
+        code, out, err = run(BASE + ["--joints", "1,2,3,4", "--obstacle", str(obs), *extra, "-o",
+                                     str(tmp_path / "o.npz")], capsys)
+        lines = said(err)
+        assert code == 2 and len(lines) == 1 and "does not keep clear of obstacles" in lines[0], lines
+        assert not (tmp_path / "o.npz").exists()
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--prefer", "limits"], "--prefer is not used without --joints"),
+    (["--joints", "1,2,3,4"], "needs a criterion"),
+    (["--joints", "1,2,3,4", "--prefer", "nope"], "unknown criterion 'nope'"),
+    (["--joints", "1,2,3,4", "--prefer", "limits", "--rule", "paper"], "choose rule two-step"),
+    (["--joints", "1,2,3,4", "--prefer", "limits", "--rest-pose", "0,0,0"], "--rest-pose is 4 comma-separated"),
+    (["--joints", "1,2,3,4", "--prefer", "limits", "--gain", "pinv"], "No such option '--gain'"),
+])
+def test_refusals(args, msg, capsys, tmp_path):
+    code, out, err = run(BASE + args + ["-o", str(tmp_path / "x.npz")], capsys)
+    lines = said(err)
+    assert code == 2 and len(lines) == 1 and msg in lines[0], lines
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_log_refuses_the_criterion(tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text("q1,q2,q3,x,y,z\n0,0,0,0.25,0,0.15\n")
+    code, out, err = run(["train", "-n", "3", "--samples", str(log), "--joints", "1,2,3,4", "--prefer", "limits",
+                          "-o", str(tmp_path / "x.npz")], capsys)
+    lines = said(err)
+    assert code == 2 and len(lines) == 1 and "a log has no fine moves" in lines[0], lines
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_the_learned_record_is_checked(learned_k4):
+    """A table file's learned redundancy record: the rule is one the learner has, no field of a converged record."""
+    from fixedpoint_som.table import load_table
+    from fixedpoint_som.table.fileformat import MetadataError, validate_redundancy
+    meta = load_table(learned_k4).meta
+    validate_redundancy(meta["redundancy"], meta)
+    for bad in ({"learned": "(2.4) as written"}, {"gain": "pinv"}):
+        with pytest.raises(MetadataError):
+            validate_redundancy({**meta["redundancy"], **bad}, meta)
