@@ -86,8 +86,8 @@ def test_log_refuses_the_criterion(tmp_path, capsys):
 def test_the_learned_record_is_checked(learned_k4):
     """A table file's learned redundancy record: the rule is one the learner has, no field of a converged record."""
     from fixedpoint_som.table import load_table
-    from fixedpoint_som.table.fileformat import MetadataError, validate_redundancy
-    meta = load_table(learned_k4).meta
+    from fixedpoint_som.table.fileformat import MetadataError, table_metadata, validate_redundancy
+    meta = table_metadata(load_table(learned_k4))
     validate_redundancy(meta["redundancy"], meta)
     for bad in ({"learned": "(2.4) as written"}, {"gain": "pinv"}):
         with pytest.raises(MetadataError):
