@@ -5,7 +5,8 @@ import click
 
 from .app import cli, fail
 from .options import (LATTICE_HELP, kinds_help, lattice, optional_bits, output_options, parse_kind_list, pose_options,
-                      pose_provenance, pose_set, progress, protocol_options, sizes, sizes_options, triple, workspace_options)
+                      pose_provenance, pose_set, progress, protocol_options, redundancy_options, redundant_kind, sizes,
+                      sizes_options, triple, workspace_options)
 from .output import emit, emit_tables, render, render_tables
 from .schema import provenance
 from .units import vector_help
@@ -47,17 +48,20 @@ from .units import vector_help
               help=kinds_help("with more than the paper's table the rows carry a kind column; a vertex kind's rows "
                               "are computed in this process (stored and resumed like the llm rows)."))
 @pose_options(sampled=True)
+@redundancy_options
 def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, layout, word_bits, bound, fmt, out,
           store_path,
           resume, workers, executor, scheduler, chip, chip_distance, kinds_text, pose, r_R, wrist_branch,
-          singular_band, n_poses, orientations, cone, approach):
+          singular_band, n_poses, orientations, cone, approach, joints, prefer, obstacle, gain):
     """Measure e_max next to the storage (5.1) for every configuration of a grid.
 
     Each finished configuration is committed to a results store; running the
     same sweep again (or with --resume) computes only the missing rows.  With --pose: each row
     also gives the tool-point (mm) and orientation (deg) errors over --poses poses of the cube x
     the orientation set (worst-case candidates included; seeded by --seed), and with --bound
-    their certified counterparts (docs/pose.md); computed in this process, not stored.
+    their certified counterparts (docs/pose.md); computed in this process, not stored.  With
+    --joints naming more joints than three (docs/redundancy.md) each row is the converged k-joint
+    table of the criterion (--prefer, --obstacle; as fpsom build), computed in this process.
     """
     from fixedpoint_som.sweep import ROW_FIELDS, configurations, parse_range, range_of_bits
     from fixedpoint_som.sweep import sweep_rows
@@ -75,6 +79,19 @@ def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, 
         if others:
             fail(f"--chip models the paper's table on a neuron chip: it takes --kind {','.join(CHIP_KINDS)} only, "
                  f"not {', '.join(others)}")
+    redundancy = {}
+    if len(kinds) == 1:       # --joints: the k-joint kind of the criterion (cli.options.redundant_kind)
+        plain = kinds[0]
+        ws, kinds[0] = redundant_kind(ws, plain, joints, prefer, obstacle, gain)
+        if kinds[0] is not plain:
+            for flag, value in (("--layout", layout), ("--chip", chip), ("--pose", pose)):
+                if value:
+                    fail(f"{flag} is not used with --joints naming more joints than three (it models a table of "
+                         f"three joints)")
+            redundancy = {"redundancy": {"joints": [i + 1 for i in ws.arm.table_joint_indices],
+                                         "criterion": getattr(kinds[0].crit, "name", "user"), "gain": kinds[0].gain}}
+    elif any(v is not None for v in (joints, prefer, obstacle, gain)):
+        fail("--joints, --prefer, --obstacle and --gain take one kind, the paper's table (--kind llm)")
     tagged = len(kinds) > 1 or any(k.kind_column for k in kinds)   # rows of several kinds carry a kind column
     rows = []
     for k in kinds:   # each kind's rows: fixedpoint_som.sweep (same store, each kind its own context)
@@ -106,6 +123,7 @@ def sweep(sizes_text, n_one, rw_range, rth_range, ra_range, ws, n_random, seed, 
                 + ((POSE_ROW_COLUMNS + (POSE_BOUND_COLUMNS if bound else ())) if pose else ())
                 + (("image_bytes",) if layout else ())
                 + (SWEEP_COLUMNS if chip else ()), provenance=provenance(ws=ws, seed=seed, n_random=n_random,
+                                                                         **redundancy,
                                                           **(pose_provenance(r_R, wrist_branch, singular_band, n_poses,
                                                                              orientations, cone, approach)
                                                              if pose else {}))), out)

@@ -254,7 +254,9 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
     ``table`` (a loaded table) supplies the workspace, and the arm and kind from its
     metadata when present (``puma560`` and ``llm`` -- the linear local map of (4.1) --
     when absent).  A result of no workspace (``fpsom storage``, the 1-D chain) has arm and
-    workspace null; an armless workspace (a table learned from a log without --arm) has arm null.
+    workspace null; an armless workspace (a table learned from a log without --arm) has arm null.  A table of
+    k joints adds its ``redundancy`` record (the joints, the criterion); ``extra`` may state it for a table
+    built by the command.
     """
     from fixedpoint_som import __version__
     from fixedpoint_som.measure import PROTOCOL_VERSION
@@ -270,5 +272,7 @@ def provenance(kind: str = "llm", ws=None, seed=None, n_random=None, table=None,
     out = {"tool": "fixedpoint_som", "tool_version": __version__, "protocol_version": PROTOCOL_VERSION,
            "seed": seed, "random_points": n_random, "arm": arm,
            "workspace": wsd, "kind": table.kind if table is not None else kind}
+    if meta.get("redundancy"):       # a k-joint table: its joints and the criterion that chose its postures
+        out["redundancy"] = meta["redundancy"]
     out.update(extra)
     return out

@@ -118,6 +118,11 @@ class TableKind:
         raise NotImplementedError
 
     # ---------------------------------------------------------------- sweep, optimum
+    def store_context(self) -> dict:
+        """What besides the workspace and the protocol the kind's sweep rows depend on (a results store context's
+        fields; fixedpoint_som.sweep.kinds.kind_context): none for a registered kind."""
+        return {}
+
     def sweep_into_store(self, store, ws, configs, n_random, seed, progress=None, **executor):
         """Compute every configuration not yet in ``store``; {"ctx_key", "total", "skipped", "computed"}."""
         raise NotImplementedError

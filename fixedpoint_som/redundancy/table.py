@@ -246,6 +246,18 @@ class ResolvedKind(LLMKind):
         from fixedpoint_som.table import quantise_table
         return quantise_table(ft, r_w, r_theta, r_A, meta=self._records.get(ft))
 
+    def store_context(self) -> dict:
+        """The criterion (its fields), its arguments, the seed posture, the gain rule and the resolution's options:
+        a results store never mixes the rows of two criteria (a user function's changes with each process)."""
+        return {"redundancy": {"k": self.k, "criterion": repr(self.crit), "arguments": repr(self.arguments),
+                               "seed": repr(self.seed), "gain": self.gain, "options": repr(sorted(self.options.items()))}}
+
+    def sweep_into_store(self, store, ws, configs, n_random, seed, progress=None, **executor):
+        """:func:`fixedpoint_som.sweep.kinds.kind_into_store`: each row the protocol of the k-joint table it builds
+        (:func:`fixedpoint_som.sweep.kinds.kind_rows`), computed in this process (no executor)."""
+        from fixedpoint_som.sweep.kinds import kind_into_store
+        return kind_into_store(store, ws, self, configs, n_random, seed, progress=progress)
+
     def describe_build(self, table, label) -> str:
         r = table.meta.get("redundancy") or {}
         b = table.meta.get("blocked")

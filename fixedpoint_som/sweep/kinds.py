@@ -44,7 +44,8 @@ def kind_rows(ws, kind, configs, n_random: int, seed: int, progress=None):
 
 def kind_context(ws, kind, n_random: int, seed: int) -> dict:
     """The store context of ``kind``'s rows: the llm sweep's context plus the kind's name and its row fields."""
-    return {**sweep_context(ws, n_random, seed), "kind": kind.name, "row_fields": list(KIND_ROW_FIELDS)}
+    return {**sweep_context(ws, n_random, seed), "kind": kind.name, **kind.store_context(),
+            "row_fields": list(KIND_ROW_FIELDS)}
 
 
 def kind_into_store(store, ws, kind, configs, n_random: int, seed: int, progress=None) -> dict:

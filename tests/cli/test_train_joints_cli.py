@@ -92,3 +92,43 @@ def test_the_learned_record_is_checked(learned_k4):
     for bad in ({"learned": "(2.4) as written"}, {"gain": "pinv"}):
         with pytest.raises(MetadataError):
             validate_redundancy({**meta["redundancy"], **bad}, meta)
+
+
+SWEEP = ["sweep", "--arm", PX150, "--sizes", "4", "--rw", "10:12:2", "--rth", "12", "--rA", "12", "--random", "1000",
+         "--joints", "1,2,3,4"]
+
+
+def test_sweep_rows_of_the_k_joint_table(capsys, tmp_path):
+    """Each row is kind_rows' row of the criterion's k-joint kind, (5.1) over k joints; the provenance names the
+    criterion; a second criterion in the same store is computed, never taken from the first's rows."""
+    from fixedpoint_som.redundancy import ResolvedKind, criterion
+    from fixedpoint_som.robot import Workspace, load_arm
+    from fixedpoint_som.sweep.kinds import kind_rows
+    out = tmp_path / "s.json"
+    code, _, err = run(SWEEP + ["--prefer", "posture:shoulder=0", "--format", "json", "-o", str(out)], capsys)
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    rows = doc["rows"]
+    assert [r["bits_per_neuron"] for r in rows] == [3 * rw + 4 * 12 + 3 * 4 * 12 for rw in (10, 12)]
+    assert doc["provenance"]["redundancy"] == {"joints": [1, 2, 3, 4], "criterion": "posture", "gain": "pinv"}
+    arm = load_arm(PX150).with_table_joints((0, 1, 2, 3))
+    want = list(kind_rows(Workspace.for_arm(arm), ResolvedKind(4, criterion(
+        "posture", arm.table_chain, expected=[np.nan, 0.0, np.nan, np.nan])), [(4, 10, 12, 12), (4, 12, 12, 12)],
+        1000, 0))
+    assert [r["e_max_mm"] for r in rows] == [r["e_max_mm"] for r in want]
+    code, _, err = run(SWEEP + ["--prefer", "limits", "--format", "json", "-o", str(out)], capsys)
+    assert code == 0, err
+    other = json.loads(out.read_text())["rows"]
+    assert [r["e_max_mm"] for r in other] != [r["e_max_mm"] for r in rows]
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--prefer", "limits", "--layout", "bitpacked"], "--layout is not used with --joints"),
+    (["--prefer", "limits", "--kind", "llm,blend"], "take one kind, the paper's table"),
+    (["--prefer", "limits", "--kind", "blend"], "the paper's table (--kind llm)"),
+])
+def test_sweep_refusals(args, msg, capsys, tmp_path):
+    code, out, err = run(SWEEP + args + ["-o", str(tmp_path / "x.csv")], capsys)
+    lines = said(err)
+    assert code == 2 and len(lines) == 1 and msg in lines[0], lines
+    assert not (tmp_path / "x.csv").exists()
