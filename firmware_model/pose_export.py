@@ -6,7 +6,7 @@ same ``NAME.h`` / ``NAME.c`` / golden vectors / host and qemu test programs gain
 and joints 1-3 come from the kind's own ``NAME_lookup`` of the wrist centre (any kind).
 
 The C (``templates/pose.c.in``) is the text of ``fixedpoint_som.pose._kernels`` step for step
-(the rounding rule once, a table and a polynomial for sin/cos, CORDIC for atan2); its emulation, bit for bit, is
+(the rounding rule once, a table and a polynomial for sin/cos, one division and a table quadratic for atan2); its emulation, bit for bit, is
 :func:`fixedpoint_som.pose.pose_lookup_codes`.  The entries in physical units:
 
 * ``NAME_pose_lookup_um``: tool point in int32 µm (the position entries' integer rounding,
@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, CORDIC_ATAN, CORDIC_GAIN,
-                                 N_CORDIC, SC_BITS, SC_TAB, SC_P, SC_K3, decode_pose_joints, encode_pose, flange_pose,
+from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S,
+                                 SC_BITS, SC_TAB, SC_P, SC_K3, decode_pose_joints, encode_pose, flange_pose,
                                  pose_lookup_codes, pose_set,
                                  quaternion_from_matrix)
 
@@ -336,11 +336,12 @@ class PosePart:
                       f"\n                                    + pose_mul(rot[i][2], {n}_pose_kt[2]), {30 + int(v.gt)}u)")
         else:                 # t = 0: rshift(R 0, s) = 0, the centre is the tool point
             centre = "p"
-        return fragment("pose.c.in", name=n, NAME=N, n_cordic=N_CORDIC, sc_n=1 << SC_BITS, centre=centre, codes=codes, joints=joints_text(v),
+        return fragment("pose.c.in", name=n, NAME=N, sc_n=1 << SC_BITS, centre=centre, codes=codes, joints=joints_text(v),
                         sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
                         sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
-                        atan="    " + ", ".join(str(int(a)) for a in CORDIC_ATAN),
-                        kinv=int(round(one / CORDIC_GAIN)), constants="\n".join(consts),
+                        atan_n=ATAN_TAB.shape[1], atan_half=1 << (ATAN_USH - 1), atan_f=ATAN_F, atan_ush=ATAN_USH, atan_s=ATAN_S,
+                        atan_tab=",\n".join("    {" + ", ".join(str(int(x)) for x in row) + "}" for row in ATAN_TAB),
+                        constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, quat=quat_text(N, up), one=one,
                         pmin=int(v.pmin), pmax=int(v.pmax),

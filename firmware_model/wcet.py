@@ -889,12 +889,12 @@ def pose_inputs(ex, count: int = 300, seed: int = 0):
     return np.concatenate([pa, pb, ep, cp]), np.concatenate([qa, qb, eq, cq]), len(pa)
 
 
-def _pose_worst(fixed: int, c: dict, n_cordic: int) -> int:
+def _pose_worst(fixed: int, c: dict, atan_features) -> int:
     """The model's maximum: each group of features at its largest count, with a positive cost only."""
     def pos(*names):
         return max([0] + [c.get(n, 0) for n in names])
     base = fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + 3 * pos("clamp_lo", "clamp_hi")
-    per_atan = pos("atan_fold") + sum(pos(f"atan_neg{i}") for i in range(n_cordic))
+    per_atan = sum(pos(n) for n in atan_features)
     no_fallback = base + 3 * per_atan
     fallback = base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
     return int(max(no_fallback, fallback))
@@ -907,13 +907,13 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     plus the rest, counted on every call as the total less the instructions from ``NAME_lookup``'s entry back to
     the caller (``firmware_model.pose_export.pose_call_counts``).  The rest is straight-line code but for the
     branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation and orientation, the tool
-    point's clamps, the arctangents' folds and their iterations with y < 0, the fallback and whether the other
+    point's clamps, the arctangents' octant folds, the fallback and whether the other
     branch is inside; the roundings, the orientation, singular and limit tests, the codes' saturation and the
     ARMv6-M products' signs are branch-free), so its count is ``fixed + sum_k c_k f_k`` with integer costs,
     fitted and checked exact on every measured call; its maximum takes each group at its largest count (every
     input is a pose: no count exceeds it).  A feature no call exercised leaves the worst case uncertified."""
     import tempfile as _tf
-    from fixedpoint_som.pose import N_CORDIC, pose_lookup_codes, wrist_path
+    from fixedpoint_som.pose import ATAN_FEATURES, pose_lookup_codes, wrist_path
     from .pose_export import pose_call_counts
     t = targets.get(target)
     pc, qc, n_set = pose_inputs(ex, count, seed)
@@ -928,7 +928,7 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     names = list(F)
     fixed, costs, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), rest, names)
     missing = list(unexercised)
-    rest_worst = _pose_worst(fixed, costs, N_CORDIC) if exact and not missing else None
+    rest_worst = _pose_worst(fixed, costs, ATAN_FEATURES) if exact and not missing else None
     missing += lk_missing
     wcet = None if rest_worst is None or lookup_wcet is None else int(lookup_wcet + rest_worst)
     _, st = pose_lookup_codes(ex.pose.pt, pc[:n_set], qc[:n_set])

@@ -26,7 +26,7 @@ learning/     lattice, densities, Kohonen (2.2), output learning (2.4, 4.2), map
 sweep/        the configuration grid, its execution (serial, processes, Dask), results store
 optimum/      the error model (5.2) and the optimum (5.3), the choice among table kinds
 kinds/        the table kinds' registry: one TableKind per kind composing every stage's part
-pose/         pose in, six joints out: wrist centre, joints 1-3 by the table (any kind), CORDIC wrist
+pose/         pose in, six joints out: wrist centre, joints 1-3 by the table (any kind), integer wrist
 redundancy/   arms with k > 3 joints: the k-joint chain, criteria, the self-motion resolution (R.1)
 
 Outside the science package: ``firmware_model`` (memory images, ranges, the emulated
@@ -87,7 +87,7 @@ eq.      what                                                         result (un
 (P2)     six-joint forward kinematics, the flange pose                4 x 4 (m)        `robot.pose_fk`
 (P3)     round(v / 2^s), half away from zero, on the magnitude        int              `pose.rshift`
 (P4)     cos, sin: a 256-angle table and a Taylor polynomial (3 LSB)  Q30              `pose.sincos`
-(P5)     atan2 and K |(x, y)| by CORDIC vectoring (two chains)        BAM, int         `pose.cordic_atan2_2`
+(P5)     atan2, |(x, y)|: octant fold, one division, table quadratic BAM, int         `pose.atan2m`
 (P6)     R of q, wrist centre c = p - R t (integer)                   Q30, codes       `pose.prepare_pose`
 (P7)     R03(q1..q3), R03^T R H^T, ZYZ joints 4-6, status             joint codes      `pose.wrist_lookup`
 (P8)     the integer pose lookup, raw codes in, six codes out         codes, status    `pose.pose_lookup_codes`

@@ -1096,7 +1096,7 @@ def section_pose(ctx: Context) -> str:
             f"table of the wrist centre ({kind}, n = {cfg[0]}, "
             + (f"r_w/r_θ/r_A = {cfg[1]}/{cfg[2]}/{cfg[3]}" if kind_of(tb).uses_r_A else f"r_w/r_θ = {cfg[1]}/{cfg[2]}")
             + ") and joints "
-            f"4–6 by integer CORDIC ({wb}-bit codes, branch −, 1° singular band); {n} poses of the cube × a "
+            f"4–6 by the integer wrist ({wb}-bit codes, branch −, 1° singular band); {n} poses of the cube × a "
             f"30° cone about the natural approach {tuple(round(v, 3) for v in r['approach'])} (seed {ctx.seed}), "
             f"{r['ok']} answered, {n - r['ok']} flagged (singular {r['singular']}, limit {r['limit']}); "
             f"`fpsom evaluate --pose`, `fpsom certify --pose`, `python benchmarks/pose_goals.py` "

@@ -24,16 +24,17 @@ error is at most 1/2 LSB of the result, and it is odd-symmetric (rshift(-v) = -r
 Saturation is explicit (:func:`sat`): clamp into [lo, hi].  Operands are widened to int64
 before every multiplication.
 
-sin/cos: a table and a polynomial; atan2: CORDIC (one home each)
-----------------------------------------------------------------
+sin/cos: a table and a polynomial; atan2: one division, a table and a polynomial (one home each)
+-----------------------------------------------------------------------------------------------
 :func:`sincos` is the one sine/cosine: the nearest of 256 table angles and a Taylor polynomial of the
 rest (|rest| <= pi/256), one rotation of the table entry (docs/pose.md (P4)).
-:func:`cordic_atan2_2` (CORDIC vectoring mode; it runs two independent chains side by side,
-:func:`cordic_atan2` takes one) is the one arctangent: ``N_CORDIC`` iterations of
-x' = x + d rshift(y, i), y' = y - d rshift(x, i) (d = sign y) over the one table
-``ATAN[i]`` = round(atan(2^-i) 2^32 / 2 pi) BAM, after folding (x, y) into the right half plane
-(adds pi): the angle in BAM and the magnitude times K = prod sqrt(1 + 2^-2i), the CORDIC gain
-(KINV = round(2^30 / K) corrects it).
+:func:`atan2m` is the one arctangent (docs/pose.md (P5)): (x, y) folded exactly into the first octant
+0 <= y <= x (x < 0: negate both, add pi; y < 0: negate y; y > x: swap), both shifted left alike until x is in
+[2^30, 2^31) (exact), t = floor(y / floor(x / 2^15)) -- ONE unsigned 32-bit division; t / 2^15 is within
+1.0001 2^-15 of y / x --, atan(t / 2^15) by the nearest of the segment centres j / 32 (j = 0 .. 32) and its
+Taylor quadratic in integer Horner form (two rshift roundings, ``ATAN_TAB`` rows 0-2), the octant unfolded
+exactly; the magnitude |(x, y)| = x sqrt(1 + t^2) by the same segment's quadratic (Q30, rows 3-5) and one
+rounding.
 """
 from __future__ import annotations
 
@@ -49,11 +50,28 @@ ONE = 1 << ONE_BITS
 TURN = 1 << 32
 HALF = 1 << 31
 QUARTER = 1 << 30
-N_CORDIC = 14            # vectoring iterations (atan2): chosen by the bound, docs/pose.md section 3
+ATAN_F = 15              # t = y / x in Q15: the division's quotient
+ATAN_SEG = 32            # segment centres j / ATAN_SEG, j = 0 .. ATAN_SEG (t reaches 1 + 2^-15: j = 32 holds it)
+ATAN_USH = 10            # u = t - j 2^10 in [-2^9, 2^9)
+ATAN_S = 15              # Horner: p = c0 + rshift(u (c1 + rshift(u c2, S)), S)
 
-ATAN = np.array([int(round(math.atan(2.0 ** -i) * TURN / (2 * math.pi))) for i in range(N_CORDIC)], dtype=np.int64)
-GAIN = math.prod(math.sqrt(1.0 + 2.0 ** (-2 * i)) for i in range(N_CORDIC))
-KINV = int(round(ONE / GAIN))          # Q30 of 1/K: the vectoring magnitude's correction
+
+def _atan_tab():
+    """(6, ATAN_SEG + 1) int64: per centre tj = j / ATAN_SEG the Taylor coefficients, per unit of u (t in Q15), of
+    atan(t) in BAM (rows 0-2) and of sqrt(1 + t^2) in Q30 (rows 3-5): c0 = f(tj), c1 = f'(tj) 2^(S-15),
+    c2 = f''(tj) / 2 2^(2S-30), each rounded once to the nearest integer."""
+    bam = TURN / (2 * math.pi)
+    tab = np.zeros((6, ATAN_SEG + 1), dtype=np.int64)
+    for j in range(ATAN_SEG + 1):
+        t = j / ATAN_SEG
+        g = math.sqrt(1.0 + t * t)
+        for k, f in enumerate((math.atan(t) * bam, bam / (1 + t * t), -bam * t / (1 + t * t) ** 2,
+                               g * ONE, t / g * ONE, 0.5 / g ** 3 * ONE)):
+            tab[k, j] = int(round(f * 2.0 ** [0, ATAN_S - ATAN_F, 2 * ATAN_S - 2 * ATAN_F][k % 3]))
+    return tab
+
+
+ATAN_TAB = _atan_tab()
 
 # sin/cos: a table of 2^SC_BITS angles over the turn and a polynomial of the rest (:func:`sincos`)
 SC_BITS = 8
@@ -118,35 +136,41 @@ def sincos(a):
     return rshift(cj * cd - sj * sd, ONE_BITS), rshift(sj * cd + cj * sd, ONE_BITS)
 
 
-@nb.njit(cache=True)
-def cordic_atan2_2(y1, x1, y2, x2, atan):
-    """(atan2(y1, x1), K |(x1, y1)|, atan2(y2, x2), K |(x2, y2)|): CORDIC vectoring mode, the one home of
-    atan2.  Angles in BAM within [-2^31, 2^31); (0, 0) -> (0, 0).  Two independent interleaved chains."""
-    z1 = np.int64(0)
-    z2 = np.int64(0)
-    if x1 < 0:
-        x1, y1 = -x1, -y1
-        z1 = np.int64(HALF)
-    if x2 < 0:
-        x2, y2 = -x2, -y2
-        z2 = np.int64(HALF)
-    for i in range(N_CORDIC):
-        d1 = 1 - 2 * np.int64(y1 < 0)        # +1 while y >= 0 (turn clockwise), else -1
-        d2 = 1 - 2 * np.int64(y2 < 0)
-        dx1, dy1 = rshift(y1, i), rshift(x1, i)
-        dx2, dy2 = rshift(y2, i), rshift(x2, i)
-        x1, y1 = x1 + d1 * dx1, y1 - d1 * dy1
-        x2, y2 = x2 + d2 * dx2, y2 - d2 * dy2
-        z1 += d1 * atan[i]
-        z2 += d2 * atan[i]
-    return wrap(z1), x1, wrap(z2), x2
+@nb.njit(cache=True, inline="always")
+def _horner(tab, k, j, u):
+    """Row k's quadratic of segment j at u: c0 + rshift(u (c1 + rshift(u c2, S)), S)."""
+    return tab[k, j] + rshift(u * (tab[k + 1, j] + rshift(u * tab[k + 2, j], ATAN_S)), ATAN_S)
 
 
 @nb.njit(cache=True)
-def cordic_atan2(y, x, atan):
-    """(atan2(y, x) in BAM, K |(x, y)|): :func:`cordic_atan2_2`'s first chain."""
-    a, r, _, _ = cordic_atan2_2(y, x, np.int64(0), np.int64(0), atan)
-    return a, r
+def atan2m(y, x, tab):
+    """(atan2(y, x), |(x, y)|): the one home of atan2 (module docstring; docs/pose.md (P5)).  The angle in BAM
+    within [-2^31, 2^31), the magnitude in the inputs' units; |x|, |y| < 2^31; (0, 0) -> (0, 0)."""
+    z = np.int64(0)
+    if x < 0:
+        x, y, z = -x, -y, np.int64(HALF)
+    neg = y < 0
+    if neg:
+        y = -y
+    swap = y > x
+    if swap:
+        x, y = y, x
+    X = x if x > 0 else np.int64(1)            # (0, 0): t = 0
+    Y = y
+    for k in (16, 8, 4, 2, 1):                 # X into [2^30, 2^31), Y alike (exact)
+        if X < (np.int64(1) << (31 - k)):
+            X <<= k
+            Y <<= k
+    t = Y // (X >> ATAN_F)                     # the one division: 0 <= t <= 2^15 + 1
+    j = (t + (np.int64(1) << (ATAN_USH - 1))) >> ATAN_USH
+    u = t - (j << ATAN_USH)
+    p = _horner(tab, 0, j, u)
+    if swap:
+        p = np.int64(QUARTER) - p
+    if neg:
+        p = -p
+    mag = rshift(x * _horner(tab, 3, j, u), ONE_BITS)
+    return wrap(z + p), mag
 
 
 @nb.njit(cache=True)
@@ -258,9 +282,9 @@ def wrist_euler(R03, rot, H, sb, atan):
     w2 = rshift(R03[0, 2] * rot[0, 2] + R03[1, 2] * rot[1, 2] + R03[2, 2] * rot[2, 2], ONE_BITS)
     m31 = rshift(w0 * H[0, 0] + w1 * H[0, 1] + w2 * H[0, 2], ONE_BITS)
     m32 = rshift(w0 * H[1, 0] + w1 * H[1, 1] + w2 * H[1, 2], ONE_BITS)
-    a, rk, c, _ = cordic_atan2_2(sb * m23, sb * m13, sb * m32, -sb * m31, atan)
-    r = rshift(rk * KINV, ONE_BITS)
-    b, _ = cordic_atan2(sb * r, m33, atan)
+    a, r = atan2m(sb * m23, sb * m13, atan)
+    c, _ = atan2m(sb * m32, -sb * m31, atan)
+    b, _ = atan2m(sb * r, m33, atan)
     return a, b, c, r, m33
 
 
@@ -312,7 +336,7 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb,
         if not inside and fallback:
             # the other branch: a + pi, c + pi exactly, b = atan2(-sb r, m33) (docs/pose.md section 3)
             e[0], e[2] = wrap(e[0] + HALF), wrap(e[2] + HALF)
-            e[1], _ = cordic_atan2(-sb * r, m33, atan)
+            e[1], _ = atan2m(-sb * r, m33, atan)
             if wrist_joints(e, sign, const, lo, hi, q2):
                 inside = True
                 q[0], q[1], q[2] = q2[0], q2[1], q2[2]

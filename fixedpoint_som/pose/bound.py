@@ -21,17 +21,50 @@ LSB = 2.0 ** -PK.ONE_BITS          # one Q30 unit
 BAM_RAD = 2.0 * math.pi / PK.TURN  # rad per binary-angle unit
 
 
-def cordic_residual() -> float:
-    """The angle (rad) a CORDIC vectoring run can leave or add: atan 2^-(N-1) plus the angle table's rounding."""
-    return math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 0.5 * BAM_RAD
+DIV_T = 1.0001 * 2.0 ** -PK.ATAN_F   # |t / 2^15 - y / x| after the division (docs/pose.md (P5))
+G_SLOPE = 0.7072                     # d sqrt(1 + t^2) / dt = t / sqrt(1 + t^2) on [0, 1 + 2^-14]
+
+
+def _rs(v, s):
+    """rshift over an int64 array: round(v / 2^s), half away from zero (``_kernels.rshift``)."""
+    a = np.abs(v)
+    return np.sign(v) * ((a + (1 << (s - 1))) >> s)
+
+
+def _polynomial_errors():
+    """(atan rad, sqrt(1 + t^2) relative): the largest error of atan2m's two quadratics over EVERY quotient
+    t = 0 .. 2^15 + 1 the division can give, against float64 atan and sqrt (1e-12 added for their rounding)."""
+    t = np.arange((1 << PK.ATAN_F) + 2, dtype=np.int64)
+    j = (t + (1 << (PK.ATAN_USH - 1))) >> PK.ATAN_USH
+    u = t - (j << PK.ATAN_USH)
+    tab = PK.ATAN_TAB
+
+    def horner(k):
+        return tab[k, j] + _rs(u * (tab[k + 1, j] + _rs(u * tab[k + 2, j], PK.ATAN_S)), PK.ATAN_S)
+    tf = t / float(1 << PK.ATAN_F)
+    ea = np.abs(horner(0) * BAM_RAD - np.arctan(tf)).max()
+    eg = np.abs(horner(3) * LSB - np.sqrt(1.0 + tf * tf)).max()
+    return float(ea) + 1e-12, float(eg) + 1e-12
+
+
+def atan_residual() -> float:
+    """The angle (rad) atan2m's answer can differ from the exact atan2 of its integer inputs: the division's
+    DIV_T (atan's slope <= 1) plus the quadratic's largest error over every quotient (the octant fold, the
+    normalisation and the unfolding are exact)."""
+    return DIV_T + _polynomial_errors()[0]
+
+
+def magnitude_residual() -> float:
+    """|mag - |(x, y)|| <= |(x, y)| magnitude_residual() + 1/2: the quadratic's error over every quotient plus
+    the division's DIV_T times the slope of sqrt(1 + t^2); the 1/2 is the final rounding."""
+    return _polynomial_errors()[1] + G_SLOPE * DIV_T
 
 
 def pose_bound(pt: PoseTable, position_bound: float) -> dict:
     """Certified bounds (rad, m) of the orientation and tool-point errors of every unflagged pose; see the module."""
     v, f, w = pt.view, pt.fmt, pt.wrist
-    N = PK.N_CORDIC
-    K = PK.GAIN
-    rho = cordic_residual()
+    rho = atan_residual()
+    rel = magnitude_residual()
     fq = f.quat_frac
     # (a) the quaternion: each code within 1/2 LSB (+1.0 saturated: 1 LSB) -> |Q - q*| <= sqrt(1 + 3/4) 2^-f
     dq = math.sqrt(1.75) * 2.0 ** -fq
@@ -51,13 +84,14 @@ def pose_bound(pt: PoseTable, position_bound: float) -> dict:
     # M's entries: R03's error times |R h| <= 1 + eta, two roundings, H's quantisation
     e_m = (1.0 + eta) * (e_r03 + 3 * e_rot) + 2 * 0.5 * LSB + (1.5 * LSB if h_q else 0.0) + 0.5 * LSB
     # (d) b = atan2(r, m33) over a vector of length n2 >= 1 - eta; r from the vectoring magnitude
-    e_r = math.sqrt(2.0) * e_m + (N * K + 1) * LSB + abs(PK.KINV * LSB - 1.0 / K) * K * (1 + eta) + 0.5 * LSB
-    db = math.asin(min(1.0, (e_r + e_m) / (1.0 - eta))) + rho + (N * K + 1) * LSB / (1.0 - eta)
+    # r = atan2m's magnitude of (m13, m23): sqrt(2) e_m from M's error, rel of its own length, 1/2 LSB rounding
+    e_r = math.sqrt(2.0) * e_m + (1.0 + eta + math.sqrt(2.0) * e_m) * rel + 0.5 * LSB
+    db = math.asin(min(1.0, (e_r + e_m) / (1.0 - eta))) + rho
     band = float(v.band) * BAM_RAD
     r_min = (1.0 - eta) * math.sin(max(band - 2.0 * db, 0.0))   # the band is tested on either branch's b
     if r_min <= 0.0:
         raise ValueError("the singular band is too narrow for a certified bound (it must exceed b's own error)")
-    da = math.asin(min(1.0, math.sqrt(2.0) * e_m / r_min)) + rho + (N * K + 1) * LSB / r_min
+    da = math.asin(min(1.0, math.sqrt(2.0) * e_m / r_min)) + rho
     dc = da
     # the output codes: 1/2 code plus the BAM -> code constants' rounding, per joint (rad)
     out = []

@@ -9,7 +9,7 @@ quaternion (w, x, y, z).  The integer lookup (:func:`pose_lookup_codes`, arithme
   (a) R from the quaternion codes and the wrist centre c = p - R t (position codes),
   (b) joints 1-3 = the position table's answer for c (``fixedpoint_som.lookup``, any kind),
   (c) R03(q1..q3) by table-and-polynomial sines and cosines, and the wrist's rotation R03^T R,
-  (d) joints 4-6 by CORDIC atan2 on the chosen wrist branch,
+  (d) joints 4-6 by the integer atan2 (one division) on the chosen wrist branch,
 
 and a status per pose: bit 0 the wrist centre was clamped onto the cube, bit 1 a joint 1-3
 output saturated, bit 2 the wrist is singular (joint 5 within ``singular_deg`` of its aligned
@@ -333,7 +333,7 @@ def pose_lookup_codes(pt: PoseTable, p_codes, quat_codes, search: str = "auto"):
     w = np.empty((M, 3), dtype=np.int64)
     st = np.empty(M, dtype=np.uint8)
     PK.wrist_lookup(q123, status, rot, v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, v.H, v.sb, v.fallback, v.band, v.sign, v.const,
-                    v.lo, v.hi, v.kc, v.kd, v.gc, v.cmax, PK.ATAN, w, st)
+                    v.lo, v.hi, v.kc, v.kd, v.gc, v.cmax, PK.ATAN_TAB, w, st)
     return np.concatenate([q123, w], axis=1), st
 
 

@@ -2,7 +2,7 @@
 
 :func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
 branches on: the quaternion's saturations and the orientation flag (a flagged pose takes R = I), the tool
-point's clamps, for each arctangent call the fold (x < 0) and the iterations with y < 0, and the branch
+point's clamps, for each arctangent call its octant fold (x < 0, y < 0, |y| > |x|), and the branch
 fallback and whether the other branch is inside.  Everything else the C computes without a branch (the
 roundings, the orientation and singular tests, each joint's limit tests -- int32 intervals fixed at export --,
 the codes' saturation and, on ARMv6-M, the products' signs), so no other value changes the count.
@@ -16,27 +16,19 @@ from . import _kernels as PK
 from .core import PoseTable, table_joint_codes
 
 # summed over a lookup's arctangent calls (one function; their number follows from fallback):
-# the folds, and y < 0 at iteration i
+# the folds x < 0, y < 0 and |y| > |x| of the octant fold (the division and the polynomial are straight-line)
 JOINT_PATHS = ("up", "down", "below", "above")     # a joint moved a turn up, down, or outside below, above
-ATAN_FEATURES = ("atan_fold",) + tuple(f"atan_neg{i}" for i in range(PK.N_CORDIC))
+ATAN_FEATURES = ("atan_fold", "atan_neg", "atan_swap")
 
 
 def _atan2_path(y: int, x: int):
-    """(fold, negs) of one CORDIC vectoring: x < 0 folded, and per iteration i whether y < 0 (N_CORDIC 0/1);
-    and its (angle, magnitude) (``_kernels.cordic_atan2``'s values)."""
+    """(fold, neg, swap) of one arctangent's octant fold (0/1 each: x < 0, then y < 0, then |y| > x) and its
+    (angle, magnitude) (``_kernels.atan2m``'s values)."""
+    a, mag = PK.atan2m(np.int64(y), np.int64(x), PK.ATAN_TAB)
     fold = x < 0
-    z = 0
     if fold:
-        x, y, z = -x, -y, PK.HALF
-    negs = []
-    for i in range(PK.N_CORDIC):
-        dx, dy = int(PK.rshift(np.int64(y), i)), int(PK.rshift(np.int64(x), i))
-        negs.append(int(y < 0))
-        if y < 0:
-            x, y, z = x - dx, y + dy, z - int(PK.ATAN[i])
-        else:
-            x, y, z = x + dx, y - dy, z + int(PK.ATAN[i])
-    return (int(fold), negs), (int(PK.wrap(np.int64(z))), x)
+        x, y = -x, -y
+    return (int(fold), int(y < 0), int(abs(y) > x)), (int(a), int(mag))
 
 
 def _euler_path(R03, rot, H, sb):
@@ -46,9 +38,8 @@ def _euler_path(R03, rot, H, sb):
     m13, m23, m33 = (rs(sum(int(R03[k, i]) * u[k] for k in range(3))) for i in range(3))
     w = [rs(sum(int(R03[i, 2]) * int(rot[i, k]) for i in range(3))) for k in range(3)]
     m31, m32 = (rs(sum(w[k] * int(H[j, k]) for k in range(3))) for j in range(2))
-    pa, (a, mag) = _atan2_path(sb * m23, sb * m13)
+    pa, (a, r) = _atan2_path(sb * m23, sb * m13)
     pc, (c, _) = _atan2_path(sb * m32, -sb * m31)
-    r = rs(mag * PK.KINV)
     pb, (b, _) = _atan2_path(sb * r, m33)
     return (pa, pc, pb), [a, b, c], (m13, m31, m33, r)
 
@@ -107,11 +98,10 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
         for x in pc[m]:
             F["clamp_lo"][m] += int(x) < int(v.pmin)
             F["clamp_hi"][m] += int(x) > int(v.pmax)
-        PK.r03_int(q123[m], v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, PK.ATAN, R03, tmp, s3[0], act, s3[1], s3[2])
+        PK.r03_int(q123[m], v.ks, v.ko, v.gs, v.revolute, v.ident, v.pre, PK.ATAN_TAB, R03, tmp, s3[0], act, s3[1], s3[2])
         def count(p):
-            F["atan_fold"][m] += p[0]
-            for i, n in enumerate(p[1]):
-                F[f"atan_neg{i}"][m] += n
+            for name, n in zip(ATAN_FEATURES, p):
+                F[name][m] += n
         paths, e, keep = _euler_path(R03, rot[m], v.H, sb)
         for p in paths:
             count(p)

@@ -17,12 +17,6 @@ TURN = 2 ** 32
 HALF = 2 ** 31
 QUARTER = 2 ** 30
 ONE = 2 ** 30
-N = 14
-ATAN = [round(math.atan(2.0 ** -i) * TURN / (2 * math.pi)) for i in range(N)]
-_K = 1.0
-for _i in range(N):
-    _K *= math.sqrt(1.0 + 4.0 ** -_i)
-KINV = round(ONE / _K)
 BAM = TURN / (2 * math.pi)
 
 
@@ -52,17 +46,39 @@ def sincos(a: int):
     return rshift(cj * cd - sj * sd, 30), rshift(sj * cd + cj * sd, 30)
 
 
+def _taylor(j: int):
+    """Segment j (centre j/32) of t in Q15: atan (BAM) and sqrt(1 + t^2) (Q30) Taylor coefficients per unit
+    of t - j 2^10, scaled for the Horner shifts of 15 (c1 2^0, c2 2^0: 2^(15-15), 2^(30-30))."""
+    t = j / 32
+    g = math.sqrt(1 + t * t)
+    return ([round(math.atan(t) * BAM), round(BAM / (1 + t * t)), round(-BAM * t / (1 + t * t) ** 2)],
+            [round(g * ONE), round(t / g * ONE), round(0.5 / g ** 3 * ONE)])
+
+
 def atan2(y: int, x: int):
+    """(atan2 in BAM, |(x, y)|): the octant fold, y/x by one floor division of the normalised pair, the
+    segment's quadratics, unfolded."""
     z = 0
     if x < 0:
         x, y, z = -x, -y, HALF
-    for i in range(N):
-        dx, dy = rshift(y, i), rshift(x, i)
-        if y >= 0:
-            x, y, z = x + dx, y - dy, z + ATAN[i]
-        else:
-            x, y, z = x - dx, y + dy, z - ATAN[i]
-    return wrap(z), x
+    neg = y < 0
+    y = abs(y)
+    swap = y > x
+    if swap:
+        x, y = y, x
+    X, Y = max(x, 1), y
+    while X < 2 ** 30:
+        X, Y = 2 * X, 2 * Y
+    t = Y // (X // 2 ** 15)
+    j = (t + 512) // 1024
+    u = t - 1024 * j
+    ca, cg = _taylor(j)
+    p = ca[0] + rshift(u * (ca[1] + rshift(u * ca[2], 15)), 15)
+    if swap:
+        p = QUARTER - p
+    if neg:
+        p = -p
+    return wrap(z + p), rshift(x * (cg[0] + rshift(u * (cg[1] + rshift(u * cg[2], 15)), 15)), 30)
 
 
 def matmul(A, B):
@@ -139,8 +155,7 @@ def naive_pose_codes(pt, p_codes, quat_codes, search="auto"):
             m13, m23, m33 = [rshift(sum(R03[k][i] * u[k] for k in range(3)), 30) for i in range(3)]
             wv = [rshift(sum(R03[i][2] * R[i][k] for i in range(3)), 30) for k in range(3)]
             m31, m32 = [rshift(sum(wv[k] * H[j][k] for k in range(3)), 30) for j in range(2)]
-            a, rk = atan2(sb * m23, sb * m13)
-            r = rshift(rk * KINV, 30)
+            a, r = atan2(sb * m23, sb * m13)
             b, _ = atan2(sb * r, m33)
             c, _ = atan2(sb * m32, -sb * m31)
             return [a, b, c], r, m33

@@ -1,5 +1,5 @@
 """The pose stage: spherical-wrist detection, the integer pose lookup bit for bit against the naive
-reference, CORDIC and the rounding rule, status bits, and FK of the six joints against the target pose."""
+reference, the arctangent and the rounding rule, status bits, and FK of the six joints against the target pose."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,7 +13,7 @@ import pytest
 from fixedpoint_som.pose import (PoseError, evaluate_pose, flange_pose, matrix_from_quaternion, pose_errors,
                                  pose_lookup, pose_lookup_codes, pose_set, pose_table, quaternion_from_matrix,
                                  rotation_angle, encode_pose, status_counts, STATUS_SINGULAR, STATUS_LIMIT,
-                                 STATUS_ORIENTATION, STATUS_CLAMPED)
+                                 STATUS_ORIENTATION, STATUS_CLAMPED, atan_residual, magnitude_residual)
 from fixedpoint_som.pose import _kernels as PK
 from fixedpoint_som.robot import (WristError, Workspace, builtin, centre_offset, pose_fk, spherical_wrist,
                                   wrist_centre_arm)
@@ -143,7 +143,7 @@ def test_rshift_is_round_half_away_from_zero():
             assert PK.rshift(np.int64(-v), s) == -PK.rshift(np.int64(v), s)
 
 
-def test_sincos_and_cordic_against_naive_and_math():
+def test_sincos_and_atan2_against_naive_and_math():
     rng = np.random.default_rng(2)
     angles = list(rng.integers(-2 ** 33, 2 ** 33, 3000)) + [0, PK.QUARTER, -PK.QUARTER, PK.HALF, -PK.HALF,
                                                           PK.HALF - 1, PK.TURN, 3 * PK.QUARTER]
@@ -156,17 +156,21 @@ def test_sincos_and_cordic_against_naive_and_math():
         t = int(a) * 2 * math.pi / PK.TURN
         worst = max(worst, abs(c - math.cos(t) * PK.ONE), abs(s - math.sin(t) * PK.ONE))
     assert worst <= PK.SINCOS_LSB      # docs/pose.md (P4)
-    # the residual angle after N_CORDIC vectoring iterations, atan(2^-(N-1)), plus the iterations' rounding
-    residual = math.atan(2.0 ** -(PK.N_CORDIC - 1)) + PK.N_CORDIC * 2.0 ** -30
-    worst = 0.0
-    for _ in range(3000):
-        x, y = (int(v) for v in rng.integers(-2 ** 31, 2 ** 31, 2))
-        a, r = PK.cordic_atan2(np.int64(y), np.int64(x), PK.ATAN)
+    # atan2m: bit for bit the naive reference; the angle within atan_residual of math.atan2 of its inputs, the
+    # magnitude within magnitude_residual of |(x, y)| (+ 1/2), on random pairs of every size and the octant edges
+    rho, rel = atan_residual(), magnitude_residual()
+    pairs = [(int(y) >> int(s), int(x) >> int(s)) for (x, y), s in zip(rng.integers(-2 ** 31 + 1, 2 ** 31, (6000, 2)),
+                                                                        rng.integers(0, 31, 6000))]
+    pairs += [(y, x) for v in (1, 2 ** 15 - 1, 2 ** 30, 2 ** 31 - 1) for y, x in
+              ((v, v), (-v, v), (v, -v), (-v, -v), (v - 1, v), (v, v - 1), (0, v), (v, 0), (0, -v), (-v, 0))] + [(0, 0)]
+    for y, x in pairs:
+        a, r = PK.atan2m(np.int64(y), np.int64(x), PK.ATAN_TAB)
         assert (a, r) == NP.atan2(y, x)
-        d = a * 2 * math.pi / PK.TURN - math.atan2(y, x)
-        worst = max(worst, abs((d + math.pi) % (2 * math.pi) - math.pi) * min(1.0, math.hypot(x, y) / 2 ** 30))
-        assert abs(r / PK.GAIN - math.hypot(x, y)) <= 2 * PK.N_CORDIC
-    assert worst < residual
+        if x or y:
+            d = a * 2 * math.pi / PK.TURN - math.atan2(y, x)
+            assert abs((d + math.pi) % (2 * math.pi) - math.pi) <= rho
+            assert abs(r - math.hypot(x, y)) <= math.hypot(x, y) * rel + 0.5
+    assert PK.atan2m(np.int64(0), np.int64(0), PK.ATAN_TAB) == (0, 0)
 
 
 # ------------------------------------------------------------------------------------ the lookup, bit for bit
@@ -358,7 +362,8 @@ def test_wrist_path_follows_the_lookup():
     np.testing.assert_array_equal(F["fallback"], (st_nf & STATUS_LIMIT) != 0)
     np.testing.assert_array_equal(F["fallback"] & (1 - F["other_inside"]), (st & STATUS_LIMIT) != 0)
     assert F["fallback"].any() and F["other_inside"].any()
-    assert (F["atan_fold"] <= 3 + F["fallback"]).all()
+    for n in ("atan_fold", "atan_neg", "atan_swap"):
+        assert (F[n] <= 3 + F["fallback"]).all() and F[n].any()
     assert joint_paths_possible(pt) >= {"below", "above"}
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fixedpoint_som.pose import cordic_residual, pose_lookup, pose_set, pose_table, rotation_angle
+from fixedpoint_som.pose import atan_residual, pose_lookup, pose_set, pose_table, rotation_angle
 from fixedpoint_som.robot import pose_fk
 
 from tests.pose.test_pose import SIX_AXIS, table_of
@@ -36,8 +36,8 @@ def test_toolbox_fk_of_the_six_joints_reaches_the_pose(name):
     eo = rotation_angle(T[:, :3, :3], ps.R[ok])
     # measured: the orientation error within the wrist's output LSBs and the quaternion's quantisation;
     # the tool point within the wrist centre's (the position table's) error plus |t| times the orientation error
-    # (and the three arctangents' residual, fixedpoint_som.pose.cordic_residual)
-    tol = sum(f.scale for f in pt.fmt.joints) / 2 + 4 * 2.0 ** -pt.fmt.quat_frac + 3 * cordic_residual() + 1e-6
+    # (and the three arctangents' residual, fixedpoint_som.pose.atan_residual)
+    tol = sum(f.scale for f in pt.fmt.joints) / 2 + 4 * 2.0 ** -pt.fmt.quat_frac + 3 * atan_residual() + 1e-6
     assert eo.max() < tol
     ec = np.linalg.norm(tb.workspace.arm.fk(q6[ok, :3]) - ps.centre[ok], axis=1)
     assert np.all(et <= ec + np.linalg.norm(pt.wrist.t) * eo + 1e-6)
