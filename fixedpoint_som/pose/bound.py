@@ -83,7 +83,7 @@ def pose_bound(pt: PoseTable, position_bound: float) -> dict:
     h_q = np.abs(np.rint(w.H * PK.ONE) / PK.ONE - w.H).max() > 0
     # M's entries: R03's error times |R h| <= 1 + eta, two roundings, H's quantisation
     e_m = (1.0 + eta) * (e_r03 + 3 * e_rot) + 2 * 0.5 * LSB + (1.5 * LSB if h_q else 0.0) + 0.5 * LSB
-    # (d) b = atan2(r, m33) over a vector of length n2 >= 1 - eta; r from the vectoring magnitude
+    # (d) b = atan2(r, m33) over a vector of length n2 >= 1 - eta; r the first arctangent's magnitude
     # r = atan2m's magnitude of (m13, m23): sqrt(2) e_m from M's error, rel of its own length, 1/2 LSB rounding
     e_r = math.sqrt(2.0) * e_m + (1.0 + eta + math.sqrt(2.0) * e_m) * rel + 0.5 * LSB
     db = math.asin(min(1.0, (e_r + e_m) / (1.0 - eta))) + rho
