@@ -135,10 +135,14 @@ def _redundancy_text(table) -> str:
     args = r.get("arguments")
     if args:
         crit += " (" + ", ".join(f"{k}={v}" for k, v in sorted(args.items())) + ")"
-    seed = ", ".join(f"{float(v):.6g}" for v in r.get("seed", ()))
+    if r.get("learned"):             # a learned table: the criterion entered the learning rule
+        how = f"learned by {r['learned']} (its null-space term)"
+    else:                            # a converged table: the criterion's posture at each prototype
+        seed = ", ".join(f"{float(v):.6g}" for v in r.get("seed", ()))
+        how = f"gain {r.get('gain')}, seed posture {seed} rad"
     return (f" * joints:        theta1..{len(r['joints'])} are joints {', '.join(str(int(i) + 1) for i in r['joints'])} "
             f"of the arm (the others held)\n * criterion:     {crit}: each neuron's posture in the self-motion "
-            f"(gain {r.get('gain')}, seed posture {seed} rad)")
+            f"({how})")
 
 
 def table_certificate(table) -> dict | None:

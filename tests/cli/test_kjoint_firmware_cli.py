@@ -56,3 +56,16 @@ def test_chip_and_ranges_take_a_k_joint_table(k4_certified, capsys):
     assert "linear_4_1 19" in out                  # (4.1) for four joints: 3 + 4 * 4 cycles
     code, out, err = run(["ranges", str(d / "k4.npz")], capsys)
     assert code == 0 and "t_4 = theta + delta" in out
+
+
+def test_header_of_a_learned_k_joint_table_names_the_rule():
+    """A learned table's redundancy record has no gain or seed: the header says how the criterion entered."""
+    import dataclasses
+    from firmware_model.codegen import Export
+    from naive.firmware_tables import k_joints
+    tb = k_joints(4)
+    tb = dataclasses.replace(tb, meta={"redundancy": {"criterion": "posture", "learned": "changed (2.4)",
+                                                      "joints": [0, 1, 2, 3]}})
+    h = Export(tb, "lk").files["lk.h"]
+    assert " * criterion:     posture: each neuron's posture in the self-motion (learned by changed (2.4)" in h
+    assert "gain None" not in h and "seed posture  rad" not in h
