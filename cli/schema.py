@@ -93,8 +93,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "a_m": ("m", "DH link length a"), "alpha_deg": ("deg", "DH link twist alpha"), "d_m": ("m", "DH link offset d"),
     "theta_deg": ("deg", "DH joint angle offset theta"), "min": ("unit", "lower joint limit"),
     "max": ("unit", "upper joint limit"), "role": ("", "a table joint, or held at a value"),
-    "point_joints": ("1", "joints up to the tip frame that move the table's point (3 are needed for a point)"),
-    "redundant": ("1", "point_joints - 3: joints beyond the three the point needs (> 0: a redundant arm)"),
+    "redundant": ("1", "joints up to the tip frame that move the table's point, beyond the three a point needs "
+                       "(> 0: a redundant arm)"),
     "moves_point": ("", "whether the joint moves the table's point"),
     # workspace (the unit of value, limit and slack is in the column "unit")
     "constraint": ("", "the constraint checked"), "value": ("unit", "its value over the cube (a joint range: [low, high])"),

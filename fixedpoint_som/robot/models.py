@@ -261,13 +261,14 @@ def redundancy_row(arm: ArmModel) -> dict:
 
 
 def arms_summary() -> list[dict]:
-    """One row per built-in arm (``fpsom arms``), with :func:`redundancy_row`'s columns before the source."""
+    """One row per built-in arm (``fpsom arms``), with :func:`redundancy_row`'s ``redundant`` before the source (its
+    ``point_joints`` is ``redundant`` + 3; ``fpsom arms ARM`` marks each joint that moves the point)."""
     rows = []
     for name in BUILTINS:
         arm = builtin(name)
         r = arm.summary()
         src = r.pop("source")
-        rows.append(r | redundancy_row(arm) | {"source": src})
+        rows.append(r | {"redundant": redundancy_row(arm)["redundant"]} | {"source": src})
     return rows
 
 

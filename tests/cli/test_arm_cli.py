@@ -45,9 +45,8 @@ def test_arms_shows_which_arms_are_redundant_for_the_point(capsys):
     code, out, err = run(["arms", "--format", "json"], capsys)
     doc = json.loads(out)
     rows = {r["name"]: r for r in doc["rows"]}
-    assert code == 0 and doc["columns"]["point_joints"] == "1" and doc["columns"]["redundant"] == "1"
-    assert rows["puma560"]["point_joints"] == 3 and rows["puma560"]["redundant"] == 0     # joint 4 spins the wrist
-    assert rows["px150"]["point_joints"] == 4 and rows["px150"]["redundant"] == 1
+    assert code == 0 and doc["columns"]["redundant"] == "1"
+    assert rows["puma560"]["redundant"] == 0 and rows["px150"]["redundant"] == 1     # the PUMA's joint 4 spins the wrist
     assert all(isinstance(r["redundant"], int) for r in rows.values())
     panda = os.path.join(os.path.dirname(__file__), "..", "..", "fixedpoint_som", "robot", "arms", "panda4.dh")
     code, out, err = run(["arms", panda, "--format", "json"], capsys)
