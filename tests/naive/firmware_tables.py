@@ -66,34 +66,51 @@ def learned_like(r_w=16, r_theta=16, r_A=16, shape=(6, 6, 6), seed=4):
     return FixedTable(base.workspace, shape, base.fmt, w, base.theta.copy(), base.A.copy())
 
 
-@functools.lru_cache(maxsize=None)
-def k_joints(k=4, r_w=12, r_theta=12, r_A=12, shape=(4, 5, 3), seed=0):
-    """A table of the PincherX 150 answering k = 4 joints (its waist, shoulder, elbow and wrist pitch), or k = 5
-    with a wrist roll added: the held postures with the extra joints moved by a smooth function of the point and
-    full-range random codes on every seventh neuron (saturation, extreme accumulators)."""
-    import dataclasses
-    import os
-    from fixedpoint_som.robot import Joint, load_arm
-    from fixedpoint_som.table import FloatTable, lattice_centres, quantise_table
-    arm = load_arm(os.path.join(os.path.dirname(__file__), "..", "redundancy", "px150.dh"))
-    if k == 5:
-        js = list(arm.joints)
-        js[3] = dataclasses.replace(js[3], a=0.0, alpha=np.pi / 2)
-        roll = Joint("roll", a=0.0, alpha=0.0, d=0.158575, theta=0.0, lower=-np.pi, upper=np.pi, hold=0.3)
-        arm = dataclasses.replace(arm, name="px150 roll", joints=(*js, roll), tip_frame=5, posture=None, cube=None)
-    arm = arm.with_table_joints(tuple(range(k)))
+def k_float_table(arm, n=(4, 5, 3), seed=0):
+    """A float table of the arm's k joints on its held arm's cube: the held postures with each extra joint moved
+    by a smooth function of the point, and a gain whose extra rows are that function's gradient plus noise."""
+    from fixedpoint_som.table import FloatTable, lattice_centres
     ws = Workspace(centre=(0.25, 0.0, 0.15), edge=0.05, arm=arm, posture=(0.0, 0.0, 0.0))
-    w = lattice_centres(ws, shape)
+    w = lattice_centres(ws, n)
     q3 = ws.ik(w)
     th = arm.table_posture(q3)
     rng = np.random.default_rng(seed)
+    k = arm.k
     A = np.zeros((len(w), k, 3))
     A[:, :3] = ws.inverse_jacobian(q3)
     u = (w - ws.centre) / ws.edge
     for i in range(3, k):
         th[:, i] += 0.4 * np.sin(3 * u[:, 0] + i) * u[:, 1]
         A[:, i] = rng.normal(0, 3.0, (len(w), 3))
-    tb = quantise_table(FloatTable(ws, shape, w, th, A), r_w, r_theta, r_A)
+    return ws, FloatTable(ws, n, w, th, A)
+
+
+def px150_arm(k=4):
+    """The PincherX 150 file's arm answering k = 4 joints (waist, shoulder, elbow, wrist pitch), or k = 5 with a
+    wrist roll added after the wrist pitch (held at 0.3 rad by the held arm)."""
+    import dataclasses
+    import os
+    from fixedpoint_som.robot import Joint, load_arm
+    arm = load_arm(os.path.join(os.path.dirname(__file__), "..", "redundancy", "px150.dh"))
+    if k == 5:
+        js = list(arm.joints)
+        js[3] = dataclasses.replace(js[3], a=0.0, alpha=np.pi / 2)
+        roll = Joint("roll", a=0.0, alpha=0.0, d=0.158575, theta=0.0, lower=-np.pi, upper=np.pi, hold=0.3)
+        arm = dataclasses.replace(arm, name="px150 roll", joints=(*js, roll), tip_frame=5, posture=None, cube=None)
+    return arm
+
+
+@functools.lru_cache(maxsize=None)
+def k_joints(k=4, r_w=12, r_theta=12, r_A=12, shape=(4, 5, 3), seed=0):
+    """A table of the PincherX 150 answering k = 4 joints (its waist, shoulder, elbow and wrist pitch), or k = 5
+    with a wrist roll added: the held postures with the extra joints moved by a smooth function of the point and
+    full-range random codes on every seventh neuron (saturation, extreme accumulators)."""
+    from fixedpoint_som.table import quantise_table
+    arm = px150_arm(k).with_table_joints(tuple(range(k)))
+    _, ft = k_float_table(arm, shape, seed)
+    rng = np.random.default_rng(seed)
+    rng.normal(0, 3.0, (ft.N * (k - 3), 3))   # k_float_table's draws of this seed: the random codes below as recorded
+    tb = quantise_table(ft, r_w, r_theta, r_A)
     th_c, A_c = tb.theta.copy(), tb.A.copy()
     th_c[::7] = rng.integers(0, 1 << r_theta, size=th_c[::7].shape)
     A_c[::7] = rng.integers(-(1 << (r_A - 1)), 1 << (r_A - 1), size=A_c[::7].shape)

@@ -1,6 +1,5 @@
 """Tables of k >= 3 joint outputs: the arm's table joints, (5.1) over k, the records, every lookup kernel against
 the slow reference, the file round trip, and k = 3 unchanged."""
-import dataclasses
 import os
 
 import numpy as np
@@ -8,12 +7,13 @@ import pytest
 
 from fixedpoint_som.lookup import (evaluate_points, linear_float_batch, lookup, lookup_codes, lookup_given_winners,
                                    winner_codes, winners)
-from fixedpoint_som.robot import ArmError, ArmModel, Joint, KChain, Workspace, load_arm
-from fixedpoint_som.table import (FixedTable, FloatTable, TableFormat, bits_per_neuron, build_table, entry_ranges,
-                                  fixed_view, lattice_centres, load_table, quantise_table, record_width, save_table,
+from fixedpoint_som.robot import ArmError, ArmModel, KChain, Workspace, load_arm
+from fixedpoint_som.table import (FixedTable, TableFormat, bits_per_neuron, build_table, entry_ranges, fixed_view,
+                                  load_table, quantise_table, record_width, save_table,
                                   storage_bits, table_bytes)
 from fixedpoint_som.table.fileformat import TableFileError
 
+from naive.firmware_tables import k_float_table as k_table, px150_arm
 from naive.reference import ref_lookup_one
 
 HERE = os.path.dirname(__file__)
@@ -21,30 +21,8 @@ PX150 = load_arm(os.path.join(HERE, "..", "redundancy", "px150.dh"))
 
 
 def five_joint_arm():
-    """The PincherX 150 with a wrist roll after the wrist pitch (a fifth joint, held at 0 by the held arm)."""
-    js = list(PX150.joints)
-    js[3] = dataclasses.replace(js[3], a=0.0, alpha=np.pi / 2)
-    roll = Joint("roll", a=0.0, alpha=0.0, d=0.158575, theta=0.0, lower=-np.pi, upper=np.pi, hold=0.3)
-    return dataclasses.replace(PX150, name="px150 roll", joints=(*js, roll), tip_frame=5, posture=None,
-                               cube=None)
-
-
-def k_table(arm, n=(4, 5, 3), seed=0):
-    """A float table of the arm's k joints on its held arm's cube: the held postures with each extra joint moved
-    by a smooth function of the point, and a gain whose extra rows are that function's gradient plus noise."""
-    ws = Workspace(centre=(0.25, 0.0, 0.15), edge=0.05, arm=arm, posture=(0.0, 0.0, 0.0))
-    w = lattice_centres(ws, n)
-    q3 = ws.ik(w)
-    th = arm.table_posture(q3)
-    rng = np.random.default_rng(seed)
-    k = arm.k
-    A = np.zeros((len(w), k, 3))
-    A[:, :3] = ws.inverse_jacobian(q3)
-    u = (w - ws.centre) / ws.edge
-    for i in range(3, k):
-        th[:, i] += 0.4 * np.sin(3 * u[:, 0] + i) * u[:, 1]
-        A[:, i] = rng.normal(0, 3.0, (len(w), 3))
-    return ws, FloatTable(ws, n, w, th, A)
+    """The PincherX 150 with a wrist roll after the wrist pitch (a fifth joint, held at 0.3 rad by the held arm)."""
+    return px150_arm(5)
 
 
 @pytest.fixture(scope="module")
