@@ -290,14 +290,16 @@ def joint_space_bound(J, H, etan, bound):
 def box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs):
     """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)], and with a
     7th column the joint bound at the box's centre output alone (what no split of the box removes: (C.7) at
-    eta = 0, or (C.7b) with the outputs' rounding ``rh`` and the sensor box of half width ``hs`` about ``x0``)."""
+    eta = 0, or where (C.7) has no root (C.7b) with the outputs' rounding ``rh`` and the sensor box of half width
+    ``hs`` about ``x0``; (C.7)'s where it is finite keeps the joint refinement of tables it bounds as it was)."""
     out[0] = bound
     out[1] = irr
     out[2] = jb
     for a in range(3):
         out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
     if out.shape[0] > 6:
-        out[6] = min(joint_space_bound(J, H, 0.0, bound), joint_direct_bound(arm, H, m, rh, x0, math.sqrt(3.0) * hs))
+        c7 = joint_space_bound(J, H, 0.0, bound)       # (C.7) where it has a root; else (C.7b) at the centre
+        out[6] = c7 if c7 < np.inf else joint_direct_bound(arm, H, m, rh, x0, math.sqrt(3.0) * hs)
 
 
 def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
