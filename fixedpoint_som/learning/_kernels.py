@@ -466,17 +466,18 @@ def encode(row, first, th_off, th_scale, tmax, qc):
     encoder's nearest codes, clamped to the formats; float: as they are."""
 
 
-def _scaled_err_int(e, a, shifts):
-    return e << shifts[a]
+def _shift_up_int(v, a, shifts):
+    return v << shifts[a]
 
 
-def _scaled_err_float(e, a, shifts):
-    return e
+def _shift_up_float(v, a, shifts):
+    return v
 
 
-@arithmetic(_scaled_err_int, _scaled_err_float)
-def scaled_err(e, a, shifts):
-    """A joint error e in the units of acc = A dx: integer e 2^s_a (joint codes -> acc codes), float e."""
+@arithmetic(_shift_up_int, _shift_up_float)
+def shift_up(v, a, shifts):
+    """v in row a's finer units: integer v 2^shifts[a], float v -- a joint error in the units of acc = A dx
+    (shifts s_a: joint codes -> acc codes), a gain correction from the coarsest row's units to row a's."""
 
 
 def _joint_sat_int(v, lo, hi):
@@ -794,19 +795,6 @@ def mnull(J, c, a):
     return -minor3(J, c, 0, 1, 2)
 
 
-def _row_up_int(d, a, ashift):
-    return d << ashift[a]
-
-
-def _row_up_float(d, a, ashift):
-    return d
-
-
-@arithmetic(_row_up_int, _row_up_float)
-def row_up(d, a, ashift):
-    """A gain correction of row a from the coarsest row's units to its own (integer: times 2^(s_a - min s))."""
-
-
 @text(inline="always")
 def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
@@ -852,7 +840,7 @@ def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA,
                 dot += m[a] * UA[c, a, j]
             for a in range(K):
                 d = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(12 * K + 3 * a + j))
-                ast[a, j] = gain(ast[a, j] + row_up(d, a, ashift), amin, amax)
+                ast[a, j] = gain(ast[a, j] + shift_up(d, a, ashift), amin, amax)
 
 
 @text(inline="always")
@@ -873,7 +861,7 @@ def log_estimates(w, th, A, shifts, tmin, tmax, lscale2, mode, amin, amax, ev, c
         e = qc[a] - joint_step(A, th[c, a], c, a, dx, acc, shifts, tmin, tmax)
         tst[a] = joint_sat(th[c, a] + quotient(e * lscale2, rho, mode, key, ev + np.uint64(3 * K + a)), tmin[a],
                            tmax[a])
-        err = scaled_err(e, a, shifts)
+        err = shift_up(e, a, shifts)
         for b in range(3):
             ast[a, b] = gain(A[c, a, b] + quotient(err * dx[b], rho, mode, key, ev + np.uint64(3 * a + b)),
                              amin, amax)
