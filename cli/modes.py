@@ -47,6 +47,12 @@ def _optimised_kinds(p):
     return None if kinds == [get_kind(DEFAULT_KIND)] else kinds
 
 
+def _more_joints(p):
+    """--joints naming more joints than three (a redundant arm's k-joint table; cli.options.redundant_criterion)."""
+    j = p.get("joints")
+    return j is not None and j.replace(" ", "") != "1,2,3"
+
+
 def _nothing_random(p):
     return p.get("n_random") == 0
 
@@ -101,7 +107,11 @@ UNUSED: dict[str, list[Unused]] = {
               SEED_RULE],
     "fit-la": [SEED_RULE],
     "chip": [SEED_RULE],
-    "optimize": [NO_POSE, NO_POSE_SET,
+    "optimize": [Unused(("pose", "plot_path", "layout", "word_bits", "count_code", "no_model_cache", "max_n"),
+                        _more_joints, "{is_} not used with --joints naming more joints than three (the paper's "
+                                      "optimiser over the k-joint tables of the criterion, each costed as its "
+                                      "bitpacked/32 image)"),
+                 NO_POSE, NO_POSE_SET,
                  Unused(("orientation_tolerance",), lambda p: not p["pose"] or p["tolerance"] is None,
                         "{is_} used only with --pose --tolerance (the certified orientation error it constrains)"),
                  Unused(("cone", "approach"), lambda p: p["pose"] and p["orientations"] == "all",

@@ -7,7 +7,7 @@ from firmware_model.targets import DEFAULT as DEFAULT_TARGET, names as target_na
 
 from .app import cli, fail
 from .options import kinds_help, optimised_kinds, output_file, output_options, pose_options, pose_provenance, pose_set, \
-    progress, protocol_options, workspace_options
+    progress, protocol_options, redundancy_options, redundant_kind, workspace_options
 from .output import emit, render, render_tables
 from .schema import provenance
 from .units import Quantity, angle_help, length_help, memory_help
@@ -46,12 +46,14 @@ from .units import Quantity, angle_help, length_help, memory_help
 @click.option("--orientation-tolerance", "orientation_tolerance", type=Quantity("angle", positive=True), default=None,
               help=angle_help("With --pose --tolerance: required certified orientation error, e.g. 0.05deg."))
 @pose_options(sampled=True)
+@redundancy_options
 @workspace_options
 @protocol_options
 @output_options
 def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits, count_code, target,
              no_model_cache, ws, n_random, seed, fmt, out, kinds_text, plot_path, max_instructions,
-             orientation_tolerance, pose, r_R, wrist_branch, singular_band, n_poses, orientations, cone, approach):
+             orientation_tolerance, pose, r_R, wrist_branch, singular_band, n_poses, orientations, cone, approach,
+             joints, prefer, obstacle, gain):
     """Optimal n, r_w, r_theta, r_A for a budget, or the smallest storage meeting a tolerance.
 
     A budget counts the flash image: the layout's image bytes plus the search index (0 for the
@@ -59,7 +61,10 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     With --pose: --tolerance constrains the certified tool-point error of the six-joint lookup
     (the position table's certificate plus the wrist's share) and --orientation-tolerance its
     certified orientation error; the chosen table's pose errors (sampled over --poses poses,
-    and certified) are shown (docs/pose.md).
+    and certified) are shown (docs/pose.md).  With --joints naming more joints than three (a
+    redundant arm, docs/redundancy.md) the paper's optimiser runs over the k-joint tables of the
+    criterion (--prefer, --obstacle, --gain; as fpsom build): (5.1) over k, each candidate built,
+    measured and certified.
     """
     from firmware_model.budget import FlashCost
     from fixedpoint_som.optimum import find_optimum, fit_model, model_fit_ticks, optimum_steps
@@ -69,6 +74,18 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
     budget_b = budget                                            # bytes (cli.units)
     tol = tolerance * 1e3 if tolerance is not None else None     # the library takes mm
     kinds = optimised_kinds(kinds_text)
+    if joints is not None or any(v is not None for v in (prefer, obstacle, gain)):
+        from fixedpoint_som.kinds import DEFAULT_KIND, get_kind
+        plain = get_kind(DEFAULT_KIND)
+        if kinds_text is not None and kinds is not None:
+            fail(f"--joints: a table of more joints than three is the paper's table (--kinds {DEFAULT_KIND})")
+        ws, resolved = redundant_kind(ws, plain, joints, prefer, obstacle, gain)
+        if resolved is not plain:     # (the options it does not use are refused by cli.modes)
+            extra = {"redundancy": {"joints": [i + 1 for i in ws.arm.table_joint_indices],
+                                    "criterion": getattr(resolved.crit, "name", "user"), "gain": resolved.gain}}
+            _optimize_kinds([resolved], budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, None,
+                            max_instructions, target, extra_provenance=extra)
+            return
     if kinds is None and max_instructions is not None:     # the constraint is checked by the kinds' optimiser
         from fixedpoint_som.kinds import parse_kinds
         kinds = parse_kinds(kinds_text)
@@ -124,9 +141,10 @@ def optimize(budget, tolerance, max_n, table_out, quick_model, layout, word_bits
 
 
 def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, out, table_out, plot_path,
-                    max_instructions=None, target=None, pose_args=None):
+                    max_instructions=None, target=None, pose_args=None, extra_provenance=None):
     """``optimize`` over several kinds: fixedpoint_som.optimum.kinds.choose_kind, the best row of each kind
-    (with ``pose_args``: fixedpoint_som.pose.pose_optimum, the chosen row with its pose errors)."""
+    (with ``pose_args``: fixedpoint_som.pose.pose_optimum, the chosen row with its pose errors;
+    ``extra_provenance``: more provenance fields, e.g. a k-joint table's joints and criterion)."""
     from firmware_model.kinds import lookup_instructions, worst_instructions
     from firmware_model.targets import get as get_target
     from firmware_model.toolchain import ToolMissing
@@ -177,7 +195,8 @@ def _optimize_kinds(kinds, budget_b, tol, quick_model, ws, n_random, seed, fmt, 
                  "rounds": res["rounds"], "pose_met": res["pose_met"]}
     c = res["chosen"]
     prov = provenance(c["kind"] if c is not None else None, ws=ws, seed=seed, n_random=n_random,
-                      quick_model=quick_model, target=what, kinds=[k.name for k in kinds], **extra)
+                      quick_model=quick_model, target=what, kinds=[k.name for k in kinds], **extra,
+                      **(extra_provenance or {}))
     if fmt == "json":
         text = render_tables({"kinds": rows, "measured": res["measured"]}, fmt, prov,
                              columns={"kinds": cols[:-1] + ["met", "note"]}, extra={"target": what, **extra})

@@ -37,8 +37,10 @@ def fit_power_law(n, e) -> dict:
 
 
 def measure_la(ws: Workspace, ns, n_random: int = DEFAULT_RANDOM, seed: int = DEFAULT_SEED,
-               progress=None) -> list[dict]:
-    """e^LA statistics of the converged float table for each n in ``ns``."""
+               progress=None, kind=None) -> list[dict]:
+    """e^LA statistics of the converged float table for each n in ``ns`` (``kind``: a
+    :class:`fixedpoint_som.kinds.TableKind` of the paper's table whose ``build_float`` makes it, e.g. a redundant
+    arm's k-joint table of one criterion; default the converged table of ``ws``)."""
     from fixedpoint_som.resources import require_lattice
     ns = list(ns)
     if ns:                           # the largest n decides: refused before the first is measured
@@ -46,7 +48,7 @@ def measure_la(ws: Workspace, ns, n_random: int = DEFAULT_RANDOM, seed: int = DE
         require_lattice(N, f"e^LA at n={n}", points=2 * N + int(n_random))
     rows = []
     for n in ns:
-        ft = build_converged(ws, n)
+        ft = build_converged(ws, n) if kind is None else kind.build_float(ws, n)
         st = evaluate(ft, test_points(ws, ft.shape, n_random, seed))
         rows.append({"n": int(n), "N": ft.N, **st})
         if progress:

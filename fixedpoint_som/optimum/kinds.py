@@ -241,15 +241,17 @@ def kind_budget(ws, kind, budget_bytes: float, n_random: int = 100_000, seed: in
 # ------------------------------------------------------------------- every kind on one set of axes
 
 def llm_choice(ws, kind, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model=None,
-               max_bytes=None):
+               max_bytes=None, builds: bool = False):
     """The paper's table's best configuration by its own model (5.2)/(5.3) (:func:`fixedpoint_som.optimum.find_optimum`),
     costed as ``kind.image_bytes`` (the bitpacked/32 image), in the rows of :func:`choose_kind`.  ``max_bytes``
-    (a tolerance): as :func:`kind_tolerance`'s."""
+    (a tolerance): as :func:`kind_tolerance`'s.  ``builds``: the tables are ``kind``'s own (its ``build_float``,
+    ``quantise``, ``build``: e.g. a redundant arm's k-joint table of one criterion), not the converged table."""
     from .optimise import find_optimum, fit_model
-    model = model or fit_model(ws, n_random, seed, quick_model, progress=progress)
+    mine = kind if builds else None
+    model = model or fit_model(ws, n_random, seed, quick_model, progress=progress, kind=mine)
     opt = find_optimum(ws, model, budget_bytes, tolerance_mm, n_random, seed,
                        image_bytes=lambda c: kind.image_bytes(*c), progress=progress,
-                       max_bytes=max_bytes if tolerance_mm is not None else None)
+                       max_bytes=max_bytes if tolerance_mm is not None else None, kind=mine)
     if opt.best is None:
         rows = [{"kind": kind.name, "n": r["n"], "r_w": r["r_w"], "r_theta": r["r_theta"], "r_A": r["r_A"],
                  "storage_bits": int(r["bytes_5_1"] * 8), "image_bytes": kind.image_bytes(r["n"], r["r_w"],

@@ -40,18 +40,21 @@ def integer_winners(tb, x) -> np.ndarray:
     return winners(tb, x)
 
 
-def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts) -> float:
+def resolution_error(ft: FloatTable, r_w: int, r_theta: int, r_A: int, ts, quantise=quantise_table) -> float:
     """e^RES measured: max |FK(Theta_fixed(x)) - FK(Theta_float,c(x))| over the test points, mm.
 
     Theta_float,c is (4.1) with the float entries of the *same* winner c the integer
     lookup chose, so the difference is the resolution error alone (a different winner at a
     cell boundary would add the jump between two neighbours' linearisations, an e^LA effect).
+    ``quantise(ft, r_w, r_theta, r_A)`` stores the table (a kind's ``quantise``); the table's k joints reach the
+    point by the arm's ``table_fk``.
     """
-    tb = quantise_table(ft, r_w, r_theta, r_A)
+    tb = quantise(ft, r_w, r_theta, r_A)
     th_q, _ = lookup(tb, ts.points)
     c = integer_winners(tb, ts.points)
     th_f = linear_float_batch(ft, c, ts.points)
-    fk = ft.workspace.arm.fk
+    arm = ft.workspace.arm
+    fk = arm.fk if arm.k == 3 else arm.table_fk
     return float(np.linalg.norm(fk(th_q) - fk(th_f), axis=1).max() * 1000.0)
 
 
@@ -66,6 +69,7 @@ class ErrorModel:
     k_A: float
     b_se: float = 0.0
     spread: dict | None = None   # per source: max/min ratio of the fitted points to the fit
+    k: int = 3                   # the table's joints: (5.1) counts 3 r_w + k r_theta + 3k r_A bits per neuron
 
     def __post_init__(self):
         # one key order (w, theta, A) however the model was made: fitted, or read back from the
@@ -86,30 +90,39 @@ class ErrorModel:
         return self.e_la(n) + self.e_res(n, r_w, r_theta, r_A)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields (``k`` only for a table of more joints than three: a three-joint model's fields as ever)."""
+        d = asdict(self)
+        if self.k == 3:
+            del d["k"]
+        return d
 
 
 def fit_error_model(ws: Workspace, ns=(8, 16, 32), bits=(8, 10, 12, 14, 16), la_ns=(6, 8, 11, 16, 23, 32, 45),
-                    n_random: int = 20_000, seed: int = DEFAULT_SEED, progress=None) -> tuple[ErrorModel, list[dict]]:
+                    n_random: int = 20_000, seed: int = DEFAULT_SEED, progress=None,
+                    kind=None) -> tuple[ErrorModel, list[dict]]:
     """Fit the model's constants from isolating measurements; returns (model, measurement rows).
+
+    ``kind``: a :class:`fixedpoint_som.kinds.TableKind` of the paper's table whose ``build_float`` and ``quantise``
+    make the tables (a redundant arm's k-joint table of one criterion: (5.1) over k); default the converged table.
 
     e^LA: (4.3) fitted over ``la_ns``.  Each resolution term: e^RES measured at every n in
     ``ns`` and r in ``bits`` for that source, the other two at EXACT_BITS; the constant is
     the geometric mean of e 2^r (times n for A), i.e. a least-squares fit of log e with the
     slope fixed at one octave per bit.
     """
-    la = measure_la(ws, la_ns, n_random, seed)
+    la = measure_la(ws, la_ns, n_random, seed, kind=kind)
     fit = fit_power_law([r["n"] for r in la], [r["e_la_max_mm"] for r in la])
     rows = []
     logs = {"w": [], "theta": [], "A": []}
     for n in ns:
-        ft = build_converged(ws, n)
+        ft = build_converged(ws, n) if kind is None else kind.build_float(ws, n)
         ts = test_points(ws, ft.shape, n_random, seed)
         for src in ("w", "theta", "A"):
             for r in bits:
                 res = {"w": EXACT_BITS, "theta": EXACT_BITS, "A": EXACT_BITS}
                 res[src] = r
-                e = resolution_error(ft, res["w"], res["theta"], res["A"], ts)
+                e = resolution_error(ft, res["w"], res["theta"], res["A"], ts,
+                                     quantise_table if kind is None else kind.quantise)
                 rows.append({"source": src, "n": n, "r": r, "e_res_mm": e})
                 logs[src].append(math.log(e) + r * math.log(2) + (math.log(n) if src == "A" else 0.0))
                 if progress:
@@ -117,7 +130,7 @@ def fit_error_model(ws: Workspace, ns=(8, 16, 32), bits=(8, 10, 12, 14, 16), la_
     k = {s: math.exp(float(np.mean(v))) for s, v in logs.items()}
     spread = {s: math.exp(float(np.max(v) - np.min(v))) for s, v in logs.items()}
     model = ErrorModel(C=fit["C"], b=fit["b"], k_w=k["w"], k_theta=k["theta"], k_A=k["A"],
-                       b_se=fit["b_se"], spread=spread)
+                       b_se=fit["b_se"], spread=spread, k=ft.k)
     return model, rows
 
 

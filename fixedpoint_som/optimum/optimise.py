@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 from fixedpoint_som.optimum.model import ErrorModel, fit_error_model
 from fixedpoint_som.sweep import run_sweep
+from fixedpoint_som.sweep.kinds import kind_rows
 from fixedpoint_som.table import bits_per_neuron, build_table, storage_bits
 from fixedpoint_som.robot import Workspace
 
@@ -89,12 +90,18 @@ def _golden(f, lo, hi, iters=80):
 
 
 def optimal_resolutions(model: ErrorModel, n: float, budget_bits: float) -> tuple[float, float, float]:
-    """r_w, r_theta, r_A (continuous) with equal marginal error per bit at lattice size n."""
+    """r_w, r_theta, r_A (continuous) with equal marginal error per bit at lattice size n.
+
+    A table of k joints (``model.k``) stores 3 r_w + k r_theta + 3k r_A bits per neuron (5.1); equal marginal error
+    per stored bit gives k_w 2^-r_w = mu, k_theta 2^-r_theta = (k/3) mu, k_A 2^-r_A / n = k mu (k = 3: the module
+    docstring's condition)."""
+    k = model.k
     B = budget_bits / n ** 3
-    l2mu = (3 * math.log2(model.k_w) + 3 * math.log2(model.k_theta)
-            + 9 * math.log2(model.k_A / (3 * n)) - B) / 15.0
-    return (math.log2(model.k_w) - l2mu, math.log2(model.k_theta) - l2mu,
-            math.log2(model.k_A / (3 * n)) - l2mu)
+    l2th = math.log2(model.k_theta) + math.log2(3 / k)
+    l2mu = (3 * math.log2(model.k_w) + k * l2th
+            + 3 * k * math.log2(model.k_A / (k * n)) - B) / (3 + 4 * k)
+    return (math.log2(model.k_w) - l2mu, l2th - l2mu,
+            math.log2(model.k_A / (k * n)) - l2mu)
 
 
 def continuous_optimum(model: ErrorModel, budget_bits: float) -> dict:
@@ -102,7 +109,7 @@ def continuous_optimum(model: ErrorModel, budget_bits: float) -> dict:
     def e_of(logn):
         n = math.exp(logn)
         return float(model.e_max(n, *optimal_resolutions(model, n, budget_bits)))
-    n_hi = (budget_bits / 30.0) ** (1 / 3)          # every r >= 2 bits
+    n_hi = (budget_bits / storage_bits(1, 2, 2, 2, model.k)) ** (1 / 3)          # every r >= 2 bits
     logn = _golden(e_of, math.log(2.0), math.log(max(n_hi, 2.0001)))
     n = math.exp(logn)
     rw, rth, ra = optimal_resolutions(model, n, budget_bits)
@@ -114,12 +121,12 @@ def equal_resolution_optimum(model: ErrorModel, budget_bits: float) -> dict:
     """The best n with r_w = r_theta = r_A = r = s / (15 n^3); r continuous."""
     def e_of(logn):
         n = math.exp(logn)
-        r = budget_bits / storage_bits(n, 1, 1, 1)
+        r = budget_bits / storage_bits(n, 1, 1, 1, model.k)
         return float(model.e_max(n, r, r, r))
-    n_hi = (budget_bits / 30.0) ** (1 / 3)
+    n_hi = (budget_bits / storage_bits(1, 2, 2, 2, model.k)) ** (1 / 3)
     logn = _golden(e_of, math.log(2.0), math.log(max(n_hi, 2.0001)))
     n = math.exp(logn)
-    r = budget_bits / storage_bits(n, 1, 1, 1)
+    r = budget_bits / storage_bits(n, 1, 1, 1, model.k)
     return {"n": n, "r_w": r, "r_theta": r, "r_A": r, "e_max_mm": e_of(logn), "bits": budget_bits}
 
 
@@ -157,27 +164,30 @@ def integer_candidates(model: ErrorModel, budget_bits: float, keep: int = 8, cos
     cands = set()
     for n, rw, rth, ra in itertools.product(range(n0 - 3, n0 + 4), range(rw0 - 2, rw0 + 3),
                                             range(rth0 - 2, rth0 + 3), range(ra0 - 2, ra0 + 3)):
-        if _valid(n, rw, rth, ra) and storage_bits(n, rw, rth, ra) <= budget_bits:
+        if _valid(n, rw, rth, ra) and storage_bits(n, rw, rth, ra, model.k) <= budget_bits:
             cands.add((n, rw, rth, ra))
-    ranked = sorted(cands, key=lambda c: (float(model.e_max(*c)), storage_bits(*c), c))[:keep]
+    ranked = sorted(cands, key=lambda c: (float(model.e_max(*c)), storage_bits(*c, model.k), c))[:keep]
     extra = [rounded(opt)]
     eq = equal_resolution_optimum(model, budget_bits)
     ne = max(2, int(round(eq["n"])))
     for n in range(max(2, ne - 2), ne + 3):
-        r = int(budget_bits // storage_bits(n, 1, 1, 1))
+        r = int(budget_bits // storage_bits(n, 1, 1, 1, model.k))
         if _valid(n, min(r, 32), min(r, 32), min(r, 32)):
             extra.append((n, min(r, 32), min(r, 32), min(r, 32)))
     for c in extra:
-        if _valid(*c) and storage_bits(*c) <= budget_bits and c not in ranked:
+        if _valid(*c) and storage_bits(*c, model.k) <= budget_bits and c not in ranked:
             ranked.append(c)
     return ranked
 
 
-def measure_configs(ws: Workspace, configs, n_random: int, seed: int, progress=None) -> dict:
-    """Measured sweep rows keyed by configuration (grouped by n so each n is built once)."""
+def measure_configs(ws: Workspace, configs, n_random: int, seed: int, progress=None, kind=None) -> dict:
+    """Measured sweep rows keyed by configuration (grouped by n so each n is built once); ``kind`` (a
+    :class:`fixedpoint_som.kinds.TableKind` of the paper's table, e.g. a redundant arm's k-joint table of one
+    criterion) builds them by :func:`fixedpoint_som.sweep.kind_rows`, default the converged table's sweep."""
     order = sorted(set(configs))
     rows = {}
-    for row in run_sweep(ws, order, n_random, seed, progress=progress):
+    for row in (run_sweep(ws, order, n_random, seed, progress=progress) if kind is None else
+                kind_rows(ws, kind, order, n_random, seed, progress=progress)):
         rows[(row["n"], row["r_w"], row["r_theta"], row["r_A"])] = row
     return rows
 
@@ -205,14 +215,14 @@ def candidate_table(model, configs, measured, budget_bits=None, tolerance_mm=Non
     rows = []
     for c in configs:
         m = measured.get(c)
-        bits = storage_bits(*c)
+        bits = storage_bits(*c, model.k)
         feasible = True
         if budget_bits is not None:
             feasible &= (cost(c) <= budget_bits / 8) if cost is not None else bits <= budget_bits
         if tolerance_mm is not None and m is not None:   # by the certified bound where it was computed
             feasible &= m.get("e_bound_mm", m["e_max_mm"]) <= tolerance_mm
         rows.append({"n": c[0], "r_w": c[1], "r_theta": c[2], "r_A": c[3],
-                     "bits_per_neuron": bits_per_neuron(*c[1:]),
+                     "bits_per_neuron": bits_per_neuron(*c[1:], model.k),
                      "bytes_5_1": (bits + 7) // 8,
                      "image_bytes": image_bytes(c) if image_bytes else (bits + 7) // 8,
                      "flash_bytes": _whole(cost(c)) if cost is not None else (bits + 7) // 8,
@@ -229,22 +239,22 @@ def candidate_table(model, configs, measured, budget_bits=None, tolerance_mm=Non
 
 
 def optimise_budget(ws: Workspace, model: ErrorModel, budget_bytes: float, n_random: int = 100_000,
-                    seed: int = 0, progress=None, cost=None) -> dict:
+                    seed: int = 0, progress=None, cost=None, kind=None) -> dict:
     """Continuous, equal-resolution and measured integer optimum for a storage budget.
 
     ``cost(config)``: the bytes the budget counts (default (5.1)); see :func:`integer_candidates`.
     """
     bits = budget_bytes * 8
-    if continuous_optimum(model, bits)["n"] < 2 or bits < storage_bits(2, 2, 2, 2):
+    if continuous_optimum(model, bits)["n"] < 2 or bits < storage_bits(2, 2, 2, 2, model.k):
         raise ValueError(f"a budget of {budget_bytes:.0f} bytes cannot hold the smallest table "
-                         f"(n = 2 at 2 bits: {storage_bits(2, 2, 2, 2) // 8} bytes)")
+                         f"(n = 2 at 2 bits: {storage_bits(2, 2, 2, 2, model.k) // 8} bytes)")
     cands, rnd, shown = budget_candidates(model, budget_bytes, cost)
     if not cands:
         raise ValueError(f"no integer configuration fits a budget of {budget_bytes:.0f} bytes"
                          + (" (counting the flash image)" if cost is not None else ""))
-    measured = measure_configs(ws, shown, n_random, seed, progress)
-    best = min(cands, key=lambda c: (measured[c]["e_max_mm"], storage_bits(*c)))
-    measured[best]["e_bound_mm"] = certified_bound_mm(ws, best)
+    measured = measure_configs(ws, shown, n_random, seed, progress, kind=kind)
+    best = min(cands, key=lambda c: (measured[c]["e_max_mm"], storage_bits(*c, model.k)))
+    measured[best]["e_bound_mm"] = certified_bound_mm(ws, best, kind)
     return {"continuous": continuous_optimum(model, bits), "equal": equal_resolution_optimum(model, bits),
             "rounded": rnd, "candidates": shown, "measured": measured, "best": best}
 
@@ -259,14 +269,14 @@ def budget_candidates(model: ErrorModel, budget_bytes: float, cost=None):
 
 def tolerance_ladder(model: ErrorModel, tolerance_mm: float, n_cap: int = N_CAP) -> list:
     """The configurations :func:`optimise_tolerance` measures, in order, until one meets the tolerance."""
-    cap_bits = storage_bits(n_cap, 32, 32, 32)
+    cap_bits = storage_bits(n_cap, 32, 32, 32, model.k)
     seen, ladder = set(), []
     for b in budget_ladder(1e3, cap_bits / 8):
         for c in integer_candidates(model, b * 8, keep=3):
             if c not in seen and c[0] <= n_cap:
                 seen.add(c)
                 ladder.append(c)
-    ladder.sort(key=lambda c: (storage_bits(*c), float(model.e_max(*c))))
+    ladder.sort(key=lambda c: (storage_bits(*c, model.k), float(model.e_max(*c))))
     return [c for c in ladder if float(model.e_max(*c)) <= 2.0 * tolerance_mm]
 
 
@@ -275,7 +285,7 @@ def optimum_steps(model: ErrorModel, budget_bytes: float | None = None, toleranc
     """How many progress ticks :func:`find_optimum` reports at most: one per measured configuration (a
     tolerance search stops at the first that meets it)."""
     if budget_bytes is not None:
-        if continuous_optimum(model, budget_bytes * 8)["n"] < 2 or budget_bytes * 8 < storage_bits(2, 2, 2, 2):
+        if continuous_optimum(model, budget_bytes * 8)["n"] < 2 or budget_bytes * 8 < storage_bits(2, 2, 2, 2, model.k):
             return 0
         return len(set(budget_candidates(model, budget_bytes, cost)[2]))
     return len(tolerance_ladder(model, tolerance_mm, n_cap))
@@ -289,7 +299,8 @@ def budget_ladder(lo_bytes: float, hi_bytes: float, step: float = 1.15):
 
 
 def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_random: int = 100_000,
-                       seed: int = 0, n_cap: int = N_CAP, progress=None, max_bytes=None, image_bytes=None) -> dict:
+                       seed: int = 0, n_cap: int = N_CAP, progress=None, max_bytes=None, image_bytes=None,
+                       kind=None) -> dict:
     """The smallest storage whose *certified* bound e_bound meets the tolerance (docs/certify.md).
 
     Candidates: the model's best integer configuration for each budget of a 15 % ladder
@@ -300,17 +311,17 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
     ``max_bytes`` (with ``image_bytes(config)``): configurations with more image bytes are skipped, and
     ``best`` is None when none within it is certified (instead of the error).
     """
-    cap_bits = storage_bits(n_cap, 32, 32, 32)
+    cap_bits = storage_bits(n_cap, 32, 32, 32, model.k)
     tried, measured = [], {}
     for c in tolerance_ladder(model, tolerance_mm, n_cap):
         if max_bytes is not None and image_bytes(c) > max_bytes:
             continue
-        measured.update(measure_configs(ws, [c], n_random, seed))
+        measured.update(measure_configs(ws, [c], n_random, seed, kind=kind))
         tried.append(c)
         if progress:
             progress(1)
         if measured[c]["e_max_mm"] <= tolerance_mm:     # e_bound >= e_max: certify only these
-            measured[c]["e_bound_mm"] = certified_bound_mm(ws, c)
+            measured[c]["e_bound_mm"] = certified_bound_mm(ws, c, kind)
             if measured[c]["e_bound_mm"] <= tolerance_mm:
                 return {"best": c, "candidates": tried, "measured": measured}
     if max_bytes is not None:
@@ -320,10 +331,11 @@ def optimise_tolerance(ws: Workspace, model: ErrorModel, tolerance_mm: float, n_
                      f"tolerance of {tolerance_mm:g} mm")
 
 
-def certified_bound_mm(ws: Workspace, cfg) -> float:
-    """The certified maximum error e_bound (mm) of configuration ``cfg`` = (n, r_w, r_theta, r_A), converged."""
+def certified_bound_mm(ws: Workspace, cfg, kind=None) -> float:
+    """The certified maximum error e_bound (mm) of configuration ``cfg`` = (n, r_w, r_theta, r_A), converged
+    (``kind``: the table its ``build`` makes, as :func:`measure_configs`)."""
     from fixedpoint_som.certify import certify
-    return certify(build_table(ws, *cfg), joint=False).bound * 1000.0
+    return certify(build_table(ws, *cfg) if kind is None else kind.build(ws, *cfg), joint=False).bound * 1000.0
 
 
 def write_table(ws: Workspace, cfg, path) -> None:
@@ -347,21 +359,24 @@ def model_fit_ticks(quick: bool = False) -> int:
 
 
 def fit_model(ws: Workspace, n_random: int, seed: int, quick: bool = False, progress=None,
-              cache: bool = True) -> ErrorModel:
+              cache: bool = True, kind=None) -> ErrorModel:
     """The error model (5.2) fitted on ``ws`` with at most 20 000 random test points (``quick``: a smaller grid).
 
     With ``cache`` the fit is read from / written to the on-disk cache
-    (:mod:`fixedpoint_som.optimum.cache`: keyed by workspace, arm, protocol and grid).
+    (:mod:`fixedpoint_som.optimum.cache`: keyed by workspace, arm, protocol and grid, and ``kind``'s store
+    context).  ``kind``: as :func:`fixedpoint_som.optimum.model.fit_error_model`.
     """
     from .cache import load_model, model_key, store_model
     key = model_key(ws, min(n_random, 20_000), seed, quick)
+    if kind is not None and kind.store_context():     # e.g. a redundant arm's criterion: its own fit
+        key = {**key, "kind": kind.name, **kind.store_context()}
     if cache:
         model = load_model(key)
         if model is not None:
             if progress:
                 progress(model_fit_ticks(quick))
             return model
-    model, _ = fit_error_model(ws, n_random=min(n_random, 20_000), seed=seed, progress=progress,
+    model, _ = fit_error_model(ws, n_random=min(n_random, 20_000), seed=seed, progress=progress, kind=kind,
                                **(QUICK_MODEL_GRID if quick else {}))
     if cache:
         store_model(key, model)
@@ -412,7 +427,7 @@ def _budget_summary(budget_bytes: float, c: dict, e: dict) -> str:
 
 def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = None, tolerance_mm: float | None = None,
              n_random: int = 100_000, seed: int = 0, n_cap: int = N_CAP, image_bytes=None,
-             progress=None, cost=None, max_bytes=None) -> Optimum:
+             progress=None, cost=None, max_bytes=None, kind=None) -> Optimum:
     """The best configuration for a storage budget, or the smallest one meeting a tolerance.
 
     Exactly one of ``budget_bytes`` (:func:`optimise_budget`) and ``tolerance_mm``
@@ -427,7 +442,7 @@ def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = 
         raise ValueError("give exactly one of a storage budget or an error tolerance")
     notes = {}
     if budget_bytes is not None:
-        res = optimise_budget(ws, model, budget_bytes, n_random, seed, progress=progress, cost=cost)
+        res = optimise_budget(ws, model, budget_bytes, n_random, seed, progress=progress, cost=cost, kind=kind)
         rows = candidate_table(model, res["candidates"], res["measured"], budget_bits=budget_bytes * 8,
                                image_bytes=image_bytes, cost=cost)
         notes[res["rounded"]] = "rounded continuous optimum"
@@ -436,7 +451,7 @@ def find_optimum(ws: Workspace, model: ErrorModel, budget_bytes: float | None = 
             f"{res['measured'][res['best']]['e_bound_mm']:.4f} mm")
     else:
         res = optimise_tolerance(ws, model, tolerance_mm, n_random, seed, n_cap=n_cap, progress=progress,
-                                 max_bytes=max_bytes, image_bytes=image_bytes)
+                                 max_bytes=max_bytes, image_bytes=image_bytes, kind=kind)
         rows = candidate_table(model, res["candidates"], res["measured"], tolerance_mm=tolerance_mm,
                                image_bytes=image_bytes, cost=cost)
         summary = (f"tolerance {tolerance_mm:g} mm: smallest configuration whose certified bound e_bound meets it "

@@ -258,6 +258,19 @@ class ResolvedKind(LLMKind):
         from fixedpoint_som.sweep.kinds import kind_into_store
         return kind_into_store(store, ws, self, configs, n_random, seed, progress=progress)
 
+    def optimise(self, ws, budget_bytes=None, tolerance_mm=None, n_random=100_000, seed=0, model=None,
+                 quick_model=False, progress=None, max_bytes=None):
+        """The paper's optimiser (5.2)/(5.3) over this kind's own k-joint tables ((5.1) over k): the error model
+        fitted on them, every candidate built, measured and certified as :meth:`build` makes it."""
+        from fixedpoint_som.optimum.kinds import llm_choice
+        return llm_choice(ws, self, budget_bytes, tolerance_mm, n_random, seed, quick_model, progress, model,
+                          max_bytes, builds=True)
+
+    def tolerance_floor(self, ws, tolerance_mm, n_random=100_000, seed=0, model=None, quick_model=False):
+        from fixedpoint_som.optimum.optimise import fit_model, tolerance_ladder
+        model = model or fit_model(ws, n_random, seed, quick_model, kind=self)
+        return model, min((self.image_bytes(*c) for c in tolerance_ladder(model, tolerance_mm)), default=1 << 62)
+
     def describe_build(self, table, label) -> str:
         r = table.meta.get("redundancy") or {}
         b = table.meta.get("blocked")
