@@ -48,10 +48,6 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "blocked_neurons": ("1", "neurons whose cell lets a link meet an obstacle (their targets: status bit 3)"),
     "e_bound_answered_mm": ("mm", "certified bound over the unblocked neurons: every target the lookup answers"),
     "blocked": ("", "the neuron is blocked by an obstacle (its targets refused: status bit 3)"),
-    "tool_point_mm": ("mm", "largest sampled tool-point error over the pose set and its worst-case candidates (--pose)"),
-    "orientation_deg": ("deg", "largest sampled orientation error (the angle of R_hat R^T) over the pose set (--pose)"),
-    "tool_point_bound_mm": ("mm", "certified tool-point error of every unflagged pose (--pose, docs/pose.md)"),
-    "orientation_bound_deg": ("deg", "certified orientation error of every unflagged pose (--pose, docs/pose.md)"),
     "e_joint_bound_deg": ("deg", "certified maximum joint error over the whole cube (docs/certify.md)"),
     # lookup
     "x_m": ("m", "wrist position x"), "y_m": ("m", "wrist position y"), "z_m": ("m", "wrist position z"),
@@ -134,11 +130,13 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "e_orient_max_deg": ("deg", "largest orientation error (the angle of R_hat R^T) over the sampled poses"),
     "e_orient_mean_deg": ("deg", "mean orientation error"),
     "e_orient_p99_deg": ("deg", "99th percentile orientation error"),
-    "e_tool_worst_mm": ("mm", "largest tool-point error over samples and worst-case candidates"),
-    "e_orient_worst_deg": ("deg", "largest orientation error over samples and worst-case candidates"),
+    # evaluate --pose, and the pose columns of sweep --pose and optimize --pose
+    "e_tool_worst_mm": ("mm", "largest tool-point error over the sampled poses and their worst-case candidates"),
+    "e_orient_worst_deg": ("deg", "largest orientation error (the angle of R_hat R^T) over the sampled poses and "
+                                  "their worst-case candidates"),
     "e_position_bound_mm": ("mm", "the position table's certified bound over its cube"),
-    "e_tool_bound_mm": ("mm", "certified tool-point error of every unflagged pose"),
-    "e_orient_bound_deg": ("deg", "certified orientation error of every unflagged pose"),
+    "e_tool_bound_mm": ("mm", "certified tool-point error of every unflagged pose (docs/pose.md)"),
+    "e_orient_bound_deg": ("deg", "certified orientation error of every unflagged pose (docs/pose.md)"),
     "bound_quaternion_deg": ("deg", "certified bound term: the quaternion's quantisation"),
     "bound_wrist_abc_deg": ("deg", "certified bound term: the three wrist angles' arithmetic"),
     "bound_wrist_codes_deg": ("deg", "certified bound term: the joint 4-6 output codes"),

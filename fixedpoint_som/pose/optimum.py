@@ -57,7 +57,7 @@ def pose_optimum(ws, kinds, budget_bytes: float | None = None, tolerance_mm: flo
         if tolerance_mm is None:
             out["pose_met"] = True
             return out
-        tool, orient = fig["tool_point_bound_mm"], fig["orientation_bound_deg"]
+        tool, orient = fig["e_tool_bound_mm"], fig["e_orient_bound_deg"]
         orient_ok = orientation_tolerance_deg is None or orient <= orientation_tolerance_deg
         if tool <= tolerance_mm and orient_ok:
             out["pose_met"] = True

@@ -115,29 +115,29 @@ def pose_accuracy(table, r_R: int = DEFAULT_R_R, branch=1, singular_deg: float =
     return out
 
 
-POSE_ROW_COLUMNS = ("tool_point_mm", "orientation_deg")
-POSE_BOUND_COLUMNS = ("tool_point_bound_mm", "orientation_bound_deg")
+POSE_ROW_COLUMNS = ("e_tool_worst_mm", "e_orient_worst_deg")
+POSE_BOUND_COLUMNS = ("e_tool_bound_mm", "e_orient_bound_deg")
 
 
 def pose_figures(table, r_R: int = DEFAULT_R_R, branch=1, singular_deg: float = DEFAULT_SINGULAR_DEG,
                  n_random: int = DEFAULT_POSES, seed: int = DEFAULT_SEED, orientations: str = "cone",
                  cone_deg: float = DEFAULT_CONE_DEG, approach=DEFAULT_APPROACH, bound: bool = False,
                  position_bound_mm: float | None = None) -> dict:
-    """The pose figures of one table as a sweep or optimum row carries them: ``tool_point_mm`` and
-    ``orientation_deg``, the largest sampled errors over the pose set with its worst-case candidates
-    (``evaluate_pose``'s ``e_tool_worst_mm``, ``e_orient_worst_deg``), and with ``bound`` the certified
-    ``tool_point_bound_mm`` and ``orientation_bound_deg`` (``pose_bound``; the position table's
+    """The pose figures of one table as a sweep or optimum row carries them, under the names
+    :func:`pose_accuracy` (``evaluate --pose``) gives them: ``e_tool_worst_mm`` and ``e_orient_worst_deg``,
+    the largest sampled errors over the pose set with its worst-case candidates (``evaluate_pose``), and with
+    ``bound`` the certified ``e_tool_bound_mm`` and ``e_orient_bound_deg`` (``pose_bound``; the position table's
     certificate is ``position_bound_mm`` when the caller has it, else computed here).  None: no pose
     of the set was answered unflagged."""
     pt = pose_table(table, r_R=r_R, branch=branch, singular_deg=singular_deg)
     r = evaluate_pose(pt, n_random, seed, cone_deg, approach, orientations)
-    out = {"tool_point_mm": r["e_tool_worst_mm"], "orientation_deg": r["e_orient_worst_deg"]}
+    out = {"e_tool_worst_mm": r["e_tool_worst_mm"], "e_orient_worst_deg": r["e_orient_worst_deg"]}
     if bound:
         if position_bound_mm is None:
             from fixedpoint_som.kinds import kind_of
             position_bound_mm = kind_of(table).certify(table).bound * 1e3
         b = pose_bound(pt, position_bound_mm * 1e-3)
-        out.update({"tool_point_bound_mm": b["tool_mm"], "orientation_bound_deg": b["orient_deg"]})
+        out.update({"e_tool_bound_mm": b["tool_mm"], "e_orient_bound_deg": b["orient_deg"]})
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
 
 

@@ -90,6 +90,9 @@ def test_evaluate_and_certify_pose(table_file, capsys):
     assert int(r["poses"]) == 2000 and int(r["poses_ok"]) > 1500
     assert float(r["e_tool_worst_mm"]) <= float(r["e_tool_bound_mm"])
     assert float(r["e_orient_worst_deg"]) <= float(r["e_orient_bound_deg"])
+    # one set of names: sweep --pose and optimize --pose write their pose columns under evaluate's names
+    from fixedpoint_som.pose import POSE_BOUND_COLUMNS, POSE_ROW_COLUMNS
+    assert set(POSE_ROW_COLUMNS + POSE_BOUND_COLUMNS) <= set(r)
     code, out2, err = run(["certify", table_file, "--pose", "--format", "csv"], capsys)
     assert code == 0, err
     c = _rows(out2)[0]
@@ -144,27 +147,27 @@ def test_sweep_pose_columns_are_the_library_and_one_table(capsys):
     assert code == 0, err
     df = pd.read_csv(io.StringIO(out), comment="#")
     assert len(df) == 1
-    assert list(df.columns)[-5:] == ["e_bound_mm", "tool_point_mm", "orientation_deg", "tool_point_bound_mm",
-                                     "orientation_bound_deg"]
+    assert list(df.columns)[-5:] == ["e_bound_mm", "e_tool_worst_mm", "e_orient_worst_deg", "e_tool_bound_mm",
+                                     "e_orient_bound_deg"]
     tb = get_kind("llm").build(Workspace(), 4, 12, 12, 10)
     want = pose_figures(tb, n_random=300, seed=0, bound=True)
     for k, v in want.items():
         assert df[k][0] == pytest.approx(v, rel=1e-12)
     # certified >= sampled, and the tool point's bound holds the position table's certificate
-    assert df["tool_point_bound_mm"][0] >= df["tool_point_mm"][0]
-    assert df["orientation_bound_deg"][0] >= df["orientation_deg"][0]
-    assert df["tool_point_bound_mm"][0] >= df["e_bound_mm"][0]
+    assert df["e_tool_bound_mm"][0] >= df["e_tool_worst_mm"][0]
+    assert df["e_orient_bound_deg"][0] >= df["e_orient_worst_deg"][0]
+    assert df["e_tool_bound_mm"][0] >= df["e_bound_mm"][0]
     # without --pose the rows carry no pose column; without --bound no certified one
     code, out, err = run(SWEEP + ["--format", "csv"], capsys)
-    assert code == 0 and "tool_point" not in out
+    assert code == 0 and "e_tool_" not in out and "e_orient_" not in out
     code, out, err = run(SWEEP + ["--pose", "--poses", "300", "--format", "json"], capsys)
     assert code == 0, err
     import json
     doc = json.loads(out)
     row = doc["rows"][0] if isinstance(doc, dict) and "rows" in doc else doc[0] if isinstance(doc, list) else None
     assert row is not None, doc
-    assert isinstance(row["tool_point_mm"], float) and isinstance(row["orientation_deg"], float)
-    assert "tool_point_bound_mm" not in row and row["tool_point_mm"] == pytest.approx(want["tool_point_mm"])
+    assert isinstance(row["e_tool_worst_mm"], float) and isinstance(row["e_orient_worst_deg"], float)
+    assert "e_tool_bound_mm" not in row and row["e_tool_worst_mm"] == pytest.approx(want["e_tool_worst_mm"])
 
 
 @pytest.mark.parametrize("args, said_", [
@@ -198,12 +201,12 @@ def test_optimize_pose_tolerance_is_certified_on_the_chosen_table(tmp_path, caps
     doc = json.loads(out)
     c = doc["kinds"][0] if isinstance(doc["kinds"], list) else doc["kinds"]["rows"][0]
     assert c["note"].startswith("CHOSEN")
-    assert c["tool_point_bound_mm"] <= 4.0 and c["orientation_bound_deg"] <= 0.05
-    assert c["tool_point_mm"] <= c["tool_point_bound_mm"]
+    assert c["e_tool_bound_mm"] <= 4.0 and c["e_orient_bound_deg"] <= 0.05
+    assert c["e_tool_worst_mm"] <= c["e_tool_bound_mm"]
     tb = get_kind("llm").build(Workspace(), c["n"], c["r_w"], c["r_theta"], c["r_A"])
     got = pose_figures(tb, n_random=300, seed=0, bound=True)
-    assert got["tool_point_bound_mm"] == pytest.approx(c["tool_point_bound_mm"], rel=1e-9)
-    assert got["orientation_bound_deg"] == pytest.approx(c["orientation_bound_deg"], rel=1e-9)
+    assert got["e_tool_bound_mm"] == pytest.approx(c["e_tool_bound_mm"], rel=1e-9)
+    assert got["e_orient_bound_deg"] == pytest.approx(c["e_orient_bound_deg"], rel=1e-9)
     assert load_table(str(t)).shape == (c["n"],) * 3
     # an orientation the quaternion's bits cannot reach: refused, one line, exit 2, no table
     t2 = tmp_path / "t2.npz"
@@ -224,6 +227,6 @@ def test_optimize_pose_budget_shows_the_chosen_tables_pose_in_one_csv_table(caps
     chosen = df[df["note"].str.startswith("CHOSEN")]
     assert len(chosen) == 1
     c = chosen.iloc[0]
-    assert c["tool_point_mm"] <= c["tool_point_bound_mm"] and c["orientation_deg"] <= c["orientation_bound_deg"]
-    assert c["tool_point_bound_mm"] >= c["e_bound_mm"]
-    assert df[~df["note"].str.startswith("CHOSEN")]["tool_point_bound_mm"].isna().all()
+    assert c["e_tool_worst_mm"] <= c["e_tool_bound_mm"] and c["e_orient_worst_deg"] <= c["e_orient_bound_deg"]
+    assert c["e_tool_bound_mm"] >= c["e_bound_mm"]
+    assert df[~df["note"].str.startswith("CHOSEN")]["e_tool_bound_mm"].isna().all()

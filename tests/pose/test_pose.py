@@ -376,14 +376,14 @@ def test_with_pose_columns_is_pose_figures_per_row_and_lends_the_certificate():
     pb = kind.certify(tb).bound * 1e3
     got = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb}, rows[1]], kind, bound=True, n_random=200, seed=1)
     assert got[0] == {**rows[0], "e_bound_mm": pb, **pose_figures(tb, n_random=200, seed=1, bound=True)}
-    assert got[1]["tool_point_bound_mm"] >= got[1]["tool_point_mm"] > 0
-    assert got[1]["orientation_bound_deg"] >= got[1]["orientation_deg"] > 0
+    assert got[1]["e_tool_bound_mm"] >= got[1]["e_tool_worst_mm"] > 0
+    assert got[1]["e_orient_bound_deg"] >= got[1]["e_orient_worst_deg"] > 0
     # a position certificate lent by the row is the one the tool-point bound is built on
     fake = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb + 1.0}], kind, bound=True, n_random=200, seed=1)
-    assert fake[0]["tool_point_bound_mm"] == pytest.approx(got[0]["tool_point_bound_mm"] + 1.0, abs=1e-9)
+    assert fake[0]["e_tool_bound_mm"] == pytest.approx(got[0]["e_tool_bound_mm"] + 1.0, abs=1e-9)
     # sampled only: no certified column
-    assert set(with_pose_columns(ws, rows[:1], kind, n_random=200, seed=1)[0]) == set(rows[0]) | {"tool_point_mm",
-                                                                                                 "orientation_deg"}
+    assert set(with_pose_columns(ws, rows[:1], kind, n_random=200, seed=1)[0]) == set(rows[0]) | {"e_tool_worst_mm",
+                                                                                                 "e_orient_worst_deg"}
 
 
 def test_pose_optimum_refuses_an_orientation_tolerance_without_a_tolerance():
