@@ -894,10 +894,8 @@ def _pose_worst(fixed: int, c: dict, atan_features) -> int:
     def pos(*names):
         return max([0] + [c.get(n, 0) for n in names])
     base = fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + 3 * pos("clamp_lo", "clamp_hi")
-    per_atan = sum(pos(n) for n in atan_features)
-    no_fallback = base + 3 * per_atan
-    fallback = base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
-    return int(max(no_fallback, fallback))
+    per_atan = sum(pos(n) for n in atan_features)      # every call takes exactly three arctangents
+    return int(base + 3 * per_atan + max(0, c.get("fallback", 0) + pos("other_inside")))
 
 
 def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost | None = None) -> PoseCost:

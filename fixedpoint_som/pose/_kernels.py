@@ -145,7 +145,11 @@ def _horner(tab, k, j, u):
 @nb.njit(cache=True)
 def atan2m(y, x, tab):
     """(atan2(y, x), |(x, y)|): the one home of atan2 (module docstring; docs/pose.md (P5)).  The angle in BAM
-    within [-2^31, 2^31), the magnitude in the inputs' units; |x|, |y| < 2^31; (0, 0) -> (0, 0)."""
+    within [-2^31, 2^31), the magnitude in the inputs' units; |x|, |y| < 2^31; (0, 0) -> (0, 0).
+
+    Odd in y modulo a turn, bit for bit: atan2m(-y, x) = wrap(-atan2m(y, x)), as y's sign only decides ``neg``
+    after the fold (the division and the quadratic see |y| alike) and z + p, z - p (z = 0 or pi) are negatives
+    modulo 2^32; the other wrist branch's b is -b by it."""
     z = np.int64(0)
     if x < 0:
         x, y, z = -x, -y, np.int64(HALF)
@@ -265,8 +269,7 @@ def r03_int(codes, ks, ko, gs, revolute, ident, pre, atan, R, tmp, th, act, cs, 
 
 @nb.njit(cache=True)
 def wrist_euler(R03, rot, H, sb, atan):
-    """(a, b, c, r, m33): the ZYZ angles (BAM) of M = R03^T rot H^T on the branch of sign(sin b) = sb (+-1), and
-    the r and m33 the other branch's b takes (:func:`wrist_lookup`).
+    """(a, b, c): the ZYZ angles (BAM) of M = R03^T rot H^T on the branch of sign(sin b) = sb (+-1).
 
     Only M's third column and row are formed: u = rot h (h = H's third row), (m13, m23, m33) = R03^T u;
     w = R03[:, 2]^T rot, (m31, m32) = first two entries of H w.  Each entry one rshift 30.
@@ -285,7 +288,7 @@ def wrist_euler(R03, rot, H, sb, atan):
     a, r = atan2m(sb * m23, sb * m13, atan)
     c, _ = atan2m(sb * m32, -sb * m31, atan)
     b, _ = atan2m(sb * r, m33, atan)
-    return a, b, c, r, m33
+    return a, b, c
 
 
 @nb.njit(cache=True, inline="always")
@@ -313,7 +316,7 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb,
 
     ``codes`` (M, 3) the table's joint codes, ``status_in`` (M,) the bits so far.  The Euler angles e of the
     branch ``sb`` give q (:func:`wrist_joints`); with ``fallback`` a pose whose q leaves a limit takes the
-    other branch (a + pi, atan2(-sb r, m33), c + pi) when that one is inside; if neither is, STATUS_LIMIT (with the branch sb's q).
+    other branch (a + pi, -b, c + pi) when that one is inside; if neither is, STATUS_LIMIT (with the branch sb's q).
     code_j = sat(rshift(q_j kc_j - kd_j, gc_j), 0, cmax_j).  Singular when min(|b|, pi - |b|) < band.
     """
     R03 = np.empty((3, 3), dtype=np.int64)
@@ -327,16 +330,16 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb,
     q2 = np.empty(3, dtype=np.int64)
     for m in range(codes.shape[0]):
         r03_int(codes[m], ks, ko, gs, revolute, ident, pre, atan, R03, tmp, th, act, cs, sn)
-        e[0], e[1], e[2], r, m33 = wrist_euler(R03, rot[m], H, sb, atan)
+        e[0], e[1], e[2] = wrist_euler(R03, rot[m], H, sb, atan)
         st = np.int64(status_in[m])
         ab = abs(e[1])
         if ab < band or HALF - ab < band:
             st |= STATUS_SINGULAR
         inside = wrist_joints(e, sign, const, lo, hi, q)
         if not inside and fallback:
-            # the other branch: a + pi, c + pi exactly, b = atan2(-sb r, m33) (docs/pose.md section 3)
-            e[0], e[2] = wrap(e[0] + HALF), wrap(e[2] + HALF)
-            e[1], _ = atan2m(-sb * r, m33, atan)
+            # the other branch: a + pi, c + pi and -b exactly, -b = atan2(-sb r, m33) bit for bit (:func:`atan2m`
+            # is odd in y modulo a turn; docs/pose.md section 3): no fourth arctangent
+            e[0], e[1], e[2] = wrap(e[0] + HALF), wrap(-e[1]), wrap(e[2] + HALF)
             if wrist_joints(e, sign, const, lo, hi, q2):
                 inside = True
                 q[0], q[1], q[2] = q2[0], q2[1], q2[2]

@@ -15,7 +15,7 @@ import numpy as np
 from . import _kernels as PK
 from .core import PoseTable, table_joint_codes
 
-# summed over a lookup's arctangent calls (one function; their number follows from fallback):
+# summed over a lookup's three arctangent calls (one function; the other branch takes none):
 # the folds x < 0, y < 0 and |y| > |x| of the octant fold (the division and the polynomial are straight-line)
 JOINT_PATHS = ("up", "down", "below", "above")     # a joint moved a turn up, down, or outside below, above
 ATAN_FEATURES = ("atan_fold", "atan_neg", "atan_swap")
@@ -32,7 +32,7 @@ def _atan2_path(y: int, x: int):
 
 
 def _euler_path(R03, rot, H, sb):
-    """The three arctangent paths of pose_euler on branch sb, its angles and keep = (m13, m31, m33, r)."""
+    """The three arctangent paths of pose_euler on branch sb and its angles."""
     rs = lambda v: int(PK.rshift(np.int64(v), PK.ONE_BITS))    # noqa: E731
     u = [rs(sum(int(rot[i, k]) * int(H[2, k]) for k in range(3))) for i in range(3)]
     m13, m23, m33 = (rs(sum(int(R03[k, i]) * u[k] for k in range(3))) for i in range(3))
@@ -41,7 +41,7 @@ def _euler_path(R03, rot, H, sb):
     pa, (a, r) = _atan2_path(sb * m23, sb * m13)
     pc, (c, _) = _atan2_path(sb * m32, -sb * m31)
     pb, (b, _) = _atan2_path(sb * r, m33)
-    return (pa, pc, pb), [a, b, c], (m13, m31, m33, r)
+    return (pa, pc, pb), [a, b, c]
 
 
 def _joints_path(e, v):
@@ -102,15 +102,14 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
         def count(p):
             for name, n in zip(ATAN_FEATURES, p):
                 F[name][m] += n
-        paths, e, keep = _euler_path(R03, rot[m], v.H, sb)
+        paths, e = _euler_path(R03, rot[m], v.H, sb)
         for p in paths:
             count(p)
         _, _, inside = _joints_path(e, v)
         if not inside and bool(v.fallback):
-            F["fallback"][m] = 1
-            p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
-            count(p)
-            e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
+            F["fallback"][m] = 1       # the other branch: a + pi, -b, c + pi (no fourth arctangent)
+            e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), int(PK.wrap(np.int64(-e[1]))),
+                  int(PK.wrap(np.int64(e[2] + PK.HALF)))]
             F["other_inside"][m] = int(_joints_path(e2, v)[2])
     return F
 

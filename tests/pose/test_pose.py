@@ -166,6 +166,8 @@ def test_sincos_and_atan2_against_naive_and_math():
     for y, x in pairs:
         a, r = PK.atan2m(np.int64(y), np.int64(x), PK.ATAN_TAB)
         assert (a, r) == NP.atan2(y, x)
+        # odd in y modulo a turn, bit for bit (the other wrist branch's b is -b by it)
+        assert PK.atan2m(np.int64(-y), np.int64(x), PK.ATAN_TAB) == (PK.wrap(np.int64(-a)), r)
         if x or y:
             d = a * 2 * math.pi / PK.TURN - math.atan2(y, x)
             assert abs((d + math.pi) % (2 * math.pi) - math.pi) <= rho
@@ -363,7 +365,7 @@ def test_wrist_path_follows_the_lookup():
     np.testing.assert_array_equal(F["fallback"] & (1 - F["other_inside"]), (st & STATUS_LIMIT) != 0)
     assert F["fallback"].any() and F["other_inside"].any()
     for n in ("atan_fold", "atan_neg", "atan_swap"):
-        assert (F[n] <= 3 + F["fallback"]).all() and F[n].any()
+        assert (F[n] <= 3).all() and F[n].any()
     assert joint_paths_possible(pt) >= {"below", "above"}
 
 
