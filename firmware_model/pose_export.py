@@ -515,9 +515,8 @@ ONE = 1 << 30
 
 
 def _rs30(v: int) -> int:
-    """round(v / 2^30), half away from zero (fixedpoint_som.pose.rshift) on a Python int."""
-    r = (abs(v) + (1 << 29)) >> 30
-    return -r if v < 0 else r
+    """round(v / 2^30), half up (fixedpoint_som.pose.rshift) on a Python int: floor((v + 2^29) / 2^30)."""
+    return (v + (1 << 29)) >> 30
 
 
 class _Q30:

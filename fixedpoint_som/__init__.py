@@ -85,7 +85,7 @@ eq.      what                                                         result (un
 ======== ============================================================ ================ =====================================
 (P1)     spherical wrist: axes 4-6 meet; R = R03 Rz(a) Ry(b) Rz(c) H  wrist facts      `robot.spherical_wrist`
 (P2)     six-joint forward kinematics, the flange pose                4 x 4 (m)        `robot.pose_fk`
-(P3)     round(v / 2^s), half away from zero, on the magnitude        int              `pose.rshift`
+(P3)     round(v / 2^s), half up: floor((v + 2^(s-1)) / 2^s)          int              `pose.rshift`
 (P4)     cos, sin: a 256-angle table and a Taylor polynomial (3 LSB)  Q30              `pose.sincos`
 (P5)     atan2, |(x, y)|: octant fold, one division, table quadratic BAM, int         `pose.atan2m`
 (P6)     R of q, wrist centre c = p - R t (integer)                   Q30, codes       `pose.prepare_pose`

@@ -13,14 +13,14 @@ Numbers (docs/pose.md section 3)
 
 Rounding, written once: :func:`rshift`
 --------------------------------------
-Every narrowing of a wide product is ``rshift(v, s)`` = round(v / 2^s), **half away from
-zero, computed on the magnitude**:
+Every narrowing of a wide product is ``rshift(v, s)`` = round(v / 2^s), **half up**:
 
-    v >= 0:  (v + 2^(s-1)) >> s          v < 0:  -((-v + 2^(s-1)) >> s)
+    floor((v + 2^(s-1)) / 2^s)
 
-so the only right shift ever applied is of a non-negative number (never Python's ``//``
-floor or C's implementation-defined ``>>`` of a negative value); s = 0 returns v.  Its
-error is at most 1/2 LSB of the result, and it is odd-symmetric (rshift(-v) = -rshift(v)).
+(numba's ``>>`` of an int64 is the arithmetic shift, i.e. that floor; the C computes it on
+unsigned operands, never with C's implementation-defined ``>>`` of a negative value); s = 0
+returns v.  Its error is at most 1/2 LSB of the result (ties go up: rshift(-v) = -rshift(v)
+except at a tie).
 Saturation is explicit (:func:`sat`): clamp into [lo, hi].  Operands are widened to int64
 before every multiplication.
 
@@ -93,15 +93,10 @@ STATUS_ORIENTATION = 16  # the quaternion's norm^2 is off 1 by more than 1/16: n
 
 @nb.njit(cache=True, inline="always")
 def rshift(v, s):
-    """round(v / 2^s), half away from zero, on the magnitude (the module docstring); 0 <= s <= 62.
+    """round(v / 2^s), half up: floor((v + 2^(s-1)) / 2^s) (the module docstring); 0 <= s <= 62, |v| < 2^62.
 
-    Branch-free: with n = -(v < 0) (0 or all ones), |v| = (v ^ n) - n, r = (|v| + (2^s >> 1)) >> s, and the
-    sign restored by (r ^ n) - n; the shift is of the non-negative |v| + 2^(s-1) only.
-    """
-    n = -np.int64(v < 0)
-    a = (v ^ n) - n
-    r = (a + ((np.int64(1) << s) >> 1)) >> s
-    return (r ^ n) - n
+    Branch-free: one addition and numba's arithmetic shift of an int64 (the floor)."""
+    return (v + ((np.int64(1) << s) >> 1)) >> s
 
 
 @nb.njit(cache=True, inline="always")

@@ -26,9 +26,8 @@ G_SLOPE = 0.7072                     # d sqrt(1 + t^2) / dt = t / sqrt(1 + t^2) 
 
 
 def _rs(v, s):
-    """rshift over an int64 array: round(v / 2^s), half away from zero (``_kernels.rshift``)."""
-    a = np.abs(v)
-    return np.sign(v) * ((a + (1 << (s - 1))) >> s)
+    """rshift over an int64 array: round(v / 2^s), half up (``_kernels.rshift``): floor((v + 2^(s-1)) / 2^s)."""
+    return (v + (1 << (s - 1))) >> s
 
 
 def _polynomial_errors():

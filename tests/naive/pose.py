@@ -10,6 +10,7 @@ pose in float64 by the same decomposition (the workspace's exact position invers
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -21,11 +22,10 @@ BAM = TURN / (2 * math.pi)
 
 
 def rshift(v: int, s: int) -> int:
-    """round(v / 2^s), ties away from zero."""
+    """round(v / 2^s), ties up: the floor of v / 2^s + 1/2, in exact rationals."""
     if s <= 0:
         return v
-    h = 1 << (s - 1)
-    return (v + h) >> s if v >= 0 else -((-v + h) >> s)
+    return math.floor(Fraction(v, 1 << s) + Fraction(1, 2))
 
 
 def wrap(a: int) -> int:

@@ -133,14 +133,15 @@ def test_six_joint_dh_file_and_urdf(tmp_path):
 
 # ------------------------------------------------------------------------------------ arithmetic
 
-def test_rshift_is_round_half_away_from_zero():
+def test_rshift_is_round_half_up():
     rng = np.random.default_rng(1)
     for v in list(rng.integers(-2 ** 62, 2 ** 62, 2000)) + [-3, -2, -1, 0, 1, 2, 3, 5, -5]:
         for s in (0, 1, 2, 7, 30, 45):
             want = Fraction(int(v), 2 ** s)
-            r = math.floor(abs(want) + Fraction(1, 2)) * (1 if want >= 0 else -1)
-            assert PK.rshift(np.int64(v), s) == r == NP.rshift(int(v), s)
-            assert PK.rshift(np.int64(-v), s) == -PK.rshift(np.int64(v), s)
+            r = PK.rshift(np.int64(v), s)
+            assert r == NP.rshift(int(v), s)
+            assert abs(r - want) <= Fraction(1, 2) and (abs(r - want) < Fraction(1, 2) or r > want)   # ties up
+    assert [int(PK.rshift(np.int64(v), 1)) for v in (-3, -1, 1, 3)] == [-1, 0, 1, 2]
 
 
 def test_sincos_and_atan2_against_naive_and_math():
