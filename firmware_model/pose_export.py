@@ -59,17 +59,19 @@ def quat_text(N: str, up: int) -> str:
     on an unflagged pose every entry is within |q|^2 <= 17/16 2^30 < 2^31 and v9 = |q|^2 2^30 lies in [0, 2^32],
     so the int32 reading of each entry is exact and v9 - ONE + ONE/16 modulo 2^32 exceeds ONE/8 exactly when
     |v9 - ONE| > ONE/16 (the negative side wraps above 2^31; v9 = 2^32 reads as 0, off either way).  Else
-    64-bit products, each entry rounded to Q30 (pose_rs).  The test is branch-free; a flagged pose takes R = I."""
+    64-bit products, each entry rounded to Q30 (pose_rs).  The test is branch-free, and so is the choice of R = I
+    for a flagged pose: each entry masked by keep (all ones on an orientation, 0 when flagged), the diagonal's
+    ONE by its complement (no branch, the same instructions on every pose)."""
     one, one16, one8 = 1 << 30, 1 << 26, 1 << 27
-    test = (f"    st = (int)((UINT64_C({one8}) - (uint32_t)(v[9] - {one}u + {one16}u)) >> 63)"
-            f" * {N}_POSE_STATUS_ORIENTATION;")
+    test = (f"    flag = (uint32_t)((UINT64_C({one8}) - (uint32_t)(v[9] - {one}u + {one16}u)) >> 63);\n"
+            f"    st = (int)flag * {N}_POSE_STATUS_ORIENTATION;\n    keep = flag - 1u;")
     if up >= 0:
         prod = ("        uint32_t w = (uint32_t)qc[0], x = (uint32_t)qc[1], y = (uint32_t)qc[2], z = (uint32_t)qc[3];\n"
                 "        uint32_t ww = w * w, xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z;\n"
                 "        uint32_t wx = w * x, wy = w * y, wz = w * z;\n")
         two, typ = "2u", "uint32_t"
         to_q30 = f"    for (i = 0; i < 10; i++) v[i] <<= {up}u;\n" if up else ""
-        read = "pose_i32(v[3 * i + j])"
+        read = "v[{k}]"
     else:
         prod = ("        int32_t w = qc[0], x = qc[1], y = qc[2], z = qc[3];\n"
                 "        int64_t ww = pose_mul(w, w), xx = pose_mul(x, x), yy = pose_mul(y, y), zz = pose_mul(z, z);\n"
@@ -77,15 +79,15 @@ def quat_text(N: str, up: int) -> str:
                 "        int64_t wx = pose_mul(w, x), wy = pose_mul(w, y), wz = pose_mul(w, z);\n")
         two, typ = "2", "int64_t"
         to_q30 = f"    for (i = 0; i < 10; i++) v[i] = pose_rs(v[i], {-up}u);\n"
-        read = "(int32_t)v[3 * i + j]"
+        read = "(uint32_t)v[{k}]"
         test = test.replace("(uint32_t)(v[9] - ", "(uint32_t)((uint64_t)v[9] - ")
-    return (f"    {typ} v[10];\n    {{\n{prod}"
+    rot = "\n".join(f"    rot[{i}][{j}] = pose_i32(({read.format(k=3 * i + j)} & keep)"
+                    + (f" | ({one}u & ~keep));" if i == j else ");") for i in range(3) for j in range(3))
+    return (f"    {typ} v[10];\n    uint32_t flag, keep;\n    {{\n{prod}"
             f"        v[0] = ww + xx - yy - zz; v[1] = {two} * (xy - wz); v[2] = {two} * (xz + wy);\n"
             f"        v[3] = {two} * (xy + wz); v[4] = ww - xx + yy - zz; v[5] = {two} * (yz - wx);\n"
             f"        v[6] = {two} * (xz - wy); v[7] = {two} * (yz + wx); v[8] = ww - xx - yy + zz; v[9] = ww + xx + yy + zz;\n"
-            f"    }}\n{to_q30}{test}\n"
-            "    for (i = 0; i < 3; i++)\n        for (j = 0; j < 3; j++)\n"
-            f"            rot[i][j] = st == 0 ? {read} : (i == j ? {one} : 0);")
+            f"    }}\n{to_q30}{test}\n{rot}")
 
 
 def joints_text(v) -> str:

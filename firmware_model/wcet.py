@@ -904,9 +904,9 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     The call is ``NAME_lookup`` of the wrist centre (its own certified worst case, :func:`certify`, ``lookup``)
     plus the rest, counted on every call as the total less the instructions from ``NAME_lookup``'s entry back to
     the caller (``firmware_model.pose_export.pose_call_counts``).  The rest is straight-line code but for the
-    branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation and orientation, the tool
-    point's clamps, the arctangents' octant folds, the fallback and whether the other
-    branch is inside; the roundings, the orientation, singular and limit tests, the codes' saturation and the
+    branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation, the tool point's clamps, the
+    three arctangents' octant folds, the fallback and whether the other branch is inside; the roundings, the
+    orientation test and R = I of a flagged pose, the singular and limit tests, the codes' saturation and the
     ARMv6-M products' signs are branch-free), so its count is ``fixed + sum_k c_k f_k`` with integer costs,
     fitted and checked exact on every measured call; its maximum takes each group at its largest count (every
     input is a pose: no count exceeds it).  A feature no call exercised leaves the worst case uncertified."""

@@ -1,11 +1,12 @@
 """The path a pose takes through the integer wrist lookup: the structural quantities its branches test.
 
 :func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
-branches on: the quaternion's saturations and the orientation flag (a flagged pose takes R = I), the tool
-point's clamps, for each arctangent call its octant fold (x < 0, y < 0, |y| > |x|), and the branch
-fallback and whether the other branch is inside.  Everything else the C computes without a branch (the
-roundings, the orientation and singular tests, each joint's limit tests -- int32 intervals fixed at export --,
-the codes' saturation and, on ARMv6-M, the products' signs), so no other value changes the count.
+branches on: the quaternion's saturations, the tool point's clamps, for each of the three arctangent calls
+its octant fold (x < 0, y < 0, |y| > |x|), and the branch fallback and whether the other branch is inside; and
+the orientation flag (the C chooses R = I for a flagged pose by masks, so its fitted cost is 0 there).
+Everything else the C computes without a branch (the roundings, the orientation and singular tests, each
+joint's limit tests -- int32 intervals fixed at export --, the codes' saturation and, on ARMv6-M, the
+products' signs), so no other value changes the count.
 ``firmware_model.wcet.certify_pose`` fits the C's instruction count to them (docs/pose.md section 8).
 """
 from __future__ import annotations
