@@ -8,7 +8,7 @@ Usage: python benchmarks/pose_goals.py [--table trilinear:16:16,16,8] [--layout 
    orientation error (deg); the sampled errors over ``--poses`` poses with worst-case candidates beside.
 2. Flash: the export with the pose (``firmware_model.codegen.Export(..., pose=pt)``), cross-compiled for the
    Cortex-M3 with NAME_NO_FLOAT: .text + .rodata + .data of NAME.c (the table image, the pose constants and
-   CORDIC's angle table, and every integer entry's code).
+   the sin/cos and arctangent tables, and every integer entry's code).
 3. Cortex-M3 instructions (qemu trace, firmware_model.targets) of NAME_pose_lookup on ``--calls`` poses of
    the set (and poses where the chosen branch leaves a limit and the other one is taken), beside a
    closed-form six-joint IK in soft-float double on the same poses in the same run; the certified worst case over

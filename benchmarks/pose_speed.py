@@ -5,7 +5,7 @@ Usage: python benchmarks/pose_speed.py [--n 16] [--bits 16,16,14] [--rR 16] [--q
 
 One numba thread (one core).  Times the whole integer pose lookup of raw codes
 (``fixedpoint_som.pose.pose_lookup_codes``: wrist centre, the position table's lookup, R03 and
-the wrist's CORDIC) over ``--queries`` poses of the pose set, as wall time and as the process's
+the wrist's sines, cosines and arctangents) over ``--queries`` poses of the pose set, as wall time and as the process's
 CPU time (the shared host's other jobs lengthen the wall time, not the CPU time), medians of
 ``--repeats`` runs after a warm-up, the position table's lookup alone, and the effective clock of a
 core (``benchmarks/cpu_clock.c``, in wall time) to read the wall rate as cycles per pose.  Then ``evaluate_pose`` over
