@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S,
+from fixedpoint_som.pose import (STATUS_CLAMPED, STATUS_ORIENTATION, STATUS_SINGULAR, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S1, ATAN_S2,
                                  SC_BITS, SC_TAB, SC_P, SC_K3, decode_pose_joints, encode_pose, flange_pose,
                                  pose_lookup_codes, pose_set,
                                  quaternion_from_matrix)
@@ -50,6 +50,16 @@ def _arr(ctype: str, name: str, vals, lit=str) -> str:
 def _rows(ctype: str, name: str, rows, lit=str) -> str:
     body = ", ".join("{" + ", ".join(lit(x) for x in r) + "}" for r in rows)
     return f"static const {ctype} {name}[{len(rows)}][{len(rows[0])}] = {{{body}}};"
+
+
+def _atan_c_tab() -> np.ndarray:
+    """The C's ``pose_atan_tab``: ATAN_TAB with rows 0 and 3 (c0) less 2^(31-S1) and rows 1 and 4 (c1) less
+    2^(31-S2), the offsets of pose_horner's unsigned roundings (the quadratic's values unchanged, modulo 2^32)."""
+    tab = ATAN_TAB.copy()
+    tab[[0, 3]] -= 1 << (31 - ATAN_S1)
+    tab[[1, 4]] -= 1 << (31 - ATAN_S2)
+    assert np.abs(tab).max() < 1 << 31
+    return tab
 
 
 def quat_text(N: str, up: int) -> str:
@@ -341,8 +351,9 @@ class PosePart:
         return fragment("pose.c.in", name=n, NAME=N, sc_n=1 << SC_BITS, centre=centre, codes=codes, joints=joints_text(v),
                         sc_tab=",\n".join(sc_rows), sc_half=1 << (31 - SC_BITS), sc_shift=32 - SC_BITS,
                         sc_mask=(1 << (32 - SC_BITS)) - 1, sc_p=SC_P, sc_k3=SC_K3,
-                        atan_n=ATAN_TAB.shape[1], atan_half=1 << (ATAN_USH - 1), atan_f=ATAN_F, atan_ush=ATAN_USH, atan_s=ATAN_S,
-                        atan_tab=",\n".join("    {" + ", ".join(str(int(x)) for x in row) + "}" for row in ATAN_TAB),
+                        atan_n=ATAN_TAB.shape[1], atan_half=1 << (ATAN_USH - 1), atan_f=ATAN_F, atan_ush=ATAN_USH, atan_s1=ATAN_S1, atan_s2=ATAN_S2,
+                        atan_b1=(1 << 31) + (1 << (ATAN_S1 - 1)), atan_b2=(1 << 31) + (1 << (ATAN_S2 - 1)),
+                        atan_tab=",\n".join("    {" + ", ".join(str(int(x)) for x in row) + "}" for row in _atan_c_tab()),
                         constants="\n".join(consts),
                         r03=r03_text(v), euler_u=euler_u_text(v), euler_m3=euler_m3_text(v),
                         turn=_i64(TURN), qmin=-(1 << qf), qmax=(1 << qf) - 1, qneg=1 << qf, quat=quat_text(N, up), one=one,

@@ -12,7 +12,7 @@ from .measure import (DEFAULT_APPROACH, DEFAULT_CONE_DEG, DEFAULT_POSES, DEFAULT
                       PoseSet, orientations, approach_candidates, natural_approach, pose_set, pose_errors, evaluate_pose)
 # jitted building blocks (no validation; the rounding rule and formats in ._kernels' docstring)
 from ._kernels import (rshift, sat, wrap, sincos, atan2m,  # noqa: F401,E402
-                       prepare as prepare_pose, wrist_lookup, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S,
+                       prepare as prepare_pose, wrist_lookup, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S1, ATAN_S2,
                        SC_BITS, SC_TAB, SC_P, SC_K3, SINCOS_LSB)
 from .bound import atan_residual, magnitude_residual, pose_bound  # noqa: F401,E402
 from .path import ATAN_FEATURES, JOINT_PATHS, joint_paths_possible, wrist_path  # noqa: F401,E402

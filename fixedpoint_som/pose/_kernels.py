@@ -32,9 +32,9 @@ rest (|rest| <= pi/256), one rotation of the table entry (docs/pose.md (P4)).
 0 <= y <= x (x < 0: negate both, add pi; y < 0: negate y; y > x: swap), both shifted left alike until x is in
 [2^30, 2^31) (exact), t = floor(y / floor(x / 2^15)) -- ONE unsigned 32-bit division; t / 2^15 is within
 1.0001 2^-15 of y / x --, atan(t / 2^15) by the nearest of the segment centres j / 32 (j = 0 .. 32) and its
-Taylor quadratic in integer Horner form (two rshift roundings, ``ATAN_TAB`` rows 0-2), the octant unfolded
-exactly; the magnitude |(x, y)| = x sqrt(1 + t^2) by the same segment's quadratic (Q30, rows 3-5) and one
-rounding.
+Taylor quadratic in integer Horner form (two rshift roundings, ``ATAN_TAB`` rows 0-2; every product and sum of
+the quadratic below 2^31, so 32-bit products in the C), the octant unfolded exactly; the magnitude
+|(x, y)| = x sqrt(1 + t^2) by the same segment's quadratic (Q30, rows 3-5) and one rounding.
 """
 from __future__ import annotations
 
@@ -53,13 +53,14 @@ QUARTER = 1 << 30
 ATAN_F = 15              # t = y / x in Q15: the division's quotient
 ATAN_SEG = 32            # segment centres j / ATAN_SEG, j = 0 .. ATAN_SEG (t reaches 1 + 2^-15: j = 32 holds it)
 ATAN_USH = 10            # u = t - j 2^10 in [-2^9, 2^9)
-ATAN_S = 15              # Horner: p = c0 + rshift(u (c1 + rshift(u c2, S)), S)
+ATAN_S1 = 7              # Horner: p = c0 + rshift(u (c1 + rshift(u c2, S2)), S1), every product below 2^31:
+ATAN_S2 = 15             # |u| <= 2^9, |c1| + |u c2| / 2^S2 < 2^21.6, |c2| <= 2^21 (docs/pose.md (P5))
 
 
 def _atan_tab():
     """(6, ATAN_SEG + 1) int64: per centre tj = j / ATAN_SEG the Taylor coefficients, per unit of u (t in Q15), of
-    atan(t) in BAM (rows 0-2) and of sqrt(1 + t^2) in Q30 (rows 3-5): c0 = f(tj), c1 = f'(tj) 2^(S-15),
-    c2 = f''(tj) / 2 2^(2S-30), each rounded once to the nearest integer."""
+    atan(t) in BAM (rows 0-2) and of sqrt(1 + t^2) in Q30 (rows 3-5): c0 = f(tj), c1 = f'(tj) 2^(S1-15),
+    c2 = f''(tj) / 2 2^(S1+S2-30), each rounded once to the nearest integer."""
     bam = TURN / (2 * math.pi)
     tab = np.zeros((6, ATAN_SEG + 1), dtype=np.int64)
     for j in range(ATAN_SEG + 1):
@@ -67,7 +68,7 @@ def _atan_tab():
         g = math.sqrt(1.0 + t * t)
         for k, f in enumerate((math.atan(t) * bam, bam / (1 + t * t), -bam * t / (1 + t * t) ** 2,
                                g * ONE, t / g * ONE, 0.5 / g ** 3 * ONE)):
-            tab[k, j] = int(round(f * 2.0 ** [0, ATAN_S - ATAN_F, 2 * ATAN_S - 2 * ATAN_F][k % 3]))
+            tab[k, j] = int(round(f * 2.0 ** [0, ATAN_S1 - ATAN_F, ATAN_S1 + ATAN_S2 - 2 * ATAN_F][k % 3]))
     return tab
 
 
@@ -133,8 +134,8 @@ def sincos(a):
 
 @nb.njit(cache=True, inline="always")
 def _horner(tab, k, j, u):
-    """Row k's quadratic of segment j at u: c0 + rshift(u (c1 + rshift(u c2, S)), S)."""
-    return tab[k, j] + rshift(u * (tab[k + 1, j] + rshift(u * tab[k + 2, j], ATAN_S)), ATAN_S)
+    """Row k's quadratic of segment j at u: c0 + rshift(u (c1 + rshift(u c2, S2)), S1) (both products < 2^31)."""
+    return tab[k, j] + rshift(u * (tab[k + 1, j] + rshift(u * tab[k + 2, j], ATAN_S2)), ATAN_S1)
 
 
 @nb.njit(cache=True)

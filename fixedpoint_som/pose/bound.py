@@ -39,7 +39,7 @@ def _polynomial_errors():
     tab = PK.ATAN_TAB
 
     def horner(k):
-        return tab[k, j] + _rs(u * (tab[k + 1, j] + _rs(u * tab[k + 2, j], PK.ATAN_S)), PK.ATAN_S)
+        return tab[k, j] + _rs(u * (tab[k + 1, j] + _rs(u * tab[k + 2, j], PK.ATAN_S2)), PK.ATAN_S1)
     tf = t / float(1 << PK.ATAN_F)
     ea = np.abs(horner(0) * BAM_RAD - np.arctan(tf)).max()
     eg = np.abs(horner(3) * LSB - np.sqrt(1.0 + tf * tf)).max()

@@ -48,11 +48,11 @@ def sincos(a: int):
 
 def _taylor(j: int):
     """Segment j (centre j/32) of t in Q15: atan (BAM) and sqrt(1 + t^2) (Q30) Taylor coefficients per unit
-    of t - j 2^10, scaled for the Horner shifts of 15 (c1 2^0, c2 2^0: 2^(15-15), 2^(30-30))."""
+    of t - j 2^10, scaled for the Horner shifts 7 (outer) and 15 (inner): c1 2^(7-15), c2 2^(7+15-30)."""
     t = j / 32
     g = math.sqrt(1 + t * t)
-    return ([round(math.atan(t) * BAM), round(BAM / (1 + t * t)), round(-BAM * t / (1 + t * t) ** 2)],
-            [round(g * ONE), round(t / g * ONE), round(0.5 / g ** 3 * ONE)])
+    return ([round(math.atan(t) * BAM), round(BAM / (1 + t * t) / 256), round(-BAM * t / (1 + t * t) ** 2 / 256)],
+            [round(g * ONE), round(t / g * ONE / 256), round(0.5 / g ** 3 * ONE / 256)])
 
 
 def atan2(y: int, x: int):
@@ -73,12 +73,12 @@ def atan2(y: int, x: int):
     j = (t + 512) // 1024
     u = t - 1024 * j
     ca, cg = _taylor(j)
-    p = ca[0] + rshift(u * (ca[1] + rshift(u * ca[2], 15)), 15)
+    p = ca[0] + rshift(u * (ca[1] + rshift(u * ca[2], 15)), 7)
     if swap:
         p = QUARTER - p
     if neg:
         p = -p
-    return wrap(z + p), rshift(x * (cg[0] + rshift(u * (cg[1] + rshift(u * cg[2], 15)), 15)), 30)
+    return wrap(z + p), rshift(x * (cg[0] + rshift(u * (cg[1] + rshift(u * cg[2], 15)), 7)), 30)
 
 
 def matmul(A, B):

@@ -176,6 +176,20 @@ def test_sincos_and_atan2_against_naive_and_math():
     assert PK.atan2m(np.int64(0), np.int64(0), PK.ATAN_TAB) == (0, 0)
 
 
+def test_atan_quadratic_fits_32_bits_for_every_segment_and_rest():
+    """(P5)'s Horner products and sums, over every segment j and every rest u the division can leave (and more:
+    all |u| <= 2^9), stay below 2^31 with the rounding's offset added: the C's 32-bit products are exact."""
+    tab = PK.ATAN_TAB
+    u = np.arange(-(1 << (PK.ATAN_USH - 1)), (1 << (PK.ATAN_USH - 1)) + 1, dtype=np.int64)[:, None]
+    for k in (0, 3):
+        inner = u * tab[k + 2][None, :]
+        t = tab[k + 1][None, :] + ((inner + (1 << (PK.ATAN_S2 - 1))) >> PK.ATAN_S2)
+        outer = u * t
+        for v, s in ((inner, PK.ATAN_S2), (outer, PK.ATAN_S1)):
+            assert np.abs(v).max() + (1 << (s - 1)) < 1 << 31
+        assert np.abs(tab[k] + ((outer + (1 << (PK.ATAN_S1 - 1))) >> PK.ATAN_S1)).max() < 1 << 31
+
+
 # ------------------------------------------------------------------------------------ the lookup, bit for bit
 
 def _edge_poses(pt, n, seed):
