@@ -894,10 +894,8 @@ def _pose_worst(fixed: int, c: dict, atan_features) -> int:
     def pos(*names):
         return max([0] + [c.get(n, 0) for n in names])
     base = fixed + 4 * pos("qsat_lo", "qsat_hi") + pos("orientation") + 3 * pos("clamp_lo", "clamp_hi")
-    per_atan = sum(pos(n) for n in atan_features)
-    no_fallback = base + 3 * per_atan
-    fallback = base + c.get("fallback", 0) + pos("other_inside") + 4 * per_atan
-    return int(max(no_fallback, fallback))
+    per_atan = sum(pos(n) for n in atan_features)      # every call takes exactly three arctangents
+    return int(base + 3 * per_atan + max(0, c.get("fallback", 0) + pos("other_inside")))
 
 
 def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost | None = None) -> PoseCost:
@@ -906,9 +904,9 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     The call is ``NAME_lookup`` of the wrist centre (its own certified worst case, :func:`certify`, ``lookup``)
     plus the rest, counted on every call as the total less the instructions from ``NAME_lookup``'s entry back to
     the caller (``firmware_model.pose_export.pose_call_counts``).  The rest is straight-line code but for the
-    branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation and orientation, the tool
-    point's clamps, the arctangents' octant folds, the fallback and whether the other
-    branch is inside; the roundings, the orientation, singular and limit tests, the codes' saturation and the
+    branches :func:`fixedpoint_som.pose.wrist_path` names (quaternion saturation, the tool point's clamps, the
+    three arctangents' octant folds, the fallback and whether the other branch is inside; the roundings, the
+    orientation test and R = I of a flagged pose, the singular and limit tests, the codes' saturation and the
     ARMv6-M products' signs are branch-free), so its count is ``fixed + sum_k c_k f_k`` with integer costs,
     fitted and checked exact on every measured call; its maximum takes each group at its largest count (every
     input is a pose: no count exceeds it).  A feature no call exercised leaves the worst case uncertified."""

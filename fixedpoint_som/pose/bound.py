@@ -26,9 +26,8 @@ G_SLOPE = 0.7072                     # d sqrt(1 + t^2) / dt = t / sqrt(1 + t^2) 
 
 
 def _rs(v, s):
-    """rshift over an int64 array: round(v / 2^s), half away from zero (``_kernels.rshift``)."""
-    a = np.abs(v)
-    return np.sign(v) * ((a + (1 << (s - 1))) >> s)
+    """rshift over an int64 array: round(v / 2^s), half up (``_kernels.rshift``): floor((v + 2^(s-1)) / 2^s)."""
+    return (v + (1 << (s - 1))) >> s
 
 
 def _polynomial_errors():
@@ -40,7 +39,7 @@ def _polynomial_errors():
     tab = PK.ATAN_TAB
 
     def horner(k):
-        return tab[k, j] + _rs(u * (tab[k + 1, j] + _rs(u * tab[k + 2, j], PK.ATAN_S)), PK.ATAN_S)
+        return tab[k, j] + _rs(u * (tab[k + 1, j] + _rs(u * tab[k + 2, j], PK.ATAN_S2)), PK.ATAN_S1)
     tf = t / float(1 << PK.ATAN_F)
     ea = np.abs(horner(0) * BAM_RAD - np.arctan(tf)).max()
     eg = np.abs(horner(3) * LSB - np.sqrt(1.0 + tf * tf)).max()

@@ -133,14 +133,15 @@ def test_six_joint_dh_file_and_urdf(tmp_path):
 
 # ------------------------------------------------------------------------------------ arithmetic
 
-def test_rshift_is_round_half_away_from_zero():
+def test_rshift_is_round_half_up():
     rng = np.random.default_rng(1)
     for v in list(rng.integers(-2 ** 62, 2 ** 62, 2000)) + [-3, -2, -1, 0, 1, 2, 3, 5, -5]:
         for s in (0, 1, 2, 7, 30, 45):
             want = Fraction(int(v), 2 ** s)
-            r = math.floor(abs(want) + Fraction(1, 2)) * (1 if want >= 0 else -1)
-            assert PK.rshift(np.int64(v), s) == r == NP.rshift(int(v), s)
-            assert PK.rshift(np.int64(-v), s) == -PK.rshift(np.int64(v), s)
+            r = PK.rshift(np.int64(v), s)
+            assert r == NP.rshift(int(v), s)
+            assert abs(r - want) <= Fraction(1, 2) and (abs(r - want) < Fraction(1, 2) or r > want)   # ties up
+    assert [int(PK.rshift(np.int64(v), 1)) for v in (-3, -1, 1, 3)] == [-1, 0, 1, 2]
 
 
 def test_sincos_and_atan2_against_naive_and_math():
@@ -166,11 +167,27 @@ def test_sincos_and_atan2_against_naive_and_math():
     for y, x in pairs:
         a, r = PK.atan2m(np.int64(y), np.int64(x), PK.ATAN_TAB)
         assert (a, r) == NP.atan2(y, x)
+        # odd in y modulo a turn, bit for bit (the other wrist branch's b is -b by it)
+        assert PK.atan2m(np.int64(-y), np.int64(x), PK.ATAN_TAB) == (PK.wrap(np.int64(-a)), r)
         if x or y:
             d = a * 2 * math.pi / PK.TURN - math.atan2(y, x)
             assert abs((d + math.pi) % (2 * math.pi) - math.pi) <= rho
             assert abs(r - math.hypot(x, y)) <= math.hypot(x, y) * rel + 0.5
     assert PK.atan2m(np.int64(0), np.int64(0), PK.ATAN_TAB) == (0, 0)
+
+
+def test_atan_quadratic_fits_32_bits_for_every_segment_and_rest():
+    """(P5)'s Horner products and sums, over every segment j and every rest u the division can leave (and more:
+    all |u| <= 2^9), stay below 2^31 with the rounding's offset added: the C's 32-bit products are exact."""
+    tab = PK.ATAN_TAB
+    u = np.arange(-(1 << (PK.ATAN_USH - 1)), (1 << (PK.ATAN_USH - 1)) + 1, dtype=np.int64)[:, None]
+    for k in (0, 3):
+        inner = u * tab[k + 2][None, :]
+        t = tab[k + 1][None, :] + ((inner + (1 << (PK.ATAN_S2 - 1))) >> PK.ATAN_S2)
+        outer = u * t
+        for v, s in ((inner, PK.ATAN_S2), (outer, PK.ATAN_S1)):
+            assert np.abs(v).max() + (1 << (s - 1)) < 1 << 31
+        assert np.abs(tab[k] + ((outer + (1 << (PK.ATAN_S1 - 1))) >> PK.ATAN_S1)).max() < 1 << 31
 
 
 # ------------------------------------------------------------------------------------ the lookup, bit for bit
@@ -363,7 +380,7 @@ def test_wrist_path_follows_the_lookup():
     np.testing.assert_array_equal(F["fallback"] & (1 - F["other_inside"]), (st & STATUS_LIMIT) != 0)
     assert F["fallback"].any() and F["other_inside"].any()
     for n in ("atan_fold", "atan_neg", "atan_swap"):
-        assert (F[n] <= 3 + F["fallback"]).all() and F[n].any()
+        assert (F[n] <= 3).all() and F[n].any()
     assert joint_paths_possible(pt) >= {"below", "above"}
 
 
@@ -376,14 +393,14 @@ def test_with_pose_columns_is_pose_figures_per_row_and_lends_the_certificate():
     pb = kind.certify(tb).bound * 1e3
     got = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb}, rows[1]], kind, bound=True, n_random=200, seed=1)
     assert got[0] == {**rows[0], "e_bound_mm": pb, **pose_figures(tb, n_random=200, seed=1, bound=True)}
-    assert got[1]["tool_point_bound_mm"] >= got[1]["tool_point_mm"] > 0
-    assert got[1]["orientation_bound_deg"] >= got[1]["orientation_deg"] > 0
+    assert got[1]["e_tool_bound_mm"] >= got[1]["e_tool_worst_mm"] > 0
+    assert got[1]["e_orient_bound_deg"] >= got[1]["e_orient_worst_deg"] > 0
     # a position certificate lent by the row is the one the tool-point bound is built on
     fake = with_pose_columns(ws, [{**rows[0], "e_bound_mm": pb + 1.0}], kind, bound=True, n_random=200, seed=1)
-    assert fake[0]["tool_point_bound_mm"] == pytest.approx(got[0]["tool_point_bound_mm"] + 1.0, abs=1e-9)
+    assert fake[0]["e_tool_bound_mm"] == pytest.approx(got[0]["e_tool_bound_mm"] + 1.0, abs=1e-9)
     # sampled only: no certified column
-    assert set(with_pose_columns(ws, rows[:1], kind, n_random=200, seed=1)[0]) == set(rows[0]) | {"tool_point_mm",
-                                                                                                 "orientation_deg"}
+    assert set(with_pose_columns(ws, rows[:1], kind, n_random=200, seed=1)[0]) == set(rows[0]) | {"e_tool_worst_mm",
+                                                                                                 "e_orient_worst_deg"}
 
 
 def test_pose_optimum_refuses_an_orientation_tolerance_without_a_tolerance():
