@@ -64,8 +64,9 @@ def train(n, shape, steps, rule, mode, r_w, r_theta, r_A, rounding, seed, ws, ou
 
     With --joints naming more joints than three (a redundant arm, docs/redundancy.md) the table
     answers those joints and (2.4) is changed as the paper says: each neuron's posture follows the
-    criterion (--prefer) within the self-motion.  --obstacle is refused: a learned table has no
-    check of the neurons whose links meet an obstacle (fpsom build --joints --obstacle has).
+    criterion (--prefer, and with --obstacle the links' clearance) within the self-motion; with
+    --obstacle the neurons whose answers may bring a link within an obstacle are flagged in the
+    table and their targets refused (docs/redundancy.md).
 
     With --samples LOG.csv (and no --density samples) the table is learned from a robot's log
     alone (columns q1,q2,q3,x,y,z; docs/learning.md): no robot moves, no arm model is used.

@@ -46,7 +46,8 @@ from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
 from .held import held_arm
 from .selfmotion import resolve_lattice, resolve_points
-from .table import blocked_neurons, gain_matrices, obstacle_dict
+from .blocked import blocked_neurons
+from .table import gain_matrices, obstacle_dict, quantise_resolved
 
 PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
 """The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
@@ -250,7 +251,7 @@ def stored(case, tb: KTable, bits) -> KTable:
     ft = FloatTable(k_workspace(case), tuple(tb.shape), tb.w, tb.theta, tb.A)
     meta = None if tb.blocked is None else \
         {"blocked": blocked_record(tb.blocked, [obstacle_dict(case.box)], np.broadcast_to(case.radii, (case.chain.k,)))}
-    return KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta, tb.A, tb.blocked, quantise_table(ft, *bits, meta=meta))
+    return KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta, tb.A, tb.blocked, quantise_resolved(ft, *bits, meta=meta))
 
 
 def held_table(case, n, bits=None) -> KTable:
@@ -325,10 +326,10 @@ def errors(case, q, x) -> np.ndarray:
 
 def block_cells(case, tb: KTable, margin: float = 0.0) -> np.ndarray:
     """Blocked neurons (N,) bool of the case's box: the table builder's rule,
-    :func:`fixedpoint_som.redundancy.blocked_neurons` (a link capsule within ``margin`` m of it at one of the
-    cell's 8 corners or its centre, answered by (4.1))."""
-    return blocked_neurons(case.chain, tb.w, tb.theta, tb.A, tb.edge / np.array(tb.shape), (case.box,), case.radii,
-                           margin)
+    :func:`fixedpoint_som.redundancy.blocked_neurons` (a link capsule within ``margin`` m of it for some target of
+    the neuron's cell, answered by (4.1); decided over every position of the cell)."""
+    return blocked_neurons(case.chain, tb.w, tb.theta, tb.A, (case.box,), case.radii, origin=tb.origin,
+                           edge=tb.edge, shape=tb.shape, margin=margin)
 
 
 def free_posture(case, x, seeds, box, steps: int = 37, iterations: int = 40) -> np.ndarray:

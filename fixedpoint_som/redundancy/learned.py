@@ -35,9 +35,10 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     branch, as far as the learning keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
     gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
     exploring fine move alone and has no null-space part to drive the posture before the forward Jacobian
-    is known.  A criterion with obstacles (a clearance term) is refused (ValueError): a learned table has no
-    check of which neurons let a link meet an obstacle (the converged table's blocked neurons,
-    :func:`fixedpoint_som.redundancy.table_blocked`), so it would answer such targets as reached.  Returns its
+    is known.  A criterion with obstacles (a clearance term) keeps the links clear as the learning goes, and the
+    learned table's neurons whose answers may bring a link within an obstacle are then flagged (its ``blocked``
+    record, :func:`fixedpoint_som.redundancy.table_blocked` over every position each neuron wins by the
+    nearest-prototype search): the lookup refuses their targets.  Returns its
     :class:`fixedpoint_som.learning.LearnResult`."""
     import dataclasses
 
@@ -51,10 +52,15 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
         from .table import default_seed
         q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)
         cfg = dataclasses.replace(cfg, rest_pose=tuple(float(v) for v in q0))
-    from .table import criterion_obstacles
-    if criterion_obstacles(make_criterion(crit, arm.table_chain, **(arguments or {}))):
-        raise ValueError("a learned table does not keep clear of obstacles: it has no check of the neurons whose "
-                         "links meet one (their targets would be answered as reached); the converged table does")
-    prefer = learning_criterion(crit, arm.table_chain, **(arguments or {}))
+    from .table import criterion_obstacles, table_blocked
+    made = make_criterion(crit, arm.table_chain, **(arguments or {}))
+    prefer = learning_criterion(made, arm.table_chain)
     fmt = k_joint_format(ws, cfg.r_w, cfg.r_theta, cfg.r_A)
-    return train(ws, cfg, density, fmt=fmt, prefer=prefer, **train_options)
+    res = train(ws, cfg, density, fmt=fmt, prefer=prefer, **train_options)
+    if not criterion_obstacles(made):
+        return res
+    from fixedpoint_som.table import FixedTable
+    tb = res.table
+    rec = table_blocked(arm.table_chain, tb, made)
+    return dataclasses.replace(res, table=FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A,
+                                                     {**tb.meta, "blocked": rec}))

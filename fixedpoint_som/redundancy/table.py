@@ -39,7 +39,8 @@ from fixedpoint_som.kinds import LLMKind
 from fixedpoint_som.table import FloatTable, lattice_centres, parse_shape
 
 from .selfmotion import Resolution, damped_pinv, resolve_lattice, resolve_points
-from .criteria import OBSTACLE_KINDS, Clearance, Weighted, min_clearance
+from .blocked import blocked_neurons
+from .criteria import OBSTACLE_KINDS, Clearance, Weighted, obstacles_from_dicts
 from .criteria import criterion as make_criterion
 
 GAINS = ("pinv", "derivative")
@@ -134,46 +135,54 @@ def obstacle_dict(o) -> dict:
                              for f, v in ((f, getattr(o, f)) for f in o.__dataclass_fields__)}}
 
 
-CELL_POINTS = np.array([[i, j, l] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for l in (-0.5, 0.5)] + [[0, 0, 0]])
-"""Where :func:`blocked_neurons` checks a cell: its 8 corners and its centre, in cell edges from the prototype."""
-
-
-def blocked_neurons(chain, w, theta, A, cell, obstacles, radii, margin: float = 0.0) -> np.ndarray:
-    """The blocked neurons (N,) bool of a k-joint table (w (N, 3) m, theta (N, k) rad, A (N, k, 3) rad/m, regular
-    lattice of edge ``cell`` (3,) m): a neuron is blocked when, answered by (4.1) Theta_c + A_c (x - w_c) at one of
-    its cell's 8 corners or its centre (:data:`CELL_POINTS`), a link capsule of ``radii`` (m) comes within
-    ``margin`` m of an obstacle (:func:`fixedpoint_som.redundancy.min_clearance` < margin).  The lookup refuses
-    the targets of a blocked neuron (STATUS_BLOCKED); the one rule of the table file, the lookup and the claims."""
-    h = np.asarray(cell, dtype=np.float64) * np.ones(3)
-    blocked = np.zeros(len(w), bool)
-    for c in CELL_POINTS:
-        q = theta + np.einsum("nka,a->nk", A, c * h)
-        blocked |= min_clearance(chain, q, tuple(obstacles), radii) < margin
-    return blocked
-
-
-def table_blocked(chain, ft: FloatTable, crit) -> dict | None:
-    """The ``blocked`` metadata of the float k-joint table ``ft`` built with criterion ``crit``: None without an
-    obstacle; else every clearance term's obstacles checked by :func:`blocked_neurons` under ``ft``'s own answers."""
-    from fixedpoint_som.table import blocked_record
-    terms = criterion_obstacles(crit)
+def table_blocked(chain, table, crit=None) -> dict | None:
+    """The ``blocked`` metadata of the k-joint table ``table`` (a FloatTable, or a stored FixedTable: its own
+    dequantised values, code steps and winner search) for the obstacles of criterion ``crit`` (default: those of
+    the table's own ``blocked`` record): None without an obstacle; else every obstacle checked over every position
+    each neuron answers (:func:`fixedpoint_som.redundancy.blocked.blocked_neurons`)."""
+    from fixedpoint_som.lookup import winners
+    from fixedpoint_som.table import FixedTable, blocked_record
+    if crit is None:
+        rec = table.meta.get("blocked") if isinstance(table, FixedTable) else None
+        terms = () if rec is None else ((obstacles_from_dicts(rec["obstacles"]), rec["radii"]),)
+    else:
+        terms = criterion_obstacles(crit)
     if not terms:
         return None
-    flag = np.zeros(ft.N, bool)
-    for obs, radii in terms:
-        flag |= blocked_neurons(chain, ft.w, ft.theta, ft.A, ft.cell, obs, radii)
     radii = np.broadcast_to(np.asarray(terms[0][1], dtype=np.float64), (chain.k,))
     if any(not np.array_equal(np.broadcast_to(np.asarray(r, dtype=np.float64), (chain.k,)), radii) for _, r in terms):
         raise ValueError("clearance terms with different link radii: give one obstacle file")
+    ws = table.workspace
+    if isinstance(table, FixedTable):
+        ft, f = table.dequantised(), table.fmt
+        opts = {"grid": bool(table.grid), "winner": lambda x: winners(table, x),
+                "position_step": float(f.positions[0].scale), "joint_step": [j.scale for j in f.joints]}
+    else:
+        ft, opts = table, {}
+    flag = np.zeros(table.N, bool)
+    for obs, _ in terms:
+        flag |= blocked_neurons(chain, ft.w, ft.theta, ft.A, obs, radii, origin=ws.origin, edge=ws.edge,
+                                shape=table.shape, **opts)
     return blocked_record(flag, [obstacle_dict(o) for obs, _ in terms for o in obs], radii)
+
+
+def quantise_resolved(ft, r_w: int, r_theta: int, r_A: int, meta=None):
+    """:func:`fixedpoint_som.table.quantise_table` of a k-joint float table with its metadata; a table built with
+    obstacles gets its ``blocked`` record decided again on its own stored values (:func:`table_blocked`): the
+    stored answers, code steps and winner search are the ones the lookup uses."""
+    from fixedpoint_som.table import quantise_table
+    tb = quantise_table(ft, r_w, r_theta, r_A, meta=meta)
+    if not (meta or {}).get("blocked"):
+        return tb
+    return quantise_table(ft, r_w, r_theta, r_A,
+                          meta={**meta, "blocked": table_blocked(ft.workspace.arm.table_chain, tb)})
 
 
 def build_resolved_table(ws, n, r_w: int, r_theta: int, r_A: int, crit, **kw):
     """:func:`build_resolved` stored at (r_w, r_theta, r_A) bits (:func:`fixedpoint_som.table.quantise_table`, the
     joint formats the entries' own), its record in the table's ``redundancy`` metadata: a FixedTable of k joints."""
-    from fixedpoint_som.table import quantise_table
     rt = build_resolved(ws, n, crit, **kw)
-    return quantise_table(rt.table, r_w, r_theta, r_A, meta=table_meta(rt))
+    return quantise_resolved(rt.table, r_w, r_theta, r_A, meta=table_meta(rt))
 
 
 def gain_matrices(chain, w, q, crit, gain: str, cell: float, options=None) -> np.ndarray:
@@ -243,8 +252,7 @@ class ResolvedKind(LLMKind):
     def quantise(self, ft, r_w, r_theta, r_A):
         """:func:`fixedpoint_som.table.quantise_table`, the resolution's record in the table's ``redundancy`` field
         (and, built with obstacles, its blocked neurons in ``blocked``)."""
-        from fixedpoint_som.table import quantise_table
-        return quantise_table(ft, r_w, r_theta, r_A, meta=self._records.get(ft))
+        return quantise_resolved(ft, r_w, r_theta, r_A, meta=self._records.get(ft))
 
     def store_context(self) -> dict:
         """The criterion (its fields), its arguments, the seed posture, the gain rule and the resolution's options:

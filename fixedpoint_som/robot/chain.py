@@ -123,6 +123,18 @@ class KChain:
         p, o, z, _ = self.kinematics(q)
         return self.point_jacobian(p, self.k - 1, o, z)
 
+    def link_lengths(self) -> np.ndarray:
+        """Upper bounds (k,) m of |o_{s+1} - o_s| over the joints' limits, o_s moving joint s's axis origin (o_k the
+        tip): the length of link s (fixed in body s).  A revolute joint's rotation about its axis keeps it; a
+        prismatic joint s adds at most the largest |q + offset| within its limits."""
+        ends = [(self._after[s] @ self._before[s + 1])[:3, 3] for s in range(self.k - 1)]
+        ends.append((self._after[-1] @ self._tip)[:3])
+        L = np.array([float(np.linalg.norm(v)) for v in ends])
+        for s in range(self.k):
+            if self.prismatic[s]:
+                L[s] += float(np.abs(self.limits[s] + self._offset[s]).max())
+        return L
+
     def segments(self, o, p) -> np.ndarray:
         """The link segments (N, k, 2, 3): segment s from o_s to o_{s+1} (o_k = the tip p), fixed in body s."""
         ends = np.concatenate([o, p[:, None, :]], axis=1)

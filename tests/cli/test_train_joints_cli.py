@@ -1,5 +1,6 @@
 """fpsom train --joints / --prefer: a redundant arm's k-joint table learned with the changed (2.4); info on it; every
-combination the learner cannot honour (--obstacle, a log, --prefer without --joints) one line on stderr, exit 2."""
+--obstacle flags the neurons that may meet it; every combination the learner cannot honour (a log, --prefer without
+--joints) one line on stderr, exit 2."""
 import json
 import os
 
@@ -47,15 +48,30 @@ def test_info_and_evaluate_on_the_learned_table(learned_k4, capsys):
     assert code == 0 and row["bits_per_neuron"] == 36 + 48 + 144
 
 
-def test_obstacle_refused(tmp_path, capsys):
+def test_obstacle_flags_the_learned_neurons_and_every_answer_keeps_clear(tmp_path, capsys):
+    """train --obstacle: the learned table's neurons whose answers may bring a link into the box are flagged
+    (its ``blocked`` record), the lookup refuses their targets, and no answered target of 10^5 has a link capsule
+    meeting the box (the table's own stored answers)."""
+    from fixedpoint_som.lookup import STATUS_BLOCKED, lookup
+    from fixedpoint_som.redundancy import load_obstacles, min_clearance
+    from fixedpoint_som.table import load_table
     obs = tmp_path / "obs.json"
-    obs.write_text(json.dumps({"obstacles": [{"kind": "box", "centre": [0.25, 0.0, 0.3], "half": [0.03, 0.03, 0.02]}]}))
-    for extra in ([], ["--prefer", "limits"]):
-        code, out, err = run(BASE + ["--joints", "1,2,3,4", "--obstacle", str(obs), *extra, "-o",
-                                     str(tmp_path / "o.npz")], capsys)
-        lines = said(err)
-        assert code == 2 and len(lines) == 1 and "does not keep clear of obstacles" in lines[0], lines
-        assert not (tmp_path / "o.npz").exists()
+    obs.write_text(json.dumps({"obstacles": [{"kind": "box", "centre": [0.28, 0.03, 0.12], "half": [0.015, 0.015, 0.05]}],
+                               "radii": 0.02}))
+    out = tmp_path / "o.npz"
+    code, _, err = run(BASE + ["--joints", "1,2,3,4", "--obstacle", str(obs), "--prefer", "limits", "-o", str(out)],
+                       capsys)
+    assert code == 0, err
+    tb = load_table(out)
+    assert tb.blocked is not None and 0 < tb.blocked.sum() < tb.N and not tb.grid
+    rng = np.random.default_rng(3)
+    ws = tb.workspace
+    x = ws.origin + rng.random((100_000, 3)) * ws.edge
+    q, st = lookup(tb, x)
+    ok = st == 0
+    assert ((st & STATUS_BLOCKED) > 0).any() and ok.sum() > 1000
+    spec = load_obstacles(str(obs))
+    assert min_clearance(ws.arm.table_chain, q[ok], spec["obstacles"], spec["radii"]).min() >= 0.0
 
 
 @pytest.mark.parametrize("args, msg", [

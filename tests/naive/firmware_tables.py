@@ -121,7 +121,7 @@ def k_joints(k=4, r_w=12, r_theta=12, r_A=12, shape=(4, 5, 3), seed=0):
 @functools.lru_cache(maxsize=None)
 def k_joints_blocked(k=4, r_w=12, r_theta=12, r_A=12, shape=(4, 5, 3), seed=0):
     """:func:`k_joints` built with an obstacle: a box at the cube's centre that the links of some neurons' cells
-    meet under the table's own (decoded) answers (fixedpoint_som.redundancy.blocked_neurons), in the table's
+    may meet under the table's own (decoded) answers (fixedpoint_som.redundancy.blocked_neurons), in the table's
     ``blocked`` metadata -- some neurons blocked, most not."""
     from fixedpoint_som.redundancy import Box, blocked_neurons, obstacle_dict
     from fixedpoint_som.table import blocked_record
@@ -131,8 +131,9 @@ def k_joints_blocked(k=4, r_w=12, r_theta=12, r_A=12, shape=(4, 5, 3), seed=0):
     th = np.stack([f.joints[i].dequantise(tb.theta[:, i]) for i in range(k)], axis=1)
     A = np.stack([f.gain_format[i].dequantise(tb.A[:, i, :]) for i in range(k)], axis=1)
     box, radii = Box(tuple(tb.workspace.centre), (0.004, 0.004, 0.004)), (0.003,) * k
-    flag = blocked_neurons(tb.workspace.arm.table_chain, w, th, A, tb.workspace.edge / np.array(tb.shape),
-                           (box,), radii)
+    flag = blocked_neurons(tb.workspace.arm.table_chain, w, th, A, (box,), radii, origin=tb.workspace.origin,
+                           edge=tb.workspace.edge, shape=tb.shape, position_step=f.positions[0].scale,
+                           joint_step=[j.scale for j in f.joints])
     rec = {"criterion": "clearance", "gain": "pinv", "joints": list(range(k)), "seed": [0.0] * k, "unconverged": 0,
            "neighbour_step_rad": 0.0}
     return FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w, tb.theta, tb.A,

@@ -1,5 +1,5 @@
-"""A k-joint table built with obstacles carries its blocked neurons: the rule (every cell's 8 corners and centre
-answered by (4.1), a link capsule meeting an obstacle), the table file's ``blocked`` record (round trip, refused
+"""A k-joint table built with obstacles carries its blocked neurons: the rule (decided over every position each
+neuron answers; no answered target's link capsule meets an obstacle), the table file's ``blocked`` record (round trip, refused
 when corrupt), STATUS_BLOCKED from every lookup and search, and the protocol counting blocked points apart."""
 import json
 import os
@@ -12,7 +12,7 @@ from fixedpoint_som.measure import evaluate
 from fixedpoint_som.measure import test_points as protocol_points
 from fixedpoint_som.measure.protocol import summarise
 from fixedpoint_som.redundancy import (Box, blocked_neurons, build_resolved, build_resolved_table, criterion,
-                                       min_clearance, table_meta)
+                                       link_reach, min_clearance, quantise_resolved, table_meta)
 from fixedpoint_som.robot import Workspace, load_arm
 from fixedpoint_som.table import load_table, quantise_table, save_table, table_bytes
 from fixedpoint_som.table.fileformat import TableFileError
@@ -28,24 +28,59 @@ RADII = 0.02
 def built():
     crit = criterion("clearance", ARM4.table_chain, obstacles=(POST,), radii=RADII, influence=0.03)
     rt = build_resolved(WS4, 4, crit)
-    return rt, quantise_table(rt.table, 12, 12, 12, meta=table_meta(rt))
+    return rt, quantise_resolved(rt.table, 12, 12, 12, meta=table_meta(rt))
 
 
-def test_the_rule_is_every_cell_point_against_every_link(built):
+def test_no_answered_target_meets_the_obstacle(built):
+    """The rule decides over every position a neuron answers: of 2 10^5 random targets, every one the float table
+    or the stored table answers (its own answers, its own winner search) keeps each link capsule clear of the box;
+    a neuron is flagged wherever one of its cell's 8 corners or its centre, answered by it, meets the box (those
+    are targets it answers); and not every neuron is flagged."""
     rt, tb = built
     ft, chain = rt.table, ARM4.table_chain
-    flag = blocked_neurons(chain, ft.w, ft.theta, ft.A, ft.cell, (POST,), RADII)
-    naive = np.zeros(ft.N, bool)
+    flag = blocked_neurons(chain, ft.w, ft.theta, ft.A, (POST,), RADII, origin=WS4.origin, edge=WS4.edge,
+                           shape=ft.shape)
+    assert rt.blocked["neurons"] == int(flag.sum()) and 0 < flag.sum() < ft.N
+    rng = np.random.default_rng(11)
+    x = WS4.origin + rng.random((200_000, 3)) * WS4.edge
+    cell = ft.cell
+    ijk = np.clip(np.floor((x - WS4.origin) / cell).astype(int), 0, np.array(ft.shape) - 1)
+    win = np.ravel_multi_index(ijk.T, ft.shape)
+    q = ft.theta[win] + np.einsum("mka,ma->mk", ft.A[win], x - ft.w[win])
+    free = ~flag[win]
+    assert min_clearance(chain, q[free], (POST,), RADII).min() >= 0.0
+    qs, st = lookup(tb, x)                   # the stored table: its own blocked record, answers and search
+    ok = st == 0
+    assert ((st & STATUS_BLOCKED) > 0).sum() > 0 and ok.sum() > 10_000
+    assert min_clearance(chain, qs[ok], (POST,), RADII).min() >= 0.0
     for c in range(ft.N):                   # slow and obvious: 9 points of the cell, (4.1), the clearance
         for o in [(i, j, l) for i in (-0.5, 0.5) for j in (-0.5, 0.5) for l in (-0.5, 0.5)] + [(0, 0, 0)]:
-            x = ft.w[c] + np.array(o) * ft.cell
-            q = ft.theta[c] + ft.A[c] @ (x - ft.w[c])
-            naive[c] |= bool(min_clearance(chain, q[None], (POST,), RADII)[0] < 0)
-    assert np.array_equal(flag, naive) and np.array_equal(tb.blocked, flag)
-    assert 0 < flag.sum() < ft.N                  # some blocked, some not: the box stands inside the cube
-    assert tb.meta["blocked"]["neurons"] == int(flag.sum())
+            p = ft.w[c] + np.array(o) * cell
+            if min_clearance(chain, (ft.theta[c] + ft.A[c] @ (p - ft.w[c]))[None], (POST,), RADII)[0] < 0:
+                assert flag[c], (c, o)
     assert tb.meta["blocked"]["obstacles"] == [{"kind": "box", "centre": [0.28, 0.03, 0.12],
                                                 "half": [0.015, 0.015, 0.05]}]
+
+
+def test_link_reach_bounds_every_link_point_s_motion():
+    """|c(q + dq) - c(q)| <= sum_j rho[j, s] |dq_j| for points c of link s (rho = link_reach), at random postures and
+    steps; and rho is the chain's link lengths summed from joint j to the end of link s."""
+    chain = ARM4.table_chain
+    rho = link_reach(chain)
+    L = chain.link_lengths()
+    assert np.allclose(rho[0], np.cumsum(L)) and np.all(np.tril(rho, -1) == 0)
+    rng = np.random.default_rng(2)
+    lim = chain.limits
+    for _ in range(200):
+        q = lim[:, 0] + rng.random(chain.k) * (lim[:, 1] - lim[:, 0])
+        dq = rng.normal(size=chain.k) * 0.3
+        p0, o0, _, _ = chain.kinematics(q[None])
+        p1, o1, _, _ = chain.kinematics((q + dq)[None])
+        s0, s1 = chain.segments(o0, p0)[0], chain.segments(o1, p1)[0]
+        for s in range(chain.k):
+            for t in (0.0, 0.3, 1.0):
+                move = np.linalg.norm((1 - t) * (s1[s, 0] - s0[s, 0]) + t * (s1[s, 1] - s0[s, 1]))
+                assert move <= np.abs(dq) @ rho[:, s] + 1e-12
 
 
 def test_without_obstacles_no_flag_and_the_same_bytes():
