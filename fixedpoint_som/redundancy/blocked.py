@@ -18,7 +18,10 @@ a neuron answers, not at sample points:
   at most r |dq_j|, and r <= rho_js = the sum of the link lengths from joint j to the end of link s
   (:meth:`fixedpoint_som.robot.KChain.link_lengths`; 1 for a prismatic joint).  The distance from a segment to a
   convex obstacle is 1-Lipschitz in the segment's points, so the clearance of link s over the box is at least its
-  clearance at q(x_0) minus that sum.
+  clearance at q(x_0) minus that sum.  Where it is smaller, Taylor's theorem about q(x_0) bounds the motion instead:
+  first order |J_e A_c (x - x_0)| + |J_e| s at the link's two ends e (the segment's points move by at most the larger
+  end's motion), plus the remainder R_s (sum_{j <= s} dq_j)^2, R_s = max(1, max_j rho_js) (each second derivative
+  of a point of link s is at most 2 R_s); the smaller of the two bounds is used.
 * **The decision.**  Each (neuron, box) is *clear* when every link's lower bound is at least ``margin`` (+1e-9 m for
   the distance computation); a box that is not clear is split into 8 (down to ``depth`` halvings of the cell); a
   neuron is **blocked** when its answer at a box centre it wins (the lookup's own winner) brings a link within
@@ -49,6 +52,26 @@ def link_reach(chain) -> np.ndarray:
         for j in range(s + 1):
             rho[j, s] = 1.0 if chain.prismatic[j] else float(L[j:s + 1].sum())
     return rho
+
+
+def taylor_motion(chain, q0, A, half, slack, dq, rho) -> np.ndarray:
+    """(P, k): how far a point of each link can move over the box, by Taylor's theorem about q0 (P, k) with the
+    remainder bounded: first order max over the link's two ends e of sum_a |(J_e A)_{:, a}| h_a + sum_j |J_e,j| s_j
+    (the answer's change A (x - x_0) over the box's half-edges h and the rounding s), second order
+    R_s (sum_{j <= s} dq_j)^2 with R_s = max(1, max_j rho_js) (every second derivative of a point of link s is at
+    most 2 R_s in magnitude)."""
+    p, o, z, _ = chain.kinematics(q0)
+    ends = np.concatenate([o, p[:, None, :]], axis=1)
+    out = np.empty(q0.shape)
+    for s in range(chain.k):
+        first = np.zeros(len(q0))
+        for e in (s, s + 1):
+            J = chain.point_jacobian(ends[:, e], s, o, z)                                # (P, 3, k)
+            box = np.einsum("pa,pa->p", np.linalg.norm(np.einsum("pik,pka->pia", J, A), axis=1), half)
+            first = np.maximum(first, box + np.einsum("pk,pk->p", np.linalg.norm(J, axis=1), slack))
+        R = max(1.0, float(rho[:s + 1, s].max()))
+        out[:, s] = first + R * dq[:, :s + 1].sum(axis=1) ** 2
+    return out
 
 
 def candidate_test(w, step: float):
@@ -138,7 +161,7 @@ def blocked_neurons(chain, w, theta, A, obstacles, radii, *, origin, edge, shape
         q0 = theta[nb] + np.einsum("pka,pa->pk", A[nb], xc - w[nb])
         dq = np.einsum("pka,pa->pk", np.abs(A[nb]), half) + slack[nb]
         d = link_distances(chain, q0, obstacles, r)[0].min(axis=2)      # (P, k) clearance of each link at q0
-        low = d - dq @ rho
+        low = d - np.minimum(dq @ rho, taylor_motion(chain, q0, A[nb], half, slack[nb], dq, rho))
         clear = (low >= need).all(axis=1)
         meets = (d < need).any(axis=1) & (winner(xc) == nb)
         blocked[nb[meets]] = True

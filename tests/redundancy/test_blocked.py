@@ -62,6 +62,33 @@ def test_no_answered_target_meets_the_obstacle(built):
                                                 "half": [0.015, 0.015, 0.05]}]
 
 
+def test_the_taylor_bound_holds_over_a_box():
+    """taylor_motion bounds how far each link's points move when the targets range over a box and the answer is
+    (4.1) affine in them (plus a rounding): checked at random postures, gains, boxes and points."""
+    from fixedpoint_som.redundancy.blocked import taylor_motion
+    chain = ARM4.table_chain
+    rho = link_reach(chain)
+    rng = np.random.default_rng(4)
+    lim = chain.limits
+    P = 300
+    q0 = lim[:, 0] + rng.random((P, chain.k)) * (lim[:, 1] - lim[:, 0])
+    A = rng.normal(size=(P, chain.k, 3)) * 8.0
+    half = rng.random((P, 3)) * 0.05
+    slack = rng.random((P, chain.k)) * 1e-3
+    dq = np.einsum("pka,pa->pk", np.abs(A), half) + slack
+    bound = taylor_motion(chain, q0, A, half, slack, dq, rho)
+    p0, o0, _, _ = chain.kinematics(q0)
+    s0 = chain.segments(o0, p0)
+    for _ in range(20):
+        u = rng.uniform(-1, 1, size=(P, 3)) * half
+        e = rng.uniform(-1, 1, size=(P, chain.k)) * slack
+        p1, o1, _, _ = chain.kinematics(q0 + np.einsum("pka,pa->pk", A, u) + e)
+        s1 = chain.segments(o1, p1)
+        for t in (0.0, 0.5, 1.0):
+            move = np.linalg.norm((1 - t) * (s1[:, :, 0] - s0[:, :, 0]) + t * (s1[:, :, 1] - s0[:, :, 1]), axis=2)
+            assert (move <= bound + 1e-12).all()
+
+
 def test_link_reach_bounds_every_link_point_s_motion():
     """|c(q + dq) - c(q)| <= sum_j rho[j, s] |dq_j| for points c of link s (rho = link_reach), at random postures and
     steps; and rho is the chain's link lengths summed from joint j to the end of link s."""
