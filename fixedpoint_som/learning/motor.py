@@ -186,6 +186,15 @@ def _sched_array(cfg: LearnConfig) -> np.ndarray:
                                           cfg.gamma_o.params(), cfg.nb_o.width.params()]))
 
 
+def rest_posture(cfg: LearnConfig, fmt: TableFormat) -> np.ndarray:
+    """The posture (k,) rad every neuron starts from: ``cfg.rest_pose``, else the centre of each joint's format."""
+    rest = np.array(cfg.rest_pose if cfg.rest_pose is not None else
+                    [0.5 * (j.value_min + j.value_max) for j in fmt.joints], dtype=np.float64)
+    if len(rest) != len(fmt.joints):
+        raise ValueError(f"the rest pose has {len(rest)} values for a table of {len(fmt.joints)} joints")
+    return rest
+
+
 def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     """Initial w (m), Theta (rad), A (rad/m) -- no inverse kinematics (module docstring)."""
     rng = np.random.default_rng([int(cfg.seed), 1])
@@ -195,10 +204,7 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     else:
         w = ws.origin + ws.edge * rng.random((N, 3))
     k = len(fmt.joints)
-    rest = np.array(cfg.rest_pose if cfg.rest_pose is not None else
-                    [0.5 * (j.value_min + j.value_max) for j in fmt.joints])
-    if len(rest) != k:
-        raise ValueError(f"the rest pose has {len(rest)} values for a table of {k} joints")
+    rest = rest_posture(cfg, fmt)
     theta = rest + cfg.theta_jitter * (2 * rng.random((N, k)) - 1)
     A = cfg.a_init * (2 * rng.random((N, k, 3)) - 1)
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
@@ -498,6 +504,9 @@ class Learner:
                 np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain else 0, k, 3)),
                 np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
+        self.rest_moves = 0
+        if crit and start is None:
+            self.view.Jf[...] = self.rest_forward(explore if explore > 0 else EXPLORE)[None]
         # kept for the tests and the references
         self.sched, self.nb_w, self.nb_o, self.shape = sched, cfg.nb_w.params(), cfg.nb_o.params(), shape
 
@@ -570,6 +579,52 @@ class Learner:
             U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
         self.view.null_target[...] = U
         self._refreshed = True
+
+    def rest_forward(self, delta: float) -> np.ndarray:
+        """The forward Jacobian (3, k) at the rest pose (:func:`rest_posture`), in the kernel's units, from 2 k robot
+        moves there: each joint a moved by -d_a and +d_a alone (d_a = ``delta`` rad, integer: its nearest joint
+        codes, at least one), column a = (x(+d_a) - x(-d_a)) / (2 d_a) as the robot's sensor reads it (integer:
+        the extended sensor's codes, brought to position LSB per joint LSB times 2^F_a, nearest, within +-jmax).
+
+        Every neuron starts at the rest pose, so this is every neuron's J_c at step 0: the self-motion's direction
+        is known from the first step, and the criterion's step follows the branch the rest pose names instead of a
+        direction the first few fine moves happen to leave unexplored (with J_c = 0 at the start the postures
+        drift along the self-motion by A_c's unlearned null part during the first ~10^3 steps, and a run ended
+        on either branch).  The moves are counted in :attr:`rest_moves` (2 k); they learn nothing else."""
+        from fixedpoint_som.robot import fk_vec
+        f, k, geom = self.fmt, self.k, self.view.kgeom
+        rest = rest_posture(self.cfg, f)
+        J = np.zeros((3, k), dtype=np.int64 if self.cfg.mode == "int" else np.float64)
+        if self.cfg.mode == "int":
+            from fixedpoint_som.formats import position_code
+            codes = [int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v, j in zip(rest, f.joints)]
+            rw = f.r_w
+            lo, hi = -(1 << rw), (2 << rw) - 1
+
+            def read(c):
+                q = np.array([j.offset + j.scale * v for v, j in zip(c, f.joints)])
+                x = fk_vec(geom, q)
+                return [int(position_code(x[b], f.positions[b].offset, f.positions[b].scale, hi, lo)[0])
+                        for b in range(3)]
+
+            jmax = int(self.view.jmax)
+            for a, j in enumerate(f.joints):
+                d = max(1, int(round(delta / j.scale)))
+                cp, cm = list(codes), list(codes)
+                cp[a], cm[a] = min(codes[a] + d, j.code_max), max(codes[a] - d, 0)
+                xp, xm = read(cp), read(cm)
+                den = cp[a] - cm[a]
+                for b in range(3):
+                    num = (xp[b] - xm[b]) << int(self.view.jshift[a])       # nearest, ties up (exact integers)
+                    J[b, a] = max(-jmax, min(jmax, (2 * num + den) // (2 * den)))
+        else:
+            lo, hi = self.view.tmin, self.view.tmax
+            for a in range(k):
+                qp, qm = rest.copy(), rest.copy()
+                qp[a], qm[a] = min(rest[a] + delta, hi[a]), max(rest[a] - delta, lo[a])
+                J[:, a] = (np.array(fk_vec(geom, qp)) - np.array(fk_vec(geom, qm))) / (qp[a] - qm[a])
+        self.rest_moves = 2 * k
+        return J
 
     def forward_rad(self) -> np.ndarray:
         """The learned forward Jacobian (N, 3, k) in m/rad (integer: decoded codes)."""
