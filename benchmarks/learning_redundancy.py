@@ -21,8 +21,12 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       ended on.
 
 Printed per table: the shoulder's mean and max deviation from its expected angle over --random uniform points of the
-cube (seed 11; the integer lookup's answer), e_max and e_mean over the error protocol (``measure.evaluate``: corners,
-centres, --random points, the worst-case candidates), the learning steps; then the ratios the claim names.
+cube (seed 11; the integer lookup's answer; the same points for every table), e_max and e_mean over the error protocol
+(``measure.evaluate``: corners, centres, --random points, the worst-case candidates), the learning steps, the branch,
+and for a learned table the inset of its outer prototypes (the mean distance, in cells, by which the prototypes of
+the lattice's outer layers lie inside their lattice centres along the face normal; 0 for a converged table) and,
+for the changed (2.4), its mean and max deviation over the converged table's of the branch its seed names; then
+how many runs kept their branch and the ratios the claim names.
 """
 from __future__ import annotations
 
@@ -60,6 +64,18 @@ def branch(theta) -> str:
     return "wrist-up" if (w > 0).all() else ("wrist-down" if (w < 0).all() else "mixed")
 
 
+def inset(w, ws, n) -> float:
+    """The mean inset (cells) of the outer prototypes: for each axis, how far the neurons of the first and the last
+    lattice layer lie inside their lattice centres (n^3 lattice, prototypes w (N, 3) m in lattice order)."""
+    u = (np.asarray(w, dtype=np.float64) - ws.origin) / (ws.edge / n)          # in cells; lattice centres i + 1/2
+    idx = np.indices((n, n, n)).reshape(3, -1).T
+    out = []
+    for a in range(3):
+        out.append(u[idx[:, a] == 0, a] - 0.5)
+        out.append((n - 0.5) - u[idx[:, a] == n - 1, a])
+    return float(np.mean(np.concatenate(out)))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=8)
@@ -84,24 +100,30 @@ def main(argv=None):
           f"{steps} learning steps ({a.steps_per_neuron} per neuron), mode {a.mode}, seeds {a.seeds}; "
           f"shoulder expected at 0; protocol with {a.random} random points")
     print(f"{'table':40s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
-          f"{'steps':>8s} {'branch':>10s} {'s':>6s}")
+          f"{'steps':>8s} {'branch':>10s} {'inset':>6s} {'/ named conv.':>14s} {'s':>6s}")
     rows = {}
 
-    def report(name, seed, tb, nsteps, dt, br=""):
+    def report(name, seed, tb, nsteps, dt, br="", w=None, named=None):
         dm, dx = deviation(tb, x)
         st = evaluate(tb, n_random=a.random)
         rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps, br))
+        ins = f"{inset(w, ws3, a.n):6.3f}" if w is not None else f"{'-':>6s}"
+        rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-6 else f"{'-':>14s}"
         print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
-              f"{nsteps if nsteps else '-':>8} {br:>10s} {dt:6.1f}", flush=True)
+              f"{nsteps if nsteps else '-':>8} {br:>10s} {ins} {rat:>14s} {dt:6.1f}", flush=True)
+        return dm, dx
 
     fmt4 = k_joint_format(ws4, *bits)
+    kept = []
     for seed in seeds:
         cfg = LearnConfig(shape=(a.n,) * 3, steps=steps, mode=a.mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2],
                           seed=seed)
         t0 = time.perf_counter()
-        report("held, learned", seed, train(ws3, cfg).table, steps, time.perf_counter() - t0)
+        lr = train(ws3, cfg)
+        report("held, learned", seed, lr.table, steps, time.perf_counter() - t0, w=lr.w)
         t0 = time.perf_counter()
-        report("k = 4, learned", seed, train(ws4, cfg, fmt=fmt4).table, steps, time.perf_counter() - t0)
+        lr = train(ws4, cfg, fmt=fmt4)
+        report("k = 4, learned", seed, lr.table, steps, time.perf_counter() - t0, w=lr.w)
     for wrist in (float(v) for v in a.wrist.split(",")):
         q0 = default_seed(ws4)
         q0[3] = np.radians(wrist)
@@ -109,8 +131,9 @@ def main(argv=None):
             t0 = time.perf_counter()
             rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED}, seed=q0, gain=gain)
             tag = f"wrist {wrist:+.0f}, {gain}"
-            report(f"converged, {tag}", "-", quantise_table(rt.table, *bits), 0, time.perf_counter() - t0,
-                   branch(rt.table.theta))
+            named = report(f"converged, {tag}", "-", quantise_table(rt.table, *bits), 0, time.perf_counter() - t0,
+                           branch(rt.table.theta))
+            want = branch(rt.table.theta)
             for frac in (float(v) for v in a.fractions.split(",")):
                 for seed in seeds:
                     T = int(round(frac * steps))
@@ -119,7 +142,9 @@ def main(argv=None):
                     t0 = time.perf_counter()
                     lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED}, seed=q0)
                     report(f"changed (2.4), {tag}" + (f", {frac:g} of the steps" if frac != 1 else ""), seed,
-                           lr.table, T, time.perf_counter() - t0, branch(lr.theta))
+                           lr.table, T, time.perf_counter() - t0, branch(lr.theta), w=lr.w, named=named)
+                    kept.append(branch(lr.theta) == want)
+    print(f"the changed (2.4)'s runs that ended on the branch their seed names: {sum(kept)} of {len(kept)}")
     held = np.mean([r[:5] for r in rows["held, learned"]], axis=0)
     conv = {(r[5], name.split(", ")[2]): r for name, v in rows.items() if name.startswith("converged") for r in v}
     print("the changed (2.4)'s runs grouped by the branch they ended on, against the converged table of that branch "

@@ -168,6 +168,36 @@ def test_criterion_lowers_the_cost_with_the_same_steps():
     assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.7 * dc.mean()
 
 
+@pytest.mark.parametrize("mode", ["int", "float"])
+def test_forward_jacobian_starts_at_the_rest_pose(mode):
+    """Every neuron's J_c starts as the rest pose's Jacobian, from 2 k robot moves there (not zero)."""
+    rest = (0.1, -0.5, 0.9, 0.7)
+    lr = Learner(WS4, LearnConfig(shape=(2, 3, 2), steps=10, mode=mode, eta=1.0, rest_pose=rest),
+                 fmt=k_joint_format(WS4, 16, 16, 16), prefer=learning_criterion("posture", ARM4.table_chain, **SHOULDER))
+    J = ARM4.table_chain.jacobian(np.array([rest]))[0]
+    got = lr.forward_rad()
+    assert lr.rest_moves == 8 and (got == got[0]).all()
+    # central differences over +-2 mrad: the sensor's LSB (1.5 um) over the 4 mrad move, and O(delta^2)
+    np.testing.assert_allclose(got[0], J, atol=1e-6 if mode == "float" else 1e-3)
+    assert np.abs(_learner(mode, eta=0.0).view.Jf).max() == 0        # without a criterion: no J_c, no moves
+
+
+@pytest.mark.parametrize("mode", ["int", "float"])
+def test_learned_run_keeps_the_branch_its_seed_names(mode):
+    """PincherX 150, the shoulder expected at 0, n = 8 and today's steps: every seed ends on the wrist's side its
+    seed posture names, as the converged table does (with the forward Jacobians starting at zero, 2 of these 6
+    integer runs and 1 of the 6 float runs ended on the other branch)."""
+    from fixedpoint_som.redundancy import default_seed
+    n = 8
+    for wrist in (45.0, -45.0):
+        q0 = default_seed(WS4)
+        q0[3] = math.radians(wrist)
+        for seed in (0, 1, 2):
+            lr = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode=mode, seed=seed),
+                                "posture", arguments=SHOULDER, seed=q0)
+            assert (np.sign(lr.theta[:, 3]) == np.sign(wrist)).all(), (mode, wrist, seed)
+
+
 def test_chunking_does_not_change_a_criterion_run():
     prefer = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
     cfg = LearnConfig(shape=(3, 3, 3), steps=3000, mode="int", seed=1, eta=1.0, r_w=12, r_theta=12, r_A=12)
