@@ -26,7 +26,10 @@ cube (seed 11; the integer lookup's answer; the same points for every table), e_
 and for a learned table the inset of its outer prototypes (the mean distance, in cells, by which the prototypes of
 the lattice's outer layers lie inside their lattice centres along the face normal; 0 for a converged table) and,
 for the changed (2.4), its mean and max deviation over the converged table's of the branch its seed names; then
-how many runs kept their branch and the ratios the claim names.
+how many runs kept their branch and the ratios the claim names.  Under each run of the ``pinv`` gain: the converged
+table's entries built at that run's own prototypes (the criterion's posture resolved at each learned w_c, A_c = J^+,
+the same bits) and the largest |Theta_c - q*(w_c)|: how much of the run's ratio is where its prototypes lie rather
+than what (2.4') learned there.
 """
 from __future__ import annotations
 
@@ -43,9 +46,10 @@ from benchmarks._common import machine  # noqa: E402
 from fixedpoint_som.learning import LearnConfig, k_joint_format, train  # noqa: E402
 from fixedpoint_som.lookup import lookup  # noqa: E402
 from fixedpoint_som.measure import evaluate  # noqa: E402
-from fixedpoint_som.redundancy import build_resolved, default_seed, learn_resolved  # noqa: E402
+from fixedpoint_som.redundancy import (build_resolved, criterion, default_seed, gain_matrices, learn_resolved,  # noqa: E402
+                                      resolve_points)
 from fixedpoint_som.robot import Workspace, load_arm  # noqa: E402
-from fixedpoint_som.table import quantise_table  # noqa: E402
+from fixedpoint_som.table import FloatTable, quantise_table  # noqa: E402
 
 ARM_FILE = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px150.dh")
 EXPECTED = [np.nan, 0.0, np.nan, np.nan]
@@ -124,6 +128,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         lr = train(ws4, cfg, fmt=fmt4)
         report("k = 4, learned", seed, lr.table, steps, time.perf_counter() - t0, w=lr.w)
+    prefer = criterion("posture", ws4.arm.table_chain, expected=EXPECTED)
     for wrist in (float(v) for v in a.wrist.split(",")):
         q0 = default_seed(ws4)
         q0[3] = np.radians(wrist)
@@ -144,6 +149,17 @@ def main(argv=None):
                     report(f"changed (2.4), {tag}" + (f", {frac:g} of the steps" if frac != 1 else ""), seed,
                            lr.table, T, time.perf_counter() - t0, branch(lr.theta), w=lr.w, named=named)
                     kept.append(branch(lr.theta) == want)
+                    if gain == "pinv":
+                        # the converged table's entries (R.2) at this run's own prototypes: the criterion's posture
+                        # resolved at each learned w_c from the learned Theta_c, A_c = J^+ there, the same bits
+                        r = resolve_points(ws4.arm.table_chain, lr.w, lr.theta, prefer)
+                        at_w = FloatTable(ws4, (a.n,) * 3, lr.w, r.q, gain_matrices(ws4.arm.table_chain, lr.w, r.q,
+                                                                                      prefer, "pinv", ws4.edge / a.n))
+                        dm, dx = deviation(quantise_table(at_w, *bits), x)
+                        print(f"{'  converged at its prototypes':40s} {seed:>4} {dm:12.3f} {dx:11.3f} "
+                              f"{'':9s} {'':9s} {'':>8s} {'':>10s} {'':>6s} {dm / named[0]:6.2f} {dx / named[1]:6.2f}x"
+                              f"   (|Theta_c - q*(w_c)| max {np.degrees(np.abs(lr.theta - r.q)).max():.3f} deg)",
+                              flush=True)
     print(f"the changed (2.4)'s runs that ended on the branch their seed names: {sum(kept)} of {len(kept)}")
     held = np.mean([r[:5] for r in rows["held, learned"]], axis=0)
     conv = {(r[5], name.split(", ")[2]): r for name, v in rows.items() if name.startswith("converged") for r in v}
