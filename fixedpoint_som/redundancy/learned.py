@@ -29,19 +29,22 @@ def learning_criterion(crit, chain, **arguments):
 NB_W_SHARE = 1 / 20
 """The (2.2) neighbourhood of a criterion's run shrinks from sigma 1.5 to 0.3 over this share of the steps (today's
 default: the first fifth, with gamma 0.1 -> 1e-4).  Over a fifth, gamma is down to ~1e-4 when sigma is small, so the
-outer prototypes stay where the wide neighbourhood pulled them, 0.38 of a cell inside their lattice centres at
-n = 8, and (4.1) answers the cube's faces and corners from farther away; shrunk over a twentieth, sigma is small
-while gamma is still ~0.02, and they end 0.2 of a cell inside (benchmarks/learning_redundancy.py)."""
+outer prototypes stay where the wide neighbourhood pulled them (at n = 8 0.47 cells inside their lattice centres
+on average), and (4.1) answers the cube's faces and corners from farther away; shrunk over a twentieth, sigma is
+small while gamma is still ~0.02, and they end 0.27 cells inside (benchmarks/learning_redundancy.py, --nbw-share)."""
 
 
-def resolved_neighbourhood(steps: int):
-    """The (2.2) neighbourhood of a criterion's run of ``steps`` steps: Gaussian, sigma 1.5 -> 0.3 over
-    :data:`NB_W_SHARE` of them, cut-off 3 (today's default otherwise)."""
+def resolved_neighbourhood(steps: int, share: float = NB_W_SHARE):
+    """The (2.2) neighbourhood of a criterion's run of ``steps`` steps: Gaussian, sigma 1.5 -> 0.3 over ``share``
+    of them (default :data:`NB_W_SHARE`; 0.2 is today's default neighbourhood), cut-off 3."""
     from fixedpoint_som.learning import Neighbourhood, Schedule
-    return Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=max(1, int(steps * NB_W_SHARE))), 3.0)
+    if not 0 < share <= 1:
+        raise ValueError(f"the (2.2) neighbourhood's share of the steps must be in (0, 1], got {share!r}")
+    return Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=max(1, int(steps * share))), 3.0)
 
 
-def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_init: float = 0.0, **train_options):
+def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_init: float = 0.0,
+                   nb_w_share: float = NB_W_SHARE, **train_options):
     """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
     in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
     with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  ``seed``: the
@@ -49,8 +52,8 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     table's posture at the cube centre, as :func:`build_resolved` starts its continuation): it names the
     branch, as far as the learning keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
     gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
-    exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` when ``cfg`` has
-    today's default one (a neighbourhood the caller chose is kept).  A criterion with obstacles (a clearance term) is refused (ValueError): a learned table has no
+    exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` (over ``nb_w_share`` of
+    the steps) when ``cfg`` has today's default one (a neighbourhood the caller chose is kept).  A criterion with obstacles (a clearance term) is refused (ValueError): a learned table has no
     check of which neurons let a link meet an obstacle (the converged table's blocked neurons,
     :func:`fixedpoint_som.redundancy.table_blocked`), so it would answer such targets as reached.  Returns its
     :class:`fixedpoint_som.learning.LearnResult`."""
@@ -64,7 +67,7 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     from fixedpoint_som.learning import default_schedules
     cfg = dataclasses.replace(cfg, eta=cfg.eta or 1.0, a_init=float(a_init))
     if cfg.nb_w == default_schedules(cfg.shape, cfg.steps)["nb_w"]:
-        cfg = dataclasses.replace(cfg, nb_w=resolved_neighbourhood(cfg.steps))
+        cfg = dataclasses.replace(cfg, nb_w=resolved_neighbourhood(cfg.steps, nb_w_share))
     if seed is not None or cfg.rest_pose is None:
         from .table import default_seed
         q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)
