@@ -227,8 +227,8 @@ def test_refusals():
     chain = WS4.arm.table_chain
     walls = criterion("clearance", chain, obstacles=(Sphere((0.25, 0.0, 0.3), 0.02),), radii=0.015)
     for crit in (walls, Weighted(((1.0, criterion("limits", chain)), (1.0, walls)), name="limits+clearance")):
-        with pytest.raises(ValueError, match="does not keep clear of obstacles"):
-            learn_resolved(WS4, LearnConfig(shape=(3, 3, 3), steps=10), crit)
+        tb = learn_resolved(WS4, LearnConfig(shape=(3, 3, 3), steps=10), crit).table    # obstacles: flagged
+        assert tb.blocked is not None and tb.meta["blocked"]["obstacles"][0]["kind"] == "sphere"
     with pytest.raises(ValueError, match="finite"):
         bad = Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt,
                       prefer=lambda q: (np.zeros(len(q)), np.full(q.shape, np.nan)))
