@@ -20,8 +20,8 @@ of the arm's k table joints, :func:`fixedpoint_som.table.quantise_table`).  Ever
 uniform random targets of the cube (seeded) and the answer's FK: the Cartesian error |FK(Theta(x)) - x|
 (e_max, e_mean), and each criterion's statistic.
 
-Obstacles: a neuron whose resolved posture still lets a link capsule meet the box somewhere in its cell
-(at the cell's 8 corners and its centre, answered by (4.1): the table builder's rule,
+Obstacles: a neuron whose answers (4.1) may still let a link capsule meet the box somewhere in its cell
+(decided over every position of the cell: the table builder's rule,
 :func:`fixedpoint_som.redundancy.blocked_neurons`) is **blocked**; a target whose nearest neuron is blocked
 is refused (reported, counted, never answered): stored in fixed point, the table carries the flag and the
 lookup's own STATUS_BLOCKED refuses it.
