@@ -395,7 +395,7 @@ class LlmPart:
                 if plan.start_bits[a] == 32:
                     start = f"(q * {na}u) >> {f.r_w}"
                 else:
-                    start = f"(uint32_t)(((uint64_t)q * {na}u) >> {f.r_w})"
+                    start = f"(uint32_t)(mul_u32(q, {na}u) >> {f.r_w})"
                 axes.append(fragment("axis.c.in", a=a, start=start, stride=strides[a], last=na - 1))
             return (fragment("grid_winner.c.in", axes="\n".join(axes)),
                     fragment("call_grid.c.in", n2=t.shape[1], n3=t.shape[2]))
@@ -407,31 +407,52 @@ class LlmPart:
                 w = [f"rd_w(c, {a}u)" for a in range(3)]
             DT = f"uint{plan.dist_bits}_t"
             dist = fragment("dist2_wrap.c.in" if plan.dist_bits == 32 else "dist2_wide.c.in", DT=DT,
-                            w0=w[0], w1=w[1], w2=w[2])
+                            w0=w[0], w1=w[1], w2=w[2], sq0=_square("e0_", 64), sq1=_square("e1_", 64),
+                            sq2=_square("e2_", 64))
             return (fragment("indexed_winner.c.in", DT=DT, dist=dist, shift=ix.shift, B1=ix.dims[1],
                              B2=ix.dims[2], name=n, n_buckets=ix.n_buckets, n_cand=len(ix.cand),
                              mean_cand=f"{ix.mean_candidates:.2f}", max_cand=ix.max_candidates,
                              index_bytes=ix.nbytes, max_dist=ix.max_dist),
                     fragment("call_exact.c.in"))
-        return (fragment("exact_winner.c.in", DT=f"uint{plan.dist_bits}_t", N=t.N), fragment("call_exact.c.in"))
+        return (fragment("exact_winner.c.in", DT=f"uint{plan.dist_bits}_t", N=t.N, sq0=_square("e0", plan.dist_bits),
+                         sq1=_square("e1", plan.dist_bits), sq2=_square("e2", plan.dist_bits)),
+                fragment("call_exact.c.in"))
 
     def _joint(self, i: int, row, n: str) -> str:
         """Joint row i (4.1) with the widths the range plan chose."""
         AT, UT = f"int{row.bits}_t", f"uint{row.bits}_t"
         T = (1 << self.table.fmt.r_theta) - 1
+        # A_ij d_j: in 32 bits the product of the row's type; in 64 bits mul_s32_s32 (SMULL, MUL + MULH; on
+        # ARMv6-M through mul_u32 without a branch: no __aeabi_lmul), cast to the unsigned type for u's sum
+        if row.bits == 64:
+            cast = f"({UT})" if row.shift > 0 else ""
+            p = {f"p{j}": f"{cast}mul_s32_s32(rd_a(c, {i}u, {j}u), d{j})" for j in range(3)}
+        elif row.shift > 0:
+            p = {f"p{j}": f"({UT})rd_a(c, {i}u, {j}u) * ({UT})d{j}" for j in range(3)}
+        else:
+            p = {f"p{j}": f"({AT})rd_a(c, {i}u, {j}u) * d{j}" for j in range(3)}
         if row.shift > 0:
             h = f"{row.half_bias}u" if row.bits == 32 else f"UINT64_C({row.half_bias})"
             delta = fragment("joint_biased.c.in", bits=row.bits, u_lo=row.half_bias - row.acc_bound,
-                             u_hi=row.half_bias + row.acc_bound, UT=UT, AT=AT, h=h, i=i, shift=row.shift,
-                             bias_q=row.bias_q)
+                             u_hi=row.half_bias + row.acc_bound, UT=UT, AT=AT, h=h, shift=row.shift,
+                             bias_q=row.bias_q, **p)
         else:
-            delta = fragment("joint_plain.c.in", AT=AT, i=i,
-                             delta="acc" if row.shift == 0 else f"acc * {1 << -row.shift}")
+            delta = fragment("joint_plain.c.in", AT=AT, delta="acc" if row.shift == 0 else f"acc * {1 << -row.shift}",
+                             **p)
         saturate = "    (void)st;   /* t cannot leave [0, THETA_CODE_MAX]: no status to set */"
         if row.t_lo < 0 or row.t_hi > T:
             saturate = fragment("joint_saturate.c.in", UT=UT, tmax=T, NAME=n.upper())
         return fragment("joint.c.in", i=i, acc_bound=row.acc_bound, delta_lo=row.delta_lo, delta_hi=row.delta_hi,
                         delta=delta, AT=AT, saturate=saturate)
+
+    def _multipliers(self) -> str:
+        """The product helpers the lookup uses (an unused static function would fail -Werror): ``mul_u32``
+        (32 x 32 -> 64, the grid start's, the wide distances' and the unit conversions'), and ``mul_s32_s32``
+        where a joint row is 64-bit; on ARMv6-M both branch-free and without a libgcc helper."""
+        out = [fragment("mul_u32.c.in")]
+        if any(r.bits == 64 for r in self.plan.rows):
+            out.append(fragment("mul_s32_s32.c.in"))
+        return "\n\n".join(out)
 
     def source(self, n: str, banner: str, conversions: str) -> str:
         """``NAME.c``: the image (and index) arrays, the readers, the winner search, the joint rows, NAME_lookup."""
@@ -455,9 +476,14 @@ class LlmPart:
                     joints="\n".join(self._joint(i, row, n) for i, row in enumerate(plan.rows)),
                     joint_calls="\n".join(f"    theta_raw[{i}] = joint{i}(c, d0, d1, d2, &st);"
                                           for i in range(len(plan.rows))),
-                    winner_call=call, blocked_check=blocked, max_d=plan.max_d, mul=fragment("mul_u32.c.in"),
+                    winner_call=call, blocked_check=blocked, max_d=plan.max_d, mul=self._multipliers(),
                     conversions=conversions)
 
+
+
+def _square(e: str, bits: int) -> str:
+    """The square of the uint32 ``e`` in ``bits`` (32: modulo 2^32; 64: exact, through ``mul_u32``)."""
+    return f"(uint32_t){e} * {e}" if bits == 32 else f"mul_u32({e}, {e})"
 
 
 _STATUS_BLOCKED_TEXT = """/* BLOCKED   (a table built with obstacles, docs/redundancy.md) the winner neuron's cell lets a link

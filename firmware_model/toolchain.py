@@ -61,15 +61,16 @@ def write_text(path: str, text: str) -> str:
 # ------------------------------------------------------------------------------------ host
 
 def host_build(src_dir: str, name: str, sanitize: bool = False, opt: str = "-O2", out: str | None = None,
-               double: bool = True) -> str:
+               double: bool = True, defines=()) -> str:
     """Compile ``NAME.c`` + ``NAME_test.c`` with the strict flags; returns the executable's path.
 
-    ``double`` defines ``NAME_WITH_DOUBLE`` (the double entry, for the host checks).
+    ``double`` defines ``NAME_WITH_DOUBLE`` (the double entry, for the host checks); ``defines`` are further
+    ``-D`` macros (e.g. ``__ARM_ARCH_6M__``: the ARMv6-M branches of the product helpers, on the host).
     """
     cc = need("gcc")
-    exe = out or os.path.join(src_dir, f"{name}_test" + ("_san" if sanitize else ""))
+    exe = out or os.path.join(src_dir, f"{name}_test" + ("_san" if sanitize else "") + "".join(f"_{d}" for d in defines))
     cmd = [cc, *HOST_FLAGS, opt, *(SANITIZE_FLAGS if sanitize else ()),
-           *((f"-D{name.upper()}_WITH_DOUBLE",) if double else ()), "-o", exe,
+           *((f"-D{name.upper()}_WITH_DOUBLE",) if double else ()), *(f"-D{d}" for d in defines), "-o", exe,
            os.path.join(src_dir, f"{name}.c"), os.path.join(src_dir, f"{name}_test.c")]
     _run(cmd)
     return exe

@@ -24,6 +24,7 @@ CONFIGS = [
     ("gbp", ("converged", (13, 11, 17)), "bitpacked", 32, "grid"),
     ("gnat", ("wild", (13, 11, 17)), "native", 32, "grid"),
     ("gw64", ("wild", (20, 20, 24)), "words", 32, "grid"),
+    ("xw64", ("wild", (20, 20, 24)), "native", 32, "exact"),       # 64-bit rows and squared distances
     ("xbp8", ("wild", (13, 11, 17)), "bitpacked", 8, "exact"),
     ("xneg", ("converged", (8, 24, 4)), "words", 32, "exact"),
     ("k4g", ("k_joints", (4, 12, 12, 12)), "bitpacked", 16, "grid"),     # a table answering 4 joints
@@ -73,22 +74,36 @@ def test_host_gcc_strict_bit_exact(name, tmp):
     np.testing.assert_array_equal(st, wst)
 
 
-@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg", "k4g", "k5x", "k4blk"])
-def test_host_sanitizers_clean(name, tmp):
+def _sanitized_bit_exact(name, tmp, seed, defines=()):
+    """Host gcc with UBSan/ASan (``defines``: further -D macros): 20 000 inputs bit for bit, nothing on stderr."""
     _need("gcc")
     ex, d = _export(name, tmp)
     try:
-        exe = tc.host_build(d, name, sanitize=True, opt="-O1")
+        exe = tc.host_build(d, name, sanitize=True, opt="-O1", defines=defines)
     except tc.ToolError as exc:
         if "asan" in str(exc).lower() or "ubsan" in str(exc).lower():
             pytest.skip(f"sanitizer runtime missing: {exc}")
         raise
-    x = input_vectors(ex.table, total=20_000, seed=12, max_grid=10_000)
+    x = input_vectors(ex.table, total=20_000, seed=seed, max_grid=10_000)
     got, st, err = tc.host_lookup(exe, x)
     assert err == ""
     want, wst = ex.ctl.lookup(x)
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(st, wst)
+    return ex
+
+
+@pytest.mark.parametrize("name", ["gbp", "gw64", "xneg", "k4g", "k5x", "k4blk"])
+def test_host_sanitizers_clean(name, tmp):
+    _sanitized_bit_exact(name, tmp, 12)
+
+
+@pytest.mark.parametrize("name", ["gw64", "xw64", "gbp"])
+def test_host_armv6m_product_branches_bit_exact(name, tmp):
+    """The ARMv6-M branches of the product helpers (mul_u32, mul_s32_s32: no __aeabi_lmul), compiled on the host
+    with __ARM_ARCH_6M__ defined, under UBSan/ASan: the 64-bit rows and squared distances bit for bit."""
+    ex = _sanitized_bit_exact(name, tmp, 13, defines=("__ARM_ARCH_6M__",))
+    assert ("mul_s32_s32" in ex.files[f"{name}.c"]) == any(r.bits == 64 for r in ex.plan.rows)
 
 
 @pytest.mark.parametrize("name", [c[0] for c in CONFIGS])

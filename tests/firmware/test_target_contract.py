@@ -160,13 +160,29 @@ def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, n
     np.testing.assert_array_equal(a, b)
     assert len(a) == len(x) and a.min() > 10
     r = wcet.certify(ex, t, count=40)
-    if name != "ww64":          # 32-bit arithmetic: the model is exact on every target
-        assert r.exact_fit and r.unexercised == [] and r.wcet is not None
-    if r.wcet is None:          # never a worst case the model does not reproduce
-        assert not r.exact_fit or r.unexercised
-    else:
-        assert r.adversarial_max <= r.wcet and r.max_random <= r.wcet
+    # the model is exact on every target, the 64-bit rows' (ww64) on the M0 too: mul_s32_s32, no __aeabi_lmul
+    assert r.exact_fit and r.unexercised == [] and r.wcet is not None, r
+    assert r.adversarial_max <= r.wcet and r.max_random <= r.wcet and a.max() <= r.wcet
     assert r.min <= r.median <= r.max_random
+
+
+@pytest.mark.parametrize("target", NAMES)
+def test_64_bit_rows_call_no_multiply_helper_and_are_certified(target, tmp):
+    """A table whose joint rows need 64-bit accumulators (ww64: r_theta 20, r_A 24): its integer object references
+    no libgcc multiply helper (__aeabi_lmul, __muldi3: operand-dependent counts) on any target, the Cortex-M0
+    included (mul_s32_s32 through mul_u32, branch-free), and its worst case is certified there."""
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export("ww64", tmp)
+    assert all(r.bits == 64 for r in ex.plan.rows)
+    rep = t.object(d, "ww64", t.no_float_flags("ww64"))
+    assert not {"__aeabi_lmul", "__muldi3"} & set(rep.undefined), rep.undefined
+    assert not set(wcet.VARIABLE_HELPERS) & set(rep.undefined), rep.undefined
+    r = wcet.certify(ex, t, count=40)
+    assert r.wcet is not None and r.unexercised == [], r
+    elf = t.bench_lookup_elf(d, "ww64", np.array(ex.golden_in), os.path.join(d, f"bench64-{t.name}"))
+    c = t.count_instructions(elf, os.path.join(d, f"bench64-{t.name}", "trace.log"))
+    assert c.max() <= r.wcet and r.adversarial_max <= r.wcet and r.max_random <= r.wcet
 
 
 @functools.lru_cache(maxsize=None)
