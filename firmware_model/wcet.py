@@ -363,8 +363,50 @@ class Features:
         """The blocked branch (``st |= BLOCKED``): its cost when a blocked neuron wins (some do), else 0."""
         return max(0, costs["blocked"]) if self.blocked is not None else 0
 
-    def sat_worst(self, costs: dict) -> int:
-        return sum(max(0, costs[f"sat_lo_{i}"], costs[f"sat_hi_{i}"]) for i in range(len(self.rows)) if self.can_sat[i])
+    def sat_worst(self, costs: dict, possible: dict | None = None) -> int:
+        """Per row that can saturate, its worse saturation path (of the sides ``possible`` allows: default both)."""
+        return sum(max([0] + [costs[f"sat_{s}_{i}"] for s in ("lo", "hi")
+                              if possible is None or possible.get(f"sat_{s}_{i}")])
+                   for i in range(len(self.rows)) if self.can_sat[i])
+
+    def saturation(self, keep: int = 4):
+        """Grid search: per row side (``sat_lo_i`` / ``sat_hi_i``) whether this table's data can take the saturation
+        path, and up to ``keep`` inputs per side that take it; ``(None, no inputs)`` for the other searches.
+
+        The walk returns the nearest axis code per axis (ties to the lower), so neuron c wins exactly the box of
+        codes between the midpoints to its neighbouring axis codes (0 and X at the ends): d = q - w_c ranges over
+        that box less w_c, independently per axis.  acc = sum_a A_ia d_a is linear in d and t = Theta_i + delta is
+        non-decreasing in acc (round half up of acc / 2^s, or acc 2^-s), so the row's largest (smallest) t over
+        c's box is at the corner d_a = hi_a - w_a or lo_a - w_a by the sign of A_ia.  The lookup's own row
+        (:func:`firmware_model.controller.joint`) evaluated at both corners of every neuron decides exactly
+        whether the row saturates high (low) for some input code; the corners that do are such inputs."""
+        J = len(self.rows)
+        if not self.grid:
+            return None, np.zeros((0, 3), dtype=np.int64)
+        tb = self.ex.table
+        k = np.stack(np.unravel_index(np.arange(tb.N), tuple(tb.shape)), axis=1)          # (N, 3) axis indices
+        wc, dlo, dhi = [], [], []
+        for a in range(3):
+            W = self.W[a]
+            mid = (W[:-1] + W[1:]) >> 1                     # 2q <= W_k + W_k+1: q goes to k (ties to the lower)
+            lo = np.concatenate([[0], mid + 1])[k[:, a]]
+            hi = np.concatenate([mid, [self.X]])[k[:, a]]
+            wc.append(W[k[:, a]])
+            dlo.append(lo - W[k[:, a]])
+            dhi.append(hi - W[k[:, a]])
+        wc, dlo, dhi = (np.stack(v, axis=1) for v in (wc, dlo, dhi))
+        A = tb.A.astype(np.int64).reshape(tb.N, J, 3)
+        possible, found = {}, []
+        for i in range(J):
+            if not self.can_sat[i]:
+                continue
+            for side, sign in (("lo", -1), ("hi", 1)):
+                d = np.where(sign * A[:, i, :] >= 0, dhi, dlo)
+                hits = [c for c in range(tb.N)
+                        if (lambda t, f: f and (t == 0) == (side == "lo"))(*joint(self.view, c, i, *map(int, d[c])))]
+                possible[f"sat_{side}_{i}"] = bool(hits)
+                found += [wc[c] + d[c] for c in hits[:keep]]
+        return possible, np.array(found, dtype=np.int64).reshape(-1, 3)
 
 
 # ------------------------------------------------------------------ the vertex kinds' lookup
@@ -543,7 +585,6 @@ def vertex_saturating_twins(ex, seed: int = 0) -> list:
     """Exports of the same code (comments and array data aside) whose data saturate every row low (Theta 0 at every
     vertex) and high (THETA_CODE_MAX), with random stored corrections over their whole range; those whose
     ``NAME.c`` is not the same code are left out."""
-    from .codegen import Export
     tb = ex.table
     rng = np.random.default_rng(seed + 7)
     r = tb.fmt.r_A
@@ -552,13 +593,31 @@ def vertex_saturating_twins(ex, seed: int = 0) -> list:
         th = np.zeros_like(tb.theta) + (np.array([j.code_max for j in tb.fmt.joints], dtype=tb.theta.dtype) * level)
         A = rng.integers(-(1 << (r - 1)), 1 << (r - 1), size=tb.A.shape).astype(tb.A.dtype)
         try:
-            twin_tb = type(tb)(tb.workspace, tb.shape, tb.fmt, th, A, dict(tb.meta))
-            twin = Export(twin_tb, ex.name, layout=ex.image.layout, word_bits=ex.image.word_bits or 32, golden=1)
+            twin = _export_like(ex, type(tb)(tb.workspace, tb.shape, tb.fmt, th, A, dict(tb.meta)))
         except ValueError:
             continue
         if _code_text(twin.files[f"{ex.name}.c"]) == _code_text(ex.files[f"{ex.name}.c"]):
             out.append(twin)
     return out
+
+
+def _export_like(ex, table):
+    """An export of ``table`` with ``ex``'s options (layout, word bits; an llm table's search, accumulator limit and
+    index edge; the pose's formats when ``ex`` has the pose): the same code as ``ex``'s where the data allow it.
+    ValueError (ParameterError, RangeError, PoseError) when the export refuses it."""
+    from .codegen import Export
+    kw = {}
+    if ex.pose is not None:
+        from fixedpoint_som.pose import pose_table
+        f = ex.pose.pt.fmt
+        kw["pose"] = pose_table(table, r_R=f.r_R, wrist_bits=f.joints[0].bits, branch=f.branch, fallback=f.fallback,
+                                singular_deg=f.singular_deg)
+    if hasattr(ex.plan, "search"):          # a SOM table: its winner search's options
+        kw.update(layout=ex.lay.name, word_bits=getattr(ex.lay, "word_bits", 0) or 32, search=ex.plan.search,
+                  acc_bits=ex.plan.acc_limit, index_shift=ex.index.shift if ex.index is not None else None)
+    else:
+        kw.update(layout=ex.image.layout, word_bits=ex.image.word_bits or 32)
+    return Export(table, ex.name, golden=1, **kw)
 
 
 def _lookup_variable_helpers(t, ex, d) -> list:
@@ -688,7 +747,6 @@ def saturating_twin(ex):
     the saturation paths cost what they cost in ``ex``'s code.
     """
     from fixedpoint_som.table import FixedTable
-    from .codegen import Export
     tb = ex.table
     th = tb.theta.copy()
     T = (1 << tb.fmt.r_theta) - 1
@@ -697,9 +755,7 @@ def saturating_twin(ex):
     keep = {"blocked": tb.meta["blocked"]} if "blocked" in tb.meta else {}   # the same blocked branch and bitmap
     twin_tb = FixedTable(tb.workspace, tb.shape, tb.fmt, tb.w.copy(), th.astype(tb.theta.dtype), tb.A.copy(), keep)
     try:
-        twin = Export(twin_tb, ex.name, layout=ex.lay.name, word_bits=getattr(ex.lay, "word_bits", 0) or 32,
-                      search=ex.plan.search, acc_bits=ex.plan.acc_limit,
-                      index_shift=ex.index.shift if ex.index is not None else None, golden=1)
+        twin = _export_like(ex, twin_tb)
     except ValueError:     # the export refuses the twin (ParameterError, RangeError): the paths stay unexercised
         return None
     same = _code_text(twin.files[f"{ex.name}.c"]) == _code_text(ex.files[f"{ex.name}.c"])
@@ -742,13 +798,15 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
     feat = Features(ex)
     rand = in_range_inputs(ex.table, count, seed=seed)
     adv = adversarial_inputs(feat, rng)
-    extra = np.vstack([clamp_inputs(feat.X, rng), saturating_inputs(ex, rng).reshape(-1, 3)])
+    # which saturation paths the table's data can take (grid: exactly, with inputs taking each; else unknown)
+    sat_ok, sat_x = feat.saturation() if any(feat.can_sat) else ({}, np.zeros((0, 3), dtype=np.int64))
+    extra = np.vstack([clamp_inputs(feat.X, rng), saturating_inputs(ex, rng).reshape(-1, 3), sat_x])
     x = np.vstack([rand, adv, extra]).astype(np.int64)
     Fm = feat.matrix(x)
     with tempfile.TemporaryDirectory() as tmp:
         variable = _lookup_variable_helpers(t, ex, os.path.join(tmp, "obj"))
         c = _count(t, ex, x, os.path.join(tmp, "table"))
-        twin = saturating_twin(ex) if any(feat.can_sat) else None
+        twin = saturating_twin(ex) if any(feat.can_sat) and sat_ok is None else None
         if twin is not None:          # the same code on saturating data: the saturation paths' costs
             tf = Features(twin)
             xt = np.vstack([rand[:40], saturating_inputs(twin, rng, 20_000, 40).reshape(-1, 3)])
@@ -765,13 +823,15 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
                     possible.discard(f"{s}_{a}")
     if feat.index is not None and feat.index.max_candidates == 1:
         possible -= {"cand", "upd"}
+    if sat_ok is not None:        # a saturation path the table's data cannot take is not missing
+        possible -= {n for n, ok in sat_ok.items() if not ok}
     possible |= {f"{h} (a libgcc helper: an operand-dependent count)" for h in variable}
     wcet = None
     na = len(rand) + len(adv)
     measured = int(c[:len(x)].max())              # every call on the table's own data (not the twin's)
     if exact and not possible:
         sw, _ = feat.search_worst(costs)
-        wcet = (fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs) + feat.reads_worst(costs)
+        wcet = (fixed + sw + feat.clamp_worst(costs) + feat.sat_worst(costs, sat_ok) + feat.reads_worst(costs)
                 + feat.blocked_worst(costs))
         if wcet < measured:                       # the maximisation must bound every measured call
             possible.add(f"model maximum {wcet} below a measured count {measured}")

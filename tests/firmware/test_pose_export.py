@@ -159,9 +159,9 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp)
     r = wcet.certify_pose(ex, target, count=100)
     assert r.exact_fit, (r.unexercised, r.costs)
     assert r.costs["fallback"] > 0          # the fallback path was measured (the other branch's b)
-    if name == "ppuma":      # the small llm table's own lookup is not certified by firmware_model.wcet.certify
-        assert "lookup" in r.unexercised and r.wcet is None and r.lookup_wcet is None
-        return
+    # the lookup's own certificate (ppuma: an llm grid table whose data never saturate a row -- decided from its
+    # winners' box corners, firmware_model.wcet.Features.saturation -- so no saturation path is missing)
+    assert r.lookup_wcet is not None and r.rest_worst is not None
     assert r.unexercised == [] and r.wcet is not None and r.wcet >= r.max_measured >= r.median > 0
     import copy
     ex2 = copy.copy(ex)

@@ -232,6 +232,46 @@ def test_vertex_wcet_saturation_rows_from_the_data():
     assert wcet.VertexFeatures(twins[0]).sat_possible()["sat_lo_0"]
 
 
+def test_grid_saturation_paths_from_the_data_exactly():
+    """Grid search: whether each row's saturation paths are possible is decided from the winner's box corners
+    (firmware_model.wcet.Features.saturation), exactly: on a 5-bit table, against every one of the 2^15 input codes
+    (and out-of-range ones), a row whose largest t is THETA_CODE_MAX exactly (no saturation), the same row one
+    code higher on one neuron (saturating only there, where its correction is largest) and a wild row; the inputs
+    it returns take the paths it says are possible."""
+    from fixedpoint_som.table import FixedTable
+    base = wild(5, 11, 17)
+    T = (1 << 11) - 1
+    rng = np.random.default_rng(4)
+    th, A = base.theta.astype(np.int64).copy(), base.A.astype(np.int64).copy()
+    A[:, 0, :] = A[:, 1, :] = rng.integers(1 << 10, 1 << 12, size=(base.N, 3))
+    th[:, 0] = th[:, 1] = T // 2
+
+    def table(theta):
+        return FixedTable(base.workspace, base.shape, base.fmt, base.w.copy(), theta.astype(base.theta.dtype),
+                          A.astype(base.A.dtype))
+
+    X = (1 << 5) - 1
+    every = np.stack(np.meshgrid(*[np.arange(-1, X + 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    probe = wcet.Features(Export(table(th), "gs", layout="native", search="grid", golden=1))
+    win = np.array([probe._winner(q) for q in probe.clamp(every)])
+    t0 = Export(table(th), "gs", layout="native", search="grid", golden=1).ctl.lookup(every)[0]
+    for i in (0, 1):
+        top = np.full(base.N, -1)
+        np.maximum.at(top, win, t0[:, i] - T // 2)    # each neuron's largest delta of row i
+        th[:, i] = T - top                             # largest t = THETA_CODE_MAX exactly
+    th[int(np.argmax(top)), 1] += 1                    # row 1: one code more on one neuron
+    feat = wcet.Features(Export(table(th), "gs", layout="native", search="grid", golden=1))
+    ok, found = feat.saturation()
+    F = feat.matrix(every)
+    assert {n: bool(F[:, feat.names.index(n)].any()) for n in ok} == ok
+    assert not ok["sat_hi_0"] and ok["sat_hi_1"] and ok["sat_lo_2"] and ok["sat_hi_2"]
+    G = feat.matrix(found)
+    for n, v in ok.items():
+        assert bool(G[:, feat.names.index(n)].any()) == v, n
+    assert feat.sat_worst({n: 5 for n in feat.names}, ok) == 5 * sum(ok[f"sat_lo_{i}"] or ok[f"sat_hi_{i}"]
+                                                                     for i in range(3))
+
+
 def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp, monkeypatch):
     t = targets.get("cortex-m3")
     _skip_missing(t)
