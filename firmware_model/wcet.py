@@ -973,7 +973,7 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     fitted and checked exact on every measured call; its maximum takes each group at its largest count (every
     input is a pose: no count exceeds it).  A feature no call exercised leaves the worst case uncertified."""
     import tempfile as _tf
-    from fixedpoint_som.pose import ATAN_FEATURES, pose_lookup_codes, wrist_path
+    from fixedpoint_som.pose import ATAN_FEATURES, other_branch_inside_possible, pose_lookup_codes, wrist_path
     from .pose_export import pose_call_counts
     t = targets.get(target)
     pc, qc, n_set = pose_inputs(ex, count, seed)
@@ -987,7 +987,8 @@ def certify_pose(ex, target, count: int = 300, seed: int = 0, lookup: LookupCost
     F = wrist_path(ex.pose.pt, pc, qc)
     names = list(F)
     fixed, costs, exact, unexercised = fit_costs(np.stack([F[n] for n in names], axis=1), rest, names)
-    missing = list(unexercised)
+    # a path no pose can take (the other branch inside where this one is not, on some arms) is not missing
+    missing = [n for n in unexercised if not (n == "other_inside" and not other_branch_inside_possible(ex.pose.pt))]
     rest_worst = _pose_worst(fixed, costs, ATAN_FEATURES) if exact and not missing else None
     missing += lk_missing
     wcet = None if rest_worst is None or lookup_wcet is None else int(lookup_wcet + rest_worst)

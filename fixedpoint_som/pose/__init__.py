@@ -15,7 +15,8 @@ from ._kernels import (rshift, sat, wrap, sincos, atan2m,  # noqa: F401,E402
                        prepare as prepare_pose, wrist_lookup, ATAN_TAB, ATAN_F, ATAN_USH, ATAN_S,
                        SC_BITS, SC_TAB, SC_P, SC_K3, SINCOS_LSB)
 from .bound import atan_residual, magnitude_residual, pose_bound  # noqa: F401,E402
-from .path import ATAN_FEATURES, JOINT_PATHS, joint_paths_possible, wrist_path  # noqa: F401,E402
+from .path import (ATAN_FEATURES, JOINT_PATHS, joint_paths_possible, other_branch_inside_possible,  # noqa: F401,E402
+                   wrist_path)
 from .report import (MATRIX_COLUMNS, QUATERNION_COLUMNS, POSE_ROW_COLUMNS, POSE_BOUND_COLUMNS, lookup_poses,  # noqa: F401,E402
                      pose_accuracy, pose_figures, read_poses, with_pose_columns)  # noqa: F401,E402
 from .optimum import pose_optimum  # noqa: F401,E402

@@ -139,3 +139,40 @@ def joint_paths_possible(pt: PoseTable) -> set:
             else:
                 out.add("below" if val < lo else "above")
     return out
+
+
+def other_branch_inside_possible(pt: PoseTable) -> bool:
+    """Whether a pose can take the fallback and find the other branch inside (``wrist_path``'s ``other_inside``).
+
+    An upper bound, exact when joints 4-6's angles are independent: the other branch's angles are
+    m(e) = (a + pi, -b, c + pi) of this branch's e = (a, b, c) (wrapped), and joint j's limit test
+    (:func:`_joints_path`) is a function I_j of e_j alone.  For independent e_j some e has "not every I_j(e_j)"
+    and "every I_j(m_j(e_j))" iff each I_j(m_j(.)) holds somewhere and for some j it holds where I_j does not.
+    I_j is constant between the angles where sign_j e_j + const_j meets lo or hi (modulo the turn, every one of
+    the limit test's comparisons) or wraps, and at the range's ends; I_j(m_j(.)) between their images under
+    m_j (an involution).  Trying those angles, their images and their neighbours tries every piece of both.
+    (An arm whose joints 4 and 6 hold every angle and whose joint 5 limits are symmetric about its constant,
+    the KR 5's, never finds the other branch inside where this one leaves them: False.)"""
+    v = pt.view
+    if not bool(v.fallback):
+        return False
+    half = PK.HALF
+    maps = (lambda e: e + half, lambda e: -e, lambda e: e + half)
+
+    def wrap(e):
+        return int(PK.wrap(np.int64(e)))
+
+    def inside(j, e):
+        ee = [0, 0, 0]
+        ee[j] = e
+        return _joints_path(ee, v)[0][j] < 3
+
+    some, strict = [], False
+    for j in range(3):
+        s, k = int(v.sign[j]), int(v.const[j])
+        pts = {-half, half - 1} | {wrap(s * (b - k)) for b in (int(v.lo[j]), int(v.hi[j]), -half)}
+        pts = {wrap(p + d) for p in pts | {wrap(maps[j](p)) for p in pts} for d in (-1, 0, 1)}
+        other = [e for e in pts if inside(j, wrap(maps[j](e)))]
+        some.append(bool(other))
+        strict = strict or any(not inside(j, e) for e in other)
+    return all(some) and strict

@@ -142,11 +142,12 @@ def test_host_many_poses_bit_exact(tmp):
 
 @pytest.mark.toolchain
 @pytest.mark.parametrize("target", targets.names())
-@pytest.mark.parametrize("name", ("ppuma", "ptri"))
+@pytest.mark.parametrize("name", ("ppuma", "ptri", "pkr5"))
 def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp):
     """firmware_model.wcet.certify_pose on every registered target: the structural model reproduces every measured
     call (poses of the set, edge inputs, fallbacks, both-branch limits), is certified, bounds them all, and the
-    header gains NAME_POSE_WCET_INSTR_<TARGET>."""
+    header gains NAME_POSE_WCET_INSTR_<TARGET>.  (pkr5: no pose finds the other branch inside where the chosen
+    one leaves a limit, fixedpoint_som.pose.other_branch_inside_possible; that path is not missing.)"""
     from firmware_model import wcet
     t = targets.get(target)
     why = t.available()
@@ -168,6 +169,33 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp)
     ex2.files = dict(ex.files)
     wcet.annotate_pose_header(ex2, [r])
     assert f"#define {wcet.pose_header_macro(name, target)} {r.wcet}u" in ex2.files[f"{name}.h"]
+
+
+def test_other_branch_inside_possible_decides_the_fallback_path(tmp):
+    """fixedpoint_som.pose.other_branch_inside_possible: the KR 5 (joints 4 and 6 hold every angle, joint 5's limits
+    symmetric) never finds the other branch inside where the chosen one leaves a limit -- none of 6 000 poses over
+    all rotations, hundreds of which take the fallback, does --, the PUMA does (some of the same poses), a table
+    without the fallback never; the other branch's b, atan2m(-y, x), is -atan2m(y, x) modulo the turn bit for bit."""
+    from fixedpoint_som.pose import ATAN_TAB, atan2m, encode_pose, other_branch_inside_possible, pose_set, wrap, wrist_path
+    seen = {}
+    for name in ("pkr5", "ppuma"):
+        ex, _ = _export(name, tmp)
+        pt = ex.pose.pt
+        ps = pose_set(pt, 6000, 5, kind="all")
+        pc, qc, _ = encode_pose(pt, ps.p, ps.quat)
+        F = wrist_path(pt, pc, qc)
+        assert F["fallback"].sum() > 100
+        seen[name] = (other_branch_inside_possible(pt), bool(F["other_inside"].any()))
+    assert seen == {"pkr5": (False, False), "ppuma": (True, True)}
+    assert not other_branch_inside_possible(_export("pirb", tmp)[0].pose.pt)      # fallback off
+    rng = np.random.default_rng(6)
+    edge = [0, 1, -1, (1 << 30), -(1 << 30), (1 << 31) - 1, -(1 << 31) + 1]
+    yx = np.concatenate([rng.integers(-(1 << 31) + 1, 1 << 31, size=(4000, 2)), rng.integers(-40, 41, size=(2000, 2)),
+                         np.array([[a, b] for a in edge for b in edge])])
+    for y, x in yx:
+        a, m = atan2m(np.int64(y), np.int64(x), ATAN_TAB)
+        b, n = atan2m(np.int64(-y), np.int64(x), ATAN_TAB)
+        assert b == wrap(np.int64(-a)) and m == n, (y, x)
 
 
 @functools.lru_cache(maxsize=None)
