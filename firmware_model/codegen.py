@@ -407,16 +407,22 @@ class LlmPart:
                 w = [f"rd_w(c, {a}u)" for a in range(3)]
             DT = f"uint{plan.dist_bits}_t"
             dist = fragment("dist2_wrap.c.in" if plan.dist_bits == 32 else "dist2_wide.c.in", DT=DT,
-                            w0=w[0], w1=w[1], w2=w[2], sq0=_square("e0_", 64), sq1=_square("e1_", 64),
+                            w0=w[0], w1=w[1], w2=w[2], absdiff=fragment("absdiff.c.in"), sq0=_square("e0_", 64),
+                            sq1=_square("e1_", 64),
                             sq2=_square("e2_", 64))
-            return (fragment("indexed_winner.c.in", DT=DT, dist=dist, shift=ix.shift, B1=ix.dims[1],
+            if plan.dist_bits == 64:
+                dist = fragment("lt64.c.in") + "\n" + dist
+            return (fragment("indexed_winner.c.in", DT=DT, dist=dist, less=_less("d", "bd", plan.dist_bits),
+                             shift=ix.shift, B1=ix.dims[1],
                              B2=ix.dims[2], name=n, n_buckets=ix.n_buckets, n_cand=len(ix.cand),
                              mean_cand=f"{ix.mean_candidates:.2f}", max_cand=ix.max_candidates,
                              index_bytes=ix.nbytes, max_dist=ix.max_dist),
                     fragment("call_exact.c.in"))
-        return (fragment("exact_winner.c.in", DT=f"uint{plan.dist_bits}_t", N=t.N, sq0=_square("e0", plan.dist_bits),
-                         sq1=_square("e1", plan.dist_bits), sq2=_square("e2", plan.dist_bits)),
-                fragment("call_exact.c.in"))
+        brute = fragment("exact_winner.c.in", DT=f"uint{plan.dist_bits}_t", N=t.N, absdiff=fragment("absdiff.c.in"),
+                         sq0=_square("e0", plan.dist_bits),
+                         sq1=_square("e1", plan.dist_bits), sq2=_square("e2", plan.dist_bits),
+                         less=_less("dist", "bd", plan.dist_bits))
+        return (fragment("lt64.c.in") + "\n" + brute if plan.dist_bits == 64 else brute), fragment("call_exact.c.in")
 
     def _joint(self, i: int, row, n: str) -> str:
         """Joint row i (4.1) with the widths the range plan chose."""
@@ -479,6 +485,11 @@ class LlmPart:
                     winner_call=call, blocked_check=blocked, max_d=plan.max_d, mul=self._multipliers(),
                     conversions=conversions)
 
+
+
+def _less(a: str, b: str, bits: int) -> str:
+    """``a < b`` of two squared distances in ``bits`` (64: ``LT64``, branch-free where a core compares word by word)."""
+    return f"{a} < {b}" if bits == 32 else f"LT64({a}, {b})"
 
 
 def _square(e: str, bits: int) -> str:

@@ -25,6 +25,7 @@ CONFIGS = [
     ("gnat", ("wild", (13, 11, 17)), "native", 32, "grid"),
     ("gw64", ("wild", (20, 20, 24)), "words", 32, "grid"),
     ("xw64", ("wild", (20, 20, 24)), "native", 32, "exact"),       # 64-bit rows and squared distances
+    ("bw64", ("wild", (20, 20, 24)), "native", 32, "brute"),       # brute force, 64-bit squared distances
     ("xbp8", ("wild", (13, 11, 17)), "bitpacked", 8, "exact"),
     ("xneg", ("converged", (8, 24, 4)), "words", 32, "exact"),
     ("k4g", ("k_joints", (4, 12, 12, 12)), "bitpacked", 16, "grid"),     # a table answering 4 joints
@@ -98,10 +99,11 @@ def test_host_sanitizers_clean(name, tmp):
     _sanitized_bit_exact(name, tmp, 12)
 
 
-@pytest.mark.parametrize("name", ["gw64", "xw64", "gbp"])
+@pytest.mark.parametrize("name", ["gw64", "xw64", "bw64", "gbp", "xbp8"])
 def test_host_armv6m_product_branches_bit_exact(name, tmp):
-    """The ARMv6-M branches of the product helpers (mul_u32, mul_s32_s32: no __aeabi_lmul), compiled on the host
-    with __ARM_ARCH_6M__ defined, under UBSan/ASan: the 64-bit rows and squared distances bit for bit."""
+    """The ARMv6-M branches of the helpers (mul_u32, mul_s32_s32: no __aeabi_lmul; absdiff, LT64: no branch on
+    their operands), compiled on the host with __ARM_ARCH_6M__ defined, under UBSan/ASan: the 64-bit rows, squared
+    distances and comparisons bit for bit."""
     ex = _sanitized_bit_exact(name, tmp, 13, defines=("__ARM_ARCH_6M__",))
     assert ("mul_s32_s32" in ex.files[f"{name}.c"]) == any(r.bits == 64 for r in ex.plan.rows)
 

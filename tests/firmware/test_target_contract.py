@@ -26,6 +26,7 @@ CONFIGS = [
     ("cgrid", lambda: converged(13, 11, 17), "native", 32, "grid"),
     ("wbp8", lambda: wild(13, 11, 17), "bitpacked", 8, "exact"),
     ("ww64", lambda: wild(20, 20, 24), "words", 32, "grid"),
+    ("wx64", lambda: wild(20, 20, 24), "native", 32, "exact"),    # 64-bit rows and squared distances
     ("sbr", lambda: scattered(), "bitpacked", 16, "brute"),
     ("wnx", lambda: wild(13, 11, 17), "native", 32, "exact"),
     ("k4bp", lambda: k_joints(4), "bitpacked", 32, "grid"),       # a table answering 4 joints
@@ -167,20 +168,26 @@ def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, n
 
 
 @pytest.mark.parametrize("target", NAMES)
-def test_64_bit_rows_call_no_multiply_helper_and_are_certified(target, tmp):
-    """A table whose joint rows need 64-bit accumulators (ww64: r_theta 20, r_A 24): its integer object references
-    no libgcc multiply helper (__aeabi_lmul, __muldi3: operand-dependent counts) on any target, the Cortex-M0
-    included (mul_s32_s32 through mul_u32, branch-free), and its worst case is certified there."""
+@pytest.mark.parametrize("name", ["ww64", "wx64", "sbr"])
+def test_64_bit_lookups_call_no_multiply_helper_and_are_certified(target, name, tmp):
+    """Tables whose joint rows need 64-bit accumulators (ww64, wx64: r_theta 20, r_A 24), whose squared distances
+    need 64 bits (wx64) and a brute-force search (sbr): the integer object references no libgcc multiply helper
+    (__aeabi_lmul, __muldi3: operand-dependent counts) on any target, the Cortex-M0 included (mul_s32_s32 through
+    mul_u32), and the worst case is certified there (on ARMv6-M the 64-bit comparison LT64 and absdiff are
+    branch-free too).  On rv32imc the exact and brute searches' absdiff and 64-bit comparison branch on their
+    operands: those are reported not certified (the model is not exact), never given a number."""
     t = targets.get(target)
     _skip_missing(t)
-    ex, d = _export("ww64", tmp)
-    assert all(r.bits == 64 for r in ex.plan.rows)
-    rep = t.object(d, "ww64", t.no_float_flags("ww64"))
+    ex, d = _export(name, tmp)
+    rep = t.object(d, name, t.no_float_flags(name))
     assert not {"__aeabi_lmul", "__muldi3"} & set(rep.undefined), rep.undefined
     assert not set(wcet.VARIABLE_HELPERS) & set(rep.undefined), rep.undefined
     r = wcet.certify(ex, t, count=40)
-    assert r.wcet is not None and r.unexercised == [], r
-    elf = t.bench_lookup_elf(d, "ww64", np.array(ex.golden_in), os.path.join(d, f"bench64-{t.name}"))
+    if r.wcet is None:
+        assert t.name == "rv32imc" and name != "ww64" and not r.exact_fit, r
+        return
+    assert r.unexercised == [], r
+    elf = t.bench_lookup_elf(d, name, np.array(ex.golden_in), os.path.join(d, f"bench64-{t.name}"))
     c = t.count_instructions(elf, os.path.join(d, f"bench64-{t.name}", "trace.log"))
     assert c.max() <= r.wcet and r.adversarial_max <= r.wcet and r.max_random <= r.wcet
 
