@@ -46,8 +46,11 @@ model is a sum of parts, and each part's maximum is found by enumeration, not sa
   is exact; ``upd = cand`` is attained when some q of that bucket meets its candidates in
   decreasing distance, else it is an upper bound by at most ``upd``'s cost per candidate;
 * brute force: ``upd <= N - 1``, the same bound;
-* the clamp: the worst of the 26 clamp paths; per joint row, the worse of its two saturation
-  paths; bitpacked, the worst of the winner's reads over every neuron.
+* the clamp: the worst of the 26 clamp paths; per joint row, the worse of its saturation paths
+  the table's data can take (grid search: decided exactly from every winner's box corners,
+  :meth:`Features.saturation`, which also gives inputs taking them; else both sides, their costs
+  measured on :func:`saturating_twin` where the table's own inputs do not saturate); bitpacked, the
+  worst of the winner's reads over every neuron.
 
 Adding the parts' maxima bounds the whole from above (a clamp puts q at 0 or X, which the walk's
 enumeration covers; a saturation depends on the winner): the result is a worst case over
@@ -401,9 +404,12 @@ class Features:
             if not self.can_sat[i]:
                 continue
             for side, sign in (("lo", -1), ("hi", 1)):
-                d = np.where(sign * A[:, i, :] >= 0, dhi, dlo)
-                hits = [c for c in range(tb.N)
-                        if (lambda t, f: f and (t == 0) == (side == "lo"))(*joint(self.view, c, i, *map(int, d[c])))]
+                d = np.where(sign * A[:, i, :] >= 0, dhi, dlo)      # the corner of the largest (smallest) acc
+                hits = []
+                for c in range(tb.N):
+                    t, sat = joint(self.view, c, i, *(int(v) for v in d[c]))
+                    if sat and (t == 0) == (side == "lo"):
+                        hits.append(c)
                 possible[f"sat_{side}_{i}"] = bool(hits)
                 found += [wc[c] + d[c] for c in hits[:keep]]
         return possible, np.array(found, dtype=np.int64).reshape(-1, 3)
