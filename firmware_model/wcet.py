@@ -770,6 +770,15 @@ def saturating_twin(ex):
 
 # ------------------------------------------------------------------ fit and certify
 
+def split_saturation_tests(rows, tmax: int) -> list:
+    """Why the saturation test of a 64-bit row is not one path per side, or []: ``(uint64_t)t > THETA_CODE_MAX`` on a
+    32-bit core tests the high word first (every t < 0 has it non-zero: one path), then the low word; a t of
+    2^32 or more (the plan's t_hi) would take the high word's path to saturate high while t in (THETA_CODE_MAX,
+    2^32) takes the low word's: two costs for one feature, so such a row is not certified."""
+    return [f"row {i + 1}: t up to {r.t_hi} >= 2^32 (its saturation test has two high paths)"
+            for i, r in enumerate(rows) if r.bits == 64 and r.t_hi > 0xFFFFFFFF and (r.t_lo < 0 or r.t_hi > tmax)]
+
+
 def fit_costs(F: np.ndarray, counts: np.ndarray, names: list) -> tuple[int, dict, bool, list]:
     """Integer costs with ``counts == fixed + F @ costs`` on every call (exact_fit), and the
     features no call exercised (their cost is unknown; reported as 0)."""
@@ -831,6 +840,7 @@ def certify(ex, target, count: int = 150, seed: int = 0) -> LookupCost:
         possible -= {"cand", "upd"}
     if sat_ok is not None:        # a saturation path the table's data cannot take is not missing
         possible -= {n for n, ok in sat_ok.items() if not ok}
+    possible |= set(split_saturation_tests(ex.plan.rows, feat.T))
     possible |= {f"{h} (a libgcc helper: an operand-dependent count)" for h in variable}
     wcet = None
     na = len(rand) + len(adv)

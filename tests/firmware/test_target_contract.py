@@ -279,6 +279,17 @@ def test_grid_saturation_paths_from_the_data_exactly():
                                                                      for i in range(3))
 
 
+def test_a_64_bit_row_reaching_2_32_is_not_certified():
+    """A 64-bit row whose t can reach 2^32 would saturate high by two paths of the word-wise test: reported so (no
+    plan of the formats in the tests reaches it: the gain shift keeps delta near the code range)."""
+    from firmware_model.ranges import RowPlan, analyse
+    rows = analyse(wild(20, 20, 24)).rows
+    assert all(r.bits == 64 for r in rows) and wcet.split_saturation_tests(rows, (1 << 20) - 1) == []
+    wide = RowPlan(3, 64, 1 << 40, 0, 0, -(1 << 37), 1 << 37, -(1 << 37), (1 << 37) + 4095)
+    assert wcet.split_saturation_tests((rows[0], wide), 4095) == [f"row 2: t up to {wide.t_hi} >= 2^32 (its "
+                                                                  "saturation test has two high paths)"]
+
+
 def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp, monkeypatch):
     t = targets.get("cortex-m3")
     _skip_missing(t)
