@@ -267,10 +267,14 @@ def test_grid_saturation_paths_from_the_data_exactly():
         np.maximum.at(top, win, t0[:, i] - T // 2)    # each neuron's largest delta of row i
         th[:, i] = T - top                             # largest t = THETA_CODE_MAX exactly
     th[int(np.argmax(top)), 1] += 1                    # row 1: one code more on one neuron
-    feat = wcet.Features(Export(table(th), "gs", layout="native", search="grid", golden=1))
+    ex = Export(table(th), "gs", layout="native", search="grid", golden=1)
+    feat = wcet.Features(ex)
     ok, found = feat.saturation()
     F = feat.matrix(every)
     assert {n: bool(F[:, feat.names.index(n)].any()) for n in ok} == ok
+    # the features' saturation (the nearest axis codes' winner) is the lookup's own status, input by input
+    sat_cols = [feat.names.index(n) for n in ok]
+    np.testing.assert_array_equal((ex.ctl.lookup(every)[1] & wcet.STATUS_SATURATED) != 0, F[:, sat_cols].any(axis=1))
     assert not ok["sat_hi_0"] and ok["sat_hi_1"] and ok["sat_lo_2"] and ok["sat_hi_2"]
     G = feat.matrix(found)
     for n, v in ok.items():
