@@ -173,9 +173,8 @@ def test_64_bit_lookups_call_no_multiply_helper_and_are_certified(target, name, 
     """Tables whose joint rows need 64-bit accumulators (ww64, wx64: r_theta 20, r_A 24), whose squared distances
     need 64 bits (wx64) and a brute-force search (sbr): the integer object references no libgcc multiply helper
     (__aeabi_lmul, __muldi3: operand-dependent counts) on any target, the Cortex-M0 included (mul_s32_s32 through
-    mul_u32), and the worst case is certified there (on ARMv6-M the 64-bit comparison LT64 and absdiff are
-    branch-free too).  On rv32imc the exact and brute searches' absdiff and 64-bit comparison branch on their
-    operands: those are reported not certified (the model is not exact), never given a number."""
+    mul_u32), and the worst case is certified there (on ARMv6-M and rv32imc, which have no conditional execution,
+    the 64-bit comparison LT64 and absdiff are branch-free too)."""
     t = targets.get(target)
     _skip_missing(t)
     ex, d = _export(name, tmp)
@@ -183,10 +182,7 @@ def test_64_bit_lookups_call_no_multiply_helper_and_are_certified(target, name, 
     assert not {"__aeabi_lmul", "__muldi3"} & set(rep.undefined), rep.undefined
     assert not set(wcet.VARIABLE_HELPERS) & set(rep.undefined), rep.undefined
     r = wcet.certify(ex, t, count=40)
-    if r.wcet is None:
-        assert t.name == "rv32imc" and name != "ww64" and not r.exact_fit, r
-        return
-    assert r.unexercised == [], r
+    assert r.wcet is not None and r.exact_fit and r.unexercised == [], r
     elf = t.bench_lookup_elf(d, name, np.array(ex.golden_in), os.path.join(d, f"bench64-{t.name}"))
     c = t.count_instructions(elf, os.path.join(d, f"bench64-{t.name}", "trace.log"))
     assert c.max() <= r.wcet and r.adversarial_max <= r.wcet and r.max_random <= r.wcet
