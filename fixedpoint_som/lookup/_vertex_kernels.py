@@ -64,13 +64,6 @@ def blend_terms(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
 
 
 @njit(cache=True, inline="always")
-def blend_correction(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
-    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j (units 2^-4F gradient codes), exact."""
-    e0, e1, e2 = blend_terms(G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
-    return (f0 * g0) * e0 + (f1 * g1) * e1 + (f2 * g2) * e2
-
-
-@njit(cache=True, inline="always")
 def curvature_terms(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
     """E_0, E_1, E_2 of joint j from the stored edge differences D, exact."""
     e0 = (D[base, j, 0] * g1 + D[base + s1, j, 0] * f1) * g2 + (D[base + 1, j, 0] * g1
@@ -80,13 +73,6 @@ def curvature_terms(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
     e2 = (D[base, j, 2] * g0 + D[base + s0, j, 2] * f0) * g1 + (D[base + s1, j, 2] * g0
                                                                + D[base + s0 + s1, j, 2] * f0) * f1
     return e0, e1, e2
-
-
-@njit(cache=True, inline="always")
-def curvature_correction(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
-    """f_0 g_0 E_0 + f_1 g_1 E_1 + f_2 g_2 E_2 of joint j from the stored edge differences D, exact."""
-    e0, e1, e2 = curvature_terms(D, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
-    return (f0 * g0) * e0 + (f1 * g1) * e1 + (f2 * g2) * e2
 
 
 @njit(cache=True, inline="always")
@@ -115,9 +101,10 @@ def joint_unsaturated(v, base, s0, s1, j, f0, f1, f2, g0, g1, g2):
     sl = max(-s, 0)
     K = 4 * F + 1 + sr
     if v.mode == 1:
-        corr = blend_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+        e0, e1, e2 = blend_terms(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
     else:
-        corr = curvature_correction(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+        e0, e1, e2 = curvature_terms(v.G, base, s0, s1, j, f0, f1, f2, g0, g1, g2)
+    corr = (f0 * g0) * e0 + (f1 * g1) * e1 + (f2 * g2) * e2     # f_a g_a E_a summed (units 2^-4F gradient codes)
     tot = (c << (F + 1 + sr)) + (corr << sl)
     return (tot + (np.int64(1) << (K - 1))) >> K
 
