@@ -44,7 +44,6 @@ from fixedpoint_som.table import FloatTable, build_converged, build_table, latti
 
 from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
-from .held import held_arm
 from .selfmotion import resolve_lattice, resolve_points
 from .table import blocked_neurons, gain_matrices, obstacle_dict
 
@@ -169,10 +168,14 @@ def px150_case(urdf_path) -> Case:
                 post=Box((0.28, 0.03, 0.12), (0.015, 0.015, 0.05)))
 
 
+PANDA4_HELD = (0, 1, 3)
+"""The joints the Panda's held arm answers (0-based): joints 1, 2 and 4, joint 3 held at 0 (its axes 1-3 meet)."""
+
+
 def panda4_case() -> Case:
     arm = load_arm(PANDA4_FILE)
     chain = KChain(arm)
-    held = held_arm(arm, (0, 1, 3), {2: 0.0}, name="panda4-held3", posture=(0.0, -0.3, -2.2))
+    held = arm.with_table_joints((0, 1, 2, 3), held=PANDA4_HELD).held    # robot.held_arm: joint 3 at 0
     centre, edge = (0.45, 0.0, 0.45), 0.3
     ws = Workspace.for_arm(held, centre=centre, edge=edge)
     q3 = ws.ik(np.array([centre]))[0]
@@ -233,14 +236,12 @@ class KTable:
 
 
 def k_workspace(case) -> Workspace:
-    """The workspace a k-joint table of the case is stored on: the arm with its k table joints
-    (``ArmModel.with_table_joints``) where the held arm is the arm's first three joints, else the held arm's."""
-    if case.held is case.chain.arm and case.held_joint >= 3:
-        return Workspace.for_arm(case.held.with_table_joints(tuple(range(case.chain.k))), centre=case.centre,
-                                 edge=case.edge)
-    raise ValueError(f"arm {case.name!r}: its three-joint table holds joint {case.held_joint + 1}; a stored k-joint "
-                     f"table's held arm is its first three joints (ArmModel.with_table_joints), so it is measured "
-                     f"in float64 only")
+    """The workspace a k-joint table of the case is stored on: the arm with its k table joints and the held arm's
+    three (``ArmModel.with_table_joints(joints, held=...)``: every joint of the chain but the held one), on the
+    case's cube and the held arm's branch."""
+    k = case.chain.k
+    arm = case.chain.arm.with_table_joints(tuple(range(k)), held=tuple(c for c in range(k) if c != case.held_joint))
+    return Workspace.for_arm(arm, centre=case.centre, edge=case.edge, posture=case.workspace.posture)
 
 
 def stored(case, tb: KTable, bits) -> KTable:

@@ -4,6 +4,9 @@ from .arm import (ArmError, ArmModel, Check, CLOSED_FORMS, Joint, IK_TOL, LENGTH
 from .arm import _motion as joint_motion, _split as joint_split  # noqa: F401,E402
 # a chain of chosen moving joints in numpy (the k-joint table's FK and Jacobian, the redundancy criteria)
 from .chain import KChain  # noqa: F401,E402
+# the three-joint arm of chosen joints, the others held (a three-joint table of a redundant arm; a k-joint table's
+# held arm)
+from .held import held_arm  # noqa: F401,E402
 from .kinematics import (DEG, CONFIGS, parse_config, Puma560)  # noqa: F401
 from .models import (ARM_FORMATS, ArmFormat, BUILTINS, PUMA560, arm_format, arm_rows, arms_summary, builtin,  # noqa: F401
                      load_arm, register_arm_format, point_joints, redundancy_row)

@@ -5,8 +5,11 @@ An :class:`ArmModel` is a serial chain whose **first three joints place the tabl
 values.  A table may answer more joints than three (a redundant arm): :meth:`ArmModel.with_table_joints`
 names them (the first three and any held ones, e.g. ``(0, 1, 2, 3)``); the rest stay held.  Such an
 arm's cube, branch and every workspace check are those of the same arm with its extra joints held
-(the three-joint arm, :attr:`ArmModel.held`), so a held table and a k-joint table are compared on one
-cube; the k joints' FK and Jacobian are :meth:`ArmModel.table_fk` / :meth:`ArmModel.table_jacobian`
+(the three-joint arm, :attr:`ArmModel.held`: by default its first three joints; ``held`` names another three of
+the table's joints, e.g. ``(0, 1, 3)`` for an arm whose first three axes meet, built by
+:func:`fixedpoint_som.robot.held_arm`), so a held table and a k-joint table are compared on one cube; the
+three-joint kinematics of such an arm (:meth:`ArmModel.fk`, :meth:`ArmModel.ik`, the limits, ``posture``) are
+its held arm's; the k joints' FK and Jacobian are :meth:`ArmModel.table_fk` / :meth:`ArmModel.table_jacobian`
 (the chain of :class:`fixedpoint_som.robot.KChain`) and, for kernels, :attr:`ArmModel.table_kernel_view`.  The table's point is a point ``tool`` (m) fixed in the tip frame
 (the wrist centre for a wrist-partitioned arm, the foot for a leg).
 
@@ -229,6 +232,7 @@ class ArmModel:
     cube: tuple | None = None
     source: str = ""
     table_indices: tuple | None = None    # the table's joints (0-based), k > 3 of them; None: the first three
+    held_indices: tuple | None = None     # the held arm's three of the table's joints (0-based); None: the first three
 
     def __post_init__(self):
         js = tuple(self.joints)
@@ -289,12 +293,30 @@ class ArmModel:
                                f"joints 4 .. {k} (the tip frame), each once in increasing order; got "
                                f"{', '.join(str(i + 1) for i in idx)}")
             object.__setattr__(self, "table_indices", None if idx == (0, 1, 2) else idx)
+        if self.held_indices is not None:
+            table = self.table_joint_indices
+            try:
+                h = tuple(int(i) for i in self.held_indices)
+            except (TypeError, ValueError):
+                raise ArmError(f"arm {self.name!r}: the held arm's joints are joint indices, got "
+                               f"{self.held_indices!r}") from None
+            if len(h) != 3 or list(h) != sorted(set(h)) or not set(h) <= set(table):
+                raise ArmError(f"arm {self.name!r}: the held arm answers three of the table's joints "
+                               f"{', '.join(str(i + 1) for i in table)}, each once in increasing order; got "
+                               f"{', '.join(str(i + 1) for i in h)}")
+            object.__setattr__(self, "held_indices", None if h == (0, 1, 2) else h)
+            if self.held_indices is not None:
+                try:
+                    self.held           # noqa: B018 -- built now: a held joint outside its limits is refused here
+                except ValueError as exc:
+                    raise ArmError(str(exc)) from None
 
     # -- the table's joints ---------------------------------------------------------------------------
     @property
     def table_joints(self) -> tuple:
-        """The first three joints: the held arm's (a k-joint table's k joints: :attr:`table_joint_models`)."""
-        return self.joints[:3]
+        """The held arm's three joints: the first three, or the k-joint table's ``held`` ones (a k-joint table's k
+        joints: :attr:`table_joint_models`)."""
+        return self.joints[:3] if self.held_indices is None else tuple(self.joints[i] for i in self.held_indices)
 
     @property
     def prismatic(self) -> tuple:
@@ -349,20 +371,51 @@ class ArmModel:
         return tuple(self.joints[i] for i in self.table_joint_indices)
 
     @property
+    def held_joint_indices(self) -> tuple:
+        """The held arm's three joints as 0-based indices into ``joints``: (0, 1, 2), or the table's ``held`` ones."""
+        return (0, 1, 2) if self.held_indices is None else self.held_indices
+
+    @functools.cached_property
     def held(self) -> "ArmModel":
-        """This arm with its table reduced to the first three joints (every other joint held): the arm whose
-        cube, branch and checks a k-joint table shares.  The arm itself when k = 3."""
+        """The three-joint arm whose cube, branch and checks a k-joint table shares: this arm with its table reduced
+        to the first three joints (every other joint held), or, where the table names other ``held`` joints, the
+        three-joint arm of those (:func:`fixedpoint_som.robot.held_arm`: the others folded in at their ``hold``
+        values, 0 if none; its posture this arm's).  The arm itself when k = 3."""
+        if self.held_indices is not None:
+            from fixedpoint_som.robot.held import held_arm
+            return held_arm(self, self.held_indices, posture=self.posture, cube=self.cube)
         return self if self.table_indices is None else dataclasses.replace(self, table_indices=None)
 
-    def with_table_joints(self, joints) -> "ArmModel":
+    def joint_values(self, q3) -> np.ndarray:
+        """The values (..., tip frame) of every joint up to the tip frame at the held arm's three joint values q3
+        (..., 3): the held arm's joints from q3, every other joint at its ``hold`` value (0 if none)."""
+        q3 = np.asarray(q3, dtype=np.float64)
+        out = np.empty(q3.shape[:-1] + (self.tip_frame,))
+        held = self.held_joint_indices
+        for i, j in enumerate(self.joints[:self.tip_frame]):
+            out[..., i] = q3[..., held.index(i)] if i in held else (j.hold or 0.0)
+        return out
+
+    def with_table_joints(self, joints, held=None) -> "ArmModel":
         """This arm with a table answering ``joints`` (0-based indices: 0, 1, 2 and any held joints below the tip
-        frame, e.g. ``(0, 1, 2, 3)``); the other joints stay held.  The workspace cube of the result is the same
-        cube as this arm's with the extra joints held (:attr:`held`): every workspace check runs on it.  For
-        ``(0, 1, 2)`` the arm itself; otherwise the plain chain (:meth:`as_chain`) with the joints recorded."""
+        frame, e.g. ``(0, 1, 2, 3)``); the other joints stay held.  The workspace cube of the result is the cube
+        of its held arm (:attr:`held`): the three of ``joints`` named by ``held`` (default the first three, e.g.
+        ``(0, 1, 3)``), the other table joints held at their ``hold`` values (0 if none); every workspace check
+        runs on it, and ``posture`` becomes the held arm's (this arm's posture, read at those joints).  For
+        ``(0, 1, 2)`` the three-joint arm; otherwise the plain chain (:meth:`as_chain`) with the joints recorded."""
         idx = tuple(int(i) for i in joints)
+        h = (0, 1, 2) if held is None else tuple(int(i) for i in held)
+        if idx == (0, 1, 2) and h != (0, 1, 2):
+            raise ArmError(f"arm {self.name!r}: a three-joint table is its own held arm; a held arm of joints "
+                           f"{', '.join(str(i + 1) for i in h)} needs a table of more joints")
+        posture = None if self.posture is None else \
+            tuple(float(v) for v in self.joint_values(np.array(self.posture))[list(h)])
         if idx == (0, 1, 2):
-            return self.held
-        return dataclasses.replace(self.as_chain(), table_indices=idx)
+            if self.table_indices is None and self.held_indices is None:
+                return self
+            return dataclasses.replace(self, table_indices=None, held_indices=None, posture=posture)
+        return dataclasses.replace(self.as_chain(), table_indices=idx, held_indices=None if h == (0, 1, 2) else h,
+                                   posture=posture)
 
     def table_posture(self, q3) -> np.ndarray:
         """The table's k-joint posture (N, k) of the held arm's joint values q3 (N, 3): the extra joints at their
@@ -427,6 +480,8 @@ class ArmModel:
     @functools.cached_property
     def kernel_view(self) -> KK.ArmView:
         """The :class:`ArmView` of this arm (built on first use, then the same object)."""
+        if self.held_indices is not None:        # the held arm's three joints (robot.held_arm)
+            return self.held.kernel_view
         kind, geom = self.view_kind()
         return KK.arm_view(kind, geom, *self._chain_arrays((0, 1, 2)))
 
@@ -571,6 +626,8 @@ class ArmModel:
         the tool point in frame 3 (m): what ``fixedpoint_som.certify`` bounds.  Standard-DH chains of
         revolute table joints only (the certificate's assumption); ArmError otherwise.  The base
         transform is left out: a rigid motion changes no derivative's length."""
+        if self.held_indices is not None:
+            return self.held.dh_chain()
         if self.convention != "standard" or any(self.prismatic):
             raise ArmError(f"arm {self.name!r}: the certified bound needs a standard-DH chain of revolute joints "
                            f"(this arm is {self.convention}, joints {''.join('P' if p else 'R' for p in self.prismatic)})")
@@ -629,7 +686,8 @@ class ArmModel:
                 "posture": None if self.posture is None else list(self.posture),
                 "cube": None if self.cube is None else [list(self.cube[0]), self.cube[1]],
                 "source": self.source, "closed_form": self.closed_form,
-                **({} if self.table_indices is None else {"table_joints": list(self.table_indices)})}
+                **({} if self.table_indices is None else {"table_joints": list(self.table_indices)}),
+                **({} if self.held_indices is None else {"held_joints": list(self.held_indices)})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ArmModel":
@@ -647,7 +705,8 @@ class ArmModel:
                        posture=None if d.get("posture") is None else tuple(d["posture"]),
                        cube=None if cube is None else (tuple(cube[0]), float(cube[1])),
                        source=str(d.get("source", "")),
-                       table_indices=None if d.get("table_joints") is None else tuple(d["table_joints"]))
+                       table_indices=None if d.get("table_joints") is None else tuple(d["table_joints"]),
+                       held_indices=None if d.get("held_joints") is None else tuple(d["held_joints"]))
         except ArmError:
             raise
         except (KeyError, TypeError, ValueError, IndexError) as exc:

@@ -72,13 +72,11 @@ class KChain:
         self._base = np.array(arm.base, dtype=np.float64)
 
     def held_posture(self, q3) -> np.ndarray:
-        """The k-joint posture (N, k) of the held arm's three joints q3 (N, 3), every other moving joint at
-        the arm's held value (``hold``, 0 if none)."""
+        """The k-joint posture (N, k) of the held arm's three joints q3 (N, 3) (the arm's ``held_joint_indices``:
+        the first three, or a k-joint table's ``held`` ones), every other moving joint at the arm's held value
+        (``hold``, 0 if none)."""
         q3 = np.atleast_2d(np.asarray(q3, dtype=np.float64))
-        out = np.empty((len(q3), self.k))
-        for c, (i, j) in enumerate(zip(self.indices, self.joints)):
-            out[:, c] = q3[:, i] if i < 3 else (j.hold or 0.0)
-        return out
+        return np.ascontiguousarray(self.arm.joint_values(q3)[:, list(self.indices)])
 
     def kinematics(self, q):
         """(p (N, 3), o (N, k, 3), z (N, k, 3), T (N, k, 4, 4)) of postures q (N, k): the tip, each moving joint's

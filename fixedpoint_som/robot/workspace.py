@@ -307,17 +307,22 @@ class Workspace:
                                  f"({self.branch}; residual {err[i]:.3g} m)")
         return (out + sol.turns).reshape(x.shape)
 
-    def with_table_joints(self, joints) -> "Workspace":
+    def with_table_joints(self, joints, held=None) -> "Workspace":
         """This cube for a table answering the arm's joints ``joints`` (0-based: :meth:`ArmModel.with_table_joints`):
-        the same cube and branch, every check the held arm's.  A closed form's named configuration has no k-joint
-        chain: a redundant table takes the generic path (a posture)."""
-        arm = self.require_arm("a table's joints").with_table_joints(joints)
+        the same cube and branch, every check the held arm's -- the first three joints, or the three of ``joints``
+        that ``held`` names (the cube is then checked again on that held arm, the branch's posture read at its
+        joints).  A closed form's named configuration has no k-joint chain: a redundant table takes the generic
+        path (a posture)."""
+        arm = self.require_arm("a table's joints").with_table_joints(joints, held)
         if arm == self.arm:
             return self
         if self.fast:
             raise WorkspaceError(f"arm {self.arm.name!r} on its closed form's configuration {self.config!r}: a table "
                                  f"of more joints takes the generic path (give a posture)")
-        return dataclasses.replace(self, arm=arm)
+        if arm.held_joint_indices == self.arm.held_joint_indices:
+            return dataclasses.replace(self, arm=arm)
+        posture = tuple(float(v) for v in self.arm.joint_values(np.array(self.posture))[list(arm.held_joint_indices)])
+        return dataclasses.replace(self, arm=arm, posture=posture)
 
     def table_ik(self, p) -> np.ndarray:
         """The exact values (..., k) of the table's k joints at points ``p`` (..., 3) m: :meth:`ik` for a
