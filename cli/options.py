@@ -92,6 +92,10 @@ def arm_spec(spec: str, tip: str | None = None, hold: str | None = None):
 def workspace_options(f, armless_log: bool = False):
     """--arm, --tip, --posture, --centre, --edge, --config and the margins; builds ``ws`` for the command.
 
+    A command with :func:`redundancy_options` has --held too (consumed here): the cube is then built on the arm
+    whose table answers --joints and whose held arm answers --held (``ArmModel.with_table_joints``), so its
+    checks and --posture are that held arm's.
+
     ``armless_log`` (train): learning from a log (--samples without --density samples) without --arm
     gets the cube alone (``Workspace.armless``, no arm checks); the arm's options are refused then."""
     from .units import Quantity, length_help, vector_help
@@ -121,6 +125,10 @@ def workspace_options(f, armless_log: bool = False):
     def wrapper(*args, arm_name, tip, hold, posture, centre, edge, arm_config, shoulder_margin, elbow_margin,
                 kappa_max, **kw):
         from fixedpoint_som.robot import DEFAULT_CENTRE, DEFAULT_EDGE, Workspace, search_workspace
+        held = kw.pop("held", None)
+        if held is not None and armless_log and kw.get("samples_file") is not None:
+            fail("--held is not used when learning from a log (a table of more joints than three is learned with "
+                 "the robot in the loop)")
         if armless_log and kw.get("samples_file") is not None and kw.get("density") != "samples" \
                 and not given("arm_name"):
             for name, flag in (("tip", "--tip"), ("hold", "--hold"), ("posture", "--posture"), ("arm_config", "--config"),
@@ -132,6 +140,8 @@ def workspace_options(f, armless_log: bool = False):
                                          DEFAULT_EDGE if edge is None else edge)
             return f(*args, **kw)
         arm = arm_spec(arm_name, tip, hold)
+        if held is not None:
+            arm = held_arm_of(arm, kw.get("joints"), held)
         kw_ws = {"posture": triple(posture, "--posture", "joint") if posture else None}
         fast = bool(arm.configs) and not posture
         if fast:
@@ -171,10 +181,36 @@ def redundancy_options(f=None, *, gain: bool = True):
     f = click.option("--prefer", default=None, metavar="NAME[:ARGS]",
                      help="With --joints: the criterion choosing each posture in the self-motion, e.g. posture:"
                           "shoulder=0, limits, margin:beta=50, energy:masses=0,0.1,0.09,0.12 (docs/redundancy.md).")(f)
+    f = click.option("--held", default=None, metavar="J1,J2,J3",
+                     help="With --joints: the three of its joints the held arm answers (1-based, e.g. 1,2,4; the others "
+                          "of --joints held at their hold values, 0 if none): the arm whose cube, branch and checks "
+                          "the table shares, and whose joints --posture names [default: 1,2,3].")(f)
     f = click.option("--joints", default=None, metavar="J1,J2,...",
                      help="The joints the table answers (1-based; 1,2,3 and any held ones, e.g. 1,2,3,4); the rest "
                           "stay held [default: 1,2,3].")(f)
     return f
+
+
+def _joint_numbers(text, flag, example):
+    try:
+        return tuple(int(v) - 1 for v in text.split(","))
+    except ValueError:
+        fail(f"{flag} is a list of joint numbers, e.g. {example}; got {text!r}")
+
+
+def held_arm_of(arm, joints, held):
+    """The arm whose table answers ``--joints`` and whose held arm answers ``--held`` (1-based lists)."""
+    from fixedpoint_som.robot import ArmError
+    if joints is None:
+        fail("--held names three of the joints --joints names (a table of more joints than three, e.g. "
+             "--joints 1,2,3,4 --held 1,2,4)")
+    idx, h = _joint_numbers(joints, "--joints", "1,2,3,4"), _joint_numbers(held, "--held", "1,2,4")
+    if idx == (0, 1, 2):
+        fail("--held names three of the joints --joints names, and a table of three joints is its own held arm")
+    try:
+        return arm.with_table_joints(idx, h)
+    except (ArmError, ValueError) as exc:
+        fail(f"--held: {exc}")
 
 
 def redundant_criterion(ws, joints, prefer, obstacle, unused=("prefer", "obstacle", "gain")):
@@ -193,7 +229,8 @@ def redundant_criterion(ws, joints, prefer, obstacle, unused=("prefer", "obstacl
     from fixedpoint_som.redundancy import preference
     from fixedpoint_som.robot import ArmError, WorkspaceError
     try:
-        ws = ws.with_table_joints(idx)
+        if ws.arm is None or ws.arm.table_joint_indices != idx:     # not yet the arm of --joints (and --held: workspace_options)
+            ws = ws.with_table_joints(idx)
     except (ArmError, WorkspaceError) as exc:
         fail(f"--joints: {exc}")
     try:

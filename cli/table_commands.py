@@ -287,6 +287,7 @@ def info(table_file, fmt, out):
              + f"; arrays in memory {d['array_bytes']} bytes",
              _certificate_line(d["certificate"]),
              *_redundancy_lines(d["metadata"].get("redundancy")),
+             *_held_lines((ws.get("arm") or {}) if isinstance(ws, dict) else {}),
              *_blocked_lines(d.get("blocked")),
              "a code q stands for offset + scale * q:", ""]
     rows = [{**r, "signed": "yes" if r["signed"] else "no", "fraction_bits": r.get("fraction_bits")} for r in d["formats"]]
@@ -307,6 +308,17 @@ def _redundancy_lines(r) -> list:
             f"{','.join(f'{v:.4g}' for v in r['seed'])}); largest joint step between neighbours "
             f"{math.degrees(r['neighbour_step_rad']):.3g} deg" +
             (f", {r['unconverged']} neurons still descending" if r["unconverged"] else "")]
+
+
+def _held_lines(arm) -> list:
+    """A k-joint table whose held arm is not its first three joints (the arm record's ``held_joints``), in one line."""
+    h = arm.get("held_joints")
+    if h is None:
+        return []
+    rest = [i for i in arm["table_joints"] if i not in h]
+    holds = ", ".join(f"joint {i + 1} at {arm['joints'][i]['hold'] or 0.0:g}" for i in rest)
+    return [f"held arm: joints {','.join(str(i + 1) for i in h)} ({holds}): the cube, the branch's posture and the "
+            f"workspace checks are that three-joint arm's"]
 
 
 def _blocked_lines(b) -> list:

@@ -408,14 +408,13 @@ class ArmModel:
         if idx == (0, 1, 2) and h != (0, 1, 2):
             raise ArmError(f"arm {self.name!r}: a three-joint table is its own held arm; a held arm of joints "
                            f"{', '.join(str(i + 1) for i in h)} needs a table of more joints")
+        if idx == (0, 1, 2) and self.table_indices is None and self.held_indices is None:
+            return self
+        arm = dataclasses.replace(self if idx == (0, 1, 2) else self.as_chain(), table_indices=idx,
+                                  held_indices=h, posture=None)          # validates the joints and the held arm
         posture = None if self.posture is None else \
             tuple(float(v) for v in self.joint_values(np.array(self.posture))[list(h)])
-        if idx == (0, 1, 2):
-            if self.table_indices is None and self.held_indices is None:
-                return self
-            return dataclasses.replace(self, table_indices=None, held_indices=None, posture=posture)
-        return dataclasses.replace(self.as_chain(), table_indices=idx, held_indices=None if h == (0, 1, 2) else h,
-                                   posture=posture)
+        return dataclasses.replace(arm, posture=posture)
 
     def table_posture(self, q3) -> np.ndarray:
         """The table's k-joint posture (N, k) of the held arm's joint values q3 (N, 3): the extra joints at their
