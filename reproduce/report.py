@@ -1292,9 +1292,9 @@ def section_redundancy(ctx: Context) -> str:
     cases = [px150_case(urdf)] + ([] if ctx.quick else [panda4_case()])
     rows, results = [], []
     for case in cases:
-        # the PincherX's tables stored at 16/16/16 bits and answered by the integer lookup; the Panda's in float64
-        # (its three-joint table holds joint 3, which a stored k-joint table cannot yet: docs/redundancy.md)
-        r = measure(case, n=n, M=M, seed=ctx.seed, bits=(16, 16, 16) if case.name == "px150" else None,
+        # both arms' tables stored at 16/16/16 bits and answered by the integer lookup (the Panda's k-joint table
+        # names its held arm, joints 1, 2, 4: docs/redundancy.md)
+        r = measure(case, n=n, M=M, seed=ctx.seed, bits=(16, 16, 16),
                     claims=("expected", "limits", "energy", "obstacle") + (() if ctx.quick else ("post",)))
         results.append((case, r))
         h, e, m, u, o = r["held_table"], r["expected"], r["limits"], r["energy"], r["obstacle"]
