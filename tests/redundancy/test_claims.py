@@ -63,3 +63,17 @@ def test_free_posture_finds_none_inside_the_box_and_one_away_from_it(px150):
     x = np.array([[0.25, 0.0, 0.15], [0.22, 0.0, 0.12]])
     seeds = [held_table(px150, 4).answer(x)]
     assert free_posture(px150, x, seeds, box, steps=9).tolist() == [False, True]
+
+
+def test_the_panda_is_stored_in_fixed_point():
+    """The Panda's k-joint table names its held arm (joints 1, 2, 4): stored at 16 bits it is answered by the integer
+    lookup as the PincherX's, within a few micrometres of the float64 table's errors."""
+    case = panda4_case()
+    r = measure(case, n=4, M=2000, seed=2, bits=(16, 16, 16), claims=("expected",))
+    f = measure(case, n=4, M=2000, seed=2, bits=None, claims=("expected",))
+    tb = r["_tables"]["expected"]
+    assert tb.fixed is not None and tb.fixed.k == 4 and tb.fixed.workspace.arm.held_joint_indices == (0, 1, 3)
+    assert r["_tables"]["held"].fixed is not None
+    e, ef = r["expected"], f["expected"]
+    assert e["flagged"] == 0 and r["held_table"]["flagged"] == 0 and e["outside_limits"] == 0
+    assert abs(e["e_max_mm"] - ef["e_max_mm"]) < 0.05 and abs(e["mean_deg"] - ef["mean_deg"]) < 0.05

@@ -194,3 +194,46 @@ def test_file_with_wrong_k_is_refused(k4, tmp_path):
             z.writestr(n, b)
     with pytest.raises(TableFileError, match="formats.joints"):
         load_table(q)
+
+
+def _rewrite_meta(p, q, edit):
+    """Copy the table file p to q with its metadata changed by ``edit`` and the checksum recomputed."""
+    import io, json, zipfile
+    from fixedpoint_som.table import fileformat as FF
+    with zipfile.ZipFile(p) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    meta = json.loads(np.load(io.BytesIO(members["meta.npy"])).tobytes())
+    edit(meta)
+    arrays = {n: np.load(io.BytesIO(members[f"{n}.npy"])) for n in ("w", "theta", "A")}
+    meta["checksum"] = FF._checksum(meta, arrays)
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, np.frombuffer(json.dumps(meta, sort_keys=True).encode(), np.uint8))
+    members["meta.npy"] = buf.getvalue()
+    with zipfile.ZipFile(q, "w", compression=zipfile.ZIP_STORED) as z:
+        for n, b in members.items():
+            z.writestr(n, b)
+
+
+def test_file_records_the_held_arm(tmp_path):
+    """A k-joint table whose held arm is joints 1, 2, 4 (the Panda's) records them in its arm record's held_joints,
+    reads back the same arm and bytes, and a file whose held_joints are not three of its table joints is refused."""
+    import os
+    from fixedpoint_som.redundancy import build_resolved_table, criterion
+    panda = load_arm(os.path.join(os.path.dirname(__file__), "..", "..", "fixedpoint_som", "robot", "arms", "panda4.dh"))
+    arm = panda.with_table_joints((0, 1, 2, 3), held=(0, 1, 3))
+    ws = Workspace.for_arm(arm, centre=(0.45, 0.0, 0.45), edge=0.3)
+    tb = build_resolved_table(ws, 3, 12, 12, 12, criterion("limits", arm.table_chain))
+    p = tmp_path / "panda.npz"
+    save_table(tb, p)
+    back = load_table(p)
+    assert back.workspace.arm == arm and back.workspace.arm.held_joint_indices == (0, 1, 3)
+    assert table_bytes(back) == table_bytes(tb)
+    assert back.workspace.to_dict()["arm"]["held_joints"] == [0, 1, 3]
+
+    def bad(meta):
+        for rec in (meta["workspace"]["arm"], meta["arm"], meta["robot"]):
+            rec["held_joints"] = [0, 1, 4]
+    q = tmp_path / "bad.npz"
+    _rewrite_meta(p, q, bad)
+    with pytest.raises(TableFileError, match="held arm answers three of the table's joints"):
+        load_table(q)
