@@ -26,6 +26,7 @@ CONFIGS = [
     ("cgrid", lambda: converged(13, 11, 17), "native", 32, "grid"),
     ("wbp8", lambda: wild(13, 11, 17), "bitpacked", 8, "exact"),
     ("ww64", lambda: wild(20, 20, 24), "words", 32, "grid"),
+    ("wx64", lambda: wild(20, 20, 24), "native", 32, "exact"),    # 64-bit rows and squared distances
     ("sbr", lambda: scattered(), "bitpacked", 16, "brute"),
     ("wnx", lambda: wild(13, 11, 17), "native", 32, "exact"),
     ("k4bp", lambda: k_joints(4), "bitpacked", 32, "grid"),       # a table answering 4 joints
@@ -160,13 +161,35 @@ def test_counts_are_deterministic_and_the_worst_case_bounds_every_call(target, n
     np.testing.assert_array_equal(a, b)
     assert len(a) == len(x) and a.min() > 10
     r = wcet.certify(ex, t, count=40)
-    if name != "ww64":          # 32-bit arithmetic: the model is exact on every target
-        assert r.exact_fit and r.unexercised == [] and r.wcet is not None
-    if r.wcet is None:          # never a worst case the model does not reproduce
-        assert not r.exact_fit or r.unexercised
-    else:
-        assert r.adversarial_max <= r.wcet and r.max_random <= r.wcet
+    # the model is exact on every target, the 64-bit rows' (ww64) on the M0 too: mul_s32_s32, no __aeabi_lmul
+    assert r.exact_fit and r.unexercised == [] and r.wcet is not None, r
+    assert r.adversarial_max <= r.wcet and r.max_random <= r.wcet and a.max() <= r.wcet
     assert r.min <= r.median <= r.max_random
+
+
+@pytest.mark.parametrize("target", NAMES)
+@pytest.mark.parametrize("name", ["ww64", "wx64", "sbr"])
+def test_64_bit_lookups_call_no_multiply_helper_and_are_certified(target, name, tmp):
+    """Tables whose joint rows need 64-bit accumulators (ww64, wx64: r_theta 20, r_A 24), whose squared distances
+    need 64 bits (wx64) and a brute-force search (sbr): the integer object references no libgcc multiply helper
+    (__aeabi_lmul, __muldi3: operand-dependent counts) on any target, the Cortex-M0 included (mul_s32_s32 through
+    mul_u32), and the worst case is certified there (on ARMv6-M the 64-bit comparison LT64 and absdiff are
+    branch-free too).  On rv32imc the exact and brute searches' absdiff and 64-bit comparison branch on their
+    operands: those are reported not certified (the model is not exact), never given a number."""
+    t = targets.get(target)
+    _skip_missing(t)
+    ex, d = _export(name, tmp)
+    rep = t.object(d, name, t.no_float_flags(name))
+    assert not {"__aeabi_lmul", "__muldi3"} & set(rep.undefined), rep.undefined
+    assert not set(wcet.VARIABLE_HELPERS) & set(rep.undefined), rep.undefined
+    r = wcet.certify(ex, t, count=40)
+    if r.wcet is None:
+        assert t.name == "rv32imc" and name != "ww64" and not r.exact_fit, r
+        return
+    assert r.unexercised == [], r
+    elf = t.bench_lookup_elf(d, name, np.array(ex.golden_in), os.path.join(d, f"bench64-{t.name}"))
+    c = t.count_instructions(elf, os.path.join(d, f"bench64-{t.name}", "trace.log"))
+    assert c.max() <= r.wcet and r.adversarial_max <= r.wcet and r.max_random <= r.wcet
 
 
 @functools.lru_cache(maxsize=None)
@@ -214,6 +237,61 @@ def test_vertex_wcet_saturation_rows_from_the_data():
     twins = wcet.vertex_saturating_twins(Export(low, "mid", layout="native", golden=1))
     assert len(twins) == 2
     assert wcet.VertexFeatures(twins[0]).sat_possible()["sat_lo_0"]
+
+
+def test_grid_saturation_paths_from_the_data_exactly():
+    """Grid search: whether each row's saturation paths are possible is decided from the winner's box corners
+    (firmware_model.wcet.Features.saturation), exactly: on a 5-bit table, against every one of the 2^15 input codes
+    (and out-of-range ones), a row whose largest t is THETA_CODE_MAX exactly (no saturation), the same row one
+    code higher on one neuron (saturating only there, where its correction is largest) and a wild row; the inputs
+    it returns take the paths it says are possible."""
+    from fixedpoint_som.table import FixedTable
+    base = wild(5, 11, 17)
+    T = (1 << 11) - 1
+    rng = np.random.default_rng(4)
+    th, A = base.theta.astype(np.int64).copy(), base.A.astype(np.int64).copy()
+    A[:, 0, :] = A[:, 1, :] = rng.integers(1 << 10, 1 << 12, size=(base.N, 3))
+    th[:, 0] = th[:, 1] = T // 2
+
+    def table(theta):
+        return FixedTable(base.workspace, base.shape, base.fmt, base.w.copy(), theta.astype(base.theta.dtype),
+                          A.astype(base.A.dtype))
+
+    X = (1 << 5) - 1
+    every = np.stack(np.meshgrid(*[np.arange(-1, X + 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    probe = wcet.Features(Export(table(th), "gs", layout="native", search="grid", golden=1))
+    win = np.array([probe._winner(q) for q in probe.clamp(every)])
+    t0 = Export(table(th), "gs", layout="native", search="grid", golden=1).ctl.lookup(every)[0]
+    for i in (0, 1):
+        top = np.full(base.N, -1)
+        np.maximum.at(top, win, t0[:, i] - T // 2)    # each neuron's largest delta of row i
+        th[:, i] = T - top                             # largest t = THETA_CODE_MAX exactly
+    th[int(np.argmax(top)), 1] += 1                    # row 1: one code more on one neuron
+    ex = Export(table(th), "gs", layout="native", search="grid", golden=1)
+    feat = wcet.Features(ex)
+    ok, found = feat.saturation()
+    F = feat.matrix(every)
+    assert {n: bool(F[:, feat.names.index(n)].any()) for n in ok} == ok
+    # the features' saturation (the nearest axis codes' winner) is the lookup's own status, input by input
+    sat_cols = [feat.names.index(n) for n in ok]
+    np.testing.assert_array_equal((ex.ctl.lookup(every)[1] & wcet.STATUS_SATURATED) != 0, F[:, sat_cols].any(axis=1))
+    assert not ok["sat_hi_0"] and ok["sat_hi_1"] and ok["sat_lo_2"] and ok["sat_hi_2"]
+    G = feat.matrix(found)
+    for n, v in ok.items():
+        assert bool(G[:, feat.names.index(n)].any()) == v, n
+    assert feat.sat_worst({n: 5 for n in feat.names}, ok) == 5 * sum(ok[f"sat_lo_{i}"] or ok[f"sat_hi_{i}"]
+                                                                     for i in range(3))
+
+
+def test_a_64_bit_row_reaching_2_32_is_not_certified():
+    """A 64-bit row whose t can reach 2^32 would saturate high by two paths of the word-wise test: reported so (no
+    plan of the formats in the tests reaches it: the gain shift keeps delta near the code range)."""
+    from firmware_model.ranges import RowPlan, analyse
+    rows = analyse(wild(20, 20, 24)).rows
+    assert all(r.bits == 64 for r in rows) and wcet.split_saturation_tests(rows, (1 << 20) - 1) == []
+    wide = RowPlan(3, 64, 1 << 40, 0, 0, -(1 << 37), 1 << 37, -(1 << 37), (1 << 37) + 4095)
+    assert wcet.split_saturation_tests((rows[0], wide), 4095) == [f"row 2: t up to {wide.t_hi} >= 2^32 (its "
+                                                                  "saturation test has two high paths)"]
 
 
 def test_a_worst_case_the_model_does_not_reproduce_is_reported_uncertified(tmp, monkeypatch):
