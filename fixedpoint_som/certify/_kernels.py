@@ -204,21 +204,11 @@ def inverse_norm(A) -> float:
 
 
 @njit(cache=True)
-def joint_direct_bound(arm, H, m, eta, x0, r):
-    """(C.7b) the joint-space bound of a box by the inverse kinematics at its centre: max_i |theta_i - theta*_i| <=
-    max_i (|m_i - t_i| + eta_i) + rho.
-
-    The table's outputs over the box lie in m +- eta (per joint, rad); t (3,) is the solution of FK(t) = x0 (the
-    box's centre position, m) that Newton's method reaches from m; every target x of the box lies within r (m)
-    of x0, so within R = r + |FK(t) - x0| of FK(t), and by Kantorovich's theorem (K >= |J(t)^-1|_2, lambda >=
-    lambda_max(H) the Lipschitz constant of J, h = K^2 lambda R <= 1/2) the solution theta*(x) near t lies within
-    rho = 2 K R / (1 + sqrt(1 - 2 h)) of t (unique within (1 + sqrt(1 - 2h)) / (K lambda)).  Unlike (C.7) the
-    radius is the box's, not the Cartesian error's: the bound stays finite for a table of large error and tends
-    to the error at the box centre as the boxes shrink.  inf when Newton does not converge, J is singular or
-    h > 1/2; inf for a redundant arm's table (no unique inverse), as (C.7).  docs/certify.md section 6."""
-    if m.shape[0] != 3:
-        return np.inf
-    t = m.copy()
+def newton_solution(arm, m, x0, t):
+    """Newton's method from the joint values m (rad) towards FK(t) = x0 (m), into t (3,): the residual
+    |FK(t) - x0| (m) it reaches, inf if it does not reach 10^-9 m or J turns singular (the start of (C.7b))."""
+    for i in range(3):
+        t[i] = m[i]
     J = np.empty((3, 3))
     A = np.empty((3, 3))
     res = np.inf
@@ -235,13 +225,36 @@ def joint_direct_bound(arm, H, m, eta, x0, r):
             return np.inf
         for i in range(3):
             t[i] += A[i, 0] * r0 + A[i, 1] * r1 + A[i, 2] * r2
-    if not res < 1e-9:                       # not converged: no bound from this point
-        return np.inf
+    return res if res < 1e-9 else np.inf
+
+
+@njit(cache=True)
+def inverse_norm_at(arm, t):
+    """|J(t)^-1|_2 (1/m, rad/m) at the joint values t, inf where J is singular."""
+    J = np.empty((3, 3))
+    A = np.empty((3, 3))
     jac_vec(arm, t, J)
     if not inverse3(J, A):
         return np.inf
-    K = inverse_norm(A)
-    lam = sym3_max_eig(H) * (1.0 + 1e-9)
+    return inverse_norm(A)
+
+
+@njit(cache=True, inline="always")
+def joint_direct_bound(K, lam, t, res, m, eta, r):
+    """(C.7b) the joint-space bound of a box by the inverse kinematics at its centre: max_i |theta_i - theta*_i| <=
+    max_i (|m_i - t_i| + eta_i) + rho (rad).
+
+    The table's outputs over the box lie in m +- eta (per joint, rad); t (3,) is the solution of FK(t) = x0 (the
+    box's centre position, m) that Newton's method reaches from m to the residual ``res`` = |FK(t) - x0|
+    (:func:`newton_solution`); every target x of the box lies within r (m) of x0, so within R = r + res of
+    FK(t), and by Kantorovich's theorem (K >= |J(t)^-1|_2 (:func:`inverse_norm_at`), lam >= lambda_max(H) the
+    Lipschitz constant of J, h = K^2 lam R <= 1/2) the solution theta*(x) near t lies within
+    rho = 2 K R / (1 + sqrt(1 - 2 h)) of t (unique within (1 + sqrt(1 - 2h)) / (K lam)).  Unlike (C.7) the
+    radius is the box's, not the Cartesian error's: the bound stays finite for a table of large error and tends
+    to the error at the box centre as the boxes shrink.  inf when Newton did not converge (res or K inf), J is
+    singular or h > 1/2.  docs/certify.md section 6."""
+    if not (res < np.inf and K < np.inf):
+        return np.inf
     R = (r + res) * (1.0 + 1e-9) + 1e-15
     h = K * K * lam * R
     if h > 0.5:
@@ -287,19 +300,31 @@ def joint_space_bound(J, H, etan, bound):
 
 
 @njit(cache=True, inline="always")
-def box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs):
+def box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, eta, rr, rh, x0, hs):
     """A box's certificate row: [bound, irreducible, joint bound, the code of its worst vertex bv (3)], and with a
-    7th column the joint bound at the box's centre output alone (what no split of the box removes: (C.7) at
-    eta = 0, or where (C.7) has no root (C.7b) with the outputs' rounding ``rh`` and the sensor box of half width
-    ``hs`` about ``x0``; (C.7)'s where it is finite keeps the joint refinement of tables it bounds as it was)."""
+    7th column the joint bound at the box's centre output alone (what no split of the box removes).
+
+    ``jb`` is the box's (C.7) bound (outputs within ``eta`` of m); the row's joint bound is the smaller of it and
+    (C.7b) over the box (targets within ``rr`` of x0), the 7th column the smaller of (C.7) at eta = 0 and (C.7b)
+    with the outputs' rounding ``rh`` and the sensor box of half width ``hs`` about ``x0``: one Newton solution
+    from m serves both (C.7b)s."""
     out[0] = bound
     out[1] = irr
-    out[2] = jb
     for a in range(3):
         out[3 + a] = hi[a] if (bv >> a) & 1 else lo[a]
+    if m.shape[0] != 3:          # a redundant arm's table: (C.7b) has no unique inverse to bound against
+        out[2] = jb
+        if out.shape[0] > 6:
+            out[6] = joint_space_bound(J, H, 0.0, bound)
+        return
+    t = np.empty(3)
+    res = newton_solution(arm, m, x0, t)
+    K = inverse_norm_at(arm, t) if res < np.inf else np.inf
+    lam = sym3_max_eig(H) * (1.0 + 1e-9)
+    out[2] = min(jb, joint_direct_bound(K, lam, t, res, m, eta, rr))
     if out.shape[0] > 6:
-        c7 = joint_space_bound(J, H, 0.0, bound)       # (C.7) where it has a root; else (C.7b) at the centre
-        out[6] = c7 if c7 < np.inf else joint_direct_bound(arm, H, m, rh, x0, math.sqrt(3.0) * hs)
+        out[6] = min(joint_space_bound(J, H, 0.0, bound),
+                     joint_direct_bound(K, lam, t, res, m, rh, math.sqrt(3.0) * hs))
 
 
 def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):
@@ -425,8 +450,8 @@ def box_bound(lo, hi, c, wc, rec, shifts, tmax, th_off, th_scale, offset, scale,
     for a in range(3):
         x0[a] = offset[a] + scale * q0[a]
         rr += (scale * dl[a] + hs) ** 2
-    jb = min(joint_space_bound(J, H, math.sqrt(en), bound), joint_direct_bound(arm, H, m, eta, x0, math.sqrt(rr)))
-    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs)
+    jb = joint_space_bound(J, H, math.sqrt(en), bound)
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, eta, math.sqrt(rr), rh, x0, hs)
 
 
 def bound_boxes(lo, hi, cell, w, rec, shifts, tmax, th_off, th_scale, offset, scale, top, arm, H, out):

@@ -26,7 +26,7 @@ from numba import njit, prange
 from fixedpoint_som.formats import position_code
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import (FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change, joint_direct_bound,
+from ._kernels import (FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change,
                        joint_space_bound, residual_max)
 
 
@@ -316,9 +316,8 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         eta[a] = gi[a] + rh[a]
         x0[a] = v.pos_offset[a] + scale * q0[a]
         rr += (scale * dl[a] + hs) ** 2
-    jb = min(joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound),
-             joint_direct_bound(arm, H, m, eta, x0, math.sqrt(rr)))
-    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs)
+    jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, eta, math.sqrt(rr), rh, x0, hs)
 
 
 @njit(cache=True, parallel=True)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fixedpoint_som.lookup import evaluate_points
 from fixedpoint_som.table import FixedTable
 
 from . import _kernels as CK
@@ -139,10 +140,11 @@ def certify(table: FixedTable, gap: float = DEFAULT_GAP, max_levels: int = MAX_L
         sl = slice(c0, c0 + chunk)
         _refine(table, search, args, lo[sl], hi[sl], cell[sl], tile[sl], cstart, cand, w, cell_bound, cell_joint,
                 state, gap, max_levels, max_active, climb_starts, progress, deferred if joint else None)
-    joint_boxes = _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active)
+    joint_boxes, joint_found = _refine_joint(table, search, grid, args, deferred, cstart, cand, w, cell_joint, gap,
+                                             max_levels, max_active, JOINT_BUDGET * state["boxes"])
     found, found_code, boxes, level = state["found"], state["code"], state["boxes"], state["levels"]
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, found,
-                       found_code, boxes, level, float(gap), {"joint_boxes": joint_boxes})
+                       found_code, boxes, level, float(gap), {"joint_boxes": joint_boxes, "joint_found": joint_found})
 
 
 def _split_llm(lo, hi, cell, tile, split, cstart, cand, w):
@@ -159,19 +161,31 @@ def _split_llm(lo, hi, cell, tile, split, cstart, cand, w):
     return tuple(np.ascontiguousarray(a[keep]) for a in (nlo, nhi, ncell, ntile))
 
 
-def _refine_joint(args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active) -> int:
-    """:func:`refine_joint` of an llm table's deferred boxes."""
+def code_joint_errors(table, codes, search: str = "auto") -> np.ndarray:
+    """The exact joint error max_i |Theta_i(x) - Theta*_i(x)| (rad, m for a prismatic joint) at the position x of each
+    position code ``codes`` (M, 3) (its centre, a point of the cube): a real joint error, so a lower bound of the
+    maximum the joint bound bounds (NaN for a redundant arm's table: no one exact answer)."""
+    v = table.kernel_view
+    x = v.pos_offset[None, :] + float(v.pos_scale) * np.asarray(codes, dtype=np.float64).reshape(-1, 3)
+    return evaluate_points(table, x, table.workspace.table_ik(x), search)[1]
+
+
+def _refine_joint(table, search, grid, args, deferred, cstart, cand, w, cell_joint, gap, max_levels, max_active,
+                  budget) -> tuple[int, float]:
+    """:func:`refine_joint` of an llm table's deferred boxes (pure where the table is a grid table searched as one)."""
     if not deferred:
-        return 0
+        return 0, 0.0
     boxes = tuple(np.ascontiguousarray(np.concatenate([d[k] for d in deferred])) for k in range(4))
+    rows = np.concatenate([d[4] for d in deferred])
 
     def bound(lo, hi, cell, tile):
         out = np.empty((len(lo), 7))
         CK.bound_kernel(args[3].shape[0])(lo, hi, cell, *args, out)
         return out
-    return refine_joint(boxes, bound, lambda lo, hi, cell, tile, go: _split_llm(lo, hi, cell, tile, go, cstart,
+    return refine_joint(boxes, rows, bound, lambda lo, hi, cell, tile, go: _split_llm(lo, hi, cell, tile, go, cstart,
                                                                                    cand, w),
-                        cell_joint, gap, max_levels, max_active)
+                        cell_joint, gap, max_levels, max_active, budget, pure=grid,
+                        joint_errors=lambda q: code_joint_errors(table, q, search))
 
 
 def raise_found(state, out, climb_starts, errors, climb) -> None:
@@ -210,7 +224,7 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
                     lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress, None if deferred is None else
-                             lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m])))
+                             lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m], out[m])))
         if not split.any():
             break
         lo, hi, cell, tile = _split_llm(lo, hi, cell, tile, split, cstart, cand, w)
@@ -322,40 +336,86 @@ def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, m
     return split
 
 
-def joint_loose(lo, hi, out, gap) -> np.ndarray:
-    """Boxes whose joint bound (``out[:, 2]``) a split can still lower: above (1 + gap) x the joint bound at their
-    centre output alone (``out[:, 6]``, finite) and holding more than one code."""
-    return ~np.all(lo == hi, axis=1) & np.isfinite(out[:, 6]) & (out[:, 2] > (1.0 + gap) * out[:, 6])
+def joint_loose(lo, hi, out, gap, pure: bool = True) -> np.ndarray:
+    """Boxes whose joint bound (``out[:, 2]``) a split can still lower: holding more than one code and above
+    (1 + gap) x the joint bound at their centre output alone (``out[:, 6]``, finite) -- or any, when the boxes are
+    not ``pure`` (a learned table's tiles: a box's neuron need not answer its centre, a split may drop it)."""
+    many = ~np.all(lo == hi, axis=1)
+    if not pure:
+        return many
+    return many & np.isfinite(out[:, 6]) & (out[:, 2] > (1.0 + gap) * out[:, 6])
 
 
-def refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active) -> int:
-    """The joint bound's own branch and bound (docs/certify.md section 6), after the Cartesian one.
+JOINT_GAP = 0.10       # the joint refinement stops once its largest bound is within 1 + JOINT_GAP of its floor
+JOINT_BUDGET = 4       # ... or once it has bounded JOINT_BUDGET x the Cartesian pass's boxes (at least JOINT_MIN_BOXES)
+JOINT_MIN_BOXES = 500_000
+JOINT_ROUNDS = 96
+JOINT_BATCH = 4096     # a round splits at least this many boxes (the worst), when there are
+JOINT_PROBES = 64      # the centre codes of the worst boxes of a round whose exact joint error is measured
+
+
+def refine_joint(boxes, rows, bound, split, cell_joint, gap, max_levels, max_active, budget: int | None = None,
+                 pure: bool = True, joint_errors=None) -> tuple[int, float]:
+    """The joint bound's own branch and bound (docs/certify.md section 6), after the Cartesian one: worst first.
 
     ``boxes``: (lo, hi, cell, extra) of the boxes the Cartesian pass settled with a joint bound a split can
-    lower (:func:`joint_loose`); ``bound(lo, hi, cell, extra) -> out`` (M, 7) their rows; ``split(lo, hi, cell,
-    extra, mask) -> (lo, hi, cell, extra)`` their children.  A box is split while its joint bound exceeds both
-    (1 + gap) x the largest joint bound settled so far and (1 + gap) x its centre's, for at most ``max_levels``
-    levels (over ``max_active`` boxes only the worst); every final box's joint bound goes into ``cell_joint``
-    (the Cartesian bounds are left as the first pass settled them).  Returns the boxes bounded.
+    lower (:func:`joint_loose`), ``rows`` (M, 7) their rows from that pass; ``bound(lo, hi, cell, extra) -> out``
+    the rows of new boxes; ``split(lo, hi, cell, extra, mask) -> (lo, hi, cell, extra)`` their children;
+    ``pure``: every code of a box is answered by its neuron (then a box's centre bound ``out[:, 6]`` is what no
+    split removes); ``joint_errors(codes) -> (M,)`` rad, the exact joint error at the position of each code (a
+    real error: a lower bound of the true maximum), or None.  The floor is the largest of the joint bounds
+    settled without refinement, the centre bounds of pure boxes and the joint errors measured at the centre codes
+    of the worst boxes of each round.  Round by round the loose boxes (:func:`joint_loose`) whose joint bound
+    exceeds (1 + ``JOINT_GAP``) x the floor and is within 1 + ``JOINT_GAP`` of the largest one left (at least
+    ``JOINT_BATCH`` of them, the worst first) are split, until none is, ``budget`` boxes (at least
+    :data:`JOINT_MIN_BOXES`) have been bounded, or ``JOINT_ROUNDS`` rounds; over ``max_active`` children only the
+    worst are split.  Every final box's joint bound goes into ``cell_joint`` (the Cartesian bounds are left as
+    the first pass settled them).  Returns (boxes bounded, the largest joint error measured, rad).
     """
     lo, hi, cell, extra = boxes
-    top = float(cell_joint.max()) if len(cell_joint) else 0.0
-    if len(lo):   # no final box of theirs can be expected below the largest centre bound: split only those above it
-        out = bound(lo, hi, cell, extra)
-        top = max(top, float(out[:, 6].max()))
-    count, level = 0, 0
-    while len(lo):
-        level += 1
-        out = bound(lo, hi, cell, extra)
-        count += len(lo)
-        jb = out[:, 2]
-        go = joint_loose(lo, hi, out, gap) & (jb > (1.0 + gap) * top) & (level < max_levels)
-        _worst_only(go, jb, max_active)
-        done = ~go
-        np.maximum.at(cell_joint, cell[done], jb[done])
-        if done.any():
-            top = max(top, float(jb[done].max()))
-        if not go.any():
+    if not len(lo):
+        return 0, 0.0
+    budget = JOINT_MIN_BOXES if budget is None else max(int(budget), JOINT_MIN_BOXES)
+    count = 0
+    found = 0.0
+    floor = float(cell_joint.max()) if len(cell_joint) else 0.0
+
+    def probe(lo, hi, jb, out):
+        nonlocal found, floor
+        if pure:
+            fin = np.isfinite(out[:, 6])
+            if fin.any():
+                floor = max(floor, float(out[fin, 6].max()))
+        if joint_errors is not None:
+            top = np.argsort(-jb, kind="stable")[:JOINT_PROBES]
+            e = np.nan_to_num(joint_errors((lo[top] + hi[top]) // 2), nan=0.0)
+            found = max(found, float(e.max(initial=0.0)))
+            floor = max(floor, found)
+
+    jg = 1.0 + JOINT_GAP
+    jb, loose = rows[:, 2], joint_loose(lo, hi, rows, gap, pure)
+    probe(lo, hi, jb, rows)
+    for _ in range(min(JOINT_ROUNDS, 4 * max_levels)):
+        top = float(jb.max())
+        cand = loose & (jb > jg * floor)
+        go = cand & (jb >= top / jg)
+        if go.sum() < JOINT_BATCH:            # at least JOINT_BATCH boxes a round (the worst candidates)
+            idx = np.flatnonzero(cand)
+            go[idx[np.argsort(-jb[idx], kind="stable")[:JOINT_BATCH]]] = True
+        room = (budget - count) // 8
+        if room <= 0 or not go.any():
             break
-        lo, hi, cell, extra = split(lo, hi, cell, extra, go)
-    return count
+        _worst_only(go, jb, min(max_active, 8 * room))
+        keep = ~go
+        klo, khi, kcell, kextra = split(lo, hi, cell, extra, go)
+        kout = bound(klo, khi, kcell, kextra)
+        count += len(klo)
+        probe(klo, khi, kout[:, 2], kout)
+        lo = np.concatenate([lo[keep], klo])
+        hi = np.concatenate([hi[keep], khi])
+        cell = np.concatenate([cell[keep], kcell])
+        extra = None if extra is None else np.concatenate([extra[keep], kextra])
+        jb = np.concatenate([jb[keep], kout[:, 2]])
+        loose = np.concatenate([loose[keep], joint_loose(klo, khi, kout, gap, pure)])
+    np.maximum.at(cell_joint, cell, jb)
+    return count, found

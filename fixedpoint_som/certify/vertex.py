@@ -25,6 +25,7 @@ from .bound import (
     CLIMB_STARTS,
     CLIMB_STEPS,
     DEFAULT_GAP,
+    JOINT_BUDGET,
     MAX_ACTIVE,
     MAX_LEVELS,
     Certificate,
@@ -177,7 +178,9 @@ def certify_vertex(table, gap: float = DEFAULT_GAP, max_levels: int = MAX_LEVELS
             lo, hi, cell = _split(lo[go], hi[go], cell[go])
             return lo, hi, cell, None
         boxes = tuple(np.ascontiguousarray(np.concatenate([d[k] for d in deferred])) for k in range(3)) + (None,)
-        joint_boxes = refine_joint(boxes, bound, split, cell_joint, gap, max_levels, max_active)
+        rows = np.concatenate([d[3] for d in deferred])
+        joint_boxes, _ = refine_joint(boxes, rows, bound, split, cell_joint, gap, max_levels, max_active,
+                                      JOINT_BUDGET * state["boxes"])
     return Certificate(float(cell_bound.max()), float(cell_joint.max()), cell_bound, cell_joint, state["found"],
                        state["code"], state["boxes"], state["levels"], float(gap), {"joint_boxes": joint_boxes})
 
@@ -195,7 +198,7 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
         raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
                     lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
-                             progress, None if deferred is None else lambda m: deferred.append((lo[m], hi[m], cell[m])))
+                             progress, None if deferred is None else lambda m: deferred.append((lo[m], hi[m], cell[m], out[m])))
         if not split.any():
             break
         lo, hi, cell = _split(lo[split], hi[split], cell[split])

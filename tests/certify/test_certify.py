@@ -162,18 +162,19 @@ def test_joint_bound_finite_on_coarse_tables(ws, fixed_table, prototypes):
     st = evaluate(tb, protocol_points(tb.workspace, tb.shape, 20000, 0))
     assert st["e_max_mm"] > 3.0                         # a coarse table: the former bound was inf here
     assert math.isfinite(cert.joint_bound)
-    assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 4.0 * st["e_joint_max_deg"]   # 1.5x, 3.0x
+    assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 1.3 * st["e_joint_max_deg"]   # 1.5x, 3.0x
     assert st["e_max_mm"] <= cert.bound * 1e3
 
 
 def test_joint_bound_finite_where_the_cartesian_error_is_large(ws):
     """(C.7b): a learned table of about 12 mm error, where (C.7) has no root (2 K^2 lambda e > 1), still gets a
     finite joint bound from the inverse at each box's centre, above every joint error the protocol finds and
-    within 4x of the largest (3.0x: the joint refinement splits by (C.7b) only where (C.7) has no root)."""
+    within 1.3x of the largest the protocol finds (1.10x: the joint refinement splits, worst first, every box above
+    1.1x the largest joint error it measures at the centre codes of the worst boxes)."""
     from fixedpoint_som.learning import config_from_options, train
     tb = train(ws, config_from_options((6, 6, 6), mode="int", r_w=10, r_theta=10, r_A=10)).table
     cert = certify(tb)
     st = evaluate(tb, protocol_points(tb.workspace, tb.shape, 20000, 0))
     assert st["e_max_mm"] > 8.0                         # the Cartesian error is large
     assert math.isfinite(cert.joint_bound)
-    assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 4.0 * st["e_joint_max_deg"]
+    assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 1.3 * st["e_joint_max_deg"]
