@@ -170,6 +170,72 @@ def cell_of(v, q, a):
     return min((q * v.shape[a]) // v.X, v.shape[a] - 1)
 
 
+@njit(cache=True, inline="always")
+def fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J, H, c0):
+    """(V.6) a box's bound with the cell fraction's rounding on the position side: (bound, irreducible) in m.
+
+    The kernel's output is a function of the rounded fractions phi alone, phi in the box plo..phi_ (3,) (monotone
+    in q), and x(q) = xi(tau(q)) with xi(tau)_a = o_a + E (i_a + tau_a) / n_a affine, so
+    e = FK(theta_L(phi) + r) - xi(phi) + (xi(phi) - xi(tau)) - u with |xi(phi) - xi(tau)|_a <= eps_a =
+    E / n_a 2^-(F+1): the fraction's rounding is a position term, exact per axis beside the sensor's s/2, and the
+    residual r of a smooth joint is the output rounding alone (1/2 scale).  The smooth part
+    psi(phi) = FK(theta_L(phi)) - xi(phi) is evaluated at the 8 corners of the phi box (``cvp``: y there, codes)
+    and interpolated multilinearly (1/2 sum_k D_k^2 sup|d^2 psi/dphi_k^2|, ``Gp`` / ``Cp`` the slopes and
+    curvatures of theta_L in phi), r acts through J(m) and its change over the box, as (V.4)/(V.5).  Joints with
+    ``const`` keep their (V.3) model (m, ``rh``).  ``c0`` = FK(m) - x(q0): the irreducible part's point."""
+    scale = v.pos_scale
+    X = float(v.X)
+    eps = 0.0
+    for a in range(3):
+        eps = max(eps, scale * X / float(v.shape[a]) * 2.0 ** (-(float(v.F) + 1.0)))
+    hs = 0.5 * scale + eps
+    rh2 = np.empty(3)
+    dev = np.zeros(3)
+    D = np.empty(3)
+    for a in range(3):
+        D[a] = 0.5 * (phi_[a] - plo[a])
+    for i in range(3):
+        if const[i]:
+            rh2[i] = rh[i]
+        else:
+            rh2[i] = 0.5 * v.th_scale[i]
+            e = abs(mp[i] - m[i])
+            for k in range(3):
+                e += Gp[i, k] * D[k]
+            dev[i] = e
+    jn = np.empty(3)
+    for i in range(3):
+        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
+        for j in range(3):
+            c += H[i, j] * dev[j]
+        jn[i] = c
+    e_int = 0.0
+    for k in range(3):
+        dd = 0.0
+        for i in range(3):
+            if const[i]:
+                continue
+            dd += jn[i] * Cp[i, k]
+            for j in range(3):
+                if not const[j]:
+                    dd += Gp[i, k] * Gp[j, k] * H[i, j]
+        e_int += 0.5 * D[k] * D[k] * dd
+    th8 = np.empty((8, 3))
+    for vq in range(8):
+        for i in range(3):
+            th8[vq, i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cvp[vq, i]
+    qlo = np.empty(3)
+    qhi = np.empty(3)
+    for a in range(3):
+        qlo[a] = (float(ic[a]) + plo[a]) * X / float(v.shape[a])
+        qhi[a] = (float(ic[a]) + phi_[a]) * X / float(v.shape[a])
+    best, _ = corner_max(arm, th8, qlo, qhi, v.pos_offset, scale, J, rh2, hs)
+    rem0 = half_quadratic(rh2, rh2, H)
+    bound = math.sqrt(best) + e_int + jacobian_change(rh2, H, dev) + rem0
+    irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh2, hs)) + rem0
+    return bound, irr
+
+
 @njit(cache=True)
 def vertex_box_bound(v, arm, lo, hi, H, out):
     """The certificate of one box inside one cell: out = [bound, irreducible, joint bound, vertex code x3].
@@ -206,6 +272,10 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
     rh = np.zeros(3)           # |residual| bound (rad)
     const = np.zeros(3, np.bool_)
     cv = np.empty((8, 3))      # corner values of y (codes)
+    cvp = np.empty((8, 3))     # ... at the corners of the box of rounded fractions (V.6)
+    Gp = np.zeros((3, 3))      # sup |d theta_i / d phi_k| over that box (rad per unit fraction)
+    Cp = np.zeros((3, 3))      # sup |d^2 theta_i / d phi_k^2|
+    mp = np.empty(3)           # theta_L at its centre
     tc = np.empty(3)
     # the kernel's rounded fractions phi = f / 2^F of the box's ends (monotone in q): the box of the
     # fractions the kernel really uses, and the hull of both boxes (V.3)
@@ -233,8 +303,14 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
             for a in range(3):
                 tc[a] = phi_[a] if (c >> a) & 1 else plo[a]
             yy = y_value(v, base, i, tc)
+            cvp[c, i] = yy
             ylo = min(ylo, yy)
             yhi = max(yhi, yy)
+        for k in range(3):
+            Gp[i, k] = v.th_scale[i] * d1[k]
+            Cp[i, k] = v.th_scale[i] * d2[k]
+            tc[k] = 0.5 * (plo[k] + phi_[k])
+        mp[i] = v.th_offset[i] + v.th_scale[i] * y_value(v, base, i, tc)
         for a in range(3):
             hw = 0.5 * (phi_[a] - plo[a])
             e2 += 0.5 * hw * hw * d2[a]
@@ -301,13 +377,19 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         for i in range(3):
             th8[vq, i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cv[vq, i]
     best, bv = corner_max(arm, th8, lo, hi, v.pos_offset, scale, J, rh, hs)
-    bound = (math.sqrt(best) + e_int + e_jac + rem0) * (1.0 + FP_REL) + FP_ABS
+    taylor = math.sqrt(best) + e_int + e_jac + rem0
     # the irreducible part: the same at q0 alone (what no split removes)
     c0 = np.empty(3)
     c0[0] = px - (v.pos_offset[0] + scale * q0[0])
     c0[1] = py - (v.pos_offset[1] + scale * q0[1])
     c0[2] = pz - (v.pos_offset[2] + scale * q0[2])
     irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh, hs)) + rem0
+    if not (const[0] and const[1] and const[2]):
+        b2, i2 = fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J, H, c0)
+        if b2 < taylor:
+            taylor = b2
+        irr = min(irr, i2)
+    bound = taylor * (1.0 + FP_REL) + FP_ABS
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
     eta = np.empty(3)
     x0 = np.empty(3)
