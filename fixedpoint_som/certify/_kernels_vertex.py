@@ -24,10 +24,13 @@ import numpy as np
 from numba import njit, prange
 
 from fixedpoint_som.formats import position_code
+from fixedpoint_som.lookup import vertex_codes
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import (FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change,
+from ._kernels import (FP_ABS, FP_REL, box_result, code_box_extent, corner_max, half_quadratic, jacobian_change,
                        joint_space_bound, residual_max)
+
+ENUM_MAX = 64     # a box holding at most this many cell-fraction triples is evaluated exactly (V.7)
 
 
 @njit(cache=True, inline="always")
@@ -232,8 +235,73 @@ def fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J,
     best, _ = corner_max(arm, th8, qlo, qhi, v.pos_offset, scale, J, rh2, hs)
     rem0 = half_quadratic(rh2, rh2, H)
     bound = math.sqrt(best) + e_int + jacobian_change(rh2, H, dev) + rem0
-    irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh2, hs)) + rem0
+    irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh2, 0.5 * scale)) + rem0   # (V.7) removes eps
     return bound, irr
+
+
+@njit(cache=True, inline="always")
+def fraction_code(v, q, a, i):
+    """The kernel's fraction code f of position code q on axis a in cell i (lookup's cell_fraction)."""
+    r = q * v.shape[a] - i * v.X
+    return (r * (np.int64(2) << v.F) + v.X) // (2 * v.X)
+
+
+@njit(cache=True)
+def enumerated_error(v, arm, ic, lo, hi, worst, limit):
+    """(V.7) the exact largest error (m) over every sensor position of the box lo..hi (one cell ``ic``), or -1 when
+    it holds more than ``limit`` fraction triples; ``worst`` (3,) receives a code of the worst triple.
+
+    The kernel's answer depends on the cell and the fraction codes (f_0, f_1, f_2) alone, so per axis the codes of
+    the box fall into runs of one fraction code, and every position that rounds to a code of a run triple gets one
+    answer theta (the integer kernel, ``lookup.vertex_codes``); its largest error over them is the farthest corner
+    of their sensor box (C.1), the union of the runs' rounding intervals cut to the cube."""
+    count = 1
+    for a in range(3):
+        count *= min(hi[a] - lo[a] + 1, fraction_code(v, hi[a], a, ic[a]) - fraction_code(v, lo[a], a, ic[a]) + 1)
+    if count > limit:
+        return -1.0
+    rs = np.empty((3, limit), np.int64)
+    re = np.empty((3, limit), np.int64)
+    nr = np.zeros(3, np.int64)
+    for a in range(3):
+        k = 0
+        rs[a, 0] = lo[a]
+        f = fraction_code(v, lo[a], a, ic[a])
+        for q in range(lo[a] + 1, hi[a] + 1):
+            g = fraction_code(v, q, a, ic[a])
+            if g != f:
+                re[a, k] = q - 1
+                k += 1
+                rs[a, k] = q
+                f = g
+        re[a, k] = hi[a]
+        nr[a] = k + 1
+    scale = v.pos_scale
+    top = float(v.X)
+    best = 0.0
+    th = np.empty(3)
+    for r0 in range(nr[0]):
+        for r1 in range(nr[1]):
+            for r2 in range(nr[2]):
+                t0, t1, t2, _sat = vertex_codes(v, rs[0, r0], rs[1, r1], rs[2, r2])
+                th[0] = v.th_offset[0] + v.th_scale[0] * t0
+                th[1] = v.th_offset[1] + v.th_scale[1] * t1
+                th[2] = v.th_offset[2] + v.th_scale[2] * t2
+                px, py, pz = fk_scalar(arm, th[0], th[1], th[2])
+                s2 = 0.0
+                for a in range(3):
+                    rr = r0 if a == 0 else (r1 if a == 1 else r2)
+                    p = px if a == 0 else (py if a == 1 else pz)
+                    xl, _h = code_box_extent(rs[a, rr], a, v.pos_offset, scale, top)
+                    _l, xh = code_box_extent(re[a, rr], a, v.pos_offset, scale, top)
+                    d = max(abs(p - xl), abs(p - xh))
+                    s2 += d * d
+                if s2 > best:
+                    best = s2
+                    worst[0] = rs[0, r0]
+                    worst[1] = rs[1, r1]
+                    worst[2] = rs[2, r2]
+    return math.sqrt(best)
 
 
 @njit(cache=True)
@@ -400,6 +468,27 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         rr += (scale * dl[a] + hs) ** 2
     jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
     box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, eta, math.sqrt(rr), rh, x0, hs)
+    worst = np.empty(3, np.int64)
+    exact = enumerated_error(v, arm, ic, lo, hi, worst, ENUM_MAX)
+    if exact >= 0.0:              # (V.7): exact, nothing left for a split to remove
+        eb = exact * (1.0 + FP_REL) + FP_ABS
+        if eb < out[0]:
+            out[0] = eb
+            for a in range(3):
+                out[3 + a] = worst[a]
+        out[1] = out[0]
+
+
+@njit(cache=True, parallel=True)
+def vertex_probe_boxes(v, arm, lo, hi, limit, err, code):
+    """(V.7) of every box m (lo[m]..hi[m], inside one cell) of at most ``limit`` fraction triples: its exact largest
+    error into err[m] (m; -1 when it holds more) and a code of it attaining that into code[m] (a real code's error:
+    the search's lower bound)."""
+    for m in prange(lo.shape[0]):
+        ic = np.empty(3, np.int64)
+        for a in range(3):
+            ic[a] = cell_of(v, lo[m, a], a)
+        err[m] = enumerated_error(v, arm, ic, lo[m], hi[m], code[m], limit)
 
 
 @njit(cache=True, parallel=True)

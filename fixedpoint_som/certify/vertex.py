@@ -197,11 +197,34 @@ def _refine(table, v, arm, H, lo, hi, cell, cell_bound, cell_joint, state, gap, 
         state["boxes"] += len(lo)
         raise_found(state, out, climb_starts, lambda q: vertex_code_errors(table, q),
                     lambda q: vertex_hill_climb(table, q, steps=CLIMB_STEPS))
+        probe_found(v, arm, lo, hi, out, state)
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress, None if deferred is None else lambda m: deferred.append((lo[m], hi[m], cell[m], out[m])))
         if not split.any():
             break
         lo, hi, cell = _split(lo[split], hi[split], cell[split])
+
+
+PROBES = 32        # the worst boxes of a level whose worst corner is enumerated exactly (V.7)
+PROBE_LIMIT = 512  # ... over at most this many cell-fraction triples
+
+
+def probe_found(v, arm, lo, hi, out, state) -> None:
+    """Raise the largest error found (``state``) by (V.7) on a corner of the ``PROBES`` boxes of largest bound:
+    the sub-boxes of codes within 1.5 fraction steps of each one's worst vertex (``out[:, 3:6]``) and centre, enumerated
+    exactly (every run of one cell-fraction triple, its whole sensor box): a real code's error."""
+    top = np.argsort(-out[:, 0], kind="stable")[:PROBES]
+    c = np.concatenate([out[top, 3:6].astype(np.int64), (lo[top] + hi[top]) // 2])
+    top = np.concatenate([top, top])
+    step = np.ceil(1.5 * float(v.X) / (np.asarray(v.shape, dtype=np.float64) * 2.0 ** int(v.F))).astype(np.int64)
+    slo = np.ascontiguousarray(np.maximum(lo[top], c - step[None, :]))
+    shi = np.ascontiguousarray(np.minimum(hi[top], c + step[None, :]))
+    err = np.empty(len(top))
+    code = np.zeros((len(top), 3), np.int64)
+    VK.vertex_probe_boxes(v, arm, slo, shi, PROBE_LIMIT, err, code)
+    k = int(np.argmax(err))
+    if err[k] > state["found"]:
+        state["found"], state["code"] = float(err[k]), code[k].copy()
 
 
 def _split(lo, hi, cell):

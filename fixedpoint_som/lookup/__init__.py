@@ -14,4 +14,5 @@ from ._prefetch import prefetch_rows  # noqa: F401
 from ._search_kernels import (winner_exact, winner_metric, winners_exact, bucket_of, bucket_move, bucket_link,  # noqa: F401,E402
                               eval_fixed_exact, eval_float_exact, two_nearest_float)
 # the vertex kinds (trilinear, blend, curvature): integer lookup, float reference, per-point errors
+from ._vertex_kernels import vertex_codes  # noqa: F401,E402  one code's integer answer (jitted): the certificate's exact enumeration
 from .vertex import vertex_lookup_codes, vertex_unsaturated_codes, vertex_correction_terms, vertex_lookup, vertex_float_lookup, vertex_errors, resample_llm  # noqa: F401,E402
