@@ -174,6 +174,28 @@ def cell_of(v, q, a):
 
 
 @njit(cache=True, inline="always")
+def interpolation_error(J, H, G, C, dev, half):
+    """(V.4) the tensor-product interpolation error of phi = FK(theta_L) - x over a box of half widths ``half``
+    (3,): 1/2 sum_k half_k^2 (sum_ij G_ik G_jk H_ij + sum_i |J_i| C_ik), with G, C the slopes and curvatures of
+    theta_L over the box (per unit of ``half``) and |J_i| <= |J_i(m)| + sum_j H_ij dev_j over it (m)."""
+    jn = np.empty(3)
+    for i in range(3):
+        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
+        for j in range(3):
+            c += H[i, j] * dev[j]
+        jn[i] = c
+    e_int = 0.0
+    for k in range(3):
+        dd = 0.0
+        for i in range(3):
+            dd += jn[i] * C[i, k]
+            for j in range(3):
+                dd += G[i, k] * G[j, k] * H[i, j]
+        e_int += 0.5 * half[k] * half[k] * dd
+    return e_int
+
+
+@njit(cache=True, inline="always")
 def fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J, H, c0):
     """(V.6) a box's bound with the cell fraction's rounding on the position side: (bound, irreducible) in m.
 
@@ -206,23 +228,14 @@ def fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J,
             for k in range(3):
                 e += Gp[i, k] * D[k]
             dev[i] = e
-    jn = np.empty(3)
+    Gs = np.zeros((3, 3))      # a constant joint's output does not move with phi
+    Cs = np.zeros((3, 3))
     for i in range(3):
-        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
-        for j in range(3):
-            c += H[i, j] * dev[j]
-        jn[i] = c
-    e_int = 0.0
-    for k in range(3):
-        dd = 0.0
-        for i in range(3):
-            if const[i]:
-                continue
-            dd += jn[i] * Cp[i, k]
-            for j in range(3):
-                if not const[j]:
-                    dd += Gp[i, k] * Gp[j, k] * H[i, j]
-        e_int += 0.5 * D[k] * D[k] * dd
+        if not const[i]:
+            for k in range(3):
+                Gs[i, k] = Gp[i, k]
+                Cs[i, k] = Cp[i, k]
+    e_int = interpolation_error(J, H, Gs, Cs, dev, D)
     th8 = np.empty((8, 3))
     for vq in range(8):
         for i in range(3):
@@ -423,20 +436,7 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         gi[i] = e
     # (V.4) |phi - I| <= 1/2 sum_k dl_k^2 sup|d^2 phi / dq_k^2|,
     # |d^2 phi/dq_k^2| <= sum_ij G_ik G_jk H_ij + sum_i |J_i| C2_ik, |J_i| <= |J_i(m)| + sum_j H_ij gi_j
-    jn = np.empty(3)
-    for i in range(3):
-        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
-        for j in range(3):
-            c += H[i, j] * gi[j]
-        jn[i] = c
-    e_int = 0.0
-    for k in range(3):
-        dd = 0.0
-        for i in range(3):
-            dd += jn[i] * C2[i, k]
-            for j in range(3):
-                dd += G[i, k] * G[j, k] * H[i, j]
-        e_int += 0.5 * dl[k] * dl[k] * dd
+    e_int = interpolation_error(J, H, G, C2, gi, dl)
     e_jac = jacobian_change(rh, H, gi)
     rem0 = half_quadratic(rh, rh, H)
     hs = 0.5 * scale
