@@ -112,3 +112,28 @@ def test_trilinear_certificate_tight_and_joint_bound(ws):
     row, rows = certificate_report(tb, cert, worst=3)
     assert row["kind"] == "trilinear" and len(rows) == 3 and rows[0]["e_bound_mm"] == pytest.approx(cert.bound * 1e3)
     assert uncertifiable_reason(tb) is None
+
+
+@pytest.mark.parametrize("kind, r_theta, r_A", [("trilinear", 13, 2), ("blend", 12, 8), ("curvature", 11, 6)])
+def test_small_boxes_are_exact(ws, kind, r_theta, r_A):
+    """(V.7): a box of a few cell-fraction runs per axis (at most 64 run triples) is bounded by its exact maximum,
+    the largest code error (C.1) over every code in it (to the floating-point margin)."""
+    tb = build_kind_table(ws, kind, 3, 16, r_theta, r_A)
+    v = tb.kernel_view
+    step = int(np.ceil(float(v.X) / (3 * 2.0 ** int(v.F))))     # codes per fraction code
+    lo, hi, _ = vertex_cell_boxes(tb)
+    rng = np.random.default_rng(3)
+    blo, bhi = [], []
+    for c in rng.choice(len(lo), 6, replace=False):
+        for _ in range(3):
+            w = rng.integers(1, 2 * step + 1, 3)
+            x = np.array([rng.integers(lo[c, a], hi[c, a] - w[a] + 1) for a in range(3)])
+            blo.append(x)
+            bhi.append(x + w - 1)
+    blo, bhi = np.array(blo), np.array(bhi)
+    out = box_bounds(tb, blo, bhi)
+    for m in range(len(blo)):
+        axes = [np.arange(blo[m, a], bhi[m, a] + 1) for a in range(3)]
+        e = vertex_code_errors(tb, np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)).max()
+        assert e <= out[m, 0] <= e * (1 + 1e-8) + 1e-11, (kind, blo[m], bhi[m])
+        assert out[m, 1] == out[m, 0]                  # nothing left for a split to remove
