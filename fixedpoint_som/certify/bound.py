@@ -224,7 +224,8 @@ def _refine(table, search, args, lo, hi, cell, tile, cstart, cand, w, cell_bound
                     lambda q: hill_climb(table, q, steps=CLIMB_STEPS, search=search))
         split = settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active,
                              progress, None if deferred is None else
-                             lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m], out[m])))
+                             lambda m: deferred.append((lo[m], hi[m], cell[m], tile[m], out[m])),
+                             pure=not bool((tile >= 0).any()))
         if not split.any():
             break
         lo, hi, cell, tile = _split_llm(lo, hi, cell, tile, split, cstart, cand, w)
@@ -305,7 +306,7 @@ def _worst_only(split, score, max_active: int) -> None:
         split[keep] = True
 
 def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, max_levels, max_active, progress,
-                 defer=None):
+                 defer=None, pure: bool = True):
     """The branch and bound's split rule (docs/certify.md section 4); records the boxes it does not split.
 
     ``out[:, 0]`` are the boxes' bounds, ``out[:, 1]`` their irreducible parts, ``out[:, 2]`` their
@@ -325,7 +326,7 @@ def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, m
     done = ~split
     np.maximum.at(cell_bound, cell[done], b[done])
     if defer is not None and out.shape[1] > 6:
-        loose = done & joint_loose(lo, hi, out, gap)
+        loose = done & joint_loose(lo, hi, out, gap, pure)
         defer(loose)
         done = done & ~loose
     np.maximum.at(cell_joint, cell[done], out[done, 2])
@@ -339,10 +340,11 @@ def settle_boxes(lo, hi, cell, out, level, state, cell_bound, cell_joint, gap, m
 def joint_loose(lo, hi, out, gap, pure: bool = True) -> np.ndarray:
     """Boxes whose joint bound (``out[:, 2]``) a split can still lower: holding more than one code and above
     (1 + gap) x the joint bound at their centre output alone (``out[:, 6]``, finite) -- or any, when the boxes are
-    not ``pure`` (a learned table's tiles: a box's neuron need not answer its centre, a split may drop it)."""
+    not ``pure`` (a learned table's tiles: a box's neuron need not answer its centre, a split may drop it) and
+    either bound is finite."""
     many = ~np.all(lo == hi, axis=1)
-    if not pure:
-        return many
+    if not pure:        # ... unless neither bound is finite (a redundant arm's table: no joint bound to lower)
+        return many & (np.isfinite(out[:, 6]) | np.isfinite(out[:, 2]))
     return many & np.isfinite(out[:, 6]) & (out[:, 2] > (1.0 + gap) * out[:, 6])
 
 
