@@ -178,3 +178,5 @@ def test_joint_bound_finite_where_the_cartesian_error_is_large(ws):
     assert st["e_max_mm"] > 8.0                         # the Cartesian error is large
     assert math.isfinite(cert.joint_bound)
     assert st["e_joint_max_deg"] <= np.degrees(cert.joint_bound) <= 1.3 * st["e_joint_max_deg"]
+    found = np.degrees(cert.stats["joint_found"])       # the refinement's exact joint errors: real ones
+    assert 0 < found <= np.degrees(cert.joint_bound) <= 1.15 * max(found, st["e_joint_max_deg"])
