@@ -7,7 +7,7 @@ For the tables ``fpsom optimize --kinds`` chose at 1 mm and 0.2 mm by the measur
 code error the branch and bound's search found (``found``), the protocol's e_max (samples and
 the worst-code ascent) and an adversarial climb (+-4 LSB, 30 steps,
 :func:`fixedpoint_som.certify.vertex.vertex_adversarial_max`) from the found code; the ratio
-e_bound / max(found, adversarial) (the goal: <= 1.25) and the time of the certificate.
+e_bound / max(found, adversarial) (the goal, every kind: <= 1.10) and the time of the certificate.
 """
 from __future__ import annotations
 
@@ -45,12 +45,12 @@ def main():
         adv, _ = vertex_adversarial_max(tb, c.found_code[None])
         lower = max(c.found, adv)
         ratio = c.bound / lower
-        worst = max(worst, ratio if kind == "trilinear" else 0.0)
+        worst = max(worst, ratio)
         res = f"{rw}/{rth}" + (f"/{ra}" if kind != "trilinear" else "")
         print(f"{kind:>10} {n:>3} {res:>13} {e:>9.4f} {c.found * 1e3:>9.4f} {adv * 1e3:>10.4f} {c.bound * 1e3:>10.4f} "
               f"{ratio:>11.3f} {dt:>7.1f} {os.getloadavg()[0]:>5.1f}", flush=True)
-    print(f"trilinear: bound / largest found {worst:.3f} ({'<= 1.25 holds' if worst <= 1.25 else 'MISSED'})")
-    return 0 if worst <= 1.25 else 1
+    print(f"every kind: bound / largest found <= {worst:.3f} ({'<= 1.10 holds' if worst <= 1.10 else 'MISSED'})")
+    return 0 if worst <= 1.10 else 1
 
 
 if __name__ == "__main__":
