@@ -13,14 +13,14 @@ Numbers (docs/pose.md section 3)
 
 Rounding, written once: :func:`rshift`
 --------------------------------------
-Every narrowing of a wide product is ``rshift(v, s)`` = round(v / 2^s), **half away from
-zero, computed on the magnitude**:
+Every narrowing of a wide product is ``rshift(v, s)`` = round(v / 2^s), **half up**:
 
-    v >= 0:  (v + 2^(s-1)) >> s          v < 0:  -((-v + 2^(s-1)) >> s)
+    floor((v + 2^(s-1)) / 2^s)
 
-so the only right shift ever applied is of a non-negative number (never Python's ``//``
-floor or C's implementation-defined ``>>`` of a negative value); s = 0 returns v.  Its
-error is at most 1/2 LSB of the result, and it is odd-symmetric (rshift(-v) = -rshift(v)).
+(numba's ``>>`` of an int64 is the arithmetic shift, i.e. that floor; the C computes it on
+unsigned operands, never with C's implementation-defined ``>>`` of a negative value); s = 0
+returns v.  Its error is at most 1/2 LSB of the result (ties go up: rshift(-v) = -rshift(v)
+except at a tie).
 Saturation is explicit (:func:`sat`): clamp into [lo, hi].  Operands are widened to int64
 before every multiplication.
 
@@ -32,9 +32,9 @@ rest (|rest| <= pi/256), one rotation of the table entry (docs/pose.md (P4)).
 0 <= y <= x (x < 0: negate both, add pi; y < 0: negate y; y > x: swap), both shifted left alike until x is in
 [2^30, 2^31) (exact), t = floor(y / floor(x / 2^15)) -- ONE unsigned 32-bit division; t / 2^15 is within
 1.0001 2^-15 of y / x --, atan(t / 2^15) by the nearest of the segment centres j / 32 (j = 0 .. 32) and its
-Taylor quadratic in integer Horner form (two rshift roundings, ``ATAN_TAB`` rows 0-2), the octant unfolded
-exactly; the magnitude |(x, y)| = x sqrt(1 + t^2) by the same segment's quadratic (Q30, rows 3-5) and one
-rounding.
+Taylor quadratic in integer Horner form (two rshift roundings, ``ATAN_TAB`` rows 0-2; every product and sum of
+the quadratic below 2^31, so 32-bit products in the C), the octant unfolded exactly; the magnitude
+|(x, y)| = x sqrt(1 + t^2) by the same segment's quadratic (Q30, rows 3-5) and one rounding.
 """
 from __future__ import annotations
 
@@ -53,13 +53,14 @@ QUARTER = 1 << 30
 ATAN_F = 15              # t = y / x in Q15: the division's quotient
 ATAN_SEG = 32            # segment centres j / ATAN_SEG, j = 0 .. ATAN_SEG (t reaches 1 + 2^-15: j = 32 holds it)
 ATAN_USH = 10            # u = t - j 2^10 in [-2^9, 2^9)
-ATAN_S = 15              # Horner: p = c0 + rshift(u (c1 + rshift(u c2, S)), S)
+ATAN_S1 = 7              # Horner: p = c0 + rshift(u (c1 + rshift(u c2, S2)), S1), every product below 2^31:
+ATAN_S2 = 15             # |u| <= 2^9, |c1| + |u c2| / 2^S2 < 2^21.6, |c2| <= 2^21 (docs/pose.md (P5))
 
 
 def _atan_tab():
     """(6, ATAN_SEG + 1) int64: per centre tj = j / ATAN_SEG the Taylor coefficients, per unit of u (t in Q15), of
-    atan(t) in BAM (rows 0-2) and of sqrt(1 + t^2) in Q30 (rows 3-5): c0 = f(tj), c1 = f'(tj) 2^(S-15),
-    c2 = f''(tj) / 2 2^(2S-30), each rounded once to the nearest integer."""
+    atan(t) in BAM (rows 0-2) and of sqrt(1 + t^2) in Q30 (rows 3-5): c0 = f(tj), c1 = f'(tj) 2^(S1-15),
+    c2 = f''(tj) / 2 2^(S1+S2-30), each rounded once to the nearest integer."""
     bam = TURN / (2 * math.pi)
     tab = np.zeros((6, ATAN_SEG + 1), dtype=np.int64)
     for j in range(ATAN_SEG + 1):
@@ -67,7 +68,7 @@ def _atan_tab():
         g = math.sqrt(1.0 + t * t)
         for k, f in enumerate((math.atan(t) * bam, bam / (1 + t * t), -bam * t / (1 + t * t) ** 2,
                                g * ONE, t / g * ONE, 0.5 / g ** 3 * ONE)):
-            tab[k, j] = int(round(f * 2.0 ** [0, ATAN_S - ATAN_F, 2 * ATAN_S - 2 * ATAN_F][k % 3]))
+            tab[k, j] = int(round(f * 2.0 ** [0, ATAN_S1 - ATAN_F, ATAN_S1 + ATAN_S2 - 2 * ATAN_F][k % 3]))
     return tab
 
 
@@ -93,15 +94,10 @@ STATUS_ORIENTATION = 16  # the quaternion's norm^2 is off 1 by more than 1/16: n
 
 @nb.njit(cache=True, inline="always")
 def rshift(v, s):
-    """round(v / 2^s), half away from zero, on the magnitude (the module docstring); 0 <= s <= 62.
+    """round(v / 2^s), half up: floor((v + 2^(s-1)) / 2^s) (the module docstring); 0 <= s <= 62, |v| < 2^62.
 
-    Branch-free: with n = -(v < 0) (0 or all ones), |v| = (v ^ n) - n, r = (|v| + (2^s >> 1)) >> s, and the
-    sign restored by (r ^ n) - n; the shift is of the non-negative |v| + 2^(s-1) only.
-    """
-    n = -np.int64(v < 0)
-    a = (v ^ n) - n
-    r = (a + ((np.int64(1) << s) >> 1)) >> s
-    return (r ^ n) - n
+    Branch-free: one addition and numba's arithmetic shift of an int64 (the floor)."""
+    return (v + ((np.int64(1) << s) >> 1)) >> s
 
 
 @nb.njit(cache=True, inline="always")
@@ -138,14 +134,18 @@ def sincos(a):
 
 @nb.njit(cache=True, inline="always")
 def _horner(tab, k, j, u):
-    """Row k's quadratic of segment j at u: c0 + rshift(u (c1 + rshift(u c2, S)), S)."""
-    return tab[k, j] + rshift(u * (tab[k + 1, j] + rshift(u * tab[k + 2, j], ATAN_S)), ATAN_S)
+    """Row k's quadratic of segment j at u: c0 + rshift(u (c1 + rshift(u c2, S2)), S1) (both products < 2^31)."""
+    return tab[k, j] + rshift(u * (tab[k + 1, j] + rshift(u * tab[k + 2, j], ATAN_S2)), ATAN_S1)
 
 
 @nb.njit(cache=True)
 def atan2m(y, x, tab):
     """(atan2(y, x), |(x, y)|): the one home of atan2 (module docstring; docs/pose.md (P5)).  The angle in BAM
-    within [-2^31, 2^31), the magnitude in the inputs' units; |x|, |y| < 2^31; (0, 0) -> (0, 0)."""
+    within [-2^31, 2^31), the magnitude in the inputs' units; |x|, |y| < 2^31; (0, 0) -> (0, 0).
+
+    Odd in y modulo a turn, bit for bit: atan2m(-y, x) = wrap(-atan2m(y, x)), as y's sign only decides ``neg``
+    after the fold (the division and the quadratic see |y| alike) and z + p, z - p (z = 0 or pi) are negatives
+    modulo 2^32; the other wrist branch's b is -b by it."""
     z = np.int64(0)
     if x < 0:
         x, y, z = -x, -y, np.int64(HALF)
@@ -265,8 +265,7 @@ def r03_int(codes, ks, ko, gs, revolute, ident, pre, atan, R, tmp, th, act, cs, 
 
 @nb.njit(cache=True)
 def wrist_euler(R03, rot, H, sb, atan):
-    """(a, b, c, r, m33): the ZYZ angles (BAM) of M = R03^T rot H^T on the branch of sign(sin b) = sb (+-1), and
-    the r and m33 the other branch's b takes (:func:`wrist_lookup`).
+    """(a, b, c): the ZYZ angles (BAM) of M = R03^T rot H^T on the branch of sign(sin b) = sb (+-1).
 
     Only M's third column and row are formed: u = rot h (h = H's third row), (m13, m23, m33) = R03^T u;
     w = R03[:, 2]^T rot, (m31, m32) = first two entries of H w.  Each entry one rshift 30.
@@ -285,7 +284,7 @@ def wrist_euler(R03, rot, H, sb, atan):
     a, r = atan2m(sb * m23, sb * m13, atan)
     c, _ = atan2m(sb * m32, -sb * m31, atan)
     b, _ = atan2m(sb * r, m33, atan)
-    return a, b, c, r, m33
+    return a, b, c
 
 
 @nb.njit(cache=True, inline="always")
@@ -313,7 +312,7 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb,
 
     ``codes`` (M, 3) the table's joint codes, ``status_in`` (M,) the bits so far.  The Euler angles e of the
     branch ``sb`` give q (:func:`wrist_joints`); with ``fallback`` a pose whose q leaves a limit takes the
-    other branch (a + pi, atan2(-sb r, m33), c + pi) when that one is inside; if neither is, STATUS_LIMIT (with the branch sb's q).
+    other branch (a + pi, -b, c + pi) when that one is inside; if neither is, STATUS_LIMIT (with the branch sb's q).
     code_j = sat(rshift(q_j kc_j - kd_j, gc_j), 0, cmax_j).  Singular when min(|b|, pi - |b|) < band.
     """
     R03 = np.empty((3, 3), dtype=np.int64)
@@ -327,16 +326,16 @@ def wrist_lookup(codes, status_in, rot, ks, ko, gs, revolute, ident, pre, H, sb,
     q2 = np.empty(3, dtype=np.int64)
     for m in range(codes.shape[0]):
         r03_int(codes[m], ks, ko, gs, revolute, ident, pre, atan, R03, tmp, th, act, cs, sn)
-        e[0], e[1], e[2], r, m33 = wrist_euler(R03, rot[m], H, sb, atan)
+        e[0], e[1], e[2] = wrist_euler(R03, rot[m], H, sb, atan)
         st = np.int64(status_in[m])
         ab = abs(e[1])
         if ab < band or HALF - ab < band:
             st |= STATUS_SINGULAR
         inside = wrist_joints(e, sign, const, lo, hi, q)
         if not inside and fallback:
-            # the other branch: a + pi, c + pi exactly, b = atan2(-sb r, m33) (docs/pose.md section 3)
-            e[0], e[2] = wrap(e[0] + HALF), wrap(e[2] + HALF)
-            e[1], _ = atan2m(-sb * r, m33, atan)
+            # the other branch: a + pi, c + pi and -b exactly, -b = atan2(-sb r, m33) bit for bit (:func:`atan2m`
+            # is odd in y modulo a turn; docs/pose.md section 3): no fourth arctangent
+            e[0], e[1], e[2] = wrap(e[0] + HALF), wrap(-e[1]), wrap(e[2] + HALF)
             if wrist_joints(e, sign, const, lo, hi, q2):
                 inside = True
                 q[0], q[1], q[2] = q2[0], q2[1], q2[2]

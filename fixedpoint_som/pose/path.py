@@ -1,11 +1,12 @@
 """The path a pose takes through the integer wrist lookup: the structural quantities its branches test.
 
 :func:`wrist_path` recomputes, pose by pose, what ``_kernels.wrist_lookup`` (and the C, step for step)
-branches on: the quaternion's saturations and the orientation flag (a flagged pose takes R = I), the tool
-point's clamps, for each arctangent call its octant fold (x < 0, y < 0, |y| > |x|), and the branch
-fallback and whether the other branch is inside.  Everything else the C computes without a branch (the
-roundings, the orientation and singular tests, each joint's limit tests -- int32 intervals fixed at export --,
-the codes' saturation and, on ARMv6-M, the products' signs), so no other value changes the count.
+branches on: the quaternion's saturations, the tool point's clamps, for each of the three arctangent calls
+its octant fold (x < 0, y < 0, |y| > |x|), and the branch fallback and whether the other branch is inside; and
+the orientation flag (the C chooses R = I for a flagged pose by masks, so its fitted cost is 0 there).
+Everything else the C computes without a branch (the roundings, the orientation and singular tests, each
+joint's limit tests -- int32 intervals fixed at export --, the codes' saturation and, on ARMv6-M, the
+products' signs), so no other value changes the count.
 ``firmware_model.wcet.certify_pose`` fits the C's instruction count to them (docs/pose.md section 8).
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from . import _kernels as PK
 from .core import PoseTable, table_joint_codes
 
-# summed over a lookup's arctangent calls (one function; their number follows from fallback):
+# summed over a lookup's three arctangent calls (one function; the other branch takes none):
 # the folds x < 0, y < 0 and |y| > |x| of the octant fold (the division and the polynomial are straight-line)
 JOINT_PATHS = ("up", "down", "below", "above")     # a joint moved a turn up, down, or outside below, above
 ATAN_FEATURES = ("atan_fold", "atan_neg", "atan_swap")
@@ -32,7 +33,7 @@ def _atan2_path(y: int, x: int):
 
 
 def _euler_path(R03, rot, H, sb):
-    """The three arctangent paths of pose_euler on branch sb, its angles and keep = (m13, m31, m33, r)."""
+    """The three arctangent paths of pose_euler on branch sb and its angles."""
     rs = lambda v: int(PK.rshift(np.int64(v), PK.ONE_BITS))    # noqa: E731
     u = [rs(sum(int(rot[i, k]) * int(H[2, k]) for k in range(3))) for i in range(3)]
     m13, m23, m33 = (rs(sum(int(R03[k, i]) * u[k] for k in range(3))) for i in range(3))
@@ -41,7 +42,7 @@ def _euler_path(R03, rot, H, sb):
     pa, (a, r) = _atan2_path(sb * m23, sb * m13)
     pc, (c, _) = _atan2_path(sb * m32, -sb * m31)
     pb, (b, _) = _atan2_path(sb * r, m33)
-    return (pa, pc, pb), [a, b, c], (m13, m31, m33, r)
+    return (pa, pc, pb), [a, b, c]
 
 
 def _joints_path(e, v):
@@ -102,15 +103,14 @@ def wrist_path(pt: PoseTable, p_codes, quat_codes) -> dict:
         def count(p):
             for name, n in zip(ATAN_FEATURES, p):
                 F[name][m] += n
-        paths, e, keep = _euler_path(R03, rot[m], v.H, sb)
+        paths, e = _euler_path(R03, rot[m], v.H, sb)
         for p in paths:
             count(p)
         _, _, inside = _joints_path(e, v)
         if not inside and bool(v.fallback):
-            F["fallback"][m] = 1
-            p, (b2, _) = _atan2_path(-sb * keep[3], keep[2])
-            count(p)
-            e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), b2, int(PK.wrap(np.int64(e[2] + PK.HALF)))]
+            F["fallback"][m] = 1       # the other branch: a + pi, -b, c + pi (no fourth arctangent)
+            e2 = [int(PK.wrap(np.int64(e[0] + PK.HALF))), int(PK.wrap(np.int64(-e[1]))),
+                  int(PK.wrap(np.int64(e[2] + PK.HALF)))]
             F["other_inside"][m] = int(_joints_path(e2, v)[2])
     return F
 
@@ -139,3 +139,40 @@ def joint_paths_possible(pt: PoseTable) -> set:
             else:
                 out.add("below" if val < lo else "above")
     return out
+
+
+def other_branch_inside_possible(pt: PoseTable) -> bool:
+    """Whether a pose can take the fallback and find the other branch inside (``wrist_path``'s ``other_inside``).
+
+    An upper bound, exact when joints 4-6's angles are independent: the other branch's angles are
+    m(e) = (a + pi, -b, c + pi) of this branch's e = (a, b, c) (wrapped), and joint j's limit test
+    (:func:`_joints_path`) is a function I_j of e_j alone.  For independent e_j some e has "not every I_j(e_j)"
+    and "every I_j(m_j(e_j))" iff each I_j(m_j(.)) holds somewhere and for some j it holds where I_j does not.
+    I_j is constant between the angles where sign_j e_j + const_j meets lo or hi (modulo the turn, every one of
+    the limit test's comparisons) or wraps, and at the range's ends; I_j(m_j(.)) between their images under
+    m_j (an involution).  Trying those angles, their images and their neighbours tries every piece of both.
+    (An arm whose joints 4 and 6 hold every angle and whose joint 5 limits are symmetric about its constant,
+    the KR 5's, never finds the other branch inside where this one leaves them: False.)"""
+    v = pt.view
+    if not bool(v.fallback):
+        return False
+    half = PK.HALF
+    maps = (lambda e: e + half, lambda e: -e, lambda e: e + half)
+
+    def wrap(e):
+        return int(PK.wrap(np.int64(e)))
+
+    def inside(j, e):
+        ee = [0, 0, 0]
+        ee[j] = e
+        return _joints_path(ee, v)[0][j] < 3
+
+    some, strict = [], False
+    for j in range(3):
+        s, k = int(v.sign[j]), int(v.const[j])
+        pts = {-half, half - 1} | {wrap(s * (b - k)) for b in (int(v.lo[j]), int(v.hi[j]), -half)}
+        pts = {wrap(p + d) for p in pts | {wrap(maps[j](p)) for p in pts} for d in (-1, 0, 1)}
+        other = [e for e in pts if inside(j, wrap(maps[j](e)))]
+        some.append(bool(other))
+        strict = strict or any(not inside(j, e) for e in other)
+    return all(some) and strict
