@@ -24,10 +24,13 @@ import numpy as np
 from numba import njit, prange
 
 from fixedpoint_som.formats import position_code
+from fixedpoint_som.lookup import vertex_codes
 from fixedpoint_som.robot import fk_scalar, jac_scalar
 
-from ._kernels import (FP_ABS, FP_REL, box_result, corner_max, half_quadratic, jacobian_change, joint_direct_bound,
+from ._kernels import (FP_ABS, FP_REL, box_result, code_box_extent, corner_max, half_quadratic, jacobian_change,
                        joint_space_bound, residual_max)
+
+ENUM_MAX = 64     # a box holding at most this many cell-fraction triples is evaluated exactly (V.7)
 
 
 @njit(cache=True, inline="always")
@@ -170,6 +173,150 @@ def cell_of(v, q, a):
     return min((q * v.shape[a]) // v.X, v.shape[a] - 1)
 
 
+@njit(cache=True, inline="always")
+def interpolation_error(J, H, G, C, dev, half):
+    """(V.4) the tensor-product interpolation error of phi = FK(theta_L) - x over a box of half widths ``half``
+    (3,): 1/2 sum_k half_k^2 (sum_ij G_ik G_jk H_ij + sum_i |J_i| C_ik), with G, C the slopes and curvatures of
+    theta_L over the box (per unit of ``half``) and |J_i| <= |J_i(m)| + sum_j H_ij dev_j over it (m)."""
+    jn = np.empty(3)
+    for i in range(3):
+        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
+        for j in range(3):
+            c += H[i, j] * dev[j]
+        jn[i] = c
+    e_int = 0.0
+    for k in range(3):
+        dd = 0.0
+        for i in range(3):
+            dd += jn[i] * C[i, k]
+            for j in range(3):
+                dd += G[i, k] * G[j, k] * H[i, j]
+        e_int += 0.5 * half[k] * half[k] * dd
+    return e_int
+
+
+@njit(cache=True, inline="always")
+def fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J, H, c0):
+    """(V.6) a box's bound with the cell fraction's rounding on the position side: (bound, irreducible) in m.
+
+    The kernel's output is a function of the rounded fractions phi alone, phi in the box plo..phi_ (3,) (monotone
+    in q), and x(q) = xi(tau(q)) with xi(tau)_a = o_a + E (i_a + tau_a) / n_a affine, so
+    e = FK(theta_L(phi) + r) - xi(phi) + (xi(phi) - xi(tau)) - u with |xi(phi) - xi(tau)|_a <= eps_a =
+    E / n_a 2^-(F+1): the fraction's rounding is a position term, exact per axis beside the sensor's s/2, and the
+    residual r of a smooth joint is the output rounding alone (1/2 scale).  The smooth part
+    psi(phi) = FK(theta_L(phi)) - xi(phi) is evaluated at the 8 corners of the phi box (``cvp``: y there, codes)
+    and interpolated multilinearly (1/2 sum_k D_k^2 sup|d^2 psi/dphi_k^2|, ``Gp`` / ``Cp`` the slopes and
+    curvatures of theta_L in phi), r acts through J(m) and its change over the box, as (V.4)/(V.5).  Joints with
+    ``const`` keep their (V.3) model (m, ``rh``).  ``c0`` = FK(m) - x(q0): the irreducible part's point."""
+    scale = v.pos_scale
+    X = float(v.X)
+    eps = 0.0
+    for a in range(3):
+        eps = max(eps, scale * X / float(v.shape[a]) * 2.0 ** (-(float(v.F) + 1.0)))
+    hs = 0.5 * scale + eps
+    rh2 = np.empty(3)
+    dev = np.zeros(3)
+    D = np.empty(3)
+    for a in range(3):
+        D[a] = 0.5 * (phi_[a] - plo[a])
+    for i in range(3):
+        if const[i]:
+            rh2[i] = rh[i]
+        else:
+            rh2[i] = 0.5 * v.th_scale[i]
+            e = abs(mp[i] - m[i])
+            for k in range(3):
+                e += Gp[i, k] * D[k]
+            dev[i] = e
+    Gs = np.zeros((3, 3))      # a constant joint's output does not move with phi
+    Cs = np.zeros((3, 3))
+    for i in range(3):
+        if not const[i]:
+            for k in range(3):
+                Gs[i, k] = Gp[i, k]
+                Cs[i, k] = Cp[i, k]
+    e_int = interpolation_error(J, H, Gs, Cs, dev, D)
+    th8 = np.empty((8, 3))
+    for vq in range(8):
+        for i in range(3):
+            th8[vq, i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cvp[vq, i]
+    qlo = np.empty(3)
+    qhi = np.empty(3)
+    for a in range(3):
+        qlo[a] = (float(ic[a]) + plo[a]) * X / float(v.shape[a])
+        qhi[a] = (float(ic[a]) + phi_[a]) * X / float(v.shape[a])
+    best, _ = corner_max(arm, th8, qlo, qhi, v.pos_offset, scale, J, rh2, hs)
+    rem0 = half_quadratic(rh2, rh2, H)
+    bound = math.sqrt(best) + e_int + jacobian_change(rh2, H, dev) + rem0
+    irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh2, 0.5 * scale)) + rem0   # (V.7) removes eps
+    return bound, irr
+
+
+@njit(cache=True, inline="always")
+def fraction_code(v, q, a, i):
+    """The kernel's fraction code f of position code q on axis a in cell i (lookup's cell_fraction)."""
+    r = q * v.shape[a] - i * v.X
+    return (r * (np.int64(2) << v.F) + v.X) // (2 * v.X)
+
+
+@njit(cache=True)
+def enumerated_error(v, arm, ic, lo, hi, worst, limit):
+    """(V.7) the exact largest error (m) over every sensor position of the box lo..hi (one cell ``ic``), or -1 when
+    it holds more than ``limit`` fraction triples; ``worst`` (3,) receives a code of the worst triple.
+
+    The kernel's answer depends on the cell and the fraction codes (f_0, f_1, f_2) alone, so per axis the codes of
+    the box fall into runs of one fraction code, and every position that rounds to a code of a run triple gets one
+    answer theta (the integer kernel, ``lookup.vertex_codes``); its largest error over them is the farthest corner
+    of their sensor box (C.1), the union of the runs' rounding intervals cut to the cube."""
+    count = 1
+    for a in range(3):
+        count *= min(hi[a] - lo[a] + 1, fraction_code(v, hi[a], a, ic[a]) - fraction_code(v, lo[a], a, ic[a]) + 1)
+    if count > limit:
+        return -1.0
+    rs = np.empty((3, limit), np.int64)
+    re = np.empty((3, limit), np.int64)
+    nr = np.zeros(3, np.int64)
+    for a in range(3):
+        k = 0
+        rs[a, 0] = lo[a]
+        f = fraction_code(v, lo[a], a, ic[a])
+        for q in range(lo[a] + 1, hi[a] + 1):
+            g = fraction_code(v, q, a, ic[a])
+            if g != f:
+                re[a, k] = q - 1
+                k += 1
+                rs[a, k] = q
+                f = g
+        re[a, k] = hi[a]
+        nr[a] = k + 1
+    scale = v.pos_scale
+    top = float(v.X)
+    best = 0.0
+    th = np.empty(3)
+    for r0 in range(nr[0]):
+        for r1 in range(nr[1]):
+            for r2 in range(nr[2]):
+                t0, t1, t2, _sat = vertex_codes(v, rs[0, r0], rs[1, r1], rs[2, r2])
+                th[0] = v.th_offset[0] + v.th_scale[0] * t0
+                th[1] = v.th_offset[1] + v.th_scale[1] * t1
+                th[2] = v.th_offset[2] + v.th_scale[2] * t2
+                px, py, pz = fk_scalar(arm, th[0], th[1], th[2])
+                s2 = 0.0
+                for a in range(3):
+                    rr = r0 if a == 0 else (r1 if a == 1 else r2)
+                    p = px if a == 0 else (py if a == 1 else pz)
+                    xl, _h = code_box_extent(rs[a, rr], a, v.pos_offset, scale, top)
+                    _l, xh = code_box_extent(re[a, rr], a, v.pos_offset, scale, top)
+                    d = max(abs(p - xl), abs(p - xh))
+                    s2 += d * d
+                if s2 > best:
+                    best = s2
+                    worst[0] = rs[0, r0]
+                    worst[1] = rs[1, r1]
+                    worst[2] = rs[2, r2]
+    return math.sqrt(best)
+
+
 @njit(cache=True)
 def vertex_box_bound(v, arm, lo, hi, H, out):
     """The certificate of one box inside one cell: out = [bound, irreducible, joint bound, vertex code x3].
@@ -206,6 +353,10 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
     rh = np.zeros(3)           # |residual| bound (rad)
     const = np.zeros(3, np.bool_)
     cv = np.empty((8, 3))      # corner values of y (codes)
+    cvp = np.empty((8, 3))     # ... at the corners of the box of rounded fractions (V.6)
+    Gp = np.zeros((3, 3))      # sup |d theta_i / d phi_k| over that box (rad per unit fraction)
+    Cp = np.zeros((3, 3))      # sup |d^2 theta_i / d phi_k^2|
+    mp = np.empty(3)           # theta_L at its centre
     tc = np.empty(3)
     # the kernel's rounded fractions phi = f / 2^F of the box's ends (monotone in q): the box of the
     # fractions the kernel really uses, and the hull of both boxes (V.3)
@@ -233,8 +384,14 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
             for a in range(3):
                 tc[a] = phi_[a] if (c >> a) & 1 else plo[a]
             yy = y_value(v, base, i, tc)
+            cvp[c, i] = yy
             ylo = min(ylo, yy)
             yhi = max(yhi, yy)
+        for k in range(3):
+            Gp[i, k] = v.th_scale[i] * d1[k]
+            Cp[i, k] = v.th_scale[i] * d2[k]
+            tc[k] = 0.5 * (plo[k] + phi_[k])
+        mp[i] = v.th_offset[i] + v.th_scale[i] * y_value(v, base, i, tc)
         for a in range(3):
             hw = 0.5 * (phi_[a] - plo[a])
             e2 += 0.5 * hw * hw * d2[a]
@@ -279,20 +436,7 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         gi[i] = e
     # (V.4) |phi - I| <= 1/2 sum_k dl_k^2 sup|d^2 phi / dq_k^2|,
     # |d^2 phi/dq_k^2| <= sum_ij G_ik G_jk H_ij + sum_i |J_i| C2_ik, |J_i| <= |J_i(m)| + sum_j H_ij gi_j
-    jn = np.empty(3)
-    for i in range(3):
-        c = math.sqrt(J[0, i] ** 2 + J[1, i] ** 2 + J[2, i] ** 2)
-        for j in range(3):
-            c += H[i, j] * gi[j]
-        jn[i] = c
-    e_int = 0.0
-    for k in range(3):
-        dd = 0.0
-        for i in range(3):
-            dd += jn[i] * C2[i, k]
-            for j in range(3):
-                dd += G[i, k] * G[j, k] * H[i, j]
-        e_int += 0.5 * dl[k] * dl[k] * dd
+    e_int = interpolation_error(J, H, G, C2, gi, dl)
     e_jac = jacobian_change(rh, H, gi)
     rem0 = half_quadratic(rh, rh, H)
     hs = 0.5 * scale
@@ -301,13 +445,19 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         for i in range(3):
             th8[vq, i] = m[i] if const[i] else v.th_offset[i] + v.th_scale[i] * cv[vq, i]
     best, bv = corner_max(arm, th8, lo, hi, v.pos_offset, scale, J, rh, hs)
-    bound = (math.sqrt(best) + e_int + e_jac + rem0) * (1.0 + FP_REL) + FP_ABS
+    taylor = math.sqrt(best) + e_int + e_jac + rem0
     # the irreducible part: the same at q0 alone (what no split removes)
     c0 = np.empty(3)
     c0[0] = px - (v.pos_offset[0] + scale * q0[0])
     c0[1] = py - (v.pos_offset[1] + scale * q0[1])
     c0[2] = pz - (v.pos_offset[2] + scale * q0[2])
     irr = math.sqrt(residual_max(c0[0], c0[1], c0[2], J, rh, hs)) + rem0
+    if not (const[0] and const[1] and const[2]):
+        b2, i2 = fraction_side_bound(v, arm, ic, plo, phi_, const, m, mp, rh, Gp, Cp, cvp, J, H, c0)
+        if b2 < taylor:
+            taylor = b2
+        irr = min(irr, i2)
+    bound = taylor * (1.0 + FP_REL) + FP_ABS
     # joint-space bound, docs/certify.md (C.7) with eta_i = gi_i + rh_i
     eta = np.empty(3)
     x0 = np.empty(3)
@@ -316,9 +466,29 @@ def vertex_box_bound(v, arm, lo, hi, H, out):
         eta[a] = gi[a] + rh[a]
         x0[a] = v.pos_offset[a] + scale * q0[a]
         rr += (scale * dl[a] + hs) ** 2
-    jb = min(joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound),
-             joint_direct_bound(arm, H, m, eta, x0, math.sqrt(rr)))
-    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, rh, x0, hs)
+    jb = joint_space_bound(J, H, math.sqrt(eta[0] ** 2 + eta[1] ** 2 + eta[2] ** 2), bound)
+    box_result(out, bound, irr, jb, bv, lo, hi, J, H, arm, m, eta, math.sqrt(rr), rh, x0, hs)
+    worst = np.empty(3, np.int64)
+    exact = enumerated_error(v, arm, ic, lo, hi, worst, ENUM_MAX)
+    if exact >= 0.0:              # (V.7): exact, nothing left for a split to remove
+        eb = exact * (1.0 + FP_REL) + FP_ABS
+        if eb < out[0]:
+            out[0] = eb
+            for a in range(3):
+                out[3 + a] = worst[a]
+        out[1] = out[0]
+
+
+@njit(cache=True, parallel=True)
+def vertex_probe_boxes(v, arm, lo, hi, limit, err, code):
+    """(V.7) of every box m (lo[m]..hi[m], inside one cell) of at most ``limit`` fraction triples: its exact largest
+    error into err[m] (m; -1 when it holds more) and a code of it attaining that into code[m] (a real code's error:
+    the search's lower bound)."""
+    for m in prange(lo.shape[0]):
+        ic = np.empty(3, np.int64)
+        for a in range(3):
+            ic[a] = cell_of(v, lo[m, a], a)
+        err[m] = enumerated_error(v, arm, ic, lo[m], hi[m], code[m], limit)
 
 
 @njit(cache=True, parallel=True)
