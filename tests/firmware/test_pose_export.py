@@ -159,7 +159,9 @@ def test_pose_wcet_model_exact_and_bounds_every_measured_call(name, target, tmp)
         ex, _ = _export(name, tmp)
     r = wcet.certify_pose(ex, target, count=100)
     assert r.exact_fit, (r.unexercised, r.costs)
-    assert r.costs["fallback"] > 0          # the fallback path was measured (the other branch's b)
+    # the fallback path (the other branch: a + pi, -b, c + pi) is a feature of the fit, measured; its cost is 0 where
+    # its selects compile to conditional execution (ARMv7-M's IT blocks: pkr5 on the M3 and M4F)
+    assert "fallback" in r.costs and r.costs["fallback"] >= 0
     # the lookup's own certificate (ppuma: an llm grid table whose data never saturate a row -- decided from its
     # winners' box corners, firmware_model.wcet.Features.saturation -- so no saturation path is missing)
     assert r.lookup_wcet is not None and r.rest_worst is not None
