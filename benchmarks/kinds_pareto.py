@@ -49,8 +49,12 @@ def main():
     ok = True
     for tol in (float(t) for t in a.tolerances.split(",")):
         t0 = time.perf_counter()
-        res = choose_kind(ws, kinds, tolerance_mm=tol, n_random=a.random, quick_model=a.quick_model,
-                          instructions=lambda tb: lookup_instructions(tb, target=t.name), models=models)
+        # each kind's own best (its optimiser alone: choose_kind over several kinds stops a kind that cannot beat
+        # the fewest certified bytes so far, and this table compares every kind's best)
+        rows = [choose_kind(ws, [k], tolerance_mm=tol, n_random=a.random, quick_model=a.quick_model,
+                            instructions=lambda tb: lookup_instructions(tb, target=t.name), models=models)["rows"][0]
+                for k in kinds]
+        res = {"rows": rows}
         print(f"\ntolerance {tol:g} mm ({time.perf_counter() - t0:.0f} s, load {os.getloadavg()[0]:.2f})")
         print(f"{'kind':>10} {'n':>4} {'r_w':>4} {'r_th':>5} {'r_A':>4} {'image bytes':>12} {'e_max mm':>9} "
               f"{'e_bound mm':>10} {'instr':>9} {'llm bytes / this':>17}  note")
