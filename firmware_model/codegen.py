@@ -140,9 +140,13 @@ def _redundancy_text(table) -> str:
     else:                            # a converged table: the criterion's posture at each prototype
         seed = ", ".join(f"{float(v):.6g}" for v in r.get("seed", ()))
         how = f"gain {r.get('gain')}, seed posture {seed} rad"
+    arm = getattr(getattr(table, "workspace", None), "arm", None)
+    held = getattr(arm, "held_indices", None)
+    cube = "" if held is None else (f"\n * held arm:      joints {', '.join(str(int(i) + 1) for i in held)} (the cube, branch and "
+                                    f"checks are this three-joint arm's, the other table joints at their held values)")
     return (f" * joints:        theta1..{len(r['joints'])} are joints {', '.join(str(int(i) + 1) for i in r['joints'])} "
             f"of the arm (the others held)\n * criterion:     {crit}: each neuron's posture in the self-motion "
-            f"({how})")
+            f"({how})" + cube)
 
 
 def table_certificate(table) -> dict | None:

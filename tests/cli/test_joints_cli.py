@@ -103,6 +103,8 @@ def test_held_names_the_held_arm(capsys, tmp_path):
     code, out, err = run(["evaluate", str(p), "--random", "2000", "--format", "json"], capsys)
     row = json.loads(out)["rows"][0]
     assert code == 0 and row["e_max_mm"] <= row["e_bound_mm"]
+    code, out, err = run(["export-c", str(p), "-o", str(tmp_path / "c"), "--name", "p4"], capsys)
+    assert code == 0 and " * held arm:      joints 1, 2, 4 " in (tmp_path / "c" / "p4.h").read_text()
 
 
 def test_without_held_the_panda_cube_is_refused(capsys, tmp_path):
