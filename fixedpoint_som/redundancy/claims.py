@@ -32,6 +32,8 @@ reached without meeting the box is estimated from above.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -74,9 +76,17 @@ class Case:
     post: Box | None = None        # an obstacle inside the cube: some targets cannot be reached without meeting it
     notes: list = field(default_factory=list)
 
-    @property
+    @functools.cached_property
     def workspace(self) -> Workspace:
+        """The held arm's workspace on the case's cube (built once: its checks run over a grid of the cube)."""
         return Workspace.for_arm(self.held, centre=self.centre, edge=self.edge)
+
+    @functools.cached_property
+    def stored_workspace(self) -> Workspace:
+        """The workspace a k-joint table of the case is stored on (:func:`k_workspace`), built once."""
+        k = self.chain.k
+        arm = self.chain.arm.with_table_joints(tuple(range(k)), held=tuple(c for c in range(k) if c != self.held_joint))
+        return Workspace.for_arm(arm, centre=self.centre, edge=self.edge, posture=self.workspace.posture)
 
     def held_posture(self, q3) -> np.ndarray:
         """k-joint postures (N, k) of the held arm's three joint values (N, 3)."""
@@ -239,10 +249,8 @@ class KTable:
 def k_workspace(case) -> Workspace:
     """The workspace a k-joint table of the case is stored on: the arm with its k table joints and the held arm's
     three (``ArmModel.with_table_joints(joints, held=...)``: every joint of the chain but the held one), on the
-    case's cube and the held arm's branch."""
-    k = case.chain.k
-    arm = case.chain.arm.with_table_joints(tuple(range(k)), held=tuple(c for c in range(k) if c != case.held_joint))
-    return Workspace.for_arm(arm, centre=case.centre, edge=case.edge, posture=case.workspace.posture)
+    case's cube and the held arm's branch (``Case.stored_workspace``)."""
+    return case.stored_workspace
 
 
 def stored(case, tb: KTable, bits) -> KTable:
@@ -478,7 +486,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
     if "post" in claims and case.post is not None:
         cc = criterion("clearance", ch, obstacles=(case.post,), radii=case.radii, influence=case.influence)
         t0 = time.perf_counter()
-        pc = Case(**{**case.__dict__, "box": case.post})
+        pc = dataclasses.replace(case, box=case.post)
         ch_held = min_clearance(ch, qh, (case.post,), case.radii)
         tb, res = resolved_table(pc, n, cc)
         tb.blocked = block_cells(pc, tb)
