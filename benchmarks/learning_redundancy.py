@@ -46,7 +46,7 @@ from benchmarks._common import machine  # noqa: E402
 from fixedpoint_som.learning import LearnConfig, Schedule, k_joint_format, train  # noqa: E402
 from fixedpoint_som.lookup import lookup  # noqa: E402
 from fixedpoint_som.measure import evaluate  # noqa: E402
-from fixedpoint_som.redundancy.learned import NB_W_SHARE  # noqa: E402
+from fixedpoint_som.redundancy.learned import NB_W_SHARE, NB_W_START  # noqa: E402
 from fixedpoint_som.redundancy import (build_resolved, criterion, default_seed, gain_matrices, learn_resolved,  # noqa: E402
                                       resolve_points)
 from fixedpoint_som.robot import Workspace, load_arm  # noqa: E402
@@ -93,6 +93,8 @@ def main(argv=None):
     ap.add_argument("--fractions", default="1", help="learning steps of the changed (2.4) as fractions of today's")
     ap.add_argument("--nbw-share", type=float, default=NB_W_SHARE,
                     help="the changed (2.4)'s (2.2) neighbourhood shrinks over this share of the steps (0.2: today's)")
+    ap.add_argument("--nbw-start", type=float, default=NB_W_START,
+                    help="the changed (2.4)'s (2.2) neighbourhood's starting sigma (lattice steps; 0.3: the winner alone)")
     ap.add_argument("--gamma-w-share", type=float, default=0.2,
                     help="the changed (2.4)'s (2.2) rate falls 0.1 -> 1e-4 over this share of the steps (0.2: today's)")
     a = ap.parse_args(argv)
@@ -108,7 +110,7 @@ def main(argv=None):
     print(f"arm {arm.name}, cube centre {ws3.centre} m edge {ws3.edge} m; n = {a.n}, r_w,r_theta,r_A = {a.bits}; "
           f"{steps} learning steps ({a.steps_per_neuron} per neuron), mode {a.mode}, seeds {a.seeds}; "
           f"shoulder expected at 0; protocol with {a.random} random points; the changed (2.4)'s (2.2) "
-          f"neighbourhood over {a.nbw_share:g} of the steps, its rate over {a.gamma_w_share:g}")
+          f"neighbourhood from sigma {a.nbw_start:g} over {a.nbw_share:g} of the steps, its rate over {a.gamma_w_share:g}")
     print(f"{'table':40s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
           f"{'steps':>8s} {'branch':>10s} {'inset':>6s} {'/ named conv.':>14s} {'s':>6s}")
     rows = {}
@@ -154,7 +156,7 @@ def main(argv=None):
                                                        steps=max(1, int(a.gamma_w_share * T))))
                     t0 = time.perf_counter()
                     lr = learn_resolved(ws4, cfg, "posture", arguments={"expected": EXPECTED}, seed=q0,
-                                        nb_w_share=a.nbw_share)
+                                        nb_w_share=a.nbw_share, nb_w_start=a.nbw_start)
                     report(f"changed (2.4), {tag}" + (f", {frac:g} of the steps" if frac != 1 else ""), seed,
                            lr.table, T, time.perf_counter() - t0, branch(lr.theta), w=lr.w, named=named)
                     kept.append(branch(lr.theta) == want)

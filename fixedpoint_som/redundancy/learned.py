@@ -9,6 +9,8 @@ learning, and the table's ``redundancy`` record.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .criteria import criterion as make_criterion
@@ -34,17 +36,29 @@ on average), and (4.1) answers the cube's faces and corners from farther away; s
 small while gamma is still ~0.02, and they end 0.27 cells inside (benchmarks/learning_redundancy.py, --nbw-share)."""
 
 
-def resolved_neighbourhood(steps: int, share: float = NB_W_SHARE):
-    """The (2.2) neighbourhood of a criterion's run of ``steps`` steps: Gaussian, sigma 1.5 -> 0.3 over ``share``
-    of them (default :data:`NB_W_SHARE`; 0.2 is today's default neighbourhood), cut-off 3."""
+NB_W_START = 1.5
+"""The (2.2) neighbourhood's starting sigma (lattice steps) of a criterion's run, today's default's.  A smaller one
+leaves the outer prototypes at their lattice centres (0.3: the winner alone from the first step, inset 0.00 cells)
+but then some runs end with neurons across the ridge between the branches: the wide start contracts the map
+towards the seed posture and grows it out again, a continuation the learned postures follow (docs/learning.md,
+"The prototypes' placement"; ``benchmarks/learning_redundancy.py --nbw-start``)."""
+
+
+def resolved_neighbourhood(steps: int, share: float = NB_W_SHARE, start: float = NB_W_START):
+    """The (2.2) neighbourhood of a criterion's run of ``steps`` steps: Gaussian, sigma ``start`` (default
+    :data:`NB_W_START`) -> 0.3 over ``share`` of them (default :data:`NB_W_SHARE`; 0.2 is today's default
+    neighbourhood), cut-off 3."""
     from fixedpoint_som.learning import Neighbourhood, Schedule
     if not 0 < share <= 1:
         raise ValueError(f"the (2.2) neighbourhood's share of the steps must be in (0, 1], got {share!r}")
-    return Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=max(1, int(steps * share))), 3.0)
+    if not (math.isfinite(start) and start >= 0.3):
+        raise ValueError(f"the (2.2) neighbourhood's starting sigma must be a number >= 0.3 (its end), got {start!r}")
+    return Neighbourhood("gaussian", Schedule("exponential", float(start), 0.3, steps=max(1, int(steps * share))),
+                         3.0)
 
 
 def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_init: float = 0.0,
-                   nb_w_share: float = NB_W_SHARE, **train_options):
+                   nb_w_share: float = NB_W_SHARE, nb_w_start: float = NB_W_START, **train_options):
     """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
     in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
     with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  ``seed``: the
@@ -52,8 +66,8 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     table's posture at the cube centre, as :func:`build_resolved` starts its continuation): it names the
     branch, as far as the learning keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
     gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
-    exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` (over ``nb_w_share`` of
-    the steps) when ``cfg`` has today's default one (a neighbourhood the caller chose is kept).  A criterion with
+    exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` (from ``nb_w_start``, over
+    ``nb_w_share`` of the steps) when ``cfg`` has today's default one (a neighbourhood the caller chose is kept).  A criterion with
     obstacles (a clearance term) keeps the links clear as the learning goes, and the learned table's neurons whose
     answers may bring a link within an obstacle are then flagged (its ``blocked`` record,
     :func:`fixedpoint_som.redundancy.table_blocked` over every position each neuron wins by the nearest-prototype
@@ -69,7 +83,7 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     from fixedpoint_som.learning import default_schedules
     cfg = dataclasses.replace(cfg, eta=cfg.eta or 1.0, a_init=float(a_init))
     if cfg.nb_w == default_schedules(cfg.shape, cfg.steps)["nb_w"]:
-        cfg = dataclasses.replace(cfg, nb_w=resolved_neighbourhood(cfg.steps, nb_w_share))
+        cfg = dataclasses.replace(cfg, nb_w=resolved_neighbourhood(cfg.steps, nb_w_share, nb_w_start))
     if seed is not None or cfg.rest_pose is None:
         from .table import default_seed
         q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)

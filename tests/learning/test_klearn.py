@@ -229,6 +229,12 @@ def test_refusals():
     for crit in (walls, Weighted(((1.0, criterion("limits", chain)), (1.0, walls)), name="limits+clearance")):
         tb = learn_resolved(WS4, LearnConfig(shape=(3, 3, 3), steps=10), crit).table    # obstacles: flagged
         assert tb.blocked is not None and tb.meta["blocked"]["obstacles"][0]["kind"] == "sphere"
+    from fixedpoint_som.redundancy.learned import resolved_neighbourhood
+    with pytest.raises(ValueError, match="starting sigma"):
+        resolved_neighbourhood(100, start=0.2)
+    lr = learn_resolved(WS4, LearnConfig(shape=(3, 3, 3), steps=10), "posture", arguments=SHOULDER, nb_w_start=0.3)
+    width = lr.table.meta["learning"]["nb_w"]["width"]
+    assert width["start"] == 0.3 and width["end"] == 0.3      # the winner alone, as asked
     with pytest.raises(ValueError, match="finite"):
         bad = Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt,
                       prefer=lambda q: (np.zeros(len(q)), np.full(q.shape, np.nan)))
