@@ -210,9 +210,17 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
-EXPLORE = 2e-3
-"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
-pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
+EXPLORE = 6e-3
+"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints (k = 3: none).  It makes the
+learned A_c the pseudo-inverse, whose range is orthogonal to the self-motion, and it is what the forward Jacobian
+J_c (:func:`fixedpoint_som.learning._kernels.forward_step`, Widrow-Hoff) learns the directions off A_c's range from:
+along a direction the update converges at gamma_J (dTheta . d)^2 / |dTheta|^2 per win, and dTheta is the task
+correction A_c (x - f) plus this noise.  With 2 mrad a neuron whose corrections are large (a corner of the
+PincherX 150's cube) learned its self-motion's shoulder share as 0.01-0.03 against the true 0.2-0.37 for the
+whole run, so the criterion's step could not hold its posture, which walked along the self-motion up to 50 deg from
+the criterion's optimum once the output neighbourhood narrowed; with 6 mrad every learned J_c's null vector is
+within ~1 deg of the true one and every run of ``benchmarks/learning_redundancy.py`` (n = 6 and 8, integer and
+float) keeps its posture (docs/learning.md, "Where the self-motion's direction comes from")."""
 
 
 def _mean_scale(fmt: TableFormat) -> float:

@@ -29,19 +29,21 @@ def learning_criterion(crit, chain, **arguments):
 
 
 NB_W_SHARE = 1 / 20
-"""The (2.2) neighbourhood of a criterion's run shrinks from sigma 1.5 to 0.3 over this share of the steps (today's
-default: the first fifth, with gamma 0.1 -> 1e-4).  Over a fifth, gamma is down to ~1e-4 when sigma is small, so the
-outer prototypes stay where the wide neighbourhood pulled them (at n = 8 0.47 cells inside their lattice centres
-on average), and (4.1) answers the cube's faces and corners from farther away; shrunk over a twentieth, sigma is
-small while gamma is still ~0.02, and they end 0.27 cells inside (benchmarks/learning_redundancy.py, --nbw-share)."""
+"""The share of the steps over which a criterion's (2.2) neighbourhood would shrink from :data:`NB_W_START` to 0.3
+(today's default neighbourhood: sigma 1.5 -> 0.3 over the first fifth).  With the default start, 0.3, there is
+nothing to shrink."""
 
-
-NB_W_START = 1.5
-"""The (2.2) neighbourhood's starting sigma (lattice steps) of a criterion's run, today's default's.  A smaller one
-leaves the outer prototypes at their lattice centres (0.3: the winner alone from the first step, inset 0.00 cells)
-but then some runs end with neurons across the ridge between the branches: the wide start contracts the map
-towards the seed posture and grows it out again, a continuation the learned postures follow (docs/learning.md,
-"The prototypes' placement"; ``benchmarks/learning_redundancy.py --nbw-start``)."""
+NB_W_START = 0.3
+"""The (2.2) neighbourhood's starting sigma (lattice steps) of a criterion's run: 0.3, cut-off 3 sigma = 0.9 lattice
+steps, is the winner alone from the first step.  The learner starts every prototype at its lattice centre (the map
+is ordered from the start), so the (2.2) neighbourhood has nothing to order, and a wide one only pulls the outer
+layers in: with today's schedule (sigma 1.5 -> 0.3) the outer prototypes of an n = 8 map end 0.27-0.47 cells inside
+their lattice centres, (4.1) answers the cube's faces and corners from that much farther away, and the wrist-up
+maximum deviation was 1.5-1.7x the converged table's; with the winner alone they end within 0.005 cells of them
+(docs/learning.md, "The prototypes' placement"; ``benchmarks/learning_redundancy.py --nbw-start 1.5`` runs the
+former start).  The winner alone keeps the posture on its branch only with the fine move's exploration
+:data:`fixedpoint_som.learning.EXPLORE` at 6 mrad: at 2 mrad some neurons of 8 of the 36 runs at n = 8 walked off
+the criterion's posture by 20-100 deg."""
 
 
 def resolved_neighbourhood(steps: int, share: float = NB_W_SHARE, start: float = NB_W_START):

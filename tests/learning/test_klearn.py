@@ -177,8 +177,9 @@ def test_forward_jacobian_starts_at_the_rest_pose(mode):
     J = ARM4.table_chain.jacobian(np.array([rest]))[0]
     got = lr.forward_rad()
     assert lr.rest_moves == 8 and (got == got[0]).all()
-    # central differences over +-2 mrad: the sensor's LSB (1.5 um) over the 4 mrad move, and O(delta^2)
-    np.testing.assert_allclose(got[0], J, atol=1e-6 if mode == "float" else 1e-3)
+    # central differences over +-EXPLORE (6 mrad): the sensor's LSB (1.5 um) over the 12 mrad move, and the
+    # O(delta^2) term, delta^2 / 6 = 6e-6 of the third derivative
+    np.testing.assert_allclose(got[0], J, atol=3e-6 if mode == "float" else 1e-3)
     assert np.abs(_learner(mode, eta=0.0).view.Jf).max() == 0        # without a criterion: no J_c, no moves
 
 
@@ -186,9 +187,12 @@ def test_forward_jacobian_starts_at_the_rest_pose(mode):
 def test_learned_run_keeps_the_branch_its_seed_names(mode):
     """PincherX 150, the shoulder expected at 0, n = 8 and today's steps: every seed ends on the wrist's side its
     seed posture names, as the converged table does (with the forward Jacobians starting at zero, 2 of these 6
-    integer runs and 1 of the 6 float runs ended on the other branch)."""
-    from fixedpoint_som.redundancy import default_seed
+    integer runs and 1 of the 6 float runs ended on the other branch), and on the wrist-up branch every neuron's
+    Theta_c is the criterion's posture at its own prototype to 1 deg (with the fine move exploring 2 mrad, neurons of
+    one of the three integer wrist-up runs walked 43 deg along the self-motion off it)."""
+    from fixedpoint_som.redundancy import criterion, default_seed, resolve_points
     n = 8
+    prefer = criterion("posture", ARM4.table_chain, **SHOULDER)
     for wrist in (45.0, -45.0):
         q0 = default_seed(WS4)
         q0[3] = math.radians(wrist)
@@ -196,6 +200,24 @@ def test_learned_run_keeps_the_branch_its_seed_names(mode):
             lr = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode=mode, seed=seed),
                                 "posture", arguments=SHOULDER, seed=q0)
             assert (np.sign(lr.theta[:, 3]) == np.sign(wrist)).all(), (mode, wrist, seed)
+            if wrist > 0:
+                best = resolve_points(ARM4.table_chain, lr.w, lr.theta, prefer).q
+                assert np.degrees(np.abs(lr.theta - best)).max() < 1.0, (mode, seed)
+
+
+def test_learned_runs_keep_the_branch_at_n6():
+    """n = 6, float, eight seeds of each branch: every run ends on the branch its seed posture names (with the fine
+    move exploring 2 mrad and today's wide (2.2) neighbourhood, 11 of 32 such runs ended with 1-3 neurons across the
+    ridge between the branches)."""
+    from fixedpoint_som.redundancy import default_seed
+    n = 6
+    for wrist in (45.0, -45.0):
+        q0 = default_seed(WS4)
+        q0[3] = math.radians(wrist)
+        for seed in range(8):
+            lr = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="float", seed=seed),
+                                "posture", arguments=SHOULDER, seed=q0)
+            assert (np.sign(lr.theta[:, 3]) == np.sign(wrist)).all(), (wrist, seed)
 
 
 def test_chunking_does_not_change_a_criterion_run():
