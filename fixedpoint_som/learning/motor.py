@@ -235,26 +235,23 @@ def null_bits(fmt: TableFormat) -> int:
     return max(1, min(24, (58 - max(fmt.r_theta, fmt.r_A)) // 2))
 
 
-K_JOINT_PAD = 0.05
-"""A k-joint learned table's joint formats span each table joint's limits widened by this share of the range (the
-fine move's exploration near a limit is not clipped by the format)."""
 K_GAIN_FACTOR = 2.0
 """A k-joint learned table's gain rows are bounded by this factor times the held arm's largest gain bound."""
 
 
 def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableFormat:
     """The formats of a learned table of the workspace arm's k table joints, without an inverse: each joint spans
-    its limits widened by :data:`K_JOINT_PAD`; every gain row is bounded by :data:`K_GAIN_FACTOR` times the
+    its limits exactly (an answer past a limit saturates at its code and the lookup flags it; the fine move's
+    exploration at a limit is clipped there, and the forward Jacobian learns from the step the robot made); every
+    gain row is bounded by :data:`K_GAIN_FACTOR` times the
     largest gain bound of the held arm's workspace (``Workspace.gain_bounds``, the three-joint inverse, which
     today's learned tables use too).  A three-joint arm: the workspace's own formats."""
     arm = ws.require_arm("a k-joint learned table")
     if arm.k == 3:
         return TableFormat.for_workspace(ws, r_w, r_theta, r_A)
     lim = np.array([[j.lower, j.upper] for j in arm.table_joint_models], dtype=np.float64)
-    pad = K_JOINT_PAD * (lim[:, 1] - lim[:, 0])
-    theta = np.stack([lim[:, 0] - pad, lim[:, 1] + pad], axis=1)
     g = K_GAIN_FACTOR * float(np.max(ws.gain_bounds()))
-    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(theta, np.full(arm.k, g)))
+    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(lim, np.full(arm.k, g)), limits=lim)
 
 
 GAIN_START = 0.5

@@ -46,9 +46,9 @@ from fixedpoint_som.table import FloatTable, build_converged, build_table, latti
 
 from .chain import KChain
 from .criteria import Box, Masses, criterion, min_clearance
-from .selfmotion import resolve_lattice, resolve_points
+from .selfmotion import resolve_lattice
 from .blocked import blocked_neurons
-from .table import gain_matrices, obstacle_dict, quantise_resolved
+from .table import gain_matrices, keep_cells_within_limits, obstacle_dict, quantise_resolved
 
 PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
 """The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
@@ -300,18 +300,8 @@ def resolved_table(case, n, crit, gain: str = "pinv", **options):
     w = lattice_centres(ws, shape)
     c = criterion(crit, case.chain)
     res = resolve_lattice(inner_chain(case.chain), w, shape, case.seed, c, **options)
-    q = res.q.copy()
-    lim = case.chain.limits
-    for _ in range(3):
-        reach = np.abs(gain_matrices(case.chain, w, q, c, "pinv", float(h[0]))) @ (h / 2)
-        over = np.maximum(lim[:, 0] - (q - reach), (q + reach) - lim[:, 1]).max(axis=1)
-        bad = over > 0
-        if not bad.any():
-            break
-        again = resolve_points(inner_chain(case.chain, LIMIT_MARGIN + float(over.max()) + 1e-3), w[bad], q[bad], c,
-                               **options)
-        q[bad] = again.q
-        res.error[bad], res.converged[bad] = again.error, again.converged
+    q, _, _ = keep_cells_within_limits(case.chain, w, res.q, gain_matrices(case.chain, w, res.q, c, "pinv", float(h[0])),
+                                       c, "pinv", h, options, solve_margin=LIMIT_MARGIN)
     res.q = q
     A = gain_matrices(inner_chain(case.chain) if gain == "derivative" else case.chain, w, q, c, gain, float(h[0]),
                       options)

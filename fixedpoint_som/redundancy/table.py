@@ -105,12 +105,56 @@ def build_resolved(ws, n, crit, seed=None, gain: str = "pinv", arguments=None, *
         raise UnresolvedError(f"{int(bad.sum())} of {len(w)} lattice points not reached by the self-motion "
                               f"resolution (first: neuron {ijk} at {', '.join(f'{v:.4f}' for v in w[i])} m, "
                               f"task error {res.error[i]:.3g} m); a smaller cube or another seed posture")
-    A = gain_matrices(chain, w, res.q, c, gain, float(ws.edge) / max(shape), options)
-    ft = FloatTable(ws, shape, w, np.ascontiguousarray(res.q), np.ascontiguousarray(A))
+    h = float(ws.edge) / np.array(shape, dtype=np.float64)
+    A = gain_matrices(chain, w, res.q, c, gain, float(h.max()), options)
+    q, A, _ = keep_cells_within_limits(chain, w, res.q, A, c, gain, h, options)
+    res.q = q
+    ft = FloatTable(ws, shape, w, np.ascontiguousarray(q), np.ascontiguousarray(A))
     record = {"criterion": getattr(c, "name", "user"), "gain": gain, "joints": list(arm.table_joint_indices),
               "seed": [float(v) for v in q0], "unconverged": int((~res.converged).sum()),
               "neighbour_step_rad": float(res.neighbour_step)}
     return ResolvedTable(ft, res, record, table_blocked(chain, ft, c))
+
+
+CELL_LIMIT_TRIES = 3
+"""How many times :func:`keep_cells_within_limits` solves a neuron again within narrower limits."""
+
+
+def cell_reach(A, h) -> np.ndarray:
+    """(N, k) rad: how far (4.1) moves each joint from Theta_c over the neuron's cell, a box of edges ``h`` (3,) m
+    centred on w_c: sum_a |A_ia| h_a / 2, exactly (the answer is linear in x, its extremes at the box's corners)."""
+    return np.abs(np.asarray(A)) @ (np.asarray(h, dtype=np.float64) / 2)
+
+
+def keep_cells_within_limits(chain, w, q, A, crit, gain: str, h, options=None, margin: float = 0.0,
+                             tries: int = CELL_LIMIT_TRIES, solve_margin: float = 0.0):
+    """(q, A, past): postures and gains of a converged k-joint table whose (4.1) answers over every neuron's cell
+    (edges ``h`` m; :func:`cell_reach`) stay ``margin`` rad inside every joint limit of the chain.  A criterion's
+    optimum often lies on a limit (the PincherX 150's wrist-down shoulder posture puts the wrist on its lower
+    limit), and then half the cell's answers would pass it; such neurons are solved again from their posture within
+    limits narrowed by the largest overshoot (plus ``margin``, ``solve_margin`` and 1 mrad), at most ``tries`` times
+    (a neuron whose solution fails keeps its posture), their gain
+    (``gain``, :func:`gain_matrices`) computed again.  ``past``: the neurons still overshooting (their answers
+    past a limit saturate in the stored table and are flagged, :func:`fixedpoint_som.table.entry_ranges`)."""
+    import copy
+    lim = chain.limits
+    q, A = np.array(q, dtype=np.float64), np.array(A, dtype=np.float64)
+    cell = float(np.max(h))
+    for _ in range(tries + 1):
+        reach = cell_reach(A, h)
+        over = np.maximum(lim[:, 0] + margin - (q - reach), (q + reach) - (lim[:, 1] - margin)).max(axis=1)
+        bad = over > 0
+        if not bad.any() or _ == tries:
+            break
+        inner = copy.copy(chain)
+        m = margin + solve_margin + float(over.max()) + 1e-3
+        inner.limits = lim + np.array([m, -m])
+        again = resolve_points(inner, w[bad], q[bad], crit, **(options or {}))
+        ok = again.solved
+        idx = np.flatnonzero(bad)[ok]
+        q[idx] = again.q[ok]
+        A[idx] = gain_matrices(chain, w[idx], q[idx], crit, gain, cell, options)
+    return q, A, int(bad.sum())
 
 
 def table_meta(rt: ResolvedTable) -> dict:

@@ -87,10 +87,14 @@ class TableFormat:
     gain_shift: tuple     # k ints s_i
 
     @classmethod
-    def for_workspace(cls, ws: Workspace, r_w: int, r_theta: int, r_A: int, ranges=None) -> "TableFormat":
+    def for_workspace(cls, ws: Workspace, r_w: int, r_theta: int, r_A: int, ranges=None,
+                      limits=None) -> "TableFormat":
         """The formats of (r_w, r_theta, r_A) on ``ws``: joint ranges and gain bounds the workspace's
         (``Workspace.joint_ranges``, ``gain_bounds``), or ``ranges`` = (theta (k, 2) rad, gain (k,) rad/m)
-        for a table of k joints (:func:`entry_ranges`)."""
+        for a table of k joints (:func:`entry_ranges`).  Each joint's range is widened by :data:`THETA_PAD`
+        (rounding must not saturate an answer inside it) and then, with ``limits`` (k, 2) rad, clipped to the
+        joint's limits: an answer past a limit saturates at the limit's code and the lookup flags it
+        (``STATUS_SATURATED``, in Python and in C), never a posture the arm cannot take reported as an answer."""
         r_w = check_bits(r_w, "r_w")
         r_theta = check_bits(r_theta, "r_theta")
         r_A = check_bits(r_A, "r_A")
@@ -104,10 +108,19 @@ class TableFormat:
             if theta.ndim != 2 or theta.shape[1] != 2 or gain.shape != (len(theta),) or len(theta) < 3 or \
                     not (np.isfinite(theta).all() and np.isfinite(gain).all()):
                 raise ValueError("a table's ranges are finite joint ranges (k, 2) and gain bounds (k,), k >= 3")
+        if limits is not None:
+            limits = np.asarray(limits, dtype=np.float64)
+            if limits.shape != theta.shape or not (limits[:, 0] < limits[:, 1]).all():
+                raise ValueError("joint limits are (k, 2) lower < upper, one row per joint of the ranges")
         joints = []
-        for lo, hi in theta:
+        for i, (lo, hi) in enumerate(theta):
             pad = THETA_PAD * (hi - lo) if hi > lo else MIN_SPAN
-            joints.append(FixedFormat.spanning(lo - pad, hi + pad, r_theta))
+            lo, hi = lo - pad, hi + pad
+            if limits is not None:
+                lo, hi = max(lo, limits[i, 0]), min(hi, limits[i, 1])
+                if hi - lo < MIN_SPAN:
+                    lo, hi = limits[i]
+            joints.append(FixedFormat.spanning(lo, hi, r_theta))
         gmax_code = (1 << (r_A - 1)) - 1
         shifts = []
         for i in range(len(joints)):
@@ -643,10 +656,14 @@ def quantise_table(ft: FloatTable, r_w: int, r_theta: int, r_A: int, fmt: TableF
 
     Refuses r_w with fewer codes than cells per axis (2**r_w < n): the
     prototypes of neighbouring cells would coincide.  The formats (unless ``fmt``): the workspace's
-    for a three-joint table, the entries' own (:func:`entry_ranges`) for a table of k > 3 joints.
+    for a three-joint table, the entries' own (:func:`entry_ranges`) within the joints' limits for a table of
+    k > 3 joints.
     """
-    fmt = fmt or TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A,
-                                           None if ft.k == 3 else entry_ranges(ft))
+    if fmt is None and ft.k == 3:
+        fmt = TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A)
+    elif fmt is None:
+        fmt = TableFormat.for_workspace(ft.workspace, r_w, r_theta, r_A, entry_ranges(ft),
+                                        limits=table_joint_limits(ft.workspace, ft.k))
     if (1 << fmt.r_w) < max(ft.shape):
         raise ValueError(f"r_w={fmt.r_w} gives {1 << fmt.r_w} position codes per axis, fewer than "
                          f"the {max(ft.shape)} cells per axis: prototypes would coincide")
@@ -668,11 +685,20 @@ def quantise_entries(fmt: TableFormat, w, theta, A) -> tuple[np.ndarray, np.ndar
     return np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
 
 
+def table_joint_limits(ws: Workspace, k: int):
+    """(k, 2) rad (m): the limits of the workspace arm's k table joints, or None when the workspace has no arm
+    answering k joints."""
+    arm = ws.arm
+    if arm is None or len(arm.table_joint_models) != k:
+        return None
+    return np.array([[j.lower, j.upper] for j in arm.table_joint_models], dtype=np.float64)
+
+
 def entry_ranges(ft: FloatTable) -> tuple[np.ndarray, np.ndarray]:
     """(theta (k, 2) rad, gain (k,) rad/m): per joint the smallest and largest value the float lookup (4.1)
     takes over the cube -- Theta_c + A_c (x - w_c) at the 8 corners of each neuron's cell (linear in x, so
     its extremes over the cell are there) -- and the largest |A_ij|: the ranges of a k-joint table's formats
-    (:meth:`TableFormat.for_workspace`)."""
+    (:meth:`TableFormat.for_workspace`, which clips them to the joints' limits)."""
     h = ft.cell
     lo = ft.workspace.origin + np.stack(np.unravel_index(np.arange(ft.N), ft.shape), axis=1) * h
     corners = np.array([[i, j, l] for i in (0, 1) for j in (0, 1) for l in (0, 1)], dtype=np.float64)

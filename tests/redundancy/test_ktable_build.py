@@ -8,8 +8,8 @@ import pytest
 from fixedpoint_som.certify import certify, exhaustive_cell_errors
 from fixedpoint_som.lookup import lookup
 from fixedpoint_som.measure import evaluate, path_errors
-from fixedpoint_som.redundancy import (UnresolvedError, build_resolved, build_resolved_table, criterion,
-                                       posture_deviation, resolve_lattice)
+from fixedpoint_som.redundancy import (UnresolvedError, build_resolved, build_resolved_table, cell_reach, criterion,
+                                       gain_matrices, posture_deviation, resolve_lattice)
 from fixedpoint_som.robot import Workspace, load_arm
 from fixedpoint_som.table import build_table, lattice_centres, load_table, quantise_table, save_table, table_bytes
 from fixedpoint_som.table.fileformat import TableFileError
@@ -30,9 +30,18 @@ def test_entries_are_the_resolved_postures(resolved):
     chain = ARM4.table_chain
     w = lattice_centres(WS4, 5)
     assert ft.k == 4 and np.array_equal(ft.w, w) and res.solved.all()
-    # the same postures as resolve_lattice itself, from the same seed
-    again = resolve_lattice(chain, w, (5, 5, 5), resolved.record["seed"], criterion("posture", chain, **PREFER))
-    assert np.array_equal(ft.theta, again.q)
+    # the same postures as resolve_lattice itself, from the same seed, but where a cell's answers would pass a limit
+    crit = criterion("posture", chain, **PREFER)
+    again = resolve_lattice(chain, w, (5, 5, 5), resolved.record["seed"], crit)
+    h = np.full(3, WS4.edge / 5)
+    lim = chain.limits
+    reach0 = cell_reach(gain_matrices(chain, w, again.q, crit, "pinv", WS4.edge / 5), h)
+    past0 = ((again.q - reach0 < lim[:, 0]) | (again.q + reach0 > lim[:, 1])).any(axis=1)
+    moved = (ft.theta != again.q).any(axis=1)
+    assert past0.any() and not (moved & ~past0).any()
+    # there every answer over the cell is inside the limits now (keep_cells_within_limits)
+    reach = cell_reach(ft.A, h)
+    assert ((ft.theta - reach >= lim[:, 0]) & (ft.theta + reach <= lim[:, 1])).all()
     assert np.abs(ARM4.table_fk(ft.theta) - w).max() <= 1e-9
     # the gain is a right inverse of the Jacobian: the first-order Cartesian error of (4.1) vanishes
     JA = ARM4.table_jacobian(ft.theta) @ ft.A
