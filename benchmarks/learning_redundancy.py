@@ -21,7 +21,8 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       ended on.
 
 Printed per table: the shoulder's mean and max deviation from its expected angle over --random uniform points of the
-cube (seed 11; the integer lookup's answer; the same points for every table), e_max and e_mean over the error protocol
+cube (seed 11; the integer lookup's answer; the same points for every table; ``flagged``: the share of them the lookup
+flags, an answer past a joint limit saturated there), e_max and e_mean over the error protocol
 (``measure.evaluate``: corners, centres, --random points, the worst-case candidates), the learning steps, the branch,
 and for a learned table the inset of its outer prototypes (the mean distance, in cells, by which the prototypes of
 the lattice's outer layers lie inside their lattice centres along the face normal; 0 for a converged table) and,
@@ -57,10 +58,12 @@ EXPECTED = [np.nan, 0.0, np.nan, np.nan]
 JOINT = 1
 
 
-def deviation(tb, x) -> tuple[float, float]:
-    """Mean and max |Theta_shoulder(x) - 0| (deg) of the table's answers at x."""
-    d = np.degrees(np.abs(lookup(tb, x)[0][:, JOINT] - EXPECTED[JOINT]))
-    return float(d.mean()), float(d.max())
+def deviation(tb, x) -> tuple[float, float, float]:
+    """Mean and max |Theta_shoulder(x) - 0| (deg) of the table's answers at x, and the share of x the lookup flags
+    (an answer past a joint limit saturates there: refused)."""
+    q, status = lookup(tb, x)[:2]
+    d = np.degrees(np.abs(q[:, JOINT] - EXPECTED[JOINT]))
+    return float(d.mean()), float(d.max()), float(np.count_nonzero(status) / len(x))
 
 
 def branch(theta) -> str:
@@ -112,17 +115,17 @@ def main(argv=None):
           f"shoulder expected at 0; protocol with {a.random} random points; the changed (2.4)'s (2.2) "
           f"neighbourhood from sigma {a.nbw_start:g} over {a.nbw_share:g} of the steps, its rate over {a.gamma_w_share:g}")
     print(f"{'table':40s} {'seed':>4s} {'dev mean deg':>12s} {'dev max deg':>11s} {'e_max mm':>9s} {'e_mean mm':>9s} "
-          f"{'steps':>8s} {'branch':>10s} {'inset':>6s} {'/ named conv.':>14s} {'s':>6s}")
+          f"{'steps':>8s} {'branch':>10s} {'inset':>6s} {'/ named conv.':>14s} {'s':>6s} {'flagged':>8s}")
     rows = {}
 
     def report(name, seed, tb, nsteps, dt, br="", w=None, named=None):
-        dm, dx = deviation(tb, x)
+        dm, dx, fl = deviation(tb, x)
         st = evaluate(tb, n_random=a.random)
         rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps, br))
         ins = f"{inset(w, ws3, a.n):6.3f}" if w is not None else f"{'-':>6s}"
         rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-6 else f"{'-':>14s}"
         print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
-              f"{nsteps if nsteps else '-':>8} {br:>10s} {ins} {rat:>14s} {dt:6.1f}", flush=True)
+              f"{nsteps if nsteps else '-':>8} {br:>10s} {ins} {rat:>14s} {dt:6.1f} {100 * fl:7.2f}%", flush=True)
         return dm, dx
 
     fmt4 = k_joint_format(ws4, *bits)
@@ -166,7 +169,7 @@ def main(argv=None):
                         r = resolve_points(ws4.arm.table_chain, lr.w, lr.theta, prefer)
                         at_w = FloatTable(ws4, (a.n,) * 3, lr.w, r.q, gain_matrices(ws4.arm.table_chain, lr.w, r.q,
                                                                                       prefer, "pinv", ws4.edge / a.n))
-                        dm, dx = deviation(quantise_table(at_w, *bits), x)
+                        dm, dx, _ = deviation(quantise_table(at_w, *bits), x)
                         print(f"{'  converged at its prototypes':40s} {seed:>4} {dm:12.3f} {dx:11.3f} "
                               f"{'':9s} {'':9s} {'':>8s} {'':>10s} {'':>6s} {dm / named[0]:6.2f} {dx / named[1]:6.2f}x"
                               f"   (|Theta_c - q*(w_c)| max {np.degrees(np.abs(lr.theta - r.q)).max():.3f} deg)",
