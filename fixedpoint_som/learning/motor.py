@@ -304,6 +304,30 @@ def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
     return -float(eta) * alpha[:, None] * D[None, :] * g
 
 
+def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
+    """The criterion's step along the self-motion (N,) rad, ``step`` (the Newton step, :func:`null_target`'s),
+    limited so that every answer (4.1) gives over the neuron's cell stays inside the joint limits: over a cell of
+    edges ``h`` (3,) m joint a moves by at most r_a = sum_b |A_ab| h_b / 2 (:func:`fixedpoint_som.redundancy.
+    cell_reach`'s bound), so Theta + s n must lie in [lower + r, upper - r], an interval of s along the unit
+    direction ``n`` (N, k); the step is clipped into it (a neuron already outside moves towards it).  Where the
+    narrowed limits leave no interval (the cell spans more than a joint's range) the step is kept.  The learned
+    counterpart of the converged table's solving again within narrower limits
+    (:func:`fixedpoint_som.redundancy.keep_cells_within_limits`): a criterion whose optimum lies on a limit stops
+    where its cells still answer inside it."""
+    theta, A, n = (np.asarray(v, dtype=np.float64) for v in (theta, A, n))
+    lim = np.asarray(limits, dtype=np.float64)
+    r = np.abs(A) @ (np.asarray(h, dtype=np.float64) / 2)
+    lo, hi = lim[None, :, 0] + r - theta, lim[None, :, 1] - r - theta       # the displacement s n_a must lie in
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = lo / n, hi / n
+    move = np.abs(n) > 1e-12
+    s_lo = np.where(move, np.minimum(a, b), -np.inf).max(axis=1)
+    s_hi = np.where(move, np.maximum(a, b), np.inf).min(axis=1)
+    fixed_ok = np.where(move, True, (lo <= 0) & (hi >= 0)).all(axis=1)      # joints the self-motion does not move
+    ok = (s_lo <= s_hi) & fixed_ok
+    return np.where(ok, np.clip(step, s_lo, s_hi), step)
+
+
 def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
     """The criterion's data for the gain's correction: UA (N, k, 3) in the kernel's joint units per metre.
 
@@ -571,6 +595,13 @@ class Learner:
         n = null_direction(self.forward_rad())
         H = np.maximum(null_curvature(self.prefer, th, n), np.abs(np.einsum("na,na->n", n, g)) / self.cfg.null_cap)
         U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
+        # the step the kernel makes along n (rad), limited so that the neuron's cell answers inside the limits
+        step = np.where(H > 0, -float(self.cfg.eta) * np.einsum("na,na->n", n, g) / np.where(H > 0, H, 1.0), 0.0)
+        lim = np.array([[j.value_min, j.value_max] for j in self.fmt.joints])
+        limited = np.clip(cell_limited_step(th, A, n, step, lim, self.ws.edge / np.array(self.cfg.shape)),
+                          -self.cfg.null_cap, self.cfg.null_cap)
+        moved = limited != step
+        U[moved] = limited[moved, None] * n[moved] / D[None, :]
         if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
             UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
             if self.cfg.mode == "int":

@@ -284,3 +284,40 @@ def test_k4_log_learning_matches_reference(rounding):
     lr.run_log(x, q)
     assert np.array_equal(lr.w, w) and np.array_equal(lr.th, th) and np.array_equal(lr.A, A)
     assert not np.array_equal(before, lr.th)
+
+
+def test_cell_limited_step():
+    """The criterion's step along n clipped so that Theta + s n keeps the cell's reach inside the limits."""
+    from fixedpoint_som.learning.motor import cell_limited_step
+    lim = np.array([[-1.0, 1.0], [-1.0, 1.0]])
+    A = np.zeros((3, 2, 3))
+    A[:, 0, 0] = 10.0                      # joint 0 moves 10 rad/m along x: over a 0.02 m cell by +-0.1 rad
+    n = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    theta = np.array([[0.5, 0.0], [0.95, 0.0], [0.95, 0.0]])
+    got = cell_limited_step(theta, A, n, np.array([0.8, 0.0, 0.3]), lim, np.full(3, 0.02))
+    np.testing.assert_allclose(got[:2], [0.4, -0.05])        # stops at 1 - 0.1; outside: back to it
+    assert got[2] == 0.3                                      # joint 0 cannot move along this n: the step is kept
+
+
+def test_learned_cells_stay_inside_the_limits(monkeypatch):
+    """The wrist-down branch puts the wrist on its lower limit: with the criterion's step limited by each cell's
+    reach the learned table's answers stay inside the limits (the lookup flags a handful of targets); unlimited,
+    the lookup flags more than 1 % of the cube (answers there would pass the limit)."""
+    import fixedpoint_som.learning.motor as M
+    from fixedpoint_som.redundancy import default_seed
+    n = 6
+    q0 = default_seed(WS4)
+    q0[3] = math.radians(-45.0)
+    x = WS4.origin + WS4.edge * np.random.default_rng(11).random((20000, 3))
+    lim = ARM4.table_chain.limits
+
+    def flagged():
+        lr = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="float", seed=0), "posture",
+                            arguments=SHOULDER, seed=q0)
+        q, status = lookup(lr.table, x)[:2]
+        assert ((q >= lim[:, 0]) & (q <= lim[:, 1])).all()          # saturated at a limit at worst, and flagged
+        return np.count_nonzero(status) / len(x)
+
+    assert flagged() < 0.002
+    monkeypatch.setattr(M, "cell_limited_step", lambda theta, A, n, step, limits, h: step)
+    assert flagged() > 0.01
