@@ -123,7 +123,7 @@ def main(argv=None):
         st = evaluate(tb, n_random=a.random)
         rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps, br))
         ins = f"{inset(w, ws3, a.n):6.3f}" if w is not None else f"{'-':>6s}"
-        rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-6 else f"{'-':>14s}"
+        rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-2 else f"{'-':>14s}"
         print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
               f"{nsteps if nsteps else '-':>8} {br:>10s} {ins} {rat:>14s} {dt:6.1f} {100 * fl:7.2f}%", flush=True)
         return dm, dx
@@ -190,7 +190,7 @@ def main(argv=None):
         c = conv.get((br, gain))
         if c is None:
             ratio = "no converged table on it"
-        elif c[0] > 1e-6:
+        elif c[0] > 1e-2:
             ratio = f"dev mean {r[0] / c[0]:.2f}x, dev max {r[1] / c[1]:.2f}x, e_max {r[2] / c[2]:.2f}x"
         else:
             ratio = f"its dev mean {c[0]:.3f} deg, max {c[1]:.3f} deg, e_max {r[2] / c[2]:.2f}x"
