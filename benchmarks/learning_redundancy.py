@@ -15,8 +15,9 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       ``derivative`` (d q*/d x), stored at the same bits, its continuation seeded by the held posture
                       at the cube centre with the wrist at w (--wrist: the branch);
   changed (2.4), wrist w, gain: the four joints learned with the criterion's null-space term
-                      (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's own
-                      correction off (``pinv``'s counterpart) or on (``null_gain``, ``derivative``'s), for
+                      (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's null
+                      part driven to J^+'s (``null_gain`` ``pinv``, the default) or to the criterion's
+                      derivative (``derivative``), each against the converged table of that gain, for
                       --fractions of today's steps; the branch column says which side of the wrist its neurons
                       ended on.
 
@@ -143,7 +144,7 @@ def main(argv=None):
     for wrist in (float(v) for v in a.wrist.split(",")):
         q0 = default_seed(ws4)
         q0[3] = np.radians(wrist)
-        for gain, null_gain in (("pinv", False), ("derivative", True)):
+        for gain, null_gain in (("pinv", "pinv"), ("derivative", "derivative")):
             t0 = time.perf_counter()
             rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED}, seed=q0, gain=gain)
             tag = f"wrist {wrist:+.0f}, {gain}"

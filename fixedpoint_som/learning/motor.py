@@ -54,6 +54,15 @@ LOG_CELL = 0.5
 """L of the log rule in lattice cells (edge / max(shape)): measured best of 0.25/0.35/0.5/1/2 (docs/learning.md)."""
 
 
+NULL_GAINS = ("pinv", "derivative", "none")
+"""What a criterion's run does to the gain's null part (its component along the self-motion), from
+:data:`GAIN_START` of the run on: ``pinv`` drives it to 0, the converged table's ``pinv`` gain J^+ (the
+default: the exploring fine move alone contracts it too slowly on the Panda's 37.5 mm cells, and the null part
+left answers each cell with postures off the criterion's); ``derivative`` to the criterion's own derivative along
+x (:func:`null_gain_target`, the ``derivative`` gain's counterpart; True); ``none`` leaves it to the fine move
+(False)."""
+
+
 @dataclass(frozen=True)
 class LearnConfig:
     """Everything that defines a learning run (all user-settable).
@@ -89,7 +98,7 @@ class LearnConfig:
     explore: float | None = None
     null_cap: float = 0.05
     refresh: int = 0
-    null_gain: bool = False
+    null_gain: bool | str = "pinv"
 
     def __post_init__(self):
         object.__setattr__(self, "shape", parse_shape(self.shape))
@@ -131,6 +140,11 @@ class LearnConfig:
                 raise ValueError(f"{name} must be a non-negative number, got {v!r}")
         if self.explore is not None and not (math.isfinite(float(self.explore)) and float(self.explore) >= 0):
             raise ValueError(f"explore must be a non-negative joint amplitude (rad) or None, got {self.explore!r}")
+        ng = {True: "derivative", False: "none"}.get(self.null_gain, self.null_gain) \
+            if isinstance(self.null_gain, (bool, np.bool_)) else self.null_gain
+        if ng not in NULL_GAINS:
+            raise ValueError(f"unknown null_gain {self.null_gain!r}; choose {', '.join(NULL_GAINS)}")
+        object.__setattr__(self, "null_gain", ng)
         if not isinstance(self.refresh, (int, np.integer)) or self.refresh < 0:
             raise ValueError(f"refresh must be a non-negative number of steps, got {self.refresh!r}")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
@@ -146,7 +160,7 @@ class LearnConfig:
                 "guard_rel": self.guard_rel, "seed": int(self.seed), "target": self.target,
                 "guard_max": None if math.isinf(self.guard_max) else self.guard_max,
                 **({"eta": self.eta, "null_cap": self.null_cap, "refresh": int(self.refresh),
-                                 "null_gain": bool(self.null_gain)} if self.eta else {}),
+                                 "null_gain": self.null_gain} if self.eta else {}),
                 **({"explore": self.explore} if self.explore is not None else {})}
 
 
@@ -326,6 +340,16 @@ def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
     fixed_ok = np.where(move, True, (lo <= 0) & (hi >= 0)).all(axis=1)      # joints the self-motion does not move
     ok = (s_lo <= s_hi) & fixed_ok
     return np.where(ok, np.clip(step, s_lo, s_hi), step)
+
+
+def pinv_gain_target(A, n, scale) -> np.ndarray:
+    """The gain's correction towards J^+ (``null_gain`` ``pinv``): UA (N, k, 3), for each column A_j the step
+    sigma_j = -(n . A_j) along the unit self-motion n (N, k), encoded as :func:`null_gain_target` encodes its steps
+    (UA_j = sigma_j D^-1 n, which the kernel's ``null_step`` projects back to n sigma_j rad/m): the column's null
+    part removed, as J^+'s range is orthogonal to the self-motion."""
+    D = np.asarray(scale, dtype=np.float64)
+    sigma = -np.einsum("na,naj->nj", np.asarray(n, dtype=np.float64), np.asarray(A, dtype=np.float64))
+    return sigma[:, None, :] * (np.asarray(n, dtype=np.float64) / D[None, :])[:, :, None]
 
 
 def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
@@ -509,7 +533,7 @@ class Learner:
                 np.ascontiguousarray([[int(np.clip(np.rint((v - j.offset) / j.scale), 0, j.code_max)) for v in lim]
                                       for j, lim in zip(f.joints, lims)], dtype=np.int64),
                 np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64),
-                np.zeros((N if crit and cfg.null_gain else 0, k, 3), dtype=np.int64),
+                np.zeros((N if crit and cfg.null_gain != "none" else 0, k, 3), dtype=np.int64),
                 np.array(f.gain_shift, dtype=np.int64) - min(f.gain_shift), np.int64(max(jshift)),
                 np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)), np.zeros(k, dtype=np.int64))
             if crit:
@@ -530,7 +554,7 @@ class Learner:
                 float(cfg.guard_abs), float(cfg.guard_rel), z3, 1.0, np.int64(0), zi, jhi, np.int64(0),
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
-                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain else 0, k, 3)),
+                np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain != "none" else 0, k, 3)),
                 np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo)
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         self.rest_moves = 0
@@ -603,7 +627,8 @@ class Learner:
         moved = limited != step
         U[moved] = limited[moved, None] * n[moved] / D[None, :]
         if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
-            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
+            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP) \
+                if self.cfg.null_gain == "derivative" else pinv_gain_target(A, n, D)
             if self.cfg.mode == "int":
                 f = self.fmt
                 UA = UA * (f.positions[0].scale * 2.0 ** min(f.gain_shift))

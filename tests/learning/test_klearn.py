@@ -321,3 +321,22 @@ def test_learned_cells_stay_inside_the_limits(monkeypatch):
     assert flagged() < 0.002
     monkeypatch.setattr(M, "cell_limited_step", lambda theta, A, n, step, limits, h: step)
     assert flagged() > 0.01
+
+
+def test_pinv_gain_target_removes_the_null_part():
+    """null_gain 'pinv': the step n sigma_j (the kernel's projection of UA_j onto n) takes each gain column's
+    component along the self-motion n to 0; the default of a criterion's run, True and False the other two."""
+    from fixedpoint_som.learning.motor import pinv_gain_target
+    rng = np.random.default_rng(0)
+    n = rng.normal(size=(5, 4))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    A = rng.normal(size=(5, 4, 3))
+    D = np.array([1e-3, 2e-3, 5e-4, 1e-3])
+    UA = pinv_gain_target(A, n, D)
+    step = np.einsum("na,naj->nj", n / D, UA)[:, None, :] * (n / D)[:, :, None] / ((n / D) ** 2).sum(1)[:, None, None]
+    after = A + step * D[None, :, None]                      # the kernel's step in joint units, back in rad/m
+    np.testing.assert_allclose(np.einsum("na,naj->nj", n, after), 0.0, atol=1e-12)
+    assert LearnConfig().null_gain == "pinv" and LearnConfig(null_gain=True).null_gain == "derivative"
+    assert LearnConfig(null_gain=False).null_gain == "none"
+    with pytest.raises(ValueError, match="null_gain"):
+        LearnConfig(null_gain="sideways")
