@@ -390,8 +390,79 @@ def limiting_joints(chain, q) -> dict:
     return {chain.names[i]: int(v) for i, v in enumerate(c) if v}
 
 
-def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy", "obstacle", "post"), progress=None,
-            bits=None):
+CLAIMS = ("expected", "limits", "energy", "obstacle", "post")
+"""The claims :func:`measure` and :func:`measure_learned` know (``post``: the obstacle inside the cube, if the case has one)."""
+
+
+def claim_box(case, claim) -> Box:
+    """The box of an obstacle claim: the case's ``box`` (``obstacle``) or its box inside the cube (``post``)."""
+    return case.post if claim == "post" else case.box
+
+
+def claim_criterion(case, claim):
+    """The criterion object of a claim's tables (the converged and the learned table of the claim use this one):
+    ``expected`` the posture criterion with the case's expected joint (the others free), ``limits`` the margin,
+    ``energy`` the potential energy of the case's masses, ``obstacle`` / ``post`` the clearance of its box."""
+    ch = case.chain
+    if claim == "expected":
+        exp = [np.nan] * ch.k
+        exp[case.expected_joint] = case.expected_value
+        return criterion("posture", ch, expected=exp)
+    if claim == "limits":
+        return criterion("margin", ch)
+    if claim == "energy":
+        return criterion("energy", ch, masses=case.masses)
+    if claim in ("obstacle", "post"):
+        return criterion("clearance", ch, obstacles=(claim_box(case, claim),), radii=case.radii,
+                         influence=case.influence)
+    raise ValueError(f"unknown claim {claim!r}; choose {', '.join(CLAIMS)}")
+
+
+def deviation_figures(case, q) -> dict:
+    """The expected angle's mean and max |q_j - q*_j| (deg) over the answers q (M, k)."""
+    d = np.degrees(np.abs(q[:, case.expected_joint] - case.expected_value))
+    return {"mean_deg": float(d.mean()), "max_deg": float(d.max())}
+
+
+def margin_figures(chain, q) -> dict:
+    """The smallest and the mean smallest margin to a joint limit (deg) over the answers q, and the limiting joints."""
+    m = margins_deg(chain, q)
+    return {"min_margin_deg": float(m.min()), "mean_margin_deg": float(m.mean()), "limiting": limiting_joints(chain, q)}
+
+
+def energy_figures(crit, chain, q) -> dict:
+    """The mean and max potential energy (J) of the answers q under the energy criterion ``crit``."""
+    u = crit.evaluate(chain, q)[0]
+    return {"mean_J": float(u.mean()), "max_J": float(u.max())}
+
+
+def obstacle_figures(case, box, x, q, refused) -> dict:
+    """A table's figures against ``box`` at the targets x: how many it refuses, how many answered targets' links meet
+    the box (must be 0) and the smallest clearance of the answered ones, how many refused answers would have met it,
+    and the answered targets' errors and joint-limit count."""
+    cl = min_clearance(case.chain, q, (box,), case.radii)
+    ok = ~refused
+    e = errors(case, q[ok], x[ok])
+    return {"refused": int(refused.sum()), "refused_fraction": float(refused.mean()),
+            "answered_meets": int((cl[ok] < 0).sum()),
+            "answered_min_clearance_mm": float(cl[ok].min() * 1e3) if ok.any() else math.nan,
+            "refused_would_meet": int((cl[refused] < 0).sum())} \
+        | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(case.chain, q[ok])}
+
+
+def claim_figures(case, claim, crit, x, q, refused) -> dict:
+    """The figures of a claim (:func:`deviation_figures`, :func:`margin_figures`, :func:`energy_figures`,
+    :func:`obstacle_figures`) of a table's answers q (M, k) at the targets x, ``refused`` (M,) those it refuses;
+    the errors and the joint-limit count of the answered ones."""
+    if claim in ("obstacle", "post"):
+        return obstacle_figures(case, claim_box(case, claim), x, q, refused)
+    ch = case.chain
+    fig = {"expected": lambda: deviation_figures(case, q), "limits": lambda: margin_figures(ch, q),
+           "energy": lambda: energy_figures(crit, ch, q)}[claim]()
+    return fig | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
+
+
+def measure(case, n=8, M=100_000, seed=5, claims=CLAIMS, progress=None, bits=None):
     """Every claim of the case: a dict per claim with the held and the resolved table's figures (module docstring).
     ``bits`` = (r_w, r_theta, r_A): both tables stored in fixed point at those bits and answered by the integer
     lookup (its status counted: ``flagged``); None: float64."""
@@ -408,107 +479,188 @@ def measure(case, n=8, M=100_000, seed=5, claims=("expected", "limits", "energy"
 
     def flagged(tb):
         return int(np.count_nonzero(getattr(tb, "status", np.zeros(1)))) if bits is not None else 0
+
+    def held(fig):
+        return {f"held_{k}": v for k, v in fig.items()}
     out["bits"] = None if bits is None else list(bits)
     eh = errors(case, qh, x)
     out["held_table"] = _stats(eh) | {"seconds": time.perf_counter() - t0, "outside_limits": outside_limits(ch, qh),
                                       "flagged": flagged(ht)}
     tick()
-    j, v = case.expected_joint, case.expected_value
+    none = np.zeros(M, bool)
     if "expected" in claims:
-        exp = [np.nan] * ch.k
-        exp[j] = v
+        j, v = case.expected_joint, case.expected_value
+        prefer = claim_criterion(case, "expected")
         t0 = time.perf_counter()
-        tb, res = resolved_table(case, n, criterion("posture", ch, expected=exp))
+        tb, res = resolved_table(case, n, prefer)
         tb = fix(tb)
         q = tb.answer(x)
-        dh, dr = np.abs(qh[:, j] - v), np.abs(q[:, j] - v)
         tables["expected"] = tb
         t1 = fix(KTable(tb.origin, tb.edge, tb.shape, tb.w, tb.theta,
-                        gain_matrices(inner_chain(ch), tb.w, tb.theta, criterion("posture", ch, expected=exp),
-                                      "derivative", tb.edge / tb.shape[0])))
+                        gain_matrices(inner_chain(ch), tb.w, tb.theta, prefer, "derivative", tb.edge / tb.shape[0])))
         q1 = t1.answer(x)
-        drift1 = {"mean_deg": float(np.degrees(np.abs(q1[:, j] - v).mean())),
-                  "max_deg": float(np.degrees(np.abs(q1[:, j] - v).max())),
-                  "outside_limits": outside_limits(ch, q1)} | _stats(errors(case, q1, x))
-        out["expected"] = {"joint": ch.names[j], "expected_rad": v, "held_mean_deg": float(np.degrees(dh.mean())),
-                           "held_max_deg": float(np.degrees(dh.max())), "mean_deg": float(np.degrees(dr.mean())),
-                           "max_deg": float(np.degrees(dr.max())), "unsolved_neurons": int((~res.solved).sum()),
-                           "neighbour_step_deg": float(np.degrees(res.neighbour_step)), "derivative_gain": drift1,
-                           "flagged": flagged(tb),
-                           "seconds": time.perf_counter() - t0} | _stats(errors(case, q, x)) \
-            | {"outside_limits": outside_limits(ch, q)}
+        drift1 = claim_figures(case, "expected", prefer, x, q1, none)
+        out["expected"] = {"joint": ch.names[j], "expected_rad": v} \
+            | held(deviation_figures(case, qh)) | claim_figures(case, "expected", prefer, x, q, none) \
+            | {"unsolved_neurons": int((~res.solved).sum()), "neighbour_step_deg": float(np.degrees(res.neighbour_step)),
+               "derivative_gain": {k: drift1[k] for k in ("mean_deg", "max_deg", "outside_limits", "e_max_mm",
+                                                          "e_mean_mm")},
+               "flagged": flagged(tb), "seconds": time.perf_counter() - t0}
         tick()
-    if "limits" in claims:
+    for claim in ("limits", "energy"):
+        if claim not in claims:
+            continue
+        c = claim_criterion(case, claim)
         t0 = time.perf_counter()
-        tb, res = resolved_table(case, n, "margin")
+        tb, res = resolved_table(case, n, c)
         tb = fix(tb)
         q = tb.answer(x)
-        mh, mr = margins_deg(ch, qh), margins_deg(ch, q)
-        out["limits"] = {"held_min_margin_deg": float(mh.min()), "min_margin_deg": float(mr.min()),
-                         "held_limiting": limiting_joints(ch, qh), "limiting": limiting_joints(ch, q),
-                         "held_mean_margin_deg": float(mh.mean()), "mean_margin_deg": float(mr.mean()),
-                         "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
-            | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
+        tables[claim] = tb
+        out[claim] = held({k: v for k, v in claim_figures(case, claim, c, x, qh, none).items()
+                           if k not in ("e_max_mm", "e_mean_mm", "outside_limits")}) \
+            | claim_figures(case, claim, c, x, q, none) \
+            | {"unsolved_neurons": int((~res.solved).sum()), "flagged": flagged(tb), "seconds": time.perf_counter() - t0}
+        if claim == "energy":
+            out[claim] |= {"masses_kg": float(sum(case.masses.mass)), "note": case.mass_note}
         tick()
-    if "energy" in claims:
-        ec = criterion("energy", ch, masses=case.masses)
+    for claim in ("obstacle", "post"):
+        if claim not in claims or (claim == "post" and case.post is None):
+            continue
+        box = claim_box(case, claim)
+        pc = dataclasses.replace(case, box=box)
         t0 = time.perf_counter()
-        tb, res = resolved_table(case, n, ec)
-        tb = fix(tb)
-        q = tb.answer(x)
-        uh, ur = ec.evaluate(ch, qh)[0], ec.evaluate(ch, q)[0]
-        out["energy"] = {"held_mean_J": float(uh.mean()), "mean_J": float(ur.mean()), "held_max_J": float(uh.max()),
-                         "max_J": float(ur.max()), "masses_kg": float(sum(case.masses.mass)), "note": case.mass_note,
-                         "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
-            | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
-        tick()
-    if "obstacle" in claims:
-        cc = criterion("clearance", ch, obstacles=(case.box,), radii=case.radii, influence=case.influence)
-        t0 = time.perf_counter()
-        ch_held = min_clearance(ch, qh, (case.box,), case.radii)
-        tb, res = resolved_table(case, n, cc)
-        tb.blocked = block_cells(case, tb)
-        tb = fix(tb)
-        q, refused = tb.answer_refused(x)       # stored: the lookup's STATUS_BLOCKED, from the table's flag
-        cl = min_clearance(ch, q, (case.box,), case.radii)
-        e = errors(case, q[~refused], x[~refused])
-        out["obstacle"] = {"box_centre": case.box.centre, "box_half": case.box.half, "radii_m": case.radii,
-                           "held_meets": int((ch_held < 0).sum()), "held_min_clearance_mm": float(ch_held.min() * 1e3),
-                           "blocked_neurons": int(tb.blocked.sum()), "neurons": len(tb.w),
-                           "refused": int(refused.sum()), "refused_fraction": float(refused.mean()),
-                           "answered_meets": int((cl[~refused] < 0).sum()),
-                           "answered_min_clearance_mm": float(cl[~refused].min() * 1e3) if (~refused).any() else math.nan,
-                           "refused_would_meet": int((cl[refused] < 0).sum()),
-                           "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
-            | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
-        tables["obstacle"] = tb
-        tick()
-    if "post" in claims and case.post is not None:
-        cc = criterion("clearance", ch, obstacles=(case.post,), radii=case.radii, influence=case.influence)
-        t0 = time.perf_counter()
-        pc = dataclasses.replace(case, box=case.post)
-        ch_held = min_clearance(ch, qh, (case.post,), case.radii)
-        tb, res = resolved_table(pc, n, cc)
+        ch_held = min_clearance(ch, qh, (box,), case.radii)
+        tb, res = resolved_table(pc, n, claim_criterion(case, claim))
         tb.blocked = block_cells(pc, tb)
         tb = stored(pc, tb, bits) if bits is not None else tb
-        q, refused = tb.answer_refused(x)
-        cl = min_clearance(ch, q, (case.post,), case.radii)
-        # the refused targets: is there a posture that reaches them without meeting the box after all?
-        ri = np.flatnonzero(refused)
-        sub = ri[np.random.default_rng(seed).permutation(len(ri))[:2000]]
-        free = free_posture(pc, x[sub], [q[sub], qh[sub]], case.post)
-        e = errors(case, q[~refused], x[~refused])
-        out["post"] = {"box_centre": case.post.centre, "box_half": case.post.half, "radii_m": case.radii,
-                       "held_meets": int((ch_held < 0).sum()), "blocked_neurons": int(tb.blocked.sum()),
-                       "neurons": len(tb.w), "refused": int(refused.sum()), "refused_fraction": float(refused.mean()),
-                       "answered_meets": int((cl[~refused] < 0).sum()),
-                       "answered_min_clearance_mm": float(cl[~refused].min() * 1e3) if (~refused).any() else math.nan,
-                       "refused_checked": len(sub), "refused_free_found": int(free.sum()),
-                       "unreachable_fraction_estimate": float(refused.mean() * (1 - free.mean())) if len(sub) else 0.0,
-                       "unsolved_neurons": int((~res.solved).sum()), "seconds": time.perf_counter() - t0} \
-            | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(ch, q[~refused])}
-        tables["post"] = tb
+        q, refused = tb.answer_refused(x)       # stored: the lookup's STATUS_BLOCKED, from the table's flag
+        out[claim] = {"box_centre": box.centre, "box_half": box.half, "radii_m": case.radii,
+                      "held_meets": int((ch_held < 0).sum()), "held_min_clearance_mm": float(ch_held.min() * 1e3),
+                      "blocked_neurons": int(tb.blocked.sum()), "neurons": len(tb.w)} \
+            | obstacle_figures(case, box, x, q, refused) | {"unsolved_neurons": int((~res.solved).sum())}
+        if claim == "post":
+            # the refused targets: is there a posture that reaches them without meeting the box after all?
+            ri = np.flatnonzero(refused)
+            sub = ri[np.random.default_rng(seed).permutation(len(ri))[:2000]]
+            free = free_posture(pc, x[sub], [q[sub], qh[sub]], box)
+            out[claim] |= {"refused_checked": len(sub), "refused_free_found": int(free.sum()),
+                           "unreachable_fraction_estimate": float(refused.mean() * (1 - free.mean())) if len(sub)
+                           else 0.0}
+        out[claim]["seconds"] = time.perf_counter() - t0
+        tables[claim] = tb
         tick()
     tables["held"] = ht
     out["_tables"] = tables
+    return out
+
+
+# -- the learned tables: the changed (2.4) ---------------------------------------------------------------
+
+LEARNING_STEPS_PER_NEURON = 500
+"""Today's learning of the held table: 500 learning steps per neuron (docs/learning.md)."""
+
+RATIO_GOAL = 1.2
+"""A learned table's claim holds when its figure is within this factor of the converged table's (module docstring)."""
+
+
+def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None):
+    """(KTable, LearnResult): the k-joint table learned with the robot in the loop and the criterion ``crit``
+    (:func:`fixedpoint_som.redundancy.learn_resolved`, the changed (2.4)) on :func:`k_workspace`, every neuron started
+    from the case's seed posture (the converged continuation's), n^3 neurons, ``steps`` learning steps (default
+    today's :data:`LEARNING_STEPS_PER_NEURON` per neuron), stored at ``bits`` = (r_w, r_theta, r_A) in ``mode`` (int or
+    float) with learning seed ``seed``.  The KTable answers by the integer lookup of the stored table (its ``blocked``
+    flag set by ``learn_resolved`` when the criterion has obstacles)."""
+    from fixedpoint_som.learning import LearnConfig
+    from .learned import learn_resolved
+    ws = k_workspace(case)
+    shape = (n,) * 3
+    steps = LEARNING_STEPS_PER_NEURON * n ** 3 if steps is None else int(steps)
+    cfg = LearnConfig(shape=shape, steps=steps, mode=mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2], seed=seed)
+    lr = learn_resolved(ws, cfg, crit, seed=case.seed)
+    tb = KTable(np.asarray(ws.origin), ws.edge, shape, lr.w, lr.theta, lr.A, lr.table.blocked, lr.table)
+    return tb, lr
+
+
+def prototype_offset(case, crit, w, theta) -> dict:
+    """How far (deg) a learned Theta_c (N, k) lies from the criterion's own posture at its prototype w_c (N, 3):
+    :func:`fixedpoint_som.redundancy.resolve_points` from Theta_c within the converged tables' limits
+    (:func:`inner_chain`); max and mean over the neurons of the largest joint's difference, and how many it did
+    not solve."""
+    r = resolve_points(inner_chain(case.chain), w, theta, crit)
+    d = np.degrees(np.abs(theta - r.q)).max(axis=1)
+    return {"offset_max_deg": float(d.max()), "offset_mean_deg": float(d.mean()),
+            "offset_unsolved": int((~r.converged).sum())}
+
+
+def learned_ratio(claim, learned, converged, M) -> dict:
+    """The learned table's figure of a claim against the converged table's, the way that is meaningful for it, and
+    whether it is within :data:`RATIO_GOAL`: ``expected`` mean and max deviation learned / converged (<= 1.2);
+    ``limits`` converged / learned smallest margin (a margin is better when larger; <= 1.2, and a learned margin
+    > 0); ``energy`` the reduction of the mean energy from the held table's, (held - learned) / (held - converged)
+    (the energy's zero is arbitrary, so a ratio of the raw means says nothing; >= 1/1.2); ``obstacle`` / ``post``
+    no answered target's links meet the box over >= 10^5 targets, and the refused fraction learned / converged
+    (<= 1.2; where the converged table refuses none, the learned table must refuse none)."""
+    lf, cf = learned, converged
+    if claim == "expected":
+        r = {"mean": lf["mean_deg"] / cf["mean_deg"], "max": lf["max_deg"] / cf["max_deg"]}
+        return {"ratios": r, "holds": all(v <= RATIO_GOAL for v in r.values()),
+                "how": "learned / converged deviation, mean and max (goal <= 1.2)"}
+    if claim == "limits":
+        r = cf["min_margin_deg"] / lf["min_margin_deg"] if lf["min_margin_deg"] > 0 else math.inf
+        return {"ratios": {"margin": r}, "holds": r <= RATIO_GOAL,
+                "how": "converged / learned smallest margin (a margin is better when larger; goal <= 1.2)"}
+    if claim == "energy":
+        r = (cf["held_mean_J"] - lf["mean_J"]) / (cf["held_mean_J"] - cf["mean_J"])
+        return {"ratios": {"reduction": r}, "holds": r >= 1 / RATIO_GOAL,
+                "how": "(held - learned) / (held - converged) mean energy: the reduction's share (the energy's zero "
+                       f"is arbitrary; goal >= 1/1.2 = {1 / RATIO_GOAL:.3f})"}
+    if claim in ("obstacle", "post"):
+        if cf["refused"]:
+            r = lf["refused_fraction"] / cf["refused_fraction"]
+        else:
+            r = 1.0 if not lf["refused"] else math.inf
+        return {"ratios": {"refused": r}, "holds": lf["answered_meets"] == 0 and M >= 100_000 and r <= RATIO_GOAL,
+                "how": "no answered target's links meet the box (over >= 10^5 targets) and learned / converged refused "
+                       "fraction <= 1.2 (1 when both refuse none)"}
+    raise ValueError(f"unknown claim {claim!r}; choose {', '.join(CLAIMS)}")
+
+
+def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAIMS, mode: str = "int",
+                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None):
+    """The learned counterpart of every claim: per claim the table :func:`learned_table` learns with the claim's
+    criterion (:func:`claim_criterion`, the converged table's), answered by the integer lookup at the same targets
+    (:func:`targets`, ``M``, ``seed``) and bits as the converged table of :func:`measure` (``converged``: its result
+    at the same n, M, seed and bits; measured here if None), with the same figures (:func:`claim_figures`), the
+    ratio to the converged table's (:func:`learned_ratio`), the learned Theta_c's distance to the criterion's
+    posture at its own prototype (:func:`prototype_offset`), the lookup's status flags other than BLOCKED
+    (``flagged``) and for an obstacle the blocked neurons (``learn_resolved``'s flag, refused through the lookup's
+    STATUS_BLOCKED).  ``steps`` against today's learning of the held table (:data:`LEARNING_STEPS_PER_NEURON` per
+    neuron)."""
+    if bits is None:
+        raise ValueError("a learned table is stored in fixed point: give bits = (r_w, r_theta, r_A)")
+    tick = progress or (lambda *_: None)
+    conv = converged if converged is not None else measure(case, n, M, seed, claims, bits=bits)
+    if (conv["n"], conv["targets"], conv["seed"], conv["bits"]) != (n, M, seed, list(bits)):
+        raise ValueError("the converged claims were measured at another n, number of targets, seed or bits")
+    x = targets(case, M, seed)
+    today = LEARNING_STEPS_PER_NEURON * n ** 3
+    T = today if steps is None else int(steps)
+    out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "bits": list(bits), "mode": mode,
+           "learn_seed": learn_seed, "steps": T, "held_steps": today, "steps_ratio": T / today,
+           "rest_moves": 2 * case.chain.k, "converged": conv}
+    for claim in claims:
+        if claim not in conv:
+            continue
+        crit = claim_criterion(case, claim)
+        t0 = time.perf_counter()
+        tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T)
+        q, refused = tb.answer_refused(x)
+        fig = claim_figures(case, claim, crit, x, q, refused) | prototype_offset(case, crit, lr.w, lr.theta)
+        fig["flagged"] = int(np.count_nonzero(tb.status & (0xFF ^ STATUS_BLOCKED)))
+        if claim in ("obstacle", "post"):
+            fig |= {"blocked_neurons": int(tb.blocked.sum()) if tb.blocked is not None else 0, "neurons": len(tb.w),
+                    "refused_by_status": int(np.count_nonzero(tb.status & STATUS_BLOCKED))}
+        fig["seconds"] = time.perf_counter() - t0
+        out[claim] = {"learned": fig} | learned_ratio(claim, fig, conv[claim], M)
+        tick()
     return out
