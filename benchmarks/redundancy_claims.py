@@ -2,6 +2,7 @@
 chose, against the three-joint table that holds the extra joint (fixedpoint_som.redundancy.claims).
 
 Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4]
+        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
@@ -10,6 +11,12 @@ Tables: n^3 neurons at the cell centres; the held one converged (section 4), the
 ``resolve_lattice`` (continuation), A_c = J^+; both answered by (4.1) at --targets uniform random targets of the
 cube (seed --seed): in float64, then stored at --bits (the same n and bits for both) and answered by the integer
 lookup.  Every figure below is over those targets.
+
+--learned: beside each claim's converged table (stored at --bits only), the table learned with the robot in the loop
+and the same criterion by the changed (2.4) (``fixedpoint_som.redundancy.claims.measure_learned``: learn_resolved
+from the converged continuation's seed posture, today's 500 learning steps per neuron, --mode, each of
+--learn-seeds), answered by the integer lookup at the same targets; printed with the same figures, its ratio to the
+converged table's (the way meaningful for the claim) and PASS / FAIL against 1.2x.
 """
 from __future__ import annotations
 
@@ -21,7 +28,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from benchmarks._common import machine  # noqa: E402
-from fixedpoint_som.redundancy.claims import measure, panda4_case, px150_case  # noqa: E402
+from fixedpoint_som.redundancy.claims import RATIO_GOAL, measure, measure_learned, panda4_case, px150_case  # noqa: E402
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px150.urdf")
 
@@ -85,6 +92,53 @@ def report(r) -> str:
     return "\n".join(lines)
 
 
+def verdict(c) -> str:
+    return "PASS" if c["holds"] else "FAIL" + (f" ({', '.join(c['why'])})" if c.get("why") else "")
+
+
+def report_learned(r) -> str:
+    """The learned counterpart of each claim (:func:`measure_learned`) beside the converged table's figures."""
+    cv = r["converged"]
+    lines = [f"  learned by the changed (2.4), {r['mode']} mode, learning seed {r['learn_seed']}: {r['steps']} learning "
+             f"steps = {r['steps_ratio']:.2f}x today's learning of the held table ({r['held_steps']}: 500 per neuron), "
+             f"and {r['rest_moves']} robot moves before the first step (the seed posture's Jacobian); goal: within "
+             f"{RATIO_GOAL}x of the converged table"]
+
+    def common(f):
+        return (f"e_max {f.get('e_max_mm', float('nan')):.3f} mm, outside limits {f['outside_limits']}, flagged by the "
+                f"lookup {f['flagged']}; Theta_c off the criterion's posture at its own prototype max "
+                f"{f['offset_max_deg']:.2f} deg, mean {f['offset_mean_deg']:.2f} deg")
+    if "expected" in r:
+        c, f, k = r["expected"], r["expected"]["learned"], cv["expected"]
+        lines.append(f"    expected angle: mean / max deviation learned {f['mean_deg']:.2f} / {f['max_deg']:.2f} deg, "
+                     f"converged {k['mean_deg']:.2f} / {k['max_deg']:.2f} deg: learned / converged "
+                     f"{c['ratios']['mean']:.2f}x / {c['ratios']['max']:.2f}x {verdict(c)}; {common(f)}")
+    if "limits" in r:
+        c, f, k = r["limits"], r["limits"]["learned"], cv["limits"]
+        lines.append(f"    joint limits: smallest margin learned {f['min_margin_deg']:.2f} deg, converged "
+                     f"{k['min_margin_deg']:.2f} deg (held {k['held_min_margin_deg']:.2f}): converged / learned "
+                     f"{c['ratios']['margin']:.2f}x (a margin is better when larger) {verdict(c)}; mean smallest margin "
+                     f"{f['mean_margin_deg']:.2f} deg (converged {k['mean_margin_deg']:.2f}); limiting {f['limiting']}; "
+                     f"{common(f)}")
+    if "energy" in r:
+        c, f, k = r["energy"], r["energy"]["learned"], cv["energy"]
+        lines.append(f"    energy: mean potential energy learned {f['mean_J']:.3f} J, converged {k['mean_J']:.3f} J, "
+                     f"held {k['held_mean_J']:.3f} J: the reduction from the held table's, (held - learned) / (held - "
+                     f"converged) = {c['ratios']['reduction']:.3f} (the energy's zero is arbitrary; goal >= "
+                     f"{1 / RATIO_GOAL:.3f}) {verdict(c)}; {common(f)}")
+    for name, title in (("obstacle", "obstacle"), ("post", "obstacle in the cube")):
+        if name not in r:
+            continue
+        c, f, k = r[name], r[name]["learned"], cv[name]
+        lines.append(f"    {title}: learned {f['blocked_neurons']} of {f['neurons']} neurons blocked, "
+                     f"{f['refused_by_status']} of {r['targets']} targets refused by the lookup's STATUS_BLOCKED "
+                     f"({100 * f['refused_fraction']:.2f} %; converged {100 * k['refused_fraction']:.2f} %): learned / "
+                     f"converged {c['ratios']['refused']:.2f}x; answered targets whose links meet it "
+                     f"{f['answered_meets']} (smallest clearance {f['answered_min_clearance_mm']:.1f} mm; refused ones "
+                     f"that would have met it {f['refused_would_meet']}) {verdict(c)}; {common(f)}")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=8)
@@ -92,19 +146,30 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--arm", choices=("px150", "panda4"), action="append")
     ap.add_argument("--bits", default="16,16,16", help="r_w,r_theta,r_A of the stored tables ('float': float64 only)")
+    ap.add_argument("--learned", action="store_true",
+                    help="also each claim's table learned by the changed (2.4), beside the converged one (stored only)")
+    ap.add_argument("--mode", default="int", choices=("int", "float"), help="the learner's arithmetic (--learned)")
+    ap.add_argument("--learn-seeds", default="0", help="learning seeds (--learned)")
     a = ap.parse_args(argv)
     print(machine())
     cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case}
     bits = None if a.bits == "float" else tuple(int(v) for v in a.bits.split(","))
+    if a.learned and bits is None:
+        ap.error("--learned needs stored bits (a learned table is stored in fixed point)")
     for name in a.arm or list(cases):
-        for b in ((None,) if bits is None else (None, bits)):
+        for b in ((None,) if bits is None else ((bits,) if a.learned else (None, bits))):
             t0 = time.perf_counter()
             try:
                 r = measure(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b)
             except ValueError as exc:
                 print(f"\narm {name}, stored at {'/'.join(map(str, b))} bits: not measured: {exc}")
                 continue
-            print(report(r) + f"\n  ({time.perf_counter() - t0:.1f} s)")
+            print(report(r) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
+            for ls in (int(v) for v in a.learn_seeds.split(",")) if a.learned else ():
+                t0 = time.perf_counter()
+                lr = measure_learned(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b, mode=a.mode,
+                                     learn_seed=ls, converged=r)
+                print(report_learned(lr) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(machine())
 
 

@@ -619,7 +619,9 @@ def learned_ratio(claim, learned, converged, M) -> dict:
             r = lf["refused_fraction"] / cf["refused_fraction"]
         else:
             r = 1.0 if not lf["refused"] else math.inf
-        return {"ratios": {"refused": r}, "holds": lf["answered_meets"] == 0 and M >= 100_000 and r <= RATIO_GOAL,
+        why = [w for w, bad in (("answered targets' links meet the box", lf["answered_meets"] > 0),
+                                ("fewer than 10^5 targets", M < 100_000), ("refuses more", r > RATIO_GOAL)) if bad]
+        return {"ratios": {"refused": r}, "holds": not why, "why": why,
                 "how": "no answered target's links meet the box (over >= 10^5 targets) and learned / converged refused "
                        "fraction <= 1.2 (1 when both refuse none)"}
     raise ValueError(f"unknown claim {claim!r}; choose {', '.join(CLAIMS)}")

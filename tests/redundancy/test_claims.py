@@ -4,9 +4,11 @@ import os
 import numpy as np
 import pytest
 
+from fixedpoint_som.lookup import STATUS_BLOCKED
 from fixedpoint_som.redundancy import Box, min_clearance
-from fixedpoint_som.redundancy.claims import (free_posture, held_table, measure, panda4_case, px150_case,
-                                              resolved_table, targets)
+from fixedpoint_som.redundancy.claims import (claim_criterion, deviation_figures, energy_figures, free_posture,
+                                              held_table, learned_table, margin_figures, measure, measure_learned,
+                                              obstacle_figures, panda4_case, px150_case, resolved_table, targets)
 
 URDF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "px150.urdf")
 
@@ -77,3 +79,57 @@ def test_the_panda_is_stored_in_fixed_point():
     e, ef = r["expected"], f["expected"]
     assert e["flagged"] == 0 and r["held_table"]["flagged"] == 0 and e["outside_limits"] == 0
     assert abs(e["e_max_mm"] - ef["e_max_mm"]) < 0.05 and abs(e["mean_deg"] - ef["mean_deg"]) < 0.05
+
+
+# -- the learned counterparts (the changed (2.4)): small lattices, few steps -------------------------------
+
+def learned_answers(case, claim, n=4, steps=16_000, M=3000, seed=2):
+    """The learned table of a claim (its criterion, the case's seed posture, 16-bit, integer mode) answering M targets:
+    (table, answers, refused, targets)."""
+    tb, _ = learned_table(case, n, claim_criterion(case, claim), (16, 16, 16), steps=steps)
+    x = targets(case, M, seed)
+    q, refused = tb.answer_refused(x)
+    return tb, q, refused, x
+
+
+def test_the_learned_margin_table_keeps_farther_from_the_limits_than_the_held_table(px150):
+    _, q, _, x = learned_answers(px150, "limits")
+    learned = margin_figures(px150.chain, q)["min_margin_deg"]
+    held = margin_figures(px150.chain, held_table(px150, 4).answer(x))["min_margin_deg"]
+    assert learned > held + 10
+
+
+def test_the_learned_energy_table_lowers_the_mean_energy(px150):
+    _, q, _, x = learned_answers(px150, "energy")
+    c = claim_criterion(px150, "energy")
+    assert energy_figures(c, px150.chain, q)["mean_J"] < energy_figures(c, px150.chain, held_table(px150, 4).answer(x))["mean_J"]
+
+
+def test_the_learned_expected_angle_table_deviates_less_than_the_held_table(px150):
+    _, q, _, x = learned_answers(px150, "expected")
+    assert deviation_figures(px150, q)["mean_deg"] < 0.5 * deviation_figures(px150, held_table(px150, 4).answer(x))["mean_deg"]
+
+
+def test_the_learned_obstacle_table_refuses_through_the_lookup_and_answers_no_target_meeting_the_box(px150):
+    """The box inside the cube: learn_resolved blocks neurons, the integer lookup's STATUS_BLOCKED refuses their
+    targets (some of whose answers would meet the box), and no answered target's links meet it."""
+    tb, q, refused, x = learned_answers(px150, "post", n=3, steps=4000)
+    assert tb.blocked is not None and tb.blocked.any()
+    assert np.array_equal(refused, (tb.status & STATUS_BLOCKED) != 0)
+    f = obstacle_figures(px150, px150.post, x, q, refused)
+    assert 0 < f["refused"] < len(x) and f["refused_would_meet"] > 0
+    assert f["answered_meets"] == 0
+
+
+def test_measure_learned_states_each_ratio_the_way_its_claim_reads(px150):
+    conv = measure(px150, n=4, M=2000, seed=2, bits=(16, 16, 16), claims=("limits", "energy"))
+    r = measure_learned(px150, n=4, M=2000, seed=2, bits=(16, 16, 16), claims=("limits", "energy"), steps=16_000,
+                        converged=conv)
+    lim, en = r["limits"], r["energy"]
+    assert lim["ratios"]["margin"] == pytest.approx(conv["limits"]["min_margin_deg"] / lim["learned"]["min_margin_deg"])
+    e = conv["energy"]
+    assert en["ratios"]["reduction"] == pytest.approx((e["held_mean_J"] - en["learned"]["mean_J"])
+                                                      / (e["held_mean_J"] - e["mean_J"]))
+    assert r["steps"] == 16_000 and r["held_steps"] == 500 * 4 ** 3
+    with pytest.raises(ValueError, match="another n"):
+        measure_learned(px150, n=5, M=2000, seed=2, claims=("limits",), converged=conv)
