@@ -2,7 +2,7 @@
 chose, against the three-joint table that holds the extra joint (fixedpoint_som.redundancy.claims).
 
 Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4]
-        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0]]
+        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--explore RAD]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
@@ -93,7 +93,8 @@ def report(r) -> str:
 
 
 def verdict(c) -> str:
-    return "PASS" if c["holds"] else "FAIL" + (f" ({', '.join(c['why'])})" if c.get("why") else "")
+    """PASS / FAIL: the ratio against 1.2x, then whether every answer is inside the joint limits (``why``)."""
+    return (f"ratio {'PASS' if c['ratio_holds'] else 'FAIL'}, " + ("PASS" if c["holds"] else f"FAIL ({'; '.join(c['why'])})"))
 
 
 def report_learned(r) -> str:
@@ -101,8 +102,8 @@ def report_learned(r) -> str:
     cv = r["converged"]
     lines = [f"  learned by the changed (2.4), {r['mode']} mode, learning seed {r['learn_seed']}: {r['steps']} learning "
              f"steps = {r['steps_ratio']:.2f}x today's learning of the held table ({r['held_steps']}: 500 per neuron), "
-             f"and {r['rest_moves']} robot moves before the first step (the seed posture's Jacobian); goal: within "
-             f"{RATIO_GOAL}x of the converged table"]
+             f"and {r['rest_moves']} robot moves before the first step (the seed posture's Jacobian); learner options "
+             f"{r['config'] or 'its defaults'}; goal: within {RATIO_GOAL}x of the converged table"]
 
     def common(f):
         return (f"e_max {f.get('e_max_mm', float('nan')):.3f} mm, outside limits {f['outside_limits']}, flagged by the "
@@ -150,6 +151,8 @@ def main(argv=None):
                     help="also each claim's table learned by the changed (2.4), beside the converged one (stored only)")
     ap.add_argument("--mode", default="int", choices=("int", "float"), help="the learner's arithmetic (--learned)")
     ap.add_argument("--learn-seeds", default="0", help="learning seeds (--learned)")
+    ap.add_argument("--explore", type=float, default=None,
+                    help="the learner's fine-move exploration (rad; --learned; default the learner's own)")
     a = ap.parse_args(argv)
     print(machine())
     cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case}
@@ -168,7 +171,8 @@ def main(argv=None):
             for ls in (int(v) for v in a.learn_seeds.split(",")) if a.learned else ():
                 t0 = time.perf_counter()
                 lr = measure_learned(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b, mode=a.mode,
-                                     learn_seed=ls, converged=r)
+                                     learn_seed=ls, converged=r,
+                                     **({} if a.explore is None else {"explore": a.explore}))
                 print(report_learned(lr) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(machine())
 

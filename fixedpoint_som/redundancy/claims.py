@@ -383,6 +383,14 @@ def outside_limits(chain, q) -> int:
     return int(((q < lim[:, 0]) | (q > lim[:, 1])).any(axis=1).sum())
 
 
+def limit_excess_deg(chain, q) -> float:
+    """How far (deg) the postures (N, k) go beyond a joint's limits at the most (0 when every one is inside)."""
+    lim = chain.limits
+    if not len(q):
+        return 0.0
+    return float(np.degrees(np.maximum(0.0, np.maximum(lim[:, 0] - q, q - lim[:, 1])).max()))
+
+
 def limiting_joints(chain, q) -> dict:
     """joint name -> how many postures have it nearest its limit."""
     lim = chain.limits
@@ -447,7 +455,8 @@ def obstacle_figures(case, box, x, q, refused) -> dict:
             "answered_meets": int((cl[ok] < 0).sum()),
             "answered_min_clearance_mm": float(cl[ok].min() * 1e3) if ok.any() else math.nan,
             "refused_would_meet": int((cl[refused] < 0).sum())} \
-        | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(case.chain, q[ok])}
+        | (_stats(e) if len(e) else {}) | {"outside_limits": outside_limits(case.chain, q[ok]),
+                                           "outside_limits_max_deg": limit_excess_deg(case.chain, q[ok])}
 
 
 def claim_figures(case, claim, crit, x, q, refused) -> dict:
@@ -459,7 +468,8 @@ def claim_figures(case, claim, crit, x, q, refused) -> dict:
     ch = case.chain
     fig = {"expected": lambda: deviation_figures(case, q), "limits": lambda: margin_figures(ch, q),
            "energy": lambda: energy_figures(crit, ch, q)}[claim]()
-    return fig | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q)}
+    return fig | _stats(errors(case, q, x)) | {"outside_limits": outside_limits(ch, q),
+                                               "outside_limits_max_deg": limit_excess_deg(ch, q)}
 
 
 def measure(case, n=8, M=100_000, seed=5, claims=CLAIMS, progress=None, bits=None):
@@ -563,19 +573,20 @@ RATIO_GOAL = 1.2
 """A learned table's claim holds when its figure is within this factor of the converged table's (module docstring)."""
 
 
-def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None):
+def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None, **config):
     """(KTable, LearnResult): the k-joint table learned with the robot in the loop and the criterion ``crit``
     (:func:`fixedpoint_som.redundancy.learn_resolved`, the changed (2.4)) on :func:`k_workspace`, every neuron started
     from the case's seed posture (the converged continuation's), n^3 neurons, ``steps`` learning steps (default
     today's :data:`LEARNING_STEPS_PER_NEURON` per neuron), stored at ``bits`` = (r_w, r_theta, r_A) in ``mode`` (int or
-    float) with learning seed ``seed``.  The KTable answers by the integer lookup of the stored table (its ``blocked``
+    float) with learning seed ``seed``; ``config``: other LearnConfig fields (e.g. ``explore``).  The KTable answers by the integer lookup of the stored table (its ``blocked``
     flag set by ``learn_resolved`` when the criterion has obstacles)."""
     from fixedpoint_som.learning import LearnConfig
     from .learned import learn_resolved
     ws = k_workspace(case)
     shape = (n,) * 3
     steps = LEARNING_STEPS_PER_NEURON * n ** 3 if steps is None else int(steps)
-    cfg = LearnConfig(shape=shape, steps=steps, mode=mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2], seed=seed)
+    cfg = LearnConfig(shape=shape, steps=steps, mode=mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2], seed=seed,
+                      **config)
     lr = learn_resolved(ws, cfg, crit, seed=case.seed)
     tb = KTable(np.asarray(ws.origin), ws.edge, shape, lr.w, lr.theta, lr.A, lr.table.blocked, lr.table)
     return tb, lr
@@ -593,8 +604,8 @@ def prototype_offset(case, crit, w, theta) -> dict:
 
 
 def learned_ratio(claim, learned, converged, M) -> dict:
-    """The learned table's figure of a claim against the converged table's, the way that is meaningful for it, and
-    whether it is within :data:`RATIO_GOAL`: ``expected`` mean and max deviation learned / converged (<= 1.2);
+    """The learned table's figure of a claim against the converged table's, the way that is meaningful for it
+    (``ratios``), and what is not within :data:`RATIO_GOAL` (``why``, empty when it is): ``expected`` mean and max deviation learned / converged (<= 1.2);
     ``limits`` converged / learned smallest margin (a margin is better when larger; <= 1.2, and a learned margin
     > 0); ``energy`` the reduction of the mean energy from the held table's, (held - learned) / (held - converged)
     (the energy's zero is arbitrary, so a ratio of the raw means says nothing; >= 1/1.2); ``obstacle`` / ``post``
@@ -603,15 +614,15 @@ def learned_ratio(claim, learned, converged, M) -> dict:
     lf, cf = learned, converged
     if claim == "expected":
         r = {"mean": lf["mean_deg"] / cf["mean_deg"], "max": lf["max_deg"] / cf["max_deg"]}
-        return {"ratios": r, "holds": all(v <= RATIO_GOAL for v in r.values()),
+        return {"ratios": r, "why": [f"{k} deviation {v:.2f}x" for k, v in r.items() if not v <= RATIO_GOAL],
                 "how": "learned / converged deviation, mean and max (goal <= 1.2)"}
     if claim == "limits":
         r = cf["min_margin_deg"] / lf["min_margin_deg"] if lf["min_margin_deg"] > 0 else math.inf
-        return {"ratios": {"margin": r}, "holds": r <= RATIO_GOAL,
+        return {"ratios": {"margin": r}, "why": [] if r <= RATIO_GOAL else [f"margin {r:.2f}x smaller"],
                 "how": "converged / learned smallest margin (a margin is better when larger; goal <= 1.2)"}
     if claim == "energy":
         r = (cf["held_mean_J"] - lf["mean_J"]) / (cf["held_mean_J"] - cf["mean_J"])
-        return {"ratios": {"reduction": r}, "holds": r >= 1 / RATIO_GOAL,
+        return {"ratios": {"reduction": r}, "why": [] if r >= 1 / RATIO_GOAL else [f"reduction {r:.2f} of the converged"],
                 "how": "(held - learned) / (held - converged) mean energy: the reduction's share (the energy's zero "
                        f"is arbitrary; goal >= 1/1.2 = {1 / RATIO_GOAL:.3f})"}
     if claim in ("obstacle", "post"):
@@ -621,23 +632,25 @@ def learned_ratio(claim, learned, converged, M) -> dict:
             r = 1.0 if not lf["refused"] else math.inf
         why = [w for w, bad in (("answered targets' links meet the box", lf["answered_meets"] > 0),
                                 ("fewer than 10^5 targets", M < 100_000), ("refuses more", r > RATIO_GOAL)) if bad]
-        return {"ratios": {"refused": r}, "holds": not why, "why": why,
+        return {"ratios": {"refused": r}, "why": why,
                 "how": "no answered target's links meet the box (over >= 10^5 targets) and learned / converged refused "
                        "fraction <= 1.2 (1 when both refuse none)"}
     raise ValueError(f"unknown claim {claim!r}; choose {', '.join(CLAIMS)}")
 
 
 def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAIMS, mode: str = "int",
-                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None):
+                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None, **config):
     """The learned counterpart of every claim: per claim the table :func:`learned_table` learns with the claim's
     criterion (:func:`claim_criterion`, the converged table's), answered by the integer lookup at the same targets
     (:func:`targets`, ``M``, ``seed``) and bits as the converged table of :func:`measure` (``converged``: its result
     at the same n, M, seed and bits; measured here if None), with the same figures (:func:`claim_figures`), the
     ratio to the converged table's (:func:`learned_ratio`), the learned Theta_c's distance to the criterion's
-    posture at its own prototype (:func:`prototype_offset`), the lookup's status flags other than BLOCKED
+    posture at its own prototype (:func:`prototype_offset`), ``holds``: the ratio within the goal (``ratio_holds``)
+    and no answer outside a joint's limits (the converged tables keep theirs inside; ``why`` says what fails), the lookup's status flags other than BLOCKED
     (``flagged``) and for an obstacle the blocked neurons (``learn_resolved``'s flag, refused through the lookup's
     STATUS_BLOCKED).  ``steps`` against today's learning of the held table (:data:`LEARNING_STEPS_PER_NEURON` per
-    neuron)."""
+    neuron); ``config``: other LearnConfig fields of the learning (:func:`learned_table`; default none: the learner's
+    own defaults)."""
     if bits is None:
         raise ValueError("a learned table is stored in fixed point: give bits = (r_w, r_theta, r_A)")
     tick = progress or (lambda *_: None)
@@ -649,13 +662,13 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
     T = today if steps is None else int(steps)
     out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "bits": list(bits), "mode": mode,
            "learn_seed": learn_seed, "steps": T, "held_steps": today, "steps_ratio": T / today,
-           "rest_moves": 2 * case.chain.k, "converged": conv}
+           "rest_moves": 2 * case.chain.k, "config": dict(config), "converged": conv}
     for claim in claims:
         if claim not in conv:
             continue
         crit = claim_criterion(case, claim)
         t0 = time.perf_counter()
-        tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T)
+        tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T, **config)
         q, refused = tb.answer_refused(x)
         fig = claim_figures(case, claim, crit, x, q, refused) | prototype_offset(case, crit, lr.w, lr.theta)
         fig["flagged"] = int(np.count_nonzero(tb.status & (0xFF ^ STATUS_BLOCKED)))
@@ -663,6 +676,11 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
             fig |= {"blocked_neurons": int(tb.blocked.sum()) if tb.blocked is not None else 0, "neurons": len(tb.w),
                     "refused_by_status": int(np.count_nonzero(tb.status & STATUS_BLOCKED))}
         fig["seconds"] = time.perf_counter() - t0
-        out[claim] = {"learned": fig} | learned_ratio(claim, fig, conv[claim], M)
+        c = learned_ratio(claim, fig, conv[claim], M)
+        c["ratio_holds"] = not c["why"]
+        if fig["outside_limits"]:     # a converged table's answers never leave a joint's limits
+            c["why"] = c["why"] + [f"{fig['outside_limits']} answers outside the joint limits, by up to "
+                                   f"{fig['outside_limits_max_deg']:.2f} deg"]
+        out[claim] = {"learned": fig, "holds": not c["why"]} | c
         tick()
     return out
