@@ -13,6 +13,11 @@ a neuron answers, not at sample points:
 * **What it answers there.**  (4.1): q(x) = Theta_c + A_c (x - w_c), affine in x; over a box of half-edges h about
   x_0, |q_i(x) - q_i(x_0)| <= sum_a |A_ia| h_a + s_i, with s_i the stored table's rounding (the input's position
   code, |A_ia| one position step per axis, and two joint steps for the product's rounding; 0 for a float table).
+* **Saturation.**  A stored table's lookup saturates each joint's answer into its format's range (``joint_range``;
+  status SATURATED), so the answer is clip(q(x)), not q(x).  Clipping is 1-Lipschitz in each joint, so the bound
+  above holds about the clipped centre answer clip(q(x_0)), which the decision uses; where the range of q over the
+  box reaches a format's edge the answer is not affine there, and only the Lipschitz bound below (not Taylor's) is
+  used.
 * **How far a link can move.**  Link s (the capsule about o_s .. o_{s+1}, fixed in body s) moves by at most
   sum_{j <= s} rho_js |dq_j| when the joints change by dq: a point at distance r from a revolute joint's axis moves
   at most r |dq_j|, and r <= rho_js = the sum of the link lengths from joint j to the end of link s
@@ -108,14 +113,15 @@ def box_candidates(w, lo, hi, step: float):
 
 def blocked_neurons(chain, w, theta, A, obstacles, radii, *, origin, edge, shape, grid: bool = True,
                     winner=None, margin: float = 0.0, position_step: float = 0.0, joint_step=None,
-                    depth: int = DEPTH) -> np.ndarray:
+                    joint_range=None, depth: int = DEPTH) -> np.ndarray:
     """The blocked neurons (N,) bool of a k-joint table over every position of its cube (module docstring).
 
     ``w`` (N, 3) m, ``theta`` (N, k) rad, ``A`` (N, k, 3) rad/m: the table's values (a stored table's dequantised);
     the cube ``origin`` (3,) m and ``edge`` m with the lattice ``shape``; ``grid``: the table answers by lattice cell
     (a converged table's grid search), else by the nearest prototype; ``winner(x) -> (M,) int`` the lookup's own
     winners (default: the lattice cell); ``position_step`` m and ``joint_step`` (k,) rad: a stored table's code
-    steps (0 for a float table); ``obstacles``, ``radii`` (m, one or k) the link capsules'."""
+    steps (0 for a float table); ``joint_range`` (k, 2) rad: the range a stored table's lookup saturates each joint's
+    answer into (None: no saturation); ``obstacles``, ``radii`` (m, one or k) the link capsules'."""
     w = np.asarray(w, dtype=np.float64)
     theta = np.asarray(theta, dtype=np.float64)
     A = np.asarray(A, dtype=np.float64)
@@ -127,6 +133,7 @@ def blocked_neurons(chain, w, theta, A, obstacles, radii, *, origin, edge, shape
     rho = link_reach(chain)
     js = np.zeros(k) if joint_step is None else np.asarray(joint_step, dtype=np.float64) * np.ones(k)
     slack = np.abs(A).sum(axis=2) * position_step + 2.0 * js            # (N, k) rad
+    jr = None if joint_range is None else np.asarray(joint_range, dtype=np.float64).reshape(k, 2)
     lo_cube, hi_cube = origin - 2 * position_step, origin + float(edge) + 2 * position_step
     if winner is None:
         def winner(x):
@@ -160,8 +167,14 @@ def blocked_neurons(chain, w, theta, A, obstacles, radii, *, origin, edge, shape
         xc, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         q0 = theta[nb] + np.einsum("pka,pa->pk", A[nb], xc - w[nb])
         dq = np.einsum("pka,pa->pk", np.abs(A[nb]), half) + slack[nb]
+        if joint_range is not None:       # the lookup's saturated answer (module docstring, "Saturation")
+            affine = ((q0 - dq > jr[:, 0]) & (q0 + dq < jr[:, 1])).all(axis=1)
+            q0 = np.clip(q0, jr[:, 0], jr[:, 1])
         d = link_distances(chain, q0, obstacles, r)[0].min(axis=2)      # (P, k) clearance of each link at q0
-        low = d - np.minimum(dq @ rho, taylor_motion(chain, q0, A[nb], half, slack[nb], dq, rho))
+        motion = np.minimum(dq @ rho, taylor_motion(chain, q0, A[nb], half, slack[nb], dq, rho))
+        if joint_range is not None:
+            motion = np.where(affine[:, None], motion, dq @ rho)
+        low = d - motion
         clear = (low >= need).all(axis=1)
         meets = (d < need).any(axis=1) & (winner(xc) == nb)
         blocked[nb[meets]] = True

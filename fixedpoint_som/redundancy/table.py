@@ -156,7 +156,8 @@ def table_blocked(chain, table, crit=None) -> dict | None:
     if isinstance(table, FixedTable):
         ft, f = table.dequantised(), table.fmt
         opts = {"grid": bool(table.grid), "winner": lambda x: winners(table, x),
-                "position_step": float(f.positions[0].scale), "joint_step": [j.scale for j in f.joints]}
+                "position_step": float(f.positions[0].scale), "joint_step": [j.scale for j in f.joints],
+                "joint_range": [(j.value_min, j.value_max) for j in f.joints]}
     else:
         ft, opts = table, {}
     flag = np.zeros(table.N, bool)

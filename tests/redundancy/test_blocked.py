@@ -212,3 +212,22 @@ def test_cli_build_info_lookup_evaluate(capsys, tmp_path):
     code, out, err = run(["evaluate", str(out_t), "--random", "2000", "--no-bound", "--format", "json"], capsys)
     row = json.loads(out)["rows"][0]
     assert code == 0 and row["blocked_points"] > 0 and 0 < row["blocked_fraction"] < 1
+
+
+def test_a_saturated_answer_is_decided_as_the_lookup_gives_it():
+    """A stored table's lookup saturates a joint's answer into its format's range: a neuron whose affine answer (4.1)
+    keeps clear of the box everywhere, but whose saturated answer meets it, is blocked once the range is given
+    (``joint_range``), and not without it -- the rule decides on the answers the lookup gives."""
+    chain = ARM4.table_chain
+    centre = np.asarray(WS4.centre, dtype=np.float64)
+    q_far = np.array([0.0, -0.3, 0.5, 0.4])
+    q_near = q_far.copy()
+    q_near[0] = 1.0                                       # the waist turned: where the box stands
+    p, o, _, _ = chain.kinematics(q_near[None])
+    box = Box(tuple(0.5 * (o[0, 2] + o[0, 3])), (0.01, 0.01, 0.01))      # on link 3 of the turned arm
+    assert min_clearance(chain, q_near[None], (box,), RADII)[0] < 0 < min_clearance(chain, q_far[None], (box,), RADII)[0]
+    kw = dict(origin=WS4.origin, edge=WS4.edge, shape=(1, 1, 1))
+    args = (chain, centre[None], q_far[None], np.zeros((1, 4, 3)), (box,), RADII)
+    assert not blocked_neurons(*args, **kw)[0]
+    rng = [(1.0, 2.0)] + [(-3.0, 3.0)] * 3               # the waist saturates up to 1.0 rad
+    assert blocked_neurons(*args, joint_range=rng, **kw)[0]
