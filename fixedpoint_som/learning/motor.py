@@ -210,9 +210,17 @@ def initial_state(ws: Workspace, cfg: LearnConfig, fmt: TableFormat):
     return np.ascontiguousarray(w), np.ascontiguousarray(theta), np.ascontiguousarray(A)
 
 
-EXPLORE = 2e-3
-"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints: it makes the learned A_c the
-pseudo-inverse, whose range is orthogonal to the self-motion (docs/learning.md); k = 3: none."""
+EXPLORE = 6e-3
+"""The fine move's default exploration (rad, uniform +-) for a table of k > 3 joints (k = 3: none).  It makes the
+learned A_c the pseudo-inverse, whose range is orthogonal to the self-motion, and it is what the forward Jacobian
+J_c (:func:`fixedpoint_som.learning._kernels.forward_step`, Widrow-Hoff) learns the directions off A_c's range from:
+along a direction the update converges at gamma_J (dTheta . d)^2 / |dTheta|^2 per win, and dTheta is the task
+correction A_c (x - f) plus this noise.  With 2 mrad a neuron whose corrections are large (a corner of the
+PincherX 150's cube) learned its self-motion's shoulder share as 0.01-0.03 against the true 0.2-0.37 for the
+whole run, so the criterion's step could not hold its posture, which walked along the self-motion up to 50 deg from
+the criterion's optimum once the output neighbourhood narrowed; with 6 mrad every learned J_c's null vector is
+within ~1 deg of the true one and every run of ``benchmarks/learning_redundancy.py`` (n = 6 and 8, integer and
+float) keeps its posture (docs/learning.md, "Where the self-motion's direction comes from")."""
 
 
 def _mean_scale(fmt: TableFormat) -> float:
@@ -227,26 +235,23 @@ def null_bits(fmt: TableFormat) -> int:
     return max(1, min(24, (58 - max(fmt.r_theta, fmt.r_A)) // 2))
 
 
-K_JOINT_PAD = 0.05
-"""A k-joint learned table's joint formats span each table joint's limits widened by this share of the range (the
-fine move's exploration near a limit is not clipped by the format)."""
 K_GAIN_FACTOR = 2.0
 """A k-joint learned table's gain rows are bounded by this factor times the held arm's largest gain bound."""
 
 
 def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableFormat:
     """The formats of a learned table of the workspace arm's k table joints, without an inverse: each joint spans
-    its limits widened by :data:`K_JOINT_PAD`; every gain row is bounded by :data:`K_GAIN_FACTOR` times the
+    its limits exactly (an answer past a limit saturates at its code and the lookup flags it; the fine move's
+    exploration at a limit is clipped there, and the forward Jacobian learns from the step the robot made); every
+    gain row is bounded by :data:`K_GAIN_FACTOR` times the
     largest gain bound of the held arm's workspace (``Workspace.gain_bounds``, the three-joint inverse, which
     today's learned tables use too).  A three-joint arm: the workspace's own formats."""
     arm = ws.require_arm("a k-joint learned table")
     if arm.k == 3:
         return TableFormat.for_workspace(ws, r_w, r_theta, r_A)
     lim = np.array([[j.lower, j.upper] for j in arm.table_joint_models], dtype=np.float64)
-    pad = K_JOINT_PAD * (lim[:, 1] - lim[:, 0])
-    theta = np.stack([lim[:, 0] - pad, lim[:, 1] + pad], axis=1)
     g = K_GAIN_FACTOR * float(np.max(ws.gain_bounds()))
-    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(theta, np.full(arm.k, g)))
+    return TableFormat.for_workspace(ws, r_w, r_theta, r_A, ranges=(lim, np.full(arm.k, g)), limits=lim)
 
 
 GAIN_START = 0.5
@@ -297,6 +302,30 @@ def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
     H = np.maximum(H, slope / cap)
     alpha = np.where(H > 0, ((n / D) ** 2).sum(1) / np.where(H > 0, H, 1.0), 0.0)
     return -float(eta) * alpha[:, None] * D[None, :] * g
+
+
+def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
+    """The criterion's step along the self-motion (N,) rad, ``step`` (the Newton step, :func:`null_target`'s),
+    limited so that every answer (4.1) gives over the neuron's cell stays inside the joint limits: over a cell of
+    edges ``h`` (3,) m joint a moves by at most r_a = sum_b |A_ab| h_b / 2 (:func:`fixedpoint_som.redundancy.
+    cell_reach`'s bound), so Theta + s n must lie in [lower + r, upper - r], an interval of s along the unit
+    direction ``n`` (N, k); the step is clipped into it (a neuron already outside moves towards it).  Where the
+    narrowed limits leave no interval (the cell spans more than a joint's range) the step is kept.  The learned
+    counterpart of the converged table's solving again within narrower limits
+    (:func:`fixedpoint_som.redundancy.keep_cells_within_limits`): a criterion whose optimum lies on a limit stops
+    where its cells still answer inside it."""
+    theta, A, n = (np.asarray(v, dtype=np.float64) for v in (theta, A, n))
+    lim = np.asarray(limits, dtype=np.float64)
+    r = np.abs(A) @ (np.asarray(h, dtype=np.float64) / 2)
+    lo, hi = lim[None, :, 0] + r - theta, lim[None, :, 1] - r - theta       # the displacement s n_a must lie in
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = lo / n, hi / n
+    move = np.abs(n) > 1e-12
+    s_lo = np.where(move, np.minimum(a, b), -np.inf).max(axis=1)
+    s_hi = np.where(move, np.maximum(a, b), np.inf).min(axis=1)
+    fixed_ok = np.where(move, True, (lo <= 0) & (hi >= 0)).all(axis=1)      # joints the self-motion does not move
+    ok = (s_lo <= s_hi) & fixed_ok
+    return np.where(ok, np.clip(step, s_lo, s_hi), step)
 
 
 def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
@@ -566,6 +595,13 @@ class Learner:
         n = null_direction(self.forward_rad())
         H = np.maximum(null_curvature(self.prefer, th, n), np.abs(np.einsum("na,na->n", n, g)) / self.cfg.null_cap)
         U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
+        # the step the kernel makes along n (rad), limited so that the neuron's cell answers inside the limits
+        step = np.where(H > 0, -float(self.cfg.eta) * np.einsum("na,na->n", n, g) / np.where(H > 0, H, 1.0), 0.0)
+        lim = np.array([[j.value_min, j.value_max] for j in self.fmt.joints])
+        limited = np.clip(cell_limited_step(th, A, n, step, lim, self.ws.edge / np.array(self.cfg.shape)),
+                          -self.cfg.null_cap, self.cfg.null_cap)
+        moved = limited != step
+        U[moved] = limited[moved, None] * n[moved] / D[None, :]
         if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
             UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
             if self.cfg.mode == "int":
