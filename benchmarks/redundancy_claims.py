@@ -2,7 +2,7 @@
 chose, against the three-joint table that holds the extra joint (fixedpoint_som.redundancy.claims).
 
 Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4]
-        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--explore RAD]]
+        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--start seed|optimum] [--explore RAD]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
@@ -28,7 +28,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from benchmarks._common import machine  # noqa: E402
-from fixedpoint_som.redundancy.claims import RATIO_GOAL, measure, measure_learned, panda4_case, px150_case  # noqa: E402
+from fixedpoint_som.redundancy.claims import LEARN_STARTS, RATIO_GOAL, measure, measure_learned, panda4_case, px150_case  # noqa: E402
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px150.urdf")
 
@@ -102,12 +102,14 @@ def report_learned(r) -> str:
     cv = r["converged"]
     lines = [f"  learned by the changed (2.4), {r['mode']} mode, learning seed {r['learn_seed']}: {r['steps']} learning "
              f"steps = {r['steps_ratio']:.2f}x today's learning of the held table ({r['held_steps']}: 500 per neuron), "
-             f"and {r['rest_moves']} robot moves before the first step (the seed posture's Jacobian); learner options "
+             f"and {r['rest_moves']} robot moves before the first step (the start posture's Jacobian; start: "
+             f"{'the seed posture' if r['start'] == 'seed' else 'the criterion posture at the cube centre'}); learner options "
              f"{r['config'] or 'its defaults'}; goal: within {RATIO_GOAL}x of the converged table"]
 
     def common(f):
+        """The learned table's errors, joint limits, lookup flags and Theta_c against the criterion's own posture."""
         return (f"e_max {f.get('e_max_mm', float('nan')):.3f} mm, outside limits {f['outside_limits']}, flagged by the "
-                f"lookup {f['flagged']}; Theta_c off the criterion's posture at its own prototype max "
+                f"lookup {f['flagged']} ({100 * f['flagged'] / r['targets']:.2f} %: saturated at a limit); Theta_c off the criterion's posture at its own prototype max "
                 f"{f['offset_max_deg']:.2f} deg, mean {f['offset_mean_deg']:.2f} deg")
     if "expected" in r:
         c, f, k = r["expected"], r["expected"]["learned"], cv["expected"]
@@ -151,6 +153,9 @@ def main(argv=None):
                     help="also each claim's table learned by the changed (2.4), beside the converged one (stored only)")
     ap.add_argument("--mode", default="int", choices=("int", "float"), help="the learner's arithmetic (--learned)")
     ap.add_argument("--learn-seeds", default="0", help="learning seeds (--learned)")
+    ap.add_argument("--start", default="seed", choices=LEARN_STARTS,
+                    help="where the learned neurons start (--learned): the case's seed posture, or the criterion's "
+                         "posture at the cube centre")
     ap.add_argument("--explore", type=float, default=None,
                     help="the learner's fine-move exploration (rad; --learned; default the learner's own)")
     a = ap.parse_args(argv)
@@ -171,7 +176,7 @@ def main(argv=None):
             for ls in (int(v) for v in a.learn_seeds.split(",")) if a.learned else ():
                 t0 = time.perf_counter()
                 lr = measure_learned(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b, mode=a.mode,
-                                     learn_seed=ls, converged=r,
+                                     learn_seed=ls, converged=r, start=a.start,
                                      **({} if a.explore is None else {"explore": a.explore}))
                 print(report_learned(lr) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(machine())

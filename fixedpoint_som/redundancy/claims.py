@@ -563,21 +563,44 @@ RATIO_GOAL = 1.2
 """A learned table's claim holds when its figure is within this factor of the converged table's (module docstring)."""
 
 
-def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None, **config):
+LEARN_STARTS = ("seed", "optimum")
+"""Where a learned table's neurons start (:func:`learned_start`): the case's seed posture (the converged continuation's),
+or the criterion's own posture at the cube centre reached from it."""
+
+
+def learned_start(case, crit, start: str = "seed") -> np.ndarray:
+    """The posture (k,) every neuron of a learned table starts from: ``seed`` the case's seed posture (the converged
+    continuation's), ``optimum`` the criterion's posture at the cube centre resolved from it within the converged
+    tables' limits (:func:`inner_chain`): the side of the self-motion the converged table takes, where the seed is a
+    stationary point of the criterion (the Panda's seed, elbow in the vertical plane, for the energy)."""
+    if start == "seed":
+        return np.asarray(case.seed, dtype=np.float64)
+    if start == "optimum":
+        r = resolve_points(inner_chain(case.chain), np.array([case.centre], dtype=np.float64),
+                           np.array([case.seed], dtype=np.float64), crit)
+        if not r.solved.all():
+            raise ValueError(f"the criterion's posture at the cube centre of {case.name} is not reached from the seed")
+        return r.q[0]
+    raise ValueError(f"unknown start {start!r}; choose {', '.join(LEARN_STARTS)}")
+
+
+def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None,
+                  start: str = "seed", **config):
     """(KTable, LearnResult): the k-joint table learned with the robot in the loop and the criterion ``crit``
     (:func:`fixedpoint_som.redundancy.learn_resolved`, the changed (2.4)) on :func:`k_workspace`, every neuron started
-    from the case's seed posture (the converged continuation's), n^3 neurons, ``steps`` learning steps (default
+    from :func:`learned_start` (default the case's seed posture, the converged continuation's), n^3 neurons, ``steps`` learning steps (default
     today's :data:`LEARNING_STEPS_PER_NEURON` per neuron), stored at ``bits`` = (r_w, r_theta, r_A) in ``mode`` (int or
     float) with learning seed ``seed``; ``config``: other LearnConfig fields (e.g. ``explore``).  The KTable answers by the integer lookup of the stored table (its ``blocked``
     flag set by ``learn_resolved`` when the criterion has obstacles)."""
     from fixedpoint_som.learning import LearnConfig
     from .learned import learn_resolved
+    q0 = learned_start(case, crit, start)
     ws = k_workspace(case)
     shape = (n,) * 3
     steps = LEARNING_STEPS_PER_NEURON * n ** 3 if steps is None else int(steps)
     cfg = LearnConfig(shape=shape, steps=steps, mode=mode, r_w=bits[0], r_theta=bits[1], r_A=bits[2], seed=seed,
                       **config)
-    lr = learn_resolved(ws, cfg, crit, seed=case.seed)
+    lr = learn_resolved(ws, cfg, crit, seed=q0)
     tb = KTable(np.asarray(ws.origin), ws.edge, shape, lr.w, lr.theta, lr.A, lr.table.blocked, lr.table)
     return tb, lr
 
@@ -629,7 +652,8 @@ def learned_ratio(claim, learned, converged, M) -> dict:
 
 
 def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAIMS, mode: str = "int",
-                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None, **config):
+                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None, start: str = "seed",
+                    **config):
     """The learned counterpart of every claim: per claim the table :func:`learned_table` learns with the claim's
     criterion (:func:`claim_criterion`, the converged table's), answered by the integer lookup at the same targets
     (:func:`targets`, ``M``, ``seed``) and bits as the converged table of :func:`measure` (``converged``: its result
@@ -639,7 +663,7 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
     and no answer outside a joint's limits (the converged tables keep theirs inside; ``why`` says what fails), the lookup's status flags other than BLOCKED
     (``flagged``) and for an obstacle the blocked neurons (``learn_resolved``'s flag, refused through the lookup's
     STATUS_BLOCKED).  ``steps`` against today's learning of the held table (:data:`LEARNING_STEPS_PER_NEURON` per
-    neuron); ``config``: other LearnConfig fields of the learning (:func:`learned_table`; default none: the learner's
+    neuron); ``start``: where the neurons start (:func:`learned_start`); ``config``: other LearnConfig fields of the learning (:func:`learned_table`; default none: the learner's
     own defaults)."""
     if bits is None:
         raise ValueError("a learned table is stored in fixed point: give bits = (r_w, r_theta, r_A)")
@@ -652,13 +676,13 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
     T = today if steps is None else int(steps)
     out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "bits": list(bits), "mode": mode,
            "learn_seed": learn_seed, "steps": T, "held_steps": today, "steps_ratio": T / today,
-           "rest_moves": 2 * case.chain.k, "config": dict(config), "converged": conv}
+           "rest_moves": 2 * case.chain.k, "config": dict(config), "start": start, "converged": conv}
     for claim in claims:
         if claim not in conv:
             continue
         crit = claim_criterion(case, claim)
         t0 = time.perf_counter()
-        tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T, **config)
+        tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T, start, **config)
         q, refused = tb.answer_refused(x)
         fig = claim_figures(case, claim, crit, x, q, refused) | prototype_offset(case, crit, lr.w, lr.theta)
         fig["flagged"] = int(np.count_nonzero(tb.status & (0xFF ^ STATUS_BLOCKED)))

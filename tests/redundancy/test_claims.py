@@ -7,7 +7,7 @@ import pytest
 from fixedpoint_som.lookup import STATUS_BLOCKED
 from fixedpoint_som.redundancy import Box, min_clearance
 from fixedpoint_som.redundancy.claims import (claim_criterion, deviation_figures, energy_figures, free_posture,
-                                              held_table, learned_table, margin_figures, measure, measure_learned,
+                                              held_table, learned_start, learned_table, margin_figures, measure, measure_learned,
                                               obstacle_figures, panda4_case, px150_case, resolved_table, targets)
 
 URDF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "px150.urdf")
@@ -133,3 +133,13 @@ def test_measure_learned_states_each_ratio_the_way_its_claim_reads(px150):
     assert r["steps"] == 16_000 and r["held_steps"] == 500 * 4 ** 3
     with pytest.raises(ValueError, match="another n"):
         measure_learned(px150, n=5, M=2000, seed=2, claims=("limits",), converged=conv)
+
+
+def test_the_learned_start_at_the_optimum_reaches_the_centre_with_a_lower_criterion(px150):
+    crit = claim_criterion(px150, "energy")
+    q = learned_start(px150, crit, "optimum")
+    assert np.linalg.norm(px150.chain.fk(q[None])[0] - np.asarray(px150.centre)) < 1e-6
+    assert crit.evaluate(px150.chain, q[None])[0][0] < crit.evaluate(px150.chain, np.asarray(px150.seed)[None])[0][0]
+    assert np.array_equal(learned_start(px150, crit), np.asarray(px150.seed))
+    with pytest.raises(ValueError, match="choose seed, optimum"):
+        learned_start(px150, crit, "centre")
