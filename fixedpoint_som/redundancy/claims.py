@@ -367,10 +367,15 @@ def _stats(e):
     return {"e_max_mm": float(e.max() * 1e3), "e_mean_mm": float(e.mean() * 1e3)}
 
 
+LIMIT_TOL = 1e-12
+"""rad: a joint beyond its limit by no more than this is at it (a saturated answer decodes to the format's end, which
+is the limit to float rounding, ~1e-16 rad)."""
+
+
 def outside_limits(chain, q) -> int:
-    """How many postures (N, k) have a joint beyond its limits."""
+    """How many postures (N, k) have a joint beyond its limits (by more than :data:`LIMIT_TOL`)."""
     lim = chain.limits
-    return int(((q < lim[:, 0]) | (q > lim[:, 1])).any(axis=1).sum())
+    return int(((q < lim[:, 0] - LIMIT_TOL) | (q > lim[:, 1] + LIMIT_TOL)).any(axis=1).sum())
 
 
 def limit_excess_deg(chain, q) -> float:
@@ -378,7 +383,8 @@ def limit_excess_deg(chain, q) -> float:
     lim = chain.limits
     if not len(q):
         return 0.0
-    return float(np.degrees(np.maximum(0.0, np.maximum(lim[:, 0] - q, q - lim[:, 1])).max()))
+    over = np.maximum(lim[:, 0] - q, q - lim[:, 1])
+    return float(np.degrees(np.where(over > LIMIT_TOL, over, 0.0).max()))
 
 
 def limiting_joints(chain, q) -> dict:
