@@ -15,8 +15,9 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       ``derivative`` (d q*/d x), stored at the same bits, its continuation seeded by the held posture
                       at the cube centre with the wrist at w (--wrist: the branch);
   changed (2.4), wrist w, gain: the four joints learned with the criterion's null-space term
-                      (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's own
-                      correction off (``pinv``'s counterpart) or on (``null_gain``, ``derivative``'s), for
+                      (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's null
+                      part driven to J^+'s (``null_gain`` ``pinv``, the default) or to the criterion's
+                      derivative (``derivative``), each against the converged table of that gain, for
                       --fractions of today's steps; the branch column says which side of the wrist its neurons
                       ended on.
 
@@ -123,7 +124,7 @@ def main(argv=None):
         st = evaluate(tb, n_random=a.random)
         rows.setdefault(name, []).append((dm, dx, st["e_max_mm"], st["e_mean_mm"], nsteps, br))
         ins = f"{inset(w, ws3, a.n):6.3f}" if w is not None else f"{'-':>6s}"
-        rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-6 else f"{'-':>14s}"
+        rat = f"{dm / named[0]:6.2f} {dx / named[1]:6.2f}x" if named is not None and named[0] > 1e-2 else f"{'-':>14s}"
         print(f"{name:40s} {seed:>4} {dm:12.3f} {dx:11.3f} {st['e_max_mm']:9.4f} {st['e_mean_mm']:9.4f} "
               f"{nsteps if nsteps else '-':>8} {br:>10s} {ins} {rat:>14s} {dt:6.1f} {100 * fl:7.2f}%", flush=True)
         return dm, dx
@@ -143,7 +144,7 @@ def main(argv=None):
     for wrist in (float(v) for v in a.wrist.split(",")):
         q0 = default_seed(ws4)
         q0[3] = np.radians(wrist)
-        for gain, null_gain in (("pinv", False), ("derivative", True)):
+        for gain, null_gain in (("pinv", "pinv"), ("derivative", "derivative")):
             t0 = time.perf_counter()
             rt = build_resolved(ws4, a.n, "posture", arguments={"expected": EXPECTED}, seed=q0, gain=gain)
             tag = f"wrist {wrist:+.0f}, {gain}"
@@ -190,7 +191,7 @@ def main(argv=None):
         c = conv.get((br, gain))
         if c is None:
             ratio = "no converged table on it"
-        elif c[0] > 1e-6:
+        elif c[0] > 1e-2:
             ratio = f"dev mean {r[0] / c[0]:.2f}x, dev max {r[1] / c[1]:.2f}x, e_max {r[2] / c[2]:.2f}x"
         else:
             ratio = f"its dev mean {c[0]:.3f} deg, max {c[1]:.3f} deg, e_max {r[2] / c[2]:.2f}x"
