@@ -41,7 +41,8 @@ from fixedpoint_som.learning.densities import Density, Uniform
 from fixedpoint_som.formats import Rounding, splitmix64
 from fixedpoint_som.learning.lattice import Neighbourhood, Schedule
 from fixedpoint_som.lookup import eval_float_exact, float_index, int_index
-from fixedpoint_som.table import FixedTable, FloatTable, TableFormat, lattice_centres, parse_shape, quantise_table
+from fixedpoint_som.table import (FixedTable, FloatTable, TableFormat, cell_reach, lattice_centres, parse_shape,
+                                  quantise_table)
 from fixedpoint_som.robot import Workspace
 
 RULES = {"paper": LK.RULE_PAPER, "two-step": LK.RULE_TWOSTEP}
@@ -321,8 +322,8 @@ def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
 def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
     """The criterion's step along the self-motion (N,) rad, ``step`` (the Newton step, :func:`null_target`'s),
     limited so that every answer (4.1) gives over the neuron's cell stays inside the joint limits: over a cell of
-    edges ``h`` (3,) m joint a moves by at most r_a = sum_b |A_ab| h_b / 2 (:func:`fixedpoint_som.redundancy.
-    cell_reach`'s bound), so Theta + s n must lie in [lower + r, upper - r], an interval of s along the unit
+    edges ``h`` (3,) m joint a moves by at most r_a = sum_b |A_ab| h_b / 2 (:func:`fixedpoint_som.table.cell_reach`),
+    so Theta + s n must lie in [lower + r, upper - r], an interval of s along the unit
     direction ``n`` (N, k); the step is clipped into it (a neuron already outside moves towards it).  Where the
     narrowed limits leave no interval (the cell spans more than a joint's range) the step is kept.  The learned
     counterpart of the converged table's solving again within narrower limits
@@ -330,7 +331,7 @@ def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
     where its cells still answer inside it."""
     theta, A, n = (np.asarray(v, dtype=np.float64) for v in (theta, A, n))
     lim = np.asarray(limits, dtype=np.float64)
-    r = np.abs(A) @ (np.asarray(h, dtype=np.float64) / 2)
+    r = cell_reach(A, h)
     lo, hi = lim[None, :, 0] + r - theta, lim[None, :, 1] - r - theta       # the displacement s n_a must lie in
     with np.errstate(divide="ignore", invalid="ignore"):
         a, b = lo / n, hi / n

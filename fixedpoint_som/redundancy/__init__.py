@@ -8,7 +8,7 @@ from .selfmotion import (Resolution, damped_pinv, resolve_point, lattice_rings, 
                          resolve_points)
 from .table import (GAINS, DERIVATIVE_STEP, UnresolvedError, ResolvedTable, default_seed, build_resolved, build_resolved_table,  # noqa: F401
                     gain_matrices, posture_deviation, ResolvedKind, table_meta, criterion_obstacles, obstacle_dict,
-                    table_blocked, quantise_resolved, cell_reach, keep_cells_within_limits)
+                    table_blocked, quantise_resolved, keep_cells_within_limits)
 from .blocked import DEPTH as BLOCKED_DEPTH, blocked_neurons, link_reach  # noqa: F401
 from .spec import parse_prefer, load_obstacles, preference  # noqa: F401
 from .learned import learning_criterion, learn_resolved  # noqa: F401,E402

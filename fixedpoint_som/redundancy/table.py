@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fixedpoint_som.kinds import LLMKind
-from fixedpoint_som.table import FloatTable, lattice_centres, parse_shape
+from fixedpoint_som.table import FloatTable, cell_reach, lattice_centres, parse_shape
 
 from .selfmotion import Resolution, damped_pinv, resolve_lattice, resolve_points
 from .blocked import blocked_neurons
@@ -118,12 +118,6 @@ def build_resolved(ws, n, crit, seed=None, gain: str = "pinv", arguments=None, *
 
 CELL_LIMIT_TRIES = 3
 """How many times :func:`keep_cells_within_limits` solves a neuron again within narrower limits."""
-
-
-def cell_reach(A, h) -> np.ndarray:
-    """(N, k) rad: how far (4.1) moves each joint from Theta_c over the neuron's cell, a box of edges ``h`` (3,) m
-    centred on w_c: sum_a |A_ia| h_a / 2, exactly (the answer is linear in x, its extremes at the box's corners)."""
-    return np.abs(np.asarray(A)) @ (np.asarray(h, dtype=np.float64) / 2)
 
 
 def keep_cells_within_limits(chain, w, q, A, crit, gain: str, h, options=None, margin: float = 0.0,

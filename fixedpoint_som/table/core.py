@@ -685,6 +685,12 @@ def quantise_entries(fmt: TableFormat, w, theta, A) -> tuple[np.ndarray, np.ndar
     return np.ascontiguousarray(w), np.ascontiguousarray(th), np.ascontiguousarray(A)
 
 
+def cell_reach(A, h) -> np.ndarray:
+    """(N, k) rad: how far (4.1) moves each joint from Theta_c over the neuron's cell, a box of edges ``h`` (3,) m
+    centred on w_c: sum_a |A_ia| h_a / 2, exactly (the answer is linear in x, its extremes at the box's corners)."""
+    return np.abs(np.asarray(A, dtype=np.float64)) @ (np.asarray(h, dtype=np.float64) / 2)
+
+
 def table_joint_limits(ws: Workspace, k: int):
     """(k, 2) rad (m): the limits of the workspace arm's k table joints, or None when the workspace has no arm
     answering k joints."""

@@ -8,10 +8,11 @@ import pytest
 from fixedpoint_som.certify import certify, exhaustive_cell_errors
 from fixedpoint_som.lookup import lookup
 from fixedpoint_som.measure import evaluate, path_errors
-from fixedpoint_som.redundancy import (UnresolvedError, build_resolved, build_resolved_table, cell_reach, criterion,
+from fixedpoint_som.redundancy import (UnresolvedError, build_resolved, build_resolved_table, criterion,
                                        gain_matrices, posture_deviation, resolve_lattice)
 from fixedpoint_som.robot import Workspace, load_arm
-from fixedpoint_som.table import build_table, lattice_centres, load_table, quantise_table, save_table, table_bytes
+from fixedpoint_som.table import (build_table, cell_reach, lattice_centres, load_table, quantise_table, save_table,
+                                  table_bytes)
 from fixedpoint_som.table.fileformat import TableFileError
 
 PX150 = load_arm(os.path.join(os.path.dirname(__file__), "px150.dh"))
