@@ -134,11 +134,11 @@ def keep_cells_within_limits(chain, w, q, A, crit, gain: str, h, options=None, m
     lim = chain.limits
     q, A = np.array(q, dtype=np.float64), np.array(A, dtype=np.float64)
     cell = float(np.max(h))
-    for _ in range(tries + 1):
+    for attempt in range(tries + 1):
         reach = cell_reach(A, h)
         over = np.maximum(lim[:, 0] + margin - (q - reach), (q + reach) - (lim[:, 1] - margin)).max(axis=1)
         bad = over > 0
-        if not bad.any() or _ == tries:
+        if not bad.any() or attempt == tries:
             break
         inner = copy.copy(chain)
         m = margin + solve_margin + float(over.max()) + 1e-3
