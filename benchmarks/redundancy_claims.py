@@ -14,7 +14,8 @@ lookup.  Every figure below is over those targets.
 
 --learned: beside each claim's converged table (stored at --bits only), the table learned with the robot in the loop
 and the same criterion by the changed (2.4) (``fixedpoint_som.redundancy.claims.measure_learned``: learn_resolved
-from the converged continuation's seed posture, today's 500 learning steps per neuron, --mode, each of
+from the criterion's posture at the cube centre (--start seed: the converged continuation's seed posture), today's
+500 learning steps per neuron, --mode, each of
 --learn-seeds), answered by the integer lookup at the same targets; printed with the same figures, its ratio to the
 converged table's (the way meaningful for the claim) and PASS / FAIL against 1.2x.
 """
@@ -153,7 +154,7 @@ def main(argv=None):
                     help="also each claim's table learned by the changed (2.4), beside the converged one (stored only)")
     ap.add_argument("--mode", default="int", choices=("int", "float"), help="the learner's arithmetic (--learned)")
     ap.add_argument("--learn-seeds", default="0", help="learning seeds (--learned)")
-    ap.add_argument("--start", default="seed", choices=LEARN_STARTS,
+    ap.add_argument("--start", default="optimum", choices=LEARN_STARTS,
                     help="where the learned neurons start (--learned): the case's seed posture, or the criterion's "
                          "posture at the cube centre")
     ap.add_argument("--explore", type=float, default=None,

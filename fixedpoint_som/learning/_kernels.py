@@ -242,6 +242,9 @@ class MotorView(NamedTuple):
     jrate: object = 0.0            # the forward Jacobian's rate (integer: its rate_code G; float: the rate)
     tmin: np.ndarray = None        # (k,) the joints' lower bounds (integer: zeros, unused; float: the format's
                                    # values for k > 3, -inf for three joints; tmax then the upper ones)
+    gain_rule: np.int64 = np.int64(0)  # GAIN_ADD: A*_c += P_c UA_c (null_gain); GAIN_PROJECT: A*_c's null part removed
+    gain_weights: np.ndarray = None  # (2, k) the joint metric of GAIN_PROJECT (integer: codes, gain_project; float: ones)
+    gain_bits: np.int64 = np.int64(12)  # integer: bits of the null vector in gain_project
 
 
 # -- one name, two arithmetics --------------------------------------------------------------------
@@ -527,6 +530,31 @@ def null_scale(m, shifts, bits):
     (integer: m_a 2^(s_a - min s) / 2^T, rounded to nearest, T the least shift that fits); float: as it is."""
 
 
+def _gain_scale_int(m, bits):
+    top = np.int64(0)
+    for a in range(m.shape[0]):
+        v = abs(m[a])
+        b = np.int64(0)
+        while v > 0:
+            v >>= 1
+            b += 1
+        top = max(top, b)
+    T = top - bits
+    if T > 0:
+        for a in range(m.shape[0]):
+            m[a] = shift_round_code(m[a], T, NEAREST, np.int64(0))
+
+
+def _gain_scale_float(m, bits):
+    return
+
+
+@arithmetic(_gain_scale_int, _gain_scale_float)
+def gain_scale(m, bits):
+    """The null vector m (joint codes, from :func:`null_scale`) brought to at most ``bits`` bits for
+    :func:`gain_project` (integer: m / 2^T rounded to nearest, T the least shift that fits); float: as it is."""
+
+
 # -- the one text of the steps and drivers, and the factory compiling it twice ------------------
 
 _TEXTS: list = []
@@ -795,8 +823,43 @@ def mnull(J, c, a):
     return -minor3(J, c, 0, 1, 2)
 
 
+GAIN_ADD = 0
+GAIN_PROJECT = 1
+
+
 @text(inline="always")
-def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax):
+def gain_project(m, ast, wts, gbits, ashift, mode, key, ev, amin, amax):
+    """A*_c's null part removed (``null_gain`` ``pinv``): each column A*_c[:, j] minus its component along the
+    self-motion m (k joint codes or rad) in the joints' own metric (rad), so that A_c, which (2.4) moves towards
+    A*_c, tends to the minimum-norm inverse J^+ however the fine move's exploration falls along the self-motion.
+
+    In joint codes (integer) the metric is diag(D_a^2), D_a the joint LSBs (rad), and a gain code of row a is
+    D_a / (P 2^s_a) rad/m (P the position LSB, s_a the gain shift): with m brought to at most ``gbits`` bits
+    (:func:`gain_scale`), den = sum_a W1_a m_a^2, num_j = sum_b W0_b m_b A*_bj and
+    A*_aj -= (m_a num_j / den) 2^(s_a - min s), the quotient by :func:`quotient` (events ev + 12 k + 3 a + j),
+    saturated; ``wts`` = (W0, W1): W1_a = round(2^16 D_a^2 / max D^2), W0_a = round(2^16 D_a^2 2^-(s_a - min s) /
+    max D^2) (``motor.gain_weights``).  Float: m in rad, the weights ones, no shifts.  Overflow: |m_a| <= 2^gbits,
+    |A*| <= 2^(r_A - 1), W <= 2^16, so |m_a num_j| <= k 2^(2 gbits + r_A + 15) < 2^63 (``motor.gain_bits``).
+    """
+    K = m.shape[0]
+    gain_scale(m, gbits)
+    den = wts[1, 0] * m[0] * m[0]
+    for a in range(1, K):
+        den += wts[1, a] * m[a] * m[a]
+    if den <= 0:
+        return
+    for j in range(3):
+        num = wts[0, 0] * m[0] * ast[0, j]
+        for b in range(1, K):
+            num += wts[0, b] * m[b] * ast[b, j]
+        for a in range(K):
+            d = quotient(m[a] * num, den, mode, key, ev + np.uint64(12 * K + 3 * a + j))
+            ast[a, j] = gain(ast[a, j] - shift_up(d, a, ashift), amin, amax)
+
+
+@text(inline="always")
+def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax,
+              grule, wts, gbits):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
     ``motor.null_target``) projected onto the winner's self-motion.
 
@@ -809,7 +872,9 @@ def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA,
     criterion too): A*_c[:, j] += (m (m . UA_c[:, j]) / (m . m)) shifted up by s_a - min s (integer: rows of
     ``ashift``), events ev + 12 k + 3 a + j, saturated; not made when the Theta step is not.
     The arm's joint limits ``lim`` (k, 2) (codes or rad) bound it as an active set: a step that would take
-    any joint further beyond its limit is not made.
+    any joint further beyond its limit is not made.  ``grule`` :data:`GAIN_PROJECT` (``null_gain`` ``pinv``): in
+    place of UA, A*_c's null part is removed (:func:`gain_project`, ``wts``, ``gbits``), whether or not the
+    Theta step is made.
     """
     K = tst.shape[0]
     for a in range(K):
@@ -823,17 +888,24 @@ def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA,
     if nn > 0:
         for a in range(K):
             m[a] = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(5 * K + a))
+        made = True
         for a in range(K):
             new = tst[a] + m[a]
             if (m[a] > 0 and new > lim[a, 1]) or (m[a] < 0 and new < lim[a, 0]):
-                return
-        for a in range(K):
-            tst[a] = joint_sat(tst[a] + m[a], tmin[a], tmax[a])
+                made = False
+        if made:
+            for a in range(K):
+                tst[a] = joint_sat(tst[a] + m[a], tmin[a], tmax[a])
         if UA.shape[0] == 0:
             return
         for a in range(K):
             m[a] = mnull(J, c, a)
         null_scale(m, shifts, bits)
+        if grule == GAIN_PROJECT:
+            gain_project(m, ast, wts, gbits, ashift, mode, key, ev, amin, amax)
+            return
+        if not made:
+            return
         for j in range(3):
             dot = m[0] * UA[c, 0, j]
             for a in range(1, K):
@@ -905,7 +977,7 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
         if crit != 0:
             null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
-                      amin, amax)
+                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
                     amax)
 
@@ -957,7 +1029,7 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
                       dx, acc, tst, ast)
         if crit != 0:
             null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
-                      amin, amax)
+                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
                     amax)
 

@@ -56,12 +56,14 @@ LOG_CELL = 0.5
 
 
 NULL_GAINS = ("pinv", "derivative", "none")
-"""What a criterion's run does to the gain's null part (its component along the self-motion), from
-:data:`GAIN_START` of the run on: ``pinv`` drives it to 0, the converged table's ``pinv`` gain J^+ (the
-default: the exploring fine move alone contracts it too slowly on the Panda's 37.5 mm cells, and the null part
-left answers each cell with postures off the criterion's); ``derivative`` to the criterion's own derivative along
-x (:func:`null_gain_target`, the ``derivative`` gain's counterpart; True); ``none`` leaves it to the fine move
-(False)."""
+"""What a criterion's run does to the gain's null part (its component along the self-motion): ``pinv`` (the
+default) removes it from the winner's estimate A*_c on every step (``_kernels.gain_project``, in the joints' rad
+metric), so that A_c tends to the converged table's ``pinv`` gain J^+: the exploring fine move's joint noise falls
+along the self-motion too, and the fine move's estimate (2.4) takes it into A*_c's null part on every step (on the
+Panda's 37.5 mm cells the null part left was 0.15-0.2 rad/m at the median and answered each cell with postures off
+the criterion's; removed on every step, 0.02 rad/m); ``derivative`` steps it, from :data:`GAIN_START` of the run on,
+towards the criterion's own derivative along x (:func:`null_gain_target`, the ``derivative`` gain's counterpart;
+True); ``none`` leaves it to the fine move (False)."""
 
 
 @dataclass(frozen=True)
@@ -343,14 +345,34 @@ def cell_limited_step(theta, A, n, step, limits, h) -> np.ndarray:
     return np.where(ok, np.clip(step, s_lo, s_hi), step)
 
 
-def pinv_gain_target(A, n, scale) -> np.ndarray:
-    """The gain's correction towards J^+ (``null_gain`` ``pinv``): UA (N, k, 3), for each column A_j the step
-    sigma_j = -(n . A_j) along the unit self-motion n (N, k), encoded as :func:`null_gain_target` encodes its steps
-    (UA_j = sigma_j D^-1 n, which the kernel's ``null_step`` projects back to n sigma_j rad/m): the column's null
-    part removed, as J^+'s range is orthogonal to the self-motion."""
-    D = np.asarray(scale, dtype=np.float64)
-    sigma = -np.einsum("na,naj->nj", np.asarray(n, dtype=np.float64), np.asarray(A, dtype=np.float64))
-    return sigma[:, None, :] * (np.asarray(n, dtype=np.float64) / D[None, :])[:, :, None]
+GAIN_WEIGHT_BITS = 16
+"""Integer weights of the gain projection's joint metric (``_kernels.gain_project``) carry this many bits."""
+
+
+def gain_weights(fmt: TableFormat, mode: str) -> np.ndarray:
+    """The joint metric of the gain's projection (``null_gain`` ``pinv``, ``_kernels.gain_project``): (2, k).
+
+    Integer: W1_a = round(2^16 D_a^2 / max D^2) and W0_a = round(2^16 D_a^2 2^-(s_a - min s) / max D^2), D_a the
+    joint LSBs (rad), s_a the gain shifts, so that sums over joint codes weighted by them are the rad metric's
+    (to 2^-16 of the largest weight); float: ones (joints in rad)."""
+    k = len(fmt.joints)
+    if mode != "int":
+        return np.ones((2, k))
+    D2 = np.array([j.scale for j in fmt.joints]) ** 2
+    s = np.array(fmt.gain_shift, dtype=np.int64) - min(fmt.gain_shift)
+    one = float(1 << GAIN_WEIGHT_BITS)
+    return np.array([np.rint(one * D2 * 2.0 ** -s / D2.max()), np.rint(one * D2 / D2.max())], dtype=np.int64)
+
+
+def gain_bits(fmt: TableFormat) -> int:
+    """Bits of the null vector in the gain's projection (``_kernels.gain_project``): the most, at most 12, with
+    k 2^(2 B + r_A + GAIN_WEIGHT_BITS - 1) inside int64 (|m_a| <= 2^B, |A*| <= 2^(r_A - 1), weights <= 2^16)."""
+    k = len(fmt.joints)
+    b = min(12, (62 - fmt.r_A - GAIN_WEIGHT_BITS + 1 - math.ceil(math.log2(k))) // 2)
+    if b < 4:
+        raise ValueError(f"r_A={fmt.r_A}: the gain's projection (null_gain 'pinv') would overflow int64; lower r_A "
+                         f"or learn with null_gain 'none'")
+    return b
 
 
 def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
@@ -510,6 +532,7 @@ class Learner:
         f = self.fmt
         corr = np.int64(TARGETS.index(cfg.target))
         cell = float(lscale) if lscale else LOG_CELL * ws.edge / max(cfg.shape)    # L of the log rule
+        grule = np.int64(LK.GAIN_PROJECT if cfg.null_gain == "pinv" else LK.GAIN_ADD)
         if cfg.mode == "int":
             _int_bounds_ok(f)
             if start is not None:
@@ -536,7 +559,9 @@ class Learner:
                 np.zeros((N, 3, k), dtype=np.int64), np.array(jshift, dtype=np.int64),
                 np.zeros((N if crit and cfg.null_gain != "none" else 0, k, 3), dtype=np.int64),
                 np.array(f.gain_shift, dtype=np.int64) - min(f.gain_shift), np.int64(max(jshift)),
-                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)), np.zeros(k, dtype=np.int64))
+                np.int64((1 << JF_BITS) - 1), np.int64(LK.rate_code(FORWARD_RATE, 1.0)), np.zeros(k, dtype=np.int64),
+                gain_rule=grule, gain_weights=gain_weights(f, "int"),
+                gain_bits=np.int64(gain_bits(f) if crit and cfg.null_gain == "pinv" else 12))
             if crit:
                 _int_bounds_ok(f, criterion=True, fmax=max(jshift))
         else:
@@ -556,7 +581,8 @@ class Learner:
                 np.int64(0), zk, zk, float(cell * cell), corr, float(cfg.guard_max), kgeom, np.zeros(k),
                 np.zeros((N, k)), np.int64(crit), float(explore), np.int64(0), np.ascontiguousarray(lims),
                 np.zeros((N, 3, k)), np.zeros(k, dtype=np.int64), np.zeros((N if crit and cfg.null_gain != "none" else 0, k, 3)),
-                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo)
+                np.zeros(k, dtype=np.int64), np.int64(0), 0.0, FORWARD_RATE, jlo,
+                gain_rule=grule, gain_weights=gain_weights(f, "float"))
         assert self.idx.coords is self.w       # the kernels move the prototypes of the index in place
         self.rest_moves = 0
         if crit and start is None:
@@ -627,9 +653,8 @@ class Learner:
                           -self.cfg.null_cap, self.cfg.null_cap)
         moved = limited != step
         U[moved] = limited[moved, None] * n[moved] / D[None, :]
-        if self.view.null_gain.shape[0] and self.t >= GAIN_START * self.cfg.steps:
-            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP) \
-                if self.cfg.null_gain == "derivative" else pinv_gain_target(A, n, D)
+        if self.cfg.null_gain == "derivative" and self.t >= GAIN_START * self.cfg.steps:
+            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
             if self.cfg.mode == "int":
                 f = self.fmt
                 UA = UA * (f.positions[0].scale * 2.0 ** min(f.gain_shift))

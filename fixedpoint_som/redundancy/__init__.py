@@ -11,4 +11,4 @@ from .table import (GAINS, DERIVATIVE_STEP, UnresolvedError, ResolvedTable, defa
                     table_blocked, quantise_resolved, keep_cells_within_limits)
 from .blocked import DEPTH as BLOCKED_DEPTH, blocked_neurons, link_reach  # noqa: F401
 from .spec import parse_prefer, load_obstacles, preference  # noqa: F401
-from .learned import learning_criterion, learn_resolved  # noqa: F401,E402
+from .learned import criterion_start, learning_criterion, learn_resolved  # noqa: F401,E402

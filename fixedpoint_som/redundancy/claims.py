@@ -574,27 +574,26 @@ LEARN_STARTS = ("seed", "optimum")
 or the criterion's own posture at the cube centre reached from it."""
 
 
-def learned_start(case, crit, start: str = "seed") -> np.ndarray:
-    """The posture (k,) every neuron of a learned table starts from: ``seed`` the case's seed posture (the converged
-    continuation's), ``optimum`` the criterion's posture at the cube centre resolved from it within the converged
-    tables' limits (:func:`inner_chain`): the side of the self-motion the converged table takes, where the seed is a
-    stationary point of the criterion (the Panda's seed, elbow in the vertical plane, for the energy)."""
+def learned_start(case, crit, start: str = "optimum") -> np.ndarray:
+    """The posture (k,) every neuron of a learned table starts from: ``optimum`` (the learner's own default,
+    :func:`fixedpoint_som.redundancy.criterion_start`) the criterion's posture at the cube centre resolved from the
+    case's seed posture within the converged tables' limits (:func:`inner_chain`), the side of the self-motion the
+    converged table takes; ``seed`` the case's seed posture itself (the converged continuation's start), where the
+    Panda's is a stationary point of the energy and of the obstacle's clearance (the learned neurons split both
+    ways round)."""
     if start == "seed":
         return np.asarray(case.seed, dtype=np.float64)
     if start == "optimum":
-        r = resolve_points(inner_chain(case.chain), np.array([case.centre], dtype=np.float64),
-                           np.array([case.seed], dtype=np.float64), crit)
-        if not r.solved.all():
-            raise ValueError(f"the criterion's posture at the cube centre of {case.name} is not reached from the seed")
-        return r.q[0]
+        from .learned import criterion_start
+        return criterion_start(k_workspace(case), crit, seed=case.seed, chain=inner_chain(case.chain))
     raise ValueError(f"unknown start {start!r}; choose {', '.join(LEARN_STARTS)}")
 
 
 def learned_table(case, n, crit, bits, mode: str = "int", seed: int = 0, steps: int | None = None,
-                  start: str = "seed", **config):
+                  start: str = "optimum", **config):
     """(KTable, LearnResult): the k-joint table learned with the robot in the loop and the criterion ``crit``
     (:func:`fixedpoint_som.redundancy.learn_resolved`, the changed (2.4)) on :func:`k_workspace`, every neuron started
-    from :func:`learned_start` (default the case's seed posture, the converged continuation's), n^3 neurons, ``steps`` learning steps (default
+    from :func:`learned_start` (default the criterion's posture at the cube centre), n^3 neurons, ``steps`` learning steps (default
     today's :data:`LEARNING_STEPS_PER_NEURON` per neuron), stored at ``bits`` = (r_w, r_theta, r_A) in ``mode`` (int or
     float) with learning seed ``seed``; ``config``: other LearnConfig fields (e.g. ``explore``).  The KTable answers by the integer lookup of the stored table (its ``blocked``
     flag set by ``learn_resolved`` when the criterion has obstacles)."""
@@ -658,7 +657,7 @@ def learned_ratio(claim, learned, converged, M) -> dict:
 
 
 def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAIMS, mode: str = "int",
-                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None, start: str = "seed",
+                    learn_seed: int = 0, steps: int | None = None, converged=None, progress=None, start: str = "optimum",
                     **config):
     """The learned counterpart of every claim: per claim the table :func:`learned_table` learns with the claim's
     criterion (:func:`claim_criterion`, the converged table's), answered by the integer lookup at the same targets

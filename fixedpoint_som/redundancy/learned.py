@@ -59,14 +59,38 @@ def resolved_neighbourhood(steps: int, share: float = NB_W_SHARE, start: float =
                          3.0)
 
 
+def criterion_start(ws, crit, seed=None, chain=None, arguments=None) -> np.ndarray:
+    """The posture (k,) every neuron of a learned table starts from by default: the criterion's posture at the cube
+    centre, resolved along the self-motion (:func:`fixedpoint_som.redundancy.resolve_points`) from ``seed`` (default
+    :func:`fixedpoint_som.redundancy.table.default_seed`, the held table's posture there, which the converged
+    continuation starts from) within the limits of ``chain`` (default the arm's table chain).  The learning's
+    criterion step is local (Newton's along each neuron's self-motion): started from a posture where the criterion
+    is stationary but not least -- the Panda's held posture, the elbow in the vertical plane, for the energy and an
+    obstacle above the elbow -- the neurons split both ways round and the learned table ends on neither side
+    (energy reduction 0.14-0.16 of the converged table's; started here, 1.02).  Raises ValueError where the
+    criterion's posture is not reached."""
+    from .selfmotion import resolve_points
+    from .table import default_seed
+    arm = ws.require_arm("learning a redundant table")
+    ch = arm.table_chain if chain is None else chain
+    q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)
+    r = resolve_points(ch, np.array([ws.centre], dtype=np.float64), np.array([q0]),
+                       make_criterion(crit, ch, **(arguments or {})))
+    if not r.solved.all():
+        raise ValueError(f"the criterion's posture at the cube centre is not reached from the seed posture "
+                         f"{np.round(q0, 4).tolist()}; give the learning a seed posture")
+    return r.q[0]
+
+
 def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_init: float = 0.0,
                    nb_w_share: float = NB_W_SHARE, nb_w_start: float = NB_W_START, **train_options):
     """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
     in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
     with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  ``seed``: the
     posture (k,) every neuron starts from (``cfg.rest_pose`` if given, else :func:`default_seed`, the held
-    table's posture at the cube centre, as :func:`build_resolved` starts its continuation): it names the
-    branch, as far as the learning keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
+    table's posture at the cube centre, as :func:`build_resolved` starts its continuation; the criterion's
+    posture there, :func:`criterion_start`, when neither is given): it names the branch, as far as the learning
+    keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
     gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
     exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` (from ``nb_w_start``, over
     ``nb_w_share`` of the steps) when ``cfg`` has today's default one (a neighbourhood the caller chose is kept).  A criterion with
@@ -87,8 +111,8 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     if cfg.nb_w == default_schedules(cfg.shape, cfg.steps)["nb_w"]:
         cfg = dataclasses.replace(cfg, nb_w=resolved_neighbourhood(cfg.steps, nb_w_share, nb_w_start))
     if seed is not None or cfg.rest_pose is None:
-        from .table import default_seed
-        q0 = default_seed(ws) if seed is None else np.asarray(seed, dtype=np.float64).reshape(arm.k)
+        q0 = criterion_start(ws, crit, arguments=arguments) if seed is None \
+            else np.asarray(seed, dtype=np.float64).reshape(arm.k)
         cfg = dataclasses.replace(cfg, rest_pose=tuple(float(v) for v in q0))
     from .table import criterion_obstacles, table_blocked
     made = make_criterion(crit, arm.table_chain, **(arguments or {}))

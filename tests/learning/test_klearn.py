@@ -85,10 +85,11 @@ def _learner(mode, **kw):
 X = WS4.origin + WS4.edge * np.random.default_rng(5).random((300, 3))
 
 
-@pytest.mark.parametrize("rounding,eta,gain", [("stochastic", 1.0, False), ("nearest", 1.0, False),
-                                               ("floor", 1.0, False), ("stochastic", 0.0, False),
-                                               ("nearest", 0.0, False), ("stochastic", 1.0, True),
-                                               ("nearest", 1.0, True)])
+@pytest.mark.parametrize("rounding,eta,gain", [("stochastic", 1.0, "none"), ("nearest", 1.0, "none"),
+                                               ("floor", 1.0, "none"), ("stochastic", 0.0, "none"),
+                                               ("nearest", 0.0, "none"), ("stochastic", 1.0, "derivative"),
+                                               ("nearest", 1.0, "derivative"), ("stochastic", 1.0, "pinv"),
+                                               ("nearest", 1.0, "pinv"), ("floor", 1.0, "pinv")])
 def test_k4_integer_kernel_matches_reference(rounding, eta, gain, monkeypatch):
     import fixedpoint_som.learning.motor as M
     monkeypatch.setattr(M, "GAIN_START", 0.0)     # the gain's correction from the start of this short run
@@ -99,9 +100,12 @@ def test_k4_integer_kernel_matches_reference(rounding, eta, gain, monkeypatch):
         lr.refresh_null_target()             # step 150 refreshes anyway (refresh = 150): U is this one
         null = {"U": v.null_target.tolist(), "limits": v.limits.tolist(), "bits": int(v.null_bits),
                 "J": v.Jf.tolist(), "jshift": v.jshift.tolist(), "jmax": int(v.jmax), "G": int(v.jrate),
-                "UA": v.null_gain.tolist() if gain else None, "ashift": v.ashift.tolist()}
+                "UA": v.null_gain.tolist() if gain == "derivative" else None, "ashift": v.ashift.tolist(),
+                "project": (v.gain_weights[0].tolist(), v.gain_weights[1].tolist(), int(v.gain_bits))
+                if gain == "pinv" else None}
         assert np.abs(v.Jf).max() > 0 and np.abs(v.null_target).max() > 0
-        assert not gain or np.abs(v.null_gain).max() > 0
+        assert gain != "derivative" or np.abs(v.null_gain).max() > 0
+        assert gain != "pinv" or (int(v.gain_rule) == 1 and v.gain_weights.min() > 0)
     else:
         null = None
     w, th, A = lr.w.tolist(), lr.th.tolist(), lr.A.tolist()
@@ -124,7 +128,7 @@ def test_k4_criterion_changes_the_integer_state():
     assert not np.array_equal(a.th, b.th)
 
 
-@pytest.mark.parametrize("eta,gain", [(1.0, False), (0.0, False), (1.0, True)])
+@pytest.mark.parametrize("eta,gain", [(1.0, "none"), (0.0, "none"), (1.0, "derivative"), (1.0, "pinv")])
 def test_k4_float_kernel_matches_reference(eta, gain, monkeypatch):
     import fixedpoint_som.learning.motor as M
     monkeypatch.setattr(M, "GAIN_START", 0.0)
@@ -134,7 +138,7 @@ def test_k4_float_kernel_matches_reference(eta, gain, monkeypatch):
     if eta:
         lr.refresh_null_target()
         null = {"U": v.null_target.copy(), "limits": v.limits, "J": v.Jf.copy(), "G": v.jrate,
-                "UA": v.null_gain.copy() if gain else None}
+                "UA": v.null_gain.copy() if gain == "derivative" else None, "project": gain == "pinv"}
     else:
         null = None
     w, th, A = lr.w.copy(), lr.th.copy(), lr.A.copy()
@@ -162,10 +166,11 @@ def test_criterion_lowers_the_cost_with_the_same_steps():
     assert dc.mean() < 0.2 * dp.mean() and dc.max() < 0.5 * dp.max()
     e = [np.linalg.norm(ARM4.table_fk(q) - x, axis=1) for q in (qp, qc)]
     assert e[1].mean() < 2.0 * e[0].mean()
-    # the gain's own correction keeps the answers inside each cell on the criterion's postures too
+    # the gain's own correction keeps the answers inside each cell on the criterion's postures too (0.82x the
+    # pinv gain's mean deviation here)
     followed = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="int", seed=0,
                                                null_gain=True), "posture", arguments=SHOULDER).table
-    assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.7 * dc.mean()
+    assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.9 * dc.mean()
 
 
 @pytest.mark.parametrize("mode", ["int", "float"])
@@ -323,20 +328,53 @@ def test_learned_cells_stay_inside_the_limits(monkeypatch):
     assert flagged() > 0.01
 
 
-def test_pinv_gain_target_removes_the_null_part():
-    """null_gain 'pinv': the step n sigma_j (the kernel's projection of UA_j onto n) takes each gain column's
-    component along the self-motion n to 0; the default of a criterion's run, True and False the other two."""
-    from fixedpoint_som.learning.motor import pinv_gain_target
+def test_gain_projection_weights_are_the_rad_metric():
+    """null_gain 'pinv': the kernel's gain_project removes A*'s null part in the joints' rad metric -- its integer
+    formula (as tests/naive/learning.py computes it) with motor.gain_weights, on gain codes of a k-joint format with
+    unequal joint LSBs and gain shifts, leaves each column's component along the self-motion at 0 in rad."""
+    from fixedpoint_som.learning.motor import gain_bits, gain_weights
+    f = k_joint_format(WS4, 16, 16, 16)
+    D = np.array([j.scale for j in f.joints])
+    assert np.ptp(D) > 0 and len(set(f.gain_shift)) > 1       # the metric matters here
+    W0, W1 = gain_weights(f, "int").tolist()
+    gb, ash = gain_bits(f), [s - min(f.gain_shift) for s in f.gain_shift]
+    unit = np.array([f.gain_scale(a) for a in range(4)])      # rad/m per gain code of row a
     rng = np.random.default_rng(0)
-    n = rng.normal(size=(5, 4))
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    A = rng.normal(size=(5, 4, 3))
-    D = np.array([1e-3, 2e-3, 5e-4, 1e-3])
-    UA = pinv_gain_target(A, n, D)
-    step = np.einsum("na,naj->nj", n / D, UA)[:, None, :] * (n / D)[:, :, None] / ((n / D) ** 2).sum(1)[:, None, None]
-    after = A + step * D[None, :, None]                      # the kernel's step in joint units, back in rad/m
-    np.testing.assert_allclose(np.einsum("na,naj->nj", n, after), 0.0, atol=1e-12)
+    for _ in range(20):
+        n = rng.normal(size=4)
+        n /= np.linalg.norm(n)
+        m = [int(v) for v in np.rint(n / D / np.abs(n / D).max() * 2 ** gb)]   # joint codes, gb bits
+        A = [[int(v) for v in row] for row in rng.integers(-2 ** 13, 2 ** 13, size=(4, 3))]
+        den = sum(W1[a] * m[a] * m[a] for a in range(4))
+        for j in range(3):
+            num = sum(W0[b] * m[b] * A[b][j] for b in range(4))
+            col = [A[a][j] - round(m[a] * num / den) * 2 ** ash[a] for a in range(4)]
+            rad = np.array(col) * unit
+            before = np.array([A[a][j] for a in range(4)]) * unit
+            assert abs(n @ rad) < 1e-3 * np.abs(before).max() + 2 * unit.max()   # null part gone (to rounding)
+            assert np.abs(rad - before - n * (n @ (rad - before))).max() < 2 * unit.max()   # moved along n only
+
+
+def test_null_gain_modes():
+    """The default of a criterion's run is 'pinv'; True and False name the other two."""
     assert LearnConfig().null_gain == "pinv" and LearnConfig(null_gain=True).null_gain == "derivative"
     assert LearnConfig(null_gain=False).null_gain == "none"
     with pytest.raises(ValueError, match="null_gain"):
         LearnConfig(null_gain="sideways")
+
+
+def test_a_criterion_run_starts_at_the_criterion_posture_of_the_cube_centre():
+    """learn_resolved without a seed posture starts every neuron at redundancy.criterion_start: the criterion's
+    posture at the cube centre, from the held table's posture there (lower criterion, the same point); a seed
+    posture given is kept."""
+    from fixedpoint_som.redundancy import criterion_start, default_seed, learning_criterion
+    cfg = LearnConfig(shape=(2, 2, 2), steps=50, mode="int", seed=0)
+    q0 = criterion_start(WS4, "posture", arguments=SHOULDER)
+    rest = learn_resolved(WS4, cfg, "posture", arguments=SHOULDER).table.meta["learning"]["rest_pose"]
+    np.testing.assert_allclose(rest, q0, rtol=0, atol=1e-15)
+    held = default_seed(WS4)
+    c = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
+    assert c(q0[None])[0][0] < 0.01 * c(held[None])[0][0]
+    np.testing.assert_allclose(ARM4.table_fk(q0[None])[0], WS4.centre, atol=1e-9)
+    kept = learn_resolved(WS4, cfg, "posture", arguments=SHOULDER, seed=held).table.meta["learning"]["rest_pose"]
+    np.testing.assert_allclose(kept, held, rtol=0, atol=0)

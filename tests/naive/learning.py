@@ -191,10 +191,28 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
             return tst, ast
         step = [div_round(m[a] * dot, nn, mode, bits(key, 32 * N + 5 * K + a)) for a in range(K)]
         lim = null["limits"]
-        for a in range(K):
-            if (step[a] > 0 and tst[a] + step[a] > lim[a][1]) or (step[a] < 0 and tst[a] + step[a] < lim[a][0]):
+        made = not any((step[a] > 0 and tst[a] + step[a] > lim[a][1]) or (step[a] < 0 and tst[a] + step[a] < lim[a][0])
+                       for a in range(K))
+        if made:
+            tst = [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
+        if null.get("project") is not None:
+            # pinv: A*'s null part removed in the rad metric (weights W0, W1), m to at most gbits bits
+            W0, W1, gb = null["project"]
+            top = max(abs(v).bit_length() for v in m)
+            mg = [shift_round(v, top - gb, "nearest") if top > gb else v for v in m]
+            den = sum(W1[a] * mg[a] * mg[a] for a in range(K))
+            if den <= 0:
                 return tst, ast
-        tst = [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
+            ast = [row[:] for row in ast]
+            sh = null["ashift"]
+            for j in range(3):
+                num = sum(W0[b] * mg[b] * ast[b][j] for b in range(K))
+                for a in range(K):
+                    d = div_round(mg[a] * num, den, mode, bits(key, 32 * N + 12 * K + 3 * a + j))
+                    ast[a][j] = clamp(ast[a][j] - d * (1 << sh[a]), amin, amax)
+            return tst, ast
+        if not made:
+            return tst, ast
         if null.get("UA") is not None:
             UA, sh = null["UA"][c], null["ashift"]
             ast = [row[:] for row in ast]
@@ -340,8 +358,12 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
             step = n * (n @ null["U"][c]) / (n @ n)
             new = tst + step
             lim = null["limits"]
-            if not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any():
+            made = not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any()
+            if made:
                 tst = np.minimum(np.maximum(new, lo), hi)
+            if null.get("project"):            # pinv: A*'s null part removed (rad metric)
+                ast = ast - np.outer(n, n @ ast) / (n @ n)
+            elif made:
                 if null.get("UA") is not None:
                     ast = ast.copy()
                     for j in range(3):

@@ -140,6 +140,7 @@ def test_the_learned_start_at_the_optimum_reaches_the_centre_with_a_lower_criter
     q = learned_start(px150, crit, "optimum")
     assert np.linalg.norm(px150.chain.fk(q[None])[0] - np.asarray(px150.centre)) < 1e-6
     assert crit.evaluate(px150.chain, q[None])[0][0] < crit.evaluate(px150.chain, np.asarray(px150.seed)[None])[0][0]
-    assert np.array_equal(learned_start(px150, crit), np.asarray(px150.seed))
+    assert np.array_equal(learned_start(px150, crit, "seed"), np.asarray(px150.seed))
+    assert np.array_equal(learned_start(px150, crit), q)            # the default: the learner's own
     with pytest.raises(ValueError, match="choose seed, optimum"):
         learned_start(px150, crit, "centre")
