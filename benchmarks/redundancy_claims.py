@@ -2,7 +2,8 @@
 chose, against the three-joint table that holds the extra joint (fixedpoint_som.redundancy.claims).
 
 Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4]
-        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--start seed|optimum] [--explore RAD]]
+        [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--start seed|optimum] [--explore RAD]
+        [--null-gain pinv|derivative|none]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
@@ -111,7 +112,9 @@ def report_learned(r) -> str:
         """The learned table's errors, joint limits, lookup flags and Theta_c against the criterion's own posture."""
         return (f"e_max {f.get('e_max_mm', float('nan')):.3f} mm, outside limits {f['outside_limits']}, flagged by the "
                 f"lookup {f['flagged']} ({100 * f['flagged'] / r['targets']:.2f} %: saturated at a limit); Theta_c off the criterion's posture at its own prototype max "
-                f"{f['offset_max_deg']:.2f} deg, mean {f['offset_mean_deg']:.2f} deg")
+                f"{f['offset_max_deg']:.2f} deg, mean {f['offset_mean_deg']:.2f} deg; A_c's null part (J^+'s: 0) median "
+                f"{f['gain_null_median']:.3f}, max {f['gain_null_max']:.3f} rad/m, |J A_c - I| median "
+                f"{f['gain_inverse_median']:.3f}, max {f['gain_inverse_max']:.3f}")
     if "expected" in r:
         c, f, k = r["expected"], r["expected"]["learned"], cv["expected"]
         lines.append(f"    expected angle: mean / max deviation learned {f['mean_deg']:.2f} / {f['max_deg']:.2f} deg, "
@@ -157,6 +160,8 @@ def main(argv=None):
     ap.add_argument("--start", default="optimum", choices=LEARN_STARTS,
                     help="where the learned neurons start (--learned): the case's seed posture, or the criterion's "
                          "posture at the cube centre")
+    ap.add_argument("--null-gain", default=None, choices=("pinv", "derivative", "none"),
+                    help="what the learning does to the gain's null part (--learned; default the learner's own, pinv)")
     ap.add_argument("--explore", type=float, default=None,
                     help="the learner's fine-move exploration (rad; --learned; default the learner's own)")
     a = ap.parse_args(argv)
@@ -178,7 +183,8 @@ def main(argv=None):
                 t0 = time.perf_counter()
                 lr = measure_learned(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b, mode=a.mode,
                                      learn_seed=ls, converged=r, start=a.start,
-                                     **({} if a.explore is None else {"explore": a.explore}))
+                                     **({} if a.explore is None else {"explore": a.explore}),
+                                     **({} if a.null_gain is None else {"null_gain": a.null_gain}))
                 print(report_learned(lr) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(machine())
 

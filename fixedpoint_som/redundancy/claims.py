@@ -621,6 +621,18 @@ def prototype_offset(case, crit, w, theta) -> dict:
             "offset_unsolved": int((~r.converged).sum())}
 
 
+def gain_null_part(case, theta, A) -> dict:
+    """How far a learned table's gains are from J^+ along the self-motion: per neuron the largest |n . A_c[:, j]|
+    (rad/m) over the columns, n the unit self-motion of the arm's own Jacobian at Theta_c (N, k) (the converged
+    ``pinv`` table's is 0); its median and max over the neurons, and the median and max of |J A_c - I|."""
+    J = case.chain.jacobian(theta)
+    n = np.linalg.svd(J)[2][:, -1, :]
+    part = np.abs(np.einsum("na,naj->nj", n, A)).max(axis=1)
+    inv = np.abs(np.einsum("nbk,nkj->nbj", J, A) - np.eye(3)).max(axis=(1, 2))
+    return {"gain_null_median": float(np.median(part)), "gain_null_max": float(part.max()),
+            "gain_inverse_median": float(np.median(inv)), "gain_inverse_max": float(inv.max())}
+
+
 def learned_ratio(claim, learned, converged, M) -> dict:
     """The learned table's figure of a claim against the converged table's, the way that is meaningful for it
     (``ratios``), and what is not within :data:`RATIO_GOAL` (``why``, empty when it is): ``expected`` mean and max deviation learned / converged (<= 1.2);
@@ -664,7 +676,8 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
     (:func:`targets`, ``M``, ``seed``) and bits as the converged table of :func:`measure` (``converged``: its result
     at the same n, M, seed and bits; measured here if None), with the same figures (:func:`claim_figures`), the
     ratio to the converged table's (:func:`learned_ratio`), the learned Theta_c's distance to the criterion's
-    posture at its own prototype (:func:`prototype_offset`), ``holds``: the ratio within the goal (``ratio_holds``)
+    posture at its own prototype (:func:`prototype_offset`), the gains' null part and |J A_c - I|
+    (:func:`gain_null_part`), ``holds``: the ratio within the goal (``ratio_holds``)
     and no answer outside a joint's limits (the converged tables keep theirs inside; ``why`` says what fails), the lookup's status flags other than BLOCKED
     (``flagged``) and for an obstacle the blocked neurons (``learn_resolved``'s flag, refused through the lookup's
     STATUS_BLOCKED).  ``steps`` against today's learning of the held table (:data:`LEARNING_STEPS_PER_NEURON` per
@@ -689,7 +702,8 @@ def measure_learned(case, n=8, M=100_000, seed=5, bits=(16, 16, 16), claims=CLAI
         t0 = time.perf_counter()
         tb, lr = learned_table(case, n, crit, bits, mode, learn_seed, T, start, **config)
         q, refused = tb.answer_refused(x)
-        fig = claim_figures(case, claim, crit, x, q, refused) | prototype_offset(case, crit, lr.w, lr.theta)
+        fig = (claim_figures(case, claim, crit, x, q, refused) | prototype_offset(case, crit, lr.w, lr.theta)
+               | gain_null_part(case, lr.theta, lr.A))
         fig["flagged"] = int(np.count_nonzero(tb.status & (0xFF ^ STATUS_BLOCKED)))
         if claim in ("obstacle", "post"):
             fig |= {"blocked_neurons": int(tb.blocked.sum()) if tb.blocked is not None else 0, "neurons": len(tb.w),

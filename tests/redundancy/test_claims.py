@@ -37,6 +37,18 @@ def test_the_resolved_gain_is_a_right_inverse_and_answers_stay_in_the_limits(px1
     assert np.all(tb.theta - reach >= lim[:, 0]) and np.all(tb.theta + reach <= lim[:, 1])
 
 
+def test_the_gain_null_part_is_zero_for_the_converged_pinv_gain_and_not_for_another_right_inverse(px150):
+    from fixedpoint_som.redundancy.claims import gain_null_part
+    tb, _ = resolved_table(px150, 3, "margin")
+    g = gain_null_part(px150, tb.theta, tb.A)
+    assert g["gain_null_max"] < 1e-9 and g["gain_inverse_max"] < 1e-9
+    J = px150.chain.jacobian(tb.theta)
+    n = np.linalg.svd(J)[2][:, -1, :]
+    other = tb.A + 0.5 * n[:, :, None] * np.ones((1, 1, 3))       # still a right inverse, with a null part 0.5
+    g = gain_null_part(px150, tb.theta, other)
+    assert g["gain_null_median"] == pytest.approx(0.5) and g["gain_inverse_max"] < 1e-9
+
+
 @pytest.mark.parametrize("make", [lambda: px150_case(URDF), panda4_case], ids=["px150", "panda4"])
 def test_claims_on_a_small_lattice(make):
     case = make()
