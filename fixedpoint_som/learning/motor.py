@@ -56,14 +56,14 @@ LOG_CELL = 0.5
 
 
 NULL_GAINS = ("pinv", "derivative", "none")
-"""What a criterion's run does to the gain's null part (its component along the self-motion), from
-:data:`GAIN_START` of the run on: ``pinv`` (the default) removes it from the winner's estimate A*_c on every step
-(``_kernels.gain_project``, in the joints' rad metric), so that A_c tends to the converged table's ``pinv`` gain
-J^+: the exploring fine move's joint noise falls along the self-motion too, and the fine move's estimate (2.4)
-takes it into A*_c's null part on every step (on the Panda's 37.5 mm cells the null part left was 0.15-0.2 rad/m
-at the median and answered each cell with postures off the criterion's; removed, 0.02 rad/m); ``derivative`` steps
-it towards the criterion's own derivative along x (:func:`null_gain_target`, the ``derivative`` gain's
-counterpart; True); ``none`` leaves it to the fine move (False)."""
+"""What a criterion's run does to the gain's null part (its component along the self-motion): ``pinv`` (the
+default) removes it from the winner's estimate A*_c on every step (``_kernels.gain_project``, in the joints' rad
+metric), so that A_c tends to the converged table's ``pinv`` gain J^+: the exploring fine move's joint noise falls
+along the self-motion too, and the fine move's estimate (2.4) takes it into A*_c's null part on every step (on the
+Panda's 37.5 mm cells the null part left was 0.15-0.2 rad/m at the median and answered each cell with postures off
+the criterion's; removed on every step, 0.02 rad/m); ``derivative`` steps it, from :data:`GAIN_START` of the run on,
+towards the criterion's own derivative along x (:func:`null_gain_target`, the ``derivative`` gain's counterpart;
+True); ``none`` leaves it to the fine move (False)."""
 
 
 @dataclass(frozen=True)
@@ -272,10 +272,7 @@ def k_joint_format(ws: Workspace, r_w: int, r_theta: int, r_A: int) -> TableForm
 
 
 GAIN_START = 0.5
-"""The gain's correction begins at this share of the run's steps (the map and the postures settled first): the
-projection along the learned self-motion needs the learned forward Jacobian; from the first step (when every
-neuron's J_c is still the rest pose's) 11 of the Panda's 512 neurons ended with |J A_c - I| of 0.2-0.66 (the integer
-learner, the obstacle criterion; e_max 10-22 mm), from half the run on at most 0.09."""
+"""The gain's correction begins at this share of the run's steps (the map and the postures settled first)."""
 GAIN_CAP = 2.0
 """The gain's null part is kept within this many times its part off the self-motion (null_gain_target)."""
 JF_BITS = 18
@@ -535,7 +532,7 @@ class Learner:
         f = self.fmt
         corr = np.int64(TARGETS.index(cfg.target))
         cell = float(lscale) if lscale else LOG_CELL * ws.edge / max(cfg.shape)    # L of the log rule
-        grule = np.int64(LK.GAIN_ADD)        # pinv: GAIN_PROJECT from GAIN_START on (refresh_null_target)
+        grule = np.int64(LK.GAIN_PROJECT if cfg.null_gain == "pinv" else LK.GAIN_ADD)
         if cfg.mode == "int":
             _int_bounds_ok(f)
             if start is not None:
@@ -668,10 +665,6 @@ class Learner:
             lim = float(1 << self.fmt.r_theta)
             U = np.rint(np.clip(U, -lim, lim)).astype(np.int64)
         self.view.null_target[...] = U
-        if self.cfg.null_gain == "pinv":     # A*_c's null part removed from GAIN_START of the run on
-            rule = np.int64(LK.GAIN_PROJECT if self.t >= GAIN_START * self.cfg.steps else LK.GAIN_ADD)
-            if self.view.gain_rule != rule:
-                self.view = self.view._replace(gain_rule=rule)
         self._refreshed = True
 
     def rest_forward(self, delta: float) -> np.ndarray:
