@@ -16,8 +16,8 @@ Arm: the PincherX 150 (tests/redundancy/px150.dh), its default cube; criterion: 
                       at the cube centre with the wrist at w (--wrist: the branch);
   changed (2.4), wrist w, gain: the four joints learned with the criterion's null-space term
                       (``fixedpoint_som.redundancy.learn_resolved``) from the same seed posture, the gain's null
-                      part driven to J^+'s (``null_gain`` ``pinv``, the default) or to the criterion's
-                      derivative (``derivative``), each against the converged table of that gain, for
+                      part removed on every step (``null_gain`` ``pinv``, the default) or driven to the
+                      criterion's derivative (``derivative``), each against the converged table of that gain, for
                       --fractions of today's steps; the branch column says which side of the wrist its neurons
                       ended on.
 

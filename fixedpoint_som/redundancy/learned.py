@@ -87,10 +87,10 @@ def learn_resolved(ws, cfg, crit, arguments=None, density=None, seed=None, a_ini
     """Learn the table of the workspace arm's k table joints (``ArmModel.with_table_joints``, k = 4) with the robot
     in the loop and the criterion ``crit`` (:func:`learning_criterion`): :func:`fixedpoint_som.learning.train`
     with the changed (2.4) (``cfg.eta`` 0 is taken as 1, a Newton step along the self-motion).  ``seed``: the
-    posture (k,) every neuron starts from (``cfg.rest_pose`` if given, else :func:`default_seed`, the held
-    table's posture at the cube centre, as :func:`build_resolved` starts its continuation; the criterion's
-    posture there, :func:`criterion_start`, when neither is given): it names the branch, as far as the learning
-    keeps it (the benchmark reports the branch it ends on).  ``a_init``: the
+    posture (k,) every neuron starts from (``cfg.rest_pose`` if given, else :func:`criterion_start`, the
+    criterion's posture at the cube centre resolved from the held table's posture there, where
+    :func:`build_resolved` starts its continuation): it names the branch, as far as the learning keeps it (the
+    benchmark reports the branch it ends on).  ``a_init``: the
     gains' initial spread (rad/m; replaces ``cfg.a_init``): 0 by default, so that A_c is learned from the
     exploring fine move alone.  The (2.2) neighbourhood: :func:`resolved_neighbourhood` (from ``nb_w_start``, over
     ``nb_w_share`` of the steps) when ``cfg`` has today's default one (a neighbourhood the caller chose is kept).  A criterion with

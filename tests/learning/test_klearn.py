@@ -166,11 +166,11 @@ def test_criterion_lowers_the_cost_with_the_same_steps():
     assert dc.mean() < 0.2 * dp.mean() and dc.max() < 0.5 * dp.max()
     e = [np.linalg.norm(ARM4.table_fk(q) - x, axis=1) for q in (qp, qc)]
     assert e[1].mean() < 2.0 * e[0].mean()
-    # the gain's own correction keeps the answers inside each cell on the criterion's postures too (0.82x the
-    # pinv gain's mean deviation here)
+    # the gain's own correction keeps the answers inside each cell on the criterion's postures too: 0.82x the
+    # mean deviation of the pinv gain, whose null part is removed on every step (0.97x the fine move alone's)
     followed = learn_resolved(WS4, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode="int", seed=0,
                                                null_gain=True), "posture", arguments=SHOULDER).table
-    assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.9 * dc.mean()
+    assert np.abs(lookup(followed, x)[0][:, 1]).mean() < 0.85 * dc.mean()
 
 
 @pytest.mark.parametrize("mode", ["int", "float"])
