@@ -76,7 +76,8 @@ splitmix64(splitmix64(splitmix64(s) + t) + e) with e = 32 q + slot for
 neuron q (slots 0-2 w, 3 .. 2 + k Theta, 3 + k .. 2 + 4k A: 3-5 and 6-14 for k = 3; k <= 7) and
 e = 32 N + ... for the winner's estimates: 3 a + b the A* divisions, 3 k + a the log rule's Theta*,
 4 k + a the exploration, 5 k + a the null step, 6 k + 3 a + b and 9 k + 3 a + b the forward
-Jacobian, 12 k + 3 a + j the gain's null step.  The same seed gives the same table whatever the thread
+Jacobian, 12 k + 3 a + j the gain's null step (a self-motion's further directions i = 1 .. k - 4:
+20 k + 4 k (i - 1) + a the null step, + k + 3 a + j the gain's).  The same seed gives the same table whatever the thread
 count (the learner itself is sequential).  The criterion's data U, UA are integers (joint codes;
 codes per position LSB times 2^min s) computed by the caller from the decoded table; every operation on
 them in the step is integer, rounded by the run's rule (the null vector's normalisation to nearest).
@@ -825,94 +826,221 @@ def mnull(J, c, a):
 
 GAIN_ADD = 0
 GAIN_PROJECT = 1
+ORTHO_BITS = 19
+"""Integer directions of a self-motion of more than one dimension (k > 4) are orthogonalised at most this many
+bits wide: a fraction-free Gram-Schmidt step (e . e) m - (e . m) e stays within 2 k 2^(3 B) < 2^62 for k <= 7."""
+
+
+def _basis_scale_float(v, bits):
+    top = 0.0
+    for a in range(v.shape[0]):
+        top = max(top, abs(v[a]))
+    if top > 0:
+        for a in range(v.shape[0]):
+            v[a] = v[a] / top
+
+
+@arithmetic(_gain_scale_int, _basis_scale_float)
+def basis_scale(v, bits):
+    """A direction of a self-motion of more than one dimension brought to at most ``bits`` bits before and between
+    the orthogonalisation's steps (integer: :func:`gain_scale`, nearest; float: divided by its largest |entry|, so
+    that the fraction-free steps neither overflow nor underflow)."""
+
+
+@njit(cache=True, inline="always")
+def subset_null(J, c, i0, i1, i2, i3, v):
+    """v = the null vector of the columns i0 < i1 < i2 < i3 of J_c (3 x k), zero elsewhere: entry i_p is (-1)^p
+    times the 3 x 3 minor of the other three (for k = 4, columns 0-3: :func:`mnull`'s)."""
+    for a in range(v.shape[0]):
+        v[a] = 0
+    v[i0] = minor3(J, c, i1, i2, i3)
+    v[i1] = -minor3(J, c, i0, i2, i3)
+    v[i2] = minor3(J, c, i0, i1, i3)
+    v[i3] = -minor3(J, c, i0, i1, i2)
 
 
 @text(inline="always")
-def gain_project(m, ast, wts, gbits, ashift, mode, key, ev, amin, amax):
-    """A*_c's null part removed (``null_gain`` ``pinv``): each column A*_c[:, j] minus its component along the
-    self-motion m (k joint codes or rad) in the joints' own metric (rad), so that A_c, which (2.4) moves towards
-    A*_c, tends to the minimum-norm inverse J^+ however the fine move's exploration falls along the self-motion.
+def orthogonalise(E, d, wts, bits):
+    """E[0:d] made mutually orthogonal in the metric diag(``wts``) by fraction-free Gram-Schmidt:
+    e_i = (e_l . e_l) e_i - (e_l . e_i) e_l for l < i (weighted dots), each result brought to at most ``bits``
+    bits (:func:`basis_scale`): orthogonal to within that rounding (integer: 2^-bits of its size).
+    Overflow (integer): |e| < 2^bits, wts <= 2^16, k <= 7: each term <= k 2^(3 bits + 16)."""
+    K = E.shape[1]
+    for i in range(1, d):
+        for l in range(i):
+            ll = wts[0] * E[l, 0] * E[l, 0]
+            li = wts[0] * E[l, 0] * E[i, 0]
+            for a in range(1, K):
+                ll += wts[a] * E[l, a] * E[l, a]
+                li += wts[a] * E[l, a] * E[i, a]
+            if ll <= 0:
+                continue
+            for a in range(K):
+                E[i, a] = ll * E[i, a] - li * E[l, a]
+            basis_scale(E[i], bits)
+
+
+@text(inline="always")
+def null_basis(J, c, shifts, bits, E, ones):
+    """The self-motion's directions at the winner: d = k - 3 vectors E[0:d] (joint codes; float: rad) spanning the
+    null space of the learned forward Jacobian J_c (3 x k, :func:`forward_step`), mutually orthogonal in the
+    codes' metric; returns d, or 0 while J_c has rank < 3 (before it is learned: J_c = 0).
+
+    k = 4: the one null vector m_i = (-1)^i times the 3 x 3 minor of J_c without column i (integer: exact), then
+    :func:`null_scale` (the joint codes' coordinates, at most ``bits`` bits).  k > 4: the pivots are the three
+    columns of the largest |minor| (the first in lexicographic order); for each other column j the null vector
+    of the four columns pivots + {j} (:func:`subset_null`; nonzero at j, so the k - 3 are independent), each by
+    :func:`null_scale` and brought to at most :data:`ORTHO_BITS` bits, then :func:`orthogonalise` (``ones``: k
+    unit weights).  The entries of J_c below 2^JF_BITS keep every minor exact in int64."""
+    K = E.shape[1]
+    if K == 4:
+        for a in range(4):
+            E[0, a] = mnull(J, c, a)
+        null_scale(E[0], shifts, bits)
+        return 1
+    best = abs(minor3(J, c, 0, 1, 2))
+    p0, p1, p2 = 0, 1, 2
+    for i0 in range(K):
+        for i1 in range(i0 + 1, K):
+            for i2 in range(i1 + 1, K):
+                v = abs(minor3(J, c, i0, i1, i2))
+                if v > best:
+                    best, p0, p1, p2 = v, i0, i1, i2
+    if best <= 0:
+        return 0
+    ob = min(bits, ORTHO_BITS)
+    d = 0
+    for j in range(K):
+        if j == p0 or j == p1 or j == p2:
+            continue
+        if j < p0:
+            subset_null(J, c, j, p0, p1, p2, E[d])
+        elif j < p1:
+            subset_null(J, c, p0, j, p1, p2, E[d])
+        elif j < p2:
+            subset_null(J, c, p0, p1, j, p2, E[d])
+        else:
+            subset_null(J, c, p0, p1, p2, j, E[d])
+        null_scale(E[d], shifts, bits)
+        basis_scale(E[d], ob)
+        d += 1
+    orthogonalise(E, d, ones, ob)
+    return d
+
+
+@njit(cache=True, inline="always")
+def null_event(i, K, a, first):
+    """The rounding event of joint a's quotient along self-motion direction i: ``first`` + a for the first
+    direction (k = 4: the events as they were), 20 k + 4 k (i - 1) + a for the further ones (k <= 7)."""
+    if i == 0:
+        return first + a
+    return 20 * K + 4 * K * (i - 1) + a
+
+
+@text(inline="always")
+def gain_project(E, d, ast, wts, gbits, ashift, mode, key, ev, amin, amax):
+    """A*_c's null part removed (``null_gain`` ``pinv``): each column A*_c[:, j] minus its component in the
+    self-motion E[0:d] (:func:`null_basis`; joint codes or rad) in the joints' own metric (rad), so that A_c,
+    which (2.4) moves towards A*_c, tends to the minimum-norm inverse J^+ however the fine move's exploration
+    falls along the self-motion.
 
     In joint codes (integer) the metric is diag(D_a^2), D_a the joint LSBs (rad), and a gain code of row a is
-    D_a / (P 2^s_a) rad/m (P the position LSB, s_a the gain shift): with m brought to at most ``gbits`` bits
-    (:func:`gain_scale`), den = sum_a W1_a m_a^2, num_j = sum_b W0_b m_b A*_bj and
-    A*_aj -= (m_a num_j / den) 2^(s_a - min s), the quotient by :func:`quotient` (events ev + 12 k + 3 a + j),
-    saturated; ``wts`` = (W0, W1): W1_a = round(2^16 D_a^2 / max D^2), W0_a = round(2^16 D_a^2 2^-(s_a - min s) /
-    max D^2) (``motor.gain_weights``).  Float: m in rad, the weights ones, no shifts.  Overflow: |m_a| <= 2^gbits,
-    |A*| <= 2^(r_A - 1), W <= 2^16, so |m_a num_j| <= k 2^(2 gbits + r_A + 15) < 2^63 (``motor.gain_bits``).
+    D_a / (P 2^s_a) rad/m (P the position LSB, s_a the gain shift).  Each direction m = E[i] is brought to at most
+    ``gbits`` bits (:func:`gain_scale`) and, for d > 1, the d are orthogonalised again in the weights W1
+    (:func:`orthogonalise`); then for each m in turn den = sum_a W1_a m_a^2, num_j = sum_b W0_b m_b A*_bj and
+    A*_aj -= (m_a num_j / den) 2^(s_a - min s), the quotient by :func:`quotient` (events ev + 12 k + 3 a + j for
+    the first direction, ev + 20 k + 4 k (i - 1) + 3 a + j + k for the further ones), saturated; ``wts`` = (W0, W1):
+    W1_a = round(2^16 D_a^2 / max D^2), W0_a = round(2^16 D_a^2 2^-(s_a - min s) / max D^2) (``motor.gain_weights``).
+    Float: rad, the weights ones, no shifts.  Overflow: |m_a| <= 2^gbits, |A*| <= 2^(r_A - 1), W <= 2^16, so
+    |m_a num_j| <= k 2^(2 gbits + r_A + 15) < 2^63 (``motor.gain_bits``); the orthogonalisation's terms
+    k 2^(3 gbits + 16) with gbits <= 12.
     """
-    K = m.shape[0]
-    gain_scale(m, gbits)
-    den = wts[1, 0] * m[0] * m[0]
-    for a in range(1, K):
-        den += wts[1, a] * m[a] * m[a]
-    if den <= 0:
-        return
-    for j in range(3):
-        num = wts[0, 0] * m[0] * ast[0, j]
-        for b in range(1, K):
-            num += wts[0, b] * m[b] * ast[b, j]
-        for a in range(K):
-            d = quotient(m[a] * num, den, mode, key, ev + np.uint64(12 * K + 3 * a + j))
-            ast[a, j] = gain(ast[a, j] - shift_up(d, a, ashift), amin, amax)
+    K = E.shape[1]
+    for i in range(d):
+        gain_scale(E[i], gbits)
+    if d > 1:
+        orthogonalise(E, d, wts[1], gbits)
+    for i in range(d):
+        den = wts[1, 0] * E[i, 0] * E[i, 0]
+        for a in range(1, K):
+            den += wts[1, a] * E[i, a] * E[i, a]
+        if den <= 0:
+            continue
+        for j in range(3):
+            num = wts[0, 0] * E[i, 0] * ast[0, j]
+            for b in range(1, K):
+                num += wts[0, b] * E[i, b] * ast[b, j]
+            for a in range(K):
+                e = null_event(i, K, 3 * a + j + (0 if i == 0 else K), 12 * K)
+                d_ = quotient(E[i, a] * num, den, mode, key, ev + np.uint64(e))
+                ast[a, j] = gain(ast[a, j] - shift_up(d_, a, ashift), amin, amax)
 
 
 @text(inline="always")
 def null_step(J, U, shifts, tmin, tmax, bits, mode, ev, c, key, tst, m, lim, UA, ashift, ast, amin, amax,
-              grule, wts, gbits):
+              grule, wts, gbits, E, ones):
     """The changed (2.4): Theta*_c += P_c U_c, the criterion's step U_c (k joints, given: ``U``, from
     ``motor.null_target``) projected onto the winner's self-motion.
 
-    For k = 4 the self-motion's direction is the null vector m of the learned forward Jacobian J_c
-    (:func:`forward_step`; J_c m = 0): m_i = (-1)^i times the 3 x 3 minor of J_c without column i
-    (integer: exact, then :func:`null_scale` with J_c's column shifts), and P_c U = m (m . U) / (m . m),
-    each joint by :func:`quotient` (events ev + 5 k + a), saturated.  Before J_c is learned (zero) m = 0:
-    no step.  ``UA`` (N, k, 3), when it has rows: the same for each column of A*_c (the criterion's
-    Newton correction of the gain, so that the posture (4.1) answers inside the cell follows the
-    criterion too): A*_c[:, j] += (m (m . UA_c[:, j]) / (m . m)) shifted up by s_a - min s (integer: rows of
-    ``ashift``), events ev + 12 k + 3 a + j, saturated; not made when the Theta step is not.
-    The arm's joint limits ``lim`` (k, 2) (codes or rad) bound it as an active set: a step that would take
-    any joint further beyond its limit is not made.  ``grule`` :data:`GAIN_PROJECT` (``null_gain`` ``pinv``): in
-    place of UA, A*_c's null part is removed (:func:`gain_project`, ``wts``, ``gbits``), whether or not the
-    Theta step is made.
+    The self-motion's directions E[0:d] (d = k - 3, :func:`null_basis`: the learned forward Jacobian's null space,
+    mutually orthogonal) give P_c U = sum_i e_i (e_i . U) / (e_i . e_i), each joint's term by :func:`quotient`
+    (events ev + 5 k + a for the first direction, ev + 20 k + 4 k (i - 1) + a for the further ones), saturated.
+    Before J_c is learned (rank < 3): no step.  ``UA`` (N, k, 3), when it has rows: the same for each column of
+    A*_c (the criterion's Newton correction of the gain, so that the posture (4.1) answers inside the cell
+    follows the criterion too): A*_c[:, j] += (P_c UA_c[:, j]) shifted up by s_a - min s (integer: rows of
+    ``ashift``), events ev + 12 k + 3 a + j (first direction; further: ev + 20 k + 4 k (i - 1) + 3 a + j + k),
+    saturated; not made when the Theta step is not.  The arm's joint limits ``lim`` (k, 2) (codes or rad) bound
+    it as an active set: a step that would take any joint further beyond its limit is not made.  ``grule``
+    :data:`GAIN_PROJECT` (``null_gain`` ``pinv``): in place of UA, A*_c's null part is removed
+    (:func:`gain_project`, ``wts``, ``gbits``), whether or not the Theta step is made.  ``m`` (k) and ``E``
+    (max(k - 3, 1), k) are scratch; ``ones`` k unit weights.
     """
     K = tst.shape[0]
+    d = null_basis(J, c, shifts, bits, E, ones)
+    moved = False
     for a in range(K):
-        m[a] = mnull(J, c, a)
-    null_scale(m, shifts, bits)
-    dot = m[0] * U[c, 0]
-    nn = m[0] * m[0]
-    for a in range(1, K):
-        dot += m[a] * U[c, a]
-        nn += m[a] * m[a]
-    if nn > 0:
-        for a in range(K):
-            m[a] = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(5 * K + a))
-        made = True
-        for a in range(K):
-            new = tst[a] + m[a]
-            if (m[a] > 0 and new > lim[a, 1]) or (m[a] < 0 and new < lim[a, 0]):
-                made = False
-        if made:
+        m[a] = 0
+    for i in range(d):
+        dot = E[i, 0] * U[c, 0]
+        nn = E[i, 0] * E[i, 0]
+        for a in range(1, K):
+            dot += E[i, a] * U[c, a]
+            nn += E[i, a] * E[i, a]
+        if nn > 0:
+            moved = True
             for a in range(K):
-                tst[a] = joint_sat(tst[a] + m[a], tmin[a], tmax[a])
-        if UA.shape[0] == 0:
-            return
+                m[a] += quotient(E[i, a] * dot, nn, mode, key, ev + np.uint64(null_event(i, K, a, 5 * K)))
+    if not moved:
+        return
+    made = True
+    for a in range(K):
+        new = tst[a] + m[a]
+        if (m[a] > 0 and new > lim[a, 1]) or (m[a] < 0 and new < lim[a, 0]):
+            made = False
+    if made:
         for a in range(K):
-            m[a] = mnull(J, c, a)
-        null_scale(m, shifts, bits)
-        if grule == GAIN_PROJECT:
-            gain_project(m, ast, wts, gbits, ashift, mode, key, ev, amin, amax)
-            return
-        if not made:
-            return
+            tst[a] = joint_sat(tst[a] + m[a], tmin[a], tmax[a])
+    if UA.shape[0] == 0:
+        return
+    if grule == GAIN_PROJECT:
+        gain_project(E, d, ast, wts, gbits, ashift, mode, key, ev, amin, amax)
+        return
+    if not made:
+        return
+    for i in range(d):
+        nn = E[i, 0] * E[i, 0]
+        for a in range(1, K):
+            nn += E[i, a] * E[i, a]
+        if nn <= 0:
+            continue
         for j in range(3):
-            dot = m[0] * UA[c, 0, j]
+            dot = E[i, 0] * UA[c, 0, j]
             for a in range(1, K):
-                dot += m[a] * UA[c, a, j]
+                dot += E[i, a] * UA[c, a, j]
             for a in range(K):
-                d = quotient(m[a] * dot, nn, mode, key, ev + np.uint64(12 * K + 3 * a + j))
-                ast[a, j] = gain(ast[a, j] + shift_up(d, a, ashift), amin, amax)
+                e = null_event(i, K, 3 * a + j + (0 if i == 0 else K), 12 * K)
+                d_ = quotient(E[i, a] * dot, nn, mode, key, ev + np.uint64(e))
+                ast[a, j] = gain(ast[a, j] + shift_up(d_, a, ashift), amin, amax)
 
 
 @text(inline="always")
@@ -947,13 +1075,13 @@ def motor_steps(samples, t0, v):
     K = v.th.shape[1]
     _motor_loop(samples, t0, v, np.empty(K, v.th.dtype), np.empty((K, 3), v.A.dtype), np.empty(3, v.w.dtype),
                 np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype),
-                np.empty(K, v.th.dtype))
+                np.empty(K, v.th.dtype), np.empty((max(K - 3, 1), K), v.A.dtype), np.ones(K, v.A.dtype))
 
 
 @text(_nrt=False)
-def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
+def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth, E, ones):
     """:func:`motor_steps` with its scratch arrays (tst, ast: Theta*_c, A*_c; dx, acc: x - x_F, A_c dx; p, s: the
-    command and the fine move; m: the null vector)."""
+    command and the fine move; m: the null step; E: the self-motion's directions; ones: k unit weights)."""
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
     shifts, tmin, tmax, amin, amax, rule = v.shifts, v.tmin, v.tmax, v.amin, v.amax, v.rule
@@ -977,7 +1105,7 @@ def _motor_loop(samples, t0, v, tst, ast, dx, acc, p, s, m, dth):
                   x0, x1, x2, p, f0, f1, f2, dx, acc, tst, ast, s, explore, fwd, dth)
         if crit != 0:
             null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
-                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits)
+                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits, E, ones)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
                     amax)
 
@@ -1004,11 +1132,12 @@ def log_steps(rows, t0, v):
     """
     K = v.th.shape[1]
     _log_loop(rows, t0, v, np.empty(K, v.th.dtype), np.empty((K, 3), v.A.dtype), np.empty(3, v.w.dtype),
-              np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype))
+              np.empty(K, v.A.dtype), np.empty(K, v.th.dtype), np.empty(K, v.A.dtype),
+              np.empty((max(K - 3, 1), K), v.A.dtype), np.ones(K, v.A.dtype))
 
 
 @text(_nrt=False)
-def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
+def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m, E, ones):
     w, th, A, ix, shape, sched = v.w, v.th, v.A, v.ix, v.shape, v.sched
     nb_in, nb_out, etab, qbuf, gbuf, mode, seedkey = v.nb_in, v.nb_out, v.etab, v.qbuf, v.gbuf, v.mode, v.seedkey
     shifts, tmin, tmax, amin, amax, lscale2, corr = v.shifts, v.tmin, v.tmax, v.amin, v.amax, v.lscale2, v.corr
@@ -1029,7 +1158,7 @@ def _log_loop(rows, t0, v, tst, ast, dx, acc, qc, m):
                       dx, acc, tst, ast)
         if crit != 0:
             null_step(v.Jf, U, v.jshift, tmin, tmax, bits, mode, ev, c, key, tst, m, v.limits, v.null_gain, v.ashift, ast,
-                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits)
+                      amin, amax, v.gain_rule, v.gain_weights, v.gain_bits, E, ones)
         output_step(th, A, shape, sched, nb_out, etab, qbuf, gbuf, mode, c, cl, t, key, tst, ast, corr, tmin, tmax, amin,
                     amax)
 

@@ -291,25 +291,56 @@ def forward_shifts(fmt: TableFormat, reach: float) -> tuple:
     return tuple(out)
 
 
-def null_direction(J) -> np.ndarray:
-    """The unit self-motion direction n (N, 4) rad of each neuron: the null vector of its forward Jacobian J (N, 3, 4)
-    (m/rad), n_i = (-1)^i det(J without column i), normalised -- the direction the kernel's ``null_step`` takes."""
-    n = np.stack([(-1) ** i * np.linalg.det(J[:, :, [r for r in range(4) if r != i]]) for i in range(4)], axis=1)
-    nn = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.where(nn > 0, n / np.maximum(nn, 1e-300), 0.0)
+def null_basis(J) -> np.ndarray:
+    """The self-motion's directions (N, k - 3, k) rad of each neuron: an orthonormal basis of the null space of its
+    forward Jacobian J (N, 3, k) (m/rad).  k = 4: the null vector n_i = (-1)^i det(J without column i),
+    normalised -- the direction the kernel's ``null_step`` takes, sign included; k > 4: the right singular vectors
+    of J's k - 3 zero singular values (the kernel's directions span the same space).  A neuron whose J has
+    rank < 3 (not learned yet) gets zeros."""
+    J = np.asarray(J, dtype=np.float64)
+    k = J.shape[2]
+    if k == 4:
+        n = np.stack([(-1) ** i * np.linalg.det(J[:, :, [r for r in range(4) if r != i]]) for i in range(4)], axis=1)
+        nn = np.linalg.norm(n, axis=1, keepdims=True)
+        return np.where(nn > 0, n / np.maximum(nn, 1e-300), 0.0)[:, None, :]
+    _, sv, Vt = np.linalg.svd(J)
+    full = sv[:, 2] > 1e-12 * np.maximum(sv[:, 0], 1e-300)
+    return np.where(full[:, None, None], Vt[:, 3:, :], 0.0)
 
 
-def null_curvature(prefer, theta, n, h: float = 1e-3) -> np.ndarray:
-    """n^T (d^2 c / dq^2) n (N,) by central differences of the gradient along n (h rad)."""
-    gp, gm = (_criterion(prefer, theta + s * h * n)[1] for s in (1.0, -1.0))
-    return np.einsum("na,na->n", n, gp - gm) / (2 * h)
+def null_curvature(prefer, theta, E, h: float = 1e-3) -> np.ndarray:
+    """E^T (d^2 c / dq^2) E (N, d, d), the criterion's curvature within the self-motion's directions E (N, d, k)
+    (:func:`null_basis`), by central differences of the gradient along each direction (h rad), symmetrised."""
+    d = E.shape[1]
+    H = np.empty((E.shape[0], d, d))
+    for i in range(d):
+        gp, gm = (_criterion(prefer, theta + s * h * E[:, i])[1] for s in (1.0, -1.0))
+        for l in range(d):
+            H[:, l, i] = np.einsum("na,na->n", E[:, l], gp - gm) / (2 * h)
+    return (H + np.swapaxes(H, 1, 2)) / 2
+
+
+def newton_directions(H, E, g, cap: float):
+    """The self-motion's directions in which the criterion's curvature is diagonal, and that curvature raised so
+    that a Newton step stays within ``cap`` rad: (V (N, d, k), Hd (N, d)).  ``H`` (N, d, d) from
+    :func:`null_curvature` on ``E`` (N, d, k), ``g`` (N, k) the gradient.  V_i = sum_l Q_li E_l for the
+    eigenvectors Q of H (one direction: E itself), Hd_i = max(lambda_i, |V_i . g| / cap): in these directions the
+    Newton step -eta (V_i . g) / Hd_i is taken direction by direction (a concave or flat criterion takes the
+    capped step)."""
+    if E.shape[1] == 1:
+        V, lam = E, H[:, :, 0]
+    else:
+        lam, Q = np.linalg.eigh(H)
+        V = np.einsum("nli,nla->nia", Q, E)
+    slope = np.stack([np.einsum("na,na->n", V[:, i], g) for i in range(V.shape[1])], axis=1)
+    return V, np.maximum(lam, np.abs(slope) / cap)
 
 
 def null_target(g, n, H, scale, eta: float, cap: float) -> np.ndarray:
     """The criterion's data for the changed (2.4): U (N, k) in the kernel's joint units.
 
     ``g`` (N, k) the criterion's gradient at each neuron's Theta, ``n`` (N, k) its unit self-motion direction
-    (:func:`null_direction`), ``H`` (N,) the curvature of c along it, ``scale`` (k,) the joint units in rad
+    (one of :func:`newton_directions`'), ``H`` (N,) the curvature of c along it, ``scale`` (k,) the joint units in rad
     (D).  With H raised so that the step stays within ``cap`` rad (a concave or flat criterion takes that
     step), U = -eta alpha D g, alpha = (n^T D^-2 n) / H, makes the kernel's ``null_step`` n (n . U) / (n . n)
     (joint units) the step -eta n (n . g) / H (rad): Newton's along the self-motion for eta = 1.
@@ -375,29 +406,37 @@ def gain_bits(fmt: TableFormat) -> int:
     return b
 
 
-def null_gain_target(prefer, theta, A, n, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
+def null_gain_target(prefer, theta, A, V, H, scale, eta: float, cap: float, h: float = 1e-3) -> np.ndarray:
     """The criterion's data for the gain's correction: UA (N, k, 3) in the kernel's joint units per metre.
 
-    The criterion's optimality along the self-motion, n . g(q*(x)) = 0, differentiated along x gives the gain's
-    null part: n^T (d^2c/dq^2) A_j = 0 for each column A_j, i.e. the Newton target
-    t_j = n . A_j - n^T (d^2c/dq^2) A_j / H (d^2c/dq^2 A_j by central differences of g along A_j, h rad; H the
-    curvature along n).  It is clipped to +-``cap`` times the column's part off n (a criterion nearly flat
-    along n asks for an unbounded gain), and the step sigma_j = eta (t_j - n . A_j) along n is encoded as
-    UA_j = sigma_j D^-1 n, which the kernel's ``null_step`` projects back to n sigma_j (rad/m) -- so the
-    answers (4.1) inside a cell stay on the criterion's postures, not only the neuron's own."""
+    The criterion's optimality along the self-motion, n . g(q*(x)) = 0 for each of its directions n = V_i
+    (:func:`newton_directions`: the curvature H (N, d) is diagonal in them), differentiated along x gives the
+    gain's null part: n^T (d^2c/dq^2) A_j = 0 for each column A_j, i.e. the Newton target
+    t_ij = n . A_j - n^T (d^2c/dq^2) A_j / H_i (d^2c/dq^2 A_j by central differences of g along A_j, h rad).  It is
+    clipped to +-``cap`` times the column's part off the self-motion (a criterion nearly flat along n asks for an
+    unbounded gain), and the steps sigma_ij = eta (t_ij - n . A_j) are encoded as UA_j = sum_i sigma_ij D^-1 V_i,
+    which the kernel's ``null_step`` projects back to sum_i V_i sigma_ij (rad/m) -- so the answers (4.1) inside
+    a cell stay on the criterion's postures, not only the neuron's own."""
     D = np.asarray(scale, dtype=np.float64)
     out = np.empty(A.shape)
+    d = V.shape[1]
     for j in range(3):
         a = A[:, :, j]
         s = np.linalg.norm(a, axis=1, keepdims=True)
         u = np.where(s > 0, a / np.maximum(s, 1e-300), 0.0)
         gp, gm = (_criterion(prefer, theta + sg * h * u)[1] for sg in (1.0, -1.0))
         HA = (gp - gm) / (2 * h) * s
-        along = np.einsum("na,na->n", n, a)
-        off = np.linalg.norm(a - n * along[:, None], axis=1)
-        t = along - np.where(H > 0, np.einsum("na,na->n", n, HA) / np.where(H > 0, H, 1.0), 0.0)
-        t = np.clip(t, -cap * off, cap * off)
-        out[:, :, j] = (float(eta) * (t - along))[:, None] * n / D[None, :]
+        along = np.stack([np.einsum("na,na->n", V[:, i], a) for i in range(d)], axis=1)
+        inside = V[:, 0] * along[:, 0, None]
+        for i in range(1, d):
+            inside = inside + V[:, i] * along[:, i, None]
+        off = np.linalg.norm(a - inside, axis=1)
+        for i in range(d):
+            n, Hi = V[:, i], H[:, i]
+            t = along[:, i] - np.where(Hi > 0, np.einsum("na,na->n", n, HA) / np.where(Hi > 0, Hi, 1.0), 0.0)
+            t = np.clip(t, -cap * off, cap * off)
+            sig = (float(eta) * (t - along[:, i]))[:, None] * n / D[None, :]
+            out[:, :, j] = sig if i == 0 else out[:, :, j] + sig
     return out
 
 
@@ -512,9 +551,11 @@ class Learner:
         if crit and cfg.rule != "two-step":
             raise ValueError("the changed (2.4) learns the self-motion from the two-step rule's fine move; "
                              "choose rule two-step")
-        if crit and k != 4:
-            raise ValueError(f"the changed (2.4) follows a one-dimensional self-motion (k = 4 table joints); "
-                             f"this table has {k}")
+        if crit and k == 3:
+            raise ValueError("the changed (2.4) moves a table of k > 3 joints along its self-motion; this table "
+                             "answers 3 joints (choose them with ArmModel.with_table_joints)")
+        if k > 7:
+            raise ValueError(f"the learner's rounding events hold tables of at most 7 joints; this table has {k}")
         explore = cfg.explore if cfg.explore is not None else (0.0 if k == 3 else EXPLORE)
         if arm is None and ws.arm is None:
             lims = np.array([[-np.inf, np.inf]] * k)
@@ -643,18 +684,27 @@ class Learner:
         _, th, A = self.float_state()
         D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
         c, g = _criterion(self.prefer, th)
-        n = null_direction(self.forward_rad())
-        H = np.maximum(null_curvature(self.prefer, th, n), np.abs(np.einsum("na,na->n", n, g)) / self.cfg.null_cap)
-        U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
-        # the step the kernel makes along n (rad), limited so that the neuron's cell answers inside the limits
-        step = np.where(H > 0, -float(self.cfg.eta) * np.einsum("na,na->n", n, g) / np.where(H > 0, H, 1.0), 0.0)
+        E = null_basis(self.forward_rad())
+        V, Hd = newton_directions(null_curvature(self.prefer, th, E), E, g, self.cfg.null_cap)
         lim = np.array([[j.value_min, j.value_max] for j in self.fmt.joints])
-        limited = np.clip(cell_limited_step(th, A, n, step, lim, self.ws.edge / np.array(self.cfg.shape)),
-                          -self.cfg.null_cap, self.cfg.null_cap)
-        moved = limited != step
-        U[moved] = limited[moved, None] * n[moved] / D[None, :]
+        cell = self.ws.edge / np.array(self.cfg.shape)
+        d = V.shape[1]
+        U = np.zeros(th.shape)
+        at = th
+        for i in range(d):
+            n, H = V[:, i], Hd[:, i]
+            # the Newton step along n (rad), limited so that the neuron's cell answers inside the limits
+            step = np.where(H > 0, -float(self.cfg.eta) * np.einsum("na,na->n", n, g) / np.where(H > 0, H, 1.0), 0.0)
+            limited = np.clip(cell_limited_step(at, A, n, step, lim, cell), -self.cfg.null_cap, self.cfg.null_cap)
+            if d == 1:        # one direction: the gradient's form, which the kernel projects onto its own n
+                U = null_target(g, n, H, D, self.cfg.eta, self.cfg.null_cap)
+                moved = limited != step
+                U[moved] = limited[moved, None] * n[moved] / D[None, :]
+            else:             # more: the step itself, inside the self-motion the kernel projects onto
+                U = U + limited[:, None] * n / D[None, :]
+                at = at + limited[:, None] * n
         if self.cfg.null_gain == "derivative" and self.t >= GAIN_START * self.cfg.steps:
-            UA = null_gain_target(self.prefer, th, A, n, H, D, self.cfg.eta, GAIN_CAP)
+            UA = null_gain_target(self.prefer, th, A, V, Hd, D, self.cfg.eta, GAIN_CAP)
             if self.cfg.mode == "int":
                 f = self.fmt
                 UA = UA * (f.positions[0].scale * 2.0 ** min(f.gain_shift))

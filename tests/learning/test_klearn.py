@@ -76,24 +76,50 @@ def _cfg(mode, rounding="stochastic", eta=1.0, T=300, **kw):
                        nb_o=Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=T)), **kw)
 
 
-def _learner(mode, **kw):
-    prefer = learning_criterion("posture", ARM4.table_chain, **SHOULDER)
+PANDA6 = load_arm(os.path.join(os.path.dirname(__file__), "..", "redundancy", "panda6.dh"))
+
+
+def _panda(k):
+    """The Panda's first k (5 or 6) joints to the hand's tool centre point (joint 6 held at 2 rad for k = 5): a
+    self-motion of k - 3 dimensions; joint 3 expected at 0."""
+    arm = PANDA6.with_table_joints(tuple(range(k)), held=(0, 1, 3))
+    return Workspace.for_arm(arm, centre=(0.45, 0.0, 0.45), edge=0.3), arm, {"expected": [math.nan, math.nan, 0.0]
+                                                                              + [math.nan] * (k - 3)}
+
+
+CASES = {"px150": (WS4, ARM4, SHOULDER), "panda5": _panda(5), "panda6": _panda(6)}
+
+
+def _learner(mode, arm="px150", **kw):
+    ws, a, args = CASES[arm]
+    prefer = learning_criterion("posture", a.table_chain, **args)
     cfg = _cfg(mode, **kw)
-    return Learner(WS4, cfg, fmt=k_joint_format(WS4, 12, 12, 12), prefer=prefer if cfg.eta else None)
+    return Learner(ws, cfg, fmt=k_joint_format(ws, 12, 12, 12), prefer=prefer if cfg.eta else None)
 
 
-X = WS4.origin + WS4.edge * np.random.default_rng(5).random((300, 3))
+def _samples(arm="px150"):
+    ws = CASES[arm][0]
+    return ws.origin + ws.edge * np.random.default_rng(5).random((300, 3))
 
 
-@pytest.mark.parametrize("rounding,eta,gain", [("stochastic", 1.0, "none"), ("nearest", 1.0, "none"),
-                                               ("floor", 1.0, "none"), ("stochastic", 0.0, "none"),
-                                               ("nearest", 0.0, "none"), ("stochastic", 1.0, "derivative"),
-                                               ("nearest", 1.0, "derivative"), ("stochastic", 1.0, "pinv"),
-                                               ("nearest", 1.0, "pinv"), ("floor", 1.0, "pinv")])
-def test_k4_integer_kernel_matches_reference(rounding, eta, gain, monkeypatch):
+X = _samples()
+
+
+@pytest.mark.parametrize("arm,rounding,eta,gain", [
+    ("px150", "stochastic", 1.0, "none"), ("px150", "nearest", 1.0, "none"), ("px150", "floor", 1.0, "none"),
+    ("px150", "stochastic", 0.0, "none"), ("px150", "nearest", 0.0, "none"), ("px150", "stochastic", 1.0, "derivative"),
+    ("px150", "nearest", 1.0, "derivative"), ("px150", "stochastic", 1.0, "pinv"), ("px150", "nearest", 1.0, "pinv"),
+    ("px150", "floor", 1.0, "pinv"),
+    ("panda5", "stochastic", 1.0, "pinv"), ("panda5", "nearest", 1.0, "none"), ("panda5", "stochastic", 1.0, "derivative"),
+    ("panda6", "stochastic", 1.0, "pinv"), ("panda6", "floor", 1.0, "pinv"), ("panda6", "nearest", 1.0, "none"),
+    ("panda6", "stochastic", 1.0, "derivative")])
+def test_k_integer_kernel_matches_reference(arm, rounding, eta, gain, monkeypatch):
+    """k = 4, 5 and 6 (a self-motion of one, two and three dimensions): the kernel bit for bit against the naive
+    reference (the null space's basis, its orthogonalisation, each direction's step and the gain's projection)."""
     import fixedpoint_som.learning.motor as M
     monkeypatch.setattr(M, "GAIN_START", 0.0)     # the gain's correction from the start of this short run
-    lr = _learner("int", rounding=rounding, eta=eta, null_gain=gain)
+    X = _samples(arm)
+    lr = _learner("int", arm=arm, rounding=rounding, eta=eta, null_gain=gain)
     lr.run_samples(X[:150])                  # the forward Jacobian learned a while (the criterion's steps begin)
     v, f = lr.view, lr.fmt
     if eta:
@@ -128,11 +154,14 @@ def test_k4_criterion_changes_the_integer_state():
     assert not np.array_equal(a.th, b.th)
 
 
-@pytest.mark.parametrize("eta,gain", [(1.0, "none"), (0.0, "none"), (1.0, "derivative"), (1.0, "pinv")])
-def test_k4_float_kernel_matches_reference(eta, gain, monkeypatch):
+@pytest.mark.parametrize("arm,eta,gain", [("px150", 1.0, "none"), ("px150", 0.0, "none"), ("px150", 1.0, "derivative"),
+                                          ("px150", 1.0, "pinv"), ("panda5", 1.0, "pinv"), ("panda6", 1.0, "pinv"),
+                                          ("panda6", 1.0, "derivative"), ("panda6", 1.0, "none")])
+def test_k_float_kernel_matches_reference(arm, eta, gain, monkeypatch):
     import fixedpoint_som.learning.motor as M
     monkeypatch.setattr(M, "GAIN_START", 0.0)
-    lr = _learner("float", eta=eta, null_gain=gain)
+    X = _samples(arm)
+    lr = _learner("float", arm=arm, eta=eta, null_gain=gain)
     lr.run_samples(X[:150])
     v = lr.view
     if eta:
@@ -241,7 +270,7 @@ def test_refusals():
         Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), fmt=fmt)
     with pytest.raises(ValueError, match="two-step"):
         Learner(WS4, LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0, rule="paper"), fmt=fmt, prefer=prefer)
-    with pytest.raises(ValueError, match="k = 4"):
+    with pytest.raises(ValueError, match="k > 3 joints"):
         Learner(Workspace.for_arm(PX150), LearnConfig(shape=(3, 3, 3), steps=10, eta=1.0), prefer=prefer)
     with pytest.raises(ValueError, match="answering 4 joints"):
         Learner(Workspace.for_arm(PX150), LearnConfig(shape=(3, 3, 3), steps=10), fmt=fmt)
@@ -378,3 +407,74 @@ def test_a_criterion_run_starts_at_the_criterion_posture_of_the_cube_centre():
     np.testing.assert_allclose(ARM4.table_fk(q0[None])[0], WS4.centre, atol=1e-9)
     kept = learn_resolved(WS4, cfg, "posture", arguments=SHOULDER, seed=held).table.meta["learning"]["rest_pose"]
     np.testing.assert_allclose(kept, held, rtol=0, atol=0)
+
+
+# the table bytes of these four-joint criterion runs before the learner took self-motions of more than one
+# dimension (main at 3fd84d4)
+K4_GOLDEN = {"int-pinv-posture": "4dd005df424c1a80", "int-derivative-margin": "c867b87e13a6597f",
+             "int-none-posture": "fdfcef808c99b352", "float-pinv-posture": "2baa7aa5bfe41bab",
+             "float-derivative-margin": "a3eb83f5a8518230", "float-none-margin": "072eb9afcbd6d589"}
+
+
+def test_four_joint_criterion_learning_is_byte_identical():
+    got = {}
+    for name in K4_GOLDEN:
+        mode, gain, crit = name.split("-")
+        cfg = LearnConfig(shape=(4, 4, 4), steps=300 * 4 ** 3, mode=mode, seed=1, null_gain=gain, rounding="stochastic")
+        got[name] = _digest(learn_resolved(WS4, cfg, crit, arguments=SHOULDER if crit == "posture" else None).table)
+    assert got == K4_GOLDEN
+
+
+def test_reference_null_directions_span_the_null_space():
+    """The naive reference's own directions (those the kernel is checked against): k - 3 of them, each J e = 0 to
+    its rounding (integer: 2^-bits of |J| |e|), mutually orthogonal to 2^-19 (integer) / 1e-12 (float)."""
+    rng = np.random.default_rng(4)
+    for k in (4, 5, 6, 7):
+        for _ in range(20):
+            J = rng.integers(-(1 << 17), 1 << 17, size=(3, k))
+            E = NV.null_directions(J.tolist(), lambda v: NV.null_scale(v, [0] * k, 24), lambda v: NV.to_bits(v, 19),
+                                   [1] * k)
+            assert len(E) == k - 3
+            En = np.array(E, dtype=np.float64)
+            En /= np.linalg.norm(En, axis=1, keepdims=True)
+            assert np.abs(J @ En.T).max() <= 2.0 ** -17 * np.abs(J).max() * k
+            G = En @ En.T
+            assert np.abs(G - np.eye(k - 3)).max() < 2.0 ** -16
+            Jf = rng.normal(size=(3, k))
+            unit = lambda v: list(np.array(v) / np.abs(v).max())  # noqa: E731
+            Ef = np.array(NV.null_directions(Jf, lambda v: v, unit, [1.0] * k))
+            Ef /= np.linalg.norm(Ef, axis=1, keepdims=True)
+            assert np.abs(Jf @ Ef.T).max() < 1e-12 and np.abs(Ef @ Ef.T - np.eye(k - 3)).max() < 1e-12
+
+
+@pytest.mark.parametrize("k,mode", [(5, "int"), (6, "int"), (6, "float")])
+def test_criterion_follows_a_many_dimensional_self_motion(k, mode):
+    """The Panda's first 5 or 6 joints to the hand's tool centre point (a self-motion of 2 or 3 dimensions), joint 3
+    expected at 0, n = 6, today's steps: the changed (2.4) against the same learning without it (measured: its mean
+    deviation 0.14-0.16x, max 0.13-0.18x, the mean position error 0.87-1.10x)."""
+    ws, arm, args = CASES[f"panda{k}"]
+    n = 6
+    learned = learn_resolved(ws, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode=mode, seed=0), "posture",
+                             arguments=args).table
+    rest = learned.meta["learning"]["rest_pose"]
+    plain = train(ws, LearnConfig(shape=(n, n, n), steps=500 * n ** 3, mode=mode, seed=0, rest_pose=rest),
+                  fmt=k_joint_format(ws, 16, 16, 16)).table
+    assert learned.meta["steps_done"] == plain.meta["steps_done"]
+    x = ws.origin + ws.edge * np.random.default_rng(11).random((20000, 3))
+    qp, qc = lookup(plain, x)[0], lookup(learned, x)[0]
+    dp, dc = np.abs(qp[:, 2]), np.abs(qc[:, 2])
+    assert dc.mean() < 0.25 * dp.mean() and dc.max() < 0.3 * dp.max(), (dc.mean() / dp.mean(), dc.max() / dp.max())
+    e = [np.linalg.norm(arm.table_chain.fk(q) - x, axis=1) for q in (qp, qc)]
+    assert e[1].mean() < 1.3 * e[0].mean()
+
+
+def test_more_than_seven_joints_are_refused():
+    rows = "\n".join(f"joint j{i} revolute a=0.1 alpha=90 d=0 theta=0 min=-170 max=170" for i in range(8))
+    arm = parse_dh(f"name: eight\nconvention: standard\nunits: m deg\n{rows}\ntip: 8\ntool: 0 0 0\n"
+                   f"posture: 10 20 30\n").with_table_joints(tuple(range(8)), held=(0, 1, 2))
+    ws = Workspace._unchecked(centre=(0.2, 0.2, 0.2), edge=0.1, arm=arm, posture=(0.2, 0.3, 0.5))
+    from fixedpoint_som.table import TableFormat
+    lim = np.array([[j.lower, j.upper] for j in arm.table_joint_models])
+    fmt = TableFormat.for_workspace(ws, 12, 12, 12, ranges=(lim, np.full(8, 10.0)), limits=lim)
+    with pytest.raises(ValueError, match="at most 7 joints"):
+        Learner(ws, LearnConfig(shape=(2, 2, 2), steps=10), fmt=fmt)

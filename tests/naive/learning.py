@@ -47,6 +47,57 @@ def null_scale(m, shifts, bits):
     T = max(top - bits, 0)
     return [shift_round(v, T - ea, "nearest") if T - ea >= 0 else v * (1 << (ea - T)) for v, ea in zip(m, e)]
 
+def to_bits(v, b):
+    """v brought to at most b bits by one shift (round to nearest, ties up)."""
+    top = max(abs(x).bit_length() for x in v)
+    return [shift_round(x, top - b, "nearest") for x in v] if top > b else list(v)
+
+
+def null_event(i, K, a, first):
+    """The event of joint a's quotient along direction i (first direction: first + a)."""
+    return first + a if i == 0 else 20 * K + 4 * K * (i - 1) + a
+
+
+def gram_schmidt(E, wts, scale):
+    """E made mutually orthogonal in diag(wts): e_i = (e_l . e_l) e_i - (e_l . e_i) e_l, each result ``scale``d."""
+    E = [list(e) for e in E]
+    for i in range(1, len(E)):
+        for l in range(i):
+            ll = sum(w * x * x for w, x in zip(wts, E[l]))
+            li = sum(w * x * y for w, x, y in zip(wts, E[l], E[i]))
+            if ll <= 0:
+                continue
+            E[i] = scale([ll * x - li * y for x, y in zip(E[i], E[l])])
+    return E
+
+
+def null_directions(J, scale_in, scale, ones):
+    """The self-motion's directions of a 3 x K J (lists or arrays): K = 4, [scale_in(minors_null)];
+    else the pivots (the first three columns of the largest |minor| in lexicographic order), the null vector of
+    the pivots + each other column j, each scale_in'd then scale'd, then Gram-Schmidt. [] when every minor is 0."""
+    K = len(J[0])
+    cols = [[J[b][a] for b in range(3)] for a in range(K)]
+    if K == 4:
+        return [scale_in(minors_null(cols))]
+    import itertools
+    combos = list(itertools.combinations(range(K), 3))
+    dets = [abs(minors_null([cols[i] for i in c] + [[0, 0, 0]])[3]) for c in combos]
+    best = max(dets)
+    if best <= 0:
+        return []
+    piv = combos[dets.index(best)]
+    E = []
+    for j in range(K):
+        if j in piv:
+            continue
+        S = sorted(list(piv) + [j])
+        v = [0] * K
+        for a, x in zip(S, minors_null([cols[a] for a in S])):
+            v[a] = x
+        E.append(scale(scale_in(v)))
+    return gram_schmidt(E, ones, scale)
+
+
 M64 = (1 << 64) - 1
 RB = 24
 
@@ -183,44 +234,59 @@ def learn_int(samples, seed, w, th, A, shape, sched, nb_in, nb_out, offs, scale,
         if null is None:
             return tst, ast
         J = null["J"][c]
-        m = null_scale(minors_null([[J[b][a] for b in range(3)] for a in range(K)]), null["jshift"], null["bits"])
+        ob = min(null["bits"], 19)
+        E = null_directions(J, lambda v: null_scale(v, null["jshift"], null["bits"]), lambda v: to_bits(v, ob),
+                            [1] * K)
         U = null["U"][c]
-        dot = sum(m[a] * U[a] for a in range(K))
-        nn = sum(v * v for v in m)
-        if nn == 0:
+        step, moved = [0] * K, False
+        for i, e in enumerate(E):
+            dot = sum(e[a] * U[a] for a in range(K))
+            nn = sum(v * v for v in e)
+            if nn > 0:
+                moved = True
+                step = [step[a] + div_round(e[a] * dot, nn, mode, bits(key, 32 * N + null_event(i, K, a, 5 * K)))
+                        for a in range(K)]
+        if not moved:
             return tst, ast
-        step = [div_round(m[a] * dot, nn, mode, bits(key, 32 * N + 5 * K + a)) for a in range(K)]
         lim = null["limits"]
         made = not any((step[a] > 0 and tst[a] + step[a] > lim[a][1]) or (step[a] < 0 and tst[a] + step[a] < lim[a][0])
                        for a in range(K))
         if made:
             tst = [clamp(tst[a] + step[a], 0, tmax[a]) for a in range(K)]
         if null.get("project") is not None:
-            # pinv: A*'s null part removed in the rad metric (weights W0, W1), m to at most gbits bits
+            # pinv: A*'s null part removed in the rad metric (weights W0, W1), each direction to at most gbits bits
             W0, W1, gb = null["project"]
-            top = max(abs(v).bit_length() for v in m)
-            mg = [shift_round(v, top - gb, "nearest") if top > gb else v for v in m]
-            den = sum(W1[a] * mg[a] * mg[a] for a in range(K))
-            if den <= 0:
-                return tst, ast
+            G = [to_bits(e, gb) for e in E]
+            if len(G) > 1:
+                G = gram_schmidt(G, W1, lambda v: to_bits(v, gb))
             ast = [row[:] for row in ast]
             sh = null["ashift"]
-            for j in range(3):
-                num = sum(W0[b] * mg[b] * ast[b][j] for b in range(K))
-                for a in range(K):
-                    d = div_round(mg[a] * num, den, mode, bits(key, 32 * N + 12 * K + 3 * a + j))
-                    ast[a][j] = clamp(ast[a][j] - d * (1 << sh[a]), amin, amax)
+            for i, mg in enumerate(G):
+                den = sum(W1[a] * mg[a] * mg[a] for a in range(K))
+                if den <= 0:
+                    continue
+                for j in range(3):
+                    num = sum(W0[b] * mg[b] * ast[b][j] for b in range(K))
+                    for a in range(K):
+                        e = null_event(i, K, 3 * a + j + (0 if i == 0 else K), 12 * K)
+                        d = div_round(mg[a] * num, den, mode, bits(key, 32 * N + e))
+                        ast[a][j] = clamp(ast[a][j] - d * (1 << sh[a]), amin, amax)
             return tst, ast
         if not made:
             return tst, ast
         if null.get("UA") is not None:
             UA, sh = null["UA"][c], null["ashift"]
             ast = [row[:] for row in ast]
-            for j in range(3):
-                dj = sum(m[a] * UA[a][j] for a in range(K))
-                for a in range(K):
-                    d = div_round(m[a] * dj, nn, mode, bits(key, 32 * N + 12 * K + 3 * a + j))
-                    ast[a][j] = clamp(ast[a][j] + d * (1 << sh[a]), amin, amax)
+            for i, m in enumerate(E):
+                nn = sum(v * v for v in m)
+                if nn <= 0:
+                    continue
+                for j in range(3):
+                    dj = sum(m[a] * UA[a][j] for a in range(K))
+                    for a in range(K):
+                        e = null_event(i, K, 3 * a + j + (0 if i == 0 else K), 12 * K)
+                        d = div_round(m[a] * dj, nn, mode, bits(key, 32 * N + e))
+                        ast[a][j] = clamp(ast[a][j] + d * (1 << sh[a]), amin, amax)
         return tst, ast
 
     def output(c, t, key, tst, ast):
@@ -352,22 +418,28 @@ def learn_float(samples, w, th, A, shape, sched, nb_in, nb_out, geom, rule, guar
                         for b in range(3):
                             err = v[b] - J[b] @ dth
                             J[b] += null["G"] * (J[b] + err * dth / d2 - J[b])
+        E = []
         if null is not None:
-            n = np.array(minors_null(null["J"][c].T.tolist()))
-        if null is not None and (n @ n) > 0:
-            step = n * (n @ null["U"][c]) / (n @ n)
+            unit = lambda v: list(np.array(v) / np.abs(v).max()) if np.abs(v).max() > 0 else list(v)  # noqa: E731
+            E = [np.array(e) for e in null_directions(null["J"][c], lambda v: v, unit, [1.0] * K)]
+        E = [e for e in E if (e @ e) > 0]
+        if E:
+            step = sum(e * (e @ null["U"][c]) / (e @ e) for e in E)
             new = tst + step
             lim = null["limits"]
             made = not ((step > 0) & (new > lim[:, 1]) | (step < 0) & (new < lim[:, 0])).any()
             if made:
                 tst = np.minimum(np.maximum(new, lo), hi)
             if null.get("project"):            # pinv: A*'s null part removed (rad metric)
-                ast = ast - np.outer(n, n @ ast) / (n @ n)
+                G = [np.array(e) for e in gram_schmidt(E, [1.0] * K, unit)] if len(E) > 1 else E
+                for e in G:
+                    ast = ast - np.outer(e, e @ ast) / (e @ e)
             elif made:
                 if null.get("UA") is not None:
                     ast = ast.copy()
                     for j in range(3):
-                        ast[:, j] += n * (n @ null["UA"][c][:, j]) / (n @ n)
+                        for e in E:
+                            ast[:, j] += e * (e @ null["UA"][c][:, j]) / (e @ e)
         gam, sig = sched_value(sched[2], t), sched_value(sched[3], t)
         for q, h in window(shape, c, int(nb_out[0]), nb_out[1], sig):
             th[q] += gam * h * (tst - th[q])
