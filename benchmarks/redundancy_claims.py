@@ -30,7 +30,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from benchmarks._common import machine  # noqa: E402
-from fixedpoint_som.redundancy.claims import LEARN_STARTS, RATIO_GOAL, measure, measure_learned, panda4_case, px150_case  # noqa: E402
+from fixedpoint_som.redundancy.claims import LEARN_STARTS, RATIO_GOAL, measure, measure_learned, panda4_case, panda6_case, px150_case  # noqa: E402
 
 URDF = os.path.join(os.path.dirname(__file__), "..", "tests", "redundancy", "px150.urdf")
 
@@ -151,7 +151,7 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=8)
     ap.add_argument("--targets", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=5)
-    ap.add_argument("--arm", choices=("px150", "panda4"), action="append")
+    ap.add_argument("--arm", choices=("px150", "panda4", "panda6"), action="append")
     ap.add_argument("--bits", default="16,16,16", help="r_w,r_theta,r_A of the stored tables ('float': float64 only)")
     ap.add_argument("--learned", action="store_true",
                     help="also each claim's table learned by the changed (2.4), beside the converged one (stored only)")
@@ -166,7 +166,7 @@ def main(argv=None):
                     help="the learner's fine-move exploration (rad; --learned; default the learner's own)")
     a = ap.parse_args(argv)
     print(machine())
-    cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case}
+    cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case, "panda6": panda6_case}
     bits = None if a.bits == "float" else tuple(int(v) for v in a.bits.split(","))
     if a.learned and bits is None:
         ap.error("--learned needs stored bits (a learned table is stored in fixed point)")

@@ -2,8 +2,8 @@
 against the three-joint table that holds the extra joint fixed (``benchmarks/redundancy_claims.py``,
 ``fpsom reproduce``, docs/redundancy.md).
 
-A :class:`Case` is an arm with one joint more than its point needs (k = 4), the three-joint arm that
-holds it (:func:`fixedpoint_som.redundancy.held_arm`), the cube, the branch seed, the expected joint,
+A :class:`Case` is an arm with more joints than its point needs (k = 4, or the Panda's six to its hand's tool
+centre point), the three-joint arm that holds the others (:func:`fixedpoint_som.redundancy.held_arm`), the cube, the branch seed, the expected joint,
 the link masses, the link capsules' radii and a box obstacle.  Over the n^3 lattice of the cube:
 
 * the **held** table: today's converged table of the held arm (Theta_c = its inverse, A_c = J^-1), read
@@ -52,6 +52,9 @@ from .table import gain_matrices, keep_cells_within_limits, obstacle_dict, quant
 
 PANDA4_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda4.dh"
 """The shipped DH file of the Franka Panda's first four joints to its wrist centre."""
+PANDA6_FILE = __file__.rsplit("/", 2)[0] + "/robot/arms/panda6.dh"
+"""The shipped DH file of the Franka Panda's first six joints to its hand's tool centre point (joint 7 does not
+move it): a three-dimensional self-motion."""
 
 
 @dataclass
@@ -59,10 +62,10 @@ class Case:
     """One redundant arm and everything its claims need (module docstring)."""
 
     name: str
-    chain: KChain                  # the k = 4 joints that move the point
-    held: object                   # the three-joint ArmModel holding joint ``held_joint`` at ``held_value``
-    held_joint: int                # 0-based index into the chain's joints
-    held_value: float
+    chain: KChain                  # the k joints that move the point
+    held: object                   # the three-joint ArmModel holding joints ``held_joints`` at ``held_values``
+    held_joints: tuple             # 0-based indices into the chain's joints (k - 3 of them)
+    held_values: tuple
     centre: tuple
     edge: float
     seed: tuple                    # the resolved tables' branch: a k-joint posture near the cube
@@ -85,17 +88,26 @@ class Case:
     def stored_workspace(self) -> Workspace:
         """The workspace a k-joint table of the case is stored on (:func:`k_workspace`), built once."""
         k = self.chain.k
-        arm = self.chain.arm.with_table_joints(tuple(range(k)), held=tuple(c for c in range(k) if c != self.held_joint))
+        arm = self.chain.arm.with_table_joints(tuple(range(k)), held=self.answered)
         return Workspace.for_arm(arm, centre=self.centre, edge=self.edge, posture=self.workspace.posture)
+
+    @property
+    def answered(self) -> tuple:
+        """The three chain joints the held arm answers (0-based)."""
+        return tuple(c for c in range(self.chain.k) if c not in self.held_joints)
 
     def held_posture(self, q3) -> np.ndarray:
         """k-joint postures (N, k) of the held arm's three joint values (N, 3)."""
         q3 = np.atleast_2d(q3)
-        cols = [c for c in range(self.chain.k) if c != self.held_joint]
         out = np.empty((len(q3), self.chain.k))
-        out[:, cols] = q3
-        out[:, self.held_joint] = self.held_value
+        out[:, list(self.answered)] = q3
+        out[:, list(self.held_joints)] = self.held_values
         return out
+
+    def held_text(self) -> str:
+        """What the held table holds, in words."""
+        return ", ".join(f"joint {j + 1} ({self.chain.names[j]}) held at {v:g} rad"
+                         for j, v in zip(self.held_joints, self.held_values))
 
 
 def _frame_points_mdh(rows, q):
@@ -118,12 +130,13 @@ PANDA_MASS = (4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.7355
 
 def panda_masses(chain) -> Masses:
     """The toolbox Panda's seven link masses, each at its link frame's origin (the model states no centre of
-    mass: r = 0), fixed in the body that carries it: links 1-4 in bodies 0-3, links 5-7 in body 3 with joints
-    5-7 at 0 (points from the DH rows at q = 0, moved into body 3's frame)."""
-    q0 = np.zeros(4)
+    mass: r = 0), fixed in the body that carries it: link i in body i - 1 up to the chain's last body (k - 1), the
+    links beyond it there with their joints at 0 (points from the DH rows at q = 0, moved into that body's frame):
+    k = 4, links 5-7 in body 3; k = 6, link 7 in body 5."""
+    k = chain.k
     pts_base = _frame_points_mdh(PANDA_MDH, np.zeros(7))
-    _, _, _, T = chain.kinematics(q0[None])
-    body = (0, 1, 2, 3, 3, 3, 3)
+    _, _, _, T = chain.kinematics(np.zeros((1, k)))
+    body = tuple(min(i, k - 1) for i in range(7))
     pts = []
     for i, b in enumerate(body):
         Tb = T[0, b]
@@ -172,7 +185,7 @@ def px150_case(urdf_path) -> Case:
     seed = np.array([0.0, 0.0, 0.0, math.radians(-45)])
     seed[:3] = Workspace.for_arm(arm).ik(np.array([arm.cube[0]]))[0]
     seed[3] = math.radians(-45)
-    return Case("px150", chain, arm, 3, 0.0, arm.cube[0], arm.cube[1], tuple(seed), 1, 0.0,
+    return Case("px150", chain, arm, (3,), (0.0,), arm.cube[0], arm.cube[1], tuple(seed), 1, 0.0,
                 px150_masses(chain, urdf_path), "link masses and centres of mass from Interbotix's URDF "
                 "(tests/redundancy/px150.urdf; fingers and gripper prop left out)",
                 (0.02, 0.02, 0.02, 0.02), Box((-0.09, 0.0, 0.27), (0.05, 0.10, 0.03)),
@@ -191,9 +204,32 @@ def panda4_case() -> Case:
     ws = Workspace.for_arm(held, centre=centre, edge=edge)
     q3 = ws.ik(np.array([centre]))[0]
     seed = (q3[0], q3[1], 0.0, q3[2])
-    return Case("panda4", chain, held, 2, 0.0, centre, edge, seed, 0, 0.0, panda_masses(chain),
+    return Case("panda4", chain, held, (2,), (0.0,), centre, edge, seed, 0, 0.0, panda_masses(chain),
                 "the Robotics Toolbox Panda's link masses at its link frames' origins (the model states no "
                 "centre of mass); links 5-7 with joints 5-7 at 0", (0.06, 0.06, 0.06, 0.06),
+                Box((0.10, 0.0, 0.70), (0.10, 0.10, 0.04)))
+
+
+def panda6_case() -> Case:
+    """The Panda's first six joints to the Franka Hand's tool centre point (a three-dimensional self-motion): the
+    held arm answers joints 1, 2 and 4 as the four-joint case's does, joint 3 held at 0, joint 5 at 0 and joint 6
+    at the toolbox's qr value 2 rad (the file's ``hold``); the four-joint case's cube, expected joint, link radii
+    and box; only its expected-angle, limits and energy claims are measured (the free-posture search of an
+    obstacle inside the cube steps one held joint)."""
+    arm = load_arm(PANDA6_FILE)
+    chain = KChain(arm)
+    hj = (2, 4, 5)
+    held_arm = arm.with_table_joints(tuple(range(6)), held=tuple(c for c in range(6) if c not in hj)).held
+    hv = tuple(float(arm.joints[j].hold or 0.0) for j in hj)
+    centre, edge = (0.45, 0.0, 0.45), 0.3
+    ws = Workspace.for_arm(held_arm, centre=centre, edge=edge)
+    q3 = ws.ik(np.array([centre]))[0]
+    seed = np.empty(6)
+    seed[[0, 1, 3]] = q3
+    seed[list(hj)] = hv
+    return Case("panda6", chain, held_arm, hj, hv, centre, edge, tuple(float(v) for v in seed), 0, 0.0, panda_masses(chain),
+                "the Robotics Toolbox Panda's link masses at its link frames' origins (the model states no "
+                "centre of mass); link 7 with joint 7 at 0", (0.06,) * 6,
                 Box((0.10, 0.0, 0.70), (0.10, 0.10, 0.04)))
 
 
@@ -211,7 +247,7 @@ class KTable:
     A: np.ndarray
     blocked: np.ndarray | None = None     # per neuron: :func:`fixedpoint_som.redundancy.blocked_neurons` (float64)
     fixed: object = None           # the same table stored in fixed point (a FixedTable, its ``blocked`` flag), or None
-    held: tuple | None = None      # (joint index, value): a three-joint table read as k-joint postures
+    held: tuple | None = None      # (joint indices, values): a three-joint table read as k-joint postures
 
     def winners(self, x) -> np.ndarray:
         """The nearest neuron of each x (M, 3) (regular lattice: the cell holding it; the faces clamp)."""
@@ -226,8 +262,8 @@ class KTable:
             q, status = lookup(self.fixed, x)
             self.status = status
             if self.held is not None:
-                j, v = self.held
-                q = np.insert(q, j, v, axis=1)
+                for j, v in sorted(zip(*self.held)):
+                    q = np.insert(q, j, v, axis=1)
             return q
         win = self.winners(x) if win is None else win
         return self.theta[win] + np.einsum("mka,ma->mk", self.A[win], x - self.w[win])
@@ -267,12 +303,11 @@ def held_table(case, n, bits=None) -> KTable:
     """Today's converged table of the held arm, as k-joint postures (the held joint at its value)."""
     ft = build_converged(case.workspace, n)
     A = np.zeros((ft.N, case.chain.k, 3))
-    cols = [c for c in range(case.chain.k) if c != case.held_joint]
-    A[:, cols] = ft.A
+    A[:, list(case.answered)] = ft.A
     ws = case.workspace
     fixed = None if bits is None else build_table(ws, n, *bits)
     return KTable(np.asarray(ws.origin), ws.edge, ft.shape, np.asarray(ft.w), case.held_posture(ft.theta), A,
-                  fixed=fixed, held=(case.held_joint, case.held_value))
+                  fixed=fixed, held=(case.held_joints, case.held_values))
 
 
 LIMIT_MARGIN = math.radians(3.0)
@@ -338,7 +373,9 @@ def free_posture(case, x, seeds, box, steps: int = 37, iterations: int = 40) -> 
     not a proof: False means none was found on those branches."""
     ch = case.chain
     lim = ch.limits
-    hj = case.held_joint
+    if len(case.held_joints) != 1:
+        raise ValueError("the free-posture search steps one held joint: a case of k = 4 joints")
+    hj = case.held_joints[0]
     act = np.ones(ch.k, bool)
     act[hj] = False
     found = np.zeros(len(x), bool)
@@ -477,7 +514,7 @@ def measure(case, n=8, M=100_000, seed=5, claims=CLAIMS, progress=None, bits=Non
     tables = {}
     x = targets(case, M, seed)
     out = {"arm": case.name, "n": n, "targets": M, "seed": seed, "centre": case.centre, "edge": case.edge,
-           "held": f"joint {case.held_joint + 1} ({ch.names[case.held_joint]}) held at {case.held_value:g} rad"}
+           "held": case.held_text()}
     t0 = time.perf_counter()
     ht = held_table(case, n, bits)
     qh = ht.answer(x)

@@ -76,7 +76,7 @@ def _cfg(mode, rounding="stochastic", eta=1.0, T=300, **kw):
                        nb_o=Neighbourhood("gaussian", Schedule("exponential", 1.5, 0.3, steps=T)), **kw)
 
 
-PANDA6 = load_arm(os.path.join(os.path.dirname(__file__), "..", "redundancy", "panda6.dh"))
+PANDA6 = load_arm(os.path.join(os.path.dirname(__file__), "..", "..", "fixedpoint_som", "robot", "arms", "panda6.dh"))
 
 
 def _panda(k):

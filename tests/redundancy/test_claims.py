@@ -22,7 +22,7 @@ def test_the_held_table_holds_its_joint_and_answers_the_point(px150):
     tb = held_table(px150, 4)
     x = targets(px150, 500, 1)
     q = tb.answer(x)
-    assert np.all(q[:, px150.held_joint] == px150.held_value)
+    assert np.all(q[:, list(px150.held_joints)] == px150.held_values)
     assert np.linalg.norm(px150.chain.fk(q) - x, axis=1).max() < 5e-3
 
 
@@ -156,3 +156,19 @@ def test_the_learned_start_at_the_optimum_reaches_the_centre_with_a_lower_criter
     assert np.array_equal(learned_start(px150, crit), q)            # the default: the learner's own
     with pytest.raises(ValueError, match="choose seed, optimum"):
         learned_start(px150, crit, "centre")
+
+
+def test_the_panda6_case_holds_three_joints_and_its_criterion_chooses():
+    """The Panda's six joints to its tool centre point: the held table (joints 3, 5, 6 held; float and stored, the
+    lookup's three answered joints put back among the held ones) answers the point; the resolved expected-angle
+    table beats it."""
+    from fixedpoint_som.redundancy.claims import panda6_case
+    case = panda6_case()
+    assert case.held_joints == (2, 4, 5) and case.answered == (0, 1, 3) and case.held_values == (0.0, 0.0, 2.0)
+    x = targets(case, 2000, 1)
+    for bits in (None, (16, 16, 16)):
+        q = held_table(case, 4, bits).answer(x)
+        assert np.all(q[:, [2, 4, 5]] == [0.0, 0.0, 2.0])
+        assert np.linalg.norm(case.chain.fk(q) - x, axis=1).max() < 1e-2
+    r = measure(case, n=4, M=2000, seed=1, claims=("expected",))
+    assert r["expected"]["mean_deg"] < 0.2 * r["expected"]["held_mean_deg"]

@@ -1,5 +1,6 @@
-"""The redundant arms the claims use: the PincherX 150 (built-in, against its URDF) and the Panda's first four
-joints (the shipped DH file, against the Robotics Toolbox's own Panda), the held three-joint arms, point_joints."""
+"""The redundant arms the claims use: the PincherX 150 (built-in, against its URDF), the Panda's first four
+joints and its first six (the shipped DH files, against the Robotics Toolbox's own Panda), the held three-joint arms,
+point_joints."""
 import json
 import os
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from fixedpoint_som.redundancy import KChain
-from fixedpoint_som.redundancy.claims import PANDA4_FILE
+from fixedpoint_som.redundancy.claims import PANDA4_FILE, PANDA6_FILE
 from fixedpoint_som.redundancy.held import held_arm
 from fixedpoint_som.robot import builtin, load_arm, point_joints
 
@@ -29,6 +30,23 @@ def test_panda4_against_the_live_toolbox():
     q = np.random.default_rng(3).uniform(-1.5, -0.1, (10, 7))
     p = np.array([robot.fkine_all(t)[5].t for t in q])
     assert np.abs(KChain(load_arm(PANDA4_FILE)).fk(q[:, :4]) - p).max() < 1e-12
+
+
+def test_panda6_is_the_toolboxs_panda_to_its_tool_centre_point():
+    ref = json.load(open(os.path.join(HERE, "panda_rtb_reference.json")))
+    arm = load_arm(PANDA6_FILE)
+    q = np.array(ref["q"])
+    assert np.abs(KChain(arm).fk(q[:, :6]) - np.array(ref["tcp"])).max() < 1e-12
+    assert np.array_equal(np.array([[j.lower, j.upper] for j in arm.joints]), np.array(ref["qlim"])[:6])
+    assert point_joints(arm) == (0, 1, 2, 3, 4, 5)       # every one of the six moves the point
+
+
+def test_panda6_against_the_live_toolbox():
+    rtb = pytest.importorskip("roboticstoolbox")
+    robot = rtb.models.DH.Panda()
+    q = np.random.default_rng(4).uniform(-1.5, 1.5, (10, 7))
+    p = np.array([robot.fkine(t).t for t in q])
+    assert np.abs(KChain(load_arm(PANDA6_FILE)).fk(q[:, :6]) - p).max() < 1e-12
 
 
 def test_px150_builtin_is_its_urdf():
