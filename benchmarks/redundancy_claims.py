@@ -1,13 +1,15 @@
 """The paper's movement restrictions measured on redundant arms: each claim of a table whose postures a criterion
 chose, against the three-joint table that holds the extra joint (fixedpoint_som.redundancy.claims).
 
-Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4]
+Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4|panda6]
         [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--start seed|optimum] [--explore RAD]
         [--null-gain pinv|derivative|none]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
-centre (fixedpoint_som/robot/arms/panda4.dh; the held table holds joint 3 at 0), the toolbox's link masses.
+centre (fixedpoint_som/robot/arms/panda4.dh; the held table holds joint 3 at 0), the toolbox's link masses; its first
+six joints to the Franka Hand's tool centre point (panda6.dh, a three-dimensional self-motion; the held table holds
+joints 3, 5 and 6 at 0, 0 and 2 rad; not in the default list of arms).
 Tables: n^3 neurons at the cell centres; the held one converged (section 4), the resolved ones from
 ``resolve_lattice`` (continuation), A_c = J^+; both answered by (4.1) at --targets uniform random targets of the
 cube (seed --seed): in float64, then stored at --bits (the same n and bits for both) and answered by the integer
@@ -170,7 +172,7 @@ def main(argv=None):
     bits = None if a.bits == "float" else tuple(int(v) for v in a.bits.split(","))
     if a.learned and bits is None:
         ap.error("--learned needs stored bits (a learned table is stored in fixed point)")
-    for name in a.arm or list(cases):
+    for name in a.arm or ["px150", "panda4"]:
         for b in ((None,) if bits is None else ((bits,) if a.learned else (None, bits))):
             t0 = time.perf_counter()
             try:
