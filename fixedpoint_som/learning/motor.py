@@ -678,9 +678,12 @@ class Learner:
             a = b
 
     def refresh_null_target(self) -> None:
-        """The criterion's data U (N, k) of every neuron from the current table (:func:`null_target`; integer:
-        nearest, within +-2^r_theta): the step that :func:`fixedpoint_som.learning._kernels.null_step`
-        projects onto each winner's self-motion."""
+        """The criterion's data U (N, k) of every neuron from the current table (integer: nearest, within
+        +-2^r_theta): the step that :func:`fixedpoint_som.learning._kernels.null_step` projects onto each winner's
+        self-motion.  The capped Newton step in each of :func:`newton_directions`' directions of the learned
+        self-motion (:func:`null_basis`), each limited so that the neuron's cell answers inside the joint limits
+        (:func:`cell_limited_step`, from where the previous directions' steps left the posture); one direction
+        (k = 4): :func:`null_target`'s gradient form where the step is not limited, more: the step itself."""
         _, th, A = self.float_state()
         D = np.array([j.scale for j in self.fmt.joints]) if self.cfg.mode == "int" else np.ones(self.k)
         c, g = _criterion(self.prefer, th)
