@@ -3,7 +3,7 @@ chose, against the three-joint table that holds the extra joint (fixedpoint_som.
 
 Usage:  PYTHONPATH=. python benchmarks/redundancy_claims.py [--n 8] [--targets 100000] [--seed 5] [--arm px150|panda4|panda6]
         [--bits 16,16,16] [--learned [--mode int|float] [--learn-seeds 0] [--start seed|optimum] [--explore RAD]
-        [--null-gain pinv|derivative|none]]
+        [--null-gain pinv|derivative|none] [--null-cap RAD]]
 
 Arms: the PincherX 150 (built-in px150: waist, shoulder, elbow, wrist angle to the gripper point; the held table
 holds the wrist at 0), masses from tests/redundancy/px150.urdf; the Franka Panda's first four joints to its wrist
@@ -166,6 +166,9 @@ def main(argv=None):
                     help="what the learning does to the gain's null part (--learned; default the learner's own, pinv)")
     ap.add_argument("--explore", type=float, default=None,
                     help="the learner's fine-move exploration (rad; --learned; default the learner's own)")
+    ap.add_argument("--null-cap", type=float, default=None,
+                    help="the largest criterion step per self-motion direction (rad; --learned; default the "
+                         "learner's own)")
     a = ap.parse_args(argv)
     print(machine())
     cases = {"px150": lambda: px150_case(URDF), "panda4": panda4_case, "panda6": panda6_case}
@@ -186,6 +189,7 @@ def main(argv=None):
                 lr = measure_learned(cases[name](), n=a.n, M=a.targets, seed=a.seed, bits=b, mode=a.mode,
                                      learn_seed=ls, converged=r, start=a.start,
                                      **({} if a.explore is None else {"explore": a.explore}),
+                                     **({} if a.null_cap is None else {"null_cap": a.null_cap}),
                                      **({} if a.null_gain is None else {"null_gain": a.null_gain}))
                 print(report_learned(lr) + f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(machine())

@@ -122,7 +122,8 @@ def resolve_point(chain, x, q0, crit, tol: float = 1e-9, gtol: float = 1e-6, ite
         pg = np.einsum("nkl,nl->nk", P, g)
         gn, pn = np.linalg.norm(g, axis=1), np.linalg.norm(pg, axis=1)
         err = np.linalg.norm(xi - p, axis=1)
-        ok = (err <= tol) & (pn <= gtol * np.maximum(gn, 1e-12) + 1e-14)
+        # stationary, or stalled (no descent left at machine precision: a saddle the descent cannot leave alone)
+        ok = (err <= tol) & ((pn <= gtol * np.maximum(gn, 1e-12) + 1e-14) | (alpha[idx] < 1e-12))
         if ok.any() and escape_step > 0:
             # a stationary point along the self-motion may be a maximum or a saddle (a held table's posture often
             # is one: the straight wrist is where the shoulder is extreme): try a step both ways along each
@@ -168,8 +169,9 @@ def resolve_point(chain, x, q0, crit, tol: float = 1e-9, gtol: float = 1e-6, ite
         better = (vn <= val[idx] + 1e-15 * np.abs(val[idx])) & (en <= np.maximum(tol, err))
         q[idx[better]], val[idx[better]], grad[idx[better]] = qn[better], vn[better], gnew[better]
         alpha[idx] = np.where(better, ai * 1.5, ai * 0.5)
-        stalled = alpha[idx] < 1e-12                                 # no descent left at machine precision
-        conv[idx[stalled]] = np.linalg.norm(x[idx[stalled]] - chain.fk(q[idx[stalled]]), axis=1) <= tol
+        # no descent left at machine precision: on the task, the next round's second-order check decides (a saddle
+        # is left, a minimum kept); off it, given up
+        stalled = (alpha[idx] < 1e-12) & (np.linalg.norm(x[idx] - chain.fk(q[idx]), axis=1) > tol)
         done[idx[stalled]] = True
     err = np.linalg.norm(x - chain.fk(q), axis=1)
     return q, err, conv & (err <= tol), val, its

@@ -117,3 +117,17 @@ def test_clearance_takes_the_links_out_of_a_box_the_held_table_drives_them_into(
     crit = criterion("clearance", chain, obstacles=(box,), radii=0.015, influence=0.03)
     res = resolve_lattice(chain, pts, (N, N, N), seed, crit)
     assert res.converged.all() and min_clearance(chain, res.q, (box,), 0.015).min() > 0
+
+
+def test_a_stalled_saddle_of_a_many_dimensional_self_motion_is_left():
+    """The Panda's six joints at its cube centre, on the arm's plane of symmetry, the energy criterion from the held
+    posture (joints 1, 3 and 5 at 0): the descent stalls on the plane at a saddle (75.4 J, before the second-order
+    check ran on stalled points too); the criterion's posture is off the plane, as just off it (47.5 J)."""
+    from fixedpoint_som.redundancy.claims import claim_criterion, inner_chain, panda6_case
+    case = panda6_case()
+    crit = claim_criterion(case, "energy")
+    q0 = np.array([case.seed])
+    on, off = (resolve_points(inner_chain(case.chain), np.array([[0.45, y, 0.45]]), q0, crit) for y in (0.0, 1e-4))
+    assert on.solved.all() and off.solved.all()
+    v_on, v_off = (crit.evaluate(case.chain, r.q)[0][0] for r in (on, off))
+    assert v_on < 48.0 and abs(v_on - v_off) < 0.5
