@@ -812,18 +812,6 @@ def minor3(J, c, i0, i1, i2):
             + J[c, 0, i2] * (J[c, 1, i0] * J[c, 2, i1] - J[c, 2, i0] * J[c, 1, i1]))
 
 
-@njit(cache=True, inline="always")
-def mnull(J, c, a):
-    """Entry a of the null vector of J_c (3 x 4): (-1)^a times the minor without column a."""
-    if a == 0:
-        return minor3(J, c, 1, 2, 3)
-    if a == 1:
-        return -minor3(J, c, 0, 2, 3)
-    if a == 2:
-        return minor3(J, c, 0, 1, 3)
-    return -minor3(J, c, 0, 1, 2)
-
-
 GAIN_ADD = 0
 GAIN_PROJECT = 1
 ORTHO_BITS = 19
@@ -850,7 +838,7 @@ def basis_scale(v, bits):
 @njit(cache=True, inline="always")
 def subset_null(J, c, i0, i1, i2, i3, v):
     """v = the null vector of the columns i0 < i1 < i2 < i3 of J_c (3 x k), zero elsewhere: entry i_p is (-1)^p
-    times the 3 x 3 minor of the other three (for k = 4, columns 0-3: :func:`mnull`'s)."""
+    times the 3 x 3 minor of the other three (k = 4, columns 0-3: the null vector of J_c)."""
     for a in range(v.shape[0]):
         v[a] = 0
     v[i0] = minor3(J, c, i1, i2, i3)
@@ -894,8 +882,7 @@ def null_basis(J, c, shifts, bits, E, ones):
     unit weights).  The entries of J_c below 2^JF_BITS keep every minor exact in int64."""
     K = E.shape[1]
     if K == 4:
-        for a in range(4):
-            E[0, a] = mnull(J, c, a)
+        subset_null(J, c, 0, 1, 2, 3, E[0])
         null_scale(E[0], shifts, bits)
         return 1
     best = abs(minor3(J, c, 0, 1, 2))
